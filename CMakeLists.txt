@@ -1,0 +1,71 @@
+# Cubism: a live video instrument built on the space-time video cube.
+# One library target per folder; arrows as ../shared/DESIGN.md section 1 draws them:
+# app -> {capture, live, render, controllers}, render -> live, controllers -> live, live -> capture.
+cmake_minimum_required(VERSION 3.22)
+project(cubism VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+add_compile_options(-Wall -Wextra)
+
+set(OpenGL_GL_PREFERENCE GLVND)
+find_package(OpenGL REQUIRED COMPONENTS OpenGL EGL)
+find_package(glfw3 REQUIRED)
+find_package(glm REQUIRED)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs videoio)
+find_package(nlohmann_json REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(Threads REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(IMGUI REQUIRED IMPORTED_TARGET imgui)
+
+set(CUBISM_RECORDINGS_DIR "${CMAKE_SOURCE_DIR}/recordings")
+
+# capture: where frames come from. Knows nothing of styles.
+file(GLOB CAPTURE_SOURCES CONFIGURE_DEPENDS capture/*.cpp)
+add_library(cubism_capture STATIC ${CAPTURE_SOURCES})
+target_include_directories(cubism_capture PUBLIC ${CMAKE_SOURCE_DIR})
+target_link_libraries(cubism_capture PUBLIC Threads::Threads PRIVATE opencv_core opencv_imgproc opencv_videoio)
+
+# live: the instrument's core, no GL.
+file(GLOB LIVE_SOURCES CONFIGURE_DEPENDS live/*.cpp live/styles/*.cpp)
+add_library(cubism_live STATIC ${LIVE_SOURCES})
+target_link_libraries(cubism_live PUBLIC cubism_capture glm::glm PRIVATE opencv_core opencv_imgproc)
+
+# shaders: GLSL files embedded into the binary at build time.
+file(GLOB SHADER_FILES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/shaders/*.vert ${CMAKE_SOURCE_DIR}/shaders/*.frag ${CMAKE_SOURCE_DIR}/shaders/*.glsl)
+set(EMBEDDED_SHADERS_CPP ${CMAKE_BINARY_DIR}/generated/embedded_shaders.cpp)
+string(REPLACE ";" "|" SHADER_FILE_LIST "${SHADER_FILES}")
+add_custom_command(
+  OUTPUT ${EMBEDDED_SHADERS_CPP}
+  COMMAND ${CMAKE_COMMAND} -DOUTPUT=${EMBEDDED_SHADERS_CPP} -DFILES=${SHADER_FILE_LIST}
+          -P ${CMAKE_SOURCE_DIR}/cmake/embed_shaders.cmake
+  DEPENDS ${SHADER_FILES} ${CMAKE_SOURCE_DIR}/cmake/embed_shaders.cmake
+  COMMENT "Embedding shaders"
+  VERBATIM)
+
+# render: OpenGL contexts, frame ring, renderer, outputs.
+file(GLOB RENDER_SOURCES CONFIGURE_DEPENDS render/*.cpp)
+add_library(cubism_render STATIC ${RENDER_SOURCES} ${EMBEDDED_SHADERS_CPP})
+target_compile_definitions(cubism_render PUBLIC GL_GLEXT_PROTOTYPES)
+target_link_libraries(cubism_render PUBLIC cubism_live OpenGL::OpenGL OpenGL::EGL glfw PkgConfig::IMGUI
+                      PRIVATE opencv_core opencv_imgproc opencv_imgcodecs opencv_videoio)
+
+# app: the command line and the frame loops that wire the layers together.
+file(GLOB APP_SOURCES CONFIGURE_DEPENDS app/*.cpp)
+list(FILTER APP_SOURCES EXCLUDE REGEX ".*/main\\.cpp$")
+add_library(cubism_app STATIC ${APP_SOURCES})
+target_compile_definitions(cubism_app PUBLIC
+  CUBISM_VERSION="${PROJECT_VERSION}" CUBISM_RECORDINGS_DIR="${CUBISM_RECORDINGS_DIR}")
+target_link_libraries(cubism_app PUBLIC cubism_render cubism_live cubism_capture nlohmann_json::nlohmann_json)
+
+add_executable(cubism app/main.cpp)
+target_link_libraries(cubism PRIVATE cubism_app CLI11::CLI11)
+
+enable_testing()
+add_subdirectory(tests)
+add_subdirectory(bench)

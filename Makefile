@@ -1,0 +1,36 @@
+# make demo | make test | make bench [SIZE=1920x1080] | make golden | make recordings
+# Each first makes sure the Debian packages are there, then configures and builds (Release).
+BUILD ?= build
+JOBS ?= 2
+SIZE ?= 640x480
+
+.PHONY: all deps build test demo bench golden recordings clean
+
+all: build
+
+deps:
+	@cmake/ensure_debian_packages.sh
+
+build: deps
+	@if [ ! -f $(BUILD)/CMakeCache.txt ]; then cmake -S . -B $(BUILD) -G Ninja -DCMAKE_BUILD_TYPE=Release; fi
+	cmake --build $(BUILD) -j $(JOBS)
+
+test: build
+	tests/run_suite.sh $(BUILD)
+
+demo: build
+	app/demo.sh $(BUILD)
+
+bench: build
+	bench/run.sh $(BUILD) $(SIZE)
+
+# Rewrites the golden images from the current renderer; review them before committing.
+golden: build
+	-CUBISM_UPDATE_GOLDEN=1 $(BUILD)/tests/mosaic_test --gtest_filter='*Golden*' >/dev/null
+	$(BUILD)/tests/mosaic_test --gtest_filter='*Golden*'
+
+recordings: build
+	recordings/make_recordings.sh $(BUILD)/cubism
+
+clean:
+	rm -rf $(BUILD) out
