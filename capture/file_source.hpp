@@ -1,0 +1,53 @@
+// FileSource: frames from a video file, decoded by FFmpeg through OpenCV
+// (CAP_FFMPEG) and converted to RGB in pooled buffers.
+#pragma once
+
+#include <memory>
+#include <string>
+
+#include "capture/frame_source.hpp"
+#include "capture/pacer.hpp"
+
+namespace cubism::capture {
+
+// open/next/close run on one thread (the source's capture thread); describe()
+// may be read from any thread once open() has returned.
+// After open(), the only allocations are OpenCV's decode image (reused from
+// frame to frame), pool growth while the receiver holds many frames, and the
+// reopen of the file once per pass when looping.
+// A file that stops decoding early (truncated, damaged tail) ends cleanly at the
+// last good frame: `end`, not `error`.
+class FileSource final : public FrameSource {
+ public:
+  FileSource(std::string path, SourceOptions options);
+  ~FileSource() override;
+
+  // One-line errors name the file: it does not exist, is not a regular file, or
+  // FFmpeg can neither open it nor decode its first frame.
+  std::string open() override;
+  // paced: each frame is due at (first call) + index / fps; waits at most `timeout`.
+  // loop: at the end the file restarts at its frame 0 and Frame::index keeps counting.
+  NextResult next(std::chrono::milliseconds timeout) override;
+  void close() override;
+  SourceInfo describe() const override;
+
+ private:
+  struct Decoder;  // OpenCV state, kept out of this header (capture links OpenCV privately)
+
+  // Decodes the next picture into pending_, looping if asked.
+  // Returns frame on success, else end or error (with `message`).
+  NextStatus decode_next(std::string& message);
+
+  std::string path_;
+  SourceOptions options_;
+  std::unique_ptr<Decoder> decoder_;
+  FramePool pool_;
+  Pacer pacer_;
+  SourceInfo info_;
+  std::shared_ptr<PixelBuffer> pending_;  // decoded, not yet handed over
+  std::int64_t next_index_ = 0;
+  std::int64_t decoded_this_pass_ = 0;
+  bool ended_ = false;
+};
+
+}  // namespace cubism::capture

@@ -1,0 +1,56 @@
+// One interface for every place frames come from: files, synthetic scenes,
+// later cameras. A source never throws across a frame boundary: failures come
+// back as values that the engine reacts to.
+#pragma once
+
+#include <chrono>
+#include <memory>
+#include <string>
+
+#include "capture/frame.hpp"
+
+namespace cubism::capture {
+
+enum class NextStatus { frame, end, timeout, error };
+
+struct NextResult {
+  NextStatus status = NextStatus::error;
+  Frame frame;          // set when status == frame
+  std::string message;  // set when status == error
+};
+
+struct SourceInfo {
+  std::string uri;
+  int width = 0;
+  int height = 0;
+  double fps = 25.0;
+  std::int64_t frame_count = -1;  // -1 when unknown or endless
+};
+
+// How a source is driven.
+struct SourceOptions {
+  bool paced = false;  // true: deliver at the source's own rate (live); false: as fast as possible (render)
+  bool loop = false;   // true: restart at the end instead of ending (live only; never in render)
+};
+
+class FrameSource {
+ public:
+  virtual ~FrameSource() = default;
+
+  // Opens the source; returns an empty string on success, else one line naming what is wrong.
+  virtual std::string open() = 0;
+  // The next frame, waiting at most `timeout`. Frames are numbered 0, 1, ... across loops.
+  virtual NextResult next(std::chrono::milliseconds timeout) = 0;
+  virtual void close() = 0;
+  // Valid after a successful open().
+  virtual SourceInfo describe() const = 0;
+};
+
+// Makes the source an input URI names (DESIGN.md "Names"):
+//   a file path (anything FFmpeg decodes), or
+//   synth:ball | synth:pan | synth:index, with optional ?size=WxH&fps=F&frames=N
+//     (defaults 320x240, 25 fps, endless).
+// Returns nullptr and sets `error` when the URI is malformed or names an unknown scheme.
+std::unique_ptr<FrameSource> make_source(const std::string& uri, const SourceOptions& options, std::string& error);
+
+}  // namespace cubism::capture

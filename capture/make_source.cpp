@@ -1,0 +1,28 @@
+// make_source: turns an input URI (DESIGN.md "Names") into the FrameSource that reads it.
+#include <string_view>
+
+#include "capture/file_source.hpp"
+#include "capture/frame_source.hpp"
+#include "capture/synthetic_source.hpp"
+
+namespace cubism::capture {
+
+std::unique_ptr<FrameSource> make_source(const std::string& uri, const SourceOptions& options, std::string& error) {
+  const std::string_view text(uri);
+  if (text.empty()) {
+    error = "empty input (expected a file path, synth:NAME, v4l2:DEVICE or libcamera:ID)";
+    return nullptr;
+  }
+  if (text.starts_with("synth:")) {
+    std::optional<SyntheticSpec> spec = parse_synthetic_uri(uri, error);
+    if (!spec) return nullptr;
+    return std::make_unique<SyntheticSource>(std::move(*spec), options);
+  }
+  if (text.starts_with("v4l2:") || text.starts_with("libcamera:")) {
+    error = "camera capture is not built yet (v4l2:/libcamera: arrive with live cameras)";
+    return nullptr;
+  }
+  return std::make_unique<FileSource>(uri, options);
+}
+
+}  // namespace cubism::capture
