@@ -1,0 +1,144 @@
+// Engine: the capture and analysis loops, and their synchronous twin.
+#include "live/engine.hpp"
+
+#include <chrono>
+
+namespace cubism::live {
+
+using namespace std::chrono_literals;
+
+Engine::Engine(std::unique_ptr<capture::FrameSource> source, Style& style, const ParamSet& params,
+               const EngineOptions& options)
+    : source_(std::move(source)),
+      info_(source_->describe()),
+      style_(style),
+      cube_(options.past, options.lookahead),
+      analyser_(options.analysis_height) {
+  params.snapshot(published_params_);
+  params.snapshot(ingest_params_);
+}
+
+Engine::~Engine() { stop(); }
+
+void Engine::start() {
+  if (running_.exchange(true)) return;
+  capture_thread_ = std::thread([this] { capture_loop(); });
+  analysis_thread_ = std::thread([this] { analysis_loop(); });
+}
+
+void Engine::stop() {
+  if (!running_.exchange(false)) return;
+  queue_.close();
+  if (capture_thread_.joinable()) capture_thread_.join();
+  if (analysis_thread_.joinable()) analysis_thread_.join();
+}
+
+void Engine::publish_params(const ParamSnapshot& snapshot) {
+  std::lock_guard lock(params_mutex_);
+  published_params_ = snapshot;  // same size every time: no allocation
+}
+
+std::string Engine::error() const {
+  std::lock_guard lock(error_mutex_);
+  return error_;
+}
+
+void Engine::fail(const std::string& message) {
+  {
+    std::lock_guard lock(error_mutex_);
+    error_ = message;
+  }
+  failed_.store(true);
+}
+
+void Engine::capture_loop() {
+  while (running_.load()) {
+    capture::NextResult result;
+    {
+      const auto start = std::chrono::steady_clock::now();
+      result = source_->next(100ms);
+      if (result.status == capture::NextStatus::frame)
+        times_.record(Stage::capture,
+                      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count());
+    }
+    switch (result.status) {
+      case capture::NextStatus::frame:
+        frames_in_.fetch_add(1);
+        queue_.push(std::move(result.frame));
+        break;
+      case capture::NextStatus::timeout:
+        break;
+      case capture::NextStatus::end:
+      case capture::NextStatus::error:
+        if (result.status == capture::NextStatus::error) fail(result.message);
+        capture_done_.store(true);
+        queue_.close();  // the analysis loop drains what is queued, then ends the stream
+        return;
+    }
+  }
+}
+
+void Engine::analysis_loop() {
+  while (true) {
+    std::optional<capture::Frame> frame = queue_.pop(100ms);
+    if (frame) {
+      take(std::move(*frame));
+      continue;
+    }
+    if (capture_done_.load()) {  // closed by the capture loop and drained
+      finish(next_index_ - 1);
+      return;
+    }
+    if (!running_.load()) return;
+  }
+}
+
+void Engine::take(capture::Frame frame) {
+  const std::int64_t n = next_index_++;
+  CubeSlot& slot = cube_.prepare(n, std::move(frame));
+  {
+    ScopedStage timer(times_, Stage::analysis);
+    analyser_.analyse(slot.frame, slot.analysis);
+  }
+  cube_.publish(n);
+  {
+    std::lock_guard lock(params_mutex_);
+    ingest_params_ = published_params_;
+  }
+  ScopedStage timer(times_, Stage::ingest);
+  style_.ingest(cube_, n, ingest_params_);
+}
+
+void Engine::finish(std::int64_t last) {
+  if (last >= 0) style_.end_of_stream(last);
+  last_.store(last, std::memory_order_release);
+  ended_.store(true, std::memory_order_release);
+}
+
+std::int64_t Engine::step_until(std::int64_t target) {
+  while (cube_.newest() < target && !ended()) {
+    capture::NextResult result;
+    {
+      ScopedStage timer(times_, Stage::capture);
+      result = source_->next(10s);
+    }
+    switch (result.status) {
+      case capture::NextStatus::frame:
+        frames_in_.fetch_add(1);
+        take(std::move(result.frame));
+        break;
+      case capture::NextStatus::timeout:
+        break;
+      case capture::NextStatus::end:
+        finish(next_index_ - 1);
+        break;
+      case capture::NextStatus::error:
+        fail(result.message);
+        finish(next_index_ - 1);
+        break;
+    }
+  }
+  return cube_.newest();
+}
+
+}  // namespace cubism::live

@@ -1,0 +1,98 @@
+// The pipeline from a frame source to the cube and the active style:
+// capture thread -> bounded queue -> analysis thread (features + ingest),
+// for `live`; and the same steps driven synchronously, for `render`. The
+// main thread (GL, slicing, presenting) reads the cube; it is not here.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
+
+#include "capture/frame_source.hpp"
+#include "live/frame_analyser.hpp"
+#include "live/frame_queue.hpp"
+#include "live/param_set.hpp"
+#include "live/stage_times.hpp"
+#include "live/style.hpp"
+#include "live/video_cube.hpp"
+
+namespace cubism::live {
+
+struct EngineOptions {
+  int lookahead = 10;
+  int past = 60;
+  int analysis_height = 320;
+};
+
+class Engine {
+ public:
+  // `source` must be open. `style` and `params` outlive the engine.
+  Engine(std::unique_ptr<capture::FrameSource> source, Style& style, const ParamSet& params,
+         const EngineOptions& options);
+  ~Engine();
+  Engine(const Engine&) = delete;
+  Engine& operator=(const Engine&) = delete;
+
+  // Live: starts the capture and analysis threads. stop() joins them (also on destruction).
+  void start();
+  void stop();
+
+  // Render: pulls, analyses and ingests frames on the calling thread until
+  // frame `target` is in the cube or the stream has ended. Never in live.
+  // Returns the newest frame in the cube.
+  std::int64_t step_until(std::int64_t target);
+
+  // Main thread: the values ingest-time parameters take from now on. In live
+  // the analysis thread picks them up before its next frame.
+  void publish_params(const ParamSnapshot& snapshot);
+
+  const VideoCube& cube() const { return cube_; }
+  const capture::SourceInfo& source_info() const { return info_; }
+  StageTimes& times() { return times_; }
+
+  // True once no more frames will come (end of file, or the source failed).
+  bool ended() const { return ended_.load(std::memory_order_acquire); }
+  // -1 until ended(); then the index of the last frame (-1 if there was none).
+  std::int64_t last_frame() const { return last_.load(std::memory_order_acquire); }
+  std::int64_t frames_in() const { return frames_in_.load(); }
+  std::int64_t dropped() const { return queue_.dropped(); }
+  // The source's error, if it failed (one line), else empty.
+  std::string error() const;
+
+ private:
+  void capture_loop();
+  void analysis_loop();
+  // Analysis thread (or the render caller): stores and ingests one frame.
+  void take(capture::Frame frame);
+  void finish(std::int64_t last);
+  void fail(const std::string& message);
+
+  std::unique_ptr<capture::FrameSource> source_;
+  capture::SourceInfo info_;
+  Style& style_;
+  VideoCube cube_;
+  FrameAnalyser analyser_;
+  FrameQueue queue_;
+  StageTimes times_;
+
+  std::mutex params_mutex_;
+  ParamSnapshot published_params_;
+  ParamSnapshot ingest_params_;  // the analysis side's copy
+
+  std::atomic<bool> running_{false};
+  std::atomic<std::int64_t> last_{-1};
+  std::atomic<bool> ended_{false};
+  std::atomic<bool> failed_{false};
+  std::atomic<bool> capture_done_{false};
+  std::atomic<std::int64_t> frames_in_{0};
+  std::int64_t next_index_ = 0;  // cube index of the next frame taken (analysis side)
+  mutable std::mutex error_mutex_;
+  std::string error_;
+  std::thread capture_thread_;
+  std::thread analysis_thread_;
+};
+
+}  // namespace cubism::live

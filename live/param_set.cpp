@@ -1,0 +1,203 @@
+// ParamSet: declarations, parsing of "NAME=VALUE", the posted-change queue.
+#include "live/param_set.hpp"
+
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <sstream>
+#include <stdexcept>
+
+namespace cubism::live {
+
+namespace {
+
+std::string trim(std::string_view text) {
+  std::size_t a = 0, b = text.size();
+  while (a < b && (text[a] == ' ' || text[a] == '\t')) ++a;
+  while (b > a && (text[b - 1] == ' ' || text[b - 1] == '\t')) --b;
+  return std::string(text.substr(a, b - a));
+}
+
+std::optional<double> parse_number(std::string_view text) {
+  double value = 0.0;
+  const char* end = text.data() + text.size();
+  auto [ptr, ec] = std::from_chars(text.data(), end, value);
+  if (ec != std::errc() || ptr != end || !std::isfinite(value)) return std::nullopt;
+  return value;
+}
+
+std::string number_text(double value) {
+  std::ostringstream out;
+  out << value;
+  return out.str();
+}
+
+}  // namespace
+
+ParamId ParamSet::add(ParamSpec spec) {
+  if (find(spec.name)) throw std::logic_error("parameter declared twice: " + spec.name);
+  specs_.push_back(std::move(spec));
+  values_.push_back(specs_.back().default_value);
+  return static_cast<ParamId>(specs_.size() - 1);
+}
+
+ParamId ParamSet::add_real(std::string name, double min, double max, double default_value, std::string unit,
+                           std::string description, ReadAt read_at, Curve curve) {
+  ParamSpec spec;
+  spec.name = std::move(name);
+  spec.type = ParamType::real;
+  spec.min = min;
+  spec.max = max;
+  spec.default_value = default_value;
+  spec.unit = std::move(unit);
+  spec.description = std::move(description);
+  spec.read_at = read_at;
+  spec.curve = curve;
+  return add(std::move(spec));
+}
+
+ParamId ParamSet::add_real_with_variance(std::string name, double min, double max, double default_value,
+                                         double variance_max, double variance_default, std::string unit, std::string description,
+                                         ReadAt read_at) {
+  const std::string var_name = name + ".var";
+  const std::string var_description = "spread of the per-element random perturbation of " + name + " (+/-)";
+  const ParamId mean = add_real(std::move(name), min, max, default_value, unit, std::move(description), read_at);
+  const ParamId var = add_real(var_name, 0.0, variance_max, variance_default, std::move(unit), var_description, read_at);
+  specs_[static_cast<std::size_t>(mean)].variance = var;
+  specs_[static_cast<std::size_t>(var)].variance_of = mean;
+  return mean;
+}
+
+ParamId ParamSet::add_integer(std::string name, int min, int max, int default_value, std::string description,
+                              ReadAt read_at) {
+  ParamSpec spec;
+  spec.name = std::move(name);
+  spec.type = ParamType::integer;
+  spec.min = min;
+  spec.max = max;
+  spec.default_value = default_value;
+  spec.description = std::move(description);
+  spec.read_at = read_at;
+  return add(std::move(spec));
+}
+
+ParamId ParamSet::add_boolean(std::string name, bool default_value, std::string description, ReadAt read_at) {
+  ParamSpec spec;
+  spec.name = std::move(name);
+  spec.type = ParamType::boolean;
+  spec.min = 0;
+  spec.max = 1;
+  spec.default_value = default_value ? 1.0 : 0.0;
+  spec.description = std::move(description);
+  spec.read_at = read_at;
+  return add(std::move(spec));
+}
+
+ParamId ParamSet::add_choice(std::string name, std::vector<std::string> choices, int default_index,
+                             std::string description, ReadAt read_at) {
+  ParamSpec spec;
+  spec.name = std::move(name);
+  spec.type = ParamType::choice;
+  spec.min = 0;
+  spec.max = static_cast<double>(choices.size()) - 1;
+  spec.default_value = default_index;
+  spec.choices = std::move(choices);
+  spec.description = std::move(description);
+  spec.read_at = read_at;
+  return add(std::move(spec));
+}
+
+std::optional<ParamId> ParamSet::find(std::string_view name) const {
+  for (std::size_t i = 0; i < specs_.size(); ++i)
+    if (specs_[i].name == name) return static_cast<ParamId>(i);
+  return std::nullopt;
+}
+
+std::string ParamSet::set(ParamId id, double value) {
+  const ParamSpec& spec = specs_[static_cast<std::size_t>(id)];
+  if (!std::isfinite(value)) return "parameter " + spec.name + ": value is not a finite number";
+  if (value < spec.min || value > spec.max)
+    return "parameter " + spec.name + ": " + number_text(value) + " is out of range [" + number_text(spec.min) +
+           ", " + number_text(spec.max) + "]";
+  if ((spec.type == ParamType::integer || spec.type == ParamType::choice) && value != std::floor(value))
+    return "parameter " + spec.name + ": " + number_text(value) + " is not a whole number";
+  values_[static_cast<std::size_t>(id)] = value;
+  return {};
+}
+
+std::string ParamSet::set_text(std::string_view assignment) {
+  const std::size_t eq = assignment.find('=');
+  if (eq == std::string_view::npos)
+    return "expected NAME=VALUE, got \"" + std::string(assignment) + "\"";
+  const std::string name = trim(assignment.substr(0, eq));
+  const std::string text = trim(assignment.substr(eq + 1));
+  const std::optional<ParamId> id = find(name);
+  if (!id) return "unknown parameter \"" + name + "\" (cubism styles lists them)";
+  const ParamSpec& spec = specs_[static_cast<std::size_t>(*id)];
+  switch (spec.type) {
+    case ParamType::boolean: {
+      if (text == "true" || text == "on" || text == "1" || text == "yes") return set(*id, 1.0);
+      if (text == "false" || text == "off" || text == "0" || text == "no") return set(*id, 0.0);
+      return "parameter " + name + ": \"" + text + "\" is not true or false";
+    }
+    case ParamType::choice: {
+      for (std::size_t i = 0; i < spec.choices.size(); ++i)
+        if (spec.choices[i] == text) return set(*id, static_cast<double>(i));
+      std::string known;
+      for (const std::string& c : spec.choices) known += (known.empty() ? "" : ", ") + c;
+      return "parameter " + name + ": unknown choice \"" + text + "\" (one of: " + known + ")";
+    }
+    case ParamType::integer:
+    case ParamType::real: {
+      const std::optional<double> value = parse_number(text);
+      if (!value) return "parameter " + name + ": \"" + text + "\" is not a number";
+      return set(*id, *value);
+    }
+  }
+  return "parameter " + name + ": unsupported type";
+}
+
+std::string ParamSet::format(ParamId id, double value) const {
+  const ParamSpec& spec = specs_[static_cast<std::size_t>(id)];
+  switch (spec.type) {
+    case ParamType::boolean:
+      return value != 0.0 ? "true" : "false";
+    case ParamType::choice: {
+      const auto index = static_cast<std::size_t>(std::clamp(value, spec.min, spec.max));
+      return spec.choices[index];
+    }
+    case ParamType::integer:
+    case ParamType::real:
+      return number_text(value);
+  }
+  return number_text(value);
+}
+
+double ParamSet::clamp_to_range(const ParamSpec& spec, double value) const {
+  if (!std::isfinite(value)) value = spec.default_value;
+  value = std::clamp(value, spec.min, spec.max);
+  if (spec.type != ParamType::real) value = std::round(value);
+  return value;
+}
+
+void ParamSet::post(ParamId id, double value) {
+  if (id < 0 || static_cast<std::size_t>(id) >= specs_.size()) return;
+  const double clamped = clamp_to_range(specs_[static_cast<std::size_t>(id)], value);
+  std::lock_guard lock(posted_mutex_);
+  posted_.push_back({id, clamped});
+}
+
+std::size_t ParamSet::apply_posted() {
+  {
+    std::lock_guard lock(posted_mutex_);
+    posted_.swap(applying_);
+  }
+  for (const Posted& change : applying_) values_[static_cast<std::size_t>(change.id)] = change.value;
+  const std::size_t applied = applying_.size();
+  applying_.clear();
+  return applied;
+}
+
+void ParamSet::snapshot(ParamSnapshot& out) const { out.values_.assign(values_.begin(), values_.end()); }
+
+}  // namespace cubism::live

@@ -1,0 +1,111 @@
+// Runtime controls: named, typed, ranged parameters declared once by the
+// styles (and shared sections), written through one door, read as one
+// immutable snapshot per sliced frame.
+#pragma once
+
+#include <cstdint>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace cubism::live {
+
+using ParamId = int;
+
+enum class ParamType { real, integer, boolean, choice };
+enum class ReadAt { slice, ingest };  // DESIGN.md section 3, "Controls in time"
+enum class Curve { linear, exponential };  // how a 0..1 controller maps onto the range
+
+struct ParamSpec {
+  std::string name;  // full name without layer prefix: "mosaic.zoom", "mosaic.zoom.var"
+  ParamType type = ParamType::real;
+  double min = 0.0;
+  double max = 1.0;
+  double default_value = 0.0;
+  std::string unit;
+  std::string description;  // one line
+  ReadAt read_at = ReadAt::slice;
+  Curve curve = Curve::linear;
+  std::vector<std::string> choices;  // names of the values of a `choice` parameter
+  ParamId variance_of = -1;          // for a ".var" partner: the mean it perturbs
+  ParamId variance = -1;             // for a mean: its ".var" partner, if any
+};
+
+// The values of every parameter at one moment. Copying into an existing
+// snapshot of the same set does not allocate.
+class ParamSnapshot {
+ public:
+  double operator[](ParamId id) const { return values_[static_cast<std::size_t>(id)]; }
+  float real(ParamId id) const { return static_cast<float>(values_[static_cast<std::size_t>(id)]); }
+  int integer(ParamId id) const { return static_cast<int>(values_[static_cast<std::size_t>(id)]); }
+  bool boolean(ParamId id) const { return values_[static_cast<std::size_t>(id)] != 0.0; }
+  std::size_t size() const { return values_.size(); }
+
+ private:
+  friend class ParamSet;
+  std::vector<double> values_;
+};
+
+// Declarations happen once at start-up, before any thread runs. After that,
+// post() may be called from any thread; apply_posted() and snapshot() belong
+// to the thread that owns the frame loop. No listener ever runs.
+class ParamSet {
+ public:
+  ParamId add_real(std::string name, double min, double max, double default_value, std::string unit,
+                   std::string description, ReadAt read_at = ReadAt::slice, Curve curve = Curve::linear);
+  // A mean and its ".var" partner (the spread of a per-element random
+  // perturbation, 0 .. variance_max). Returns the mean's id; the
+  // partner is spec(id).variance.
+  ParamId add_real_with_variance(std::string name, double min, double max, double default_value,
+                                 double variance_max, double variance_default, std::string unit, std::string description,
+                                 ReadAt read_at = ReadAt::slice);
+  ParamId add_integer(std::string name, int min, int max, int default_value, std::string description,
+                      ReadAt read_at = ReadAt::slice);
+  ParamId add_boolean(std::string name, bool default_value, std::string description,
+                      ReadAt read_at = ReadAt::slice);
+  ParamId add_choice(std::string name, std::vector<std::string> choices, int default_index,
+                     std::string description, ReadAt read_at = ReadAt::slice);
+
+  std::optional<ParamId> find(std::string_view name) const;
+  const ParamSpec& spec(ParamId id) const { return specs_[static_cast<std::size_t>(id)]; }
+  const std::vector<ParamSpec>& specs() const { return specs_; }
+  std::size_t size() const { return specs_.size(); }
+
+  // Parses and sets "NAME=VALUE" as given on a command line or in a preset.
+  // Returns an empty string on success, else one line naming what is wrong
+  // (unknown parameter, not a number, out of range, unknown choice); the
+  // current value is then kept.
+  std::string set_text(std::string_view assignment);
+  // Sets a value directly (start-up, main thread). Out of range is an error as above.
+  std::string set(ParamId id, double value);
+  double value(ParamId id) const { return values_[static_cast<std::size_t>(id)]; }
+  // The value as text: a choice's name, "true"/"false", or a number.
+  std::string format(ParamId id, double value) const;
+
+  // Any thread: queue a change, clamped into range. Applied by apply_posted().
+  void post(ParamId id, double value);
+  // Owner thread: applies queued changes in the order they were posted.
+  // Returns how many were applied.
+  std::size_t apply_posted();
+
+  void snapshot(ParamSnapshot& out) const;
+
+ private:
+  ParamId add(ParamSpec spec);
+  double clamp_to_range(const ParamSpec& spec, double value) const;
+
+  std::vector<ParamSpec> specs_;
+  std::vector<double> values_;
+
+  struct Posted {
+    ParamId id;
+    double value;
+  };
+  std::mutex posted_mutex_;
+  std::vector<Posted> posted_;   // capacity kept across frames
+  std::vector<Posted> applying_; // swapped with posted_ so writers never wait on the apply
+};
+
+}  // namespace cubism::live

@@ -1,0 +1,64 @@
+// The CPU side of a look: its controls, what it needs of the cube, how it
+// grows solids as frames arrive, and what is visible at an output time.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "live/param_set.hpp"
+#include "live/slice_batch.hpp"
+#include "live/video_cube.hpp"
+
+namespace cubism::live {
+
+struct StyleNeeds {
+  int lookahead = 0;  // frames after t the style reads
+  int past = 0;       // frames before t the style reads
+};
+
+// What slice() may know besides t and the parameters.
+struct SliceContext {
+  std::int64_t oldest = 0;  // oldest frame the frame ring holds
+  std::int64_t newest = 0;  // newest frame the frame ring holds
+  int input_width = 0;
+  int input_height = 0;
+  int output_width = 0;
+  int output_height = 0;
+};
+
+class Style {
+ public:
+  virtual ~Style() = default;
+
+  virtual std::string_view name() const = 0;
+  virtual std::string_view description() const = 0;
+
+  // Start-up, once: declares this style's controls (full names "style.param").
+  virtual void declare(ParamSet& params) = 0;
+  // The look-ahead and past the current parameters need.
+  virtual StyleNeeds needs(const ParamSnapshot& params) const = 0;
+  // Analysis thread: frame n has been analysed and stored in the cube.
+  virtual void ingest(const VideoCube& cube, std::int64_t n, const ParamSnapshot& params) = 0;
+  // Analysis thread: no frame after `last` will come.
+  virtual void end_of_stream(std::int64_t /*last*/) {}
+  // Main thread: what is visible at output time t (input-frame units). Pure
+  // with respect to t: the same t and parameters give the same batch. Appends
+  // to `batch`, which the caller has cleared.
+  virtual void slice(double t, const ParamSnapshot& params, const SliceContext& context, SliceBatch& batch) const = 0;
+};
+
+struct StyleEntry {
+  std::string_view name;
+  std::string_view description;
+  std::unique_ptr<Style> (*make)(std::uint64_t seed);
+};
+
+// Every style the instrument has, in the order `cubism styles` lists them.
+const std::vector<StyleEntry>& style_catalog();
+const StyleEntry* find_style(std::string_view name);
+std::string style_names();  // "mosaic, ..." for messages
+
+}  // namespace cubism::live

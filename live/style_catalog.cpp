@@ -1,0 +1,28 @@
+// The list of styles. A new style adds one line here.
+#include "live/style.hpp"
+#include "live/styles/mosaic.hpp"
+
+namespace cubism::live {
+
+const std::vector<StyleEntry>& style_catalog() {
+  static const std::vector<StyleEntry> catalog = {
+      {"mosaic", "Hockney photo mosaic: a grid of video tiles, each scaled, shifted, turned, zoomed and "
+                 "delayed by its own stable random perturbation",
+       [](std::uint64_t seed) -> std::unique_ptr<Style> { return std::make_unique<MosaicStyle>(seed); }},
+  };
+  return catalog;
+}
+
+const StyleEntry* find_style(std::string_view name) {
+  for (const StyleEntry& entry : style_catalog())
+    if (entry.name == name) return &entry;
+  return nullptr;
+}
+
+std::string style_names() {
+  std::string names;
+  for (const StyleEntry& entry : style_catalog()) names += (names.empty() ? "" : ", ") + std::string(entry.name);
+  return names;
+}
+
+}  // namespace cubism::live
