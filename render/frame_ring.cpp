@@ -1,0 +1,52 @@
+// FrameRing: allocation and once-per-frame upload.
+#include "render/frame_ring.hpp"
+
+#include <algorithm>
+
+namespace cubism::render {
+
+FrameRing::~FrameRing() {
+  if (texture_) glDeleteTextures(1, &texture_);
+}
+
+void FrameRing::allocate(int width, int height, int layers) {
+  if (texture_) glDeleteTextures(1, &texture_);
+  glGenTextures(1, &texture_);
+  glBindTexture(GL_TEXTURE_2D_ARRAY, texture_);
+  glTexStorage3D(GL_TEXTURE_2D_ARRAY, 1, GL_RGBA8, width, height, layers);
+  glTexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
+  glTexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+  glTexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
+  glTexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
+  width_ = width;
+  height_ = height;
+  layers_ = layers;
+}
+
+int FrameRing::sync(const live::VideoCube& cube) {
+  const std::int64_t newest = cube.newest();
+  if (newest < 0 || newest <= newest_) return 0;
+  int uploaded = 0;
+  glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
+  // Frames older than the ring can hold would be overwritten anyway.
+  std::int64_t first = std::max(newest_ + 1, newest - cube.capacity() + 1);
+  missed_ += first - (newest_ + 1);
+  for (std::int64_t n = first; n <= newest; ++n) {
+    const capture::Frame frame = cube.frame(n);
+    if (!frame.valid()) {
+      ++missed_;
+      continue;
+    }
+    if (!texture_ || frame.width != width_ || frame.height != height_ || cube.capacity() != layers_)
+      allocate(frame.width, frame.height, cube.capacity());
+    glBindTexture(GL_TEXTURE_2D_ARRAY, texture_);
+    glTexSubImage3D(GL_TEXTURE_2D_ARRAY, 0, 0, 0, layer_of(n), width_, height_, 1, GL_RGB, GL_UNSIGNED_BYTE,
+                    frame.pixels->rgb.data());
+    ++uploaded;
+  }
+  newest_ = newest;
+  oldest_ = std::max<std::int64_t>(std::max<std::int64_t>(0, cube.oldest()), newest - layers_ + 1);
+  return uploaded;
+}
+
+}  // namespace cubism::render

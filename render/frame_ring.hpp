@@ -1,0 +1,44 @@
+// The cube's frames on the GPU: one 2D texture array with a layer per ring
+// slot, each frame uploaded once. GL thread only.
+#pragma once
+
+#include <cstdint>
+
+#include "live/video_cube.hpp"
+#include "render/gl.hpp"
+
+namespace cubism::render {
+
+class FrameRing {
+ public:
+  FrameRing() = default;
+  ~FrameRing();
+  FrameRing(const FrameRing&) = delete;
+  FrameRing& operator=(const FrameRing&) = delete;
+
+  // Uploads every frame the cube holds that is newer than the last uploaded.
+  // Frames the cube lost before they could be uploaded are counted. Returns
+  // the number uploaded.
+  int sync(const live::VideoCube& cube);
+
+  GLuint texture() const { return texture_; }
+  int layers() const { return layers_; }
+  int width() const { return width_; }
+  int height() const { return height_; }
+  // The window of frames on the GPU; oldest() > newest() while empty.
+  std::int64_t oldest() const { return oldest_; }
+  std::int64_t newest() const { return newest_; }
+  int layer_of(std::int64_t n) const { return static_cast<int>(n % layers_); }
+  std::int64_t missed() const { return missed_; }
+
+ private:
+  void allocate(int width, int height, int layers);
+
+  GLuint texture_ = 0;
+  int width_ = 0, height_ = 0, layers_ = 0;
+  std::int64_t oldest_ = 0;
+  std::int64_t newest_ = -1;
+  std::int64_t missed_ = 0;
+};
+
+}  // namespace cubism::render

@@ -1,0 +1,194 @@
+// Headless EGL contexts and the GLFW window.
+#include "render/gl_context.hpp"
+
+#include <cstring>
+
+#include <EGL/egl.h>
+#include <EGL/eglext.h>
+#define GLFW_INCLUDE_NONE
+#include <GLFW/glfw3.h>
+#include <backends/imgui_impl_glfw.h>
+#include <backends/imgui_impl_opengl3.h>
+#include <imgui.h>
+
+#include "render/gl.hpp"
+
+namespace cubism::render {
+
+std::string GlContext::describe() const {
+  auto text = [](GLenum name) {
+    const auto* s = reinterpret_cast<const char*>(glGetString(name));
+    return std::string(s ? s : "?");
+  };
+  return "OpenGL " + text(GL_VERSION) + ", " + text(GL_RENDERER);
+}
+
+namespace {
+
+class EglContext final : public GlContext {
+ public:
+  EglContext(EGLDisplay display, EGLContext context) : display_(display), context_(context) {}
+  ~EglContext() override {
+    eglMakeCurrent(display_, EGL_NO_SURFACE, EGL_NO_SURFACE, EGL_NO_CONTEXT);
+    eglDestroyContext(display_, context_);
+    eglTerminate(display_);
+  }
+  void make_current() override { eglMakeCurrent(display_, EGL_NO_SURFACE, EGL_NO_SURFACE, context_); }
+
+ private:
+  EGLDisplay display_;
+  EGLContext context_;
+};
+
+// Creates a core context of the highest version in {4.5, 3.3} on `display`.
+EGLContext create_core_context(EGLDisplay display) {
+  if (!eglBindAPI(EGL_OPENGL_API)) return EGL_NO_CONTEXT;
+  const EGLint config_attributes[] = {EGL_RENDERABLE_TYPE, EGL_OPENGL_BIT, EGL_NONE};
+  EGLConfig config = nullptr;
+  EGLint count = 0;
+  const bool no_config = std::strstr(eglQueryString(display, EGL_EXTENSIONS), "EGL_KHR_no_config_context");
+  if (!eglChooseConfig(display, config_attributes, &config, 1, &count) || count == 0) {
+    if (!no_config) return EGL_NO_CONTEXT;
+    config = EGL_NO_CONFIG_KHR;
+  }
+  for (const auto& [major, minor] : {std::pair{4, 5}, std::pair{3, 3}}) {
+    const EGLint attributes[] = {EGL_CONTEXT_MAJOR_VERSION, major, EGL_CONTEXT_MINOR_VERSION, minor,
+                                 EGL_CONTEXT_OPENGL_PROFILE_MASK, EGL_CONTEXT_OPENGL_CORE_PROFILE_BIT, EGL_NONE};
+    EGLContext context = eglCreateContext(display, config, EGL_NO_CONTEXT, attributes);
+    if (context != EGL_NO_CONTEXT) return context;
+  }
+  return EGL_NO_CONTEXT;
+}
+
+std::unique_ptr<GlContext> try_display(EGLDisplay display) {
+  if (display == EGL_NO_DISPLAY) return nullptr;
+  if (!eglInitialize(display, nullptr, nullptr)) return nullptr;
+  EGLContext context = create_core_context(display);
+  if (context == EGL_NO_CONTEXT || !eglMakeCurrent(display, EGL_NO_SURFACE, EGL_NO_SURFACE, context)) {
+    if (context != EGL_NO_CONTEXT) eglDestroyContext(display, context);
+    eglTerminate(display);
+    return nullptr;
+  }
+  return std::make_unique<EglContext>(display, context);
+}
+
+}  // namespace
+
+std::unique_ptr<GlContext> make_headless_context(std::string& error) {
+  auto get_platform_display =
+      reinterpret_cast<PFNEGLGETPLATFORMDISPLAYEXTPROC>(eglGetProcAddress("eglGetPlatformDisplayEXT"));
+  if (!get_platform_display) {
+    error = "EGL has no eglGetPlatformDisplayEXT: headless OpenGL is unavailable";
+    return nullptr;
+  }
+  if (auto context = try_display(get_platform_display(EGL_PLATFORM_SURFACELESS_MESA, EGL_DEFAULT_DISPLAY, nullptr)))
+    return context;
+  auto query_devices = reinterpret_cast<PFNEGLQUERYDEVICESEXTPROC>(eglGetProcAddress("eglQueryDevicesEXT"));
+  if (query_devices) {
+    EGLDeviceEXT devices[8];
+    EGLint count = 0;
+    if (query_devices(8, devices, &count))
+      for (EGLint i = 0; i < count; ++i)
+        if (auto context = try_display(get_platform_display(EGL_PLATFORM_DEVICE_EXT, devices[i], nullptr)))
+          return context;
+  }
+  error = "no headless OpenGL 3.3+ core context (EGL surfaceless and EGL devices both failed)";
+  return nullptr;
+}
+
+std::unique_ptr<WindowContext> WindowContext::open(const WindowOptions& options, std::string& error) {
+  if (!glfwInit()) {
+    const char* description = nullptr;
+    glfwGetError(&description);
+    error = std::string("cannot open a window: ") + (description ? description : "GLFW failed to start") +
+            " (is DISPLAY set? `render` works without one)";
+    return nullptr;
+  }
+  std::unique_ptr<WindowContext> context(new WindowContext());
+  GLFWmonitor* monitor = nullptr;
+  int width = options.width, height = options.height;
+  if (options.fullscreen) {
+    int count = 0;
+    GLFWmonitor** monitors = glfwGetMonitors(&count);
+    monitor = (options.monitor >= 0 && options.monitor < count) ? monitors[options.monitor] : glfwGetPrimaryMonitor();
+    if (const GLFWvidmode* mode = monitor ? glfwGetVideoMode(monitor) : nullptr) {
+      width = mode->width;
+      height = mode->height;
+    }
+  }
+  for (const auto& [major, minor] : {std::pair{4, 5}, std::pair{3, 3}}) {
+    glfwDefaultWindowHints();
+    glfwWindowHint(GLFW_CONTEXT_VERSION_MAJOR, major);
+    glfwWindowHint(GLFW_CONTEXT_VERSION_MINOR, minor);
+    glfwWindowHint(GLFW_OPENGL_PROFILE, GLFW_OPENGL_CORE_PROFILE);
+    glfwWindowHint(GLFW_OPENGL_FORWARD_COMPAT, GLFW_TRUE);
+    context->window_ = glfwCreateWindow(width, height, options.title.c_str(), monitor, nullptr);
+    if (context->window_) break;
+  }
+  if (!context->window_) {
+    const char* description = nullptr;
+    glfwGetError(&description);
+    error = std::string("cannot open a window: ") + (description ? description : "no OpenGL 3.3 core context");
+    return nullptr;
+  }
+  glfwSetWindowUserPointer(context->window_, context.get());
+  glfwSetKeyCallback(context->window_, &WindowContext::on_key);
+  glfwMakeContextCurrent(context->window_);
+  glfwSwapInterval(options.vsync ? 1 : 0);
+
+  IMGUI_CHECKVERSION();
+  ImGui::CreateContext();
+  ImGui::GetIO().IniFilename = nullptr;
+  ImGui_ImplGlfw_InitForOpenGL(context->window_, true);
+  ImGui_ImplOpenGL3_Init("#version 330 core");
+  context->imgui_ready_ = true;
+  return context;
+}
+
+WindowContext::~WindowContext() {
+  if (imgui_ready_) {
+    ImGui_ImplOpenGL3_Shutdown();
+    ImGui_ImplGlfw_Shutdown();
+    ImGui::DestroyContext();
+  }
+  if (window_) glfwDestroyWindow(window_);
+  glfwTerminate();
+}
+
+void WindowContext::make_current() { glfwMakeContextCurrent(window_); }
+
+void WindowContext::on_key(GLFWwindow* window, int key, int, int action, int) {
+  if (action != GLFW_PRESS) return;
+  auto* self = static_cast<WindowContext*>(glfwGetWindowUserPointer(window));
+  if (ImGui::GetCurrentContext() && ImGui::GetIO().WantCaptureKeyboard) return;
+  self->pending_keys_.push_back(key);
+}
+
+void WindowContext::poll() {
+  pending_keys_.clear();
+  glfwPollEvents();
+  keys_.swap(pending_keys_);
+}
+
+bool WindowContext::should_close() const { return glfwWindowShouldClose(window_); }
+void WindowContext::request_close() { glfwSetWindowShouldClose(window_, GLFW_TRUE); }
+void WindowContext::framebuffer_size(int& width, int& height) const { glfwGetFramebufferSize(window_, &width, &height); }
+
+void WindowContext::finish_frame(const std::vector<std::string>& lines) {
+  if (!lines.empty()) {
+    ImGui_ImplOpenGL3_NewFrame();
+    ImGui_ImplGlfw_NewFrame();
+    ImGui::NewFrame();
+    ImGui::SetNextWindowPos(ImVec2(12, 12));
+    ImGui::SetNextWindowBgAlpha(0.75f);
+    ImGui::Begin("messages", nullptr,
+                 ImGuiWindowFlags_NoDecoration | ImGuiWindowFlags_AlwaysAutoResize | ImGuiWindowFlags_NoInputs);
+    for (const std::string& line : lines) ImGui::TextUnformatted(line.c_str());
+    ImGui::End();
+    ImGui::Render();
+    ImGui_ImplOpenGL3_RenderDrawData(ImGui::GetDrawData());
+  }
+  glfwSwapBuffers(window_);
+}
+
+}  // namespace cubism::render

@@ -1,0 +1,63 @@
+// OpenGL contexts: headless (EGL surfaceless, no display server) for render,
+// tests and benchmarks; a GLFW window for live. The thread that creates a
+// context is the only one that may use it.
+#pragma once
+
+#include <memory>
+#include <string>
+#include <vector>
+
+struct GLFWwindow;
+
+namespace cubism::render {
+
+class GlContext {
+ public:
+  virtual ~GlContext() = default;
+  virtual void make_current() = 0;
+  // "OpenGL 4.5 (Core Profile) Mesa 22.3.6, llvmpipe ..." for logs and stats.
+  std::string describe() const;
+};
+
+// EGL on the surfaceless platform (Mesa), else on the first EGL device
+// (vendor drivers). Returns nullptr and sets `error` if neither gives a core
+// 3.3+ context.
+std::unique_ptr<GlContext> make_headless_context(std::string& error);
+
+struct WindowOptions {
+  int width = 1280;
+  int height = 720;
+  bool fullscreen = false;
+  int monitor = 0;  // fullscreen on this monitor (0: primary)
+  bool vsync = true;
+  std::string title = "Cubism";
+};
+
+// A GLFW window with a Dear ImGui layer for on-screen messages. Keys pressed
+// since the last poll() are collected as GLFW key codes.
+class WindowContext final : public GlContext {
+ public:
+  static std::unique_ptr<WindowContext> open(const WindowOptions& options, std::string& error);
+  ~WindowContext() override;
+
+  void make_current() override;
+  void poll();
+  bool should_close() const;
+  void request_close();
+  const std::vector<int>& keys_pressed() const { return keys_; }
+  void framebuffer_size(int& width, int& height) const;
+
+  // Draws `lines` (may be empty) as a message box over the current frame, then swaps.
+  void finish_frame(const std::vector<std::string>& lines);
+
+ private:
+  WindowContext() = default;
+  static void on_key(GLFWwindow* window, int key, int scancode, int action, int mods);
+
+  GLFWwindow* window_ = nullptr;
+  std::vector<int> keys_;
+  std::vector<int> pending_keys_;
+  bool imgui_ready_ = false;
+};
+
+}  // namespace cubism::render

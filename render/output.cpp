@@ -1,0 +1,143 @@
+// The file outputs (PNG through OpenCV's imgcodecs, MP4 through FFmpeg
+// via OpenCV's videoio) and the window output.
+#include "render/output.hpp"
+
+#include <cstdio>
+#include <system_error>
+
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
+#include <unistd.h>
+
+namespace cubism::render {
+
+namespace {
+std::string frame_name(std::int64_t k) {
+  char name[32];
+  std::snprintf(name, sizeof name, "frame_%05lld.png", static_cast<long long>(k));
+  return name;
+}
+}  // namespace
+
+PngSequenceOutput::PngSequenceOutput(std::filesystem::path folder) : folder_(std::move(folder)) {}
+PngSequenceOutput::~PngSequenceOutput() {
+  if (open_) abort();
+}
+
+std::string PngSequenceOutput::begin(int, int, double) {
+  std::error_code ec;
+  std::filesystem::create_directories(folder_, ec);
+  if (ec) return "cannot create output folder " + folder_.string() + ": " + ec.message();
+  partial_ = folder_ / (".partial-" + std::to_string(::getpid()));
+  std::filesystem::remove_all(partial_, ec);
+  std::filesystem::create_directories(partial_, ec);
+  if (ec) return "cannot write into " + folder_.string() + ": " + ec.message();
+  open_ = true;
+  return {};
+}
+
+std::string PngSequenceOutput::present(RenderTarget& target) {
+  const capture::PixelBuffer& rgb = target.read_back();
+  const cv::Mat source(rgb.height, rgb.width, CV_8UC3, const_cast<std::uint8_t*>(rgb.rgb.data()));
+  bgr_.resize(rgb.rgb.size());
+  cv::Mat bgr(rgb.height, rgb.width, CV_8UC3, bgr_.data());
+  cv::cvtColor(source, bgr, cv::COLOR_RGB2BGR);
+  const std::filesystem::path path = partial_ / frame_name(frames_);
+  static const std::vector<int> kFast = {cv::IMWRITE_PNG_COMPRESSION, 1};
+  if (!cv::imwrite(path.string(), bgr, kFast)) return "cannot write " + path.string();
+  ++frames_;
+  return {};
+}
+
+std::string PngSequenceOutput::finish() {
+  std::error_code ec;
+  // Stale frames of an earlier, longer render would read as part of this one.
+  for (const auto& entry : std::filesystem::directory_iterator(folder_, ec)) {
+    const std::string name = entry.path().filename().string();
+    if (name.rfind("frame_", 0) == 0 && entry.path().extension() == ".png") std::filesystem::remove(entry.path(), ec);
+  }
+  for (std::int64_t k = 0; k < frames_; ++k) {
+    std::filesystem::rename(partial_ / frame_name(k), folder_ / frame_name(k), ec);
+    if (ec) return "cannot move frames into " + folder_.string() + ": " + ec.message();
+  }
+  std::filesystem::remove_all(partial_, ec);
+  open_ = false;
+  return {};
+}
+
+void PngSequenceOutput::abort() {
+  std::error_code ec;
+  std::filesystem::remove_all(partial_, ec);
+  open_ = false;
+}
+
+struct Mp4Output::Encoder {
+  cv::VideoWriter writer;
+  cv::Mat bgr;
+};
+
+Mp4Output::Mp4Output(std::filesystem::path file) : file_(std::move(file)) {
+  partial_ = file_;
+  partial_ += ".partial.mp4";
+}
+Mp4Output::~Mp4Output() {
+  if (encoder_) abort();
+}
+
+std::string Mp4Output::begin(int width, int height, double fps) {
+  if (width % 2 || height % 2) return "H.264 needs an even output size, got " + std::to_string(width) + "x" + std::to_string(height);
+  std::error_code ec;
+  if (file_.has_parent_path()) std::filesystem::create_directories(file_.parent_path(), ec);
+  encoder_ = std::make_unique<Encoder>();
+  encoder_->writer.open(partial_.string(), cv::CAP_FFMPEG, cv::VideoWriter::fourcc('a', 'v', 'c', '1'), fps,
+                        cv::Size(width, height));
+  if (!encoder_->writer.isOpened()) {
+    encoder_.reset();
+    std::filesystem::remove(partial_, ec);
+    return "cannot open an H.264 encoder for " + file_.string();
+  }
+  return {};
+}
+
+std::string Mp4Output::present(RenderTarget& target) {
+  const capture::PixelBuffer& rgb = target.read_back();
+  const cv::Mat source(rgb.height, rgb.width, CV_8UC3, const_cast<std::uint8_t*>(rgb.rgb.data()));
+  cv::cvtColor(source, encoder_->bgr, cv::COLOR_RGB2BGR);
+  encoder_->writer.write(encoder_->bgr);
+  return {};
+}
+
+std::string Mp4Output::finish() {
+  encoder_->writer.release();
+  encoder_.reset();
+  std::error_code ec;
+  std::filesystem::rename(partial_, file_, ec);
+  if (ec) return "cannot move " + partial_.string() + " to " + file_.string() + ": " + ec.message();
+  return {};
+}
+
+void Mp4Output::abort() {
+  if (encoder_) encoder_->writer.release();
+  encoder_.reset();
+  std::error_code ec;
+  std::filesystem::remove(partial_, ec);
+}
+
+std::string WindowOutput::present(RenderTarget& target) {
+  int width = 0, height = 0;
+  window_.framebuffer_size(width, height);
+  target.blit_to_window(width, height);
+  window_.finish_frame(messages_);
+  return {};
+}
+
+std::unique_ptr<Output> make_file_output(const std::string& out, std::string& error) {
+  if (out.size() > 4 && out.compare(out.size() - 4, 4, ".mp4") == 0) return std::make_unique<Mp4Output>(out);
+  if (!out.empty() && out.back() == '/') return std::make_unique<PngSequenceOutput>(out);
+  error = "--out " + out + ": expected a file ending in .mp4 or a folder ending in /";
+  return nullptr;
+}
+
+}  // namespace cubism::render

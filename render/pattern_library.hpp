@@ -1,0 +1,32 @@
+// The textures styles name by live::Pattern: brush images for the atlas
+// material and second textures to multiply in, generated procedurally at
+// start-up (deterministic) into one 2D texture array. GL thread only.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "render/gl.hpp"
+
+namespace cubism::render {
+
+class PatternLibrary {
+ public:
+  static constexpr int kSize = 256;
+  static constexpr int kLayers = 5;  // live::Pattern soft_brush .. bubble
+
+  PatternLibrary();
+  ~PatternLibrary();
+  PatternLibrary(const PatternLibrary&) = delete;
+  PatternLibrary& operator=(const PatternLibrary&) = delete;
+
+  GLuint texture() const { return texture_; }
+
+  // The RGBA8 pixels of one layer, as generated (for tests and docs).
+  static std::vector<std::uint8_t> generate(int layer);
+
+ private:
+  GLuint texture_ = 0;
+};
+
+}  // namespace cubism::render

@@ -1,0 +1,39 @@
+// An offscreen framebuffer at the output size that every frame is drawn
+// into; windows show it scaled, files read it back. GL thread only.
+#pragma once
+
+#include "capture/frame.hpp"
+#include "render/gl.hpp"
+
+namespace cubism::render {
+
+class RenderTarget {
+ public:
+  RenderTarget(int width, int height);
+  ~RenderTarget();
+  RenderTarget(const RenderTarget&) = delete;
+  RenderTarget& operator=(const RenderTarget&) = delete;
+
+  int width() const { return width_; }
+  int height() const { return height_; }
+  GLuint framebuffer() const { return framebuffer_; }
+  void bind() const;
+
+  // Reads the current contents as RGB8, row 0 at the top, into `out`
+  // (resized once; no allocation after the first frame). Cached until
+  // invalidate(), so several outputs share one read-back per frame.
+  const capture::PixelBuffer& read_back();
+  void invalidate() { read_back_valid_ = false; }
+
+  // Draws the contents into the window's framebuffer (0), letterboxed to keep the aspect ratio.
+  void blit_to_window(int window_width, int window_height) const;
+
+ private:
+  int width_, height_;
+  GLuint framebuffer_ = 0, colour_ = 0, depth_ = 0;
+  capture::PixelBuffer pixels_;
+  std::vector<std::uint8_t> row_;
+  bool read_back_valid_ = false;
+};
+
+}  // namespace cubism::render

@@ -1,0 +1,210 @@
+// ShaderLibrary: sources, includes, compile and link, hot reload.
+#include "render/shader_library.hpp"
+
+#include <algorithm>
+#include <fstream>
+#include <memory>
+#include <sstream>
+#include <system_error>
+
+#include "live/log.hpp"
+
+namespace cubism::render {
+
+using live::log_error;
+using live::log_info;
+
+namespace {
+
+std::string read_file(const std::filesystem::path& path, bool& found) {
+  std::ifstream in(path, std::ios::binary);
+  found = static_cast<bool>(in);
+  if (!found) return {};
+  std::ostringstream text;
+  text << in.rdbuf();
+  return text.str();
+}
+
+std::string first_lines(const std::string& log, std::size_t max_lines) {
+  std::string out;
+  std::size_t lines = 0, start = 0;
+  while (start < log.size() && lines < max_lines) {
+    std::size_t end = log.find('\n', start);
+    if (end == std::string::npos) end = log.size();
+    const std::string line = log.substr(start, end - start);
+    if (line.find_first_not_of(" \t\r") != std::string::npos) {
+      out += (out.empty() ? "" : " | ") + line;
+      ++lines;
+    }
+    start = end + 1;
+  }
+  return out;
+}
+
+GLuint compile(GLenum kind, const std::string& source, std::string& error) {
+  const GLuint shader = glCreateShader(kind);
+  const char* text = source.c_str();
+  glShaderSource(shader, 1, &text, nullptr);
+  glCompileShader(shader);
+  GLint ok = GL_FALSE;
+  glGetShaderiv(shader, GL_COMPILE_STATUS, &ok);
+  if (!ok) {
+    GLint length = 0;
+    glGetShaderiv(shader, GL_INFO_LOG_LENGTH, &length);
+    std::string log(static_cast<std::size_t>(std::max(length, 1)), '\0');
+    glGetShaderInfoLog(shader, length, nullptr, log.data());
+    error = first_lines(log, 3);
+    glDeleteShader(shader);
+    return 0;
+  }
+  return shader;
+}
+
+}  // namespace
+
+ShaderLibrary::ShaderLibrary(std::filesystem::path folder) : folder_(std::move(folder)) {}
+
+ShaderLibrary::~ShaderLibrary() {
+  for (auto& program : programs_)
+    if (program->id_) glDeleteProgram(program->id_);
+}
+
+std::string ShaderLibrary::source_of(const std::string& file, std::string& error, std::vector<std::string>& files,
+                                     int depth) const {
+  if (std::find(files.begin(), files.end(), file) == files.end()) files.push_back(file);
+  if (depth > 8) {
+    error = file + ": includes nest too deep";
+    return {};
+  }
+  std::string text;
+  bool found = false;
+  if (!folder_.empty()) text = read_file(folder_ / file, found);
+  if (!found) {
+    const std::string_view embedded = embedded_shader(file);
+    if (embedded.empty()) {
+      error = file + ": no such shader";
+      return {};
+    }
+    text = std::string(embedded);
+  }
+  // Expand `#include "name"` lines.
+  std::string out;
+  std::istringstream lines(text);
+  std::string line;
+  while (std::getline(lines, line)) {
+    const std::size_t at = line.find("#include");
+    if (at != std::string::npos && line.find_first_not_of(" \t") == at) {
+      const std::size_t open = line.find('"', at), close = line.rfind('"');
+      if (open == std::string::npos || close <= open) {
+        error = file + ": malformed #include";
+        return {};
+      }
+      out += source_of(line.substr(open + 1, close - open - 1), error, files, depth + 1);
+      if (!error.empty()) return {};
+      out += '\n';
+    } else {
+      out += line + '\n';
+    }
+  }
+  return out;
+}
+
+std::filesystem::file_time_type ShaderLibrary::stamp_of(const ShaderProgram& program) const {
+  auto newest = std::filesystem::file_time_type::min();  // (the clock's epoch lies in the future)
+  if (folder_.empty()) return newest;
+  std::error_code ec;
+  for (const std::string& file : program.files_) {
+    const auto stamp = std::filesystem::last_write_time(folder_ / file, ec);
+    if (!ec && stamp > newest) newest = stamp;
+  }
+  return newest;
+}
+
+bool ShaderLibrary::build(ShaderProgram& program, bool from_folder) {
+  const std::filesystem::path saved = folder_;
+  if (!from_folder) folder_.clear();
+  std::string error;
+  std::vector<std::string> files;
+  const std::string vertex_source = source_of(program.vertex_file_, error, files);
+  const std::string fragment_source = error.empty() ? source_of(program.fragment_file_, error, files) : std::string();
+  folder_ = saved;
+  if (from_folder) program.files_ = files;  // what to watch, even when this build fails
+  if (!error.empty()) {
+    program.error_ = error;
+    return false;
+  }
+  const GLuint vertex = compile(GL_VERTEX_SHADER, vertex_source, error);
+  if (!vertex) {
+    program.error_ = program.vertex_file_ + ": " + error;
+    return false;
+  }
+  const GLuint fragment = compile(GL_FRAGMENT_SHADER, fragment_source, error);
+  if (!fragment) {
+    glDeleteShader(vertex);
+    program.error_ = program.fragment_file_ + ": " + error;
+    return false;
+  }
+  const GLuint id = glCreateProgram();
+  glAttachShader(id, vertex);
+  glAttachShader(id, fragment);
+  glLinkProgram(id);
+  glDeleteShader(vertex);
+  glDeleteShader(fragment);
+  GLint ok = GL_FALSE;
+  glGetProgramiv(id, GL_LINK_STATUS, &ok);
+  if (!ok) {
+    GLint length = 0;
+    glGetProgramiv(id, GL_INFO_LOG_LENGTH, &length);
+    std::string log(static_cast<std::size_t>(std::max(length, 1)), '\0');
+    glGetProgramInfoLog(id, length, nullptr, log.data());
+    glDeleteProgram(id);
+    program.error_ = program.vertex_file_ + " + " + program.fragment_file_ + ": link: " + first_lines(log, 3);
+    return false;
+  }
+  if (program.id_) glDeleteProgram(program.id_);
+  program.id_ = id;
+  ++program.generation_;
+  program.error_.clear();
+  return true;
+}
+
+ShaderProgram& ShaderLibrary::load(std::string vertex_file, std::string fragment_file) {
+  auto program = std::make_unique<ShaderProgram>();
+  program->vertex_file_ = std::move(vertex_file);
+  program->fragment_file_ = std::move(fragment_file);
+  const bool built = build(*program, true);
+  program->stamp_ = stamp_of(*program);
+  if (!built) {
+    const std::string folder_error = program->error_;
+    log_error("shader " + folder_error);
+    if (!folder_.empty() && build(*program, false)) program->error_ = folder_error;  // embedded fallback, still say why
+  }
+  programs_.push_back(std::move(program));
+  return *programs_.back();
+}
+
+bool ShaderLibrary::reload() {
+  if (folder_.empty()) return false;
+  bool replaced = false;
+  for (auto& program : programs_) {
+    const auto stamp = stamp_of(*program);
+    if (stamp == program->stamp_) continue;
+    program->stamp_ = stamp;
+    if (build(*program, true)) {
+      log_info("shader reloaded: " + program->vertex_file_ + " + " + program->fragment_file_);
+      replaced = true;
+    } else {
+      log_error("shader " + program->error_ + " (keeping the last good program)");
+    }
+  }
+  return replaced;
+}
+
+std::vector<std::string> ShaderLibrary::errors() const {
+  std::vector<std::string> lines;
+  for (const auto& program : programs_)
+    if (!program->error_.empty()) lines.push_back(program->error_);
+  return lines;
+}
+
+}  // namespace cubism::render

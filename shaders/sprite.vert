@@ -1,0 +1,42 @@
+#version 330 core
+// One instanced quad per live::Sprite. Output space [0,1]^2, y down;
+// rotations happen in pixels so they do not shear on non-square outputs.
+
+layout(location = 0) in vec4 a_centre_size;  // centre.xy, size.xy (output space)
+layout(location = 1) in vec4 a_angles;       // angle, texture angle, time since oldest, seed time offset
+layout(location = 2) in vec4 a_colour;
+layout(location = 3) in vec4 a_texture;      // source centre.xy, source size.xy (input space)
+layout(location = 4) in ivec3 a_kind;        // material, atlas layer, overlay layer
+layout(location = 5) in float a_overlay_strength;
+
+uniform vec2 u_output_size;  // pixels
+uniform vec2 u_input_size;   // pixels
+
+out vec2 v_local;
+out vec2 v_video_uv;
+out vec4 v_colour;
+out float v_since_oldest;
+out float v_overlay_strength;
+out vec3 v_seed_offset;  // pixels from the seed, x y and time
+flat out ivec3 v_kind;
+
+// Counter-clockwise on screen, in y-down coordinates.
+vec2 screen_rotate(vec2 v, float angle) {
+  float c = cos(angle), s = sin(angle);
+  return vec2(c * v.x + s * v.y, -s * v.x + c * v.y);
+}
+
+void main() {
+  vec2 q = vec2(float(gl_VertexID & 1), float(gl_VertexID >> 1)) - 0.5;
+  vec2 offset = screen_rotate(q * a_centre_size.zw * u_output_size, a_angles.x);
+  vec2 p = a_centre_size.xy + offset / u_output_size;
+  gl_Position = vec4(p.x * 2.0 - 1.0, 1.0 - p.y * 2.0, 0.0, 1.0);
+
+  v_local = q + 0.5;
+  v_video_uv = a_texture.xy + screen_rotate(q * a_texture.zw * u_input_size, a_angles.y) / u_input_size;
+  v_colour = a_colour;
+  v_since_oldest = a_angles.z;
+  v_overlay_strength = a_overlay_strength;
+  v_seed_offset = vec3(offset, a_angles.w * u_output_size.x);
+  v_kind = a_kind;
+}
