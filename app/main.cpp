@@ -1,0 +1,147 @@
+// The `cubism` command: live, render, styles. Exit status 0 on success,
+// 2 for bad input (one line names what is wrong), 1 for a failure while running.
+#include <cstdio>
+#include <iostream>
+#include <string>
+
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include "app/session.hpp"
+#include "live/log.hpp"
+#include "live/param_set.hpp"
+#include "live/style.hpp"
+
+namespace {
+
+using cubism::app::SessionOptions;
+
+// Options both `live` and `render` take.
+void add_common(CLI::App& command, SessionOptions& options, std::string& size) {
+  command.add_option("--style", options.style, "style: " + cubism::live::style_names())->capture_default_str();
+  command.add_option("--set", options.sets, "NAME=VALUE, a parameter (repeatable; `cubism styles` lists them)");
+  command.add_option("--lookahead", options.lookahead, "look-ahead L in frames: the fixed latency")->capture_default_str();
+  command.add_option("--past", options.past, "frames kept behind the shown time")->capture_default_str();
+  command.add_option("--size", size, "output size WxH (default: the input's)");
+  command.add_option("--fps", options.fps, "output frame rate (default: the input's)");
+  command.add_option("--frames", options.frames, "stop after N output frames");
+  command.add_option("--seed", options.seed, "seed of the styles' random choices")->capture_default_str();
+  command.add_option("--stats", options.stats_file, "write timing and frame counts as JSON to FILE");
+  command.add_option("--shader-dir", options.shader_dir, "read shaders from DIR (live: reload them when they change)");
+}
+
+int print_styles(bool as_json) {
+  cubism::live::ParamSet params;
+  std::vector<std::unique_ptr<cubism::live::Style>> styles;
+  nlohmann::json json = nlohmann::json::array();
+  for (const cubism::live::StyleEntry& entry : cubism::live::style_catalog()) {
+    const std::size_t first = params.size();
+    styles.push_back(entry.make(1));
+    styles.back()->declare(params);
+    nlohmann::json style = {{"name", entry.name}, {"description", entry.description}, {"parameters", nlohmann::json::array()}};
+    if (!as_json) std::printf("%s: %s\n", std::string(entry.name).c_str(), std::string(entry.description).c_str());
+    for (std::size_t i = first; i < params.size(); ++i) {
+      const cubism::live::ParamSpec& spec = params.spec(static_cast<int>(i));
+      static const char* kTypes[] = {"real", "integer", "boolean", "choice"};
+      const char* type = kTypes[static_cast<int>(spec.type)];
+      const char* read_at = spec.read_at == cubism::live::ReadAt::slice ? "slice" : "ingest";
+      const std::string low = params.format(static_cast<int>(i), spec.min);
+      const std::string high = params.format(static_cast<int>(i), spec.max);
+      const std::string fallback = params.format(static_cast<int>(i), spec.default_value);
+      nlohmann::json p = {{"name", spec.name}, {"type", type}, {"min", spec.min}, {"max", spec.max},
+                          {"default", spec.default_value}, {"read", read_at}, {"unit", spec.unit},
+                          {"description", spec.description}};
+      if (!spec.choices.empty()) p["choices"] = spec.choices;
+      style["parameters"].push_back(p);
+      if (!as_json) {
+        const std::string range = spec.choices.empty() ? low + " .. " + high : [&] {
+          std::string all;
+          for (const std::string& c : spec.choices) all += (all.empty() ? "" : "|") + c;
+          return all;
+        }();
+        std::printf("  %-26s %-7s %-18s default %-8s %-6s %s\n", spec.name.c_str(), type, range.c_str(),
+                    fallback.c_str(), read_at, spec.description.c_str());
+      }
+    }
+    json.push_back(style);
+  }
+  if (as_json) std::cout << json.dump(2) << '\n';
+  return 0;
+}
+
+int report(const cubism::app::SessionResult& result) {
+  if (!result.error.empty()) std::fprintf(stderr, "cubism: %s\n", result.error.c_str());
+  return result.exit_code;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"Cubism: a live video instrument. Frames enter a sliding space-time video cube; styles grow "
+               "stroke-solids inside it; every output frame is a slice of them, drawn with OpenGL.\n"
+               "With no command, plays `live` on the default input."};
+  app.set_version_flag("--version", std::string("cubism ") + CUBISM_VERSION);
+  int verbose = 0;
+  bool quiet = false;
+  app.add_flag("-v,--verbose", verbose, "say more (-vv: debug)");
+  app.add_flag("-q,--quiet", quiet, "errors only");
+  app.require_subcommand(0, 1);
+  app.fallthrough();  // -v and -q also after the command
+
+  SessionOptions live_options;
+  std::string live_size;
+  CLI::App* live = app.add_subcommand("live", "play live in a window (space: freeze, q: quit)");
+  live->add_option("--input", live_options.input, "input URI: a file, synth:ball|pan|index (default: a bundled recording)");
+  add_common(*live, live_options, live_size);
+  live->add_flag("--fullscreen", live_options.fullscreen, "fill the primary monitor");
+  live->add_flag("--loop", live_options.loop, "loop a file input instead of ending with it");
+
+  SessionOptions render_options;
+  std::string render_size;
+  CLI::App* render = app.add_subcommand("render", "render headless to an MP4 or a PNG folder, as fast as possible");
+  render->add_option("--input", render_options.input, "input URI: a file, synth:ball|pan|index")->required();
+  add_common(*render, render_options, render_size);
+  render->add_option("--out", render_options.out, "OUT.mp4 (H.264) or FOLDER/ (frame_00000.png ...)")->required();
+
+  bool styles_json = false;
+  CLI::App* styles = app.add_subcommand("styles", "list every style and its parameters");
+  styles->add_flag("--json", styles_json, "as JSON");
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForVersion& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    std::fprintf(stderr, "cubism: %s\n", e.what());
+    return 2;
+  }
+  using cubism::live::LogLevel;
+  cubism::live::set_log_level(quiet ? LogLevel::error
+                                    : verbose >= 2 ? LogLevel::debug
+                                    : verbose == 1 ? LogLevel::info
+                                                   : LogLevel::warning);
+
+  if (*styles) return print_styles(styles_json);
+  if (*render) {
+    if (!render_size.empty() && !cubism::app::parse_size(render_size, render_options.width, render_options.height)) {
+      std::fprintf(stderr, "cubism: malformed --size \"%s\" (expected WxH, 16..8192, e.g. 640x480)\n", render_size.c_str());
+      return 2;
+    }
+    render_options.progress = !quiet;
+    return report(cubism::app::run_render(render_options));
+  }
+  // `live`, or no command at all.
+  if (!live_size.empty() && !cubism::app::parse_size(live_size, live_options.width, live_options.height)) {
+    std::fprintf(stderr, "cubism: malformed --size \"%s\" (expected WxH, 16..8192, e.g. 640x480)\n", live_size.c_str());
+    return 2;
+  }
+  if (live_options.input.empty()) {
+    live_options.input = cubism::app::default_input();
+    if (!*live) live_options.loop = true;
+  }
+  return report(cubism::app::run_live(live_options));
+}

@@ -1,0 +1,422 @@
+// The two frame loops, and what they share: preparing the input, the style
+// and its parameters, the GL objects, and the stats.
+#include "app/session.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <thread>
+
+#include <nlohmann/json.hpp>
+#include <unistd.h>
+
+#include "app/progress_bar.hpp"
+#include "capture/frame_source.hpp"
+#include "live/clock.hpp"
+#include "live/engine.hpp"
+#include "live/log.hpp"
+#include "live/param_set.hpp"
+#include "live/style.hpp"
+#include "render/frame_ring.hpp"
+#include "render/gl.hpp"
+#include "render/gl_context.hpp"
+#include "render/output.hpp"
+#include "render/pattern_library.hpp"
+#include "render/render_target.hpp"
+#include "render/renderer.hpp"
+#include "render/shader_library.hpp"
+
+namespace cubism::app {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double seconds_between(Clock::time_point a, Clock::time_point b) {
+  return std::chrono::duration<double>(b - a).count();
+}
+
+// Everything a run needs before the first frame, validated: any error here
+// is bad input (exit status 2) and nothing has been written yet.
+struct Prepared {
+  live::ParamSet params;
+  std::vector<std::unique_ptr<live::Style>> styles;  // every style declares its controls
+  live::Style* style = nullptr;
+  std::unique_ptr<capture::FrameSource> source;
+  capture::SourceInfo info;
+  int width = 0, height = 0;
+  double fps = 25.0;
+};
+
+std::string prepare(const SessionOptions& options, bool live_run, Prepared& p) {
+  if (options.lookahead < 0 || options.lookahead > 600) return "--lookahead must be 0..600 frames";
+  if (options.past < 0 || options.past > 3000) return "--past must be 0..3000 frames";
+  if (options.fps < 0 || options.fps > 1000) return "--fps must be 0..1000";
+  if (options.width != 0 && (options.width < 16 || options.height < 16)) return "--size must be at least 16x16";
+
+  for (const live::StyleEntry& entry : live::style_catalog()) {
+    p.styles.push_back(entry.make(options.seed));
+    p.styles.back()->declare(p.params);
+    if (entry.name == options.style) p.style = p.styles.back().get();
+  }
+  if (!p.style) return "unknown style \"" + options.style + "\" (known: " + live::style_names() + ")";
+  for (const std::string& assignment : options.sets)
+    if (std::string error = p.params.set_text(assignment); !error.empty()) return error;
+
+  capture::SourceOptions source_options;
+  source_options.paced = live_run;
+  source_options.loop = live_run && options.loop;
+  std::string error;
+  p.source = capture::make_source(options.input, source_options, error);
+  if (!p.source) return error;
+  if (error = p.source->open(); !error.empty()) return error;
+  p.info = p.source->describe();
+  p.width = options.width ? options.width : p.info.width;
+  p.height = options.height ? options.height : p.info.height;
+  p.fps = options.fps > 0 ? options.fps : p.info.fps;
+
+  live::ParamSnapshot snapshot;
+  p.params.snapshot(snapshot);
+  const live::StyleNeeds needs = p.style->needs(snapshot);
+  if (needs.lookahead > options.lookahead)
+    live::log_warning(options.style + " needs " + std::to_string(needs.lookahead) + " frames of look-ahead, " +
+                      "--lookahead is " + std::to_string(options.lookahead) + ": later times are clamped");
+  if (needs.past > options.past)
+    live::log_warning(options.style + " needs " + std::to_string(needs.past) + " frames of past, --past is " +
+                      std::to_string(options.past) + ": earlier times are clamped");
+  return {};
+}
+
+// The GL side of a run; constructed on the GL thread after a context is current.
+struct Gpu {
+  render::ShaderLibrary shaders;
+  render::PatternLibrary patterns;
+  render::Renderer renderer;
+  render::FrameRing ring;
+  render::RenderTarget target;
+
+  Gpu(const std::string& shader_dir, int width, int height)
+      : shaders(shader_dir), renderer(shaders), target(width, height) {}
+};
+
+void collect_stages(live::StageTimes& times, SessionStats& stats) {
+  for (std::size_t i = 0; i < static_cast<std::size_t>(live::Stage::count); ++i) {
+    const live::StageSummary summary = times.summary(static_cast<live::Stage>(i));
+    stats.stages.push_back({std::string(live::kStageNames[i]), summary.median_ms, summary.p95_ms});
+  }
+}
+
+SessionResult bad_input(std::string error) { return {2, std::move(error), {}}; }
+
+}  // namespace
+
+bool parse_size(const std::string& text, int& width, int& height) {
+  const std::size_t x = text.find('x');
+  if (x == std::string::npos || x == 0 || x + 1 >= text.size()) return false;
+  auto digits = [](const std::string& s) { return !s.empty() && s.size() <= 5 && std::all_of(s.begin(), s.end(), ::isdigit); };
+  const std::string w = text.substr(0, x), h = text.substr(x + 1);
+  if (!digits(w) || !digits(h)) return false;
+  width = std::stoi(w);
+  height = std::stoi(h);
+  return width >= 16 && height >= 16 && width <= 8192 && height <= 8192;
+}
+
+std::string default_input() {
+  const char* folder = std::getenv("CUBISM_RECORDINGS");
+  const std::filesystem::path base = folder ? folder : CUBISM_RECORDINGS_DIR;
+  for (const char* name : {"street-640x480.mp4", "ball-320x240.mp4", "testsrc-320x240.mp4"})
+    if (std::filesystem::exists(base / name)) return (base / name).string();
+  return "synth:ball";
+}
+
+std::string write_stats(const SessionStats& stats, const std::string& path) {
+  nlohmann::json json;
+  json["frames_in"] = stats.frames_in;
+  json["frames_out"] = stats.frames_out;
+  json["dropped"] = stats.dropped;
+  json["lookahead_frames"] = stats.lookahead_frames;
+  json["render_fps"] = stats.render_fps;
+  json["end_to_end_fps"] = stats.end_to_end_fps;
+  json["caught_up"] = stats.caught_up;
+  json["held"] = stats.held;
+  json["renderer"] = stats.renderer;
+  json["size"] = {stats.width, stats.height};
+  for (const StageStats& stage : stats.stages)
+    json["stages"][stage.name] = {{"median_ms", stage.median_ms}, {"p95_ms", stage.p95_ms}};
+  const std::string partial = path + ".partial";
+  {
+    std::ofstream out(partial);
+    if (!out) return "cannot write stats to " + path;
+    out << json.dump(2) << '\n';
+    if (!out) return "cannot write stats to " + path;
+  }
+  std::error_code ec;
+  std::filesystem::rename(partial, path, ec);
+  return ec ? "cannot write stats to " + path + ": " + ec.message() : std::string();
+}
+
+SessionResult run_render(const SessionOptions& options, const FrameCallback& on_frame) {
+  auto prepared = std::make_unique<Prepared>();
+  Prepared& p = *prepared;
+  if (std::string error = prepare(options, false, p); !error.empty()) return bad_input(error);
+
+  std::unique_ptr<render::Output> output;
+  if (options.out.empty()) {
+    output = std::make_unique<render::NullOutput>();
+  } else {
+    std::string error;
+    output = render::make_file_output(options.out, error);
+    if (!output) return bad_input(error);
+  }
+  std::string error;
+  std::unique_ptr<render::GlContext> context = render::make_headless_context(error);
+  if (!context) return {1, error, {}};
+  Gpu gpu(options.shader_dir, p.width, p.height);
+  if (error = output->begin(p.width, p.height, p.fps); !error.empty()) return bad_input(error);
+
+  SessionResult result;
+  result.stats.renderer = context->describe();
+  result.stats.width = p.width;
+  result.stats.height = p.height;
+  result.stats.lookahead_frames = options.lookahead;
+
+  live::EngineOptions engine_options;
+  engine_options.lookahead = options.lookahead;
+  engine_options.past = options.past;
+  live::Engine engine(std::move(p.source), *p.style, p.params, engine_options);
+  const live::RenderClock clock(p.info.fps, p.fps, options.lookahead);
+  live::ParamSnapshot snapshot;
+  live::SliceBatch batch;
+  live::StageTimes& times = engine.times();
+
+  std::int64_t expected = options.frames;
+  if (expected < 0 && p.info.frame_count > 0)
+    expected = static_cast<std::int64_t>(std::floor((p.info.frame_count - 1) * p.fps / p.info.fps + 1e-9)) + 1;
+  ProgressBar progress(options.progress, expected);
+
+  const Clock::time_point start = Clock::now();
+  double render_seconds = 0.0;
+  double previous_t = -1.0;
+  for (std::int64_t k = 0; options.frames < 0 || k < options.frames; ++k) {
+    double t = clock.time_of(k);
+    engine.step_until(clock.ingest_target(t, engine.last_frame()));
+    if (engine.ended()) {
+      const std::int64_t last = engine.last_frame();
+      if (last < 0) {
+        output->abort();
+        return {1, engine.error().empty() ? options.input + ": no frames" : engine.error(), {}};
+      }
+      if (t > static_cast<double>(last)) {
+        // The last output frame shows the last input frame.
+        if (previous_t < static_cast<double>(last)) t = static_cast<double>(last);
+        else break;
+      }
+    }
+    gpu.ring.sync(engine.cube());
+    p.params.apply_posted();
+    p.params.snapshot(snapshot);
+    engine.publish_params(snapshot);
+
+    const Clock::time_point render_start = Clock::now();
+    {
+      live::ScopedStage timer(times, live::Stage::slice);
+      batch.clear();
+      const live::SliceContext slice_context{gpu.ring.oldest(), gpu.ring.newest(), gpu.ring.width(),
+                                             gpu.ring.height(), p.width, p.height};
+      p.style->slice(t, snapshot, slice_context, batch);
+    }
+    {
+      live::ScopedStage timer(times, live::Stage::draw);
+      gpu.renderer.draw(batch, gpu.ring, gpu.patterns, gpu.target);
+      glFinish();
+    }
+    render_seconds += seconds_between(render_start, Clock::now());
+    {
+      live::ScopedStage timer(times, live::Stage::output);
+      if (error = output->present(gpu.target); !error.empty()) {
+        output->abort();
+        return {1, error, {}};
+      }
+    }
+    ++result.stats.frames_out;
+    previous_t = t;
+    if (on_frame) {
+      FrameReport report{k, t, engine.cube().newest(), &gpu.target, std::nullopt, false};
+      on_frame(report);
+      if (report.quit) break;
+    }
+    progress.update(result.stats.frames_out, seconds_between(start, Clock::now()));
+    if (engine.ended() && t >= static_cast<double>(engine.last_frame())) break;
+  }
+  progress.finish();
+  if (!engine.error().empty()) live::log_warning(options.input + ": " + engine.error() + " (stopped there)");
+  if (error = output->finish(); !error.empty()) return {1, error, {}};
+
+  const double wall = seconds_between(start, Clock::now());
+  result.stats.frames_in = engine.frames_in();
+  result.stats.dropped = engine.dropped();
+  result.stats.render_fps = render_seconds > 0 ? static_cast<double>(result.stats.frames_out) / render_seconds : 0.0;
+  result.stats.end_to_end_fps = wall > 0 ? static_cast<double>(result.stats.frames_out) / wall : 0.0;
+  collect_stages(times, result.stats);
+  if (!options.stats_file.empty())
+    if (error = write_stats(result.stats, options.stats_file); !error.empty()) return {1, error, result.stats};
+  return result;
+}
+
+SessionResult run_live(const SessionOptions& options, const FrameCallback& on_frame) {
+  auto prepared = std::make_unique<Prepared>();
+  Prepared& p = *prepared;
+  if (std::string error = prepare(options, true, p); !error.empty()) return bad_input(error);
+
+  std::string error;
+  std::unique_ptr<render::GlContext> context;
+  render::WindowContext* window = nullptr;
+  if (options.window) {
+    render::WindowOptions window_options;
+    window_options.width = p.width;
+    window_options.height = p.height;
+    window_options.fullscreen = options.fullscreen;
+    window_options.title = "Cubism: " + options.style + " on " + options.input;
+    auto opened = render::WindowContext::open(window_options, error);
+    if (!opened) return {1, error, {}};
+    window = opened.get();
+    context = std::move(opened);
+  } else {
+    context = render::make_headless_context(error);
+    if (!context) return {1, error, {}};
+  }
+  Gpu gpu(options.shader_dir, p.width, p.height);
+  std::unique_ptr<render::Output> output;
+  render::WindowOutput* window_output = nullptr;
+  if (window) {
+    auto made = std::make_unique<render::WindowOutput>(*window);
+    window_output = made.get();
+    output = std::move(made);
+  } else {
+    output = std::make_unique<render::NullOutput>();
+  }
+
+  SessionResult result;
+  result.stats.renderer = context->describe();
+  result.stats.width = p.width;
+  result.stats.height = p.height;
+  result.stats.lookahead_frames = options.lookahead;
+  live::log_info("live: " + options.input + " (" + std::to_string(p.info.width) + "x" +
+                 std::to_string(p.info.height) + " at " + std::to_string(p.info.fps) + " fps), style " +
+                 options.style + ", look-ahead " + std::to_string(options.lookahead) + " frames, " +
+                 result.stats.renderer);
+
+  live::EngineOptions engine_options;
+  engine_options.lookahead = options.lookahead;
+  engine_options.past = options.past;
+  live::Engine engine(std::move(p.source), *p.style, p.params, engine_options);
+  live::LiveClock clock(options.lookahead, options.past, p.info.fps);
+  live::ParamSnapshot snapshot;
+  live::SliceBatch batch;
+  live::StageTimes& times = engine.times();
+  std::vector<std::string> messages;
+  messages.reserve(8);
+
+  engine.start();
+  const Clock::time_point start = Clock::now();
+  Clock::time_point previous = start, next_reload_check = start;
+  const auto frame_period = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(1.0 / p.fps));
+  Clock::time_point next_deadline = start + frame_period;
+  bool frozen = false, quit = false;
+
+  while (!quit) {
+    if (window) {
+      window->poll();
+      for (int key : window->keys_pressed()) {
+        if (key == 256 /* Escape */ || key == 'Q') quit = true;
+        if (key == ' ' || key == 'F') frozen = !frozen;
+      }
+      if (window->should_close()) quit = true;
+    } else {
+      std::this_thread::sleep_until(next_deadline);  // headless: the output rate paces the loop
+      next_deadline += frame_period;
+    }
+    const Clock::time_point now = Clock::now();
+    if (!options.shader_dir.empty() && now >= next_reload_check) {
+      gpu.shaders.reload();
+      next_reload_check = now + std::chrono::milliseconds(250);
+    }
+    clock.set_frozen(frozen);
+
+    const std::int64_t newest = engine.cube().newest();
+    gpu.ring.sync(engine.cube());
+    const std::int64_t last = engine.ended() ? engine.last_frame() : -1;
+    if (engine.ended() && last < 0) {
+      error = engine.error().empty() ? options.input + ": no frames" : engine.error();
+      break;
+    }
+    const std::optional<double> t = clock.next(newest, seconds_between(previous, now), last);
+    previous = now;
+
+    messages.clear();
+    for (const std::string& line : gpu.shaders.errors()) messages.push_back("shader: " + line);
+    if (frozen) messages.emplace_back("FROZEN (space releases)");
+    if (!t) {
+      messages.emplace_back("filling the look-ahead ...");
+      glBindFramebuffer(GL_FRAMEBUFFER, gpu.target.framebuffer());
+      glClearColor(0, 0, 0, 1);
+      glClear(GL_COLOR_BUFFER_BIT);
+      if (window_output) window_output->set_messages(messages);
+      if (window) output->present(gpu.target);
+      continue;
+    }
+
+    p.params.apply_posted();
+    p.params.snapshot(snapshot);
+    engine.publish_params(snapshot);
+    {
+      live::ScopedStage timer(times, live::Stage::slice);
+      batch.clear();
+      const live::SliceContext slice_context{gpu.ring.oldest(), gpu.ring.newest(), gpu.ring.width(),
+                                             gpu.ring.height(), p.width, p.height};
+      p.style->slice(*t, snapshot, slice_context, batch);
+    }
+    {
+      live::ScopedStage timer(times, live::Stage::draw);
+      gpu.renderer.draw(batch, gpu.ring, gpu.patterns, gpu.target);
+    }
+    {
+      live::ScopedStage timer(times, live::Stage::output);
+      if (window_output) window_output->set_messages(messages);
+      output->present(gpu.target);
+    }
+    ++result.stats.frames_out;
+    if (on_frame) {
+      FrameReport report{result.stats.frames_out - 1, *t, newest, &gpu.target, std::nullopt, false};
+      on_frame(report);
+      if (report.freeze) frozen = *report.freeze;
+      if (report.quit) quit = true;
+    }
+    if (options.frames >= 0 && result.stats.frames_out >= options.frames) quit = true;
+    if (last >= 0 && *t >= static_cast<double>(last)) quit = true;  // played to the end (no --loop)
+  }
+  engine.stop();
+  if (!error.empty()) return {1, error, {}};
+
+  const double wall = seconds_between(start, Clock::now());
+  result.stats.frames_in = engine.frames_in();
+  result.stats.dropped = engine.dropped();
+  result.stats.caught_up = clock.caught_up();
+  result.stats.held = clock.held();
+  result.stats.end_to_end_fps = wall > 0 ? static_cast<double>(result.stats.frames_out) / wall : 0.0;
+  const live::StageSummary draw = times.summary(live::Stage::draw);
+  const live::StageSummary slice = times.summary(live::Stage::slice);
+  const double per_frame_ms = draw.median_ms + slice.median_ms;
+  result.stats.render_fps = per_frame_ms > 0 ? 1000.0 / per_frame_ms : 0.0;
+  collect_stages(times, result.stats);
+  if (!options.stats_file.empty())
+    if (error = write_stats(result.stats, options.stats_file); !error.empty()) return {1, error, result.stats};
+  return result;
+}
+
+}  // namespace cubism::app

@@ -1,0 +1,92 @@
+// A run of the instrument: input -> engine -> style -> renderer -> output,
+// either live (threads, the live clock, a window) or rendered (stepped
+// synchronously, the render clock, a file). The command line and the tests
+// both drive it through here.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "live/stage_times.hpp"
+
+namespace cubism::render {
+class RenderTarget;
+}
+
+namespace cubism::app {
+
+struct SessionOptions {
+  std::string input;                 // URI (DESIGN.md "Names")
+  std::string style = "mosaic";
+  std::vector<std::string> sets;     // "NAME=VALUE", applied in order
+  int lookahead = 10;
+  int past = 60;
+  int width = 0, height = 0;         // output size; 0: the input's
+  double fps = 0.0;                  // output rate; 0: the input's
+  std::int64_t frames = -1;          // output frames; -1: until the input ends (live: until closed)
+  std::uint64_t seed = 1;
+  std::string stats_file;            // JSON written at the end, if set
+  std::string shader_dir;            // shaders read (and, live, watched) from here
+  // render only
+  std::string out;                   // "*.mp4" or "folder/"; empty: render to nowhere (benchmarks)
+  bool progress = false;             // progress bar on stderr
+  // live only
+  bool window = true;                // false: headless, paced by the output rate (tests)
+  bool fullscreen = false;
+  bool loop = false;
+};
+
+// What the frame loop reports after presenting each frame (tests read the pixels through `target`).
+struct FrameReport {
+  std::int64_t k = 0;         // output frame number
+  double t = 0.0;             // cube time shown
+  std::int64_t newest = -1;   // newest analysed frame when it was sliced
+  render::RenderTarget* target = nullptr;
+  std::optional<bool> freeze; // set by the callee to freeze or release from the next frame on
+  bool quit = false;          // set by the callee to stop after this frame
+};
+
+struct StageStats {
+  std::string name;
+  double median_ms = 0.0;
+  double p95_ms = 0.0;
+};
+
+struct SessionStats {
+  std::int64_t frames_in = 0;
+  std::int64_t frames_out = 0;
+  std::int64_t dropped = 0;
+  int lookahead_frames = 0;
+  double render_fps = 0.0;      // output frames per second of slice + draw (through glFinish)
+  double end_to_end_fps = 0.0;  // wall clock, first input to last output
+  std::int64_t caught_up = 0;   // live: frames whose t was pulled forward to keep the latency
+  std::int64_t held = 0;        // live: frames that waited for input
+  std::string renderer;         // GL version and renderer
+  int width = 0, height = 0;
+  std::vector<StageStats> stages;
+};
+
+struct SessionResult {
+  int exit_code = 0;            // 0 ok, 2 bad input (message names it), 1 failure while running
+  std::string error;            // one line
+  SessionStats stats;
+};
+
+using FrameCallback = std::function<void(FrameReport&)>;
+
+SessionResult run_render(const SessionOptions& options, const FrameCallback& on_frame = {});
+SessionResult run_live(const SessionOptions& options, const FrameCallback& on_frame = {});
+
+// Parses "WxH"; false if malformed or outside 16..8192.
+bool parse_size(const std::string& text, int& width, int& height);
+
+// The recording `cubism` plays when no input is named and no camera is found.
+std::string default_input();
+
+// Writes stats as JSON; returns an empty string or what went wrong.
+std::string write_stats(const SessionStats& stats, const std::string& path);
+
+}  // namespace cubism::app
