@@ -1,0 +1,15 @@
+# One GoogleTest executable per *_test.cpp. GL tests run on llvmpipe with one
+# rasteriser thread each, so `ctest -j2` keeps to the machine's two cores.
+find_package(GTest REQUIRED)
+file(GLOB TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
+foreach(source ${TEST_SOURCES})
+  get_filename_component(name ${source} NAME_WE)
+  add_executable(${name} ${source} ${CMAKE_CURRENT_SOURCE_DIR}/test_support.cpp)
+  target_link_libraries(${name} PRIVATE cubism_app GTest::gtest GTest::gtest_main opencv_core opencv_imgproc
+                        opencv_imgcodecs opencv_videoio)
+  target_compile_definitions(${name} PRIVATE CUBISM_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}"
+                             CUBISM_BINARY="$<TARGET_FILE:cubism>")
+  add_dependencies(${name} cubism)
+  add_test(NAME ${name} COMMAND ${name})
+  set_tests_properties(${name} PROPERTIES ENVIRONMENT "LP_NUM_THREADS=1" TIMEOUT 300)
+endforeach()

@@ -1,0 +1,114 @@
+// The command line: bad input exits with status 2 and one line naming what
+// is wrong, leaving nothing half-written; help, version and styles work.
+#include <gtest/gtest.h>
+
+#include <fstream>
+
+#include <nlohmann/json.hpp>
+
+#include "test_support.hpp"
+
+namespace cubism {
+namespace {
+
+std::string clip() { return (test::recordings_folder() / "testsrc-320x240.mp4").string(); }
+
+struct BadInput {
+  const char* what;
+  std::string arguments;
+  const char* message;  // must appear in the output
+};
+
+class CommandLineErrors : public ::testing::TestWithParam<BadInput> {};
+
+TEST_P(CommandLineErrors, ExitWithStatusTwoAndNameWhatIsWrong) {
+  test::TempFolder folder("cli");
+  const BadInput& bad = GetParam();
+  std::string arguments = bad.arguments;
+  const std::string out = (folder.path() / "out.mp4").string();
+  for (std::size_t at; (at = arguments.find("@OUT")) != std::string::npos;) arguments.replace(at, 4, out);
+  for (std::size_t at; (at = arguments.find("@DIR")) != std::string::npos;) arguments.replace(at, 4, folder.path().string());
+  std::ofstream(folder.path() / "garbage.mp4") << "this is not a video, only text that claims to be one\n";
+  const test::CommandResult result = test::run_cubism(arguments);
+  EXPECT_EQ(result.status, 2) << bad.what << "\n" << result.output;
+  EXPECT_NE(result.output.find(bad.message), std::string::npos) << bad.what << "\n" << result.output;
+  // One line.
+  EXPECT_EQ(std::count(result.output.begin(), result.output.end(), '\n'), 1) << result.output;
+  // Nothing left that looks like a result.
+  EXPECT_FALSE(std::filesystem::exists(out)) << bad.what;
+  EXPECT_FALSE(std::filesystem::exists(out + ".partial.mp4")) << bad.what;
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Cases, CommandLineErrors,
+    ::testing::Values(
+        BadInput{"missing file", "render --input /nonexistent/clip.mp4 --style mosaic --out @OUT", "/nonexistent/clip.mp4"},
+        BadInput{"undecodable file", "render --input @DIR/garbage.mp4 --style mosaic --out @OUT", "garbage.mp4"},
+        BadInput{"unknown style", "render --input " + clip() + " --style cubist --out @OUT", "unknown style \"cubist\""},
+        BadInput{"unknown parameter", "render --input " + clip() + " --set mosaic.zom=2 --out @OUT",
+                 "unknown parameter \"mosaic.zom\""},
+        BadInput{"out of range", "render --input " + clip() + " --set mosaic.zoom=40 --out @OUT",
+                 "mosaic.zoom: 40 is out of range"},
+        BadInput{"malformed size", "render --input " + clip() + " --size 640by480 --out @OUT", "malformed --size"},
+        BadInput{"unknown synthetic scene", "render --input synth:unicorn --out @OUT", "unknown synthetic scene"},
+        BadInput{"bad output name", "render --input " + clip() + " --out @DIR/out.avi", "expected a file ending in .mp4"},
+        BadInput{"unknown option", "render --input " + clip() + " --out @OUT --colour red", "--colour"}),
+    [](const ::testing::TestParamInfo<BadInput>& info) {
+      std::string name = info.param.what;
+      std::replace(name.begin(), name.end(), ' ', '_');
+      return name;
+    });
+
+TEST(CommandLine, HelpAndVersion) {
+  for (const char* command : {"--help", "live --help", "render --help", "styles --help"}) {
+    const test::CommandResult result = test::run_cubism(command);
+    EXPECT_EQ(result.status, 0) << command;
+    EXPECT_NE(result.output.find("Usage"), std::string::npos) << command;
+  }
+  const test::CommandResult version = test::run_cubism("--version");
+  EXPECT_EQ(version.status, 0);
+  EXPECT_EQ(version.output.rfind("cubism ", 0), 0u) << version.output;
+}
+
+TEST(CommandLine, StylesListsEveryParameterAsJson) {
+  const test::CommandResult result = test::run_cubism("styles --json");
+  ASSERT_EQ(result.status, 0) << result.output;
+  const nlohmann::json styles = nlohmann::json::parse(result.output);
+  ASSERT_TRUE(styles.is_array());
+  const nlohmann::json* mosaic = nullptr;
+  for (const nlohmann::json& style : styles)
+    if (style["name"] == "mosaic") mosaic = &style;
+  ASSERT_NE(mosaic, nullptr);
+  std::set<std::string> names;
+  for (const nlohmann::json& p : (*mosaic)["parameters"]) {
+    names.insert(p["name"].get<std::string>());
+    for (const char* field : {"type", "min", "max", "default", "read", "description"})
+      EXPECT_TRUE(p.contains(field)) << p["name"] << " lacks " << field;
+  }
+  for (const char* name : {"mosaic.grid_x", "mosaic.grid_y", "mosaic.scale", "mosaic.scale.var", "mosaic.offset_x",
+                           "mosaic.offset_x.var", "mosaic.offset_y", "mosaic.offset_y.var", "mosaic.rotation",
+                           "mosaic.rotation.var", "mosaic.zoom", "mosaic.zoom.var", "mosaic.time_offset",
+                           "mosaic.time_offset.var", "mosaic.gap_fill", "mosaic.texture"})
+    EXPECT_TRUE(names.count(name)) << name;
+}
+
+TEST(CommandLine, RenderWritesAnMp4WithEveryFrameAndAPngFolder) {
+  test::TempFolder folder("cli-out");
+  const std::string mp4 = (folder.path() / "mosaic.mp4").string();
+  const test::CommandResult video = test::run_cubism("render -q --input synth:ball?frames=12 --out " + mp4);
+  ASSERT_EQ(video.status, 0) << video.output;
+  ASSERT_TRUE(std::filesystem::exists(mp4));
+  const test::CommandResult probe = test::run_cubism("render -q --input " + mp4 + " --out " +
+                                                     (folder.path() / "pngs/").string() + " --size 160x120");
+  ASSERT_EQ(probe.status, 0) << probe.output;
+  for (int k = 0; k < 12; ++k) {
+    char name[32];
+    std::snprintf(name, sizeof name, "frame_%05d.png", k);
+    EXPECT_TRUE(std::filesystem::exists(folder.path() / "pngs" / name)) << name;
+  }
+  EXPECT_FALSE(std::filesystem::exists(folder.path() / "pngs" / "frame_00012.png"));
+  EXPECT_EQ(test::read_png(folder.path() / "pngs" / "frame_00000.png").width, 160);
+}
+
+}  // namespace
+}  // namespace cubism

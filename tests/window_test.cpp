@@ -1,0 +1,36 @@
+// The live window under a real X server (make test starts Xvfb): it opens,
+// presents the asked number of frames and exits cleanly.
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <fstream>
+
+#include "test_support.hpp"
+
+namespace cubism {
+namespace {
+
+TEST(LiveWindow, PresentsNFramesAndQuits) {
+  ASSERT_NE(std::getenv("DISPLAY"), nullptr) << "no X display: run the suite through `make test`, which starts Xvfb";
+  test::TempFolder folder("window");
+  const std::string stats = (folder.path() / "stats.json").string();
+  const test::CommandResult result =
+      test::run_cubism("live -v --input synth:ball --style mosaic --frames 20 --lookahead 3 --stats " + stats);
+  EXPECT_EQ(result.status, 0) << result.output;
+  std::ifstream in(stats);
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  EXPECT_NE(text.find("\"frames_out\": 20"), std::string::npos) << text;
+}
+
+TEST(LiveWindow, ABrokenShaderFolderStillPlays) {
+  ASSERT_NE(std::getenv("DISPLAY"), nullptr) << "no X display: run the suite through `make test`, which starts Xvfb";
+  test::TempFolder folder("window-shaders");
+  std::ofstream(folder.path() / "sprite.frag") << "#version 330 core\nvoid main() { broken }\n";
+  const test::CommandResult result = test::run_cubism("live --input synth:ball --frames 5 --shader-dir " +
+                                                      folder.path().string());
+  EXPECT_EQ(result.status, 0) << result.output;
+  EXPECT_NE(result.output.find("sprite.frag"), std::string::npos) << result.output;
+}
+
+}  // namespace
+}  // namespace cubism
