@@ -36,6 +36,11 @@ file(GLOB LIVE_SOURCES CONFIGURE_DEPENDS live/*.cpp live/styles/*.cpp)
 add_library(cubism_live STATIC ${LIVE_SOURCES})
 target_link_libraries(cubism_live PUBLIC cubism_capture glm::glm PRIVATE opencv_core opencv_imgproc)
 
+# controllers: devices to parameter changes and actions. Writes to live, no GL.
+file(GLOB CONTROLLERS_SOURCES CONFIGURE_DEPENDS controllers/*.cpp)
+add_library(cubism_controllers STATIC ${CONTROLLERS_SOURCES})
+target_link_libraries(cubism_controllers PUBLIC cubism_live)
+
 # shaders: GLSL files embedded into the binary at build time.
 file(GLOB SHADER_FILES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/shaders/*.vert ${CMAKE_SOURCE_DIR}/shaders/*.frag ${CMAKE_SOURCE_DIR}/shaders/*.glsl)
 set(EMBEDDED_SHADERS_CPP ${CMAKE_BINARY_DIR}/generated/embedded_shaders.cpp)
@@ -61,7 +66,7 @@ list(FILTER APP_SOURCES EXCLUDE REGEX ".*/main\\.cpp$")
 add_library(cubism_app STATIC ${APP_SOURCES})
 target_compile_definitions(cubism_app PUBLIC
   CUBISM_VERSION="${PROJECT_VERSION}" CUBISM_RECORDINGS_DIR="${CUBISM_RECORDINGS_DIR}")
-target_link_libraries(cubism_app PUBLIC cubism_render cubism_live cubism_capture nlohmann_json::nlohmann_json)
+target_link_libraries(cubism_app PUBLIC cubism_render cubism_controllers cubism_live cubism_capture nlohmann_json::nlohmann_json)
 
 add_executable(cubism app/main.cpp)
 target_link_libraries(cubism PRIVATE cubism_app CLI11::CLI11)

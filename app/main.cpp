@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include "app/session.hpp"
+#include "controllers/keyboard.hpp"
 #include "live/log.hpp"
 #include "live/param_set.hpp"
 #include "live/style.hpp"
@@ -90,11 +91,12 @@ int main(int argc, char** argv) {
 
   SessionOptions live_options;
   std::string live_size;
-  CLI::App* live = app.add_subcommand("live", "play live in a window (space: freeze, q: quit)");
+  CLI::App* live = app.add_subcommand("live", "play live in a window");
   live->add_option("--input", live_options.input, "input URI: a file, synth:ball|pan|index (default: a bundled recording)");
   add_common(*live, live_options, live_size);
   live->add_flag("--fullscreen", live_options.fullscreen, "fill the primary monitor");
   live->add_flag("--loop", live_options.loop, "loop a file input instead of ending with it");
+  live->footer("Keys: " + cubism::controllers::describe_key_bindings() + ".");
 
   SessionOptions render_options;
   std::string render_size;

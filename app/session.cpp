@@ -17,6 +17,7 @@
 
 #include "app/progress_bar.hpp"
 #include "capture/frame_source.hpp"
+#include "controllers/keyboard.hpp"
 #include "live/clock.hpp"
 #include "live/engine.hpp"
 #include "live/log.hpp"
@@ -333,8 +334,11 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
     if (window) {
       window->poll();
       for (int key : window->keys_pressed()) {
-        if (key == 256 /* Escape */ || key == 'Q') quit = true;
-        if (key == ' ' || key == 'F') frozen = !frozen;
+        switch (controllers::action_for_key(key)) {
+          case controllers::KeyAction::quit: quit = true; break;
+          case controllers::KeyAction::toggle_freeze: frozen = !frozen; break;
+          case controllers::KeyAction::none: break;
+        }
       }
       if (window->should_close()) quit = true;
     } else {

@@ -1,0 +1,46 @@
+#include "controllers/keyboard.hpp"
+
+#include <array>
+
+namespace cubism::controllers {
+
+namespace {
+
+constexpr std::array bindings{
+    KeyBinding{' ', "space", KeyAction::toggle_freeze, "freeze / release to live time"},
+    KeyBinding{'F', "F", KeyAction::toggle_freeze, "freeze / release to live time"},
+    KeyBinding{key_escape, "Escape", KeyAction::quit, "quit"},
+    KeyBinding{'Q', "Q", KeyAction::quit, "quit"},
+};
+
+}  // namespace
+
+std::span<const KeyBinding> default_key_bindings() { return bindings; }
+
+KeyAction action_for_key(int key) {
+  for (const KeyBinding& binding : bindings)
+    if (binding.key == key) return binding.action;
+  return KeyAction::none;
+}
+
+std::string describe_key_bindings() {
+  // Consecutive bindings with one description share a line: "space, F: freeze ...".
+  std::string text;
+  for (std::size_t i = 0; i < bindings.size(); ++i) {
+    const bool continues_previous = i > 0 && bindings[i].action == bindings[i - 1].action;
+    if (continues_previous) {
+      text += ", ";
+    } else if (i > 0) {
+      text += "; ";
+    }
+    text += bindings[i].key_name;
+    const bool last_of_group = i + 1 == bindings.size() || bindings[i + 1].action != bindings[i].action;
+    if (last_of_group) {
+      text += ": ";
+      text += bindings[i].description;
+    }
+  }
+  return text;
+}
+
+}  // namespace cubism::controllers

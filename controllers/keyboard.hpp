@@ -1,0 +1,39 @@
+#pragma once
+// Keyboard bindings of the live window: which key does what. Bindings are
+// data (a table), so the help text, the on-screen hints and the frame loop
+// all read the same list.
+//
+// Key codes are GLFW's: a printable key is its upper-case ASCII code
+// ('F', ' '), the others are GLFW_KEY_* values. This layer includes no GLFW
+// header; the window hands its codes over as plain ints.
+#include <span>
+#include <string>
+
+namespace cubism::controllers {
+
+enum class KeyAction {
+  none,
+  quit,           // leave live
+  toggle_freeze,  // hold the output time while the cube fills; again: release to live time
+};
+
+struct KeyBinding {
+  int key;
+  const char* key_name;  // as the help text prints it
+  KeyAction action;
+  const char* description;
+};
+
+// Named GLFW key codes this table uses.
+inline constexpr int key_escape = 256;
+
+// The default bindings, in the order the help text lists them.
+std::span<const KeyBinding> default_key_bindings();
+
+// The action bound to `key`, or KeyAction::none.
+KeyAction action_for_key(int key);
+
+// "space, F: freeze / release; Escape, Q: quit" for --help and the overlay.
+std::string describe_key_bindings();
+
+}  // namespace cubism::controllers
