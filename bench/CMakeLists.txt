@@ -1,0 +1,10 @@
+# Benchmarks (`make bench`): per-stage CPU work with Google Benchmark, and the
+# render path end to end through the session, at any output size.
+find_package(benchmark REQUIRED)
+
+add_executable(stages_bench stages_bench.cpp)
+target_link_libraries(stages_bench PRIVATE cubism_app benchmark::benchmark)
+
+add_executable(end_to_end_bench end_to_end_bench.cpp)
+target_link_libraries(end_to_end_bench PRIVATE cubism_app nlohmann_json::nlohmann_json)
+target_compile_definitions(end_to_end_bench PRIVATE CUBISM_RECORDINGS_DIR="${CUBISM_RECORDINGS_DIR}")

@@ -1,0 +1,106 @@
+// End-to-end benchmark of the instrument's render path, the figures the
+// foundation is held to: the mosaic style at 16x12 tiles, slice + draw rate
+// (render_fps, through glFinish) and the whole render of a clip, decode to
+// H.264 file (end_to_end_fps).
+//
+// usage: end_to_end_bench [--size WxH] [--input URI] [--json FILE]
+// Prints one line per case; --json writes every case's full stats.
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+#include <unistd.h>
+
+#include "app/session.hpp"
+
+namespace {
+
+struct Case {
+  std::string name;
+  std::string style;
+  std::vector<std::string> sets;
+  bool encode;  // true: to an MP4 (end to end); false: to nowhere (slice + draw)
+};
+
+nlohmann::json to_json(const cubism::app::SessionStats& stats) {
+  nlohmann::json stages = nlohmann::json::object();
+  for (const auto& stage : stats.stages) stages[stage.name] = {{"median_ms", stage.median_ms}, {"p95_ms", stage.p95_ms}};
+  return {{"frames_in", stats.frames_in},     {"frames_out", stats.frames_out},
+          {"render_fps", stats.render_fps},   {"end_to_end_fps", stats.end_to_end_fps},
+          {"renderer", stats.renderer},       {"width", stats.width},
+          {"height", stats.height},           {"stages", stages}};
+}
+
+double stage_median(const cubism::app::SessionStats& stats, const std::string& name) {
+  for (const auto& stage : stats.stages)
+    if (stage.name == name) return stage.median_ms;
+  return 0.0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string size = "640x480";
+  std::string input = std::string(CUBISM_RECORDINGS_DIR) + "/mandelbrot-640x480.mp4";
+  std::string json_path;
+  for (int i = 1; i < argc; ++i) {
+    const std::string arg = argv[i];
+    if ((arg == "--size" || arg == "--input" || arg == "--json") && i + 1 < argc) {
+      (arg == "--size" ? size : arg == "--input" ? input : json_path) = argv[++i];
+    } else {
+      std::fprintf(stderr, "usage: end_to_end_bench [--size WxH] [--input URI] [--json FILE]\n");
+      return arg == "--help" || arg == "-h" ? 0 : 2;
+    }
+  }
+  int width = 0, height = 0;
+  if (!cubism::app::parse_size(size, width, height)) {
+    std::fprintf(stderr, "end_to_end_bench: --size %s: expected WxH\n", size.c_str());
+    return 2;
+  }
+
+  const std::vector<Case> cases = {
+      {"mosaic 16x12, slice + draw", "mosaic", {"mosaic.grid_x=16", "mosaic.grid_y=12"}, false},
+      {"mosaic 16x12 with variance, slice + draw", "mosaic",
+       {"mosaic.grid_x=16", "mosaic.grid_y=12", "mosaic.rotation.var=10", "mosaic.zoom.var=0.2",
+        "mosaic.time_offset.var=4", "mosaic.texture=border"},
+       false},
+      {"mosaic 16x12, end to end to H.264", "mosaic", {"mosaic.grid_x=16", "mosaic.grid_y=12"}, true},
+  };
+
+  const std::filesystem::path scratch =
+      std::filesystem::temp_directory_path() / ("cubism-bench-" + std::to_string(getpid()));
+  std::filesystem::create_directories(scratch);
+  nlohmann::json results = nlohmann::json::array();
+  int status = 0;
+  std::printf("%-44s %10s %12s %9s %9s %9s %9s\n", ("case at " + size).c_str(),
+              "render_fps", "end_to_end", "decode", "slice", "draw", "output");
+  for (const Case& c : cases) {
+    cubism::app::SessionOptions options;
+    options.input = input;
+    options.style = c.style;
+    options.sets = c.sets;
+    options.width = width;
+    options.height = height;
+    options.out = c.encode ? (scratch / "bench.mp4").string() : "";
+    const cubism::app::SessionResult result = cubism::app::run_render(options);
+    if (result.exit_code != 0) {
+      std::fprintf(stderr, "end_to_end_bench: %s: %s\n", c.name.c_str(), result.error.c_str());
+      status = 1;
+      continue;
+    }
+    const auto& s = result.stats;
+    std::printf("%-44s %10.1f %12.1f %7.3fms %7.3fms %7.3fms %7.3fms\n", c.name.c_str(), s.render_fps,
+                s.end_to_end_fps, stage_median(s, "capture"), stage_median(s, "slice"), stage_median(s, "draw"),
+                stage_median(s, "output"));
+    nlohmann::json entry = to_json(s);
+    entry["case"] = c.name;
+    results.push_back(entry);
+  }
+  std::filesystem::remove_all(scratch);
+  if (!results.empty()) std::printf("renderer: %s\n", results[0]["renderer"].get<std::string>().c_str());
+  if (!json_path.empty()) std::ofstream(json_path) << results.dump(2) << "\n";
+  return status;
+}

@@ -1,0 +1,14 @@
+#!/bin/sh
+# Runs every benchmark. usage: bench/run.sh BUILD_DIR [WxH]
+# The size is the output size of the end-to-end cases (input: the bundled
+# 640x480 recording), so the same run at 1920x1080 measures a GPU machine.
+# Results: BUILD_DIR/bench/results-WxH.json (end to end) and stages.json.
+set -eu
+build=$1
+size=${2:-640x480}
+echo "== stages (CPU, Google Benchmark)"
+"$build/bench/stages_bench" --benchmark_min_time=0.2 --benchmark_out="$build/bench/stages.json" \
+  --benchmark_out_format=json
+echo
+echo "== end to end ($size)"
+"$build/bench/end_to_end_bench" --size "$size" --json "$build/bench/results-$size.json"
