@@ -1,7 +1,12 @@
 #!/usr/bin/env bash
-# Regenerates the committed input clips in recordings/ with the ffmpeg CLI alone
-# (H.264 yuv420p, 25 fps, a keyframe every second, index up front). Run from anywhere.
+# Regenerates the committed input clips in recordings/ (H.264 yuv420p, 25 fps,
+# a keyframe every second, index up front). Run from anywhere.
+# usage: recordings/make_recordings.sh [PATH_TO_CUBISM]
+# Part 1 needs the ffmpeg CLI alone; part 2 also needs a built `cubism`
+# (`make recordings` passes it) and is skipped, saying so, without one.
 set -euo pipefail
+cubism=${1:-}
+[ -z "$cubism" ] || cubism=$(realpath "$cubism")
 cd "$(dirname "$0")"
 command -v ffmpeg >/dev/null || { echo "make_recordings.sh: ffmpeg not found" >&2; exit 1; }
 
@@ -57,8 +62,30 @@ color=c=0x7a3a60:s=14x40:r=25[walker2];
 [s5]crop=w=640:h=480:x='80+70*sin(2*PI*t/6)':y='60+25*sin(2*PI*t/3)',noise=alls=2:allf=t[out]" \
   -map "[out]" -frames:v 150 "${encode[@]}" -crf 26 street-640x480.mp4
 
-# ---- Part 2: clips rendered through Cubism itself from its synthetic scenes
-# (synth:ball, synth:index). The lead engineer adds this part once `cubism render` exists.
+# ---- Part 2: Cubism's own synthetic scenes, rendered by `cubism render` through
+# the identity mosaic (one tile, no perturbation: the input unchanged) to PNG,
+# then encoded like the clips above.
+identity=(--style mosaic -q --set mosaic.texture=none)
+for setting in grid_x=1 grid_y=1 scale=1 scale.var=0 offset_x.var=0 offset_y.var=0 rotation.var=0 zoom.var=0 \
+               time_offset.var=0; do
+  identity+=(--set "mosaic.$setting")
+done
+from_synthetic() {  # $1 URI, $2 clip name, $3 crf
+  local frames
+  frames=$(mktemp -d)
+  "$cubism" render --input "$1" --out "$frames/" "${identity[@]}"
+  "${ff[@]}" -framerate 25 -i "$frames/frame_%05d.png" "${encode[@]}" -crf "$3" "$2"
+  rm -rf "$frames"
+}
+if [ -n "$cubism" ]; then
+  # ball-320x240.mp4: the paper's Figure 2, a red ball bouncing over a textured background, 6 s.
+  from_synthetic 'synth:ball?size=320x240&frames=150' ball-320x240.mp4 24
+  # index-320x240.mp4: the frame-index pattern, 4 s; tests read each frame's index back
+  # from the decoded pixels (no frame lost, none repeated, in order).
+  from_synthetic 'synth:index?size=320x240&frames=100' index-320x240.mp4 20
+else
+  echo "recordings: part 2 (ball, index) skipped: no cubism binary given" >&2
+fi
 
 # Everything committed here must stay under 1.5 MB together.
 du -cb ./*.mp4 | tail -n 1 | awk '{ printf "recordings: %.0f kB of clips\n", $1 / 1000; if ($1 > 1500000) { print "recordings: over the 1.5 MB budget" > "/dev/stderr"; exit 1 } }'

@@ -582,7 +582,8 @@ TEST(Recordings, CommittedClipsOpen) {
     std::int64_t frames;
   };
   for (const Clip& clip : {Clip{"testsrc-320x240.mp4", 320, 240, 150}, Clip{"mandelbrot-640x480.mp4", 640, 480, 200},
-                           Clip{"street-640x480.mp4", 640, 480, 150}}) {
+                           Clip{"street-640x480.mp4", 640, 480, 150}, Clip{"ball-320x240.mp4", 320, 240, 150},
+                           Clip{"index-320x240.mp4", 320, 240, 100}}) {
     const std::string path = std::string(CUBISM_RECORDINGS_DIR) + "/" + clip.name;
     FileSource source(path, {});
     ASSERT_EQ(source.open(), "") << "regenerate with recordings/make_recordings.sh";
@@ -594,6 +595,24 @@ TEST(Recordings, CommittedClipsOpen) {
     NextStatus last{};
     EXPECT_EQ(drain(source, 1000, last).size(), static_cast<std::size_t>(clip.frames)) << clip.name;
     EXPECT_EQ(last, NextStatus::end);
+  }
+}
+
+// The index clip, rendered by cubism and encoded to H.264, decodes to frames
+// 0..99 in order: the file path loses, repeats and reorders nothing.
+TEST(Recordings, IndexClipDecodesEveryFrameInOrder) {
+  FileSource source(std::string(CUBISM_RECORDINGS_DIR) + "/index-320x240.mp4", {});
+  ASSERT_EQ(source.open(), "") << "regenerate with make recordings";
+  NextStatus last{};
+  const std::vector<Frame> frames = drain(source, 1000, last);
+  ASSERT_EQ(frames.size(), 100u);
+  for (std::size_t k = 0; k < frames.size(); ++k) {
+    const PixelBuffer& pixels = *frames[k].pixels;
+    const IndexReading reading = read_index_pattern(pixels.rgb.data(), pixels.width, pixels.height,
+                                                    pixels.width * 3, false);
+    ASSERT_TRUE(reading.ok) << "frame " << k;
+    EXPECT_EQ(reading.rounded, static_cast<std::int64_t>(k));
+    EXPECT_NEAR(reading.time, static_cast<double>(k), 0.05);
   }
 }
 
