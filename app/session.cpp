@@ -330,6 +330,22 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
   Clock::time_point next_deadline = start + frame_period;
   bool frozen = false, quit = false;
 
+  // The on-screen messages change only with the freeze, the filling of the
+  // look-ahead and shader builds; rebuilt then, not every frame.
+  std::uint64_t shown_builds = ~std::uint64_t{0};
+  bool shown_frozen = false, shown_filling = false;
+  auto update_messages = [&](bool filling) {
+    if (gpu.shaders.builds() == shown_builds && frozen == shown_frozen && filling == shown_filling) return;
+    shown_builds = gpu.shaders.builds();
+    shown_frozen = frozen;
+    shown_filling = filling;
+    messages.clear();
+    for (const std::string& line : gpu.shaders.errors()) messages.push_back("shader: " + line);
+    if (frozen) messages.emplace_back("FROZEN (space releases)");
+    if (filling) messages.emplace_back("filling the look-ahead ...");
+    if (window_output) window_output->set_messages(messages);
+  };
+
   while (!quit) {
     if (window) {
       window->poll();
@@ -362,15 +378,11 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
     const std::optional<double> t = clock.next(newest, seconds_between(previous, now), last);
     previous = now;
 
-    messages.clear();
-    for (const std::string& line : gpu.shaders.errors()) messages.push_back("shader: " + line);
-    if (frozen) messages.emplace_back("FROZEN (space releases)");
+    update_messages(!t);
     if (!t) {
-      messages.emplace_back("filling the look-ahead ...");
       glBindFramebuffer(GL_FRAMEBUFFER, gpu.target.framebuffer());
       glClearColor(0, 0, 0, 1);
       glClear(GL_COLOR_BUFFER_BIT);
-      if (window_output) window_output->set_messages(messages);
       if (window) output->present(gpu.target);
       continue;
     }
@@ -391,7 +403,6 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
     }
     {
       live::ScopedStage timer(times, live::Stage::output);
-      if (window_output) window_output->set_messages(messages);
       output->present(gpu.target);
     }
     ++result.stats.frames_out;

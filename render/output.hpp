@@ -76,7 +76,7 @@ class WindowOutput final : public Output {
   std::string finish() override { return {}; }
   void abort() override {}
   // Shown on every frame until replaced; empty: none.
-  void set_messages(std::vector<std::string> lines) { messages_ = std::move(lines); }
+  void set_messages(const std::vector<std::string>& lines) { messages_ = lines; }
 
  private:
   WindowContext& window_;

@@ -121,6 +121,7 @@ std::filesystem::file_time_type ShaderLibrary::stamp_of(const ShaderProgram& pro
 }
 
 bool ShaderLibrary::build(ShaderProgram& program, bool from_folder) {
+  ++builds_;
   const std::filesystem::path saved = folder_;
   if (!from_folder) folder_.clear();
   std::string error;

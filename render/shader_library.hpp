@@ -57,6 +57,8 @@ class ShaderLibrary {
 
   // One line per program whose latest build failed, e.g. "sprite.frag: 0:12(3): error: ...".
   std::vector<std::string> errors() const;
+  // Counts build attempts, so a caller can tell when errors() may have changed without calling it.
+  std::uint64_t builds() const { return builds_; }
 
  private:
   // The text of `file` with its includes expanded; every file read is added to `files`.
@@ -68,6 +70,7 @@ class ShaderLibrary {
 
   std::filesystem::path folder_;
   std::vector<std::unique_ptr<ShaderProgram>> programs_;
+  std::uint64_t builds_ = 0;
 };
 
 }  // namespace cubism::render
