@@ -39,7 +39,12 @@ target_link_libraries(cubism_live PUBLIC cubism_capture glm::glm PRIVATE opencv_
 # controllers: devices to parameter changes and actions. Writes to live, no GL.
 file(GLOB CONTROLLERS_SOURCES CONFIGURE_DEPENDS controllers/*.cpp)
 add_library(cubism_controllers STATIC ${CONTROLLERS_SOURCES})
-target_link_libraries(cubism_controllers PUBLIC cubism_live)
+pkg_check_modules(LIBLO REQUIRED IMPORTED_TARGET liblo)
+pkg_check_modules(RTMIDI REQUIRED IMPORTED_TARGET rtmidi)
+pkg_check_modules(HIDAPI REQUIRED IMPORTED_TARGET hidapi-hidraw)
+pkg_check_modules(TOMLPP REQUIRED IMPORTED_TARGET tomlplusplus)
+target_link_libraries(cubism_controllers PUBLIC cubism_live nlohmann_json::nlohmann_json
+                      PRIVATE PkgConfig::LIBLO PkgConfig::RTMIDI PkgConfig::HIDAPI PkgConfig::TOMLPP)
 
 # shaders: GLSL files embedded into the binary at build time.
 file(GLOB SHADER_FILES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/shaders/*.vert ${CMAKE_SOURCE_DIR}/shaders/*.frag ${CMAKE_SOURCE_DIR}/shaders/*.glsl)

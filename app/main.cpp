@@ -1,6 +1,7 @@
 // The `cubism` command: live, render, styles. Exit status 0 on success,
 // 2 for bad input (one line names what is wrong), 1 for a failure while running.
 #include <cstdio>
+#include <filesystem>
 #include <iostream>
 #include <string>
 
@@ -8,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "app/session.hpp"
+#include "controllers/bindings.hpp"
 #include "controllers/keyboard.hpp"
 #include "live/log.hpp"
 #include "live/param_set.hpp"
@@ -96,6 +98,23 @@ int main(int argc, char** argv) {
   add_common(*live, live_options, live_size);
   live->add_flag("--fullscreen", live_options.fullscreen, "fill the primary monitor");
   live->add_flag("--loop", live_options.loop, "loop a file input instead of ending with it");
+  live_options.osc_port = 9000;
+  live_options.midi = true;
+  live->add_option("--bindings", live_options.bindings_file,
+                   "TOML bindings of MIDI and HID controls (default: " +
+                       cubism::controllers::default_bindings_path().string() + " if it exists); reloaded when it changes");
+  live->add_option("--osc-port", live_options.osc_port, "OSC UDP port (0: a free one, logged; -1: no OSC)")
+      ->capture_default_str();
+  live->add_option("--osc-bind", live_options.osc_bind, "address OSC listens on")->capture_default_str();
+  bool no_midi = false;
+  live->add_flag("--no-midi", no_midi, "no MIDI port");
+  live->add_option("--midi-port", live_options.midi_port, "name of the virtual MIDI input port (JACK)")
+      ->capture_default_str();
+  live->add_option("--midi-connect", live_options.midi_connect,
+                   "MIDI ports to connect: all, none, or comma-separated name fragments")
+      ->capture_default_str();
+  live->add_option("--record-controls", live_options.record_controls,
+                   "write every control event to FILE.jsonl (replay with render --controls)");
   live->footer("Keys: " + cubism::controllers::describe_key_bindings() + ".");
 
   SessionOptions render_options;
@@ -104,6 +123,10 @@ int main(int argc, char** argv) {
   render->add_option("--input", render_options.input, "input URI: a file, synth:ball|pan|index")->required();
   add_common(*render, render_options, render_size);
   render->add_option("--out", render_options.out, "OUT.mp4 (H.264) or FOLDER/ (frame_00000.png ...)")->required();
+  render->add_option("--controls", render_options.controls_file,
+                     "replay a control log (JSONL, from live --record-controls or written by hand)");
+  render->add_option("--bindings", render_options.bindings_file,
+                     "TOML bindings for the device events of a hand-written control log");
 
   bool styles_json = false;
   CLI::App* styles = app.add_subcommand("styles", "list every style and its parameters");
@@ -141,6 +164,9 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "cubism: malformed --size \"%s\" (expected WxH, 16..8192, e.g. 640x480)\n", live_size.c_str());
     return 2;
   }
+  live_options.midi = !no_midi;
+  if (live_options.bindings_file.empty() && std::filesystem::exists(cubism::controllers::default_bindings_path()))
+    live_options.bindings_file = cubism::controllers::default_bindings_path().string();
   if (live_options.input.empty()) {
     live_options.input = cubism::app::default_input();
     if (!*live) live_options.loop = true;

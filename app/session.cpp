@@ -15,6 +15,7 @@
 #include <nlohmann/json.hpp>
 #include <unistd.h>
 
+#include "app/controls.hpp"
 #include "app/progress_bar.hpp"
 #include "capture/frame_source.hpp"
 #include "controllers/keyboard.hpp"
@@ -147,6 +148,14 @@ std::string write_stats(const SessionStats& stats, const std::string& path) {
   json["held"] = stats.held;
   json["renderer"] = stats.renderer;
   json["size"] = {stats.width, stats.height};
+  json["controls"] = {{"events", stats.control_events},
+                      {"bad", stats.control_bad},
+                      {"coalesced", stats.control_coalesced},
+                      {"dropped", stats.control_dropped}};
+  if (stats.control_latency_samples > 0)
+    json["control_latency_ms"] = {{"median_ms", stats.control_latency_median_ms},
+                                  {"p95_ms", stats.control_latency_p95_ms},
+                                  {"samples", stats.control_latency_samples}};
   for (const StageStats& stage : stats.stages)
     json["stages"][stage.name] = {{"median_ms", stage.median_ms}, {"p95_ms", stage.p95_ms}};
   const std::string partial = path + ".partial";
@@ -161,10 +170,36 @@ std::string write_stats(const SessionStats& stats, const std::string& path) {
   return ec ? "cannot write stats to " + path + ": " + ec.message() : std::string();
 }
 
-SessionResult run_render(const SessionOptions& options, const FrameCallback& on_frame) {
+void collect_controls(const Controls& controls, SessionStats& stats) {
+  const Controls::Latency latency = controls.latency();
+  stats.control_latency_samples = latency.samples;
+  stats.control_latency_median_ms = latency.median_ms;
+  stats.control_latency_p95_ms = latency.p95_ms;
+}
+
+void collect_counters(Controls& controls, SessionStats& stats) {
+  const controllers::ControlCounters& c = controls.router().counters();
+  stats.control_events = c.midi + c.osc + c.hid;
+  stats.control_bad = c.bad;
+  stats.control_coalesced = c.coalesced;
+  stats.control_dropped = controls.inbox().dropped();
+}
+
+std::int64_t steady_now_ns() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now().time_since_epoch()).count();
+}
+
+SessionResult run_render(const SessionOptions& options, const FrameCallback& on_frame,
+                         const ControlsCallback& on_controls) {
   auto prepared = std::make_unique<Prepared>();
   Prepared& p = *prepared;
   if (std::string error = prepare(options, false, p); !error.empty()) return bad_input(error);
+  Controls controls(p.params);
+  if (!options.bindings_file.empty())
+    if (std::string error = controls.load_bindings(options.bindings_file, false); !error.empty()) return bad_input(error);
+  if (!options.controls_file.empty())
+    if (std::string error = controls.replay(options.controls_file); !error.empty()) return bad_input(error);
+  if (on_controls) on_controls(controls);
 
   std::unique_ptr<render::Output> output;
   if (options.out.empty()) {
@@ -219,6 +254,7 @@ SessionResult run_render(const SessionOptions& options, const FrameCallback& on_
       }
     }
     gpu.ring.sync(engine.cube());
+    controls.before_slice(t, steady_now_ns());  // replayed events stamped <= t; freeze has no meaning here
     p.params.apply_posted();
     p.params.snapshot(snapshot);
     engine.publish_params(snapshot);
@@ -264,15 +300,32 @@ SessionResult run_render(const SessionOptions& options, const FrameCallback& on_
   result.stats.render_fps = render_seconds > 0 ? static_cast<double>(result.stats.frames_out) / render_seconds : 0.0;
   result.stats.end_to_end_fps = wall > 0 ? static_cast<double>(result.stats.frames_out) / wall : 0.0;
   collect_stages(times, result.stats);
+  collect_counters(controls, result.stats);
   if (!options.stats_file.empty())
     if (error = write_stats(result.stats, options.stats_file); !error.empty()) return {1, error, result.stats};
   return result;
 }
 
-SessionResult run_live(const SessionOptions& options, const FrameCallback& on_frame) {
+SessionResult run_live(const SessionOptions& options, const FrameCallback& on_frame,
+                       const ControlsCallback& on_controls) {
   auto prepared = std::make_unique<Prepared>();
   Prepared& p = *prepared;
   if (std::string error = prepare(options, true, p); !error.empty()) return bad_input(error);
+
+  // Controls: a broken bindings file or a busy port is said once; the show goes on without it.
+  Controls controls(p.params);
+  if (!options.record_controls.empty())
+    if (std::string error = controls.record(options.record_controls); !error.empty()) return bad_input(error);
+  if (!options.bindings_file.empty())
+    if (std::string error = controls.load_bindings(options.bindings_file, true); !error.empty())
+      live::log_error(error + " (running without bindings)");
+  if (options.osc_port >= 0)
+    if (std::string error = controls.start_osc(options.osc_bind, options.osc_port); !error.empty())
+      live::log_error(error + " (running without OSC)");
+  if (options.midi)
+    if (std::string error = controls.start_midi(options.midi_port, options.midi_connect); !error.empty())
+      live::log_warning(error + " (running without MIDI)");
+  if (on_controls) on_controls(controls);
 
   std::string error;
   std::unique_ptr<render::GlContext> context;
@@ -329,6 +382,7 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
   const auto frame_period = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(1.0 / p.fps));
   Clock::time_point next_deadline = start + frame_period;
   bool frozen = false, quit = false;
+  double clock_t_for_log = 0.0;  // the last sliced t: stamps file events between frames
 
   // The on-screen messages change only with the freeze, the filling of the
   // look-ahead and shader builds; rebuilt then, not every frame.
@@ -352,7 +406,7 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
       for (int key : window->keys_pressed()) {
         switch (controllers::action_for_key(key)) {
           case controllers::KeyAction::quit: quit = true; break;
-          case controllers::KeyAction::toggle_freeze: frozen = !frozen; break;
+          case controllers::KeyAction::toggle_freeze: controls.act(controllers::ActionKind::freeze); break;
           case controllers::KeyAction::none: break;
         }
       }
@@ -362,8 +416,9 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
       next_deadline += frame_period;
     }
     const Clock::time_point now = Clock::now();
-    if (!options.shader_dir.empty() && now >= next_reload_check) {
-      gpu.shaders.reload();
+    if (now >= next_reload_check) {
+      if (!options.shader_dir.empty()) gpu.shaders.reload();
+      controls.poll_files(clock_t_for_log);
       next_reload_check = now + std::chrono::milliseconds(250);
     }
     clock.set_frozen(frozen);
@@ -387,6 +442,11 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
       continue;
     }
 
+    // The controls of this frame: applied now, stamped with the t about to be sliced.
+    const FrameActions actions = controls.before_slice(*t, steady_now_ns());
+    clock_t_for_log = *t;
+    if (actions.freeze) frozen = *actions.freeze;
+    if (actions.toggle_freeze) frozen = !frozen;
     p.params.apply_posted();
     p.params.snapshot(snapshot);
     engine.publish_params(snapshot);
@@ -405,6 +465,7 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
       live::ScopedStage timer(times, live::Stage::output);
       output->present(gpu.target);
     }
+    controls.presented(steady_now_ns());
     ++result.stats.frames_out;
     if (on_frame) {
       FrameReport report{result.stats.frames_out - 1, *t, newest, &gpu.target, std::nullopt, false};
@@ -416,6 +477,7 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
     if (last >= 0 && *t >= static_cast<double>(last)) quit = true;  // played to the end (no --loop)
   }
   engine.stop();
+  controls.finish();
   if (!error.empty()) return {1, error, {}};
 
   const double wall = seconds_between(start, Clock::now());
@@ -429,6 +491,8 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
   const double per_frame_ms = draw.median_ms + slice.median_ms;
   result.stats.render_fps = per_frame_ms > 0 ? 1000.0 / per_frame_ms : 0.0;
   collect_stages(times, result.stats);
+  collect_controls(controls, result.stats);
+  collect_counters(controls, result.stats);
   if (!options.stats_file.empty())
     if (error = write_stats(result.stats, options.stats_file); !error.empty()) return {1, error, result.stats};
   return result;

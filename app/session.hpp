@@ -30,13 +30,21 @@ struct SessionOptions {
   std::uint64_t seed = 1;
   std::string stats_file;            // JSON written at the end, if set
   std::string shader_dir;            // shaders read (and, live, watched) from here
+  std::string bindings_file;         // TOML bindings (live: watched and reloaded)
   // render only
+  std::string controls_file;         // a control log to replay (JSONL)
   std::string out;                   // "*.mp4" or "folder/"; empty: render to nowhere (benchmarks)
   bool progress = false;             // progress bar on stderr
   // live only
   bool window = true;                // false: headless, paced by the output rate (tests)
   bool fullscreen = false;
   bool loop = false;
+  int osc_port = -1;                 // -1: no OSC; 0: a free port (logged)
+  std::string osc_bind = "127.0.0.1";
+  bool midi = false;                 // a virtual MIDI port through JACK
+  std::string midi_port = "cubism";
+  std::string midi_connect = "all";  // hardware ports: all, none, or name fragments
+  std::string record_controls;       // write every control event here (JSONL)
 };
 
 // What the frame loop reports after presenting each frame (tests read the pixels through `target`).
@@ -65,6 +73,10 @@ struct SessionStats {
   std::int64_t caught_up = 0;   // live: frames whose t was pulled forward to keep the latency
   std::int64_t held = 0;        // live: frames that waited for input
   std::string renderer;         // GL version and renderer
+  // Controls: event arrival to the presentation of the frame that applied it (live).
+  std::size_t control_latency_samples = 0;
+  double control_latency_median_ms = 0.0, control_latency_p95_ms = 0.0;
+  std::uint64_t control_events = 0, control_bad = 0, control_coalesced = 0, control_dropped = 0;
   int width = 0, height = 0;
   std::vector<StageStats> stages;
 };
@@ -77,8 +89,14 @@ struct SessionResult {
 
 using FrameCallback = std::function<void(FrameReport&)>;
 
-SessionResult run_render(const SessionOptions& options, const FrameCallback& on_frame = {});
-SessionResult run_live(const SessionOptions& options, const FrameCallback& on_frame = {});
+class Controls;
+// Called once the run's controls exist, before the first frame (tests reach the router and OSC port).
+using ControlsCallback = std::function<void(Controls&)>;
+
+SessionResult run_render(const SessionOptions& options, const FrameCallback& on_frame = {},
+                         const ControlsCallback& on_controls = {});
+SessionResult run_live(const SessionOptions& options, const FrameCallback& on_frame = {},
+                       const ControlsCallback& on_controls = {});
 
 // Parses "WxH"; false if malformed or outside 16..8192.
 bool parse_size(const std::string& text, int& width, int& height);

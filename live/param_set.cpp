@@ -180,6 +180,26 @@ double ParamSet::clamp_to_range(const ParamSpec& spec, double value) const {
   return value;
 }
 
+double ParamSet::from_unit(ParamId id, double unit) const {
+  const ParamSpec& s = spec(id);
+  unit = std::isfinite(unit) ? std::clamp(unit, 0.0, 1.0) : 0.0;
+  double value;
+  if (s.curve == Curve::exponential && s.min > 0.0) {
+    value = s.min * std::pow(s.max / s.min, unit);
+  } else {
+    value = s.min + unit * (s.max - s.min);
+  }
+  return clamp_to_range(s, value);
+}
+
+double ParamSet::to_unit(ParamId id, double value) const {
+  const ParamSpec& s = spec(id);
+  if (s.max <= s.min) return 0.0;
+  value = std::clamp(value, s.min, s.max);
+  if (s.curve == Curve::exponential && s.min > 0.0) return std::log(value / s.min) / std::log(s.max / s.min);
+  return (value - s.min) / (s.max - s.min);
+}
+
 void ParamSet::post(ParamId id, double value) {
   if (id < 0 || static_cast<std::size_t>(id) >= specs_.size()) return;
   const double clamped = clamp_to_range(specs_[static_cast<std::size_t>(id)], value);

@@ -84,6 +84,15 @@ class ParamSet {
   // The value as text: a choice's name, "true"/"false", or a number.
   std::string format(ParamId id, double value) const;
 
+  // A controller's 0..1 position mapped onto the parameter's range through its
+  // curve (exponential: equal steps multiply, for ranges that start above 0),
+  // rounded for integers, booleans and choices. Outside 0..1 is clamped.
+  double from_unit(ParamId id, double unit) const;
+  // The inverse: where `value` sits in 0..1 of the range (soft takeover, the GUI).
+  double to_unit(ParamId id, double value) const;
+  // Clamped into range and rounded as the type requires.
+  double clamp(ParamId id, double value) const { return clamp_to_range(spec(id), value); }
+
   // Any thread: queue a change, clamped into range. Applied by apply_posted().
   void post(ParamId id, double value);
   // Owner thread: applies queued changes in the order they were posted.

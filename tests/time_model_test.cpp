@@ -24,11 +24,12 @@ struct Shown {
   capture::IndexReading reading;  // what the pixels say
 };
 
-std::vector<Shown> collect(SessionResult (*run)(const SessionOptions&, const FrameCallback&), SessionOptions options) {
+std::vector<Shown> collect(SessionResult (*run)(const SessionOptions&, const FrameCallback&, const ControlsCallback&),
+                           SessionOptions options) {
   std::vector<Shown> shown;
   const SessionResult result = run(options, [&](FrameReport& report) {
     shown.push_back({report.k, report.t, report.newest, test::read_index(report.target->read_back())});
-  });
+  }, {});
   EXPECT_EQ(result.exit_code, 0) << result.error;
   return shown;
 }

@@ -1,0 +1,161 @@
+#include "app/controls.hpp"
+
+#include <algorithm>
+
+#include "controllers/midi_input.hpp"
+#include "live/log.hpp"
+
+namespace cubism::app {
+
+namespace {
+constexpr std::size_t kLatencyWindow = 8192;
+constexpr std::size_t kLatencyPerFrame = 256;
+}  // namespace
+
+Controls::Controls(live::ParamSet& params) : params_(params), router_(params) {
+  drained_.reserve(inbox_.capacity());
+  applied_.reserve(params.size());
+  actions_.reserve(64);
+  arrivals_.reserve(kLatencyPerFrame);
+  latency_ms_.assign(kLatencyWindow, 0.0);
+}
+
+Controls::~Controls() { finish(); }
+
+std::string Controls::load_bindings(const std::filesystem::path& path, bool watch) {
+  controllers::Bindings bindings;
+  if (std::string error = controllers::load_bindings(path, bindings); !error.empty()) return error;
+  if (std::string error = router_.set_bindings(bindings); !error.empty()) return path.string() + ": " + error;
+  bindings_path_ = path;
+  watch_bindings_ = watch;
+  std::error_code ec;
+  bindings_stamp_ = std::filesystem::last_write_time(path, ec);
+  live::log_info("bindings: " + path.string() + " (" + std::to_string(bindings.list.size()) + ")");
+  return "";
+}
+
+std::string Controls::start_osc(const std::string& bind, int port) {
+  osc_ = std::make_unique<controllers::OscServer>(inbox_);
+  if (std::string error = osc_->start(bind, port); !error.empty()) {
+    osc_.reset();
+    return error;
+  }
+  live::log_info("OSC: listening on " + bind + ":" + std::to_string(osc_->port()));
+  return "";
+}
+
+std::string Controls::start_midi(const std::string& port_name, const std::string& connect) {
+  midi_ = std::make_unique<controllers::MidiInput>(inbox_);
+  if (std::string error = midi_->start(controllers::MidiApi::jack, port_name, connect); !error.empty()) {
+    midi_.reset();
+    return error;
+  }
+  live::log_info("MIDI: virtual port " + port_name + " (JACK)");
+  return "";
+}
+
+std::string Controls::record(const std::filesystem::path& path) { return log_.open(path); }
+
+std::string Controls::replay(const std::filesystem::path& path) {
+  std::vector<controllers::LoggedEvent> events;
+  if (std::string error = controllers::read_control_log(path, params_, events); !error.empty()) return error;
+  replay_ = std::make_unique<controllers::ControlReplay>(std::move(events));
+  return "";
+}
+
+FrameActions Controls::before_slice(double t, std::int64_t now_ns) {
+  last_t_ = t;
+  arrivals_.clear();
+  if (replay_) {
+    // Render: the log's clock is t itself; its arrival times stand in as t's nanoseconds at 1 frame = 40 ms.
+    replay_->feed_until(t, static_cast<std::int64_t>(t * 40e6), router_);
+  }
+  inbox_.drain(drained_);
+  for (const controllers::DeviceEvent& event : drained_) {
+    const std::int64_t line = log_.device(t, event);
+    router_.handle(event, line, event.arrival_ns ? event.arrival_ns : now_ns);
+    if (event.arrival_ns && arrivals_.size() < kLatencyPerFrame) arrivals_.push_back(event.arrival_ns);
+  }
+  router_.apply(now_ns, applied_, actions_);
+  for (const controllers::AppliedChange& change : applied_)
+    log_.param(t, params_.spec(change.id), change.value, change.cause);
+
+  FrameActions out;
+  for (const controllers::Action& action : actions_) {
+    log_.action(t, action);
+    switch (action.kind) {
+      case controllers::ActionKind::freeze:
+        if (action.value < 0) out.toggle_freeze = !out.toggle_freeze;
+        else out.freeze = action.value > 0, out.toggle_freeze = false;
+        break;
+      case controllers::ActionKind::tap: router_.tempo().tap(now_ns); break;
+      case controllers::ActionKind::style:
+      case controllers::ActionKind::preset:
+        live::log_warning(std::string(controllers::to_string(action.kind)) + " \"" +
+                          std::string(action.target.view()) + "\": switching is not built yet");
+        break;
+      case controllers::ActionKind::none: break;
+    }
+  }
+  return out;
+}
+
+void Controls::presented(std::int64_t now_ns) {
+  for (const std::int64_t arrival : arrivals_) {
+    latency_ms_[latency_count_ % kLatencyWindow] = static_cast<double>(now_ns - arrival) / 1e6;
+    ++latency_count_;
+  }
+  arrivals_.clear();
+}
+
+void Controls::poll_files(double t) {
+  if (watch_bindings_) {
+    std::error_code ec;
+    const auto stamp = std::filesystem::last_write_time(bindings_path_, ec);
+    if (!ec && stamp != bindings_stamp_) {
+      bindings_stamp_ = stamp;
+      controllers::Bindings bindings;
+      std::string error = controllers::load_bindings(bindings_path_, bindings);
+      if (error.empty()) error = router_.set_bindings(bindings);
+      if (!error.empty()) {
+        if (error != last_bindings_error_) live::log_error(error + " (the last good bindings stay in force)");
+        last_bindings_error_ = error;
+      } else {
+        last_bindings_error_.clear();
+        live::log_info("bindings reloaded: " + bindings_path_.string());
+        log_.bindings(t, "reload", bindings_path_.string());
+      }
+    }
+  }
+  controllers::Binding learned;
+  if (router_.take_learned(learned)) {
+    log_.bindings(t, "learned", learned.param);
+    if (!bindings_path_.empty()) {
+      if (std::string error = controllers::save_bindings(bindings_path_, router_.bindings()); !error.empty())
+        live::log_error(error);
+      std::error_code ec;
+      bindings_stamp_ = std::filesystem::last_write_time(bindings_path_, ec);
+    }
+  }
+  log_.flush();
+}
+
+Controls::Latency Controls::latency() const {
+  Latency l;
+  l.samples = std::min(latency_count_, kLatencyWindow);
+  if (l.samples == 0) return l;
+  std::vector<double> sorted(latency_ms_.begin(), latency_ms_.begin() + static_cast<std::ptrdiff_t>(l.samples));
+  std::sort(sorted.begin(), sorted.end());
+  l.median_ms = sorted[sorted.size() / 2];
+  l.p95_ms = sorted[std::min(sorted.size() - 1, sorted.size() * 95 / 100)];
+  return l;
+}
+
+void Controls::finish() {
+  if (osc_) osc_->stop();
+  if (midi_) midi_->stop();
+  log_.flush();
+  log_.close();
+}
+
+}  // namespace cubism::app

@@ -1,0 +1,352 @@
+#include "controllers/bindings.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
+
+#include <toml++/toml.h>
+
+namespace cubism::controllers {
+
+namespace {
+
+constexpr double kCurveSteepness = 4.0;
+
+std::string at(std::string_view name, const toml::source_region& where, std::string_view what) {
+  return std::string(name) + ":" + std::to_string(where.begin.line) + ":" + std::to_string(where.begin.column) + ": " +
+         std::string(what);
+}
+
+bool parse_midi_type(std::string_view text, MidiType& out) {
+  if (text == "cc") out = MidiType::control_change;
+  else if (text == "note") out = MidiType::note_on;
+  else if (text == "pitch_bend") out = MidiType::pitch_bend;
+  else if (text == "program") out = MidiType::program_change;
+  else return false;
+  return true;
+}
+
+std::string_view midi_type_name(MidiType type) {
+  switch (type) {
+    case MidiType::control_change: return "cc";
+    case MidiType::note_on: return "note";
+    case MidiType::pitch_bend: return "pitch_bend";
+    case MidiType::program_change: return "program";
+    default: return "?";
+  }
+}
+
+bool parse_action(std::string_view text, ActionKind& out) {
+  if (text == "freeze") out = ActionKind::freeze;
+  else if (text == "style") out = ActionKind::style;
+  else if (text == "preset") out = ActionKind::preset;
+  else if (text == "tap") out = ActionKind::tap;
+  else return false;
+  return true;
+}
+
+bool parse_curve(std::string_view text, ControlCurve& out) {
+  if (text == "linear") out = ControlCurve::linear;
+  else if (text == "exponential") out = ControlCurve::exponential;
+  else if (text == "logarithmic") out = ControlCurve::logarithmic;
+  else return false;
+  return true;
+}
+
+std::string_view curve_name(ControlCurve curve) {
+  switch (curve) {
+    case ControlCurve::linear: return "linear";
+    case ControlCurve::exponential: return "exponential";
+    case ControlCurve::logarithmic: return "logarithmic";
+  }
+  return "linear";
+}
+
+// Reads one [[binding]] table; returns an error line or "".
+std::string read_binding(const toml::table& table, std::string_view name, Binding& b) {
+  static constexpr std::string_view kKeys[] = {"midi",  "channel", "number", "bits",     "port",      "hid",
+                                               "field", "offset",  "bit",    "width",    "signed",    "min",
+                                               "max",   "centred", "dead_zone", "param", "action", "target",
+                                               "range", "invert",  "curve",  "pickup"};
+  for (const auto& [key, node] : table) {
+    if (std::find(std::begin(kKeys), std::end(kKeys), key.str()) == std::end(kKeys))
+      return at(name, key.source(), "unknown key `" + std::string(key.str()) + "`");
+  }
+  auto wrong = [&](std::string_view key, std::string_view what) {
+    const toml::node* node = table.get(key);
+    return at(name, node ? node->source() : table.source(), std::string(key) + ": " + std::string(what));
+  };
+  auto integer = [&](std::string_view key, int low, int high, int& out) -> std::string {
+    const toml::node* node = table.get(key);
+    if (!node) return "";
+    const auto value = node->value<std::int64_t>();
+    if (!value || !node->is_integer()) return wrong(key, "expected an integer");
+    if (*value < low || *value > high)
+      return wrong(key, "must be " + std::to_string(low) + " .. " + std::to_string(high));
+    out = static_cast<int>(*value);
+    return "";
+  };
+  auto number = [&](std::string_view key, double& out) -> std::string {
+    const toml::node* node = table.get(key);
+    if (!node) return "";
+    if (!node->is_number()) return wrong(key, "expected a number");
+    out = *node->value<double>();
+    return "";
+  };
+  auto boolean = [&](std::string_view key, bool& out) -> std::string {
+    const toml::node* node = table.get(key);
+    if (!node) return "";
+    if (!node->is_boolean()) return wrong(key, "expected true or false");
+    out = *node->value<bool>();
+    return "";
+  };
+  auto text = [&](std::string_view key, std::string& out) -> std::string {
+    const toml::node* node = table.get(key);
+    if (!node) return "";
+    if (!node->is_string()) return wrong(key, "expected a string");
+    out = *node->value<std::string>();
+    return "";
+  };
+
+  b.line = static_cast<int>(table.source().begin.line);
+  std::string midi;
+  std::string error = text("midi", midi) + text("hid", b.hid_device);
+  if (!error.empty()) return error;
+  if (midi.empty() == b.hid_device.empty()) return at(name, table.source(), "a binding needs `midi` or `hid`, not both");
+  if (!midi.empty()) {
+    b.device = DeviceKind::midi;
+    if (!parse_midi_type(midi, b.midi)) return wrong("midi", "expected cc, note, pitch_bend or program");
+    int channel = 0;
+    if (error = integer("channel", 1, 16, channel); !error.empty()) return error;
+    b.channel = table.contains("channel") ? channel - 1 : -1;
+    if (error = integer("number", 0, 127, b.number) + integer("bits", 7, 14, b.bits) + text("port", b.port);
+        !error.empty())
+      return error;
+    if (b.bits != 7 && b.bits != 14) return wrong("bits", "must be 7 or 14");
+    if (b.bits == 14 && (b.midi != MidiType::control_change || b.number < 0 || b.number >= 32))
+      return wrong("bits", "14-bit needs a cc with number 0 .. 31 (its LSB is number + 32)");
+    if ((b.midi == MidiType::control_change || b.midi == MidiType::note_on) && b.number < 0)
+      return at(name, table.source(), "a cc or note binding needs `number`");
+  } else {
+    b.device = DeviceKind::hid;
+    unsigned vendor = 0, product = 0;
+    if (std::sscanf(b.hid_device.c_str(), "%4x:%4x", &vendor, &product) != 2)
+      return wrong("hid", "expected vendor:product in hex, like 054c:05c4");
+    if (error = text("field", b.hid_field_name); !error.empty()) return error;
+    if (!b.hid_field_name.empty()) {
+      if (!gamepad_field(b.hid_field_name, b.field))
+        return wrong("field", "unknown gamepad field (left_x, left_y, right_x, right_y, button_1 .. button_16)");
+    } else {
+      if (!table.contains("offset")) return at(name, table.source(), "a hid binding needs `field` or `offset`");
+      if (error = integer("offset", 0, static_cast<int>(DeviceEvent::kMaxBytes) - 1, b.field.offset) +
+                  integer("bit", 0, 7, b.field.bit) + integer("width", 1, 32, b.field.width) +
+                  boolean("signed", b.field.is_signed) + number("min", b.field.min) + number("max", b.field.max) +
+                  boolean("centred", b.field.centred);
+          !error.empty())
+        return error;
+      if (b.field.max <= b.field.min) return wrong("max", "must be above min");
+    }
+    if (error = number("dead_zone", b.dead_zone); !error.empty()) return error;
+    if (b.dead_zone < 0.0 || b.dead_zone >= 0.5) return wrong("dead_zone", "must be 0 .. 0.5 (a fraction of the range)");
+  }
+
+  std::string action;
+  if (error = text("param", b.param) + text("action", action) + text("target", b.target); !error.empty()) return error;
+  if (b.param.empty() == action.empty()) return at(name, table.source(), "a binding needs `param` or `action`, not both");
+  if (!action.empty() && !parse_action(action, b.action))
+    return wrong("action", "expected freeze, style, preset or tap");
+  if (b.action == ActionKind::preset && b.target.empty()) return wrong("action", "a preset action needs `target`");
+
+  if (const toml::node* range = table.get("range")) {
+    const toml::array* pair = range->as_array();
+    if (!pair || pair->size() != 2 || !(*pair)[0].is_number() || !(*pair)[1].is_number())
+      return wrong("range", "expected [low, high], two numbers in 0 .. 1");
+    b.range_low = *(*pair)[0].value<double>();
+    b.range_high = *(*pair)[1].value<double>();
+    if (b.range_low < 0 || b.range_low > 1 || b.range_high < 0 || b.range_high > 1)
+      return wrong("range", "low and high must lie in 0 .. 1");
+  }
+  std::string curve;
+  if (error = boolean("invert", b.invert) + text("curve", curve) + boolean("pickup", b.pickup); !error.empty())
+    return error;
+  if (!curve.empty() && !parse_curve(curve, b.curve)) return wrong("curve", "expected linear, exponential or logarithmic");
+  return "";
+}
+
+}  // namespace
+
+std::string_view to_string(ActionKind action) {
+  switch (action) {
+    case ActionKind::none: return "none";
+    case ActionKind::freeze: return "freeze";
+    case ActionKind::style: return "style";
+    case ActionKind::preset: return "preset";
+    case ActionKind::tap: return "tap";
+  }
+  return "none";
+}
+
+double Binding::shape(double position) const {
+  double p = std::clamp(position, 0.0, 1.0);
+  if (invert) p = 1.0 - p;
+  switch (curve) {
+    case ControlCurve::linear: break;
+    case ControlCurve::exponential: p = (std::exp(kCurveSteepness * p) - 1.0) / (std::exp(kCurveSteepness) - 1.0); break;
+    case ControlCurve::logarithmic: p = std::log1p(p * (std::exp(kCurveSteepness) - 1.0)) / kCurveSteepness; break;
+  }
+  return range_low + p * (range_high - range_low);
+}
+
+bool Binding::matches(const MidiMessage& m, std::string_view port_name) const {
+  if (device != DeviceKind::midi) return false;
+  if (!port.empty() && port != port_name) return false;
+  if (channel >= 0 && channel != m.channel) return false;
+  switch (midi) {
+    case MidiType::control_change:
+      if (m.type != MidiType::control_change) return false;
+      if (bits == 14) return m.in_pair && m.pair_number == number;
+      return m.number == number;
+    case MidiType::note_on:
+      return (m.type == MidiType::note_on || m.type == MidiType::note_off) && m.number == number;
+    case MidiType::pitch_bend: return m.type == MidiType::pitch_bend;
+    case MidiType::program_change: return m.type == MidiType::program_change && (number < 0 || m.number == number);
+    default: return false;
+  }
+}
+
+std::string parse_bindings(std::string_view text, std::string_view name, Bindings& out) {
+  toml::table root;
+  try {
+    root = toml::parse(text, name);
+  } catch (const toml::parse_error& e) {
+    return at(name, e.source(), std::string(e.description()));
+  }
+  Bindings parsed;
+  for (const auto& [key, node] : root) {
+    if (key.str() != "binding") return at(name, key.source(), "unknown table `" + std::string(key.str()) + "` (expected [[binding]])");
+    const toml::array* list = node.as_array();
+    if (!list) return at(name, node.source(), "`binding` must be an array of tables: [[binding]]");
+    for (const toml::node& entry : *list) {
+      const toml::table* table = entry.as_table();
+      if (!table) return at(name, entry.source(), "expected a [[binding]] table");
+      Binding binding;
+      if (std::string error = read_binding(*table, name, binding); !error.empty()) return error;
+      parsed.list.push_back(std::move(binding));
+    }
+  }
+  out = std::move(parsed);
+  return "";
+}
+
+std::string load_bindings(const std::filesystem::path& path, Bindings& out) {
+  std::ifstream file(path, std::ios::binary);
+  if (!file) return path.string() + ": cannot be read";
+  std::stringstream buffer;
+  buffer << file.rdbuf();
+  return parse_bindings(buffer.str(), path.string(), out);
+}
+
+std::string format_bindings(const Bindings& bindings) {
+  std::ostringstream o;
+  o << "# Cubism bindings: device events to parameters and actions (docs/formats.md).\n";
+  for (const Binding& b : bindings.list) {
+    o << "\n[[binding]]\n";
+    if (b.device == DeviceKind::midi) {
+      o << "midi = \"" << midi_type_name(b.midi) << "\"\n";
+      if (b.channel >= 0) o << "channel = " << b.channel + 1 << "\n";
+      if (b.number >= 0) o << "number = " << b.number << "\n";
+      if (b.bits != 7) o << "bits = " << b.bits << "\n";
+      if (!b.port.empty()) o << "port = " << toml::value<std::string>(b.port) << "\n";
+    } else {
+      o << "hid = \"" << b.hid_device << "\"\n";
+      if (!b.hid_field_name.empty()) {
+        o << "field = \"" << b.hid_field_name << "\"\n";
+      } else {
+        o << "offset = " << b.field.offset << "\nbit = " << b.field.bit << "\nwidth = " << b.field.width
+          << "\nsigned = " << (b.field.is_signed ? "true" : "false") << "\nmin = " << b.field.min
+          << "\nmax = " << b.field.max << "\ncentred = " << (b.field.centred ? "true" : "false") << "\n";
+      }
+      if (b.dead_zone > 0) o << "dead_zone = " << b.dead_zone << "\n";
+    }
+    if (!b.param.empty()) {
+      o << "param = " << toml::value<std::string>(b.param) << "\n";
+    } else {
+      o << "action = \"" << to_string(b.action) << "\"\n";
+      if (!b.target.empty()) o << "target = " << toml::value<std::string>(b.target) << "\n";
+    }
+    if (b.range_low != 0.0 || b.range_high != 1.0) o << "range = [" << b.range_low << ", " << b.range_high << "]\n";
+    if (b.invert) o << "invert = true\n";
+    if (b.curve != ControlCurve::linear) o << "curve = \"" << curve_name(b.curve) << "\"\n";
+    if (!b.pickup) o << "pickup = false\n";
+  }
+  return o.str();
+}
+
+std::string save_bindings(const std::filesystem::path& path, const Bindings& bindings) {
+  std::error_code ec;
+  if (path.has_parent_path()) std::filesystem::create_directories(path.parent_path(), ec);
+  const std::filesystem::path partial = path.string() + ".partial";
+  {
+    std::ofstream file(partial, std::ios::binary | std::ios::trunc);
+    if (!file) return partial.string() + ": cannot be written";
+    file << format_bindings(bindings);
+    if (!file.flush()) return partial.string() + ": cannot be written";
+  }
+  std::filesystem::rename(partial, path, ec);
+  if (ec) return path.string() + ": " + ec.message();
+  return "";
+}
+
+std::filesystem::path default_bindings_path() {
+  if (const char* xdg = std::getenv("XDG_CONFIG_HOME"); xdg && *xdg)
+    return std::filesystem::path(xdg) / "cubism" / "bindings.toml";
+  const char* home = std::getenv("HOME");
+  return std::filesystem::path(home && *home ? home : ".") / ".config" / "cubism" / "bindings.toml";
+}
+
+bool gamepad_field(std::string_view name, HidField& out) {
+  static constexpr std::string_view kAxes[] = {"left_x", "left_y", "right_x", "right_y"};
+  for (int i = 0; i < 4; ++i) {
+    if (name == kAxes[i]) {
+      out = HidField{i, 0, 8, false, 0.0, 255.0, true};
+      return true;
+    }
+  }
+  if (name.substr(0, 7) == "button_") {
+    const int n = std::atoi(std::string(name.substr(7)).c_str());
+    if (n < 1 || n > 16) return false;
+    out = HidField{4 + (n - 1) / 8, (n - 1) % 8, 1, false, 0.0, 1.0, false};
+    return true;
+  }
+  return false;
+}
+
+bool read_hid_field(const HidField& field, double dead_zone, const std::uint8_t* report, std::size_t size,
+                    double& position) {
+  const int last_bit = field.bit + field.width - 1;
+  const auto last_byte = static_cast<std::size_t>(field.offset + last_bit / 8);
+  if (report == nullptr || last_byte >= size) return false;
+  std::uint64_t bits = 0;
+  for (std::size_t i = static_cast<std::size_t>(field.offset); i <= last_byte; ++i)
+    bits |= static_cast<std::uint64_t>(report[i]) << (8 * (i - static_cast<std::size_t>(field.offset)));
+  bits = (bits >> field.bit) & ((field.width == 64 ? ~0ull : (1ull << field.width) - 1));
+  double raw = static_cast<double>(bits);
+  if (field.is_signed && (bits >> (field.width - 1)) & 1u) raw -= static_cast<double>(1ull << field.width);
+  double p = std::clamp((raw - field.min) / (field.max - field.min), 0.0, 1.0);
+  if (dead_zone > 0.0) {
+    if (field.centred) {
+      const double off = p - 0.5;
+      const double reach = std::max(0.0, std::abs(off) - dead_zone) / (0.5 - dead_zone);
+      p = 0.5 + std::copysign(0.5 * reach, off);
+    } else {
+      p = std::max(0.0, p - dead_zone) / (1.0 - dead_zone);
+    }
+  }
+  position = p;
+  return true;
+}
+
+}  // namespace cubism::controllers

@@ -1,0 +1,97 @@
+#pragma once
+// The control log: every control event of a performance, one JSON object a
+// line, stamped with t, the cube time of the first frame sliced after the
+// event was applied (DESIGN.md section 3). Written live, replayed by render.
+//
+//   {"t": 12.0, "source": "param", "name": "mosaic.zoom", "value": 1.5}
+//   {"t": 12.0, "source": "param", "name": "mosaic.zoom", "value": 1.5, "cause": 7}
+//   {"t": 30.0, "source": "midi", "port": "cubism", "bytes": [176, 20, 127]}
+//   {"t": 31.0, "source": "osc", "address": "/cubism/mosaic/zoom", "args": [0.5]}
+//   {"t": 40.0, "source": "hid", "device": "046d:c21d", "report": [0, 128, 127, 0]}
+//   {"t": 41.0, "source": "action", "action": "freeze", "value": 1}
+//   {"t": 42.0, "source": "bindings", "event": "reload", "file": "bindings.toml"}
+//
+// "cause" is the line number (from 1) of the device event that caused a
+// parameter change. Replay applies, before slicing t, every event stamped
+// <= t in log order: parameter events as recorded; a device event with no
+// recorded effects (a hand-written log) goes through the bindings.
+#include <cstdint>
+#include <cstdio>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "controllers/control_router.hpp"
+#include "controllers/device_event.hpp"
+#include "live/param_set.hpp"
+
+namespace cubism::controllers {
+
+class ControlLogWriter {
+ public:
+  ControlLogWriter() = default;
+  ~ControlLogWriter();
+  ControlLogWriter(const ControlLogWriter&) = delete;
+  ControlLogWriter& operator=(const ControlLogWriter&) = delete;
+
+  // Creates or truncates the file; "" or one line naming what is wrong.
+  std::string open(const std::filesystem::path& path);
+  bool is_open() const { return file_ != nullptr; }
+  void close();
+
+  // Each returns the line number it wrote (from 1), or -1 when not open.
+  std::int64_t device(double t, const DeviceEvent& event);
+  std::int64_t param(double t, const live::ParamSpec& spec, double value, std::int64_t cause);
+  std::int64_t action(double t, const Action& action);
+  std::int64_t bindings(double t, std::string_view event, std::string_view file);
+  void flush();
+
+ private:
+  std::int64_t finish_line();
+
+  std::FILE* file_ = nullptr;
+  std::string line_;  // reused
+  std::int64_t lines_ = 0;
+};
+
+enum class LoggedKind : std::uint8_t { param, device, action, bindings };
+
+struct LoggedEvent {
+  std::int64_t line = 0;
+  double t = 0.0;
+  LoggedKind kind = LoggedKind::param;
+  // param
+  live::ParamId param = -1;
+  double value = 0.0;
+  std::int64_t cause = -1;
+  // device
+  DeviceEvent device;
+  bool has_recorded_effects = false;
+  // action
+  Action action;
+};
+
+// Reads a whole log, resolving parameter names against `params`. On failure
+// returns "FILE:LINE: what is wrong" and leaves `out` empty.
+std::string read_control_log(const std::filesystem::path& path, const live::ParamSet& params,
+                             std::vector<LoggedEvent>& out);
+
+// Steps through a read log as render's clock advances.
+class ControlReplay {
+ public:
+  explicit ControlReplay(std::vector<LoggedEvent> events) : events_(std::move(events)) {}
+
+  // Feeds every event stamped <= t not fed yet, in log order: parameter
+  // events as changes, device events without recorded effects through the
+  // router's bindings, actions into `actions`. `now_ns` stands in for the
+  // arrival time (tempo). Returns how many events it fed.
+  std::size_t feed_until(double t, std::int64_t now_ns, ControlRouter& router);
+
+  std::size_t remaining() const { return events_.size() - next_; }
+
+ private:
+  std::vector<LoggedEvent> events_;
+  std::size_t next_ = 0;
+};
+
+}  // namespace cubism::controllers

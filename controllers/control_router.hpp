@@ -1,0 +1,134 @@
+#pragma once
+// The one door, frame-loop side: every device event (MIDI, OSC, HID), and
+// every direct change (GUI, keys, presets, LFOs, replay), becomes a change of
+// a ParamSet entry or an action here. Changes coalesce to the last value per
+// parameter per frame; apply() writes them before the frame is sliced.
+// Frame-loop thread only; device threads reach it through a ControlInbox.
+#include <array>
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "controllers/bindings.hpp"
+#include "controllers/device_event.hpp"
+#include "controllers/midi_message.hpp"
+#include "controllers/tempo.hpp"
+#include "live/param_set.hpp"
+
+namespace cubism::controllers {
+
+struct Action {
+  ActionKind kind = ActionKind::none;
+  double value = -1.0;         // freeze: 1 on, 0 off, -1 toggle
+  FixedString<64> target;      // style or preset name; empty style: the next one
+  std::int64_t cause = -1;     // control-log line of the device event, or -1
+};
+
+struct AppliedChange {
+  live::ParamId id = -1;
+  double value = 0.0;
+  std::int64_t cause = -1;     // control-log line of the device event that caused it, or -1
+};
+
+struct ControlCounters {
+  std::uint64_t midi = 0, osc = 0, hid = 0;  // events received
+  std::uint64_t bad = 0;                     // unknown address, wrong type, truncated, unbound HID ...
+  std::uint64_t coalesced = 0;               // changes overwritten by a later one in the same frame
+  std::uint64_t held_for_pickup = 0;         // soft takeover: moves ignored until the control passed the value
+};
+
+class ControlRouter {
+ public:
+  static constexpr std::size_t kMonitorLines = 24;
+
+  explicit ControlRouter(live::ParamSet& params);
+
+  // Replaces the bindings. Returns "" or one line per binding whose parameter
+  // is unknown (those bindings are left out, the rest are in force).
+  std::string set_bindings(const Bindings& bindings);
+  const Bindings& bindings() const { return bindings_; }
+
+  // A device event; `cause` is its control-log line (-1 when not logged).
+  void handle(const DeviceEvent& event, std::int64_t cause, std::int64_t now_ns);
+  // A direct change, in the parameter's own units (clamped).
+  void change(live::ParamId id, double value, std::int64_t cause = -1);
+  void act(ActionKind kind, double value, std::string_view target, std::int64_t cause = -1);
+
+  // Beat-synced LFO on a parameter about its current value; nullopt removes it.
+  void set_lfo(live::ParamId id, std::optional<Lfo> lfo);
+
+  // Once per frame, before slicing: runs LFOs, writes the coalesced changes
+  // into the ParamSet and reports them (one per parameter, in the order first
+  // touched) and the actions since the last call. No allocation once warm.
+  void apply(std::int64_t now_ns, std::vector<AppliedChange>& applied, std::vector<Action>& actions);
+
+  // Learn mode: the next MIDI CC, note or pitch bend that arrives is bound to
+  // `id` (replacing an earlier binding of that control). take_learned() hands
+  // the new binding over once, so the caller can save the bindings file.
+  void learn(live::ParamId id) { learning_ = id; }
+  void cancel_learn() { learning_.reset(); }
+  std::optional<live::ParamId> learning() const { return learning_; }
+  bool take_learned(Binding& out);
+
+  Tempo& tempo() { return tempo_; }
+  const Tempo& tempo() const { return tempo_; }
+  const ControlCounters& counters() const { return counters_; }
+  // The last kMonitorLines events, oldest first: "midi cubism: cc 20 ch1 = 0.50 -> mosaic.zoom".
+  template <typename F>
+  void for_each_monitor_line(F&& f) const {
+    const std::size_t n = monitor_count_ < kMonitorLines ? monitor_count_ : kMonitorLines;
+    for (std::size_t i = 0; i < n; ++i) f(monitor_[(monitor_count_ - n + i) % kMonitorLines].view());
+  }
+
+ private:
+  struct BindingState {
+    live::ParamId id = -1;         // resolved parameter, -1 for actions
+    bool picked_up = false;
+    double last_target = -1.0;     // the last unit value this control asked for
+    double last_written = -1.0;    // the parameter value it last wrote
+    bool pressed = false;          // for actions: edge detection
+  };
+  struct PortDecoder {
+    FixedString<64> port;
+    MidiDecoder decoder;
+  };
+
+  void handle_midi(const DeviceEvent& event, std::int64_t cause, std::int64_t now_ns);
+  void handle_osc(const DeviceEvent& event, std::int64_t cause);
+  void handle_hid(const DeviceEvent& event, std::int64_t cause);
+  // A bound control moved to `position` (0..1); `continuous` allows soft takeover.
+  void drive(std::size_t binding, double position, bool continuous, std::int64_t cause);
+  void bad(const char* what, std::string_view detail);
+  void monitor(const char* format, ...) __attribute__((format(printf, 2, 3)));
+  double pending_or_current(live::ParamId id) const;
+  MidiDecoder& decoder_for(std::string_view port);
+
+  live::ParamSet& params_;
+  Bindings bindings_;
+  std::vector<BindingState> states_;
+  std::vector<PortDecoder> decoders_;
+
+  std::vector<double> pending_;
+  std::vector<std::int64_t> pending_cause_;
+  std::vector<char> touched_;
+  std::vector<live::ParamId> touched_order_;
+  std::vector<Action> actions_;
+
+  struct LfoSlot {
+    bool active = false;
+    Lfo lfo;
+    double base_unit = 0.0;
+    double last_written = 0.0;
+  };
+  std::vector<LfoSlot> lfos_;
+
+  std::optional<live::ParamId> learning_;
+  std::optional<Binding> learned_;
+  Tempo tempo_;
+  ControlCounters counters_;
+  std::array<FixedString<128>, kMonitorLines> monitor_{};
+  std::size_t monitor_count_ = 0;
+};
+
+}  // namespace cubism::controllers

@@ -1,0 +1,160 @@
+#include "controllers/midi_input.hpp"
+
+#include <chrono>
+#include <algorithm>
+#include <sstream>
+
+#include <RtMidi.h>
+
+namespace cubism::controllers {
+
+struct MidiInput::Connection {
+  MidiInput* owner = nullptr;
+  std::string name;  // the port as the system names it; the virtual port: its own name
+  std::unique_ptr<RtMidiIn> in;
+};
+
+namespace {
+
+RtMidi::Api to_rtmidi(MidiApi api) { return api == MidiApi::jack ? RtMidi::UNIX_JACK : RtMidi::LINUX_ALSA; }
+
+std::int64_t steady_ns() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now().time_since_epoch())
+      .count();
+}
+
+// RtMidi reports some errors through a callback instead of throwing; keep them quiet here,
+// the calls' results say what matters.
+void ignore_error(RtMidiError::Type, const std::string&, void*) {}
+
+}  // namespace
+
+void MidiInput::on_message(double, std::vector<unsigned char>* bytes, void* user) {
+  auto* connection = static_cast<Connection*>(user);
+  if (!bytes || bytes->empty()) return;
+  DeviceEvent event;
+  event.kind = DeviceKind::midi;
+  event.arrival_ns = steady_ns();
+  event.device.assign(connection->owner->port_name_);
+  if (connection != connection->owner->virtual_port_.get()) event.device.assign(connection->name);
+  event.truncated = bytes->size() > DeviceEvent::kMaxBytes;
+  for (std::size_t i = 0; i < bytes->size() && i < DeviceEvent::kMaxBytes; ++i) event.bytes[event.byte_count++] = (*bytes)[i];
+  connection->owner->received_.fetch_add(1, std::memory_order_relaxed);
+  connection->owner->inbox_.push(event);
+}
+
+std::string MidiInput::start(MidiApi api, const std::string& port_name, const std::string& connect) {
+  stop();
+  api_ = api;
+  port_name_ = port_name;
+  connect_ = connect;
+  const char* api_name = api == MidiApi::jack ? "JACK" : "ALSA";
+  try {
+    auto port = std::make_unique<Connection>();
+    port->owner = this;
+    port->name = port_name;
+    port->in = std::make_unique<RtMidiIn>(to_rtmidi(api), port_name, 4096);
+    port->in->setErrorCallback(ignore_error, nullptr);
+    port->in->ignoreTypes(true, false, true);  // keep clock (timing), drop sysex and active sensing
+    port->in->setCallback(on_message, port.get());
+    port->in->openVirtualPort(port_name);
+    if (!port->in->isPortOpen()) return std::string("MIDI (") + api_name + "): cannot open the virtual port " + port_name;
+    virtual_port_ = std::move(port);
+    probe_ = std::make_unique<RtMidiIn>(to_rtmidi(api), port_name + "-probe");
+    probe_->setErrorCallback(ignore_error, nullptr);
+  } catch (const RtMidiError& e) {
+    virtual_port_.reset();
+    probe_.reset();
+    return std::string("MIDI (") + api_name + "): " + e.getMessage() +
+           (api == MidiApi::jack ? " (is a JACK server running?)" : "");
+  }
+  running_ = true;
+  rescan();
+  watcher_ = std::thread([this] { watch(); });
+  return "";
+}
+
+MidiInput::MidiInput(ControlInbox& inbox) : inbox_(inbox) {}
+
+MidiInput::~MidiInput() { stop(); }
+
+void MidiInput::stop() {
+  {
+    std::lock_guard lock(wake_mutex_);
+    running_ = false;
+  }
+  wake_.notify_all();
+  if (watcher_.joinable()) watcher_.join();
+  std::lock_guard lock(mutex_);
+  connections_.clear();
+  virtual_port_.reset();
+  probe_.reset();
+}
+
+bool MidiInput::wanted(const std::string& name) const {
+  if (connect_ == "none" || connect_.empty()) return false;
+  // Never our own ports (the virtual port and the probe show up in the list).
+  if (name.find(port_name_ + ":") == 0 || name.find(port_name_ + "-probe") != std::string::npos) return false;
+  if (connect_ == "all") return true;
+  std::stringstream list(connect_);
+  std::string fragment;
+  while (std::getline(list, fragment, ','))
+    if (!fragment.empty() && name.find(fragment) != std::string::npos) return true;
+  return false;
+}
+
+void MidiInput::rescan() {
+  if (!probe_) return;
+  std::vector<std::string> present;
+  try {
+    const unsigned count = probe_->getPortCount();
+    for (unsigned i = 0; i < count; ++i) present.push_back(probe_->getPortName(i));
+  } catch (const RtMidiError&) {
+    return;
+  }
+  std::lock_guard lock(mutex_);
+  // Ports that vanished are closed; they are reopened when they come back.
+  std::erase_if(connections_, [&](const std::unique_ptr<Connection>& c) {
+    return std::find(present.begin(), present.end(), c->name) == present.end();
+  });
+  for (unsigned i = 0; i < present.size(); ++i) {
+    const std::string& name = present[i];
+    if (!wanted(name)) continue;
+    const bool open = std::any_of(connections_.begin(), connections_.end(),
+                                  [&](const std::unique_ptr<Connection>& c) { return c->name == name; });
+    if (open) continue;
+    try {
+      auto c = std::make_unique<Connection>();
+      c->owner = this;
+      c->name = name;
+      c->in = std::make_unique<RtMidiIn>(to_rtmidi(api_), port_name_ + "-in", 4096);
+      c->in->setErrorCallback(ignore_error, nullptr);
+      c->in->ignoreTypes(true, false, true);
+      c->in->setCallback(on_message, c.get());
+      c->in->openPort(i, port_name_ + "-in");
+      if (c->in->isPortOpen()) connections_.push_back(std::move(c));
+    } catch (const RtMidiError&) {
+      // The port went away between listing and opening: the next scan retries.
+    }
+  }
+}
+
+void MidiInput::watch() {
+  std::unique_lock lock(wake_mutex_);
+  while (running_) {
+    wake_.wait_for(lock, std::chrono::seconds(1), [this] { return !running_; });
+    if (!running_) break;
+    lock.unlock();
+    rescan();
+    lock.lock();
+  }
+}
+
+std::vector<std::string> MidiInput::connected() const {
+  std::lock_guard lock(mutex_);
+  std::vector<std::string> names;
+  for (const auto& c : connections_) names.push_back(c->name);
+  return names;
+}
+
+}  // namespace cubism::controllers

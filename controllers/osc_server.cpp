@@ -1,0 +1,136 @@
+#include "controllers/osc_server.hpp"
+
+#include <arpa/inet.h>
+#include <cerrno>
+#include <chrono>
+#include <cstring>
+#include <netinet/in.h>
+#include <poll.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <array>
+
+#include <lo/lo.h>
+
+namespace cubism::controllers {
+
+namespace {
+
+std::int64_t steady_ns() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now().time_since_epoch())
+      .count();
+}
+
+std::uint32_t read_be32(const std::uint8_t* p) {
+  return (std::uint32_t{p[0]} << 24) | (std::uint32_t{p[1]} << 16) | (std::uint32_t{p[2]} << 8) | p[3];
+}
+
+}  // namespace
+
+std::string OscServer::start(const std::string& address, int port) {
+  stop();
+  sockaddr_in where{};
+  where.sin_family = AF_INET;
+  where.sin_port = htons(static_cast<std::uint16_t>(port));
+  if (port < 0 || port > 65535) return "--osc-port " + std::to_string(port) + ": must be 0 .. 65535";
+  if (inet_pton(AF_INET, address.c_str(), &where.sin_addr) != 1)
+    return "--osc-bind " + address + ": not an IPv4 address";
+  socket_ = ::socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+  if (socket_ < 0) return std::string("OSC: socket: ") + std::strerror(errno);
+  if (::bind(socket_, reinterpret_cast<sockaddr*>(&where), sizeof where) != 0) {
+    const std::string error = "OSC: cannot listen on " + address + ":" + std::to_string(port) + ": " + std::strerror(errno);
+    ::close(socket_);
+    socket_ = -1;
+    return error;
+  }
+  socklen_t length = sizeof where;
+  ::getsockname(socket_, reinterpret_cast<sockaddr*>(&where), &length);
+  port_ = ntohs(where.sin_port);
+  running_ = true;
+  thread_ = std::thread([this] { run(); });
+  return "";
+}
+
+void OscServer::stop() {
+  running_ = false;
+  if (thread_.joinable()) thread_.join();
+  if (socket_ >= 0) ::close(socket_);
+  socket_ = -1;
+}
+
+void OscServer::run() {
+  std::array<std::uint8_t, 65536> datagram{};
+  while (running_.load(std::memory_order_relaxed)) {
+    pollfd p{socket_, POLLIN, 0};
+    if (::poll(&p, 1, 50) <= 0) continue;
+    sockaddr_in from{};
+    socklen_t length = sizeof from;
+    const ssize_t size = ::recvfrom(socket_, datagram.data(), datagram.size(), 0, reinterpret_cast<sockaddr*>(&from), &length);
+    if (size <= 0) continue;
+    char sender[INET_ADDRSTRLEN + 8] = "";
+    inet_ntop(AF_INET, &from.sin_addr, sender, sizeof sender);
+    dispatch(datagram.data(), static_cast<std::size_t>(size), sender, 0);
+  }
+}
+
+void OscServer::dispatch(std::uint8_t* data, std::size_t size, const char* sender, int depth) {
+  // A bundle: "#bundle\0", an 8-byte time tag, then elements of (int32 size, content).
+  if (size >= 16 && std::memcmp(data, "#bundle", 8) == 0) {
+    if (depth > 8) {
+      malformed_.fetch_add(1, std::memory_order_relaxed);
+      return;
+    }
+    std::size_t at = 16;
+    while (at + 4 <= size) {
+      const std::uint32_t element = read_be32(data + at);
+      at += 4;
+      if (element > size - at || element % 4 != 0) {
+        malformed_.fetch_add(1, std::memory_order_relaxed);
+        return;
+      }
+      dispatch(data + at, element, sender, depth + 1);
+      at += element;
+    }
+    return;
+  }
+  int result = 0;
+  lo_message message = lo_message_deserialise(data, size, &result);
+  if (!message) {
+    malformed_.fetch_add(1, std::memory_order_relaxed);
+    return;
+  }
+  received_.fetch_add(1, std::memory_order_relaxed);
+  DeviceEvent event;
+  event.kind = DeviceKind::osc;
+  event.arrival_ns = steady_ns();
+  event.device.assign(sender);
+  const char* path = lo_get_path(data, static_cast<ssize_t>(size));
+  if (!path || !event.address.assign(path)) event.truncated = true;
+  const int count = lo_message_get_argc(message);
+  const char* types = lo_message_get_types(message);
+  lo_arg** argv = lo_message_get_argv(message);
+  if (count > static_cast<int>(DeviceEvent::kMaxArguments)) event.truncated = true;
+  for (int i = 0; i < count && i < static_cast<int>(DeviceEvent::kMaxArguments); ++i) {
+    OscArgument& a = event.arguments[event.argument_count++];
+    a.type = types[i];
+    switch (types[i]) {
+      case LO_FLOAT: a.number = argv[i]->f; break;
+      case LO_DOUBLE: a.number = argv[i]->d; break;
+      case LO_INT32: a.number = argv[i]->i; break;
+      case LO_INT64: a.number = static_cast<double>(argv[i]->h); break;
+      case LO_TRUE: a.number = 1; break;
+      case LO_FALSE: a.number = 0; break;
+      case LO_STRING:
+      case LO_SYMBOL:
+        a.type = 's';
+        if (!a.text.assign(&argv[i]->s)) event.truncated = true;
+        break;
+      default: a.type = '?'; a.number = 0; break;  // blobs, MIDI, ...: the router rejects them by type
+    }
+  }
+  lo_message_free(message);
+  inbox_.push(event);
+}
+
+}  // namespace cubism::controllers

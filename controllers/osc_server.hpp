@@ -1,0 +1,45 @@
+#pragma once
+// OSC over UDP: a socket bound to one address (127.0.0.1 unless told
+// otherwise) and a thread that decodes each datagram with liblo and pushes
+// its messages into the ControlInbox. Bundles are unpacked (their time tags
+// are ignored: a message applies when it arrives). Malformed datagrams are
+// counted, never fatal.
+#include <atomic>
+#include <cstdint>
+#include <string>
+#include <thread>
+
+#include "controllers/control_inbox.hpp"
+
+namespace cubism::controllers {
+
+class OscServer {
+ public:
+  explicit OscServer(ControlInbox& inbox) : inbox_(inbox) {}
+  ~OscServer() { stop(); }
+  OscServer(const OscServer&) = delete;
+  OscServer& operator=(const OscServer&) = delete;
+
+  // Binds `address`:`port` (port 0: a free one) and starts the thread.
+  // Returns "" or one line naming what is wrong (address in use, not an IPv4 address ...).
+  std::string start(const std::string& address, int port);
+  void stop();
+  int port() const { return port_; }
+
+  std::uint64_t received() const { return received_.load(std::memory_order_relaxed); }
+  std::uint64_t malformed() const { return malformed_.load(std::memory_order_relaxed); }
+
+ private:
+  void run();
+  void dispatch(std::uint8_t* data, std::size_t size, const char* sender, int depth);
+
+  ControlInbox& inbox_;
+  int socket_ = -1;
+  int port_ = 0;
+  std::atomic<bool> running_ = false;
+  std::thread thread_;
+  std::atomic<std::uint64_t> received_ = 0;
+  std::atomic<std::uint64_t> malformed_ = 0;
+};
+
+}  // namespace cubism::controllers

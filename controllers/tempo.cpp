@@ -1,0 +1,82 @@
+#include "controllers/tempo.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+namespace cubism::controllers {
+
+namespace {
+constexpr double kNsPerMinute = 60e9;
+constexpr std::int64_t kTapTimeoutNs = 2'000'000'000;
+}  // namespace
+
+void Tempo::set_reference(std::int64_t now_ns, double beats) {
+  reference_ns_ = now_ns;
+  reference_beats_ = beats;
+}
+
+void Tempo::tap(std::int64_t now_ns) {
+  if (tap_count_ > 0 && now_ns - taps_[static_cast<std::size_t>(tap_count_ - 1)] > kTapTimeoutNs) tap_count_ = 0;
+  if (tap_count_ == static_cast<int>(taps_.size())) {
+    std::rotate(taps_.begin(), taps_.begin() + 1, taps_.end());
+    --tap_count_;
+  }
+  taps_[static_cast<std::size_t>(tap_count_++)] = now_ns;
+  if (tap_count_ >= 2) {
+    const double interval = static_cast<double>(taps_[static_cast<std::size_t>(tap_count_ - 1)] - taps_[0]) /
+                            static_cast<double>(tap_count_ - 1);
+    if (interval > 0) bpm_ = std::clamp(kNsPerMinute / interval, 20.0, 400.0);
+    source_ = Source::tap;
+  }
+  running_ = true;
+  set_reference(now_ns, std::round(beats_at(now_ns)));  // the beat lands on the tap
+}
+
+void Tempo::midi_clock(std::int64_t now_ns) {
+  if (last_pulse_ns_ > 0) {
+    const double interval = static_cast<double>(now_ns - last_pulse_ns_);
+    if (interval > 0 && interval < 1e9) {
+      pulse_interval_ns_ = pulse_interval_ns_ > 0 ? 0.9 * pulse_interval_ns_ + 0.1 * interval : interval;
+      bpm_ = std::clamp(kNsPerMinute / (pulse_interval_ns_ * 24.0), 20.0, 400.0);
+      source_ = Source::midi_clock;
+    }
+  }
+  last_pulse_ns_ = now_ns;
+  if (running_) {
+    ++pulses_;
+    set_reference(now_ns, static_cast<double>(pulses_) / 24.0);
+  }
+}
+
+void Tempo::midi_start(std::int64_t now_ns) {
+  pulses_ = 0;
+  running_ = true;
+  set_reference(now_ns, 0.0);
+}
+
+void Tempo::midi_continue(std::int64_t now_ns) {
+  running_ = true;
+  set_reference(now_ns, static_cast<double>(pulses_) / 24.0);
+}
+
+void Tempo::midi_stop() { running_ = false; }
+
+double Tempo::beats_at(std::int64_t now_ns) const {
+  if (!running_) return reference_beats_;
+  return reference_beats_ + static_cast<double>(now_ns - reference_ns_) * bpm_ / kNsPerMinute;
+}
+
+double Lfo::value_at(double beats) const {
+  const double cycles = beats / std::max(division, 1e-6);
+  const double phase = cycles - std::floor(cycles);
+  switch (shape) {
+    case LfoShape::sine: return std::sin(2.0 * std::numbers::pi * phase);
+    case LfoShape::triangle: return phase < 0.5 ? 4.0 * phase - 1.0 : 3.0 - 4.0 * phase;
+    case LfoShape::square: return phase < 0.5 ? 1.0 : -1.0;
+    case LfoShape::saw: return 2.0 * phase - 1.0;
+  }
+  return 0.0;
+}
+
+}  // namespace cubism::controllers
