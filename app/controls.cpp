@@ -100,7 +100,13 @@ FrameActions Controls::before_slice(double t, std::int64_t now_ns) {
   return out;
 }
 
-void Controls::presented(std::int64_t now_ns) {
+std::optional<double> Controls::replay_frame_time(std::int64_t k) const {
+  if (!replay_ || k < 0 || static_cast<std::size_t>(k) >= replay_->frame_times().size()) return std::nullopt;
+  return replay_->frame_times()[static_cast<std::size_t>(k)];
+}
+
+void Controls::presented(double t, std::int64_t now_ns) {
+  log_.frame(t);
   for (const std::int64_t arrival : arrivals_) {
     latency_ms_[latency_count_ % kLatencyWindow] = static_cast<double>(now_ns - arrival) / 1e6;
     ++latency_count_;

@@ -57,7 +57,11 @@ class Controls {
   // the inbox (live), applies the frame's changes, logs them stamped t.
   FrameActions before_slice(double t, std::int64_t now_ns);
   // After presenting that frame: samples control latency (event arrival to presentation).
-  void presented(std::int64_t now_ns);
+  // Live with a log: also records t as a presented frame.
+  void presented(double t, std::int64_t now_ns);
+  // Render replaying a recorded live session: the t of its output frame k, if the log has one.
+  std::optional<double> replay_frame_time(std::int64_t k) const;
+  bool replays_frame_times() const { return replay_ && !replay_->frame_times().empty(); }
   // Live, a few times a second: reloads a changed bindings file (the last
   // good one stays in force when the new one is malformed) and saves learned bindings.
   void poll_files(double t);

@@ -239,7 +239,9 @@ SessionResult run_render(const SessionOptions& options, const FrameCallback& on_
   double render_seconds = 0.0;
   double previous_t = -1.0;
   for (std::int64_t k = 0; options.frames < 0 || k < options.frames; ++k) {
-    double t = clock.time_of(k);
+    // A recorded live session is shown at the times it presented; otherwise t = k * f_in / F.
+    if (controls.replays_frame_times() && !controls.replay_frame_time(k)) break;
+    double t = controls.replay_frame_time(k).value_or(clock.time_of(k));
     engine.step_until(clock.ingest_target(t, engine.last_frame()));
     if (engine.ended()) {
       const std::int64_t last = engine.last_frame();
@@ -465,7 +467,7 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
       live::ScopedStage timer(times, live::Stage::output);
       output->present(gpu.target);
     }
-    controls.presented(steady_now_ns());
+    controls.presented(*t, steady_now_ns());
     ++result.stats.frames_out;
     if (on_frame) {
       FrameReport report{result.stats.frames_out - 1, *t, newest, &gpu.target, std::nullopt, false};

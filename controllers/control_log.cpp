@@ -158,6 +158,12 @@ std::int64_t ControlLogWriter::bindings(double t, std::string_view event, std::s
   return finish_line();
 }
 
+std::int64_t ControlLogWriter::frame(double t) {
+  if (!file_) return -1;
+  begin(line_, t, "frame");
+  return finish_line();
+}
+
 std::string read_control_log(const std::filesystem::path& path, const live::ParamSet& params,
                              std::vector<LoggedEvent>& out) {
   out.clear();
@@ -266,15 +272,22 @@ std::string read_control_log(const std::filesystem::path& path, const live::Para
         for (LoggedEvent& earlier : events)
           if (earlier.line == e.action.cause) earlier.has_recorded_effects = true;
       }
+    } else if (source == "frame") {
+      e.kind = LoggedKind::frame;
     } else if (source == "bindings" || source == "quality") {
       e.kind = LoggedKind::bindings;  // a record of what happened; nothing to apply
     } else {
-      return fail("unknown source \"" + source + "\" (param, midi, osc, hid, action, bindings)");
+      return fail("unknown source \"" + source + "\" (param, midi, osc, hid, action, bindings, frame)");
     }
     events.push_back(std::move(e));
   }
   out = std::move(events);
   return "";
+}
+
+ControlReplay::ControlReplay(std::vector<LoggedEvent> events) : events_(std::move(events)) {
+  for (const LoggedEvent& e : events_)
+    if (e.kind == LoggedKind::frame) frame_times_.push_back(e.t);
 }
 
 std::size_t ControlReplay::feed_until(double t, std::int64_t now_ns, ControlRouter& router) {
@@ -292,7 +305,8 @@ std::size_t ControlReplay::feed_until(double t, std::int64_t now_ns, ControlRout
       case LoggedKind::action:
         router.act(e.action.kind, e.action.value, e.action.target.view(), e.line);
         break;
-      case LoggedKind::bindings: break;
+      case LoggedKind::bindings:
+      case LoggedKind::frame: break;
     }
   }
   return fed;

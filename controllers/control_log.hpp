@@ -10,6 +10,11 @@
 //   {"t": 40.0, "source": "hid", "device": "046d:c21d", "report": [0, 128, 127, 0]}
 //   {"t": 41.0, "source": "action", "action": "freeze", "value": 1}
 //   {"t": 42.0, "source": "bindings", "event": "reload", "file": "bindings.toml"}
+//   {"t": 42.37, "source": "frame"}
+//
+// A "frame" line records the t of each frame live presented; render, given
+// such a log, shows exactly those times, so the replay equals the
+// performance frame for frame (freezes and catch-ups included).
 //
 // "cause" is the line number (from 1) of the device event that caused a
 // parameter change. Replay applies, before slicing t, every event stamped
@@ -44,6 +49,7 @@ class ControlLogWriter {
   std::int64_t param(double t, const live::ParamSpec& spec, double value, std::int64_t cause);
   std::int64_t action(double t, const Action& action);
   std::int64_t bindings(double t, std::string_view event, std::string_view file);
+  std::int64_t frame(double t);
   void flush();
 
  private:
@@ -54,7 +60,7 @@ class ControlLogWriter {
   std::int64_t lines_ = 0;
 };
 
-enum class LoggedKind : std::uint8_t { param, device, action, bindings };
+enum class LoggedKind : std::uint8_t { param, device, action, bindings, frame };
 
 struct LoggedEvent {
   std::int64_t line = 0;
@@ -79,7 +85,7 @@ std::string read_control_log(const std::filesystem::path& path, const live::Para
 // Steps through a read log as render's clock advances.
 class ControlReplay {
  public:
-  explicit ControlReplay(std::vector<LoggedEvent> events) : events_(std::move(events)) {}
+  explicit ControlReplay(std::vector<LoggedEvent> events);
 
   // Feeds every event stamped <= t not fed yet, in log order: parameter
   // events as changes, device events without recorded effects through the
@@ -88,9 +94,12 @@ class ControlReplay {
   std::size_t feed_until(double t, std::int64_t now_ns, ControlRouter& router);
 
   std::size_t remaining() const { return events_.size() - next_; }
+  // The presented times of a recorded live session, in order; empty for a hand-written log.
+  const std::vector<double>& frame_times() const { return frame_times_; }
 
  private:
   std::vector<LoggedEvent> events_;
+  std::vector<double> frame_times_;
   std::size_t next_ = 0;
 };
 

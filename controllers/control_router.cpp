@@ -171,7 +171,10 @@ void ControlRouter::drive(std::size_t index, double position, bool continuous, s
   const double current_value = pending_or_current(id);
   if (continuous && b.pickup) {
     // Someone else moved the parameter since this control last wrote it: pick up again.
-    if (state.picked_up && current_value != state.last_written) state.picked_up = false;
+    if (state.picked_up && state.wrote && current_value != state.last_written) {
+      state.picked_up = false;
+      state.last_target = -1.0;  // a crossing counts only from moves after the takeover was lost
+    }
     if (!state.picked_up) {
       const double current = params_.to_unit(id, current_value);
       const bool near = std::abs(target - current) <= kPickupTolerance;
@@ -188,6 +191,7 @@ void ControlRouter::drive(std::size_t index, double position, bool continuous, s
   const double value = params_.from_unit(id, target);
   change(id, value, cause);
   state.last_written = params_.clamp(id, value);
+  state.wrote = true;
 }
 
 void ControlRouter::handle_midi(const DeviceEvent& event, std::int64_t cause, std::int64_t now_ns) {

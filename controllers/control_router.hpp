@@ -86,7 +86,8 @@ class ControlRouter {
     live::ParamId id = -1;         // resolved parameter, -1 for actions
     bool picked_up = false;
     double last_target = -1.0;     // the last unit value this control asked for
-    double last_written = -1.0;    // the parameter value it last wrote
+    double last_written = 0.0;     // the parameter value it last wrote
+    bool wrote = false;            // last_written is set
     bool pressed = false;          // for actions: edge detection
   };
   struct PortDecoder {
