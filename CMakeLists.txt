@@ -43,8 +43,9 @@ pkg_check_modules(LIBLO REQUIRED IMPORTED_TARGET liblo)
 pkg_check_modules(RTMIDI REQUIRED IMPORTED_TARGET rtmidi)
 pkg_check_modules(HIDAPI REQUIRED IMPORTED_TARGET hidapi-hidraw)
 pkg_check_modules(TOMLPP REQUIRED IMPORTED_TARGET tomlplusplus)
+pkg_check_modules(JACK REQUIRED IMPORTED_TARGET jack)
 target_link_libraries(cubism_controllers PUBLIC cubism_live nlohmann_json::nlohmann_json
-                      PRIVATE PkgConfig::LIBLO PkgConfig::RTMIDI PkgConfig::HIDAPI PkgConfig::TOMLPP)
+                      PRIVATE PkgConfig::LIBLO PkgConfig::RTMIDI PkgConfig::HIDAPI PkgConfig::TOMLPP PkgConfig::JACK)
 
 # shaders: GLSL files embedded into the binary at build time.
 file(GLOB SHADER_FILES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/shaders/*.vert ${CMAKE_SOURCE_DIR}/shaders/*.frag ${CMAKE_SOURCE_DIR}/shaders/*.glsl)

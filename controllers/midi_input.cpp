@@ -5,6 +5,7 @@
 #include <sstream>
 
 #include <RtMidi.h>
+#include <jack/jack.h>
 
 namespace cubism::controllers {
 
@@ -26,6 +27,9 @@ std::int64_t steady_ns() {
 // RtMidi reports some errors through a callback instead of throwing; keep them quiet here,
 // the calls' results say what matters.
 void ignore_error(RtMidiError::Type, const std::string&, void*) {}
+
+// libjack prints to stderr when no server runs; the one line start() returns says it instead.
+void quiet_jack(const char*) {}
 
 }  // namespace
 
@@ -49,6 +53,10 @@ std::string MidiInput::start(MidiApi api, const std::string& port_name, const st
   port_name_ = port_name;
   connect_ = connect;
   const char* api_name = api == MidiApi::jack ? "JACK" : "ALSA";
+  if (api == MidiApi::jack) {
+    jack_set_error_function(quiet_jack);
+    jack_set_info_function(quiet_jack);
+  }
   try {
     auto port = std::make_unique<Connection>();
     port->owner = this;
@@ -57,8 +65,7 @@ std::string MidiInput::start(MidiApi api, const std::string& port_name, const st
     port->in->setErrorCallback(ignore_error, nullptr);
     port->in->ignoreTypes(true, false, true);  // keep clock (timing), drop sysex and active sensing
     port->in->setCallback(on_message, port.get());
-    port->in->openVirtualPort(port_name);
-    if (!port->in->isPortOpen()) return std::string("MIDI (") + api_name + "): cannot open the virtual port " + port_name;
+    port->in->openVirtualPort(port_name);  // throws when it cannot (RtMidi's isPortOpen() is false for virtual ports)
     virtual_port_ = std::move(port);
     probe_ = std::make_unique<RtMidiIn>(to_rtmidi(api), port_name + "-probe");
     probe_->setErrorCallback(ignore_error, nullptr);
