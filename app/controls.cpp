@@ -1,6 +1,8 @@
 #include "app/controls.hpp"
 
 #include <algorithm>
+#include <cstdio>
+#include <cstdlib>
 
 #include "controllers/midi_input.hpp"
 #include "live/log.hpp"
@@ -56,6 +58,90 @@ std::string Controls::start_midi(const std::string& port_name, const std::string
 
 std::string Controls::record(const std::filesystem::path& path) { return log_.open(path); }
 
+std::string Controls::open_presets(const std::filesystem::path& folder, const std::string& style) {
+  style_ = style;
+  return presets_.open(folder, style, params_);
+}
+
+void Controls::set_style(const std::string& style) {
+  if (style == style_) return;
+  if (std::string error = open_presets(presets_.folder(), style); !error.empty()) live::log_error(error);
+}
+
+void Controls::style_switched(double t, const std::string& style, std::int64_t cause) {
+  controllers::Action action;
+  action.kind = controllers::ActionKind::style;
+  action.target.assign(style);
+  action.cause = cause;
+  log_.action(t, action);
+  set_style(style);
+}
+
+std::string Controls::recall_preset(std::string_view name, double fade_seconds, std::int64_t now_ns, std::int64_t cause) {
+  const controllers::Preset* preset = presets_.find(name);
+  if (!preset) {
+    // Keys and pads may name a preset by its place in the list: "#1" is the first.
+    if (name.size() > 1 && name[0] == '#' && name.find_first_not_of("0123456789", 1) == std::string_view::npos &&
+        name.size() < 6)
+      preset = presets_.at(static_cast<std::size_t>(std::stoi(std::string(name.substr(1)))) - 1);
+  }
+  if (!preset) {
+    preset_message_ = "no preset "" + std::string(name) + "" for " + style_ + " in " + presets_.folder().string();
+    return preset_message_;
+  }
+  const double seconds = fade_seconds >= 0.0 ? fade_seconds : preset->fade_seconds;
+  for (const auto& [id, value] : preset->values) router_.fade_to(id, value, seconds, now_ns, cause);
+  char text[128];
+  std::snprintf(text, sizeof text, "preset %s (%.1f s)", preset->name.c_str(), seconds);
+  preset_message_ = text;
+  live::log_info(preset_message_);
+  return "";
+}
+
+std::string Controls::save_preset(const std::string& name) {
+  if (std::string error = presets_.save(name, params_, 0.0); !error.empty()) {
+    preset_message_ = error;
+    return error;
+  }
+  preset_message_ = "saved preset " + name + " in " + presets_.folder().string();
+  live::log_info(preset_message_);
+  return "";
+}
+
+std::string Controls::add_lfo(std::string_view text) {
+  const std::size_t eq = text.find('=');
+  if (eq == std::string_view::npos) return "--lfo " + std::string(text) + ": expected NAME=SHAPE[:DEPTH[:DIVISION]]";
+  const std::string name(text.substr(0, eq));
+  const std::optional<live::ParamId> id = params_.find(name);
+  if (!id) return "--lfo: unknown parameter \"" + name + "\" (cubism styles lists them)";
+  std::vector<std::string> fields;
+  std::string rest(text.substr(eq + 1));
+  for (std::size_t start = 0;;) {
+    const std::size_t colon = rest.find(':', start);
+    fields.push_back(rest.substr(start, colon == std::string::npos ? std::string::npos : colon - start));
+    if (colon == std::string::npos) break;
+    start = colon + 1;
+  }
+  controllers::Lfo lfo;
+  if (fields[0] == "sine") lfo.shape = controllers::LfoShape::sine;
+  else if (fields[0] == "triangle") lfo.shape = controllers::LfoShape::triangle;
+  else if (fields[0] == "square") lfo.shape = controllers::LfoShape::square;
+  else if (fields[0] == "saw") lfo.shape = controllers::LfoShape::saw;
+  else return "--lfo " + std::string(text) + ": unknown shape \"" + fields[0] + "\" (sine, triangle, square, saw)";
+  auto number = [](const std::string& field, double& out) {
+    char* end = nullptr;
+    out = std::strtod(field.c_str(), &end);
+    return !field.empty() && end && *end == '\0';
+  };
+  if (fields.size() > 1 && (!number(fields[1], lfo.depth) || lfo.depth < 0.0 || lfo.depth > 1.0))
+    return "--lfo " + std::string(text) + ": depth must be 0..1 (of the range, either side)";
+  if (fields.size() > 2 && (!number(fields[2], lfo.division) || lfo.division <= 0.0 || lfo.division > 64.0))
+    return "--lfo " + std::string(text) + ": division must be beats per cycle, above 0 and at most 64";
+  if (fields.size() > 3) return "--lfo " + std::string(text) + ": expected NAME=SHAPE[:DEPTH[:DIVISION]]";
+  router_.set_lfo(*id, lfo);
+  return "";
+}
+
 std::string Controls::replay(const std::filesystem::path& path) {
   std::vector<controllers::LoggedEvent> events;
   if (std::string error = controllers::read_control_log(path, params_, events); !error.empty()) return error;
@@ -81,8 +167,10 @@ FrameActions Controls::before_slice(double t, std::int64_t now_ns) {
     log_.param(t, params_.spec(change.id), change.value, change.cause);
 
   FrameActions out;
+  bool recalled = false;
   for (const controllers::Action& action : actions_) {
-    log_.action(t, action);
+    // A style switch is logged when it shows (style_switched), not when asked for.
+    const std::int64_t line = action.kind == controllers::ActionKind::style ? -1 : log_.action(t, action);
     switch (action.kind) {
       case controllers::ActionKind::freeze:
         if (action.value < 0) out.toggle_freeze = !out.toggle_freeze;
@@ -90,12 +178,22 @@ FrameActions Controls::before_slice(double t, std::int64_t now_ns) {
         break;
       case controllers::ActionKind::tap: router_.tempo().tap(now_ns); break;
       case controllers::ActionKind::style:
+        out.switch_style = true;
+        out.style = action.target;
+        out.style_cause = action.cause;
+        break;
       case controllers::ActionKind::preset:
-        live::log_warning(std::string(controllers::to_string(action.kind)) + " \"" +
-                          std::string(action.target.view()) + "\": switching is not built yet");
+        if (std::string error = recall_preset(action.target.view(), action.value, now_ns, line); !error.empty())
+          live::log_warning(error);
+        else recalled = true;
         break;
       case controllers::ActionKind::none: break;
     }
+  }
+  if (recalled) {  // a preset's first step (all of it, without a fade) shows in this very frame
+    router_.apply(now_ns, applied_, actions_);
+    for (const controllers::AppliedChange& change : applied_)
+      log_.param(t, params_.spec(change.id), change.value, change.cause);
   }
   return out;
 }

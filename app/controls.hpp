@@ -17,6 +17,7 @@
 #include "controllers/control_log.hpp"
 #include "controllers/control_router.hpp"
 #include "controllers/osc_server.hpp"
+#include "controllers/presets.hpp"
 #include "live/param_set.hpp"
 
 namespace cubism::controllers {
@@ -29,6 +30,9 @@ namespace cubism::app {
 struct FrameActions {
   std::optional<bool> freeze;  // set: freeze (true) or release (false)
   bool toggle_freeze = false;
+  bool switch_style = false;   // to `style`; empty: the next in the catalog
+  controllers::FixedString<64> style;
+  std::int64_t style_cause = -1;  // control-log line of the device event that asked, or -1
 };
 
 class Controls {
@@ -46,10 +50,29 @@ class Controls {
   // list of name fragments). Returns "" or why MIDI is off (not fatal live).
   std::string start_midi(const std::string& port_name, const std::string& connect);
   std::string record(const std::filesystem::path& path);
+  // The presets of `style` in `folder` (which need not exist). "" or the malformed files, one a line.
+  std::string open_presets(const std::filesystem::path& folder, const std::string& style);
+  // The active style changed: its presets are listed from now on.
+  void set_style(const std::string& style);
+  // Live: the style switched to shows from the frame at t. Logged then (not
+  // when asked for), so a replay switches at the very frame the live run did.
+  void style_switched(double t, const std::string& style, std::int64_t cause);
+  const controllers::PresetLibrary& presets() const { return presets_; }
+  // Starts a crossfade to a preset of the active style; fade < 0: the preset's own time.
+  // "" or why not (unknown preset). The changes are logged with the action as their cause.
+  std::string recall_preset(std::string_view name, double fade_seconds, std::int64_t now_ns, std::int64_t cause = -1);
+  // Saves the active style's values as `name`. "" or what went wrong.
+  std::string save_preset(const std::string& name);
+  // The outcome of the last preset recall or save, for the panel.
+  const std::string& preset_message() const { return preset_message_; }
+  // "NAME=SHAPE[:DEPTH[:DIVISION]]", e.g. "mosaic.zoom=sine:0.2:1": a beat-synced LFO. "" or what is wrong.
+  std::string add_lfo(std::string_view text);
   std::string replay(const std::filesystem::path& path);
 
   // A key, the GUI or the command line asked for an action.
-  void act(controllers::ActionKind kind, double value = -1.0) { router_.act(kind, value, ""); }
+  void act(controllers::ActionKind kind, double value = -1.0, std::string_view target = "") {
+    router_.act(kind, value, target);
+  }
   // A direct change (GUI, keyboard, presets).
   void change(live::ParamId id, double value) { router_.change(id, value); }
 
@@ -85,6 +108,9 @@ class Controls {
   std::unique_ptr<controllers::MidiInput> midi_;
   controllers::ControlLogWriter log_;
   std::unique_ptr<controllers::ControlReplay> replay_;
+  controllers::PresetLibrary presets_;
+  std::string style_;
+  std::string preset_message_;
 
   std::filesystem::path bindings_path_;
   bool watch_bindings_ = false;

@@ -11,6 +11,7 @@
 #include "app/session.hpp"
 #include "controllers/bindings.hpp"
 #include "controllers/keyboard.hpp"
+#include "controllers/presets.hpp"
 #include "live/log.hpp"
 #include "live/param_set.hpp"
 #include "live/style.hpp"
@@ -31,6 +32,12 @@ void add_common(CLI::App& command, SessionOptions& options, std::string& size) {
   command.add_option("--seed", options.seed, "seed of the styles' random choices")->capture_default_str();
   command.add_option("--stats", options.stats_file, "write timing and frame counts as JSON to FILE");
   command.add_option("--shader-dir", options.shader_dir, "read shaders from DIR (live: reload them when they change)");
+  command.add_option("--presets", options.presets_folder,
+                     "presets folder (default: " + cubism::controllers::default_presets_folder().string() + ")");
+  command.add_option("--preset", options.preset, "recall this preset of the style before the first frame");
+  command.add_option("--lfo", options.lfos,
+                     "NAME=SHAPE[:DEPTH[:DIVISION]]: a beat-synced LFO on a parameter (sine|triangle|square|saw, "
+                     "depth 0..1 of the range, beats per cycle; repeatable)");
 }
 
 int print_styles(bool as_json) {
@@ -115,6 +122,8 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   live->add_option("--record-controls", live_options.record_controls,
                    "write every control event to FILE.jsonl (replay with render --controls)");
+  bool no_panel = false;
+  live->add_flag("--no-panel", no_panel, "start with the control panel hidden (Tab shows it)");
   live->footer("Keys: " + cubism::controllers::describe_key_bindings() + ".");
 
   SessionOptions render_options;
@@ -165,6 +174,7 @@ int main(int argc, char** argv) {
     return 2;
   }
   live_options.midi = !no_midi;
+  live_options.panel = !no_panel;
   if (live_options.bindings_file.empty() && std::filesystem::exists(cubism::controllers::default_bindings_path()))
     live_options.bindings_file = cubism::controllers::default_bindings_path().string();
   if (live_options.input.empty()) {

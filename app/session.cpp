@@ -3,6 +3,7 @@
 #include "app/session.hpp"
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -24,6 +25,7 @@
 #include "live/log.hpp"
 #include "live/param_set.hpp"
 #include "live/style.hpp"
+#include "render/control_panel.hpp"
 #include "render/frame_ring.hpp"
 #include "render/gl.hpp"
 #include "render/gl_context.hpp"
@@ -48,7 +50,9 @@ double seconds_between(Clock::time_point a, Clock::time_point b) {
 struct Prepared {
   live::ParamSet params;
   std::vector<std::unique_ptr<live::Style>> styles;  // every style declares its controls
-  live::Style* style = nullptr;
+  live::Style* style = nullptr;                      // the one asked for
+  std::size_t style_index = 0;
+  std::vector<live::Style*> style_pointers;           // for the engine, in catalog order
   std::unique_ptr<capture::FrameSource> source;
   capture::SourceInfo info;
   int width = 0, height = 0;
@@ -64,7 +68,11 @@ std::string prepare(const SessionOptions& options, bool live_run, Prepared& p) {
   for (const live::StyleEntry& entry : live::style_catalog()) {
     p.styles.push_back(entry.make(options.seed));
     p.styles.back()->declare(p.params);
-    if (entry.name == options.style) p.style = p.styles.back().get();
+    p.style_pointers.push_back(p.styles.back().get());
+    if (entry.name == options.style) {
+      p.style = p.styles.back().get();
+      p.style_index = p.styles.size() - 1;
+    }
   }
   if (!p.style) return "unknown style \"" + options.style + "\" (known: " + live::style_names() + ")";
   for (const std::string& assignment : options.sets)
@@ -114,6 +122,29 @@ void collect_stages(live::StageTimes& times, SessionStats& stats) {
 }
 
 SessionResult bad_input(std::string error) { return {2, std::move(error), {}}; }
+
+// The catalog index a style action names; empty: the one after `active`.
+std::optional<std::size_t> style_for_action(std::string_view target, std::size_t active) {
+  const auto& catalog = live::style_catalog();
+  if (target.empty()) return (active + 1) % catalog.size();
+  for (std::size_t i = 0; i < catalog.size(); ++i)
+    if (catalog[i].name == target) return i;
+  live::log_warning("style \"" + std::string(target) + "\": no such style (known: " + live::style_names() + ")");
+  return std::nullopt;
+}
+
+// Controls every run shares: presets of the style, LFOs from the command line.
+std::string prepare_controls(const SessionOptions& options, Controls& controls) {
+  const std::filesystem::path folder =
+      options.presets_folder.empty() ? controllers::default_presets_folder()
+                                     : std::filesystem::path(options.presets_folder);
+  if (std::string error = controls.open_presets(folder, options.style); !error.empty()) live::log_error(error);
+  if (!options.preset.empty())
+    if (std::string error = controls.recall_preset(options.preset, 0.0, 0); !error.empty()) return error;
+  for (const std::string& lfo : options.lfos)
+    if (std::string error = controls.add_lfo(lfo); !error.empty()) return error;
+  return "";
+}
 
 }  // namespace
 
@@ -199,6 +230,7 @@ SessionResult run_render(const SessionOptions& options, const FrameCallback& on_
     if (std::string error = controls.load_bindings(options.bindings_file, false); !error.empty()) return bad_input(error);
   if (!options.controls_file.empty())
     if (std::string error = controls.replay(options.controls_file); !error.empty()) return bad_input(error);
+  if (std::string error = prepare_controls(options, controls); !error.empty()) return bad_input(error);
   if (on_controls) on_controls(controls);
 
   std::unique_ptr<render::Output> output;
@@ -224,7 +256,7 @@ SessionResult run_render(const SessionOptions& options, const FrameCallback& on_
   live::EngineOptions engine_options;
   engine_options.lookahead = options.lookahead;
   engine_options.past = options.past;
-  live::Engine engine(std::move(p.source), *p.style, p.params, engine_options);
+  live::Engine engine(std::move(p.source), p.style_pointers, p.style_index, p.params, engine_options);
   const live::RenderClock clock(p.info.fps, p.fps, options.lookahead);
   live::ParamSnapshot snapshot;
   live::SliceBatch batch;
@@ -256,7 +288,16 @@ SessionResult run_render(const SessionOptions& options, const FrameCallback& on_
       }
     }
     gpu.ring.sync(engine.cube());
-    controls.before_slice(t, steady_now_ns());  // replayed events stamped <= t; freeze has no meaning here
+    // Replayed events stamped <= t; freeze has no meaning here. The render
+    // clock stands in for the steady clock (40 ms a frame), so fades and LFOs
+    // move the same way on every render.
+    const FrameActions actions = controls.before_slice(t, static_cast<std::int64_t>(t * 40e6));
+    if (actions.switch_style)
+      if (const auto index = style_for_action(actions.style.view(), engine.active_style())) {
+        engine.request_style(*index);
+        engine.switch_style_if_idle();
+        controls.set_style(std::string(live::style_catalog()[*index].name));
+      }
     p.params.apply_posted();
     p.params.snapshot(snapshot);
     engine.publish_params(snapshot);
@@ -267,7 +308,7 @@ SessionResult run_render(const SessionOptions& options, const FrameCallback& on_
       batch.clear();
       const live::SliceContext slice_context{gpu.ring.oldest(), gpu.ring.newest(), gpu.ring.width(),
                                              gpu.ring.height(), p.width, p.height};
-      p.style->slice(t, snapshot, slice_context, batch);
+      engine.style(engine.active_style()).slice(t, snapshot, slice_context, batch);
     }
     {
       live::ScopedStage timer(times, live::Stage::draw);
@@ -327,6 +368,7 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
   if (options.midi)
     if (std::string error = controls.start_midi(options.midi_port, options.midi_connect); !error.empty())
       live::log_warning(error + " (running without MIDI)");
+  if (std::string error = prepare_controls(options, controls); !error.empty()) return bad_input(error);
   if (on_controls) on_controls(controls);
 
   std::string error;
@@ -370,7 +412,7 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
   live::EngineOptions engine_options;
   engine_options.lookahead = options.lookahead;
   engine_options.past = options.past;
-  live::Engine engine(std::move(p.source), *p.style, p.params, engine_options);
+  live::Engine engine(std::move(p.source), p.style_pointers, p.style_index, p.params, engine_options);
   live::LiveClock clock(options.lookahead, options.past, p.info.fps);
   live::ParamSnapshot snapshot;
   live::SliceBatch batch;
@@ -384,6 +426,7 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
   const auto frame_period = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(1.0 / p.fps));
   Clock::time_point next_deadline = start + frame_period;
   bool frozen = false, quit = false;
+  Clock::time_point last_presented = start;
   double clock_t_for_log = 0.0;  // the last sliced t: stamps file events between frames
 
   // The on-screen messages change only with the freeze, the filling of the
@@ -402,17 +445,103 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
     if (window_output) window_output->set_messages(messages);
   };
 
+  // The panel: drawn over the window by the output, its requests handed to the one door next frame.
+  std::unique_ptr<render::ControlPanel> panel;
+  render::PanelStatus panel_status;
+  render::PanelRequests panel_requests;
+  panel_requests.changes.reserve(64);
+  std::vector<std::string_view> style_names;
+  for (const live::StyleEntry& entry : live::style_catalog()) style_names.push_back(entry.name);
+  std::array<std::string_view, controllers::ControlRouter::kMonitorLines> monitor_lines{};
+  const std::string key_hints = controllers::describe_key_bindings();
+  double output_fps = 0.0;
+  if (window_output) {
+    panel = std::make_unique<render::ControlPanel>(p.params);
+    panel->set_visible(options.panel);
+    window_output->set_overlay([&] { panel->draw(p.params, panel_status, panel_requests); });
+  }
+  auto fill_panel_status = [&] {
+    const controllers::ControlRouter& router = controls.router();
+    panel_status.style = style_names[engine.active_style()];
+    panel_status.styles = style_names;
+    panel_status.presets = controls.presets().names();
+    panel_status.lookahead = options.lookahead;
+    panel_status.output_fps = output_fps;
+    panel_status.input_fps = p.info.fps;
+    panel_status.frames_in = engine.frames_in();
+    panel_status.frames_out = result.stats.frames_out;
+    panel_status.dropped = engine.dropped();
+    panel_status.frozen = frozen;
+    panel_status.fullscreen = window && window->fullscreen();
+    panel_status.bpm = router.tempo().bpm();
+    panel_status.beats = router.tempo().beats_at(steady_now_ns());
+    panel_status.tempo_source = router.tempo().source() == controllers::Tempo::Source::midi_clock ? "MIDI clock"
+                                : router.tempo().source() == controllers::Tempo::Source::tap     ? "tap"
+                                                                                                  : "default";
+    panel_status.learning = router.learning();
+    std::size_t lines = 0;
+    router.for_each_monitor_line([&](std::string_view line) { monitor_lines[lines++] = line; });
+    panel_status.monitor = std::span<const std::string_view>(monitor_lines.data(), lines);
+    const controllers::ControlCounters& c = router.counters();
+    panel_status.midi_events = c.midi;
+    panel_status.osc_events = c.osc;
+    panel_status.hid_events = c.hid;
+    panel_status.bad_events = c.bad;
+    panel_status.coalesced = c.coalesced;
+    panel_status.preset_message = controls.preset_message();
+    panel_status.key_hints = key_hints;
+  };
+  // What the panel asked for last frame, through the one door.
+  auto take_panel_requests = [&] {
+    if (panel_requests.empty()) return;
+    for (const auto& [id, value] : panel_requests.changes) controls.change(id, value);
+    if (panel_requests.learn) controls.router().learn(*panel_requests.learn);
+    if (panel_requests.cancel_learn) controls.router().cancel_learn();
+    if (panel_requests.style) controls.act(controllers::ActionKind::style, -1.0, style_names[*panel_requests.style]);
+    if (panel_requests.preset && *panel_requests.preset < controls.presets().names().size())
+      controls.act(controllers::ActionKind::preset, panel_requests.preset_fade_seconds,
+                   controls.presets().names()[*panel_requests.preset]);
+    if (panel_requests.save_preset) controls.save_preset(std::string(*panel_requests.save_preset));
+    if (panel_requests.lfo) {
+      const auto& [id, lfo] = *panel_requests.lfo;
+      std::optional<controllers::Lfo> set;
+      if (lfo) set = controllers::Lfo{static_cast<controllers::LfoShape>(lfo->shape), lfo->depth, lfo->division};
+      controls.router().set_lfo(id, set);
+      panel->show_lfo(id, lfo);
+    }
+    if (panel_requests.tap) controls.act(controllers::ActionKind::tap);
+    if (panel_requests.toggle_freeze) controls.act(controllers::ActionKind::freeze);
+    if (panel_requests.toggle_fullscreen && window) window->set_fullscreen(!window->fullscreen());
+    panel_requests.clear();
+  };
+  // A style switch is requested here and becomes real when the engine has
+  // caught the new style up; the control log records it at the t it first shows.
+  std::size_t shown_style = engine.active_style();
+  std::int64_t style_cause = -1;
+
   while (!quit) {
     if (window) {
       window->poll();
       for (int key : window->keys_pressed()) {
-        switch (controllers::action_for_key(key)) {
+        const controllers::KeyPress press = controllers::action_for_key(key);
+        switch (press.action) {
           case controllers::KeyAction::quit: quit = true; break;
           case controllers::KeyAction::toggle_freeze: controls.act(controllers::ActionKind::freeze); break;
+          case controllers::KeyAction::toggle_panel: if (panel) panel->toggle_visible(); break;
+          case controllers::KeyAction::toggle_fullscreen: window->set_fullscreen(!window->fullscreen()); break;
+          case controllers::KeyAction::tap: controls.act(controllers::ActionKind::tap); break;
+          case controllers::KeyAction::next_style: controls.act(controllers::ActionKind::style, -1.0, ""); break;
+          case controllers::KeyAction::recall_preset: {
+            char name[8];
+            std::snprintf(name, sizeof name, "#%d", press.index);
+            controls.act(controllers::ActionKind::preset, -1.0, name);
+            break;
+          }
           case controllers::KeyAction::none: break;
         }
       }
       if (window->should_close()) quit = true;
+      take_panel_requests();
     } else {
       std::this_thread::sleep_until(next_deadline);  // headless: the output rate paces the loop
       next_deadline += frame_period;
@@ -449,6 +578,18 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
     clock_t_for_log = *t;
     if (actions.freeze) frozen = *actions.freeze;
     if (actions.toggle_freeze) frozen = !frozen;
+    if (actions.switch_style)
+      if (const auto index = style_for_action(actions.style.view(), engine.active_style())) {
+        engine.request_style(*index);
+        engine.switch_style_if_idle();
+        style_cause = actions.style_cause;
+      }
+    if (engine.active_style() != shown_style) {  // caught up: shown from this frame on
+      shown_style = engine.active_style();
+      const std::string name(live::style_catalog()[shown_style].name);
+      controls.style_switched(*t, name, style_cause);
+      live::log_info("style: " + name);
+    }
     p.params.apply_posted();
     p.params.snapshot(snapshot);
     engine.publish_params(snapshot);
@@ -457,7 +598,7 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
       batch.clear();
       const live::SliceContext slice_context{gpu.ring.oldest(), gpu.ring.newest(), gpu.ring.width(),
                                              gpu.ring.height(), p.width, p.height};
-      p.style->slice(*t, snapshot, slice_context, batch);
+      engine.style(shown_style).slice(*t, snapshot, slice_context, batch);
     }
     {
       live::ScopedStage timer(times, live::Stage::draw);
@@ -465,9 +606,15 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
     }
     {
       live::ScopedStage timer(times, live::Stage::output);
+      if (panel) fill_panel_status();
       output->present(gpu.target);
     }
     controls.presented(*t, steady_now_ns());
+    {
+      const double frame_seconds = seconds_between(last_presented, Clock::now());
+      last_presented = Clock::now();
+      if (frame_seconds > 0) output_fps = output_fps == 0.0 ? 1.0 / frame_seconds : 0.9 * output_fps + 0.1 / frame_seconds;
+    }
     ++result.stats.frames_out;
     if (on_frame) {
       FrameReport report{result.stats.frames_out - 1, *t, newest, &gpu.target, std::nullopt, false};

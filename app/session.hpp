@@ -31,6 +31,9 @@ struct SessionOptions {
   std::string stats_file;            // JSON written at the end, if set
   std::string shader_dir;            // shaders read (and, live, watched) from here
   std::string bindings_file;         // TOML bindings (live: watched and reloaded)
+  std::string presets_folder;        // presets (TOML); empty: under the XDG config directory
+  std::string preset;                // recalled before the first frame
+  std::vector<std::string> lfos;     // "NAME=SHAPE[:DEPTH[:DIVISION]]"
   // render only
   std::string controls_file;         // a control log to replay (JSONL)
   std::string out;                   // "*.mp4" or "folder/"; empty: render to nowhere (benchmarks)
@@ -45,6 +48,8 @@ struct SessionOptions {
   std::string midi_port = "cubism";
   std::string midi_connect = "all";  // hardware ports: all, none, or name fragments
   std::string record_controls;       // write every control event here (JSONL)
+  std::string record_input;          // write the frames that entered the cube here (FFV1 in Matroska)
+  bool panel = true;                 // the control panel in the window (Tab hides it)
 };
 
 // What the frame loop reports after presenting each frame (tests read the pixels through `target`).

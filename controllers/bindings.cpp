@@ -4,10 +4,11 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
-#include <fstream>
 #include <sstream>
 
 #include <toml++/toml.h>
+
+#include "controllers/text_file.hpp"
 
 namespace cubism::controllers {
 
@@ -16,8 +17,7 @@ namespace {
 constexpr double kCurveSteepness = 4.0;
 
 std::string at(std::string_view name, const toml::source_region& where, std::string_view what) {
-  return std::string(name) + ":" + std::to_string(where.begin.line) + ":" + std::to_string(where.begin.column) + ": " +
-         std::string(what);
+  return error_at(name, static_cast<long>(where.begin.line), static_cast<long>(where.begin.column), what);
 }
 
 bool parse_midi_type(std::string_view text, MidiType& out) {
@@ -242,11 +242,9 @@ std::string parse_bindings(std::string_view text, std::string_view name, Binding
 }
 
 std::string load_bindings(const std::filesystem::path& path, Bindings& out) {
-  std::ifstream file(path, std::ios::binary);
-  if (!file) return path.string() + ": cannot be read";
-  std::stringstream buffer;
-  buffer << file.rdbuf();
-  return parse_bindings(buffer.str(), path.string(), out);
+  std::string text;
+  if (std::string error = read_text_file(path, text); !error.empty()) return error;
+  return parse_bindings(text, path.string(), out);
 }
 
 std::string format_bindings(const Bindings& bindings) {
@@ -286,18 +284,7 @@ std::string format_bindings(const Bindings& bindings) {
 }
 
 std::string save_bindings(const std::filesystem::path& path, const Bindings& bindings) {
-  std::error_code ec;
-  if (path.has_parent_path()) std::filesystem::create_directories(path.parent_path(), ec);
-  const std::filesystem::path partial = path.string() + ".partial";
-  {
-    std::ofstream file(partial, std::ios::binary | std::ios::trunc);
-    if (!file) return partial.string() + ": cannot be written";
-    file << format_bindings(bindings);
-    if (!file.flush()) return partial.string() + ": cannot be written";
-  }
-  std::filesystem::rename(partial, path, ec);
-  if (ec) return path.string() + ": " + ec.message();
-  return "";
+  return write_text_file_atomically(path, format_bindings(bindings));
 }
 
 std::filesystem::path default_bindings_path() {

@@ -303,7 +303,9 @@ std::size_t ControlReplay::feed_until(double t, std::int64_t now_ns, ControlRout
         if (!e.has_recorded_effects) router.handle(e.device, e.line, now_ns);
         break;
       case LoggedKind::action:
-        router.act(e.action.kind, e.action.value, e.action.target.view(), e.line);
+        // An action whose parameter changes were recorded (a preset's crossfade)
+        // is replayed through those; the others (freeze, tap, style) run again.
+        if (!e.has_recorded_effects) router.act(e.action.kind, e.action.value, e.action.target.view(), e.line);
         break;
       case LoggedKind::bindings:
       case LoggedKind::frame: break;

@@ -23,7 +23,8 @@ ControlRouter::ControlRouter(live::ParamSet& params)
       pending_(params.size(), 0.0),
       pending_cause_(params.size(), -1),
       touched_(params.size(), 0),
-      lfos_(params.size()) {
+      lfos_(params.size()),
+      fades_(params.size()) {
   touched_order_.reserve(params.size());
   actions_.reserve(64);
   decoders_.reserve(8);
@@ -99,7 +100,43 @@ void ControlRouter::set_lfo(live::ParamId id, std::optional<Lfo> lfo) {
   }
 }
 
+std::optional<Lfo> ControlRouter::lfo(live::ParamId id) const {
+  if (id < 0 || static_cast<std::size_t>(id) >= lfos_.size() || !lfos_[static_cast<std::size_t>(id)].active)
+    return std::nullopt;
+  return lfos_[static_cast<std::size_t>(id)].lfo;
+}
+
+void ControlRouter::fade_to(live::ParamId id, double target, double seconds, std::int64_t now_ns, std::int64_t cause) {
+  if (id < 0 || static_cast<std::size_t>(id) >= fades_.size()) return;
+  FadeSlot& slot = fades_[static_cast<std::size_t>(id)];
+  if (!slot.active) ++fading_;
+  slot.active = true;
+  slot.from = pending_or_current(id);
+  slot.to = params_.clamp(id, target);
+  slot.start_ns = now_ns;
+  slot.duration_ns = seconds > 0.0 ? static_cast<std::int64_t>(seconds * 1e9) : 0;
+  slot.cause = cause;
+}
+
 void ControlRouter::apply(std::int64_t now_ns, std::vector<AppliedChange>& applied, std::vector<Action>& actions) {
+  if (fading_ > 0) {
+    for (std::size_t i = 0; i < fades_.size(); ++i) {
+      FadeSlot& slot = fades_[i];
+      if (!slot.active) continue;
+      const auto id = static_cast<live::ParamId>(i);
+      const bool done = slot.duration_ns <= 0 || now_ns - slot.start_ns >= slot.duration_ns;
+      if (touched_[i] || done) {  // another source moved it, or it arrived
+        slot.active = false;
+        --fading_;
+        if (touched_[i]) continue;
+      }
+      const double s = done ? 1.0 : static_cast<double>(now_ns - slot.start_ns) / static_cast<double>(slot.duration_ns);
+      const live::ParamType type = params_.spec(id).type;
+      const bool smooth = type == live::ParamType::real || type == live::ParamType::integer;
+      const double value = smooth ? slot.from + (slot.to - slot.from) * s : (s >= 0.5 ? slot.to : slot.from);
+      if (params_.clamp(id, value) != params_.value(id)) change(id, value, slot.cause);
+    }
+  }
   const double beats = tempo_.beats_at(now_ns);
   for (std::size_t i = 0; i < lfos_.size(); ++i) {
     LfoSlot& slot = lfos_[i];

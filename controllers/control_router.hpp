@@ -57,6 +57,14 @@ class ControlRouter {
 
   // Beat-synced LFO on a parameter about its current value; nullopt removes it.
   void set_lfo(live::ParamId id, std::optional<Lfo> lfo);
+  std::optional<Lfo> lfo(live::ParamId id) const;
+
+  // Crossfades a parameter from its current value to `target` over `seconds`
+  // from `now_ns` (0: at the next apply). Reals and integers move smoothly,
+  // booleans and choices switch half-way. Any other change of the parameter
+  // ends its fade: the performer's hand wins. Changes carry `cause`.
+  void fade_to(live::ParamId id, double target, double seconds, std::int64_t now_ns, std::int64_t cause);
+  std::size_t fading() const { return fading_; }
 
   // Once per frame, before slicing: runs LFOs, writes the coalesced changes
   // into the ParamSet and reports them (one per parameter, in the order first
@@ -123,6 +131,15 @@ class ControlRouter {
     double last_written = 0.0;
   };
   std::vector<LfoSlot> lfos_;
+
+  struct FadeSlot {
+    bool active = false;
+    double from = 0.0, to = 0.0;
+    std::int64_t start_ns = 0, duration_ns = 0;
+    std::int64_t cause = -1;
+  };
+  std::vector<FadeSlot> fades_;
+  std::size_t fading_ = 0;
 
   std::optional<live::ParamId> learning_;
   std::optional<Binding> learned_;

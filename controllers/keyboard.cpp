@@ -7,20 +7,25 @@ namespace cubism::controllers {
 namespace {
 
 constexpr std::array bindings{
-    KeyBinding{' ', "space", KeyAction::toggle_freeze, "freeze / release to live time"},
-    KeyBinding{'F', "F", KeyAction::toggle_freeze, "freeze / release to live time"},
-    KeyBinding{key_escape, "Escape", KeyAction::quit, "quit"},
-    KeyBinding{'Q', "Q", KeyAction::quit, "quit"},
+    KeyBinding{' ', ' ', "space", KeyAction::toggle_freeze, "freeze / release to live time"},
+    KeyBinding{'F', 'F', "F", KeyAction::toggle_freeze, "freeze / release to live time"},
+    KeyBinding{key_tab, key_tab, "Tab", KeyAction::toggle_panel, "show / hide the panel"},
+    KeyBinding{key_f11, key_f11, "F11", KeyAction::toggle_fullscreen, "fullscreen / window"},
+    KeyBinding{'T', 'T', "T", KeyAction::tap, "tap tempo"},
+    KeyBinding{'N', 'N', "N", KeyAction::next_style, "next style"},
+    KeyBinding{'1', '9', "1..9", KeyAction::recall_preset, "recall the n-th preset"},
+    KeyBinding{key_escape, key_escape, "Escape", KeyAction::quit, "quit"},
+    KeyBinding{'Q', 'Q', "Q", KeyAction::quit, "quit"},
 };
 
 }  // namespace
 
 std::span<const KeyBinding> default_key_bindings() { return bindings; }
 
-KeyAction action_for_key(int key) {
+KeyPress action_for_key(int key) {
   for (const KeyBinding& binding : bindings)
-    if (binding.key == key) return binding.action;
-  return KeyAction::none;
+    if (key >= binding.key && key <= binding.last_key) return {binding.action, key - binding.key + 1};
+  return {};
 }
 
 std::string describe_key_bindings() {

@@ -13,25 +13,38 @@ namespace cubism::controllers {
 
 enum class KeyAction {
   none,
-  quit,           // leave live
-  toggle_freeze,  // hold the output time while the cube fills; again: release to live time
+  quit,               // leave live
+  toggle_freeze,      // hold the output time while the cube fills; again: release to live time
+  toggle_panel,       // show / hide the control panel
+  toggle_fullscreen,
+  tap,                // tap tempo
+  next_style,
+  recall_preset,      // the n-th preset of the active style (n from the key)
 };
 
 struct KeyBinding {
   int key;
+  int last_key;          // a range of keys (1..9); == key for one
   const char* key_name;  // as the help text prints it
   KeyAction action;
   const char* description;
 };
 
+struct KeyPress {
+  KeyAction action = KeyAction::none;
+  int index = 0;  // recall_preset: 1 for the first preset
+};
+
 // Named GLFW key codes this table uses.
 inline constexpr int key_escape = 256;
+inline constexpr int key_tab = 258;
+inline constexpr int key_f11 = 300;
 
 // The default bindings, in the order the help text lists them.
 std::span<const KeyBinding> default_key_bindings();
 
 // The action bound to `key`, or KeyAction::none.
-KeyAction action_for_key(int key);
+KeyPress action_for_key(int key);
 
 // "space, F: freeze / release; Escape, Q: quit" for --help and the overlay.
 std::string describe_key_bindings();

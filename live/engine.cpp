@@ -7,11 +7,13 @@ namespace cubism::live {
 
 using namespace std::chrono_literals;
 
-Engine::Engine(std::unique_ptr<capture::FrameSource> source, Style& style, const ParamSet& params,
-               const EngineOptions& options)
+Engine::Engine(std::unique_ptr<capture::FrameSource> source, std::vector<Style*> styles, std::size_t active,
+               const ParamSet& params, const EngineOptions& options)
     : source_(std::move(source)),
       info_(source_->describe()),
-      style_(style),
+      styles_(std::move(styles)),
+      active_(active),
+      requested_(active),
       cube_(options.past, options.lookahead),
       analyser_(options.analysis_height) {
   params.snapshot(published_params_);
@@ -85,15 +87,47 @@ void Engine::analysis_loop() {
       take(std::move(*frame));
       continue;
     }
+    catch_up_style();  // a switch while no frames come (paused source)
     if (capture_done_.load()) {  // closed by the capture loop and drained
       finish(next_index_ - 1);
+      analysis_done_.store(true, std::memory_order_release);
       return;
     }
-    if (!running_.load()) return;
+    if (!running_.load()) {
+      analysis_done_.store(true, std::memory_order_release);
+      return;
+    }
   }
 }
 
+void Engine::request_style(std::size_t index) {
+  if (index < styles_.size()) requested_.store(index, std::memory_order_release);
+}
+
+void Engine::switch_style_if_idle() {
+  if (!running_.load() || analysis_done_.load(std::memory_order_acquire)) catch_up_style();
+}
+
+void Engine::catch_up_style() {
+  const std::size_t wanted = requested_.load(std::memory_order_acquire);
+  if (wanted == active_.load(std::memory_order_relaxed)) return;
+  Style& style = *styles_[wanted];
+  ScopedStage timer(times_, Stage::ingest);
+  style.restart();
+  const std::int64_t newest = cube_.newest();
+  if (newest >= 0) {
+    {
+      std::lock_guard lock(params_mutex_);
+      ingest_params_ = published_params_;
+    }
+    for (std::int64_t n = cube_.oldest(); n <= newest; ++n) style.ingest(cube_, n, ingest_params_);
+  }
+  if (ended_.load(std::memory_order_acquire) && last_.load() >= 0) style.end_of_stream(last_.load());
+  active_.store(wanted, std::memory_order_release);
+}
+
 void Engine::take(capture::Frame frame) {
+  catch_up_style();
   const std::int64_t n = next_index_++;
   CubeSlot& slot = cube_.prepare(n, std::move(frame));
   {
@@ -106,11 +140,11 @@ void Engine::take(capture::Frame frame) {
     ingest_params_ = published_params_;
   }
   ScopedStage timer(times_, Stage::ingest);
-  style_.ingest(cube_, n, ingest_params_);
+  styles_[active_.load(std::memory_order_relaxed)]->ingest(cube_, n, ingest_params_);
 }
 
 void Engine::finish(std::int64_t last) {
-  if (last >= 0) style_.end_of_stream(last);
+  if (last >= 0) styles_[active_.load(std::memory_order_relaxed)]->end_of_stream(last);
   last_.store(last, std::memory_order_release);
   ended_.store(true, std::memory_order_release);
 }

@@ -29,9 +29,10 @@ struct EngineOptions {
 
 class Engine {
  public:
-  // `source` must be open. `style` and `params` outlive the engine.
-  Engine(std::unique_ptr<capture::FrameSource> source, Style& style, const ParamSet& params,
-         const EngineOptions& options);
+  // `source` must be open. The styles and `params` outlive the engine; frames
+  // are ingested into the active style only (first: `styles[active]`).
+  Engine(std::unique_ptr<capture::FrameSource> source, std::vector<Style*> styles, std::size_t active,
+         const ParamSet& params, const EngineOptions& options);
   ~Engine();
   Engine(const Engine&) = delete;
   Engine& operator=(const Engine&) = delete;
@@ -48,6 +49,18 @@ class Engine {
   // Main thread: the values ingest-time parameters take from now on. In live
   // the analysis thread picks them up before its next frame.
   void publish_params(const ParamSnapshot& snapshot);
+
+  // Main thread: switch to styles[index]. The analysis side restarts it,
+  // ingests every frame the cube holds, then makes it active; until then
+  // active_style() is still the old one, so the main thread never slices a
+  // style that has not caught up.
+  void request_style(std::size_t index);
+  std::size_t active_style() const { return active_.load(std::memory_order_acquire); }
+  Style& style(std::size_t index) const { return *styles_[index]; }
+  std::size_t style_count() const { return styles_.size(); }
+  // Main thread, when no analysis thread runs (render, or live after the
+  // stream ended): carries out a requested switch now.
+  void switch_style_if_idle();
 
   const VideoCube& cube() const { return cube_; }
   const capture::SourceInfo& source_info() const { return info_; }
@@ -69,10 +82,15 @@ class Engine {
   void take(capture::Frame frame);
   void finish(std::int64_t last);
   void fail(const std::string& message);
+  // Analysis side: carries out a requested style switch.
+  void catch_up_style();
 
   std::unique_ptr<capture::FrameSource> source_;
   capture::SourceInfo info_;
-  Style& style_;
+  std::vector<Style*> styles_;
+  std::atomic<std::size_t> active_{0};
+  std::atomic<std::size_t> requested_{0};
+  std::atomic<bool> analysis_done_{false};
   VideoCube cube_;
   FrameAnalyser analyser_;
   FrameQueue queue_;

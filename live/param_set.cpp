@@ -113,7 +113,7 @@ std::optional<ParamId> ParamSet::find(std::string_view name) const {
   return std::nullopt;
 }
 
-std::string ParamSet::set(ParamId id, double value) {
+std::string ParamSet::check(ParamId id, double value) const {
   const ParamSpec& spec = specs_[static_cast<std::size_t>(id)];
   if (!std::isfinite(value)) return "parameter " + spec.name + ": value is not a finite number";
   if (value < spec.min || value > spec.max)
@@ -121,28 +121,52 @@ std::string ParamSet::set(ParamId id, double value) {
            ", " + number_text(spec.max) + "]";
   if ((spec.type == ParamType::integer || spec.type == ParamType::choice) && value != std::floor(value))
     return "parameter " + spec.name + ": " + number_text(value) + " is not a whole number";
+  return {};
+}
+
+std::string ParamSet::set(ParamId id, double value) {
+  if (std::string error = check(id, value); !error.empty()) return error;
   values_[static_cast<std::size_t>(id)] = value;
   return {};
 }
 
 std::string ParamSet::set_text(std::string_view assignment) {
+  ParamId id = -1;
+  double value = 0.0;
+  if (std::string error = parse_text(assignment, id, value); !error.empty()) return error;
+  values_[static_cast<std::size_t>(id)] = value;
+  return {};
+}
+
+std::string ParamSet::parse_text(std::string_view assignment, ParamId& id_out, double& value_out) const {
   const std::size_t eq = assignment.find('=');
   if (eq == std::string_view::npos)
     return "expected NAME=VALUE, got \"" + std::string(assignment) + "\"";
-  const std::string name = trim(assignment.substr(0, eq));
-  const std::string text = trim(assignment.substr(eq + 1));
+  return parse_value(trim(assignment.substr(0, eq)), trim(assignment.substr(eq + 1)), id_out, value_out);
+}
+
+std::string ParamSet::parse_value(const std::string& name, const std::string& text, ParamId& id_out,
+                                  double& value_out) const {
   const std::optional<ParamId> id = find(name);
   if (!id) return "unknown parameter \"" + name + "\" (cubism styles lists them)";
   const ParamSpec& spec = specs_[static_cast<std::size_t>(*id)];
+  auto accept = [&](double value) {
+    std::string error = check(*id, value);
+    if (error.empty()) {
+      id_out = *id;
+      value_out = value;
+    }
+    return error;
+  };
   switch (spec.type) {
     case ParamType::boolean: {
-      if (text == "true" || text == "on" || text == "1" || text == "yes") return set(*id, 1.0);
-      if (text == "false" || text == "off" || text == "0" || text == "no") return set(*id, 0.0);
+      if (text == "true" || text == "on" || text == "1" || text == "yes") return accept(1.0);
+      if (text == "false" || text == "off" || text == "0" || text == "no") return accept(0.0);
       return "parameter " + name + ": \"" + text + "\" is not true or false";
     }
     case ParamType::choice: {
       for (std::size_t i = 0; i < spec.choices.size(); ++i)
-        if (spec.choices[i] == text) return set(*id, static_cast<double>(i));
+        if (spec.choices[i] == text) return accept(static_cast<double>(i));
       std::string known;
       for (const std::string& c : spec.choices) known += (known.empty() ? "" : ", ") + c;
       return "parameter " + name + ": unknown choice \"" + text + "\" (one of: " + known + ")";
@@ -151,7 +175,7 @@ std::string ParamSet::set_text(std::string_view assignment) {
     case ParamType::real: {
       const std::optional<double> value = parse_number(text);
       if (!value) return "parameter " + name + ": \"" + text + "\" is not a number";
-      return set(*id, *value);
+      return accept(*value);
     }
   }
   return "parameter " + name + ": unsupported type";

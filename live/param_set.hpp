@@ -80,6 +80,10 @@ class ParamSet {
   std::string set_text(std::string_view assignment);
   // Sets a value directly (start-up, main thread). Out of range is an error as above.
   std::string set(ParamId id, double value);
+  // As set_text and set, without setting: "" and the parsed id and value, or the error.
+  std::string parse_text(std::string_view assignment, ParamId& id, double& value) const;
+  std::string parse_value(const std::string& name, const std::string& text, ParamId& id, double& value) const;
+  std::string check(ParamId id, double value) const;
   double value(ParamId id) const { return values_[static_cast<std::size_t>(id)]; }
   // The value as text: a choice's name, "true"/"false", or a number.
   std::string format(ParamId id, double value) const;

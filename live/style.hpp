@@ -44,6 +44,9 @@ class Style {
   virtual void ingest(const VideoCube& cube, std::int64_t n, const ParamSnapshot& params) = 0;
   // Analysis thread: no frame after `last` will come.
   virtual void end_of_stream(std::int64_t /*last*/) {}
+  // Analysis thread: forget every solid grown so far; the next ingest may be
+  // any frame (a style switched to catches up from the cube's oldest frame).
+  virtual void restart() {}
   // Main thread: what is visible at output time t (input-frame units). Pure
   // with respect to t: the same t and parameters give the same batch. Appends
   // to `batch`, which the caller has cleared.

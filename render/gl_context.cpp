@@ -131,6 +131,10 @@ std::unique_ptr<WindowContext> WindowContext::open(const WindowOptions& options,
     error = std::string("cannot open a window: ") + (description ? description : "no OpenGL 3.3 core context");
     return nullptr;
   }
+  context->fullscreen_ = monitor != nullptr;
+  context->monitor_ = options.monitor;
+  context->windowed_width_ = options.width;
+  context->windowed_height_ = options.height;
   glfwSetWindowUserPointer(context->window_, context.get());
   glfwSetKeyCallback(context->window_, &WindowContext::on_key);
   glfwMakeContextCurrent(context->window_);
@@ -174,21 +178,33 @@ bool WindowContext::should_close() const { return glfwWindowShouldClose(window_)
 void WindowContext::request_close() { glfwSetWindowShouldClose(window_, GLFW_TRUE); }
 void WindowContext::framebuffer_size(int& width, int& height) const { glfwGetFramebufferSize(window_, &width, &height); }
 
-void WindowContext::finish_frame(const std::vector<std::string>& lines) {
-  if (!lines.empty()) {
-    ImGui_ImplOpenGL3_NewFrame();
-    ImGui_ImplGlfw_NewFrame();
-    ImGui::NewFrame();
-    ImGui::SetNextWindowPos(ImVec2(12, 12));
-    ImGui::SetNextWindowBgAlpha(0.75f);
-    ImGui::Begin("messages", nullptr,
-                 ImGuiWindowFlags_NoDecoration | ImGuiWindowFlags_AlwaysAutoResize | ImGuiWindowFlags_NoInputs);
-    for (const std::string& line : lines) ImGui::TextUnformatted(line.c_str());
-    ImGui::End();
-    ImGui::Render();
-    ImGui_ImplOpenGL3_RenderDrawData(ImGui::GetDrawData());
-  }
+void WindowContext::begin_gui() {
+  ImGui_ImplOpenGL3_NewFrame();
+  ImGui_ImplGlfw_NewFrame();
+  ImGui::NewFrame();
+}
+
+void WindowContext::end_frame() {
+  ImGui::Render();
+  ImGui_ImplOpenGL3_RenderDrawData(ImGui::GetDrawData());
   glfwSwapBuffers(window_);
+}
+
+void WindowContext::set_fullscreen(bool fullscreen) {
+  if (fullscreen == fullscreen_) return;
+  if (fullscreen) {
+    int count = 0;
+    GLFWmonitor** monitors = glfwGetMonitors(&count);
+    GLFWmonitor* monitor = (monitor_ >= 0 && monitor_ < count) ? monitors[monitor_] : glfwGetPrimaryMonitor();
+    const GLFWvidmode* mode = monitor ? glfwGetVideoMode(monitor) : nullptr;
+    if (!mode) return;
+    glfwGetWindowPos(window_, &windowed_x_, &windowed_y_);
+    glfwGetWindowSize(window_, &windowed_width_, &windowed_height_);
+    glfwSetWindowMonitor(window_, monitor, 0, 0, mode->width, mode->height, mode->refreshRate);
+  } else {
+    glfwSetWindowMonitor(window_, nullptr, windowed_x_, windowed_y_, windowed_width_, windowed_height_, GLFW_DONT_CARE);
+  }
+  fullscreen_ = fullscreen;
 }
 
 }  // namespace cubism::render

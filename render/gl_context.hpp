@@ -33,7 +33,7 @@ struct WindowOptions {
   std::string title = "Cubism";
 };
 
-// A GLFW window with a Dear ImGui layer for on-screen messages. Keys pressed
+// A GLFW window with a Dear ImGui layer (messages, the control panel). Keys pressed
 // since the last poll() are collected as GLFW key codes.
 class WindowContext final : public GlContext {
  public:
@@ -47,8 +47,13 @@ class WindowContext final : public GlContext {
   const std::vector<int>& keys_pressed() const { return keys_; }
   void framebuffer_size(int& width, int& height) const;
 
-  // Draws `lines` (may be empty) as a message box over the current frame, then swaps.
-  void finish_frame(const std::vector<std::string>& lines);
+  // Between the frame's blit and end_frame(): Dear ImGui may be drawn.
+  void begin_gui();
+  // Renders what ImGui drew over the window, then swaps.
+  void end_frame();
+  // Switches between the window and fullscreen on the monitor it was opened for.
+  void set_fullscreen(bool fullscreen);
+  bool fullscreen() const { return fullscreen_; }
 
  private:
   WindowContext() = default;
@@ -58,6 +63,9 @@ class WindowContext final : public GlContext {
   std::vector<int> keys_;
   std::vector<int> pending_keys_;
   bool imgui_ready_ = false;
+  bool fullscreen_ = false;
+  int monitor_ = 0;
+  int windowed_x_ = 64, windowed_y_ = 64, windowed_width_ = 1280, windowed_height_ = 720;
 };
 
 }  // namespace cubism::render

@@ -2,6 +2,8 @@
 // via OpenCV's videoio) and the window output.
 #include "render/output.hpp"
 
+#include "render/control_panel.hpp"
+
 #include <cstdio>
 #include <system_error>
 
@@ -129,7 +131,10 @@ std::string WindowOutput::present(RenderTarget& target) {
   int width = 0, height = 0;
   window_.framebuffer_size(width, height);
   target.blit_to_window(width, height);
-  window_.finish_frame(messages_);
+  window_.begin_gui();
+  if (!messages_.empty()) draw_messages(messages_);
+  if (overlay_) overlay_();
+  window_.end_frame();
   return {};
 }
 

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <filesystem>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -67,10 +68,13 @@ class Mp4Output final : public Output {
   std::unique_ptr<Encoder> encoder_;
 };
 
-// The live window: shows the target letterboxed, with any messages over it.
+// The live window: shows the target letterboxed, with any messages and the
+// overlay (the control panel) drawn over it through Dear ImGui.
 class WindowOutput final : public Output {
  public:
   explicit WindowOutput(WindowContext& window) : window_(window) {}
+  // Called each frame between the blit and the swap, where ImGui may draw.
+  void set_overlay(std::function<void()> overlay) { overlay_ = std::move(overlay); }
   std::string begin(int, int, double) override { return {}; }
   std::string present(RenderTarget& target) override;
   std::string finish() override { return {}; }
@@ -81,6 +85,7 @@ class WindowOutput final : public Output {
  private:
   WindowContext& window_;
   std::vector<std::string> messages_;
+  std::function<void()> overlay_;
 };
 
 // Picks the output a command-line OUT names: "*.mp4" a video, "*/" a PNG folder.

@@ -1,0 +1,206 @@
+#include "controllers/presets.hpp"
+
+#include <algorithm>
+#include <cstdio>
+#include <cstdlib>
+#include <sstream>
+#include <system_error>
+
+#include <toml++/toml.h>
+
+#include "controllers/text_file.hpp"
+
+namespace cubism::controllers {
+namespace {
+
+std::string at(std::string_view name, const toml::source_region& where, std::string_view what) {
+  return error_at(name, static_cast<long>(where.begin.line), static_cast<long>(where.begin.column), what);
+}
+
+std::string number_text(double value) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%.17g", value);
+  return text;
+}
+
+// A TOML value as the text ParamSet::parse_value reads.
+bool value_text(const toml::node& node, std::string& out) {
+  if (const auto* b = node.as_boolean()) out = b->get() ? "true" : "false";
+  else if (const auto* i = node.as_integer()) out = std::to_string(i->get());
+  else if (const auto* f = node.as_floating_point()) out = number_text(f->get());
+  else if (const auto* s = node.as_string()) out = s->get();
+  else return false;
+  return true;
+}
+
+bool valid_preset_name(std::string_view name) {
+  if (name.empty() || name.size() > 60 || name.front() == '.' || name.front() == ' ') return false;
+  return std::all_of(name.begin(), name.end(), [](char c) {
+    return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '-' || c == '_' ||
+           c == '.' || c == ' ';
+  });
+}
+
+}  // namespace
+
+std::string parse_preset(std::string_view text, std::string_view source, const live::ParamSet& params, Preset& out) {
+  toml::table root;
+  try {
+    root = toml::parse(text, source);
+  } catch (const toml::parse_error& e) {
+    return at(source, e.source(), std::string(e.description()));
+  }
+  Preset parsed;
+  parsed.name = std::filesystem::path(std::string(source)).stem().string();
+  for (const auto& [key, node] : root) {
+    const std::string_view k = key.str();
+    if (k == "style") {
+      const auto* s = node.as_string();
+      if (!s) return at(source, node.source(), "`style` must be a string");
+      parsed.style = s->get();
+    } else if (k == "fade") {
+      const std::optional<double> fade = node.value<double>();
+      if (!fade || *fade < 0.0 || *fade > 600.0) return at(source, node.source(), "`fade` must be seconds, 0..600");
+      parsed.fade_seconds = *fade;
+    } else if (k != "params") {
+      return at(source, key.source(), "unknown key `" + std::string(k) + "` (style, fade, [params])");
+    }
+  }
+  if (parsed.style.empty()) return at(source, root.source(), "a preset needs `style = \"...\"`");
+  const toml::table* values = root["params"].as_table();
+  if (!values) return at(source, root.source(), "a preset needs a [params] table");
+  const std::string prefix = parsed.style + ".";
+  for (const auto& [key, node] : *values) {
+    const std::string name(key.str());
+    if (name.rfind(prefix, 0) != 0)
+      return at(source, key.source(), "`" + name + "` is not a parameter of style " + parsed.style);
+    std::string value;
+    if (!value_text(node, value)) return at(source, node.source(), name + ": expected a number, true/false or a name");
+    live::ParamId id = -1;
+    double v = 0.0;
+    if (std::string error = params.parse_value(name, value, id, v); !error.empty())
+      return at(source, key.source(), error);
+    parsed.values.emplace_back(id, v);
+  }
+  out = std::move(parsed);
+  return "";
+}
+
+std::string format_preset(const Preset& preset, const live::ParamSet& params) {
+  std::ostringstream o;
+  o << "# Cubism preset (docs/formats.md)\n";
+  o << "style = \"" << preset.style << "\"\n";
+  o << "fade = " << number_text(preset.fade_seconds) << "\n\n[params]\n";
+  for (const auto& [id, value] : preset.values) {
+    const live::ParamSpec& spec = params.spec(id);
+    o << "\"" << spec.name << "\" = ";
+    switch (spec.type) {
+      case live::ParamType::boolean: o << (value != 0.0 ? "true" : "false"); break;
+      case live::ParamType::choice: o << "\"" << params.format(id, value) << "\""; break;
+      case live::ParamType::integer: o << static_cast<long long>(value); break;
+      case live::ParamType::real: {
+        std::string text = number_text(value);
+        if (text.find_first_of(".eEn") == std::string::npos) text += ".0";  // stays a float in TOML
+        o << text;
+        break;
+      }
+    }
+    o << "\n";
+  }
+  return o.str();
+}
+
+Preset capture_preset(std::string name, std::string style, const live::ParamSet& params, double fade_seconds) {
+  Preset preset;
+  preset.name = std::move(name);
+  preset.style = std::move(style);
+  preset.fade_seconds = fade_seconds;
+  const std::string prefix = preset.style + ".";
+  for (live::ParamId id = 0; id < static_cast<live::ParamId>(params.size()); ++id)
+    if (params.spec(id).name.rfind(prefix, 0) == 0) preset.values.emplace_back(id, params.value(id));
+  return preset;
+}
+
+std::filesystem::path default_presets_folder() {
+  if (const char* xdg = std::getenv("XDG_CONFIG_HOME"); xdg && *xdg)
+    return std::filesystem::path(xdg) / "cubism" / "presets";
+  const char* home = std::getenv("HOME");
+  return std::filesystem::path(home && *home ? home : ".") / ".config" / "cubism" / "presets";
+}
+
+std::string PresetLibrary::open(const std::filesystem::path& folder, std::string style, const live::ParamSet& params) {
+  folder_ = folder;
+  style_ = std::move(style);
+  presets_.clear();
+  broken_.clear();
+  return reload(params);
+}
+
+std::string PresetLibrary::reload(const live::ParamSet& params) {
+  std::string errors;
+  std::error_code ec;
+  if (!std::filesystem::is_directory(folder_, ec)) return "";
+  for (const auto& item : std::filesystem::directory_iterator(folder_, ec)) {
+    if (item.path().extension() != ".toml" || !item.is_regular_file(ec)) continue;
+    const auto stamp = std::filesystem::last_write_time(item.path(), ec);
+    auto known = std::find_if(presets_.begin(), presets_.end(), [&](const Entry& e) { return e.file == item.path(); });
+    if (known != presets_.end() && known->stamp == stamp) continue;
+    auto broken = std::find_if(broken_.begin(), broken_.end(), [&](const auto& b) { return b.first == item.path(); });
+    std::string text;
+    Preset preset;
+    std::string error = read_text_file(item.path(), text);
+    if (error.empty()) error = parse_preset(text, item.path().string(), params, preset);
+    if (error.empty() && preset.style != style_) continue;  // another style's preset
+    if (!error.empty()) {
+      if (known != presets_.end()) {
+        known->stamp = stamp;  // said once; the last good version stays
+        if (error != known->last_error) errors += (errors.empty() ? "" : "\n") + error + " (the last good version stays)";
+        known->last_error = error;
+      } else if (broken == broken_.end() || broken->second != error) {
+        errors += (errors.empty() ? "" : "\n") + error;
+        if (broken == broken_.end()) broken_.emplace_back(item.path(), error);
+        else broken->second = error;
+      }
+      continue;
+    }
+    if (broken != broken_.end()) broken_.erase(broken);
+    if (known != presets_.end()) {
+      known->preset = std::move(preset);
+      known->stamp = stamp;
+      known->last_error.clear();
+    } else {
+      presets_.push_back({std::move(preset), item.path(), stamp, {}});
+    }
+  }
+  sort_and_name();
+  return errors;
+}
+
+void PresetLibrary::sort_and_name() {
+  std::sort(presets_.begin(), presets_.end(), [](const Entry& a, const Entry& b) { return a.preset.name < b.preset.name; });
+  names_.clear();
+  for (const Entry& e : presets_) names_.push_back(e.preset.name);
+}
+
+const Preset* PresetLibrary::find(std::string_view name) const {
+  for (const Entry& e : presets_)
+    if (e.preset.name == name) return &e.preset;
+  return nullptr;
+}
+
+std::string PresetLibrary::save(const std::string& name, const live::ParamSet& params, double fade_seconds) {
+  if (!valid_preset_name(name))
+    return "preset name \"" + name + "\": use letters, digits, spaces, - _ . (at most 60, not starting with . or a space)";
+  Preset preset = capture_preset(name, style_, params, fade_seconds);
+  const std::filesystem::path file = folder_ / (name + ".toml");
+  if (std::string error = write_text_file_atomically(file, format_preset(preset, params)); !error.empty()) return error;
+  std::error_code ec;
+  const auto stamp = std::filesystem::last_write_time(file, ec);
+  auto known = std::find_if(presets_.begin(), presets_.end(), [&](const Entry& e) { return e.file == file; });
+  if (known != presets_.end()) *known = {std::move(preset), file, stamp, {}};
+  else presets_.push_back({std::move(preset), file, stamp, {}});
+  sort_and_name();
+  return "";
+}
+
+}  // namespace cubism::controllers

@@ -1,0 +1,37 @@
+#include "controllers/text_file.hpp"
+
+#include <fstream>
+#include <sstream>
+#include <system_error>
+
+namespace cubism::controllers {
+
+std::string read_text_file(const std::filesystem::path& path, std::string& out) {
+  std::ifstream file(path, std::ios::binary);
+  if (!file) return path.string() + ": cannot be read";
+  std::stringstream buffer;
+  buffer << file.rdbuf();
+  out = buffer.str();
+  return "";
+}
+
+std::string write_text_file_atomically(const std::filesystem::path& path, std::string_view text) {
+  std::error_code ec;
+  if (path.has_parent_path()) std::filesystem::create_directories(path.parent_path(), ec);
+  const std::filesystem::path partial = path.string() + ".partial";
+  {
+    std::ofstream file(partial, std::ios::binary | std::ios::trunc);
+    if (!file) return partial.string() + ": cannot be written";
+    file << text;
+    if (!file.flush()) return partial.string() + ": cannot be written";
+  }
+  std::filesystem::rename(partial, path, ec);
+  if (ec) return path.string() + ": " + ec.message();
+  return "";
+}
+
+std::string error_at(std::string_view name, long line, long column, std::string_view what) {
+  return std::string(name) + ":" + std::to_string(line) + ":" + std::to_string(column) + ": " + std::string(what);
+}
+
+}  // namespace cubism::controllers

@@ -1,0 +1,353 @@
+// The performer's panel: see control_panel.hpp.
+#include "render/control_panel.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+
+#include <backends/imgui_impl_opengl3.h>
+#include <imgui.h>
+
+#include "render/render_target.hpp"
+
+namespace cubism::render {
+namespace {
+
+constexpr float kNameWidth = 118.0f;
+constexpr float kVarianceWidth = 86.0f;
+constexpr float kPanelWidth = 470.0f;
+
+constexpr const char* kLfoShapes[] = {"sine", "triangle", "square", "saw"};
+constexpr double kLfoDivisions[] = {0.25, 0.5, 1.0, 2.0, 4.0, 8.0};
+constexpr const char* kLfoDivisionNames[] = {"1/16", "1/8", "1/4 (beat)", "1/2", "bar", "2 bars"};
+
+// "mosaic" of "mosaic.zoom"; the whole name when it has no dot.
+std::string_view section_of(std::string_view name) {
+  const std::size_t dot = name.find('.');
+  return dot == std::string_view::npos ? name : name.substr(0, dot);
+}
+
+std::string_view short_name(std::string_view name) {
+  const std::size_t dot = name.find('.');
+  return dot == std::string_view::npos ? name : name.substr(dot + 1);
+}
+
+std::string format_for(const live::ParamSpec& spec) {
+  std::string format = spec.type == live::ParamType::real ? "%.3g" : "%d";
+  if (!spec.unit.empty()) {
+    std::string unit;
+    for (char c : spec.unit) unit += c == '%' ? std::string("%%") : std::string(1, c);
+    format += " " + unit;
+  }
+  return format;
+}
+
+}  // namespace
+
+void PanelRequests::clear() {
+  changes.clear();
+  learn.reset();
+  cancel_learn = false;
+  style.reset();
+  preset.reset();
+  save_preset.reset();
+  lfo.reset();
+  tap = toggle_freeze = toggle_fullscreen = false;
+}
+
+bool PanelRequests::empty() const {
+  return changes.empty() && !learn && !cancel_learn && !style && !preset && !save_preset && !lfo && !tap &&
+         !toggle_freeze && !toggle_fullscreen;
+}
+
+std::span<const char* const> lfo_shape_names() { return kLfoShapes; }
+
+void draw_messages(std::span<const std::string> lines) {
+  ImGui::SetNextWindowPos(ImVec2(12, 12));
+  ImGui::SetNextWindowBgAlpha(0.75f);
+  ImGui::Begin("messages", nullptr,
+               ImGuiWindowFlags_NoDecoration | ImGuiWindowFlags_AlwaysAutoResize | ImGuiWindowFlags_NoInputs |
+                   ImGuiWindowFlags_NoSavedSettings | ImGuiWindowFlags_NoFocusOnAppearing);
+  for (const std::string& line : lines) ImGui::TextUnformatted(line.c_str());
+  ImGui::End();
+}
+
+ControlPanel::ControlPanel(const live::ParamSet& params) {
+  const std::size_t n = params.size();
+  formats_.reserve(n);
+  rects_.assign(n, {});
+  learn_rects_.assign(n, {});
+  lfos_.assign(n, std::nullopt);
+  lfo_edits_.assign(n, PanelLfo{});
+  for (live::ParamId id = 0; id < static_cast<live::ParamId>(n); ++id) {
+    const live::ParamSpec& spec = params.spec(id);
+    formats_.push_back(format_for(spec));
+    if (spec.variance_of >= 0) continue;  // drawn beside its mean
+    const std::string_view section = section_of(spec.name);
+    auto found = std::find_if(sections_.begin(), sections_.end(),
+                              [&](const Section& s) { return s.title == section; });
+    if (found == sections_.end()) {
+      sections_.push_back({std::string(section), {}});
+      found = sections_.end() - 1;
+    }
+    found->means.push_back(id);
+  }
+}
+
+void ControlPanel::show_lfo(live::ParamId id, std::optional<PanelLfo> lfo) {
+  lfos_[static_cast<std::size_t>(id)] = lfo;
+  if (lfo) lfo_edits_[static_cast<std::size_t>(id)] = *lfo;
+}
+
+void ControlPanel::draw_slider(const live::ParamSet& params, live::ParamId id, float width,
+                               PanelRequests& requests) {
+  const live::ParamSpec& spec = params.spec(id);
+  const double current = params.value(id);
+  const char* format = formats_[static_cast<std::size_t>(id)].c_str();
+  ImGui::PushID(id);
+  ImGui::SetNextItemWidth(width);
+  switch (spec.type) {
+    case live::ParamType::real: {
+      float value = static_cast<float>(current);
+      ImGuiSliderFlags flags = ImGuiSliderFlags_AlwaysClamp;
+      if (spec.curve == live::Curve::exponential && spec.min > 0.0) flags |= ImGuiSliderFlags_Logarithmic;
+      if (ImGui::SliderFloat("##value", &value, static_cast<float>(spec.min), static_cast<float>(spec.max), format,
+                             flags))
+        requests.changes.emplace_back(id, static_cast<double>(value));
+      break;
+    }
+    case live::ParamType::integer: {
+      int value = static_cast<int>(current);
+      if (ImGui::SliderInt("##value", &value, static_cast<int>(spec.min), static_cast<int>(spec.max), format,
+                           ImGuiSliderFlags_AlwaysClamp))
+        requests.changes.emplace_back(id, static_cast<double>(value));
+      break;
+    }
+    case live::ParamType::boolean: {
+      bool value = current != 0.0;
+      if (ImGui::Checkbox("##value", &value)) requests.changes.emplace_back(id, value ? 1.0 : 0.0);
+      break;
+    }
+    case live::ParamType::choice: {
+      const int index = static_cast<int>(current);
+      const char* preview = index >= 0 && index < static_cast<int>(spec.choices.size())
+                                ? spec.choices[static_cast<std::size_t>(index)].c_str()
+                                : "?";
+      if (ImGui::BeginCombo("##value", preview)) {
+        for (std::size_t i = 0; i < spec.choices.size(); ++i)
+          if (ImGui::Selectable(spec.choices[i].c_str(), static_cast<int>(i) == index))
+            requests.changes.emplace_back(id, static_cast<double>(i));
+        ImGui::EndCombo();
+      }
+      break;
+    }
+  }
+  const ImVec2 min = ImGui::GetItemRectMin(), max = ImGui::GetItemRectMax();
+  rects_[static_cast<std::size_t>(id)] = {min.x, min.y, max.x, max.y, true};
+  if (ImGui::IsItemHovered() && !spec.description.empty()) ImGui::SetTooltip("%s", spec.description.c_str());
+  // Right click: learn this very slider, reset it, or give it an LFO.
+  if (ImGui::BeginPopupContextItem("context")) {
+    if (ImGui::MenuItem("learn (move a MIDI control)")) requests.learn = id;
+    if (ImGui::MenuItem("reset to default")) requests.changes.emplace_back(id, spec.default_value);
+    ImGui::EndPopup();
+  }
+  ImGui::PopID();
+}
+
+void ControlPanel::draw_lfo_popup(const live::ParamSet& params, live::ParamId id, PanelRequests& requests) {
+  PanelLfo& edit = lfo_edits_[static_cast<std::size_t>(id)];
+  const bool active = lfos_[static_cast<std::size_t>(id)].has_value();
+  ImGui::PushID(id);
+  if (ImGui::SmallButton(active ? "~on" : "~")) ImGui::OpenPopup("lfo");
+  if (ImGui::IsItemHovered()) ImGui::SetTooltip("beat-synced LFO");
+  if (ImGui::BeginPopup("lfo")) {
+    ImGui::Text("LFO on %s", params.spec(id).name.c_str());
+    bool edited = false;
+    ImGui::SetNextItemWidth(140);
+    edited |= ImGui::Combo("shape", &edit.shape, kLfoShapes, static_cast<int>(std::size(kLfoShapes)));
+    float depth = static_cast<float>(edit.depth);
+    ImGui::SetNextItemWidth(140);
+    if (ImGui::SliderFloat("depth", &depth, 0.0f, 0.5f, "%.2f")) {
+      edit.depth = depth;
+      edited = true;
+    }
+    int division = 2;
+    for (int i = 0; i < static_cast<int>(std::size(kLfoDivisions)); ++i)
+      if (std::abs(kLfoDivisions[i] - edit.division) < 1e-9) division = i;
+    ImGui::SetNextItemWidth(140);
+    if (ImGui::Combo("cycle", &division, kLfoDivisionNames, static_cast<int>(std::size(kLfoDivisionNames)))) {
+      edit.division = kLfoDivisions[division];
+      edited = true;
+    }
+    if (edited || (!active && ImGui::Button("start"))) requests.lfo.emplace(id, edit);
+    if (active && ImGui::Button("stop")) requests.lfo.emplace(id, std::nullopt);
+    ImGui::EndPopup();
+  }
+  ImGui::PopID();
+}
+
+void ControlPanel::draw_parameter(const live::ParamSet& params, live::ParamId id, const PanelStatus& status,
+                                  PanelRequests& requests) {
+  const live::ParamSpec& spec = params.spec(id);
+  const std::string_view name = short_name(spec.name);
+  ImGui::AlignTextToFramePadding();
+  ImGui::TextUnformatted(name.data(), name.data() + name.size());
+  ImGui::SameLine(kNameWidth);
+  const float buttons = 64.0f;
+  const float available = ImGui::GetContentRegionAvail().x - buttons;
+  if (spec.variance >= 0) {
+    draw_slider(params, id, available - kVarianceWidth - ImGui::GetStyle().ItemSpacing.x, requests);
+    ImGui::SameLine();
+    draw_slider(params, spec.variance, kVarianceWidth, requests);
+  } else {
+    draw_slider(params, id, available, requests);
+  }
+  ImGui::SameLine();
+  ImGui::PushID(id);
+  const bool learning = status.learning && *status.learning == id;
+  if (learning) {
+    ImGui::PushStyleColor(ImGuiCol_Button, ImVec4(0.85f, 0.45f, 0.1f, 1.0f));
+    if (ImGui::SmallButton("...")) requests.cancel_learn = true;
+    ImGui::PopStyleColor();
+    if (ImGui::IsItemHovered()) ImGui::SetTooltip("move a MIDI control to bind it; click to cancel");
+  } else {
+    if (ImGui::SmallButton("L")) requests.learn = id;
+    if (ImGui::IsItemHovered()) ImGui::SetTooltip("learn: bind the next MIDI control moved");
+  }
+  const ImVec2 min = ImGui::GetItemRectMin(), max = ImGui::GetItemRectMax();
+  learn_rects_[static_cast<std::size_t>(id)] = {min.x, min.y, max.x, max.y, true};
+  ImGui::PopID();
+  ImGui::SameLine();
+  draw_lfo_popup(params, id, requests);
+}
+
+void ControlPanel::draw(const live::ParamSet& params, const PanelStatus& status, PanelRequests& requests) {
+  for (Rect& rect : rects_) rect.shown = false;
+  for (Rect& rect : learn_rects_) rect.shown = false;
+  if (!visible_) return;
+
+  const ImGuiIO& io = ImGui::GetIO();
+  ImGui::SetNextWindowPos(ImVec2(io.DisplaySize.x - kPanelWidth - 8.0f, 8.0f), ImGuiCond_FirstUseEver);
+  ImGui::SetNextWindowSize(ImVec2(kPanelWidth, std::min(io.DisplaySize.y - 16.0f, 640.0f)), ImGuiCond_FirstUseEver);
+  ImGui::SetNextWindowBgAlpha(0.82f);
+  if (!ImGui::Begin("Cubism", nullptr, ImGuiWindowFlags_NoSavedSettings)) {
+    ImGui::End();
+    return;
+  }
+
+  // The engine at a glance.
+  ImGui::Text("%.1f fps out, %.1f in   look-ahead %d   dropped %lld", status.output_fps, status.input_fps,
+              status.lookahead, static_cast<long long>(status.dropped));
+  if (status.control_latency_ms > 0.0) {
+    ImGui::SameLine();
+    ImGui::Text("  latency %.1f ms", status.control_latency_ms);
+  }
+  if (ImGui::Button(status.frozen ? "release" : "freeze")) requests.toggle_freeze = true;
+  ImGui::SameLine();
+  if (ImGui::Button(status.fullscreen ? "window" : "fullscreen")) requests.toggle_fullscreen = true;
+  ImGui::SameLine();
+  char style_preview[64];
+  std::snprintf(style_preview, sizeof style_preview, "%.*s", static_cast<int>(status.style.size()),
+                status.style.data());
+  ImGui::SetNextItemWidth(150);
+  if (ImGui::BeginCombo("style", style_preview)) {
+    for (std::size_t i = 0; i < status.styles.size(); ++i) {
+      char name[64];
+      std::snprintf(name, sizeof name, "%.*s", static_cast<int>(status.styles[i].size()), status.styles[i].data());
+      if (ImGui::Selectable(name, status.styles[i] == status.style)) requests.style = i;
+    }
+    ImGui::EndCombo();
+  }
+
+  // Tempo: BPM, where the beat is, and the tap.
+  const double beats = status.beats;
+  const double phase = beats - std::floor(beats);
+  char beat_text[32];
+  std::snprintf(beat_text, sizeof beat_text, "beat %d", static_cast<int>(std::floor(beats)) % 4 + 1);
+  ImGui::Text("%.1f BPM (%.*s)", status.bpm, static_cast<int>(status.tempo_source.size()), status.tempo_source.data());
+  ImGui::SameLine();
+  ImGui::ProgressBar(static_cast<float>(phase), ImVec2(120, 0), beat_text);
+  ImGui::SameLine();
+  if (ImGui::Button("tap")) requests.tap = true;
+
+  // Presets of the active style.
+  if (ImGui::CollapsingHeader("presets", ImGuiTreeNodeFlags_DefaultOpen)) {
+    ImGui::SetNextItemWidth(120);
+    ImGui::SliderFloat("fade s", &fade_seconds_, 0.0f, 10.0f, "%.1f");
+    for (std::size_t i = 0; i < status.presets.size(); ++i) {
+      if (i % 4 != 0) ImGui::SameLine();
+      ImGui::PushID(static_cast<int>(i));
+      if (ImGui::Button(status.presets[i].c_str())) {
+        requests.preset = i;
+        requests.preset_fade_seconds = fade_seconds_;
+      }
+      ImGui::PopID();
+    }
+    ImGui::SetNextItemWidth(160);
+    const bool entered = ImGui::InputTextWithHint("##preset name", "new preset name", preset_name_.data(),
+                                                  preset_name_.size(), ImGuiInputTextFlags_EnterReturnsTrue);
+    ImGui::SameLine();
+    if ((ImGui::Button("save") || entered) && preset_name_[0] != '\0') requests.save_preset = preset_name_.data();
+    if (!status.preset_message.empty())
+      ImGui::TextUnformatted(status.preset_message.data(), status.preset_message.data() + status.preset_message.size());
+  }
+
+  // The parameters, one section per prefix; mean and spread side by side.
+  for (const Section& section : sections_) {
+    if (!ImGui::CollapsingHeader(section.title.c_str(), ImGuiTreeNodeFlags_DefaultOpen)) continue;
+    for (live::ParamId id : section.means) draw_parameter(params, id, status, requests);
+  }
+
+  // What the controllers sent, newest last.
+  if (ImGui::CollapsingHeader("MIDI / OSC / HID monitor", ImGuiTreeNodeFlags_DefaultOpen)) {
+    ImGui::Text("midi %llu  osc %llu  hid %llu  bad %llu  coalesced %llu",
+                static_cast<unsigned long long>(status.midi_events), static_cast<unsigned long long>(status.osc_events),
+                static_cast<unsigned long long>(status.hid_events), static_cast<unsigned long long>(status.bad_events),
+                static_cast<unsigned long long>(status.coalesced));
+    ImGui::BeginChild("monitor", ImVec2(0, 110), true);
+    for (std::string_view line : status.monitor) ImGui::TextUnformatted(line.data(), line.data() + line.size());
+    if (ImGui::GetScrollY() >= ImGui::GetScrollMaxY()) ImGui::SetScrollHereY(1.0f);
+    ImGui::EndChild();
+  }
+  if (!status.key_hints.empty())
+    ImGui::TextWrapped("%.*s", static_cast<int>(status.key_hints.size()), status.key_hints.data());
+  ImGui::End();
+}
+
+OffscreenGui::OffscreenGui(int width, int height) : width_(width), height_(height) {
+  IMGUI_CHECKVERSION();
+  ImGui::CreateContext();
+  ImGuiIO& io = ImGui::GetIO();
+  io.IniFilename = nullptr;
+  io.DisplaySize = ImVec2(static_cast<float>(width), static_cast<float>(height));
+  ImGui_ImplOpenGL3_Init("#version 330 core");
+}
+
+OffscreenGui::~OffscreenGui() {
+  ImGui_ImplOpenGL3_Shutdown();
+  ImGui::DestroyContext();
+}
+
+void OffscreenGui::set_mouse(float x, float y, bool down) {
+  ImGuiIO& io = ImGui::GetIO();
+  io.MousePos = ImVec2(x, y);
+  io.MouseDown[0] = down;
+}
+
+void OffscreenGui::new_frame(float seconds_since_last) {
+  ImGuiIO& io = ImGui::GetIO();
+  io.DisplaySize = ImVec2(static_cast<float>(width_), static_cast<float>(height_));
+  io.DeltaTime = seconds_since_last > 0.0f ? seconds_since_last : 1.0f / 60.0f;
+  ImGui_ImplOpenGL3_NewFrame();
+  ImGui::NewFrame();
+}
+
+void OffscreenGui::render(RenderTarget& target) {
+  ImGui::Render();
+  target.bind();
+  glViewport(0, 0, target.width(), target.height());
+  ImGui_ImplOpenGL3_RenderDrawData(ImGui::GetDrawData());
+  target.invalidate();
+}
+
+}  // namespace cubism::render

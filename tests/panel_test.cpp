@@ -1,0 +1,146 @@
+// The control panel, drawn headless through Dear ImGui's OpenGL backend: it
+// is generated from the declarations, and a mouse on its widgets turns into
+// requests (never direct writes).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdlib>
+
+#include "live/param_set.hpp"
+#include "live/style.hpp"
+#include "render/control_panel.hpp"
+#include "render/gl.hpp"
+#include "render/gl_context.hpp"
+#include "render/render_target.hpp"
+#include "test_support.hpp"
+
+namespace cubism {
+namespace {
+
+struct PanelFixture : ::testing::Test {
+  void SetUp() override {
+    std::string error;
+    context = render::make_headless_context(error);
+    ASSERT_TRUE(context) << error;
+    for (const live::StyleEntry& entry : live::style_catalog()) {
+      styles.push_back(entry.make(1));
+      styles.back()->declare(params);
+    }
+    target = std::make_unique<render::RenderTarget>(640, 480);
+    gui = std::make_unique<render::OffscreenGui>(640, 480);
+    panel = std::make_unique<render::ControlPanel>(params);
+    for (const live::StyleEntry& entry : live::style_catalog()) style_names.push_back(entry.name);
+    status.style = style_names[0];
+    status.styles = style_names;
+    status.presets = presets;
+  }
+  void TearDown() override {
+    panel.reset();
+    gui.reset();
+    target.reset();
+  }
+
+  // One frame of the panel with the mouse at (x, y).
+  void frame(float x = -1, float y = -1, bool down = false) {
+    gui->set_mouse(x, y, down);
+    gui->new_frame(1.0f / 60.0f);
+    panel->draw(params, status, requests);
+    glBindFramebuffer(GL_FRAMEBUFFER, target->framebuffer());
+    glClearColor(0, 0, 0, 1);
+    glClear(GL_COLOR_BUFFER_BIT);
+    gui->render(*target);
+  }
+  // Clicks at (x, y): press for a frame, release for a frame.
+  void click(float x, float y) {
+    frame(x, y, false);
+    frame(x, y, true);
+    frame(x, y, false);
+  }
+
+  std::unique_ptr<render::GlContext> context;
+  live::ParamSet params;
+  std::vector<std::unique_ptr<live::Style>> styles;
+  std::unique_ptr<render::RenderTarget> target;
+  std::unique_ptr<render::OffscreenGui> gui;
+  std::unique_ptr<render::ControlPanel> panel;
+  std::vector<std::string_view> style_names;
+  std::vector<std::string> presets{"calm", "wild"};
+  render::PanelStatus status;
+  render::PanelRequests requests;
+};
+
+TEST_F(PanelFixture, EveryDeclaredParameterHasAWidget) {
+  frame();
+  frame();
+  for (live::ParamId id = 0; id < static_cast<live::ParamId>(params.size()); ++id) {
+    EXPECT_TRUE(panel->slider_rect(id).shown) << params.spec(id).name;
+    if (params.spec(id).variance_of < 0) {
+      EXPECT_TRUE(panel->learn_rect(id).shown) << params.spec(id).name;
+    }
+  }
+  // A mean and its spread sit side by side on one row.
+  const live::ParamId zoom = *params.find("mosaic.zoom");
+  const render::ControlPanel::Rect mean = panel->slider_rect(zoom);
+  const render::ControlPanel::Rect spread = panel->slider_rect(params.spec(zoom).variance);
+  EXPECT_NEAR(mean.y0, spread.y0, 1.0f);
+  EXPECT_GT(spread.x0, mean.x1);
+  EXPECT_TRUE(requests.empty()) << "drawing alone asks for nothing";
+}
+
+TEST_F(PanelFixture, DraggingASliderRequestsThatValue) {
+  frame();
+  frame();
+  const live::ParamId zoom = *params.find("mosaic.zoom");
+  const render::ControlPanel::Rect r = panel->slider_rect(zoom);
+  ASSERT_TRUE(r.shown);
+  ASSERT_LT(r.y1, 480.0f) << "the slider must be on screen for this test";
+  const float y = 0.5f * (r.y0 + r.y1);
+  frame(r.x0 + 0.9f * (r.x1 - r.x0), y, false);
+  frame(r.x0 + 0.9f * (r.x1 - r.x0), y, true);
+  frame(r.x0 + 0.9f * (r.x1 - r.x0), y, true);
+  ASSERT_FALSE(requests.changes.empty());
+  const auto [id, value] = requests.changes.back();
+  EXPECT_EQ(id, zoom);
+  const live::ParamSpec& spec = params.spec(zoom);
+  // Where 90 % of the slider lands in value, through its curve.
+  const double expected = spec.curve == live::Curve::exponential && spec.min > 0
+                              ? spec.min * std::pow(spec.max / spec.min, 0.9)
+                              : spec.min + 0.9 * (spec.max - spec.min);
+  EXPECT_NEAR(value, expected, 0.06 * (spec.max - spec.min));
+  EXPECT_EQ(params.value(zoom), spec.default_value) << "the panel never writes a parameter itself";
+}
+
+TEST_F(PanelFixture, LearnButtonAsksToLearnThatParameter) {
+  frame();
+  frame();
+  const live::ParamId zoom = *params.find("mosaic.zoom");
+  const render::ControlPanel::Rect r = panel->learn_rect(zoom);
+  ASSERT_TRUE(r.shown);
+  click(0.5f * (r.x0 + r.x1), 0.5f * (r.y0 + r.y1));
+  ASSERT_TRUE(requests.learn.has_value());
+  EXPECT_EQ(*requests.learn, zoom);
+  // While learning, the same button cancels.
+  requests.clear();
+  status.learning = zoom;
+  frame();
+  click(0.5f * (r.x0 + r.x1), 0.5f * (r.y0 + r.y1));
+  EXPECT_TRUE(requests.cancel_learn);
+}
+
+TEST_F(PanelFixture, HiddenPanelDrawsNothing) {
+  frame();
+  const capture::PixelBuffer shown = target->read_back();
+  std::size_t lit = 0;
+  for (std::uint8_t v : shown.rgb) lit += v > 0;
+  EXPECT_GT(lit, shown.rgb.size() / 20) << "the panel covers part of the frame";
+  panel->toggle_visible();
+  frame();
+  const capture::PixelBuffer hidden = target->read_back();
+  for (std::uint8_t v : hidden.rgb) ASSERT_EQ(v, 0);
+  EXPECT_FALSE(panel->slider_rect(*params.find("mosaic.zoom")).shown);
+  // Keep a look at the panel for the docs and for whoever changes it.
+  if (const char* out = std::getenv("CUBISM_PANEL_PNG")) test::write_png(out, shown);
+}
+
+}  // namespace
+}  // namespace cubism
