@@ -2,12 +2,13 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 #include <cstdlib>
 #include <fstream>
 #include <sstream>
 
 #include <toml++/toml.h>
+
+#include "controllers/hid_input.hpp"
 
 namespace cubism::controllers {
 
@@ -132,9 +133,10 @@ std::string read_binding(const toml::table& table, std::string_view name, Bindin
       return at(name, table.source(), "a cc or note binding needs `number`");
   } else {
     b.device = DeviceKind::hid;
-    unsigned vendor = 0, product = 0;
-    if (std::sscanf(b.hid_device.c_str(), "%4x:%4x", &vendor, &product) != 2)
-      return wrong("hid", "expected vendor:product in hex, like 054c:05c4");
+    // Kept in the form device events name devices by, which the router compares as text.
+    HidSelector selector;
+    if (const std::string why = parse_hid_selector(b.hid_device, selector); !why.empty()) return wrong("hid", why);
+    b.hid_device = selector.text();
     if (error = text("field", b.hid_field_name); !error.empty()) return error;
     if (!b.hid_field_name.empty()) {
       if (!gamepad_field(b.hid_field_name, b.field))

@@ -232,6 +232,31 @@ TEST(HidSelector, MalformedTextIsOneLineAndLeavesTheSelector) {
             "expected vendor:product[:serial] in hex, like 054c:05c4, not 'gamepad'");
 }
 
+TEST(HidSelector, BindingsKeepTheFormDeviceEventsUse) {
+  // Upper-case hex used to parse and then never match a device.
+  Rig rig("[[binding]]\nhid = \"054C:05C4\"\nfield = \"left_x\"\nparam = \"mosaic.rotation\"\npickup = false\n"
+          "[[binding]]\nhid = \"54c:5c4:Pad-1\"\nfield = \"right_x\"\nparam = \"mosaic.offset_x\"\npickup = false\n");
+  ASSERT_EQ(rig.router->bindings().list.size(), 2u);
+  EXPECT_EQ(rig.router->bindings().list[0].hid_device, "054c:05c4");
+  EXPECT_EQ(rig.router->bindings().list[1].hid_device, "054c:05c4:Pad-1");
+  EXPECT_EQ(hid_selectors(rig.router->bindings()), (std::vector<std::string>{"054c:05c4", "054c:05c4:Pad-1"}));
+  DeviceEvent e;
+  e.kind = DeviceKind::hid;
+  e.device.assign(hid_device_name(pad("/p", "Pad-1")));
+  const Report report = {255, 128, 0, 128, 0, 0};
+  std::copy(report.begin(), report.end(), e.bytes.begin());
+  e.byte_count = 6;
+  rig.inbox.push(e);
+  rig.frame();
+  EXPECT_DOUBLE_EQ(rig.value("mosaic.rotation"), 180.0);
+  EXPECT_DOUBLE_EQ(rig.value("mosaic.offset_x"), -1.0);
+
+  Bindings out;
+  const std::string error =
+      parse_bindings("[[binding]]\nhid = \"054c:05c4junk\"\nfield = \"left_x\"\nparam = \"a.b\"\n", "t.toml", out);
+  EXPECT_EQ(error.rfind("t.toml:2:7: hid: expected vendor:product", 0), 0u) << error;
+}
+
 TEST(HidNames, DeviceNamesAndListing) {
   EXPECT_EQ(hid_device_name(pad("/p")), "054c:05c4:pad-1");
   EXPECT_EQ(hid_device_name(pad("/p", "")), "054c:05c4");
