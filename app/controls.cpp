@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <cstdlib>
 
+#include "controllers/hid_input.hpp"
 #include "controllers/midi_input.hpp"
 #include "live/log.hpp"
 
@@ -46,14 +47,36 @@ std::string Controls::start_osc(const std::string& bind, int port) {
   return "";
 }
 
-std::string Controls::start_midi(const std::string& port_name, const std::string& connect) {
-  midi_ = std::make_unique<controllers::MidiInput>(inbox_);
-  if (std::string error = midi_->start(controllers::MidiApi::jack, port_name, connect); !error.empty()) {
+std::string Controls::start_midi(const std::string& api, const std::string& port_name, const std::string& connect) {
+  if (api != "auto" && api != "alsa" && api != "jack") return "--midi-api " + api + ": expected auto, alsa or jack";
+  std::string errors;
+  for (const controllers::MidiApi choice : {controllers::MidiApi::alsa, controllers::MidiApi::jack}) {
+    const bool is_alsa = choice == controllers::MidiApi::alsa;
+    if (api != "auto" && api != (is_alsa ? "alsa" : "jack")) continue;
+    midi_ = std::make_unique<controllers::MidiInput>(inbox_);
+    std::string error = midi_->start(choice, port_name, connect);
+    if (error.empty()) {
+      live::log_info("MIDI: virtual port " + port_name + (is_alsa ? " (ALSA sequencer)" : " (JACK)"));
+      return "";
+    }
     midi_.reset();
-    return error;
+    errors += (errors.empty() ? "" : "; ") + error;
   }
-  live::log_info("MIDI: virtual port " + port_name + " (JACK)");
-  return "";
+  return errors;
+}
+
+void Controls::start_hid() {
+  hid_backend_ = std::make_unique<controllers::HidapiBackend>();
+  restart_hid();
+}
+
+void Controls::restart_hid() {
+  if (!hid_backend_) return;
+  std::vector<std::string> selectors = controllers::hid_selectors(router_.bindings());
+  if (hid_ && selectors == hid_selectors_) return;
+  hid_.reset();  // joins its thread, closes its devices
+  hid_selectors_ = std::move(selectors);
+  if (!hid_selectors_.empty()) hid_ = std::make_unique<controllers::HidInput>(*hid_backend_, inbox_, hid_selectors_);
 }
 
 std::string Controls::record(const std::filesystem::path& path) { return log_.open(path); }
@@ -226,6 +249,7 @@ void Controls::poll_files(double t) {
         last_bindings_error_ = error;
       } else {
         last_bindings_error_.clear();
+        restart_hid();
         live::log_info("bindings reloaded: " + bindings_path_.string());
         log_.bindings(t, "reload", bindings_path_.string());
       }
@@ -258,6 +282,7 @@ Controls::Latency Controls::latency() const {
 void Controls::finish() {
   if (osc_) osc_->stop();
   if (midi_) midi_->stop();
+  hid_.reset();
   log_.flush();
   log_.close();
 }

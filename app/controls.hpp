@@ -22,6 +22,8 @@
 
 namespace cubism::controllers {
 class MidiInput;
+class HidBackend;
+class HidInput;
 }
 
 namespace cubism::app {
@@ -48,7 +50,11 @@ class Controls {
   // MIDI through RtMidi: a virtual input port `port_name`, plus connections to
   // the hardware ports `connect` names ("all", "none", or a comma-separated
   // list of name fragments). Returns "" or why MIDI is off (not fatal live).
-  std::string start_midi(const std::string& port_name, const std::string& connect);
+  // `api`: "alsa", "jack", or "auto" (the ALSA sequencer, else JACK).
+  std::string start_midi(const std::string& api, const std::string& port_name, const std::string& connect);
+  // HID through hidapi: opens the devices the bindings name (now, and again
+  // whenever the bindings change), reopening them when they are replugged.
+  void start_hid();
   std::string record(const std::filesystem::path& path);
   // The presets of `style` in `folder` (which need not exist). "" or the malformed files, one a line.
   std::string open_presets(const std::filesystem::path& folder, const std::string& style);
@@ -106,6 +112,10 @@ class Controls {
   controllers::ControlRouter router_;
   std::unique_ptr<controllers::OscServer> osc_;
   std::unique_ptr<controllers::MidiInput> midi_;
+  std::unique_ptr<controllers::HidBackend> hid_backend_;
+  std::unique_ptr<controllers::HidInput> hid_;
+  std::vector<std::string> hid_selectors_;
+  void restart_hid();
   controllers::ControlLogWriter log_;
   std::unique_ptr<controllers::ControlReplay> replay_;
   controllers::PresetLibrary presets_;

@@ -115,13 +115,17 @@ int main(int argc, char** argv) {
   live->add_option("--osc-bind", live_options.osc_bind, "address OSC listens on")->capture_default_str();
   bool no_midi = false;
   live->add_flag("--no-midi", no_midi, "no MIDI port");
-  live->add_option("--midi-port", live_options.midi_port, "name of the virtual MIDI input port (JACK)")
+  live->add_option("--midi-api", live_options.midi_api, "MIDI through auto (the ALSA sequencer, else JACK), alsa or jack")
+      ->capture_default_str();
+  live->add_option("--midi-port", live_options.midi_port, "name of the virtual MIDI input port")
       ->capture_default_str();
   live->add_option("--midi-connect", live_options.midi_connect,
                    "MIDI ports to connect: all, none, or comma-separated name fragments")
       ->capture_default_str();
   live->add_option("--record-controls", live_options.record_controls,
                    "write every control event to FILE.jsonl (replay with render --controls)");
+  bool no_hid = false;
+  live->add_flag("--no-hid", no_hid, "do not open the HID devices the bindings name");
   bool no_panel = false;
   live->add_flag("--no-panel", no_panel, "start with the control panel hidden (Tab shows it)");
   live->footer("Keys: " + cubism::controllers::describe_key_bindings() + ".");
@@ -175,6 +179,7 @@ int main(int argc, char** argv) {
   }
   live_options.midi = !no_midi;
   live_options.panel = !no_panel;
+  live_options.hid = !no_hid;
   if (live_options.bindings_file.empty() && std::filesystem::exists(cubism::controllers::default_bindings_path()))
     live_options.bindings_file = cubism::controllers::default_bindings_path().string();
   if (live_options.input.empty()) {

@@ -366,8 +366,9 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
     if (std::string error = controls.start_osc(options.osc_bind, options.osc_port); !error.empty())
       live::log_error(error + " (running without OSC)");
   if (options.midi)
-    if (std::string error = controls.start_midi(options.midi_port, options.midi_connect); !error.empty())
+    if (std::string error = controls.start_midi(options.midi_api, options.midi_port, options.midi_connect); !error.empty())
       live::log_warning(error + " (running without MIDI)");
+  if (options.hid) controls.start_hid();
   if (std::string error = prepare_controls(options, controls); !error.empty()) return bad_input(error);
   if (on_controls) on_controls(controls);
 

@@ -45,10 +45,12 @@ struct SessionOptions {
   int osc_port = -1;                 // -1: no OSC; 0: a free port (logged)
   std::string osc_bind = "127.0.0.1";
   bool midi = false;                 // a virtual MIDI port through JACK
+  std::string midi_api = "auto";     // auto (ALSA sequencer, else JACK), alsa, jack
   std::string midi_port = "cubism";
   std::string midi_connect = "all";  // hardware ports: all, none, or name fragments
   std::string record_controls;       // write every control event here (JSONL)
   std::string record_input;          // write the frames that entered the cube here (FFV1 in Matroska)
+  bool hid = false;                  // open the HID devices the bindings name
   bool panel = true;                 // the control panel in the window (Tab hides it)
 };
 

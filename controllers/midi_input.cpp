@@ -2,9 +2,11 @@
 
 #include <chrono>
 #include <algorithm>
+#include <iostream>
 #include <sstream>
 
 #include <RtMidi.h>
+#include <alsa/asoundlib.h>
 #include <jack/jack.h>
 
 namespace cubism::controllers {
@@ -28,8 +30,40 @@ std::int64_t steady_ns() {
 // the calls' results say what matters.
 void ignore_error(RtMidiError::Type, const std::string&, void*) {}
 
+// Opening the virtual port: an error the callback reports is kept (user: a std::string).
+void keep_error(RtMidiError::Type type, const std::string& message, void* user) {
+  if (type == RtMidiError::WARNING || type == RtMidiError::DEBUG_WARNING) return;
+  auto* kept = static_cast<std::string*>(user);
+  if (kept->empty()) *kept = message;
+}
+
 // libjack prints to stderr when no server runs; the one line start() returns says it instead.
 void quiet_jack(const char*) {}
+
+// libasound prints its own failures (no /dev/snd/seq) to stderr; start() says it in one line.
+void quiet_alsa(const char*, int, const char*, int, const char*, ...) {}
+
+// RtMidi's constructors print warnings to std::cerr before any callback can be
+// set; while one of these lives, std::cerr goes into `text` instead.
+class CerrCapture {
+ public:
+  CerrCapture() : previous_(std::cerr.rdbuf(buffer_.rdbuf())) {}
+  ~CerrCapture() { std::cerr.rdbuf(previous_); }
+  CerrCapture(const CerrCapture&) = delete;
+  CerrCapture& operator=(const CerrCapture&) = delete;
+  // The first non-empty line written, without RtMidi's blank lines around it.
+  std::string first_line() const {
+    std::istringstream lines(buffer_.str());
+    std::string line;
+    while (std::getline(lines, line))
+      if (!line.empty()) return line;
+    return "";
+  }
+
+ private:
+  std::stringstream buffer_;
+  std::streambuf* previous_;
+};
 
 }  // namespace
 
@@ -56,24 +90,39 @@ std::string MidiInput::start(MidiApi api, const std::string& port_name, const st
   if (api == MidiApi::jack) {
     jack_set_error_function(quiet_jack);
     jack_set_info_function(quiet_jack);
+  } else {
+    snd_lib_error_set_handler(quiet_alsa);
   }
+  const std::string hint = api == MidiApi::jack ? " (is a JACK server running?)" : " (is there an ALSA sequencer, /dev/snd/seq?)";
+  std::string failure;
   try {
+    CerrCapture quiet;
     auto port = std::make_unique<Connection>();
     port->owner = this;
     port->name = port_name;
     port->in = std::make_unique<RtMidiIn>(to_rtmidi(api), port_name, 4096);
-    port->in->setErrorCallback(ignore_error, nullptr);
-    port->in->ignoreTypes(true, false, true);  // keep clock (timing), drop sysex and active sensing
-    port->in->setCallback(on_message, port.get());
-    port->in->openVirtualPort(port_name);  // throws when it cannot (RtMidi's isPortOpen() is false for virtual ports)
-    virtual_port_ = std::move(port);
-    probe_ = std::make_unique<RtMidiIn>(to_rtmidi(api), port_name + "-probe");
-    probe_->setErrorCallback(ignore_error, nullptr);
+    // RtMidi warns (and goes on, unusable) when the client cannot be made.
+    failure = quiet.first_line();
+    if (failure.empty()) {
+      port->in->setErrorCallback(keep_error, &failure);
+      port->in->ignoreTypes(true, false, true);  // keep clock (timing), drop sysex and active sensing
+      port->in->setCallback(on_message, port.get());
+      // Fails through the callback, or throws (RtMidi's isPortOpen() is false for virtual ports).
+      port->in->openVirtualPort(port_name);
+      port->in->setErrorCallback(ignore_error, nullptr);
+    }
+    if (failure.empty()) {
+      virtual_port_ = std::move(port);
+      probe_ = std::make_unique<RtMidiIn>(to_rtmidi(api), port_name + "-probe");
+      probe_->setErrorCallback(ignore_error, nullptr);
+    }
   } catch (const RtMidiError& e) {
+    failure = e.getMessage();
+  }
+  if (!failure.empty()) {
     virtual_port_.reset();
     probe_.reset();
-    return std::string("MIDI (") + api_name + "): " + e.getMessage() +
-           (api == MidiApi::jack ? " (is a JACK server running?)" : "");
+    return std::string("MIDI (") + api_name + "): " + failure + hint;
   }
   running_ = true;
   rescan();
