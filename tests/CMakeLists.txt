@@ -13,3 +13,14 @@ foreach(source ${TEST_SOURCES})
   add_test(NAME ${name} COMMAND ${name})
   set_tests_properties(${name} PROPERTIES ENVIRONMENT "LP_NUM_THREADS=1" TIMEOUT 300)
 endforeach()
+
+# MIDI end to end needs a JACK server: a fixture starts one (dummy backend,
+# its own server name) before midi_jack_test and stops it by its pid after.
+set(JACK_PIDFILE ${CMAKE_CURRENT_BINARY_DIR}/jackd.pid)
+add_test(NAME jack_server_start COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/jack_server.sh start ${JACK_PIDFILE})
+add_test(NAME jack_server_stop COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/jack_server.sh stop ${JACK_PIDFILE})
+set_tests_properties(jack_server_start PROPERTIES FIXTURES_SETUP jack ENVIRONMENT "JACK_DEFAULT_SERVER=cubism-jack")
+set_tests_properties(jack_server_stop PROPERTIES FIXTURES_CLEANUP jack)
+target_link_libraries(midi_jack_test PRIVATE PkgConfig::RTMIDI)
+set_tests_properties(midi_jack_test PROPERTIES FIXTURES_REQUIRED jack
+                     ENVIRONMENT "LP_NUM_THREADS=1;JACK_DEFAULT_SERVER=cubism-jack")
