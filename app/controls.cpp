@@ -109,7 +109,7 @@ std::string Controls::recall_preset(std::string_view name, double fade_seconds, 
       preset = presets_.at(static_cast<std::size_t>(std::stoi(std::string(name.substr(1)))) - 1);
   }
   if (!preset) {
-    preset_message_ = "no preset "" + std::string(name) + "" for " + style_ + " in " + presets_.folder().string();
+    preset_message_ = "no preset \"" + std::string(name) + "\" for " + style_ + " in " + presets_.folder().string();
     return preset_message_;
   }
   const double seconds = fade_seconds >= 0.0 ? fade_seconds : preset->fade_seconds;

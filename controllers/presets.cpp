@@ -82,6 +82,7 @@ std::string parse_preset(std::string_view text, std::string_view source, const l
       return at(source, key.source(), error);
     parsed.values.emplace_back(id, v);
   }
+  std::sort(parsed.values.begin(), parsed.values.end());  // declaration order, whatever the file's
   out = std::move(parsed);
   return "";
 }

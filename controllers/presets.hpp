@@ -30,7 +30,7 @@ struct Preset {
   std::string name;            // the file's stem
   std::string style;
   double fade_seconds = 0.0;   // default crossfade on recall
-  std::vector<std::pair<live::ParamId, double>> values;
+  std::vector<std::pair<live::ParamId, double>> values;  // in declaration order
 };
 
 // "" and `out`, or "NAME:LINE:COLUMN: what" (unknown parameter, value out of

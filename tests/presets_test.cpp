@@ -1,0 +1,296 @@
+// Presets (the file format, the library that watches a folder, recall with
+// a crossfade, replay of a recorded recall) and the style switch (the engine
+// catches the new style up from the cube before it is shown).
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <fstream>
+#include <mutex>
+#include <thread>
+
+#include "app/controls.hpp"
+#include "capture/frame_source.hpp"
+#include "controllers/control_log.hpp"
+#include "controllers/presets.hpp"
+#include "live/engine.hpp"
+#include "live/style.hpp"
+#include "test_support.hpp"
+
+namespace cubism {
+namespace {
+
+using namespace controllers;
+using namespace std::chrono_literals;
+
+struct MosaicParams {
+  live::ParamSet params;
+  std::unique_ptr<live::Style> style = live::find_style("mosaic")->make(1);
+  MosaicParams() { style->declare(params); }
+  live::ParamId id(const char* name) const { return *params.find(name); }
+};
+
+double value_of(const Preset& preset, live::ParamId id) {
+  for (const auto& [i, v] : preset.values)
+    if (i == id) return v;
+  ADD_FAILURE() << "no value for parameter " << id;
+  return -1;
+}
+
+void write(const std::filesystem::path& path, const std::string& text) {
+  std::ofstream(path, std::ios::binary | std::ios::trunc) << text;
+}
+
+const char* kCalm =
+    "style = \"mosaic\"\n"
+    "fade = 2.0\n"
+    "[params]\n"
+    "\"mosaic.zoom\" = 1.5\n"
+    "\"mosaic.zoom.var\" = 0.1\n"
+    "\"mosaic.grid_x\" = 4\n"
+    "\"mosaic.texture\" = \"none\"\n";
+
+TEST(PresetFile, ReadsValuesByNameAndRoundTrips) {
+  MosaicParams m;
+  Preset preset;
+  ASSERT_EQ(parse_preset(kCalm, "calm.toml", m.params, preset), "");
+  EXPECT_EQ(preset.name, "calm");
+  EXPECT_EQ(preset.style, "mosaic");
+  EXPECT_EQ(preset.fade_seconds, 2.0);
+  ASSERT_EQ(preset.values.size(), 4u);
+  EXPECT_EQ(value_of(preset, m.id("mosaic.zoom")), 1.5);
+  EXPECT_EQ(value_of(preset, m.id("mosaic.zoom.var")), 0.1);
+  EXPECT_EQ(value_of(preset, m.id("mosaic.grid_x")), 4.0);
+  EXPECT_TRUE(std::is_sorted(preset.values.begin(), preset.values.end())) << "in declaration order";
+  const live::ParamSpec& texture = m.params.spec(m.id("mosaic.texture"));
+  const auto none = std::find(texture.choices.begin(), texture.choices.end(), "none") - texture.choices.begin();
+  EXPECT_EQ(value_of(preset, m.id("mosaic.texture")), static_cast<double>(none));
+  Preset again;
+  ASSERT_EQ(parse_preset(format_preset(preset, m.params), "calm.toml", m.params, again), "");
+  EXPECT_EQ(again.values, preset.values);
+  EXPECT_EQ(again.fade_seconds, preset.fade_seconds);
+  // Every value of the style, captured and written, reads back exactly.
+  m.params.set(m.id("mosaic.rotation"), 12.345678901234);
+  const Preset captured = capture_preset("all", "mosaic", m.params, 0.5);
+  Preset read;
+  ASSERT_EQ(parse_preset(format_preset(captured, m.params), "all.toml", m.params, read), "");
+  EXPECT_EQ(read.values, captured.values);
+}
+
+TEST(PresetFile, EachMalformedFileSaysWhereAndWhat) {
+  MosaicParams m;
+  struct Case {
+    const char* text;
+    const char* says;
+  };
+  const Case cases[] = {
+      {"style = \"mosaic\"\n[params]\n\"mosaic.zoom\" = \n", "bad.toml:3:"},
+      {"style = \"mosaic\"\n[params]\n\"mosaic.nothing\" = 1.0\n", "bad.toml:3:1: unknown parameter"},
+      {"style = \"mosaic\"\n[params]\n\"mosaic.zoom\" = 1000.0\n", "out of range"},
+      {"style = \"mosaic\"\n[params]\n\"other.zoom\" = 1.0\n", "not a parameter of style mosaic"},
+      {"[params]\n\"mosaic.zoom\" = 1.0\n", "needs `style"},
+      {"style = \"mosaic\"\nfade = -1\n[params]\n", "bad.toml:2:8: `fade` must be seconds"},
+      {"style = \"mosaic\"\n[params]\n\"mosaic.texture\" = \"velvet\"\n", "unknown choice \"velvet\""},
+      {"style = \"mosaic\"\ncolour = 1\n[params]\n", "bad.toml:2:1: unknown key `colour`"},
+  };
+  for (const Case& c : cases) {
+    Preset out;
+    out.name = "untouched";
+    const std::string error = parse_preset(c.text, "bad.toml", m.params, out);
+    EXPECT_NE(error.find(c.says), std::string::npos) << "got: " << error << "\nfor:\n" << c.text;
+    EXPECT_EQ(error.find('\n'), std::string::npos) << "one line: " << error;
+    EXPECT_EQ(out.name, "untouched");
+  }
+}
+
+TEST(PresetLibrary, ListsTheStylesPresetsAndKeepsTheLastGoodVersion) {
+  MosaicParams m;
+  test::TempFolder folder("presets");
+  write(folder.path() / "calm.toml", kCalm);
+  write(folder.path() / "wild.toml", "style = \"mosaic\"\n[params]\n\"mosaic.rotation\" = 30.0\n");
+  write(folder.path() / "broken.toml", "style = \"mosaic\"\n[params\n");
+  write(folder.path() / "theirs.toml", "style = \"voronoi\"\n[params]\n");
+  PresetLibrary library;
+  const std::string error = library.open(folder.path(), "mosaic", m.params);
+  EXPECT_NE(error.find("broken.toml:2:"), std::string::npos) << error;
+  EXPECT_EQ(library.names(), (std::vector<std::string>{"calm", "wild"}));
+  EXPECT_EQ(library.at(1)->name, "wild");
+  EXPECT_EQ(library.reload(m.params), "") << "said once";
+
+  // A good preset broken on disk: said once, the last good version stays.
+  std::this_thread::sleep_for(20ms);  // a new modification time
+  write(folder.path() / "calm.toml", "style = \"mosaic\"\n[params]\n\"mosaic.zoom\" = oops\n");
+  const std::string reload_error = library.reload(m.params);
+  EXPECT_NE(reload_error.find("calm.toml:3:"), std::string::npos) << reload_error;
+  EXPECT_NE(reload_error.find("last good"), std::string::npos);
+  ASSERT_NE(library.find("calm"), nullptr);
+  EXPECT_EQ(value_of(*library.find("calm"), m.id("mosaic.zoom")), 1.5);
+
+  // Saving captures the current values; the file reads back as saved.
+  m.params.set(m.id("mosaic.zoom"), 2.25);
+  ASSERT_EQ(library.save("mine", m.params, 1.0), "");
+  EXPECT_EQ(library.names(), (std::vector<std::string>{"calm", "mine", "wild"}));
+  PresetLibrary other;
+  other.open(folder.path(), "mosaic", m.params);
+  ASSERT_NE(other.find("mine"), nullptr);
+  EXPECT_EQ(other.find("mine")->values, library.find("mine")->values);
+  EXPECT_NE(library.save("../escape", m.params, 0.0), "") << "a name is a name, not a path";
+}
+
+TEST(Crossfade, MovesSmoothlyAndTheHandWins) {
+  MosaicParams m;
+  ControlRouter router(m.params);
+  std::vector<AppliedChange> applied;
+  std::vector<Action> actions;
+  const live::ParamId zoom = m.id("mosaic.zoom"), grid = m.id("mosaic.grid_x"), texture = m.id("mosaic.texture");
+  const double zoom0 = m.params.value(zoom), grid0 = m.params.value(grid), texture0 = m.params.value(texture);
+  const double texture1 = texture0 == 0 ? 1 : 0;
+  const std::int64_t second = 1'000'000'000;
+  router.fade_to(zoom, 2.0, 1.0, 0, 7);
+  router.fade_to(grid, 16, 1.0, 0, 7);
+  router.fade_to(texture, texture1, 1.0, 0, 7);
+  router.apply(second / 4, applied, actions);
+  EXPECT_DOUBLE_EQ(m.params.value(zoom), zoom0 + (2.0 - zoom0) * 0.25);
+  EXPECT_EQ(m.params.value(grid), std::round(grid0 + (16 - grid0) * 0.25));
+  EXPECT_EQ(m.params.value(texture), texture0) << "a choice switches half-way";
+  ASSERT_FALSE(applied.empty());
+  EXPECT_EQ(applied[0].cause, 7) << "the changes name what caused them";
+  router.change(grid, 3);  // the performer grabs the grid
+  router.apply(second / 2 + 1, applied, actions);
+  EXPECT_EQ(m.params.value(grid), 3) << "the hand wins";
+  EXPECT_EQ(m.params.value(texture), texture1);
+  router.apply(second * 2, applied, actions);
+  EXPECT_EQ(m.params.value(zoom), 2.0);
+  EXPECT_EQ(m.params.value(grid), 3) << "its fade ended when grabbed";
+  EXPECT_EQ(router.fading(), 0u);
+}
+
+// A live run recalls a preset with a fade; its control log, replayed, gives
+// the same values frame for frame, although the replay's clock runs at another pace.
+TEST(PresetRecall, AFadeIsReplayedFromItsRecordedChanges) {
+  test::TempFolder folder("recall");
+  write(folder.path() / "calm.toml", kCalm);
+  const std::filesystem::path log = folder.path() / "controls.jsonl";
+  std::vector<double> live_zoom;
+  {
+    MosaicParams m;
+    app::Controls controls(m.params);
+    ASSERT_EQ(controls.open_presets(folder.path(), "mosaic"), "");
+    ASSERT_EQ(controls.record(log), "");
+    for (int k = 0; k < 30; ++k) {
+      if (k == 5) controls.act(ActionKind::preset, 0.2, "calm");  // 0.2 s: 20 frames at 10 ms
+      controls.before_slice(k, std::int64_t{k} * 10'000'000);
+      controls.presented(k, std::int64_t{k} * 10'000'000);
+      live_zoom.push_back(m.params.value(m.id("mosaic.zoom")));
+    }
+    controls.finish();
+  }
+  EXPECT_EQ(live_zoom[4], live_zoom[0]);
+  EXPECT_GT(live_zoom[15], live_zoom[4]);
+  EXPECT_LT(live_zoom[15], 1.5);
+  EXPECT_EQ(live_zoom[29], 1.5);
+
+  MosaicParams m;
+  app::Controls replay(m.params);
+  ASSERT_EQ(replay.open_presets(folder.path(), "mosaic"), "") << "the preset is there: it must not run again";
+  ASSERT_EQ(replay.replay(log), "");
+  for (int k = 0; k < 30; ++k) {
+    replay.before_slice(k, static_cast<std::int64_t>(k * 40e6));
+    EXPECT_EQ(m.params.value(m.id("mosaic.zoom")), live_zoom[static_cast<std::size_t>(k)]) << "frame " << k;
+  }
+}
+
+TEST(PresetRecall, KeysRecallByPlaceAndUnknownNamesAreSaid) {
+  test::TempFolder folder("keys");
+  write(folder.path() / "a.toml", "style = \"mosaic\"\n[params]\n\"mosaic.zoom\" = 1.25\n");
+  write(folder.path() / "b.toml", "style = \"mosaic\"\n[params]\n\"mosaic.zoom\" = 1.75\n");
+  MosaicParams m;
+  app::Controls controls(m.params);
+  controls.open_presets(folder.path(), "mosaic");
+  controls.act(ActionKind::preset, -1.0, "#2");
+  controls.before_slice(0, 0);
+  EXPECT_EQ(m.params.value(m.id("mosaic.zoom")), 1.75) << "no fade in the file: at once, in this frame";
+  const std::string said = controls.recall_preset("nope", 0, 0);
+  EXPECT_NE(said.find("no preset \"nope\""), std::string::npos) << said;
+  EXPECT_EQ(m.params.value(m.id("mosaic.zoom")), 1.75) << "nothing changed";
+}
+
+// A style that counts what it was given.
+class CountingStyle final : public live::Style {
+ public:
+  std::string_view name() const override { return "counting"; }
+  std::string_view description() const override { return "counts ingested frames"; }
+  void declare(live::ParamSet&) override {}
+  live::StyleNeeds needs(const live::ParamSnapshot&) const override { return {}; }
+  void ingest(const live::VideoCube&, std::int64_t n, const live::ParamSnapshot&) override {
+    std::lock_guard lock(mutex);
+    ingested.push_back(n);
+  }
+  void restart() override {
+    std::lock_guard lock(mutex);
+    ++restarts;
+    ingested.clear();
+  }
+  void slice(double, const live::ParamSnapshot&, const live::SliceContext&, live::SliceBatch&) const override {}
+  std::vector<std::int64_t> frames() {
+    std::lock_guard lock(mutex);
+    return ingested;
+  }
+  std::mutex mutex;
+  std::vector<std::int64_t> ingested;
+  int restarts = 0;
+};
+
+std::unique_ptr<capture::FrameSource> ball(bool paced) {
+  capture::SourceOptions options;
+  options.paced = paced;
+  std::string error;
+  auto source = capture::make_source("synth:ball", options, error);
+  EXPECT_TRUE(source) << error;
+  EXPECT_EQ(source->open(), "");
+  return source;
+}
+
+TEST(StyleSwitch, TheNewStyleCatchesUpFromTheCubeBeforeItIsActive) {
+  MosaicParams m;
+  CountingStyle counting;
+  live::EngineOptions options;
+  options.lookahead = 4;
+  options.past = 6;
+  live::Engine engine(ball(false), {m.style.get(), &counting}, 0, m.params, options);
+  engine.step_until(19);
+  EXPECT_TRUE(counting.frames().empty()) << "an inactive style is given nothing";
+  engine.request_style(1);
+  EXPECT_EQ(engine.active_style(), 0u) << "not until it caught up";
+  engine.switch_style_if_idle();
+  EXPECT_EQ(engine.active_style(), 1u);
+  EXPECT_EQ(counting.restarts, 1);
+  std::vector<std::int64_t> expected;
+  for (std::int64_t n = engine.cube().oldest(); n <= 19; ++n) expected.push_back(n);
+  EXPECT_EQ(counting.frames(), expected) << "every frame the cube holds, in order";
+  engine.step_until(25);
+  for (std::int64_t n = 20; n <= 25; ++n) expected.push_back(n);
+  EXPECT_EQ(counting.frames(), expected) << "then each new frame";
+}
+
+TEST(StyleSwitch, LiveSwitchesOnTheAnalysisThread) {
+  MosaicParams m;
+  CountingStyle counting;
+  live::Engine engine(ball(true), {m.style.get(), &counting}, 0, m.params, {});
+  engine.start();
+  const auto deadline = std::chrono::steady_clock::now() + 5s;
+  while (engine.cube().newest() < 5 && std::chrono::steady_clock::now() < deadline) std::this_thread::sleep_for(5ms);
+  engine.request_style(1);
+  while (engine.active_style() != 1 && std::chrono::steady_clock::now() < deadline) std::this_thread::sleep_for(5ms);
+  ASSERT_EQ(engine.active_style(), 1u);
+  while (engine.cube().newest() < 12 && std::chrono::steady_clock::now() < deadline) std::this_thread::sleep_for(5ms);
+  engine.stop();
+  const std::vector<std::int64_t> frames = counting.frames();
+  ASSERT_FALSE(frames.empty());
+  EXPECT_EQ(frames.front(), 0) << "the cube still held frame 0";
+  for (std::size_t i = 1; i < frames.size(); ++i) ASSERT_EQ(frames[i], frames[i - 1] + 1) << "no gap, no repeat";
+}
+
+}  // namespace
+}  // namespace cubism
