@@ -8,3 +8,6 @@ target_link_libraries(stages_bench PRIVATE cubism_app benchmark::benchmark)
 add_executable(end_to_end_bench end_to_end_bench.cpp)
 target_link_libraries(end_to_end_bench PRIVATE cubism_app nlohmann_json::nlohmann_json)
 target_compile_definitions(end_to_end_bench PRIVATE CUBISM_RECORDINGS_DIR="${CUBISM_RECORDINGS_DIR}")
+
+add_executable(controls_bench controls_bench.cpp)
+target_link_libraries(controls_bench PRIVATE cubism_app nlohmann_json::nlohmann_json PkgConfig::LIBLO)

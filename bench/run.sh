@@ -12,3 +12,6 @@ echo "== stages (CPU, Google Benchmark)"
 echo
 echo "== end to end ($size)"
 "$build/bench/end_to_end_bench" --size "$size" --json "$build/bench/results-$size.json"
+echo
+echo "== controls ($size): panel cost, control latency"
+LP_NUM_THREADS=2 "$build/bench/controls_bench" --size "$size" --json "$build/bench/controls-$size.json"

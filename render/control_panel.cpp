@@ -13,9 +13,9 @@
 namespace cubism::render {
 namespace {
 
-constexpr float kNameWidth = 118.0f;
-constexpr float kVarianceWidth = 86.0f;
-constexpr float kPanelWidth = 470.0f;
+constexpr float kNameWidth = 104.0f;
+constexpr float kVarianceWidth = 78.0f;
+constexpr float kPanelWidth = 400.0f;
 
 constexpr const char* kLfoShapes[] = {"sine", "triangle", "square", "saw"};
 constexpr double kLfoDivisions[] = {0.25, 0.5, 1.0, 2.0, 4.0, 8.0};
@@ -228,7 +228,7 @@ void ControlPanel::draw(const live::ParamSet& params, const PanelStatus& status,
 
   const ImGuiIO& io = ImGui::GetIO();
   ImGui::SetNextWindowPos(ImVec2(io.DisplaySize.x - kPanelWidth - 8.0f, 8.0f), ImGuiCond_FirstUseEver);
-  ImGui::SetNextWindowSize(ImVec2(kPanelWidth, std::min(io.DisplaySize.y - 16.0f, 640.0f)), ImGuiCond_FirstUseEver);
+  ImGui::SetNextWindowSize(ImVec2(kPanelWidth, std::min(io.DisplaySize.y - 16.0f, 380.0f)), ImGuiCond_FirstUseEver);
   ImGui::SetNextWindowBgAlpha(0.82f);
   if (!ImGui::Begin("Cubism", nullptr, ImGuiWindowFlags_NoSavedSettings)) {
     ImGui::End();
@@ -299,7 +299,7 @@ void ControlPanel::draw(const live::ParamSet& params, const PanelStatus& status,
   }
 
   // What the controllers sent, newest last.
-  if (ImGui::CollapsingHeader("MIDI / OSC / HID monitor", ImGuiTreeNodeFlags_DefaultOpen)) {
+  if (ImGui::CollapsingHeader("MIDI / OSC / HID monitor")) {
     ImGui::Text("midi %llu  osc %llu  hid %llu  bad %llu  coalesced %llu",
                 static_cast<unsigned long long>(status.midi_events), static_cast<unsigned long long>(status.osc_events),
                 static_cast<unsigned long long>(status.hid_events), static_cast<unsigned long long>(status.bad_events),
