@@ -8,6 +8,7 @@
 #include <backends/imgui_impl_opengl3.h>
 #include <imgui.h>
 
+#include "render/gui_layer.hpp"
 #include "render/render_target.hpp"
 
 namespace cubism::render {
@@ -236,11 +237,11 @@ void ControlPanel::draw(const live::ParamSet& params, const PanelStatus& status,
   }
 
   // The engine at a glance.
-  ImGui::Text("%.1f fps out, %.1f in   look-ahead %d   dropped %lld", status.output_fps, status.input_fps,
+  ImGui::Text("%.0f fps out, %.0f in   look-ahead %d   dropped %lld", status.output_fps, status.input_fps,
               status.lookahead, static_cast<long long>(status.dropped));
   if (status.control_latency_ms > 0.0) {
     ImGui::SameLine();
-    ImGui::Text("  latency %.1f ms", status.control_latency_ms);
+    ImGui::Text("  latency %.0f ms", status.control_latency_ms);
   }
   if (ImGui::Button(status.frozen ? "release" : "freeze")) requests.toggle_freeze = true;
   ImGui::SameLine();
@@ -259,14 +260,14 @@ void ControlPanel::draw(const live::ParamSet& params, const PanelStatus& status,
     ImGui::EndCombo();
   }
 
-  // Tempo: BPM, where the beat is, and the tap.
-  const double beats = status.beats;
-  const double phase = beats - std::floor(beats);
+  // Tempo: BPM and the beat of the bar, which steps once a beat (a still
+  // panel stays cached; see GuiLayer), and the tap.
+  const int beat = static_cast<int>(std::floor(status.beats)) % 4;
   char beat_text[32];
-  std::snprintf(beat_text, sizeof beat_text, "beat %d", static_cast<int>(std::floor(beats)) % 4 + 1);
+  std::snprintf(beat_text, sizeof beat_text, "beat %d", (beat + 4) % 4 + 1);
   ImGui::Text("%.1f BPM (%.*s)", status.bpm, static_cast<int>(status.tempo_source.size()), status.tempo_source.data());
   ImGui::SameLine();
-  ImGui::ProgressBar(static_cast<float>(phase), ImVec2(120, 0), beat_text);
+  ImGui::ProgressBar(static_cast<float>((beat + 4) % 4 + 1) / 4.0f, ImVec2(120, 0), beat_text);
   ImGui::SameLine();
   if (ImGui::Button("tap")) requests.tap = true;
 
@@ -321,9 +322,11 @@ OffscreenGui::OffscreenGui(int width, int height) : width_(width), height_(heigh
   io.IniFilename = nullptr;
   io.DisplaySize = ImVec2(static_cast<float>(width), static_cast<float>(height));
   ImGui_ImplOpenGL3_Init("#version 330 core");
+  layer_ = std::make_unique<GuiLayer>();
 }
 
 OffscreenGui::~OffscreenGui() {
+  layer_.reset();
   ImGui_ImplOpenGL3_Shutdown();
   ImGui::DestroyContext();
 }
@@ -344,10 +347,10 @@ void OffscreenGui::new_frame(float seconds_since_last) {
 
 void OffscreenGui::render(RenderTarget& target) {
   ImGui::Render();
-  target.bind();
-  glViewport(0, 0, target.width(), target.height());
-  ImGui_ImplOpenGL3_RenderDrawData(ImGui::GetDrawData());
+  layer_->draw(ImGui::GetDrawData(), target.framebuffer(), target.width(), target.height());
   target.invalidate();
 }
+
+std::uint64_t OffscreenGui::redraws() const { return layer_->redraws(); }
 
 }  // namespace cubism::render

@@ -13,6 +13,7 @@
 
 #include <array>
 #include <cstdint>
+#include <memory>
 #include <optional>
 #include <span>
 #include <string>
@@ -124,6 +125,7 @@ class ControlPanel {
 // window system: tests and benchmarks draw the panel into a RenderTarget and
 // feed it mouse input by hand. One at a time; not alongside a WindowContext.
 class RenderTarget;
+class GuiLayer;
 class OffscreenGui {
  public:
   OffscreenGui(int width, int height);
@@ -134,11 +136,14 @@ class OffscreenGui {
   // Mouse state for the next frame, in pixels from the top-left.
   void set_mouse(float x, float y, bool down);
   void new_frame(float seconds_since_last);
-  // Renders what was drawn since new_frame() over the target's contents.
+  // Renders what was drawn since new_frame() over the target's contents,
+  // through the same cache as the window (GuiLayer).
   void render(RenderTarget& target);
+  std::uint64_t redraws() const;
 
  private:
   int width_, height_;
+  std::unique_ptr<GuiLayer> layer_;
 };
 
 }  // namespace cubism::render

@@ -11,6 +11,8 @@
 #include <backends/imgui_impl_opengl3.h>
 #include <imgui.h>
 
+#include "render/gui_layer.hpp"
+
 #include "render/gl.hpp"
 
 namespace cubism::render {
@@ -150,6 +152,7 @@ std::unique_ptr<WindowContext> WindowContext::open(const WindowOptions& options,
 }
 
 WindowContext::~WindowContext() {
+  gui_layer_.reset();
   if (imgui_ready_) {
     ImGui_ImplOpenGL3_Shutdown();
     ImGui_ImplGlfw_Shutdown();
@@ -186,7 +189,10 @@ void WindowContext::begin_gui() {
 
 void WindowContext::end_frame() {
   ImGui::Render();
-  ImGui_ImplOpenGL3_RenderDrawData(ImGui::GetDrawData());
+  if (!gui_layer_) gui_layer_ = std::make_unique<GuiLayer>();
+  int width = 0, height = 0;
+  glfwGetFramebufferSize(window_, &width, &height);
+  gui_layer_->draw(ImGui::GetDrawData(), 0, width, height);
   glfwSwapBuffers(window_);
 }
 

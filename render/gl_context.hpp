@@ -11,6 +11,8 @@ struct GLFWwindow;
 
 namespace cubism::render {
 
+class GuiLayer;
+
 class GlContext {
  public:
   virtual ~GlContext() = default;
@@ -63,6 +65,7 @@ class WindowContext final : public GlContext {
   std::vector<int> keys_;
   std::vector<int> pending_keys_;
   bool imgui_ready_ = false;
+  std::unique_ptr<GuiLayer> gui_layer_;
   bool fullscreen_ = false;
   int monitor_ = 0;
   int windowed_x_ = 64, windowed_y_ = 64, windowed_width_ = 1280, windowed_height_ = 720;

@@ -127,6 +127,25 @@ TEST_F(PanelFixture, LearnButtonAsksToLearnThatParameter) {
   EXPECT_TRUE(requests.cancel_learn);
 }
 
+TEST_F(PanelFixture, AStillPanelIsRenderedOnceAndComposited) {
+  frame(600, 470);
+  frame(600, 470);
+  const capture::PixelBuffer first = target->read_back();
+  const std::uint64_t redraws = gui->redraws();
+  for (int i = 0; i < 5; ++i) frame(600, 470);
+  EXPECT_EQ(gui->redraws(), redraws) << "nothing changed: the cached panel is composited";
+  EXPECT_EQ(target->read_back().rgb, first.rgb) << "and it looks the same";
+  status.dropped = 7;  // a counter moves
+  frame(600, 470);
+  EXPECT_EQ(gui->redraws(), redraws + 1);
+  EXPECT_NE(target->read_back().rgb, first.rgb);
+  // Hovering a slider highlights it: a change the cache must show.
+  const render::ControlPanel::Rect r = panel->slider_rect(*params.find("mosaic.zoom"));
+  frame(0.5f * (r.x0 + r.x1), 0.5f * (r.y0 + r.y1));
+  frame(0.5f * (r.x0 + r.x1), 0.5f * (r.y0 + r.y1));
+  EXPECT_GT(gui->redraws(), redraws + 1);
+}
+
 TEST_F(PanelFixture, HiddenPanelDrawsNothing) {
   frame();
   const capture::PixelBuffer shown = target->read_back();

@@ -1,0 +1,11 @@
+#version 330 core
+// One triangle over the whole framebuffer; the GUI texture has the
+// framebuffer's size and orientation, so uv maps straight through.
+
+out vec2 v_uv;
+
+void main() {
+  vec2 corner = vec2(float((gl_VertexID << 1) & 2), float(gl_VertexID & 2));
+  v_uv = corner;
+  gl_Position = vec4(corner * 2.0 - 1.0, 0.0, 1.0);
+}
