@@ -6,6 +6,7 @@
 #include <cmath>
 #include <filesystem>
 #include <system_error>
+#include <utility>
 
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
@@ -35,6 +36,9 @@ std::string FileSource::open() {
   // user may still ask for it by setting the variable.
   ::setenv("OPENCV_FFMPEG_LOGLEVEL", "-8", 0);
   if (!decoder_->capture.open(path_, cv::CAP_FFMPEG)) return name + " cannot be decoded: FFmpeg cannot open it as video";
+  const double fps = decoder_->capture.get(cv::CAP_PROP_FPS);
+  info_.fps = (std::isfinite(fps) && fps > 0.0 && fps <= 1000.0) ? fps : 25.0;
+  load_frame_times(info_.fps);
   std::string message;
   if (decode_next(message) != NextStatus::frame) {
     close();
@@ -44,17 +48,50 @@ std::string FileSource::open() {
   info_.uri = path_;
   info_.width = pending_->width;
   info_.height = pending_->height;
-  const double fps = decoder_->capture.get(cv::CAP_PROP_FPS);
-  info_.fps = (std::isfinite(fps) && fps > 0.0 && fps <= 1000.0) ? fps : 25.0;
   const double count = decoder_->capture.get(cv::CAP_PROP_FRAME_COUNT);
   info_.frame_count = (std::isfinite(count) && count > 0.0) ? static_cast<std::int64_t>(std::llround(count)) : -1;
+  if (!recorded_.empty() && info_.frame_count > 0 && info_.frame_count != static_cast<std::int64_t>(recorded_.size()))
+    info_.warning = info_.times_file + " lists " + std::to_string(recorded_.size()) + " frames, the video has " +
+                    std::to_string(info_.frame_count) +
+                    (info_.frame_count > static_cast<std::int64_t>(recorded_.size())
+                         ? ": frames past the list continue its last line at the video's rate"
+                         : ": the lines past the video's end are not used");
   pacer_.reset(info_.fps);
   return {};
+}
+
+void FileSource::load_frame_times(double fps) {
+  frame_ns_ = std::llround(1e9 / fps);
+  const std::filesystem::path sidecar = frame_times_path(path_);
+  std::error_code ec;
+  if (!std::filesystem::exists(sidecar, ec)) return;
+  FrameTimesReading reading = read_frame_times(sidecar);
+  const char* fallback = "; frames are numbered from 0 and stamped with this run's clock instead";
+  if (!reading.error.empty()) {
+    info_.warning = reading.error + fallback;
+    return;
+  }
+  if (reading.frames.empty()) {
+    info_.warning = sidecar.string() + " lists no frames" + fallback;
+    return;
+  }
+  recorded_ = std::move(reading.frames);
+  info_.times = FrameTimes::recorded;
+  info_.times_file = sidecar.string();
+}
+
+FrameTime FileSource::recorded_time(std::int64_t position) const {
+  const auto listed = static_cast<std::int64_t>(recorded_.size());
+  if (position < listed) return recorded_[static_cast<std::size_t>(position)];
+  const std::int64_t past = position - (listed - 1);
+  return {recorded_.back().index + past, recorded_.back().time_ns + past * frame_ns_};
 }
 
 void FileSource::close() {
   decoder_->capture.release();
   pending_.reset();
+  recorded_.clear();
+  pass_offset_ = {};
   next_index_ = 0;
   decoded_this_pass_ = 0;
   ended_ = false;
@@ -77,11 +114,20 @@ NextStatus FileSource::decode_next(std::string& message) {
     // Reopen rather than seek: it lands on frame 0 exactly, whatever the container.
     d.capture.release();
     decoded_this_pass_ = 0;
+    if (!recorded_.empty()) {
+      // The new pass starts one frame after the last one delivered.
+      pass_offset_.index = pending_time_.index + 1 - recorded_.front().index;
+      pass_offset_.time_ns = pending_time_.time_ns + frame_ns_ - recorded_.front().time_ns;
+    }
     if (!d.capture.open(path_, cv::CAP_FFMPEG) || !d.capture.read(d.decoded) || d.decoded.empty()) {
       message = "input \"" + path_ + "\" gave no frame when reopened to loop";
       ended_ = true;
       return NextStatus::error;
     }
+  }
+  if (!recorded_.empty()) {
+    const FrameTime line = recorded_time(decoded_this_pass_);
+    pending_time_ = {line.index + pass_offset_.index, line.time_ns + pass_offset_.time_ns};
   }
   ++decoded_this_pass_;
 
@@ -108,9 +154,16 @@ NextResult FileSource::next(std::chrono::milliseconds timeout) {
     return result;
   }
   result.status = NextStatus::frame;
-  result.frame.index = next_index_++;
-  result.frame.capture_time_ns =
-      std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now().time_since_epoch()).count();
+  if (recorded_.empty()) {
+    result.frame.index = next_index_;
+    result.frame.capture_time_ns =
+        std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now().time_since_epoch())
+            .count();
+  } else {
+    result.frame.index = pending_time_.index;
+    result.frame.capture_time_ns = pending_time_.time_ns;
+  }
+  ++next_index_;
   result.frame.width = pending_->width;
   result.frame.height = pending_->height;
   result.frame.pixels = std::move(pending_);

@@ -19,12 +19,23 @@ struct NextResult {
   std::string message;  // set when status == error
 };
 
+enum class FrameTimes {
+  clock,     // numbered 0, 1, ... as delivered, stamped with this run's steady clock
+  recorded,  // the indices and capture timestamps of a recording (capture/frame_times.hpp)
+};
+
 struct SourceInfo {
   std::string uri;
   int width = 0;
   int height = 0;
   double fps = 25.0;
   std::int64_t frame_count = -1;  // -1 when unknown or endless
+  // Where Frame::index and Frame::capture_time_ns come from.
+  FrameTimes times = FrameTimes::clock;
+  std::string times_file;  // recorded: the sidecar they come from
+  // One line for the log about something open() worked around (a malformed sidecar, say);
+  // empty when there is nothing to say. The source works either way.
+  std::string warning;
 };
 
 // How a source is driven.
@@ -39,7 +50,8 @@ class FrameSource {
 
   // Opens the source; returns an empty string on success, else one line naming what is wrong.
   virtual std::string open() = 0;
-  // The next frame, waiting at most `timeout`. Frames are numbered 0, 1, ... across loops.
+  // The next frame, waiting at most `timeout`. Frames are numbered 0, 1, ... across loops,
+  // except where describe().times is FrameTimes::recorded (increasing, maybe with gaps).
   virtual NextResult next(std::chrono::milliseconds timeout) = 0;
   virtual void close() = 0;
   // Valid after a successful open().
