@@ -4,10 +4,16 @@
 #include <benchmark/benchmark.h>
 
 #include <chrono>
+#include <filesystem>
 #include <memory>
 #include <string>
+#include <thread>
+#include <vector>
+
+#include <unistd.h>
 
 #include "capture/frame_source.hpp"
+#include "capture/input_recorder.hpp"
 #include "capture/synthetic_source.hpp"
 #include "live/frame_analyser.hpp"
 #include "live/param_set.hpp"
@@ -27,6 +33,33 @@ void BM_SyntheticBallFrame(benchmark::State& state) {
   for (auto _ : state) benchmark::DoNotOptimize(source->next(std::chrono::milliseconds(100)));
 }
 BENCHMARK(BM_SyntheticBallFrame)->Unit(benchmark::kMillisecond);
+
+// Recording the input (--record-input): one 640x480 frame handed to the recorder and
+// encoded (FFV1) by its thread. items_per_second is the encoder's rate in fps; live
+// keeps up while it is above the input's rate.
+void BM_RecordInputFrame(benchmark::State& state) {
+  std::string error;
+  auto source = capture::make_source("synth:pan?size=640x480", {}, error);
+  source->open();
+  std::vector<capture::Frame> frames;
+  for (int k = 0; k < 8; ++k) frames.push_back(source->next(std::chrono::milliseconds(100)).frame);
+  const std::filesystem::path file =
+      std::filesystem::temp_directory_path() / ("cubism-bench-record-" + std::to_string(::getpid()) + ".mkv");
+  capture::InputRecorder recorder;
+  if (std::string e = recorder.open(file, 640, 480, 25.0); !e.empty()) {
+    state.SkipWithError(e.c_str());
+    return;
+  }
+  std::size_t k = 0;
+  for (auto _ : state) {
+    recorder.write(frames[k++ % frames.size()]);
+    while (recorder.stats().written < recorder.stats().queued)
+      std::this_thread::sleep_for(std::chrono::microseconds(50));
+  }
+  state.SetItemsProcessed(state.iterations());
+  recorder.abort();
+}
+BENCHMARK(BM_RecordInputFrame)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 // The analysis thread's per-frame work today: luma at <= 320 rows and mean colour.
 void BM_AnalyseFrame(benchmark::State& state) {
