@@ -122,6 +122,9 @@ int main(int argc, char** argv) {
   live->add_option("--midi-connect", live_options.midi_connect,
                    "MIDI ports to connect: all, none, or comma-separated name fragments")
       ->capture_default_str();
+  live->add_option("--record-input", live_options.record_input,
+                   "write the frames that enter the cube to FILE.mkv, losslessly (FFV1), with their capture times "
+                   "in FILE.mkv.frames (replay with render --input FILE.mkv)");
   live->add_option("--record-controls", live_options.record_controls,
                    "write every control event to FILE.jsonl (replay with render --controls)");
   bool no_hid = false;

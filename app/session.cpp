@@ -19,6 +19,7 @@
 #include "app/controls.hpp"
 #include "app/progress_bar.hpp"
 #include "capture/frame_source.hpp"
+#include "capture/input_recorder.hpp"
 #include "controllers/keyboard.hpp"
 #include "live/clock.hpp"
 #include "live/engine.hpp"
@@ -86,6 +87,7 @@ std::string prepare(const SessionOptions& options, bool live_run, Prepared& p) {
   if (!p.source) return error;
   if (error = p.source->open(); !error.empty()) return error;
   p.info = p.source->describe();
+  if (!p.info.warning.empty()) live::log_warning(p.info.warning);
   p.width = options.width ? options.width : p.info.width;
   p.height = options.height ? options.height : p.info.height;
   p.fps = options.fps > 0 ? options.fps : p.info.fps;
@@ -178,6 +180,8 @@ std::string write_stats(const SessionStats& stats, const std::string& path) {
   json["caught_up"] = stats.caught_up;
   json["held"] = stats.held;
   json["renderer"] = stats.renderer;
+  if (stats.recorded_frames > 0 || stats.recording_dropped > 0)
+    json["recording"] = {{"frames", stats.recorded_frames}, {"dropped", stats.recording_dropped}};
   json["size"] = {stats.width, stats.height};
   json["controls"] = {{"events", stats.control_events},
                       {"bad", stats.control_bad},
@@ -414,6 +418,15 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
   engine_options.lookahead = options.lookahead;
   engine_options.past = options.past;
   live::Engine engine(std::move(p.source), p.style_pointers, p.style_index, p.params, engine_options);
+  // The frames that enter the cube, losslessly, with their capture times: `render --input` replays them.
+  std::unique_ptr<capture::InputRecorder> recorder;
+  if (!options.record_input.empty()) {
+    recorder = std::make_unique<capture::InputRecorder>();
+    if (std::string failed = recorder->open(options.record_input, p.info.width, p.info.height, p.info.fps);
+        !failed.empty())
+      return bad_input(failed);
+    engine.record_to(recorder.get());
+  }
   live::LiveClock clock(options.lookahead, options.past, p.info.fps);
   live::ParamSnapshot snapshot;
   live::SliceBatch batch;
@@ -550,6 +563,11 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
     const Clock::time_point now = Clock::now();
     if (now >= next_reload_check) {
       if (!options.shader_dir.empty()) gpu.shaders.reload();
+      if (recorder) {
+        if (std::string warning = recorder->take_warning(); !warning.empty()) live::log_warning(warning);
+        if (std::string failed = engine.take_recording_error(); !failed.empty())
+          live::log_error(failed + " (recording stopped; the show goes on)");
+      }
       controls.poll_files(clock_t_for_log);
       next_reload_check = now + std::chrono::milliseconds(250);
     }
@@ -628,6 +646,16 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
   }
   engine.stop();
   controls.finish();
+  if (recorder) {
+    if (std::string failed = engine.take_recording_error(); !failed.empty()) live::log_error(failed);
+    const capture::RecorderStats recorded = recorder->stats();
+    if (std::string failed = recorder->finish(); !failed.empty()) live::log_error(failed);
+    else
+      live::log_info("recorded " + std::to_string(recorded.written) + " frames to " + options.record_input +
+                     (recorded.dropped ? " (" + std::to_string(recorded.dropped) + " dropped)" : ""));
+    result.stats.recorded_frames = recorded.written;
+    result.stats.recording_dropped = recorded.dropped;
+  }
   if (!error.empty()) return {1, error, {}};
 
   const double wall = seconds_between(start, Clock::now());

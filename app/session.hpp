@@ -83,6 +83,7 @@ struct SessionStats {
   // Controls: event arrival to the presentation of the frame that applied it (live).
   std::size_t control_latency_samples = 0;
   double control_latency_median_ms = 0.0, control_latency_p95_ms = 0.0;
+  std::int64_t recorded_frames = 0, recording_dropped = 0;  // live --record-input
   std::uint64_t control_events = 0, control_bad = 0, control_coalesced = 0, control_dropped = 0;
   int width = 0, height = 0;
   std::vector<StageStats> stages;

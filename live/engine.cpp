@@ -2,6 +2,7 @@
 #include "live/engine.hpp"
 
 #include <chrono>
+#include <utility>
 
 namespace cubism::live {
 
@@ -51,6 +52,17 @@ void Engine::fail(const std::string& message) {
     error_ = message;
   }
   failed_.store(true);
+}
+
+void Engine::fail_recording(const std::string& message) {
+  recorder_ = nullptr;  // analysis side only: no more frames go to it
+  std::lock_guard lock(error_mutex_);
+  recording_error_ = message;
+}
+
+std::string Engine::take_recording_error() {
+  std::lock_guard lock(error_mutex_);
+  return std::exchange(recording_error_, std::string());
 }
 
 void Engine::capture_loop() {
@@ -128,6 +140,9 @@ void Engine::catch_up_style() {
 
 void Engine::take(capture::Frame frame) {
   catch_up_style();
+  if (recorder_) {
+    if (std::string error = recorder_->write(frame); !error.empty()) fail_recording(error);
+  }
   const std::int64_t n = next_index_++;
   CubeSlot& slot = cube_.prepare(n, std::move(frame));
   {

@@ -12,6 +12,7 @@
 #include <thread>
 
 #include "capture/frame_source.hpp"
+#include "capture/input_recorder.hpp"
 #include "live/frame_analyser.hpp"
 #include "live/frame_queue.hpp"
 #include "live/param_set.hpp"
@@ -36,6 +37,12 @@ class Engine {
   ~Engine();
   Engine(const Engine&) = delete;
   Engine& operator=(const Engine&) = delete;
+
+  // Before start(): every frame that enters the cube is also handed to
+  // `recorder` (which must outlive the engine's threads; it never blocks).
+  void record_to(capture::InputRecorder* recorder) { recorder_ = recorder; }
+  // Why the recording stopped (the show goes on without it), once; else empty.
+  std::string take_recording_error();
 
   // Live: starts the capture and analysis threads. stop() joins them (also on destruction).
   void start();
@@ -82,12 +89,14 @@ class Engine {
   void take(capture::Frame frame);
   void finish(std::int64_t last);
   void fail(const std::string& message);
+  void fail_recording(const std::string& message);
   // Analysis side: carries out a requested style switch.
   void catch_up_style();
 
   std::unique_ptr<capture::FrameSource> source_;
   capture::SourceInfo info_;
   std::vector<Style*> styles_;
+  capture::InputRecorder* recorder_ = nullptr;
   std::atomic<std::size_t> active_{0};
   std::atomic<std::size_t> requested_{0};
   std::atomic<bool> analysis_done_{false};
@@ -109,6 +118,7 @@ class Engine {
   std::int64_t next_index_ = 0;  // cube index of the next frame taken (analysis side)
   mutable std::mutex error_mutex_;
   std::string error_;
+  std::string recording_error_;
   std::thread capture_thread_;
   std::thread analysis_thread_;
 };

@@ -57,6 +57,11 @@ DeviceEvent osc(const char* address, double number) {
   return e;
 }
 
+void write_file(const std::filesystem::path& path, const std::string& text) {
+  std::filesystem::create_directories(path.parent_path());
+  std::ofstream(path, std::ios::binary | std::ios::trunc) << text;
+}
+
 Bindings parse(const std::string& text) {
   Bindings b;
   const std::string error = parse_bindings(text, "test.toml", b);
@@ -561,6 +566,55 @@ TEST(Replay, LiveSessionWithControlsReplaysFrameForFrame) {
     EXPECT_EQ(rendered[k].first, presented[k].first) << "frame " << k;
     EXPECT_TRUE(std::isinf(test::psnr(rendered[k].second, presented[k].second))) << "frame " << k;
   }
+}
+
+// The whole performance: live from a (paced) source, its frames recorded
+// losslessly and its controls logged, then `render` of the recording with
+// the log gives every presented frame again, pixel for pixel.
+TEST(Replay, ARecordedPerformanceRendersAsItWasPresented) {
+  test::TempFolder dir("performance");
+  const auto log = dir.path() / "controls.jsonl";
+  const auto video = dir.path() / "input.mkv";
+  write_file(dir.path() / "presets" / "calm.toml",
+             "style = \"mosaic\"\nfade = 0.2\n[params]\n\"mosaic.zoom\" = 1.4\n\"mosaic.rotation.var\" = 8.0\n");
+  app::SessionOptions live;
+  live.input = "synth:ball";
+  live.window = false;
+  live.frames = 40;
+  live.osc_port = -1;
+  live.presets_folder = (dir.path() / "presets").string();
+  live.record_controls = log.string();
+  live.record_input = video.string();
+  std::vector<capture::PixelBuffer> presented;
+  app::Controls* controls = nullptr;
+  const app::SessionResult result = app::run_live(
+      live,
+      [&](app::FrameReport& r) {
+        presented.push_back(r.target->read_back());
+        if (r.k == 5) controls->inbox().push(osc("/cubism/mosaic/rotation/raw", 30.0));
+        if (r.k == 9) controls->act(ActionKind::preset, -1.0, "calm");  // a crossfade over live frames
+        if (r.k == 20) controls->inbox().push(osc("/cubism/mosaic/zoom/raw", 1.1));
+      },
+      [&](app::Controls& c) { controls = &c; });
+  ASSERT_EQ(result.exit_code, 0) << result.error;
+  ASSERT_EQ(presented.size(), 40u);
+  EXPECT_GT(result.stats.recorded_frames, 40);
+  EXPECT_EQ(result.stats.recording_dropped, 0);
+  ASSERT_TRUE(std::filesystem::exists(video));
+
+  app::SessionOptions o;
+  o.input = video.string();
+  o.controls_file = log.string();
+  o.presets_folder = (dir.path() / "presets").string();
+  std::vector<capture::PixelBuffer> rendered;
+  const app::SessionResult replay = app::run_render(o, [&](app::FrameReport& r) {
+    rendered.push_back(r.target->read_back());
+  });
+  ASSERT_EQ(replay.exit_code, 0) << replay.error;
+  ASSERT_EQ(rendered.size(), presented.size());
+  for (std::size_t k = 0; k < rendered.size(); ++k)
+    EXPECT_TRUE(std::isinf(test::psnr(rendered[k], presented[k]))) << "frame " << k;
+  EXPECT_FALSE(std::isinf(test::psnr(presented[4], presented[30]))) << "the controls changed the picture";
 }
 
 // ---- OSC over loopback UDP
