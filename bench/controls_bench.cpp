@@ -40,7 +40,9 @@ Summary summarise(std::vector<double> samples) {
 }
 
 // The panel over every parameter of every style, with a busy monitor.
-bool measure_panel(int width, int height, Summary& build, Summary& total) {
+// `changing`: a counter moves every frame, so the panel is re-rendered each
+// time (a performer dragging a slider); else it is still (a beat every 20 frames).
+bool measure_panel(int width, int height, bool changing, Summary& build, Summary& total) {
   std::string error;
   auto context = cubism::render::make_headless_context(error);
   if (!context) {
@@ -77,6 +79,7 @@ bool measure_panel(int width, int height, Summary& build, Summary& total) {
     gui.set_mouse(static_cast<float>(width) - 200.0f, 200.0f, false);  // hovering over the sliders
     gui.new_frame(1.0f / 60.0f);
     status.beats += 0.05;
+    if (changing) ++status.dropped;
     panel.draw(params, status, requests);
     const auto built = Clock::now();
     gui.render(target);
@@ -151,10 +154,13 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "controls_bench: --size %s: expected WxH\n", size.c_str());
     return 2;
   }
-  Summary build, total;
-  if (!measure_panel(width, height, build, total)) return 1;
-  std::printf("panel at %s: build %.3f ms (p95 %.3f), build + draw %.3f ms (p95 %.3f) a frame\n", size.c_str(),
-              build.median_ms, build.p95_ms, total.median_ms, total.p95_ms);
+  Summary build, total, changing_build, changing_total;
+  if (!measure_panel(width, height, false, build, total)) return 1;
+  if (!measure_panel(width, height, true, changing_build, changing_total)) return 1;
+  std::printf("panel at %s, still: build %.3f ms, build + draw %.3f ms (p95 %.3f) a frame\n", size.c_str(),
+              build.median_ms, total.median_ms, total.p95_ms);
+  std::printf("panel at %s, changing every frame: build %.3f ms, build + draw %.3f ms (p95 %.3f) a frame\n",
+              size.c_str(), changing_build.median_ms, changing_total.median_ms, changing_total.p95_ms);
   cubism::app::SessionStats stats;
   if (!measure_latency(width, height, fps, stats)) return 1;
   std::printf("live: %lld frames out, %lld held, %lld caught up, %lld dropped\n", (long long)stats.frames_out, (long long)stats.held, (long long)stats.caught_up, (long long)stats.dropped);
@@ -164,8 +170,10 @@ int main(int argc, char** argv) {
   if (!json_path.empty()) {
     nlohmann::json json = {
         {"size", size},
-        {"panel_ms", {{"build_median", build.median_ms}, {"build_p95", build.p95_ms},
-                      {"total_median", total.median_ms}, {"total_p95", total.p95_ms}}},
+        {"panel_ms", {{"still", {{"build_median", build.median_ms}, {"total_median", total.median_ms},
+                                 {"total_p95", total.p95_ms}}},
+                      {"changing", {{"build_median", changing_build.median_ms},
+                                    {"total_median", changing_total.median_ms}, {"total_p95", changing_total.p95_ms}}}}},
         {"control_latency_ms", {{"fps", fps}, {"median", stats.control_latency_median_ms},
                                 {"p95", stats.control_latency_p95_ms}, {"samples", stats.control_latency_samples}}},
         {"renderer", stats.renderer}};
