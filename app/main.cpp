@@ -10,7 +10,9 @@
 
 #include "app/session.hpp"
 #include "controllers/bindings.hpp"
+#include "controllers/hid_input.hpp"
 #include "controllers/keyboard.hpp"
+#include "controllers/midi_input.hpp"
 #include "controllers/presets.hpp"
 #include "live/log.hpp"
 #include "live/param_set.hpp"
@@ -38,6 +40,33 @@ void add_common(CLI::App& command, SessionOptions& options, std::string& size) {
   command.add_option("--lfo", options.lfos,
                      "NAME=SHAPE[:DEPTH[:DIVISION]]: a beat-synced LFO on a parameter (sine|triangle|square|saw, "
                      "depth 0..1 of the range, beats per cycle; repeatable)");
+}
+
+// What controllers this machine offers: MIDI ports (ALSA sequencer, JACK) and
+// HID devices, named as bindings name them.
+int print_devices() {
+  using cubism::controllers::MidiApi;
+  for (const auto& [api, name] : {std::pair{MidiApi::alsa, "ALSA sequencer"}, std::pair{MidiApi::jack, "JACK"}}) {
+    std::vector<std::string> ports;
+    const std::string error = cubism::controllers::list_midi_ports(api, ports);
+    std::printf("MIDI (%s):", name);
+    if (!error.empty()) std::printf(" unavailable: %s\n", error.c_str());
+    else if (ports.empty()) std::printf(" no ports\n");
+    else {
+      std::printf("\n");
+      for (const std::string& port : ports) std::printf("  %s\n", port.c_str());
+    }
+  }
+  cubism::controllers::HidapiBackend hid;
+  std::printf("HID (vendor:product[:serial], as `hid = ...` in bindings):\n");
+  std::string listing = cubism::controllers::describe_hid_devices(hid);
+  for (std::size_t start = 0; start < listing.size();) {
+    const std::size_t end = listing.find('\n', start);
+    std::printf("  %s\n", listing.substr(start, end - start).c_str());
+    if (end == std::string::npos) break;
+    start = end + 1;
+  }
+  return 0;
 }
 
 int print_styles(bool as_json) {
@@ -148,6 +177,8 @@ int main(int argc, char** argv) {
   CLI::App* styles = app.add_subcommand("styles", "list every style and its parameters");
   styles->add_flag("--json", styles_json, "as JSON");
 
+  CLI::App* devices = app.add_subcommand("devices", "list the MIDI ports and HID devices controllers can use");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -167,6 +198,7 @@ int main(int argc, char** argv) {
                                                    : LogLevel::warning);
 
   if (*styles) return print_styles(styles_json);
+  if (*devices) return print_devices();
   if (*render) {
     if (!render_size.empty() && !cubism::app::parse_size(render_size, render_options.width, render_options.height)) {
       std::fprintf(stderr, "cubism: malformed --size \"%s\" (expected WxH, 16..8192, e.g. 640x480)\n", render_size.c_str());

@@ -130,6 +130,27 @@ std::string MidiInput::start(MidiApi api, const std::string& port_name, const st
   return "";
 }
 
+std::string list_midi_ports(MidiApi api, std::vector<std::string>& out) {
+  if (api == MidiApi::jack) {
+    jack_set_error_function(quiet_jack);
+    jack_set_info_function(quiet_jack);
+  } else {
+    snd_lib_error_set_handler(quiet_alsa);
+  }
+  out.clear();
+  try {
+    CerrCapture quiet;
+    RtMidiIn probe(to_rtmidi(api), "cubism-devices");
+    if (std::string failure = quiet.first_line(); !failure.empty()) return failure;
+    probe.setErrorCallback(ignore_error, nullptr);
+    const unsigned count = probe.getPortCount();
+    for (unsigned i = 0; i < count; ++i) out.push_back(probe.getPortName(i));
+  } catch (const RtMidiError& e) {
+    return e.getMessage();
+  }
+  return "";
+}
+
 MidiInput::MidiInput(ControlInbox& inbox) : inbox_(inbox) {}
 
 MidiInput::~MidiInput() { stop(); }

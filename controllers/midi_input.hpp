@@ -21,6 +21,10 @@ namespace cubism::controllers {
 
 enum class MidiApi { jack, alsa };
 
+// The MIDI input ports other programs offer through `api` (for `cubism devices`).
+// "" and `out`, or one line saying why the API is unavailable.
+std::string list_midi_ports(MidiApi api, std::vector<std::string>& out);
+
 class MidiInput {
  public:
   explicit MidiInput(ControlInbox& inbox);

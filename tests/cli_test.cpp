@@ -52,7 +52,13 @@ INSTANTIATE_TEST_SUITE_P(
         BadInput{"malformed size", "render --input " + clip() + " --size 640by480 --out @OUT", "malformed --size"},
         BadInput{"unknown synthetic scene", "render --input synth:unicorn --out @OUT", "unknown synthetic scene"},
         BadInput{"bad output name", "render --input " + clip() + " --out @DIR/out.avi", "expected a file ending in .mp4"},
-        BadInput{"unknown option", "render --input " + clip() + " --out @OUT --colour red", "--colour"}),
+        BadInput{"unknown option", "render --input " + clip() + " --out @OUT --colour red", "--colour"},
+        BadInput{"unknown preset", "render --input " + clip() + " --presets @DIR --preset calm --out @OUT",
+                 "no preset \"calm\" for mosaic"},
+        BadInput{"malformed LFO", "render --input " + clip() + " --lfo mosaic.zoom=wobble --out @OUT",
+                 "unknown shape \"wobble\""},
+        BadInput{"LFO on an unknown parameter", "render --input " + clip() + " --lfo mosaic.zom=sine --out @OUT",
+                 "unknown parameter \"mosaic.zom\""}),
     [](const ::testing::TestParamInfo<BadInput>& info) {
       std::string name = info.param.what;
       std::replace(name.begin(), name.end(), ' ', '_');
@@ -60,7 +66,7 @@ INSTANTIATE_TEST_SUITE_P(
     });
 
 TEST(CommandLine, HelpAndVersion) {
-  for (const char* command : {"--help", "live --help", "render --help", "styles --help"}) {
+  for (const char* command : {"--help", "live --help", "render --help", "styles --help", "devices --help"}) {
     const test::CommandResult result = test::run_cubism(command);
     EXPECT_EQ(result.status, 0) << command;
     EXPECT_NE(result.output.find("Usage"), std::string::npos) << command;
@@ -68,6 +74,16 @@ TEST(CommandLine, HelpAndVersion) {
   const test::CommandResult version = test::run_cubism("--version");
   EXPECT_EQ(version.status, 0);
   EXPECT_EQ(version.output.rfind("cubism ", 0), 0u) << version.output;
+}
+
+TEST(CommandLine, DevicesListsMidiAndHidAndSaysWhatIsMissing) {
+  const test::CommandResult result = test::run_cubism("devices");
+  EXPECT_EQ(result.status, 0) << result.output;
+  EXPECT_NE(result.output.find("MIDI (ALSA sequencer):"), std::string::npos) << result.output;
+  EXPECT_NE(result.output.find("MIDI (JACK):"), std::string::npos) << result.output;
+  EXPECT_NE(result.output.find("HID (vendor:product"), std::string::npos) << result.output;
+  EXPECT_EQ(result.output.find("MidiInJack::initialize: JACK server not running?\n\n"), std::string::npos)
+      << "RtMidi's own stderr chatter is kept out: " << result.output;
 }
 
 TEST(CommandLine, StylesListsEveryParameterAsJson) {

@@ -11,6 +11,8 @@
 #include <thread>
 
 #include "app/controls.hpp"
+#include "app/session.hpp"
+#include "render/render_target.hpp"
 #include "capture/frame_source.hpp"
 #include "controllers/control_log.hpp"
 #include "controllers/presets.hpp"
@@ -214,6 +216,30 @@ TEST(PresetRecall, KeysRecallByPlaceAndUnknownNamesAreSaid) {
   const std::string said = controls.recall_preset("nope", 0, 0);
   EXPECT_NE(said.find("no preset \"nope\""), std::string::npos) << said;
   EXPECT_EQ(m.params.value(m.id("mosaic.zoom")), 1.75) << "nothing changed";
+}
+
+// An LFO from the command line pulses a render the same way every time: the
+// render clock stands in for the steady clock.
+TEST(Lfo, ARenderWithAnLfoIsRepeatableAndPulses) {
+  auto render = [](std::vector<std::string> lfos) {
+    app::SessionOptions o;
+    o.input = "synth:ball?frames=30";
+    o.presets_folder = "/nonexistent";
+    o.lfos = std::move(lfos);
+    std::vector<capture::PixelBuffer> frames;
+    const app::SessionResult result = app::run_render(o, [&](app::FrameReport& r) {
+      frames.push_back(r.target->read_back());
+    });
+    EXPECT_EQ(result.exit_code, 0) << result.error;
+    return frames;
+  };
+  const auto plain = render({});
+  const auto pulsing = render({"mosaic.rotation=square:0.2:0.5"});
+  ASSERT_EQ(pulsing.size(), plain.size());
+  EXPECT_EQ(render({"mosaic.rotation=square:0.2:0.5"}).back().rgb, pulsing.back().rgb) << "repeatable";
+  int differing = 0;
+  for (std::size_t k = 0; k < plain.size(); ++k) differing += plain[k].rgb != pulsing[k].rgb;
+  EXPECT_GT(differing, 10) << "the LFO turned the tiles";
 }
 
 // A style that counts what it was given.
