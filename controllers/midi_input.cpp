@@ -43,6 +43,16 @@ void quiet_jack(const char*) {}
 // libasound prints its own failures (no /dev/snd/seq) to stderr; start() says it in one line.
 void quiet_alsa(const char*, int, const char*, int, const char*, ...) {}
 
+// libjack's and libasound's own messages go nowhere; what failed is said once by the caller.
+void quiet_library_messages(MidiApi api) {
+  if (api == MidiApi::jack) {
+    jack_set_error_function(quiet_jack);
+    jack_set_info_function(quiet_jack);
+  } else {
+    snd_lib_error_set_handler(quiet_alsa);
+  }
+}
+
 // RtMidi's constructors print warnings to std::cerr before any callback can be
 // set; while one of these lives, std::cerr goes into `text` instead.
 class CerrCapture {
@@ -87,12 +97,7 @@ std::string MidiInput::start(MidiApi api, const std::string& port_name, const st
   port_name_ = port_name;
   connect_ = connect;
   const char* api_name = api == MidiApi::jack ? "JACK" : "ALSA";
-  if (api == MidiApi::jack) {
-    jack_set_error_function(quiet_jack);
-    jack_set_info_function(quiet_jack);
-  } else {
-    snd_lib_error_set_handler(quiet_alsa);
-  }
+  quiet_library_messages(api);
   const std::string hint = api == MidiApi::jack ? " (is a JACK server running?)" : " (is there an ALSA sequencer, /dev/snd/seq?)";
   std::string failure;
   try {
@@ -131,12 +136,7 @@ std::string MidiInput::start(MidiApi api, const std::string& port_name, const st
 }
 
 std::string list_midi_ports(MidiApi api, std::vector<std::string>& out) {
-  if (api == MidiApi::jack) {
-    jack_set_error_function(quiet_jack);
-    jack_set_info_function(quiet_jack);
-  } else {
-    snd_lib_error_set_handler(quiet_alsa);
-  }
+  quiet_library_messages(api);
   out.clear();
   try {
     CerrCapture quiet;

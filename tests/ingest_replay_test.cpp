@@ -46,16 +46,6 @@ class ProbeStyle final : public live::Style {
   std::vector<double> seen_;
 };
 
-std::unique_ptr<capture::FrameSource> ball(bool paced) {
-  capture::SourceOptions options;
-  options.paced = paced;
-  std::string error;
-  auto source = capture::make_source("synth:ball", options, error);
-  EXPECT_TRUE(source) << error;
-  EXPECT_EQ(source->open(), "");
-  return source;
-}
-
 constexpr int kLookahead = 5;
 
 // The render loop's order, as run_render does it: ingest up to t + L, then
@@ -68,7 +58,7 @@ std::vector<double> render_with(const std::filesystem::path& log, int frames) {
   EXPECT_EQ(controls.replay(log), "");
   live::EngineOptions options;
   options.lookahead = kLookahead;
-  live::Engine engine(ball(false), {&probe}, 0, params, options);
+  live::Engine engine(test::open_source("synth:ball", false), {&probe}, 0, params, options);
   const live::RenderClock clock(25.0, 25.0, kLookahead);
   live::ParamSnapshot snapshot;
   for (int k = 0; k < frames; ++k) {
@@ -100,7 +90,7 @@ TEST(IngestParameter, LiveAChangeReachesOnlyFramesIngestedAfterItWasPublished) {
   live::ParamSet params;
   ProbeStyle probe;
   probe.declare(params);
-  live::Engine engine(ball(true), {&probe}, 0, params, {});
+  live::Engine engine(test::open_source("synth:ball", true), {&probe}, 0, params, {});
   engine.start();
   const auto deadline = std::chrono::steady_clock::now() + 5s;
   while (engine.cube().newest() < 5 && std::chrono::steady_clock::now() < deadline) std::this_thread::sleep_for(2ms);

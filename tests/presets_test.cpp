@@ -268,23 +268,13 @@ class CountingStyle final : public live::Style {
   int restarts = 0;
 };
 
-std::unique_ptr<capture::FrameSource> ball(bool paced) {
-  capture::SourceOptions options;
-  options.paced = paced;
-  std::string error;
-  auto source = capture::make_source("synth:ball", options, error);
-  EXPECT_TRUE(source) << error;
-  EXPECT_EQ(source->open(), "");
-  return source;
-}
-
 TEST(StyleSwitch, TheNewStyleCatchesUpFromTheCubeBeforeItIsActive) {
   MosaicParams m;
   CountingStyle counting;
   live::EngineOptions options;
   options.lookahead = 4;
   options.past = 6;
-  live::Engine engine(ball(false), {m.style.get(), &counting}, 0, m.params, options);
+  live::Engine engine(test::open_source("synth:ball", false), {m.style.get(), &counting}, 0, m.params, options);
   engine.step_until(19);
   EXPECT_TRUE(counting.frames().empty()) << "an inactive style is given nothing";
   engine.request_style(1);
@@ -303,7 +293,7 @@ TEST(StyleSwitch, TheNewStyleCatchesUpFromTheCubeBeforeItIsActive) {
 TEST(StyleSwitch, LiveSwitchesOnTheAnalysisThread) {
   MosaicParams m;
   CountingStyle counting;
-  live::Engine engine(ball(true), {m.style.get(), &counting}, 0, m.params, {});
+  live::Engine engine(test::open_source("synth:ball", true), {m.style.get(), &counting}, 0, m.params, {});
   engine.start();
   const auto deadline = std::chrono::steady_clock::now() + 5s;
   while (engine.cube().newest() < 5 && std::chrono::steady_clock::now() < deadline) std::this_thread::sleep_for(5ms);

@@ -1,6 +1,8 @@
 // Shared test support.
 #include "test_support.hpp"
 
+#include <gtest/gtest.h>
+
 #include <array>
 #include <cmath>
 #include <cstdio>
@@ -81,6 +83,18 @@ std::filesystem::path golden_folder() { return std::filesystem::path(CUBISM_TEST
 bool updating_golden() {
   const char* flag = std::getenv("CUBISM_UPDATE_GOLDEN");
   return flag && std::string(flag) == "1";
+}
+
+std::unique_ptr<capture::FrameSource> open_source(const std::string& uri, bool paced) {
+  capture::SourceOptions options;
+  options.paced = paced;
+  std::string error;
+  auto source = capture::make_source(uri, options, error);
+  EXPECT_TRUE(source) << error;
+  if (source) {
+    EXPECT_EQ(source->open(), "");
+  }
+  return source;
 }
 
 }  // namespace cubism::test

@@ -3,9 +3,11 @@
 #pragma once
 
 #include <filesystem>
+#include <memory>
 #include <string>
 
 #include "capture/frame.hpp"
+#include "capture/frame_source.hpp"
 #include "capture/synthetic_source.hpp"
 
 namespace cubism::test {
@@ -36,6 +38,9 @@ struct CommandResult {
 };
 // Runs the cubism binary with `arguments` (shell-quoted by the caller).
 CommandResult run_cubism(const std::string& arguments);
+
+// An opened source for `uri` (a failure fails the test); `paced`: at its own rate, as live.
+std::unique_ptr<capture::FrameSource> open_source(const std::string& uri, bool paced);
 
 // The folder of committed recordings and the golden images.
 std::filesystem::path recordings_folder();
