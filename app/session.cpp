@@ -23,6 +23,7 @@
 #include "controllers/keyboard.hpp"
 #include "live/clock.hpp"
 #include "live/engine.hpp"
+#include "live/frame_analyser.hpp"
 #include "live/log.hpp"
 #include "live/param_set.hpp"
 #include "live/style.hpp"
@@ -76,6 +77,7 @@ std::string prepare(const SessionOptions& options, bool live_run, Prepared& p) {
     }
   }
   if (!p.style) return "unknown style \"" + options.style + "\" (known: " + live::style_names() + ")";
+  live::declare_analysis_params(p.params);
   for (const std::string& assignment : options.sets)
     if (std::string error = p.params.set_text(assignment); !error.empty()) return error;
 

@@ -10,12 +10,17 @@
 #include <thread>
 #include <vector>
 
+#include <array>
+
+#include <opencv2/core.hpp>
 #include <unistd.h>
 
 #include "capture/frame_source.hpp"
 #include "capture/input_recorder.hpp"
 #include "capture/synthetic_source.hpp"
 #include "live/frame_analyser.hpp"
+#include "live/stage_times.hpp"
+#include "live/summed_area_ring.hpp"
 #include "live/param_set.hpp"
 #include "live/slice_batch.hpp"
 #include "live/style.hpp"
@@ -61,17 +66,69 @@ void BM_RecordInputFrame(benchmark::State& state) {
 }
 BENCHMARK(BM_RecordInputFrame)->Unit(benchmark::kMillisecond)->UseRealTime();
 
-// The analysis thread's per-frame work today: luma at <= 320 rows and mean colour.
+// The analysis thread's per-frame work, everything on (flow both ways with
+// its mask, gradient and curvature, variance, the summed-area layer,
+// low-pass), on one thread (the other core is the renderer's), frame after
+// frame of a real clip so the flow is seeded as in a run. Arguments: the DIS
+// preset (0 ultrafast, 1 fast, 2 medium) and the input (0: the bundled
+// 640x480 street clip at 240p; 1: 1280x720 footage at 360p, if present).
+// Counters: the median of each part in ms.
 void BM_AnalyseFrame(benchmark::State& state) {
+  const int preset = static_cast<int>(state.range(0));
+  const bool large = state.range(1) == 1;
+  const std::string input = large ? std::string(CUBISM_FOOTAGE_DIR) + "/bigbuckbunny.mp4"
+                                  : std::string(CUBISM_RECORDINGS_DIR) + "/street-640x480.mp4";
   std::string error;
-  auto source = capture::make_source("synth:pan?size=640x480", {}, error);
-  source->open();
-  const capture::Frame frame = source->next(std::chrono::milliseconds(100)).frame;
+  auto source = capture::make_source(input, {}, error);
+  if (!source || !source->open().empty()) {
+    state.SkipWithError(("cannot open " + input).c_str());
+    return;
+  }
+  std::vector<capture::Frame> frames;
+  for (int k = 0; k < 48; ++k) {
+    capture::NextResult next = source->next(std::chrono::milliseconds(1000));
+    if (next.status != capture::NextStatus::frame) break;
+    frames.push_back(std::move(next.frame));
+  }
+  const int threads = cv::getNumThreads();
+  cv::setNumThreads(1);
+  live::AnalysisSettings settings;
+  settings.height = large ? 360 : 240;
+  settings.flow_preset = preset;
   live::FrameAnalyser analyser;
-  live::FrameAnalysis analysis;
-  for (auto _ : state) analyser.analyse(frame, analysis);
+  std::array<live::FrameAnalysis, 2> analyses;
+  std::vector<std::uint32_t> sums;
+  live::SummedAreaRing* ring = nullptr;
+  std::unique_ptr<live::SummedAreaRing> owned;
+  // Warm-up, untimed: buffers sized, DIS made, the ring allocated.
+  for (int i = 0; i < 3; ++i)
+    analyser.analyse(frames[static_cast<std::size_t>(i)], live::AnalysisNeeds::all(), settings,
+                     i > 0 ? &analyses[static_cast<std::size_t>(i + 1) % 2] : nullptr,
+                     analyses[static_cast<std::size_t>(i) % 2], sums);
+  owned = std::make_unique<live::SummedAreaRing>(analyses[0].width, analyses[0].height, 4, 71);
+  ring = owned.get();
+  live::StageTimes times;
+  std::size_t k = 3;
+  for (auto _ : state) {
+    live::FrameAnalysis& out = analyses[k % 2];
+    const live::FrameAnalysis* previous = k > 0 && k % frames.size() != 0 ? &analyses[(k + 1) % 2] : nullptr;
+    const auto start = std::chrono::steady_clock::now();
+    analyser.analyse(frames[k % frames.size()], live::AnalysisNeeds::all(), settings, previous, out, sums, &times);
+    {
+      const auto sat_start = std::chrono::steady_clock::now();
+      ring->push(static_cast<std::int64_t>(k), sums);
+      times.record(live::Stage::sat, std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - sat_start).count());
+    }
+    times.record(live::Stage::analysis, std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count());
+    ++k;
+  }
+  cv::setNumThreads(threads);
+  for (live::Stage stage : {live::Stage::analysis, live::Stage::flow, live::Stage::gradient, live::Stage::importance,
+                            live::Stage::sat, live::Stage::lowpass})
+    state.counters[std::string(live::kStageNames[static_cast<std::size_t>(stage)]) + "_ms"] =
+        times.summary(stage).median_ms;
 }
-BENCHMARK(BM_AnalyseFrame)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_AnalyseFrame)->Args({0, 0})->Args({1, 0})->Args({0, 1})->Args({1, 1})->Unit(benchmark::kMillisecond);
 
 // Storing a frame into the cube ring (prepare + publish).
 void BM_CubeStore(benchmark::State& state) {

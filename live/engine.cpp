@@ -16,7 +16,8 @@ Engine::Engine(std::unique_ptr<capture::FrameSource> source, std::vector<Style*>
       active_(active),
       requested_(active),
       cube_(options.past, options.lookahead),
-      analyser_(options.analysis_height) {
+      analysis_ids_(find_analysis_params(params)),
+      always_(options.always) {
   params.snapshot(published_params_);
   params.snapshot(ingest_params_);
 }
@@ -132,7 +133,29 @@ void Engine::catch_up_style() {
       std::lock_guard lock(params_mutex_);
       ingest_params_ = published_params_;
     }
-    for (std::int64_t n = cube_.oldest(); n <= newest; ++n) style.ingest(cube_, n, ingest_params_);
+    // Frames analysed for the old style may lack fields the new one reads:
+    // analyse them again, oldest first (flow seeds and summed-area layers go in order).
+    AnalysisNeeds needs = style.needs(ingest_params_).analysis;
+    needs |= always_;
+    const std::int64_t oldest = cube_.oldest();
+    bool missing = false;
+    for (std::int64_t n = oldest; n <= newest; ++n) {
+      const AnalysisNeeds& had = cube_.slot(n).analysis.computed;
+      missing |= (needs.flow && !had.flow) || (needs.gradient && !had.gradient) ||
+                 (needs.importance && !had.importance) || (needs.colour_sums && !had.colour_sums) ||
+                 (needs.lowpass && !had.lowpass);
+    }
+    if (missing) {
+      const AnalysisSettings settings = analysis_ids_.read(ingest_params_);
+      for (std::int64_t n = oldest; n <= newest; ++n) {
+        CubeSlot& slot = const_cast<CubeSlot&>(cube_.slot(n));  // analysis side: the only writer
+        const FrameAnalysis* previous = n > oldest ? &cube_.slot(n - 1).analysis : nullptr;
+        analyser_.analyse(slot.frame, needs, settings, previous, slot.analysis, sums_, &times_);
+        if (needs.importance || needs.colour_sums)
+          cube_.add_sums(n, slot.analysis.width, slot.analysis.height, sums_);
+      }
+    }
+    for (std::int64_t n = oldest; n <= newest; ++n) style.ingest(cube_, n, ingest_params_);
   }
   if (ended_.load(std::memory_order_acquire) && last_.load() >= 0) style.end_of_stream(last_.load());
   active_.store(wanted, std::memory_order_release);
@@ -144,16 +167,23 @@ void Engine::take(capture::Frame frame) {
     if (std::string error = recorder_->write(frame); !error.empty()) fail_recording(error);
   }
   const std::int64_t n = next_index_++;
-  CubeSlot& slot = cube_.prepare(n, std::move(frame));
-  {
-    ScopedStage timer(times_, Stage::analysis);
-    analyser_.analyse(slot.frame, slot.analysis);
-  }
-  cube_.publish(n);
   {
     std::lock_guard lock(params_mutex_);
     ingest_params_ = published_params_;
   }
+  Style& style = *styles_[active_.load(std::memory_order_relaxed)];
+  AnalysisNeeds needs = style.needs(ingest_params_).analysis;
+  needs |= always_;
+  CubeSlot& slot = cube_.prepare(n, std::move(frame));
+  {
+    ScopedStage timer(times_, Stage::analysis);
+    const FrameAnalysis* previous =
+        n > 0 && cube_.capacity() > 1 && cube_.holds(n - 1) ? &cube_.slot(n - 1).analysis : nullptr;
+    analyser_.analyse(slot.frame, needs, analysis_ids_.read(ingest_params_), previous, slot.analysis, sums_, &times_);
+    if (needs.importance || needs.colour_sums)
+      cube_.add_sums(n, slot.analysis.width, slot.analysis.height, sums_);
+  }
+  cube_.publish(n);
   ScopedStage timer(times_, Stage::ingest);
   styles_[active_.load(std::memory_order_relaxed)]->ingest(cube_, n, ingest_params_);
 }

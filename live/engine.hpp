@@ -25,7 +25,7 @@ namespace cubism::live {
 struct EngineOptions {
   int lookahead = 10;
   int past = 60;
-  int analysis_height = 320;
+  AnalysisNeeds always;  // analysed whatever the style needs (`live --show analysis`: everything)
 };
 
 class Engine {
@@ -102,6 +102,9 @@ class Engine {
   std::atomic<bool> analysis_done_{false};
   VideoCube cube_;
   FrameAnalyser analyser_;
+  AnalysisParamIds analysis_ids_;
+  AnalysisNeeds always_;
+  std::vector<std::uint32_t> sums_;  // a frame's summed-area values, reused
   FrameQueue queue_;
   StageTimes times_;
 

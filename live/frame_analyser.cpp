@@ -1,32 +1,282 @@
-// FrameAnalyser: luma at analysis resolution and the frame's mean colour.
+// FrameAnalyser: the fields of one frame, each part only when asked for.
 #include "live/frame_analyser.hpp"
 
 #include <algorithm>
+#include <chrono>
+#include <cmath>
 
+#include <glm/geometric.hpp>
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
+#include <opencv2/video/tracking.hpp>
 
 namespace cubism::live {
 
-void FrameAnalyser::analyse(const capture::Frame& frame, FrameAnalysis& out) const {
+namespace {
+
+constexpr int kDisPresets[] = {cv::DISOpticalFlow::PRESET_ULTRAFAST, cv::DISOpticalFlow::PRESET_FAST,
+                               cv::DISOpticalFlow::PRESET_MEDIUM};
+
+// A vector's storage seen as an OpenCV image (no copy).
+template <typename T>
+cv::Mat view(std::vector<T>& data, int width, int height, int type) {
+  data.resize(static_cast<std::size_t>(width) * height);
+  return cv::Mat(height, width, type, data.data());
+}
+
+class PartTimer {
+ public:
+  PartTimer(StageTimes* times, Stage stage) : times_(times), stage_(stage), start_(std::chrono::steady_clock::now()) {}
+  ~PartTimer() {
+    if (times_)
+      times_->record(stage_, std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start_).count());
+  }
+  PartTimer(const PartTimer&) = delete;
+  PartTimer& operator=(const PartTimer&) = delete;
+
+ private:
+  StageTimes* times_;
+  Stage stage_;
+  std::chrono::steady_clock::time_point start_;
+};
+
+}  // namespace
+
+struct FrameAnalyser::Scratch {
+  cv::Ptr<cv::DISOpticalFlow> dis[3];
+  cv::Mat colour_small, colour_float, colour_square, mean, mean_square;
+  cv::Mat gx, gy, xx, yy, xy, bx, by, doubled_angle;
+  cv::Mat landing, backward_at_landing;
+  cv::Mat lowpass_now;
+};
+
+AnalysisSettings AnalysisParamIds::read(const ParamSnapshot& params) const {
+  AnalysisSettings s;
+  if (height >= 0) s.height = params.integer(height);
+  if (flow_preset >= 0) s.flow_preset = params.integer(flow_preset);
+  if (variance_radius >= 0) s.variance_radius = params.integer(variance_radius);
+  if (lowpass_radius >= 0) s.lowpass_radius = params.integer(lowpass_radius);
+  if (lowpass_temporal >= 0) s.lowpass_temporal = params[lowpass_temporal];
+  return s;
+}
+
+AnalysisParamIds declare_analysis_params(ParamSet& params, int default_height) {
+  AnalysisParamIds ids;
+  ids.height = params.add_integer("analysis.height", 60, 1080, std::clamp(default_height, 60, 1080),
+                                  "analysis resolution: the input scaled to at most this many rows", ReadAt::ingest);
+  ids.flow_preset = params.add_choice("analysis.flow_preset", {"ultrafast", "fast", "medium"}, 0,
+                                      "DIS optical flow preset: faster or finer", ReadAt::ingest);
+  ids.variance_radius = params.add_integer("analysis.variance_radius", 1, 16, 2,
+                                           "importance: colour variance over a (2r+1)^2 window", ReadAt::ingest);
+  ids.lowpass_radius = params.add_integer("analysis.lowpass_radius", 0, 32, 6,
+                                          "low-pass colour: spatial blur radius in analysis pixels", ReadAt::ingest);
+  ids.lowpass_temporal = params.add_real("analysis.lowpass_temporal", 0.0, 0.95, 0.0, "",
+                                         "low-pass colour: share of the previous frame kept (temporal smoothing)",
+                                         ReadAt::ingest);
+  return ids;
+}
+
+AnalysisParamIds find_analysis_params(const ParamSet& params) {
+  AnalysisParamIds ids;
+  auto id = [&](const char* name) { return params.find(name).value_or(-1); };
+  ids.height = id("analysis.height");
+  ids.flow_preset = id("analysis.flow_preset");
+  ids.variance_radius = id("analysis.variance_radius");
+  ids.lowpass_radius = id("analysis.lowpass_radius");
+  ids.lowpass_temporal = id("analysis.lowpass_temporal");
+  return ids;
+}
+
+FrameAnalyser::FrameAnalyser() : scratch_(std::make_unique<Scratch>()) {}
+FrameAnalyser::~FrameAnalyser() = default;
+
+void FrameAnalyser::analyse(const capture::Frame& frame, const AnalysisNeeds& needs, const AnalysisSettings& settings,
+                            const FrameAnalysis* previous, FrameAnalysis& out, std::vector<std::uint32_t>& sums,
+                            StageTimes* times) {
+  Scratch& s = *scratch_;
   const capture::PixelBuffer& px = *frame.pixels;
-  const double scale = std::min(1.0, static_cast<double>(max_height_) / std::max(1, px.height));
+  const double scale = std::min(1.0, static_cast<double>(settings.height) / std::max(1, px.height));
   out.width = std::max(1, static_cast<int>(px.width * scale + 0.5));
   out.height = std::max(1, static_cast<int>(px.height * scale + 0.5));
-  out.grey.resize(static_cast<std::size_t>(out.width) * out.height);
-
+  out.scale = static_cast<float>(out.width) / static_cast<float>(std::max(1, px.width));
+  out.computed = needs;
+  if (!needs.any()) return;  // a style that reads no analysis costs none
+  const int w = out.width, h = out.height;
   const cv::Mat rgb(px.height, px.width, CV_8UC3, const_cast<std::uint8_t*>(px.rgb.data()));
-  const cv::Scalar mean = cv::mean(rgb);
-  out.mean_colour = glm::vec3(mean[0], mean[1], mean[2]);
+  const bool sized = previous && previous->width == w && previous->height == h;
 
-  thread_local cv::Mat grey8, small8;  // analysis thread's scratch, reused frame to frame
-  cv::cvtColor(rgb, grey8, cv::COLOR_RGB2GRAY);
-  if (out.width != px.width || out.height != px.height)
-    cv::resize(grey8, small8, cv::Size(out.width, out.height), 0, 0, cv::INTER_AREA);
-  else
-    small8 = grey8;
-  cv::Mat grey(out.height, out.width, CV_32F, out.grey.data());
-  small8.convertTo(grey, CV_32F, 1.0 / 255.0);
+  // Luma and colour at analysis resolution.
+  cv::Mat grey = view(out.grey, w, h, CV_8UC1);
+  const bool wants_colour = needs.importance || needs.colour_sums || needs.lowpass;
+  {
+    if (w != px.width || h != px.height) {
+      cv::resize(rgb, s.colour_small, cv::Size(w, h), 0, 0, cv::INTER_AREA);
+    } else {
+      rgb.copyTo(s.colour_small);
+    }
+    cv::cvtColor(s.colour_small, grey, cv::COLOR_RGB2GRAY);
+    const cv::Scalar mean = cv::mean(s.colour_small);
+    out.mean_colour = glm::vec3(mean[0], mean[1], mean[2]);
+    if (wants_colour) s.colour_small.convertTo(s.colour_float, CV_32FC3);
+  }
+
+  if (needs.flow) {
+    PartTimer timer(times, Stage::flow);
+    cv::Mat forward = view(out.flow_forward, w, h, CV_32FC2);
+    cv::Mat backward = view(out.flow_backward, w, h, CV_32FC2);
+    cv::Mat valid = view(out.flow_valid, w, h, CV_8UC1);
+    const bool has_previous = sized && previous->computed.flow && !previous->grey.empty();
+    if (!has_previous) {
+      forward.setTo(cv::Scalar::all(0));
+      backward.setTo(cv::Scalar::all(0));
+      valid.setTo(cv::Scalar::all(0));
+    } else {
+      const int preset = std::clamp(settings.flow_preset, 0, 2);
+      if (!s.dis[preset]) s.dis[preset] = cv::DISOpticalFlow::create(kDisPresets[preset]);
+      cv::DISOpticalFlow& dis = *s.dis[preset];
+      const cv::Mat before(h, w, CV_8UC1, const_cast<std::uint8_t*>(previous->grey.data()));
+      // Seeded with the previous pair's flow (DIS uses a same-sized CV_32FC2 input as its start).
+      const cv::Mat previous_forward(h, w, CV_32FC2, const_cast<glm::vec2*>(previous->flow_forward.data()));
+      const cv::Mat previous_backward(h, w, CV_32FC2, const_cast<glm::vec2*>(previous->flow_backward.data()));
+      previous_forward.copyTo(forward);
+      previous_backward.copyTo(backward);
+      dis.setUseSpatialPropagation(true);
+      dis.calc(before, grey, forward);
+      dis.calc(grey, before, backward);
+      // Consistency: forward at p, then backward where it lands, comes back
+      // near p. The backward flow is fetched at p + f(p) by one remap.
+      s.landing.create(h, w, CV_32FC2);
+      for (int y = 0; y < h; ++y) {
+        const auto* f = forward.ptr<cv::Vec2f>(y);
+        auto* q = s.landing.ptr<cv::Vec2f>(y);
+        for (int x = 0; x < w; ++x) q[x] = cv::Vec2f(static_cast<float>(x) + f[x][0], static_cast<float>(y) + f[x][1]);
+      }
+      cv::remap(backward, s.backward_at_landing, s.landing, cv::noArray(), cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+      const float right = static_cast<float>(w - 1), bottom = static_cast<float>(h - 1);
+      for (int y = 0; y < h; ++y) {
+        const auto* f = forward.ptr<cv::Vec2f>(y);
+        const auto* q = s.landing.ptr<cv::Vec2f>(y);
+        const auto* b = s.backward_at_landing.ptr<cv::Vec2f>(y);
+        std::uint8_t* ok = valid.ptr<std::uint8_t>(y);
+        for (int x = 0; x < w; ++x) {
+          const bool inside = q[x][0] >= 0.0f && q[x][1] >= 0.0f && q[x][0] <= right && q[x][1] <= bottom;
+          const float sx = f[x][0] + b[x][0], sy = f[x][1] + b[x][1];
+          const float ff = f[x][0] * f[x][0] + f[x][1] * f[x][1], bb = b[x][0] * b[x][0] + b[x][1] * b[x][1];
+          ok[x] = inside && sx * sx + sy * sy <= 0.01f * (ff + bb) + 0.5f ? 1 : 0;
+        }
+      }
+    }
+  }
+
+  if (needs.gradient) {
+    PartTimer timer(times, Stage::gradient);
+    cv::Sobel(grey, s.gx, CV_32F, 1, 0, 3);
+    cv::Sobel(grey, s.gy, CV_32F, 0, 1, 3);
+    cv::Mat magnitude = view(out.magnitude, w, h, CV_32FC1);
+    cv::Mat orientation = view(out.orientation, w, h, CV_32FC1);
+    cv::magnitude(s.gx, s.gy, magnitude);
+    // Orientation: along the edge, the gradient's angle turned a quarter, folded into [0, pi).
+    cv::phase(s.gx, s.gy, orientation);  // [0, 2 pi), vectorised (about 0.3 degrees)
+    constexpr float kPi = static_cast<float>(M_PI);
+    for (int y = 0; y < h; ++y) {
+      float* o = orientation.ptr<float>(y);
+      for (int x = 0; x < w; ++x) {
+        float angle = o[x] + 0.5f * kPi;
+        angle -= angle >= kPi ? kPi : 0.0f;
+        angle -= angle >= kPi ? kPi : 0.0f;
+        o[x] = angle;
+      }
+    }
+    // Curvature: the doubled-angle structure vector (gx^2 - gy^2, 2 gx gy),
+    // smoothed over 5x5, gives a stable direction; its change one pixel along
+    // the edge either way, halved, is the change of orientation per pixel.
+    cv::multiply(s.gx, s.gx, s.xx);
+    cv::multiply(s.gy, s.gy, s.yy);
+    cv::multiply(s.gx, s.gy, s.xy, 2.0);
+    cv::subtract(s.xx, s.yy, s.xx);
+    cv::blur(s.xx, s.bx, cv::Size(5, 5));
+    cv::blur(s.xy, s.by, cv::Size(5, 5));
+    cv::phase(s.bx, s.by, s.doubled_angle);  // twice the smoothed gradient angle, [0, 2 pi)
+    cv::Mat curvature = view(out.curvature, w, h, CV_32FC1);
+    // The edge tangent, quantised to one of four neighbour directions (its
+    // sign does not matter: both sides are read), from the doubled angle a:
+    // tangent = a / 2 + pi / 2, modulo pi.
+    static constexpr int kStep[4][2] = {{1, 0}, {1, 1}, {0, 1}, {-1, 1}};
+    static constexpr float kStepLength[4] = {1.0f, static_cast<float>(M_SQRT2), 1.0f, static_cast<float>(M_SQRT2)};
+    constexpr float kSector = 4.0f / kPi;  // quarter-pi sectors per radian
+    for (int y = 0; y < h; ++y) {
+      const float* bx = s.bx.ptr<float>(y);
+      const float* by = s.by.ptr<float>(y);
+      const float* a = s.doubled_angle.ptr<float>(y);
+      float* k = curvature.ptr<float>(y);
+      for (int x = 0; x < w; ++x) {
+        if (bx[x] * bx[x] + by[x] * by[x] <= 1e-12f) {  // flat: no direction
+          k[x] = 0.0f;
+          continue;
+        }
+        const int sector = static_cast<int>((0.5f * a[x] + 0.5f * kPi) * kSector + 0.5f) & 3;
+        const int dx = kStep[sector][0], dy = kStep[sector][1];
+        const int xa = std::clamp(x + dx, 0, w - 1), ya = std::min(y + dy, h - 1);
+        const int xb = std::clamp(x - dx, 0, w - 1), yb = std::max(y - dy, 0);
+        float change = s.doubled_angle.ptr<float>(ya)[xa] - s.doubled_angle.ptr<float>(yb)[xb];
+        change -= change > kPi ? 2.0f * kPi : 0.0f;
+        change += change < -kPi ? 2.0f * kPi : 0.0f;
+        // Doubled angles: halve; over two steps of the step's length.
+        k[x] = std::abs(change) * 0.25f / kStepLength[sector];
+      }
+    }
+  }
+
+  if (needs.importance || needs.colour_sums) {
+    {
+      PartTimer timer(times, Stage::importance);
+      const int r = std::max(1, settings.variance_radius);
+      const cv::Size window(2 * r + 1, 2 * r + 1);
+      cv::boxFilter(s.colour_float, s.mean, CV_32F, window, cv::Point(-1, -1), true, cv::BORDER_REFLECT);
+      cv::multiply(s.colour_float, s.colour_float, s.colour_square);
+      cv::boxFilter(s.colour_square, s.mean_square, CV_32F, window, cv::Point(-1, -1), true, cv::BORDER_REFLECT);
+      cv::Mat variance = view(out.variance, w, h, CV_32FC1);
+      for (int y = 0; y < h; ++y) {
+        const auto* m = s.mean.ptr<cv::Vec3f>(y);
+        const auto* q = s.mean_square.ptr<cv::Vec3f>(y);
+        float* v = variance.ptr<float>(y);
+        for (int x = 0; x < w; ++x) {
+          const cv::Vec3f spread = q[x] - m[x].mul(m[x]);
+          v[x] = std::max(0.0f, (spread[0] + spread[1] + spread[2]) / 3.0f);
+        }
+      }
+    }
+    PartTimer timer(times, Stage::sat);
+    sums.resize(static_cast<std::size_t>(w) * h * 4);
+    for (int y = 0; y < h; ++y) {
+      const float* v = out.variance.data() + static_cast<std::size_t>(y) * w;
+      const auto* c = s.colour_small.ptr<cv::Vec3b>(y);
+      std::uint32_t* o = sums.data() + static_cast<std::size_t>(y) * w * 4;
+      for (int x = 0; x < w; ++x) {
+        o[4 * x + 0] = static_cast<std::uint32_t>(std::lround(std::min(v[x], 4.0e9f)));
+        o[4 * x + 1] = c[x][0];
+        o[4 * x + 2] = c[x][1];
+        o[4 * x + 3] = c[x][2];
+      }
+    }
+  }
+
+  if (needs.lowpass) {
+    PartTimer timer(times, Stage::lowpass);
+    cv::Mat lowpass = view(out.lowpass, w, h, CV_32FC3);
+    if (settings.lowpass_radius > 0)
+      cv::GaussianBlur(s.colour_float, s.lowpass_now, cv::Size(2 * settings.lowpass_radius + 1, 2 * settings.lowpass_radius + 1),
+                       settings.lowpass_radius / 2.0, 0, cv::BORDER_REFLECT);
+    else
+      s.colour_float.copyTo(s.lowpass_now);
+    const double keep = std::clamp(settings.lowpass_temporal, 0.0, 0.95);
+    if (keep > 0 && sized && previous->computed.lowpass) {
+      const cv::Mat before(h, w, CV_32FC3, const_cast<glm::vec3*>(previous->lowpass.data()));
+      cv::addWeighted(before, keep, s.lowpass_now, 1.0 - keep, 0.0, lowpass);
+    } else {
+      s.lowpass_now.copyTo(lowpass);
+    }
+  }
 }
 
 }  // namespace cubism::live

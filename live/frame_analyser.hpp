@@ -1,22 +1,58 @@
-// Per-frame features computed on the analysis thread, at an analysis
-// resolution independent of the output (the input scaled to at most
-// `max_height` rows). Today: luma and mean colour; optical flow,
-// orientation, curvature and importance join here.
+// Per-frame analysis on the analysis thread (DESIGN.md section 4), at an
+// analysis resolution independent of the output: optical flow both ways
+// with DIS seeded by the previous flow and a forward-backward consistency
+// mask; orientation, gradient magnitude and curvature; local colour
+// variance (importance, kept raw); the summed-area layer of variance and
+// colour; a low-pass colour. Only what `needs` asks for is computed.
 #pragma once
 
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include "live/param_set.hpp"
+#include "live/stage_times.hpp"
 #include "live/video_cube.hpp"
 
 namespace cubism::live {
 
+// The `analysis.*` parameters (read when a frame is ingested).
+struct AnalysisSettings {
+  int height = 320;             // analysis rows at most
+  int flow_preset = 0;          // 0 ultrafast, 1 fast, 2 medium (DIS presets)
+  int variance_radius = 2;      // importance window: (2r + 1)^2 pixels
+  int lowpass_radius = 6;       // spatial blur of the low-pass colour (Gaussian, sigma r / 2)
+  double lowpass_temporal = 0;  // 0..0.95: how much of the previous frame's low-pass stays
+};
+
+struct AnalysisParamIds {
+  ParamId height = -1, flow_preset = -1, variance_radius = -1, lowpass_radius = -1, lowpass_temporal = -1;
+  AnalysisSettings read(const ParamSnapshot& params) const;
+};
+// Declares the `analysis.*` section once per run (every style shares it).
+AnalysisParamIds declare_analysis_params(ParamSet& params, int default_height = 320);
+// The ids of an already declared section (any missing stays -1: its default applies).
+AnalysisParamIds find_analysis_params(const ParamSet& params);
+
 class FrameAnalyser {
  public:
-  explicit FrameAnalyser(int max_height = 320) : max_height_(max_height) {}
+  FrameAnalyser();
+  ~FrameAnalyser();
+  FrameAnalyser(const FrameAnalyser&) = delete;
+  FrameAnalyser& operator=(const FrameAnalyser&) = delete;
 
-  // Fills `out` from `frame`, reusing out's buffers (no allocation once sized).
-  void analyse(const capture::Frame& frame, FrameAnalysis& out) const;
+  // Fills `out` from `frame`, reusing out's buffers (no allocation once
+  // sized). `previous` is frame n-1's analysis, or nullptr for the first
+  // frame. `sums` receives the frame's summed-area values (variance, R, G,
+  // B per analysis pixel) when needs.importance or needs.colour_sums.
+  // `times` (optional) records each part: flow, gradient, importance, sat, lowpass.
+  void analyse(const capture::Frame& frame, const AnalysisNeeds& needs, const AnalysisSettings& settings,
+               const FrameAnalysis* previous, FrameAnalysis& out, std::vector<std::uint32_t>& sums,
+               StageTimes* times = nullptr);
 
  private:
-  int max_height_;
+  struct Scratch;  // OpenCV images and the DIS instances, reused frame to frame
+  std::unique_ptr<Scratch> scratch_;
 };
 
 }  // namespace cubism::live

@@ -12,10 +12,12 @@
 
 namespace cubism::live {
 
-enum class Stage { capture, analysis, ingest, slice, draw, output, count };
+// `analysis` is the whole of a frame's analysis; flow, gradient, importance,
+// sat and lowpass are its parts (recorded only when computed).
+enum class Stage { capture, analysis, ingest, slice, draw, output, flow, gradient, importance, sat, lowpass, count };
 
 constexpr std::array<std::string_view, static_cast<std::size_t>(Stage::count)> kStageNames = {
-    "capture", "analysis", "ingest", "slice", "draw", "output"};
+    "capture", "analysis", "ingest", "slice", "draw", "output", "flow", "gradient", "importance", "sat", "lowpass"};
 
 struct StageSummary {
   std::int64_t samples = 0;

@@ -15,8 +15,9 @@
 namespace cubism::live {
 
 struct StyleNeeds {
-  int lookahead = 0;  // frames after t the style reads
-  int past = 0;       // frames before t the style reads
+  int lookahead = 0;       // frames after t the style reads
+  int past = 0;            // frames before t the style reads
+  AnalysisNeeds analysis;  // the fields of the cube it reads (none: it costs no analysis)
 };
 
 // What slice() may know besides t and the parameters.

@@ -73,3 +73,134 @@ glm::vec3 VideoCube::sample(float x, float y, double t) const {
 }
 
 }  // namespace cubism::live
+
+namespace cubism::live {
+
+AnalysisNeeds& AnalysisNeeds::operator|=(const AnalysisNeeds& other) {
+  flow |= other.flow;
+  gradient |= other.gradient;
+  importance |= other.importance;
+  colour_sums |= other.colour_sums;
+  lowpass |= other.lowpass;
+  return *this;
+}
+
+namespace {
+
+// The four neighbours of (x, y) and their weights, clamped to the frame.
+struct Bilinear {
+  std::size_t i00, i10, i01, i11;
+  float fx, fy;
+  Bilinear(int width, int height, float x, float y) {
+    x = std::clamp(x, 0.0f, static_cast<float>(width - 1));
+    y = std::clamp(y, 0.0f, static_cast<float>(height - 1));
+    const int x0 = static_cast<int>(x), y0 = static_cast<int>(y);
+    const int x1 = std::min(x0 + 1, width - 1), y1 = std::min(y0 + 1, height - 1);
+    fx = x - static_cast<float>(x0);
+    fy = y - static_cast<float>(y0);
+    const auto w = static_cast<std::size_t>(width);
+    i00 = static_cast<std::size_t>(y0) * w + static_cast<std::size_t>(x0);
+    i10 = static_cast<std::size_t>(y0) * w + static_cast<std::size_t>(x1);
+    i01 = static_cast<std::size_t>(y1) * w + static_cast<std::size_t>(x0);
+    i11 = static_cast<std::size_t>(y1) * w + static_cast<std::size_t>(x1);
+  }
+  template <typename T>
+  T of(const std::vector<T>& f) const {
+    return (f[i00] * (1 - fx) + f[i10] * fx) * (1 - fy) + (f[i01] * (1 - fx) + f[i11] * fx) * fy;
+  }
+};
+
+}  // namespace
+
+float FrameAnalysis::sample(const std::vector<float>& field, float x, float y) const {
+  if (field.empty()) return 0.0f;
+  return Bilinear(width, height, x, y).of(field);
+}
+
+glm::vec2 FrameAnalysis::sample(const std::vector<glm::vec2>& field, float x, float y) const {
+  if (field.empty()) return glm::vec2(0);
+  return Bilinear(width, height, x, y).of(field);
+}
+
+glm::vec3 FrameAnalysis::sample(const std::vector<glm::vec3>& field, float x, float y) const {
+  if (field.empty()) return glm::vec3(0);
+  return Bilinear(width, height, x, y).of(field);
+}
+
+float FrameAnalysis::sample_orientation(float x, float y) const {
+  if (orientation.empty()) return 0.0f;
+  const Bilinear b(width, height, x, y);
+  auto doubled = [&](std::size_t i) { return glm::vec2(std::cos(2 * orientation[i]), std::sin(2 * orientation[i])); };
+  const glm::vec2 v = (doubled(b.i00) * (1 - b.fx) + doubled(b.i10) * b.fx) * (1 - b.fy) +
+                      (doubled(b.i01) * (1 - b.fx) + doubled(b.i11) * b.fx) * b.fy;
+  float angle = 0.5f * std::atan2(v.y, v.x);
+  if (angle < 0) angle += static_cast<float>(M_PI);
+  return angle;
+}
+
+template <typename T, typename Sample>
+T VideoCube::in_time(double t, Sample&& sample) const {
+  const std::int64_t lo = oldest(), hi = newest();
+  if (hi < 0) return T(0);
+  t = std::clamp(t, static_cast<double>(lo), static_cast<double>(hi));
+  const auto n0 = static_cast<std::int64_t>(std::floor(t));
+  const std::int64_t n1 = std::min(n0 + 1, hi);
+  const auto w = static_cast<float>(t - static_cast<double>(n0));
+  const T a = sample(slot(n0).analysis);
+  if (w == 0.0f || n1 == n0) return a;
+  return a * (1 - w) + sample(slot(n1).analysis) * w;
+}
+
+float VideoCube::sample_field(std::vector<float> FrameAnalysis::*field, float x, float y, double t) const {
+  return in_time<float>(t, [&](const FrameAnalysis& a) { return a.sample(a.*field, x, y); });
+}
+
+glm::vec2 VideoCube::sample_flow_forward(float x, float y, double t) const {
+  return in_time<glm::vec2>(t, [&](const FrameAnalysis& a) { return a.sample(a.flow_forward, x, y); });
+}
+
+glm::vec2 VideoCube::sample_flow_backward(float x, float y, double t) const {
+  return in_time<glm::vec2>(t, [&](const FrameAnalysis& a) { return a.sample(a.flow_backward, x, y); });
+}
+
+glm::vec3 VideoCube::sample_lowpass(float x, float y, double t) const {
+  return in_time<glm::vec3>(t, [&](const FrameAnalysis& a) { return a.sample(a.lowpass, x, y); });
+}
+
+float VideoCube::sample_orientation(float x, float y, double t) const {
+  // Doubled angles interpolate in time too.
+  const glm::vec2 v = in_time<glm::vec2>(t, [&](const FrameAnalysis& a) {
+    const float angle = a.sample_orientation(x, y);
+    return glm::vec2(std::cos(2 * angle), std::sin(2 * angle));
+  });
+  float angle = 0.5f * std::atan2(v.y, v.x);
+  if (angle < 0) angle += static_cast<float>(M_PI);
+  return angle;
+}
+
+void VideoCube::add_sums(std::int64_t n, int width, int height, std::span<const std::uint32_t> values) {
+  if (!sums_ || sums_->width() != width || sums_->height() != height || n != sums_->newest() + 1)
+    sums_ = std::make_unique<SummedAreaRing>(width, height, 4, capacity());
+  sums_->push(n, values);
+}
+
+std::uint64_t VideoCube::variance_sum(const CubeBox& box) const {
+  return sums_ ? sums_->box_sum(0, box.x0, box.x1, box.y0, box.y1, box.t0, box.t1) : 0;
+}
+
+glm::dvec3 VideoCube::colour_sum(const CubeBox& box) const {
+  if (!sums_) return glm::dvec3(0);
+  auto sum = [&](int c) {
+    return static_cast<double>(sums_->box_sum(c, box.x0, box.x1, box.y0, box.y1, box.t0, box.t1));
+  };
+  return {sum(1), sum(2), sum(3)};
+}
+
+double VideoCube::importance(const CubeBox& box, const CubeBox& whole, double blend) const {
+  const double volume = whole.volume() > 0 ? box.volume() / whole.volume() : 0.0;
+  const double total = static_cast<double>(variance_sum(whole));
+  const double variance = total > 0 ? static_cast<double>(variance_sum(box)) / total : volume;
+  return (1.0 - blend) * volume + blend * variance;
+}
+
+}  // namespace cubism::live

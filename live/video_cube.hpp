@@ -4,21 +4,72 @@
 
 #include <atomic>
 #include <cstdint>
+#include <memory>
 #include <mutex>
+#include <span>
 #include <vector>
 
+#include <glm/vec2.hpp>
 #include <glm/vec3.hpp>
 
 #include "capture/frame.hpp"
+#include "live/summed_area_ring.hpp"
 
 namespace cubism::live {
 
-// Per-frame analysis. Written by the analysis thread before the slot is published.
+// What the analysis computes for a frame: only what the active styles (and
+// overlays) ask for, so a style that reads none of it costs no analysis.
+struct AnalysisNeeds {
+  bool flow = false;         // optical flow both ways, and its consistency mask
+  bool gradient = false;     // orientation, gradient magnitude, curvature
+  bool importance = false;   // local colour variance and its summed-area table
+  bool colour_sums = false;  // the colour summed-area table
+  bool lowpass = false;      // low-pass colour
+  AnalysisNeeds& operator|=(const AnalysisNeeds& other);
+  bool any() const { return flow || gradient || importance || colour_sums || lowpass; }
+  static AnalysisNeeds all() { return {true, true, true, true, true}; }
+};
+
+// Per-frame analysis, at analysis resolution (the input scaled to at most
+// `analysis.height` rows), fields row-major width * height. Written by the
+// analysis thread before the slot is published; immutable until the slot is
+// reused `capacity` frames later.
 struct FrameAnalysis {
-  int width = 0;   // analysis resolution (at most analysis_height rows)
+  int width = 0;
   int height = 0;
-  std::vector<float> grey;   // luma 0..1, width * height
-  glm::vec3 mean_colour{0};  // 0..255
+  float scale = 1.0f;            // analysis pixels per input pixel
+  AnalysisNeeds computed;        // which of the fields below hold this frame's values
+  std::vector<std::uint8_t> grey;      // luma 0..255
+  // Flow: forward from frame n-1 to n on n-1's grid, backward from n to n-1
+  // on n's grid, in analysis pixels; zero for the first frame of a stream.
+  std::vector<glm::vec2> flow_forward;
+  std::vector<glm::vec2> flow_backward;
+  // 1 where the forward flow at n-1's pixel lands inside frame n and the
+  // backward flow there brings it back (forward-backward consistency).
+  std::vector<std::uint8_t> flow_valid;
+  std::vector<float> orientation;  // radians in [0, pi): along edges, normal to the gradient
+  std::vector<float> magnitude;    // gradient magnitude of luma 0..255 (3x3 Sobel)
+  std::vector<float> curvature;    // change of orientation along the edge, radians per pixel
+  std::vector<float> variance;     // local colour variance, in (0..255)^2, averaged over R, G, B
+  std::vector<glm::vec3> lowpass;  // low-pass colour 0..255
+  glm::vec3 mean_colour{0};        // 0..255
+
+  // Bilinear at analysis pixel coordinates (clamped to the frame).
+  float sample(const std::vector<float>& field, float x, float y) const;
+  glm::vec2 sample(const std::vector<glm::vec2>& field, float x, float y) const;
+  glm::vec3 sample(const std::vector<glm::vec3>& field, float x, float y) const;
+  // Orientation through its doubled angle, so 179 and 1 degrees average to 0.
+  float sample_orientation(float x, float y) const;
+};
+
+// A box of the cube for box sums: x in [x0, x1), y in [y0, y1) in analysis
+// pixels, frames t0..t1 inclusive.
+struct CubeBox {
+  int x0 = 0, x1 = 0, y0 = 0, y1 = 0;
+  std::int64_t t0 = 0, t1 = 0;
+  double volume() const {
+    return static_cast<double>(x1 - x0) * static_cast<double>(y1 - y0) * static_cast<double>(t1 - t0 + 1);
+  }
 };
 
 struct CubeSlot {
@@ -62,7 +113,32 @@ class VideoCube {
   // frame and to the frames held.
   glm::vec3 sample(float x, float y, double t) const;
 
+  // Fields at analysis pixel (x, y) and cube time t: bilinear in space,
+  // linear in time between the frames either side (clamped to those held).
+  // Analysis thread, or any thread for frames at least one frame away from
+  // being recycled (the output time's frames always are).
+  float sample_field(std::vector<float> FrameAnalysis::*field, float x, float y, double t) const;
+  glm::vec2 sample_flow_forward(float x, float y, double t) const;
+  glm::vec2 sample_flow_backward(float x, float y, double t) const;
+  float sample_orientation(float x, float y, double t) const;
+  glm::vec3 sample_lowpass(float x, float y, double t) const;
+  const FrameAnalysis& analysis(std::int64_t n) const { return slot(n).analysis; }
+
+  // The summed-area tables (variance, R, G, B), once a style asks for them.
+  // Analysis thread: adds frame n's layer.
+  void add_sums(std::int64_t n, int width, int height, std::span<const std::uint32_t> values);
+  bool has_sums() const { return sums_ != nullptr; }
+  // Sums over a box, exact: variance (rounded to integers per pixel) and colour.
+  std::uint64_t variance_sum(const CubeBox& box) const;
+  glm::dvec3 colour_sum(const CubeBox& box) const;
+  // The importance of `box` within `whole` for a style's importance_blend b:
+  // (1 - b) * its share of the volume + b * its share of the variance.
+  double importance(const CubeBox& box, const CubeBox& whole, double blend) const;
+
  private:
+  template <typename T, typename Sample>
+  T in_time(double t, Sample&& sample) const;
+
   glm::vec3 sample_frame(const capture::Frame& frame, float x, float y) const;
 
   int past_;
@@ -70,6 +146,7 @@ class VideoCube {
   std::vector<CubeSlot> slots_;
   std::atomic<std::int64_t> newest_{-1};
   std::int64_t first_ = -1;  // first index ever stored
+  std::unique_ptr<SummedAreaRing> sums_;
   mutable std::mutex frame_mutex_;  // guards slots_[i].frame handles against concurrent frame(n)
 };
 

@@ -1,0 +1,299 @@
+// Analysis of the cube: the 3D summed-area ring against brute force, optical
+// flow on a known translation, orientation on straight edges, importance
+// blends, sub-pixel sampling, and what each style's needs switch on.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <deque>
+#include <numbers>
+#include <random>
+
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "capture/frame.hpp"
+#include "live/engine.hpp"
+#include "live/frame_analyser.hpp"
+#include "live/style.hpp"
+#include "live/summed_area_ring.hpp"
+#include "live/video_cube.hpp"
+#include "test_support.hpp"
+
+namespace cubism {
+namespace {
+
+capture::Frame frame_of(const cv::Mat& rgb, std::int64_t index = 0) {
+  auto pixels = std::make_shared<capture::PixelBuffer>();
+  pixels->resize(rgb.cols, rgb.rows);
+  cv::Mat(rgb.rows, rgb.cols, CV_8UC3, pixels->rgb.data()) = rgb.clone();
+  rgb.copyTo(cv::Mat(rgb.rows, rgb.cols, CV_8UC3, pixels->rgb.data()));
+  capture::Frame frame;
+  frame.index = index;
+  frame.width = rgb.cols;
+  frame.height = rgb.rows;
+  frame.pixels = std::move(pixels);
+  return frame;
+}
+
+// Smooth random texture, larger than a frame, so shifted crops stay inside it.
+cv::Mat texture(int width, int height, std::uint64_t seed) {
+  cv::Mat noise(height, width, CV_32FC3);
+  cv::RNG rng(seed);
+  rng.fill(noise, cv::RNG::UNIFORM, 0.0, 255.0);
+  cv::GaussianBlur(noise, noise, cv::Size(0, 0), 2.0);
+  cv::Mat out;
+  cv::normalize(noise, noise, 0, 255, cv::NORM_MINMAX);
+  noise.convertTo(out, CV_8UC3);
+  return out;
+}
+
+// The texture shifted by (dx, dy) pixels, sub-pixel, cropped to w x h.
+cv::Mat shifted(const cv::Mat& source, float dx, float dy, int w, int h) {
+  const cv::Mat m = (cv::Mat_<double>(2, 3) << 1, 0, dx + 20, 0, 1, dy + 20);
+  cv::Mat out;
+  cv::warpAffine(source, out, m, source.size(), cv::INTER_CUBIC, cv::BORDER_REFLECT);
+  return out(cv::Rect(20, 20, w, h)).clone();
+}
+
+live::AnalysisSettings settings_at(int height) {
+  live::AnalysisSettings s;
+  s.height = height;
+  return s;
+}
+
+TEST(SummedAreaRing, BoxSumsEqualBruteForceAfterThousandsOfFrames) {
+  constexpr int W = 13, H = 7, C = 2, F = 9;
+  live::SummedAreaRing ring(W, H, C, F);
+  std::mt19937_64 random(7);
+  std::deque<std::vector<std::uint32_t>> window;
+  std::vector<std::uint32_t> frame(W * H * C);
+  std::int64_t checked = 0;
+  for (std::int64_t n = 100; n < 3100; ++n) {
+    for (auto& v : frame) v = static_cast<std::uint32_t>(random());  // the whole 32-bit range
+    ring.push(n, frame);
+    window.push_back(frame);
+    if (window.size() > F) window.pop_front();
+    ASSERT_EQ(ring.newest(), n);
+    ASSERT_EQ(ring.oldest(), std::max<std::int64_t>(100, n - F + 1));
+    if (n % 7 != 0 && n > 3090) continue;
+    for (int k = 0; k < 20; ++k) {
+      int x0 = static_cast<int>(random() % (W + 1)), x1 = static_cast<int>(random() % (W + 1));
+      int y0 = static_cast<int>(random() % (H + 1)), y1 = static_cast<int>(random() % (H + 1));
+      if (x0 > x1) std::swap(x0, x1);
+      if (y0 > y1) std::swap(y0, y1);
+      const std::int64_t span = static_cast<std::int64_t>(window.size());
+      std::int64_t t0 = n - static_cast<std::int64_t>(random() % span), t1 = n - static_cast<std::int64_t>(random() % span);
+      if (t0 > t1) std::swap(t0, t1);
+      const int c = static_cast<int>(random() % C);
+      std::uint64_t expected = 0;
+      for (std::int64_t t = t0; t <= t1; ++t) {
+        const auto& f = window[static_cast<std::size_t>(t - (n - span + 1))];
+        for (int y = y0; y < y1; ++y)
+          for (int x = x0; x < x1; ++x) expected += f[(static_cast<std::size_t>(y) * W + x) * C + c];
+      }
+      ASSERT_EQ(ring.box_sum(c, x0, x1, y0, y1, t0, t1), expected)
+          << "frame " << n << " box x " << x0 << ".." << x1 << " y " << y0 << ".." << y1 << " t " << t0 << ".." << t1;
+      ++checked;
+    }
+  }
+  EXPECT_GT(checked, 8000);
+  // Outside the window: clamped to what it holds.
+  EXPECT_EQ(ring.box_sum(0, 0, W, 0, H, 0, 3099), ring.box_sum(0, 0, W, 0, H, 3100 - F, 3099));
+}
+
+TEST(OpticalFlow, RecoversASubPixelTranslationAndMasksTheDisoccludedBorder) {
+  constexpr int W = 320, H = 240;
+  const cv::Mat source = texture(W + 60, H + 60, 3);
+  const float dx = 1.3f, dy = -0.7f;  // content moves this much a frame
+  live::FrameAnalyser analyser;
+  std::array<live::FrameAnalysis, 2> a;
+  std::vector<std::uint32_t> sums;
+  live::AnalysisNeeds needs;
+  needs.flow = true;
+  for (int n = 0; n < 4; ++n) {
+    // Frame n shows the texture moved by n * (dx, dy): a point at p is at p + (dx, dy) next frame.
+    const capture::Frame f = frame_of(shifted(source, dx * n, dy * n, W, H), n);
+    analyser.analyse(f, needs, settings_at(H), n > 0 ? &a[(n + 1) % 2] : nullptr, a[n % 2], sums);
+  }
+  const live::FrameAnalysis& last = a[1];
+  ASSERT_EQ(last.width, W);
+  double forward_error = 0, backward_error = 0;
+  int count = 0, valid_inside = 0;
+  for (int y = 16; y < H - 16; ++y)
+    for (int x = 16; x < W - 16; ++x) {
+      const std::size_t i = static_cast<std::size_t>(y) * W + x;
+      forward_error += std::hypot(last.flow_forward[i].x - dx, last.flow_forward[i].y - dy);
+      backward_error += std::hypot(last.flow_backward[i].x + dx, last.flow_backward[i].y + dy);
+      valid_inside += last.flow_valid[i];
+      ++count;
+    }
+  EXPECT_LT(forward_error / count, 0.25) << "mean forward error, px";
+  EXPECT_LT(backward_error / count, 0.25) << "mean backward error, px";
+  EXPECT_GT(valid_inside, 0.95 * count) << "consistent where nothing is hidden";
+  // Content moves right by 1.3 px: frame n-1's last column lands outside frame n.
+  int flagged = 0;
+  for (int y = 16; y < H - 16; ++y) flagged += last.flow_valid[static_cast<std::size_t>(y) * W + (W - 1)] == 0;
+  EXPECT_EQ(flagged, H - 32) << "the column that leaves the frame is flagged";
+}
+
+// A straight edge at angle theta (image axes, y down), a ramp about 8 px wide.
+cv::Mat edge(float theta, int size) {
+  cv::Mat image(size, size, CV_8UC3);
+  const float c = std::cos(theta), s = std::sin(theta), centre = size / 2.0f;
+  for (int y = 0; y < size; ++y)
+    for (int x = 0; x < size; ++x) {
+      const float distance = -(x - centre) * s + (y - centre) * c;  // signed distance from the edge line
+      const auto v = static_cast<std::uint8_t>(std::clamp(127.5f + 16.0f * distance, 0.0f, 255.0f));
+      image.at<cv::Vec3b>(y, x) = cv::Vec3b(v, v, v);
+    }
+  return image;
+}
+
+TEST(Orientation, IsAlongStraightEdgesAtEveryAngleAndTheyDoNotCurve) {
+  live::FrameAnalyser analyser;
+  live::FrameAnalysis a;
+  std::vector<std::uint32_t> sums;
+  live::AnalysisNeeds needs;
+  needs.gradient = true;
+  for (int degrees = 0; degrees < 180; degrees += 15) {
+    const float theta = static_cast<float>(degrees * M_PI / 180.0);
+    analyser.analyse(frame_of(edge(theta, 96)), needs, settings_at(96), nullptr, a, sums);
+    double worst = 0;
+    int checked = 0;
+    for (int y = 30; y < 66; ++y)
+      for (int x = 30; x < 66; ++x) {
+        const std::size_t i = static_cast<std::size_t>(y) * 96 + x;
+        // On the edge, where the 3x3 window sees the ramp and not its clamped ends.
+        const float distance = -(x - 48.0f) * std::sin(theta) + (y - 48.0f) * std::cos(theta);
+        if (std::abs(distance) > 3.0f) continue;
+        double error = std::abs(a.orientation[i] - theta);
+        error = std::min(error, M_PI - error);
+        worst = std::max(worst, error);
+        EXPECT_LT(a.curvature[i], 0.02) << degrees << " degrees: a straight edge does not curve";
+        ++checked;
+      }
+    EXPECT_GT(checked, 20) << degrees;
+    EXPECT_LT(worst * 180.0 / M_PI, 2.0) << degrees << " degrees";
+  }
+}
+
+TEST(Curvature, OfACircleIsOneOverItsRadius) {
+  cv::Mat image(128, 128, CV_8UC3, cv::Scalar::all(30));
+  cv::circle(image, cv::Point(64, 64), 24, cv::Scalar::all(220), cv::FILLED, cv::LINE_AA);
+  cv::GaussianBlur(image, image, cv::Size(0, 0), 1.0);
+  live::FrameAnalyser analyser;
+  live::FrameAnalysis a;
+  std::vector<std::uint32_t> sums;
+  live::AnalysisNeeds needs;
+  needs.gradient = true;
+  analyser.analyse(frame_of(image), needs, settings_at(128), nullptr, a, sums);
+  double total = 0;
+  int count = 0;
+  for (int k = 0; k < 64; ++k) {  // points on the circle
+    const double angle = 2 * M_PI * k / 64;
+    const int x = static_cast<int>(std::lround(64 + 24 * std::cos(angle)));
+    const int y = static_cast<int>(std::lround(64 + 24 * std::sin(angle)));
+    total += a.curvature[static_cast<std::size_t>(y) * 128 + x];
+    ++count;
+  }
+  EXPECT_NEAR(total / count, 1.0 / 24.0, 0.4 / 24.0) << "radians per pixel";
+}
+
+TEST(Importance, BlendZeroIsVolumeAndBlendOneFavoursTexture) {
+  constexpr int W = 64, H = 48;
+  cv::Mat image(H, W, CV_8UC3, cv::Scalar::all(128));
+  texture(W / 2, H, 9).copyTo(image(cv::Rect(0, 0, W / 2, H)));  // left textured, right flat
+  live::VideoCube cube(2, 2);
+  live::FrameAnalyser analyser;
+  std::vector<std::uint32_t> sums;
+  live::AnalysisNeeds needs;
+  needs.importance = true;
+  for (std::int64_t n = 0; n < 4; ++n) {
+    live::CubeSlot& slot = cube.prepare(n, frame_of(image, n));
+    analyser.analyse(slot.frame, needs, settings_at(H), nullptr, slot.analysis, sums);
+    cube.add_sums(n, slot.analysis.width, slot.analysis.height, sums);
+    cube.publish(n);
+  }
+  const live::CubeBox whole{0, W, 0, H, 0, 3}, left{0, W / 2, 0, H, 0, 3}, right{W / 2, W, 0, H, 0, 3};
+  EXPECT_DOUBLE_EQ(cube.importance(left, whole, 0.0), 0.5);
+  EXPECT_DOUBLE_EQ(cube.importance(right, whole, 0.0), 0.5);
+  EXPECT_GT(cube.importance(left, whole, 1.0), 0.9) << "the texture holds the variance";
+  EXPECT_LT(cube.importance(right, whole, 1.0), 0.1);
+  EXPECT_NEAR(cube.importance(left, whole, 1.0) + cube.importance(right, whole, 1.0), 1.0, 1e-12);
+  // Colour sums are exact: the flat half is 128 everywhere (the variance
+  // window reaches 2 px into it, the colour does not).
+  const live::CubeBox flat{W / 2 + 4, W, 0, H, 1, 2};
+  EXPECT_EQ(cube.colour_sum(flat).x, 128.0 * flat.volume());
+}
+
+TEST(Sampling, IsBilinearInSpaceAndLinearInTime) {
+  live::VideoCube cube(2, 2);
+  for (std::int64_t n = 0; n < 3; ++n) {
+    live::CubeSlot& slot = cube.prepare(n, frame_of(cv::Mat(8, 8, CV_8UC3, cv::Scalar::all(0)), n));
+    live::FrameAnalysis& a = slot.analysis;
+    a.width = 8;
+    a.height = 8;
+    a.magnitude.resize(64);
+    a.flow_forward.resize(64);
+    for (int y = 0; y < 8; ++y)
+      for (int x = 0; x < 8; ++x) {
+        a.magnitude[static_cast<std::size_t>(y) * 8 + x] = 2.0f * x + 3.0f * y + 10.0f * static_cast<float>(n);
+        a.flow_forward[static_cast<std::size_t>(y) * 8 + x] = glm::vec2(x, -y) * static_cast<float>(n + 1);
+      }
+    cube.publish(n);
+  }
+  EXPECT_FLOAT_EQ(cube.sample_field(&live::FrameAnalysis::magnitude, 1.25f, 2.5f, 1.0), 2.5f + 7.5f + 10.0f);
+  EXPECT_FLOAT_EQ(cube.sample_field(&live::FrameAnalysis::magnitude, 1.25f, 2.5f, 1.25), 2.5f + 7.5f + 12.5f);
+  const glm::vec2 f = cube.sample_flow_forward(3.5f, 1.5f, 0.5);
+  EXPECT_FLOAT_EQ(f.x, 3.5f * 1.5f);
+  EXPECT_FLOAT_EQ(f.y, -1.5f * 1.5f);
+  EXPECT_FLOAT_EQ(cube.sample_field(&live::FrameAnalysis::magnitude, -5.0f, 100.0f, 9.0), 0.0f + 21.0f + 20.0f)
+      << "clamped to the frame and to the frames held";
+}
+
+TEST(Orientation, InterpolatesThroughItsDoubledAngle) {
+  live::FrameAnalysis a;
+  a.width = 2;
+  a.height = 1;
+  a.orientation = {static_cast<float>(M_PI) - 0.1f, 0.1f};  // 174 and 6 degrees: 0 between them, not 90
+  const float middle = a.sample_orientation(0.5f, 0.0f);
+  EXPECT_LT(std::min(middle, static_cast<float>(M_PI) - middle), 1e-4f);
+}
+
+// A style that reads nothing of the analysis costs none; one that reads flow gets it.
+class NeedsStyle final : public live::Style {
+ public:
+  explicit NeedsStyle(live::AnalysisNeeds needs) : needs_(needs) {}
+  std::string_view name() const override { return "needs"; }
+  std::string_view description() const override { return ""; }
+  void declare(live::ParamSet&) override {}
+  live::StyleNeeds needs(const live::ParamSnapshot&) const override { return {0, 0, needs_}; }
+  void ingest(const live::VideoCube&, std::int64_t, const live::ParamSnapshot&) override {}
+  void slice(double, const live::ParamSnapshot&, const live::SliceContext&, live::SliceBatch&) const override {}
+
+ private:
+  live::AnalysisNeeds needs_;
+};
+
+TEST(AnalysisNeeds, OnlyWhatTheActiveStyleReadsIsComputed) {
+  live::ParamSet params;
+  live::declare_analysis_params(params);
+  NeedsStyle nothing({}), flow_only(live::AnalysisNeeds{true, false, false, false, false});
+  live::Engine engine(test::open_source("synth:ball", false), {&nothing, &flow_only}, 0, params, {});
+  engine.step_until(5);
+  EXPECT_FALSE(engine.cube().analysis(5).computed.any());
+  EXPECT_TRUE(engine.cube().analysis(5).flow_forward.empty()) << "not even allocated";
+  EXPECT_EQ(engine.times().summary(live::Stage::flow).samples, 0);
+  EXPECT_FALSE(engine.cube().has_sums());
+  engine.request_style(1);
+  engine.switch_style_if_idle();
+  engine.step_until(8);
+  for (std::int64_t n = engine.cube().oldest(); n <= 8; ++n) {
+    EXPECT_TRUE(engine.cube().analysis(n).computed.flow) << "frame " << n << " (held frames analysed again on the switch)";
+    EXPECT_FALSE(engine.cube().analysis(n).computed.gradient);
+  }
+  EXPECT_GT(engine.times().summary(live::Stage::flow).samples, 0);
+}
+
+}  // namespace
+}  // namespace cubism
