@@ -3,6 +3,8 @@
 // render output frame k shows t = k * f_in / F up to the last input frame.
 #include <gtest/gtest.h>
 
+#include "live/stage_times.hpp"
+
 #include <vector>
 
 #include "app/session.hpp"
@@ -115,7 +117,9 @@ TEST(RenderTiming, EndToEndStatsCountFramesInAndOut) {
   EXPECT_EQ(result.stats.frames_out, 20);
   EXPECT_EQ(result.stats.dropped, 0);
   EXPECT_GT(result.stats.render_fps, 0.0);
-  ASSERT_EQ(result.stats.stages.size(), 6u);
+  // Every stage, analysis parts included (flow, gradient, importance, sat, lowpass).
+  ASSERT_EQ(result.stats.stages.size(), static_cast<std::size_t>(live::Stage::count));
+  EXPECT_EQ(result.stats.stages[static_cast<std::size_t>(live::Stage::flow)].name, "flow");
   EXPECT_TRUE(std::filesystem::exists(options.stats_file));
 }
 
