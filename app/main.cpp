@@ -34,6 +34,9 @@ void add_common(CLI::App& command, SessionOptions& options, std::string& size) {
   command.add_option("--seed", options.seed, "seed of the styles' random choices")->capture_default_str();
   command.add_option("--stats", options.stats_file, "write timing and frame counts as JSON to FILE");
   command.add_option("--shader-dir", options.shader_dir, "read shaders from DIR (live: reload them when they change)");
+  command.add_option("--show", options.show,
+                     "analysis: draw what the styles see over the output (analysis.overlay: flow, flow_arrows, "
+                     "importance, orientation)");
   command.add_option("--presets", options.presets_folder,
                      "presets folder (default: " + cubism::controllers::default_presets_folder().string() + ")");
   command.add_option("--preset", options.preset, "recall this preset of the style before the first frame");

@@ -27,6 +27,7 @@
 #include "live/log.hpp"
 #include "live/param_set.hpp"
 #include "live/style.hpp"
+#include "render/analysis_overlay.hpp"
 #include "render/control_panel.hpp"
 #include "render/frame_ring.hpp"
 #include "render/gl.hpp"
@@ -66,6 +67,8 @@ std::string prepare(const SessionOptions& options, bool live_run, Prepared& p) {
   if (options.past < 0 || options.past > 3000) return "--past must be 0..3000 frames";
   if (options.fps < 0 || options.fps > 1000) return "--fps must be 0..1000";
   if (options.width != 0 && (options.width < 16 || options.height < 16)) return "--size must be at least 16x16";
+  if (!options.show.empty() && options.show != "analysis")
+    return "--show " + options.show + ": expected \"analysis\"";
 
   for (const live::StyleEntry& entry : live::style_catalog()) {
     p.styles.push_back(entry.make(options.seed));
@@ -113,9 +116,19 @@ struct Gpu {
   render::Renderer renderer;
   render::FrameRing ring;
   render::RenderTarget target;
+  render::AnalysisOverlay overlay;
 
   Gpu(const std::string& shader_dir, int width, int height)
-      : shaders(shader_dir), renderer(shaders), target(width, height) {}
+      : shaders(shader_dir), renderer(shaders), target(width, height), overlay(shaders) {}
+
+  // `--show analysis`: the fields of the frame nearest t, over the frame just drawn.
+  void draw_overlay(const live::VideoCube& cube, double t, const live::AnalysisParamIds& ids,
+                    const live::ParamSnapshot& snapshot) {
+    if (cube.newest() < 0) return;
+    const std::int64_t n = std::clamp(static_cast<std::int64_t>(std::llround(t)), cube.oldest(), cube.newest());
+    const auto mode = static_cast<render::OverlayMode>(ids.overlay >= 0 ? snapshot.integer(ids.overlay) : 0);
+    overlay.draw(cube.analysis(n), mode, ids.overlay_opacity >= 0 ? snapshot.real(ids.overlay_opacity) : 0.7f, target);
+  }
 };
 
 void collect_stages(live::StageTimes& times, SessionStats& stats) {
@@ -262,10 +275,13 @@ SessionResult run_render(const SessionOptions& options, const FrameCallback& on_
   live::EngineOptions engine_options;
   engine_options.lookahead = options.lookahead;
   engine_options.past = options.past;
+  if (options.show == "analysis") engine_options.always = live::AnalysisNeeds::all();
   live::Engine engine(std::move(p.source), p.style_pointers, p.style_index, p.params, engine_options);
   const live::RenderClock clock(p.info.fps, p.fps, options.lookahead);
   live::ParamSnapshot snapshot;
   live::SliceBatch batch;
+  const bool show_analysis = options.show == "analysis";
+  const live::AnalysisParamIds analysis_ids = live::find_analysis_params(p.params);
   live::StageTimes& times = engine.times();
 
   std::int64_t expected = options.frames;
@@ -319,6 +335,7 @@ SessionResult run_render(const SessionOptions& options, const FrameCallback& on_
     {
       live::ScopedStage timer(times, live::Stage::draw);
       gpu.renderer.draw(batch, gpu.ring, gpu.patterns, gpu.target);
+      if (show_analysis) gpu.draw_overlay(engine.cube(), t, analysis_ids, snapshot);
       glFinish();
     }
     render_seconds += seconds_between(render_start, Clock::now());
@@ -419,6 +436,7 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
   live::EngineOptions engine_options;
   engine_options.lookahead = options.lookahead;
   engine_options.past = options.past;
+  if (options.show == "analysis") engine_options.always = live::AnalysisNeeds::all();
   live::Engine engine(std::move(p.source), p.style_pointers, p.style_index, p.params, engine_options);
   // The frames that enter the cube, losslessly, with their capture times: `render --input` replays them.
   std::unique_ptr<capture::InputRecorder> recorder;
@@ -432,6 +450,8 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
   live::LiveClock clock(options.lookahead, options.past, p.info.fps);
   live::ParamSnapshot snapshot;
   live::SliceBatch batch;
+  const bool show_analysis = options.show == "analysis";
+  const live::AnalysisParamIds analysis_ids = live::find_analysis_params(p.params);
   live::StageTimes& times = engine.times();
   std::vector<std::string> messages;
   messages.reserve(8);
@@ -624,6 +644,7 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
     {
       live::ScopedStage timer(times, live::Stage::draw);
       gpu.renderer.draw(batch, gpu.ring, gpu.patterns, gpu.target);
+      if (show_analysis) gpu.draw_overlay(engine.cube(), *t, analysis_ids, snapshot);
     }
     {
       live::ScopedStage timer(times, live::Stage::output);

@@ -73,6 +73,11 @@ AnalysisParamIds declare_analysis_params(ParamSet& params, int default_height) {
   ids.lowpass_temporal = params.add_real("analysis.lowpass_temporal", 0.0, 0.95, 0.0, "",
                                          "low-pass colour: share of the previous frame kept (temporal smoothing)",
                                          ReadAt::ingest);
+  ids.overlay = params.add_choice("analysis.overlay", {"flow", "flow_arrows", "importance", "orientation"}, 0,
+                                  "--show analysis: the flow as a colour wheel or arrows, importance as a heat "
+                                  "map, or orientation strokes");
+  ids.overlay_opacity = params.add_real("analysis.overlay_opacity", 0.0, 1.0, 0.7, "",
+                                        "--show analysis: how much of the overlay covers the output");
   return ids;
 }
 
@@ -84,6 +89,8 @@ AnalysisParamIds find_analysis_params(const ParamSet& params) {
   ids.variance_radius = id("analysis.variance_radius");
   ids.lowpass_radius = id("analysis.lowpass_radius");
   ids.lowpass_temporal = id("analysis.lowpass_temporal");
+  ids.overlay = id("analysis.overlay");
+  ids.overlay_opacity = id("analysis.overlay_opacity");
   return ids;
 }
 

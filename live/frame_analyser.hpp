@@ -27,6 +27,7 @@ struct AnalysisSettings {
 
 struct AnalysisParamIds {
   ParamId height = -1, flow_preset = -1, variance_radius = -1, lowpass_radius = -1, lowpass_temporal = -1;
+  ParamId overlay = -1, overlay_opacity = -1;  // `--show analysis` (read when slicing)
   AnalysisSettings read(const ParamSnapshot& params) const;
 };
 // Declares the `analysis.*` section once per run (every style shares it).

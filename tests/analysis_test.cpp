@@ -11,7 +11,9 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "app/session.hpp"
 #include "capture/frame.hpp"
+#include "render/render_target.hpp"
 #include "live/engine.hpp"
 #include "live/frame_analyser.hpp"
 #include "live/style.hpp"
@@ -293,6 +295,33 @@ TEST(AnalysisNeeds, OnlyWhatTheActiveStyleReadsIsComputed) {
     EXPECT_FALSE(engine.cube().analysis(n).computed.gradient);
   }
   EXPECT_GT(engine.times().summary(live::Stage::flow).samples, 0);
+}
+
+// `--show analysis`: every overlay draws over the output, and the colour
+// wheel shows the pan's direction and speed (content moves 2 px right, 1 px
+// down a frame: hue 207 degrees, brightness 2.24 / 4).
+TEST(AnalysisOverlay, EachModeDrawsAndTheWheelShowsThePansDirection) {
+  auto last_frame = [](std::string show, std::vector<std::string> sets) {
+    app::SessionOptions o;
+    o.input = "synth:pan?size=320x240&frames=8";
+    o.presets_folder = "/nonexistent";
+    o.show = std::move(show);
+    o.sets = std::move(sets);
+    capture::PixelBuffer last;
+    const app::SessionResult result = app::run_render(o, [&](app::FrameReport& r) { last = r.target->read_back(); });
+    EXPECT_EQ(result.exit_code, 0) << result.error;
+    return last;
+  };
+  const capture::PixelBuffer plain = last_frame("", {});
+  for (const char* mode : {"flow", "flow_arrows", "importance", "orientation"}) {
+    const capture::PixelBuffer shown = last_frame("analysis", {std::string("analysis.overlay=") + mode});
+    EXPECT_NE(shown.rgb, plain.rgb) << mode << " draws nothing";
+  }
+  const capture::PixelBuffer wheel = last_frame("analysis", {"analysis.overlay=flow", "analysis.overlay_opacity=1"});
+  const std::uint8_t* centre = wheel.pixel(160, 120);
+  EXPECT_NEAR(centre[0], 0, 12);
+  EXPECT_NEAR(centre[1], 80, 15);
+  EXPECT_NEAR(centre[2], 143, 15);
 }
 
 }  // namespace

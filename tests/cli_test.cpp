@@ -57,6 +57,8 @@ INSTANTIATE_TEST_SUITE_P(
                  "no preset \"calm\" for mosaic"},
         BadInput{"malformed LFO", "render --input " + clip() + " --lfo mosaic.zoom=wobble --out @OUT",
                  "unknown shape \"wobble\""},
+        BadInput{"unknown overlay", "render --input " + clip() + " --show everything --out @OUT",
+                 "--show everything: expected \"analysis\""},
         BadInput{"LFO on an unknown parameter", "render --input " + clip() + " --lfo mosaic.zom=sine --out @OUT",
                  "unknown parameter \"mosaic.zom\""}),
     [](const ::testing::TestParamInfo<BadInput>& info) {
