@@ -578,10 +578,12 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
       }
       if (window->should_close()) quit = true;
       take_panel_requests();
-    } else {
-      std::this_thread::sleep_until(next_deadline);  // headless: the output rate paces the loop
-      next_deadline += frame_period;
     }
+    // The output rate paces the loop: headless, and in a window whose swap
+    // does not wait for vsync (a virtual display), which would otherwise
+    // present as fast as it can and starve the analysis of its core.
+    std::this_thread::sleep_until(next_deadline);
+    next_deadline = std::max(next_deadline + frame_period, Clock::now() - frame_period);
     const Clock::time_point now = Clock::now();
     if (now >= next_reload_check) {
       if (!options.shader_dir.empty()) gpu.shaders.reload();

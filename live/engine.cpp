@@ -2,6 +2,8 @@
 #include "live/engine.hpp"
 
 #include <chrono>
+
+#include <opencv2/core/utility.hpp>
 #include <utility>
 
 namespace cubism::live {
@@ -94,6 +96,9 @@ void Engine::capture_loop() {
 }
 
 void Engine::analysis_loop() {
+  // One core analyses, the other renders (DESIGN.md section 3): OpenCV's own
+  // worker threads would only fight the renderer for the second core.
+  cv::setNumThreads(1);
   while (true) {
     std::optional<capture::Frame> frame = queue_.pop(100ms);
     if (frame) {

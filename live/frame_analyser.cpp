@@ -47,12 +47,14 @@ struct FrameAnalyser::Scratch {
   cv::Mat colour_small, colour_float, colour_square, mean, mean_square;
   cv::Mat gx, gy, xx, yy, xy, bx, by, doubled_angle;
   cv::Mat landing, backward_at_landing;
+  cv::Mat before_small, now_small, forward_small, backward_small, valid_small;
   cv::Mat lowpass_now;
 };
 
 AnalysisSettings AnalysisParamIds::read(const ParamSnapshot& params) const {
   AnalysisSettings s;
   if (height >= 0) s.height = params.integer(height);
+  if (flow_height >= 0) s.flow_height = params.integer(flow_height);
   if (flow_preset >= 0) s.flow_preset = params.integer(flow_preset);
   if (variance_radius >= 0) s.variance_radius = params.integer(variance_radius);
   if (lowpass_radius >= 0) s.lowpass_radius = params.integer(lowpass_radius);
@@ -64,6 +66,10 @@ AnalysisParamIds declare_analysis_params(ParamSet& params, int default_height) {
   AnalysisParamIds ids;
   ids.height = params.add_integer("analysis.height", 60, 1080, std::clamp(default_height, 60, 1080),
                                   "analysis resolution: the input scaled to at most this many rows", ReadAt::ingest);
+  ids.flow_height = params.add_integer("analysis.flow_height", 60, 1080, 240,
+                                       "optical flow: computed at most this many rows, scaled up to the analysis "
+                                       "resolution (flow is smooth; DIS costs more than its area)",
+                                       ReadAt::ingest);
   ids.flow_preset = params.add_choice("analysis.flow_preset", {"ultrafast", "fast", "medium"}, 0,
                                       "DIS optical flow preset: faster or finer", ReadAt::ingest);
   ids.variance_radius = params.add_integer("analysis.variance_radius", 1, 16, 2,
@@ -86,12 +92,46 @@ AnalysisParamIds find_analysis_params(const ParamSet& params) {
   auto id = [&](const char* name) { return params.find(name).value_or(-1); };
   ids.height = id("analysis.height");
   ids.flow_preset = id("analysis.flow_preset");
+  ids.flow_height = id("analysis.flow_height");
   ids.variance_radius = id("analysis.variance_radius");
   ids.lowpass_radius = id("analysis.lowpass_radius");
   ids.lowpass_temporal = id("analysis.lowpass_temporal");
   ids.overlay = id("analysis.overlay");
   ids.overlay_opacity = id("analysis.overlay_opacity");
   return ids;
+}
+
+// DIS both ways between `before` and `now` (forward and backward hold their
+// seeds on entry), then the forward-backward consistency of the forward flow:
+// forward at p, then backward where it lands, comes back near p (fetched at
+// p + f(p) by one remap), and it lands inside the frame.
+void FrameAnalyser::flow_pair(cv::DISOpticalFlow& dis, const cv::Mat& before, const cv::Mat& now, cv::Mat& forward,
+                              cv::Mat& backward, cv::Mat& valid) {
+  Scratch& s = *scratch_;
+  dis.calc(before, now, forward);
+  dis.calc(now, before, backward);
+  const int w = before.cols, h = before.rows;
+  valid.create(h, w, CV_8UC1);
+  s.landing.create(h, w, CV_32FC2);
+  for (int y = 0; y < h; ++y) {
+    const auto* f = forward.ptr<cv::Vec2f>(y);
+    auto* q = s.landing.ptr<cv::Vec2f>(y);
+    for (int x = 0; x < w; ++x) q[x] = cv::Vec2f(static_cast<float>(x) + f[x][0], static_cast<float>(y) + f[x][1]);
+  }
+  cv::remap(backward, s.backward_at_landing, s.landing, cv::noArray(), cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+  const float right = static_cast<float>(w - 1), bottom = static_cast<float>(h - 1);
+  for (int y = 0; y < h; ++y) {
+    const auto* f = forward.ptr<cv::Vec2f>(y);
+    const auto* q = s.landing.ptr<cv::Vec2f>(y);
+    const auto* b = s.backward_at_landing.ptr<cv::Vec2f>(y);
+    std::uint8_t* ok = valid.ptr<std::uint8_t>(y);
+    for (int x = 0; x < w; ++x) {
+      const bool inside = q[x][0] >= 0.0f && q[x][1] >= 0.0f && q[x][0] <= right && q[x][1] <= bottom;
+      const float sx = f[x][0] + b[x][0], sy = f[x][1] + b[x][1];
+      const float ff = f[x][0] * f[x][0] + f[x][1] * f[x][1], bb = b[x][0] * b[x][0] + b[x][1] * b[x][1];
+      ok[x] = inside && sx * sx + sy * sy <= 0.01f * (ff + bb) + 0.5f ? 1 : 0;
+    }
+  }
 }
 
 FrameAnalyser::FrameAnalyser() : scratch_(std::make_unique<Scratch>()) {}
@@ -141,36 +181,35 @@ void FrameAnalyser::analyse(const capture::Frame& frame, const AnalysisNeeds& ne
       const int preset = std::clamp(settings.flow_preset, 0, 2);
       if (!s.dis[preset]) s.dis[preset] = cv::DISOpticalFlow::create(kDisPresets[preset]);
       cv::DISOpticalFlow& dis = *s.dis[preset];
+      dis.setUseSpatialPropagation(true);
       const cv::Mat before(h, w, CV_8UC1, const_cast<std::uint8_t*>(previous->grey.data()));
-      // Seeded with the previous pair's flow (DIS uses a same-sized CV_32FC2 input as its start).
       const cv::Mat previous_forward(h, w, CV_32FC2, const_cast<glm::vec2*>(previous->flow_forward.data()));
       const cv::Mat previous_backward(h, w, CV_32FC2, const_cast<glm::vec2*>(previous->flow_backward.data()));
-      previous_forward.copyTo(forward);
-      previous_backward.copyTo(backward);
-      dis.setUseSpatialPropagation(true);
-      dis.calc(before, grey, forward);
-      dis.calc(grey, before, backward);
-      // Consistency: forward at p, then backward where it lands, comes back
-      // near p. The backward flow is fetched at p + f(p) by one remap.
-      s.landing.create(h, w, CV_32FC2);
-      for (int y = 0; y < h; ++y) {
-        const auto* f = forward.ptr<cv::Vec2f>(y);
-        auto* q = s.landing.ptr<cv::Vec2f>(y);
-        for (int x = 0; x < w; ++x) q[x] = cv::Vec2f(static_cast<float>(x) + f[x][0], static_cast<float>(y) + f[x][1]);
-      }
-      cv::remap(backward, s.backward_at_landing, s.landing, cv::noArray(), cv::INTER_LINEAR, cv::BORDER_REPLICATE);
-      const float right = static_cast<float>(w - 1), bottom = static_cast<float>(h - 1);
-      for (int y = 0; y < h; ++y) {
-        const auto* f = forward.ptr<cv::Vec2f>(y);
-        const auto* q = s.landing.ptr<cv::Vec2f>(y);
-        const auto* b = s.backward_at_landing.ptr<cv::Vec2f>(y);
-        std::uint8_t* ok = valid.ptr<std::uint8_t>(y);
-        for (int x = 0; x < w; ++x) {
-          const bool inside = q[x][0] >= 0.0f && q[x][1] >= 0.0f && q[x][0] <= right && q[x][1] <= bottom;
-          const float sx = f[x][0] + b[x][0], sy = f[x][1] + b[x][1];
-          const float ff = f[x][0] * f[x][0] + f[x][1] * f[x][1], bb = b[x][0] * b[x][0] + b[x][1] * b[x][1];
-          ok[x] = inside && sx * sx + sy * sy <= 0.01f * (ff + bb) + 0.5f ? 1 : 0;
-        }
+      // The flow is computed at most analysis.flow_height rows, at a whole
+      // fraction of the analysis size (1/2, 1/3 ...), and scaled up: flow
+      // fields are smooth, and DIS's cost grows faster than its area.
+      const int divisor = std::max(1, (h + settings.flow_height - 1) / std::max(1, settings.flow_height));
+      const double flow_scale = 1.0 / divisor;
+      if (divisor == 1) {
+        // Seeded with the previous pair's flow (DIS takes a same-sized CV_32FC2 input as its start).
+        previous_forward.copyTo(forward);
+        previous_backward.copyTo(backward);
+        flow_pair(dis, before, grey, forward, backward, valid);
+      } else {
+        const cv::Size small(std::max(8, static_cast<int>(w * flow_scale + 0.5)), std::max(8, static_cast<int>(h * flow_scale + 0.5)));
+        const double down = static_cast<double>(small.width) / w, up = 1.0 / down;
+        cv::resize(before, s.before_small, small, 0, 0, cv::INTER_AREA);
+        cv::resize(grey, s.now_small, small, 0, 0, cv::INTER_AREA);
+        cv::resize(previous_forward, s.forward_small, small, 0, 0, cv::INTER_AREA);
+        cv::resize(previous_backward, s.backward_small, small, 0, 0, cv::INTER_AREA);
+        s.forward_small *= down;
+        s.backward_small *= down;
+        flow_pair(dis, s.before_small, s.now_small, s.forward_small, s.backward_small, s.valid_small);
+        cv::resize(s.forward_small, forward, forward.size(), 0, 0, cv::INTER_LINEAR);
+        cv::resize(s.backward_small, backward, backward.size(), 0, 0, cv::INTER_LINEAR);
+        forward *= up;
+        backward *= up;
+        cv::resize(s.valid_small, valid, valid.size(), 0, 0, cv::INTER_NEAREST);
       }
     }
   }
@@ -239,18 +278,22 @@ void FrameAnalyser::analyse(const capture::Frame& frame, const AnalysisNeeds& ne
       PartTimer timer(times, Stage::importance);
       const int r = std::max(1, settings.variance_radius);
       const cv::Size window(2 * r + 1, 2 * r + 1);
+      // var = E[|c|^2] - |E[c]|^2 over the window, averaged over R, G, B.
       cv::boxFilter(s.colour_float, s.mean, CV_32F, window, cv::Point(-1, -1), true, cv::BORDER_REFLECT);
-      cv::multiply(s.colour_float, s.colour_float, s.colour_square);
+      s.colour_square.create(h, w, CV_32FC1);
+      for (int y = 0; y < h; ++y) {
+        const auto* c = s.colour_float.ptr<cv::Vec3f>(y);
+        float* q = s.colour_square.ptr<float>(y);
+        for (int x = 0; x < w; ++x) q[x] = c[x][0] * c[x][0] + c[x][1] * c[x][1] + c[x][2] * c[x][2];
+      }
       cv::boxFilter(s.colour_square, s.mean_square, CV_32F, window, cv::Point(-1, -1), true, cv::BORDER_REFLECT);
       cv::Mat variance = view(out.variance, w, h, CV_32FC1);
       for (int y = 0; y < h; ++y) {
         const auto* m = s.mean.ptr<cv::Vec3f>(y);
-        const auto* q = s.mean_square.ptr<cv::Vec3f>(y);
+        const float* q = s.mean_square.ptr<float>(y);
         float* v = variance.ptr<float>(y);
-        for (int x = 0; x < w; ++x) {
-          const cv::Vec3f spread = q[x] - m[x].mul(m[x]);
-          v[x] = std::max(0.0f, (spread[0] + spread[1] + spread[2]) / 3.0f);
-        }
+        for (int x = 0; x < w; ++x)
+          v[x] = std::max(0.0f, (q[x] - (m[x][0] * m[x][0] + m[x][1] * m[x][1] + m[x][2] * m[x][2])) / 3.0f);
       }
     }
     PartTimer timer(times, Stage::sat);
@@ -271,11 +314,12 @@ void FrameAnalyser::analyse(const capture::Frame& frame, const AnalysisNeeds& ne
   if (needs.lowpass) {
     PartTimer timer(times, Stage::lowpass);
     cv::Mat lowpass = view(out.lowpass, w, h, CV_32FC3);
-    if (settings.lowpass_radius > 0)
-      cv::GaussianBlur(s.colour_float, s.lowpass_now, cv::Size(2 * settings.lowpass_radius + 1, 2 * settings.lowpass_radius + 1),
-                       settings.lowpass_radius / 2.0, 0, cv::BORDER_REFLECT);
-    else
+    if (settings.lowpass_radius > 0) {
+      const int r = settings.lowpass_radius;
+      cv::GaussianBlur(s.colour_float, s.lowpass_now, cv::Size(2 * r + 1, 2 * r + 1), r / 2.0, 0, cv::BORDER_REFLECT);
+    } else {
       s.colour_float.copyTo(s.lowpass_now);
+    }
     const double keep = std::clamp(settings.lowpass_temporal, 0.0, 0.95);
     if (keep > 0 && sized && previous->computed.lowpass) {
       const cv::Mat before(h, w, CV_32FC3, const_cast<glm::vec3*>(previous->lowpass.data()));

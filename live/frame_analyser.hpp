@@ -14,19 +14,25 @@
 #include "live/stage_times.hpp"
 #include "live/video_cube.hpp"
 
+namespace cv {
+class Mat;
+class DISOpticalFlow;
+}  // namespace cv
+
 namespace cubism::live {
 
 // The `analysis.*` parameters (read when a frame is ingested).
 struct AnalysisSettings {
   int height = 320;             // analysis rows at most
   int flow_preset = 0;          // 0 ultrafast, 1 fast, 2 medium (DIS presets)
+  int flow_height = 240;        // flow computed at most this many rows (a whole fraction of the analysis size)
   int variance_radius = 2;      // importance window: (2r + 1)^2 pixels
   int lowpass_radius = 6;       // spatial blur of the low-pass colour (Gaussian, sigma r / 2)
   double lowpass_temporal = 0;  // 0..0.95: how much of the previous frame's low-pass stays
 };
 
 struct AnalysisParamIds {
-  ParamId height = -1, flow_preset = -1, variance_radius = -1, lowpass_radius = -1, lowpass_temporal = -1;
+  ParamId height = -1, flow_height = -1, flow_preset = -1, variance_radius = -1, lowpass_radius = -1, lowpass_temporal = -1;
   ParamId overlay = -1, overlay_opacity = -1;  // `--show analysis` (read when slicing)
   AnalysisSettings read(const ParamSnapshot& params) const;
 };
@@ -52,6 +58,8 @@ class FrameAnalyser {
                StageTimes* times = nullptr);
 
  private:
+  void flow_pair(cv::DISOpticalFlow& dis, const cv::Mat& before, const cv::Mat& now, cv::Mat& forward,
+                 cv::Mat& backward, cv::Mat& valid);
   struct Scratch;  // OpenCV images and the DIS instances, reused frame to frame
   std::unique_ptr<Scratch> scratch_;
 };
