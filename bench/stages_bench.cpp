@@ -98,26 +98,25 @@ void BM_AnalyseFrame(benchmark::State& state) {
   live::FrameAnalyser analyser;
   std::array<live::FrameAnalysis, 2> analyses;
   std::vector<std::uint32_t> sums;
-  live::SummedAreaRing* ring = nullptr;
-  std::unique_ptr<live::SummedAreaRing> owned;
+  std::unique_ptr<live::VideoCube> cube;
   // Warm-up, untimed: buffers sized, DIS made, the ring allocated.
   for (int i = 0; i < 3; ++i)
     analyser.analyse(frames[static_cast<std::size_t>(i)], live::AnalysisNeeds::all(), settings,
                      i > 0 ? &analyses[static_cast<std::size_t>(i + 1) % 2] : nullptr,
                      analyses[static_cast<std::size_t>(i) % 2], sums);
-  owned = std::make_unique<live::SummedAreaRing>(analyses[0].width, analyses[0].height, 4, 71);
-  ring = owned.get();
+  cube = std::make_unique<live::VideoCube>(60, 10);  // the summed-area rings as a run keeps them
+  std::size_t k = 0;
+  for (; k < 2 * static_cast<std::size_t>(cube->capacity()); ++k)  // every layer touched once
+    cube->add_sums(static_cast<std::int64_t>(k), analyses[0].width, analyses[0].height, sums);
   live::StageTimes times;
-  std::size_t k = 3;
   for (auto _ : state) {
     live::FrameAnalysis& out = analyses[k % 2];
     const live::FrameAnalysis* previous = k > 0 && k % frames.size() != 0 ? &analyses[(k + 1) % 2] : nullptr;
     const auto start = std::chrono::steady_clock::now();
     analyser.analyse(frames[k % frames.size()], live::AnalysisNeeds::all(), settings, previous, out, sums, &times);
     {
-      const auto sat_start = std::chrono::steady_clock::now();
-      ring->push(static_cast<std::int64_t>(k), sums);
-      times.record(live::Stage::sat, std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - sat_start).count());
+      live::ScopedStage sat(times, live::Stage::sat);  // the summed-area layer, as the cube adds it
+      cube->add_sums(static_cast<std::int64_t>(k), out.width, out.height, sums);
     }
     times.record(live::Stage::analysis, std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count());
     ++k;

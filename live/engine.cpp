@@ -185,8 +185,10 @@ void Engine::take(capture::Frame frame) {
     const FrameAnalysis* previous =
         n > 0 && cube_.capacity() > 1 && cube_.holds(n - 1) ? &cube_.slot(n - 1).analysis : nullptr;
     analyser_.analyse(slot.frame, needs, analysis_ids_.read(ingest_params_), previous, slot.analysis, sums_, &times_);
-    if (needs.importance || needs.colour_sums)
+    if (needs.importance || needs.colour_sums) {
+      ScopedStage sat(times_, Stage::sat);
       cube_.add_sums(n, slot.analysis.width, slot.analysis.height, sums_);
+    }
   }
   cube_.publish(n);
   ScopedStage timer(times_, Stage::ingest);

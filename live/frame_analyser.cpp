@@ -45,10 +45,10 @@ class PartTimer {
 struct FrameAnalyser::Scratch {
   cv::Ptr<cv::DISOpticalFlow> dis[3];
   cv::Mat colour_small, colour_float, colour_square, mean, mean_square;
-  cv::Mat gx, gy, xx, yy, xy, bx, by, doubled_angle;
+  cv::Mat gx, gy, xx, yy, xy, bx, by, doubled_angle, xx_small, xy_small, curvature_small;
   cv::Mat landing, backward_at_landing;
   cv::Mat before_small, now_small, forward_small, backward_small, valid_small;
-  cv::Mat lowpass_now;
+  cv::Mat lowpass_now, colour_half, colour_half_float, lowpass_half;
 };
 
 AnalysisSettings AnalysisParamIds::read(const ParamSnapshot& params) const {
@@ -240,42 +240,60 @@ void FrameAnalyser::analyse(const capture::Frame& frame, const AnalysisNeeds& ne
     cv::multiply(s.gy, s.gy, s.yy);
     cv::multiply(s.gx, s.gy, s.xy, 2.0);
     cv::subtract(s.xx, s.yy, s.xx);
-    cv::blur(s.xx, s.bx, cv::Size(5, 5));
-    cv::blur(s.xy, s.by, cv::Size(5, 5));
+    // Curvature comes from a 5x5-smoothed field: above analysis.flow_height
+    // rows it is computed at the flow's whole fraction of the size (the
+    // smoothing shrinks with it) and scaled up, values per analysis pixel.
+    const int divisor = std::max(1, (h + settings.flow_height - 1) / std::max(1, settings.flow_height));
+    int cw = w, ch = h;
+    if (divisor == 1) {
+      cv::blur(s.xx, s.bx, cv::Size(5, 5));
+      cv::blur(s.xy, s.by, cv::Size(5, 5));
+    } else {
+      cw = std::max(8, w / divisor);
+      ch = std::max(8, h / divisor);
+      cv::resize(s.xx, s.xx_small, cv::Size(cw, ch), 0, 0, cv::INTER_AREA);
+      cv::resize(s.xy, s.xy_small, cv::Size(cw, ch), 0, 0, cv::INTER_AREA);
+      const int k = std::max(3, (5 / divisor) | 1);
+      cv::blur(s.xx_small, s.bx, cv::Size(k, k));
+      cv::blur(s.xy_small, s.by, cv::Size(k, k));
+    }
     cv::phase(s.bx, s.by, s.doubled_angle);  // twice the smoothed gradient angle, [0, 2 pi)
     cv::Mat curvature = view(out.curvature, w, h, CV_32FC1);
+    cv::Mat curvature_at = divisor == 1 ? curvature : (s.curvature_small.create(ch, cw, CV_32FC1), s.curvature_small);
     // The edge tangent, quantised to one of four neighbour directions (its
     // sign does not matter: both sides are read), from the doubled angle a:
     // tangent = a / 2 + pi / 2, modulo pi.
     static constexpr int kStep[4][2] = {{1, 0}, {1, 1}, {0, 1}, {-1, 1}};
     static constexpr float kStepLength[4] = {1.0f, static_cast<float>(M_SQRT2), 1.0f, static_cast<float>(M_SQRT2)};
     constexpr float kSector = 4.0f / kPi;  // quarter-pi sectors per radian
-    for (int y = 0; y < h; ++y) {
+    const float per_pixel = 1.0f / static_cast<float>(divisor);
+    for (int y = 0; y < ch; ++y) {
       const float* bx = s.bx.ptr<float>(y);
       const float* by = s.by.ptr<float>(y);
       const float* a = s.doubled_angle.ptr<float>(y);
-      float* k = curvature.ptr<float>(y);
-      for (int x = 0; x < w; ++x) {
+      float* k = curvature_at.ptr<float>(y);
+      for (int x = 0; x < cw; ++x) {
         if (bx[x] * bx[x] + by[x] * by[x] <= 1e-12f) {  // flat: no direction
           k[x] = 0.0f;
           continue;
         }
         const int sector = static_cast<int>((0.5f * a[x] + 0.5f * kPi) * kSector + 0.5f) & 3;
         const int dx = kStep[sector][0], dy = kStep[sector][1];
-        const int xa = std::clamp(x + dx, 0, w - 1), ya = std::min(y + dy, h - 1);
-        const int xb = std::clamp(x - dx, 0, w - 1), yb = std::max(y - dy, 0);
+        const int xa = std::clamp(x + dx, 0, cw - 1), ya = std::min(y + dy, ch - 1);
+        const int xb = std::clamp(x - dx, 0, cw - 1), yb = std::max(y - dy, 0);
         float change = s.doubled_angle.ptr<float>(ya)[xa] - s.doubled_angle.ptr<float>(yb)[xb];
         change -= change > kPi ? 2.0f * kPi : 0.0f;
         change += change < -kPi ? 2.0f * kPi : 0.0f;
         // Doubled angles: halve; over two steps of the step's length.
-        k[x] = std::abs(change) * 0.25f / kStepLength[sector];
+        k[x] = std::abs(change) * 0.25f / kStepLength[sector] * per_pixel;
       }
     }
+    if (divisor != 1) cv::resize(s.curvature_small, curvature, curvature.size(), 0, 0, cv::INTER_LINEAR);
   }
 
   if (needs.importance || needs.colour_sums) {
+    PartTimer timer(times, Stage::importance);
     {
-      PartTimer timer(times, Stage::importance);
       const int r = std::max(1, settings.variance_radius);
       const cv::Size window(2 * r + 1, 2 * r + 1);
       // var = E[|c|^2] - |E[c]|^2 over the window, averaged over R, G, B.
@@ -296,14 +314,14 @@ void FrameAnalyser::analyse(const capture::Frame& frame, const AnalysisNeeds& ne
           v[x] = std::max(0.0f, (q[x] - (m[x][0] * m[x][0] + m[x][1] * m[x][1] + m[x][2] * m[x][2])) / 3.0f);
       }
     }
-    PartTimer timer(times, Stage::sat);
+    // The summed-area values (its layer is added by the cube: Stage::sat).
     sums.resize(static_cast<std::size_t>(w) * h * 4);
     for (int y = 0; y < h; ++y) {
       const float* v = out.variance.data() + static_cast<std::size_t>(y) * w;
       const auto* c = s.colour_small.ptr<cv::Vec3b>(y);
       std::uint32_t* o = sums.data() + static_cast<std::size_t>(y) * w * 4;
       for (int x = 0; x < w; ++x) {
-        o[4 * x + 0] = static_cast<std::uint32_t>(std::lround(std::min(v[x], 4.0e9f)));
+        o[4 * x + 0] = static_cast<std::uint32_t>(std::min(v[x], 4.0e9f) + 0.5f);  // rounded, v >= 0
         o[4 * x + 1] = c[x][0];
         o[4 * x + 2] = c[x][1];
         o[4 * x + 3] = c[x][2];
@@ -314,8 +332,16 @@ void FrameAnalyser::analyse(const capture::Frame& frame, const AnalysisNeeds& ne
   if (needs.lowpass) {
     PartTimer timer(times, Stage::lowpass);
     cv::Mat lowpass = view(out.lowpass, w, h, CV_32FC3);
-    if (settings.lowpass_radius > 0) {
-      const int r = settings.lowpass_radius;
+    const int r = settings.lowpass_radius;
+    if (r >= 4 && w >= 16 && h >= 16) {
+      // Low-pass by definition: blurred at half size (half the radius) and scaled up, a quarter of the work.
+      cv::resize(s.colour_small, s.colour_half, cv::Size(w / 2, h / 2), 0, 0, cv::INTER_AREA);
+      s.colour_half.convertTo(s.colour_half_float, CV_32FC3);
+      const int half = r / 2;
+      cv::GaussianBlur(s.colour_half_float, s.lowpass_half, cv::Size(2 * half + 1, 2 * half + 1), half / 2.0, 0,
+                       cv::BORDER_REFLECT);
+      cv::resize(s.lowpass_half, s.lowpass_now, cv::Size(w, h), 0, 0, cv::INTER_LINEAR);
+    } else if (r > 0) {
       cv::GaussianBlur(s.colour_float, s.lowpass_now, cv::Size(2 * r + 1, 2 * r + 1), r / 2.0, 0, cv::BORDER_REFLECT);
     } else {
       s.colour_float.copyTo(s.lowpass_now);

@@ -52,7 +52,8 @@ class FrameAnalyser {
   // sized). `previous` is frame n-1's analysis, or nullptr for the first
   // frame. `sums` receives the frame's summed-area values (variance, R, G,
   // B per analysis pixel) when needs.importance or needs.colour_sums.
-  // `times` (optional) records each part: flow, gradient, importance, sat, lowpass.
+  // `times` (optional) records each part: flow, gradient, importance (with
+  // the summed-area values), lowpass; the cube's add_sums is the `sat` part.
   void analyse(const capture::Frame& frame, const AnalysisNeeds& needs, const AnalysisSettings& settings,
                const FrameAnalysis* previous, FrameAnalysis& out, std::vector<std::uint32_t>& sums,
                StageTimes* times = nullptr);

@@ -5,57 +5,62 @@
 
 namespace cubism::live {
 
-SummedAreaRing::SummedAreaRing(int width, int height, int channels, int frames)
+template <typename Cell>
+BasicSummedAreaRing<Cell>::BasicSummedAreaRing(int width, int height, int channels, int frames)
     : width_(width), height_(height), channels_(channels), frames_(std::max(1, frames)) {
   const std::size_t layer = static_cast<std::size_t>(width_ + 1) * (height_ + 1) * channels_;
-  layers_.assign(layer * static_cast<std::size_t>(frames_ + 1), 0);
-  row_.assign(static_cast<std::size_t>(channels_), 0);
+  layers_.assign(layer * static_cast<std::size_t>(frames_ + 1), Cell{0});
+  row_.assign(static_cast<std::size_t>(channels_), Cell{0});
 }
 
-const std::uint64_t* SummedAreaRing::layer(std::int64_t n) const {
+template <typename Cell>
+const Cell* BasicSummedAreaRing<Cell>::layer(std::int64_t n) const {
   const std::size_t size = static_cast<std::size_t>(width_ + 1) * (height_ + 1) * channels_;
   const auto slot = static_cast<std::size_t>(n % (frames_ + 1));
   return layers_.data() + slot * size;
 }
 
-std::int64_t SummedAreaRing::oldest() const {
+template <typename Cell>
+std::int64_t BasicSummedAreaRing<Cell>::oldest() const {
   if (newest_ < 0) return -1;
   return std::max(first_, newest_ - frames_ + 1);
 }
 
-void SummedAreaRing::push(std::int64_t n, std::span<const std::uint32_t> values) {
-  assert(values.size() == static_cast<std::size_t>(width_) * height_ * channels_);
+template <typename Cell>
+void BasicSummedAreaRing<Cell>::push(std::int64_t n, std::span<const std::uint32_t> values, int stride, int first) {
+  assert(values.size() == static_cast<std::size_t>(width_) * height_ * stride && first + channels_ <= stride);
   assert(newest_ < 0 || n == newest_ + 1);
   const bool has_previous = newest_ >= 0;
   if (!has_previous) first_ = n;
-  auto* out = const_cast<std::uint64_t*>(layer(n));
-  const std::uint64_t* previous = has_previous ? layer(n - 1) : nullptr;
-  const std::size_t stride = static_cast<std::size_t>(width_ + 1) * channels_;
+  auto* out = const_cast<Cell*>(layer(n));
+  const Cell* previous = has_previous ? layer(n - 1) : nullptr;
+  const std::size_t row_stride = static_cast<std::size_t>(width_ + 1) * channels_;
   // Row 0 and column 0 stay zero; each cell is the 2D prefix of this frame
   // plus the same cell of the previous layer (wrapping, exactly, mod 2^64).
-  std::fill(out, out + stride, 0);
+  std::fill(out, out + row_stride, Cell{0});
   for (int y = 1; y <= height_; ++y) {
-    std::uint64_t* row = out + static_cast<std::size_t>(y) * stride;
-    const std::uint64_t* above = row - stride;
-    const std::uint64_t* above_previous = previous ? previous + static_cast<std::size_t>(y - 1) * stride : nullptr;
-    const std::uint64_t* same_previous = previous ? previous + static_cast<std::size_t>(y) * stride : nullptr;
-    const std::uint32_t* in = values.data() + static_cast<std::size_t>(y - 1) * width_ * channels_;
-    std::fill(row_.begin(), row_.end(), 0);
-    for (int c = 0; c < channels_; ++c) row[c] = 0;
+    Cell* row = out + static_cast<std::size_t>(y) * row_stride;
+    const Cell* above = row - row_stride;
+    const Cell* above_previous = previous ? previous + static_cast<std::size_t>(y - 1) * row_stride : nullptr;
+    const Cell* same_previous = previous ? previous + static_cast<std::size_t>(y) * row_stride : nullptr;
+    const std::uint32_t* in = values.data() + static_cast<std::size_t>(y - 1) * width_ * stride + first;
+    std::fill(row_.begin(), row_.end(), Cell{0});
+    for (int c = 0; c < channels_; ++c) row[c] = Cell{0};
     for (int x = 1; x <= width_; ++x) {
       for (int c = 0; c < channels_; ++c) {
         const std::size_t i = static_cast<std::size_t>(x) * channels_ + c;
-        row_[static_cast<std::size_t>(c)] += in[static_cast<std::size_t>(x - 1) * channels_ + c];
+        row_[static_cast<std::size_t>(c)] += static_cast<Cell>(in[static_cast<std::size_t>(x - 1) * stride + c]);
         // This frame's 2D prefix = row running sum + (above - above's previous-frame part).
-        const std::uint64_t above_this_frame = above[i] - (above_previous ? above_previous[i] : 0);
-        row[i] = row_[static_cast<std::size_t>(c)] + above_this_frame + (same_previous ? same_previous[i] : 0);
+        const Cell above_this_frame = above[i] - (above_previous ? above_previous[i] : Cell{0});
+        row[i] = row_[static_cast<std::size_t>(c)] + above_this_frame + (same_previous ? same_previous[i] : Cell{0});
       }
     }
   }
   newest_ = n;
 }
 
-std::uint64_t SummedAreaRing::box_sum(int c, int x0, int x1, int y0, int y1, std::int64_t t0, std::int64_t t1) const {
+template <typename Cell>
+std::uint64_t BasicSummedAreaRing<Cell>::box_sum(int c, int x0, int x1, int y0, int y1, std::int64_t t0, std::int64_t t1) const {
   if (newest_ < 0) return 0;
   x0 = std::clamp(x0, 0, width_);
   x1 = std::clamp(x1, 0, width_);
@@ -64,13 +69,16 @@ std::uint64_t SummedAreaRing::box_sum(int c, int x0, int x1, int y0, int y1, std
   t0 = std::max(t0, oldest());
   t1 = std::min(t1, newest_);
   if (x1 <= x0 || y1 <= y0 || t1 < t0) return 0;
-  auto area = [&](const std::uint64_t* l) {
-    return corner(l, c, x1, y1) - corner(l, c, x0, y1) - corner(l, c, x1, y0) + corner(l, c, x0, y0);
+  auto area = [&](const Cell* l) {
+    return static_cast<Cell>(corner(l, c, x1, y1) - corner(l, c, x0, y1) - corner(l, c, x1, y0) + corner(l, c, x0, y0));
   };
-  const std::uint64_t upto_t1 = area(layer(t1));
+  const Cell upto_t1 = area(layer(t1));
   // Frames before the ring's first have no layer: their sum is zero.
-  const std::uint64_t before_t0 = t0 - 1 >= first_ ? area(layer(t0 - 1)) : 0;
-  return upto_t1 - before_t0;
+  const Cell before_t0 = t0 - 1 >= first_ ? area(layer(t0 - 1)) : Cell{0};
+  return static_cast<Cell>(upto_t1 - before_t0);
 }
+
+template class BasicSummedAreaRing<std::uint64_t>;
+template class BasicSummedAreaRing<std::uint32_t>;
 
 }  // namespace cubism::live

@@ -146,6 +146,8 @@ class VideoCube {
   std::vector<CubeSlot> slots_;
   std::atomic<std::int64_t> newest_{-1};
   std::int64_t first_ = -1;  // first index ever stored
+  // Variance, R, G, B in 64-bit cells: one interleaved table is cheaper to
+  // keep than a 64-bit variance and a 32-bit colour table apart (measured).
   std::unique_ptr<SummedAreaRing> sums_;
   mutable std::mutex frame_mutex_;  // guards slots_[i].frame handles against concurrent frame(n)
 };

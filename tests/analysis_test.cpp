@@ -63,15 +63,18 @@ live::AnalysisSettings settings_at(int height) {
   return s;
 }
 
-TEST(SummedAreaRing, BoxSumsEqualBruteForceAfterThousandsOfFrames) {
+// Both cells: 64-bit with values over the whole 32-bit range, 32-bit with
+// 8-bit values (colour), whose window sums fit.
+template <typename Ring>
+void check_against_brute_force(std::uint32_t value_mask) {
   constexpr int W = 13, H = 7, C = 2, F = 9;
-  live::SummedAreaRing ring(W, H, C, F);
+  Ring ring(W, H, C, F);
   std::mt19937_64 random(7);
   std::deque<std::vector<std::uint32_t>> window;
   std::vector<std::uint32_t> frame(W * H * C);
   std::int64_t checked = 0;
   for (std::int64_t n = 100; n < 3100; ++n) {
-    for (auto& v : frame) v = static_cast<std::uint32_t>(random());  // the whole 32-bit range
+    for (auto& v : frame) v = static_cast<std::uint32_t>(random()) & value_mask;
     ring.push(n, frame);
     window.push_back(frame);
     if (window.size() > F) window.pop_front();
@@ -101,6 +104,11 @@ TEST(SummedAreaRing, BoxSumsEqualBruteForceAfterThousandsOfFrames) {
   EXPECT_GT(checked, 8000);
   // Outside the window: clamped to what it holds.
   EXPECT_EQ(ring.box_sum(0, 0, W, 0, H, 0, 3099), ring.box_sum(0, 0, W, 0, H, 3100 - F, 3099));
+}
+
+TEST(SummedAreaRing, BoxSumsEqualBruteForceAfterThousandsOfFrames) {
+  check_against_brute_force<live::SummedAreaRing>(0xFFFFFFFFu);
+  check_against_brute_force<live::SummedAreaRing32>(0xFFu);
 }
 
 TEST(OpticalFlow, RecoversASubPixelTranslationAndMasksTheDisoccludedBorder) {
@@ -179,26 +187,65 @@ TEST(Orientation, IsAlongStraightEdgesAtEveryAngleAndTheyDoNotCurve) {
   }
 }
 
+// Curvature of a circle is one over its radius, in radians per analysis
+// pixel: at full size, and above analysis.flow_height rows, where it is
+// computed at a fraction of the size and scaled up.
 TEST(Curvature, OfACircleIsOneOverItsRadius) {
-  cv::Mat image(128, 128, CV_8UC3, cv::Scalar::all(30));
-  cv::circle(image, cv::Point(64, 64), 24, cv::Scalar::all(220), cv::FILLED, cv::LINE_AA);
-  cv::GaussianBlur(image, image, cv::Size(0, 0), 1.0);
+  for (const int size : {128, 400}) {
+    const int radius = size * 3 / 16, centre = size / 2;
+    cv::Mat image(size, size, CV_8UC3, cv::Scalar::all(30));
+    cv::circle(image, cv::Point(centre, centre), radius, cv::Scalar::all(220), cv::FILLED, cv::LINE_AA);
+    cv::GaussianBlur(image, image, cv::Size(0, 0), 1.0);
+    live::FrameAnalyser analyser;
+    live::FrameAnalysis a;
+    std::vector<std::uint32_t> sums;
+    live::AnalysisNeeds needs;
+    needs.gradient = true;
+    analyser.analyse(frame_of(image), needs, settings_at(size), nullptr, a, sums);
+    ASSERT_EQ(a.height, size);
+    double total = 0;
+    int count = 0;
+    for (int k = 0; k < 64; ++k) {  // points on the circle
+      const double angle = 2 * M_PI * k / 64;
+      const int x = static_cast<int>(std::lround(centre + radius * std::cos(angle)));
+      const int y = static_cast<int>(std::lround(centre + radius * std::sin(angle)));
+      total += a.curvature[static_cast<std::size_t>(y) * size + x];
+      ++count;
+    }
+    EXPECT_NEAR(total / count, 1.0 / radius, 0.4 / radius) << size << " rows, radians per pixel";
+  }
+}
+
+TEST(LowPass, KeepsFlatColourSmoothsTextureAndSmoothsInTime) {
+  constexpr int W = 160, H = 120;
   live::FrameAnalyser analyser;
-  live::FrameAnalysis a;
+  std::array<live::FrameAnalysis, 2> a;
   std::vector<std::uint32_t> sums;
   live::AnalysisNeeds needs;
-  needs.gradient = true;
-  analyser.analyse(frame_of(image), needs, settings_at(128), nullptr, a, sums);
-  double total = 0;
-  int count = 0;
-  for (int k = 0; k < 64; ++k) {  // points on the circle
-    const double angle = 2 * M_PI * k / 64;
-    const int x = static_cast<int>(std::lround(64 + 24 * std::cos(angle)));
-    const int y = static_cast<int>(std::lround(64 + 24 * std::sin(angle)));
-    total += a.curvature[static_cast<std::size_t>(y) * 128 + x];
-    ++count;
-  }
-  EXPECT_NEAR(total / count, 1.0 / 24.0, 0.4 / 24.0) << "radians per pixel";
+  needs.lowpass = true;
+  live::AnalysisSettings settings = settings_at(H);
+  analyser.analyse(frame_of(cv::Mat(H, W, CV_8UC3, cv::Scalar(200, 100, 50))), needs, settings, nullptr, a[0], sums);
+  for (const glm::vec3& c : a[0].lowpass) ASSERT_LT(std::abs(c.x - 200.0f) + std::abs(c.y - 100.0f) + std::abs(c.z - 50.0f), 0.01f);
+  cv::Mat noise(H, W, CV_8UC3);
+  cv::randu(noise, cv::Scalar::all(0), cv::Scalar::all(256));  // white noise
+  analyser.analyse(frame_of(noise), needs, settings, nullptr, a[1], sums);
+  auto spread = [](const std::vector<glm::vec3>& v) {
+    double mean = 0, square = 0;
+    for (const glm::vec3& c : v) mean += c.x, square += c.x * c.x;
+    mean /= static_cast<double>(v.size());
+    return square / static_cast<double>(v.size()) - mean * mean;
+  };
+  cv::Mat noise_float;
+  noise.convertTo(noise_float, CV_32FC3);
+  std::vector<glm::vec3> raw(reinterpret_cast<glm::vec3*>(noise_float.data),
+                             reinterpret_cast<glm::vec3*>(noise_float.data) + W * H);
+  EXPECT_LT(spread(a[1].lowpass), 0.05 * spread(raw)) << "the noise is smoothed";
+  // Temporal: half of the previous (flat) frame stays.
+  settings.lowpass_temporal = 0.5;
+  live::FrameAnalysis smoothed;
+  analyser.analyse(frame_of(noise), needs, settings, &a[0], smoothed, sums);
+  const std::size_t middle = static_cast<std::size_t>(H / 2) * W + W / 2;
+  EXPECT_NEAR(smoothed.lowpass[middle].x, 0.5f * 200.0f + 0.5f * a[1].lowpass[middle].x, 0.01f);
 }
 
 TEST(Importance, BlendZeroIsVolumeAndBlendOneFavoursTexture) {
