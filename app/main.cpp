@@ -14,6 +14,7 @@
 #include "controllers/keyboard.hpp"
 #include "controllers/midi_input.hpp"
 #include "controllers/presets.hpp"
+#include "live/frame_analyser.hpp"
 #include "live/log.hpp"
 #include "live/param_set.hpp"
 #include "live/style.hpp"
@@ -76,12 +77,11 @@ int print_styles(bool as_json) {
   cubism::live::ParamSet params;
   std::vector<std::unique_ptr<cubism::live::Style>> styles;
   nlohmann::json json = nlohmann::json::array();
-  for (const cubism::live::StyleEntry& entry : cubism::live::style_catalog()) {
-    const std::size_t first = params.size();
-    styles.push_back(entry.make(1));
-    styles.back()->declare(params);
-    nlohmann::json style = {{"name", entry.name}, {"description", entry.description}, {"parameters", nlohmann::json::array()}};
-    if (!as_json) std::printf("%s: %s\n", std::string(entry.name).c_str(), std::string(entry.description).c_str());
+  // One entry per style, then the sections every style shares (analysis).
+  auto section = [&](std::string_view name, std::string_view description, const char* kind, std::size_t first) {
+    nlohmann::json style = {{"name", name}, {"kind", kind}, {"description", description},
+                            {"parameters", nlohmann::json::array()}};
+    if (!as_json) std::printf("%s: %s\n", std::string(name).c_str(), std::string(description).c_str());
     for (std::size_t i = first; i < params.size(); ++i) {
       const cubism::live::ParamSpec& spec = params.spec(static_cast<int>(i));
       static const char* kTypes[] = {"real", "integer", "boolean", "choice"};
@@ -106,7 +106,17 @@ int print_styles(bool as_json) {
       }
     }
     json.push_back(style);
+  };
+  for (const cubism::live::StyleEntry& entry : cubism::live::style_catalog()) {
+    const std::size_t first = params.size();
+    styles.push_back(entry.make(1));
+    styles.back()->declare(params);
+    section(entry.name, entry.description, "style", first);
   }
+  const std::size_t first = params.size();
+  cubism::live::declare_analysis_params(params);
+  section("analysis", "the analysis of the cube that the styles read (flow, gradient, importance, low-pass)",
+          "shared", first);
   if (as_json) std::cout << json.dump(2) << '\n';
   return 0;
 }
