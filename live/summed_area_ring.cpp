@@ -44,8 +44,33 @@ void BasicSummedAreaRing<Cell>::push(std::int64_t n, std::span<const std::uint32
     const Cell* above_previous = previous ? previous + static_cast<std::size_t>(y - 1) * row_stride : nullptr;
     const Cell* same_previous = previous ? previous + static_cast<std::size_t>(y) * row_stride : nullptr;
     const std::uint32_t* in = values.data() + static_cast<std::size_t>(y - 1) * width_ * stride + first;
-    std::fill(row_.begin(), row_.end(), Cell{0});
     for (int c = 0; c < channels_; ++c) row[c] = Cell{0};
+    if (channels_ == 4) {
+      // The common case (variance, R, G, B), with the running sums in
+      // registers so the four lanes go together.
+      Cell a0 = 0, a1 = 0, a2 = 0, a3 = 0;
+      for (int x = 1; x <= width_; ++x) {
+        const std::uint32_t* v = in + static_cast<std::size_t>(x - 1) * stride;
+        a0 += v[0];
+        a1 += v[1];
+        a2 += v[2];
+        a3 += v[3];
+        const std::size_t i = static_cast<std::size_t>(x) * 4;
+        if (previous) {
+          row[i + 0] = a0 + (above[i + 0] - above_previous[i + 0]) + same_previous[i + 0];
+          row[i + 1] = a1 + (above[i + 1] - above_previous[i + 1]) + same_previous[i + 1];
+          row[i + 2] = a2 + (above[i + 2] - above_previous[i + 2]) + same_previous[i + 2];
+          row[i + 3] = a3 + (above[i + 3] - above_previous[i + 3]) + same_previous[i + 3];
+        } else {
+          row[i + 0] = a0 + above[i + 0];
+          row[i + 1] = a1 + above[i + 1];
+          row[i + 2] = a2 + above[i + 2];
+          row[i + 3] = a3 + above[i + 3];
+        }
+      }
+      continue;
+    }
+    std::fill(row_.begin(), row_.end(), Cell{0});
     for (int x = 1; x <= width_; ++x) {
       for (int c = 0; c < channels_; ++c) {
         const std::size_t i = static_cast<std::size_t>(x) * channels_ + c;
