@@ -152,20 +152,16 @@ void FrameAnalyser::analyse(const capture::Frame& frame, const AnalysisNeeds& ne
   const cv::Mat rgb(px.height, px.width, CV_8UC3, const_cast<std::uint8_t*>(px.rgb.data()));
   const bool sized = previous && previous->width == w && previous->height == h;
 
-  // Luma and colour at analysis resolution.
+  // Luma and colour at analysis resolution (8-bit; each part converts what it needs).
   cv::Mat grey = view(out.grey, w, h, CV_8UC1);
-  const bool wants_colour = needs.importance || needs.colour_sums || needs.lowpass;
-  {
-    if (w != px.width || h != px.height) {
-      cv::resize(rgb, s.colour_small, cv::Size(w, h), 0, 0, cv::INTER_AREA);
-    } else {
-      rgb.copyTo(s.colour_small);
-    }
-    cv::cvtColor(s.colour_small, grey, cv::COLOR_RGB2GRAY);
-    const cv::Scalar mean = cv::mean(s.colour_small);
-    out.mean_colour = glm::vec3(mean[0], mean[1], mean[2]);
-    if (wants_colour) s.colour_small.convertTo(s.colour_float, CV_32FC3);
+  if (w != px.width || h != px.height) {
+    cv::resize(rgb, s.colour_small, cv::Size(w, h), 0, 0, cv::INTER_AREA);
+  } else {
+    rgb.copyTo(s.colour_small);
   }
+  cv::cvtColor(s.colour_small, grey, cv::COLOR_RGB2GRAY);
+  const cv::Scalar mean = cv::mean(s.colour_small);
+  out.mean_colour = glm::vec3(mean[0], mean[1], mean[2]);
 
   if (needs.flow) {
     PartTimer timer(times, Stage::flow);
@@ -296,22 +292,18 @@ void FrameAnalyser::analyse(const capture::Frame& frame, const AnalysisNeeds& ne
     {
       const int r = std::max(1, settings.variance_radius);
       const cv::Size window(2 * r + 1, 2 * r + 1);
-      // var = E[|c|^2] - |E[c]|^2 over the window, averaged over R, G, B.
-      cv::boxFilter(s.colour_float, s.mean, CV_32F, window, cv::Point(-1, -1), true, cv::BORDER_REFLECT);
-      s.colour_square.create(h, w, CV_32FC1);
-      for (int y = 0; y < h; ++y) {
-        const auto* c = s.colour_float.ptr<cv::Vec3f>(y);
-        float* q = s.colour_square.ptr<float>(y);
-        for (int x = 0; x < w; ++x) q[x] = c[x][0] * c[x][0] + c[x][1] * c[x][1] + c[x][2] * c[x][2];
-      }
-      cv::boxFilter(s.colour_square, s.mean_square, CV_32F, window, cv::Point(-1, -1), true, cv::BORDER_REFLECT);
+      // var = E[c^2] - E[c]^2 over the window per channel, averaged over R,
+      // G, B; both box filters read the 8-bit colour (integer row sums).
+      cv::boxFilter(s.colour_small, s.mean, CV_32F, window, cv::Point(-1, -1), true, cv::BORDER_REFLECT);
+      cv::sqrBoxFilter(s.colour_small, s.mean_square, CV_32F, window, cv::Point(-1, -1), true, cv::BORDER_REFLECT);
       cv::Mat variance = view(out.variance, w, h, CV_32FC1);
       for (int y = 0; y < h; ++y) {
         const auto* m = s.mean.ptr<cv::Vec3f>(y);
-        const float* q = s.mean_square.ptr<float>(y);
+        const auto* q = s.mean_square.ptr<cv::Vec3f>(y);
         float* v = variance.ptr<float>(y);
         for (int x = 0; x < w; ++x)
-          v[x] = std::max(0.0f, (q[x] - (m[x][0] * m[x][0] + m[x][1] * m[x][1] + m[x][2] * m[x][2])) / 3.0f);
+          v[x] = std::max(0.0f, ((q[x][0] + q[x][1] + q[x][2]) -
+                                 (m[x][0] * m[x][0] + m[x][1] * m[x][1] + m[x][2] * m[x][2])) / 3.0f);
       }
     }
     // The summed-area values (its layer is added by the cube: Stage::sat).
@@ -342,9 +334,10 @@ void FrameAnalyser::analyse(const capture::Frame& frame, const AnalysisNeeds& ne
                        cv::BORDER_REFLECT);
       cv::resize(s.lowpass_half, s.lowpass_now, cv::Size(w, h), 0, 0, cv::INTER_LINEAR);
     } else if (r > 0) {
+      s.colour_small.convertTo(s.colour_float, CV_32FC3);
       cv::GaussianBlur(s.colour_float, s.lowpass_now, cv::Size(2 * r + 1, 2 * r + 1), r / 2.0, 0, cv::BORDER_REFLECT);
     } else {
-      s.colour_float.copyTo(s.lowpass_now);
+      s.colour_small.convertTo(s.lowpass_now, CV_32FC3);
     }
     const double keep = std::clamp(settings.lowpass_temporal, 0.0, 0.95);
     if (keep > 0 && sized && previous->computed.lowpass) {
