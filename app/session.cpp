@@ -125,7 +125,10 @@ struct Gpu {
   void draw_overlay(const live::VideoCube& cube, double t, const live::AnalysisParamIds& ids,
                     const live::ParamSnapshot& snapshot) {
     if (cube.newest() < 0) return;
-    const std::int64_t n = std::clamp(static_cast<std::int64_t>(std::llround(t)), cube.oldest(), cube.newest());
+    std::int64_t n = std::clamp(static_cast<std::int64_t>(std::llround(t)), cube.oldest(), cube.newest());
+    // The oldest slot of a full ring is the next the analysis thread rewrites
+    // (with --past 0 it is the output time's): read its neighbour instead.
+    if (n == cube.oldest() && cube.newest() - cube.oldest() + 1 == cube.capacity()) n = std::min(n + 1, cube.newest());
     const auto mode = static_cast<render::OverlayMode>(ids.overlay >= 0 ? snapshot.integer(ids.overlay) : 0);
     overlay.draw(cube.analysis(n), mode, ids.overlay_opacity >= 0 ? snapshot.real(ids.overlay_opacity) : 0.7f, target);
   }
