@@ -1,5 +1,6 @@
 // The list of styles. A new style adds one line here.
 #include "live/style.hpp"
+#include "live/styles/impressionist.hpp"
 #include "live/styles/mosaic.hpp"
 
 namespace cubism::live {
@@ -9,6 +10,9 @@ const std::vector<StyleEntry>& style_catalog() {
       {"mosaic", "Hockney photo mosaic: a grid of video tiles, each scaled, shifted, turned, zoomed and "
                  "delayed by its own stable random perturbation",
        [](std::uint64_t seed) -> std::unique_ptr<Style> { return std::make_unique<MosaicStyle>(seed); }},
+      {"impressionist", "impressionist stroke-solids: brush strokes that follow the optical flow through the cube, "
+                        "born where the frame is thinly covered, tapered at both ends",
+       [](std::uint64_t seed) -> std::unique_ptr<Style> { return std::make_unique<ImpressionistStyle>(seed); }},
   };
   return catalog;
 }

@@ -1,0 +1,286 @@
+// Impressionist stroke-solids: see impressionist.hpp.
+#include "live/styles/impressionist.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include <glm/common.hpp>
+#include <glm/exponential.hpp>
+#include <glm/geometric.hpp>
+
+namespace cubism::live {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+// A stable value in [0, 1) from a few integers (seeding, per-stroke variation).
+float hash01(std::uint64_t a, std::uint64_t b, std::uint64_t c) {
+  std::uint64_t x = a * 0x9E3779B97F4A7C15ull ^ (b + 0x632BE59BD9B4E019ull) * 0xBF58476D1CE4E5B9ull ^
+                    (c + 0x94D049BB133111EBull) * 0x94D049BB133111EBull;
+  x ^= x >> 31;
+  x *= 0xBF58476D1CE4E5B9ull;
+  x ^= x >> 29;
+  return static_cast<float>(x >> 40) / static_cast<float>(1ull << 24);
+}
+
+bool inside(glm::vec2 p, int width, int height) {
+  return p.x >= 0.0f && p.y >= 0.0f && p.x <= static_cast<float>(width - 1) && p.y <= static_cast<float>(height - 1);
+}
+
+std::uint8_t valid_at(const FrameAnalysis& a, glm::vec2 p) {
+  if (a.flow_valid.empty()) return 0;
+  const int x = std::clamp(static_cast<int>(std::lround(p.x)), 0, a.width - 1);
+  const int y = std::clamp(static_cast<int>(std::lround(p.y)), 0, a.height - 1);
+  return a.flow_valid[static_cast<std::size_t>(y) * a.width + x];
+}
+
+glm::vec2 direction_at(const FrameAnalysis& a, glm::vec2 p) {
+  const float angle = a.sample_orientation(p.x, p.y);
+  return {std::cos(2.0f * angle), std::sin(2.0f * angle)};
+}
+
+// The colour of frame n at analysis pixel p (bilinear, from the frame itself).
+glm::vec3 colour_at(const VideoCube& cube, const FrameAnalysis& a, glm::vec2 p, std::int64_t n) {
+  return cube.sample(p.x / a.scale, p.y / a.scale, static_cast<double>(n));
+}
+
+// A stroke's curve at time t: its samples fitted by `fit` around the three
+// knots whose basis is non-zero at t, windows clipped to the stroke's life.
+template <typename T, typename Get>
+T evaluate(const Stroke& stroke, double t, const SplineFit& fit, Get&& get) {
+  const SplineWeights w = spline_weights(t, fit.knot_spacing());
+  const std::int64_t last = stroke.last();
+  T value{};
+  T window[64];
+  for (int k = 0; k < 3; ++k) {
+    const std::int64_t knot = (w.first + k) * fit.knot_spacing();
+    const std::int64_t from = knot - fit.radius(), to = knot + fit.radius();
+    const int front = static_cast<int>(std::max<std::int64_t>(0, stroke.first - from));
+    const int back = static_cast<int>(std::max<std::int64_t>(0, to - last));
+    T control{};
+    if (fit.window() - front - back >= 3) {
+      const int count = fit.window() - front - back;
+      for (int i = 0; i < count; ++i)
+        window[i] = get(stroke.samples[static_cast<std::size_t>(from + front + i - stroke.first)]);
+      control = fit.control_point<T>(std::span<const T>(window, static_cast<std::size_t>(count)), front, back);
+    } else {  // a knot at the very end of a short stroke: its nearest sample
+      const std::int64_t nearest = std::clamp(knot, stroke.first, last);
+      control = get(stroke.samples[static_cast<std::size_t>(nearest - stroke.first)]);
+    }
+    value += control * w.w[static_cast<std::size_t>(k)];
+  }
+  return value;
+}
+
+}  // namespace
+
+ImpressionistStyle::ImpressionistStyle(std::uint64_t seed)
+    : seed_(seed), fits_{SplineFit(2, 3), SplineFit(4, 5), SplineFit(8, 9), SplineFit(16, 17)} {}
+
+void ImpressionistStyle::declare(ParamSet& params) {
+  density_ = params.add_real("impressionist.density", 0.0, 1.0, 1.0, "", "fraction of the strokes drawn (fewer: faster, calmer)");
+  spacing_ = params.add_integer("impressionist.spacing", 3, 32, 6,
+                                "seeding cell in analysis pixels: a new stroke where a cell has none", ReadAt::ingest);
+  break_distance_ = params.add_real("impressionist.break_distance", 0.0, 442.0, 50.0, "RGB",
+                                    "a stroke breaks in two where its colour jumps by more than this", ReadAt::ingest);
+  taper_ = params.add_integer("impressionist.taper", 0, 30, 6, "size grows from 0 and shrinks back over this many frames at the ends");
+  length_ = params.add_real("impressionist.length", 0.002, 0.3, 0.035, "x width", "stroke length, in output widths");
+  width_ = params.add_real("impressionist.width", 0.001, 0.15, 0.012, "x width", "stroke width, in output widths");
+  atlas_ = params.add_choice("impressionist.atlas", {"paint", "soft"}, 0, "brush image: a paint stroke or a soft dab");
+  gamma_r_ = params.add_real("impressionist.gamma_r", 0.2, 5.0, 1.0, "", "gamma of red");
+  gamma_g_ = params.add_real("impressionist.gamma_g", 0.2, 5.0, 1.0, "", "gamma of green");
+  gamma_b_ = params.add_real("impressionist.gamma_b", 0.2, 5.0, 1.0, "", "gamma of blue");
+  coherence_ = params.add_real("impressionist.coherence", 0.0, 1.0, 1.0, "",
+                               "1: stroke-solids that live along the flow; 0: strokes seeded anew every frame", ReadAt::ingest);
+  jitter_ = params.add_real("impressionist.jitter", 0.0, 2.0, 0.3, "x width", "a stable shift of each stroke across itself");
+  orientation_.smooth = params.add_integer("impressionist.orientation.smooth", 0, 3, 1, "orientation curve on knots 2, 4, 8, 16 frames apart (less turning)");
+  orientation_.scale = params.add_real("impressionist.orientation.scale", 0.0, 4.0, 1.0, "x", "orientation multiplied");
+  orientation_.offset = params.add_real("impressionist.orientation.offset", -180.0, 180.0, 0.0, "deg", "orientation turned");
+  size_.smooth = params.add_integer("impressionist.size.smooth", 0, 3, 0, "position curve smoothing (knots 2 .. 16 frames apart)");
+  size_.scale = params.add_real("impressionist.size.scale", 0.0, 4.0, 1.0, "x", "stroke size multiplied");
+  size_.offset = params.add_real("impressionist.size.offset", -0.05, 0.05, 0.0, "x width", "stroke length and width added");
+  colour_.smooth = params.add_integer("impressionist.colour.smooth", 0, 3, 1, "colour curve smoothing (knots 2 .. 16 frames apart)");
+  colour_.scale = params.add_real("impressionist.colour.scale", 0.0, 2.0, 1.0, "x", "colour multiplied");
+  colour_.offset = params.add_real("impressionist.colour.offset", -128.0, 128.0, 0.0, "RGB", "colour added");
+}
+
+StyleNeeds ImpressionistStyle::needs(const ParamSnapshot& params) const {
+  StyleNeeds needs;
+  const int smooth = std::max({params.integer(orientation_.smooth), params.integer(size_.smooth), params.integer(colour_.smooth)});
+  needs.lookahead = std::max(params.integer(taper_), fit(smooth).radius());
+  needs.past = needs.lookahead;
+  needs.analysis.flow = true;
+  needs.analysis.gradient = true;
+  return needs;
+}
+
+void ImpressionistStyle::restart() {
+  std::lock_guard lock(mutex_);
+  strokes_.clear();
+  last_ingested_ = -1;
+}
+
+void ImpressionistStyle::end_of_stream(std::int64_t) {
+  std::lock_guard lock(mutex_);
+  for (Stroke& s : strokes_) s.ended = true;
+}
+
+std::vector<Stroke> ImpressionistStyle::strokes() const {
+  std::lock_guard lock(mutex_);
+  return strokes_;
+}
+
+void ImpressionistStyle::ingest(const VideoCube& cube, std::int64_t n, const ParamSnapshot& params) { grow(cube, n, params); }
+
+void ImpressionistStyle::grow(const VideoCube& cube, std::int64_t n, const ParamSnapshot& params) {
+  const FrameAnalysis& a = cube.analysis(n);
+  const int w = a.width, h = a.height;
+  const float break_distance = params.real(break_distance_);
+  const double coherence = params[coherence_];
+  const std::int64_t life_cap = coherence >= 0.999 ? std::numeric_limits<std::int64_t>::max()
+                                                   : 1 + static_cast<std::int64_t>(coherence * coherence * 200.0);
+  const bool has_flow = a.computed.flow && !a.flow_forward.empty();
+  std::lock_guard lock(mutex_);
+  const bool continuous = last_ingested_ == n - 1;
+  last_ingested_ = n;
+  analysis_width_ = static_cast<float>(w);
+  analysis_height_ = static_cast<float>(h);
+
+  // 1. Every live stroke extends along the forward flow, or ends, or breaks.
+  const std::size_t existing = strokes_.size();
+  for (std::size_t i = 0; i < existing; ++i) {
+    Stroke& s = strokes_[i];
+    if (s.ended) continue;
+    if (!continuous || !has_flow || s.last() != n - 1 || static_cast<std::int64_t>(s.samples.size()) >= life_cap) {
+      s.ended = true;
+      continue;
+    }
+    const glm::vec2 p = s.samples.back().position;
+    const glm::vec2 q = p + a.sample(a.flow_forward, p.x, p.y);
+    if (!valid_at(a, p) || !inside(q, w, h)) {
+      s.ended = true;
+      continue;
+    }
+    const glm::vec3 colour = colour_at(cube, a, q, n);
+    if (glm::length(colour - s.samples.back().colour) > break_distance) {  // breaks in two at the jump
+      s.ended = true;
+      Stroke next;
+      next.id = next_id_++;
+      next.first = n;
+      next.seed = hash01(seed_, next.id, 1);
+      next.samples.push_back({q, direction_at(a, q), colour});
+      strokes_.push_back(std::move(next));
+      continue;
+    }
+    s.samples.push_back({q, direction_at(a, q), colour});
+  }
+
+  // 2. Coverage of the new frame, per seeding cell.
+  const int spacing = params.integer(spacing_);
+  const int cells_x = std::max(1, w / spacing), cells_y = std::max(1, h / spacing);
+  coverage_.assign(static_cast<std::size_t>(cells_x) * cells_y, 0);
+  for (const Stroke& s : strokes_) {
+    if (s.last() != n) continue;
+    const glm::vec2 p = s.samples.back().position;
+    const int cx = std::min(cells_x - 1, static_cast<int>(p.x) / spacing), cy = std::min(cells_y - 1, static_cast<int>(p.y) / spacing);
+    std::uint16_t& c = coverage_[static_cast<std::size_t>(cy) * cells_x + cx];
+    if (c < 65535) ++c;
+  }
+
+  // 3. Seeds where a cell is empty, each grown backward along the backward
+  // flow (up to the look-ahead) so it is there before the output time.
+  const std::int64_t oldest = cube.oldest();
+  const int back_frames = coherence >= 0.999 ? cube.lookahead() : static_cast<int>(std::min<std::int64_t>(cube.lookahead(), life_cap - 1));
+  std::vector<StrokeSample> backward;
+  for (int cy = 0; cy < cells_y; ++cy)
+    for (int cx = 0; cx < cells_x; ++cx) {
+      if (coverage_[static_cast<std::size_t>(cy) * cells_x + cx] != 0) continue;
+      const float jx = hash01(seed_, static_cast<std::uint64_t>(n), static_cast<std::uint64_t>(cy * cells_x + cx) * 2);
+      const float jy = hash01(seed_, static_cast<std::uint64_t>(n), static_cast<std::uint64_t>(cy * cells_x + cx) * 2 + 1);
+      glm::vec2 p((static_cast<float>(cx) + jx) * spacing, (static_cast<float>(cy) + jy) * spacing);
+      p = glm::min(p, glm::vec2(static_cast<float>(w - 1), static_cast<float>(h - 1)));
+      Stroke s;
+      s.id = next_id_++;
+      s.seed = hash01(seed_, s.id, 1);
+      const glm::vec3 colour = colour_at(cube, a, p, n);
+      backward.clear();
+      glm::vec2 at = p;
+      glm::vec3 at_colour = colour;
+      for (int k = 1; k <= back_frames && has_flow; ++k) {
+        const std::int64_t m = n - k + 1;  // from frame m to m - 1
+        if (m - 1 < oldest) break;
+        const FrameAnalysis& am = cube.analysis(m);
+        if (!am.computed.flow || am.flow_backward.empty() || am.width != w || am.height != h) break;
+        const glm::vec2 before = at + am.sample(am.flow_backward, at.x, at.y);
+        // The forward flow from there must come back here: the mask of m, at m - 1's pixel.
+        if (!inside(before, w, h) || !valid_at(am, before)) break;
+        const FrameAnalysis& a_before = cube.analysis(m - 1);
+        const glm::vec3 c = colour_at(cube, a_before, before, m - 1);
+        if (glm::length(c - at_colour) > break_distance) break;
+        backward.push_back({before, a_before.computed.gradient ? direction_at(a_before, before) : glm::vec2(1, 0), c});
+        at = before;
+        at_colour = c;
+      }
+      s.first = n - static_cast<std::int64_t>(backward.size());
+      s.samples.assign(backward.rbegin(), backward.rend());
+      s.samples.push_back({p, direction_at(a, p), colour});
+      strokes_.push_back(std::move(s));
+    }
+
+  // 4. Strokes the window can no longer show are dropped (ids stay in order).
+  std::erase_if(strokes_, [&](const Stroke& s) { return s.ended && s.last() < oldest; });
+}
+
+void ImpressionistStyle::slice(double t, const ParamSnapshot& params, const SliceContext& context, SliceBatch& batch) const {
+  const float density = params.real(density_);
+  const double taper = params.integer(taper_);
+  const float size_scale = params.real(size_.scale), size_offset = params.real(size_.offset);
+  const float length = params.real(length_), width = params.real(width_), jitter = params.real(jitter_);
+  const float aspect = context.output_height > 0 ? static_cast<float>(context.output_width) / context.output_height : 1.0f;
+  const double turn_scale = params[orientation_.scale], turn_offset = params[orientation_.offset] * kPi / 180.0;
+  const float colour_scale = params.real(colour_.scale), colour_offset = params.real(colour_.offset);
+  const glm::vec3 inverse_gamma(1.0f / params.real(gamma_r_), 1.0f / params.real(gamma_g_), 1.0f / params.real(gamma_b_));
+  const Pattern atlas = params.integer(atlas_) == 0 ? Pattern::paint_stroke : Pattern::soft_brush;
+  const SplineFit& position_fit = fit(params.integer(size_.smooth));
+  const SplineFit& orientation_fit = fit(params.integer(orientation_.smooth));
+  const SplineFit& colour_fit = fit(params.integer(colour_.smooth));
+  batch.background = {0.0f, 0.0f, 0.0f, 1.0f};
+  batch.background_video = true;  // the frame under the strokes where they leave gaps
+  batch.background_time = t;
+
+  std::lock_guard lock(mutex_);
+  std::size_t drawn = 0;
+  for (const Stroke& s : strokes_) {
+    if (s.samples.empty()) continue;
+    if (static_cast<double>(s.first) > t || static_cast<double>(s.last()) < t) continue;
+    if (s.seed >= density) continue;
+    // Taper: 0 at birth and, once ended, at the last frame.
+    double grown = taper > 0 ? (t - static_cast<double>(s.first)) / taper : 1.0;
+    if (s.ended && taper > 0) grown = std::min(grown, (static_cast<double>(s.last()) - t) / taper);
+    const auto size = static_cast<float>(std::clamp(grown, 0.0, 1.0));
+    if (size <= 0.0f) continue;
+    const glm::vec2 position = evaluate<glm::vec2>(s, t, position_fit, [](const StrokeSample& x) { return x.position; });
+    const glm::vec2 direction = evaluate<glm::vec2>(s, t, orientation_fit, [](const StrokeSample& x) { return x.direction; });
+    glm::vec3 colour = evaluate<glm::vec3>(s, t, colour_fit, [](const StrokeSample& x) { return x.colour; });
+    colour = glm::clamp(colour * colour_scale + colour_offset, 0.0f, 255.0f) / 255.0f;
+    colour = glm::pow(colour, inverse_gamma);
+    const double angle = 0.5 * std::atan2(direction.y, direction.x) * turn_scale + turn_offset;
+    Sprite& sprite = batch.sprites.emplace_back();
+    // Analysis pixels to output space; the jitter shifts the stroke across itself.
+    const float across = (s.seed * 2.0f - 1.0f) * jitter * width;
+    const glm::vec2 normal(-std::sin(static_cast<float>(angle)), std::cos(static_cast<float>(angle)));
+    sprite.centre = glm::vec2(position.x / analysis_width_, position.y / analysis_height_) + normal * glm::vec2(across, across * aspect);
+    const float variation = 0.75f + 0.5f * hash01(seed_, s.id, 2);
+    sprite.size = glm::vec2((length * variation * size_scale + size_offset) * size,
+                            (width * variation * size_scale + size_offset) * size * aspect);
+    sprite.angle = static_cast<float>(-angle);  // counter-clockwise on screen; the field's angles turn clockwise (y down)
+    sprite.colour = glm::vec4(colour, 1.0f);
+    sprite.material = Material::atlas;
+    sprite.atlas = atlas;
+    ++drawn;
+  }
+  drawn_ = drawn;
+}
+
+}  // namespace cubism::live

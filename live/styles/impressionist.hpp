@@ -1,0 +1,85 @@
+// Impressionist stroke-solids (Video Cubism section 3.1), grown live: a
+// stroke is a path through the cube, one sample a frame (position,
+// orientation, colour). At each new frame every live stroke extends along
+// the forward flow and ends where it leaves the frame, fails the flow's
+// consistency mask, or meets a colour jump (it breaks in two there); new
+// strokes are seeded where the frame is thinly covered and grown backward
+// along the backward flow up to the look-ahead, so they exist before the
+// output time reaches them. Size tapers from 0 at both ends. Drawn as one
+// tinted brush sprite per stroke crossing t, in birth order, its parameters
+// read through quadratic B-spline curves (live/spline_fit.hpp).
+//
+// Threads: ingest (analysis thread) and slice (main thread) share the
+// strokes under one mutex; ingest computes a frame's growth before taking it.
+#pragma once
+
+#include <algorithm>
+#include <array>
+#include <cstdint>
+#include <mutex>
+#include <vector>
+
+#include <glm/vec2.hpp>
+#include <glm/vec3.hpp>
+
+#include "live/spline_fit.hpp"
+#include "live/style.hpp"
+
+namespace cubism::live {
+
+struct StrokeSample {
+  glm::vec2 position{0};  // analysis pixels
+  glm::vec2 direction{1, 0};  // orientation as a doubled-angle unit vector (cos 2a, sin 2a)
+  glm::vec3 colour{0};    // 0..255
+};
+
+struct Stroke {
+  std::uint64_t id = 0;          // birth order: the drawing order
+  std::int64_t first = 0;        // frame of samples.front()
+  bool ended = false;            // no more samples will come; its last frame is first + samples.size() - 1
+  float seed = 0.0f;             // 0..1, stable per stroke (density, size variation)
+  std::vector<StrokeSample> samples;
+  std::int64_t last() const { return first + static_cast<std::int64_t>(samples.size()) - 1; }
+};
+
+class ImpressionistStyle final : public Style {
+ public:
+  explicit ImpressionistStyle(std::uint64_t seed);
+
+  std::string_view name() const override { return "impressionist"; }
+  std::string_view description() const override { return "impressionist stroke-solids"; }
+  void declare(ParamSet& params) override;
+  StyleNeeds needs(const ParamSnapshot& params) const override;
+  void ingest(const VideoCube& cube, std::int64_t n, const ParamSnapshot& params) override;
+  void end_of_stream(std::int64_t last) override;
+  void restart() override;
+  void slice(double t, const ParamSnapshot& params, const SliceContext& context, SliceBatch& batch) const override;
+
+  // Tests and stats: a copy of the strokes, and how many the last slice drew.
+  std::vector<Stroke> strokes() const;
+  std::size_t drawn() const { return drawn_; }
+
+ private:
+  struct Curve {  // a parameter's curve controls
+    ParamId smooth = -1, scale = -1, offset = -1;
+  };
+  // Grows the strokes into frame n: extension, breaks, ends, seeds, backward growth.
+  void grow(const VideoCube& cube, std::int64_t n, const ParamSnapshot& params);
+  const SplineFit& fit(int smooth) const { return fits_[static_cast<std::size_t>(std::clamp(smooth, 0, 3))]; }
+
+  std::uint64_t seed_;
+  std::array<SplineFit, 4> fits_;  // smoothing levels 0..3: knots every 2, 4, 8, 16 frames
+  ParamId density_ = -1, spacing_ = -1, break_distance_ = -1, taper_ = -1, length_ = -1, width_ = -1;
+  ParamId atlas_ = -1, gamma_r_ = -1, gamma_g_ = -1, gamma_b_ = -1, coherence_ = -1, jitter_ = -1;
+  Curve orientation_, size_, colour_;
+
+  mutable std::mutex mutex_;
+  std::vector<Stroke> strokes_;  // by id
+  std::uint64_t next_id_ = 0;
+  std::int64_t last_ingested_ = -1;
+  float analysis_width_ = 1.0f, analysis_height_ = 1.0f;  // of the frames the strokes live in
+  mutable std::size_t drawn_ = 0;
+  std::vector<std::uint16_t> coverage_;  // strokes per seeding cell at the newest frame (scratch)
+};
+
+}  // namespace cubism::live
