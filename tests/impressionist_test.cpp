@@ -6,8 +6,15 @@
 #include <random>
 
 #include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
 
+#include <glm/geometric.hpp>
+
+#include "live/engine.hpp"
+#include "live/frame_analyser.hpp"
 #include "live/spline_fit.hpp"
+#include "live/styles/impressionist.hpp"
+#include "test_support.hpp"
 
 namespace cubism {
 namespace {
@@ -100,6 +107,132 @@ TEST(SplineFit, FewerKnotsSmoothANoisyCurve) {
   const double fine = curve_variance(2), smooth = curve_variance(4), smoother = curve_variance(8);
   EXPECT_LT(smooth, 0.7 * fine);
   EXPECT_LT(smoother, 0.7 * smooth);
+}
+
+// The impressionist style on a run's engine (render's stepping), its parameters at their defaults.
+struct Painter {
+  live::ParamSet params;
+  live::ImpressionistStyle style{7};
+  live::ParamSnapshot snapshot;
+  std::unique_ptr<live::Engine> engine;
+  explicit Painter(const std::string& uri, std::vector<std::string> sets = {}) {
+    style.declare(params);
+    live::declare_analysis_params(params);
+    for (const std::string& set : sets) EXPECT_EQ(params.set_text(set), "");
+    live::EngineOptions options;
+    options.lookahead = 10;
+    options.past = 10;
+    engine = std::make_unique<live::Engine>(test::open_source(uri, false), std::vector<live::Style*>{&style}, 0,
+                                            params, options);
+    params.snapshot(snapshot);
+    engine->publish_params(snapshot);
+  }
+  void slice(double t, live::SliceBatch& batch) const {
+    batch.clear();
+    style.slice(t, snapshot, {engine->cube().oldest(), engine->cube().newest(), 320, 240, 320, 240}, batch);
+  }
+};
+
+// synth:pan moves its content 2 px right and 1 px down a frame.
+TEST(Strokes, MoveWithATranslatingClipAndLiveAsLongAsItAllows) {
+  Painter painter("synth:pan?size=320x240&frames=60");
+  painter.engine->step_until(40);
+  const std::vector<live::Stroke> strokes = painter.style.strokes();
+  ASSERT_GT(strokes.size(), 100u);
+  double error = 0;
+  int steps = 0;
+  std::int64_t longest = 0;
+  for (const live::Stroke& s : strokes) {
+    longest = std::max<std::int64_t>(longest, static_cast<std::int64_t>(s.samples.size()));
+    for (std::size_t i = 1; i < s.samples.size(); ++i) {
+      const glm::vec2 d = s.samples[i].position - s.samples[i - 1].position;
+      error += std::hypot(d.x - 2.0f, d.y - 1.0f);
+      ++steps;
+    }
+  }
+  ASSERT_GT(steps, 1000);
+  EXPECT_LT(error / steps, 0.5) << "mean error of a stroke's step, px a frame";
+  // Frames 0..40 were analysed: strokes seeded at 0 that stay in the picture live through all 41.
+  EXPECT_EQ(longest, 41);
+  const auto whole = std::count_if(strokes.begin(), strokes.end(), [](const live::Stroke& s) { return s.samples.size() == 41; });
+  EXPECT_GT(whole, 500) << "most strokes of the first frame follow the pan to the end";
+}
+
+TEST(Strokes, TaperFromZeroAndNeverDrawnOutsideTheirLife) {
+  Painter painter("synth:ball?size=320x240&frames=40");
+  painter.engine->step_until(30);
+  const std::vector<live::Stroke> strokes = painter.style.strokes();
+  live::SliceBatch batch;
+  for (double t : {8.0, 12.5, 15.0, 19.75}) {
+    painter.slice(t, batch);
+    std::size_t living = 0;
+    for (const live::Stroke& s : strokes) {
+      const bool inside = static_cast<double>(s.first) < t && (!s.ended || static_cast<double>(s.last()) > t) &&
+                          static_cast<double>(s.last()) >= t;
+      living += inside;
+    }
+    EXPECT_EQ(batch.sprites.size(), living) << "t " << t << ": exactly the strokes alive (strictly) at t are drawn";
+  }
+}
+
+// A still picture, left half one colour and right half another, under a
+// texture that moves right: strokes crossing the middle break there.
+TEST(Strokes, BreakInTwoAtAColourStep) {
+  live::ParamSet params;
+  live::ImpressionistStyle style(3);
+  style.declare(params);
+  live::declare_analysis_params(params);
+  live::ParamSnapshot snapshot;
+  params.snapshot(snapshot);
+  live::VideoCube cube(10, 10);
+  live::FrameAnalyser analyser;
+  std::vector<std::uint32_t> sums;
+  cv::Mat texture(240, 400, CV_8UC3);
+  cv::randu(texture, cv::Scalar::all(0), cv::Scalar::all(40));
+  cv::GaussianBlur(texture, texture, cv::Size(0, 0), 2.0);
+  for (std::int64_t n = 0; n < 30; ++n) {
+    cv::Mat frame = texture(cv::Rect(60 - static_cast<int>(2 * n), 0, 320, 240)).clone();  // moves 2 px right a frame
+    frame(cv::Rect(0, 0, 160, 240)) += cv::Scalar(200, 40, 40);
+    frame(cv::Rect(160, 0, 160, 240)) += cv::Scalar(40, 40, 200);
+    auto pixels = std::make_shared<capture::PixelBuffer>();
+    pixels->resize(320, 240);
+    frame.copyTo(cv::Mat(240, 320, CV_8UC3, pixels->rgb.data()));
+    capture::Frame f;
+    f.index = n;
+    f.width = 320;
+    f.height = 240;
+    f.pixels = pixels;
+    live::CubeSlot& slot = cube.prepare(n, std::move(f));
+    analyser.analyse(slot.frame, style.needs(snapshot).analysis, live::AnalysisSettings{}, n > 0 ? &cube.slot(n - 1).analysis : nullptr,
+                     slot.analysis, sums);
+    cube.publish(n);
+    style.ingest(cube, n, snapshot);
+  }
+  int breaks = 0;
+  for (const live::Stroke& s : style.strokes()) {
+    for (std::size_t i = 1; i < s.samples.size(); ++i)
+      ASSERT_LE(glm::length(s.samples[i].colour - s.samples[i - 1].colour), 50.0f) << "no stroke spans the step";
+    if (s.ended && s.samples.back().position.x > 150 && s.samples.back().position.x < 160) ++breaks;
+  }
+  EXPECT_GT(breaks, 20) << "strokes end at the step (x = 160) as they reach it";
+}
+
+TEST(Strokes, AFixedSeedPaintsTheSameFrames) {
+  auto paint = [] {
+    Painter painter("synth:ball?size=320x240&frames=30");
+    painter.engine->step_until(25);
+    live::SliceBatch batch;
+    painter.slice(14.5, batch);
+    return batch.sprites;
+  };
+  const auto a = paint(), b = paint();
+  ASSERT_EQ(a.size(), b.size());
+  ASSERT_FALSE(a.empty());
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    ASSERT_EQ(a[i].centre, b[i].centre) << i;
+    ASSERT_EQ(a[i].angle, b[i].angle) << i;
+    ASSERT_EQ(a[i].colour, b[i].colour) << i;
+  }
 }
 
 }  // namespace
