@@ -143,6 +143,27 @@ void collect_stages(live::StageTimes& times, SessionStats& stats) {
 
 SessionResult bad_input(std::string error) { return {2, std::move(error), {}}; }
 
+// How many primitives each frame's batch held: a preallocated ring, summarised at the end.
+class DrawnCounts {
+ public:
+  DrawnCounts() : counts_(4096, 0) {}
+  void add(const live::SliceBatch& batch) {
+    counts_[count_++ % counts_.size()] = static_cast<std::int64_t>(batch.sprites.size() + batch.polygons.size());
+  }
+  void summarise(SessionStats& stats) const {
+    const std::size_t n = std::min(count_, counts_.size());
+    if (n == 0) return;
+    std::vector<std::int64_t> sorted(counts_.begin(), counts_.begin() + static_cast<std::ptrdiff_t>(n));
+    std::sort(sorted.begin(), sorted.end());
+    stats.drawn_median = sorted[n / 2];
+    stats.drawn_max = sorted.back();
+  }
+
+ private:
+  std::vector<std::int64_t> counts_;
+  std::size_t count_ = 0;
+};
+
 // The catalog index a style action names; empty: the one after `active`.
 std::optional<std::size_t> style_for_action(std::string_view target, std::size_t active) {
   const auto& catalog = live::style_catalog();
@@ -198,6 +219,7 @@ std::string write_stats(const SessionStats& stats, const std::string& path) {
   json["caught_up"] = stats.caught_up;
   json["held"] = stats.held;
   json["renderer"] = stats.renderer;
+  json["drawn"] = {{"median", stats.drawn_median}, {"max", stats.drawn_max}};
   if (stats.recorded_frames > 0 || stats.recording_dropped > 0)
     json["recording"] = {{"frames", stats.recorded_frames}, {"dropped", stats.recording_dropped}};
   json["size"] = {stats.width, stats.height};
@@ -284,6 +306,7 @@ SessionResult run_render(const SessionOptions& options, const FrameCallback& on_
   live::ParamSnapshot snapshot;
   live::SliceBatch batch;
   const bool show_analysis = options.show == "analysis";
+  DrawnCounts drawn;
   const live::AnalysisParamIds analysis_ids = live::find_analysis_params(p.params);
   live::StageTimes& times = engine.times();
 
@@ -334,6 +357,7 @@ SessionResult run_render(const SessionOptions& options, const FrameCallback& on_
       const live::SliceContext slice_context{gpu.ring.oldest(), gpu.ring.newest(), gpu.ring.width(),
                                              gpu.ring.height(), p.width, p.height};
       engine.style(engine.active_style()).slice(t, snapshot, slice_context, batch);
+      drawn.add(batch);
     }
     {
       live::ScopedStage timer(times, live::Stage::draw);
@@ -370,6 +394,7 @@ SessionResult run_render(const SessionOptions& options, const FrameCallback& on_
   result.stats.end_to_end_fps = wall > 0 ? static_cast<double>(result.stats.frames_out) / wall : 0.0;
   collect_stages(times, result.stats);
   collect_counters(controls, result.stats);
+  drawn.summarise(result.stats);
   if (!options.stats_file.empty())
     if (error = write_stats(result.stats, options.stats_file); !error.empty()) return {1, error, result.stats};
   return result;
@@ -454,6 +479,7 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
   live::ParamSnapshot snapshot;
   live::SliceBatch batch;
   const bool show_analysis = options.show == "analysis";
+  DrawnCounts drawn;
   const live::AnalysisParamIds analysis_ids = live::find_analysis_params(p.params);
   live::StageTimes& times = engine.times();
   std::vector<std::string> messages;
@@ -645,6 +671,7 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
       const live::SliceContext slice_context{gpu.ring.oldest(), gpu.ring.newest(), gpu.ring.width(),
                                              gpu.ring.height(), p.width, p.height};
       engine.style(shown_style).slice(*t, snapshot, slice_context, batch);
+      drawn.add(batch);
     }
     {
       live::ScopedStage timer(times, live::Stage::draw);
@@ -699,6 +726,7 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
   collect_stages(times, result.stats);
   collect_controls(controls, result.stats);
   collect_counters(controls, result.stats);
+  drawn.summarise(result.stats);
   if (!options.stats_file.empty())
     if (error = write_stats(result.stats, options.stats_file); !error.empty()) return {1, error, result.stats};
   return result;

@@ -88,6 +88,8 @@ struct SessionStats {
   std::uint64_t control_events = 0, control_bad = 0, control_coalesced = 0, control_dropped = 0;
   int width = 0, height = 0;
   std::vector<StageStats> stages;
+  // What the style drew a frame: sprites and polygons (the impressionist's strokes are its sprites).
+  std::int64_t drawn_median = 0, drawn_max = 0;
 };
 
 struct SessionResult {
