@@ -10,7 +10,9 @@
 
 #include <glm/geometric.hpp>
 
+#include "app/session.hpp"
 #include "live/engine.hpp"
+#include "render/render_target.hpp"
 #include "live/frame_analyser.hpp"
 #include "live/spline_fit.hpp"
 #include "live/styles/impressionist.hpp"
@@ -233,6 +235,46 @@ TEST(Strokes, AFixedSeedPaintsTheSameFrames) {
     ASSERT_EQ(a[i].angle, b[i].angle) << i;
     ASSERT_EQ(a[i].colour, b[i].colour) << i;
   }
+}
+
+capture::PixelBuffer blurred(const capture::PixelBuffer& image) {
+  capture::PixelBuffer out = image;
+  const cv::Mat in(image.height, image.width, CV_8UC3, const_cast<std::uint8_t*>(image.rgb.data()));
+  cv::Mat result(out.height, out.width, CV_8UC3, out.rgb.data());
+  cv::GaussianBlur(in, result, cv::Size(0, 0), 1.5);
+  return out;
+}
+
+// The look, from a committed recording. Tolerance: the image blurred by
+// 1.5 px within 32 dB PSNR of the reference. The painting may differ stroke
+// by stroke on another CPU (the flow's SIMD differs, like a new seed: about
+// 35 dB blurred), but not in its look: the source video itself is 24 dB away.
+// On one machine a fixed seed repeats exactly.
+TEST(ImpressionistGolden, StreetLooksAsItDid) {
+  auto paint = [] {
+    app::SessionOptions o;
+    o.input = (test::recordings_folder() / "street-640x480.mp4").string();
+    o.style = "impressionist";
+    o.width = 320;
+    o.height = 240;
+    o.frames = 21;
+    o.presets_folder = "/nonexistent";
+    capture::PixelBuffer last;
+    app::SessionStats stats;
+    const app::SessionResult result = app::run_render(o, [&](app::FrameReport& r) { last = r.target->read_back(); });
+    EXPECT_EQ(result.exit_code, 0) << result.error;
+    EXPECT_GT(result.stats.drawn_median, 500) << "strokes drawn a frame";
+    return last;
+  };
+  const capture::PixelBuffer image = paint();
+  EXPECT_EQ(paint().rgb, image.rgb) << "a fixed seed paints the same frame twice";
+  const std::filesystem::path reference = test::golden_folder() / "impressionist_street.png";
+  if (test::updating_golden()) {
+    test::write_png(reference, image);
+    GTEST_SKIP() << "wrote " << reference;
+  }
+  const double db = test::psnr(blurred(image), blurred(test::read_png(reference)));
+  EXPECT_GE(db, 32.0) << "differs from " << reference << " (blurred PSNR " << db << " dB)";
 }
 
 }  // namespace

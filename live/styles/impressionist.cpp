@@ -85,8 +85,8 @@ void ImpressionistStyle::declare(ParamSet& params) {
   break_distance_ = params.add_real("impressionist.break_distance", 0.0, 442.0, 50.0, "RGB",
                                     "a stroke breaks in two where its colour jumps by more than this", ReadAt::ingest);
   taper_ = params.add_integer("impressionist.taper", 0, 30, 6, "size grows from 0 and shrinks back over this many frames at the ends");
-  length_ = params.add_real("impressionist.length", 0.002, 0.3, 0.035, "x width", "stroke length, in output widths");
-  width_ = params.add_real("impressionist.width", 0.001, 0.15, 0.012, "x width", "stroke width, in output widths");
+  length_ = params.add_real("impressionist.length", 0.002, 0.3, 0.028, "x width", "stroke length, in output widths");
+  width_ = params.add_real("impressionist.width", 0.001, 0.15, 0.010, "x width", "stroke width, in output widths");
   atlas_ = params.add_choice("impressionist.atlas", {"paint", "soft"}, 0, "brush image: a paint stroke or a soft dab");
   gamma_r_ = params.add_real("impressionist.gamma_r", 0.2, 5.0, 1.0, "", "gamma of red");
   gamma_g_ = params.add_real("impressionist.gamma_g", 0.2, 5.0, 1.0, "", "gamma of green");
@@ -234,7 +234,8 @@ void ImpressionistStyle::grow(const VideoCube& cube, std::int64_t n, const Param
 
 void ImpressionistStyle::slice(double t, const ParamSnapshot& params, const SliceContext& context, SliceBatch& batch) const {
   const float density = params.real(density_);
-  const double taper = params.integer(taper_);
+  // The frame-by-frame painter (coherence 0) draws each frame's strokes whole: no taper.
+  const double taper = params[coherence_] >= 0.999 ? params.integer(taper_) : params.integer(taper_) * params[coherence_];
   const float size_scale = params.real(size_.scale), size_offset = params.real(size_.offset);
   const float length = params.real(length_), width = params.real(width_), jitter = params.real(jitter_);
   const float aspect = context.output_height > 0 ? static_cast<float>(context.output_width) / context.output_height : 1.0f;
@@ -253,7 +254,9 @@ void ImpressionistStyle::slice(double t, const ParamSnapshot& params, const Slic
   std::size_t drawn = 0;
   for (const Stroke& s : strokes_) {
     if (s.samples.empty()) continue;
-    if (static_cast<double>(s.first) > t || static_cast<double>(s.last()) < t) continue;
+    // Without a taper a stroke covers the half frame either side of its samples.
+    const double reach = taper > 0 ? 0.0 : 0.5;
+    if (static_cast<double>(s.first) - reach > t || static_cast<double>(s.last()) + reach <= t) continue;
     if (s.seed >= density) continue;
     // Taper: 0 at birth and, once ended, at the last frame.
     double grown = taper > 0 ? (t - static_cast<double>(s.first)) / taper : 1.0;
