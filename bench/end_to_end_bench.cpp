@@ -31,7 +31,8 @@ nlohmann::json to_json(const cubism::app::SessionStats& stats) {
   return {{"frames_in", stats.frames_in},     {"frames_out", stats.frames_out},
           {"render_fps", stats.render_fps},   {"end_to_end_fps", stats.end_to_end_fps},
           {"renderer", stats.renderer},       {"width", stats.width},
-          {"height", stats.height},           {"stages", stages}};
+          {"height", stats.height},           {"stages", stages},
+          {"drawn_median", stats.drawn_median}};
 }
 
 double stage_median(const cubism::app::SessionStats& stats, const std::string& name) {
@@ -68,6 +69,8 @@ int main(int argc, char** argv) {
         "mosaic.time_offset.var=4", "mosaic.texture=border"},
        false},
       {"mosaic 16x12, end to end to H.264", "mosaic", {"mosaic.grid_x=16", "mosaic.grid_y=12"}, true},
+      {"impressionist defaults, analysis + slice + draw", "impressionist", {}, false},
+      {"impressionist defaults, end to end to H.264", "impressionist", {}, true},
   };
 
   const std::filesystem::path scratch =
@@ -75,8 +78,8 @@ int main(int argc, char** argv) {
   std::filesystem::create_directories(scratch);
   nlohmann::json results = nlohmann::json::array();
   int status = 0;
-  std::printf("%-44s %10s %12s %9s %9s %9s %9s\n", ("case at " + size).c_str(),
-              "render_fps", "end_to_end", "decode", "slice", "draw", "output");
+  std::printf("%-44s %10s %12s %9s %9s %9s %9s %9s %7s\n", ("case at " + size).c_str(),
+              "render_fps", "end_to_end", "decode", "analysis", "slice", "draw", "output", "drawn");
   for (const Case& c : cases) {
     cubism::app::SessionOptions options;
     options.input = input;
@@ -92,9 +95,9 @@ int main(int argc, char** argv) {
       continue;
     }
     const auto& s = result.stats;
-    std::printf("%-44s %10.1f %12.1f %7.3fms %7.3fms %7.3fms %7.3fms\n", c.name.c_str(), s.render_fps,
-                s.end_to_end_fps, stage_median(s, "capture"), stage_median(s, "slice"), stage_median(s, "draw"),
-                stage_median(s, "output"));
+    std::printf("%-44s %10.1f %12.1f %7.3fms %7.3fms %7.3fms %7.3fms %7.3fms %7lld\n", c.name.c_str(), s.render_fps,
+                s.end_to_end_fps, stage_median(s, "capture"), stage_median(s, "analysis"), stage_median(s, "slice"),
+                stage_median(s, "draw"), stage_median(s, "output"), static_cast<long long>(s.drawn_median));
     nlohmann::json entry = to_json(s);
     entry["case"] = c.name;
     results.push_back(entry);

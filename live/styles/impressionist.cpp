@@ -80,7 +80,7 @@ ImpressionistStyle::ImpressionistStyle(std::uint64_t seed)
 
 void ImpressionistStyle::declare(ParamSet& params) {
   density_ = params.add_real("impressionist.density", 0.0, 1.0, 1.0, "", "fraction of the strokes drawn (fewer: faster, calmer)");
-  spacing_ = params.add_integer("impressionist.spacing", 3, 32, 6,
+  spacing_ = params.add_integer("impressionist.spacing", 3, 32, 10,
                                 "seeding cell in analysis pixels: a new stroke where a cell has none", ReadAt::ingest);
   break_distance_ = params.add_real("impressionist.break_distance", 0.0, 442.0, 50.0, "RGB",
                                     "a stroke breaks in two where its colour jumps by more than this", ReadAt::ingest);
