@@ -97,7 +97,7 @@ void ImpressionistStyle::declare(ParamSet& params) {
   orientation_.smooth = params.add_integer("impressionist.orientation.smooth", 0, 3, 1, "orientation curve on knots 2, 4, 8, 16 frames apart (less turning)");
   orientation_.scale = params.add_real("impressionist.orientation.scale", 0.0, 4.0, 1.0, "x", "orientation multiplied");
   orientation_.offset = params.add_real("impressionist.orientation.offset", -180.0, 180.0, 0.0, "deg", "orientation turned");
-  size_.smooth = params.add_integer("impressionist.size.smooth", 0, 3, 0, "position curve smoothing (knots 2 .. 16 frames apart)");
+  position_smooth_ = params.add_integer("impressionist.position.smooth", 0, 3, 0, "position curve smoothing (knots 2 .. 16 frames apart)");
   size_.scale = params.add_real("impressionist.size.scale", 0.0, 4.0, 1.0, "x", "stroke size multiplied");
   size_.offset = params.add_real("impressionist.size.offset", -0.05, 0.05, 0.0, "x width", "stroke length and width added");
   colour_.smooth = params.add_integer("impressionist.colour.smooth", 0, 3, 1, "colour curve smoothing (knots 2 .. 16 frames apart)");
@@ -107,7 +107,7 @@ void ImpressionistStyle::declare(ParamSet& params) {
 
 StyleNeeds ImpressionistStyle::needs(const ParamSnapshot& params) const {
   StyleNeeds needs;
-  const int smooth = std::max({params.integer(orientation_.smooth), params.integer(size_.smooth), params.integer(colour_.smooth)});
+  const int smooth = std::max({params.integer(orientation_.smooth), params.integer(position_smooth_), params.integer(colour_.smooth)});
   needs.lookahead = std::max(params.integer(taper_), fit(smooth).radius());
   needs.past = needs.lookahead;
   needs.analysis.flow = true;
@@ -243,7 +243,7 @@ void ImpressionistStyle::slice(double t, const ParamSnapshot& params, const Slic
   const float colour_scale = params.real(colour_.scale), colour_offset = params.real(colour_.offset);
   const glm::vec3 inverse_gamma(1.0f / params.real(gamma_r_), 1.0f / params.real(gamma_g_), 1.0f / params.real(gamma_b_));
   const Pattern atlas = params.integer(atlas_) == 0 ? Pattern::paint_stroke : Pattern::soft_brush;
-  const SplineFit& position_fit = fit(params.integer(size_.smooth));
+  const SplineFit& position_fit = fit(params.integer(position_smooth_));
   const SplineFit& orientation_fit = fit(params.integer(orientation_.smooth));
   const SplineFit& colour_fit = fit(params.integer(colour_.smooth));
   batch.background = {0.0f, 0.0f, 0.0f, 1.0f};

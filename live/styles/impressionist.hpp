@@ -71,7 +71,8 @@ class ImpressionistStyle final : public Style {
   std::array<SplineFit, 4> fits_;  // smoothing levels 0..3: knots every 2, 4, 8, 16 frames
   ParamId density_ = -1, spacing_ = -1, break_distance_ = -1, taper_ = -1, length_ = -1, width_ = -1;
   ParamId atlas_ = -1, gamma_r_ = -1, gamma_g_ = -1, gamma_b_ = -1, coherence_ = -1, jitter_ = -1;
-  Curve orientation_, size_, colour_;
+  Curve orientation_, size_, colour_;  // size_ has scale and offset only: its curve is the taper
+  ParamId position_smooth_ = -1;
 
   mutable std::mutex mutex_;
   std::vector<Stroke> strokes_;  // by id
