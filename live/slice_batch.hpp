@@ -26,6 +26,12 @@ enum class Pattern : std::int8_t {
   photo_border = 2,
   paper = 3,
   bubble = 4,
+  // Impressionist brushes (a stroke along x, across y).
+  jellybean = 5,
+  leaf = 6,
+  butterfly = 7,   // its width flaps over the stroke's life (the style modulates it)
+  bristle = 8,     // a dry brush: streaks with gaps
+  flat_brush = 9,  // a flat brush: square ends, even paint
 };
 
 // Coordinates: output space is [0,1]^2, x right, y down. Texture space for

@@ -1,4 +1,5 @@
-// PatternLibrary: the procedural brush, border, paper and bubble images.
+// PatternLibrary: the procedural brush, border, paper and bubble images, and
+// the impressionist's atlases (jellybeans, leaves, butterflies, bristle and flat brushes).
 #include "render/pattern_library.hpp"
 
 #include <algorithm>
@@ -84,6 +85,57 @@ void shade(int layer, int x, int y, float& grey, float& alpha) {
       const float highlight = std::exp(-(hx * hx + hy * hy) * 120.0f);
       grey = std::min(1.0f, 0.98f - 0.45f * rim + 0.3f * highlight);
       alpha = 1.0f - smoothstep(0.97f, 1.0f, r);
+      break;
+    }
+    case live::Pattern::jellybean: {
+      // A bent capsule with a glossy highlight near its top.
+      const float ax = cx * 2.0f, ay = cy * 2.0f + 0.22f * (ax * ax - 0.4f);
+      const float shape = std::pow(std::abs(ax), 4.0f) + (ay * ay) / 0.7f;
+      alpha = 1.0f - smoothstep(0.82f, 1.0f, shape);
+      const float hx = ax + 0.35f, hy = ay + 0.35f;
+      grey = std::min(1.0f, 0.78f + 0.5f * std::exp(-(hx * hx * 6.0f + hy * hy * 40.0f)) - 0.12f * ay);
+      break;
+    }
+    case live::Pattern::leaf: {
+      // A pointed lens with a darker central vein and side veins.
+      const float ax = cx * 2.0f, ay = cy * 2.0f;
+      const float half_width = 0.95f * (1.0f - ax * ax);
+      alpha = 1.0f - smoothstep(half_width - 0.08f, half_width, std::abs(ay));
+      const float vein = std::exp(-ay * ay * 900.0f);
+      const float side = std::exp(-std::pow(std::sin((ax * 6.0f - std::abs(ay) * 4.0f) * 3.14159f), 2.0f) * 30.0f);
+      grey = 0.88f - 0.35f * vein - 0.15f * side * (std::abs(ay) < half_width * 0.9f ? 1.0f : 0.0f);
+      break;
+    }
+    case live::Pattern::butterfly: {
+      // Body along x; fore and hind wings either side, with eye spots.
+      const float ax = cx * 2.0f, ay = std::abs(cy * 2.0f);
+      auto lobe = [](float x, float y, float ox, float oy, float rx, float ry) {
+        const float dx = (x - ox) / rx, dy = (y - oy) / ry;
+        return dx * dx + dy * dy;
+      };
+      const float fore = lobe(ax, ay, 0.25f, 0.5f, 0.55f, 0.5f), hind = lobe(ax, ay, -0.35f, 0.45f, 0.4f, 0.45f);
+      const float body = lobe(ax, ay, 0.0f, 0.0f, 0.8f, 0.08f);
+      const float wings = std::min(fore, hind);
+      alpha = std::max(1.0f - smoothstep(0.85f, 1.0f, wings), 1.0f - smoothstep(0.7f, 1.0f, body));
+      const float spot = std::exp(-lobe(ax, ay, 0.32f, 0.55f, 0.16f, 0.16f) * 2.5f);
+      grey = body < 1.0f ? 0.25f : 0.92f - 0.6f * spot - 0.25f * smoothstep(0.55f, 0.95f, wings);
+      break;
+    }
+    case live::Pattern::bristle: {
+      // A dry brush: streaks along x that break up towards the tail.
+      const float along = std::abs(cx) * 2.0f, across = std::abs(cy) * 2.0f;
+      const float streak = value_noise(static_cast<float>(x) * 0.15f, static_cast<float>(y) * 2.5f, 8, 21);
+      const float dryness = smoothstep(-0.2f, 1.0f, cx * 2.0f);  // drier towards +x
+      const float body = (1.0f - smoothstep(0.85f, 1.0f, along)) * (1.0f - smoothstep(0.7f, 0.9f, across));
+      alpha = body * smoothstep(0.25f + 0.45f * dryness, 0.35f + 0.45f * dryness, streak);
+      grey = 0.75f + 0.25f * streak;
+      break;
+    }
+    case live::Pattern::flat_brush: {
+      // A flat brush: square ends, even paint, faint streaks along x.
+      const float along = std::abs(cx) * 2.0f, across = std::abs(cy) * 2.0f;
+      alpha = (1.0f - smoothstep(0.9f, 0.98f, along)) * (1.0f - smoothstep(0.82f, 0.95f, across));
+      grey = 0.9f + 0.1f * value_noise(static_cast<float>(x) * 0.2f, static_cast<float>(y) * 3.0f, 8, 23);
       break;
     }
     default:

@@ -13,7 +13,7 @@ namespace cubism::render {
 class PatternLibrary {
  public:
   static constexpr int kSize = 256;
-  static constexpr int kLayers = 5;  // live::Pattern soft_brush .. bubble
+  static constexpr int kLayers = 10;  // live::Pattern soft_brush .. flat_brush
 
   PatternLibrary();
   ~PatternLibrary();

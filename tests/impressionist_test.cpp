@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdlib>
 #include <random>
 
 #include <opencv2/core.hpp>
@@ -12,6 +13,7 @@
 
 #include "app/session.hpp"
 #include "live/engine.hpp"
+#include "render/pattern_library.hpp"
 #include "render/render_target.hpp"
 #include "live/frame_analyser.hpp"
 #include "live/spline_fit.hpp"
@@ -234,6 +236,51 @@ TEST(Strokes, AFixedSeedPaintsTheSameFrames) {
     ASSERT_EQ(a[i].centre, b[i].centre) << i;
     ASSERT_EQ(a[i].angle, b[i].angle) << i;
     ASSERT_EQ(a[i].colour, b[i].colour) << i;
+  }
+}
+
+// Each brush atlas is a shape that covers part of its square, with inner
+// detail (highlights, veins, spots, streaks), and no two are alike.
+TEST(Atlases, AreShapesWithDetailAndDifferFromEachOther) {
+  std::vector<std::vector<std::uint8_t>> layers;
+  for (live::Pattern p : {live::Pattern::paint_stroke, live::Pattern::soft_brush, live::Pattern::jellybean,
+                          live::Pattern::leaf, live::Pattern::butterfly, live::Pattern::bristle, live::Pattern::flat_brush}) {
+    const std::vector<std::uint8_t> rgba = render::PatternLibrary::generate(static_cast<int>(p));
+    double alpha = 0, grey = 0, grey_square = 0;
+    std::size_t opaque = 0;
+    for (std::size_t i = 0; i < rgba.size(); i += 4) {
+      alpha += rgba[i + 3] / 255.0;
+      if (rgba[i + 3] > 128) {
+        grey += rgba[i];
+        grey_square += static_cast<double>(rgba[i]) * rgba[i];
+        ++opaque;
+      }
+    }
+    const double coverage = alpha / (rgba.size() / 4.0);
+    EXPECT_GT(coverage, 0.2) << static_cast<int>(p);
+    EXPECT_LT(coverage, 0.9) << static_cast<int>(p);
+    if (p != live::Pattern::soft_brush) {
+      const double mean = grey / opaque, spread = std::sqrt(grey_square / opaque - mean * mean);
+      EXPECT_GT(spread, 3.0) << static_cast<int>(p) << ": no inner detail";
+    }
+    for (const auto& other : layers) EXPECT_NE(other, rgba) << static_cast<int>(p);
+    layers.push_back(rgba);
+  }
+  // A look at them, tinted, side by side on white (the docs keep one).
+  if (const char* out = std::getenv("CUBISM_ATLAS_PNG")) {
+    const int size = render::PatternLibrary::kSize;
+    capture::PixelBuffer strip;
+    strip.resize(size * static_cast<int>(layers.size()), size);
+    const float tint[3] = {0.85f, 0.45f, 0.2f};
+    for (std::size_t k = 0; k < layers.size(); ++k)
+      for (int y = 0; y < size; ++y)
+        for (int x = 0; x < size; ++x) {
+          const std::uint8_t* src = &layers[k][(static_cast<std::size_t>(y) * size + x) * 4];
+          std::uint8_t* dst = &strip.rgb[(static_cast<std::size_t>(y) * strip.width + k * size + x) * 3];
+          const float a = src[3] / 255.0f;
+          for (int c = 0; c < 3; ++c) dst[c] = static_cast<std::uint8_t>(255.0f * (1 - a) + src[0] * tint[c] * a);
+        }
+    test::write_png(out, strip);
   }
 }
 

@@ -87,7 +87,9 @@ void ImpressionistStyle::declare(ParamSet& params) {
   taper_ = params.add_integer("impressionist.taper", 0, 30, 6, "size grows from 0 and shrinks back over this many frames at the ends");
   length_ = params.add_real("impressionist.length", 0.002, 0.3, 0.028, "x width", "stroke length, in output widths");
   width_ = params.add_real("impressionist.width", 0.001, 0.15, 0.010, "x width", "stroke width, in output widths");
-  atlas_ = params.add_choice("impressionist.atlas", {"paint", "soft"}, 0, "brush image: a paint stroke or a soft dab");
+  atlas_ = params.add_choice("impressionist.atlas", {"paint", "soft", "jellybean", "leaf", "butterfly", "bristle", "flat"}, 0,
+                             "brush image: a paint stroke, a soft dab, jellybeans, leaves, butterflies (they flap), "
+                             "a dry bristle brush or a flat brush");
   gamma_r_ = params.add_real("impressionist.gamma_r", 0.2, 5.0, 1.0, "", "gamma of red");
   gamma_g_ = params.add_real("impressionist.gamma_g", 0.2, 5.0, 1.0, "", "gamma of green");
   gamma_b_ = params.add_real("impressionist.gamma_b", 0.2, 5.0, 1.0, "", "gamma of blue");
@@ -242,7 +244,9 @@ void ImpressionistStyle::slice(double t, const ParamSnapshot& params, const Slic
   const double turn_scale = params[orientation_.scale], turn_offset = params[orientation_.offset] * kPi / 180.0;
   const float colour_scale = params.real(colour_.scale), colour_offset = params.real(colour_.offset);
   const glm::vec3 inverse_gamma(1.0f / params.real(gamma_r_), 1.0f / params.real(gamma_g_), 1.0f / params.real(gamma_b_));
-  const Pattern atlas = params.integer(atlas_) == 0 ? Pattern::paint_stroke : Pattern::soft_brush;
+  static constexpr Pattern kAtlases[] = {Pattern::paint_stroke, Pattern::soft_brush, Pattern::jellybean, Pattern::leaf,
+                                         Pattern::butterfly,    Pattern::bristle,    Pattern::flat_brush};
+  const Pattern atlas = kAtlases[std::clamp(params.integer(atlas_), 0, 6)];
   const SplineFit& position_fit = fit(params.integer(position_smooth_));
   const SplineFit& orientation_fit = fit(params.integer(orientation_.smooth));
   const SplineFit& colour_fit = fit(params.integer(colour_.smooth));
@@ -277,6 +281,10 @@ void ImpressionistStyle::slice(double t, const ParamSnapshot& params, const Slic
     const float variation = 0.75f + 0.5f * hash01(seed_, s.id, 2);
     sprite.size = glm::vec2((length * variation * size_scale + size_offset) * size,
                             (width * variation * size_scale + size_offset) * size * aspect);
+    if (atlas == Pattern::butterfly) {  // wings flap: a beat every 6 frames, each its own phase
+      const double phase = (t - static_cast<double>(s.first)) / 6.0 + s.seed;
+      sprite.size.y *= static_cast<float>(0.3 + 0.7 * std::abs(std::cos(kPi * phase)));
+    }
     sprite.angle = static_cast<float>(-angle);  // counter-clockwise on screen; the field's angles turn clockwise (y down)
     sprite.colour = glm::vec4(colour, 1.0f);
     sprite.material = Material::atlas;
