@@ -224,7 +224,11 @@ void Renderer::draw(const live::SliceBatch& batch, const FrameRing& ring, const 
   glUseProgram(sprite_program_.id());
   set_common_uniforms(sprite_uniforms_, ring, target);
   glBindVertexArray(sprite_vao_);
+  // The video background is opaque and covers the frame: no blending (on a
+  // software rasteriser that is a read of every pixel saved).
+  glDisable(GL_BLEND);
   draw_sprites(0, first_batch_sprite, false);
+  glEnable(GL_BLEND);
 
   if (!polygon_vertices_.empty()) {
     glDisable(GL_DEPTH_TEST);
