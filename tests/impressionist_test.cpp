@@ -221,6 +221,37 @@ TEST(Strokes, BreakInTwoAtAColourStep) {
   EXPECT_GT(breaks, 20) << "strokes end at the step (x = 160) as they reach it";
 }
 
+// Noise curves wander within their amplitude and smoothly (the same knots as the curve).
+TEST(Strokes, NoiseCurvesWanderWithinTheirAmplitudeAndSmoothly) {
+  Painter plain("synth:ball?size=320x240&frames=30");
+  Painter noisy("synth:ball?size=320x240&frames=30", {"impressionist.orientation.noise=30", "impressionist.colour.noise=20"});
+  plain.engine->step_until(25);
+  noisy.engine->step_until(25);
+  live::SliceBatch a, b, c, d;
+  plain.slice(14.3, a);  // between frames: births and ends happen on them, so the same strokes show
+  noisy.slice(14.3, b);
+  noisy.slice(14.4, c);
+  plain.slice(14.4, d);
+  ASSERT_EQ(a.sprites.size(), b.sprites.size()) << "noise moves strokes' looks, not the strokes";
+  ASSERT_EQ(b.sprites.size(), c.sprites.size());
+  ASSERT_EQ(c.sprites.size(), d.sprites.size());
+  double turned = 0, worst_turn = 0, worst_step = 0, worst_colour = 0;
+  for (std::size_t i = 0; i < a.sprites.size(); ++i) {
+    double turn = std::remainder(static_cast<double>(b.sprites[i].angle - a.sprites[i].angle), M_PI);
+    turned += std::abs(turn);
+    worst_turn = std::max(worst_turn, std::abs(turn));
+    // The noise alone (noisy minus plain) a tenth of a frame later.
+    const double later = std::remainder(static_cast<double>(c.sprites[i].angle - d.sprites[i].angle), M_PI);
+    worst_step = std::max(worst_step, std::abs(std::remainder(later - turn, M_PI)));
+    for (int k = 0; k < 3; ++k)
+      worst_colour = std::max(worst_colour, std::abs(static_cast<double>(b.sprites[i].colour[k] - a.sprites[i].colour[k])));
+  }
+  EXPECT_GT(turned / a.sprites.size(), 2.0 * M_PI / 180.0) << "the strokes turned";
+  EXPECT_LE(worst_turn, 30.0 * M_PI / 180.0 + 1e-4) << "within the amplitude";
+  EXPECT_LT(worst_step, 6.0 * M_PI / 180.0) << "a tenth of a frame later the noise has barely moved";
+  EXPECT_LE(worst_colour, 20.0 / 255.0 + 1e-4);
+}
+
 TEST(Strokes, AFixedSeedPaintsTheSameFrames) {
   auto paint = [] {
     Painter painter("synth:ball?size=320x240&frames=30");

@@ -73,6 +73,17 @@ T evaluate(const Stroke& stroke, double t, const SplineFit& fit, Get&& get) {
   return value;
 }
 
+// A noise curve of the same structure as the parameter curves: a quadratic
+// B-spline on the same knots with stable random control points in -1..1.
+float noise_at(std::uint64_t seed, const Stroke& stroke, double t, int knot_spacing, std::uint64_t salt) {
+  const SplineWeights w = spline_weights(t, knot_spacing);
+  float value = 0.0f;
+  for (int k = 0; k < 3; ++k)
+    value += w.w[static_cast<std::size_t>(k)] *
+             (2.0f * hash01(seed ^ salt, stroke.id, static_cast<std::uint64_t>(w.first + k)) - 1.0f);
+  return value;
+}
+
 }  // namespace
 
 ImpressionistStyle::ImpressionistStyle(std::uint64_t seed)
@@ -99,12 +110,15 @@ void ImpressionistStyle::declare(ParamSet& params) {
   orientation_.smooth = params.add_integer("impressionist.orientation.smooth", 0, 3, 1, "orientation curve on knots 2, 4, 8, 16 frames apart (less turning)");
   orientation_.scale = params.add_real("impressionist.orientation.scale", 0.0, 4.0, 1.0, "x", "orientation multiplied");
   orientation_.offset = params.add_real("impressionist.orientation.offset", -180.0, 180.0, 0.0, "deg", "orientation turned");
+  orientation_.noise = params.add_real("impressionist.orientation.noise", 0.0, 90.0, 0.0, "deg", "a wandering turn of each stroke, on the curve's knots");
   position_smooth_ = params.add_integer("impressionist.position.smooth", 0, 3, 0, "position curve smoothing (knots 2 .. 16 frames apart)");
   size_.scale = params.add_real("impressionist.size.scale", 0.0, 4.0, 1.0, "x", "stroke size multiplied");
   size_.offset = params.add_real("impressionist.size.offset", -0.05, 0.05, 0.0, "x width", "stroke length and width added");
+  size_.noise = params.add_real("impressionist.size.noise", 0.0, 1.0, 0.0, "x", "a wandering change of each stroke's size, as a share of it");
   colour_.smooth = params.add_integer("impressionist.colour.smooth", 0, 3, 1, "colour curve smoothing (knots 2 .. 16 frames apart)");
   colour_.scale = params.add_real("impressionist.colour.scale", 0.0, 2.0, 1.0, "x", "colour multiplied");
   colour_.offset = params.add_real("impressionist.colour.offset", -128.0, 128.0, 0.0, "RGB", "colour added");
+  colour_.noise = params.add_real("impressionist.colour.noise", 0.0, 128.0, 0.0, "RGB", "a wandering shift of each stroke's colour");
 }
 
 StyleNeeds ImpressionistStyle::needs(const ParamSnapshot& params) const {
@@ -243,6 +257,8 @@ void ImpressionistStyle::slice(double t, const ParamSnapshot& params, const Slic
   const float aspect = context.output_height > 0 ? static_cast<float>(context.output_width) / context.output_height : 1.0f;
   const double turn_scale = params[orientation_.scale], turn_offset = params[orientation_.offset] * kPi / 180.0;
   const float colour_scale = params.real(colour_.scale), colour_offset = params.real(colour_.offset);
+  const float colour_noise = params.real(colour_.noise), size_noise = params.real(size_.noise);
+  const double turn_noise = params[orientation_.noise] * kPi / 180.0;
   const glm::vec3 inverse_gamma(1.0f / params.real(gamma_r_), 1.0f / params.real(gamma_g_), 1.0f / params.real(gamma_b_));
   static constexpr Pattern kAtlases[] = {Pattern::paint_stroke, Pattern::soft_brush, Pattern::jellybean, Pattern::leaf,
                                          Pattern::butterfly,    Pattern::bristle,    Pattern::flat_brush};
@@ -270,15 +286,21 @@ void ImpressionistStyle::slice(double t, const ParamSnapshot& params, const Slic
     const glm::vec2 position = evaluate<glm::vec2>(s, t, position_fit, [](const StrokeSample& x) { return x.position; });
     const glm::vec2 direction = evaluate<glm::vec2>(s, t, orientation_fit, [](const StrokeSample& x) { return x.direction; });
     glm::vec3 colour = evaluate<glm::vec3>(s, t, colour_fit, [](const StrokeSample& x) { return x.colour; });
+    if (colour_noise > 0.0f)
+      colour += colour_noise * glm::vec3(noise_at(seed_, s, t, colour_fit.knot_spacing(), 11),
+                                         noise_at(seed_, s, t, colour_fit.knot_spacing(), 12),
+                                         noise_at(seed_, s, t, colour_fit.knot_spacing(), 13));
     colour = glm::clamp(colour * colour_scale + colour_offset, 0.0f, 255.0f) / 255.0f;
     colour = glm::pow(colour, inverse_gamma);
-    const double angle = 0.5 * std::atan2(direction.y, direction.x) * turn_scale + turn_offset;
+    double angle = 0.5 * std::atan2(direction.y, direction.x) * turn_scale + turn_offset;
+    if (turn_noise > 0.0) angle += turn_noise * noise_at(seed_, s, t, orientation_fit.knot_spacing(), 21);
     Sprite& sprite = batch.sprites.emplace_back();
     // Analysis pixels to output space; the jitter shifts the stroke across itself.
     const float across = (s.seed * 2.0f - 1.0f) * jitter * width;
     const glm::vec2 normal(-std::sin(static_cast<float>(angle)), std::cos(static_cast<float>(angle)));
     sprite.centre = glm::vec2(position.x / analysis_width_, position.y / analysis_height_) + normal * glm::vec2(across, across * aspect);
-    const float variation = 0.75f + 0.5f * hash01(seed_, s.id, 2);
+    float variation = 0.75f + 0.5f * hash01(seed_, s.id, 2);
+    if (size_noise > 0.0f) variation *= std::max(0.0f, 1.0f + size_noise * noise_at(seed_, s, t, position_fit.knot_spacing(), 31));
     sprite.size = glm::vec2((length * variation * size_scale + size_offset) * size,
                             (width * variation * size_scale + size_offset) * size * aspect);
     if (atlas == Pattern::butterfly) {  // wings flap: a beat every 6 frames, each its own phase

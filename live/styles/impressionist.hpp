@@ -61,7 +61,7 @@ class ImpressionistStyle final : public Style {
 
  private:
   struct Curve {  // a parameter's curve controls
-    ParamId smooth = -1, scale = -1, offset = -1;
+    ParamId smooth = -1, scale = -1, offset = -1, noise = -1;
   };
   // Grows the strokes into frame n: extension, breaks, ends, seeds, backward growth.
   void grow(const VideoCube& cube, std::int64_t n, const ParamSnapshot& params);
