@@ -289,6 +289,8 @@ SessionResult run_render(const SessionOptions& options, const FrameCallback& on_
   std::unique_ptr<render::GlContext> context = render::make_headless_context(error);
   if (!context) return {1, error, {}};
   Gpu gpu(options.shader_dir, p.width, p.height);
+  if (!options.atlas_file.empty())
+    if (error = gpu.patterns.load_user_brush(options.atlas_file); !error.empty()) return bad_input(error);
   if (error = output->begin(p.width, p.height, p.fps); !error.empty()) return bad_input(error);
 
   SessionResult result;
@@ -441,6 +443,8 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
     if (!context) return {1, error, {}};
   }
   Gpu gpu(options.shader_dir, p.width, p.height);
+  if (!options.atlas_file.empty())
+    if (error = gpu.patterns.load_user_brush(options.atlas_file); !error.empty()) return bad_input(error);
   std::unique_ptr<render::Output> output;
   render::WindowOutput* window_output = nullptr;
   if (window) {

@@ -31,6 +31,7 @@ struct SessionOptions {
   std::string stats_file;            // JSON written at the end, if set
   std::string shader_dir;            // shaders read (and, live, watched) from here
   std::string show;                  // "analysis": what the styles see, over the output (analysis.overlay picks)
+  std::string atlas_file;            // a brush image for impressionist.atlas=file
   std::string bindings_file;         // TOML bindings (live: watched and reloaded)
   std::string presets_folder;        // presets (TOML); empty: under the XDG config directory
   std::string preset;                // recalled before the first frame

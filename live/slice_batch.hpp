@@ -32,6 +32,7 @@ enum class Pattern : std::int8_t {
   butterfly = 7,   // its width flaps over the stroke's life (the style modulates it)
   bristle = 8,     // a dry brush: streaks with gaps
   flat_brush = 9,  // a flat brush: square ends, even paint
+  user_brush = 10, // a brush image the user loaded (--atlas FILE.png); until then a copy of paint_stroke
 };
 
 // Coordinates: output space is [0,1]^2, x right, y down. Texture space for

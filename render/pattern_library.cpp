@@ -5,6 +5,10 @@
 #include <algorithm>
 #include <cmath>
 
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
 #include "live/slice_batch.hpp"
 
 namespace cubism::render {
@@ -138,6 +142,9 @@ void shade(int layer, int x, int y, float& grey, float& alpha) {
       grey = 0.9f + 0.1f * value_noise(static_cast<float>(x) * 0.2f, static_cast<float>(y) * 3.0f, 8, 23);
       break;
     }
+    case live::Pattern::user_brush:
+      shade(static_cast<int>(live::Pattern::paint_stroke), x, y, grey, alpha);
+      break;
     default:
       grey = 1.0f;
       alpha = 1.0f;
@@ -176,6 +183,47 @@ PatternLibrary::PatternLibrary() {
   glTexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
   glTexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
   glTexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
+}
+
+std::string PatternLibrary::load_user_brush(const std::string& path) {
+  const cv::Mat image = cv::imread(path, cv::IMREAD_UNCHANGED);
+  if (image.empty()) return path + ": not an image OpenCV can read (a PNG with alpha is best)";
+  if (image.depth() != CV_8U) return path + ": expected 8 bits a channel";
+  cv::Mat bgra;
+  switch (image.channels()) {
+    case 1: {  // grey: dark paint on clear paper
+      cv::Mat alpha = 255 - image;
+      cv::Mat grey(image.size(), CV_8UC1, cv::Scalar(255));
+      cv::merge(std::vector<cv::Mat>{grey, grey, grey, alpha}, bgra);
+      break;
+    }
+    case 3: {
+      cv::Mat grey, alpha;
+      cv::cvtColor(image, grey, cv::COLOR_BGR2GRAY);
+      alpha = 255 - grey;
+      cv::Mat white(image.size(), CV_8UC1, cv::Scalar(255));
+      cv::merge(std::vector<cv::Mat>{white, white, white, alpha}, bgra);
+      break;
+    }
+    case 4: {
+      std::vector<cv::Mat> planes;
+      cv::split(image, planes);
+      cv::Mat grey;
+      cv::cvtColor(image, grey, cv::COLOR_BGRA2GRAY);
+      cv::merge(std::vector<cv::Mat>{grey, grey, grey, planes[3]}, bgra);
+      break;
+    }
+    default:
+      return path + ": expected grey, RGB or RGBA";
+  }
+  cv::Mat sized;
+  cv::resize(bgra, sized, cv::Size(kSize, kSize), 0, 0, cv::INTER_AREA);
+  glBindTexture(GL_TEXTURE_2D_ARRAY, texture_);
+  glPixelStorei(GL_UNPACK_ALIGNMENT, 4);
+  glTexSubImage3D(GL_TEXTURE_2D_ARRAY, 0, 0, 0, static_cast<int>(live::Pattern::user_brush), kSize, kSize, 1, GL_RGBA,
+                  GL_UNSIGNED_BYTE, sized.data);  // grey in every colour channel: the order does not matter
+  glGenerateMipmap(GL_TEXTURE_2D_ARRAY);
+  return "";
 }
 
 PatternLibrary::~PatternLibrary() {

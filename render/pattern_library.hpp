@@ -4,6 +4,7 @@
 #pragma once
 
 #include <cstdint>
+#include <string>
 #include <vector>
 
 #include "render/gl.hpp"
@@ -13,7 +14,7 @@ namespace cubism::render {
 class PatternLibrary {
  public:
   static constexpr int kSize = 256;
-  static constexpr int kLayers = 10;  // live::Pattern soft_brush .. flat_brush
+  static constexpr int kLayers = 11;  // live::Pattern soft_brush .. user_brush
 
   PatternLibrary();
   ~PatternLibrary();
@@ -21,6 +22,11 @@ class PatternLibrary {
   PatternLibrary& operator=(const PatternLibrary&) = delete;
 
   GLuint texture() const { return texture_; }
+
+  // Loads a brush image into the user_brush layer: grey (its luminance) and
+  // alpha (its alpha channel; an image without one is its own alpha, dark on
+  // clear), scaled to kSize, the stroke along x. "" or one line naming the file and what is wrong.
+  std::string load_user_brush(const std::string& path);
 
   // The RGBA8 pixels of one layer, as generated (for tests and docs).
   static std::vector<std::uint8_t> generate(int layer);

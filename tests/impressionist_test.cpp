@@ -315,6 +315,35 @@ TEST(Atlases, AreShapesWithDetailAndDifferFromEachOther) {
   }
 }
 
+// A brush the user loads (--atlas) replaces the file atlas's default.
+TEST(Atlases, AUserBrushIsLoadedAndDrawn) {
+  test::TempFolder folder("atlas");
+  capture::PixelBuffer brush;
+  brush.resize(64, 32);
+  for (int y = 0; y < 32; ++y)
+    for (int x = 0; x < 64; ++x) {
+      std::uint8_t* p = &brush.rgb[(static_cast<std::size_t>(y) * 64 + x) * 3];
+      p[0] = p[1] = p[2] = (x / 8 + y / 8) % 2 ? 0 : 255;  // grey: dark paints, white is clear
+    }
+  test::write_png(folder.path() / "checker.png", brush);
+  auto paint = [&](std::string atlas_file) {
+    app::SessionOptions o;
+    o.input = "synth:ball?size=320x240&frames=16";
+    o.style = "impressionist";
+    o.sets = {"impressionist.atlas=file"};
+    o.atlas_file = std::move(atlas_file);
+    o.presets_folder = "/nonexistent";
+    capture::PixelBuffer last;
+    // Frame 8: mid-clip (at the end of a stream every stroke tapers out to the video).
+    const app::SessionResult result = app::run_render(o, [&](app::FrameReport& r) {
+      if (r.k == 8) last = r.target->read_back();
+    });
+    EXPECT_EQ(result.exit_code, 0) << result.error;
+    return last;
+  };
+  EXPECT_NE(paint((folder.path() / "checker.png").string()).rgb, paint("").rgb);
+}
+
 capture::PixelBuffer blurred(const capture::PixelBuffer& image) {
   capture::PixelBuffer out = image;
   const cv::Mat in(image.height, image.width, CV_8UC3, const_cast<std::uint8_t*>(image.rgb.data()));
@@ -324,10 +353,11 @@ capture::PixelBuffer blurred(const capture::PixelBuffer& image) {
 }
 
 // The look, from a committed recording. Tolerance: the image blurred by
-// 1.5 px within 32 dB PSNR of the reference. The painting may differ stroke
-// by stroke on another CPU (the flow's SIMD differs, like a new seed: about
-// 35 dB blurred), but not in its look: the source video itself is 24 dB away.
-// On one machine a fixed seed repeats exactly.
+// 1.5 px within 32 dB PSNR of the reference, and under 30 dB (raw) from the
+// source frame itself (the strokes are there). The painting may differ
+// stroke by stroke on another CPU (the flow's SIMD differs, like a new seed
+// or another DIS preset: 34-35 dB blurred), but not in its look: the source
+// video is 29.7 dB away blurred. On one machine a fixed seed repeats exactly.
 TEST(ImpressionistGolden, StreetLooksAsItDid) {
   auto paint = [] {
     app::SessionOptions o;
@@ -335,11 +365,13 @@ TEST(ImpressionistGolden, StreetLooksAsItDid) {
     o.style = "impressionist";
     o.width = 320;
     o.height = 240;
-    o.frames = 21;
+    o.frames = 31;
     o.presets_folder = "/nonexistent";
     capture::PixelBuffer last;
-    app::SessionStats stats;
-    const app::SessionResult result = app::run_render(o, [&](app::FrameReport& r) { last = r.target->read_back(); });
+    // Frame 20, well inside the run: at its end every stroke tapers out to the video.
+    const app::SessionResult result = app::run_render(o, [&](app::FrameReport& r) {
+      if (r.k == 20) last = r.target->read_back();
+    });
     EXPECT_EQ(result.exit_code, 0) << result.error;
     EXPECT_GT(result.stats.drawn_median, 500) << "strokes drawn a frame";
     return last;
@@ -353,6 +385,22 @@ TEST(ImpressionistGolden, StreetLooksAsItDid) {
   }
   const double db = test::psnr(blurred(image), blurred(test::read_png(reference)));
   EXPECT_GE(db, 32.0) << "differs from " << reference << " (blurred PSNR " << db << " dB)";
+  // Not the video itself: render the mosaic's identity (no strokes) for the source frame.
+  app::SessionOptions source;
+  source.input = (test::recordings_folder() / "street-640x480.mp4").string();
+  source.width = 320;
+  source.height = 240;
+  source.frames = 31;
+  source.presets_folder = "/nonexistent";
+  source.sets = {"mosaic.grid_x=1", "mosaic.grid_y=1", "mosaic.scale=1", "mosaic.scale.var=0", "mosaic.offset_x.var=0",
+                 "mosaic.offset_y.var=0", "mosaic.rotation.var=0", "mosaic.zoom.var=0", "mosaic.time_offset.var=0",
+                 "mosaic.texture=none"};
+  capture::PixelBuffer video;
+  app::run_render(source, [&](app::FrameReport& r) {
+    if (r.k == 20) video = r.target->read_back();
+  });
+  const double from_video = test::psnr(image, video);
+  EXPECT_LT(from_video, 30.0) << "the painting is " << from_video << " dB from the video: are the strokes drawn?";
 }
 
 }  // namespace

@@ -98,9 +98,10 @@ void ImpressionistStyle::declare(ParamSet& params) {
   taper_ = params.add_integer("impressionist.taper", 0, 30, 6, "size grows from 0 and shrinks back over this many frames at the ends");
   length_ = params.add_real("impressionist.length", 0.002, 0.3, 0.028, "x width", "stroke length, in output widths");
   width_ = params.add_real("impressionist.width", 0.001, 0.15, 0.010, "x width", "stroke width, in output widths");
-  atlas_ = params.add_choice("impressionist.atlas", {"paint", "soft", "jellybean", "leaf", "butterfly", "bristle", "flat"}, 0,
+  atlas_ = params.add_choice("impressionist.atlas",
+                             {"paint", "soft", "jellybean", "leaf", "butterfly", "bristle", "flat", "file"}, 0,
                              "brush image: a paint stroke, a soft dab, jellybeans, leaves, butterflies (they flap), "
-                             "a dry bristle brush or a flat brush");
+                             "a dry bristle brush, a flat brush, or the image --atlas loaded");
   gamma_r_ = params.add_real("impressionist.gamma_r", 0.2, 5.0, 1.0, "", "gamma of red");
   gamma_g_ = params.add_real("impressionist.gamma_g", 0.2, 5.0, 1.0, "", "gamma of green");
   gamma_b_ = params.add_real("impressionist.gamma_b", 0.2, 5.0, 1.0, "", "gamma of blue");
@@ -260,9 +261,10 @@ void ImpressionistStyle::slice(double t, const ParamSnapshot& params, const Slic
   const float colour_noise = params.real(colour_.noise), size_noise = params.real(size_.noise);
   const double turn_noise = params[orientation_.noise] * kPi / 180.0;
   const glm::vec3 inverse_gamma(1.0f / params.real(gamma_r_), 1.0f / params.real(gamma_g_), 1.0f / params.real(gamma_b_));
-  static constexpr Pattern kAtlases[] = {Pattern::paint_stroke, Pattern::soft_brush, Pattern::jellybean, Pattern::leaf,
-                                         Pattern::butterfly,    Pattern::bristle,    Pattern::flat_brush};
-  const Pattern atlas = kAtlases[std::clamp(params.integer(atlas_), 0, 6)];
+  static constexpr Pattern kAtlases[] = {Pattern::paint_stroke, Pattern::soft_brush, Pattern::jellybean,
+                                         Pattern::leaf,         Pattern::butterfly,  Pattern::bristle,
+                                         Pattern::flat_brush,   Pattern::user_brush};
+  const Pattern atlas = kAtlases[std::clamp(params.integer(atlas_), 0, 7)];
   const SplineFit& position_fit = fit(params.integer(position_smooth_));
   const SplineFit& orientation_fit = fit(params.integer(orientation_.smooth));
   const SplineFit& colour_fit = fit(params.integer(colour_.smooth));
