@@ -11,6 +11,9 @@
 #include <filesystem>
 #include <fstream>
 #include <memory>
+#include <condition_variable>
+#include <functional>
+#include <mutex>
 #include <thread>
 
 #include <nlohmann/json.hpp>
@@ -142,6 +145,58 @@ void collect_stages(live::StageTimes& times, SessionStats& stats) {
 }
 
 SessionResult bad_input(std::string error) { return {2, std::move(error), {}}; }
+
+// One task at a time on its own thread: render's next ingest, overlapping
+// the current frame's draw and output (the two cores each get one).
+class BackgroundTask {
+ public:
+  BackgroundTask() : thread_([this] { loop(); }) {}
+  ~BackgroundTask() {
+    wait();
+    {
+      std::lock_guard lock(mutex_);
+      quit_ = true;
+    }
+    wake_.notify_all();
+    thread_.join();
+  }
+  BackgroundTask(const BackgroundTask&) = delete;
+  BackgroundTask& operator=(const BackgroundTask&) = delete;
+
+  void start(std::function<void()> task) {
+    wait();
+    {
+      std::lock_guard lock(mutex_);
+      task_ = std::move(task);
+      busy_ = true;
+    }
+    wake_.notify_all();
+  }
+  void wait() {
+    std::unique_lock lock(mutex_);
+    done_.wait(lock, [&] { return !busy_; });
+  }
+
+ private:
+  void loop() {
+    std::unique_lock lock(mutex_);
+    while (true) {
+      wake_.wait(lock, [&] { return busy_ || quit_; });
+      if (quit_ && !busy_) return;
+      lock.unlock();
+      task_();
+      lock.lock();
+      busy_ = false;
+      done_.notify_all();
+    }
+  }
+
+  std::mutex mutex_;
+  std::condition_variable wake_, done_;
+  std::function<void()> task_;
+  bool busy_ = false, quit_ = false;
+  std::thread thread_;
+};
 
 // How many primitives each frame's batch held: a preallocated ring, summarised at the end.
 class DrawnCounts {
@@ -320,16 +375,29 @@ SessionResult run_render(const SessionOptions& options, const FrameCallback& on_
   const Clock::time_point start = Clock::now();
   double render_seconds = 0.0;
   double previous_t = -1.0;
-  for (std::int64_t k = 0; options.frames < 0 || k < options.frames; ++k) {
-    // A recorded live session is shown at the times it presented; otherwise t = k * f_in / F.
-    if (controls.replays_frame_times() && !controls.replay_frame_time(k)) break;
-    double t = controls.replay_frame_time(k).value_or(clock.time_of(k));
-    engine.step_until(clock.ingest_target(t, engine.last_frame()));
+  // A recorded live session is shown at the times it presented; otherwise t = k * f_in / F.
+  auto time_of = [&](std::int64_t k) -> std::optional<double> {
+    if (options.frames >= 0 && k >= options.frames) return std::nullopt;
+    if (controls.replays_frame_times() && !controls.replay_frame_time(k)) return std::nullopt;
+    return controls.replay_frame_time(k).value_or(clock.time_of(k));
+  };
+  // The ingest for frame k + 1 runs while frame k is drawn and written. It
+  // sees the parameters published for frame k, exactly as a sequential run
+  // (which ingests k + 1's frames before k + 1's controls are applied).
+  BackgroundTask next_ingest;
+  bool ingest_started = false;
+  for (std::int64_t k = 0;; ++k) {
+    const std::optional<double> frame_time = time_of(k);
+    if (!frame_time) break;
+    double t = *frame_time;
+    if (ingest_started) next_ingest.wait();
+    else engine.step_until(clock.ingest_target(t, engine.last_frame()));
+    ingest_started = false;
     if (engine.ended()) {
       const std::int64_t last = engine.last_frame();
       if (last < 0) {
         output->abort();
-        return {1, engine.error().empty() ? options.input + ": no frames" : engine.error(), {}};
+        return {1, engine.error().empty() ? options.input + ": no frames" : engine.error(), {}};  // no ingest is running
       }
       if (t > static_cast<double>(last)) {
         // The last output frame shows the last input frame.
@@ -361,6 +429,12 @@ SessionResult run_render(const SessionOptions& options, const FrameCallback& on_
       engine.style(engine.active_style()).slice(t, snapshot, slice_context, batch);
       drawn.add(batch);
     }
+    const std::int64_t newest_sliced = engine.cube().newest();
+    if (const std::optional<double> next = time_of(k + 1); next && !(engine.ended() && t >= engine.last_frame())) {
+      const std::int64_t target = clock.ingest_target(*next, engine.last_frame());
+      next_ingest.start([&engine, target] { engine.step_until(target); });
+      ingest_started = true;
+    }
     {
       live::ScopedStage timer(times, live::Stage::draw);
       gpu.renderer.draw(batch, gpu.ring, gpu.patterns, gpu.target);
@@ -371,6 +445,7 @@ SessionResult run_render(const SessionOptions& options, const FrameCallback& on_
     {
       live::ScopedStage timer(times, live::Stage::output);
       if (error = output->present(gpu.target); !error.empty()) {
+        next_ingest.wait();
         output->abort();
         return {1, error, {}};
       }
@@ -378,13 +453,14 @@ SessionResult run_render(const SessionOptions& options, const FrameCallback& on_
     ++result.stats.frames_out;
     previous_t = t;
     if (on_frame) {
-      FrameReport report{k, t, engine.cube().newest(), &gpu.target, std::nullopt, false};
+      FrameReport report{k, t, newest_sliced, &gpu.target, std::nullopt, false};
       on_frame(report);
       if (report.quit) break;
     }
     progress.update(result.stats.frames_out, seconds_between(start, Clock::now()));
     if (engine.ended() && t >= static_cast<double>(engine.last_frame())) break;
   }
+  next_ingest.wait();  // a frame after the last may have been ingested: nothing runs past here
   progress.finish();
   if (!engine.error().empty()) live::log_warning(options.input + ": " + engine.error() + " (stopped there)");
   if (error = output->finish(); !error.empty()) return {1, error, {}};
