@@ -255,6 +255,9 @@ void Controls::poll_files(double t) {
       }
     }
   }
+  // Presets edited or added on disk (a malformed one is said once; its last good version stays).
+  if (!presets_.folder().empty())
+    if (std::string error = presets_.reload(params_); !error.empty()) live::log_error(error);
   controllers::Binding learned;
   if (router_.take_learned(learned)) {
     log_.bindings(t, "learned", learned.param);

@@ -203,6 +203,17 @@ TEST(PresetRecall, AFadeIsReplayedFromItsRecordedChanges) {
   }
 }
 
+TEST(PresetRecall, APresetAddedOnDiskIsListedAtTheNextLook) {
+  test::TempFolder folder("added");
+  MosaicParams m;
+  app::Controls controls(m.params);
+  controls.open_presets(folder.path(), "mosaic");
+  EXPECT_TRUE(controls.presets().names().empty());
+  write(folder.path() / "new.toml", "style = \"mosaic\"\n[params]\n\"mosaic.zoom\" = 1.5\n");
+  controls.poll_files(0.0);
+  EXPECT_EQ(controls.presets().names(), std::vector<std::string>{"new"});
+}
+
 TEST(PresetRecall, KeysRecallByPlaceAndUnknownNamesAreSaid) {
   test::TempFolder folder("keys");
   write(folder.path() / "a.toml", "style = \"mosaic\"\n[params]\n\"mosaic.zoom\" = 1.25\n");
