@@ -252,6 +252,19 @@ TEST(Strokes, NoiseCurvesWanderWithinTheirAmplitudeAndSmoothly) {
   EXPECT_LE(worst_colour, 20.0 / 255.0 + 1e-4);
 }
 
+// A still background keeps its strokes alive for good; what they remember stays bounded.
+TEST(Strokes, LongLivedStrokesForgetWhatNoOutputTimeCanReach) {
+  Painter painter("synth:ball?size=160x120&frames=400");
+  painter.engine->step_until(399);
+  std::size_t longest = 0, alive = 0;
+  for (const live::Stroke& s : painter.style.strokes()) {
+    longest = std::max(longest, s.samples.size());
+    alive += !s.ended && s.first + static_cast<std::int64_t>(s.samples.size()) - 1 == 399;
+  }
+  EXPECT_GT(alive, 50u);
+  EXPECT_LE(longest, 10u + 10u + 32u + 64u + 1u) << "the window (past + look-ahead), the curve margin and a batch";
+}
+
 TEST(Strokes, AFixedSeedPaintsTheSameFrames) {
   auto paint = [] {
     Painter painter("synth:ball?size=320x240&frames=30");

@@ -245,8 +245,18 @@ void ImpressionistStyle::grow(const VideoCube& cube, std::int64_t n, const Param
       strokes_.push_back(std::move(s));
     }
 
-  // 4. Strokes the window can no longer show are dropped (ids stay in order).
+  // 4. Strokes the window can no longer show are dropped (ids stay in order),
+  // and a long-lived stroke forgets samples older than any output time's
+  // curve window can reach, so memory stays bounded over weeks.
   std::erase_if(strokes_, [&](const Stroke& s) { return s.ended && s.last() < oldest; });
+  constexpr std::int64_t kKeep = 32;  // frames before the oldest (curve windows reach 17)
+  for (Stroke& s : strokes_) {
+    const std::int64_t keep_from = oldest - kKeep;
+    if (s.first >= keep_from - 2 * kKeep) continue;  // trimmed in batches, not every frame
+    const std::int64_t drop = std::min<std::int64_t>(keep_from - s.first, static_cast<std::int64_t>(s.samples.size()) - 1);
+    s.samples.erase(s.samples.begin(), s.samples.begin() + drop);
+    s.first += drop;
+  }
 }
 
 void ImpressionistStyle::slice(double t, const ParamSnapshot& params, const SliceContext& context, SliceBatch& batch) const {
