@@ -158,48 +158,36 @@ void ImpressionistStyle::grow(const VideoCube& cube, std::int64_t n, const Param
   const std::int64_t life_cap = coherence >= 0.999 ? std::numeric_limits<std::int64_t>::max()
                                                    : 1 + static_cast<std::int64_t>(coherence * coherence * 200.0);
   const bool has_flow = a.computed.flow && !a.flow_forward.empty();
-  std::lock_guard lock(mutex_);
   const bool continuous = last_ingested_ == n - 1;
   last_ingested_ = n;
-  analysis_width_ = static_cast<float>(w);
-  analysis_height_ = static_cast<float>(h);
+  // Only this thread changes the strokes: it reads them without the lock,
+  // works out the frame's growth, and takes the lock only to apply it, so
+  // slice() on the main thread waits for a moment, not for the growth.
 
   // 1. Every live stroke extends along the forward flow, or ends, or breaks.
-  const std::size_t existing = strokes_.size();
-  for (std::size_t i = 0; i < existing; ++i) {
-    Stroke& s = strokes_[i];
+  steps_.assign(strokes_.size(), Step{});
+  for (std::size_t i = 0; i < strokes_.size(); ++i) {
+    const Stroke& s = strokes_[i];
+    Step& step = steps_[i];
     if (s.ended) continue;
-    if (!continuous || !has_flow || s.last() != n - 1 || static_cast<std::int64_t>(s.samples.size()) >= life_cap) {
-      s.ended = true;
-      continue;
-    }
+    step.kind = Step::end;
+    if (!continuous || !has_flow || s.last() != n - 1 || static_cast<std::int64_t>(s.samples.size()) >= life_cap) continue;
     const glm::vec2 p = s.samples.back().position;
     const glm::vec2 q = p + a.sample(a.flow_forward, p.x, p.y);
-    if (!valid_at(a, p) || !inside(q, w, h)) {
-      s.ended = true;
-      continue;
-    }
+    if (!valid_at(a, p) || !inside(q, w, h)) continue;
     const glm::vec3 colour = colour_at(cube, a, q, n);
-    if (glm::length(colour - s.samples.back().colour) > break_distance) {  // breaks in two at the jump
-      s.ended = true;
-      Stroke next;
-      next.id = next_id_++;
-      next.first = n;
-      next.seed = hash01(seed_, next.id, 1);
-      next.samples.push_back({q, direction_at(a, q), colour});
-      strokes_.push_back(std::move(next));
-      continue;
-    }
-    s.samples.push_back({q, direction_at(a, q), colour});
+    step.sample = {q, direction_at(a, q), colour};
+    // Past the break distance it breaks in two at the jump: this one ends, a new one starts there.
+    step.kind = glm::length(colour - s.samples.back().colour) > break_distance ? Step::split : Step::append;
   }
 
   // 2. Coverage of the new frame, per seeding cell.
   const int spacing = params.integer(spacing_);
   const int cells_x = std::max(1, w / spacing), cells_y = std::max(1, h / spacing);
   coverage_.assign(static_cast<std::size_t>(cells_x) * cells_y, 0);
-  for (const Stroke& s : strokes_) {
-    if (s.last() != n) continue;
-    const glm::vec2 p = s.samples.back().position;
+  for (const Step& step : steps_) {
+    if (step.kind != Step::append && step.kind != Step::split) continue;
+    const glm::vec2 p = step.sample.position;
     const int cx = std::min(cells_x - 1, static_cast<int>(p.x) / spacing), cy = std::min(cells_y - 1, static_cast<int>(p.y) / spacing);
     std::uint16_t& c = coverage_[static_cast<std::size_t>(cy) * cells_x + cx];
     if (c < 65535) ++c;
@@ -209,7 +197,7 @@ void ImpressionistStyle::grow(const VideoCube& cube, std::int64_t n, const Param
   // flow (up to the look-ahead) so it is there before the output time.
   const std::int64_t oldest = cube.oldest();
   const int back_frames = coherence >= 0.999 ? cube.lookahead() : static_cast<int>(std::min<std::int64_t>(cube.lookahead(), life_cap - 1));
-  std::vector<StrokeSample> backward;
+  born_.clear();
   for (int cy = 0; cy < cells_y; ++cy)
     for (int cx = 0; cx < cells_x; ++cx) {
       if (coverage_[static_cast<std::size_t>(cy) * cells_x + cx] != 0) continue;
@@ -217,11 +205,8 @@ void ImpressionistStyle::grow(const VideoCube& cube, std::int64_t n, const Param
       const float jy = hash01(seed_, static_cast<std::uint64_t>(n), static_cast<std::uint64_t>(cy * cells_x + cx) * 2 + 1);
       glm::vec2 p((static_cast<float>(cx) + jx) * spacing, (static_cast<float>(cy) + jy) * spacing);
       p = glm::min(p, glm::vec2(static_cast<float>(w - 1), static_cast<float>(h - 1)));
-      Stroke s;
-      s.id = next_id_++;
-      s.seed = hash01(seed_, s.id, 1);
       const glm::vec3 colour = colour_at(cube, a, p, n);
-      backward.clear();
+      backward_.clear();
       glm::vec2 at = p;
       glm::vec3 at_colour = colour;
       for (int k = 1; k <= back_frames && has_flow; ++k) {
@@ -235,17 +220,48 @@ void ImpressionistStyle::grow(const VideoCube& cube, std::int64_t n, const Param
         const FrameAnalysis& a_before = cube.analysis(m - 1);
         const glm::vec3 c = colour_at(cube, a_before, before, m - 1);
         if (glm::length(c - at_colour) > break_distance) break;
-        backward.push_back({before, a_before.computed.gradient ? direction_at(a_before, before) : glm::vec2(1, 0), c});
+        backward_.push_back({before, a_before.computed.gradient ? direction_at(a_before, before) : glm::vec2(1, 0), c});
         at = before;
         at_colour = c;
       }
-      s.first = n - static_cast<std::int64_t>(backward.size());
-      s.samples.assign(backward.rbegin(), backward.rend());
+      Stroke& s = born_.emplace_back();
+      s.first = n - static_cast<std::int64_t>(backward_.size());
+      s.samples.assign(backward_.rbegin(), backward_.rend());
       s.samples.push_back({p, direction_at(a, p), colour});
-      strokes_.push_back(std::move(s));
     }
 
-  // 4. Strokes the window can no longer show are dropped (ids stay in order),
+  // 4. Applied under the lock: ends, new samples, the strokes a break
+  // started, then the seeds (ids in that order: the drawing order).
+  std::lock_guard lock(mutex_);
+  analysis_width_ = static_cast<float>(w);
+  analysis_height_ = static_cast<float>(h);
+  const std::size_t existing = strokes_.size();
+  for (std::size_t i = 0; i < existing; ++i) {
+    const Step& step = steps_[i];
+    Stroke& s = strokes_[i];
+    switch (step.kind) {
+      case Step::none: break;
+      case Step::end: s.ended = true; break;
+      case Step::append: s.samples.push_back(step.sample); break;
+      case Step::split: {
+        s.ended = true;
+        Stroke next;
+        next.id = next_id_++;
+        next.first = n;
+        next.seed = hash01(seed_, next.id, 1);
+        next.samples.push_back(step.sample);
+        strokes_.push_back(std::move(next));
+        break;
+      }
+    }
+  }
+  for (Stroke& s : born_) {
+    s.id = next_id_++;
+    s.seed = hash01(seed_, s.id, 1);
+    strokes_.push_back(std::move(s));
+  }
+
+  // 5. Strokes the window can no longer show are dropped (ids stay in order),
   // and a long-lived stroke forgets samples older than any output time's
   // curve window can reach, so memory stays bounded over weeks.
   std::erase_if(strokes_, [&](const Stroke& s) { return s.ended && s.last() < oldest; });

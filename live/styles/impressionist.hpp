@@ -9,8 +9,9 @@
 // tinted brush sprite per stroke crossing t, in birth order, its parameters
 // read through quadratic B-spline curves (live/spline_fit.hpp).
 //
-// Threads: ingest (analysis thread) and slice (main thread) share the
-// strokes under one mutex; ingest computes a frame's growth before taking it.
+// Threads: ingest (analysis thread) is the only writer of the strokes; it
+// works out a frame's growth without the lock and holds it only to apply
+// it. slice (main thread) reads them under the same lock.
 #pragma once
 
 #include <algorithm>
@@ -80,7 +81,15 @@ class ImpressionistStyle final : public Style {
   std::int64_t last_ingested_ = -1;
   float analysis_width_ = 1.0f, analysis_height_ = 1.0f;  // of the frames the strokes live in
   mutable std::size_t drawn_ = 0;
-  std::vector<std::uint16_t> coverage_;  // strokes per seeding cell at the newest frame (scratch)
+  // Analysis-side scratch for a frame's growth, kept between frames.
+  struct Step {
+    enum Kind : std::uint8_t { none, end, append, split } kind = none;
+    StrokeSample sample;
+  };
+  std::vector<Step> steps_;              // one per stroke: what the new frame does to it
+  std::vector<Stroke> born_;             // the frame's seeds, grown backward
+  std::vector<StrokeSample> backward_;
+  std::vector<std::uint16_t> coverage_;  // strokes per seeding cell at the newest frame
 };
 
 }  // namespace cubism::live
