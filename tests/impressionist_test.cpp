@@ -392,10 +392,7 @@ TEST(ImpressionistGolden, StreetLooksAsItDid) {
   const capture::PixelBuffer image = paint();
   EXPECT_EQ(paint().rgb, image.rgb) << "a fixed seed paints the same frame twice";
   const std::filesystem::path reference = test::golden_folder() / "impressionist_street.png";
-  if (test::updating_golden()) {
-    test::write_png(reference, image);
-    GTEST_SKIP() << "wrote " << reference;
-  }
+  if (test::updating_golden()) test::write_png(reference, image);  // then checked like any other run
   const double db = test::psnr(blurred(image), blurred(test::read_png(reference)));
   EXPECT_GE(db, 32.0) << "differs from " << reference << " (blurred PSNR " << db << " dB)";
   // Not the video itself: render the mosaic's identity (no strokes) for the source frame.

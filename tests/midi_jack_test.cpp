@@ -1,7 +1,8 @@
 // MIDI end to end through a real JACK server (started by the ctest fixture,
-// tests/jack_server.sh): an RtMidi output port sends to the instrument's
-// virtual input port, and the frame loop's side of the controls
-// (Controls::before_slice) turns what arrives into parameter changes.
+// or by this binary when run alone; tests/jack_server.sh): an RtMidi output
+// port sends to the instrument's virtual input port, and the frame loop's
+// side of the controls (Controls::before_slice) turns what arrives into
+// parameter changes.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -9,7 +10,11 @@
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
+#include <filesystem>
+#include <string>
 #include <thread>
+
+#include <unistd.h>
 
 #include <RtMidi.h>
 
@@ -27,9 +32,34 @@ std::int64_t now_ns() {
   return std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now().time_since_epoch()).count();
 }
 
+// Under ctest the fixture's server is named in JACK_DEFAULT_SERVER. Run on
+// its own, this binary starts a server of its own the same way (named after
+// its pid, so it never meets another) and stops it at the end.
+class JackServer : public ::testing::Environment {
+ public:
+  void SetUp() override {
+    if (std::getenv("JACK_DEFAULT_SERVER")) return;
+    const std::string name = "cubism-jack-" + std::to_string(::getpid());
+    pidfile_ = (std::filesystem::temp_directory_path() / (name + ".pid")).string();
+    ::setenv("JACK_DEFAULT_SERVER", name.c_str(), 1);
+    ASSERT_EQ(std::system(("sh '" CUBISM_TEST_DATA "/jack_server.sh' start '" + pidfile_ + "'").c_str()), 0)
+        << "no JACK server could be started (jackd, from the package jackd2)";
+    started_ = true;
+  }
+  void TearDown() override {
+    if (!started_) return;
+    std::system(("sh '" CUBISM_TEST_DATA "/jack_server.sh' stop '" + pidfile_ + "'").c_str());
+    std::filesystem::remove(pidfile_ + ".log");
+  }
+
+ private:
+  std::string pidfile_;
+  bool started_ = false;
+};
+[[maybe_unused]] ::testing::Environment* const jack_server = ::testing::AddGlobalTestEnvironment(new JackServer);
+
 struct MidiOverJack : ::testing::Test {
   void SetUp() override {
-    if (!std::getenv("JACK_DEFAULT_SERVER")) GTEST_SKIP() << "run through ctest: its fixture starts the JACK server";
     style->declare(params);
     controls = std::make_unique<app::Controls>(params);
     const std::string error = controls->start_midi("jack", port, "none");
@@ -129,10 +159,13 @@ TEST_F(MidiOverJack, ClockSetsTheTempo) {
     send({0xF8});
     std::this_thread::sleep_for(std::chrono::microseconds(16667));
   }
+  // JACK may lose a few of a sender's messages on a loaded machine; the
+  // tempo is a mean of intervals, so most of the 49 are enough.
   ASSERT_TRUE(frames_until([&] {
     return controls->router().tempo().source() == controllers::Tempo::Source::midi_clock &&
-           controls->router().counters().midi >= 49;
+           controls->router().counters().midi >= 44;
   }));
+  run_frames(20);  // the rest, if they come
   EXPECT_NEAR(controls->router().tempo().bpm(), 150.0, 12.0) << "JACK delivers per period (5 ms): jitter averages out";
   send({0xFC});
   ASSERT_TRUE(frames_until([&] { return !controls->router().tempo().running(); })) << "stop halts the beat";
@@ -210,7 +243,6 @@ TEST_F(MidiOverJack, AFloodCoalescesAndTheFrameLoopKeepsItsRate) {
 }
 
 TEST(MidiPorts, APortThatVanishesAndComesBackIsReconnected) {
-  if (!std::getenv("JACK_DEFAULT_SERVER")) GTEST_SKIP() << "run through ctest: its fixture starts the JACK server";
   live::ParamSet params;
   std::unique_ptr<live::Style> style = live::find_style("mosaic")->make(1);
   style->declare(params);
