@@ -219,6 +219,25 @@ class DrawnCounts {
   std::size_t count_ = 0;
 };
 
+live::EngineOptions engine_options_for(const SessionOptions& options) {
+  live::EngineOptions engine_options;
+  engine_options.lookahead = options.lookahead;
+  engine_options.past = options.past;
+  if (options.show == "analysis") engine_options.always = live::AnalysisNeeds::all();
+  return engine_options;
+}
+
+// The style's batch for output time t, timed as the slice stage and counted.
+void slice_frame(const live::Style& style, double t, const live::ParamSnapshot& snapshot, const Gpu& gpu,
+                 const Prepared& p, live::StageTimes& times, live::SliceBatch& batch, DrawnCounts& drawn) {
+  live::ScopedStage timer(times, live::Stage::slice);
+  batch.clear();
+  const live::SliceContext context{gpu.ring.oldest(), gpu.ring.newest(), gpu.ring.width(), gpu.ring.height(),
+                                   p.width, p.height};
+  style.slice(t, snapshot, context, batch);
+  drawn.add(batch);
+}
+
 // The catalog index a style action names; empty: the one after `active`.
 std::optional<std::size_t> style_for_action(std::string_view target, std::size_t active) {
   const auto& catalog = live::style_catalog();
@@ -227,6 +246,17 @@ std::optional<std::size_t> style_for_action(std::string_view target, std::size_t
     if (catalog[i].name == target) return i;
   live::log_warning("style \"" + std::string(target) + "\": no such style (known: " + live::style_names() + ")");
   return std::nullopt;
+}
+
+// Asks the engine for the style a frame's actions switch to, and carries it
+// out at once where no analysis thread runs (render). The index asked for, if any.
+std::optional<std::size_t> request_style_switch(const FrameActions& actions, live::Engine& engine) {
+  if (!actions.switch_style) return std::nullopt;
+  const std::optional<std::size_t> index = style_for_action(actions.style.view(), engine.active_style());
+  if (!index) return std::nullopt;
+  engine.request_style(*index);
+  engine.switch_style_if_idle();
+  return index;
 }
 
 // Controls every run shares: presets of the style, LFOs from the command line.
@@ -354,11 +384,7 @@ SessionResult run_render(const SessionOptions& options, const FrameCallback& on_
   result.stats.height = p.height;
   result.stats.lookahead_frames = options.lookahead;
 
-  live::EngineOptions engine_options;
-  engine_options.lookahead = options.lookahead;
-  engine_options.past = options.past;
-  if (options.show == "analysis") engine_options.always = live::AnalysisNeeds::all();
-  live::Engine engine(std::move(p.source), p.style_pointers, p.style_index, p.params, engine_options);
+  live::Engine engine(std::move(p.source), p.style_pointers, p.style_index, p.params, engine_options_for(options));
   const live::RenderClock clock(p.info.fps, p.fps, options.lookahead);
   live::ParamSnapshot snapshot;
   live::SliceBatch batch;
@@ -410,25 +436,14 @@ SessionResult run_render(const SessionOptions& options, const FrameCallback& on_
     // clock stands in for the steady clock (40 ms a frame), so fades and LFOs
     // move the same way on every render.
     const FrameActions actions = controls.before_slice(t, static_cast<std::int64_t>(t * 40e6));
-    if (actions.switch_style)
-      if (const auto index = style_for_action(actions.style.view(), engine.active_style())) {
-        engine.request_style(*index);
-        engine.switch_style_if_idle();
-        controls.set_style(std::string(live::style_catalog()[*index].name));
-      }
+    if (const std::optional<std::size_t> index = request_style_switch(actions, engine))
+      controls.set_style(std::string(live::style_catalog()[*index].name));  // render: it shows at once
     p.params.apply_posted();
     p.params.snapshot(snapshot);
     engine.publish_params(snapshot);
 
     const Clock::time_point render_start = Clock::now();
-    {
-      live::ScopedStage timer(times, live::Stage::slice);
-      batch.clear();
-      const live::SliceContext slice_context{gpu.ring.oldest(), gpu.ring.newest(), gpu.ring.width(),
-                                             gpu.ring.height(), p.width, p.height};
-      engine.style(engine.active_style()).slice(t, snapshot, slice_context, batch);
-      drawn.add(batch);
-    }
+    slice_frame(engine.style(engine.active_style()), t, snapshot, gpu, p, times, batch, drawn);
     const std::int64_t newest_sliced = engine.cube().newest();
     if (const std::optional<double> next = time_of(k + 1); next && !(engine.ended() && t >= engine.last_frame())) {
       const std::int64_t target = clock.ingest_target(*next, engine.last_frame());
@@ -541,11 +556,7 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
                  options.style + ", look-ahead " + std::to_string(options.lookahead) + " frames, " +
                  result.stats.renderer);
 
-  live::EngineOptions engine_options;
-  engine_options.lookahead = options.lookahead;
-  engine_options.past = options.past;
-  if (options.show == "analysis") engine_options.always = live::AnalysisNeeds::all();
-  live::Engine engine(std::move(p.source), p.style_pointers, p.style_index, p.params, engine_options);
+  live::Engine engine(std::move(p.source), p.style_pointers, p.style_index, p.params, engine_options_for(options));
   // The frames that enter the cube, losslessly, with their capture times: `render --input` replays them.
   std::unique_ptr<capture::InputRecorder> recorder;
   if (!options.record_input.empty()) {
@@ -730,12 +741,7 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
     clock_t_for_log = *t;
     if (actions.freeze) frozen = *actions.freeze;
     if (actions.toggle_freeze) frozen = !frozen;
-    if (actions.switch_style)
-      if (const auto index = style_for_action(actions.style.view(), engine.active_style())) {
-        engine.request_style(*index);
-        engine.switch_style_if_idle();
-        style_cause = actions.style_cause;
-      }
+    if (request_style_switch(actions, engine)) style_cause = actions.style_cause;
     if (engine.active_style() != shown_style) {  // caught up: shown from this frame on
       shown_style = engine.active_style();
       const std::string name(live::style_catalog()[shown_style].name);
@@ -745,14 +751,7 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
     p.params.apply_posted();
     p.params.snapshot(snapshot);
     engine.publish_params(snapshot);
-    {
-      live::ScopedStage timer(times, live::Stage::slice);
-      batch.clear();
-      const live::SliceContext slice_context{gpu.ring.oldest(), gpu.ring.newest(), gpu.ring.width(),
-                                             gpu.ring.height(), p.width, p.height};
-      engine.style(shown_style).slice(*t, snapshot, slice_context, batch);
-      drawn.add(batch);
-    }
+    slice_frame(engine.style(shown_style), *t, snapshot, gpu, p, times, batch, drawn);
     {
       live::ScopedStage timer(times, live::Stage::draw);
       gpu.renderer.draw(batch, gpu.ring, gpu.patterns, gpu.target);

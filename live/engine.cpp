@@ -153,7 +153,7 @@ void Engine::catch_up_style() {
     if (missing) {
       const AnalysisSettings settings = analysis_ids_.read(ingest_params_);
       for (std::int64_t n = oldest; n <= newest; ++n) {
-        CubeSlot& slot = const_cast<CubeSlot&>(cube_.slot(n));  // analysis side: the only writer
+        CubeSlot& slot = cube_.slot_to_reanalyse(n);
         const FrameAnalysis* previous = n > oldest ? &cube_.slot(n - 1).analysis : nullptr;
         analyser_.analyse(slot.frame, needs, settings, previous, slot.analysis, sums_, &times_);
         if (needs.importance || needs.colour_sums)

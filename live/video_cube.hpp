@@ -104,6 +104,8 @@ class VideoCube {
 
   // Analysis thread only.
   const CubeSlot& slot(std::int64_t n) const { return slots_[static_cast<std::size_t>(ring_index(n))]; }
+  // Analysis thread only: a held frame's slot, to analyse it again (a style switch).
+  CubeSlot& slot_to_reanalyse(std::int64_t n) { return slots_[static_cast<std::size_t>(ring_index(n))]; }
 
   // Any thread: the frame with index n, or an invalid frame if the ring no longer (or not yet) holds it.
   capture::Frame frame(std::int64_t n) const;

@@ -10,11 +10,11 @@ AnalysisOverlay::AnalysisOverlay(ShaderLibrary& shaders)
       lines_program_(shaders.load("analysis_lines.vert", "analysis_lines.frag")) {
   GLuint textures[5];
   glGenTextures(5, textures);
-  flow_ = textures[0];
-  valid_ = textures[1];
-  variance_ = textures[2];
-  orientation_ = textures[3];
-  magnitude_ = textures[4];
+  flow_.texture = textures[0];
+  valid_.texture = textures[1];
+  variance_.texture = textures[2];
+  orientation_.texture = textures[3];
+  magnitude_.texture = textures[4];
   for (GLuint t : textures) {
     glBindTexture(GL_TEXTURE_2D, t);
     glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
@@ -27,16 +27,24 @@ AnalysisOverlay::AnalysisOverlay(ShaderLibrary& shaders)
 }
 
 AnalysisOverlay::~AnalysisOverlay() {
-  const GLuint textures[5] = {flow_, valid_, variance_, orientation_, magnitude_};
+  const GLuint textures[5] = {flow_.texture, valid_.texture, variance_.texture, orientation_.texture,
+                              magnitude_.texture};
   glDeleteTextures(5, textures);
   glDeleteVertexArrays(1, &vertex_array_);
 }
 
-void AnalysisOverlay::upload(GLuint texture, int width, int height, GLenum internal, GLenum format, GLenum type,
+void AnalysisOverlay::upload(Field& field, int width, int height, GLenum internal, GLenum format, GLenum type,
                              const void* data) {
-  glBindTexture(GL_TEXTURE_2D, texture);
+  glBindTexture(GL_TEXTURE_2D, field.texture);
   glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
-  glTexImage2D(GL_TEXTURE_2D, 0, static_cast<GLint>(internal), width, height, 0, format, type, data);
+  // Storage once per size (the analysis size rarely changes); every frame only the pixels.
+  if (width != field.width || height != field.height) {
+    glTexImage2D(GL_TEXTURE_2D, 0, static_cast<GLint>(internal), width, height, 0, format, type, data);
+    field.width = width;
+    field.height = height;
+    return;
+  }
+  glTexSubImage2D(GL_TEXTURE_2D, 0, 0, 0, width, height, format, type, data);
 }
 
 void AnalysisOverlay::draw(const live::FrameAnalysis& a, OverlayMode mode, float opacity, RenderTarget& target) {
@@ -50,7 +58,6 @@ void AnalysisOverlay::draw(const live::FrameAnalysis& a, OverlayMode mode, float
     upload(flow_, w, h, GL_RG32F, GL_RG, GL_FLOAT, a.flow_forward.data());
     glActiveTexture(GL_TEXTURE1);
     upload(valid_, w, h, GL_R8, GL_RED, GL_UNSIGNED_BYTE, a.flow_valid.data());
-
   } else if (mode == OverlayMode::importance) {
     glActiveTexture(GL_TEXTURE2);
     upload(variance_, w, h, GL_R32F, GL_RED, GL_FLOAT, a.variance.data());

@@ -26,11 +26,16 @@ class AnalysisOverlay {
   void draw(const live::FrameAnalysis& analysis, OverlayMode mode, float opacity, RenderTarget& target);
 
  private:
-  void upload(GLuint texture, int width, int height, GLenum internal, GLenum format, GLenum type, const void* data);
+  struct Field {
+    GLuint texture = 0;
+    int width = 0, height = 0;  // of its storage
+  };
+  void upload(Field& field, int width, int height, GLenum internal, GLenum format, GLenum type, const void* data);
 
   ShaderProgram& fill_program_;
   ShaderProgram& lines_program_;
-  GLuint flow_ = 0, valid_ = 0, variance_ = 0, orientation_ = 0, magnitude_ = 0, vertex_array_ = 0;
+  Field flow_, valid_, variance_, orientation_, magnitude_;
+  GLuint vertex_array_ = 0;
 };
 
 }  // namespace cubism::render
