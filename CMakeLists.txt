@@ -45,6 +45,7 @@ pkg_check_modules(HIDAPI REQUIRED IMPORTED_TARGET hidapi-hidraw)
 pkg_check_modules(TOMLPP REQUIRED IMPORTED_TARGET tomlplusplus)
 pkg_check_modules(JACK REQUIRED IMPORTED_TARGET jack)
 pkg_check_modules(ALSA REQUIRED IMPORTED_TARGET alsa)
+pkg_check_modules(FFMPEG REQUIRED IMPORTED_TARGET libavcodec libavformat libavutil libswscale)
 target_link_libraries(cubism_controllers PUBLIC cubism_live nlohmann_json::nlohmann_json
                       PRIVATE PkgConfig::LIBLO PkgConfig::RTMIDI PkgConfig::HIDAPI PkgConfig::TOMLPP PkgConfig::JACK PkgConfig::ALSA)
 
@@ -65,7 +66,7 @@ file(GLOB RENDER_SOURCES CONFIGURE_DEPENDS render/*.cpp)
 add_library(cubism_render STATIC ${RENDER_SOURCES} ${EMBEDDED_SHADERS_CPP})
 target_compile_definitions(cubism_render PUBLIC GL_GLEXT_PROTOTYPES)
 target_link_libraries(cubism_render PUBLIC cubism_live OpenGL::OpenGL OpenGL::EGL glfw PkgConfig::IMGUI
-                      PRIVATE opencv_core opencv_imgproc opencv_imgcodecs opencv_videoio)
+                      PRIVATE opencv_core opencv_imgproc opencv_imgcodecs PkgConfig::FFMPEG)
 
 # app: the command line and the frame loops that wire the layers together.
 file(GLOB APP_SOURCES CONFIGURE_DEPENDS app/*.cpp)

@@ -1,8 +1,9 @@
-// The file outputs (PNG through OpenCV's imgcodecs, MP4 through FFmpeg
-// via OpenCV's videoio) and the window output.
+// The file outputs (PNG through OpenCV's imgcodecs, MP4 through FFmpeg's
+// libraries, see H264Writer) and the window output.
 #include "render/output.hpp"
 
 #include "render/control_panel.hpp"
+#include "render/h264_writer.hpp"
 
 #include <cstdio>
 #include <system_error>
@@ -10,7 +11,6 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
-#include <opencv2/videoio.hpp>
 #include <unistd.h>
 
 namespace cubism::render {
@@ -76,8 +76,7 @@ void PngSequenceOutput::abort() {
 }
 
 struct Mp4Output::Encoder {
-  cv::VideoWriter writer;
-  cv::Mat bgr;
+  H264Writer writer;
 };
 
 Mp4Output::Mp4Output(std::filesystem::path file) : file_(std::move(file)) {
@@ -89,39 +88,35 @@ Mp4Output::~Mp4Output() {
 }
 
 std::string Mp4Output::begin(int width, int height, double fps) {
-  if (width % 2 || height % 2) return "H.264 needs an even output size, got " + std::to_string(width) + "x" + std::to_string(height);
   std::error_code ec;
   if (file_.has_parent_path()) std::filesystem::create_directories(file_.parent_path(), ec);
   encoder_ = std::make_unique<Encoder>();
-  encoder_->writer.open(partial_.string(), cv::CAP_FFMPEG, cv::VideoWriter::fourcc('a', 'v', 'c', '1'), fps,
-                        cv::Size(width, height));
-  if (!encoder_->writer.isOpened()) {
+  if (std::string error = encoder_->writer.open(partial_, width, height, fps); !error.empty()) {
     encoder_.reset();
     std::filesystem::remove(partial_, ec);
-    return "cannot open an H.264 encoder for " + file_.string();
+    return error;
   }
   return {};
 }
 
 std::string Mp4Output::present(RenderTarget& target) {
-  const capture::PixelBuffer& rgb = target.read_back();
-  const cv::Mat source(rgb.height, rgb.width, CV_8UC3, const_cast<std::uint8_t*>(rgb.rgb.data()));
-  cv::cvtColor(source, encoder_->bgr, cv::COLOR_RGB2BGR);
-  encoder_->writer.write(encoder_->bgr);
-  return {};
+  return encoder_->writer.write(target.read_back());
 }
 
 std::string Mp4Output::finish() {
-  encoder_->writer.release();
+  const std::string error = encoder_->writer.finish();
   encoder_.reset();
   std::error_code ec;
+  if (!error.empty()) {
+    std::filesystem::remove(partial_, ec);
+    return error;
+  }
   std::filesystem::rename(partial_, file_, ec);
   if (ec) return "cannot move " + partial_.string() + " to " + file_.string() + ": " + ec.message();
   return {};
 }
 
 void Mp4Output::abort() {
-  if (encoder_) encoder_->writer.release();
   encoder_.reset();
   std::error_code ec;
   std::filesystem::remove(partial_, ec);

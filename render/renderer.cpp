@@ -1,4 +1,4 @@
-// Renderer: batch to GPU buffers, one instanced draw per run of sprites.
+// Renderer: batch to GPU buffers, one indexed draw per run of sprites.
 #include "render/renderer.hpp"
 
 #include <algorithm>
@@ -36,12 +36,16 @@ void stream(GLuint buffer, const void* data, std::size_t bytes, std::size_t& cap
 }  // namespace
 
 Renderer::Renderer(ShaderLibrary& shaders)
-    : sprite_program_(shaders.load("sprite.vert", "sprite.frag")),
+    : sprite_programs_{&shaders.load("sprite.vert", "sprite.frag"),
+                       &shaders.load("sprite.vert", "sprite.frag", {"WITH_OVERLAY"}),
+                       &shaders.load("sprite.vert", "sprite_video.frag"), &shaders.load("sprite.vert", "sprite_seed.frag")},
       polygon_program_(shaders.load("polygon.vert", "polygon.frag")) {
   glGenVertexArrays(1, &sprite_vao_);
   glGenBuffers(1, &sprite_buffer_);
+  glGenBuffers(1, &sprite_index_buffer_);
   glGenVertexArrays(1, &polygon_vao_);
   glGenBuffers(1, &polygon_buffer_);
+  glGenFramebuffers(1, &background_framebuffer_);
 
   glBindVertexArray(polygon_vao_);
   glBindBuffer(GL_ARRAY_BUFFER, polygon_buffer_);
@@ -59,9 +63,11 @@ Renderer::Renderer(ShaderLibrary& shaders)
 
 Renderer::~Renderer() {
   glDeleteBuffers(1, &sprite_buffer_);
+  glDeleteBuffers(1, &sprite_index_buffer_);
   glDeleteVertexArrays(1, &sprite_vao_);
   glDeleteBuffers(1, &polygon_buffer_);
   glDeleteVertexArrays(1, &polygon_vao_);
+  glDeleteFramebuffers(1, &background_framebuffer_);
 }
 
 void Renderer::refresh_uniforms(const ShaderProgram& program, Uniforms& uniforms) {
@@ -76,6 +82,7 @@ void Renderer::refresh_uniforms(const ShaderProgram& program, Uniforms& uniforms
   uniforms.output_size = glGetUniformLocation(id, "u_output_size");
   uniforms.input_size = glGetUniformLocation(id, "u_input_size");
   uniforms.depth_scale = glGetUniformLocation(id, "u_depth_scale");
+  uniforms.pattern_size = glGetUniformLocation(id, "u_pattern_size");
 }
 
 void Renderer::set_common_uniforms(const Uniforms& uniforms, const FrameRing& ring, const RenderTarget& target) {
@@ -89,10 +96,41 @@ void Renderer::set_common_uniforms(const Uniforms& uniforms, const FrameRing& ri
               static_cast<float>(std::max(1, ring.height())));
   glUniform1f(uniforms.depth_scale,
               1.0f / std::hypot(static_cast<float>(target.width()), static_cast<float>(target.height())));
+  glUniform1f(uniforms.pattern_size, static_cast<float>(PatternLibrary::kSize));
+}
+
+Renderer::SpriteProgram Renderer::program_for(const live::Sprite& sprite) {
+  switch (sprite.material) {
+    case live::Material::video: return video_sprites;
+    case live::Material::seed_distance: return seed_sprites;
+    case live::Material::flat:
+    case live::Material::atlas: break;
+  }
+  return sprite.overlay == live::Pattern::none ? brush_sprites : brush_overlay_sprites;
+}
+
+void Renderer::use_sprite_program(SpriteProgram which, const FrameRing& ring, const RenderTarget& target) {
+  refresh_uniforms(*sprite_programs_[which], sprite_uniforms_[which]);
+  glUseProgram(sprite_programs_[which]->id());
+  set_common_uniforms(sprite_uniforms_[which], ring, target);
+}
+
+bool Renderer::blit_background(const live::SliceBatch& batch, const FrameRing& ring, const RenderTarget& target) {
+  const double whole = std::round(batch.background_time);
+  if (std::abs(batch.background_time - whole) > 1e-4 || ring.newest() < ring.oldest()) return false;
+  const std::int64_t n = std::clamp(static_cast<std::int64_t>(whole), ring.oldest(), ring.newest());
+  glBindFramebuffer(GL_READ_FRAMEBUFFER, background_framebuffer_);
+  glFramebufferTextureLayer(GL_READ_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, ring.texture(), 0, ring.layer_of(n));
+  const bool same_size = ring.width() == target.width() && ring.height() == target.height();
+  // Flipped: frame row 0 is the top of the output, the last row of a GL framebuffer.
+  glBlitFramebuffer(0, 0, ring.width(), ring.height(), 0, target.height(), target.width(), 0, GL_COLOR_BUFFER_BIT,
+                    same_size ? GL_NEAREST : GL_LINEAR);
+  target.bind();
+  return true;
 }
 
 void Renderer::add_sprite(const live::Sprite& s, const FrameRing& ring) {
-  SpriteInstance& g = sprites_.emplace_back();
+  SpriteVertex g;
   g.centre_size[0] = s.centre.x;
   g.centre_size[1] = s.centre.y;
   g.centre_size[2] = s.size.x;
@@ -110,9 +148,13 @@ void Renderer::add_sprite(const live::Sprite& s, const FrameRing& ring) {
   g.texture[2] = s.texture.size.x;
   g.texture[3] = s.texture.size.y;
   g.kind[0] = static_cast<std::int32_t>(s.material);
-  g.kind[1] = static_cast<std::int32_t>(s.atlas);
+  g.kind[1] = static_cast<std::int32_t>(s.material == live::Material::atlas ? s.atlas : live::Pattern::none);
   g.kind[2] = static_cast<std::int32_t>(s.overlay);
   g.overlay_strength = s.overlay_strength;
+  for (std::int32_t corner = 0; corner < 4; ++corner) {
+    g.kind[3] = corner;
+    sprite_vertices_.push_back(g);
+  }
 }
 
 void Renderer::add_polygon(const live::SliceBatch& batch, const live::Polygon& polygon, const FrameRing& ring,
@@ -157,34 +199,46 @@ void Renderer::add_polygon(const live::SliceBatch& batch, const live::Polygon& p
   }
 }
 
-void Renderer::bind_sprite_attributes(std::size_t first_instance) {
-  const auto stride = static_cast<GLsizei>(sizeof(SpriteInstance));
-  const std::size_t base = first_instance * sizeof(SpriteInstance);
-  auto at = [&](std::size_t offset) { return reinterpret_cast<void*>(base + offset); };
+void Renderer::bind_sprite_attributes() {
+  const auto stride = static_cast<GLsizei>(sizeof(SpriteVertex));
+  auto at = [](std::size_t offset) { return reinterpret_cast<void*>(offset); };
   glBindBuffer(GL_ARRAY_BUFFER, sprite_buffer_);
-  for (GLuint location = 0; location < 6; ++location) {
-    glEnableVertexAttribArray(location);
-    glVertexAttribDivisor(location, 1);
-  }
-  glVertexAttribPointer(0, 4, GL_FLOAT, GL_FALSE, stride, at(offsetof(SpriteInstance, centre_size)));
-  glVertexAttribPointer(1, 4, GL_FLOAT, GL_FALSE, stride, at(offsetof(SpriteInstance, angles)));
-  glVertexAttribPointer(2, 4, GL_FLOAT, GL_FALSE, stride, at(offsetof(SpriteInstance, colour)));
-  glVertexAttribPointer(3, 4, GL_FLOAT, GL_FALSE, stride, at(offsetof(SpriteInstance, texture)));
-  glVertexAttribIPointer(4, 3, GL_INT, stride, at(offsetof(SpriteInstance, kind)));
-  glVertexAttribPointer(5, 1, GL_FLOAT, GL_FALSE, stride, at(offsetof(SpriteInstance, overlay_strength)));
+  for (GLuint location = 0; location < 6; ++location) glEnableVertexAttribArray(location);
+  glVertexAttribPointer(0, 4, GL_FLOAT, GL_FALSE, stride, at(offsetof(SpriteVertex, centre_size)));
+  glVertexAttribPointer(1, 4, GL_FLOAT, GL_FALSE, stride, at(offsetof(SpriteVertex, angles)));
+  glVertexAttribPointer(2, 4, GL_FLOAT, GL_FALSE, stride, at(offsetof(SpriteVertex, colour)));
+  glVertexAttribPointer(3, 4, GL_FLOAT, GL_FALSE, stride, at(offsetof(SpriteVertex, texture)));
+  glVertexAttribIPointer(4, 4, GL_INT, stride, at(offsetof(SpriteVertex, kind)));
+  glVertexAttribPointer(5, 1, GL_FLOAT, GL_FALSE, stride, at(offsetof(SpriteVertex, overlay_strength)));
 }
 
-void Renderer::draw_sprites(std::size_t first, std::size_t count, bool seed_distance) {
+// The index buffer is the same for every batch (sprite i: its corners
+// 0 1 2 and 2 1 3), so it is only rewritten when a batch outgrows it.
+void Renderer::ensure_sprite_indices(std::size_t sprites) {
+  glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, sprite_index_buffer_);  // recorded in the bound VAO
+  if (sprites <= sprite_index_capacity_) return;
+  sprite_index_capacity_ = std::max(sprites, sprite_index_capacity_ * 2);
+  sprite_indices_.resize(sprite_index_capacity_ * 6);
+  for (std::size_t i = 0; i < sprite_index_capacity_; ++i) {
+    const auto v = static_cast<std::uint32_t>(i * 4);
+    const std::uint32_t quad[6] = {v, v + 1, v + 2, v + 2, v + 1, v + 3};
+    std::copy(quad, quad + 6, sprite_indices_.begin() + static_cast<std::ptrdiff_t>(i * 6));
+  }
+  glBufferData(GL_ELEMENT_ARRAY_BUFFER, static_cast<GLsizeiptr>(sprite_indices_.size() * sizeof(std::uint32_t)),
+               sprite_indices_.data(), GL_STATIC_DRAW);
+}
+
+void Renderer::draw_sprites(std::size_t first, std::size_t count, SpriteProgram which) {
   if (count == 0) return;
-  if (seed_distance) {
+  if (which == seed_sprites) {
     glClear(GL_DEPTH_BUFFER_BIT);
     glEnable(GL_DEPTH_TEST);
     glDepthFunc(GL_LESS);
   } else {
     glDisable(GL_DEPTH_TEST);
   }
-  bind_sprite_attributes(first);
-  glDrawArraysInstanced(GL_TRIANGLE_STRIP, 0, 4, static_cast<GLsizei>(count));
+  glDrawElements(GL_TRIANGLES, static_cast<GLsizei>(count * 6), GL_UNSIGNED_INT,
+                 reinterpret_cast<void*>(first * 6 * sizeof(std::uint32_t)));
 }
 
 void Renderer::draw(const live::SliceBatch& batch, const FrameRing& ring, const PatternLibrary& patterns,
@@ -202,53 +256,54 @@ void Renderer::draw(const live::SliceBatch& batch, const FrameRing& ring, const 
   if (ring.texture() == 0) return;  // nothing has arrived yet: the background alone
 
   // Sprites: the video background (if any) first, then the batch's own.
-  sprites_.clear();
-  if (batch.background_video) {
+  sprite_vertices_.clear();
+  if (batch.background_video && !blit_background(batch, ring, target)) {
     live::Sprite background;
     background.material = live::Material::video;
     background.source_time = batch.background_time;
     add_sprite(background, ring);
   }
-  const std::size_t first_batch_sprite = sprites_.size();
+  const std::size_t first_batch_sprite = sprite_vertices_.size() / 4;
+  const std::size_t sprite_count = first_batch_sprite + batch.sprites.size();
   for (const live::Sprite& sprite : batch.sprites) add_sprite(sprite, ring);
   polygon_vertices_.clear();
   for (const live::Polygon& polygon : batch.polygons) add_polygon(batch, polygon, ring, target);
 
-  stream(sprite_buffer_, sprites_.data(), sprites_.size() * sizeof(SpriteInstance), sprite_capacity_);
+  stream(sprite_buffer_, sprite_vertices_.data(), sprite_vertices_.size() * sizeof(SpriteVertex), sprite_capacity_);
   stream(polygon_buffer_, polygon_vertices_.data(), polygon_vertices_.size() * sizeof(PolygonVertex),
          polygon_capacity_);
 
-  refresh_uniforms(sprite_program_, sprite_uniforms_);
-  refresh_uniforms(polygon_program_, polygon_uniforms_);
-
-  glUseProgram(sprite_program_.id());
-  set_common_uniforms(sprite_uniforms_, ring, target);
   glBindVertexArray(sprite_vao_);
-  // The video background is opaque and covers the frame: no blending (on a
-  // software rasteriser that is a read of every pixel saved).
-  glDisable(GL_BLEND);
-  draw_sprites(0, first_batch_sprite, false);
-  glEnable(GL_BLEND);
+  bind_sprite_attributes();
+  ensure_sprite_indices(sprite_count);
+  if (first_batch_sprite > 0) {
+    // The video background is opaque and covers the frame: no blending (on
+    // a software rasteriser that is a read of every pixel saved).
+    glDisable(GL_BLEND);
+    use_sprite_program(video_sprites, ring, target);
+    draw_sprites(0, first_batch_sprite, video_sprites);
+    glEnable(GL_BLEND);
+  }
 
   if (!polygon_vertices_.empty()) {
     glDisable(GL_DEPTH_TEST);
+    refresh_uniforms(polygon_program_, polygon_uniforms_);
     glUseProgram(polygon_program_.id());
     set_common_uniforms(polygon_uniforms_, ring, target);
     glBindVertexArray(polygon_vao_);
     glDrawArrays(GL_TRIANGLES, 0, static_cast<GLsizei>(polygon_vertices_.size()));
+    glBindVertexArray(sprite_vao_);
   }
 
-  // Runs of sprites that share a depth rule, in batch order.
-  glUseProgram(sprite_program_.id());
-  glBindVertexArray(sprite_vao_);
+  // Runs of sprites that share a program, in batch order.
   std::size_t run_start = first_batch_sprite;
-  while (run_start < sprites_.size()) {
-    const bool seed = batch.sprites[run_start - first_batch_sprite].material == live::Material::seed_distance;
+  while (run_start < sprite_count) {
+    const SpriteProgram which = program_for(batch.sprites[run_start - first_batch_sprite]);
     std::size_t run_end = run_start + 1;
-    while (run_end < sprites_.size() &&
-           (batch.sprites[run_end - first_batch_sprite].material == live::Material::seed_distance) == seed)
+    while (run_end < sprite_count && program_for(batch.sprites[run_end - first_batch_sprite]) == which)
       ++run_end;
-    draw_sprites(run_start, run_end - run_start, seed);
+    use_sprite_program(which, ring, target);
+    draw_sprites(run_start, run_end - run_start, which);
     run_start = run_end;
   }
   glDisable(GL_DEPTH_TEST);

@@ -1,6 +1,16 @@
-// Draws a live::SliceBatch into a RenderTarget: instanced sprites and
-// batched convex polygons, all materials, shared by every style. GL thread
-// only; buffers grow to the largest batch seen and are reused.
+// Draws a live::SliceBatch into a RenderTarget: sprites and convex
+// polygons, all materials, shared by every style. GL thread only; buffers
+// grow to the largest batch seen and are reused.
+//
+// Sprites are expanded to four vertices each and drawn as indexed
+// triangles, not instanced: a software rasteriser (llvmpipe) runs its
+// vertex pipeline once per instance, which cost ~2.8 us a sprite; in one
+// batch the same work is ~1.7 us (bench/end_to_end_bench, impressionist).
+// Each material class has its own fragment program (sprite.frag: flat and
+// atlas, with or without a second texture; sprite_video.frag;
+// sprite_seed.frag), so a stroke's pixel does not
+// pay for the branches and inputs of the others; runs of consecutive
+// sprites of one class are one draw each, in batch order.
 #pragma once
 
 #include <cstdint>
@@ -27,12 +37,13 @@ class Renderer {
             RenderTarget& target);
 
  private:
-  struct SpriteInstance {
+  // One corner of a sprite's quad; the four corners carry the same sprite.
+  struct SpriteVertex {
     float centre_size[4];
     float angles[4];  // angle, texture angle, time since oldest, seed time offset
     float colour[4];
     float texture[4];
-    std::int32_t kind[3];  // material, atlas, overlay
+    std::int32_t kind[4];  // material, atlas, overlay, corner 0..3 (x = bit 0, y = bit 1)
     float overlay_strength;
   };
   struct PolygonVertex {
@@ -44,24 +55,36 @@ class Renderer {
   struct Uniforms {
     std::uint64_t generation = 0;
     GLint frames = -1, patterns = -1, ring_layers = -1, ring_base = -1, ring_span = -1;
-    GLint output_size = -1, input_size = -1, depth_scale = -1;
+    GLint output_size = -1, input_size = -1, depth_scale = -1, pattern_size = -1;
   };
+  // The sprite programs, by material class.
+  enum SpriteProgram { brush_sprites, brush_overlay_sprites, video_sprites, seed_sprites, sprite_program_count };
+  static SpriteProgram program_for(const live::Sprite& sprite);
 
   void refresh_uniforms(const ShaderProgram& program, Uniforms& uniforms);
   void set_common_uniforms(const Uniforms& uniforms, const FrameRing& ring, const RenderTarget& target);
+  // Copies the frame at the batch's background time into the target when
+  // that time is a whole frame (no mix of two): a blit, not a full-frame
+  // shader, a third of the draw on a software rasteriser. False: draw it.
+  bool blit_background(const live::SliceBatch& batch, const FrameRing& ring, const RenderTarget& target);
   void add_sprite(const live::Sprite& sprite, const FrameRing& ring);
   void add_polygon(const live::SliceBatch& batch, const live::Polygon& polygon, const FrameRing& ring,
                    const RenderTarget& target);
-  void draw_sprites(std::size_t first, std::size_t count, bool seed_distance);
-  void bind_sprite_attributes(std::size_t first_instance);
+  void use_sprite_program(SpriteProgram which, const FrameRing& ring, const RenderTarget& target);
+  void draw_sprites(std::size_t first, std::size_t count, SpriteProgram which);
+  void bind_sprite_attributes();
+  void ensure_sprite_indices(std::size_t sprites);
 
-  ShaderProgram& sprite_program_;
+  ShaderProgram* sprite_programs_[sprite_program_count];
   ShaderProgram& polygon_program_;
-  Uniforms sprite_uniforms_, polygon_uniforms_;
-  GLuint sprite_vao_ = 0, sprite_buffer_ = 0;
+  Uniforms sprite_uniforms_[sprite_program_count], polygon_uniforms_;
+  GLuint sprite_vao_ = 0, sprite_buffer_ = 0, sprite_index_buffer_ = 0;
+  std::size_t sprite_index_capacity_ = 0;  // sprites the index buffer covers
   GLuint polygon_vao_ = 0, polygon_buffer_ = 0;
+  GLuint background_framebuffer_ = 0;  // reads a ring layer for blit_background
   std::size_t sprite_capacity_ = 0, polygon_capacity_ = 0;  // bytes allocated on the GPU
-  std::vector<SpriteInstance> sprites_;
+  std::vector<SpriteVertex> sprite_vertices_;  // four per sprite
+  std::vector<std::uint32_t> sprite_indices_;  // six per sprite, for growing the index buffer
   std::vector<PolygonVertex> polygon_vertices_;
 };
 

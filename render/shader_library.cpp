@@ -126,9 +126,21 @@ bool ShaderLibrary::build(ShaderProgram& program, bool from_folder) {
   if (!from_folder) folder_.clear();
   std::string error;
   std::vector<std::string> files;
-  const std::string vertex_source = source_of(program.vertex_file_, error, files);
-  const std::string fragment_source = error.empty() ? source_of(program.fragment_file_, error, files) : std::string();
+  std::string vertex_source = source_of(program.vertex_file_, error, files);
+  std::string fragment_source = error.empty() ? source_of(program.fragment_file_, error, files) : std::string();
   folder_ = saved;
+  if (!program.defines_.empty()) {
+    // After the #version line, which must come first.
+    auto define = [&](std::string& source) {
+      const std::size_t line_end = source.find('\n');
+      const std::size_t at = source.compare(0, 8, "#version") == 0 && line_end != std::string::npos ? line_end + 1 : 0;
+      // #line keeps the compiler's line numbers those of the file, so a
+      // mistake reads the same from every variant.
+      source.insert(at, program.defines_ + "#line " + std::to_string(at > 0 ? 2 : 1) + "\n");
+    };
+    define(vertex_source);
+    define(fragment_source);
+  }
   if (from_folder) program.files_ = files;  // what to watch, even when this build fails
   if (!error.empty()) {
     program.error_ = error;
@@ -169,8 +181,10 @@ bool ShaderLibrary::build(ShaderProgram& program, bool from_folder) {
   return true;
 }
 
-ShaderProgram& ShaderLibrary::load(std::string vertex_file, std::string fragment_file) {
+ShaderProgram& ShaderLibrary::load(std::string vertex_file, std::string fragment_file,
+                                   const std::vector<std::string>& defines) {
   auto program = std::make_unique<ShaderProgram>();
+  for (const std::string& name : defines) program->defines_ += "#define " + name + "\n";
   program->vertex_file_ = std::move(vertex_file);
   program->fragment_file_ = std::move(fragment_file);
   const bool built = build(*program, true);
@@ -187,6 +201,7 @@ ShaderProgram& ShaderLibrary::load(std::string vertex_file, std::string fragment
 bool ShaderLibrary::reload() {
   if (folder_.empty()) return false;
   bool replaced = false;
+  std::vector<std::string> said;  // variants of one file fail alike: log it once
   for (auto& program : programs_) {
     const auto stamp = stamp_of(*program);
     if (stamp == program->stamp_) continue;
@@ -194,7 +209,8 @@ bool ShaderLibrary::reload() {
     if (build(*program, true)) {
       log_info("shader reloaded: " + program->vertex_file_ + " + " + program->fragment_file_);
       replaced = true;
-    } else {
+    } else if (std::find(said.begin(), said.end(), program->error_) == said.end()) {
+      said.push_back(program->error_);
       log_error("shader " + program->error_ + " (keeping the last good program)");
     }
   }
@@ -203,8 +219,9 @@ bool ShaderLibrary::reload() {
 
 std::vector<std::string> ShaderLibrary::errors() const {
   std::vector<std::string> lines;
-  for (const auto& program : programs_)
-    if (!program->error_.empty()) lines.push_back(program->error_);
+  for (const auto& program : programs_)  // variants of one file fail alike: say it once
+    if (!program->error_.empty() && std::find(lines.begin(), lines.end(), program->error_) == lines.end())
+      lines.push_back(program->error_);
   return lines;
 }
 

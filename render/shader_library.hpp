@@ -32,6 +32,7 @@ class ShaderProgram {
   GLuint id_ = 0;
   std::uint64_t generation_ = 0;
   std::string error_;
+  std::string defines_;  // "#define NAME\n" lines put after #version in both sources
   std::vector<std::string> files_;  // its files and their includes, as found in the folder
   std::filesystem::file_time_type stamp_{};  // newest modification time of those files
 };
@@ -46,16 +47,17 @@ class ShaderLibrary {
   ShaderLibrary& operator=(const ShaderLibrary&) = delete;
 
   // Builds a program from two files; `#include "name.glsl"` lines are
-  // replaced by that file. Returns a handle that stays valid for the
+  // replaced by that file, and each of `defines` is #defined in both (one
+  // file, variants of it: the same files may be loaded with other defines). Returns a handle that stays valid for the
   // library's life. If the folder's version fails to build on first load,
   // the embedded version is used and the error is kept.
-  ShaderProgram& load(std::string vertex_file, std::string fragment_file);
+  ShaderProgram& load(std::string vertex_file, std::string fragment_file, const std::vector<std::string>& defines = {});
 
   // Rebuilds programs whose files changed in the folder since they were last
   // built. Returns true if any program was replaced.
   bool reload();
 
-  // One line per program whose latest build failed, e.g. "sprite.frag: 0:12(3): error: ...".
+  // One line per distinct failure of a program's latest build, e.g. "sprite.frag: 0:12(3): error: ...".
   std::vector<std::string> errors() const;
   // Counts build attempts, so a caller can tell when errors() may have changed without calling it.
   std::uint64_t builds() const { return builds_; }

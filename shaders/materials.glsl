@@ -26,18 +26,27 @@ vec3 sample_cube(vec2 uv, float since_oldest) {
   return mix(a, b, w);
 }
 
+// The second texture multiplied in over the element's own [0,1]^2.
+vec4 apply_overlay(vec4 colour, vec2 local, int overlay, float overlay_strength) {
+  if (overlay >= 0) {
+    vec3 second = texture(u_patterns, vec3(local, float(overlay))).rgb;
+    colour.rgb *= mix(vec3(1.0), second, overlay_strength);
+  }
+  return colour;
+}
+
+// The brush image tints: its grey scales the colour, its alpha the cover.
+vec4 tint_by_brush(vec4 colour, vec4 brush) {
+  return vec4(colour.rgb * brush.r, colour.a * brush.a);
+}
+
 vec4 shade_material(int material, vec4 colour, vec2 video_uv, float since_oldest, vec2 local, int atlas,
                     int overlay, float overlay_strength) {
   vec4 result = colour;
   if (material == MATERIAL_VIDEO) {
     result = vec4(sample_cube(video_uv, since_oldest) * colour.rgb, colour.a);
   } else if (material == MATERIAL_ATLAS && atlas >= 0) {
-    vec4 brush = texture(u_patterns, vec3(local, float(atlas)));
-    result = vec4(colour.rgb * brush.r, colour.a * brush.a);
+    result = tint_by_brush(colour, texture(u_patterns, vec3(local, float(atlas))));
   }
-  if (overlay >= 0) {
-    vec3 second = texture(u_patterns, vec3(local, float(overlay))).rgb;
-    result.rgb *= mix(vec3(1.0), second, overlay_strength);
-  }
-  return result;
+  return apply_overlay(result, local, overlay, overlay_strength);
 }

@@ -1,27 +1,23 @@
 #version 330 core
+// Flat and atlas sprites (impressionist strokes, dabs): the colour, tinted
+// by a brush image when the sprite has one. The hot path of a painting
+// style, so it reads only what it needs (see sprite_video, sprite_seed):
+// the second texture only in the variant built with WITH_OVERLAY.
 #include "materials.glsl"
 
 in vec2 v_local;
-in vec2 v_video_uv;
 in vec4 v_colour;
-in float v_since_oldest;
 in float v_overlay_strength;
-in vec3 v_seed_offset;
-flat in ivec3 v_kind;
-
-uniform float u_depth_scale;  // 1 / output diagonal in pixels
+flat in ivec3 v_kind;  // material, atlas layer (-1: none), overlay layer
+flat in float v_brush_lod;
 
 out vec4 out_colour;
 
 void main() {
-  int material = v_kind.x;
-  out_colour = shade_material(material, v_colour, v_video_uv, v_since_oldest, v_local, v_kind.y, v_kind.z,
-                              v_overlay_strength);
-  if (material == MATERIAL_SEED_DISTANCE) {
-    // The exact 3D distance to the seed; the depth test keeps the nearest seed.
-    if (length(v_local - 0.5) > 0.5) discard;
-    gl_FragDepth = clamp(length(v_seed_offset) * u_depth_scale, 0.0, 1.0);
-  } else {
-    gl_FragDepth = gl_FragCoord.z;
-  }
+  vec4 result = v_colour;
+  if (v_kind.y >= 0) result = tint_by_brush(v_colour, textureLod(u_patterns, vec3(v_local, float(v_kind.y)), v_brush_lod));
+#ifdef WITH_OVERLAY
+  result = apply_overlay(result, v_local, v_kind.z, v_overlay_strength);
+#endif
+  out_colour = result;
 }

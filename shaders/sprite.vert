@@ -1,16 +1,17 @@
 #version 330 core
-// One instanced quad per live::Sprite. Output space [0,1]^2, y down;
+// One quad per live::Sprite, its four corners four vertices (see Renderer). Output space [0,1]^2, y down;
 // rotations happen in pixels so they do not shear on non-square outputs.
 
 layout(location = 0) in vec4 a_centre_size;  // centre.xy, size.xy (output space)
 layout(location = 1) in vec4 a_angles;       // angle, texture angle, time since oldest, seed time offset
 layout(location = 2) in vec4 a_colour;
 layout(location = 3) in vec4 a_texture;      // source centre.xy, source size.xy (input space)
-layout(location = 4) in ivec3 a_kind;        // material, atlas layer, overlay layer
+layout(location = 4) in ivec4 a_kind;        // material, atlas layer, overlay layer, corner 0..3
 layout(location = 5) in float a_overlay_strength;
 
 uniform vec2 u_output_size;  // pixels
 uniform vec2 u_input_size;   // pixels
+uniform float u_pattern_size;  // pixels of a pattern-library layer
 
 out vec2 v_local;
 out vec2 v_video_uv;
@@ -19,6 +20,7 @@ out float v_since_oldest;
 out float v_overlay_strength;
 out vec3 v_seed_offset;  // pixels from the seed, x y and time
 flat out ivec3 v_kind;
+flat out float v_brush_lod;  // mip level of the brush image: one per sprite, no derivatives
 
 // Counter-clockwise on screen, in y-down coordinates.
 vec2 screen_rotate(vec2 v, float angle) {
@@ -27,7 +29,7 @@ vec2 screen_rotate(vec2 v, float angle) {
 }
 
 void main() {
-  vec2 q = vec2(float(gl_VertexID & 1), float(gl_VertexID >> 1)) - 0.5;
+  vec2 q = vec2(float(a_kind.w & 1), float(a_kind.w >> 1)) - 0.5;
   vec2 offset = screen_rotate(q * a_centre_size.zw * u_output_size, a_angles.x);
   vec2 p = a_centre_size.xy + offset / u_output_size;
   gl_Position = vec4(p.x * 2.0 - 1.0, 1.0 - p.y * 2.0, 0.0, 1.0);
@@ -38,5 +40,9 @@ void main() {
   v_since_oldest = a_angles.z;
   v_overlay_strength = a_overlay_strength;
   v_seed_offset = vec3(offset, a_angles.w * u_output_size.x);
-  v_kind = a_kind;
+  v_kind = a_kind.xyz;
+  // As a GPU would choose for an unturned sprite: the level where a texel
+  // covers a pixel along the sprite's narrower side.
+  vec2 size_px = max(a_centre_size.zw * u_output_size, vec2(1e-3));
+  v_brush_lod = max(0.0, log2(u_pattern_size / min(size_px.x, size_px.y)));
 }

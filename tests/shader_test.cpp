@@ -102,7 +102,8 @@ TEST_F(ShaderReload, ABrokenFolderShaderAtStartUpFallsBackToTheEmbeddedOne) {
 }
 
 TEST(EmbeddedShaders, EveryShaderFileIsInTheBinary) {
-  for (const char* name : {"sprite.vert", "sprite.frag", "polygon.vert", "polygon.frag", "materials.glsl"})
+  for (const char* name : {"sprite.vert", "sprite.frag", "sprite_video.frag", "sprite_seed.frag", "polygon.vert",
+                           "polygon.frag", "materials.glsl"})
     EXPECT_FALSE(embedded_shader(name).empty()) << name;
   EXPECT_TRUE(embedded_shader("nope.frag").empty());
 }

@@ -1,0 +1,153 @@
+// H264Writer: libavformat + libavcodec + swscale, send/receive API.
+#include "render/h264_writer.hpp"
+
+#include <cmath>
+
+extern "C" {
+#include <libavcodec/avcodec.h>
+#include <libavformat/avformat.h>
+#include <libavutil/error.h>
+#include <libavutil/opt.h>
+#include <libswscale/swscale.h>
+}
+
+namespace cubism::render {
+
+namespace {
+std::string describe(int error) {
+  char text[AV_ERROR_MAX_STRING_SIZE] = {};
+  av_strerror(error, text, sizeof text);
+  return text;
+}
+}  // namespace
+
+struct H264Writer::Codec {
+  AVFormatContext* format = nullptr;
+  AVCodecContext* encoder = nullptr;
+  AVStream* stream = nullptr;
+  AVFrame* frame = nullptr;
+  AVPacket* packet = nullptr;
+  SwsContext* convert = nullptr;
+  std::int64_t next_pts = 0;
+  std::string file;
+
+  ~Codec() {
+    sws_freeContext(convert);
+    av_packet_free(&packet);
+    av_frame_free(&frame);
+    avcodec_free_context(&encoder);
+    if (format) {
+      if (format->pb) avio_closep(&format->pb);
+      avformat_free_context(format);
+    }
+  }
+
+  // Moves every packet the encoder has ready into the file.
+  std::string drain() {
+    for (;;) {
+      const int got = avcodec_receive_packet(encoder, packet);
+      if (got == AVERROR(EAGAIN) || got == AVERROR_EOF) return {};
+      if (got < 0) return "H.264 encoder failed on " + file + ": " + describe(got);
+      av_packet_rescale_ts(packet, encoder->time_base, stream->time_base);
+      packet->stream_index = stream->index;
+      const int wrote = av_interleaved_write_frame(format, packet);  // takes the packet's data
+      if (wrote < 0) return "cannot write " + file + ": " + describe(wrote);
+    }
+  }
+};
+
+H264Writer::H264Writer() = default;
+H264Writer::~H264Writer() = default;
+
+bool H264Writer::is_open() const { return codec_ != nullptr; }
+void H264Writer::close() { codec_.reset(); }
+
+std::string H264Writer::open(const std::filesystem::path& file, int width, int height, double fps) {
+  close();
+  if (width <= 0 || height <= 0 || width % 2 || height % 2)
+    return "H.264 needs an even output size, got " + std::to_string(width) + "x" + std::to_string(height);
+  if (!(fps > 0.0)) return "H.264 needs a frame rate above 0, got " + std::to_string(fps);
+  auto c = std::make_unique<Codec>();
+  c->file = file.string();
+  int result = avformat_alloc_output_context2(&c->format, nullptr, "mp4", c->file.c_str());
+  if (result < 0 || !c->format) return "cannot make an MP4 for " + c->file + ": " + describe(result);
+
+  const AVCodec* h264 = avcodec_find_encoder_by_name("libx264");
+  if (!h264) h264 = avcodec_find_encoder(AV_CODEC_ID_H264);
+  if (!h264) return "this FFmpeg has no H.264 encoder (for " + c->file + ")";
+  c->encoder = avcodec_alloc_context3(h264);
+  c->encoder->width = width;
+  c->encoder->height = height;
+  const AVRational rate = av_d2q(fps, 1'000'000);
+  c->encoder->framerate = rate;
+  c->encoder->time_base = av_inv_q(rate);
+  c->encoder->pix_fmt = AV_PIX_FMT_YUV420P;
+  c->encoder->gop_size = std::max(1, static_cast<int>(std::lround(fps * 2.0)));
+  if (c->format->oformat->flags & AVFMT_GLOBALHEADER) c->encoder->flags |= AV_CODEC_FLAG_GLOBAL_HEADER;
+  av_opt_set(c->encoder->priv_data, "preset", "veryfast", 0);  // ignored by encoders without it
+  av_opt_set(c->encoder->priv_data, "crf", "18", 0);
+  result = avcodec_open2(c->encoder, h264, nullptr);
+  if (result < 0) return "cannot open the H.264 encoder for " + c->file + ": " + describe(result);
+
+  c->stream = avformat_new_stream(c->format, nullptr);
+  if (!c->stream) return "cannot add a video stream to " + c->file;
+  c->stream->time_base = c->encoder->time_base;
+  c->stream->avg_frame_rate = rate;
+  avcodec_parameters_from_context(c->stream->codecpar, c->encoder);
+
+  result = avio_open(&c->format->pb, c->file.c_str(), AVIO_FLAG_WRITE);
+  if (result < 0) return "cannot open " + c->file + " for writing: " + describe(result);
+  AVDictionary* options = nullptr;
+  av_dict_set(&options, "movflags", "+faststart", 0);
+  result = avformat_write_header(c->format, &options);
+  av_dict_free(&options);
+  if (result < 0) return "cannot start " + c->file + ": " + describe(result);
+
+  c->frame = av_frame_alloc();
+  c->packet = av_packet_alloc();
+  c->frame->format = AV_PIX_FMT_YUV420P;
+  c->frame->width = width;
+  c->frame->height = height;
+  result = av_frame_get_buffer(c->frame, 0);
+  if (result < 0) return "out of memory for an H.264 frame: " + describe(result);
+  c->convert = sws_getContext(width, height, AV_PIX_FMT_RGB24, width, height, AV_PIX_FMT_YUV420P, SWS_BILINEAR,
+                              nullptr, nullptr, nullptr);
+  if (!c->convert) return "swscale cannot convert RGB to 4:2:0 at " + std::to_string(width) + "x" + std::to_string(height);
+  codec_ = std::move(c);
+  return {};
+}
+
+std::string H264Writer::write(const capture::PixelBuffer& rgb) {
+  if (!codec_) return "H.264 writer is not open";
+  Codec& c = *codec_;
+  if (rgb.width != c.encoder->width || rgb.height != c.encoder->height)
+    return "frame of " + std::to_string(rgb.width) + "x" + std::to_string(rgb.height) + " for an H.264 stream of " +
+           std::to_string(c.encoder->width) + "x" + std::to_string(c.encoder->height);
+  // The encoder may still hold the last frame's buffer (frame threads).
+  int result = av_frame_make_writable(c.frame);
+  if (result < 0) return "out of memory for an H.264 frame: " + describe(result);
+  const std::uint8_t* source[1] = {rgb.rgb.data()};
+  const int source_stride[1] = {rgb.width * 3};
+  sws_scale(c.convert, source, source_stride, 0, rgb.height, c.frame->data, c.frame->linesize);
+  c.frame->pts = c.next_pts++;
+  result = avcodec_send_frame(c.encoder, c.frame);
+  if (result < 0) return "H.264 encoder refused a frame of " + c.file + ": " + describe(result);
+  return c.drain();
+}
+
+std::string H264Writer::finish() {
+  if (!codec_) return "H.264 writer is not open";
+  Codec& c = *codec_;
+  std::string error;
+  const int result = avcodec_send_frame(c.encoder, nullptr);  // flush
+  if (result < 0 && result != AVERROR_EOF) error = "H.264 encoder cannot flush " + c.file + ": " + describe(result);
+  if (error.empty()) error = c.drain();
+  if (error.empty()) {
+    const int trailer = av_write_trailer(c.format);
+    if (trailer < 0) error = "cannot finish " + c.file + ": " + describe(trailer);
+  }
+  close();
+  return error;
+}
+
+}  // namespace cubism::render
