@@ -328,6 +328,38 @@ TEST(Atlases, AreShapesWithDetailAndDifferFromEachOther) {
   }
 }
 
+// Paint brushes take impressionist.width; objects keep their own shape
+// (a butterfly squashed to 3:1 is a smear), butterflies flapping within it.
+TEST(Atlases, ObjectsKeepTheirProportionsAndButterfliesFlap) {
+  const auto ratios = [](const std::string& atlas) {
+    Painter painter("synth:pan?size=320x240&frames=30", {"impressionist.atlas=" + atlas});
+    painter.engine->step_until(25);
+    live::SliceBatch batch;
+    std::vector<float> out;
+    for (double t : {12.0, 13.0, 14.0, 15.0}) {
+      painter.slice(t, batch);
+      for (const live::Sprite& s : batch.sprites)
+        if (s.size.x > 1e-4f) out.push_back(s.size.y / s.size.x);  // 320x240: y in heights, 4/3 of x's units
+    }
+    return out;
+  };
+  const float to_pixels = 240.0f / 320.0f;
+  for (const auto& [atlas, shape] : {std::pair{"jellybean", 0.8f}, std::pair{"leaf", 0.65f}}) {
+    const std::vector<float> r = ratios(atlas);
+    ASSERT_GT(r.size(), 100u) << atlas;
+    for (float v : r) ASSERT_NEAR(v * to_pixels, shape, 1e-3f) << atlas;
+  }
+  const std::vector<float> paint = ratios("paint");
+  ASSERT_GT(paint.size(), 100u);
+  for (float v : paint) ASSERT_NEAR(v * to_pixels, 0.010f / 0.028f, 1e-3f);
+  const std::vector<float> butterflies = ratios("butterfly");
+  ASSERT_GT(butterflies.size(), 100u);
+  const auto [low, high] = std::minmax_element(butterflies.begin(), butterflies.end());
+  EXPECT_LE(*high * to_pixels, 1.0f + 1e-3f);
+  EXPECT_GT(*high * to_pixels, 0.9f) << "wings open";
+  EXPECT_LT(*low * to_pixels, 0.5f) << "wings closing";
+}
+
 // A brush the user loads (--atlas) replaces the file atlas's default.
 TEST(Atlases, AUserBrushIsLoadedAndDrawn) {
   test::TempFolder folder("atlas");

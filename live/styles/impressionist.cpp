@@ -97,7 +97,8 @@ void ImpressionistStyle::declare(ParamSet& params) {
                                     "a stroke breaks in two where its colour jumps by more than this", ReadAt::ingest);
   taper_ = params.add_integer("impressionist.taper", 0, 30, 6, "size grows from 0 and shrinks back over this many frames at the ends");
   length_ = params.add_real("impressionist.length", 0.002, 0.3, 0.028, "x width", "stroke length, in output widths");
-  width_ = params.add_real("impressionist.width", 0.001, 0.15, 0.010, "x width", "stroke width, in output widths");
+  width_ = params.add_real("impressionist.width", 0.001, 0.15, 0.010, "x width",
+                           "stroke width, in output widths (paint brushes; jellybeans, leaves and butterflies keep their own shape)");
   atlas_ = params.add_choice("impressionist.atlas",
                              {"paint", "soft", "jellybean", "leaf", "butterfly", "bristle", "flat", "file"}, 0,
                              "brush image: a paint stroke, a soft dab, jellybeans, leaves, butterflies (they flap), "
@@ -291,6 +292,12 @@ void ImpressionistStyle::slice(double t, const ParamSnapshot& params, const Slic
                                          Pattern::leaf,         Pattern::butterfly,  Pattern::bristle,
                                          Pattern::flat_brush,   Pattern::user_brush};
   const Pattern atlas = kAtlases[std::clamp(params.integer(atlas_), 0, 7)];
+  // Objects are drawn in their own proportions (width per length), or a
+  // butterfly squashed to a paint stroke's 3:1 reads as a smear.
+  const float object_shape = atlas == Pattern::jellybean ? 0.8f
+                             : atlas == Pattern::leaf    ? 0.65f
+                             : atlas == Pattern::butterfly ? 1.0f
+                                                           : 0.0f;
   const SplineFit& position_fit = fit(params.integer(position_smooth_));
   const SplineFit& orientation_fit = fit(params.integer(orientation_.smooth));
   const SplineFit& colour_fit = fit(params.integer(colour_.smooth));
@@ -329,8 +336,10 @@ void ImpressionistStyle::slice(double t, const ParamSnapshot& params, const Slic
     sprite.centre = glm::vec2(position.x / analysis_width_, position.y / analysis_height_) + normal * glm::vec2(across, across * aspect);
     float variation = 0.75f + 0.5f * hash01(seed_, s.id, 2);
     if (size_noise > 0.0f) variation *= std::max(0.0f, 1.0f + size_noise * noise_at(seed_, s, t, position_fit.knot_spacing(), 31));
-    sprite.size = glm::vec2((length * variation * size_scale + size_offset) * size,
-                            (width * variation * size_scale + size_offset) * size * aspect);
+    const float along = (length * variation * size_scale + size_offset) * size;
+    sprite.size = glm::vec2(along, (object_shape > 0.0f ? along * object_shape
+                                                         : (width * variation * size_scale + size_offset) * size) *
+                                       aspect);
     if (atlas == Pattern::butterfly) {  // wings flap: a beat every 6 frames, each its own phase
       const double phase = (t - static_cast<double>(s.first)) / 6.0 + s.seed;
       sprite.size.y *= static_cast<float>(0.3 + 0.7 * std::abs(std::cos(kPi * phase)));
