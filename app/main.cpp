@@ -145,7 +145,7 @@ int main(int argc, char** argv) {
   SessionOptions live_options;
   std::string live_size;
   CLI::App* live = app.add_subcommand("live", "play live in a window");
-  live->add_option("--input", live_options.input, "input URI: a file, synth:ball|pan|index (default: a bundled recording)");
+  live->add_option("--input", live_options.input, "input URI: a file, synth:ball|pan|index|halves (default: a bundled recording)");
   add_common(*live, live_options, live_size);
   live->add_flag("--fullscreen", live_options.fullscreen, "fill the primary monitor");
   live->add_flag("--loop", live_options.loop, "loop a file input instead of ending with it");
@@ -180,7 +180,7 @@ int main(int argc, char** argv) {
   SessionOptions render_options;
   std::string render_size;
   CLI::App* render = app.add_subcommand("render", "render headless to an MP4 or a PNG folder, as fast as possible");
-  render->add_option("--input", render_options.input, "input URI: a file, synth:ball|pan|index")->required();
+  render->add_option("--input", render_options.input, "input URI: a file, synth:ball|pan|index|halves")->required();
   add_common(*render, render_options, render_size);
   render->add_option("--out", render_options.out, "OUT.mp4 (H.264) or FOLDER/ (frame_00000.png ...)")->required();
   render->add_option("--controls", render_options.controls_file,

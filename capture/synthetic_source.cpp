@@ -164,8 +164,10 @@ std::optional<SyntheticSpec> parse_synthetic_uri(const std::string& uri, std::st
     spec.scene = SyntheticScene::pan;
   } else if (name == "index") {
     spec.scene = SyntheticScene::index;
+  } else if (name == "halves") {
+    spec.scene = SyntheticScene::halves;
   } else {
-    error = "unknown synthetic scene \"" + std::string(name) + "\" (known: ball, pan, index)";
+    error = "unknown synthetic scene \"" + std::string(name) + "\" (known: ball, pan, index, halves)";
     return std::nullopt;
   }
   if (question == std::string_view::npos) return spec;
@@ -333,6 +335,18 @@ void SyntheticSource::build_background() {
         }
       }
     }
+  } else if (spec_.scene == SyntheticScene::halves) {
+    background_.resize(w, h);
+    const double s = h / 240.0;
+    for (int y = 0; y < h; ++y)
+      for (int x = 0; x < w; ++x) {
+        std::uint8_t* p = background_.pixel(x, y);
+        if (x < w / 2) {
+          for (int c = 0; c < 3; ++c) p[c] = to_byte(255.0 * value_noise(x, y, 3.0 * s, 0, 0, 51 + static_cast<std::uint32_t>(c)));
+        } else {
+          p[0] = p[1] = p[2] = 128;
+        }
+      }
   } else {
     background_ = PixelBuffer{};
   }
@@ -345,6 +359,9 @@ void SyntheticSource::render(std::int64_t index, PixelBuffer& out) const {
   switch (spec_.scene) {
     case SyntheticScene::index:
       draw_index_pattern(index, out);
+      return;
+    case SyntheticScene::halves:
+      std::memcpy(out.rgb.data(), background_.rgb.data(), out.rgb.size());
       return;
     case SyntheticScene::pan: {
       const int tw = background_.width;

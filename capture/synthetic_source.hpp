@@ -1,5 +1,5 @@
 // SyntheticSource: procedural scenes for tests, benchmarks and demos (synth:ball,
-// synth:pan, synth:index), plus the frame-index pattern and its reader.
+// synth:pan, synth:index, synth:halves), plus the frame-index pattern and its reader.
 // Every scene is a pure function of the frame index: no wall clock, no randomness.
 #pragma once
 
@@ -13,7 +13,7 @@
 
 namespace cubism::capture {
 
-enum class SyntheticScene { ball, pan, index };
+enum class SyntheticScene { ball, pan, index, halves };
 
 // What a synth: URI asks for.
 struct SyntheticSpec {
@@ -36,6 +36,8 @@ std::optional<SyntheticSpec> parse_synthetic_uri(const std::string& uri, std::st
 //   pan    a detailed colour texture whose content moves by exactly
 //          (pan_dx, pan_dy) px per frame, i.e. the optical flow is uniform.
 //   index  the frame-index pattern of draw_index_pattern().
+//   halves a still picture: the left half a fine busy colour texture, the
+//          right half flat grey, so all its colour variance is on the left.
 // With frames=N the scene shows frames 0..N-1 and then ends; with
 // SourceOptions::loop it shows scene frame (index mod N) and Frame::index keeps counting.
 // open/next/close run on one thread (the source's capture thread); describe()

@@ -78,6 +78,10 @@ struct SliceBatch {
   glm::vec4 background{0.0f, 0.0f, 0.0f, 1.0f};
   bool background_video = false;  // fill with the input frame at background_time instead of a colour
   double background_time = 0.0;
+  // Seed-distance sprites: lines of about this many output pixels where two
+  // cells meet, found from the distance field (0: none).
+  float cell_edge_width = 0.0f;
+  glm::vec4 cell_edge_colour{0.0f, 0.0f, 0.0f, 1.0f};
   std::vector<Polygon> polygons;
   std::vector<glm::vec2> polygon_vertices;
   std::vector<Sprite> sprites;
@@ -86,6 +90,8 @@ struct SliceBatch {
     background = {0.0f, 0.0f, 0.0f, 1.0f};
     background_video = false;
     background_time = 0.0;
+    cell_edge_width = 0.0f;
+    cell_edge_colour = {0.0f, 0.0f, 0.0f, 1.0f};
     polygons.clear();
     polygon_vertices.clear();
     sprites.clear();

@@ -2,6 +2,7 @@
 #include "live/style.hpp"
 #include "live/styles/impressionist.hpp"
 #include "live/styles/mosaic.hpp"
+#include "live/styles/voronoi.hpp"
 
 namespace cubism::live {
 
@@ -13,6 +14,9 @@ const std::vector<StyleEntry>& style_catalog() {
       {"impressionist", "impressionist stroke-solids: brush strokes that follow the optical flow through the cube, "
                         "born where the frame is thinly covered, tapered at both ends",
        [](std::uint64_t seed) -> std::unique_ptr<Style> { return std::make_unique<ImpressionistStyle>(seed); }},
+      {"voronoi", "Cubist diamonds: each frame a slice of 3D Voronoi cells whose seeds are placed by importance "
+                  "as frames arrive, so cells grow and shrink instead of flickering",
+       [](std::uint64_t seed) -> std::unique_ptr<Style> { return std::make_unique<VoronoiStyle>(seed); }},
   };
   return catalog;
 }

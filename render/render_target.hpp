@@ -18,6 +18,11 @@ class RenderTarget {
   int height() const { return height_; }
   GLuint framebuffer() const { return framebuffer_; }
   void bind() const;
+  // The depth buffer is a texture, for passes that read it (cell edges):
+  // they draw through the colour-only framebuffer, so the depth they read
+  // is not attached to what they draw into.
+  GLuint depth_texture() const { return depth_; }
+  void bind_colour_only() const;
 
   // Reads the current contents as RGB8, row 0 at the top, into `out`
   // (resized once; no allocation after the first frame). Cached until
@@ -30,7 +35,7 @@ class RenderTarget {
 
  private:
   int width_, height_;
-  GLuint framebuffer_ = 0, colour_ = 0, depth_ = 0;
+  GLuint framebuffer_ = 0, colour_only_framebuffer_ = 0, colour_ = 0, depth_ = 0;
   capture::PixelBuffer pixels_;
   std::vector<std::uint8_t> row_;
   bool read_back_valid_ = false;

@@ -39,7 +39,9 @@ Renderer::Renderer(ShaderLibrary& shaders)
     : sprite_programs_{&shaders.load("sprite.vert", "sprite.frag"),
                        &shaders.load("sprite.vert", "sprite.frag", {"WITH_OVERLAY"}),
                        &shaders.load("sprite.vert", "sprite_video.frag"), &shaders.load("sprite.vert", "sprite_seed.frag")},
-      polygon_program_(shaders.load("polygon.vert", "polygon.frag")) {
+      polygon_program_(shaders.load("polygon.vert", "polygon.frag")),
+      edge_program_(shaders.load("cell_edges.vert", "cell_edges.frag")) {
+  glGenVertexArrays(1, &empty_vao_);
   glGenVertexArrays(1, &sprite_vao_);
   glGenBuffers(1, &sprite_buffer_);
   glGenBuffers(1, &sprite_index_buffer_);
@@ -68,6 +70,7 @@ Renderer::~Renderer() {
   glDeleteBuffers(1, &polygon_buffer_);
   glDeleteVertexArrays(1, &polygon_vao_);
   glDeleteFramebuffers(1, &background_framebuffer_);
+  glDeleteVertexArrays(1, &empty_vao_);
 }
 
 void Renderer::refresh_uniforms(const ShaderProgram& program, Uniforms& uniforms) {
@@ -81,7 +84,6 @@ void Renderer::refresh_uniforms(const ShaderProgram& program, Uniforms& uniforms
   uniforms.ring_span = glGetUniformLocation(id, "u_ring_span");
   uniforms.output_size = glGetUniformLocation(id, "u_output_size");
   uniforms.input_size = glGetUniformLocation(id, "u_input_size");
-  uniforms.depth_scale = glGetUniformLocation(id, "u_depth_scale");
   uniforms.pattern_size = glGetUniformLocation(id, "u_pattern_size");
 }
 
@@ -94,8 +96,6 @@ void Renderer::set_common_uniforms(const Uniforms& uniforms, const FrameRing& ri
   glUniform2f(uniforms.output_size, static_cast<float>(target.width()), static_cast<float>(target.height()));
   glUniform2f(uniforms.input_size, static_cast<float>(std::max(1, ring.width())),
               static_cast<float>(std::max(1, ring.height())));
-  glUniform1f(uniforms.depth_scale,
-              1.0f / std::hypot(static_cast<float>(target.width()), static_cast<float>(target.height())));
   glUniform1f(uniforms.pattern_size, static_cast<float>(PatternLibrary::kSize));
 }
 
@@ -231,14 +231,43 @@ void Renderer::ensure_sprite_indices(std::size_t sprites) {
 void Renderer::draw_sprites(std::size_t first, std::size_t count, SpriteProgram which) {
   if (count == 0) return;
   if (which == seed_sprites) {
+    // Opaque cells, nearest seed wins: no blending (a read saved per pixel).
     glClear(GL_DEPTH_BUFFER_BIT);
     glEnable(GL_DEPTH_TEST);
     glDepthFunc(GL_LESS);
+    glDisable(GL_BLEND);
   } else {
     glDisable(GL_DEPTH_TEST);
   }
   glDrawElements(GL_TRIANGLES, static_cast<GLsizei>(count * 6), GL_UNSIGNED_INT,
                  reinterpret_cast<void*>(first * 6 * sizeof(std::uint32_t)));
+  glEnable(GL_BLEND);
+}
+
+void Renderer::draw_cell_edges(const live::SliceBatch& batch, RenderTarget& target) {
+  if (edge_uniforms_.generation != edge_program_.generation()) {
+    const GLuint id = edge_program_.id();
+    edge_uniforms_.generation = edge_program_.generation();
+    edge_uniforms_.depth = glGetUniformLocation(id, "u_depth");
+    edge_uniforms_.output_size = glGetUniformLocation(id, "u_output_size");
+    edge_uniforms_.edge_width = glGetUniformLocation(id, "u_edge_width");
+    edge_uniforms_.edge_colour = glGetUniformLocation(id, "u_edge_colour");
+  }
+  glDisable(GL_DEPTH_TEST);
+  target.bind_colour_only();
+  glUseProgram(edge_program_.id());
+  glActiveTexture(GL_TEXTURE2);
+  glBindTexture(GL_TEXTURE_2D, target.depth_texture());
+  glUniform1i(edge_uniforms_.depth, 2);
+  glUniform2f(edge_uniforms_.output_size, static_cast<float>(target.width()), static_cast<float>(target.height()));
+  glUniform1f(edge_uniforms_.edge_width, batch.cell_edge_width);
+  glUniform4f(edge_uniforms_.edge_colour, batch.cell_edge_colour.r, batch.cell_edge_colour.g, batch.cell_edge_colour.b,
+              batch.cell_edge_colour.a);
+  glBindVertexArray(empty_vao_);
+  glDrawArrays(GL_TRIANGLES, 0, 3);
+  glBindTexture(GL_TEXTURE_2D, 0);
+  glActiveTexture(GL_TEXTURE0);
+  target.bind();
 }
 
 void Renderer::draw(const live::SliceBatch& batch, const FrameRing& ring, const PatternLibrary& patterns,
@@ -307,6 +336,10 @@ void Renderer::draw(const live::SliceBatch& batch, const FrameRing& ring, const 
     run_start = run_end;
   }
   glDisable(GL_DEPTH_TEST);
+  if (batch.cell_edge_width > 0.0f && std::any_of(batch.sprites.begin(), batch.sprites.end(), [](const live::Sprite& s) {
+        return s.material == live::Material::seed_distance;
+      }))
+    draw_cell_edges(batch, target);
   glBindVertexArray(0);
 }
 

@@ -55,7 +55,7 @@ class Renderer {
   struct Uniforms {
     std::uint64_t generation = 0;
     GLint frames = -1, patterns = -1, ring_layers = -1, ring_base = -1, ring_span = -1;
-    GLint output_size = -1, input_size = -1, depth_scale = -1, pattern_size = -1;
+    GLint output_size = -1, input_size = -1, pattern_size = -1;
   };
   // The sprite programs, by material class.
   enum SpriteProgram { brush_sprites, brush_overlay_sprites, video_sprites, seed_sprites, sprite_program_count };
@@ -77,11 +77,18 @@ class Renderer {
 
   ShaderProgram* sprite_programs_[sprite_program_count];
   ShaderProgram& polygon_program_;
+  ShaderProgram& edge_program_;  // lines between Voronoi cells, from the depth buffer
+  struct EdgeUniforms {
+    std::uint64_t generation = 0;
+    GLint depth = -1, output_size = -1, edge_width = -1, edge_colour = -1;
+  } edge_uniforms_;
+  void draw_cell_edges(const live::SliceBatch& batch, RenderTarget& target);
   Uniforms sprite_uniforms_[sprite_program_count], polygon_uniforms_;
   GLuint sprite_vao_ = 0, sprite_buffer_ = 0, sprite_index_buffer_ = 0;
   std::size_t sprite_index_capacity_ = 0;  // sprites the index buffer covers
   GLuint polygon_vao_ = 0, polygon_buffer_ = 0;
   GLuint background_framebuffer_ = 0;  // reads a ring layer for blit_background
+  GLuint empty_vao_ = 0;                // for passes whose vertices come from gl_VertexID
   std::size_t sprite_capacity_ = 0, polygon_capacity_ = 0;  // bytes allocated on the GPU
   std::vector<SpriteVertex> sprite_vertices_;  // four per sprite
   std::vector<std::uint32_t> sprite_indices_;  // six per sprite, for growing the index buffer

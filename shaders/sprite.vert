@@ -13,12 +13,16 @@ uniform vec2 u_output_size;  // pixels
 uniform vec2 u_input_size;   // pixels
 uniform float u_pattern_size;  // pixels of a pattern-library layer
 
+const int MATERIAL_SEED_DISTANCE = 3;
+// Seed-distance depth (see materials.glsl: SEED_DEPTH_LIFT, SEED_DEPTH_RANGE).
+const float SEED_DEPTH_LIFT = 4.0;
+const float SEED_DEPTH_RANGE = 6.0;
+
 out vec2 v_local;
 out vec2 v_video_uv;
 out vec4 v_colour;
 out float v_since_oldest;
 out float v_overlay_strength;
-out vec3 v_seed_offset;  // pixels from the seed, x y and time
 flat out ivec3 v_kind;
 flat out float v_brush_lod;  // mip level of the brush image: one per sprite, no derivatives
 
@@ -32,14 +36,27 @@ void main() {
   vec2 q = vec2(float(a_kind.w & 1), float(a_kind.w >> 1)) - 0.5;
   vec2 offset = screen_rotate(q * a_centre_size.zw * u_output_size, a_angles.x);
   vec2 p = a_centre_size.xy + offset / u_output_size;
-  gl_Position = vec4(p.x * 2.0 - 1.0, 1.0 - p.y * 2.0, 0.0, 1.0);
+  float depth = 0.0;
+  if (a_kind.x == MATERIAL_SEED_DISTANCE) {
+    // The squared 3D distance to the seed, d^2 = |P - S|^2 + z^2 (in output
+    // widths, from the frame's centre), less |P|^2, which every seed shares
+    // at a pixel: what remains, |S|^2 + z^2 - 2 P.S, orders the seeds at a
+    // pixel exactly as their distance does and is linear in P, so the
+    // rasteriser interpolates it without error and the depth test keeps the
+    // nearest seed, with early depth tests (no gl_FragDepth). Lifted and
+    // scaled into [0, 1] for |P|^2 <= LIFT and d^2 <= RANGE - LIFT.
+    vec2 to_widths = u_output_size / u_output_size.x;
+    vec2 P = (p - 0.5) * to_widths, S = (a_centre_size.xy - 0.5) * to_widths;
+    float z = a_angles.w;
+    depth = (dot(S, S) + z * z - 2.0 * dot(P, S) + SEED_DEPTH_LIFT) / SEED_DEPTH_RANGE;
+  }
+  gl_Position = vec4(p.x * 2.0 - 1.0, 1.0 - p.y * 2.0, depth * 2.0 - 1.0, 1.0);
 
   v_local = q + 0.5;
   v_video_uv = a_texture.xy + screen_rotate(q * a_texture.zw * u_input_size, a_angles.y) / u_input_size;
   v_colour = a_colour;
   v_since_oldest = a_angles.z;
   v_overlay_strength = a_overlay_strength;
-  v_seed_offset = vec3(offset, a_angles.w * u_output_size.x);
   v_kind = a_kind.xyz;
   // As a GPU would choose for an unturned sprite: the level where a texel
   // covers a pixel along the sprite's narrower side.

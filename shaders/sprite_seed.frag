@@ -1,21 +1,23 @@
 #version 330 core
-// Seed-distance sprites (Voronoi cells): a disc in the colour of its seed
-// whose depth is the exact 3D distance to the seed, so the depth test keeps
-// the nearest seed per pixel.
+// Seed-distance sprites (Voronoi cells): a square around the seed in the
+// colour of its seed; its depth, set per vertex (sprite.vert), orders the
+// seeds at each pixel by their exact 3D distance, so the depth test keeps
+// the nearest.
 #include "materials.glsl"
 
-in vec2 v_local;
+in vec2 v_video_uv;  // the second texture's coordinates: the sprite's texture transform
 in vec4 v_colour;
 in float v_overlay_strength;
-in vec3 v_seed_offset;  // pixels from the seed, x y and time
-flat in ivec3 v_kind;   // material, atlas layer, overlay layer
-
-uniform float u_depth_scale;  // 1 / output diagonal in pixels
+flat in ivec3 v_kind;  // material, atlas layer, overlay layer
 
 out vec4 out_colour;
 
 void main() {
-  if (length(v_local - 0.5) > 0.5) discard;
-  out_colour = apply_overlay(v_colour, v_local, v_kind.z, v_overlay_strength);
-  gl_FragDepth = clamp(length(v_seed_offset) * u_depth_scale, 0.0, 1.0);
+  vec4 colour = v_colour;
+  if (v_kind.z >= 0 && all(greaterThanEqual(v_video_uv, vec2(0.0))) && all(lessThanEqual(v_video_uv, vec2(1.0)))) {
+    // One image per cell, not tiled: outside it the cell is left as it is.
+    vec4 second = texture(u_patterns, vec3(v_video_uv, float(v_kind.z)));
+    colour.rgb *= mix(vec3(1.0), second.rgb, v_overlay_strength * second.a);
+  }
+  out_colour = colour;
 }

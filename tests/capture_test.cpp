@@ -418,7 +418,7 @@ TEST(MakeSource, DefaultsAre320x240At25Endless) {
 TEST(MakeSource, RejectsBadUrisWithOneLine) {
   std::string error;
   EXPECT_EQ(make_source("synth:foo", {}, error), nullptr);
-  EXPECT_EQ(error, "unknown synthetic scene \"foo\" (known: ball, pan, index)");
+  EXPECT_EQ(error, "unknown synthetic scene \"foo\" (known: ball, pan, index, halves)");
   for (const char* uri : {"synth:ball?size=abc", "synth:ball?size=10x10", "synth:ball?fps=0", "synth:ball?fps=x",
                           "synth:ball?frames=0", "synth:ball?frames=2.5", "synth:ball?colour=red", "synth:ball?",
                           "synth:ball?size"}) {

@@ -9,20 +9,12 @@
 #include <glm/exponential.hpp>
 #include <glm/geometric.hpp>
 
+#include "live/stable_random.hpp"
+
 namespace cubism::live {
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
-
-// A stable value in [0, 1) from a few integers (seeding, per-stroke variation).
-float hash01(std::uint64_t a, std::uint64_t b, std::uint64_t c) {
-  std::uint64_t x = a * 0x9E3779B97F4A7C15ull ^ (b + 0x632BE59BD9B4E019ull) * 0xBF58476D1CE4E5B9ull ^
-                    (c + 0x94D049BB133111EBull) * 0x94D049BB133111EBull;
-  x ^= x >> 31;
-  x *= 0xBF58476D1CE4E5B9ull;
-  x ^= x >> 29;
-  return static_cast<float>(x >> 40) / static_cast<float>(1ull << 24);
-}
 
 bool inside(glm::vec2 p, int width, int height) {
   return p.x >= 0.0f && p.y >= 0.0f && p.x <= static_cast<float>(width - 1) && p.y <= static_cast<float>(height - 1);

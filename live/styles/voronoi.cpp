@@ -1,0 +1,387 @@
+// Cubist diamonds: see voronoi.hpp.
+#include "live/styles/voronoi.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include <glm/common.hpp>
+
+#include "live/stable_random.hpp"
+
+namespace cubism::live {
+
+// --- SeedIndex ---------------------------------------------------------------
+
+SeedIndex::SeedIndex(int capacity) { reset(capacity); }
+
+void SeedIndex::reset(int capacity) {
+  bins_.assign(static_cast<std::size_t>(std::max(1, capacity)), Bin{});
+  newest_ = -1;
+}
+
+bool SeedIndex::holds(std::int64_t n) const { return n >= 0 && n <= newest_ && bin(n).frame == n; }
+
+void SeedIndex::assign(std::int64_t n, const std::vector<VoronoiSeed>& seeds) {
+  Bin& b = bin(n);
+  b.frame = n;
+  // Counting sort by grid cell: the bin's vector keeps its capacity.
+  b.cell_start.fill(0);
+  for (const VoronoiSeed& s : seeds)
+    ++b.cell_start[static_cast<std::size_t>(cell_of(s.position.y) * kGrid + cell_of(s.position.x)) + 1];
+  for (std::size_t c = 1; c < b.cell_start.size(); ++c) b.cell_start[c] += b.cell_start[c - 1];
+  b.seeds.resize(seeds.size());
+  std::array<std::uint32_t, kGrid * kGrid> next{};
+  std::copy(b.cell_start.begin(), b.cell_start.end() - 1, next.begin());
+  for (const VoronoiSeed& s : seeds)
+    b.seeds[next[static_cast<std::size_t>(cell_of(s.position.y) * kGrid + cell_of(s.position.x))]++] = s;
+  newest_ = std::max(newest_, n);
+}
+
+// --- VoronoiStyle ------------------------------------------------------------
+
+namespace {
+
+// The importance of a box within its frame, never negative.
+double importance_of(const VideoCube& cube, const CubeBox& box, const CubeBox& whole, double blend) {
+  if (box.x1 <= box.x0 || box.y1 <= box.y0) return 0.0;
+  return std::max(0.0, cube.importance(box, whole, blend));
+}
+
+// The split position s in (lo, hi) of a box along one axis whose low part
+// holds `target` of the importance, as near as a whole pixel allows.
+int balance(const VideoCube& cube, CubeBox box, bool along_x, const CubeBox& whole, double blend, double target) {
+  int& low_end = along_x ? box.x1 : box.y1;
+  const int lo = along_x ? box.x0 : box.y0, hi = low_end;
+  auto below = [&](int s) {
+    low_end = s;
+    return importance_of(cube, box, whole, blend);
+  };
+  int a = lo + 1, b = hi - 1;  // the answer lies in [a, b]
+  while (a < b) {
+    const int mid = (a + b) / 2;
+    if (below(mid) < target) a = mid + 1;
+    else b = mid;
+  }
+  if (a > lo + 1 && std::abs(below(a - 1) - target) <= std::abs(below(a) - target)) --a;
+  return a;
+}
+
+void split(const VideoCube& cube, const CubeBox& box, int count, const CubeBox& whole, double blend,
+           std::vector<CubeBox>& out) {
+  const int w = box.x1 - box.x0, h = box.y1 - box.y0;
+  if (count <= 1 || (w <= 1 && h <= 1)) {
+    for (int i = 0; i < std::max(1, count); ++i) out.push_back(box);
+    return;
+  }
+  const int low_count = count / 2;
+  const bool along_x = h <= 1 || (w > 1 && w >= h);
+  const double target = importance_of(cube, box, whole, blend) * low_count / count;
+  const int s = balance(cube, box, along_x, whole, blend, target);
+  CubeBox low = box, high = box;
+  (along_x ? low.x1 : low.y1) = s;
+  (along_x ? high.x0 : high.y0) = s;
+  split(cube, low, low_count, whole, blend, out);
+  split(cube, high, count - low_count, whole, blend, out);
+}
+
+// Where in [lo, hi) the share u of a box's importance along an axis is
+// reached: a whole pixel plus the fraction into it.
+double inverse_cdf(const VideoCube& cube, CubeBox box, bool along_x, const CubeBox& whole, double blend, double u) {
+  int& low_end = along_x ? box.x1 : box.y1;
+  const int lo = along_x ? box.x0 : box.y0, hi = low_end;
+  const double total = importance_of(cube, box, whole, blend);
+  if (total <= 0.0) return lo + u * (hi - lo);
+  const double target = u * total;
+  auto below = [&](int s) {
+    low_end = s;
+    return importance_of(cube, box, whole, blend);
+  };
+  int a = lo + 1, b = hi;  // smallest s with below(s) >= target
+  while (a < b) {
+    const int mid = (a + b) / 2;
+    if (below(mid) < target) a = mid + 1;
+    else b = mid;
+  }
+  const double before = below(a - 1), within = below(a) - before;
+  const double fraction = within > 0.0 ? std::clamp((target - before) / within, 0.0, 1.0) : 0.5;
+  return (a - 1) + fraction;
+}
+
+glm::vec3 saturate(glm::vec3 c, float amount) {
+  const float luma = 0.299f * c.r + 0.587f * c.g + 0.114f * c.b;
+  return glm::clamp(glm::vec3(luma) + amount * (c - glm::vec3(luma)), glm::vec3(0.0f), glm::vec3(255.0f));
+}
+
+bool known(glm::vec2 p) { return !std::isnan(p.x); }
+
+}  // namespace
+
+VoronoiStyle::VoronoiStyle(std::uint64_t seed) : seed_(seed) {}
+
+void VoronoiStyle::declare(ParamSet& params) {
+  seeds_ = params.add_integer("voronoi.seeds", 1, kMaxSeeds, 12,
+                              "seeds per input frame (more: smaller cells); reseeds frames not yet drawn", ReadAt::ingest);
+  blend_ = params.add_real("voronoi.importance_blend", 0.0, 1.0, 0.5, "",
+                           "0: seeds spread evenly; 1: seeds where the colour varies", ReadAt::ingest);
+  slab_ = params.add_integer("voronoi.slab", 0, 30, 8, "frames either side of t whose seeds are drawn (at most the look-ahead)");
+  radius_ = params.add_real("voronoi.radius", 0.005, 0.5, 0.08, "x width",
+                            "3D distance out to which a seed's cell is drawn (larger: no holes, more fill)");
+  auto_radius_ = params.add_boolean("voronoi.auto_radius", true, "pick the smallest radius that leaves no holes");
+  time_scale_ = params.add_real("voronoi.time_scale", 0.0, 0.05, 0.006, "x width",
+                                "how far a frame is in the 3D distance, in output widths (less: cells live longer)");
+  show_holes_ = params.add_boolean("voronoi.show_holes", false, "debug: pixels no cell reached in magenta");
+  edges_ = params.add_real("voronoi.edges", 0.0, 8.0, 0.0, "px", "width of dark lines between cells (0: none)");
+  texture_ = params.add_choice("voronoi.texture", {"none", "bubbles"}, 0, "second texture multiplied into each cell");
+  texture_strength_ = params.add_real("voronoi.texture_strength", 0.0, 1.0, 0.8, "", "how strongly it multiplies in");
+  saturation_ = params.add_real("voronoi.saturation", 0.0, 3.0, 1.0, "x", "colour saturation of the cells");
+  follow_flow_ = params.add_real("voronoi.follow_flow", 0.0, 1.0, 0.0, "",
+                                 "beyond the paper: seeds travel along the optical flow, cells follow what moves");
+}
+
+StyleNeeds VoronoiStyle::needs(const ParamSnapshot& params) const {
+  StyleNeeds needs;
+  needs.lookahead = params.integer(slab_);
+  needs.past = params.integer(slab_) + 1;
+  needs.analysis.importance = true;
+  needs.analysis.colour_sums = true;
+  needs.analysis.flow = params.real(follow_flow_) > 0.0f;
+  return needs;
+}
+
+void VoronoiStyle::restart() {
+  std::lock_guard lock(mutex_);
+  last_ingested_ = -1;
+  seeded_count_ = -1;
+  index_.reset(1);
+}
+
+glm::vec2* VoronoiStyle::path_row(std::uint64_t id) {
+  if (paths_.empty()) return nullptr;
+  const std::int64_t frame = static_cast<std::int64_t>(id / kMaxSeeds);
+  const std::size_t row = static_cast<std::size_t>(frame % path_frames_) * kMaxSeeds + id % kMaxSeeds;
+  return paths_.data() + row * static_cast<std::size_t>(2 * path_reach_ + 1);
+}
+const glm::vec2* VoronoiStyle::path_row(std::uint64_t id) const {
+  return const_cast<VoronoiStyle*>(this)->path_row(id);
+}
+
+void VoronoiStyle::stratify(const VideoCube& cube, const CubeBox& whole, int count, double blend,
+                            std::vector<CubeBox>& out) {
+  out.clear();
+  split(cube, whole, count, whole, blend, out);
+}
+
+void VoronoiStyle::seed_frame(const VideoCube& cube, std::int64_t n, int count, double blend,
+                              std::vector<VoronoiSeed>& out) {
+  const FrameAnalysis& a = cube.analysis(n);
+  const CubeBox whole{0, a.width, 0, a.height, n, n};
+  stratify(cube, whole, count, blend, strata_);
+  out.clear();
+  for (std::size_t k = 0; k < strata_.size(); ++k) {
+    const CubeBox& box = strata_[k];
+    const std::uint64_t salt = static_cast<std::uint64_t>(k) * 4;
+    const auto frame = static_cast<std::uint64_t>(n);
+    // x by the stratum's importance, then y within that column.
+    const double x = inverse_cdf(cube, box, true, whole, blend, hash01(seed_, frame, salt));
+    CubeBox column = box;
+    column.x0 = std::clamp(static_cast<int>(x), box.x0, box.x1 - 1);
+    column.x1 = column.x0 + 1;
+    const double y = inverse_cdf(cube, column, false, whole, blend, hash01(seed_, frame, salt + 1));
+    VoronoiSeed& s = out.emplace_back();
+    s.position = {static_cast<float>(x / a.width), static_cast<float>(y / a.height)};
+    s.time = static_cast<double>(n) + hash01(seed_, frame, salt + 2);
+    s.id = static_cast<std::uint64_t>(n) * kMaxSeeds + k;
+    // The local mean colour: a 7x7 box of the frame around the seed.
+    const int cx = std::clamp(static_cast<int>(x), 0, a.width - 1), cy = std::clamp(static_cast<int>(y), 0, a.height - 1);
+    const CubeBox around{std::max(0, cx - 3), std::min(a.width, cx + 4), std::max(0, cy - 3), std::min(a.height, cy + 4), n, n};
+    s.colour = glm::vec3(cube.colour_sum(around) / around.volume());
+  }
+}
+
+void VoronoiStyle::trace_path(const VideoCube& cube, const VoronoiSeed& seed, std::int64_t low, std::int64_t high) {
+  glm::vec2* row = path_row(seed.id);
+  if (!row) return;
+  const std::int64_t f = static_cast<std::int64_t>(seed.id / kMaxSeeds);
+  row[path_reach_] = seed.position;
+  auto step = [&](std::int64_t from, std::int64_t to) {  // to = from +- 1
+    const glm::vec2 p = row[from - f + path_reach_];
+    if (!known(p) || !cube.holds(std::max(from, to))) return false;
+    const FrameAnalysis& a = cube.analysis(std::max(from, to));
+    if (!a.computed.flow || a.flow_forward.empty()) return false;
+    const float px = p.x * analysis_width_ - 0.5f, py = p.y * analysis_height_ - 0.5f;
+    // Forward flow of frame to (from to - 1 to to) lies on the older frame's grid; backward on the newer's.
+    const glm::vec2 d = to > from ? a.sample(a.flow_forward, px, py) : a.sample(a.flow_backward, px, py);
+    row[to - f + path_reach_] = p + d / glm::vec2(analysis_width_, analysis_height_);
+    return true;
+  };
+  for (std::int64_t g = f; g > std::max(low, f - path_reach_); --g)
+    if (!step(g, g - 1)) break;
+  for (std::int64_t g = f; g < std::min(high, f + path_reach_); ++g)
+    if (!known(row[g + 1 - f + path_reach_]) && !step(g, g + 1)) break;
+}
+
+void VoronoiStyle::ingest(const VideoCube& cube, std::int64_t n, const ParamSnapshot& params) {
+  const FrameAnalysis& a = cube.analysis(n);
+  if (last_ingested_ < 0 || n != last_ingested_ + 1) {  // a start or a catch-up: begin afresh
+    std::lock_guard lock(mutex_);
+    index_.reset(cube.capacity());
+    lookahead_ = cube.lookahead();
+    path_reach_ = cube.lookahead();
+    path_frames_ = cube.capacity();
+    paths_.clear();
+    seeded_count_ = -1;
+  }
+  analysis_width_ = static_cast<float>(a.width);
+  analysis_height_ = static_cast<float>(a.height);
+  last_ingested_ = n;
+  const int count = params.integer(seeds_);
+  const double blend = params[blend_];
+  const bool follow = a.computed.flow;
+  if (follow && paths_.empty()) {
+    std::lock_guard lock(mutex_);
+    paths_.assign(static_cast<std::size_t>(path_frames_) * kMaxSeeds * static_cast<std::size_t>(2 * path_reach_ + 1),
+                  glm::vec2(std::numeric_limits<float>::quiet_NaN()));
+  }
+
+  // A new count or blend reseeds the frames no output time has drawn yet:
+  // after t + slab for the latest t that can have been shown, N - L - 1.
+  std::int64_t first = n;
+  if (seeded_count_ >= 0 && (count != seeded_count_ || blend != seeded_blend_)) {
+    const int slab = std::min(params.integer(slab_), lookahead_);
+    first = std::max<std::int64_t>(n - lookahead_ + slab, 0);
+    while (first < n && !(cube.holds(first) && index_.holds(first))) ++first;
+  }
+  seeded_count_ = count;
+  seeded_blend_ = blend;
+
+  for (std::int64_t f = first; f <= n; ++f) {
+    seed_frame(cube, f, count, blend, fresh_);
+    std::lock_guard lock(mutex_);
+    if (!paths_.empty())
+      for (const VoronoiSeed& s : fresh_) {
+        glm::vec2* row = path_row(s.id);
+        std::fill(row, row + 2 * path_reach_ + 1, glm::vec2(std::numeric_limits<float>::quiet_NaN()));
+        trace_path(cube, s, f - path_reach_, n);
+      }
+    index_.assign(f, fresh_);
+  }
+  // Every held seed that can still be drawn follows the flow into frame n.
+  if (follow) {
+    std::lock_guard lock(mutex_);
+    index_.for_each(0.0f, 1.0f, 0.0f, 1.0f, std::max<std::int64_t>(0, n - path_reach_), first - 1,
+                    [&](const VoronoiSeed& s, std::int64_t) { trace_path(cube, s, n, n + 1); });
+  }
+}
+
+glm::vec2 VoronoiStyle::position_at(const VoronoiSeed& seed, double t, float follow) const {
+  const glm::vec2* row = follow > 0.0f ? path_row(seed.id) : nullptr;
+  if (!row) return seed.position;
+  const std::int64_t f = static_cast<std::int64_t>(seed.id / kMaxSeeds);
+  // Linear between the path's frames, held at its known ends.
+  auto at = [&](std::int64_t g) {
+    const std::int64_t i = std::clamp<std::int64_t>(g - f, -path_reach_, path_reach_);
+    for (std::int64_t j = i; j != 0; j += (j > 0 ? -1 : 1))
+      if (known(row[j + path_reach_])) return row[j + path_reach_];
+    return seed.position;
+  };
+  const double g = std::floor(t);
+  const float w = static_cast<float>(t - g);
+  const glm::vec2 on_path = at(static_cast<std::int64_t>(g)) * (1.0f - w) + at(static_cast<std::int64_t>(g) + 1) * w;
+  return seed.position + follow * (on_path - seed.position);
+}
+
+std::vector<VoronoiSeed> VoronoiStyle::seeds(std::int64_t t0, std::int64_t t1) const {
+  std::lock_guard lock(mutex_);
+  std::vector<VoronoiSeed> out;
+  index_.for_each(0.0f, 1.0f, 0.0f, 1.0f, t0, t1, [&](const VoronoiSeed& s, std::int64_t) { out.push_back(s); });
+  return out;
+}
+
+void VoronoiStyle::slice(double t, const ParamSnapshot& params, const SliceContext& context, SliceBatch& batch) const {
+  std::lock_guard lock(mutex_);
+  const float aspect = context.output_height > 0 ? static_cast<float>(context.output_width) / context.output_height : 1.0f;
+  const int slab = std::min(params.integer(slab_), std::max(lookahead_, 0));
+  const float k = params.real(time_scale_), follow = params.real(follow_flow_);
+  const float saturation = params.real(saturation_);
+  const bool bubbles = params.integer(texture_) == 1;
+  batch.background = params.boolean(show_holes_) ? glm::vec4(1.0f, 0.0f, 1.0f, 1.0f) : glm::vec4(0.0f, 0.0f, 0.0f, 1.0f);
+  batch.cell_edge_width = params.real(edges_);
+  const auto t0 = static_cast<std::int64_t>(std::floor(t - slab)) , t1 = static_cast<std::int64_t>(std::floor(t + slab));
+  // The candidates: seeds within the slab, at their positions at t, in
+  // width units on both axes (so distances are isotropic in pixels).
+  struct Candidate {
+    glm::vec2 p;  // x in widths, y in widths
+    float z;      // k (seed time - t), widths
+    const VoronoiSeed* seed;
+    float reach = 0.0f;     // 3D distance out to which its cell is drawn
+    float distance = 0.0f;  // scratch: to the grid point at hand
+  };
+  thread_local std::vector<Candidate> candidates;
+  candidates.clear();
+  index_.for_each(0.0f, 1.0f, 0.0f, 1.0f, t0, t1, [&](const VoronoiSeed& s, std::int64_t) {
+    const double dt = s.time - t;
+    if (std::abs(dt) > slab) return;
+    const glm::vec2 p = position_at(s, t, follow);
+    candidates.push_back({{p.x, p.y / aspect}, static_cast<float>(k * dt), &s});
+  });
+
+  // Each seed's cell is drawn out to a 3D distance: `voronoi.radius`, or
+  // with auto_radius just as far as its own cell reaches. That reach is
+  // found on a grid: a grid point's nearest seed, and every seed within two
+  // margins of it, must reach the point plus a margin (the half diagonal of
+  // a grid cell; distance is 1-Lipschitz). Then no pixel is a hole and each
+  // shows its nearest seed: a pixel's nearest seed is within two margins of
+  // the nearest at the grid point beside it.
+  const float fixed_radius = params.real(radius_);
+  for (Candidate& c : candidates) c.reach = fixed_radius;
+  if (params.boolean(auto_radius_) && !candidates.empty()) {
+    constexpr int kGx = 40, kGy = 30;
+    const float height = 1.0f / aspect, cell_x = 1.0f / kGx, cell_y = height / kGy;
+    const float margin = 0.5f * std::hypot(cell_x, cell_y);
+    for (Candidate& c : candidates) c.reach = 0.0f;
+    for (int gy = 0; gy < kGy; ++gy)
+      for (int gx = 0; gx < kGx; ++gx) {
+        const glm::vec2 q((gx + 0.5f) * cell_x, (gy + 0.5f) * cell_y);
+        float nearest = std::numeric_limits<float>::max();
+        for (Candidate& c : candidates) {
+          const glm::vec2 d = c.p - q;
+          c.distance = std::sqrt(d.x * d.x + d.y * d.y + c.z * c.z);
+          nearest = std::min(nearest, c.distance);
+        }
+        for (Candidate& c : candidates)
+          if (c.distance <= nearest + 2.0f * margin) c.reach = std::max(c.reach, c.distance + margin);
+      }
+  }
+  float widest = 0.0f;
+  for (const Candidate& c : candidates) widest = std::max(widest, c.reach);
+  drawn_radius_ = widest;
+
+  // One bubble per cell, centred on its seed, as wide as a typical cell's
+  // cross-section at the seed's distance in time: it grows and shrinks with
+  // the cell as the slice passes, never with the drawing radius.
+  const float cell_size = std::cbrt(std::max(1e-9f, (1.0f / aspect) * std::max(k, 1e-4f) / params.integer(seeds_)));
+  const float bubble_reach = 0.55f * cell_size;
+  std::size_t drawn = 0;
+  for (const Candidate& c : candidates) {
+    if (std::abs(c.z) >= c.reach) continue;
+    const float r = std::sqrt(c.reach * c.reach - c.z * c.z);  // the cut of its distance field at `reach`
+    Sprite& sprite = batch.sprites.emplace_back();
+    sprite.material = Material::seed_distance;
+    sprite.centre = {c.p.x, c.p.y * aspect};
+    sprite.size = {2.0f * r, 2.0f * r * aspect};
+    sprite.seed_time_offset = c.z;
+    sprite.colour = glm::vec4(saturate(c.seed->colour, saturation) / 255.0f, 1.0f);
+    if (bubbles) {
+      sprite.overlay = Pattern::bubble;
+      sprite.overlay_strength = params.real(texture_strength_);
+      const float bubble = std::sqrt(std::max(1e-8f, bubble_reach * bubble_reach - c.z * c.z));
+      sprite.texture.centre = {0.5f, 0.5f};
+      sprite.texture.size = glm::vec2(r / bubble);
+    }
+    ++drawn;
+  }
+  drawn_ = drawn;
+}
+
+}  // namespace cubism::live
