@@ -71,6 +71,9 @@ int main(int argc, char** argv) {
       {"mosaic 16x12, end to end to H.264", "mosaic", {"mosaic.grid_x=16", "mosaic.grid_y=12"}, true},
       {"impressionist defaults, analysis + slice + draw", "impressionist", {}, false},
       {"impressionist defaults, end to end to H.264", "impressionist", {}, true},
+      {"voronoi defaults, analysis + slice + draw", "voronoi", {}, false},
+      {"voronoi defaults, end to end to H.264", "voronoi", {}, true},
+      {"voronoi edges + bubbles, end to end to H.264", "voronoi", {"voronoi.edges=2", "voronoi.texture=bubbles"}, true},
   };
 
   const std::filesystem::path scratch =

@@ -25,6 +25,8 @@
 #include "live/slice_batch.hpp"
 #include "live/style.hpp"
 #include "live/video_cube.hpp"
+#include "live/engine.hpp"
+#include "live/styles/voronoi.hpp"
 
 namespace {
 
@@ -128,6 +130,40 @@ void BM_AnalyseFrame(benchmark::State& state) {
         times.summary(stage).median_ms;
 }
 BENCHMARK(BM_AnalyseFrame)->Args({0, 0})->Args({1, 0})->Args({0, 1})->Args({1, 1})->Unit(benchmark::kMillisecond);
+
+// Voronoi seed selection for one new frame (the style's ingest: strata from
+// the summed-area table, a seed in each, its colour, the index), 640x480
+// input analysed at 320 rows, `voronoi.seeds` = range(0). The paper took
+// 2-3 s for a whole 10 s clip at 320x240; the target here is 1 ms a frame.
+void BM_VoronoiSeeding(benchmark::State& state) {
+  const std::string input = std::string(CUBISM_RECORDINGS_DIR) + "/street-640x480.mp4";
+  capture::SourceOptions options;
+  options.loop = true;
+  std::string error;
+  auto source = capture::make_source(input, options, error);
+  if (!source || !source->open().empty()) {
+    state.SkipWithError(("cannot open " + input).c_str());
+    return;
+  }
+  const int threads = cv::getNumThreads();
+  cv::setNumThreads(1);
+  live::ParamSet params;
+  live::VoronoiStyle style(1);
+  style.declare(params);
+  live::declare_analysis_params(params);
+  params.set_text("voronoi.seeds=" + std::to_string(state.range(0)));
+  live::ParamSnapshot snapshot;
+  params.snapshot(snapshot);
+  live::EngineOptions engine_options;
+  live::Engine engine(std::move(source), {&style}, 0, params, engine_options);
+  engine.publish_params(snapshot);
+  std::int64_t n = engine.step_until(20);  // warm-up (its 21 samples are a tenth of the median's)
+  for (auto _ : state) n = engine.step_until(n + 1);
+  cv::setNumThreads(threads);
+  state.counters["seeding_ms"] = engine.times().summary(live::Stage::ingest).median_ms;
+  state.counters["analysis_ms"] = engine.times().summary(live::Stage::analysis).median_ms;
+}
+BENCHMARK(BM_VoronoiSeeding)->Arg(16)->Arg(64)->Arg(256)->Unit(benchmark::kMillisecond)->Iterations(200);
 
 // Storing a frame into the cube ring (prepare + publish).
 void BM_CubeStore(benchmark::State& state) {

@@ -120,15 +120,15 @@ bool known(glm::vec2 p) { return !std::isnan(p.x); }
 VoronoiStyle::VoronoiStyle(std::uint64_t seed) : seed_(seed) {}
 
 void VoronoiStyle::declare(ParamSet& params) {
-  seeds_ = params.add_integer("voronoi.seeds", 1, kMaxSeeds, 12,
+  seeds_ = params.add_integer("voronoi.seeds", 1, kMaxSeeds, 16,
                               "seeds per input frame (more: smaller cells); reseeds frames not yet drawn", ReadAt::ingest);
   blend_ = params.add_real("voronoi.importance_blend", 0.0, 1.0, 0.5, "",
                            "0: seeds spread evenly; 1: seeds where the colour varies", ReadAt::ingest);
-  slab_ = params.add_integer("voronoi.slab", 0, 30, 8, "frames either side of t whose seeds are drawn (at most the look-ahead)");
+  slab_ = params.add_integer("voronoi.slab", 1, 30, 10, "frames either side of t whose seeds are drawn (at most the look-ahead)");
   radius_ = params.add_real("voronoi.radius", 0.005, 0.5, 0.08, "x width",
                             "3D distance out to which a seed's cell is drawn (larger: no holes, more fill)");
   auto_radius_ = params.add_boolean("voronoi.auto_radius", true, "pick the smallest radius that leaves no holes");
-  time_scale_ = params.add_real("voronoi.time_scale", 0.0, 0.05, 0.006, "x width",
+  time_scale_ = params.add_real("voronoi.time_scale", 0.0, 0.05, 0.002, "x width",
                                 "how far a frame is in the 3D distance, in output widths (less: cells live longer)");
   show_holes_ = params.add_boolean("voronoi.show_holes", false, "debug: pixels no cell reached in magenta");
   edges_ = params.add_real("voronoi.edges", 0.0, 8.0, 0.0, "px", "width of dark lines between cells (0: none)");
@@ -291,6 +291,12 @@ glm::vec2 VoronoiStyle::position_at(const VoronoiSeed& seed, double t, float fol
   return seed.position + follow * (on_path - seed.position);
 }
 
+float VoronoiStyle::time_distance(double dt, float k, int slab) {
+  if (slab <= 0) return 0.0f;
+  const double u = std::min(1.0, std::abs(dt) / slab), u2 = u * u, u8 = u2 * u2 * u2 * u2;
+  return static_cast<float>(u8 >= 1.0 ? std::copysign(1e6, dt) : k * dt / (1.0 - u8));
+}
+
 std::vector<VoronoiSeed> VoronoiStyle::seeds(std::int64_t t0, std::int64_t t1) const {
   std::lock_guard lock(mutex_);
   std::vector<VoronoiSeed> out;
@@ -321,9 +327,9 @@ void VoronoiStyle::slice(double t, const ParamSnapshot& params, const SliceConte
   candidates.clear();
   index_.for_each(0.0f, 1.0f, 0.0f, 1.0f, t0, t1, [&](const VoronoiSeed& s, std::int64_t) {
     const double dt = s.time - t;
-    if (std::abs(dt) > slab) return;
+    if (std::abs(dt) >= slab) return;
     const glm::vec2 p = position_at(s, t, follow);
-    candidates.push_back({{p.x, p.y / aspect}, static_cast<float>(k * dt), &s});
+    candidates.push_back({{p.x, p.y / aspect}, time_distance(dt, k, slab), &s});
   });
 
   // Each seed's cell is drawn out to a 3D distance: `voronoi.radius`, or
@@ -336,21 +342,59 @@ void VoronoiStyle::slice(double t, const ParamSnapshot& params, const SliceConte
   const float fixed_radius = params.real(radius_);
   for (Candidate& c : candidates) c.reach = fixed_radius;
   if (params.boolean(auto_radius_) && !candidates.empty()) {
-    constexpr int kGx = 40, kGy = 30;
+    constexpr int kGx = 80, kGy = 60;
     const float height = 1.0f / aspect, cell_x = 1.0f / kGx, cell_y = height / kGy;
     const float margin = 0.5f * std::hypot(cell_x, cell_y);
     for (Candidate& c : candidates) c.reach = 0.0f;
+    // The candidates in square buckets of side `bucket` (edge buckets also
+    // hold those outside the frame), so a grid point visits rings of
+    // buckets outward only until no nearer seed can lie further out.
+    constexpr float bucket = 1.0f / 16.0f;
+    const int bx = 16, by = std::max(1, static_cast<int>(std::ceil(height / bucket)));
+    thread_local std::vector<std::uint32_t> bucket_start, order;
+    bucket_start.assign(static_cast<std::size_t>(bx * by + 1), 0);
+    order.resize(candidates.size());
+    auto bucket_of = [&](glm::vec2 p) {
+      const int x = std::clamp(static_cast<int>(p.x / bucket), 0, bx - 1), y = std::clamp(static_cast<int>(p.y / bucket), 0, by - 1);
+      return static_cast<std::size_t>(y * bx + x);
+    };
+    for (const Candidate& c : candidates) ++bucket_start[bucket_of(c.p) + 1];
+    for (std::size_t b = 1; b < bucket_start.size(); ++b) bucket_start[b] += bucket_start[b - 1];
+    thread_local std::vector<std::uint32_t> fill;
+    fill.assign(bucket_start.begin(), bucket_start.end() - 1);
+    for (std::uint32_t i = 0; i < candidates.size(); ++i) order[fill[bucket_of(candidates[i].p)]++] = i;
+    // Calls f(candidate) for every candidate in the buckets of ring r around (qx, qy).
+    auto ring = [&](int qx, int qy, int r, auto&& f) {
+      for (int y = qy - r; y <= qy + r; ++y) {
+        if (y < 0 || y >= by) continue;
+        const int step = (y == qy - r || y == qy + r) ? 1 : 2 * r;
+        for (int x = qx - r; x <= qx + r; x += std::max(1, step)) {
+          if (x < 0 || x >= bx) continue;
+          const std::size_t b = static_cast<std::size_t>(y * bx + x);
+          for (std::uint32_t i = bucket_start[b]; i < bucket_start[b + 1]; ++i) f(candidates[order[i]]);
+        }
+      }
+    };
+    const int rings = std::max(bx, by);
     for (int gy = 0; gy < kGy; ++gy)
       for (int gx = 0; gx < kGx; ++gx) {
         const glm::vec2 q((gx + 0.5f) * cell_x, (gy + 0.5f) * cell_y);
+        const int qx = std::min(bx - 1, static_cast<int>(q.x / bucket)), qy = std::min(by - 1, static_cast<int>(q.y / bucket));
         float nearest = std::numeric_limits<float>::max();
-        for (Candidate& c : candidates) {
-          const glm::vec2 d = c.p - q;
-          c.distance = std::sqrt(d.x * d.x + d.y * d.y + c.z * c.z);
-          nearest = std::min(nearest, c.distance);
+        int last = 0;  // the rings that can hold the nearest and its near-ties
+        for (int r = 0; r <= rings; ++r) {
+          if ((r - 1) * bucket > nearest + 2.0f * margin) break;
+          last = r;
+          ring(qx, qy, r, [&](Candidate& c) {
+            const glm::vec2 d = c.p - q;
+            c.distance = std::sqrt(d.x * d.x + d.y * d.y + c.z * c.z);
+            nearest = std::min(nearest, c.distance);
+          });
         }
-        for (Candidate& c : candidates)
-          if (c.distance <= nearest + 2.0f * margin) c.reach = std::max(c.reach, c.distance + margin);
+        for (int r = 0; r <= last; ++r)
+          ring(qx, qy, r, [&](Candidate& c) {
+            if (c.distance <= nearest + 2.0f * margin) c.reach = std::max(c.reach, c.distance + margin);
+          });
       }
   }
   float widest = 0.0f;

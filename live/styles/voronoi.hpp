@@ -113,6 +113,12 @@ class VoronoiStyle final : public Style {
   // importance within `whole` for `blend`, kd-split along the longer side.
   static void stratify(const VideoCube& cube, const CubeBox& whole, int count, double blend, std::vector<CubeBox>& out);
 
+  // The time part of the 3D distance of a seed dt frames from the slice:
+  // k dt near it, growing without bound as |dt| nears the slab's edge
+  // (k dt / (1 - (dt / slab)^8)), so a seed entering the slab starts with
+  // a cell of size 0 instead of popping in with a grown one.
+  static float time_distance(double dt, float k, int slab);
+
   // Tests and stats: copies of the seeds of frames [t0, t1]; a seed's
   // position at cube time t (its path, when it follows the flow, scaled by
   // `follow`); the largest 3D radius the last slice drew a cell with.
