@@ -120,7 +120,7 @@ bool known(glm::vec2 p) { return !std::isnan(p.x); }
 VoronoiStyle::VoronoiStyle(std::uint64_t seed) : seed_(seed) {}
 
 void VoronoiStyle::declare(ParamSet& params) {
-  seeds_ = params.add_integer("voronoi.seeds", 1, kMaxSeeds, 16,
+  seed_count_ = params.add_integer("voronoi.seeds", 1, kMaxSeeds, 16,
                               "seeds per input frame (more: smaller cells); reseeds frames not yet drawn", ReadAt::ingest);
   blend_ = params.add_real("voronoi.importance_blend", 0.0, 1.0, 0.5, "",
                            "0: seeds spread evenly; 1: seeds where the colour varies", ReadAt::ingest);
@@ -235,7 +235,7 @@ void VoronoiStyle::ingest(const VideoCube& cube, std::int64_t n, const ParamSnap
   analysis_width_ = static_cast<float>(a.width);
   analysis_height_ = static_cast<float>(a.height);
   last_ingested_ = n;
-  const int count = params.integer(seeds_);
+  const int count = params.integer(seed_count_);
   const double blend = params[blend_];
   const bool follow = a.computed.flow;
   if (follow && paths_.empty()) {
@@ -404,7 +404,7 @@ void VoronoiStyle::slice(double t, const ParamSnapshot& params, const SliceConte
   // One bubble per cell, centred on its seed, as wide as a typical cell's
   // cross-section at the seed's distance in time: it grows and shrinks with
   // the cell as the slice passes, never with the drawing radius.
-  const float cell_size = std::cbrt(std::max(1e-9f, (1.0f / aspect) * std::max(k, 1e-4f) / params.integer(seeds_)));
+  const float cell_size = std::cbrt(std::max(1e-9f, (1.0f / aspect) * std::max(k, 1e-4f) / params.integer(seed_count_)));
   const float bubble_reach = 0.55f * cell_size;
   std::size_t drawn = 0;
   for (const Candidate& c : candidates) {

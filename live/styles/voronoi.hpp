@@ -138,7 +138,7 @@ class VoronoiStyle final : public Style {
   void trace_path(const VideoCube& cube, const VoronoiSeed& seed, std::int64_t low, std::int64_t high);
 
   std::uint64_t seed_;
-  ParamId seeds_ = -1, blend_ = -1, slab_ = -1, radius_ = -1, auto_radius_ = -1, time_scale_ = -1;
+  ParamId seed_count_ = -1, blend_ = -1, slab_ = -1, radius_ = -1, auto_radius_ = -1, time_scale_ = -1;
   ParamId show_holes_ = -1, edges_ = -1, texture_ = -1, texture_strength_ = -1, saturation_ = -1, follow_flow_ = -1;
 
   mutable std::mutex mutex_;
