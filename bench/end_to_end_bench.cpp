@@ -74,6 +74,8 @@ int main(int argc, char** argv) {
       {"voronoi defaults, analysis + slice + draw", "voronoi", {}, false},
       {"voronoi defaults, end to end to H.264", "voronoi", {}, true},
       {"voronoi edges + bubbles, end to end to H.264", "voronoi", {"voronoi.edges=2", "voronoi.texture=bubbles"}, true},
+      {"mondrian defaults, analysis + slice + draw", "mondrian", {}, false},
+      {"mondrian defaults, end to end to H.264", "mondrian", {}, true},
   };
 
   const std::filesystem::path scratch =

@@ -26,6 +26,7 @@
 #include "live/style.hpp"
 #include "live/video_cube.hpp"
 #include "live/engine.hpp"
+#include "live/styles/mondrian.hpp"
 #include "live/styles/voronoi.hpp"
 
 namespace {
@@ -164,6 +165,37 @@ void BM_VoronoiSeeding(benchmark::State& state) {
   state.counters["analysis_ms"] = engine.times().summary(live::Stage::analysis).median_ms;
 }
 BENCHMARK(BM_VoronoiSeeding)->Arg(16)->Arg(64)->Arg(256)->Unit(benchmark::kMillisecond)->Iterations(200);
+
+// Building a Mondrian block's kd-tree: 8 frames of 640x480 input analysed
+// at 320 rows, `mondrian.cells` = range(0), cut afresh (no previous block).
+// The paper's summed-area table took seconds; the target is 2 ms a block.
+void BM_MondrianBlock(benchmark::State& state) {
+  const std::string input = std::string(CUBISM_RECORDINGS_DIR) + "/street-640x480.mp4";
+  std::string error;
+  auto source = capture::make_source(input, {}, error);
+  if (!source || !source->open().empty()) {
+    state.SkipWithError(("cannot open " + input).c_str());
+    return;
+  }
+  live::ParamSet params;
+  live::MondrianStyle style(1);
+  style.declare(params);
+  live::declare_analysis_params(params);
+  live::ParamSnapshot snapshot;
+  params.snapshot(snapshot);
+  live::Engine engine(std::move(source), {&style}, 0, params, live::EngineOptions{});
+  engine.publish_params(snapshot);
+  const std::int64_t n = engine.step_until(20);
+  live::MondrianStyle::TreeSettings settings;
+  settings.cells = static_cast<int>(state.range(0));
+  live::MondrianBlock block;
+  for (auto _ : state) {
+    live::MondrianStyle::build(engine.cube(), n - 7, n, settings, 1, nullptr, block);
+    benchmark::DoNotOptimize(block.leaves.data());
+  }
+  state.counters["leaves"] = static_cast<double>(block.leaves.size());
+}
+BENCHMARK(BM_MondrianBlock)->Arg(16)->Arg(64)->Arg(256)->Arg(1024)->Unit(benchmark::kMillisecond);
 
 // Storing a frame into the cube ring (prepare + publish).
 void BM_CubeStore(benchmark::State& state) {

@@ -1,6 +1,7 @@
 // The list of styles. A new style adds one line here.
 #include "live/style.hpp"
 #include "live/styles/impressionist.hpp"
+#include "live/styles/mondrian.hpp"
 #include "live/styles/mosaic.hpp"
 #include "live/styles/voronoi.hpp"
 
@@ -17,6 +18,9 @@ const std::vector<StyleEntry>& style_catalog() {
       {"voronoi", "Cubist diamonds: each frame a slice of 3D Voronoi cells whose seeds are placed by importance "
                   "as frames arrive, so cells grow and shrink instead of flickering",
        [](std::uint64_t seed) -> std::unique_ptr<Style> { return std::make_unique<VoronoiStyle>(seed); }},
+      {"mondrian", "Mondrian: the cube cut by a space-time kd-tree into cells of equal importance, flat rectangles "
+                   "between black lines, crossfaded so nothing pops",
+       [](std::uint64_t seed) -> std::unique_ptr<Style> { return std::make_unique<MondrianStyle>(seed); }},
   };
   return catalog;
 }

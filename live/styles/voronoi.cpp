@@ -7,6 +7,7 @@
 
 #include <glm/common.hpp>
 
+#include "live/colour_remap.hpp"
 #include "live/stable_random.hpp"
 
 namespace cubism::live {
@@ -106,11 +107,6 @@ double inverse_cdf(const VideoCube& cube, CubeBox box, bool along_x, const CubeB
   const double before = below(a - 1), within = below(a) - before;
   const double fraction = within > 0.0 ? std::clamp((target - before) / within, 0.0, 1.0) : 0.5;
   return (a - 1) + fraction;
-}
-
-glm::vec3 saturate(glm::vec3 c, float amount) {
-  const float luma = 0.299f * c.r + 0.587f * c.g + 0.114f * c.b;
-  return glm::clamp(glm::vec3(luma) + amount * (c - glm::vec3(luma)), glm::vec3(0.0f), glm::vec3(255.0f));
 }
 
 bool known(glm::vec2 p) { return !std::isnan(p.x); }
