@@ -34,7 +34,7 @@ target_link_libraries(cubism_capture PUBLIC Threads::Threads PRIVATE opencv_core
 # live: the instrument's core, no GL.
 file(GLOB LIVE_SOURCES CONFIGURE_DEPENDS live/*.cpp live/styles/*.cpp)
 add_library(cubism_live STATIC ${LIVE_SOURCES})
-target_link_libraries(cubism_live PUBLIC cubism_capture glm::glm PRIVATE opencv_core opencv_imgproc opencv_video)
+target_link_libraries(cubism_live PUBLIC cubism_capture glm::glm PRIVATE opencv_core opencv_imgproc opencv_video nlohmann_json::nlohmann_json)
 
 # controllers: devices to parameter changes and actions. Writes to live, no GL.
 file(GLOB CONTROLLERS_SOURCES CONFIGURE_DEPENDS controllers/*.cpp)

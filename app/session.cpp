@@ -30,6 +30,7 @@
 #include "live/log.hpp"
 #include "live/param_set.hpp"
 #include "live/style.hpp"
+#include "live/styles/shards.hpp"
 #include "render/analysis_overlay.hpp"
 #include "render/control_panel.hpp"
 #include "render/frame_ring.hpp"
@@ -83,6 +84,12 @@ std::string prepare(const SessionOptions& options, bool live_run, Prepared& p) {
     }
   }
   if (!p.style) return "unknown style \"" + options.style + "\" (known: " + live::style_names() + ")";
+  if (!options.shards_file.empty()) {
+    live::ShardSet set;
+    if (std::string error = live::ShardSet::load(options.shards_file, set); !error.empty()) return error;
+    for (const auto& style : p.styles)
+      if (auto* shards = dynamic_cast<live::ShardsStyle*>(style.get())) shards->set_shards(std::move(set));
+  }
   live::declare_analysis_params(p.params);
   for (const std::string& assignment : options.sets)
     if (std::string error = p.params.set_text(assignment); !error.empty()) return error;
@@ -233,7 +240,7 @@ void slice_frame(const live::Style& style, double t, const live::ParamSnapshot& 
   live::ScopedStage timer(times, live::Stage::slice);
   batch.clear();
   const live::SliceContext context{gpu.ring.oldest(), gpu.ring.newest(), gpu.ring.width(), gpu.ring.height(),
-                                   p.width, p.height};
+                                   p.width, p.height, p.info.fps};
   style.slice(t, snapshot, context, batch);
   drawn.add(batch);
 }

@@ -32,6 +32,7 @@ struct SessionOptions {
   std::string shader_dir;            // shaders read (and, live, watched) from here
   std::string show;                  // "analysis": what the styles see, over the output (analysis.overlay picks)
   std::string atlas_file;            // a brush image for impressionist.atlas=file
+  std::string shards_file;           // a shard set (JSON) for the shards style
   std::string bindings_file;         // TOML bindings (live: watched and reloaded)
   std::string presets_folder;        // presets (TOML); empty: under the XDG config directory
   std::string preset;                // recalled before the first frame

@@ -76,6 +76,8 @@ int main(int argc, char** argv) {
       {"voronoi edges + bubbles, end to end to H.264", "voronoi", {"voronoi.edges=2", "voronoi.texture=bubbles"}, true},
       {"mondrian defaults, analysis + slice + draw", "mondrian", {}, false},
       {"mondrian defaults, end to end to H.264", "mondrian", {}, true},
+      {"shards example set, slice + draw", "shards", {}, false},
+      {"shards example set, end to end to H.264", "shards", {}, true},
   };
 
   const std::filesystem::path scratch =

@@ -25,6 +25,7 @@
 #include "live/slice_batch.hpp"
 #include "live/style.hpp"
 #include "live/video_cube.hpp"
+#include "live/arrangement.hpp"
 #include "live/engine.hpp"
 #include "live/styles/mondrian.hpp"
 #include "live/styles/voronoi.hpp"
@@ -196,6 +197,26 @@ void BM_MondrianBlock(benchmark::State& state) {
   state.counters["leaves"] = static_cast<double>(block.leaves.size());
 }
 BENCHMARK(BM_MondrianBlock)->Arg(16)->Arg(64)->Arg(256)->Arg(1024)->Unit(benchmark::kMillisecond);
+
+// The arrangement of range(0) lines in a 4:3 frame (the shards style's
+// work a frame): the target is 1 ms for 32 lines. Random lines, a fixed seed.
+void BM_Arrangement(benchmark::State& state) {
+  std::vector<live::ArrangementLine> lines;
+  std::uint32_t x = 12345;
+  auto next = [&] { return (x = x * 1664525u + 1013904223u) / 4294967296.0; };
+  for (int i = 0; i < state.range(0); ++i) {
+    const glm::dvec2 p(next() * 4.0 / 3.0, next());
+    const double angle = next() * 3.14159265358979;
+    lines.push_back({p, p + glm::dvec2(std::cos(angle), std::sin(angle))});
+  }
+  live::Arrangement arrangement;
+  for (auto _ : state) {
+    live::arrange(lines, 4.0 / 3.0, 1.0, arrangement);
+    benchmark::DoNotOptimize(arrangement.polygons.data());
+  }
+  state.counters["polygons"] = static_cast<double>(arrangement.polygons.size());
+}
+BENCHMARK(BM_Arrangement)->Arg(8)->Arg(32)->Arg(64)->Unit(benchmark::kMillisecond);
 
 // Storing a frame into the cube ring (prepare + publish).
 void BM_CubeStore(benchmark::State& state) {

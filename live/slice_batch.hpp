@@ -71,6 +71,7 @@ struct Polygon {
   glm::vec2 anchor{0.5f, 0.5f};
   TextureTransform texture;
   double source_time = 0.0;
+  float blur = 0.0f;  // video material: a box blur of about this radius, input pixels (0: none)
 };
 
 // Drawn in this order: background, polygons, sprites.

@@ -28,6 +28,7 @@ struct SliceContext {
   int input_height = 0;
   int output_width = 0;
   int output_height = 0;
+  double input_fps = 25.0;  // the input's frame rate (a shard set may keep time in seconds)
 };
 
 class Style {

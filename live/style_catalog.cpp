@@ -3,6 +3,7 @@
 #include "live/styles/impressionist.hpp"
 #include "live/styles/mondrian.hpp"
 #include "live/styles/mosaic.hpp"
+#include "live/styles/shards.hpp"
 #include "live/styles/voronoi.hpp"
 
 namespace cubism::live {
@@ -21,6 +22,9 @@ const std::vector<StyleEntry>& style_catalog() {
       {"mondrian", "Mondrian: the cube cut by a space-time kd-tree into cells of equal importance, flat rectangles "
                    "between black lines, crossfaded so nothing pops",
        [](std::uint64_t seed) -> std::unique_ptr<Style> { return std::make_unique<MondrianStyle>(seed); }},
+      {"shards", "Cubist shards: lines swept through the cube cut each frame into shards, each showing the "
+                 "video zoomed and shifted in time by its own amount (a shard set: --shards FILE)",
+       [](std::uint64_t seed) -> std::unique_ptr<Style> { return std::make_unique<ShardsStyle>(seed); }},
   };
   return catalog;
 }

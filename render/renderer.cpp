@@ -39,7 +39,10 @@ Renderer::Renderer(ShaderLibrary& shaders)
     : sprite_programs_{&shaders.load("sprite.vert", "sprite.frag"),
                        &shaders.load("sprite.vert", "sprite.frag", {"WITH_OVERLAY"}),
                        &shaders.load("sprite.vert", "sprite_video.frag"), &shaders.load("sprite.vert", "sprite_seed.frag")},
-      polygon_program_(shaders.load("polygon.vert", "polygon.frag")),
+      polygon_programs_{&shaders.load("polygon.vert", "polygon.frag"),
+                        &shaders.load("polygon.vert", "polygon.frag", {"VIDEO_ONLY"}),
+                        &shaders.load("polygon.vert", "polygon.frag", {"VIDEO_ONLY", "WITH_OVERLAY"}),
+                        &shaders.load("polygon.vert", "polygon.frag", {"VIDEO_ONLY", "WITH_OVERLAY", "WITH_BLUR"})},
       edge_program_(shaders.load("cell_edges.vert", "cell_edges.frag")) {
   glGenVertexArrays(1, &empty_vao_);
   glGenVertexArrays(1, &sprite_vao_);
@@ -60,6 +63,8 @@ Renderer::Renderer(ShaderLibrary& shaders)
   glVertexAttribPointer(2, 4, GL_FLOAT, GL_FALSE, stride, reinterpret_cast<void*>(offsetof(PolygonVertex, local_time)));
   glEnableVertexAttribArray(3);
   glVertexAttribIPointer(3, 2, GL_INT, stride, reinterpret_cast<void*>(offsetof(PolygonVertex, kind)));
+  glEnableVertexAttribArray(4);
+  glVertexAttribPointer(4, 1, GL_FLOAT, GL_FALSE, stride, reinterpret_cast<void*>(offsetof(PolygonVertex, blur)));
   glBindVertexArray(0);
 }
 
@@ -97,6 +102,12 @@ void Renderer::set_common_uniforms(const Uniforms& uniforms, const FrameRing& ri
   glUniform2f(uniforms.input_size, static_cast<float>(std::max(1, ring.width())),
               static_cast<float>(std::max(1, ring.height())));
   glUniform1f(uniforms.pattern_size, static_cast<float>(PatternLibrary::kSize));
+}
+
+Renderer::PolygonProgram Renderer::program_for(const live::Polygon& polygon) {
+  if (polygon.material != live::Material::video) return any_polygons;
+  if (polygon.blur > 0.0f) return video_blur_polygons;
+  return polygon.overlay == live::Pattern::none ? video_polygons : video_overlay_polygons;
 }
 
 Renderer::SpriteProgram Renderer::program_for(const live::Sprite& sprite) {
@@ -191,6 +202,7 @@ void Renderer::add_polygon(const live::SliceBatch& batch, const live::Polygon& p
     g.local_time[3] = polygon.overlay_strength;
     g.kind[0] = static_cast<std::int32_t>(polygon.material);
     g.kind[1] = static_cast<std::int32_t>(polygon.overlay);
+    g.blur = polygon.blur;
   };
   for (std::uint32_t i = 1; i + 1 < polygon.vertex_count; ++i) {
     emit(v[0]);
@@ -296,7 +308,16 @@ void Renderer::draw(const live::SliceBatch& batch, const FrameRing& ring, const 
   const std::size_t sprite_count = first_batch_sprite + batch.sprites.size();
   for (const live::Sprite& sprite : batch.sprites) add_sprite(sprite, ring);
   polygon_vertices_.clear();
-  for (const live::Polygon& polygon : batch.polygons) add_polygon(batch, polygon, ring, target);
+  polygon_runs_.clear();
+  for (const live::Polygon& polygon : batch.polygons) {
+    const std::size_t before = polygon_vertices_.size();
+    add_polygon(batch, polygon, ring, target);
+    const std::size_t added = polygon_vertices_.size() - before;
+    if (added == 0) continue;
+    const PolygonProgram which = program_for(polygon);
+    if (!polygon_runs_.empty() && polygon_runs_.back().program == which) polygon_runs_.back().count += added;
+    else polygon_runs_.push_back({before, added, which});
+  }
 
   stream(sprite_buffer_, sprite_vertices_.data(), sprite_vertices_.size() * sizeof(SpriteVertex), sprite_capacity_);
   stream(polygon_buffer_, polygon_vertices_.data(), polygon_vertices_.size() * sizeof(PolygonVertex),
@@ -314,13 +335,15 @@ void Renderer::draw(const live::SliceBatch& batch, const FrameRing& ring, const 
     glEnable(GL_BLEND);
   }
 
-  if (!polygon_vertices_.empty()) {
+  if (!polygon_runs_.empty()) {
     glDisable(GL_DEPTH_TEST);
-    refresh_uniforms(polygon_program_, polygon_uniforms_);
-    glUseProgram(polygon_program_.id());
-    set_common_uniforms(polygon_uniforms_, ring, target);
     glBindVertexArray(polygon_vao_);
-    glDrawArrays(GL_TRIANGLES, 0, static_cast<GLsizei>(polygon_vertices_.size()));
+    for (const PolygonRun& run : polygon_runs_) {
+      refresh_uniforms(*polygon_programs_[run.program], polygon_uniforms_[run.program]);
+      glUseProgram(polygon_programs_[run.program]->id());
+      set_common_uniforms(polygon_uniforms_[run.program], ring, target);
+      glDrawArrays(GL_TRIANGLES, static_cast<GLint>(run.first), static_cast<GLsizei>(run.count));
+    }
     glBindVertexArray(sprite_vao_);
   }
 

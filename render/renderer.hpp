@@ -51,6 +51,7 @@ class Renderer {
     float colour[4];
     float local_time[4];  // overlay coordinates, time since oldest, overlay strength
     std::int32_t kind[2];
+    float blur;  // input pixels
   };
   struct Uniforms {
     std::uint64_t generation = 0;
@@ -76,14 +77,23 @@ class Renderer {
   void ensure_sprite_indices(std::size_t sprites);
 
   ShaderProgram* sprite_programs_[sprite_program_count];
-  ShaderProgram& polygon_program_;
+  // The polygon programs: any material, and video ones without the
+  // branches they do not take (a video shard's pixel is the hot path).
+  enum PolygonProgram { any_polygons, video_polygons, video_overlay_polygons, video_blur_polygons, polygon_program_count };
+  static PolygonProgram program_for(const live::Polygon& polygon);
+  ShaderProgram* polygon_programs_[polygon_program_count];
+  struct PolygonRun {
+    std::size_t first = 0, count = 0;  // vertices
+    PolygonProgram program = any_polygons;
+  };
+  std::vector<PolygonRun> polygon_runs_;
   ShaderProgram& edge_program_;  // lines between Voronoi cells, from the depth buffer
   struct EdgeUniforms {
     std::uint64_t generation = 0;
     GLint depth = -1, output_size = -1, edge_width = -1, edge_colour = -1;
   } edge_uniforms_;
   void draw_cell_edges(const live::SliceBatch& batch, RenderTarget& target);
-  Uniforms sprite_uniforms_[sprite_program_count], polygon_uniforms_;
+  Uniforms sprite_uniforms_[sprite_program_count], polygon_uniforms_[polygon_program_count];
   GLuint sprite_vao_ = 0, sprite_buffer_ = 0, sprite_index_buffer_ = 0;
   std::size_t sprite_index_capacity_ = 0;  // sprites the index buffer covers
   GLuint polygon_vao_ = 0, polygon_buffer_ = 0;

@@ -6,6 +6,7 @@ layout(location = 0) in vec4 a_position_uv;  // position.xy (output space), vide
 layout(location = 1) in vec4 a_colour;
 layout(location = 2) in vec4 a_local_time;   // overlay coordinates.xy, time since oldest, overlay strength
 layout(location = 3) in ivec2 a_kind;        // material, overlay layer
+layout(location = 4) in float a_blur;        // input pixels
 
 out vec2 v_video_uv;
 out vec2 v_local;
@@ -13,6 +14,7 @@ out vec4 v_colour;
 out float v_since_oldest;
 out float v_overlay_strength;
 flat out ivec2 v_kind;
+flat out float v_blur;
 
 void main() {
   vec2 p = a_position_uv.xy;
@@ -23,4 +25,5 @@ void main() {
   v_since_oldest = a_local_time.z;
   v_overlay_strength = a_local_time.w;
   v_kind = a_kind;
+  v_blur = a_blur;
 }

@@ -1,0 +1,197 @@
+// Shard sets: interpolation and the JSON file.
+#include "live/shard_set.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+namespace cubism::live {
+namespace {
+
+// The keyframes either side of t and the weight of the later one.
+template <typename Key>
+std::pair<const Key*, const Key*> around(const std::vector<Key>& keys, double t, double& w) {
+  w = 0.0;
+  if (keys.empty()) return {nullptr, nullptr};
+  if (t <= keys.front().t) return {&keys.front(), &keys.front()};
+  if (t >= keys.back().t) return {&keys.back(), &keys.back()};
+  const auto later = std::upper_bound(keys.begin(), keys.end(), t, [](double v, const Key& k) { return v < k.t; });
+  const Key& b = *later;
+  const Key& a = *(later - 1);
+  w = b.t > a.t ? (t - a.t) / (b.t - a.t) : 0.0;
+  return {&a, &b};
+}
+
+glm::dvec2 point(const nlohmann::json& j, const std::string& where) {
+  if (!j.is_array() || j.size() != 2 || !j[0].is_number() || !j[1].is_number())
+    throw std::runtime_error(where + ": expected [x, y]");
+  return {j[0].get<double>(), j[1].get<double>()};
+}
+
+double number(const nlohmann::json& j, const char* key, const std::string& where, double fallback, bool required) {
+  if (!j.contains(key)) {
+    if (required) throw std::runtime_error(where + ": \"" + key + "\" is missing");
+    return fallback;
+  }
+  if (!j[key].is_number()) throw std::runtime_error(where + ": \"" + key + "\" must be a number");
+  return j[key].get<double>();
+}
+
+template <typename Key>
+void sort_keys(std::vector<Key>& keys, const std::string& where) {
+  std::stable_sort(keys.begin(), keys.end(), [](const Key& x, const Key& y) { return x.t < y.t; });
+  for (std::size_t i = 1; i < keys.size(); ++i)
+    if (keys[i].t == keys[i - 1].t) throw std::runtime_error(where + ": two keyframes at t " + std::to_string(keys[i].t));
+}
+
+}  // namespace
+
+LineKey SweptLine::at(double t) const {
+  double w = 0.0;
+  const auto [a, b] = around(keys, t, w);
+  if (!a) return {};
+  return {t, a->a + (b->a - a->a) * w, a->b + (b->b - a->b) * w};
+}
+
+EllipseKey SweptEllipse::at(double t) const {
+  double w = 0.0;
+  const auto [a, b] = around(keys, t, w);
+  if (!a) return {};
+  return {t, a->centre + (b->centre - a->centre) * w, a->axes + (b->axes - a->axes) * w, a->angle + (b->angle - a->angle) * w};
+}
+
+double ShardSet::local_time(double frames, double fps) const {
+  double t = unit == Unit::seconds ? frames / std::max(fps, 1e-6) : frames;
+  if (period > 0.0) t = std::fmod(std::fmod(t, period) + period, period);
+  return t;
+}
+
+std::string ShardSet::parse(const std::string& text, ShardSet& out) {
+  ShardSet set;
+  try {
+    const nlohmann::json j = nlohmann::json::parse(text);
+    if (!j.is_object()) return "a shard set is a JSON object";
+    for (const auto& [key, value] : j.items())
+      if (key != "time_unit" && key != "period" && key != "lines" && key != "ellipses" && key != "focus")
+        return "unknown key \"" + key + "\" (known: time_unit, period, lines, ellipses, focus)";
+    const std::string unit = j.value("time_unit", std::string("frames"));
+    if (unit == "frames") set.unit = Unit::frames;
+    else if (unit == "seconds") set.unit = Unit::seconds;
+    else return "time_unit \"" + unit + "\": expected frames or seconds";
+    set.period = number(j, "period", "the set", 0.0, false);
+    if (set.period < 0.0) return "period must be 0 (no loop) or more";
+    if (j.contains("lines")) {
+      if (!j["lines"].is_array()) return "\"lines\" must be an array";
+      for (std::size_t i = 0; i < j["lines"].size(); ++i) {
+        const auto& line = j["lines"][i];
+        const std::string where = "lines[" + std::to_string(i) + "]";
+        if (!line.contains("keys") || !line["keys"].is_array() || line["keys"].empty())
+          return where + ": \"keys\" must be a non-empty array";
+        SweptLine swept;
+        for (std::size_t k = 0; k < line["keys"].size(); ++k) {
+          const auto& key = line["keys"][k];
+          const std::string at = where + ".keys[" + std::to_string(k) + "]";
+          LineKey lk{number(key, "t", at, 0.0, true), point(key.value("a", nlohmann::json()), at + ".a"),
+                     point(key.value("b", nlohmann::json()), at + ".b")};
+          if (lk.a == lk.b) return at + ": a and b are the same point";
+          swept.keys.push_back(lk);
+        }
+        sort_keys(swept.keys, where);
+        set.lines.push_back(std::move(swept));
+      }
+    }
+    if (j.contains("ellipses")) {
+      if (!j["ellipses"].is_array()) return "\"ellipses\" must be an array";
+      for (std::size_t i = 0; i < j["ellipses"].size(); ++i) {
+        const auto& ellipse = j["ellipses"][i];
+        const std::string where = "ellipses[" + std::to_string(i) + "]";
+        if (!ellipse.contains("keys") || !ellipse["keys"].is_array() || ellipse["keys"].empty())
+          return where + ": \"keys\" must be a non-empty array";
+        SweptEllipse swept;
+        for (std::size_t k = 0; k < ellipse["keys"].size(); ++k) {
+          const auto& key = ellipse["keys"][k];
+          const std::string at = where + ".keys[" + std::to_string(k) + "]";
+          EllipseKey ek{number(key, "t", at, 0.0, true), point(key.value("centre", nlohmann::json()), at + ".centre"),
+                        point(key.value("axes", nlohmann::json()), at + ".axes"), number(key, "angle", at, 0.0, false)};
+          if (ek.axes.x <= 0.0 || ek.axes.y <= 0.0) return at + ": axes must be above 0";
+          swept.keys.push_back(ek);
+        }
+        sort_keys(swept.keys, where);
+        set.ellipses.push_back(std::move(swept));
+      }
+    }
+    if (set.lines.size() > 64) return std::to_string(set.lines.size()) + " lines: at most 64";
+    set.focus = static_cast<int>(number(j, "focus", "the set", 0.0, false));
+    if (set.focus < 0 || (set.focus > 0 && set.focus >= static_cast<int>(set.lines.size())))
+      return "focus " + std::to_string(set.focus) + ": no such line";
+  } catch (const nlohmann::json::parse_error& e) {
+    return std::string("not JSON: ") + e.what();
+  } catch (const std::exception& e) {
+    return e.what();
+  }
+  out = std::move(set);
+  return {};
+}
+
+std::string ShardSet::load(const std::filesystem::path& file, ShardSet& out) {
+  std::ifstream in(file);
+  if (!in) return "cannot read shard set " + file.string();
+  std::stringstream text;
+  text << in.rdbuf();
+  const std::string error = parse(text.str(), out);
+  return error.empty() ? error : file.string() + ": " + error;
+}
+
+std::string ShardSet::to_json() const {
+  nlohmann::json j;
+  j["time_unit"] = unit == Unit::seconds ? "seconds" : "frames";
+  j["period"] = period;
+  j["focus"] = focus;
+  j["lines"] = nlohmann::json::array();
+  for (const SweptLine& line : lines) {
+    nlohmann::json keys = nlohmann::json::array();
+    for (const LineKey& k : line.keys) keys.push_back({{"t", k.t}, {"a", {k.a.x, k.a.y}}, {"b", {k.b.x, k.b.y}}});
+    j["lines"].push_back({{"keys", keys}});
+  }
+  j["ellipses"] = nlohmann::json::array();
+  for (const SweptEllipse& ellipse : ellipses) {
+    nlohmann::json keys = nlohmann::json::array();
+    for (const EllipseKey& k : ellipse.keys)
+      keys.push_back({{"t", k.t}, {"centre", {k.centre.x, k.centre.y}}, {"axes", {k.axes.x, k.axes.y}}, {"angle", k.angle}});
+    j["ellipses"].push_back({{"keys", keys}});
+  }
+  return j.dump(2) + "\n";
+}
+
+std::string ShardSet::save(const std::filesystem::path& file) const {
+  const std::filesystem::path partial = file.string() + ".partial";
+  {
+    std::ofstream out(partial);
+    if (!out) return "cannot write " + partial.string();
+    out << to_json();
+    if (!out) return "cannot write " + partial.string();
+  }
+  std::error_code ec;
+  std::filesystem::rename(partial, file, ec);
+  return ec ? "cannot move " + partial.string() + " to " + file.string() + ": " + ec.message() : std::string();
+}
+
+ShardSet ShardSet::example() {
+  ShardSet set;
+  set.period = 0.0;
+  auto line = [&](glm::dvec2 a0, glm::dvec2 b0, glm::dvec2 a1, glm::dvec2 b1) {
+    set.lines.push_back({{{0.0, a0, b0}, {250.0, a1, b1}}});
+  };
+  line({0.30, 0.0}, {0.45, 1.0}, {0.40, 0.0}, {0.30, 1.0});
+  line({0.0, 0.35}, {1.0, 0.55}, {0.0, 0.55}, {1.0, 0.40});
+  line({0.65, 0.0}, {0.80, 1.0}, {0.55, 0.0}, {0.85, 1.0});
+  line({0.0, 0.90}, {1.0, 0.10}, {0.0, 0.75}, {1.0, 0.05});
+  line({0.10, 0.0}, {0.95, 1.0}, {0.20, 0.0}, {0.90, 1.0});
+  set.ellipses.push_back({{{0.0, {0.62, 0.45}, {0.09, 0.12}, 10.0}, {250.0, {0.50, 0.50}, {0.12, 0.10}, 60.0}}});
+  return set;
+}
+
+}  // namespace cubism::live

@@ -1,0 +1,62 @@
+// A shard set: the swept surfaces of the shards style (Video Cubism section
+// 3.2.2). A line given at two or more keyframes sweeps a surface through
+// the cube, linear between keyframes; a swept ellipse likewise (centre,
+// axes, angle). Stored as JSON (docs/formats.md, "Shard sets").
+//
+// Coordinates are output space, [0,1]^2, x right, y down; angles in
+// degrees, counter-clockwise on screen. Keyframe times are input frames, or
+// seconds (time_unit "seconds": frames / fps); with a period the surfaces
+// loop over it (for live input).
+#pragma once
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <glm/vec2.hpp>
+
+namespace cubism::live {
+
+struct LineKey {
+  double t = 0.0;
+  glm::dvec2 a{0.0}, b{1.0, 1.0};
+};
+
+struct EllipseKey {
+  double t = 0.0;
+  glm::dvec2 centre{0.5}, axes{0.1};  // semi-axes, output widths (x) and heights (y) before turning
+  double angle = 0.0;
+};
+
+struct SweptLine {
+  std::vector<LineKey> keys;  // by time
+  // The line at time t: linear between the keyframes either side, held beyond them.
+  LineKey at(double t) const;
+};
+
+struct SweptEllipse {
+  std::vector<EllipseKey> keys;
+  EllipseKey at(double t) const;
+};
+
+struct ShardSet {
+  enum class Unit { frames, seconds } unit = Unit::frames;
+  double period = 0.0;  // in the unit; 0: no loop
+  std::vector<SweptLine> lines;
+  std::vector<SweptEllipse> ellipses;
+  int focus = 0;  // the line whose distance the shard looks may follow
+
+  // Cube time (input frames) to the set's own time.
+  double local_time(double frames, double fps) const;
+
+  // Parses the JSON text; "" or one line naming what is wrong (and where).
+  static std::string parse(const std::string& text, ShardSet& out);
+  static std::string load(const std::filesystem::path& file, ShardSet& out);
+  std::string to_json() const;
+  std::string save(const std::filesystem::path& file) const;
+
+  // The set the style shows with no file: a few lines turning slowly.
+  static ShardSet example();
+};
+
+}  // namespace cubism::live

@@ -1,0 +1,139 @@
+// Cubist shards: see shards.hpp.
+#include "live/styles/shards.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include <glm/geometric.hpp>
+
+#include "live/stable_random.hpp"
+
+namespace cubism::live {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+constexpr int kEllipseVertices = 48;
+
+// The distance from p to the line through a and b (same units as p).
+double distance_to_line(glm::dvec2 p, glm::dvec2 a, glm::dvec2 b) {
+  const glm::dvec2 d = b - a;
+  const double length = glm::length(d);
+  return length > 0.0 ? std::abs(d.x * (p.y - a.y) - d.y * (p.x - a.x)) / length : glm::length(p - a);
+}
+
+}  // namespace
+
+ShardsStyle::ShardsStyle(std::uint64_t seed) : seed_(seed) {}
+
+void ShardsStyle::declare(ParamSet& params) {
+  zoom_ = params.add_real_with_variance("shards.zoom", 0.25, 4.0, 1.1, 1.0, 0.3, "x", "magnification of each shard's video about its centroid");
+  time_offset_ = params.add_real_with_variance("shards.time_offset", -60.0, 10.0, -6.0, 30.0, 6.0, "frames",
+                                               "where in time each shard's video comes from (past, or the look-ahead's future)");
+  zoom_by_distance_ = params.add_real("shards.zoom_by_distance", -4.0, 4.0, 0.0, "x/width",
+                                      "zoom added per output width of a shard's distance to the focus line");
+  time_by_distance_ = params.add_real("shards.time_by_distance", -60.0, 60.0, 0.0, "frames/width",
+                                      "time offset added per output width of distance to the focus line");
+  blurred_side_ = params.add_choice("shards.blurred_side", {"none", "left", "right"}, 0,
+                                    "the shards on this side of the focus line show the video blurred");
+  blur_ = params.add_real("shards.blur", 0.0, 24.0, 6.0, "px", "blur of the blurred side, in input pixels");
+  texture_ = params.add_choice("shards.texture", {"none", "paper", "border"}, 0, "second texture multiplied into each shard");
+  texture_strength_ = params.add_real("shards.texture_strength", 0.0, 1.0, 0.7, "", "how strongly it multiplies in");
+  outline_ = params.add_real("shards.outline", 0.0, 8.0, 1.5, "px", "dark outlines of the shards (0: none)");
+  zoom_spread_ = params.spec(zoom_).variance;
+  time_offset_spread_ = params.spec(time_offset_).variance;
+}
+
+StyleNeeds ShardsStyle::needs(const ParamSnapshot& params) const {
+  const double offset = params[time_offset_], spread = params[time_offset_spread_];
+  const double by_distance = std::abs(params[time_by_distance_]) * 1.25;  // a shard is at most a diagonal away
+  StyleNeeds needs;
+  needs.lookahead = static_cast<int>(std::ceil(std::max(0.0, offset + spread + by_distance)));
+  needs.past = static_cast<int>(std::ceil(std::max(0.0, -(offset - spread - by_distance))));
+  return needs;
+}
+
+void ShardsStyle::slice(double t, const ParamSnapshot& params, const SliceContext& context, SliceBatch& batch) const {
+  const double aspect = context.output_height > 0 ? static_cast<double>(context.output_width) / context.output_height : 1.0;
+  const double local = set_.local_time(t, context.input_fps);
+  // Lines in isotropic y-up units: u = x * aspect, v = 1 - y.
+  auto to_arrangement = [&](glm::dvec2 p) { return glm::dvec2(p.x * aspect, 1.0 - p.y); };
+  auto to_output = [&](glm::dvec2 q) { return glm::vec2(static_cast<float>(q.x / aspect), static_cast<float>(1.0 - q.y)); };
+  lines_.clear();
+  for (const SweptLine& line : set_.lines) {
+    const LineKey k = line.at(local);
+    lines_.push_back({to_arrangement(k.a), to_arrangement(k.b)});
+  }
+  arrange(lines_, aspect, 1.0, arrangement_);
+
+  const double zoom = params[zoom_], zoom_spread = params[zoom_spread_];
+  const double offset = params[time_offset_], offset_spread = params[time_offset_spread_];
+  const double zoom_by_distance = params[zoom_by_distance_], time_by_distance = params[time_by_distance_];
+  const int blurred_side = params.integer(blurred_side_);
+  const float blur = params.real(blur_);
+  const int texture = params.integer(texture_);
+  const float outline = params.real(outline_);
+  const bool has_focus = set_.focus < static_cast<int>(lines_.size());
+  const ArrangementLine focus = has_focus ? lines_[static_cast<std::size_t>(set_.focus)] : ArrangementLine{};
+  const double newest = static_cast<double>(context.newest), oldest = static_cast<double>(context.oldest);
+
+  // One shard: `count` vertices (arrangement units, counter-clockwise) from `first`.
+  auto shard = [&](const glm::dvec2* vertices, std::size_t count, glm::dvec2 centroid, std::uint64_t name) {
+    const double distance = has_focus ? distance_to_line(centroid, focus.a, focus.b) / aspect : 0.0;  // output widths
+    const double z = std::max(0.05, zoom + zoom_spread * (2.0 * hash01(seed_, name, 1) - 1.0) + zoom_by_distance * distance);
+    // Whole frames: one frame's texture, not a mix of two (crisper, and half the reads).
+    const double shift = std::round(offset + offset_spread * (2.0 * hash01(seed_, name, 2) - 1.0) + time_by_distance * distance);
+    Polygon& polygon = batch.polygons.emplace_back();
+    polygon.first_vertex = static_cast<std::uint32_t>(batch.polygon_vertices.size());
+    polygon.vertex_count = static_cast<std::uint32_t>(count);
+    for (std::size_t i = 0; i < count; ++i) batch.polygon_vertices.push_back(to_output(vertices[i]));
+    polygon.material = Material::video;
+    polygon.anchor = to_output(centroid);
+    polygon.texture.centre = polygon.anchor;
+    polygon.texture.size = glm::vec2(static_cast<float>(1.0 / z));
+    polygon.source_time = std::clamp(t + shift, oldest, std::max(oldest, newest));
+    if (blurred_side != 0 && has_focus) {
+      const glm::dvec2 d = focus.b - focus.a;
+      const bool left = d.x * (centroid.y - focus.a.y) - d.y * (centroid.x - focus.a.x) > 0.0;
+      if (left == (blurred_side == 1)) polygon.blur = blur;
+    }
+    if (texture != 0) {
+      polygon.overlay = texture == 1 ? Pattern::paper : Pattern::photo_border;
+      polygon.overlay_strength = params.real(texture_strength_);
+    }
+    if (outline > 0.0f) {
+      const glm::vec2 output_size(static_cast<float>(context.output_width), static_cast<float>(context.output_height));
+      for (std::size_t i = 0; i < count; ++i) {
+        const glm::vec2 a = to_output(vertices[i]), b = to_output(vertices[(i + 1) % count]);
+        const glm::vec2 d = (b - a) * output_size;
+        const float length = glm::length(d);
+        if (length < 0.5f) continue;
+        Sprite& edge = batch.sprites.emplace_back();
+        edge.material = Material::flat;
+        edge.colour = {0.06f, 0.06f, 0.06f, 1.0f};
+        edge.centre = (a + b) * 0.5f;
+        edge.angle = -std::atan2(d.y, d.x);  // counter-clockwise on screen; y runs down
+        // A turned sprite is sized along itself, in pixels: length by width.
+        edge.size = glm::vec2((length + outline) / output_size.x, outline / output_size.y);
+      }
+    }
+  };
+
+  for (const ArrangementPolygon& p : arrangement_.polygons)
+    shard(arrangement_.vertices.data() + p.first, p.count, p.centroid, p.sides);
+  // Ellipses on top, each one shard.
+  thread_local std::vector<glm::dvec2> ring;
+  for (std::size_t e = 0; e < set_.ellipses.size(); ++e) {
+    const EllipseKey k = set_.ellipses[e].at(local);
+    ring.clear();
+    const double c = std::cos(k.angle * kPi / 180.0), s = std::sin(k.angle * kPi / 180.0);
+    for (int i = 0; i < kEllipseVertices; ++i) {
+      const double a = 2.0 * kPi * i / kEllipseVertices;
+      // In arrangement units (isotropic, y up): counter-clockwise.
+      const glm::dvec2 local_point(k.axes.x * aspect * std::cos(a), k.axes.y * std::sin(a));
+      ring.push_back(to_arrangement(k.centre) + glm::dvec2(c * local_point.x - s * local_point.y, s * local_point.x + c * local_point.y));
+    }
+    shard(ring.data(), ring.size(), to_arrangement(k.centre), (1ull << 63) | e);
+  }
+}
+
+}  // namespace cubism::live

@@ -1,0 +1,49 @@
+// Cubist shards (Video Cubism section 3.2.2): lines swept through the cube
+// (a shard set, live/shard_set.hpp) cut each output frame into convex
+// shards (live/arrangement.hpp); swept ellipses lie on top. Each shard
+// shows the video about its own centroid, zoomed and shifted in time by
+// its own stable perturbation and, optionally, by its distance to the
+// set's focus line; the shards on one side of that line may show the video
+// blurred; a second texture and outlines are optional.
+//
+// A shard is named by which side of every line its centroid lies on, so
+// its perturbation stays with it while the lines move.
+//
+// Threads: the set is given on the main thread (set_shards) and read by
+// slice on the same thread; ingest does nothing (the shards are authored).
+#pragma once
+
+#include <cstdint>
+
+#include "live/arrangement.hpp"
+#include "live/shard_set.hpp"
+#include "live/style.hpp"
+
+namespace cubism::live {
+
+class ShardsStyle final : public Style {
+ public:
+  explicit ShardsStyle(std::uint64_t seed);
+
+  std::string_view name() const override { return "shards"; }
+  std::string_view description() const override { return "Cubist shards"; }
+  void declare(ParamSet& params) override;
+  StyleNeeds needs(const ParamSnapshot& params) const override;
+  void ingest(const VideoCube&, std::int64_t, const ParamSnapshot&) override {}
+  void slice(double t, const ParamSnapshot& params, const SliceContext& context, SliceBatch& batch) const override;
+
+  void set_shards(ShardSet set) { set_ = std::move(set); }
+  const ShardSet& shards() const { return set_; }
+  // The arrangement the last slice drew (tests).
+  const Arrangement& arrangement() const { return arrangement_; }
+
+ private:
+  std::uint64_t seed_;
+  ParamId zoom_ = -1, zoom_spread_ = -1, time_offset_ = -1, time_offset_spread_ = -1, zoom_by_distance_ = -1, time_by_distance_ = -1;
+  ParamId blurred_side_ = -1, blur_ = -1, texture_ = -1, texture_strength_ = -1, outline_ = -1;
+  ShardSet set_ = ShardSet::example();
+  mutable Arrangement arrangement_;  // scratch, reused
+  mutable std::vector<ArrangementLine> lines_;
+};
+
+}  // namespace cubism::live

@@ -1,0 +1,222 @@
+// Cubist shards: the arrangement's properties over random and degenerate
+// line sets, keyframe interpolation, the shard set file, what a shard
+// shows (identity, time offset), golden images.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <fstream>
+#include <random>
+
+#include "app/session.hpp"
+#include "capture/synthetic_source.hpp"
+#include "live/arrangement.hpp"
+#include "live/shard_set.hpp"
+#include "render/render_target.hpp"
+#include "test_support.hpp"
+
+namespace cubism {
+namespace {
+
+double cross(glm::dvec2 u, glm::dvec2 v) { return u.x * v.y - u.y * v.x; }
+
+// Every polygon convex and counter-clockwise, of positive area, its
+// centroid inside; together they tile the rectangle.
+void expect_a_tiling(const live::Arrangement& a, double width, double height, const std::string& what) {
+  double total = 0.0;
+  for (const live::ArrangementPolygon& p : a.polygons) {
+    ASSERT_GE(p.count, 3u) << what;
+    EXPECT_GT(p.area, 1e-10 * width * height) << what << ": a (near) zero-area shard";
+    total += p.area;
+    const glm::dvec2* v = a.vertices.data() + p.first;
+    for (std::uint32_t i = 0; i < p.count; ++i) {
+      const glm::dvec2 e1 = v[(i + 1) % p.count] - v[i], e2 = v[(i + 2) % p.count] - v[(i + 1) % p.count];
+      EXPECT_GE(cross(e1, e2), -1e-12 * (width + height)) << what << ": a reflex or clockwise corner";
+      // The centroid lies left of (or on) every edge.
+      EXPECT_GE(cross(e1, p.centroid - v[i]), -1e-12 * (width + height)) << what << ": centroid outside";
+    }
+  }
+  EXPECT_NEAR(total, width * height, 1e-6 * width * height) << what << ": gaps or overlaps";
+}
+
+TEST(Arrangement, SimpleCasesGiveTheExpectedPieces) {
+  live::Arrangement a;
+  live::arrange({}, 4.0, 3.0, a);
+  EXPECT_EQ(a.polygons.size(), 1u);
+  live::arrange({{{2.0, 0.0}, {2.0, 3.0}}, {{0.0, 1.5}, {4.0, 1.5}}}, 4.0, 3.0, a);  // a cross
+  EXPECT_EQ(a.polygons.size(), 4u);
+  for (const auto& p : a.polygons) EXPECT_NEAR(p.area, 3.0, 1e-12);
+  // Three lines through one point: six pieces; the same line twice: no more.
+  const std::vector<live::ArrangementLine> star = {
+      {{2.0, 0.0}, {2.0, 3.0}}, {{0.0, 0.0}, {4.0, 3.0}}, {{0.0, 3.0}, {4.0, 0.0}}, {{0.0, 0.0}, {4.0, 3.0}}};
+  live::arrange(star, 4.0, 3.0, a);
+  EXPECT_EQ(a.polygons.size(), 6u);
+  expect_a_tiling(a, 4.0, 3.0, "star");
+  // A line along the rectangle's edge, or outside it, cuts nothing.
+  live::arrange({{{0.0, 0.0}, {4.0, 0.0}}, {{-1.0, -1.0}, {-1.0, 5.0}}}, 4.0, 3.0, a);
+  EXPECT_EQ(a.polygons.size(), 1u);
+}
+
+TEST(Arrangement, RandomAndDegenerateLineSetsAlwaysTileTheFrame) {
+  std::mt19937 random(11);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  const double width = 4.0 / 3.0, height = 1.0;
+  for (int trial = 0; trial < 300; ++trial) {
+    const int count = 1 + static_cast<int>(unit(random) * 64);
+    std::vector<live::ArrangementLine> lines;
+    const glm::dvec2 hub(unit(random) * width, unit(random) * height);
+    for (int i = 0; i < count; ++i) {
+      const double kind = unit(random);
+      const double angle = unit(random) * 3.14159265358979;
+      const glm::dvec2 d(std::cos(angle), std::sin(angle));
+      if (kind < 0.3) {
+        lines.push_back({hub, hub + d});  // many through one point
+      } else if (kind < 0.45 && !lines.empty()) {
+        lines.push_back(lines[static_cast<std::size_t>(unit(random) * lines.size())]);  // a duplicate
+      } else if (kind < 0.6 && !lines.empty()) {
+        const live::ArrangementLine& other = lines.back();  // a parallel
+        const glm::dvec2 along = other.b - other.a, shift(-along.y * 0.01, along.x * 0.01);
+        lines.push_back({other.a + shift, other.b + shift});
+      } else if (kind < 0.65 && !lines.empty()) {
+        const live::ArrangementLine& other = lines.back();  // nearly the same: turned by 1e-13 about its point a
+        const glm::dvec2 along = other.b - other.a;
+        const double c = std::cos(1e-13), s = std::sin(1e-13);
+        lines.push_back({other.a, other.a + glm::dvec2(c * along.x - s * along.y, s * along.x + c * along.y)});
+      } else if (kind < 0.75) {
+        lines.push_back({{0.0, 0.0}, {unit(random) * width, height}});  // through a corner
+      } else {
+        const glm::dvec2 p(unit(random) * width, unit(random) * height);
+        lines.push_back({p, p + d});
+      }
+    }
+    live::Arrangement a;
+    live::arrange(lines, width, height, a);
+    expect_a_tiling(a, width, height, "trial " + std::to_string(trial) + " (" + std::to_string(count) + " lines)");
+    if (HasFailure()) return;
+  }
+}
+
+TEST(ShardSet, LinesAreLinearBetweenKeyframesAndExactAtThem) {
+  live::SweptLine line;
+  line.keys = {{0.0, {0.0, 0.0}, {1.0, 0.0}}, {10.0, {0.2, 0.4}, {1.0, 1.0}}, {30.0, {0.6, 0.4}, {0.0, 1.0}}};
+  for (const live::LineKey& k : line.keys) {
+    EXPECT_EQ(line.at(k.t).a, k.a);
+    EXPECT_EQ(line.at(k.t).b, k.b);
+  }
+  EXPECT_NEAR(line.at(5.0).a.x, 0.1, 1e-15);
+  EXPECT_NEAR(line.at(5.0).b.y, 0.5, 1e-15);
+  EXPECT_NEAR(line.at(25.0).a.x, 0.5, 1e-15);
+  EXPECT_NEAR(line.at(25.0).b.x, 0.25, 1e-15);
+  EXPECT_EQ(line.at(-3.0).a, line.keys.front().a);  // held beyond the ends
+  EXPECT_EQ(line.at(99.0).b, line.keys.back().b);
+  live::SweptEllipse ellipse;
+  ellipse.keys = {{0.0, {0.5, 0.5}, {0.1, 0.2}, 0.0}, {4.0, {0.7, 0.5}, {0.3, 0.2}, 90.0}};
+  EXPECT_NEAR(ellipse.at(1.0).centre.x, 0.55, 1e-15);
+  EXPECT_NEAR(ellipse.at(1.0).angle, 22.5, 1e-12);
+  // Seconds and a period: 8 s loops, at 25 fps frame 250 is 2 s in.
+  live::ShardSet set;
+  set.unit = live::ShardSet::Unit::seconds;
+  set.period = 8.0;
+  EXPECT_NEAR(set.local_time(250.0, 25.0), 2.0, 1e-12);
+}
+
+TEST(ShardSet, TheFileRoundTripsAndABadOneSaysWhatIsWrong) {
+  test::TempFolder folder("shards");
+  const live::ShardSet example = live::ShardSet::example();
+  ASSERT_EQ(example.save(folder.path() / "set.json"), "");
+  live::ShardSet loaded;
+  ASSERT_EQ(live::ShardSet::load(folder.path() / "set.json", loaded), "");
+  EXPECT_EQ(loaded.to_json(), example.to_json());
+  ASSERT_EQ(loaded.lines.size(), example.lines.size());
+  EXPECT_EQ(loaded.lines[2].keys[1].b, example.lines[2].keys[1].b) << "doubles exactly";
+  // The committed examples load.
+  for (const char* name : {"shards-street.json", "shards-live.json"})
+    EXPECT_EQ(live::ShardSet::load(test::recordings_folder() / name, loaded), "") << name;
+
+  const std::vector<std::pair<std::string, std::string>> bad = {
+      {R"({"lines": [{"keys": [{"t": 0, "a": [0, 0]}]}]})", "lines[0].keys[0].b: expected [x, y]"},
+      {R"({"lnes": []})", "unknown key \"lnes\""},
+      {R"({"lines": [{"keys": [{"t": 1, "a": [0, 0], "b": [1, 1]}, {"t": 1, "a": [0, 1], "b": [1, 0]}]}]})",
+       "two keyframes at t 1"},
+      {R"({"time_unit": "beats"})", "time_unit \"beats\""},
+      {R"({"ellipses": [{"keys": [{"t": 0, "centre": [0.5, 0.5], "axes": [0, 0.1]}]}]})", "axes must be above 0"},
+      {"[1, 2", "not JSON"}};
+  for (const auto& [text, message] : bad) {
+    live::ShardSet out = example;
+    const std::string error = live::ShardSet::parse(text, out);
+    EXPECT_NE(error.find(message), std::string::npos) << text << " -> " << error;
+    EXPECT_EQ(out.to_json(), example.to_json()) << "a bad file changes nothing";
+  }
+  std::ofstream(folder.path() / "broken.json") << "{\"lines\": 3}";
+  const test::CommandResult run = test::run_cubism("render --input synth:ball?frames=3 --style shards --shards '" +
+                                                   (folder.path() / "broken.json").string() + "' --out '" +
+                                                   (folder.path() / "x.mp4").string() + "'");
+  EXPECT_EQ(run.status, 2);
+  EXPECT_NE(run.output.find("\"lines\" must be an array"), std::string::npos) << run.output;
+}
+
+// Output frame k of a shards render.
+std::vector<capture::PixelBuffer> render_shards(const std::string& input, const std::string& shards,
+                                                const std::vector<std::string>& sets, int frames, int width = 0,
+                                                int height = 0) {
+  app::SessionOptions o;
+  o.input = input;
+  o.style = "shards";
+  o.shards_file = shards;
+  o.sets = sets;
+  o.frames = frames;
+  o.width = width;
+  o.height = height;
+  o.presets_folder = "/nonexistent";
+  std::vector<capture::PixelBuffer> out;
+  const app::SessionResult result = app::run_render(o, [&](app::FrameReport& r) { out.push_back(r.target->read_back()); });
+  EXPECT_EQ(result.exit_code, 0) << result.error;
+  return out;
+}
+
+const std::vector<std::string> kPlain = {"shards.zoom=1", "shards.zoom.var=0", "shards.time_offset=0",
+                                         "shards.time_offset.var=0", "shards.outline=0"};
+
+TEST(ShardsRender, NoLinesAtZoomOneAndNoOffsetIsTheInputAndOffsetsShowTheirFrame) {
+  test::TempFolder folder("shards-render");
+  std::ofstream(folder.path() / "none.json") << R"({"lines": []})";
+  const std::string none = (folder.path() / "none.json").string();
+  const std::string clip = (test::recordings_folder() / "testsrc-320x240.mp4").string();
+  const auto frames = render_shards(clip, none, kPlain, 8);
+  ASSERT_EQ(frames.size(), 8u);
+  std::string error;
+  auto source = capture::make_source(clip, {}, error);
+  ASSERT_TRUE(source) << error;
+  ASSERT_EQ(source->open(), "");
+  for (int k = 0; k < 8; ++k) {
+    const capture::NextResult next = source->next(std::chrono::seconds(5));
+    ASSERT_EQ(next.status, capture::NextStatus::frame);
+    EXPECT_GT(test::psnr(frames[static_cast<std::size_t>(k)], *next.frame.pixels), 35.0) << "frame " << k;
+  }
+  // A time offset of -5: output frame k shows input frame k - 5 (the index pattern reads it back).
+  std::vector<std::string> sets = kPlain;
+  sets.push_back("shards.time_offset=-5");
+  const auto shifted = render_shards("synth:index?frames=20", none, sets, 20);
+  for (std::size_t k = 0; k < shifted.size(); ++k) {
+    const capture::IndexReading reading = test::read_index(shifted[k]);
+    ASSERT_TRUE(reading.ok) << "frame " << k;
+    EXPECT_EQ(reading.rounded, std::max<std::int64_t>(0, static_cast<std::int64_t>(k) - 5)) << "output frame " << k;
+  }
+}
+
+// The look, from a committed recording and shard set. Tolerance: PSNR >=
+// 35 dB (edges of shards and outlines may round differently on another
+// rasteriser); the same run twice is identical.
+TEST(ShardsGolden, StreetLooksAsItDid) {
+  const std::string street = (test::recordings_folder() / "street-640x480.mp4").string();
+  const std::string set = (test::recordings_folder() / "shards-street.json").string();
+  const std::vector<std::string> sets = {"shards.blurred_side=left", "shards.time_offset.var=10", "shards.zoom.var=0.4"};
+  const capture::PixelBuffer image = render_shards(street, set, sets, 21, 320, 240).at(20);
+  EXPECT_EQ(render_shards(street, set, sets, 21, 320, 240).at(20).rgb, image.rgb);
+  const std::filesystem::path reference = test::golden_folder() / "shards_street.png";
+  if (test::updating_golden()) test::write_png(reference, image);
+  const double db = test::psnr(image, test::read_png(reference));
+  EXPECT_GE(db, 35.0) << "differs from " << reference << " (PSNR " << db << " dB)";
+}
+
+}  // namespace
+}  // namespace cubism
