@@ -41,6 +41,7 @@
 #include "render/render_target.hpp"
 #include "render/renderer.hpp"
 #include "render/shader_library.hpp"
+#include "render/shard_editor.hpp"
 
 namespace cubism::app {
 
@@ -618,10 +619,31 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
   std::array<std::string_view, controllers::ControlRouter::kMonitorLines> monitor_lines{};
   const std::string key_hints = controllers::describe_key_bindings();
   double output_fps = 0.0;
+  // The shard editor, over the picture while the shards style shows; its
+  // edits go to the style (both on this thread).
+  live::ShardsStyle* shards = nullptr;
+  for (const auto& style : p.styles)
+    if (auto* s = dynamic_cast<live::ShardsStyle*>(style.get())) shards = s;
+  std::unique_ptr<render::ShardEditor> shard_editor;
+  double shown_t = 0.0;
+  if (window_output && shards)
+    shard_editor = std::make_unique<render::ShardEditor>(
+        shards->shards(), options.shards_file.empty() ? std::filesystem::path("shards.json") : std::filesystem::path(options.shards_file));
   if (window_output) {
     panel = std::make_unique<render::ControlPanel>(p.params);
     panel->set_visible(options.panel);
-    window_output->set_overlay([&] { panel->draw(p.params, panel_status, panel_requests); });
+    window_output->set_overlay([&] {
+      panel->draw(p.params, panel_status, panel_requests);
+      if (shard_editor && style_names[engine.active_style()] == "shards") {
+        int fw = 0, fh = 0;
+        window->framebuffer_size(fw, fh);
+        const render::Letterbox box = render::letterbox(fw, fh, gpu.target.width(), gpu.target.height());
+        shard_editor->draw(shards->shards().local_time(shown_t, p.info.fps),
+                           {static_cast<float>(box.x), static_cast<float>(fh - box.y - box.height),
+                            static_cast<float>(box.width), static_cast<float>(box.height)});
+        if (shard_editor->take_changed()) shards->set_shards(shard_editor->set());
+      }
+    });
   }
   auto fill_panel_status = [&] {
     const controllers::ControlRouter& router = controls.router();
@@ -691,6 +713,7 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
           case controllers::KeyAction::quit: quit = true; break;
           case controllers::KeyAction::toggle_freeze: controls.act(controllers::ActionKind::freeze); break;
           case controllers::KeyAction::toggle_panel: if (panel) panel->toggle_visible(); break;
+          case controllers::KeyAction::toggle_editor: if (shard_editor) shard_editor->toggle_visible(); break;
           case controllers::KeyAction::toggle_fullscreen: window->set_fullscreen(!window->fullscreen()); break;
           case controllers::KeyAction::tap: controls.act(controllers::ActionKind::tap); break;
           case controllers::KeyAction::next_style: controls.act(controllers::ActionKind::style, -1.0, ""); break;
@@ -758,6 +781,7 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
     p.params.apply_posted();
     p.params.snapshot(snapshot);
     engine.publish_params(snapshot);
+    shown_t = *t;
     slice_frame(engine.style(shown_style), *t, snapshot, gpu, p, times, batch, drawn);
     {
       live::ScopedStage timer(times, live::Stage::draw);

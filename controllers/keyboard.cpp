@@ -13,6 +13,7 @@ constexpr std::array bindings{
     KeyBinding{key_f11, key_f11, "F11", KeyAction::toggle_fullscreen, "fullscreen / window"},
     KeyBinding{'T', 'T', "T", KeyAction::tap, "tap tempo"},
     KeyBinding{'N', 'N', "N", KeyAction::next_style, "next style"},
+    KeyBinding{'E', 'E', "E", KeyAction::toggle_editor, "show / hide the shard editor (shards style)"},
     KeyBinding{'1', '9', "1..9", KeyAction::recall_preset, "recall the n-th preset"},
     KeyBinding{key_escape, key_escape, "Escape", KeyAction::quit, "quit"},
     KeyBinding{'Q', 'Q', "Q", KeyAction::quit, "quit"},

@@ -20,6 +20,7 @@ enum class KeyAction {
   tap,                // tap tempo
   next_style,
   recall_preset,      // the n-th preset of the active style (n from the key)
+  toggle_editor,      // show / hide the shard editor (shards style)
 };
 
 struct KeyBinding {

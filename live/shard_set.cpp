@@ -6,6 +6,7 @@
 #include <fstream>
 #include <sstream>
 
+#include <glm/common.hpp>
 #include <nlohmann/json.hpp>
 
 namespace cubism::live {
@@ -61,6 +62,51 @@ EllipseKey SweptEllipse::at(double t) const {
   const auto [a, b] = around(keys, t, w);
   if (!a) return {};
   return {t, a->centre + (b->centre - a->centre) * w, a->axes + (b->axes - a->axes) * w, a->angle + (b->angle - a->angle) * w};
+}
+
+namespace {
+template <typename Key>
+void set_key_in(std::vector<Key>& keys, const Key& key) {
+  const auto at = std::lower_bound(keys.begin(), keys.end(), key.t - kSameKeyTime,
+                                   [](const Key& k, double t) { return k.t < t; });
+  if (at != keys.end() && std::abs(at->t - key.t) <= kSameKeyTime) *at = key;
+  else keys.insert(at, key);
+}
+template <typename Key>
+bool remove_key_in(std::vector<Key>& keys, double t) {
+  if (keys.size() <= 1) return false;
+  const auto at = std::find_if(keys.begin(), keys.end(), [&](const Key& k) { return std::abs(k.t - t) <= kSameKeyTime; });
+  if (at == keys.end()) return false;
+  keys.erase(at);
+  return true;
+}
+}  // namespace
+
+void SweptLine::set_key(const LineKey& key) { set_key_in(keys, key); }
+bool SweptLine::remove_key(double t) { return remove_key_in(keys, t); }
+void SweptEllipse::set_key(const EllipseKey& key) { set_key_in(keys, key); }
+bool SweptEllipse::remove_key(double t) { return remove_key_in(keys, t); }
+
+int ShardSet::add_line(double t, glm::dvec2 a, glm::dvec2 b) {
+  if (lines.size() >= 64 || a == b) return -1;
+  lines.push_back({{{t, a, b}}});
+  return static_cast<int>(lines.size()) - 1;
+}
+
+int ShardSet::add_ellipse(double t, glm::dvec2 centre, glm::dvec2 axes, double angle) {
+  ellipses.push_back({{{t, centre, glm::max(axes, glm::dvec2(1e-4)), angle}}});
+  return static_cast<int>(ellipses.size()) - 1;
+}
+
+void ShardSet::remove_line(std::size_t index) {
+  if (index >= lines.size()) return;
+  lines.erase(lines.begin() + static_cast<std::ptrdiff_t>(index));
+  if (focus == static_cast<int>(index)) focus = 0;
+  else if (focus > static_cast<int>(index)) --focus;
+}
+
+void ShardSet::remove_ellipse(std::size_t index) {
+  if (index < ellipses.size()) ellipses.erase(ellipses.begin() + static_cast<std::ptrdiff_t>(index));
 }
 
 double ShardSet::local_time(double frames, double fps) const {

@@ -28,15 +28,24 @@ struct EllipseKey {
   double angle = 0.0;
 };
 
+// Keyframes closer than this (in the set's unit) are the same keyframe.
+inline constexpr double kSameKeyTime = 1e-6;
+
 struct SweptLine {
   std::vector<LineKey> keys;  // by time
   // The line at time t: linear between the keyframes either side, held beyond them.
   LineKey at(double t) const;
+  // Sets the keyframe at key.t (replacing one there), keeping the order.
+  void set_key(const LineKey& key);
+  // Removes the keyframe at t, unless it is the last one; true if removed.
+  bool remove_key(double t);
 };
 
 struct SweptEllipse {
   std::vector<EllipseKey> keys;
   EllipseKey at(double t) const;
+  void set_key(const EllipseKey& key);
+  bool remove_key(double t);
 };
 
 struct ShardSet {
@@ -57,6 +66,14 @@ struct ShardSet {
 
   // The set the style shows with no file: a few lines turning slowly.
   static ShardSet example();
+
+  // Editing (the live window's shard editor): a new surface with one
+  // keyframe (its index; -1 when 64 lines are there already), and removal
+  // (the focus follows its line, or falls back to the first).
+  int add_line(double t, glm::dvec2 a, glm::dvec2 b);
+  int add_ellipse(double t, glm::dvec2 centre, glm::dvec2 axes, double angle);
+  void remove_line(std::size_t index);
+  void remove_ellipse(std::size_t index);
 };
 
 }  // namespace cubism::live

@@ -69,10 +69,14 @@ const capture::PixelBuffer& RenderTarget::read_back() {
   return pixels_;
 }
 
+Letterbox letterbox(int window_width, int window_height, int width, int height) {
+  const double scale = std::min(static_cast<double>(window_width) / width, static_cast<double>(window_height) / height);
+  const int w = static_cast<int>(width * scale), h = static_cast<int>(height * scale);
+  return {(window_width - w) / 2, (window_height - h) / 2, w, h};
+}
+
 void RenderTarget::blit_to_window(int window_width, int window_height) const {
-  const double scale = std::min(static_cast<double>(window_width) / width_, static_cast<double>(window_height) / height_);
-  const int w = static_cast<int>(width_ * scale), h = static_cast<int>(height_ * scale);
-  const int x = (window_width - w) / 2, y = (window_height - h) / 2;
+  const auto [x, y, w, h] = letterbox(window_width, window_height, width_, height_);
   glBindFramebuffer(GL_DRAW_FRAMEBUFFER, 0);
   glViewport(0, 0, window_width, window_height);
   glClearColor(0, 0, 0, 1);

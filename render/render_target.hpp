@@ -7,6 +7,13 @@
 
 namespace cubism::render {
 
+// Where a picture of width x height goes, letterboxed, in a window:
+// GL pixels from the window's bottom-left.
+struct Letterbox {
+  int x = 0, y = 0, width = 0, height = 0;
+};
+Letterbox letterbox(int window_width, int window_height, int width, int height);
+
 class RenderTarget {
  public:
   RenderTarget(int width, int height);
