@@ -236,12 +236,12 @@ live::EngineOptions engine_options_for(const SessionOptions& options) {
 }
 
 // The style's batch for output time t, timed as the slice stage and counted.
-void slice_frame(const live::Style& style, double t, const live::ParamSnapshot& snapshot, const Gpu& gpu,
+void slice_frame(const live::Style& style, double t, double beats, const live::ParamSnapshot& snapshot, const Gpu& gpu,
                  const Prepared& p, live::StageTimes& times, live::SliceBatch& batch, DrawnCounts& drawn) {
   live::ScopedStage timer(times, live::Stage::slice);
   batch.clear();
   const live::SliceContext context{gpu.ring.oldest(), gpu.ring.newest(), gpu.ring.width(), gpu.ring.height(),
-                                   p.width, p.height, p.info.fps};
+                                   p.width, p.height, p.info.fps, beats};
   style.slice(t, snapshot, context, batch);
   drawn.add(batch);
 }
@@ -451,7 +451,8 @@ SessionResult run_render(const SessionOptions& options, const FrameCallback& on_
     engine.publish_params(snapshot);
 
     const Clock::time_point render_start = Clock::now();
-    slice_frame(engine.style(engine.active_style()), t, snapshot, gpu, p, times, batch, drawn);
+    slice_frame(engine.style(engine.active_style()), t, controls.router().tempo().beats_at(static_cast<std::int64_t>(t * 40e6)),
+                snapshot, gpu, p, times, batch, drawn);
     const std::int64_t newest_sliced = engine.cube().newest();
     if (const std::optional<double> next = time_of(k + 1); next && !(engine.ended() && t >= engine.last_frame())) {
       const std::int64_t target = clock.ingest_target(*next, engine.last_frame());
@@ -625,7 +626,7 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
   for (const auto& style : p.styles)
     if (auto* s = dynamic_cast<live::ShardsStyle*>(style.get())) shards = s;
   std::unique_ptr<render::ShardEditor> shard_editor;
-  double shown_t = 0.0;
+  double shown_t = 0.0, shown_beats = 0.0;
   if (window_output && shards)
     shard_editor = std::make_unique<render::ShardEditor>(
         shards->shards(), options.shards_file.empty() ? std::filesystem::path("shards.json") : std::filesystem::path(options.shards_file));
@@ -638,7 +639,7 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
         int fw = 0, fh = 0;
         window->framebuffer_size(fw, fh);
         const render::Letterbox box = render::letterbox(fw, fh, gpu.target.width(), gpu.target.height());
-        shard_editor->draw(shards->shards().local_time(shown_t, p.info.fps),
+        shard_editor->draw(shards->shards().local_time(shown_t, p.info.fps, shown_beats),
                            {static_cast<float>(box.x), static_cast<float>(fh - box.y - box.height),
                             static_cast<float>(box.width), static_cast<float>(box.height)});
         if (shard_editor->take_changed()) shards->set_shards(shard_editor->set());
@@ -782,7 +783,8 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
     p.params.snapshot(snapshot);
     engine.publish_params(snapshot);
     shown_t = *t;
-    slice_frame(engine.style(shown_style), *t, snapshot, gpu, p, times, batch, drawn);
+    shown_beats = controls.router().tempo().beats_at(steady_now_ns());
+    slice_frame(engine.style(shown_style), *t, shown_beats, snapshot, gpu, p, times, batch, drawn);
     {
       live::ScopedStage timer(times, live::Stage::draw);
       gpu.renderer.draw(batch, gpu.ring, gpu.patterns, gpu.target);

@@ -109,8 +109,8 @@ void ShardSet::remove_ellipse(std::size_t index) {
   if (index < ellipses.size()) ellipses.erase(ellipses.begin() + static_cast<std::ptrdiff_t>(index));
 }
 
-double ShardSet::local_time(double frames, double fps) const {
-  double t = unit == Unit::seconds ? frames / std::max(fps, 1e-6) : frames;
+double ShardSet::local_time(double frames, double fps, double beats) const {
+  double t = unit == Unit::seconds ? frames / std::max(fps, 1e-6) : unit == Unit::beats ? beats : frames;
   if (period > 0.0) t = std::fmod(std::fmod(t, period) + period, period);
   return t;
 }
@@ -126,7 +126,8 @@ std::string ShardSet::parse(const std::string& text, ShardSet& out) {
     const std::string unit = j.value("time_unit", std::string("frames"));
     if (unit == "frames") set.unit = Unit::frames;
     else if (unit == "seconds") set.unit = Unit::seconds;
-    else return "time_unit \"" + unit + "\": expected frames or seconds";
+    else if (unit == "beats") set.unit = Unit::beats;
+    else return "time_unit \"" + unit + "\": expected frames, seconds or beats";
     set.period = number(j, "period", "the set", 0.0, false);
     if (set.period < 0.0) return "period must be 0 (no loop) or more";
     if (j.contains("lines")) {
@@ -193,7 +194,7 @@ std::string ShardSet::load(const std::filesystem::path& file, ShardSet& out) {
 
 std::string ShardSet::to_json() const {
   nlohmann::json j;
-  j["time_unit"] = unit == Unit::seconds ? "seconds" : "frames";
+  j["time_unit"] = unit == Unit::seconds ? "seconds" : unit == Unit::beats ? "beats" : "frames";
   j["period"] = period;
   j["focus"] = focus;
   j["lines"] = nlohmann::json::array();

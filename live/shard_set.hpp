@@ -5,7 +5,8 @@
 //
 // Coordinates are output space, [0,1]^2, x right, y down; angles in
 // degrees, counter-clockwise on screen. Keyframe times are input frames, or
-// seconds (time_unit "seconds": frames / fps); with a period the surfaces
+// seconds (time_unit "seconds": frames / fps), or beats of the tempo clock
+// (time_unit "beats": tap tempo or MIDI clock); with a period the surfaces
 // loop over it (for live input).
 #pragma once
 
@@ -49,14 +50,14 @@ struct SweptEllipse {
 };
 
 struct ShardSet {
-  enum class Unit { frames, seconds } unit = Unit::frames;
+  enum class Unit { frames, seconds, beats } unit = Unit::frames;
   double period = 0.0;  // in the unit; 0: no loop
   std::vector<SweptLine> lines;
   std::vector<SweptEllipse> ellipses;
   int focus = 0;  // the line whose distance the shard looks may follow
 
-  // Cube time (input frames) to the set's own time.
-  double local_time(double frames, double fps) const;
+  // Cube time (input frames; the tempo clock at `beats`) to the set's own time.
+  double local_time(double frames, double fps, double beats = 0.0) const;
 
   // Parses the JSON text; "" or one line naming what is wrong (and where).
   static std::string parse(const std::string& text, ShardSet& out);

@@ -29,6 +29,7 @@ struct SliceContext {
   int output_width = 0;
   int output_height = 0;
   double input_fps = 25.0;  // the input's frame rate (a shard set may keep time in seconds)
+  double beats = 0.0;       // the tempo clock's beats at this frame (a shard set may keep time in beats)
 };
 
 class Style {

@@ -7,10 +7,14 @@
 #include <fstream>
 #include <random>
 
+#include <glm/geometric.hpp>
+
 #include "app/session.hpp"
 #include "capture/synthetic_source.hpp"
 #include "live/arrangement.hpp"
 #include "live/shard_set.hpp"
+#include "live/styles/shards.hpp"
+#include "live/param_set.hpp"
 #include "render/render_target.hpp"
 #include "test_support.hpp"
 
@@ -117,6 +121,10 @@ TEST(ShardSet, LinesAreLinearBetweenKeyframesAndExactAtThem) {
   set.unit = live::ShardSet::Unit::seconds;
   set.period = 8.0;
   EXPECT_NEAR(set.local_time(250.0, 25.0), 2.0, 1e-12);
+  // Beats follow the tempo clock, looping too.
+  set.unit = live::ShardSet::Unit::beats;
+  set.period = 4.0;
+  EXPECT_NEAR(set.local_time(250.0, 25.0, 9.5), 1.5, 1e-12);
 }
 
 TEST(ShardSet, TheFileRoundTripsAndABadOneSaysWhatIsWrong) {
@@ -137,7 +145,7 @@ TEST(ShardSet, TheFileRoundTripsAndABadOneSaysWhatIsWrong) {
       {R"({"lnes": []})", "unknown key \"lnes\""},
       {R"({"lines": [{"keys": [{"t": 1, "a": [0, 0], "b": [1, 1]}, {"t": 1, "a": [0, 1], "b": [1, 0]}]}]})",
        "two keyframes at t 1"},
-      {R"({"time_unit": "beats"})", "time_unit \"beats\""},
+      {R"({"time_unit": "bars"})", "time_unit \"bars\""},
       {R"({"ellipses": [{"keys": [{"t": 0, "centre": [0.5, 0.5], "axes": [0, 0.1]}]}]})", "axes must be above 0"},
       {"[1, 2", "not JSON"}};
   for (const auto& [text, message] : bad) {
@@ -152,6 +160,35 @@ TEST(ShardSet, TheFileRoundTripsAndABadOneSaysWhatIsWrong) {
                                                    (folder.path() / "x.mp4").string() + "'");
   EXPECT_EQ(run.status, 2);
   EXPECT_NE(run.output.find("\"lines\" must be an array"), std::string::npos) << run.output;
+}
+
+// A controller holds an endpoint: the cut then runs through the handle.
+TEST(ShardsStyle, AHandleMovesALinesEndpoint) {
+  live::ParamSet params;
+  live::ShardsStyle style(1);
+  style.declare(params);
+  live::ShardSet set;
+  set.add_line(0.0, {0.5, 0.0}, {0.5, 1.0});
+  style.set_shards(set);
+  for (const char* assignment : {"shards.handle_line=0", "shards.handle_end=a", "shards.handle_x=0.2", "shards.handle_y=0.3",
+                                 "shards.outline=0"})
+    ASSERT_EQ(params.set_text(assignment), "");
+  live::ParamSnapshot snapshot;
+  params.snapshot(snapshot);
+  live::SliceBatch batch;
+  style.slice(0.0, snapshot, {0, 0, 320, 240, 320, 240}, batch);
+  ASSERT_EQ(batch.polygons.size(), 2u);
+  // Every vertex inside the frame lies on the line from the handle (0.2, 0.3) to b (0.5, 1).
+  const glm::dvec2 a(0.2, 0.3), b(0.5, 1.0);
+  int on_cut = 0;
+  for (const glm::vec2 v : batch.polygon_vertices) {
+    const bool edge = v.x <= 1e-6f || v.x >= 1.0f - 1e-6f || v.y <= 1e-6f || v.y >= 1.0f - 1e-6f;
+    const glm::dvec2 p(v.x, v.y);
+    const double off = std::abs(cross(b - a, p - a)) / glm::length(b - a);
+    if (!edge) ADD_FAILURE() << "a vertex inside the frame";
+    if (off < 1e-5) ++on_cut;
+  }
+  EXPECT_EQ(on_cut, 4) << "the cut's two ends, in each of the two shards";
 }
 
 // Output frame k of a shards render.

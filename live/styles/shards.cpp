@@ -39,6 +39,11 @@ void ShardsStyle::declare(ParamSet& params) {
   texture_ = params.add_choice("shards.texture", {"none", "paper", "border"}, 0, "second texture multiplied into each shard");
   texture_strength_ = params.add_real("shards.texture_strength", 0.0, 1.0, 0.7, "", "how strongly it multiplies in");
   outline_ = params.add_real("shards.outline", 0.0, 8.0, 1.5, "px", "dark outlines of the shards (0: none)");
+  handle_line_ = params.add_integer("shards.handle_line", -1, 63, -1,
+                                    "a line whose endpoint the handle moves (-1: none), for an XY pad or two knobs");
+  handle_end_ = params.add_choice("shards.handle_end", {"a", "b"}, 0, "which endpoint of that line the handle moves");
+  handle_x_ = params.add_real("shards.handle_x", 0.0, 1.0, 0.5, "x width", "where the handle puts the endpoint, across");
+  handle_y_ = params.add_real("shards.handle_y", 0.0, 1.0, 0.5, "x height", "where the handle puts the endpoint, down");
   zoom_spread_ = params.spec(zoom_).variance;
   time_offset_spread_ = params.spec(time_offset_).variance;
 }
@@ -54,13 +59,20 @@ StyleNeeds ShardsStyle::needs(const ParamSnapshot& params) const {
 
 void ShardsStyle::slice(double t, const ParamSnapshot& params, const SliceContext& context, SliceBatch& batch) const {
   const double aspect = context.output_height > 0 ? static_cast<double>(context.output_width) / context.output_height : 1.0;
-  const double local = set_.local_time(t, context.input_fps);
+  const double local = set_.local_time(t, context.input_fps, context.beats);
   // Lines in isotropic y-up units: u = x * aspect, v = 1 - y.
   auto to_arrangement = [&](glm::dvec2 p) { return glm::dvec2(p.x * aspect, 1.0 - p.y); };
   auto to_output = [&](glm::dvec2 q) { return glm::vec2(static_cast<float>(q.x / aspect), static_cast<float>(1.0 - q.y)); };
   lines_.clear();
-  for (const SweptLine& line : set_.lines) {
-    const LineKey k = line.at(local);
+  const int handle = params.integer(handle_line_);
+  for (std::size_t i = 0; i < set_.lines.size(); ++i) {
+    LineKey k = set_.lines[i].at(local);
+    if (static_cast<int>(i) == handle) {  // a controller holds this endpoint
+      const glm::dvec2 at(params[handle_x_], params[handle_y_]);
+      glm::dvec2& end = params.integer(handle_end_) == 0 ? k.a : k.b;
+      const glm::dvec2& other = params.integer(handle_end_) == 0 ? k.b : k.a;
+      if (glm::length(at - other) > 1e-6) end = at;
+    }
     lines_.push_back({to_arrangement(k.a), to_arrangement(k.b)});
   }
   arrange(lines_, aspect, 1.0, arrangement_);

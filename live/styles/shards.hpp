@@ -7,7 +7,8 @@
 // blurred; a second texture and outlines are optional.
 //
 // A shard is named by which side of every line its centroid lies on, so
-// its perturbation stays with it while the lines move.
+// its perturbation stays with it while the lines move. A controller may
+// hold one endpoint of a line (shards.handle_*: an XY pad, two knobs).
 //
 // Threads: the set is given on the main thread (set_shards) and read by
 // slice on the same thread; ingest does nothing (the shards are authored).
@@ -40,6 +41,7 @@ class ShardsStyle final : public Style {
  private:
   std::uint64_t seed_;
   ParamId zoom_ = -1, zoom_spread_ = -1, time_offset_ = -1, time_offset_spread_ = -1, zoom_by_distance_ = -1, time_by_distance_ = -1;
+  ParamId handle_line_ = -1, handle_end_ = -1, handle_x_ = -1, handle_y_ = -1;
   ParamId blurred_side_ = -1, blur_ = -1, texture_ = -1, texture_strength_ = -1, outline_ = -1;
   ShardSet set_ = ShardSet::example();
   mutable Arrangement arrangement_;  // scratch, reused
