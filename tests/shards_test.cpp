@@ -15,6 +15,8 @@
 #include "live/shard_set.hpp"
 #include "live/styles/shards.hpp"
 #include "live/param_set.hpp"
+#include "live/engine.hpp"
+#include "live/frame_analyser.hpp"
 #include "render/render_target.hpp"
 #include "test_support.hpp"
 
@@ -189,6 +191,34 @@ TEST(ShardsStyle, AHandleMovesALinesEndpoint) {
     if (off < 1e-5) ++on_cut;
   }
   EXPECT_EQ(on_cut, 4) << "the cut's two ends, in each of the two shards";
+}
+
+TEST(ShardsStyle, ALineFollowsTheFlowSinceItsKeyframe) {
+  live::ParamSet params;
+  live::ShardsStyle style(1);
+  style.declare(params);
+  live::declare_analysis_params(params);
+  live::ShardSet set;
+  set.add_line(0.0, {0.2, 0.0}, {0.6, 1.0});
+  style.set_shards(set);
+  ASSERT_EQ(params.set_text("shards.follow_flow=1"), "");
+  live::ParamSnapshot snapshot;
+  params.snapshot(snapshot);
+  live::EngineOptions options;
+  options.lookahead = 4;
+  options.past = 30;
+  live::Engine engine(test::open_source("synth:pan?size=320x240&frames=40", false), {&style}, 0, params, options);
+  engine.publish_params(snapshot);
+  engine.step_until(30);
+  const live::SliceContext context{engine.cube().oldest(), engine.cube().newest(), 320, 240, 320, 240};
+  // synth:pan moves 2 px right and 1 px down a frame: in 20 frames 40 and 20 px.
+  const live::LineKey at20 = style.line_at(0, 20.0, snapshot, context);
+  EXPECT_NEAR((at20.a.x - 0.2) * 320.0, 40.0, 0.5 * 20);
+  EXPECT_NEAR(at20.a.y * 240.0, 20.0, 0.5 * 20);
+  EXPECT_NEAR((at20.b.x - at20.a.x) * 320.0, 0.4 * 320.0, 1e-6) << "moved, not turned";
+  ASSERT_EQ(params.set_text("shards.follow_flow=0"), "");
+  params.snapshot(snapshot);
+  EXPECT_EQ(style.line_at(0, 20.0, snapshot, context).a, glm::dvec2(0.2, 0.0));
 }
 
 // Output frame k of a shards render.

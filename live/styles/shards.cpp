@@ -44,6 +44,8 @@ void ShardsStyle::declare(ParamSet& params) {
   handle_end_ = params.add_choice("shards.handle_end", {"a", "b"}, 0, "which endpoint of that line the handle moves");
   handle_x_ = params.add_real("shards.handle_x", 0.0, 1.0, 0.5, "x width", "where the handle puts the endpoint, across");
   handle_y_ = params.add_real("shards.handle_y", 0.0, 1.0, 0.5, "x height", "where the handle puts the endpoint, down");
+  follow_flow_ = params.add_real("shards.follow_flow", 0.0, 1.0, 0.0, "",
+                                 "lines move with the optical flow along them (strong edges count most) since their last keyframe");
   zoom_spread_ = params.spec(zoom_).variance;
   time_offset_spread_ = params.spec(time_offset_).variance;
 }
@@ -54,7 +56,84 @@ StyleNeeds ShardsStyle::needs(const ParamSnapshot& params) const {
   StyleNeeds needs;
   needs.lookahead = static_cast<int>(std::ceil(std::max(0.0, offset + spread + by_distance)));
   needs.past = static_cast<int>(std::ceil(std::max(0.0, -(offset - spread - by_distance))));
+  needs.analysis.flow = needs.analysis.gradient = params.real(follow_flow_) > 0.0f;
   return needs;
+}
+
+void ShardsStyle::restart() {
+  std::lock_guard lock(flow_mutex_);
+  for (FlowGrid& grid : flow_) grid.frame = -1;
+}
+
+void ShardsStyle::ingest(const VideoCube& cube, std::int64_t n, const ParamSnapshot&) {
+  const FrameAnalysis& a = cube.analysis(n);
+  if (!a.computed.flow || !a.computed.gradient || a.flow_forward.empty() || n == 0) return;
+  FlowGrid grid;
+  grid.frame = n;
+  const FrameAnalysis& before = cube.holds(n - 1) ? cube.analysis(n - 1) : a;
+  for (int cy = 0; cy < kFlowY; ++cy)
+    for (int cx = 0; cx < kFlowX; ++cx) {
+      // 4x4 samples a cell, each flow weighted by the gradient magnitude there (edges move, flat parts guess).
+      glm::vec2 sum(0.0f);
+      float weight = 0.0f;
+      for (int sy = 0; sy < 4; ++sy)
+        for (int sx = 0; sx < 4; ++sx) {
+          const float x = (cx + (sx + 0.5f) / 4.0f) / kFlowX * a.width - 0.5f;
+          const float y = (cy + (sy + 0.5f) / 4.0f) / kFlowY * a.height - 0.5f;
+          const float w = 1e-3f + (before.magnitude.empty() ? 0.0f : before.sample(before.magnitude, x, y));
+          sum += w * a.sample(a.flow_forward, x, y);
+          weight += w;
+        }
+      grid.cells[static_cast<std::size_t>(cy * kFlowX + cx)] =
+          sum / weight / glm::vec2(static_cast<float>(a.width), static_cast<float>(a.height));
+    }
+  std::lock_guard lock(flow_mutex_);
+  if (flow_.size() != static_cast<std::size_t>(cube.capacity())) flow_.assign(static_cast<std::size_t>(cube.capacity()), FlowGrid{});
+  flow_[static_cast<std::size_t>(n % cube.capacity())] = grid;
+}
+
+glm::vec2 ShardsStyle::flow_at(const FlowGrid& grid, glm::dvec2 p) const {
+  const int cx = std::clamp(static_cast<int>(p.x * kFlowX), 0, kFlowX - 1);
+  const int cy = std::clamp(static_cast<int>(p.y * kFlowY), 0, kFlowY - 1);
+  return grid.cells[static_cast<std::size_t>(cy * kFlowX + cx)];
+}
+
+LineKey ShardsStyle::line_at(std::size_t i, double t, const ParamSnapshot& params, const SliceContext& context) const {
+  const double local = set_.local_time(t, context.input_fps, context.beats);
+  LineKey k = set_.lines[i].at(local);
+  if (static_cast<int>(i) == params.integer(handle_line_)) {  // a controller holds this endpoint
+    const glm::dvec2 at(params[handle_x_], params[handle_y_]);
+    glm::dvec2& end = params.integer(handle_end_) == 0 ? k.a : k.b;
+    const glm::dvec2& other = params.integer(handle_end_) == 0 ? k.b : k.a;
+    if (glm::length(at - other) > 1e-6) end = at;
+  }
+  const double follow = params[follow_flow_];
+  if (follow <= 0.0 || set_.unit != ShardSet::Unit::frames) return k;
+  // Since the last keyframe at or before t: the line moves by the mean
+  // flow at points along it, frame by frame, as far back as frames are held.
+  double since = set_.lines[i].keys.front().t;
+  for (const LineKey& key : set_.lines[i].keys)
+    if (key.t <= local) since = key.t;
+  std::lock_guard lock(flow_mutex_);
+  if (flow_.empty()) return k;
+  glm::dvec2 moved(0.0);
+  const auto first = static_cast<std::int64_t>(std::floor(since)) + 1, last = static_cast<std::int64_t>(std::floor(t));
+  for (std::int64_t f = std::max(first, last - static_cast<std::int64_t>(flow_.size()) + 1); f <= last; ++f) {
+    const FlowGrid& grid = flow_[static_cast<std::size_t>(f % static_cast<std::int64_t>(flow_.size()))];
+    if (grid.frame != f) continue;
+    glm::dvec2 sum(0.0);
+    int count = 0;
+    for (int j = 0; j < 8; ++j) {
+      const glm::dvec2 p = k.a + (k.b - k.a) * ((j + 0.5) / 8.0) + moved;
+      if (p.x < 0.0 || p.x > 1.0 || p.y < 0.0 || p.y > 1.0) continue;
+      sum += glm::dvec2(flow_at(grid, p));
+      ++count;
+    }
+    if (count > 0) moved += sum / static_cast<double>(count);
+  }
+  k.a += follow * moved;
+  k.b += follow * moved;
+  return k;
 }
 
 void ShardsStyle::slice(double t, const ParamSnapshot& params, const SliceContext& context, SliceBatch& batch) const {
@@ -64,15 +143,8 @@ void ShardsStyle::slice(double t, const ParamSnapshot& params, const SliceContex
   auto to_arrangement = [&](glm::dvec2 p) { return glm::dvec2(p.x * aspect, 1.0 - p.y); };
   auto to_output = [&](glm::dvec2 q) { return glm::vec2(static_cast<float>(q.x / aspect), static_cast<float>(1.0 - q.y)); };
   lines_.clear();
-  const int handle = params.integer(handle_line_);
   for (std::size_t i = 0; i < set_.lines.size(); ++i) {
-    LineKey k = set_.lines[i].at(local);
-    if (static_cast<int>(i) == handle) {  // a controller holds this endpoint
-      const glm::dvec2 at(params[handle_x_], params[handle_y_]);
-      glm::dvec2& end = params.integer(handle_end_) == 0 ? k.a : k.b;
-      const glm::dvec2& other = params.integer(handle_end_) == 0 ? k.b : k.a;
-      if (glm::length(at - other) > 1e-6) end = at;
-    }
+    const LineKey k = line_at(i, t, params, context);
     lines_.push_back({to_arrangement(k.a), to_arrangement(k.b)});
   }
   arrange(lines_, aspect, 1.0, arrangement_);

@@ -9,12 +9,21 @@
 // A shard is named by which side of every line its centroid lies on, so
 // its perturbation stays with it while the lines move. A controller may
 // hold one endpoint of a line (shards.handle_*: an XY pad, two knobs).
+// With shards.follow_flow a line also moves with the optical flow along it
+// since its last keyframe, weighted by gradient magnitude, so it follows
+// the strong edge it lies on.
 //
-// Threads: the set is given on the main thread (set_shards) and read by
-// slice on the same thread; ingest does nothing (the shards are authored).
+// Threads: ingest (analysis thread) keeps a coarse grid of each frame's
+// edge-weighted flow, under a lock that slice takes to read it.
+//
+// The set is given on the main thread (set_shards) and read by slice on
+// the same thread.
 #pragma once
 
+#include <array>
 #include <cstdint>
+#include <mutex>
+#include <vector>
 
 #include "live/arrangement.hpp"
 #include "live/shard_set.hpp"
@@ -30,13 +39,16 @@ class ShardsStyle final : public Style {
   std::string_view description() const override { return "Cubist shards"; }
   void declare(ParamSet& params) override;
   StyleNeeds needs(const ParamSnapshot& params) const override;
-  void ingest(const VideoCube&, std::int64_t, const ParamSnapshot&) override {}
+  void ingest(const VideoCube& cube, std::int64_t n, const ParamSnapshot& params) override;
+  void restart() override;
   void slice(double t, const ParamSnapshot& params, const SliceContext& context, SliceBatch& batch) const override;
 
   void set_shards(ShardSet set) { set_ = std::move(set); }
   const ShardSet& shards() const { return set_; }
   // The arrangement the last slice drew (tests).
   const Arrangement& arrangement() const { return arrangement_; }
+  // Line i at output time t as slice draws it: keyed, held by a handle, moved by the flow.
+  LineKey line_at(std::size_t i, double t, const ParamSnapshot& params, const SliceContext& context) const;
 
  private:
   std::uint64_t seed_;
@@ -46,6 +58,18 @@ class ShardsStyle final : public Style {
   ShardSet set_ = ShardSet::example();
   mutable Arrangement arrangement_;  // scratch, reused
   mutable std::vector<ArrangementLine> lines_;
+  ParamId follow_flow_ = -1;
+
+  // Edge-weighted mean flow of a frame on a coarse grid, output space per
+  // frame (from the frame before), in a ring by frame.
+  static constexpr int kFlowX = 16, kFlowY = 12;
+  struct FlowGrid {
+    std::int64_t frame = -1;
+    std::array<glm::vec2, kFlowX * kFlowY> cells{};
+  };
+  glm::vec2 flow_at(const FlowGrid& grid, glm::dvec2 p) const;
+  mutable std::mutex flow_mutex_;
+  std::vector<FlowGrid> flow_;
 };
 
 }  // namespace cubism::live
