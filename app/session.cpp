@@ -16,6 +16,7 @@
 #include <mutex>
 #include <thread>
 
+#include <imgui.h>
 #include <nlohmann/json.hpp>
 #include <unistd.h>
 
@@ -639,9 +640,12 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
         int fw = 0, fh = 0;
         window->framebuffer_size(fw, fh);
         const render::Letterbox box = render::letterbox(fw, fh, gpu.target.width(), gpu.target.height());
+        // ImGui's mouse is in window coordinates; the letterbox in framebuffer pixels.
+        const ImVec2 scale = ImGui::GetIO().DisplayFramebufferScale;
+        const float sx = scale.x > 0.0f ? scale.x : 1.0f, sy = scale.y > 0.0f ? scale.y : 1.0f;
         shard_editor->draw(shards->shards().local_time(shown_t, p.info.fps, shown_beats),
-                           {static_cast<float>(box.x), static_cast<float>(fh - box.y - box.height),
-                            static_cast<float>(box.width), static_cast<float>(box.height)});
+                           {static_cast<float>(box.x) / sx, static_cast<float>(fh - box.y - box.height) / sy,
+                            static_cast<float>(box.width) / sx, static_cast<float>(box.height) / sy});
         if (shard_editor->take_changed()) shards->set_shards(shard_editor->set());
       }
     });

@@ -82,6 +82,12 @@ std::string H264Writer::open(const std::filesystem::path& file, int width, int h
   c->encoder->framerate = rate;
   c->encoder->time_base = av_inv_q(rate);
   c->encoder->pix_fmt = AV_PIX_FMT_YUV420P;
+  // What swscale's default conversion is: BT.601, limited range. Tagged, so
+  // players do not assume BT.709 for HD sizes and shift the colours.
+  c->encoder->colorspace = AVCOL_SPC_SMPTE170M;
+  c->encoder->color_primaries = AVCOL_PRI_SMPTE170M;
+  c->encoder->color_trc = AVCOL_TRC_SMPTE170M;
+  c->encoder->color_range = AVCOL_RANGE_MPEG;
   c->encoder->gop_size = std::max(1, static_cast<int>(std::lround(fps * 2.0)));
   if (c->format->oformat->flags & AVFMT_GLOBALHEADER) c->encoder->flags |= AV_CODEC_FLAG_GLOBAL_HEADER;
   av_opt_set(c->encoder->priv_data, "preset", "veryfast", 0);  // ignored by encoders without it

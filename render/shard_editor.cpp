@@ -65,7 +65,11 @@ std::string ShardEditor::reload() {
 }
 
 void ShardEditor::draw(double t, const Area& picture) {
-  if (!visible_) return;
+  if (!visible_) {  // a release while hidden is never seen: forget any drag
+    dragging_ = Handle::none;
+    drawing_ = false;
+    return;
+  }
   draw_window(t);
   draw_surfaces(t, picture);
   handle_mouse(t, picture);
@@ -230,7 +234,14 @@ void ShardEditor::handle_mouse(double t, const Area& picture) {
     }
     return;
   }
-  if (ImGui::IsMouseDown(ImGuiMouseButton_Left) && dragging_ != Handle::none) {
+  if (!ImGui::IsMouseDown(ImGuiMouseButton_Left) && !ImGui::IsMouseReleased(ImGuiMouseButton_Left)) {
+    dragging_ = Handle::none;  // released while the editor was not drawn
+    drawing_ = false;
+  }
+  const bool line_ok = selected_line_ >= 0 && selected_line_ < static_cast<int>(set_.lines.size());
+  const bool ellipse_ok = selected_ellipse_ >= 0 && selected_ellipse_ < static_cast<int>(set_.ellipses.size());
+  if (ImGui::IsMouseDown(ImGuiMouseButton_Left) && dragging_ != Handle::none &&
+      ((dragging_ == Handle::line_a || dragging_ == Handle::line_b) ? line_ok : ellipse_ok)) {
     // Move the handle: the keyframe at the drag's start time takes the new position.
     if (dragging_ == Handle::line_a || dragging_ == Handle::line_b) {
       live::SweptLine& line = set_.lines[static_cast<std::size_t>(selected_line_)];

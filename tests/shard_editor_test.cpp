@@ -92,6 +92,24 @@ TEST_F(EditorFixture, DraggingAnEndpointSetsAKeyframeThereAndTheLineSweeps) {
   EXPECT_EQ(editor->set().lines[0].keys.size(), 2u);
 }
 
+TEST_F(EditorFixture, ADragCutShortByHidingTheEditorEditsNothingLater) {
+  editor->set_tool(render::ShardEditor::Tool::draw_line);
+  drag(5.0, {400, 300}, {600, 420});
+  editor->set_tool(render::ShardEditor::Tool::select);
+  frame(5.0, 600, 420, false);
+  frame(5.0, 600, 420, true);  // grab b
+  frame(5.0, 610, 430, true);
+  editor->set_visible(false);
+  frame(5.0, 610, 430, false);  // released while hidden
+  editor->set_visible(true);
+  const live::LineKey before = editor->set().lines[0].keys[0];
+  frame(5.0, 120, 45, false);
+  frame(5.0, 120, 45, true);  // a new press, on the editor's own window
+  frame(5.0, 125, 47, true);
+  frame(5.0, 125, 47, false);
+  EXPECT_EQ(editor->set().lines[0].keys[0].b, before.b) << "no stale drag moved the endpoint";
+}
+
 TEST_F(EditorFixture, EllipsesAndTheRoundTripThroughTheFile) {
   editor->set_tool(render::ShardEditor::Tool::draw_ellipse);
   drag(3.0, {320, 360}, {380, 400});

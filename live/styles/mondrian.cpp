@@ -67,6 +67,7 @@ class TreeBuilder {
     if (count <= 1 || !splittable) {
       MondrianLeaf& leaf = out_.leaves.emplace_back();
       leaf.box = box;
+      leaf.order = static_cast<std::uint32_t>(out_.leaves.size() - 1);
       leaf.colour = glm::vec3(cube_.colour_sum(box) / box.volume());
       return index;
     }
@@ -226,12 +227,15 @@ void MondrianStyle::build(const VideoCube& cube, std::int64_t start, std::int64_
   const FrameAnalysis& a = cube.analysis(end);
   out.start = start;
   out.end = end;
+  out.width = a.width;
+  out.height = a.height;
   out.leaves.clear();
   out.nodes.clear();
   const CubeBox whole{0, a.width, 0, a.height, start, end};
   TreeBuilder(cube, whole, settings, seed, previous, out).node(whole, std::max(1, settings.cells), 0, 1, previous ? 0 : -1);
-  std::stable_sort(out.leaves.begin(), out.leaves.end(),
-                   [](const MondrianLeaf& x, const MondrianLeaf& y) { return x.box.t0 < y.box.t0; });
+  std::sort(out.leaves.begin(), out.leaves.end(), [](const MondrianLeaf& x, const MondrianLeaf& y) {
+    return x.box.t0 != y.box.t0 ? x.box.t0 < y.box.t0 : x.order < y.order;  // no buffer, unlike stable_sort
+  });
 }
 
 void MondrianStyle::build_block(const VideoCube& cube, std::int64_t end, const ParamSnapshot& params) {
@@ -259,9 +263,6 @@ void MondrianStyle::ingest(const VideoCube& cube, std::int64_t n, const ParamSna
     next_start_ = n;
     stream_first_ = n;
   }
-  const FrameAnalysis& a = cube.analysis(n);
-  analysis_width_ = static_cast<float>(a.width);
-  analysis_height_ = static_cast<float>(a.height);
   cube_ = &cube;
   last_params_ = params;
   // Blocks leave half the fade of the look-ahead, so a block's cells exist
@@ -316,8 +317,9 @@ void MondrianStyle::slice(double t, const ParamSnapshot& params, const SliceCont
       if (palette) colour = nearest_in_palette(colour);
       // Whole output pixels, so neighbours share edges exactly; the cell is
       // its inset and a frame of half a line, a partition of its rectangle.
-      const float x0 = std::round(leaf.box.x0 / analysis_width_ * w), x1 = std::round(leaf.box.x1 / analysis_width_ * w);
-      const float y0 = std::round(leaf.box.y0 / analysis_height_ * h), y1 = std::round(leaf.box.y1 / analysis_height_ * h);
+      const float aw = static_cast<float>(block.width), ah = static_cast<float>(block.height);
+      const float x0 = std::round(leaf.box.x0 / aw * w), x1 = std::round(leaf.box.x1 / aw * w);
+      const float y0 = std::round(leaf.box.y0 / ah * h), y1 = std::round(leaf.box.y1 / ah * h);
       const float m = std::min({line * 0.5f, (x1 - x0) * 0.5f, (y1 - y0) * 0.5f});
       const glm::vec4 frame(black.r, black.g, black.b, alpha);
       rectangle(x0 + m, y0 + m, x1 - m, y1 - m, glm::vec4(colour / 255.0f, alpha));

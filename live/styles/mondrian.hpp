@@ -41,12 +41,14 @@
 namespace cubism::live {
 
 struct MondrianLeaf {
-  CubeBox box;          // analysis pixels, frames t0..t1
-  glm::vec3 colour{0};  // 0..255, the mean over the box
+  CubeBox box;             // analysis pixels, frames t0..t1
+  glm::vec3 colour{0};     // 0..255, the mean over the box
+  std::uint32_t order = 0;  // in the tree (pre-order): the drawing order among leaves of one first frame
 };
 
 struct MondrianBlock {
   std::int64_t start = 0, end = 0;  // frames [start, end]
+  int width = 1, height = 1;        // analysis pixels of its frames
   std::vector<MondrianLeaf> leaves;  // by first frame, then tree order
   // The splits, in pre-order, for the next block to try again.
   struct Node {
@@ -106,7 +108,6 @@ class MondrianStyle final : public Style {
   int lookahead_ = 0, capacity_ = 1;
   const VideoCube* cube_ = nullptr;  // the last ingest's, for the block end_of_stream closes
   ParamSnapshot last_params_;
-  float analysis_width_ = 1.0f, analysis_height_ = 1.0f;
   mutable std::size_t drawn_ = 0;
 };
 

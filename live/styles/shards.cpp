@@ -80,7 +80,7 @@ void ShardsStyle::ingest(const VideoCube& cube, std::int64_t n, const ParamSnaps
         for (int sx = 0; sx < 4; ++sx) {
           const float x = (cx + (sx + 0.5f) / 4.0f) / kFlowX * a.width - 0.5f;
           const float y = (cy + (sy + 0.5f) / 4.0f) / kFlowY * a.height - 0.5f;
-          const float w = 1e-3f + (before.magnitude.empty() ? 0.0f : before.sample(before.magnitude, x, y));
+          const float w = 1e-3f + (before.computed.gradient ? before.sample(before.magnitude, x, y) : 0.0f);
           sum += w * a.sample(a.flow_forward, x, y);
           weight += w;
         }
@@ -110,14 +110,17 @@ LineKey ShardsStyle::line_at(std::size_t i, double t, const ParamSnapshot& param
   const double follow = params[follow_flow_];
   if (follow <= 0.0 || set_.unit != ShardSet::Unit::frames) return k;
   // Since the last keyframe at or before t: the line moves by the mean
-  // flow at points along it, frame by frame, as far back as frames are held.
+  // flow at points along it, frame by frame, as far back as frames are held
+  // (a keyframe older than the cube's frames: the motion of those held).
   double since = set_.lines[i].keys.front().t;
   for (const LineKey& key : set_.lines[i].keys)
     if (key.t <= local) since = key.t;
   std::lock_guard lock(flow_mutex_);
   if (flow_.empty()) return k;
   glm::dvec2 moved(0.0);
-  const auto first = static_cast<std::int64_t>(std::floor(since)) + 1, last = static_cast<std::int64_t>(std::floor(t));
+  // The keyframe's time in cube frames (the set's own time may loop).
+  const auto first = static_cast<std::int64_t>(std::floor(t - (local - since))) + 1;
+  const auto last = static_cast<std::int64_t>(std::floor(t));
   for (std::int64_t f = std::max(first, last - static_cast<std::int64_t>(flow_.size()) + 1); f <= last; ++f) {
     const FlowGrid& grid = flow_[static_cast<std::size_t>(f % static_cast<std::int64_t>(flow_.size()))];
     if (grid.frame != f) continue;

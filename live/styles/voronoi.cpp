@@ -223,8 +223,10 @@ void VoronoiStyle::ingest(const VideoCube& cube, std::int64_t n, const ParamSnap
     std::lock_guard lock(mutex_);
     index_.reset(cube.capacity());
     lookahead_ = cube.lookahead();
-    path_reach_ = cube.lookahead();
-    path_frames_ = cube.capacity();
+    // No slab reaches further than 30 frames, so paths need no more, and only
+    // the frames an output time can still draw need rows (t >= N - L - 1 - slab).
+    path_reach_ = std::min(cube.lookahead(), 31);
+    path_frames_ = std::min(cube.capacity(), cube.lookahead() + 34);
     paths_.clear();
     seeded_count_ = -1;
   }

@@ -147,8 +147,8 @@ class VoronoiStyle final : public Style {
   // (f mod capacity) * kMaxSeeds + k holds its positions (output space) at
   // frames f - reach .. f + reach; NaN where not (yet) known.
   std::vector<glm::vec2> paths_;
-  int path_reach_ = 0;  // the look-ahead L: no slab reaches further
-  int path_frames_ = 1;  // frames of paths kept (the cube's capacity)
+  int path_reach_ = 0;   // min(L, 31): no slab reaches further
+  int path_frames_ = 1;  // frames of paths kept: those an output time can still draw
   glm::vec2* path_row(std::uint64_t id);
   const glm::vec2* path_row(std::uint64_t id) const;
   std::int64_t last_ingested_ = -1;
