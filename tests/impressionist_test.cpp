@@ -18,6 +18,7 @@
 #include "live/frame_analyser.hpp"
 #include "live/spline_fit.hpp"
 #include "live/styles/impressionist.hpp"
+#include "style_run.hpp"
 #include "test_support.hpp"
 
 namespace cubism {
@@ -114,23 +115,8 @@ TEST(SplineFit, FewerKnotsSmoothANoisyCurve) {
 }
 
 // The impressionist style on a run's engine (render's stepping), its parameters at their defaults.
-struct Painter {
-  live::ParamSet params;
-  live::ImpressionistStyle style{7};
-  live::ParamSnapshot snapshot;
-  std::unique_ptr<live::Engine> engine;
-  explicit Painter(const std::string& uri, std::vector<std::string> sets = {}) {
-    style.declare(params);
-    live::declare_analysis_params(params);
-    for (const std::string& set : sets) EXPECT_EQ(params.set_text(set), "");
-    live::EngineOptions options;
-    options.lookahead = 10;
-    options.past = 10;
-    engine = std::make_unique<live::Engine>(test::open_source(uri, false), std::vector<live::Style*>{&style}, 0,
-                                            params, options);
-    params.snapshot(snapshot);
-    engine->publish_params(snapshot);
-  }
+struct Painter : test::StyleRun<live::ImpressionistStyle> {
+  explicit Painter(const std::string& uri, const std::vector<std::string>& sets = {}) : StyleRun(uri, sets, 10, 10) {}
   void slice(double t, live::SliceBatch& batch) const {
     batch.clear();
     style.slice(t, snapshot, {engine->cube().oldest(), engine->cube().newest(), 320, 240, 320, 240}, batch);

@@ -14,36 +14,14 @@
 #include "live/frame_analyser.hpp"
 #include "live/styles/mondrian.hpp"
 #include "render/render_target.hpp"
+#include "style_run.hpp"
 #include "test_support.hpp"
 
 namespace cubism {
 namespace {
 
-struct Cells {
-  live::ParamSet params;
-  live::MondrianStyle style{7};
-  live::ParamSnapshot snapshot;
-  std::unique_ptr<live::Engine> engine;
-  explicit Cells(const std::string& uri, const std::vector<std::string>& sets = {}) {
-    style.declare(params);
-    live::declare_analysis_params(params);
-    for (const std::string& set : sets) EXPECT_EQ(params.set_text(set), "");
-    live::EngineOptions options;
-    options.lookahead = 10;
-    options.past = 30;
-    engine = std::make_unique<live::Engine>(test::open_source(uri, false), std::vector<live::Style*>{&style}, 0,
-                                            params, options);
-    publish();
-  }
-  void set(const std::string& assignment) {
-    EXPECT_EQ(params.set_text(assignment), "");
-    publish();
-  }
-  void publish() {
-    params.snapshot(snapshot);
-    engine->publish_params(snapshot);
-  }
-  const live::VideoCube& cube() const { return engine->cube(); }
+struct Cells : test::StyleRun<live::MondrianStyle> {
+  explicit Cells(const std::string& uri, const std::vector<std::string>& sets = {}) : StyleRun(uri, sets, 10, 30) {}
 };
 
 live::CubeBox whole_of(const live::VideoCube& cube, const live::MondrianBlock& block) {

@@ -17,6 +17,7 @@
 #include "render/render_target.hpp"
 #include "render/renderer.hpp"
 #include "render/shader_library.hpp"
+#include "style_run.hpp"
 #include "test_support.hpp"
 
 namespace cubism {
@@ -25,35 +26,13 @@ namespace {
 constexpr int kLookahead = 10;
 
 // The style on a run's engine (render's stepping).
-struct Diamonds {
-  live::ParamSet params;
-  live::VoronoiStyle style{7};
-  live::ParamSnapshot snapshot;
-  std::unique_ptr<live::Engine> engine;
-  explicit Diamonds(const std::string& uri, const std::vector<std::string>& sets = {}) {
-    style.declare(params);
-    live::declare_analysis_params(params);
-    for (const std::string& set : sets) EXPECT_EQ(params.set_text(set), "");
-    live::EngineOptions options;
-    options.lookahead = kLookahead;
-    options.past = 20;
-    engine = std::make_unique<live::Engine>(test::open_source(uri, false), std::vector<live::Style*>{&style}, 0,
-                                            params, options);
-    publish();
-  }
-  void set(const std::string& assignment) {
-    EXPECT_EQ(params.set_text(assignment), "");
-    publish();
-  }
-  void publish() {
-    params.snapshot(snapshot);
-    engine->publish_params(snapshot);
-  }
+struct Diamonds : test::StyleRun<live::VoronoiStyle> {
+  explicit Diamonds(const std::string& uri, const std::vector<std::string>& sets = {})
+      : StyleRun(uri, sets, kLookahead, 20) {}
   void slice(double t, live::SliceBatch& batch, int width, int height) const {
     batch.clear();
     style.slice(t, snapshot, {engine->cube().oldest(), engine->cube().newest(), width, height, width, height}, batch);
   }
-  const live::VideoCube& cube() const { return engine->cube(); }
 };
 
 // Which seed is nearest in 3D to each pixel centre, by brute force over
