@@ -28,6 +28,22 @@ Engine::~Engine() { stop(); }
 
 void Engine::start() {
   if (running_.exchange(true)) return;
+  // The summed-area ring is large (4 channels of 64 bits a pixel, a layer a
+  // held frame: hundreds of MB); made on the first frame it stalled the
+  // analysis for most of a second and dropped frames. Made here, before
+  // capture starts, at the size the analysis will give the first frame.
+  {
+    std::lock_guard lock(params_mutex_);
+    ingest_params_ = published_params_;
+  }
+  AnalysisNeeds needs = styles_[active_.load()]->needs(ingest_params_).analysis;
+  needs |= always_;
+  if ((needs.importance || needs.colour_sums) && info_.width > 0 && info_.height > 0) {
+    const AnalysisSettings settings = analysis_ids_.read(ingest_params_);
+    const double scale = std::min(1.0, static_cast<double>(settings.height) / info_.height);
+    cube_.reserve_sums(std::max(1, static_cast<int>(info_.width * scale + 0.5)),
+                       std::max(1, static_cast<int>(info_.height * scale + 0.5)));
+  }
   capture_thread_ = std::thread([this] { capture_loop(); });
   analysis_thread_ = std::thread([this] { analysis_loop(); });
 }

@@ -184,6 +184,11 @@ void VideoCube::add_sums(std::int64_t n, int width, int height, std::span<const 
   sums_->push(n, values);
 }
 
+void VideoCube::reserve_sums(int width, int height) {
+  if (!sums_ || sums_->width() != width || sums_->height() != height)
+    sums_ = std::make_unique<SummedAreaRing>(width, height, 4, capacity());
+}
+
 std::uint64_t VideoCube::variance_sum(const CubeBox& box) const {
   return sums_ ? sums_->box_sum(0, box.x0, box.x1, box.y0, box.y1, box.t0, box.t1) : 0;
 }

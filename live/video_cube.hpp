@@ -129,6 +129,9 @@ class VideoCube {
   // The summed-area tables (variance, R, G, B), once a style asks for them.
   // Analysis thread: adds frame n's layer.
   void add_sums(std::int64_t n, int width, int height, std::span<const std::uint32_t> values);
+  // Before any frame: makes the tables for frames of width x height now
+  // (add_sums makes them anew if the frames differ).
+  void reserve_sums(int width, int height);
   bool has_sums() const { return sums_ != nullptr; }
   // Sums over a box, exact: variance (rounded to integers per pixel) and colour.
   std::uint64_t variance_sum(const CubeBox& box) const;
