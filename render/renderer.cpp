@@ -90,6 +90,9 @@ void Renderer::refresh_uniforms(const ShaderProgram& program, Uniforms& uniforms
   uniforms.output_size = glGetUniformLocation(id, "u_output_size");
   uniforms.input_size = glGetUniformLocation(id, "u_input_size");
   uniforms.pattern_size = glGetUniformLocation(id, "u_pattern_size");
+  uniforms.depth = glGetUniformLocation(id, "u_depth");
+  uniforms.edge_width = glGetUniformLocation(id, "u_edge_width");
+  uniforms.edge_colour = glGetUniformLocation(id, "u_edge_colour");
 }
 
 void Renderer::set_common_uniforms(const Uniforms& uniforms, const FrameRing& ring, const RenderTarget& target) {
@@ -257,14 +260,7 @@ void Renderer::draw_sprites(std::size_t first, std::size_t count, SpriteProgram 
 }
 
 void Renderer::draw_cell_edges(const live::SliceBatch& batch, RenderTarget& target) {
-  if (edge_uniforms_.generation != edge_program_.generation()) {
-    const GLuint id = edge_program_.id();
-    edge_uniforms_.generation = edge_program_.generation();
-    edge_uniforms_.depth = glGetUniformLocation(id, "u_depth");
-    edge_uniforms_.output_size = glGetUniformLocation(id, "u_output_size");
-    edge_uniforms_.edge_width = glGetUniformLocation(id, "u_edge_width");
-    edge_uniforms_.edge_colour = glGetUniformLocation(id, "u_edge_colour");
-  }
+  refresh_uniforms(edge_program_, edge_uniforms_);
   glDisable(GL_DEPTH_TEST);
   target.bind_colour_only();
   glUseProgram(edge_program_.id());
@@ -348,6 +344,7 @@ void Renderer::draw(const live::SliceBatch& batch, const FrameRing& ring, const 
   }
 
   // Runs of sprites that share a program, in batch order.
+  bool drew_seeds = false;
   std::size_t run_start = first_batch_sprite;
   while (run_start < sprite_count) {
     const SpriteProgram which = program_for(batch.sprites[run_start - first_batch_sprite]);
@@ -356,13 +353,11 @@ void Renderer::draw(const live::SliceBatch& batch, const FrameRing& ring, const 
       ++run_end;
     use_sprite_program(which, ring, target);
     draw_sprites(run_start, run_end - run_start, which);
+    drew_seeds |= which == seed_sprites;
     run_start = run_end;
   }
   glDisable(GL_DEPTH_TEST);
-  if (batch.cell_edge_width > 0.0f && std::any_of(batch.sprites.begin(), batch.sprites.end(), [](const live::Sprite& s) {
-        return s.material == live::Material::seed_distance;
-      }))
-    draw_cell_edges(batch, target);
+  if (batch.cell_edge_width > 0.0f && drew_seeds) draw_cell_edges(batch, target);
   glBindVertexArray(0);
 }
 

@@ -57,6 +57,7 @@ class Renderer {
     std::uint64_t generation = 0;
     GLint frames = -1, patterns = -1, ring_layers = -1, ring_base = -1, ring_span = -1;
     GLint output_size = -1, input_size = -1, pattern_size = -1;
+    GLint depth = -1, edge_width = -1, edge_colour = -1;  // the cell-edge pass
   };
   // The sprite programs, by material class.
   enum SpriteProgram { brush_sprites, brush_overlay_sprites, video_sprites, seed_sprites, sprite_program_count };
@@ -88,10 +89,7 @@ class Renderer {
   };
   std::vector<PolygonRun> polygon_runs_;
   ShaderProgram& edge_program_;  // lines between Voronoi cells, from the depth buffer
-  struct EdgeUniforms {
-    std::uint64_t generation = 0;
-    GLint depth = -1, output_size = -1, edge_width = -1, edge_colour = -1;
-  } edge_uniforms_;
+  Uniforms edge_uniforms_;
   void draw_cell_edges(const live::SliceBatch& batch, RenderTarget& target);
   Uniforms sprite_uniforms_[sprite_program_count], polygon_uniforms_[polygon_program_count];
   GLuint sprite_vao_ = 0, sprite_buffer_ = 0, sprite_index_buffer_ = 0;

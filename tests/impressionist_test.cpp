@@ -19,6 +19,7 @@
 #include "live/spline_fit.hpp"
 #include "live/styles/impressionist.hpp"
 #include "style_run.hpp"
+#include "render_support.hpp"
 #include "test_support.hpp"
 
 namespace cubism {
@@ -364,13 +365,7 @@ TEST(Atlases, AUserBrushIsLoadedAndDrawn) {
     o.sets = {"impressionist.atlas=file"};
     o.atlas_file = std::move(atlas_file);
     o.presets_folder = "/nonexistent";
-    capture::PixelBuffer last;
-    // Frame 8: mid-clip (at the end of a stream every stroke tapers out to the video).
-    const app::SessionResult result = app::run_render(o, [&](app::FrameReport& r) {
-      if (r.k == 8) last = r.target->read_back();
-    });
-    EXPECT_EQ(result.exit_code, 0) << result.error;
-    return last;
+    return test::rendered_frame(o, 8);  // mid-clip: at the end of a stream every stroke tapers out to the video
   };
   EXPECT_NE(paint((folder.path() / "checker.png").string()).rgb, paint("").rgb);
 }
@@ -391,22 +386,13 @@ capture::PixelBuffer blurred(const capture::PixelBuffer& image) {
 // video is 29.7 dB away blurred. On one machine a fixed seed repeats exactly.
 TEST(ImpressionistGolden, StreetLooksAsItDid) {
   auto paint = [] {
-    app::SessionOptions o;
-    o.input = (test::recordings_folder() / "street-640x480.mp4").string();
-    o.style = "impressionist";
-    o.width = 320;
-    o.height = 240;
-    o.frames = 31;
-    o.presets_folder = "/nonexistent";
-    capture::PixelBuffer last;
+    app::SessionResult result;
     // Frame 20, well inside the run: at its end every stroke tapers out to the video.
-    const app::SessionResult result = app::run_render(o, [&](app::FrameReport& r) {
-      if (r.k == 20) last = r.target->read_back();
-    });
-    EXPECT_EQ(result.exit_code, 0) << result.error;
+    const capture::PixelBuffer image = test::rendered_frame(test::street_options("impressionist", {}, 31), 20, &result);
     EXPECT_GT(result.stats.drawn_median, 500) << "strokes drawn a frame";
-    return last;
+    return image;
   };
+
   const capture::PixelBuffer image = paint();
   EXPECT_EQ(paint().rgb, image.rgb) << "a fixed seed paints the same frame twice";
   const std::filesystem::path reference = test::golden_folder() / "impressionist_street.png";

@@ -15,6 +15,7 @@
 #include "live/styles/mondrian.hpp"
 #include "render/render_target.hpp"
 #include "style_run.hpp"
+#include "render_support.hpp"
 #include "test_support.hpp"
 
 namespace cubism {
@@ -126,22 +127,15 @@ TEST(MondrianCells, ColoursAreTheMeanOverTheCell) {
   }
 }
 
-// Every output frame of a render.
+// Every output frame of a render at 160x120.
 std::vector<capture::PixelBuffer> render_all(const std::string& input, const std::vector<std::string>& sets, int frames,
                                              const std::string& controls = "") {
-  app::SessionOptions o;
+  app::SessionOptions o = test::street_options("mondrian", sets, frames);
   o.input = input;
-  o.style = "mondrian";
-  o.sets = sets;
   o.width = 160;
   o.height = 120;
-  o.frames = frames;
   o.controls_file = controls;
-  o.presets_folder = "/nonexistent";
-  std::vector<capture::PixelBuffer> out;
-  const app::SessionResult result = app::run_render(o, [&](app::FrameReport& r) { out.push_back(r.target->read_back()); });
-  EXPECT_EQ(result.exit_code, 0) << result.error;
-  return out;
+  return test::rendered_frames(o);
 }
 
 int largest_jump(const std::vector<capture::PixelBuffer>& frames) {
@@ -222,22 +216,7 @@ TEST(MondrianGolden, StreetLooksAsItDid) {
   const std::vector<std::pair<std::string, std::vector<std::string>>> looks = {
       {"mondrian_street.png", {}}, {"mondrian_street_palette.png", {"mondrian.palette=true", "mondrian.cells=24"}}};
   for (const auto& [file, sets] : looks) {
-    auto render = [&] {
-      app::SessionOptions o;
-      o.input = (test::recordings_folder() / "street-640x480.mp4").string();
-      o.style = "mondrian";
-      o.sets = sets;
-      o.width = 320;
-      o.height = 240;
-      o.frames = 21;
-      o.presets_folder = "/nonexistent";
-      capture::PixelBuffer image;
-      const app::SessionResult result = app::run_render(o, [&](app::FrameReport& r) {
-        if (r.k == 20) image = r.target->read_back();
-      });
-      EXPECT_EQ(result.exit_code, 0) << result.error;
-      return image;
-    };
+    auto render = [&] { return test::rendered_frame(test::street_options("mondrian", sets, 21), 20); };
     const capture::PixelBuffer image = render();
     EXPECT_EQ(render().rgb, image.rgb) << file;
     const std::filesystem::path reference = test::golden_folder() / file;

@@ -18,6 +18,7 @@
 #include "live/engine.hpp"
 #include "live/frame_analyser.hpp"
 #include "render/render_target.hpp"
+#include "render_support.hpp"
 #include "test_support.hpp"
 
 namespace cubism {
@@ -221,23 +222,16 @@ TEST(ShardsStyle, ALineFollowsTheFlowSinceItsKeyframe) {
   EXPECT_EQ(style.line_at(0, 20.0, snapshot, context).a, glm::dvec2(0.2, 0.0));
 }
 
-// Output frame k of a shards render.
+// Every output frame of a shards render.
 std::vector<capture::PixelBuffer> render_shards(const std::string& input, const std::string& shards,
                                                 const std::vector<std::string>& sets, int frames, int width = 0,
                                                 int height = 0) {
-  app::SessionOptions o;
+  app::SessionOptions o = test::street_options("shards", sets, frames);
   o.input = input;
-  o.style = "shards";
   o.shards_file = shards;
-  o.sets = sets;
-  o.frames = frames;
   o.width = width;
   o.height = height;
-  o.presets_folder = "/nonexistent";
-  std::vector<capture::PixelBuffer> out;
-  const app::SessionResult result = app::run_render(o, [&](app::FrameReport& r) { out.push_back(r.target->read_back()); });
-  EXPECT_EQ(result.exit_code, 0) << result.error;
-  return out;
+  return test::rendered_frames(o);
 }
 
 const std::vector<std::string> kPlain = {"shards.zoom=1", "shards.zoom.var=0", "shards.time_offset=0",

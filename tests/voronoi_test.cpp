@@ -18,6 +18,7 @@
 #include "render/renderer.hpp"
 #include "render/shader_library.hpp"
 #include "style_run.hpp"
+#include "render_support.hpp"
 #include "test_support.hpp"
 
 namespace cubism {
@@ -239,19 +240,15 @@ TEST(VoronoiSeeds, AControlChangeLeavesEveryFrameShownBeforeItAsItWas) {
   const std::filesystem::path log = folder.path() / "controls.jsonl";
   std::ofstream(log) << R"({"t": 10.0, "source": "param", "name": "voronoi.seeds", "value": 40})" << "\n";
   auto frames = [&](const std::string& controls) {
-    app::SessionOptions o;
-    o.input = (test::recordings_folder() / "street-640x480.mp4").string();
-    o.style = "voronoi";
+    app::SessionOptions o = test::street_options("voronoi", {}, 30);
     o.width = 160;
     o.height = 120;
-    o.frames = 30;
     o.controls_file = controls;
-    o.presets_folder = "/nonexistent";
     std::vector<std::vector<std::uint8_t>> out;
-    const app::SessionResult result = app::run_render(o, [&](app::FrameReport& r) { out.push_back(r.target->read_back().rgb); });
-    EXPECT_EQ(result.exit_code, 0) << result.error;
+    for (const capture::PixelBuffer& frame : test::rendered_frames(o)) out.push_back(frame.rgb);
     return out;
   };
+
   const auto plain = frames(""), changed = frames(log.string());
   ASSERT_EQ(plain.size(), 30u);
   ASSERT_EQ(changed.size(), 30u);
@@ -290,21 +287,9 @@ TEST(VoronoiGolden, StreetLooksAsItDid) {
       {"voronoi_street_edges_bubbles.png", {"voronoi.edges=2", "voronoi.texture=bubbles", "voronoi.seeds=30"}}};
   for (const auto& [file, sets] : looks) {
     auto render = [&](std::uint64_t seed) {
-      app::SessionOptions o;
-      o.input = (test::recordings_folder() / "street-640x480.mp4").string();
-      o.style = "voronoi";
-      o.sets = sets;
-      o.width = 320;
-      o.height = 240;
-      o.frames = 21;
+      app::SessionOptions o = test::street_options("voronoi", sets, 21);
       o.seed = seed;
-      o.presets_folder = "/nonexistent";
-      capture::PixelBuffer image;
-      const app::SessionResult result = app::run_render(o, [&](app::FrameReport& r) {
-        if (r.k == 20) image = r.target->read_back();
-      });
-      EXPECT_EQ(result.exit_code, 0) << result.error;
-      return image;
+      return test::rendered_frame(o, 20);
     };
     const capture::PixelBuffer image = render(1);
     EXPECT_EQ(render(1).rgb, image.rgb) << file << ": a fixed seed draws the same frame twice";

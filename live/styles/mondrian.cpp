@@ -8,25 +8,11 @@
 #include <glm/geometric.hpp>
 
 #include "live/colour_remap.hpp"
+#include "live/cube_split.hpp"
 #include "live/stable_random.hpp"
 
 namespace cubism::live {
 namespace {
-
-// A box's extent along axis 0 (x), 1 (y) or 2 (t), as [lo, hi): t in frames.
-int& low_edge(CubeBox& b, int axis) { return axis == 0 ? b.x0 : b.y0; }
-int& high_edge(CubeBox& b, int axis) { return axis == 0 ? b.x1 : b.y1; }
-std::int64_t lo_of(const CubeBox& b, int axis) { return axis == 0 ? b.x0 : axis == 1 ? b.y0 : b.t0; }
-std::int64_t hi_of(const CubeBox& b, int axis) { return axis == 0 ? b.x1 : axis == 1 ? b.y1 : b.t1 + 1; }
-// The box's part below (low) or from (high) position s on an axis.
-CubeBox part(CubeBox b, int axis, std::int64_t s, bool low) {
-  if (axis == 2) {
-    (low ? b.t1 : b.t0) = low ? s - 1 : s;
-  } else {
-    (low ? high_edge(b, axis) : low_edge(b, axis)) = static_cast<int>(s);
-  }
-  return b;
-}
 
 // Mondrian's own colours, for the palette mode.
 constexpr std::array<glm::vec3, 5> kPalette = {glm::vec3(221, 1, 0), glm::vec3(250, 201, 1), glm::vec3(34, 80, 149),
@@ -94,7 +80,7 @@ class TreeBuilder {
       const std::int64_t s = a == 2 ? whole_.t0 + before->position : before->position;
       const auto [lo, hi] = allowed(box, a);
       if (length[static_cast<std::size_t>(a)] >= 2 && s >= lo && s <= hi && total > 0.0 &&
-          std::abs(importance(part(box, a, s, true)) / total - share) <= settings_.stability) {
+          std::abs(importance(box_below(box, a, s)) / total - share) <= settings_.stability) {
         axis = a;
         position = s;
       }
@@ -108,18 +94,15 @@ class TreeBuilder {
     n.position = static_cast<int>(axis == 2 ? position - whole_.t0 : position);
     const int low_before = before && before->axis >= 0 ? before->low : -1;
     const int high_before = before && before->axis >= 0 ? before->high : -1;
-    const int low = node(part(box, axis, position, true), low_count, depth + 1, path * 2, low_before);
-    const int high = node(part(box, axis, position, false), count - low_count, depth + 1, path * 2 + 1, high_before);
+    const int low = node(box_below(box, axis, position), low_count, depth + 1, path * 2, low_before);
+    const int high = node(box_from(box, axis, position), count - low_count, depth + 1, path * 2 + 1, high_before);
     out_.nodes[static_cast<std::size_t>(index)].low = low;
     out_.nodes[static_cast<std::size_t>(index)].high = high;
     return index;
   }
 
  private:
-  double importance(const CubeBox& b) const {
-    if (b.x1 <= b.x0 || b.y1 <= b.y0 || b.t1 < b.t0) return 0.0;
-    return std::max(0.0, cube_.importance(b, whole_, settings_.blend));
-  }
+  double importance(const CubeBox& b) const { return box_importance(cube_, b, whole_, settings_.blend); }
 
   // aspect > 0: the longest side, time counted at time_scale; 0: x, y, t in
   // turn by depth. Only sides of two or more can be split.
@@ -143,25 +126,16 @@ class TreeBuilder {
   // The positions a split may take: inside the box, and out of the outer
   // aspect/4 of the side, so children keep a share of it.
   std::pair<std::int64_t, std::int64_t> allowed(const CubeBox& box, int axis) const {
-    const std::int64_t lo = lo_of(box, axis), hi = hi_of(box, axis);
+    const std::int64_t lo = box_low(box, axis), hi = box_high(box, axis);
     const auto margin = std::max<std::int64_t>(1, static_cast<std::int64_t>(std::ceil(settings_.aspect / 4.0 * (hi - lo))));
     const std::int64_t first = std::min(lo + margin, (lo + hi) / 2), last = std::max(hi - margin, (lo + hi + 1) / 2);
     return {first, last};
   }
 
-  // The allowed position whose low part holds `target` of the importance, as near as a whole step allows.
+  // The allowed position whose low part holds `target` of the importance.
   std::int64_t balance(const CubeBox& box, int axis, double target) const {
-    auto [a, b] = allowed(box, axis);
-    const std::int64_t first = a, last = b;
-    while (a < b) {
-      const std::int64_t mid = (a + b) / 2;
-      if (importance(part(box, axis, mid, true)) < target) a = mid + 1;
-      else b = mid;
-    }
-    if (a > first && std::abs(importance(part(box, axis, a - 1, true)) - target) <=
-                         std::abs(importance(part(box, axis, a, true)) - target))
-      --a;
-    return std::clamp(a, first, last);
+    const auto [first, last] = allowed(box, axis);
+    return balanced_cut(cube_, box, axis, whole_, settings_.blend, target, first, last);
   }
 
   const VideoCube& cube_;
@@ -238,10 +212,10 @@ void MondrianStyle::build(const VideoCube& cube, std::int64_t start, std::int64_
   });
 }
 
-void MondrianStyle::build_block(const VideoCube& cube, std::int64_t end, const ParamSnapshot& params) {
+void MondrianStyle::build_block(const VideoCube& cube, std::int64_t end, const TreeSettings& tree) {
   const MondrianBlock* previous =
       count_ > 0 ? &blocks_[(first_ + count_ - 1) % blocks_.size()] : nullptr;
-  build(cube, next_start_, end, settings(params), seed_, previous, building_);
+  build(cube, next_start_, end, tree, seed_, previous, building_);
   next_start_ = end + 1;
   std::lock_guard lock(mutex_);
   if (count_ == blocks_.size()) {  // the oldest goes
@@ -264,15 +238,15 @@ void MondrianStyle::ingest(const VideoCube& cube, std::int64_t n, const ParamSna
     stream_first_ = n;
   }
   cube_ = &cube;
-  last_params_ = params;
+  last_settings_ = settings(params);
   // Blocks leave half the fade of the look-ahead, so a block's cells exist
   // when the output time comes within half a fade of its first frame.
   const int length = std::max(1, lookahead_ - static_cast<int>(std::ceil(params.real(fade_) / 2.0)));
-  if (n - next_start_ + 1 >= length) build_block(cube, n, params);
+  if (n - next_start_ + 1 >= length) build_block(cube, n, last_settings_);
 }
 
 void MondrianStyle::end_of_stream(std::int64_t last) {
-  if (cube_ && next_start_ >= 0 && next_start_ <= last) build_block(*cube_, last, last_params_);
+  if (cube_ && next_start_ >= 0 && next_start_ <= last) build_block(*cube_, last, last_settings_);
 }
 
 std::vector<MondrianBlock> MondrianStyle::blocks() const {

@@ -90,7 +90,7 @@ class MondrianStyle final : public Style {
 
  private:
   TreeSettings settings(const ParamSnapshot& params) const;
-  void build_block(const VideoCube& cube, std::int64_t end, const ParamSnapshot& params);
+  void build_block(const VideoCube& cube, std::int64_t end, const TreeSettings& tree);
 
   std::uint64_t seed_;
   ParamId cells_ = -1, blend_ = -1, aspect_ = -1, time_scale_ = -1, stability_ = -1, jitter_ = -1;
@@ -107,7 +107,7 @@ class MondrianStyle final : public Style {
   std::int64_t stream_first_ = -1;    // first frame of the stream: its leaves need no fade-in
   int lookahead_ = 0, capacity_ = 1;
   const VideoCube* cube_ = nullptr;  // the last ingest's, for the block end_of_stream closes
-  ParamSnapshot last_params_;
+  TreeSettings last_settings_;       // the last ingest's, likewise
   mutable std::size_t drawn_ = 0;
 };
 

@@ -8,6 +8,7 @@
 #include <glm/common.hpp>
 
 #include "live/colour_remap.hpp"
+#include "live/cube_split.hpp"
 #include "live/stable_random.hpp"
 
 namespace cubism::live {
@@ -43,31 +44,6 @@ void SeedIndex::assign(std::int64_t n, const std::vector<VoronoiSeed>& seeds) {
 
 namespace {
 
-// The importance of a box within its frame, never negative.
-double importance_of(const VideoCube& cube, const CubeBox& box, const CubeBox& whole, double blend) {
-  if (box.x1 <= box.x0 || box.y1 <= box.y0) return 0.0;
-  return std::max(0.0, cube.importance(box, whole, blend));
-}
-
-// The split position s in (lo, hi) of a box along one axis whose low part
-// holds `target` of the importance, as near as a whole pixel allows.
-int balance(const VideoCube& cube, CubeBox box, bool along_x, const CubeBox& whole, double blend, double target) {
-  int& low_end = along_x ? box.x1 : box.y1;
-  const int lo = along_x ? box.x0 : box.y0, hi = low_end;
-  auto below = [&](int s) {
-    low_end = s;
-    return importance_of(cube, box, whole, blend);
-  };
-  int a = lo + 1, b = hi - 1;  // the answer lies in [a, b]
-  while (a < b) {
-    const int mid = (a + b) / 2;
-    if (below(mid) < target) a = mid + 1;
-    else b = mid;
-  }
-  if (a > lo + 1 && std::abs(below(a - 1) - target) <= std::abs(below(a) - target)) --a;
-  return a;
-}
-
 void split(const VideoCube& cube, const CubeBox& box, int count, const CubeBox& whole, double blend,
            std::vector<CubeBox>& out) {
   const int w = box.x1 - box.x0, h = box.y1 - box.y0;
@@ -76,37 +52,32 @@ void split(const VideoCube& cube, const CubeBox& box, int count, const CubeBox& 
     return;
   }
   const int low_count = count / 2;
-  const bool along_x = h <= 1 || (w > 1 && w >= h);
-  const double target = importance_of(cube, box, whole, blend) * low_count / count;
-  const int s = balance(cube, box, along_x, whole, blend, target);
-  CubeBox low = box, high = box;
-  (along_x ? low.x1 : low.y1) = s;
-  (along_x ? high.x0 : high.y0) = s;
-  split(cube, low, low_count, whole, blend, out);
-  split(cube, high, count - low_count, whole, blend, out);
+  const int axis = h <= 1 || (w > 1 && w >= h) ? 0 : 1;  // the longer side
+  const double target = box_importance(cube, box, whole, blend) * low_count / count;
+  const std::int64_t s =
+      balanced_cut(cube, box, axis, whole, blend, target, box_low(box, axis) + 1, box_high(box, axis) - 1);
+  split(cube, box_below(box, axis, s), low_count, whole, blend, out);
+  split(cube, box_from(box, axis, s), count - low_count, whole, blend, out);
 }
 
 // Where in [lo, hi) the share u of a box's importance along an axis is
 // reached: a whole pixel plus the fraction into it.
-double inverse_cdf(const VideoCube& cube, CubeBox box, bool along_x, const CubeBox& whole, double blend, double u) {
-  int& low_end = along_x ? box.x1 : box.y1;
-  const int lo = along_x ? box.x0 : box.y0, hi = low_end;
-  const double total = importance_of(cube, box, whole, blend);
-  if (total <= 0.0) return lo + u * (hi - lo);
+double inverse_cdf(const VideoCube& cube, const CubeBox& box, bool along_x, const CubeBox& whole, double blend, double u) {
+  const int axis = along_x ? 0 : 1;
+  const std::int64_t lo = box_low(box, axis), hi = box_high(box, axis);
+  const double total = box_importance(cube, box, whole, blend);
+  if (total <= 0.0) return static_cast<double>(lo) + u * static_cast<double>(hi - lo);
   const double target = u * total;
-  auto below = [&](int s) {
-    low_end = s;
-    return importance_of(cube, box, whole, blend);
-  };
-  int a = lo + 1, b = hi;  // smallest s with below(s) >= target
+  auto below = [&](std::int64_t s) { return box_importance(cube, box_below(box, axis, s), whole, blend); };
+  std::int64_t a = lo + 1, b = hi;  // smallest s with below(s) >= target
   while (a < b) {
-    const int mid = (a + b) / 2;
+    const std::int64_t mid = (a + b) / 2;
     if (below(mid) < target) a = mid + 1;
     else b = mid;
   }
   const double before = below(a - 1), within = below(a) - before;
   const double fraction = within > 0.0 ? std::clamp((target - before) / within, 0.0, 1.0) : 0.5;
-  return (a - 1) + fraction;
+  return static_cast<double>(a - 1) + fraction;
 }
 
 bool known(glm::vec2 p) { return !std::isnan(p.x); }
