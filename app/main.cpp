@@ -41,6 +41,8 @@ void add_common(CLI::App& command, SessionOptions& options, std::string& size) {
   command.add_option("--atlas", options.atlas_file,
                      "a brush image (PNG with alpha; the stroke along x) for impressionist.atlas=file");
   command.add_option("--shards", options.shards_file, "a shard set (JSON: swept lines and ellipses) for the shards style");
+  command.add_option("--input2", options.input2,
+                     "a second stream (URI, as --input; live: looped) for shards.side_stream=input2");
   command.add_option("--presets", options.presets_folder,
                      "presets folder (default: " + cubism::controllers::default_presets_folder().string() + ")");
   command.add_option("--preset", options.preset, "recall this preset of the style before the first frame");

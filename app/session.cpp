@@ -63,6 +63,7 @@ struct Prepared {
   std::size_t style_index = 0;
   std::vector<live::Style*> style_pointers;           // for the engine, in catalog order
   std::unique_ptr<capture::FrameSource> source;
+  std::unique_ptr<capture::FrameSource> second_source;  // --input2 (live: looped)
   capture::SourceInfo info;
   int width = 0, height = 0;
   double fps = 25.0;
@@ -105,6 +106,15 @@ std::string prepare(const SessionOptions& options, bool live_run, Prepared& p) {
   if (error = p.source->open(); !error.empty()) return error;
   p.info = p.source->describe();
   if (!p.info.warning.empty()) live::log_warning(p.info.warning);
+  if (!options.input2.empty()) {
+    capture::SourceOptions second_options;
+    second_options.paced = live_run;
+    second_options.loop = live_run;  // a second stream runs as long as the show
+    p.second_source = capture::make_source(options.input2, second_options, error);
+    if (!p.second_source) return "--input2: " + error;
+    if (error = p.second_source->open(); !error.empty()) return "--input2: " + error;
+    if (const std::string warning = p.second_source->describe().warning; !warning.empty()) live::log_warning(warning);
+  }
   p.width = options.width ? options.width : p.info.width;
   p.height = options.height ? options.height : p.info.height;
   p.fps = options.fps > 0 ? options.fps : p.info.fps;
@@ -127,11 +137,27 @@ struct Gpu {
   render::PatternLibrary patterns;
   render::Renderer renderer;
   render::FrameRing ring;
+  render::FrameRing second_ring;  // --input2's frames
+  double second_shift = 0.0;      // the second stream's frame for cube time t is t + second_shift
   render::RenderTarget target;
   render::AnalysisOverlay overlay;
 
   Gpu(const std::string& shader_dir, int width, int height)
       : shaders(shader_dir), renderer(shaders), target(width, height), overlay(shaders) {}
+
+  // Uploads the frames that arrived. Live pairs the streams by their newest
+  // frames (two cameras start and run apart); render frame for frame.
+  void sync(const live::Engine& engine, bool live_run) {
+    ring.sync(engine.cube());
+    if (const live::VideoCube* second = engine.second_cube()) {
+      second_ring.sync(*second);
+      second_shift = live_run ? static_cast<double>(second_ring.newest() - ring.newest()) : 0.0;
+    }
+  }
+  bool has_second() const { return second_ring.texture() != 0 && second_ring.newest() >= second_ring.oldest(); }
+  void draw(const live::SliceBatch& batch) {
+    renderer.draw(batch, ring, patterns, target, has_second() ? &second_ring : nullptr, second_shift);
+  }
 
   // `--show analysis`: the fields of the frame nearest t, over the frame just drawn.
   void draw_overlay(const live::VideoCube& cube, double t, const live::AnalysisParamIds& ids,
@@ -242,7 +268,7 @@ void slice_frame(const live::Style& style, double t, double beats, const live::P
   live::ScopedStage timer(times, live::Stage::slice);
   batch.clear();
   const live::SliceContext context{gpu.ring.oldest(), gpu.ring.newest(), gpu.ring.width(), gpu.ring.height(),
-                                   p.width, p.height, p.info.fps, beats};
+                                   p.width, p.height, p.info.fps, beats, gpu.has_second()};
   style.slice(t, snapshot, context, batch);
   drawn.add(batch);
 }
@@ -394,6 +420,7 @@ SessionResult run_render(const SessionOptions& options, const FrameCallback& on_
   result.stats.lookahead_frames = options.lookahead;
 
   live::Engine engine(std::move(p.source), p.style_pointers, p.style_index, p.params, engine_options_for(options));
+  if (p.second_source) engine.add_second_input(std::move(p.second_source));
   const live::RenderClock clock(p.info.fps, p.fps, options.lookahead);
   live::ParamSnapshot snapshot;
   live::SliceBatch batch;
@@ -440,7 +467,7 @@ SessionResult run_render(const SessionOptions& options, const FrameCallback& on_
         else break;
       }
     }
-    gpu.ring.sync(engine.cube());
+    gpu.sync(engine, false);
     // Replayed events stamped <= t; freeze has no meaning here. The render
     // clock stands in for the steady clock (40 ms a frame), so fades and LFOs
     // move the same way on every render.
@@ -462,7 +489,7 @@ SessionResult run_render(const SessionOptions& options, const FrameCallback& on_
     }
     {
       live::ScopedStage timer(times, live::Stage::draw);
-      gpu.renderer.draw(batch, gpu.ring, gpu.patterns, gpu.target);
+      gpu.draw(batch);
       if (show_analysis) gpu.draw_overlay(engine.cube(), t, analysis_ids, snapshot);
       glFinish();
     }
@@ -488,6 +515,8 @@ SessionResult run_render(const SessionOptions& options, const FrameCallback& on_
   next_ingest.wait();  // a frame after the last may have been ingested: nothing runs past here
   progress.finish();
   if (!engine.error().empty()) live::log_warning(options.input + ": " + engine.error() + " (stopped there)");
+  if (std::string failed = engine.take_second_error(); !failed.empty())
+    live::log_warning("--input2 " + options.input2 + ": " + failed + " (its last frames held)");
   if (error = output->finish(); !error.empty()) return {1, error, {}};
 
   const double wall = seconds_between(start, Clock::now());
@@ -567,6 +596,7 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
                  result.stats.renderer);
 
   live::Engine engine(std::move(p.source), p.style_pointers, p.style_index, p.params, engine_options_for(options));
+  if (p.second_source) engine.add_second_input(std::move(p.second_source));
   // The frames that enter the cube, losslessly, with their capture times: `render --input` replays them.
   std::unique_ptr<capture::InputRecorder> recorder;
   if (!options.record_input.empty()) {
@@ -747,13 +777,15 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
         if (std::string failed = engine.take_recording_error(); !failed.empty())
           live::log_error(failed + " (recording stopped; the show goes on)");
       }
+      if (std::string failed = engine.take_second_error(); !failed.empty())
+        live::log_error("--input2 " + options.input2 + ": " + failed + " (its last frames hold)");
       controls.poll_files(clock_t_for_log);
       next_reload_check = now + std::chrono::milliseconds(250);
     }
     clock.set_frozen(frozen);
 
     const std::int64_t newest = engine.cube().newest();
-    gpu.ring.sync(engine.cube());
+    gpu.sync(engine, true);
     const std::int64_t last = engine.ended() ? engine.last_frame() : -1;
     if (engine.ended() && last < 0) {
       error = engine.error().empty() ? options.input + ": no frames" : engine.error();
@@ -791,7 +823,7 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
     slice_frame(engine.style(shown_style), *t, shown_beats, snapshot, gpu, p, times, batch, drawn);
     {
       live::ScopedStage timer(times, live::Stage::draw);
-      gpu.renderer.draw(batch, gpu.ring, gpu.patterns, gpu.target);
+      gpu.draw(batch);
       if (show_analysis) gpu.draw_overlay(engine.cube(), *t, analysis_ids, snapshot);
     }
     {

@@ -20,6 +20,7 @@ namespace cubism::app {
 
 struct SessionOptions {
   std::string input;                 // URI (DESIGN.md "Names")
+  std::string input2;                // a second stream for the styles that show one (shards); empty: none
   std::string style = "mosaic";
   std::vector<std::string> sets;     // "NAME=VALUE", applied in order
   int lookahead = 10;

@@ -19,7 +19,8 @@ Engine::Engine(std::unique_ptr<capture::FrameSource> source, std::vector<Style*>
       requested_(active),
       cube_(options.past, options.lookahead),
       analysis_ids_(find_analysis_params(params)),
-      always_(options.always) {
+      always_(options.always),
+      second_cube_(options.past, options.lookahead) {
   params.snapshot(published_params_);
   params.snapshot(ingest_params_);
 }
@@ -45,6 +46,7 @@ void Engine::start() {
                        std::max(1, static_cast<int>(info_.height * scale + 0.5)));
   }
   capture_thread_ = std::thread([this] { capture_loop(); });
+  if (second_source_) second_thread_ = std::thread([this] { second_capture_loop(); });
   analysis_thread_ = std::thread([this] { analysis_loop(); });
 }
 
@@ -52,6 +54,7 @@ void Engine::stop() {
   if (!running_.exchange(false)) return;
   queue_.close();
   if (capture_thread_.joinable()) capture_thread_.join();
+  if (second_thread_.joinable()) second_thread_.join();
   if (analysis_thread_.joinable()) analysis_thread_.join();
 }
 
@@ -82,6 +85,36 @@ void Engine::fail_recording(const std::string& message) {
 std::string Engine::take_recording_error() {
   std::lock_guard lock(error_mutex_);
   return std::exchange(recording_error_, std::string());
+}
+
+void Engine::add_second_input(std::unique_ptr<capture::FrameSource> source) { second_source_ = std::move(source); }
+
+std::string Engine::take_second_error() {
+  std::lock_guard lock(error_mutex_);
+  return std::exchange(second_error_, std::string());
+}
+
+void Engine::take_second(capture::Frame frame) {
+  const std::int64_t n = second_next_++;
+  second_cube_.prepare(n, std::move(frame));  // frames only: no analysis reads the second stream
+  second_cube_.publish(n);
+}
+
+// Live: the second stream's own capture thread, until it ends or fails (then its last frames hold).
+void Engine::second_capture_loop() {
+  while (running_.load() && !second_ended_) {
+    capture::NextResult result = second_source_->next(100ms);
+    switch (result.status) {
+      case capture::NextStatus::frame: take_second(std::move(result.frame)); break;
+      case capture::NextStatus::timeout: break;
+      case capture::NextStatus::error: {
+        std::lock_guard lock(error_mutex_);
+        second_error_ = result.message;
+      }
+        [[fallthrough]];
+      case capture::NextStatus::end: second_ended_ = true; break;
+    }
+  }
 }
 
 void Engine::capture_loop() {
@@ -238,6 +271,19 @@ std::int64_t Engine::step_until(std::int64_t target) {
         fail(result.message);
         finish(next_index_ - 1);
         break;
+    }
+  }
+  // The second stream keeps step with the first, frame for frame.
+  while (second_source_ && !second_ended_ && second_cube_.newest() < cube_.newest()) {
+    capture::NextResult result = second_source_->next(10s);
+    if (result.status == capture::NextStatus::frame) {
+      take_second(std::move(result.frame));
+    } else if (result.status != capture::NextStatus::timeout) {
+      if (result.status == capture::NextStatus::error) {
+        std::lock_guard lock(error_mutex_);
+        second_error_ = result.message;
+      }
+      second_ended_ = true;
     }
   }
   return cube_.newest();

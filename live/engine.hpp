@@ -41,6 +41,18 @@ class Engine {
   // Before start(): every frame that enters the cube is also handed to
   // `recorder` (which must outlive the engine's threads; it never blocks).
   void record_to(capture::InputRecorder* recorder) { recorder_ = recorder; }
+  // Before start(): a second stream (`--input2`, open), frames only, in a
+  // ring of its own as deep as the cube's. Live: a capture thread of its own
+  // fills it at the stream's rate. Render: step_until pulls it frame for
+  // frame with the first input (frame n beside frame n); when it ends
+  // first, it holds its last frames.
+  void add_second_input(std::unique_ptr<capture::FrameSource> source);
+  // The second stream's frames, or nullptr without one. Its writer is the
+  // second capture thread (live) or step_until's caller (render).
+  const VideoCube* second_cube() const { return second_source_ ? &second_cube_ : nullptr; }
+  // Why the second stream stopped (it failed; the show goes on holding its
+  // last frames), once; else empty.
+  std::string take_second_error();
   // Why the recording stopped (the show goes on without it), once; else empty.
   std::string take_recording_error();
 
@@ -84,6 +96,9 @@ class Engine {
 
  private:
   void capture_loop();
+  void second_capture_loop();
+  // Stores one frame of the second stream.
+  void take_second(capture::Frame frame);
   void analysis_loop();
   // Analysis thread (or the render caller): stores and ingests one frame.
   void take(capture::Frame frame);
@@ -122,6 +137,12 @@ class Engine {
   mutable std::mutex error_mutex_;
   std::string error_;
   std::string recording_error_;
+  std::unique_ptr<capture::FrameSource> second_source_;
+  VideoCube second_cube_;
+  std::int64_t second_next_ = 0;  // index of the second stream's next frame
+  bool second_ended_ = false;
+  std::string second_error_;  // guarded by error_mutex_
+  std::thread second_thread_;
   std::thread capture_thread_;
   std::thread analysis_thread_;
 };

@@ -72,6 +72,9 @@ struct Polygon {
   TextureTransform texture;
   double source_time = 0.0;
   float blur = 0.0f;  // video material: a box blur of about this radius, input pixels (0: none)
+  // Video material: 0 the input, 1 the second input (`--input2`; its frame
+  // beside the input's frame source_time). Without a second input, 1 shows the input.
+  std::uint8_t stream = 0;
 };
 
 // Drawn in this order: background, polygons, sprites.

@@ -30,6 +30,7 @@ struct SliceContext {
   int output_height = 0;
   double input_fps = 25.0;  // the input's frame rate (a shard set may keep time in seconds)
   double beats = 0.0;       // the tempo clock's beats at this frame (a shard set may keep time in beats)
+  bool second_input = false;  // a second stream (`--input2`) is there for Polygon::stream 1
 };
 
 class Style {

@@ -172,7 +172,7 @@ void Renderer::add_sprite(const live::Sprite& s, const FrameRing& ring) {
 }
 
 void Renderer::add_polygon(const live::SliceBatch& batch, const live::Polygon& polygon, const FrameRing& ring,
-                           const RenderTarget& target) {
+                           double time_shift, const RenderTarget& target) {
   if (polygon.vertex_count < 3 ||
       static_cast<std::size_t>(polygon.first_vertex) + polygon.vertex_count > batch.polygon_vertices.size())
     return;
@@ -184,7 +184,7 @@ void Renderer::add_polygon(const live::SliceBatch& batch, const live::Polygon& p
   }
   const glm::vec2 extent = glm::max(high - low, glm::vec2(1e-6f));
   const glm::vec2 output_px(static_cast<float>(target.width()), static_cast<float>(target.height()));
-  const float time = since_oldest(polygon.source_time, ring);
+  const float time = since_oldest(polygon.source_time + time_shift, ring);
   auto emit = [&](glm::vec2 p) {
     PolygonVertex& g = polygon_vertices_.emplace_back();
     const glm::vec2 uv = polygon.texture.centre +
@@ -279,7 +279,8 @@ void Renderer::draw_cell_edges(const live::SliceBatch& batch, RenderTarget& targ
 }
 
 void Renderer::draw(const live::SliceBatch& batch, const FrameRing& ring, const PatternLibrary& patterns,
-                    RenderTarget& target) {
+                    RenderTarget& target, const FrameRing* second, double second_shift) {
+  const bool has_second = second && second->texture() != 0 && second->newest() >= second->oldest();
   target.bind();
   target.invalidate();
   glClearColor(batch.background.r, batch.background.g, batch.background.b, batch.background.a);
@@ -307,12 +308,16 @@ void Renderer::draw(const live::SliceBatch& batch, const FrameRing& ring, const 
   polygon_runs_.clear();
   for (const live::Polygon& polygon : batch.polygons) {
     const std::size_t before = polygon_vertices_.size();
-    add_polygon(batch, polygon, ring, target);
+    const bool from_second = has_second && polygon.stream == 1 && polygon.material == live::Material::video;
+    const FrameRing& source = from_second ? *second : ring;
+    add_polygon(batch, polygon, source, from_second ? second_shift : 0.0, target);
     const std::size_t added = polygon_vertices_.size() - before;
     if (added == 0) continue;
     const PolygonProgram which = program_for(polygon);
-    if (!polygon_runs_.empty() && polygon_runs_.back().program == which) polygon_runs_.back().count += added;
-    else polygon_runs_.push_back({before, added, which});
+    if (!polygon_runs_.empty() && polygon_runs_.back().program == which && polygon_runs_.back().ring == &source)
+      polygon_runs_.back().count += added;
+    else
+      polygon_runs_.push_back({before, added, which, &source});
   }
 
   stream(sprite_buffer_, sprite_vertices_.data(), sprite_vertices_.size() * sizeof(SpriteVertex), sprite_capacity_);
@@ -337,9 +342,13 @@ void Renderer::draw(const live::SliceBatch& batch, const FrameRing& ring, const 
     for (const PolygonRun& run : polygon_runs_) {
       refresh_uniforms(*polygon_programs_[run.program], polygon_uniforms_[run.program]);
       glUseProgram(polygon_programs_[run.program]->id());
-      set_common_uniforms(polygon_uniforms_[run.program], ring, target);
+      set_common_uniforms(polygon_uniforms_[run.program], *run.ring, target);
+      glActiveTexture(GL_TEXTURE0);
+      glBindTexture(GL_TEXTURE_2D_ARRAY, run.ring->texture());
       glDrawArrays(GL_TRIANGLES, static_cast<GLint>(run.first), static_cast<GLsizei>(run.count));
     }
+    glActiveTexture(GL_TEXTURE0);
+    glBindTexture(GL_TEXTURE_2D_ARRAY, ring.texture());
     glBindVertexArray(sprite_vao_);
   }
 

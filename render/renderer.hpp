@@ -32,9 +32,11 @@ class Renderer {
   Renderer& operator=(const Renderer&) = delete;
 
   // Background, then polygons, then sprites, in batch order. Cube times are
-  // clamped to the frames the ring holds.
+  // clamped to the frames the ring holds. `second`: the second input's ring
+  // for polygons of stream 1 (none: they show `ring`); its frame for cube
+  // time t is t + second_shift (live aligns the two streams' newest frames).
   void draw(const live::SliceBatch& batch, const FrameRing& ring, const PatternLibrary& patterns,
-            RenderTarget& target);
+            RenderTarget& target, const FrameRing* second = nullptr, double second_shift = 0.0);
 
  private:
   // One corner of a sprite's quad; the four corners carry the same sprite.
@@ -71,7 +73,7 @@ class Renderer {
   bool blit_background(const live::SliceBatch& batch, const FrameRing& ring, const RenderTarget& target);
   void add_sprite(const live::Sprite& sprite, const FrameRing& ring);
   void add_polygon(const live::SliceBatch& batch, const live::Polygon& polygon, const FrameRing& ring,
-                   const RenderTarget& target);
+                   double time_shift, const RenderTarget& target);
   void use_sprite_program(SpriteProgram which, const FrameRing& ring, const RenderTarget& target);
   void draw_sprites(std::size_t first, std::size_t count, SpriteProgram which);
   void bind_sprite_attributes();
@@ -86,6 +88,7 @@ class Renderer {
   struct PolygonRun {
     std::size_t first = 0, count = 0;  // vertices
     PolygonProgram program = any_polygons;
+    const FrameRing* ring = nullptr;  // the stream its video comes from
   };
   std::vector<PolygonRun> polygon_runs_;
   ShaderProgram& edge_program_;  // lines between Voronoi cells, from the depth buffer

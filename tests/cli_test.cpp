@@ -62,6 +62,8 @@ INSTANTIATE_TEST_SUITE_P(
                  "garbage.mp4: not an image"},
         BadInput{"unknown overlay", "render --input " + clip() + " --show everything --out @OUT",
                  "--show everything: expected \"analysis\""},
+        BadInput{"missing second input", "render --input " + clip() + " --input2 /nonexistent/b.mp4 --out @OUT",
+                 "--input2: input \"/nonexistent/b.mp4\" does not exist"},
         BadInput{"LFO on an unknown parameter", "render --input " + clip() + " --lfo mosaic.zom=sine --out @OUT",
                  "unknown parameter \"mosaic.zom\""}),
     [](const ::testing::TestParamInfo<BadInput>& info) {

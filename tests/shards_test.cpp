@@ -225,9 +225,10 @@ TEST(ShardsStyle, ALineFollowsTheFlowSinceItsKeyframe) {
 // Every output frame of a shards render.
 std::vector<capture::PixelBuffer> render_shards(const std::string& input, const std::string& shards,
                                                 const std::vector<std::string>& sets, int frames, int width = 0,
-                                                int height = 0) {
+                                                int height = 0, const std::string& input2 = "") {
   app::SessionOptions o = test::street_options("shards", sets, frames);
   o.input = input;
+  o.input2 = input2;
   o.shards_file = shards;
   o.width = width;
   o.height = height;
@@ -264,13 +265,73 @@ TEST(ShardsRender, NoLinesAtZoomOneAndNoOffsetIsTheInputAndOffsetsShowTheirFrame
   }
 }
 
+// PSNR of columns [x0, x1) of two images of one size.
+double psnr_of_columns(const capture::PixelBuffer& a, const capture::PixelBuffer& b, int x0, int x1) {
+  double squared = 0.0;
+  std::int64_t count = 0;
+  for (int y = 0; y < a.height; ++y)
+    for (int x = x0; x < x1; ++x)
+      for (int c = 0; c < 3; ++c) {
+        const double d = static_cast<double>(a.pixel(x, y)[c]) - b.pixel(x, y)[c];
+        squared += d * d;
+        ++count;
+      }
+  return squared == 0.0 ? 99.0 : 10.0 * std::log10(255.0 * 255.0 * static_cast<double>(count) / squared);
+}
+
+// Scene frame n of a synthetic URI.
+capture::PixelBuffer synthetic_frame(const std::string& uri, std::int64_t n) {
+  std::string error;
+  auto source = capture::make_source(uri, {}, error);
+  EXPECT_TRUE(source) << error;
+  EXPECT_EQ(source->open(), "");
+  capture::NextResult next;
+  for (std::int64_t i = 0; i <= n; ++i) next = source->next(std::chrono::seconds(5));
+  return *next.frame.pixels;
+}
+
+// One line down the middle; the shards right of it (a to b runs down the
+// screen: its right is the screen's left, where synth:index keeps the bits
+// that flip first) show the second input, frame for frame, and its last
+// frame once it has ended.
+TEST(ShardsRender, TheSecondInputShowsOnOneSideFrameForFrame) {
+  test::TempFolder folder("shards-input2");
+  std::ofstream(folder.path() / "middle.json")
+      << R"({"focus": 0, "lines": [{"keys": [{"t": 0, "a": [0.5, 0.0], "b": [0.5, 1.0]}]}]})";
+  std::vector<std::string> sets = kPlain;
+  sets.push_back("shards.side=right");
+  sets.push_back("shards.side_stream=input2");
+  const std::string input = "synth:halves?frames=12", input2 = "synth:index?frames=6";
+  const auto frames = render_shards(input, (folder.path() / "middle.json").string(), sets, 12, 0, 0, input2);
+  ASSERT_EQ(frames.size(), 12u);
+  int told_apart = 0;  // frames whose second half differs from the frame before
+  for (int k : {0, 1, 2, 3, 4, 5, 9, 11}) {
+    const capture::PixelBuffer& shown = frames[static_cast<std::size_t>(k)];
+    const int w = shown.width;
+    EXPECT_GT(psnr_of_columns(shown, synthetic_frame(input, k), w / 2 + 2, w), 35.0) << "frame " << k << ": the input";
+    const capture::PixelBuffer second = synthetic_frame(input2, std::min(k, 5));
+    EXPECT_GT(psnr_of_columns(shown, second, 0, w / 2 - 2), 35.0) << "frame " << k << ": the second input";
+    // Where this half of frame k differs from frame k - 1, the one before is not shown.
+    if (k > 0 && k <= 5 && psnr_of_columns(second, synthetic_frame(input2, k - 1), 0, w / 2 - 2) < 30.0) {
+      ++told_apart;
+      EXPECT_LT(psnr_of_columns(shown, synthetic_frame(input2, k - 1), 0, w / 2 - 2), 30.0) << "frame " << k << ": not the one before";
+    }
+  }
+  EXPECT_GE(told_apart, 3);
+  // Without a second input the same side shows the input blurred.
+  const auto blurred = render_shards(input, (folder.path() / "middle.json").string(), sets, 2);
+  const int w = blurred[1].width;
+  EXPECT_GT(psnr_of_columns(blurred[1], synthetic_frame(input, 1), w / 2 + 2, w), 35.0);
+  EXPECT_LT(psnr_of_columns(blurred[1], synthetic_frame(input, 1), 0, w / 2 - 2), 35.0) << "blurred";
+}
+
 // The look, from a committed recording and shard set. Tolerance: PSNR >=
 // 35 dB (edges of shards and outlines may round differently on another
 // rasteriser); the same run twice is identical.
 TEST(ShardsGolden, StreetLooksAsItDid) {
   const std::string street = (test::recordings_folder() / "street-640x480.mp4").string();
   const std::string set = (test::recordings_folder() / "shards-street.json").string();
-  const std::vector<std::string> sets = {"shards.blurred_side=left", "shards.time_offset.var=10", "shards.zoom.var=0.4"};
+  const std::vector<std::string> sets = {"shards.side=left", "shards.time_offset.var=10", "shards.zoom.var=0.4"};
   const capture::PixelBuffer image = render_shards(street, set, sets, 21, 320, 240).at(20);
   EXPECT_EQ(render_shards(street, set, sets, 21, 320, 240).at(20).rgb, image.rgb);
   const std::filesystem::path reference = test::golden_folder() / "shards_street.png";

@@ -33,9 +33,11 @@ void ShardsStyle::declare(ParamSet& params) {
                                       "zoom added per output width of a shard's distance to the focus line");
   time_by_distance_ = params.add_real("shards.time_by_distance", -60.0, 60.0, 0.0, "frames/width",
                                       "time offset added per output width of distance to the focus line");
-  blurred_side_ = params.add_choice("shards.blurred_side", {"none", "left", "right"}, 0,
-                                    "the shards on this side of the focus line show the video blurred");
-  blur_ = params.add_real("shards.blur", 0.0, 24.0, 6.0, "px", "blur of the blurred side, in input pixels");
+  side_ = params.add_choice("shards.side", {"none", "left", "right"}, 0,
+                             "the shards on this side of the focus line show the second stream");
+  side_stream_ = params.add_choice("shards.side_stream", {"blurred", "input2"}, 0,
+                                   "that stream: the video blurred, or the second input (--input2; blurred without one)");
+  blur_ = params.add_real("shards.blur", 0.0, 24.0, 6.0, "px", "blur of the blurred stream, in input pixels");
   texture_ = params.add_choice("shards.texture", {"none", "paper", "border"}, 0, "second texture multiplied into each shard");
   texture_strength_ = params.add_real("shards.texture_strength", 0.0, 1.0, 0.7, "", "how strongly it multiplies in");
   outline_ = params.add_real("shards.outline", 0.0, 8.0, 1.5, "px", "dark outlines of the shards (0: none)");
@@ -155,7 +157,8 @@ void ShardsStyle::slice(double t, const ParamSnapshot& params, const SliceContex
   const double zoom = params[zoom_], zoom_spread = params[zoom_spread_];
   const double offset = params[time_offset_], offset_spread = params[time_offset_spread_];
   const double zoom_by_distance = params[zoom_by_distance_], time_by_distance = params[time_by_distance_];
-  const int blurred_side = params.integer(blurred_side_);
+  const int side = params.integer(side_);
+  const bool side_input2 = params.integer(side_stream_) == 1 && context.second_input;
   const float blur = params.real(blur_);
   const int texture = params.integer(texture_);
   const float outline = params.real(outline_);
@@ -178,10 +181,13 @@ void ShardsStyle::slice(double t, const ParamSnapshot& params, const SliceContex
     polygon.texture.centre = polygon.anchor;
     polygon.texture.size = glm::vec2(static_cast<float>(1.0 / z));
     polygon.source_time = std::clamp(t + shift, oldest, std::max(oldest, newest));
-    if (blurred_side != 0 && has_focus) {
+    if (side != 0 && has_focus) {
       const glm::dvec2 d = focus.b - focus.a;
       const bool left = d.x * (centroid.y - focus.a.y) - d.y * (centroid.x - focus.a.x) > 0.0;
-      if (left == (blurred_side == 1)) polygon.blur = blur;
+      if (left == (side == 1)) {
+        if (side_input2) polygon.stream = 1;
+        else polygon.blur = blur;
+      }
     }
     if (texture != 0) {
       polygon.overlay = texture == 1 ? Pattern::paper : Pattern::photo_border;

@@ -3,8 +3,9 @@
 // shards (live/arrangement.hpp); swept ellipses lie on top. Each shard
 // shows the video about its own centroid, zoomed and shifted in time by
 // its own stable perturbation and, optionally, by its distance to the
-// set's focus line; the shards on one side of that line may show the video
-// blurred; a second texture and outlines are optional.
+// set's focus line; the shards on one side of that line may show a second
+// stream (the video blurred, or the second input); a second texture and
+// outlines are optional.
 //
 // A shard is named by which side of every line its centroid lies on, so
 // its perturbation stays with it while the lines move. A controller may
@@ -54,7 +55,7 @@ class ShardsStyle final : public Style {
   std::uint64_t seed_;
   ParamId zoom_ = -1, zoom_spread_ = -1, time_offset_ = -1, time_offset_spread_ = -1, zoom_by_distance_ = -1, time_by_distance_ = -1;
   ParamId handle_line_ = -1, handle_end_ = -1, handle_x_ = -1, handle_y_ = -1;
-  ParamId blurred_side_ = -1, blur_ = -1, texture_ = -1, texture_strength_ = -1, outline_ = -1;
+  ParamId side_ = -1, side_stream_ = -1, blur_ = -1, texture_ = -1, texture_strength_ = -1, outline_ = -1;
   ShardSet set_ = ShardSet::example();
   mutable Arrangement arrangement_;  // scratch, reused
   mutable std::vector<ArrangementLine> lines_;
