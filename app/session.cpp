@@ -26,6 +26,7 @@
 #include "capture/input_recorder.hpp"
 #include "controllers/keyboard.hpp"
 #include "live/clock.hpp"
+#include "live/edge_snap.hpp"
 #include "live/engine.hpp"
 #include "live/frame_analyser.hpp"
 #include "live/log.hpp"
@@ -658,9 +659,21 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
     if (auto* s = dynamic_cast<live::ShardsStyle*>(style.get())) shards = s;
   std::unique_ptr<render::ShardEditor> shard_editor;
   double shown_t = 0.0, shown_beats = 0.0;
-  if (window_output && shards)
+  // Stepping and scrubbing (keys , and ., the editor's timeline): a freeze at a chosen time.
+  render::ShardEditor::Timeline timeline;
+  std::optional<double> seek_to;
+  bool play_on = false;
+  auto step_from = [&](double frames) { return std::round(timeline.shown) + frames; };  // the clock clamps it
+  if (window_output && shards) {
     shard_editor = std::make_unique<render::ShardEditor>(
         shards->shards(), options.shards_file.empty() ? std::filesystem::path("shards.json") : std::filesystem::path(options.shards_file));
+    // Snap to edge: the strongest edge near a line in the frame shown now.
+    shard_editor->set_edge_snapper([&](const live::LineKey& line) -> std::optional<live::LineKey> {
+      const capture::Frame frame = engine.cube().frame(static_cast<std::int64_t>(std::llround(shown_t)));
+      if (!frame.valid()) return std::nullopt;
+      return live::snap_to_edge(*frame.pixels, line);
+    });
+  }
   if (window_output) {
     panel = std::make_unique<render::ControlPanel>(p.params);
     panel->set_visible(options.panel);
@@ -675,8 +688,11 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
         const float sx = scale.x > 0.0f ? scale.x : 1.0f, sy = scale.y > 0.0f ? scale.y : 1.0f;
         shard_editor->draw(shards->shards().local_time(shown_t, p.info.fps, shown_beats),
                            {static_cast<float>(box.x) / sx, static_cast<float>(fh - box.y - box.height) / sy,
-                            static_cast<float>(box.width) / sx, static_cast<float>(box.height) / sy});
+                            static_cast<float>(box.width) / sx, static_cast<float>(box.height) / sy},
+                           timeline);
         if (shard_editor->take_changed()) shards->set_shards(shard_editor->set());
+        if (const std::optional<double> seek = shard_editor->take_seek()) seek_to = seek;
+        if (shard_editor->take_play()) play_on = true;
       }
     });
   }
@@ -749,6 +765,8 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
           case controllers::KeyAction::toggle_freeze: controls.act(controllers::ActionKind::freeze); break;
           case controllers::KeyAction::toggle_panel: if (panel) panel->toggle_visible(); break;
           case controllers::KeyAction::toggle_editor: if (shard_editor) shard_editor->toggle_visible(); break;
+          case controllers::KeyAction::step_back: seek_to = step_from(-1.0); break;
+          case controllers::KeyAction::step_forward: seek_to = step_from(1.0); break;
           case controllers::KeyAction::toggle_fullscreen: window->set_fullscreen(!window->fullscreen()); break;
           case controllers::KeyAction::tap: controls.act(controllers::ActionKind::tap); break;
           case controllers::KeyAction::next_style: controls.act(controllers::ActionKind::style, -1.0, ""); break;
@@ -782,7 +800,10 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
       controls.poll_files(clock_t_for_log);
       next_reload_check = now + std::chrono::milliseconds(250);
     }
+    if (seek_to) frozen = true;
+    if (std::exchange(play_on, false)) frozen = false;
     clock.set_frozen(frozen);
+    if (seek_to) clock.seek(*std::exchange(seek_to, std::nullopt));
 
     const std::int64_t newest = engine.cube().newest();
     gpu.sync(engine, true);
@@ -793,6 +814,7 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
     }
     const std::optional<double> t = clock.next(newest, seconds_between(previous, now), last);
     previous = now;
+    if (t) timeline = {*t, clock.earliest(newest), last >= 0 ? static_cast<double>(last) : clock.latest(newest), frozen};
 
     update_messages(!t);
     if (!t) {

@@ -21,6 +21,8 @@ enum class KeyAction {
   next_style,
   recall_preset,      // the n-th preset of the active style (n from the key)
   toggle_editor,      // show / hide the shard editor (shards style)
+  step_back,          // freeze one frame earlier (within what the ring holds)
+  step_forward,       // freeze one frame later (no later than live)
 };
 
 struct KeyBinding {

@@ -27,8 +27,8 @@ std::optional<double> LiveClock::next(std::int64_t newest, double elapsed_second
     return t_;
   }
   if (frozen_) {
-    // Hold, unless the ring is about to lose the frozen frame.
-    t_ = std::max(t_, hi - past_);
+    // Hold (where a seek put it, no later than live), unless the ring is about to lose the frozen frame.
+    t_ = std::max(std::min(t_, hi), hi - past_);
     return t_;
   }
   t_ += std::max(0.0, elapsed_seconds) * input_fps_;
@@ -41,6 +41,15 @@ std::optional<double> LiveClock::next(std::int64_t newest, double elapsed_second
   }
   return t_;
 }
+
+void LiveClock::seek(double t) {
+  frozen_ = true;
+  snap_to_live_ = false;
+  if (started_) t_ = t;
+}
+
+double LiveClock::latest(std::int64_t newest) const { return std::max(0.0, static_cast<double>(newest - lookahead_)); }
+double LiveClock::earliest(std::int64_t newest) const { return std::max(0.0, latest(newest) - past_); }
 
 void LiveClock::set_frozen(bool frozen) {
   if (frozen_ && !frozen) snap_to_live_ = true;  // release: the next frame shows N - L again

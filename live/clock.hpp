@@ -23,6 +23,12 @@ class LiveClock {
 
   void set_frozen(bool frozen);
   bool frozen() const { return frozen_; }
+  // Freezes at cube time t (stepping or scrubbing while frozen); the next
+  // frame shows t clamped to what a freeze may hold, [N - L - past, N - L].
+  void seek(double t);
+  // The span seek() may reach now, given N: [N - L - past, N - L] (clamped at 0).
+  double earliest(std::int64_t newest) const;
+  double latest(std::int64_t newest) const;
   // Presented frames whose t had fallen behind N - L - 1 (output slower than input) and was pulled forward.
   std::int64_t caught_up() const { return caught_up_; }
   // Presented frames that had to wait at N - L (input slower than output).

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <utility>
 
 #include <glm/geometric.hpp>
 #include <imgui.h>
@@ -64,18 +65,44 @@ std::string ShardEditor::reload() {
   return {};
 }
 
-void ShardEditor::draw(double t, const Area& picture) {
+std::optional<double> ShardEditor::take_seek() { return std::exchange(seek_, std::nullopt); }
+bool ShardEditor::take_play() { return std::exchange(play_, false); }
+
+void ShardEditor::step(const Timeline& timeline, double frames) {
+  seek_ = std::clamp(std::round(timeline.shown) + frames, timeline.earliest, std::max(timeline.earliest, timeline.latest));
+}
+
+bool ShardEditor::snap_selected(double t) {
+  if (selected_line_ < 0 || selected_line_ >= static_cast<int>(set_.lines.size()) || !snapper_) return false;
+  live::SweptLine& line = set_.lines[static_cast<std::size_t>(selected_line_)];
+  const live::LineKey here = line.at(t);
+  const std::optional<live::LineKey> snapped = snapper_(here);
+  if (!snapped) {
+    message_ = "no frame to snap to yet";
+    return false;
+  }
+  live::LineKey key = *snapped;
+  key.t = t;
+  line.set_key(key);
+  changed_ = true;
+  message_ = key.a == here.a && key.b == here.b ? "no stronger edge near the line" : "snapped to the edge";
+  return true;
+}
+
+void ShardEditor::draw(double t, const Area& picture) { draw(t, picture, Timeline{}); }
+
+void ShardEditor::draw(double t, const Area& picture, const Timeline& timeline) {
   if (!visible_) {  // a release while hidden is never seen: forget any drag
     dragging_ = Handle::none;
     drawing_ = false;
     return;
   }
-  draw_window(t);
+  draw_window(t, timeline);
   draw_surfaces(t, picture);
   handle_mouse(t, picture);
 }
 
-void ShardEditor::draw_window(double t) {
+void ShardEditor::draw_window(double t, const Timeline& timeline) {
   ImGui::SetNextWindowPos(ImVec2(10, 10), ImGuiCond_FirstUseEver);
   ImGui::SetNextWindowSize(ImVec2(380, 0), ImGuiCond_FirstUseEver);
   if (!ImGui::Begin("Shard editor (E)", nullptr, ImGuiWindowFlags_AlwaysAutoResize)) {
@@ -92,6 +119,25 @@ void ShardEditor::draw_window(double t) {
   ImGui::RadioButton("draw ellipse", &tool, 2);
   tool_ = static_cast<Tool>(tool);
 
+  // The output time: step a frame, scrub through what the ring holds, play on.
+  if (timeline.latest > timeline.earliest) {
+    if (ImGui::ArrowButton("##back", ImGuiDir_Left)) step(timeline, -1.0);
+    ImGui::SameLine();
+    if (ImGui::ArrowButton("##forward", ImGuiDir_Right)) step(timeline, 1.0);
+    ImGui::SameLine();
+    float shown = static_cast<float>(timeline.shown);
+    ImGui::SetNextItemWidth(200.0f);
+    if (ImGui::SliderFloat("##time", &shown, static_cast<float>(timeline.earliest), static_cast<float>(timeline.latest),
+                           "frame %.1f"))
+      seek_ = std::round(static_cast<double>(shown));
+    ImGui::SameLine();
+    if (timeline.frozen) {
+      if (ImGui::Button("play")) play_ = true;
+    } else {
+      ImGui::TextDisabled("live");
+    }
+  }
+
   if (selected_line_ >= 0 && selected_line_ < static_cast<int>(set_.lines.size())) {
     live::SweptLine& line = set_.lines[static_cast<std::size_t>(selected_line_)];
     ImGui::Text("line %d: %zu keyframes%s", selected_line_, line.keys.size(), set_.focus == selected_line_ ? ", focus" : "");
@@ -101,6 +147,8 @@ void ShardEditor::draw_window(double t) {
     }
     ImGui::SameLine();
     if (ImGui::Button("delete key here")) changed_ |= line.remove_key(t);
+    ImGui::SameLine();
+    if (ImGui::Button("snap to edge")) snap_selected(t);
     ImGui::SameLine();
     if (ImGui::Button("focus")) {
       set_.focus = selected_line_;

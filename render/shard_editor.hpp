@@ -7,11 +7,15 @@
 // It edits its own copy of the shard set; when that changes, take_changed()
 // says so once and the frame loop hands the set to the style (both on the
 // GL thread). A drag edits the keyframe at the time it began, so a drag
-// while the output time runs still sets one keyframe. GL thread only,
-// between an ImGui NewFrame and Render.
+// while the output time runs still sets one keyframe. It steps and scrubs
+// the output time (a freeze at a chosen time, within what the ring holds)
+// and snaps the selected line onto the strongest edge near it. GL thread
+// only, between an ImGui NewFrame and Render.
 #pragma once
 
 #include <filesystem>
+#include <functional>
+#include <optional>
 #include <string>
 
 #include <glm/vec2.hpp>
@@ -28,9 +32,32 @@ class ShardEditor {
   struct Area {
     float x = 0, y = 0, width = 1, height = 1;
   };
+  // The output time as the frame loop holds it, in cube frames: what is
+  // shown, and the span a step or scrub may reach.
+  struct Timeline {
+    double shown = 0.0;
+    double earliest = 0.0, latest = 0.0;
+    bool frozen = false;
+  };
   // One frame: the editor's window, the surfaces drawn over `picture`, and
   // the mouse on the picture, at the set's time `t`.
-  void draw(double t, const Area& picture);
+  void draw(double t, const Area& picture, const Timeline& timeline);
+  void draw(double t, const Area& picture);  // no timeline (it cannot step)
+  // What the last draw asked of the output time, once each: hold at this
+  // cube time (a step or a scrub), or play on from live.
+  std::optional<double> take_seek();
+  bool take_play();
+  // Steps the output time by `frames` from what `timeline` shows (a seek).
+  void step(const Timeline& timeline, double frames);
+
+  // How the editor finds the strongest edge near a line in the picture at
+  // the current time (the frame loop gives it one: live::snap_to_edge on
+  // the shown frame); empty: no frame to look at.
+  using EdgeSnapper = std::function<std::optional<live::LineKey>(const live::LineKey&)>;
+  void set_edge_snapper(EdgeSnapper snapper) { snapper_ = std::move(snapper); }
+  // The selected line, moved onto that edge: a keyframe at t. False with no
+  // line selected or no snapper.
+  bool snap_selected(double t);
 
   bool visible() const { return visible_; }
   void set_visible(bool visible) { visible_ = visible; }
@@ -52,7 +79,7 @@ class ShardEditor {
   enum class Handle { none, line_a, line_b, ellipse_centre, ellipse_axes };
   glm::dvec2 to_output(glm::vec2 window, const Area& picture) const;
   glm::vec2 to_window(glm::dvec2 output, const Area& picture) const;
-  void draw_window(double t);
+  void draw_window(double t, const Timeline& timeline);
   void draw_surfaces(double t, const Area& picture);
   void handle_mouse(double t, const Area& picture);
 
@@ -69,6 +96,9 @@ class ShardEditor {
   glm::dvec2 drag_start_{0.0};
   double drag_time_ = 0.0;
   std::string message_;
+  std::optional<double> seek_;
+  bool play_ = false;
+  EdgeSnapper snapper_;
 };
 
 }  // namespace cubism::render

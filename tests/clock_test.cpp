@@ -65,6 +65,25 @@ TEST(LiveClock, FreezeHoldsWhileTheCubeFillsAndReleaseReturnsToLive) {
   EXPECT_EQ(clock.next(41, 0.04).value(), 38.0);
 }
 
+TEST(LiveClock, SeekingFreezesAtATimeWithinWhatAFreezeMayHold) {
+  LiveClock clock(3, 20, 25.0);
+  ASSERT_EQ(clock.next(30, 0.04).value(), 27.0);
+  EXPECT_EQ(clock.earliest(30), 7.0);
+  EXPECT_EQ(clock.latest(30), 27.0);
+  clock.seek(12.5);
+  EXPECT_TRUE(clock.frozen());
+  EXPECT_EQ(clock.next(30, 0.04).value(), 12.5);
+  EXPECT_EQ(clock.next(31, 0.04).value(), 12.5) << "held while the cube fills";
+  clock.seek(11.5);
+  EXPECT_EQ(clock.next(31, 0.04).value(), 11.5) << "a step back";
+  clock.seek(2.0);
+  EXPECT_EQ(clock.next(31, 0.04).value(), 8.0) << "no earlier than the ring holds";
+  clock.seek(40.0);
+  EXPECT_EQ(clock.next(31, 0.04).value(), 28.0) << "no later than live";
+  clock.set_frozen(false);
+  EXPECT_EQ(clock.next(32, 0.04).value(), 29.0);
+}
+
 TEST(LiveClock, AfterTheEndTimeRunsOnToTheLastFrame) {
   LiveClock clock(4, 20, 25.0);
   ASSERT_EQ(clock.next(10, 0.04).value(), 6.0);

@@ -5,6 +5,7 @@
 
 #include <fstream>
 
+#include "live/edge_snap.hpp"
 #include "live/shard_set.hpp"
 #include "render/control_panel.hpp"
 #include "render/gl_context.hpp"
@@ -108,6 +109,42 @@ TEST_F(EditorFixture, ADragCutShortByHidingTheEditorEditsNothingLater) {
   frame(5.0, 125, 47, true);
   frame(5.0, 125, 47, false);
   EXPECT_EQ(editor->set().lines[0].keys[0].b, before.b) << "no stale drag moved the endpoint";
+}
+
+TEST_F(EditorFixture, SnappingMovesTheSelectedLineOntoTheEdgeTheSnapperFinds) {
+  EXPECT_FALSE(editor->snap_selected(5.0)) << "nothing selected";
+  editor->set_tool(render::ShardEditor::Tool::draw_line);
+  drag(5.0, {100, 0}, {160, 480});
+  ASSERT_EQ(editor->selected_line(), 0);
+  EXPECT_FALSE(editor->snap_selected(5.0)) << "no snapper yet";
+  // The snapper the frame loop gives it: live::snap_to_edge on a frame with
+  // a vertical edge at x = 0.2 (128 px of 640).
+  capture::PixelBuffer frame;
+  frame.resize(640, 480);
+  for (int y = 0; y < 480; ++y)
+    for (int x = 0; x < 640; ++x) std::fill_n(frame.pixel(x, y), 3, static_cast<std::uint8_t>(x < 128 ? 30 : 220));
+  editor->set_edge_snapper([&](const live::LineKey& line) { return live::snap_to_edge(frame, line); });
+  (void)editor->take_changed();
+  ASSERT_TRUE(editor->snap_selected(9.0));
+  EXPECT_TRUE(editor->take_changed());
+  const live::SweptLine& line = editor->set().lines[0];
+  ASSERT_EQ(line.keys.size(), 2u) << "a keyframe at the snap's time";
+  EXPECT_EQ(line.keys[1].t, 9.0);
+  EXPECT_NEAR(line.keys[1].a.x * 640.0, 128.0, 1.0);
+  EXPECT_NEAR(line.keys[1].b.x * 640.0, 128.0, 1.0);
+  EXPECT_EQ(line.keys[0].a, output({100, 0})) << "the earlier keyframe stays";
+}
+
+TEST_F(EditorFixture, StepsAndScrubsAskForATimeWithinTheTimeline) {
+  const render::ShardEditor::Timeline timeline{30.0, 10.0, 40.0, false};
+  editor->step(timeline, -1.0);
+  EXPECT_EQ(editor->take_seek(), 29.0);
+  EXPECT_EQ(editor->take_seek(), std::nullopt) << "once";
+  editor->step({10.4, 10.0, 40.0, true}, -1.0);
+  EXPECT_EQ(editor->take_seek(), 10.0) << "no earlier than the ring holds";
+  editor->step({40.0, 10.0, 40.0, true}, 1.0);
+  EXPECT_EQ(editor->take_seek(), 40.0) << "no later than live";
+  EXPECT_FALSE(editor->take_play());
 }
 
 TEST_F(EditorFixture, EllipsesAndTheRoundTripThroughTheFile) {

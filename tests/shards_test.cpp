@@ -12,6 +12,7 @@
 #include "app/session.hpp"
 #include "capture/synthetic_source.hpp"
 #include "live/arrangement.hpp"
+#include "live/edge_snap.hpp"
 #include "live/shard_set.hpp"
 #include "live/styles/shards.hpp"
 #include "live/param_set.hpp"
@@ -220,6 +221,42 @@ TEST(ShardsStyle, ALineFollowsTheFlowSinceItsKeyframe) {
   ASSERT_EQ(params.set_text("shards.follow_flow=0"), "");
   params.snapshot(snapshot);
   EXPECT_EQ(style.line_at(0, 20.0, snapshot, context).a, glm::dvec2(0.2, 0.0));
+}
+
+// A frame dark left of the line x = 0.40 + 0.15 y and bright right of it.
+capture::PixelBuffer slanted_edge(int width, int height) {
+  capture::PixelBuffer frame;
+  frame.resize(width, height);
+  for (int y = 0; y < height; ++y)
+    for (int x = 0; x < width; ++x) {
+      const double edge = (0.40 + 0.15 * (y + 0.5) / height) * width;
+      const std::uint8_t v = x + 0.5 < edge ? 40 : 200;
+      std::uint8_t* p = frame.pixel(x, y);
+      p[0] = p[1] = p[2] = v;
+    }
+  return frame;
+}
+
+TEST(EdgeSnap, ALineNearAnEdgeLandsOnItAndAFlatFrameLeavesItBe) {
+  const capture::PixelBuffer frame = slanted_edge(320, 240);
+  const live::LineKey near{7.0, {0.37, 0.0}, {0.58, 1.0}};  // 10 px left at the top, 10 px right at the bottom
+  const live::LineKey snapped = live::snap_to_edge(frame, near);
+  EXPECT_EQ(snapped.t, 7.0);
+  // Where the snapped line crosses the top and bottom rows, in pixels from the edge.
+  auto x_at = [&](double y) { return (snapped.a.x + (snapped.b.x - snapped.a.x) * (y - snapped.a.y) / (snapped.b.y - snapped.a.y)) * 320.0; };
+  EXPECT_NEAR(x_at(0.0), 0.40 * 320.0, 1.0);
+  EXPECT_NEAR(x_at(1.0), 0.55 * 320.0, 1.0);
+  EXPECT_GT(live::contrast_across(frame, snapped.a, snapped.b), 100.0);
+  EXPECT_LT(live::contrast_across(frame, near.a, near.b), 20.0);
+  // Out of reach (the edge is 90 px and more away; the reach is 0.05 of 320 = 16 px): it stays.
+  const live::LineKey far{0.0, {0.10, 0.0}, {0.20, 1.0}};
+  const live::LineKey kept = live::snap_to_edge(frame, far);
+  EXPECT_EQ(kept.a, far.a);
+  EXPECT_EQ(kept.b, far.b);
+  capture::PixelBuffer flat;
+  flat.resize(320, 240);
+  std::fill(flat.rgb.begin(), flat.rgb.end(), std::uint8_t{90});
+  EXPECT_EQ(live::snap_to_edge(flat, near).a, near.a);
 }
 
 // Every output frame of a shards render.
