@@ -78,6 +78,9 @@ int main(int argc, char** argv) {
       {"mondrian defaults, end to end to H.264", "mondrian", {}, true},
       {"shards example set, slice + draw", "shards", {}, false},
       {"shards example set, end to end to H.264", "shards", {}, true},
+      {"timeslice defaults, slice + draw", "timeslice", {}, false},
+      {"timeslice wave + 4 echoes, slice + draw", "timeslice", {"timeslice.amplitude=6", "timeslice.echoes=4"}, false},
+      {"timeslice defaults, end to end to H.264", "timeslice", {}, true},
   };
 
   const std::filesystem::path scratch =

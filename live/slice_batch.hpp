@@ -77,7 +77,34 @@ struct Polygon {
   std::uint8_t stream = 0;
 };
 
-// Drawn in this order: background, polygons, sprites.
+// A full-frame pass over the background: output pixel p (output space)
+// shows the cube at time  base + offset(p),  linear between frames, where
+// offset is a tilted plane, a travelling sine wave and a radial cone
+// summed, or, for slit-scan, how long ago a moving scanline passed p.
+// Echoes: K moments spaced `echo_spacing` frames further back, each
+// weighted by echo_decay^i (normalised), or, with echo_edges, the first
+// moment whole and the others adding only the edge strength of their frame.
+struct TimeField {
+  bool enabled = false;
+  double base = 0.0;                 // cube time, input frames
+  glm::vec2 tilt{0.0f};              // frames per output width (x) and height (y)
+  float wave_amplitude = 0.0f;       // frames
+  float wave_wavelength = 1.0f;      // output widths
+  float wave_angle = 0.0f;           // radians, the direction the wave runs, counter-clockwise on screen
+  float wave_phase = 0.0f;           // radians
+  glm::vec2 radial_centre{0.5f, 0.5f};
+  float radial_slope = 0.0f;         // frames per output width from the centre
+  bool slit = false;                 // slit-scan instead of the sum above
+  float slit_position = 0.0f;        // where the scanline is now, 0..1 across the output
+  float slit_speed = 0.01f;          // output widths a frame the scanline moves (> 0)
+  int echoes = 1;                    // 1..kMaxEchoes
+  float echo_spacing = 4.0f;         // frames
+  float echo_decay = 0.6f;           // weight of echo i: decay^i
+  bool echo_edges = false;
+  static constexpr int kMaxEchoes = 8;
+};
+
+// Drawn in this order: background (or the time field), polygons, sprites.
 struct SliceBatch {
   glm::vec4 background{0.0f, 0.0f, 0.0f, 1.0f};
   bool background_video = false;  // fill with the input frame at background_time instead of a colour
@@ -86,6 +113,7 @@ struct SliceBatch {
   // cells meet, found from the distance field (0: none).
   float cell_edge_width = 0.0f;
   glm::vec4 cell_edge_colour{0.0f, 0.0f, 0.0f, 1.0f};
+  TimeField time_field;
   std::vector<Polygon> polygons;
   std::vector<glm::vec2> polygon_vertices;
   std::vector<Sprite> sprites;
@@ -96,6 +124,7 @@ struct SliceBatch {
     background_time = 0.0;
     cell_edge_width = 0.0f;
     cell_edge_colour = {0.0f, 0.0f, 0.0f, 1.0f};
+    time_field = TimeField{};
     polygons.clear();
     polygon_vertices.clear();
     sprites.clear();

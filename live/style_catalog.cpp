@@ -4,6 +4,7 @@
 #include "live/styles/mondrian.hpp"
 #include "live/styles/mosaic.hpp"
 #include "live/styles/shards.hpp"
+#include "live/styles/timeslice.hpp"
 #include "live/styles/voronoi.hpp"
 
 namespace cubism::live {
@@ -25,6 +26,9 @@ const std::vector<StyleEntry>& style_catalog() {
       {"shards", "Cubist shards: lines swept through the cube cut each frame into shards, each showing the "
                  "video zoomed and shifted in time by its own amount (a shard set: --shards FILE)",
        [](std::uint64_t seed) -> std::unique_ptr<Style> { return std::make_unique<ShardsStyle>(seed); }},
+      {"timeslice", "Futurist time slices: each pixel shows the cube at its own moment (a tilted plane, a wave, "
+                    "a cone, or slit-scan), with multi-exposure echoes of the moments before",
+       [](std::uint64_t seed) -> std::unique_ptr<Style> { return std::make_unique<TimesliceStyle>(seed); }},
   };
   return catalog;
 }

@@ -43,7 +43,8 @@ Renderer::Renderer(ShaderLibrary& shaders)
                         &shaders.load("polygon.vert", "polygon.frag", {"VIDEO_ONLY"}),
                         &shaders.load("polygon.vert", "polygon.frag", {"VIDEO_ONLY", "WITH_OVERLAY"}),
                         &shaders.load("polygon.vert", "polygon.frag", {"VIDEO_ONLY", "WITH_OVERLAY", "WITH_BLUR"})},
-      edge_program_(shaders.load("cell_edges.vert", "cell_edges.frag")) {
+      edge_program_(shaders.load("cell_edges.vert", "cell_edges.frag")),
+      time_field_program_(shaders.load("cell_edges.vert", "timeslice.frag")) {
   glGenVertexArrays(1, &empty_vao_);
   glGenVertexArrays(1, &sprite_vao_);
   glGenBuffers(1, &sprite_buffer_);
@@ -278,6 +279,38 @@ void Renderer::draw_cell_edges(const live::SliceBatch& batch, RenderTarget& targ
   target.bind();
 }
 
+void Renderer::draw_time_field(const live::TimeField& field, const FrameRing& ring, const RenderTarget& target) {
+  refresh_uniforms(time_field_program_, time_field_uniforms_);
+  TimeFieldUniforms& u = time_field_locations_;
+  const GLuint id = time_field_program_.id();
+  if (u.generation != time_field_program_.generation()) {
+    u.generation = time_field_program_.generation();
+    u.base = glGetUniformLocation(id, "u_base");
+    u.slit = glGetUniformLocation(id, "u_slit");
+    u.tilt = glGetUniformLocation(id, "u_tilt");
+    u.wave = glGetUniformLocation(id, "u_wave");
+    u.radial = glGetUniformLocation(id, "u_radial");
+    u.slit_scan = glGetUniformLocation(id, "u_slit_scan");
+    u.echoes = glGetUniformLocation(id, "u_echoes");
+    u.echo = glGetUniformLocation(id, "u_echo");
+  }
+  glDisable(GL_BLEND);
+  glDisable(GL_DEPTH_TEST);
+  glUseProgram(id);
+  set_common_uniforms(time_field_uniforms_, ring, target);
+  glUniform1f(u.base, since_oldest(field.base, ring));
+  glUniform1i(u.slit, field.slit ? 1 : 0);
+  glUniform2f(u.tilt, field.tilt.x, field.tilt.y);
+  glUniform4f(u.wave, field.wave_amplitude, std::max(1e-3f, field.wave_wavelength), field.wave_angle, field.wave_phase);
+  glUniform3f(u.radial, field.radial_centre.x, field.radial_centre.y, field.radial_slope);
+  glUniform2f(u.slit_scan, field.slit_position, std::max(1e-3f, field.slit_speed));
+  glUniform1i(u.echoes, std::clamp(field.echoes, 1, live::TimeField::kMaxEchoes));
+  glUniform3f(u.echo, field.echo_spacing, field.echo_decay, field.echo_edges ? 1.0f : 0.0f);
+  glBindVertexArray(empty_vao_);
+  glDrawArrays(GL_TRIANGLES, 0, 3);
+  glEnable(GL_BLEND);
+}
+
 void Renderer::draw(const live::SliceBatch& batch, const FrameRing& ring, const PatternLibrary& patterns,
                     RenderTarget& target, const FrameRing* second, double second_shift) {
   const bool has_second = second && second->texture() != 0 && second->newest() >= second->oldest();
@@ -293,9 +326,11 @@ void Renderer::draw(const live::SliceBatch& batch, const FrameRing& ring, const 
   glBindTexture(GL_TEXTURE_2D_ARRAY, patterns.texture());
   if (ring.texture() == 0) return;  // nothing has arrived yet: the background alone
 
+  if (batch.time_field.enabled) draw_time_field(batch.time_field, ring, target);
+
   // Sprites: the video background (if any) first, then the batch's own.
   sprite_vertices_.clear();
-  if (batch.background_video && !blit_background(batch, ring, target)) {
+  if (!batch.time_field.enabled && batch.background_video && !blit_background(batch, ring, target)) {
     live::Sprite background;
     background.material = live::Material::video;
     background.source_time = batch.background_time;

@@ -93,6 +93,13 @@ class Renderer {
   std::vector<PolygonRun> polygon_runs_;
   ShaderProgram& edge_program_;  // lines between Voronoi cells, from the depth buffer
   Uniforms edge_uniforms_;
+  ShaderProgram& time_field_program_;  // the timeslice style's full-frame pass
+  Uniforms time_field_uniforms_;
+  struct TimeFieldUniforms {
+    std::uint64_t generation = 0;
+    GLint base = -1, slit = -1, tilt = -1, wave = -1, radial = -1, slit_scan = -1, echoes = -1, echo = -1;
+  } time_field_locations_;
+  void draw_time_field(const live::TimeField& field, const FrameRing& ring, const RenderTarget& target);
   void draw_cell_edges(const live::SliceBatch& batch, RenderTarget& target);
   Uniforms sprite_uniforms_[sprite_program_count], polygon_uniforms_[polygon_program_count];
   GLuint sprite_vao_ = 0, sprite_buffer_ = 0, sprite_index_buffer_ = 0;
