@@ -16,6 +16,7 @@
 #include "controllers/presets.hpp"
 #include "live/frame_analyser.hpp"
 #include "live/log.hpp"
+#include "live/mix.hpp"
 #include "live/param_set.hpp"
 #include "live/style.hpp"
 
@@ -26,11 +27,13 @@ using cubism::app::SessionOptions;
 // Options both `live` and `render` take.
 void add_common(CLI::App& command, SessionOptions& options, std::string& size) {
   command.add_option("--style", options.style, "style: " + cubism::live::style_names())->capture_default_str();
+  command.add_option("--style-b", options.style_b,
+                     "layer b's style (its controls: b.STYLE.PARAM); mix.crossfade blends it over layer a");
   command.add_option("--set", options.sets, "NAME=VALUE, a parameter (repeatable; `cubism styles` lists them)");
   command.add_option("--lookahead", options.lookahead, "look-ahead L in frames: the fixed latency")->capture_default_str();
   command.add_option("--past", options.past, "frames kept behind the shown time")->capture_default_str();
   command.add_option("--size", size, "output size WxH (default: the input's)");
-  command.add_option("--fps", options.fps, "output frame rate (default: the input's)");
+  command.add_option("--fps", options.fps, "output frame rate (default: render, the input's; live, the display's refresh)");
   command.add_option("--frames", options.frames, "stop after N output frames");
   command.add_option("--seed", options.seed, "seed of the styles' random choices")->capture_default_str();
   command.add_option("--stats", options.stats_file, "write timing and frame counts as JSON to FILE");
@@ -122,6 +125,11 @@ int print_styles(bool as_json) {
   cubism::live::declare_analysis_params(params);
   section("analysis", "the analysis of the cube that the styles read (flow, gradient, importance, low-pass)",
           "shared", first);
+  const std::size_t first_mix = params.size();
+  cubism::live::declare_mix_params(params);
+  section("mix", "the two layers' crossfader, blend, style-switch time and master fader (mix.*), and the post "
+          "controls on the final picture (post.*); layer b's own controls are its style's, prefixed b.",
+          "shared", first_mix);
   if (as_json) std::cout << json.dump(2) << '\n';
   return 0;
 }

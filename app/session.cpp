@@ -28,6 +28,7 @@
 #include "live/clock.hpp"
 #include "live/edge_snap.hpp"
 #include "live/engine.hpp"
+#include "live/mix.hpp"
 #include "live/frame_analyser.hpp"
 #include "live/log.hpp"
 #include "live/param_set.hpp"
@@ -42,6 +43,7 @@
 #include "render/pattern_library.hpp"
 #include "render/render_target.hpp"
 #include "render/renderer.hpp"
+#include "render/compositor.hpp"
 #include "render/shader_library.hpp"
 #include "render/shard_editor.hpp"
 
@@ -63,6 +65,12 @@ struct Prepared {
   live::Style* style = nullptr;                      // the one asked for
   std::size_t style_index = 0;
   std::vector<live::Style*> style_pointers;           // for the engine, in catalog order
+  // Layer b: its own instance of every style, controls prefixed "b.".
+  std::vector<std::unique_ptr<live::Style>> styles_b;
+  std::vector<live::Style*> style_pointers_b;
+  bool has_b = false;  // --style-b given
+  std::size_t style_b_index = 0;
+  live::MixParamIds mix_ids;
   std::unique_ptr<capture::FrameSource> source;
   std::unique_ptr<capture::FrameSource> second_source;  // --input2 (live: looped)
   capture::SourceInfo info;
@@ -88,13 +96,28 @@ std::string prepare(const SessionOptions& options, bool live_run, Prepared& p) {
     }
   }
   if (!p.style) return "unknown style \"" + options.style + "\" (known: " + live::style_names() + ")";
+  p.params.set_prefix("b.");
+  for (const live::StyleEntry& entry : live::style_catalog()) {
+    p.styles_b.push_back(entry.make(options.seed));  // the same style shows the same on either layer
+    p.styles_b.back()->declare(p.params);
+    p.style_pointers_b.push_back(p.styles_b.back().get());
+    if (entry.name == options.style_b) {
+      p.has_b = true;
+      p.style_b_index = p.styles_b.size() - 1;
+    }
+  }
+  p.params.set_prefix("");
+  if (!options.style_b.empty() && !p.has_b)
+    return "--style-b: unknown style \"" + options.style_b + "\" (known: " + live::style_names() + ")";
   if (!options.shards_file.empty()) {
     live::ShardSet set;
     if (std::string error = live::ShardSet::load(options.shards_file, set); !error.empty()) return error;
-    for (const auto& style : p.styles)
-      if (auto* shards = dynamic_cast<live::ShardsStyle*>(style.get())) shards->set_shards(std::move(set));
+    for (const auto* styles : {&p.styles, &p.styles_b})
+      for (const auto& style : *styles)
+        if (auto* shards = dynamic_cast<live::ShardsStyle*>(style.get())) shards->set_shards(set);
   }
   live::declare_analysis_params(p.params);
+  p.mix_ids = live::declare_mix_params(p.params);
   for (const std::string& assignment : options.sets)
     if (std::string error = p.params.set_text(assignment); !error.empty()) return error;
 
@@ -137,6 +160,7 @@ struct Gpu {
   render::ShaderLibrary shaders;
   render::PatternLibrary patterns;
   render::Renderer renderer;
+  render::Compositor compositor;
   render::FrameRing ring;
   render::FrameRing second_ring;  // --input2's frames
   double second_shift = 0.0;      // the second stream's frame for cube time t is t + second_shift
@@ -144,7 +168,7 @@ struct Gpu {
   render::AnalysisOverlay overlay;
 
   Gpu(const std::string& shader_dir, int width, int height)
-      : shaders(shader_dir), renderer(shaders), target(width, height), overlay(shaders) {}
+      : shaders(shader_dir), renderer(shaders), compositor(shaders), target(width, height), overlay(shaders) {}
 
   // Uploads the frames that arrived. Live pairs the streams by their newest
   // frames (two cameras start and run apart); render frame for frame.
@@ -156,8 +180,8 @@ struct Gpu {
     }
   }
   bool has_second() const { return second_ring.texture() != 0 && second_ring.newest() >= second_ring.oldest(); }
-  void draw(const live::SliceBatch& batch) {
-    renderer.draw(batch, ring, patterns, target, has_second() ? &second_ring : nullptr, second_shift);
+  void draw(const live::SliceBatch& batch, render::RenderTarget& into) {
+    renderer.draw(batch, ring, patterns, into, has_second() ? &second_ring : nullptr, second_shift);
   }
 
   // `--show analysis`: the fields of the frame nearest t, over the frame just drawn.
@@ -274,25 +298,176 @@ void slice_frame(const live::Style& style, double t, double beats, const live::P
   drawn.add(batch);
 }
 
-// The catalog index a style action names; empty: the one after `active`.
-std::optional<std::size_t> style_for_action(std::string_view target, std::size_t active) {
+// The layers' styles at each frame, drawn and composed into gpu.target:
+// layer a alone straight into it (the fast path), else each layer into a
+// picture of its own, the style a layer switched away from beside it while
+// their crossfade lasts (mix.switch_time), layer b when the crossfader
+// shows it, and the picture a freeze held while its release fades
+// (post.freeze_release); then the compositor. Main thread (GL).
+class Mixer {
+ public:
+  Mixer(live::Engine& engine, Gpu& gpu, const Prepared& p) : engine_(engine), gpu_(gpu), p_(p) {
+    for (std::size_t layer = 0; layer < engine.layer_count(); ++layer) layers_[layer].shown = engine.active_style(layer);
+  }
+
+  // Takes in the style switches the engine has caught up, at `now_ns` (the
+  // clock fades run on: the steady clock live, the render clock offline).
+  // Returns layer a's new style if it switched this frame.
+  std::optional<std::size_t> update(std::int64_t now_ns, const live::ParamSnapshot& snapshot) {
+    mix_ = live::read_mix(p_.mix_ids, snapshot);
+    std::optional<std::size_t> switched;
+    for (std::size_t index = 0; index < engine_.layer_count(); ++index) {
+      LayerState& layer = layers_[index];
+      const std::size_t active = engine_.active_style(index);
+      if (active != layer.shown) {
+        layer.from = layer.shown;
+        layer.shown = active;
+        layer.since_ns = now_ns;
+        if (index == 0) switched = active;
+      }
+      layer.weight = 1.0f;
+      if (layer.from) {
+        const double seconds = static_cast<double>(now_ns - layer.since_ns) * 1e-9;
+        layer.weight = mix_.switch_time > 0 ? static_cast<float>(std::clamp(seconds / mix_.switch_time, 0.0, 1.0)) : 1.0f;
+        if (layer.weight >= 1.0f) {  // the crossfade is over: the old style may go
+          layer.from.reset();
+          engine_.release_outgoing(index);
+        }
+      }
+    }
+    held_weight_ = 0.0f;
+    if (held_since_ns_ >= 0) {
+      const double seconds = static_cast<double>(now_ns - held_since_ns_) * 1e-9;
+      held_weight_ = mix_.freeze_release > 0 ? static_cast<float>(1.0 - seconds / mix_.freeze_release) : 0.0f;
+      if (held_weight_ <= 0.0f) {
+        held_weight_ = 0.0f;
+        held_since_ns_ = -1;
+      }
+    }
+    return switched;
+  }
+
+  // Live: a freeze was released at now_ns; the picture shown last fades out
+  // over post.freeze_release (0: back to live at once).
+  void release_freeze(std::int64_t now_ns) {
+    if (live::read_mix(p_.mix_ids, last_snapshot_).freeze_release <= 0) return;
+    const render::RenderTarget& held = ensure(held_);  // made first: making it binds its own framebuffers
+    glBindFramebuffer(GL_READ_FRAMEBUFFER, gpu_.target.framebuffer());
+    glBindFramebuffer(GL_DRAW_FRAMEBUFFER, held.framebuffer());
+    glBlitFramebuffer(0, 0, p_.width, p_.height, 0, 0, p_.width, p_.height, GL_COLOR_BUFFER_BIT, GL_NEAREST);
+    held_since_ns_ = now_ns;
+  }
+
+  std::size_t shown_style(std::size_t layer = 0) const { return layers_[layer].shown; }
+
+  // Slices every style the frame at t shows (timed as the slice stage).
+  // Render starts the next ingest only after this, so what a style shows
+  // never depends on how far that ingest has got.
+  void slice(double t, double beats, const live::ParamSnapshot& snapshot, live::StageTimes& times, DrawnCounts& drawn) {
+    last_snapshot_ = snapshot;
+    show_b_ = engine_.layer_count() > 1 && mix_.crossfade > 0.0f;
+    direct_ = !layers_[0].from && !show_b_ && held_weight_ <= 0.0f && mix_.post_is_identity();
+    for (std::size_t index = 0; index < (show_b_ ? 2u : 1u); ++index) {
+      LayerState& layer = layers_[index];
+      slice_frame(engine_.style(layer.shown, index), t, beats, snapshot, gpu_, p_, times, layer.batch, drawn);
+      if (layer.from) slice_frame(engine_.style(*layer.from, index), t, beats, snapshot, gpu_, p_, times, layer.outgoing_batch, drawn);
+    }
+  }
+
+  // Draws what slice() cut into gpu.target.
+  void draw() {
+    if (direct_) {
+      gpu_.draw(layers_[0].batch, gpu_.target);
+      return;
+    }
+    render::ComposeInputs inputs;
+    inputs.mix = mix_;
+    inputs.a = draw_layer(0, inputs.a_outgoing, inputs.a_weight);
+    if (show_b_) inputs.b = draw_layer(1, inputs.b_outgoing, inputs.b_weight);
+    if (held_weight_ > 0.0f) {
+      inputs.held = held_.get();
+      inputs.held_weight = held_weight_;
+    }
+    gpu_.compositor.compose(inputs, gpu_.target);
+  }
+
+ private:
+  struct LayerState {
+    std::size_t shown = 0;
+    std::optional<std::size_t> from;  // the style switched away from, while the crossfade lasts
+    std::int64_t since_ns = 0;
+    float weight = 1.0f;              // the shown style's share
+    live::SliceBatch batch, outgoing_batch;
+    std::unique_ptr<render::RenderTarget> picture, outgoing;
+  };
+
+  // A picture of the output's size, made the first time it is needed (a switch, layer b, a release).
+  render::RenderTarget& ensure(std::unique_ptr<render::RenderTarget>& target) {
+    if (!target) target = std::make_unique<render::RenderTarget>(p_.width, p_.height);
+    return *target;
+  }
+
+  // A layer's picture (its outgoing style's beside it while they crossfade).
+  const render::RenderTarget* draw_layer(std::size_t index, const render::RenderTarget*& outgoing, float& weight) {
+    LayerState& layer = layers_[index];
+    gpu_.draw(layer.batch, ensure(layer.picture));
+    weight = layer.weight;
+    if (layer.from) {
+      gpu_.draw(layer.outgoing_batch, ensure(layer.outgoing));
+      outgoing = layer.outgoing.get();
+    }
+    return layer.picture.get();
+  }
+
+  live::Engine& engine_;
+  Gpu& gpu_;
+  const Prepared& p_;
+  LayerState layers_[2];
+  live::MixSettings mix_;
+  bool show_b_ = false, direct_ = true;
+  live::ParamSnapshot last_snapshot_;
+  std::unique_ptr<render::RenderTarget> held_;
+  std::int64_t held_since_ns_ = -1;
+  float held_weight_ = 0.0f;
+};
+
+// The layer and catalog index a style action names ("b.NAME" or "b.": layer
+// b); an empty name: the style after the one shown. Empty: no such style.
+std::optional<std::pair<std::size_t, std::size_t>> style_for_action(std::string_view target, const live::Engine& engine) {
+  std::size_t layer = 0;
+  if (target.substr(0, 2) == "b.") {
+    target.remove_prefix(2);
+    if (engine.layer_count() < 2) {
+      live::log_warning("style \"b." + std::string(target) + "\": layer b is off (start with --style-b)");
+      return std::nullopt;
+    }
+    layer = 1;
+  }
   const auto& catalog = live::style_catalog();
-  if (target.empty()) return (active + 1) % catalog.size();
+  if (target.empty()) return std::pair{layer, (engine.active_style(layer) + 1) % catalog.size()};
   for (std::size_t i = 0; i < catalog.size(); ++i)
-    if (catalog[i].name == target) return i;
+    if (catalog[i].name == target) return std::pair{layer, i};
   live::log_warning("style \"" + std::string(target) + "\": no such style (known: " + live::style_names() + ")");
   return std::nullopt;
 }
 
 // Asks the engine for the style a frame's actions switch to, and carries it
-// out at once where no analysis thread runs (render). The index asked for, if any.
-std::optional<std::size_t> request_style_switch(const FrameActions& actions, live::Engine& engine) {
+// out at once where no analysis thread runs (render). The layer and index
+// asked for, if any.
+std::optional<std::pair<std::size_t, std::size_t>> request_style_switch(const FrameActions& actions, live::Engine& engine) {
   if (!actions.switch_style) return std::nullopt;
-  const std::optional<std::size_t> index = style_for_action(actions.style.view(), engine.active_style());
-  if (!index) return std::nullopt;
-  engine.request_style(*index);
+  const auto wanted = style_for_action(actions.style.view(), engine);
+  if (!wanted) return std::nullopt;
+  engine.request_style(wanted->second, wanted->first);
   engine.switch_style_if_idle();
-  return index;
+  return wanted;
+}
+
+// What both loops add to the engine before it starts: layer b, the second input, crossfaded switches.
+void prepare_engine(live::Engine& engine, Prepared& p) {
+  if (p.has_b) engine.add_layer(p.style_pointers_b, p.style_b_index);
+  if (p.second_source) engine.add_second_input(std::move(p.second_source));
+  engine.keep_outgoing(true);
 }
 
 // Controls every run shares: presets of the style, LFOs from the command line.
@@ -421,10 +596,10 @@ SessionResult run_render(const SessionOptions& options, const FrameCallback& on_
   result.stats.lookahead_frames = options.lookahead;
 
   live::Engine engine(std::move(p.source), p.style_pointers, p.style_index, p.params, engine_options_for(options));
-  if (p.second_source) engine.add_second_input(std::move(p.second_source));
+  prepare_engine(engine, p);
+  Mixer mixer(engine, gpu, p);
   const live::RenderClock clock(p.info.fps, p.fps, options.lookahead);
   live::ParamSnapshot snapshot;
-  live::SliceBatch batch;
   const bool show_analysis = options.show == "analysis";
   DrawnCounts drawn;
   const live::AnalysisParamIds analysis_ids = live::find_analysis_params(p.params);
@@ -472,16 +647,17 @@ SessionResult run_render(const SessionOptions& options, const FrameCallback& on_
     // Replayed events stamped <= t; freeze has no meaning here. The render
     // clock stands in for the steady clock (40 ms a frame), so fades and LFOs
     // move the same way on every render.
-    const FrameActions actions = controls.before_slice(t, static_cast<std::int64_t>(t * 40e6));
-    if (const std::optional<std::size_t> index = request_style_switch(actions, engine))
-      controls.set_style(std::string(live::style_catalog()[*index].name));  // render: it shows at once
+    const std::int64_t render_now_ns = static_cast<std::int64_t>(t * 40e6);
+    const FrameActions actions = controls.before_slice(t, render_now_ns);
+    if (const auto wanted = request_style_switch(actions, engine); wanted && wanted->first == 0)
+      controls.set_style(std::string(live::style_catalog()[wanted->second].name));  // render: it shows at once
     p.params.apply_posted();
     p.params.snapshot(snapshot);
     engine.publish_params(snapshot);
 
     const Clock::time_point render_start = Clock::now();
-    slice_frame(engine.style(engine.active_style()), t, controls.router().tempo().beats_at(static_cast<std::int64_t>(t * 40e6)),
-                snapshot, gpu, p, times, batch, drawn);
+    mixer.update(render_now_ns, snapshot);
+    mixer.slice(t, controls.router().tempo().beats_at(render_now_ns), snapshot, times, drawn);
     const std::int64_t newest_sliced = engine.cube().newest();
     if (const std::optional<double> next = time_of(k + 1); next && !(engine.ended() && t >= engine.last_frame())) {
       const std::int64_t target = clock.ingest_target(*next, engine.last_frame());
@@ -490,7 +666,7 @@ SessionResult run_render(const SessionOptions& options, const FrameCallback& on_
     }
     {
       live::ScopedStage timer(times, live::Stage::draw);
-      gpu.draw(batch);
+      mixer.draw();
       if (show_analysis) gpu.draw_overlay(engine.cube(), t, analysis_ids, snapshot);
       glFinish();
     }
@@ -568,6 +744,9 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
     auto opened = render::WindowContext::open(window_options, error);
     if (!opened) return {1, error, {}};
     window = opened.get();
+    // Every style slices at any real t, so the window runs at the display's
+    // refresh (not the input's rate) unless --fps says otherwise.
+    if (options.fps <= 0 && window->refresh_rate() > 0) p.fps = window->refresh_rate();
     context = std::move(opened);
   } else {
     context = render::make_headless_context(error);
@@ -593,11 +772,14 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
   result.stats.lookahead_frames = options.lookahead;
   live::log_info("live: " + options.input + " (" + std::to_string(p.info.width) + "x" +
                  std::to_string(p.info.height) + " at " + std::to_string(p.info.fps) + " fps), style " +
-                 options.style + ", look-ahead " + std::to_string(options.lookahead) + " frames, " +
-                 result.stats.renderer);
+                 options.style + (p.has_b ? ", layer b " + options.style_b : std::string()) + ", output " +
+                 std::to_string(static_cast<int>(std::lround(p.fps))) + " fps, look-ahead " +
+                 std::to_string(options.lookahead) + " frames, " + result.stats.renderer);
 
   live::Engine engine(std::move(p.source), p.style_pointers, p.style_index, p.params, engine_options_for(options));
-  if (p.second_source) engine.add_second_input(std::move(p.second_source));
+  prepare_engine(engine, p);
+  Mixer mixer(engine, gpu, p);
+  bool drew_frozen = false;  // whether the last frame drawn showed a frozen time
   // The frames that enter the cube, losslessly, with their capture times: `render --input` replays them.
   std::unique_ptr<capture::InputRecorder> recorder;
   if (!options.record_input.empty()) {
@@ -830,22 +1012,26 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
     clock_t_for_log = *t;
     if (actions.freeze) frozen = *actions.freeze;
     if (actions.toggle_freeze) frozen = !frozen;
-    if (request_style_switch(actions, engine)) style_cause = actions.style_cause;
-    if (engine.active_style() != shown_style) {  // caught up: shown from this frame on
-      shown_style = engine.active_style();
+    if (const auto wanted = request_style_switch(actions, engine); wanted && wanted->first == 0)
+      style_cause = actions.style_cause;
+    p.params.apply_posted();
+    p.params.snapshot(snapshot);
+    engine.publish_params(snapshot);
+    const std::int64_t frame_ns = steady_now_ns();
+    if (drew_frozen && !clock.frozen()) mixer.release_freeze(frame_ns);  // before this frame replaces the held picture
+    drew_frozen = clock.frozen();
+    if (const std::optional<std::size_t> switched = mixer.update(frame_ns, snapshot)) {  // caught up: shown from this frame on
+      shown_style = *switched;
       const std::string name(live::style_catalog()[shown_style].name);
       controls.style_switched(*t, name, style_cause);
       live::log_info("style: " + name);
     }
-    p.params.apply_posted();
-    p.params.snapshot(snapshot);
-    engine.publish_params(snapshot);
     shown_t = *t;
-    shown_beats = controls.router().tempo().beats_at(steady_now_ns());
-    slice_frame(engine.style(shown_style), *t, shown_beats, snapshot, gpu, p, times, batch, drawn);
+    shown_beats = controls.router().tempo().beats_at(frame_ns);
+    mixer.slice(*t, shown_beats, snapshot, times, drawn);
     {
       live::ScopedStage timer(times, live::Stage::draw);
-      gpu.draw(batch);
+      mixer.draw();
       if (show_analysis) gpu.draw_overlay(engine.cube(), *t, analysis_ids, snapshot);
     }
     {

@@ -22,6 +22,7 @@ struct SessionOptions {
   std::string input;                 // URI (DESIGN.md "Names")
   std::string input2;                // a second stream for the styles that show one (shards); empty: none
   std::string style = "mosaic";
+  std::string style_b;               // layer b's style (DESIGN.md "Names": its controls are b.*); empty: no layer b
   std::vector<std::string> sets;     // "NAME=VALUE", applied in order
   int lookahead = 10;
   int past = 60;

@@ -23,6 +23,7 @@ struct Case {
   std::string style;
   std::vector<std::string> sets;
   bool encode;  // true: to an MP4 (end to end); false: to nowhere (slice + draw)
+  std::string style_b = "";  // layer b's style, if any
 };
 
 nlohmann::json to_json(const cubism::app::SessionStats& stats) {
@@ -81,6 +82,9 @@ int main(int argc, char** argv) {
       {"timeslice defaults, slice + draw", "timeslice", {}, false},
       {"timeslice wave + 4 echoes, slice + draw", "timeslice", {"timeslice.amplitude=6", "timeslice.echoes=4"}, false},
       {"timeslice defaults, end to end to H.264", "timeslice", {}, true},
+      {"mosaic 16x12 + layer b timeslice, mixed", "mosaic", {"mosaic.grid_x=16", "mosaic.grid_y=12", "mix.crossfade=0.5"}, false, "timeslice"},
+      {"timeslice + layer b mosaic 16x12, mixed", "timeslice", {"b.mosaic.grid_x=16", "b.mosaic.grid_y=12", "mix.crossfade=0.5"}, false, "mosaic"},
+      {"mosaic 16x12, post saturation 1.5", "mosaic", {"mosaic.grid_x=16", "mosaic.grid_y=12", "post.saturation=1.5"}, false},
   };
 
   const std::filesystem::path scratch =
@@ -94,6 +98,7 @@ int main(int argc, char** argv) {
     cubism::app::SessionOptions options;
     options.input = input;
     options.style = c.style;
+    options.style_b = c.style_b;
     options.sets = c.sets;
     options.width = width;
     options.height = height;

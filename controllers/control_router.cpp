@@ -1,5 +1,6 @@
 #include "controllers/control_router.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdarg>
 #include <cstdio>
@@ -319,6 +320,16 @@ void ControlRouter::handle_osc(const DeviceEvent& event, std::int64_t cause) {
     if (!number_argument(on)) return bad("expected /cubism/freeze i", address);
     act(ActionKind::freeze, on != 0.0 ? 1.0 : 0.0, "", cause);
     monitor("osc: %s %d", event.address.c_str(), on != 0.0);
+    return;
+  }
+  if (rest == "b/style") {  // layer b's style: the action's target is "b.NAME"
+    std::string_view name;
+    if (!text_argument(name)) return bad("expected /cubism/b/style s", address);
+    char target[64] = "b.";
+    const std::size_t length = std::min(name.size(), sizeof target - 3);
+    std::copy_n(name.data(), length, target + 2);
+    act(ActionKind::style, -1.0, std::string_view(target, length + 2), cause);
+    monitor("osc: %s %.*s", event.address.c_str(), static_cast<int>(name.size()), name.data());
     return;
   }
   if (rest == "style" || rest == "preset") {

@@ -14,13 +14,11 @@ Engine::Engine(std::unique_ptr<capture::FrameSource> source, std::vector<Style*>
                const ParamSet& params, const EngineOptions& options)
     : source_(std::move(source)),
       info_(source_->describe()),
-      styles_(std::move(styles)),
-      active_(active),
-      requested_(active),
       cube_(options.past, options.lookahead),
       analysis_ids_(find_analysis_params(params)),
       always_(options.always),
       second_cube_(options.past, options.lookahead) {
+  add_layer(std::move(styles), active);
   params.snapshot(published_params_);
   params.snapshot(ingest_params_);
 }
@@ -37,8 +35,7 @@ void Engine::start() {
     std::lock_guard lock(params_mutex_);
     ingest_params_ = published_params_;
   }
-  AnalysisNeeds needs = styles_[active_.load()]->needs(ingest_params_).analysis;
-  needs |= always_;
+  const AnalysisNeeds needs = needs_now();
   if ((needs.importance || needs.colour_sums) && info_.width > 0 && info_.height > 0) {
     const AnalysisSettings settings = analysis_ids_.read(ingest_params_);
     const double scale = std::min(1.0, static_cast<double>(settings.height) / info_.height);
@@ -167,8 +164,36 @@ void Engine::analysis_loop() {
   }
 }
 
-void Engine::request_style(std::size_t index) {
-  if (index < styles_.size()) requested_.store(index, std::memory_order_release);
+void Engine::add_layer(std::vector<Style*> styles, std::size_t active) {
+  auto layer = std::make_unique<Layer>();
+  layer->styles = std::move(styles);
+  layer->active.store(active);
+  layer->requested.store(active);
+  layers_.push_back(std::move(layer));
+}
+
+void Engine::request_style(std::size_t index, std::size_t layer) {
+  if (layer < layers_.size() && index < layers_[layer]->styles.size())
+    layers_[layer]->requested.store(index, std::memory_order_release);
+}
+
+template <typename F>
+void Engine::for_each_ingesting(F&& f) {
+  for (const auto& layer : layers_) {
+    f(*layer->styles[layer->active.load(std::memory_order_relaxed)]);
+    const std::size_t outgoing = layer->outgoing.load(std::memory_order_acquire);
+    if (outgoing != kNoStyle) f(*layer->styles[outgoing]);
+  }
+}
+
+AnalysisNeeds Engine::needs_now() const {
+  AnalysisNeeds needs = always_;
+  for (const auto& layer : layers_) {
+    needs |= layer->styles[layer->active.load(std::memory_order_relaxed)]->needs(ingest_params_).analysis;
+    const std::size_t outgoing = layer->outgoing.load(std::memory_order_acquire);
+    if (outgoing != kNoStyle) needs |= layer->styles[outgoing]->needs(ingest_params_).analysis;
+  }
+  return needs;
 }
 
 void Engine::switch_style_if_idle() {
@@ -176,9 +201,17 @@ void Engine::switch_style_if_idle() {
 }
 
 void Engine::catch_up_style() {
-  const std::size_t wanted = requested_.load(std::memory_order_acquire);
-  if (wanted == active_.load(std::memory_order_relaxed)) return;
-  Style& style = *styles_[wanted];
+  for (std::size_t layer = 0; layer < layers_.size(); ++layer) catch_up_layer(layer);
+}
+
+void Engine::catch_up_layer(std::size_t index) {
+  Layer& layer = *layers_[index];
+  const std::size_t wanted = layer.requested.load(std::memory_order_acquire);
+  const std::size_t was = layer.active.load(std::memory_order_relaxed);
+  if (wanted == was) return;
+  // One crossfade at a time: the next switch waits until the main thread lets the outgoing style go.
+  if (layer.outgoing.load(std::memory_order_acquire) != kNoStyle) return;
+  Style& style = *layer.styles[wanted];
   ScopedStage timer(times_, Stage::ingest);
   style.restart();
   const std::int64_t newest = cube_.newest();
@@ -189,8 +222,8 @@ void Engine::catch_up_style() {
     }
     // Frames analysed for the old style may lack fields the new one reads:
     // analyse them again, oldest first (flow seeds and summed-area layers go in order).
-    AnalysisNeeds needs = style.needs(ingest_params_).analysis;
-    needs |= always_;
+    AnalysisNeeds needs = needs_now();
+    needs |= style.needs(ingest_params_).analysis;
     const std::int64_t oldest = cube_.oldest();
     bool missing = false;
     for (std::int64_t n = oldest; n <= newest; ++n) {
@@ -212,7 +245,8 @@ void Engine::catch_up_style() {
     for (std::int64_t n = oldest; n <= newest; ++n) style.ingest(cube_, n, ingest_params_);
   }
   if (ended_.load(std::memory_order_acquire) && last_.load() >= 0) style.end_of_stream(last_.load());
-  active_.store(wanted, std::memory_order_release);
+  if (keep_outgoing_) layer.outgoing.store(was, std::memory_order_release);
+  layer.active.store(wanted, std::memory_order_release);
 }
 
 void Engine::take(capture::Frame frame) {
@@ -225,9 +259,7 @@ void Engine::take(capture::Frame frame) {
     std::lock_guard lock(params_mutex_);
     ingest_params_ = published_params_;
   }
-  Style& style = *styles_[active_.load(std::memory_order_relaxed)];
-  AnalysisNeeds needs = style.needs(ingest_params_).analysis;
-  needs |= always_;
+  const AnalysisNeeds needs = needs_now();
   CubeSlot& slot = cube_.prepare(n, std::move(frame));
   {
     ScopedStage timer(times_, Stage::analysis);
@@ -241,11 +273,11 @@ void Engine::take(capture::Frame frame) {
   }
   cube_.publish(n);
   ScopedStage timer(times_, Stage::ingest);
-  styles_[active_.load(std::memory_order_relaxed)]->ingest(cube_, n, ingest_params_);
+  for_each_ingesting([&](Style& style) { style.ingest(cube_, n, ingest_params_); });
 }
 
 void Engine::finish(std::int64_t last) {
-  if (last >= 0) styles_[active_.load(std::memory_order_relaxed)]->end_of_stream(last);
+  if (last >= 0) for_each_ingesting([&](Style& style) { style.end_of_stream(last); });
   last_.store(last, std::memory_order_release);
   ended_.store(true, std::memory_order_release);
 }

@@ -31,7 +31,8 @@ struct EngineOptions {
 class Engine {
  public:
   // `source` must be open. The styles and `params` outlive the engine; frames
-  // are ingested into the active style only (first: `styles[active]`).
+  // are ingested into the active style only (first: `styles[active]`), of
+  // layer 0 and of any layer added.
   Engine(std::unique_ptr<capture::FrameSource> source, std::vector<Style*> styles, std::size_t active,
          const ParamSet& params, const EngineOptions& options);
   ~Engine();
@@ -69,14 +70,28 @@ class Engine {
   // the analysis thread picks them up before its next frame.
   void publish_params(const ParamSnapshot& snapshot);
 
-  // Main thread: switch to styles[index]. The analysis side restarts it,
-  // ingests every frame the cube holds, then makes it active; until then
-  // active_style() is still the old one, so the main thread never slices a
-  // style that has not caught up.
-  void request_style(std::size_t index);
-  std::size_t active_style() const { return active_.load(std::memory_order_acquire); }
-  Style& style(std::size_t index) const { return *styles_[index]; }
-  std::size_t style_count() const { return styles_.size(); }
+  // Before start(): a second layer (layer 1, "b"), its own instances of
+  // the styles, `active` first. Frames are ingested into every layer's
+  // active style (the analysis is shared: it computes what any of them needs).
+  void add_layer(std::vector<Style*> styles, std::size_t active);
+  std::size_t layer_count() const { return layers_.size(); }
+
+  // Main thread: switch layer `layer` to its styles[index]. The analysis
+  // side restarts it, ingests every frame the cube holds, then makes it
+  // active; until then active_style() is still the old one, so the main
+  // thread never slices a style that has not caught up.
+  void request_style(std::size_t index, std::size_t layer = 0);
+  std::size_t active_style(std::size_t layer = 0) const {
+    return layers_[layer]->active.load(std::memory_order_acquire);
+  }
+  Style& style(std::size_t index, std::size_t layer = 0) const { return *layers_[layer]->styles[index]; }
+  std::size_t style_count() const { return layers_[0]->styles.size(); }
+  // Before start(): a style switched away from keeps being ingested (the
+  // outgoing style, so a crossfade can show it running) until the main
+  // thread lets it go with release_outgoing(); a further switch on that
+  // layer waits until then. Off: the old style stops at once.
+  void keep_outgoing(bool keep) { keep_outgoing_ = keep; }
+  void release_outgoing(std::size_t layer) { layers_[layer]->outgoing.store(kNoStyle, std::memory_order_release); }
   // Main thread, when no analysis thread runs (render, or live after the
   // stream ended): carries out a requested switch now.
   void switch_style_if_idle();
@@ -105,15 +120,28 @@ class Engine {
   void finish(std::int64_t last);
   void fail(const std::string& message);
   void fail_recording(const std::string& message);
-  // Analysis side: carries out a requested style switch.
+  // Analysis side: carries out the requested style switches.
   void catch_up_style();
+  void catch_up_layer(std::size_t layer);
+  // Analysis side: what every style being ingested needs, and always_.
+  AnalysisNeeds needs_now() const;
+  // Analysis side: calls f(style) for every style being ingested.
+  template <typename F>
+  void for_each_ingesting(F&& f);
+
+  static constexpr std::size_t kNoStyle = static_cast<std::size_t>(-1);
+  struct Layer {
+    std::vector<Style*> styles;
+    std::atomic<std::size_t> active{0};
+    std::atomic<std::size_t> requested{0};
+    std::atomic<std::size_t> outgoing{kNoStyle};  // still ingested while a crossfade shows it
+  };
 
   std::unique_ptr<capture::FrameSource> source_;
   capture::SourceInfo info_;
-  std::vector<Style*> styles_;
+  std::vector<std::unique_ptr<Layer>> layers_;
+  bool keep_outgoing_ = false;
   capture::InputRecorder* recorder_ = nullptr;
-  std::atomic<std::size_t> active_{0};
-  std::atomic<std::size_t> requested_{0};
   std::atomic<bool> analysis_done_{false};
   VideoCube cube_;
   FrameAnalyser analyser_;

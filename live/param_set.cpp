@@ -35,6 +35,7 @@ std::string number_text(double value) {
 }  // namespace
 
 ParamId ParamSet::add(ParamSpec spec) {
+  spec.name = prefix_ + spec.name;
   if (find(spec.name)) throw std::logic_error("parameter declared twice: " + spec.name);
   specs_.push_back(std::move(spec));
   values_.push_back(specs_.back().default_value);

@@ -19,7 +19,7 @@ enum class ReadAt { slice, ingest };  // DESIGN.md section 3, "Controls in time"
 enum class Curve { linear, exponential };  // how a 0..1 controller maps onto the range
 
 struct ParamSpec {
-  std::string name;  // full name without layer prefix: "mosaic.zoom", "mosaic.zoom.var"
+  std::string name;  // full name: "mosaic.zoom", "mosaic.zoom.var", layer b's "b.mosaic.zoom"
   ParamType type = ParamType::real;
   double min = 0.0;
   double max = 1.0;
@@ -68,6 +68,9 @@ class ParamSet {
   ParamId add_choice(std::string name, std::vector<std::string> choices, int default_index,
                      std::string description, ReadAt read_at = ReadAt::slice);
 
+  // While set (start-up), every name declared gets this prefix: a second
+  // layer's styles declare their controls as "b.style.param" (DESIGN.md "Names").
+  void set_prefix(std::string prefix) { prefix_ = std::move(prefix); }
   std::optional<ParamId> find(std::string_view name) const;
   const ParamSpec& spec(ParamId id) const { return specs_[static_cast<std::size_t>(id)]; }
   const std::vector<ParamSpec>& specs() const { return specs_; }
@@ -111,6 +114,7 @@ class ParamSet {
 
   std::vector<ParamSpec> specs_;
   std::vector<double> values_;
+  std::string prefix_;
 
   struct Posted {
     ParamId id;

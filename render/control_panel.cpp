@@ -23,13 +23,19 @@ constexpr double kLfoDivisions[] = {0.25, 0.5, 1.0, 2.0, 4.0, 8.0};
 constexpr const char* kLfoDivisionNames[] = {"1/16", "1/8", "1/4 (beat)", "1/2", "bar", "2 bars"};
 
 // "mosaic" of "mosaic.zoom"; the whole name when it has no dot.
+// Layer b's controls ("b.style.param") are sections of their own ("b.style").
+std::size_t section_end(std::string_view name) {
+  const std::size_t from = name.substr(0, 2) == "b." ? 2 : 0;
+  return name.find('.', from);
+}
+
 std::string_view section_of(std::string_view name) {
-  const std::size_t dot = name.find('.');
+  const std::size_t dot = section_end(name);
   return dot == std::string_view::npos ? name : name.substr(0, dot);
 }
 
 std::string_view short_name(std::string_view name) {
-  const std::size_t dot = name.find('.');
+  const std::size_t dot = section_end(name);
   return dot == std::string_view::npos ? name : name.substr(dot + 1);
 }
 
@@ -295,7 +301,9 @@ void ControlPanel::draw(const live::ParamSet& params, const PanelStatus& status,
 
   // The parameters, one section per prefix; mean and spread side by side.
   for (const Section& section : sections_) {
-    if (!ImGui::CollapsingHeader(section.title.c_str(), ImGuiTreeNodeFlags_DefaultOpen)) continue;
+    // Layer b's sections start closed: a second copy of every style's controls.
+    const bool layer_b = section.title.substr(0, 2) == "b.";
+    if (!ImGui::CollapsingHeader(section.title.c_str(), layer_b ? 0 : ImGuiTreeNodeFlags_DefaultOpen)) continue;
     for (live::ParamId id : section.means) draw_parameter(params, id, status, requests);
   }
 

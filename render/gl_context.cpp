@@ -196,6 +196,14 @@ void WindowContext::end_frame() {
   glfwSwapBuffers(window_);
 }
 
+double WindowContext::refresh_rate() const {
+  int count = 0;
+  GLFWmonitor** monitors = glfwGetMonitors(&count);
+  GLFWmonitor* monitor = (monitor_ >= 0 && monitor_ < count) ? monitors[monitor_] : glfwGetPrimaryMonitor();
+  const GLFWvidmode* mode = monitor ? glfwGetVideoMode(monitor) : nullptr;
+  return mode && mode->refreshRate > 0 ? static_cast<double>(mode->refreshRate) : 0.0;
+}
+
 void WindowContext::set_fullscreen(bool fullscreen) {
   if (fullscreen == fullscreen_) return;
   if (fullscreen) {

@@ -48,6 +48,9 @@ class WindowContext final : public GlContext {
   void request_close();
   const std::vector<int>& keys_pressed() const { return keys_; }
   void framebuffer_size(int& width, int& height) const;
+  // The refresh rate of the monitor the window is on (fullscreen) or of the
+  // primary monitor, in Hz; 0 when the display does not say.
+  double refresh_rate() const;
 
   // Between the frame's blit and end_frame(): Dear ImGui may be drawn.
   void begin_gui();

@@ -29,6 +29,7 @@ class RenderTarget {
   // they draw through the colour-only framebuffer, so the depth they read
   // is not attached to what they draw into.
   GLuint depth_texture() const { return depth_; }
+  GLuint colour_texture() const { return colour_; }  // RGBA8, GL rows (bottom up)
   void bind_colour_only() const;
 
   // Reads the current contents as RGB8, row 0 at the top, into `out`

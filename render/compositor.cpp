@@ -1,0 +1,58 @@
+// Compositor: see compositor.hpp.
+#include "render/compositor.hpp"
+
+namespace cubism::render {
+
+Compositor::Compositor(ShaderLibrary& shaders) : program_(shaders.load("cell_edges.vert", "compose.frag")) {
+  glGenVertexArrays(1, &empty_vao_);
+}
+
+Compositor::~Compositor() { glDeleteVertexArrays(1, &empty_vao_); }
+
+void Compositor::compose(const ComposeInputs& in, RenderTarget& out) {
+  const GLuint id = program_.id();
+  if (generation_ != program_.generation()) {
+    generation_ = program_.generation();
+    a_ = glGetUniformLocation(id, "u_a");
+    a_outgoing_ = glGetUniformLocation(id, "u_a_outgoing");
+    b_ = glGetUniformLocation(id, "u_b");
+    b_outgoing_ = glGetUniformLocation(id, "u_b_outgoing");
+    held_ = glGetUniformLocation(id, "u_held");
+    has_ = glGetUniformLocation(id, "u_has");
+    weights_ = glGetUniformLocation(id, "u_weights");
+    blend_ = glGetUniformLocation(id, "u_blend");
+    post_ = glGetUniformLocation(id, "u_post");
+    post_values_ = glGetUniformLocation(id, "u_post_values");
+  }
+  out.bind();
+  out.invalidate();
+  glDisable(GL_BLEND);
+  glDisable(GL_DEPTH_TEST);
+  glUseProgram(id);
+  // Units 3..7: the renderer keeps 0..2 (frames, patterns, depth).
+  const RenderTarget* pictures[] = {in.a, in.a_outgoing ? in.a_outgoing : in.a, in.b ? in.b : in.a,
+                                    in.b_outgoing ? in.b_outgoing : in.a, in.held ? in.held : in.a};
+  const GLint locations[] = {a_, a_outgoing_, b_, b_outgoing_, held_};
+  for (int i = 0; i < 5; ++i) {
+    glActiveTexture(GL_TEXTURE3 + i);
+    glBindTexture(GL_TEXTURE_2D, pictures[i]->colour_texture());
+    glUniform1i(locations[i], 3 + i);
+  }
+  glUniform4i(has_, in.a_outgoing ? 1 : 0, in.b ? 1 : 0, in.b && in.b_outgoing ? 1 : 0,
+              in.held && in.held_weight > 0.0f ? 1 : 0);
+  glUniform4f(weights_, in.a_weight, in.b_weight, in.mix.crossfade, in.held_weight);
+  glUniform1i(blend_, static_cast<int>(in.mix.blend));
+  glUniform1i(post_, in.mix.post_is_identity() ? 0 : 1);
+  glUniform4f(post_values_, in.mix.brightness, in.mix.contrast, in.mix.saturation, in.mix.master);
+  glBindVertexArray(empty_vao_);
+  glDrawArrays(GL_TRIANGLES, 0, 3);
+  glBindVertexArray(0);
+  for (int i = 4; i >= 0; --i) {
+    glActiveTexture(GL_TEXTURE3 + i);
+    glBindTexture(GL_TEXTURE_2D, 0);
+  }
+  glActiveTexture(GL_TEXTURE0);
+  glEnable(GL_BLEND);
+}
+
+}  // namespace cubism::render

@@ -1,0 +1,46 @@
+// The final picture from the layers' pictures: each layer a crossfade of
+// its outgoing and incoming style while a style switch lasts, layer b
+// blended over layer a by the crossfader (live::MixSettings), a held
+// picture fading out after a freeze's release, then the post controls and
+// the master fader. One full-frame pass (shaders/compose.frag); every
+// picture is a RenderTarget of the output's size. GL thread only.
+#pragma once
+
+#include <cstdint>
+
+#include "live/mix.hpp"
+#include "render/render_target.hpp"
+#include "render/shader_library.hpp"
+
+namespace cubism::render {
+
+struct ComposeInputs {
+  const RenderTarget* a = nullptr;            // required
+  const RenderTarget* a_outgoing = nullptr;   // while layer a switches style
+  float a_weight = 1.0f;                      // the incoming style's share
+  const RenderTarget* b = nullptr;            // layer b, if shown
+  const RenderTarget* b_outgoing = nullptr;
+  float b_weight = 1.0f;
+  const RenderTarget* held = nullptr;         // the picture a freeze held, while its release fades
+  float held_weight = 0.0f;
+  live::MixSettings mix;
+};
+
+class Compositor {
+ public:
+  explicit Compositor(ShaderLibrary& shaders);
+  ~Compositor();
+  Compositor(const Compositor&) = delete;
+  Compositor& operator=(const Compositor&) = delete;
+
+  void compose(const ComposeInputs& inputs, RenderTarget& out);
+
+ private:
+  ShaderProgram& program_;
+  std::uint64_t generation_ = 0;
+  GLint a_ = -1, a_outgoing_ = -1, b_ = -1, b_outgoing_ = -1, held_ = -1;
+  GLint has_ = -1, weights_ = -1, blend_ = -1, post_ = -1, post_values_ = -1;
+  GLuint empty_vao_ = 0;
+};
+
+}  // namespace cubism::render
