@@ -72,8 +72,9 @@ std::string parse_preset(std::string_view text, std::string_view source, const l
   const std::string prefix = parsed.style + ".";
   for (const auto& [key, node] : *values) {
     const std::string name(key.str());
-    if (name.rfind(prefix, 0) != 0)
-      return at(source, key.source(), "`" + name + "` is not a parameter of style " + parsed.style);
+    // The style's own, or the shared mix and post controls (a look may set the crossfader or the saturation).
+    if (name.rfind(prefix, 0) != 0 && name.rfind("mix.", 0) != 0 && name.rfind("post.", 0) != 0)
+      return at(source, key.source(), "`" + name + "` is not a parameter of style " + parsed.style + " (nor mix.*, post.*)");
     std::string value;
     if (!value_text(node, value)) return at(source, node.source(), name + ": expected a number, true/false or a name");
     live::ParamId id = -1;

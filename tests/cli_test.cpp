@@ -113,6 +113,17 @@ TEST(CommandLine, StylesListsEveryParameterAsJson) {
                            "mosaic.rotation.var", "mosaic.zoom", "mosaic.zoom.var", "mosaic.time_offset",
                            "mosaic.time_offset.var", "mosaic.gap_fill", "mosaic.texture"})
     EXPECT_TRUE(names.count(name)) << name;
+  // The mix section beside the styles: the crossfader and the post controls.
+  std::set<std::string> mix, sections;
+  for (const nlohmann::json& section : styles) {
+    sections.insert(section["name"].get<std::string>());
+    if (section["name"] == "mix")
+      for (const nlohmann::json& p : section["parameters"]) mix.insert(p["name"].get<std::string>());
+  }
+  EXPECT_TRUE(sections.count("timeslice"));
+  for (const char* name : {"mix.crossfade", "mix.blend", "mix.switch_time", "mix.master", "post.brightness",
+                           "post.contrast", "post.saturation", "post.freeze_release"})
+    EXPECT_TRUE(mix.count(name)) << name;
 }
 
 TEST(CommandLine, RenderWritesAnMp4WithEveryFrameAndAPngFolder) {

@@ -17,6 +17,7 @@
 #include "controllers/control_log.hpp"
 #include "controllers/presets.hpp"
 #include "live/engine.hpp"
+#include "live/mix.hpp"
 #include "live/style.hpp"
 #include "test_support.hpp"
 
@@ -78,6 +79,20 @@ TEST(PresetFile, ReadsValuesByNameAndRoundTrips) {
   Preset read;
   ASSERT_EQ(parse_preset(format_preset(captured, m.params), "all.toml", m.params, read), "");
   EXPECT_EQ(read.values, captured.values);
+}
+
+TEST(PresetFile, MayHoldTheSharedMixAndPostControlsButNoOtherStyles) {
+  MosaicParams m;
+  live::declare_mix_params(m.params);
+  Preset preset;
+  ASSERT_EQ(parse_preset(std::string(kCalm) + "\"post.saturation\" = 1.3\n\"mix.crossfade\" = 0.25\n", "look.toml",
+                         m.params, preset), "");
+  EXPECT_EQ(value_of(preset, *m.params.find("post.saturation")), 1.3);
+  EXPECT_EQ(value_of(preset, *m.params.find("mix.crossfade")), 0.25);
+  Preset refused;
+  EXPECT_NE(parse_preset(std::string(kCalm) + "\"voronoi.seeds\" = 3\n", "bad.toml", m.params, refused)
+                .find("is not a parameter of style mosaic"),
+            std::string::npos);
 }
 
 TEST(PresetFile, EachMalformedFileSaysWhereAndWhat) {
