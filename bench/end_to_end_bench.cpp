@@ -84,6 +84,7 @@ int main(int argc, char** argv) {
       {"timeslice defaults, end to end to H.264", "timeslice", {}, true},
       {"mosaic 16x12 + layer b timeslice, mixed", "mosaic", {"mosaic.grid_x=16", "mosaic.grid_y=12", "mix.crossfade=0.5"}, false, "timeslice"},
       {"timeslice + layer b mosaic 16x12, mixed", "timeslice", {"b.mosaic.grid_x=16", "b.mosaic.grid_y=12", "mix.crossfade=0.5"}, false, "mosaic"},
+      {"mosaic 16x12 + layer b mosaic 16x12, mixed", "mosaic", {"mosaic.grid_x=16", "mosaic.grid_y=12", "b.mosaic.grid_x=16", "b.mosaic.grid_y=12", "mix.crossfade=0.5"}, false, "mosaic"},
       {"mosaic 16x12, post saturation 1.5", "mosaic", {"mosaic.grid_x=16", "mosaic.grid_y=12", "post.saturation=1.5"}, false},
   };
 

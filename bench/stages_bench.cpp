@@ -26,6 +26,7 @@
 #include "live/style.hpp"
 #include "live/video_cube.hpp"
 #include "live/arrangement.hpp"
+#include "live/edge_snap.hpp"
 #include "live/engine.hpp"
 #include "live/styles/mondrian.hpp"
 #include "live/styles/voronoi.hpp"
@@ -217,6 +218,21 @@ void BM_Arrangement(benchmark::State& state) {
   state.counters["polygons"] = static_cast<double>(arrangement.polygons.size());
 }
 BENCHMARK(BM_Arrangement)->Arg(8)->Arg(32)->Arg(64)->Unit(benchmark::kMillisecond);
+
+// The shard editor's "snap to edge": one line on a 640x480 frame of the
+// street clip (an editing action, not per frame).
+void BM_EdgeSnap(benchmark::State& state) {
+  std::string error;
+  auto source = capture::make_source(std::string(CUBISM_RECORDINGS_DIR) + "/street-640x480.mp4", {}, error);
+  if (!source || !source->open().empty()) {
+    state.SkipWithError("no street clip");
+    return;
+  }
+  const capture::Frame frame = source->next(std::chrono::seconds(5)).frame;
+  const live::LineKey line{0.0, {0.30, 0.0}, {0.42, 1.0}};
+  for (auto _ : state) benchmark::DoNotOptimize(live::snap_to_edge(*frame.pixels, line));
+}
+BENCHMARK(BM_EdgeSnap)->Unit(benchmark::kMillisecond);
 
 // Storing a frame into the cube ring (prepare + publish).
 void BM_CubeStore(benchmark::State& state) {
