@@ -380,6 +380,14 @@ class Mixer {
       gpu_.draw(layers_[0].batch, gpu_.target);
       return;
     }
+    // Only the crossfader, normal blend: a straight into the target, b laid over it (a pass cheaper than composing).
+    if (show_b_ && !layers_[0].from && !layers_[1].from && held_weight_ <= 0.0f && mix_.blend == live::Blend::normal &&
+        mix_.post_is_identity()) {
+      gpu_.draw(layers_[0].batch, gpu_.target);
+      gpu_.draw(layers_[1].batch, ensure(layers_[1].picture));
+      gpu_.compositor.lay_over(*layers_[1].picture, mix_.crossfade, gpu_.target);
+      return;
+    }
     render::ComposeInputs inputs;
     inputs.mix = mix_;
     inputs.a = draw_layer(0, inputs.a_outgoing, inputs.a_weight);

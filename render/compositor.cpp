@@ -3,7 +3,9 @@
 
 namespace cubism::render {
 
-Compositor::Compositor(ShaderLibrary& shaders) : program_(shaders.load("cell_edges.vert", "compose.frag")) {
+Compositor::Compositor(ShaderLibrary& shaders)
+    : program_(shaders.load("cell_edges.vert", "compose.frag")),
+      over_program_(shaders.load("cell_edges.vert", "compose.frag", {"B_OVER_TARGET"})) {
   glGenVertexArrays(1, &empty_vao_);
 }
 
@@ -53,6 +55,30 @@ void Compositor::compose(const ComposeInputs& in, RenderTarget& out) {
   }
   glActiveTexture(GL_TEXTURE0);
   glEnable(GL_BLEND);
+}
+
+void Compositor::lay_over(const RenderTarget& b, float crossfade, RenderTarget& out) {
+  const GLuint id = over_program_.id();
+  if (over_generation_ != over_program_.generation()) {
+    over_generation_ = over_program_.generation();
+    over_b_ = glGetUniformLocation(id, "u_b");
+  }
+  out.bind();
+  out.invalidate();
+  glDisable(GL_DEPTH_TEST);
+  glEnable(GL_BLEND);
+  glBlendColor(0.0f, 0.0f, 0.0f, crossfade);
+  glBlendFunc(GL_CONSTANT_ALPHA, GL_ONE_MINUS_CONSTANT_ALPHA);
+  glUseProgram(id);
+  glActiveTexture(GL_TEXTURE3);
+  glBindTexture(GL_TEXTURE_2D, b.colour_texture());
+  glUniform1i(over_b_, 3);
+  glBindVertexArray(empty_vao_);
+  glDrawArrays(GL_TRIANGLES, 0, 3);
+  glBindVertexArray(0);
+  glBindTexture(GL_TEXTURE_2D, 0);
+  glActiveTexture(GL_TEXTURE0);
+  glBlendFunc(GL_SRC_ALPHA, GL_ONE_MINUS_SRC_ALPHA);
 }
 
 }  // namespace cubism::render

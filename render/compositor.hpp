@@ -34,9 +34,17 @@ class Compositor {
   Compositor& operator=(const Compositor&) = delete;
 
   void compose(const ComposeInputs& inputs, RenderTarget& out);
+  // The fast path of the normal blend with nothing else to do (no switch,
+  // no held picture, post controls at rest): `out` already holds layer a;
+  // lays `b` over it at `crossfade` by fixed-function blending, one texture
+  // read a pixel instead of two and no picture for layer a.
+  void lay_over(const RenderTarget& b, float crossfade, RenderTarget& out);
 
  private:
   ShaderProgram& program_;
+  ShaderProgram& over_program_;
+  std::uint64_t over_generation_ = 0;
+  GLint over_b_ = -1;
   std::uint64_t generation_ = 0;
   GLint a_ = -1, a_outgoing_ = -1, b_ = -1, b_outgoing_ = -1, held_ = -1;
   GLint has_ = -1, weights_ = -1, blend_ = -1, post_ = -1, post_values_ = -1;

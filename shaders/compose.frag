@@ -22,6 +22,12 @@ vec3 at(sampler2D picture, ivec2 p) { return texelFetch(picture, p, 0).rgb; }
 
 void main() {
   ivec2 p = ivec2(gl_FragCoord.xy);
+#ifdef B_OVER_TARGET
+  // The fast path: layer a is already in the target; fixed-function
+  // blending by the crossfader (constant alpha) lays layer b over it.
+  out_colour = vec4(at(u_b, p), 1.0);
+  return;
+#endif
   vec3 a = at(u_a, p);
   if (u_has.x != 0) a = mix(at(u_a_outgoing, p), a, u_weights.x);
   vec3 c = a;
