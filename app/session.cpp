@@ -164,6 +164,7 @@ struct Gpu {
   render::FrameRing ring;
   render::FrameRing second_ring;  // --input2's frames
   double second_shift = 0.0;      // the second stream's frame for cube time t is t + second_shift
+  bool second_aligned = false;
   render::RenderTarget target;
   render::AnalysisOverlay overlay;
 
@@ -176,7 +177,12 @@ struct Gpu {
     ring.sync(engine.cube());
     if (const live::VideoCube* second = engine.second_cube()) {
       second_ring.sync(*second);
-      second_shift = live_run ? static_cast<double>(second_ring.newest() - ring.newest()) : 0.0;
+      // Held until the two streams drift more than a frame apart: their
+      // frames arrive at different moments, and a shift that flips by one
+      // each frame would repeat and skip the second stream's frames.
+      const double measured = live_run ? static_cast<double>(second_ring.newest() - ring.newest()) : 0.0;
+      if (!second_aligned || std::abs(measured - second_shift) > 1.0) second_shift = measured;
+      second_aligned = second_ring.newest() >= 0 && ring.newest() >= 0;
     }
   }
   bool has_second() const { return second_ring.texture() != 0 && second_ring.newest() >= second_ring.oldest(); }
@@ -332,6 +338,7 @@ class Mixer {
         if (layer.weight >= 1.0f) {  // the crossfade is over: the old style may go
           layer.from.reset();
           engine_.release_outgoing(index);
+          engine_.switch_style_if_idle();  // a switch asked for during the fade, where no ingest will come to do it
         }
       }
     }
@@ -844,9 +851,12 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
   double output_fps = 0.0;
   // The shard editor, over the picture while the shards style shows; its
   // edits go to the style (both on this thread).
-  live::ShardsStyle* shards = nullptr;
+  live::ShardsStyle* shards = nullptr;     // layer a's: the set the editor starts from
+  live::ShardsStyle* shards_b = nullptr;   // layer b's gets the same edits
   for (const auto& style : p.styles)
     if (auto* s = dynamic_cast<live::ShardsStyle*>(style.get())) shards = s;
+  for (const auto& style : p.styles_b)
+    if (auto* s = dynamic_cast<live::ShardsStyle*>(style.get())) shards_b = s;
   std::unique_ptr<render::ShardEditor> shard_editor;
   double shown_t = 0.0, shown_beats = 0.0;
   // Stepping and scrubbing (keys , and ., the editor's timeline): a freeze at a chosen time.
@@ -880,7 +890,10 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
                            {static_cast<float>(box.x) / sx, static_cast<float>(fh - box.y - box.height) / sy,
                             static_cast<float>(box.width) / sx, static_cast<float>(box.height) / sy},
                            timeline);
-        if (shard_editor->take_changed()) shards->set_shards(shard_editor->set());
+        if (shard_editor->take_changed()) {
+          shards->set_shards(shard_editor->set());
+          if (shards_b) shards_b->set_shards(shard_editor->set());
+        }
         if (const std::optional<double> seek = shard_editor->take_seek()) seek_to = seek;
         if (shard_editor->take_play()) play_on = true;
       }

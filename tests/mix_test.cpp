@@ -141,6 +141,25 @@ TEST(StyleSwitch, IsACrossfadeOfTheOldAndTheNewWhichEntersFullyFormed) {
   EXPECT_EQ(cut[20].rgb, new_look[20].rgb) << "the incoming style entered fully formed";
 }
 
+// A switch asked for during a fade waits for it, then happens, even when
+// the input has ended and no more frames come to carry it out.
+TEST(StyleSwitch, ASwitchAskedForDuringAFadeFollowsItAtTheEndOfTheInput) {
+  test::TempFolder folder("switch-in-fade");
+  const std::filesystem::path log = folder.path() / "two.jsonl";
+  std::ofstream(log) << R"({"t": 20.0, "source": "action", "action": "style", "target": "voronoi"})" << "\n"
+                     << R"({"t": 22.0, "source": "action", "action": "style", "target": "mondrian"})" << "\n";
+  app::SessionOptions o = options_for("mosaic", {"mix.switch_time=0.4"}, 36);
+  o.input = "synth:pan?frames=36";  // the last ingest is at t = 26, before the first fade ends at 30
+  o.controls_file = log.string();
+  const auto frames = test::rendered_frames(o);
+  ASSERT_EQ(frames.size(), 36u);
+  app::SessionOptions alone = options_for("voronoi", {}, 36);
+  alone.input = o.input;
+  const auto voronoi = test::rendered_frames(alone);
+  EXPECT_EQ(frames[30].rgb, voronoi[30].rgb) << "the first fade is over";
+  EXPECT_GT(difference(frames[35], voronoi[35]), 1.0) << "and the second switch has begun";
+}
+
 // Layer b switches on its own: an OSC /cubism/b/style at t = 5 (replayed
 // from a control log) turns layer b from mosaic to voronoi; layer a stays.
 TEST(StyleSwitch, LayerBSwitchesByOscAndLayerAStays) {
