@@ -29,7 +29,10 @@ set(CUBISM_RECORDINGS_DIR "${CMAKE_SOURCE_DIR}/recordings")
 file(GLOB CAPTURE_SOURCES CONFIGURE_DEPENDS capture/*.cpp)
 add_library(cubism_capture STATIC ${CAPTURE_SOURCES})
 target_include_directories(cubism_capture PUBLIC ${CMAKE_SOURCE_DIR})
-target_link_libraries(cubism_capture PUBLIC Threads::Threads PRIVATE opencv_core opencv_imgproc opencv_videoio)
+pkg_check_modules(TURBOJPEG REQUIRED IMPORTED_TARGET libturbojpeg)
+pkg_check_modules(LIBCAMERA REQUIRED IMPORTED_TARGET libcamera)
+target_link_libraries(cubism_capture PUBLIC Threads::Threads PRIVATE opencv_core opencv_imgproc opencv_videoio
+                      PkgConfig::TURBOJPEG PkgConfig::LIBCAMERA)
 
 # live: the instrument's core, no GL.
 file(GLOB LIVE_SOURCES CONFIGURE_DEPENDS live/*.cpp live/styles/*.cpp)

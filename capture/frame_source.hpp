@@ -4,6 +4,7 @@
 #pragma once
 
 #include <chrono>
+#include <cstdint>
 #include <memory>
 #include <string>
 
@@ -38,10 +39,22 @@ struct SourceInfo {
   std::string warning;
 };
 
+// What a camera is asked for (`--camera-size`, `--camera-fps`, `--wait-camera`) and how it is recovered.
+struct CameraRequest {
+  int width = 1280;
+  int height = 720;
+  double fps = 30.0;
+  bool wait = false;          // a camera not there at start is waited for (else: an error)
+  int stall_ms = 2000;        // no frame for this long: the camera is lost
+  int first_retry_ms = 250;   // back-off between reopen attempts, doubling ...
+  int max_retry_ms = 4000;    // ... up to this
+};
+
 // How a source is driven.
 struct SourceOptions {
   bool paced = false;  // true: deliver at the source's own rate (live); false: as fast as possible (render)
   bool loop = false;   // true: restart at the end instead of ending (live only; never in render)
+  CameraRequest camera;
 };
 
 class FrameSource {
@@ -56,12 +69,15 @@ class FrameSource {
   virtual void close() = 0;
   // Valid after a successful open().
   virtual SourceInfo describe() const = 0;
+  // Cameras: how many times it was lost and recovered (or is being recovered) so far.
+  virtual std::int64_t outages() const { return 0; }
 };
 
 // Makes the source an input URI names (DESIGN.md "Names"):
 //   a file path (anything FFmpeg decodes), or
-//   synth:ball | synth:pan | synth:index, with optional ?size=WxH&fps=F&frames=N
-//     (defaults 320x240, 25 fps, endless).
+//   synth:ball | synth:pan | synth:index | synth:halves, with optional ?size=WxH&fps=F&frames=N
+//     (defaults 320x240, 25 fps, endless), or
+//   v4l2:/dev/videoN | v4l2:BY-ID-NAME | v4l2:CARD, or libcamera:ID | libcamera:INDEX (cameras).
 // Returns nullptr and sets `error` when the URI is malformed or names an unknown scheme.
 std::unique_ptr<FrameSource> make_source(const std::string& uri, const SourceOptions& options, std::string& error);
 

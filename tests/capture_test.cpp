@@ -360,7 +360,7 @@ TEST(SyntheticSource, FramesQueryEndsAfterExactlyN) {
 }
 
 TEST(SyntheticSource, LoopRestartsTheSceneAndKeepsNumbering) {
-  auto source = open_source("synth:index?frames=5", SourceOptions{.paced = false, .loop = true});
+  auto source = open_source("synth:index?frames=5", SourceOptions{.paced = false, .loop = true, .camera = {}});
   ASSERT_NE(source, nullptr);
   NextStatus last{};
   const std::vector<Frame> frames = drain(*source, 12, last);
@@ -373,7 +373,7 @@ TEST(SyntheticSource, LoopRestartsTheSceneAndKeepsNumbering) {
 }
 
 TEST(SyntheticSource, PacedDeliversAtItsRateAndTimesOut) {
-  auto source = open_source("synth:index?fps=50", SourceOptions{.paced = true, .loop = false});
+  auto source = open_source("synth:index?fps=50", SourceOptions{.paced = true, .loop = false, .camera = {}});
   ASSERT_NE(source, nullptr);
   const auto start = std::chrono::steady_clock::now();
   ASSERT_EQ(source->next(milliseconds(1000)).status, NextStatus::frame);  // frame 0 is due at once
@@ -520,7 +520,7 @@ TEST(FileSource, LoopsWithConsecutiveNumbers) {
   ScratchDir dir;
   const fs::path clip = dir / "out.mp4";
   ASSERT_TRUE(make_test_clip(clip));
-  FileSource source(clip.string(), SourceOptions{.paced = false, .loop = true});
+  FileSource source(clip.string(), SourceOptions{.paced = false, .loop = true, .camera = {}});
   ASSERT_EQ(source.open(), "");
   NextStatus last{};
   const std::vector<Frame> frames = drain(source, 45, last);
@@ -558,7 +558,7 @@ TEST(FileSource, PacedTimesOutBeforeTheNextFrameIsDue) {
   ScratchDir dir;
   const fs::path clip = dir / "out.mp4";
   ASSERT_TRUE(make_test_clip(clip));
-  FileSource source(clip.string(), SourceOptions{.paced = true, .loop = false});
+  FileSource source(clip.string(), SourceOptions{.paced = true, .loop = false, .camera = {}});
   ASSERT_EQ(source.open(), "");
   const auto start = std::chrono::steady_clock::now();
   EXPECT_EQ(source.next(milliseconds(1000)).status, NextStatus::frame);

@@ -300,7 +300,7 @@ TEST(RecordInput, KeepsUpAt320x240For100Frames) {
   // A paced source at 50 fps: twice the default live rate, 2 s in all.
   std::string error;
   std::unique_ptr<FrameSource> source =
-      make_source("synth:ball?size=320x240&fps=50&frames=100", SourceOptions{.paced = true, .loop = false}, error);
+      make_source("synth:ball?size=320x240&fps=50&frames=100", SourceOptions{.paced = true, .loop = false, .camera = {}}, error);
   ASSERT_NE(source, nullptr) << error;
   ASSERT_EQ(source->open(), "");
   InputRecorder recorder;
@@ -420,7 +420,7 @@ TEST(RecordInput, LoopingPlaybackKeepsIndicesAndTimesIncreasing) {
   test::TempFolder dir("record-loop");
   std::vector<Frame> frames;
   const fs::path file = small_take(dir, frames);
-  FileSource source(file.string(), SourceOptions{.paced = false, .loop = true});
+  FileSource source(file.string(), SourceOptions{.paced = false, .loop = true, .camera = {}});
   ASSERT_EQ(source.open(), "");
   const std::vector<Frame> played = drain(source, 12);
   ASSERT_EQ(played.size(), 12u);
