@@ -73,7 +73,7 @@ std::string JpegDecoder::decode(const std::uint8_t* data, std::size_t size, Pixe
     return std::string("a corrupt MJPEG frame: ") + tjGetErrorStr2(h);
   if (out.width != width || out.height != height) out.resize(width, height);
   if (tjDecompress2(h, data, static_cast<unsigned long>(size), out.rgb.data(), width, width * 3, height, TJPF_RGB,
-                    TJFLAG_FASTDCT) != 0 &&
+                    0) != 0 &&
       tjGetErrorCode(h) == TJERR_FATAL)
     return std::string("a corrupt MJPEG frame: ") + tjGetErrorStr2(h);
   return {};

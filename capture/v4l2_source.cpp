@@ -340,7 +340,10 @@ NextResult V4l2Source::next(std::chrono::milliseconds timeout) {
   const bool good = b.index < buffers_.size() && !(b.flags & V4L2_BUF_FLAG_ERROR);
   std::shared_ptr<PixelBuffer> pixels = pool_.acquire(mode_.width, mode_.height);
   const bool converted = good && convert(buffers_[b.index], b.bytesused, *pixels);
-  const std::int64_t stamp = static_cast<std::int64_t>(b.timestamp.tv_sec) * 1000000000 + b.timestamp.tv_usec * 1000;
+  // The driver's capture time, where it is on the monotonic clock (the steady clock's, on Linux).
+  const std::int64_t stamp = (b.flags & V4L2_BUF_FLAG_TIMESTAMP_MASK) == V4L2_BUF_FLAG_TIMESTAMP_MONOTONIC
+                                 ? static_cast<std::int64_t>(b.timestamp.tv_sec) * 1000000000 + b.timestamp.tv_usec * 1000
+                                 : 0;
   if (const int error = device_->ioctl(VIDIOC_QBUF, &b); error != 0) {
     lose("queue: " + errno_text(error));
     return result;

@@ -14,6 +14,8 @@ foreach(source ${TEST_SOURCES})
   set_tests_properties(${name} PROPERTIES ENVIRONMENT "LP_NUM_THREADS=1" TIMEOUT 300)
 endforeach()
 
+target_link_libraries(camera_test PRIVATE PkgConfig::TURBOJPEG)  # the fake camera encodes its MJPEG frames
+
 # MIDI end to end needs a JACK server: a fixture starts one (dummy backend,
 # its own server name) before midi_jack_test and stops it by its pid after.
 set(JACK_PIDFILE ${CMAKE_CURRENT_BINARY_DIR}/jackd.pid)
