@@ -10,6 +10,8 @@
 
 #include "app/session.hpp"
 #include "controllers/bindings.hpp"
+#include "capture/libcamera_source.hpp"
+#include "capture/v4l2_source.hpp"
 #include "controllers/hid_input.hpp"
 #include "controllers/keyboard.hpp"
 #include "controllers/midi_input.hpp"
@@ -19,6 +21,7 @@
 #include "live/mix.hpp"
 #include "live/param_set.hpp"
 #include "live/style.hpp"
+#include "render/gl_context.hpp"
 
 namespace {
 
@@ -44,6 +47,10 @@ void add_common(CLI::App& command, SessionOptions& options, std::string& size) {
   command.add_option("--atlas", options.atlas_file,
                      "a brush image (PNG with alpha; the stroke along x) for impressionist.atlas=file");
   command.add_option("--shards", options.shards_file, "a shard set (JSON: swept lines and ellipses) for the shards style");
+  command.add_option("--camera-size", options.camera_size, "a camera's size, WxH (the nearest mode it has)")
+      ->capture_default_str();
+  command.add_option("--camera-fps", options.camera_fps, "a camera's rate (the nearest it has)")->capture_default_str();
+  command.add_flag("--wait-camera", options.wait_camera, "wait for a camera that is not there yet (else: an error)");
   command.add_option("--input2", options.input2,
                      "a second stream (URI, as --input; live: looped) for shards.side_stream=input2");
   command.add_option("--presets", options.presets_folder,
@@ -54,30 +61,67 @@ void add_common(CLI::App& command, SessionOptions& options, std::string& size) {
                      "depth 0..1 of the range, beats per cycle; repeatable)");
 }
 
-// What controllers this machine offers: MIDI ports (ALSA sequencer, JACK) and
-// HID devices, named as bindings name them.
-int print_devices() {
+// What this machine offers: cameras (V4L2 with their modes, libcamera),
+// monitors, MIDI ports (ALSA sequencer, JACK) and HID devices, named as
+// --input, --monitor and bindings name them; plainly "none" where there are none.
+int print_devices(bool as_json) {
   using cubism::controllers::MidiApi;
+  nlohmann::json json = nlohmann::json::object();
+  auto system = cubism::capture::make_system_v4l2();
+  nlohmann::json v4l2 = nlohmann::json::array();
+  std::string text = "Cameras (V4L2, as --input):";
+  const auto cameras = cubism::capture::list_v4l2_cameras(*system);
+  if (cameras.empty()) text += " none\n";
+  else text += "\n";
+  for (const auto& camera : cameras) {
+    nlohmann::json modes = nlohmann::json::array();
+    std::string list;
+    for (const auto& m : camera.modes) {
+      modes.push_back({{"format", cubism::capture::fourcc_name(m.fourcc)}, {"width", m.width}, {"height", m.height}, {"fps", m.fps}});
+      list += "    " + cubism::capture::fourcc_name(m.fourcc) + " " + std::to_string(m.width) + "x" + std::to_string(m.height) +
+              " @ " + std::to_string(static_cast<int>(m.fps + 0.5)) + "\n";
+    }
+    v4l2.push_back({{"uri", camera.uri}, {"card", camera.card}, {"bus", camera.bus}, {"modes", modes}});
+    text += "  " + camera.uri + "  " + camera.card + " (" + camera.bus + ")\n" + list;
+  }
+  json["v4l2"] = v4l2;
+  std::string error;
+  const auto libcameras = cubism::capture::list_libcamera_cameras(error);
+  text += "Cameras (libcamera, as --input libcamera:N):";
+  text += !error.empty() ? " unavailable: " + error + "\n" : libcameras.empty() ? " none\n" : "\n";
+  for (const std::string& line : libcameras) text += "  " + line + "\n";
+  json["libcamera"] = libcameras;
+  std::string monitor_error;
+  const auto monitors = cubism::render::list_monitors(monitor_error);
+  text += "Monitors:";
+  text += !monitor_error.empty() ? " " + monitor_error + "\n" : monitors.empty() ? " none\n" : "\n";
+  for (const std::string& line : monitors) text += "  " + line + "\n";
+  json["monitors"] = monitors;
   for (const auto& [api, name] : {std::pair{MidiApi::alsa, "ALSA sequencer"}, std::pair{MidiApi::jack, "JACK"}}) {
     std::vector<std::string> ports;
-    const std::string error = cubism::controllers::list_midi_ports(api, ports);
-    std::printf("MIDI (%s):", name);
-    if (!error.empty()) std::printf(" unavailable: %s\n", error.c_str());
-    else if (ports.empty()) std::printf(" no ports\n");
-    else {
-      std::printf("\n");
-      for (const std::string& port : ports) std::printf("  %s\n", port.c_str());
-    }
+    const std::string midi_error = cubism::controllers::list_midi_ports(api, ports);
+    text += std::string("MIDI (") + name + "):";
+    text += !midi_error.empty() ? " unavailable: " + midi_error + "\n" : ports.empty() ? " no ports\n" : "\n";
+    for (const std::string& port : ports) text += "  " + port + "\n";
+    json[api == MidiApi::alsa ? "midi_alsa" : "midi_jack"] = ports;
   }
   cubism::controllers::HidapiBackend hid;
-  std::printf("HID (vendor:product[:serial], as `hid = ...` in bindings):\n");
-  std::string listing = cubism::controllers::describe_hid_devices(hid);
+  text += "HID (vendor:product[:serial], as `hid = ...` in bindings):\n";
+  const std::string listing = cubism::controllers::describe_hid_devices(hid);
+  nlohmann::json hid_lines = nlohmann::json::array();
   for (std::size_t start = 0; start < listing.size();) {
     const std::size_t end = listing.find('\n', start);
-    std::printf("  %s\n", listing.substr(start, end - start).c_str());
+    const std::string line = listing.substr(start, end - start);
+    if (!line.empty()) {
+      text += "  " + line + "\n";
+      if (line.rfind("no HID", 0) != 0) hid_lines.push_back(line);
+    }
     if (end == std::string::npos) break;
     start = end + 1;
   }
+  json["hid"] = hid_lines;
+  if (as_json) std::cout << json.dump(2) << '\n';
+  else std::fputs(text.c_str(), stdout);
   return 0;
 }
 
@@ -156,7 +200,9 @@ int main(int argc, char** argv) {
   SessionOptions live_options;
   std::string live_size;
   CLI::App* live = app.add_subcommand("live", "play live in a window");
-  live->add_option("--input", live_options.input, "input URI: a file, synth:ball|pan|index|halves (default: a bundled recording)");
+  live->add_option("--input", live_options.input,
+                   "input URI: a file, synth:ball|pan|index|halves, v4l2:/dev/videoN|BY-ID-NAME|CARD, libcamera:N|ID "
+                   "(default: the first camera, else a bundled recording, looped)");
   add_common(*live, live_options, live_size);
   live->add_flag("--fullscreen", live_options.fullscreen, "fill the primary monitor");
   live->add_flag("--loop", live_options.loop, "loop a file input instead of ending with it");
@@ -191,7 +237,8 @@ int main(int argc, char** argv) {
   SessionOptions render_options;
   std::string render_size;
   CLI::App* render = app.add_subcommand("render", "render headless to an MP4 or a PNG folder, as fast as possible");
-  render->add_option("--input", render_options.input, "input URI: a file, synth:ball|pan|index|halves")->required();
+  render->add_option("--input", render_options.input,
+                     "input URI: a file, synth:ball|pan|index|halves, v4l2:..., libcamera:...")->required();
   add_common(*render, render_options, render_size);
   render->add_option("--out", render_options.out, "OUT.mp4 (H.264) or FOLDER/ (frame_00000.png ...)")->required();
   render->add_option("--controls", render_options.controls_file,
@@ -203,7 +250,9 @@ int main(int argc, char** argv) {
   CLI::App* styles = app.add_subcommand("styles", "list every style and its parameters");
   styles->add_flag("--json", styles_json, "as JSON");
 
-  CLI::App* devices = app.add_subcommand("devices", "list the MIDI ports and HID devices controllers can use");
+  bool devices_json = false;
+  CLI::App* devices = app.add_subcommand("devices", "list the cameras, monitors, MIDI ports and HID devices there are");
+  devices->add_flag("--json", devices_json, "as JSON");
 
   try {
     app.parse(argc, argv);
@@ -224,7 +273,7 @@ int main(int argc, char** argv) {
                                                    : LogLevel::warning);
 
   if (*styles) return print_styles(styles_json);
-  if (*devices) return print_devices();
+  if (*devices) return print_devices(devices_json);
   if (*render) {
     if (!render_size.empty() && !cubism::app::parse_size(render_size, render_options.width, render_options.height)) {
       std::fprintf(stderr, "cubism: malformed --size \"%s\" (expected WxH, 16..8192, e.g. 640x480)\n", render_size.c_str());
@@ -243,9 +292,15 @@ int main(int argc, char** argv) {
   live_options.hid = !no_hid;
   if (live_options.bindings_file.empty() && std::filesystem::exists(cubism::controllers::default_bindings_path()))
     live_options.bindings_file = cubism::controllers::default_bindings_path().string();
-  if (live_options.input.empty()) {
-    live_options.input = cubism::app::default_input();
-    if (!*live) live_options.loop = true;
+  if (live_options.input.empty()) {  // the first camera, else the bundled recording (looped)
+    live_options.input = cubism::app::first_camera();
+    if (live_options.input.empty()) {
+      live_options.input = cubism::app::default_input();
+      live_options.loop = true;
+      cubism::live::log_warning("no camera found: playing " + live_options.input + " (looped)");
+    } else {
+      cubism::live::log_info("camera: " + live_options.input);
+    }
   }
   return report(cubism::app::run_live(live_options));
 }

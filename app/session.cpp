@@ -24,6 +24,8 @@
 #include "app/progress_bar.hpp"
 #include "capture/frame_source.hpp"
 #include "capture/input_recorder.hpp"
+#include "capture/libcamera_source.hpp"
+#include "capture/v4l2_source.hpp"
 #include "controllers/keyboard.hpp"
 #include "live/clock.hpp"
 #include "live/edge_snap.hpp"
@@ -124,6 +126,11 @@ std::string prepare(const SessionOptions& options, bool live_run, Prepared& p) {
   capture::SourceOptions source_options;
   source_options.paced = live_run;
   source_options.loop = live_run && options.loop;
+  if (!parse_size(options.camera_size, source_options.camera.width, source_options.camera.height))
+    return "malformed --camera-size " + options.camera_size + " (expected WxH)";
+  if (options.camera_fps <= 0 || options.camera_fps > 1000) return "--camera-fps must be 0..1000";
+  source_options.camera.fps = options.camera_fps;
+  source_options.camera.wait = options.wait_camera;
   std::string error;
   p.source = capture::make_source(options.input, source_options, error);
   if (!p.source) return error;
@@ -511,6 +518,14 @@ bool parse_size(const std::string& text, int& width, int& height) {
   return width >= 16 && height >= 16 && width <= 8192 && height <= 8192;
 }
 
+std::string first_camera() {
+  auto system = capture::make_system_v4l2();
+  if (const auto cameras = capture::list_v4l2_cameras(*system); !cameras.empty()) return cameras.front().uri;
+  std::string error;
+  if (!capture::list_libcamera_cameras(error).empty()) return "libcamera:0";
+  return {};
+}
+
 std::string default_input() {
   const char* folder = std::getenv("CUBISM_RECORDINGS");
   const std::filesystem::path base = folder ? folder : CUBISM_RECORDINGS_DIR;
@@ -522,6 +537,7 @@ std::string default_input() {
 std::string write_stats(const SessionStats& stats, const std::string& path) {
   nlohmann::json json;
   json["frames_in"] = stats.frames_in;
+  json["camera_outages"] = stats.camera_outages;
   json["frames_out"] = stats.frames_out;
   json["dropped"] = stats.dropped;
   json["lookahead_frames"] = stats.lookahead_frames;
@@ -713,6 +729,7 @@ SessionResult run_render(const SessionOptions& options, const FrameCallback& on_
 
   const double wall = seconds_between(start, Clock::now());
   result.stats.frames_in = engine.frames_in();
+  result.stats.camera_outages = engine.source_outages();
   result.stats.dropped = engine.dropped();
   result.stats.render_fps = render_seconds > 0 ? static_cast<double>(result.stats.frames_out) / render_seconds : 0.0;
   result.stats.end_to_end_fps = wall > 0 ? static_cast<double>(result.stats.frames_out) / wall : 0.0;
@@ -795,6 +812,7 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
   prepare_engine(engine, p);
   Mixer mixer(engine, gpu, p);
   bool drew_frozen = false;  // whether the last frame drawn showed a frozen time
+  std::int64_t outages_logged = 0;
   // The frames that enter the cube, losslessly, with their capture times: `render --input` replays them.
   std::unique_ptr<capture::InputRecorder> recorder;
   if (!options.record_input.empty()) {
@@ -998,6 +1016,11 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
         if (std::string failed = engine.take_recording_error(); !failed.empty())
           live::log_error(failed + " (recording stopped; the show goes on)");
       }
+      if (const std::int64_t outages = engine.source_outages(); outages > outages_logged) {
+        live::log_warning(options.input + ": the camera was lost; the picture holds while it is looked for again (outage " +
+                          std::to_string(outages) + ")");
+        outages_logged = outages;
+      }
       if (std::string failed = engine.take_second_error(); !failed.empty())
         live::log_error("--input2 " + options.input2 + ": " + failed + " (its last frames hold)");
       controls.poll_files(clock_t_for_log);
@@ -1092,6 +1115,7 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
 
   const double wall = seconds_between(start, Clock::now());
   result.stats.frames_in = engine.frames_in();
+  result.stats.camera_outages = engine.source_outages();
   result.stats.dropped = engine.dropped();
   result.stats.caught_up = clock.caught_up();
   result.stats.held = clock.held();

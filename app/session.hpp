@@ -20,6 +20,9 @@ namespace cubism::app {
 
 struct SessionOptions {
   std::string input;                 // URI (DESIGN.md "Names")
+  std::string camera_size = "1280x720";  // what a camera is asked for (the nearest mode it has)
+  double camera_fps = 30.0;
+  bool wait_camera = false;          // a camera not there at start is waited for, not an error
   std::string input2;                // a second stream for the styles that show one (shards); empty: none
   std::string style = "mosaic";
   std::string style_b;               // layer b's style (DESIGN.md "Names": its controls are b.*); empty: no layer b
@@ -89,6 +92,7 @@ struct SessionStats {
   std::size_t control_latency_samples = 0;
   double control_latency_median_ms = 0.0, control_latency_p95_ms = 0.0;
   std::int64_t recorded_frames = 0, recording_dropped = 0;  // live --record-input
+  std::int64_t camera_outages = 0;  // times the camera was lost (and recovered, or still being recovered)
   std::uint64_t control_events = 0, control_bad = 0, control_coalesced = 0, control_dropped = 0;
   int width = 0, height = 0;
   std::vector<StageStats> stages;
@@ -116,6 +120,8 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
 // Parses "WxH"; false if malformed or outside 16..8192.
 bool parse_size(const std::string& text, int& width, int& height);
 
+// The first camera there is (V4L2, then libcamera) as an input URI; empty if none.
+std::string first_camera();
 // The recording `cubism` plays when no input is named and no camera is found.
 std::string default_input();
 

@@ -13,10 +13,13 @@
 #include <array>
 
 #include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 #include <unistd.h>
 
 #include "capture/frame_source.hpp"
 #include "capture/input_recorder.hpp"
+#include "capture/pixel_convert.hpp"
 #include "capture/synthetic_source.hpp"
 #include "live/frame_analyser.hpp"
 #include "live/stage_times.hpp"
@@ -233,6 +236,61 @@ void BM_EdgeSnap(benchmark::State& state) {
   for (auto _ : state) benchmark::DoNotOptimize(live::snap_to_edge(*frame.pixels, line));
 }
 BENCHMARK(BM_EdgeSnap)->Unit(benchmark::kMillisecond);
+
+// A camera's frame to RGB at 1280x720 (targets: YUYV <= 2 ms, MJPEG <= 6 ms).
+// The picture: the street clip's first frame scaled up, so the JPEG is a
+// photograph's size, not a flat test pattern's.
+cv::Mat street_720p() {
+  std::string error;
+  auto source = capture::make_source(std::string(CUBISM_RECORDINGS_DIR) + "/street-640x480.mp4", {}, error);
+  cv::Mat rgb(720, 1280, CV_8UC3, cv::Scalar(90, 120, 150));
+  if (source && source->open().empty()) {
+    const capture::Frame frame = source->next(std::chrono::seconds(5)).frame;
+    const cv::Mat small(frame.height, frame.width, CV_8UC3, const_cast<std::uint8_t*>(frame.pixels->rgb.data()));
+    cv::resize(small, rgb, rgb.size());
+  }
+  return rgb;
+}
+
+void BM_YuyvToRgb720p(benchmark::State& state) {
+  cv::setNumThreads(1);  // as on the capture thread (the analysis thread holds OpenCV to one)
+  std::vector<std::uint8_t> yuyv(1280 * 720 * 2);
+  for (std::size_t i = 0; i < yuyv.size(); ++i) yuyv[i] = static_cast<std::uint8_t>((i * 7) & 0xff);
+  capture::PixelBuffer out;
+  out.resize(1280, 720);
+  for (auto _ : state) {
+    capture::yuyv_to_rgb(yuyv.data(), 1280 * 2, 1280, 720, out);
+    benchmark::DoNotOptimize(out.rgb.data());
+  }
+}
+BENCHMARK(BM_YuyvToRgb720p)->Unit(benchmark::kMillisecond);
+
+void BM_Nv12ToRgb720p(benchmark::State& state) {
+  std::vector<std::uint8_t> nv12(1280 * 720 * 3 / 2);
+  for (std::size_t i = 0; i < nv12.size(); ++i) nv12[i] = static_cast<std::uint8_t>((i * 13) & 0xff);
+  capture::PixelBuffer out;
+  out.resize(1280, 720);
+  for (auto _ : state) {
+    capture::nv12_to_rgb(nv12.data(), 1280, nv12.data() + 1280 * 720, 1280, 1280, 720, out);
+    benchmark::DoNotOptimize(out.rgb.data());
+  }
+}
+BENCHMARK(BM_Nv12ToRgb720p)->Unit(benchmark::kMillisecond);
+
+void BM_MjpegDecode720p(benchmark::State& state) {
+  cv::Mat bgr;
+  cv::cvtColor(street_720p(), bgr, cv::COLOR_RGB2BGR);
+  std::vector<std::uint8_t> jpeg;
+  cv::imencode(".jpg", bgr, jpeg, {cv::IMWRITE_JPEG_QUALITY, 85});  // a webcam's MJPEG quality
+  capture::JpegDecoder decoder;
+  capture::PixelBuffer out;
+  for (auto _ : state) {
+    decoder.decode(jpeg.data(), jpeg.size(), out);
+    benchmark::DoNotOptimize(out.rgb.data());
+  }
+  state.counters["jpeg_kB"] = static_cast<double>(jpeg.size()) / 1024.0;
+}
+BENCHMARK(BM_MjpegDecode720p)->Unit(benchmark::kMillisecond);
 
 // Storing a frame into the cube ring (prepare + publish).
 void BM_CubeStore(benchmark::State& state) {

@@ -4,6 +4,7 @@
 #include <sys/mman.h>
 
 #include <algorithm>
+#include <atomic>
 #include <charconv>
 #include <cstdlib>
 #include <condition_variable>
@@ -284,7 +285,8 @@ class LibcameraSource final : public FrameSource {
   std::deque<libcamera::Request*> completed_;
   Clock::time_point last_frame_{}, next_attempt_{};
   int retry_ms_ = 0;
-  std::int64_t outages_ = 0, next_index_ = 0;
+  std::atomic<std::int64_t> outages_{0};  // read by other threads (stats)
+  std::int64_t next_index_ = 0;
   FramePool pool_{6};
 };
 

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include <opencv2/imgproc.hpp>
 #include <turbojpeg.h>
 
 namespace cubism::capture {
@@ -38,6 +39,12 @@ void ycbcr_to_rgb_reference(double y, double cb, double cr, std::uint8_t rgb[3])
 }
 
 void yuyv_to_rgb(const std::uint8_t* yuyv, std::size_t stride, int width, int height, PixelBuffer& out) {
+  if (width % 2 == 0) {
+    const cv::Mat in(height, width, CV_8UC2, const_cast<std::uint8_t*>(yuyv), stride);
+    cv::Mat rgb(height, width, CV_8UC3, out.rgb.data());
+    cv::cvtColor(in, rgb, cv::COLOR_YUV2RGB_YUYV);
+    return;
+  }
   for (int row = 0; row < height; ++row) {
     const std::uint8_t* in = yuyv + static_cast<std::size_t>(row) * stride;
     std::uint8_t* o = out.pixel(0, row);
@@ -52,6 +59,13 @@ void yuyv_to_rgb(const std::uint8_t* yuyv, std::size_t stride, int width, int he
 
 void nv12_to_rgb(const std::uint8_t* y_plane, std::size_t y_stride, const std::uint8_t* uv_plane, std::size_t uv_stride,
                  int width, int height, PixelBuffer& out) {
+  if (width % 2 == 0 && height % 2 == 0) {
+    const cv::Mat y(height, width, CV_8UC1, const_cast<std::uint8_t*>(y_plane), y_stride);
+    const cv::Mat uv(height / 2, width / 2, CV_8UC2, const_cast<std::uint8_t*>(uv_plane), uv_stride);
+    cv::Mat rgb(height, width, CV_8UC3, out.rgb.data());
+    cv::cvtColorTwoPlane(y, uv, rgb, cv::COLOR_YUV2RGB_NV12);
+    return;
+  }
   for (int row = 0; row < height; ++row) {
     const std::uint8_t* y = y_plane + static_cast<std::size_t>(row) * y_stride;
     const std::uint8_t* uv = uv_plane + static_cast<std::size_t>(row / 2) * uv_stride;

@@ -1,6 +1,7 @@
-// Camera pixel formats to RGB8: YUYV (4:2:2) and NV12 (4:2:0) with BT.601
-// limited-range integer arithmetic (the formats V4L2 webcams deliver), and
-// MJPEG through libjpeg-turbo. The caller sizes `out` (PixelBuffer::resize).
+// Camera pixel formats to RGB8: YUYV (4:2:2) and NV12 (4:2:0), BT.601
+// limited range (the formats V4L2 webcams deliver) through OpenCV's SIMD
+// conversions (an odd size: our own integer loop), and MJPEG through
+// libjpeg-turbo. The caller sizes `out` (PixelBuffer::resize).
 #pragma once
 
 #include <cstddef>

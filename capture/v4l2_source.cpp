@@ -372,3 +372,23 @@ SourceInfo V4l2Source::describe() const {
 }
 
 }  // namespace cubism::capture
+
+namespace cubism::capture {
+
+std::vector<CameraListing> list_v4l2_cameras(V4l2Device& device) {
+  std::vector<CameraListing> cameras;
+  for (const std::string& node : device.nodes()) {
+    if (device.open(node) != 0) continue;
+    v4l2_capability caps{};
+    if (device.ioctl(VIDIOC_QUERYCAP, &caps) == 0) {
+      const std::uint32_t c = (caps.capabilities & V4L2_CAP_DEVICE_CAPS) ? caps.device_caps : caps.capabilities;
+      if ((c & V4L2_CAP_VIDEO_CAPTURE) && (c & V4L2_CAP_STREAMING))
+        cameras.push_back({"v4l2:" + node, text_of(caps.card, sizeof caps.card), text_of(caps.bus_info, sizeof caps.bus_info),
+                           list_camera_modes(device)});
+    }
+    device.close();
+  }
+  return cameras;
+}
+
+}  // namespace cubism::capture

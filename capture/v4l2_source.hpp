@@ -12,6 +12,7 @@
 // open() accepts a camera that is not there yet the same way.
 #pragma once
 
+#include <atomic>
 #include <chrono>
 #include <cstdint>
 #include <memory>
@@ -85,10 +86,24 @@ class V4l2Source final : public FrameSource {
   bool reconnecting_ = false;
   std::chrono::steady_clock::time_point next_attempt_{}, last_frame_{};
   int retry_ms_ = 0;
-  std::int64_t outages_ = 0;
+  std::atomic<std::int64_t> outages_{0};  // read by other threads (stats)
   std::int64_t next_index_ = 0;
   FramePool pool_{6};
   JpegDecoder jpeg_;
 };
+
+}  // namespace cubism::capture
+
+namespace cubism::capture {
+
+// A capture device as `cubism devices` lists it.
+struct CameraListing {
+  std::string uri;   // "v4l2:/dev/video0"
+  std::string card;  // its name
+  std::string bus;   // where it is plugged in
+  std::vector<CameraMode> modes;
+};
+// The V4L2 cameras there are now (nodes that capture and stream), in node order.
+std::vector<CameraListing> list_v4l2_cameras(V4l2Device& device);
 
 }  // namespace cubism::capture

@@ -105,6 +105,8 @@ class Engine {
   // -1 until ended(); then the index of the last frame (-1 if there was none).
   std::int64_t last_frame() const { return last_.load(std::memory_order_acquire); }
   std::int64_t frames_in() const { return frames_in_.load(); }
+  // A camera's outages so far (lost and recovered, or being recovered); any thread.
+  std::int64_t source_outages() const { return source_->outages(); }
   std::int64_t dropped() const { return queue_.dropped(); }
   // The source's error, if it failed (one line), else empty.
   std::string error() const;

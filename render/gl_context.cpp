@@ -98,6 +98,32 @@ std::unique_ptr<GlContext> make_headless_context(std::string& error) {
   return nullptr;
 }
 
+std::vector<std::string> list_monitors(std::string& error) {
+  std::vector<std::string> names;
+  if (!glfwInit()) {
+    const char* description = nullptr;
+    glfwGetError(&description);
+    error = std::string("no display (") + (description ? description : "GLFW failed to start") + ")";
+    return names;
+  }
+  int count = 0;
+  GLFWmonitor** monitors = glfwGetMonitors(&count);
+  for (int i = 0; i < count; ++i) {
+    const GLFWvidmode* mode = glfwGetVideoMode(monitors[i]);
+    const char* name = glfwGetMonitorName(monitors[i]);
+    std::string line = std::to_string(i);
+    line += ": ";
+    line += name ? name : "?";
+    if (mode) {
+      line += ' ';
+      line += std::to_string(mode->width) + "x" + std::to_string(mode->height) + "@" + std::to_string(mode->refreshRate);
+    }
+    names.push_back(line);
+  }
+  glfwTerminate();
+  return names;
+}
+
 std::unique_ptr<WindowContext> WindowContext::open(const WindowOptions& options, std::string& error) {
   if (!glfwInit()) {
     const char* description = nullptr;

@@ -26,6 +26,10 @@ class GlContext {
 // 3.3+ context.
 std::unique_ptr<GlContext> make_headless_context(std::string& error);
 
+// The monitors a window could go fullscreen on ("NAME WxH@HZ", primary first);
+// `error` says why none can be listed (no display).
+std::vector<std::string> list_monitors(std::string& error);
+
 struct WindowOptions {
   int width = 1280;
   int height = 720;

@@ -13,6 +13,7 @@
 
 #include <opencv2/imgcodecs.hpp>
 
+#include "capture/input_recorder.hpp"
 #include "capture/pixel_convert.hpp"
 #include "capture/v4l2_source.hpp"
 #include "fake_v4l2.hpp"
@@ -210,6 +211,37 @@ TEST(V4l2Source, WaitCameraAcceptsACameraThatComesLater) {
   EXPECT_EQ(frame.frame.width, 320);
 }
 
+// A camera's frames enter the cube and the input recording as any source's
+// do: recorded through an outage, they replay with their levels in order.
+TEST(V4l2Source, WhatACameraSawIsRecordedAndReplays) {
+  Rig rig;
+  rig.camera->fail_at = 5;
+  rig.camera->failure = EIO;
+  ASSERT_EQ(rig.open("/dev/video0", request(320, 240, 30)), "");
+  test::TempFolder folder("camera-record");
+  const std::filesystem::path file = folder.path() / "camera.mkv";
+  capture::InputRecorder recorder;
+  ASSERT_EQ(recorder.open(file, 320, 240, 30.0), "");
+  for (int n = 0; n < 10; ++n) {
+    const capture::NextResult r = rig.next_frame();
+    ASSERT_EQ(r.status, capture::NextStatus::frame);
+    ASSERT_EQ(recorder.write(r.frame), "");
+    std::this_thread::sleep_for(15ms);  // a camera's pace: the recorder never waits, it drops when flooded
+  }
+  ASSERT_EQ(recorder.finish(), "");
+  ASSERT_EQ(recorder.stats().dropped, 0);
+  std::string error;
+  auto replay = capture::make_source(file.string(), {}, error);
+  ASSERT_TRUE(replay) << error;
+  ASSERT_EQ(replay->open(), "");
+  for (int n = 0; n < 10; ++n) {
+    const capture::NextResult r = replay->next(5s);
+    ASSERT_EQ(r.status, capture::NextStatus::frame) << n;
+    EXPECT_NEAR(level(r.frame), test::level_of_frame(n), 1) << "frame " << n << ", lossless";
+  }
+  EXPECT_EQ(replay->next(5s).status, capture::NextStatus::end);
+}
+
 // ---- conversions against reference images
 
 // A smooth random picture in Y, Cb, Cr (limited range).
@@ -248,6 +280,13 @@ TEST(PixelConvert, YuyvAndNv12AreWithinALevelOfTheReference) {
       for (int k = 0; k < 3; ++k) worst = std::max(worst, std::abs(out.pixel(x, row)[k] - reference[k]));
     }
   EXPECT_LE(worst, 1) << "YUYV";
+  // An odd width (no library fast path): the same within a level.
+  capture::PixelBuffer odd;
+  odd.resize(p.width - 1, p.height);
+  capture::yuyv_to_rgb(yuyv.data(), static_cast<std::size_t>(p.width) * 2, p.width - 1, p.height, odd);
+  for (int row = 0; row < p.height; ++row)
+    for (int x = 0; x < p.width - 1; ++x)
+      for (int k = 0; k < 3; ++k) EXPECT_LE(std::abs(odd.pixel(x, row)[k] - out.pixel(x, row)[k]), 1) << x << "," << row;
   // NV12: chroma of each 2x2 block, from its top-left pixel.
   std::vector<std::uint8_t> y_plane = p.y, uv;
   for (int row = 0; row < p.height; row += 2)
