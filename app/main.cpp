@@ -16,6 +16,7 @@
 #include "controllers/keyboard.hpp"
 #include "controllers/midi_input.hpp"
 #include "controllers/presets.hpp"
+#include "live/camera_params.hpp"
 #include "live/frame_analyser.hpp"
 #include "live/log.hpp"
 #include "live/mix.hpp"
@@ -169,6 +170,10 @@ int print_styles(bool as_json) {
   cubism::live::declare_analysis_params(params);
   section("analysis", "the analysis of the cube that the styles read (flow, gradient, importance, low-pass)",
           "shared", first);
+  const std::size_t first_camera = params.size();
+  cubism::live::declare_camera_params(params);
+  section("camera", "a camera's picture controls (V4L2 cameras that have them; manual values apply with the "
+          "automatic mode off)", "shared", first_camera);
   const std::size_t first_mix = params.size();
   cubism::live::declare_mix_params(params);
   section("mix", "the two layers' crossfader, blend, style-switch time and master fader (mix.*), and the post "

@@ -73,6 +73,7 @@ struct Prepared {
   bool has_b = false;  // --style-b given
   std::size_t style_b_index = 0;
   live::MixParamIds mix_ids;
+  live::CameraParamIds camera_ids;
   std::unique_ptr<capture::FrameSource> source;
   std::unique_ptr<capture::FrameSource> second_source;  // --input2 (live: looped)
   capture::SourceInfo info;
@@ -120,6 +121,7 @@ std::string prepare(const SessionOptions& options, bool live_run, Prepared& p) {
   }
   live::declare_analysis_params(p.params);
   p.mix_ids = live::declare_mix_params(p.params);
+  p.camera_ids = live::declare_camera_params(p.params);
   for (const std::string& assignment : options.sets)
     if (std::string error = p.params.set_text(assignment); !error.empty()) return error;
 
@@ -292,11 +294,12 @@ class DrawnCounts {
   std::size_t count_ = 0;
 };
 
-live::EngineOptions engine_options_for(const SessionOptions& options) {
+live::EngineOptions engine_options_for(const SessionOptions& options, const Prepared& p) {
   live::EngineOptions engine_options;
   engine_options.lookahead = options.lookahead;
   engine_options.past = options.past;
   if (options.show == "analysis") engine_options.always = live::AnalysisNeeds::all();
+  engine_options.camera = p.camera_ids;
   return engine_options;
 }
 
@@ -626,7 +629,7 @@ SessionResult run_render(const SessionOptions& options, const FrameCallback& on_
   result.stats.height = p.height;
   result.stats.lookahead_frames = options.lookahead;
 
-  live::Engine engine(std::move(p.source), p.style_pointers, p.style_index, p.params, engine_options_for(options));
+  live::Engine engine(std::move(p.source), p.style_pointers, p.style_index, p.params, engine_options_for(options, p));
   prepare_engine(engine, p);
   Mixer mixer(engine, gpu, p);
   const live::RenderClock clock(p.info.fps, p.fps, options.lookahead);
@@ -808,7 +811,7 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
                  std::to_string(static_cast<int>(std::lround(p.fps))) + " fps, look-ahead " +
                  std::to_string(options.lookahead) + " frames, " + result.stats.renderer);
 
-  live::Engine engine(std::move(p.source), p.style_pointers, p.style_index, p.params, engine_options_for(options));
+  live::Engine engine(std::move(p.source), p.style_pointers, p.style_index, p.params, engine_options_for(options, p));
   prepare_engine(engine, p);
   Mixer mixer(engine, gpu, p);
   bool drew_frozen = false;  // whether the last frame drawn showed a frozen time

@@ -50,6 +50,20 @@ struct CameraRequest {
   int max_retry_ms = 4000;    // ... up to this
 };
 
+// A camera's picture controls, as the `camera.*` parameters set them.
+// Manual values are fractions of the control's own range (white balance in
+// kelvin); each applies only while its automatic partner is off.
+struct CameraControls {
+  bool auto_exposure = true;
+  double exposure = 0.5;  // 0..1 of the camera's exposure range
+  double gain = 0.5;      // 0..1 of its gain range (with manual exposure)
+  bool auto_white_balance = true;
+  double white_balance = 4600.0;  // kelvin
+  bool auto_focus = true;
+  double focus = 0.0;  // 0..1 of its focus range (0: far, as uvcvideo counts)
+  bool operator==(const CameraControls&) const = default;
+};
+
 // How a source is driven.
 struct SourceOptions {
   bool paced = false;  // true: deliver at the source's own rate (live); false: as fast as possible (render)
@@ -71,6 +85,9 @@ class FrameSource {
   virtual SourceInfo describe() const = 0;
   // Cameras: how many times it was lost and recovered (or is being recovered) so far.
   virtual std::int64_t outages() const { return 0; }
+  // Cameras, on the thread that calls next(): set the picture controls the
+  // camera has (the others are skipped), and again after every reconnect.
+  virtual void apply_controls(const CameraControls&) {}
 };
 
 // Makes the source an input URI names (DESIGN.md "Names"):

@@ -204,6 +204,7 @@ std::string V4l2Source::start_streaming() {
     return uri_ + ": cannot start streaming: " + (error == EBUSY ? std::string("busy (another program is using the camera)") : errno_text(error));
   streaming_ = true;
   last_frame_ = Clock::now();
+  if (has_controls_) apply_controls(controls_);  // as they were before an outage
   return {};
 }
 
@@ -358,6 +359,33 @@ NextResult V4l2Source::next(std::chrono::milliseconds timeout) {
       stamp > 0 ? stamp : std::chrono::duration_cast<std::chrono::nanoseconds>(last_frame_.time_since_epoch()).count();
   result.frame.pixels = std::move(pixels);
   return result;
+}
+
+bool V4l2Source::set_control(std::uint32_t id, double value, bool fraction) {
+  v4l2_queryctrl query{};
+  query.id = id;
+  if (device_->ioctl(VIDIOC_QUERYCTRL, &query) != 0 || (query.flags & V4L2_CTRL_FLAG_DISABLED)) return false;
+  const double wanted = fraction ? query.minimum + value * (query.maximum - query.minimum) : value;
+  const auto step = std::max(1, query.step);
+  const auto rounded = static_cast<std::int32_t>(query.minimum + std::lround((wanted - query.minimum) / step) * step);
+  v4l2_control control{id, std::clamp(rounded, query.minimum, query.maximum)};
+  return device_->ioctl(VIDIOC_S_CTRL, &control) == 0;
+}
+
+void V4l2Source::apply_controls(const CameraControls& c) {
+  controls_ = c;
+  has_controls_ = true;
+  if (!streaming_) return;  // applied when the camera is (back) up
+  // Automatic modes first: a manual value is refused (EBUSY, EACCES) while its automatic one is on.
+  set_control(V4L2_CID_EXPOSURE_AUTO, c.auto_exposure ? V4L2_EXPOSURE_APERTURE_PRIORITY : V4L2_EXPOSURE_MANUAL, false);
+  set_control(V4L2_CID_AUTO_WHITE_BALANCE, c.auto_white_balance ? 1 : 0, false);
+  set_control(V4L2_CID_FOCUS_AUTO, c.auto_focus ? 1 : 0, false);
+  if (!c.auto_exposure) {
+    set_control(V4L2_CID_EXPOSURE_ABSOLUTE, c.exposure, true);
+    set_control(V4L2_CID_GAIN, c.gain, true);
+  }
+  if (!c.auto_white_balance) set_control(V4L2_CID_WHITE_BALANCE_TEMPERATURE, c.white_balance, false);
+  if (!c.auto_focus) set_control(V4L2_CID_FOCUS_ABSOLUTE, c.focus, true);
 }
 
 SourceInfo V4l2Source::describe() const {

@@ -54,6 +54,7 @@ class V4l2Source final : public FrameSource {
   SourceInfo describe() const override;
 
   std::int64_t outages() const override { return outages_; }
+  void apply_controls(const CameraControls& controls) override;
   const std::string& node() const { return node_; }  // the /dev/videoN in use
   const CameraMode& mode() const { return mode_; }
 
@@ -72,6 +73,8 @@ class V4l2Source final : public FrameSource {
   void lose(const std::string& why);  // into the reconnecting state
   bool try_reconnect();
   bool convert(const Buffer& buffer, std::size_t used, PixelBuffer& out);
+  // Sets one control to `fraction` of its range (or to `value` itself when absolute); false if the camera lacks it.
+  bool set_control(std::uint32_t id, double value, bool fraction);
 
   std::string target_;
   CameraRequest request_;
@@ -90,6 +93,8 @@ class V4l2Source final : public FrameSource {
   std::int64_t next_index_ = 0;
   FramePool pool_{6};
   JpegDecoder jpeg_;
+  bool has_controls_ = false;
+  CameraControls controls_;
 };
 
 }  // namespace cubism::capture

@@ -17,6 +17,7 @@ Engine::Engine(std::unique_ptr<capture::FrameSource> source, std::vector<Style*>
       cube_(options.past, options.lookahead),
       analysis_ids_(find_analysis_params(params)),
       always_(options.always),
+      camera_ids_(options.camera),
       second_cube_(options.past, options.lookahead) {
   add_layer(std::move(styles), active);
   params.snapshot(published_params_);
@@ -114,8 +115,22 @@ void Engine::second_capture_loop() {
   }
 }
 
+void Engine::update_camera_controls() {
+  if (!camera_ids_.declared()) return;
+  capture::CameraControls controls;
+  {
+    std::lock_guard lock(params_mutex_);
+    controls = read_camera_controls(camera_ids_, published_params_);
+  }
+  if (camera_controls_sent_ && controls == camera_controls_) return;
+  camera_controls_ = controls;
+  camera_controls_sent_ = true;
+  source_->apply_controls(controls);
+}
+
 void Engine::capture_loop() {
   while (running_.load()) {
+    update_camera_controls();
     capture::NextResult result;
     {
       const auto start = std::chrono::steady_clock::now();
@@ -284,6 +299,7 @@ void Engine::finish(std::int64_t last) {
 
 std::int64_t Engine::step_until(std::int64_t target) {
   while (cube_.newest() < target && !ended()) {
+    update_camera_controls();
     capture::NextResult result;
     {
       ScopedStage timer(times_, Stage::capture);

@@ -13,6 +13,7 @@
 
 #include "capture/frame_source.hpp"
 #include "capture/input_recorder.hpp"
+#include "live/camera_params.hpp"
 #include "live/frame_analyser.hpp"
 #include "live/frame_queue.hpp"
 #include "live/param_set.hpp"
@@ -26,6 +27,7 @@ struct EngineOptions {
   int lookahead = 10;
   int past = 60;
   AnalysisNeeds always;  // analysed whatever the style needs (`live --show analysis`: everything)
+  CameraParamIds camera;  // the camera.* parameters, if declared: handed to the source as they change
 };
 
 class Engine {
@@ -149,6 +151,11 @@ class Engine {
   FrameAnalyser analyser_;
   AnalysisParamIds analysis_ids_;
   AnalysisNeeds always_;
+  CameraParamIds camera_ids_;
+  capture::CameraControls camera_controls_;  // capture side: what the source was last given
+  bool camera_controls_sent_ = false;
+  // Capture side: hands the source the camera.* values when they change.
+  void update_camera_controls();
   std::vector<std::uint32_t> sums_;  // a frame's summed-area values, reused
   FrameQueue queue_;
   StageTimes times_;

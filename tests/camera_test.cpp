@@ -16,6 +16,9 @@
 #include "capture/input_recorder.hpp"
 #include "capture/pixel_convert.hpp"
 #include "capture/v4l2_source.hpp"
+#include "live/camera_params.hpp"
+#include "live/engine.hpp"
+#include "live/style.hpp"
 #include "fake_v4l2.hpp"
 #include "test_support.hpp"
 
@@ -209,6 +212,61 @@ TEST(V4l2Source, WaitCameraAcceptsACameraThatComesLater) {
   const capture::NextResult frame = rig.next_frame();
   ASSERT_EQ(frame.status, capture::NextStatus::frame);
   EXPECT_EQ(frame.frame.width, 320);
+}
+
+// The camera.* controls reach the camera (automatic modes first, manual
+// values as fractions of its ranges) and are set again after it was
+// unplugged and came back with its defaults.
+TEST(V4l2Source, PictureControlsAreSetAndSetAgainAfterAReconnect) {
+  Rig rig;
+  ASSERT_EQ(rig.open("/dev/video0", request(320, 240, 30)), "");
+  capture::CameraControls controls;
+  controls.auto_exposure = false;
+  controls.exposure = 0.25;
+  controls.gain = 1.0;
+  controls.auto_white_balance = false;
+  controls.white_balance = 3200;
+  rig.source->apply_controls(controls);
+  auto expect_applied = [&](const char* when) {
+    EXPECT_EQ(rig.camera->value(V4L2_CID_EXPOSURE_AUTO), V4L2_EXPOSURE_MANUAL) << when;
+    EXPECT_EQ(rig.camera->value(V4L2_CID_EXPOSURE_ABSOLUTE), 3 + std::lround(0.25 * 2044)) << when;
+    EXPECT_EQ(rig.camera->value(V4L2_CID_GAIN), 255) << when;
+    EXPECT_EQ(rig.camera->value(V4L2_CID_AUTO_WHITE_BALANCE), 0) << when;
+    EXPECT_EQ(rig.camera->value(V4L2_CID_WHITE_BALANCE_TEMPERATURE), 3200) << when;
+    EXPECT_EQ(rig.camera->value(V4L2_CID_FOCUS_AUTO), 1) << when << ": auto focus stays on";
+  };
+  expect_applied("at once");
+  rig.camera->fail_at = rig.camera->frames + 2;
+  rig.camera->failure = ENODEV;
+  for (int n = 0; n < 2; ++n) ASSERT_EQ(rig.next_frame().status, capture::NextStatus::frame);
+  rig.source->next(20ms);  // unplugged: its controls back to the defaults
+  EXPECT_EQ(rig.camera->value(V4L2_CID_GAIN), 0);
+  rig.camera->node = "/dev/video1";
+  ASSERT_EQ(rig.next_frame().status, capture::NextStatus::frame);
+  expect_applied("after the reconnect");
+}
+
+// The engine hands the camera.* parameters to its source as they change.
+TEST(V4l2Source, TheEngineHandsTheCameraParametersToTheSource) {
+  Rig rig;
+  ASSERT_EQ(rig.open("/dev/video0", request(320, 240, 30)), "");
+  live::ParamSet params;
+  auto mosaic = live::find_style("mosaic")->make(1);
+  mosaic->declare(params);
+  live::EngineOptions options;
+  options.camera = live::declare_camera_params(params);
+  test::FakeCamera& camera = *rig.camera;
+  live::Engine engine(std::move(rig.source), {mosaic.get()}, 0, params, options);
+  engine.step_until(2);
+  EXPECT_EQ(camera.value(V4L2_CID_FOCUS_AUTO), 1);
+  ASSERT_EQ(params.set_text("camera.auto_focus=false"), "");
+  ASSERT_EQ(params.set_text("camera.focus=0.5"), "");
+  live::ParamSnapshot snapshot;
+  params.snapshot(snapshot);
+  engine.publish_params(snapshot);
+  engine.step_until(4);
+  EXPECT_EQ(camera.value(V4L2_CID_FOCUS_AUTO), 0);
+  EXPECT_EQ(camera.value(V4L2_CID_FOCUS_ABSOLUTE), 125);
 }
 
 // A camera's frames enter the cube and the input recording as any source's

@@ -10,6 +10,7 @@
 #include <linux/videodev2.h>
 
 #include <algorithm>
+#include <array>
 #include <cerrno>
 #include <cmath>
 #include <cstring>
@@ -38,6 +39,17 @@ struct FakeCamera {
   int eagain_every = 0;      // every n-th DQBUF says EAGAIN once (0: never)
   bool stalled = false;      // no frame ever becomes ready
   int frames = 0;            // frames delivered so far
+  // Picture controls: id -> {minimum, maximum, default}; their values reset to the defaults when unplugged.
+  std::map<std::uint32_t, std::array<int, 3>> controls = {
+      {V4L2_CID_EXPOSURE_AUTO, {0, 3, 3}},        {V4L2_CID_EXPOSURE_ABSOLUTE, {3, 2047, 250}},
+      {V4L2_CID_GAIN, {0, 255, 0}},               {V4L2_CID_AUTO_WHITE_BALANCE, {0, 1, 1}},
+      {V4L2_CID_WHITE_BALANCE_TEMPERATURE, {2800, 6500, 4000}}, {V4L2_CID_FOCUS_AUTO, {0, 1, 1}},
+      {V4L2_CID_FOCUS_ABSOLUTE, {0, 250, 0}}};
+  std::map<std::uint32_t, int> values;  // set so far (absent: the default)
+  int value(std::uint32_t id) const {
+    const auto v = values.find(id);
+    return v != values.end() ? v->second : controls.at(id)[2];
+  }
   int generation = 0;        // bumped on every unplug: handles opened before are dead
 };
 
@@ -130,6 +142,32 @@ class FakeV4l2 final : public capture::V4l2Device {
         return 0;
       }
       case VIDIOC_S_PARM: return 0;  // keeps the rate asked for
+      case VIDIOC_QUERYCTRL: {
+        auto* q = static_cast<v4l2_queryctrl*>(argument);
+        const auto found = c.controls.find(q->id);
+        if (found == c.controls.end()) return EINVAL;
+        q->minimum = found->second[0];
+        q->maximum = found->second[1];
+        q->default_value = found->second[2];
+        q->step = 1;
+        q->flags = 0;
+        return 0;
+      }
+      case VIDIOC_S_CTRL: {
+        auto* control = static_cast<v4l2_control*>(argument);
+        const auto found = c.controls.find(control->id);
+        if (found == c.controls.end()) return EINVAL;
+        if (control->value < found->second[0] || control->value > found->second[1]) return ERANGE;
+        // A manual value while its automatic mode is on is refused, as uvcvideo does.
+        const bool auto_on = (control->id == V4L2_CID_EXPOSURE_ABSOLUTE || control->id == V4L2_CID_GAIN)
+                                 ? c.value(V4L2_CID_EXPOSURE_AUTO) != V4L2_EXPOSURE_MANUAL
+                             : control->id == V4L2_CID_WHITE_BALANCE_TEMPERATURE ? c.value(V4L2_CID_AUTO_WHITE_BALANCE) != 0
+                             : control->id == V4L2_CID_FOCUS_ABSOLUTE            ? c.value(V4L2_CID_FOCUS_AUTO) != 0
+                                                                                 : false;
+        if (auto_on) return EACCES;
+        c.values[control->id] = control->value;
+        return 0;
+      }
       case VIDIOC_REQBUFS: {
         auto* r = static_cast<v4l2_requestbuffers*>(argument);
         if (streaming_ && r->count > 0) return EBUSY;
@@ -194,6 +232,7 @@ class FakeV4l2 final : public capture::V4l2Device {
 
   static void unplug(FakeCamera& camera) {
     camera.node.clear();
+    camera.values.clear();  // a camera plugged in again starts from its defaults
     ++camera.generation;
   }
 
