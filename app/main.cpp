@@ -231,6 +231,8 @@ int main(int argc, char** argv) {
   live->add_option("--record-input", live_options.record_input,
                    "write the frames that enter the cube to FILE.mkv, losslessly (FFV1), with their capture times "
                    "in FILE.mkv.frames (replay with render --input FILE.mkv)");
+  live->add_option("--record-output", live_options.record_output,
+                   "write what is shown to FILE.mkv or FILE.mp4 (H.264, on its own thread; a crash leaves a playable file)");
   live->add_option("--record-controls", live_options.record_controls,
                    "write every control event to FILE.jsonl (replay with render --controls)");
   bool no_hid = false;

@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <ctime>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -46,6 +47,7 @@
 #include "render/render_target.hpp"
 #include "render/renderer.hpp"
 #include "render/compositor.hpp"
+#include "render/output_recorder.hpp"
 #include "render/shader_library.hpp"
 #include "render/shard_editor.hpp"
 
@@ -541,6 +543,9 @@ std::string write_stats(const SessionStats& stats, const std::string& path) {
   nlohmann::json json;
   json["frames_in"] = stats.frames_in;
   json["camera_outages"] = stats.camera_outages;
+  json["missed_deadlines"] = stats.missed_deadlines;
+  json["output_recorded"] = stats.output_recorded;
+  json["output_record_dropped"] = stats.output_record_dropped;
   json["frames_out"] = stats.frames_out;
   json["dropped"] = stats.dropped;
   json["lookahead_frames"] = stats.lookahead_frames;
@@ -815,6 +820,14 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
   prepare_engine(engine, p);
   Mixer mixer(engine, gpu, p);
   bool drew_frozen = false;  // whether the last frame drawn showed a frozen time
+  bool snapshot_requested = false;
+  // --record-output: what is shown, on the encoder's own thread.
+  std::unique_ptr<render::OutputRecorder> output_recorder;
+  if (!options.record_output.empty()) {
+    output_recorder = std::make_unique<render::OutputRecorder>();
+    if (std::string failed = output_recorder->open(options.record_output, p.width, p.height, p.fps); !failed.empty())
+      return bad_input(failed);
+  }
   std::int64_t outages_logged = 0;
   // The frames that enter the cube, losslessly, with their capture times: `render --input` replays them.
   std::unique_ptr<capture::InputRecorder> recorder;
@@ -990,6 +1003,7 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
           case controllers::KeyAction::toggle_panel: if (panel) panel->toggle_visible(); break;
           case controllers::KeyAction::toggle_editor: if (shard_editor) shard_editor->toggle_visible(); break;
           case controllers::KeyAction::step_back: seek_to = step_from(-1.0); break;
+          case controllers::KeyAction::snapshot: snapshot_requested = true; break;
           case controllers::KeyAction::step_forward: seek_to = step_from(1.0); break;
           case controllers::KeyAction::toggle_fullscreen: window->set_fullscreen(!window->fullscreen()); break;
           case controllers::KeyAction::tap: controls.act(controllers::ActionKind::tap); break;
@@ -1010,6 +1024,7 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
     // does not wait for vsync (a virtual display), which would otherwise
     // present as fast as it can and starve the analysis of its core.
     std::this_thread::sleep_until(next_deadline);
+    if (Clock::now() - next_deadline > frame_period / 2) ++result.stats.missed_deadlines;  // the last frame ran long
     next_deadline = std::max(next_deadline + frame_period, Clock::now() - frame_period);
     const Clock::time_point now = Clock::now();
     if (now >= next_reload_check) {
@@ -1085,6 +1100,15 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
       live::ScopedStage timer(times, live::Stage::output);
       if (panel) fill_panel_status();
       output->present(gpu.target);
+      if (output_recorder) output_recorder->offer(gpu.target.read_back());  // never waits: dropped and counted
+      if (std::exchange(snapshot_requested, false)) {
+        char name[64];
+        const std::time_t now_time = std::time(nullptr);
+        std::strftime(name, sizeof name, "cubism-snapshot-%Y%m%d-%H%M%S", std::localtime(&now_time));
+        const std::string file = std::string(name) + "-" + std::to_string(result.stats.frames_out) + ".png";
+        if (std::string failed = render::write_png(gpu.target.read_back(), file); !failed.empty()) live::log_error(failed);
+        else live::log_warning("snapshot: " + file);
+      }
     }
     controls.presented(*t, steady_now_ns());
     {
@@ -1104,6 +1128,13 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
   }
   engine.stop();
   controls.finish();
+  if (output_recorder) {
+    result.stats.output_record_dropped = output_recorder->dropped();
+    if (std::string failed = output_recorder->finish(); !failed.empty()) live::log_error(failed);
+    result.stats.output_recorded = output_recorder->written();
+    live::log_info("recorded the output, " + std::to_string(result.stats.output_recorded) + " frames, to " +
+                   options.record_output + " (" + std::to_string(result.stats.output_record_dropped) + " dropped)");
+  }
   if (recorder) {
     if (std::string failed = engine.take_recording_error(); !failed.empty()) live::log_error(failed);
     const capture::RecorderStats recorded = recorder->stats();

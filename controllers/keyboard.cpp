@@ -16,6 +16,7 @@ constexpr std::array bindings{
     KeyBinding{'E', 'E', "E", KeyAction::toggle_editor, "show / hide the shard editor (shards style)"},
     KeyBinding{',', ',', ",", KeyAction::step_back, "step a frame back (frozen)"},
     KeyBinding{'.', '.', ".", KeyAction::step_forward, "step a frame on (frozen)"},
+    KeyBinding{'P', 'P', "P", KeyAction::snapshot, "save the picture as a PNG (cubism-snapshot-*.png)"},
     KeyBinding{'1', '9', "1..9", KeyAction::recall_preset, "recall the n-th preset"},
     KeyBinding{key_escape, key_escape, "Escape", KeyAction::quit, "quit"},
     KeyBinding{'Q', 'Q', "Q", KeyAction::quit, "quit"},

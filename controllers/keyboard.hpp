@@ -23,6 +23,7 @@ enum class KeyAction {
   toggle_editor,      // show / hide the shard editor (shards style)
   step_back,          // freeze one frame earlier (within what the ring holds)
   step_forward,       // freeze one frame later (no later than live)
+  snapshot,           // the picture as a PNG
 };
 
 struct KeyBinding {

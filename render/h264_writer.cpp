@@ -62,15 +62,18 @@ H264Writer::~H264Writer() = default;
 bool H264Writer::is_open() const { return codec_ != nullptr; }
 void H264Writer::close() { codec_.reset(); }
 
-std::string H264Writer::open(const std::filesystem::path& file, int width, int height, double fps) {
+std::string H264Writer::open(const std::filesystem::path& file, int width, int height, double fps,
+                             const H264Options& options) {
   close();
   if (width <= 0 || height <= 0 || width % 2 || height % 2)
     return "H.264 needs an even output size, got " + std::to_string(width) + "x" + std::to_string(height);
   if (!(fps > 0.0)) return "H.264 needs a frame rate above 0, got " + std::to_string(fps);
   auto c = std::make_unique<Codec>();
   c->file = file.string();
-  int result = avformat_alloc_output_context2(&c->format, nullptr, "mp4", c->file.c_str());
-  if (result < 0 || !c->format) return "cannot make an MP4 for " + c->file + ": " + describe(result);
+  const bool matroska = file.extension() == ".mkv";
+  int result = avformat_alloc_output_context2(&c->format, nullptr, matroska ? "matroska" : "mp4", c->file.c_str());
+  if (result < 0 || !c->format) return "cannot make a video file " + c->file + ": " + describe(result);
+  if (options.crash_safe) c->format->flush_packets = 1;  // each packet reaches the file as it is made
 
   const AVCodec* h264 = avcodec_find_encoder_by_name("libx264");
   if (!h264) h264 = avcodec_find_encoder(AV_CODEC_ID_H264);
@@ -90,7 +93,8 @@ std::string H264Writer::open(const std::filesystem::path& file, int width, int h
   c->encoder->color_range = AVCOL_RANGE_MPEG;
   c->encoder->gop_size = std::max(1, static_cast<int>(std::lround(fps * 2.0)));
   if (c->format->oformat->flags & AVFMT_GLOBALHEADER) c->encoder->flags |= AV_CODEC_FLAG_GLOBAL_HEADER;
-  av_opt_set(c->encoder->priv_data, "preset", "veryfast", 0);  // ignored by encoders without it
+  av_opt_set(c->encoder->priv_data, "preset", options.preset, 0);  // ignored by encoders without it
+  if (options.threads > 0) c->encoder->thread_count = options.threads;
   av_opt_set(c->encoder->priv_data, "crf", "18", 0);
   result = avcodec_open2(c->encoder, h264, nullptr);
   if (result < 0) return "cannot open the H.264 encoder for " + c->file + ": " + describe(result);
@@ -103,10 +107,12 @@ std::string H264Writer::open(const std::filesystem::path& file, int width, int h
 
   result = avio_open(&c->format->pb, c->file.c_str(), AVIO_FLAG_WRITE);
   if (result < 0) return "cannot open " + c->file + " for writing: " + describe(result);
-  AVDictionary* options = nullptr;
-  av_dict_set(&options, "movflags", "+faststart", 0);
-  result = avformat_write_header(c->format, &options);
-  av_dict_free(&options);
+  AVDictionary* muxer = nullptr;
+  // MP4: the index in front for a finished file; fragments for one a crash may cut short.
+  if (!matroska)
+    av_dict_set(&muxer, "movflags", options.crash_safe ? "+frag_keyframe+empty_moov+default_base_moof" : "+faststart", 0);
+  result = avformat_write_header(c->format, &muxer);
+  av_dict_free(&muxer);
   if (result < 0) return "cannot start " + c->file + ": " + describe(result);
 
   c->frame = av_frame_alloc();

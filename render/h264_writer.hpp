@@ -1,4 +1,4 @@
-// Writes RGB frames to an H.264 MP4 through FFmpeg's libraries: libx264
+// Writes RGB frames to H.264 in MP4 or MKV through FFmpeg's libraries: libx264
 // (or the build's default H.264 encoder), converted to 4:2:0 by swscale
 // straight from RGB, muxed by libavformat with the index at the front.
 //
@@ -17,6 +17,16 @@
 
 namespace cubism::render {
 
+// How a file is written. Defaults: what `render` wants (a finished MP4,
+// index in front). Live recording asks for crash safety: MKV as it is, or
+// a fragmented MP4, flushed packet by packet, so a file cut off at any
+// moment plays up to there.
+struct H264Options {
+  const char* preset = "veryfast";  // x264's; live recording: "ultrafast"
+  int threads = 0;                  // encoder threads (0: the encoder's choice)
+  bool crash_safe = false;
+};
+
 class H264Writer {
  public:
   H264Writer();
@@ -24,9 +34,9 @@ class H264Writer {
   H264Writer(const H264Writer&) = delete;
   H264Writer& operator=(const H264Writer&) = delete;
 
-  // Opens `file` for frames of width x height (both even) at `fps`.
-  // Returns "" or one line naming what failed.
-  std::string open(const std::filesystem::path& file, int width, int height, double fps);
+  // Opens `file` (".mkv": Matroska, else MP4) for frames of width x height
+  // (both even) at `fps`. Returns "" or one line naming what failed.
+  std::string open(const std::filesystem::path& file, int width, int height, double fps, const H264Options& options = {});
   // Encodes one frame of the size given to open(); frames are timed 0, 1, 2 ...
   std::string write(const capture::PixelBuffer& rgb);
   // Flushes the encoder and writes the index. The writer is closed after.

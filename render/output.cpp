@@ -40,6 +40,19 @@ std::string PngSequenceOutput::begin(int, int, double) {
   return {};
 }
 
+std::string write_png(const capture::PixelBuffer& rgb, const std::filesystem::path& path) {
+  const cv::Mat source(rgb.height, rgb.width, CV_8UC3, const_cast<std::uint8_t*>(rgb.rgb.data()));
+  cv::Mat bgr;
+  cv::cvtColor(source, bgr, cv::COLOR_RGB2BGR);
+  static const std::vector<int> kFast = {cv::IMWRITE_PNG_COMPRESSION, 1};
+  try {
+    if (!cv::imwrite(path.string(), bgr, kFast)) return "cannot write " + path.string();
+  } catch (const cv::Exception&) {
+    return "cannot write " + path.string();
+  }
+  return {};
+}
+
 std::string PngSequenceOutput::present(RenderTarget& target) {
   const capture::PixelBuffer& rgb = target.read_back();
   const cv::Mat source(rgb.height, rgb.width, CV_8UC3, const_cast<std::uint8_t*>(rgb.rgb.data()));

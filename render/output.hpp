@@ -88,6 +88,9 @@ class WindowOutput final : public Output {
   std::function<void()> overlay_;
 };
 
+// Writes `rgb` to a PNG (fast compression). "" or what went wrong.
+std::string write_png(const capture::PixelBuffer& rgb, const std::filesystem::path& path);
+
 // Picks the output a command-line OUT names: "*.mp4" a video, "*/" a PNG folder.
 // Returns nullptr and sets `error` otherwise.
 std::unique_ptr<Output> make_file_output(const std::string& out, std::string& error);
