@@ -48,6 +48,7 @@
 #include "render/renderer.hpp"
 #include "render/compositor.hpp"
 #include "render/output_recorder.hpp"
+#include "render/v4l2_output.hpp"
 #include "render/shader_library.hpp"
 #include "render/shard_editor.hpp"
 
@@ -544,6 +545,8 @@ std::string write_stats(const SessionStats& stats, const std::string& path) {
   json["frames_in"] = stats.frames_in;
   json["camera_outages"] = stats.camera_outages;
   json["missed_deadlines"] = stats.missed_deadlines;
+  json["v4l2_out_written"] = stats.v4l2_out_written;
+  json["v4l2_out_dropped"] = stats.v4l2_out_dropped;
   json["output_recorded"] = stats.output_recorded;
   json["output_record_dropped"] = stats.output_record_dropped;
   json["frames_out"] = stats.frames_out;
@@ -821,6 +824,12 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
   Mixer mixer(engine, gpu, p);
   bool drew_frozen = false;  // whether the last frame drawn showed a frozen time
   bool snapshot_requested = false;
+  // --v4l2-out: what is shown, to a v4l2loopback device.
+  std::unique_ptr<render::V4l2Output> loopback;
+  if (!options.v4l2_out.empty()) {
+    loopback = std::make_unique<render::V4l2Output>(options.v4l2_out, capture::make_system_v4l2());
+    if (std::string failed = loopback->open(p.width, p.height); !failed.empty()) return bad_input(failed);
+  }
   // --record-output: what is shown, on the encoder's own thread.
   std::unique_ptr<render::OutputRecorder> output_recorder;
   if (!options.record_output.empty()) {
@@ -1101,6 +1110,7 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
       if (panel) fill_panel_status();
       output->present(gpu.target);
       if (output_recorder) output_recorder->offer(gpu.target.read_back());  // never waits: dropped and counted
+      if (loopback) loopback->write(gpu.target.read_back());
       if (std::exchange(snapshot_requested, false)) {
         char name[64];
         const std::time_t now_time = std::time(nullptr);
@@ -1128,6 +1138,10 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
   }
   engine.stop();
   controls.finish();
+  if (loopback) {
+    result.stats.v4l2_out_written = loopback->written();
+    result.stats.v4l2_out_dropped = loopback->dropped();
+  }
   if (output_recorder) {
     result.stats.output_record_dropped = output_recorder->dropped();
     if (std::string failed = output_recorder->finish(); !failed.empty()) live::log_error(failed);

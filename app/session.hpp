@@ -58,6 +58,7 @@ struct SessionOptions {
   std::string midi_connect = "all";  // hardware ports: all, none, or name fragments
   std::string record_controls;       // write every control event here (JSONL)
   std::string record_input;          // write the frames that entered the cube here (FFV1 in Matroska)
+  std::string v4l2_out;              // a v4l2loopback node to write what is shown to (OBS, video calls)
   std::string record_output;         // write what is shown here (H.264 in MKV or fragmented MP4, crash-safe)
   bool hid = false;                  // open the HID devices the bindings name
   bool panel = true;                 // the control panel in the window (Tab hides it)
@@ -95,7 +96,8 @@ struct SessionStats {
   std::int64_t recorded_frames = 0, recording_dropped = 0;  // live --record-input
   std::int64_t camera_outages = 0;
   std::int64_t output_recorded = 0, output_record_dropped = 0;  // live --record-output
-  std::int64_t missed_deadlines = 0;  // live: frames presented more than half a period late  // times the camera was lost (and recovered, or still being recovered)
+  std::int64_t missed_deadlines = 0;
+  std::int64_t v4l2_out_written = 0, v4l2_out_dropped = 0;  // live --v4l2-out  // live: frames presented more than half a period late  // times the camera was lost (and recovered, or still being recovered)
   std::uint64_t control_events = 0, control_bad = 0, control_coalesced = 0, control_dropped = 0;
   int width = 0, height = 0;
   std::vector<StageStats> stages;

@@ -118,6 +118,34 @@ int main(int argc, char** argv) {
     entry["case"] = c.name;
     results.push_back(entry);
   }
+  // Live, headless, 640x480 at 30 fps for 5 s: the frame loop's median work
+  // (slice + draw + output) without and with --record-output (x264
+  // ultrafast on its own thread); the target is at most 2 ms more.
+  for (const bool record : {false, true}) {
+    cubism::app::SessionOptions options;
+    options.input = "synth:pan?size=640x480&fps=30";
+    options.style = "mosaic";
+    options.window = false;
+    options.frames = 150;
+    options.presets_folder = "/nonexistent";
+    if (record) options.record_output = (scratch / "show.mkv").string();
+    const cubism::app::SessionResult result = cubism::app::run_live(options);
+    if (result.exit_code != 0) {
+      std::fprintf(stderr, "end_to_end_bench: live: %s\n", result.error.c_str());
+      status = 1;
+      continue;
+    }
+    const auto& st = result.stats;
+    const double loop_ms = stage_median(st, "slice") + stage_median(st, "draw") + stage_median(st, "output");
+    std::printf("%-44s %9.3f ms loop (output %7.3f ms), %lld missed deadlines, %lld recorded, %lld dropped\n",
+                record ? "live 640x480 30 fps, --record-output" : "live 640x480 30 fps", loop_ms,
+                stage_median(st, "output"), static_cast<long long>(st.missed_deadlines),
+                static_cast<long long>(st.output_recorded), static_cast<long long>(st.output_record_dropped));
+    nlohmann::json entry = to_json(st);
+    entry["case"] = record ? "live record-output" : "live";
+    entry["loop_median_ms"] = loop_ms;
+    results.push_back(entry);
+  }
   std::filesystem::remove_all(scratch);
   if (!results.empty()) std::printf("renderer: %s\n", results[0]["renderer"].get<std::string>().c_str());
   if (!json_path.empty()) std::ofstream(json_path) << results.dump(2) << "\n";

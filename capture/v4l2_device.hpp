@@ -28,6 +28,8 @@ class V4l2Device {
   virtual void unmap(void* address, std::size_t length) = 0;
   // Waits up to timeout_ms for a filled buffer: 1 ready, 0 timeout, or an errno (negated).
   virtual int wait(int timeout_ms) = 0;
+  // Writes a whole frame to an output device (v4l2loopback): bytes written, or an errno (negated).
+  virtual long write(const void* data, std::size_t size) = 0;
   // The capture nodes there are now (/dev/video*, sorted), to find a camera again by its identity.
   virtual std::vector<std::string> nodes() = 0;
 };

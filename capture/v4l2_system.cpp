@@ -49,6 +49,13 @@ class SystemV4l2 final : public V4l2Device {
     if (p.revents & (POLLERR | POLLHUP | POLLNVAL)) return -ENODEV;  // the device went away
     return 1;
   }
+  long write(const void* data, std::size_t size) override {
+    if (fd_ < 0) return -EBADF;
+    ssize_t written;
+    do written = ::write(fd_, data, size);
+    while (written < 0 && errno == EINTR);
+    return written < 0 ? -errno : static_cast<long>(written);
+  }
   std::vector<std::string> nodes() override {
     std::vector<std::string> found;
     std::error_code ec;

@@ -427,10 +427,15 @@ TEST(MakeSource, RejectsBadUrisWithOneLine) {
     EXPECT_NE(error.find(uri), std::string::npos) << error;
     EXPECT_EQ(error.find('\n'), std::string::npos);
   }
+  // A camera URI that names no camera; one that does is a source (whether it opens is open()'s to say).
+  for (const char* uri : {"v4l2:", "libcamera:"}) {
+    error.clear();
+    EXPECT_EQ(make_source(uri, {}, error), nullptr) << uri;
+    EXPECT_NE(error.find("names no camera"), std::string::npos) << error;
+  }
   for (const char* uri : {"v4l2:/dev/video0", "libcamera:0"}) {
     error.clear();
-    EXPECT_EQ(make_source(uri, {}, error), nullptr);
-    EXPECT_EQ(error, "camera capture is not built yet (v4l2:/libcamera: arrive with live cameras)");
+    EXPECT_NE(make_source(uri, {}, error), nullptr) << uri;
   }
   error.clear();
   EXPECT_EQ(make_source("", {}, error), nullptr);

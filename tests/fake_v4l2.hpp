@@ -218,6 +218,7 @@ class FakeV4l2 final : public capture::V4l2Device {
     return index < buffers_.size() && length <= buffers_[index].size() ? buffers_[index].data() : nullptr;
   }
   void unmap(void*, std::size_t) override {}
+  long write(const void*, std::size_t) override { return -EINVAL; }  // a camera takes no frames
   int wait(int) override {
     if (!camera_ || gone()) return -ENODEV;
     return camera_->stalled || queued_.empty() ? 0 : 1;

@@ -3,12 +3,18 @@
 // cannot keep up drops and counts frames instead of waiting.
 #include <gtest/gtest.h>
 
+#include <linux/videodev2.h>
+
+#include <cerrno>
 #include <chrono>
+#include <cstring>
 #include <thread>
 
 #include "app/session.hpp"
 #include "capture/frame_source.hpp"
+#include "capture/pixel_convert.hpp"
 #include "render/output_recorder.hpp"
+#include "render/v4l2_output.hpp"
 #include "render/render_target.hpp"
 #include "test_support.hpp"
 
@@ -92,6 +98,146 @@ TEST(RecordOutput, AnEncoderThatCannotKeepUpDropsAndCountsNeverWaits) {
   EXPECT_GT(recorder.dropped(), 0) << "a flood of 720p frames outruns one encoder thread";
   EXPECT_EQ(recorder.written() + recorder.dropped(), recorder.offered());
   EXPECT_LT(offer_ms, 5.0) << "an offer copies, it does not encode";
+}
+
+// A fake v4l2loopback node: the output formats it takes, a consumer that
+// falls behind (EAGAIN), a device that goes away and comes back.
+struct Loopback {
+  std::vector<std::uint32_t> formats = {V4L2_PIX_FMT_YUYV, V4L2_PIX_FMT_RGB24};
+  bool present = true;
+  int open_error = 0;
+  int full_for = 0;         // the next n writes find no room
+  bool vanish_next = false; // the next write finds the device gone
+  std::uint32_t format = 0;
+  std::vector<std::vector<std::uint8_t>> frames;  // what the consumer got
+  int formats_set = 0;
+};
+
+class FakeLoopback final : public capture::V4l2Device {
+ public:
+  explicit FakeLoopback(std::shared_ptr<Loopback> device) : d_(std::move(device)) {}
+  int open(const std::string& path) override {
+    if (path != "/dev/video10" || !d_->present) return ENOENT;
+    if (d_->open_error) return d_->open_error;
+    open_ = true;
+    return 0;
+  }
+  void close() override { open_ = false; }
+  int ioctl(unsigned long request, void* argument) override {
+    if (!open_) return EBADF;
+    if (!d_->present) return ENODEV;
+    if (request == VIDIOC_QUERYCAP) {
+      auto* caps = static_cast<v4l2_capability*>(argument);
+      *caps = {};
+      caps->device_caps = V4L2_CAP_VIDEO_OUTPUT;  // exclusive_caps=1, before a producer writes
+      caps->capabilities = caps->device_caps | V4L2_CAP_DEVICE_CAPS;
+      return 0;
+    }
+    if (request == VIDIOC_S_FMT) {
+      auto& pix = static_cast<v4l2_format*>(argument)->fmt.pix;
+      if (std::find(d_->formats.begin(), d_->formats.end(), pix.pixelformat) == d_->formats.end())
+        pix.pixelformat = d_->formats.front();  // as a driver does: its own for one it lacks
+      d_->format = pix.pixelformat;
+      ++d_->formats_set;
+      return 0;
+    }
+    return ENOTTY;
+  }
+  void* map(std::size_t, std::int64_t) override { return nullptr; }
+  void unmap(void*, std::size_t) override {}
+  int wait(int) override { return 0; }
+  std::vector<std::string> nodes() override { return {"/dev/video10"}; }
+  long write(const void* data, std::size_t size) override {
+    if (!open_) return -EBADF;
+    if (d_->vanish_next) {
+      d_->vanish_next = false;
+      d_->present = false;
+    }
+    if (!d_->present) return -ENODEV;
+    if (d_->full_for > 0) {
+      --d_->full_for;
+      return -EAGAIN;
+    }
+    const auto* bytes = static_cast<const std::uint8_t*>(data);
+    d_->frames.emplace_back(bytes, bytes + size);
+    return static_cast<long>(size);
+  }
+
+ private:
+  std::shared_ptr<Loopback> d_;
+  bool open_ = false;
+};
+
+TEST(V4l2Out, NegotiatesYuyvOrRgb24AndSaysWhatIsWrong) {
+  auto device = std::make_shared<Loopback>();
+  render::V4l2Output out("/dev/video10", std::make_unique<FakeLoopback>(device));
+  ASSERT_EQ(out.open(320, 240), "");
+  EXPECT_EQ(out.format(), static_cast<std::uint32_t>(V4L2_PIX_FMT_YUYV));
+  capture::PixelBuffer grey;
+  grey.resize(320, 240);
+  std::fill(grey.rgb.begin(), grey.rgb.end(), std::uint8_t{128});
+  out.write(grey);
+  ASSERT_EQ(device->frames.size(), 1u);
+  ASSERT_EQ(device->frames[0].size(), 320u * 240 * 2);
+  EXPECT_NEAR(device->frames[0][0], 16 + 128 * 219 / 255, 1) << "Y of mid grey";
+  EXPECT_NEAR(device->frames[0][1], 128, 1) << "no chroma";
+  // A device that takes only RGB24.
+  auto rgb_only = std::make_shared<Loopback>();
+  rgb_only->formats = {V4L2_PIX_FMT_RGB24};
+  render::V4l2Output rgb("/dev/video10", std::make_unique<FakeLoopback>(rgb_only));
+  ASSERT_EQ(rgb.open(320, 240), "");
+  EXPECT_EQ(rgb.format(), static_cast<std::uint32_t>(V4L2_PIX_FMT_RGB24));
+  // Errors, each naming the device.
+  auto none = std::make_shared<Loopback>();
+  none->formats = {V4L2_PIX_FMT_MJPEG};
+  EXPECT_NE(render::V4l2Output("/dev/video10", std::make_unique<FakeLoopback>(none)).open(320, 240).find("neither YUYV nor RGB24"),
+            std::string::npos);
+  auto busy = std::make_shared<Loopback>();
+  busy->open_error = EBUSY;
+  EXPECT_NE(render::V4l2Output("/dev/video10", std::make_unique<FakeLoopback>(busy)).open(320, 240).find("/dev/video10: busy"),
+            std::string::npos);
+  auto missing = std::make_shared<Loopback>();
+  const std::string absent = render::V4l2Output("/dev/video7", std::make_unique<FakeLoopback>(missing)).open(320, 240);
+  EXPECT_NE(absent.find("/dev/video7: no such device"), std::string::npos) << absent;
+  EXPECT_NE(absent.find("modprobe v4l2loopback"), std::string::npos) << absent;
+}
+
+TEST(V4l2Out, AConsumerBehindDropsFramesAndAVanishedDeviceIsReopened) {
+  auto device = std::make_shared<Loopback>();
+  render::V4l2Output out("/dev/video10", std::make_unique<FakeLoopback>(device));
+  ASSERT_EQ(out.open(160, 120), "");
+  capture::PixelBuffer frame;
+  frame.resize(160, 120);
+  device->full_for = 3;
+  for (int k = 0; k < 5; ++k) out.write(frame);
+  EXPECT_EQ(out.dropped(), 3);
+  EXPECT_EQ(out.written(), 2);
+  device->vanish_next = true;
+  out.write(frame);  // gone
+  device->present = true;
+  out.write(frame);  // too soon to look again: dropped
+  EXPECT_EQ(out.written(), 2);
+  std::this_thread::sleep_for(1100ms);
+  out.write(frame);
+  EXPECT_EQ(out.written(), 3);
+  EXPECT_EQ(out.reopened(), 1);
+  EXPECT_EQ(device->formats_set, 2) << "the format set again";
+}
+
+TEST(V4l2Out, RgbToYuyvRoundTripsWithinTwoLevels) {
+  capture::PixelBuffer rgb;
+  rgb.resize(64, 4);
+  for (int x = 0; x < 64; ++x)
+    for (int y = 0; y < 4; ++y) {
+      std::uint8_t* p = rgb.pixel(x, y);
+      p[0] = p[1] = p[2] = static_cast<std::uint8_t>(x * 4);  // greys: chroma is exact, so only rounding remains
+    }
+  std::vector<std::uint8_t> yuyv(64 * 4 * 2);
+  render::rgb_to_yuyv(rgb, yuyv.data());
+  capture::PixelBuffer back;
+  back.resize(64, 4);
+  capture::yuyv_to_rgb(yuyv.data(), 128, 64, 4, back);
+  for (std::size_t i = 0; i < rgb.rgb.size(); ++i) EXPECT_NEAR(back.rgb[i], rgb.rgb[i], 2) << i;
 }
 
 }  // namespace
