@@ -209,7 +209,10 @@ int main(int argc, char** argv) {
                    "input URI: a file, synth:ball|pan|index|halves, v4l2:/dev/videoN|BY-ID-NAME|CARD, libcamera:N|ID "
                    "(default: the first camera, else a bundled recording, looped)");
   add_common(*live, live_options, live_size);
-  live->add_flag("--fullscreen", live_options.fullscreen, "fill the primary monitor");
+  live->add_flag("--fullscreen", live_options.fullscreen, "fill the primary monitor (or --monitor's); the cursor hidden");
+  live->add_option("--monitor", live_options.monitor,
+                   "fullscreen on this monitor: an index or part of its name (`cubism devices`); if it is unplugged the "
+                   "show goes on in a window and returns when it is back");
   live->add_flag("--loop", live_options.loop, "loop a file input instead of ending with it");
   live_options.osc_port = 9000;
   live_options.midi = true;

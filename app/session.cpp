@@ -783,9 +783,10 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
     window_options.width = p.width;
     window_options.height = p.height;
     window_options.fullscreen = options.fullscreen;
+    window_options.monitor = options.monitor;
     window_options.title = "Cubism: " + options.style + " on " + options.input;
     auto opened = render::WindowContext::open(window_options, error);
-    if (!opened) return {1, error, {}};
+    if (!opened) return {error.rfind("--monitor", 0) == 0 ? 2 : 1, error, {}};  // a monitor named that is not there: bad input
     window = opened.get();
     // Every style slices at any real t, so the window runs at the display's
     // refresh (not the input's rate) unless --fps says otherwise.

@@ -49,6 +49,7 @@ struct SessionOptions {
   // live only
   bool window = true;                // false: headless, paced by the output rate (tests)
   bool fullscreen = false;
+  std::string monitor;               // fullscreen on this monitor (index or part of its name)
   bool loop = false;
   int osc_port = -1;                 // -1: no OSC; 0: a free port (logged)
   std::string osc_bind = "127.0.0.1";

@@ -1,6 +1,7 @@
 // Headless EGL contexts and the GLFW window.
 #include "render/gl_context.hpp"
 
+#include <algorithm>
 #include <cstring>
 
 #include <EGL/egl.h>
@@ -124,6 +125,45 @@ std::vector<std::string> list_monitors(std::string& error) {
   return names;
 }
 
+namespace {
+
+// The monitor `wanted` names: an index, or part of a name; empty: the primary.
+GLFWmonitor* find_monitor(const std::string& wanted, std::string& error) {
+  int count = 0;
+  GLFWmonitor** monitors = glfwGetMonitors(&count);
+  if (wanted.empty()) return glfwGetPrimaryMonitor();
+  const bool index = std::all_of(wanted.begin(), wanted.end(), ::isdigit);
+  std::string known;
+  for (int i = 0; i < count; ++i) {
+    const char* name = glfwGetMonitorName(monitors[i]);
+    const std::string n = name ? name : "";
+    if ((index && std::stoi(wanted) == i) || (!index && n.find(wanted) != std::string::npos)) return monitors[i];
+    known += (known.empty() ? "" : ", ") + std::to_string(i) + ": " + n;
+  }
+  error = "--monitor " + wanted + ": no such monitor (there " + (count == 1 ? "is " : "are ") +
+          (known.empty() ? std::string("none") : known) + ")";
+  return nullptr;
+}
+
+WindowContext* g_window = nullptr;  // the one window, for GLFW's monitor callback (it has no user pointer)
+
+}  // namespace
+
+void WindowContext::on_monitor(GLFWmonitor* monitor, int event) {
+  WindowContext* w = g_window;
+  if (!w || w->monitor_name_.empty()) return;
+  const char* name = glfwGetMonitorName(monitor);
+  if (!name || w->monitor_name_ != name) return;
+  if (event == GLFW_DISCONNECTED && w->fullscreen_) {
+    w->set_fullscreen(false);  // the show goes on in a window
+    w->monitor_lost_ = true;
+  } else if (event == GLFW_CONNECTED && w->monitor_lost_) {
+    w->monitor_lost_ = false;
+    w->monitor_ = w->monitor_name_;
+    w->set_fullscreen(true);  // back where it was
+  }
+}
+
 std::unique_ptr<WindowContext> WindowContext::open(const WindowOptions& options, std::string& error) {
   if (!glfwInit()) {
     const char* description = nullptr;
@@ -135,10 +175,10 @@ std::unique_ptr<WindowContext> WindowContext::open(const WindowOptions& options,
   std::unique_ptr<WindowContext> context(new WindowContext());
   GLFWmonitor* monitor = nullptr;
   int width = options.width, height = options.height;
-  if (options.fullscreen) {
-    int count = 0;
-    GLFWmonitor** monitors = glfwGetMonitors(&count);
-    monitor = (options.monitor >= 0 && options.monitor < count) ? monitors[options.monitor] : glfwGetPrimaryMonitor();
+  if (options.fullscreen || !options.monitor.empty()) {
+    monitor = find_monitor(options.monitor, error);
+    if (!monitor && !options.monitor.empty()) return nullptr;
+    if (const char* name = monitor ? glfwGetMonitorName(monitor) : nullptr) context->monitor_name_ = name;
     if (const GLFWvidmode* mode = monitor ? glfwGetVideoMode(monitor) : nullptr) {
       width = mode->width;
       height = mode->height;
@@ -161,6 +201,9 @@ std::unique_ptr<WindowContext> WindowContext::open(const WindowOptions& options,
   }
   context->fullscreen_ = monitor != nullptr;
   context->monitor_ = options.monitor;
+  if (context->fullscreen_) glfwSetInputMode(context->window_, GLFW_CURSOR, GLFW_CURSOR_HIDDEN);  // a projector shows no cursor
+  g_window = context.get();
+  glfwSetMonitorCallback(&WindowContext::on_monitor);
   context->windowed_width_ = options.width;
   context->windowed_height_ = options.height;
   glfwSetWindowUserPointer(context->window_, context.get());
@@ -178,6 +221,10 @@ std::unique_ptr<WindowContext> WindowContext::open(const WindowOptions& options,
 }
 
 WindowContext::~WindowContext() {
+  if (g_window == this) {
+    glfwSetMonitorCallback(nullptr);
+    g_window = nullptr;
+  }
   gui_layer_.reset();
   if (imgui_ready_) {
     ImGui_ImplOpenGL3_Shutdown();
@@ -223,9 +270,9 @@ void WindowContext::end_frame() {
 }
 
 double WindowContext::refresh_rate() const {
-  int count = 0;
-  GLFWmonitor** monitors = glfwGetMonitors(&count);
-  GLFWmonitor* monitor = (monitor_ >= 0 && monitor_ < count) ? monitors[monitor_] : glfwGetPrimaryMonitor();
+  std::string error;
+  GLFWmonitor* monitor = find_monitor(monitor_, error);
+  if (!monitor) monitor = glfwGetPrimaryMonitor();
   const GLFWvidmode* mode = monitor ? glfwGetVideoMode(monitor) : nullptr;
   return mode && mode->refreshRate > 0 ? static_cast<double>(mode->refreshRate) : 0.0;
 }
@@ -233,16 +280,19 @@ double WindowContext::refresh_rate() const {
 void WindowContext::set_fullscreen(bool fullscreen) {
   if (fullscreen == fullscreen_) return;
   if (fullscreen) {
-    int count = 0;
-    GLFWmonitor** monitors = glfwGetMonitors(&count);
-    GLFWmonitor* monitor = (monitor_ >= 0 && monitor_ < count) ? monitors[monitor_] : glfwGetPrimaryMonitor();
+    std::string error;
+    GLFWmonitor* monitor = find_monitor(monitor_, error);
+    if (!monitor) monitor = glfwGetPrimaryMonitor();
     const GLFWvidmode* mode = monitor ? glfwGetVideoMode(monitor) : nullptr;
     if (!mode) return;
+    if (const char* name = glfwGetMonitorName(monitor)) monitor_name_ = name;
     glfwGetWindowPos(window_, &windowed_x_, &windowed_y_);
     glfwGetWindowSize(window_, &windowed_width_, &windowed_height_);
     glfwSetWindowMonitor(window_, monitor, 0, 0, mode->width, mode->height, mode->refreshRate);
+    glfwSetInputMode(window_, GLFW_CURSOR, GLFW_CURSOR_HIDDEN);
   } else {
     glfwSetWindowMonitor(window_, nullptr, windowed_x_, windowed_y_, windowed_width_, windowed_height_, GLFW_DONT_CARE);
+    glfwSetInputMode(window_, GLFW_CURSOR, GLFW_CURSOR_NORMAL);
   }
   fullscreen_ = fullscreen;
 }

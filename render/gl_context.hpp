@@ -8,6 +8,7 @@
 #include <vector>
 
 struct GLFWwindow;
+struct GLFWmonitor;
 
 namespace cubism::render {
 
@@ -34,7 +35,10 @@ struct WindowOptions {
   int width = 1280;
   int height = 720;
   bool fullscreen = false;
-  int monitor = 0;  // fullscreen on this monitor (0: primary)
+  // Fullscreen on this monitor: an index (`cubism devices` lists them) or
+  // part of its name; empty: the primary. Remembered by name: unplugged,
+  // the window goes windowed; plugged in again, it goes back.
+  std::string monitor;
   bool vsync = true;
   std::string title = "Cubism";
 };
@@ -74,7 +78,10 @@ class WindowContext final : public GlContext {
   bool imgui_ready_ = false;
   std::unique_ptr<GuiLayer> gui_layer_;
   bool fullscreen_ = false;
-  int monitor_ = 0;
+  std::string monitor_;       // as asked for (index or name)
+  std::string monitor_name_;  // the name of the monitor it went fullscreen on
+  bool monitor_lost_ = false; // that monitor was unplugged while fullscreen
+  static void on_monitor(GLFWmonitor* monitor, int event);
   int windowed_x_ = 64, windowed_y_ = 64, windowed_width_ = 1280, windowed_height_ = 720;
 };
 

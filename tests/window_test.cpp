@@ -32,5 +32,16 @@ TEST(LiveWindow, ABrokenShaderFolderStillPlays) {
   EXPECT_NE(result.output.find("sprite.frag"), std::string::npos) << result.output;
 }
 
+// Fullscreen on a monitor named by index or by part of its name; one that
+// is not there is bad input naming it and the monitors there are.
+TEST(LiveWindow, FullscreenOnAChosenMonitorAndAMissingOneSaysSo) {
+  ASSERT_NE(std::getenv("DISPLAY"), nullptr) << "no X display: run the suite through `make test`, which starts Xvfb";
+  const test::CommandResult by_index = test::run_cubism("live --input synth:ball --frames 5 --monitor 0 --no-midi --osc-port -1");
+  EXPECT_EQ(by_index.status, 0) << by_index.output;
+  const test::CommandResult missing = test::run_cubism("live --input synth:ball --frames 5 --monitor NoSuchMonitor --no-midi --osc-port -1");
+  EXPECT_EQ(missing.status, 2) << missing.output;
+  EXPECT_NE(missing.output.find("--monitor NoSuchMonitor: no such monitor (there is 0: "), std::string::npos) << missing.output;
+}
+
 }  // namespace
 }  // namespace cubism
