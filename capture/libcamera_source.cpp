@@ -85,7 +85,7 @@ class LibcameraSource final : public FrameSource {
     }
     libcamera::FrameBuffer* buffer = request->buffers().begin()->second;
     std::shared_ptr<PixelBuffer> pixels = pool_.acquire(width_, height_);
-    const bool converted = convert(*buffer, *pixels);
+    const bool converted = buffer->metadata().status == libcamera::FrameMetadata::FrameSuccess && convert(*buffer, *pixels);
     const std::int64_t stamp = static_cast<std::int64_t>(buffer->metadata().timestamp);
     request->reuse(libcamera::Request::ReuseBuffers);
     camera_->queueRequest(request);
@@ -131,12 +131,15 @@ class LibcameraSource final : public FrameSource {
     std::size_t index = 0;
     const auto [end, ec] = std::from_chars(target_.data(), target_.data() + target_.size(), index);
     const bool by_index = ec == std::errc() && end == target_.data() + target_.size();
-    if (by_index) {
+    if (!id_.empty()) {  // found before: the same camera again, whatever its place in the list now
+      camera_ = manager_->get(id_);
+      if (!camera_) return "libcamera:" + target_ + ": not there (yet)";
+    } else if (by_index) {
       if (index >= cameras.size())
         return "libcamera:" + target_ + ": no such camera (there are " + std::to_string(cameras.size()) + ")";
       camera_ = cameras[index];
     } else {
-      camera_ = manager_->get(id_.empty() ? target_ : id_);
+      camera_ = manager_->get(target_);
       if (!camera_) return "libcamera:" + target_ + ": no such camera";
     }
     id_ = camera_->id();
@@ -188,13 +191,13 @@ class LibcameraSource final : public FrameSource {
     return {};
   }
 
+  // In libcamera's order: stop, free the requests, buffers and allocator, then release the camera.
   void stop() {
     if (camera_) {
       if (started_) camera_->stop();
       camera_->requestCompleted.disconnect(this);
-      if (acquired_) camera_->release();
     }
-    started_ = acquired_ = false;
+    started_ = false;
     {
       std::lock_guard lock(mutex_);
       completed_.clear();
@@ -204,6 +207,8 @@ class LibcameraSource final : public FrameSource {
     mapped_.clear();
     allocator_.reset();
     config_.reset();
+    if (camera_ && acquired_) camera_->release();
+    acquired_ = false;
     camera_.reset();
   }
 

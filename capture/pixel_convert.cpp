@@ -53,7 +53,7 @@ void yuyv_to_rgb(const std::uint8_t* yuyv, std::size_t stride, int width, int he
       to_rgb(in[0], in[1], in[3], o);
       to_rgb(in[2], in[1], in[3], o + 3);
     }
-    if (x < width) to_rgb(in[0], in[1], in[3], o);  // an odd width: the last pixel of a pair
+    if (x < width) to_rgb(in[0], in[1], in[3], o);  // an odd width: its row still holds the whole last pair
   }
 }
 
@@ -70,6 +70,7 @@ void nv12_to_rgb(const std::uint8_t* y_plane, std::size_t y_stride, const std::u
     const std::uint8_t* y = y_plane + static_cast<std::size_t>(row) * y_stride;
     const std::uint8_t* uv = uv_plane + static_cast<std::size_t>(row / 2) * uv_stride;
     std::uint8_t* o = out.pixel(0, row);
+    // An odd width's chroma rows hold (width + 1) / 2 pairs, so x / 2 is always one of them.
     for (int x = 0; x < width; ++x, o += 3) to_rgb(y[x], uv[(x / 2) * 2], uv[(x / 2) * 2 + 1], o);
   }
 }

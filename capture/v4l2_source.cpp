@@ -300,13 +300,15 @@ bool V4l2Source::try_reconnect() {
 bool V4l2Source::convert(const Buffer& buffer, std::size_t used, PixelBuffer& out) {
   const auto* data = static_cast<const std::uint8_t*>(buffer.address);
   switch (mode_.fourcc) {
-    case V4L2_PIX_FMT_MJPEG: return used > 0 && jpeg_.decode(data, used, out).empty() && out.width == mode_.width;
+    case V4L2_PIX_FMT_MJPEG:  // a frame of another size than the mode's is dropped (it would not fit its pool buffer)
+      return used > 0 && jpeg_.decode(data, std::min(used, buffer.length), out).empty() && out.width == mode_.width &&
+             out.height == mode_.height;
     case V4L2_PIX_FMT_YUYV:
       if (buffer.length < bytes_per_line_ * mode_.height) return false;
       yuyv_to_rgb(data, bytes_per_line_, mode_.width, mode_.height, out);
       return true;
     case V4L2_PIX_FMT_NV12:
-      if (buffer.length < bytes_per_line_ * mode_.height * 3 / 2) return false;
+      if (buffer.length < bytes_per_line_ * (mode_.height + (mode_.height + 1) / 2)) return false;
       nv12_to_rgb(data, bytes_per_line_, data + bytes_per_line_ * mode_.height, bytes_per_line_, mode_.width, mode_.height, out);
       return true;
     default: return false;
@@ -365,10 +367,11 @@ bool V4l2Source::set_control(std::uint32_t id, double value, bool fraction) {
   v4l2_queryctrl query{};
   query.id = id;
   if (device_->ioctl(VIDIOC_QUERYCTRL, &query) != 0 || (query.flags & V4L2_CTRL_FLAG_DISABLED)) return false;
-  const double wanted = fraction ? query.minimum + value * (query.maximum - query.minimum) : value;
+  const double wanted =
+      fraction ? query.minimum + value * (static_cast<double>(query.maximum) - static_cast<double>(query.minimum)) : value;
   const auto step = std::max(1, query.step);
-  const auto rounded = static_cast<std::int32_t>(query.minimum + std::lround((wanted - query.minimum) / step) * step);
-  v4l2_control control{id, std::clamp(rounded, query.minimum, query.maximum)};
+  const double rounded = query.minimum + std::round((wanted - query.minimum) / step) * step;
+  v4l2_control control{id, static_cast<std::int32_t>(std::clamp<double>(rounded, query.minimum, query.maximum))};
   return device_->ioctl(VIDIOC_S_CTRL, &control) == 0;
 }
 

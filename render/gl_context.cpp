@@ -2,6 +2,7 @@
 #include "render/gl_context.hpp"
 
 #include <algorithm>
+#include <charconv>
 #include <cstring>
 
 #include <EGL/egl.h>
@@ -127,19 +128,26 @@ std::vector<std::string> list_monitors(std::string& error) {
 
 namespace {
 
-// The monitor `wanted` names: an index, or part of a name; empty: the primary.
+// The monitor `wanted` names: an index, or a name (exactly, else the first
+// that contains it: DP-1 is not DP-1-1); empty: the primary.
 GLFWmonitor* find_monitor(const std::string& wanted, std::string& error) {
   int count = 0;
   GLFWmonitor** monitors = glfwGetMonitors(&count);
   if (wanted.empty()) return glfwGetPrimaryMonitor();
-  const bool index = std::all_of(wanted.begin(), wanted.end(), ::isdigit);
+  int index = -1;
+  const auto [end, ec] = std::from_chars(wanted.data(), wanted.data() + wanted.size(), index);
+  const bool by_index = ec == std::errc() && end == wanted.data() + wanted.size();
+  if (by_index && index >= 0 && index < count) return monitors[index];
   std::string known;
+  GLFWmonitor* partial = nullptr;
   for (int i = 0; i < count; ++i) {
     const char* name = glfwGetMonitorName(monitors[i]);
     const std::string n = name ? name : "";
-    if ((index && std::stoi(wanted) == i) || (!index && n.find(wanted) != std::string::npos)) return monitors[i];
+    if (!by_index && n == wanted) return monitors[i];
+    if (!by_index && !partial && n.find(wanted) != std::string::npos) partial = monitors[i];
     known += (known.empty() ? "" : ", ") + std::to_string(i) + ": " + n;
   }
+  if (partial) return partial;
   error = "--monitor " + wanted + ": no such monitor (there " + (count == 1 ? "is " : "are ") +
           (known.empty() ? std::string("none") : known) + ")";
   return nullptr;
@@ -282,10 +290,11 @@ void WindowContext::set_fullscreen(bool fullscreen) {
   if (fullscreen) {
     std::string error;
     GLFWmonitor* monitor = find_monitor(monitor_, error);
+    const bool stand_in = !monitor;  // the one asked for is gone: the primary, without forgetting it
     if (!monitor) monitor = glfwGetPrimaryMonitor();
     const GLFWvidmode* mode = monitor ? glfwGetVideoMode(monitor) : nullptr;
     if (!mode) return;
-    if (const char* name = glfwGetMonitorName(monitor)) monitor_name_ = name;
+    if (const char* name = glfwGetMonitorName(monitor); name && !stand_in) monitor_name_ = name;
     glfwGetWindowPos(window_, &windowed_x_, &windowed_y_);
     glfwGetWindowSize(window_, &windowed_width_, &windowed_height_);
     glfwSetWindowMonitor(window_, monitor, 0, 0, mode->width, mode->height, mode->refreshRate);

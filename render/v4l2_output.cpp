@@ -47,7 +47,7 @@ std::string V4l2Output::configure() {
   const int queried = device_->ioctl(VIDIOC_QUERYCAP, &caps);
   const std::uint32_t c = (caps.capabilities & V4L2_CAP_DEVICE_CAPS) ? caps.device_caps : caps.capabilities;
   // v4l2loopback with exclusive_caps says OUTPUT until a producer writes; without, both.
-  if (queried != 0 || !(c & (V4L2_CAP_VIDEO_OUTPUT | V4L2_CAP_VIDEO_M2M))) {
+  if (queried != 0 || !(c & V4L2_CAP_VIDEO_OUTPUT)) {
     device_->close();
     return "--v4l2-out " + path_ + ": not a video output (is it a v4l2loopback device?)";
   }
@@ -66,10 +66,12 @@ std::string V4l2Output::configure() {
       device_->close();
       return "--v4l2-out " + path_ + ": busy (its format is held by another program)";
     }
+    const std::size_t frame_bytes = static_cast<std::size_t>(width_) * height_ * (wanted == V4L2_PIX_FMT_YUYV ? 2 : 3);
     if (error == 0 && f.fmt.pix.pixelformat == wanted && static_cast<int>(f.fmt.pix.width) == width_ &&
-        static_cast<int>(f.fmt.pix.height) == height_) {
+        static_cast<int>(f.fmt.pix.height) == height_ &&
+        (f.fmt.pix.bytesperline == 0 || f.fmt.pix.bytesperline == static_cast<std::uint32_t>(frame_bytes / height_))) {
       format_ = wanted;
-      bytes_.assign(f.fmt.pix.sizeimage, 0);
+      bytes_.assign(frame_bytes, 0);  // packed rows, as written
       return {};
     }
   }
