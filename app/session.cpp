@@ -1110,6 +1110,7 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
       live::ScopedStage timer(times, live::Stage::output);
       if (panel) fill_panel_status();
       output->present(gpu.target);
+      if (!window) glFinish();  // headless: the frame's GL work is done here, as a window's swap waits for it
       if (output_recorder) output_recorder->offer(gpu.target.read_back());  // never waits: dropped and counted
       if (loopback) loopback->write(gpu.target.read_back());
       if (std::exchange(snapshot_requested, false)) {
