@@ -234,6 +234,9 @@ int main(int argc, char** argv) {
   live->add_option("--record-input", live_options.record_input,
                    "write the frames that enter the cube to FILE.mkv, losslessly (FFV1), with their capture times "
                    "in FILE.mkv.frames (replay with render --input FILE.mkv)");
+  live->add_option("--heartbeat", live_options.heartbeat,
+                   "rewrite FILE every second with the frames presented, for a supervisor (under systemd, "
+                   "Type=notify units also get READY=1 and WATCHDOG=1; docs/cubism.service)");
   live->add_option("--v4l2-out", live_options.v4l2_out,
                    "also write what is shown to a v4l2loopback device, /dev/videoN (YUYV or RGB24), for OBS or a video call");
   live->add_option("--record-output", live_options.record_output,

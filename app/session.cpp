@@ -23,6 +23,7 @@
 
 #include "app/controls.hpp"
 #include "app/progress_bar.hpp"
+#include "app/watchdog.hpp"
 #include "capture/frame_source.hpp"
 #include "capture/input_recorder.hpp"
 #include "capture/libcamera_source.hpp"
@@ -825,6 +826,7 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
   Mixer mixer(engine, gpu, p);
   bool drew_frozen = false;  // whether the last frame drawn showed a frozen time
   bool snapshot_requested = false;
+  Watchdog watchdog(options.heartbeat);  // a supervisor's sign of life (and systemd's, under NOTIFY_SOCKET)
   // --v4l2-out: what is shown, to a v4l2loopback device.
   std::unique_ptr<render::V4l2Output> loopback;
   if (!options.v4l2_out.empty()) {
@@ -1123,6 +1125,8 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
       }
     }
     controls.presented(*t, steady_now_ns());
+    watchdog.presented(result.stats.frames_out + 1);
+    if (std::string failed = watchdog.take_error(); !failed.empty()) live::log_error(failed);
     {
       const double frame_seconds = seconds_between(last_presented, Clock::now());
       last_presented = Clock::now();

@@ -4,10 +4,15 @@
 #include <gtest/gtest.h>
 
 #include <linux/videodev2.h>
+#include <sys/socket.h>
+#include <sys/un.h>
+#include <unistd.h>
 
 #include <cerrno>
 #include <chrono>
+#include <cstdlib>
 #include <cstring>
+#include <fstream>
 #include <thread>
 
 #include "app/session.hpp"
@@ -98,6 +103,48 @@ TEST(RecordOutput, AnEncoderThatCannotKeepUpDropsAndCountsNeverWaits) {
   EXPECT_GT(recorder.dropped(), 0) << "a flood of 720p frames outruns one encoder thread";
   EXPECT_EQ(recorder.written() + recorder.dropped(), recorder.offered());
   EXPECT_LT(offer_ms, 5.0) << "an offer copies, it does not encode";
+}
+
+// A supervisor's view: the heartbeat file says how many frames were
+// presented, and under systemd (NOTIFY_SOCKET) READY=1 comes first and
+// WATCHDOG=1 follows every second while frames are presented.
+TEST(Heartbeat, TheFileAndSystemdsWatchdogHearFromTheFrameLoop) {
+  test::TempFolder folder("heartbeat");
+  const std::string socket_path = (folder.path() / "notify").string();
+  const int listener = ::socket(AF_UNIX, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+  ASSERT_GE(listener, 0);
+  sockaddr_un address{};
+  address.sun_family = AF_UNIX;
+  std::strncpy(address.sun_path, socket_path.c_str(), sizeof address.sun_path - 1);
+  ASSERT_EQ(::bind(listener, reinterpret_cast<const sockaddr*>(&address), sizeof address), 0);
+  ::setenv("NOTIFY_SOCKET", socket_path.c_str(), 1);
+  app::SessionOptions o;
+  o.input = "synth:ball?fps=25";
+  o.window = false;
+  o.frames = 60;  // 2.4 s
+  o.presets_folder = "/nonexistent";
+  o.heartbeat = (folder.path() / "heartbeat").string();
+  const app::SessionResult result = app::run_live(o);
+  ::unsetenv("NOTIFY_SOCKET");
+  ASSERT_EQ(result.exit_code, 0) << result.error;
+  std::vector<std::string> messages;
+  char buffer[256];
+  for (;;) {
+    const ssize_t got = ::recv(listener, buffer, sizeof buffer, MSG_DONTWAIT);
+    if (got <= 0) break;
+    messages.emplace_back(buffer, static_cast<std::size_t>(got));
+  }
+  ::close(listener);
+  ASSERT_GE(messages.size(), 3u);
+  EXPECT_EQ(messages[0], "READY=1");
+  for (std::size_t i = 1; i < messages.size(); ++i) EXPECT_EQ(messages[i], "WATCHDOG=1");
+  EXPECT_LE(messages.size(), 6u) << "about one a second, not one a frame";
+  std::ifstream in(o.heartbeat);
+  std::string word;
+  std::int64_t frames = 0;
+  in >> word >> frames;
+  EXPECT_EQ(word, "frames");
+  EXPECT_GE(frames, 25) << "rewritten as the show went on";
 }
 
 // A fake v4l2loopback node: the output formats it takes, a consumer that

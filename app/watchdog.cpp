@@ -1,0 +1,65 @@
+// Watchdog: see watchdog.hpp.
+#include "app/watchdog.hpp"
+
+#include <sys/socket.h>
+#include <sys/un.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+
+namespace cubism::app {
+
+Watchdog::Watchdog(std::string heartbeat_file) : heartbeat_file_(std::move(heartbeat_file)) {
+  if (const char* socket = std::getenv("NOTIFY_SOCKET"); socket && *socket) socket_ = socket;
+}
+
+void Watchdog::notify(const char* message) {
+  if (socket_.empty()) return;
+  sockaddr_un address{};
+  address.sun_family = AF_UNIX;
+  if (socket_.size() >= sizeof address.sun_path) return;
+  std::memcpy(address.sun_path, socket_.c_str(), socket_.size());
+  if (address.sun_path[0] == '@') address.sun_path[0] = '\0';  // an abstract socket
+  const int fd = ::socket(AF_UNIX, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+  if (fd < 0) return;
+  const auto length = static_cast<socklen_t>(offsetof(sockaddr_un, sun_path) + socket_.size());
+  ::sendto(fd, message, std::strlen(message), MSG_NOSIGNAL, reinterpret_cast<const sockaddr*>(&address), length);
+  ::close(fd);
+}
+
+void Watchdog::presented(std::int64_t frames) {
+  const auto now = std::chrono::steady_clock::now();
+  if (!ready_sent_) {
+    notify("READY=1");
+    ready_sent_ = true;
+  } else if (now < next_) {
+    return;
+  }
+  next_ = now + std::chrono::seconds(1);
+  notify("WATCHDOG=1");
+  if (heartbeat_file_.empty()) return;
+  // Written beside and renamed over, so a reader never sees half a line.
+  const std::string partial = heartbeat_file_ + ".partial";
+  {
+    std::ofstream out(partial, std::ios::trunc);
+    out << "frames " << frames << " time " << std::chrono::duration_cast<std::chrono::seconds>(
+                                                     std::chrono::system_clock::now().time_since_epoch())
+                                                     .count()
+        << "\n";
+  }
+  std::error_code ec;
+  std::filesystem::rename(partial, heartbeat_file_, ec);
+  if (ec && error_.empty()) error_ = "--heartbeat " + heartbeat_file_ + ": " + ec.message();
+}
+
+std::string Watchdog::take_error() {
+  if (error_said_ || error_.empty()) return {};
+  error_said_ = true;
+  return error_;
+}
+
+}  // namespace cubism::app
