@@ -234,6 +234,9 @@ int main(int argc, char** argv) {
   live->add_option("--record-input", live_options.record_input,
                    "write the frames that enter the cube to FILE.mkv, losslessly (FFV1), with their capture times "
                    "in FILE.mkv.frames (replay with render --input FILE.mkv)");
+  live->add_option("--outage-still", live_options.outage_still,
+                   "an image to fade to while no input frame comes (a camera lost; back when frames return), "
+                   "instead of holding the last picture");
   live->add_option("--heartbeat", live_options.heartbeat,
                    "rewrite FILE every second with the frames presented, for a supervisor (under systemd, "
                    "Type=notify units also get READY=1 and WATCHDOG=1; docs/cubism.service)");

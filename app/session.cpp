@@ -381,13 +381,32 @@ class Mixer {
 
   std::size_t shown_style(std::size_t layer = 0) const { return layers_[layer].shown; }
 
+  // Live: the picture faded to while no input frame comes (`--outage-still`).
+  void set_still(const capture::PixelBuffer& picture) {
+    render::RenderTarget& still = ensure(still_);
+    std::vector<std::uint8_t> flipped(picture.rgb.size());  // GL rows run bottom up
+    const std::size_t stride = static_cast<std::size_t>(picture.width) * 3;
+    for (int y = 0; y < picture.height; ++y)
+      std::copy_n(picture.rgb.data() + static_cast<std::size_t>(y) * stride, stride,
+                  flipped.data() + static_cast<std::size_t>(picture.height - 1 - y) * stride);
+    glBindTexture(GL_TEXTURE_2D, still.colour_texture());
+    glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
+    glTexSubImage2D(GL_TEXTURE_2D, 0, 0, 0, picture.width, picture.height, GL_RGB, GL_UNSIGNED_BYTE, flipped.data());
+    glBindTexture(GL_TEXTURE_2D, 0);
+  }
+  // Live, every frame: whether the input has gone quiet (no frame for a second); the still fades in and out over a second.
+  void input_quiet(bool quiet, double elapsed_seconds) {
+    if (!still_) return;
+    still_weight_ = std::clamp(still_weight_ + static_cast<float>(quiet ? elapsed_seconds : -elapsed_seconds), 0.0f, 1.0f);
+  }
+
   // Slices every style the frame at t shows (timed as the slice stage).
   // Render starts the next ingest only after this, so what a style shows
   // never depends on how far that ingest has got.
   void slice(double t, double beats, const live::ParamSnapshot& snapshot, live::StageTimes& times, DrawnCounts& drawn) {
     last_snapshot_ = snapshot;
     show_b_ = engine_.layer_count() > 1 && mix_.crossfade > 0.0f;
-    direct_ = !layers_[0].from && !show_b_ && held_weight_ <= 0.0f && mix_.post_is_identity();
+    direct_ = !layers_[0].from && !show_b_ && held_weight_ <= 0.0f && still_weight_ <= 0.0f && mix_.post_is_identity();
     for (std::size_t index = 0; index < (show_b_ ? 2u : 1u); ++index) {
       LayerState& layer = layers_[index];
       slice_frame(engine_.style(layer.shown, index), t, beats, snapshot, gpu_, p_, times, layer.batch, drawn);
@@ -402,8 +421,8 @@ class Mixer {
       return;
     }
     // Only the crossfader, normal blend: a straight into the target, b laid over it (a pass cheaper than composing).
-    if (show_b_ && !layers_[0].from && !layers_[1].from && held_weight_ <= 0.0f && mix_.blend == live::Blend::normal &&
-        mix_.post_is_identity()) {
+    if (show_b_ && !layers_[0].from && !layers_[1].from && held_weight_ <= 0.0f && still_weight_ <= 0.0f &&
+        mix_.blend == live::Blend::normal && mix_.post_is_identity()) {
       gpu_.draw(layers_[0].batch, gpu_.target);
       gpu_.draw(layers_[1].batch, ensure(layers_[1].picture));
       gpu_.compositor.lay_over(*layers_[1].picture, mix_.crossfade, gpu_.target);
@@ -416,6 +435,10 @@ class Mixer {
     if (held_weight_ > 0.0f) {
       inputs.held = held_.get();
       inputs.held_weight = held_weight_;
+    }
+    if (still_weight_ > 0.0f) {  // a lost input's still over everything (a freeze's release waits under it)
+      inputs.held = still_.get();
+      inputs.held_weight = still_weight_;
     }
     gpu_.compositor.compose(inputs, gpu_.target);
   }
@@ -455,7 +478,8 @@ class Mixer {
   live::MixSettings mix_;
   bool show_b_ = false, direct_ = true;
   live::ParamSnapshot last_snapshot_;
-  std::unique_ptr<render::RenderTarget> held_;
+  std::unique_ptr<render::RenderTarget> held_, still_;
+  float still_weight_ = 0.0f;
   std::int64_t held_since_ns_ = -1;
   float held_weight_ = 0.0f;
 };
@@ -825,6 +849,14 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
   prepare_engine(engine, p);
   Mixer mixer(engine, gpu, p);
   bool drew_frozen = false;  // whether the last frame drawn showed a frozen time
+  if (!options.outage_still.empty()) {
+    capture::PixelBuffer still;
+    if (std::string failed = render::read_image(options.outage_still, p.width, p.height, still); !failed.empty())
+      return bad_input("--outage-still " + failed);
+    mixer.set_still(still);
+  }
+  std::int64_t frames_seen = -1;
+  Clock::time_point last_input = Clock::now();
   bool snapshot_requested = false;
   Watchdog watchdog(options.heartbeat);  // a supervisor's sign of life (and systemd's, under NOTIFY_SOCKET)
   // --v4l2-out: what is shown, to a v4l2loopback device.
@@ -1092,6 +1124,12 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
     p.params.snapshot(snapshot);
     engine.publish_params(snapshot);
     const std::int64_t frame_ns = steady_now_ns();
+    if (const std::int64_t seen = engine.frames_in(); seen != frames_seen) {
+      frames_seen = seen;
+      last_input = Clock::now();
+    }
+    mixer.input_quiet(Clock::now() - last_input > std::chrono::seconds(1) && !engine.ended(),
+                      std::chrono::duration<double>(frame_period).count());
     if (drew_frozen && !clock.frozen()) mixer.release_freeze(frame_ns);  // before this frame replaces the held picture
     drew_frozen = clock.frozen();
     if (const std::optional<std::size_t> switched = mixer.update(frame_ns, snapshot)) {  // caught up: shown from this frame on

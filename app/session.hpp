@@ -59,6 +59,7 @@ struct SessionOptions {
   std::string midi_connect = "all";  // hardware ports: all, none, or name fragments
   std::string record_controls;       // write every control event here (JSONL)
   std::string record_input;          // write the frames that entered the cube here (FFV1 in Matroska)
+  std::string outage_still;          // an image faded to while no input frame comes (a camera lost), and back
   std::string heartbeat;             // rewritten every second with the frames presented (and systemd's watchdog pinged)
   std::string v4l2_out;              // a v4l2loopback node to write what is shown to (OBS, video calls)
   std::string record_output;         // write what is shown here (H.264 in MKV or fragmented MP4, crash-safe)

@@ -10,6 +10,7 @@
 #include <cstring>
 #include <numbers>
 #include <string_view>
+#include <thread>
 
 namespace cubism::capture {
 
@@ -202,8 +203,12 @@ std::optional<SyntheticSpec> parse_synthetic_uri(const std::string& uri, std::st
       std::int64_t frames = 0;
       if (!parse_int(value, frames) || frames < 1) return bad("frames must be a whole number >= 1");
       spec.frames = frames;
+    } else if (key == "stall_after") {
+      std::int64_t frames = 0;
+      if (!parse_int(value, frames) || frames < 0) return bad("stall_after must be a whole number >= 0");
+      spec.stall_after = frames;
     } else {
-      return bad("unknown option \"" + std::string(key) + "\" (known: size, fps, frames)");
+      return bad("unknown option \"" + std::string(key) + "\" (known: size, fps, frames, stall_after)");
     }
   }
   return spec;
@@ -252,6 +257,11 @@ NextResult SyntheticSource::next(std::chrono::milliseconds timeout) {
   }
   if (spec_.frames > 0 && next_index_ >= spec_.frames && !options_.loop) {
     result.status = NextStatus::end;
+    return result;
+  }
+  if (spec_.stall_after >= 0 && next_index_ >= spec_.stall_after) {  // gone quiet: wait out the timeout, deliver nothing
+    std::this_thread::sleep_for(timeout);
+    result.status = NextStatus::timeout;
     return result;
   }
   if (options_.paced && !pacer_.wait(next_index_, timeout)) {

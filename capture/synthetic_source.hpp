@@ -23,6 +23,7 @@ struct SyntheticSpec {
   int height = 240;
   double fps = 25.0;
   std::int64_t frames = -1;  // -1: endless
+  std::int64_t stall_after = -1;  // after this many frames, nothing more comes and nothing ends (a camera gone quiet; tests)
 };
 
 // Parses `synth:NAME[?size=WxH&fps=F&frames=N]`. Returns nullopt and sets `error`

@@ -40,6 +40,22 @@ std::string PngSequenceOutput::begin(int, int, double) {
   return {};
 }
 
+std::string read_image(const std::filesystem::path& path, int width, int height, capture::PixelBuffer& out) {
+  cv::Mat bgr;
+  try {
+    bgr = cv::imread(path.string(), cv::IMREAD_COLOR);
+  } catch (const cv::Exception&) {
+  }
+  if (bgr.empty())
+    return path.string() + (std::filesystem::exists(path) ? ": not an image" : ": no such file");
+  out.resize(width, height);
+  cv::Mat scaled;
+  cv::resize(bgr, scaled, cv::Size(width, height), 0, 0, cv::INTER_AREA);
+  cv::Mat rgb(height, width, CV_8UC3, out.rgb.data());
+  cv::cvtColor(scaled, rgb, cv::COLOR_BGR2RGB);
+  return {};
+}
+
 std::string write_png(const capture::PixelBuffer& rgb, const std::filesystem::path& path) {
   const cv::Mat source(rgb.height, rgb.width, CV_8UC3, const_cast<std::uint8_t*>(rgb.rgb.data()));
   cv::Mat bgr;

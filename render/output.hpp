@@ -88,6 +88,9 @@ class WindowOutput final : public Output {
   std::function<void()> overlay_;
 };
 
+// Reads an image (PNG, JPEG, ...) as RGB, scaled to width x height. "" or what is wrong with it.
+std::string read_image(const std::filesystem::path& path, int width, int height, capture::PixelBuffer& out);
+
 // Writes `rgb` to a PNG (fast compression). "" or what went wrong.
 std::string write_png(const capture::PixelBuffer& rgb, const std::filesystem::path& path);
 

@@ -18,6 +18,7 @@
 #include "app/session.hpp"
 #include "capture/frame_source.hpp"
 #include "capture/pixel_convert.hpp"
+#include "render/output.hpp"
 #include "render/output_recorder.hpp"
 #include "render/v4l2_output.hpp"
 #include "render/render_target.hpp"
@@ -145,6 +146,43 @@ TEST(Heartbeat, TheFileAndSystemdsWatchdogHearFromTheFrameLoop) {
   in >> word >> frames;
   EXPECT_EQ(word, "frames");
   EXPECT_GE(frames, 25) << "rewritten as the show went on";
+}
+
+// A camera gone quiet (synth:ball stops after 15 frames, as a pulled cable
+// does): the show holds, then fades to --outage-still over a second, a
+// second after the last frame came.
+TEST(OutageStill, AQuietInputFadesToTheStillAndTheShowGoesOn) {
+  test::TempFolder folder("outage-still");
+  capture::PixelBuffer green;
+  green.resize(320, 240);
+  for (std::size_t i = 0; i < green.rgb.size(); i += 3) {
+    green.rgb[i] = 20;
+    green.rgb[i + 1] = 200;
+    green.rgb[i + 2] = 40;
+  }
+  const std::filesystem::path still = folder.path() / "still.png";
+  ASSERT_EQ(render::write_png(green, still), "");
+  app::SessionOptions o;
+  o.input = "synth:ball?fps=25&stall_after=15";
+  o.window = false;
+  o.frames = 110;
+  o.lookahead = 3;
+  o.presets_folder = "/nonexistent";
+  o.outage_still = still.string();
+  std::vector<capture::PixelBuffer> shown;
+  const app::SessionResult result = app::run_live(o, [&](app::FrameReport& r) { shown.push_back(r.target->read_back()); });
+  ASSERT_EQ(result.exit_code, 0) << result.error;
+  ASSERT_EQ(shown.size(), 110u) << "the show went on";
+  auto distance = [&](const capture::PixelBuffer& image) {
+    double sum = 0.0;
+    for (std::size_t i = 0; i < image.rgb.size(); ++i) sum += std::abs(image.rgb[i] - green.rgb[i]);
+    return sum / static_cast<double>(image.rgb.size());
+  };
+  EXPECT_GT(distance(shown[8]), 30.0) << "the ball while frames come";
+  EXPECT_LT(distance(shown.back()), 2.0) << "the still, faded in";
+  // A bad still is refused at start.
+  o.outage_still = (folder.path() / "missing.png").string();
+  EXPECT_EQ(app::run_live(o).exit_code, 2);
 }
 
 // A fake v4l2loopback node: the output formats it takes, a consumer that
