@@ -371,7 +371,7 @@ class Mixer {
   // Live: a freeze was released at now_ns; the picture shown last fades out
   // over post.freeze_release (0: back to live at once).
   void release_freeze(std::int64_t now_ns) {
-    if (live::read_mix(p_.mix_ids, last_snapshot_).freeze_release <= 0) return;
+    if (mix_.freeze_release <= 0) return;  // the mix as the last frame read it
     const render::RenderTarget& held = ensure(held_);  // made first: making it binds its own framebuffers
     glBindFramebuffer(GL_READ_FRAMEBUFFER, gpu_.target.framebuffer());
     glBindFramebuffer(GL_DRAW_FRAMEBUFFER, held.framebuffer());
@@ -404,7 +404,6 @@ class Mixer {
   // Render starts the next ingest only after this, so what a style shows
   // never depends on how far that ingest has got.
   void slice(double t, double beats, const live::ParamSnapshot& snapshot, live::StageTimes& times, DrawnCounts& drawn) {
-    last_snapshot_ = snapshot;
     show_b_ = engine_.layer_count() > 1 && mix_.crossfade > 0.0f;
     direct_ = !layers_[0].from && !show_b_ && held_weight_ <= 0.0f && still_weight_ <= 0.0f && mix_.post_is_identity();
     for (std::size_t index = 0; index < (show_b_ ? 2u : 1u); ++index) {
@@ -477,7 +476,6 @@ class Mixer {
   LayerState layers_[2];
   live::MixSettings mix_;
   bool show_b_ = false, direct_ = true;
-  live::ParamSnapshot last_snapshot_;
   std::unique_ptr<render::RenderTarget> held_, still_;
   float still_weight_ = 0.0f;
   std::int64_t held_since_ns_ = -1;

@@ -17,6 +17,7 @@
 #include <libcamera/libcamera.h>
 
 #include "capture/pixel_convert.hpp"
+#include "capture/reconnect_backoff.hpp"
 
 namespace cubism::capture {
 namespace {
@@ -46,7 +47,8 @@ std::shared_ptr<libcamera::CameraManager> camera_manager(std::string& error) {
 
 class LibcameraSource final : public FrameSource {
  public:
-  LibcameraSource(std::string target, SourceOptions options) : target_(std::move(target)), options_(options) {}
+  LibcameraSource(std::string target, SourceOptions options)
+      : target_(std::move(target)), options_(options), backoff_(options.camera) {}
   ~LibcameraSource() override { close(); }
 
   std::string open() override {
@@ -54,8 +56,7 @@ class LibcameraSource final : public FrameSource {
     if (error.empty() || !options_.camera.wait) return error;
     stop();
     lost_ = true;  // --wait-camera: next() keeps looking
-    retry_ms_ = options_.camera.first_retry_ms;
-    next_attempt_ = Clock::now();
+    backoff_.start(true);
     return {};
   }
 
@@ -63,7 +64,7 @@ class LibcameraSource final : public FrameSource {
     NextResult result;
     result.status = NextStatus::timeout;
     if (lost_ && !reconnect()) {
-      std::this_thread::sleep_until(std::min(next_attempt_, Clock::now() + timeout));
+      std::this_thread::sleep_until(backoff_.sleep_until(timeout));
       return result;
     }
     libcamera::Request* request = nullptr;
@@ -225,19 +226,17 @@ class LibcameraSource final : public FrameSource {
     stop();
     ++outages_;
     lost_ = true;
-    retry_ms_ = options_.camera.first_retry_ms;
-    next_attempt_ = Clock::now() + std::chrono::milliseconds(retry_ms_);
+    backoff_.start(false);
   }
 
   bool reconnect() {
-    if (Clock::now() < next_attempt_) return false;
+    if (!backoff_.due()) return false;
     if (start().empty()) {
       lost_ = false;
       return true;
     }
     stop();
-    retry_ms_ = std::min(options_.camera.max_retry_ms, std::max(1, retry_ms_ * 2));
-    next_attempt_ = Clock::now() + std::chrono::milliseconds(retry_ms_);
+    backoff_.failed();
     return false;
   }
 
@@ -288,8 +287,8 @@ class LibcameraSource final : public FrameSource {
   std::mutex mutex_;
   std::condition_variable completed_ready_;
   std::deque<libcamera::Request*> completed_;
-  Clock::time_point last_frame_{}, next_attempt_{};
-  int retry_ms_ = 0;
+  Clock::time_point last_frame_{};
+  ReconnectBackoff backoff_;
   std::atomic<std::int64_t> outages_{0};  // read by other threads (stats)
   std::int64_t next_index_ = 0;
   FramePool pool_{6};

@@ -120,7 +120,12 @@ bool choose_camera_mode(const std::vector<CameraMode>& modes, const CameraReques
 }
 
 V4l2Source::V4l2Source(std::string target, CameraRequest request, SourceOptions options, std::unique_ptr<V4l2Device> device)
-    : target_(std::move(target)), request_(request), options_(options), device_(std::move(device)), uri_("v4l2:" + target_) {}
+    : target_(std::move(target)),
+      request_(request),
+      options_(options),
+      device_(std::move(device)),
+      uri_("v4l2:" + target_),
+      backoff_(request) {}
 
 V4l2Source::~V4l2Source() { close(); }
 
@@ -224,8 +229,7 @@ void V4l2Source::stop_streaming() {
   device_->close();
 }
 
-std::string V4l2Source::open() {
-  // Where the target points: a node, a /dev/v4l/by-id name, or a card name to look for.
+std::string V4l2Source::locate_and_start() {
   std::string error;
   if (target_.rfind("/", 0) == 0) {
     error = open_node(target_);
@@ -244,13 +248,16 @@ std::string V4l2Source::open() {
     }
   }
   if (error.empty()) error = start_streaming();
-  if (error.empty()) return {};
-  stop_streaming();
-  if (!request_.wait) return error;
+  if (!error.empty()) stop_streaming();
+  return error;
+}
+
+std::string V4l2Source::open() {
+  std::string error = locate_and_start();
+  if (error.empty() || !request_.wait) return error;
   // --wait-camera: not there yet; next() keeps looking.
   reconnecting_ = true;
-  retry_ms_ = request_.first_retry_ms;
-  next_attempt_ = Clock::now();
+  backoff_.start(true);
   return {};
 }
 
@@ -263,8 +270,7 @@ void V4l2Source::lose(const std::string&) {
   stop_streaming();
   ++outages_;
   reconnecting_ = true;
-  retry_ms_ = request_.first_retry_ms;
-  next_attempt_ = Clock::now() + std::chrono::milliseconds(retry_ms_);
+  backoff_.start(false);
 }
 
 std::string V4l2Source::find_again() {
@@ -276,24 +282,15 @@ std::string V4l2Source::find_again() {
 }
 
 bool V4l2Source::try_reconnect() {
-  if (Clock::now() < next_attempt_) return false;
-  std::string found;
-  if (card_.empty()) {  // waited for from the start: look it up as open() does
-    reconnecting_ = false;
-    const bool wait = request_.wait;
-    request_.wait = false;
-    const std::string error = open();
-    request_.wait = wait;
-    if (error.empty()) return true;
-  } else if (!(found = find_again()).empty() && start_streaming().empty()) {
+  if (!backoff_.due()) return false;
+  // Waited for from the start: looked up as open() does; lost: found again by its identity.
+  const bool back = card_.empty() ? locate_and_start().empty() : !find_again().empty() && start_streaming().empty();
+  if (back) {
     reconnecting_ = false;
     return true;
-  } else {
-    stop_streaming();
   }
-  reconnecting_ = true;
-  retry_ms_ = std::min(request_.max_retry_ms, std::max(1, retry_ms_ * 2));
-  next_attempt_ = Clock::now() + std::chrono::milliseconds(retry_ms_);
+  stop_streaming();
+  backoff_.failed();
   return false;
 }
 
@@ -320,8 +317,7 @@ NextResult V4l2Source::next(std::chrono::milliseconds timeout) {
   result.status = NextStatus::timeout;
   if (reconnecting_ && !try_reconnect()) {
     // The show goes on from the cube; try again later (never longer than asked to wait).
-    const auto until = std::min(next_attempt_, Clock::now() + timeout);
-    std::this_thread::sleep_until(until);
+    std::this_thread::sleep_until(backoff_.sleep_until(timeout));
     return result;
   }
   const int ready = device_->wait(static_cast<int>(timeout.count()));

@@ -22,6 +22,7 @@
 #include "capture/frame.hpp"
 #include "capture/frame_source.hpp"
 #include "capture/pixel_convert.hpp"
+#include "capture/reconnect_backoff.hpp"
 #include "capture/v4l2_device.hpp"
 
 namespace cubism::capture {
@@ -63,6 +64,8 @@ class V4l2Source final : public FrameSource {
     void* address = nullptr;
     std::size_t length = 0;
   };
+  // Finds the camera the target names (a node, a by-id name, a card name) and starts it streaming. "" or why not.
+  std::string locate_and_start();
   // Opens `path`, checks it captures and streams, records its identity. "" or why not.
   std::string open_node(const std::string& path);
   // Negotiates (first time) or re-applies the mode, maps the buffers, starts streaming. "" or why not.
@@ -87,8 +90,8 @@ class V4l2Source final : public FrameSource {
   std::vector<Buffer> buffers_;
   bool streaming_ = false;
   bool reconnecting_ = false;
-  std::chrono::steady_clock::time_point next_attempt_{}, last_frame_{};
-  int retry_ms_ = 0;
+  std::chrono::steady_clock::time_point last_frame_{};
+  ReconnectBackoff backoff_;
   std::atomic<std::int64_t> outages_{0};  // read by other threads (stats)
   std::int64_t next_index_ = 0;
   FramePool pool_{6};

@@ -56,28 +56,33 @@ std::string read_image(const std::filesystem::path& path, int width, int height,
   return {};
 }
 
-std::string write_png(const capture::PixelBuffer& rgb, const std::filesystem::path& path) {
+namespace {
+
+// RGB to a PNG through `bgr` (OpenCV's order; reused across frames, so a sequence allocates nothing).
+std::string write_png_through(const capture::PixelBuffer& rgb, const std::filesystem::path& path, std::vector<std::uint8_t>& bgr) {
   const cv::Mat source(rgb.height, rgb.width, CV_8UC3, const_cast<std::uint8_t*>(rgb.rgb.data()));
-  cv::Mat bgr;
-  cv::cvtColor(source, bgr, cv::COLOR_RGB2BGR);
+  bgr.resize(rgb.rgb.size());
+  cv::Mat converted(rgb.height, rgb.width, CV_8UC3, bgr.data());
+  cv::cvtColor(source, converted, cv::COLOR_RGB2BGR);
   static const std::vector<int> kFast = {cv::IMWRITE_PNG_COMPRESSION, 1};
   try {
-    if (!cv::imwrite(path.string(), bgr, kFast)) return "cannot write " + path.string();
+    if (!cv::imwrite(path.string(), converted, kFast)) return "cannot write " + path.string();
   } catch (const cv::Exception&) {
     return "cannot write " + path.string();
   }
   return {};
 }
 
+}  // namespace
+
+std::string write_png(const capture::PixelBuffer& rgb, const std::filesystem::path& path) {
+  std::vector<std::uint8_t> bgr;
+  return write_png_through(rgb, path, bgr);
+}
+
 std::string PngSequenceOutput::present(RenderTarget& target) {
-  const capture::PixelBuffer& rgb = target.read_back();
-  const cv::Mat source(rgb.height, rgb.width, CV_8UC3, const_cast<std::uint8_t*>(rgb.rgb.data()));
-  bgr_.resize(rgb.rgb.size());
-  cv::Mat bgr(rgb.height, rgb.width, CV_8UC3, bgr_.data());
-  cv::cvtColor(source, bgr, cv::COLOR_RGB2BGR);
-  const std::filesystem::path path = partial_ / frame_name(frames_);
-  static const std::vector<int> kFast = {cv::IMWRITE_PNG_COMPRESSION, 1};
-  if (!cv::imwrite(path.string(), bgr, kFast)) return "cannot write " + path.string();
+  if (std::string error = write_png_through(target.read_back(), partial_ / frame_name(frames_), bgr_); !error.empty())
+    return error;
   ++frames_;
   return {};
 }
