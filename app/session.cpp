@@ -1,5 +1,5 @@
-// The two frame loops, and what they share: preparing the input, the style
-// and its parameters, the GL objects, and the stats.
+// The two frame loops: live (threads, the live clock, a window) and render
+// (stepped, the render clock, a file). What they share is in pipeline.hpp.
 #include "app/session.hpp"
 
 #include <algorithm>
@@ -53,6 +53,7 @@
 #include "render/shader_library.hpp"
 #include "render/shard_editor.hpp"
 
+#include "app/pipeline.hpp"
 namespace cubism::app {
 
 namespace {
@@ -63,158 +64,6 @@ double seconds_between(Clock::time_point a, Clock::time_point b) {
   return std::chrono::duration<double>(b - a).count();
 }
 
-// Everything a run needs before the first frame, validated: any error here
-// is bad input (exit status 2) and nothing has been written yet.
-struct Prepared {
-  live::ParamSet params;
-  std::vector<std::unique_ptr<live::Style>> styles;  // every style declares its controls
-  live::Style* style = nullptr;                      // the one asked for
-  std::size_t style_index = 0;
-  std::vector<live::Style*> style_pointers;           // for the engine, in catalog order
-  // Layer b: its own instance of every style, controls prefixed "b.".
-  std::vector<std::unique_ptr<live::Style>> styles_b;
-  std::vector<live::Style*> style_pointers_b;
-  bool has_b = false;  // --style-b given
-  std::size_t style_b_index = 0;
-  live::MixParamIds mix_ids;
-  live::CameraParamIds camera_ids;
-  std::unique_ptr<capture::FrameSource> source;
-  std::unique_ptr<capture::FrameSource> second_source;  // --input2 (live: looped)
-  capture::SourceInfo info;
-  int width = 0, height = 0;
-  double fps = 25.0;
-};
-
-std::string prepare(const SessionOptions& options, bool live_run, Prepared& p) {
-  if (options.lookahead < 0 || options.lookahead > 600) return "--lookahead must be 0..600 frames";
-  if (options.past < 0 || options.past > 3000) return "--past must be 0..3000 frames";
-  if (options.fps < 0 || options.fps > 1000) return "--fps must be 0..1000";
-  if (options.width != 0 && (options.width < 16 || options.height < 16)) return "--size must be at least 16x16";
-  if (!options.show.empty() && options.show != "analysis")
-    return "--show " + options.show + ": expected \"analysis\"";
-
-  for (const live::StyleEntry& entry : live::style_catalog()) {
-    p.styles.push_back(entry.make(options.seed));
-    p.styles.back()->declare(p.params);
-    p.style_pointers.push_back(p.styles.back().get());
-    if (entry.name == options.style) {
-      p.style = p.styles.back().get();
-      p.style_index = p.styles.size() - 1;
-    }
-  }
-  if (!p.style) return "unknown style \"" + options.style + "\" (known: " + live::style_names() + ")";
-  p.params.set_prefix("b.");
-  for (const live::StyleEntry& entry : live::style_catalog()) {
-    p.styles_b.push_back(entry.make(options.seed));  // the same style shows the same on either layer
-    p.styles_b.back()->declare(p.params);
-    p.style_pointers_b.push_back(p.styles_b.back().get());
-    if (entry.name == options.style_b) {
-      p.has_b = true;
-      p.style_b_index = p.styles_b.size() - 1;
-    }
-  }
-  p.params.set_prefix("");
-  if (!options.style_b.empty() && !p.has_b)
-    return "--style-b: unknown style \"" + options.style_b + "\" (known: " + live::style_names() + ")";
-  if (!options.shards_file.empty()) {
-    live::ShardSet set;
-    if (std::string error = live::ShardSet::load(options.shards_file, set); !error.empty()) return error;
-    for (const auto* styles : {&p.styles, &p.styles_b})
-      for (const auto& style : *styles)
-        if (auto* shards = dynamic_cast<live::ShardsStyle*>(style.get())) shards->set_shards(set);
-  }
-  live::declare_analysis_params(p.params);
-  p.mix_ids = live::declare_mix_params(p.params);
-  p.camera_ids = live::declare_camera_params(p.params);
-  for (const std::string& assignment : options.sets)
-    if (std::string error = p.params.set_text(assignment); !error.empty()) return error;
-
-  capture::SourceOptions source_options;
-  source_options.paced = live_run;
-  source_options.loop = live_run && options.loop;
-  if (!parse_size(options.camera_size, source_options.camera.width, source_options.camera.height))
-    return "malformed --camera-size " + options.camera_size + " (expected WxH)";
-  if (options.camera_fps <= 0 || options.camera_fps > 1000) return "--camera-fps must be 0..1000";
-  source_options.camera.fps = options.camera_fps;
-  source_options.camera.wait = options.wait_camera;
-  std::string error;
-  p.source = capture::make_source(options.input, source_options, error);
-  if (!p.source) return error;
-  if (error = p.source->open(); !error.empty()) return error;
-  p.info = p.source->describe();
-  if (!p.info.warning.empty()) live::log_warning(p.info.warning);
-  if (!options.input2.empty()) {
-    capture::SourceOptions second_options;
-    second_options.paced = live_run;
-    second_options.loop = live_run;  // a second stream runs as long as the show
-    p.second_source = capture::make_source(options.input2, second_options, error);
-    if (!p.second_source) return "--input2: " + error;
-    if (error = p.second_source->open(); !error.empty()) return "--input2: " + error;
-    if (const std::string warning = p.second_source->describe().warning; !warning.empty()) live::log_warning(warning);
-  }
-  p.width = options.width ? options.width : p.info.width;
-  p.height = options.height ? options.height : p.info.height;
-  p.fps = options.fps > 0 ? options.fps : p.info.fps;
-
-  live::ParamSnapshot snapshot;
-  p.params.snapshot(snapshot);
-  const live::StyleNeeds needs = p.style->needs(snapshot);
-  if (needs.lookahead > options.lookahead)
-    live::log_warning(options.style + " needs " + std::to_string(needs.lookahead) + " frames of look-ahead, " +
-                      "--lookahead is " + std::to_string(options.lookahead) + ": later times are clamped");
-  if (needs.past > options.past)
-    live::log_warning(options.style + " needs " + std::to_string(needs.past) + " frames of past, --past is " +
-                      std::to_string(options.past) + ": earlier times are clamped");
-  return {};
-}
-
-// The GL side of a run; constructed on the GL thread after a context is current.
-struct Gpu {
-  render::ShaderLibrary shaders;
-  render::PatternLibrary patterns;
-  render::Renderer renderer;
-  render::Compositor compositor;
-  render::FrameRing ring;
-  render::FrameRing second_ring;  // --input2's frames
-  double second_shift = 0.0;      // the second stream's frame for cube time t is t + second_shift
-  bool second_aligned = false;
-  render::RenderTarget target;
-  render::AnalysisOverlay overlay;
-
-  Gpu(const std::string& shader_dir, int width, int height)
-      : shaders(shader_dir), renderer(shaders), compositor(shaders), target(width, height), overlay(shaders) {}
-
-  // Uploads the frames that arrived. Live pairs the streams by their newest
-  // frames (two cameras start and run apart); render frame for frame.
-  void sync(const live::Engine& engine, bool live_run) {
-    ring.sync(engine.cube());
-    if (const live::VideoCube* second = engine.second_cube()) {
-      second_ring.sync(*second);
-      // Held until the two streams drift more than a frame apart: their
-      // frames arrive at different moments, and a shift that flips by one
-      // each frame would repeat and skip the second stream's frames.
-      const double measured = live_run ? static_cast<double>(second_ring.newest() - ring.newest()) : 0.0;
-      if (!second_aligned || std::abs(measured - second_shift) > 1.0) second_shift = measured;
-      second_aligned = second_ring.newest() >= 0 && ring.newest() >= 0;
-    }
-  }
-  bool has_second() const { return second_ring.texture() != 0 && second_ring.newest() >= second_ring.oldest(); }
-  void draw(const live::SliceBatch& batch, render::RenderTarget& into) {
-    renderer.draw(batch, ring, patterns, into, has_second() ? &second_ring : nullptr, second_shift);
-  }
-
-  // `--show analysis`: the fields of the frame nearest t, over the frame just drawn.
-  void draw_overlay(const live::VideoCube& cube, double t, const live::AnalysisParamIds& ids,
-                    const live::ParamSnapshot& snapshot) {
-    if (cube.newest() < 0) return;
-    std::int64_t n = std::clamp(static_cast<std::int64_t>(std::llround(t)), cube.oldest(), cube.newest());
-    // The oldest slot of a full ring is the next the analysis thread rewrites
-    // (with --past 0 it is the output time's): read its neighbour instead.
-    if (n == cube.oldest() && cube.newest() - cube.oldest() + 1 == cube.capacity()) n = std::min(n + 1, cube.newest());
-    const auto mode = static_cast<render::OverlayMode>(ids.overlay >= 0 ? snapshot.integer(ids.overlay) : 0);
-    overlay.draw(cube.analysis(n), mode, ids.overlay_opacity >= 0 ? snapshot.real(ids.overlay_opacity) : 0.7f, target);
-  }
-};
 
 void collect_stages(live::StageTimes& times, SessionStats& stats) {
   for (std::size_t i = 0; i < static_cast<std::size_t>(live::Stage::count); ++i) {
@@ -277,262 +126,6 @@ class BackgroundTask {
   std::thread thread_;
 };
 
-// How many primitives each frame's batch held: a preallocated ring, summarised at the end.
-class DrawnCounts {
- public:
-  DrawnCounts() : counts_(4096, 0) {}
-  void add(const live::SliceBatch& batch) {
-    counts_[count_++ % counts_.size()] = static_cast<std::int64_t>(batch.sprites.size() + batch.polygons.size());
-  }
-  void summarise(SessionStats& stats) const {
-    const std::size_t n = std::min(count_, counts_.size());
-    if (n == 0) return;
-    std::vector<std::int64_t> sorted(counts_.begin(), counts_.begin() + static_cast<std::ptrdiff_t>(n));
-    std::sort(sorted.begin(), sorted.end());
-    stats.drawn_median = sorted[n / 2];
-    stats.drawn_max = sorted.back();
-  }
-
- private:
-  std::vector<std::int64_t> counts_;
-  std::size_t count_ = 0;
-};
-
-live::EngineOptions engine_options_for(const SessionOptions& options, const Prepared& p) {
-  live::EngineOptions engine_options;
-  engine_options.lookahead = options.lookahead;
-  engine_options.past = options.past;
-  if (options.show == "analysis") engine_options.always = live::AnalysisNeeds::all();
-  engine_options.camera = p.camera_ids;
-  return engine_options;
-}
-
-// The style's batch for output time t, timed as the slice stage and counted.
-void slice_frame(const live::Style& style, double t, double beats, const live::ParamSnapshot& snapshot, const Gpu& gpu,
-                 const Prepared& p, live::StageTimes& times, live::SliceBatch& batch, DrawnCounts& drawn) {
-  live::ScopedStage timer(times, live::Stage::slice);
-  batch.clear();
-  const live::SliceContext context{gpu.ring.oldest(), gpu.ring.newest(), gpu.ring.width(), gpu.ring.height(),
-                                   p.width, p.height, p.info.fps, beats, gpu.has_second()};
-  style.slice(t, snapshot, context, batch);
-  drawn.add(batch);
-}
-
-// The layers' styles at each frame, drawn and composed into gpu.target:
-// layer a alone straight into it (the fast path), else each layer into a
-// picture of its own, the style a layer switched away from beside it while
-// their crossfade lasts (mix.switch_time), layer b when the crossfader
-// shows it, and the picture a freeze held while its release fades
-// (post.freeze_release); then the compositor. Main thread (GL).
-class Mixer {
- public:
-  Mixer(live::Engine& engine, Gpu& gpu, const Prepared& p) : engine_(engine), gpu_(gpu), p_(p) {
-    for (std::size_t layer = 0; layer < engine.layer_count(); ++layer) layers_[layer].shown = engine.active_style(layer);
-  }
-
-  // Takes in the style switches the engine has caught up, at `now_ns` (the
-  // clock fades run on: the steady clock live, the render clock offline).
-  // Returns layer a's new style if it switched this frame.
-  std::optional<std::size_t> update(std::int64_t now_ns, const live::ParamSnapshot& snapshot) {
-    mix_ = live::read_mix(p_.mix_ids, snapshot);
-    std::optional<std::size_t> switched;
-    for (std::size_t index = 0; index < engine_.layer_count(); ++index) {
-      LayerState& layer = layers_[index];
-      const std::size_t active = engine_.active_style(index);
-      if (active != layer.shown) {
-        layer.from = layer.shown;
-        layer.shown = active;
-        layer.since_ns = now_ns;
-        if (index == 0) switched = active;
-      }
-      layer.weight = 1.0f;
-      if (layer.from) {
-        const double seconds = static_cast<double>(now_ns - layer.since_ns) * 1e-9;
-        layer.weight = mix_.switch_time > 0 ? static_cast<float>(std::clamp(seconds / mix_.switch_time, 0.0, 1.0)) : 1.0f;
-        if (layer.weight >= 1.0f) {  // the crossfade is over: the old style may go
-          layer.from.reset();
-          engine_.release_outgoing(index);
-          engine_.switch_style_if_idle();  // a switch asked for during the fade, where no ingest will come to do it
-        }
-      }
-    }
-    held_weight_ = 0.0f;
-    if (held_since_ns_ >= 0) {
-      const double seconds = static_cast<double>(now_ns - held_since_ns_) * 1e-9;
-      held_weight_ = mix_.freeze_release > 0 ? static_cast<float>(1.0 - seconds / mix_.freeze_release) : 0.0f;
-      if (held_weight_ <= 0.0f) {
-        held_weight_ = 0.0f;
-        held_since_ns_ = -1;
-      }
-    }
-    return switched;
-  }
-
-  // Live: a freeze was released at now_ns; the picture shown last fades out
-  // over post.freeze_release (0: back to live at once).
-  void release_freeze(std::int64_t now_ns) {
-    if (mix_.freeze_release <= 0) return;  // the mix as the last frame read it
-    const render::RenderTarget& held = ensure(held_);  // made first: making it binds its own framebuffers
-    glBindFramebuffer(GL_READ_FRAMEBUFFER, gpu_.target.framebuffer());
-    glBindFramebuffer(GL_DRAW_FRAMEBUFFER, held.framebuffer());
-    glBlitFramebuffer(0, 0, p_.width, p_.height, 0, 0, p_.width, p_.height, GL_COLOR_BUFFER_BIT, GL_NEAREST);
-    held_since_ns_ = now_ns;
-  }
-
-  std::size_t shown_style(std::size_t layer = 0) const { return layers_[layer].shown; }
-
-  // Live: the picture faded to while no input frame comes (`--outage-still`).
-  void set_still(const capture::PixelBuffer& picture) {
-    render::RenderTarget& still = ensure(still_);
-    std::vector<std::uint8_t> flipped(picture.rgb.size());  // GL rows run bottom up
-    const std::size_t stride = static_cast<std::size_t>(picture.width) * 3;
-    for (int y = 0; y < picture.height; ++y)
-      std::copy_n(picture.rgb.data() + static_cast<std::size_t>(y) * stride, stride,
-                  flipped.data() + static_cast<std::size_t>(picture.height - 1 - y) * stride);
-    glBindTexture(GL_TEXTURE_2D, still.colour_texture());
-    glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
-    glTexSubImage2D(GL_TEXTURE_2D, 0, 0, 0, picture.width, picture.height, GL_RGB, GL_UNSIGNED_BYTE, flipped.data());
-    glBindTexture(GL_TEXTURE_2D, 0);
-  }
-  // Live, every frame: whether the input has gone quiet (no frame for a second); the still fades in and out over a second.
-  void input_quiet(bool quiet, double elapsed_seconds) {
-    if (!still_) return;
-    still_weight_ = std::clamp(still_weight_ + static_cast<float>(quiet ? elapsed_seconds : -elapsed_seconds), 0.0f, 1.0f);
-  }
-
-  // Slices every style the frame at t shows (timed as the slice stage).
-  // Render starts the next ingest only after this, so what a style shows
-  // never depends on how far that ingest has got.
-  void slice(double t, double beats, const live::ParamSnapshot& snapshot, live::StageTimes& times, DrawnCounts& drawn) {
-    show_b_ = engine_.layer_count() > 1 && mix_.crossfade > 0.0f;
-    direct_ = !layers_[0].from && !show_b_ && held_weight_ <= 0.0f && still_weight_ <= 0.0f && mix_.post_is_identity();
-    for (std::size_t index = 0; index < (show_b_ ? 2u : 1u); ++index) {
-      LayerState& layer = layers_[index];
-      slice_frame(engine_.style(layer.shown, index), t, beats, snapshot, gpu_, p_, times, layer.batch, drawn);
-      if (layer.from) slice_frame(engine_.style(*layer.from, index), t, beats, snapshot, gpu_, p_, times, layer.outgoing_batch, drawn);
-    }
-  }
-
-  // Draws what slice() cut into gpu.target.
-  void draw() {
-    if (direct_) {
-      gpu_.draw(layers_[0].batch, gpu_.target);
-      return;
-    }
-    // Only the crossfader, normal blend: a straight into the target, b laid over it (a pass cheaper than composing).
-    if (show_b_ && !layers_[0].from && !layers_[1].from && held_weight_ <= 0.0f && still_weight_ <= 0.0f &&
-        mix_.blend == live::Blend::normal && mix_.post_is_identity()) {
-      gpu_.draw(layers_[0].batch, gpu_.target);
-      gpu_.draw(layers_[1].batch, ensure(layers_[1].picture));
-      gpu_.compositor.lay_over(*layers_[1].picture, mix_.crossfade, gpu_.target);
-      return;
-    }
-    render::ComposeInputs inputs;
-    inputs.mix = mix_;
-    inputs.a = draw_layer(0, inputs.a_outgoing, inputs.a_weight);
-    if (show_b_) inputs.b = draw_layer(1, inputs.b_outgoing, inputs.b_weight);
-    if (held_weight_ > 0.0f) {
-      inputs.held = held_.get();
-      inputs.held_weight = held_weight_;
-    }
-    if (still_weight_ > 0.0f) {  // a lost input's still over everything (a freeze's release waits under it)
-      inputs.held = still_.get();
-      inputs.held_weight = still_weight_;
-    }
-    gpu_.compositor.compose(inputs, gpu_.target);
-  }
-
- private:
-  struct LayerState {
-    std::size_t shown = 0;
-    std::optional<std::size_t> from;  // the style switched away from, while the crossfade lasts
-    std::int64_t since_ns = 0;
-    float weight = 1.0f;              // the shown style's share
-    live::SliceBatch batch, outgoing_batch;
-    std::unique_ptr<render::RenderTarget> picture, outgoing;
-  };
-
-  // A picture of the output's size, made the first time it is needed (a switch, layer b, a release).
-  render::RenderTarget& ensure(std::unique_ptr<render::RenderTarget>& target) {
-    if (!target) target = std::make_unique<render::RenderTarget>(p_.width, p_.height);
-    return *target;
-  }
-
-  // A layer's picture (its outgoing style's beside it while they crossfade).
-  const render::RenderTarget* draw_layer(std::size_t index, const render::RenderTarget*& outgoing, float& weight) {
-    LayerState& layer = layers_[index];
-    gpu_.draw(layer.batch, ensure(layer.picture));
-    weight = layer.weight;
-    if (layer.from) {
-      gpu_.draw(layer.outgoing_batch, ensure(layer.outgoing));
-      outgoing = layer.outgoing.get();
-    }
-    return layer.picture.get();
-  }
-
-  live::Engine& engine_;
-  Gpu& gpu_;
-  const Prepared& p_;
-  LayerState layers_[2];
-  live::MixSettings mix_;
-  bool show_b_ = false, direct_ = true;
-  std::unique_ptr<render::RenderTarget> held_, still_;
-  float still_weight_ = 0.0f;
-  std::int64_t held_since_ns_ = -1;
-  float held_weight_ = 0.0f;
-};
-
-// The layer and catalog index a style action names ("b.NAME" or "b.": layer
-// b); an empty name: the style after the one shown. Empty: no such style.
-std::optional<std::pair<std::size_t, std::size_t>> style_for_action(std::string_view target, const live::Engine& engine) {
-  std::size_t layer = 0;
-  if (target.substr(0, 2) == "b.") {
-    target.remove_prefix(2);
-    if (engine.layer_count() < 2) {
-      live::log_warning("style \"b." + std::string(target) + "\": layer b is off (start with --style-b)");
-      return std::nullopt;
-    }
-    layer = 1;
-  }
-  const auto& catalog = live::style_catalog();
-  if (target.empty()) return std::pair{layer, (engine.active_style(layer) + 1) % catalog.size()};
-  for (std::size_t i = 0; i < catalog.size(); ++i)
-    if (catalog[i].name == target) return std::pair{layer, i};
-  live::log_warning("style \"" + std::string(target) + "\": no such style (known: " + live::style_names() + ")");
-  return std::nullopt;
-}
-
-// Asks the engine for the style a frame's actions switch to, and carries it
-// out at once where no analysis thread runs (render). The layer and index
-// asked for, if any.
-std::optional<std::pair<std::size_t, std::size_t>> request_style_switch(const FrameActions& actions, live::Engine& engine) {
-  if (!actions.switch_style) return std::nullopt;
-  const auto wanted = style_for_action(actions.style.view(), engine);
-  if (!wanted) return std::nullopt;
-  engine.request_style(wanted->second, wanted->first);
-  engine.switch_style_if_idle();
-  return wanted;
-}
-
-// What both loops add to the engine before it starts: layer b, the second input, crossfaded switches.
-void prepare_engine(live::Engine& engine, Prepared& p) {
-  if (p.has_b) engine.add_layer(p.style_pointers_b, p.style_b_index);
-  if (p.second_source) engine.add_second_input(std::move(p.second_source));
-  engine.keep_outgoing(true);
-}
-
-// Controls every run shares: presets of the style, LFOs from the command line.
-std::string prepare_controls(const SessionOptions& options, Controls& controls) {
-  const std::filesystem::path folder =
-      options.presets_folder.empty() ? controllers::default_presets_folder()
-                                     : std::filesystem::path(options.presets_folder);
-  if (std::string error = controls.open_presets(folder, options.style); !error.empty()) live::log_error(error);
-  if (!options.preset.empty())
-    if (std::string error = controls.recall_preset(options.preset, 0.0, 0); !error.empty()) return error;
-  for (const std::string& lfo : options.lfos)
-    if (std::string error = controls.add_lfo(lfo); !error.empty()) return error;
-  return "";
-}
 
 }  // namespace
 
@@ -649,9 +242,10 @@ SessionResult run_render(const SessionOptions& options, const FrameCallback& on_
   std::string error;
   std::unique_ptr<render::GlContext> context = render::make_headless_context(error);
   if (!context) return {1, error, {}};
-  Gpu gpu(options.shader_dir, p.width, p.height);
+  GpuTools tools(options.shader_dir);
+  Gpu gpu(tools, p.width, p.height);
   if (!options.atlas_file.empty())
-    if (error = gpu.patterns.load_user_brush(options.atlas_file); !error.empty()) return bad_input(error);
+    if (error = tools.patterns.load_user_brush(options.atlas_file); !error.empty()) return bad_input(error);
   if (error = output->begin(p.width, p.height, p.fps); !error.empty()) return bad_input(error);
 
   SessionResult result;
@@ -819,9 +413,10 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
     context = render::make_headless_context(error);
     if (!context) return {1, error, {}};
   }
-  Gpu gpu(options.shader_dir, p.width, p.height);
+  GpuTools tools(options.shader_dir);
+  Gpu gpu(tools, p.width, p.height);
   if (!options.atlas_file.empty())
-    if (error = gpu.patterns.load_user_brush(options.atlas_file); !error.empty()) return bad_input(error);
+    if (error = tools.patterns.load_user_brush(options.atlas_file); !error.empty()) return bad_input(error);
   std::unique_ptr<render::Output> output;
   render::WindowOutput* window_output = nullptr;
   if (window) {
@@ -904,12 +499,12 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
   std::uint64_t shown_builds = ~std::uint64_t{0};
   bool shown_frozen = false, shown_filling = false;
   auto update_messages = [&](bool filling) {
-    if (gpu.shaders.builds() == shown_builds && frozen == shown_frozen && filling == shown_filling) return;
-    shown_builds = gpu.shaders.builds();
+    if (tools.shaders.builds() == shown_builds && frozen == shown_frozen && filling == shown_filling) return;
+    shown_builds = tools.shaders.builds();
     shown_frozen = frozen;
     shown_filling = filling;
     messages.clear();
-    for (const std::string& line : gpu.shaders.errors()) messages.push_back("shader: " + line);
+    for (const std::string& line : tools.shaders.errors()) messages.push_back("shader: " + line);
     if (frozen) messages.emplace_back("FROZEN (space releases)");
     if (filling) messages.emplace_back("filling the look-ahead ...");
     if (window_output) window_output->set_messages(messages);
@@ -1070,7 +665,7 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
     next_deadline = std::max(next_deadline + frame_period, Clock::now() - frame_period);
     const Clock::time_point now = Clock::now();
     if (now >= next_reload_check) {
-      if (!options.shader_dir.empty()) gpu.shaders.reload();
+      if (!options.shader_dir.empty()) tools.shaders.reload();
       if (recorder) {
         if (std::string warning = recorder->take_warning(); !warning.empty()) live::log_warning(warning);
         if (std::string failed = engine.take_recording_error(); !failed.empty())

@@ -1,0 +1,312 @@
+// The parts both frame loops and the installation's scenes share.
+#include "app/pipeline.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+
+#include "capture/libcamera_source.hpp"
+#include "capture/v4l2_source.hpp"
+#include "controllers/presets.hpp"
+#include "live/log.hpp"
+#include "live/styles/shards.hpp"
+#include "render/gl.hpp"
+
+namespace cubism::app {
+
+std::string prepare(const SessionOptions& options, bool live_run, Prepared& p) {
+  if (options.lookahead < 0 || options.lookahead > 600) return "--lookahead must be 0..600 frames";
+  if (options.past < 0 || options.past > 3000) return "--past must be 0..3000 frames";
+  if (options.fps < 0 || options.fps > 1000) return "--fps must be 0..1000";
+  if (options.width != 0 && (options.width < 16 || options.height < 16)) return "--size must be at least 16x16";
+  if (!options.show.empty() && options.show != "analysis")
+    return "--show " + options.show + ": expected \"analysis\"";
+
+  for (const live::StyleEntry& entry : live::style_catalog()) {
+    p.styles.push_back(entry.make(options.seed));
+    p.styles.back()->declare(p.params);
+    p.style_pointers.push_back(p.styles.back().get());
+    if (entry.name == options.style) {
+      p.style = p.styles.back().get();
+      p.style_index = p.styles.size() - 1;
+    }
+  }
+  if (!p.style) return "unknown style \"" + options.style + "\" (known: " + live::style_names() + ")";
+  p.params.set_prefix("b.");
+  for (const live::StyleEntry& entry : live::style_catalog()) {
+    p.styles_b.push_back(entry.make(options.seed));  // the same style shows the same on either layer
+    p.styles_b.back()->declare(p.params);
+    p.style_pointers_b.push_back(p.styles_b.back().get());
+    if (entry.name == options.style_b) {
+      p.has_b = true;
+      p.style_b_index = p.styles_b.size() - 1;
+    }
+  }
+  p.params.set_prefix("");
+  if (!options.style_b.empty() && !p.has_b)
+    return "--style-b: unknown style \"" + options.style_b + "\" (known: " + live::style_names() + ")";
+  if (!options.shards_file.empty()) {
+    live::ShardSet set;
+    if (std::string error = live::ShardSet::load(options.shards_file, set); !error.empty()) return error;
+    for (const auto* styles : {&p.styles, &p.styles_b})
+      for (const auto& style : *styles)
+        if (auto* shards = dynamic_cast<live::ShardsStyle*>(style.get())) shards->set_shards(set);
+  }
+  live::declare_analysis_params(p.params);
+  p.mix_ids = live::declare_mix_params(p.params);
+  p.camera_ids = live::declare_camera_params(p.params);
+  for (const std::string& assignment : options.sets)
+    if (std::string error = p.params.set_text(assignment); !error.empty()) return error;
+
+  capture::SourceOptions source_options;
+  source_options.paced = live_run;
+  source_options.loop = options.loop;
+  if (!parse_size(options.camera_size, source_options.camera.width, source_options.camera.height))
+    return "malformed --camera-size " + options.camera_size + " (expected WxH)";
+  if (options.camera_fps <= 0 || options.camera_fps > 1000) return "--camera-fps must be 0..1000";
+  source_options.camera.fps = options.camera_fps;
+  source_options.camera.wait = options.wait_camera;
+  std::string error;
+  p.source = capture::make_source(options.input, source_options, error);
+  if (!p.source) return error;
+  if (error = p.source->open(); !error.empty()) return error;
+  p.info = p.source->describe();
+  if (!p.info.warning.empty()) live::log_warning(p.info.warning);
+  if (!options.input2.empty()) {
+    capture::SourceOptions second_options;
+    second_options.paced = live_run;
+    second_options.loop = live_run;  // a second stream runs as long as the show
+    p.second_source = capture::make_source(options.input2, second_options, error);
+    if (!p.second_source) return "--input2: " + error;
+    if (error = p.second_source->open(); !error.empty()) return "--input2: " + error;
+    if (const std::string warning = p.second_source->describe().warning; !warning.empty()) live::log_warning(warning);
+  }
+  p.width = options.width ? options.width : p.info.width;
+  p.height = options.height ? options.height : p.info.height;
+  p.fps = options.fps > 0 ? options.fps : p.info.fps;
+
+  live::ParamSnapshot snapshot;
+  p.params.snapshot(snapshot);
+  const live::StyleNeeds needs = p.style->needs(snapshot);
+  if (needs.lookahead > options.lookahead)
+    live::log_warning(options.style + " needs " + std::to_string(needs.lookahead) + " frames of look-ahead, " +
+                      "--lookahead is " + std::to_string(options.lookahead) + ": later times are clamped");
+  if (needs.past > options.past)
+    live::log_warning(options.style + " needs " + std::to_string(needs.past) + " frames of past, --past is " +
+                      std::to_string(options.past) + ": earlier times are clamped");
+  return {};
+}
+
+void Gpu::sync(const live::Engine& engine, bool live_run) {
+  ring.sync(engine.cube());
+  if (const live::VideoCube* second = engine.second_cube()) {
+    second_ring.sync(*second);
+    // Held until the two streams drift more than a frame apart: their
+    // frames arrive at different moments, and a shift that flips by one
+    // each frame would repeat and skip the second stream's frames.
+    const double measured = live_run ? static_cast<double>(second_ring.newest() - ring.newest()) : 0.0;
+    if (!second_aligned || std::abs(measured - second_shift) > 1.0) second_shift = measured;
+    second_aligned = second_ring.newest() >= 0 && ring.newest() >= 0;
+  }
+}
+
+void Gpu::draw_overlay(const live::VideoCube& cube, double t, const live::AnalysisParamIds& ids,
+                  const live::ParamSnapshot& snapshot) {
+  if (cube.newest() < 0) return;
+  std::int64_t n = std::clamp(static_cast<std::int64_t>(std::llround(t)), cube.oldest(), cube.newest());
+  // The oldest slot of a full ring is the next the analysis thread rewrites
+  // (with --past 0 it is the output time's): read its neighbour instead.
+  if (n == cube.oldest() && cube.newest() - cube.oldest() + 1 == cube.capacity()) n = std::min(n + 1, cube.newest());
+  const auto mode = static_cast<render::OverlayMode>(ids.overlay >= 0 ? snapshot.integer(ids.overlay) : 0);
+  tools.overlay.draw(cube.analysis(n), mode, ids.overlay_opacity >= 0 ? snapshot.real(ids.overlay_opacity) : 0.7f, target);
+}
+
+live::EngineOptions engine_options_for(const SessionOptions& options, const Prepared& p) {
+  live::EngineOptions engine_options;
+  engine_options.lookahead = options.lookahead;
+  engine_options.past = options.past;
+  if (options.show == "analysis") engine_options.always = live::AnalysisNeeds::all();
+  engine_options.camera = p.camera_ids;
+  return engine_options;
+}
+
+// The style's batch for output time t, timed as the slice stage and counted.
+void slice_frame(const live::Style& style, double t, double beats, const live::ParamSnapshot& snapshot, const Gpu& gpu,
+                 const Prepared& p, live::StageTimes& times, live::SliceBatch& batch, DrawnCounts& drawn) {
+  live::ScopedStage timer(times, live::Stage::slice);
+  batch.clear();
+  const live::SliceContext context{gpu.ring.oldest(), gpu.ring.newest(), gpu.ring.width(), gpu.ring.height(),
+                                   p.width, p.height, p.info.fps, beats, gpu.has_second()};
+  style.slice(t, snapshot, context, batch);
+  drawn.add(batch);
+}
+
+std::optional<std::size_t> Mixer::update(std::int64_t now_ns, const live::ParamSnapshot& snapshot) {
+  mix_ = live::read_mix(p_.mix_ids, snapshot);
+  std::optional<std::size_t> switched;
+  for (std::size_t index = 0; index < engine_.layer_count(); ++index) {
+    LayerState& layer = layers_[index];
+    const std::size_t active = engine_.active_style(index);
+    if (active != layer.shown) {
+      layer.from = layer.shown;
+      layer.shown = active;
+      layer.since_ns = now_ns;
+      if (index == 0) switched = active;
+    }
+    layer.weight = 1.0f;
+    if (layer.from) {
+      const double seconds = static_cast<double>(now_ns - layer.since_ns) * 1e-9;
+      layer.weight = mix_.switch_time > 0 ? static_cast<float>(std::clamp(seconds / mix_.switch_time, 0.0, 1.0)) : 1.0f;
+      if (layer.weight >= 1.0f) {  // the crossfade is over: the old style may go
+        layer.from.reset();
+        engine_.release_outgoing(index);
+        engine_.switch_style_if_idle();  // a switch asked for during the fade, where no ingest will come to do it
+      }
+    }
+  }
+  held_weight_ = 0.0f;
+  if (held_since_ns_ >= 0) {
+    const double seconds = static_cast<double>(now_ns - held_since_ns_) * 1e-9;
+    held_weight_ = mix_.freeze_release > 0 ? static_cast<float>(1.0 - seconds / mix_.freeze_release) : 0.0f;
+    if (held_weight_ <= 0.0f) {
+      held_weight_ = 0.0f;
+      held_since_ns_ = -1;
+    }
+  }
+  return switched;
+}
+
+void Mixer::release_freeze(std::int64_t now_ns) {
+  if (mix_.freeze_release <= 0) return;  // the mix as the last frame read it
+  const render::RenderTarget& held = ensure(held_);  // made first: making it binds its own framebuffers
+  glBindFramebuffer(GL_READ_FRAMEBUFFER, gpu_.target.framebuffer());
+  glBindFramebuffer(GL_DRAW_FRAMEBUFFER, held.framebuffer());
+  glBlitFramebuffer(0, 0, p_.width, p_.height, 0, 0, p_.width, p_.height, GL_COLOR_BUFFER_BIT, GL_NEAREST);
+  held_since_ns_ = now_ns;
+}
+
+void Mixer::set_still(const capture::PixelBuffer& picture) {
+  render::RenderTarget& still = ensure(still_);
+  std::vector<std::uint8_t> flipped(picture.rgb.size());  // GL rows run bottom up
+  const std::size_t stride = static_cast<std::size_t>(picture.width) * 3;
+  for (int y = 0; y < picture.height; ++y)
+    std::copy_n(picture.rgb.data() + static_cast<std::size_t>(y) * stride, stride,
+                flipped.data() + static_cast<std::size_t>(picture.height - 1 - y) * stride);
+  glBindTexture(GL_TEXTURE_2D, still.colour_texture());
+  glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
+  glTexSubImage2D(GL_TEXTURE_2D, 0, 0, 0, picture.width, picture.height, GL_RGB, GL_UNSIGNED_BYTE, flipped.data());
+  glBindTexture(GL_TEXTURE_2D, 0);
+}
+
+void Mixer::input_quiet(bool quiet, double elapsed_seconds) {
+  if (!still_) return;
+  still_weight_ = std::clamp(still_weight_ + static_cast<float>(quiet ? elapsed_seconds : -elapsed_seconds), 0.0f, 1.0f);
+}
+
+void Mixer::slice(double t, double beats, const live::ParamSnapshot& snapshot, live::StageTimes& times, DrawnCounts& drawn) {
+  show_b_ = engine_.layer_count() > 1 && mix_.crossfade > 0.0f;
+  direct_ = !layers_[0].from && !show_b_ && held_weight_ <= 0.0f && still_weight_ <= 0.0f && mix_.post_is_identity();
+  for (std::size_t index = 0; index < (show_b_ ? 2u : 1u); ++index) {
+    LayerState& layer = layers_[index];
+    slice_frame(engine_.style(layer.shown, index), t, beats, snapshot, gpu_, p_, times, layer.batch, drawn);
+    if (layer.from) slice_frame(engine_.style(*layer.from, index), t, beats, snapshot, gpu_, p_, times, layer.outgoing_batch, drawn);
+  }
+}
+
+void Mixer::draw() {
+  if (direct_) {
+    gpu_.draw(layers_[0].batch, gpu_.target);
+    return;
+  }
+  // Only the crossfader, normal blend: a straight into the target, b laid over it (a pass cheaper than composing).
+  if (show_b_ && !layers_[0].from && !layers_[1].from && held_weight_ <= 0.0f && still_weight_ <= 0.0f &&
+      mix_.blend == live::Blend::normal && mix_.post_is_identity()) {
+    gpu_.draw(layers_[0].batch, gpu_.target);
+    gpu_.draw(layers_[1].batch, ensure(layers_[1].picture));
+    gpu_.tools.compositor.lay_over(*layers_[1].picture, mix_.crossfade, gpu_.target);
+    return;
+  }
+  render::ComposeInputs inputs;
+  inputs.mix = mix_;
+  inputs.a = draw_layer(0, inputs.a_outgoing, inputs.a_weight);
+  if (show_b_) inputs.b = draw_layer(1, inputs.b_outgoing, inputs.b_weight);
+  if (held_weight_ > 0.0f) {
+    inputs.held = held_.get();
+    inputs.held_weight = held_weight_;
+  }
+  if (still_weight_ > 0.0f) {  // a lost input's still over everything (a freeze's release waits under it)
+    inputs.held = still_.get();
+    inputs.held_weight = still_weight_;
+  }
+  gpu_.tools.compositor.compose(inputs, gpu_.target);
+}
+
+render::RenderTarget& Mixer::ensure(std::unique_ptr<render::RenderTarget>& target) {
+  if (!target) target = std::make_unique<render::RenderTarget>(p_.width, p_.height);
+  return *target;
+}
+
+const render::RenderTarget* Mixer::draw_layer(std::size_t index, const render::RenderTarget*& outgoing, float& weight) {
+  LayerState& layer = layers_[index];
+  gpu_.draw(layer.batch, ensure(layer.picture));
+  weight = layer.weight;
+  if (layer.from) {
+    gpu_.draw(layer.outgoing_batch, ensure(layer.outgoing));
+    outgoing = layer.outgoing.get();
+  }
+  return layer.picture.get();
+}
+
+// The layer and catalog index a style action names ("b.NAME" or "b.": layer
+// b); an empty name: the style after the one shown. Empty: no such style.
+std::optional<std::pair<std::size_t, std::size_t>> style_for_action(std::string_view target, const live::Engine& engine) {
+  std::size_t layer = 0;
+  if (target.substr(0, 2) == "b.") {
+    target.remove_prefix(2);
+    if (engine.layer_count() < 2) {
+      live::log_warning("style \"b." + std::string(target) + "\": layer b is off (start with --style-b)");
+      return std::nullopt;
+    }
+    layer = 1;
+  }
+  const auto& catalog = live::style_catalog();
+  if (target.empty()) return std::pair{layer, (engine.active_style(layer) + 1) % catalog.size()};
+  for (std::size_t i = 0; i < catalog.size(); ++i)
+    if (catalog[i].name == target) return std::pair{layer, i};
+  live::log_warning("style \"" + std::string(target) + "\": no such style (known: " + live::style_names() + ")");
+  return std::nullopt;
+}
+
+// Asks the engine for the style a frame's actions switch to, and carries it
+// out at once where no analysis thread runs (render). The layer and index
+// asked for, if any.
+std::optional<std::pair<std::size_t, std::size_t>> request_style_switch(const FrameActions& actions, live::Engine& engine) {
+  if (!actions.switch_style) return std::nullopt;
+  const auto wanted = style_for_action(actions.style.view(), engine);
+  if (!wanted) return std::nullopt;
+  engine.request_style(wanted->second, wanted->first);
+  engine.switch_style_if_idle();
+  return wanted;
+}
+
+// What both loops add to the engine before it starts: layer b, the second input, crossfaded switches.
+void prepare_engine(live::Engine& engine, Prepared& p) {
+  if (p.has_b) engine.add_layer(p.style_pointers_b, p.style_b_index);
+  if (p.second_source) engine.add_second_input(std::move(p.second_source));
+  engine.keep_outgoing(true);
+}
+
+// Controls every run shares: presets of the style, LFOs from the command line.
+std::string prepare_controls(const SessionOptions& options, Controls& controls) {
+  const std::filesystem::path folder =
+      options.presets_folder.empty() ? controllers::default_presets_folder()
+                                     : std::filesystem::path(options.presets_folder);
+  if (std::string error = controls.open_presets(folder, options.style); !error.empty()) live::log_error(error);
+  if (!options.preset.empty())
+    if (std::string error = controls.recall_preset(options.preset, 0.0, 0); !error.empty()) return error;
+  for (const std::string& lfo : options.lfos)
+    if (std::string error = controls.add_lfo(lfo); !error.empty()) return error;
+  return "";
+}
+
+}  // namespace cubism::app

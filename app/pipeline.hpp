@@ -1,0 +1,204 @@
+// What both frame loops (session.cpp) and the installation's scenes
+// (installation.cpp) are built from: a run's input, styles and parameters,
+// validated; the GL objects; the mixer of layers and styles into a picture.
+// The app layer's own; nothing outside app/ includes it.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <utility>
+#include <vector>
+
+#include "app/controls.hpp"
+#include "app/session.hpp"
+#include "capture/frame_source.hpp"
+#include "live/camera_params.hpp"
+#include "live/engine.hpp"
+#include "live/frame_analyser.hpp"
+#include "live/mix.hpp"
+#include "live/param_set.hpp"
+#include "live/slice_batch.hpp"
+#include "live/style.hpp"
+#include "render/analysis_overlay.hpp"
+#include "render/compositor.hpp"
+#include "render/frame_ring.hpp"
+#include "render/pattern_library.hpp"
+#include "render/render_target.hpp"
+#include "render/renderer.hpp"
+#include "render/shader_library.hpp"
+
+namespace cubism::app {
+
+// Everything a run needs before the first frame, validated: any error here
+// is bad input (exit status 2) and nothing has been written yet.
+struct Prepared {
+  live::ParamSet params;
+  std::vector<std::unique_ptr<live::Style>> styles;  // every style declares its controls
+  live::Style* style = nullptr;                      // the one asked for
+  std::size_t style_index = 0;
+  std::vector<live::Style*> style_pointers;           // for the engine, in catalog order
+  // Layer b: its own instance of every style, controls prefixed "b.".
+  std::vector<std::unique_ptr<live::Style>> styles_b;
+  std::vector<live::Style*> style_pointers_b;
+  bool has_b = false;  // --style-b given
+  std::size_t style_b_index = 0;
+  live::MixParamIds mix_ids;
+  live::CameraParamIds camera_ids;
+  std::unique_ptr<capture::FrameSource> source;
+  std::unique_ptr<capture::FrameSource> second_source;  // --input2 (live: looped)
+  capture::SourceInfo info;
+  int width = 0, height = 0;
+  double fps = 25.0;
+};
+
+// Validates `options`, makes every style (both layers) and opens the input.
+// `live_run`: the sources are paced at their rate (and a second input loops).
+std::string prepare(const SessionOptions& options, bool live_run, Prepared& p);
+
+// The GL objects every picture of a run is drawn with: built once per GL
+// context (a build compiles shaders), shared by every scene of an
+// installation. GL thread only.
+struct GpuTools {
+  render::ShaderLibrary shaders;
+  render::PatternLibrary patterns;
+  render::Renderer renderer;
+  render::Compositor compositor;
+  render::AnalysisOverlay overlay;
+
+  explicit GpuTools(const std::string& shader_dir)
+      : shaders(shader_dir), renderer(shaders), compositor(shaders), overlay(shaders) {}
+};
+
+// One engine's cube on the GPU and the picture drawn from it. GL thread only.
+struct Gpu {
+  GpuTools& tools;
+  render::FrameRing ring;
+  render::FrameRing second_ring;  // --input2's frames
+  double second_shift = 0.0;      // the second stream's frame for cube time t is t + second_shift
+  bool second_aligned = false;
+  render::RenderTarget target;
+
+  Gpu(GpuTools& gl_tools, int width, int height) : tools(gl_tools), target(width, height) {}
+
+  // Uploads the frames that arrived. Live pairs the streams by their newest
+  // frames (two cameras start and run apart); render frame for frame.
+  void sync(const live::Engine& engine, bool live_run);
+  bool has_second() const { return second_ring.texture() != 0 && second_ring.newest() >= second_ring.oldest(); }
+  void draw(const live::SliceBatch& batch, render::RenderTarget& into) {
+    tools.renderer.draw(batch, ring, tools.patterns, into, has_second() ? &second_ring : nullptr, second_shift);
+  }
+  // `--show analysis`: the fields of the frame nearest t, over the frame just drawn.
+  void draw_overlay(const live::VideoCube& cube, double t, const live::AnalysisParamIds& ids,
+                    const live::ParamSnapshot& snapshot);
+};
+
+// How many primitives each frame's batch held: a preallocated ring, summarised at the end.
+class DrawnCounts {
+ public:
+  DrawnCounts() : counts_(4096, 0) {}
+  void add(const live::SliceBatch& batch) {
+    counts_[count_++ % counts_.size()] = static_cast<std::int64_t>(batch.sprites.size() + batch.polygons.size());
+  }
+  void summarise(SessionStats& stats) const {
+    const std::size_t n = std::min(count_, counts_.size());
+    if (n == 0) return;
+    std::vector<std::int64_t> sorted(counts_.begin(), counts_.begin() + static_cast<std::ptrdiff_t>(n));
+    std::sort(sorted.begin(), sorted.end());
+    stats.drawn_median = sorted[n / 2];
+    stats.drawn_max = sorted.back();
+  }
+
+ private:
+  std::vector<std::int64_t> counts_;
+  std::size_t count_ = 0;
+};
+
+live::EngineOptions engine_options_for(const SessionOptions& options, const Prepared& p);
+
+// The style's batch for output time t, timed as the slice stage and counted.
+void slice_frame(const live::Style& style, double t, double beats, const live::ParamSnapshot& snapshot, const Gpu& gpu,
+                 const Prepared& p, live::StageTimes& times, live::SliceBatch& batch, DrawnCounts& drawn);
+
+// The layers' styles at each frame, drawn and composed into gpu.target:
+// layer a alone straight into it (the fast path), else each layer into a
+// picture of its own, the style a layer switched away from beside it while
+// their crossfade lasts (mix.switch_time), layer b when the crossfader
+// shows it, and the picture a freeze held while its release fades
+// (post.freeze_release); then the compositor. Main thread (GL).
+class Mixer {
+ public:
+  Mixer(live::Engine& engine, Gpu& gpu, const Prepared& p) : engine_(engine), gpu_(gpu), p_(p) {
+    for (std::size_t layer = 0; layer < engine.layer_count(); ++layer) layers_[layer].shown = engine.active_style(layer);
+  }
+
+  // Takes in the style switches the engine has caught up, at `now_ns` (the
+  // clock fades run on: the steady clock live, the render clock offline).
+  // Returns layer a's new style if it switched this frame.
+  std::optional<std::size_t> update(std::int64_t now_ns, const live::ParamSnapshot& snapshot);
+
+  // Live: a freeze was released at now_ns; the picture shown last fades out
+  // over post.freeze_release (0: back to live at once).
+  void release_freeze(std::int64_t now_ns);
+
+  std::size_t shown_style(std::size_t layer = 0) const { return layers_[layer].shown; }
+
+  // Live: the picture faded to while no input frame comes (`--outage-still`).
+  void set_still(const capture::PixelBuffer& picture);
+  // Live, every frame: whether the input has gone quiet (no frame for a second); the still fades in and out over a second.
+  void input_quiet(bool quiet, double elapsed_seconds);
+
+  // Slices every style the frame at t shows (timed as the slice stage).
+  // Render starts the next ingest only after this, so what a style shows
+  // never depends on how far that ingest has got.
+  void slice(double t, double beats, const live::ParamSnapshot& snapshot, live::StageTimes& times, DrawnCounts& drawn);
+
+  // Draws what slice() cut into gpu.target.
+  void draw();
+
+ private:
+  struct LayerState {
+    std::size_t shown = 0;
+    std::optional<std::size_t> from;  // the style switched away from, while the crossfade lasts
+    std::int64_t since_ns = 0;
+    float weight = 1.0f;              // the shown style's share
+    live::SliceBatch batch, outgoing_batch;
+    std::unique_ptr<render::RenderTarget> picture, outgoing;
+  };
+
+  // A picture of the output's size, made the first time it is needed (a switch, layer b, a release).
+  render::RenderTarget& ensure(std::unique_ptr<render::RenderTarget>& target);
+
+  // A layer's picture (its outgoing style's beside it while they crossfade).
+  const render::RenderTarget* draw_layer(std::size_t index, const render::RenderTarget*& outgoing, float& weight);
+
+  live::Engine& engine_;
+  Gpu& gpu_;
+  const Prepared& p_;
+  LayerState layers_[2];
+  live::MixSettings mix_;
+  bool show_b_ = false, direct_ = true;
+  std::unique_ptr<render::RenderTarget> held_, still_;
+  float still_weight_ = 0.0f;
+  std::int64_t held_since_ns_ = -1;
+  float held_weight_ = 0.0f;
+};
+
+// The layer and catalog index a style action names ("b.NAME" or "b.": layer
+// b); an empty name: the style after the one shown. Empty: no such style.
+std::optional<std::pair<std::size_t, std::size_t>> style_for_action(std::string_view target, const live::Engine& engine);
+
+// Asks the engine for the style a frame's actions switch to, and carries it
+// out at once where no analysis thread runs (render). The layer and index
+// asked for, if any.
+std::optional<std::pair<std::size_t, std::size_t>> request_style_switch(const FrameActions& actions, live::Engine& engine);
+
+// What every loop adds to the engine before it starts: layer b, the second input, crossfaded switches.
+void prepare_engine(live::Engine& engine, Prepared& p);
+
+// Controls every run shares: presets of the style, LFOs from the command line.
+std::string prepare_controls(const SessionOptions& options, Controls& controls);
+
+}  // namespace cubism::app
