@@ -15,7 +15,8 @@ constexpr std::size_t kLatencyWindow = 8192;
 constexpr std::size_t kLatencyPerFrame = 256;
 }  // namespace
 
-Controls::Controls(live::ParamSet& params) : params_(params), router_(params) {
+Controls::Controls(live::ParamSet& params, std::size_t inbox_capacity)
+    : params_(params), inbox_(inbox_capacity), router_(params) {
   drained_.reserve(inbox_.capacity());
   applied_.reserve(params.size());
   actions_.reserve(64);

@@ -39,7 +39,9 @@ struct FrameActions {
 
 class Controls {
  public:
-  explicit Controls(live::ParamSet& params);
+  // `inbox_capacity`: the device events held between two frames (a run
+  // without devices, such as an installation's scene, needs few).
+  explicit Controls(live::ParamSet& params, std::size_t inbox_capacity = 4096);
   ~Controls();
   Controls(const Controls&) = delete;
   Controls& operator=(const Controls&) = delete;
@@ -108,7 +110,7 @@ class Controls {
 
  private:
   live::ParamSet& params_;
-  controllers::ControlInbox inbox_{4096};
+  controllers::ControlInbox inbox_;
   controllers::ControlRouter router_;
   std::unique_ptr<controllers::OscServer> osc_;
   std::unique_ptr<controllers::MidiInput> midi_;

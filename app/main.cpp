@@ -8,6 +8,8 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
+#include "app/install_config.hpp"
+#include "app/installation.hpp"
 #include "app/session.hpp"
 #include "controllers/bindings.hpp"
 #include "capture/libcamera_source.hpp"
@@ -264,6 +266,22 @@ int main(int argc, char** argv) {
   render->add_option("--bindings", render_options.bindings_file,
                      "TOML bindings for the device events of a hand-written control log");
 
+  std::string install_config;
+  bool install_check = false, install_windowed = false, install_unpaced = false;
+  std::int64_t install_frames = -1;
+  std::string install_shader_dir;
+  CLI::App* install = app.add_subcommand(
+      "install", "run an installation: a playlist of scenes, looped or on a schedule, fullscreen, unattended");
+  install->add_option("--config", install_config, "the installation (TOML; docs/formats.md, docs/installation.toml)")
+      ->required();
+  install->add_flag("--check", install_check, "read and check the config, then stop (status 2 names what is wrong)");
+  install->add_flag("--windowed", install_windowed, "in a window of output.size, whatever the config says");
+  install->add_option("--frames", install_frames, "stop after N output frames");
+  install->add_flag("--unpaced", install_unpaced,
+                    "as fast as the machine goes, each scene stepped frame for frame with its input (rehearsals, tests)");
+  install->add_option("--shader-dir", install_shader_dir, "read shaders from DIR");
+  install->footer("Keys: q or Esc quits, f toggles fullscreen. Under systemd: docs/cubism.service.");
+
   bool styles_json = false;
   CLI::App* styles = app.add_subcommand("styles", "list every style and its parameters");
   styles->add_flag("--json", styles_json, "as JSON");
@@ -291,6 +309,24 @@ int main(int argc, char** argv) {
                                                    : LogLevel::warning);
 
   if (*styles) return print_styles(styles_json);
+  if (*install) {
+    cubism::app::InstallOptions install_options;
+    if (std::string error = cubism::app::load_install_config(install_config, install_options.config); !error.empty()) {
+      std::fprintf(stderr, "cubism: %s\n", error.c_str());
+      return 2;
+    }
+    if (install_check) {
+      std::printf("%s: %zu scenes, good\n", install_config.c_str(), install_options.config.scenes.size());
+      return 0;
+    }
+    if (install_windowed) install_options.config.fullscreen = false;
+    install_options.paced = !install_unpaced;
+    install_options.frames = install_frames;
+    install_options.shader_dir = install_shader_dir;
+    const cubism::app::InstallResult result = cubism::app::run_installation(install_options);
+    if (!result.error.empty()) std::fprintf(stderr, "cubism: %s\n", result.error.c_str());
+    return result.exit_code;
+  }
   if (*devices) return print_devices(devices_json);
   if (*render) {
     if (!render_size.empty() && !cubism::app::parse_size(render_size, render_options.width, render_options.height)) {

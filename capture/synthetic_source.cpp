@@ -207,8 +207,12 @@ std::optional<SyntheticSpec> parse_synthetic_uri(const std::string& uri, std::st
       std::int64_t frames = 0;
       if (!parse_int(value, frames) || frames < 0) return bad("stall_after must be a whole number >= 0");
       spec.stall_after = frames;
+    } else if (key == "fail_after") {
+      std::int64_t frames = 0;
+      if (!parse_int(value, frames) || frames < 0) return bad("fail_after must be a whole number >= 0");
+      spec.fail_after = frames;
     } else {
-      return bad("unknown option \"" + std::string(key) + "\" (known: size, fps, frames, stall_after)");
+      return bad("unknown option \"" + std::string(key) + "\" (known: size, fps, frames, stall_after, fail_after)");
     }
   }
   return spec;
@@ -257,6 +261,12 @@ NextResult SyntheticSource::next(std::chrono::milliseconds timeout) {
   }
   if (spec_.frames > 0 && next_index_ >= spec_.frames && !options_.loop) {
     result.status = NextStatus::end;
+    return result;
+  }
+  if (spec_.fail_after >= 0 && next_index_ >= spec_.fail_after) {
+    result.status = NextStatus::error;
+    result.message = "synthetic input \"" + spec_.uri + "\" failed after " + std::to_string(spec_.fail_after) +
+                     " frames (fail_after)";
     return result;
   }
   if (spec_.stall_after >= 0 && next_index_ >= spec_.stall_after) {  // gone quiet: wait out the timeout, deliver nothing

@@ -24,6 +24,7 @@ struct SyntheticSpec {
   double fps = 25.0;
   std::int64_t frames = -1;  // -1: endless
   std::int64_t stall_after = -1;  // after this many frames, nothing more comes and nothing ends (a camera gone quiet; tests)
+  std::int64_t fail_after = -1;   // after this many frames, an error (a source that breaks; tests)
 };
 
 // Parses `synth:NAME[?size=WxH&fps=F&frames=N]`. Returns nullopt and sets `error`

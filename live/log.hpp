@@ -1,7 +1,10 @@
-// The log: one line per message on stderr, filtered by level (-q, -v).
-// Any thread may log; lines never interleave.
+// The log: one line per message on stderr, filtered by level (-q, -v), and
+// optionally also to a file, each line timestamped, rotated by size (an
+// installation's log). Any thread may log; lines never interleave.
 #pragma once
 
+#include <cstdint>
+#include <string>
 #include <string_view>
 
 namespace cubism::live {
@@ -11,6 +14,15 @@ enum class LogLevel { error = 0, warning = 1, info = 2, debug = 3 };
 void set_log_level(LogLevel level);
 LogLevel log_level();
 void log(LogLevel level, std::string_view message);
+
+// From now on every line (of any level the log lets through) also goes to
+// `path`, after a local timestamp ("2026-12-15 02:04:21.123"). When the file
+// would pass `max_bytes` it becomes path.1 (path.1 becomes path.2, ... up to
+// path.`keep`, the oldest dropped) and a new file begins. "" or why the file
+// cannot be written (nothing changes then). An empty path stops it.
+std::string log_to_file(const std::string& path, std::uint64_t max_bytes, int keep);
+// Timestamps on stderr's lines too (an unattended run's stderr is its record).
+void log_timestamps(bool on);
 
 inline void log_error(std::string_view message) { log(LogLevel::error, message); }
 inline void log_warning(std::string_view message) { log(LogLevel::warning, message); }

@@ -26,3 +26,6 @@ set_tests_properties(jack_server_stop PROPERTIES FIXTURES_CLEANUP jack)
 target_link_libraries(midi_jack_test PRIVATE PkgConfig::RTMIDI)
 set_tests_properties(midi_jack_test PROPERTIES FIXTURES_REQUIRED jack
                      ENVIRONMENT "LP_NUM_THREADS=1;JACK_DEFAULT_SERVER=cubism-jack")
+
+# The long installation run (about 40 s) starts first, beside the others, not after them.
+set_tests_properties(installation_soak_test PROPERTIES COST 1000)

@@ -73,7 +73,7 @@ INSTANTIATE_TEST_SUITE_P(
     });
 
 TEST(CommandLine, HelpAndVersion) {
-  for (const char* command : {"--help", "live --help", "render --help", "styles --help", "devices --help"}) {
+  for (const char* command : {"--help", "live --help", "render --help", "styles --help", "devices --help", "install --help"}) {
     const test::CommandResult result = test::run_cubism(command);
     EXPECT_EQ(result.status, 0) << command;
     EXPECT_NE(result.output.find("Usage"), std::string::npos) << command;
@@ -81,6 +81,25 @@ TEST(CommandLine, HelpAndVersion) {
   const test::CommandResult version = test::run_cubism("--version");
   EXPECT_EQ(version.status, 0);
   EXPECT_EQ(version.output.rfind("cubism ", 0), 0u) << version.output;
+}
+
+TEST(CommandLine, InstallChecksAConfigAndRefusesAMalformedOneNamingLineAndKey) {
+  test::TempFolder folder("cli-install");
+  const std::filesystem::path good = std::filesystem::path(CUBISM_TEST_DATA) / ".." / "docs" / "installation.toml";
+  const test::CommandResult checked = test::run_cubism("install --check --config " + good.string());
+  EXPECT_EQ(checked.status, 0) << checked.output;
+  EXPECT_NE(checked.output.find("3 scenes, good"), std::string::npos) << checked.output;
+  const std::filesystem::path bad = folder.path() / "site.toml";
+  std::ofstream(bad) << "[output]\nfps = 30\n\n[[scene]]\ninput = \"synth:ball\"\nstyle = \"cubist\"\nduration = 5\n";
+  // Refused at start, before any window: status 2, one line.
+  const test::CommandResult refused = test::run_cubism("install --config " + bad.string());
+  EXPECT_EQ(refused.status, 2) << refused.output;
+  EXPECT_NE(refused.output.find(bad.string() + ":6:"), std::string::npos) << refused.output;
+  EXPECT_NE(refused.output.find("scene 1.style: unknown style \"cubist\""), std::string::npos) << refused.output;
+  EXPECT_EQ(std::count(refused.output.begin(), refused.output.end(), '\n'), 1) << refused.output;
+  const test::CommandResult missing = test::run_cubism("install --config " + (folder.path() / "none.toml").string());
+  EXPECT_EQ(missing.status, 2) << missing.output;
+  EXPECT_NE(missing.output.find("none.toml: cannot be read"), std::string::npos) << missing.output;
 }
 
 TEST(CommandLine, DevicesListsMidiAndHidAndSaysWhatIsMissing) {

@@ -1,0 +1,347 @@
+// Reading an installation's TOML: each table's keys checked against the
+// ones it may hold, each value against its type and range, and then what
+// the values name (styles, parameters, presets, files) against what exists.
+#include "app/install_config.hpp"
+
+#include <algorithm>
+#include <array>
+#include <memory>
+
+#include <toml++/toml.h>
+
+#include "app/session.hpp"
+#include "capture/frame_source.hpp"
+#include "controllers/presets.hpp"
+#include "controllers/text_file.hpp"
+#include "live/camera_params.hpp"
+#include "live/frame_analyser.hpp"
+#include "live/mix.hpp"
+#include "live/param_set.hpp"
+#include "live/style.hpp"
+
+namespace cubism::app {
+
+namespace {
+
+class Reader {
+ public:
+  Reader(std::string_view name, const std::filesystem::path& folder) : name_(name), folder_(folder) {}
+
+  std::string at(const toml::source_region& where, std::string_view what) const {
+    return controllers::error_at(name_, static_cast<long>(where.begin.line), static_cast<long>(where.begin.column),
+                                 what);
+  }
+
+  // Every key of `table` is one of `known`.
+  std::string known_keys(const toml::table& table, std::string_view table_name,
+                         std::initializer_list<std::string_view> known) const {
+    for (const auto& [key, value] : table) {
+      if (std::find(known.begin(), known.end(), key.str()) != known.end()) continue;
+      std::string list;
+      for (std::string_view k : known) list += (list.empty() ? "" : ", ") + std::string(k);
+      return at(key.source(), std::string(table_name) + ": unknown key \"" + std::string(key.str()) + "\" (known: " +
+                                  list + ")");
+    }
+    return {};
+  }
+
+  std::string boolean(const toml::table& table, std::string_view table_name, std::string_view key, bool& out) const {
+    const toml::node* node = table.get(key);
+    if (!node) return {};
+    if (!node->is_boolean()) return at(node->source(), key_name(table_name, key) + ": expected true or false");
+    out = node->as_boolean()->get();
+    return {};
+  }
+
+  std::string text(const toml::table& table, std::string_view table_name, std::string_view key, std::string& out) const {
+    const toml::node* node = table.get(key);
+    if (!node) return {};
+    if (!node->is_string()) return at(node->source(), key_name(table_name, key) + ": expected a string");
+    out = node->as_string()->get();
+    return {};
+  }
+
+  std::string number(const toml::table& table, std::string_view table_name, std::string_view key, double low,
+                     double high, double& out) const {
+    const toml::node* node = table.get(key);
+    if (!node) return {};
+    const std::optional<double> value = node->value<double>();
+    if (!value || !(node->is_integer() || node->is_floating_point()))
+      return at(node->source(), key_name(table_name, key) + ": expected a number");
+    if (*value < low || *value > high)
+      return at(node->source(), key_name(table_name, key) + ": " + std::to_string(*value) + " is outside " +
+                                    format(low) + " .. " + format(high));
+    out = *value;
+    return {};
+  }
+
+  std::string whole(const toml::table& table, std::string_view table_name, std::string_view key, std::int64_t low,
+                    std::int64_t high, std::int64_t& out) const {
+    const toml::node* node = table.get(key);
+    if (!node) return {};
+    if (!node->is_integer()) return at(node->source(), key_name(table_name, key) + ": expected a whole number");
+    const std::int64_t value = node->as_integer()->get();
+    if (value < low || value > high)
+      return at(node->source(), key_name(table_name, key) + ": " + std::to_string(value) + " is outside " +
+                                    std::to_string(low) + " .. " + std::to_string(high));
+    out = value;
+    return {};
+  }
+
+  // A path as written, taken from the config's folder when relative.
+  std::string path(const std::string& written) const {
+    if (written.empty()) return written;
+    const std::filesystem::path p(written);
+    return p.is_absolute() ? written : (folder_ / p).lexically_normal().string();
+  }
+
+  static std::string key_name(std::string_view table_name, std::string_view key) {
+    return std::string(table_name) + "." + std::string(key);
+  }
+
+ private:
+  static std::string format(double v) {
+    std::string s = std::to_string(v);
+    while (s.size() > 1 && s.back() == '0') s.pop_back();
+    if (!s.empty() && s.back() == '.') s.pop_back();
+    return s;
+  }
+
+  std::string name_;
+  std::filesystem::path folder_;
+};
+
+// "HH:MM" -> minutes after midnight, or -1.
+int parse_clock(std::string_view text) {
+  if (text.size() != 5 || text[2] != ':') return -1;
+  auto digit = [&](std::size_t i) { return text[i] >= '0' && text[i] <= '9' ? text[i] - '0' : -100; };
+  const int hours = digit(0) * 10 + digit(1), minutes = digit(3) * 10 + digit(4);
+  if (hours < 0 || hours > 24 || minutes < 0 || minutes > 59 || (hours == 24 && minutes != 0)) return -1;
+  return hours * 60 + minutes;
+}
+
+constexpr std::array<std::string_view, 7> kDays = {"mon", "tue", "wed", "thu", "fri", "sat", "sun"};
+
+// Every parameter a scene's `set` may name, once: both layers' styles, the analysis, the mix, the camera.
+struct AllParams {
+  live::ParamSet params;
+  std::vector<std::unique_ptr<live::Style>> styles;
+  AllParams() {
+    for (const char* prefix : {"", "b."}) {
+      params.set_prefix(prefix);
+      for (const live::StyleEntry& entry : live::style_catalog()) {
+        styles.push_back(entry.make(1));
+        styles.back()->declare(params);
+      }
+    }
+    params.set_prefix("");
+    live::declare_analysis_params(params);
+    live::declare_mix_params(params);
+    live::declare_camera_params(params);
+  }
+};
+
+bool known_style(const std::string& name) {
+  const auto& catalog = live::style_catalog();
+  return std::any_of(catalog.begin(), catalog.end(), [&](const live::StyleEntry& e) { return e.name == name; });
+}
+
+std::string read_scene(const Reader& r, const toml::table& table, std::size_t number, AllParams& all,
+                       const std::filesystem::path& presets_folder, SceneConfig& scene) {
+  const std::string name = "scene " + std::to_string(number);
+  if (std::string e = r.known_keys(table, name, {"name", "input", "style", "style_b", "preset", "shards", "set", "duration"});
+      !e.empty())
+    return e;
+  for (auto [key, out] : {std::pair{"name", &scene.name}, {"input", &scene.input}, {"style", &scene.style},
+                          {"style_b", &scene.style_b}, {"preset", &scene.preset}, {"shards", &scene.shards}})
+    if (std::string e = r.text(table, name, key, *out); !e.empty()) return e;
+  if (scene.name.empty()) scene.name = name;
+  if (!table.get("input")) return r.at(table.source(), name + ": no input (input = \"URI\")");
+  if (!table.get("duration")) return r.at(table.source(), name + ": no duration (duration = SECONDS)");
+  if (std::string e = r.number(table, name, "duration", 0.04, 7 * 24 * 3600.0, scene.duration); !e.empty()) return e;
+  if (!known_style(scene.style))
+    return r.at(table.get("style")->source(),
+                name + ".style: unknown style \"" + scene.style + "\" (known: " + live::style_names() + ")");
+  if (!scene.style_b.empty() && !known_style(scene.style_b))
+    return r.at(table.get("style_b")->source(),
+                name + ".style_b: unknown style \"" + scene.style_b + "\" (known: " + live::style_names() + ")");
+  // The input: a scheme the project knows, well formed; a file must be there.
+  const toml::node& input_node = *table.get("input");
+  const bool is_uri = scene.input.find(':') != std::string::npos && scene.input.rfind("file:", 0) != 0;
+  if (is_uri) {
+    capture::SourceOptions options;
+    std::string error;
+    if (scene.input.rfind("synth:", 0) == 0 && !capture::make_source(scene.input, options, error))
+      return r.at(input_node.source(), name + ".input: " + error);
+  } else {
+    scene.input = r.path(scene.input);
+    if (!std::filesystem::exists(scene.input)) return r.at(input_node.source(), name + ".input: no file " + scene.input);
+  }
+  if (!scene.shards.empty()) {
+    scene.shards = r.path(scene.shards);
+    if (!std::filesystem::exists(scene.shards))
+      return r.at(table.get("shards")->source(), name + ".shards: no file " + scene.shards);
+  }
+  if (const toml::node* set = table.get("set")) {
+    const toml::array* list = set->as_array();
+    if (!list) return r.at(set->source(), name + ".set: expected a list of \"NAME=VALUE\"");
+    for (const toml::node& item : *list) {
+      if (!item.is_string()) return r.at(item.source(), name + ".set: expected \"NAME=VALUE\"");
+      const std::string assignment = item.as_string()->get();
+      if (std::string e = all.params.set_text(assignment); !e.empty()) return r.at(item.source(), name + ".set: " + e);
+      scene.sets.push_back(assignment);
+    }
+  }
+  if (!scene.preset.empty()) {
+    controllers::PresetLibrary presets;
+    presets.open(presets_folder, scene.style, all.params);
+    if (!presets.find(scene.preset))
+      return r.at(table.get("preset")->source(), name + ".preset: no preset \"" + scene.preset + "\" of " +
+                                                     scene.style + " in " + presets_folder.string());
+  }
+  return {};
+}
+
+}  // namespace
+
+std::string parse_install_config(std::string_view text, std::string_view name, const std::filesystem::path& folder,
+                                 InstallConfig& out) {
+  toml::table root;
+  try {
+    root = toml::parse(text, name);
+  } catch (const toml::parse_error& e) {
+    return controllers::error_at(name, static_cast<long>(e.source().begin.line),
+                                 static_cast<long>(e.source().begin.column), e.description());
+  }
+  const Reader r(name, folder);
+  InstallConfig config;
+  if (std::string e = r.known_keys(root, "the file", {"output", "playlist", "schedule", "log", "watch", "scene"});
+      !e.empty())
+    return e;
+  auto table_of = [&](std::string_view key, const toml::table*& table) -> std::string {
+    table = nullptr;
+    if (const toml::node* node = root.get(key)) {
+      table = node->as_table();
+      if (!table) return r.at(node->source(), "[" + std::string(key) + "] must be a table");
+    }
+    return {};
+  };
+  const toml::table* table = nullptr;
+  if (std::string e = table_of("output", table); !e.empty()) return e;
+  if (table) {
+    if (std::string e = r.known_keys(*table, "output", {"fullscreen", "monitor", "size", "fps", "heartbeat"}); !e.empty())
+      return e;
+    std::string size;
+    if (std::string e = r.boolean(*table, "output", "fullscreen", config.fullscreen); !e.empty()) return e;
+    if (std::string e = r.text(*table, "output", "monitor", config.monitor); !e.empty()) return e;
+    if (std::string e = r.text(*table, "output", "size", size); !e.empty()) return e;
+    if (!size.empty() && !parse_size(size, config.width, config.height))
+      return r.at(table->get("size")->source(), "output.size: \"" + size + "\" is not WxH (16..8192)");
+    if (std::string e = r.number(*table, "output", "fps", 1.0, 240.0, config.fps); !e.empty()) return e;
+    if (std::string e = r.text(*table, "output", "heartbeat", config.heartbeat); !e.empty()) return e;
+    config.heartbeat = r.path(config.heartbeat);
+  }
+  if (std::string e = table_of("playlist", table); !e.empty()) return e;
+  if (table) {
+    if (std::string e = r.known_keys(*table, "playlist", {"loop", "crossfade", "presets", "lookahead", "past", "seed"});
+        !e.empty())
+      return e;
+    std::int64_t lookahead = config.lookahead, past = config.past, seed = 1;
+    if (std::string e = r.boolean(*table, "playlist", "loop", config.loop); !e.empty()) return e;
+    if (std::string e = r.number(*table, "playlist", "crossfade", 0.0, 600.0, config.crossfade); !e.empty()) return e;
+    if (std::string e = r.text(*table, "playlist", "presets", config.presets_folder); !e.empty()) return e;
+    if (std::string e = r.whole(*table, "playlist", "lookahead", 0, 600, lookahead); !e.empty()) return e;
+    if (std::string e = r.whole(*table, "playlist", "past", 0, 3000, past); !e.empty()) return e;
+    if (std::string e = r.whole(*table, "playlist", "seed", 0, INT64_MAX, seed); !e.empty()) return e;
+    config.presets_folder = r.path(config.presets_folder);
+    config.lookahead = static_cast<int>(lookahead);
+    config.past = static_cast<int>(past);
+    config.seed = static_cast<std::uint64_t>(seed);
+  }
+  if (std::string e = table_of("log", table); !e.empty()) return e;
+  if (table) {
+    if (std::string e = r.known_keys(*table, "log", {"file", "max_kb", "keep"}); !e.empty()) return e;
+    std::int64_t max_kb = static_cast<std::int64_t>(config.log_max_bytes / 1024), keep = config.log_keep;
+    if (std::string e = r.text(*table, "log", "file", config.log_file); !e.empty()) return e;
+    if (std::string e = r.whole(*table, "log", "max_kb", 1, 1 << 20, max_kb); !e.empty()) return e;
+    if (std::string e = r.whole(*table, "log", "keep", 1, 100, keep); !e.empty()) return e;
+    config.log_file = r.path(config.log_file);
+    config.log_max_bytes = static_cast<std::uint64_t>(max_kb) * 1024;
+    config.log_keep = static_cast<int>(keep);
+  }
+  if (std::string e = table_of("watch", table); !e.empty()) return e;
+  if (table) {
+    if (std::string e = r.known_keys(*table, "watch", {"absent_seconds", "stuck_seconds", "black_seconds", "silent_seconds"});
+        !e.empty())
+      return e;
+    for (auto [key, out] : {std::pair{"absent_seconds", &config.absent_seconds}, {"stuck_seconds", &config.stuck_seconds},
+                            {"black_seconds", &config.black_seconds}, {"silent_seconds", &config.silent_seconds}})
+      if (std::string e = r.number(*table, "watch", key, 0.1, 3600.0, *out); !e.empty()) return e;
+  }
+  if (const toml::node* node = root.get("schedule")) {
+    const toml::array* windows = node->as_array();
+    if (!windows || !windows->is_array_of_tables())
+      return r.at(node->source(), "schedule: expected [[schedule]] tables (from = \"HH:MM\", to = \"HH:MM\")");
+    for (const toml::node& item : *windows) {
+      const toml::table& window = *item.as_table();
+      if (std::string e = r.known_keys(window, "schedule", {"from", "to", "days"}); !e.empty()) return e;
+      TimeWindow w;
+      for (auto [key, out] : {std::pair{"from", &w.from_minute}, {"to", &w.to_minute}}) {
+        const toml::node* clock = window.get(key);
+        if (!clock) return r.at(window.source(), std::string("schedule: no ") + key + " (" + key + " = \"HH:MM\")");
+        *out = clock->is_string() ? parse_clock(clock->as_string()->get()) : -1;
+        if (*out < 0) return r.at(clock->source(), std::string("schedule.") + key + ": expected \"HH:MM\" (00:00 .. 24:00)");
+      }
+      if (const toml::node* days = window.get("days")) {
+        const toml::array* list = days->as_array();
+        if (!list) return r.at(days->source(), "schedule.days: expected a list such as [\"mon\", \"tue\"]");
+        w.days = 0;
+        for (const toml::node& day : *list) {
+          const auto found = day.is_string() ? std::find(kDays.begin(), kDays.end(), day.as_string()->get()) : kDays.end();
+          if (found == kDays.end()) return r.at(day.source(), "schedule.days: expected mon, tue, wed, thu, fri, sat or sun");
+          w.days |= static_cast<std::uint8_t>(1u << (found - kDays.begin()));
+        }
+      }
+      config.schedule.push_back(w);
+    }
+  }
+  const toml::node* scenes = root.get("scene");
+  if (!scenes) return controllers::error_at(name, 1, 1, "no scenes ([[scene]] with input, style, duration)");
+  const toml::array* list = scenes->as_array();
+  if (!list || !list->is_array_of_tables() || list->empty())
+    return r.at(scenes->source(), "scene: expected [[scene]] tables");
+  AllParams all;
+  const std::filesystem::path presets =
+      config.presets_folder.empty() ? controllers::default_presets_folder() : std::filesystem::path(config.presets_folder);
+  for (const toml::node& item : *list) {
+    SceneConfig scene;
+    if (std::string e = read_scene(r, *item.as_table(), config.scenes.size() + 1, all, presets, scene); !e.empty()) return e;
+    config.scenes.push_back(std::move(scene));
+  }
+  out = std::move(config);
+  return {};
+}
+
+std::string load_install_config(const std::filesystem::path& path, InstallConfig& out) {
+  std::string text;
+  if (std::string error = controllers::read_text_file(path, text); !error.empty()) return error;
+  return parse_install_config(text, path.string(), path.parent_path(), out);
+}
+
+bool schedule_open(const std::vector<TimeWindow>& schedule, const std::tm& now) {
+  if (schedule.empty()) return true;
+  const int minute = now.tm_hour * 60 + now.tm_min;
+  const int today = (now.tm_wday + 6) % 7;  // tm_wday 0 is Sunday; the windows count from Monday
+  const int yesterday = (today + 6) % 7;
+  for (const TimeWindow& w : schedule) {
+    if (w.from_minute < w.to_minute) {
+      if ((w.days >> today & 1) && minute >= w.from_minute && minute < w.to_minute) return true;
+    } else {  // past midnight: opened today and running on, or opened yesterday and still running
+      if ((w.days >> today & 1) && minute >= w.from_minute) return true;
+      if ((w.days >> yesterday & 1) && minute < w.to_minute) return true;
+    }
+  }
+  return false;
+}
+
+}  // namespace cubism::app

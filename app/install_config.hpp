@@ -1,0 +1,108 @@
+// An installation's configuration (`cubism install --config FILE`, TOML):
+// the output, a playlist of scenes, the hours it plays, the log and the
+// watch on the picture. docs/formats.md shows a whole file; in short:
+//
+//   [output]
+//   fullscreen = true            # false: a window of `size`
+//   monitor = "HDMI"             # an index or part of a name (`cubism devices`)
+//   size = "1280x720"            # the picture's size
+//   fps = 30                     # the output rate: scene times count its frames
+//   heartbeat = "/run/cubism/heartbeat"
+//
+//   [playlist]
+//   loop = true                  # false: once through, then stop
+//   crossfade = 2.0              # seconds, scene into scene
+//   presets = "presets"          # the presets folder (beside this file)
+//
+//   [[schedule]]                 # none: always on
+//   from = "09:30"               # local time; `to` before `from` runs past midnight
+//   to = "18:00"
+//   days = ["mon", "tue", "wed", "thu", "fri"]   # default: every day
+//
+//   [log]
+//   file = "cubism.log"          # timestamped lines, rotated
+//   max_kb = 1024
+//   keep = 5                     # cubism.log.1 .. .5
+//
+//   [watch]
+//   absent_seconds = 2           # no picture from the scene this long: restart it
+//   stuck_seconds = 10           # the same picture while the input changes
+//   black_seconds = 10           # black while mix.master > 0 and the input is not
+//   silent_seconds = 10          # no input frame this long
+//
+//   [[scene]]
+//   name = "street"              # for the log (default: scene N)
+//   input = "v4l2:/dev/video0"   # any input URI
+//   style = "mosaic"
+//   style_b = "voronoi"          # optional: layer b
+//   preset = "calm"              # optional: a preset of the style
+//   shards = "set.json"          # optional: a shard set
+//   set = ["mosaic.zoom=1.2"]    # optional: NAME=VALUE, after the preset
+//   duration = 60                # seconds
+//
+// Relative paths are taken from the file's folder. Anything malformed is
+// one message "FILE:LINE:COLUMN: what", naming the key.
+#pragma once
+
+#include <cstdint>
+#include <ctime>
+#include <filesystem>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace cubism::app {
+
+struct SceneConfig {
+  std::string name;
+  std::string input;
+  std::string style = "mosaic";
+  std::string style_b;
+  std::string preset;
+  std::string shards;
+  std::vector<std::string> sets;
+  double duration = 0.0;  // seconds
+};
+
+// A time-of-day window, minutes after local midnight; `to` <= `from` runs past midnight.
+struct TimeWindow {
+  int from_minute = 0;
+  int to_minute = 0;
+  std::uint8_t days = 0x7f;  // bit 0 Monday .. bit 6 Sunday: the days a window opens on
+};
+
+struct InstallConfig {
+  // [output]
+  bool fullscreen = true;
+  std::string monitor;
+  int width = 1280, height = 720;
+  double fps = 30.0;
+  std::string heartbeat;
+  // [playlist]
+  bool loop = true;
+  double crossfade = 2.0;
+  std::string presets_folder;  // empty: the XDG default
+  int lookahead = 10, past = 30;
+  std::uint64_t seed = 1;
+  // [[schedule]]
+  std::vector<TimeWindow> schedule;
+  // [log]
+  std::string log_file;  // empty: stderr only
+  std::uint64_t log_max_bytes = 1024 * 1024;
+  int log_keep = 5;
+  // [watch]
+  double absent_seconds = 2.0, stuck_seconds = 10.0, black_seconds = 10.0, silent_seconds = 10.0;
+  std::vector<SceneConfig> scenes;
+};
+
+// Parses and checks `text` (named `name` in messages; relative paths from
+// `folder`): every key known and of its type, every style, parameter and
+// preset there, every file input present. "" or "NAME:LINE:COLUMN: what".
+std::string parse_install_config(std::string_view text, std::string_view name, const std::filesystem::path& folder,
+                                 InstallConfig& out);
+std::string load_install_config(const std::filesystem::path& path, InstallConfig& out);
+
+// Whether the schedule lets the show play at local time `now` (no windows: always).
+bool schedule_open(const std::vector<TimeWindow>& schedule, const std::tm& now);
+
+}  // namespace cubism::app

@@ -1,0 +1,457 @@
+// The installation's loop: the playlist's turns, the crossfades, the
+// schedule's fade, the watch, the restarts. See installation.hpp.
+#include "app/installation.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <memory>
+#include <optional>
+#include <thread>
+
+#include "app/controls.hpp"
+#include "app/output_health.hpp"
+#include "app/pipeline.hpp"
+#include "app/watchdog.hpp"
+#include "controllers/keyboard.hpp"
+#include "live/clock.hpp"
+#include "live/log.hpp"
+#include "render/gl.hpp"
+#include "render/gl_context.hpp"
+#include "render/output.hpp"
+
+namespace cubism::app {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+// One scene running: its input, styles, controls (its preset and `set`),
+// engine, cube on the GPU and picture. Built when its turn comes, dropped
+// when its turn (and the crossfade out of it) ends or it is restarted.
+class Scene {
+ public:
+  explicit Scene(const SceneConfig& config) : config_(config) {}
+  ~Scene() {
+    if (engine_) engine_->stop();
+  }
+  Scene(const Scene&) = delete;
+  Scene& operator=(const Scene&) = delete;
+
+  // Opens the input and builds everything; "" or why the scene cannot start.
+  std::string start(const InstallConfig& install, GpuTools& tools, bool paced) {
+    paced_ = paced;
+    SessionOptions options;
+    options.input = config_.input;
+    options.style = config_.style;
+    options.style_b = config_.style_b;
+    options.sets = config_.sets;
+    options.lookahead = install.lookahead;
+    options.past = install.past;
+    options.width = install.width;
+    options.height = install.height;
+    options.fps = install.fps;
+    options.seed = install.seed;
+    options.shards_file = config_.shards;
+    options.presets_folder = install.presets_folder;
+    options.preset = config_.preset;
+    options.loop = true;  // a file plays round for as long as its turn lasts
+    p_ = std::make_unique<Prepared>();
+    if (std::string error = prepare(options, paced, *p_); !error.empty()) return error;
+    controls_ = std::make_unique<Controls>(p_->params, 16);  // no devices: presets and LFOs only
+    if (std::string error = prepare_controls(options, *controls_); !error.empty()) return error;
+    // The preset first, then the scene's own `set` over it.
+    for (const std::string& assignment : config_.sets) p_->params.set_text(assignment);
+    engine_ = std::make_unique<live::Engine>(std::move(p_->source), p_->style_pointers, p_->style_index, p_->params,
+                                             engine_options_for(options, *p_));
+    prepare_engine(*engine_, *p_);
+    gpu_ = std::make_unique<Gpu>(tools, p_->width, p_->height);
+    mixer_ = std::make_unique<Mixer>(*engine_, *gpu_, *p_);
+    if (paced) {
+      live_clock_.emplace(install.lookahead, install.past, p_->info.fps);
+      engine_->start();
+    } else {
+      render_clock_.emplace(p_->info.fps, install.fps, install.lookahead);
+    }
+    return {};
+  }
+
+  // One output frame, `elapsed` seconds after the last: slices and draws
+  // into picture() if the scene has a time to show. Returns whether it drew.
+  bool advance(double elapsed) {
+    std::optional<double> t;
+    std::int64_t now_ns = 0;
+    if (paced_) {
+      gpu_->sync(*engine_, true);
+      const std::int64_t last = engine_->ended() ? engine_->last_frame() : -1;
+      t = live_clock_->next(engine_->cube().newest(), elapsed, last);
+      now_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now().time_since_epoch()).count();
+    } else {
+      const double at = render_clock_->time_of(k_++);
+      engine_->step_until(render_clock_->ingest_target(at, engine_->last_frame()));
+      if (!engine_->ended()) t = at;
+      gpu_->sync(*engine_, false);
+      now_ns = static_cast<std::int64_t>(at * 40e6);  // render's clock: 40 ms a frame
+    }
+    if (!t || engine_->cube().newest() < 0) return false;
+    controls_->before_slice(*t, now_ns);
+    p_->params.apply_posted();
+    p_->params.snapshot(snapshot_);
+    engine_->publish_params(snapshot_);
+    mixer_->update(now_ns, snapshot_);
+    mixer_->slice(*t, controls_->router().tempo().beats_at(now_ns), snapshot_, engine_->times(), drawn_);
+    mixer_->draw();
+    return true;
+  }
+
+  render::RenderTarget& picture() { return gpu_->target; }
+  // Why the input stopped (a file loops, so any end is a failure), once it has; else empty.
+  std::string failure() const {
+    if (!engine_->ended()) return {};
+    return engine_->error().empty() ? "the input ended" : engine_->error();
+  }
+  std::int64_t frames_in() const { return engine_->frames_in(); }
+  // The newest input frame, as the watch reads it.
+  PictureSummary input_summary() const {
+    const capture::Frame frame = engine_->cube().frame(engine_->cube().newest());
+    if (!frame.valid()) return {};
+    return summarise_picture(frame.pixels->rgb);
+  }
+  bool master_on() const { return p_->mix_ids.master < 0 || snapshot_.real(p_->mix_ids.master) > 0.0f; }
+
+ private:
+  const SceneConfig& config_;
+  bool paced_ = true;
+  std::unique_ptr<Prepared> p_;
+  std::unique_ptr<Controls> controls_;
+  std::unique_ptr<live::Engine> engine_;
+  std::unique_ptr<Gpu> gpu_;
+  std::unique_ptr<Mixer> mixer_;
+  std::optional<live::LiveClock> live_clock_;
+  std::optional<live::RenderClock> render_clock_;
+  std::int64_t k_ = 0;
+  live::ParamSnapshot snapshot_;
+  DrawnCounts drawn_;
+};
+
+// How soon a scene that failed is tried again: at once the first time, then
+// after `first_delay`, twice that, ... up to a minute, so a scene that keeps
+// failing (a broken file, a camera that errs at once) neither floods the
+// log nor starves the loop. A scene that ran a minute before failing is
+// tried again at once.
+class RetryPacing {
+ public:
+  explicit RetryPacing(double first_delay) : first_delay_(first_delay) {}
+  void started(double now) { started_at_ = now; }
+  // A scene failed at `now`: the time to try it again.
+  double after_failure(double now) {
+    if (now - started_at_ >= kSettled) delay_ = 0.0;
+    const double at = now + delay_;
+    delay_ = delay_ == 0.0 ? first_delay_ : std::min(delay_ * 2.0, kLongest);
+    return at;
+  }
+
+ private:
+  static constexpr double kSettled = 60.0, kLongest = 60.0;
+  double first_delay_;
+  double delay_ = 0.0;
+  double started_at_ = 0.0;
+};
+
+void copy_picture(const render::RenderTarget& from, render::RenderTarget& to) {
+  glBindFramebuffer(GL_READ_FRAMEBUFFER, from.framebuffer());
+  glBindFramebuffer(GL_DRAW_FRAMEBUFFER, to.framebuffer());
+  glBlitFramebuffer(0, 0, from.width(), from.height(), 0, 0, to.width(), to.height(), GL_COLOR_BUFFER_BIT, GL_LINEAR);
+  glBindFramebuffer(GL_FRAMEBUFFER, 0);
+  to.invalidate();
+}
+
+void clear_picture(render::RenderTarget& target) {
+  glBindFramebuffer(GL_FRAMEBUFFER, target.framebuffer());
+  glClearColor(0, 0, 0, 1);
+  glClear(GL_COLOR_BUFFER_BIT);
+  glBindFramebuffer(GL_FRAMEBUFFER, 0);
+  target.invalidate();
+}
+
+std::tm system_local_time() {
+  const std::time_t now = std::time(nullptr);
+  std::tm local{};
+  localtime_r(&now, &local);
+  return local;
+}
+
+}  // namespace
+
+InstallResult run_installation(const InstallOptions& options, const std::function<void(InstallFrame&)>& on_frame) {
+  const InstallConfig& config = options.config;
+  InstallResult result;
+  if (config.scenes.empty()) return {2, "the installation has no scenes", 0, 0, 0, 0};
+  live::log_timestamps(true);
+  if (!config.log_file.empty())
+    if (std::string error = live::log_to_file(config.log_file, config.log_max_bytes, config.log_keep); !error.empty())
+      return {2, error, 0, 0, 0, 0};
+  struct LogFileOff {
+    ~LogFileOff() {
+      live::log_to_file("", 0, 0);
+      live::log_timestamps(false);
+    }
+  } log_file_off;
+
+  std::string error;
+  std::unique_ptr<render::GlContext> context;
+  render::WindowContext* window = nullptr;
+  if (options.window) {
+    render::WindowOptions window_options;
+    window_options.width = config.width;
+    window_options.height = config.height;
+    window_options.fullscreen = config.fullscreen;
+    window_options.monitor = config.monitor;
+    window_options.title = "Cubism installation";
+    auto opened = render::WindowContext::open(window_options, error);
+    if (!opened) return {error.rfind("--monitor", 0) == 0 ? 2 : 1, error, 0, 0, 0, 0};
+    window = opened.get();
+    context = std::move(opened);
+  } else {
+    context = render::make_headless_context(error);
+    if (!context) return {1, error, 0, 0, 0, 0};
+  }
+  GpuTools tools(options.shader_dir);
+  // `shown`: the scenes' picture, held while none draws; `faded`: it under the schedule's fade.
+  render::RenderTarget shown(config.width, config.height), faded(config.width, config.height),
+      black(config.width, config.height);
+  clear_picture(shown);
+  clear_picture(black);
+  std::unique_ptr<render::Output> output;
+  if (window) output = std::make_unique<render::WindowOutput>(*window);
+  else output = std::make_unique<render::NullOutput>();
+  Watchdog watchdog(config.heartbeat);
+  OutputHealth health({config.absent_seconds, config.stuck_seconds, config.black_seconds, config.silent_seconds});
+  const auto local_time = options.local_time ? options.local_time : std::function<std::tm()>(system_local_time);
+
+  // The playlist in output frames.
+  const int n = static_cast<int>(config.scenes.size());
+  std::vector<std::int64_t> duration(static_cast<std::size_t>(n));
+  for (int i = 0; i < n; ++i)
+    duration[static_cast<std::size_t>(i)] =
+        std::max<std::int64_t>(1, std::llround(config.scenes[static_cast<std::size_t>(i)].duration * config.fps));
+  const std::int64_t shortest = *std::min_element(duration.begin(), duration.end());
+  const std::int64_t crossfade = std::clamp<std::int64_t>(std::llround(config.crossfade * config.fps), 0, shortest - 1);
+  // Paced, a scene opens a second before its turn: its look-ahead fills meanwhile.
+  const std::int64_t preroll = options.paced ? std::llround(config.fps) : 0;
+  live::log_warning("installation: " + std::to_string(n) + " scenes, " + std::to_string(config.width) + "x" +
+                    std::to_string(config.height) + " at " + std::to_string(static_cast<int>(config.fps)) + " fps, " +
+                    (config.loop ? "looped" : "once") + (config.schedule.empty() ? "" : ", on a schedule") + ", " +
+                    context->describe());
+
+  std::unique_ptr<Scene> current, incoming;
+  int current_index = 0;
+  std::int64_t playlist_k = 0;   // frames since the playlist (re)started
+  std::int64_t current_end = 0;  // the playlist frame the next scene's turn begins
+  bool playing = false;          // the playlist has started (the schedule is open, or closing)
+  double retry_at = -1.0;        // a scene that failed or could not start is tried again then
+  RetryPacing pacing(config.absent_seconds);
+  // The scene after scene i; -1 after the last without loop, or when a loop has only the one scene (it runs on).
+  auto next_index = [&](int i) { return i + 1 < n ? i + 1 : (config.loop && n > 1 ? 0 : -1); };
+  // "scene 2", or "scene 2 (street)" where the config names it.
+  auto label = [&](int index) {
+    const std::string number = "scene " + std::to_string(index + 1);
+    const std::string& name = config.scenes[static_cast<std::size_t>(index)].name;
+    return name == number ? number : number + " (" + name + ")";
+  };
+  // Starts scene `index`; a failure is logged and retried by the caller.
+  double now = 0.0;  // the installation's clock: the wall clock's seconds paced, the frames' unpaced
+  auto open_scene = [&](int index, const char* why) -> std::unique_ptr<Scene> {
+    const SceneConfig& scene = config.scenes[static_cast<std::size_t>(index)];
+    auto made = std::make_unique<Scene>(scene);
+    if (std::string failed = made->start(config, tools, options.paced); !failed.empty()) {
+      retry_at = pacing.after_failure(now);
+      char when[48];
+      std::snprintf(when, sizeof when, " (tried again in %.1f s)", retry_at - now);
+      live::log_error(label(index) + ": " + failed + when);
+      return nullptr;
+    }
+    pacing.started(now);
+    // A turn's start is news at -v; a restart always is.
+    live::log(why == std::string_view("restarted") ? live::LogLevel::warning : live::LogLevel::info,
+              std::string(why) + " " + label(index) + ": " + scene.input + ", " + scene.style +
+                  (scene.preset.empty() ? "" : ", preset " + scene.preset));
+    return made;
+  };
+
+  // The picture presented last: a scene's own (no copy a frame), or `shown`
+  // holding the last one of a scene since dropped.
+  render::RenderTarget* last_shown = &shown;
+  auto drop = [&](std::unique_ptr<Scene>& scene) {
+    if (scene && &scene->picture() == last_shown) {
+      copy_picture(scene->picture(), shown);
+      last_shown = &shown;
+    }
+    scene.reset();
+  };
+
+  // A scene that failed (`why`): dropped, its picture held, and started again
+  // at once or, if it keeps failing, when its retry is due.
+  auto restart = [&](std::unique_ptr<Scene>& scene, int index, const std::string& why) {
+    ++result.restarts;
+    retry_at = pacing.after_failure(now);
+    char when[48] = "";
+    if (retry_at > now) std::snprintf(when, sizeof when, " in %.1f s", retry_at - now);
+    live::log_error(label(index) + ": " + why + ": restarting" + when);
+    drop(scene);
+    if (retry_at <= now) scene = open_scene(index, "restarted");
+  };
+
+  bool open = schedule_open(config.schedule, local_time());
+  float master = open ? 1.0f : 0.0f;
+  const Clock::time_point start = Clock::now();
+  const auto period = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(1.0 / config.fps));
+  Clock::time_point next_deadline = start + period, previous = start, next_schedule_check = start;
+  double next_look = 0.0;
+  bool drew_since_look = false;
+  std::int64_t input_seen = -1;
+  bool quit = false;
+
+  for (std::int64_t k = 0; !quit && (options.frames < 0 || k < options.frames); ++k) {
+    if (window) {
+      window->poll();
+      for (int key : window->keys_pressed()) {
+        const controllers::KeyAction action = controllers::action_for_key(key).action;
+        if (action == controllers::KeyAction::quit) quit = true;
+        if (action == controllers::KeyAction::toggle_fullscreen) window->set_fullscreen(!window->fullscreen());
+      }
+      if (window->should_close()) quit = true;
+    }
+    double elapsed = 1.0 / config.fps;
+    if (options.paced) {
+      std::this_thread::sleep_until(next_deadline);
+      if (Clock::now() - next_deadline > period / 2) ++result.missed_deadlines;
+      next_deadline = std::max(next_deadline + period, Clock::now() - period);
+      elapsed = std::chrono::duration<double>(Clock::now() - previous).count();
+      previous = Clock::now();
+    }
+    now = options.paced ? std::chrono::duration<double>(Clock::now() - start).count()
+                        : static_cast<double>(k) / config.fps;
+    if (!options.paced || Clock::now() >= next_schedule_check) {
+      const bool was_open = open;
+      open = schedule_open(config.schedule, local_time());
+      if (open != was_open) live::log_warning(open ? "schedule: open, the show begins" : "schedule: closed, the show fades out");
+      next_schedule_check = Clock::now() + std::chrono::seconds(1);
+    }
+    const float master_step = crossfade > 0 ? 1.0f / static_cast<float>(crossfade) : 1.0f;
+    master = std::clamp(master + (open ? master_step : -master_step), 0.0f, 1.0f);
+
+    if (open && !playing) {  // the playlist begins (again) from its first scene
+      playing = true;
+      playlist_k = 0;
+      current_index = 0;
+      current_end = duration[0];
+      current = open_scene(0, "starting");
+      ++result.scene_starts;
+      health.reset(now);
+    }
+    if (!open && master <= 0.0f && playing) {  // closed and faded out: the scenes let go of their inputs
+      playing = false;
+      drop(current);
+      drop(incoming);
+      clear_picture(shown);
+    }
+
+    InstallFrame report;
+    report.k = k;
+    if (playing) {
+      // The turns: the next scene opens `preroll` frames before its turn and
+      // fades in over `crossfade` frames from it; then it is the current one.
+      const int upcoming = next_index(current_index);
+      if (!config.loop && upcoming < 0 && playlist_k >= current_end) break;  // once through: the last turn is over
+      if (upcoming >= 0 && !incoming && playlist_k >= current_end - preroll && now >= retry_at) {
+        incoming = open_scene(upcoming, "opening");
+      }
+      if (upcoming >= 0 && playlist_k >= current_end + crossfade) {  // the turn passes to the next scene
+        drop(current);
+        current = std::move(incoming);
+        current_index = upcoming;
+        current_end += duration[static_cast<std::size_t>(upcoming)];
+        ++result.scene_starts;
+        health.reset(now);
+        next_look = now;
+        // (a scene that could not start is tried again below, when its retry is due)
+      }
+      const bool fading = upcoming >= 0 && playlist_k >= current_end && crossfade > 0;
+      // A scene whose input failed, or that could not start, is started again.
+      for (std::unique_ptr<Scene>* scene : {&current, &incoming}) {
+        const int index = scene == &current ? current_index : upcoming;
+        if (index < 0 || (scene == &incoming && !*scene)) continue;
+        if (*scene) {
+          if (std::string failed = (*scene)->failure(); !failed.empty()) {
+            restart(*scene, index, failed);
+            if (scene == &current) health.reset(now);
+          }
+        } else if (scene == &current && now >= retry_at) {
+          *scene = open_scene(index, "restarted");
+          if (*scene) health.reset(now);
+        }
+      }
+      const bool drew_current = current && current->advance(elapsed);
+      const bool drew_incoming = fading && incoming && incoming->advance(elapsed);
+      const float fade = fading ? static_cast<float>(playlist_k - current_end + 1) / static_cast<float>(crossfade + 1)
+                                : 0.0f;
+      if (drew_current && drew_incoming) tools.compositor.lay_over(incoming->picture(), fade, current->picture());
+      if (drew_current) last_shown = &current->picture();
+      else if (drew_incoming) last_shown = &incoming->picture();  // the outgoing one is gone: the incoming alone
+      drew_since_look = drew_since_look || drew_current;
+      report.scene = current_index;
+      report.incoming = fading ? upcoming : -1;
+      report.fade = fading && drew_incoming ? fade : 0.0f;
+
+      // The watch, a few times a second, on the scene whose turn it is (not while it fades).
+      if (current && !fading && now >= next_look) {
+        next_look = now + 0.25;
+        HealthSample sample;
+        sample.now = now;
+        sample.has_picture = drew_since_look;
+        drew_since_look = false;
+        const std::int64_t frames_in = current->frames_in();
+        sample.input_arrived = frames_in != input_seen;
+        input_seen = frames_in;
+        if (sample.has_picture) {
+          const PictureSummary picture = summarise_picture(current->picture().read_back().rgb);
+          const PictureSummary input = current->input_summary();
+          sample.picture_checksum = picture.checksum;
+          sample.picture_luma = picture.luma;
+          sample.input_checksum = input.checksum;
+          sample.input_luma = input.luma;
+          sample.master_on = current->master_on();
+        }
+        if (const HealthVerdict verdict = health.look(sample); verdict != HealthVerdict::fine) {
+          restart(current, current_index, health.describe(verdict));
+          health.reset(now);
+        }
+      }
+      ++playlist_k;
+    }
+    render::RenderTarget* picture = last_shown;
+    if (master < 1.0f) {
+      copy_picture(*last_shown, faded);
+      tools.compositor.lay_over(black, 1.0f - master, faded);
+      picture = &faded;
+    }
+    output->present(*picture);
+    if (!window && options.paced) glFinish();  // headless, paced: the frame is done when presented; unpaced, the GL queue runs on
+    watchdog.presented(result.frames_out + 1);
+    if (std::string failed = watchdog.take_error(); !failed.empty()) live::log_error(failed);
+    ++result.frames_out;
+    report.master = master;
+    report.picture = picture;
+    if (on_frame) {
+      on_frame(report);
+      if (report.quit) quit = true;
+    }
+  }
+  live::log_warning("installation: stopped after " + std::to_string(result.frames_out) + " frames, " +
+                    std::to_string(result.scene_starts) + " scene turns, " + std::to_string(result.restarts) +
+                    " restarts");
+  return result;
+}
+
+}  // namespace cubism::app

@@ -1,0 +1,490 @@
+// The installation: its config (good files, each malformed kind named by
+// line and key), the schedule, the watch, and runs of a playlist that
+// switch and crossfade at their frames, restart what fails and log it.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <fstream>
+#include <regex>
+#include <sstream>
+
+#include "app/install_config.hpp"
+#include "app/installation.hpp"
+#include "app/output_health.hpp"
+#include "capture/frame.hpp"
+#include "live/log.hpp"
+#include "render/render_target.hpp"
+#include "test_support.hpp"
+
+namespace cubism::app {
+namespace {
+
+std::string parse(const std::string& text, InstallConfig& config, const std::filesystem::path& folder = ".") {
+  return parse_install_config(text, "site.toml", folder, config);
+}
+
+std::string read_file(const std::filesystem::path& path) {
+  std::ifstream in(path);
+  std::stringstream text;
+  text << in.rdbuf();
+  return text.str();
+}
+
+double mean_luma(const capture::PixelBuffer& picture) {
+  double sum = 0.0;
+  for (std::size_t i = 0; i + 2 < picture.rgb.size(); i += 3)
+    sum += 0.299 * picture.rgb[i] + 0.587 * picture.rgb[i + 1] + 0.114 * picture.rgb[i + 2];
+  return sum / (static_cast<double>(picture.rgb.size()) / 3.0);
+}
+
+TEST(InstallConfig, AGoodFileGivesEveryValueAndPathsFromItsFolder) {
+  test::TempFolder folder("install-config");
+  std::ofstream(folder.path() / "clip.mp4") << "x";
+  InstallConfig config;
+  const std::string error = parse(R"(
+[output]
+fullscreen = false
+monitor = "HDMI"
+size = "640x360"
+fps = 50
+heartbeat = "beat"
+
+[playlist]
+loop = false
+crossfade = 1.5
+lookahead = 8
+past = 20
+seed = 7
+
+[[schedule]]
+from = "22:00"
+to = "02:00"
+days = ["fri", "sat"]
+
+[log]
+file = "logs/site.log"
+max_kb = 64
+keep = 3
+
+[watch]
+black_seconds = 4
+stuck_seconds = 6.5
+
+[[scene]]
+name = "street"
+input = "clip.mp4"
+style = "voronoi"
+style_b = "mosaic"
+set = ["voronoi.seeds=300", "mix.crossfade=0.5"]
+duration = 30
+
+[[scene]]
+input = "synth:pan"
+duration = 12.5
+)", config, folder.path());
+  ASSERT_EQ(error, "");
+  EXPECT_FALSE(config.fullscreen);
+  EXPECT_EQ(config.monitor, "HDMI");
+  EXPECT_EQ(config.width, 640);
+  EXPECT_EQ(config.height, 360);
+  EXPECT_EQ(config.fps, 50.0);
+  EXPECT_EQ(config.heartbeat, (folder.path() / "beat").string());
+  EXPECT_FALSE(config.loop);
+  EXPECT_EQ(config.crossfade, 1.5);
+  EXPECT_EQ(config.lookahead, 8);
+  EXPECT_EQ(config.past, 20);
+  EXPECT_EQ(config.seed, 7u);
+  ASSERT_EQ(config.schedule.size(), 1u);
+  EXPECT_EQ(config.schedule[0].from_minute, 22 * 60);
+  EXPECT_EQ(config.schedule[0].to_minute, 2 * 60);
+  EXPECT_EQ(config.schedule[0].days, (1 << 4) | (1 << 5));
+  EXPECT_EQ(config.log_file, (folder.path() / "logs/site.log").string());
+  EXPECT_EQ(config.log_max_bytes, 64u * 1024u);
+  EXPECT_EQ(config.log_keep, 3);
+  EXPECT_EQ(config.black_seconds, 4.0);
+  EXPECT_EQ(config.stuck_seconds, 6.5);
+  EXPECT_EQ(config.absent_seconds, 2.0);  // the defaults stay
+  ASSERT_EQ(config.scenes.size(), 2u);
+  EXPECT_EQ(config.scenes[0].name, "street");
+  EXPECT_EQ(config.scenes[0].input, (folder.path() / "clip.mp4").string());
+  EXPECT_EQ(config.scenes[0].style, "voronoi");
+  EXPECT_EQ(config.scenes[0].style_b, "mosaic");
+  EXPECT_EQ(config.scenes[0].sets.size(), 2u);
+  EXPECT_EQ(config.scenes[0].duration, 30.0);
+  EXPECT_EQ(config.scenes[1].name, "scene 2");
+  EXPECT_EQ(config.scenes[1].style, "mosaic");
+  EXPECT_EQ(config.scenes[1].duration, 12.5);
+}
+
+TEST(InstallConfig, TheExampleInDocsIsGood) {
+  InstallConfig config;
+  const std::filesystem::path example = std::filesystem::path(CUBISM_TEST_DATA) / ".." / "docs" / "installation.toml";
+  EXPECT_EQ(load_install_config(example, config), "");
+  EXPECT_GE(config.scenes.size(), 3u);
+  EXPECT_FALSE(config.schedule.empty());
+}
+
+struct Malformed {
+  const char* what;
+  const char* text;
+  const char* where;    // the message starts with this
+  const char* names;    // and names this
+};
+
+class InstallConfigErrors : public testing::TestWithParam<Malformed> {};
+
+TEST_P(InstallConfigErrors, AreRefusedNamingTheLineAndTheKey) {
+  InstallConfig config;
+  config.fps = 12.0;  // untouched on failure
+  const std::string error = parse(GetParam().text, config);
+  EXPECT_EQ(error.rfind(GetParam().where, 0), 0u) << error;
+  EXPECT_NE(error.find(GetParam().names), std::string::npos) << error;
+  EXPECT_EQ(config.fps, 12.0);
+}
+
+constexpr const char* kScene = "\n[[scene]]\ninput = \"synth:ball\"\nduration = 5\n";
+
+INSTANTIATE_TEST_SUITE_P(
+    EachKind, InstallConfigErrors,
+    testing::Values(
+        Malformed{"syntax", "[output]\nfps = = 3\n", "site.toml:2:", ""},
+        Malformed{"unknown table key", "[output]\nsize = \"320x240\"\nfullscren = true\n", "site.toml:3:", "fullscren"},
+        Malformed{"unknown top key", "outputs = 3\n", "site.toml:1:", "outputs"},
+        Malformed{"type", "[output]\nfps = \"fast\"\n", "site.toml:2:", "output.fps"},
+        Malformed{"range", "[playlist]\n\ncrossfade = -1\n", "site.toml:3:", "playlist.crossfade"},
+        Malformed{"size", "[output]\nsize = \"big\"\n", "site.toml:2:", "output.size"},
+        Malformed{"no scenes", "[output]\nfps = 30\n", "site.toml:1:", "no scenes"},
+        Malformed{"no input", "[[scene]]\nstyle = \"mosaic\"\nduration = 3\n", "site.toml:1:", "no input"},
+        Malformed{"no duration", "[[scene]]\ninput = \"synth:ball\"\n", "site.toml:1:", "no duration"},
+        Malformed{"zero duration", "[[scene]]\ninput = \"synth:ball\"\nduration = 0\n", "site.toml:3:", "scene 1.duration"},
+        Malformed{"style", "[[scene]]\ninput = \"synth:ball\"\nduration = 3\n[[scene]]\ninput = \"synth:pan\"\n"
+                           "style = \"cubist\"\nduration = 3\n", "site.toml:6:", "scene 2.style"},
+        Malformed{"parameter", "[[scene]]\ninput = \"synth:ball\"\nduration = 3\nset = [\"mosaic.zooom=2\"]\n",
+                  "site.toml:4:", "mosaic.zooom"},
+        Malformed{"value", "[[scene]]\ninput = \"synth:ball\"\nduration = 3\nset = [\"mix.master=7\"]\n",
+                  "site.toml:4:", "mix.master"},
+        Malformed{"file input", "[[scene]]\ninput = \"no-such-clip.mp4\"\nduration = 3\n", "site.toml:2:",
+                  "no-such-clip.mp4"},
+        Malformed{"synth input", "[[scene]]\ninput = \"synth:ball?speed=3\"\nduration = 3\n", "site.toml:2:",
+                  "speed"},
+        Malformed{"preset", "[playlist]\npresets = \"/nonexistent\"\n[[scene]]\ninput = \"synth:ball\"\n"
+                            "preset = \"calm\"\nduration = 3\n", "site.toml:5:", "calm"},
+        Malformed{"scene key", "[[scene]]\ninput = \"synth:ball\"\nduraton = 3\n", "site.toml:3:", "duraton"},
+        Malformed{"schedule time", "[[schedule]]\nfrom = \"25:00\"\nto = \"03:00\"\n", "site.toml:2:", "schedule.from"},
+        Malformed{"schedule day", "[[schedule]]\nfrom = \"10:00\"\nto = \"11:00\"\ndays = [\"mon\", \"funday\"]\n",
+                  "site.toml:4:", "schedule.days"},
+        Malformed{"log keep", "[log]\nkeep = 0\n", "site.toml:2:", "log.keep"}),
+    [](const testing::TestParamInfo<Malformed>& info) {
+      std::string name = info.param.what;
+      for (char& c : name)
+        if (c == ' ') c = '_';
+      return name;
+    });
+
+std::tm at(int weekday, int hour, int minute) {  // weekday: 0 Sunday, as std::tm
+  std::tm t{};
+  t.tm_wday = weekday;
+  t.tm_hour = hour;
+  t.tm_min = minute;
+  return t;
+}
+
+TEST(Schedule, WindowsOpenOnTheirDaysAndRunPastMidnight) {
+  EXPECT_TRUE(schedule_open({}, at(3, 4, 0)));  // no windows: always
+  const std::vector<TimeWindow> day = {{9 * 60 + 30, 18 * 60, 0x1f}};  // weekdays 09:30-18:00
+  EXPECT_FALSE(schedule_open(day, at(1, 9, 29)));
+  EXPECT_TRUE(schedule_open(day, at(1, 9, 30)));
+  EXPECT_TRUE(schedule_open(day, at(5, 17, 59)));
+  EXPECT_FALSE(schedule_open(day, at(5, 18, 0)));
+  EXPECT_FALSE(schedule_open(day, at(6, 12, 0)));  // Saturday
+  const std::vector<TimeWindow> night = {{22 * 60, 2 * 60, 1 << 4}};  // Friday 22:00 to Saturday 02:00
+  EXPECT_TRUE(schedule_open(night, at(5, 23, 0)));
+  EXPECT_TRUE(schedule_open(night, at(6, 1, 59)));   // Saturday morning: Friday's window still
+  EXPECT_FALSE(schedule_open(night, at(6, 2, 0)));
+  EXPECT_FALSE(schedule_open(night, at(6, 23, 0)));  // Saturday night: not a Friday
+  EXPECT_FALSE(schedule_open(night, at(5, 1, 0)));   // Friday morning: Thursday's would be, but it has none
+}
+
+HealthSample look_at(double now, std::uint64_t picture, std::uint64_t input, double luma = 0.5, bool master = true,
+                     double input_luma = 0.5) {
+  HealthSample s;
+  s.now = now;
+  s.has_picture = true;
+  s.input_arrived = true;
+  s.picture_checksum = picture;
+  s.picture_luma = luma;
+  s.input_checksum = input;
+  s.input_luma = input_luma;
+  s.master_on = master;
+  return s;
+}
+
+TEST(OutputHealth, NamesAStuckABlackAnAbsentAndASilentSceneAndNothingElse) {
+  OutputHealth health({2.0, 10.0, 10.0, 5.0});
+  health.reset(0.0);
+  // The same picture while the input changes: stuck after 10 s, not before.
+  for (int i = 0; i < 40; ++i) EXPECT_EQ(health.look(look_at(i * 0.25, 7, i)), HealthVerdict::fine) << i;
+  EXPECT_EQ(health.look(look_at(10.0, 7, 40)), HealthVerdict::stuck);
+  // The same picture of the same input (a still scene): fine however long.
+  health.reset(0.0);
+  for (int i = 0; i < 100; ++i) EXPECT_EQ(health.look(look_at(i * 0.25, 7, 3)), HealthVerdict::fine) << i;
+  // Black while the master is up and the input is not: after 10 s.
+  health.reset(0.0);
+  for (int i = 0; i < 40; ++i) EXPECT_EQ(health.look(look_at(i * 0.25, i, i, 0.0)), HealthVerdict::fine) << i;
+  EXPECT_EQ(health.look(look_at(10.0, 40, 40, 0.0)), HealthVerdict::black);
+  // Black by the master fader, or of a black input: fine.
+  health.reset(0.0);
+  for (int i = 0; i < 60; ++i) EXPECT_EQ(health.look(look_at(i * 0.25, i, i, 0.0, false)), HealthVerdict::fine);
+  health.reset(0.0);
+  for (int i = 0; i < 60; ++i) EXPECT_EQ(health.look(look_at(i * 0.25, i, i, 0.0, true, 0.0)), HealthVerdict::fine);
+  // A black moment that ends starts the count again.
+  health.reset(0.0);
+  for (int i = 0; i < 30; ++i) health.look(look_at(i * 0.25, i, i, 0.0));
+  EXPECT_EQ(health.look(look_at(7.5, 100, 100, 0.5)), HealthVerdict::fine);
+  EXPECT_EQ(health.look(look_at(12.0, 101, 101, 0.0)), HealthVerdict::fine);
+  // No picture: absent after 2 s.
+  health.reset(0.0);
+  HealthSample none;
+  none.input_arrived = true;
+  none.now = 1.75;
+  EXPECT_EQ(health.look(none), HealthVerdict::fine);
+  none.now = 2.0;
+  EXPECT_EQ(health.look(none), HealthVerdict::absent);
+  // Pictures, but no input frame for 5 s: silent.
+  health.reset(0.0);
+  HealthSample held = look_at(1.0, 1, 1);
+  EXPECT_EQ(health.look(held), HealthVerdict::fine);
+  held.input_arrived = false;
+  held.now = 5.5;
+  EXPECT_EQ(health.look(held), HealthVerdict::fine);
+  held.now = 6.0;
+  EXPECT_EQ(health.look(held), HealthVerdict::silent);
+}
+
+TEST(Log, AFileGetsTimestampedLinesAndRotatesKeepingSoMany) {
+  test::TempFolder folder("install-log");
+  const std::string path = (folder.path() / "site.log").string();
+  ASSERT_EQ(live::log_to_file(path, 1000, 2), "");
+  for (int i = 0; i < 100; ++i) live::log_error("line " + std::to_string(i) + " of the log, some forty bytes");
+  live::log_to_file("", 0, 0);
+  const std::string newest = read_file(path);
+  EXPECT_TRUE(std::regex_search(newest, std::regex(R"(^\d{4}-\d\d-\d\d \d\d:\d\d:\d\d\.\d{3} error: line \d+)")))
+      << newest;
+  EXPECT_NE(newest.find("line 99 "), std::string::npos);
+  EXPECT_LE(std::filesystem::file_size(path), 1000u);
+  EXPECT_TRUE(std::filesystem::exists(path + ".1"));
+  EXPECT_TRUE(std::filesystem::exists(path + ".2"));
+  EXPECT_FALSE(std::filesystem::exists(path + ".3"));  // the oldest let go
+  EXPECT_LE(std::filesystem::file_size(path + ".2"), 1000u);
+}
+
+// A playlist of flat scenes, told apart by their light: black (the master
+// down), white (brightness up) and mid grey (no contrast).
+InstallOptions flat_playlist() {
+  InstallOptions options;
+  options.window = false;
+  options.paced = false;
+  InstallConfig& c = options.config;
+  c.width = 160;
+  c.height = 120;
+  c.fps = 25.0;
+  c.crossfade = 0.16;  // 4 frames
+  c.lookahead = 2;
+  c.past = 4;
+  const char* sets[3] = {"mix.master=0", "post.brightness=1", "post.contrast=0"};
+  for (int i = 0; i < 3; ++i) {
+    SceneConfig scene;
+    scene.input = "synth:ball?size=160x120";
+    scene.style = "mosaic";
+    scene.sets = {sets[i]};
+    scene.duration = 0.4;  // 10 frames
+    scene.name = "flat " + std::to_string(i + 1);
+    c.scenes.push_back(scene);
+  }
+  return options;
+}
+
+TEST(Installation, AThreeScenePlaylistSwitchesAtItsFramesAndCrossfades) {
+  InstallOptions options = flat_playlist();
+  options.frames = 75;
+  const double level[3] = {0.0, 255.0, 127.5};
+  int checked = 0;
+  const InstallResult result = run_installation(options, [&](InstallFrame& frame) {
+    // Turns of 10 frames; each next scene fades in over the 4 frames after its
+    // turn begins, at 1/5 .. 4/5, and looping brings the first one back.
+    const std::int64_t k = frame.k;
+    const int turn = static_cast<int>(k < 10 ? 0 : (k - 10) / 10 + 1);
+    const std::int64_t into_turn = k < 10 ? k : (k - 10) % 10;
+    const int shown = turn % 3, outgoing = (turn + 2) % 3;
+    const bool fading = turn > 0 && into_turn < 4;
+    if (fading) {
+      EXPECT_EQ(frame.scene, outgoing) << k;
+      EXPECT_EQ(frame.incoming, shown) << k;
+      EXPECT_NEAR(frame.fade, (into_turn + 1) / 5.0, 1e-6) << k;
+    } else {
+      EXPECT_EQ(frame.scene, shown) << k;
+      EXPECT_EQ(frame.incoming, -1) << k;
+    }
+    const double expected = fading ? level[outgoing] + (level[shown] - level[outgoing]) * (into_turn + 1) / 5.0
+                                   : level[shown];
+    EXPECT_NEAR(mean_luma(frame.picture->read_back()), expected, 3.0) << "frame " << k;
+    ++checked;
+  });
+  EXPECT_EQ(result.exit_code, 0) << result.error;
+  EXPECT_EQ(checked, 75);
+  EXPECT_EQ(result.scene_starts, 8);  // turns begin at 0, 10, ..., 70
+  EXPECT_EQ(result.restarts, 0);
+}
+
+TEST(Installation, OnceThroughStopsAfterTheLastTurn) {
+  InstallOptions options = flat_playlist();
+  options.config.loop = false;
+  const InstallResult result = run_installation(options);
+  EXPECT_EQ(result.exit_code, 0);
+  EXPECT_EQ(result.frames_out, 30);  // three turns of 10 (each fade in is the start of its turn)
+}
+
+// The log lines of `text` that say `what`, each timestamped.
+int logged(const std::string& text, const std::string& what) {
+  int count = 0;
+  std::istringstream lines(text);
+  const std::regex stamped(R"(^\d{4}-\d\d-\d\d \d\d:\d\d:\d\d\.\d{3} .*)");
+  for (std::string line; std::getline(lines, line);)
+    if (line.find(what) != std::string::npos && std::regex_match(line, stamped)) ++count;
+  return count;
+}
+
+TEST(Installation, ASourceThatFailsMidSceneIsRestartedAndLoggedAndThePictureHolds) {
+  test::TempFolder folder("install-fail");
+  InstallOptions options = flat_playlist();
+  options.config.scenes.resize(1);
+  options.config.scenes[0].input = "synth:ball?size=160x120&fail_after=15";
+  options.config.scenes[0].sets = {};
+  options.config.scenes[0].duration = 100.0;
+  options.config.log_file = (folder.path() / "site.log").string();
+  options.frames = 150;  // 6 s
+  int dark = 0;
+  const InstallResult result = run_installation(options, [&](InstallFrame& frame) {
+    if (mean_luma(frame.picture->read_back()) < 10.0) ++dark;  // the ball scene is never this dark
+  });
+  EXPECT_EQ(result.exit_code, 0) << result.error;
+  // Each run fails half a second in: restarted at once the first time,
+  // then after 2 s, then (past the end) 4 s.
+  EXPECT_EQ(result.restarts, 3);
+  EXPECT_EQ(dark, 0);  // the last picture held while the scene was down
+  const std::string log = read_file(options.config.log_file);
+  EXPECT_EQ(logged(log, "error: scene 1 (flat 1): synthetic input \"synth:ball?size=160x120&fail_after=15\" failed "
+                        "after 15 frames (fail_after): restarting"),
+            3)
+      << log;
+  EXPECT_EQ(logged(log, "(fail_after): restarting in 2.0 s"), 1) << log;
+  EXPECT_EQ(logged(log, "(fail_after): restarting in 4.0 s"), 1) << log;
+  EXPECT_EQ(logged(log, "warning: restarted scene 1 (flat 1): synth:ball"), 2) << log;
+}
+
+TEST(Installation, ABlackAndAStuckPictureAreCaughtAndTheSceneRestarted) {
+  test::TempFolder folder("install-watch");
+  for (const char* set : {"post.brightness=-1", "post.contrast=0"}) {
+    InstallOptions options = flat_playlist();
+    options.config.scenes.resize(1);
+    options.config.scenes[0].sets = {set};
+    options.config.scenes[0].duration = 100.0;
+    options.config.black_seconds = 1.0;
+    options.config.stuck_seconds = 1.0;
+    options.config.log_file = (folder.path() / "site.log").string();
+    options.frames = 100;  // 4 s
+    const InstallResult result = run_installation(options);
+    EXPECT_GE(result.restarts, 2) << set;
+    EXPECT_LE(result.restarts, 4) << set;
+    const std::string log = read_file(options.config.log_file);
+    const char* verdict = set[5] == 'b' ? "a black picture for 1.0 s" : "the same picture for 1.0 s";
+    EXPECT_EQ(logged(log, verdict), result.restarts) << log;
+    std::filesystem::remove(options.config.log_file);
+  }
+  // Black on purpose (the master down) is left alone.
+  InstallOptions options = flat_playlist();
+  options.config.scenes.resize(1);
+  options.config.scenes[0].duration = 100.0;
+  options.config.black_seconds = 1.0;
+  options.frames = 100;
+  EXPECT_EQ(run_installation(options).restarts, 0);
+}
+
+TEST(Installation, TheScheduleFadesTheShowOutAndBackFromTheFirstScene) {
+  InstallOptions options = flat_playlist();
+  options.config.scenes.erase(options.config.scenes.begin());  // white, grey
+  options.config.schedule = {{10 * 60, 11 * 60, 0x7f}};
+  std::int64_t k = 0;
+  // Open for frames 0..14, closed 15..29, open again from 30.
+  options.local_time = [&] { return at(2, k >= 15 && k < 30 ? 12 : 10, 30); };
+  options.frames = 45;
+  std::vector<InstallFrame> frames;
+  std::vector<double> lumas;
+  run_installation(options, [&](InstallFrame& frame) {
+    frames.push_back(frame);
+    lumas.push_back(mean_luma(frame.picture->read_back()));
+    k = frame.k + 1;  // the clock the next frame reads
+  });
+  ASSERT_EQ(frames.size(), 45u);
+  EXPECT_EQ(frames[14].master, 1.0f);
+  EXPECT_NEAR(frames[15].master, 0.75f, 1e-6);  // 4 frames down
+  EXPECT_NEAR(lumas[15], 0.75 * 127.5, 3.0);    // scene 2's turn began at 10: grey
+  EXPECT_EQ(frames[18].master, 0.0f);
+  EXPECT_EQ(frames[20].scene, -1);  // closed: no scene runs
+  EXPECT_NEAR(lumas[20], 0.0, 0.5);
+  EXPECT_NEAR(frames[30].master, 0.25f, 1e-6);  // and up again
+  EXPECT_EQ(frames[30].scene, 0);               // from the first scene
+  EXPECT_NEAR(lumas[30], 0.25 * 255.0, 3.0);
+  EXPECT_EQ(frames[33].master, 1.0f);
+  EXPECT_NEAR(lumas[35], 255.0, 3.0);
+}
+
+TEST(Installation, PacedTheScenesRunOnTheirOwnThreadsAndStillTurnAtTheirFrames) {
+  InstallOptions options = flat_playlist();
+  options.paced = true;
+  options.config.scenes.erase(options.config.scenes.begin());  // white, grey
+  options.config.scenes[0].duration = 0.8;                     // 20 frames
+  options.frames = 30;  // the grey turn ends at 30
+  std::vector<InstallFrame> frames;
+  std::vector<double> lumas;
+  const InstallResult result = run_installation(options, [&](InstallFrame& frame) {
+    frames.push_back(frame);
+    lumas.push_back(mean_luma(frame.picture->read_back()));
+  });
+  ASSERT_EQ(frames.size(), 30u);
+  for (std::size_t k = 0; k < 30; ++k) {
+    EXPECT_EQ(frames[k].scene, k < 24 ? 0 : 1) << k;
+    EXPECT_EQ(frames[k].incoming, k >= 20 && k < 24 ? 1 : -1) << k;
+  }
+  // The first scene opened a second early: white once its look-ahead filled, grey after the fade.
+  EXPECT_NEAR(lumas[19], 255.0, 3.0);
+  EXPECT_NEAR(lumas[29], 127.5, 3.0);
+  EXPECT_EQ(result.restarts, 0);
+}
+
+TEST(Installation, PacedASceneWithoutPicturesOrInputIsRestarted) {
+  test::TempFolder folder("install-absent");
+  for (const char* input : {"synth:ball?size=160x120&stall_after=0", "synth:ball?size=160x120&stall_after=5"}) {
+    InstallOptions options = flat_playlist();
+    options.paced = true;
+    options.config.scenes.resize(1);
+    options.config.scenes[0].input = input;
+    options.config.scenes[0].sets = {};
+    options.config.scenes[0].duration = 100.0;
+    options.config.absent_seconds = 0.5;
+    options.config.silent_seconds = 0.5;
+    options.config.log_file = (folder.path() / "site.log").string();
+    options.frames = 60;  // 2.4 s
+    const InstallResult result = run_installation(options);
+    EXPECT_GE(result.restarts, 2) << input;
+    const std::string log = read_file(options.config.log_file);
+    const bool never = std::string(input).ends_with("=0");
+    EXPECT_EQ(logged(log, never ? "no picture for 0.5 s: restarting" : "no input frame for 0.5 s: restarting"),
+              result.restarts)
+        << log;
+    std::filesystem::remove(options.config.log_file);
+  }
+}
+
+}  // namespace
+}  // namespace cubism::app
