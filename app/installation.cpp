@@ -6,6 +6,9 @@
 #include <chrono>
 #include <cmath>
 #include <memory>
+#include <condition_variable>
+#include <future>
+#include <mutex>
 #include <optional>
 #include <thread>
 
@@ -26,54 +29,75 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
+// The GL side of scenes gone, kept for the next ones: a scene's first frame
+// would otherwise allocate its frame ring (tens of megabytes at 640x480),
+// more than a frame has. A playlist comes round to the same sizes.
+class GpuPool {
+ public:
+  GpuPool(GpuTools& tools, int width, int height) : tools_(tools), width_(width), height_(height) {}
+
+  // One whose ring fits frames of width x height, `layers` deep, if there is; else a new one.
+  std::unique_ptr<Gpu> take(int width, int height, int layers) {
+    for (auto it = kept_.begin(); it != kept_.end(); ++it) {
+      const render::FrameRing& ring = (*it)->ring;
+      if (ring.width() == width && ring.height() == height && ring.layers() == layers) {
+        std::unique_ptr<Gpu> gpu = std::move(*it);
+        kept_.erase(it);
+        gpu->reset();
+        return gpu;
+      }
+    }
+    return std::make_unique<Gpu>(tools_, width_, height_);
+  }
+  void give(std::unique_ptr<Gpu> gpu) {
+    if (kept_.size() >= kKept) kept_.erase(kept_.begin());  // the oldest goes
+    kept_.push_back(std::move(gpu));
+  }
+
+ private:
+  static constexpr std::size_t kKept = 4;
+  GpuTools& tools_;
+  int width_, height_;
+  std::vector<std::unique_ptr<Gpu>> kept_;
+};
+
 // One scene running: its input, styles, controls (its preset and `set`),
-// engine, cube on the GPU and picture. Built when its turn comes, dropped
+// engine, cube on the GPU and picture. Made when its turn nears, dropped
 // when its turn (and the crossfade out of it) ends or it is restarted.
 class Scene {
  public:
-  explicit Scene(const SceneConfig& config) : config_(config) {}
+  Scene(const SceneConfig& config, const InstallConfig& install, bool paced)
+      : config_(config), install_(install), paced_(paced) {}
   ~Scene() {
+    if (opening_.valid()) opening_.wait();
     if (engine_) engine_->stop();
   }
   Scene(const Scene&) = delete;
   Scene& operator=(const Scene&) = delete;
 
-  // Opens the input and builds everything; "" or why the scene cannot start.
-  std::string start(const InstallConfig& install, GpuTools& tools, bool paced) {
-    paced_ = paced;
-    SessionOptions options;
-    options.input = config_.input;
-    options.style = config_.style;
-    options.style_b = config_.style_b;
-    options.sets = config_.sets;
-    options.lookahead = install.lookahead;
-    options.past = install.past;
-    options.width = install.width;
-    options.height = install.height;
-    options.fps = install.fps;
-    options.seed = install.seed;
-    options.shards_file = config_.shards;
-    options.presets_folder = install.presets_folder;
-    options.preset = config_.preset;
-    options.loop = true;  // a file plays round for as long as its turn lasts
-    p_ = std::make_unique<Prepared>();
-    if (std::string error = prepare(options, paced, *p_); !error.empty()) return error;
-    controls_ = std::make_unique<Controls>(p_->params, 16);  // no devices: presets and LFOs only
-    if (std::string error = prepare_controls(options, *controls_); !error.empty()) return error;
-    // The preset first, then the scene's own `set` over it.
-    for (const std::string& assignment : config_.sets) p_->params.set_text(assignment);
-    engine_ = std::make_unique<live::Engine>(std::move(p_->source), p_->style_pointers, p_->style_index, p_->params,
-                                             engine_options_for(options, *p_));
-    prepare_engine(*engine_, *p_);
-    gpu_ = std::make_unique<Gpu>(tools, p_->width, p_->height);
-    mixer_ = std::make_unique<Mixer>(*engine_, *gpu_, *p_);
-    if (paced) {
-      live_clock_.emplace(install.lookahead, install.past, p_->info.fps);
-      engine_->start();
-    } else {
-      render_clock_.emplace(p_->info.fps, install.fps, install.lookahead);
+  // Begins opening the input and building the styles and the engine:
+  // paced, on a thread of its own (a file or a camera takes tens of
+  // milliseconds to open, more than a frame has), its engine started
+  // there so its look-ahead fills; unpaced, here and now.
+  void open() {
+    if (paced_) opening_ = std::async(std::launch::async, [this] { return open_input(); });
+    else error_ = open_input();
+  }
+
+  // GL thread: whether the scene is open, its GL side built (here, the
+  // first time). False while it opens, or if opening failed (failure()).
+  bool ready(GpuPool& pool) {
+    if (mixer_) return true;
+    if (opening_.valid()) {
+      if (opening_.wait_for(std::chrono::seconds(0)) != std::future_status::ready) return false;
+      error_ = opening_.get();
     }
-    return {};
+    if (!error_.empty()) return false;
+    gpu_ = pool.take(p_->info.width, p_->info.height, static_cast<int>(engine_->cube().capacity()));
+    mixer_ = std::make_unique<Mixer>(*engine_, *gpu_, *p_);
+    if (paced_) live_clock_.emplace(install_.lookahead, install_.past, p_->info.fps);
+    else render_clock_.emplace(p_->info.fps, install_.fps, install_.lookahead);
+    return true;
   }
 
   // One output frame, `elapsed` seconds after the last: slices and draws
@@ -104,9 +128,25 @@ class Scene {
     return true;
   }
 
-  render::RenderTarget& picture() { return gpu_->target; }
-  // Why the input stopped (a file loops, so any end is a failure), once it has; else empty.
+  // Paced, before its turn: uploads the frames that arrived, so the first
+  // frame it draws does not upload its whole look-ahead at once.
+  void keep_up() {
+    if (mixer_ && paced_) gpu_->sync(*engine_, true);
+  }
+
+  // GL thread: hands the GL side back to `pool`, so the rest may be destroyed on any thread.
+  void release_gl(GpuPool& pool) {
+    mixer_.reset();
+    if (gpu_) pool.give(std::move(gpu_));
+  }
+
+  // The picture drawn last; nullptr until ready().
+  render::RenderTarget* picture() { return gpu_ ? &gpu_->target : nullptr; }
+  // Why the scene could not open, or why its input stopped (a file loops,
+  // so any end is a failure); empty while it opens or runs.
   std::string failure() const {
+    if (opening_.valid()) return {};
+    if (!error_.empty()) return error_;
     if (!engine_->ended()) return {};
     return engine_->error().empty() ? "the input ended" : engine_->error();
   }
@@ -120,8 +160,43 @@ class Scene {
   bool master_on() const { return p_->mix_ids.master < 0 || snapshot_.real(p_->mix_ids.master) > 0.0f; }
 
  private:
+  // Any thread: everything but the GL side. "" or why the scene cannot open.
+  std::string open_input() {
+    const Clock::time_point began = Clock::now();
+    SessionOptions options;
+    options.input = config_.input;
+    options.style = config_.style;
+    options.style_b = config_.style_b;
+    options.sets = config_.sets;
+    options.lookahead = install_.lookahead;
+    options.past = install_.past;
+    options.width = install_.width;
+    options.height = install_.height;
+    options.fps = install_.fps;
+    options.seed = install_.seed;
+    options.shards_file = config_.shards;
+    options.presets_folder = install_.presets_folder;
+    options.preset = config_.preset;
+    options.loop = true;  // a file plays round for as long as its turn lasts
+    p_ = std::make_unique<Prepared>();
+    if (std::string error = prepare(options, paced_, *p_); !error.empty()) return error;
+    controls_ = std::make_unique<Controls>(p_->params, 16);  // no devices: presets and LFOs only
+    if (std::string error = prepare_controls(options, *controls_); !error.empty()) return error;
+    // The preset first, then the scene's own `set` over it.
+    for (const std::string& assignment : config_.sets) p_->params.set_text(assignment);
+    engine_ = std::make_unique<live::Engine>(std::move(p_->source), p_->style_pointers, p_->style_index, p_->params,
+                                             engine_options_for(options, *p_));
+    prepare_engine(*engine_, *p_);
+    if (paced_) engine_->start();
+    live::log_debug(config_.name + ": " + config_.input + " opened in " +
+                    std::to_string(std::chrono::duration<double, std::milli>(Clock::now() - began).count()) + " ms");
+    return {};
+  }
+
   const SceneConfig& config_;
-  bool paced_ = true;
+  const InstallConfig& install_;
+  bool paced_;
+  std::string error_;  // why opening failed
   std::unique_ptr<Prepared> p_;
   std::unique_ptr<Controls> controls_;
   std::unique_ptr<live::Engine> engine_;
@@ -132,6 +207,54 @@ class Scene {
   std::int64_t k_ = 0;
   live::ParamSnapshot snapshot_;
   DrawnCounts drawn_;
+  std::future<std::string> opening_;  // paced: the thread opening the scene, until ready() takes its word
+};
+
+// Destroys the scenes handed to it on a thread of its own: stopping a
+// scene's engine waits for its capture thread (up to a frame of its input),
+// and freeing its styles and cube takes more, which the frame loop cannot
+// spare. The scenes come without their GL side (Scene::release_gl).
+class SceneReaper {
+ public:
+  SceneReaper() : thread_([this] { run(); }) {}
+  ~SceneReaper() {
+    {
+      std::lock_guard lock(mutex_);
+      quit_ = true;
+    }
+    wake_.notify_one();
+    thread_.join();
+  }
+  SceneReaper(const SceneReaper&) = delete;
+  SceneReaper& operator=(const SceneReaper&) = delete;
+
+  void take(std::unique_ptr<Scene> scene) {
+    {
+      std::lock_guard lock(mutex_);
+      scenes_.push_back(std::move(scene));
+    }
+    wake_.notify_one();
+  }
+
+ private:
+  void run() {
+    std::unique_lock lock(mutex_);
+    while (true) {
+      wake_.wait(lock, [&] { return quit_ || !scenes_.empty(); });
+      if (scenes_.empty()) return;  // quit, and nothing left
+      std::unique_ptr<Scene> scene = std::move(scenes_.back());
+      scenes_.pop_back();
+      lock.unlock();
+      scene.reset();
+      lock.lock();
+    }
+  }
+
+  std::mutex mutex_;
+  std::condition_variable wake_;
+  std::vector<std::unique_ptr<Scene>> scenes_;
+  bool quit_ = false;
+  std::thread thread_;
 };
 
 // How soon a scene that failed is tried again: at once the first time, then
@@ -263,31 +386,29 @@ InstallResult run_installation(const InstallOptions& options, const std::functio
   double now = 0.0;  // the installation's clock: the wall clock's seconds paced, the frames' unpaced
   auto open_scene = [&](int index, const char* why) -> std::unique_ptr<Scene> {
     const SceneConfig& scene = config.scenes[static_cast<std::size_t>(index)];
-    auto made = std::make_unique<Scene>(scene);
-    if (std::string failed = made->start(config, tools, options.paced); !failed.empty()) {
-      retry_at = pacing.after_failure(now);
-      char when[48];
-      std::snprintf(when, sizeof when, " (tried again in %.1f s)", retry_at - now);
-      live::log_error(label(index) + ": " + failed + when);
-      return nullptr;
-    }
-    pacing.started(now);
     // A turn's start is news at -v; a restart always is.
     live::log(why == std::string_view("restarted") ? live::LogLevel::warning : live::LogLevel::info,
               std::string(why) + " " + label(index) + ": " + scene.input + ", " + scene.style +
                   (scene.preset.empty() ? "" : ", preset " + scene.preset));
-    return made;
+    auto made = std::make_unique<Scene>(scene, config, options.paced);
+    made->open();
+    pacing.started(now);
+    return made;  // (one that cannot open says so through failure(), and is restarted as a failed one)
   };
 
+  GpuPool gpu_pool(tools, config.width, config.height);
+  SceneReaper reaper;
   // The picture presented last: a scene's own (no copy a frame), or `shown`
   // holding the last one of a scene since dropped.
   render::RenderTarget* last_shown = &shown;
   auto drop = [&](std::unique_ptr<Scene>& scene) {
-    if (scene && &scene->picture() == last_shown) {
-      copy_picture(scene->picture(), shown);
+    if (scene && scene->picture() == last_shown) {
+      copy_picture(*scene->picture(), shown);
       last_shown = &shown;
     }
-    scene.reset();
+    if (!scene) return;
+    scene->release_gl(gpu_pool);
+    reaper.take(std::move(scene));
   };
 
   // A scene that failed (`why`): dropped, its picture held, and started again
@@ -392,20 +513,21 @@ InstallResult run_installation(const InstallOptions& options, const std::functio
           if (*scene) health.reset(now);
         }
       }
-      const bool drew_current = current && current->advance(elapsed);
-      const bool drew_incoming = fading && incoming && incoming->advance(elapsed);
+      const bool drew_current = current && current->ready(gpu_pool) && current->advance(elapsed);
+      const bool drew_incoming = fading && incoming && incoming->ready(gpu_pool) && incoming->advance(elapsed);
+      if (!fading && incoming && incoming->ready(gpu_pool)) incoming->keep_up();
       const float fade = fading ? static_cast<float>(playlist_k - current_end + 1) / static_cast<float>(crossfade + 1)
                                 : 0.0f;
-      if (drew_current && drew_incoming) tools.compositor.lay_over(incoming->picture(), fade, current->picture());
-      if (drew_current) last_shown = &current->picture();
-      else if (drew_incoming) last_shown = &incoming->picture();  // the outgoing one is gone: the incoming alone
+      if (drew_current && drew_incoming) tools.compositor.lay_over(*incoming->picture(), fade, *current->picture());
+      if (drew_current) last_shown = current->picture();
+      else if (drew_incoming) last_shown = incoming->picture();  // the outgoing one is gone: the incoming alone
       drew_since_look = drew_since_look || drew_current;
       report.scene = current_index;
       report.incoming = fading ? upcoming : -1;
       report.fade = fading && drew_incoming ? fade : 0.0f;
 
       // The watch, a few times a second, on the scene whose turn it is (not while it fades).
-      if (current && !fading && now >= next_look) {
+      if (current && current->ready(gpu_pool) && !fading && now >= next_look) {
         next_look = now + 0.25;
         HealthSample sample;
         sample.now = now;
@@ -415,7 +537,7 @@ InstallResult run_installation(const InstallOptions& options, const std::functio
         sample.input_arrived = frames_in != input_seen;
         input_seen = frames_in;
         if (sample.has_picture) {
-          const PictureSummary picture = summarise_picture(current->picture().read_back().rgb);
+          const PictureSummary picture = summarise_picture(current->picture()->read_back().rgb);
           const PictureSummary input = current->input_summary();
           sample.picture_checksum = picture.checksum;
           sample.picture_luma = picture.luma;
@@ -450,7 +572,7 @@ InstallResult run_installation(const InstallOptions& options, const std::functio
   }
   live::log_warning("installation: stopped after " + std::to_string(result.frames_out) + " frames, " +
                     std::to_string(result.scene_starts) + " scene turns, " + std::to_string(result.restarts) +
-                    " restarts");
+                    " restarts, " + std::to_string(result.missed_deadlines) + " missed deadlines");
   return result;
 }
 

@@ -83,6 +83,14 @@ struct Gpu {
 
   Gpu(GpuTools& gl_tools, int width, int height) : tools(gl_tools), target(width, height) {}
 
+  // For another engine's cube: its textures kept (reused when the sizes match).
+  void reset() {
+    ring.reset();
+    second_ring.reset();
+    second_shift = 0.0;
+    second_aligned = false;
+  }
+
   // Uploads the frames that arrived. Live pairs the streams by their newest
   // frames (two cameras start and run apart); render frame for frame.
   void sync(const live::Engine& engine, bool live_run);

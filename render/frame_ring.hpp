@@ -20,6 +20,13 @@ class FrameRing {
   // Frames the cube lost before they could be uploaded are counted. Returns
   // the number uploaded.
   int sync(const live::VideoCube& cube);
+  // Forgets the frames uploaded, keeping the texture, for another cube
+  // (numbered from 0 again) of the same size to reuse: no allocation then.
+  void reset() {
+    oldest_ = 0;
+    newest_ = -1;
+    missed_ = 0;
+  }
 
   GLuint texture() const { return texture_; }
   int layers() const { return layers_; }
