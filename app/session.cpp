@@ -656,6 +656,8 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
       }
       if (window->should_close()) quit = true;
       take_panel_requests();
+      // Fullscreen, the cursor shows only while there is something to point at.
+      window->want_cursor((panel && panel->visible()) || (shard_editor && shard_editor->visible()));
     }
     // The output rate paces the loop: headless, and in a window whose swap
     // does not wait for vsync (a virtual display), which would otherwise

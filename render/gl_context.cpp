@@ -209,7 +209,6 @@ std::unique_ptr<WindowContext> WindowContext::open(const WindowOptions& options,
   }
   context->fullscreen_ = monitor != nullptr;
   context->monitor_ = options.monitor;
-  if (context->fullscreen_) glfwSetInputMode(context->window_, GLFW_CURSOR, GLFW_CURSOR_HIDDEN);  // a projector shows no cursor
   g_window = context.get();
   glfwSetMonitorCallback(&WindowContext::on_monitor);
   context->windowed_width_ = options.width;
@@ -225,6 +224,7 @@ std::unique_ptr<WindowContext> WindowContext::open(const WindowOptions& options,
   ImGui_ImplGlfw_InitForOpenGL(context->window_, true);
   ImGui_ImplOpenGL3_Init("#version 330 core");
   context->imgui_ready_ = true;
+  context->update_cursor();  // fullscreen: hidden
   return context;
 }
 
@@ -298,12 +298,29 @@ void WindowContext::set_fullscreen(bool fullscreen) {
     glfwGetWindowPos(window_, &windowed_x_, &windowed_y_);
     glfwGetWindowSize(window_, &windowed_width_, &windowed_height_);
     glfwSetWindowMonitor(window_, monitor, 0, 0, mode->width, mode->height, mode->refreshRate);
-    glfwSetInputMode(window_, GLFW_CURSOR, GLFW_CURSOR_HIDDEN);
   } else {
     glfwSetWindowMonitor(window_, nullptr, windowed_x_, windowed_y_, windowed_width_, windowed_height_, GLFW_DONT_CARE);
-    glfwSetInputMode(window_, GLFW_CURSOR, GLFW_CURSOR_NORMAL);
   }
   fullscreen_ = fullscreen;
+  update_cursor();
 }
+
+void WindowContext::want_cursor(bool wanted) {
+  if (wanted == cursor_wanted_) return;
+  cursor_wanted_ = wanted;
+  update_cursor();
+}
+
+void WindowContext::update_cursor() {
+  const bool hidden = fullscreen_ && !cursor_wanted_;
+  // Dear ImGui's GLFW backend sets the cursor every frame (to NORMAL, with
+  // its shape) unless told not to change it.
+  ImGuiIO& io = ImGui::GetIO();
+  if (hidden) io.ConfigFlags |= ImGuiConfigFlags_NoMouseCursorChange;
+  else io.ConfigFlags &= ~ImGuiConfigFlags_NoMouseCursorChange;
+  glfwSetInputMode(window_, GLFW_CURSOR, hidden ? GLFW_CURSOR_HIDDEN : GLFW_CURSOR_NORMAL);
+}
+
+bool WindowContext::cursor_hidden() const { return glfwGetInputMode(window_, GLFW_CURSOR) == GLFW_CURSOR_HIDDEN; }
 
 }  // namespace cubism::render

@@ -67,6 +67,11 @@ class WindowContext final : public GlContext {
   // Switches between the window and fullscreen on the monitor it was opened for.
   void set_fullscreen(bool fullscreen);
   bool fullscreen() const { return fullscreen_; }
+  // Fullscreen hides the mouse cursor (a projector shows none) unless it is
+  // wanted: while a panel over the picture is up. In a window it shows.
+  void want_cursor(bool wanted);
+  // What GLFW says of the cursor now (hidden: not drawn over the window).
+  bool cursor_hidden() const;
 
  private:
   WindowContext() = default;
@@ -78,6 +83,8 @@ class WindowContext final : public GlContext {
   bool imgui_ready_ = false;
   std::unique_ptr<GuiLayer> gui_layer_;
   bool fullscreen_ = false;
+  bool cursor_wanted_ = false;
+  void update_cursor();
   std::string monitor_;       // as asked for (index or name)
   std::string monitor_name_;  // the name of the monitor it went fullscreen on
   bool monitor_lost_ = false; // that monitor was unplugged while fullscreen

@@ -5,6 +5,9 @@
 #include <cstdlib>
 #include <fstream>
 
+#include "render/gl_context.hpp"
+#include "render/output.hpp"
+#include "render/render_target.hpp"
 #include "test_support.hpp"
 
 namespace cubism {
@@ -41,6 +44,39 @@ TEST(LiveWindow, FullscreenOnAChosenMonitorAndAMissingOneSaysSo) {
   const test::CommandResult missing = test::run_cubism("live --input synth:ball --frames 5 --monitor NoSuchMonitor --no-midi --osc-port -1");
   EXPECT_EQ(missing.status, 2) << missing.output;
   EXPECT_NE(missing.output.find("--monitor NoSuchMonitor: no such monitor (there is 0: "), std::string::npos) << missing.output;
+}
+
+// Fullscreen hides the cursor, frame after frame (the GUI layer must not
+// bring it back), except while something over the picture wants it; a
+// window shows it.
+TEST(LiveWindow, FullscreenHidesTheCursorUnlessThePanelWantsIt) {
+  ASSERT_NE(std::getenv("DISPLAY"), nullptr) << "no X display: run the suite through `make test`, which starts Xvfb";
+  render::WindowOptions options;
+  options.width = 320;
+  options.height = 240;
+  options.fullscreen = true;
+  std::string error;
+  auto window = render::WindowContext::open(options, error);
+  ASSERT_TRUE(window) << error;
+  render::RenderTarget picture(320, 240);
+  render::WindowOutput output(*window);
+  auto present = [&](int frames) {
+    for (int i = 0; i < frames; ++i) {
+      window->poll();
+      ASSERT_EQ(output.present(picture), "");
+    }
+  };
+  present(3);
+  EXPECT_TRUE(window->cursor_hidden());
+  window->want_cursor(true);  // the panel is up
+  present(2);
+  EXPECT_FALSE(window->cursor_hidden());
+  window->want_cursor(false);
+  present(2);
+  EXPECT_TRUE(window->cursor_hidden());
+  window->set_fullscreen(false);
+  present(2);
+  EXPECT_FALSE(window->cursor_hidden());
 }
 
 }  // namespace
