@@ -321,24 +321,16 @@ InstallResult run_installation(const InstallOptions& options, const std::functio
     }
   } log_file_off;
 
-  std::string error;
-  std::unique_ptr<render::GlContext> context;
-  render::WindowContext* window = nullptr;
-  if (options.window) {
-    render::WindowOptions window_options;
-    window_options.width = config.width;
-    window_options.height = config.height;
-    window_options.fullscreen = config.fullscreen;
-    window_options.monitor = config.monitor;
-    window_options.title = "Cubism installation";
-    auto opened = render::WindowContext::open(window_options, error);
-    if (!opened) return {error.rfind("--monitor", 0) == 0 ? 2 : 1, error, 0, 0, 0, 0};
-    window = opened.get();
-    context = std::move(opened);
-  } else {
-    context = render::make_headless_context(error);
-    if (!context) return {1, error, 0, 0, 0, 0};
-  }
+  render::WindowOptions window_options;
+  window_options.width = config.width;
+  window_options.height = config.height;
+  window_options.fullscreen = config.fullscreen;
+  window_options.monitor = config.monitor;
+  window_options.title = "Cubism installation";
+  OpenedContext opened = open_context(options.window, window_options);
+  if (!opened.context) return {opened.status, opened.error, 0, 0, 0, 0};
+  const std::unique_ptr<render::GlContext> context = std::move(opened.context);
+  render::WindowContext* window = opened.window;
   GpuTools tools(options.shader_dir);
   // `shown`: the scenes' picture, held while none draws; `faded`: it under the schedule's fade.
   render::RenderTarget shown(config.width, config.height), faded(config.width, config.height),

@@ -309,4 +309,17 @@ std::string prepare_controls(const SessionOptions& options, Controls& controls) 
   return "";
 }
 
+OpenedContext open_context(bool in_window, const render::WindowOptions& options) {
+  OpenedContext opened;
+  if (in_window) {
+    auto window = render::WindowContext::open(options, opened.error);
+    opened.window = window.get();
+    opened.context = std::move(window);
+  } else {
+    opened.context = render::make_headless_context(opened.error);
+  }
+  if (!opened.context) opened.status = opened.error.rfind("--monitor", 0) == 0 ? 2 : 1;
+  return opened;
+}
+
 }  // namespace cubism::app

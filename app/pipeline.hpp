@@ -25,6 +25,7 @@
 #include "render/analysis_overlay.hpp"
 #include "render/compositor.hpp"
 #include "render/frame_ring.hpp"
+#include "render/gl_context.hpp"
 #include "render/pattern_library.hpp"
 #include "render/render_target.hpp"
 #include "render/renderer.hpp"
@@ -205,6 +206,18 @@ std::optional<std::pair<std::size_t, std::size_t>> request_style_switch(const Fr
 
 // What every loop adds to the engine before it starts: layer b, the second input, crossfaded switches.
 void prepare_engine(live::Engine& engine, Prepared& p);
+
+// A run's GL context: a window as `options` say (fullscreen on a monitor)
+// or, without `in_window`, headless. Without a context, `error` says why
+// and `status` is 2 where it is bad input (a monitor named that is not
+// there), else 1.
+struct OpenedContext {
+  std::unique_ptr<render::GlContext> context;
+  render::WindowContext* window = nullptr;  // the context, when it is a window
+  int status = 0;
+  std::string error;
+};
+OpenedContext open_context(bool in_window, const render::WindowOptions& options);
 
 // Controls every run shares: presets of the style, LFOs from the command line.
 std::string prepare_controls(const SessionOptions& options, Controls& controls);

@@ -393,26 +393,19 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
   if (on_controls) on_controls(controls);
 
   std::string error;
-  std::unique_ptr<render::GlContext> context;
-  render::WindowContext* window = nullptr;
-  if (options.window) {
-    render::WindowOptions window_options;
-    window_options.width = p.width;
-    window_options.height = p.height;
-    window_options.fullscreen = options.fullscreen;
-    window_options.monitor = options.monitor;
-    window_options.title = "Cubism: " + options.style + " on " + options.input;
-    auto opened = render::WindowContext::open(window_options, error);
-    if (!opened) return {error.rfind("--monitor", 0) == 0 ? 2 : 1, error, {}};  // a monitor named that is not there: bad input
-    window = opened.get();
-    // Every style slices at any real t, so the window runs at the display's
-    // refresh (not the input's rate) unless --fps says otherwise.
-    if (options.fps <= 0 && window->refresh_rate() > 0) p.fps = window->refresh_rate();
-    context = std::move(opened);
-  } else {
-    context = render::make_headless_context(error);
-    if (!context) return {1, error, {}};
-  }
+  render::WindowOptions window_options;
+  window_options.width = p.width;
+  window_options.height = p.height;
+  window_options.fullscreen = options.fullscreen;
+  window_options.monitor = options.monitor;
+  window_options.title = "Cubism: " + options.style + " on " + options.input;
+  OpenedContext opened = open_context(options.window, window_options);
+  if (!opened.context) return {opened.status, opened.error, {}};
+  const std::unique_ptr<render::GlContext> context = std::move(opened.context);
+  render::WindowContext* window = opened.window;
+  // Every style slices at any real t, so the window runs at the display's
+  // refresh (not the input's rate) unless --fps says otherwise.
+  if (window && options.fps <= 0 && window->refresh_rate() > 0) p.fps = window->refresh_rate();
   GpuTools tools(options.shader_dir);
   Gpu gpu(tools, p.width, p.height);
   if (!options.atlas_file.empty())

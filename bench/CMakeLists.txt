@@ -1,5 +1,6 @@
-# Benchmarks (`make bench`): per-stage CPU work with Google Benchmark, and the
-# render path end to end through the session, at any output size.
+# Benchmarks (`make bench`): per-stage CPU work with Google Benchmark, the
+# render path end to end through the session, the controls and an
+# installation's scene changes, at any output size.
 find_package(benchmark REQUIRED)
 
 add_executable(stages_bench stages_bench.cpp)
@@ -13,3 +14,7 @@ target_compile_definitions(end_to_end_bench PRIVATE CUBISM_RECORDINGS_DIR="${CUB
 
 add_executable(controls_bench controls_bench.cpp)
 target_link_libraries(controls_bench PRIVATE cubism_app nlohmann_json::nlohmann_json PkgConfig::LIBLO)
+
+add_executable(installation_bench installation_bench.cpp)
+target_link_libraries(installation_bench PRIVATE cubism_app nlohmann_json::nlohmann_json)
+target_compile_definitions(installation_bench PRIVATE CUBISM_RECORDINGS_DIR="${CUBISM_RECORDINGS_DIR}")

@@ -15,3 +15,6 @@ echo "== end to end ($size)"
 echo
 echo "== controls ($size): panel cost, control latency"
 LP_NUM_THREADS=2 "$build/bench/controls_bench" --size "$size" --json "$build/bench/controls-$size.json"
+echo
+echo "== installation ($size): scene changes"
+"$build/bench/installation_bench" --size "$size" --json "$build/bench/installation-$size.json"
