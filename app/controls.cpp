@@ -177,8 +177,8 @@ FrameActions Controls::before_slice(double t, std::int64_t now_ns) {
   last_t_ = t;
   arrivals_.clear();
   if (replay_) {
-    // Render: the log's clock is t itself; its arrival times stand in as t's nanoseconds at 1 frame = 40 ms.
-    replay_->feed_until(t, static_cast<std::int64_t>(t * 40e6), router_);
+    // Render: the log's clock is t itself; its events arrive at now_ns, the render clock's time of t.
+    replay_->feed_until(t, now_ns, router_);
   }
   inbox_.drain(drained_);
   for (const controllers::DeviceEvent& event : drained_) {

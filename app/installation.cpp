@@ -115,7 +115,7 @@ class Scene {
       engine_->step_until(render_clock_->ingest_target(at, engine_->last_frame()));
       if (!engine_->ended()) t = at;
       gpu_->sync(*engine_, false);
-      now_ns = static_cast<std::int64_t>(at * 40e6);  // render's clock: 40 ms a frame
+      now_ns = static_cast<std::int64_t>(at / p_->info.fps * 1e9);  // render's clock: t at the input's rate
     }
     if (!t || engine_->cube().newest() < 0) return false;
     controls_->before_slice(*t, now_ns);

@@ -280,7 +280,7 @@ int main(int argc, char** argv) {
   install->add_flag("--unpaced", install_unpaced,
                     "as fast as the machine goes, each scene stepped frame for frame with its input (rehearsals, tests)");
   install->add_option("--shader-dir", install_shader_dir, "read shaders from DIR");
-  install->footer("Keys: q or Esc quits, f toggles fullscreen. Under systemd: docs/cubism.service.");
+  install->footer("Keys: Q or Escape quits, F11 toggles fullscreen. Under systemd: docs/cubism.service.");
 
   bool styles_json = false;
   CLI::App* styles = app.add_subcommand("styles", "list every style and its parameters");

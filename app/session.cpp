@@ -304,9 +304,10 @@ SessionResult run_render(const SessionOptions& options, const FrameCallback& on_
     }
     gpu.sync(engine, false);
     // Replayed events stamped <= t; freeze has no meaning here. The render
-    // clock stands in for the steady clock (40 ms a frame), so fades and LFOs
-    // move the same way on every render.
-    const std::int64_t render_now_ns = static_cast<std::int64_t>(t * 40e6);
+    // clock stands in for the steady clock (t in the input's frames, at its
+    // rate), so fades and LFOs take their seconds and move the same way on
+    // every render.
+    const std::int64_t render_now_ns = static_cast<std::int64_t>(t / p.info.fps * 1e9);
     const FrameActions actions = controls.before_slice(t, render_now_ns);
     if (const auto wanted = request_style_switch(actions, engine); wanted && wanted->first == 0)
       controls.set_style(std::string(live::style_catalog()[wanted->second].name));  // render: it shows at once

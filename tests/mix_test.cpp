@@ -141,6 +141,37 @@ TEST(StyleSwitch, IsACrossfadeOfTheOldAndTheNewWhichEntersFullyFormed) {
   EXPECT_EQ(cut[20].rgb, new_look[20].rgb) << "the incoming style entered fully formed";
 }
 
+// The render clock runs at the input's rate: at 50 fps a 0.4 s switch
+// spans 20 frames, half-way at frame 30 of a switch at t = 20.
+TEST(StyleSwitch, ItsSecondsAreTheInputsSecondsWhateverItsRate) {
+  test::TempFolder folder("style-switch-50");
+  const std::filesystem::path log = folder.path() / "switch.jsonl";
+  std::ofstream(log) << R"({"t": 20.0, "source": "action", "action": "style", "target": "voronoi"})" << "\n";
+  auto at_50 = [](const std::string& style, std::vector<std::string> sets) {
+    app::SessionOptions o = options_for(style, std::move(sets), 42);
+    o.input = "synth:pan?size=320x240&fps=50";
+    return o;
+  };
+  const auto old_look = test::rendered_frames(at_50("mosaic", {}));
+  const auto new_look = test::rendered_frames(at_50("voronoi", {}));
+  app::SessionOptions o = at_50("mosaic", {"mix.switch_time=0.4"});
+  o.controls_file = log.string();
+  const auto switched = test::rendered_frames(o);
+  ASSERT_EQ(switched.size(), 42u);
+  auto weight_of_new = [&](std::size_t k) {
+    double along = 0.0, length = 0.0;
+    for (std::size_t i = 0; i < switched[k].rgb.size(); ++i) {
+      const double d = static_cast<double>(new_look[k].rgb[i]) - old_look[k].rgb[i];
+      along += (static_cast<double>(switched[k].rgb[i]) - old_look[k].rgb[i]) * d;
+      length += d * d;
+    }
+    return along / length;
+  };
+  EXPECT_NEAR(weight_of_new(25), 0.25, 0.03);
+  EXPECT_NEAR(weight_of_new(30), 0.5, 0.03);
+  EXPECT_EQ(switched[41].rgb, new_look[41].rgb);
+}
+
 // A switch asked for during a fade waits for it, then happens, even when
 // the input has ended and no more frames come to carry it out.
 TEST(StyleSwitch, ASwitchAskedForDuringAFadeFollowsItAtTheEndOfTheInput) {
