@@ -207,12 +207,16 @@ std::optional<SyntheticSpec> parse_synthetic_uri(const std::string& uri, std::st
       std::int64_t frames = 0;
       if (!parse_int(value, frames) || frames < 0) return bad("stall_after must be a whole number >= 0");
       spec.stall_after = frames;
+    } else if (key == "stall_seconds") {
+      double seconds = 0;
+      if (!parse_double(value, seconds) || seconds < 0.0) return bad("stall_seconds must be a number >= 0");
+      spec.stall_seconds = seconds;
     } else if (key == "fail_after") {
       std::int64_t frames = 0;
       if (!parse_int(value, frames) || frames < 0) return bad("fail_after must be a whole number >= 0");
       spec.fail_after = frames;
     } else {
-      return bad("unknown option \"" + std::string(key) + "\" (known: size, fps, frames, stall_after, fail_after)");
+      return bad("unknown option \"" + std::string(key) + "\" (known: size, fps, frames, stall_after, stall_seconds, fail_after)");
     }
   }
   return spec;
@@ -236,6 +240,7 @@ std::string SyntheticSource::open() {
   build_background();
   pacer_.reset(spec_.fps);
   next_index_ = 0;
+  stalled_ = stall_over_ = false;
   open_ = true;
   return {};
 }
@@ -269,10 +274,20 @@ NextResult SyntheticSource::next(std::chrono::milliseconds timeout) {
                      " frames (fail_after)";
     return result;
   }
-  if (spec_.stall_after >= 0 && next_index_ >= spec_.stall_after) {  // gone quiet: wait out the timeout, deliver nothing
-    std::this_thread::sleep_for(timeout);
-    result.status = NextStatus::timeout;
-    return result;
+  if (spec_.stall_after >= 0 && next_index_ >= spec_.stall_after && !stall_over_) {
+    // Gone quiet: wait out the timeout, deliver nothing; after stall_seconds (if any), back.
+    const Pacer::clock::time_point now = Pacer::clock::now();
+    if (!stalled_) {
+      stalled_ = true;
+      stalled_since_ = now;
+    }
+    if (spec_.stall_seconds > 0.0 && now - stalled_since_ >= std::chrono::duration<double>(spec_.stall_seconds)) {
+      stall_over_ = true;
+    } else {
+      std::this_thread::sleep_for(timeout);
+      result.status = NextStatus::timeout;
+      return result;
+    }
   }
   if (options_.paced && !pacer_.wait(next_index_, timeout)) {
     result.status = NextStatus::timeout;

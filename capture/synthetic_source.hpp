@@ -24,6 +24,7 @@ struct SyntheticSpec {
   double fps = 25.0;
   std::int64_t frames = -1;  // -1: endless
   std::int64_t stall_after = -1;  // after this many frames, nothing more comes and nothing ends (a camera gone quiet; tests)
+  double stall_seconds = 0.0;     // with stall_after: frames come again after this long (0: never; a camera back)
   std::int64_t fail_after = -1;   // after this many frames, an error (a source that breaks; tests)
 };
 
@@ -76,6 +77,9 @@ class SyntheticSource final : public FrameSource {
   Pacer pacer_;
   bool open_ = false;
   std::int64_t next_index_ = 0;
+  bool stalled_ = false;  // stall_after reached, stall_seconds not yet over
+  Pacer::clock::time_point stalled_since_{};
+  bool stall_over_ = false;
   // Built by open(). ball: the static background, spec size. pan: a seamless tile at least the frame size.
   PixelBuffer background_;
 };

@@ -180,6 +180,14 @@ TEST(OutageStill, AQuietInputFadesToTheStillAndTheShowGoesOn) {
   };
   EXPECT_GT(distance(shown[8]), 30.0) << "the ball while frames come";
   EXPECT_LT(distance(shown.back()), 2.0) << "the still, faded in";
+  // The camera back (after 3 s quiet): the still fades out, the live picture returns.
+  o.input = "synth:ball?fps=25&stall_after=15&stall_seconds=3";
+  o.frames = 175;  // 7 s
+  shown.clear();
+  ASSERT_EQ(app::run_live(o, [&](app::FrameReport& r) { shown.push_back(r.target->read_back()); }).exit_code, 0);
+  ASSERT_EQ(shown.size(), 175u);
+  EXPECT_LT(distance(shown[80]), 2.0) << "the still, 3.2 s in";
+  EXPECT_GT(distance(shown.back()), 30.0) << "the ball again, the still faded out";
   // A bad still is refused at start.
   o.outage_still = (folder.path() / "missing.png").string();
   EXPECT_EQ(app::run_live(o).exit_code, 2);
