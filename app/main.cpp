@@ -2,6 +2,7 @@
 // 2 for bad input (one line names what is wrong), 1 for a failure while running.
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <iostream>
 #include <string>
 
@@ -280,6 +281,9 @@ int main(int argc, char** argv) {
   install->add_flag("--unpaced", install_unpaced,
                     "as fast as the machine goes, each scene stepped frame for frame with its input (rehearsals, tests)");
   install->add_option("--shader-dir", install_shader_dir, "read shaders from DIR");
+  std::string install_stats;
+  install->add_option("--stats", install_stats,
+                      "write frames presented, scene turns, restarts and missed deadlines as JSON to FILE at the end");
   install->footer("Keys: Q or Escape quits, F11 toggles fullscreen. Under systemd: docs/cubism.service.");
 
   bool styles_json = false;
@@ -325,6 +329,18 @@ int main(int argc, char** argv) {
     install_options.shader_dir = install_shader_dir;
     const cubism::app::InstallResult result = cubism::app::run_installation(install_options);
     if (!result.error.empty()) std::fprintf(stderr, "cubism: %s\n", result.error.c_str());
+    if (!install_stats.empty() && result.exit_code == 0) {
+      const nlohmann::json stats = {{"frames_out", result.frames_out},
+                                    {"scene_turns", result.scene_starts},
+                                    {"restarts", result.restarts},
+                                    {"missed_deadlines", result.missed_deadlines}};
+      std::ofstream out(install_stats);
+      out << stats.dump(2) << '\n';
+      if (!out) {
+        std::fprintf(stderr, "cubism: cannot write stats to %s\n", install_stats.c_str());
+        return 1;
+      }
+    }
     return result.exit_code;
   }
   if (*devices) return print_devices(devices_json);

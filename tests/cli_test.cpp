@@ -97,6 +97,20 @@ TEST(CommandLine, InstallChecksAConfigAndRefusesAMalformedOneNamingLineAndKey) {
   EXPECT_NE(refused.output.find(bad.string() + ":6:"), std::string::npos) << refused.output;
   EXPECT_NE(refused.output.find("scene 1.style: unknown style \"cubist\""), std::string::npos) << refused.output;
   EXPECT_EQ(std::count(refused.output.begin(), refused.output.end(), '\n'), 1) << refused.output;
+  // A short one, unpaced, in a window: it plays and says what it did.
+  const std::filesystem::path two = folder.path() / "two.toml";
+  std::ofstream(two) << "[output]\nsize = \"160x120\"\nfps = 25\n[playlist]\ncrossfade = 0.08\n"
+                     << "[[scene]]\ninput = \"synth:ball?size=160x120\"\nduration = 0.4\n"
+                     << "[[scene]]\ninput = \"synth:pan?size=160x120\"\nstyle = \"voronoi\"\nduration = 0.4\n";
+  const std::string stats = (folder.path() / "stats.json").string();
+  const test::CommandResult played =
+      test::run_cubism("install --windowed --unpaced --frames 45 --stats " + stats + " --config " + two.string());
+  EXPECT_EQ(played.status, 0) << played.output;
+  std::ifstream in(stats);
+  const nlohmann::json json = nlohmann::json::parse(in, nullptr, false);
+  EXPECT_EQ(json.value("frames_out", -1), 45) << played.output;
+  EXPECT_EQ(json.value("scene_turns", -1), 5) << played.output;  // turns begin at 0, 10, 20, 30, 40
+  EXPECT_EQ(json.value("restarts", -1), 0);
   const test::CommandResult missing = test::run_cubism("install --config " + (folder.path() / "none.toml").string());
   EXPECT_EQ(missing.status, 2) << missing.output;
   EXPECT_NE(missing.output.find("none.toml: cannot be read"), std::string::npos) << missing.output;
