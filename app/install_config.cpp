@@ -290,7 +290,10 @@ std::string parse_install_config(std::string_view text, std::string_view name, c
         const toml::node* clock = window.get(key);
         if (!clock) return r.at(window.source(), std::string("schedule: no ") + key + " (" + key + " = \"HH:MM\")");
         *out = clock->is_string() ? parse_clock(clock->as_string()->get()) : -1;
-        if (*out < 0) return r.at(clock->source(), std::string("schedule.") + key + ": expected \"HH:MM\" (00:00 .. 24:00)");
+        const bool from = std::string_view(key) == "from";
+        if (*out < 0 || (from && *out == 24 * 60))
+          return r.at(clock->source(), std::string("schedule.") + key + ": expected \"HH:MM\" (00:00 .. " +
+                                           (from ? "23:59" : "24:00") + ")");
       }
       if (const toml::node* days = window.get("days")) {
         const toml::array* list = days->as_array();
@@ -301,6 +304,7 @@ std::string parse_install_config(std::string_view text, std::string_view name, c
           if (found == kDays.end()) return r.at(day.source(), "schedule.days: expected mon, tue, wed, thu, fri, sat or sun");
           w.days |= static_cast<std::uint8_t>(1u << (found - kDays.begin()));
         }
+        if (w.days == 0) return r.at(days->source(), "schedule.days: no days (leave it out for every day)");
       }
       config.schedule.push_back(w);
     }

@@ -50,6 +50,7 @@ class GpuPool {
     return std::make_unique<Gpu>(tools_, width_, height_);
   }
   void give(std::unique_ptr<Gpu> gpu) {
+    if (gpu->ring.texture() == 0) return;  // never drew: nothing worth keeping
     if (kept_.size() >= kKept) kept_.erase(kept_.begin());  // the oldest goes
     kept_.push_back(std::move(gpu));
   }
@@ -80,8 +81,8 @@ class Scene {
   // milliseconds to open, more than a frame has), its engine started
   // there so its look-ahead fills; unpaced, here and now.
   void open() {
-    if (paced_) opening_ = std::async(std::launch::async, [this] { return open_input(); });
-    else error_ = open_input();
+    if (paced_) opening_ = std::async(std::launch::async, [this] { return open_input_said(); });
+    else error_ = open_input_said();
   }
 
   // GL thread: whether the scene is open, its GL side built (here, the
@@ -97,6 +98,7 @@ class Scene {
     mixer_ = std::make_unique<Mixer>(*engine_, *gpu_, *p_);
     if (paced_) live_clock_.emplace(install_.lookahead, install_.past, p_->info.fps);
     else render_clock_.emplace(p_->info.fps, install_.fps, install_.lookahead);
+    just_ready_ = true;
     return true;
   }
 
@@ -127,6 +129,9 @@ class Scene {
     mixer_->draw();
     return true;
   }
+
+  // True once, the first time after ready() has become true.
+  bool take_just_ready() { return std::exchange(just_ready_, false); }
 
   // Paced, before its turn: uploads the frames that arrived, so the first
   // frame it draws does not upload its whole look-ahead at once.
@@ -160,6 +165,15 @@ class Scene {
   bool master_on() const { return p_->mix_ids.master < 0 || snapshot_.real(p_->mix_ids.master) > 0.0f; }
 
  private:
+  // open_input, whatever it throws turned into what it says.
+  std::string open_input_said() {
+    try {
+      return open_input();
+    } catch (const std::exception& e) {
+      return std::string("cannot open: ") + e.what();
+    }
+  }
+
   // Any thread: everything but the GL side. "" or why the scene cannot open.
   std::string open_input() {
     const Clock::time_point began = Clock::now();
@@ -197,6 +211,7 @@ class Scene {
   const InstallConfig& install_;
   bool paced_;
   std::string error_;  // why opening failed
+  bool just_ready_ = false;
   std::unique_ptr<Prepared> p_;
   std::unique_ptr<Controls> controls_;
   std::unique_ptr<live::Engine> engine_;
@@ -228,6 +243,12 @@ class SceneReaper {
   SceneReaper(const SceneReaper&) = delete;
   SceneReaper& operator=(const SceneReaper&) = delete;
 
+  // Scenes handed over and not yet destroyed.
+  std::size_t waiting() {
+    std::lock_guard lock(mutex_);
+    return scenes_.size() + (busy_ ? 1 : 0);
+  }
+
   void take(std::unique_ptr<Scene> scene) {
     {
       std::lock_guard lock(mutex_);
@@ -244,16 +265,18 @@ class SceneReaper {
       if (scenes_.empty()) return;  // quit, and nothing left
       std::unique_ptr<Scene> scene = std::move(scenes_.back());
       scenes_.pop_back();
+      busy_ = true;
       lock.unlock();
       scene.reset();
       lock.lock();
+      busy_ = false;
     }
   }
 
   std::mutex mutex_;
   std::condition_variable wake_;
   std::vector<std::unique_ptr<Scene>> scenes_;
-  bool quit_ = false;
+  bool quit_ = false, busy_ = false;
   std::thread thread_;
 };
 
@@ -270,7 +293,7 @@ class RetryPacing {
   double after_failure(double now) {
     if (now - started_at_ >= kSettled) delay_ = 0.0;
     const double at = now + delay_;
-    delay_ = delay_ == 0.0 ? first_delay_ : std::min(delay_ * 2.0, kLongest);
+    delay_ = delay_ == 0.0 ? first_delay_ : std::max(first_delay_, std::min(delay_ * 2.0, kLongest));
     return at;
   }
 
@@ -344,6 +367,7 @@ InstallResult run_installation(const InstallOptions& options, const std::functio
   OutputHealth health({config.absent_seconds, config.stuck_seconds, config.black_seconds, config.silent_seconds});
   const auto local_time = options.local_time ? options.local_time : std::function<std::tm()>(system_local_time);
 
+  constexpr std::size_t kMostUnclosed = 8;
   // The playlist in output frames.
   const int n = static_cast<int>(config.scenes.size());
   std::vector<std::int64_t> duration(static_cast<std::size_t>(n));
@@ -364,8 +388,11 @@ InstallResult run_installation(const InstallOptions& options, const std::functio
   std::int64_t playlist_k = 0;   // frames since the playlist (re)started
   std::int64_t current_end = 0;  // the playlist frame the next scene's turn begins
   bool playing = false;          // the playlist has started (the schedule is open, or closing)
-  double retry_at = -1.0;        // a scene that failed or could not start is tried again then
-  RetryPacing pacing(config.absent_seconds);
+  double now = 0.0;  // the installation's clock: the wall clock's seconds paced, the frames' unpaced
+  // Each scene's retries: when a failed one is tried again, and how soon.
+  std::vector<double> retry_at(static_cast<std::size_t>(n), -1.0);
+  std::vector<RetryPacing> pacing(static_cast<std::size_t>(n), RetryPacing(config.absent_seconds));
+  auto retry_due = [&](int index) { return now >= retry_at[static_cast<std::size_t>(index)]; };
   // The scene after scene i; -1 after the last without loop, or when a loop has only the one scene (it runs on).
   auto next_index = [&](int i) { return i + 1 < n ? i + 1 : (config.loop && n > 1 ? 0 : -1); };
   // "scene 2", or "scene 2 (street)" where the config names it.
@@ -375,7 +402,6 @@ InstallResult run_installation(const InstallOptions& options, const std::functio
     return name == number ? number : number + " (" + name + ")";
   };
   // Starts scene `index`; a failure is logged and retried by the caller.
-  double now = 0.0;  // the installation's clock: the wall clock's seconds paced, the frames' unpaced
   auto open_scene = [&](int index, const char* why) -> std::unique_ptr<Scene> {
     const SceneConfig& scene = config.scenes[static_cast<std::size_t>(index)];
     // A turn's start is news at -v; a restart always is.
@@ -384,7 +410,7 @@ InstallResult run_installation(const InstallOptions& options, const std::functio
                   (scene.preset.empty() ? "" : ", preset " + scene.preset));
     auto made = std::make_unique<Scene>(scene, config, options.paced);
     made->open();
-    pacing.started(now);
+    pacing[static_cast<std::size_t>(index)].started(now);
     return made;  // (one that cannot open says so through failure(), and is restarted as a failed one)
   };
 
@@ -407,12 +433,13 @@ InstallResult run_installation(const InstallOptions& options, const std::functio
   // at once or, if it keeps failing, when its retry is due.
   auto restart = [&](std::unique_ptr<Scene>& scene, int index, const std::string& why) {
     ++result.restarts;
-    retry_at = pacing.after_failure(now);
+    const double at = pacing[static_cast<std::size_t>(index)].after_failure(now);
+    retry_at[static_cast<std::size_t>(index)] = at;
     char when[48] = "";
-    if (retry_at > now) std::snprintf(when, sizeof when, " in %.1f s", retry_at - now);
+    if (at > now) std::snprintf(when, sizeof when, " in %.1f s", at - now);
     live::log_error(label(index) + ": " + why + ": restarting" + when);
     drop(scene);
-    if (retry_at <= now) scene = open_scene(index, "restarted");
+    if (at <= now) scene = open_scene(index, "restarted");
   };
 
   bool open = schedule_open(config.schedule, local_time());
@@ -423,6 +450,13 @@ InstallResult run_installation(const InstallOptions& options, const std::functio
   double next_look = 0.0;
   bool drew_since_look = false;
   std::int64_t input_seen = -1;
+  // The watch begins again on a scene (started, restarted, its turn, first ready).
+  auto watch_from = [&](double at) {
+    health.reset(at);
+    drew_since_look = false;
+    input_seen = -1;
+    next_look = at;
+  };
   bool quit = false;
 
   for (std::int64_t k = 0; !quit && (options.frames < 0 || k < options.frames); ++k) {
@@ -461,7 +495,7 @@ InstallResult run_installation(const InstallOptions& options, const std::functio
       current_end = duration[0];
       current = open_scene(0, "starting");
       ++result.scene_starts;
-      health.reset(now);
+      watch_from(now);
     }
     if (!open && master <= 0.0f && playing) {  // closed and faded out: the scenes let go of their inputs
       playing = false;
@@ -470,6 +504,15 @@ InstallResult run_installation(const InstallOptions& options, const std::functio
       clear_picture(shown);
     }
 
+    // Scenes that cannot be closed (an input that hangs in the driver) pile
+    // up: past a few, the installation stops for its supervisor to start
+    // the process again (docs/cubism.service).
+    if (reaper.waiting() > kMostUnclosed) {
+      result.exit_code = 1;
+      result.error = std::to_string(reaper.waiting()) + " scenes could not be closed (an input hangs): stopping";
+      live::log_error(result.error);
+      break;
+    }
     InstallFrame report;
     report.k = k;
     if (playing) {
@@ -477,7 +520,7 @@ InstallResult run_installation(const InstallOptions& options, const std::functio
       // fades in over `crossfade` frames from it; then it is the current one.
       const int upcoming = next_index(current_index);
       if (!config.loop && upcoming < 0 && playlist_k >= current_end) break;  // once through: the last turn is over
-      if (upcoming >= 0 && !incoming && playlist_k >= current_end - preroll && now >= retry_at) {
+      if (upcoming >= 0 && !incoming && playlist_k >= current_end - preroll && retry_due(upcoming)) {
         incoming = open_scene(upcoming, "opening");
       }
       if (upcoming >= 0 && playlist_k >= current_end + crossfade) {  // the turn passes to the next scene
@@ -486,8 +529,7 @@ InstallResult run_installation(const InstallOptions& options, const std::functio
         current_index = upcoming;
         current_end += duration[static_cast<std::size_t>(upcoming)];
         ++result.scene_starts;
-        health.reset(now);
-        next_look = now;
+        watch_from(now);
         // (a scene that could not start is tried again below, when its retry is due)
       }
       const bool fading = upcoming >= 0 && playlist_k >= current_end && crossfade > 0;
@@ -498,11 +540,11 @@ InstallResult run_installation(const InstallOptions& options, const std::functio
         if (*scene) {
           if (std::string failed = (*scene)->failure(); !failed.empty()) {
             restart(*scene, index, failed);
-            if (scene == &current) health.reset(now);
+            if (scene == &current) watch_from(now);
           }
-        } else if (scene == &current && now >= retry_at) {
+        } else if (scene == &current && retry_due(index)) {
           *scene = open_scene(index, "restarted");
-          if (*scene) health.reset(now);
+          watch_from(now);
         }
       }
       const bool drew_current = current && current->ready(gpu_pool) && current->advance(elapsed);
@@ -519,13 +561,18 @@ InstallResult run_installation(const InstallOptions& options, const std::functio
       report.fade = fading && drew_incoming ? fade : 0.0f;
 
       // The watch, a few times a second, on the scene whose turn it is (not while it fades).
-      if (current && current->ready(gpu_pool) && !fading && now >= next_look) {
+      // A scene still opening counts as one without a picture: an open that
+      // hangs is restarted as an absent scene. Once open, its look-ahead
+      // gets a fresh absent_seconds to fill.
+      if (current && current->ready(gpu_pool) && current->take_just_ready()) watch_from(now);
+      if (current && !fading && now >= next_look) {
         next_look = now + 0.25;
+        const bool open_now = current->ready(gpu_pool);
         HealthSample sample;
         sample.now = now;
-        sample.has_picture = drew_since_look;
+        sample.has_picture = open_now && drew_since_look;
         drew_since_look = false;
-        const std::int64_t frames_in = current->frames_in();
+        const std::int64_t frames_in = open_now ? current->frames_in() : input_seen;
         sample.input_arrived = frames_in != input_seen;
         input_seen = frames_in;
         if (sample.has_picture) {
@@ -539,7 +586,7 @@ InstallResult run_installation(const InstallOptions& options, const std::functio
         }
         if (const HealthVerdict verdict = health.look(sample); verdict != HealthVerdict::fine) {
           restart(current, current_index, health.describe(verdict));
-          health.reset(now);
+          watch_from(now);
         }
       }
       ++playlist_k;

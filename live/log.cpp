@@ -37,7 +37,23 @@ struct LogFile {
     }
     file = std::fopen(path.c_str(), "w");
     size = 0;
+    if (!file) said_lost = false;  // reopen() says it once
   }
+  // After a failed rotation: a new file, when it can be made again.
+  void reopen() {
+    file = std::fopen(path.c_str(), "a");
+    if (file) {
+      said_lost = false;
+      std::error_code ec;
+      const auto bytes = std::filesystem::file_size(path, ec);
+      size = ec ? 0 : bytes;
+    } else if (!said_lost) {
+      std::fprintf(stderr, "cubism: error: log file %s cannot be written (the log goes on on stderr, and the file is "
+                   "tried again)\n", path.c_str());
+      said_lost = true;
+    }
+  }
+  bool said_lost = false;
 };
 LogFile g_file;
 
@@ -70,8 +86,9 @@ void log(LogLevel level, std::string_view message) {
   if (!g_file.file) return;
   const std::uint64_t line_bytes = std::char_traits<char>::length(stamp) + 1 + std::char_traits<char>::length(prefix) +
                                    message.size() + 1;
-  if (g_file.size > 0 && g_file.size + line_bytes > g_file.max_bytes) g_file.rotate();
-  if (!g_file.file) return;  // could not reopen: stderr goes on
+  if (g_file.file && g_file.size > 0 && g_file.size + line_bytes > g_file.max_bytes) g_file.rotate();
+  if (!g_file.file && !g_file.path.empty()) g_file.reopen();  // a full disk or a folder gone: tried each line
+  if (!g_file.file) return;  // stderr goes on
   std::fprintf(g_file.file, "%s %s%.*s\n", stamp, prefix, length, message.data());
   std::fflush(g_file.file);
   g_file.size += line_bytes;
@@ -81,6 +98,7 @@ std::string log_to_file(const std::string& path, std::uint64_t max_bytes, int ke
   std::lock_guard lock(g_mutex);
   if (path.empty()) {
     g_file.close();
+    g_file.path.clear();
     return {};
   }
   std::error_code ec;

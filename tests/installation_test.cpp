@@ -173,6 +173,10 @@ INSTANTIATE_TEST_SUITE_P(
         Malformed{"schedule time", "[[schedule]]\nfrom = \"25:00\"\nto = \"03:00\"\n", "site.toml:2:", "schedule.from"},
         Malformed{"schedule day", "[[schedule]]\nfrom = \"10:00\"\nto = \"11:00\"\ndays = [\"mon\", \"funday\"]\n",
                   "site.toml:4:", "schedule.days"},
+        Malformed{"no days", "[[schedule]]\nfrom = \"10:00\"\nto = \"11:00\"\ndays = []\n", "site.toml:4:",
+                  "schedule.days: no days"},
+        Malformed{"from at midnight", "[[schedule]]\nfrom = \"24:00\"\nto = \"03:00\"\n", "site.toml:2:",
+                  "schedule.from"},
         Malformed{"log keep", "[log]\nkeep = 0\n", "site.toml:2:", "log.keep"}),
     [](const testing::TestParamInfo<Malformed>& info) {
       std::string name = info.param.what;
@@ -276,6 +280,14 @@ TEST(Log, AFileGetsTimestampedLinesAndRotatesKeepingSoMany) {
   EXPECT_TRUE(std::filesystem::exists(path + ".2"));
   EXPECT_FALSE(std::filesystem::exists(path + ".3"));  // the oldest let go
   EXPECT_LE(std::filesystem::file_size(path + ".2"), 1000u);
+  // Newest to oldest: FILE, FILE.1, FILE.2, each line numbered below the file before's.
+  auto first_line_number = [&](const std::string& file) {
+    const std::string text = read_file(file);
+    const std::size_t at = text.find("line ");
+    return std::stoi(text.substr(at + 5));
+  };
+  EXPECT_GT(first_line_number(path), first_line_number(path + ".1"));
+  EXPECT_GT(first_line_number(path + ".1"), first_line_number(path + ".2"));
 }
 
 // A playlist of flat scenes, told apart by their light: black (the master
