@@ -8,6 +8,7 @@
 #include <memory>
 #include <condition_variable>
 #include <future>
+#include <map>
 #include <mutex>
 #include <optional>
 #include <thread>
@@ -16,6 +17,7 @@
 #include "app/output_health.hpp"
 #include "app/pipeline.hpp"
 #include "app/watchdog.hpp"
+#include "capture/shared_source.hpp"
 #include "controllers/keyboard.hpp"
 #include "live/clock.hpp"
 #include "live/log.hpp"
@@ -62,13 +64,48 @@ class GpuPool {
   std::vector<std::unique_ptr<Gpu>> kept_;
 };
 
+// The live inputs the scenes share, paced: a camera (or a synthetic scene)
+// is opened once, as a hub, for as long as any scene shows it, so two
+// scenes on it crossfade and a turn does not reopen it. A file is not
+// shared: each scene plays its own from the start.
+class SharedInputs {
+ public:
+  static bool shared(const std::string& uri) {
+    return uri.rfind("v4l2:", 0) == 0 || uri.rfind("libcamera:", 0) == 0 || uri.rfind("synth:", 0) == 0;
+  }
+  // Any thread: a view of `uri` (its hub opened if none runs, or if
+  // `fresh`: a scene restarted for its input opens it anew); nullptr and
+  // `error` if it cannot open.
+  std::unique_ptr<capture::FrameSource> view(const std::string& uri, bool fresh, std::string& error) {
+    std::lock_guard lock(mutex_);
+    std::shared_ptr<capture::SourceHub> hub = fresh ? nullptr : hubs_[uri].lock();
+    if (!hub) {
+      capture::SourceOptions options;
+      options.paced = true;
+      options.loop = true;
+      std::unique_ptr<capture::FrameSource> source = capture::make_source(uri, options, error);
+      if (!source) return nullptr;
+      if (error = source->open(); !error.empty()) return nullptr;
+      if (const std::string warning = source->describe().warning; !warning.empty()) live::log_warning(warning);
+      hub = capture::SourceHub::start(std::move(source));
+      hubs_[uri] = hub;
+    }
+    return hub->view();
+  }
+
+ private:
+  std::mutex mutex_;
+  std::map<std::string, std::weak_ptr<capture::SourceHub>> hubs_;  // one entry a URI ever shown
+};
+
 // One scene running: its input, styles, controls (its preset and `set`),
 // engine, cube on the GPU and picture. Made when its turn nears, dropped
 // when its turn (and the crossfade out of it) ends or it is restarted.
 class Scene {
  public:
-  Scene(const SceneConfig& config, const InstallConfig& install, bool paced)
-      : config_(config), install_(install), paced_(paced) {}
+  // `fresh_input`: a shared input is opened anew, not joined (a restart).
+  Scene(const SceneConfig& config, const InstallConfig& install, bool paced, SharedInputs& inputs, bool fresh_input)
+      : config_(config), install_(install), paced_(paced), inputs_(inputs), fresh_input_(fresh_input) {}
   ~Scene() {
     if (opening_.valid()) opening_.wait();
     if (engine_) engine_->stop();
@@ -192,8 +229,13 @@ class Scene {
     options.presets_folder = install_.presets_folder;
     options.preset = config_.preset;
     options.loop = true;  // a file plays round for as long as its turn lasts
+    std::unique_ptr<capture::FrameSource> shared;
+    if (paced_ && SharedInputs::shared(config_.input)) {
+      std::string error;
+      if (shared = inputs_.view(config_.input, fresh_input_, error); !shared) return error;
+    }
     p_ = std::make_unique<Prepared>();
-    if (std::string error = prepare(options, paced_, *p_); !error.empty()) return error;
+    if (std::string error = prepare(options, paced_, *p_, std::move(shared)); !error.empty()) return error;
     controls_ = std::make_unique<Controls>(p_->params, 16);  // no devices: presets and LFOs only
     if (std::string error = prepare_controls(options, *controls_); !error.empty()) return error;
     // The preset first, then the scene's own `set` over it.
@@ -210,6 +252,8 @@ class Scene {
   const SceneConfig& config_;
   const InstallConfig& install_;
   bool paced_;
+  SharedInputs& inputs_;
+  bool fresh_input_;
   std::string error_;  // why opening failed
   bool just_ready_ = false;
   std::unique_ptr<Prepared> p_;
@@ -383,6 +427,7 @@ InstallResult run_installation(const InstallOptions& options, const std::functio
                     (config.loop ? "looped" : "once") + (config.schedule.empty() ? "" : ", on a schedule") + ", " +
                     context->describe());
 
+  SharedInputs inputs;  // outlives the scenes: its hubs are theirs
   std::unique_ptr<Scene> current, incoming;
   int current_index = 0;
   std::int64_t playlist_k = 0;   // frames since the playlist (re)started
@@ -408,7 +453,9 @@ InstallResult run_installation(const InstallOptions& options, const std::functio
     live::log(why == std::string_view("restarted") ? live::LogLevel::warning : live::LogLevel::info,
               std::string(why) + " " + label(index) + ": " + scene.input + ", " + scene.style +
                   (scene.preset.empty() ? "" : ", preset " + scene.preset));
-    auto made = std::make_unique<Scene>(scene, config, options.paced);
+    // A restart opens a shared input anew: what failed may be the input.
+    const bool fresh = why == std::string_view("restarted");
+    auto made = std::make_unique<Scene>(scene, config, options.paced, inputs, fresh);
     made->open();
     pacing[static_cast<std::size_t>(index)].started(now);
     return made;  // (one that cannot open says so through failure(), and is restarted as a failed one)
@@ -429,6 +476,17 @@ InstallResult run_installation(const InstallOptions& options, const std::functio
     reaper.take(std::move(scene));
   };
 
+  // The same, destroyed here and now (its input closed when this returns, unless another scene shares it).
+  auto drop_now = [&](std::unique_ptr<Scene>& scene) {
+    if (!scene) return;
+    if (scene->picture() == last_shown) {
+      copy_picture(*scene->picture(), shown);
+      last_shown = &shown;
+    }
+    scene->release_gl(gpu_pool);
+    scene.reset();
+  };
+
   // A scene that failed (`why`): dropped, its picture held, and started again
   // at once or, if it keeps failing, when its retry is due.
   auto restart = [&](std::unique_ptr<Scene>& scene, int index, const std::string& why) {
@@ -438,7 +496,9 @@ InstallResult run_installation(const InstallOptions& options, const std::functio
     char when[48] = "";
     if (at > now) std::snprintf(when, sizeof when, " in %.1f s", at - now);
     live::log_error(label(index) + ": " + why + ": restarting" + when);
-    drop(scene);
+    // A camera it shares is opened anew by the restart: this scene lets go of it first.
+    if (SharedInputs::shared(config.scenes[static_cast<std::size_t>(index)].input)) drop_now(scene);
+    else drop(scene);
     if (at <= now) scene = open_scene(index, "restarted");
   };
 

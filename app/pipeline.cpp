@@ -14,7 +14,8 @@
 
 namespace cubism::app {
 
-std::string prepare(const SessionOptions& options, bool live_run, Prepared& p) {
+std::string prepare(const SessionOptions& options, bool live_run, Prepared& p,
+                    std::unique_ptr<capture::FrameSource> input) {
   if (options.lookahead < 0 || options.lookahead > 600) return "--lookahead must be 0..600 frames";
   if (options.past < 0 || options.past > 3000) return "--past must be 0..3000 frames";
   if (options.fps < 0 || options.fps > 1000) return "--fps must be 0..1000";
@@ -67,9 +68,13 @@ std::string prepare(const SessionOptions& options, bool live_run, Prepared& p) {
   source_options.camera.fps = options.camera_fps;
   source_options.camera.wait = options.wait_camera;
   std::string error;
-  p.source = capture::make_source(options.input, source_options, error);
-  if (!p.source) return error;
-  if (error = p.source->open(); !error.empty()) return error;
+  if (input) {
+    p.source = std::move(input);
+  } else {
+    p.source = capture::make_source(options.input, source_options, error);
+    if (!p.source) return error;
+    if (error = p.source->open(); !error.empty()) return error;
+  }
   p.info = p.source->describe();
   if (!p.info.warning.empty()) live::log_warning(p.info.warning);
   if (!options.input2.empty()) {

@@ -55,9 +55,12 @@ struct Prepared {
   double fps = 25.0;
 };
 
-// Validates `options`, makes every style (both layers) and opens the input.
-// `live_run`: the sources are paced at their rate (and a second input loops).
-std::string prepare(const SessionOptions& options, bool live_run, Prepared& p);
+// Validates `options`, makes every style (both layers) and opens the input,
+// or takes `input`, open already, where the caller has one (a view of a
+// camera shared by an installation's scenes). `live_run`: the sources are
+// paced at their rate (and a second input loops).
+std::string prepare(const SessionOptions& options, bool live_run, Prepared& p,
+                    std::unique_ptr<capture::FrameSource> input = nullptr);
 
 // The GL objects every picture of a run is drawn with: built once per GL
 // context (a build compiles shaders), shared by every scene of an

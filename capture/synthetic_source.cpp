@@ -10,7 +10,9 @@
 #include <cstring>
 #include <numbers>
 #include <string_view>
+#include <mutex>
 #include <thread>
+#include <vector>
 
 namespace cubism::capture {
 
@@ -211,12 +213,15 @@ std::optional<SyntheticSpec> parse_synthetic_uri(const std::string& uri, std::st
       double seconds = 0;
       if (!parse_double(value, seconds) || seconds < 0.0) return bad("stall_seconds must be a number >= 0");
       spec.stall_seconds = seconds;
+    } else if (key == "exclusive") {
+      if (value != "0" && value != "1") return bad("exclusive must be 0 or 1");
+      spec.exclusive = value == "1";
     } else if (key == "fail_after") {
       std::int64_t frames = 0;
       if (!parse_int(value, frames) || frames < 0) return bad("fail_after must be a whole number >= 0");
       spec.fail_after = frames;
     } else {
-      return bad("unknown option \"" + std::string(key) + "\" (known: size, fps, frames, stall_after, stall_seconds, fail_after)");
+      return bad("unknown option \"" + std::string(key) + "\" (known: size, fps, frames, stall_after, stall_seconds, fail_after, exclusive)");
     }
   }
   return spec;
@@ -236,7 +241,19 @@ SyntheticSource::Ball SyntheticSource::ball_at(std::int64_t index, int width, in
 SyntheticSource::SyntheticSource(SyntheticSpec spec, SourceOptions options)
     : spec_(std::move(spec)), options_(options), pool_(4) {}
 
+namespace {
+// The exclusive scenes open now, by URI, as the kernel keeps a camera's.
+std::mutex g_exclusive_mutex;
+std::vector<std::string> g_exclusive_open;
+}  // namespace
+
 std::string SyntheticSource::open() {
+  if (spec_.exclusive && !open_) {
+    std::lock_guard lock(g_exclusive_mutex);
+    if (std::find(g_exclusive_open.begin(), g_exclusive_open.end(), spec_.uri) != g_exclusive_open.end())
+      return "synthetic input \"" + spec_.uri + "\" is busy (exclusive: open elsewhere, as a camera would be)";
+    g_exclusive_open.push_back(spec_.uri);
+  }
   build_background();
   pacer_.reset(spec_.fps);
   next_index_ = 0;
@@ -245,7 +262,14 @@ std::string SyntheticSource::open() {
   return {};
 }
 
-void SyntheticSource::close() { open_ = false; }
+void SyntheticSource::close() {
+  if (open_ && spec_.exclusive) {
+    std::lock_guard lock(g_exclusive_mutex);
+    if (auto it = std::find(g_exclusive_open.begin(), g_exclusive_open.end(), spec_.uri); it != g_exclusive_open.end())
+      g_exclusive_open.erase(it);
+  }
+  open_ = false;
+}
 
 SourceInfo SyntheticSource::describe() const {
   SourceInfo info;

@@ -26,6 +26,7 @@ struct SyntheticSpec {
   std::int64_t stall_after = -1;  // after this many frames, nothing more comes and nothing ends (a camera gone quiet; tests)
   double stall_seconds = 0.0;     // with stall_after: frames come again after this long (0: never; a camera back)
   std::int64_t fail_after = -1;   // after this many frames, an error (a source that breaks; tests)
+  bool exclusive = false;         // busy to a second open while one is open, as a camera is (tests)
 };
 
 // Parses `synth:NAME[?size=WxH&fps=F&frames=N]`. Returns nullopt and sets `error`
@@ -63,6 +64,7 @@ class SyntheticSource final : public FrameSource {
   std::string open() override;
   NextResult next(std::chrono::milliseconds timeout) override;
   void close() override;
+  ~SyntheticSource() override { close(); }
   SourceInfo describe() const override;
 
   // Draws scene frame `index` into `out` (resized to the spec's size). Valid after open().

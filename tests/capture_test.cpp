@@ -18,6 +18,7 @@
 #include "capture/file_source.hpp"
 #include "capture/frame.hpp"
 #include "capture/frame_source.hpp"
+#include "capture/shared_source.hpp"
 #include "capture/synthetic_source.hpp"
 
 #ifndef CUBISM_RECORDINGS_DIR
@@ -115,6 +116,61 @@ bool same_pixels(const Frame& a, const Frame& b) {
 }
 
 // ---- FramePool
+
+// A hub shares one source: every view gets the very frames the others get,
+// numbered from 0 from when it joined; one closing leaves the rest; the
+// source's end reaches them all.
+TEST(SourceHub, ViewsShareEveryFrameNumberedFromWhenTheyJoined) {
+  SourceOptions options;
+  options.paced = true;
+  std::string error;
+  // Quiet for 0.3 s (the views join meanwhile), then 30 frames at 100 fps, then the end.
+  auto source = make_source("synth:ball?size=64x48&fps=100&frames=30&stall_after=0&stall_seconds=0.3", options, error);
+  ASSERT_TRUE(source) << error;
+  ASSERT_EQ(source->open(), "");
+  std::shared_ptr<SourceHub> hub = SourceHub::start(std::move(source));
+  std::unique_ptr<FrameSource> a = hub->view(), b = hub->view();
+  EXPECT_EQ(a->describe().width, 64);
+  hub.reset();  // the views keep it going
+  std::vector<const PixelBuffer*> seen_by_a;
+  for (std::int64_t i = 0; i < 30; ++i) {
+    const NextResult fa = a->next(std::chrono::seconds(2));
+    ASSERT_EQ(fa.status, NextStatus::frame) << i;
+    EXPECT_EQ(fa.frame.index, i);
+    seen_by_a.push_back(fa.frame.pixels.get());
+    if (i < 10) {
+      const NextResult fb = b->next(std::chrono::seconds(2));
+      ASSERT_EQ(fb.status, NextStatus::frame) << i;
+      EXPECT_EQ(fb.frame.index, i);
+      EXPECT_EQ(fb.frame.pixels.get(), fa.frame.pixels.get()) << "the same frame, not a copy";
+    }
+    if (i == 10) b->close();  // a leaves alone from here
+  }
+  EXPECT_EQ(a->next(std::chrono::seconds(2)).status, NextStatus::end);
+  EXPECT_EQ(b->next(std::chrono::milliseconds(10)).status, NextStatus::error);  // closed: nothing more
+}
+
+TEST(SourceHub, AViewThatJoinsLateStartsAtZeroWithTheFrameOfTheMoment) {
+  SourceOptions options;
+  options.paced = true;
+  std::string error;
+  auto source = make_source("synth:index?size=64x48&fps=100&stall_after=0&stall_seconds=0.3", options, error);
+  ASSERT_TRUE(source) << error;
+  ASSERT_EQ(source->open(), "");
+  std::shared_ptr<SourceHub> hub = SourceHub::start(std::move(source));
+  std::unique_ptr<FrameSource> early = hub->view();
+  NextResult first;
+  for (int i = 0; i < 20; ++i) first = early->next(std::chrono::seconds(2));
+  ASSERT_EQ(first.frame.index, 19);
+  std::unique_ptr<FrameSource> late = hub->view();
+  const NextResult joined = late->next(std::chrono::seconds(2));
+  ASSERT_EQ(joined.status, NextStatus::frame);
+  EXPECT_EQ(joined.frame.index, 0);
+  // It is one of the frames `early` gets next, not one from before it joined.
+  bool found = false;
+  for (int i = 0; i < 8 && !found; ++i) found = early->next(std::chrono::seconds(2)).frame.pixels == joined.frame.pixels;
+  EXPECT_TRUE(found);
+}
 
 TEST(FramePool, RecyclesReleasedBuffersWithoutGrowing) {
   FramePool pool(3);

@@ -12,6 +12,7 @@
 #include "app/installation.hpp"
 #include "app/output_health.hpp"
 #include "capture/frame.hpp"
+#include "capture/frame_source.hpp"
 #include "live/log.hpp"
 #include "render/render_target.hpp"
 #include "test_support.hpp"
@@ -472,6 +473,45 @@ TEST(Installation, PacedTheScenesRunOnTheirOwnThreadsAndStillTurnAtTheirFrames) 
   EXPECT_NEAR(lumas[19], 255.0, 3.0);
   EXPECT_NEAR(lumas[29], 127.5, 3.0);
   EXPECT_EQ(result.restarts, 0);
+}
+
+// Two scenes on the one camera (a synthetic scene that, like a camera, is
+// busy to a second open): they share it, so the next opens beside the one
+// showing, they crossfade, and no turn reopens it.
+TEST(Installation, PacedScenesOnOneCameraShareItAndCrossfade) {
+  test::TempFolder folder("install-camera");
+  InstallOptions options = flat_playlist();
+  options.paced = true;
+  options.config.scenes.erase(options.config.scenes.begin());  // white, grey
+  for (SceneConfig& scene : options.config.scenes) {
+    scene.input = "synth:ball?size=160x120&exclusive=1";
+    scene.duration = 0.8;  // 20 frames
+  }
+  options.config.log_file = (folder.path() / "site.log").string();
+  options.frames = 50;
+  std::vector<double> lumas;
+  std::vector<float> fades;
+  const InstallResult result = run_installation(options, [&](InstallFrame& frame) {
+    lumas.push_back(mean_luma(frame.picture->read_back()));
+    fades.push_back(frame.fade);
+  });
+  EXPECT_EQ(result.restarts, 0);
+  EXPECT_EQ(result.scene_starts, 3);  // turns at 0, 20, 40
+  const std::string log = read_file(options.config.log_file);
+  EXPECT_EQ(log.find("busy"), std::string::npos) << log;
+  ASSERT_EQ(lumas.size(), 50u);
+  EXPECT_NEAR(lumas[19], 255.0, 3.0);  // white
+  EXPECT_NEAR(fades[21], 0.4f, 1e-6);  // the grey one drew in its fade: it had the camera too
+  EXPECT_NEAR(lumas[21], 255.0 + (127.5 - 255.0) * 0.4, 4.0);
+  EXPECT_NEAR(lumas[39], 127.5, 3.0);  // grey
+  // Each scene on its own opens the camera, and the second is refused, as a camera would refuse it.
+  std::string error;
+  auto first = capture::make_source("synth:ball?size=160x120&exclusive=1", {}, error);
+  auto second = capture::make_source("synth:ball?size=160x120&exclusive=1", {}, error);
+  ASSERT_EQ(first->open(), "");
+  EXPECT_NE(second->open().find("busy"), std::string::npos);
+  first->close();
+  EXPECT_EQ(second->open(), "");
 }
 
 TEST(Installation, PacedASceneWithoutPicturesOrInputIsRestarted) {
