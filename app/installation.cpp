@@ -404,6 +404,8 @@ InstallResult run_installation(const InstallOptions& options, const std::functio
       black(config.width, config.height);
   clear_picture(shown);
   clear_picture(black);
+  // What the watch reads of a scene's picture: it, scaled down to 160 wide.
+  render::RenderTarget watched(160, std::max(16, config.height * 160 / config.width));
   std::unique_ptr<render::Output> output;
   if (window) output = std::make_unique<render::WindowOutput>(*window);
   else output = std::make_unique<render::NullOutput>();
@@ -636,7 +638,9 @@ InstallResult run_installation(const InstallOptions& options, const std::functio
         sample.input_arrived = frames_in != input_seen;
         input_seen = frames_in;
         if (sample.has_picture) {
-          const PictureSummary picture = summarise_picture(current->picture()->read_back().rgb);
+          // Read back small: the output's read back whole would stall the frame loop.
+          copy_picture(*current->picture(), watched);
+          const PictureSummary picture = summarise_picture(watched.read_back().rgb, 1);
           const PictureSummary input = current->input_summary();
           sample.picture_checksum = picture.checksum;
           sample.picture_luma = picture.luma;
