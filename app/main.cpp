@@ -279,7 +279,7 @@ int main(int argc, char** argv) {
   install->add_flag("--windowed", install_windowed, "in a window of output.size, whatever the config says");
   install->add_option("--frames", install_frames, "stop after N output frames");
   install->add_flag("--unpaced", install_unpaced,
-                    "as fast as the machine goes, each scene stepped frame for frame with its input (rehearsals, tests)");
+                    "as fast as the machine goes, each scene stepped frame for frame with its input (files and synthetic scenes: rehearsals, tests)");
   install->add_option("--shader-dir", install_shader_dir, "read shaders from DIR");
   std::string install_stats;
   install->add_option("--stats", install_stats,
