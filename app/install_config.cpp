@@ -149,7 +149,8 @@ bool known_style(const std::string& name) {
 std::string read_scene(const Reader& r, const toml::table& table, std::size_t number, AllParams& all,
                        const std::filesystem::path& presets_folder, SceneConfig& scene) {
   const std::string name = "scene " + std::to_string(number);
-  if (std::string e = r.known_keys(table, name, {"name", "input", "style", "style_b", "preset", "shards", "set", "duration"});
+  if (std::string e = r.known_keys(table, name, {"name", "input", "style", "style_b", "preset", "shards", "set", "duration",
+                                               "camera_size", "camera_fps"});
       !e.empty())
     return e;
   for (auto [key, out] : {std::pair{"name", &scene.name}, {"input", &scene.input}, {"style", &scene.style},
@@ -159,6 +160,10 @@ std::string read_scene(const Reader& r, const toml::table& table, std::size_t nu
   if (!table.get("input")) return r.at(table.source(), name + ": no input (input = \"URI\")");
   if (!table.get("duration")) return r.at(table.source(), name + ": no duration (duration = SECONDS)");
   if (std::string e = r.number(table, name, "duration", 0.04, 7 * 24 * 3600.0, scene.duration); !e.empty()) return e;
+  if (std::string e = r.text(table, name, "camera_size", scene.camera_size); !e.empty()) return e;
+  if (int w = 0, h = 0; !parse_size(scene.camera_size, w, h))
+    return r.at(table.get("camera_size")->source(), name + ".camera_size: \"" + scene.camera_size + "\" is not WxH");
+  if (std::string e = r.number(table, name, "camera_fps", 1.0, 1000.0, scene.camera_fps); !e.empty()) return e;
   if (!known_style(scene.style))
     return r.at(table.get("style")->source(),
                 name + ".style: unknown style \"" + scene.style + "\" (known: " + live::style_names() + ")");
@@ -229,7 +234,7 @@ std::string parse_install_config(std::string_view text, std::string_view name, c
   const toml::table* table = nullptr;
   if (std::string e = table_of("output", table); !e.empty()) return e;
   if (table) {
-    if (std::string e = r.known_keys(*table, "output", {"fullscreen", "monitor", "size", "fps", "heartbeat"}); !e.empty())
+    if (std::string e = r.known_keys(*table, "output", {"fullscreen", "monitor", "size", "fps", "heartbeat", "v4l2_out", "record"}); !e.empty())
       return e;
     std::string size;
     if (std::string e = r.boolean(*table, "output", "fullscreen", config.fullscreen); !e.empty()) return e;
@@ -240,6 +245,9 @@ std::string parse_install_config(std::string_view text, std::string_view name, c
     if (std::string e = r.number(*table, "output", "fps", 1.0, 240.0, config.fps); !e.empty()) return e;
     if (std::string e = r.text(*table, "output", "heartbeat", config.heartbeat); !e.empty()) return e;
     config.heartbeat = r.path(config.heartbeat);
+    if (std::string e = r.text(*table, "output", "v4l2_out", config.v4l2_out); !e.empty()) return e;
+    if (std::string e = r.text(*table, "output", "record", config.record); !e.empty()) return e;
+    config.record = r.path(config.record);
   }
   if (std::string e = table_of("playlist", table); !e.empty()) return e;
   if (table) {

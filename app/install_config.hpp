@@ -8,6 +8,8 @@
 //   size = "1280x720"            # the picture's size
 //   fps = 30                     # the output rate: scene times count its frames
 //   heartbeat = "/run/cubism/heartbeat"
+//   v4l2_out = "/dev/video10"    # optional: also to a v4l2loopback device
+//   record = "show.mkv"          # optional: also recorded (H.264, MKV or MP4)
 //
 //   [playlist]
 //   loop = true                  # false: once through, then stop
@@ -38,6 +40,8 @@
 //   preset = "calm"              # optional: a preset of the style
 //   shards = "set.json"          # optional: a shard set
 //   set = ["mosaic.zoom=1.2"]    # optional: NAME=VALUE, after the preset
+//   camera_size = "1280x720"     # a camera's mode: the nearest it has
+//   camera_fps = 30
 //   duration = 60                # seconds
 //
 // Relative paths are taken from the file's folder. Anything malformed is
@@ -62,6 +66,8 @@ struct SceneConfig {
   std::string shards;
   std::vector<std::string> sets;
   double duration = 0.0;  // seconds
+  std::string camera_size = "1280x720";  // what a camera input is asked for (the first scene to open it decides)
+  double camera_fps = 30.0;
 };
 
 // A time-of-day window, minutes after local midnight; `to` <= `from` runs past midnight.
@@ -78,6 +84,8 @@ struct InstallConfig {
   int width = 1280, height = 720;
   double fps = 30.0;
   std::string heartbeat;
+  std::string v4l2_out;  // a v4l2loopback node the picture is written to as well
+  std::string record;    // a file the picture is recorded to as well (H.264 in MKV or MP4)
   // [playlist]
   bool loop = true;
   double crossfade = 2.0;

@@ -24,6 +24,9 @@
 #include "render/gl.hpp"
 #include "render/gl_context.hpp"
 #include "render/output.hpp"
+#include "render/output_recorder.hpp"
+#include "render/v4l2_output.hpp"
+#include "capture/v4l2_source.hpp"
 
 namespace cubism::app {
 
@@ -76,13 +79,15 @@ class SharedInputs {
   // Any thread: a view of `uri` (its hub opened if none runs, or if
   // `fresh`: a scene restarted for its input opens it anew); nullptr and
   // `error` if it cannot open.
-  std::unique_ptr<capture::FrameSource> view(const std::string& uri, bool fresh, std::string& error) {
+  std::unique_ptr<capture::FrameSource> view(const std::string& uri, const capture::CameraRequest& camera, bool fresh,
+                                             std::string& error) {
     std::lock_guard lock(mutex_);
     std::shared_ptr<capture::SourceHub> hub = fresh ? nullptr : hubs_[uri].lock();
     if (!hub) {
       capture::SourceOptions options;
       options.paced = true;
       options.loop = true;
+      options.camera = camera;
       std::unique_ptr<capture::FrameSource> source = capture::make_source(uri, options, error);
       if (!source) return nullptr;
       if (error = source->open(); !error.empty()) return nullptr;
@@ -229,10 +234,15 @@ class Scene {
     options.presets_folder = install_.presets_folder;
     options.preset = config_.preset;
     options.loop = true;  // a file plays round for as long as its turn lasts
+    options.camera_size = config_.camera_size;
+    options.camera_fps = config_.camera_fps;
     std::unique_ptr<capture::FrameSource> shared;
     if (paced_ && SharedInputs::shared(config_.input)) {
       std::string error;
-      if (shared = inputs_.view(config_.input, fresh_input_, error); !shared) return error;
+      capture::CameraRequest camera;
+      parse_size(config_.camera_size, camera.width, camera.height);  // checked with the config
+      camera.fps = config_.camera_fps;
+      if (shared = inputs_.view(config_.input, camera, fresh_input_, error); !shared) return error;
     }
     p_ = std::make_unique<Prepared>();
     if (std::string error = prepare(options, paced_, *p_, std::move(shared)); !error.empty()) return error;
@@ -410,6 +420,19 @@ InstallResult run_installation(const InstallOptions& options, const std::functio
   if (window) output = std::make_unique<render::WindowOutput>(*window);
   else output = std::make_unique<render::NullOutput>();
   Watchdog watchdog(config.heartbeat);
+  // Also to a v4l2loopback device, and recorded, as `live --v4l2-out` and `--record-output`.
+  std::unique_ptr<render::V4l2Output> loopback;
+  if (!config.v4l2_out.empty()) {
+    loopback = std::make_unique<render::V4l2Output>(config.v4l2_out, capture::make_system_v4l2());
+    if (std::string failed = loopback->open(config.width, config.height); !failed.empty())
+      return {2, failed, 0, 0, 0, 0};
+  }
+  std::unique_ptr<render::OutputRecorder> recorder;
+  if (!config.record.empty()) {
+    recorder = std::make_unique<render::OutputRecorder>();
+    if (std::string failed = recorder->open(config.record, config.width, config.height, config.fps); !failed.empty())
+      return {2, failed, 0, 0, 0, 0};
+  }
   OutputHealth health({config.absent_seconds, config.stuck_seconds, config.black_seconds, config.silent_seconds});
   const auto local_time = options.local_time ? options.local_time : std::function<std::tm()>(system_local_time);
 
@@ -662,6 +685,8 @@ InstallResult run_installation(const InstallOptions& options, const std::functio
       picture = &faded;
     }
     output->present(*picture);
+    if (recorder) recorder->offer(picture->read_back());  // never waits: dropped and counted
+    if (loopback) loopback->write(picture->read_back());
     if (!window && options.paced) glFinish();  // headless, paced: the frame is done when presented; unpaced, the GL queue runs on
     watchdog.presented(result.frames_out + 1);
     if (std::string failed = watchdog.take_error(); !failed.empty()) live::log_error(failed);
@@ -673,6 +698,21 @@ InstallResult run_installation(const InstallOptions& options, const std::functio
       if (report.quit) quit = true;
     }
   }
+  if (recorder) {
+    const std::int64_t dropped = recorder->dropped();
+    if (std::string failed = recorder->finish(); !failed.empty()) live::log_error(failed);
+    result.recorded = recorder->written();
+    result.record_dropped = dropped;
+    live::log_warning("recorded " + std::to_string(recorder->written()) + " frames to " + config.record + " (" +
+                      std::to_string(dropped) + " dropped)");
+  }
+  if (loopback) {
+    result.v4l2_written = loopback->written();
+    result.v4l2_dropped = loopback->dropped();
+  }
+  if (loopback)
+    live::log_warning("wrote " + std::to_string(loopback->written()) + " frames to " + config.v4l2_out + " (" +
+                      std::to_string(loopback->dropped()) + " dropped)");
   live::log_warning("installation: stopped after " + std::to_string(result.frames_out) + " frames, " +
                     std::to_string(result.scene_starts) + " scene turns, " + std::to_string(result.restarts) +
                     " restarts, " + std::to_string(result.missed_deadlines) + " missed deadlines");

@@ -57,6 +57,8 @@ struct InstallResult {
   std::int64_t scene_starts = 0;   // scenes begun on their turn
   std::int64_t restarts = 0;       // scenes restarted by the watch or after their input failed
   std::int64_t missed_deadlines = 0;
+  std::int64_t recorded = 0, record_dropped = 0;      // output.record
+  std::int64_t v4l2_written = 0, v4l2_dropped = 0;    // output.v4l2_out
 };
 
 InstallResult run_installation(const InstallOptions& options, const std::function<void(InstallFrame&)>& on_frame = {});

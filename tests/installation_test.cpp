@@ -49,6 +49,8 @@ monitor = "HDMI"
 size = "640x360"
 fps = 50
 heartbeat = "beat"
+record = "show.mkv"
+v4l2_out = "/dev/video10"
 
 [playlist]
 loop = false
@@ -82,6 +84,8 @@ duration = 30
 [[scene]]
 input = "synth:pan"
 duration = 12.5
+camera_size = "640x480"
+camera_fps = 60
 )", config, folder.path());
   ASSERT_EQ(error, "");
   EXPECT_FALSE(config.fullscreen);
@@ -90,6 +94,8 @@ duration = 12.5
   EXPECT_EQ(config.height, 360);
   EXPECT_EQ(config.fps, 50.0);
   EXPECT_EQ(config.heartbeat, (folder.path() / "beat").string());
+  EXPECT_EQ(config.record, (folder.path() / "show.mkv").string());
+  EXPECT_EQ(config.v4l2_out, "/dev/video10");
   EXPECT_FALSE(config.loop);
   EXPECT_EQ(config.crossfade, 1.5);
   EXPECT_EQ(config.lookahead, 8);
@@ -115,6 +121,9 @@ duration = 12.5
   EXPECT_EQ(config.scenes[1].name, "scene 2");
   EXPECT_EQ(config.scenes[1].style, "mosaic");
   EXPECT_EQ(config.scenes[1].duration, 12.5);
+  EXPECT_EQ(config.scenes[0].camera_size, "1280x720");  // the default
+  EXPECT_EQ(config.scenes[1].camera_size, "640x480");
+  EXPECT_EQ(config.scenes[1].camera_fps, 60.0);
 }
 
 TEST(InstallConfig, TheExampleInDocsIsGood) {
@@ -178,6 +187,8 @@ INSTANTIATE_TEST_SUITE_P(
                   "schedule.days: no days"},
         Malformed{"from at midnight", "[[schedule]]\nfrom = \"24:00\"\nto = \"03:00\"\n", "site.toml:2:",
                   "schedule.from"},
+        Malformed{"camera size", "[[scene]]\ninput = \"v4l2:/dev/video0\"\nduration = 3\ncamera_size = \"hd\"\n",
+                  "site.toml:4:", "scene 1.camera_size"},
         Malformed{"log keep", "[log]\nkeep = 0\n", "site.toml:2:", "log.keep"}),
     [](const testing::TestParamInfo<Malformed>& info) {
       std::string name = info.param.what;
@@ -347,6 +358,33 @@ TEST(Installation, AThreeScenePlaylistSwitchesAtItsFramesAndCrossfades) {
   EXPECT_EQ(checked, 75);
   EXPECT_EQ(result.scene_starts, 8);  // turns begin at 0, 10, ..., 70
   EXPECT_EQ(result.restarts, 0);
+}
+
+TEST(Installation, TheShowIsRecordedAsItIsPresented) {
+  test::TempFolder folder("install-record");
+  InstallOptions options = flat_playlist();
+  options.config.record = (folder.path() / "show.mkv").string();
+  options.frames = 40;
+  const InstallResult result = run_installation(options);
+  ASSERT_EQ(result.exit_code, 0) << result.error;
+  EXPECT_GT(result.recorded, 0);
+  EXPECT_EQ(result.recorded + result.record_dropped, 40);  // offered every frame, never waited for
+  std::string error;
+  auto replay = capture::make_source(options.config.record, {}, error);
+  ASSERT_TRUE(replay) << error;
+  ASSERT_EQ(replay->open(), "");
+  std::int64_t frames = 0;
+  while (replay->next(std::chrono::seconds(1)).status == capture::NextStatus::frame) ++frames;
+  EXPECT_EQ(frames, result.recorded);
+  // A recording that cannot be made is refused at start.
+  options.config.record = "/nonexistent/folder/show.mkv";
+  EXPECT_EQ(run_installation(options).exit_code, 2);
+  // So is a v4l2loopback device that is not there, naming it.
+  options.config.record.clear();
+  options.config.v4l2_out = "/dev/video-cubism-none";
+  const InstallResult missing = run_installation(options);
+  EXPECT_EQ(missing.exit_code, 2);
+  EXPECT_NE(missing.error.find("/dev/video-cubism-none"), std::string::npos) << missing.error;
 }
 
 TEST(Installation, OnceThroughStopsAfterTheLastTurn) {
