@@ -227,7 +227,11 @@ std::string parse_install_config(std::string_view text, std::string_view name, c
     table = nullptr;
     if (const toml::node* node = root.get(key)) {
       table = node->as_table();
-      if (!table) return r.at(node->source(), "[" + std::string(key) + "] must be a table");
+      if (!table) {
+        std::string what = "[";  // (built up, not by operator+: GCC 12 warns of a restrict overlap there)
+        what.append(key).append("] must be a table");
+        return r.at(node->source(), what);
+      }
     }
     return {};
   };
