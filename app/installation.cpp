@@ -223,7 +223,6 @@ class Scene {
     options.input = config_.input;
     options.style = config_.style;
     options.style_b = config_.style_b;
-    options.sets = config_.sets;
     options.lookahead = install_.lookahead;
     options.past = install_.past;
     options.width = install_.width;
@@ -248,7 +247,7 @@ class Scene {
     if (std::string error = prepare(options, paced_, *p_, std::move(shared)); !error.empty()) return error;
     controls_ = std::make_unique<Controls>(p_->params, 16);  // no devices: presets and LFOs only
     if (std::string error = prepare_controls(options, *controls_); !error.empty()) return error;
-    // The preset first, then the scene's own `set` over it.
+    // The preset first, then the scene's own `set` over it (checked with the config).
     for (const std::string& assignment : config_.sets) p_->params.set_text(assignment);
     engine_ = std::make_unique<live::Engine>(std::move(p_->source), p_->style_pointers, p_->style_index, p_->params,
                                              engine_options_for(options, *p_));
@@ -358,22 +357,6 @@ class RetryPacing {
   double started_at_ = 0.0;
 };
 
-void copy_picture(const render::RenderTarget& from, render::RenderTarget& to) {
-  glBindFramebuffer(GL_READ_FRAMEBUFFER, from.framebuffer());
-  glBindFramebuffer(GL_DRAW_FRAMEBUFFER, to.framebuffer());
-  glBlitFramebuffer(0, 0, from.width(), from.height(), 0, 0, to.width(), to.height(), GL_COLOR_BUFFER_BIT, GL_LINEAR);
-  glBindFramebuffer(GL_FRAMEBUFFER, 0);
-  to.invalidate();
-}
-
-void clear_picture(render::RenderTarget& target) {
-  glBindFramebuffer(GL_FRAMEBUFFER, target.framebuffer());
-  glClearColor(0, 0, 0, 1);
-  glClear(GL_COLOR_BUFFER_BIT);
-  glBindFramebuffer(GL_FRAMEBUFFER, 0);
-  target.invalidate();
-}
-
 std::tm system_local_time() {
   const std::time_t now = std::time(nullptr);
   std::tm local{};
@@ -410,10 +393,8 @@ InstallResult run_installation(const InstallOptions& options, const std::functio
   render::WindowContext* window = opened.window;
   GpuTools tools(options.shader_dir);
   // `shown`: the scenes' picture, held while none draws; `faded`: it under the schedule's fade.
-  render::RenderTarget shown(config.width, config.height), faded(config.width, config.height),
-      black(config.width, config.height);
-  clear_picture(shown);
-  clear_picture(black);
+  render::RenderTarget shown(config.width, config.height), faded(config.width, config.height);
+  shown.clear();
   // What the watch reads of a scene's picture: it, scaled down to 160 wide.
   render::RenderTarget watched(160, std::max(16, config.height * 160 / config.width));
   std::unique_ptr<render::Output> output;
@@ -491,23 +472,22 @@ InstallResult run_installation(const InstallOptions& options, const std::functio
   // The picture presented last: a scene's own (no copy a frame), or `shown`
   // holding the last one of a scene since dropped.
   render::RenderTarget* last_shown = &shown;
+  // A scene about to go: if its picture is the one shown, `shown` holds a copy.
+  auto hold_picture_of = [&](Scene& scene) {
+    if (scene.picture() != last_shown) return;
+    scene.picture()->copy_to(shown);
+    last_shown = &shown;
+  };
   auto drop = [&](std::unique_ptr<Scene>& scene) {
-    if (scene && scene->picture() == last_shown) {
-      copy_picture(*scene->picture(), shown);
-      last_shown = &shown;
-    }
     if (!scene) return;
+    hold_picture_of(*scene);
     scene->release_gl(gpu_pool);
     reaper.take(std::move(scene));
   };
-
   // The same, destroyed here and now (its input closed when this returns, unless another scene shares it).
   auto drop_now = [&](std::unique_ptr<Scene>& scene) {
     if (!scene) return;
-    if (scene->picture() == last_shown) {
-      copy_picture(*scene->picture(), shown);
-      last_shown = &shown;
-    }
+    hold_picture_of(*scene);
     scene->release_gl(gpu_pool);
     scene.reset();
   };
@@ -586,7 +566,7 @@ InstallResult run_installation(const InstallOptions& options, const std::functio
       playing = false;
       drop(current);
       drop(incoming);
-      clear_picture(shown);
+      shown.clear();
     }
 
     // Scenes that cannot be closed (an input that hangs in the driver) pile
@@ -662,7 +642,7 @@ InstallResult run_installation(const InstallOptions& options, const std::functio
         input_seen = frames_in;
         if (sample.has_picture) {
           // Read back small: the output's read back whole would stall the frame loop.
-          copy_picture(*current->picture(), watched);
+          current->picture()->copy_to(watched);
           const PictureSummary picture = summarise_picture(watched.read_back().rgb, 1);
           const PictureSummary input = current->input_summary();
           sample.picture_checksum = picture.checksum;
@@ -680,8 +660,8 @@ InstallResult run_installation(const InstallOptions& options, const std::functio
     }
     render::RenderTarget* picture = last_shown;
     if (master < 1.0f) {
-      copy_picture(*last_shown, faded);
-      tools.compositor.lay_over(black, 1.0f - master, faded);
+      faded.clear();
+      tools.compositor.lay_over(*last_shown, master, faded);
       picture = &faded;
     }
     output->present(*picture);

@@ -183,10 +183,8 @@ std::optional<std::size_t> Mixer::update(std::int64_t now_ns, const live::ParamS
 
 void Mixer::release_freeze(std::int64_t now_ns) {
   if (mix_.freeze_release <= 0) return;  // the mix as the last frame read it
-  const render::RenderTarget& held = ensure(held_);  // made first: making it binds its own framebuffers
-  glBindFramebuffer(GL_READ_FRAMEBUFFER, gpu_.target.framebuffer());
-  glBindFramebuffer(GL_DRAW_FRAMEBUFFER, held.framebuffer());
-  glBlitFramebuffer(0, 0, p_.width, p_.height, 0, 0, p_.width, p_.height, GL_COLOR_BUFFER_BIT, GL_NEAREST);
+  render::RenderTarget& held = ensure(held_);  // made first: making it binds its own framebuffers
+  gpu_.target.copy_to(held);
   held_since_ns_ = now_ns;
 }
 

@@ -695,9 +695,7 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
 
     update_messages(!t);
     if (!t) {
-      glBindFramebuffer(GL_FRAMEBUFFER, gpu.target.framebuffer());
-      glClearColor(0, 0, 0, 1);
-      glClear(GL_COLOR_BUFFER_BIT);
+      gpu.target.clear();
       if (window) output->present(gpu.target);
       continue;
     }

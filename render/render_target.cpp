@@ -69,6 +69,22 @@ const capture::PixelBuffer& RenderTarget::read_back() {
   return pixels_;
 }
 
+void RenderTarget::clear() {
+  glBindFramebuffer(GL_FRAMEBUFFER, framebuffer_);
+  glClearColor(0, 0, 0, 1);
+  glClear(GL_COLOR_BUFFER_BIT);
+  glBindFramebuffer(GL_FRAMEBUFFER, 0);
+  invalidate();
+}
+
+void RenderTarget::copy_to(RenderTarget& into) const {
+  glBindFramebuffer(GL_READ_FRAMEBUFFER, framebuffer_);
+  glBindFramebuffer(GL_DRAW_FRAMEBUFFER, into.framebuffer_);
+  glBlitFramebuffer(0, 0, width_, height_, 0, 0, into.width_, into.height_, GL_COLOR_BUFFER_BIT, GL_LINEAR);
+  glBindFramebuffer(GL_FRAMEBUFFER, 0);
+  into.invalidate();
+}
+
 Letterbox letterbox(int window_width, int window_height, int width, int height) {
   const double scale = std::min(static_cast<double>(window_width) / width, static_cast<double>(window_height) / height);
   const int w = static_cast<int>(width * scale), h = static_cast<int>(height * scale);

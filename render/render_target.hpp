@@ -38,6 +38,11 @@ class RenderTarget {
   const capture::PixelBuffer& read_back();
   void invalidate() { read_back_valid_ = false; }
 
+  // Fills the picture with opaque black.
+  void clear();
+  // Copies the picture into `into`, scaled to its size (linear filtering).
+  void copy_to(RenderTarget& into) const;
+
   // Draws the contents into the window's framebuffer (0), letterboxed to keep the aspect ratio.
   void blit_to_window(int window_width, int window_height) const;
 
