@@ -242,10 +242,7 @@ void Engine::catch_up_layer(std::size_t index) {
     const std::int64_t oldest = cube_.oldest();
     bool missing = false;
     for (std::int64_t n = oldest; n <= newest; ++n) {
-      const AnalysisNeeds& had = cube_.slot(n).analysis.computed;
-      missing |= (needs.flow && !had.flow) || (needs.gradient && !had.gradient) ||
-                 (needs.importance && !had.importance) || (needs.colour_sums && !had.colour_sums) ||
-                 (needs.lowpass && !had.lowpass);
+      missing |= !cube_.slot(n).analysis.computed.covers(needs);
     }
     if (missing) {
       const AnalysisSettings settings = analysis_ids_.read(ingest_params_);

@@ -85,6 +85,11 @@ AnalysisNeeds& AnalysisNeeds::operator|=(const AnalysisNeeds& other) {
   return *this;
 }
 
+bool AnalysisNeeds::covers(const AnalysisNeeds& wanted) const {
+  return (flow || !wanted.flow) && (gradient || !wanted.gradient) && (importance || !wanted.importance) &&
+         (colour_sums || !wanted.colour_sums) && (lowpass || !wanted.lowpass);
+}
+
 namespace {
 
 // The four neighbours of (x, y) and their weights, clamped to the frame.

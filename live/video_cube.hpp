@@ -26,6 +26,8 @@ struct AnalysisNeeds {
   bool colour_sums = false;  // the colour summed-area table
   bool lowpass = false;      // low-pass colour
   AnalysisNeeds& operator|=(const AnalysisNeeds& other);
+  // Whether every field `wanted` asks for is here (a slot analysed with these needs serves `wanted`).
+  bool covers(const AnalysisNeeds& wanted) const;
   bool any() const { return flow || gradient || importance || colour_sums || lowpass; }
   static AnalysisNeeds all() { return {true, true, true, true, true}; }
 };
