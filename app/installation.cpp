@@ -15,7 +15,9 @@
 
 #include "app/controls.hpp"
 #include "app/output_health.hpp"
+#include "app/frame_loop.hpp"
 #include "app/pipeline.hpp"
+#include "app/show_outputs.hpp"
 #include "app/watchdog.hpp"
 #include "capture/shared_source.hpp"
 #include "controllers/keyboard.hpp"
@@ -103,20 +105,72 @@ class SharedInputs {
   std::map<std::string, std::weak_ptr<capture::SourceHub>> hubs_;  // one entry a URI ever shown
 };
 
-// One scene running: its input, styles, controls (its preset and `set`),
-// engine, cube on the GPU and picture. Made when its turn nears, dropped
-// when its turn (and the crossfade out of it) ends or it is restarted.
-class Scene {
+// A scene's clock in an installation: paced, the live clock (the scene's
+// engine runs on its threads); unpaced, render's, the scene stepped frame
+// for frame with its input. It presents nothing itself: the installation
+// lays the scenes' pictures over each other and presents that.
+class TurnDriver final : public ShowDriver {
+ public:
+  TurnDriver(Scene& scene, const InstallConfig& install, bool paced)
+      : scene_(scene), engine_(scene.engine()), paced_(paced) {
+    const double input_fps = scene.prepared().info.fps;
+    if (paced) live_clock_.emplace(install.lookahead, install.past, input_fps);
+    else render_clock_.emplace(input_fps, install.fps, install.lookahead);
+  }
+  // The seconds since the frame before, for the live clock.
+  void set_elapsed(double seconds) { elapsed_ = seconds; }
+
+  bool before_frame(std::int64_t) override { return true; }
+  FrameTime time_of(std::int64_t) override {
+    std::optional<double> t;
+    std::int64_t now_ns = 0;
+    if (paced_) {
+      const std::int64_t last = engine_.ended() ? engine_.last_frame() : -1;
+      t = live_clock_->next(engine_.cube().newest(), elapsed_, last);
+      now_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now().time_since_epoch()).count();
+    } else {
+      const double at = render_clock_->time_of(k_++);
+      engine_.step_until(render_clock_->ingest_target(at, engine_.last_frame()));
+      if (!engine_.ended()) t = at;
+      now_ns = static_cast<std::int64_t>(at / scene_.prepared().info.fps * 1e9);  // render's clock: t at the input's rate
+    }
+    if (!t || engine_.cube().newest() < 0) return {FrameTime::Kind::wait};
+    return {FrameTime::Kind::show, *t, now_ns, scene_.controls().router().tempo().beats_at(now_ns)};
+  }
+  Failure present(std::int64_t, const FrameTime&) override { return {}; }
+  bool presented(std::int64_t, const FrameTime&) override {
+    drew_ = true;
+    return true;
+  }
+  // Whether the frame run last drew a picture (else the scene had no time to show).
+  bool take_drew() { return std::exchange(drew_, false); }
+
+ private:
+  Scene& scene_;
+  live::Engine& engine_;
+  bool paced_;
+  std::optional<live::LiveClock> live_clock_;
+  std::optional<live::RenderClock> render_clock_;
+  double elapsed_ = 0.0;
+  std::int64_t k_ = 0;
+  bool drew_ = false;
+};
+
+// One scene of the playlist running: a Scene (its input, styles, controls
+// (its preset and `set`), engine, cube on the GPU and picture), opened when
+// its turn nears, dropped when its turn (and the crossfade out of it) ends
+// or it is restarted.
+class PlaylistScene {
  public:
   // `fresh_input`: a shared input is opened anew, not joined (a restart).
-  Scene(const SceneConfig& config, const InstallConfig& install, bool paced, SharedInputs& inputs, bool fresh_input)
+  PlaylistScene(const SceneConfig& config, const InstallConfig& install, bool paced, SharedInputs& inputs,
+                bool fresh_input)
       : config_(config), install_(install), paced_(paced), inputs_(inputs), fresh_input_(fresh_input) {}
-  ~Scene() {
+  ~PlaylistScene() {
     if (opening_.valid()) opening_.wait();
-    if (engine_) engine_->stop();
   }
-  Scene(const Scene&) = delete;
-  Scene& operator=(const Scene&) = delete;
+  PlaylistScene(const PlaylistScene&) = delete;
+  PlaylistScene& operator=(const PlaylistScene&) = delete;
 
   // Begins opening the input and building the styles and the engine:
   // paced, on a thread of its own (a file or a camera takes tens of
@@ -130,46 +184,26 @@ class Scene {
   // GL thread: whether the scene is open, its GL side built (here, the
   // first time). False while it opens, or if opening failed (failure()).
   bool ready(GpuPool& pool) {
-    if (mixer_) return true;
+    if (driver_) return true;
     if (opening_.valid()) {
       if (opening_.wait_for(std::chrono::seconds(0)) != std::future_status::ready) return false;
       error_ = opening_.get();
     }
     if (!error_.empty()) return false;
-    gpu_ = pool.take(p_->info.width, p_->info.height, static_cast<int>(engine_->cube().capacity()));
-    mixer_ = std::make_unique<Mixer>(*engine_, *gpu_, *p_);
-    if (paced_) live_clock_.emplace(install_.lookahead, install_.past, p_->info.fps);
-    else render_clock_.emplace(p_->info.fps, install_.fps, install_.lookahead);
+    const capture::SourceInfo& info = scene_->prepared().info;
+    scene_->attach_gpu(pool.take(info.width, info.height, static_cast<int>(scene_->engine().cube().capacity())));
+    driver_ = std::make_unique<TurnDriver>(*scene_, install_, paced_);
     just_ready_ = true;
     return true;
   }
 
-  // One output frame, `elapsed` seconds after the last: slices and draws
-  // into picture() if the scene has a time to show. Returns whether it drew.
+  // One output frame, `elapsed` seconds after the last: the frame loop's
+  // steps, into picture(), if the scene has a time to show. Returns whether it drew.
   bool advance(double elapsed) {
-    std::optional<double> t;
-    std::int64_t now_ns = 0;
-    if (paced_) {
-      gpu_->sync(*engine_, true);
-      const std::int64_t last = engine_->ended() ? engine_->last_frame() : -1;
-      t = live_clock_->next(engine_->cube().newest(), elapsed, last);
-      now_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now().time_since_epoch()).count();
-    } else {
-      const double at = render_clock_->time_of(k_++);
-      engine_->step_until(render_clock_->ingest_target(at, engine_->last_frame()));
-      if (!engine_->ended()) t = at;
-      gpu_->sync(*engine_, false);
-      now_ns = static_cast<std::int64_t>(at / p_->info.fps * 1e9);  // render's clock: t at the input's rate
-    }
-    if (!t || engine_->cube().newest() < 0) return false;
-    controls_->before_slice(*t, now_ns);
-    p_->params.apply_posted();
-    p_->params.snapshot(snapshot_);
-    engine_->publish_params(snapshot_);
-    mixer_->update(now_ns, snapshot_);
-    mixer_->slice(*t, controls_->router().tempo().beats_at(now_ns), snapshot_, engine_->times(), drawn_);
-    mixer_->draw();
-    return true;
+    driver_->set_elapsed(elapsed);
+    Failure unused;
+    run_frame(*scene_, *driver_, paced_, k_++, unused);
+    return driver_->take_drew();
   }
 
   // True once, the first time after ready() has become true.
@@ -178,33 +212,38 @@ class Scene {
   // Paced, before its turn: uploads the frames that arrived, so the first
   // frame it draws does not upload its whole look-ahead at once.
   void keep_up() {
-    if (mixer_ && paced_) gpu_->sync(*engine_, true);
+    if (driver_ && paced_) scene_->upload(true);
   }
 
   // GL thread: hands the GL side back to `pool`, so the rest may be destroyed on any thread.
   void release_gl(GpuPool& pool) {
-    mixer_.reset();
-    if (gpu_) pool.give(std::move(gpu_));
+    driver_.reset();
+    if (scene_ && scene_->attached()) pool.give(scene_->detach_gpu());
   }
 
   // The picture drawn last; nullptr until ready().
-  render::RenderTarget* picture() { return gpu_ ? &gpu_->target : nullptr; }
+  render::RenderTarget* picture() { return scene_ && scene_->attached() ? &scene_->picture() : nullptr; }
   // Why the scene could not open, or why its input stopped (a file loops,
   // so any end is a failure); empty while it opens or runs.
   std::string failure() const {
     if (opening_.valid()) return {};
     if (!error_.empty()) return error_;
-    if (!engine_->ended()) return {};
-    return engine_->error().empty() ? "the input ended" : engine_->error();
+    const live::Engine& engine = scene_->engine();
+    if (!engine.ended()) return {};
+    return engine.error().empty() ? "the input ended" : engine.error();
   }
-  std::int64_t frames_in() const { return engine_->frames_in(); }
+  std::int64_t frames_in() const { return scene_->engine().frames_in(); }
   // The newest input frame, as the watch reads it.
   PictureSummary input_summary() const {
-    const capture::Frame frame = engine_->cube().frame(engine_->cube().newest());
+    const live::VideoCube& cube = scene_->engine().cube();
+    const capture::Frame frame = cube.frame(cube.newest());
     if (!frame.valid()) return {};
     return summarise_picture(frame.pixels->rgb);
   }
-  bool master_on() const { return p_->mix_ids.master < 0 || snapshot_.real(p_->mix_ids.master) > 0.0f; }
+  bool master_on() const {
+    const Prepared& p = scene_->prepared();
+    return p.mix_ids.master < 0 || scene_->snapshot().real(p.mix_ids.master) > 0.0f;
+  }
 
  private:
   // open_input, whatever it throws turned into what it says.
@@ -243,16 +282,19 @@ class Scene {
       camera.fps = config_.camera_fps;
       if (shared = inputs_.view(config_.input, camera, fresh_input_, error); !shared) return error;
     }
-    p_ = std::make_unique<Prepared>();
-    if (std::string error = prepare(options, paced_, *p_, std::move(shared)); !error.empty()) return error;
-    controls_ = std::make_unique<Controls>(p_->params, 16);  // no devices: presets and LFOs only
-    if (std::string error = prepare_controls(options, *controls_); !error.empty()) return error;
-    // The preset first, then the scene's own `set` over it (checked with the config).
-    for (const std::string& assignment : config_.sets) p_->params.set_text(assignment);
-    engine_ = std::make_unique<live::Engine>(std::move(p_->source), p_->style_pointers, p_->style_index, p_->params,
-                                             engine_options_for(options, *p_));
-    prepare_engine(*engine_, *p_);
-    if (paced_) engine_->start();
+    // No devices: presets and LFOs only; the preset first, then the scene's own `set` over it (checked with the config).
+    SceneOrFailure made = make_scene(
+        options, paced_,
+        [&](Prepared& p, Controls& controls) {
+          Failure failure = Failure::of(FailureKind::bad_input, prepare_controls(options, controls));
+          if (!failure)
+            for (const std::string& assignment : config_.sets) p.params.set_text(assignment);
+          return failure;
+        },
+        16, std::move(shared));
+    if (made.failure) return made.failure.message;
+    scene_ = std::move(made.scene);
+    if (paced_) scene_->start();
     live::log_debug(config_.name + ": " + config_.input + " opened in " +
                     std::to_string(std::chrono::duration<double, std::milli>(Clock::now() - began).count()) + " ms");
     return {};
@@ -265,23 +307,16 @@ class Scene {
   bool fresh_input_;
   std::string error_;  // why opening failed
   bool just_ready_ = false;
-  std::unique_ptr<Prepared> p_;
-  std::unique_ptr<Controls> controls_;
-  std::unique_ptr<live::Engine> engine_;
-  std::unique_ptr<Gpu> gpu_;
-  std::unique_ptr<Mixer> mixer_;
-  std::optional<live::LiveClock> live_clock_;
-  std::optional<live::RenderClock> render_clock_;
+  std::unique_ptr<Scene> scene_;
+  std::unique_ptr<TurnDriver> driver_;  // once ready: the scene's clock
   std::int64_t k_ = 0;
-  live::ParamSnapshot snapshot_;
-  DrawnCounts drawn_;
   std::future<std::string> opening_;  // paced: the thread opening the scene, until ready() takes its word
 };
 
 // Destroys the scenes handed to it on a thread of its own: stopping a
 // scene's engine waits for its capture thread (up to a frame of its input),
 // and freeing its styles and cube takes more, which the frame loop cannot
-// spare. The scenes come without their GL side (Scene::release_gl).
+// spare. The scenes come without their GL side (PlaylistScene::release_gl).
 class SceneReaper {
  public:
   SceneReaper() : thread_([this] { run(); }) {}
@@ -302,7 +337,7 @@ class SceneReaper {
     return scenes_.size() + (busy_ ? 1 : 0);
   }
 
-  void take(std::unique_ptr<Scene> scene) {
+  void take(std::unique_ptr<PlaylistScene> scene) {
     {
       std::lock_guard lock(mutex_);
       scenes_.push_back(std::move(scene));
@@ -316,7 +351,7 @@ class SceneReaper {
     while (true) {
       wake_.wait(lock, [&] { return quit_ || !scenes_.empty(); });
       if (scenes_.empty()) return;  // quit, and nothing left
-      std::unique_ptr<Scene> scene = std::move(scenes_.back());
+      std::unique_ptr<PlaylistScene> scene = std::move(scenes_.back());
       scenes_.pop_back();
       busy_ = true;
       lock.unlock();
@@ -328,7 +363,7 @@ class SceneReaper {
 
   std::mutex mutex_;
   std::condition_variable wake_;
-  std::vector<std::unique_ptr<Scene>> scenes_;
+  std::vector<std::unique_ptr<PlaylistScene>> scenes_;
   bool quit_ = false, busy_ = false;
   std::thread thread_;
 };
@@ -364,339 +399,438 @@ std::tm system_local_time() {
   return local;
 }
 
+// The installation's run: its one GL context and outputs, the playlist's
+// two scenes (the one whose turn it is and the one fading in), the schedule,
+// the watch. Each frame is the steps of frame(), in order.
+class Installation {
+ public:
+  Installation(const InstallOptions& options, const std::function<void(InstallFrame&)>& on_frame)
+      : options_(options),
+        config_(options.config),
+        on_frame_(on_frame),
+        health_({config_.absent_seconds, config_.stuck_seconds, config_.black_seconds, config_.silent_seconds}),
+        local_time_(options.local_time ? options.local_time : std::function<std::tm()>(system_local_time)),
+        pacer_(config_.fps),
+        watchdog_(config_.heartbeat) {}
+
+  // Before the first frame: the GL context, the pictures, the outputs, the
+  // playlist in frames. A failure here is the installation's status.
+  Failure open();
+  // Every frame until the end (quit, once through, the frame count) or a failure.
+  InstallResult run();
+
+ private:
+  int scene_count() const { return static_cast<int>(config_.scenes.size()); }
+  const SceneConfig& scene_config(int index) const { return config_.scenes[static_cast<std::size_t>(index)]; }
+  // The scene after scene i; -1 after the last without loop, or when a loop has only the one scene (it runs on).
+  int next_index(int i) const { return i + 1 < scene_count() ? i + 1 : (config_.loop && scene_count() > 1 ? 0 : -1); }
+  bool retry_due(int index) const { return now_ >= retry_at_[static_cast<std::size_t>(index)]; }
+  // "scene 2", or "scene 2 (street)" where the config names it.
+  std::string label(int index) const;
+
+  // The steps of a frame. False: the show is over.
+  bool frame(std::int64_t k);
+  void poll_window();
+  void follow_schedule();
+  void take_turns();
+  void restart_failed();
+  void draw_scenes(InstallFrame& report);
+  void watch();
+  void present(std::int64_t k, InstallFrame& report);
+
+  std::unique_ptr<PlaylistScene> open_scene(int index, const char* why);
+  // A scene that failed (`why`): dropped, its picture held, and started again at once or when its retry is due.
+  void restart(std::unique_ptr<PlaylistScene>& scene, int index, const std::string& why);
+  // A scene about to go: if its picture is the one shown, `shown_` holds a copy.
+  void hold_picture_of(PlaylistScene& scene);
+  // Dropped: destroyed on the reaper's thread, or here and now (its input closed when this returns, unless shared).
+  void drop(std::unique_ptr<PlaylistScene>& scene);
+  void drop_now(std::unique_ptr<PlaylistScene>& scene);
+  // The watch begins again on a scene (started, restarted, its turn, first ready).
+  void watch_from(double at);
+
+  static constexpr std::size_t kMostUnclosed = 8;
+
+  const InstallOptions& options_;
+  const InstallConfig& config_;
+  const std::function<void(InstallFrame&)>& on_frame_;
+  InstallResult result_;
+  OutputHealth health_;
+  std::function<std::tm()> local_time_;
+  FramePacer pacer_;
+  Watchdog watchdog_;
+
+  // GL thread, in this order: made first, destroyed last.
+  std::unique_ptr<render::GlContext> context_;
+  render::WindowContext* window_ = nullptr;
+  std::unique_ptr<GpuTools> tools_;
+  // `shown_`: the scenes' picture, held while none draws; `faded_`: it under the schedule's fade;
+  // `watched_`: what the watch reads of a scene's picture, scaled down to 160 wide.
+  std::unique_ptr<render::RenderTarget> shown_, faded_, watched_;
+  ShowOutputs outputs_;
+  std::unique_ptr<GpuPool> gpu_pool_;
+  SharedInputs inputs_;  // outlives the scenes: its hubs are theirs
+  std::unique_ptr<PlaylistScene> current_, incoming_;
+  SceneReaper reaper_;   // destroyed first: the scenes handed to it go before the rest
+
+  // The playlist in output frames.
+  std::vector<std::int64_t> duration_;
+  std::int64_t crossfade_ = 0, preroll_ = 0;
+  int current_index_ = 0, upcoming_ = -1;
+  std::int64_t playlist_k_ = 0;   // frames since the playlist (re)started
+  std::int64_t current_end_ = 0;  // the playlist frame the next scene's turn begins
+  bool playing_ = false;          // the playlist has started (the schedule is open, or closing)
+  bool fading_ = false;           // the incoming scene fades in this frame
+  bool open_ = false;             // the schedule is open
+  float master_ = 1.0f;
+  bool quit_ = false;
+  double now_ = 0.0, elapsed_ = 0.0;  // the installation's clock: the wall clock's seconds paced, the frames' unpaced
+  // Each scene's retries: when a failed one is tried again, and how soon.
+  std::vector<double> retry_at_;
+  std::vector<RetryPacing> retry_pacing_;
+  render::RenderTarget* last_shown_ = nullptr;  // a scene's own picture (no copy a frame), or shown_
+  Clock::time_point start_ = Clock::now(), next_schedule_check_ = Clock::now();
+  double next_look_ = 0.0;
+  bool drew_since_look_ = false;
+  std::int64_t input_seen_ = -1;
+};
+
+std::string Installation::label(int index) const {
+  const std::string number = "scene " + std::to_string(index + 1);
+  const std::string& name = scene_config(index).name;
+  return name == number ? number : number + " (" + name + ")";
+}
+
+Failure Installation::open() {
+  render::WindowOptions window_options;
+  window_options.width = config_.width;
+  window_options.height = config_.height;
+  window_options.fullscreen = config_.fullscreen;
+  window_options.monitor = config_.monitor;
+  window_options.title = "Cubism installation";
+  OpenedContext opened = open_context(options_.window, window_options);
+  if (!opened.context) return opened.failure;
+  context_ = std::move(opened.context);
+  window_ = opened.window;
+  tools_ = std::make_unique<GpuTools>(options_.shader_dir);
+  shown_ = std::make_unique<render::RenderTarget>(config_.width, config_.height);
+  faded_ = std::make_unique<render::RenderTarget>(config_.width, config_.height);
+  watched_ = std::make_unique<render::RenderTarget>(160, std::max(16, config_.height * 160 / config_.width));
+  shown_->clear();
+  last_shown_ = shown_.get();
+  gpu_pool_ = std::make_unique<GpuPool>(*tools_, config_.width, config_.height);
+  if (window_) outputs_.show_in(*window_);
+  // Also to a v4l2loopback device, and recorded, as `live --v4l2-out` and `--record-output`.
+  if (!config_.v4l2_out.empty())
+    if (Failure failure = outputs_.loop_back(config_.v4l2_out, config_.width, config_.height)) return failure;
+  if (!config_.record.empty())
+    if (Failure failure = outputs_.record(config_.record, config_.width, config_.height, config_.fps)) return failure;
+
+  const int n = scene_count();
+  for (int i = 0; i < n; ++i)
+    duration_.push_back(std::max<std::int64_t>(1, std::llround(scene_config(i).duration * config_.fps)));
+  const std::int64_t shortest = *std::min_element(duration_.begin(), duration_.end());
+  crossfade_ = std::clamp<std::int64_t>(std::llround(config_.crossfade * config_.fps), 0, shortest - 1);
+  // Paced, a scene opens a second before its turn: its look-ahead fills meanwhile.
+  preroll_ = options_.paced ? std::llround(config_.fps) : 0;
+  retry_at_.assign(static_cast<std::size_t>(n), -1.0);
+  retry_pacing_.assign(static_cast<std::size_t>(n), RetryPacing(config_.absent_seconds));
+  open_ = schedule_open(config_.schedule, local_time_());
+  master_ = open_ ? 1.0f : 0.0f;
+  live::log_warning("installation: " + std::to_string(n) + " scenes, " + std::to_string(config_.width) + "x" +
+                    std::to_string(config_.height) + " at " + std::to_string(static_cast<int>(config_.fps)) + " fps, " +
+                    (config_.loop ? "looped" : "once") + (config_.schedule.empty() ? "" : ", on a schedule") + ", " +
+                    context_->describe());
+  start_ = next_schedule_check_ = Clock::now();
+  return {};
+}
+
+InstallResult Installation::run() {
+  std::int64_t unsaid = 0;
+  Clock::time_point next_said{};
+  for (std::int64_t k = 0; !quit_ && (options_.frames < 0 || k < options_.frames); ++k) {
+    try {
+      if (!frame(k)) break;
+    } catch (const std::exception& e) {  // one clear line, at most a second; the last picture holds
+      if (Clock::now() >= next_said) {
+        live::log_error("frame " + std::to_string(k) + ": " + e.what() + " (the show goes on" +
+                        (unsaid > 0 ? "; " + std::to_string(unsaid) + " more since)" : ")"));
+        next_said = Clock::now() + std::chrono::seconds(1);
+        unsaid = 0;
+      } else {
+        ++unsaid;
+      }
+    }
+  }
+  outputs_.finish();
+  const OutputCounts counts = outputs_.counts();
+  result_.recorded = counts.recorded;
+  result_.record_dropped = counts.record_dropped;
+  result_.v4l2_written = counts.v4l2_written;
+  result_.v4l2_dropped = counts.v4l2_dropped;
+  result_.missed_deadlines = pacer_.missed();
+  live::log_warning("installation: stopped after " + std::to_string(result_.frames_out) + " frames, " +
+                    std::to_string(result_.scene_starts) + " scene turns, " + std::to_string(result_.restarts) +
+                    " restarts, " + std::to_string(result_.missed_deadlines) + " missed deadlines");
+  return result_;
+}
+
+bool Installation::frame(std::int64_t k) {
+  poll_window();
+  elapsed_ = options_.paced ? pacer_.wait() : 1.0 / config_.fps;
+  now_ = options_.paced ? std::chrono::duration<double>(Clock::now() - start_).count()
+                        : static_cast<double>(k) / config_.fps;
+  follow_schedule();
+  // Scenes that cannot be closed (an input that hangs in the driver) pile
+  // up: past a few, the installation stops for its supervisor to start
+  // the process again (docs/cubism.service).
+  if (reaper_.waiting() > kMostUnclosed) {
+    result_.exit_code = 1;
+    result_.error = std::to_string(reaper_.waiting()) + " scenes could not be closed (an input hangs): stopping";
+    live::log_error(result_.error);
+    return false;
+  }
+  InstallFrame report;
+  report.k = k;
+  if (playing_) {
+    upcoming_ = next_index(current_index_);
+    if (!config_.loop && upcoming_ < 0 && playlist_k_ >= current_end_) return false;  // once through: the last turn is over
+    take_turns();
+    restart_failed();
+    draw_scenes(report);
+    watch();
+    ++playlist_k_;
+  }
+  present(k, report);
+  return true;
+}
+
+void Installation::poll_window() {
+  if (!window_) return;
+  window_->poll();
+  for (int key : window_->keys_pressed()) {
+    const controllers::KeyAction action = controllers::action_for_key(key).action;
+    if (action == controllers::KeyAction::quit) quit_ = true;
+    if (action == controllers::KeyAction::toggle_fullscreen) window_->set_fullscreen(!window_->fullscreen());
+  }
+  if (window_->should_close()) quit_ = true;
+}
+
+// The schedule's window, its fade, and the playlist begun or closed with it.
+void Installation::follow_schedule() {
+  if (!options_.paced || Clock::now() >= next_schedule_check_) {
+    const bool was_open = open_;
+    open_ = schedule_open(config_.schedule, local_time_());
+    if (open_ != was_open) live::log_warning(open_ ? "schedule: open, the show begins" : "schedule: closed, the show fades out");
+    next_schedule_check_ = Clock::now() + std::chrono::seconds(1);
+  }
+  const float master_step = crossfade_ > 0 ? 1.0f / static_cast<float>(crossfade_) : 1.0f;
+  master_ = std::clamp(master_ + (open_ ? master_step : -master_step), 0.0f, 1.0f);
+  if (open_ && !playing_) {  // the playlist begins (again) from its first scene
+    playing_ = true;
+    playlist_k_ = 0;
+    current_index_ = 0;
+    current_end_ = duration_[0];
+    current_ = open_scene(0, "starting");
+    ++result_.scene_starts;
+    watch_from(now_);
+  }
+  if (!open_ && master_ <= 0.0f && playing_) {  // closed and faded out: the scenes let go of their inputs
+    playing_ = false;
+    drop(current_);
+    drop(incoming_);
+    shown_->clear();
+  }
+}
+
+// The turns: the next scene opens `preroll_` frames before its turn and
+// fades in over `crossfade_` frames from it; then it is the current one.
+void Installation::take_turns() {
+  if (upcoming_ >= 0 && !incoming_ && playlist_k_ >= current_end_ - preroll_ && retry_due(upcoming_))
+    incoming_ = open_scene(upcoming_, "opening");
+  if (upcoming_ >= 0 && playlist_k_ >= current_end_ + crossfade_) {  // the turn passes to the next scene
+    drop(current_);
+    current_ = std::move(incoming_);
+    current_index_ = upcoming_;
+    current_end_ += duration_[static_cast<std::size_t>(upcoming_)];
+    ++result_.scene_starts;
+    watch_from(now_);
+    upcoming_ = next_index(current_index_);
+    // (a scene that could not start is tried again below, when its retry is due)
+  }
+  fading_ = upcoming_ >= 0 && playlist_k_ >= current_end_ && crossfade_ > 0;
+}
+
+// A scene whose input failed, or that could not start, is started again.
+void Installation::restart_failed() {
+  for (std::unique_ptr<PlaylistScene>* scene : {&current_, &incoming_}) {
+    const int index = scene == &current_ ? current_index_ : upcoming_;
+    if (index < 0 || (scene == &incoming_ && !*scene)) continue;
+    if (*scene) {
+      if (std::string failed = (*scene)->failure(); !failed.empty()) {
+        restart(*scene, index, failed);
+        if (scene == &current_) watch_from(now_);
+      }
+    } else if (scene == &current_ && retry_due(index)) {
+      *scene = open_scene(index, "restarted");
+      watch_from(now_);
+    }
+  }
+}
+
+void Installation::draw_scenes(InstallFrame& report) {
+  GpuPool& pool = *gpu_pool_;
+  const bool drew_current = current_ && current_->ready(pool) && current_->advance(elapsed_);
+  const bool drew_incoming = fading_ && incoming_ && incoming_->ready(pool) && incoming_->advance(elapsed_);
+  if (!fading_ && incoming_ && incoming_->ready(pool)) incoming_->keep_up();
+  const float fade = fading_ ? static_cast<float>(playlist_k_ - current_end_ + 1) / static_cast<float>(crossfade_ + 1)
+                             : 0.0f;
+  if (drew_current && drew_incoming) tools_->compositor.lay_over(*incoming_->picture(), fade, *current_->picture());
+  if (drew_current) last_shown_ = current_->picture();
+  else if (drew_incoming) last_shown_ = incoming_->picture();  // the outgoing one is gone: the incoming alone
+  drew_since_look_ = drew_since_look_ || drew_current;
+  report.scene = current_index_;
+  report.incoming = fading_ ? upcoming_ : -1;
+  report.fade = fading_ && drew_incoming ? fade : 0.0f;
+}
+
+// The watch, a few times a second, on the scene whose turn it is (not while
+// it fades). A scene still opening counts as one without a picture: an open
+// that hangs is restarted as an absent scene. Once open, its look-ahead
+// gets a fresh absent_seconds to fill.
+void Installation::watch() {
+  GpuPool& pool = *gpu_pool_;
+  if (current_ && current_->ready(pool) && current_->take_just_ready()) watch_from(now_);
+  if (!current_ || fading_ || now_ < next_look_) return;
+  next_look_ = now_ + 0.25;
+  const bool open_now = current_->ready(pool);
+  HealthSample sample;
+  sample.now = now_;
+  sample.has_picture = open_now && drew_since_look_;
+  drew_since_look_ = false;
+  const std::int64_t frames_in = open_now ? current_->frames_in() : input_seen_;
+  sample.input_arrived = frames_in != input_seen_;
+  input_seen_ = frames_in;
+  if (sample.has_picture) {
+    // Read back small: the output's read back whole would stall the frame loop.
+    current_->picture()->copy_to(*watched_);
+    watched_->invalidate();
+    const PictureSummary picture = summarise_picture(watched_->read_back().rgb, 1);
+    const PictureSummary input = current_->input_summary();
+    sample.picture_checksum = picture.checksum;
+    sample.picture_luma = picture.luma;
+    sample.input_checksum = input.checksum;
+    sample.input_luma = input.luma;
+    sample.master_on = current_->master_on();
+  }
+  if (const HealthVerdict verdict = health_.look(sample); verdict != HealthVerdict::fine) {
+    restart(current_, current_index_, health_.describe(verdict));
+    watch_from(now_);
+  }
+}
+
+void Installation::present(std::int64_t k, InstallFrame& report) {
+  render::RenderTarget* picture = last_shown_;
+  if (master_ < 1.0f) {
+    faded_->clear();
+    tools_->compositor.lay_over(*last_shown_, master_, *faded_);
+    picture = faded_.get();
+  }
+  if (Failure failure = outputs_.present(*picture)) live::log_error(failure.message + " (the show goes on)");
+  watchdog_.presented(result_.frames_out + 1);
+  if (std::string failed = watchdog_.take_error(); !failed.empty()) live::log_error(failed);
+  ++result_.frames_out;
+  report.k = k;
+  report.master = master_;
+  report.picture = picture;
+  if (on_frame_) {
+    on_frame_(report);
+    if (report.quit) quit_ = true;
+  }
+}
+
+std::unique_ptr<PlaylistScene> Installation::open_scene(int index, const char* why) {
+  const SceneConfig& scene = scene_config(index);
+  // A turn's start is news at -v; a restart always is.
+  const bool restarted = why == std::string_view("restarted");
+  live::log(restarted ? live::LogLevel::warning : live::LogLevel::info,
+            std::string(why) + " " + label(index) + ": " + scene.input + ", " + scene.style +
+                (scene.preset.empty() ? "" : ", preset " + scene.preset));
+  // A restart opens a shared input anew: what failed may be the input.
+  auto made = std::make_unique<PlaylistScene>(scene, config_, options_.paced, inputs_, restarted);
+  made->open();
+  retry_pacing_[static_cast<std::size_t>(index)].started(now_);
+  return made;  // (one that cannot open says so through failure(), and is restarted as a failed one)
+}
+
+void Installation::restart(std::unique_ptr<PlaylistScene>& scene, int index, const std::string& why) {
+  ++result_.restarts;
+  const double at = retry_pacing_[static_cast<std::size_t>(index)].after_failure(now_);
+  retry_at_[static_cast<std::size_t>(index)] = at;
+  char when[48] = "";
+  if (at > now_) std::snprintf(when, sizeof when, " in %.1f s", at - now_);
+  live::log_error(label(index) + ": " + why + ": restarting" + when);
+  // A camera it shares is opened anew by the restart: this scene lets go of it first.
+  if (SharedInputs::shared(scene_config(index).input)) drop_now(scene);
+  else drop(scene);
+  if (at <= now_) scene = open_scene(index, "restarted");
+}
+
+void Installation::hold_picture_of(PlaylistScene& scene) {
+  if (scene.picture() != last_shown_) return;
+  scene.picture()->copy_to(*shown_);
+  last_shown_ = shown_.get();
+}
+
+void Installation::drop(std::unique_ptr<PlaylistScene>& scene) {
+  if (!scene) return;
+  hold_picture_of(*scene);
+  scene->release_gl(*gpu_pool_);
+  reaper_.take(std::move(scene));
+}
+
+void Installation::drop_now(std::unique_ptr<PlaylistScene>& scene) {
+  if (!scene) return;
+  hold_picture_of(*scene);
+  scene->release_gl(*gpu_pool_);
+  scene.reset();
+}
+
+void Installation::watch_from(double at) {
+  health_.reset(at);
+  drew_since_look_ = false;
+  input_seen_ = -1;
+  next_look_ = at;
+}
+
+// The log's settings for the length of a run: timestamps, and the file if the config names one.
+class InstallationLog {
+ public:
+  explicit InstallationLog(const InstallConfig& config) {
+    live::log_timestamps(true);
+    if (!config.log_file.empty()) error_ = live::log_to_file(config.log_file, config.log_max_bytes, config.log_keep);
+  }
+  ~InstallationLog() {
+    live::log_to_file("", 0, 0);
+    live::log_timestamps(false);
+  }
+  InstallationLog(const InstallationLog&) = delete;
+  InstallationLog& operator=(const InstallationLog&) = delete;
+  const std::string& error() const { return error_; }
+
+ private:
+  std::string error_;
+};
+
 }  // namespace
 
 InstallResult run_installation(const InstallOptions& options, const std::function<void(InstallFrame&)>& on_frame) {
-  const InstallConfig& config = options.config;
-  InstallResult result;
-  if (config.scenes.empty()) return {2, "the installation has no scenes", 0, 0, 0, 0};
-  live::log_timestamps(true);
-  if (!config.log_file.empty())
-    if (std::string error = live::log_to_file(config.log_file, config.log_max_bytes, config.log_keep); !error.empty())
-      return {2, error, 0, 0, 0, 0};
-  struct LogFileOff {
-    ~LogFileOff() {
-      live::log_to_file("", 0, 0);
-      live::log_timestamps(false);
-    }
-  } log_file_off;
-
-  render::WindowOptions window_options;
-  window_options.width = config.width;
-  window_options.height = config.height;
-  window_options.fullscreen = config.fullscreen;
-  window_options.monitor = config.monitor;
-  window_options.title = "Cubism installation";
-  OpenedContext opened = open_context(options.window, window_options);
-  if (!opened.context) return {opened.status, opened.error, 0, 0, 0, 0};
-  const std::unique_ptr<render::GlContext> context = std::move(opened.context);
-  render::WindowContext* window = opened.window;
-  GpuTools tools(options.shader_dir);
-  // `shown`: the scenes' picture, held while none draws; `faded`: it under the schedule's fade.
-  render::RenderTarget shown(config.width, config.height), faded(config.width, config.height);
-  shown.clear();
-  // What the watch reads of a scene's picture: it, scaled down to 160 wide.
-  render::RenderTarget watched(160, std::max(16, config.height * 160 / config.width));
-  std::unique_ptr<render::Output> output;
-  if (window) output = std::make_unique<render::WindowOutput>(*window);
-  else output = std::make_unique<render::NullOutput>();
-  Watchdog watchdog(config.heartbeat);
-  // Also to a v4l2loopback device, and recorded, as `live --v4l2-out` and `--record-output`.
-  std::unique_ptr<render::V4l2Output> loopback;
-  if (!config.v4l2_out.empty()) {
-    loopback = std::make_unique<render::V4l2Output>(config.v4l2_out, capture::make_system_v4l2());
-    if (std::string failed = loopback->open(config.width, config.height); !failed.empty())
-      return {2, failed, 0, 0, 0, 0};
-  }
-  std::unique_ptr<render::OutputRecorder> recorder;
-  if (!config.record.empty()) {
-    recorder = std::make_unique<render::OutputRecorder>();
-    if (std::string failed = recorder->open(config.record, config.width, config.height, config.fps); !failed.empty())
-      return {2, failed, 0, 0, 0, 0};
-  }
-  OutputHealth health({config.absent_seconds, config.stuck_seconds, config.black_seconds, config.silent_seconds});
-  const auto local_time = options.local_time ? options.local_time : std::function<std::tm()>(system_local_time);
-
-  constexpr std::size_t kMostUnclosed = 8;
-  // The playlist in output frames.
-  const int n = static_cast<int>(config.scenes.size());
-  std::vector<std::int64_t> duration(static_cast<std::size_t>(n));
-  for (int i = 0; i < n; ++i)
-    duration[static_cast<std::size_t>(i)] =
-        std::max<std::int64_t>(1, std::llround(config.scenes[static_cast<std::size_t>(i)].duration * config.fps));
-  const std::int64_t shortest = *std::min_element(duration.begin(), duration.end());
-  const std::int64_t crossfade = std::clamp<std::int64_t>(std::llround(config.crossfade * config.fps), 0, shortest - 1);
-  // Paced, a scene opens a second before its turn: its look-ahead fills meanwhile.
-  const std::int64_t preroll = options.paced ? std::llround(config.fps) : 0;
-  live::log_warning("installation: " + std::to_string(n) + " scenes, " + std::to_string(config.width) + "x" +
-                    std::to_string(config.height) + " at " + std::to_string(static_cast<int>(config.fps)) + " fps, " +
-                    (config.loop ? "looped" : "once") + (config.schedule.empty() ? "" : ", on a schedule") + ", " +
-                    context->describe());
-
-  SharedInputs inputs;  // outlives the scenes: its hubs are theirs
-  std::unique_ptr<Scene> current, incoming;
-  int current_index = 0;
-  std::int64_t playlist_k = 0;   // frames since the playlist (re)started
-  std::int64_t current_end = 0;  // the playlist frame the next scene's turn begins
-  bool playing = false;          // the playlist has started (the schedule is open, or closing)
-  double now = 0.0;  // the installation's clock: the wall clock's seconds paced, the frames' unpaced
-  // Each scene's retries: when a failed one is tried again, and how soon.
-  std::vector<double> retry_at(static_cast<std::size_t>(n), -1.0);
-  std::vector<RetryPacing> pacing(static_cast<std::size_t>(n), RetryPacing(config.absent_seconds));
-  auto retry_due = [&](int index) { return now >= retry_at[static_cast<std::size_t>(index)]; };
-  // The scene after scene i; -1 after the last without loop, or when a loop has only the one scene (it runs on).
-  auto next_index = [&](int i) { return i + 1 < n ? i + 1 : (config.loop && n > 1 ? 0 : -1); };
-  // "scene 2", or "scene 2 (street)" where the config names it.
-  auto label = [&](int index) {
-    const std::string number = "scene " + std::to_string(index + 1);
-    const std::string& name = config.scenes[static_cast<std::size_t>(index)].name;
-    return name == number ? number : number + " (" + name + ")";
-  };
-  // Starts scene `index`; a failure is logged and retried by the caller.
-  auto open_scene = [&](int index, const char* why) -> std::unique_ptr<Scene> {
-    const SceneConfig& scene = config.scenes[static_cast<std::size_t>(index)];
-    // A turn's start is news at -v; a restart always is.
-    live::log(why == std::string_view("restarted") ? live::LogLevel::warning : live::LogLevel::info,
-              std::string(why) + " " + label(index) + ": " + scene.input + ", " + scene.style +
-                  (scene.preset.empty() ? "" : ", preset " + scene.preset));
-    // A restart opens a shared input anew: what failed may be the input.
-    const bool fresh = why == std::string_view("restarted");
-    auto made = std::make_unique<Scene>(scene, config, options.paced, inputs, fresh);
-    made->open();
-    pacing[static_cast<std::size_t>(index)].started(now);
-    return made;  // (one that cannot open says so through failure(), and is restarted as a failed one)
-  };
-
-  GpuPool gpu_pool(tools, config.width, config.height);
-  SceneReaper reaper;
-  // The picture presented last: a scene's own (no copy a frame), or `shown`
-  // holding the last one of a scene since dropped.
-  render::RenderTarget* last_shown = &shown;
-  // A scene about to go: if its picture is the one shown, `shown` holds a copy.
-  auto hold_picture_of = [&](Scene& scene) {
-    if (scene.picture() != last_shown) return;
-    scene.picture()->copy_to(shown);
-    last_shown = &shown;
-  };
-  auto drop = [&](std::unique_ptr<Scene>& scene) {
-    if (!scene) return;
-    hold_picture_of(*scene);
-    scene->release_gl(gpu_pool);
-    reaper.take(std::move(scene));
-  };
-  // The same, destroyed here and now (its input closed when this returns, unless another scene shares it).
-  auto drop_now = [&](std::unique_ptr<Scene>& scene) {
-    if (!scene) return;
-    hold_picture_of(*scene);
-    scene->release_gl(gpu_pool);
-    scene.reset();
-  };
-
-  // A scene that failed (`why`): dropped, its picture held, and started again
-  // at once or, if it keeps failing, when its retry is due.
-  auto restart = [&](std::unique_ptr<Scene>& scene, int index, const std::string& why) {
-    ++result.restarts;
-    const double at = pacing[static_cast<std::size_t>(index)].after_failure(now);
-    retry_at[static_cast<std::size_t>(index)] = at;
-    char when[48] = "";
-    if (at > now) std::snprintf(when, sizeof when, " in %.1f s", at - now);
-    live::log_error(label(index) + ": " + why + ": restarting" + when);
-    // A camera it shares is opened anew by the restart: this scene lets go of it first.
-    if (SharedInputs::shared(config.scenes[static_cast<std::size_t>(index)].input)) drop_now(scene);
-    else drop(scene);
-    if (at <= now) scene = open_scene(index, "restarted");
-  };
-
-  bool open = schedule_open(config.schedule, local_time());
-  float master = open ? 1.0f : 0.0f;
-  const Clock::time_point start = Clock::now();
-  const auto period = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(1.0 / config.fps));
-  Clock::time_point next_deadline = start + period, previous = start, next_schedule_check = start;
-  double next_look = 0.0;
-  bool drew_since_look = false;
-  std::int64_t input_seen = -1;
-  // The watch begins again on a scene (started, restarted, its turn, first ready).
-  auto watch_from = [&](double at) {
-    health.reset(at);
-    drew_since_look = false;
-    input_seen = -1;
-    next_look = at;
-  };
-  bool quit = false;
-
-  for (std::int64_t k = 0; !quit && (options.frames < 0 || k < options.frames); ++k) {
-    if (window) {
-      window->poll();
-      for (int key : window->keys_pressed()) {
-        const controllers::KeyAction action = controllers::action_for_key(key).action;
-        if (action == controllers::KeyAction::quit) quit = true;
-        if (action == controllers::KeyAction::toggle_fullscreen) window->set_fullscreen(!window->fullscreen());
-      }
-      if (window->should_close()) quit = true;
-    }
-    double elapsed = 1.0 / config.fps;
-    if (options.paced) {
-      std::this_thread::sleep_until(next_deadline);
-      if (Clock::now() - next_deadline > period / 2) ++result.missed_deadlines;
-      next_deadline = std::max(next_deadline + period, Clock::now() - period);
-      elapsed = std::chrono::duration<double>(Clock::now() - previous).count();
-      previous = Clock::now();
-    }
-    now = options.paced ? std::chrono::duration<double>(Clock::now() - start).count()
-                        : static_cast<double>(k) / config.fps;
-    if (!options.paced || Clock::now() >= next_schedule_check) {
-      const bool was_open = open;
-      open = schedule_open(config.schedule, local_time());
-      if (open != was_open) live::log_warning(open ? "schedule: open, the show begins" : "schedule: closed, the show fades out");
-      next_schedule_check = Clock::now() + std::chrono::seconds(1);
-    }
-    const float master_step = crossfade > 0 ? 1.0f / static_cast<float>(crossfade) : 1.0f;
-    master = std::clamp(master + (open ? master_step : -master_step), 0.0f, 1.0f);
-
-    if (open && !playing) {  // the playlist begins (again) from its first scene
-      playing = true;
-      playlist_k = 0;
-      current_index = 0;
-      current_end = duration[0];
-      current = open_scene(0, "starting");
-      ++result.scene_starts;
-      watch_from(now);
-    }
-    if (!open && master <= 0.0f && playing) {  // closed and faded out: the scenes let go of their inputs
-      playing = false;
-      drop(current);
-      drop(incoming);
-      shown.clear();
-    }
-
-    // Scenes that cannot be closed (an input that hangs in the driver) pile
-    // up: past a few, the installation stops for its supervisor to start
-    // the process again (docs/cubism.service).
-    if (reaper.waiting() > kMostUnclosed) {
-      result.exit_code = 1;
-      result.error = std::to_string(reaper.waiting()) + " scenes could not be closed (an input hangs): stopping";
-      live::log_error(result.error);
-      break;
-    }
-    InstallFrame report;
-    report.k = k;
-    if (playing) {
-      // The turns: the next scene opens `preroll` frames before its turn and
-      // fades in over `crossfade` frames from it; then it is the current one.
-      const int upcoming = next_index(current_index);
-      if (!config.loop && upcoming < 0 && playlist_k >= current_end) break;  // once through: the last turn is over
-      if (upcoming >= 0 && !incoming && playlist_k >= current_end - preroll && retry_due(upcoming)) {
-        incoming = open_scene(upcoming, "opening");
-      }
-      if (upcoming >= 0 && playlist_k >= current_end + crossfade) {  // the turn passes to the next scene
-        drop(current);
-        current = std::move(incoming);
-        current_index = upcoming;
-        current_end += duration[static_cast<std::size_t>(upcoming)];
-        ++result.scene_starts;
-        watch_from(now);
-        // (a scene that could not start is tried again below, when its retry is due)
-      }
-      const bool fading = upcoming >= 0 && playlist_k >= current_end && crossfade > 0;
-      // A scene whose input failed, or that could not start, is started again.
-      for (std::unique_ptr<Scene>* scene : {&current, &incoming}) {
-        const int index = scene == &current ? current_index : upcoming;
-        if (index < 0 || (scene == &incoming && !*scene)) continue;
-        if (*scene) {
-          if (std::string failed = (*scene)->failure(); !failed.empty()) {
-            restart(*scene, index, failed);
-            if (scene == &current) watch_from(now);
-          }
-        } else if (scene == &current && retry_due(index)) {
-          *scene = open_scene(index, "restarted");
-          watch_from(now);
-        }
-      }
-      const bool drew_current = current && current->ready(gpu_pool) && current->advance(elapsed);
-      const bool drew_incoming = fading && incoming && incoming->ready(gpu_pool) && incoming->advance(elapsed);
-      if (!fading && incoming && incoming->ready(gpu_pool)) incoming->keep_up();
-      const float fade = fading ? static_cast<float>(playlist_k - current_end + 1) / static_cast<float>(crossfade + 1)
-                                : 0.0f;
-      if (drew_current && drew_incoming) tools.compositor.lay_over(*incoming->picture(), fade, *current->picture());
-      if (drew_current) last_shown = current->picture();
-      else if (drew_incoming) last_shown = incoming->picture();  // the outgoing one is gone: the incoming alone
-      drew_since_look = drew_since_look || drew_current;
-      report.scene = current_index;
-      report.incoming = fading ? upcoming : -1;
-      report.fade = fading && drew_incoming ? fade : 0.0f;
-
-      // The watch, a few times a second, on the scene whose turn it is (not while it fades).
-      // A scene still opening counts as one without a picture: an open that
-      // hangs is restarted as an absent scene. Once open, its look-ahead
-      // gets a fresh absent_seconds to fill.
-      if (current && current->ready(gpu_pool) && current->take_just_ready()) watch_from(now);
-      if (current && !fading && now >= next_look) {
-        next_look = now + 0.25;
-        const bool open_now = current->ready(gpu_pool);
-        HealthSample sample;
-        sample.now = now;
-        sample.has_picture = open_now && drew_since_look;
-        drew_since_look = false;
-        const std::int64_t frames_in = open_now ? current->frames_in() : input_seen;
-        sample.input_arrived = frames_in != input_seen;
-        input_seen = frames_in;
-        if (sample.has_picture) {
-          // Read back small: the output's read back whole would stall the frame loop.
-          current->picture()->copy_to(watched);
-          const PictureSummary picture = summarise_picture(watched.read_back().rgb, 1);
-          const PictureSummary input = current->input_summary();
-          sample.picture_checksum = picture.checksum;
-          sample.picture_luma = picture.luma;
-          sample.input_checksum = input.checksum;
-          sample.input_luma = input.luma;
-          sample.master_on = current->master_on();
-        }
-        if (const HealthVerdict verdict = health.look(sample); verdict != HealthVerdict::fine) {
-          restart(current, current_index, health.describe(verdict));
-          watch_from(now);
-        }
-      }
-      ++playlist_k;
-    }
-    render::RenderTarget* picture = last_shown;
-    if (master < 1.0f) {
-      faded.clear();
-      tools.compositor.lay_over(*last_shown, master, faded);
-      picture = &faded;
-    }
-    output->present(*picture);
-    if (recorder) recorder->offer(picture->read_back());  // never waits: dropped and counted
-    if (loopback) loopback->write(picture->read_back());
-    if (!window && options.paced) glFinish();  // headless, paced: the frame is done when presented; unpaced, the GL queue runs on
-    watchdog.presented(result.frames_out + 1);
-    if (std::string failed = watchdog.take_error(); !failed.empty()) live::log_error(failed);
-    ++result.frames_out;
-    report.master = master;
-    report.picture = picture;
-    if (on_frame) {
-      on_frame(report);
-      if (report.quit) quit = true;
-    }
-  }
-  if (recorder) {
-    const std::int64_t dropped = recorder->dropped();
-    if (std::string failed = recorder->finish(); !failed.empty()) live::log_error(failed);
-    result.recorded = recorder->written();
-    result.record_dropped = dropped;
-    live::log_warning("recorded " + std::to_string(recorder->written()) + " frames to " + config.record + " (" +
-                      std::to_string(dropped) + " dropped)");
-  }
-  if (loopback) {
-    result.v4l2_written = loopback->written();
-    result.v4l2_dropped = loopback->dropped();
-  }
-  if (loopback)
-    live::log_warning("wrote " + std::to_string(loopback->written()) + " frames to " + config.v4l2_out + " (" +
-                      std::to_string(loopback->dropped()) + " dropped)");
-  live::log_warning("installation: stopped after " + std::to_string(result.frames_out) + " frames, " +
-                    std::to_string(result.scene_starts) + " scene turns, " + std::to_string(result.restarts) +
-                    " restarts, " + std::to_string(result.missed_deadlines) + " missed deadlines");
-  return result;
+  if (options.config.scenes.empty()) return {2, "the installation has no scenes", 0, 0, 0, 0};
+  const InstallationLog log(options.config);
+  if (!log.error().empty()) return {2, log.error(), 0, 0, 0, 0};
+  Installation installation(options, on_frame);
+  if (Failure failure = installation.open()) return {failure.exit_status(), failure.message, 0, 0, 0, 0};
+  return installation.run();
 }
 
 }  // namespace cubism::app

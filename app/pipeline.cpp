@@ -314,15 +314,35 @@ std::string prepare_controls(const SessionOptions& options, Controls& controls) 
 
 OpenedContext open_context(bool in_window, const render::WindowOptions& options) {
   OpenedContext opened;
+  std::string error;
+  bool bad_input = false;
   if (in_window) {
-    auto window = render::WindowContext::open(options, opened.error);
+    auto window = render::WindowContext::open(options, error, bad_input);
     opened.window = window.get();
     opened.context = std::move(window);
   } else {
-    opened.context = render::make_headless_context(opened.error);
+    opened.context = render::make_headless_context(error);
   }
-  if (!opened.context) opened.status = opened.error.rfind("--monitor", 0) == 0 ? 2 : 1;
+  if (!opened.context) opened.failure = Failure::of(bad_input ? FailureKind::bad_input : FailureKind::failed, error);
   return opened;
+}
+
+Failure fits_gl_limits(const Prepared& p, std::size_t ring_layers) {
+  const render::GlLimits limits = render::query_gl_limits();
+  const int longest_picture = std::min(limits.max_texture_size, limits.max_renderbuffer_size);
+  auto size = [](int width, int height) { return std::to_string(width) + "x" + std::to_string(height); };
+  if (p.width > longest_picture || p.height > longest_picture)
+    return Failure::bad_input("the output size " + size(p.width, p.height) + " is beyond this OpenGL's limit of " +
+                              std::to_string(longest_picture) + " pixels a side (choose a smaller --size)");
+  if (p.info.width > limits.max_texture_size || p.info.height > limits.max_texture_size)
+    return Failure::bad_input("the input's frames, " + size(p.info.width, p.info.height) +
+                              ", are beyond this OpenGL's texture limit of " + std::to_string(limits.max_texture_size) +
+                              " pixels a side");
+  if (ring_layers > static_cast<std::size_t>(limits.max_array_texture_layers))
+    return Failure::bad_input("the cube's " + std::to_string(ring_layers) + " frames (--past + 1 + --lookahead) are " +
+                              "beyond this OpenGL's " + std::to_string(limits.max_array_texture_layers) +
+                              " texture layers");
+  return {};
 }
 
 }  // namespace cubism::app

@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "app/controls.hpp"
+#include "app/failure.hpp"
 #include "app/session.hpp"
 #include "capture/frame_source.hpp"
 #include "live/camera_params.hpp"
@@ -211,16 +212,19 @@ std::optional<std::pair<std::size_t, std::size_t>> request_style_switch(const Fr
 void prepare_engine(live::Engine& engine, Prepared& p);
 
 // A run's GL context: a window as `options` say (fullscreen on a monitor)
-// or, without `in_window`, headless. Without a context, `error` says why
-// and `status` is 2 where it is bad input (a monitor named that is not
-// there), else 1.
+// or, without `in_window`, headless. Without a context, `failure` says why:
+// bad input where it is what was asked for (a monitor that is not there).
 struct OpenedContext {
   std::unique_ptr<render::GlContext> context;
   render::WindowContext* window = nullptr;  // the context, when it is a window
-  int status = 0;
-  std::string error;
+  Failure failure;
 };
 OpenedContext open_context(bool in_window, const render::WindowOptions& options);
+
+// GL thread, before the first frame: whether the current context can hold
+// the run's pictures (the output size) and its frame ring (the input's size,
+// `ring_layers` deep). Beyond its limits is bad input, said in one line.
+Failure fits_gl_limits(const Prepared& p, std::size_t ring_layers);
 
 // Controls every run shares: presets of the style, LFOs from the command line.
 std::string prepare_controls(const SessionOptions& options, Controls& controls);

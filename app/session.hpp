@@ -88,10 +88,12 @@ struct SessionStats {
   std::int64_t frames_out = 0;
   std::int64_t dropped = 0;
   int lookahead_frames = 0;
-  double render_fps = 0.0;      // output frames per second of slice + draw (through glFinish)
+  double render_fps = 0.0;      // output frames a second of slice + draw work (medians; the draw through its GL work), live and render alike
   double end_to_end_fps = 0.0;  // wall clock, first input to last output
   std::int64_t caught_up = 0;   // live: frames whose t was pulled forward to keep the latency
-  std::int64_t held = 0;        // live: frames that waited for input
+  std::int64_t held = 0;        // live: frames that waited for input (the look-ahead filling, an input gone quiet)
+  std::int64_t switches = 0;    // style switches that took effect
+  double switch_ready_median_ms = 0.0, switch_ready_max_ms = 0.0;  // from a switch's request to its style ready
   std::string renderer;         // GL version and renderer
   // Controls: event arrival to the presentation of the frame that applied it (live).
   std::size_t control_latency_samples = 0;
@@ -99,8 +101,8 @@ struct SessionStats {
   std::int64_t recorded_frames = 0, recording_dropped = 0;  // live --record-input
   std::int64_t camera_outages = 0;
   std::int64_t output_recorded = 0, output_record_dropped = 0;  // live --record-output
-  std::int64_t missed_deadlines = 0;
-  std::int64_t v4l2_out_written = 0, v4l2_out_dropped = 0;  // live --v4l2-out  // live: frames presented more than half a period late  // times the camera was lost (and recovered, or still being recovered)
+  std::int64_t missed_deadlines = 0;  // live: frames begun more than half a period late
+  std::int64_t v4l2_out_written = 0, v4l2_out_dropped = 0;  // live --v4l2-out
   std::uint64_t control_events = 0, control_bad = 0, control_coalesced = 0, control_dropped = 0;
   int width = 0, height = 0;
   std::vector<StageStats> stages;

@@ -78,6 +78,14 @@ std::unique_ptr<GlContext> try_display(EGLDisplay display) {
 
 }  // namespace
 
+GlLimits query_gl_limits() {
+  GlLimits limits;
+  glGetIntegerv(GL_MAX_TEXTURE_SIZE, &limits.max_texture_size);
+  glGetIntegerv(GL_MAX_RENDERBUFFER_SIZE, &limits.max_renderbuffer_size);
+  glGetIntegerv(GL_MAX_ARRAY_TEXTURE_LAYERS, &limits.max_array_texture_layers);
+  return limits;
+}
+
 std::unique_ptr<GlContext> make_headless_context(std::string& error) {
   auto get_platform_display =
       reinterpret_cast<PFNEGLGETPLATFORMDISPLAYEXTPROC>(eglGetProcAddress("eglGetPlatformDisplayEXT"));
@@ -172,7 +180,8 @@ void WindowContext::on_monitor(GLFWmonitor* monitor, int event) {
   }
 }
 
-std::unique_ptr<WindowContext> WindowContext::open(const WindowOptions& options, std::string& error) {
+std::unique_ptr<WindowContext> WindowContext::open(const WindowOptions& options, std::string& error, bool& bad_input) {
+  bad_input = false;
   if (!glfwInit()) {
     const char* description = nullptr;
     glfwGetError(&description);
@@ -185,7 +194,10 @@ std::unique_ptr<WindowContext> WindowContext::open(const WindowOptions& options,
   int width = options.width, height = options.height;
   if (options.fullscreen || !options.monitor.empty()) {
     monitor = find_monitor(options.monitor, error);
-    if (!monitor && !options.monitor.empty()) return nullptr;
+    if (!monitor && !options.monitor.empty()) {
+      bad_input = true;
+      return nullptr;
+    }
     if (const char* name = monitor ? glfwGetMonitorName(monitor) : nullptr) context->monitor_name_ = name;
     if (const GLFWvidmode* mode = monitor ? glfwGetVideoMode(monitor) : nullptr) {
       width = mode->width;

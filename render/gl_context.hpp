@@ -22,6 +22,15 @@ class GlContext {
   std::string describe() const;
 };
 
+// What the current context can make: the longest side of a texture and of a
+// renderbuffer, and the most layers of a texture array.
+struct GlLimits {
+  int max_texture_size = 0;
+  int max_renderbuffer_size = 0;
+  int max_array_texture_layers = 0;
+};
+GlLimits query_gl_limits();
+
 // EGL on the surfaceless platform (Mesa), else on the first EGL device
 // (vendor drivers). Returns nullptr and sets `error` if neither gives a core
 // 3.3+ context.
@@ -47,7 +56,14 @@ struct WindowOptions {
 // since the last poll() are collected as GLFW key codes.
 class WindowContext final : public GlContext {
  public:
-  static std::unique_ptr<WindowContext> open(const WindowOptions& options, std::string& error);
+  // Returns nullptr and sets `error` when no window can be had; `bad_input`
+  // says whether that is what was asked for (a --monitor that is not there)
+  // rather than the display failing.
+  static std::unique_ptr<WindowContext> open(const WindowOptions& options, std::string& error, bool& bad_input);
+  static std::unique_ptr<WindowContext> open(const WindowOptions& options, std::string& error) {
+    bool bad_input = false;
+    return open(options, error, bad_input);
+  }
   ~WindowContext() override;
 
   void make_current() override;

@@ -1,0 +1,198 @@
+// The performer's side of `live`. See live_desk.hpp.
+#include "app/live_desk.hpp"
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+
+#include <imgui.h>
+
+#include "controllers/keyboard.hpp"
+#include "live/edge_snap.hpp"
+#include "live/styles/shards.hpp"
+
+namespace cubism::app {
+
+std::optional<double> LiveTime::next(std::int64_t newest, double elapsed_seconds, std::int64_t last) {
+  if (seek_to_) frozen_ = true;
+  if (std::exchange(play_on_, false)) frozen_ = false;
+  clock_.set_frozen(frozen_);
+  if (seek_to_) clock_.seek(*std::exchange(seek_to_, std::nullopt));
+  const std::optional<double> t = clock_.next(newest, elapsed_seconds, last);
+  if (t)
+    timeline_ = {*t, clock_.earliest(newest), last >= 0 ? static_cast<double>(last) : clock_.latest(newest), frozen_};
+  return t;
+}
+
+LiveDesk::LiveDesk(Scene& scene, LiveTime& time, render::WindowContext* window, render::WindowOutput* window_output,
+                   const SessionOptions& options)
+    : scene_(scene),
+      controls_(scene.controls()),
+      time_(time),
+      window_(window),
+      window_output_(window_output),
+      options_(options),
+      key_hints_(controllers::describe_key_bindings()) {
+  messages_.reserve(8);
+  for (const live::StyleEntry& entry : live::style_catalog()) style_names_.push_back(entry.name);
+  if (!window_output_) return;
+  Prepared& p = scene.prepared();
+  for (const auto& style : p.styles)
+    if (auto* s = dynamic_cast<live::ShardsStyle*>(style.get())) shards_ = s;
+  for (const auto& style : p.styles_b)
+    if (auto* s = dynamic_cast<live::ShardsStyle*>(style.get())) shards_b_ = s;
+  panel_ = std::make_unique<render::ControlPanel>(p.params);
+  panel_->set_visible(options.panel);
+  panel_requests_.changes.reserve(64);
+  if (shards_) {
+    shard_editor_ = std::make_unique<render::ShardEditor>(
+        shards_->shards(),
+        options.shards_file.empty() ? std::filesystem::path("shards.json") : std::filesystem::path(options.shards_file));
+    // Snap to edge: the strongest edge near a line in the frame shown now.
+    shard_editor_->set_edge_snapper([this](const live::LineKey& line) -> std::optional<live::LineKey> {
+      const capture::Frame frame = scene_.engine().cube().frame(static_cast<std::int64_t>(std::llround(shown_t_)));
+      if (!frame.valid()) return std::nullopt;
+      return live::snap_to_edge(*frame.pixels, line);
+    });
+  }
+  window_output_->set_overlay([this] { draw_overlay(); });
+}
+
+bool LiveDesk::poll() {
+  if (!window_) return true;
+  window_->poll();
+  for (int key : window_->keys_pressed()) press(key);
+  if (window_->should_close()) quit_ = true;
+  take_panel_requests();
+  // Fullscreen, the cursor shows only while there is something to point at.
+  window_->want_cursor((panel_ && panel_->visible()) || (shard_editor_ && shard_editor_->visible()));
+  return !quit_;
+}
+
+void LiveDesk::press(int key) {
+  const controllers::KeyPress press = controllers::action_for_key(key);
+  switch (press.action) {
+    case controllers::KeyAction::quit: quit_ = true; break;
+    case controllers::KeyAction::toggle_freeze: controls_.act(controllers::ActionKind::freeze); break;
+    case controllers::KeyAction::toggle_panel: if (panel_) panel_->toggle_visible(); break;
+    case controllers::KeyAction::toggle_editor: if (shard_editor_) shard_editor_->toggle_visible(); break;
+    case controllers::KeyAction::step_back: time_.step(-1.0); break;
+    case controllers::KeyAction::snapshot: snapshot_requested_ = true; break;
+    case controllers::KeyAction::step_forward: time_.step(1.0); break;
+    case controllers::KeyAction::toggle_fullscreen: window_->set_fullscreen(!window_->fullscreen()); break;
+    case controllers::KeyAction::tap: controls_.act(controllers::ActionKind::tap); break;
+    case controllers::KeyAction::next_style: controls_.act(controllers::ActionKind::style, -1.0, ""); break;
+    case controllers::KeyAction::recall_preset: {
+      char name[8];
+      std::snprintf(name, sizeof name, "#%d", press.index);
+      controls_.act(controllers::ActionKind::preset, -1.0, name);
+      break;
+    }
+    case controllers::KeyAction::none: break;
+  }
+}
+
+// What the panel asked for last frame, through the one door.
+void LiveDesk::take_panel_requests() {
+  if (panel_requests_.empty()) return;
+  for (const auto& [id, value] : panel_requests_.changes) controls_.change(id, value);
+  if (panel_requests_.learn) controls_.router().learn(*panel_requests_.learn);
+  if (panel_requests_.cancel_learn) controls_.router().cancel_learn();
+  if (panel_requests_.style) controls_.act(controllers::ActionKind::style, -1.0, style_names_[*panel_requests_.style]);
+  if (panel_requests_.preset && *panel_requests_.preset < controls_.presets().names().size())
+    controls_.act(controllers::ActionKind::preset, panel_requests_.preset_fade_seconds,
+                  controls_.presets().names()[*panel_requests_.preset]);
+  if (panel_requests_.save_preset) controls_.save_preset(std::string(*panel_requests_.save_preset));
+  if (panel_requests_.lfo) {
+    const auto& [id, lfo] = *panel_requests_.lfo;
+    std::optional<controllers::Lfo> set;
+    if (lfo) set = controllers::Lfo{static_cast<controllers::LfoShape>(lfo->shape), lfo->depth, lfo->division};
+    controls_.router().set_lfo(id, set);
+    panel_->show_lfo(id, lfo);
+  }
+  if (panel_requests_.tap) controls_.act(controllers::ActionKind::tap);
+  if (panel_requests_.toggle_freeze) controls_.act(controllers::ActionKind::freeze);
+  if (panel_requests_.toggle_fullscreen && window_) window_->set_fullscreen(!window_->fullscreen());
+  panel_requests_.clear();
+}
+
+void LiveDesk::update_messages(bool filling) {
+  GpuTools& tools = scene_.gpu().tools;
+  const bool frozen = time_.frozen();
+  if (tools.shaders.builds() == shown_builds_ && frozen == shown_frozen_ && filling == shown_filling_) return;
+  shown_builds_ = tools.shaders.builds();
+  shown_frozen_ = frozen;
+  shown_filling_ = filling;
+  messages_.clear();
+  for (const std::string& line : tools.shaders.errors()) messages_.push_back("shader: " + line);
+  if (frozen) messages_.emplace_back("FROZEN (space releases)");
+  if (filling) messages_.emplace_back("filling the look-ahead ...");
+  if (window_output_) window_output_->set_messages(messages_);
+}
+
+void LiveDesk::showing(double t, double beats, const DeskFigures& figures) {
+  shown_t_ = t;
+  shown_beats_ = beats;
+  figures_ = figures;
+  if (panel_) fill_panel_status();
+}
+
+void LiveDesk::fill_panel_status() {
+  const controllers::ControlRouter& router = controls_.router();
+  const live::Engine& engine = scene_.engine();
+  panel_status_.style = style_names_[engine.active_style()];
+  panel_status_.styles = style_names_;
+  panel_status_.presets = controls_.presets().names();
+  panel_status_.lookahead = figures_.lookahead;
+  panel_status_.output_fps = figures_.output_fps;
+  panel_status_.input_fps = scene_.prepared().info.fps;
+  panel_status_.frames_in = engine.frames_in();
+  panel_status_.frames_out = figures_.frames_out;
+  panel_status_.dropped = engine.dropped();
+  panel_status_.frozen = time_.frozen();
+  panel_status_.fullscreen = window_ && window_->fullscreen();
+  panel_status_.bpm = router.tempo().bpm();
+  panel_status_.beats = shown_beats_;
+  panel_status_.tempo_source = router.tempo().source() == controllers::Tempo::Source::midi_clock ? "MIDI clock"
+                               : router.tempo().source() == controllers::Tempo::Source::tap     ? "tap"
+                                                                                                 : "default";
+  panel_status_.learning = router.learning();
+  std::size_t lines = 0;
+  router.for_each_monitor_line([&](std::string_view line) { monitor_lines_[lines++] = line; });
+  panel_status_.monitor = std::span<const std::string_view>(monitor_lines_.data(), lines);
+  const controllers::ControlCounters& c = router.counters();
+  panel_status_.midi_events = c.midi;
+  panel_status_.osc_events = c.osc;
+  panel_status_.hid_events = c.hid;
+  panel_status_.bad_events = c.bad;
+  panel_status_.coalesced = c.coalesced;
+  panel_status_.preset_message = controls_.preset_message();
+  panel_status_.key_hints = key_hints_;
+}
+
+void LiveDesk::draw_overlay() {
+  panel_->draw(scene_.prepared().params, panel_status_, panel_requests_);
+  if (shard_editor_ && style_names_[scene_.engine().active_style()] == "shards") draw_shard_editor();
+}
+
+void LiveDesk::draw_shard_editor() {
+  int fw = 0, fh = 0;
+  window_->framebuffer_size(fw, fh);
+  const render::RenderTarget& picture = scene_.picture();
+  const render::Letterbox box = render::letterbox(fw, fh, picture.width(), picture.height());
+  // ImGui's mouse is in window coordinates; the letterbox in framebuffer pixels.
+  const ImVec2 scale = ImGui::GetIO().DisplayFramebufferScale;
+  const float sx = scale.x > 0.0f ? scale.x : 1.0f, sy = scale.y > 0.0f ? scale.y : 1.0f;
+  shard_editor_->draw(shards_->shards().local_time(shown_t_, scene_.prepared().info.fps, shown_beats_),
+                      {static_cast<float>(box.x) / sx, static_cast<float>(fh - box.y - box.height) / sy,
+                       static_cast<float>(box.width) / sx, static_cast<float>(box.height) / sy},
+                      time_.timeline());
+  if (shard_editor_->take_changed()) {
+    shards_->set_shards(shard_editor_->set());
+    if (shards_b_) shards_b_->set_shards(shard_editor_->set());
+  }
+  if (const std::optional<double> seek = shard_editor_->take_seek()) time_.seek(*seek);
+  if (shard_editor_->take_play()) time_.play_on();
+}
+
+}  // namespace cubism::app

@@ -1,0 +1,121 @@
+// The performer's side of `live`: the shown time (the live clock with its
+// freeze, stepping and scrubbing) and, in a window, the keys, the control
+// panel, the shard editor and the messages over the picture. What the
+// performer asks for goes through the one door (Controls) or to the time.
+// GL thread only.
+#pragma once
+
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "app/controls.hpp"
+#include "app/scene.hpp"
+#include "controllers/control_router.hpp"
+#include "live/clock.hpp"
+#include "render/control_panel.hpp"
+#include "render/gl_context.hpp"
+#include "render/output.hpp"
+#include "render/shard_editor.hpp"
+
+namespace cubism::live {
+class ShardsStyle;
+}
+
+namespace cubism::app {
+
+// The shown time: t = N - L, held by a freeze, moved by a step or a seek.
+class LiveTime {
+ public:
+  LiveTime(int lookahead, int past, double input_fps) : clock_(lookahead, past, input_fps) {}
+
+  void toggle_freeze() { frozen_ = !frozen_; }
+  void freeze(bool frozen) { frozen_ = frozen; }
+  // A freeze at `frames` from the time shown (keys , and .), clamped to what the ring holds.
+  void step(double frames) { seek(std::round(timeline_.shown) + frames); }
+  void seek(double t) { seek_to_ = t; }
+  void play_on() { play_on_ = true; }
+
+  // The time to show, given the newest analysed frame and the seconds since
+  // the last frame; empty while the look-ahead fills. A seek freezes there.
+  std::optional<double> next(std::int64_t newest, double elapsed_seconds, std::int64_t last);
+  bool frozen() const { return frozen_; }
+  // The clock's own view of it (frozen by this frame's freeze or seek).
+  bool clock_frozen() const { return clock_.frozen(); }
+  const render::ShardEditor::Timeline& timeline() const { return timeline_; }
+  std::int64_t caught_up() const { return clock_.caught_up(); }
+  std::int64_t held() const { return clock_.held(); }
+
+ private:
+  live::LiveClock clock_;
+  bool frozen_ = false, play_on_ = false;
+  std::optional<double> seek_to_;
+  render::ShardEditor::Timeline timeline_;
+};
+
+// The figures the panel shows that the desk cannot see itself.
+struct DeskFigures {
+  std::int64_t frames_out = 0;
+  double output_fps = 0.0;
+  int lookahead = 0;
+};
+
+class LiveDesk {
+ public:
+  // `window` null: headless (no keys, no panel). The panel and the editor
+  // draw over the picture through `window_output`.
+  LiveDesk(Scene& scene, LiveTime& time, render::WindowContext* window, render::WindowOutput* window_output,
+           const SessionOptions& options);
+
+  // Before each frame: the window's events, the keys' actions, what the
+  // panel asked for last frame. False once the performer quits.
+  bool poll();
+  // The messages over the picture (shader errors, the freeze, the look-ahead
+  // filling), rebuilt only when one of them changes.
+  void update_messages(bool filling);
+  // The frame at t (at `beats`) is about to be drawn; the panel will show `figures`.
+  void showing(double t, double beats, const DeskFigures& figures);
+  // P was pressed since the last call.
+  bool take_snapshot_request() { return std::exchange(snapshot_requested_, false); }
+
+ private:
+  void press(int key);
+  void take_panel_requests();
+  void fill_panel_status();
+  void draw_overlay();
+  void draw_shard_editor();
+
+  Scene& scene_;
+  Controls& controls_;
+  LiveTime& time_;
+  render::WindowContext* window_;
+  render::WindowOutput* window_output_;
+  const SessionOptions& options_;
+  bool quit_ = false, snapshot_requested_ = false;
+  double shown_t_ = 0.0, shown_beats_ = 0.0;
+  DeskFigures figures_;
+
+  std::unique_ptr<render::ControlPanel> panel_;
+  render::PanelStatus panel_status_;
+  render::PanelRequests panel_requests_;
+  std::vector<std::string_view> style_names_;
+  std::array<std::string_view, controllers::ControlRouter::kMonitorLines> monitor_lines_{};
+  std::string key_hints_;
+
+  // The shard editor, over the picture while the shards style shows; its
+  // edits go to both layers' shards style (on this thread).
+  live::ShardsStyle* shards_ = nullptr;
+  live::ShardsStyle* shards_b_ = nullptr;
+  std::unique_ptr<render::ShardEditor> shard_editor_;
+
+  std::vector<std::string> messages_;
+  std::uint64_t shown_builds_ = ~std::uint64_t{0};
+  bool shown_frozen_ = false, shown_filling_ = false;
+};
+
+}  // namespace cubism::app

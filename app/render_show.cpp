@@ -1,0 +1,186 @@
+// `render`: one scene stepped frame by frame on the render clock, to a file.
+// Output frame k shows t = k * f_in / F (or the t a replayed live session
+// presented); before slicing t the engine has ingested exactly the frames up
+// to min(floor(t) + L, last). The next frame's ingest runs on a thread of its
+// own while this frame is drawn and written.
+#include <chrono>
+#include <cmath>
+#include <optional>
+
+#include "app/background_task.hpp"
+#include "app/frame_loop.hpp"
+#include "app/progress_bar.hpp"
+#include "app/session.hpp"
+#include "app/session_stats.hpp"
+#include "app/show_outputs.hpp"
+#include "live/clock.hpp"
+#include "live/log.hpp"
+
+namespace cubism::app {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+class RenderDriver final : public ShowDriver {
+ public:
+  RenderDriver(const SessionOptions& options, Scene& scene, ShowOutputs& outputs, const FrameCallback& on_frame)
+      : options_(options),
+        scene_(scene),
+        engine_(scene.engine()),
+        controls_(scene.controls()),
+        outputs_(outputs),
+        on_frame_(on_frame),
+        clock_(scene.prepared().info.fps, scene.prepared().fps, options.lookahead),
+        progress_(options.progress, expected_frames(options, scene.prepared())) {}
+
+  bool before_frame(std::int64_t) override { return true; }
+
+  FrameTime time_of(std::int64_t k) override {
+    const std::optional<double> wanted = time_wanted(k);
+    if (!wanted) return {};
+    double t = *wanted;
+    if (std::exchange(ingest_started_, false)) next_ingest_.wait();
+    else engine_.step_until(clock_.ingest_target(t, engine_.last_frame()));
+    if (engine_.ended()) {
+      const std::int64_t last = engine_.last_frame();
+      if (last < 0) {
+        failure_ = Failure::failed(engine_.error().empty() ? options_.input + ": no frames" : engine_.error());
+        return {};
+      }
+      if (t > static_cast<double>(last)) {
+        if (previous_t_ >= static_cast<double>(last)) return {};
+        t = static_cast<double>(last);  // the last output frame shows the last input frame
+      }
+    }
+    // The render clock stands in for the steady clock (t in the input's
+    // frames, at its rate), so fades and LFOs take their seconds and move
+    // the same way on every render.
+    const auto now_ns = static_cast<std::int64_t>(t / scene_.prepared().info.fps * 1e9);
+    return {FrameTime::Kind::show, t, now_ns, controls_.router().tempo().beats_at(now_ns)};
+  }
+
+  // The ingest for frame k + 1 runs while frame k is drawn and written. It
+  // sees the parameters published for frame k, exactly as a sequential run
+  // (which ingests k + 1's frames before k + 1's controls are applied).
+  void sliced(std::int64_t k, const FrameTime& time) override {
+    newest_sliced_ = engine_.cube().newest();
+    const std::optional<double> next = time_wanted(k + 1);
+    if (!next || (engine_.ended() && time.t >= static_cast<double>(engine_.last_frame()))) return;
+    const std::int64_t target = clock_.ingest_target(*next, engine_.last_frame());
+    next_ingest_.start([engine = &engine_, target] { engine->step_until(target); });
+    ingest_started_ = true;
+  }
+
+  Failure present(std::int64_t, const FrameTime&) override {
+    live::ScopedStage timer(engine_.times(), live::Stage::output);
+    return outputs_.present(scene_.picture());
+  }
+
+  bool presented(std::int64_t k, const FrameTime& time) override {
+    ++frames_out_;
+    previous_t_ = time.t;
+    if (on_frame_) {
+      FrameReport report{k, time.t, newest_sliced_, &scene_.picture(), std::nullopt, false};
+      on_frame_(report);
+      if (report.quit) return false;
+    }
+    progress_.update(frames_out_, std::chrono::duration<double>(Clock::now() - start_).count());
+    return !(engine_.ended() && time.t >= static_cast<double>(engine_.last_frame()));
+  }
+
+  // After the last frame: no ingest runs past here.
+  void finish() {
+    try {
+      next_ingest_.wait();
+    } catch (const std::exception& e) {
+      if (!failure_) failure_ = Failure::failed(std::string("ingest: ") + e.what());
+    }
+    progress_.finish();
+  }
+
+  std::int64_t frames_out() const { return frames_out_; }
+  double seconds() const { return std::chrono::duration<double>(Clock::now() - start_).count(); }
+  Failure& failure() { return failure_; }
+
+ private:
+  static std::int64_t expected_frames(const SessionOptions& options, const Prepared& p) {
+    if (options.frames >= 0 || p.info.frame_count <= 0) return options.frames;
+    return static_cast<std::int64_t>(std::floor((p.info.frame_count - 1) * p.fps / p.info.fps + 1e-9)) + 1;
+  }
+
+  // A recorded live session is shown at the times it presented; otherwise t = k * f_in / F.
+  std::optional<double> time_wanted(std::int64_t k) const {
+    if (options_.frames >= 0 && k >= options_.frames) return std::nullopt;
+    if (controls_.replays_frame_times()) return controls_.replay_frame_time(k);
+    return clock_.time_of(k);
+  }
+
+  const SessionOptions& options_;
+  Scene& scene_;
+  live::Engine& engine_;
+  Controls& controls_;
+  ShowOutputs& outputs_;
+  const FrameCallback& on_frame_;
+  const live::RenderClock clock_;
+  ProgressBar progress_;
+  BackgroundTask next_ingest_;
+  bool ingest_started_ = false;
+  double previous_t_ = -1.0;
+  std::int64_t newest_sliced_ = -1, frames_out_ = 0;
+  Clock::time_point start_ = Clock::now();
+  Failure failure_;
+};
+
+}  // namespace
+
+SessionResult run_render(const SessionOptions& options, const FrameCallback& on_frame,
+                         const ControlsCallback& on_controls) {
+  SceneOrFailure made = make_scene(options, false, [&](Prepared&, Controls& controls) -> Failure {
+    if (!options.bindings_file.empty())
+      if (std::string error = controls.load_bindings(options.bindings_file, false); !error.empty())
+        return Failure::bad_input(error);
+    if (!options.controls_file.empty())
+      if (std::string error = controls.replay(options.controls_file); !error.empty()) return Failure::bad_input(error);
+    if (std::string error = prepare_controls(options, controls); !error.empty()) return Failure::bad_input(error);
+    return {};
+  });
+  if (made.failure) return result_of(made.failure);
+  Scene& scene = *made.scene;
+  const Prepared& p = scene.prepared();
+  if (on_controls) on_controls(scene.controls());
+
+  ShowOutputs outputs;
+  if (Failure failure = outputs.write_file(options.out, p.width, p.height, p.fps)) return result_of(failure);
+  OpenedContext opened = open_context(false, {});
+  if (!opened.context) return result_of(opened.failure);
+  if (Failure failure = fits_gl_limits(p, scene.engine().cube().capacity())) return result_of(failure);
+  GpuTools tools(options.shader_dir);
+  const AttachedGpu gpu(scene, std::make_unique<Gpu>(tools, p.width, p.height));
+  if (!options.atlas_file.empty())
+    if (std::string error = tools.patterns.load_user_brush(options.atlas_file); !error.empty())
+      return result_of(Failure::bad_input(error));
+
+  RenderDriver driver(options, scene, outputs, on_frame);
+  Failure failure = run_frames(scene, driver, false);
+  driver.finish();
+  if (!failure) failure = std::move(driver.failure());
+  if (failure) return result_of(failure);  // the outputs abort what they wrote
+  live::Engine& engine = scene.engine();
+  if (!engine.error().empty()) live::log_warning(options.input + ": " + engine.error() + " (stopped there)");
+  if (std::string failed = engine.take_second_error(); !failed.empty())
+    live::log_warning("--input2 " + options.input2 + ": " + failed + " (its last frames held)");
+  if (Failure finished = outputs.finish()) return result_of(finished);
+
+  SessionResult result;
+  result.stats.renderer = opened.context->describe();
+  result.stats.frames_out = driver.frames_out();
+  result.stats.end_to_end_fps = driver.seconds() > 0 ? static_cast<double>(driver.frames_out()) / driver.seconds() : 0.0;
+  collect_scene_stats(scene, options, result.stats);
+  if (!options.stats_file.empty())
+    if (std::string error = write_stats(result.stats, options.stats_file); !error.empty())
+      return {1, error, result.stats};
+  return result;
+}
+
+}  // namespace cubism::app

@@ -1,0 +1,115 @@
+// A scene: one input's pipeline to a picture. Its validated run (the
+// styles of both layers and their parameters), its controls, its engine
+// (the cube and the analysis), its cube on the GPU and the mixer that draws
+// its picture. The unit every frame loop drives: `live` and `render` one
+// scene, an installation a playlist of them.
+//
+// A frame of a scene is these steps, in this order, on the GL thread:
+//   upload -> take_controls(t) -> begin_frame -> slice(t) -> draw(t) -> picture()
+// Each is written once, here; the frame loops differ only in their clock,
+// their window and what chooses the next scene.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <functional>
+#include <optional>
+
+#include "app/controls.hpp"
+#include "app/failure.hpp"
+#include "app/pipeline.hpp"
+
+namespace cubism::app {
+
+class Scene {
+ public:
+  // Any thread. `prepared` is validated (prepare()); its input moves into
+  // the engine. `controls` work on prepared->params and are the scene's.
+  // `show_analysis`: what the styles see is drawn over the picture (`--show analysis`).
+  Scene(std::unique_ptr<Prepared> prepared, std::unique_ptr<Controls> controls, const live::EngineOptions& options,
+        bool show_analysis);
+  ~Scene();  // stops the engine's threads
+  Scene(const Scene&) = delete;
+  Scene& operator=(const Scene&) = delete;
+
+  // Live: starts the engine's capture and analysis threads (any thread).
+  void start() { engine_->start(); }
+
+  // GL thread: the cube's textures and the picture (reused from another
+  // scene, or new), and the mixer over them. The steps below need them.
+  void attach_gpu(std::unique_ptr<Gpu> gpu);
+  // GL thread: gives them back; the rest of the scene may then be destroyed on any thread.
+  std::unique_ptr<Gpu> detach_gpu();
+  bool attached() const { return mixer_ != nullptr; }
+
+  // 1. The frames that arrived, to the GPU. Live pairs a second stream by
+  //    its newest frame; render frame for frame.
+  void upload(bool live_run) { gpu_->sync(*engine_, live_run); }
+  // 2. The frame's controls, applied and stamped t (replayed ones too); a
+  //    style switch they ask for is requested of the engine, which shows it
+  //    once the style has caught up (at once where no analysis thread runs).
+  FrameActions take_controls(double t, std::int64_t now_ns);
+  // 3. The frame begins: posted changes applied, one snapshot taken and
+  //    published to the ingest side.
+  void begin_frame();
+  // 4. The switches the engine has caught up are taken in (their crossfade
+  //    starts at now_ns), and every style the frame shows is sliced at t.
+  //    Layer a's new style, if it switched this frame (logged in the control
+  //    log at t, so a replay switches at this very frame).
+  std::optional<std::size_t> slice(double t, std::int64_t now_ns, double beats);
+  // 5. Drawn and composed into picture(), the analysis over it when asked
+  //    (`--show analysis`); the draw stage ends when the GL work is done, so
+  //    it means the same live and offline.
+  void draw(double t);
+
+  render::RenderTarget& picture() { return gpu_->target; }
+  const render::RenderTarget* picture_if_attached() const { return gpu_ ? &gpu_->target : nullptr; }
+  Prepared& prepared() { return *p_; }
+  const Prepared& prepared() const { return *p_; }
+  Controls& controls() { return *controls_; }
+  live::Engine& engine() { return *engine_; }
+  const live::Engine& engine() const { return *engine_; }
+  Mixer& mixer() { return *mixer_; }
+  Gpu& gpu() { return *gpu_; }
+  const live::ParamSnapshot& snapshot() const { return snapshot_; }
+  const DrawnCounts& drawn() const { return drawn_; }
+
+ private:
+  std::unique_ptr<Prepared> p_;
+  std::unique_ptr<Controls> controls_;
+  std::unique_ptr<live::Engine> engine_;
+  std::unique_ptr<Gpu> gpu_;
+  std::unique_ptr<Mixer> mixer_;
+  live::ParamSnapshot snapshot_;
+  DrawnCounts drawn_;
+  live::AnalysisParamIds analysis_ids_;
+  bool show_analysis_ = false;
+  std::int64_t style_cause_ = -1;  // the control-log line that asked for the pending switch of layer a
+};
+
+// A Gpu attached to a scene for a scope: detached and destroyed at its end,
+// while the GL context and the tools it was made with still live.
+class AttachedGpu {
+ public:
+  AttachedGpu(Scene& scene, std::unique_ptr<Gpu> gpu) : scene_(scene) { scene_.attach_gpu(std::move(gpu)); }
+  ~AttachedGpu() { scene_.detach_gpu(); }
+  AttachedGpu(const AttachedGpu&) = delete;
+  AttachedGpu& operator=(const AttachedGpu&) = delete;
+
+ private:
+  Scene& scene_;
+};
+
+// A scene of `options`: validated, its controls made by `make_controls`
+// (given the run's parameters; a run's devices, replay or log), its engine
+// built. The input is `input` when the caller has it open (a camera an
+// installation's scenes share), else opened here. Any thread (no GL).
+struct SceneOrFailure {
+  std::unique_ptr<Scene> scene;
+  Failure failure;
+};
+SceneOrFailure make_scene(const SessionOptions& options, bool live_run,
+                          const std::function<Failure(Prepared&, Controls&)>& configure_controls,
+                          std::size_t inbox_capacity = 4096, std::unique_ptr<capture::FrameSource> input = nullptr);
+
+}  // namespace cubism::app

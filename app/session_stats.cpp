@@ -1,0 +1,88 @@
+// A run's figures. See session_stats.hpp; write_stats is declared in session.hpp.
+#include "app/session_stats.hpp"
+
+#include <filesystem>
+#include <fstream>
+
+#include <nlohmann/json.hpp>
+
+#include "app/frame_loop.hpp"
+
+namespace cubism::app {
+
+SessionResult result_of(const Failure& failure) { return {failure.exit_status(), failure.message, {}}; }
+
+void collect_scene_stats(Scene& scene, const SessionOptions& options, SessionStats& stats) {
+  live::Engine& engine = scene.engine();
+  const Prepared& p = scene.prepared();
+  stats.width = p.width;
+  stats.height = p.height;
+  stats.lookahead_frames = options.lookahead;
+  stats.frames_in = engine.frames_in();
+  stats.camera_outages = engine.source_outages();
+  stats.dropped = engine.dropped();
+  live::StageTimes& times = engine.times();
+  stats.render_fps = render_fps(times);
+  for (std::size_t i = 0; i < static_cast<std::size_t>(live::Stage::count); ++i) {
+    const live::StageSummary summary = times.summary(static_cast<live::Stage>(i));
+    stats.stages.push_back({std::string(live::kStageNames[i]), summary.median_ms, summary.p95_ms});
+  }
+  Controls& controls = scene.controls();
+  const Controls::Latency latency = controls.latency();
+  stats.control_latency_samples = latency.samples;
+  stats.control_latency_median_ms = latency.median_ms;
+  stats.control_latency_p95_ms = latency.p95_ms;
+  const controllers::ControlCounters& c = controls.router().counters();
+  stats.control_events = c.midi + c.osc + c.hid;
+  stats.control_bad = c.bad;
+  stats.control_coalesced = c.coalesced;
+  stats.control_dropped = controls.inbox().dropped();
+  scene.drawn().summarise(stats);
+}
+
+std::string write_stats(const SessionStats& stats, const std::string& path) {
+  nlohmann::json json;
+  json["frames_in"] = stats.frames_in;
+  json["camera_outages"] = stats.camera_outages;
+  json["missed_deadlines"] = stats.missed_deadlines;
+  json["v4l2_out_written"] = stats.v4l2_out_written;
+  json["v4l2_out_dropped"] = stats.v4l2_out_dropped;
+  json["output_recorded"] = stats.output_recorded;
+  json["output_record_dropped"] = stats.output_record_dropped;
+  json["frames_out"] = stats.frames_out;
+  json["dropped"] = stats.dropped;
+  json["lookahead_frames"] = stats.lookahead_frames;
+  json["render_fps"] = stats.render_fps;
+  json["end_to_end_fps"] = stats.end_to_end_fps;
+  json["caught_up"] = stats.caught_up;
+  json["held"] = stats.held;
+  json["switches"] = stats.switches;
+  json["switch_ready_ms"] = {{"median_ms", stats.switch_ready_median_ms}, {"max_ms", stats.switch_ready_max_ms}};
+  json["renderer"] = stats.renderer;
+  json["drawn"] = {{"median", stats.drawn_median}, {"max", stats.drawn_max}};
+  if (stats.recorded_frames > 0 || stats.recording_dropped > 0)
+    json["recording"] = {{"frames", stats.recorded_frames}, {"dropped", stats.recording_dropped}};
+  json["size"] = {stats.width, stats.height};
+  json["controls"] = {{"events", stats.control_events},
+                      {"bad", stats.control_bad},
+                      {"coalesced", stats.control_coalesced},
+                      {"dropped", stats.control_dropped}};
+  if (stats.control_latency_samples > 0)
+    json["control_latency_ms"] = {{"median_ms", stats.control_latency_median_ms},
+                                  {"p95_ms", stats.control_latency_p95_ms},
+                                  {"samples", stats.control_latency_samples}};
+  for (const StageStats& stage : stats.stages)
+    json["stages"][stage.name] = {{"median_ms", stage.median_ms}, {"p95_ms", stage.p95_ms}};
+  const std::string partial = path + ".partial";
+  {
+    std::ofstream out(partial);
+    if (!out) return "cannot write stats to " + path;
+    out << json.dump(2) << '\n';
+    if (!out) return "cannot write stats to " + path;
+  }
+  std::error_code ec;
+  std::filesystem::rename(partial, path, ec);
+  return ec ? "cannot write stats to " + path + ": " + ec.message() : std::string();
+}
+
+}  // namespace cubism::app

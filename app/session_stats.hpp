@@ -1,0 +1,18 @@
+// A run's figures, gathered from its scene once it is over, and written as
+// JSON (`--stats FILE`).
+#pragma once
+
+#include "app/failure.hpp"
+#include "app/scene.hpp"
+#include "app/session.hpp"
+
+namespace cubism::app {
+
+// The result of a run that stopped with `failure`: its status from its kind.
+SessionResult result_of(const Failure& failure);
+
+// What every run reports of its scene: sizes, frames in and dropped, the
+// stages, render_fps, the controls' counters, what the styles drew.
+void collect_scene_stats(Scene& scene, const SessionOptions& options, SessionStats& stats);
+
+}  // namespace cubism::app
