@@ -191,6 +191,171 @@ int report(const cubism::app::SessionResult& result) {
   return result.exit_code;
 }
 
+// `cubism live` (and `cubism` with no command): its options, then the run.
+struct LiveCommand {
+  SessionOptions options;
+  std::string size;
+  bool no_midi = false, no_hid = false, no_panel = false;
+  CLI::App* command = nullptr;
+
+  void add_to(CLI::App& app) {
+    command = app.add_subcommand("live", "play live in a window");
+    command->add_option("--input", options.input,
+                     "input URI: a file, synth:ball|pan|index|halves, v4l2:/dev/videoN|BY-ID-NAME|CARD, libcamera:N|ID "
+                     "(default: the first camera, else a bundled recording, looped)");
+    add_common(*command, options, size);
+    command->add_flag("--fullscreen", options.fullscreen, "fill the primary monitor (or --monitor's); the cursor hidden");
+    command->add_option("--monitor", options.monitor,
+                     "fullscreen on this monitor: an index or part of its name (`cubism devices`); if it is unplugged the "
+                     "show goes on in a window and returns when it is back");
+    command->add_flag("--loop", options.loop, "loop a file input instead of ending with it");
+    options.osc_port = 9000;
+    options.midi = true;
+    command->add_option("--bindings", options.bindings_file,
+                     "TOML bindings of MIDI and HID controls (default: " +
+                         cubism::controllers::default_bindings_path().string() + " if it exists); reloaded when it changes");
+    command->add_option("--osc-port", options.osc_port, "OSC UDP port (0: a free one, logged; -1: no OSC)")
+        ->capture_default_str();
+    command->add_option("--osc-bind", options.osc_bind, "address OSC listens on")->capture_default_str();
+    command->add_flag("--no-midi", no_midi, "no MIDI port");
+    command->add_option("--midi-api", options.midi_api, "MIDI through auto (the ALSA sequencer, else JACK), alsa or jack")
+        ->capture_default_str();
+    command->add_option("--midi-port", options.midi_port, "name of the virtual MIDI input port")
+        ->capture_default_str();
+    command->add_option("--midi-connect", options.midi_connect,
+                     "MIDI ports to connect: all, none, or comma-separated name fragments")
+        ->capture_default_str();
+    command->add_option("--record-input", options.record_input,
+                     "write the frames that enter the cube to FILE.mkv, losslessly (FFV1), with their capture times "
+                     "in FILE.mkv.frames (replay with render --input FILE.mkv)");
+    command->add_option("--outage-still", options.outage_still,
+                     "an image to fade to while no input frame comes (a camera lost; back when frames return), "
+                     "instead of holding the last picture");
+    command->add_option("--heartbeat", options.heartbeat,
+                     "rewrite FILE every second with the frames presented, for a supervisor (under systemd, "
+                     "Type=notify units also get READY=1 and WATCHDOG=1; docs/cubism.service)");
+    command->add_option("--v4l2-out", options.v4l2_out,
+                     "also write what is shown to a v4l2loopback device, /dev/videoN (YUYV or RGB24), for OBS or a video call");
+    command->add_option("--record-output", options.record_output,
+                     "write what is shown to FILE.mkv or FILE.mp4 (H.264, on its own thread; a crash leaves a playable file)");
+    command->add_option("--record-controls", options.record_controls,
+                     "write every control event to FILE.jsonl (replay with render --controls)");
+    command->add_flag("--no-hid", no_hid, "do not open the HID devices the bindings name");
+    command->add_flag("--no-panel", no_panel, "start with the control panel hidden (Tab shows it)");
+    command->footer("Keys: " + cubism::controllers::describe_key_bindings() + ".");
+  }
+
+  int run() {
+    if (!size.empty() && !cubism::app::parse_size(size, options.width, options.height)) {
+      std::fprintf(stderr, "cubism: malformed --size \"%s\" (expected WxH, 16..8192, e.g. 640x480)\n", size.c_str());
+      return 2;
+    }
+    options.midi = !no_midi;
+    options.panel = !no_panel;
+    options.hid = !no_hid;
+    if (options.bindings_file.empty() && std::filesystem::exists(cubism::controllers::default_bindings_path()))
+      options.bindings_file = cubism::controllers::default_bindings_path().string();
+    if (options.input.empty()) {  // the first camera, else the bundled recording (looped)
+      options.input = cubism::app::first_camera();
+      if (options.input.empty()) {
+        options.input = cubism::app::default_input();
+        options.loop = true;
+        cubism::live::log_warning("no camera found: playing " + options.input + " (looped)");
+      } else {
+        cubism::live::log_info("camera: " + options.input);
+      }
+    }
+    return report(cubism::app::run_live(options));
+  }
+};
+
+// `cubism render`.
+struct RenderCommand {
+  SessionOptions options;
+  std::string size;
+  CLI::App* command = nullptr;
+
+  void add_to(CLI::App& app) {
+    command = app.add_subcommand("render", "render headless to an MP4 or a PNG folder, as fast as possible");
+    command->add_option("--input", options.input,
+                       "input URI: a file, synth:ball|pan|index|halves, v4l2:..., libcamera:...")->required();
+    add_common(*command, options, size);
+    command->add_option("--out", options.out, "OUT.mp4 (H.264) or FOLDER/ (frame_00000.png ...)")->required();
+    command->add_option("--controls", options.controls_file,
+                       "replay a control log (JSONL, from live --record-controls or written by hand)");
+    command->add_option("--bindings", options.bindings_file,
+                       "TOML bindings for the device events of a hand-written control log");
+  }
+
+  int run(bool quiet) {
+      if (!size.empty() && !cubism::app::parse_size(size, options.width, options.height)) {
+        std::fprintf(stderr, "cubism: malformed --size \"%s\" (expected WxH, 16..8192, e.g. 640x480)\n", size.c_str());
+        return 2;
+      }
+      options.progress = !quiet;
+      return report(cubism::app::run_render(options));
+    
+  }
+};
+
+// `cubism install`.
+struct InstallCommand {
+  std::string config;
+  bool check = false, windowed = false, unpaced = false;
+  std::int64_t frames = -1;
+  std::string shader_dir;
+  std::string stats_file;
+  CLI::App* command = nullptr;
+
+  void add_to(CLI::App& app) {
+    command = app.add_subcommand(
+        "install", "run an installation: a playlist of scenes, looped or on a schedule, fullscreen, unattended");
+    command->add_option("--config", config, "the installation (TOML; docs/formats.md, docs/installation.toml)")
+        ->required();
+    command->add_flag("--check", check, "read and check the config, then stop (status 2 names what is wrong)");
+    command->add_flag("--windowed", windowed, "in a window of output.size, whatever the config says");
+    command->add_option("--frames", frames, "stop after N output frames");
+    command->add_flag("--unpaced", unpaced,
+                      "as fast as the machine goes, each scene stepped frame for frame with its input (files and synthetic scenes: rehearsals, tests)");
+    command->add_option("--shader-dir", shader_dir, "read shaders from DIR");
+    command->add_option("--stats", stats_file,
+                        "write frames presented, scene turns, restarts and missed deadlines as JSON to FILE at the end");
+    command->footer("Keys: Q or Escape quits, F11 toggles fullscreen. Under systemd: docs/cubism.service.");
+  }
+
+  int run() {
+      cubism::app::InstallOptions install_options;
+      if (std::string error = cubism::app::load_install_config(config, install_options.config); !error.empty()) {
+        std::fprintf(stderr, "cubism: %s\n", error.c_str());
+        return 2;
+      }
+      if (check) {
+        std::printf("%s: %zu scenes, good\n", config.c_str(), install_options.config.scenes.size());
+        return 0;
+      }
+      if (windowed) install_options.config.fullscreen = false;
+      install_options.paced = !unpaced;
+      install_options.frames = frames;
+      install_options.shader_dir = shader_dir;
+      const cubism::app::InstallResult result = cubism::app::run_installation(install_options);
+      if (!result.error.empty()) std::fprintf(stderr, "cubism: %s\n", result.error.c_str());
+      if (!stats_file.empty() && result.exit_code == 0) {
+        const nlohmann::json stats = {{"frames_out", result.frames_out},
+                                      {"scene_turns", result.scene_starts},
+                                      {"restarts", result.restarts},
+                                      {"missed_deadlines", result.missed_deadlines}};
+        std::ofstream out(stats_file);
+        out << stats.dump(2) << '\n';
+        if (!out) {
+          std::fprintf(stderr, "cubism: cannot write stats to %s\n", stats_file.c_str());
+          return 1;
+        }
+      }
+      return result.exit_code;
+    
+  }
+};
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -205,87 +370,12 @@ int main(int argc, char** argv) {
   app.require_subcommand(0, 1);
   app.fallthrough();  // -v and -q also after the command
 
-  SessionOptions live_options;
-  std::string live_size;
-  CLI::App* live = app.add_subcommand("live", "play live in a window");
-  live->add_option("--input", live_options.input,
-                   "input URI: a file, synth:ball|pan|index|halves, v4l2:/dev/videoN|BY-ID-NAME|CARD, libcamera:N|ID "
-                   "(default: the first camera, else a bundled recording, looped)");
-  add_common(*live, live_options, live_size);
-  live->add_flag("--fullscreen", live_options.fullscreen, "fill the primary monitor (or --monitor's); the cursor hidden");
-  live->add_option("--monitor", live_options.monitor,
-                   "fullscreen on this monitor: an index or part of its name (`cubism devices`); if it is unplugged the "
-                   "show goes on in a window and returns when it is back");
-  live->add_flag("--loop", live_options.loop, "loop a file input instead of ending with it");
-  live_options.osc_port = 9000;
-  live_options.midi = true;
-  live->add_option("--bindings", live_options.bindings_file,
-                   "TOML bindings of MIDI and HID controls (default: " +
-                       cubism::controllers::default_bindings_path().string() + " if it exists); reloaded when it changes");
-  live->add_option("--osc-port", live_options.osc_port, "OSC UDP port (0: a free one, logged; -1: no OSC)")
-      ->capture_default_str();
-  live->add_option("--osc-bind", live_options.osc_bind, "address OSC listens on")->capture_default_str();
-  bool no_midi = false;
-  live->add_flag("--no-midi", no_midi, "no MIDI port");
-  live->add_option("--midi-api", live_options.midi_api, "MIDI through auto (the ALSA sequencer, else JACK), alsa or jack")
-      ->capture_default_str();
-  live->add_option("--midi-port", live_options.midi_port, "name of the virtual MIDI input port")
-      ->capture_default_str();
-  live->add_option("--midi-connect", live_options.midi_connect,
-                   "MIDI ports to connect: all, none, or comma-separated name fragments")
-      ->capture_default_str();
-  live->add_option("--record-input", live_options.record_input,
-                   "write the frames that enter the cube to FILE.mkv, losslessly (FFV1), with their capture times "
-                   "in FILE.mkv.frames (replay with render --input FILE.mkv)");
-  live->add_option("--outage-still", live_options.outage_still,
-                   "an image to fade to while no input frame comes (a camera lost; back when frames return), "
-                   "instead of holding the last picture");
-  live->add_option("--heartbeat", live_options.heartbeat,
-                   "rewrite FILE every second with the frames presented, for a supervisor (under systemd, "
-                   "Type=notify units also get READY=1 and WATCHDOG=1; docs/cubism.service)");
-  live->add_option("--v4l2-out", live_options.v4l2_out,
-                   "also write what is shown to a v4l2loopback device, /dev/videoN (YUYV or RGB24), for OBS or a video call");
-  live->add_option("--record-output", live_options.record_output,
-                   "write what is shown to FILE.mkv or FILE.mp4 (H.264, on its own thread; a crash leaves a playable file)");
-  live->add_option("--record-controls", live_options.record_controls,
-                   "write every control event to FILE.jsonl (replay with render --controls)");
-  bool no_hid = false;
-  live->add_flag("--no-hid", no_hid, "do not open the HID devices the bindings name");
-  bool no_panel = false;
-  live->add_flag("--no-panel", no_panel, "start with the control panel hidden (Tab shows it)");
-  live->footer("Keys: " + cubism::controllers::describe_key_bindings() + ".");
-
-  SessionOptions render_options;
-  std::string render_size;
-  CLI::App* render = app.add_subcommand("render", "render headless to an MP4 or a PNG folder, as fast as possible");
-  render->add_option("--input", render_options.input,
-                     "input URI: a file, synth:ball|pan|index|halves, v4l2:..., libcamera:...")->required();
-  add_common(*render, render_options, render_size);
-  render->add_option("--out", render_options.out, "OUT.mp4 (H.264) or FOLDER/ (frame_00000.png ...)")->required();
-  render->add_option("--controls", render_options.controls_file,
-                     "replay a control log (JSONL, from live --record-controls or written by hand)");
-  render->add_option("--bindings", render_options.bindings_file,
-                     "TOML bindings for the device events of a hand-written control log");
-
-  std::string install_config;
-  bool install_check = false, install_windowed = false, install_unpaced = false;
-  std::int64_t install_frames = -1;
-  std::string install_shader_dir;
-  CLI::App* install = app.add_subcommand(
-      "install", "run an installation: a playlist of scenes, looped or on a schedule, fullscreen, unattended");
-  install->add_option("--config", install_config, "the installation (TOML; docs/formats.md, docs/installation.toml)")
-      ->required();
-  install->add_flag("--check", install_check, "read and check the config, then stop (status 2 names what is wrong)");
-  install->add_flag("--windowed", install_windowed, "in a window of output.size, whatever the config says");
-  install->add_option("--frames", install_frames, "stop after N output frames");
-  install->add_flag("--unpaced", install_unpaced,
-                    "as fast as the machine goes, each scene stepped frame for frame with its input (files and synthetic scenes: rehearsals, tests)");
-  install->add_option("--shader-dir", install_shader_dir, "read shaders from DIR");
-  std::string install_stats;
-  install->add_option("--stats", install_stats,
-                      "write frames presented, scene turns, restarts and missed deadlines as JSON to FILE at the end");
-  install->footer("Keys: Q or Escape quits, F11 toggles fullscreen. Under systemd: docs/cubism.service.");
-
+  LiveCommand live;
+  live.add_to(app);
+  RenderCommand render;
+  render.add_to(app);
+  InstallCommand install;
+  install.add_to(app);
   bool styles_json = false;
   CLI::App* styles = app.add_subcommand("styles", "list every style and its parameters");
   styles->add_flag("--json", styles_json, "as JSON");
@@ -313,64 +403,8 @@ int main(int argc, char** argv) {
                                                    : LogLevel::warning);
 
   if (*styles) return print_styles(styles_json);
-  if (*install) {
-    cubism::app::InstallOptions install_options;
-    if (std::string error = cubism::app::load_install_config(install_config, install_options.config); !error.empty()) {
-      std::fprintf(stderr, "cubism: %s\n", error.c_str());
-      return 2;
-    }
-    if (install_check) {
-      std::printf("%s: %zu scenes, good\n", install_config.c_str(), install_options.config.scenes.size());
-      return 0;
-    }
-    if (install_windowed) install_options.config.fullscreen = false;
-    install_options.paced = !install_unpaced;
-    install_options.frames = install_frames;
-    install_options.shader_dir = install_shader_dir;
-    const cubism::app::InstallResult result = cubism::app::run_installation(install_options);
-    if (!result.error.empty()) std::fprintf(stderr, "cubism: %s\n", result.error.c_str());
-    if (!install_stats.empty() && result.exit_code == 0) {
-      const nlohmann::json stats = {{"frames_out", result.frames_out},
-                                    {"scene_turns", result.scene_starts},
-                                    {"restarts", result.restarts},
-                                    {"missed_deadlines", result.missed_deadlines}};
-      std::ofstream out(install_stats);
-      out << stats.dump(2) << '\n';
-      if (!out) {
-        std::fprintf(stderr, "cubism: cannot write stats to %s\n", install_stats.c_str());
-        return 1;
-      }
-    }
-    return result.exit_code;
-  }
+  if (*install.command) return install.run();
   if (*devices) return print_devices(devices_json);
-  if (*render) {
-    if (!render_size.empty() && !cubism::app::parse_size(render_size, render_options.width, render_options.height)) {
-      std::fprintf(stderr, "cubism: malformed --size \"%s\" (expected WxH, 16..8192, e.g. 640x480)\n", render_size.c_str());
-      return 2;
-    }
-    render_options.progress = !quiet;
-    return report(cubism::app::run_render(render_options));
-  }
-  // `live`, or no command at all.
-  if (!live_size.empty() && !cubism::app::parse_size(live_size, live_options.width, live_options.height)) {
-    std::fprintf(stderr, "cubism: malformed --size \"%s\" (expected WxH, 16..8192, e.g. 640x480)\n", live_size.c_str());
-    return 2;
-  }
-  live_options.midi = !no_midi;
-  live_options.panel = !no_panel;
-  live_options.hid = !no_hid;
-  if (live_options.bindings_file.empty() && std::filesystem::exists(cubism::controllers::default_bindings_path()))
-    live_options.bindings_file = cubism::controllers::default_bindings_path().string();
-  if (live_options.input.empty()) {  // the first camera, else the bundled recording (looped)
-    live_options.input = cubism::app::first_camera();
-    if (live_options.input.empty()) {
-      live_options.input = cubism::app::default_input();
-      live_options.loop = true;
-      cubism::live::log_warning("no camera found: playing " + live_options.input + " (looped)");
-    } else {
-      cubism::live::log_info("camera: " + live_options.input);
-    }
-  }
-  return report(cubism::app::run_live(live_options));
+  if (*render.command) return render.run(quiet);
+  return live.run();  // `live`, or no command at all
 }
