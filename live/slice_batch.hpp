@@ -1,9 +1,15 @@
 // What a style hands the GPU for one output time: plain data, two primitive
-// kinds (sprites and convex polygons), no GL types. Cleared and refilled
-// every frame; its vectors keep their capacity, so steady state allocates nothing.
+// kinds (sprites and convex polygons) and full-frame passes of the style's
+// own programs, no GL types. Nothing here is named for one style: a style
+// that needs more than the materials declares a pass (PassProgram) and
+// lists it in its catalogue entry (live/style_catalog.cpp). Cleared and
+// refilled every frame; its vectors keep their capacity, so steady state
+// allocates nothing.
 #pragma once
 
+#include <array>
 #include <cstdint>
+#include <string_view>
 #include <vector>
 
 #include <glm/vec2.hpp>
@@ -15,7 +21,10 @@ enum class Material : std::uint8_t {
   flat,           // colour
   atlas,          // pattern-library layer (a brush image: grey + alpha) tinted by colour
   video,          // the frame ring sampled at source_time through the texture transform
-  seed_distance,  // colour; depth = 3D distance to the seed, nearest wins (Voronoi)
+  // A distance field: colour; depth = the 3D distance from the pixel to the
+  // sprite's centre at height Sprite::distance_z, the nearest sprite wins
+  // at each pixel (opaque, no blending). A pass of stage distance_field reads it.
+  distance_field,
 };
 
 // Pattern-library layers, generated at start-up by the renderer. Styles name them here.
@@ -26,7 +35,7 @@ enum class Pattern : std::int8_t {
   photo_border = 2,
   paper = 3,
   bubble = 4,
-  // Impressionist brushes (a stroke along x, across y).
+  // Brushes (a stroke along x, across y).
   jellybean = 5,
   leaf = 6,
   butterfly = 7,   // its width flaps over the stroke's life (the style modulates it)
@@ -55,7 +64,7 @@ struct Sprite {
   float overlay_strength = 1.0f;    // 0: no effect, 1: full multiply
   TextureTransform texture;         // video material
   double source_time = 0.0;         // video material: cube time, input frames
-  float seed_time_offset = 0.0f;    // seed_distance: (seed t - output t) in the same units as size.x
+  float distance_z = 0.0f;          // distance_field: the centre's third coordinate, in the same units as size.x
 };
 
 struct Polygon {
@@ -72,48 +81,56 @@ struct Polygon {
   TextureTransform texture;
   double source_time = 0.0;
   float blur = 0.0f;  // video material: a box blur of about this radius, input pixels (0: none)
-  // Video material: 0 the input, 1 the second input (`--input2`; its frame
-  // beside the input's frame source_time). Without a second input, 1 shows the input.
-  std::uint8_t stream = 0;
+  // Video material: the video source it samples, 0 the input, 1 the second
+  // input (`--input2`; its frame beside the input's frame source_time).
+  // Without a second input, 1 shows the input.
+  std::uint8_t video_source = 0;
 };
 
-// A full-frame pass over the background: output pixel p (output space)
-// shows the cube at time  base + offset(p),  linear between frames, where
-// offset is a tilted plane, a travelling sine wave and a radial cone
-// summed, or, for slit-scan, how long ago a moving scanline passed p.
-// Echoes: K moments spaced `echo_spacing` frames further back, each
-// weighted by echo_decay^i (normalised), or, with echo_edges, the first
-// moment whole and the others adding only the edge strength of their frame.
-struct TimeField {
-  bool enabled = false;
-  double base = 0.0;                 // cube time, input frames
-  glm::vec2 tilt{0.0f};              // frames per output width (x) and height (y)
-  float wave_amplitude = 0.0f;       // frames
-  float wave_wavelength = 1.0f;      // output widths
-  float wave_angle = 0.0f;           // radians, the direction the wave runs, counter-clockwise on screen
-  float wave_phase = 0.0f;           // radians
-  glm::vec2 radial_centre{0.5f, 0.5f};
-  float radial_slope = 0.0f;         // frames per output width from the centre
-  bool slit = false;                 // slit-scan instead of the sum above
-  float slit_position = 0.0f;        // where the scanline is now, 0..1 across the output
-  float slit_speed = 0.01f;          // output widths a frame the scanline moves (> 0)
-  int echoes = 1;                    // 1..kMaxEchoes
-  float echo_spacing = 4.0f;         // frames
-  float echo_decay = 0.6f;           // weight of echo i: decay^i
-  bool echo_edges = false;
-  static constexpr int kMaxEchoes = 8;
+// Where a pass runs among the batch's layers.
+enum class PassStage : std::uint8_t {
+  // Before the polygons: the program writes every pixel, unblended, in place
+  // of the background (the video background is not drawn under it).
+  background,
+  // After the sprites, blended over them: the program reads u_depth, the
+  // depth the distance-field sprites left. Runs only if some were drawn.
+  distance_field,
 };
 
-// Drawn in this order: background (or the time field), polygons, sprites.
+// A style's own full-frame program: a fragment shader in shaders/ (its
+// vertex shader is full_frame.vert, one triangle over the target), built
+// at start-up from the catalogue entry that lists it. Define one per
+// program with static storage (e.g. an inline constexpr in the style's
+// header): the renderer knows a program by its address.
+//
+// Besides u_pass and u_time (FullFramePass) the program may read what
+// every program of the renderer is given: materials.glsl's u_frames and
+// ring uniforms (sample_cube), u_patterns, u_output_size, u_input_size,
+// u_pattern_size; and, at stage distance_field, u_depth (materials.glsl:
+// distance_from_depth).
+struct PassProgram {
+  std::string_view fragment_file;  // in shaders/, e.g. "timeslice.frag"
+  PassStage stage = PassStage::background;
+};
+
+// One run of a pass program over the whole output.
+struct FullFramePass {
+  static constexpr int kValues = 4;
+  const PassProgram* program = nullptr;  // none: skipped
+  // u_time: a cube time, input frames; the program reads it as frames after
+  // the oldest the ring holds (sample_cube's units).
+  double time = 0.0;
+  // u_pass[kValues]: the program's own parameters, laid out as its shader reads them.
+  std::array<glm::vec4, kValues> values{};
+};
+
+// Drawn in this order: background (or the passes of stage background, in
+// batch order), polygons, sprites, then the passes of stage distance_field.
 struct SliceBatch {
   glm::vec4 background{0.0f, 0.0f, 0.0f, 1.0f};
   bool background_video = false;  // fill with the input frame at background_time instead of a colour
   double background_time = 0.0;
-  // Seed-distance sprites: lines of about this many output pixels where two
-  // cells meet, found from the distance field (0: none).
-  float cell_edge_width = 0.0f;
-  glm::vec4 cell_edge_colour{0.0f, 0.0f, 0.0f, 1.0f};
-  TimeField time_field;
+  std::vector<FullFramePass> passes;
   std::vector<Polygon> polygons;
   std::vector<glm::vec2> polygon_vertices;
   std::vector<Sprite> sprites;
@@ -122,9 +139,7 @@ struct SliceBatch {
     background = {0.0f, 0.0f, 0.0f, 1.0f};
     background_video = false;
     background_time = 0.0;
-    cell_edge_width = 0.0f;
-    cell_edge_colour = {0.0f, 0.0f, 0.0f, 1.0f};
-    time_field = TimeField{};
+    passes.clear();
     polygons.clear();
     polygon_vertices.clear();
     sprites.clear();

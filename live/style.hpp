@@ -30,7 +30,22 @@ struct SliceContext {
   int output_height = 0;
   double input_fps = 25.0;  // the input's frame rate (a shard set may keep time in seconds)
   double beats = 0.0;       // the tempo clock's beats at this frame (a shard set may keep time in beats)
-  bool second_input = false;  // a second stream (`--input2`) is there for Polygon::stream 1
+  bool second_input = false;  // a second stream (`--input2`) is there for Polygon::video_source 1
+};
+
+struct ShardSet;
+
+// A capability a style may declare (Style::editing): its look comes from a
+// shard set that a person may edit while it shows (render/ShardEditor). Main
+// thread only, as slice().
+class ShardSetEditing {
+ public:
+  virtual const ShardSet& shards() const = 0;
+  // Replaces the set; the next slice draws it.
+  virtual void set_shards(ShardSet set) = 0;
+
+ protected:
+  ~ShardSetEditing() = default;
 };
 
 class Style {
@@ -55,12 +70,19 @@ class Style {
   // with respect to t: the same t and parameters give the same batch. Appends
   // to `batch`, which the caller has cleared.
   virtual void slice(double t, const ParamSnapshot& params, const SliceContext& context, SliceBatch& batch) const = 0;
+
+  // The shard set this style's look comes from, for an editor to change
+  // (main thread); none: nothing of it is editable. The style keeps ownership.
+  virtual ShardSetEditing* editing() { return nullptr; }
 };
 
 struct StyleEntry {
   std::string_view name;
   std::string_view description;
   std::unique_ptr<Style> (*make)(std::uint64_t seed);
+  // The full-frame programs its batches may name (SliceBatch::passes),
+  // built by the renderer at start-up.
+  std::vector<const PassProgram*> passes = {};
 };
 
 // Every style the instrument has, in the order `cubism styles` lists them.

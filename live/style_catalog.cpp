@@ -1,4 +1,5 @@
-// The list of styles. A new style adds one line here.
+// The list of styles. A new style adds one entry here: its name, its
+// description, how to make it and the pass programs its batches name.
 #include "live/style.hpp"
 #include "live/styles/impressionist.hpp"
 #include "live/styles/mondrian.hpp"
@@ -19,7 +20,8 @@ const std::vector<StyleEntry>& style_catalog() {
        [](std::uint64_t seed) -> std::unique_ptr<Style> { return std::make_unique<ImpressionistStyle>(seed); }},
       {"voronoi", "Cubist diamonds: each frame a slice of 3D Voronoi cells whose seeds are placed by importance "
                   "as frames arrive, so cells grow and shrink instead of flickering",
-       [](std::uint64_t seed) -> std::unique_ptr<Style> { return std::make_unique<VoronoiStyle>(seed); }},
+       [](std::uint64_t seed) -> std::unique_ptr<Style> { return std::make_unique<VoronoiStyle>(seed); },
+       {&VoronoiStyle::kEdgesPass}},
       {"mondrian", "Mondrian: the cube cut by a space-time kd-tree into cells of equal importance, flat rectangles "
                    "between black lines, crossfaded so nothing pops",
        [](std::uint64_t seed) -> std::unique_ptr<Style> { return std::make_unique<MondrianStyle>(seed); }},
@@ -28,7 +30,8 @@ const std::vector<StyleEntry>& style_catalog() {
        [](std::uint64_t seed) -> std::unique_ptr<Style> { return std::make_unique<ShardsStyle>(seed); }},
       {"timeslice", "Futurist time slices: each pixel shows the cube at its own moment (a tilted plane, a wave, "
                     "a cone, or slit-scan), with multi-exposure echoes of the moments before",
-       [](std::uint64_t seed) -> std::unique_ptr<Style> { return std::make_unique<TimesliceStyle>(seed); }},
+       [](std::uint64_t seed) -> std::unique_ptr<Style> { return std::make_unique<TimesliceStyle>(seed); },
+       {&TimesliceStyle::kPass}},
   };
   return catalog;
 }

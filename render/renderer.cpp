@@ -5,7 +5,11 @@
 #include <cmath>
 #include <cstddef>
 
+#include <string>
+
 #include <glm/glm.hpp>
+
+#include "live/style.hpp"
 
 namespace cubism::render {
 
@@ -38,13 +42,14 @@ void stream(GLuint buffer, const void* data, std::size_t bytes, std::size_t& cap
 Renderer::Renderer(ShaderLibrary& shaders)
     : sprite_programs_{&shaders.load("sprite.vert", "sprite.frag"),
                        &shaders.load("sprite.vert", "sprite.frag", {"WITH_OVERLAY"}),
-                       &shaders.load("sprite.vert", "sprite_video.frag"), &shaders.load("sprite.vert", "sprite_seed.frag")},
+                       &shaders.load("sprite.vert", "sprite_video.frag"), &shaders.load("sprite.vert", "sprite_distance.frag")},
       polygon_programs_{&shaders.load("polygon.vert", "polygon.frag"),
                         &shaders.load("polygon.vert", "polygon.frag", {"VIDEO_ONLY"}),
                         &shaders.load("polygon.vert", "polygon.frag", {"VIDEO_ONLY", "WITH_OVERLAY"}),
                         &shaders.load("polygon.vert", "polygon.frag", {"VIDEO_ONLY", "WITH_OVERLAY", "WITH_BLUR"})},
-      edge_program_(shaders.load("cell_edges.vert", "cell_edges.frag")),
-      time_field_program_(shaders.load("cell_edges.vert", "timeslice.frag")) {
+      shaders_(shaders) {
+  for (const live::StyleEntry& entry : live::style_catalog())
+    for (const live::PassProgram* pass : entry.passes) pass_program(*pass);
   glGenVertexArrays(1, &empty_vao_);
   glGenVertexArrays(1, &sprite_vao_);
   glGenBuffers(1, &sprite_buffer_);
@@ -92,8 +97,8 @@ void Renderer::refresh_uniforms(const ShaderProgram& program, Uniforms& uniforms
   uniforms.input_size = glGetUniformLocation(id, "u_input_size");
   uniforms.pattern_size = glGetUniformLocation(id, "u_pattern_size");
   uniforms.depth = glGetUniformLocation(id, "u_depth");
-  uniforms.edge_width = glGetUniformLocation(id, "u_edge_width");
-  uniforms.edge_colour = glGetUniformLocation(id, "u_edge_colour");
+  uniforms.time = glGetUniformLocation(id, "u_time");
+  uniforms.pass = glGetUniformLocation(id, "u_pass");
 }
 
 void Renderer::set_common_uniforms(const Uniforms& uniforms, const FrameRing& ring, const RenderTarget& target) {
@@ -117,7 +122,7 @@ Renderer::PolygonProgram Renderer::program_for(const live::Polygon& polygon) {
 Renderer::SpriteProgram Renderer::program_for(const live::Sprite& sprite) {
   switch (sprite.material) {
     case live::Material::video: return video_sprites;
-    case live::Material::seed_distance: return seed_sprites;
+    case live::Material::distance_field: return distance_sprites;
     case live::Material::flat:
     case live::Material::atlas: break;
   }
@@ -153,7 +158,7 @@ void Renderer::add_sprite(const live::Sprite& s, const FrameRing& ring) {
   g.angles[0] = s.angle;
   g.angles[1] = s.texture.angle;
   g.angles[2] = since_oldest(s.source_time, ring);
-  g.angles[3] = s.seed_time_offset;
+  g.angles[3] = s.distance_z;
   g.colour[0] = s.colour.r;
   g.colour[1] = s.colour.g;
   g.colour[2] = s.colour.b;
@@ -246,8 +251,8 @@ void Renderer::ensure_sprite_indices(std::size_t sprites) {
 
 void Renderer::draw_sprites(std::size_t first, std::size_t count, SpriteProgram which) {
   if (count == 0) return;
-  if (which == seed_sprites) {
-    // Opaque cells, nearest seed wins: no blending (a read saved per pixel).
+  if (which == distance_sprites) {
+    // Opaque, the nearest wins: no blending (a read saved per pixel).
     glClear(GL_DEPTH_BUFFER_BIT);
     glEnable(GL_DEPTH_TEST);
     glDepthFunc(GL_LESS);
@@ -260,55 +265,52 @@ void Renderer::draw_sprites(std::size_t first, std::size_t count, SpriteProgram 
   glEnable(GL_BLEND);
 }
 
-void Renderer::draw_cell_edges(const live::SliceBatch& batch, RenderTarget& target) {
-  refresh_uniforms(edge_program_, edge_uniforms_);
-  glDisable(GL_DEPTH_TEST);
-  target.bind_colour_only();
-  glUseProgram(edge_program_.id());
-  glActiveTexture(GL_TEXTURE2);
-  glBindTexture(GL_TEXTURE_2D, target.depth_texture());
-  glUniform1i(edge_uniforms_.depth, 2);
-  glUniform2f(edge_uniforms_.output_size, static_cast<float>(target.width()), static_cast<float>(target.height()));
-  glUniform1f(edge_uniforms_.edge_width, batch.cell_edge_width);
-  glUniform4f(edge_uniforms_.edge_colour, batch.cell_edge_colour.r, batch.cell_edge_colour.g, batch.cell_edge_colour.b,
-              batch.cell_edge_colour.a);
-  glBindVertexArray(empty_vao_);
-  glDrawArrays(GL_TRIANGLES, 0, 3);
-  glBindTexture(GL_TEXTURE_2D, 0);
-  glActiveTexture(GL_TEXTURE0);
-  target.bind();
+Renderer::BuiltPass& Renderer::pass_program(const live::PassProgram& declared) {
+  for (BuiltPass& known : pass_programs_)
+    if (known.declared == &declared) return known;
+  // First met (a style outside the catalogue): built now, once.
+  BuiltPass& added = pass_programs_.emplace_back();
+  added.declared = &declared;
+  added.program = &shaders_.load("full_frame.vert", std::string(declared.fragment_file));
+  return added;
 }
 
-void Renderer::draw_time_field(const live::TimeField& field, const FrameRing& ring, const RenderTarget& target) {
-  refresh_uniforms(time_field_program_, time_field_uniforms_);
-  TimeFieldUniforms& u = time_field_locations_;
-  const GLuint id = time_field_program_.id();
-  if (u.generation != time_field_program_.generation()) {
-    u.generation = time_field_program_.generation();
-    u.base = glGetUniformLocation(id, "u_base");
-    u.slit = glGetUniformLocation(id, "u_slit");
-    u.tilt = glGetUniformLocation(id, "u_tilt");
-    u.wave = glGetUniformLocation(id, "u_wave");
-    u.radial = glGetUniformLocation(id, "u_radial");
-    u.slit_scan = glGetUniformLocation(id, "u_slit_scan");
-    u.echoes = glGetUniformLocation(id, "u_echoes");
-    u.echo = glGetUniformLocation(id, "u_echo");
+bool Renderer::draw_passes(const live::SliceBatch& batch, live::PassStage stage, const FrameRing& ring,
+                           RenderTarget& target) {
+  bool drew = false;
+  for (const live::FullFramePass& pass : batch.passes) {
+    if (!pass.program || pass.program->stage != stage) continue;
+    BuiltPass& p = pass_program(*pass.program);
+    refresh_uniforms(*p.program, p.uniforms);
+    const bool over_distance = stage == live::PassStage::distance_field;
+    glDisable(GL_DEPTH_TEST);
+    if (over_distance) {
+      // Blended over the picture, reading the depth it is drawn beside.
+      target.bind_colour_only();
+      glActiveTexture(GL_TEXTURE2);
+      glBindTexture(GL_TEXTURE_2D, target.depth_texture());
+      glActiveTexture(GL_TEXTURE0);
+    } else {
+      glDisable(GL_BLEND);  // every pixel written: nothing under it to read
+    }
+    glUseProgram(p.program->id());
+    set_common_uniforms(p.uniforms, ring, target);
+    glUniform1i(p.uniforms.depth, 2);
+    glUniform1f(p.uniforms.time, since_oldest(pass.time, ring));
+    glUniform4fv(p.uniforms.pass, live::FullFramePass::kValues, &pass.values[0].x);
+    glBindVertexArray(empty_vao_);
+    glDrawArrays(GL_TRIANGLES, 0, 3);
+    if (over_distance) {
+      glActiveTexture(GL_TEXTURE2);
+      glBindTexture(GL_TEXTURE_2D, 0);
+      glActiveTexture(GL_TEXTURE0);
+      target.bind();
+    } else {
+      glEnable(GL_BLEND);
+    }
+    drew = true;
   }
-  glDisable(GL_BLEND);
-  glDisable(GL_DEPTH_TEST);
-  glUseProgram(id);
-  set_common_uniforms(time_field_uniforms_, ring, target);
-  glUniform1f(u.base, since_oldest(field.base, ring));
-  glUniform1i(u.slit, field.slit ? 1 : 0);
-  glUniform2f(u.tilt, field.tilt.x, field.tilt.y);
-  glUniform4f(u.wave, field.wave_amplitude, std::max(1e-3f, field.wave_wavelength), field.wave_angle, field.wave_phase);
-  glUniform3f(u.radial, field.radial_centre.x, field.radial_centre.y, field.radial_slope);
-  glUniform2f(u.slit_scan, field.slit_position, std::max(1e-3f, field.slit_speed));
-  glUniform1i(u.echoes, std::clamp(field.echoes, 1, live::TimeField::kMaxEchoes));
-  glUniform3f(u.echo, field.echo_spacing, field.echo_decay, field.echo_edges ? 1.0f : 0.0f);
-  glBindVertexArray(empty_vao_);
-  glDrawArrays(GL_TRIANGLES, 0, 3);
-  glEnable(GL_BLEND);
+  return drew;
 }
 
 void Renderer::draw(const live::SliceBatch& batch, const FrameRing& ring, const PatternLibrary& patterns,
@@ -326,11 +328,11 @@ void Renderer::draw(const live::SliceBatch& batch, const FrameRing& ring, const 
   glBindTexture(GL_TEXTURE_2D_ARRAY, patterns.texture());
   if (ring.texture() == 0) return;  // nothing has arrived yet: the background alone
 
-  if (batch.time_field.enabled) draw_time_field(batch.time_field, ring, target);
+  const bool background_covered = draw_passes(batch, live::PassStage::background, ring, target);
 
   // Sprites: the video background (if any) first, then the batch's own.
   sprite_vertices_.clear();
-  if (!batch.time_field.enabled && batch.background_video && !blit_background(batch, ring, target)) {
+  if (!background_covered && batch.background_video && !blit_background(batch, ring, target)) {
     live::Sprite background;
     background.material = live::Material::video;
     background.source_time = batch.background_time;
@@ -343,7 +345,7 @@ void Renderer::draw(const live::SliceBatch& batch, const FrameRing& ring, const 
   polygon_runs_.clear();
   for (const live::Polygon& polygon : batch.polygons) {
     const std::size_t before = polygon_vertices_.size();
-    const bool from_second = has_second && polygon.stream == 1 && polygon.material == live::Material::video;
+    const bool from_second = has_second && polygon.video_source == 1 && polygon.material == live::Material::video;
     const FrameRing& source = from_second ? *second : ring;
     add_polygon(batch, polygon, source, from_second ? second_shift : 0.0, target);
     const std::size_t added = polygon_vertices_.size() - before;
@@ -388,7 +390,7 @@ void Renderer::draw(const live::SliceBatch& batch, const FrameRing& ring, const 
   }
 
   // Runs of sprites that share a program, in batch order.
-  bool drew_seeds = false;
+  bool drew_distance_field = false;
   std::size_t run_start = first_batch_sprite;
   while (run_start < sprite_count) {
     const SpriteProgram which = program_for(batch.sprites[run_start - first_batch_sprite]);
@@ -397,11 +399,11 @@ void Renderer::draw(const live::SliceBatch& batch, const FrameRing& ring, const 
       ++run_end;
     use_sprite_program(which, ring, target);
     draw_sprites(run_start, run_end - run_start, which);
-    drew_seeds |= which == seed_sprites;
+    drew_distance_field |= which == distance_sprites;
     run_start = run_end;
   }
   glDisable(GL_DEPTH_TEST);
-  if (batch.cell_edge_width > 0.0f && drew_seeds) draw_cell_edges(batch, target);
+  if (drew_distance_field) draw_passes(batch, live::PassStage::distance_field, ring, target);
   glBindVertexArray(0);
 }
 

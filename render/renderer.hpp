@@ -1,6 +1,7 @@
 // Draws a live::SliceBatch into a RenderTarget: sprites and convex
-// polygons, all materials, shared by every style. GL thread only; buffers
-// grow to the largest batch seen and are reused.
+// polygons, all materials, and the full-frame passes styles declare
+// (live::PassProgram), shared by every style and named for none. GL thread
+// only; buffers grow to the largest batch seen and are reused.
 //
 // Sprites are expanded to four vertices each and drawn as indexed
 // triangles, not instanced: a software rasteriser (llvmpipe) runs its
@@ -8,7 +9,7 @@
 // batch the same work is ~1.7 us (bench/end_to_end_bench, impressionist).
 // Each material class has its own fragment program (sprite.frag: flat and
 // atlas, with or without a second texture; sprite_video.frag;
-// sprite_seed.frag), so a stroke's pixel does not
+// sprite_distance.frag), so a stroke's pixel does not
 // pay for the branches and inputs of the others; runs of consecutive
 // sprites of one class are one draw each, in batch order.
 #pragma once
@@ -26,15 +27,20 @@ namespace cubism::render {
 
 class Renderer {
  public:
+  // Builds its own programs and the pass programs of every style in
+  // live::style_catalog(); a pass program met later in a batch is built
+  // when first drawn. All of them reload with the library (--shader-dir).
   explicit Renderer(ShaderLibrary& shaders);
   ~Renderer();
   Renderer(const Renderer&) = delete;
   Renderer& operator=(const Renderer&) = delete;
 
-  // Background, then polygons, then sprites, in batch order. Cube times are
-  // clamped to the frames the ring holds. `second`: the second input's ring
-  // for polygons of stream 1 (none: they show `ring`); its frame for cube
-  // time t is t + second_shift (live aligns the two streams' newest frames).
+  // Background (or the passes of stage background), then polygons, then
+  // sprites, in batch order, then the passes of stage distance_field. Cube
+  // times are clamped to the frames the ring holds. `second`: the second
+  // input's ring for polygons of video_source 1 (none: they show `ring`);
+  // its frame for cube time t is t + second_shift (live aligns the two
+  // streams' newest frames).
   void draw(const live::SliceBatch& batch, const FrameRing& ring, const PatternLibrary& patterns,
             RenderTarget& target, const FrameRing* second = nullptr, double second_shift = 0.0);
 
@@ -42,7 +48,7 @@ class Renderer {
   // One corner of a sprite's quad; the four corners carry the same sprite.
   struct SpriteVertex {
     float centre_size[4];
-    float angles[4];  // angle, texture angle, time since oldest, seed time offset
+    float angles[4];  // angle, texture angle, time since oldest, distance z
     float colour[4];
     float texture[4];
     std::int32_t kind[4];  // material, atlas, overlay, corner 0..3 (x = bit 0, y = bit 1)
@@ -59,10 +65,10 @@ class Renderer {
     std::uint64_t generation = 0;
     GLint frames = -1, patterns = -1, ring_layers = -1, ring_base = -1, ring_span = -1;
     GLint output_size = -1, input_size = -1, pattern_size = -1;
-    GLint depth = -1, edge_width = -1, edge_colour = -1;  // the cell-edge pass
+    GLint depth = -1, time = -1, pass = -1;  // a pass program's (live::FullFramePass)
   };
   // The sprite programs, by material class.
-  enum SpriteProgram { brush_sprites, brush_overlay_sprites, video_sprites, seed_sprites, sprite_program_count };
+  enum SpriteProgram { brush_sprites, brush_overlay_sprites, video_sprites, distance_sprites, sprite_program_count };
   static SpriteProgram program_for(const live::Sprite& sprite);
 
   void refresh_uniforms(const ShaderProgram& program, Uniforms& uniforms);
@@ -81,7 +87,7 @@ class Renderer {
 
   ShaderProgram* sprite_programs_[sprite_program_count];
   // The polygon programs: any material, and video ones without the
-  // branches they do not take (a video shard's pixel is the hot path).
+  // branches they do not take (a video polygon's pixel is the hot path).
   enum PolygonProgram { any_polygons, video_polygons, video_overlay_polygons, video_blur_polygons, polygon_program_count };
   static PolygonProgram program_for(const live::Polygon& polygon);
   ShaderProgram* polygon_programs_[polygon_program_count];
@@ -91,16 +97,17 @@ class Renderer {
     const FrameRing* ring = nullptr;  // the stream its video comes from
   };
   std::vector<PolygonRun> polygon_runs_;
-  ShaderProgram& edge_program_;  // lines between Voronoi cells, from the depth buffer
-  Uniforms edge_uniforms_;
-  ShaderProgram& time_field_program_;  // the timeslice style's full-frame pass
-  Uniforms time_field_uniforms_;
-  struct TimeFieldUniforms {
-    std::uint64_t generation = 0;
-    GLint base = -1, slit = -1, tilt = -1, wave = -1, radial = -1, slit_scan = -1, echoes = -1, echo = -1;
-  } time_field_locations_;
-  void draw_time_field(const live::TimeField& field, const FrameRing& ring, const RenderTarget& target);
-  void draw_cell_edges(const live::SliceBatch& batch, RenderTarget& target);
+  // The pass programs, each built once, found by the address of its declaration.
+  struct BuiltPass {
+    const live::PassProgram* declared = nullptr;
+    ShaderProgram* program = nullptr;
+    Uniforms uniforms;
+  };
+  std::vector<BuiltPass> pass_programs_;
+  ShaderLibrary& shaders_;  // builds a pass program first met in a batch
+  BuiltPass& pass_program(const live::PassProgram& declared);
+  // The batch's passes of `stage`, in batch order; false if it has none.
+  bool draw_passes(const live::SliceBatch& batch, live::PassStage stage, const FrameRing& ring, RenderTarget& target);
   Uniforms sprite_uniforms_[sprite_program_count], polygon_uniforms_[polygon_program_count];
   GLuint sprite_vao_ = 0, sprite_buffer_ = 0, sprite_index_buffer_ = 0;
   std::size_t sprite_index_capacity_ = 0;  // sprites the index buffer covers

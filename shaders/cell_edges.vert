@@ -1,7 +1,2 @@
-#version 330 core
-// One triangle over the whole target, for the cell-edge pass.
-
-void main() {
-  vec2 corner = vec2(float((gl_VertexID << 1) & 2), float(gl_VertexID & 2));
-  gl_Position = vec4(corner * 2.0 - 1.0, 0.0, 1.0);
-}
+#include "full_frame.vert"
+// The old name of full_frame.vert, kept while render/compositor.cpp still loads it.

@@ -10,18 +10,18 @@ uniform float u_ring_span;          // newest - oldest, in frames
 const int MATERIAL_FLAT = 0;
 const int MATERIAL_ATLAS = 1;
 const int MATERIAL_VIDEO = 2;
-const int MATERIAL_SEED_DISTANCE = 3;
+const int MATERIAL_DISTANCE_FIELD = 3;
 
-// Seed-distance sprites store d^2 - |P|^2, lifted and scaled (sprite.vert):
+// Distance-field sprites store d^2 - |P|^2, lifted and scaled (sprite.vert):
 // depth = (d^2 - |P|^2 + LIFT) / RANGE, P the pixel in output widths from
 // the frame's centre. Keep these equal to sprite.vert's.
-const float SEED_DEPTH_LIFT = 4.0;
-const float SEED_DEPTH_RANGE = 6.0;
+const float DISTANCE_DEPTH_LIFT = 4.0;
+const float DISTANCE_DEPTH_RANGE = 6.0;
 
-// The 3D distance to the nearest seed, in output widths, from the depth
-// buffer at pixel `P` (output widths from the centre).
-float seed_distance_from_depth(float depth, vec2 P) {
-  return sqrt(max(0.0, depth * SEED_DEPTH_RANGE - SEED_DEPTH_LIFT + dot(P, P)));
+// The 3D distance to the nearest distance-field sprite's centre, in output
+// widths, from the depth buffer at pixel `P` (output widths from the centre).
+float distance_from_depth(float depth, vec2 P) {
+  return sqrt(max(0.0, depth * DISTANCE_DEPTH_RANGE - DISTANCE_DEPTH_LIFT + dot(P, P)));
 }
 
 // The cube at input point uv and time `since_oldest` (frames after the

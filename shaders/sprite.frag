@@ -1,7 +1,7 @@
 #version 330 core
 // Flat and atlas sprites (impressionist strokes, dabs): the colour, tinted
 // by a brush image when the sprite has one. The hot path of a painting
-// style, so it reads only what it needs (see sprite_video, sprite_seed):
+// style, so it reads only what it needs (see sprite_video, sprite_distance):
 // the second texture only in the variant built with WITH_OVERLAY.
 #include "materials.glsl"
 

@@ -3,7 +3,7 @@
 // rotations happen in pixels so they do not shear on non-square outputs.
 
 layout(location = 0) in vec4 a_centre_size;  // centre.xy, size.xy (output space)
-layout(location = 1) in vec4 a_angles;       // angle, texture angle, time since oldest, seed time offset
+layout(location = 1) in vec4 a_angles;       // angle, texture angle, time since oldest, distance z
 layout(location = 2) in vec4 a_colour;
 layout(location = 3) in vec4 a_texture;      // source centre.xy, source size.xy (input space)
 layout(location = 4) in ivec4 a_kind;        // material, atlas layer, overlay layer, corner 0..3
@@ -13,10 +13,10 @@ uniform vec2 u_output_size;  // pixels
 uniform vec2 u_input_size;   // pixels
 uniform float u_pattern_size;  // pixels of a pattern-library layer
 
-const int MATERIAL_SEED_DISTANCE = 3;
-// Seed-distance depth (see materials.glsl: SEED_DEPTH_LIFT, SEED_DEPTH_RANGE).
-const float SEED_DEPTH_LIFT = 4.0;
-const float SEED_DEPTH_RANGE = 6.0;
+const int MATERIAL_DISTANCE_FIELD = 3;
+// Distance-field depth (see materials.glsl: DISTANCE_DEPTH_LIFT, DISTANCE_DEPTH_RANGE).
+const float DISTANCE_DEPTH_LIFT = 4.0;
+const float DISTANCE_DEPTH_RANGE = 6.0;
 
 out vec2 v_local;
 out vec2 v_video_uv;
@@ -37,18 +37,18 @@ void main() {
   vec2 offset = screen_rotate(q * a_centre_size.zw * u_output_size, a_angles.x);
   vec2 p = a_centre_size.xy + offset / u_output_size;
   float depth = 0.0;
-  if (a_kind.x == MATERIAL_SEED_DISTANCE) {
-    // The squared 3D distance to the seed, d^2 = |P - S|^2 + z^2 (in output
-    // widths, from the frame's centre), less |P|^2, which every seed shares
-    // at a pixel: what remains, |S|^2 + z^2 - 2 P.S, orders the seeds at a
-    // pixel exactly as their distance does and is linear in P, so the
+  if (a_kind.x == MATERIAL_DISTANCE_FIELD) {
+    // The squared 3D distance to the sprite's centre S (at height z),
+    // d^2 = |P - S|^2 + z^2 (in output widths, from the frame's centre), less
+    // |P|^2, which every sprite shares at a pixel: what remains,
+    // |S|^2 + z^2 - 2 P.S, orders the sprites at a pixel exactly as their distance does and is linear in P, so the
     // rasteriser interpolates it without error and the depth test keeps the
     // nearest seed, with early depth tests (no gl_FragDepth). Lifted and
     // scaled into [0, 1] for |P|^2 <= LIFT and d^2 <= RANGE - LIFT.
     vec2 to_widths = u_output_size / u_output_size.x;
     vec2 P = (p - 0.5) * to_widths, S = (a_centre_size.xy - 0.5) * to_widths;
     float z = a_angles.w;
-    depth = (dot(S, S) + z * z - 2.0 * dot(P, S) + SEED_DEPTH_LIFT) / SEED_DEPTH_RANGE;
+    depth = (dot(S, S) + z * z - 2.0 * dot(P, S) + DISTANCE_DEPTH_LIFT) / DISTANCE_DEPTH_RANGE;
   }
   gl_Position = vec4(p.x * 2.0 - 1.0, 1.0 - p.y * 2.0, depth * 2.0 - 1.0, 1.0);
 

@@ -1,8 +1,9 @@
 #version 330 core
-// The timeslice style's full-frame pass (live::TimeField): output pixel p
-// shows the cube at base + offset(p), linear between frames, with up to
-// MAX_ECHOES older moments mixed in. offset() is the same formula as
-// live::TimesliceStyle::offset_at on the CPU; keep the two equal.
+// The timeslice style's pass (live::TimesliceStyle::kPass, a
+// live::TimeField): output pixel p shows the cube at base + offset(p),
+// linear between frames, with up to MAX_ECHOES older moments mixed in.
+// offset() is the same formula as live::TimesliceStyle::offset_at on the
+// CPU; keep the two equal.
 #include "materials.glsl"
 
 const int MAX_ECHOES = 8;  // live::TimeField::kMaxEchoes
@@ -10,21 +11,23 @@ const float PI = 3.14159265358979;
 
 uniform vec2 u_output_size;
 uniform vec2 u_input_size;
-uniform float u_base;          // base time, frames after the oldest held
-uniform int u_slit;
-uniform vec2 u_tilt;           // frames per width, per height
-uniform vec4 u_wave;           // amplitude (frames), wavelength (widths), angle (rad), phase (rad)
-uniform vec3 u_radial;         // centre (output space), slope (frames per width)
-uniform vec2 u_slit_scan;      // position now (0..1), speed (widths per frame)
-uniform int u_echoes;
-uniform vec3 u_echo;           // spacing (frames), decay, edges (0 or 1)
+uniform float u_time;          // base time, frames after the oldest held
+uniform vec4 u_pass[4];        // as live::TimesliceStyle::pass_of lays them out
+#define u_base u_time
+#define u_wave u_pass[0]             // amplitude (frames), wavelength (widths), angle (rad), phase (rad)
+#define u_tilt u_pass[1].xy          // frames per width, per height
+#define u_slit_scan u_pass[1].zw     // position now (0..1), speed (widths per frame)
+#define u_radial u_pass[2].xyz       // centre (output space), slope (frames per width)
+#define u_slit (u_pass[2].w != 0.0)  // slit-scan instead of the sum
+#define u_echo u_pass[3].xyz         // spacing (frames), decay, edges (0 or 1)
+#define u_echoes int(u_pass[3].w)
 
 out vec4 out_colour;
 
 float fract_of(float x) { return x - floor(x); }
 
 float offset_at(vec2 p) {
-  if (u_slit != 0) return -fract_of(u_slit_scan.x - p.x) / u_slit_scan.y;
+  if (u_slit) return -fract_of(u_slit_scan.x - p.x) / u_slit_scan.y;
   float aspect = u_output_size.x / u_output_size.y;
   vec2 q = vec2(p.x - 0.5, (p.y - 0.5) / aspect);
   float offset = dot(u_tilt, p);

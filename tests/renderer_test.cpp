@@ -1,9 +1,13 @@
 // The renderer's own paths, headless GL: the blitted video background
-// against the drawn one, and batch order across the sprite programs.
+// against the drawn one, batch order across the sprite programs, and a
+// style's own pass programs, which plug in without the renderer naming them.
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <cmath>
+#include <fstream>
 
+#include "live/style.hpp"
 #include "live/video_cube.hpp"
 #include "render/frame_ring.hpp"
 #include "render/gl_context.hpp"
@@ -119,6 +123,156 @@ TEST_F(RendererTest, SpritesOfDifferentProgramsKeepTheBatchOrder) {
   const std::uint8_t* p = shown.pixel(32, 32);
   EXPECT_EQ(p[2], 40);  // frame 0's blue
   EXPECT_NEAR(p[1], 128, 8);  // the middle of the green ramp
+}
+
+// A style the renderer has never heard of, as a seventh style would be: a
+// pass program of its own (its own shader file) is all it adds. Its wash:
+// the left half its colour, the right half the cube at its time; its ring
+// (stage distance_field): its colour wherever a distance-field sprite was drawn.
+class WashStyle final : public live::Style {
+ public:
+  static constexpr live::PassProgram kWash{"wash.frag", live::PassStage::background};
+  static constexpr live::PassProgram kRing{"wash_ring.frag", live::PassStage::distance_field};
+
+  std::string_view name() const override { return "wash"; }
+  std::string_view description() const override { return "a test style"; }
+  void declare(live::ParamSet&) override {}
+  live::StyleNeeds needs(const live::ParamSnapshot&) const override { return {}; }
+  void ingest(const live::VideoCube&, std::int64_t, const live::ParamSnapshot&) override {}
+  void slice(double t, const live::ParamSnapshot&, const live::SliceContext&, live::SliceBatch& batch) const override {
+    live::FullFramePass& wash = batch.passes.emplace_back();
+    wash.program = &kWash;
+    wash.time = t;
+    wash.values[0] = colour;
+    if (!draws_cells) return;
+    live::FullFramePass& ring_pass = batch.passes.emplace_back();
+    ring_pass.program = &kRing;
+    ring_pass.values[0] = {0.0f, 1.0f, 0.0f, 1.0f};
+    live::Sprite& cell = batch.sprites.emplace_back();
+    cell.material = live::Material::distance_field;
+    cell.colour = {0.0f, 0.0f, 1.0f, 1.0f};
+    cell.size = {0.25f, 0.25f};
+  }
+
+  glm::vec4 colour{1.0f, 0.0f, 0.0f, 1.0f};
+  bool draws_cells = false;  // a distance-field sprite and the ring pass over it
+};
+
+constexpr std::string_view kWashShader = R"(#version 330 core
+#include "materials.glsl"
+uniform vec2 u_output_size;
+uniform float u_time;
+uniform vec4 u_pass[1];
+out vec4 out_colour;
+void main() {
+  vec2 p = vec2(gl_FragCoord.x, u_output_size.y - gl_FragCoord.y) / u_output_size;
+  out_colour = p.x < 0.5 ? u_pass[0] : vec4(sample_cube(p, u_time), 1.0);
+}
+)";
+constexpr std::string_view kRingShader = R"(#version 330 core
+uniform sampler2D u_depth;
+uniform vec4 u_pass[1];
+out vec4 out_colour;
+void main() {
+  if (texelFetch(u_depth, ivec2(gl_FragCoord.xy), 0).r >= 1.0) discard;
+  out_colour = u_pass[0];
+}
+)";
+
+class StylePass : public RendererTest {
+ protected:
+  void SetUp() override {
+    RendererTest::SetUp();
+    target = std::make_unique<RenderTarget>(64, 32);
+  }
+  void write(const std::string& name, std::string_view text) {
+    const std::filesystem::path path = folder.path() / name;
+    std::ofstream(path, std::ios::binary) << text;
+    // Some file systems stamp at coarse resolution: make the change visible.
+    static int bump = 0;
+    std::filesystem::last_write_time(path, std::filesystem::last_write_time(path) + std::chrono::seconds(++bump));
+  }
+  capture::PixelBuffer draw_style(Renderer& with, double t) {
+    batch.clear();
+    style.slice(t, snapshot, context_of_run, batch);
+    with.draw(batch, ring, *patterns, *target);
+    return target->read_back();
+  }
+
+  test::TempFolder folder{"style-shaders"};
+  WashStyle style;
+  live::ParamSnapshot snapshot;
+  live::SliceContext context_of_run;
+  live::SliceBatch batch;
+  std::unique_ptr<RenderTarget> target;  // after the context
+};
+
+TEST_F(StylePass, AStylesOwnPassProgramDrawsWithoutTheRendererNamingIt) {
+  write("wash.frag", kWashShader);
+  ShaderLibrary library(folder.path());
+  Renderer own(library);
+  const capture::PixelBuffer shown = draw_style(own, 1.0);
+  EXPECT_TRUE(library.errors().empty()) << library.errors()[0];
+  const std::uint8_t* left = shown.pixel(8, 16);
+  EXPECT_EQ(left[0], 255);
+  EXPECT_EQ(left[1], 0);
+  EXPECT_EQ(left[2], 0);
+  // The right half: the cube at u_time, frame 1 (its blue is 140).
+  EXPECT_EQ(shown.pixel(56, 16)[2], 140);
+  EXPECT_EQ(draw_style(own, 0.0).pixel(56, 16)[2], 40);
+}
+
+TEST_F(StylePass, AStylesPassProgramReloadsFromTheShaderFolder) {
+  write("wash.frag", kWashShader);
+  ShaderLibrary library(folder.path());
+  Renderer own(library);
+  EXPECT_EQ(draw_style(own, 1.0).pixel(8, 16)[0], 255);
+  std::string yellow(kWashShader);
+  yellow.insert(yellow.rfind('}'), "  out_colour = vec4(1.0, 1.0, 0.0, 1.0);\n");
+  write("wash.frag", yellow);
+  EXPECT_TRUE(library.reload());
+  const std::uint8_t* shown = draw_style(own, 1.0).pixel(56, 16);
+  EXPECT_EQ(shown[0], 255);
+  EXPECT_EQ(shown[1], 255);
+  EXPECT_EQ(shown[2], 0);
+}
+
+TEST_F(StylePass, ADistanceFieldPassReadsTheDepthTheSpritesLeftAndRunsOnlyAfterThem) {
+  write("wash.frag", kWashShader);
+  write("wash_ring.frag", kRingShader);
+  ShaderLibrary library(folder.path());
+  Renderer own(library);
+  style.draws_cells = true;
+  capture::PixelBuffer shown = draw_style(own, 1.0);
+  EXPECT_TRUE(library.errors().empty()) << library.errors()[0];
+  // Inside the sprite (centred, a quarter wide): the ring's green over its blue.
+  EXPECT_EQ(shown.pixel(32, 16)[0], 0);
+  EXPECT_EQ(shown.pixel(32, 16)[1], 255);
+  EXPECT_EQ(shown.pixel(32, 16)[2], 0);
+  EXPECT_EQ(shown.pixel(4, 4)[0], 255);  // outside: the wash, untouched
+  EXPECT_EQ(shown.pixel(4, 4)[1], 0);
+  // No distance-field sprites drawn: the ring pass does not run.
+  batch.clear();
+  style.slice(1.0, snapshot, context_of_run, batch);
+  batch.sprites.clear();
+  own.draw(batch, ring, *patterns, *target);
+  shown = target->read_back();
+  EXPECT_EQ(shown.pixel(8, 16)[0], 255);
+  EXPECT_NE(shown.pixel(32, 16)[1], 255);  // the cube's green ramp there, no ring
+}
+
+TEST(SliceBatch, ClearKeepsEveryVectorsCapacity) {
+  live::SliceBatch batch;
+  batch.passes.resize(3);
+  batch.polygons.resize(5);
+  batch.polygon_vertices.resize(15);
+  batch.sprites.resize(7);
+  batch.clear();
+  EXPECT_TRUE(batch.passes.empty() && batch.polygons.empty() && batch.sprites.empty());
+  EXPECT_GE(batch.passes.capacity(), 3u);
+  EXPECT_GE(batch.polygons.capacity(), 5u);
+  EXPECT_GE(batch.polygon_vertices.capacity(), 15u);
+  EXPECT_GE(batch.sprites.capacity(), 7u);
 }
 
 }  // namespace

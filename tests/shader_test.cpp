@@ -102,8 +102,8 @@ TEST_F(ShaderReload, ABrokenFolderShaderAtStartUpFallsBackToTheEmbeddedOne) {
 }
 
 TEST(EmbeddedShaders, EveryShaderFileIsInTheBinary) {
-  for (const char* name : {"sprite.vert", "sprite.frag", "sprite_video.frag", "sprite_seed.frag", "polygon.vert",
-                           "polygon.frag", "materials.glsl"})
+  for (const char* name : {"sprite.vert", "sprite.frag", "sprite_video.frag", "sprite_distance.frag", "polygon.vert", "full_frame.vert",
+                           "polygon.frag", "materials.glsl", "timeslice.frag", "voronoi_edges.frag"})
     EXPECT_FALSE(embedded_shader(name).empty()) << name;
   EXPECT_TRUE(embedded_shader("nope.frag").empty());
 }

@@ -14,6 +14,7 @@
 #include "live/arrangement.hpp"
 #include "live/edge_snap.hpp"
 #include "live/shard_set.hpp"
+#include "live/style.hpp"
 #include "live/styles/shards.hpp"
 #include "live/param_set.hpp"
 #include "live/engine.hpp"
@@ -164,6 +165,23 @@ TEST(ShardSet, TheFileRoundTripsAndABadOneSaysWhatIsWrong) {
                                                    (folder.path() / "x.mp4").string() + "'");
   EXPECT_EQ(run.status, 2);
   EXPECT_NE(run.output.find("\"lines\" must be an array"), std::string::npos) << run.output;
+}
+
+// An editor asks a style for what it may edit, not for its type or name:
+// the shards style offers its set, and an edit through it is what it draws.
+TEST(ShardsStyle, OffersItsShardSetToAnEditorAndNoOtherStyleOffersOne) {
+  for (const live::StyleEntry& entry : live::style_catalog()) {
+    const std::unique_ptr<live::Style> style = entry.make(7);
+    EXPECT_EQ(style->editing() != nullptr, entry.name == "shards") << entry.name;
+  }
+  live::ShardsStyle shards(7);
+  live::ShardSetEditing* editing = static_cast<live::Style&>(shards).editing();
+  ASSERT_NE(editing, nullptr);
+  live::ShardSet set = editing->shards();
+  ASSERT_FALSE(set.lines.empty());
+  set.lines.pop_back();
+  editing->set_shards(set);
+  EXPECT_EQ(shards.shards().to_json(), set.to_json());
 }
 
 // A controller holds an endpoint: the cut then runs through the handle.

@@ -162,7 +162,7 @@ TEST(VoronoiRender, EachPixelShowsItsNearestSeedIn3D) {
         for (std::size_t i = 0; i < batch.sprites.size(); ++i) {
           const live::Sprite& s = batch.sprites[i];
           const glm::vec2 delta = glm::vec2(s.centre.x, s.centre.y / aspect) - p;
-          const float d2 = delta.x * delta.x + delta.y * delta.y + s.seed_time_offset * s.seed_time_offset;
+          const float d2 = delta.x * delta.x + delta.y * delta.y + s.distance_z * s.distance_z;
           if (d2 < best) best = d2, nearest = i + 1;
         }
         const std::uint8_t* c = shown.pixel(x, y);

@@ -185,7 +185,7 @@ void ShardsStyle::slice(double t, const ParamSnapshot& params, const SliceContex
       const glm::dvec2 d = focus.b - focus.a;
       const bool left = d.x * (centroid.y - focus.a.y) - d.y * (centroid.x - focus.a.x) > 0.0;
       if (left == (side == 1)) {
-        if (side_input2) polygon.stream = 1;
+        if (side_input2) polygon.video_source = 1;
         else polygon.blur = blur;
       }
     }

@@ -17,8 +17,8 @@
 // Threads: ingest (analysis thread) keeps a coarse grid of each frame's
 // edge-weighted flow, under a lock that slice takes to read it.
 //
-// The set is given on the main thread (set_shards) and read by slice on
-// the same thread.
+// The set is given on the main thread (set_shards, also through editing())
+// and read by slice on the same thread.
 #pragma once
 
 #include <array>
@@ -32,7 +32,7 @@
 
 namespace cubism::live {
 
-class ShardsStyle final : public Style {
+class ShardsStyle final : public Style, public ShardSetEditing {
  public:
   explicit ShardsStyle(std::uint64_t seed);
 
@@ -43,9 +43,10 @@ class ShardsStyle final : public Style {
   void ingest(const VideoCube& cube, std::int64_t n, const ParamSnapshot& params) override;
   void restart() override;
   void slice(double t, const ParamSnapshot& params, const SliceContext& context, SliceBatch& batch) const override;
+  ShardSetEditing* editing() override { return this; }
 
-  void set_shards(ShardSet set) { set_ = std::move(set); }
-  const ShardSet& shards() const { return set_; }
+  void set_shards(ShardSet set) override { set_ = std::move(set); }
+  const ShardSet& shards() const override { return set_; }
   // The arrangement the last slice drew (tests).
   const Arrangement& arrangement() const { return arrangement_; }
   // Line i at output time t as slice draws it: keyed, held by a handle, moved by the flow.

@@ -38,7 +38,6 @@ void TimesliceStyle::declare(ParamSet& params) {
 
 TimeField TimesliceStyle::field(double t, const ParamSnapshot& params, double input_fps) const {
   TimeField f;
-  f.enabled = true;
   f.base = t;
   f.slit = params.integer(mode_) == 1;
   f.tilt = {params.real(tilt_x_), params.real(tilt_y_)};
@@ -93,8 +92,20 @@ StyleNeeds TimesliceStyle::needs(const ParamSnapshot& params) const {
   return needs;
 }
 
+FullFramePass TimesliceStyle::pass_of(const TimeField& f) {
+  FullFramePass pass;
+  pass.program = &kPass;
+  pass.time = f.base;
+  pass.values[0] = {f.wave_amplitude, std::max(1e-3f, f.wave_wavelength), f.wave_angle, f.wave_phase};
+  pass.values[1] = {f.tilt.x, f.tilt.y, f.slit_position, std::max(1e-3f, f.slit_speed)};
+  pass.values[2] = {f.radial_centre.x, f.radial_centre.y, f.radial_slope, f.slit ? 1.0f : 0.0f};
+  pass.values[3] = {f.echo_spacing, f.echo_decay, f.echo_edges ? 1.0f : 0.0f,
+                    static_cast<float>(std::clamp(f.echoes, 1, TimeField::kMaxEchoes))};
+  return pass;
+}
+
 void TimesliceStyle::slice(double t, const ParamSnapshot& params, const SliceContext& context, SliceBatch& batch) const {
-  batch.time_field = field(t, params, context.input_fps);
+  batch.passes.push_back(pass_of(field(t, params, context.input_fps)));
 }
 
 }  // namespace cubism::live

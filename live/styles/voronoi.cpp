@@ -281,7 +281,12 @@ void VoronoiStyle::slice(double t, const ParamSnapshot& params, const SliceConte
   const float saturation = params.real(saturation_);
   const bool bubbles = params.integer(texture_) == 1;
   batch.background = params.boolean(show_holes_) ? glm::vec4(1.0f, 0.0f, 1.0f, 1.0f) : glm::vec4(0.0f, 0.0f, 0.0f, 1.0f);
-  batch.cell_edge_width = params.real(edges_);
+  if (const float edges = params.real(edges_); edges > 0.0f) {
+    FullFramePass& pass = batch.passes.emplace_back();
+    pass.program = &kEdgesPass;
+    pass.values[0] = {edges, 0.0f, 0.0f, 0.0f};     // width, output pixels
+    pass.values[1] = {0.0f, 0.0f, 0.0f, 1.0f};      // colour
+  }
   const auto t0 = static_cast<std::int64_t>(std::floor(t - slab)) , t1 = static_cast<std::int64_t>(std::floor(t + slab));
   // The candidates: seeds within the slab, at their positions at t, in
   // width units on both axes (so distances are isotropic in pixels).
@@ -380,10 +385,10 @@ void VoronoiStyle::slice(double t, const ParamSnapshot& params, const SliceConte
     if (std::abs(c.z) >= c.reach) continue;
     const float r = std::sqrt(c.reach * c.reach - c.z * c.z);  // the cut of its distance field at `reach`
     Sprite& sprite = batch.sprites.emplace_back();
-    sprite.material = Material::seed_distance;
+    sprite.material = Material::distance_field;
     sprite.centre = {c.p.x, c.p.y * aspect};
     sprite.size = {2.0f * r, 2.0f * r * aspect};
-    sprite.seed_time_offset = c.z;
+    sprite.distance_z = c.z;
     sprite.colour = glm::vec4(saturate(c.seed->colour, saturation) / 255.0f, 1.0f);
     if (bubbles) {
       sprite.overlay = Pattern::bubble;

@@ -16,9 +16,11 @@
 // no output time has drawn: frames after t + slab (t the last output time
 // possible at that ingest, N - L - 1), so what is on screen never jumps.
 //
-// Drawn as one seed-distance sprite per seed within the slab around t: a
+// Drawn as one distance-field sprite per seed within the slab around t: a
 // disc whose fragments carry the exact 3D distance to the seed, the depth
-// test keeping the nearest (render/Renderer, shaders/sprite_seed.frag).
+// test keeping the nearest (render/Renderer, shaders/sprite_distance.frag);
+// lines between the cells are a pass of its own over that distance field
+// (kEdgesPass, shaders/voronoi_edges.frag).
 //
 // Threads: ingest (analysis thread) is the only writer of the seeds and
 // holds the lock only to swap a frame's seeds in; slice (main thread) reads
@@ -99,6 +101,9 @@ void SeedIndex::for_each(float x0, float x1, float y0, float y1, std::int64_t t0
 class VoronoiStyle final : public Style {
  public:
   static constexpr int kMaxSeeds = 512;  // seeds per frame, at most
+  // Lines where cells meet (voronoi.edges > 0), from the distance field the
+  // cells leave: u_pass[0].x their width in output pixels, u_pass[1] their colour.
+  static constexpr PassProgram kEdgesPass{"voronoi_edges.frag", PassStage::distance_field};
   explicit VoronoiStyle(std::uint64_t seed);
 
   std::string_view name() const override { return "voronoi"; }

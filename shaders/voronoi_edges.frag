@@ -1,6 +1,7 @@
 #version 330 core
-// Lines where Voronoi cells meet, found from the distance field the seed
-// sprites left in the depth buffer: inside a cell the distance to its seed
+// The voronoi style's pass (live::VoronoiStyle::kEdgesPass): lines where
+// its cells meet, found from the distance field the seed sprites left in
+// the depth buffer: inside a cell the distance to its seed
 // is convex along any line, and where two cells meet the nearest distance
 // (the smaller of two) has a ridge. The second difference across a ridge,
 // 2 d(p) - d(p + e) - d(p - e), is positive within |e| of it and never
@@ -9,8 +10,9 @@
 
 uniform sampler2D u_depth;  // the target's depth buffer (GL rows: bottom up)
 uniform vec2 u_output_size;
-uniform float u_edge_width;  // output pixels
-uniform vec4 u_edge_colour;
+uniform vec4 u_pass[2];     // as live::VoronoiStyle::slice lays them out
+#define u_edge_width u_pass[0].x  // output pixels
+#define u_edge_colour u_pass[1]
 
 out vec4 out_colour;
 
@@ -20,7 +22,7 @@ float distance_at(vec2 pixel) {
   float depth = texelFetch(u_depth, ivec2(clamped), 0).r;
   vec2 output_point = vec2(clamped.x + 0.5, u_output_size.y - clamped.y - 0.5) / u_output_size;  // y down
   vec2 P = (output_point - 0.5) * (u_output_size / u_output_size.x);
-  return seed_distance_from_depth(depth, P) * u_output_size.x;
+  return distance_from_depth(depth, P) * u_output_size.x;
 }
 
 void main() {

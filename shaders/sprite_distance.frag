@@ -1,8 +1,8 @@
 #version 330 core
-// Seed-distance sprites (Voronoi cells): a square around the seed in the
-// colour of its seed; its depth, set per vertex (sprite.vert), orders the
-// seeds at each pixel by their exact 3D distance, so the depth test keeps
-// the nearest.
+// Distance-field sprites (live::Material::distance_field; Voronoi's cells):
+// a square around the sprite's centre in its colour; its depth, set per
+// vertex (sprite.vert), orders the sprites at each pixel by their exact 3D
+// distance, so the depth test keeps the nearest.
 #include "materials.glsl"
 
 in vec2 v_video_uv;  // the second texture's coordinates: the sprite's texture transform
