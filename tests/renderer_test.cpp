@@ -3,11 +3,17 @@
 // style's own pass programs, which plug in without the renderer naming them.
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
 #include <fstream>
+#include <new>
 
+#include "live/param_set.hpp"
 #include "live/style.hpp"
+#include "live/styles/timeslice.hpp"
+#include "live/styles/voronoi.hpp"
 #include "live/video_cube.hpp"
 #include "render/frame_ring.hpp"
 #include "render/gl_context.hpp"
@@ -16,6 +22,23 @@
 #include "render/renderer.hpp"
 #include "render/shader_library.hpp"
 #include "test_support.hpp"
+
+namespace cubism::render {
+
+// Every operator new of this binary, counted (a steady frame must make none).
+std::atomic<long> allocations{0};
+
+}  // namespace cubism::render
+
+// GCC takes the replaced pair for a mismatch where it inlines them (-Wmismatched-new-delete): they match.
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+void* operator new(std::size_t bytes) {
+  ++cubism::render::allocations;
+  if (void* p = std::malloc(bytes > 0 ? bytes : 1)) return p;
+  throw std::bad_alloc();
+}
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
 
 namespace cubism::render {
 namespace {
@@ -231,10 +254,10 @@ TEST_F(StylePass, AStylesPassProgramReloadsFromTheShaderFolder) {
   yellow.insert(yellow.rfind('}'), "  out_colour = vec4(1.0, 1.0, 0.0, 1.0);\n");
   write("wash.frag", yellow);
   EXPECT_TRUE(library.reload());
-  const std::uint8_t* shown = draw_style(own, 1.0).pixel(56, 16);
-  EXPECT_EQ(shown[0], 255);
-  EXPECT_EQ(shown[1], 255);
-  EXPECT_EQ(shown[2], 0);
+  const capture::PixelBuffer shown = draw_style(own, 1.0);
+  EXPECT_EQ(shown.pixel(56, 16)[0], 255);
+  EXPECT_EQ(shown.pixel(56, 16)[1], 255);
+  EXPECT_EQ(shown.pixel(56, 16)[2], 0);
 }
 
 TEST_F(StylePass, ADistanceFieldPassReadsTheDepthTheSpritesLeftAndRunsOnlyAfterThem) {
@@ -259,6 +282,41 @@ TEST_F(StylePass, ADistanceFieldPassReadsTheDepthTheSpritesLeftAndRunsOnlyAfterT
   shown = target->read_back();
   EXPECT_EQ(shown.pixel(8, 16)[0], 255);
   EXPECT_NE(shown.pixel(32, 16)[1], 255);  // the cube's green ramp there, no ring
+}
+
+// The passes of the styles that declare them, sliced and drawn frame after
+// frame: once the batch and the renderer have grown, nothing is allocated.
+TEST_F(StylePass, ASteadyFrameOfPassesAllocatesNothing) {
+  write("wash.frag", kWashShader);
+  write("wash_ring.frag", kRingShader);
+  ShaderLibrary library(folder.path());
+  Renderer own(library);
+  style.draws_cells = true;  // a distance-field pass too (voronoi's seeds need a run)
+  live::ParamSet params;
+  live::TimesliceStyle timeslice(7);
+  live::VoronoiStyle voronoi(7);
+  timeslice.declare(params);
+  voronoi.declare(params);
+  ASSERT_EQ(params.set_text("voronoi.edges=2"), "");
+  params.snapshot(snapshot);
+  context_of_run.output_width = 64;
+  context_of_run.output_height = 32;
+  const live::Style* styles[] = {&timeslice, &voronoi, &style};
+  for (int frame = 0; frame < 4; ++frame) {
+    const long before = allocations.load();
+    for (const live::Style* s : styles) {
+      batch.clear();
+      s->slice(1.0, snapshot, context_of_run, batch);
+      own.draw(batch, ring, *patterns, *target);
+    }
+    if (frame == 0) {
+      EXPECT_GT(allocations.load() - before, 0) << "the first frame grows the batch (the count counts)";
+    } else {
+      EXPECT_EQ(allocations.load() - before, 0) << "frame " << frame;
+    }
+  }
+  EXPECT_TRUE(library.errors().empty()) << library.errors()[0];
+  EXPECT_FALSE(batch.passes.empty());
 }
 
 TEST(SliceBatch, ClearKeepsEveryVectorsCapacity) {
