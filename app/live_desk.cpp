@@ -9,7 +9,8 @@
 
 #include "controllers/keyboard.hpp"
 #include "live/edge_snap.hpp"
-#include "live/styles/shards.hpp"
+#include "live/shard_set.hpp"
+#include "live/style.hpp"
 
 namespace cubism::app {
 
@@ -37,16 +38,15 @@ LiveDesk::LiveDesk(Scene& scene, LiveTime& time, render::WindowContext* window, 
   for (const live::StyleEntry& entry : live::style_catalog()) style_names_.push_back(entry.name);
   if (!window_output_) return;
   Prepared& p = scene.prepared();
-  for (const auto& style : p.styles)
-    if (auto* s = dynamic_cast<live::ShardsStyle*>(style.get())) shards_ = s;
-  for (const auto& style : p.styles_b)
-    if (auto* s = dynamic_cast<live::ShardsStyle*>(style.get())) shards_b_ = s;
   panel_ = std::make_unique<render::ControlPanel>(p.params);
   panel_->set_visible(options.panel);
   panel_requests_.changes.reserve(64);
-  if (shards_) {
+  const live::ShardSetEditing* editable = nullptr;
+  for (const auto& style : p.styles)
+    if (const live::ShardSetEditing* editing = style->editing(); editing && !editable) editable = editing;
+  if (editable) {
     shard_editor_ = std::make_unique<render::ShardEditor>(
-        shards_->shards(),
+        editable->shards(),
         options.shards_file.empty() ? std::filesystem::path("shards.json") : std::filesystem::path(options.shards_file));
     // Snap to edge: the strongest edge near a line in the frame shown now.
     shard_editor_->set_edge_snapper([this](const live::LineKey& line) -> std::optional<live::LineKey> {
@@ -172,10 +172,12 @@ void LiveDesk::fill_panel_status() {
 
 void LiveDesk::draw_overlay() {
   panel_->draw(scene_.prepared().params, panel_status_, panel_requests_);
-  if (shard_editor_ && style_names_[scene_.engine().active_style()] == "shards") draw_shard_editor();
+  const std::size_t shown = scene_.engine().active_style();
+  if (!shard_editor_) return;
+  if (live::ShardSetEditing* editing = scene_.prepared().styles[shown]->editing()) draw_shard_editor(shown, *editing);
 }
 
-void LiveDesk::draw_shard_editor() {
+void LiveDesk::draw_shard_editor(std::size_t style, live::ShardSetEditing& editing) {
   int fw = 0, fh = 0;
   window_->framebuffer_size(fw, fh);
   const render::RenderTarget& picture = scene_.picture();
@@ -183,13 +185,15 @@ void LiveDesk::draw_shard_editor() {
   // ImGui's mouse is in window coordinates; the letterbox in framebuffer pixels.
   const ImVec2 scale = ImGui::GetIO().DisplayFramebufferScale;
   const float sx = scale.x > 0.0f ? scale.x : 1.0f, sy = scale.y > 0.0f ? scale.y : 1.0f;
-  shard_editor_->draw(shards_->shards().local_time(shown_t_, scene_.prepared().info.fps, shown_beats_),
+  shard_editor_->draw(editing.shards().local_time(shown_t_, scene_.prepared().info.fps, shown_beats_),
                       {static_cast<float>(box.x) / sx, static_cast<float>(fh - box.y - box.height) / sy,
                        static_cast<float>(box.width) / sx, static_cast<float>(box.height) / sy},
                       time_.timeline());
   if (shard_editor_->take_changed()) {
-    shards_->set_shards(shard_editor_->set());
-    if (shards_b_) shards_b_->set_shards(shard_editor_->set());
+    editing.set_shards(shard_editor_->set());
+    const auto& layer_b = scene_.prepared().styles_b;  // the same style of layer b gets the same edits
+    if (style < layer_b.size())
+      if (live::ShardSetEditing* b = layer_b[style]->editing()) b->set_shards(shard_editor_->set());
   }
   if (const std::optional<double> seek = shard_editor_->take_seek()) time_.seek(*seek);
   if (shard_editor_->take_play()) time_.play_on();

@@ -23,10 +23,6 @@
 #include "render/output.hpp"
 #include "render/shard_editor.hpp"
 
-namespace cubism::live {
-class ShardsStyle;
-}
-
 namespace cubism::app {
 
 // The shown time: t = N - L, held by a freeze, moved by a step or a seek.
@@ -88,7 +84,7 @@ class LiveDesk {
   void take_panel_requests();
   void fill_panel_status();
   void draw_overlay();
-  void draw_shard_editor();
+  void draw_shard_editor(std::size_t style, live::ShardSetEditing& editing);
 
   Scene& scene_;
   Controls& controls_;
@@ -107,10 +103,9 @@ class LiveDesk {
   std::array<std::string_view, controllers::ControlRouter::kMonitorLines> monitor_lines_{};
   std::string key_hints_;
 
-  // The shard editor, over the picture while the shards style shows; its
-  // edits go to both layers' shards style (on this thread).
-  live::ShardsStyle* shards_ = nullptr;
-  live::ShardsStyle* shards_b_ = nullptr;
+  // The shard editor, over the picture while a style that offers a shard
+  // set to edit shows (Style::editing); its edits go to that style on both
+  // layers (on this thread).
   std::unique_ptr<render::ShardEditor> shard_editor_;
 
   std::vector<std::string> messages_;

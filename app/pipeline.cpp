@@ -9,7 +9,7 @@
 #include "capture/v4l2_source.hpp"
 #include "controllers/presets.hpp"
 #include "live/log.hpp"
-#include "live/styles/shards.hpp"
+#include "live/shard_set.hpp"
 #include "render/gl.hpp"
 
 namespace cubism::app {
@@ -51,7 +51,7 @@ std::string prepare(const SessionOptions& options, bool live_run, Prepared& p,
     if (std::string error = live::ShardSet::load(options.shards_file, set); !error.empty()) return error;
     for (const auto* styles : {&p.styles, &p.styles_b})
       for (const auto& style : *styles)
-        if (auto* shards = dynamic_cast<live::ShardsStyle*>(style.get())) shards->set_shards(set);
+        if (live::ShardSetEditing* editing = style->editing()) editing->set_shards(set);
   }
   live::declare_analysis_params(p.params);
   p.mix_ids = live::declare_mix_params(p.params);

@@ -150,11 +150,11 @@ SessionResult run_render(const SessionOptions& options, const FrameCallback& on_
   const Prepared& p = scene.prepared();
   if (on_controls) on_controls(scene.controls());
 
-  ShowOutputs outputs;
-  if (Failure failure = outputs.write_file(options.out, p.width, p.height, p.fps)) return result_of(failure);
   OpenedContext opened = open_context(false, {});
   if (!opened.context) return result_of(opened.failure);
   if (Failure failure = fits_gl_limits(p, scene.engine().cube().capacity())) return result_of(failure);
+  ShowOutputs outputs;
+  if (Failure failure = outputs.write_file(options.out, p.width, p.height, p.fps)) return result_of(failure);
   GpuTools tools(options.shader_dir);
   const AttachedGpu gpu(scene, std::make_unique<Gpu>(tools, p.width, p.height));
   if (!options.atlas_file.empty())

@@ -4,8 +4,8 @@
 namespace cubism::render {
 
 Compositor::Compositor(ShaderLibrary& shaders)
-    : program_(shaders.load("cell_edges.vert", "compose.frag")),
-      over_program_(shaders.load("cell_edges.vert", "compose.frag", {"B_OVER_TARGET"})) {
+    : program_(shaders.load("full_frame.vert", "compose.frag")),
+      over_program_(shaders.load("full_frame.vert", "compose.frag", {"B_OVER_TARGET"})) {
   glGenVertexArrays(1, &empty_vao_);
 }
 
