@@ -1,11 +1,15 @@
-// The file outputs (PNG through OpenCV's imgcodecs, MP4 through FFmpeg's
-// libraries, see H264Writer) and the window output.
+// The Output interface's shared parts, the file outputs (PNG through
+// OpenCV's imgcodecs, MP4 through FFmpeg's libraries, see H264Writer), the
+// snapshot, the window and the watch.
 #include "render/output.hpp"
 
 #include "render/control_panel.hpp"
 #include "render/h264_writer.hpp"
 
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
+#include <exception>
 #include <system_error>
 
 #include <opencv2/core.hpp>
@@ -23,19 +27,49 @@ std::string frame_name(std::int64_t k) {
 }
 }  // namespace
 
+OutputStatus Output::present(RenderTarget&, std::int64_t) { return {}; }
+bool Output::wants_frame(std::int64_t) { return true; }
+void Output::missed(std::int64_t) {}
+OutputStatus Output::write(const capture::PixelBuffer&, std::int64_t) { return {}; }
+
+OutputCounts Output::counts() const {
+  return {offered_.load(std::memory_order_relaxed), written_.load(std::memory_order_relaxed),
+          dropped_.load(std::memory_order_relaxed)};
+}
+
+void Output::count(const OutputStatus& fate) {
+  (fate.ok() ? written_ : dropped_).fetch_add(1, std::memory_order_relaxed);
+}
+
+std::string Output::begin(int width, int height, double fps) {
+  const OutputStatus status = begin(OutputFormat{width, height, fps});
+  return status.failed() ? status.message : std::string();
+}
+
+std::string Output::present(RenderTarget& frame) {
+  const std::int64_t number = transitional_number_++;
+  if (needs() == Needs::pixels && !wants_frame(number)) return {};
+  count_offered();
+  const OutputStatus status = needs() == Needs::target ? present(frame, number) : write(frame.read_back(), number);
+  count(status);
+  return status.failed() ? status.message : std::string();
+}
+
 PngSequenceOutput::PngSequenceOutput(std::filesystem::path folder) : folder_(std::move(folder)) {}
 PngSequenceOutput::~PngSequenceOutput() {
   if (open_) abort();
 }
 
-std::string PngSequenceOutput::begin(int, int, double) {
+OutputStatus PngSequenceOutput::begin(const OutputFormat& format) {
   std::error_code ec;
   std::filesystem::create_directories(folder_, ec);
-  if (ec) return "cannot create output folder " + folder_.string() + ": " + ec.message();
+  if (ec) return OutputStatus::bad_input("cannot create output folder " + folder_.string() + ": " + ec.message());
   partial_ = folder_ / (".partial-" + std::to_string(::getpid()));
   std::filesystem::remove_all(partial_, ec);
   std::filesystem::create_directories(partial_, ec);
-  if (ec) return "cannot write into " + folder_.string() + ": " + ec.message();
+  if (ec) return OutputStatus::bad_input("cannot write into " + folder_.string() + ": " + ec.message());
+  bgr_.resize(static_cast<std::size_t>(format.width) * format.height * 3);
+  frames_ = 0;
   open_ = true;
   return {};
 }
@@ -80,14 +114,14 @@ std::string write_png(const capture::PixelBuffer& rgb, const std::filesystem::pa
   return write_png_through(rgb, path, bgr);
 }
 
-std::string PngSequenceOutput::present(RenderTarget& target) {
-  if (std::string error = write_png_through(target.read_back(), partial_ / frame_name(frames_), bgr_); !error.empty())
-    return error;
+OutputStatus PngSequenceOutput::write(const capture::PixelBuffer& pixels, std::int64_t) {
+  if (std::string error = write_png_through(pixels, partial_ / frame_name(frames_), bgr_); !error.empty())
+    return OutputStatus::failure(error);
   ++frames_;
   return {};
 }
 
-std::string PngSequenceOutput::finish() {
+OutputStatus PngSequenceOutput::finish() {
   std::error_code ec;
   // Stale frames of an earlier, longer render would read as part of this one.
   for (const auto& entry : std::filesystem::directory_iterator(folder_, ec)) {
@@ -96,7 +130,7 @@ std::string PngSequenceOutput::finish() {
   }
   for (std::int64_t k = 0; k < frames_; ++k) {
     std::filesystem::rename(partial_ / frame_name(k), folder_ / frame_name(k), ec);
-    if (ec) return "cannot move frames into " + folder_.string() + ": " + ec.message();
+    if (ec) return OutputStatus::failure("cannot move frames into " + folder_.string() + ": " + ec.message());
   }
   std::filesystem::remove_all(partial_, ec);
   open_ = false;
@@ -121,32 +155,33 @@ Mp4Output::~Mp4Output() {
   if (encoder_) abort();
 }
 
-std::string Mp4Output::begin(int width, int height, double fps) {
+OutputStatus Mp4Output::begin(const OutputFormat& format) {
   std::error_code ec;
   if (file_.has_parent_path()) std::filesystem::create_directories(file_.parent_path(), ec);
   encoder_ = std::make_unique<Encoder>();
-  if (std::string error = encoder_->writer.open(partial_, width, height, fps); !error.empty()) {
+  if (std::string error = encoder_->writer.open(partial_, format.width, format.height, format.fps); !error.empty()) {
     encoder_.reset();
     std::filesystem::remove(partial_, ec);
-    return error;
+    return OutputStatus::bad_input(error);
   }
   return {};
 }
 
-std::string Mp4Output::present(RenderTarget& target) {
-  return encoder_->writer.write(target.read_back());
+OutputStatus Mp4Output::write(const capture::PixelBuffer& pixels, std::int64_t) {
+  if (std::string error = encoder_->writer.write(pixels); !error.empty()) return OutputStatus::failure(error);
+  return {};
 }
 
-std::string Mp4Output::finish() {
+OutputStatus Mp4Output::finish() {
   const std::string error = encoder_->writer.finish();
   encoder_.reset();
   std::error_code ec;
   if (!error.empty()) {
     std::filesystem::remove(partial_, ec);
-    return error;
+    return OutputStatus::failure(error);
   }
   std::filesystem::rename(partial_, file_, ec);
-  if (ec) return "cannot move " + partial_.string() + " to " + file_.string() + ": " + ec.message();
+  if (ec) return OutputStatus::failure("cannot move " + partial_.string() + " to " + file_.string() + ": " + ec.message());
   return {};
 }
 
@@ -156,15 +191,137 @@ void Mp4Output::abort() {
   std::filesystem::remove(partial_, ec);
 }
 
-std::string WindowOutput::present(RenderTarget& target) {
+void SnapshotOutput::request(std::filesystem::path file) {
+  asked_ = std::move(file);
+  asking_ = true;
+}
+
+OutputStatus SnapshotOutput::begin(const OutputFormat& format) {
+  bgr_.resize(static_cast<std::size_t>(format.width) * format.height * 3);
+  taken_.reserve(4);
+  return {};
+}
+
+bool SnapshotOutput::wants_frame(std::int64_t number) {
+  if (!asking_) return false;
+  asking_ = false;
+  std::lock_guard lock(mutex_);
+  taken_.emplace_back(number, std::move(asked_));
+  return true;
+}
+
+void SnapshotOutput::missed(std::int64_t number) {
+  std::lock_guard lock(mutex_);
+  for (auto it = taken_.begin(); it != taken_.end(); ++it)
+    if (it->first == number) {
+      if (!asking_) {  // the next frame instead, unless a newer request came
+        asked_ = std::move(it->second);
+        asking_ = true;
+      }
+      taken_.erase(it);
+      return;
+    }
+}
+
+OutputStatus SnapshotOutput::write(const capture::PixelBuffer& pixels, std::int64_t number) {
+  std::filesystem::path file;
+  {
+    std::lock_guard lock(mutex_);
+    const auto it = std::find_if(taken_.begin(), taken_.end(), [&](const auto& t) { return t.first == number; });
+    if (it == taken_.end()) return OutputStatus::dropped_frame();
+    file = std::move(it->second);
+    taken_.erase(it);
+  }
+  std::filesystem::path partial = file;
+  partial += ".partial.png";
+  if (std::string error = write_png_through(pixels, partial, bgr_); !error.empty()) {
+    std::error_code ec;
+    std::filesystem::remove(partial, ec);
+    return OutputStatus::dropped_frame("snapshot: " + error);
+  }
+  std::error_code ec;
+  std::filesystem::rename(partial, file, ec);
+  if (ec) return OutputStatus::dropped_frame("snapshot: cannot move " + partial.string() + " to " + file.string() + ": " + ec.message());
+  return OutputStatus::noted("snapshot: " + file.string());
+}
+
+OutputStatus WindowOutput::present(RenderTarget& frame, std::int64_t) {
   int width = 0, height = 0;
   window_.framebuffer_size(width, height);
-  target.blit_to_window(width, height);
+  frame.blit_to_window(width, height);
   window_.begin_gui();
   if (!messages_.empty()) draw_messages(messages_);
   if (overlay_) overlay_();
   window_.end_frame();
   return {};
+}
+
+WatchOutput::WatchOutput(int width, double looks_per_second, PictureCallback on_picture)
+    : width_(width), looks_per_second_(looks_per_second), on_picture_(std::move(on_picture)) {}
+
+void WatchOutput::set_paused(bool paused) {
+  if (paused_ && !paused) last_look_ = -1;
+  paused_ = paused;
+}
+
+OutputStatus WatchOutput::begin(const OutputFormat& format) {
+  if (width_ < 2 || format.width <= 0 || format.height <= 0)
+    return OutputStatus::bad_input("watch: no picture " + std::to_string(width_) + " wide of a " +
+                                   std::to_string(format.width) + "x" + std::to_string(format.height) + " frame");
+  height_ = std::max(16, format.height * width_ / format.width);
+  every_ = format.fps > 0 && looks_per_second_ > 0
+               ? std::max<std::int64_t>(1, std::llround(format.fps / looks_per_second_))
+               : 1;
+  last_look_ = -1;
+  try {
+    small_ = std::make_unique<RenderTarget>(width_, height_);
+    picture_.resize(width_, height_);
+  } catch (const std::exception& e) {
+    small_.reset();
+    return OutputStatus::failure(std::string("watch: ") + e.what());
+  }
+  if (std::string error = ring_.create(width_, height_, 2); !error.empty()) {
+    small_.reset();
+    return OutputStatus::failure("watch: " + error);
+  }
+  return {};
+}
+
+// Hands the oldest picture in flight to on_picture_ once it has landed
+// (`wait`: waiting for it). False: not landed yet, or (waiting) lost.
+bool WatchOutput::deliver(bool wait) {
+  if (!(wait ? ring_.wait_oldest() : ring_.oldest_ready())) {
+    if (wait) ring_.release_oldest();
+    return false;
+  }
+  const std::int64_t number = ring_.oldest_number();
+  const std::uint8_t* rows = ring_.map_oldest();
+  if (rows) copy_rows_top_down(rows, picture_);
+  ring_.release_oldest();
+  if (rows && on_picture_) on_picture_(number, picture_);
+  return rows != nullptr;
+}
+
+OutputStatus WatchOutput::present(RenderTarget& frame, std::int64_t number) {
+  while (!ring_.empty() && ring_.oldest_ready()) deliver(false);
+  if (paused_ || (last_look_ >= 0 && number - last_look_ < every_) || ring_.full()) return {};
+  last_look_ = number;
+  (source_ ? *source_ : frame).copy_to(*small_);
+  ring_.start(*small_, number);
+  return {};
+}
+
+OutputStatus WatchOutput::finish() {
+  bool lost = false;
+  while (!ring_.empty()) lost = !deliver(true) || lost;
+  small_.reset();
+  if (lost) return OutputStatus::failure("watch: the last picture could not be read back");
+  return {};
+}
+
+void WatchOutput::abort() {
+  while (!ring_.empty()) ring_.release_oldest();
+  small_.reset();
 }
 
 std::unique_ptr<Output> make_file_output(const std::string& out, std::string& error) {

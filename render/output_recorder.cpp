@@ -1,115 +1,95 @@
-// OutputRecorder: see output_recorder.hpp.
+// RecorderOutput and the transitional OutputRecorder: see output_recorder.hpp.
 #include "render/output_recorder.hpp"
 
+#include <algorithm>
 #include <utility>
 
 namespace cubism::render {
-namespace {
-constexpr std::size_t kSlots = 4;  // frames that may wait for the encoder (about 130 ms at 30 fps)
+
+RecorderOutput::~RecorderOutput() {
+  if (writer_.is_open()) abort();
 }
 
-OutputRecorder::~OutputRecorder() {
-  if (thread_.joinable()) finish();
-}
-
-std::string OutputRecorder::open(const std::filesystem::path& file, int width, int height, double fps) {
+OutputStatus RecorderOutput::begin(const OutputFormat& format) {
   H264Options options;
   options.preset = "ultrafast";
   options.threads = 1;  // its own thread, not the cores the show runs on
   options.crash_safe = true;
-  if (std::string error = writer_.open(file, width, height, fps, options); !error.empty())
-    return "--record-output: " + error;
-  file_ = file;
-  slots_.assign(kSlots, capture::PixelBuffer{});
-  for (std::size_t i = 0; i < kSlots; ++i) {
-    slots_[i].resize(width, height);
-    free_.push_back(i);
+  if (std::string error = writer_.open(file_, format.width, format.height, format.fps, options); !error.empty())
+    return OutputStatus::bad_input("--record-output: " + error);
+  return {};
+}
+
+OutputStatus RecorderOutput::write(const capture::PixelBuffer& pixels, std::int64_t) {
+  if (std::string error = writer_.write(pixels); !error.empty())
+    return OutputStatus::failure("--record-output " + file_.string() + " stopped early: " + error + " (the show goes on)");
+  return {};
+}
+
+OutputStatus RecorderOutput::finish() {
+  if (!writer_.is_open()) return {};
+  if (std::string error = writer_.finish(); !error.empty()) return OutputStatus::failure("--record-output: " + error);
+  return {};
+}
+
+void RecorderOutput::abort() { writer_.close(); }
+
+OutputRecorder::~OutputRecorder() {
+  if (open_) finish();
+}
+
+std::string OutputRecorder::open(const std::filesystem::path& file, int width, int height, double fps) {
+  recorder_ = std::make_unique<RecorderOutput>(file);
+  const OutputFormat format{width, height, fps};
+  if (OutputStatus status = recorder_->begin(format); status.failed()) return status.message;
+  if (OutputStatus status = lane_.start(*recorder_, format, recorder_->frames_queued()); status.failed()) {
+    recorder_->abort();
+    return status.message;
   }
-  thread_ = std::thread([this] { encode_loop(); });
+  open_ = true;
   return {};
 }
 
 bool OutputRecorder::offer(const capture::PixelBuffer& frame) {
-  std::size_t slot = 0;
-  {
-    std::lock_guard lock(mutex_);
-    ++offered_;
-    if (free_.empty() || stopping_ || failed_) {
-      ++dropped_;
-      return false;
-    }
-    slot = free_.front();
-    free_.pop_front();
+  if (!open_) return false;
+  recorder_->count_offered();
+  capture::PixelBuffer* into = lane_.next_buffer(false);
+  if (!into) {
+    recorder_->count(OutputStatus::dropped_frame());
+    return false;
   }
-  // The slot is ours until queued: copy outside the lock (same size: no allocation).
-  slots_[slot].rgb.assign(frame.rgb.begin(), frame.rgb.end());
-  {
-    std::lock_guard lock(mutex_);
-    queued_.push_back(slot);
-  }
-  wake_.notify_one();
+  std::copy(frame.rgb.begin(), frame.rgb.end(), into->rgb.begin());  // same size: no allocation
+  lane_.queue(number_++);
   return true;
 }
 
-void OutputRecorder::encode_loop() {
-  for (;;) {
-    std::size_t slot = 0;
-    {
-      std::unique_lock lock(mutex_);
-      wake_.wait(lock, [&] { return !queued_.empty() || stopping_ || abandoned_; });
-      if (abandoned_ || (queued_.empty() && stopping_)) return;
-      slot = queued_.front();
-      queued_.pop_front();
-    }
-    const std::string error = writer_.write(slots_[slot]);
-    std::lock_guard lock(mutex_);
-    free_.push_back(slot);
-    if (!error.empty() && !failed_) {
-      failed_ = true;  // the recording stops here; the show goes on
-      error_ = error;
-    }
-    if (error.empty()) ++written_;
-  }
+void OutputRecorder::collect_failure() {
+  std::vector<OutputStatus> said;
+  lane_.take_messages(said);
+  for (OutputStatus& status : said)
+    if (status.failed() && failure_.empty()) error_ = failure_ = std::move(status.message);
+}
+
+std::string OutputRecorder::take_error() {
+  collect_failure();
+  return std::exchange(error_, std::string());
 }
 
 std::string OutputRecorder::finish() {
-  {
-    std::lock_guard lock(mutex_);
-    stopping_ = true;
-  }
-  wake_.notify_all();
-  if (thread_.joinable()) thread_.join();
-  if (abandoned_) return {};
-  std::string error = writer_.is_open() ? writer_.finish() : std::string();
-  std::lock_guard lock(mutex_);
-  return failed_ ? "--record-output stopped early" + (error_.empty() ? std::string() : ": " + error_) : error;
+  if (!open_) return {};
+  open_ = false;
+  lane_.drain();
+  collect_failure();
+  const OutputStatus finished = recorder_->finish();
+  if (!failure_.empty()) return failure_;
+  return finished.failed() ? finished.message : std::string();
 }
 
 void OutputRecorder::abandon() {
-  {
-    std::lock_guard lock(mutex_);
-    abandoned_ = true;
-  }
-  wake_.notify_all();
-  if (thread_.joinable()) thread_.join();
-  writer_.close();  // no trailer, no index: as a crash leaves it
-}
-
-std::int64_t OutputRecorder::offered() const {
-  std::lock_guard lock(mutex_);
-  return offered_;
-}
-std::int64_t OutputRecorder::dropped() const {
-  std::lock_guard lock(mutex_);
-  return dropped_;
-}
-std::int64_t OutputRecorder::written() const {
-  std::lock_guard lock(mutex_);
-  return written_;
-}
-std::string OutputRecorder::take_error() {
-  std::lock_guard lock(mutex_);
-  return std::exchange(error_, std::string());
+  if (!open_) return;
+  open_ = false;
+  lane_.stop_now();
+  recorder_->abort();
 }
 
 }  // namespace cubism::render

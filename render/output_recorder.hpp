@@ -1,26 +1,47 @@
 // Recording the output while performing (`live --record-output FILE`):
 // H.264 (x264 ultrafast, one encoder thread) in MKV or fragmented MP4,
 // written packet by packet to FILE itself, so a crash leaves a file that
-// plays up to its last moments. The frame loop hands each presented frame
-// over with offer(), which copies it into one of a few preallocated slots
-// and returns at once; when every slot is still waiting for the encoder the
-// frame is dropped and counted, never waited for.
+// plays up to its last moments. RecorderOutput is the Output an OutputSet
+// feeds (its frames encoded on the set's thread for it; live: dropped and
+// counted when the encoder is behind, never waited for).
 #pragma once
 
-#include <condition_variable>
 #include <cstdint>
-#include <deque>
 #include <filesystem>
-#include <mutex>
 #include <string>
-#include <thread>
-#include <vector>
 
 #include "capture/frame.hpp"
 #include "render/h264_writer.hpp"
+#include "render/output.hpp"
+#include "render/output_set.hpp"
 
 namespace cubism::render {
 
+class RecorderOutput final : public Output {
+ public:
+  using Output::begin;
+  using Output::present;
+  explicit RecorderOutput(std::filesystem::path file) : file_(std::move(file)) {}
+  ~RecorderOutput() override;  // a recording still open is closed as abort() leaves it
+  Needs needs() const override { return Needs::pixels; }
+  int frames_queued() const override { return 4; }  // about 130 ms at 30 fps
+  // bad_input: "--record-output: ..." (an odd size, a folder that is not there).
+  OutputStatus begin(const OutputFormat& format) override;
+  // The encoder's thread. failure: the recording stops here (the show goes on).
+  OutputStatus write(const capture::PixelBuffer& pixels, std::int64_t number) override;
+  // Encodes what the encoder holds, closes the file.
+  OutputStatus finish() override;
+  // Closes as a crash would: no trailer, no index; the file is left and plays to there.
+  void abort() override;
+  const std::filesystem::path& file() const { return file_; }
+
+ private:
+  std::filesystem::path file_;
+  H264Writer writer_;
+};
+
+// Transitional, for the app's frame loops until they feed an OutputSet: a
+// RecorderOutput on a PixelLane of its own, fed by hand.
 class OutputRecorder {
  public:
   OutputRecorder() = default;
@@ -37,25 +58,20 @@ class OutputRecorder {
   // Stops as a crash would: the encoder thread ends and the file is left as it is (tests).
   void abandon();
 
-  std::int64_t offered() const;
-  std::int64_t dropped() const;
-  std::int64_t written() const;
+  std::int64_t offered() const { return recorder_ ? recorder_->counts().offered : 0; }
+  std::int64_t dropped() const { return recorder_ ? recorder_->counts().dropped : 0; }
+  std::int64_t written() const { return recorder_ ? recorder_->counts().written : 0; }
   // The encoder's first failure, once (the recording stopped; the show goes on); else empty.
   std::string take_error();
 
  private:
-  void encode_loop();
+  std::unique_ptr<RecorderOutput> recorder_;
+  PixelLane lane_;
+  void collect_failure();
 
-  H264Writer writer_;
-  std::filesystem::path file_;
-  std::vector<capture::PixelBuffer> slots_;
-  std::deque<std::size_t> queued_, free_;
-  mutable std::mutex mutex_;
-  std::condition_variable wake_;
-  bool stopping_ = false, abandoned_ = false, failed_ = false;
-  std::int64_t offered_ = 0, dropped_ = 0, written_ = 0;
-  std::string error_;
-  std::thread thread_;
+  std::int64_t number_ = 0;
+  std::string error_, failure_;  // error_: until taken; failure_: for finish()
+  bool open_ = false;
 };
 
 }  // namespace cubism::render

@@ -1,4 +1,4 @@
-// RenderTarget: FBO, read-back, window blit.
+// RenderTarget: FBO, read-back, window blit; ReadBackRing: the read-back that does not wait.
 #include "render/render_target.hpp"
 
 #include <algorithm>
@@ -100,6 +100,118 @@ void RenderTarget::blit_to_window(int window_width, int window_height) const {
   glBindFramebuffer(GL_READ_FRAMEBUFFER, framebuffer_);
   glBlitFramebuffer(0, 0, width_, height_, x, y, x + w, y + h, GL_COLOR_BUFFER_BIT, GL_LINEAR);
   glBindFramebuffer(GL_FRAMEBUFFER, 0);
+}
+
+ReadBackRing::~ReadBackRing() { destroy(); }
+
+void ReadBackRing::destroy() {
+  for (Slot& slot : buffers_) {
+    if (slot.fence) glDeleteSync(slot.fence);
+    if (slot.mapped) {
+      glBindBuffer(GL_PIXEL_PACK_BUFFER, slot.buffer);
+      glUnmapBuffer(GL_PIXEL_PACK_BUFFER);
+    }
+    if (slot.buffer) glDeleteBuffers(1, &slot.buffer);
+  }
+  glBindBuffer(GL_PIXEL_PACK_BUFFER, 0);
+  buffers_.clear();
+  head_ = count_ = 0;
+}
+
+std::string ReadBackRing::create(int width, int height, int depth) {
+  destroy();
+  if (width <= 0 || height <= 0 || depth <= 0)
+    return "output read-back: no picture of " + std::to_string(width) + "x" + std::to_string(height) + " to read";
+  width_ = width;
+  height_ = height;
+  while (glGetError() != GL_NO_ERROR) {
+  }  // errors of earlier work are not ours
+  const auto bytes = static_cast<GLsizeiptr>(width) * height * 3;
+  buffers_.resize(static_cast<std::size_t>(depth));
+  for (Slot& slot : buffers_) {
+    glGenBuffers(1, &slot.buffer);
+    glBindBuffer(GL_PIXEL_PACK_BUFFER, slot.buffer);
+    glBufferData(GL_PIXEL_PACK_BUFFER, bytes, nullptr, GL_STREAM_READ);
+  }
+  glBindBuffer(GL_PIXEL_PACK_BUFFER, 0);
+  if (const GLenum error = glGetError(); error != GL_NO_ERROR) {
+    destroy();
+    return "output read-back: cannot make " + std::to_string(depth) + " pixel buffers of " + std::to_string(width) + "x" +
+           std::to_string(height) + (error == GL_OUT_OF_MEMORY ? " (out of GPU memory)" : " (GL error " + std::to_string(error) + ")");
+  }
+  return {};
+}
+
+int ReadBackRing::start(const RenderTarget& target, std::int64_t number) {
+  const int position = (head_ + count_) % static_cast<int>(buffers_.size());
+  Slot& slot = buffers_[static_cast<std::size_t>(position)];
+  glBindFramebuffer(GL_READ_FRAMEBUFFER, target.framebuffer());
+  glBindBuffer(GL_PIXEL_PACK_BUFFER, slot.buffer);
+  glPixelStorei(GL_PACK_ALIGNMENT, 1);
+  glReadPixels(0, 0, width_, height_, GL_RGB, GL_UNSIGNED_BYTE, nullptr);  // into the buffer: returns at once
+  glBindBuffer(GL_PIXEL_PACK_BUFFER, 0);  // later glReadPixels (read_back) write to client memory again
+  glBindFramebuffer(GL_READ_FRAMEBUFFER, 0);
+  slot.fence = glFenceSync(GL_SYNC_GPU_COMMANDS_COMPLETE, 0);
+  glFlush();  // the fence (and the copy before it) reach the GPU now, not at the next swap
+  slot.number = number;
+  ++count_;
+  return position;
+}
+
+bool ReadBackRing::oldest_ready() {
+  if (count_ == 0) return false;
+  Slot& slot = buffers_[static_cast<std::size_t>(head_)];
+  if (!slot.fence) return true;
+  const GLenum state = glClientWaitSync(slot.fence, 0, 0);
+  return state == GL_ALREADY_SIGNALED || state == GL_CONDITION_SATISFIED || state == GL_WAIT_FAILED;  // failed: map says so
+}
+
+bool ReadBackRing::wait_oldest() {
+  if (count_ == 0) return false;
+  Slot& slot = buffers_[static_cast<std::size_t>(head_)];
+  if (!slot.fence) return true;
+  for (;;) {
+    const GLenum state = glClientWaitSync(slot.fence, GL_SYNC_FLUSH_COMMANDS_BIT, 1'000'000'000);
+    if (state == GL_ALREADY_SIGNALED || state == GL_CONDITION_SATISFIED) return true;
+    if (state == GL_WAIT_FAILED) return false;
+  }
+}
+
+std::int64_t ReadBackRing::oldest_number() const {
+  return count_ == 0 ? -1 : buffers_[static_cast<std::size_t>(head_)].number;
+}
+
+const std::uint8_t* ReadBackRing::map_oldest() {
+  if (count_ == 0) return nullptr;
+  Slot& slot = buffers_[static_cast<std::size_t>(head_)];
+  glBindBuffer(GL_PIXEL_PACK_BUFFER, slot.buffer);
+  void* rows = glMapBufferRange(GL_PIXEL_PACK_BUFFER, 0, static_cast<GLsizeiptr>(width_) * height_ * 3, GL_MAP_READ_BIT);
+  glBindBuffer(GL_PIXEL_PACK_BUFFER, 0);
+  slot.mapped = rows != nullptr;
+  return static_cast<const std::uint8_t*>(rows);
+}
+
+void ReadBackRing::release_oldest() {
+  if (count_ == 0) return;
+  Slot& slot = buffers_[static_cast<std::size_t>(head_)];
+  if (slot.mapped) {
+    glBindBuffer(GL_PIXEL_PACK_BUFFER, slot.buffer);
+    glUnmapBuffer(GL_PIXEL_PACK_BUFFER);
+    glBindBuffer(GL_PIXEL_PACK_BUFFER, 0);
+    slot.mapped = false;
+  }
+  if (slot.fence) glDeleteSync(slot.fence);
+  slot.fence = nullptr;
+  slot.number = -1;
+  head_ = (head_ + 1) % static_cast<int>(buffers_.size());
+  --count_;
+}
+
+void copy_rows_top_down(const std::uint8_t* gl_rows, capture::PixelBuffer& into) {
+  const std::size_t stride = static_cast<std::size_t>(into.width) * 3;
+  for (int y = 0; y < into.height; ++y)
+    std::memcpy(into.rgb.data() + static_cast<std::size_t>(y) * stride,
+                gl_rows + static_cast<std::size_t>(into.height - 1 - y) * stride, stride);
 }
 
 }  // namespace cubism::render

@@ -2,6 +2,10 @@
 // into; windows show it scaled, files read it back. GL thread only.
 #pragma once
 
+#include <cstdint>
+#include <string>
+#include <vector>
+
 #include "capture/frame.hpp"
 #include "render/gl.hpp"
 
@@ -35,6 +39,9 @@ class RenderTarget {
   // Reads the current contents as RGB8, row 0 at the top, into `out`
   // (resized once; no allocation after the first frame). Cached until
   // invalidate(), so several outputs share one read-back per frame.
+  // Synchronous: it waits for the GPU to finish the frame (a pipeline
+  // stall). Tests and one-off reads; a frame loop reads through an
+  // OutputSet (output_set.hpp), whose ReadBackRing does not wait.
   const capture::PixelBuffer& read_back();
   void invalidate() { read_back_valid_ = false; }
 
@@ -53,5 +60,64 @@ class RenderTarget {
   std::vector<std::uint8_t> row_;
   bool read_back_valid_ = false;
 };
+
+// Reads pictures back without waiting for the GPU: a ring of pixel buffer
+// objects, each filled by glReadPixels and fenced, mapped only once its
+// fence has signalled, a frame or two later. Never glFinish, never a map
+// that waits (except wait_oldest(), for draining at the end). Read-backs
+// come out in the order they were started. GL thread only; sized once by
+// create(), so a steady frame allocates nothing.
+class ReadBackRing {
+ public:
+  ReadBackRing() = default;
+  ~ReadBackRing();
+  ReadBackRing(const ReadBackRing&) = delete;
+  ReadBackRing& operator=(const ReadBackRing&) = delete;
+
+  // Makes `depth` buffers of width x height RGB8. "" or one line naming what
+  // GL could not make (out of memory): the caller's status 1. Again: remade.
+  std::string create(int width, int height, int depth = 3);
+  int width() const { return width_; }
+  int height() const { return height_; }
+  bool full() const { return count_ == static_cast<int>(buffers_.size()); }
+  bool empty() const { return count_ == 0; }
+
+  // Queues the read of `target` (of the ring's size) as picture `number`,
+  // with a fence; returns the buffer's position (0 .. depth-1) for the
+  // caller's own bookkeeping. Only when !full().
+  int start(const RenderTarget& target, std::int64_t number);
+
+  // The oldest read-back, once its fence has signalled: its number and
+  // position. Never waits.
+  bool oldest_ready();
+  // The same, waiting for the GPU as long as it takes (draining at the end).
+  // False only if GL says the wait failed.
+  bool wait_oldest();
+  std::int64_t oldest_number() const;
+  int oldest_position() const { return head_; }
+
+  // Maps the oldest read-back (ready): width * 3 bytes a row, packed, GL's
+  // order (the bottom row first), valid until release_oldest(). Null if GL
+  // could not map it (release it all the same).
+  const std::uint8_t* map_oldest();
+  // Unmaps it (if mapped) and frees its buffer for start().
+  void release_oldest();
+
+ private:
+  struct Slot {
+    GLuint buffer = 0;
+    GLsync fence = nullptr;
+    std::int64_t number = -1;
+    bool mapped = false;
+  };
+  void destroy();
+
+  int width_ = 0, height_ = 0;
+  std::vector<Slot> buffers_;
+  int head_ = 0, count_ = 0;
+};
+
+// GL rows (bottom up, packed) of into's size into `into`, top row first.
+void copy_rows_top_down(const std::uint8_t* gl_rows, capture::PixelBuffer& into);
 
 }  // namespace cubism::render

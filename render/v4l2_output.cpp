@@ -79,23 +79,24 @@ std::string V4l2Output::configure() {
   return "--v4l2-out " + path_ + ": takes neither YUYV nor RGB24 at " + std::to_string(width_) + "x" + std::to_string(height_);
 }
 
-std::string V4l2Output::open(int width, int height) {
-  width_ = width;
-  height_ = height;
-  if (width % 2) return "--v4l2-out " + path_ + ": YUYV needs an even width, got " + std::to_string(width);
-  return configure();
+V4l2Output::~V4l2Output() { device_->close(); }
+
+OutputStatus V4l2Output::begin(const OutputFormat& format) {
+  width_ = format.width;
+  height_ = format.height;
+  lost_ = false;
+  if (width_ % 2)
+    return OutputStatus::bad_input("--v4l2-out " + path_ + ": YUYV needs an even width, got " + std::to_string(width_));
+  if (std::string error = configure(); !error.empty()) return OutputStatus::bad_input(std::move(error));
+  return {};
 }
 
-void V4l2Output::write(const capture::PixelBuffer& frame) {
+OutputStatus V4l2Output::write(const capture::PixelBuffer& frame, std::int64_t) {
   if (lost_) {
-    if (std::chrono::steady_clock::now() < next_attempt_) {
-      ++dropped_;
-      return;
-    }
+    if (std::chrono::steady_clock::now() < next_attempt_) return OutputStatus::dropped_frame();
     if (!configure().empty()) {
-      ++dropped_;
       next_attempt_ = std::chrono::steady_clock::now() + std::chrono::seconds(1);
-      return;
+      return OutputStatus::dropped_frame();
     }
     lost_ = false;
     ++reopened_;
@@ -103,15 +104,29 @@ void V4l2Output::write(const capture::PixelBuffer& frame) {
   if (format_ == V4L2_PIX_FMT_YUYV) rgb_to_yuyv(frame, bytes_.data());
   else std::copy(frame.rgb.begin(), frame.rgb.end(), bytes_.begin());
   const long result = device_->write(bytes_.data(), bytes_.size());
-  if (result == static_cast<long>(bytes_.size())) {
-    ++written_;
-    return;
-  }
-  ++dropped_;
-  if (result == -EAGAIN || result >= 0) return;  // no room just now (a consumer behind): the next frame tries again
+  if (result == static_cast<long>(bytes_.size())) return {};
+  if (result == -EAGAIN || result >= 0) return OutputStatus::dropped_frame();  // no room just now (a consumer behind): the next frame tries again
   device_->close();  // gone (ENODEV) or broken: reopened in a second
   lost_ = true;
   next_attempt_ = std::chrono::steady_clock::now() + std::chrono::seconds(1);
+  return OutputStatus::dropped_frame();
+}
+
+OutputStatus V4l2Output::finish() {
+  device_->close();
+  return {};
+}
+
+void V4l2Output::abort() { device_->close(); }
+
+std::string V4l2Output::open(int width, int height) {
+  const OutputStatus status = begin(OutputFormat{width, height, 0.0});
+  return status.failed() ? status.message : std::string();
+}
+
+void V4l2Output::write(const capture::PixelBuffer& frame) {
+  count_offered();
+  count(write(frame, 0));
 }
 
 }  // namespace cubism::render

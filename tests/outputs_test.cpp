@@ -1,6 +1,10 @@
 // Outputs for shows: the recorded output of a live run equals what was
 // drawn, a recording cut off as by a crash still plays, and a recorder that
-// cannot keep up drops and counts frames instead of waiting.
+// cannot keep up drops and counts frames instead of waiting. The output set:
+// one read-back a frame, each pixel output given frame k's own pixels with
+// its number, in order; none lost in render, dropped and counted by the
+// slow output alone in live; a failure said once; the watch at its rate;
+// nothing allocated on the frame loop in a steady frame.
 #include <gtest/gtest.h>
 
 #include <linux/videodev2.h>
@@ -8,21 +12,44 @@
 #include <sys/un.h>
 #include <unistd.h>
 
+#include <algorithm>
+#include <array>
+#include <atomic>
 #include <cerrno>
 #include <chrono>
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
+#include <mutex>
+#include <new>
 #include <thread>
 
 #include "app/session.hpp"
 #include "capture/frame_source.hpp"
 #include "capture/pixel_convert.hpp"
 #include "render/output.hpp"
+#include "render/gl_context.hpp"
 #include "render/output_recorder.hpp"
+#include "render/output_set.hpp"
 #include "render/v4l2_output.hpp"
 #include "render/render_target.hpp"
 #include "test_support.hpp"
+
+// Allocations made on a thread while it counts them (the frame loop's, in
+// the steady-frame test); other threads (the outputs' writers) are not counted.
+// GCC cannot see that this new and delete are a malloc/free pair.
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+namespace {
+thread_local bool counting_allocations = false;
+std::atomic<long> allocations_counted{0};
+}  // namespace
+void* operator new(std::size_t size) {
+  if (counting_allocations) allocations_counted.fetch_add(1);
+  if (void* p = std::malloc(size ? size : 1)) return p;
+  throw std::bad_alloc();
+}
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
 
 namespace cubism {
 namespace {
@@ -332,6 +359,391 @@ TEST(V4l2Out, RgbToYuyvRoundTripsWithinTwoLevels) {
   capture::yuyv_to_rgb(yuyv.data(), 128, 64, 4, back);
   for (std::size_t i = 0; i < rgb.rgb.size(); ++i) EXPECT_NEAR(back.rgb[i], rgb.rgb[i], 2) << i;
 }
+
+// ---- The output set ----
+
+// Frame k's picture: the top half one colour, the bottom half another, both
+// from k, so a frame's number can be checked against its pixels (and a
+// picture upside down is caught).
+std::array<std::uint8_t, 3> top_colour(std::int64_t k) {
+  return {static_cast<std::uint8_t>(k % 251), static_cast<std::uint8_t>((k * 7 + 3) % 256), 200};
+}
+std::array<std::uint8_t, 3> bottom_colour(std::int64_t k) {
+  return {static_cast<std::uint8_t>(255 - k % 251), 40, static_cast<std::uint8_t>((k * 13 + 5) % 256)};
+}
+
+void draw_frame(render::RenderTarget& target, std::int64_t k) {
+  target.bind();
+  glEnable(GL_SCISSOR_TEST);
+  const auto top = top_colour(k), bottom = bottom_colour(k);
+  glScissor(0, target.height() / 2, target.width(), target.height() - target.height() / 2);  // GL's y runs up
+  glClearColor(top[0] / 255.0f, top[1] / 255.0f, top[2] / 255.0f, 1.0f);
+  glClear(GL_COLOR_BUFFER_BIT);
+  glScissor(0, 0, target.width(), target.height() / 2);
+  glClearColor(bottom[0] / 255.0f, bottom[1] / 255.0f, bottom[2] / 255.0f, 1.0f);
+  glClear(GL_COLOR_BUFFER_BIT);
+  glDisable(GL_SCISSOR_TEST);
+  glBindFramebuffer(GL_FRAMEBUFFER, 0);
+  target.invalidate();
+}
+
+bool shows_frame(const capture::PixelBuffer& picture, std::int64_t k) {
+  const auto top = top_colour(k), bottom = bottom_colour(k);
+  const std::uint8_t* first = picture.pixel(picture.width - 1, 0);
+  const std::uint8_t* last = picture.pixel(0, picture.height - 1);
+  return std::equal(top.begin(), top.end(), first) && std::equal(bottom.begin(), bottom.end(), last);
+}
+
+// A pixel output that checks each frame against its number, and may be
+// slow (sleeps per write) or fail (from frame `fail_at` on).
+class FakePixelOutput final : public render::Output {
+ public:
+  explicit FakePixelOutput(int queued = 2, std::chrono::milliseconds sleep = 0ms, std::int64_t fail_at = -1)
+      : queued_(queued), sleep_(sleep), fail_at_(fail_at) {}
+  Needs needs() const override { return Needs::pixels; }
+  int frames_queued() const override { return queued_; }
+  render::OutputStatus begin(const render::OutputFormat&) override {
+    numbers_.reserve(4096);
+    return {};
+  }
+  render::OutputStatus write(const capture::PixelBuffer& pixels, std::int64_t number) override {
+    if (fail_at_ >= 0 && number >= fail_at_) return render::OutputStatus::failure("fake: disk full");
+    if (sleep_ > 0ms) std::this_thread::sleep_for(sleep_);
+    std::lock_guard lock(mutex_);
+    numbers_.push_back(number);
+    if (!shows_frame(pixels, number)) ++mismatched_;
+    return {};
+  }
+  render::OutputStatus finish() override {
+    finished_ = true;
+    return {};
+  }
+  void abort() override { aborted_ = true; }
+
+  std::vector<std::int64_t> numbers() const {
+    std::lock_guard lock(mutex_);
+    return numbers_;
+  }
+  int mismatched() const {
+    std::lock_guard lock(mutex_);
+    return mismatched_;
+  }
+  bool finished_ = false, aborted_ = false;
+
+ private:
+  int queued_;
+  std::chrono::milliseconds sleep_;
+  std::int64_t fail_at_;
+  mutable std::mutex mutex_;
+  std::vector<std::int64_t> numbers_;
+  int mismatched_ = 0;
+};
+
+// A target output (as the window is) that may fail at a frame.
+class FakeTargetOutput final : public render::Output {
+ public:
+  explicit FakeTargetOutput(std::int64_t fail_at = -1) : fail_at_(fail_at) {}
+  Needs needs() const override { return Needs::target; }
+  render::OutputStatus begin(const render::OutputFormat&) override { return {}; }
+  render::OutputStatus present(render::RenderTarget&, std::int64_t number) override {
+    if (fail_at_ >= 0 && number >= fail_at_) return render::OutputStatus::failure("fake window: lost");
+    ++presented;
+    return {};
+  }
+  render::OutputStatus finish() override { return {}; }
+  void abort() override {}
+  int presented = 0;
+
+ private:
+  std::int64_t fail_at_;
+};
+
+std::vector<std::int64_t> zero_to(std::int64_t n) {
+  std::vector<std::int64_t> all;
+  for (std::int64_t k = 0; k < n; ++k) all.push_back(k);
+  return all;
+}
+
+class OutputSetTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    std::string error;
+    context = render::make_headless_context(error);
+    ASSERT_TRUE(context) << error;
+    target = std::make_unique<render::RenderTarget>(64, 48);
+  }
+  // The set's next frames, each drawn and presented; `settle`: the GPU done with each
+  // before it is presented (as render's loop is), so the read-back is never behind.
+  void present_frames(render::OutputSet& set, std::int64_t frames, bool settle,
+                      std::vector<render::OutputStatus>* said = nullptr) {
+    for (std::int64_t i = 0; i < frames; ++i) {
+      draw_frame(*target, set.presented());  // frame k shows k
+      if (settle) glFinish();
+      ASSERT_TRUE(set.present(*target).ok());
+      if (said)
+        for (render::OutputStatus& s : set.take_messages()) said->push_back(std::move(s));
+    }
+  }
+  const render::OutputFormat format{64, 48, 25.0};
+  std::unique_ptr<render::GlContext> context;
+  std::unique_ptr<render::RenderTarget> target;
+};
+
+TEST_F(OutputSetTest, EachPixelOutputGetsFrameKsOwnPixelsInOrderNoneLostInRender) {
+  render::OutputSet set(render::OutputPolicy::render);
+  auto& slow = set.add(std::make_unique<FakePixelOutput>(2, 3ms));  // slower than the loop: waited for
+  auto& fast = set.add(std::make_unique<FakePixelOutput>());
+  ASSERT_TRUE(set.begin(format).ok());
+  for (std::int64_t k = 0; k < 40; ++k) {
+    draw_frame(*target, k);  // not settled: the read-back may be behind, and is waited for
+    ASSERT_TRUE(set.present(*target).ok());
+    for (const std::int64_t got : fast.numbers()) ASSERT_LT(got, k) << "frame k's pixels come a frame or more after present(k)";
+  }
+  ASSERT_TRUE(set.finish().ok());
+  for (const FakePixelOutput* output : {&slow, &fast}) {
+    EXPECT_EQ(output->numbers(), zero_to(40)) << "every frame, in order";
+    EXPECT_EQ(output->mismatched(), 0) << "each number with its own frame's pixels";
+    EXPECT_EQ(output->counts().written, 40);
+    EXPECT_EQ(output->counts().dropped, 0);
+    EXPECT_TRUE(output->finished_);
+  }
+  EXPECT_EQ(set.presented(), 40);
+}
+
+TEST_F(OutputSetTest, AfterFinishEveryFrameIsDelivered) {
+  render::OutputSet set(render::OutputPolicy::live);
+  auto& output = set.add(std::make_unique<FakePixelOutput>(16));
+  ASSERT_TRUE(set.begin(format).ok());
+  present_frames(set, 10, true);
+  EXPECT_LT(output.numbers().size(), 10u) << "the last frame is still in flight";
+  ASSERT_TRUE(set.finish().ok());
+  EXPECT_EQ(output.numbers(), zero_to(10));
+  EXPECT_EQ(output.mismatched(), 0);
+  EXPECT_EQ(output.counts().offered, 10);
+}
+
+TEST_F(OutputSetTest, ASlowOutputInLiveDropsAndCountsItsOwnFramesAndTheOthersGetEvery) {
+  render::OutputSet set(render::OutputPolicy::live);
+  auto& window = set.add(std::make_unique<FakeTargetOutput>());
+  auto& slow = set.add(std::make_unique<FakePixelOutput>(2, 40ms));
+  auto& fast = set.add(std::make_unique<FakePixelOutput>(64));
+  ASSERT_TRUE(set.begin(format).ok());
+  present_frames(set, 30, true);
+  EXPECT_LT(slow.numbers().size(), 30u) << "the loop did not wait for it";
+  ASSERT_TRUE(set.finish().ok());
+  EXPECT_EQ(window.presented, 30);
+  EXPECT_EQ(fast.numbers(), zero_to(30));
+  EXPECT_EQ(fast.mismatched(), 0);
+  const render::OutputCounts counts = slow.counts();
+  EXPECT_GT(counts.dropped, 0) << "40 ms a frame cannot keep up";
+  EXPECT_EQ(counts.offered, 30);
+  EXPECT_EQ(counts.written + counts.dropped, counts.offered);
+  EXPECT_EQ(static_cast<std::int64_t>(slow.numbers().size()), counts.written);
+  EXPECT_EQ(slow.mismatched(), 0) << "what it did write is each frame's own";
+  const std::vector<std::int64_t> written = slow.numbers();
+  EXPECT_TRUE(std::is_sorted(written.begin(), written.end()));
+}
+
+TEST_F(OutputSetTest, AFailingOutputSaysOneMessageAndTheOthersGoOn) {
+  render::OutputSet set(render::OutputPolicy::live);
+  auto& failing = set.add(std::make_unique<FakePixelOutput>(8, 0ms, 5));
+  auto& window = set.add(std::make_unique<FakeTargetOutput>(12));
+  auto& fine = set.add(std::make_unique<FakePixelOutput>(64));
+  ASSERT_TRUE(set.begin(format).ok());
+  std::vector<render::OutputStatus> said;
+  present_frames(set, 20, true, &said);
+  ASSERT_TRUE(set.finish().ok());
+  for (render::OutputStatus& s : set.take_messages()) said.push_back(std::move(s));
+  ASSERT_EQ(said.size(), 2u);
+  EXPECT_TRUE(said[0].failed() && said[1].failed());
+  int disk = 0, lost = 0;
+  for (const auto& s : said) {
+    disk += s.message == "fake: disk full";
+    lost += s.message == "fake window: lost";
+  }
+  EXPECT_EQ(disk, 1) << "said once";
+  EXPECT_EQ(lost, 1);
+  EXPECT_EQ(fine.numbers(), zero_to(20)) << "the others go on";
+  EXPECT_EQ(failing.counts().written, 5);
+  EXPECT_EQ(failing.counts().dropped, 15) << "a failed output's frames count as dropped";
+  EXPECT_EQ(window.presented, 12);
+  EXPECT_EQ(window.counts().dropped, 8);
+
+  // In render, a failure stops the run: present says it (status 1), and abort() follows.
+  render::OutputSet render(render::OutputPolicy::render);
+  auto& broken = render.add(std::make_unique<FakePixelOutput>(2, 0ms, 3));
+  ASSERT_TRUE(render.begin(format).ok());
+  render::OutputStatus status;
+  for (std::int64_t k = 0; k < 20 && status.ok(); ++k) {
+    draw_frame(*target, k);
+    status = render.present(*target);
+  }
+  EXPECT_EQ(status.exit_status(), 1);
+  EXPECT_EQ(status.message, "fake: disk full");
+  render.abort();
+  EXPECT_TRUE(broken.aborted_);
+}
+
+TEST_F(OutputSetTest, ABadOutputAtBeginIsBadInputAndTheOthersAreAborted) {
+  test::TempFolder folder("set-begin");
+  render::OutputSet set(render::OutputPolicy::render);
+  set.add(std::make_unique<render::PngSequenceOutput>(folder.path() / "frames"));
+  auto& before = set.add(std::make_unique<FakePixelOutput>());
+  auto missing = std::make_shared<Loopback>();
+  missing->present = false;
+  set.add(std::make_unique<render::V4l2Output>("/dev/video10", std::make_unique<FakeLoopback>(missing)));
+  const render::OutputStatus status = set.begin(format);
+  EXPECT_EQ(status.exit_status(), 2);
+  EXPECT_NE(status.message.find("/dev/video10: no such device"), std::string::npos) << status.message;
+  EXPECT_TRUE(before.aborted_);
+  EXPECT_TRUE(std::filesystem::is_empty(folder.path() / "frames")) << "the PNG sequence's partial folder is gone";
+}
+
+TEST_F(OutputSetTest, BuffersGlCannotMakeAreAFailureNotAnException) {
+  render::ReadBackRing ring;
+  const std::string error = ring.create(1 << 17, 1 << 17);  // 48 GiB a buffer
+  EXPECT_NE(error.find("cannot make 3 pixel buffers"), std::string::npos) << error;
+  render::OutputSet set(render::OutputPolicy::live);
+  set.add(std::make_unique<FakePixelOutput>());
+  const render::OutputStatus status = set.begin({1 << 17, 1 << 17, 25.0});
+  EXPECT_EQ(status.exit_status(), 1) << status.message;
+  EXPECT_NE(status.message.find("pixel buffers"), std::string::npos) << status.message;
+}
+
+TEST_F(OutputSetTest, TheWatchIsCalledAtItsRateWithACorrectSmallPicture) {
+  render::OutputSet set(render::OutputPolicy::live);
+  std::vector<std::int64_t> looked;
+  int wrong = 0, wrong_size = 0;
+  render::RenderTarget other(64, 48);
+  bool watching_other = false;
+  auto& watch = set.add(std::make_unique<render::WatchOutput>(32, 5.0, [&](std::int64_t k, const capture::PixelBuffer& picture) {
+    looked.push_back(k);
+    if (picture.width != 32 || picture.height != 24) ++wrong_size;
+    if (!shows_frame(picture, watching_other ? 1000 : k)) ++wrong;
+  }));
+  ASSERT_TRUE(set.begin(format).ok());
+  EXPECT_EQ(watch.picture_height(), 24);
+  present_frames(set, 31, false);
+  ASSERT_TRUE(set.finish().ok());
+  EXPECT_EQ(looked, (std::vector<std::int64_t>{0, 5, 10, 15, 20, 25, 30})) << "5 looks a second at 25 fps";
+  EXPECT_EQ(wrong, 0) << "each picture the frame it was taken at, scaled down";
+  EXPECT_EQ(wrong_size, 0);
+
+  // Another picture than the frame (the installation's scene), and paused (a crossfade).
+  render::OutputSet again(render::OutputPolicy::live);
+  auto& scene_watch = again.add(std::make_unique<render::WatchOutput>(32, 25.0, [&](std::int64_t k, const capture::PixelBuffer& picture) {
+    looked.push_back(k);
+    if (!shows_frame(picture, 1000)) ++wrong;
+  }));
+  ASSERT_TRUE(again.begin(format).ok());
+  draw_frame(other, 1000);
+  watching_other = true;
+  scene_watch.set_source(&other);
+  looked.clear();
+  for (std::int64_t k = 0; k < 6; ++k) {
+    scene_watch.set_paused(k == 2 || k == 3);
+    draw_frame(*target, k);
+    ASSERT_TRUE(again.present(*target).ok());
+  }
+  ASSERT_TRUE(again.finish().ok());
+  EXPECT_EQ(looked, (std::vector<std::int64_t>{0, 1, 4, 5}));
+  EXPECT_EQ(wrong, 0);
+}
+
+TEST_F(OutputSetTest, ASnapshotIsTheFrameAfterTheRequestAndSaysWhereItWent) {
+  test::TempFolder folder("set-snapshot");
+  render::OutputSet set(render::OutputPolicy::live);
+  auto& snapshot = set.add(std::make_unique<render::SnapshotOutput>());
+  ASSERT_TRUE(set.begin(format).ok());
+  std::vector<render::OutputStatus> said;
+  present_frames(set, 3, true, &said);
+  snapshot.request(folder.path() / "shot.png");
+  present_frames(set, 3, true, &said);
+  ASSERT_TRUE(set.finish().ok());
+  for (render::OutputStatus& s : set.take_messages()) said.push_back(std::move(s));
+  ASSERT_EQ(said.size(), 1u);
+  EXPECT_TRUE(said[0].ok());
+  EXPECT_EQ(said[0].message, "snapshot: " + (folder.path() / "shot.png").string());
+  EXPECT_TRUE(shows_frame(test::read_png(folder.path() / "shot.png"), 3)) << "frame 3, the first after the request";
+  EXPECT_EQ(snapshot.counts().written, 1);
+  EXPECT_FALSE(std::filesystem::exists(folder.path() / "shot.png.partial.png"));
+}
+
+TEST_F(OutputSetTest, RendersPngSequenceIsMovedIntoPlaceOnFinish) {
+  test::TempFolder folder("set-png");
+  render::OutputSet set(render::OutputPolicy::render);
+  set.add(std::make_unique<render::PngSequenceOutput>(folder.path()));
+  ASSERT_TRUE(set.begin(format).ok());
+  present_frames(set, 6, false);
+  EXPECT_FALSE(std::filesystem::exists(folder.path() / "frame_00000.png")) << "nothing under its final name before finish";
+  ASSERT_TRUE(set.finish().ok());
+  for (int k = 0; k < 6; ++k) {
+    char name[32];
+    std::snprintf(name, sizeof name, "frame_%05d.png", k);
+    EXPECT_TRUE(shows_frame(test::read_png(folder.path() / name), k)) << name;
+  }
+  int entries = 0;
+  for ([[maybe_unused]] const auto& entry : std::filesystem::directory_iterator(folder.path())) ++entries;
+  EXPECT_EQ(entries, 6) << "no partial folder left";
+}
+
+TEST_F(OutputSetTest, TheRecorderAndV4l2InLiveWriteWhatWasPresented) {
+  test::TempFolder folder("set-live");
+  auto device = std::make_shared<Loopback>();
+  device->formats = {V4L2_PIX_FMT_RGB24};
+  render::OutputSet set(render::OutputPolicy::live);
+  auto& recorder = set.add(std::make_unique<render::RecorderOutput>(folder.path() / "show.mkv"));
+  auto& loopback = set.add(std::make_unique<render::V4l2Output>("/dev/video10", std::make_unique<FakeLoopback>(device)));
+  ASSERT_TRUE(set.begin(format).ok());
+  for (std::int64_t k = 0; k < 20; ++k) {
+    draw_frame(*target, k);
+    glFinish();
+    ASSERT_TRUE(set.present(*target).ok());
+    std::this_thread::sleep_for(5ms);  // a show's pace, so the encoder keeps up on a loaded machine too
+  }
+  ASSERT_TRUE(set.finish().ok());
+  EXPECT_EQ(recorder.counts().written + recorder.counts().dropped, 20);
+  EXPECT_EQ(loopback.written() + loopback.dropped(), 20);
+  ASSERT_EQ(static_cast<std::int64_t>(device->frames.size()), loopback.written());
+  ASSERT_FALSE(device->frames.empty());
+  capture::PixelBuffer first;
+  first.resize(64, 48);
+  std::copy(device->frames[0].begin(), device->frames[0].end(), first.rgb.begin());
+  EXPECT_TRUE(shows_frame(first, 0)) << "RGB24, as presented";
+  EXPECT_EQ(static_cast<std::int64_t>(decode_all(folder.path() / "show.mkv").size()), recorder.counts().written);
+}
+
+// Dear ImGui's rule, and ours: a steady frame allocates nothing on the frame loop.
+TEST_F(OutputSetTest, ASteadyFrameAllocatesNothingOnTheFrameLoop) {
+  test::TempFolder folder("set-steady");
+  auto device = std::make_shared<Loopback>();
+  render::OutputSet set(render::OutputPolicy::live);
+  set.add(std::make_unique<FakeTargetOutput>());
+  set.add(std::make_unique<render::WatchOutput>(32, 5.0, [](std::int64_t, const capture::PixelBuffer&) {}));
+  set.add(std::make_unique<render::V4l2Output>("/dev/video10", std::make_unique<FakeLoopback>(device)));
+  set.add(std::make_unique<render::RecorderOutput>(folder.path() / "steady.mkv"));
+  set.add(std::make_unique<render::SnapshotOutput>());
+  set.add(std::make_unique<FakePixelOutput>(2, 20ms));  // behind: drops
+  ASSERT_TRUE(set.begin(format).ok());
+  present_frames(set, 10, false);
+  counting_allocations = true;
+  std::vector<int>* seen = new std::vector<int>(100);  // the count works
+  counting_allocations = false;
+  delete seen;
+  ASSERT_GT(allocations_counted.exchange(0), 0);
+  for (std::int64_t k = 10; k < 40; ++k) {
+    draw_frame(*target, k);
+    counting_allocations = true;
+    const render::OutputStatus status = set.present(*target);
+    const std::vector<render::OutputStatus> said = set.take_messages();
+    counting_allocations = false;
+    ASSERT_TRUE(status.ok());
+    ASSERT_TRUE(said.empty());
+  }
+  EXPECT_EQ(allocations_counted.load(), 0);
+  ASSERT_TRUE(set.finish().ok());
+}
+
 
 }  // namespace
 }  // namespace cubism
