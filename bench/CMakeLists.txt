@@ -18,3 +18,6 @@ target_link_libraries(controls_bench PRIVATE cubism_app nlohmann_json::nlohmann_
 add_executable(installation_bench installation_bench.cpp)
 target_link_libraries(installation_bench PRIVATE cubism_app nlohmann_json::nlohmann_json)
 target_compile_definitions(installation_bench PRIVATE CUBISM_RECORDINGS_DIR="${CUBISM_RECORDINGS_DIR}")
+
+add_executable(output_bench output_bench.cpp)
+target_link_libraries(output_bench PRIVATE cubism_render nlohmann_json::nlohmann_json)

@@ -2,7 +2,8 @@
 # Runs every benchmark. usage: bench/run.sh BUILD_DIR [WxH]
 # The size is the output size of the end-to-end cases (input: the bundled
 # 640x480 recording), so the same run at 1920x1080 measures a GPU machine.
-# Results: BUILD_DIR/bench/results-WxH.json (end to end) and stages.json.
+# Results: BUILD_DIR/bench/results-WxH.json (end to end), stages.json, and
+# controls-, installation- and outputs-WxH.json.
 set -eu
 build=$1
 size=${2:-640x480}
@@ -18,3 +19,6 @@ LP_NUM_THREADS=2 "$build/bench/controls_bench" --size "$size" --json "$build/ben
 echo
 echo "== installation ($size): scene changes"
 "$build/bench/installation_bench" --size "$size" --json "$build/bench/installation-$size.json"
+echo
+echo "== outputs ($size): the frame loop's cost of the recorder and v4l2, through the output set and synchronously"
+LP_NUM_THREADS=2 "$build/bench/output_bench" --size "$size" --json "$build/bench/outputs-$size.json"
