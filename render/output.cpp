@@ -304,9 +304,10 @@ bool WatchOutput::deliver(bool wait) {
 
 OutputStatus WatchOutput::present(RenderTarget& frame, std::int64_t number) {
   while (!ring_.empty() && ring_.oldest_ready()) deliver(false);
+  const RenderTarget* source = std::exchange(source_, nullptr);
   if (paused_ || (last_look_ >= 0 && number - last_look_ < every_) || ring_.full()) return {};
   last_look_ = number;
-  (source_ ? *source_ : frame).copy_to(*small_);
+  (source ? *source : frame).copy_to(*small_);
   ring_.start(*small_, number);
   return {};
 }

@@ -259,12 +259,14 @@ class WatchOutput final : public Output {
   using PictureCallback = std::function<void(std::int64_t number, const capture::PixelBuffer& picture)>;
 
   // Pictures `width` wide (height to the frame's aspect, at least 16),
-  // `looks_per_second` of the frames' rate (25 fps, 4 a second: every 6th frame).
+  // `looks_per_second` of the frames' rate: every round(fps / looks)th frame
+  // (25 fps, 4 a second: every 6th; no rate given at begin: every frame).
   WatchOutput(int width, double looks_per_second, PictureCallback on_picture);
   Needs needs() const override { return Needs::target; }
-  // GL thread: what to look at from the next frame on, instead of the frame
-  // presented (the installation: the scene's own picture, not the crossfade).
-  // Read during present() only; null: the frame presented.
+  // GL thread: what the next present() looks at (if it is a look) instead
+  // of the frame presented, for that present only (the installation, each
+  // frame: the scene's own picture, not the crossfade). Not kept after it,
+  // so a scene gone leaves nothing dangling.
   void set_source(const RenderTarget* picture) { source_ = picture; }
   // GL thread: no looks while paused (a crossfade); the first after resuming comes at once.
   void set_paused(bool paused);

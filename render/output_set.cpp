@@ -199,7 +199,7 @@ bool OutputSet::deliver_oldest(bool wait_for_lanes) {
   const std::int64_t number = ring_.oldest_number();
   std::vector<char>& wanted = in_flight_[static_cast<std::size_t>(ring_.oldest_position())].wanted;
   const std::uint8_t* rows = ring_.map_oldest();
-  for (std::size_t i = 0; i < entries_.size(); ++i) {
+  for (std::size_t i = 0; i < wanted.size(); ++i) {
     if (!wanted[i]) continue;
     wanted[i] = 0;
     Entry& entry = entries_[i];
@@ -238,7 +238,7 @@ OutputStatus OutputSet::present(RenderTarget& frame) {
   // This frame's read-back, for the pixel outputs that want it.
   if (any_pixels_) {
     bool wanted = false;
-    for (std::size_t i = 0; i < entries_.size(); ++i) {
+    for (std::size_t i = 0; i < wanting_.size(); ++i) {  // the entries begun (added before begin())
       Entry& entry = entries_[i];
       wanting_[i] = 0;
       if (entry.output->needs() != Output::Needs::pixels) continue;
@@ -257,7 +257,7 @@ OutputStatus OutputSet::present(RenderTarget& frame) {
           return stop_;
         }
       } else {  // the GPU is frames behind: this one is not read back
-        for (std::size_t i = 0; i < entries_.size(); ++i)
+        for (std::size_t i = 0; i < wanting_.size(); ++i)
           if (wanting_[i]) {
             entries_[i].output->count_offered();
             entries_[i].output->count(OutputStatus::dropped_frame());
@@ -274,7 +274,7 @@ OutputStatus OutputSet::present(RenderTarget& frame) {
 
   // The window and the watch: the frame itself.
   for (Entry& entry : entries_) {
-    if (entry.output->needs() != Output::Needs::target) continue;
+    if (!entry.begun || entry.output->needs() != Output::Needs::target) continue;
     entry.output->count_offered();
     if (entry.failed) {
       entry.output->count(OutputStatus::dropped_frame());

@@ -16,6 +16,16 @@
 // Threads: every call on the GL thread. No allocation in a steady frame:
 // buffers are sized at begin(), and the PixelBuffers handed to outputs are
 // reused.
+//
+// Use (live; render the same with OutputPolicy::render and make_file_output):
+//   OutputSet outputs(OutputPolicy::live);
+//   WindowOutput& window = outputs.add(std::make_unique<WindowOutput>(*context));
+//   SnapshotOutput& snapshot = outputs.add(std::make_unique<SnapshotOutput>());
+//   if (record) outputs.add(std::make_unique<RecorderOutput>(file));
+//   if (OutputStatus s = outputs.begin({width, height, fps}); !s.ok()) return {s.exit_status(), s.message};
+//   each frame:  draw into target;  outputs.present(target);
+//                for (const OutputStatus& m : outputs.take_messages()) log m.message (an error if m.failed());
+//   at the end:  OutputStatus s = outputs.finish();   (render: on a failure, abort() instead)
 #pragma once
 
 #include <condition_variable>

@@ -124,7 +124,7 @@ std::string ReadBackRing::create(int width, int height, int depth) {
     return "output read-back: no picture of " + std::to_string(width) + "x" + std::to_string(height) + " to read";
   width_ = width;
   height_ = height;
-  while (glGetError() != GL_NO_ERROR) {
+  for (int i = 0; i < 16 && glGetError() != GL_NO_ERROR; ++i) {
   }  // errors of earlier work are not ours
   const auto bytes = static_cast<GLsizeiptr>(width) * height * 3;
   buffers_.resize(static_cast<std::size_t>(depth));

@@ -79,7 +79,9 @@ std::string V4l2Output::configure() {
   return "--v4l2-out " + path_ + ": takes neither YUYV nor RGB24 at " + std::to_string(width_) + "x" + std::to_string(height_);
 }
 
-V4l2Output::~V4l2Output() { device_->close(); }
+V4l2Output::~V4l2Output() {
+  if (device_) device_->close();
+}
 
 OutputStatus V4l2Output::begin(const OutputFormat& format) {
   width_ = format.width;

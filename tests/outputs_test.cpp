@@ -601,11 +601,11 @@ TEST_F(OutputSetTest, ABadOutputAtBeginIsBadInputAndTheOthersAreAborted) {
 
 TEST_F(OutputSetTest, BuffersGlCannotMakeAreAFailureNotAnException) {
   render::ReadBackRing ring;
-  const std::string error = ring.create(1 << 17, 1 << 17);  // 48 GiB a buffer
+  const std::string error = ring.create(1 << 20, 1 << 20);  // 3 TiB a buffer
   EXPECT_NE(error.find("cannot make 3 pixel buffers"), std::string::npos) << error;
   render::OutputSet set(render::OutputPolicy::live);
   set.add(std::make_unique<FakePixelOutput>());
-  const render::OutputStatus status = set.begin({1 << 17, 1 << 17, 25.0});
+  const render::OutputStatus status = set.begin({1 << 20, 1 << 20, 25.0});
   EXPECT_EQ(status.exit_status(), 1) << status.message;
   EXPECT_NE(status.message.find("pixel buffers"), std::string::npos) << status.message;
 }
@@ -638,10 +638,10 @@ TEST_F(OutputSetTest, TheWatchIsCalledAtItsRateWithACorrectSmallPicture) {
   ASSERT_TRUE(again.begin(format).ok());
   draw_frame(other, 1000);
   watching_other = true;
-  scene_watch.set_source(&other);
   looked.clear();
   for (std::int64_t k = 0; k < 6; ++k) {
     scene_watch.set_paused(k == 2 || k == 3);
+    scene_watch.set_source(&other);  // for this frame's look
     draw_frame(*target, k);
     ASSERT_TRUE(again.present(*target).ok());
   }
