@@ -67,6 +67,10 @@ class RenderTarget {
 // that waits (except wait_oldest(), for draining at the end). Read-backs
 // come out in the order they were started. GL thread only; sized once by
 // create(), so a steady frame allocates nothing.
+// On a GPU, start() queues a copy and returns at once. Mesa's llvmpipe
+// copies into the buffer on the CPU when glReadPixels is called, once the
+// frame is drawn, so there start() waits for the frame to be drawn: what
+// the loop's glFinish (headless) or swap waits for anyway (output_bench).
 class ReadBackRing {
  public:
   ReadBackRing() = default;
@@ -87,12 +91,12 @@ class ReadBackRing {
   // caller's own bookkeeping. Only when !full().
   int start(const RenderTarget& target, std::int64_t number);
 
-  // The oldest read-back, once its fence has signalled: its number and
-  // position. Never waits.
+  // Whether the oldest read-back has landed (its fence has signalled). Never waits.
   bool oldest_ready();
   // The same, waiting for the GPU as long as it takes (draining at the end).
   // False only if GL says the wait failed.
   bool wait_oldest();
+  // The oldest read-back's number (-1: none in flight) and position.
   std::int64_t oldest_number() const;
   int oldest_position() const { return head_; }
 
