@@ -1,5 +1,5 @@
 // What the outputs cost the frame loop: frames drawn (a full-screen shader
-// of a few milliseconds, as a style's draw is) and presented, with no pixel
+// of some milliseconds, as a style's draw is) and presented, with no pixel
 // output, with the live recorder, with v4l2 (a fake loopback device that
 // takes every frame), with both; through the OutputSet (one asynchronous
 // read-back) and, for comparison, as the frame loops did before it
@@ -16,7 +16,11 @@
 //              which the glFinish would have made anyway, so compare `frame`.
 //   present: milliseconds in the outputs' calls; frame: the whole frame.
 //
-// usage: output_bench [--size WxH] [--frames N] [--json FILE]
+// --fps F paces the loop at F frames a second, as a show is paced (the
+// outputs' threads then run between frames, as they do in a show);
+// unpaced, every thread competes with the loop for the cores.
+//
+// usage: output_bench [--size WxH] [--frames N] [--fps F] [--json FILE]
 #include <linux/videodev2.h>
 
 #include <algorithm>
@@ -28,6 +32,7 @@
 #include <functional>
 #include <memory>
 #include <string>
+#include <thread>
 #include <tuple>
 #include <vector>
 
@@ -81,7 +86,7 @@ class BusyDraw {
     const char* fragment = "#version 330 core\n"
                            "uniform float k; out vec4 colour;\n"
                            "void main() { vec2 p = gl_FragCoord.xy * 0.01; float v = 0.0;\n"
-                           "  for (int i = 0; i < 24; ++i) v += sin(p.x * float(i) + k) * cos(p.y * float(i) - k);\n"
+                           "  for (int i = 0; i < 6; ++i) v += sin(p.x * float(i) + k) * cos(p.y * float(i) - k);\n"
                            "  colour = vec4(fract(v), fract(v * 0.5), fract(k * 0.01), 1.0); }\n";
     program_ = glCreateProgram();
     for (const auto& [type, source] : {std::pair{GL_VERTEX_SHADER, vertex}, std::pair{GL_FRAGMENT_SHADER, fragment}}) {
@@ -138,6 +143,13 @@ void summarise(Figures& f, const std::vector<double>& present, const std::vector
 double ms_since(Clock::time_point start) { return std::chrono::duration<double, std::milli>(Clock::now() - start).count(); }
 
 constexpr int kWarmUp = 20;
+double g_fps = 0.0;  // pace: 0, none
+
+// Sleeps until frame k + 1's deadline (paced runs).
+void pace(Clock::time_point first, int k) {
+  if (g_fps <= 0) return;
+  std::this_thread::sleep_until(first + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>((k + 1) / g_fps)));
+}
 
 // Through the OutputSet (live policy), with the outputs asked for.
 Figures through_set(const std::string& name, render::RenderTarget& target, BusyDraw& busy, int frames, bool record,
@@ -158,6 +170,7 @@ Figures through_set(const std::string& name, render::RenderTarget& target, BusyD
   std::vector<double> present, frame;
   present.reserve(static_cast<std::size_t>(frames));
   frame.reserve(static_cast<std::size_t>(frames));
+  const Clock::time_point first = Clock::now();
   for (int k = 0; k < kWarmUp + frames; ++k) {
     const Clock::time_point start = Clock::now();
     busy.draw(target, k);
@@ -170,6 +183,7 @@ Figures through_set(const std::string& name, render::RenderTarget& target, BusyD
       present.push_back(present_ms);
       frame.push_back(ms_since(start));
     }
+    pace(first, k);
   }
   set.finish();
   summarise(f, present, frame);
@@ -188,6 +202,7 @@ Figures synchronous(const std::string& name, render::RenderTarget& target, BusyD
   render::V4l2Output loopback("/dev/video10", std::make_unique<DiscardingLoopback>());
   if (v4l2 && !loopback.open(target.width(), target.height()).empty()) return f;
   std::vector<double> present, frame;
+  const Clock::time_point first = Clock::now();
   for (int k = 0; k < kWarmUp + frames; ++k) {
     const Clock::time_point start = Clock::now();
     busy.draw(target, k);
@@ -201,6 +216,7 @@ Figures synchronous(const std::string& name, render::RenderTarget& target, BusyD
       present.push_back(present_ms);
       frame.push_back(ms_since(start));
     }
+    pace(first, k);
   }
   if (record) {
     recorder.finish();
@@ -223,6 +239,7 @@ int main(int argc, char** argv) {
     if (flag == "--size") size = argv[i + 1];
     else if (flag == "--frames") frames = std::stoi(argv[i + 1]);
     else if (flag == "--json") json_path = argv[i + 1];
+    else if (flag == "--fps") g_fps = std::stod(argv[i + 1]);
   }
   int width = 640, height = 480;
   if (std::sscanf(size.c_str(), "%dx%d", &width, &height) != 2) {
@@ -240,12 +257,14 @@ int main(int argc, char** argv) {
   render::RenderTarget target(width, height);
   BusyDraw busy;
 
-  std::printf("outputs on the frame loop, %dx%d, %d frames a case (after %d to warm up), %s\n", width, height, frames,
-              kWarmUp, context->describe().c_str());
+  std::printf("outputs on the frame loop, %dx%d, %d frames a case (after %d to warm up), %s, %s\n", width, height, frames,
+              kWarmUp, g_fps > 0 ? ("paced at " + std::to_string(g_fps) + " fps").c_str() : "unpaced",
+              context->describe().c_str());
   nlohmann::json json;
   json["size"] = size;
   json["frames"] = frames;
   json["renderer"] = context->describe();
+  json["fps"] = g_fps;
   for (const bool settled : {true, false}) {
     const char* mode = settled ? "settled" : "unsettled";
     std::vector<Figures> all;

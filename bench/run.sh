@@ -21,4 +21,4 @@ echo "== installation ($size): scene changes"
 "$build/bench/installation_bench" --size "$size" --json "$build/bench/installation-$size.json"
 echo
 echo "== outputs ($size): the frame loop's cost of the recorder and v4l2, through the output set and synchronously"
-LP_NUM_THREADS=2 "$build/bench/output_bench" --size "$size" --json "$build/bench/outputs-$size.json"
+LP_NUM_THREADS=2 "$build/bench/output_bench" --size "$size" --fps 25 --json "$build/bench/outputs-$size.json"
