@@ -3,8 +3,9 @@
 // pixels (files, the recorder, v4l2, snapshots) share ONE read-back per frame,
 // started into a ring of pixel buffer objects and mapped a frame or two
 // later once its fence has signalled (never glFinish, never a map that
-// waits), each then handed to the output's own thread. So a pixel output
-// gets frame k with its number a frame or two after present(k).
+// waits; what llvmpipe does differently: see ReadBackRing), each then handed
+// to the output's own thread. So a pixel output gets frame k with its
+// number a frame or two after present(k); present(k) never gives frame k.
 //
 //   live:   nothing waits. An output behind (its queue full, or the
 //           read-back three frames behind) drops and counts its own frames;
