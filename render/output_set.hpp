@@ -14,9 +14,10 @@
 //   render: no frame is lost. The set waits for a slow output
 //           (back-pressure); a failure is returned and the run should abort().
 //
-// Threads: every call on the GL thread. No allocation in a steady frame:
-// buffers are sized at begin(), and the PixelBuffers handed to outputs are
-// reused.
+// Threads: every call on the GL thread, and the set destroyed there while
+// the context is current (declare it after the context). No allocation in
+// a steady frame: buffers are sized at begin(), and the PixelBuffers handed
+// to outputs are reused.
 //
 // Use (live; render the same with OutputPolicy::render and make_file_output):
 //   OutputSet outputs(OutputPolicy::live);
