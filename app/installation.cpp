@@ -464,10 +464,12 @@ class Installation {
   std::unique_ptr<render::GlContext> context_;
   render::WindowContext* window_ = nullptr;
   std::unique_ptr<GpuTools> tools_;
-  // `shown_`: the scenes' picture, held while none draws; `faded_`: it under the schedule's fade;
-  // `watched_`: what the watch reads of a scene's picture, scaled down to 160 wide.
-  std::unique_ptr<render::RenderTarget> shown_, faded_, watched_;
-  ShowOutputs outputs_;
+  // `shown_`: the scenes' picture, held while none draws; `faded_`: it under the schedule's fade.
+  std::unique_ptr<render::RenderTarget> shown_, faded_;
+  ShowOutputs outputs_{render::OutputPolicy::live};
+  render::WatchOutput* watch_output_ = nullptr;
+  PictureSummary look_;          // the watch's latest picture of the current scene
+  bool look_arrived_ = false;    // since the watch began on it
   std::unique_ptr<GpuPool> gpu_pool_;
   SharedInputs inputs_;  // outlives the scenes: its hubs are theirs
   std::unique_ptr<PlaylistScene> current_, incoming_;
@@ -515,16 +517,20 @@ Failure Installation::open() {
   tools_ = std::make_unique<GpuTools>(options_.shader_dir);
   shown_ = std::make_unique<render::RenderTarget>(config_.width, config_.height);
   faded_ = std::make_unique<render::RenderTarget>(config_.width, config_.height);
-  watched_ = std::make_unique<render::RenderTarget>(160, std::max(16, config_.height * 160 / config_.width));
   shown_->clear();
   last_shown_ = shown_.get();
   gpu_pool_ = std::make_unique<GpuPool>(*tools_, config_.width, config_.height);
   if (window_) outputs_.show_in(*window_);
   // Also to a v4l2loopback device, and recorded, as `live --v4l2-out` and `--record-output`.
-  if (!config_.v4l2_out.empty())
-    if (Failure failure = outputs_.loop_back(config_.v4l2_out, config_.width, config_.height)) return failure;
-  if (!config_.record.empty())
-    if (Failure failure = outputs_.record(config_.record, config_.width, config_.height, config_.fps)) return failure;
+  if (!config_.v4l2_out.empty()) outputs_.loop_back(config_.v4l2_out);
+  if (!config_.record.empty()) outputs_.record(config_.record);
+  // The watch reads the current scene's picture small, four times a second,
+  // without waiting for it: the picture arrives a frame or two later.
+  watch_output_ = &outputs_.watch(160, 4.0, [this](std::int64_t, const capture::PixelBuffer& picture) {
+    look_ = summarise_picture(picture.rgb, 1);
+    look_arrived_ = true;
+  });
+  if (Failure failure = outputs_.begin(config_.width, config_.height, config_.fps)) return failure;
 
   const int n = scene_count();
   for (int i = 0; i < n; ++i)
@@ -711,14 +717,11 @@ void Installation::watch() {
   const std::int64_t frames_in = open_now ? current_->frames_in() : input_seen_;
   sample.input_arrived = frames_in != input_seen_;
   input_seen_ = frames_in;
+  sample.has_picture = sample.has_picture && look_arrived_;
   if (sample.has_picture) {
-    // Read back small: the output's read back whole would stall the frame loop.
-    current_->picture()->copy_to(*watched_);
-    watched_->invalidate();
-    const PictureSummary picture = summarise_picture(watched_->read_back().rgb, 1);
     const PictureSummary input = current_->input_summary();
-    sample.picture_checksum = picture.checksum;
-    sample.picture_luma = picture.luma;
+    sample.picture_checksum = look_.checksum;
+    sample.picture_luma = look_.luma;
     sample.input_checksum = input.checksum;
     sample.input_luma = input.luma;
     sample.master_on = current_->master_on();
@@ -736,6 +739,10 @@ void Installation::present(std::int64_t k, InstallFrame& report) {
     tools_->compositor.lay_over(*last_shown_, master_, *faded_);
     picture = faded_.get();
   }
+  // The watch looks at the current scene's own picture, not the crossfade, and not while it fades.
+  const bool watching = playing_ && current_ && !fading_ && current_->picture();
+  watch_output_->set_paused(!watching);
+  if (watching) watch_output_->set_source(current_->picture());
   if (Failure failure = outputs_.present(*picture)) live::log_error(failure.message + " (the show goes on)");
   watchdog_.presented(result_.frames_out + 1);
   if (std::string failed = watchdog_.take_error(); !failed.empty()) live::log_error(failed);
@@ -798,6 +805,7 @@ void Installation::drop_now(std::unique_ptr<PlaylistScene>& scene) {
 
 void Installation::watch_from(double at) {
   health_.reset(at);
+  look_arrived_ = false;
   drew_since_look_ = false;
   input_seen_ = -1;
   next_look_ = at;

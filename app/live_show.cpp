@@ -176,13 +176,13 @@ Failure configure_live_controls(const SessionOptions& options, Controls& control
   return Failure::of(FailureKind::bad_input, prepare_controls(options, controls));
 }
 
-// The outputs live asks for besides the window: bad input when they cannot be had.
-Failure open_live_outputs(const SessionOptions& options, const Prepared& p, ShowOutputs& outputs) {
-  if (!options.v4l2_out.empty())
-    if (Failure failure = outputs.loop_back(options.v4l2_out, p.width, p.height)) return failure;
-  if (!options.record_output.empty())
-    if (Failure failure = outputs.record(options.record_output, p.width, p.height, p.fps)) return failure;
-  return {};
+// The outputs live asks for: bad input when they cannot be had.
+Failure open_live_outputs(const SessionOptions& options, const Prepared& p, render::WindowContext* window,
+                          ShowOutputs& outputs) {
+  if (window) outputs.show_in(*window);
+  if (!options.v4l2_out.empty()) outputs.loop_back(options.v4l2_out);
+  if (!options.record_output.empty()) outputs.record(options.record_output);
+  return outputs.begin(p.width, p.height, p.fps);
 }
 
 // The frames that enter the cube, losslessly, with their capture times: `render --input` replays them.
@@ -237,15 +237,14 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
   if (!options.atlas_file.empty())
     if (std::string error = tools.patterns.load_user_brush(options.atlas_file); !error.empty())
       return result_of(Failure::bad_input(error));
-  ShowOutputs outputs;
-  if (opened.window) outputs.show_in(*opened.window);
+  ShowOutputs outputs(render::OutputPolicy::live);
+  if (Failure failure = open_live_outputs(options, p, opened.window, outputs)) return result_of(failure);
   if (!options.outage_still.empty()) {
     capture::PixelBuffer still;
     if (std::string failed = render::read_image(options.outage_still, p.width, p.height, still); !failed.empty())
       return result_of(Failure::bad_input("--outage-still " + failed));
     scene.mixer().set_still(still);
   }
-  if (Failure failure = open_live_outputs(options, p, outputs)) return result_of(failure);
   std::unique_ptr<capture::InputRecorder> input_recorder;
   if (Failure failure = record_input(options, scene, input_recorder)) return result_of(failure);
 

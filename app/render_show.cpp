@@ -153,8 +153,9 @@ SessionResult run_render(const SessionOptions& options, const FrameCallback& on_
   OpenedContext opened = open_context(false, {});
   if (!opened.context) return result_of(opened.failure);
   if (Failure failure = fits_gl_limits(p, scene.engine().cube().capacity())) return result_of(failure);
-  ShowOutputs outputs;
-  if (Failure failure = outputs.write_file(options.out, p.width, p.height, p.fps)) return result_of(failure);
+  ShowOutputs outputs(render::OutputPolicy::render);
+  if (Failure failure = outputs.write_file(options.out)) return result_of(failure);
+  if (Failure failure = outputs.begin(p.width, p.height, p.fps)) return result_of(failure);
   GpuTools tools(options.shader_dir);
   const AttachedGpu gpu(scene, std::make_unique<Gpu>(tools, p.width, p.height));
   if (!options.atlas_file.empty())
@@ -165,7 +166,10 @@ SessionResult run_render(const SessionOptions& options, const FrameCallback& on_
   Failure failure = run_frames(scene, driver, false);
   driver.finish();
   if (!failure) failure = std::move(driver.failure());
-  if (failure) return result_of(failure);  // the outputs abort what they wrote
+  if (failure) {
+    outputs.abort();  // what was partly written goes
+    return result_of(failure);
+  }
   live::Engine& engine = scene.engine();
   if (!engine.error().empty()) live::log_warning(options.input + ": " + engine.error() + " (stopped there)");
   if (std::string failed = engine.take_second_error(); !failed.empty())

@@ -1,104 +1,106 @@
 // A show's outputs. See show_outputs.hpp.
 #include "app/show_outputs.hpp"
 
-#include <cstdio>
 #include <ctime>
 
 #include "capture/v4l2_source.hpp"
 #include "live/log.hpp"
-#include "render/gl.hpp"
 
 namespace cubism::app {
 
-ShowOutputs::~ShowOutputs() {
-  if (file_ && !finished_) file_->abort();
+namespace {
+
+Failure failure_of(const render::OutputStatus& status) {
+  if (!status.failed()) return {};
+  return {status.outcome == render::OutputOutcome::bad_input ? FailureKind::bad_input : FailureKind::failed,
+          status.message};
 }
 
-void ShowOutputs::show_in(render::WindowContext& window) { window_ = std::make_unique<render::WindowOutput>(window); }
+}  // namespace
 
-Failure ShowOutputs::write_file(const std::string& out, int width, int height, double fps) {
-  if (out.empty()) {
-    file_ = std::make_unique<render::NullOutput>();
-  } else {
-    std::string error;
-    file_ = render::make_file_output(out, error);
-    if (!file_) return Failure::bad_input(std::move(error));
-  }
-  return Failure::of(FailureKind::bad_input, file_->begin(width, height, fps));
+void ShowOutputs::show_in(render::WindowContext& window) {
+  window_ = &set_.add(std::make_unique<render::WindowOutput>(window));
+  snapshot_ = &set_.add(std::make_unique<render::SnapshotOutput>());
 }
 
-Failure ShowOutputs::record(const std::string& file, int width, int height, double fps) {
-  recorder_ = std::make_unique<render::OutputRecorder>();
+Failure ShowOutputs::write_file(const std::string& out) {
+  if (out.empty()) return {};  // nowhere (benchmarks)
+  std::string error;
+  std::unique_ptr<render::Output> file = render::make_file_output(out, error);
+  if (!file) return Failure::bad_input(std::move(error));
+  set_.add(std::move(file));
+  return {};
+}
+
+void ShowOutputs::record(const std::string& file) {
+  recorder_ = &set_.add(std::make_unique<render::RecorderOutput>(file));
   record_file_ = file;
-  return Failure::of(FailureKind::bad_input, recorder_->open(file, width, height, fps));
 }
 
-Failure ShowOutputs::loop_back(const std::string& device, int width, int height) {
-  loopback_ = std::make_unique<render::V4l2Output>(device, capture::make_system_v4l2());
+void ShowOutputs::loop_back(const std::string& device) {
+  loopback_ = &set_.add(std::make_unique<render::V4l2Output>(device, capture::make_system_v4l2()));
   loopback_device_ = device;
-  return Failure::of(FailureKind::bad_input, loopback_->open(width, height));
 }
+
+render::WatchOutput& ShowOutputs::watch(int width, double looks_per_second,
+                                        render::WatchOutput::PictureCallback on_picture) {
+  return set_.add(std::make_unique<render::WatchOutput>(width, looks_per_second, std::move(on_picture)));
+}
+
+Failure ShowOutputs::begin(int width, int height, double fps) { return failure_of(set_.begin({width, height, fps})); }
 
 Failure ShowOutputs::present(render::RenderTarget& picture) {
-  picture.invalidate();  // a new picture: one read-back, shared by the outputs below
-  if (window_) window_->present(picture);
-  if (file_)
-    if (std::string error = file_->present(picture); !error.empty()) return Failure::failed(std::move(error));
-  if (recorder_) recorder_->offer(picture.read_back());  // never waits: dropped and counted
-  if (loopback_) loopback_->write(picture.read_back());
-  if (snapshot_frame_ >= 0) save_snapshot(picture);
+  const render::OutputStatus status = set_.present(picture);
+  if (set_.policy() == render::OutputPolicy::render) return failure_of(status);
+  say_messages();
   return {};
+}
+
+void ShowOutputs::say_messages() {
+  for (const render::OutputStatus& message : set_.take_messages()) {
+    if (message.failed()) live::log_error(message.message + " (the show goes on without it)");
+    else if (!message.message.empty()) live::log_warning(message.message);
+  }
 }
 
 void ShowOutputs::hold(render::RenderTarget& picture) {
   if (!window_) return;
   picture.clear();
-  window_->present(picture);
+  window_->present(picture, held_++);
 }
 
-void ShowOutputs::save_snapshot(render::RenderTarget& picture) {
+void ShowOutputs::snapshot_next(std::int64_t frame_number) {
+  if (!snapshot_) return;
   char name[64];
   const std::time_t now = std::time(nullptr);
   std::tm local{};
   localtime_r(&now, &local);
   std::strftime(name, sizeof name, "cubism-snapshot-%Y%m%d-%H%M%S", &local);
-  const std::string file = std::string(name) + "-" + std::to_string(snapshot_frame_) + ".png";
-  snapshot_frame_ = -1;
-  if (std::string failed = render::write_png(picture.read_back(), file); !failed.empty()) live::log_error(failed);
-  else live::log_warning("snapshot: " + file);
+  snapshot_->request(std::string(name) + "-" + std::to_string(frame_number) + ".png");
 }
 
 Failure ShowOutputs::finish() {
-  if (finished_) return {};
-  finished_ = true;
-  Failure failure;
-  if (loopback_) {
-    final_.v4l2_written = loopback_->written();
-    final_.v4l2_dropped = loopback_->dropped();
-    live::log_info("wrote " + std::to_string(final_.v4l2_written) + " frames to " + loopback_device_ + " (" +
-                   std::to_string(final_.v4l2_dropped) + " dropped)");
-  }
-  if (recorder_) {
-    final_.record_dropped = recorder_->dropped();
-    if (std::string failed = recorder_->finish(); !failed.empty()) live::log_error(failed);
-    final_.recorded = recorder_->written();
-    live::log_info("recorded the output, " + std::to_string(final_.recorded) + " frames, to " + record_file_ + " (" +
-                   std::to_string(final_.record_dropped) + " dropped)");
-  }
-  if (file_) failure = Failure::of(FailureKind::failed, file_->finish());
-  return failure;
+  const render::OutputStatus status = set_.finish();
+  if (set_.policy() == render::OutputPolicy::live) say_messages();
+  const OutputCounts final_counts = counts();
+  if (loopback_)
+    live::log_info("wrote " + std::to_string(final_counts.v4l2_written) + " frames to " + loopback_device_ + " (" +
+                   std::to_string(final_counts.v4l2_dropped) + " dropped)");
+  if (recorder_)
+    live::log_info("recorded the output, " + std::to_string(final_counts.recorded) + " frames, to " + record_file_ +
+                   " (" + std::to_string(final_counts.record_dropped) + " dropped)");
+  return failure_of(status);
 }
 
 OutputCounts ShowOutputs::counts() const {
-  if (finished_) return final_;
   OutputCounts counts;
   if (loopback_) {
-    counts.v4l2_written = loopback_->written();
-    counts.v4l2_dropped = loopback_->dropped();
+    counts.v4l2_written = loopback_->counts().written;
+    counts.v4l2_dropped = loopback_->counts().dropped;
   }
   if (recorder_) {
-    counts.recorded = recorder_->written();
-    counts.record_dropped = recorder_->dropped();
+    counts.recorded = recorder_->counts().written;
+    counts.record_dropped = recorder_->counts().dropped;
   }
   return counts;
 }

@@ -1,7 +1,9 @@
-// Where a show's pictures go, made from its options and fed once a frame:
-// the window, the render command's file (MP4 or PNG folder), the live
-// recording of the output, a v4l2loopback device and PNG snapshots. One
-// place that live, render and an installation present through.
+// Where a show's pictures go, made from its options: one render::OutputSet
+// holding the window, render's file (MP4 or PNG folder), the live recording
+// of the output, a v4l2loopback device, PNG snapshots and the
+// installation's watch. Outputs that need pixels share one asynchronous
+// read-back a frame. Live, render and an installation present through it.
+// GL thread only; made after the GL context, destroyed before it.
 #pragma once
 
 #include <cstdint>
@@ -12,6 +14,7 @@
 #include "render/gl_context.hpp"
 #include "render/output.hpp"
 #include "render/output_recorder.hpp"
+#include "render/output_set.hpp"
 #include "render/render_target.hpp"
 #include "render/v4l2_output.hpp"
 
@@ -24,45 +27,50 @@ struct OutputCounts {
 
 class ShowOutputs {
  public:
-  ShowOutputs() = default;
+  // live (and installations): nothing waits, a slow output drops its own
+  // frames; render: nothing is lost, the file is waited for.
+  explicit ShowOutputs(render::OutputPolicy policy) : set_(policy) {}
   ShowOutputs(const ShowOutputs&) = delete;
   ShowOutputs& operator=(const ShowOutputs&) = delete;
-  ~ShowOutputs();  // aborts a file output never finished
 
-  // Before the first frame; each a failure of kind bad_input when it cannot be had.
-  void show_in(render::WindowContext& window);                           // the window (its overlay, its messages)
-  Failure write_file(const std::string& out, int width, int height, double fps);  // render: "*.mp4" or "folder/"; "" nowhere
-  Failure record(const std::string& file, int width, int height, double fps);    // live: H.264, never waits
-  Failure loop_back(const std::string& device, int width, int height);          // a v4l2loopback node, never waits
+  // Before begin(): what the show presents to.
+  void show_in(render::WindowContext& window);          // the window (its overlay, its messages); snapshots (P)
+  Failure write_file(const std::string& out);           // render: "*.mp4" or "folder/"; "" nowhere
+  void record(const std::string& file);                 // live: H.264
+  void loop_back(const std::string& device);            // a v4l2loopback node
+  // The installation's watch: a picture `width` wide, `looks_per_second`, to `on_picture` a frame or two later.
+  render::WatchOutput& watch(int width, double looks_per_second, render::WatchOutput::PictureCallback on_picture);
+  // Every output begun for frames of this size and rate; bad input when one cannot be had.
+  Failure begin(int width, int height, double fps);
 
   // The window's output (its overlay and messages are set through it), or nullptr.
-  render::WindowOutput* window() { return window_.get(); }
+  render::WindowOutput* window() { return window_; }
 
-  // GL thread, once a frame: the picture to every output. A file that
-  // cannot be written is a failure (render stops); the live outputs drop
-  // and count what they cannot take, and never wait.
+  // Once a frame: the picture to every output. Render: a failure stops the
+  // run. Live: what the outputs say (a failure, once) is logged and the show goes on.
   Failure present(render::RenderTarget& picture);
   // A frame with nothing to show yet: the window shows black, nothing is recorded.
   void hold(render::RenderTarget& picture);
-  // The next presented picture is also saved as a PNG (P in live).
-  void snapshot_next(std::int64_t frame_number) { snapshot_frame_ = frame_number; }
+  // The next presented picture is also saved as a PNG (P in live); frame_number names it.
+  void snapshot_next(std::int64_t frame_number);
 
-  // After the last frame: the file moved into place, the recording closed.
+  // After the last frame: every frame in flight written, the files in place.
   Failure finish();
+  // Instead of finish(), after a failure: what was partly written goes.
+  void abort() { set_.abort(); }
   // What the live outputs wrote and dropped (final after finish()).
   OutputCounts counts() const;
 
  private:
-  void save_snapshot(render::RenderTarget& picture);
+  void say_messages();
 
-  std::unique_ptr<render::WindowOutput> window_;
-  std::unique_ptr<render::Output> file_;
-  std::unique_ptr<render::OutputRecorder> recorder_;
-  std::unique_ptr<render::V4l2Output> loopback_;
+  render::OutputSet set_;
+  render::WindowOutput* window_ = nullptr;
+  render::SnapshotOutput* snapshot_ = nullptr;
+  render::RecorderOutput* recorder_ = nullptr;
+  render::V4l2Output* loopback_ = nullptr;
   std::string record_file_, loopback_device_;
-  std::int64_t snapshot_frame_ = -1;
-  bool finished_ = false;
-  OutputCounts final_;
+  std::int64_t held_ = 0;
 };
 
 }  // namespace cubism::app
