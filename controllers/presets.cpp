@@ -134,38 +134,43 @@ std::string PresetLibrary::open(const std::filesystem::path& folder, std::string
   folder_ = folder;
   style_ = std::move(style);
   presets_.clear();
-  broken_.clear();
-  return reload(params);
+  skipped_.clear();
+  ++version_;
+  std::string errors = reload(params);
+  sort_and_name();
+  return errors;
 }
 
 std::string PresetLibrary::reload(const live::ParamSet& params) {
   std::string errors;
   std::error_code ec;
   if (!std::filesystem::is_directory(folder_, ec)) return "";
+  bool changed = false;
   for (const auto& item : std::filesystem::directory_iterator(folder_, ec)) {
     if (item.path().extension() != ".toml" || !item.is_regular_file(ec)) continue;
     const auto stamp = std::filesystem::last_write_time(item.path(), ec);
     auto known = std::find_if(presets_.begin(), presets_.end(), [&](const Entry& e) { return e.file == item.path(); });
     if (known != presets_.end() && known->stamp == stamp) continue;
-    auto broken = std::find_if(broken_.begin(), broken_.end(), [&](const auto& b) { return b.first == item.path(); });
+    auto skipped = std::find_if(skipped_.begin(), skipped_.end(), [&](const Skipped& s) { return s.file == item.path(); });
+    if (skipped != skipped_.end() && skipped->stamp == stamp) continue;
     std::string text;
     Preset preset;
     std::string error = read_text_file(item.path(), text);
     if (error.empty()) error = parse_preset(text, item.path().string(), params, preset);
-    if (error.empty() && preset.style != style_) continue;  // another style's preset
-    if (!error.empty()) {
-      if (known != presets_.end()) {
-        known->stamp = stamp;  // said once; the last good version stays
-        if (error != known->last_error) errors += (errors.empty() ? "" : "\n") + error + " (the last good version stays)";
-        known->last_error = error;
-      } else if (broken == broken_.end() || broken->second != error) {
-        errors += (errors.empty() ? "" : "\n") + error;
-        if (broken == broken_.end()) broken_.emplace_back(item.path(), error);
-        else broken->second = error;
-      }
+    if (!error.empty() && known != presets_.end()) {
+      known->stamp = stamp;  // said once; the last good version stays
+      if (error != known->last_error) errors += (errors.empty() ? "" : "\n") + error + " (the last good version stays)";
+      known->last_error = error;
       continue;
     }
-    if (broken != broken_.end()) broken_.erase(broken);
+    if (!error.empty() || preset.style != style_) {  // malformed (said once), or another style's preset
+      if (!error.empty() && (skipped == skipped_.end() || skipped->error != error))
+        errors += (errors.empty() ? "" : "\n") + error;
+      if (skipped == skipped_.end()) skipped_.push_back({item.path(), stamp, error});
+      else skipped->stamp = stamp, skipped->error = error;
+      continue;
+    }
+    if (skipped != skipped_.end()) skipped_.erase(skipped);
     if (known != presets_.end()) {
       known->preset = std::move(preset);
       known->stamp = stamp;
@@ -173,8 +178,12 @@ std::string PresetLibrary::reload(const live::ParamSet& params) {
     } else {
       presets_.push_back({std::move(preset), item.path(), stamp, {}});
     }
+    changed = true;
   }
-  sort_and_name();
+  if (changed) {
+    ++version_;
+    sort_and_name();
+  }
   return errors;
 }
 
@@ -201,6 +210,8 @@ std::string PresetLibrary::save(const std::string& name, const live::ParamSet& p
   auto known = std::find_if(presets_.begin(), presets_.end(), [&](const Entry& e) { return e.file == file; });
   if (known != presets_.end()) *known = {std::move(preset), file, stamp, {}};
   else presets_.push_back({std::move(preset), file, stamp, {}});
+  std::erase_if(skipped_, [&](const Skipped& s) { return s.file == file; });
+  ++version_;
   sort_and_name();
   return "";
 }

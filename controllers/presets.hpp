@@ -44,15 +44,21 @@ Preset capture_preset(std::string name, std::string style, const live::ParamSet&
 // $XDG_CONFIG_HOME/cubism/presets, else ~/.config/cubism/presets.
 std::filesystem::path default_presets_folder();
 
-// The presets of one style in a folder, sorted by name.
+// The presets of one style in a folder, sorted by name. A value type: the
+// thread that watches the folder works on its own copy and hands copies over.
 class PresetLibrary {
  public:
   // Reads every *.toml of `style` in `folder` (which need not exist yet).
   // Returns "" or one line per malformed file; those are left out.
   std::string open(const std::filesystem::path& folder, std::string style, const live::ParamSet& params);
-  // Rereads files that changed since the last look; a malformed one keeps the
-  // last good version of that preset. Returns "" or the new errors.
+  // Rereads files that changed since the last look (files of other styles and
+  // malformed ones are looked at again only when they change); a malformed one
+  // keeps the last good version of that preset. Returns "" or the new errors.
+  // Reads only the parameters' declarations, not their values: any thread may
+  // call it on its own library while the frame loop runs.
   std::string reload(const live::ParamSet& params);
+  // Increments whenever the presets (names or values) change.
+  std::uint64_t version() const { return version_; }
 
   const std::vector<std::string>& names() const { return names_; }
   const Preset* find(std::string_view name) const;
@@ -75,7 +81,13 @@ class PresetLibrary {
   std::string style_;
   std::vector<Entry> presets_;
   std::vector<std::string> names_;
-  std::vector<std::pair<std::filesystem::path, std::string>> broken_;  // files never good, and their error
+  struct Skipped {  // a file that holds no preset of this style: never good, or another style's
+    std::filesystem::path file;
+    std::filesystem::file_time_type stamp{};
+    std::string error;  // empty: another style's preset
+  };
+  std::vector<Skipped> skipped_;
+  std::uint64_t version_ = 0;
 };
 
 }  // namespace cubism::controllers

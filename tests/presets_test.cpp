@@ -225,8 +225,34 @@ TEST(PresetRecall, APresetAddedOnDiskIsListedAtTheNextLook) {
   controls.open_presets(folder.path(), "mosaic");
   EXPECT_TRUE(controls.presets().names().empty());
   write(folder.path() / "new.toml", "style = \"mosaic\"\n[params]\n\"mosaic.zoom\" = 1.5\n");
-  controls.poll_files(0.0);
+  // The watcher (started by the first poll) reads it on its own thread; a later poll puts it in force.
+  const auto deadline = std::chrono::steady_clock::now() + 60s;  // a stall, not a timing
+  while (controls.presets().names().empty() && std::chrono::steady_clock::now() < deadline) {
+    controls.poll_files(0.0);
+    std::this_thread::sleep_for(5ms);
+  }
   EXPECT_EQ(controls.presets().names(), std::vector<std::string>{"new"});
+}
+
+// Files of other styles and malformed ones are read once, not at every look:
+// a look with nothing changed on disk changes nothing.
+TEST(PresetLibrary, ALookWithNothingChangedReadsNothingAgain) {
+  MosaicParams m;
+  test::TempFolder folder("unchanged");
+  write(folder.path() / "calm.toml", kCalm);
+  write(folder.path() / "broken.toml", "style = \"mosaic\"\n[params\n");
+  write(folder.path() / "theirs.toml", "style = \"voronoi\"\n[params]\n");
+  PresetLibrary library;
+  EXPECT_NE(library.open(folder.path(), "mosaic", m.params), "");
+  const std::uint64_t version = library.version();
+  EXPECT_EQ(library.reload(m.params), "") << "said once";
+  EXPECT_EQ(library.version(), version);
+  const auto stamp = std::filesystem::last_write_time(folder.path() / "theirs.toml");
+  write(folder.path() / "theirs.toml", "style = \"mosaic\"\n[params]\n\"mosaic.zoom\" = 1.25\n");
+  std::filesystem::last_write_time(folder.path() / "theirs.toml", stamp + 1s);  // whatever the file system's resolution
+  EXPECT_EQ(library.reload(m.params), "");
+  EXPECT_NE(library.version(), version) << "another style's file that became this style's";
+  EXPECT_EQ(library.names(), (std::vector<std::string>{"calm", "theirs"}));
 }
 
 TEST(PresetRecall, KeysRecallByPlaceAndUnknownNamesAreSaid) {
