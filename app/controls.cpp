@@ -1,8 +1,15 @@
 #include "app/controls.hpp"
 
 #include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <condition_variable>
 #include <cstdio>
 #include <cstdlib>
+#include <mutex>
+#include <thread>
+#include <tuple>
+#include <utility>
 
 #include "controllers/hid_input.hpp"
 #include "controllers/midi_input.hpp"
@@ -13,10 +20,167 @@ namespace cubism::app {
 namespace {
 constexpr std::size_t kLatencyWindow = 8192;
 constexpr std::size_t kLatencyPerFrame = 256;
+constexpr auto kLookPeriod = std::chrono::milliseconds(250);
 }  // namespace
 
+// The watcher of a live run's files, on its own thread: every kLookPeriod it
+// looks at the bindings file and the presets folder, and reads and parses
+// what changed (a malformed file is said here, once). What it made waits in
+// a mailbox until the frame loop's next poll_files() takes it, moving
+// pointers, allocating nothing; what that replaced comes back to be
+// destroyed here, not on the frame loop. The frame loop seeds it with what is
+// in force (at the start, and whenever the frame loop itself changed it), so
+// the watcher reports only what changed on disk since.
+class Controls::FileWatch {
+ public:
+  explicit FileWatch(const live::ParamSet& params) : params_(params) {}
+  ~FileWatch() { stop(); }
+  FileWatch(const FileWatch&) = delete;
+  FileWatch& operator=(const FileWatch&) = delete;
+
+  void start() { thread_ = std::thread([this] { run(); }); }
+  void stop() {
+    {
+      std::lock_guard lock(mutex_);
+      quit_ = true;
+    }
+    wake_.notify_all();
+    if (thread_.joinable()) thread_.join();
+  }
+
+  // Frame loop: the presets in force (a copy) and their generation; newer than any copy made before.
+  void seed_presets(std::unique_ptr<controllers::PresetLibrary> copy, std::uint64_t generation) {
+    std::lock_guard lock(mutex_);
+    presets_seed_ = std::move(copy);
+    seed_generation_ = generation;
+  }
+  // Frame loop: the bindings file to watch and the modification time of the version in force.
+  void seed_bindings(const std::filesystem::path& path, std::filesystem::file_time_type stamp) {
+    std::lock_guard lock(mutex_);
+    bindings_seed_ = {path, stamp};
+    bindings_seeded_ = true;
+  }
+
+  // Frame loop: what was made since the last call (either pointer may be
+  // null), and the generation of the presets it was made from. False, at the
+  // cost of one atomic load, when nothing was.
+  bool take(std::unique_ptr<controllers::PresetLibrary>& presets, std::uint64_t& generation,
+            std::unique_ptr<controllers::Bindings>& bindings) {
+    if (!ready_.load(std::memory_order_acquire)) return false;
+    std::lock_guard lock(mutex_);
+    ready_.store(false, std::memory_order_relaxed);
+    presets = std::move(presets_made_);
+    generation = made_generation_;
+    bindings = std::move(bindings_made_);
+    return true;
+  }
+  // Frame loop: what take() handed over or replaced, to be destroyed on the
+  // watcher's thread. The slots are empty here: the watcher empties them each
+  // time it hands something over, and each take() follows one handing over.
+  void retire(std::unique_ptr<controllers::PresetLibrary> presets, std::unique_ptr<controllers::Bindings> bindings) {
+    std::lock_guard lock(mutex_);
+    if (presets) presets_retired_ = std::move(presets);
+    if (bindings) bindings_retired_ = std::move(bindings);
+  }
+  std::uint64_t looks() const { return looks_.load(std::memory_order_acquire); }
+
+ private:
+  void run() {
+    std::unique_lock lock(mutex_);
+    while (!quit_) {
+      std::unique_ptr<controllers::PresetLibrary> seed = std::move(presets_seed_);
+      const std::uint64_t seed_generation = seed_generation_;
+      const bool bindings_seeded = std::exchange(bindings_seeded_, false);
+      if (bindings_seeded) std::tie(bindings_path_, bindings_stamp_) = bindings_seed_;
+      lock.unlock();
+      if (seed) {
+        presets_ = std::move(*seed);
+        generation_ = seed_generation;
+        watching_presets_ = true;
+      }
+      if (bindings_seeded) bindings_error_.clear();
+      std::unique_ptr<controllers::PresetLibrary> presets;
+      std::unique_ptr<controllers::Bindings> bindings;
+      look(presets, bindings);
+      lock.lock();
+      std::unique_ptr<controllers::PresetLibrary> old_presets = std::move(presets_retired_);
+      std::unique_ptr<controllers::Bindings> old_bindings = std::move(bindings_retired_);
+      if (presets) {
+        if (presets_made_) old_presets.swap(presets_made_);  // never taken: only the newest counts
+        presets_made_ = std::move(presets);
+        made_generation_ = generation_;
+      }
+      if (bindings) {
+        if (bindings_made_) old_bindings.swap(bindings_made_);
+        bindings_made_ = std::move(bindings);
+      }
+      if (presets_made_ || bindings_made_) ready_.store(true, std::memory_order_release);
+      looks_.fetch_add(1, std::memory_order_release);
+      lock.unlock();
+      old_presets.reset();
+      old_bindings.reset();
+      lock.lock();
+      wake_.wait_for(lock, kLookPeriod, [&] { return quit_; });
+    }
+  }
+
+  void look(std::unique_ptr<controllers::PresetLibrary>& presets, std::unique_ptr<controllers::Bindings>& bindings) {
+    if (!bindings_path_.empty()) {
+      std::error_code ec;
+      const auto stamp = std::filesystem::last_write_time(bindings_path_, ec);
+      if (!ec && stamp != bindings_stamp_) {
+        bindings_stamp_ = stamp;
+        auto parsed = std::make_unique<controllers::Bindings>();
+        if (std::string error = controllers::load_bindings(bindings_path_, *parsed); !error.empty()) {
+          if (error != bindings_error_) live::log_error(error + " (the last good bindings stay in force)");
+          bindings_error_ = error;
+        } else {
+          bindings_error_.clear();
+          bindings = std::move(parsed);
+        }
+      }
+    }
+    // Presets edited or added on disk (a malformed one is said once; its last good version stays).
+    if (watching_presets_ && !presets_.folder().empty()) {
+      const std::uint64_t before = presets_.version();
+      if (std::string error = presets_.reload(params_); !error.empty()) live::log_error(error);
+      if (presets_.version() != before) presets = std::make_unique<controllers::PresetLibrary>(presets_);
+    }
+  }
+
+  const live::ParamSet& params_;  // its declarations only (PresetLibrary::reload)
+  std::thread thread_;
+  std::mutex mutex_;
+  std::condition_variable wake_;
+  std::atomic<bool> ready_{false};  // something waits in presets_made_ or bindings_made_
+  std::atomic<std::uint64_t> looks_{0};
+
+  // Under mutex_. From the frame loop:
+  bool quit_ = false;
+  std::unique_ptr<controllers::PresetLibrary> presets_seed_;
+  std::uint64_t seed_generation_ = 0;
+  std::pair<std::filesystem::path, std::filesystem::file_time_type> bindings_seed_;
+  bool bindings_seeded_ = false;
+  // To the frame loop:
+  std::unique_ptr<controllers::PresetLibrary> presets_made_;
+  std::uint64_t made_generation_ = 0;
+  std::unique_ptr<controllers::Bindings> bindings_made_;
+  // Back from it:
+  std::unique_ptr<controllers::PresetLibrary> presets_retired_;
+  std::unique_ptr<controllers::Bindings> bindings_retired_;
+
+  // The watcher thread's own.
+  controllers::PresetLibrary presets_;
+  std::uint64_t generation_ = 0;
+  bool watching_presets_ = false;
+  std::filesystem::path bindings_path_;
+  std::filesystem::file_time_type bindings_stamp_{};
+  std::string bindings_error_;
+};
+
 Controls::Controls(live::ParamSet& params, std::size_t inbox_capacity)
-    : params_(params), inbox_(inbox_capacity), router_(params) {
+    : params_(params), inbox_(inbox_capacity), router_(params),
+      presets_(std::make_unique<controllers::PresetLibrary>()) {
   drained_.reserve(inbox_.capacity());
   applied_.reserve(params.size());
   actions_.reserve(64);
@@ -84,12 +248,17 @@ std::string Controls::record(const std::filesystem::path& path) { return log_.op
 
 std::string Controls::open_presets(const std::filesystem::path& folder, const std::string& style) {
   style_ = style;
-  return presets_.open(folder, style, params_);
+  auto presets = std::make_unique<controllers::PresetLibrary>();
+  std::string error = presets->open(folder, style, params_);
+  presets_ = std::move(presets);
+  ++presets_generation_;
+  if (watch_) watch_->seed_presets(std::make_unique<controllers::PresetLibrary>(*presets_), presets_generation_);
+  return error;
 }
 
 void Controls::set_style(const std::string& style) {
   if (style == style_) return;
-  if (std::string error = open_presets(presets_.folder(), style); !error.empty()) live::log_error(error);
+  if (std::string error = open_presets(presets_->folder(), style); !error.empty()) live::log_error(error);
 }
 
 void Controls::style_switched(double t, const std::string& style, std::int64_t cause) {
@@ -102,15 +271,15 @@ void Controls::style_switched(double t, const std::string& style, std::int64_t c
 }
 
 std::string Controls::recall_preset(std::string_view name, double fade_seconds, std::int64_t now_ns, std::int64_t cause) {
-  const controllers::Preset* preset = presets_.find(name);
+  const controllers::Preset* preset = presets_->find(name);
   if (!preset) {
     // Keys and pads may name a preset by its place in the list: "#1" is the first.
     if (name.size() > 1 && name[0] == '#' && name.find_first_not_of("0123456789", 1) == std::string_view::npos &&
         name.size() < 6)
-      preset = presets_.at(static_cast<std::size_t>(std::stoi(std::string(name.substr(1)))) - 1);
+      preset = presets_->at(static_cast<std::size_t>(std::stoi(std::string(name.substr(1)))) - 1);
   }
   if (!preset) {
-    preset_message_ = "no preset \"" + std::string(name) + "\" for " + style_ + " in " + presets_.folder().string();
+    preset_message_ = "no preset \"" + std::string(name) + "\" for " + style_ + " in " + presets_->folder().string();
     return preset_message_;
   }
   const double seconds = fade_seconds >= 0.0 ? fade_seconds : preset->fade_seconds;
@@ -123,11 +292,13 @@ std::string Controls::recall_preset(std::string_view name, double fade_seconds, 
 }
 
 std::string Controls::save_preset(const std::string& name) {
-  if (std::string error = presets_.save(name, params_, 0.0); !error.empty()) {
+  if (std::string error = presets_->save(name, params_, 0.0); !error.empty()) {
     preset_message_ = error;
     return error;
   }
-  preset_message_ = "saved preset " + name + " in " + presets_.folder().string();
+  ++presets_generation_;  // a copy the watcher made before the save would lose it
+  if (watch_) watch_->seed_presets(std::make_unique<controllers::PresetLibrary>(*presets_), presets_generation_);
+  preset_message_ = "saved preset " + name + " in " + presets_->folder().string();
   live::log_info(preset_message_);
   return "";
 }
@@ -237,28 +408,28 @@ void Controls::presented(double t, std::int64_t now_ns) {
 }
 
 void Controls::poll_files(double t) {
-  if (watch_bindings_) {
-    std::error_code ec;
-    const auto stamp = std::filesystem::last_write_time(bindings_path_, ec);
-    if (!ec && stamp != bindings_stamp_) {
-      bindings_stamp_ = stamp;
-      controllers::Bindings bindings;
-      std::string error = controllers::load_bindings(bindings_path_, bindings);
-      if (error.empty()) error = router_.set_bindings(bindings);
-      if (!error.empty()) {
-        if (error != last_bindings_error_) live::log_error(error + " (the last good bindings stay in force)");
-        last_bindings_error_ = error;
-      } else {
-        last_bindings_error_.clear();
-        restart_hid();
-        live::log_info("bindings reloaded: " + bindings_path_.string());
-        log_.bindings(t, "reload", bindings_path_.string());
-      }
-    }
+  if (!watch_) {
+    watch_ = std::make_unique<FileWatch>(params_);
+    watch_->seed_presets(std::make_unique<controllers::PresetLibrary>(*presets_), presets_generation_);
+    if (watch_bindings_) watch_->seed_bindings(bindings_path_, bindings_stamp_);
+    watch_->start();
   }
-  // Presets edited or added on disk (a malformed one is said once; its last good version stays).
-  if (!presets_.folder().empty())
-    if (std::string error = presets_.reload(params_); !error.empty()) live::log_error(error);
+  std::unique_ptr<controllers::PresetLibrary> presets;
+  std::unique_ptr<controllers::Bindings> bindings;
+  std::uint64_t generation = 0;
+  if (watch_->take(presets, generation, bindings)) {
+    if (presets && generation == presets_generation_) presets.swap(presets_);  // the old one goes back
+    if (bindings) {
+      if (std::string error = router_.set_bindings(*bindings); !error.empty()) {
+        live::log_error(bindings_path_.string() + ": " + error + " (those bindings are left out)");
+      } else {
+        live::log_info("bindings reloaded: " + bindings_path_.string());
+      }
+      restart_hid();
+      log_.bindings(t, "reload", bindings_path_.string());
+    }
+    watch_->retire(std::move(presets), std::move(bindings));
+  }
   controllers::Binding learned;
   if (router_.take_learned(learned)) {
     log_.bindings(t, "learned", learned.param);
@@ -267,10 +438,13 @@ void Controls::poll_files(double t) {
         live::log_error(error);
       std::error_code ec;
       bindings_stamp_ = std::filesystem::last_write_time(bindings_path_, ec);
+      if (watch_bindings_) watch_->seed_bindings(bindings_path_, bindings_stamp_);  // not a change to reload
     }
   }
   log_.flush();
 }
+
+std::uint64_t Controls::file_looks() const { return watch_ ? watch_->looks() : 0; }
 
 Controls::Latency Controls::latency() const {
   Latency l;
@@ -284,6 +458,7 @@ Controls::Latency Controls::latency() const {
 }
 
 void Controls::finish() {
+  if (watch_) watch_->stop();
   if (osc_) osc_->stop();
   if (midi_) midi_->stop();
   hid_.reset();

@@ -1,9 +1,10 @@
 // The controllers of a run, wired to its frame loop: the inbox every device
 // thread pushes into, the router that turns events into parameter changes
-// and actions, the OSC server, the bindings file (watched), and the control
-// log (written in live, replayed in render). The frame loop calls
-// before_slice(t) once per sliced frame: that is where the events of the
-// frame are applied and stamped with t (DESIGN.md section 3).
+// and actions, the OSC server, the bindings file and the presets folder
+// (watched, in live, by a thread of their own), and the control log (written
+// in live, replayed in render). The frame loop calls before_slice(t) once per
+// sliced frame: that is where the events of the frame are applied and
+// stamped with t.
 #pragma once
 
 #include <cstdint>
@@ -65,7 +66,8 @@ class Controls {
   // Live: the style switched to shows from the frame at t. Logged then (not
   // when asked for), so a replay switches at the very frame the live run did.
   void style_switched(double t, const std::string& style, std::int64_t cause);
-  const controllers::PresetLibrary& presets() const { return presets_; }
+  // Valid until the next poll_files(), set_style(), open_presets() or save_preset(): those may replace it.
+  const controllers::PresetLibrary& presets() const { return *presets_; }
   // Starts a crossfade to a preset of the active style; fade < 0: the preset's own time.
   // "" or why not (unknown preset). The changes are logged with the action as their cause.
   std::string recall_preset(std::string_view name, double fade_seconds, std::int64_t now_ns, std::int64_t cause = -1);
@@ -93,9 +95,15 @@ class Controls {
   // Render replaying a recorded live session: the t of its output frame k, if the log has one.
   std::optional<double> replay_frame_time(std::int64_t k) const;
   bool replays_frame_times() const { return replay_ && !replay_->frame_times().empty(); }
-  // Live, a few times a second: reloads a changed bindings file (the last
-  // good one stays in force when the new one is malformed) and saves learned bindings.
+  // Live, a few times a second, at a frame boundary: puts in force what the
+  // file watcher read and parsed since the last call (a changed bindings file,
+  // changed or added presets; a malformed file is said once by the watcher and
+  // the last good version stays), and saves learned bindings. The first call
+  // starts the watcher thread; after that, a call with nothing new allocates nothing.
   void poll_files(double t);
+  // The file watcher's completed looks (0 before the first poll_files): a
+  // look that began after an edit ended when this has grown by two (tests wait for that).
+  std::uint64_t file_looks() const;
 
   controllers::ControlInbox& inbox() { return inbox_; }
   controllers::ControlRouter& router() { return router_; }
@@ -120,14 +128,18 @@ class Controls {
   void restart_hid();
   controllers::ControlLogWriter log_;
   std::unique_ptr<controllers::ControlReplay> replay_;
-  controllers::PresetLibrary presets_;
+  // The presets the frame loop lists and recalls; replaced whole by the watcher's copies.
+  std::unique_ptr<controllers::PresetLibrary> presets_;
+  std::uint64_t presets_generation_ = 0;  // counts set_style/open_presets/save: older copies are stale
   std::string style_;
   std::string preset_message_;
 
   std::filesystem::path bindings_path_;
   bool watch_bindings_ = false;
-  std::filesystem::file_time_type bindings_stamp_{};
-  std::string last_bindings_error_;
+  std::filesystem::file_time_type bindings_stamp_{};  // of the version in force (or just saved)
+  // Reads and parses the watched files off the frame-loop thread (controls.cpp).
+  class FileWatch;
+  std::unique_ptr<FileWatch> watch_;  // started by the first poll_files()
 
   std::vector<controllers::DeviceEvent> drained_;
   std::vector<controllers::AppliedChange> applied_;

@@ -200,6 +200,45 @@ TEST(Bindings, MalformedFilesNameLineAndColumnAndKeepTheLastGood) {
   }
 }
 
+// Live, the watcher reads and parses the bindings file on its own thread;
+// the frame loop's poll puts a good version in force and keeps the last good
+// one when the file is broken.
+TEST(Bindings, AWatchedFileIsReloadedOffTheFrameLoopAndABrokenOneKeepsTheLastGood) {
+  test::TempFolder dir("watched-bindings");
+  const auto path = dir.path() / "bindings.toml";
+  write_file(path, "[[binding]]\nmidi = \"cc\"\nnumber = 7\nparam = \"mosaic.zoom\"\n");
+  MosaicParams m;
+  app::Controls controls(m.params);
+  ASSERT_EQ(controls.load_bindings(path, true), "");
+  auto after_a_look = [&] {  // polls until a look begun now has ended
+    controls.poll_files(0.0);
+    const std::uint64_t looks = controls.file_looks();
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);  // a stall, not a timing
+    while (controls.file_looks() < looks + 2 && std::chrono::steady_clock::now() < deadline)
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    EXPECT_GE(controls.file_looks(), looks + 2) << "the watcher never looked";
+    controls.poll_files(0.0);
+  };
+  auto rewrite = [&](const std::string& text) {
+    const auto stamp = std::filesystem::last_write_time(path);
+    write_file(path, text);
+    std::filesystem::last_write_time(path, stamp + std::chrono::seconds(1));  // whatever the file system's resolution
+  };
+  after_a_look();
+  ASSERT_EQ(controls.router().bindings().list.size(), 1u);
+  EXPECT_EQ(controls.router().bindings().list[0].number, 7) << "unchanged: nothing reloaded";
+
+  rewrite("[[binding]]\nmidi = \"cc\"\nnumber = 9\nparam = \"mosaic.zoom\"\n");
+  after_a_look();
+  ASSERT_EQ(controls.router().bindings().list.size(), 1u);
+  EXPECT_EQ(controls.router().bindings().list[0].number, 9);
+
+  rewrite("[[binding]]\nmidi = \"cc\n");
+  after_a_look();
+  ASSERT_EQ(controls.router().bindings().list.size(), 1u);
+  EXPECT_EQ(controls.router().bindings().list[0].number, 9) << "the last good bindings stay";
+}
+
 TEST(Bindings, UnknownParameterIsNamedAndTheRestStayInForce) {
   MosaicParams m;
   ControlRouter router(m.params);
