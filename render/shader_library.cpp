@@ -2,6 +2,7 @@
 #include "render/shader_library.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <fstream>
 #include <memory>
 #include <sstream>
@@ -65,12 +66,18 @@ GLuint compile(GLenum kind, const std::string& source, std::string& error) {
 ShaderLibrary::ShaderLibrary(std::filesystem::path folder) : folder_(std::move(folder)) {}
 
 ShaderLibrary::~ShaderLibrary() {
+  {
+    std::lock_guard lock(mutex_);
+    quit_ = true;
+  }
+  wake_.notify_all();
+  if (watcher_.joinable()) watcher_.join();
   for (auto& program : programs_)
     if (program->id_) glDeleteProgram(program->id_);
 }
 
-std::string ShaderLibrary::source_of(const std::string& file, std::string& error, std::vector<std::string>& files,
-                                     int depth) const {
+std::string ShaderLibrary::source_of(const std::filesystem::path& folder, const std::string& file, std::string& error,
+                                     std::vector<std::string>& files, int depth) {
   if (std::find(files.begin(), files.end(), file) == files.end()) files.push_back(file);
   if (depth > 8) {
     error = file + ": includes nest too deep";
@@ -78,7 +85,7 @@ std::string ShaderLibrary::source_of(const std::string& file, std::string& error
   }
   std::string text;
   bool found = false;
-  if (!folder_.empty()) text = read_file(folder_ / file, found);
+  if (!folder.empty()) text = read_file(folder / file, found);
   if (!found) {
     const std::string_view embedded = embedded_shader(file);
     if (embedded.empty()) {
@@ -99,7 +106,7 @@ std::string ShaderLibrary::source_of(const std::string& file, std::string& error
         error = file + ": malformed #include";
         return {};
       }
-      out += source_of(line.substr(open + 1, close - open - 1), error, files, depth + 1);
+      out += source_of(folder, line.substr(open + 1, close - open - 1), error, files, depth + 1);
       if (!error.empty()) return {};
       out += '\n';
     } else {
@@ -109,26 +116,15 @@ std::string ShaderLibrary::source_of(const std::string& file, std::string& error
   return out;
 }
 
-std::filesystem::file_time_type ShaderLibrary::stamp_of(const ShaderProgram& program) const {
-  auto newest = std::filesystem::file_time_type::min();  // (the clock's epoch lies in the future)
-  if (folder_.empty()) return newest;
-  std::error_code ec;
-  for (const std::string& file : program.files_) {
-    const auto stamp = std::filesystem::last_write_time(folder_ / file, ec);
-    if (!ec && stamp > newest) newest = stamp;
+ShaderLibrary::Sources ShaderLibrary::sources_of(const std::filesystem::path& folder, const ShaderProgram& program) {
+  Sources sources;
+  sources.vertex = source_of(folder, program.vertex_file_, sources.error, sources.files);
+  if (sources.error.empty()) sources.fragment = source_of(folder, program.fragment_file_, sources.error, sources.files);
+  if (!sources.error.empty()) {
+    sources.vertex.clear();
+    sources.fragment.clear();
+    return sources;
   }
-  return newest;
-}
-
-bool ShaderLibrary::build(ShaderProgram& program, bool from_folder) {
-  ++builds_;
-  const std::filesystem::path saved = folder_;
-  if (!from_folder) folder_.clear();
-  std::string error;
-  std::vector<std::string> files;
-  std::string vertex_source = source_of(program.vertex_file_, error, files);
-  std::string fragment_source = error.empty() ? source_of(program.fragment_file_, error, files) : std::string();
-  folder_ = saved;
   if (!program.defines_.empty()) {
     // After the #version line, which must come first.
     auto define = [&](std::string& source) {
@@ -138,20 +134,37 @@ bool ShaderLibrary::build(ShaderProgram& program, bool from_folder) {
       // mistake reads the same from every variant.
       source.insert(at, program.defines_ + "#line " + std::to_string(at > 0 ? 2 : 1) + "\n");
     };
-    define(vertex_source);
-    define(fragment_source);
+    define(sources.vertex);
+    define(sources.fragment);
   }
-  if (from_folder) program.files_ = files;  // what to watch, even when this build fails
-  if (!error.empty()) {
-    program.error_ = error;
+  return sources;
+}
+
+std::filesystem::file_time_type ShaderLibrary::stamp_of(const std::filesystem::path& folder,
+                                                        const std::vector<std::string>& files) {
+  auto newest = std::filesystem::file_time_type::min();  // (the clock's epoch lies in the future)
+  if (folder.empty()) return newest;
+  std::error_code ec;
+  for (const std::string& file : files) {
+    const auto stamp = std::filesystem::last_write_time(folder / file, ec);
+    if (!ec && stamp > newest) newest = stamp;
+  }
+  return newest;
+}
+
+bool ShaderLibrary::build(ShaderProgram& program, const Sources& sources) {
+  ++builds_;
+  if (!sources.error.empty()) {
+    program.error_ = sources.error;
     return false;
   }
-  const GLuint vertex = compile(GL_VERTEX_SHADER, vertex_source, error);
+  std::string error;
+  const GLuint vertex = compile(GL_VERTEX_SHADER, sources.vertex, error);
   if (!vertex) {
     program.error_ = program.vertex_file_ + ": " + error;
     return false;
   }
-  const GLuint fragment = compile(GL_FRAGMENT_SHADER, fragment_source, error);
+  const GLuint fragment = compile(GL_FRAGMENT_SHADER, sources.fragment, error);
   if (!fragment) {
     glDeleteShader(vertex);
     program.error_ = program.fragment_file_ + ": " + error;
@@ -187,33 +200,82 @@ ShaderProgram& ShaderLibrary::load(std::string vertex_file, std::string fragment
   for (const std::string& name : defines) program->defines_ += "#define " + name + "\n";
   program->vertex_file_ = std::move(vertex_file);
   program->fragment_file_ = std::move(fragment_file);
-  const bool built = build(*program, true);
-  program->stamp_ = stamp_of(*program);
-  if (!built) {
+  Sources sources = sources_of(folder_, *program);
+  if (!build(*program, sources)) {
     const std::string folder_error = program->error_;
     log_error("shader " + folder_error);
-    if (!folder_.empty() && build(*program, false)) program->error_ = folder_error;  // embedded fallback, still say why
+    if (!folder_.empty() && build(*program, sources_of({}, *program)))
+      program->error_ = folder_error;  // embedded fallback, still say why
+  }
+  if (!folder_.empty()) {  // the watcher compares the folder's files with what they were now
+    Watched watched;
+    watched.program = programs_.size();
+    watched.names.vertex_file_ = program->vertex_file_;
+    watched.names.fragment_file_ = program->fragment_file_;
+    watched.names.defines_ = program->defines_;
+    watched.stamp = stamp_of(folder_, sources.files);
+    watched.built_from = std::move(sources);
+    std::lock_guard lock(mutex_);
+    added_.push_back(std::move(watched));
   }
   programs_.push_back(std::move(program));
   return *programs_.back();
 }
 
+void ShaderLibrary::look(std::vector<Watched>& watched, std::vector<Changed>& changed) const {
+  for (Watched& w : watched) {
+    const auto stamp = stamp_of(folder_, w.built_from.files);
+    if (stamp == w.stamp) continue;
+    w.stamp = stamp;
+    Sources sources = sources_of(folder_, w.names);
+    if (sources == w.built_from) continue;  // touched, not changed: nothing to compile
+    w.built_from = sources;
+    changed.push_back({w.program, std::move(sources)});
+  }
+}
+
+void ShaderLibrary::watch() {
+  std::vector<Watched> watched;  // this thread's own
+  std::vector<Changed> changed;
+  std::unique_lock lock(mutex_);
+  while (!quit_) {
+    for (Watched& w : added_) watched.push_back(std::move(w));
+    added_.clear();
+    lock.unlock();
+    look(watched, changed);
+    lock.lock();
+    if (!changed.empty()) {
+      for (Changed& c : changed) changed_.push_back(std::move(c));
+      changed.clear();
+      changed_ready_.store(true, std::memory_order_release);
+    }
+    looks_.fetch_add(1, std::memory_order_release);
+    wake_.wait_for(lock, std::chrono::milliseconds(250), [&] { return quit_; });
+  }
+}
+
 bool ShaderLibrary::reload() {
   if (folder_.empty()) return false;
+  if (!watcher_.joinable()) watcher_ = std::thread([this] { watch(); });
+  if (!changed_ready_.load(std::memory_order_acquire)) return false;
+  {
+    std::lock_guard lock(mutex_);
+    changed_ready_.store(false, std::memory_order_relaxed);
+    taken_.swap(changed_);
+  }
   bool replaced = false;
   std::vector<std::string> said;  // variants of one file fail alike: log it once
-  for (auto& program : programs_) {
-    const auto stamp = stamp_of(*program);
-    if (stamp == program->stamp_) continue;
-    program->stamp_ = stamp;
-    if (build(*program, true)) {
-      log_info("shader reloaded: " + program->vertex_file_ + " + " + program->fragment_file_);
+  for (const Changed& change : taken_) {
+    ShaderProgram& program = *programs_[change.program];
+    if (build(program, change.sources)) {
+      log_info("shader reloaded: " + program.vertex_file_ + " + " + program.fragment_file_);
       replaced = true;
-    } else if (std::find(said.begin(), said.end(), program->error_) == said.end()) {
-      said.push_back(program->error_);
-      log_error("shader " + program->error_ + " (keeping the last good program)");
+    } else if (std::find(said.begin(), said.end(), program.error_) == said.end()) {
+      said.push_back(program.error_);
+      log_error("shader " + program.error_ + " (keeping the last good program)");
     }
   }
+  taken_.clear();  // a change is no steady frame: its texts are freed here
   return replaced;
 }
 

@@ -1,7 +1,9 @@
 // Shaders from a folder: a broken edit keeps the last good program (and the
-// picture), says why, and a fixed edit is picked up again.
+// picture), says why, and a fixed edit is picked up again; the folder's
+// watcher hands over only sources that changed.
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <fstream>
 #include <thread>
 
@@ -24,6 +26,18 @@ void write(const std::filesystem::path& path, std::string_view text) {
   const auto stamp = std::filesystem::last_write_time(path);
   static int bump = 0;
   std::filesystem::last_write_time(path, stamp + std::chrono::seconds(++bump));
+}
+
+// Lets the library's watcher finish a look begun after the edit, then
+// builds what it found: what reload() returned.
+bool reload_after_a_look(ShaderLibrary& shaders) {
+  bool replaced = shaders.reload();  // the first call starts the watcher
+  const std::uint64_t looks = shaders.looks();
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);  // a stall, not a timing
+  while (shaders.looks() < looks + 2 && std::chrono::steady_clock::now() < deadline)
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  EXPECT_GE(shaders.looks(), looks + 2) << "the watcher never looked";
+  return shaders.reload() || replaced;
 }
 
 class ShaderReload : public ::testing::Test {
@@ -74,7 +88,7 @@ TEST_F(ShaderReload, ABrokenShaderKeepsTheLastGoodProgramAndSaysWhy) {
   std::string broken(embedded_shader("sprite.frag"));
   broken += "\nthis is not glsl;\n";
   write(folder.path() / "sprite.frag", broken);
-  EXPECT_FALSE(shaders.reload());
+  EXPECT_FALSE(reload_after_a_look(shaders));
   ASSERT_EQ(shaders.errors().size(), 1u);
   EXPECT_NE(shaders.errors()[0].find("sprite.frag"), std::string::npos) << shaders.errors()[0];
   EXPECT_NE(shaders.errors()[0].find("error"), std::string::npos) << shaders.errors()[0];
@@ -85,11 +99,26 @@ TEST_F(ShaderReload, ABrokenShaderKeepsTheLastGoodProgramAndSaysWhy) {
   const std::size_t end = green.rfind('}');
   green.insert(end, "  out_colour = vec4(0.0, 1.0, 0.0, 1.0);\n");
   write(folder.path() / "sprite.frag", green);
-  EXPECT_TRUE(shaders.reload());
+  EXPECT_TRUE(reload_after_a_look(shaders));
   EXPECT_TRUE(shaders.errors().empty());
   const capture::PixelBuffer after = draw_flat(renderer, patterns, target);
   EXPECT_EQ(after.pixel(32, 32)[0], 0);
   EXPECT_EQ(after.pixel(32, 32)[1], 255);
+}
+
+TEST_F(ShaderReload, AFileTouchedButNotChangedIsNotRebuilt) {
+  ShaderLibrary shaders(folder.path());
+  shaders.load("sprite.vert", "sprite.frag");
+  const std::uint64_t builds = shaders.builds();
+  EXPECT_FALSE(reload_after_a_look(shaders));
+  write(folder.path() / "sprite.frag", embedded_shader("sprite.frag"));  // a new modification time, the same text
+  EXPECT_FALSE(reload_after_a_look(shaders));
+  EXPECT_EQ(shaders.builds(), builds) << "nothing to compile";
+  std::string edited(embedded_shader("sprite.frag"));
+  edited += "\n// an edit\n";
+  write(folder.path() / "sprite.frag", edited);
+  EXPECT_TRUE(reload_after_a_look(shaders));
+  EXPECT_EQ(shaders.builds(), builds + 1);
 }
 
 TEST_F(ShaderReload, ABrokenFolderShaderAtStartUpFallsBackToTheEmbeddedOne) {
