@@ -29,3 +29,6 @@ set_tests_properties(midi_jack_test PROPERTIES FIXTURES_REQUIRED jack
 
 # The long installation run (about 40 s) starts first, beside the others, not after them.
 set_tests_properties(installation_soak_test PROPERTIES COST 1000)
+
+# The allocation test prints the call stacks of what it finds: with the executable's own symbols.
+target_link_options(allocation_test PRIVATE -rdynamic)

@@ -1,0 +1,311 @@
+// No heap allocation in a steady frame on the main (GL) thread: this binary
+// replaces the global operator new and delete (every variant) and counts the
+// calls the main thread makes between the frame callbacks of two frames,
+// after a warm-up, for every style, live (headless, paced, with a presets
+// folder of several styles, a bindings file and a watched shader folder) and
+// render. Frames the live loop drops or waits through count too: the window
+// is from one presented frame to the next, whatever the clock did.
+// On failure the first allocations after the warm-up are printed with their
+// call stacks (recorded into a preallocated buffer, so recording allocates
+// nothing itself).
+#include <gtest/gtest.h>
+
+#include <cxxabi.h>
+#include <execinfo.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <array>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <fstream>
+#include <new>
+#include <string>
+#include <thread>
+
+#include "app/session.hpp"
+#include "render/shader_library.hpp"
+#include "test_support.hpp"
+
+namespace {
+
+// Only the main thread ever sets `counting`, so only it touches the rest.
+thread_local bool counting = false;
+std::uint64_t news = 0, deletes = 0;
+
+// Call stacks of distinct call sites (the same site again only counts).
+constexpr int kTraces = 24, kDepth = 48, kSiteDepth = 8;
+struct Trace {
+  bool is_new = false;
+  std::size_t bytes = 0;
+  std::int64_t frame = -1;  // the first measured frame it happened in
+  std::uint64_t times = 0;
+  int depth = 0;
+  void* frames[kDepth];
+};
+std::array<Trace, kTraces> traces;
+int trace_count = 0;
+std::int64_t current_frame = -1;
+
+[[maybe_unused]] const int unwinder_loaded = [] {
+  void* frames[4];
+  return backtrace(frames, 4);
+}();
+
+void note(bool is_new, std::size_t bytes) {
+  if (!counting) return;
+  if (is_new) ++news;
+  else ++deletes;
+  void* frames[kDepth];
+  const int depth = backtrace(frames, kDepth);  // the unwinder is loaded: allocates nothing now
+  for (int i = 0; i < trace_count; ++i) {
+    Trace& known = traces[static_cast<std::size_t>(i)];
+    if (known.is_new == is_new && known.depth == depth &&
+        std::memcmp(known.frames, frames, sizeof(void*) * static_cast<std::size_t>(std::min(depth, kSiteDepth))) == 0) {
+      ++known.times;
+      return;
+    }
+  }
+  if (trace_count == kTraces) return;
+  Trace& trace = traces[static_cast<std::size_t>(trace_count++)];
+  trace.is_new = is_new;
+  trace.bytes = bytes;
+  trace.frame = current_frame;
+  trace.times = 1;
+  trace.depth = depth;
+  std::memcpy(trace.frames, frames, sizeof(void*) * static_cast<std::size_t>(depth));
+}
+
+void* allocate(std::size_t bytes) {
+  note(true, bytes);
+  if (void* p = std::malloc(bytes ? bytes : 1)) return p;
+  throw std::bad_alloc();
+}
+void* allocate_nothrow(std::size_t bytes) noexcept {
+  note(true, bytes);
+  return std::malloc(bytes ? bytes : 1);
+}
+void* allocate_aligned(std::size_t bytes, std::align_val_t align) {
+  note(true, bytes);
+  void* p = nullptr;
+  const std::size_t alignment = std::max(static_cast<std::size_t>(align), sizeof(void*));
+  if (posix_memalign(&p, alignment, bytes ? bytes : 1) != 0) throw std::bad_alloc();
+  return p;
+}
+void* allocate_aligned_nothrow(std::size_t bytes, std::align_val_t align) noexcept {
+  note(true, bytes);
+  void* p = nullptr;
+  const std::size_t alignment = std::max(static_cast<std::size_t>(align), sizeof(void*));
+  return posix_memalign(&p, alignment, bytes ? bytes : 1) == 0 ? p : nullptr;
+}
+void release(void* p) noexcept {
+  if (!p) return;
+  note(false, 0);
+  std::free(p);
+}
+
+}  // namespace
+
+void* operator new(std::size_t n) { return allocate(n); }
+void* operator new[](std::size_t n) { return allocate(n); }
+void* operator new(std::size_t n, const std::nothrow_t&) noexcept { return allocate_nothrow(n); }
+void* operator new[](std::size_t n, const std::nothrow_t&) noexcept { return allocate_nothrow(n); }
+void* operator new(std::size_t n, std::align_val_t a) { return allocate_aligned(n, a); }
+void* operator new[](std::size_t n, std::align_val_t a) { return allocate_aligned(n, a); }
+void* operator new(std::size_t n, std::align_val_t a, const std::nothrow_t&) noexcept {
+  return allocate_aligned_nothrow(n, a);
+}
+void* operator new[](std::size_t n, std::align_val_t a, const std::nothrow_t&) noexcept {
+  return allocate_aligned_nothrow(n, a);
+}
+void operator delete(void* p) noexcept { release(p); }
+void operator delete[](void* p) noexcept { release(p); }
+void operator delete(void* p, std::size_t) noexcept { release(p); }
+void operator delete[](void* p, std::size_t) noexcept { release(p); }
+void operator delete(void* p, const std::nothrow_t&) noexcept { release(p); }
+void operator delete[](void* p, const std::nothrow_t&) noexcept { release(p); }
+void operator delete(void* p, std::align_val_t) noexcept { release(p); }
+void operator delete[](void* p, std::align_val_t) noexcept { release(p); }
+void operator delete(void* p, std::size_t, std::align_val_t) noexcept { release(p); }
+void operator delete[](void* p, std::size_t, std::align_val_t) noexcept { release(p); }
+void operator delete(void* p, std::align_val_t, const std::nothrow_t&) noexcept { release(p); }
+void operator delete[](void* p, std::align_val_t, const std::nothrow_t&) noexcept { release(p); }
+
+namespace cubism {
+namespace {
+
+constexpr std::int64_t kWarmUp = 40;    // frames: buffers grow, the look-ahead fills, files are first read
+constexpr std::int64_t kMeasured = 40;  // frames counted after it (a live run polls its files about 6 times)
+const char* const kStyles[] = {"mosaic", "impressionist", "mondrian", "shards", "voronoi", "timeslice"};
+
+// What the main thread allocated and freed in the measured frames.
+struct Count {
+  std::uint64_t news = 0, deletes = 0;
+  std::int64_t frames = 0;  // measured frames presented
+  std::string where;        // the first allocations' call stacks
+};
+
+std::string describe_traces() {
+  std::string out;
+  for (int i = 0; i < trace_count; ++i) {
+    const Trace& trace = traces[static_cast<std::size_t>(i)];
+    out += std::string(trace.is_new ? "new (" + std::to_string(trace.bytes) + " bytes)" : "delete") + " x" +
+           std::to_string(trace.times) + ", first in measured frame " + std::to_string(trace.frame) + ":\n";
+    char** symbols = backtrace_symbols(trace.frames, trace.depth);
+    for (int f = 2; f < trace.depth && symbols; ++f) {  // 0, 1: the hook itself
+      std::string line = symbols[f];
+      // "binary(mangled+0x12) [0x...]": the name demangled.
+      const std::size_t open = line.find('('), plus = line.find('+', open == std::string::npos ? 0 : open);
+      if (open != std::string::npos && plus != std::string::npos && plus > open + 1) {
+        int status = -1;
+        char* name = abi::__cxa_demangle(line.substr(open + 1, plus - open - 1).c_str(), nullptr, nullptr, &status);
+        if (status == 0 && name) line = "    " + std::string(name);
+        else line = "    " + line;
+        std::free(name);
+      } else {
+        line = "    " + line;
+      }
+      out += line + "\n";
+      if (line.find("testing::") != std::string::npos) break;  // the rest is GoogleTest
+    }
+    std::free(symbols);
+  }
+  return out;
+}
+
+// Counts from the callback of frame kWarmUp to that of frame kWarmUp + kMeasured.
+class FrameCounter {
+ public:
+  void on_frame(app::FrameReport& report) {
+    if (report.k == kWarmUp) {
+      news = deletes = 0;
+      trace_count = 0;
+      current_frame = 0;
+      counting = true;
+      return;
+    }
+    if (!counting) return;
+    ++current_frame;
+    ++frames_;
+    if (report.k >= kWarmUp + kMeasured) {
+      counting = false;
+      report.quit = true;
+    }
+  }
+  Count finish() {
+    counting = false;
+    Count count{news, deletes, frames_, ""};
+    if (news || deletes) count.where = describe_traces();
+    return count;
+  }
+
+ private:
+  std::int64_t frames_ = 0;
+};
+
+void write(const std::filesystem::path& path, const std::string& text) {
+  std::ofstream(path, std::ios::binary | std::ios::trunc) << text;
+}
+
+// A presets folder with presets of every style (and one broken file), a
+// bindings file and a folder of every shader, as a performer's set-up has.
+class SteadyFrame : public ::testing::TestWithParam<const char*> {
+ protected:
+  void SetUp() override {
+    std::filesystem::create_directories(presets());
+    for (const char* style : kStyles) {
+      write(presets() / (std::string(style) + "-a.toml"),
+            "style = \"" + std::string(style) + "\"\nfade = 1.0\n[params]\n\"post.saturation\" = 0.9\n");
+      write(presets() / (std::string(style) + "-b.toml"),
+            "style = \"" + std::string(style) + "\"\n[params]\n\"post.contrast\" = 1.2\n\"mix.master\" = 1.0\n");
+    }
+    write(presets() / "calm.toml",
+          "style = \"mosaic\"\nfade = 2.0\n[params]\n\"mosaic.grid_x\" = 10\n\"mosaic.grid_y\" = 8\n");
+    write(presets() / "broken.toml", "style = \"mosaic\"\n[params\n");
+    write(folder.path() / "bindings.toml",
+          "[[binding]]\nmidi = \"cc\"\nnumber = 20\nparam = \"post.saturation\"\n\n"
+          "[[binding]]\nmidi = \"note\"\nnumber = 36\naction = \"preset\"\ntarget = \"calm\"\n");
+    std::filesystem::create_directories(shaders());
+    for (const auto& file : std::filesystem::directory_iterator(std::filesystem::path(CUBISM_TEST_DATA) / ".." / "shaders"))
+      std::filesystem::copy_file(file.path(), shaders() / file.path().filename());
+  }
+  std::filesystem::path presets() const { return folder.path() / "presets"; }
+  std::filesystem::path shaders() const { return folder.path() / "shaders"; }
+
+  app::SessionOptions live_options(const char* style) const {
+    app::SessionOptions o;
+    o.input = "synth:ball";
+    o.style = style;
+    o.window = false;
+    o.osc_port = -1;
+    o.presets_folder = presets().string();
+    o.bindings_file = (folder.path() / "bindings.toml").string();
+    o.shader_dir = shaders().string();
+    o.frames = kWarmUp + kMeasured + 10;
+    return o;
+  }
+
+  test::TempFolder folder{"allocation"};
+};
+
+void expect_none(const Count& count, const app::SessionResult& result) {
+  ASSERT_EQ(result.exit_code, 0) << result.error;
+  ASSERT_EQ(count.frames, kMeasured) << "the run ended before the measured frames";
+  EXPECT_TRUE(count.news == 0 && count.deletes == 0)
+      << count.news << " allocations and " << count.deletes << " frees on the main thread in " << kMeasured
+      << " steady frames; call sites (first " << kTraces << "):\n"
+      << count.where;
+}
+
+TEST_P(SteadyFrame, LiveAllocatesNothingOnTheMainThread) {
+  FrameCounter counter;
+  const app::SessionResult result =
+      app::run_live(live_options(GetParam()), [&](app::FrameReport& r) { counter.on_frame(r); });
+  expect_none(counter.finish(), result);
+}
+
+TEST_P(SteadyFrame, RenderAllocatesNothingOnTheMainThread) {
+  app::SessionOptions o;
+  o.input = "synth:ball?frames=120";
+  o.style = GetParam();
+  o.presets_folder = presets().string();
+  o.bindings_file = (folder.path() / "bindings.toml").string();
+  o.shader_dir = shaders().string();
+  FrameCounter counter;
+  const app::SessionResult result = app::run_render(o, [&](app::FrameReport& r) { counter.on_frame(r); });
+  expect_none(counter.finish(), result);
+}
+
+// The counter itself: it sees the main thread's allocations in the window, and no other thread's.
+TEST(AllocationCounter, SeesTheMainThreadsAllocationsAndNoOtherThreads) {
+  FrameCounter counter;
+  app::FrameReport report;
+  report.k = kWarmUp;
+  counter.on_frame(report);
+  std::thread([] { delete new int(1); }).join();  // (the thread's own start allocates on this thread)
+  const std::uint64_t before = news;
+  delete new int(2);
+  const Count count = counter.finish();
+  EXPECT_EQ(count.news, before + 1);
+  const std::size_t first = count.where.find("new (4 bytes)");
+  EXPECT_NE(first, std::string::npos) << count.where;
+  EXPECT_EQ(count.where.find("new (4 bytes)", first + 1), std::string::npos) << "the other thread's counted\n"
+                                                                             << count.where;
+}
+
+INSTANTIATE_TEST_SUITE_P(EveryStyle, SteadyFrame, ::testing::ValuesIn(kStyles),
+                         [](const ::testing::TestParamInfo<const char*>& info) { return std::string(info.param); });
+
+// Two layers mixed half and half: both styles slice and draw every frame.
+TEST_F(SteadyFrame, LiveWithLayerBCrossfadedAllocatesNothingOnTheMainThread) {
+  app::SessionOptions o = live_options("mosaic");
+  o.style_b = "voronoi";
+  o.sets = {"mix.crossfade=0.5"};
+  FrameCounter counter;
+  const app::SessionResult result = app::run_live(o, [&](app::FrameReport& r) { counter.on_frame(r); });
+  expect_none(counter.finish(), result);
+}
+
+}  // namespace
+}  // namespace cubism
