@@ -307,5 +307,15 @@ TEST_F(SteadyFrame, LiveWithLayerBCrossfadedAllocatesNothingOnTheMainThread) {
   expect_none(counter.finish(), result);
 }
 
+// Frozen (from a warm-up frame on): the held time is sliced again and again.
+TEST_F(SteadyFrame, LiveFrozenAllocatesNothingOnTheMainThread) {
+  FrameCounter counter;
+  const app::SessionResult result = app::run_live(live_options("mosaic"), [&](app::FrameReport& r) {
+    if (r.k == kWarmUp / 2) r.freeze = true;
+    counter.on_frame(r);
+  });
+  expect_none(counter.finish(), result);
+}
+
 }  // namespace
 }  // namespace cubism
