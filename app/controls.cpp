@@ -103,22 +103,23 @@ class Controls::FileWatch {
       std::unique_ptr<controllers::Bindings> bindings;
       look(presets, bindings);
       lock.lock();
-      std::unique_ptr<controllers::PresetLibrary> old_presets = std::move(presets_retired_);
-      std::unique_ptr<controllers::Bindings> old_bindings = std::move(bindings_retired_);
+      // Destroyed here, after the lock: what the frame loop gave back, and a copy it never took.
+      std::unique_ptr<controllers::PresetLibrary> dead_presets[2] = {std::move(presets_retired_), nullptr};
+      std::unique_ptr<controllers::Bindings> dead_bindings[2] = {std::move(bindings_retired_), nullptr};
       if (presets) {
-        if (presets_made_) old_presets.swap(presets_made_);  // never taken: only the newest counts
+        dead_presets[1] = std::move(presets_made_);  // only the newest counts
         presets_made_ = std::move(presets);
         made_generation_ = generation_;
       }
       if (bindings) {
-        if (bindings_made_) old_bindings.swap(bindings_made_);
+        dead_bindings[1] = std::move(bindings_made_);
         bindings_made_ = std::move(bindings);
       }
       if (presets_made_ || bindings_made_) ready_.store(true, std::memory_order_release);
       looks_.fetch_add(1, std::memory_order_release);
       lock.unlock();
-      old_presets.reset();
-      old_bindings.reset();
+      for (auto& dead : dead_presets) dead.reset();
+      for (auto& dead : dead_bindings) dead.reset();
       lock.lock();
       wake_.wait_for(lock, kLookPeriod, [&] { return quit_; });
     }
@@ -198,6 +199,7 @@ std::string Controls::load_bindings(const std::filesystem::path& path, bool watc
   watch_bindings_ = watch;
   std::error_code ec;
   bindings_stamp_ = std::filesystem::last_write_time(path, ec);
+  if (watch_ && watch) watch_->seed_bindings(path, bindings_stamp_);
   live::log_info("bindings: " + path.string() + " (" + std::to_string(bindings.list.size()) + ")");
   return "";
 }
