@@ -234,6 +234,37 @@ TEST(PresetRecall, APresetAddedOnDiskIsListedAtTheNextLook) {
   EXPECT_EQ(controls.presets().names(), std::vector<std::string>{"new"});
 }
 
+// Live: a preset written while the show runs is read by the watcher and
+// listed at a frame boundary, and recalled from the frame after.
+TEST(PresetRecall, APresetWrittenDuringALiveRunCanBeRecalled) {
+  test::TempFolder folder("live-added");
+  app::SessionOptions o;
+  o.input = "synth:ball";
+  o.window = false;
+  o.osc_port = -1;
+  o.presets_folder = folder.path().string();
+  o.frames = 1500;  // a minute at most: a stalled machine, not a timing
+  app::Controls* controls = nullptr;
+  std::int64_t listed_at = -1;
+  std::string message;
+  const app::SessionResult result = app::run_live(
+      o,
+      [&](app::FrameReport& r) {
+        if (r.k == 3) write(folder.path() / "late.toml", "style = \"mosaic\"\n[params]\n\"mosaic.zoom\" = 1.75\n");
+        if (listed_at < 0 && controls->presets().find("late")) {
+          listed_at = r.k;
+          controls->act(ActionKind::preset, -1.0, "late");
+        } else if (listed_at >= 0) {
+          message = controls->preset_message();
+          r.quit = true;
+        }
+      },
+      [&](app::Controls& c) { controls = &c; });
+  ASSERT_EQ(result.exit_code, 0) << result.error;
+  EXPECT_GT(listed_at, 3) << "listed after it was written";
+  EXPECT_EQ(message, "preset late (0.0 s)");
+}
+
 // Files of other styles and malformed ones are read once, not at every look:
 // a look with nothing changed on disk changes nothing.
 TEST(PresetLibrary, ALookWithNothingChangedReadsNothingAgain) {
