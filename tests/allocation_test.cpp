@@ -24,6 +24,7 @@
 #include <string>
 #include <thread>
 
+#include "app/installation.hpp"
 #include "app/session.hpp"
 #include "render/shader_library.hpp"
 #include "test_support.hpp"
@@ -305,6 +306,59 @@ TEST_F(SteadyFrame, LiveWithLayerBCrossfadedAllocatesNothingOnTheMainThread) {
   FrameCounter counter;
   const app::SessionResult result = app::run_live(o, [&](app::FrameReport& r) { counter.on_frame(r); });
   expect_none(counter.finish(), result);
+}
+
+// In a window (under Xvfb, as the suite runs), with the control panel drawn
+// over the picture every frame.
+TEST_F(SteadyFrame, LiveInAWindowWithThePanelAllocatesNothingOnTheMainThread) {
+  if (!std::getenv("DISPLAY")) GTEST_SKIP() << "no X display (the suite starts Xvfb)";
+  app::SessionOptions o = live_options("mosaic");
+  o.window = true;
+  o.panel = true;
+  o.fps = 25.0;
+  o.width = 320;
+  o.height = 240;
+  FrameCounter counter;
+  const app::SessionResult result = app::run_live(o, [&](app::FrameReport& r) { counter.on_frame(r); });
+  expect_none(counter.finish(), result);
+}
+
+// An installation's scene between its turns (one scene, longer than the run), paced and unpaced.
+void expect_installation_allocates_nothing(bool paced, const std::filesystem::path& shaders) {
+  app::InstallOptions options;
+  options.window = false;
+  options.paced = paced;
+  options.frames = kWarmUp + kMeasured + 10;
+  options.shader_dir = shaders.string();
+  app::InstallConfig& c = options.config;
+  c.width = 320;
+  c.height = 240;
+  c.fps = 25.0;
+  app::SceneConfig scene;
+  scene.input = "synth:ball";
+  scene.style = "mosaic";
+  scene.duration = 60.0;
+  scene.name = "one";
+  c.scenes.push_back(scene);
+  FrameCounter counter;
+  const app::InstallResult result = app::run_installation(options, [&](app::InstallFrame& frame) {
+    app::FrameReport report;
+    report.k = frame.k;
+    counter.on_frame(report);
+    if (report.quit) frame.quit = true;
+  });
+  app::SessionResult session;
+  session.exit_code = result.exit_code;
+  session.error = result.error;
+  expect_none(counter.finish(), session);
+}
+
+TEST_F(SteadyFrame, InstallationPacedAllocatesNothingOnTheMainThread) {
+  expect_installation_allocates_nothing(true, shaders());
+}
+
+TEST_F(SteadyFrame, InstallationUnpacedAllocatesNothingOnTheMainThread) {
+  expect_installation_allocates_nothing(false, shaders());
 }
 
 // Frozen (from a warm-up frame on): the held time is sliced again and again.
