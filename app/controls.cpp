@@ -14,6 +14,7 @@
 #include "controllers/hid_input.hpp"
 #include "controllers/midi_input.hpp"
 #include "live/log.hpp"
+#include "live/style.hpp"
 
 namespace cubism::app {
 
@@ -49,7 +50,7 @@ class Controls::FileWatch {
   }
 
   // Frame loop: the presets in force (a copy) and their generation; newer than any copy made before.
-  void seed_presets(std::unique_ptr<controllers::PresetLibrary> copy, std::uint64_t generation) {
+  void seed_presets(std::unique_ptr<PresetShelf> copy, std::uint64_t generation) {
     std::lock_guard lock(mutex_);
     presets_seed_ = std::move(copy);
     seed_generation_ = generation;
@@ -64,7 +65,7 @@ class Controls::FileWatch {
   // Frame loop: what was made since the last call (either pointer may be
   // null), and the generation of the presets it was made from. False, at the
   // cost of one atomic load, when nothing was.
-  bool take(std::unique_ptr<controllers::PresetLibrary>& presets, std::uint64_t& generation,
+  bool take(std::unique_ptr<PresetShelf>& presets, std::uint64_t& generation,
             std::unique_ptr<controllers::Bindings>& bindings) {
     if (!ready_.load(std::memory_order_acquire)) return false;
     std::lock_guard lock(mutex_);
@@ -77,7 +78,7 @@ class Controls::FileWatch {
   // Frame loop: what take() handed over or replaced, to be destroyed on the
   // watcher's thread. The slots are empty here: the watcher empties them each
   // time it hands something over, and each take() follows one handing over.
-  void retire(std::unique_ptr<controllers::PresetLibrary> presets, std::unique_ptr<controllers::Bindings> bindings) {
+  void retire(std::unique_ptr<PresetShelf> presets, std::unique_ptr<controllers::Bindings> bindings) {
     std::lock_guard lock(mutex_);
     if (presets) presets_retired_ = std::move(presets);
     if (bindings) bindings_retired_ = std::move(bindings);
@@ -88,7 +89,7 @@ class Controls::FileWatch {
   void run() {
     std::unique_lock lock(mutex_);
     while (!quit_) {
-      std::unique_ptr<controllers::PresetLibrary> seed = std::move(presets_seed_);
+      std::unique_ptr<PresetShelf> seed = std::move(presets_seed_);
       const std::uint64_t seed_generation = seed_generation_;
       const bool bindings_seeded = std::exchange(bindings_seeded_, false);
       if (bindings_seeded) std::tie(bindings_path_, bindings_stamp_) = bindings_seed_;
@@ -99,12 +100,12 @@ class Controls::FileWatch {
         watching_presets_ = true;
       }
       if (bindings_seeded) bindings_error_.clear();
-      std::unique_ptr<controllers::PresetLibrary> presets;
+      std::unique_ptr<PresetShelf> presets;
       std::unique_ptr<controllers::Bindings> bindings;
       look(presets, bindings);
       lock.lock();
       // Destroyed here, after the lock: what the frame loop gave back, and a copy it never took.
-      std::unique_ptr<controllers::PresetLibrary> dead_presets[2] = {std::move(presets_retired_), nullptr};
+      std::unique_ptr<PresetShelf> dead_presets[2] = {std::move(presets_retired_), nullptr};
       std::unique_ptr<controllers::Bindings> dead_bindings[2] = {std::move(bindings_retired_), nullptr};
       if (presets) {
         dead_presets[1] = std::move(presets_made_);  // only the newest counts
@@ -125,7 +126,7 @@ class Controls::FileWatch {
     }
   }
 
-  void look(std::unique_ptr<controllers::PresetLibrary>& presets, std::unique_ptr<controllers::Bindings>& bindings) {
+  void look(std::unique_ptr<PresetShelf>& presets, std::unique_ptr<controllers::Bindings>& bindings) {
     if (!bindings_path_.empty()) {
       std::error_code ec;
       const auto stamp = std::filesystem::last_write_time(bindings_path_, ec);
@@ -142,11 +143,40 @@ class Controls::FileWatch {
       }
     }
     // Presets edited or added on disk (a malformed one is said once; its last good version stays).
-    if (watching_presets_ && !presets_.folder().empty()) {
-      const std::uint64_t before = presets_.version();
-      if (std::string error = presets_.reload(params_); !error.empty()) live::log_error(error);
-      if (presets_.version() != before) presets = std::make_unique<controllers::PresetLibrary>(presets_);
+    if (!watching_presets_ || presets_.empty() || presets_.front().folder().empty()) return;
+    bool changed = false;
+    // Every style's, so that a style switch finds them read. (Their malformed
+    // files were said when the first library read them.)
+    for (const live::StyleEntry& entry : live::style_catalog()) {
+      if (std::any_of(presets_.begin(), presets_.end(), [&](const auto& l) { return l.style() == entry.name; }))
+        continue;
+      controllers::PresetLibrary library;
+      library.open(presets_.front().folder(), std::string(entry.name), params_);
+      presets_.push_back(std::move(library));
+      changed = true;
     }
+    // Each library reads every file: a malformed one is said once (by its
+    // style's library when it was good before: "the last good version stays").
+    std::vector<std::string> lines;
+    for (controllers::PresetLibrary& library : presets_) {
+      const std::uint64_t before = library.version();
+      const std::string errors = library.reload(params_);
+      for (std::size_t start = 0; start < errors.size();) {
+        const std::size_t end = std::min(errors.find('\n', start), errors.size());
+        lines.push_back(errors.substr(start, end - start));
+        start = end + 1;
+      }
+      changed = changed || library.version() != before;
+    }
+    for (std::size_t i = 0; i < lines.size(); ++i) {
+      const bool repeated = std::find(lines.begin(), lines.begin() + static_cast<std::ptrdiff_t>(i), lines[i]) !=
+                            lines.begin() + static_cast<std::ptrdiff_t>(i);
+      const bool kept_elsewhere = std::any_of(lines.begin(), lines.end(), [&](const std::string& other) {
+        return other.size() > lines[i].size() && other.rfind(lines[i] + " (", 0) == 0;
+      });
+      if (!repeated && !kept_elsewhere) live::log_error(lines[i]);
+    }
+    if (changed) presets = std::make_unique<PresetShelf>(presets_);
   }
 
   const live::ParamSet& params_;  // its declarations only (PresetLibrary::reload)
@@ -158,20 +188,20 @@ class Controls::FileWatch {
 
   // Under mutex_. From the frame loop:
   bool quit_ = false;
-  std::unique_ptr<controllers::PresetLibrary> presets_seed_;
+  std::unique_ptr<PresetShelf> presets_seed_;
   std::uint64_t seed_generation_ = 0;
   std::pair<std::filesystem::path, std::filesystem::file_time_type> bindings_seed_;
   bool bindings_seeded_ = false;
   // To the frame loop:
-  std::unique_ptr<controllers::PresetLibrary> presets_made_;
+  std::unique_ptr<PresetShelf> presets_made_;
   std::uint64_t made_generation_ = 0;
   std::unique_ptr<controllers::Bindings> bindings_made_;
   // Back from it:
-  std::unique_ptr<controllers::PresetLibrary> presets_retired_;
+  std::unique_ptr<PresetShelf> presets_retired_;
   std::unique_ptr<controllers::Bindings> bindings_retired_;
 
   // The watcher thread's own.
-  controllers::PresetLibrary presets_;
+  PresetShelf presets_;
   std::uint64_t generation_ = 0;
   bool watching_presets_ = false;
   std::filesystem::path bindings_path_;
@@ -181,7 +211,7 @@ class Controls::FileWatch {
 
 Controls::Controls(live::ParamSet& params, std::size_t inbox_capacity)
     : params_(params), inbox_(inbox_capacity), router_(params),
-      presets_(std::make_unique<controllers::PresetLibrary>()) {
+      shelf_(std::make_unique<PresetShelf>(1)), presets_(&shelf_->front()) {
   drained_.reserve(inbox_.capacity());
   applied_.reserve(params.size());
   actions_.reserve(64);
@@ -248,19 +278,34 @@ void Controls::restart_hid() {
 
 std::string Controls::record(const std::filesystem::path& path) { return log_.open(path); }
 
+controllers::PresetLibrary* Controls::on_shelf(std::string_view style) {
+  for (controllers::PresetLibrary& library : *shelf_)
+    if (library.style() == style) return &library;
+  return nullptr;
+}
+
 std::string Controls::open_presets(const std::filesystem::path& folder, const std::string& style) {
   style_ = style;
-  auto presets = std::make_unique<controllers::PresetLibrary>();
-  std::string error = presets->open(folder, style, params_);
-  presets_ = std::move(presets);
+  controllers::PresetLibrary library;
+  std::string error = library.open(folder, style, params_);
+  if (shelf_->front().folder() != folder) shelf_->clear();  // another folder: the styles read are of no use
+  if (controllers::PresetLibrary* known = on_shelf(style)) *known = std::move(library);
+  else shelf_->push_back(std::move(library));
+  presets_ = on_shelf(style);
   ++presets_generation_;
-  if (watch_) watch_->seed_presets(std::make_unique<controllers::PresetLibrary>(*presets_), presets_generation_);
+  if (watch_) watch_->seed_presets(std::make_unique<PresetShelf>(*shelf_), presets_generation_);
   return error;
 }
 
 void Controls::set_style(const std::string& style) {
   if (style == style_) return;
-  if (std::string error = open_presets(presets_->folder(), style); !error.empty()) live::log_error(error);
+  if (controllers::PresetLibrary* library = on_shelf(style)) {  // read already (live: by the watcher)
+    style_ = style;
+    presets_ = library;
+    return;
+  }
+  const std::filesystem::path folder = presets_->folder();
+  if (std::string error = open_presets(folder, style); !error.empty()) live::log_error(error);
 }
 
 void Controls::style_switched(double t, const std::string& style, std::int64_t cause) {
@@ -299,7 +344,7 @@ std::string Controls::save_preset(const std::string& name) {
     return error;
   }
   ++presets_generation_;  // a copy the watcher made before the save would lose it
-  if (watch_) watch_->seed_presets(std::make_unique<controllers::PresetLibrary>(*presets_), presets_generation_);
+  if (watch_) watch_->seed_presets(std::make_unique<PresetShelf>(*shelf_), presets_generation_);
   preset_message_ = "saved preset " + name + " in " + presets_->folder().string();
   live::log_info(preset_message_);
   return "";
@@ -412,15 +457,22 @@ void Controls::presented(double t, std::int64_t now_ns) {
 void Controls::poll_files(double t) {
   if (!watch_) {
     watch_ = std::make_unique<FileWatch>(params_);
-    watch_->seed_presets(std::make_unique<controllers::PresetLibrary>(*presets_), presets_generation_);
+    watch_->seed_presets(std::make_unique<PresetShelf>(*shelf_), presets_generation_);
     if (watch_bindings_) watch_->seed_bindings(bindings_path_, bindings_stamp_);
     watch_->start();
   }
-  std::unique_ptr<controllers::PresetLibrary> presets;
+  std::unique_ptr<PresetShelf> presets;
   std::unique_ptr<controllers::Bindings> bindings;
   std::uint64_t generation = 0;
   if (watch_->take(presets, generation, bindings)) {
-    if (presets && generation == presets_generation_) presets.swap(presets_);  // the old one goes back
+    if (presets && generation == presets_generation_) {
+      presets.swap(shelf_);  // the old shelf goes back
+      presets_ = on_shelf(style_);
+      if (!presets_) {  // (the watcher keeps every library it was given: not reached)
+        presets.swap(shelf_);
+        presets_ = on_shelf(style_);
+      }
+    }
     if (bindings) {
       if (std::string error = router_.set_bindings(*bindings); !error.empty()) {
         live::log_error(bindings_path_.string() + ": " + error + " (those bindings are left out)");

@@ -128,9 +128,14 @@ class Controls {
   void restart_hid();
   controllers::ControlLogWriter log_;
   std::unique_ptr<controllers::ControlReplay> replay_;
-  // The presets the frame loop lists and recalls; replaced whole by the watcher's copies.
-  std::unique_ptr<controllers::PresetLibrary> presets_;
-  std::uint64_t presets_generation_ = 0;  // counts set_style/open_presets/save: older copies are stale
+  // The presets of each style read so far, one library a style (live: the
+  // watcher reads every style's, so that a style switch reads no file here);
+  // replaced whole by the watcher's copies. presets_ is the active style's.
+  using PresetShelf = std::vector<controllers::PresetLibrary>;
+  std::unique_ptr<PresetShelf> shelf_;
+  controllers::PresetLibrary* presets_ = nullptr;
+  std::uint64_t presets_generation_ = 0;  // counts open_presets and save_preset: older copies are stale
+  controllers::PresetLibrary* on_shelf(std::string_view style);
   std::string style_;
   std::string preset_message_;
 

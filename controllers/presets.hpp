@@ -67,6 +67,7 @@ class PresetLibrary {
   // Captures the style's current values as `name` and writes folder/name.toml atomically.
   std::string save(const std::string& name, const live::ParamSet& params, double fade_seconds);
   const std::filesystem::path& folder() const { return folder_; }
+  const std::string& style() const { return style_; }
 
  private:
   struct Entry {

@@ -265,6 +265,27 @@ TEST(PresetRecall, APresetWrittenDuringALiveRunCanBeRecalled) {
   EXPECT_EQ(message, "preset late (0.0 s)");
 }
 
+// Live, the watcher reads every style's presets: a style switch lists them
+// without reading a file on the frame loop.
+TEST(PresetRecall, AStyleSwitchFindsItsPresetsReadByTheWatcher) {
+  test::TempFolder folder("switch");
+  write(folder.path() / "calm.toml", kCalm);
+  write(folder.path() / "cells.toml", "style = \"voronoi\"\n[params]\n");
+  MosaicParams m;
+  app::Controls controls(m.params);
+  controls.open_presets(folder.path(), "mosaic");
+  controls.poll_files(0.0);  // starts the watcher
+  const std::uint64_t looks = controls.file_looks();
+  const auto deadline = std::chrono::steady_clock::now() + 60s;  // a stall, not a timing
+  while (controls.file_looks() < looks + 2 && std::chrono::steady_clock::now() < deadline) std::this_thread::sleep_for(5ms);
+  controls.poll_files(0.0);
+  std::filesystem::remove(folder.path() / "cells.toml");
+  controls.set_style("voronoi");
+  EXPECT_EQ(controls.presets().names(), std::vector<std::string>{"cells"}) << "read by the watcher, not now";
+  controls.set_style("mosaic");
+  EXPECT_EQ(controls.presets().names(), std::vector<std::string>{"calm"});
+}
+
 // Files of other styles and malformed ones are read once, not at every look:
 // a look with nothing changed on disk changes nothing.
 TEST(PresetLibrary, ALookWithNothingChangedReadsNothingAgain) {
