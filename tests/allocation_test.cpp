@@ -24,6 +24,7 @@
 #include <string>
 #include <thread>
 
+#include "app/controls.hpp"
 #include "app/installation.hpp"
 #include "app/session.hpp"
 #include "render/shader_library.hpp"
@@ -175,11 +176,12 @@ std::string describe_traces() {
   return out;
 }
 
-// Counts from the callback of frame kWarmUp to that of frame kWarmUp + kMeasured.
+// Counts from the callback of frame `start` to that of frame start + kMeasured.
 class FrameCounter {
  public:
+  void start_at(std::int64_t k) { start_ = k; }
   void on_frame(app::FrameReport& report) {
-    if (report.k == kWarmUp) {
+    if (report.k == start_) {
       news = deletes = 0;
       trace_count = 0;
       current_frame = 0;
@@ -189,7 +191,7 @@ class FrameCounter {
     if (!counting) return;
     ++current_frame;
     ++frames_;
-    if (report.k >= kWarmUp + kMeasured) {
+    if (report.k >= start_ + kMeasured) {
       counting = false;
       report.quit = true;
     }
@@ -202,6 +204,7 @@ class FrameCounter {
   }
 
  private:
+  std::int64_t start_ = kWarmUp;
   std::int64_t frames_ = 0;
 };
 
@@ -359,6 +362,29 @@ TEST_F(SteadyFrame, InstallationPacedAllocatesNothingOnTheMainThread) {
 
 TEST_F(SteadyFrame, InstallationUnpacedAllocatesNothingOnTheMainThread) {
   expect_installation_allocates_nothing(false, shaders());
+}
+
+// After a style switch (asked for at a warm-up frame, shown when the engine
+// caught the new style up), counted from kWarmUp frames after it showed.
+TEST_F(SteadyFrame, LiveAfterAStyleSwitchAllocatesNothingOnTheMainThread) {
+  app::SessionOptions o = live_options("mosaic");
+  o.frames = 3000;  // the switch shows when the engine is ready, whatever the machine's load
+  app::Controls* controls = nullptr;
+  FrameCounter counter;
+  counter.start_at(-1);  // until the switch shows
+  bool shown = false;
+  const app::SessionResult result = app::run_live(
+      o,
+      [&](app::FrameReport& r) {
+        if (r.k == 5) controls->act(controllers::ActionKind::style, -1.0, "voronoi");
+        if (!shown && controls->presets().style() == "voronoi") {  // Controls::style_switched: it shows from this frame
+          shown = true;
+          counter.start_at(r.k + kWarmUp);
+        }
+        counter.on_frame(r);
+      },
+      [&](app::Controls& c) { controls = &c; });
+  expect_none(counter.finish(), result);
 }
 
 // Frozen (from a warm-up frame on): the held time is sliced again and again.
