@@ -21,6 +21,7 @@ std::string OutputRecorder::open(const std::filesystem::path& file, int width, i
     return "--record-output: " + error;
   file_ = file;
   slots_.assign(kSlots, capture::PixelBuffer{});
+  queued_ = free_ = SlotRing{std::vector<std::size_t>(kSlots), 0, 0};
   for (std::size_t i = 0; i < kSlots; ++i) {
     slots_[i].resize(width, height);
     free_.push_back(i);

@@ -9,7 +9,6 @@
 
 #include <condition_variable>
 #include <cstdint>
-#include <deque>
 #include <filesystem>
 #include <mutex>
 #include <string>
@@ -49,7 +48,16 @@ class OutputRecorder {
   H264Writer writer_;
   std::filesystem::path file_;
   std::vector<capture::PixelBuffer> slots_;
-  std::deque<std::size_t> queued_, free_;
+  // Slot numbers, oldest first, with room for every slot from open() on: offer() allocates nothing.
+  struct SlotRing {
+    std::vector<std::size_t> ring;
+    std::size_t head = 0, count = 0;
+    bool empty() const { return count == 0; }
+    std::size_t front() const { return ring[head]; }
+    void pop_front() { head = (head + 1) % ring.size(), --count; }
+    void push_back(std::size_t slot) { ring[(head + count++) % ring.size()] = slot; }
+  };
+  SlotRing queued_, free_;
   mutable std::mutex mutex_;
   std::condition_variable wake_;
   bool stopping_ = false, abandoned_ = false, failed_ = false;
