@@ -436,6 +436,48 @@ TEST_F(SteadyFrame, LiveWithAHeartbeatAllocatesOnlyInTheWatchdog) {
   expect_none(count, result);
 }
 
+// A performer at work: a bound knob (MIDI CC) and an OSC address move every
+// frame, an LFO pulses, and the analysis is drawn over the picture. (The
+// first frame whose post.* values leave the identity allocates: the mixer
+// makes its layer's picture then, and llvmpipe compiles the compositor's
+// program at its first use. That is in the warm-up here.)
+TEST_F(SteadyFrame, LiveWithControlsMovingEveryFrameAllocatesNothingOnTheMainThread) {
+  app::SessionOptions o = live_options("mosaic");
+  o.osc_port = 0;
+  o.lfos = {"mosaic.zoom=sine:0.2:1"};
+  o.show = "analysis";
+  app::Controls* controls = nullptr;
+  controllers::ControlCounters counters;
+  FrameCounter counter;
+  const app::SessionResult result = app::run_live(
+      o,
+      [&](app::FrameReport& r) {
+        controllers::DeviceEvent knob;  // CC 20, channel 1: bound to post.saturation
+        knob.kind = controllers::DeviceKind::midi;
+        knob.device.assign("cubism");
+        knob.bytes[0] = 0xB0;
+        knob.bytes[1] = 20;
+        // Soft takeover: the knob takes over when it passes the value (1 of 0..3: CC 42), in the warm-up.
+        knob.bytes[2] = static_cast<std::uint8_t>(30 + r.k % 40);
+        knob.byte_count = 3;
+        controls->inbox().push(knob);
+        controllers::DeviceEvent osc;
+        osc.kind = controllers::DeviceKind::osc;
+        osc.address.assign("/cubism/mosaic/rotation");
+        osc.arguments[0].type = 'f';
+        osc.arguments[0].number = static_cast<double>(r.k % 100) / 100.0;
+        osc.argument_count = 1;
+        controls->inbox().push(osc);
+        counters = controls->router().counters();
+        counter.on_frame(r);
+      },
+      [&](app::Controls& c) { controls = &c; });
+  expect_none(counter.finish(), result);
+  EXPECT_GE(counters.midi, static_cast<std::uint64_t>(kWarmUp + kMeasured));  // one a frame
+  EXPECT_LT(counters.held_for_pickup, counters.midi) << "the knob took over";
+  EXPECT_EQ(counters.bad, 0u);
+}
+
 // Frozen (from a warm-up frame on): the held time is sliced again and again.
 TEST_F(SteadyFrame, LiveFrozenAllocatesNothingOnTheMainThread) {
   FrameCounter counter;
