@@ -1,22 +1,217 @@
 #include "app/controls.hpp"
 
 #include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <condition_variable>
 #include <cstdio>
 #include <cstdlib>
+#include <mutex>
+#include <thread>
+#include <tuple>
+#include <utility>
 
 #include "controllers/hid_input.hpp"
 #include "controllers/midi_input.hpp"
 #include "live/log.hpp"
+#include "live/style.hpp"
 
 namespace cubism::app {
 
 namespace {
 constexpr std::size_t kLatencyWindow = 8192;
 constexpr std::size_t kLatencyPerFrame = 256;
+constexpr auto kLookPeriod = std::chrono::milliseconds(250);
 }  // namespace
 
+// The watcher of a live run's files, on its own thread: every kLookPeriod it
+// looks at the bindings file and the presets folder, and reads and parses
+// what changed (a malformed file is said here, once). What it made waits in
+// a mailbox until the frame loop's next poll_files() takes it, moving
+// pointers, allocating nothing; what that replaced comes back to be
+// destroyed here, not on the frame loop. The frame loop seeds it with what is
+// in force (at the start, and whenever the frame loop itself changed it), so
+// the watcher reports only what changed on disk since.
+class Controls::FileWatch {
+ public:
+  explicit FileWatch(const live::ParamSet& params) : params_(params) {}
+  ~FileWatch() { stop(); }
+  FileWatch(const FileWatch&) = delete;
+  FileWatch& operator=(const FileWatch&) = delete;
+
+  void start() { thread_ = std::thread([this] { run(); }); }
+  void stop() {
+    {
+      std::lock_guard lock(mutex_);
+      quit_ = true;
+    }
+    wake_.notify_all();
+    if (thread_.joinable()) thread_.join();
+  }
+
+  // Frame loop: the presets in force (a copy) and their generation; newer than any copy made before.
+  void seed_presets(std::unique_ptr<PresetShelf> copy, std::uint64_t generation) {
+    std::lock_guard lock(mutex_);
+    presets_seed_ = std::move(copy);
+    seed_generation_ = generation;
+  }
+  // Frame loop: the bindings file to watch and the modification time of the version in force.
+  void seed_bindings(const std::filesystem::path& path, std::filesystem::file_time_type stamp) {
+    std::lock_guard lock(mutex_);
+    bindings_seed_ = {path, stamp};
+    bindings_seeded_ = true;
+  }
+
+  // Frame loop: what was made since the last call (either pointer may be
+  // null), and the generation of the presets it was made from. False, at the
+  // cost of one atomic load, when nothing was.
+  bool take(std::unique_ptr<PresetShelf>& presets, std::uint64_t& generation,
+            std::unique_ptr<controllers::Bindings>& bindings) {
+    if (!ready_.load(std::memory_order_acquire)) return false;
+    std::lock_guard lock(mutex_);
+    ready_.store(false, std::memory_order_relaxed);
+    presets = std::move(presets_made_);
+    generation = made_generation_;
+    bindings = std::move(bindings_made_);
+    return true;
+  }
+  // Frame loop: what take() handed over or replaced, to be destroyed on the
+  // watcher's thread. The slots are empty here: the watcher empties them each
+  // time it hands something over, and each take() follows one handing over.
+  void retire(std::unique_ptr<PresetShelf> presets, std::unique_ptr<controllers::Bindings> bindings) {
+    std::lock_guard lock(mutex_);
+    if (presets) presets_retired_ = std::move(presets);
+    if (bindings) bindings_retired_ = std::move(bindings);
+  }
+  std::uint64_t looks() const { return looks_.load(std::memory_order_acquire); }
+
+ private:
+  void run() {
+    std::unique_lock lock(mutex_);
+    while (!quit_) {
+      std::unique_ptr<PresetShelf> seed = std::move(presets_seed_);
+      const std::uint64_t seed_generation = seed_generation_;
+      const bool bindings_seeded = std::exchange(bindings_seeded_, false);
+      if (bindings_seeded) std::tie(bindings_path_, bindings_stamp_) = bindings_seed_;
+      lock.unlock();
+      if (seed) {
+        presets_ = std::move(*seed);
+        generation_ = seed_generation;
+        watching_presets_ = true;
+      }
+      if (bindings_seeded) bindings_error_.clear();
+      std::unique_ptr<PresetShelf> presets;
+      std::unique_ptr<controllers::Bindings> bindings;
+      look(presets, bindings);
+      lock.lock();
+      // Destroyed here, after the lock: what the frame loop gave back, and a copy it never took.
+      std::unique_ptr<PresetShelf> dead_presets[2] = {std::move(presets_retired_), nullptr};
+      std::unique_ptr<controllers::Bindings> dead_bindings[2] = {std::move(bindings_retired_), nullptr};
+      if (presets) {
+        dead_presets[1] = std::move(presets_made_);  // only the newest counts
+        presets_made_ = std::move(presets);
+        made_generation_ = generation_;
+      }
+      if (bindings) {
+        dead_bindings[1] = std::move(bindings_made_);
+        bindings_made_ = std::move(bindings);
+      }
+      if (presets_made_ || bindings_made_) ready_.store(true, std::memory_order_release);
+      looks_.fetch_add(1, std::memory_order_release);
+      lock.unlock();
+      for (auto& dead : dead_presets) dead.reset();
+      for (auto& dead : dead_bindings) dead.reset();
+      lock.lock();
+      wake_.wait_for(lock, kLookPeriod, [&] { return quit_; });
+    }
+  }
+
+  void look(std::unique_ptr<PresetShelf>& presets, std::unique_ptr<controllers::Bindings>& bindings) {
+    if (!bindings_path_.empty()) {
+      std::error_code ec;
+      const auto stamp = std::filesystem::last_write_time(bindings_path_, ec);
+      if (!ec && stamp != bindings_stamp_) {
+        bindings_stamp_ = stamp;
+        auto parsed = std::make_unique<controllers::Bindings>();
+        if (std::string error = controllers::load_bindings(bindings_path_, *parsed); !error.empty()) {
+          if (error != bindings_error_) live::log_error(error + " (the last good bindings stay in force)");
+          bindings_error_ = error;
+        } else {
+          bindings_error_.clear();
+          bindings = std::move(parsed);
+        }
+      }
+    }
+    // Presets edited or added on disk (a malformed one is said once; its last good version stays).
+    if (!watching_presets_ || presets_.empty() || presets_.front().folder().empty()) return;
+    bool changed = false;
+    // Every style's, so that a style switch finds them read. (Their malformed
+    // files were said when the first library read them.)
+    for (const live::StyleEntry& entry : live::style_catalog()) {
+      if (std::any_of(presets_.begin(), presets_.end(), [&](const auto& l) { return l.style() == entry.name; }))
+        continue;
+      controllers::PresetLibrary library;
+      library.open(presets_.front().folder(), std::string(entry.name), params_);
+      presets_.push_back(std::move(library));
+      changed = true;
+    }
+    // Each library reads every file: a malformed one is said once (by its
+    // style's library when it was good before: "the last good version stays").
+    std::vector<std::string> lines;
+    for (controllers::PresetLibrary& library : presets_) {
+      const std::uint64_t before = library.version();
+      const std::string errors = library.reload(params_);
+      for (std::size_t start = 0; start < errors.size();) {
+        const std::size_t end = std::min(errors.find('\n', start), errors.size());
+        lines.push_back(errors.substr(start, end - start));
+        start = end + 1;
+      }
+      changed = changed || library.version() != before;
+    }
+    for (std::size_t i = 0; i < lines.size(); ++i) {
+      const bool repeated = std::find(lines.begin(), lines.begin() + static_cast<std::ptrdiff_t>(i), lines[i]) !=
+                            lines.begin() + static_cast<std::ptrdiff_t>(i);
+      const bool kept_elsewhere = std::any_of(lines.begin(), lines.end(), [&](const std::string& other) {
+        return other.size() > lines[i].size() && other.rfind(lines[i] + " (", 0) == 0;
+      });
+      if (!repeated && !kept_elsewhere) live::log_error(lines[i]);
+    }
+    if (changed) presets = std::make_unique<PresetShelf>(presets_);
+  }
+
+  const live::ParamSet& params_;  // its declarations only (PresetLibrary::reload)
+  std::thread thread_;
+  std::mutex mutex_;
+  std::condition_variable wake_;
+  std::atomic<bool> ready_{false};  // something waits in presets_made_ or bindings_made_
+  std::atomic<std::uint64_t> looks_{0};
+
+  // Under mutex_. From the frame loop:
+  bool quit_ = false;
+  std::unique_ptr<PresetShelf> presets_seed_;
+  std::uint64_t seed_generation_ = 0;
+  std::pair<std::filesystem::path, std::filesystem::file_time_type> bindings_seed_;
+  bool bindings_seeded_ = false;
+  // To the frame loop:
+  std::unique_ptr<PresetShelf> presets_made_;
+  std::uint64_t made_generation_ = 0;
+  std::unique_ptr<controllers::Bindings> bindings_made_;
+  // Back from it:
+  std::unique_ptr<PresetShelf> presets_retired_;
+  std::unique_ptr<controllers::Bindings> bindings_retired_;
+
+  // The watcher thread's own.
+  PresetShelf presets_;
+  std::uint64_t generation_ = 0;
+  bool watching_presets_ = false;
+  std::filesystem::path bindings_path_;
+  std::filesystem::file_time_type bindings_stamp_{};
+  std::string bindings_error_;
+};
+
 Controls::Controls(live::ParamSet& params, std::size_t inbox_capacity)
-    : params_(params), inbox_(inbox_capacity), router_(params) {
+    : params_(params), inbox_(inbox_capacity), router_(params),
+      shelf_(std::make_unique<PresetShelf>(1)), presets_(&shelf_->front()) {
   drained_.reserve(inbox_.capacity());
   applied_.reserve(params.size());
   actions_.reserve(64);
@@ -34,6 +229,7 @@ std::string Controls::load_bindings(const std::filesystem::path& path, bool watc
   watch_bindings_ = watch;
   std::error_code ec;
   bindings_stamp_ = std::filesystem::last_write_time(path, ec);
+  if (watch_ && watch) watch_->seed_bindings(path, bindings_stamp_);
   live::log_info("bindings: " + path.string() + " (" + std::to_string(bindings.list.size()) + ")");
   return "";
 }
@@ -82,14 +278,34 @@ void Controls::restart_hid() {
 
 std::string Controls::record(const std::filesystem::path& path) { return log_.open(path); }
 
+controllers::PresetLibrary* Controls::on_shelf(std::string_view style) {
+  for (controllers::PresetLibrary& library : *shelf_)
+    if (library.style() == style) return &library;
+  return nullptr;
+}
+
 std::string Controls::open_presets(const std::filesystem::path& folder, const std::string& style) {
   style_ = style;
-  return presets_.open(folder, style, params_);
+  controllers::PresetLibrary library;
+  std::string error = library.open(folder, style, params_);
+  if (shelf_->front().folder() != folder) shelf_->clear();  // another folder: the styles read are of no use
+  if (controllers::PresetLibrary* known = on_shelf(style)) *known = std::move(library);
+  else shelf_->push_back(std::move(library));
+  presets_ = on_shelf(style);
+  ++presets_generation_;
+  if (watch_) watch_->seed_presets(std::make_unique<PresetShelf>(*shelf_), presets_generation_);
+  return error;
 }
 
 void Controls::set_style(const std::string& style) {
   if (style == style_) return;
-  if (std::string error = open_presets(presets_.folder(), style); !error.empty()) live::log_error(error);
+  if (controllers::PresetLibrary* library = on_shelf(style)) {  // read already (live: by the watcher)
+    style_ = style;
+    presets_ = library;
+    return;
+  }
+  const std::filesystem::path folder = presets_->folder();
+  if (std::string error = open_presets(folder, style); !error.empty()) live::log_error(error);
 }
 
 void Controls::style_switched(double t, const std::string& style, std::int64_t cause) {
@@ -102,15 +318,15 @@ void Controls::style_switched(double t, const std::string& style, std::int64_t c
 }
 
 std::string Controls::recall_preset(std::string_view name, double fade_seconds, std::int64_t now_ns, std::int64_t cause) {
-  const controllers::Preset* preset = presets_.find(name);
+  const controllers::Preset* preset = presets_->find(name);
   if (!preset) {
     // Keys and pads may name a preset by its place in the list: "#1" is the first.
     if (name.size() > 1 && name[0] == '#' && name.find_first_not_of("0123456789", 1) == std::string_view::npos &&
         name.size() < 6)
-      preset = presets_.at(static_cast<std::size_t>(std::stoi(std::string(name.substr(1)))) - 1);
+      preset = presets_->at(static_cast<std::size_t>(std::stoi(std::string(name.substr(1)))) - 1);
   }
   if (!preset) {
-    preset_message_ = "no preset \"" + std::string(name) + "\" for " + style_ + " in " + presets_.folder().string();
+    preset_message_ = "no preset \"" + std::string(name) + "\" for " + style_ + " in " + presets_->folder().string();
     return preset_message_;
   }
   const double seconds = fade_seconds >= 0.0 ? fade_seconds : preset->fade_seconds;
@@ -123,11 +339,13 @@ std::string Controls::recall_preset(std::string_view name, double fade_seconds, 
 }
 
 std::string Controls::save_preset(const std::string& name) {
-  if (std::string error = presets_.save(name, params_, 0.0); !error.empty()) {
+  if (std::string error = presets_->save(name, params_, 0.0); !error.empty()) {
     preset_message_ = error;
     return error;
   }
-  preset_message_ = "saved preset " + name + " in " + presets_.folder().string();
+  ++presets_generation_;  // a copy the watcher made before the save would lose it
+  if (watch_) watch_->seed_presets(std::make_unique<PresetShelf>(*shelf_), presets_generation_);
+  preset_message_ = "saved preset " + name + " in " + presets_->folder().string();
   live::log_info(preset_message_);
   return "";
 }
@@ -237,28 +455,35 @@ void Controls::presented(double t, std::int64_t now_ns) {
 }
 
 void Controls::poll_files(double t) {
-  if (watch_bindings_) {
-    std::error_code ec;
-    const auto stamp = std::filesystem::last_write_time(bindings_path_, ec);
-    if (!ec && stamp != bindings_stamp_) {
-      bindings_stamp_ = stamp;
-      controllers::Bindings bindings;
-      std::string error = controllers::load_bindings(bindings_path_, bindings);
-      if (error.empty()) error = router_.set_bindings(bindings);
-      if (!error.empty()) {
-        if (error != last_bindings_error_) live::log_error(error + " (the last good bindings stay in force)");
-        last_bindings_error_ = error;
-      } else {
-        last_bindings_error_.clear();
-        restart_hid();
-        live::log_info("bindings reloaded: " + bindings_path_.string());
-        log_.bindings(t, "reload", bindings_path_.string());
+  if (!watch_) {
+    watch_ = std::make_unique<FileWatch>(params_);
+    watch_->seed_presets(std::make_unique<PresetShelf>(*shelf_), presets_generation_);
+    if (watch_bindings_) watch_->seed_bindings(bindings_path_, bindings_stamp_);
+    watch_->start();
+  }
+  std::unique_ptr<PresetShelf> presets;
+  std::unique_ptr<controllers::Bindings> bindings;
+  std::uint64_t generation = 0;
+  if (watch_->take(presets, generation, bindings)) {
+    if (presets && generation == presets_generation_) {
+      presets.swap(shelf_);  // the old shelf goes back
+      presets_ = on_shelf(style_);
+      if (!presets_) {  // (the watcher keeps every library it was given: not reached)
+        presets.swap(shelf_);
+        presets_ = on_shelf(style_);
       }
     }
+    if (bindings) {
+      if (std::string error = router_.set_bindings(*bindings); !error.empty()) {
+        live::log_error(bindings_path_.string() + ": " + error + " (those bindings are left out)");
+      } else {
+        live::log_info("bindings reloaded: " + bindings_path_.string());
+      }
+      restart_hid();
+      log_.bindings(t, "reload", bindings_path_.string());
+    }
+    watch_->retire(std::move(presets), std::move(bindings));
   }
-  // Presets edited or added on disk (a malformed one is said once; its last good version stays).
-  if (!presets_.folder().empty())
-    if (std::string error = presets_.reload(params_); !error.empty()) live::log_error(error);
   controllers::Binding learned;
   if (router_.take_learned(learned)) {
     log_.bindings(t, "learned", learned.param);
@@ -267,10 +492,13 @@ void Controls::poll_files(double t) {
         live::log_error(error);
       std::error_code ec;
       bindings_stamp_ = std::filesystem::last_write_time(bindings_path_, ec);
+      if (watch_bindings_) watch_->seed_bindings(bindings_path_, bindings_stamp_);  // not a change to reload
     }
   }
   log_.flush();
 }
+
+std::uint64_t Controls::file_looks() const { return watch_ ? watch_->looks() : 0; }
 
 Controls::Latency Controls::latency() const {
   Latency l;
@@ -284,6 +512,7 @@ Controls::Latency Controls::latency() const {
 }
 
 void Controls::finish() {
+  if (watch_) watch_->stop();
   if (osc_) osc_->stop();
   if (midi_) midi_->stop();
   hid_.reset();

@@ -225,8 +225,86 @@ TEST(PresetRecall, APresetAddedOnDiskIsListedAtTheNextLook) {
   controls.open_presets(folder.path(), "mosaic");
   EXPECT_TRUE(controls.presets().names().empty());
   write(folder.path() / "new.toml", "style = \"mosaic\"\n[params]\n\"mosaic.zoom\" = 1.5\n");
-  controls.poll_files(0.0);
+  // The watcher (started by the first poll) reads it on its own thread; a later poll puts it in force.
+  const auto deadline = std::chrono::steady_clock::now() + 60s;  // a stall, not a timing
+  while (controls.presets().names().empty() && std::chrono::steady_clock::now() < deadline) {
+    controls.poll_files(0.0);
+    std::this_thread::sleep_for(5ms);
+  }
   EXPECT_EQ(controls.presets().names(), std::vector<std::string>{"new"});
+}
+
+// Live: a preset written while the show runs is read by the watcher and
+// listed at a frame boundary, and recalled from the frame after.
+TEST(PresetRecall, APresetWrittenDuringALiveRunCanBeRecalled) {
+  test::TempFolder folder("live-added");
+  app::SessionOptions o;
+  o.input = "synth:ball";
+  o.window = false;
+  o.osc_port = -1;
+  o.presets_folder = folder.path().string();
+  o.frames = 1500;  // a minute at most: a stalled machine, not a timing
+  app::Controls* controls = nullptr;
+  std::int64_t listed_at = -1;
+  std::string message;
+  const app::SessionResult result = app::run_live(
+      o,
+      [&](app::FrameReport& r) {
+        if (r.k == 3) write(folder.path() / "late.toml", "style = \"mosaic\"\n[params]\n\"mosaic.zoom\" = 1.75\n");
+        if (listed_at < 0 && controls->presets().find("late")) {
+          listed_at = r.k;
+          controls->act(ActionKind::preset, -1.0, "late");
+        } else if (listed_at >= 0) {
+          message = controls->preset_message();
+          r.quit = true;
+        }
+      },
+      [&](app::Controls& c) { controls = &c; });
+  ASSERT_EQ(result.exit_code, 0) << result.error;
+  EXPECT_GT(listed_at, 3) << "listed after it was written";
+  EXPECT_EQ(message, "preset late (0.0 s)");
+}
+
+// Live, the watcher reads every style's presets: a style switch lists them
+// without reading a file on the frame loop.
+TEST(PresetRecall, AStyleSwitchFindsItsPresetsReadByTheWatcher) {
+  test::TempFolder folder("switch");
+  write(folder.path() / "calm.toml", kCalm);
+  write(folder.path() / "cells.toml", "style = \"voronoi\"\n[params]\n");
+  MosaicParams m;
+  app::Controls controls(m.params);
+  controls.open_presets(folder.path(), "mosaic");
+  controls.poll_files(0.0);  // starts the watcher
+  const std::uint64_t looks = controls.file_looks();
+  const auto deadline = std::chrono::steady_clock::now() + 60s;  // a stall, not a timing
+  while (controls.file_looks() < looks + 2 && std::chrono::steady_clock::now() < deadline) std::this_thread::sleep_for(5ms);
+  controls.poll_files(0.0);
+  std::filesystem::remove(folder.path() / "cells.toml");
+  controls.set_style("voronoi");
+  EXPECT_EQ(controls.presets().names(), std::vector<std::string>{"cells"}) << "read by the watcher, not now";
+  controls.set_style("mosaic");
+  EXPECT_EQ(controls.presets().names(), std::vector<std::string>{"calm"});
+}
+
+// Files of other styles and malformed ones are read once, not at every look:
+// a look with nothing changed on disk changes nothing.
+TEST(PresetLibrary, ALookWithNothingChangedReadsNothingAgain) {
+  MosaicParams m;
+  test::TempFolder folder("unchanged");
+  write(folder.path() / "calm.toml", kCalm);
+  write(folder.path() / "broken.toml", "style = \"mosaic\"\n[params\n");
+  write(folder.path() / "theirs.toml", "style = \"voronoi\"\n[params]\n");
+  PresetLibrary library;
+  EXPECT_NE(library.open(folder.path(), "mosaic", m.params), "");
+  const std::uint64_t version = library.version();
+  EXPECT_EQ(library.reload(m.params), "") << "said once";
+  EXPECT_EQ(library.version(), version);
+  const auto stamp = std::filesystem::last_write_time(folder.path() / "theirs.toml");
+  write(folder.path() / "theirs.toml", "style = \"mosaic\"\n[params]\n\"mosaic.zoom\" = 1.25\n");
+  std::filesystem::last_write_time(folder.path() / "theirs.toml", stamp + 1s);  // whatever the file system's resolution
+  EXPECT_EQ(library.reload(m.params), "");
+  EXPECT_NE(library.version(), version) << "another style's file that became this style's";
+  EXPECT_EQ(library.names(), (std::vector<std::string>{"calm", "theirs"}));
 }
 
 TEST(PresetRecall, KeysRecallByPlaceAndUnknownNamesAreSaid) {
