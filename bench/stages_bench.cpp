@@ -137,6 +137,59 @@ void BM_AnalyseFrame(benchmark::State& state) {
 }
 BENCHMARK(BM_AnalyseFrame)->Args({0, 0})->Args({1, 0})->Args({0, 1})->Args({1, 1})->Unit(benchmark::kMillisecond);
 
+// The analysis a render does for one style: its own needs at the render's
+// 320 analysis rows of the 640x480 street clip, frame after frame (flow
+// seeded), on one thread. Argument: the style's place in the catalogue.
+// Counters: the median of each part in ms.
+void BM_AnalyseFrameForStyle(benchmark::State& state) {
+  const live::StyleEntry& entry = live::style_catalog()[static_cast<std::size_t>(state.range(0))];
+  state.SetLabel(std::string(entry.name));
+  const std::string input = std::string(CUBISM_RECORDINGS_DIR) + "/street-640x480.mp4";
+  std::string error;
+  auto source = capture::make_source(input, {}, error);
+  if (!source || !source->open().empty()) {
+    state.SkipWithError(("cannot open " + input).c_str());
+    return;
+  }
+  std::vector<capture::Frame> frames;
+  for (int k = 0; k < 48; ++k) {
+    capture::NextResult next = source->next(std::chrono::milliseconds(1000));
+    if (next.status != capture::NextStatus::frame) break;
+    frames.push_back(std::move(next.frame));
+  }
+  live::ParamSet params;
+  const std::unique_ptr<live::Style> style = entry.make(1);
+  style->declare(params);
+  const live::AnalysisParamIds ids = live::declare_analysis_params(params);
+  live::ParamSnapshot snapshot;
+  params.snapshot(snapshot);
+  const live::AnalysisNeeds needs = style->needs(snapshot).analysis;
+  const live::AnalysisSettings settings = ids.read(snapshot);
+  const int threads = cv::getNumThreads();
+  cv::setNumThreads(1);
+  live::FrameAnalyser analyser;
+  std::array<live::FrameAnalysis, 2> analyses;
+  std::vector<std::uint32_t> sums;
+  live::StageTimes times;
+  std::size_t k = 0;
+  for (; k < 3; ++k)  // warm-up, untimed
+    analyser.analyse(frames[k], needs, settings, k > 0 ? &analyses[(k + 1) % 2] : nullptr, analyses[k % 2], sums);
+  for (auto _ : state) {
+    live::FrameAnalysis& out = analyses[k % 2];
+    const live::FrameAnalysis* previous = k % frames.size() != 0 ? &analyses[(k + 1) % 2] : nullptr;
+    const auto start = std::chrono::steady_clock::now();
+    analyser.analyse(frames[k % frames.size()], needs, settings, previous, out, sums, &times);
+    times.record(live::Stage::analysis, std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count());
+    ++k;
+  }
+  cv::setNumThreads(threads);
+  for (live::Stage stage : {live::Stage::analysis, live::Stage::flow, live::Stage::gradient, live::Stage::importance,
+                            live::Stage::lowpass})
+    state.counters[std::string(live::kStageNames[static_cast<std::size_t>(stage)]) + "_ms"] =
+        times.summary(stage).median_ms;
+}
+BENCHMARK(BM_AnalyseFrameForStyle)->DenseRange(0, static_cast<int>(cubism::live::style_catalog().size()) - 1)->Unit(benchmark::kMillisecond);
+
 // Voronoi seed selection for one new frame (the style's ingest: strata from
 // the summed-area table, a seed in each, its colour, the index), 640x480
 // input analysed at 320 rows, `voronoi.seeds` = range(0). The paper took
