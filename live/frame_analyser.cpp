@@ -44,10 +44,19 @@ class PartTimer {
 
 struct FrameAnalyser::Scratch {
   cv::Ptr<cv::DISOpticalFlow> dis[3];
-  cv::Mat colour_small, colour_float, colour_square, mean, mean_square;
-  cv::Mat gx, gy, xx, yy, xy, bx, by, doubled_angle, xx_small, xy_small, curvature_small;
-  cv::Mat landing, backward_at_landing;
-  cv::Mat before_small, now_small, forward_small, backward_small, valid_small;
+  cv::Mat colour_small, grey_full, colour_float, mean, mean_square;
+  cv::Mat gx, gy, gx_small, gy_small, xx, yy, xy, bx, by, doubled_angle, curvature_small;
+  // At the flow's size: the luma of this frame and the last (alternating),
+  // the last flows (the next pair's seeds, computed in place) and the mask.
+  cv::Mat grey_small[2], forward_small, backward_small, valid_small;
+  int level_parity = 0;  // which grey_small this frame writes
+  // What the images above hold of the analysis written last (last_out, at flow size last_small).
+  struct Kept {
+    bool grey_small = false, forward_small = false, backward_small = false;
+  };
+  const FrameAnalysis* last_out = nullptr;
+  cv::Size last_small;
+  Kept kept;
   cv::Mat lowpass_now, colour_half, colour_half_float, lowpass_half;
 };
 
@@ -101,38 +110,71 @@ AnalysisParamIds find_analysis_params(const ParamSet& params) {
   return ids;
 }
 
-// DIS both ways between `before` and `now` (forward and backward hold their
-// seeds on entry), then the forward-backward consistency of the forward flow:
-// forward at p, then backward where it lands, comes back near p (fetched at
-// p + f(p) by one remap), and it lands inside the frame.
-void FrameAnalyser::flow_pair(cv::DISOpticalFlow& dis, const cv::Mat& before, const cv::Mat& now, cv::Mat& forward,
-                              cv::Mat& backward, cv::Mat& valid) {
-  Scratch& s = *scratch_;
-  dis.calc(before, now, forward);
-  dis.calc(now, before, backward);
-  const int w = before.cols, h = before.rows;
-  valid.create(h, w, CV_8UC1);
-  s.landing.create(h, w, CV_32FC2);
-  for (int y = 0; y < h; ++y) {
-    const auto* f = forward.ptr<cv::Vec2f>(y);
-    auto* q = s.landing.ptr<cv::Vec2f>(y);
-    for (int x = 0; x < w; ++x) q[x] = cv::Vec2f(static_cast<float>(x) + f[x][0], static_cast<float>(y) + f[x][1]);
+namespace {
+
+// Whether the analysis makes the luma image (every field computed from it).
+bool reads_grey(const AnalysisNeeds& needs) {
+  return needs.flow_forward || needs.flow_backward || needs.gradient || needs.curvature;
+}
+
+// Analysis rows per flow row: the flow (and curvature) is computed at a
+// whole fraction of the analysis size, at most analysis.flow_height rows.
+int flow_divisor(int height, const AnalysisSettings& settings) {
+  return std::max(1, (height + settings.flow_height - 1) / std::max(1, settings.flow_height));
+}
+
+cv::Size flow_size(int width, int height, int divisor) {
+  if (divisor == 1) return {width, height};
+  const double fraction = 1.0 / divisor;
+  return {std::max(8, static_cast<int>(width * fraction + 0.5)), std::max(8, static_cast<int>(height * fraction + 0.5))};
+}
+
+// The luma at the flow's size: at half size the next level of a Gaussian
+// pyramid (a 5x5 binomial blur, then every other pixel: cheaper than an
+// area average and no less smooth), otherwise the area average.
+void shrink_grey(const cv::Mat& grey, cv::Size size, cv::Mat& out) {
+  if (size == cv::Size((grey.cols + 1) / 2, (grey.rows + 1) / 2)) {
+    cv::pyrDown(grey, out, size);
+  } else {
+    cv::resize(grey, out, size, 0, 0, cv::INTER_AREA);
   }
-  cv::remap(backward, s.backward_at_landing, s.landing, cv::noArray(), cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+}
+
+// A flow field at analysis size brought to the flow's size, in its pixels (`down` of them per analysis pixel).
+void shrink_flow(const std::vector<glm::vec2>& flow, int width, int height, cv::Size size, double down, cv::Mat& out) {
+  const cv::Mat full(height, width, CV_32FC2, const_cast<glm::vec2*>(flow.data()));
+  cv::resize(full, out, size, 0, 0, cv::INTER_AREA);
+  out *= down;
+}
+
+// The flow's consistency mask on `forward`'s grid: forward at p, then the
+// backward flow where it lands (bilinear, clamped to the frame), comes back
+// near p, and it lands inside the frame.
+void consistency(const cv::Mat& forward, const cv::Mat& backward, cv::Mat& valid) {
+  const int w = forward.cols, h = forward.rows;
+  valid.create(h, w, CV_8UC1);
   const float right = static_cast<float>(w - 1), bottom = static_cast<float>(h - 1);
   for (int y = 0; y < h; ++y) {
     const auto* f = forward.ptr<cv::Vec2f>(y);
-    const auto* q = s.landing.ptr<cv::Vec2f>(y);
-    const auto* b = s.backward_at_landing.ptr<cv::Vec2f>(y);
     std::uint8_t* ok = valid.ptr<std::uint8_t>(y);
     for (int x = 0; x < w; ++x) {
-      const bool inside = q[x][0] >= 0.0f && q[x][1] >= 0.0f && q[x][0] <= right && q[x][1] <= bottom;
-      const float sx = f[x][0] + b[x][0], sy = f[x][1] + b[x][1];
-      const float ff = f[x][0] * f[x][0] + f[x][1] * f[x][1], bb = b[x][0] * b[x][0] + b[x][1] * b[x][1];
+      const float qx = static_cast<float>(x) + f[x][0], qy = static_cast<float>(y) + f[x][1];
+      const bool inside = qx >= 0.0f && qy >= 0.0f && qx <= right && qy <= bottom;
+      const float cx = std::clamp(qx, 0.0f, right), cy = std::clamp(qy, 0.0f, bottom);
+      const int x0 = std::min(static_cast<int>(cx), std::max(0, w - 2)), y0 = std::min(static_cast<int>(cy), std::max(0, h - 2));
+      const int x1 = std::min(x0 + 1, w - 1), y1 = std::min(y0 + 1, h - 1);
+      const float fx = cx - static_cast<float>(x0), fy = cy - static_cast<float>(y0);
+      const cv::Vec2f* top = backward.ptr<cv::Vec2f>(y0);
+      const cv::Vec2f* low = backward.ptr<cv::Vec2f>(y1);
+      const cv::Vec2f b = (top[x0] * (1.0f - fx) + top[x1] * fx) * (1.0f - fy) + (low[x0] * (1.0f - fx) + low[x1] * fx) * fy;
+      const float sx = f[x][0] + b[0], sy = f[x][1] + b[1];
+      const float ff = f[x][0] * f[x][0] + f[x][1] * f[x][1], bb = b[0] * b[0] + b[1] * b[1];
       ok[x] = inside && sx * sx + sy * sy <= 0.01f * (ff + bb) + 0.5f ? 1 : 0;
     }
   }
 }
+
+}  // namespace
 
 FrameAnalyser::FrameAnalyser() : scratch_(std::make_unique<Scratch>()) {}
 FrameAnalyser::~FrameAnalyser() = default;
@@ -146,173 +188,250 @@ void FrameAnalyser::analyse(const capture::Frame& frame, const AnalysisNeeds& ne
   out.width = std::max(1, static_cast<int>(px.width * scale + 0.5));
   out.height = std::max(1, static_cast<int>(px.height * scale + 0.5));
   out.scale = static_cast<float>(out.width) / static_cast<float>(std::max(1, px.width));
-  out.computed = needs;
-  if (!needs.any()) return;  // a style that reads no analysis costs none
+  AnalysisNeeds wanted = needs;
+  if (wanted.flow_valid) wanted.flow_forward = wanted.flow_backward = true;  // the mask compares the two
+  out.computed = wanted;
+  out.mean_colour = glm::vec3(0.0f);
   const int w = out.width, h = out.height;
+  const int divisor = flow_divisor(h, settings);
+  const cv::Size small = flow_size(w, h, divisor);
+  // What this analyser kept of `previous` (its flow-size luma and flows),
+  // if `previous` is what it wrote last; then `out` is what it wrote last.
+  const bool continues = previous && previous == s.last_out && s.last_small == small;
+  Scratch::Kept kept = continues ? s.kept : Scratch::Kept{};
+  s.last_out = &out;
+  s.last_small = small;
+  s.kept = {};
+  if (!wanted.any()) return;  // a style that reads no analysis costs none
   const cv::Mat rgb(px.height, px.width, CV_8UC3, const_cast<std::uint8_t*>(px.rgb.data()));
   const bool sized = previous && previous->width == w && previous->height == h;
+  const bool full_size = w == px.width && h == px.height;
 
-  // Luma and colour at analysis resolution (8-bit; each part converts what it needs).
-  cv::Mat grey = view(out.grey, w, h, CV_8UC1);
-  if (w != px.width || h != px.height) {
-    cv::resize(rgb, s.colour_small, cv::Size(w, h), 0, 0, cv::INTER_AREA);
-  } else {
-    rgb.copyTo(s.colour_small);
+  // Colour and luma at analysis resolution, each only if a part reads it
+  // (8-bit; each part converts what it needs). At the input's size the
+  // colour is the frame itself, not a copy.
+  const bool wants_colour = wanted.importance || wanted.colour_sums || wanted.lowpass;
+  cv::Mat colour;
+  if (wants_colour) {
+    if (full_size) {
+      colour = rgb;
+    } else {
+      cv::resize(rgb, s.colour_small, cv::Size(w, h), 0, 0, cv::INTER_AREA);
+      colour = s.colour_small;
+    }
+    const cv::Scalar mean = cv::mean(colour);
+    out.mean_colour = glm::vec3(mean[0], mean[1], mean[2]);
   }
-  cv::cvtColor(s.colour_small, grey, cv::COLOR_RGB2GRAY);
-  const cv::Scalar mean = cv::mean(s.colour_small);
-  out.mean_colour = glm::vec3(mean[0], mean[1], mean[2]);
+  cv::Mat grey;
+  if (reads_grey(wanted)) {
+    grey = view(out.grey, w, h, CV_8UC1);
+    if (wants_colour || full_size) {
+      cv::cvtColor(wants_colour ? colour : rgb, grey, cv::COLOR_RGB2GRAY);
+    } else {
+      // Luma first, then one channel to average down (within 1 of the luma of the averaged colour).
+      cv::cvtColor(rgb, s.grey_full, cv::COLOR_RGB2GRAY);
+      cv::resize(s.grey_full, grey, cv::Size(w, h), 0, 0, cv::INTER_AREA);
+    }
+  }
+  // The luma at the flow's size, shared by the flow and the curvature; the
+  // previous frame's is kept, not made again.
+  const int now_level = s.level_parity;
+  cv::Mat now_small;
+  auto make_now_small = [&] {
+    if (!now_small.empty()) return;
+    if (divisor == 1) {
+      now_small = grey;
+    } else {
+      shrink_grey(grey, small, s.grey_small[now_level]);
+      now_small = s.grey_small[now_level];
+      s.kept.grey_small = true;
+      s.level_parity = 1 - now_level;
+    }
+  };
 
-  if (needs.flow) {
+  if (wanted.flow_forward || wanted.flow_backward) {
     PartTimer timer(times, Stage::flow);
-    cv::Mat forward = view(out.flow_forward, w, h, CV_32FC2);
-    cv::Mat backward = view(out.flow_backward, w, h, CV_32FC2);
-    cv::Mat valid = view(out.flow_valid, w, h, CV_8UC1);
-    const bool has_previous = sized && previous->computed.flow && !previous->grey.empty();
+    cv::Mat forward = wanted.flow_forward ? view(out.flow_forward, w, h, CV_32FC2) : cv::Mat();
+    cv::Mat backward = wanted.flow_backward ? view(out.flow_backward, w, h, CV_32FC2) : cv::Mat();
+    cv::Mat valid = wanted.flow_valid ? view(out.flow_valid, w, h, CV_8UC1) : cv::Mat();
+    const bool has_previous = sized && reads_grey(previous->computed) && !previous->grey.empty();
+    make_now_small();
     if (!has_previous) {
-      forward.setTo(cv::Scalar::all(0));
-      backward.setTo(cv::Scalar::all(0));
-      valid.setTo(cv::Scalar::all(0));
+      // The first frame of a stream: no motion yet.
+      for (cv::Mat* field : {&forward, &backward, &valid})
+        if (!field->empty()) field->setTo(cv::Scalar::all(0));
+      if (divisor != 1) {
+        for (cv::Mat* seed : {&s.forward_small, &s.backward_small}) {
+          seed->create(small, CV_32FC2);
+          seed->setTo(cv::Scalar::all(0));
+        }
+        s.kept.forward_small = wanted.flow_forward;
+        s.kept.backward_small = wanted.flow_backward;
+      }
     } else {
       const int preset = std::clamp(settings.flow_preset, 0, 2);
       if (!s.dis[preset]) s.dis[preset] = cv::DISOpticalFlow::create(kDisPresets[preset]);
       cv::DISOpticalFlow& dis = *s.dis[preset];
       dis.setUseSpatialPropagation(true);
-      const cv::Mat before(h, w, CV_8UC1, const_cast<std::uint8_t*>(previous->grey.data()));
-      const cv::Mat previous_forward(h, w, CV_32FC2, const_cast<glm::vec2*>(previous->flow_forward.data()));
-      const cv::Mat previous_backward(h, w, CV_32FC2, const_cast<glm::vec2*>(previous->flow_backward.data()));
       // The flow is computed at most analysis.flow_height rows, at a whole
       // fraction of the analysis size (1/2, 1/3 ...), and scaled up: flow
       // fields are smooth, and DIS's cost grows faster than its area.
-      const int divisor = std::max(1, (h + settings.flow_height - 1) / std::max(1, settings.flow_height));
-      const double flow_scale = 1.0 / divisor;
+      // Each direction is seeded with the previous pair's (DIS takes a
+      // same-sized CV_32FC2 input as its start): at the flow's size the
+      // analyser keeps it from the previous frame; otherwise it is the
+      // previous frame's field (brought down to size).
+      cv::Mat before_small;
       if (divisor == 1) {
-        // Seeded with the previous pair's flow (DIS takes a same-sized CV_32FC2 input as its start).
-        previous_forward.copyTo(forward);
-        previous_backward.copyTo(backward);
-        flow_pair(dis, before, grey, forward, backward, valid);
+        before_small = cv::Mat(h, w, CV_8UC1, const_cast<std::uint8_t*>(previous->grey.data()));
+      } else if (kept.grey_small) {
+        before_small = s.grey_small[1 - now_level];
       } else {
-        const cv::Size small(std::max(8, static_cast<int>(w * flow_scale + 0.5)), std::max(8, static_cast<int>(h * flow_scale + 0.5)));
-        const double down = static_cast<double>(small.width) / w, up = 1.0 / down;
-        cv::resize(before, s.before_small, small, 0, 0, cv::INTER_AREA);
-        cv::resize(grey, s.now_small, small, 0, 0, cv::INTER_AREA);
-        cv::resize(previous_forward, s.forward_small, small, 0, 0, cv::INTER_AREA);
-        cv::resize(previous_backward, s.backward_small, small, 0, 0, cv::INTER_AREA);
-        s.forward_small *= down;
-        s.backward_small *= down;
-        flow_pair(dis, s.before_small, s.now_small, s.forward_small, s.backward_small, s.valid_small);
-        cv::resize(s.forward_small, forward, forward.size(), 0, 0, cv::INTER_LINEAR);
-        cv::resize(s.backward_small, backward, backward.size(), 0, 0, cv::INTER_LINEAR);
-        forward *= up;
-        backward *= up;
-        cv::resize(s.valid_small, valid, valid.size(), 0, 0, cv::INTER_NEAREST);
+        const cv::Mat before(h, w, CV_8UC1, const_cast<std::uint8_t*>(previous->grey.data()));
+        shrink_grey(before, small, s.grey_small[1 - now_level]);
+        before_small = s.grey_small[1 - now_level];
       }
-    }
-  }
-
-  if (needs.gradient) {
-    PartTimer timer(times, Stage::gradient);
-    cv::Sobel(grey, s.gx, CV_32F, 1, 0, 3);
-    cv::Sobel(grey, s.gy, CV_32F, 0, 1, 3);
-    cv::Mat magnitude = view(out.magnitude, w, h, CV_32FC1);
-    cv::Mat orientation = view(out.orientation, w, h, CV_32FC1);
-    cv::magnitude(s.gx, s.gy, magnitude);
-    // Orientation: along the edge, the gradient's angle turned a quarter, folded into [0, pi).
-    cv::phase(s.gx, s.gy, orientation);  // [0, 2 pi), vectorised (about 0.3 degrees)
-    constexpr float kPi = static_cast<float>(M_PI);
-    for (int y = 0; y < h; ++y) {
-      float* o = orientation.ptr<float>(y);
-      for (int x = 0; x < w; ++x) {
-        float angle = o[x] + 0.5f * kPi;
-        angle -= angle >= kPi ? kPi : 0.0f;
-        angle -= angle >= kPi ? kPi : 0.0f;
-        o[x] = angle;
-      }
-    }
-    // Curvature: the doubled-angle structure vector (gx^2 - gy^2, 2 gx gy),
-    // smoothed over 5x5, gives a stable direction; its change one pixel along
-    // the edge either way, halved, is the change of orientation per pixel.
-    cv::multiply(s.gx, s.gx, s.xx);
-    cv::multiply(s.gy, s.gy, s.yy);
-    cv::multiply(s.gx, s.gy, s.xy, 2.0);
-    cv::subtract(s.xx, s.yy, s.xx);
-    // Curvature comes from a 5x5-smoothed field: above analysis.flow_height
-    // rows it is computed at the flow's whole fraction of the size (the
-    // smoothing shrinks with it) and scaled up, values per analysis pixel.
-    const int divisor = std::max(1, (h + settings.flow_height - 1) / std::max(1, settings.flow_height));
-    int cw = w, ch = h;
-    if (divisor == 1) {
-      cv::blur(s.xx, s.bx, cv::Size(5, 5));
-      cv::blur(s.xy, s.by, cv::Size(5, 5));
-    } else {
-      cw = std::max(8, w / divisor);
-      ch = std::max(8, h / divisor);
-      cv::resize(s.xx, s.xx_small, cv::Size(cw, ch), 0, 0, cv::INTER_AREA);
-      cv::resize(s.xy, s.xy_small, cv::Size(cw, ch), 0, 0, cv::INTER_AREA);
-      const int k = std::max(3, (5 / divisor) | 1);
-      cv::blur(s.xx_small, s.bx, cv::Size(k, k));
-      cv::blur(s.xy_small, s.by, cv::Size(k, k));
-    }
-    cv::phase(s.bx, s.by, s.doubled_angle);  // twice the smoothed gradient angle, [0, 2 pi)
-    cv::Mat curvature = view(out.curvature, w, h, CV_32FC1);
-    cv::Mat curvature_at = divisor == 1 ? curvature : (s.curvature_small.create(ch, cw, CV_32FC1), s.curvature_small);
-    // The edge tangent, quantised to one of four neighbour directions (its
-    // sign does not matter: both sides are read), from the doubled angle a:
-    // tangent = a / 2 + pi / 2, modulo pi.
-    static constexpr int kStep[4][2] = {{1, 0}, {1, 1}, {0, 1}, {-1, 1}};
-    static constexpr float kStepLength[4] = {1.0f, static_cast<float>(M_SQRT2), 1.0f, static_cast<float>(M_SQRT2)};
-    constexpr float kSector = 4.0f / kPi;  // quarter-pi sectors per radian
-    const float per_pixel = 1.0f / static_cast<float>(divisor);
-    for (int y = 0; y < ch; ++y) {
-      const float* bx = s.bx.ptr<float>(y);
-      const float* by = s.by.ptr<float>(y);
-      const float* a = s.doubled_angle.ptr<float>(y);
-      float* k = curvature_at.ptr<float>(y);
-      for (int x = 0; x < cw; ++x) {
-        if (bx[x] * bx[x] + by[x] * by[x] <= 1e-12f) {  // flat: no direction
-          k[x] = 0.0f;
-          continue;
+      const double down = static_cast<double>(small.width) / w, up = 1.0 / down;
+      auto direction = [&](bool wanted_here, bool computed_before, bool kept_small, const std::vector<glm::vec2>& previous_field,
+                           cv::Mat& field, cv::Mat& work, const cv::Mat& from, const cv::Mat& to) {
+        if (!wanted_here) return;
+        cv::Mat& flow = divisor == 1 ? field : work;
+        if (divisor == 1 || !kept_small) {
+          if (!computed_before) {
+            flow.create(small, CV_32FC2);
+            flow.setTo(cv::Scalar::all(0));
+          } else if (divisor == 1) {
+            cv::Mat(h, w, CV_32FC2, const_cast<glm::vec2*>(previous_field.data())).copyTo(flow);
+          } else {
+            shrink_flow(previous_field, w, h, small, down, flow);
+          }
         }
-        const int sector = static_cast<int>((0.5f * a[x] + 0.5f * kPi) * kSector + 0.5f) & 3;
-        const int dx = kStep[sector][0], dy = kStep[sector][1];
-        const int xa = std::clamp(x + dx, 0, cw - 1), ya = std::min(y + dy, ch - 1);
-        const int xb = std::clamp(x - dx, 0, cw - 1), yb = std::max(y - dy, 0);
-        float change = s.doubled_angle.ptr<float>(ya)[xa] - s.doubled_angle.ptr<float>(yb)[xb];
-        change -= change > kPi ? 2.0f * kPi : 0.0f;
-        change += change < -kPi ? 2.0f * kPi : 0.0f;
-        // Doubled angles: halve; over two steps of the step's length.
-        k[x] = std::abs(change) * 0.25f / kStepLength[sector] * per_pixel;
+        dis.calc(from, to, flow);
+      };
+      direction(wanted.flow_forward, previous->computed.flow_forward, kept.forward_small, previous->flow_forward, forward,
+                s.forward_small, before_small, now_small);
+      direction(wanted.flow_backward, previous->computed.flow_backward, kept.backward_small, previous->flow_backward,
+                backward, s.backward_small, now_small, before_small);
+      if (wanted.flow_valid) consistency(divisor == 1 ? forward : s.forward_small, divisor == 1 ? backward : s.backward_small,
+                                         divisor == 1 ? valid : s.valid_small);
+      if (divisor != 1) {
+        s.kept.forward_small = wanted.flow_forward;
+        s.kept.backward_small = wanted.flow_backward;
+        if (wanted.flow_forward) {
+          cv::resize(s.forward_small, forward, forward.size(), 0, 0, cv::INTER_LINEAR);
+          forward *= up;
+        }
+        if (wanted.flow_backward) {
+          cv::resize(s.backward_small, backward, backward.size(), 0, 0, cv::INTER_LINEAR);
+          backward *= up;
+        }
+        if (wanted.flow_valid) cv::resize(s.valid_small, valid, valid.size(), 0, 0, cv::INTER_NEAREST);
       }
     }
-    if (divisor != 1) cv::resize(s.curvature_small, curvature, curvature.size(), 0, 0, cv::INTER_LINEAR);
   }
 
-  if (needs.importance || needs.colour_sums) {
-    PartTimer timer(times, Stage::importance);
-    {
-      const int r = std::max(1, settings.variance_radius);
-      const cv::Size window(2 * r + 1, 2 * r + 1);
-      // var = E[c^2] - E[c]^2 over the window per channel, averaged over R,
-      // G, B; both box filters read the 8-bit colour (integer row sums).
-      cv::boxFilter(s.colour_small, s.mean, CV_32F, window, cv::Point(-1, -1), true, cv::BORDER_REFLECT);
-      cv::sqrBoxFilter(s.colour_small, s.mean_square, CV_32F, window, cv::Point(-1, -1), true, cv::BORDER_REFLECT);
-      cv::Mat variance = view(out.variance, w, h, CV_32FC1);
+  if (wanted.gradient || wanted.curvature) {
+    PartTimer timer(times, Stage::gradient);
+    constexpr float kPi = static_cast<float>(M_PI);
+    if (wanted.gradient || divisor == 1) {
+      cv::Sobel(grey, s.gx, CV_32F, 1, 0, 3);
+      cv::Sobel(grey, s.gy, CV_32F, 0, 1, 3);
+    }
+    if (wanted.gradient) {
+      cv::Mat magnitude = view(out.magnitude, w, h, CV_32FC1);
+      cv::Mat orientation = view(out.orientation, w, h, CV_32FC1);
+      cv::magnitude(s.gx, s.gy, magnitude);
+      // Orientation: along the edge, the gradient's angle turned a quarter, folded into [0, pi).
+      cv::phase(s.gx, s.gy, orientation);  // [0, 2 pi), vectorised (about 0.3 degrees)
       for (int y = 0; y < h; ++y) {
-        const auto* m = s.mean.ptr<cv::Vec3f>(y);
-        const auto* q = s.mean_square.ptr<cv::Vec3f>(y);
-        float* v = variance.ptr<float>(y);
-        for (int x = 0; x < w; ++x)
-          v[x] = std::max(0.0f, ((q[x][0] + q[x][1] + q[x][2]) -
-                                 (m[x][0] * m[x][0] + m[x][1] * m[x][1] + m[x][2] * m[x][2])) / 3.0f);
+        float* o = orientation.ptr<float>(y);
+        for (int x = 0; x < w; ++x) {
+          float angle = o[x] + 0.5f * kPi;
+          angle -= angle >= kPi ? kPi : 0.0f;
+          angle -= angle >= kPi ? kPi : 0.0f;
+          o[x] = angle;
+        }
       }
     }
-    // The summed-area values (its layer is added by the cube: Stage::sat).
+    if (wanted.curvature) {
+      // Curvature: the doubled-angle structure vector (gx^2 - gy^2, 2 gx gy),
+      // smoothed over 5x5, gives a stable direction; its change one pixel along
+      // the edge either way, halved, is the change of orientation per pixel.
+      // Above analysis.flow_height rows it is computed on the flow's level of
+      // the luma (the smoothing shrinks with it) and scaled up, values per
+      // analysis pixel.
+      const cv::Mat* gx = &s.gx;
+      const cv::Mat* gy = &s.gy;
+      if (divisor != 1) {
+        make_now_small();
+        cv::Sobel(now_small, s.gx_small, CV_32F, 1, 0, 3);
+        cv::Sobel(now_small, s.gy_small, CV_32F, 0, 1, 3);
+        gx = &s.gx_small;
+        gy = &s.gy_small;
+      }
+      cv::multiply(*gx, *gx, s.xx);
+      cv::multiply(*gy, *gy, s.yy);
+      cv::multiply(*gx, *gy, s.xy, 2.0);
+      cv::subtract(s.xx, s.yy, s.xx);
+      const int k = divisor == 1 ? 5 : std::max(3, (5 / divisor) | 1);
+      cv::blur(s.xx, s.bx, cv::Size(k, k));
+      cv::blur(s.xy, s.by, cv::Size(k, k));
+      const int cw = s.bx.cols, ch = s.bx.rows;
+      cv::phase(s.bx, s.by, s.doubled_angle);  // twice the smoothed gradient angle, [0, 2 pi)
+      cv::Mat curvature = view(out.curvature, w, h, CV_32FC1);
+      cv::Mat curvature_at = divisor == 1 ? curvature : (s.curvature_small.create(ch, cw, CV_32FC1), s.curvature_small);
+      // The edge tangent, quantised to one of four neighbour directions (its
+      // sign does not matter: both sides are read), from the doubled angle a:
+      // tangent = a / 2 + pi / 2, modulo pi.
+      static constexpr int kStep[4][2] = {{1, 0}, {1, 1}, {0, 1}, {-1, 1}};
+      static constexpr float kStepLength[4] = {1.0f, static_cast<float>(M_SQRT2), 1.0f, static_cast<float>(M_SQRT2)};
+      constexpr float kSector = 4.0f / kPi;  // quarter-pi sectors per radian
+      const float per_pixel = static_cast<float>(cw) / static_cast<float>(w);
+      for (int y = 0; y < ch; ++y) {
+        const float* bx = s.bx.ptr<float>(y);
+        const float* by = s.by.ptr<float>(y);
+        const float* a = s.doubled_angle.ptr<float>(y);
+        float* kv = curvature_at.ptr<float>(y);
+        for (int x = 0; x < cw; ++x) {
+          if (bx[x] * bx[x] + by[x] * by[x] <= 1e-12f) {  // flat: no direction
+            kv[x] = 0.0f;
+            continue;
+          }
+          const int sector = static_cast<int>((0.5f * a[x] + 0.5f * kPi) * kSector + 0.5f) & 3;
+          const int dx = kStep[sector][0], dy = kStep[sector][1];
+          const int xa = std::clamp(x + dx, 0, cw - 1), ya = std::min(y + dy, ch - 1);
+          const int xb = std::clamp(x - dx, 0, cw - 1), yb = std::max(y - dy, 0);
+          float change = s.doubled_angle.ptr<float>(ya)[xa] - s.doubled_angle.ptr<float>(yb)[xb];
+          change -= change > kPi ? 2.0f * kPi : 0.0f;
+          change += change < -kPi ? 2.0f * kPi : 0.0f;
+          // Doubled angles: halve; over two steps of the step's length.
+          kv[x] = std::abs(change) * 0.25f / kStepLength[sector] * per_pixel;
+        }
+      }
+      if (divisor != 1) cv::resize(s.curvature_small, curvature, curvature.size(), 0, 0, cv::INTER_LINEAR);
+    }
+  }
+
+  if (wanted.importance || wanted.colour_sums) {
+    PartTimer timer(times, Stage::importance);
+    const int r = std::max(1, settings.variance_radius);
+    const cv::Size window(2 * r + 1, 2 * r + 1);
+    // var = E[c^2] - E[c]^2 over the window per channel, averaged over R,
+    // G, B; both box filters read the 8-bit colour (integer row sums).
+    cv::boxFilter(colour, s.mean, CV_32F, window, cv::Point(-1, -1), true, cv::BORDER_REFLECT);
+    cv::sqrBoxFilter(colour, s.mean_square, CV_32F, window, cv::Point(-1, -1), true, cv::BORDER_REFLECT);
+    // The variance and, in the same pass, the summed-area values (variance,
+    // R, G, B; the cube adds their layer: Stage::sat).
+    cv::Mat variance = view(out.variance, w, h, CV_32FC1);
     sums.resize(static_cast<std::size_t>(w) * h * 4);
     for (int y = 0; y < h; ++y) {
-      const float* v = out.variance.data() + static_cast<std::size_t>(y) * w;
-      const auto* c = s.colour_small.ptr<cv::Vec3b>(y);
+      const auto* m = s.mean.ptr<cv::Vec3f>(y);
+      const auto* q = s.mean_square.ptr<cv::Vec3f>(y);
+      const auto* c = colour.ptr<cv::Vec3b>(y);
+      float* v = variance.ptr<float>(y);
       std::uint32_t* o = sums.data() + static_cast<std::size_t>(y) * w * 4;
       for (int x = 0; x < w; ++x) {
+        v[x] = std::max(0.0f, ((q[x][0] + q[x][1] + q[x][2]) -
+                               (m[x][0] * m[x][0] + m[x][1] * m[x][1] + m[x][2] * m[x][2])) / 3.0f);
         o[4 * x + 0] = static_cast<std::uint32_t>(std::min(v[x], 4.0e9f) + 0.5f);  // rounded, v >= 0
         o[4 * x + 1] = c[x][0];
         o[4 * x + 2] = c[x][1];
@@ -321,23 +440,23 @@ void FrameAnalyser::analyse(const capture::Frame& frame, const AnalysisNeeds& ne
     }
   }
 
-  if (needs.lowpass) {
+  if (wanted.lowpass) {
     PartTimer timer(times, Stage::lowpass);
     cv::Mat lowpass = view(out.lowpass, w, h, CV_32FC3);
     const int r = settings.lowpass_radius;
     if (r >= 4 && w >= 16 && h >= 16) {
       // Low-pass by definition: blurred at half size (half the radius) and scaled up, a quarter of the work.
-      cv::resize(s.colour_small, s.colour_half, cv::Size(w / 2, h / 2), 0, 0, cv::INTER_AREA);
+      cv::resize(colour, s.colour_half, cv::Size(w / 2, h / 2), 0, 0, cv::INTER_AREA);
       s.colour_half.convertTo(s.colour_half_float, CV_32FC3);
       const int half = r / 2;
       cv::GaussianBlur(s.colour_half_float, s.lowpass_half, cv::Size(2 * half + 1, 2 * half + 1), half / 2.0, 0,
                        cv::BORDER_REFLECT);
       cv::resize(s.lowpass_half, s.lowpass_now, cv::Size(w, h), 0, 0, cv::INTER_LINEAR);
     } else if (r > 0) {
-      s.colour_small.convertTo(s.colour_float, CV_32FC3);
+      colour.convertTo(s.colour_float, CV_32FC3);
       cv::GaussianBlur(s.colour_float, s.lowpass_now, cv::Size(2 * r + 1, 2 * r + 1), r / 2.0, 0, cv::BORDER_REFLECT);
     } else {
-      s.colour_small.convertTo(s.lowpass_now, CV_32FC3);
+      colour.convertTo(s.lowpass_now, CV_32FC3);
     }
     const double keep = std::clamp(settings.lowpass_temporal, 0.0, 0.95);
     if (keep > 0 && sized && previous->computed.lowpass) {

@@ -1,9 +1,10 @@
 // Per-frame analysis on the analysis thread (DESIGN.md section 4), at an
-// analysis resolution independent of the output: optical flow both ways
-// with DIS seeded by the previous flow and a forward-backward consistency
-// mask; orientation, gradient magnitude and curvature; local colour
-// variance (importance, kept raw); the summed-area layer of variance and
-// colour; a low-pass colour. Only what `needs` asks for is computed.
+// analysis resolution independent of the output: optical flow forward,
+// backward or both with DIS seeded by the previous flow, and their
+// forward-backward consistency mask; orientation and gradient magnitude;
+// curvature; local colour variance (importance, kept raw); the summed-area
+// layer of variance and colour; a low-pass colour. Only what `needs` asks
+// for is computed.
 #pragma once
 
 #include <cstdint>
@@ -50,17 +51,18 @@ class FrameAnalyser {
 
   // Fills `out` from `frame`, reusing out's buffers (no allocation once
   // sized). `previous` is frame n-1's analysis, or nullptr for the first
-  // frame. `sums` receives the frame's summed-area values (variance, R, G,
-  // B per analysis pixel) when needs.importance or needs.colour_sums.
-  // `times` (optional) records each part: flow, gradient, importance (with
-  // the summed-area values), lowpass; the cube's add_sums is the `sat` part.
+  // frame; when it is the analysis this analyser wrote last, what it kept of
+  // it (its luma and flows at the flow's size) is used instead of being made
+  // again from its fields. `sums` receives the frame's summed-area values
+  // (variance, R, G, B per analysis pixel) when needs.importance or
+  // needs.colour_sums. `times` (optional) records each part: flow, gradient
+  // (with curvature), importance (with the summed-area values), lowpass; the
+  // cube's add_sums is the `sat` part.
   void analyse(const capture::Frame& frame, const AnalysisNeeds& needs, const AnalysisSettings& settings,
                const FrameAnalysis* previous, FrameAnalysis& out, std::vector<std::uint32_t>& sums,
                StageTimes* times = nullptr);
 
  private:
-  void flow_pair(cv::DISOpticalFlow& dis, const cv::Mat& before, const cv::Mat& now, cv::Mat& forward,
-                 cv::Mat& backward, cv::Mat& valid);
   struct Scratch;  // OpenCV images and the DIS instances, reused frame to frame
   std::unique_ptr<Scratch> scratch_;
 };

@@ -77,8 +77,11 @@ glm::vec3 VideoCube::sample(float x, float y, double t) const {
 namespace cubism::live {
 
 AnalysisNeeds& AnalysisNeeds::operator|=(const AnalysisNeeds& other) {
-  flow |= other.flow;
+  flow_forward |= other.flow_forward;
+  flow_backward |= other.flow_backward;
+  flow_valid |= other.flow_valid;
   gradient |= other.gradient;
+  curvature |= other.curvature;
   importance |= other.importance;
   colour_sums |= other.colour_sums;
   lowpass |= other.lowpass;
@@ -86,8 +89,9 @@ AnalysisNeeds& AnalysisNeeds::operator|=(const AnalysisNeeds& other) {
 }
 
 bool AnalysisNeeds::covers(const AnalysisNeeds& wanted) const {
-  return (flow || !wanted.flow) && (gradient || !wanted.gradient) && (importance || !wanted.importance) &&
-         (colour_sums || !wanted.colour_sums) && (lowpass || !wanted.lowpass);
+  return (flow_forward || !wanted.flow_forward) && (flow_backward || !wanted.flow_backward) &&
+         (flow_valid || !wanted.flow_valid) && (gradient || !wanted.gradient) && (curvature || !wanted.curvature) &&
+         (importance || !wanted.importance) && (colour_sums || !wanted.colour_sums) && (lowpass || !wanted.lowpass);
 }
 
 namespace {

@@ -20,16 +20,21 @@ namespace cubism::live {
 // What the analysis computes for a frame: only what the active styles (and
 // overlays) ask for, so a style that reads none of it costs no analysis.
 struct AnalysisNeeds {
-  bool flow = false;         // optical flow both ways, and its consistency mask
-  bool gradient = false;     // orientation, gradient magnitude, curvature
-  bool importance = false;   // local colour variance and its summed-area table
-  bool colour_sums = false;  // the colour summed-area table
-  bool lowpass = false;      // low-pass colour
+  bool flow_forward = false;   // optical flow from frame n-1 to n
+  bool flow_backward = false;  // optical flow from frame n to n-1
+  bool flow_valid = false;     // the forward-backward consistency mask (computing it computes both directions)
+  bool gradient = false;       // orientation, gradient magnitude
+  bool curvature = false;      // change of orientation along the edges
+  bool importance = false;     // local colour variance and its summed-area table
+  bool colour_sums = false;    // the colour summed-area table
+  bool lowpass = false;        // low-pass colour
   AnalysisNeeds& operator|=(const AnalysisNeeds& other);
   // Whether every field `wanted` asks for is here (a slot analysed with these needs serves `wanted`).
   bool covers(const AnalysisNeeds& wanted) const;
-  bool any() const { return flow || gradient || importance || colour_sums || lowpass; }
-  static AnalysisNeeds all() { return {true, true, true, true, true}; }
+  bool any() const {
+    return flow_forward || flow_backward || flow_valid || gradient || curvature || importance || colour_sums || lowpass;
+  }
+  static AnalysisNeeds all() { return {true, true, true, true, true, true, true, true}; }
 };
 
 // Per-frame analysis, at analysis resolution (the input scaled to at most
@@ -41,7 +46,7 @@ struct FrameAnalysis {
   int height = 0;
   float scale = 1.0f;            // analysis pixels per input pixel
   AnalysisNeeds computed;        // which of the fields below hold this frame's values
-  std::vector<std::uint8_t> grey;      // luma 0..255
+  std::vector<std::uint8_t> grey;      // luma 0..255, when a field made from it is computed (flow, gradient, curvature)
   // Flow: forward from frame n-1 to n on n-1's grid, backward from n to n-1
   // on n's grid, in analysis pixels; zero for the first frame of a stream.
   std::vector<glm::vec2> flow_forward;
@@ -54,7 +59,7 @@ struct FrameAnalysis {
   std::vector<float> curvature;    // change of orientation along the edge, radians per pixel
   std::vector<float> variance;     // local colour variance, in (0..255)^2, averaged over R, G, B
   std::vector<glm::vec3> lowpass;  // low-pass colour 0..255
-  glm::vec3 mean_colour{0};        // 0..255
+  glm::vec3 mean_colour{0};        // 0..255, when a colour field is computed (importance, colour_sums, lowpass); else 0
 
   // Bilinear at analysis pixel coordinates (clamped to the frame).
   float sample(const std::vector<float>& field, float x, float y) const;

@@ -49,7 +49,7 @@ void AnalysisOverlay::upload(Field& field, int width, int height, GLenum interna
 
 void AnalysisOverlay::draw(const live::FrameAnalysis& a, OverlayMode mode, float opacity, RenderTarget& target) {
   const bool flow = mode == OverlayMode::flow_wheel || mode == OverlayMode::flow_arrows;
-  if (flow && (!a.computed.flow || a.flow_forward.empty())) return;
+  if (flow && (!a.computed.flow_forward || !a.computed.flow_valid || a.flow_forward.empty())) return;
   if (mode == OverlayMode::importance && (!a.computed.importance || a.variance.empty())) return;
   if (mode == OverlayMode::orientation && (!a.computed.gradient || a.orientation.empty())) return;
   const int w = a.width, h = a.height;

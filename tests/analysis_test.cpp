@@ -119,7 +119,7 @@ TEST(OpticalFlow, RecoversASubPixelTranslationAndMasksTheDisoccludedBorder) {
   std::array<live::FrameAnalysis, 2> a;
   std::vector<std::uint32_t> sums;
   live::AnalysisNeeds needs;
-  needs.flow = true;
+  needs.flow_forward = needs.flow_backward = needs.flow_valid = true;
   for (int n = 0; n < 4; ++n) {
     // Frame n shows the texture moved by n * (dx, dy): a point at p is at p + (dx, dy) next frame.
     const capture::Frame f = frame_of(shifted(source, dx * n, dy * n, W, H), n);
@@ -164,7 +164,7 @@ TEST(Orientation, IsAlongStraightEdgesAtEveryAngleAndTheyDoNotCurve) {
   live::FrameAnalysis a;
   std::vector<std::uint32_t> sums;
   live::AnalysisNeeds needs;
-  needs.gradient = true;
+  needs.gradient = needs.curvature = true;
   for (int degrees = 0; degrees < 180; degrees += 15) {
     const float theta = static_cast<float>(degrees * M_PI / 180.0);
     analyser.analyse(frame_of(edge(theta, 96)), needs, settings_at(96), nullptr, a, sums);
@@ -200,7 +200,7 @@ TEST(Curvature, OfACircleIsOneOverItsRadius) {
     live::FrameAnalysis a;
     std::vector<std::uint32_t> sums;
     live::AnalysisNeeds needs;
-    needs.gradient = true;
+    needs.curvature = true;
     analyser.analyse(frame_of(image), needs, settings_at(size), nullptr, a, sums);
     ASSERT_EQ(a.height, size);
     double total = 0;
@@ -327,7 +327,9 @@ class NeedsStyle final : public live::Style {
 TEST(AnalysisNeeds, OnlyWhatTheActiveStyleReadsIsComputed) {
   live::ParamSet params;
   live::declare_analysis_params(params);
-  NeedsStyle nothing({}), flow_only(live::AnalysisNeeds{true, false, false, false, false});
+  live::AnalysisNeeds flow_needs;
+  flow_needs.flow_forward = true;
+  NeedsStyle nothing({}), flow_only(flow_needs);
   live::Engine engine(test::open_source("synth:ball", false), {&nothing, &flow_only}, 0, params, {});
   engine.step_until(5);
   EXPECT_FALSE(engine.cube().analysis(5).computed.any());
@@ -338,7 +340,7 @@ TEST(AnalysisNeeds, OnlyWhatTheActiveStyleReadsIsComputed) {
   engine.switch_style_if_idle();
   engine.step_until(8);
   for (std::int64_t n = engine.cube().oldest(); n <= 8; ++n) {
-    EXPECT_TRUE(engine.cube().analysis(n).computed.flow) << "frame " << n << " (held frames analysed again on the switch)";
+    EXPECT_TRUE(engine.cube().analysis(n).computed.flow_forward) << "frame " << n << " (held frames analysed again on the switch)";
     EXPECT_FALSE(engine.cube().analysis(n).computed.gradient);
   }
   EXPECT_GT(engine.times().summary(live::Stage::flow).samples, 0);

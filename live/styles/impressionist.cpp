@@ -120,8 +120,10 @@ StyleNeeds ImpressionistStyle::needs(const ParamSnapshot& params) const {
   const int smooth = std::max({params.integer(orientation_.smooth), params.integer(position_smooth_), params.integer(colour_.smooth)});
   needs.lookahead = std::max(params.integer(taper_), fit(smooth).radius());
   needs.past = needs.lookahead;
-  needs.analysis.flow = true;
-  needs.analysis.gradient = true;
+  // Strokes extend along the forward flow where it is consistent, and seeds
+  // grow back along the backward flow: both directions and their mask.
+  needs.analysis.flow_forward = needs.analysis.flow_backward = needs.analysis.flow_valid = true;
+  needs.analysis.gradient = true;  // orientation
   return needs;
 }
 
@@ -150,7 +152,7 @@ void ImpressionistStyle::grow(const VideoCube& cube, std::int64_t n, const Param
   const double coherence = params[coherence_];
   const std::int64_t life_cap = coherence >= 0.999 ? std::numeric_limits<std::int64_t>::max()
                                                    : 1 + static_cast<std::int64_t>(coherence * coherence * 200.0);
-  const bool has_flow = a.computed.flow && !a.flow_forward.empty();
+  const bool has_flow = a.computed.flow_forward && a.computed.flow_valid && !a.flow_forward.empty();
   const bool continuous = last_ingested_ == n - 1;
   last_ingested_ = n;
   // Only this thread changes the strokes: it reads them without the lock,
@@ -206,7 +208,7 @@ void ImpressionistStyle::grow(const VideoCube& cube, std::int64_t n, const Param
         const std::int64_t m = n - k + 1;  // from frame m to m - 1
         if (m - 1 < oldest) break;
         const FrameAnalysis& am = cube.analysis(m);
-        if (!am.computed.flow || am.flow_backward.empty() || am.width != w || am.height != h) break;
+        if (!am.computed.flow_backward || !am.computed.flow_valid || am.flow_backward.empty() || am.width != w || am.height != h) break;
         const glm::vec2 before = at + am.sample(am.flow_backward, at.x, at.y);
         // The forward flow from there must come back here: the mask of m, at m - 1's pixel.
         if (!inside(before, w, h) || !valid_at(am, before)) break;

@@ -58,7 +58,8 @@ StyleNeeds ShardsStyle::needs(const ParamSnapshot& params) const {
   StyleNeeds needs;
   needs.lookahead = static_cast<int>(std::ceil(std::max(0.0, offset + spread + by_distance)));
   needs.past = static_cast<int>(std::ceil(std::max(0.0, -(offset - spread - by_distance))));
-  needs.analysis.flow = needs.analysis.gradient = params.real(follow_flow_) > 0.0f;
+  // The forward flow weighted by the gradient magnitude (no backward flow, no mask, no curvature).
+  needs.analysis.flow_forward = needs.analysis.gradient = params.real(follow_flow_) > 0.0f;
   return needs;
 }
 
@@ -69,7 +70,7 @@ void ShardsStyle::restart() {
 
 void ShardsStyle::ingest(const VideoCube& cube, std::int64_t n, const ParamSnapshot&) {
   const FrameAnalysis& a = cube.analysis(n);
-  if (!a.computed.flow || !a.computed.gradient || a.flow_forward.empty() || n == 0) return;
+  if (!a.computed.flow_forward || !a.computed.gradient || a.flow_forward.empty() || n == 0) return;
   FlowGrid grid;
   grid.frame = n;
   const FrameAnalysis& before = cube.holds(n - 1) ? cube.analysis(n - 1) : a;

@@ -112,7 +112,8 @@ StyleNeeds VoronoiStyle::needs(const ParamSnapshot& params) const {
   needs.past = params.integer(slab_) + 1;
   needs.analysis.importance = true;
   needs.analysis.colour_sums = true;
-  needs.analysis.flow = params.real(follow_flow_) > 0.0f;
+  // Seed paths run forward and back in time from the seed's frame: both directions, no mask.
+  needs.analysis.flow_forward = needs.analysis.flow_backward = params.real(follow_flow_) > 0.0f;
   return needs;
 }
 
@@ -175,10 +176,12 @@ void VoronoiStyle::trace_path(const VideoCube& cube, const VoronoiSeed& seed, st
     const glm::vec2 p = row[from - f + path_reach_];
     if (!known(p) || !cube.holds(std::max(from, to))) return false;
     const FrameAnalysis& a = cube.analysis(std::max(from, to));
-    if (!a.computed.flow || a.flow_forward.empty()) return false;
-    const float px = p.x * analysis_width_ - 0.5f, py = p.y * analysis_height_ - 0.5f;
     // Forward flow of frame to (from to - 1 to to) lies on the older frame's grid; backward on the newer's.
-    const glm::vec2 d = to > from ? a.sample(a.flow_forward, px, py) : a.sample(a.flow_backward, px, py);
+    const bool forward = to > from;
+    const std::vector<glm::vec2>& flow = forward ? a.flow_forward : a.flow_backward;
+    if (!(forward ? a.computed.flow_forward : a.computed.flow_backward) || flow.empty()) return false;
+    const float px = p.x * analysis_width_ - 0.5f, py = p.y * analysis_height_ - 0.5f;
+    const glm::vec2 d = a.sample(flow, px, py);
     row[to - f + path_reach_] = p + d / glm::vec2(analysis_width_, analysis_height_);
     return true;
   };
@@ -206,7 +209,7 @@ void VoronoiStyle::ingest(const VideoCube& cube, std::int64_t n, const ParamSnap
   last_ingested_ = n;
   const int count = params.integer(seed_count_);
   const double blend = params[blend_];
-  const bool follow = a.computed.flow;
+  const bool follow = a.computed.flow_forward && a.computed.flow_backward;
   if (follow && paths_.empty()) {
     std::lock_guard lock(mutex_);
     paths_.assign(static_cast<std::size_t>(path_frames_) * kMaxSeeds * static_cast<std::size_t>(2 * path_reach_ + 1),
