@@ -293,6 +293,7 @@ void VoronoiStyle::slice(double t, const ParamSnapshot& params, const SliceConte
     float z;      // k (seed time - t), widths
     const VoronoiSeed* seed;
     float reach = 0.0f;     // 3D distance out to which its cell is drawn
+    glm::vec2 extent{-1.0f};  // auto_radius: how far its cell reaches from it along x and y (widths); < 0: no bound
     float distance = 0.0f;  // scratch: to the grid point at hand
   };
   thread_local std::vector<Candidate> candidates;
@@ -310,14 +311,20 @@ void VoronoiStyle::slice(double t, const ParamSnapshot& params, const SliceConte
   // margins of it, must reach the point plus a margin (the half diagonal of
   // a grid cell; distance is 1-Lipschitz). Then no pixel is a hole and each
   // shows its nearest seed: a pixel's nearest seed is within two margins of
-  // the nearest at the grid point beside it.
+  // the nearest at the grid point beside it. The grid points a seed must
+  // reach, widened by half a grid cell, also bound its cell along x and y:
+  // it is drawn as that rectangle (centred on the seed) where it is smaller
+  // than the square around the disk of its reach, most of the fill saved.
   const float fixed_radius = params.real(radius_);
   for (Candidate& c : candidates) c.reach = fixed_radius;
   if (params.boolean(auto_radius_) && !candidates.empty()) {
     constexpr int kGx = 80, kGy = 60;
     const float height = 1.0f / aspect, cell_x = 1.0f / kGx, cell_y = height / kGy;
     const float margin = 0.5f * std::hypot(cell_x, cell_y);
-    for (Candidate& c : candidates) c.reach = 0.0f;
+    for (Candidate& c : candidates) {
+      c.reach = 0.0f;
+      c.extent = glm::vec2(0.0f);
+    }
     // The candidates in square buckets of side `bucket` (edge buckets also
     // hold those outside the frame), so a grid point visits rings of
     // buckets outward only until no nearer seed can lie further out.
@@ -365,9 +372,14 @@ void VoronoiStyle::slice(double t, const ParamSnapshot& params, const SliceConte
         }
         for (int r = 0; r <= last; ++r)
           ring(qx, qy, r, [&](Candidate& c) {
-            if (c.distance <= nearest + 2.0f * margin) c.reach = std::max(c.reach, c.distance + margin);
+            if (c.distance <= nearest + 2.0f * margin) {
+              c.reach = std::max(c.reach, c.distance + margin);
+              c.extent = glm::max(c.extent, glm::abs(q - c.p));
+            }
           });
       }
+    // A pixel is within half a grid cell of a grid point along x and y.
+    for (Candidate& c : candidates) c.extent += 0.5f * glm::vec2(cell_x, cell_y);
   }
   float widest = 0.0f;
   for (const Candidate& c : candidates) widest = std::max(widest, c.reach);
@@ -382,10 +394,11 @@ void VoronoiStyle::slice(double t, const ParamSnapshot& params, const SliceConte
   for (const Candidate& c : candidates) {
     if (std::abs(c.z) >= c.reach) continue;
     const float r = std::sqrt(c.reach * c.reach - c.z * c.z);  // the cut of its distance field at `reach`
+    const glm::vec2 half = c.extent.x >= 0.0f ? glm::min(glm::vec2(r), c.extent) : glm::vec2(r);
     Sprite& sprite = batch.sprites.emplace_back();
     sprite.material = Material::seed_distance;
     sprite.centre = {c.p.x, c.p.y * aspect};
-    sprite.size = {2.0f * r, 2.0f * r * aspect};
+    sprite.size = {2.0f * half.x, 2.0f * half.y * aspect};
     sprite.seed_time_offset = c.z;
     sprite.colour = glm::vec4(saturate(c.seed->colour, saturation) / 255.0f, 1.0f);
     if (bubbles) {
@@ -393,7 +406,7 @@ void VoronoiStyle::slice(double t, const ParamSnapshot& params, const SliceConte
       sprite.overlay_strength = params.real(texture_strength_);
       const float bubble = std::sqrt(std::max(1e-8f, bubble_reach * bubble_reach - c.z * c.z));
       sprite.texture.centre = {0.5f, 0.5f};
-      sprite.texture.size = glm::vec2(r / bubble);
+      sprite.texture.size = half / bubble;
     }
     ++drawn;
   }
