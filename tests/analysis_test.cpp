@@ -1,6 +1,8 @@
 // Analysis of the cube: the 3D summed-area ring against brute force, optical
-// flow on a known translation, orientation on straight edges, importance
-// blends, sub-pixel sampling, and what each style's needs switch on.
+// flow on a known translation (at the analysis size and at half of it, one
+// direction or both), orientation on straight edges, the gradient against a
+// brute-force Sobel, importance blends, sub-pixel sampling, and what each
+// style's needs switch on.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -146,6 +148,77 @@ TEST(OpticalFlow, RecoversASubPixelTranslationAndMasksTheDisoccludedBorder) {
   EXPECT_EQ(flagged, H - 32) << "the column that leaves the frame is flagged";
 }
 
+// Above analysis.flow_height rows the flow runs on the next pyramid level of
+// the luma, seeded with the previous pair's flow kept at that size, and is
+// scaled up: the translation is still found, both ways, in analysis pixels.
+TEST(OpticalFlow, AtHalfTheAnalysisSizeRecoversTheTranslationInAnalysisPixels) {
+  constexpr int W = 640, H = 480;
+  const cv::Mat source = texture(W + 60, H + 60, 5);
+  const float dx = 2.6f, dy = -1.4f;
+  live::FrameAnalyser analyser;
+  std::array<live::FrameAnalysis, 2> a;
+  std::vector<std::uint32_t> sums;
+  live::AnalysisNeeds needs;
+  needs.flow_valid = true;  // the mask: both directions with it
+  live::AnalysisSettings settings = settings_at(H);
+  settings.flow_height = 240;
+  for (int n = 0; n < 4; ++n) {
+    const capture::Frame f = frame_of(shifted(source, dx * n, dy * n, W, H), n);
+    analyser.analyse(f, needs, settings, n > 0 ? &a[(n + 1) % 2] : nullptr, a[n % 2], sums);
+  }
+  const live::FrameAnalysis& last = a[1];
+  ASSERT_EQ(last.width, W);
+  EXPECT_TRUE(last.computed.flow_forward && last.computed.flow_backward) << "the mask computes both directions";
+  double forward_error = 0, backward_error = 0;
+  int count = 0, valid_inside = 0;
+  for (int y = 32; y < H - 32; ++y)
+    for (int x = 32; x < W - 32; ++x) {
+      const std::size_t i = static_cast<std::size_t>(y) * W + x;
+      forward_error += std::hypot(last.flow_forward[i].x - dx, last.flow_forward[i].y - dy);
+      backward_error += std::hypot(last.flow_backward[i].x + dx, last.flow_backward[i].y + dy);
+      valid_inside += last.flow_valid[i];
+      ++count;
+    }
+  EXPECT_LT(forward_error / count, 0.3) << "mean forward error, analysis px";
+  EXPECT_LT(backward_error / count, 0.3) << "mean backward error, analysis px";
+  EXPECT_GT(valid_inside, 0.95 * count);
+}
+
+// A style that reads only the forward flow gets no backward flow and no
+// mask: one DIS pass a frame, the other fields not even allocated.
+TEST(OpticalFlow, ForwardOnlyComputesNoBackwardFlowAndNoMask) {
+  constexpr int W = 320, H = 240;
+  const cv::Mat source = texture(W + 60, H + 60, 4);
+  live::FrameAnalyser analyser;
+  std::array<live::FrameAnalysis, 2> a;
+  std::vector<std::uint32_t> sums;
+  live::AnalysisNeeds needs;
+  needs.flow_forward = true;
+  for (int n = 0; n < 3; ++n)
+    analyser.analyse(frame_of(shifted(source, 1.5f * n, 0.5f * n, W, H), n), needs, settings_at(H),
+                     n > 0 ? &a[(n + 1) % 2] : nullptr, a[n % 2], sums);
+  const live::FrameAnalysis& last = a[0];
+  EXPECT_TRUE(last.computed.flow_forward);
+  EXPECT_FALSE(last.computed.flow_backward);
+  EXPECT_FALSE(last.computed.flow_valid);
+  EXPECT_TRUE(last.flow_backward.empty()) << "not even allocated";
+  EXPECT_TRUE(last.flow_valid.empty());
+  const glm::vec2 middle = last.flow_forward[static_cast<std::size_t>(H / 2) * W + W / 2];
+  EXPECT_NEAR(middle.x, 1.5f, 0.25f);
+  EXPECT_NEAR(middle.y, 0.5f, 0.25f);
+  // What a slot analysed so serves: the forward flow, not the backward or the mask.
+  live::AnalysisNeeds backward;
+  backward.flow_backward = true;
+  live::AnalysisNeeds valid;
+  valid.flow_valid = true;
+  EXPECT_TRUE(last.computed.covers(needs));
+  EXPECT_FALSE(last.computed.covers(backward));
+  EXPECT_FALSE(last.computed.covers(valid));
+  live::AnalysisNeeds both = needs;
+  both |= backward;
+  EXPECT_TRUE(both.flow_forward && both.flow_backward && !both.flow_valid);
+}
+
 // A straight edge at angle theta (image axes, y down), a ramp about 8 px wide.
 cv::Mat edge(float theta, int size) {
   cv::Mat image(size, size, CV_8UC3);
@@ -213,6 +286,65 @@ TEST(Curvature, OfACircleIsOneOverItsRadius) {
       ++count;
     }
     EXPECT_NEAR(total / count, 1.0 / radius, 0.4 / radius) << size << " rows, radians per pixel";
+  }
+}
+
+// The luma's 3x3 Sobel gradient, by brute force (borders reflected as OpenCV's default, 101).
+void brute_force_sobel(const std::vector<std::uint8_t>& grey, int w, int h, int x, int y, double& gx, double& gy) {
+  auto at = [&](int i, int j) {
+    i = i < 0 ? -i : i >= w ? 2 * w - 2 - i : i;
+    j = j < 0 ? -j : j >= h ? 2 * h - 2 - j : j;
+    return static_cast<double>(grey[static_cast<std::size_t>(j) * w + i]);
+  };
+  gx = (at(x + 1, y - 1) + 2 * at(x + 1, y) + at(x + 1, y + 1)) - (at(x - 1, y - 1) + 2 * at(x - 1, y) + at(x - 1, y + 1));
+  gy = (at(x - 1, y + 1) + 2 * at(x, y + 1) + at(x + 1, y + 1)) - (at(x - 1, y - 1) + 2 * at(x, y - 1) + at(x + 1, y - 1));
+}
+
+// Magnitude and orientation are the 3x3 Sobel of the luma at the analysis
+// size: against brute force, at the input's size and scaled down (where the
+// luma is made from the input's luma, not from an averaged colour image,
+// and stays within 1 of it).
+TEST(Gradient, MatchesABruteForceSobelOfTheLumaAtTheAnalysisSize) {
+  const cv::Mat image = texture(480, 360, 11);
+  for (const int height : {360, 240}) {
+    live::FrameAnalyser analyser;
+    live::FrameAnalysis a;
+    std::vector<std::uint32_t> sums;
+    live::AnalysisNeeds needs;
+    needs.gradient = true;
+    analyser.analyse(frame_of(image), needs, settings_at(height), nullptr, a, sums);
+    ASSERT_EQ(a.height, height);
+    const int w = a.width, h = a.height;
+    if (height == 360) {  // the input's size: the luma of each pixel
+      cv::Mat luma;
+      cv::cvtColor(image, luma, cv::COLOR_RGB2GRAY);
+      ASSERT_EQ(std::vector<std::uint8_t>(luma.datastart, luma.dataend), a.grey);
+    } else {  // scaled down: within 1 of the luma of the area-averaged colour
+      live::AnalysisNeeds with_colour = needs;
+      with_colour.importance = true;
+      live::FrameAnalysis b;
+      analyser.analyse(frame_of(image), with_colour, settings_at(height), nullptr, b, sums);
+      int worst = 0;
+      for (std::size_t i = 0; i < a.grey.size(); ++i) worst = std::max(worst, std::abs(a.grey[i] - b.grey[i]));
+      EXPECT_LE(worst, 1) << "the two routes to the luma";
+    }
+    double worst_magnitude = 0, worst_angle = 0;
+    for (int y = 0; y < h; y += 3)
+      for (int x = 0; x < w; x += 3) {
+        double gx = 0, gy = 0;
+        brute_force_sobel(a.grey, w, h, x, y, gx, gy);
+        const std::size_t i = static_cast<std::size_t>(y) * w + x;
+        const double magnitude = std::hypot(gx, gy);
+        worst_magnitude = std::max(worst_magnitude, std::abs(a.magnitude[i] - magnitude) / std::max(1.0, magnitude));
+        if (magnitude < 4.0) continue;  // no direction to speak of
+        double along = std::atan2(gy, gx) + M_PI / 2;  // along the edge, in [0, pi)
+        along = std::fmod(along + 2 * M_PI, M_PI);
+        double error = std::abs(a.orientation[i] - along);
+        error = std::min(error, M_PI - error);
+        worst_angle = std::max(worst_angle, error);
+      }
+    EXPECT_LT(worst_magnitude, 1e-4) << height << " rows: magnitude, relative";
+    EXPECT_LT(worst_angle * 180.0 / M_PI, 0.5) << height << " rows: orientation, degrees";
   }
 }
 
@@ -344,6 +476,34 @@ TEST(AnalysisNeeds, OnlyWhatTheActiveStyleReadsIsComputed) {
     EXPECT_FALSE(engine.cube().analysis(n).computed.gradient);
   }
   EXPECT_GT(engine.times().summary(live::Stage::flow).samples, 0);
+}
+
+// Each style asks for the fields it reads and no more: the impressionist
+// both flows, their mask and orientation (no curvature); shards following
+// the flow the forward flow and the gradient magnitude; voronoi following
+// the flow both directions without the mask.
+TEST(AnalysisNeeds, EachStyleAsksOnlyForTheFlowDirectionsItReads) {
+  auto needs_of = [](std::string_view name, std::vector<std::string> sets) {
+    live::ParamSet params;
+    const std::unique_ptr<live::Style> style = live::find_style(name)->make(1);
+    style->declare(params);
+    live::declare_analysis_params(params);
+    for (const std::string& set : sets) EXPECT_EQ(params.set_text(set), "") << set;
+    live::ParamSnapshot snapshot;
+    params.snapshot(snapshot);
+    return style->needs(snapshot).analysis;
+  };
+  const live::AnalysisNeeds impressionist = needs_of("impressionist", {});
+  EXPECT_TRUE(impressionist.flow_forward && impressionist.flow_backward && impressionist.flow_valid && impressionist.gradient);
+  EXPECT_FALSE(impressionist.curvature || impressionist.importance || impressionist.lowpass);
+  const live::AnalysisNeeds shards = needs_of("shards", {"shards.follow_flow=0.5"});
+  EXPECT_TRUE(shards.flow_forward && shards.gradient);
+  EXPECT_FALSE(shards.flow_backward || shards.flow_valid || shards.curvature);
+  EXPECT_FALSE(needs_of("shards", {}).any());
+  const live::AnalysisNeeds voronoi = needs_of("voronoi", {"voronoi.follow_flow=1"});
+  EXPECT_TRUE(voronoi.flow_forward && voronoi.flow_backward && voronoi.importance && voronoi.colour_sums);
+  EXPECT_FALSE(voronoi.flow_valid || voronoi.gradient);
+  EXPECT_FALSE(needs_of("voronoi", {}).flow_forward);
 }
 
 // `--show analysis`: every overlay draws over the output, and the colour
