@@ -7,6 +7,7 @@
 
 #include <glm/geometric.hpp>
 #include <opencv2/core.hpp>
+#include <opencv2/core/hal/intrin.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/video/tracking.hpp>
 
@@ -137,6 +138,30 @@ void shrink_grey(const cv::Mat& grey, cv::Size size, cv::Mat& out) {
     cv::pyrDown(grey, out, size);
   } else {
     cv::resize(grey, out, size, 0, 0, cv::INTER_AREA);
+  }
+}
+
+// Gradient angles in [0, 2 pi) turned a quarter and folded into [0, pi), in
+// place: along the edge. SIMD where OpenCV has it (the scalar loop's
+// branches cost twenty times as much), the same arithmetic either way.
+void fold_to_orientation(float* angles, int count) {
+  constexpr float kPi = static_cast<float>(M_PI);
+  int i = 0;
+#if CV_SIMD
+  const cv::v_float32 pi = cv::vx_setall_f32(kPi), quarter = cv::vx_setall_f32(0.5f * kPi);
+  for (; i <= count - cv::v_float32::nlanes; i += cv::v_float32::nlanes) {
+    cv::v_float32 angle = cv::vx_load(angles + i) + quarter;
+    angle = cv::v_select(angle >= pi, angle - pi, angle);
+    angle = cv::v_select(angle >= pi, angle - pi, angle);
+    cv::v_store(angles + i, angle);
+  }
+  cv::vx_cleanup();
+#endif
+  for (; i < count; ++i) {
+    float angle = angles[i] + 0.5f * kPi;
+    angle -= angle >= kPi ? kPi : 0.0f;
+    angle -= angle >= kPi ? kPi : 0.0f;
+    angles[i] = angle;
   }
 }
 
@@ -342,15 +367,7 @@ void FrameAnalyser::analyse(const capture::Frame& frame, const AnalysisNeeds& ne
       cv::magnitude(s.gx, s.gy, magnitude);
       // Orientation: along the edge, the gradient's angle turned a quarter, folded into [0, pi).
       cv::phase(s.gx, s.gy, orientation);  // [0, 2 pi), vectorised (about 0.3 degrees)
-      for (int y = 0; y < h; ++y) {
-        float* o = orientation.ptr<float>(y);
-        for (int x = 0; x < w; ++x) {
-          float angle = o[x] + 0.5f * kPi;
-          angle -= angle >= kPi ? kPi : 0.0f;
-          angle -= angle >= kPi ? kPi : 0.0f;
-          o[x] = angle;
-        }
-      }
+      fold_to_orientation(orientation.ptr<float>(), w * h);
     }
     if (wanted.curvature) {
       // Curvature: the doubled-angle structure vector (gx^2 - gy^2, 2 gx gy),
