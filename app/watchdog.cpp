@@ -1,19 +1,20 @@
 // Watchdog: see watchdog.hpp.
 #include "app/watchdog.hpp"
 
+#include <fcntl.h>
 #include <sys/socket.h>
 #include <sys/un.h>
 #include <unistd.h>
 
+#include <cerrno>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
-#include <filesystem>
-#include <fstream>
 
 namespace cubism::app {
 
-Watchdog::Watchdog(std::string heartbeat_file) : heartbeat_file_(std::move(heartbeat_file)) {
+Watchdog::Watchdog(std::string heartbeat_file)
+    : heartbeat_file_(std::move(heartbeat_file)), partial_file_(heartbeat_file_ + ".partial") {
   if (const char* socket = std::getenv("NOTIFY_SOCKET"); socket && *socket) socket_ = socket;
 }
 
@@ -42,18 +43,17 @@ void Watchdog::presented(std::int64_t frames) {
   next_ = now + std::chrono::seconds(1);
   notify("WATCHDOG=1");
   if (heartbeat_file_.empty()) return;
-  // Written beside and renamed over, so a reader never sees half a line.
-  const std::string partial = heartbeat_file_ + ".partial";
-  {
-    std::ofstream out(partial, std::ios::trunc);
-    out << "frames " << frames << " time " << std::chrono::duration_cast<std::chrono::seconds>(
-                                                     std::chrono::system_clock::now().time_since_epoch())
-                                                     .count()
-        << "\n";
-  }
-  std::error_code ec;
-  std::filesystem::rename(partial, heartbeat_file_, ec);
-  if (ec && error_.empty()) error_ = "--heartbeat " + heartbeat_file_ + ": " + ec.message();
+  // Written beside and renamed over, so a reader never sees half a line;
+  // with the names made once and the line in a buffer on the stack, nothing is allocated.
+  char line[96];
+  const long long seconds =
+      std::chrono::duration_cast<std::chrono::seconds>(std::chrono::system_clock::now().time_since_epoch()).count();
+  const int length = std::snprintf(line, sizeof line, "frames %lld time %lld\n", static_cast<long long>(frames), seconds);
+  const int fd = ::open(partial_file_.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  bool written = fd >= 0 && length > 0 && ::write(fd, line, static_cast<std::size_t>(length)) == length;
+  if (fd >= 0) written = ::close(fd) == 0 && written;
+  if ((!written || ::rename(partial_file_.c_str(), heartbeat_file_.c_str()) != 0) && error_.empty())
+    error_ = "--heartbeat " + heartbeat_file_ + ": " + std::strerror(errno);
 }
 
 std::string Watchdog::take_error() {

@@ -24,7 +24,7 @@ class Watchdog {
  private:
   void notify(const char* message);
 
-  std::string heartbeat_file_;
+  std::string heartbeat_file_, partial_file_;
   std::string socket_;  // $NOTIFY_SOCKET, if any
   bool ready_sent_ = false;
   std::chrono::steady_clock::time_point next_{};

@@ -420,20 +420,14 @@ TEST_F(SteadyFrame, LiveRecordingControlsInputAndOutputAllocatesNothingOnTheMain
   expect_none(counter.finish(), result);
 }
 
-// --heartbeat: rewritten every second. KNOWN, not ours to fix here:
-// app/watchdog.cpp Watchdog::presented builds the partial file's name and
-// writes through an ofstream on the frame loop (a string, the stream's
-// buffer, the paths of the rename). Skipped while only that allocates;
-// fails on anything else; passes (and the skip is to go) once it is fixed.
-TEST_F(SteadyFrame, LiveWithAHeartbeatAllocatesOnlyInTheWatchdog) {
+// --heartbeat: rewritten every second (and systemd's watchdog pinged) from
+// the frame loop, with nothing allocated.
+TEST_F(SteadyFrame, LiveWithAHeartbeatAllocatesNothingOnTheMainThread) {
   app::SessionOptions o = live_options("mosaic");
   o.heartbeat = (folder.path() / "heartbeat").string();
   FrameCounter counter;
   const app::SessionResult result = app::run_live(o, [&](app::FrameReport& r) { counter.on_frame(r); });
-  const Count count = counter.finish();
-  if ((count.news || count.deletes) && count.all_through("Watchdog::presented"))
-    GTEST_SKIP() << count.news << " allocations, all in app/watchdog.cpp Watchdog::presented (known, to be fixed there)";
-  expect_none(count, result);
+  expect_none(counter.finish(), result);
 }
 
 // A performer at work: a bound knob (MIDI CC) and an OSC address move every
