@@ -9,7 +9,7 @@ template <typename Cell>
 BasicSummedAreaRing<Cell>::BasicSummedAreaRing(int width, int height, int channels, int frames)
     : width_(width), height_(height), channels_(channels), frames_(std::max(1, frames)) {
   const std::size_t layer = static_cast<std::size_t>(width_ + 1) * (height_ + 1) * channels_;
-  layers_.assign(layer * static_cast<std::size_t>(frames_ + 1), Cell{0});
+  layers_.reset(new Cell[layer * static_cast<std::size_t>(frames_ + 1)]);  // not zeroed: see the header
   row_.assign(static_cast<std::size_t>(channels_), Cell{0});
 }
 
@@ -17,7 +17,7 @@ template <typename Cell>
 const Cell* BasicSummedAreaRing<Cell>::layer(std::int64_t n) const {
   const std::size_t size = static_cast<std::size_t>(width_ + 1) * (height_ + 1) * channels_;
   const auto slot = static_cast<std::size_t>(n % (frames_ + 1));
-  return layers_.data() + slot * size;
+  return layers_.get() + slot * size;
 }
 
 template <typename Cell>

@@ -10,10 +10,14 @@
 //
 // Layers are (width + 1) x (height + 1): a row and a column of zeros.
 // Analysis thread writes; readers must not read a layer being rewritten
-// (frames older than the window are). Box queries are O(1).
+// (frames older than the window are). Box queries are O(1). The layers are
+// made once, uninitialised (every cell of a layer is written before it is
+// read), so making even a large ring touches no memory; clear() starts the
+// ring afresh in the same memory.
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <span>
 #include <vector>
 
@@ -42,6 +46,10 @@ class BasicSummedAreaRing {
   std::int64_t newest() const { return newest_; }
   // Oldest frame whose boxes can still be asked for.
   std::int64_t oldest() const;
+  // Whether frame n's layer is held (n in oldest()..newest()).
+  bool holds(std::int64_t n) const { return newest_ >= 0 && n <= newest_ && n >= oldest(); }
+  // Forgets every layer (the next push may be any frame); keeps the memory.
+  void clear() { first_ = newest_ = -1; }
 
   // The sum of channel c over x in [x0, x1), y in [y0, y1), frames in [t0, t1]
   // (inclusive; clamped to oldest()..newest() and to the frame).
@@ -54,7 +62,7 @@ class BasicSummedAreaRing {
   }
 
   int width_, height_, channels_, frames_;
-  std::vector<Cell> layers_;  // (frames_ + 1) layers
+  std::unique_ptr<Cell[]> layers_;  // (frames_ + 1) layers, uninitialised until pushed
   std::vector<Cell> row_;     // one row's running sums, per channel
   std::int64_t first_ = -1, newest_ = -1;
 };

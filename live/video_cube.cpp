@@ -184,14 +184,17 @@ float VideoCube::sample_orientation(float x, float y, double t) const {
 }
 
 void VideoCube::add_sums(std::int64_t n, int width, int height, std::span<const std::uint32_t> values) {
-  if (!sums_ || sums_->width() != width || sums_->height() != height || n != sums_->newest() + 1)
-    sums_ = std::make_unique<SummedAreaRing>(width, height, 4, capacity());
+  reserve_sums(width, height);
+  if (sums_->holds(n)) return;
+  if (sums_->newest() < 0 || n != sums_->newest() + 1) sums_->clear();
   sums_->push(n, values);
 }
 
 void VideoCube::reserve_sums(int width, int height) {
-  if (!sums_ || sums_->width() != width || sums_->height() != height)
-    sums_ = std::make_unique<SummedAreaRing>(width, height, 4, capacity());
+  if (sums_ && sums_->width() == width && sums_->height() == height) return;
+  sums_.reset();  // the old tables go before the new are made: never both at once
+  sums_ = std::make_unique<SummedAreaRing>(width, height, 4, capacity());
+  ++sums_made_;
 }
 
 std::uint64_t VideoCube::variance_sum(const CubeBox& box) const {

@@ -32,6 +32,9 @@ struct AnalysisNeeds {
   static AnalysisNeeds all() { return {true, true, true, true, true}; }
 };
 
+// Whether an analysis with these needs gives summed-area values (the cube's tables).
+inline bool gives_sums(const AnalysisNeeds& needs) { return needs.importance || needs.colour_sums; }
+
 // Per-frame analysis, at analysis resolution (the input scaled to at most
 // `analysis.height` rows), fields row-major width * height. Written by the
 // analysis thread before the slot is published; immutable until the slot is
@@ -128,13 +131,25 @@ class VideoCube {
   glm::vec3 sample_lowpass(float x, float y, double t) const;
   const FrameAnalysis& analysis(std::int64_t n) const { return slot(n).analysis; }
 
-  // The summed-area tables (variance, R, G, B), once a style asks for them.
-  // Analysis thread: adds frame n's layer.
+  // The summed-area tables (variance, R, G, B), made at the first frame a
+  // style asks for them (or by reserve_sums) and kept from then on: only
+  // frames of another analysis size make them anew. Their layers run over
+  // consecutive frames.
+  // Analysis thread: adds frame n's layer, after the newest one held; a
+  // frame whose layer is held already is left as it is (the same frame
+  // analysed again gives the same values); any other frame starts the
+  // layers afresh at n, in the same memory.
   void add_sums(std::int64_t n, int width, int height, std::span<const std::uint32_t> values);
-  // Before any frame: makes the tables for frames of width x height now
-  // (add_sums makes them anew if the frames differ).
+  // Makes the tables for frames of width x height now, if they are not
+  // (making them touches no memory: the first frames' layers do).
   void reserve_sums(int width, int height);
   bool has_sums() const { return sums_ != nullptr; }
+  // The frames whose layers are held: sums_oldest()..sums_newest(), -1 for none.
+  std::int64_t sums_oldest() const { return sums_ ? sums_->oldest() : -1; }
+  std::int64_t sums_newest() const { return sums_ ? sums_->newest() : -1; }
+  bool sums_hold(std::int64_t n) const { return sums_ && sums_->holds(n); }
+  // How many times the tables were made (once per analysis size; a style switch makes none).
+  int sums_made() const { return sums_made_; }
   // Sums over a box, exact: variance (rounded to integers per pixel) and colour.
   std::uint64_t variance_sum(const CubeBox& box) const;
   glm::dvec3 colour_sum(const CubeBox& box) const;
@@ -156,6 +171,7 @@ class VideoCube {
   // Variance, R, G, B in 64-bit cells: one interleaved table is cheaper to
   // keep than a 64-bit variance and a 32-bit colour table apart (measured).
   std::unique_ptr<SummedAreaRing> sums_;
+  int sums_made_ = 0;
   mutable std::mutex frame_mutex_;  // guards slots_[i].frame handles against concurrent frame(n)
 };
 
