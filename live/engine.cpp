@@ -1,14 +1,23 @@
 // Engine: the capture and analysis loops, and their synchronous twin.
 #include "live/engine.hpp"
 
+#include <algorithm>
 #include <chrono>
+#include <utility>
 
 #include <opencv2/core/utility.hpp>
-#include <utility>
 
 namespace cubism::live {
 
 using namespace std::chrono_literals;
+
+namespace {
+
+std::int64_t steady_now_ns() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+}  // namespace
 
 Engine::Engine(std::unique_ptr<capture::FrameSource> source, std::vector<Style*> styles, std::size_t active,
                const ParamSet& params, const EngineOptions& options)
@@ -36,8 +45,8 @@ void Engine::start() {
     std::lock_guard lock(params_mutex_);
     ingest_params_ = published_params_;
   }
-  const AnalysisNeeds needs = needs_now();
-  if ((needs.importance || needs.colour_sums) && info_.width > 0 && info_.height > 0) {
+  const AnalysisNeeds needs = current_needs();
+  if (gives_sums(needs) && info_.width > 0 && info_.height > 0) {
     const AnalysisSettings settings = analysis_ids_.read(ingest_params_);
     const double scale = std::min(1.0, static_cast<double>(settings.height) / info_.height);
     cube_.reserve_sums(std::max(1, static_cast<int>(info_.width * scale + 0.5)),
@@ -161,21 +170,22 @@ void Engine::analysis_loop() {
   // worker threads would only fight the renderer for the second core.
   cv::setNumThreads(1);
   while (true) {
-    std::optional<capture::Frame> frame = queue_.pop(100ms);
+    // New frames come first; a switch being prepared goes on whenever none waits.
+    std::optional<capture::Frame> frame = queue_.pop(preparing() ? 0ms : 100ms);
     if (frame) {
       take(std::move(*frame));
       continue;
     }
-    catch_up_style();  // a switch while no frames come (paused source)
     if (capture_done_.load()) {  // closed by the capture loop and drained
       finish(next_index_ - 1);
-      analysis_done_.store(true, std::memory_order_release);
+      analysis_done_.store(true, std::memory_order_release);  // switch_style_if_idle takes over
       return;
     }
     if (!running_.load()) {
       analysis_done_.store(true, std::memory_order_release);
       return;
     }
+    advance_switches();  // also a switch asked for while no frames come (a paused source)
   }
 }
 
@@ -188,8 +198,10 @@ void Engine::add_layer(std::vector<Style*> styles, std::size_t active) {
 }
 
 void Engine::request_style(std::size_t index, std::size_t layer) {
-  if (layer < layers_.size() && index < layers_[layer]->styles.size())
+  if (layer < layers_.size() && index < layers_[layer]->styles.size()) {
+    layers_[layer]->requested_ns.store(steady_now_ns(), std::memory_order_relaxed);
     layers_[layer]->requested.store(index, std::memory_order_release);
+  }
 }
 
 template <typename F>
@@ -201,7 +213,7 @@ void Engine::for_each_ingesting(F&& f) {
   }
 }
 
-AnalysisNeeds Engine::needs_now() const {
+AnalysisNeeds Engine::current_needs() const {
   AnalysisNeeds needs = always_;
   for (const auto& layer : layers_) {
     needs |= layer->styles[layer->active.load(std::memory_order_relaxed)]->needs(ingest_params_).analysis;
@@ -211,58 +223,138 @@ AnalysisNeeds Engine::needs_now() const {
   return needs;
 }
 
+AnalysisNeeds Engine::target_needs() const {
+  AnalysisNeeds needs = current_needs();
+  for (const auto& layer : layers_)
+    if (layer->preparing != kNoStyle) needs |= layer->styles[layer->preparing]->needs(ingest_params_).analysis;
+  return needs;
+}
+
+bool Engine::preparing() const {
+  for (const auto& layer : layers_)
+    if (layer->preparing != kNoStyle) return true;
+  return false;
+}
+
+bool Engine::holds_analysis(std::int64_t n, const AnalysisNeeds& needs) const {
+  return cube_.slot(n).analysis.computed.covers(needs) && (!gives_sums(needs) || cube_.sums_hold(n));
+}
+
 void Engine::switch_style_if_idle() {
-  if (!running_.load() || analysis_done_.load(std::memory_order_acquire)) catch_up_style();
-}
-
-void Engine::catch_up_style() {
-  for (std::size_t layer = 0; layer < layers_.size(); ++layer) catch_up_layer(layer);
-}
-
-void Engine::catch_up_layer(std::size_t index) {
-  Layer& layer = *layers_[index];
-  const std::size_t wanted = layer.requested.load(std::memory_order_acquire);
-  const std::size_t was = layer.active.load(std::memory_order_relaxed);
-  if (wanted == was) return;
-  // One crossfade at a time: the next switch waits until the main thread lets the outgoing style go.
-  if (layer.outgoing.load(std::memory_order_acquire) != kNoStyle) return;
-  Style& style = *layer.styles[wanted];
-  ScopedStage timer(times_, Stage::ingest);
-  style.restart();
-  const std::int64_t newest = cube_.newest();
-  if (newest >= 0) {
-    {
-      std::lock_guard lock(params_mutex_);
-      ingest_params_ = published_params_;
-    }
-    // Frames analysed for the old style may lack fields the new one reads:
-    // analyse them again, oldest first (flow seeds and summed-area layers go in order).
-    AnalysisNeeds needs = needs_now();
-    needs |= style.needs(ingest_params_).analysis;
-    const std::int64_t oldest = cube_.oldest();
-    bool missing = false;
-    for (std::int64_t n = oldest; n <= newest; ++n) {
-      missing |= !cube_.slot(n).analysis.computed.covers(needs);
-    }
-    if (missing) {
-      const AnalysisSettings settings = analysis_ids_.read(ingest_params_);
-      for (std::int64_t n = oldest; n <= newest; ++n) {
-        CubeSlot& slot = cube_.slot_to_reanalyse(n);
-        const FrameAnalysis* previous = n > oldest ? &cube_.slot(n - 1).analysis : nullptr;
-        analyser_.analyse(slot.frame, needs, settings, previous, slot.analysis, sums_, &times_);
-        if (needs.importance || needs.colour_sums)
-          cube_.add_sums(n, slot.analysis.width, slot.analysis.height, sums_);
-      }
-    }
-    for (std::int64_t n = oldest; n <= newest; ++n) style.ingest(cube_, n, ingest_params_);
+  if (running_.load() && !analysis_done_.load(std::memory_order_acquire)) return;
+  while (advance_switches()) {
   }
+}
+
+void Engine::begin_switches() {
+  for (const auto& layer : layers_) {
+    const std::size_t wanted = layer->requested.load(std::memory_order_acquire);
+    if (wanted == layer->active.load(std::memory_order_relaxed)) {
+      layer->preparing = kNoStyle;  // asked back before it was ready: the one being prepared is dropped
+      continue;
+    }
+    if (wanted == layer->preparing) continue;
+    // One crossfade at a time: the next switch waits until the main thread
+    // lets the outgoing style go (it may be the one asked for, still shown).
+    if (layer->outgoing.load(std::memory_order_acquire) != kNoStyle) continue;
+    Style& style = *layer->styles[wanted];
+    style.restart();  // neither active nor outgoing: the main thread does not slice it
+    layer->preparing = wanted;
+    layer->prepared_next = catch_up_from(style);
+  }
+}
+
+std::int64_t Engine::catch_up_from(const Style& style) const {
+  const std::int64_t newest = cube_.newest();
+  if (newest < 0) return 0;
+  const StyleNeeds needs = style.needs(ingest_params_);
+  std::int64_t first = std::max(cube_.oldest(), newest - cube_.lookahead() - 1 - std::max(0, needs.past));
+  // Summed-area layers go in order: while the analysis keeps them up to the
+  // newest frame, frames before the oldest layer held cannot get one again.
+  AnalysisNeeds target = target_needs();
+  target |= needs.analysis;
+  if (gives_sums(target) && cube_.sums_newest() == newest) first = std::max(first, cube_.sums_oldest());
+  return std::min(first, newest);
+}
+
+void Engine::reanalyse(std::int64_t n) {
+  CubeSlot& slot = cube_.slot_to_reanalyse(n);
+  // Analysed again with everything it had as well: a field once computed stays, for every style.
+  AnalysisNeeds needs = slot.analysis.computed;
+  needs |= target_needs();
+  const FrameAnalysis* previous = cube_.capacity() > 1 && cube_.holds(n - 1) ? &cube_.slot(n - 1).analysis : nullptr;
+  // Not timed as stages: those are the live frames' costs.
+  analyser_.analyse(slot.frame, needs, analysis_ids_.read(ingest_params_), previous, slot.analysis, sums_, nullptr);
+  if (gives_sums(needs)) cube_.add_sums(n, slot.analysis.width, slot.analysis.height, sums_);
+}
+
+void Engine::activate(std::size_t index) {
+  Layer& layer = *layers_[index];
+  Style& style = *layer.styles[layer.preparing];
   if (ended_.load(std::memory_order_acquire) && last_.load() >= 0) style.end_of_stream(last_.load());
+  const std::size_t was = layer.active.load(std::memory_order_relaxed);
   if (keep_outgoing_) layer.outgoing.store(was, std::memory_order_release);
-  layer.active.store(wanted, std::memory_order_release);
+  layer.active.store(layer.preparing, std::memory_order_release);
+  layer.preparing = kNoStyle;
+  const double ms = static_cast<double>(steady_now_ns() - layer.requested_ns.load(std::memory_order_relaxed)) * 1e-6;
+  std::lock_guard lock(switch_mutex_);
+  switch_ms_[static_cast<std::size_t>(switch_count_) % kSwitchWindow] = ms;
+  ++switch_count_;
+  switch_max_ms_ = std::max(switch_max_ms_, ms);
+}
+
+bool Engine::advance_switches() {
+  {
+    std::lock_guard lock(params_mutex_);
+    ingest_params_ = published_params_;
+  }
+  begin_switches();
+  if (!preparing()) return false;
+  const auto start = std::chrono::steady_clock::now();
+  const std::int64_t newest = cube_.newest();
+  const AnalysisNeeds target = target_needs();
+  int frames = 0;
+  bool left = false;
+  for (std::size_t index = 0; index < layers_.size(); ++index) {
+    Layer& layer = *layers_[index];
+    if (layer.preparing == kNoStyle) continue;
+    Style& style = *layer.styles[layer.preparing];
+    if (newest >= 0 && layer.prepared_next < cube_.oldest()) {  // fell more than a cube behind: over again
+      style.restart();
+      layer.prepared_next = catch_up_from(style);
+    }
+    // At least a frame a call, so every call brings the switch nearer.
+    while (layer.prepared_next <= newest && frames < kSwitchChunkFrames &&
+           (frames == 0 || std::chrono::steady_clock::now() - start < kSwitchChunkBudget)) {
+      const std::int64_t n = layer.prepared_next++;
+      if (!holds_analysis(n, target)) reanalyse(n);  // in order: its previous frame was just seen to
+      style.ingest(cube_, n, ingest_params_);
+      ++frames;
+    }
+    if (layer.prepared_next > newest) activate(index);
+    else left = true;
+  }
+  return left;
+}
+
+Engine::SwitchSummary Engine::switch_summary() const {
+  std::array<double, kSwitchWindow> ms;
+  SwitchSummary summary;
+  std::size_t count = 0;
+  {
+    std::lock_guard lock(switch_mutex_);
+    summary.count = switch_count_;
+    summary.max_ms = switch_max_ms_;
+    count = static_cast<std::size_t>(std::min<std::int64_t>(switch_count_, kSwitchWindow));
+    std::copy_n(switch_ms_.begin(), count, ms.begin());
+  }
+  if (count == 0) return summary;
+  std::sort(ms.begin(), ms.begin() + static_cast<std::ptrdiff_t>(count));
+  summary.median_ms = count % 2 == 1 ? ms[count / 2] : 0.5 * (ms[count / 2 - 1] + ms[count / 2]);
+  return summary;
 }
 
 void Engine::take(capture::Frame frame) {
-  catch_up_style();
   if (recorder_) {
     if (std::string error = recorder_->write(frame); !error.empty()) fail_recording(error);
   }
@@ -271,14 +363,19 @@ void Engine::take(capture::Frame frame) {
     std::lock_guard lock(params_mutex_);
     ingest_params_ = published_params_;
   }
-  const AnalysisNeeds needs = needs_now();
+  begin_switches();
+  // While a switch is prepared, a frame is analysed for the styles being
+  // prepared as well, once the frame before it is (flow and summed-area
+  // layers go in order); until then the catch-up analyses it again later.
+  const bool has_previous = n > 0 && cube_.capacity() > 1 && cube_.holds(n - 1);
+  const AnalysisNeeds target = target_needs();
+  const AnalysisNeeds needs = !has_previous || holds_analysis(n - 1, target) ? target : current_needs();
   CubeSlot& slot = cube_.prepare(n, std::move(frame));
   {
     ScopedStage timer(times_, Stage::analysis);
-    const FrameAnalysis* previous =
-        n > 0 && cube_.capacity() > 1 && cube_.holds(n - 1) ? &cube_.slot(n - 1).analysis : nullptr;
+    const FrameAnalysis* previous = has_previous ? &cube_.slot(n - 1).analysis : nullptr;
     analyser_.analyse(slot.frame, needs, analysis_ids_.read(ingest_params_), previous, slot.analysis, sums_, &times_);
-    if (needs.importance || needs.colour_sums) {
+    if (gives_sums(needs)) {
       ScopedStage sat(times_, Stage::sat);
       cube_.add_sums(n, slot.analysis.width, slot.analysis.height, sums_);
     }
@@ -286,6 +383,14 @@ void Engine::take(capture::Frame frame) {
   cube_.publish(n);
   ScopedStage timer(times_, Stage::ingest);
   for_each_ingesting([&](Style& style) { style.ingest(cube_, n, ingest_params_); });
+  // A style being prepared that has caught up to this frame takes it too, and is ready.
+  for (std::size_t index = 0; index < layers_.size(); ++index) {
+    Layer& layer = *layers_[index];
+    if (layer.preparing == kNoStyle || layer.prepared_next != n || !holds_analysis(n, target)) continue;
+    layer.styles[layer.preparing]->ingest(cube_, n, ingest_params_);
+    layer.prepared_next = n + 1;
+    activate(index);
+  }
 }
 
 void Engine::finish(std::int64_t last) {

@@ -4,7 +4,9 @@
 // main thread (GL, slicing, presenting) reads the cube; it is not here.
 #pragma once
 
+#include <array>
 #include <atomic>
+#include <chrono>
 #include <cstdint>
 #include <memory>
 #include <mutex>
@@ -79,9 +81,15 @@ class Engine {
   std::size_t layer_count() const { return layers_.size(); }
 
   // Main thread: switch layer `layer` to its styles[index]. The analysis
-  // side restarts it, ingests every frame the cube holds, then makes it
-  // active; until then active_style() is still the old one, so the main
-  // thread never slices a style that has not caught up.
+  // side prepares it in the background: it restarts the style and has it
+  // ingest the frames it needs (its own past before the output time, about
+  // newest - L, through the newest frame), analysing again, once and in
+  // order, the frames that lack a field it reads, while new frames keep
+  // coming first and the current style keeps running at live time. Once it
+  // has ingested the newest frame it becomes active; until then
+  // active_style() is still the old one, so the main thread never slices a
+  // style that has not caught up. A request for the active style cancels a
+  // switch being prepared; a request for another starts it over.
   void request_style(std::size_t index, std::size_t layer = 0);
   std::size_t active_style(std::size_t layer = 0) const {
     return layers_[layer]->active.load(std::memory_order_acquire);
@@ -95,8 +103,29 @@ class Engine {
   void keep_outgoing(bool keep) { keep_outgoing_ = keep; }
   void release_outgoing(std::size_t layer) { layers_[layer]->outgoing.store(kNoStyle, std::memory_order_release); }
   // Main thread, when no analysis thread runs (render, or live after the
-  // stream ended): carries out a requested switch now.
+  // stream ended): carries out a requested switch now, as the analysis
+  // thread would, from the same first frame (which depends only on the
+  // cube's frames and L), so a render is the same every time.
   void switch_style_if_idle();
+  // Analysis side (the analysis thread whenever no frame waits; without
+  // one, whoever steps the engine): starts the switches asked for and does
+  // one bounded piece of their catch-up (at least a frame, at most
+  // kSwitchChunkFrames or about kSwitchChunkBudget), making active each
+  // style that has caught up. True while work is left that another call
+  // can do (false too while a switch waits for release_outgoing()).
+  bool advance_switches();
+  static constexpr int kSwitchChunkFrames = 8;
+  static constexpr std::chrono::microseconds kSwitchChunkBudget{4000};
+
+  // The switches that took effect so far, and the time from each request
+  // to its style becoming active (over the last kSwitchWindow of them).
+  struct SwitchSummary {
+    std::int64_t count = 0;
+    double median_ms = 0.0;
+    double max_ms = 0.0;
+  };
+  static constexpr std::size_t kSwitchWindow = 64;
+  SwitchSummary switch_summary() const;  // any thread
 
   const VideoCube& cube() const { return cube_; }
   const capture::SourceInfo& source_info() const { return info_; }
@@ -124,11 +153,27 @@ class Engine {
   void finish(std::int64_t last);
   void fail(const std::string& message);
   void fail_recording(const std::string& message);
-  // Analysis side: carries out the requested style switches.
-  void catch_up_style();
-  void catch_up_layer(std::size_t layer);
-  // Analysis side: what every style being ingested needs, and always_.
-  AnalysisNeeds needs_now() const;
+  // Analysis side: starts, starts over or cancels the switch each layer asks for.
+  void begin_switches();
+  // Analysis side: the first frame a style switched to ingests: its own
+  // past before the earliest output time the newest frame allows (newest -
+  // L - 1), within the frames held, and within the summed-area layers held
+  // when the analysis keeps them.
+  std::int64_t catch_up_from(const Style& style) const;
+  // Analysis side: analyses held frame n again with what it lacks of
+  // target_needs() (its previous frame has those fields already).
+  void reanalyse(std::int64_t n);
+  // Analysis side: the style being prepared on `layer` becomes active.
+  void activate(std::size_t layer);
+  // Analysis side: whether a switch is being prepared on any layer.
+  bool preparing() const;
+  // Analysis side: whether held frame n has the fields `needs` asks for
+  // (and its summed-area layer, if they give one).
+  bool holds_analysis(std::int64_t n, const AnalysisNeeds& needs) const;
+  // Analysis side: what every style being ingested needs, and always_
+  // (current_needs), and also what the styles being prepared need (target_needs).
+  AnalysisNeeds current_needs() const;
+  AnalysisNeeds target_needs() const;
   // Analysis side: calls f(style) for every style being ingested.
   template <typename F>
   void for_each_ingesting(F&& f);
@@ -139,6 +184,10 @@ class Engine {
     std::atomic<std::size_t> active{0};
     std::atomic<std::size_t> requested{0};
     std::atomic<std::size_t> outgoing{kNoStyle};  // still ingested while a crossfade shows it
+    std::atomic<std::int64_t> requested_ns{0};     // steady clock at the last request
+    // Analysis side: the style being prepared (kNoStyle: none) and the next frame it ingests.
+    std::size_t preparing = kNoStyle;
+    std::int64_t prepared_next = 0;
   };
 
   std::unique_ptr<capture::FrameSource> source_;
@@ -157,6 +206,11 @@ class Engine {
   // Capture side: hands the source the camera.* values when they change.
   void update_camera_controls();
   std::vector<std::uint32_t> sums_;  // a frame's summed-area values, reused
+  // The switches that took effect: request-to-active times in a ring.
+  mutable std::mutex switch_mutex_;
+  std::array<double, kSwitchWindow> switch_ms_{};
+  std::int64_t switch_count_ = 0;
+  double switch_max_ms_ = 0.0;
   FrameQueue queue_;
   StageTimes times_;
 
