@@ -18,3 +18,8 @@ target_link_libraries(controls_bench PRIVATE cubism_app nlohmann_json::nlohmann_
 add_executable(installation_bench installation_bench.cpp)
 target_link_libraries(installation_bench PRIVATE cubism_app nlohmann_json::nlohmann_json)
 target_compile_definitions(installation_bench PRIVATE CUBISM_RECORDINGS_DIR="${CUBISM_RECORDINGS_DIR}")
+
+# Style switches live: request to ready for every ordered pair of styles.
+add_executable(switch_bench switch_bench.cpp)
+target_link_libraries(switch_bench PRIVATE cubism_live cubism_capture benchmark::benchmark)
+target_compile_definitions(switch_bench PRIVATE CUBISM_RECORDINGS_DIR="${CUBISM_RECORDINGS_DIR}")

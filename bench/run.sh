@@ -18,3 +18,6 @@ LP_NUM_THREADS=2 "$build/bench/controls_bench" --size "$size" --json "$build/ben
 echo
 echo "== installation ($size): scene changes"
 "$build/bench/installation_bench" --size "$size" --json "$build/bench/installation-$size.json"
+echo
+echo "== style switches (live, 640x480 street): request to ready for each ordered pair"
+"$build/bench/switch_bench" --benchmark_out="$build/bench/switch.json" --benchmark_out_format=json
