@@ -28,7 +28,10 @@ namespace cubism::live {
 struct EngineOptions {
   int lookahead = 10;
   int past = 60;
-  AnalysisNeeds always;  // analysed whatever the style needs (`live --show analysis`: everything)
+  // Analysed whatever the style needs (`--show analysis`: everything; then
+  // no frame is analysed again on a switch, and the main thread may read
+  // the analysis of frames away from the one being stored).
+  AnalysisNeeds always;
   CameraParamIds camera;  // the camera.* parameters, if declared: handed to the source as they change
 };
 

@@ -109,7 +109,12 @@ class VideoCube {
 
   // Analysis thread only.
   const CubeSlot& slot(std::int64_t n) const { return slots_[static_cast<std::size_t>(ring_index(n))]; }
-  // Analysis thread only: a held frame's slot, to analyse it again (a style switch).
+  // Analysis thread only: a held frame's slot, to analyse it again (a style
+  // switch) with more fields than it has. Its frame handle stays as it is,
+  // so frame(n) never races with it; its analysis is rewritten, so a
+  // thread that reads analysis(n) (the `--show analysis` overlay) must have
+  // every frame analysed with everything (EngineOptions::always), and then
+  // no slot is ever analysed again.
   CubeSlot& slot_to_reanalyse(std::int64_t n) { return slots_[static_cast<std::size_t>(ring_index(n))]; }
 
   // Any thread: the frame with index n, or an invalid frame if the ring no longer (or not yet) holds it.

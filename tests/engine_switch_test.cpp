@@ -5,6 +5,7 @@
 // tables survive switches; live switches under the analysis thread.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <chrono>
 #include <condition_variable>
 #include <mutex>
@@ -60,7 +61,8 @@ struct Session {
   live::ParamSnapshot snapshot;
   std::unique_ptr<live::Engine> engine;
 
-  Session(const std::string& first, std::unique_ptr<capture::FrameSource> source = nullptr) {
+  Session(const std::string& first, std::unique_ptr<capture::FrameSource> source = nullptr,
+          live::AnalysisNeeds always = {}) {
     for (const live::StyleEntry& entry : live::style_catalog()) {
       owned.push_back(entry.make(7));
       owned.back()->declare(params);
@@ -72,6 +74,7 @@ struct Session {
     live::EngineOptions options;
     options.lookahead = kLookahead;
     options.past = kPast;
+    options.always = always;
     engine = std::make_unique<live::Engine>(source ? std::move(source) : test::open_source(kSource, false), styles,
                                             index(first), params, options);
     engine->publish_params(snapshot);
@@ -275,13 +278,34 @@ class GatedSource final : public capture::FrameSource {
   std::int64_t allowed_ = 0, handed_ = 0;
 };
 
-// Waits (a bounded while: a failure, not a measurement) until `done`.
+// Reads, as the main thread does, every frame the cube holds (the frame
+// ring's uploads) and, where every frame is analysed with everything, the
+// analysis near the output time (the `--show analysis` overlay).
+void read_as_the_main_thread(const live::VideoCube& cube, bool overlay) {
+  const std::int64_t newest = cube.newest();
+  if (newest < 0) return;
+  std::uint64_t sum = 0;
+  for (std::int64_t n = cube.oldest(); n <= newest; ++n)
+    if (const capture::Frame frame = cube.frame(n); frame.valid()) sum += frame.pixels->rgb[0];
+  if (overlay) {  // the frame nearest the output time, as the overlay picks it
+    std::int64_t n = std::clamp(newest - kLookahead, cube.oldest(), newest);
+    if (n == cube.oldest() && newest - cube.oldest() + 1 == cube.capacity()) n = std::min(n + 1, newest);
+    const live::FrameAnalysis& a = cube.analysis(n);
+    for (std::size_t i = 0; i < a.variance.size(); i += 97) sum += static_cast<std::uint64_t>(a.variance[i]);
+    for (std::size_t i = 0; i < a.flow_forward.size(); i += 97) sum += static_cast<std::uint64_t>(std::abs(a.flow_forward[i].x));
+  }
+  EXPECT_GE(sum, 0u);
+}
+
+// Waits (a bounded while: a failure, not a measurement) until `done`,
+// reading the cube meanwhile as the main thread would.
 template <typename F>
-bool eventually(F&& done) {
+bool eventually(F&& done, const live::VideoCube* cube = nullptr, bool overlay = false) {
   const auto deadline = std::chrono::steady_clock::now() + 60s;
   while (!done()) {
     if (std::chrono::steady_clock::now() > deadline) return false;
-    std::this_thread::sleep_for(1ms);
+    if (cube) read_as_the_main_thread(*cube, overlay);
+    std::this_thread::sleep_for(2ms);
   }
   return true;
 }
@@ -298,7 +322,7 @@ TEST(LiveSwitch, EachFrameHandedIsTakenWhileTheSwitchIsPrepared) {
   // (one at a time: the capture queue drops what the analysis has not taken).
   auto hand = [&](std::int64_t n) {
     gate.allow(n + 1);
-    return eventually([&] { return run.engine->cube().newest() == n; });
+    return eventually([&] { return run.engine->cube().newest() == n; }, &run.engine->cube());
   };
   std::int64_t n = 0;
   for (; n < 30; ++n) ASSERT_TRUE(hand(n));
@@ -309,12 +333,12 @@ TEST(LiveSwitch, EachFrameHandedIsTakenWhileTheSwitchIsPrepared) {
     ASSERT_TRUE(eventually([&] { return run.counting.last() == n || run.engine->active_style() != run.index("counting"); }))
         << "frame " << n << " was not ingested by the current style";
   }
-  ASSERT_TRUE(eventually([&] { return run.engine->active_style() == run.index("voronoi"); }));
+  ASSERT_TRUE(eventually([&] { return run.engine->active_style() == run.index("voronoi"); }, &run.engine->cube()));
   run.engine->request_style(run.index("mosaic"));
   ASSERT_TRUE(eventually([&] { return run.engine->active_style() == run.index("mosaic"); }));
   for (const std::int64_t until = n + 30; n < until; ++n) ASSERT_TRUE(hand(n));
   run.engine->request_style(run.index("voronoi"));  // while no frame comes (a paused source)
-  ASSERT_TRUE(eventually([&] { return run.engine->active_style() == run.index("voronoi"); }));
+  ASSERT_TRUE(eventually([&] { return run.engine->active_style() == run.index("voronoi"); }, &run.engine->cube()));
   for (const std::int64_t until = n + 10; n < until; ++n) ASSERT_TRUE(hand(n));
   run.engine->stop();
   const std::vector<std::int64_t> frames = run.counting.frames();
@@ -322,6 +346,30 @@ TEST(LiveSwitch, EachFrameHandedIsTakenWhileTheSwitchIsPrepared) {
   EXPECT_EQ(run.engine->switch_summary().count, 3);
   EXPECT_EQ(run.engine->cube().sums_made(), 1);
   EXPECT_EQ(run.engine->dropped(), 0);
+}
+
+// `--show analysis`: every frame analysed with everything, so a switch
+// analyses none again and the overlay's reads of the analysis near the
+// output time never meet a write (ThreadSanitizer runs this).
+TEST(LiveSwitch, TheOverlaysReadsMeetNoAnalysisAgain) {
+  auto gated = std::make_unique<GatedSource>(test::open_source(kSource, false));
+  GatedSource& gate = *gated;
+  Session run("mosaic", std::move(gated), live::AnalysisNeeds::all());
+  run.engine->start();
+  const live::VideoCube& cube = run.engine->cube();
+  auto hand = [&](std::int64_t n) {
+    gate.allow(n + 1);
+    return eventually([&] { return cube.newest() == n; }, &cube, true);
+  };
+  std::int64_t n = 0;
+  for (; n < 30; ++n) ASSERT_TRUE(hand(n));
+  for (const char* style : {"voronoi", "impressionist", "mondrian", "mosaic"}) {
+    run.engine->request_style(run.index(style));
+    for (const std::int64_t until = n + 5; n < until; ++n) ASSERT_TRUE(hand(n));
+    ASSERT_TRUE(eventually([&] { return run.engine->active_style() == run.index(style); }, &cube, true)) << style;
+  }
+  run.engine->stop();
+  EXPECT_EQ(run.engine->switch_summary().count, 4);
 }
 
 }  // namespace
