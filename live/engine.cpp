@@ -201,6 +201,7 @@ void Engine::request_style(std::size_t index, std::size_t layer) {
   if (layer < layers_.size() && index < layers_[layer]->styles.size()) {
     layers_[layer]->requested_ns.store(steady_now_ns(), std::memory_order_relaxed);
     layers_[layer]->requested.store(index, std::memory_order_release);
+    queue_.wake();  // live: the analysis thread starts it now, not with the next frame
   }
 }
 

@@ -163,8 +163,9 @@ class Engine {
   // L - 1), within the frames held, and within the summed-area layers held
   // when the analysis keeps them.
   std::int64_t catch_up_from(const Style& style) const;
-  // Analysis side: analyses held frame n again with what it lacks of
-  // target_needs() (its previous frame has those fields already).
+  // Analysis side: analyses held frame n again with target_needs() and
+  // every field it had (kept, for every style); its previous frame has
+  // those fields already (frames go in order).
   void reanalyse(std::int64_t n);
   // Analysis side: the style being prepared on `layer` becomes active.
   void activate(std::size_t layer);

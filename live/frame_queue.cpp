@@ -21,8 +21,9 @@ void FrameQueue::push(capture::Frame frame) {
 
 std::optional<capture::Frame> FrameQueue::pop(std::chrono::milliseconds timeout) {
   std::unique_lock lock(mutex_);
-  if (!ready_.wait_for(lock, timeout, [&] { return count_ > 0 || closed_; })) return std::nullopt;
-  if (count_ == 0) return std::nullopt;
+  const bool ready = ready_.wait_for(lock, timeout, [&] { return count_ > 0 || closed_ || woken_; });
+  woken_ = false;
+  if (!ready || count_ == 0) return std::nullopt;
   capture::Frame frame = std::move(ring_[head_]);
   ring_[head_] = {};
   head_ = (head_ + 1) % kCapacity;
@@ -34,6 +35,14 @@ void FrameQueue::close() {
   {
     std::lock_guard lock(mutex_);
     closed_ = true;
+  }
+  ready_.notify_all();
+}
+
+void FrameQueue::wake() {
+  {
+    std::lock_guard lock(mutex_);
+    woken_ = true;
   }
   ready_.notify_all();
 }

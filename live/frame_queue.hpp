@@ -20,8 +20,13 @@ class FrameQueue {
 
   // Capture thread.
   void push(capture::Frame frame);
-  // Analysis thread: the oldest queued frame, or nothing after `timeout` or once closed and empty.
+  // Analysis thread: the oldest queued frame, or nothing after `timeout`,
+  // once closed and empty, or on a wake() while empty.
   std::optional<capture::Frame> pop(std::chrono::milliseconds timeout);
+  // Any thread: the reader waiting in pop() returns now (there is other
+  // work for it: a style switch asked for); a wake() while it is not
+  // waiting makes its next pop() return at once.
+  void wake();
   // Wakes the reader; later pushes are ignored.
   void close();
 
@@ -35,6 +40,7 @@ class FrameQueue {
   std::size_t count_ = 0;
   std::int64_t dropped_ = 0;
   bool closed_ = false;
+  bool woken_ = false;
 };
 
 }  // namespace cubism::live

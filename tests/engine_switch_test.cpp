@@ -13,6 +13,7 @@
 
 #include "live/engine.hpp"
 #include "live/frame_analyser.hpp"
+#include "live/frame_queue.hpp"
 #include "live/style.hpp"
 #include "live/styles/impressionist.hpp"
 #include "test_support.hpp"
@@ -246,6 +247,21 @@ TEST(SummedAreas, VoronoiMosaicVoronoiKeepsTheTables) {
   all_along.engine->step_until(45);
   EXPECT_EQ(run.engine->cube().sums_made(), 1);
   EXPECT_EQ(run.batch_at(35.0), all_along.batch_at(35.0)) << "the tables started afresh in place read true";
+}
+
+// A switch asked for wakes the analysis thread waiting for a frame, so it
+// starts at once, not with the next frame (a wake before the wait counts too).
+TEST(FrameQueue, AWakeEndsTheWaitForAFrame) {
+  live::FrameQueue queue;
+  queue.wake();
+  EXPECT_FALSE(queue.pop(std::chrono::hours(1))) << "returned at once, with no frame";
+  std::thread waker([&] {
+    std::this_thread::sleep_for(5ms);
+    queue.wake();
+  });
+  EXPECT_FALSE(queue.pop(std::chrono::hours(1)));
+  waker.join();
+  EXPECT_FALSE(queue.pop(0ms)) << "a wake counts once";
 }
 
 // A source that hands over frames only as the test lets it.
