@@ -21,3 +21,7 @@ target_compile_definitions(installation_bench PRIVATE CUBISM_RECORDINGS_DIR="${C
 
 add_executable(output_bench output_bench.cpp)
 target_link_libraries(output_bench PRIVATE cubism_render nlohmann_json::nlohmann_json)
+# Style switches live: request to ready for every ordered pair of styles.
+add_executable(switch_bench switch_bench.cpp)
+target_link_libraries(switch_bench PRIVATE cubism_live cubism_capture benchmark::benchmark)
+target_compile_definitions(switch_bench PRIVATE CUBISM_RECORDINGS_DIR="${CUBISM_RECORDINGS_DIR}")

@@ -22,3 +22,6 @@ echo "== installation ($size): scene changes"
 echo
 echo "== outputs ($size): the frame loop's cost of the recorder and v4l2, through the output set and synchronously"
 LP_NUM_THREADS=2 "$build/bench/output_bench" --size "$size" --fps 25 --json "$build/bench/outputs-$size.json"
+echo
+echo "== style switches (live, 640x480 street): request to ready for each ordered pair"
+"$build/bench/switch_bench" --benchmark_out="$build/bench/switch.json" --benchmark_out_format=json
