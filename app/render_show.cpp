@@ -65,14 +65,15 @@ class RenderDriver final : public ShowDriver {
   // (which ingests k + 1's frames before k + 1's controls are applied).
   void sliced(std::int64_t k, const FrameTime& time) override {
     newest_sliced_ = engine_.cube().newest();
-    const std::optional<double> next = time_wanted(k + 1);
-    if (!next || (engine_.ended() && time.t >= static_cast<double>(engine_.last_frame()))) return;
-    const std::int64_t target = clock_.ingest_target(*next, engine_.last_frame());
-    next_ingest_.start([engine = &engine_, target] { engine->step_until(target); });
-    ingest_started_ = true;
+    // With the analysis drawn over the picture, the next ingest waits for
+    // the draw: a step of several frames into a small cube may rewrite the
+    // slot the overlay reads.
+    if (!options_.show.empty()) return;
+    start_next_ingest(k, time);
   }
 
-  Failure present(std::int64_t, const FrameTime&) override {
+  Failure present(std::int64_t k, const FrameTime& time) override {
+    if (!options_.show.empty()) start_next_ingest(k, time);
     live::ScopedStage timer(engine_.times(), live::Stage::output);
     return outputs_.present(scene_.picture());
   }
@@ -107,6 +108,14 @@ class RenderDriver final : public ShowDriver {
   static std::int64_t expected_frames(const SessionOptions& options, const Prepared& p) {
     if (options.frames >= 0 || p.info.frame_count <= 0) return options.frames;
     return static_cast<std::int64_t>(std::floor((p.info.frame_count - 1) * p.fps / p.info.fps + 1e-9)) + 1;
+  }
+
+  void start_next_ingest(std::int64_t k, const FrameTime& time) {
+    const std::optional<double> next = time_wanted(k + 1);
+    if (!next || (engine_.ended() && time.t >= static_cast<double>(engine_.last_frame()))) return;
+    const std::int64_t target = clock_.ingest_target(*next, engine_.last_frame());
+    next_ingest_.start([engine = &engine_, target] { engine->step_until(target); });
+    ingest_started_ = true;
   }
 
   // A recorded live session is shown at the times it presented; otherwise t = k * f_in / F.

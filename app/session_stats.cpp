@@ -23,6 +23,10 @@ void collect_scene_stats(Scene& scene, const SessionOptions& options, SessionSta
   stats.dropped = engine.dropped();
   live::StageTimes& times = engine.times();
   stats.render_fps = render_fps(times);
+  const live::Engine::SwitchSummary switches = engine.switch_summary();
+  stats.switches = switches.count;
+  stats.switch_ready_median_ms = switches.median_ms;
+  stats.switch_ready_max_ms = switches.max_ms;
   for (std::size_t i = 0; i < static_cast<std::size_t>(live::Stage::count); ++i) {
     const live::StageSummary summary = times.summary(static_cast<live::Stage>(i));
     stats.stages.push_back({std::string(live::kStageNames[i]), summary.median_ms, summary.p95_ms});

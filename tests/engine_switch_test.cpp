@@ -100,11 +100,14 @@ struct Session {
     live::SliceBatch batch;
     const live::VideoCube& cube = engine->cube();
     engine->style(engine->active_style()).slice(t, snapshot, {cube.oldest(), cube.newest(), 160, 120, 160, 120}, batch);
-    std::vector<double> out{batch.background.r, batch.background.g, batch.background.b, batch.background_time,
-                            batch.time_field.base};
+    std::vector<double> out{batch.background.r, batch.background.g, batch.background.b, batch.background_time};
+    for (const live::FullFramePass& pass : batch.passes) {
+      out.push_back(pass.time);
+      for (const glm::vec4& v : pass.values) out.insert(out.end(), {v.x, v.y, v.z, v.w});
+    }
     for (const live::Sprite& s : batch.sprites)
       out.insert(out.end(), {s.centre.x, s.centre.y, s.size.x, s.size.y, s.angle, s.colour.r, s.colour.g, s.colour.b,
-                             s.colour.a, s.source_time, s.seed_time_offset});
+                             s.colour.a, s.source_time, s.distance_z});
     for (const live::Polygon& p : batch.polygons) out.insert(out.end(), {p.source_time, p.anchor.x, p.anchor.y});
     for (const glm::vec2& v : batch.polygon_vertices) out.insert(out.end(), {v.x, v.y});
     return out;

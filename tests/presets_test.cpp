@@ -372,7 +372,7 @@ class CountingStyle final : public live::Style {
   int restarts = 0;
 };
 
-TEST(StyleSwitch, TheNewStyleCatchesUpFromTheCubeBeforeItIsActive) {
+TEST(StyleSwitch, TheNewStyleCatchesUpOverTheFramesItNeedsBeforeItIsActive) {
   MosaicParams m;
   CountingStyle counting;
   live::EngineOptions options;
@@ -386,9 +386,12 @@ TEST(StyleSwitch, TheNewStyleCatchesUpFromTheCubeBeforeItIsActive) {
   engine.switch_style_if_idle();
   EXPECT_EQ(engine.active_style(), 1u);
   EXPECT_EQ(counting.restarts, 1);
+  // Only the frames it needs: its own past (none) before the earliest time
+  // the newest frame allows on screen, newest - L - 1 = 14, through the newest.
   std::vector<std::int64_t> expected;
-  for (std::int64_t n = engine.cube().oldest(); n <= 19; ++n) expected.push_back(n);
-  EXPECT_EQ(counting.frames(), expected) << "every frame the cube holds, in order";
+  for (std::int64_t n = 19 - 4 - 1; n <= 19; ++n) expected.push_back(n);
+  EXPECT_GT(14, engine.cube().oldest()) << "the cube holds more than the style needs";
+  EXPECT_EQ(counting.frames(), expected) << "the frames it needs, in order";
   engine.step_until(25);
   for (std::int64_t n = 20; n <= 25; ++n) expected.push_back(n);
   EXPECT_EQ(counting.frames(), expected) << "then each new frame";
