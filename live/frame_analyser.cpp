@@ -59,6 +59,29 @@ struct FrameAnalyser::Scratch {
   cv::Size last_small;
   Kept kept;
   cv::Mat lowpass_now, colour_half, colour_half_float, lowpass_half;
+
+  // One frame's analysis under way: its sizes, what it reads, what it fills.
+  struct Pass {
+    const AnalysisNeeds& wanted;
+    const AnalysisSettings& settings;
+    const FrameAnalysis* previous;
+    FrameAnalysis& out;
+    int w = 0, h = 0, divisor = 1;
+    cv::Size small;
+    bool sized = false;  // previous is at this frame's analysis size
+    Kept kept;           // what the images above held of previous
+    int now_level = 0;
+    StageTimes* times = nullptr;
+    cv::Mat colour, grey, now_small;
+  };
+  // The parts of analyse(), in order; each only where `wanted` asks for it.
+  void colour_and_luma(Pass& p, const cv::Mat& rgb, bool full_size);
+  void luma_at_flow_size(Pass& p);  // now_small, made once
+  void flow(Pass& p);
+  void gradient(Pass& p);  // after the Sobel of the luma into gx, gy
+  void curvature(Pass& p);
+  void importance(Pass& p, std::vector<std::uint32_t>& sums);
+  void lowpass(Pass& p);
 };
 
 AnalysisSettings AnalysisParamIds::read(const ParamSnapshot& params) const {
@@ -113,6 +136,8 @@ AnalysisParamIds find_analysis_params(const ParamSet& params) {
 
 namespace {
 
+constexpr float kPi = static_cast<float>(M_PI);
+
 // Whether the analysis makes the luma image (every field computed from it).
 bool reads_grey(const AnalysisNeeds& needs) {
   return needs.flow_forward || needs.flow_backward || needs.gradient || needs.curvature;
@@ -145,7 +170,6 @@ void shrink_grey(const cv::Mat& grey, cv::Size size, cv::Mat& out) {
 // place: along the edge. SIMD where OpenCV has it (the scalar loop's
 // branches cost twenty times as much), the same arithmetic either way.
 void fold_to_orientation(float* angles, int count) {
-  constexpr float kPi = static_cast<float>(M_PI);
   int i = 0;
 #if CV_SIMD
   const cv::v_float32 pi = cv::vx_setall_f32(kPi), quarter = cv::vx_setall_f32(0.5f * kPi);
@@ -201,6 +225,265 @@ void consistency(const cv::Mat& forward, const cv::Mat& backward, cv::Mat& valid
 
 }  // namespace
 
+// What a style reads of the colour and the luma, at analysis resolution
+// (8-bit; each part converts what it needs). At the input's size the colour
+// is the frame itself, not a copy.
+void FrameAnalyser::Scratch::colour_and_luma(Pass& p, const cv::Mat& rgb, bool full_size) {
+  Scratch& s = *this;
+  const AnalysisNeeds& wanted = p.wanted;
+  const int w = p.w, h = p.h;
+  const bool wants_colour = wanted.importance || wanted.colour_sums || wanted.lowpass;
+  if (wants_colour) {
+    if (full_size) {
+      p.colour = rgb;
+    } else {
+      cv::resize(rgb, s.colour_small, cv::Size(w, h), 0, 0, cv::INTER_AREA);
+      p.colour = s.colour_small;
+    }
+    const cv::Scalar mean = cv::mean(p.colour);
+    p.out.mean_colour = glm::vec3(mean[0], mean[1], mean[2]);
+  }
+  if (reads_grey(wanted)) {
+    p.grey = view(p.out.grey, w, h, CV_8UC1);
+    if (wants_colour || full_size) {
+      cv::cvtColor(wants_colour ? p.colour : rgb, p.grey, cv::COLOR_RGB2GRAY);
+    } else {
+      // Luma first, then one channel to average down (within 1 of the luma of the averaged colour).
+      cv::cvtColor(rgb, s.grey_full, cv::COLOR_RGB2GRAY);
+      cv::resize(s.grey_full, p.grey, cv::Size(w, h), 0, 0, cv::INTER_AREA);
+    }
+  }
+}
+
+// The luma at the flow's size, shared by the flow and the curvature; the
+// previous frame's is kept, not made again.
+void FrameAnalyser::Scratch::luma_at_flow_size(Pass& p) {
+  if (!p.now_small.empty()) return;
+  if (p.divisor == 1) {
+    p.now_small = p.grey;
+  } else {
+    shrink_grey(p.grey, p.small, grey_small[p.now_level]);
+    p.now_small = grey_small[p.now_level];
+    kept.grey_small = true;
+    level_parity = 1 - p.now_level;
+  }
+}
+
+void FrameAnalyser::Scratch::flow(Pass& p) {
+  Scratch& s = *this;
+  const AnalysisNeeds& wanted = p.wanted;
+  const int w = p.w, h = p.h;
+  cv::Mat forward = wanted.flow_forward ? view(p.out.flow_forward, w, h, CV_32FC2) : cv::Mat();
+  cv::Mat backward = wanted.flow_backward ? view(p.out.flow_backward, w, h, CV_32FC2) : cv::Mat();
+  cv::Mat valid = wanted.flow_valid ? view(p.out.flow_valid, w, h, CV_8UC1) : cv::Mat();
+  const bool has_previous = p.sized && reads_grey(p.previous->computed) && !p.previous->grey.empty();
+  luma_at_flow_size(p);
+  if (!has_previous) {
+    // The first frame of a stream: no motion yet.
+    for (cv::Mat* field : {&forward, &backward, &valid})
+      if (!field->empty()) field->setTo(cv::Scalar::all(0));
+    if (p.divisor != 1) {
+      for (cv::Mat* seed : {&s.forward_small, &s.backward_small}) {
+        seed->create(p.small, CV_32FC2);
+        seed->setTo(cv::Scalar::all(0));
+      }
+      s.kept.forward_small = wanted.flow_forward;
+      s.kept.backward_small = wanted.flow_backward;
+    }
+  } else {
+    const int preset = std::clamp(p.settings.flow_preset, 0, 2);
+    if (!s.dis[preset]) s.dis[preset] = cv::DISOpticalFlow::create(kDisPresets[preset]);
+    cv::DISOpticalFlow& dis = *s.dis[preset];
+    dis.setUseSpatialPropagation(true);
+    // The flow is computed at most analysis.flow_height rows, at a whole
+    // fraction of the analysis size (1/2, 1/3 ...), and scaled up: flow
+    // fields are smooth, and DIS's cost grows faster than its area.
+    // Each direction is seeded with the p.previous pair's (DIS takes a
+    // same-p.sized CV_32FC2 input as its start): at the flow's size the
+    // analyser keeps it from the p.previous frame; otherwise it is the
+    // p.previous frame's field (brought down to size).
+    cv::Mat before_small;
+    if (p.divisor == 1) {
+      before_small = cv::Mat(h, w, CV_8UC1, const_cast<std::uint8_t*>(p.previous->grey.data()));
+    } else if (p.kept.grey_small) {
+      before_small = s.grey_small[1 - p.now_level];
+    } else {
+      const cv::Mat before(h, w, CV_8UC1, const_cast<std::uint8_t*>(p.previous->grey.data()));
+      shrink_grey(before, p.small, s.grey_small[1 - p.now_level]);
+      before_small = s.grey_small[1 - p.now_level];
+    }
+    const double down = static_cast<double>(p.small.width) / w, up = 1.0 / down;
+    auto direction = [&](bool wanted_here, bool computed_before, bool kept_small, const std::vector<glm::vec2>& previous_field,
+                         cv::Mat& field, cv::Mat& work, const cv::Mat& from, const cv::Mat& to) {
+      if (!wanted_here) return;
+      cv::Mat& flow = p.divisor == 1 ? field : work;
+      if (p.divisor == 1 || !kept_small) {
+        if (!computed_before) {
+          flow.create(p.small, CV_32FC2);
+          flow.setTo(cv::Scalar::all(0));
+        } else if (p.divisor == 1) {
+          cv::Mat(h, w, CV_32FC2, const_cast<glm::vec2*>(previous_field.data())).copyTo(flow);
+        } else {
+          shrink_flow(previous_field, w, h, p.small, down, flow);
+        }
+      }
+      dis.calc(from, to, flow);
+    };
+    direction(wanted.flow_forward, p.previous->computed.flow_forward, p.kept.forward_small, p.previous->flow_forward, forward,
+              s.forward_small, before_small, p.now_small);
+    direction(wanted.flow_backward, p.previous->computed.flow_backward, p.kept.backward_small, p.previous->flow_backward,
+              backward, s.backward_small, p.now_small, before_small);
+    if (wanted.flow_valid) consistency(p.divisor == 1 ? forward : s.forward_small, p.divisor == 1 ? backward : s.backward_small,
+                                       p.divisor == 1 ? valid : s.valid_small);
+    if (p.divisor != 1) {
+      s.kept.forward_small = wanted.flow_forward;
+      s.kept.backward_small = wanted.flow_backward;
+      if (wanted.flow_forward) {
+        cv::resize(s.forward_small, forward, forward.size(), 0, 0, cv::INTER_LINEAR);
+        forward *= up;
+      }
+      if (wanted.flow_backward) {
+        cv::resize(s.backward_small, backward, backward.size(), 0, 0, cv::INTER_LINEAR);
+        backward *= up;
+      }
+      if (wanted.flow_valid) cv::resize(s.valid_small, valid, valid.size(), 0, 0, cv::INTER_NEAREST);
+    }
+  }
+}
+
+// Orientation and gradient magnitude.
+void FrameAnalyser::Scratch::gradient(Pass& p) {
+  Scratch& s = *this;
+  const AnalysisNeeds& wanted = p.wanted;
+  const int w = p.w, h = p.h;
+  if (wanted.gradient) {
+    cv::Mat magnitude = view(p.out.magnitude, w, h, CV_32FC1);
+    cv::Mat orientation = view(p.out.orientation, w, h, CV_32FC1);
+    cv::magnitude(s.gx, s.gy, magnitude);
+    // Orientation: along the edge, the gradient's angle turned a quarter, folded into [0, pi).
+    cv::phase(s.gx, s.gy, orientation);  // [0, 2 pi), vectorised (about 0.3 degrees)
+    fold_to_orientation(orientation.ptr<float>(), w * h);
+  }
+}
+
+void FrameAnalyser::Scratch::curvature(Pass& p) {
+  Scratch& s = *this;
+  const int w = p.w, h = p.h;
+  // Curvature: the doubled-angle structure vector (gx^2 - gy^2, 2 gx gy),
+  // smoothed over 5x5, gives a stable direction; its change one pixel along
+  // the edge either way, halved, is the change of orientation per pixel.
+  // Above analysis.flow_height rows it is computed on the flow's level of
+  // the luma (the smoothing shrinks with it) and scaled up, values per
+  // analysis pixel.
+  const cv::Mat* gx = &s.gx;
+  const cv::Mat* gy = &s.gy;
+  if (p.divisor != 1) {
+    luma_at_flow_size(p);
+    cv::Sobel(p.now_small, s.gx_small, CV_32F, 1, 0, 3);
+    cv::Sobel(p.now_small, s.gy_small, CV_32F, 0, 1, 3);
+    gx = &s.gx_small;
+    gy = &s.gy_small;
+  }
+  cv::multiply(*gx, *gx, s.xx);
+  cv::multiply(*gy, *gy, s.yy);
+  cv::multiply(*gx, *gy, s.xy, 2.0);
+  cv::subtract(s.xx, s.yy, s.xx);
+  const int k = p.divisor == 1 ? 5 : std::max(3, (5 / p.divisor) | 1);
+  cv::blur(s.xx, s.bx, cv::Size(k, k));
+  cv::blur(s.xy, s.by, cv::Size(k, k));
+  const int cw = s.bx.cols, ch = s.bx.rows;
+  cv::phase(s.bx, s.by, s.doubled_angle);  // twice the smoothed gradient angle, [0, 2 pi)
+  cv::Mat curvature = view(p.out.curvature, w, h, CV_32FC1);
+  cv::Mat curvature_at = p.divisor == 1 ? curvature : (s.curvature_small.create(ch, cw, CV_32FC1), s.curvature_small);
+  // The edge tangent, quantised to one of four neighbour directions (its
+  // sign does not matter: both sides are read), from the doubled angle a:
+  // tangent = a / 2 + pi / 2, modulo pi.
+  static constexpr int kStep[4][2] = {{1, 0}, {1, 1}, {0, 1}, {-1, 1}};
+  static constexpr float kStepLength[4] = {1.0f, static_cast<float>(M_SQRT2), 1.0f, static_cast<float>(M_SQRT2)};
+  constexpr float kSector = 4.0f / kPi;  // quarter-pi sectors per radian
+  const float per_pixel = static_cast<float>(cw) / static_cast<float>(w);
+  for (int y = 0; y < ch; ++y) {
+    const float* bx = s.bx.ptr<float>(y);
+    const float* by = s.by.ptr<float>(y);
+    const float* a = s.doubled_angle.ptr<float>(y);
+    float* kv = curvature_at.ptr<float>(y);
+    for (int x = 0; x < cw; ++x) {
+      if (bx[x] * bx[x] + by[x] * by[x] <= 1e-12f) {  // flat: no direction
+        kv[x] = 0.0f;
+        continue;
+      }
+      const int sector = static_cast<int>((0.5f * a[x] + 0.5f * kPi) * kSector + 0.5f) & 3;
+      const int dx = kStep[sector][0], dy = kStep[sector][1];
+      const int xa = std::clamp(x + dx, 0, cw - 1), ya = std::min(y + dy, ch - 1);
+      const int xb = std::clamp(x - dx, 0, cw - 1), yb = std::max(y - dy, 0);
+      float change = s.doubled_angle.ptr<float>(ya)[xa] - s.doubled_angle.ptr<float>(yb)[xb];
+      change -= change > kPi ? 2.0f * kPi : 0.0f;
+      change += change < -kPi ? 2.0f * kPi : 0.0f;
+      // Doubled angles: halve; over two steps of the step's length.
+      kv[x] = std::abs(change) * 0.25f / kStepLength[sector] * per_pixel;
+    }
+  }
+  if (p.divisor != 1) cv::resize(s.curvature_small, curvature, curvature.size(), 0, 0, cv::INTER_LINEAR);
+}
+
+void FrameAnalyser::Scratch::importance(Pass& p, std::vector<std::uint32_t>& sums) {
+  Scratch& s = *this;
+  const int w = p.w, h = p.h;
+  const int r = std::max(1, p.settings.variance_radius);
+  const cv::Size window(2 * r + 1, 2 * r + 1);
+  // var = E[c^2] - E[c]^2 over the window per channel, averaged over R,
+  // G, B; both box filters read the 8-bit p.colour (integer row sums).
+  cv::boxFilter(p.colour, s.mean, CV_32F, window, cv::Point(-1, -1), true, cv::BORDER_REFLECT);
+  cv::sqrBoxFilter(p.colour, s.mean_square, CV_32F, window, cv::Point(-1, -1), true, cv::BORDER_REFLECT);
+  // The variance and, in the same pass, the summed-area values (variance,
+  // R, G, B; the cube adds their layer: Stage::sat).
+  cv::Mat variance = view(p.out.variance, w, h, CV_32FC1);
+  sums.resize(static_cast<std::size_t>(w) * h * 4);
+  for (int y = 0; y < h; ++y) {
+    const auto* m = s.mean.ptr<cv::Vec3f>(y);
+    const auto* q = s.mean_square.ptr<cv::Vec3f>(y);
+    const auto* c = p.colour.ptr<cv::Vec3b>(y);
+    float* v = variance.ptr<float>(y);
+    std::uint32_t* o = sums.data() + static_cast<std::size_t>(y) * w * 4;
+    for (int x = 0; x < w; ++x) {
+      v[x] = std::max(0.0f, ((q[x][0] + q[x][1] + q[x][2]) -
+                             (m[x][0] * m[x][0] + m[x][1] * m[x][1] + m[x][2] * m[x][2])) / 3.0f);
+      o[4 * x + 0] = static_cast<std::uint32_t>(std::min(v[x], 4.0e9f) + 0.5f);  // rounded, v >= 0
+      o[4 * x + 1] = c[x][0];
+      o[4 * x + 2] = c[x][1];
+      o[4 * x + 3] = c[x][2];
+    }
+  }
+}
+
+void FrameAnalyser::Scratch::lowpass(Pass& p) {
+  Scratch& s = *this;
+  const int w = p.w, h = p.h;
+  cv::Mat lowpass = view(p.out.lowpass, w, h, CV_32FC3);
+  const int r = p.settings.lowpass_radius;
+  if (r >= 4 && w >= 16 && h >= 16) {
+    // Low-pass by definition: blurred at half size (half the radius) and scaled up, a quarter of the work.
+    cv::resize(p.colour, s.colour_half, cv::Size(w / 2, h / 2), 0, 0, cv::INTER_AREA);
+    s.colour_half.convertTo(s.colour_half_float, CV_32FC3);
+    const int half = r / 2;
+    cv::GaussianBlur(s.colour_half_float, s.lowpass_half, cv::Size(2 * half + 1, 2 * half + 1), half / 2.0, 0,
+                     cv::BORDER_REFLECT);
+    cv::resize(s.lowpass_half, s.lowpass_now, cv::Size(w, h), 0, 0, cv::INTER_LINEAR);
+  } else if (r > 0) {
+    p.colour.convertTo(s.colour_float, CV_32FC3);
+    cv::GaussianBlur(s.colour_float, s.lowpass_now, cv::Size(2 * r + 1, 2 * r + 1), r / 2.0, 0, cv::BORDER_REFLECT);
+  } else {
+    p.colour.convertTo(s.lowpass_now, CV_32FC3);
+  }
+  const double keep = std::clamp(p.settings.lowpass_temporal, 0.0, 0.95);
+  if (keep > 0 && p.sized && p.previous->computed.lowpass) {
+    const cv::Mat before(h, w, CV_32FC3, const_cast<glm::vec3*>(p.previous->lowpass.data()));
+    cv::addWeighted(before, keep, s.lowpass_now, 1.0 - keep, 0.0, lowpass);
+  } else {
+    s.lowpass_now.copyTo(lowpass);
+  }
+}
+
 FrameAnalyser::FrameAnalyser() : scratch_(std::make_unique<Scratch>()) {}
 FrameAnalyser::~FrameAnalyser() = default;
 
@@ -232,256 +515,29 @@ void FrameAnalyser::analyse(const capture::Frame& frame, const AnalysisNeeds& ne
   const bool sized = previous && previous->width == w && previous->height == h;
   const bool full_size = w == px.width && h == px.height;
 
-  // Colour and luma at analysis resolution, each only if a part reads it
-  // (8-bit; each part converts what it needs). At the input's size the
-  // colour is the frame itself, not a copy.
-  const bool wants_colour = wanted.importance || wanted.colour_sums || wanted.lowpass;
-  cv::Mat colour;
-  if (wants_colour) {
-    if (full_size) {
-      colour = rgb;
-    } else {
-      cv::resize(rgb, s.colour_small, cv::Size(w, h), 0, 0, cv::INTER_AREA);
-      colour = s.colour_small;
-    }
-    const cv::Scalar mean = cv::mean(colour);
-    out.mean_colour = glm::vec3(mean[0], mean[1], mean[2]);
-  }
-  cv::Mat grey;
-  if (reads_grey(wanted)) {
-    grey = view(out.grey, w, h, CV_8UC1);
-    if (wants_colour || full_size) {
-      cv::cvtColor(wants_colour ? colour : rgb, grey, cv::COLOR_RGB2GRAY);
-    } else {
-      // Luma first, then one channel to average down (within 1 of the luma of the averaged colour).
-      cv::cvtColor(rgb, s.grey_full, cv::COLOR_RGB2GRAY);
-      cv::resize(s.grey_full, grey, cv::Size(w, h), 0, 0, cv::INTER_AREA);
-    }
-  }
-  // The luma at the flow's size, shared by the flow and the curvature; the
-  // previous frame's is kept, not made again.
   const int now_level = s.level_parity;
-  cv::Mat now_small;
-  auto make_now_small = [&] {
-    if (!now_small.empty()) return;
-    if (divisor == 1) {
-      now_small = grey;
-    } else {
-      shrink_grey(grey, small, s.grey_small[now_level]);
-      now_small = s.grey_small[now_level];
-      s.kept.grey_small = true;
-      s.level_parity = 1 - now_level;
-    }
-  };
-
+  Scratch::Pass pass{wanted, settings, previous, out, w, h, divisor, small, sized, kept, now_level, times, {}, {}, {}};
+  s.colour_and_luma(pass, rgb, full_size);
   if (wanted.flow_forward || wanted.flow_backward) {
     PartTimer timer(times, Stage::flow);
-    cv::Mat forward = wanted.flow_forward ? view(out.flow_forward, w, h, CV_32FC2) : cv::Mat();
-    cv::Mat backward = wanted.flow_backward ? view(out.flow_backward, w, h, CV_32FC2) : cv::Mat();
-    cv::Mat valid = wanted.flow_valid ? view(out.flow_valid, w, h, CV_8UC1) : cv::Mat();
-    const bool has_previous = sized && reads_grey(previous->computed) && !previous->grey.empty();
-    make_now_small();
-    if (!has_previous) {
-      // The first frame of a stream: no motion yet.
-      for (cv::Mat* field : {&forward, &backward, &valid})
-        if (!field->empty()) field->setTo(cv::Scalar::all(0));
-      if (divisor != 1) {
-        for (cv::Mat* seed : {&s.forward_small, &s.backward_small}) {
-          seed->create(small, CV_32FC2);
-          seed->setTo(cv::Scalar::all(0));
-        }
-        s.kept.forward_small = wanted.flow_forward;
-        s.kept.backward_small = wanted.flow_backward;
-      }
-    } else {
-      const int preset = std::clamp(settings.flow_preset, 0, 2);
-      if (!s.dis[preset]) s.dis[preset] = cv::DISOpticalFlow::create(kDisPresets[preset]);
-      cv::DISOpticalFlow& dis = *s.dis[preset];
-      dis.setUseSpatialPropagation(true);
-      // The flow is computed at most analysis.flow_height rows, at a whole
-      // fraction of the analysis size (1/2, 1/3 ...), and scaled up: flow
-      // fields are smooth, and DIS's cost grows faster than its area.
-      // Each direction is seeded with the previous pair's (DIS takes a
-      // same-sized CV_32FC2 input as its start): at the flow's size the
-      // analyser keeps it from the previous frame; otherwise it is the
-      // previous frame's field (brought down to size).
-      cv::Mat before_small;
-      if (divisor == 1) {
-        before_small = cv::Mat(h, w, CV_8UC1, const_cast<std::uint8_t*>(previous->grey.data()));
-      } else if (kept.grey_small) {
-        before_small = s.grey_small[1 - now_level];
-      } else {
-        const cv::Mat before(h, w, CV_8UC1, const_cast<std::uint8_t*>(previous->grey.data()));
-        shrink_grey(before, small, s.grey_small[1 - now_level]);
-        before_small = s.grey_small[1 - now_level];
-      }
-      const double down = static_cast<double>(small.width) / w, up = 1.0 / down;
-      auto direction = [&](bool wanted_here, bool computed_before, bool kept_small, const std::vector<glm::vec2>& previous_field,
-                           cv::Mat& field, cv::Mat& work, const cv::Mat& from, const cv::Mat& to) {
-        if (!wanted_here) return;
-        cv::Mat& flow = divisor == 1 ? field : work;
-        if (divisor == 1 || !kept_small) {
-          if (!computed_before) {
-            flow.create(small, CV_32FC2);
-            flow.setTo(cv::Scalar::all(0));
-          } else if (divisor == 1) {
-            cv::Mat(h, w, CV_32FC2, const_cast<glm::vec2*>(previous_field.data())).copyTo(flow);
-          } else {
-            shrink_flow(previous_field, w, h, small, down, flow);
-          }
-        }
-        dis.calc(from, to, flow);
-      };
-      direction(wanted.flow_forward, previous->computed.flow_forward, kept.forward_small, previous->flow_forward, forward,
-                s.forward_small, before_small, now_small);
-      direction(wanted.flow_backward, previous->computed.flow_backward, kept.backward_small, previous->flow_backward,
-                backward, s.backward_small, now_small, before_small);
-      if (wanted.flow_valid) consistency(divisor == 1 ? forward : s.forward_small, divisor == 1 ? backward : s.backward_small,
-                                         divisor == 1 ? valid : s.valid_small);
-      if (divisor != 1) {
-        s.kept.forward_small = wanted.flow_forward;
-        s.kept.backward_small = wanted.flow_backward;
-        if (wanted.flow_forward) {
-          cv::resize(s.forward_small, forward, forward.size(), 0, 0, cv::INTER_LINEAR);
-          forward *= up;
-        }
-        if (wanted.flow_backward) {
-          cv::resize(s.backward_small, backward, backward.size(), 0, 0, cv::INTER_LINEAR);
-          backward *= up;
-        }
-        if (wanted.flow_valid) cv::resize(s.valid_small, valid, valid.size(), 0, 0, cv::INTER_NEAREST);
-      }
-    }
+    s.flow(pass);
   }
-
   if (wanted.gradient || wanted.curvature) {
     PartTimer timer(times, Stage::gradient);
-    constexpr float kPi = static_cast<float>(M_PI);
-    if (wanted.gradient || divisor == 1) {
-      cv::Sobel(grey, s.gx, CV_32F, 1, 0, 3);
-      cv::Sobel(grey, s.gy, CV_32F, 0, 1, 3);
+    if (wanted.gradient || divisor == 1) {  // the curvature reads them at this size too
+      cv::Sobel(pass.grey, s.gx, CV_32F, 1, 0, 3);
+      cv::Sobel(pass.grey, s.gy, CV_32F, 0, 1, 3);
     }
-    if (wanted.gradient) {
-      cv::Mat magnitude = view(out.magnitude, w, h, CV_32FC1);
-      cv::Mat orientation = view(out.orientation, w, h, CV_32FC1);
-      cv::magnitude(s.gx, s.gy, magnitude);
-      // Orientation: along the edge, the gradient's angle turned a quarter, folded into [0, pi).
-      cv::phase(s.gx, s.gy, orientation);  // [0, 2 pi), vectorised (about 0.3 degrees)
-      fold_to_orientation(orientation.ptr<float>(), w * h);
-    }
-    if (wanted.curvature) {
-      // Curvature: the doubled-angle structure vector (gx^2 - gy^2, 2 gx gy),
-      // smoothed over 5x5, gives a stable direction; its change one pixel along
-      // the edge either way, halved, is the change of orientation per pixel.
-      // Above analysis.flow_height rows it is computed on the flow's level of
-      // the luma (the smoothing shrinks with it) and scaled up, values per
-      // analysis pixel.
-      const cv::Mat* gx = &s.gx;
-      const cv::Mat* gy = &s.gy;
-      if (divisor != 1) {
-        make_now_small();
-        cv::Sobel(now_small, s.gx_small, CV_32F, 1, 0, 3);
-        cv::Sobel(now_small, s.gy_small, CV_32F, 0, 1, 3);
-        gx = &s.gx_small;
-        gy = &s.gy_small;
-      }
-      cv::multiply(*gx, *gx, s.xx);
-      cv::multiply(*gy, *gy, s.yy);
-      cv::multiply(*gx, *gy, s.xy, 2.0);
-      cv::subtract(s.xx, s.yy, s.xx);
-      const int k = divisor == 1 ? 5 : std::max(3, (5 / divisor) | 1);
-      cv::blur(s.xx, s.bx, cv::Size(k, k));
-      cv::blur(s.xy, s.by, cv::Size(k, k));
-      const int cw = s.bx.cols, ch = s.bx.rows;
-      cv::phase(s.bx, s.by, s.doubled_angle);  // twice the smoothed gradient angle, [0, 2 pi)
-      cv::Mat curvature = view(out.curvature, w, h, CV_32FC1);
-      cv::Mat curvature_at = divisor == 1 ? curvature : (s.curvature_small.create(ch, cw, CV_32FC1), s.curvature_small);
-      // The edge tangent, quantised to one of four neighbour directions (its
-      // sign does not matter: both sides are read), from the doubled angle a:
-      // tangent = a / 2 + pi / 2, modulo pi.
-      static constexpr int kStep[4][2] = {{1, 0}, {1, 1}, {0, 1}, {-1, 1}};
-      static constexpr float kStepLength[4] = {1.0f, static_cast<float>(M_SQRT2), 1.0f, static_cast<float>(M_SQRT2)};
-      constexpr float kSector = 4.0f / kPi;  // quarter-pi sectors per radian
-      const float per_pixel = static_cast<float>(cw) / static_cast<float>(w);
-      for (int y = 0; y < ch; ++y) {
-        const float* bx = s.bx.ptr<float>(y);
-        const float* by = s.by.ptr<float>(y);
-        const float* a = s.doubled_angle.ptr<float>(y);
-        float* kv = curvature_at.ptr<float>(y);
-        for (int x = 0; x < cw; ++x) {
-          if (bx[x] * bx[x] + by[x] * by[x] <= 1e-12f) {  // flat: no direction
-            kv[x] = 0.0f;
-            continue;
-          }
-          const int sector = static_cast<int>((0.5f * a[x] + 0.5f * kPi) * kSector + 0.5f) & 3;
-          const int dx = kStep[sector][0], dy = kStep[sector][1];
-          const int xa = std::clamp(x + dx, 0, cw - 1), ya = std::min(y + dy, ch - 1);
-          const int xb = std::clamp(x - dx, 0, cw - 1), yb = std::max(y - dy, 0);
-          float change = s.doubled_angle.ptr<float>(ya)[xa] - s.doubled_angle.ptr<float>(yb)[xb];
-          change -= change > kPi ? 2.0f * kPi : 0.0f;
-          change += change < -kPi ? 2.0f * kPi : 0.0f;
-          // Doubled angles: halve; over two steps of the step's length.
-          kv[x] = std::abs(change) * 0.25f / kStepLength[sector] * per_pixel;
-        }
-      }
-      if (divisor != 1) cv::resize(s.curvature_small, curvature, curvature.size(), 0, 0, cv::INTER_LINEAR);
-    }
+    if (wanted.gradient) s.gradient(pass);
+    if (wanted.curvature) s.curvature(pass);
   }
-
   if (wanted.importance || wanted.colour_sums) {
     PartTimer timer(times, Stage::importance);
-    const int r = std::max(1, settings.variance_radius);
-    const cv::Size window(2 * r + 1, 2 * r + 1);
-    // var = E[c^2] - E[c]^2 over the window per channel, averaged over R,
-    // G, B; both box filters read the 8-bit colour (integer row sums).
-    cv::boxFilter(colour, s.mean, CV_32F, window, cv::Point(-1, -1), true, cv::BORDER_REFLECT);
-    cv::sqrBoxFilter(colour, s.mean_square, CV_32F, window, cv::Point(-1, -1), true, cv::BORDER_REFLECT);
-    // The variance and, in the same pass, the summed-area values (variance,
-    // R, G, B; the cube adds their layer: Stage::sat).
-    cv::Mat variance = view(out.variance, w, h, CV_32FC1);
-    sums.resize(static_cast<std::size_t>(w) * h * 4);
-    for (int y = 0; y < h; ++y) {
-      const auto* m = s.mean.ptr<cv::Vec3f>(y);
-      const auto* q = s.mean_square.ptr<cv::Vec3f>(y);
-      const auto* c = colour.ptr<cv::Vec3b>(y);
-      float* v = variance.ptr<float>(y);
-      std::uint32_t* o = sums.data() + static_cast<std::size_t>(y) * w * 4;
-      for (int x = 0; x < w; ++x) {
-        v[x] = std::max(0.0f, ((q[x][0] + q[x][1] + q[x][2]) -
-                               (m[x][0] * m[x][0] + m[x][1] * m[x][1] + m[x][2] * m[x][2])) / 3.0f);
-        o[4 * x + 0] = static_cast<std::uint32_t>(std::min(v[x], 4.0e9f) + 0.5f);  // rounded, v >= 0
-        o[4 * x + 1] = c[x][0];
-        o[4 * x + 2] = c[x][1];
-        o[4 * x + 3] = c[x][2];
-      }
-    }
+    s.importance(pass, sums);
   }
-
   if (wanted.lowpass) {
     PartTimer timer(times, Stage::lowpass);
-    cv::Mat lowpass = view(out.lowpass, w, h, CV_32FC3);
-    const int r = settings.lowpass_radius;
-    if (r >= 4 && w >= 16 && h >= 16) {
-      // Low-pass by definition: blurred at half size (half the radius) and scaled up, a quarter of the work.
-      cv::resize(colour, s.colour_half, cv::Size(w / 2, h / 2), 0, 0, cv::INTER_AREA);
-      s.colour_half.convertTo(s.colour_half_float, CV_32FC3);
-      const int half = r / 2;
-      cv::GaussianBlur(s.colour_half_float, s.lowpass_half, cv::Size(2 * half + 1, 2 * half + 1), half / 2.0, 0,
-                       cv::BORDER_REFLECT);
-      cv::resize(s.lowpass_half, s.lowpass_now, cv::Size(w, h), 0, 0, cv::INTER_LINEAR);
-    } else if (r > 0) {
-      colour.convertTo(s.colour_float, CV_32FC3);
-      cv::GaussianBlur(s.colour_float, s.lowpass_now, cv::Size(2 * r + 1, 2 * r + 1), r / 2.0, 0, cv::BORDER_REFLECT);
-    } else {
-      colour.convertTo(s.lowpass_now, CV_32FC3);
-    }
-    const double keep = std::clamp(settings.lowpass_temporal, 0.0, 0.95);
-    if (keep > 0 && sized && previous->computed.lowpass) {
-      const cv::Mat before(h, w, CV_32FC3, const_cast<glm::vec3*>(previous->lowpass.data()));
-      cv::addWeighted(before, keep, s.lowpass_now, 1.0 - keep, 0.0, lowpass);
-    } else {
-      s.lowpass_now.copyTo(lowpass);
-    }
+    s.lowpass(pass);
   }
 }
 

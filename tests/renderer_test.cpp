@@ -9,6 +9,7 @@
 #include <cstdlib>
 #include <fstream>
 #include <new>
+#include <thread>
 
 #include "live/param_set.hpp"
 #include "live/style.hpp"
@@ -252,7 +253,14 @@ TEST_F(StylePass, AStylesPassProgramReloadsFromTheShaderFolder) {
   EXPECT_EQ(draw_style(own, 1.0).pixel(8, 16)[0], 255);
   std::string yellow(kWashShader);
   yellow.insert(yellow.rfind('}'), "  out_colour = vec4(1.0, 1.0, 0.0, 1.0);\n");
+  library.reload();  // the first call starts the folder's watcher
   write("wash.frag", yellow);
+  // The watcher reads the folder off the GL thread: a look that began after
+  // the edit has ended once it has counted two more (60 s: a stall, not a timing).
+  const std::uint64_t looks = library.looks();
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  while (library.looks() < looks + 2 && std::chrono::steady_clock::now() < deadline)
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
   EXPECT_TRUE(library.reload());
   const capture::PixelBuffer shown = draw_style(own, 1.0);
   EXPECT_EQ(shown.pixel(56, 16)[0], 255);
