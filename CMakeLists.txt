@@ -1,5 +1,5 @@
 # Cubism: a live video instrument built on the space-time video cube.
-# One library target per folder; arrows as ../shared/DESIGN.md section 1 draws them:
+# One library target per folder; calls go as docs/architecture.md draws them:
 # app -> {capture, live, render, controllers}, render -> live, controllers -> live, live -> capture.
 cmake_minimum_required(VERSION 3.22)
 project(cubism VERSION 0.1.0 LANGUAGES CXX)

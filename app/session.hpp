@@ -19,13 +19,13 @@ class RenderTarget;
 namespace cubism::app {
 
 struct SessionOptions {
-  std::string input;                 // URI (DESIGN.md "Names")
+  std::string input;                 // URI (docs/architecture.md, "Names")
   std::string camera_size = "1280x720";  // what a camera is asked for (the nearest mode it has)
   double camera_fps = 30.0;
   bool wait_camera = false;          // a camera not there at start is waited for, not an error
   std::string input2;                // a second stream for the styles that show one (shards); empty: none
   std::string style = "mosaic";
-  std::string style_b;               // layer b's style (DESIGN.md "Names": its controls are b.*); empty: no layer b
+  std::string style_b;               // layer b's style (docs/architecture.md, "Names": its controls are b.*); empty: no layer b
   std::vector<std::string> sets;     // "NAME=VALUE", applied in order
   int lookahead = 10;
   int past = 60;

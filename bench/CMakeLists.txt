@@ -6,7 +6,7 @@ find_package(benchmark REQUIRED)
 add_executable(stages_bench stages_bench.cpp)
 target_link_libraries(stages_bench PRIVATE cubism_app benchmark::benchmark opencv_core)
 target_compile_definitions(stages_bench PRIVATE CUBISM_RECORDINGS_DIR="${CUBISM_RECORDINGS_DIR}"
-                           CUBISM_FOOTAGE_DIR="${CMAKE_SOURCE_DIR}/../shared/footage")
+                           CUBISM_LARGE_CLIP="${CMAKE_CURRENT_BINARY_DIR}/street-1280x720.mp4")
 
 add_executable(end_to_end_bench end_to_end_bench.cpp)
 target_link_libraries(end_to_end_bench PRIVATE cubism_app nlohmann_json::nlohmann_json)

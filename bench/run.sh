@@ -7,6 +7,10 @@
 set -eu
 build=$1
 size=${2:-640x480}
+# The stages' 1280x720 case: the bundled street clip scaled up, made once.
+large="$build/bench/street-1280x720.mp4"
+[ -f "$large" ] || ffmpeg -loglevel error -y -i "$(dirname "$0")/../recordings/street-640x480.mp4" \
+  -vf scale=1280:720 -c:v libx264 -crf 18 -pix_fmt yuv420p "$large"
 echo "== stages (CPU, Google Benchmark)"
 "$build/bench/stages_bench" --benchmark_min_time=0.2 --benchmark_out="$build/bench/stages.json" \
   --benchmark_out_format=json

@@ -79,12 +79,13 @@ BENCHMARK(BM_RecordInputFrame)->Unit(benchmark::kMillisecond)->UseRealTime();
 // low-pass), on one thread (the other core is the renderer's), frame after
 // frame of a real clip so the flow is seeded as in a run. Arguments: the DIS
 // preset (0 ultrafast, 1 fast, 2 medium) and the input (0: the bundled
-// 640x480 street clip at 240p; 1: 1280x720 footage at 360p, if present).
+// 640x480 street clip at 240p; 1: the same at 1280x720 (bench/run.sh makes
+// it from the bundled one) at 360p, if present).
 // Counters: the median of each part in ms.
 void BM_AnalyseFrame(benchmark::State& state) {
   const int preset = static_cast<int>(state.range(0));
   const bool large = state.range(1) == 1;
-  const std::string input = large ? std::string(CUBISM_FOOTAGE_DIR) + "/bigbuckbunny.mp4"
+  const std::string input = large ? std::string(CUBISM_LARGE_CLIP)
                                   : std::string(CUBISM_RECORDINGS_DIR) + "/street-640x480.mp4";
   std::string error;
   auto source = capture::make_source(input, {}, error);

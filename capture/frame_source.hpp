@@ -90,7 +90,7 @@ class FrameSource {
   virtual void apply_controls(const CameraControls&) {}
 };
 
-// Makes the source an input URI names (DESIGN.md "Names"):
+// Makes the source an input URI names (docs/architecture.md, "Names"):
 //   a file path (anything FFmpeg decodes), or
 //   synth:ball | synth:pan | synth:index | synth:halves, with optional ?size=WxH&fps=F&frames=N
 //     (defaults 320x240, 25 fps, endless), or

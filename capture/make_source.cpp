@@ -1,4 +1,4 @@
-// make_source: turns an input URI (DESIGN.md "Names") into the FrameSource that reads it.
+// make_source: turns an input URI (docs/architecture.md, "Names") into the FrameSource that reads it.
 #include <string_view>
 
 #include "capture/file_source.hpp"

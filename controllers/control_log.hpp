@@ -1,7 +1,7 @@
 #pragma once
 // The control log: every control event of a performance, one JSON object a
 // line, stamped with t, the cube time of the first frame sliced after the
-// event was applied (DESIGN.md section 3). Written live, replayed by render.
+// event was applied (docs/architecture.md, "Time"). Written live, replayed by render.
 //
 //   {"t": 12.0, "source": "param", "name": "mosaic.zoom", "value": 1.5}
 //   {"t": 12.0, "source": "param", "name": "mosaic.zoom", "value": 1.5, "cause": 7}

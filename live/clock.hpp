@@ -1,4 +1,4 @@
-// The time model of DESIGN.md section 3: which cube time t an output frame
+// The time model (docs/architecture.md, "Time"): which cube time t an output frame
 // shows, live and offline. Pure arithmetic, no threads, no wall clock of its own.
 #pragma once
 

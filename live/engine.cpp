@@ -166,7 +166,7 @@ void Engine::capture_loop() {
 }
 
 void Engine::analysis_loop() {
-  // One core analyses, the other renders (DESIGN.md section 3): OpenCV's own
+  // One core analyses, the other renders (docs/architecture.md, "Time"): OpenCV's own
   // worker threads would only fight the renderer for the second core.
   cv::setNumThreads(1);
   while (true) {

@@ -1,4 +1,4 @@
-// Per-frame analysis on the analysis thread (DESIGN.md section 4), at an
+// Per-frame analysis on the analysis thread (docs/architecture.md, "Analysis"), at an
 // analysis resolution independent of the output: optical flow forward,
 // backward or both with DIS seeded by the previous flow, and their
 // forward-backward consistency mask; orientation and gradient magnitude;

@@ -1,4 +1,4 @@
-// The shared controls of the final picture (DESIGN.md "Names"): the
+// The shared controls of the final picture (docs/architecture.md, "Names"): the
 // crossfader between layer a and layer b and how they blend (`mix.*`), and
 // the post controls on what comes out (`post.*`). Read by the frame loop on
 // the main thread when it composes a frame (render/compositor.hpp).

@@ -15,7 +15,7 @@ namespace cubism::live {
 using ParamId = int;
 
 enum class ParamType { real, integer, boolean, choice };
-enum class ReadAt { slice, ingest };  // DESIGN.md section 3, "Controls in time"
+enum class ReadAt { slice, ingest };  // docs/architecture.md, "Time"
 enum class Curve { linear, exponential };  // how a 0..1 controller maps onto the range
 
 struct ParamSpec {
@@ -69,7 +69,7 @@ class ParamSet {
                      std::string description, ReadAt read_at = ReadAt::slice);
 
   // While set (start-up), every name declared gets this prefix: a second
-  // layer's styles declare their controls as "b.style.param" (DESIGN.md "Names").
+  // layer's styles declare their controls as "b.style.param" (docs/architecture.md, "Names").
   void set_prefix(std::string prefix) { prefix_ = std::move(prefix); }
   std::optional<ParamId> find(std::string_view name) const;
   const ParamSpec& spec(ParamId id) const { return specs_[static_cast<std::size_t>(id)]; }

@@ -1,5 +1,5 @@
 // Parameter curves as quadratic B-splines on uniform knots in absolute frame
-// time (DESIGN.md section 5, "Parameter curves, live"). The curve is
+// time (docs/architecture.md, "Styles"). The curve is
 //   C(t) = sum_j c_j N(t / h - j),
 // N the centred quadratic cardinal B-spline (support 3 knots, a partition of
 // unity that reproduces every quadratic). Control point c_j sits at knot

@@ -1,4 +1,4 @@
-// An `ingest` parameter (DESIGN.md section 3): a change stamped t reaches
+// An `ingest` parameter (docs/architecture.md, "Time"): a change stamped t reaches
 // the frames ingested after it was applied, that is the frames after t + L,
 // in live and in a replay alike; frames already grown keep what they grew with.
 #include <gtest/gtest.h>
