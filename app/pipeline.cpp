@@ -181,6 +181,22 @@ std::optional<std::size_t> Mixer::update(std::int64_t now_ns, const live::ParamS
   return switched;
 }
 
+void Mixer::warm_up() {
+  for (std::size_t index = 0; index < engine_.layer_count(); ++index) {
+    ensure(layers_[index].picture).clear();
+    ensure(layers_[index].outgoing).clear();
+  }
+  ensure(held_).clear();
+  render::ComposeInputs inputs;
+  inputs.mix = mix_;
+  inputs.a = layers_[0].picture.get();
+  inputs.a_outgoing = layers_[0].outgoing.get();
+  inputs.a_weight = 0.5f;
+  gpu_.tools.compositor.compose(inputs, gpu_.target);
+  gpu_.tools.compositor.lay_over(*layers_[0].outgoing, 0.5f, gpu_.target);
+  gpu_.target.clear();
+}
+
 void Mixer::release_freeze(std::int64_t now_ns) {
   if (mix_.freeze_release <= 0) return;  // the mix as the last frame read it
   render::RenderTarget& held = ensure(held_);  // made first: making it binds its own framebuffers

@@ -158,6 +158,12 @@ class Mixer {
 
   std::size_t shown_style(std::size_t layer = 0) const { return layers_[layer].shown; }
 
+  // Live, before the first frame: the pictures a style switch crossfades
+  // (each layer's, its outgoing style's, a freeze's) made now, and the
+  // compositor drawn once, so the first switch makes nothing and compiles
+  // nothing (the driver builds a program at its first use) in its frame.
+  void warm_up();
+
   // Live: the picture faded to while no input frame comes (`--outage-still`).
   void set_still(const capture::PixelBuffer& picture);
   // Live, every frame: whether the input has gone quiet (no frame for a second); the still fades in and out over a second.
