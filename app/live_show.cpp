@@ -282,11 +282,7 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
   result.stats.output_record_dropped = counts.record_dropped;
   result.stats.v4l2_out_written = counts.v4l2_written;
   result.stats.v4l2_out_dropped = counts.v4l2_dropped;
-  collect_scene_stats(scene, options, result.stats);
-  if (!options.stats_file.empty())
-    if (std::string error = write_stats(result.stats, options.stats_file); !error.empty())
-      return {1, error, result.stats};
-  return result;
+  return finished_run(scene, options, std::move(result.stats));
 }
 
 }  // namespace cubism::app

@@ -189,11 +189,7 @@ SessionResult run_render(const SessionOptions& options, const FrameCallback& on_
   result.stats.renderer = opened.context->describe();
   result.stats.frames_out = driver.frames_out();
   result.stats.end_to_end_fps = driver.seconds() > 0 ? static_cast<double>(driver.frames_out()) / driver.seconds() : 0.0;
-  collect_scene_stats(scene, options, result.stats);
-  if (!options.stats_file.empty())
-    if (std::string error = write_stats(result.stats, options.stats_file); !error.empty())
-      return {1, error, result.stats};
-  return result;
+  return finished_run(scene, options, std::move(result.stats));
 }
 
 }  // namespace cubism::app

@@ -44,6 +44,13 @@ void collect_scene_stats(Scene& scene, const SessionOptions& options, SessionSta
   scene.drawn().summarise(stats);
 }
 
+SessionResult finished_run(Scene& scene, const SessionOptions& options, SessionStats stats) {
+  collect_scene_stats(scene, options, stats);
+  if (!options.stats_file.empty())
+    if (std::string error = write_stats(stats, options.stats_file); !error.empty()) return {1, error, stats};
+  return {0, {}, stats};
+}
+
 std::string write_stats(const SessionStats& stats, const std::string& path) {
   nlohmann::json json;
   json["frames_in"] = stats.frames_in;

@@ -15,4 +15,9 @@ SessionResult result_of(const Failure& failure);
 // stages, render_fps, the controls' counters, what the styles drew.
 void collect_scene_stats(Scene& scene, const SessionOptions& options, SessionStats& stats);
 
+// The result of a run that went to its end: `stats` completed with its
+// scene's, and written to --stats FILE if asked (a file that cannot be
+// written is status 1, the stats still returned).
+SessionResult finished_run(Scene& scene, const SessionOptions& options, SessionStats stats);
+
 }  // namespace cubism::app
