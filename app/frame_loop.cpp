@@ -65,7 +65,7 @@ Failure run_frames(Scene& scene, ShowDriver& driver, bool live_run) {
         break;
       }
       if (const auto now = std::chrono::steady_clock::now(); now >= next_said) {
-        live::log_error(std::string("frame ") + std::to_string(k) + ": " + e.what() + " (the last good picture holds" +
+        live::log_error(std::string("a frame failed: ") + e.what() + " (the last good picture holds" +
                         (unsaid > 0 ? "; " + std::to_string(unsaid) + " more since the last message)" : ")"));
         next_said = now + std::chrono::seconds(1);
         unsaid = 0;
