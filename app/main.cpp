@@ -403,8 +403,15 @@ int main(int argc, char** argv) {
                                                    : LogLevel::warning);
 
   if (*styles) return print_styles(styles_json);
-  if (*install.command) return install.run();
-  if (*devices) return print_devices(devices_json);
-  if (*render.command) return render.run(quiet);
-  return live.run();  // `live`, or no command at all
+  // What a library throws before a show's frames begin (a GL object that
+  // cannot be made at start) is a failure with its message, not an abort.
+  try {
+    if (*install.command) return install.run();
+    if (*devices) return print_devices(devices_json);
+    if (*render.command) return render.run(quiet);
+    return live.run();  // `live`, or no command at all
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "cubism: %s\n", e.what());
+    return 1;
+  }
 }
