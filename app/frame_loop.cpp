@@ -29,7 +29,7 @@ bool run_frame(Scene& scene, ShowDriver& driver, bool live_run, std::int64_t k, 
   if (!driver.before_frame(k)) return false;
   const FrameTime time = driver.time_of(k);
   if (time.kind == FrameTime::Kind::end) return false;
-  scene.upload(live_run);
+  scene.upload(live_run, time.newest);
   if (time.kind == FrameTime::Kind::wait) {
     driver.waiting();
     return true;

@@ -7,6 +7,7 @@
 
 #include <chrono>
 #include <cstdint>
+#include <limits>
 
 #include "app/failure.hpp"
 #include "app/scene.hpp"
@@ -43,6 +44,8 @@ struct FrameTime {
   double t = 0.0;
   std::int64_t now_ns = 0;  // the clock the fades, LFOs and the tempo run on for this frame
   double beats = 0.0;       // the tempo's beats at now_ns
+  // The newest analysed frame t was chosen by: frames are uploaded no further.
+  std::int64_t newest = std::numeric_limits<std::int64_t>::max();
 };
 
 // What differs between live and render. Every call on the GL thread.

@@ -124,9 +124,10 @@ class TurnDriver final : public ShowDriver {
   FrameTime time_of(std::int64_t) override {
     std::optional<double> t;
     std::int64_t now_ns = 0;
+    const std::int64_t newest = engine_.cube().newest();  // (unpaced, the same after the step: nothing else stores)
     if (paced_) {
       const std::int64_t last = engine_.ended() ? engine_.last_frame() : -1;
-      t = live_clock_->next(engine_.cube().newest(), elapsed_, last);
+      t = live_clock_->next(newest, elapsed_, last);
       now_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now().time_since_epoch()).count();
     } else {
       const double at = render_clock_->time_of(k_++);
@@ -134,8 +135,9 @@ class TurnDriver final : public ShowDriver {
       if (!engine_.ended()) t = at;
       now_ns = static_cast<std::int64_t>(at / scene_.prepared().info.fps * 1e9);  // render's clock: t at the input's rate
     }
-    if (!t || engine_.cube().newest() < 0) return {FrameTime::Kind::wait};
-    return {FrameTime::Kind::show, *t, now_ns, scene_.controls().router().tempo().beats_at(now_ns)};
+    const std::int64_t upto = paced_ ? newest : engine_.cube().newest();
+    if (!t || upto < 0) return {FrameTime::Kind::wait, 0.0, 0, 0.0, upto};
+    return {FrameTime::Kind::show, *t, now_ns, scene_.controls().router().tempo().beats_at(now_ns), upto};
   }
   Failure present(std::int64_t, const FrameTime&) override { return {}; }
   bool presented(std::int64_t, const FrameTime&) override {

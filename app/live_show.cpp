@@ -61,10 +61,10 @@ class LiveDriver final : public ShowDriver {
     newest_ = engine_.cube().newest();
     const std::optional<double> t = time_.next(newest_, elapsed_, last);
     desk_.update_messages(!t);
-    if (!t) return {FrameTime::Kind::wait};
+    if (!t) return {FrameTime::Kind::wait, 0.0, 0, 0.0, newest_};
     last_t_ = *t;
     const std::int64_t now_ns = steady_now_ns();
-    return {FrameTime::Kind::show, *t, now_ns, controls_.router().tempo().beats_at(now_ns)};
+    return {FrameTime::Kind::show, *t, now_ns, controls_.router().tempo().beats_at(now_ns), newest_};
   }
 
   void waiting() override { outputs_.hold(scene_.picture()); }

@@ -102,8 +102,8 @@ std::string prepare(const SessionOptions& options, bool live_run, Prepared& p,
   return {};
 }
 
-void Gpu::sync(const live::Engine& engine, bool live_run) {
-  ring.sync(engine.cube());
+void Gpu::sync(const live::Engine& engine, bool live_run, std::int64_t upto) {
+  ring.sync(engine.cube(), upto);
   if (const live::VideoCube* second = engine.second_cube()) {
     second_ring.sync(*second);
     // Held until the two streams drift more than a frame apart: their

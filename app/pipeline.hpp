@@ -5,6 +5,7 @@
 #pragma once
 
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <optional>
 #include <string>
@@ -98,7 +99,8 @@ struct Gpu {
 
   // Uploads the frames that arrived. Live pairs the streams by their newest
   // frames (two cameras start and run apart); render frame for frame.
-  void sync(const live::Engine& engine, bool live_run);
+  // No further than frame `upto` (the newest the frame's time was chosen by).
+  void sync(const live::Engine& engine, bool live_run, std::int64_t upto = std::numeric_limits<std::int64_t>::max());
   bool has_second() const { return second_ring.texture() != 0 && second_ring.newest() >= second_ring.oldest(); }
   void draw(const live::SliceBatch& batch, render::RenderTarget& into) {
     tools.renderer.draw(batch, ring, tools.patterns, into, has_second() ? &second_ring : nullptr, second_shift);

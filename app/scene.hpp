@@ -42,9 +42,13 @@ class Scene {
   std::unique_ptr<Gpu> detach_gpu();
   bool attached() const { return mixer_ != nullptr; }
 
-  // 1. The frames that arrived, to the GPU. Live pairs a second stream by
-  //    its newest frame; render frame for frame.
-  void upload(bool live_run) { gpu_->sync(*engine_, live_run); }
+  // 1. The frames that arrived, up to frame `upto` (the newest the frame's
+  //    time was chosen by: frames stored since would overwrite the layers of
+  //    those it shows), to the GPU. Live pairs a second stream by its newest
+  //    frame; render frame for frame.
+  void upload(bool live_run, std::int64_t upto = std::numeric_limits<std::int64_t>::max()) {
+    gpu_->sync(*engine_, live_run, upto);
+  }
   // 2. The frame's controls, applied and stamped t (replayed ones too); a
   //    style switch they ask for is requested of the engine, which shows it
   //    once the style has caught up (at once where no analysis thread runs).

@@ -23,8 +23,10 @@ void FrameRing::allocate(int width, int height, int layers) {
   layers_ = layers;
 }
 
-int FrameRing::sync(const live::VideoCube& cube) {
-  const std::int64_t newest = cube.newest();
+int FrameRing::sync(const live::VideoCube& cube, std::int64_t upto) {
+  // No further than `upto`: frames stored since the caller chose its time
+  // would overwrite the layers of the frames that time shows.
+  const std::int64_t newest = std::min(cube.newest(), upto);
   if (newest < 0 || newest <= newest_) return 0;
   int uploaded = 0;
   glPixelStorei(GL_UNPACK_ALIGNMENT, 1);

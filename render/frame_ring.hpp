@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstdint>
+#include <limits>
 
 #include "live/video_cube.hpp"
 #include "render/gl.hpp"
@@ -19,7 +20,7 @@ class FrameRing {
   // Uploads every frame the cube holds that is newer than the last uploaded.
   // Frames the cube lost before they could be uploaded are counted. Returns
   // the number uploaded.
-  int sync(const live::VideoCube& cube);
+  int sync(const live::VideoCube& cube, std::int64_t upto = std::numeric_limits<std::int64_t>::max());
   // Forgets the frames uploaded, keeping the texture, for another cube
   // (numbered from 0 again) of the same size to reuse: no allocation then.
   void reset() {
