@@ -1,10 +1,10 @@
-# make demo | make test | make bench [SIZE=1920x1080] | make golden | make recordings
+# make demo | make test | make bench [SIZE=1920x1080] | make golden | make recordings | make tsan
 # Each first makes sure the Debian packages are there, then configures and builds (Release).
 BUILD ?= build
 JOBS ?= 2
 SIZE ?= 640x480
 
-.PHONY: all deps build test demo bench golden recordings clean
+.PHONY: all deps build test demo bench golden recordings tsan clean
 
 all: build
 
@@ -31,6 +31,13 @@ golden: build
 
 recordings: build
 	recordings/make_recordings.sh $(BUILD)/cubism
+
+# ThreadSanitizer over the engine, the live loop with style switches and the
+# CLI, in its own build folder (RelWithDebInfo, -fsanitize=thread); not part
+# of `make test`. Fails on any race report outside the suppressed libraries.
+TSAN_BUILD ?= build-tsan
+tsan: deps
+	JOBS=$(JOBS) tests/tsan.sh $(TSAN_BUILD)
 
 clean:
 	rm -rf $(BUILD) out
