@@ -313,12 +313,13 @@ void HidInput::scan(std::vector<std::unique_ptr<Device>>& devices) {
       device->handle = std::move(handle);
       device->name.assign(hid_device_name(*found));
       devices.push_back(std::move(device));
-      open_devices_.store(devices.size(), std::memory_order_relaxed);
-      if (slot.was_open) reopened_.fetch_add(1, std::memory_order_relaxed);
-      slot.was_open = true;
       slot.last_error.clear();
       set_state(i, SlotState::open,
                 slot.text + " opened" + (found->product.empty() ? "" : " ('" + printable(found->product) + "')"));
+      // Counted once its state says so (as an unplug, below).
+      if (slot.was_open) reopened_.fetch_add(1, std::memory_order_release);
+      slot.was_open = true;
+      open_devices_.store(devices.size(), std::memory_order_release);
     }
   }
 }
@@ -367,11 +368,11 @@ void HidInput::run() {
         ++d;
         continue;
       }
-      // Unplugged (or failed): close it, and the selectors it served wait for it.
-      read_errors_.fetch_add(1, std::memory_order_relaxed);
+      // Unplugged (or failed): close it, and the selectors it served wait for
+      // it. The states are set before the counters say so: whoever sees the
+      // counters sees the states too.
       const HidDeviceInfo info = std::move(device.info);
       devices.erase(devices.begin() + static_cast<std::ptrdiff_t>(d));
-      open_devices_.store(devices.size(), std::memory_order_relaxed);
       for (std::size_t i = 0; i < slots_.size(); ++i) {
         Slot& slot = slots_[i];
         if (slot.state != SlotState::open || !slot.selector.matches(info)) continue;
@@ -380,6 +381,8 @@ void HidInput::run() {
         });
         if (!still_served) set_state(i, SlotState::gone, slot.text + " gone, waiting");
       }
+      read_errors_.fetch_add(1, std::memory_order_release);
+      open_devices_.store(devices.size(), std::memory_order_release);
       waiting = true;
       next_scan = Clock::now() + std::chrono::milliseconds(options_.rescan_interval_ms);
     }

@@ -128,10 +128,10 @@ class HidInput {
   // Any thread.
   std::uint64_t reports() const { return reports_.load(std::memory_order_relaxed); }
   // Opens of a selector's device after it had been open before (replugs).
-  std::uint64_t reopened() const { return reopened_.load(std::memory_order_relaxed); }
+  std::uint64_t reopened() const { return reopened_.load(std::memory_order_acquire); }
   // Failed reads; each closes its device.
-  std::uint64_t read_errors() const { return read_errors_.load(std::memory_order_relaxed); }
-  std::size_t open_devices() const { return open_devices_.load(std::memory_order_relaxed); }
+  std::uint64_t read_errors() const { return read_errors_.load(std::memory_order_acquire); }
+  std::size_t open_devices() const { return open_devices_.load(std::memory_order_acquire); }
   // One line per selector, as last logged: "046d:c21d opened ('Gamepad F310')",
   // "046d:c21d gone, waiting", "046d:c21d not found, waiting".
   std::vector<std::string> states() const;
