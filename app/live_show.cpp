@@ -180,7 +180,8 @@ Failure configure_live_controls(const SessionOptions& options, Controls& control
 Failure open_live_outputs(const SessionOptions& options, const Prepared& p, render::WindowContext* window,
                           ShowOutputs& outputs) {
   if (window) outputs.show_in(*window);
-  if (!options.v4l2_out.empty()) outputs.loop_back(options.v4l2_out);
+  if (!options.v4l2_out.empty())
+    outputs.loop_back(options.v4l2_out, options.v4l2_device ? options.v4l2_device() : nullptr);
   if (!options.record_output.empty()) outputs.record(options.record_output);
   return outputs.begin(p.width, p.height, p.fps);
 }

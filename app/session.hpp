@@ -6,6 +6,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -14,6 +15,10 @@
 
 namespace cubism::render {
 class RenderTarget;
+}
+
+namespace cubism::capture {
+class V4l2Device;
 }
 
 namespace cubism::app {
@@ -62,6 +67,8 @@ struct SessionOptions {
   std::string outage_still;          // an image faded to while no input frame comes (a camera lost), and back
   std::string heartbeat;             // rewritten every second with the frames presented (and systemd's watchdog pinged)
   std::string v4l2_out;              // a v4l2loopback node to write what is shown to (OBS, video calls)
+  // The device layer v4l2_out goes through; empty: the system's (a bench or a test gives a fake one).
+  std::function<std::unique_ptr<capture::V4l2Device>()> v4l2_device;
   std::string record_output;         // write what is shown here (H.264 in MKV or fragmented MP4, crash-safe)
   bool hid = false;                  // open the HID devices the bindings name
   bool panel = true;                 // the control panel in the window (Tab hides it)

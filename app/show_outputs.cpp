@@ -37,8 +37,9 @@ void ShowOutputs::record(const std::string& file) {
   record_file_ = file;
 }
 
-void ShowOutputs::loop_back(const std::string& device) {
-  loopback_ = &set_.add(std::make_unique<render::V4l2Output>(device, capture::make_system_v4l2()));
+void ShowOutputs::loop_back(const std::string& device, std::unique_ptr<capture::V4l2Device> system) {
+  if (!system) system = capture::make_system_v4l2();
+  loopback_ = &set_.add(std::make_unique<render::V4l2Output>(device, std::move(system)));
   loopback_device_ = device;
 }
 

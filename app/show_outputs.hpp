@@ -37,7 +37,8 @@ class ShowOutputs {
   void show_in(render::WindowContext& window);          // the window (its overlay, its messages); snapshots (P)
   Failure write_file(const std::string& out);           // render: "*.mp4" or "folder/"; "" nowhere
   void record(const std::string& file);                 // live: H.264
-  void loop_back(const std::string& device);            // a v4l2loopback node
+  void loop_back(const std::string& device,             // a v4l2loopback node, through `system` (null: the system's)
+                 std::unique_ptr<capture::V4l2Device> system = nullptr);
   // The installation's watch: a picture `width` wide, `looks_per_second`, to `on_picture` a frame or two later.
   render::WatchOutput& watch(int width, double looks_per_second, render::WatchOutput::PictureCallback on_picture);
   // Every output begun for frames of this size and rate; bad input when one cannot be had.

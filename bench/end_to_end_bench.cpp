@@ -5,6 +5,8 @@
 //
 // usage: end_to_end_bench [--size WxH] [--input URI] [--json FILE]
 // Prints one line per case; --json writes every case's full stats.
+#include <algorithm>
+#include <chrono>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -15,6 +17,7 @@
 #include <unistd.h>
 
 #include "app/session.hpp"
+#include "bench/discarding_loopback.hpp"
 
 namespace {
 
@@ -119,31 +122,57 @@ int main(int argc, char** argv) {
     results.push_back(entry);
   }
   // Live, headless, 640x480 at 30 fps for 5 s: the frame loop's median work
-  // (slice + draw + output) without and with --record-output (x264
-  // ultrafast on its own thread); the target is at most 2 ms more.
-  for (const bool record : {false, true}) {
+  // (slice + draw + output) and the p95 of the interval between presented
+  // frames (after the first second), without and with --record-output (x264
+  // ultrafast on its own thread) and --v4l2-out (a fake loopback device
+  // that keeps up). Pixel outputs share one asynchronous read-back: the
+  // target is under 1 ms more.
+  struct LiveCase {
+    const char* name;
+    bool record, loopback;
+  };
+  double bare_p95_ms = 0.0;
+  for (const LiveCase& c : {LiveCase{"live", false, false}, LiveCase{"live record-output", true, false},
+                            LiveCase{"live v4l2-out", false, true}, LiveCase{"live record-output v4l2-out", true, true}}) {
     cubism::app::SessionOptions options;
     options.input = "synth:pan?size=640x480&fps=30";
     options.style = "mosaic";
     options.window = false;
     options.frames = 150;
     options.presets_folder = "/nonexistent";
-    if (record) options.record_output = (scratch / "show.mkv").string();
-    const cubism::app::SessionResult result = cubism::app::run_live(options);
+    if (c.record) options.record_output = (scratch / "show.mkv").string();
+    if (c.loopback) {
+      options.v4l2_out = "/dev/video10";
+      options.v4l2_device = [] { return std::make_unique<cubism::bench::DiscardingLoopback>(); };
+    }
+    std::vector<double> intervals_ms;
+    intervals_ms.reserve(static_cast<std::size_t>(options.frames));
+    std::chrono::steady_clock::time_point last{};
+    const cubism::app::SessionResult result = cubism::app::run_live(options, [&](cubism::app::FrameReport& r) {
+      const auto now = std::chrono::steady_clock::now();
+      if (r.k > 30) intervals_ms.push_back(std::chrono::duration<double, std::milli>(now - last).count());
+      last = now;
+    });
     if (result.exit_code != 0) {
-      std::fprintf(stderr, "end_to_end_bench: live: %s\n", result.error.c_str());
+      std::fprintf(stderr, "end_to_end_bench: %s: %s\n", c.name, result.error.c_str());
       status = 1;
       continue;
     }
+    std::sort(intervals_ms.begin(), intervals_ms.end());
+    const double p95_ms = intervals_ms.empty() ? 0.0 : intervals_ms[intervals_ms.size() * 95 / 100];
+    if (!c.record && !c.loopback) bare_p95_ms = p95_ms;
     const auto& st = result.stats;
     const double loop_ms = stage_median(st, "slice") + stage_median(st, "draw") + stage_median(st, "output");
-    std::printf("%-44s %9.3f ms loop (output %7.3f ms), %lld missed deadlines, %lld recorded, %lld dropped\n",
-                record ? "live 640x480 30 fps, --record-output" : "live 640x480 30 fps", loop_ms,
-                stage_median(st, "output"), static_cast<long long>(st.missed_deadlines),
-                static_cast<long long>(st.output_recorded), static_cast<long long>(st.output_record_dropped));
+    std::printf("%-44s %9.3f ms loop (output %7.3f ms), interval p95 %7.3f ms (%+.3f), %lld missed deadlines, "
+                "%lld recorded (%lld dropped), %lld to v4l2 (%lld dropped)\n",
+                c.name, loop_ms, stage_median(st, "output"), p95_ms, p95_ms - bare_p95_ms,
+                static_cast<long long>(st.missed_deadlines), static_cast<long long>(st.output_recorded),
+                static_cast<long long>(st.output_record_dropped), static_cast<long long>(st.v4l2_out_written),
+                static_cast<long long>(st.v4l2_out_dropped));
     nlohmann::json entry = to_json(st);
-    entry["case"] = record ? "live record-output" : "live";
+    entry["case"] = c.name;
     entry["loop_median_ms"] = loop_ms;
+    entry["interval_p95_ms"] = p95_ms;
     results.push_back(entry);
   }
   std::filesystem::remove_all(scratch);

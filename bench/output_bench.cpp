@@ -46,34 +46,12 @@
 #include "render/output_set.hpp"
 #include "render/render_target.hpp"
 #include "render/v4l2_output.hpp"
+#include "bench/discarding_loopback.hpp"
 
 namespace {
 
 using namespace cubism;
 using Clock = std::chrono::steady_clock;
-
-// A v4l2loopback node with a consumer that keeps up: every format set is
-// taken, every frame written whole.
-class DiscardingLoopback final : public capture::V4l2Device {
- public:
-  int open(const std::string&) override { return 0; }
-  void close() override {}
-  int ioctl(unsigned long request, void* argument) override {
-    if (request == VIDIOC_QUERYCAP) {
-      auto* caps = static_cast<v4l2_capability*>(argument);
-      *caps = {};
-      caps->device_caps = V4L2_CAP_VIDEO_OUTPUT;
-      caps->capabilities = caps->device_caps | V4L2_CAP_DEVICE_CAPS;
-      return 0;
-    }
-    return request == VIDIOC_S_FMT ? 0 : ENOTTY;
-  }
-  void* map(std::size_t, std::int64_t) override { return nullptr; }
-  void unmap(void*, std::size_t) override {}
-  int wait(int) override { return 0; }
-  long write(const void*, std::size_t size) override { return static_cast<long>(size); }
-  std::vector<std::string> nodes() override { return {"/dev/video10"}; }
-};
 
 // A full-screen triangle whose fragments do some arithmetic: a draw that
 // takes the GPU (llvmpipe: the CPU) a few milliseconds, as a style's does.
@@ -161,7 +139,7 @@ Figures through_set(const std::string& name, render::RenderTarget& target, BusyD
   render::RecorderOutput* recorder =
       record ? &set.add(std::make_unique<render::RecorderOutput>(folder / "bench.mkv")) : nullptr;
   render::V4l2Output* loopback =
-      v4l2 ? &set.add(std::make_unique<render::V4l2Output>("/dev/video10", std::make_unique<DiscardingLoopback>()))
+      v4l2 ? &set.add(std::make_unique<render::V4l2Output>("/dev/video10", std::make_unique<bench::DiscardingLoopback>()))
            : nullptr;
   if (const render::OutputStatus status = set.begin({target.width(), target.height(), 25.0}); !status.ok()) {
     std::fprintf(stderr, "%s: %s\n", name.c_str(), status.message.c_str());
@@ -199,7 +177,7 @@ Figures synchronous(const std::string& name, render::RenderTarget& target, BusyD
   f.name = name;
   render::OutputRecorder recorder;
   if (record && !recorder.open(folder / "bench-sync.mkv", target.width(), target.height(), 25.0).empty()) return f;
-  render::V4l2Output loopback("/dev/video10", std::make_unique<DiscardingLoopback>());
+  render::V4l2Output loopback("/dev/video10", std::make_unique<bench::DiscardingLoopback>());
   if (v4l2 && !loopback.open(target.width(), target.height()).empty()) return f;
   std::vector<double> present, frame;
   const Clock::time_point first = Clock::now();
