@@ -336,7 +336,7 @@ TEST_F(SteadyFrame, LiveWithLayerBCrossfadedAllocatesNothingOnTheMainThread) {
 // In a window (under Xvfb, as the suite runs), with the control panel drawn
 // over the picture every frame.
 TEST_F(SteadyFrame, LiveInAWindowWithThePanelAllocatesNothingOnTheMainThread) {
-  if (!std::getenv("DISPLAY")) GTEST_SKIP() << "no X display (the suite starts Xvfb)";
+  ASSERT_NE(std::getenv("DISPLAY"), nullptr) << "no X display: run the suite through `make test`, which starts Xvfb";
   app::SessionOptions o = live_options("mosaic");
   o.window = true;
   o.panel = true;

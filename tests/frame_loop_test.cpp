@@ -62,7 +62,7 @@ TEST(FrameLoop, ACubeBeyondTheTextureLayersIsBadInputBeforeTheFirstFrame) {
 }
 
 TEST(FrameLoop, AMissingMonitorIsBadInputByItsKindNotItsWording) {
-  if (!std::getenv("DISPLAY")) GTEST_SKIP() << "no X display (make test starts Xvfb)";
+  ASSERT_NE(std::getenv("DISPLAY"), nullptr) << "no X display: run the suite through `make test`, which starts Xvfb";
   app::SessionOptions o = options(5);
   o.window = true;
   o.fullscreen = true;
