@@ -40,17 +40,23 @@ void Engine::start() {
   // The summed-area ring is large (4 channels of 64 bits a pixel, a layer a
   // held frame: hundreds of MB); made on the first frame it stalled the
   // analysis for most of a second and dropped frames. Made here, before
-  // capture starts, at the size the analysis will give the first frame.
+  // capture starts, at the size the analysis will give the first frame, and
+  // mapped here too: the first frames' layers would otherwise fault their
+  // pages in and cost twice what later ones do.
   {
     std::lock_guard lock(params_mutex_);
     ingest_params_ = published_params_;
   }
+  // The cube's slots get the fields the analysis will write, sized here
+  // for the same reason.
   const AnalysisNeeds needs = current_needs();
-  if (gives_sums(needs) && info_.width > 0 && info_.height > 0) {
+  if (needs.any() && info_.width > 0 && info_.height > 0) {
     const AnalysisSettings settings = analysis_ids_.read(ingest_params_);
     const double scale = std::min(1.0, static_cast<double>(settings.height) / info_.height);
-    cube_.reserve_sums(std::max(1, static_cast<int>(info_.width * scale + 0.5)),
-                       std::max(1, static_cast<int>(info_.height * scale + 0.5)));
+    const int width = std::max(1, static_cast<int>(info_.width * scale + 0.5));
+    const int height = std::max(1, static_cast<int>(info_.height * scale + 0.5));
+    if (gives_sums(needs)) cube_.reserve_sums(width, height, /*map_now=*/true);
+    cube_.for_each_analysis([&](FrameAnalysis& analysis) { FrameAnalyser::size_fields(needs, width, height, analysis); });
   }
   capture_thread_ = std::thread([this] { capture_loop(); });
   if (second_source_) second_thread_ = std::thread([this] { second_capture_loop(); });

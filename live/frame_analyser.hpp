@@ -62,6 +62,13 @@ class FrameAnalyser {
                const FrameAnalysis* previous, FrameAnalysis& out, std::vector<std::uint32_t>& sums,
                StageTimes* times = nullptr);
 
+  // Sizes (and so maps and zeroes) the fields of `out` that analyse writes
+  // for `needs` at width x height analysis pixels, ahead of the frames:
+  // a cube's slots sized before a show starts cost its first frames no
+  // more than any later one (the first writes into fresh memory fault it
+  // in, twice the cost of the analysis itself at 640x480, measured).
+  static void size_fields(const AnalysisNeeds& needs, int width, int height, FrameAnalysis& out);
+
  private:
   struct Scratch;  // OpenCV images and the DIS instances, reused frame to frame
   std::unique_ptr<Scratch> scratch_;

@@ -2,15 +2,49 @@
 
 #include <algorithm>
 #include <cassert>
+#include <new>
+
+#include <sys/mman.h>
 
 namespace cubism::live {
 
+namespace {
+
+constexpr std::size_t kHugePage = std::size_t{2} << 20;
+
+// Anonymous memory, mapped lazily (untouched pages cost nothing), asked to
+// be backed by 2 MiB pages: the ring is hundreds of megabytes written in
+// order, where 4 KiB faults cost as much as the sums themselves (measured).
+void* map_lazily(std::size_t bytes) {
+  void* memory = mmap(nullptr, bytes, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+  if (memory == MAP_FAILED) throw std::bad_alloc();
+  madvise(memory, bytes, MADV_HUGEPAGE);  // advice: without it the ring still works, in small pages
+  return memory;
+}
+
+}  // namespace
+
+template <typename Cell>
+void BasicSummedAreaRing<Cell>::Unmap::operator()(Cell* cells) const {
+  munmap(cells, bytes);
+}
+
 template <typename Cell>
 BasicSummedAreaRing<Cell>::BasicSummedAreaRing(int width, int height, int channels, int frames)
-    : width_(width), height_(height), channels_(channels), frames_(std::max(1, frames)) {
+    : width_(width), height_(height), channels_(channels), frames_(std::max(1, frames)),
+      layers_(nullptr, Unmap{0}) {
   const std::size_t layer = static_cast<std::size_t>(width_ + 1) * (height_ + 1) * channels_;
-  layers_.reset(new Cell[layer * static_cast<std::size_t>(frames_ + 1)]);  // not zeroed: see the header
+  const std::size_t bytes = layer * static_cast<std::size_t>(frames_ + 1) * sizeof(Cell);
+  const std::size_t mapped = (bytes + kHugePage - 1) / kHugePage * kHugePage;
+  layers_ = std::unique_ptr<Cell[], Unmap>(static_cast<Cell*>(map_lazily(mapped)), Unmap{mapped});
   row_.assign(static_cast<std::size_t>(channels_), Cell{0});
+}
+
+template <typename Cell>
+void BasicSummedAreaRing<Cell>::map_now() {
+  // One write a small page maps it, whatever size of page backs it.
+  auto* bytes = reinterpret_cast<volatile unsigned char*>(layers_.get());
+  for (std::size_t offset = 0; offset < layers_.get_deleter().bytes; offset += 4096) bytes[offset] = 0;
 }
 
 template <typename Cell>

@@ -13,7 +13,8 @@
 // (frames older than the window are). Box queries are O(1). The layers are
 // made once, uninitialised (every cell of a layer is written before it is
 // read), so making even a large ring touches no memory; clear() starts the
-// ring afresh in the same memory.
+// ring afresh in the same memory. Throws std::bad_alloc if the memory
+// cannot be mapped.
 #pragma once
 
 #include <cstdint>
@@ -48,6 +49,10 @@ class BasicSummedAreaRing {
   std::int64_t oldest() const;
   // Whether frame n's layer is held (n in oldest()..newest()).
   bool holds(std::int64_t n) const { return newest_ >= 0 && n <= newest_ && n >= oldest(); }
+  // Maps every layer's memory now (the kernel zeroes it) rather than at
+  // the first push into it: for a ring made before a show starts, so that
+  // its first frames cost what every later one does.
+  void map_now();
   // Forgets every layer (the next push may be any frame); keeps the memory.
   void clear() { first_ = newest_ = -1; }
 
@@ -62,7 +67,14 @@ class BasicSummedAreaRing {
   }
 
   int width_, height_, channels_, frames_;
-  std::unique_ptr<Cell[]> layers_;  // (frames_ + 1) layers, uninitialised until pushed
+  struct Unmap {
+    std::size_t bytes;
+    void operator()(Cell* cells) const;
+  };
+  // (frames_ + 1) layers, uninitialised until pushed, in transparent huge
+  // pages where the kernel gives them (a first push into a layer takes a
+  // few hundred page faults instead of a few thousand).
+  std::unique_ptr<Cell[], Unmap> layers_;
   std::vector<Cell> row_;     // one row's running sums, per channel
   std::int64_t first_ = -1, newest_ = -1;
 };

@@ -194,10 +194,11 @@ void VideoCube::add_sums(std::int64_t n, int width, int height, std::span<const 
   sums_->push(n, values);
 }
 
-void VideoCube::reserve_sums(int width, int height) {
+void VideoCube::reserve_sums(int width, int height, bool map_now) {
   if (sums_ && sums_->width() == width && sums_->height() == height) return;
   sums_.reset();  // the old tables go before the new are made: never both at once
   sums_ = std::make_unique<SummedAreaRing>(width, height, 4, capacity());
+  if (map_now) sums_->map_now();
   ++sums_made_;
 }
 

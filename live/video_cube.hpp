@@ -140,6 +140,12 @@ class VideoCube {
   float sample_orientation(float x, float y, double t) const;
   glm::vec3 sample_lowpass(float x, float y, double t) const;
   const FrameAnalysis& analysis(std::int64_t n) const { return slot(n).analysis; }
+  // Every slot's analysis, to size ahead of the frames: before the
+  // analysis thread starts only.
+  template <typename Fn>
+  void for_each_analysis(Fn&& fn) {
+    for (CubeSlot& slot : slots_) fn(slot.analysis);
+  }
 
   // The summed-area tables (variance, R, G, B), made at the first frame a
   // style asks for them (or by reserve_sums) and kept from then on: only
@@ -150,9 +156,10 @@ class VideoCube {
   // analysed again gives the same values); any other frame starts the
   // layers afresh at n, in the same memory.
   void add_sums(std::int64_t n, int width, int height, std::span<const std::uint32_t> values);
-  // Makes the tables for frames of width x height now, if they are not
-  // (making them touches no memory: the first frames' layers do).
-  void reserve_sums(int width, int height);
+  // Makes the tables for frames of width x height now, if they are not.
+  // Making them touches no memory (the first frames' layers do), unless
+  // `map_now`: then all their memory is mapped here, before any frame.
+  void reserve_sums(int width, int height, bool map_now = false);
   bool has_sums() const { return sums_ != nullptr; }
   // The frames whose layers are held: sums_oldest()..sums_newest(), -1 for none.
   std::int64_t sums_oldest() const { return sums_ ? sums_->oldest() : -1; }
