@@ -1,10 +1,11 @@
 # make demo | make test | make bench [SIZE=1920x1080] | make golden | make recordings | make tsan
+# make soak [SOAK_FRAMES=200000]
 # Each first makes sure the Debian packages are there, then configures and builds (Release).
 BUILD ?= build
 JOBS ?= 2
 SIZE ?= 640x480
 
-.PHONY: all deps build test demo bench golden recordings tsan clean
+.PHONY: all deps build test demo bench golden recordings tsan soak clean
 
 all: build
 
@@ -38,6 +39,13 @@ recordings: build
 TSAN_BUILD ?= build-tsan
 tsan: deps
 	JOBS=$(JOBS) tests/tsan.sh $(TSAN_BUILD)
+
+# The long soak, not in CI: SOAK_FRAMES frames at 160x120 unpaced through
+# every style with style switches, preset recalls and an OSC flood; fails if
+# memory grows past 2% or file descriptors or threads leak (tests/soak.sh).
+SOAK_FRAMES ?= 200000
+soak: build
+	tests/soak.sh $(BUILD) $(SOAK_FRAMES)
 
 clean:
 	rm -rf $(BUILD) out
