@@ -129,10 +129,19 @@ class LiveDriver final : public ShowDriver {
       if (std::string warning = input_recorder_->take_warning(); !warning.empty()) live::log_warning(warning);
     if (std::string failed = engine_.take_recording_error(); !failed.empty())
       live::log_error(failed + " (recording stopped; the show goes on)");
+    // An input gone quiet (a camera lost, a stuck read) is said once a spell, whichever sign comes first.
+    const bool quiet = frames_seen_ > 0 && !engine_.ended() && Clock::now() - last_input_ > std::chrono::seconds(1);
+    if (!quiet) quiet_said_ = false;
     if (const std::int64_t outages = engine_.source_outages(); outages > outages_logged_) {
-      live::log_warning(options_.input + ": the camera was lost; the picture holds while it is looked for again (outage " +
-                        std::to_string(outages) + ")");
+      if (!quiet_said_)
+        live::log_warning(options_.input + ": the camera was lost; the picture holds while it is looked for again (outage " +
+                          std::to_string(outages) + ")");
       outages_logged_ = outages;
+      quiet_said_ = true;
+    }
+    if (quiet && !quiet_said_) {
+      live::log_warning(options_.input + ": no input frame for 1 s; the picture holds until frames come again");
+      quiet_said_ = true;
     }
     if (std::string failed = engine_.take_second_error(); !failed.empty())
       live::log_error("--input2 " + options_.input2 + ": " + failed + " (its last frames hold)");
@@ -156,6 +165,7 @@ class LiveDriver final : public ShowDriver {
   Clock::time_point next_check_ = Clock::now(), last_input_ = Clock::now(), last_presented_ = Clock::now();
   double output_fps_ = 0.0;
   bool drew_frozen_ = false;  // whether the last frame drawn showed a frozen time
+  bool quiet_said_ = false;   // this spell without input frames was said
   Failure failure_;
 };
 

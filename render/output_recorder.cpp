@@ -21,13 +21,19 @@ OutputStatus RecorderOutput::begin(const OutputFormat& format) {
 }
 
 OutputStatus RecorderOutput::write(const capture::PixelBuffer& pixels, std::int64_t) {
-  if (std::string error = writer_.write(pixels); !error.empty())
-    return OutputStatus::failure("--record-output " + file_.string() + " stopped early: " + error + " (the show goes on)");
+  if (std::string error = writer_.write(pixels); !error.empty()) {
+    stopped_ = true;
+    return OutputStatus::failure("--record-output " + file_.string() + " stopped early: " + error);
+  }
   return {};
 }
 
 OutputStatus RecorderOutput::finish() {
   if (!writer_.is_open()) return {};
+  if (stopped_) {  // said when it stopped; what was written plays as a crash leaves it
+    writer_.close();
+    return {};
+  }
   if (std::string error = writer_.finish(); !error.empty()) return OutputStatus::failure("--record-output: " + error);
   return {};
 }

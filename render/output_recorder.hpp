@@ -38,6 +38,7 @@ class RecorderOutput final : public Output {
  private:
   std::filesystem::path file_;
   H264Writer writer_;
+  bool stopped_ = false;  // a write failed (a full disk): finish() closes without a second message
 };
 
 // Transitional, for the app's frame loops until they feed an OutputSet: a
