@@ -169,6 +169,39 @@ TEST(V4l2Source, AnUnpluggedCameraIsFoundAgainByIdentityUnderAnotherNode) {
   EXPECT_EQ(rig.source->mode().width, before.width);
 }
 
+// Fault injection: a camera pulled out and plugged in again 100 times in a
+// row (a loose cable). Every time it is lost once and found again, the
+// frames go on numbered in order and the mode stays what was negotiated.
+TEST(V4l2Source, ACameraUnpluggedAndPluggedInAHundredTimesComesBackEveryTime) {
+  Rig rig;
+  ASSERT_EQ(rig.open("/dev/video0", request(640, 480, 30)), "");
+  const CameraMode before = rig.source->mode();
+  std::int64_t last_index = -1, frames = 0;
+  auto frames_in_order = [&](int n) {
+    for (int i = 0; i < n; ++i) {
+      const capture::NextResult r = rig.next_frame(10s);
+      if (r.status != capture::NextStatus::frame) return false;
+      EXPECT_GT(r.frame.index, last_index);
+      last_index = r.frame.index;
+      ++frames;
+    }
+    return true;
+  };
+  ASSERT_TRUE(frames_in_order(3));
+  for (int plug = 1; plug <= 100; ++plug) {
+    test::FakeV4l2::unplug(*rig.camera);
+    EXPECT_EQ(rig.source->next(20ms).status, capture::NextStatus::timeout) << "plug " << plug;
+    rig.camera->node = "/dev/video0";
+    ASSERT_TRUE(frames_in_order(3)) << "plug " << plug << ": found again";
+    ASSERT_EQ(rig.source->outages(), plug) << "each unplug is one outage";
+  }
+  EXPECT_EQ(frames, 303);
+  EXPECT_EQ(rig.source->mode().fourcc, before.fourcc);
+  EXPECT_EQ(rig.source->mode().width, before.width);
+  EXPECT_EQ(rig.source->mode().height, before.height);
+  EXPECT_EQ(rig.device->formats_set, 101) << "the mode set again on every reopening";
+}
+
 TEST(V4l2Source, AStalledCameraIsLostAfterTheStallTimeAndResumes) {
   Rig rig;
   ASSERT_EQ(rig.open("/dev/video0", request(320, 240, 30)), "");
