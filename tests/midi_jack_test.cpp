@@ -242,6 +242,16 @@ TEST_F(MidiOverJack, AFloodCoalescesAndTheFrameLoopKeepsItsRate) {
   EXPECT_LT(worst_ms, 16.0) << "draining a frame's worth of MIDI took longer than a frame";
 }
 
+// Frames until `id` is `value` (5 s at most): whether it got there.
+bool frames_until_value(app::Controls& controls, live::ParamSet& params, live::ParamId id, double value, double& t) {
+  for (const auto deadline = Clock::now() + 5s; Clock::now() < deadline; t += 1.0) {
+    controls.before_slice(t, now_ns());
+    if (params.value(id) == value) return true;
+    std::this_thread::sleep_for(5ms);
+  }
+  return false;
+}
+
 TEST(MidiPorts, APortThatVanishesAndComesBackIsReconnected) {
   live::ParamSet params;
   std::unique_ptr<live::Style> style = live::find_style("mosaic")->make(1);
@@ -276,6 +286,72 @@ TEST(MidiPorts, APortThatVanishesAndComesBackIsReconnected) {
   device = std::make_unique<RtMidiOut>(RtMidi::UNIX_JACK, "fake-keyboard");
   device->openVirtualPort("keys");  // plugged in again
   EXPECT_TRUE(received_within(5s)) << "reconnected after the port came back";
+  controls.finish();
+}
+
+// Fault injection: a controller port floods (5,000 control changes as fast
+// as JACK takes them) and then vanishes in the middle of it. Frames go on
+// all the while, what arrived moved the parameter (never past its range),
+// and once the port is back its messages arrive again.
+TEST(MidiPorts, APortThatFloodsThenVanishesLeavesTheFramesGoingAndIsReconnected) {
+  live::ParamSet params;
+  std::unique_ptr<live::Style> style = live::find_style("mosaic")->make(1);
+  style->declare(params);
+  app::Controls controls(params);
+  controllers::Bindings bindings;
+  ASSERT_EQ(controllers::parse_bindings("[[binding]]\nmidi = \"cc\"\nnumber = 20\nparam = \"mosaic.rotation\"\n"
+                                        "pickup = false\n", "flood.toml", bindings), "");
+  ASSERT_EQ(controls.router().set_bindings(bindings), "");
+  const live::ParamId rotation = *params.find("mosaic.rotation");
+  auto device = std::make_unique<RtMidiOut>(RtMidi::UNIX_JACK, "flooding-keyboard");
+  device->openVirtualPort("keys");
+  ASSERT_EQ(controls.start_midi("jack", "cubism-flood", "flooding-keyboard"), "");
+  double t = 0.0;
+  std::int64_t frames = 0;
+  auto frame = [&] {
+    controls.before_slice(t, now_ns());
+    t += 1.0;
+    ++frames;
+    const double value = params.value(rotation);
+    EXPECT_TRUE(value >= params.spec(rotation).min && value <= params.spec(rotation).max) << value;
+  };
+  std::vector<unsigned char> cc{0xB0, 20, 1};
+  std::uint64_t sent = 0;
+  auto received_within = [&](std::chrono::seconds limit) {
+    const std::uint64_t before = controls.router().counters().midi;
+    for (const auto deadline = Clock::now() + limit; Clock::now() < deadline;) {
+      device->sendMessage(&cc);
+      ++sent;
+      frame();
+      if (controls.router().counters().midi > before) return true;
+      std::this_thread::sleep_for(20ms);
+    }
+    return false;
+  };
+  ASSERT_TRUE(received_within(5s)) << "connected to the device's port";
+  // The flood, a frame every 100 messages; then the port is gone mid-flood.
+  const std::uint64_t before_flood = controls.router().counters().midi;
+  for (int i = 0; i < 5000; ++i) {
+    cc[2] = static_cast<unsigned char>(i % 128);
+    device->sendMessage(&cc);
+    ++sent;
+    if (i % 100 == 0) frame();
+  }
+  device.reset();  // unplugged, with messages still on their way
+  const std::int64_t frames_before = frames;
+  for (const auto until = Clock::now() + 1500ms; Clock::now() < until;) {  // the watcher notices
+    frame();
+    std::this_thread::sleep_for(5ms);
+  }
+  EXPECT_GT(frames, frames_before + 10) << "the frames went on after the port vanished";
+  const std::uint64_t flooded = controls.router().counters().midi - before_flood;
+  EXPECT_GT(flooded, 0u) << "the flood arrived";
+  EXPECT_LE(controls.router().counters().midi, sent) << "nothing counted twice";
+  device = std::make_unique<RtMidiOut>(RtMidi::UNIX_JACK, "flooding-keyboard");
+  device->openVirtualPort("keys");  // plugged in again
+  cc[2] = 127;
+  EXPECT_TRUE(received_within(5s)) << "reconnected after the port came back";
+  EXPECT_TRUE(frames_until_value(controls, params, rotation, params.spec(rotation).max, t));
   controls.finish();
 }
 
