@@ -13,6 +13,7 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <chrono>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
@@ -22,6 +23,7 @@
 #include <vector>
 
 #include "app/session.hpp"
+#include "render/gl.hpp"
 #include "render/render_target.hpp"
 #include "test_support.hpp"
 
@@ -204,6 +206,37 @@ TEST(FaultInjection, DISABLED_ADiskThatFillsWhileRecordingTheInputStopsTheRecord
   if (!std::filesystem::exists(written)) written += ".partial.mkv";
   const long frames = playable_frames(written);
   EXPECT_GT(frames, 0) << "what was written plays: " << written << "\n" << said;
+}
+
+// A framebuffer that cannot be made mid-show (one beyond the GL limits,
+// asked for on the GL thread in the middle of ten frames in a row): the
+// show presents every frame it was asked for, the failure is said (at most
+// once a second, with a count of the frames since), and the frames after
+// it are drawn as before.
+TEST(FaultInjection, AFramebufferThatCannotBeMadeMidShowIsSaidAndTheShowGoesOn) {
+  test::TempFolder folder("fault-framebuffer");
+  SessionOptions o = headless("synth:ball?size=160x120&fps=25", 60);
+  std::int64_t presented = 0, failed = 0;
+  std::chrono::steady_clock::time_point first_failure, last_failure;
+  StderrCapture log(folder.path() / "log");
+  const SessionResult result = run_live(o, [&](FrameReport& r) {
+    ++presented;
+    if (r.k >= 20 && r.k < 30) {
+      GLint limit = 0;
+      glGetIntegerv(GL_MAX_TEXTURE_SIZE, &limit);
+      last_failure = std::chrono::steady_clock::now();
+      if (failed++ == 0) first_failure = last_failure;
+      render::RenderTarget beyond(limit + 1, 16);  // throws
+    }
+  });
+  const std::string said = log.release();
+  ASSERT_EQ(result.exit_code, 0) << result.error;
+  EXPECT_EQ(presented, 60) << "the show went on";
+  EXPECT_EQ(failed, 10);
+  const std::size_t lines = lines_with(said, "cannot make an offscreen framebuffer").size();
+  const double seconds = std::chrono::duration<double>(last_failure - first_failure).count();
+  EXPECT_GE(lines, 1u) << said;
+  EXPECT_LE(lines, 1u + static_cast<std::size_t>(seconds)) << "at most once a second\n" << said;
 }
 
 const std::vector<std::string> kIdentity = {
