@@ -317,7 +317,11 @@ TEST(V4l2Source, WhatACameraSawIsRecordedAndReplays) {
     const capture::NextResult r = rig.next_frame();
     ASSERT_EQ(r.status, capture::NextStatus::frame);
     ASSERT_EQ(recorder.write(r.frame), "");
-    std::this_thread::sleep_for(15ms);  // a camera's pace: the recorder never waits, it drops when flooded
+    // A camera's pace, whatever the machine's load: the next frame comes once this one is
+    // encoded (the recorder never waits; flooded, it would drop, which is another test's case).
+    const auto deadline = std::chrono::steady_clock::now() + 10s;
+    while (recorder.stats().written < n + 1 && std::chrono::steady_clock::now() < deadline)
+      std::this_thread::sleep_for(2ms);
   }
   ASSERT_EQ(recorder.finish(), "");
   ASSERT_EQ(recorder.stats().dropped, 0);

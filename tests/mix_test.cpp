@@ -5,6 +5,8 @@
 // twice the input's rate lie between their neighbours).
 #include <gtest/gtest.h>
 
+#include <chrono>
+
 #include <cmath>
 #include <fstream>
 
@@ -224,7 +226,9 @@ TEST(FreezeRelease, FadesFromTheHeldPictureBackToLiveTime) {
     o.presets_folder = "/nonexistent";
     std::vector<capture::PixelBuffer> images;
     std::vector<double> times;
+    std::vector<std::chrono::steady_clock::time_point> presented;  // after each frame's slice and draw
     const app::SessionResult result = app::run_live(o, [&](app::FrameReport& r) {
+      presented.push_back(std::chrono::steady_clock::now());
       images.push_back(r.target->read_back());
       times.push_back(r.t);
       if (r.k == 10) r.freeze = true;
@@ -241,7 +245,13 @@ TEST(FreezeRelease, FadesFromTheHeldPictureBackToLiveTime) {
       EXPECT_NEAR(reading.time, times[36], 0.05) << "the live picture at once";
       EXPECT_GT(difference(images[36], held), 5.0);
     } else {
-      for (int k = 36; k < 39; ++k) EXPECT_LT(difference(images[static_cast<std::size_t>(k)], held), 1.5) << "frame " << k;
+      // The fade is by the wall clock: frame k is at most (its time - frame 35's) / 10 s of
+      // the way to the live picture, and a mean difference is at most 255 (on a busy
+      // machine the frames are further apart, and the fade further on).
+      for (int k = 36; k < 39; ++k) {
+        const double faded = std::chrono::duration<double>(presented[static_cast<std::size_t>(k)] - presented[35]).count() / release;
+        EXPECT_LT(difference(images[static_cast<std::size_t>(k)], held), 1.5 + 255.0 * faded) << "frame " << k;
+      }
       EXPECT_GT(difference(images[39], held), 0.0) << "fading";
     }
   }
