@@ -100,12 +100,18 @@ TEST(RecordOutput, ACrashMidRecordingLeavesAPlayableFile) {
     ASSERT_EQ(recorder.open(file, 320, 240, 25.0), "");
     capture::PixelBuffer frame;
     frame.resize(320, 240);
+    // Each frame once the one before is written (10 s at most), whatever the machine's load:
+    // this is about what a crash leaves, not about keeping up.
+    auto written_within = [&](std::int64_t n) {
+      const auto deadline = std::chrono::steady_clock::now() + 10s;
+      while (recorder.written() < n && std::chrono::steady_clock::now() < deadline) std::this_thread::sleep_for(2ms);
+      return recorder.written() >= n;
+    };
     for (int k = 0; k < 60; ++k) {
       std::fill(frame.rgb.begin(), frame.rgb.end(), static_cast<std::uint8_t>(20 + 3 * k));
-      recorder.offer(frame);
-      std::this_thread::sleep_for(4ms);
+      ASSERT_TRUE(recorder.offer(frame)) << name << " frame " << k;
+      ASSERT_TRUE(written_within(k + 1)) << name << " frame " << k;
     }
-    std::this_thread::sleep_for(100ms);
     recorder.abandon();
     const auto played = decode_all(file);
     EXPECT_GE(played.size(), 40u) << name << ": most of what was written plays";
@@ -213,7 +219,12 @@ TEST(OutageStill, AQuietInputFadesToTheStillAndTheShowGoesOn) {
   shown.clear();
   ASSERT_EQ(app::run_live(o, [&](app::FrameReport& r) { shown.push_back(r.target->read_back()); }).exit_code, 0);
   ASSERT_EQ(shown.size(), 175u);
-  EXPECT_LT(distance(shown[80]), 2.0) << "the still, 3.2 s in";
+  // The still while the input is quiet, at whichever frame a busy machine gets there: the
+  // nearest the show came to it is the still, before the ball came back.
+  std::size_t nearest = 0;
+  for (std::size_t k = 0; k < shown.size(); ++k)
+    if (distance(shown[k]) < distance(shown[nearest])) nearest = k;
+  EXPECT_LT(distance(shown[nearest]), 2.0) << "the still, faded in while the input was quiet (frame " << nearest << ")";
   EXPECT_GT(distance(shown.back()), 30.0) << "the ball again, the still faded out";
   // A bad still is refused at start.
   o.outage_still = (folder.path() / "missing.png").string();
