@@ -11,6 +11,7 @@ RecorderOutput::~RecorderOutput() {
 }
 
 OutputStatus RecorderOutput::begin(const OutputFormat& format) {
+  stopped_ = false;
   H264Options options;
   options.preset = "ultrafast";
   options.threads = 1;  // its own thread, not the cores the show runs on
