@@ -95,6 +95,12 @@ class Controls {
   // Render replaying a recorded live session: the t of its output frame k, if the log has one.
   std::optional<double> replay_frame_time(std::int64_t k) const;
   bool replays_frame_times() const { return replay_ && !replay_->frame_times().empty(); }
+  // Live with a log: the engine's quality decision, and a frame missing from
+  // the input recording, logged stamped t (the frame they concern is in the line).
+  void quality_changed(double t, std::int64_t frame, int level) { log_.quality(t, frame, level); }
+  void recording_gap(double t, std::int64_t frame) { log_.recording_gap(t, frame); }
+  // Render: the replayed log (nullptr without one): its quality decisions and recording gaps.
+  const controllers::ControlReplay* replayed() const { return replay_.get(); }
   // Live, a few times a second, at a frame boundary: puts in force what the
   // file watcher read and parsed since the last call (a changed bindings file,
   // changed or added presets; a malformed file is said once by the watcher and

@@ -94,6 +94,7 @@ class LiveDriver final : public ShowDriver {
   }
 
   bool presented(std::int64_t, const FrameTime& time) override {
+    log_engine_decisions(time.t);
     controls_.presented(time.t, steady_now_ns());
     watchdog_.presented(frames_out_ + 1);
     if (std::string failed = watchdog_.take_error(); !failed.empty()) live::log_error(failed);
@@ -113,6 +114,27 @@ class LiveDriver final : public ShowDriver {
     if (last >= 0 && time.t >= static_cast<double>(last)) go_on = false;  // played to the end (no --loop)
     return go_on;
   }
+
+  // What the analysis decided or lost since the last frame, to the control
+  // log stamped t (each line names the cube frame it concerns, so a replay
+  // acts at that frame whatever t says): quality steps, and frames missing
+  // from the input recording.
+  void log_engine_decisions(double t) {
+    live::QualityDecision decision;
+    while (engine_.take_quality_decision(decision)) {
+      controls_.quality_changed(t, decision.frame, decision.level);
+      live::log_info("quality " + std::to_string(decision.level) + " from frame " + std::to_string(decision.frame) +
+                     (decision.level > quality_level_ ? " (the analysis fell behind)" : " (the analysis keeps up again)"));
+      quality_level_ = decision.level;
+    }
+    std::int64_t missing = 0;
+    while (engine_.take_recording_gap(missing)) {
+      controls_.recording_gap(t, missing);
+      ++recording_gaps_;
+    }
+  }
+  std::int64_t recording_gaps() const { return recording_gaps_; }
+  double last_t() const { return last_t_; }
 
   // `--record-input`: its warnings are said as they come.
   void watch_recorder(capture::InputRecorder* recorder) { input_recorder_ = recorder; }
@@ -152,7 +174,8 @@ class LiveDriver final : public ShowDriver {
   capture::InputRecorder* input_recorder_ = nullptr;  // a supervisor's sign of life (and systemd's, under NOTIFY_SOCKET)
   double elapsed_ = 0.0;
   double last_t_ = 0.0;  // the last sliced t: stamps file events between frames
-  std::int64_t newest_ = -1, frames_out_ = 0, frames_seen_ = -1, outages_logged_ = 0;
+  std::int64_t newest_ = -1, frames_out_ = 0, frames_seen_ = -1, outages_logged_ = 0, recording_gaps_ = 0;
+  int quality_level_ = 0;  // the last decision logged
   Clock::time_point next_check_ = Clock::now(), last_input_ = Clock::now(), last_presented_ = Clock::now();
   double output_fps_ = 0.0;
   bool drew_frozen_ = false;  // whether the last frame drawn showed a frozen time
@@ -263,9 +286,11 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
   LiveDriver driver(options, scene, outputs, desk, time, on_frame);
   driver.watch_recorder(input_recorder.get());
   const Clock::time_point start = Clock::now();
+  scene.engine().adapt_quality(options.quality == "fixed" ? live::QualityMode::fixed : live::QualityMode::automatic);
   scene.start();
   Failure failure = run_frames(scene, driver, true);
   scene.engine().stop();
+  driver.log_engine_decisions(driver.last_t());  // made after the last frame: for frames it never showed
   scene.controls().finish();
   if (Failure finished = outputs.finish()) live::log_error(finished.message);
   if (input_recorder) finish_input_recording(options, scene, *input_recorder, result.stats);
@@ -278,6 +303,7 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
   result.stats.caught_up = time.caught_up();
   result.stats.held = time.held();
   result.stats.missed_deadlines = driver.missed_deadlines();
+  result.stats.recording_gaps = driver.recording_gaps();
   const OutputCounts counts = outputs.counts();
   result.stats.output_recorded = counts.recorded;
   result.stats.output_record_dropped = counts.record_dropped;

@@ -42,6 +42,10 @@ void add_common(CLI::App& command, SessionOptions& options, std::string& size) {
   command.add_option("--size", size, "output size WxH (default: the input's)");
   command.add_option("--fps", options.fps, "output frame rate (default: render, the input's; live, the display's refresh)");
   command.add_option("--frames", options.frames, "stop after N output frames");
+  command.add_option("--quality", options.quality,
+                     "auto: when the analysis falls behind, it gives way in steps, logged (live's default; render "
+                     "follows a replayed log's); fixed: never")
+      ->check(CLI::IsMember({"auto", "fixed"}));
   command.add_option("--seed", options.seed, "seed of the styles' random choices")->capture_default_str();
   command.add_option("--stats", options.stats_file, "write timing and frame counts as JSON to FILE");
   command.add_option("--shader-dir", options.shader_dir, "read shaders from DIR (live: reload them when they change)");

@@ -3,11 +3,14 @@
 // presented); before slicing t the engine has ingested exactly the frames up
 // to min(floor(t) + L, last). The next frame's ingest runs on a thread of its
 // own while this frame is drawn and written.
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <optional>
+#include <vector>
 
 #include "app/background_task.hpp"
+#include "app/controls.hpp"
 #include "app/frame_loop.hpp"
 #include "app/progress_bar.hpp"
 #include "app/session.hpp"
@@ -141,6 +144,35 @@ class RenderDriver final : public ShowDriver {
   Failure failure_;
 };
 
+// A replayed live run: its quality decisions made again at the same frames
+// (unless --quality fixed), and the frames its input recording lacks stood
+// in for by the frame before, so frame k of the render is frame k of the show.
+void follow_live_run(const SessionOptions& options, Scene& scene) {
+  const controllers::ControlReplay* replay = scene.controls().replayed();
+  if (!replay) return;
+  live::Engine& engine = scene.engine();
+  const auto& decisions = replay->quality_decisions();
+  if (!decisions.empty() && options.quality == "fixed") {
+    live::log_warning(options.controls_file + ": its " + std::to_string(decisions.size()) +
+                      " quality decisions are not followed (--quality fixed): the render differs from the show "
+                      "from frame " + std::to_string(decisions.front().frame) + " on");
+  } else if (!decisions.empty()) {
+    std::vector<live::QualityDecision> followed;
+    followed.reserve(decisions.size());
+    for (const auto& d : decisions) followed.push_back({d.frame, d.level});
+    engine.follow_quality(std::move(followed));
+  }
+  const auto& gaps = replay->recording_gaps();
+  if (gaps.empty()) return;
+  const bool first_lost = std::find(gaps.begin(), gaps.end(), 0) != gaps.end();
+  live::log_warning(options.controls_file + ": " + std::to_string(gaps.size()) +
+                    " frames of the show are missing from its input recording (the first: frame " +
+                    std::to_string(gaps.front()) + ")" +
+                    (first_lost ? "; frame 0 cannot be stood in for: from there the render shows frame k + 1 at k"
+                                : "; each is shown as the frame before it, the frames after keep their place"));
+  engine.fill_recording_gaps(gaps);
+}
+
 }  // namespace
 
 SessionResult run_render(const SessionOptions& options, const FrameCallback& on_frame,
@@ -171,6 +203,7 @@ SessionResult run_render(const SessionOptions& options, const FrameCallback& on_
     if (std::string error = tools.patterns.load_user_brush(options.atlas_file); !error.empty())
       return result_of(Failure::bad_input(error));
 
+  follow_live_run(options, scene);
   RenderDriver driver(options, scene, outputs, on_frame);
   Failure failure = run_frames(scene, driver, false);
   driver.finish();
@@ -188,6 +221,7 @@ SessionResult run_render(const SessionOptions& options, const FrameCallback& on_
   SessionResult result;
   result.stats.renderer = opened.context->describe();
   result.stats.frames_out = driver.frames_out();
+  result.stats.recording_gaps = engine.recording_gaps_filled();
   result.stats.end_to_end_fps = driver.seconds() > 0 ? static_cast<double>(driver.frames_out()) / driver.seconds() : 0.0;
   return finished_run(scene, options, std::move(result.stats));
 }

@@ -49,6 +49,7 @@ struct SessionOptions {
   std::vector<std::string> lfos;     // "NAME=SHAPE[:DEPTH[:DIVISION]]"
   // render only
   std::string controls_file;         // a control log to replay (JSONL)
+  std::string quality;               // "auto" or "fixed"; "": live auto, render fixed unless the log holds decisions
   std::string out;                   // "*.mp4" or "folder/"; empty: render to nowhere (benchmarks)
   bool progress = false;             // progress bar on stderr
   // live only
@@ -100,6 +101,9 @@ struct SessionStats {
   std::int64_t caught_up = 0;   // live: frames whose t was pulled forward to keep the latency
   std::int64_t held = 0;        // live: frames that waited for input (the look-ahead filling, an input gone quiet)
   std::int64_t switches = 0;    // style switches that took effect
+  std::int64_t quality_changes = 0;  // adaptive quality: decisions made (live) or followed (render)
+  int quality_level = 0;             // adaptive quality: the level at the end (0: full)
+  std::int64_t recording_gaps = 0;   // live: frames missing from --record-input; render: stood in for
   double switch_ready_median_ms = 0.0, switch_ready_max_ms = 0.0;  // from a switch's request to its style ready
   std::string renderer;         // GL version and renderer
   // Controls: event arrival to the presentation of the frame that applied it (live).

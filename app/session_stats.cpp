@@ -27,6 +27,8 @@ void collect_scene_stats(Scene& scene, const SessionOptions& options, SessionSta
   stats.switches = switches.count;
   stats.switch_ready_median_ms = switches.median_ms;
   stats.switch_ready_max_ms = switches.max_ms;
+  stats.quality_changes = engine.quality_changes();
+  stats.quality_level = engine.quality_level();
   for (std::size_t i = 0; i < static_cast<std::size_t>(live::Stage::count); ++i) {
     const live::StageSummary summary = times.summary(static_cast<live::Stage>(i));
     stats.stages.push_back({std::string(live::kStageNames[i]), summary.median_ms, summary.p95_ms});
@@ -68,6 +70,9 @@ std::string write_stats(const SessionStats& stats, const std::string& path) {
   json["caught_up"] = stats.caught_up;
   json["held"] = stats.held;
   json["switches"] = stats.switches;
+  json["quality_changes"] = stats.quality_changes;
+  json["quality_level"] = stats.quality_level;
+  json["recording_gaps"] = stats.recording_gaps;
   json["switch_ready_ms"] = {{"median_ms", stats.switch_ready_median_ms}, {"max_ms", stats.switch_ready_max_ms}};
   json["renderer"] = stats.renderer;
   json["drawn"] = {{"median", stats.drawn_median}, {"max", stats.drawn_max}};

@@ -164,6 +164,24 @@ std::int64_t ControlLogWriter::frame(double t) {
   return finish_line();
 }
 
+std::int64_t ControlLogWriter::quality(double t, std::int64_t frame, int level) {
+  if (!file_) return -1;
+  begin(line_, t, "quality");
+  line_ += ", \"frame\": ";
+  append_integer(line_, frame);
+  line_ += ", \"level\": ";
+  append_integer(line_, level);
+  return finish_line();
+}
+
+std::int64_t ControlLogWriter::recording_gap(double t, std::int64_t frame) {
+  if (!file_) return -1;
+  begin(line_, t, "recording");
+  line_ += ", \"missing\": ";
+  append_integer(line_, frame);
+  return finish_line();
+}
+
 std::string read_control_log(const std::filesystem::path& path, const live::ParamSet& params,
                              std::vector<LoggedEvent>& out) {
   out.clear();
@@ -274,10 +292,26 @@ std::string read_control_log(const std::filesystem::path& path, const live::Para
       }
     } else if (source == "frame") {
       e.kind = LoggedKind::frame;
-    } else if (source == "bindings" || source == "quality") {
+    } else if (source == "quality" || source == "recording") {
+      // A cube frame index (and a level): integers in range, or the line is refused.
+      const char* key = source == "quality" ? "frame" : "missing";
+      if (!j.contains(key) || !j[key].is_number_integer() || !(j[key].get<std::int64_t>() >= 0))
+        return fail(std::string("missing \"") + key + "\" (a frame number, 0 or more)");
+      e.frame = j[key].get<std::int64_t>();
+      if (source == "quality") {
+        e.kind = LoggedKind::quality;
+        constexpr std::int64_t kTopLevel = 3;  // live::kQualityLevels - 1
+        if (!j.contains("level") || !j["level"].is_number_integer() ||
+            !(j["level"].get<std::int64_t>() >= 0 && j["level"].get<std::int64_t>() <= kTopLevel))
+          return fail("missing \"level\" (an integer 0 .. 3)");
+        e.level = static_cast<int>(j["level"].get<std::int64_t>());
+      } else {
+        e.kind = LoggedKind::recording_gap;
+      }
+    } else if (source == "bindings") {
       e.kind = LoggedKind::bindings;  // a record of what happened; nothing to apply
     } else {
-      return fail("unknown source \"" + source + "\" (param, midi, osc, hid, action, bindings, frame)");
+      return fail("unknown source \"" + source + "\" (param, midi, osc, hid, action, bindings, frame, quality, recording)");
     }
     events.push_back(std::move(e));
   }
@@ -286,8 +320,11 @@ std::string read_control_log(const std::filesystem::path& path, const live::Para
 }
 
 ControlReplay::ControlReplay(std::vector<LoggedEvent> events) : events_(std::move(events)) {
-  for (const LoggedEvent& e : events_)
+  for (const LoggedEvent& e : events_) {
     if (e.kind == LoggedKind::frame) frame_times_.push_back(e.t);
+    if (e.kind == LoggedKind::quality) quality_.push_back({e.frame, e.level});
+    if (e.kind == LoggedKind::recording_gap) gaps_.push_back(e.frame);
+  }
 }
 
 std::size_t ControlReplay::feed_until(double t, std::int64_t now_ns, ControlRouter& router) {
@@ -308,7 +345,9 @@ std::size_t ControlReplay::feed_until(double t, std::int64_t now_ns, ControlRout
         if (!e.has_recorded_effects) router.act(e.action.kind, e.action.value, e.action.target.view(), e.line);
         break;
       case LoggedKind::bindings:
-      case LoggedKind::frame: break;
+      case LoggedKind::frame:
+      case LoggedKind::quality:        // the engine follows these by frame (render_show)
+      case LoggedKind::recording_gap: break;
     }
   }
   return fed;

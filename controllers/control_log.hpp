@@ -11,10 +11,18 @@
 //   {"t": 41.0, "source": "action", "action": "freeze", "value": 1}
 //   {"t": 42.0, "source": "bindings", "event": "reload", "file": "bindings.toml"}
 //   {"t": 42.37, "source": "frame"}
+//   {"t": 43.0, "source": "quality", "frame": 55, "level": 1}
+//   {"t": 43.0, "source": "recording", "missing": 57}
 //
 // A "frame" line records the t of each frame live presented; render, given
 // such a log, shows exactly those times, so the replay equals the
 // performance frame for frame (freezes and catch-ups included).
+//
+// A "quality" line is a decision of live's adaptive quality: from cube
+// frame "frame" on the analysis ran at "level" (0 .. 3); render, given such
+// a log, analyses each frame at the level it had live. A "recording" line
+// names a cube frame missing from the input recording (render stands the
+// frame before it in, so the later frames keep their live indices).
 //
 // "cause" is the line number (from 1) of the device event that caused a
 // parameter change. Replay applies, before slicing t, every event stamped
@@ -50,6 +58,8 @@ class ControlLogWriter {
   std::int64_t action(double t, const Action& action);
   std::int64_t bindings(double t, std::string_view event, std::string_view file);
   std::int64_t frame(double t);
+  std::int64_t quality(double t, std::int64_t frame, int level);
+  std::int64_t recording_gap(double t, std::int64_t frame);
   void flush();
 
  private:
@@ -60,7 +70,7 @@ class ControlLogWriter {
   std::int64_t lines_ = 0;
 };
 
-enum class LoggedKind : std::uint8_t { param, device, action, bindings, frame };
+enum class LoggedKind : std::uint8_t { param, device, action, bindings, frame, quality, recording_gap };
 
 struct LoggedEvent {
   std::int64_t line = 0;
@@ -75,6 +85,9 @@ struct LoggedEvent {
   bool has_recorded_effects = false;
   // action
   Action action;
+  // quality (frame, level), recording_gap (frame)
+  std::int64_t frame = -1;
+  int level = 0;
 };
 
 // Reads a whole log, resolving parameter names against `params`. On failure
@@ -96,10 +109,19 @@ class ControlReplay {
   std::size_t remaining() const { return events_.size() - next_; }
   // The presented times of a recorded live session, in order; empty for a hand-written log.
   const std::vector<double>& frame_times() const { return frame_times_; }
+  // The live run's quality decisions and recording gaps, in log order.
+  struct QualityLine {
+    std::int64_t frame = 0;
+    int level = 0;
+  };
+  const std::vector<QualityLine>& quality_decisions() const { return quality_; }
+  const std::vector<std::int64_t>& recording_gaps() const { return gaps_; }
 
  private:
   std::vector<LoggedEvent> events_;
   std::vector<double> frame_times_;
+  std::vector<QualityLine> quality_;
+  std::vector<std::int64_t> gaps_;
   std::size_t next_ = 0;
 };
 

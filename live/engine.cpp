@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <utility>
 
 #include <opencv2/core/utility.hpp>
@@ -29,6 +30,7 @@ Engine::Engine(std::unique_ptr<capture::FrameSource> source, std::vector<Style*>
       camera_ids_(options.camera),
       second_cube_(options.past, options.lookahead) {
   add_layer(std::move(styles), active);
+  frame_level_.assign(static_cast<std::size_t>(std::max(1, cube_.capacity())), 0);
   params.snapshot(published_params_);
   params.snapshot(ingest_params_);
 }
@@ -291,7 +293,7 @@ void Engine::reanalyse(std::int64_t n) {
   needs |= target_needs();
   const FrameAnalysis* previous = cube_.capacity() > 1 && cube_.holds(n - 1) ? &cube_.slot(n - 1).analysis : nullptr;
   // Not timed as stages: those are the live frames' costs.
-  analyser_.analyse(slot.frame, needs, analysis_ids_.read(ingest_params_), previous, slot.analysis, sums_, nullptr);
+  analyser_.analyse(slot.frame, needs, settings_of(n), previous, slot.analysis, sums_, nullptr);
   if (gives_sums(needs)) cube_.add_sums(n, slot.analysis.width, slot.analysis.height, sums_);
 }
 
@@ -361,11 +363,96 @@ Engine::SwitchSummary Engine::switch_summary() const {
   return summary;
 }
 
-void Engine::take(capture::Frame frame) {
-  if (recorder_) {
-    if (std::string error = recorder_->write(frame); !error.empty()) fail_recording(error);
+void Engine::record(const capture::Frame& frame, std::int64_t n) {
+  if (!recorder_) return;
+  const auto deadline = std::chrono::steady_clock::now() + kRecorderWait;
+  capture::RecorderStats before = recorder_->stats();
+  // Frames accepted and not yet written fill the recorder's queue (the one
+  // being encoded counts too: the wait ends a frame early at worst).
+  while (before.queued - before.written >= recorder_capacity_ && std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(1ms);
+    before = recorder_->stats();
   }
+  if (std::string error = recorder_->write(frame); !error.empty()) {
+    fail_recording(error);
+    return;
+  }
+  if (recorder_->stats().dropped == before.dropped) return;
+  std::lock_guard lock(hand_over_mutex_);
+  if (gaps_count_ < kHandOver) gaps_[(gaps_head_ + gaps_count_++) % kHandOver] = n;
+}
+
+bool Engine::take_recording_gap(std::int64_t& frame) {
+  std::lock_guard lock(hand_over_mutex_);
+  if (gaps_count_ == 0) return false;
+  frame = gaps_[gaps_head_];
+  gaps_head_ = (gaps_head_ + 1) % kHandOver;
+  --gaps_count_;
+  return true;
+}
+
+void Engine::fill_recording_gaps(std::vector<std::int64_t> frames) {
+  std::sort(frames.begin(), frames.end());
+  frames.erase(std::unique(frames.begin(), frames.end()), frames.end());
+  gaps_to_fill_ = std::move(frames);
+  next_gap_ = 0;
+}
+
+void Engine::follow_quality(std::vector<QualityDecision> decisions) {
+  std::stable_sort(decisions.begin(), decisions.end(),
+                   [](const QualityDecision& a, const QualityDecision& b) { return a.frame < b.frame; });
+  followed_ = std::move(decisions);
+  next_followed_ = 0;
+}
+
+bool Engine::take_quality_decision(QualityDecision& out) {
+  std::lock_guard lock(hand_over_mutex_);
+  if (decisions_count_ == 0) return false;
+  out = decisions_[decisions_head_];
+  decisions_head_ = (decisions_head_ + 1) % kHandOver;
+  --decisions_count_;
+  return true;
+}
+
+int Engine::level_for(std::int64_t n) {
+  while (next_followed_ < followed_.size() && followed_[next_followed_].frame <= n) {
+    const int level = std::clamp(followed_[next_followed_++].level, 0, kQualityLevels - 1);
+    if (level != applied_level_) quality_changes_.fetch_add(1, std::memory_order_relaxed);
+    applied_level_ = level;
+  }
+  quality_level_.store(applied_level_, std::memory_order_relaxed);
+  frame_level_[static_cast<std::size_t>(n % static_cast<std::int64_t>(frame_level_.size()))] =
+      static_cast<std::uint8_t>(applied_level_);
+  return applied_level_;
+}
+
+AnalysisSettings Engine::settings_of(std::int64_t n) const {
+  const int level = frame_level_[static_cast<std::size_t>(n % static_cast<std::int64_t>(frame_level_.size()))];
+  return at_quality(analysis_ids_.read(ingest_params_), level);
+}
+
+void Engine::observe_lateness(std::int64_t n, double lateness) {
+  // A frame the capture queue dropped since the last one: as far behind as can be.
+  if (const std::int64_t drops = queue_.dropped(); drops != drops_seen_) {
+    drops_seen_ = drops;
+    lateness = std::max(lateness, QualityController::kFarBehind);
+  }
+  const int level = quality_.observe(lateness);
+  if (level == applied_level_) return;
+  // The decision takes effect from the next frame; it is handed to the main
+  // thread to be logged. Should the main thread not take them (the ring
+  // full), the level stays until it can be told.
+  std::lock_guard lock(hand_over_mutex_);
+  if (decisions_count_ == kHandOver) return;
+  decisions_[(decisions_head_ + decisions_count_++) % kHandOver] = {n + 1, level};
+  applied_level_ = level;
+  quality_changes_.fetch_add(1, std::memory_order_relaxed);
+}
+
+void Engine::take(capture::Frame frame) {
   const std::int64_t n = next_index_++;
+  const std::int64_t captured_ns = frame.capture_time_ns;
+  record(frame, n);
   {
     std::lock_guard lock(params_mutex_);
     ingest_params_ = published_params_;
@@ -377,11 +464,12 @@ void Engine::take(capture::Frame frame) {
   const bool has_previous = n > 0 && cube_.capacity() > 1 && cube_.holds(n - 1);
   const AnalysisNeeds target = target_needs();
   const AnalysisNeeds needs = !has_previous || holds_analysis(n - 1, target) ? target : current_needs();
+  level_for(n);
   CubeSlot& slot = cube_.prepare(n, std::move(frame));
   {
     ScopedStage timer(times_, Stage::analysis);
     const FrameAnalysis* previous = has_previous ? &cube_.slot(n - 1).analysis : nullptr;
-    analyser_.analyse(slot.frame, needs, analysis_ids_.read(ingest_params_), previous, slot.analysis, sums_, &times_);
+    analyser_.analyse(slot.frame, needs, settings_of(n), previous, slot.analysis, sums_, &times_);
     if (gives_sums(needs)) {
       ScopedStage sat(times_, Stage::sat);
       cube_.add_sums(n, slot.analysis.width, slot.analysis.height, sums_);
@@ -398,6 +486,11 @@ void Engine::take(capture::Frame frame) {
     layer.prepared_next = n + 1;
     activate(index);
   }
+  if (quality_mode_ == QualityMode::automatic && running_.load(std::memory_order_relaxed)) {
+    const double fps = info_.fps > 0 && std::isfinite(info_.fps) ? info_.fps : 25.0;
+    const double age_ns = captured_ns > 0 ? static_cast<double>(steady_now_ns() - captured_ns) : 0.0;
+    observe_lateness(n, age_ns * fps * 1e-9);
+  }
 }
 
 void Engine::finish(std::int64_t last) {
@@ -408,6 +501,16 @@ void Engine::finish(std::int64_t last) {
 
 std::int64_t Engine::step_until(std::int64_t target) {
   while (cube_.newest() < target && !ended()) {
+    // A frame the live run's recording lacks: the frame before it stands in.
+    while (next_gap_ < gaps_to_fill_.size() && gaps_to_fill_[next_gap_] < next_index_) ++next_gap_;
+    if (next_gap_ < gaps_to_fill_.size() && gaps_to_fill_[next_gap_] == next_index_ && next_index_ > 0 &&
+        cube_.holds(next_index_ - 1)) {
+      ++next_gap_;
+      ++gaps_filled_;
+      capture::Frame stand_in = cube_.slot(next_index_ - 1).frame;  // shares its pixels
+      take(std::move(stand_in));
+      continue;
+    }
     update_camera_controls();
     capture::NextResult result;
     {

@@ -12,6 +12,7 @@
 #include <mutex>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include "capture/frame_source.hpp"
 #include "capture/input_recorder.hpp"
@@ -19,6 +20,7 @@
 #include "live/frame_analyser.hpp"
 #include "live/frame_queue.hpp"
 #include "live/param_set.hpp"
+#include "live/quality.hpp"
 #include "live/stage_times.hpp"
 #include "live/style.hpp"
 #include "live/video_cube.hpp"
@@ -47,8 +49,42 @@ class Engine {
   Engine& operator=(const Engine&) = delete;
 
   // Before start(): every frame that enters the cube is also handed to
-  // `recorder` (which must outlive the engine's threads; it never blocks).
-  void record_to(capture::InputRecorder* recorder) { recorder_ = recorder; }
+  // `recorder` (which must outlive the engine's threads; it never blocks),
+  // whose queue holds `queue_capacity` frames. The recording must hold every
+  // frame the cube takes, or a replay shows frame n + 1 at n: while the
+  // recorder's queue is full the analysis waits for its encoder (at most
+  // kRecorderWait a frame; frames arriving meanwhile wait in the capture
+  // queue, and the quality gives way). A frame the recorder still dropped
+  // is a recording gap (take_recording_gap).
+  void record_to(capture::InputRecorder* recorder,
+                 std::size_t queue_capacity = capture::InputRecorder::kDefaultQueue) {
+    recorder_ = recorder;
+    recorder_capacity_ = static_cast<std::int64_t>(queue_capacity);
+  }
+  static constexpr std::chrono::milliseconds kRecorderWait{1000};
+  // Main thread: the cube index of the next frame that entered the cube but
+  // is missing from the recording, once each, in order; false when none.
+  bool take_recording_gap(std::int64_t& frame);
+  // Before the first step_until (render from a recording): the cube indices
+  // a live run's recording lacks (ascending). Each is stood in for by the
+  // frame before it, so every later frame keeps its live index.
+  void fill_recording_gaps(std::vector<std::int64_t> frames);
+  std::int64_t recording_gaps_filled() const { return gaps_filled_; }
+
+  // Adaptive quality (live/quality.hpp). Before start(): automatic lets the
+  // analysis thread step the quality by each frame's lateness; fixed (the
+  // default) keeps level 0.
+  void adapt_quality(QualityMode mode) { quality_mode_ = mode; }
+  // Before the first step_until (render replaying a live run): the
+  // decisions it made, in frame order; frame n is analysed at the level of
+  // the last decision at or before n, as it was live.
+  void follow_quality(std::vector<QualityDecision> decisions);
+  // Main thread (live): the next decision the analysis made, once each, in
+  // order; false when none waits. Each is for a frame not yet analysed when
+  // made, so a log of them replays exactly.
+  bool take_quality_decision(QualityDecision& out);
+  int quality_level() const { return quality_level_.load(std::memory_order_relaxed); }  // any thread
+  std::int64_t quality_changes() const { return quality_changes_.load(std::memory_order_relaxed); }
   // Before start(): a second stream (`--input2`, open), frames only, in a
   // ring of its own as deep as the cube's. Live: a capture thread of its own
   // fills it at the stream's rate. Render: step_until pulls it frame for
@@ -153,6 +189,14 @@ class Engine {
   void analysis_loop();
   // Analysis thread (or the render caller): stores and ingests one frame.
   void take(capture::Frame frame);
+  // Analysis side: hands frame n to the recorder, waiting for room (record_to).
+  void record(const capture::Frame& frame, std::int64_t n);
+  // Analysis side: the level frame n is analysed at (followed, or decided
+  // live), remembered for its slot so a re-analysis uses it again.
+  int level_for(std::int64_t n);
+  // Analysis thread: frame n was done `lateness` periods after its capture.
+  void observe_lateness(std::int64_t n, double lateness);
+  AnalysisSettings settings_of(std::int64_t n) const;
   void finish(std::int64_t last);
   void fail(const std::string& message);
   void fail_recording(const std::string& message);
@@ -199,6 +243,27 @@ class Engine {
   std::vector<std::unique_ptr<Layer>> layers_;
   bool keep_outgoing_ = false;
   capture::InputRecorder* recorder_ = nullptr;
+  std::int64_t recorder_capacity_ = capture::InputRecorder::kDefaultQueue;
+  std::vector<std::int64_t> gaps_to_fill_;  // render: ascending cube indices
+  std::size_t next_gap_ = 0;
+  std::int64_t gaps_filled_ = 0;
+  // Handed from the analysis side to the main thread, guarded by hand_over_mutex_ (fixed rings: no allocation).
+  static constexpr std::size_t kHandOver = 256;
+  std::mutex hand_over_mutex_;
+  std::array<QualityDecision, kHandOver> decisions_{};
+  std::size_t decisions_head_ = 0, decisions_count_ = 0;
+  std::array<std::int64_t, kHandOver> gaps_{};
+  std::size_t gaps_head_ = 0, gaps_count_ = 0;
+  // Quality: analysis side, except the atomics.
+  QualityMode quality_mode_ = QualityMode::fixed;
+  QualityController quality_;
+  std::vector<QualityDecision> followed_;  // render
+  std::size_t next_followed_ = 0;
+  int applied_level_ = 0;                  // the level of the frames taken from now on
+  std::vector<std::uint8_t> frame_level_;  // per cube slot: the level its frame was analysed at
+  std::int64_t drops_seen_ = 0;
+  std::atomic<int> quality_level_{0};
+  std::atomic<std::int64_t> quality_changes_{0};
   std::atomic<bool> analysis_done_{false};
   VideoCube cube_;
   FrameAnalyser analyser_;
