@@ -365,13 +365,17 @@ Engine::SwitchSummary Engine::switch_summary() const {
 
 void Engine::record(const capture::Frame& frame, std::int64_t n) {
   if (!recorder_) return;
-  const auto deadline = std::chrono::steady_clock::now() + kRecorderWait;
-  capture::RecorderStats before = recorder_->stats();
   // Frames accepted and not yet written fill the recorder's queue (the one
-  // being encoded counts too: the wait ends a frame early at worst).
+  // being encoded counts too: the wait ends a frame early at worst). The
+  // wait goes on while the encoder gets on; one that wrote nothing for
+  // kRecorderWait is stuck, and the frame is offered (and lost) anyway.
+  auto deadline = std::chrono::steady_clock::now() + kRecorderWait;
+  capture::RecorderStats before = recorder_->stats();
   while (before.queued - before.written >= recorder_capacity_ && std::chrono::steady_clock::now() < deadline) {
     std::this_thread::sleep_for(1ms);
+    const std::int64_t written = before.written;
     before = recorder_->stats();
+    if (before.written != written) deadline = std::chrono::steady_clock::now() + kRecorderWait;
   }
   if (std::string error = recorder_->write(frame); !error.empty()) {
     fail_recording(error);

@@ -52,16 +52,16 @@ class Engine {
   // `recorder` (which must outlive the engine's threads; it never blocks),
   // whose queue holds `queue_capacity` frames. The recording must hold every
   // frame the cube takes, or a replay shows frame n + 1 at n: while the
-  // recorder's queue is full the analysis waits for its encoder (at most
-  // kRecorderWait a frame; frames arriving meanwhile wait in the capture
-  // queue, and the quality gives way). A frame the recorder still dropped
-  // is a recording gap (take_recording_gap).
+  // recorder's queue is full the analysis waits for its encoder, as long as
+  // it writes a frame every kRecorderWait (frames arriving meanwhile wait in
+  // the capture queue, and the quality gives way). A frame the recorder
+  // still dropped (a stuck encoder) is a recording gap (take_recording_gap).
   void record_to(capture::InputRecorder* recorder,
                  std::size_t queue_capacity = capture::InputRecorder::kDefaultQueue) {
     recorder_ = recorder;
     recorder_capacity_ = static_cast<std::int64_t>(queue_capacity);
   }
-  static constexpr std::chrono::milliseconds kRecorderWait{1000};
+  static constexpr std::chrono::milliseconds kRecorderWait{2000};
   // Main thread: the cube index of the next frame that entered the cube but
   // is missing from the recording, once each, in order; false when none.
   bool take_recording_gap(std::int64_t& frame);
