@@ -3,6 +3,7 @@
 // window or headless, with the performer's controls and the live outputs.
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <memory>
 
 #include "app/frame_loop.hpp"
@@ -123,8 +124,11 @@ class LiveDriver final : public ShowDriver {
     live::QualityDecision decision;
     while (engine_.take_quality_decision(decision)) {
       controls_.quality_changed(t, decision.frame, decision.level);
-      live::log_info("quality " + std::to_string(decision.level) + " from frame " + std::to_string(decision.frame) +
-                     (decision.level > quality_level_ ? " (the analysis fell behind)" : " (the analysis keeps up again)"));
+      char line[96];  // said without allocating: a decision comes mid-show
+      std::snprintf(line, sizeof line, "quality %d from frame %lld (%s)", decision.level,
+                    static_cast<long long>(decision.frame),
+                    decision.level > quality_level_ ? "the analysis fell behind" : "the analysis keeps up again");
+      live::log_info(line);
       quality_level_ = decision.level;
     }
     std::int64_t missing = 0;
