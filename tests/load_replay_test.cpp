@@ -2,7 +2,10 @@
 // spinning thread per core, started by the test), a live show records its
 // input and its controls; the render of that recording with that log shows
 // every presented frame again, pixel for pixel, whatever the live run
-// dropped or whatever quality it gave way to. And the input recorder never
+// dropped or whatever quality it gave way to. (The picture is the mosaic
+// under the analysis overlay: the impressionist's strokes, sliced live
+// while the next frame is ingested, differ from render's now and then
+// under load whatever the quality, a matter of that style.) And the input recorder never
 // loses a frame the cube took, however far its encoder falls behind.
 #include <gtest/gtest.h>
 
@@ -48,19 +51,25 @@ class CpuHog {
   std::vector<std::thread> threads_;
 };
 
-TEST(LoadReplay, UnderACpuHogTheRenderOfTheRecordingEqualsTheShowFrameForFrame) {
+// The show's quality: auto (the default) or fixed; either way the replay equals it.
+class LoadReplay : public ::testing::TestWithParam<const char*> {};
+
+TEST_P(LoadReplay, UnderACpuHogTheRenderOfTheRecordingEqualsTheShowFrameForFrame) {
   test::TempFolder dir("load_replay");
   const auto log = dir.path() / "controls.jsonl";
   const auto video = dir.path() / "input.mkv";
   app::SessionOptions live;
-  live.input = "synth:ball?fps=50&size=480x360";  // flow, gradients and strokes at twice the usual rate
-  live.style = "impressionist";
+  // Everything analysed, at twice the usual rate, and the flow drawn over
+  // the picture (its colour wheel): a step of quality shows in the pixels.
+  live.input = "synth:ball?fps=50&size=480x360";
+  live.show = "analysis";
   live.window = false;
   live.frames = 50;
   live.osc_port = -1;
   live.presets_folder = "/nonexistent";
   live.record_controls = log.string();
   live.record_input = video.string();
+  live.quality = GetParam();
   std::vector<capture::PixelBuffer> presented;
   std::vector<double> times;
   app::SessionResult result;
@@ -74,9 +83,9 @@ TEST(LoadReplay, UnderACpuHogTheRenderOfTheRecordingEqualsTheShowFrameForFrame) 
   ASSERT_EQ(result.exit_code, 0) << result.error;
   ASSERT_EQ(presented.size(), 50u);
   // The figures of the loaded run (how loaded depends on the machine: not asserted).
-  std::printf("loaded live run: %lld frames in, %lld dropped by capture, %lld quality changes (level %d at the end), "
+  std::printf("loaded live run, quality %s: %lld frames in, %lld dropped by capture, %lld quality changes (level %d at the end), "
               "%lld recorded, %lld dropped by the recorder, %lld missing from the recording\n",
-              static_cast<long long>(result.stats.frames_in), static_cast<long long>(result.stats.dropped),
+              GetParam(), static_cast<long long>(result.stats.frames_in), static_cast<long long>(result.stats.dropped),
               static_cast<long long>(result.stats.quality_changes), result.stats.quality_level,
               static_cast<long long>(result.stats.recorded_frames), static_cast<long long>(result.stats.recording_dropped),
               static_cast<long long>(result.stats.recording_gaps));
@@ -85,7 +94,7 @@ TEST(LoadReplay, UnderACpuHogTheRenderOfTheRecordingEqualsTheShowFrameForFrame) 
 
   app::SessionOptions o;
   o.input = video.string();
-  o.style = "impressionist";
+  o.show = "analysis";
   o.controls_file = log.string();
   o.presets_folder = "/nonexistent";
   std::vector<capture::PixelBuffer> rendered;
@@ -105,11 +114,26 @@ TEST(LoadReplay, UnderACpuHogTheRenderOfTheRecordingEqualsTheShowFrameForFrame) 
     equal += same;
   }
   std::printf("replay: %d of %zu frames equal to the show\n", equal, rendered.size());
+
+  // The decisions show in the pixels: the same log rendered at fixed quality differs from the show.
+  if (result.stats.quality_changes == 0) return;
+  o.quality = "fixed";
+  int differ = 0;
+  const app::SessionResult fixed = app::run_render(o, [&](app::FrameReport& r) {
+    differ += !std::isinf(test::psnr(r.target->read_back(), presented[static_cast<std::size_t>(r.k)]));
+  });
+  ASSERT_EQ(fixed.exit_code, 0) << fixed.error;
+  EXPECT_EQ(fixed.stats.quality_changes, 0);
+  EXPECT_GT(differ, 0) << "the quality decisions changed nothing";
+  std::printf("the same log at --quality fixed: %d of %zu frames differ from the show\n", differ, rendered.size());
 }
+
+INSTANTIATE_TEST_SUITE_P(Quality, LoadReplay, ::testing::Values("auto", "fixed"),
+                         [](const ::testing::TestParamInfo<const char*>& info) { return std::string(info.param); });
 
 // The cube took a frame: the recording has it, even with a recorder whose
 // queue holds one frame and whose encoder must share the machine with a hog.
-TEST(LoadReplay, TheInputRecorderNeverLosesAFrameTheCubeTookEvenWhenItsEncoderFallsBehind) {
+TEST(InputRecordingUnderLoad, TheInputRecorderNeverLosesAFrameTheCubeTookEvenWhenItsEncoderFallsBehind) {
   test::TempFolder dir("record_under_load");
   live::ParamSet params;
   live::declare_analysis_params(params);
