@@ -368,10 +368,12 @@ void Engine::record(const capture::Frame& frame, std::int64_t n) {
   // Frames accepted and not yet written fill the recorder's queue (the one
   // being encoded counts too: the wait ends a frame early at worst). The
   // wait goes on while the encoder gets on; one that wrote nothing for
-  // kRecorderWait is stuck, and the frame is offered (and lost) anyway.
+  // kRecorderWait is stuck, and the frame is offered (and lost) anyway; so
+  // is one that comes while the engine stops (after the show's last frame).
   auto deadline = std::chrono::steady_clock::now() + kRecorderWait;
   capture::RecorderStats before = recorder_->stats();
-  while (before.queued - before.written >= recorder_capacity_ && std::chrono::steady_clock::now() < deadline) {
+  while (before.queued - before.written >= recorder_capacity_ && std::chrono::steady_clock::now() < deadline &&
+         running_.load(std::memory_order_relaxed)) {
     std::this_thread::sleep_for(1ms);
     const std::int64_t written = before.written;
     before = recorder_->stats();
