@@ -181,7 +181,9 @@ void Engine::analysis_loop() {
     // New frames come first; a switch being prepared goes on whenever none waits.
     std::optional<capture::Frame> frame = queue_.pop(preparing() ? 0ms : 100ms);
     if (frame) {
-      take(std::move(*frame));
+      // Stopping: the show is over, and what is still queued is not taken
+      // (nor recorded, nor waited for by the recording).
+      if (running_.load()) take(std::move(*frame));
       continue;
     }
     if (capture_done_.load()) {  // closed by the capture loop and drained
@@ -368,12 +370,10 @@ void Engine::record(const capture::Frame& frame, std::int64_t n) {
   // Frames accepted and not yet written fill the recorder's queue (the one
   // being encoded counts too: the wait ends a frame early at worst). The
   // wait goes on while the encoder gets on; one that wrote nothing for
-  // kRecorderWait is stuck, and the frame is offered (and lost) anyway; so
-  // is one that comes while the engine stops (after the show's last frame).
+  // kRecorderWait is stuck, and the frame is offered (and lost) anyway.
   auto deadline = std::chrono::steady_clock::now() + kRecorderWait;
   capture::RecorderStats before = recorder_->stats();
-  while (before.queued - before.written >= recorder_capacity_ && std::chrono::steady_clock::now() < deadline &&
-         running_.load(std::memory_order_relaxed)) {
+  while (before.queued - before.written >= recorder_capacity_ && std::chrono::steady_clock::now() < deadline) {
     std::this_thread::sleep_for(1ms);
     const std::int64_t written = before.written;
     before = recorder_->stats();
