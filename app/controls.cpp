@@ -375,9 +375,9 @@ std::string Controls::add_lfo(std::string_view text) {
     out = std::strtod(field.c_str(), &end);
     return !field.empty() && end && *end == '\0';
   };
-  if (fields.size() > 1 && (!number(fields[1], lfo.depth) || lfo.depth < 0.0 || lfo.depth > 1.0))
+  if (fields.size() > 1 && (!number(fields[1], lfo.depth) || !(lfo.depth >= 0.0 && lfo.depth <= 1.0)))
     return "--lfo " + std::string(text) + ": depth must be 0..1 (of the range, either side)";
-  if (fields.size() > 2 && (!number(fields[2], lfo.division) || lfo.division <= 0.0 || lfo.division > 64.0))
+  if (fields.size() > 2 && (!number(fields[2], lfo.division) || !(lfo.division > 0.0 && lfo.division <= 64.0)))
     return "--lfo " + std::string(text) + ": division must be beats per cycle, above 0 and at most 64";
   if (fields.size() > 3) return "--lfo " + std::string(text) + ": expected NAME=SHAPE[:DEPTH[:DIVISION]]";
   router_.set_lfo(*id, lfo);

@@ -2,7 +2,6 @@
 // 2 for bad input (one line names what is wrong), 1 for a failure while running.
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <iostream>
 #include <string>
 
@@ -11,6 +10,7 @@
 
 #include "app/install_config.hpp"
 #include "app/installation.hpp"
+#include "app/pipeline.hpp"
 #include "app/session.hpp"
 #include "controllers/bindings.hpp"
 #include "capture/libcamera_source.hpp"
@@ -21,7 +21,9 @@
 #include "controllers/presets.hpp"
 #include "live/camera_params.hpp"
 #include "live/frame_analyser.hpp"
+#include "live/echo.hpp"
 #include "live/log.hpp"
+#include "live/output_file.hpp"
 #include "live/mix.hpp"
 #include "live/param_set.hpp"
 #include "live/style.hpp"
@@ -31,8 +33,40 @@ namespace {
 
 using cubism::app::SessionOptions;
 
+// A whole number at least 0 (CLI11 reads "-1" into an unsigned as its wrap-around).
+const CLI::Validator kUnsigned(
+    [](std::string& text) -> std::string {
+      if (!text.empty() && text.find_first_not_of("0123456789") == std::string::npos) return {};
+      return cubism::live::quoted(text) + " is not a whole number at least 0";
+    },
+    "UINT");
+
+// Prints one line of what went wrong: whatever it echoes cut to a sane length.
+int say(int status, const std::string& message) {
+  std::fprintf(stderr, "cubism: %s\n", cubism::live::one_line(message).c_str());
+  return status;
+}
+
+// What the command line says beyond what check_options can tell: a value
+// given that means "not given" (--fps 0, --frames -1), --size's text.
+struct GivenOptions {
+  CLI::Option* fps = nullptr;
+  CLI::Option* frames = nullptr;
+};
+
+std::string check_given(const GivenOptions& given, const std::string& size, SessionOptions& options) {
+  if (given.fps && given.fps->count() > 0 && !(options.fps >= 0.01 && options.fps <= 1000.0))
+    return "--fps " + cubism::live::quoted(given.fps->as<std::string>()) + ": must be 0.01..1000 frames a second";
+  if (given.frames && given.frames->count() > 0 && !(options.frames >= 1 && options.frames <= cubism::app::kMaxFrames))
+    return "--frames " + std::to_string(options.frames) + ": must be 1.." + std::to_string(cubism::app::kMaxFrames);
+  if (!size.empty() && !cubism::app::parse_size(size, options.width, options.height))
+    return "malformed --size " + cubism::live::quoted(size) + " (expected WxH, 16..8192, e.g. 640x480)";
+  return cubism::app::check_options(options);
+}
+
 // Options both `live` and `render` take.
-void add_common(CLI::App& command, SessionOptions& options, std::string& size) {
+GivenOptions add_common(CLI::App& command, SessionOptions& options, std::string& size) {
+  GivenOptions given;
   command.add_option("--style", options.style, "style: " + cubism::live::style_names())->capture_default_str();
   command.add_option("--style-b", options.style_b,
                      "layer b's style (its controls: b.STYLE.PARAM); mix.crossfade blends it over layer a");
@@ -40,9 +74,10 @@ void add_common(CLI::App& command, SessionOptions& options, std::string& size) {
   command.add_option("--lookahead", options.lookahead, "look-ahead L in frames: the fixed latency")->capture_default_str();
   command.add_option("--past", options.past, "frames kept behind the shown time")->capture_default_str();
   command.add_option("--size", size, "output size WxH (default: the input's)");
-  command.add_option("--fps", options.fps, "output frame rate (default: render, the input's; live, the display's refresh)");
-  command.add_option("--frames", options.frames, "stop after N output frames");
-  command.add_option("--seed", options.seed, "seed of the styles' random choices")->capture_default_str();
+  given.fps = command.add_option("--fps", options.fps,
+                                 "output frame rate, 0.01..1000 (default: render, the input's; live, the display's refresh)");
+  given.frames = command.add_option("--frames", options.frames, "stop after N output frames (at least 1)");
+  command.add_option("--seed", options.seed, "seed of the styles' random choices")->capture_default_str()->check(kUnsigned);
   command.add_option("--stats", options.stats_file, "write timing and frame counts as JSON to FILE");
   command.add_option("--shader-dir", options.shader_dir, "read shaders from DIR (live: reload them when they change)");
   command.add_option("--show", options.show,
@@ -63,6 +98,7 @@ void add_common(CLI::App& command, SessionOptions& options, std::string& size) {
   command.add_option("--lfo", options.lfos,
                      "NAME=SHAPE[:DEPTH[:DIVISION]]: a beat-synced LFO on a parameter (sine|triangle|square|saw, "
                      "depth 0..1 of the range, beats per cycle; repeatable)");
+  return given;
 }
 
 // What this machine offers: cameras (V4L2 with their modes, libcamera),
@@ -187,7 +223,7 @@ int print_styles(bool as_json) {
 }
 
 int report(const cubism::app::SessionResult& result) {
-  if (!result.error.empty()) std::fprintf(stderr, "cubism: %s\n", result.error.c_str());
+  if (!result.error.empty()) say(result.exit_code, result.error);
   return result.exit_code;
 }
 
@@ -196,6 +232,7 @@ struct LiveCommand {
   SessionOptions options;
   std::string size;
   bool no_midi = false, no_hid = false, no_panel = false;
+  GivenOptions given;
   CLI::App* command = nullptr;
 
   void add_to(CLI::App& app) {
@@ -203,7 +240,7 @@ struct LiveCommand {
     command->add_option("--input", options.input,
                      "input URI: a file, synth:ball|pan|index|halves, v4l2:/dev/videoN|BY-ID-NAME|CARD, libcamera:N|ID "
                      "(default: the first camera, else a bundled recording, looped)");
-    add_common(*command, options, size);
+    given = add_common(*command, options, size);
     command->add_flag("--fullscreen", options.fullscreen, "fill the primary monitor (or --monitor's); the cursor hidden");
     command->add_option("--monitor", options.monitor,
                      "fullscreen on this monitor: an index or part of its name (`cubism devices`); if it is unplugged the "
@@ -246,13 +283,10 @@ struct LiveCommand {
   }
 
   int run() {
-    if (!size.empty() && !cubism::app::parse_size(size, options.width, options.height)) {
-      std::fprintf(stderr, "cubism: malformed --size \"%s\" (expected WxH, 16..8192, e.g. 640x480)\n", size.c_str());
-      return 2;
-    }
     options.midi = !no_midi;
     options.panel = !no_panel;
     options.hid = !no_hid;
+    if (std::string error = check_given(given, size, options); !error.empty()) return say(2, error);
     if (options.bindings_file.empty() && std::filesystem::exists(cubism::controllers::default_bindings_path()))
       options.bindings_file = cubism::controllers::default_bindings_path().string();
     if (options.input.empty()) {  // the first camera, else the bundled recording (looped)
@@ -273,13 +307,14 @@ struct LiveCommand {
 struct RenderCommand {
   SessionOptions options;
   std::string size;
+  GivenOptions given;
   CLI::App* command = nullptr;
 
   void add_to(CLI::App& app) {
     command = app.add_subcommand("render", "render headless to an MP4 or a PNG folder, as fast as possible");
     command->add_option("--input", options.input,
                        "input URI: a file, synth:ball|pan|index|halves, v4l2:..., libcamera:...")->required();
-    add_common(*command, options, size);
+    given = add_common(*command, options, size);
     command->add_option("--out", options.out, "OUT.mp4 (H.264) or FOLDER/ (frame_00000.png ...)")->required();
     command->add_option("--controls", options.controls_file,
                        "replay a control log (JSONL, from live --record-controls or written by hand)");
@@ -288,13 +323,11 @@ struct RenderCommand {
   }
 
   int run(bool quiet) {
-      if (!size.empty() && !cubism::app::parse_size(size, options.width, options.height)) {
-        std::fprintf(stderr, "cubism: malformed --size \"%s\" (expected WxH, 16..8192, e.g. 640x480)\n", size.c_str());
-        return 2;
-      }
-      options.progress = !quiet;
-      return report(cubism::app::run_render(options));
-    
+    // An empty --out would render to nowhere (what benchmarks ask for through SessionOptions).
+    if (options.out.empty()) return say(2, "--out \"\": expected a file ending in .mp4 or a folder ending in /");
+    if (std::string error = check_given(given, size, options); !error.empty()) return say(2, error);
+    options.progress = !quiet;
+    return report(cubism::app::run_render(options));
   }
 };
 
@@ -305,6 +338,7 @@ struct InstallCommand {
   std::int64_t frames = -1;
   std::string shader_dir;
   std::string stats_file;
+  CLI::Option* frames_option = nullptr;
   CLI::App* command = nullptr;
 
   void add_to(CLI::App& app) {
@@ -314,7 +348,7 @@ struct InstallCommand {
         ->required();
     command->add_flag("--check", check, "read and check the config, then stop (status 2 names what is wrong)");
     command->add_flag("--windowed", windowed, "in a window of output.size, whatever the config says");
-    command->add_option("--frames", frames, "stop after N output frames");
+    frames_option = command->add_option("--frames", frames, "stop after N output frames (at least 1)");
     command->add_flag("--unpaced", unpaced,
                       "as fast as the machine goes, each scene stepped frame for frame with its input (files and synthetic scenes: rehearsals, tests)");
     command->add_option("--shader-dir", shader_dir, "read shaders from DIR");
@@ -323,12 +357,25 @@ struct InstallCommand {
     command->footer("Keys: Q or Escape quits, F11 toggles fullscreen. Under systemd: docs/cubism.service.");
   }
 
+  // The options' checks, before the config is read.
+  std::string check_arguments() const {
+    if (frames_option->count() > 0 && !(frames >= 1 && frames <= cubism::app::kMaxFrames))
+      return "--frames " + std::to_string(frames) + ": must be 1.." + std::to_string(cubism::app::kMaxFrames);
+    std::error_code ec;
+    if (!shader_dir.empty() && !std::filesystem::is_directory(shader_dir, ec))
+      return "--shader-dir " + cubism::live::quoted(shader_dir) + ": no such folder";
+    cubism::live::OutputFile target;
+    if (!stats_file.empty())
+      if (std::string error = cubism::live::resolve_output_file(stats_file, true, target); !error.empty())
+        return "--stats " + error;
+    return {};
+  }
+
   int run() {
+      if (std::string error = check_arguments(); !error.empty()) return say(2, error);
       cubism::app::InstallOptions install_options;
-      if (std::string error = cubism::app::load_install_config(config, install_options.config); !error.empty()) {
-        std::fprintf(stderr, "cubism: %s\n", error.c_str());
-        return 2;
-      }
+      if (std::string error = cubism::app::load_install_config(config, install_options.config); !error.empty())
+        return say(2, error);
       if (check) {
         std::printf("%s: %zu scenes, good\n", config.c_str(), install_options.config.scenes.size());
         return 0;
@@ -338,18 +385,14 @@ struct InstallCommand {
       install_options.frames = frames;
       install_options.shader_dir = shader_dir;
       const cubism::app::InstallResult result = cubism::app::run_installation(install_options);
-      if (!result.error.empty()) std::fprintf(stderr, "cubism: %s\n", result.error.c_str());
+      if (!result.error.empty()) say(result.exit_code, result.error);
       if (!stats_file.empty() && result.exit_code == 0) {
         const nlohmann::json stats = {{"frames_out", result.frames_out},
                                       {"scene_turns", result.scene_starts},
                                       {"restarts", result.restarts},
                                       {"missed_deadlines", result.missed_deadlines}};
-        std::ofstream out(stats_file);
-        out << stats.dump(2) << '\n';
-        if (!out) {
-          std::fprintf(stderr, "cubism: cannot write stats to %s\n", stats_file.c_str());
-          return 1;
-        }
+        if (std::string error = cubism::live::write_output_file(stats_file, stats.dump(2) + "\n"); !error.empty())
+          return say(1, "cannot write the stats: " + error);
       }
       return result.exit_code;
     
@@ -393,8 +436,7 @@ int main(int argc, char** argv) {
   } catch (const CLI::CallForVersion& e) {
     return app.exit(e);
   } catch (const CLI::ParseError& e) {
-    std::fprintf(stderr, "cubism: %s\n", e.what());
-    return 2;
+    return say(2, e.what());
   }
   using cubism::live::LogLevel;
   cubism::live::set_log_level(quiet ? LogLevel::error
@@ -411,7 +453,6 @@ int main(int argc, char** argv) {
     if (*render.command) return render.run(quiet);
     return live.run();  // `live`, or no command at all
   } catch (const std::exception& e) {
-    std::fprintf(stderr, "cubism: %s\n", e.what());
-    return 1;
+    return say(1, e.what());
   }
 }

@@ -3,25 +3,84 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
+#include <tuple>
+
+#include <arpa/inet.h>
 
 #include "capture/libcamera_source.hpp"
 #include "capture/v4l2_source.hpp"
 #include "controllers/presets.hpp"
+#include "live/echo.hpp"
 #include "live/log.hpp"
+#include "live/output_file.hpp"
 #include "live/shard_set.hpp"
 #include "render/gl.hpp"
 
 namespace cubism::app {
 
+namespace {
+
+std::string number(double value) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%g", value);
+  return text;
+}
+
+// An output path's check before the work: "" or "OPTION PATH: why".
+std::string check_output(const char* option, const std::string& path, bool devices) {
+  if (path.empty()) return {};
+  live::OutputFile target;
+  if (std::string error = live::resolve_output_file(path, devices, target); !error.empty())
+    return std::string(option) + " " + error;
+  return {};
+}
+
+}  // namespace
+
+std::string check_options(const SessionOptions& options) {
+  // Written !(in range) so that NaN is out of range.
+  if (!(options.lookahead >= 0 && options.lookahead <= 600)) return "--lookahead must be 0..600 frames";
+  if (!(options.past >= 0 && options.past <= 3000)) return "--past must be 0..3000 frames";
+  if (!(options.fps == 0.0 || (options.fps >= 0.01 && options.fps <= 1000.0)))
+    return "--fps " + number(options.fps) + ": must be 0.01..1000 frames a second";
+  if (!(options.camera_fps >= 0.01 && options.camera_fps <= 1000.0))
+    return "--camera-fps " + number(options.camera_fps) + ": must be 0.01..1000 frames a second";
+  if (!(options.frames == -1 || (options.frames >= 1 && options.frames <= kMaxFrames)))
+    return "--frames " + std::to_string(options.frames) + ": must be 1.." + std::to_string(kMaxFrames);
+  if ((options.width != 0 || options.height != 0) &&
+      !(options.width >= 16 && options.width <= 8192 && options.height >= 16 && options.height <= 8192))
+    return "--size " + std::to_string(options.width) + "x" + std::to_string(options.height) + ": must be 16..8192 a side";
+  if (!options.show.empty() && options.show != "analysis")
+    return "--show " + live::quoted(options.show) + ": expected \"analysis\"";
+  if (!options.shader_dir.empty()) {
+    std::error_code ec;
+    if (!std::filesystem::is_directory(options.shader_dir, ec))
+      return "--shader-dir " + live::quoted(options.shader_dir) + ": no such folder";
+  }
+  if (!(options.osc_port >= -1 && options.osc_port <= 65535))
+    return "--osc-port " + std::to_string(options.osc_port) + ": must be 0..65535 (or -1: no OSC)";
+  if (options.osc_port >= 0) {
+    in_addr address{};
+    if (::inet_pton(AF_INET, options.osc_bind.c_str(), &address) != 1)
+      return "--osc-bind " + live::quoted(options.osc_bind) + ": not an IPv4 address (e.g. 127.0.0.1 or 0.0.0.0)";
+  }
+  if (options.midi && options.midi_api != "auto" && options.midi_api != "alsa" && options.midi_api != "jack")
+    return "--midi-api " + live::quoted(options.midi_api) + ": expected auto, alsa or jack";
+  // Every file the run will write, checked before its first frame.
+  for (const auto& [option, path, devices] :
+       {std::tuple{"--stats", &options.stats_file, true}, std::tuple{"--heartbeat", &options.heartbeat, false},
+        std::tuple{"--record-controls", &options.record_controls, false},
+        std::tuple{"--record-input", &options.record_input, false},
+        std::tuple{"--record-output", &options.record_output, false}})
+    if (std::string error = check_output(option, *path, devices); !error.empty()) return error;
+  return {};
+}
+
 std::string prepare(const SessionOptions& options, bool live_run, Prepared& p,
                     std::unique_ptr<capture::FrameSource> input) {
-  if (options.lookahead < 0 || options.lookahead > 600) return "--lookahead must be 0..600 frames";
-  if (options.past < 0 || options.past > 3000) return "--past must be 0..3000 frames";
-  if (options.fps < 0 || options.fps > 1000) return "--fps must be 0..1000";
-  if (options.width != 0 && (options.width < 16 || options.height < 16)) return "--size must be at least 16x16";
-  if (!options.show.empty() && options.show != "analysis")
-    return "--show " + options.show + ": expected \"analysis\"";
+  if (std::string error = check_options(options); !error.empty()) return error;
 
   for (const live::StyleEntry& entry : live::style_catalog()) {
     p.styles.push_back(entry.make(options.seed));
@@ -63,8 +122,7 @@ std::string prepare(const SessionOptions& options, bool live_run, Prepared& p,
   source_options.paced = live_run;
   source_options.loop = options.loop;
   if (!parse_size(options.camera_size, source_options.camera.width, source_options.camera.height))
-    return "malformed --camera-size " + options.camera_size + " (expected WxH)";
-  if (options.camera_fps <= 0 || options.camera_fps > 1000) return "--camera-fps must be 0..1000";
+    return "malformed --camera-size " + live::quoted(options.camera_size) + " (expected WxH, 16..8192)";
   source_options.camera.fps = options.camera_fps;
   source_options.camera.wait = options.wait_camera;
   std::string error;

@@ -57,7 +57,15 @@ struct Prepared {
   double fps = 25.0;
 };
 
-// Validates `options`, makes every style (both layers) and opens the input,
+// The most output frames a run may be asked for (about a year at 60 fps).
+inline constexpr std::int64_t kMaxFrames = 2'000'000'000;
+
+// The options' own checks, before anything is opened: every number finite
+// and in range, the folders read there, the files written writable (as
+// live::resolve_output_file finds them). "" or one line naming the value.
+std::string check_options(const SessionOptions& options);
+
+// Validates `options` (check_options first), makes every style (both layers) and opens the input,
 // or takes `input`, open already, where the caller has one (a view of a
 // camera shared by an installation's scenes). `live_run`: the sources are
 // paced at their rate (and a second input loops).

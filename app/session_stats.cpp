@@ -1,12 +1,11 @@
 // A run's figures. See session_stats.hpp; write_stats is declared in session.hpp.
 #include "app/session_stats.hpp"
 
-#include <filesystem>
-#include <fstream>
 
 #include <nlohmann/json.hpp>
 
 #include "app/frame_loop.hpp"
+#include "live/output_file.hpp"
 
 namespace cubism::app {
 
@@ -84,16 +83,10 @@ std::string write_stats(const SessionStats& stats, const std::string& path) {
                                   {"samples", stats.control_latency_samples}};
   for (const StageStats& stage : stats.stages)
     json["stages"][stage.name] = {{"median_ms", stage.median_ms}, {"p95_ms", stage.p95_ms}};
-  const std::string partial = path + ".partial";
-  {
-    std::ofstream out(partial);
-    if (!out) return "cannot write stats to " + path;
-    out << json.dump(2) << '\n';
-    if (!out) return "cannot write stats to " + path;
-  }
-  std::error_code ec;
-  std::filesystem::rename(partial, path, ec);
-  return ec ? "cannot write stats to " + path + ": " + ec.message() : std::string();
+  // A symlink writes its target, a device is written in place, a file through a partial moved into place.
+  if (std::string error = live::write_output_file(path, json.dump(2) + "\n"); !error.empty())
+    return "cannot write the stats: " + error;
+  return {};
 }
 
 }  // namespace cubism::app

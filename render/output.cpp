@@ -5,6 +5,8 @@
 
 #include "render/control_panel.hpp"
 #include "render/h264_writer.hpp"
+#include "live/echo.hpp"
+#include "live/output_file.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -63,11 +65,10 @@ PngSequenceOutput::~PngSequenceOutput() {
 OutputStatus PngSequenceOutput::begin(const OutputFormat& format) {
   std::error_code ec;
   std::filesystem::create_directories(folder_, ec);
-  if (ec) return OutputStatus::bad_input("cannot create output folder " + folder_.string() + ": " + ec.message());
-  partial_ = folder_ / (".partial-" + std::to_string(::getpid()));
-  std::filesystem::remove_all(partial_, ec);
-  std::filesystem::create_directories(partial_, ec);
-  if (ec) return OutputStatus::bad_input("cannot write into " + folder_.string() + ": " + ec.message());
+  if (ec) return OutputStatus::bad_input("cannot create output folder " + live::shortened(folder_.string()) + ": " + ec.message());
+  // The frames go to FOLDER/.partial-PID/, locked while this render lives (a later one removes it if it was cut off).
+  if (std::string error = partial_.create(folder_ / "", "", true); !error.empty())
+    return OutputStatus::bad_input("cannot write into " + live::shortened(folder_.string()) + ": " + error);
   bgr_.resize(static_cast<std::size_t>(format.width) * format.height * 3);
   frames_ = 0;
   open_ = true;
@@ -115,7 +116,7 @@ std::string write_png(const capture::PixelBuffer& rgb, const std::filesystem::pa
 }
 
 OutputStatus PngSequenceOutput::write(const capture::PixelBuffer& pixels, std::int64_t) {
-  if (std::string error = write_png_through(pixels, partial_ / frame_name(frames_), bgr_); !error.empty())
+  if (std::string error = write_png_through(pixels, partial_.path() / frame_name(frames_), bgr_); !error.empty())
     return OutputStatus::failure(error);
   ++frames_;
   return {};
@@ -129,17 +130,16 @@ OutputStatus PngSequenceOutput::finish() {
     if (name.rfind("frame_", 0) == 0 && entry.path().extension() == ".png") std::filesystem::remove(entry.path(), ec);
   }
   for (std::int64_t k = 0; k < frames_; ++k) {
-    std::filesystem::rename(partial_ / frame_name(k), folder_ / frame_name(k), ec);
-    if (ec) return OutputStatus::failure("cannot move frames into " + folder_.string() + ": " + ec.message());
+    std::filesystem::rename(partial_.path() / frame_name(k), folder_ / frame_name(k), ec);
+    if (ec) return OutputStatus::failure("cannot move frames into " + live::shortened(folder_.string()) + ": " + ec.message());
   }
-  std::filesystem::remove_all(partial_, ec);
+  partial_.discard();
   open_ = false;
   return {};
 }
 
 void PngSequenceOutput::abort() {
-  std::error_code ec;
-  std::filesystem::remove_all(partial_, ec);
+  partial_.discard();
   open_ = false;
 }
 
@@ -147,10 +147,7 @@ struct Mp4Output::Encoder {
   H264Writer writer;
 };
 
-Mp4Output::Mp4Output(std::filesystem::path file) : file_(std::move(file)) {
-  partial_ = file_;
-  partial_ += ".partial.mp4";
-}
+Mp4Output::Mp4Output(std::filesystem::path file) : file_(std::move(file)) {}
 Mp4Output::~Mp4Output() {
   if (encoder_) abort();
 }
@@ -158,10 +155,17 @@ Mp4Output::~Mp4Output() {
 OutputStatus Mp4Output::begin(const OutputFormat& format) {
   std::error_code ec;
   if (file_.has_parent_path()) std::filesystem::create_directories(file_.parent_path(), ec);
+  // A symlink writes its target; a folder, a device or what cannot be written is refused before the first frame.
+  live::OutputFile target;
+  if (std::string error = live::resolve_output_file(file_, false, target); !error.empty())
+    return OutputStatus::bad_input("--out " + error);
+  // FILE.partial-PID.mp4 beside the target, locked while this render writes it.
+  if (std::string error = partial_.create(target.path, ".mp4"); !error.empty()) return OutputStatus::bad_input(error);
+  target_ = target.path;
   encoder_ = std::make_unique<Encoder>();
-  if (std::string error = encoder_->writer.open(partial_, format.width, format.height, format.fps); !error.empty()) {
+  if (std::string error = encoder_->writer.open(partial_.path(), format.width, format.height, format.fps); !error.empty()) {
     encoder_.reset();
-    std::filesystem::remove(partial_, ec);
+    partial_.discard();
     return OutputStatus::bad_input(error);
   }
   return {};
@@ -175,20 +179,17 @@ OutputStatus Mp4Output::write(const capture::PixelBuffer& pixels, std::int64_t) 
 OutputStatus Mp4Output::finish() {
   const std::string error = encoder_->writer.finish();
   encoder_.reset();
-  std::error_code ec;
   if (!error.empty()) {
-    std::filesystem::remove(partial_, ec);
+    partial_.discard();
     return OutputStatus::failure(error);
   }
-  std::filesystem::rename(partial_, file_, ec);
-  if (ec) return OutputStatus::failure("cannot move " + partial_.string() + " to " + file_.string() + ": " + ec.message());
+  if (std::string moved = partial_.commit(); !moved.empty()) return OutputStatus::failure(moved);
   return {};
 }
 
 void Mp4Output::abort() {
   encoder_.reset();
-  std::error_code ec;
-  std::filesystem::remove(partial_, ec);
+  partial_.discard();
 }
 
 void SnapshotOutput::request(std::filesystem::path file) {
@@ -328,7 +329,7 @@ void WatchOutput::abort() {
 std::unique_ptr<Output> make_file_output(const std::string& out, std::string& error) {
   if (out.size() > 4 && out.compare(out.size() - 4, 4, ".mp4") == 0) return std::make_unique<Mp4Output>(out);
   if (!out.empty() && out.back() == '/') return std::make_unique<PngSequenceOutput>(out);
-  error = "--out " + out + ": expected a file ending in .mp4 or a folder ending in /";
+  error = "--out " + live::quoted(out) + ": expected a file ending in .mp4 or a folder ending in /";
   return nullptr;
 }
 

@@ -17,6 +17,7 @@
 #include <utility>
 #include <vector>
 
+#include "live/output_file.hpp"
 #include "render/gl_context.hpp"
 #include "render/render_target.hpp"
 
@@ -176,8 +177,10 @@ class WindowOutput final : public Output {
 };
 
 // Render's PNG sequence: frames frame_00000.png, frame_00001.png, ... in
-// `folder`, numbered as written, each into `folder`/.partial-PID/ and moved
-// into place on finish() (stale frames of an earlier, longer render removed).
+// `folder`, numbered as written, each into `folder`/.partial-PID/ (locked
+// while it is written: live::PartialFile) and moved into place on finish()
+// (stale frames of an earlier, longer render removed, and the partial
+// folders of renders that were cut off).
 class PngSequenceOutput final : public Output {
  public:
   using Output::begin;
@@ -192,14 +195,17 @@ class PngSequenceOutput final : public Output {
   void abort() override;
 
  private:
-  std::filesystem::path folder_, partial_;
+  std::filesystem::path folder_;
+  live::PartialFile partial_;
   std::int64_t frames_ = 0;
   std::vector<std::uint8_t> bgr_;
   bool open_ = false;
 };
 
 // Render's video: H.264 in MP4 through FFmpeg (veryfast, CRF 18), written
-// to FILE.partial.mp4 and moved to FILE on finish().
+// to FILE.partial-PID.mp4 (locked while it is written: live::PartialFile)
+// and moved to FILE on finish(). FILE as live::resolve_output_file finds it:
+// a symlink's target is written, a folder or a device refused at begin().
 class Mp4Output final : public Output {
  public:
   using Output::begin;
@@ -215,7 +221,8 @@ class Mp4Output final : public Output {
 
  private:
   struct Encoder;
-  std::filesystem::path file_, partial_;
+  std::filesystem::path file_, target_;
+  live::PartialFile partial_;
   std::unique_ptr<Encoder> encoder_;
 };
 
