@@ -53,7 +53,7 @@ std::string check_options(const SessionOptions& options) {
       !(options.width >= 16 && options.width <= 8192 && options.height >= 16 && options.height <= 8192))
     return "--size " + std::to_string(options.width) + "x" + std::to_string(options.height) + ": must be 16..8192 a side";
   if (!options.show.empty() && options.show != "analysis")
-    return "--show " + live::quoted(options.show) + ": expected \"analysis\"";
+    return "--show " + live::shortened(options.show) + ": expected \"analysis\"";
   if (!options.shader_dir.empty()) {
     std::error_code ec;
     if (!std::filesystem::is_directory(options.shader_dir, ec))

@@ -3,6 +3,13 @@
 #include <gtest/gtest.h>
 
 #include <fstream>
+#include <sstream>
+
+#include <fcntl.h>
+#include <sys/file.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include <nlohmann/json.hpp>
 
@@ -29,14 +36,16 @@ TEST_P(CommandLineErrors, ExitWithStatusTwoAndNameWhatIsWrong) {
   for (std::size_t at; (at = arguments.find("@OUT")) != std::string::npos;) arguments.replace(at, 4, out);
   for (std::size_t at; (at = arguments.find("@DIR")) != std::string::npos;) arguments.replace(at, 4, folder.path().string());
   std::ofstream(folder.path() / "garbage.mp4") << "this is not a video, only text that claims to be one\n";
+  ::mkfifo((folder.path() / "device.mp4").c_str(), 0600);  // a node that is not a file, as /dev/null is
   const test::CommandResult result = test::run_cubism(arguments);
   EXPECT_EQ(result.status, 2) << bad.what << "\n" << result.output;
   EXPECT_NE(result.output.find(bad.message), std::string::npos) << bad.what << "\n" << result.output;
   // One line.
   EXPECT_EQ(std::count(result.output.begin(), result.output.end(), '\n'), 1) << result.output;
-  // Nothing left that looks like a result.
+  // Nothing left that looks like a result, nor a partial one.
   EXPECT_FALSE(std::filesystem::exists(out)) << bad.what;
-  EXPECT_FALSE(std::filesystem::exists(out + ".partial.mp4")) << bad.what;
+  for (const auto& entry : std::filesystem::directory_iterator(folder.path()))
+    EXPECT_EQ(entry.path().filename().string().find(".partial"), std::string::npos) << bad.what << ": " << entry.path();
 }
 
 INSTANTIATE_TEST_SUITE_P(
@@ -65,12 +74,152 @@ INSTANTIATE_TEST_SUITE_P(
         BadInput{"missing second input", "render --input " + clip() + " --input2 /nonexistent/b.mp4 --out @OUT",
                  "--input2: input \"/nonexistent/b.mp4\" does not exist"},
         BadInput{"LFO on an unknown parameter", "render --input " + clip() + " --lfo mosaic.zom=sine --out @OUT",
-                 "unknown parameter \"mosaic.zom\""}),
+                 "unknown parameter \"mosaic.zom\""},
+        // Values that were taken (status 0) and should not be.
+        BadInput{"negative frames", "render --input " + clip() + " --frames -5 --out @OUT", "--frames -5"},
+        BadInput{"no frames", "render --input " + clip() + " --frames 0 --out @OUT", "--frames 0"},
+        BadInput{"empty out", "render --input " + clip() + " --out ''", "--out \"\""},
+        BadInput{"negative seed", "render --input " + clip() + " --seed -1 --out @OUT", "\"-1\" is not a whole number"},
+        BadInput{"missing shader folder", "render --input " + clip() + " --shader-dir @DIR/none --out @OUT",
+                 "--shader-dir \""},
+        BadInput{"NaN fps", "render --input " + clip() + " --fps nan --out @OUT", "--fps \"nan\""},
+        BadInput{"infinite fps", "render --input " + clip() + " --fps inf --out @OUT", "--fps \"inf\""},
+        BadInput{"zero fps", "render --input " + clip() + " --fps 0 --out @OUT", "--fps \"0\""},
+        BadInput{"negative fps", "render --input " + clip() + " --fps -1 --out @OUT", "--fps \"-1\""},
+        BadInput{"NaN camera fps", "render --input " + clip() + " --camera-fps nan --out @OUT", "--camera-fps nan"},
+        BadInput{"NaN LFO depth", "render --input " + clip() + " --lfo mosaic.zoom=sine:nan --out @OUT",
+                 "depth must be 0..1"},
+        BadInput{"NaN LFO division", "render --input " + clip() + " --lfo mosaic.zoom=sine:0.5:nan --out @OUT",
+                 "division must be"},
+        BadInput{"infinite LFO division", "render --input " + clip() + " --lfo mosaic.zoom=sine:0.5:inf --out @OUT",
+                 "division must be"},
+        BadInput{"zero size", "render --input " + clip() + " --size 0x0 --out @OUT", "malformed --size \"0x0\""},
+        BadInput{"huge size", "render --input " + clip() + " --size 99999x99999 --out @OUT", "malformed --size"},
+        BadInput{"OSC port beyond 65535", "live --input synth:ball --osc-port 70000", "--osc-port 70000"},
+        BadInput{"OSC address not one", "live --input synth:ball --osc-bind garbage", "--osc-bind \"garbage\""},
+        BadInput{"unknown MIDI API", "live --input synth:ball --midi-api garbage", "--midi-api \"garbage\""},
+        BadInput{"live with no frames", "live --input synth:ball --frames 0", "--frames 0"},
+        BadInput{"install with negative frames", "install --config @DIR/none.toml --frames -5", "--frames -5"},
+        BadInput{"install with a missing shader folder", "install --config @DIR/none.toml --shader-dir @DIR/none",
+                 "--shader-dir"},
+        // Files that cannot be written: refused before the work (no mp4 is made).
+        BadInput{"stats into a missing folder", "render --input " + clip() + " --stats @DIR/none/s.json --out @OUT",
+                 "no folder"},
+        BadInput{"stats into a folder", "render --input " + clip() + " --stats @DIR --out @OUT", "is a folder"},
+        BadInput{"install stats into a missing folder",
+                 "install --config @DIR/none.toml --stats @DIR/none/s.json", "no folder"},
+        BadInput{"out onto a device", "render --input " + clip() + " --out @DIR/device.mp4", "is a device"}),
     [](const ::testing::TestParamInfo<BadInput>& info) {
       std::string name = info.param.what;
       std::replace(name.begin(), name.end(), ' ', '_');
       return name;
     });
+
+std::string read_all(const std::filesystem::path& path) {
+  std::ifstream in(path);
+  std::stringstream text;
+  text << in.rdbuf();
+  return text.str();
+}
+
+TEST(CommandLine, AHugeValueIsEchoedCutToOneShortLine) {
+  const std::string big(100'000, 'a');  // a single argument may hold 128 kB
+  for (const std::string& arguments :
+       {"render --input " + clip() + " --style " + big + " --out /tmp/never.mp4",
+        "render --input " + big + " --out /tmp/never.mp4", "render --input " + clip() + " --size " + big + " --out /tmp/never.mp4",
+        "render --input " + clip() + " --out " + big, "render --input " + clip() + " --out /tmp/never.mp4 --" + big}) {
+    const test::CommandResult result = test::run_cubism(arguments);
+    EXPECT_EQ(result.status, 2) << result.output.substr(0, 300);
+    EXPECT_LT(result.output.size(), 400u) << result.output.substr(0, 300);
+    EXPECT_EQ(std::count(result.output.begin(), result.output.end(), '\n'), 1) << result.output.substr(0, 300);
+    EXPECT_NE(result.output.find("aaa..."), std::string::npos) << result.output.substr(0, 300);
+  }
+}
+
+// --stats and --out that are symlinks write their targets; a pipe (as
+// /dev/null or /dev/stdout are nodes, not files) is written in place.
+TEST(CommandLine, OutputPathsThatAreLinksOrNodesAreWrittenThroughNeverReplaced) {
+  test::TempFolder folder("cli-paths");
+  const std::filesystem::path stats = folder.path() / "stats.json", stats_link = folder.path() / "stats-link.json";
+  const std::filesystem::path mp4 = folder.path() / "real.mp4", mp4_link = folder.path() / "link.mp4";
+  std::ofstream(stats) << "old\n";
+  std::filesystem::create_symlink(stats, stats_link);
+  std::filesystem::create_symlink(mp4, mp4_link);  // dangling: made through, as a shell makes it
+  const std::string input = " --input 'synth:ball?frames=4&size=64x48' ";
+  const test::CommandResult linked =
+      test::run_cubism("render -q" + input + "--out " + mp4_link.string() + " --stats " + stats_link.string());
+  ASSERT_EQ(linked.status, 0) << linked.output;
+  EXPECT_TRUE(std::filesystem::is_symlink(std::filesystem::symlink_status(stats_link)));
+  EXPECT_TRUE(std::filesystem::is_symlink(std::filesystem::symlink_status(mp4_link)));
+  EXPECT_EQ(nlohmann::json::parse(read_all(stats), nullptr, false).value("frames_out", -1), 4) << read_all(stats);
+  EXPECT_GT(std::filesystem::file_size(mp4), 0u);
+
+  const std::filesystem::path fifo = folder.path() / "stats.fifo";
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  // Read end open first (without waiting for a writer): the stats fit the pipe's buffer.
+  const int reader = ::open(fifo.c_str(), O_RDONLY | O_NONBLOCK);
+  ASSERT_GE(reader, 0);
+  const test::CommandResult piped =
+      test::run_cubism("render -q" + input + "--out " + (folder.path() / "b.mp4").string() + " --stats " + fifo.string());
+  std::string read(1 << 16, '\0');
+  const ssize_t got = ::read(reader, read.data(), read.size());
+  read.resize(got > 0 ? static_cast<std::size_t>(got) : 0);
+  ::close(reader);
+  EXPECT_EQ(piped.status, 0) << piped.output;
+  ASSERT_TRUE(std::filesystem::is_fifo(std::filesystem::symlink_status(fifo))) << "the pipe was replaced";
+  EXPECT_EQ(nlohmann::json::parse(read, nullptr, false).value("frames_out", -1), 4) << read;
+  // Only once a pipe was written through and kept: the machine's /dev/null, the same.
+  const test::CommandResult nulled =
+      test::run_cubism("render -q" + input + "--out " + (folder.path() / "c.mp4").string() + " --stats /dev/null");
+  EXPECT_EQ(nulled.status, 0) << nulled.output;
+  EXPECT_TRUE(std::filesystem::is_character_file(std::filesystem::symlink_status("/dev/null")));
+  for (const auto& entry : std::filesystem::directory_iterator(folder.path()))
+    EXPECT_EQ(entry.path().filename().string().find(".partial"), std::string::npos) << entry.path();
+}
+
+// A render cut off leaves OUT.partial-PID.mp4; the next render to OUT removes
+// it once no process holds it, and never one that a running render holds.
+TEST(CommandLine, ARenderRemovesStalePartialsAndKeepsARunningOnes) {
+  test::TempFolder folder("cli-partials");
+  const std::filesystem::path out = folder.path() / "out.mp4";
+  auto partial_of = [&](pid_t pid) { return folder.path() / ("out.mp4.partial-" + std::to_string(pid) + ".mp4"); };
+  // A dead process's: a child that made its partial and was gone without removing it.
+  const pid_t dead = ::fork();
+  if (dead == 0) {
+    std::ofstream(partial_of(::getpid())) << "half a video";
+    ::_exit(0);
+  }
+  ASSERT_GT(dead, 0);
+  ASSERT_EQ(::waitpid(dead, nullptr, 0), dead);
+  ASSERT_TRUE(std::filesystem::exists(partial_of(dead)));
+  // A running one's: a child that holds its partial's lock until told.
+  int release[2], ready[2];
+  ASSERT_EQ(::pipe(release), 0);
+  ASSERT_EQ(::pipe(ready), 0);
+  const pid_t running = ::fork();
+  if (running == 0) {
+    const int fd = ::open(partial_of(::getpid()).c_str(), O_WRONLY | O_CREAT | O_EXCL, 0666);
+    const char made = fd >= 0 && ::flock(fd, LOCK_EX) == 0 ? 'y' : 'n';
+    if (::write(ready[1], &made, 1) != 1) ::_exit(3);
+    char go = 0;
+    if (::read(release[0], &go, 1) < 0) ::_exit(4);
+    ::_exit(0);
+  }
+  ASSERT_GT(running, 0);
+  char made = 0;
+  ASSERT_EQ(::read(ready[0], &made, 1), 1);
+  ASSERT_EQ(made, 'y');
+
+  const test::CommandResult result =
+      test::run_cubism("render -q --input 'synth:ball?frames=4&size=64x48' --out " + out.string());
+  ASSERT_EQ(::write(release[1], "g", 1), 1);
+  ASSERT_EQ(::waitpid(running, nullptr, 0), running);
+  for (int fd : {release[0], release[1], ready[0], ready[1]}) ::close(fd);
+  EXPECT_EQ(result.status, 0) << result.output;
+  EXPECT_TRUE(std::filesystem::exists(out));
+  EXPECT_FALSE(std::filesystem::exists(partial_of(dead))) << "the dead render's partial is left";
+  EXPECT_TRUE(std::filesystem::exists(partial_of(running))) << "the running render's partial was removed";
+}
 
 TEST(CommandLine, HelpAndVersion) {
   for (const char* command : {"--help", "live --help", "render --help", "styles --help", "devices --help", "install --help"}) {
