@@ -1,6 +1,9 @@
 // The `cubism` command: live, render, styles. Exit status 0 on success,
 // 2 for bad input (one line names what is wrong), 1 for a failure while running.
+#include <charconv>
+#include <cstdint>
 #include <cstdio>
+#include <system_error>
 #include <filesystem>
 #include <iostream>
 #include <string>
@@ -36,8 +39,13 @@ using cubism::app::SessionOptions;
 // A whole number at least 0 (CLI11 reads "-1" into an unsigned as its wrap-around).
 const CLI::Validator kUnsigned(
     [](std::string& text) -> std::string {
-      if (!text.empty() && text.find_first_not_of("0123456789") == std::string::npos) return {};
-      return cubism::live::quoted(text) + " is not a whole number at least 0";
+      std::uint64_t value = 0;
+      const char* end = text.data() + text.size();
+      const auto [stop, error] = std::from_chars(text.data(), end, value);
+      if (!text.empty() && text.find_first_not_of("0123456789") == std::string::npos && error == std::errc() &&
+          stop == end)
+        return {};
+      return cubism::live::quoted(text) + " is not a whole number from 0 to 18446744073709551615";
     },
     "UINT");
 

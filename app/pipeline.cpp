@@ -29,8 +29,12 @@ std::string number(double value) {
 }
 
 // An output path's check before the work: "" or "OPTION PATH: why".
-std::string check_output(const char* option, const std::string& path, bool devices) {
+// `makes_folders`: the writer makes a missing folder (the input recorder); not checked here.
+std::string check_output(const char* option, const std::string& path, bool devices, bool makes_folders = false) {
   if (path.empty()) return {};
+  std::error_code ec;
+  const std::filesystem::path folder = std::filesystem::path(path).parent_path();
+  if (makes_folders && !folder.empty() && !std::filesystem::exists(folder, ec)) return {};
   live::OutputFile target;
   if (std::string error = live::resolve_output_file(path, devices, target); !error.empty())
     return std::string(option) + " " + error;
@@ -68,13 +72,19 @@ std::string check_options(const SessionOptions& options) {
   }
   if (options.midi && options.midi_api != "auto" && options.midi_api != "alsa" && options.midi_api != "jack")
     return "--midi-api " + live::quoted(options.midi_api) + ": expected auto, alsa or jack";
+  // Images read through OpenCV, which says its own line of a missing file before ours.
+  for (const auto& [option, path] : {std::pair{"--atlas", &options.atlas_file}, std::pair{"--outage-still", &options.outage_still}}) {
+    std::error_code ec;
+    if (!path->empty() && !std::filesystem::is_regular_file(*path, ec))
+      return std::string(option) + " " + live::quoted(*path) + ": no such file";
+  }
   // Every file the run will write, checked before its first frame.
-  for (const auto& [option, path, devices] :
-       {std::tuple{"--stats", &options.stats_file, true}, std::tuple{"--heartbeat", &options.heartbeat, false},
-        std::tuple{"--record-controls", &options.record_controls, false},
-        std::tuple{"--record-input", &options.record_input, false},
-        std::tuple{"--record-output", &options.record_output, false}})
-    if (std::string error = check_output(option, *path, devices); !error.empty()) return error;
+  for (const auto& [option, path, devices, makes_folders] :
+       {std::tuple{"--stats", &options.stats_file, true, false}, std::tuple{"--heartbeat", &options.heartbeat, false, false},
+        std::tuple{"--record-controls", &options.record_controls, false, false},
+        std::tuple{"--record-input", &options.record_input, false, true},
+        std::tuple{"--record-output", &options.record_output, false, false}})
+    if (std::string error = check_output(option, *path, devices, makes_folders); !error.empty()) return error;
   return {};
 }
 

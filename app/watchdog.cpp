@@ -1,6 +1,8 @@
 // Watchdog: see watchdog.hpp.
 #include "app/watchdog.hpp"
 
+#include "live/output_file.hpp"
+
 #include <fcntl.h>
 #include <sys/socket.h>
 #include <sys/un.h>
@@ -13,8 +15,11 @@
 
 namespace cubism::app {
 
-Watchdog::Watchdog(std::string heartbeat_file)
-    : heartbeat_file_(std::move(heartbeat_file)), partial_file_(heartbeat_file_ + ".partial") {
+Watchdog::Watchdog(std::string heartbeat_file) : heartbeat_file_(std::move(heartbeat_file)) {
+  // A symlink's target is what is renamed over, never the link (checked writable before the show: check_options).
+  if (live::OutputFile target; !heartbeat_file_.empty() && live::resolve_output_file(heartbeat_file_, false, target).empty())
+    heartbeat_file_ = target.path.string();
+  if (!heartbeat_file_.empty()) partial_file_ = heartbeat_file_ + ".partial";
   if (const char* socket = std::getenv("NOTIFY_SOCKET"); socket && *socket) socket_ = socket;
 }
 
