@@ -6,6 +6,7 @@
 #include <cmath>
 
 #include <glm/geometric.hpp>
+#include <glm/vec2.hpp>
 #include <opencv2/core.hpp>
 #include <opencv2/core/hal/intrin.hpp>
 #include <opencv2/imgproc.hpp>
@@ -67,7 +68,9 @@ struct FrameAnalyser::Scratch {
     const FrameAnalysis* previous;
     FrameAnalysis& out;
     int w = 0, h = 0, divisor = 1;
-    cv::Size small;
+    cv::Size small;       // the flow's grid (flow_grid)
+    bool at_size = true;  // small is the analysis size: the flow is computed in the fields themselves
+    bool stretched = false;  // small was enlarged on an axis for DIS: its scale differs between x and y
     bool sized = false;  // previous is at this frame's analysis size
     Kept kept;           // what the images above held of previous
     int now_level = 0;
@@ -155,6 +158,27 @@ cv::Size flow_size(int width, int height, int divisor) {
   return {std::max(8, static_cast<int>(width * fraction + 0.5)), std::max(8, static_cast<int>(height * fraction + 0.5))};
 }
 
+// The smallest grid DIS computes on as asked. OpenCV 4.6's DIS finds its
+// coarsest level as min(round(log2(longer side / (4 patch))),
+// floor(log2(shorter side / patch))) (integer division); under its preset's
+// finest level it re-chooses its levels and patch size from the width alone,
+// for good on that instance, and on a grid short in the other axis it reads
+// past the rows it has (a 40x11 frame: a crash) or resizes a level to nothing
+// (640x10); under level 0 it throws (8x8, 1x1). The strictest preset,
+// ultrafast and fast (patch 8, finest level 2), needs a shorter side of 8 * 4
+// and a longer side of 32 * 2^1.5 (91); medium (patch 12, level 1) needs less.
+constexpr int kDisShortSide = 32;
+constexpr int kDisLongSide = 96;
+
+// The flow's grid: `size` enlarged on an axis where DIS needs more pixels
+// (the luma is scaled up to it, the flow scaled back). Frames big enough for
+// DIS keep their grid.
+cv::Size flow_grid(cv::Size size) {
+  cv::Size grid(std::max(size.width, kDisShortSide), std::max(size.height, kDisShortSide));
+  if (std::max(grid.width, grid.height) < kDisLongSide) (grid.width >= grid.height ? grid.width : grid.height) = kDisLongSide;
+  return grid;
+}
+
 // An image brought down to `size`. Under half the size, the area average;
 // above it, bilinear, which at such a ratio still reads every source pixel
 // (each output pixel weighs the two nearest per axis) and costs a sixth of
@@ -199,11 +223,21 @@ void fold_to_orientation(float* angles, int count) {
   }
 }
 
+// Flow vectors in place brought from one grid's pixels to another's:
+// `scale` grid pixels per pixel along x and along y.
+void scale_flow(cv::Mat& flow, glm::dvec2 scale) {
+  if (scale.x == scale.y) {
+    flow *= scale.x;
+  } else {
+    cv::multiply(flow, cv::Scalar(scale.x, scale.y), flow);
+  }
+}
+
 // A flow field at analysis size brought to the flow's size, in its pixels (`down` of them per analysis pixel).
-void shrink_flow(const std::vector<glm::vec2>& flow, int width, int height, cv::Size size, double down, cv::Mat& out) {
+void shrink_flow(const std::vector<glm::vec2>& flow, int width, int height, cv::Size size, glm::dvec2 down, cv::Mat& out) {
   const cv::Mat full(height, width, CV_32FC2, const_cast<glm::vec2*>(flow.data()));
   cv::resize(full, out, size, 0, 0, cv::INTER_AREA);
-  out *= down;
+  scale_flow(out, down);
 }
 
 // The flow's consistency mask on `forward`'s grid: forward at p, then the
@@ -269,7 +303,7 @@ void FrameAnalyser::Scratch::colour_and_luma(Pass& p, const cv::Mat& rgb, bool f
 // previous frame's is kept, not made again.
 void FrameAnalyser::Scratch::luma_at_flow_size(Pass& p) {
   if (!p.now_small.empty()) return;
-  if (p.divisor == 1) {
+  if (p.at_size) {
     p.now_small = p.grey;
   } else {
     shrink_grey(p.grey, p.small, grey_small[p.now_level]);
@@ -292,7 +326,7 @@ void FrameAnalyser::Scratch::flow(Pass& p) {
     // The first frame of a stream: no motion yet.
     for (cv::Mat* field : {&forward, &backward, &valid})
       if (!field->empty()) field->setTo(cv::Scalar::all(0));
-    if (p.divisor != 1) {
+    if (!p.at_size) {
       for (cv::Mat* seed : {&s.forward_small, &s.backward_small}) {
         seed->create(p.small, CV_32FC2);
         seed->setTo(cv::Scalar::all(0));
@@ -313,7 +347,7 @@ void FrameAnalyser::Scratch::flow(Pass& p) {
     // analyser keeps it from the p.previous frame; otherwise it is the
     // p.previous frame's field (brought down to size).
     cv::Mat before_small;
-    if (p.divisor == 1) {
+    if (p.at_size) {
       before_small = cv::Mat(h, w, CV_8UC1, const_cast<std::uint8_t*>(p.previous->grey.data()));
     } else if (p.kept.grey_small) {
       before_small = s.grey_small[1 - p.now_level];
@@ -322,16 +356,19 @@ void FrameAnalyser::Scratch::flow(Pass& p) {
       shrink_grey(before, p.small, s.grey_small[1 - p.now_level]);
       before_small = s.grey_small[1 - p.now_level];
     }
-    const double down = static_cast<double>(p.small.width) / w, up = 1.0 / down;
+    // Flow-grid pixels per analysis pixel: one factor for both axes (the
+    // grid keeps the analysis aspect, up to rounding) unless it was stretched for DIS.
+    const double down_x = static_cast<double>(p.small.width) / w;
+    const glm::dvec2 down(down_x, p.stretched ? static_cast<double>(p.small.height) / h : down_x), up = 1.0 / down;
     auto direction = [&](bool wanted_here, bool computed_before, bool kept_small, const std::vector<glm::vec2>& previous_field,
                          cv::Mat& field, cv::Mat& work, const cv::Mat& from, const cv::Mat& to) {
       if (!wanted_here) return;
-      cv::Mat& flow = p.divisor == 1 ? field : work;
-      if (p.divisor == 1 || !kept_small) {
+      cv::Mat& flow = p.at_size ? field : work;
+      if (p.at_size || !kept_small) {
         if (!computed_before) {
           flow.create(p.small, CV_32FC2);
           flow.setTo(cv::Scalar::all(0));
-        } else if (p.divisor == 1) {
+        } else if (p.at_size) {
           cv::Mat(h, w, CV_32FC2, const_cast<glm::vec2*>(previous_field.data())).copyTo(flow);
         } else {
           shrink_flow(previous_field, w, h, p.small, down, flow);
@@ -343,18 +380,18 @@ void FrameAnalyser::Scratch::flow(Pass& p) {
               s.forward_small, before_small, p.now_small);
     direction(wanted.flow_backward, p.previous->computed.flow_backward, p.kept.backward_small, p.previous->flow_backward,
               backward, s.backward_small, p.now_small, before_small);
-    if (wanted.flow_valid) consistency(p.divisor == 1 ? forward : s.forward_small, p.divisor == 1 ? backward : s.backward_small,
-                                       p.divisor == 1 ? valid : s.valid_small);
-    if (p.divisor != 1) {
+    if (wanted.flow_valid) consistency(p.at_size ? forward : s.forward_small, p.at_size ? backward : s.backward_small,
+                                       p.at_size ? valid : s.valid_small);
+    if (!p.at_size) {
       s.kept.forward_small = wanted.flow_forward;
       s.kept.backward_small = wanted.flow_backward;
       if (wanted.flow_forward) {
         cv::resize(s.forward_small, forward, forward.size(), 0, 0, cv::INTER_LINEAR);
-        forward *= up;
+        scale_flow(forward, up);
       }
       if (wanted.flow_backward) {
         cv::resize(s.backward_small, backward, backward.size(), 0, 0, cv::INTER_LINEAR);
-        backward *= up;
+        scale_flow(backward, up);
       }
       if (wanted.flow_valid) cv::resize(s.valid_small, valid, valid.size(), 0, 0, cv::INTER_NEAREST);
     }
@@ -528,7 +565,10 @@ void FrameAnalyser::analyse(const capture::Frame& frame, const AnalysisNeeds& ne
   out.mean_colour = glm::vec3(0.0f);
   const int w = out.width, h = out.height;
   const int divisor = flow_divisor(h, settings);
-  const cv::Size small = flow_size(w, h, divisor);
+  const cv::Size wanted_small = flow_size(w, h, divisor);
+  const cv::Size small = flow_grid(wanted_small);
+  const bool at_size = small == cv::Size(w, h);
+  const bool stretched = small != wanted_small;
   // What this analyser kept of `previous` (its flow-size luma and flows),
   // if `previous` is what it wrote last; then `out` is what it wrote last.
   const bool continues = previous && previous == s.last_out && s.last_small == small;
@@ -542,7 +582,7 @@ void FrameAnalyser::analyse(const capture::Frame& frame, const AnalysisNeeds& ne
   const bool full_size = w == px.width && h == px.height;
 
   const int now_level = s.level_parity;
-  Scratch::Pass pass{wanted, settings, previous, out, w, h, divisor, small, sized, kept, now_level, times, {}, {}, {}};
+  Scratch::Pass pass{wanted, settings, previous, out, w, h, divisor, small, at_size, stretched, sized, kept, now_level, times, {}, {}, {}};
   s.colour_and_luma(pass, rgb, full_size);
   if (wanted.flow_forward || wanted.flow_backward) {
     PartTimer timer(times, Stage::flow);

@@ -6,6 +6,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdlib>
+#include <filesystem>
 #include <deque>
 #include <numbers>
 #include <random>
@@ -531,6 +533,91 @@ TEST(AnalysisOverlay, EachModeDrawsAndTheWheelShowsThePansDirection) {
   EXPECT_NEAR(centre[0], 0, 12);
   EXPECT_NEAR(centre[1], 80, 15);
   EXPECT_NEAR(centre[2], 143, 15);
+}
+
+// Frames too small for DIS's pyramid (issue 19: 40x11 crashed inside it,
+// 8x8 and 1x1 threw, 640x10 failed in a resize of a level to nothing) are
+// analysed on a grid enlarged for DIS: every field is sized and finite, at
+// every preset, also when the grid changes between frames.
+TEST(SmallFrames, EveryFieldIsFiniteAtEveryPresetDownToOnePixel) {
+  const cv::Size sizes[] = {{1, 1}, {8, 8}, {40, 11}, {640, 10}, {11, 40}, {2, 300}, {33, 31}};
+  const cv::Mat source = texture(700, 360, 5);
+  for (int preset = 0; preset <= 2; ++preset) {
+    live::FrameAnalyser analyser;  // one instance across sizes, as a style switch or a new input would reuse it
+    live::AnalysisSettings settings;
+    settings.flow_preset = preset;
+    for (const cv::Size size : sizes) {
+      SCOPED_TRACE(std::to_string(size.width) + "x" + std::to_string(size.height) + " preset " + std::to_string(preset));
+      live::FrameAnalysis analyses[2];
+      std::vector<std::uint32_t> sums;
+      for (int n = 0; n < 3; ++n) {
+        live::FrameAnalysis& out = analyses[n % 2];
+        const live::FrameAnalysis* previous = n == 0 ? nullptr : &analyses[(n + 1) % 2];
+        analyser.analyse(frame_of(shifted(source, 0.7f * n, 0.3f * n, size.width, size.height), n),
+                         live::AnalysisNeeds::all(), settings, previous, out, sums);
+        const std::size_t pixels = static_cast<std::size_t>(size.width) * size.height;
+        ASSERT_EQ(out.width, size.width);
+        ASSERT_EQ(out.height, size.height);
+        ASSERT_EQ(out.flow_forward.size(), pixels);
+        ASSERT_EQ(out.flow_backward.size(), pixels);
+        ASSERT_EQ(out.flow_valid.size(), pixels);
+        ASSERT_EQ(out.curvature.size(), pixels);
+        for (std::size_t i = 0; i < pixels; ++i) {
+          ASSERT_TRUE(std::isfinite(out.flow_forward[i].x) && std::isfinite(out.flow_forward[i].y)) << i;
+          ASSERT_TRUE(std::isfinite(out.flow_backward[i].x) && std::isfinite(out.flow_backward[i].y)) << i;
+          ASSERT_TRUE(std::isfinite(out.curvature[i]) && std::isfinite(out.orientation[i])) << i;
+          ASSERT_TRUE(std::isfinite(out.lowpass[i].x)) << i;
+        }
+      }
+    }
+  }
+}
+
+// A flow on a grid stretched for DIS is brought back to the analysis pixels
+// per axis: a 640x10 strip panning right reads as a pan right.
+TEST(SmallFrames, AFlowOnAStretchedGridIsInAnalysisPixels) {
+  const cv::Mat source = texture(700, 60, 9);
+  live::FrameAnalyser analyser;
+  live::AnalysisSettings settings;
+  live::AnalysisNeeds needs;
+  needs.flow_forward = true;
+  live::FrameAnalysis analyses[2];
+  std::vector<std::uint32_t> sums;
+  for (int n = 0; n < 2; ++n)
+    analyser.analyse(frame_of(shifted(source, 2.0f * n, 0.0f, 640, 10), n), needs, settings,
+                     n == 0 ? nullptr : &analyses[0], analyses[n], sums);
+  glm::dvec2 mean(0.0);
+  for (const glm::vec2& v : analyses[1].flow_forward) mean += glm::dvec2(v);
+  mean /= static_cast<double>(analyses[1].flow_forward.size());
+  EXPECT_NEAR(mean.x, 2.0, 0.6);
+  EXPECT_NEAR(mean.y, 0.0, 0.6);
+}
+
+// End to end, as the report found them: tiny clips through the flow's
+// styles and the analysis overlay render with status 0 (before: 139 at 40x11, 1 at 8x8,
+// 1x1 and 640x10).
+TEST(SmallFrames, ClipsDownToOnePixelRenderWithTheFlow) {
+  ASSERT_EQ(std::system("ffmpeg -version >/dev/null 2>&1"), 0) << "the ffmpeg CLI is missing (make test installs it)";
+  test::TempFolder folder("small_frames");
+  const char* sizes[] = {"1x1", "8x8", "40x11", "640x10", "11x40"};
+  // The styles that read the flow and the overlay that draws it (every
+  // style's fields are covered above; each render here costs seconds).
+  const char* runs[] = {"--style impressionist --show analysis --set analysis.overlay=flow_arrows",
+                        "--style voronoi --show analysis"};
+  for (const char* size : sizes) {
+    const std::filesystem::path clip = folder.path() / (std::string(size) + ".mkv");
+    ASSERT_EQ(std::system(("ffmpeg -nostdin -loglevel error -y -f lavfi -i testsrc=size=" + std::string(size) +
+                           ":rate=25 -frames:v 6 -c:v ffv1 '" + clip.string() + "'")
+                              .c_str()),
+              0);
+    for (const char* run : runs) {
+      const std::filesystem::path out = folder.path() / "out";
+      std::filesystem::remove_all(out);
+      const test::CommandResult result =
+          test::run_cubism("-q render --input '" + clip.string() + "' " + run + " --frames 4 --out '" + out.string() + "/'");
+      EXPECT_EQ(result.status, 0) << size << " " << run << ": " << result.output;
+    }
+  }
 }
 
 }  // namespace
