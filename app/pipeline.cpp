@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <stdexcept>
 
 #include "capture/libcamera_source.hpp"
 #include "capture/v4l2_source.hpp"
@@ -103,9 +104,12 @@ std::string prepare(const SessionOptions& options, bool live_run, Prepared& p,
 }
 
 void Gpu::sync(const live::Engine& engine, bool live_run, std::int64_t upto) {
+  // A texture GL could not make would draw black: the run's failure instead.
   ring.sync(engine.cube(), upto);
+  if (!ring.failure().empty()) throw std::runtime_error(ring.failure());
   if (const live::VideoCube* second = engine.second_cube()) {
     second_ring.sync(*second);
+    if (!second_ring.failure().empty()) throw std::runtime_error("--input2: " + second_ring.failure());
     // Held until the two streams drift more than a frame apart: their
     // frames arrive at different moments, and a shift that flips by one
     // each frame would repeat and skip the second stream's frames.
@@ -358,6 +362,19 @@ Failure fits_gl_limits(const Prepared& p, std::size_t ring_layers) {
     return Failure::bad_input("the cube's " + std::to_string(ring_layers) + " frames (--past + 1 + --lookahead) are " +
                               "beyond this OpenGL's " + std::to_string(limits.max_array_texture_layers) +
                               " texture layers");
+  // Within the limits GL may still lack the memory (Mesa's llvmpipe makes no
+  // texture over 1 GiB): the ring and a picture are made once here, so that
+  // too is said before the first frame, not drawn black.
+  {
+    render::FrameRing probe;
+    if (std::string error = probe.reserve(p.info.width, p.info.height, static_cast<int>(ring_layers)); !error.empty())
+      return Failure::bad_input(error);
+  }
+  try {
+    const render::RenderTarget probe(p.width, p.height);
+  } catch (const std::exception& e) {
+    return Failure::bad_input(std::string(e.what()) + " (choose a smaller --size)");
+  }
   return {};
 }
 

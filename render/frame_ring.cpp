@@ -3,17 +3,28 @@
 
 #include <algorithm>
 
+#include "render/gl_context.hpp"
+
 namespace cubism::render {
 
 FrameRing::~FrameRing() {
   if (texture_) glDeleteTextures(1, &texture_);
 }
 
-void FrameRing::allocate(int width, int height, int layers) {
+std::string FrameRing::allocate(int width, int height, int layers) {
   if (texture_) glDeleteTextures(1, &texture_);
+  take_gl_error();  // what came before is not this texture's
   glGenTextures(1, &texture_);
   glBindTexture(GL_TEXTURE_2D_ARRAY, texture_);
   glTexStorage3D(GL_TEXTURE_2D_ARRAY, 1, GL_RGBA8, width, height, layers);
+  if (const std::string error = take_gl_error(); !error.empty()) {
+    glDeleteTextures(1, &texture_);
+    texture_ = 0;
+    width_ = height_ = layers_ = 0;
+    return "OpenGL cannot make the cube's texture of " + std::to_string(layers) + " frames of " + std::to_string(width) +
+           "x" + std::to_string(height) + " (" + std::to_string(static_cast<long long>(width) * height * layers * 4 >> 20) +
+           " MiB, " + error + "): lower --past or --lookahead, or give a smaller input";
+  }
   glTexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
   glTexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
   glTexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
@@ -21,6 +32,12 @@ void FrameRing::allocate(int width, int height, int layers) {
   width_ = width;
   height_ = height;
   layers_ = layers;
+  return {};
+}
+
+std::string FrameRing::reserve(int width, int height, int layers) {
+  failure_ = allocate(width, height, layers);
+  return failure_;
 }
 
 int FrameRing::sync(const live::VideoCube& cube, std::int64_t upto) {
@@ -39,8 +56,10 @@ int FrameRing::sync(const live::VideoCube& cube, std::int64_t upto) {
       ++missed_;
       continue;
     }
-    if (!texture_ || frame.width != width_ || frame.height != height_ || cube.capacity() != layers_)
-      allocate(frame.width, frame.height, cube.capacity());
+    if (!texture_ || frame.width != width_ || frame.height != height_ || cube.capacity() != layers_) {
+      failure_ = allocate(frame.width, frame.height, cube.capacity());
+      if (!failure_.empty()) return uploaded;  // newest_ kept: the frames are tried again
+    }
     glBindTexture(GL_TEXTURE_2D_ARRAY, texture_);
     glTexSubImage3D(GL_TEXTURE_2D_ARRAY, 0, 0, 0, layer_of(n), width_, height_, 1, GL_RGB, GL_UNSIGNED_BYTE,
                     frame.pixels->rgb.data());

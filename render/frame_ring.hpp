@@ -4,6 +4,7 @@
 
 #include <cstdint>
 #include <limits>
+#include <string>
 
 #include "live/video_cube.hpp"
 #include "render/gl.hpp"
@@ -20,7 +21,14 @@ class FrameRing {
   // Uploads every frame the cube holds that is newer than the last uploaded.
   // Frames the cube lost before they could be uploaded are counted. Returns
   // the number uploaded.
+  // When GL cannot make the texture (out of memory), nothing is uploaded
+  // and failure() says so; the next sync tries again.
   int sync(const live::VideoCube& cube, std::int64_t upto = std::numeric_limits<std::int64_t>::max());
+  // Makes the texture for `layers` frames of width x height now (before the
+  // first frame): "" or one line saying why GL cannot.
+  std::string reserve(int width, int height, int layers);
+  // "" while the texture is there or not yet needed, else why the last sync could not make it.
+  const std::string& failure() const { return failure_; }
   // Forgets the frames uploaded, keeping the texture, for another cube
   // (numbered from 0 again) of the same size to reuse: no allocation then.
   void reset() {
@@ -40,13 +48,14 @@ class FrameRing {
   std::int64_t missed() const { return missed_; }
 
  private:
-  void allocate(int width, int height, int layers);
+  std::string allocate(int width, int height, int layers);
 
   GLuint texture_ = 0;
   int width_ = 0, height_ = 0, layers_ = 0;
   std::int64_t oldest_ = 0;
   std::int64_t newest_ = -1;
   std::int64_t missed_ = 0;
+  std::string failure_;
 };
 
 }  // namespace cubism::render

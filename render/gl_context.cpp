@@ -86,6 +86,25 @@ GlLimits query_gl_limits() {
   return limits;
 }
 
+std::string take_gl_error() {
+  std::string first;
+  // Bounded: a context that is lost reports GL_CONTEXT_LOST on every call.
+  for (int i = 0; i < 16; ++i) {
+    const GLenum error = glGetError();
+    if (error == GL_NO_ERROR) break;
+    if (!first.empty()) continue;
+    switch (error) {
+      case GL_INVALID_ENUM: first = "GL_INVALID_ENUM"; break;
+      case GL_INVALID_VALUE: first = "GL_INVALID_VALUE"; break;
+      case GL_INVALID_OPERATION: first = "GL_INVALID_OPERATION"; break;
+      case GL_INVALID_FRAMEBUFFER_OPERATION: first = "GL_INVALID_FRAMEBUFFER_OPERATION"; break;
+      case GL_OUT_OF_MEMORY: first = "GL_OUT_OF_MEMORY"; break;
+      default: first = "GL error " + std::to_string(error); break;
+    }
+  }
+  return first;
+}
+
 std::unique_ptr<GlContext> make_headless_context(std::string& error) {
   auto get_platform_display =
       reinterpret_cast<PFNEGLGETPLATFORMDISPLAYEXTPROC>(eglGetProcAddress("eglGetPlatformDisplayEXT"));

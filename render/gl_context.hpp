@@ -31,6 +31,12 @@ struct GlLimits {
 };
 GlLimits query_gl_limits();
 
+// The current context's pending errors, cleared: "" when there were none,
+// else the first one's name ("GL_OUT_OF_MEMORY"). Called after the calls
+// that make storage (glTexStorage*, framebuffers), whose failure would
+// otherwise draw black.
+std::string take_gl_error();
+
 // EGL on the surfaceless platform (Mesa), else on the first EGL device
 // (vendor drivers). Returns nullptr and sets `error` if neither gives a core
 // 3.3+ context.

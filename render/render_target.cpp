@@ -5,9 +5,12 @@
 #include <cstring>
 #include <stdexcept>
 
+#include "render/gl_context.hpp"
+
 namespace cubism::render {
 
 RenderTarget::RenderTarget(int width, int height) : width_(width), height_(height) {
+  take_gl_error();  // what came before is not this target's
   glGenTextures(1, &colour_);
   glBindTexture(GL_TEXTURE_2D, colour_);
   glTexStorage2D(GL_TEXTURE_2D, 1, GL_RGBA8, width, height);
@@ -27,9 +30,18 @@ RenderTarget::RenderTarget(int width, int height) : width_(width), height_(heigh
   glGenFramebuffers(1, &colour_only_framebuffer_);
   glBindFramebuffer(GL_FRAMEBUFFER, colour_only_framebuffer_);
   glFramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D, colour_, 0);
-  if (!complete || glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE)
-    throw std::runtime_error("cannot make an offscreen framebuffer of " + std::to_string(width) + "x" +
-                             std::to_string(height));
+  const bool colour_complete = glCheckFramebufferStatus(GL_FRAMEBUFFER) == GL_FRAMEBUFFER_COMPLETE;
+  // The textures' storage failing (out of memory) leaves them empty, and a
+  // framebuffer over them may still say complete: black pictures.
+  const std::string error = take_gl_error();
+  if (!complete || !colour_complete || !error.empty()) {
+    glDeleteFramebuffers(1, &framebuffer_);
+    glDeleteFramebuffers(1, &colour_only_framebuffer_);
+    glDeleteTextures(1, &depth_);
+    glDeleteTextures(1, &colour_);
+    throw std::runtime_error("OpenGL cannot make an offscreen picture of " + std::to_string(width) + "x" +
+                             std::to_string(height) + (error.empty() ? std::string(" (framebuffer incomplete)") : " (" + error + ")"));
+  }
   pixels_.resize(width, height);
   row_.resize(static_cast<std::size_t>(width) * 3);
 }

@@ -20,6 +20,8 @@ Letterbox letterbox(int window_width, int window_height, int width, int height);
 
 class RenderTarget {
  public:
+  // Throws std::runtime_error (one line) when GL cannot make it: storage it
+  // has no memory for, a framebuffer it cannot complete.
   RenderTarget(int width, int height);
   ~RenderTarget();
   RenderTarget(const RenderTarget&) = delete;

@@ -3,10 +3,12 @@
 // style's own pass programs, which plug in without the renderer naming them.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <new>
 #include <thread>
@@ -339,6 +341,61 @@ TEST(SliceBatch, ClearKeepsEveryVectorsCapacity) {
   EXPECT_GE(batch.polygons.capacity(), 5u);
   EXPECT_GE(batch.polygon_vertices.capacity(), 15u);
   EXPECT_GE(batch.sprites.capacity(), 7u);
+}
+
+// Storage GL cannot make is said, not drawn black (issue 19: a 16000x1000
+// input's 71-frame ring, 4.3 GiB, failed in glTexStorage3D unchecked and
+// rendered black with status 0). Mesa's llvmpipe makes no texture over
+// 1 GiB; a GPU driver out of memory says the same.
+TEST_F(RendererTest, ATextureGlCannotMakeIsAFailureNotABlackRing) {
+  FrameRing ring;
+  const std::string error = ring.reserve(16000, 1000, 71);
+  EXPECT_NE(error.find("GL_OUT_OF_MEMORY"), std::string::npos) << error;
+  EXPECT_EQ(ring.failure(), error);
+  EXPECT_EQ(ring.texture(), 0u);
+  EXPECT_EQ(take_gl_error(), "");  // taken: the next GL call's check is its own
+  EXPECT_EQ(ring.reserve(64, 48, 4), "");
+  EXPECT_NE(ring.texture(), 0u);
+  EXPECT_EQ(ring.failure(), "");
+}
+
+TEST_F(RendererTest, APictureGlCannotMakeThrowsOneLine) {
+  try {
+    RenderTarget target(16384, 16384 + 1);
+    FAIL() << "made a picture beyond the limit";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("16384x16385"), std::string::npos) << e.what();
+    EXPECT_EQ(std::string(e.what()).find('\n'), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(take_gl_error(), "");
+}
+
+// End to end: the input within the texture limit whose ring GL cannot hold,
+// and inputs or sizes beyond the limits, are refused before the first frame
+// with status 2 and one line, writing nothing.
+TEST(GlLimits, BeyondWhatGlCanHoldIsBadInputBeforeTheFirstFrame) {
+  ASSERT_EQ(std::system("ffmpeg -version >/dev/null 2>&1"), 0) << "the ffmpeg CLI is missing (make test installs it)";
+  test::TempFolder folder("gl_limits");
+  for (const char* size : {"16000x1000", "17000x1000"}) {
+    const std::filesystem::path clip = folder.path() / (std::string(size) + ".mkv");
+    ASSERT_EQ(std::system(("ffmpeg -nostdin -loglevel error -y -f lavfi -i color=c=red:size=" + std::string(size) +
+                           ":rate=25 -frames:v 2 -c:v ffv1 '" + clip.string() + "'")
+                              .c_str()),
+              0);
+    for (const char* extra : {"", " --size 64x48"}) {
+      const std::filesystem::path out = folder.path() / "out";
+      const test::CommandResult result =
+          test::run_cubism("render --input '" + clip.string() + "' --frames 2" + extra + " --out '" + out.string() + "/'");
+      EXPECT_EQ(result.status, 2) << size << extra << ": " << result.output;
+      EXPECT_EQ(std::count(result.output.begin(), result.output.end(), '\n'), 1) << result.output;
+      EXPECT_FALSE(std::filesystem::exists(out / "frame_00000.png")) << size << extra;
+    }
+  }
+  const test::CommandResult result =
+      test::run_cubism("render --input 'synth:ball?size=64x48&frames=2' --size 20000x48 --out '" +
+                       (folder.path() / "o").string() + "/'");
+  EXPECT_EQ(result.status, 2) << result.output;
+  EXPECT_NE(result.output.find("20000x48"), std::string::npos) << result.output;
 }
 
 }  // namespace
