@@ -31,8 +31,9 @@ add_library(cubism_capture STATIC ${CAPTURE_SOURCES})
 target_include_directories(cubism_capture PUBLIC ${CMAKE_SOURCE_DIR})
 pkg_check_modules(TURBOJPEG REQUIRED IMPORTED_TARGET libturbojpeg)
 pkg_check_modules(LIBCAMERA REQUIRED IMPORTED_TARGET libcamera)
+pkg_check_modules(FFMPEG REQUIRED IMPORTED_TARGET libavcodec libavformat libavutil libswscale)
 target_link_libraries(cubism_capture PUBLIC Threads::Threads PRIVATE opencv_core opencv_imgproc opencv_videoio
-                      PkgConfig::TURBOJPEG PkgConfig::LIBCAMERA)
+                      PkgConfig::TURBOJPEG PkgConfig::LIBCAMERA PkgConfig::FFMPEG)
 
 # live: the instrument's core, no GL.
 file(GLOB LIVE_SOURCES CONFIGURE_DEPENDS live/*.cpp live/styles/*.cpp)
@@ -48,7 +49,6 @@ pkg_check_modules(HIDAPI REQUIRED IMPORTED_TARGET hidapi-hidraw)
 pkg_check_modules(TOMLPP REQUIRED IMPORTED_TARGET tomlplusplus)
 pkg_check_modules(JACK REQUIRED IMPORTED_TARGET jack)
 pkg_check_modules(ALSA REQUIRED IMPORTED_TARGET alsa)
-pkg_check_modules(FFMPEG REQUIRED IMPORTED_TARGET libavcodec libavformat libavutil libswscale)
 target_link_libraries(cubism_controllers PUBLIC cubism_live nlohmann_json::nlohmann_json
                       PRIVATE PkgConfig::LIBLO PkgConfig::RTMIDI PkgConfig::HIDAPI PkgConfig::TOMLPP PkgConfig::JACK PkgConfig::ALSA)
 

@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "app/install_config.hpp"
+#include "capture/source_log.hpp"
 #include "app/installation.hpp"
 #include "app/session.hpp"
 #include "controllers/bindings.hpp"
@@ -401,6 +402,14 @@ int main(int argc, char** argv) {
                                     : verbose >= 2 ? LogLevel::debug
                                     : verbose == 1 ? LogLevel::info
                                                    : LogLevel::warning);
+  // Capture's warnings and FFmpeg's own log into ours (FFmpeg's at -v).
+  cubism::capture::set_source_log([](cubism::capture::SourceLogLevel level, std::string_view line) {
+    using cubism::capture::SourceLogLevel;
+    cubism::live::log(level == SourceLogLevel::warning ? LogLevel::warning
+                      : level == SourceLogLevel::info  ? LogLevel::info
+                                                       : LogLevel::debug,
+                      line);
+  });
 
   if (*styles) return print_styles(styles_json);
   // What a library throws before a show's frames begin (a GL object that

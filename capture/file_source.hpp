@@ -1,5 +1,6 @@
-// FileSource: frames from a video file, decoded by FFmpeg through OpenCV
-// (CAP_FFMPEG) and converted to RGB in pooled buffers.
+// FileSource: frames from a video file, demuxed and decoded by FFmpeg
+// (libavformat, libavcodec) and converted to RGB24 by libswscale straight
+// into pooled buffers.
 #pragma once
 
 #include <memory>
@@ -14,11 +15,17 @@ namespace cubism::capture {
 
 // open/next/close run on one thread (the source's capture thread); describe()
 // may be read from any thread once open() has returned.
-// After open(), the only allocations are OpenCV's decode image (reused from
-// frame to frame), pool growth while the receiver holds many frames, and the
+// After open(), the only allocations are FFmpeg's packets and pictures (from
+// its own pools), pool growth while the receiver holds many frames, and the
 // reopen of the file once per pass when looping.
-// A file that stops decoding early (truncated, damaged tail) ends cleanly at the
-// last good frame: `end`, not `error`.
+// Damage in the middle of a file (packets the decoder refuses, reads the
+// demuxer fails) is one warning (capture/source_log.hpp) naming the file and
+// the frame, and the frames after it go on; damage at the end ends the input
+// at the last good frame with that warning: `end`, not `error`.
+// Frame::pts_ns is each picture's presentation time from the file's first
+// (variable frame rates keep their times; each loop pass continues the last).
+// describe() says where the video and the first audio stream are (index, time
+// base) for whoever reads the audio; this source decodes only the video.
 // A recording (InputRecorder) is replayed with its own times: when FILE.frames lies
 // beside FILE (frame_times.hpp), frame k carries the index and capture timestamp of
 // line k, and describe() says FrameTimes::recorded. Frames past the end of the list
@@ -41,7 +48,7 @@ class FileSource final : public FrameSource {
   SourceInfo describe() const override;
 
  private:
-  struct Decoder;  // OpenCV state, kept out of this header (capture links OpenCV privately)
+  struct Decoder;  // FFmpeg state, kept out of this header (capture links FFmpeg privately)
 
   // Decodes the next picture into pending_, looping if asked.
   // Returns frame on success, else end or error (with `message`).
@@ -64,6 +71,10 @@ class FileSource final : public FrameSource {
   FrameTime pending_time_;              // recorded: the index and time of pending_
   FrameTime pass_offset_;               // recorded: added to every line in this loop pass
   std::int64_t decoded_this_pass_ = 0;
+  std::int64_t pending_pts_ns_ = 0;  // pending_'s pts time
+  std::int64_t last_pts_ns_ = 0;     // the last decoded picture's
+  std::int64_t pass_pts_ns_ = 0;     // added to this loop pass's pts times
+  bool warned_this_pass_ = false;    // damage in this pass was warned of
   bool ended_ = false;
 };
 

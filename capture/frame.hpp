@@ -30,6 +30,7 @@ struct PixelBuffer {
 struct Frame {
   std::int64_t index = -1;             // 0, 1, 2, ... in the order the source produced them
   std::int64_t capture_time_ns = 0;    // steady clock at capture
+  std::int64_t pts_ns = -1;            // files: the picture's presentation time from the file's first; -1 elsewhere
   int width = 0;
   int height = 0;
   std::shared_ptr<const PixelBuffer> pixels;  // shared, never written once handed over

@@ -25,6 +25,21 @@ enum class FrameTimes {
   recorded,  // the indices and capture timestamps of a recording (capture/frame_times.hpp)
 };
 
+// A stream's time base: num / den seconds a tick.
+struct TimeBase {
+  int num = 0;
+  int den = 1;
+};
+
+// The audio stream a file holds, for whoever plays or analyses it (no source decodes it yet).
+struct AudioStreamInfo {
+  int index = -1;  // the container's stream index; -1: no audio
+  TimeBase time_base;
+  int sample_rate = 0;
+  int channels = 0;
+  std::string codec;  // FFmpeg's name ("aac")
+};
+
 struct SourceInfo {
   std::string uri;
   int width = 0;
@@ -37,6 +52,10 @@ struct SourceInfo {
   // One line for the log about something open() worked around (a malformed sidecar, say);
   // empty when there is nothing to say. The source works either way.
   std::string warning;
+  // Files: the container's video stream and its time base, and its audio.
+  int video_stream = -1;
+  TimeBase video_time_base;
+  AudioStreamInfo audio;
 };
 
 // What a camera is asked for (`--camera-size`, `--camera-fps`, `--wait-camera`) and how it is recovered.

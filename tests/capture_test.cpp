@@ -6,19 +6,24 @@
 #include <opencv2/imgproc.hpp>
 
 #include <chrono>
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <string>
+#include <sys/wait.h>
 #include <unistd.h>
+#include <random>
+#include <string_view>
 #include <vector>
 
 #include "capture/file_source.hpp"
 #include "capture/frame.hpp"
 #include "capture/frame_source.hpp"
 #include "capture/shared_source.hpp"
+#include "capture/source_log.hpp"
 #include "capture/synthetic_source.hpp"
 
 #ifndef CUBISM_RECORDINGS_DIR
@@ -675,6 +680,140 @@ TEST(Recordings, IndexClipDecodesEveryFrameInOrder) {
     EXPECT_EQ(reading.rounded, static_cast<std::int64_t>(k));
     EXPECT_NEAR(reading.time, static_cast<double>(k), 0.05);
   }
+}
+
+// What capture warned of, for the tests below (the program routes it to its log).
+std::vector<std::string>& warnings_seen() {
+  static std::vector<std::string> lines;
+  return lines;
+}
+void collect(SourceLogLevel level, std::string_view line) {
+  if (level == SourceLogLevel::warning) warnings_seen().emplace_back(line);
+}
+struct CollectWarnings {
+  CollectWarnings() {
+    warnings_seen().clear();
+    set_source_log(collect);
+  }
+  ~CollectWarnings() { set_source_log(nullptr); }
+};
+
+// A copy of the committed 150-frame clip with bytes in its middle overwritten.
+fs::path damaged_copy(const ScratchDir& dir) {
+  const fs::path copy = dir / "damaged.mp4";
+  fs::copy_file(fs::path(CUBISM_RECORDINGS_DIR) / "testsrc-320x240.mp4", copy);
+  std::fstream file(copy, std::ios::in | std::ios::out | std::ios::binary);
+  file.seekp(0, std::ios::end);
+  const std::streamoff size = file.tellp();
+  file.seekp(size / 2);
+  std::mt19937 random(19);
+  for (int i = 0; i < 4000; ++i) file.put(static_cast<char>(random() & 0xff));
+  return copy;
+}
+
+// Issue 19: a decode error in the middle of a file silently ended the input
+// (30 of 90 frames). Now the frames after it decode, with one warning that
+// names the file and the frame.
+TEST(FileSourceDamage, AMiddleThatDoesNotDecodeIsOneWarningAndTheFramesAfterItGoOn) {
+  ScratchDir dir;
+  const fs::path copy = damaged_copy(dir);
+  CollectWarnings collecting;
+  FileSource source(copy.string(), SourceOptions{});
+  ASSERT_EQ(source.open(), "");
+  int frames = 0;
+  NextResult result;
+  while ((result = source.next(milliseconds(1000))).status == NextStatus::frame) ++frames;
+  EXPECT_EQ(result.status, NextStatus::end) << result.message;
+  EXPECT_GT(frames, 100) << "the frames after the damage";
+  EXPECT_LT(frames, 150) << "the damaged ones are not pictures of the file";
+  ASSERT_EQ(warnings_seen().size(), 1u);
+  EXPECT_NE(warnings_seen()[0].find(copy.string()), std::string::npos) << warnings_seen()[0];
+  EXPECT_NE(warnings_seen()[0].find("damaged at frame "), std::string::npos) << warnings_seen()[0];
+}
+
+TEST(FileSourceDamage, AnUndamagedFileDecodesEveryFrameWithoutAWarning) {
+  CollectWarnings collecting;
+  FileSource source((fs::path(CUBISM_RECORDINGS_DIR) / "testsrc-320x240.mp4").string(), SourceOptions{});
+  ASSERT_EQ(source.open(), "");
+  EXPECT_EQ(source.describe().frame_count, 150);
+  int frames = 0;
+  while (source.next(milliseconds(1000)).status == NextStatus::frame) ++frames;
+  EXPECT_EQ(frames, 150);
+  EXPECT_TRUE(warnings_seen().empty());
+}
+
+TEST(FileSourceDamage, RenderGoesOnPastTheDamageWithStatusZeroAndOneWarning) {
+  ScratchDir dir;
+  const fs::path copy = damaged_copy(dir);
+  const std::string command = std::string(CUBISM_BINARY) + " render --input '" + copy.string() +
+                              "' --style mosaic --out '" + (dir / "out").string() + "/' 2>&1";
+  FILE* pipe = ::popen(command.c_str(), "r");
+  ASSERT_NE(pipe, nullptr);
+  std::string output;
+  char chunk[4096];
+  while (std::size_t n = std::fread(chunk, 1, sizeof chunk, pipe)) output.append(chunk, n);
+  const int status = ::pclose(pipe);
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << output;
+  EXPECT_EQ(std::count(output.begin(), output.end(), '\n'), 1) << output;
+  EXPECT_NE(output.find("damaged at frame "), std::string::npos) << output;
+  int pictures = 0;
+  for (const auto& entry : fs::directory_iterator(dir / "out")) pictures += entry.path().extension() == ".png";
+  EXPECT_GT(pictures, 100);
+}
+
+// Variable frame rate: each frame carries its own presentation time.
+TEST(FileSourceTimes, AVariableRateClipKeepsEachFramesPresentationTime) {
+  ASSERT_TRUE(have_ffmpeg()) << "the ffmpeg CLI is missing (make test installs it)";
+  ScratchDir dir;
+  const fs::path clip = dir / "vfr.mkv";
+  // Frame n at n^2 * 10 ms (Matroska counts milliseconds).
+  ASSERT_TRUE(run("ffmpeg -nostdin -loglevel error -y -f lavfi -i testsrc2=size=64x48:rate=25 -frames:v 12 "
+                  "-vf 'setpts=N*N*0.01/TB' -fps_mode passthrough -c:v ffv1 '" + clip.string() + "'"));
+  FileSource source(clip.string(), SourceOptions{});
+  ASSERT_EQ(source.open(), "");
+  for (int n = 0; n < 12; ++n) {
+    NextResult result = source.next(milliseconds(1000));
+    ASSERT_EQ(result.status, NextStatus::frame) << n;
+    EXPECT_NEAR(static_cast<double>(result.frame.pts_ns), n * n * 10e6, 1.1e6) << n;
+  }
+  EXPECT_EQ(source.next(milliseconds(1000)).status, NextStatus::end);
+}
+
+TEST(FileSourceTimes, LoopPassesContinueThePresentationTimes) {
+  SourceOptions options;
+  options.loop = true;
+  FileSource source((fs::path(CUBISM_RECORDINGS_DIR) / "testsrc-320x240.mp4").string(), options);
+  ASSERT_EQ(source.open(), "");
+  std::int64_t last = -1;
+  for (int n = 0; n < 160; ++n) {
+    NextResult result = source.next(milliseconds(1000));
+    ASSERT_EQ(result.status, NextStatus::frame) << n;
+    EXPECT_EQ(result.frame.index, n);
+    EXPECT_GT(result.frame.pts_ns, last) << n;
+    EXPECT_NEAR(static_cast<double>(result.frame.pts_ns), n * 40e6, 1e6) << n;  // 25 fps, across the loop
+    last = result.frame.pts_ns;
+  }
+}
+
+// The audio stream is found and described for later work (not decoded here).
+TEST(FileSourceTimes, AClipsAudioStreamIsFoundWithItsTimeBase) {
+  ASSERT_TRUE(have_ffmpeg()) << "the ffmpeg CLI is missing (make test installs it)";
+  ScratchDir dir;
+  const fs::path clip = dir / "sound.mkv";
+  ASSERT_TRUE(run("ffmpeg -nostdin -loglevel error -y -f lavfi -i testsrc2=size=64x48:rate=25 -f lavfi "
+                  "-i sine=frequency=440:sample_rate=48000 -t 1 -c:v ffv1 -c:a flac '" + clip.string() + "'"));
+  FileSource source(clip.string(), SourceOptions{});
+  ASSERT_EQ(source.open(), "");
+  const SourceInfo info = source.describe();
+  EXPECT_EQ(info.video_stream, 0);
+  EXPECT_EQ(info.audio.index, 1);
+  EXPECT_EQ(info.audio.sample_rate, 48000);
+  EXPECT_EQ(info.audio.channels, 1);
+  EXPECT_EQ(info.audio.codec, "flac");
+  EXPECT_GT(info.audio.time_base.den, 0);
+  FileSource silent((fs::path(CUBISM_RECORDINGS_DIR) / "testsrc-320x240.mp4").string(), SourceOptions{});
+  ASSERT_EQ(silent.open(), "");
+  EXPECT_EQ(silent.describe().audio.index, -1);
 }
 
 }  // namespace
