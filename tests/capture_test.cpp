@@ -768,7 +768,7 @@ TEST(FileSourceTimes, AVariableRateClipKeepsEachFramesPresentationTime) {
   const fs::path clip = dir / "vfr.mkv";
   // Frame n at n^2 * 10 ms (Matroska counts milliseconds).
   ASSERT_TRUE(run("ffmpeg -nostdin -loglevel error -y -f lavfi -i testsrc2=size=64x48:rate=25 -frames:v 12 "
-                  "-vf 'setpts=N*N*0.01/TB' -fps_mode passthrough -c:v ffv1 '" + clip.string() + "'"));
+                  "-vf 'settb=1/1000,setpts=N*N*10' -fps_mode passthrough -enc_time_base 1/1000 -c:v ffv1 '" + clip.string() + "'"));
   FileSource source(clip.string(), SourceOptions{});
   ASSERT_EQ(source.open(), "");
   for (int n = 0; n < 12; ++n) {
