@@ -120,8 +120,11 @@ struct FileSource::Decoder {
   }
   // The picture as RGB24 into `out` (already sized to it); false if swscale cannot.
   bool convert_into(PixelBuffer& out) {
-    // Exact arithmetic, full-resolution chroma: the same pixels on every machine.
-    constexpr int kFlags = SWS_BICUBIC | SWS_BITEXACT | SWS_ACCURATE_RND | SWS_FULL_CHR_H_INT | SWS_FULL_CHR_H_INP;
+    // The conversion OpenCV's FFmpeg backend made (SWS_BICUBIC, the default
+    // chroma): the same pixels as before, bit for bit (the goldens; measured
+    // on street-640x480.mp4). SWS_BITEXACT | SWS_ACCURATE_RND, with or
+    // without full chroma, moves most values by up to 26 (38 with it).
+    constexpr int kFlags = SWS_BICUBIC;
     convert = sws_getCachedContext(convert, picture->width, picture->height, static_cast<AVPixelFormat>(picture->format),
                                    picture->width, picture->height, AV_PIX_FMT_RGB24, kFlags, nullptr, nullptr, nullptr);
     if (!convert) return false;
