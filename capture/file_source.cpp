@@ -86,13 +86,7 @@ struct FileSource::Decoder {
         at_end = true;
         return false;
       }
-      if (got != AVERROR(EAGAIN)) {  // a picture the decoder gave up on: the next packets may decode
-        ++refused;
-        if (flushing) {
-          at_end = true;
-          return false;
-        }
-      }
+      if (got != AVERROR(EAGAIN)) ++refused;  // a picture the decoder gave up on: the next packets may decode
       if (flushing) {
         at_end = true;
         return false;
@@ -246,7 +240,8 @@ NextStatus FileSource::decode_next(std::string& message) {
   // pass: at -v); the frames after it go on.
   auto warn_of_damage = [&](bool at_end) {
     if (d.refused == 0) return;
-    source_log(warned_this_pass_ ? SourceLogLevel::info : SourceLogLevel::warning,"input \"" + path_ + "\": damaged at frame " + std::to_string(decoded_this_pass_) + ", " +
+    source_log(warned_this_pass_ ? SourceLogLevel::info : SourceLogLevel::warning,
+               "input \"" + path_ + "\": damaged at frame " + std::to_string(decoded_this_pass_) + ", " +
                    std::to_string(d.refused) + (d.refused == 1 ? " packet" : " packets") + " could not be decoded" +
                    (at_end ? ": the input ends there" : ": skipped"));
     d.refused = 0;
