@@ -85,3 +85,9 @@ target_link_libraries(cubism PRIVATE cubism_app CLI11::CLI11)
 enable_testing()
 add_subdirectory(tests)
 add_subdirectory(bench)
+
+# libFuzzer targets for the parsers (tests/fuzz), built by `make fuzz` in a clang build of their own.
+option(CUBISM_FUZZ "build the libFuzzer targets in tests/fuzz (clang only)" OFF)
+if(CUBISM_FUZZ)
+  add_subdirectory(tests/fuzz)
+endif()

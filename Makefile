@@ -1,10 +1,11 @@
 # make demo | make test | make bench [SIZE=1920x1080] | make golden | make recordings | make tsan
+# make check | make fuzz [FUZZ_SECONDS=10]
 # Each first makes sure the Debian packages are there, then configures and builds (Release).
 BUILD ?= build
 JOBS ?= 2
 SIZE ?= 640x480
 
-.PHONY: all deps build test demo bench golden recordings tsan clean
+.PHONY: all deps build test demo bench golden recordings tsan check fuzz clean
 
 all: build
 
@@ -38,6 +39,22 @@ recordings: build
 TSAN_BUILD ?= build-tsan
 tsan: deps
 	JOBS=$(JOBS) tests/tsan.sh $(TSAN_BUILD)
+
+# AddressSanitizer and UndefinedBehaviorSanitizer over the whole suite (under
+# Xvfb) and a short render of every style, in its own build folder
+# (RelWithDebInfo at -O1); fails on any report outside the suppressed
+# libraries (tests/sanitizer.supp), any failed test or render.
+CHECK_BUILD ?= build-check
+check: deps
+	JOBS=$(JOBS) tests/check.sh $(CHECK_BUILD)
+
+# Each parser's libFuzzer target (tests/fuzz/) for FUZZ_SECONDS, after
+# replaying the crash inputs committed there; clang with
+# -fsanitize=fuzzer,address,undefined in its own build folder. Fails on a crash.
+FUZZ_BUILD ?= build-fuzz
+FUZZ_SECONDS ?= 10
+fuzz: deps
+	JOBS=$(JOBS) tests/fuzz.sh $(FUZZ_BUILD) $(FUZZ_SECONDS)
 
 clean:
 	rm -rf $(BUILD) out

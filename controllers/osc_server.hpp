@@ -29,9 +29,13 @@ class OscServer {
   std::uint64_t received() const { return received_.load(std::memory_order_relaxed); }
   std::uint64_t malformed() const { return malformed_.load(std::memory_order_relaxed); }
 
+  // Handles one datagram of `size` bytes as the socket thread does (`depth`:
+  // how deep in bundles it sits, 0 for a datagram). Called by that thread
+  // only while it runs; the fuzz target calls it without a socket.
+  void dispatch(std::uint8_t* data, std::size_t size, const char* sender, int depth);
+
  private:
   void run();
-  void dispatch(std::uint8_t* data, std::size_t size, const char* sender, int depth);
 
   ControlInbox& inbox_;
   int socket_ = -1;

@@ -1,0 +1,54 @@
+#!/bin/sh
+# The AddressSanitizer and UndefinedBehaviorSanitizer run (`make check`): the
+# whole project built with -fsanitize=address,undefined in its own build
+# folder (RelWithDebInfo at -O1, frame pointers kept, no recovery from
+# undefined behaviour), then the test suite under one Xvfb (tests/run_suite.sh)
+# and a short render of every style through the command line. Reports from
+# libraries the project does not build are suppressed (tests/sanitizer.supp
+# says which and why). Exits non-zero on any sanitizer report, crash, failed
+# test or failed render; the renders' output is kept in BUILD_DIR/check-logs/.
+# usage: tests/check.sh [BUILD_DIR] [ctest arguments]   (default build-check)
+set -u
+build=${1:-build-check}
+[ $# -gt 0 ] && shift
+root=$(cd "$(dirname "$0")/.." && pwd)
+cd "$root" || exit 1
+flags="-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer -O1 -g"
+
+if [ ! -f "$build/CMakeCache.txt" ]; then
+  cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="$flags" \
+    -DCMAKE_EXE_LINKER_FLAGS="-fsanitize=address,undefined" -DCMAKE_SHARED_LINKER_FLAGS="-fsanitize=address,undefined" \
+    -DCMAKE_CXX_COMPILER_LAUNCHER=ccache || exit 1
+fi
+nice -n 19 cmake --build "$build" -j "${JOBS:-2}" || exit 1
+
+# A report is a failure: each sanitizer exits with its own status (86), so a
+# report tells itself apart from a test's failed assertion (1) in the logs.
+supp="$root/tests/sanitizer.supp"
+export ASAN_OPTIONS="exitcode=86 detect_leaks=1 check_initialization_order=1 strict_init_order=1 detect_stack_use_after_return=0"
+export LSAN_OPTIONS="suppressions=$supp print_suppressions=0 exitcode=86"
+export UBSAN_OPTIONS="suppressions=$supp print_stacktrace=1 halt_on_error=1 exitcode=86"
+export LP_NUM_THREADS=1
+
+failed=0
+tests/run_suite.sh "$build" "$@" || failed=1
+
+# One short render of every style, as a user runs it.
+logs="$build/check-logs"
+out=$(mktemp -d /tmp/cubism-check.XXXXXX)
+mkdir -p "$logs"
+styles=$("$build/cubism" styles --json | python3 -c \
+  'import json, sys; print(" ".join(s["name"] for s in json.load(sys.stdin) if s["kind"] == "style"))')
+[ -n "$styles" ] || { echo "check: cubism styles --json listed no style" >&2; failed=1; }
+for style in $styles; do
+  "$build/cubism" render --input recordings/testsrc-320x240.mp4 --style "$style" --frames 20 \
+    --out "$out/$style.mp4" >"$logs/render-$style.log" 2>&1
+  rc=$?
+  reports=$(grep -c -e '^==[0-9]*==ERROR: ' -e 'runtime error: ' "$logs/render-$style.log")
+  printf 'render %-14s exit %3d, %s reports\n' "$style" "$rc" "$reports"
+  if [ "$rc" -ne 0 ] || [ "$reports" -ne 0 ]; then failed=1; fi
+done
+rm -rf "$out"
+[ "$failed" -eq 0 ] && echo "check: no reports, every test and render passed" ||
+  echo "check: reports or failures: see the output above and $logs/" >&2
+exit "$failed"
