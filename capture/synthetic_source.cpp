@@ -7,6 +7,7 @@
 #include <bit>
 #include <charconv>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <numbers>
 #include <string_view>
@@ -146,13 +147,35 @@ bool parse_double(std::string_view text, double& out) {
   return ec == std::errc() && end == text.data() + text.size() && std::isfinite(out);
 }
 
+// Text as a message shows it: control characters escaped, so the message stays one line.
+std::string one_line(std::string_view text) {
+  std::string out;
+  for (const char c : text) {
+    const auto byte = static_cast<unsigned char>(c);
+    if (byte < 0x20 || byte == 0x7f) {
+      char escaped[8];
+      std::snprintf(escaped, sizeof escaped, "\\x%02x", byte);
+      out += escaped;
+    } else {
+      out += c;
+    }
+  }
+  return out;
+}
+
+// A URI in a message: quoted, one line, cut to a readable length.
+std::string quoted(std::string_view text) {
+  constexpr std::size_t kShown = 80;
+  return "\"" + one_line(text.substr(0, kShown)) + (text.size() > kShown ? "...\"" : "\"");
+}
+
 }  // namespace
 
 std::optional<SyntheticSpec> parse_synthetic_uri(const std::string& uri, std::string& error) {
   constexpr std::string_view prefix = "synth:";
   const std::string_view text(uri);
   if (!text.starts_with(prefix)) {
-    error = "not a synthetic input \"" + uri + "\" (expected synth:NAME)";
+    error = "not a synthetic input " + quoted(uri) + " (expected synth:NAME)";
     return std::nullopt;
   }
   const std::string_view rest = text.substr(prefix.size());
@@ -170,14 +193,14 @@ std::optional<SyntheticSpec> parse_synthetic_uri(const std::string& uri, std::st
   } else if (name == "halves") {
     spec.scene = SyntheticScene::halves;
   } else {
-    error = "unknown synthetic scene \"" + std::string(name) + "\" (known: ball, pan, index, halves)";
+    error = "unknown synthetic scene " + quoted(name) + " (known: ball, pan, index, halves)";
     return std::nullopt;
   }
   if (question == std::string_view::npos) return spec;
 
   std::string_view query = rest.substr(question + 1);
   auto bad = [&](const std::string& why) {
-    error = "bad synthetic input \"" + uri + "\": " + why;
+    error = "bad synthetic input " + quoted(uri) + ": " + one_line(why);
     return std::nullopt;
   };
   if (query.empty()) return bad("empty query after '?'");

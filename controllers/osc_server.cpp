@@ -26,6 +26,15 @@ std::uint32_t read_be32(const std::uint8_t* p) {
   return (std::uint32_t{p[0]} << 24) | (std::uint32_t{p[1]} << 16) | (std::uint32_t{p[2]} << 8) | p[3];
 }
 
+// liblo's arguments sit at 4-byte offsets in its buffer, under the 8-byte
+// alignment of the lo_arg union: read each by copy, never through the union.
+template <typename T>
+T argument(const lo_arg* arg) {
+  T value;
+  std::memcpy(&value, arg, sizeof value);
+  return value;
+}
+
 }  // namespace
 
 std::string OscServer::start(const std::string& address, int port) {
@@ -115,16 +124,16 @@ void OscServer::dispatch(std::uint8_t* data, std::size_t size, const char* sende
     OscArgument& a = event.arguments[event.argument_count++];
     a.type = types[i];
     switch (types[i]) {
-      case LO_FLOAT: a.number = argv[i]->f; break;
-      case LO_DOUBLE: a.number = argv[i]->d; break;
-      case LO_INT32: a.number = argv[i]->i; break;
-      case LO_INT64: a.number = static_cast<double>(argv[i]->h); break;
+      case LO_FLOAT: a.number = argument<float>(argv[i]); break;
+      case LO_DOUBLE: a.number = argument<double>(argv[i]); break;
+      case LO_INT32: a.number = argument<std::int32_t>(argv[i]); break;
+      case LO_INT64: a.number = static_cast<double>(argument<std::int64_t>(argv[i])); break;
       case LO_TRUE: a.number = 1; break;
       case LO_FALSE: a.number = 0; break;
       case LO_STRING:
       case LO_SYMBOL:
         a.type = 's';
-        if (!a.text.assign(&argv[i]->s)) event.truncated = true;
+        if (!a.text.assign(reinterpret_cast<const char*>(argv[i]))) event.truncated = true;
         break;
       default: a.type = '?'; a.number = 0; break;  // blobs, MIDI, ...: the router rejects them by type
     }

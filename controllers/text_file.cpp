@@ -1,5 +1,6 @@
 #include "controllers/text_file.hpp"
 
+#include <cstdio>
 #include <fstream>
 #include <sstream>
 #include <system_error>
@@ -31,7 +32,19 @@ std::string write_text_file_atomically(const std::filesystem::path& path, std::s
 }
 
 std::string error_at(std::string_view name, long line, long column, std::string_view what) {
-  return std::string(name) + ":" + std::to_string(line) + ":" + std::to_string(column) + ": " + std::string(what);
+  // One line whatever `what` quotes (toml++ names the character it saw, a newline too): control characters escaped.
+  std::string text = std::string(name) + ":" + std::to_string(line) + ":" + std::to_string(column) + ": ";
+  for (const char c : what) {
+    const auto byte = static_cast<unsigned char>(c);
+    if (byte < 0x20 || byte == 0x7f) {
+      char escaped[8];
+      std::snprintf(escaped, sizeof escaped, "\\x%02x", byte);
+      text += escaped;
+    } else {
+      text += c;
+    }
+  }
+  return text;
 }
 
 }  // namespace cubism::controllers

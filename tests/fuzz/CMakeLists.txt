@@ -6,8 +6,10 @@ if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
   message(FATAL_ERROR "CUBISM_FUZZ needs clang for libFuzzer (CMAKE_CXX_COMPILER=clang++), not ${CMAKE_CXX_COMPILER_ID}")
 endif()
 
-# An installation config is checked against the styles, presets and inputs: its one source, without the app's GL side.
-add_library(cubism_fuzz_install_config STATIC ${CMAKE_SOURCE_DIR}/app/install_config.cpp)
+# An installation config is checked against the styles, presets and inputs:
+# its source and the session helpers it calls (sizes), without the app's GL side.
+add_library(cubism_fuzz_install_config STATIC ${CMAKE_SOURCE_DIR}/app/install_config.cpp ${CMAKE_SOURCE_DIR}/app/session.cpp)
+target_compile_definitions(cubism_fuzz_install_config PRIVATE CUBISM_RECORDINGS_DIR="${CUBISM_RECORDINGS_DIR}")
 target_link_libraries(cubism_fuzz_install_config PUBLIC cubism_controllers cubism_live cubism_capture
                       PRIVATE PkgConfig::TOMLPP)
 

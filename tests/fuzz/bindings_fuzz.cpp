@@ -16,7 +16,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   const std::string error = parse_bindings(text, "fuzz.toml", bindings);
   if (!error.empty()) {
     cubism::fuzz::require(bindings.list.empty(), "rejected bindings changed the output");
-    cubism::fuzz::require(error.find('\n') == std::string::npos, "a bindings error is more than one line");
+    cubism::fuzz::require(error.find('\n') == std::string::npos, "a bindings error is more than one line", error);
     return 0;
   }
   const std::string formatted = format_bindings(bindings);

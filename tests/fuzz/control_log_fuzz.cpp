@@ -15,7 +15,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       cubism::controllers::read_control_log(file.hold(data, size), cubism::fuzz::all_params(), events);
   if (!error.empty()) {
     cubism::fuzz::require(events.empty(), "a rejected control log left events");
-    cubism::fuzz::require(error.find('\n') == std::string::npos, "a control log error is more than one line");
+    cubism::fuzz::require(error.find('\n') == std::string::npos, "a control log error is more than one line", error);
     return 0;
   }
   double previous = -INFINITY;

@@ -13,7 +13,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   const FrameTimesReading reading = read_frame_times(file.hold(data, size));
   if (!reading.error.empty()) {
     cubism::fuzz::require(reading.frames.empty(), "a rejected sidecar left frames");
-    cubism::fuzz::require(reading.error.find('\n') == std::string::npos, "a sidecar error is more than one line");
+    cubism::fuzz::require(reading.error.find('\n') == std::string::npos, "a sidecar error is more than one line", reading.error);
     return 0;
   }
   std::string text(kFrameTimesHeader);

@@ -70,9 +70,11 @@ class MemoryFile {
 };
 
 // Stops the run with a message when a property the parser promises fails (libFuzzer keeps the input).
-inline void require(bool holds, const char* what) {
+// `detail` (the parser's message, say) is printed after it, cut to 400 bytes.
+inline void require(bool holds, const char* what, const std::string& detail = "") {
   if (!holds) {
     std::fprintf(stderr, "fuzz: %s\n", what);
+    if (!detail.empty()) std::fprintf(stderr, "fuzz: it said: %.400s\n", detail.c_str());
     std::abort();
   }
 }

@@ -57,6 +57,6 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   HidSelector selector;
   const std::string error =
       parse_hid_selector(std::string_view(reinterpret_cast<const char*>(report), report_size), selector);
-  cubism::fuzz::require(error.find('\n') == std::string::npos, "a HID selector error is more than one line");
+  cubism::fuzz::require(error.find('\n') == std::string::npos, "a HID selector error is more than one line", error);
   return 0;
 }

@@ -15,7 +15,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   const auto source = make_source(uri, SourceOptions{}, error);
   if (!source) {
     cubism::fuzz::require(!error.empty() && error.find('\n') == std::string::npos,
-                          "a refused input URI gave no error, or more than one line");
+                          "a refused input URI gave no error, or more than one line", error);
   }
   if (uri.starts_with("synth:")) {
     std::string synth_error;

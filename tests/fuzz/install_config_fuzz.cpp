@@ -44,7 +44,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   cubism::app::InstallConfig config;
   const std::string error = cubism::app::parse_install_config(text, "fuzz.toml", folder, config);
   if (!error.empty()) {
-    cubism::fuzz::require(error.find('\n') == std::string::npos, "an installation config error is more than one line");
+    cubism::fuzz::require(error.find('\n') == std::string::npos, "an installation config error is more than one line", error);
     return 0;
   }
   cubism::fuzz::require(config.fps > 0.0 && std::isfinite(config.fps), "an installation's fps is not a positive number");

@@ -18,7 +18,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   const std::string error = parse_preset(text, "fuzz.toml", params, preset);
   if (!error.empty()) {
     cubism::fuzz::require(preset.values.empty() && preset.style.empty(), "a rejected preset changed the output");
-    cubism::fuzz::require(error.find('\n') == std::string::npos, "a preset error is more than one line");
+    cubism::fuzz::require(error.find('\n') == std::string::npos, "a preset error is more than one line", error);
     return 0;
   }
   cubism::fuzz::require(std::isfinite(preset.fade_seconds) && preset.fade_seconds >= 0.0,

@@ -14,7 +14,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   ShardSet set;
   const std::string error = ShardSet::parse(text, set);
   if (!error.empty()) {
-    cubism::fuzz::require(error.find('\n') == std::string::npos, "a shard set error is more than one line");
+    cubism::fuzz::require(error.find('\n') == std::string::npos, "a shard set error is more than one line", error);
     return 0;
   }
   const std::string json = set.to_json();
