@@ -42,11 +42,15 @@ for t in $targets; do
   binary="$build/tests/fuzz/fuzz_$t"
   result=ok
   crashes="tests/fuzz/crashes/$t"
-  if [ -d "$crashes" ] && [ -n "$(ls -A "$crashes")" ]; then
-    if ! "$binary" -runs=1 "$crashes"/* >"$logs/$t-regressions.log" 2>&1; then
-      result="a committed crash input crashes again: see $logs/$t-regressions.log"
-      failed=1
-    fi
+  again=""
+  for input in "$crashes"/*; do
+    [ -f "$input" ] || continue
+    name=$(basename "$input")
+    "$binary" "$input" >"$logs/$t-regression-$name.log" 2>&1 || again="$again $name"
+  done
+  if [ -n "$again" ]; then
+    result="committed crash inputs crash again:$again (see $logs/$t-regression-*.log);"
+    failed=1
   fi
   corpus="$build/fuzz-corpus/$t"
   mkdir -p "$corpus"
@@ -55,7 +59,8 @@ for t in $targets; do
     -artifact_prefix="$build/fuzz-artifacts/$t-" "$corpus" "tests/fuzz/corpus/$t" >"$logs/$t.log" 2>&1
   rc=$?
   if [ "$rc" -ne 0 ]; then
-    result="crashed (exit $rc): $(grep -m1 -e 'ERROR: ' -e 'runtime error' -e '^fuzz: ' -e 'uncaught' "$logs/$t.log" | cut -c1-160), input $(sed -n 's/.*Test unit written to \(.*\)/\1/p' "$logs/$t.log" | tail -1)"
+    [ "$result" = ok ] && result="" || result="$result "
+    result="${result}crashed (exit $rc): $(grep -m1 -e 'ERROR: ' -e 'runtime error' -e '^fuzz: ' -e 'uncaught' "$logs/$t.log" | cut -c1-160), input $(sed -n 's/.*Test unit written to \(.*\)/\1/p' "$logs/$t.log" | tail -1)"
     failed=1
   fi
   runs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$logs/$t.log" | tail -1)
