@@ -20,7 +20,9 @@ if [ ! -f "$build/CMakeCache.txt" ]; then
     -DCMAKE_EXE_LINKER_FLAGS="-fsanitize=address,undefined" -DCMAKE_SHARED_LINKER_FLAGS="-fsanitize=address,undefined" \
     -DCMAKE_CXX_COMPILER_LAUNCHER=ccache || exit 1
 fi
-nice -n 19 cmake --build "$build" -j "${JOBS:-2}" || exit 1
+# The program and the test executables (not the benchmarks).
+targets="cubism $(for t in tests/*_test.cpp; do basename "$t" .cpp; done)"
+nice -n 19 cmake --build "$build" -j "${JOBS:-2}" --target $targets || exit 1
 
 # A report is a failure: each sanitizer exits with its own status (86), so a
 # report tells itself apart from a test's failed assertion (1) in the logs.
