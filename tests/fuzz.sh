@@ -20,9 +20,8 @@ targets=${*:-"shard_set control_log bindings presets install_config frame_times 
 
 if [ ! -f "$build/CMakeCache.txt" ]; then
   cxx=$(command -v clang++ || command -v clang++-14) || { echo "fuzz: needs clang++ (Debian's clang)" >&2; exit 1; }
-  cc=$(command -v clang || command -v clang-14)
   flags="-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer -O1 -g"
-  cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_COMPILER="$cxx" -DCMAKE_C_COMPILER="$cc" \
+  cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_COMPILER="$cxx" \
     -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="$flags" -DCMAKE_EXE_LINKER_FLAGS="-fsanitize=address,undefined" \
     -DCUBISM_FUZZ=ON -DCMAKE_CXX_COMPILER_LAUNCHER=ccache || exit 1
 fi
