@@ -13,6 +13,7 @@
 
 #include "controllers/hid_input.hpp"
 #include "controllers/midi_input.hpp"
+#include "controllers/text_file.hpp"
 #include "live/log.hpp"
 #include "live/style.hpp"
 
@@ -326,7 +327,10 @@ std::string Controls::recall_preset(std::string_view name, double fade_seconds, 
       preset = presets_->at(static_cast<std::size_t>(std::stoi(std::string(name.substr(1)))) - 1);
   }
   if (!preset) {
-    preset_message_ = "no preset \"" + std::string(name) + "\" for " + style_ + " in " + presets_->folder().string();
+    // A file of that name that does not read is said as its own one line.
+    preset_message_ = presets_->problem(name);
+    if (preset_message_.empty())
+      preset_message_ = "no preset \"" + controllers::excerpt(name) + "\" for " + style_ + " in " + presets_->folder().string();
     return preset_message_;
   }
   const double seconds = fade_seconds >= 0.0 ? fade_seconds : preset->fade_seconds;

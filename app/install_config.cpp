@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <array>
+#include <cstdio>
 #include <memory>
 
 #include <toml++/toml.h>
@@ -23,6 +24,21 @@ namespace cubism::app {
 
 namespace {
 
+// The ranges of the config's real numbers, for the file and for a config made in code.
+struct Range {
+  double low, high;
+};
+constexpr Range kFps{1.0, 240.0}, kCrossfade{0.0, 600.0}, kWatch{0.1, 3600.0}, kDuration{0.04, 7 * 24 * 3600.0},
+    kCameraFps{1.0, 1000.0};
+
+// "" or "NAME: VALUE is outside LOW .. HIGH"; NaN is outside every range.
+std::string outside(std::string_view name, double value, Range range) {
+  if (value >= range.low && value <= range.high) return {};
+  char text[160];
+  std::snprintf(text, sizeof text, ": %.10g is outside %.10g .. %.10g", value, range.low, range.high);
+  return std::string(name) + text;
+}
+
 class Reader {
  public:
   Reader(std::string_view name, const std::filesystem::path& folder) : name_(name), folder_(folder) {}
@@ -39,7 +55,7 @@ class Reader {
       if (std::find(known.begin(), known.end(), key.str()) != known.end()) continue;
       std::string list;
       for (std::string_view k : known) list += (list.empty() ? "" : ", ") + std::string(k);
-      return at(key.source(), std::string(table_name) + ": unknown key \"" + std::string(key.str()) + "\" (known: " +
+      return at(key.source(), std::string(table_name) + ": unknown key \"" + controllers::excerpt(key.str()) + "\" (known: " +
                                   list + ")");
     }
     return {};
@@ -61,16 +77,14 @@ class Reader {
     return {};
   }
 
-  std::string number(const toml::table& table, std::string_view table_name, std::string_view key, double low,
-                     double high, double& out) const {
+  std::string number(const toml::table& table, std::string_view table_name, std::string_view key, Range range,
+                     double& out) const {
     const toml::node* node = table.get(key);
     if (!node) return {};
     const std::optional<double> value = node->value<double>();
     if (!value || !(node->is_integer() || node->is_floating_point()))
       return at(node->source(), key_name(table_name, key) + ": expected a number");
-    if (*value < low || *value > high)
-      return at(node->source(), key_name(table_name, key) + ": " + std::to_string(*value) + " is outside " +
-                                    format(low) + " .. " + format(high));
+    if (std::string e = outside(key_name(table_name, key), *value, range); !e.empty()) return at(node->source(), e);
     out = *value;
     return {};
   }
@@ -100,13 +114,6 @@ class Reader {
   }
 
  private:
-  static std::string format(double v) {
-    std::string s = std::to_string(v);
-    while (s.size() > 1 && s.back() == '0') s.pop_back();
-    if (!s.empty() && s.back() == '.') s.pop_back();
-    return s;
-  }
-
   std::string name_;
   std::filesystem::path folder_;
 };
@@ -159,17 +166,19 @@ std::string read_scene(const Reader& r, const toml::table& table, std::size_t nu
   if (scene.name.empty()) scene.name = name;
   if (!table.get("input")) return r.at(table.source(), name + ": no input (input = \"URI\")");
   if (!table.get("duration")) return r.at(table.source(), name + ": no duration (duration = SECONDS)");
-  if (std::string e = r.number(table, name, "duration", 0.04, 7 * 24 * 3600.0, scene.duration); !e.empty()) return e;
+  if (std::string e = r.number(table, name, "duration", kDuration, scene.duration); !e.empty()) return e;
   if (std::string e = r.text(table, name, "camera_size", scene.camera_size); !e.empty()) return e;
   if (int w = 0, h = 0; !parse_size(scene.camera_size, w, h))
-    return r.at(table.get("camera_size")->source(), name + ".camera_size: \"" + scene.camera_size + "\" is not WxH");
-  if (std::string e = r.number(table, name, "camera_fps", 1.0, 1000.0, scene.camera_fps); !e.empty()) return e;
+    return r.at(table.get("camera_size")->source(),
+                name + ".camera_size: \"" + controllers::excerpt(scene.camera_size) + "\" is not WxH");
+  if (std::string e = r.number(table, name, "camera_fps", kCameraFps, scene.camera_fps); !e.empty()) return e;
   if (!known_style(scene.style))
     return r.at(table.get("style")->source(),
-                name + ".style: unknown style \"" + scene.style + "\" (known: " + live::style_names() + ")");
+                name + ".style: unknown style \"" + controllers::excerpt(scene.style) + "\" (known: " + live::style_names() + ")");
   if (!scene.style_b.empty() && !known_style(scene.style_b))
     return r.at(table.get("style_b")->source(),
-                name + ".style_b: unknown style \"" + scene.style_b + "\" (known: " + live::style_names() + ")");
+                name + ".style_b: unknown style \"" + controllers::excerpt(scene.style_b) + "\" (known: " +
+                    live::style_names() + ")");
   // The input: a scheme the project knows, well formed; a file must be there.
   const toml::node& input_node = *table.get("input");
   const bool is_uri = scene.input.find(':') != std::string::npos && scene.input.rfind("file:", 0) != 0;
@@ -177,15 +186,16 @@ std::string read_scene(const Reader& r, const toml::table& table, std::size_t nu
     capture::SourceOptions options;
     std::string error;
     if (scene.input.rfind("synth:", 0) == 0 && !capture::make_source(scene.input, options, error))
-      return r.at(input_node.source(), name + ".input: " + error);
+      return r.at(input_node.source(), name + ".input: " + controllers::excerpt(error, 2 * controllers::kQuotedValueLimit));
   } else {
     scene.input = r.path(scene.input);
-    if (!std::filesystem::exists(scene.input)) return r.at(input_node.source(), name + ".input: no file " + scene.input);
+    if (std::string why = controllers::check_exists(scene.input); !why.empty())
+      return r.at(input_node.source(), name + ".input: " + why);
   }
   if (!scene.shards.empty()) {
     scene.shards = r.path(scene.shards);
-    if (!std::filesystem::exists(scene.shards))
-      return r.at(table.get("shards")->source(), name + ".shards: no file " + scene.shards);
+    if (std::string why = controllers::check_exists(scene.shards); !why.empty())
+      return r.at(table.get("shards")->source(), name + ".shards: " + why);
   }
   if (const toml::node* set = table.get("set")) {
     const toml::array* list = set->as_array();
@@ -193,6 +203,9 @@ std::string read_scene(const Reader& r, const toml::table& table, std::size_t nu
     for (const toml::node& item : *list) {
       if (!item.is_string()) return r.at(item.source(), name + ".set: expected \"NAME=VALUE\"");
       const std::string assignment = item.as_string()->get();
+      // No parameter's NAME=VALUE is this long: said here, quoted short.
+      if (assignment.size() > 2 * controllers::kQuotedValueLimit)
+        return r.at(item.source(), name + ".set: \"" + controllers::excerpt(assignment) + "\" is no NAME=VALUE");
       if (std::string e = all.params.set_text(assignment); !e.empty()) return r.at(item.source(), name + ".set: " + e);
       scene.sets.push_back(assignment);
     }
@@ -200,9 +213,12 @@ std::string read_scene(const Reader& r, const toml::table& table, std::size_t nu
   if (!scene.preset.empty()) {
     controllers::PresetLibrary presets;
     presets.open(presets_folder, scene.style, all.params);
-    if (!presets.find(scene.preset))
-      return r.at(table.get("preset")->source(), name + ".preset: no preset \"" + scene.preset + "\" of " +
-                                                     scene.style + " in " + presets_folder.string());
+    if (!presets.find(scene.preset)) {
+      const toml::source_region& where = table.get("preset")->source();
+      if (std::string why = presets.problem(scene.preset); !why.empty()) return r.at(where, name + ".preset: " + why);
+      return r.at(where, name + ".preset: no preset \"" + controllers::excerpt(scene.preset) + "\" of " + scene.style +
+                             " in " + controllers::excerpt(presets_folder.string(), controllers::kQuotedPathLimit));
+    }
   }
   return {};
 }
@@ -216,7 +232,7 @@ std::string parse_install_config(std::string_view text, std::string_view name, c
     root = toml::parse(text, name);
   } catch (const toml::parse_error& e) {
     return controllers::error_at(name, static_cast<long>(e.source().begin.line),
-                                 static_cast<long>(e.source().begin.column), e.description());
+                                 static_cast<long>(e.source().begin.column), controllers::library_message(e.description()));
   }
   const Reader r(name, folder);
   InstallConfig config;
@@ -245,8 +261,8 @@ std::string parse_install_config(std::string_view text, std::string_view name, c
     if (std::string e = r.text(*table, "output", "monitor", config.monitor); !e.empty()) return e;
     if (std::string e = r.text(*table, "output", "size", size); !e.empty()) return e;
     if (!size.empty() && !parse_size(size, config.width, config.height))
-      return r.at(table->get("size")->source(), "output.size: \"" + size + "\" is not WxH (16..8192)");
-    if (std::string e = r.number(*table, "output", "fps", 1.0, 240.0, config.fps); !e.empty()) return e;
+      return r.at(table->get("size")->source(), "output.size: \"" + controllers::excerpt(size) + "\" is not WxH (16..8192)");
+    if (std::string e = r.number(*table, "output", "fps", kFps, config.fps); !e.empty()) return e;
     if (std::string e = r.text(*table, "output", "heartbeat", config.heartbeat); !e.empty()) return e;
     config.heartbeat = r.path(config.heartbeat);
     if (std::string e = r.text(*table, "output", "v4l2_out", config.v4l2_out); !e.empty()) return e;
@@ -260,7 +276,7 @@ std::string parse_install_config(std::string_view text, std::string_view name, c
       return e;
     std::int64_t lookahead = config.lookahead, past = config.past, seed = 1;
     if (std::string e = r.boolean(*table, "playlist", "loop", config.loop); !e.empty()) return e;
-    if (std::string e = r.number(*table, "playlist", "crossfade", 0.0, 600.0, config.crossfade); !e.empty()) return e;
+    if (std::string e = r.number(*table, "playlist", "crossfade", kCrossfade, config.crossfade); !e.empty()) return e;
     if (std::string e = r.text(*table, "playlist", "presets", config.presets_folder); !e.empty()) return e;
     if (std::string e = r.whole(*table, "playlist", "lookahead", 0, 600, lookahead); !e.empty()) return e;
     if (std::string e = r.whole(*table, "playlist", "past", 0, 3000, past); !e.empty()) return e;
@@ -288,7 +304,7 @@ std::string parse_install_config(std::string_view text, std::string_view name, c
       return e;
     for (auto [key, out] : {std::pair{"absent_seconds", &config.absent_seconds}, {"stuck_seconds", &config.stuck_seconds},
                             {"black_seconds", &config.black_seconds}, {"silent_seconds", &config.silent_seconds}})
-      if (std::string e = r.number(*table, "watch", key, 0.1, 3600.0, *out); !e.empty()) return e;
+      if (std::string e = r.number(*table, "watch", key, kWatch, *out); !e.empty()) return e;
   }
   if (const toml::node* node = root.get("schedule")) {
     const toml::array* windows = node->as_array();
@@ -342,6 +358,21 @@ std::string load_install_config(const std::filesystem::path& path, InstallConfig
   std::string text;
   if (std::string error = controllers::read_text_file(path, text); !error.empty()) return error;
   return parse_install_config(text, path.string(), path.parent_path(), out);
+}
+
+std::string check_install_numbers(const InstallConfig& config) {
+  std::string e = outside("output.fps", config.fps, kFps);
+  if (e.empty()) e = outside("playlist.crossfade", config.crossfade, kCrossfade);
+  for (auto [key, value] : {std::pair{"watch.absent_seconds", config.absent_seconds},
+                            {"watch.stuck_seconds", config.stuck_seconds}, {"watch.black_seconds", config.black_seconds},
+                            {"watch.silent_seconds", config.silent_seconds}})
+    if (e.empty()) e = outside(key, value, kWatch);
+  for (std::size_t i = 0; i < config.scenes.size() && e.empty(); ++i) {
+    const std::string scene = "scene " + std::to_string(i + 1);
+    e = outside(scene + ".duration", config.scenes[i].duration, kDuration);
+    if (e.empty()) e = outside(scene + ".camera_fps", config.scenes[i].camera_fps, kCameraFps);
+  }
+  return e;
 }
 
 bool schedule_open(const std::vector<TimeWindow>& schedule, const std::tm& now) {

@@ -109,6 +109,10 @@ struct InstallConfig {
 std::string parse_install_config(std::string_view text, std::string_view name, const std::filesystem::path& folder,
                                  InstallConfig& out);
 std::string load_install_config(const std::filesystem::path& path, InstallConfig& out);
+// The numbers of a config made in code, checked as parse_install_config
+// checks them from a file (finite, within their ranges): "" or one line
+// "output.fps: nan is outside 1 .. 240".
+std::string check_install_numbers(const InstallConfig& config);
 
 // Whether the schedule lets the show play at local time `now` (no windows: always).
 bool schedule_open(const std::vector<TimeWindow>& schedule, const std::tm& now);

@@ -836,6 +836,7 @@ class InstallationLog {
 
 InstallResult run_installation(const InstallOptions& options, const std::function<void(InstallFrame&)>& on_frame) {
   if (options.config.scenes.empty()) return {2, "the installation has no scenes", 0, 0, 0, 0};
+  if (std::string e = check_install_numbers(options.config); !e.empty()) return {2, e, 0, 0, 0, 0};
   const InstallationLog log(options.config);
   if (!log.error().empty()) return {2, log.error(), 0, 0, 0, 0};
   Installation installation(options, on_frame);

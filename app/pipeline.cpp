@@ -320,9 +320,11 @@ std::string prepare_controls(const SessionOptions& options, Controls& controls) 
   const std::filesystem::path folder =
       options.presets_folder.empty() ? controllers::default_presets_folder()
                                      : std::filesystem::path(options.presets_folder);
-  if (std::string error = controls.open_presets(folder, options.style); !error.empty()) live::log_error(error);
+  const std::string presets_error = controls.open_presets(folder, options.style);
+  // A recall that fails is the one line (it names a broken preset file itself).
   if (!options.preset.empty())
     if (std::string error = controls.recall_preset(options.preset, 0.0, 0); !error.empty()) return error;
+  if (!presets_error.empty()) live::log_error(presets_error);
   for (const std::string& lfo : options.lfos)
     if (std::string error = controls.add_lfo(lfo); !error.empty()) return error;
   return "";

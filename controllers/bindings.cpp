@@ -1,6 +1,7 @@
 #include "controllers/bindings.hpp"
 
 #include <algorithm>
+#include <charconv>
 #include <cmath>
 #include <cstdlib>
 #include <sstream>
@@ -15,6 +16,13 @@ namespace cubism::controllers {
 namespace {
 
 constexpr double kCurveSteepness = 4.0;
+
+// The shortest text that reads back as exactly `value`.
+std::string number_text(double value) {
+  char text[32];
+  const auto result = std::to_chars(text, text + sizeof text, value);
+  return std::string(text, result.ptr);
+}
 
 std::string at(std::string_view name, const toml::source_region& where, std::string_view what) {
   return error_at(name, static_cast<long>(where.begin.line), static_cast<long>(where.begin.column), what);
@@ -73,7 +81,7 @@ std::string read_binding(const toml::table& table, std::string_view name, Bindin
                                                "range", "invert",  "curve",  "pickup"};
   for (const auto& [key, node] : table) {
     if (std::find(std::begin(kKeys), std::end(kKeys), key.str()) == std::end(kKeys))
-      return at(name, key.source(), "unknown key `" + std::string(key.str()) + "`");
+      return at(name, key.source(), "unknown key `" + excerpt(key.str()) + "`");
   }
   auto wrong = [&](std::string_view key, std::string_view what) {
     const toml::node* node = table.get(key);
@@ -93,7 +101,9 @@ std::string read_binding(const toml::table& table, std::string_view name, Bindin
     const toml::node* node = table.get(key);
     if (!node) return "";
     if (!node->is_number()) return wrong(key, "expected a number");
-    out = *node->value<double>();
+    const double value = *node->value<double>();
+    if (!std::isfinite(value)) return wrong(key, "expected a finite number");
+    out = value;
     return "";
   };
   auto boolean = [&](std::string_view key, bool& out) -> std::string {
@@ -148,10 +158,11 @@ std::string read_binding(const toml::table& table, std::string_view name, Bindin
                   boolean("centred", b.field.centred);
           !error.empty())
         return error;
-      if (b.field.max <= b.field.min) return wrong("max", "must be above min");
+      if (!(b.field.max > b.field.min) || !std::isfinite(b.field.max - b.field.min))
+        return wrong("max", "must be above min (and max - min a finite number)");
     }
     if (error = number("dead_zone", b.dead_zone); !error.empty()) return error;
-    if (b.dead_zone < 0.0 || b.dead_zone >= 0.5) return wrong("dead_zone", "must be 0 .. 0.5 (a fraction of the range)");
+    if (!(b.dead_zone >= 0.0 && b.dead_zone < 0.5)) return wrong("dead_zone", "must be 0 .. 0.5 (a fraction of the range)");
   }
 
   std::string action;
@@ -167,7 +178,7 @@ std::string read_binding(const toml::table& table, std::string_view name, Bindin
       return wrong("range", "expected [low, high], two numbers in 0 .. 1");
     b.range_low = *(*pair)[0].value<double>();
     b.range_high = *(*pair)[1].value<double>();
-    if (b.range_low < 0 || b.range_low > 1 || b.range_high < 0 || b.range_high > 1)
+    if (!(b.range_low >= 0.0 && b.range_low <= 1.0 && b.range_high >= 0.0 && b.range_high <= 1.0))
       return wrong("range", "low and high must lie in 0 .. 1");
   }
   std::string curve;
@@ -223,11 +234,11 @@ std::string parse_bindings(std::string_view text, std::string_view name, Binding
   try {
     root = toml::parse(text, name);
   } catch (const toml::parse_error& e) {
-    return at(name, e.source(), std::string(e.description()));
+    return at(name, e.source(), library_message(e.description()));
   }
   Bindings parsed;
   for (const auto& [key, node] : root) {
-    if (key.str() != "binding") return at(name, key.source(), "unknown table `" + std::string(key.str()) + "` (expected [[binding]])");
+    if (key.str() != "binding") return at(name, key.source(), "unknown table `" + excerpt(key.str()) + "` (expected [[binding]])");
     const toml::array* list = node.as_array();
     if (!list) return at(name, node.source(), "`binding` must be an array of tables: [[binding]]");
     for (const toml::node& entry : *list) {
@@ -260,15 +271,15 @@ std::string format_bindings(const Bindings& bindings) {
       if (b.bits != 7) o << "bits = " << b.bits << "\n";
       if (!b.port.empty()) o << "port = " << toml::value<std::string>(b.port) << "\n";
     } else {
-      o << "hid = \"" << b.hid_device << "\"\n";
+      o << "hid = " << toml::value<std::string>(b.hid_device) << "\n";  // a serial may hold any character
       if (!b.hid_field_name.empty()) {
         o << "field = \"" << b.hid_field_name << "\"\n";
       } else {
         o << "offset = " << b.field.offset << "\nbit = " << b.field.bit << "\nwidth = " << b.field.width
-          << "\nsigned = " << (b.field.is_signed ? "true" : "false") << "\nmin = " << b.field.min
-          << "\nmax = " << b.field.max << "\ncentred = " << (b.field.centred ? "true" : "false") << "\n";
+          << "\nsigned = " << (b.field.is_signed ? "true" : "false") << "\nmin = " << number_text(b.field.min)
+          << "\nmax = " << number_text(b.field.max) << "\ncentred = " << (b.field.centred ? "true" : "false") << "\n";
       }
-      if (b.dead_zone > 0) o << "dead_zone = " << b.dead_zone << "\n";
+      if (b.dead_zone > 0) o << "dead_zone = " << number_text(b.dead_zone) << "\n";
     }
     if (!b.param.empty()) {
       o << "param = " << toml::value<std::string>(b.param) << "\n";
@@ -276,7 +287,7 @@ std::string format_bindings(const Bindings& bindings) {
       o << "action = \"" << to_string(b.action) << "\"\n";
       if (!b.target.empty()) o << "target = " << toml::value<std::string>(b.target) << "\n";
     }
-    if (b.range_low != 0.0 || b.range_high != 1.0) o << "range = [" << b.range_low << ", " << b.range_high << "]\n";
+    if (b.range_low != 0.0 || b.range_high != 1.0) o << "range = [" << number_text(b.range_low) << ", " << number_text(b.range_high) << "]\n";
     if (b.invert) o << "invert = true\n";
     if (b.curve != ControlCurve::linear) o << "curve = \"" << curve_name(b.curve) << "\"\n";
     if (!b.pickup) o << "pickup = false\n";
@@ -314,13 +325,18 @@ bool gamepad_field(std::string_view name, HidField& out) {
 
 bool read_hid_field(const HidField& field, double dead_zone, const std::uint8_t* report, std::size_t size,
                     double& position) {
+  // A field as parse_bindings makes them; anything else (a caller's own) reads nothing.
+  if (!(field.offset >= 0 && field.offset < static_cast<int>(DeviceEvent::kMaxBytes) && field.bit >= 0 &&
+        field.bit <= 7 && field.width >= 1 && field.width <= 32 && field.max > field.min &&
+        std::isfinite(field.max - field.min) && dead_zone >= 0.0 && dead_zone < 0.5))
+    return false;
   const int last_bit = field.bit + field.width - 1;
   const auto last_byte = static_cast<std::size_t>(field.offset + last_bit / 8);
   if (report == nullptr || last_byte >= size) return false;
   std::uint64_t bits = 0;
   for (std::size_t i = static_cast<std::size_t>(field.offset); i <= last_byte; ++i)
     bits |= static_cast<std::uint64_t>(report[i]) << (8 * (i - static_cast<std::size_t>(field.offset)));
-  bits = (bits >> field.bit) & ((field.width == 64 ? ~0ull : (1ull << field.width) - 1));
+  bits = (bits >> field.bit) & ((1ull << field.width) - 1);
   double raw = static_cast<double>(bits);
   if (field.is_signed && (bits >> (field.width - 1)) & 1u) raw -= static_cast<double>(1ull << field.width);
   double p = std::clamp((raw - field.min) / (field.max - field.min), 0.0, 1.0);

@@ -104,7 +104,9 @@ bool gamepad_field(std::string_view name, HidField& out);
 // Reads a field from a report as its 0..1 position, with the dead zone (a
 // fraction of the range) about the centre for centred fields, at the low end
 // otherwise; outside it the rest of the travel is rescaled to stay continuous.
-// false if the report is too short.
+// false if the report is too short, or the field or dead zone is not one
+// parse_bindings accepts (offset 0..63, bit 0..7, width 1..32, finite
+// max > min, dead zone 0 .. 0.5).
 bool read_hid_field(const HidField& field, double dead_zone, const std::uint8_t* report, std::size_t size,
                     double& position);
 

@@ -1,9 +1,12 @@
 #include "controllers/control_log.hpp"
 
 #include <cmath>
-#include <fstream>
+#include <algorithm>
+#include <climits>
 
 #include <nlohmann/json.hpp>
+
+#include "controllers/text_file.hpp"
 
 namespace cubism::controllers {
 
@@ -11,8 +14,9 @@ namespace {
 
 void append_number(std::string& out, double value) {
   char text[32];
-  // Integers print as such ("12"), the rest with enough digits to read back exactly.
-  if (std::isfinite(value) && value == std::floor(value) && std::abs(value) < 1e15)
+  // Integers print as such ("12.0"), the rest with enough digits to read back
+  // exactly. Callers never hand a value that is not finite (JSON has no NaN).
+  if (value == std::floor(value) && std::abs(value) < 1e15)
     std::snprintf(text, sizeof text, "%.1f", value);
   else
     std::snprintf(text, sizeof text, "%.17g", value);
@@ -25,9 +29,44 @@ void append_integer(std::string& out, std::int64_t value) {
   out += text;
 }
 
+// The length of the well-formed UTF-8 sequence at the start of `text`
+// (RFC 3629: no overlong forms, no surrogates, at most U+10FFFF), or 0.
+std::size_t utf8_sequence(std::string_view text) {
+  const auto byte = [&](std::size_t i) { return static_cast<unsigned char>(text[i]); };
+  const unsigned char lead = byte(0);
+  std::size_t length = 0;
+  unsigned char low = 0x80, high = 0xbf;  // the range of the second byte
+  if (lead < 0x80) return 1;
+  if (lead >= 0xc2 && lead <= 0xdf) length = 2;
+  else if (lead >= 0xe0 && lead <= 0xef) length = 3, low = lead == 0xe0 ? 0xa0 : 0x80, high = lead == 0xed ? 0x9f : 0xbf;
+  else if (lead >= 0xf0 && lead <= 0xf4) length = 4, low = lead == 0xf0 ? 0x90 : 0x80, high = lead == 0xf4 ? 0x8f : 0xbf;
+  else return 0;
+  if (text.size() < length || byte(1) < low || byte(1) > high) return 0;
+  for (std::size_t i = 2; i < length; ++i)
+    if ((byte(i) & 0xc0) != 0x80) return 0;
+  return length;
+}
+
+// A JSON string. Bytes that are not UTF-8 (a device name, an OSC string cut
+// mid-character) become U+FFFD, as a JSON reader would only refuse them.
+// Written by hand rather than through nlohmann::json's dump, which would
+// allocate a value per string in the frame loop.
 void append_string(std::string& out, std::string_view text) {
   out += '"';
-  for (const char c : text) {
+  for (std::size_t i = 0; i < text.size();) {
+    const char c = text[i];
+    const std::size_t length = utf8_sequence(text.substr(i));
+    if (length == 0) {
+      out += "\ufffd";
+      ++i;
+      continue;
+    }
+    if (length > 1) {
+      out.append(text.data() + i, length);
+      i += length;
+      continue;
+    }
+    ++i;
     switch (c) {
       case '"': out += "\\\""; break;
       case '\\': out += "\\\\"; break;
@@ -36,7 +75,7 @@ void append_string(std::string& out, std::string_view text) {
       default:
         if (static_cast<unsigned char>(c) < 0x20) {
           char escaped[8];
-          std::snprintf(escaped, sizeof escaped, "\\u%04x", c);
+          std::snprintf(escaped, sizeof escaped, "\\u%04x", static_cast<unsigned>(c));
           out += escaped;
         } else {
           out += c;
@@ -82,8 +121,15 @@ std::int64_t ControlLogWriter::finish_line() {
   return ++lines_;
 }
 
+bool ControlLogWriter::writable(double t, double value) {
+  if (!file_) return false;
+  if (std::isfinite(t) && std::isfinite(value)) return true;
+  ++dropped_;
+  return false;
+}
+
 std::int64_t ControlLogWriter::device(double t, const DeviceEvent& event) {
-  if (!file_) return -1;
+  if (!writable(t)) return -1;
   begin(line_, t, to_string(event.kind));
   switch (event.kind) {
     case DeviceKind::midi:
@@ -106,16 +152,18 @@ std::int64_t ControlLogWriter::device(double t, const DeviceEvent& event) {
         const OscArgument& a = event.arguments[i];
         if (a.type == 's') append_string(line_, a.text.view());
         else if (a.type == 'T' || a.type == 'F') line_ += a.type == 'T' ? "true" : "false";
+        else if (a.type == '?' || !std::isfinite(a.number)) line_ += "null";  // refused live, and so in replay
         else append_number(line_, a.number);
       }
       line_ += ']';
       break;
   }
+  if (event.truncated) line_ += ", \"truncated\": true";
   return finish_line();
 }
 
 std::int64_t ControlLogWriter::param(double t, const live::ParamSpec& spec, double value, std::int64_t cause) {
-  if (!file_) return -1;
+  if (!writable(t, value)) return -1;
   begin(line_, t, "param");
   line_ += ", \"name\": ";
   append_string(line_, spec.name);
@@ -129,7 +177,7 @@ std::int64_t ControlLogWriter::param(double t, const live::ParamSpec& spec, doub
 }
 
 std::int64_t ControlLogWriter::action(double t, const Action& action) {
-  if (!file_) return -1;
+  if (!writable(t, action.value)) return -1;
   begin(line_, t, "action");
   line_ += ", \"action\": ";
   append_string(line_, to_string(action.kind));
@@ -149,7 +197,7 @@ std::int64_t ControlLogWriter::action(double t, const Action& action) {
 }
 
 std::int64_t ControlLogWriter::bindings(double t, std::string_view event, std::string_view file) {
-  if (!file_) return -1;
+  if (!writable(t)) return -1;
   begin(line_, t, "bindings");
   line_ += ", \"event\": ";
   append_string(line_, event);
@@ -159,130 +207,198 @@ std::int64_t ControlLogWriter::bindings(double t, std::string_view event, std::s
 }
 
 std::int64_t ControlLogWriter::frame(double t) {
-  if (!file_) return -1;
+  if (!writable(t)) return -1;
   begin(line_, t, "frame");
   return finish_line();
+}
+
+namespace {
+
+using Json = nlohmann::json;
+
+// One line's object read into `e`: "" or what is wrong with it. `events` are
+// the lines before it (a "cause" marks the one it names).
+std::string read_event(const Json& j, std::int64_t line, const live::ParamSet& params, std::vector<LoggedEvent>& events,
+                       LoggedEvent& e) {
+  const auto member = [&](const char* key) -> const Json* {
+    const auto it = j.find(key);
+    return it == j.end() ? nullptr : &*it;
+  };
+  const auto text = [&](const char* key, std::string_view& out) {
+    const Json* v = member(key);
+    if (!v || !v->is_string()) return false;
+    out = v->get_ref<const std::string&>();
+    return true;
+  };
+  // A line number: JSON reads a non-negative integer as unsigned.
+  const auto line_number = [&](const Json& v, std::int64_t& out) {
+    if (!v.is_number_unsigned() || v.get<std::uint64_t>() > static_cast<std::uint64_t>(INT64_MAX)) return false;
+    out = static_cast<std::int64_t>(v.get<std::uint64_t>());
+    return true;
+  };
+  const auto mark_cause = [&](std::int64_t cause) {
+    for (LoggedEvent& earlier : events)
+      if (earlier.line == cause) earlier.has_recorded_effects = true;
+  };
+  const auto read_cause = [&](std::int64_t& out) -> std::string {
+    const Json* v = member("cause");
+    if (!v) return "";
+    if (!line_number(*v, out) || out < 1 || out >= line) return "\"cause\" must name an earlier line";
+    mark_cause(out);
+    return "";
+  };
+  const auto bytes = [&](const char* key, DeviceEvent& d) -> std::string {
+    const Json* list = member(key);
+    if (!list || !list->is_array()) return std::string("missing \"") + key + "\" (an array of bytes)";
+    if (list->size() > DeviceEvent::kMaxBytes)
+      return std::string("\"") + key + "\" holds more than " + std::to_string(DeviceEvent::kMaxBytes) + " bytes";
+    for (const Json& b : *list) {
+      if (!b.is_number_unsigned() || b.get<std::uint64_t>() > 255)
+        return std::string("\"") + key + "\" must hold integers 0 .. 255";
+      d.bytes[d.byte_count++] = static_cast<std::uint8_t>(b.get<std::uint64_t>());
+    }
+    return "";
+  };
+
+  const Json* t = member("t");
+  if (!t || !t->is_number()) return "missing \"t\" (a number)";
+  std::string_view source;
+  if (!text("source", source)) return "missing \"source\" (a string)";
+  e.line = line;
+  e.t = t->get<double>();
+  if (!std::isfinite(e.t)) return "\"t\" must be finite";
+  if (const Json* truncated = member("truncated")) {
+    if (!truncated->is_boolean()) return "\"truncated\" must be true or false";
+    e.device.truncated = truncated->get<bool>();
+  }
+
+  if (source == "param") {
+    e.kind = LoggedKind::param;
+    std::string_view name;
+    if (!text("name", name)) return "missing \"name\" (a string)";
+    const auto id = params.find(name);
+    if (!id) return "unknown parameter \"" + excerpt(name) + "\"";
+    e.param = *id;
+    const live::ParamSpec& spec = params.spec(*id);
+    const Json* v = member("value");
+    if (v && v->is_number()) {
+      e.value = v->get<double>();
+    } else if (v && v->is_boolean()) {
+      e.value = v->get<bool>() ? 1.0 : 0.0;
+    } else if (v && v->is_string()) {
+      const std::string& choice = v->get_ref<const std::string&>();
+      const auto it = std::find(spec.choices.begin(), spec.choices.end(), choice);
+      if (it == spec.choices.end()) return spec.name + ": unknown choice \"" + excerpt(choice) + "\"";
+      e.value = static_cast<double>(it - spec.choices.begin());
+    } else {
+      return "missing \"value\" (a number, true/false or a choice's name)";
+    }
+    if (!(e.value >= spec.min && e.value <= spec.max)) return spec.name + ": value out of range";
+    return read_cause(e.cause);
+  }
+  if (source == "midi" || source == "hid") {
+    e.kind = LoggedKind::device;
+    e.device.kind = source == "midi" ? DeviceKind::midi : DeviceKind::hid;
+    const char* name_key = source == "midi" ? "port" : "device";
+    std::string_view name = "cubism";
+    if (member(name_key) && !text(name_key, name)) return std::string("\"") + name_key + "\" must be a string";
+    if (source == "hid" && !member(name_key)) return "missing \"device\" (a string)";
+    if (!e.device.device.assign(name)) e.device.truncated = true;
+    return bytes(source == "midi" ? "bytes" : "report", e.device);
+  }
+  if (source == "osc") {
+    e.kind = LoggedKind::device;
+    e.device.kind = DeviceKind::osc;
+    std::string_view address;
+    if (!text("address", address)) return "missing \"address\" (a string)";
+    if (!e.device.address.assign(address)) e.device.truncated = true;
+    if (const Json* args = member("args")) {
+      if (!args->is_array() || args->size() > DeviceEvent::kMaxArguments)
+        return "\"args\" must be an array of at most " + std::to_string(DeviceEvent::kMaxArguments) + " values";
+      for (const Json& a : *args) {
+        OscArgument& arg = e.device.arguments[e.device.argument_count++];
+        if (a.is_number()) arg.type = 'f', arg.number = a.get<double>();
+        else if (a.is_string()) arg.type = 's', e.device.truncated |= !arg.text.assign(a.get_ref<const std::string&>());
+        else if (a.is_boolean()) arg.type = a.get<bool>() ? 'T' : 'F', arg.number = a.get<bool>() ? 1 : 0;
+        else if (a.is_null()) arg.type = '?';  // an argument live refused (a blob, a number not finite)
+        else return "\"args\" may hold numbers, strings, booleans and null";
+      }
+    }
+    return "";
+  }
+  if (source == "action") {
+    e.kind = LoggedKind::action;
+    std::string_view action;
+    if (!text("action", action)) return "\"action\" must be one of freeze, style, preset, tap";
+    if (action == "freeze") e.action.kind = ActionKind::freeze;
+    else if (action == "style") e.action.kind = ActionKind::style;
+    else if (action == "preset") e.action.kind = ActionKind::preset;
+    else if (action == "tap") e.action.kind = ActionKind::tap;
+    else return "unknown action \"" + excerpt(action) + "\" (freeze, style, preset or tap)";
+    if (const Json* value = member("value")) {
+      if (!value->is_number() || !(value->get<double>() >= 0.0)) return "\"value\" must be a number, 0 or more";
+      e.action.value = value->get<double>();
+    }
+    if (member("target")) {
+      std::string_view target;
+      if (!text("target", target)) return "\"target\" must be a string";
+      if (!e.action.target.assign(target)) return "\"target\" is too long: \"" + excerpt(target) + "\"";
+    }
+    return read_cause(e.action.cause);
+  }
+  if (source == "frame") {
+    e.kind = LoggedKind::frame;
+    return "";
+  }
+  if (source == "bindings" || source == "quality") {
+    e.kind = LoggedKind::bindings;  // a record of what happened; nothing to apply
+    return "";
+  }
+  return "unknown source \"" + excerpt(source) + "\" (param, midi, osc, hid, action, bindings, quality, frame)";
+}
+
+}  // namespace
+
+std::string parse_control_log(std::string_view text, std::string_view name, const live::ParamSet& params,
+                              std::vector<LoggedEvent>& out) {
+  out.clear();
+  std::vector<LoggedEvent> events;
+  std::int64_t line = 0;
+  double previous_t = -INFINITY;
+  auto fail = [&](const std::string& what) { return std::string(name) + ":" + std::to_string(line) + ": " + what; };
+  for (std::size_t at = 0; at < text.size();) {
+    std::size_t end = text.find('\n', at);
+    if (end == std::string_view::npos) end = text.size();
+    const std::string_view content = text.substr(at, end - at);
+    at = end + 1;
+    ++line;
+    if (content.find_first_not_of(" \t\r") == std::string_view::npos) continue;
+    LoggedEvent e;
+    // Every exception the JSON library throws (a syntax error, a number that
+    // overflows a double, a value of the wrong type) is this line's one message.
+    try {
+      const Json j = Json::parse(content);
+      if (!j.is_object()) return fail("expected a JSON object");
+      if (std::string error = read_event(j, line, params, events, e); !error.empty()) return fail(error);
+    } catch (const Json::parse_error& error) {
+      return fail("not JSON (" + library_message(error.what()) + ")");
+    } catch (const Json::exception& error) {
+      return fail(library_message(error.what()));
+    }
+    if (e.t < previous_t) return fail("\"t\" goes back in time (events must be in order)");
+    previous_t = e.t;
+    events.push_back(std::move(e));
+  }
+  out = std::move(events);
+  return "";
 }
 
 std::string read_control_log(const std::filesystem::path& path, const live::ParamSet& params,
                              std::vector<LoggedEvent>& out) {
   out.clear();
-  std::ifstream file(path);
-  if (!file) return path.string() + ": cannot be read";
-  std::vector<LoggedEvent> events;
   std::string text;
-  std::int64_t line = 0;
-  double previous_t = -INFINITY;
-  auto fail = [&](const std::string& what) { return path.string() + ":" + std::to_string(line) + ": " + what; };
-  while (std::getline(file, text)) {
-    ++line;
-    if (text.find_first_not_of(" \t\r") == std::string::npos) continue;
-    nlohmann::json j;
-    try {
-      j = nlohmann::json::parse(text);
-    } catch (const nlohmann::json::parse_error& e) {
-      return fail("not JSON (" + std::string(e.what()).substr(std::string(e.what()).find(']') + 2) + ")");
-    }
-    if (!j.is_object()) return fail("expected a JSON object");
-    if (!j.contains("t") || !j["t"].is_number()) return fail("missing \"t\" (a number)");
-    if (!j.contains("source") || !j["source"].is_string()) return fail("missing \"source\"");
-    LoggedEvent e;
-    e.line = line;
-    e.t = j["t"].get<double>();
-    if (!std::isfinite(e.t)) return fail("\"t\" must be finite");
-    if (e.t < previous_t) return fail("\"t\" goes back in time (events must be in order)");
-    previous_t = e.t;
-    const std::string source = j["source"].get<std::string>();
-    auto bytes = [&](const char* key, DeviceEvent& d) -> std::string {
-      if (!j.contains(key) || !j[key].is_array()) return std::string("missing \"") + key + "\" (an array of bytes)";
-      if (j[key].size() > DeviceEvent::kMaxBytes) return std::string("\"") + key + "\" is too long";
-      for (const auto& b : j[key]) {
-        if (!b.is_number_integer() || b.get<int>() < 0 || b.get<int>() > 255)
-          return std::string("\"") + key + "\" must hold integers 0 .. 255";
-        d.bytes[d.byte_count++] = static_cast<std::uint8_t>(b.get<int>());
-      }
-      return "";
-    };
-    if (source == "param") {
-      e.kind = LoggedKind::param;
-      if (!j.contains("name") || !j["name"].is_string()) return fail("missing \"name\"");
-      const std::string name = j["name"].get<std::string>();
-      const auto id = params.find(name);
-      if (!id) return fail("unknown parameter " + name);
-      e.param = *id;
-      const auto& v = j.contains("value") ? j["value"] : nlohmann::json();
-      if (v.is_number()) {
-        e.value = v.get<double>();
-      } else if (v.is_boolean()) {
-        e.value = v.get<bool>() ? 1.0 : 0.0;
-      } else if (v.is_string()) {
-        const auto& choices = params.spec(*id).choices;
-        const auto it = std::find(choices.begin(), choices.end(), v.get<std::string>());
-        if (it == choices.end()) return fail(name + ": unknown choice " + v.get<std::string>());
-        e.value = static_cast<double>(it - choices.begin());
-      } else {
-        return fail("missing \"value\"");
-      }
-      const auto& spec = params.spec(*id);
-      if (e.value < spec.min || e.value > spec.max) return fail(name + ": value out of range");
-      if (j.contains("cause")) {
-        if (!j["cause"].is_number_integer()) return fail("\"cause\" must be a line number");
-        e.cause = j["cause"].get<std::int64_t>();
-        if (e.cause < 1 || e.cause >= line) return fail("\"cause\" must name an earlier line");
-        for (LoggedEvent& earlier : events)
-          if (earlier.line == e.cause) earlier.has_recorded_effects = true;
-      }
-    } else if (source == "midi" || source == "hid") {
-      e.kind = LoggedKind::device;
-      e.device.kind = source == "midi" ? DeviceKind::midi : DeviceKind::hid;
-      const char* name_key = source == "midi" ? "port" : "device";
-      if (j.contains(name_key) && j[name_key].is_string()) e.device.device.assign(j[name_key].get<std::string>());
-      else if (source == "hid") return fail("missing \"device\"");
-      else e.device.device.assign("cubism");
-      if (const std::string error = bytes(source == "midi" ? "bytes" : "report", e.device); !error.empty())
-        return fail(error);
-    } else if (source == "osc") {
-      e.kind = LoggedKind::device;
-      e.device.kind = DeviceKind::osc;
-      if (!j.contains("address") || !j["address"].is_string()) return fail("missing \"address\"");
-      e.device.address.assign(j["address"].get<std::string>());
-      if (j.contains("args")) {
-        if (!j["args"].is_array() || j["args"].size() > DeviceEvent::kMaxArguments)
-          return fail("\"args\" must be an array of at most 4 values");
-        for (const auto& a : j["args"]) {
-          OscArgument& arg = e.device.arguments[e.device.argument_count++];
-          if (a.is_number()) arg.type = 'f', arg.number = a.get<double>();
-          else if (a.is_string()) arg.type = 's', arg.text.assign(a.get<std::string>());
-          else if (a.is_boolean()) arg.type = a.get<bool>() ? 'T' : 'F', arg.number = a.get<bool>() ? 1 : 0;
-          else return fail("\"args\" may hold numbers, strings and booleans");
-        }
-      }
-    } else if (source == "action") {
-      e.kind = LoggedKind::action;
-      const std::string action = j.value("action", "");
-      if (action == "freeze") e.action.kind = ActionKind::freeze;
-      else if (action == "style") e.action.kind = ActionKind::style;
-      else if (action == "preset") e.action.kind = ActionKind::preset;
-      else if (action == "tap") e.action.kind = ActionKind::tap;
-      else return fail("unknown action \"" + action + "\"");
-      if (j.contains("value") && j["value"].is_number()) e.action.value = j["value"].get<double>();
-      if (j.contains("target") && j["target"].is_string()) e.action.target.assign(j["target"].get<std::string>());
-      if (j.contains("cause") && j["cause"].is_number_integer()) {
-        e.action.cause = j["cause"].get<std::int64_t>();
-        for (LoggedEvent& earlier : events)
-          if (earlier.line == e.action.cause) earlier.has_recorded_effects = true;
-      }
-    } else if (source == "frame") {
-      e.kind = LoggedKind::frame;
-    } else if (source == "bindings" || source == "quality") {
-      e.kind = LoggedKind::bindings;  // a record of what happened; nothing to apply
-    } else {
-      return fail("unknown source \"" + source + "\" (param, midi, osc, hid, action, bindings, frame)");
-    }
-    events.push_back(std::move(e));
-  }
-  out = std::move(events);
-  return "";
+  if (std::string error = read_text_file(path, text); !error.empty()) return error;
+  return parse_control_log(text, path.string(), params, out);
 }
 
 ControlReplay::ControlReplay(std::vector<LoggedEvent> events) : events_(std::move(events)) {

@@ -11,7 +11,11 @@
 //   {"t": 41.0, "source": "action", "action": "freeze", "value": 1}
 //   {"t": 42.0, "source": "bindings", "event": "reload", "file": "bindings.toml"}
 //   {"t": 42.37, "source": "frame"}
+//   {"t": 43.0, "source": "osc", "address": "/cubism/mosaic/zoom", "args": [null]}
 //
+// null stands for an OSC argument live refused (a blob, a number that is not
+// finite); "truncated": true marks a device event cut to fit, which live
+// counted as bad and so does the replay.//
 // A "frame" line records the t of each frame live presented; render, given
 // such a log, shows exactly those times, so the replay equals the
 // performance frame for frame (freezes and catch-ups included).
@@ -44,20 +48,29 @@ class ControlLogWriter {
   bool is_open() const { return file_ != nullptr; }
   void close();
 
-  // Each returns the line number it wrote (from 1), or -1 when not open.
+  // Each returns the line number it wrote (from 1), or -1 when not open or
+  // when a time or value is not finite: such a line is dropped and counted,
+  // never written (JSON has no NaN). Strings are written as valid UTF-8 (a
+  // byte that is not becomes U+FFFD); an OSC argument of a type Cubism does
+  // not take, or a number that is not finite, is written as null.
   std::int64_t device(double t, const DeviceEvent& event);
   std::int64_t param(double t, const live::ParamSpec& spec, double value, std::int64_t cause);
   std::int64_t action(double t, const Action& action);
   std::int64_t bindings(double t, std::string_view event, std::string_view file);
   std::int64_t frame(double t);
   void flush();
+  // Lines dropped because a time or value was not finite.
+  std::uint64_t dropped() const { return dropped_; }
 
  private:
   std::int64_t finish_line();
+  // The file is open and `t` and `value` are finite; counts the line dropped if not.
+  bool writable(double t, double value = 0.0);
 
   std::FILE* file_ = nullptr;
   std::string line_;  // reused
   std::int64_t lines_ = 0;
+  std::uint64_t dropped_ = 0;
 };
 
 enum class LoggedKind : std::uint8_t { param, device, action, bindings, frame };
@@ -78,9 +91,13 @@ struct LoggedEvent {
 };
 
 // Reads a whole log, resolving parameter names against `params`. On failure
-// returns "FILE:LINE: what is wrong" and leaves `out` empty.
+// returns "FILE:LINE: what is wrong" (one line, any value quoted cut short)
+// and leaves `out` empty.
 std::string read_control_log(const std::filesystem::path& path, const live::ParamSet& params,
                              std::vector<LoggedEvent>& out);
+// The same for a log's text, named `name` in messages (no file needed).
+std::string parse_control_log(std::string_view text, std::string_view name, const live::ParamSet& params,
+                              std::vector<LoggedEvent>& out);
 
 // Steps through a read log as render's clock advances.
 class ControlReplay {

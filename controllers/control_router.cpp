@@ -5,6 +5,8 @@
 #include <cstdarg>
 #include <cstdio>
 
+#include "controllers/text_file.hpp"
+
 namespace cubism::controllers {
 
 namespace {
@@ -37,7 +39,7 @@ std::string ControlRouter::set_bindings(const Bindings& bindings) {
   for (const Binding& b : bindings.list) {
     if (!b.param.empty() && !params_.find(b.param)) {
       errors += (errors.empty() ? "" : "; ") + std::string("binding at line ") + std::to_string(b.line) +
-                ": unknown parameter " + b.param;
+                ": unknown parameter " + excerpt(b.param);
       continue;
     }
     kept.list.push_back(b);

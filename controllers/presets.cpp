@@ -48,7 +48,7 @@ std::string parse_preset(std::string_view text, std::string_view source, const l
   try {
     root = toml::parse(text, source);
   } catch (const toml::parse_error& e) {
-    return at(source, e.source(), std::string(e.description()));
+    return at(source, e.source(), library_message(e.description()));
   }
   Preset parsed;
   parsed.name = std::filesystem::path(std::string(source)).stem().string();
@@ -60,10 +60,10 @@ std::string parse_preset(std::string_view text, std::string_view source, const l
       parsed.style = s->get();
     } else if (k == "fade") {
       const std::optional<double> fade = node.value<double>();
-      if (!fade || *fade < 0.0 || *fade > 600.0) return at(source, node.source(), "`fade` must be seconds, 0..600");
+      if (!fade || !(*fade >= 0.0 && *fade <= 600.0)) return at(source, node.source(), "`fade` must be seconds, 0..600");
       parsed.fade_seconds = *fade;
     } else if (k != "params") {
-      return at(source, key.source(), "unknown key `" + std::string(k) + "` (style, fade, [params])");
+      return at(source, key.source(), "unknown key `" + excerpt(k) + "` (style, fade, [params])");
     }
   }
   if (parsed.style.empty()) return at(source, root.source(), "a preset needs `style = \"...\"`");
@@ -74,9 +74,14 @@ std::string parse_preset(std::string_view text, std::string_view source, const l
     const std::string name(key.str());
     // The style's own, or the shared mix and post controls (a look may set the crossfader or the saturation).
     if (name.rfind(prefix, 0) != 0 && name.rfind("mix.", 0) != 0 && name.rfind("post.", 0) != 0)
-      return at(source, key.source(), "`" + name + "` is not a parameter of style " + parsed.style + " (nor mix.*, post.*)");
+      return at(source, key.source(),
+                "`" + excerpt(name) + "` is not a parameter of style " + excerpt(parsed.style) + " (nor mix.*, post.*)");
+    if (!params.find(name)) return at(source, key.source(), "unknown parameter `" + excerpt(name) + "`");
     std::string value;
     if (!value_text(node, value)) return at(source, node.source(), name + ": expected a number, true/false or a name");
+    // No value's text (a number, a choice's name) is this long: said here, quoted short.
+    if (value.size() > kQuotedValueLimit)
+      return at(source, node.source(), name + ": \"" + excerpt(value) + "\" is not one of its values");
     live::ParamId id = -1;
     double v = 0.0;
     if (std::string error = params.parse_value(name, value, id, v); !error.empty())
@@ -146,9 +151,12 @@ std::string PresetLibrary::reload(const live::ParamSet& params) {
   std::error_code ec;
   if (!std::filesystem::is_directory(folder_, ec)) return "";
   bool changed = false;
-  for (const auto& item : std::filesystem::directory_iterator(folder_, ec)) {
-    if (item.path().extension() != ".toml" || !item.is_regular_file(ec)) continue;
-    const auto stamp = std::filesystem::last_write_time(item.path(), ec);
+  // Stepped with an error code: a folder that vanishes midway ends the look, never throws.
+  for (std::filesystem::directory_iterator it(folder_, ec), end; !ec && it != end; it.increment(ec)) {
+    const std::filesystem::directory_entry& item = *it;
+    std::error_code item_ec;  // one file's trouble is that file's, not the folder's
+    if (item.path().extension() != ".toml" || !item.is_regular_file(item_ec)) continue;
+    const auto stamp = std::filesystem::last_write_time(item.path(), item_ec);
     auto known = std::find_if(presets_.begin(), presets_.end(), [&](const Entry& e) { return e.file == item.path(); });
     if (known != presets_.end() && known->stamp == stamp) continue;
     auto skipped = std::find_if(skipped_.begin(), skipped_.end(), [&](const Skipped& s) { return s.file == item.path(); });
@@ -191,6 +199,12 @@ void PresetLibrary::sort_and_name() {
   std::sort(presets_.begin(), presets_.end(), [](const Entry& a, const Entry& b) { return a.preset.name < b.preset.name; });
   names_.clear();
   for (const Entry& e : presets_) names_.push_back(e.preset.name);
+}
+
+std::string PresetLibrary::problem(std::string_view name) const {
+  for (const Skipped& s : skipped_)
+    if (!s.error.empty() && s.file.stem().string() == name) return s.error;
+  return "";
 }
 
 const Preset* PresetLibrary::find(std::string_view name) const {

@@ -62,6 +62,10 @@ class PresetLibrary {
 
   const std::vector<std::string>& names() const { return names_; }
   const Preset* find(std::string_view name) const;
+  // Why the file of preset `name` holds no preset (its one-line error), or ""
+  // when there is no such file or it is good: what a recall that finds
+  // nothing says instead of "no preset".
+  std::string problem(std::string_view name) const;
   // The n-th preset by name (keys 1..9), or nullptr.
   const Preset* at(std::size_t index) const { return index < presets_.size() ? &presets_[index].preset : nullptr; }
   // Captures the style's current values as `name` and writes folder/name.toml atomically.

@@ -8,7 +8,7 @@ namespace cubism::controllers {
 
 std::string read_text_file(const std::filesystem::path& path, std::string& out) {
   std::ifstream file(path, std::ios::binary);
-  if (!file) return path.string() + ": cannot be read";
+  if (!file) return excerpt(path.string(), kQuotedPathLimit) + ": cannot be read";
   std::stringstream buffer;
   buffer << file.rdbuf();
   out = buffer.str();
@@ -32,6 +32,36 @@ std::string write_text_file_atomically(const std::filesystem::path& path, std::s
 
 std::string error_at(std::string_view name, long line, long column, std::string_view what) {
   return std::string(name) + ":" + std::to_string(line) + ":" + std::to_string(column) + ": " + std::string(what);
+}
+
+std::string excerpt(std::string_view text, std::size_t limit) {
+  const bool cut = text.size() > limit;
+  std::size_t end = cut ? limit : text.size();
+  // Back off continuation bytes (10xxxxxx) so a multi-byte character is kept whole or left out.
+  if (cut)
+    while (end > 0 && (static_cast<unsigned char>(text[end]) & 0xc0) == 0x80) --end;
+  std::string out(text.substr(0, end));
+  for (char& c : out)
+    if (static_cast<unsigned char>(c) < 0x20 || c == 0x7f) c = '?';
+  if (cut) out += "...";
+  return out;
+}
+
+std::string library_message(std::string_view what, std::size_t limit) {
+  if (!what.empty() && what.front() == '[') {
+    const std::size_t close = what.find("] ");
+    if (close != std::string_view::npos) what.remove_prefix(close + 2);
+  }
+  return excerpt(what, limit);
+}
+
+std::string check_exists(const std::filesystem::path& path) {
+  std::error_code ec;
+  const std::filesystem::file_status status = std::filesystem::status(path, ec);
+  if (std::filesystem::exists(status)) return "";
+  const std::string shown = excerpt(path.string(), kQuotedPathLimit);
+  if (!ec || ec == std::errc::no_such_file_or_directory || ec == std::errc::not_a_directory) return "no file " + shown;
+  return shown + ": " + ec.message();
 }
 
 }  // namespace cubism::controllers

@@ -1,11 +1,17 @@
 #pragma once
 // Whole-file reads and atomic writes for the controllers' text files
-// (bindings, presets), and the "FILE:LINE:COLUMN: what" form of their errors.
+// (bindings, presets), the "FILE:LINE:COLUMN: what" form of their errors,
+// and what those errors may quote of the input.
+#include <cstddef>
 #include <filesystem>
 #include <string>
 #include <string_view>
 
 namespace cubism::controllers {
+
+// How much of a value read from a file a message quotes, and of a path.
+inline constexpr std::size_t kQuotedValueLimit = 80;
+inline constexpr std::size_t kQuotedPathLimit = 240;
 
 // "" and the file's bytes in `out`, or "PATH: cannot be read".
 std::string read_text_file(const std::filesystem::path& path, std::string& out);
@@ -14,5 +20,18 @@ std::string read_text_file(const std::filesystem::path& path, std::string& out);
 std::string write_text_file_atomically(const std::filesystem::path& path, std::string_view text);
 // "NAME:LINE:COLUMN: what".
 std::string error_at(std::string_view name, long line, long column, std::string_view what);
+
+// `text` as one line of a message may quote it: control characters become
+// '?', and past `limit` bytes it is cut (never inside a UTF-8 sequence) and
+// ends in "...". Bytes that are not UTF-8 are kept: a message names what it got.
+std::string excerpt(std::string_view text, std::size_t limit = kQuotedValueLimit);
+// A library's exception text without its "[json.exception.type_error.302] "
+// style prefix, and cut as excerpt() cuts (a parser may quote the input).
+std::string library_message(std::string_view what, std::size_t limit = 2 * kQuotedValueLimit);
+
+// "" when `path` names something that exists; otherwise "no file PATH", or
+// "PATH: why" when it cannot even be looked at (a name too long, no
+// permission). Never throws.
+std::string check_exists(const std::filesystem::path& path);
 
 }  // namespace cubism::controllers
