@@ -315,8 +315,10 @@ bool gamepad_field(std::string_view name, HidField& out) {
     }
   }
   if (name.substr(0, 7) == "button_") {
-    const int n = std::atoi(std::string(name.substr(7)).c_str());
-    if (n < 1 || n > 16) return false;
+    const std::string_view digits = name.substr(7);
+    int n = 0;
+    const auto [end, error] = std::from_chars(digits.data(), digits.data() + digits.size(), n);
+    if (error != std::errc() || end != digits.data() + digits.size() || n < 1 || n > 16) return false;
     out = HidField{4 + (n - 1) / 8, (n - 1) % 8, 1, false, 0.0, 1.0, false};
     return true;
   }

@@ -277,7 +277,7 @@ std::string read_event(const Json& j, std::int64_t line, const live::ParamSet& p
     std::string_view name;
     if (!text("name", name)) return "missing \"name\" (a string)";
     const auto id = params.find(name);
-    if (!id) return "unknown parameter \"" + excerpt(name) + "\"";
+    if (!id) return "unknown parameter " + excerpt(name);
     e.param = *id;
     const live::ParamSpec& spec = params.spec(*id);
     const Json* v = member("value");

@@ -235,8 +235,12 @@ void ControlRouter::drive(std::size_t index, double position, bool continuous, s
 }
 
 void ControlRouter::handle_midi(const DeviceEvent& event, std::int64_t cause, std::int64_t now_ns) {
-  const auto message = decoder_for(event.device.view()).decode({event.bytes.data(), event.byte_count});
-  if (!message) return;  // aftertouch, sysex, active sensing: not ours, not bad
+  const std::span<const std::uint8_t> bytes{event.bytes.data(), event.byte_count};
+  const auto message = decoder_for(event.device.view()).decode(bytes);
+  if (!message) {  // malformed: bad; aftertouch, sysex, active sensing: not ours, not bad
+    if (const std::string_view problem = midi_problem(bytes); !problem.empty()) bad(problem.data(), event.device.view());
+    return;
+  }
   const MidiMessage& m = *message;
   switch (m.type) {
     case MidiType::clock: tempo_.midi_clock(now_ns); return;

@@ -2,8 +2,45 @@
 
 namespace cubism::controllers {
 
+namespace {
+
+// The bytes a message of this status has, status included; 0 for a system
+// exclusive (any length).
+std::size_t message_length(std::uint8_t status) {
+  if (status < 0xF0) {
+    switch (status & 0xF0) {
+      case 0xC0:  // program change
+      case 0xD0:  // channel pressure
+        return 2;
+      default: return 3;
+    }
+  }
+  switch (status) {
+    case 0xF0: return 0;
+    case 0xF1:  // time code quarter frame
+    case 0xF3:  // song select
+      return 2;
+    case 0xF2: return 3;  // song position
+    default: return 1;    // tune request, end of exclusive, real time
+  }
+}
+
+}  // namespace
+
+std::string_view midi_problem(std::span<const std::uint8_t> bytes) {
+  if (bytes.empty()) return "an empty MIDI message";
+  if (bytes[0] < 0x80) return "a MIDI message without a status byte";
+  const std::size_t length = message_length(bytes[0]);
+  if (length == 0) return "";
+  if (bytes.size() < length) return "a MIDI message cut short";
+  if (bytes.size() > length) return "a MIDI message with bytes beyond its end";
+  for (std::size_t i = 1; i < length; ++i)
+    if (bytes[i] >= 0x80) return "a MIDI data byte with its top bit set";
+  return "";
+}
+
 std::optional<MidiMessage> MidiDecoder::decode(std::span<const std::uint8_t> bytes) {
-  if (bytes.empty()) return std::nullopt;
+  if (!midi_problem(bytes).empty()) return std::nullopt;
   const std::uint8_t status = bytes[0];
   MidiMessage m;
   switch (status) {

@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <optional>
 #include <span>
+#include <string_view>
 
 namespace cubism::controllers {
 
@@ -33,10 +34,16 @@ struct MidiMessage {
   double pair_value = 0.0;
 };
 
+// "" for a well-formed MIDI message (whether Cubism uses it or not), else
+// what is wrong with it: no status byte, too short or too long for its
+// status, a data byte of 0x80 or more.
+std::string_view midi_problem(std::span<const std::uint8_t> bytes);
+
 class MidiDecoder {
  public:
   // One message from one complete MIDI message (1 to 3 bytes); nullopt for
-  // messages Cubism does not use (aftertouch, sysex, active sensing ...).
+  // messages Cubism does not use (aftertouch, sysex, active sensing ...) and
+  // for malformed ones (midi_problem says what is wrong).
   std::optional<MidiMessage> decode(std::span<const std::uint8_t> bytes);
 
  private:

@@ -10,8 +10,12 @@
 #include <unistd.h>
 
 #include <array>
+#include <cmath>
 
 #include <lo/lo.h>
+
+#include "controllers/text_file.hpp"
+#include "live/log.hpp"
 
 namespace cubism::controllers {
 
@@ -20,6 +24,15 @@ namespace {
 std::int64_t steady_ns() {
   return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now().time_since_epoch())
       .count();
+}
+
+constexpr std::int64_t kLargestExactInteger = std::int64_t{1} << 53;
+
+template <typename T>
+T read_unaligned(const void* at) {
+  T value;
+  std::memcpy(&value, at, sizeof value);
+  return value;
 }
 
 std::uint32_t read_be32(const std::uint8_t* p) {
@@ -74,7 +87,18 @@ void OscServer::run() {
   }
 }
 
-void OscServer::dispatch(std::uint8_t* data, std::size_t size, const char* sender, int depth) {
+void OscServer::receive(std::span<const std::uint8_t> datagram, const char* sender) {
+  dispatch(datagram.data(), datagram.size(), sender, 0);
+}
+
+void OscServer::bad_value(const char* address, int argument, const char* what) {
+  // Said once, counted always: a flood of bad values must not flood the log.
+  if (bad_values_.fetch_add(1, std::memory_order_relaxed) == 0)
+    live::log_warning("OSC: " + excerpt(address) + ": argument " + std::to_string(argument + 1) + " is " + what +
+                      " (refused; such arguments are counted, not said again)");
+}
+
+void OscServer::dispatch(const std::uint8_t* data, std::size_t size, const char* sender, int depth) {
   // A bundle: "#bundle\0", an 8-byte time tag, then elements of (int32 size, content).
   if (size >= 16 && std::memcmp(data, "#bundle", 8) == 0) {
     if (depth > 8) {
@@ -95,7 +119,9 @@ void OscServer::dispatch(std::uint8_t* data, std::size_t size, const char* sende
     return;
   }
   int result = 0;
-  lo_message message = lo_message_deserialise(data, size, &result);
+  // liblo takes the bytes as void* but only reads them (the message is a copy).
+  void* bytes = const_cast<std::uint8_t*>(data);
+  lo_message message = lo_message_deserialise(bytes, size, &result);
   if (!message) {
     malformed_.fetch_add(1, std::memory_order_relaxed);
     return;
@@ -105,7 +131,7 @@ void OscServer::dispatch(std::uint8_t* data, std::size_t size, const char* sende
   event.kind = DeviceKind::osc;
   event.arrival_ns = steady_ns();
   event.device.assign(sender);
-  const char* path = lo_get_path(data, static_cast<ssize_t>(size));
+  const char* path = lo_get_path(bytes, static_cast<ssize_t>(size));
   if (!path || !event.address.assign(path)) event.truncated = true;
   const int count = lo_message_get_argc(message);
   const char* types = lo_message_get_types(message);
@@ -114,19 +140,36 @@ void OscServer::dispatch(std::uint8_t* data, std::size_t size, const char* sende
   for (int i = 0; i < count && i < static_cast<int>(DeviceEvent::kMaxArguments); ++i) {
     OscArgument& a = event.arguments[event.argument_count++];
     a.type = types[i];
+    // liblo's argument pointers point into the message at 4-byte steps: an
+    // 8-byte value may sit misaligned, so every value is copied out by bytes.
+    const void* value = argv[i];
     switch (types[i]) {
-      case LO_FLOAT: a.number = argv[i]->f; break;
-      case LO_DOUBLE: a.number = argv[i]->d; break;
-      case LO_INT32: a.number = argv[i]->i; break;
-      case LO_INT64: a.number = static_cast<double>(argv[i]->h); break;
+      case LO_FLOAT: a.number = read_unaligned<float>(value); break;
+      case LO_DOUBLE: a.number = read_unaligned<double>(value); break;
+      case LO_INT32: a.number = read_unaligned<std::int32_t>(value); break;
+      case LO_INT64: {
+        const std::int64_t h = read_unaligned<std::int64_t>(value);
+        // Beyond 2^53 a double no longer holds every integer: no parameter goes there.
+        if (h > kLargestExactInteger || h < -kLargestExactInteger) {
+          bad_value(path ? path : "?", i, "an integer beyond 2^53");
+          a.type = '?';
+        }
+        a.number = a.type == '?' ? 0.0 : static_cast<double>(h);
+        break;
+      }
       case LO_TRUE: a.number = 1; break;
       case LO_FALSE: a.number = 0; break;
       case LO_STRING:
       case LO_SYMBOL:
         a.type = 's';
-        if (!a.text.assign(&argv[i]->s)) event.truncated = true;
+        if (!a.text.assign(static_cast<const char*>(value))) event.truncated = true;
         break;
       default: a.type = '?'; a.number = 0; break;  // blobs, MIDI, ...: the router rejects them by type
+    }
+    if ((a.type == LO_FLOAT || a.type == LO_DOUBLE) && !std::isfinite(a.number)) {
+      bad_value(path ? path : "?", i, std::isnan(a.number) ? "NaN" : "infinite");
+      a.type = '?';  // the router refuses it as it refuses a blob; the log writes null
+      a.number = 0;
     }
   }
   lo_message_free(message);

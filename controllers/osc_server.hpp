@@ -3,9 +3,12 @@
 // otherwise) and a thread that decodes each datagram with liblo and pushes
 // its messages into the ControlInbox. Bundles are unpacked (their time tags
 // are ignored: a message applies when it arrives). Malformed datagrams are
-// counted, never fatal.
+// counted, never fatal. An argument that is no usable number (NaN, infinite,
+// an integer beyond 2^53) is handed on as type '?', which the router refuses
+// as it refuses a blob; the first such is logged, every one counted.
 #include <atomic>
 #include <cstdint>
+#include <span>
 #include <string>
 #include <thread>
 
@@ -28,10 +31,17 @@ class OscServer {
 
   std::uint64_t received() const { return received_.load(std::memory_order_relaxed); }
   std::uint64_t malformed() const { return malformed_.load(std::memory_order_relaxed); }
+  std::uint64_t bad_values() const { return bad_values_.load(std::memory_order_relaxed); }
+
+  // What the thread does with each datagram it receives: decodes it (a
+  // message or a bundle) and pushes its messages into the inbox. Callable
+  // without a socket (tests, fuzzing); one caller at a time.
+  void receive(std::span<const std::uint8_t> datagram, const char* sender);
 
  private:
   void run();
-  void dispatch(std::uint8_t* data, std::size_t size, const char* sender, int depth);
+  void dispatch(const std::uint8_t* data, std::size_t size, const char* sender, int depth);
+  void bad_value(const char* address, int argument, const char* what);
 
   ControlInbox& inbox_;
   int socket_ = -1;
@@ -40,6 +50,7 @@ class OscServer {
   std::thread thread_;
   std::atomic<std::uint64_t> received_ = 0;
   std::atomic<std::uint64_t> malformed_ = 0;
+  std::atomic<std::uint64_t> bad_values_ = 0;
 };
 
 }  // namespace cubism::controllers

@@ -8,6 +8,8 @@
 #include <fstream>
 #include <thread>
 
+#include <nlohmann/json.hpp>
+
 #include <arpa/inet.h>
 #include <lo/lo.h>
 #include <netinet/in.h>
@@ -101,6 +103,27 @@ TEST(MidiDecoder, DecodesEveryMessageKind) {
   EXPECT_EQ(d.decode(std::vector<std::uint8_t>{0xFC})->type, MidiType::stop);
   EXPECT_FALSE(d.decode(std::vector<std::uint8_t>{0xA0, 1, 2}));  // aftertouch: not ours
   EXPECT_FALSE(d.decode(std::vector<std::uint8_t>{0xB0, 20}));    // truncated
+}
+
+// Short, long and odd messages are refused, and counted as bad by the router.
+TEST(MidiDecoder, MalformedMessagesAreRefusedAndCounted) {
+  MidiDecoder d;
+  using Bytes = std::vector<std::uint8_t>;
+  for (const Bytes& bytes : {Bytes{}, Bytes{20, 127}, Bytes{0x90, 0x80, 0x7F}, Bytes{0x90, 36, 0xFF},
+                             Bytes{0xB0, 1, 2, 3}, Bytes{0xC0}, Bytes{0xC0, 5, 6}, Bytes{0xE0, 0x00},
+                             Bytes{0xF8, 1}}) {
+    EXPECT_FALSE(d.decode(bytes)) << bytes.size() << " bytes";
+    EXPECT_NE(midi_problem(bytes), "") << bytes.size() << " bytes";
+  }
+  EXPECT_EQ(midi_problem(Bytes{0xA0, 1, 2}), "") << "aftertouch: well formed, only not ours";
+  EXPECT_EQ(midi_problem(Bytes{0xF0, 1, 2, 3, 4, 0xF7}), "") << "system exclusive: any length";
+
+  MosaicParams m;
+  ControlRouter router(m.params);
+  router.handle(midi({0x90, 0x80, 0x7F}), -1, 0);
+  router.handle(midi({0xB0, 20}), -1, 0);
+  router.handle(midi({0xA0, 1, 2}), -1, 0);
+  EXPECT_EQ(router.counters().bad, 2u);
 }
 
 TEST(MidiDecoder, PairsFourteenBitControllers) {
@@ -250,6 +273,43 @@ TEST(Bindings, UnknownParameterIsNamedAndTheRestStayInForce) {
 }
 
 // ---- the router
+
+// NaN passes `x < lo || x > hi`; every range check refuses it, and infinity.
+TEST(Bindings, NanAndInfinityAreRefusedWhereverANumberGoes) {
+  const char* head_midi = "[[binding]]\nmidi = \"cc\"\nnumber = 1\nparam = \"mosaic.zoom\"\n";
+  const char* head_hid = "[[binding]]\nhid = \"054c:05c4\"\nparam = \"mosaic.zoom\"\n";
+  struct Case {
+    std::string text;
+    const char* says;
+  };
+  const Case cases[] = {
+      {std::string(head_midi) + "range = [nan, 1.0]\n", "range:"},
+      {std::string(head_midi) + "range = [0.0, nan]\n", "range:"},
+      {std::string(head_midi) + "range = [0.0, inf]\n", "range:"},
+      {std::string(head_hid) + "field = \"left_x\"\ndead_zone = nan\n", "dead_zone:"},
+      {std::string(head_hid) + "field = \"left_x\"\ndead_zone = -inf\n", "dead_zone:"},
+      {std::string(head_hid) + "offset = 1\nmin = nan\nmax = 10\n", "min:"},
+      {std::string(head_hid) + "offset = 1\nmin = 0\nmax = nan\n", "max:"},
+      {std::string(head_hid) + "offset = 1\nmin = 0\nmax = inf\n", "max:"},
+      {std::string(head_hid) + "offset = 1\nmin = -1e308\nmax = 1e308\n", "max:"},
+      {std::string(head_hid) + "field = \"button_1x\"\n", "field:"},
+      {std::string(head_midi) + std::string(100000, 'k') + " = 1\n", "unknown key `kkkk"},
+  };
+  for (const Case& c : cases) {
+    Bindings out;
+    const std::string error = parse_bindings(c.text, "b.toml", out);
+    EXPECT_NE(error.find(c.says), std::string::npos) << "got: " << error.substr(0, 300) << "\nfor:\n" << c.text.substr(0, 200);
+    EXPECT_LT(error.size(), 200u) << error.substr(0, 300);
+  }
+  // A field no file can make reads nothing, rather than shifting by a negative or 64-bit count.
+  const std::uint8_t report[8] = {1, 2, 3, 4, 5, 6, 7, 8};
+  double position = -1.0;
+  for (const HidField& field : {HidField{0, 0, 0}, HidField{0, 0, 64}, HidField{0, 9, 8}, HidField{-1, 0, 8},
+                                HidField{0, 0, 8, false, 0.0, std::nan("")}, HidField{0, 0, 8, false, 5.0, 5.0}})
+    EXPECT_FALSE(read_hid_field(field, 0.0, report, sizeof report, position)) << field.offset << " " << field.width;
+  EXPECT_FALSE(read_hid_field(HidField{}, std::nan(""), report, sizeof report, position));
+  EXPECT_EQ(position, -1.0);
+}
 
 TEST(Router, CcDrivesItsParameterThroughRangeInvertAndCurve) {
   MosaicParams m;
@@ -551,6 +611,107 @@ TEST(Replay, MalformedLogsStopWithTheirLineNumber) {
   }
 }
 
+// Whatever the JSON library throws (a number that overflows a double, a key
+// of the wrong type) is one line naming the file and line, without the
+// library's "[json.exception...]" prefix; a value quoted is cut short.
+TEST(Replay, EveryLibraryExceptionIsOneLineNamingTheLine) {
+  test::TempFolder dir("replay-throws");
+  MosaicParams m;
+  const std::string huge(100000, 'x');
+  struct Case {
+    std::string text;
+    const char* expected;
+  };
+  const Case cases[] = {
+      {"{\"t\": 1e999, \"source\": \"frame\"}\n", ":1: number overflow"},
+      {"{\"t\": 1, \"source\": \"frame\"}\n{\"t\": 2, \"source\": \"param\", \"name\": \"mosaic.zoom\", \"value\": -1e999}\n",
+       ":2: number overflow"},
+      {"{\"t\": 1, \"source\": \"action\", \"action\": 5}\n", ":1: \"action\" must be one of"},
+      {"{\"t\": 1, \"source\": \"action\", \"action\": \"freeze\", \"value\": \"on\"}\n", ":1: \"value\" must be a number"},
+      {"{\"t\": 1, \"source\": \"midi\", \"port\": 5, \"bytes\": [176, 1, 1]}\n", ":1: \"port\" must be a string"},
+      {"{\"t\": 1, \"source\": \"midi\", \"bytes\": [4294967472, 20, 1]}\n", ":1: \"bytes\" must hold integers 0 .. 255"},
+      {"{\"t\": 1, \"source\": \"osc\", \"address\": \"/x\"}\n"
+       "{\"t\": 1, \"source\": \"action\", \"action\": \"tap\", \"cause\": 18446744073709551615}\n",
+       ":2: \"cause\" must name an earlier line"},
+      {"{\"t\": 1, \"source\": \"" + huge + "\"}\n", ":1: unknown source \"xxxxxxxx"},
+      {"{\"t\": 1, \"source\": \"param\", \"name\": \"" + huge + "\", \"value\": 1}\n", ":1: unknown parameter xxxx"},
+  };
+  int n = 0;
+  for (const Case& c : cases) {
+    const auto path = dir.path() / ("throws" + std::to_string(n++) + ".jsonl");
+    std::ofstream(path) << c.text;
+    std::vector<LoggedEvent> events;
+    std::string error;
+    EXPECT_NO_THROW(error = read_control_log(path, m.params, events)) << c.text.substr(0, 120);
+    EXPECT_NE(error.find(path.string() + c.expected), std::string::npos) << error.substr(0, 300);
+    EXPECT_EQ(error.find("json.exception"), std::string::npos) << error;
+    EXPECT_EQ(error.find('\n'), std::string::npos) << error;
+    EXPECT_LT(error.size(), path.string().size() + 200) << "the value cut short: " << error.substr(0, 300);
+    EXPECT_TRUE(events.empty());
+  }
+}
+
+// What `live --record-controls` writes, `render --controls` reads: a value or
+// time that is not finite is never written (dropped, counted), bytes that are
+// not UTF-8 become U+FFFD, an argument live refused is null.
+TEST(ControlLog, WhatTheWriterWritesTheReaderReads) {
+  test::TempFolder dir("log-round-trip");
+  MosaicParams m;
+  const auto path = dir.path() / "controls.jsonl";
+  ControlLogWriter writer;
+  ASSERT_EQ(writer.open(path), "");
+  const live::ParamSpec& zoom = m.params.spec(m.id("mosaic.zoom"));
+  DeviceEvent nan_osc = osc("/cubism/mosaic/zoom", std::nan(""));
+  DeviceEvent odd_osc = osc("/cubism/\xff\xfe/zoom\x01", 0.5);
+  odd_osc.arguments[1].type = 's';
+  odd_osc.arguments[1].text.assign("caf\xc3\xa9 \xe2\x82");  // a character cut in the middle
+  odd_osc.arguments[2].type = '?';                          // a blob
+  odd_osc.argument_count = 3;
+  DeviceEvent odd_midi = midi({0xB0, 20, 127}, "port \xc0\xaf overlong");
+  odd_midi.truncated = true;
+  DeviceEvent inf_osc = osc("/cubism/mosaic/zoom/raw", INFINITY);
+  EXPECT_EQ(writer.device(1.0, nan_osc), 1);
+  EXPECT_EQ(writer.param(1.0, zoom, std::nan(""), 1), -1) << "dropped";
+  EXPECT_EQ(writer.param(1.0, zoom, 1.5, 1), 2);
+  EXPECT_EQ(writer.device(2.0, odd_osc), 3);
+  EXPECT_EQ(writer.device(2.0, odd_midi), 4);
+  EXPECT_EQ(writer.device(2.5, inf_osc), 5);
+  EXPECT_EQ(writer.frame(INFINITY), -1) << "dropped";
+  EXPECT_EQ(writer.frame(std::nan("")), -1) << "dropped";
+  EXPECT_EQ(writer.frame(3.0), 6);
+  EXPECT_EQ(writer.dropped(), 3u);
+  writer.close();
+
+  std::ifstream file(path);
+  std::string line;
+  int lines = 0;
+  while (std::getline(file, line)) {
+    ++lines;
+    EXPECT_TRUE(nlohmann::json::accept(line)) << "valid JSON: " << line;
+    EXPECT_EQ(line.find("nan"), std::string::npos) << line;
+    EXPECT_EQ(line.find("inf"), std::string::npos) << line;
+  }
+  EXPECT_EQ(lines, 6);
+
+  std::vector<LoggedEvent> events;
+  ASSERT_EQ(read_control_log(path, m.params, events), "");
+  ASSERT_EQ(events.size(), 6u);
+  EXPECT_EQ(events[0].device.arguments[0].type, '?') << "a NaN is refused in the replay as it was live";
+  EXPECT_EQ(events[1].value, 1.5);
+  EXPECT_EQ(events[2].device.address, "/cubism/\xef\xbf\xbd\xef\xbf\xbd/zoom\x01");
+  EXPECT_EQ(events[2].device.arguments[1].text, "caf\xc3\xa9 \xef\xbf\xbd\xef\xbf\xbd");
+  EXPECT_EQ(events[2].device.arguments[2].type, '?');
+  EXPECT_EQ(events[3].device.device, "port \xef\xbf\xbd\xef\xbf\xbd overlong");
+  EXPECT_TRUE(events[3].device.truncated);
+  EXPECT_EQ(events[4].device.arguments[0].type, '?');
+
+  // Replayed, the refused events count as bad, as they did live.
+  ControlRouter router(m.params);
+  for (const LoggedEvent& e : events)
+    if (e.kind == LoggedKind::device) router.handle(e.device, e.line, 0);
+  EXPECT_EQ(router.counters().bad, 4u);
+}
+
 // A live session with recorded controls, replayed by render at the times it
 // presented, shows the same frames.
 TEST(Replay, LiveSessionWithControlsReplaysFrameForFrame) {
@@ -716,6 +877,54 @@ TEST(OscServer, ReceivesOverLoopbackAndCountsMalformedDatagrams) {
   EXPECT_NEAR(m.params.value(m.id("mosaic.zoom")), m.params.from_unit(m.id("mosaic.zoom"), 0.5), 1e-6);
   EXPECT_EQ(actions.size(), 3u);  // style, tap, freeze
   EXPECT_EQ(router.counters().bad, 1u) << "layer b does not exist yet";
+}
+
+// liblo's argument pointers step by 4 bytes, so a double or int64 after a
+// string sits misaligned: values are copied out by bytes. A NaN, an infinity
+// or an integer beyond 2^53 becomes a refused argument, counted.
+TEST(OscServer, ValuesAreReadWhereverTheySitAndUnusableOnesAreRefused) {
+  ControlInbox inbox;
+  OscServer server(inbox);
+  auto send = [&](lo_message message, const char* address) {
+    std::vector<std::uint8_t> bytes(lo_message_length(message, address) + 1);  // +1: misalign the whole datagram too
+    std::size_t size = 0;
+    lo_message_serialise(message, address, bytes.data() + 1, &size);
+    lo_message_free(message);
+    server.receive({bytes.data() + 1, size}, "127.0.0.1");
+  };
+  lo_message good = lo_message_new();
+  lo_message_add_string(good, "ab");
+  lo_message_add_double(good, 0.25);
+  lo_message_add_int64(good, -(std::int64_t{1} << 40));
+  lo_message_add_float(good, 0.5f);
+  send(good, "/cubism/mosaic/zoom");
+  lo_message bad = lo_message_new();
+  lo_message_add_float(bad, std::nanf(""));
+  lo_message_add_double(bad, -INFINITY);
+  lo_message_add_int64(bad, std::int64_t{1} << 60);
+  lo_message_add_int32(bad, INT32_MIN);
+  send(bad, "/cubism/mosaic/zoom");
+
+  std::vector<DeviceEvent> events;
+  inbox.drain(events);
+  ASSERT_EQ(events.size(), 2u);
+  EXPECT_EQ(events[0].arguments[0].text, "ab");
+  EXPECT_EQ(events[0].arguments[1].number, 0.25);
+  EXPECT_EQ(events[0].arguments[2].number, -1099511627776.0);
+  EXPECT_EQ(events[0].arguments[3].number, 0.5);
+  for (int i = 0; i < 3; ++i) EXPECT_EQ(events[1].arguments[i].type, '?') << "argument " << i;
+  EXPECT_EQ(events[1].arguments[3].number, INT32_MIN);
+  EXPECT_EQ(server.bad_values(), 3u);
+
+  MosaicParams m;
+  ControlRouter router(m.params);
+  const double before = m.params.value(m.id("mosaic.zoom"));
+  router.handle(events[1], -1, 0);
+  std::vector<AppliedChange> applied;
+  std::vector<Action> actions;
+  router.apply(0, applied, actions);
+  EXPECT_EQ(router.counters().bad, 1u);
+  EXPECT_EQ(m.params.value(m.id("mosaic.zoom")), before);
 }
 
 TEST(OscServer, ABusyPortOrBadAddressIsOneLine) {
