@@ -232,6 +232,26 @@ TEST(HidSelector, MalformedTextIsOneLineAndLeavesTheSelector) {
             "expected vendor:product[:serial] in hex, like 054c:05c4, not 'gamepad'");
 }
 
+// A selector echoed in a message is cut short; a serial written back to a
+// bindings file is quoted as TOML, whatever it holds.
+TEST(HidSelector, LongTextIsQuotedShortAndAnySerialRoundTrips) {
+  HidSelector selector;
+  const std::string error = parse_hid_selector(std::string(1 << 20, 'z'), selector);
+  EXPECT_NE(error.find("zzzz..."), std::string::npos) << error.substr(0, 200);
+  EXPECT_LT(error.size(), 200u);
+  Bindings bindings;
+  ASSERT_EQ(parse_bindings("[[binding]]\nhid = \"054c:05c4:a\\\"b\\\\c\"\nfield = \"left_x\"\nparam = \"mosaic.zoom\"\n"
+                           "range = [0.1, 0.7]\n",
+                           "b.toml", bindings),
+            "");
+  Bindings again;
+  ASSERT_EQ(parse_bindings(format_bindings(bindings), "again.toml", again), "") << format_bindings(bindings);
+  ASSERT_EQ(again.list.size(), 1u);
+  EXPECT_EQ(again.list[0].hid_device, "054c:05c4:a\"b\\c");
+  EXPECT_EQ(again.list[0].range_low, 0.1);
+  EXPECT_EQ(again.list[0].range_high, 0.7);
+}
+
 TEST(HidSelector, BindingsKeepTheFormDeviceEventsUse) {
   // Upper-case hex used to parse and then never match a device.
   Rig rig("[[binding]]\nhid = \"054C:05C4\"\nfield = \"left_x\"\nparam = \"mosaic.rotation\"\npickup = false\n"

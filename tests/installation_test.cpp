@@ -197,6 +197,90 @@ INSTANTIATE_TEST_SUITE_P(
       return name;
     });
 
+// NaN passes `x < lo || x > hi`: every number of the file is checked so
+// that NaN and the infinities are outside its range (an installation at
+// fps = nan paced at -2147483648 fps).
+TEST(InstallConfig, NanAndInfinityAreOutsideEveryRange) {
+  struct Case {
+    std::string text;
+    const char* names;
+  };
+  const std::string scene = "[[scene]]\ninput = \"synth:ball\"\nduration = 5\n";
+  std::vector<Case> cases;
+  for (const char* bad : {"nan", "+inf", "-inf", "-nan"}) {
+    const std::string v = bad;
+    cases.push_back({"[output]\nfps = " + v + "\n" + scene, "output.fps: "});
+    cases.push_back({"[playlist]\ncrossfade = " + v + "\n" + scene, "playlist.crossfade: "});
+    for (const char* key : {"absent_seconds", "stuck_seconds", "black_seconds", "silent_seconds"})
+      cases.push_back({"[watch]\n" + std::string(key) + " = " + v + "\n" + scene, key});
+    cases.push_back({"[[scene]]\ninput = \"synth:ball\"\nduration = " + v + "\n", "scene 1.duration: "});
+    cases.push_back({scene + "camera_fps = " + v + "\n", "scene 1.camera_fps: "});
+  }
+  for (const Case& c : cases) {
+    InstallConfig config;
+    const std::string error = parse(c.text, config);
+    EXPECT_NE(error.find(c.names), std::string::npos) << error << "\nfor:\n" << c.text;
+    EXPECT_NE(error.find(" is outside "), std::string::npos) << error;
+  }
+  InstallConfig config;
+  const std::string huge = parse("[output]\nfps = 1e308\n" + scene, config);
+  EXPECT_NE(huge.find("output.fps: 1e+308 is outside 1 .. 240"), std::string::npos) << "a number, not 309 digits: " << huge;
+}
+
+// A config made in code is checked as a file is: run_installation refuses a NaN rate before the first frame.
+TEST(InstallConfig, AConfigMadeInCodeIsCheckedBeforeItRuns) {
+  InstallConfig config;
+  ASSERT_EQ(parse("[[scene]]\ninput = \"synth:ball\"\nduration = 5\n", config), "");
+  EXPECT_EQ(check_install_numbers(config), "");
+  config.fps = std::nan("");
+  EXPECT_EQ(check_install_numbers(config), "output.fps: nan is outside 1 .. 240");
+  InstallOptions options;
+  options.config = config;
+  options.paced = false;
+  options.frames = 3;
+  const InstallResult result = run_installation(options, nullptr);
+  EXPECT_EQ(result.exit_code, 2);
+  EXPECT_EQ(result.error, "output.fps: nan is outside 1 .. 240");
+  config.fps = 30.0;
+  config.scenes[0].duration = INFINITY;
+  EXPECT_EQ(check_install_numbers(config), "scene 1.duration: inf is outside 0.04 .. 604800");
+}
+
+// A path component over 255 bytes made std::filesystem::exists throw; now it is one line naming the key.
+TEST(InstallConfig, APathThatCannotBeLookedAtIsOneLine) {
+  const std::string long_name(300, 'a');
+  for (const std::string& key : {std::string("input = \"") + long_name + "/clip.mp4\"",
+                                 std::string("input = \"synth:ball\"\nshards = \"") + long_name + ".json\""}) {
+    InstallConfig config;
+    std::string error;
+    EXPECT_NO_THROW(error = parse("[[scene]]\n" + key + "\nduration = 5\n", config, "/tmp")) << key;
+    EXPECT_EQ(error.rfind("site.toml:", 0), 0u) << error;
+    EXPECT_NE(error.find("File name too long"), std::string::npos) << error;
+    EXPECT_NE(error.find("..."), std::string::npos) << "the path cut short: " << error;
+    EXPECT_LT(error.size(), 400u) << error;
+  }
+  // A value quoted in a message is cut short, however long it was.
+  InstallConfig config;
+  const std::string error =
+      parse("[[scene]]\ninput = \"synth:ball\"\nduration = 5\nstyle = \"" + std::string(1 << 20, 's') + "\"\n", config);
+  EXPECT_NE(error.find("scene 1.style: unknown style \"sss"), std::string::npos) << error.substr(0, 200);
+  EXPECT_LT(error.size(), 300u);
+}
+
+// A scene's preset whose file does not read says why, in the one line.
+TEST(InstallConfig, ABrokenPresetIsNamedWithItsOwnError) {
+  test::TempFolder folder("install-preset");
+  std::filesystem::create_directories(folder.path() / "presets");
+  std::ofstream(folder.path() / "presets" / "calm.toml") << "style = \"mosaic\"\nfade = nan\n[params]\n";
+  InstallConfig config;
+  const std::string error = parse(
+      "[playlist]\npresets = \"presets\"\n[[scene]]\ninput = \"synth:ball\"\npreset = \"calm\"\nduration = 5\n", config,
+      folder.path());
+  EXPECT_EQ(error.rfind("site.toml:5:", 0), 0u) << error;
+  EXPECT_NE(error.find("calm.toml:2:8: `fade` must be seconds"), std::string::npos) << error;
+  EXPECT_EQ(error.find('\n'), std::string::npos) << error;
+}
+
 std::tm at(int weekday, int hour, int minute) {  // weekday: 0 Sunday, as std::tm
   std::tm t{};
   t.tm_wday = weekday;

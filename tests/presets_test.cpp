@@ -3,6 +3,7 @@
 // catches the new style up from the cube before it is shown).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -119,6 +120,45 @@ TEST(PresetFile, EachMalformedFileSaysWhereAndWhat) {
     EXPECT_EQ(error.find('\n'), std::string::npos) << "one line: " << error;
     EXPECT_EQ(out.name, "untouched");
   }
+}
+
+// NaN passes `fade < 0 || fade > 600`; so did infinity's sign. Long values are quoted short.
+TEST(PresetFile, NanAndInfinityFadesAreRefusedAndLongValuesQuotedShort) {
+  MosaicParams m;
+  for (const char* fade : {"nan", "-nan", "inf", "-inf"}) {
+    Preset out;
+    const std::string text = std::string("style = \"mosaic\"\nfade = ") + fade + "\n[params]\n\"mosaic.zoom\" = 1.0\n";
+    EXPECT_NE(parse_preset(text, "bad.toml", m.params, out).find("bad.toml:2:8: `fade` must be seconds"),
+              std::string::npos)
+        << fade;
+  }
+  const std::string huge(1 << 20, 'x');
+  for (const std::string& text :
+       {"style = \"mosaic\"\n[params]\n\"mosaic." + huge + "\" = 1\n",
+        "style = \"mosaic\"\n[params]\n\"mosaic.texture\" = \"" + huge + "\"\n", "style = \"mosaic\"\n" + huge + " = 1\n"}) {
+    Preset out;
+    const std::string error = parse_preset(text, "bad.toml", m.params, out);
+    EXPECT_NE(error.find("xxxxxxxx..."), std::string::npos) << error.substr(0, 300);
+    EXPECT_LT(error.size(), 200u) << error.substr(0, 300);
+  }
+}
+
+// `render --preset calm` with a broken calm.toml says so in one line (it was
+// two: the file's error, then "no preset").
+TEST(PresetRecall, ABrokenPresetIsOneLine) {
+  test::TempFolder folder("broken-preset");
+  std::filesystem::create_directories(folder.path() / "presets");
+  write(folder.path() / "presets" / "calm.toml", "style = \"mosaic\"\nfade = \n[params]\n");
+  PresetLibrary library;
+  library.open(folder.path() / "presets", "mosaic", MosaicParams().params);
+  EXPECT_NE(library.problem("calm").find("calm.toml:2:"), std::string::npos) << library.problem("calm");
+  EXPECT_EQ(library.problem("wild"), "");
+  const test::CommandResult result =
+      test::run_cubism("render --input synth:ball --frames 2 --size 32x32 --presets " +
+                       (folder.path() / "presets").string() + " --preset calm --out " + (folder.path() / "out/").string());
+  EXPECT_EQ(result.status, 2) << result.output;
+  EXPECT_NE(result.output.find("calm.toml:2:"), std::string::npos) << result.output;
+  EXPECT_EQ(std::count(result.output.begin(), result.output.end(), '\n'), 1) << result.output;
 }
 
 TEST(PresetLibrary, ListsTheStylesPresetsAndKeepsTheLastGoodVersion) {
