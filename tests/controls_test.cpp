@@ -24,6 +24,7 @@
 #include "controllers/midi_message.hpp"
 #include "controllers/osc_server.hpp"
 #include "controllers/tempo.hpp"
+#include "controllers/text_file.hpp"
 #include "live/style.hpp"
 #include "render/render_target.hpp"
 #include "test_support.hpp"
@@ -78,6 +79,23 @@ void apply(ControlRouter& router) {
 }
 
 // ---- MIDI decoding
+
+// What a message quotes of a value: one line, at most 80 bytes and "...",
+// never half a UTF-8 character; a library's prefix left out.
+TEST(TextFile, AQuotedValueIsOneShortLine) {
+  EXPECT_EQ(excerpt("short"), "short");
+  EXPECT_EQ(excerpt("two\nlines\t"), "two?lines?");
+  EXPECT_EQ(excerpt(std::string(200, 'a')), std::string(80, 'a') + "...");
+  const std::string accents = std::string(79, 'a') + "\xc3\xa9" + "bbb";  // é straddles byte 80
+  EXPECT_EQ(excerpt(accents), std::string(79, 'a') + "...");
+  EXPECT_EQ(library_message("[json.exception.type_error.302] type must be string"), "type must be string");
+  EXPECT_EQ(library_message("no prefix here"), "no prefix here");
+  test::TempFolder dir("exists");
+  EXPECT_EQ(check_exists(dir.path()), "");
+  EXPECT_EQ(check_exists(dir.path() / "nothing"), "no file " + (dir.path() / "nothing").string());
+  const std::string too_long = check_exists(dir.path() / std::string(300, 'n'));
+  EXPECT_NE(too_long.find(": File name too long"), std::string::npos) << too_long;
+}
 
 TEST(MidiDecoder, DecodesEveryMessageKind) {
   MidiDecoder d;
