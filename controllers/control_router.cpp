@@ -5,6 +5,8 @@
 #include <cstdarg>
 #include <cstdio>
 
+#include "controllers/text_file.hpp"
+
 namespace cubism::controllers {
 
 namespace {
@@ -37,7 +39,7 @@ std::string ControlRouter::set_bindings(const Bindings& bindings) {
   for (const Binding& b : bindings.list) {
     if (!b.param.empty() && !params_.find(b.param)) {
       errors += (errors.empty() ? "" : "; ") + std::string("binding at line ") + std::to_string(b.line) +
-                ": unknown parameter " + b.param;
+                ": unknown parameter " + excerpt(b.param);
       continue;
     }
     kept.list.push_back(b);
@@ -233,8 +235,12 @@ void ControlRouter::drive(std::size_t index, double position, bool continuous, s
 }
 
 void ControlRouter::handle_midi(const DeviceEvent& event, std::int64_t cause, std::int64_t now_ns) {
-  const auto message = decoder_for(event.device.view()).decode({event.bytes.data(), event.byte_count});
-  if (!message) return;  // aftertouch, sysex, active sensing: not ours, not bad
+  const std::span<const std::uint8_t> bytes{event.bytes.data(), event.byte_count};
+  const auto message = decoder_for(event.device.view()).decode(bytes);
+  if (!message) {  // malformed: bad; aftertouch, sysex, active sensing: not ours, not bad
+    if (const std::string_view problem = midi_problem(bytes); !problem.empty()) bad(problem.data(), event.device.view());
+    return;
+  }
   const MidiMessage& m = *message;
   switch (m.type) {
     case MidiType::clock: tempo_.midi_clock(now_ns); return;

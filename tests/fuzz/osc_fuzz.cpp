@@ -18,7 +18,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   static std::vector<DeviceEvent> events;
   // A copy in a buffer of its own, as the socket thread's: liblo reads it in place.
   std::vector<std::uint8_t> datagram(data, data + size);
-  server.dispatch(datagram.data(), datagram.size(), "127.0.0.1", 0);
+  server.receive(datagram, "127.0.0.1");
   inbox.drain(events);
   for (const DeviceEvent& e : events) {
     cubism::fuzz::require(e.argument_count <= DeviceEvent::kMaxArguments, "an OSC event holds too many arguments");
