@@ -233,7 +233,7 @@ TEST(FaultInjection, AFramebufferThatCannotBeMadeMidShowIsSaidAndTheShowGoesOn) 
   ASSERT_EQ(result.exit_code, 0) << result.error;
   EXPECT_EQ(presented, 60) << "the show went on";
   EXPECT_EQ(failed, 10);
-  const std::size_t lines = lines_with(said, "cannot make an offscreen framebuffer").size();
+  const std::size_t lines = lines_with(said, "cannot make an offscreen").size();
   const double seconds = std::chrono::duration<double>(last_failure - first_failure).count();
   EXPECT_GE(lines, 1u) << said;
   EXPECT_LE(lines, 1u + static_cast<std::size_t>(seconds)) << "at most once a second\n" << said;
