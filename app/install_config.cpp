@@ -227,6 +227,7 @@ std::string read_scene(const Reader& r, const toml::table& table, std::size_t nu
 
 std::string parse_install_config(std::string_view text, std::string_view name, const std::filesystem::path& folder,
                                  InstallConfig& out) {
+  if (std::string error = controllers::check_toml_headers(text, name); !error.empty()) return error;
   toml::table root;
   try {
     root = toml::parse(text, name);

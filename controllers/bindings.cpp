@@ -230,6 +230,7 @@ bool Binding::matches(const MidiMessage& m, std::string_view port_name) const {
 }
 
 std::string parse_bindings(std::string_view text, std::string_view name, Bindings& out) {
+  if (std::string error = check_toml_headers(text, name); !error.empty()) return error;
   toml::table root;
   try {
     root = toml::parse(text, name);

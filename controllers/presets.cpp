@@ -44,6 +44,7 @@ bool valid_preset_name(std::string_view name) {
 }  // namespace
 
 std::string parse_preset(std::string_view text, std::string_view source, const live::ParamSet& params, Preset& out) {
+  if (std::string error = check_toml_headers(text, source); !error.empty()) return error;
   toml::table root;
   try {
     root = toml::parse(text, source);

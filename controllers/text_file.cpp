@@ -77,4 +77,34 @@ std::string check_exists(const std::filesystem::path& path) {
   return shown + ": " + ec.message();
 }
 
+std::string check_toml_headers(std::string_view text, std::string_view name) {
+  const auto is_key_start = [](char c) {
+    return (c >= 'A' && c <= 'Z') || (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '_' || c == '-' ||
+           c == '"' || c == '\'';
+  };
+  bool in_multiline_string = false;
+  long line = 0;
+  std::size_t start = 0;
+  while (start <= text.size()) {
+    const std::size_t end = std::min(text.find('\n', start), text.size());
+    const std::string_view row = text.substr(start, end - start);
+    ++line;
+    std::size_t at = row.find_first_not_of(" \t");
+    if (!in_multiline_string && at != std::string_view::npos && row[at] == '[') {
+      const std::size_t open = at;
+      std::size_t key = open + 1;
+      if (key < row.size() && row[key] == '[') ++key;  // an array of tables
+      key = row.find_first_not_of(" \t", key);
+      if (key == std::string_view::npos || !is_key_start(row[key]))
+        return error_at(name, line, static_cast<long>(open) + 1, "a table header must start with a key");
+    }
+    for (const std::string_view quotes : {std::string_view("\"\"\""), std::string_view("'''")})
+      for (std::size_t q = row.find(quotes); q != std::string_view::npos; q = row.find(quotes, q + 3))
+        in_multiline_string = !in_multiline_string;
+    if (end == text.size()) break;
+    start = end + 1;
+  }
+  return "";
+}
+
 }  // namespace cubism::controllers

@@ -29,6 +29,14 @@ std::string excerpt(std::string_view text, std::size_t limit = kQuotedValueLimit
 // style prefix, and cut as excerpt() cuts (a parser may quote the input).
 std::string library_message(std::string_view what, std::size_t limit = 2 * kQuotedValueLimit);
 
+// "" or one line naming the first table header of TOML `text` that does not
+// start with a key (`[[[a]]`, `[=`): toml++ 3.3 asserts on those instead of
+// reporting them (fixed upstream after 3.3), so each TOML format asks this
+// first. A line inside a multi-line string is not a header; a value's array
+// continued on a line of its own that opens with a second bracket
+// (`[ [1] ]`) is refused too, which no format of the project writes.
+std::string check_toml_headers(std::string_view text, std::string_view name);
+
 // "" when `path` names something that exists; otherwise "no file PATH", or
 // "PATH: why" when it cannot even be looked at (a name too long, no
 // permission). Never throws.

@@ -230,6 +230,9 @@ TEST(Bindings, MalformedFilesNameLineAndColumnAndKeepTheLastGood) {
       {"[[binding]]\nhid = \"gamepad\"\nfield = \"left_x\"\nparam = \"a.b\"\n", "test.toml:2:7: hid: expected vendor:product"},
       {"[[binding]]\nmidi = \"cc\"\nnumber = 1\nparam = \"a.b\"\nrange = [0, 2]\n", "test.toml:5:9: range:"},
       {"[widgets]\n", "test.toml:1:2: unknown table `widgets`"},
+      // Headers toml++ 3.3 asserts on instead of reporting (aborts in a build with assertions).
+      {"[[[binding]]\nmidi = \"cc\"\n", "test.toml:1:1: a table header must start with a key"},
+      {"[[binding]]\nmidi = \"cc\"\n  [=x]\n", "test.toml:3:3: a table header must start with a key"},
   };
   for (const Case& c : cases) {
     Bindings out = kept;
@@ -239,6 +242,15 @@ TEST(Bindings, MalformedFilesNameLineAndColumnAndKeepTheLastGood) {
     ASSERT_EQ(out.list.size(), 1u) << "the last good bindings stay";
     EXPECT_EQ(out.list[0].number, 7);
   }
+}
+
+TEST(TomlHeaders, OnlyHeadersThatStartWithAKeyPass) {
+  using controllers::check_toml_headers;
+  EXPECT_EQ(check_toml_headers("[[binding]]\n[ \"quoted\" ]\n  [[ a.b ]]\n['lit']\nx = [[1, 2], [3]]\n", "t"), "");
+  EXPECT_EQ(check_toml_headers("s = \"\"\"\n[[[inside a string]]]\n\"\"\"\n", "t"), "");
+  EXPECT_EQ(check_toml_headers("a = 1\n[[[a]]\n", "t"), "t:2:1: a table header must start with a key");
+  EXPECT_EQ(check_toml_headers("[", "t"), "t:1:1: a table header must start with a key");
+  EXPECT_EQ(check_toml_headers("[[=\n", "t"), "t:1:1: a table header must start with a key");
 }
 
 // Live, the watcher reads and parses the bindings file on its own thread;
