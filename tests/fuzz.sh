@@ -54,7 +54,8 @@ for t in $targets; do
   corpus="$build/fuzz-corpus/$t"
   mkdir -p "$corpus"
   # -timeout: one input taking over 10 s is a hang; -rss_limit_mb: over 2 GB is a leak or a bomb.
-  "$binary" -max_total_time="$seconds" -timeout=10 -rss_limit_mb=2048 -print_final_stats=1 \
+  # -seed: the same mutations each run (CI's short runs repeat); FUZZ_SEED=0 for a random hunt.
+  "$binary" -max_total_time="$seconds" -seed="${FUZZ_SEED:-1}" -timeout=10 -rss_limit_mb=2048 -print_final_stats=1 \
     -artifact_prefix="$build/fuzz-artifacts/$t-" "$corpus" "tests/fuzz/corpus/$t" >"$logs/$t.log" 2>&1
   rc=$?
   if [ "$rc" -ne 0 ]; then
