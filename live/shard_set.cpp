@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <sstream>
 
@@ -171,9 +172,16 @@ std::string ShardSet::parse(const std::string& text, ShardSet& out) {
       }
     }
     if (set.lines.size() > 64) return std::to_string(set.lines.size()) + " lines: at most 64";
-    set.focus = static_cast<int>(number(j, "focus", "the set", 0.0, false));
-    if (set.focus < 0 || (set.focus > 0 && set.focus >= static_cast<int>(set.lines.size())))
-      return "focus " + std::to_string(set.focus) + ": no such line";
+    // A line's index: checked as a number before it becomes one (a huge or
+    // fractional value is no line, and casting it would be undefined).
+    const double focus = number(j, "focus", "the set", 0.0, false);
+    const double lines = static_cast<double>(set.lines.size());
+    if (!(focus == 0.0 || (focus >= 0.0 && focus < lines && focus == std::floor(focus)))) {
+      char shown[32];
+      std::snprintf(shown, sizeof shown, "%g", focus);
+      return std::string("focus ") + shown + ": no such line";
+    }
+    set.focus = static_cast<int>(focus);
   } catch (const nlohmann::json::parse_error& e) {
     return std::string("not JSON: ") + e.what();
   } catch (const std::exception& e) {

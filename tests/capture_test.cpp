@@ -707,7 +707,7 @@ fs::path damaged_copy(const ScratchDir& dir) {
   const std::streamoff size = file.tellp();
   file.seekp(size / 2);
   std::mt19937 random(19);
-  for (int i = 0; i < 4000; ++i) file.put(static_cast<char>(random() & 0xff));
+  for (int i = 0; i < 20000; ++i) file.put(static_cast<char>(random() & 0xff));
   return copy;
 }
 

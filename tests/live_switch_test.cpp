@@ -31,7 +31,10 @@ LiveRun run(bool window, int switch_every) {
   o.fps = 25.0;
   o.lookahead = 6;
   o.past = 30;
-  o.frames = switch_every > 0 ? switch_every * 7 : 7 * 50;
+  // Six switches and then 8 s more for the last one to be prepared and to
+  // take effect on a loaded machine (under load its preparation took 0.9 s,
+  // and 2 s were not always enough); the run without switches is as long.
+  o.frames = 7 * 50 + 150;
   o.presets_folder = "/nonexistent";
   o.osc_port = -1;
   o.midi = false;

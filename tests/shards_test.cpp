@@ -152,7 +152,10 @@ TEST(ShardSet, TheFileRoundTripsAndABadOneSaysWhatIsWrong) {
        "two keyframes at t 1"},
       {R"({"time_unit": "bars"})", "time_unit \"bars\""},
       {R"({"ellipses": [{"keys": [{"t": 0, "centre": [0.5, 0.5], "axes": [0, 0.1]}]}]})", "axes must be above 0"},
-      {"[1, 2", "not JSON"}};
+      {"[1, 2", "not JSON"},
+      // Found by the fuzzer: a focus beyond int was cast before it was checked (undefined).
+      {R"({"focus": 3.3e32, "lines": [{"keys": [{"t": 0, "a": [0.5, 0], "b": [0.5, 1]}]}]})", "focus 3.3e+32: no such line"},
+      {R"({"focus": 0.5, "lines": [{"keys": [{"t": 0, "a": [0.5, 0], "b": [0.5, 1]}]}]})", "focus 0.5: no such line"}};
   for (const auto& [text, message] : bad) {
     live::ShardSet out = example;
     const std::string error = live::ShardSet::parse(text, out);
