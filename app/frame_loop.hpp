@@ -6,11 +6,13 @@
 #pragma once
 
 #include <chrono>
+#include <cmath>
 #include <cstdint>
 #include <limits>
 
 #include "app/failure.hpp"
 #include "app/scene.hpp"
+#include "live/video_cube.hpp"
 
 namespace cubism::app {
 
@@ -32,6 +34,13 @@ class FramePacer {
   Clock::time_point next_, previous_;
   std::int64_t missed_ = 0;
 };
+
+// Whether a frame t lies on or next to (floor(t), ceil(t)) stands in for
+// one the source skipped (live::CubeSlot::stands_in).
+inline bool near_stand_in(const live::VideoCube& cube, double t) {
+  const auto below = static_cast<std::int64_t>(std::floor(t));
+  return cube.stands_in(below) || (static_cast<double>(below) != t && cube.stands_in(below + 1));
+}
 
 // What frame k shows.
 struct FrameTime {

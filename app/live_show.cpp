@@ -105,7 +105,8 @@ class LiveDriver final : public ShowDriver {
     ++frames_out_;
     bool go_on = true;
     if (on_frame_) {
-      FrameReport report{frames_out_ - 1, time.t, newest_, &scene_.picture(), std::nullopt, false};
+      FrameReport report{frames_out_ - 1, time.t, newest_, &scene_.picture(), std::nullopt, false,
+                         near_stand_in(engine_.cube(), time.t)};
       on_frame_(report);
       if (report.freeze) time_.freeze(*report.freeze);
       go_on = !report.quit;

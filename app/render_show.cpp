@@ -85,7 +85,8 @@ class RenderDriver final : public ShowDriver {
     ++frames_out_;
     previous_t_ = time.t;
     if (on_frame_) {
-      FrameReport report{k, time.t, newest_sliced_, &scene_.picture(), std::nullopt, false};
+      FrameReport report{k, time.t, newest_sliced_, &scene_.picture(), std::nullopt, false,
+                         near_stand_in(engine_.cube(), time.t)};
       on_frame_(report);
       if (report.quit) return false;
     }

@@ -83,6 +83,9 @@ struct FrameReport {
   render::RenderTarget* target = nullptr;
   std::optional<bool> freeze; // set by the callee to freeze or release from the next frame on
   bool quit = false;          // set by the callee to stop after this frame
+  // A frame t lies on or next to stands in for one the source skipped
+  // (live::CubeSlot::stands_in): there the picture holds the frame before.
+  bool near_stand_in = false;
 };
 
 struct StageStats {
@@ -95,6 +98,10 @@ struct SessionStats {
   std::int64_t frames_in = 0;
   std::int64_t frames_out = 0;
   std::int64_t dropped = 0;
+  // Frames the source skipped or the capture queue dropped, each stood in
+  // for by the frame before (the cube keeps the source's time), and the
+  // times the source's numbering restarted the cube's time base.
+  std::int64_t stood_in = 0, time_base_restarts = 0;
   int lookahead_frames = 0;
   double render_fps = 0.0;      // output frames a second of slice + draw work (medians; the draw through its GL work), live and render alike
   double end_to_end_fps = 0.0;  // wall clock, first input to last output

@@ -20,6 +20,8 @@ void collect_scene_stats(Scene& scene, const SessionOptions& options, SessionSta
   stats.frames_in = engine.frames_in();
   stats.camera_outages = engine.source_outages();
   stats.dropped = engine.dropped();
+  stats.stood_in = engine.frames_stood_in();
+  stats.time_base_restarts = engine.time_base_restarts();
   live::StageTimes& times = engine.times();
   stats.render_fps = render_fps(times);
   const live::Engine::SwitchSummary switches = engine.switch_summary();
@@ -63,6 +65,8 @@ std::string write_stats(const SessionStats& stats, const std::string& path) {
   json["output_record_dropped"] = stats.output_record_dropped;
   json["frames_out"] = stats.frames_out;
   json["dropped"] = stats.dropped;
+  json["stood_in"] = stats.stood_in;
+  json["time_base_restarts"] = stats.time_base_restarts;
   json["lookahead_frames"] = stats.lookahead_frames;
   json["render_fps"] = stats.render_fps;
   json["end_to_end_fps"] = stats.end_to_end_fps;

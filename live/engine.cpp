@@ -290,6 +290,11 @@ std::int64_t Engine::catch_up_from(const Style& style) const {
 
 void Engine::reanalyse(std::int64_t n) {
   CubeSlot& slot = cube_.slot_to_reanalyse(n);
+  if (slot.stands_in) {  // the frame before, again: it was just seen to
+    FrameAnalyser::repeat(cube_.slot(n - 1).analysis, slot.analysis);
+    if (gives_sums(slot.analysis.computed)) cube_.repeat_sums(n);
+    return;
+  }
   // Analysed again with everything it had as well: a field once computed stays, for every style.
   AnalysisNeeds needs = slot.analysis.computed;
   needs |= target_needs();
@@ -455,10 +460,41 @@ void Engine::observe_lateness(std::int64_t n, double lateness) {
   quality_changes_.fetch_add(1, std::memory_order_relaxed);
 }
 
+std::int64_t Engine::cube_index_of(const capture::Frame& frame) {
+  if (frame.index < 0) return next_index_;
+  if (!index_known_) {
+    index_offset_ = frame.index - next_index_;
+    index_known_ = true;
+  }
+  const std::int64_t n = frame.index - index_offset_;
+  if (n >= next_index_ && n - next_index_ <= cube_.capacity()) return n;
+  index_offset_ = frame.index - next_index_;
+  time_base_restarts_.fetch_add(1, std::memory_order_relaxed);
+  return next_index_;
+}
+
 void Engine::take(capture::Frame frame) {
+  const std::int64_t n = cube_index_of(frame);
+  while (next_index_ < n && stand_in()) {
+  }
+  if (next_index_ < n) index_offset_ = frame.index - next_index_;  // nothing to stand in: never after frame 0
+  store(std::move(frame), false);
+}
+
+bool Engine::stand_in() {
+  if (next_index_ == 0 || !cube_.holds(next_index_ - 1)) return false;
+  capture::Frame before = cube_.slot(next_index_ - 1).frame;  // shares its pixels
+  stood_in_.fetch_add(1, std::memory_order_relaxed);
+  store(std::move(before), true);
+  return true;
+}
+
+void Engine::store(capture::Frame frame, bool stands_in) {
   const std::int64_t n = next_index_++;
   const std::int64_t captured_ns = frame.capture_time_ns;
-  record(frame, n);
+  // A stand-in is not recorded: the recording's indices show the gap, and
+  // a replay stands in the same frame.
+  if (!stands_in) record(frame, n);
   {
     std::lock_guard lock(params_mutex_);
     ingest_params_ = published_params_;
@@ -471,8 +507,13 @@ void Engine::take(capture::Frame frame) {
   const AnalysisNeeds target = target_needs();
   const AnalysisNeeds needs = !has_previous || holds_analysis(n - 1, target) ? target : current_needs();
   level_for(n);
-  CubeSlot& slot = cube_.prepare(n, std::move(frame));
-  {
+  CubeSlot& slot = cube_.prepare(n, std::move(frame), stands_in && has_previous);
+  if (slot.stands_in) {
+    // The frame before, again, without motion: what it has, this one has
+    // (not timed as a stage: the stages are the real frames' costs).
+    FrameAnalyser::repeat(cube_.slot(n - 1).analysis, slot.analysis);
+    if (gives_sums(slot.analysis.computed)) cube_.repeat_sums(n);
+  } else {
     ScopedStage timer(times_, Stage::analysis);
     const FrameAnalysis* previous = has_previous ? &cube_.slot(n - 1).analysis : nullptr;
     analyser_.analyse(slot.frame, needs, settings_of(n), previous, slot.analysis, sums_, &times_);
@@ -492,7 +533,7 @@ void Engine::take(capture::Frame frame) {
     layer.prepared_next = n + 1;
     activate(index);
   }
-  if (quality_mode_ == QualityMode::automatic && running_.load(std::memory_order_relaxed)) {
+  if (!stands_in && quality_mode_ == QualityMode::automatic && running_.load(std::memory_order_relaxed)) {
     const double fps = info_.fps > 0 && std::isfinite(info_.fps) ? info_.fps : 25.0;
     const double age_ns = captured_ns > 0 ? static_cast<double>(steady_now_ns() - captured_ns) : 0.0;
     observe_lateness(n, age_ns * fps * 1e-9);
@@ -513,8 +554,7 @@ std::int64_t Engine::step_until(std::int64_t target) {
         cube_.holds(next_index_ - 1)) {
       ++next_gap_;
       ++gaps_filled_;
-      capture::Frame stand_in = cube_.slot(next_index_ - 1).frame;  // shares its pixels
-      take(std::move(stand_in));
+      stand_in();
       continue;
     }
     update_camera_controls();

@@ -178,6 +178,14 @@ class Engine {
   // A camera's outages so far (lost and recovered, or being recovered); any thread.
   std::int64_t source_outages() const { return source_->outages(); }
   std::int64_t dropped() const { return queue_.dropped(); }
+  // The cube's time base is the source's: frame n of the cube is the
+  // source's frame first + n (Frame::index), whatever the capture queue
+  // dropped or the source skipped. Each frame missing so far was stood in
+  // for by the frame before it (CubeSlot::stands_in); any thread.
+  std::int64_t frames_stood_in() const { return stood_in_.load(std::memory_order_relaxed); }
+  // Times the source's numbering went back, or jumped past a whole cube,
+  // and the cube's time base started again from the next frame; any thread.
+  std::int64_t time_base_restarts() const { return time_base_restarts_.load(std::memory_order_relaxed); }
   // The source's error, if it failed (one line), else empty.
   std::string error() const;
 
@@ -187,8 +195,22 @@ class Engine {
   // Stores one frame of the second stream.
   void take_second(capture::Frame frame);
   void analysis_loop();
-  // Analysis thread (or the render caller): stores and ingests one frame.
+  // Analysis thread (or the render caller): stores and ingests one frame,
+  // at the cube index its source index gives (cube_index_of), after a
+  // stand-in for each frame skipped before it.
   void take(capture::Frame frame);
+  // Analysis side: the cube index of `frame` (its Frame::index less the
+  // first frame's), restarting the time base where the numbering goes back
+  // or jumps past a whole cube (stand-ins for more would replace every
+  // frame held). A frame without an index is the next.
+  std::int64_t cube_index_of(const capture::Frame& frame);
+  // Analysis side: stores frame next_index_ as the frame before it again
+  // (FrameAnalyser::repeat, VideoCube::repeat_sums) and ingests it; false
+  // when there is no frame before it.
+  bool stand_in();
+  // Analysis side: stores `frame` as frame next_index_ and ingests it
+  // (take's work, and stand_in's with its copy).
+  void store(capture::Frame frame, bool stands_in);
   // Analysis side: hands frame n to the recorder, waiting for room (record_to).
   void record(const capture::Frame& frame, std::int64_t n);
   // Analysis side: the level frame n is analysed at (followed, or decided
@@ -294,6 +316,10 @@ class Engine {
   std::atomic<bool> capture_done_{false};
   std::atomic<std::int64_t> frames_in_{0};
   std::int64_t next_index_ = 0;  // cube index of the next frame taken (analysis side)
+  std::int64_t index_offset_ = 0;  // Frame::index of cube frame 0 (analysis side)
+  bool index_known_ = false;       // index_offset_ set by a frame
+  std::atomic<std::int64_t> stood_in_{0};
+  std::atomic<std::int64_t> time_base_restarts_{0};
   mutable std::mutex error_mutex_;
   std::string error_;
   std::string recording_error_;

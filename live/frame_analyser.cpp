@@ -547,6 +547,27 @@ void FrameAnalyser::size_fields(const AnalysisNeeds& needs, int width, int heigh
   if (needs.lowpass) out.lowpass.resize(pixels);
 }
 
+void FrameAnalyser::repeat(const FrameAnalysis& previous, FrameAnalysis& out) {
+  out.width = previous.width;
+  out.height = previous.height;
+  out.scale = previous.scale;
+  out.computed = previous.computed;
+  out.mean_colour = previous.mean_colour;
+  const std::size_t pixels = static_cast<std::size_t>(previous.width) * previous.height;
+  auto same = [](const auto& from, auto& to) { to.assign(from.begin(), from.end()); };
+  if (previous.computed.flow_forward) out.flow_forward.assign(pixels, glm::vec2(0.0f));
+  if (previous.computed.flow_backward) out.flow_backward.assign(pixels, glm::vec2(0.0f));
+  if (previous.computed.flow_valid) out.flow_valid.assign(pixels, std::uint8_t{1});
+  if (reads_grey(previous.computed) || previous.computed.flow_valid) same(previous.grey, out.grey);
+  if (previous.computed.gradient) {
+    same(previous.orientation, out.orientation);
+    same(previous.magnitude, out.magnitude);
+  }
+  if (previous.computed.curvature) same(previous.curvature, out.curvature);
+  if (previous.computed.importance || previous.computed.colour_sums) same(previous.variance, out.variance);
+  if (previous.computed.lowpass) same(previous.lowpass, out.lowpass);
+}
+
 FrameAnalyser::FrameAnalyser() : scratch_(std::make_unique<Scratch>()) {}
 FrameAnalyser::~FrameAnalyser() = default;
 

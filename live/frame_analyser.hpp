@@ -69,6 +69,13 @@ class FrameAnalyser {
   // in, twice the cost of the analysis itself at 640x480, measured).
   static void size_fields(const AnalysisNeeds& needs, int width, int height, FrameAnalysis& out);
 
+  // The analysis of a frame whose pixels are `previous`'s (one standing in
+  // for a frame the source skipped): every field `previous` computed, the
+  // same, and no motion: the flows zero, every pixel consistent. A copy
+  // into out's buffers (no allocation once sized), a small part of an
+  // analysis' cost. The summed-area layer is the cube's (repeat_sums).
+  static void repeat(const FrameAnalysis& previous, FrameAnalysis& out);
+
  private:
   struct Scratch;  // OpenCV images and the DIS instances, reused frame to frame
   std::unique_ptr<Scratch> scratch_;

@@ -119,6 +119,22 @@ void BasicSummedAreaRing<Cell>::push(std::int64_t n, std::span<const std::uint32
 }
 
 template <typename Cell>
+void BasicSummedAreaRing<Cell>::repeat(std::int64_t n) {
+  assert(newest_ >= 0 && n == newest_ + 1);
+  const std::size_t size = static_cast<std::size_t>(width_ + 1) * (height_ + 1) * channels_;
+  auto* out = const_cast<Cell*>(layer(n));
+  const Cell* newest = layer(n - 1);
+  // With a ring of two layers, n's layer is n - 2's: each cell is read before it is written.
+  const Cell* before = n - 2 >= first_ ? layer(n - 2) : nullptr;
+  if (before) {
+    for (std::size_t i = 0; i < size; ++i) out[i] = static_cast<Cell>(newest[i] + (newest[i] - before[i]));
+  } else {
+    for (std::size_t i = 0; i < size; ++i) out[i] = static_cast<Cell>(newest[i] + newest[i]);
+  }
+  newest_ = n;
+}
+
+template <typename Cell>
 std::uint64_t BasicSummedAreaRing<Cell>::box_sum(int c, int x0, int x1, int y0, int y1, std::int64_t t0, std::int64_t t1) const {
   if (newest_ < 0) return 0;
   x0 = std::clamp(x0, 0, width_);

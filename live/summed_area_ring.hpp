@@ -43,6 +43,12 @@ class BasicSummedAreaRing {
   // frame's work: its 2D prefix sums plus the previous layer.
   void push(std::int64_t n, std::span<const std::uint32_t> values, int stride, int first = 0);
   void push(std::int64_t n, std::span<const std::uint32_t> values) { push(n, values, channels_, 0); }
+  // Frame n (the one after the newest pushed) has the newest frame's values
+  // again: its layer is the newest plus the newest's own part (the newest
+  // less the layer before it, zero before the first), cell by cell, exactly
+  // as push() of the same values gives. Needs no values: a frame that
+  // stands in for a skipped one repeats its predecessor's.
+  void repeat(std::int64_t n);
 
   std::int64_t newest() const { return newest_; }
   // Oldest frame whose boxes can still be asked for.

@@ -23,12 +23,13 @@ bool VideoCube::holds(std::int64_t n) const {
   return newest_index >= 0 && n <= newest_index && n >= oldest();
 }
 
-CubeSlot& VideoCube::prepare(std::int64_t n, capture::Frame frame) {
+CubeSlot& VideoCube::prepare(std::int64_t n, capture::Frame frame, bool stands_in) {
   CubeSlot& slot = slots_[static_cast<std::size_t>(ring_index(n))];
   {
     std::lock_guard lock(frame_mutex_);
     slot.index = n;
     slot.frame = std::move(frame);
+    slot.stands_in = stands_in;
   }
   return slot;
 }
@@ -36,6 +37,13 @@ CubeSlot& VideoCube::prepare(std::int64_t n, capture::Frame frame) {
 void VideoCube::publish(std::int64_t n) {
   if (first_ < 0) first_ = n;
   newest_.store(n, std::memory_order_release);
+}
+
+bool VideoCube::stands_in(std::int64_t n) const {
+  if (n < 0) return false;
+  std::lock_guard lock(frame_mutex_);
+  const CubeSlot& slot = slots_[static_cast<std::size_t>(ring_index(n))];
+  return slot.index == n && n <= newest() && slot.stands_in;
 }
 
 capture::Frame VideoCube::frame(std::int64_t n) const {
@@ -192,6 +200,12 @@ void VideoCube::add_sums(std::int64_t n, int width, int height, std::span<const 
   if (sums_->holds(n)) return;
   if (sums_->newest() < 0 || n != sums_->newest() + 1) sums_->clear();
   sums_->push(n, values);
+}
+
+bool VideoCube::repeat_sums(std::int64_t n) {
+  if (!sums_ || sums_->newest() < 0 || sums_->newest() != n - 1) return false;
+  sums_->repeat(n);
+  return true;
 }
 
 void VideoCube::reserve_sums(int width, int height, bool map_now) {

@@ -86,6 +86,10 @@ struct CubeSlot {
   std::int64_t index = -1;
   capture::Frame frame;
   FrameAnalysis analysis;
+  // The source skipped frame `index` (or the capture queue dropped it):
+  // the engine stands in the frame before, its pixels and its analysis
+  // without motion, so every later frame keeps the source's time.
+  bool stands_in = false;
 };
 
 // Threads: the analysis thread is the only writer (store) and may read any
@@ -109,7 +113,7 @@ class VideoCube {
 
   // Analysis thread: the slot that frame n will occupy, to fill in place
   // (its analysis buffers keep their capacity). Then publish(n).
-  CubeSlot& prepare(std::int64_t n, capture::Frame frame);
+  CubeSlot& prepare(std::int64_t n, capture::Frame frame, bool stands_in = false);
   void publish(std::int64_t n);
 
   // Analysis thread only.
@@ -124,6 +128,8 @@ class VideoCube {
 
   // Any thread: the frame with index n, or an invalid frame if the ring no longer (or not yet) holds it.
   capture::Frame frame(std::int64_t n) const;
+  // Any thread: whether held frame n stands in for a skipped one (false for a frame not held).
+  bool stands_in(std::int64_t n) const;
 
   // Analysis thread: colour (0..255) at pixel coordinates (x, y) of the input
   // frame and cube time t: bilinear in space, linear in time, clamped to the
@@ -156,6 +162,11 @@ class VideoCube {
   // analysed again gives the same values); any other frame starts the
   // layers afresh at n, in the same memory.
   void add_sums(std::int64_t n, int width, int height, std::span<const std::uint32_t> values);
+  // Analysis thread: frame n repeats frame n - 1's values (a stand-in): its
+  // layer is made from the layers held, without the values. Only when n - 1
+  // is the newest layer held (otherwise n gets none, as a frame analysed
+  // without sums); true when it was added.
+  bool repeat_sums(std::int64_t n);
   // Makes the tables for frames of width x height now, if they are not.
   // Making them touches no memory (the first frames' layers do), unless
   // `map_now`: then all their memory is mapped here, before any frame.

@@ -25,6 +25,7 @@
 #include "app/session.hpp"
 #include "render/gl.hpp"
 #include "render/render_target.hpp"
+#include "source_time.hpp"
 #include "test_support.hpp"
 
 namespace cubism::app {
@@ -247,29 +248,18 @@ const std::vector<std::string> kIdentity = {
 // The whole process stopped for a second (SIGSTOP, then SIGCONT from a
 // child, as a busy machine or a swap storm stops it): afterwards every
 // presented frame still shows the time the engine sliced, inside the
-// look-ahead window. The cube's time base is the source's: a stall skips
-// frames, it never shifts them.
-// Disabled: fails today, the pixels showing about 2 frames later than the
-// engine sliced after the stall. The capture queue drops its oldest frames
-// when the analysis is behind (live/frame_queue.cpp) and the engine numbers
-// the frames it takes consecutively (Engine::take: next_index_++), so a
-// dropped frame shifts the time of every later one: the cube's time base is
-// its arrivals, not the source's. time_model_test's LiveLatency fails under
-// load for the same reason. Enable with the fix in live/engine.cpp.
-TEST(FaultInjection, DISABLED_AStallOfTheWholeProcessSkipsFramesAndNeverShiftsTheirTime) {
+// look-ahead window. The cube's time base is the source's: a stall (and the
+// capture queue's drops while the analysis catches up) skips frames, each
+// stood in for by the frame before it; it never shifts the frames after.
+TEST(FaultInjection, AStallOfTheWholeProcessSkipsFramesAndNeverShiftsTheirTime) {
   SessionOptions o = headless("synth:index?fps=50", 150);
   o.sets = kIdentity;
   o.lookahead = 3;
   o.past = 5;
-  struct Shown {
-    std::int64_t k, newest;
-    double t;
-    capture::IndexReading reading;
-  };
-  std::vector<Shown> shown;
+  std::vector<test::ShownFrame> shown;
   pid_t stopper = -1;
   const SessionResult result = run_live(o, [&](FrameReport& r) {
-    shown.push_back({r.k, r.newest, r.t, test::read_index(r.target->read_back())});
+    shown.push_back(test::shown_frame(r));
     if (r.k == 40) {
       const pid_t parent = ::getpid();
       stopper = ::fork();
@@ -287,13 +277,7 @@ TEST(FaultInjection, DISABLED_AStallOfTheWholeProcessSkipsFramesAndNeverShiftsTh
   ASSERT_EQ(::waitpid(stopper, &status, 0), stopper);
   ASSERT_EQ(result.exit_code, 0) << result.error;
   ASSERT_EQ(shown.size(), 150u);
-  for (const Shown& s : shown) {
-    ASSERT_TRUE(s.reading.ok) << "frame " << s.k;
-    const double lo = static_cast<double>(s.newest - o.lookahead - 1), hi = static_cast<double>(s.newest - o.lookahead);
-    EXPECT_GT(s.t, lo - 0.02) << "frame " << s.k << " newest " << s.newest;
-    EXPECT_LE(s.t, hi + 0.02) << "frame " << s.k << " newest " << s.newest;
-    EXPECT_NEAR(s.reading.time, s.t, 0.02) << "frame " << s.k << ": the pixels show another time than was sliced";
-  }
+  test::expect_source_time(shown, o.lookahead, result.stats);
 }
 
 }  // namespace

@@ -151,7 +151,7 @@ TEST(InputRecordingUnderLoad, TheInputRecorderNeverLosesAFrameTheCubeTookEvenWhe
     void ingest(const live::VideoCube&, std::int64_t, const live::ParamSnapshot&) override {}
     void slice(double, const live::ParamSnapshot&, const live::SliceContext&, live::SliceBatch&) const override {}
   } style;
-  std::int64_t newest = -1;
+  std::int64_t newest = -1, stood_in = -1;
   {
     CpuHog hog;
     live::Engine engine(std::move(source), {&style}, 0, params, {});
@@ -161,15 +161,21 @@ TEST(InputRecordingUnderLoad, TheInputRecorderNeverLosesAFrameTheCubeTookEvenWhe
     while (engine.cube().newest() < 100 && std::chrono::steady_clock::now() < deadline) std::this_thread::sleep_for(5ms);
     engine.stop();
     newest = engine.cube().newest();
+    stood_in = engine.frames_stood_in();
     std::int64_t gap = -1;
     EXPECT_FALSE(engine.take_recording_gap(gap)) << "cube frame " << gap << " is missing from the recording";
-    std::printf("recorder under load: %lld frames entered the cube, %lld dropped by capture\n",
-                static_cast<long long>(newest + 1), static_cast<long long>(engine.dropped()));
+    std::printf("recorder under load: %lld frames entered the cube, %lld of them stand-ins for the %lld dropped by capture\n",
+                static_cast<long long>(newest + 1), static_cast<long long>(stood_in),
+                static_cast<long long>(engine.dropped()));
+    // What capture dropped the cube stands in for (its time is the source's:
+    // where the recorder held the analysis past a whole cube, the time base
+    // started again instead); stand-ins are not recorded.
+    EXPECT_LE(stood_in, engine.dropped());
   }
   ASSERT_GE(newest, 100);
   const capture::RecorderStats stats = recorder.stats();
   EXPECT_EQ(stats.dropped, 0);
-  EXPECT_EQ(stats.queued, newest + 1) << "every frame the cube took went to the recorder";
+  EXPECT_EQ(stats.queued, newest + 1 - stood_in) << "every frame the cube took from the source went to the recorder";
   EXPECT_EQ(recorder.finish(), "");
 }
 

@@ -9,6 +9,7 @@
 
 #include "app/session.hpp"
 #include "render/render_target.hpp"
+#include "source_time.hpp"
 #include "test_support.hpp"
 
 namespace cubism::app {
@@ -47,16 +48,11 @@ TEST_P(LiveLatency, EveryPresentedFrameShowsATimeWithinTheLookaheadWindow) {
   options.past = 5;
   options.window = false;
   options.frames = 60;
-  const std::vector<Shown> shown = collect(run_live, options);
+  std::vector<test::ShownFrame> shown;
+  const SessionResult result = run_live(options, [&](FrameReport& report) { shown.push_back(test::shown_frame(report)); }, {});
+  ASSERT_EQ(result.exit_code, 0) << result.error;
   ASSERT_EQ(shown.size(), 60u);
-  for (const Shown& s : shown) {
-    ASSERT_TRUE(s.reading.ok) << "frame " << s.k;
-    const double lo = static_cast<double>(s.newest - lookahead - 1), hi = static_cast<double>(s.newest - lookahead);
-    // The pixels carry t to about 1/100 of a frame.
-    EXPECT_GT(s.reading.time, lo - 0.02) << "frame " << s.k << " newest " << s.newest;
-    EXPECT_LE(s.reading.time, hi + 0.02) << "frame " << s.k << " newest " << s.newest;
-    EXPECT_NEAR(s.reading.time, s.t, 0.02) << "frame " << s.k;
-  }
+  test::expect_source_time(shown, lookahead, result.stats);
 }
 
 INSTANTIATE_TEST_SUITE_P(LookAheads, LiveLatency, ::testing::Values(0, 3, 10));

@@ -1,0 +1,57 @@
+// The time-base check the live timing tests share: every presented frame's t
+// inside the look-ahead window, and its pixels (the frame-index pattern)
+// showing that t, one constant apart from the source's numbering (the cube's
+// frame 0 is the first frame it took). Frames sliced on or next to a frame
+// standing in for a skipped one hold the frame before it: their pixels may
+// show an earlier time, never a later one.
+#pragma once
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdint>
+#include <optional>
+#include <vector>
+
+#include "app/session.hpp"
+#include "test_support.hpp"
+
+namespace cubism::test {
+
+struct ShownFrame {
+  std::int64_t k = 0;
+  double t = 0.0;          // what the engine sliced
+  std::int64_t newest = -1;
+  bool near_stand_in = false;
+  capture::IndexReading reading;  // what the pixels say
+};
+
+inline ShownFrame shown_frame(app::FrameReport& report) {
+  return {report.k, report.t, report.newest, report.near_stand_in, read_index(report.target->read_back())};
+}
+
+inline void expect_source_time(const std::vector<ShownFrame>& shown, int lookahead, const app::SessionStats& stats) {
+  std::optional<double> origin;  // source index less cube time
+  std::size_t checked = 0;
+  for (const ShownFrame& s : shown) {
+    const double lo = static_cast<double>(s.newest - lookahead - 1), hi = static_cast<double>(s.newest - lookahead);
+    EXPECT_GT(s.t, lo - 1e-9) << "frame " << s.k << " newest " << s.newest;
+    EXPECT_LE(s.t, hi + 1e-9) << "frame " << s.k << " newest " << s.newest;
+    if (s.near_stand_in) {
+      // The frame before, held (or a blend of it and the next real one): never a later time.
+      if (s.reading.ok && origin) EXPECT_LE(s.reading.time, s.t + *origin + 0.02) << "frame " << s.k;
+      continue;
+    }
+    ASSERT_TRUE(s.reading.ok) << "frame " << s.k;
+    if (!origin) origin = std::round(s.reading.time - s.t);
+    // The pixels carry t to about 1/100 of a frame.
+    EXPECT_NEAR(s.reading.time, s.t + *origin, 0.02)
+        << "frame " << s.k << ": the pixels show another time than was sliced (" << stats.stood_in
+        << " frames stood in, " << stats.dropped << " dropped)";
+    ++checked;
+  }
+  EXPECT_GE(checked, shown.size() / 4) << stats.stood_in << " frames stood in";
+  EXPECT_EQ(stats.time_base_restarts, 0);
+}
+
+}  // namespace cubism::test
