@@ -269,9 +269,10 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
   // Every style slices at any real t, so the window runs at the display's
   // refresh (not the input's rate) unless --fps says otherwise.
   if (opened.window && options.fps <= 0 && opened.window->refresh_rate() > 0) p.fps = opened.window->refresh_rate();
-  if (Failure failure = fits_gl_limits(p, scene.engine().cube().capacity())) return result_of(failure);
+  render::FrameRing ring;  // made by fits_gl_limits, kept by the Gpu
+  if (Failure failure = fits_gl_limits(p, scene.engine().cube().capacity(), ring)) return result_of(failure);
   GpuTools tools(options.shader_dir);
-  const AttachedGpu gpu(scene, std::make_unique<Gpu>(tools, p.width, p.height));
+  const AttachedGpu gpu(scene, std::make_unique<Gpu>(tools, p.width, p.height, std::move(ring)));
   scene.mixer().warm_up();
   if (!options.atlas_file.empty())
     if (std::string error = tools.patterns.load_user_brush(options.atlas_file); !error.empty())

@@ -417,7 +417,7 @@ OpenedContext open_context(bool in_window, const render::WindowOptions& options)
   return opened;
 }
 
-Failure fits_gl_limits(const Prepared& p, std::size_t ring_layers) {
+Failure fits_gl_limits(const Prepared& p, std::size_t ring_layers, render::FrameRing& ring) {
   const render::GlLimits limits = render::query_gl_limits();
   const int longest_picture = std::min(limits.max_texture_size, limits.max_renderbuffer_size);
   auto size = [](int width, int height) { return std::to_string(width) + "x" + std::to_string(height); };
@@ -433,13 +433,10 @@ Failure fits_gl_limits(const Prepared& p, std::size_t ring_layers) {
                               "beyond this OpenGL's " + std::to_string(limits.max_array_texture_layers) +
                               " texture layers");
   // Within the limits GL may still lack the memory (Mesa's llvmpipe makes no
-  // texture over 1 GiB): the ring and a picture are made once here, so that
-  // too is said before the first frame, not drawn black.
-  {
-    render::FrameRing probe;
-    if (std::string error = probe.reserve(p.info.width, p.info.height, static_cast<int>(ring_layers)); !error.empty())
-      return Failure::bad_input(error);
-  }
+  // texture over 1 GiB): the ring (kept) and a picture are made here, so
+  // that too is said before the first frame, not drawn black.
+  if (std::string error = ring.reserve(p.info.width, p.info.height, static_cast<int>(ring_layers)); !error.empty())
+    return Failure::bad_input(error);
   try {
     const render::RenderTarget probe(p.width, p.height);
   } catch (const std::exception& e) {

@@ -95,7 +95,10 @@ struct Gpu {
   bool second_aligned = false;
   render::RenderTarget target;
 
-  Gpu(GpuTools& gl_tools, int width, int height) : tools(gl_tools), target(width, height) {}
+  // `reserved`: the input's ring made already (fits_gl_limits), kept so it
+  // is made once; empty, it is made at the first frame.
+  Gpu(GpuTools& gl_tools, int width, int height, render::FrameRing reserved = {})
+      : tools(gl_tools), ring(std::move(reserved)), target(width, height) {}
 
   // For another engine's cube: its textures kept (reused when the sizes match).
   void reset() {
@@ -240,7 +243,8 @@ OpenedContext open_context(bool in_window, const render::WindowOptions& options)
 // GL thread, before the first frame: whether the current context can hold
 // the run's pictures (the output size) and its frame ring (the input's size,
 // `ring_layers` deep). Beyond its limits is bad input, said in one line.
-Failure fits_gl_limits(const Prepared& p, std::size_t ring_layers);
+// The ring is made here, into `ring`, for the run's Gpu to keep (made once).
+Failure fits_gl_limits(const Prepared& p, std::size_t ring_layers, render::FrameRing& ring);
 
 // Controls every run shares: presets of the style, LFOs from the command line.
 std::string prepare_controls(const SessionOptions& options, Controls& controls);

@@ -193,12 +193,13 @@ SessionResult run_render(const SessionOptions& options, const FrameCallback& on_
 
   OpenedContext opened = open_context(false, {});
   if (!opened.context) return result_of(opened.failure);
-  if (Failure failure = fits_gl_limits(p, scene.engine().cube().capacity())) return result_of(failure);
+  render::FrameRing ring;  // made by fits_gl_limits, kept by the Gpu
+  if (Failure failure = fits_gl_limits(p, scene.engine().cube().capacity(), ring)) return result_of(failure);
   ShowOutputs outputs(render::OutputPolicy::render);
   if (Failure failure = outputs.write_file(options.out)) return result_of(failure);
   if (Failure failure = outputs.begin(p.width, p.height, p.fps)) return result_of(failure);
   GpuTools tools(options.shader_dir);
-  const AttachedGpu gpu(scene, std::make_unique<Gpu>(tools, p.width, p.height));
+  const AttachedGpu gpu(scene, std::make_unique<Gpu>(tools, p.width, p.height, std::move(ring)));
   if (!options.atlas_file.empty())
     if (std::string error = tools.patterns.load_user_brush(options.atlas_file); !error.empty())
       return result_of(Failure::bad_input(error));

@@ -2,6 +2,7 @@
 #include "render/frame_ring.hpp"
 
 #include <algorithm>
+#include <utility>
 
 #include "render/gl_context.hpp"
 
@@ -9,6 +10,23 @@ namespace cubism::render {
 
 FrameRing::~FrameRing() {
   if (texture_) glDeleteTextures(1, &texture_);
+}
+
+FrameRing::FrameRing(FrameRing&& other) noexcept { *this = std::move(other); }
+
+FrameRing& FrameRing::operator=(FrameRing&& other) noexcept {
+  if (this == &other) return *this;
+  if (texture_) glDeleteTextures(1, &texture_);
+  texture_ = std::exchange(other.texture_, 0);
+  width_ = std::exchange(other.width_, 0);
+  height_ = std::exchange(other.height_, 0);
+  layers_ = std::exchange(other.layers_, 0);
+  oldest_ = std::exchange(other.oldest_, 0);
+  newest_ = std::exchange(other.newest_, -1);
+  missed_ = std::exchange(other.missed_, 0);
+  failure_ = std::move(other.failure_);
+  other.failure_.clear();
+  return *this;
 }
 
 std::string FrameRing::allocate(int width, int height, int layers) {

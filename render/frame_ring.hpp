@@ -17,6 +17,10 @@ class FrameRing {
   ~FrameRing();
   FrameRing(const FrameRing&) = delete;
   FrameRing& operator=(const FrameRing&) = delete;
+  // The texture goes with the move (a ring reserved before its owner is
+  // made); the ring moved from is empty.
+  FrameRing(FrameRing&& other) noexcept;
+  FrameRing& operator=(FrameRing&& other) noexcept;
 
   // Uploads every frame the cube holds that is newer than the last uploaded.
   // Frames the cube lost before they could be uploaded are counted. Returns

@@ -10,6 +10,17 @@
 namespace cubism::render {
 
 RenderTarget::RenderTarget(int width, int height) : width_(width), height_(height) {
+  // A constructor that throws runs no destructor: whatever leaves part way
+  // (GL's refusal below, the pixels' memory) deletes the names made so far.
+  try {
+    make(width, height);
+  } catch (...) {
+    delete_names();
+    throw;
+  }
+}
+
+void RenderTarget::make(int width, int height) {
   take_gl_error();  // what came before is not this target's
   glGenTextures(1, &colour_);
   glBindTexture(GL_TEXTURE_2D, colour_);
@@ -34,23 +45,22 @@ RenderTarget::RenderTarget(int width, int height) : width_(width), height_(heigh
   // The textures' storage failing (out of memory) leaves them empty, and a
   // framebuffer over them may still say complete: black pictures.
   const std::string error = take_gl_error();
-  if (!complete || !colour_complete || !error.empty()) {
-    glDeleteFramebuffers(1, &framebuffer_);
-    glDeleteFramebuffers(1, &colour_only_framebuffer_);
-    glDeleteTextures(1, &depth_);
-    glDeleteTextures(1, &colour_);
+  if (!complete || !colour_complete || !error.empty())
     throw std::runtime_error("OpenGL cannot make an offscreen picture of " + std::to_string(width) + "x" +
                              std::to_string(height) + (error.empty() ? std::string(" (framebuffer incomplete)") : " (" + error + ")"));
-  }
   pixels_.resize(width, height);
   row_.resize(static_cast<std::size_t>(width) * 3);
 }
 
-RenderTarget::~RenderTarget() {
+RenderTarget::~RenderTarget() { delete_names(); }
+
+void RenderTarget::delete_names() {
+  // Deleting name 0 is nothing: a name not made yet is skipped.
   glDeleteFramebuffers(1, &framebuffer_);
   glDeleteFramebuffers(1, &colour_only_framebuffer_);
   glDeleteTextures(1, &depth_);
   glDeleteTextures(1, &colour_);
+  framebuffer_ = colour_only_framebuffer_ = colour_ = depth_ = 0;
 }
 
 void RenderTarget::bind() const {

@@ -21,7 +21,8 @@ Letterbox letterbox(int window_width, int window_height, int width, int height);
 class RenderTarget {
  public:
   // Throws std::runtime_error (one line) when GL cannot make it: storage it
-  // has no memory for, a framebuffer it cannot complete.
+  // has no memory for, a framebuffer it cannot complete (std::bad_alloc
+  // when the read-back's memory cannot be had). A throw leaves no GL names.
   RenderTarget(int width, int height);
   ~RenderTarget();
   RenderTarget(const RenderTarget&) = delete;
@@ -56,6 +57,11 @@ class RenderTarget {
   void blit_to_window(int window_width, int window_height) const;
 
  private:
+  // The constructor's work; throws as it says. The constructor deletes what
+  // it made when anything throws, so a failed target leaves no GL names.
+  void make(int width, int height);
+  void delete_names();
+
   int width_, height_;
   GLuint framebuffer_ = 0, colour_only_framebuffer_ = 0, colour_ = 0, depth_ = 0;
   capture::PixelBuffer pixels_;
