@@ -5,6 +5,8 @@
 #include <sstream>
 #include <system_error>
 
+#include "live/output_file.hpp"
+
 namespace cubism::controllers {
 
 std::string read_text_file(const std::filesystem::path& path, std::string& out) {
@@ -18,17 +20,8 @@ std::string read_text_file(const std::filesystem::path& path, std::string& out) 
 
 std::string write_text_file_atomically(const std::filesystem::path& path, std::string_view text) {
   std::error_code ec;
-  if (path.has_parent_path()) std::filesystem::create_directories(path.parent_path(), ec);
-  const std::filesystem::path partial = path.string() + ".partial";
-  {
-    std::ofstream file(partial, std::ios::binary | std::ios::trunc);
-    if (!file) return partial.string() + ": cannot be written";
-    file << text;
-    if (!file.flush()) return partial.string() + ": cannot be written";
-  }
-  std::filesystem::rename(partial, path, ec);
-  if (ec) return path.string() + ": " + ec.message();
-  return "";
+  if (path.has_parent_path()) std::filesystem::create_directories(path.parent_path(), ec);  // said by the write if it failed
+  return live::write_output_file(path, text);
 }
 
 std::string error_at(std::string_view name, long line, long column, std::string_view what) {

@@ -15,8 +15,10 @@ inline constexpr std::size_t kQuotedPathLimit = 240;
 
 // "" and the file's bytes in `out`, or "PATH: cannot be read".
 std::string read_text_file(const std::filesystem::path& path, std::string& out);
-// Writes beside `path` under a partial name, then renames it into place, so a
-// reader never sees half a file. Creates the parent folder. "" or what went wrong.
+// Writes `text` to `path` as live::write_output_file does: a file under a
+// partial name beside it, moved into place (a reader never sees half a
+// file), a symlink's target rather than the link, a device in place.
+// Creates the parent folder. "" or one line naming what went wrong.
 std::string write_text_file_atomically(const std::filesystem::path& path, std::string_view text);
 // "NAME:LINE:COLUMN: what".
 std::string error_at(std::string_view name, long line, long column, std::string_view what);

@@ -10,6 +10,8 @@
 #include <glm/common.hpp>
 #include <nlohmann/json.hpp>
 
+#include "live/output_file.hpp"
+
 namespace cubism::live {
 namespace {
 
@@ -221,18 +223,7 @@ std::string ShardSet::to_json() const {
   return j.dump(2) + "\n";
 }
 
-std::string ShardSet::save(const std::filesystem::path& file) const {
-  const std::filesystem::path partial = file.string() + ".partial";
-  {
-    std::ofstream out(partial);
-    if (!out) return "cannot write " + partial.string();
-    out << to_json();
-    if (!out) return "cannot write " + partial.string();
-  }
-  std::error_code ec;
-  std::filesystem::rename(partial, file, ec);
-  return ec ? "cannot move " + partial.string() + " to " + file.string() + ": " + ec.message() : std::string();
-}
+std::string ShardSet::save(const std::filesystem::path& file) const { return write_output_file(file, to_json()); }
 
 ShardSet ShardSet::example() {
   ShardSet set;

@@ -63,6 +63,8 @@ struct ShardSet {
   static std::string parse(const std::string& text, ShardSet& out);
   static std::string load(const std::filesystem::path& file, ShardSet& out);
   std::string to_json() const;
+  // Writes to_json() as write_output_file does (live/output_file.hpp): a
+  // symlink's target, a device in place, never a half file. "" or one line.
   std::string save(const std::filesystem::path& file) const;
 
   // The set the style shows with no file: a few lines turning slowly.

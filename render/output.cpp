@@ -108,6 +108,22 @@ std::string write_png_through(const capture::PixelBuffer& rgb, const std::filesy
   return {};
 }
 
+// RGB to PNG bytes in `png`, through `bgr` as above. "" or why not.
+std::string encode_png_through(const capture::PixelBuffer& rgb, std::vector<std::uint8_t>& bgr,
+                               std::vector<std::uint8_t>& png) {
+  const cv::Mat source(rgb.height, rgb.width, CV_8UC3, const_cast<std::uint8_t*>(rgb.rgb.data()));
+  bgr.resize(rgb.rgb.size());
+  cv::Mat converted(rgb.height, rgb.width, CV_8UC3, bgr.data());
+  static const std::vector<int> kFast = {cv::IMWRITE_PNG_COMPRESSION, 1};
+  try {
+    cv::cvtColor(source, converted, cv::COLOR_RGB2BGR);
+    if (!cv::imencode(".png", converted, png, kFast)) return "cannot encode the picture as PNG";
+  } catch (const cv::Exception&) {
+    return "cannot encode the picture as PNG";
+  }
+  return {};
+}
+
 }  // namespace
 
 std::string write_png(const capture::PixelBuffer& rgb, const std::filesystem::path& path) {
@@ -233,17 +249,14 @@ OutputStatus SnapshotOutput::write(const capture::PixelBuffer& pixels, std::int6
     file = std::move(it->second);
     taken_.erase(it);
   }
-  std::filesystem::path partial = file;
-  partial += ".partial.png";
-  if (std::string error = write_png_through(pixels, partial, bgr_); !error.empty()) {
-    std::error_code ec;
-    std::filesystem::remove(partial, ec);
+  // Encoded here, written as every output file is (live/output_file.hpp):
+  // a partial moved into place, a symlink's target, a device in place.
+  if (std::string error = encode_png_through(pixels, bgr_, png_); !error.empty())
+    return OutputStatus::dropped_frame("snapshot: " + live::shortened(file.string()) + ": " + error);
+  const std::string_view bytes(reinterpret_cast<const char*>(png_.data()), png_.size());
+  if (std::string error = live::write_output_file(file, bytes); !error.empty())
     return OutputStatus::dropped_frame("snapshot: " + error);
-  }
-  std::error_code ec;
-  std::filesystem::rename(partial, file, ec);
-  if (ec) return OutputStatus::dropped_frame("snapshot: cannot move " + partial.string() + " to " + file.string() + ": " + ec.message());
-  return OutputStatus::noted("snapshot: " + file.string());
+  return OutputStatus::noted("snapshot: " + live::shortened(file.string()));
 }
 
 OutputStatus WindowOutput::present(RenderTarget& frame, std::int64_t) {

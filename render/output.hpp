@@ -227,7 +227,8 @@ class Mp4Output final : public Output {
 };
 
 // A PNG of the frame after each request() (live's snapshot key), written on
-// its own thread to FILE.partial.png and moved to FILE. Each snapshot says
+// its own thread as live::write_output_file writes: under a partial name
+// moved to FILE, a symlink's target, a device in place. Each snapshot says
 // "snapshot: FILE" (or why it could not be written) through its status; a
 // snapshot that cannot be written does not stop the next.
 class SnapshotOutput final : public Output {
@@ -250,7 +251,7 @@ class SnapshotOutput final : public Output {
   bool asking_ = false;
   std::mutex mutex_;             // taken_: from the GL thread to the writer
   std::vector<std::pair<std::int64_t, std::filesystem::path>> taken_;
-  std::vector<std::uint8_t> bgr_;
+  std::vector<std::uint8_t> bgr_, png_;  // the writer's
 };
 
 // The installation's watch: a small picture of the frame (or of another

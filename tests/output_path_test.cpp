@@ -4,7 +4,10 @@
 // only once its owner is gone. And what messages echo (live/echo.hpp).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <fstream>
+#include <functional>
+#include <vector>
 #include <sstream>
 
 #include <fcntl.h>
@@ -13,8 +16,11 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include "controllers/text_file.hpp"
 #include "live/echo.hpp"
 #include "live/output_file.hpp"
+#include "live/shard_set.hpp"
+#include "render/output.hpp"
 #include "test_support.hpp"
 
 namespace cubism {
@@ -183,6 +189,94 @@ TEST(Echo, LongValuesAreCutAndKeptOnOneLine) {
   EXPECT_LT(line.size(), 200u);
   EXPECT_EQ(line.find('\n'), std::string::npos);
   EXPECT_NE(line.find("(see --help)"), std::string::npos);
+}
+
+// The other files the program writes whole: the controllers' text files
+// (bindings, presets), a shard set saved from the editor, a snapshot PNG.
+// Each goes through write_output_file: a symlink writes its target, a pipe
+// or a device is written where it is (never renamed over), and what cannot
+// be written is one line naming it.
+struct WholeFileWriter {
+  const char* what;
+  std::function<std::string(const fs::path&)> write;  // "" or the one line
+};
+std::vector<WholeFileWriter> whole_file_writers() {
+  return {
+      {"text file", [](const fs::path& path) { return controllers::write_text_file_atomically(path, "a = 1\n"); }},
+      {"shard set", [](const fs::path& path) { return live::ShardSet::example().save(path); }},
+      {"snapshot",
+       [](const fs::path& path) {
+         render::SnapshotOutput snapshot;
+         capture::PixelBuffer pixels;
+         pixels.resize(8, 6);
+         std::fill(pixels.rgb.begin(), pixels.rgb.end(), std::uint8_t{200});
+         if (render::OutputStatus begun = snapshot.begin(render::OutputFormat{8, 6, 25.0}); begun.failed())
+           return begun.message;
+         snapshot.request(path);
+         if (!snapshot.wants_frame(0)) return std::string("the snapshot wanted no frame");
+         const render::OutputStatus written = snapshot.write(pixels, 0);
+         return written.ok() ? std::string() : written.message;
+       }},
+  };
+}
+
+TEST(WholeFiles, ASymlinkIsWrittenThroughAndAPipeOrDeviceIsNeverReplaced) {
+  for (const WholeFileWriter& writer : whole_file_writers()) {
+    SCOPED_TRACE(writer.what);
+    test::TempFolder folder("whole-file");
+    const fs::path target = folder.path() / "target.out", link = folder.path() / "link.out";
+    std::ofstream(target) << "old\n";
+    fs::create_symlink(target, link);
+    ASSERT_EQ(writer.write(link), "");
+    EXPECT_TRUE(fs::is_symlink(fs::symlink_status(link))) << "the link was replaced";
+    EXPECT_NE(read_all(target), "old\n");
+    EXPECT_GT(fs::file_size(target), 4u);
+    EXPECT_EQ(partials_in(folder.path()), 0);
+    // A pipe with a reader there (not waited for): written into, kept.
+    const fs::path fifo = folder.path() / "out.fifo";
+    ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+    const int reader = ::open(fifo.c_str(), O_RDONLY | O_NONBLOCK);
+    ASSERT_GE(reader, 0);
+    const std::string piped = writer.write(fifo);
+    std::string read(1 << 16, '\0');
+    const ssize_t got = ::read(reader, read.data(), read.size());
+    ::close(reader);
+    ASSERT_TRUE(fs::is_fifo(fs::symlink_status(fifo))) << "the pipe was replaced";  // before /dev/null is tried
+    EXPECT_EQ(piped, "");
+    EXPECT_GT(got, 0);
+    EXPECT_EQ(partials_in(folder.path()), 0);
+    // The machine's /dev/null: written, still the device.
+    EXPECT_EQ(writer.write("/dev/null"), "");
+    EXPECT_TRUE(fs::is_character_file(fs::symlink_status("/dev/null")));
+  }
+}
+
+TEST(WholeFiles, WhatCannotBeWrittenIsOneLineNamingIt) {
+  for (const WholeFileWriter& writer : whole_file_writers()) {
+    SCOPED_TRACE(writer.what);
+    test::TempFolder folder("whole-file-refused");
+    // A "folder" that is a file (no process may make names in it, root neither).
+    const fs::path file = folder.path() / "plain";
+    std::ofstream(file) << "x";
+    std::vector<fs::path> refused = {file / "out.json", folder.path(), "/dev/full"};
+    // A folder without write permission (root writes into it all the same).
+    const fs::path locked = folder.path() / "locked";
+    fs::create_directory(locked);
+    fs::permissions(locked, fs::perms::owner_read | fs::perms::owner_exec);
+    if (::geteuid() != 0) refused.push_back(locked / "out.json");
+    for (const fs::path& path : refused) {
+      const std::string error = writer.write(path);
+      EXPECT_NE(error, "") << path;
+      EXPECT_EQ(error.find('\n'), std::string::npos) << error;
+      EXPECT_LT(error.size(), 400u) << error;
+      EXPECT_NE(error.find(live::shortened(path.string())), std::string::npos) << error;
+    }
+    fs::permissions(locked, fs::perms::owner_all);
+    EXPECT_TRUE(fs::is_directory(folder.path()));
+    EXPECT_EQ(read_all(file), "x");
+    EXPECT_EQ(partials_in(folder.path()), 0);
+    EXPECT_TRUE(fs::is_character_file(fs::symlink_status("/dev/full")));
+  }
 }
 
 }  // namespace
