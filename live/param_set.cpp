@@ -7,6 +7,8 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "live/echo.hpp"
+
 namespace cubism::live {
 
 namespace {
@@ -142,14 +144,14 @@ std::string ParamSet::set_text(std::string_view assignment) {
 std::string ParamSet::parse_text(std::string_view assignment, ParamId& id_out, double& value_out) const {
   const std::size_t eq = assignment.find('=');
   if (eq == std::string_view::npos)
-    return "expected NAME=VALUE, got \"" + std::string(assignment) + "\"";
+    return "expected NAME=VALUE, got " + quoted(assignment);
   return parse_value(trim(assignment.substr(0, eq)), trim(assignment.substr(eq + 1)), id_out, value_out);
 }
 
 std::string ParamSet::parse_value(const std::string& name, const std::string& text, ParamId& id_out,
                                   double& value_out) const {
   const std::optional<ParamId> id = find(name);
-  if (!id) return "unknown parameter \"" + name + "\" (cubism styles lists them)";
+  if (!id) return "unknown parameter " + quoted(name) + " (cubism styles lists them)";
   const ParamSpec& spec = specs_[static_cast<std::size_t>(*id)];
   auto accept = [&](double value) {
     std::string error = check(*id, value);
@@ -163,19 +165,19 @@ std::string ParamSet::parse_value(const std::string& name, const std::string& te
     case ParamType::boolean: {
       if (text == "true" || text == "on" || text == "1" || text == "yes") return accept(1.0);
       if (text == "false" || text == "off" || text == "0" || text == "no") return accept(0.0);
-      return "parameter " + name + ": \"" + text + "\" is not true or false";
+      return "parameter " + name + ": " + quoted(text) + " is not true or false";
     }
     case ParamType::choice: {
       for (std::size_t i = 0; i < spec.choices.size(); ++i)
         if (spec.choices[i] == text) return accept(static_cast<double>(i));
       std::string known;
       for (const std::string& c : spec.choices) known += (known.empty() ? "" : ", ") + c;
-      return "parameter " + name + ": unknown choice \"" + text + "\" (one of: " + known + ")";
+      return "parameter " + name + ": unknown choice " + quoted(text) + " (one of: " + known + ")";
     }
     case ParamType::integer:
     case ParamType::real: {
       const std::optional<double> value = parse_number(text);
-      if (!value) return "parameter " + name + ": \"" + text + "\" is not a number";
+      if (!value) return "parameter " + name + ": " + quoted(text) + " is not a number";
       return accept(*value);
     }
   }

@@ -77,5 +77,23 @@ TEST_F(ParamSetTest, WritersOnOtherThreadsNeverLoseAChange) {
   EXPECT_DOUBLE_EQ(params.value(grid), 1 + 1000 % 64);
 }
 
+// What a message quotes of an assignment is cut to a sane length and kept
+// on one line, however long the value or name it was given.
+TEST_F(ParamSetTest, AHugeValueOrNameIsQuotedCutOnOneLine) {
+  const std::string big = std::string(100'000, 'a') + "\nsecond line";
+  for (const std::string& assignment :
+       {"mosaic.zoom=" + big, "mosaic.gap_fill=" + big, "mosaic.flag=" + big, big + "=1", big}) {
+    const std::string error = params.set_text(assignment);
+    ASSERT_NE(error, "") << assignment.substr(0, 40);
+    EXPECT_LT(error.size(), 300u) << error.substr(0, 300);
+    EXPECT_EQ(error.find('\n'), std::string::npos) << error.substr(0, 300);
+    EXPECT_NE(error.find("aaa...\""), std::string::npos) << error.substr(0, 300);
+  }
+  // A short one is quoted whole, its control characters written out.
+  EXPECT_NE(params.set_text("mosaic.zoom=a\tb").find("\"a\\tb\" is not a number"), std::string::npos)
+      << params.set_text("mosaic.zoom=a\tb");
+  EXPECT_DOUBLE_EQ(params.value(zoom), 1.0);
+}
+
 }  // namespace
 }  // namespace cubism::live
