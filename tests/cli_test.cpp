@@ -330,5 +330,27 @@ TEST(CommandLine, RenderWritesAnMp4WithEveryFrameAndAPngFolder) {
   EXPECT_EQ(test::read_png(folder.path() / "pngs" / "frame_00000.png").width, 160);
 }
 
+// -q is quiet for an MP4 render of a file: neither the decoder nor libx264
+// nor the mp4 muxer says anything of its own. FFmpeg's lines come at -v
+// and after (through the program's log, each "cubism: ..."), never raw.
+TEST(CommandLine, QuietIsQuietForAnMp4RenderAndFfmpegSpeaksThroughTheLog) {
+  test::TempFolder folder("cli-quiet");
+  const std::string render = "render --input " + clip() + " --style mosaic --frames 10 --out ";
+  const test::CommandResult quiet = test::run_cubism("-q " + render + (folder.path() / "q.mp4").string());
+  EXPECT_EQ(quiet.status, 0) << quiet.output;
+  EXPECT_EQ(quiet.output, "") << "-q said something";
+  const test::CommandResult plain = test::run_cubism(render + (folder.path() / "n.mp4").string());
+  EXPECT_EQ(plain.status, 0) << plain.output;
+  EXPECT_EQ(plain.output.find("libx264"), std::string::npos) << plain.output;
+  EXPECT_EQ(plain.output.find("x264 ["), std::string::npos) << plain.output;
+  const test::CommandResult chatty = test::run_cubism("-vv " + render + (folder.path() / "v.mp4").string());
+  EXPECT_EQ(chatty.status, 0) << chatty.output;
+  EXPECT_NE(chatty.output.find("cubism: debug: ffmpeg: [libx264 @"), std::string::npos) << chatty.output;
+  std::istringstream lines(chatty.output);
+  for (std::string line; std::getline(lines, line);)
+    EXPECT_EQ(line.rfind("cubism: ", 0), 0u) << "a line not through the log: " << line;
+  EXPECT_TRUE(std::filesystem::exists(folder.path() / "q.mp4"));
+}
+
 }  // namespace
 }  // namespace cubism
