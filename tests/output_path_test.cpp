@@ -241,7 +241,10 @@ TEST(WholeFiles, ASymlinkIsWrittenThroughAndAPipeOrDeviceIsNeverReplaced) {
     std::string read(1 << 16, '\0');
     const ssize_t got = ::read(reader, read.data(), read.size());
     ::close(reader);
-    ASSERT_TRUE(fs::is_fifo(fs::symlink_status(fifo))) << "the pipe was replaced";  // before /dev/null is tried
+    if (!fs::is_fifo(fs::symlink_status(fifo))) {  // then /dev/null is not tried
+      ADD_FAILURE() << "the pipe was replaced";
+      continue;
+    }
     EXPECT_EQ(piped, "");
     EXPECT_GT(got, 0);
     EXPECT_EQ(partials_in(folder.path()), 0);
