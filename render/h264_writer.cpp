@@ -1,6 +1,8 @@
 // H264Writer: libavformat + libavcodec + swscale, send/receive API.
 #include "render/h264_writer.hpp"
 
+#include "live/echo.hpp"
+
 #include <cmath>
 
 extern "C" {
@@ -30,6 +32,7 @@ struct H264Writer::Codec {
   SwsContext* convert = nullptr;
   std::int64_t next_pts = 0;
   std::string file;
+  std::string said;  // the file as a message names it: cut to a sane length
 
   ~Codec() {
     sws_freeContext(convert);
@@ -47,11 +50,11 @@ struct H264Writer::Codec {
     for (;;) {
       const int got = avcodec_receive_packet(encoder, packet);
       if (got == AVERROR(EAGAIN) || got == AVERROR_EOF) return {};
-      if (got < 0) return "H.264 encoder failed on " + file + ": " + describe(got);
+      if (got < 0) return "H.264 encoder failed on " + said + ": " + describe(got);
       av_packet_rescale_ts(packet, encoder->time_base, stream->time_base);
       packet->stream_index = stream->index;
       const int wrote = av_interleaved_write_frame(format, packet);  // takes the packet's data
-      if (wrote < 0) return "cannot write " + file + ": " + describe(wrote);
+      if (wrote < 0) return "cannot write " + said + ": " + describe(wrote);
     }
   }
 };
@@ -70,14 +73,15 @@ std::string H264Writer::open(const std::filesystem::path& file, int width, int h
   if (!(fps > 0.0)) return "H.264 needs a frame rate above 0, got " + std::to_string(fps);
   auto c = std::make_unique<Codec>();
   c->file = file.string();
+  c->said = live::shortened(c->file);
   const bool matroska = file.extension() == ".mkv";
   int result = avformat_alloc_output_context2(&c->format, nullptr, matroska ? "matroska" : "mp4", c->file.c_str());
-  if (result < 0 || !c->format) return "cannot make a video file " + c->file + ": " + describe(result);
+  if (result < 0 || !c->format) return "cannot make a video file " + c->said + ": " + describe(result);
   if (options.crash_safe) c->format->flush_packets = 1;  // each packet reaches the file as it is made
 
   const AVCodec* h264 = avcodec_find_encoder_by_name("libx264");
   if (!h264) h264 = avcodec_find_encoder(AV_CODEC_ID_H264);
-  if (!h264) return "this FFmpeg has no H.264 encoder (for " + c->file + ")";
+  if (!h264) return "this FFmpeg has no H.264 encoder (for " + c->said + ")";
   c->encoder = avcodec_alloc_context3(h264);
   c->encoder->width = width;
   c->encoder->height = height;
@@ -97,23 +101,23 @@ std::string H264Writer::open(const std::filesystem::path& file, int width, int h
   if (options.threads > 0) c->encoder->thread_count = options.threads;
   av_opt_set(c->encoder->priv_data, "crf", "18", 0);
   result = avcodec_open2(c->encoder, h264, nullptr);
-  if (result < 0) return "cannot open the H.264 encoder for " + c->file + ": " + describe(result);
+  if (result < 0) return "cannot open the H.264 encoder for " + c->said + ": " + describe(result);
 
   c->stream = avformat_new_stream(c->format, nullptr);
-  if (!c->stream) return "cannot add a video stream to " + c->file;
+  if (!c->stream) return "cannot add a video stream to " + c->said;
   c->stream->time_base = c->encoder->time_base;
   c->stream->avg_frame_rate = rate;
   avcodec_parameters_from_context(c->stream->codecpar, c->encoder);
 
   result = avio_open(&c->format->pb, c->file.c_str(), AVIO_FLAG_WRITE);
-  if (result < 0) return "cannot open " + c->file + " for writing: " + describe(result);
+  if (result < 0) return "cannot open " + c->said + " for writing: " + describe(result);
   AVDictionary* muxer = nullptr;
   // MP4: the index in front for a finished file; fragments for one a crash may cut short.
   if (!matroska)
     av_dict_set(&muxer, "movflags", options.crash_safe ? "+frag_keyframe+empty_moov+default_base_moof" : "+faststart", 0);
   result = avformat_write_header(c->format, &muxer);
   av_dict_free(&muxer);
-  if (result < 0) return "cannot start " + c->file + ": " + describe(result);
+  if (result < 0) return "cannot start " + c->said + ": " + describe(result);
 
   c->frame = av_frame_alloc();
   c->packet = av_packet_alloc();
@@ -143,7 +147,7 @@ std::string H264Writer::write(const capture::PixelBuffer& rgb) {
   sws_scale(c.convert, source, source_stride, 0, rgb.height, c.frame->data, c.frame->linesize);
   c.frame->pts = c.next_pts++;
   result = avcodec_send_frame(c.encoder, c.frame);
-  if (result < 0) return "H.264 encoder refused a frame of " + c.file + ": " + describe(result);
+  if (result < 0) return "H.264 encoder refused a frame of " + c.said + ": " + describe(result);
   return c.drain();
 }
 
@@ -152,11 +156,11 @@ std::string H264Writer::finish() {
   Codec& c = *codec_;
   std::string error;
   const int result = avcodec_send_frame(c.encoder, nullptr);  // flush
-  if (result < 0 && result != AVERROR_EOF) error = "H.264 encoder cannot flush " + c.file + ": " + describe(result);
+  if (result < 0 && result != AVERROR_EOF) error = "H.264 encoder cannot flush " + c.said + ": " + describe(result);
   if (error.empty()) error = c.drain();
   if (error.empty()) {
     const int trailer = av_write_trailer(c.format);
-    if (trailer < 0) error = "cannot finish " + c.file + ": " + describe(trailer);
+    if (trailer < 0) error = "cannot finish " + c.said + ": " + describe(trailer);
   }
   close();
   return error;

@@ -29,6 +29,7 @@
 #include "capture/pixel_convert.hpp"
 #include "render/output.hpp"
 #include "render/gl_context.hpp"
+#include "render/h264_writer.hpp"
 #include "render/output_recorder.hpp"
 #include "render/output_set.hpp"
 #include "render/v4l2_output.hpp"
@@ -755,6 +756,19 @@ TEST_F(OutputSetTest, ASteadyFrameAllocatesNothingOnTheFrameLoop) {
   ASSERT_TRUE(set.finish().ok());
 }
 
+// The H.264 writer names the file it cannot write cut to a sane length:
+// a path of hundreds of bytes is not said whole.
+TEST(H264File, AFileThatCannotBeOpenedIsNamedCutOnOneLine) {
+  test::TempFolder folder("h264-long");
+  const std::filesystem::path file = folder.path() / std::string(400, 'd') / "show.mp4";  // no such folder
+  render::H264Writer writer;
+  const std::string error = writer.open(file, 64, 48, 25.0);
+  ASSERT_NE(error, "");
+  EXPECT_LT(error.size(), 250u) << error;
+  EXPECT_EQ(error.find('\n'), std::string::npos) << error;
+  EXPECT_NE(error.find("..."), std::string::npos) << error;
+  EXPECT_FALSE(writer.is_open());
+}
 
 }  // namespace
 }  // namespace cubism
