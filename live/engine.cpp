@@ -506,8 +506,9 @@ void Engine::store(capture::Frame frame, bool stands_in) {
   const bool has_previous = n > 0 && cube_.capacity() > 1 && cube_.holds(n - 1);
   const AnalysisNeeds target = target_needs();
   const AnalysisNeeds needs = !has_previous || holds_analysis(n - 1, target) ? target : current_needs();
-  level_for(n);
+  const int level = level_for(n);
   CubeSlot& slot = cube_.prepare(n, std::move(frame), stands_in && has_previous);
+  slot.quality_level = level;
   if (slot.stands_in) {
     // The frame before, again, without motion: what it has, this one has
     // (not timed as a stage: the stages are the real frames' costs).

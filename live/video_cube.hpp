@@ -90,6 +90,9 @@ struct CubeSlot {
   // the engine stands in the frame before, its pixels and its analysis
   // without motion, so every later frame keeps the source's time.
   bool stands_in = false;
+  // The quality level (live/quality.hpp) frame `index` was analysed at;
+  // from kFewerSolidsLevel on, styles seed fewer new solids in it.
+  int quality_level = 0;
 };
 
 // Threads: the analysis thread is the only writer (store) and may read any
