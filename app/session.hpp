@@ -108,6 +108,7 @@ struct SessionStats {
   std::int64_t caught_up = 0;   // live: frames whose t was pulled forward to keep the latency
   std::int64_t held = 0;        // live: frames that waited for input (the look-ahead filling, an input gone quiet)
   std::int64_t switches = 0;    // style switches that took effect
+  std::int64_t switches_superseded = 0;  // given up before ready: asked back, or replaced by another
   std::int64_t quality_changes = 0;  // adaptive quality: decisions made (live) or followed (render)
   int quality_level = 0;             // adaptive quality: the level at the end (0: full)
   std::int64_t recording_gaps = 0;   // live: frames missing from --record-input; render: stood in for

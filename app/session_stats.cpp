@@ -26,6 +26,7 @@ void collect_scene_stats(Scene& scene, const SessionOptions& options, SessionSta
   stats.render_fps = render_fps(times);
   const live::Engine::SwitchSummary switches = engine.switch_summary();
   stats.switches = switches.count;
+  stats.switches_superseded = switches.superseded;
   stats.switch_ready_median_ms = switches.median_ms;
   stats.switch_ready_max_ms = switches.max_ms;
   stats.quality_changes = engine.quality_changes();
@@ -73,6 +74,7 @@ std::string write_stats(const SessionStats& stats, const std::string& path) {
   json["caught_up"] = stats.caught_up;
   json["held"] = stats.held;
   json["switches"] = stats.switches;
+  json["switches_superseded"] = stats.switches_superseded;
   json["quality_changes"] = stats.quality_changes;
   json["quality_level"] = stats.quality_level;
   json["recording_gaps"] = stats.recording_gaps;

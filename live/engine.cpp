@@ -261,13 +261,16 @@ void Engine::begin_switches() {
   for (const auto& layer : layers_) {
     const std::size_t wanted = layer->requested.load(std::memory_order_acquire);
     if (wanted == layer->active.load(std::memory_order_relaxed)) {
-      layer->preparing = kNoStyle;  // asked back before it was ready: the one being prepared is dropped
+      // Asked back before it was ready: the one being prepared is dropped.
+      if (layer->preparing != kNoStyle) switches_superseded_.fetch_add(1, std::memory_order_relaxed);
+      layer->preparing = kNoStyle;
       continue;
     }
     if (wanted == layer->preparing) continue;
     // One crossfade at a time: the next switch waits until the main thread
     // lets the outgoing style go (it may be the one asked for, still shown).
     if (layer->outgoing.load(std::memory_order_acquire) != kNoStyle) continue;
+    if (layer->preparing != kNoStyle) switches_superseded_.fetch_add(1, std::memory_order_relaxed);  // started over
     Style& style = *layer->styles[wanted];
     style.restart();  // neither active nor outgoing: the main thread does not slice it
     layer->preparing = wanted;
@@ -360,6 +363,7 @@ Engine::SwitchSummary Engine::switch_summary() const {
   {
     std::lock_guard lock(switch_mutex_);
     summary.count = switch_count_;
+    summary.superseded = switches_superseded_.load(std::memory_order_relaxed);
     summary.max_ms = switch_max_ms_;
     count = static_cast<std::size_t>(std::min<std::int64_t>(switch_count_, kSwitchWindow));
     std::copy_n(switch_ms_.begin(), count, ms.begin());

@@ -160,6 +160,10 @@ class Engine {
   // to its style becoming active (over the last kSwitchWindow of them).
   struct SwitchSummary {
     std::int64_t count = 0;
+    // Switches given up before they were ready: asked back to the active
+    // style, or replaced by a request for another (a performer who switches
+    // faster than a heavy style catches up).
+    std::int64_t superseded = 0;
     double median_ms = 0.0;
     double max_ms = 0.0;
   };
@@ -301,6 +305,7 @@ class Engine {
   mutable std::mutex switch_mutex_;
   std::array<double, kSwitchWindow> switch_ms_{};
   std::int64_t switch_count_ = 0;
+  std::atomic<std::int64_t> switches_superseded_{0};
   double switch_max_ms_ = 0.0;
   FrameQueue queue_;
   StageTimes times_;

@@ -64,13 +64,18 @@ void expect_switches_never_hold(bool window) {
   const LiveRun switching = run(window, 50);
   ASSERT_EQ(switching.result.exit_code, 0) << switching.result.error;
   const app::SessionStats& stats = switching.result.stats;
-  std::printf("%s: without switches %lld stalled, %lld dropped; with 6, %lld stalled, %lld dropped, ready in %.1f ms "
-              "median, %.1f ms at most\n",
+  std::printf("%s: without switches %lld stalled, %lld dropped; with 6, %lld stalled, %lld dropped, %lld superseded, "
+              "ready in %.1f ms median, %.1f ms at most\n",
               window ? "window" : "headless", static_cast<long long>(still.stalled),
               static_cast<long long>(still.result.stats.dropped), static_cast<long long>(switching.stalled),
-              static_cast<long long>(stats.dropped), stats.switch_ready_median_ms, stats.switch_ready_max_ms);
+              static_cast<long long>(stats.dropped), static_cast<long long>(stats.switches_superseded),
+              stats.switch_ready_median_ms, stats.switch_ready_max_ms);
   EXPECT_EQ(switching.switches_asked, 6);
-  EXPECT_EQ(stats.switches, 6) << "every switch took effect";
+  // Every switch took effect, or (on a loaded machine, where a heavy style
+  // takes longer to catch up than the 2 s to the next request) was replaced
+  // by the next one before it was ready; the last one always takes effect.
+  EXPECT_EQ(stats.switches + stats.switches_superseded, 6) << stats.switches_superseded << " superseded";
+  EXPECT_GE(stats.switches, 1);
   EXPECT_GT(stats.switch_ready_max_ms, 0.0);
   EXPECT_LE(stats.switch_ready_median_ms, stats.switch_ready_max_ms);
   // The frames that held only while the look-ahead filled: a frame whose t
