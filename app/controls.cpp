@@ -13,7 +13,7 @@
 
 #include "controllers/hid_input.hpp"
 #include "controllers/midi_input.hpp"
-#include "controllers/text_file.hpp"
+#include "live/echo.hpp"
 #include "live/log.hpp"
 #include "live/style.hpp"
 
@@ -330,7 +330,7 @@ std::string Controls::recall_preset(std::string_view name, double fade_seconds, 
     // A file of that name that does not read is said as its own one line.
     preset_message_ = presets_->problem(name);
     if (preset_message_.empty())
-      preset_message_ = "no preset \"" + controllers::excerpt(name) + "\" for " + style_ + " in " + presets_->folder().string();
+      preset_message_ = "no preset \"" + live::shortened(name) + "\" for " + style_ + " in " + presets_->folder().string();
     return preset_message_;
   }
   const double seconds = fade_seconds >= 0.0 ? fade_seconds : preset->fade_seconds;

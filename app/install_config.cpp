@@ -15,6 +15,7 @@
 #include "controllers/presets.hpp"
 #include "controllers/text_file.hpp"
 #include "live/camera_params.hpp"
+#include "live/echo.hpp"
 #include "live/frame_analyser.hpp"
 #include "live/mix.hpp"
 #include "live/param_set.hpp"
@@ -55,7 +56,7 @@ class Reader {
       if (std::find(known.begin(), known.end(), key.str()) != known.end()) continue;
       std::string list;
       for (std::string_view k : known) list += (list.empty() ? "" : ", ") + std::string(k);
-      return at(key.source(), std::string(table_name) + ": unknown key \"" + controllers::excerpt(key.str()) + "\" (known: " +
+      return at(key.source(), std::string(table_name) + ": unknown key \"" + live::shortened(key.str()) + "\" (known: " +
                                   list + ")");
     }
     return {};
@@ -170,14 +171,14 @@ std::string read_scene(const Reader& r, const toml::table& table, std::size_t nu
   if (std::string e = r.text(table, name, "camera_size", scene.camera_size); !e.empty()) return e;
   if (int w = 0, h = 0; !parse_size(scene.camera_size, w, h))
     return r.at(table.get("camera_size")->source(),
-                name + ".camera_size: \"" + controllers::excerpt(scene.camera_size) + "\" is not WxH");
+                name + ".camera_size: \"" + live::shortened(scene.camera_size) + "\" is not WxH");
   if (std::string e = r.number(table, name, "camera_fps", kCameraFps, scene.camera_fps); !e.empty()) return e;
   if (!known_style(scene.style))
     return r.at(table.get("style")->source(),
-                name + ".style: unknown style \"" + controllers::excerpt(scene.style) + "\" (known: " + live::style_names() + ")");
+                name + ".style: unknown style \"" + live::shortened(scene.style) + "\" (known: " + live::style_names() + ")");
   if (!scene.style_b.empty() && !known_style(scene.style_b))
     return r.at(table.get("style_b")->source(),
-                name + ".style_b: unknown style \"" + controllers::excerpt(scene.style_b) + "\" (known: " +
+                name + ".style_b: unknown style \"" + live::shortened(scene.style_b) + "\" (known: " +
                     live::style_names() + ")");
   // The input: a scheme the project knows, well formed; a file must be there.
   const toml::node& input_node = *table.get("input");
@@ -186,7 +187,7 @@ std::string read_scene(const Reader& r, const toml::table& table, std::size_t nu
     capture::SourceOptions options;
     std::string error;
     if (scene.input.rfind("synth:", 0) == 0 && !capture::make_source(scene.input, options, error))
-      return r.at(input_node.source(), name + ".input: " + controllers::excerpt(error, 2 * controllers::kQuotedValueLimit));
+      return r.at(input_node.source(), name + ".input: " + live::shortened(error, 2 * controllers::kQuotedValueLimit));
   } else {
     scene.input = r.path(scene.input);
     if (std::string why = controllers::check_exists(scene.input); !why.empty())
@@ -205,7 +206,7 @@ std::string read_scene(const Reader& r, const toml::table& table, std::size_t nu
       const std::string assignment = item.as_string()->get();
       // No parameter's NAME=VALUE is this long: said here, quoted short.
       if (assignment.size() > 2 * controllers::kQuotedValueLimit)
-        return r.at(item.source(), name + ".set: \"" + controllers::excerpt(assignment) + "\" is no NAME=VALUE");
+        return r.at(item.source(), name + ".set: \"" + live::shortened(assignment) + "\" is no NAME=VALUE");
       if (std::string e = all.params.set_text(assignment); !e.empty()) return r.at(item.source(), name + ".set: " + e);
       scene.sets.push_back(assignment);
     }
@@ -216,8 +217,8 @@ std::string read_scene(const Reader& r, const toml::table& table, std::size_t nu
     if (!presets.find(scene.preset)) {
       const toml::source_region& where = table.get("preset")->source();
       if (std::string why = presets.problem(scene.preset); !why.empty()) return r.at(where, name + ".preset: " + why);
-      return r.at(where, name + ".preset: no preset \"" + controllers::excerpt(scene.preset) + "\" of " + scene.style +
-                             " in " + controllers::excerpt(presets_folder.string(), controllers::kQuotedPathLimit));
+      return r.at(where, name + ".preset: no preset \"" + live::shortened(scene.preset) + "\" of " + scene.style +
+                             " in " + live::shortened(presets_folder.string(), controllers::kQuotedPathLimit));
     }
   }
   return {};
@@ -262,7 +263,7 @@ std::string parse_install_config(std::string_view text, std::string_view name, c
     if (std::string e = r.text(*table, "output", "monitor", config.monitor); !e.empty()) return e;
     if (std::string e = r.text(*table, "output", "size", size); !e.empty()) return e;
     if (!size.empty() && !parse_size(size, config.width, config.height))
-      return r.at(table->get("size")->source(), "output.size: \"" + controllers::excerpt(size) + "\" is not WxH (16..8192)");
+      return r.at(table->get("size")->source(), "output.size: \"" + live::shortened(size) + "\" is not WxH (16..8192)");
     if (std::string e = r.number(*table, "output", "fps", kFps, config.fps); !e.empty()) return e;
     if (std::string e = r.text(*table, "output", "heartbeat", config.heartbeat); !e.empty()) return e;
     config.heartbeat = r.path(config.heartbeat);

@@ -10,6 +10,7 @@
 
 #include "controllers/hid_input.hpp"
 #include "controllers/text_file.hpp"
+#include "live/echo.hpp"
 
 namespace cubism::controllers {
 
@@ -81,7 +82,7 @@ std::string read_binding(const toml::table& table, std::string_view name, Bindin
                                                "range", "invert",  "curve",  "pickup"};
   for (const auto& [key, node] : table) {
     if (std::find(std::begin(kKeys), std::end(kKeys), key.str()) == std::end(kKeys))
-      return at(name, key.source(), "unknown key `" + excerpt(key.str()) + "`");
+      return at(name, key.source(), "unknown key `" + live::shortened(key.str()) + "`");
   }
   auto wrong = [&](std::string_view key, std::string_view what) {
     const toml::node* node = table.get(key);
@@ -239,7 +240,7 @@ std::string parse_bindings(std::string_view text, std::string_view name, Binding
   }
   Bindings parsed;
   for (const auto& [key, node] : root) {
-    if (key.str() != "binding") return at(name, key.source(), "unknown table `" + excerpt(key.str()) + "` (expected [[binding]])");
+    if (key.str() != "binding") return at(name, key.source(), "unknown table `" + live::shortened(key.str()) + "` (expected [[binding]])");
     const toml::array* list = node.as_array();
     if (!list) return at(name, node.source(), "`binding` must be an array of tables: [[binding]]");
     for (const toml::node& entry : *list) {

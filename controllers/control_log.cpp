@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "controllers/text_file.hpp"
+#include "live/echo.hpp"
 
 namespace cubism::controllers {
 
@@ -295,7 +296,7 @@ std::string read_event(const Json& j, std::int64_t line, const live::ParamSet& p
     std::string_view name;
     if (!text("name", name)) return "missing \"name\" (a string)";
     const auto id = params.find(name);
-    if (!id) return "unknown parameter " + excerpt(name);
+    if (!id) return "unknown parameter " + live::shortened(name);
     e.param = *id;
     const live::ParamSpec& spec = params.spec(*id);
     const Json* v = member("value");
@@ -306,7 +307,7 @@ std::string read_event(const Json& j, std::int64_t line, const live::ParamSet& p
     } else if (v && v->is_string()) {
       const std::string& choice = v->get_ref<const std::string&>();
       const auto it = std::find(spec.choices.begin(), spec.choices.end(), choice);
-      if (it == spec.choices.end()) return spec.name + ": unknown choice \"" + excerpt(choice) + "\"";
+      if (it == spec.choices.end()) return spec.name + ": unknown choice \"" + live::shortened(choice) + "\"";
       e.value = static_cast<double>(it - spec.choices.begin());
     } else {
       return "missing \"value\" (a number, true/false or a choice's name)";
@@ -352,7 +353,7 @@ std::string read_event(const Json& j, std::int64_t line, const live::ParamSet& p
     else if (action == "style") e.action.kind = ActionKind::style;
     else if (action == "preset") e.action.kind = ActionKind::preset;
     else if (action == "tap") e.action.kind = ActionKind::tap;
-    else return "unknown action \"" + excerpt(action) + "\" (freeze, style, preset or tap)";
+    else return "unknown action \"" + live::shortened(action) + "\" (freeze, style, preset or tap)";
     if (const Json* value = member("value")) {
       if (!value->is_number() || !(value->get<double>() >= 0.0)) return "\"value\" must be a number, 0 or more";
       e.action.value = value->get<double>();
@@ -360,7 +361,7 @@ std::string read_event(const Json& j, std::int64_t line, const live::ParamSet& p
     if (member("target")) {
       std::string_view target;
       if (!text("target", target)) return "\"target\" must be a string";
-      if (!e.action.target.assign(target)) return "\"target\" is too long: \"" + excerpt(target) + "\"";
+      if (!e.action.target.assign(target)) return "\"target\" is too long: \"" + live::shortened(target) + "\"";
     }
     return read_cause(e.action.cause);
   }
@@ -389,7 +390,7 @@ std::string read_event(const Json& j, std::int64_t line, const live::ParamSet& p
     e.kind = LoggedKind::bindings;  // a record of what happened; nothing to apply
     return "";
   }
-  return "unknown source \"" + excerpt(source) +
+  return "unknown source \"" + live::shortened(source) +
          "\" (param, midi, osc, hid, action, bindings, frame, quality, recording)";
 }
 

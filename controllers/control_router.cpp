@@ -5,7 +5,7 @@
 #include <cstdarg>
 #include <cstdio>
 
-#include "controllers/text_file.hpp"
+#include "live/echo.hpp"
 
 namespace cubism::controllers {
 
@@ -39,7 +39,7 @@ std::string ControlRouter::set_bindings(const Bindings& bindings) {
   for (const Binding& b : bindings.list) {
     if (!b.param.empty() && !params_.find(b.param)) {
       errors += (errors.empty() ? "" : "; ") + std::string("binding at line ") + std::to_string(b.line) +
-                ": unknown parameter " + excerpt(b.param);
+                ": unknown parameter " + live::shortened(b.param);
       continue;
     }
     kept.list.push_back(b);

@@ -9,7 +9,7 @@
 #include <hidapi.h>
 
 #include "controllers/bindings.hpp"
-#include "controllers/text_file.hpp"
+#include "live/echo.hpp"
 #include "live/log.hpp"
 
 namespace cubism::controllers {
@@ -63,7 +63,7 @@ bool hex_field(std::string_view text, std::uint16_t& out) {
 }
 
 // The text as it can be quoted on one line of a message.
-std::string printable(std::string_view text) { return excerpt(text); }
+std::string printable(std::string_view text) { return live::shortened(text); }
 
 void append_utf8(std::string& out, char32_t c) {
   if (c < 0x80) {

@@ -14,7 +14,7 @@
 
 #include <lo/lo.h>
 
-#include "controllers/text_file.hpp"
+#include "live/echo.hpp"
 #include "live/log.hpp"
 
 namespace cubism::controllers {
@@ -94,7 +94,7 @@ void OscServer::receive(std::span<const std::uint8_t> datagram, const char* send
 void OscServer::bad_value(const char* address, int argument, const char* what) {
   // Said once, counted always: a flood of bad values must not flood the log.
   if (bad_values_.fetch_add(1, std::memory_order_relaxed) == 0)
-    live::log_warning("OSC: " + excerpt(address) + ": argument " + std::to_string(argument + 1) + " is " + what +
+    live::log_warning("OSC: " + live::shortened(address) + ": argument " + std::to_string(argument + 1) + " is " + what +
                       " (refused; such arguments are counted, not said again)");
 }
 

@@ -9,6 +9,7 @@
 #include <toml++/toml.h>
 
 #include "controllers/text_file.hpp"
+#include "live/echo.hpp"
 
 namespace cubism::controllers {
 namespace {
@@ -64,7 +65,7 @@ std::string parse_preset(std::string_view text, std::string_view source, const l
       if (!fade || !(*fade >= 0.0 && *fade <= 600.0)) return at(source, node.source(), "`fade` must be seconds, 0..600");
       parsed.fade_seconds = *fade;
     } else if (k != "params") {
-      return at(source, key.source(), "unknown key `" + excerpt(k) + "` (style, fade, [params])");
+      return at(source, key.source(), "unknown key `" + live::shortened(k) + "` (style, fade, [params])");
     }
   }
   if (parsed.style.empty()) return at(source, root.source(), "a preset needs `style = \"...\"`");
@@ -76,13 +77,13 @@ std::string parse_preset(std::string_view text, std::string_view source, const l
     // The style's own, or the shared mix and post controls (a look may set the crossfader or the saturation).
     if (name.rfind(prefix, 0) != 0 && name.rfind("mix.", 0) != 0 && name.rfind("post.", 0) != 0)
       return at(source, key.source(),
-                "`" + excerpt(name) + "` is not a parameter of style " + excerpt(parsed.style) + " (nor mix.*, post.*)");
-    if (!params.find(name)) return at(source, key.source(), "unknown parameter `" + excerpt(name) + "`");
+                "`" + live::shortened(name) + "` is not a parameter of style " + live::shortened(parsed.style) + " (nor mix.*, post.*)");
+    if (!params.find(name)) return at(source, key.source(), "unknown parameter `" + live::shortened(name) + "`");
     std::string value;
     if (!value_text(node, value)) return at(source, node.source(), name + ": expected a number, true/false or a name");
     // No value's text (a number, a choice's name) is this long: said here, quoted short.
     if (value.size() > kQuotedValueLimit)
-      return at(source, node.source(), name + ": \"" + excerpt(value) + "\" is not one of its values");
+      return at(source, node.source(), name + ": \"" + live::shortened(value) + "\" is not one of its values");
     live::ParamId id = -1;
     double v = 0.0;
     if (std::string error = params.parse_value(name, value, id, v); !error.empty())

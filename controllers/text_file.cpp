@@ -1,15 +1,16 @@
 #include "controllers/text_file.hpp"
 
-#include <cstdio>
 #include <fstream>
 #include <sstream>
 #include <system_error>
+
+#include "live/echo.hpp"
 
 namespace cubism::controllers {
 
 std::string read_text_file(const std::filesystem::path& path, std::string& out) {
   std::ifstream file(path, std::ios::binary);
-  if (!file) return excerpt(path.string(), kQuotedPathLimit) + ": cannot be read";
+  if (!file) return live::shortened(path.string(), kQuotedPathLimit) + ": cannot be read";
   std::stringstream buffer;
   buffer << file.rdbuf();
   out = buffer.str();
@@ -32,32 +33,8 @@ std::string write_text_file_atomically(const std::filesystem::path& path, std::s
 }
 
 std::string error_at(std::string_view name, long line, long column, std::string_view what) {
-  // One line whatever `what` quotes (toml++ names the character it saw, a newline too): control characters escaped.
-  std::string text = std::string(name) + ":" + std::to_string(line) + ":" + std::to_string(column) + ": ";
-  for (const char c : what) {
-    const auto byte = static_cast<unsigned char>(c);
-    if (byte < 0x20 || byte == 0x7f) {
-      char escaped[8];
-      std::snprintf(escaped, sizeof escaped, "\\x%02x", byte);
-      text += escaped;
-    } else {
-      text += c;
-    }
-  }
-  return text;
-}
-
-std::string excerpt(std::string_view text, std::size_t limit) {
-  const bool cut = text.size() > limit;
-  std::size_t end = cut ? limit : text.size();
-  // Back off continuation bytes (10xxxxxx) so a multi-byte character is kept whole or left out.
-  if (cut)
-    while (end > 0 && (static_cast<unsigned char>(text[end]) & 0xc0) == 0x80) --end;
-  std::string out(text.substr(0, end));
-  for (char& c : out)
-    if (static_cast<unsigned char>(c) < 0x20 || c == 0x7f) c = '?';
-  if (cut) out += "...";
-  return out;
+  // One line whatever `what` quotes (toml++ names the character it saw, a newline too).
+  return std::string(name) + ":" + std::to_string(line) + ":" + std::to_string(column) + ": " + live::escaped(what);
 }
 
 std::string library_message(std::string_view what, std::size_t limit) {
@@ -65,14 +42,14 @@ std::string library_message(std::string_view what, std::size_t limit) {
     const std::size_t close = what.find("] ");
     if (close != std::string_view::npos) what.remove_prefix(close + 2);
   }
-  return excerpt(what, limit);
+  return live::shortened(what, limit);
 }
 
 std::string check_exists(const std::filesystem::path& path) {
   std::error_code ec;
   const std::filesystem::file_status status = std::filesystem::status(path, ec);
   if (std::filesystem::exists(status)) return "";
-  const std::string shown = excerpt(path.string(), kQuotedPathLimit);
+  const std::string shown = live::shortened(path.string(), kQuotedPathLimit);
   if (!ec || ec == std::errc::no_such_file_or_directory || ec == std::errc::not_a_directory) return "no file " + shown;
   return shown + ": " + ec.message();
 }

@@ -9,7 +9,8 @@
 
 namespace cubism::controllers {
 
-// How much of a value read from a file a message quotes, and of a path.
+// How much of a value read from a file a message quotes, and of a path
+// (live/echo.hpp's shortened() cuts them).
 inline constexpr std::size_t kQuotedValueLimit = 80;
 inline constexpr std::size_t kQuotedPathLimit = 240;
 
@@ -21,12 +22,8 @@ std::string write_text_file_atomically(const std::filesystem::path& path, std::s
 // "NAME:LINE:COLUMN: what".
 std::string error_at(std::string_view name, long line, long column, std::string_view what);
 
-// `text` as one line of a message may quote it: control characters become
-// '?', and past `limit` bytes it is cut (never inside a UTF-8 sequence) and
-// ends in "...". Bytes that are not UTF-8 are kept: a message names what it got.
-std::string excerpt(std::string_view text, std::size_t limit = kQuotedValueLimit);
 // A library's exception text without its "[json.exception.type_error.302] "
-// style prefix, and cut as excerpt() cuts (a parser may quote the input).
+// style prefix, and cut as live::shortened cuts (a parser may quote the input).
 std::string library_message(std::string_view what, std::size_t limit = 2 * kQuotedValueLimit);
 
 // "" or one line naming the first table header of TOML `text` that does not

@@ -80,14 +80,11 @@ void apply(ControlRouter& router) {
 
 // ---- MIDI decoding
 
-// What a message quotes of a value: one line, at most 80 bytes and "...",
-// never half a UTF-8 character; a library's prefix left out.
+// What a message quotes of a file: one line (the values are cut by
+// live::shortened, tested with it in output_path_test), a library's prefix left out.
 TEST(TextFile, AQuotedValueIsOneShortLine) {
-  EXPECT_EQ(excerpt("short"), "short");
-  EXPECT_EQ(excerpt("two\nlines\t"), "two?lines?");
-  EXPECT_EQ(excerpt(std::string(200, 'a')), std::string(80, 'a') + "...");
-  const std::string accents = std::string(79, 'a') + "\xc3\xa9" + "bbb";  // é straddles byte 80
-  EXPECT_EQ(excerpt(accents), std::string(79, 'a') + "...");
+  EXPECT_EQ(error_at("b.toml", 3, 7, "unexpected '\n'\x01"), "b.toml:3:7: unexpected '\\n'\\x01");
+  EXPECT_EQ(library_message(std::string(200, 'a')), std::string(160, 'a') + "...");
   EXPECT_EQ(library_message("[json.exception.type_error.302] type must be string"), "type must be string");
   EXPECT_EQ(library_message("no prefix here"), "no prefix here");
   test::TempFolder dir("exists");

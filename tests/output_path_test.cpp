@@ -175,6 +175,7 @@ TEST(Echo, LongValuesAreCutAndKeptOnOneLine) {
   EXPECT_EQ(live::shortened(big), std::string(80, 'a') + "...");
   EXPECT_EQ(live::quoted("ok"), "\"ok\"");
   EXPECT_EQ(live::shortened("a\nb\x01"), "a\\nb\\x01");
+  EXPECT_EQ(live::escaped("a\tb\x7F\n"), "a\\tb\\x7F\\n");  // nothing cut, only escaped
   // Not cut inside a UTF-8 character: 79 bytes, then a two-byte one across the limit.
   const std::string accents = std::string(79, 'e') + "\xC3\xA9" + "tail";
   EXPECT_EQ(live::shortened(accents), std::string(79, 'e') + "...");
