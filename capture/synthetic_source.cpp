@@ -7,13 +7,14 @@
 #include <bit>
 #include <charconv>
 #include <cmath>
-#include <cstdio>
 #include <cstring>
 #include <numbers>
 #include <string_view>
 #include <mutex>
 #include <thread>
 #include <vector>
+
+#include "capture/echo.hpp"
 
 namespace cubism::capture {
 
@@ -147,28 +148,6 @@ bool parse_double(std::string_view text, double& out) {
   return ec == std::errc() && end == text.data() + text.size() && std::isfinite(out);
 }
 
-// Text as a message shows it: control characters escaped, so the message stays one line.
-std::string one_line(std::string_view text) {
-  std::string out;
-  for (const char c : text) {
-    const auto byte = static_cast<unsigned char>(c);
-    if (byte < 0x20 || byte == 0x7f) {
-      char escaped[8];
-      std::snprintf(escaped, sizeof escaped, "\\x%02x", byte);
-      out += escaped;
-    } else {
-      out += c;
-    }
-  }
-  return out;
-}
-
-// A URI in a message: quoted, one line, cut to a readable length.
-std::string quoted(std::string_view text) {
-  constexpr std::size_t kShown = 80;
-  return "\"" + one_line(text.substr(0, kShown)) + (text.size() > kShown ? "...\"" : "\"");
-}
-
 }  // namespace
 
 std::optional<SyntheticSpec> parse_synthetic_uri(const std::string& uri, std::string& error) {
@@ -200,7 +179,7 @@ std::optional<SyntheticSpec> parse_synthetic_uri(const std::string& uri, std::st
 
   std::string_view query = rest.substr(question + 1);
   auto bad = [&](const std::string& why) {
-    error = "bad synthetic input " + quoted(uri) + ": " + one_line(why);
+    error = "bad synthetic input " + quoted(uri) + ": " + why;  // each `why` quotes what it names
     return std::nullopt;
   };
   if (query.empty()) return bad("empty query after '?'");
@@ -209,7 +188,7 @@ std::optional<SyntheticSpec> parse_synthetic_uri(const std::string& uri, std::st
     const std::string_view item = query.substr(0, amp);
     query = amp == std::string_view::npos ? std::string_view() : query.substr(amp + 1);
     const std::size_t eq = item.find('=');
-    if (eq == std::string_view::npos) return bad("expected key=value, got \"" + std::string(item) + "\"");
+    if (eq == std::string_view::npos) return bad("expected key=value, got " + quoted(item));
     const std::string_view key = item.substr(0, eq);
     const std::string_view value = item.substr(eq + 1);
     if (key == "size") {
@@ -244,7 +223,7 @@ std::optional<SyntheticSpec> parse_synthetic_uri(const std::string& uri, std::st
       if (!parse_int(value, frames) || frames < 0) return bad("fail_after must be a whole number >= 0");
       spec.fail_after = frames;
     } else {
-      return bad("unknown option \"" + std::string(key) + "\" (known: size, fps, frames, stall_after, stall_seconds, fail_after, exclusive)");
+      return bad("unknown option " + quoted(key) + " (known: size, fps, frames, stall_after, stall_seconds, fail_after, exclusive)");
     }
   }
   return spec;
@@ -274,7 +253,7 @@ std::string SyntheticSource::open() {
   if (spec_.exclusive && !open_) {
     std::lock_guard lock(g_exclusive_mutex);
     if (std::find(g_exclusive_open.begin(), g_exclusive_open.end(), spec_.uri) != g_exclusive_open.end())
-      return "synthetic input \"" + spec_.uri + "\" is busy (exclusive: open elsewhere, as a camera would be)";
+      return "synthetic input " + quoted(spec_.uri) + " is busy (exclusive: open elsewhere, as a camera would be)";
     g_exclusive_open.push_back(spec_.uri);
   }
   build_background();

@@ -503,6 +503,33 @@ TEST(MakeSource, RejectsBadUrisWithOneLine) {
   EXPECT_FALSE(error.empty());
 }
 
+// What a synthetic input's message quotes of it is cut short and never
+// half a UTF-8 character, wherever in the URI the long part is.
+TEST(MakeSource, AMessageQuotesAHugeUriShort) {
+  const std::string huge(1 << 20, 'k');
+  for (const std::string& uri : {"synth:ball?" + huge, "synth:ball?" + huge + "=1", "synth:" + huge}) {
+    std::string error;
+    EXPECT_EQ(make_source(uri, {}, error), nullptr);
+    EXPECT_NE(error.find("kkkk..."), std::string::npos) << error.substr(0, 300);
+    EXPECT_LT(error.size(), 400u) << error.substr(0, 300);
+  }
+  // 79 bytes, then a two-byte character across the 80-byte cut.
+  const std::string name = std::string(79, 'u') + "\xC3\xA9" + "x";
+  std::string error;
+  EXPECT_EQ(make_source("synth:" + name, {}, error), nullptr);
+  EXPECT_EQ(error, "unknown synthetic scene \"" + std::string(79, 'u') + "...\" (known: ball, pan, index, halves)");
+  // An exclusive scene that is busy says so with its URI cut short too.
+  std::string uri = "synth:ball?exclusive=1&size=32x16";
+  while (uri.size() < 100000) uri += "&fps=25";
+  const auto first = open_source(uri);
+  ASSERT_NE(first, nullptr);
+  const auto second = make_source(uri, {}, error);
+  ASSERT_NE(second, nullptr) << error;
+  const std::string busy = second->open();
+  EXPECT_NE(busy.find("is busy"), std::string::npos) << busy.substr(0, 300);
+  EXPECT_LT(busy.size(), 300u) << busy.substr(0, 300);
+}
+
 // ---- FileSource
 
 TEST(FileSource, MissingFileNamesIt) {
