@@ -14,11 +14,8 @@
 #include "capture/frame_source.hpp"
 #include "controllers/presets.hpp"
 #include "controllers/text_file.hpp"
-#include "live/camera_params.hpp"
+#include "live/all_params.hpp"
 #include "live/echo.hpp"
-#include "live/frame_analyser.hpp"
-#include "live/mix.hpp"
-#include "live/param_set.hpp"
 #include "live/style.hpp"
 
 namespace cubism::app {
@@ -130,31 +127,12 @@ int parse_clock(std::string_view text) {
 
 constexpr std::array<std::string_view, 7> kDays = {"mon", "tue", "wed", "thu", "fri", "sat", "sun"};
 
-// Every parameter a scene's `set` may name, once: both layers' styles, the analysis, the mix, the camera.
-struct AllParams {
-  live::ParamSet params;
-  std::vector<std::unique_ptr<live::Style>> styles;
-  AllParams() {
-    for (const char* prefix : {"", "b."}) {
-      params.set_prefix(prefix);
-      for (const live::StyleEntry& entry : live::style_catalog()) {
-        styles.push_back(entry.make(1));
-        styles.back()->declare(params);
-      }
-    }
-    params.set_prefix("");
-    live::declare_analysis_params(params);
-    live::declare_mix_params(params);
-    live::declare_camera_params(params);
-  }
-};
-
 bool known_style(const std::string& name) {
   const auto& catalog = live::style_catalog();
   return std::any_of(catalog.begin(), catalog.end(), [&](const live::StyleEntry& e) { return e.name == name; });
 }
 
-std::string read_scene(const Reader& r, const toml::table& table, std::size_t number, AllParams& all,
+std::string read_scene(const Reader& r, const toml::table& table, std::size_t number, live::AllParams& all,
                        const std::filesystem::path& presets_folder, SceneConfig& scene) {
   const std::string name = "scene " + std::to_string(number);
   if (std::string e = r.known_keys(table, name, {"name", "input", "style", "style_b", "preset", "shards", "set", "duration",
@@ -344,7 +322,7 @@ std::string parse_install_config(std::string_view text, std::string_view name, c
   const toml::array* list = scenes->as_array();
   if (!list || !list->is_array_of_tables() || list->empty())
     return r.at(scenes->source(), "scene: expected [[scene]] tables");
-  AllParams all;
+  live::AllParams all;  // every parameter a scene's `set` may name, once
   const std::filesystem::path presets =
       config.presets_folder.empty() ? controllers::default_presets_folder() : std::filesystem::path(config.presets_folder);
   for (const toml::node& item : *list) {

@@ -8,39 +8,16 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
-#include <memory>
 #include <string>
-#include <vector>
 
-#include "live/camera_params.hpp"
-#include "live/frame_analyser.hpp"
-#include "live/mix.hpp"
-#include "live/param_set.hpp"
-#include "live/style.hpp"
+#include "live/all_params.hpp"
 
 namespace cubism::fuzz {
 
-// Every style's parameters (layer a, and layer b under "b."), the analysis,
-// the mix and the camera: what presets, control logs and scenes resolve names against.
+// Every parameter a file may name (both layers' styles, the analysis, the
+// mix, the camera): what presets, control logs and scenes resolve names against.
 inline const live::ParamSet& all_params() {
-  struct All {
-    live::ParamSet params;
-    std::vector<std::unique_ptr<live::Style>> styles;
-    All() {
-      for (const char* prefix : {"", "b."}) {
-        params.set_prefix(prefix);
-        for (const live::StyleEntry& entry : live::style_catalog()) {
-          styles.push_back(entry.make(1));
-          styles.back()->declare(params);
-        }
-      }
-      params.set_prefix("");
-      live::declare_analysis_params(params);
-      live::declare_mix_params(params);
-      live::declare_camera_params(params);
-    }
-  };
-  static const All all;
+  static const live::AllParams all;
   return all.params;
 }
 
