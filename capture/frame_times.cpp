@@ -6,17 +6,14 @@
 #include <fstream>
 #include <iterator>
 
+#include "capture/echo.hpp"
+
 namespace cubism::capture {
 
 namespace {
 
-// What a bad line holds, quoted and cut to a readable length.
-std::string quoted(std::string_view line) {
-  constexpr std::size_t kShown = 40;
-  std::string text(line.substr(0, kShown));
-  if (line.size() > kShown) text += "...";
-  return "\"" + text + "\"";
-}
+// How much of a bad line a message quotes.
+constexpr std::size_t kShownLine = 40;
 
 bool parse_integer(std::string_view text, std::int64_t& value) {
   if (text.empty() || text.front() == '+') return false;
@@ -67,17 +64,17 @@ FrameTimesReading read_frame_times(const std::filesystem::path& path) {
         std::string_view(text).substr(start, newline == std::string::npos ? std::string::npos : newline - start);
     start = newline == std::string::npos ? text.size() : newline + 1;
     // Every line the recorder writes ends in a newline, so one without it was cut short.
-    if (newline == std::string::npos) return fail(number, "cut short (no newline), got " + quoted(line));
+    if (newline == std::string::npos) return fail(number, "cut short (no newline), got " + quoted(line, kShownLine));
     if (number == 1) {
       if (line != kFrameTimesHeader)
-        return fail(number, "expected the header \"" + std::string(kFrameTimesHeader) + "\", got " + quoted(line));
+        return fail(number, "expected the header \"" + std::string(kFrameTimesHeader) + "\", got " + quoted(line, kShownLine));
       continue;
     }
     const std::size_t space = line.find(' ');
     FrameTime time;
     if (space == std::string_view::npos || !parse_integer(line.substr(0, space), time.index) ||
         !parse_integer(line.substr(space + 1), time.time_ns))
-      return fail(number, "expected \"INDEX TIMESTAMP_NS\" (two integers), got " + quoted(line));
+      return fail(number, "expected \"INDEX TIMESTAMP_NS\" (two integers), got " + quoted(line, kShownLine));
     if (!reading.frames.empty() && time.index <= reading.frames.back().index)
       return fail(number, "index " + std::to_string(time.index) + " does not follow " +
                               std::to_string(reading.frames.back().index) + " (indices must increase)");

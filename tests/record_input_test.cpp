@@ -378,6 +378,7 @@ TEST(RecordInput, SidecarReaderNamesEachKindOfFault) {
       {header + "0 5\n1 4\n", "line 3: timestamp 4 is earlier"},
       {header + "0 1\n1 2", "line 3: cut short"},
       {header + "0 1\n+1 2\n", "line 3: expected"},
+      {header + "0 1\n1\x1b[2J 2\n", "line 3: expected \"INDEX TIMESTAMP_NS\" (two integers), got \"1\\x1B[2J 2\""},
   };
   for (const Case& c : cases) {
     write_text(path, c.text);
