@@ -124,7 +124,9 @@ class TurnDriver final : public ShowDriver {
   FrameTime time_of(std::int64_t) override {
     std::optional<double> t;
     std::int64_t now_ns = 0;
-    const std::int64_t newest = engine_.cube().newest();  // (unpaced, the same after the step: nothing else stores)
+    // Paced: the newest frame the styles took (live's clock); unpaced, the
+    // same after the step (nothing else stores).
+    const std::int64_t newest = paced_ ? engine_.newest_ingested() : engine_.cube().newest();
     if (paced_) {
       const std::int64_t last = engine_.ended() ? engine_.last_frame() : -1;
       t = live_clock_->next(newest, elapsed_, last);

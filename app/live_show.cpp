@@ -59,7 +59,7 @@ class LiveDriver final : public ShowDriver {
       failure_ = Failure::failed(engine_.error().empty() ? options_.input + ": no frames" : engine_.error());
       return {};
     }
-    newest_ = engine_.cube().newest();
+    newest_ = engine_.newest_ingested();
     const std::optional<double> t = time_.next(newest_, elapsed_, last);
     desk_.update_messages(!t);
     if (!t) return {FrameTime::Kind::wait, 0.0, 0, 0.0, newest_};

@@ -158,6 +158,7 @@ std::string prepare(const SessionOptions& options, bool live_run, Prepared& p,
   p.width = options.width ? options.width : p.info.width;
   p.height = options.height ? options.height : p.info.height;
   p.fps = options.fps > 0 ? options.fps : p.info.fps;
+  p.lookahead = options.lookahead;
 
   live::ParamSnapshot snapshot;
   p.params.snapshot(snapshot);
@@ -213,7 +214,7 @@ void slice_frame(const live::Style& style, double t, double beats, const live::P
   live::ScopedStage timer(times, live::Stage::slice);
   batch.clear();
   const live::SliceContext context{gpu.ring.oldest(), gpu.ring.newest(), gpu.ring.width(), gpu.ring.height(),
-                                   p.width, p.height, p.info.fps, beats, gpu.has_second()};
+                                   p.width, p.height, p.info.fps, beats, gpu.has_second(), p.lookahead};
   style.slice(t, snapshot, context, batch);
   drawn.add(batch);
 }

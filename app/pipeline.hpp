@@ -55,6 +55,7 @@ struct Prepared {
   capture::SourceInfo info;
   int width = 0, height = 0;
   double fps = 25.0;
+  int lookahead = 0;  // L, as the engine has it
 };
 
 // The most output frames a run may be asked for (about a year at 60 fps).

@@ -538,6 +538,7 @@ void Engine::store(capture::Frame frame, bool stands_in) {
     layer.prepared_next = n + 1;
     activate(index);
   }
+  ingested_.store(n, std::memory_order_release);
   if (!stands_in && quality_mode_ == QualityMode::automatic && running_.load(std::memory_order_relaxed)) {
     const double fps = info_.fps > 0 && std::isfinite(info_.fps) ? info_.fps : 25.0;
     const double age_ns = captured_ns > 0 ? static_cast<double>(steady_now_ns() - captured_ns) : 0.0;

@@ -171,6 +171,11 @@ class Engine {
   SwitchSummary switch_summary() const;  // any thread
 
   const VideoCube& cube() const { return cube_; }
+  // Any thread: the newest frame every style being ingested has taken
+  // (-1 before the first). The cube publishes a frame before the styles
+  // take it; the live clock counts from this one, so a slice at t finds
+  // the frames through floor(t) + L in its style, as render does.
+  std::int64_t newest_ingested() const { return ingested_.load(std::memory_order_acquire); }
   const capture::SourceInfo& source_info() const { return info_; }
   StageTimes& times() { return times_; }
 
@@ -324,6 +329,7 @@ class Engine {
   std::int64_t index_offset_ = 0;  // Frame::index of cube frame 0 (analysis side)
   bool index_known_ = false;       // index_offset_ set by a frame
   std::atomic<std::int64_t> stood_in_{0};
+  std::atomic<std::int64_t> ingested_{-1};
   std::atomic<std::int64_t> time_base_restarts_{0};
   mutable std::mutex error_mutex_;
   std::string error_;

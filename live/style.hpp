@@ -31,6 +31,11 @@ struct SliceContext {
   double input_fps = 25.0;  // the input's frame rate (a shard set may keep time in seconds)
   double beats = 0.0;       // the tempo clock's beats at this frame (a shard set may keep time in beats)
   bool second_input = false;  // a second stream (`--input2`) is there for Polygon::video_source 1
+  // L. A slice at t shows what the frames through floor(t) + L brought and
+  // nothing later: render has ingested exactly those, live at least those
+  // (and maybe the next, being ingested as it slices), so live equals render.
+  // Negative: not said (a slice of everything ingested so far).
+  int lookahead = -1;
 };
 
 struct ShardSet;

@@ -417,5 +417,38 @@ TEST(ImpressionistGolden, StreetLooksAsItDid) {
   EXPECT_LT(from_video, 30.0) << "the painting is " << from_video << " dB from the video: are the strokes drawn?";
 }
 
+// Live slices while the next frame is ingested: at t it may have ingested
+// floor(t) + L + 1 where render has floor(t) + L. A slice at t told L shows
+// only what the frames through floor(t) + L brought (an end found by the
+// next frame reaches back a taper and a frame), so both give the same
+// strokes at every t, between frames too.
+TEST(Strokes, ASliceToldTheLookAheadIsTheSameWhateverWasIngestedAfterIt) {
+  constexpr int kLookahead = 10;
+  const std::string street = (test::recordings_folder() / "street-640x480.mp4").string();
+  Painter render_like(street, {"impressionist.taper=10"});
+  Painter live_like(street, {"impressionist.taper=10"});
+  std::size_t compared = 0, strokes = 0;
+  for (double t = 12.0; t < 40.0; t += 0.37) {
+    const auto floor_t = static_cast<std::int64_t>(std::floor(t));
+    render_like.engine->step_until(floor_t + kLookahead);
+    live_like.engine->step_until(floor_t + kLookahead + 1);
+    ASSERT_EQ(live_like.engine->cube().newest(), floor_t + kLookahead + 1);
+    live::SliceContext context{render_like.engine->cube().oldest(), render_like.engine->cube().newest(), 640, 480, 640, 480};
+    context.lookahead = kLookahead;
+    live::SliceBatch a, b;
+    render_like.style.slice(t, render_like.snapshot, context, a);
+    live_like.style.slice(t, live_like.snapshot, context, b);
+    ASSERT_EQ(a.sprites.size(), b.sprites.size()) << "t " << t;
+    for (std::size_t i = 0; i < a.sprites.size(); ++i) {
+      ASSERT_EQ(a.sprites[i].centre, b.sprites[i].centre) << "t " << t << " sprite " << i;
+      ASSERT_EQ(a.sprites[i].size, b.sprites[i].size) << "t " << t << " sprite " << i;
+    }
+    ++compared;
+    strokes += a.sprites.size();
+  }
+  EXPECT_GT(compared, 70u);
+  EXPECT_GT(strokes, 70u * 100u) << "strokes were drawn";
+}
+
 }  // namespace
 }  // namespace cubism

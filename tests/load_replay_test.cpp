@@ -2,10 +2,10 @@
 // spinning thread per core, started by the test), a live show records its
 // input and its controls; the render of that recording with that log shows
 // every presented frame again, pixel for pixel, whatever the live run
-// dropped or whatever quality it gave way to. (The picture is the mosaic
-// under the analysis overlay: the impressionist's strokes, sliced live
-// while the next frame is ingested, differ from render's now and then
-// under load whatever the quality, a matter of that style.) And the input recorder never
+// dropped or whatever quality it gave way to: the mosaic under the
+// analysis overlay (a step of quality shows in the flow's colours), and the
+// impressionist, whose strokes are sliced live while the next frame is
+// being ingested. And the input recorder never
 // loses a frame the cube took, however far its encoder falls behind.
 #include <gtest/gtest.h>
 
@@ -51,8 +51,12 @@ class CpuHog {
   std::vector<std::thread> threads_;
 };
 
-// The show's quality: auto (the default) or fixed; either way the replay equals it.
-class LoadReplay : public ::testing::TestWithParam<const char*> {};
+// The show's quality, auto (the default) or fixed, and its style; either way the replay equals it.
+struct LoadCase {
+  const char* quality;
+  const char* style;
+};
+class LoadReplay : public ::testing::TestWithParam<LoadCase> {};
 
 TEST_P(LoadReplay, UnderACpuHogTheRenderOfTheRecordingEqualsTheShowFrameForFrame) {
   test::TempFolder dir("load_replay");
@@ -69,7 +73,8 @@ TEST_P(LoadReplay, UnderACpuHogTheRenderOfTheRecordingEqualsTheShowFrameForFrame
   live.presets_folder = "/nonexistent";
   live.record_controls = log.string();
   live.record_input = video.string();
-  live.quality = GetParam();
+  live.quality = GetParam().quality;
+  live.style = GetParam().style;
   std::vector<capture::PixelBuffer> presented;
   std::vector<double> times;
   app::SessionResult result;
@@ -83,9 +88,10 @@ TEST_P(LoadReplay, UnderACpuHogTheRenderOfTheRecordingEqualsTheShowFrameForFrame
   ASSERT_EQ(result.exit_code, 0) << result.error;
   ASSERT_EQ(presented.size(), 50u);
   // The figures of the loaded run (how loaded depends on the machine: not asserted).
-  std::printf("loaded live run, quality %s: %lld frames in, %lld dropped by capture, %lld quality changes (level %d at the end), "
+  std::printf("loaded live run, %s, quality %s: %lld frames in, %lld dropped by capture (%lld stood in), %lld quality changes (level %d at the end), "
               "%lld recorded, %lld dropped by the recorder, %lld missing from the recording\n",
-              GetParam(), static_cast<long long>(result.stats.frames_in), static_cast<long long>(result.stats.dropped),
+              GetParam().style, GetParam().quality, static_cast<long long>(result.stats.frames_in),
+              static_cast<long long>(result.stats.dropped), static_cast<long long>(result.stats.stood_in),
               static_cast<long long>(result.stats.quality_changes), result.stats.quality_level,
               static_cast<long long>(result.stats.recorded_frames), static_cast<long long>(result.stats.recording_dropped),
               static_cast<long long>(result.stats.recording_gaps));
@@ -97,6 +103,7 @@ TEST_P(LoadReplay, UnderACpuHogTheRenderOfTheRecordingEqualsTheShowFrameForFrame
   o.show = "analysis";
   o.controls_file = log.string();
   o.presets_folder = "/nonexistent";
+  o.style = GetParam().style;
   std::vector<capture::PixelBuffer> rendered;
   std::vector<double> rendered_times;
   const app::SessionResult replay = app::run_render(o, [&](app::FrameReport& r) {
@@ -128,8 +135,12 @@ TEST_P(LoadReplay, UnderACpuHogTheRenderOfTheRecordingEqualsTheShowFrameForFrame
   std::printf("the same log at --quality fixed: %d of %zu frames differ from the show\n", differ, rendered.size());
 }
 
-INSTANTIATE_TEST_SUITE_P(Quality, LoadReplay, ::testing::Values("auto", "fixed"),
-                         [](const ::testing::TestParamInfo<const char*>& info) { return std::string(info.param); });
+INSTANTIATE_TEST_SUITE_P(Quality, LoadReplay,
+                         ::testing::Values(LoadCase{"auto", "mosaic"}, LoadCase{"fixed", "mosaic"},
+                                           LoadCase{"auto", "impressionist"}),
+                         [](const ::testing::TestParamInfo<LoadCase>& info) {
+                           return std::string(info.param.quality) + "_" + info.param.style;
+                         });
 
 // The cube took a frame: the recording has it, even with a recorder whose
 // queue holds one frame and whose encoder must share the machine with a hog.

@@ -133,9 +133,13 @@ void ImpressionistStyle::restart() {
   last_ingested_ = -1;
 }
 
-void ImpressionistStyle::end_of_stream(std::int64_t) {
+void ImpressionistStyle::end_of_stream(std::int64_t last) {
   std::lock_guard lock(mutex_);
-  for (Stroke& s : strokes_) s.ended = true;
+  for (Stroke& s : strokes_) {
+    if (s.ended) continue;
+    s.ended = true;
+    s.ended_at = last + 1;
+  }
 }
 
 std::vector<Stroke> ImpressionistStyle::strokes() const {
@@ -236,13 +240,18 @@ void ImpressionistStyle::grow(const VideoCube& cube, std::int64_t n, const Param
     Stroke& s = strokes_[i];
     switch (step.kind) {
       case Step::none: break;
-      case Step::end: s.ended = true; break;
+      case Step::end:
+        s.ended = true;
+        s.ended_at = n;
+        break;
       case Step::append: s.samples.push_back(step.sample); break;
       case Step::split: {
         s.ended = true;
+        s.ended_at = n;
         Stroke next;
         next.id = next_id_++;
         next.first = n;
+        next.born_at = n;
         next.seed = hash01(seed_, next.id, 1);
         next.samples.push_back(step.sample);
         strokes_.push_back(std::move(next));
@@ -252,6 +261,7 @@ void ImpressionistStyle::grow(const VideoCube& cube, std::int64_t n, const Param
   }
   for (Stroke& s : born_) {
     s.id = next_id_++;
+    s.born_at = n;
     s.seed = hash01(seed_, s.id, 1);
     strokes_.push_back(std::move(s));
   }
@@ -299,17 +309,24 @@ void ImpressionistStyle::slice(double t, const ParamSnapshot& params, const Slic
   batch.background_video = true;  // the frame under the strokes where they leave gaps
   batch.background_time = t;
 
+  // What the frames through floor(t) + L brought, and nothing later
+  // (SliceContext::lookahead): a stroke born later is not there yet, one
+  // ended later has not ended yet (an end reaches back a taper and a frame,
+  // one more than the look-ahead may give), so live equals render.
+  const std::int64_t through = context.lookahead < 0 ? std::numeric_limits<std::int64_t>::max()
+                                                    : static_cast<std::int64_t>(std::floor(t + 1e-9)) + context.lookahead;
   std::lock_guard lock(mutex_);
   std::size_t drawn = 0;
   for (const Stroke& s : strokes_) {
-    if (s.samples.empty()) continue;
+    if (s.samples.empty() || s.born_at > through) continue;
+    const bool ended = s.ended && s.ended_at <= through;
     // Without a taper a stroke covers the half frame either side of its samples.
     const double reach = taper > 0 ? 0.0 : 0.5;
     if (static_cast<double>(s.first) - reach > t || static_cast<double>(s.last()) + reach <= t) continue;
     if (s.seed >= density) continue;
     // Taper: 0 at birth and, once ended, at the last frame.
     double grown = taper > 0 ? (t - static_cast<double>(s.first)) / taper : 1.0;
-    if (s.ended && taper > 0) grown = std::min(grown, (static_cast<double>(s.last()) - t) / taper);
+    if (ended && taper > 0) grown = std::min(grown, (static_cast<double>(s.last()) - t) / taper);
     const auto size = static_cast<float>(std::clamp(grown, 0.0, 1.0));
     if (size <= 0.0f) continue;
     const glm::vec2 position = evaluate<glm::vec2>(s, t, position_fit, [](const StrokeSample& x) { return x.position; });

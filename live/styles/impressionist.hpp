@@ -38,6 +38,8 @@ struct Stroke {
   std::uint64_t id = 0;          // birth order: the drawing order
   std::int64_t first = 0;        // frame of samples.front()
   bool ended = false;            // no more samples will come; its last frame is first + samples.size() - 1
+  std::int64_t born_at = 0;      // the frame whose ingest made it
+  std::int64_t ended_at = 0;     // once ended: the frame whose ingest ended it (the end of the stream: the last + 1)
   float seed = 0.0f;             // 0..1, stable per stroke (density, size variation)
   std::vector<StrokeSample> samples;
   std::int64_t last() const { return first + static_cast<std::int64_t>(samples.size()) - 1; }
