@@ -4,6 +4,7 @@
 #pragma once
 
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -11,7 +12,16 @@
 #include "capture/frame_times.hpp"
 #include "capture/pacer.hpp"
 
+struct AVDictionary;  // FFmpeg's
+
 namespace cubism::capture {
+
+// What the tags of an InputRecorder recording say (input_recorder.hpp): its first frame's
+// index and capture time, and its rate exactly (rate.num / rate.den frames a second).
+struct RecordingTags {
+  FrameTime first;
+  TimeBase rate;
+};
 
 // open/next/close run on one thread (the source's capture thread); describe()
 // may be read from any thread once open() has returned.
@@ -26,13 +36,21 @@ namespace cubism::capture {
 // (variable frame rates keep their times; each loop pass continues the last).
 // describe() says where the video and the first audio stream are (index, time
 // base) for whoever reads the audio; this source decodes only the video.
-// A recording (InputRecorder) is replayed with its own times: when FILE.frames lies
-// beside FILE (frame_times.hpp), frame k carries the index and capture timestamp of
-// line k, and describe() says FrameTimes::recorded. Frames past the end of the list
-// continue its last line at the video's rate; each loop pass continues the last pass
-// (indices and times keep increasing). A sidecar that is malformed is not used:
-// describe().warning names the file and line, and frames are numbered and stamped
-// as for any other file. Pacing follows the video's rate either way.
+// A recording (InputRecorder) is replayed with its own times, and describe() says
+// FrameTimes::recorded:
+// - A file with the recording tags (input_recorder.hpp) and no sidecar: each picture's
+//   index is CUBISM_FIRST_INDEX + round(pts seconds * fps) at the exact CUBISM_FPS, its
+//   capture time CUBISM_FIRST_CAPTURE_NS + (index - first) / fps; describe().fps is that
+//   rate, describe().times_file the video itself. A picture the decoder refuses leaves
+//   its index out; the next keeps its own. Tags that are malformed are not used:
+//   describe().warning names the tag and its value.
+// - An older recording, with FILE.frames beside FILE (frame_times.hpp): frame k carries
+//   the index and capture timestamp of line k. Frames past the end of the list continue
+//   its last line at the video's rate. A sidecar that is malformed is not used:
+//   describe().warning names the file and line.
+// Unused times, and files that are not recordings, are numbered and stamped as for
+// any other file. Each loop pass continues the last pass (indices and times keep
+// increasing). Pacing follows the video's rate either way.
 class FileSource final : public FrameSource {
  public:
   FileSource(std::string path, SourceOptions options);
@@ -53,10 +71,14 @@ class FileSource final : public FrameSource {
   // Decodes the next picture into pending_, looping if asked.
   // Returns frame on success, else end or error (with `message`).
   NextStatus decode_next(std::string& message);
-  // Reads FILE.frames if there is one; sets recorded_ or info_.warning.
-  void load_frame_times(double fps);
-  // The recorded index and time of frame `position` of this pass.
+  // Reads FILE.frames if there is one, else the recording tags in `metadata` (an
+  // AVDictionary) if there are some; sets recorded_ or tagged_, or info_.warning.
+  void load_frame_times(double fps, const AVDictionary* metadata);
+  // The recorded index and time of frame `position` of this pass (the sidecar's).
   FrameTime recorded_time(std::int64_t position) const;
+  // The index and time of the picture with pts `pts` (the tags'); false when they would
+  // be out of range.
+  bool tagged_time(std::int64_t pts, FrameTime& time);
 
   std::string path_;
   SourceOptions options_;
@@ -66,7 +88,9 @@ class FileSource final : public FrameSource {
   SourceInfo info_;
   std::shared_ptr<PixelBuffer> pending_;  // decoded, not yet handed over
   std::int64_t next_index_ = 0;  // frames delivered; also Frame::index when not recorded
-  std::vector<FrameTime> recorded_;  // the sidecar's lines; empty: times come from the clock
+  std::vector<FrameTime> recorded_;  // the sidecar's lines; empty: times come from the tags or the clock
+  std::optional<RecordingTags> tagged_;  // a recording's tags, when it has no sidecar
+  std::int64_t last_offset_ = -1;        // tagged: the last picture's index less the first's, this pass
   std::int64_t frame_ns_ = 40'000'000;  // one frame at the video's rate
   FrameTime pending_time_;              // recorded: the index and time of pending_
   FrameTime pass_offset_;               // recorded: added to every line in this loop pass
