@@ -16,7 +16,7 @@ set(OpenGL_GL_PREFERENCE GLVND)
 find_package(OpenGL REQUIRED COMPONENTS OpenGL EGL)
 find_package(glfw3 REQUIRED)
 find_package(glm REQUIRED)
-find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs videoio)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs video)
 find_package(nlohmann_json REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(Threads REQUIRED)
@@ -32,7 +32,7 @@ target_include_directories(cubism_capture PUBLIC ${CMAKE_SOURCE_DIR})
 pkg_check_modules(TURBOJPEG REQUIRED IMPORTED_TARGET libturbojpeg)
 pkg_check_modules(LIBCAMERA REQUIRED IMPORTED_TARGET libcamera)
 pkg_check_modules(FFMPEG REQUIRED IMPORTED_TARGET libavcodec libavformat libavutil libswscale)
-target_link_libraries(cubism_capture PUBLIC Threads::Threads PRIVATE opencv_core opencv_imgproc opencv_videoio
+target_link_libraries(cubism_capture PUBLIC Threads::Threads PRIVATE opencv_core opencv_imgproc
                       PkgConfig::TURBOJPEG PkgConfig::LIBCAMERA PkgConfig::FFMPEG)
 
 # live: the instrument's core, no GL.

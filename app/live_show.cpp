@@ -239,7 +239,7 @@ void finish_input_recording(const SessionOptions& options, Scene& scene, capture
   if (std::string failed = scene.engine().take_recording_error(); !failed.empty()) live::log_error(failed);
   const capture::RecorderStats recorded = recorder.stats();
   if (std::string failed = recorder.finish(); !failed.empty()) live::log_error(failed);
-  else
+  else if (!recorder.failed())  // a failure write() gave was said when the engine took it
     live::log_info("recorded " + std::to_string(recorded.written) + " frames to " + options.record_input +
                    (recorded.dropped ? " (" + std::to_string(recorded.dropped) + " dropped)" : ""));
   stats.recorded_frames = recorded.written;

@@ -276,8 +276,8 @@ struct LiveCommand {
                      "MIDI ports to connect: all, none, or comma-separated name fragments")
         ->capture_default_str();
     command->add_option("--record-input", options.record_input,
-                     "write the frames that enter the cube to FILE.mkv, losslessly (FFV1), with their capture times "
-                     "in FILE.mkv.frames (replay with render --input FILE.mkv)");
+                     "write the frames that enter the cube to FILE.mkv, losslessly (FFV1), with their indices and "
+                     "capture times in the file (replay with render --input FILE.mkv)");
     command->add_option("--outage-still", options.outage_still,
                      "an image to fade to while no input frame comes (a camera lost; back when frames return), "
                      "instead of holding the last picture");

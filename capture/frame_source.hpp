@@ -22,7 +22,7 @@ struct NextResult {
 
 enum class FrameTimes {
   clock,     // numbered 0, 1, ... as delivered, stamped with this run's steady clock
-  recorded,  // the indices and capture timestamps of a recording (capture/frame_times.hpp)
+  recorded,  // the indices and capture timestamps of a recording (capture/input_recorder.hpp, frame_times.hpp)
 };
 
 // A stream's time base: num / den seconds a tick.
@@ -48,8 +48,8 @@ struct SourceInfo {
   std::int64_t frame_count = -1;  // -1 when unknown or endless
   // Where Frame::index and Frame::capture_time_ns come from.
   FrameTimes times = FrameTimes::clock;
-  std::string times_file;  // recorded: the sidecar they come from
-  // One line for the log about something open() worked around (a malformed sidecar, say);
+  std::string times_file;  // recorded: the file they come from (the sidecar, or the video with its tags)
+  // One line for the log about something open() worked around (a malformed sidecar or tag, say);
   // empty when there is nothing to say. The source works either way.
   std::string warning;
   // Files: the container's video stream and its time base, and its audio.

@@ -1,6 +1,8 @@
-// The frame-times sidecar of an input recording: FILE.mkv.frames beside FILE.mkv,
+// The frame-times sidecar of an older input recording: FILE.mkv.frames beside FILE.mkv,
 // holding each recorded frame's capture index and timestamp, in the video's frame order.
-// InputRecorder writes it; FileSource reads it back on playback.
+// InputRecorder wrote it until the indices and times went into the video itself (its
+// pts and tags: input_recorder.hpp); FileSource still reads it back on playback, in
+// preference to the tags, so those recordings replay as they did.
 #pragma once
 
 #include <cstdint>
@@ -25,7 +27,8 @@ struct FrameTime {
 // FILE.mkv -> FILE.mkv.frames
 std::filesystem::path frame_times_path(const std::filesystem::path& video);
 
-// Appends one frame line to `out`. Allocation-free once `out` has the capacity.
+// Appends one frame line to `out` (what the recorder wrote; tests make older recordings
+// with it). Allocation-free once `out` has the capacity.
 void append_frame_time(std::string& out, const FrameTime& time);
 
 struct FrameTimesReading {

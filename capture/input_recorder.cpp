@@ -186,8 +186,8 @@ struct InputRecorder::Encoder {
     return {};
   }
 
-  // After a failure (or for an abort): the trailer if it can still be written (the file
-  // then has its index and duration), then the file closed. What was written plays either way.
+  // After a failure: the trailer if it can still be written (the file then has its index
+  // and duration), then the file closed. What was written plays either way.
   void close_as_is() {
     if (closed) return;
     closed = true;
@@ -389,7 +389,7 @@ void InputRecorder::run_encoder() {
     }
     if (error.empty()) error = e.encode(frame, frame.index - first_index);
     if (!error.empty()) {
-      fail("stopped at frame " + std::to_string(frame.index) + ": " + error);
+      fail("at frame " + std::to_string(frame.index) + ": " + error);
       return;
     }
     frame = Frame{};  // the pixels go back to their pool as soon as they are encoded
@@ -400,11 +400,8 @@ void InputRecorder::run_encoder() {
     std::lock_guard lock(mutex_);
     aborting = aborting_;
   }
-  if (aborting) {
-    e.close_as_is();  // abort() removes it
-    return;
-  }
-  if (std::string error = e.finish(); !error.empty()) fail("failed: " + error);
+  if (aborting) return;  // no trailer: abort() removes the file, once ~Encoder has closed it
+  if (std::string error = e.finish(); !error.empty()) fail("at its end: " + error);
 }
 
 void InputRecorder::fail(std::string why) {

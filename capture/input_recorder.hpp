@@ -11,9 +11,10 @@
 // On replay, index = first + round(pts_seconds * fps) and capture time = first capture
 // time + (index - first) / fps. Why not each frame's own capture time as its pts:
 // Matroska keeps milliseconds, so jittered capture times could not give the indices
-// back exactly, and a replay needs the indices (the cube is numbered by them); the
-// indices, at a nominal rate, survive the milliseconds (half a millisecond is at most
-// half a frame up to 1000 fps). The capture times' jitter is what is not kept.
+// back exactly, and a replay must give back exactly the indices recorded (a gap is a
+// frame the cube did not take); indices at a nominal rate survive the milliseconds (half
+// a millisecond is under half a frame up to 1000 fps). The capture times' jitter is what
+// is not kept.
 #pragma once
 
 #include <atomic>

@@ -6,7 +6,7 @@ foreach(source ${TEST_SOURCES})
   get_filename_component(name ${source} NAME_WE)
   add_executable(${name} ${source} ${CMAKE_CURRENT_SOURCE_DIR}/test_support.cpp)
   target_link_libraries(${name} PRIVATE cubism_app GTest::gtest GTest::gtest_main opencv_core opencv_imgproc
-                        opencv_imgcodecs opencv_videoio)
+                        opencv_imgcodecs)
   target_compile_definitions(${name} PRIVATE CUBISM_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}"
                              CUBISM_BINARY="$<TARGET_FILE:cubism>")
   add_dependencies(${name} cubism)

@@ -182,11 +182,7 @@ TEST(FaultInjection, ADiskThatFillsWhileRecordingTheOutputStopsTheRecordingOnceA
 }
 
 // The disk fills while the input is recorded (--record-input): the same.
-// Disabled: the input recorder writes its video through cv::VideoWriter,
-// which drops write errors, so a full disk goes unsaid and the recording is
-// renamed into place cut short; it passes once the recorder writes through
-// libavformat (issue 19, item 2), which reports them.
-TEST(FaultInjection, DISABLED_ADiskThatFillsWhileRecordingTheInputStopsTheRecordingOnceAndTheShowGoesOn) {
+TEST(FaultInjection, ADiskThatFillsWhileRecordingTheInputStopsTheRecordingOnceAndTheShowGoesOn) {
   test::TempFolder folder("fault-full-input");
   const std::filesystem::path disk_at = folder.path() / "disk";
   std::filesystem::create_directory(disk_at);
