@@ -81,6 +81,7 @@ struct InputRecorder::Encoder {
     codec = avcodec_alloc_context3(ffv1);
     if (!codec) return "out of memory for the FFV1 encoder";
     rate = av_d2q(fps, 1'000'000);
+    if (!(rate.num > 0 && rate.den > 0)) return "a frame rate of " + std::to_string(fps) + " cannot be stored";
     codec->width = width;
     codec->height = height;
     codec->pix_fmt = kStored;
@@ -209,7 +210,10 @@ std::string InputRecorder::open(const std::filesystem::path& path, int width, in
   if (!(width > 0 && width <= 16384 && height > 0 && height <= 16384))
     return name + ": frames of " + std::to_string(width) + "x" + std::to_string(height) +
            " cannot be recorded (each side 1..16384)";
-  if (!(fps > 0.0 && fps <= 1000.0)) return name + ": frame rate must be above 0 and at most 1000";
+  // Up to 1000 fps the indices survive Matroska's milliseconds; from 1/1000 the rate is
+  // stored as a rational close to it (av_d2q, denominators up to a million).
+  if (!(fps >= 0.001 && fps <= 1000.0))
+    return name + ": frame rate " + std::to_string(fps) + " must be 0.001..1000 frames a second";
 
   // Where the recording goes: a symlink's target (followed through links to links),
   // never the link.

@@ -73,8 +73,8 @@ class InputRecorder {
   InputRecorder& operator=(const InputRecorder&) = delete;
 
   // Starts a recording of width x height frames at `fps`, the recording's nominal rate
-  // (its time base, and the rate capture times are recovered at). `path` must end in
-  // ".mkv". Returns an empty string, or one line naming the file and what is wrong;
+  // (its time base, and the rate capture times are recovered at), 0.001..1000. `path`
+  // must end in ".mkv". Returns an empty string, or one line naming the file and what is wrong;
   // nothing is left behind then.
   std::string open(const std::filesystem::path& path, int width, int height, double fps);
 

@@ -366,6 +366,8 @@ TEST(RecordInput, RejectsOtherNamesOtherFrameSizesAndIndicesThatDoNotIncrease) {
   EXPECT_NE(empty.find("0x120"), std::string::npos) << empty;
   const std::string rate = recorder.open(dir.path() / "take.mkv", 160, 120, std::nan(""));
   EXPECT_NE(rate.find("frame rate"), std::string::npos) << rate;
+  const std::string slow = recorder.open(dir.path() / "take.mkv", 160, 120, 1e-9);
+  EXPECT_NE(slow.find("frame rate"), std::string::npos) << slow;
   EXPECT_FALSE(recorder.is_open());
   EXPECT_TRUE(fs::is_empty(dir.path()));
 
