@@ -246,7 +246,7 @@ std::string FileSource::open() {
   // recording's duration spans its gaps: its count is its index's, one entry a frame (each
   // is a keyframe), and unknown when it has none (a partial file, cut off).
   double count = static_cast<double>(stream.nb_frames);
-  if (tagged_)
+  if (tagged_ || decoder_->indexed_frames >= 0)  // a recording, whether its times come from its tags or a sidecar
     count = static_cast<double>(decoder_->indexed_frames);
   else if (!(count > 0.0) && format.duration > 0)
     count = static_cast<double>(format.duration) / AV_TIME_BASE * info_.fps;

@@ -576,7 +576,7 @@ TEST(RecordInput, ASidecarBesideARecordingWithTagsIsRead) {
   test::TempFolder dir("record-both");
   const fs::path file = dir.path() / "take.mkv";
   std::vector<Frame> frames;
-  for (int k = 0; k < 3; ++k) frames.push_back(noise_frame(k, 1000 + k, 32, 16, k));
+  for (int k = 0; k < 3; ++k) frames.push_back(noise_frame(3 * k, 1000 + k, 32, 16, k));  // gaps: a span of 7
   record(file, frames);
   std::string lines = std::string(kFrameTimesHeader) + "\n";
   for (Frame& frame : frames) {
@@ -588,6 +588,8 @@ TEST(RecordInput, ASidecarBesideARecordingWithTagsIsRead) {
   FileSource source(file.string(), {});
   ASSERT_EQ(source.open(), "");
   EXPECT_EQ(source.describe().times_file, frame_times_path(file).string());
+  EXPECT_EQ(source.describe().frame_count, 3) << "the frames in the file, not their span";
+  EXPECT_EQ(source.describe().warning, "");
   expect_sidecar_frames(frames, drain(source, 10));
 }
 
