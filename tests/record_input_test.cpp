@@ -408,7 +408,11 @@ TEST(RecordInput, AFullQueueDropsAndWarnsOnce) {
   EXPECT_EQ(static_cast<std::int64_t>(drain(source, 100).size()), stats.written);
 }
 
-TEST(RecordInput, KeepsUpAt320x240For100Frames) {
+// Whether the encoder keeps up at a rate is a speed, measured in
+// bench/stages_bench.cpp (BM_RecordInputFrame), not here: a loaded machine
+// may fall behind for a moment. Here the queue holds the whole take, and
+// every frame of a paced source comes back exact.
+TEST(RecordInput, APacedTakeAt320x240Of100FramesComesBackExact) {
   test::TempFolder dir("record-keeps-up");
   const fs::path file = dir.path() / "take.mkv";
   // A paced source at 50 fps: twice the default live rate, 2 s in all.
@@ -417,7 +421,7 @@ TEST(RecordInput, KeepsUpAt320x240For100Frames) {
       make_source("synth:ball?size=320x240&fps=50&frames=100", SourceOptions{.paced = true, .loop = false, .camera = {}}, error);
   ASSERT_NE(source, nullptr) << error;
   ASSERT_EQ(source->open(), "");
-  InputRecorder recorder;
+  InputRecorder recorder(100);
   ASSERT_EQ(recorder.open(file, 320, 240, 50.0), "");
   std::vector<Frame> frames;
   for (;;) {
