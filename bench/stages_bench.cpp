@@ -31,6 +31,8 @@
 #include "live/arrangement.hpp"
 #include "live/edge_snap.hpp"
 #include "live/engine.hpp"
+#include "live/quality.hpp"
+#include "live/styles/impressionist.hpp"
 #include "live/styles/mondrian.hpp"
 #include "live/styles/voronoi.hpp"
 
@@ -224,6 +226,50 @@ void BM_VoronoiSeeding(benchmark::State& state) {
   state.counters["analysis_ms"] = engine.times().summary(live::Stage::analysis).median_ms;
 }
 BENCHMARK(BM_VoronoiSeeding)->Arg(16)->Arg(64)->Arg(256)->Unit(benchmark::kMillisecond)->Iterations(200);
+
+// A style's ingest (the analysis thread's work for its solids, after the
+// analysis) at a quality level (live/quality.hpp), every frame at that
+// level as a replay of its log makes them: the street clip, 640x480 input
+// analysed at the default rows, the style's defaults. Arguments: the style
+// (0 impressionist, 1 voronoi) and the level; from kFewerSolidsLevel on a
+// frame seeds fewer new solids, and level 1 (only the flow cheaper) is the
+// baseline that step is measured against. Counters: medians in ms.
+void BM_IngestAtQuality(benchmark::State& state) {
+  const std::string input = std::string(CUBISM_RECORDINGS_DIR) + "/street-640x480.mp4";
+  capture::SourceOptions options;
+  options.loop = true;
+  std::string error;
+  auto source = capture::make_source(input, options, error);
+  if (!source || !source->open().empty()) {
+    state.SkipWithError(("cannot open " + input).c_str());
+    return;
+  }
+  const int level = static_cast<int>(state.range(1));
+  std::unique_ptr<live::Style> style;
+  if (state.range(0) == 0) style = std::make_unique<live::ImpressionistStyle>(1);
+  else style = std::make_unique<live::VoronoiStyle>(1);
+  state.SetLabel(std::string(style->name()) + " level " + std::to_string(level));
+  const int threads = cv::getNumThreads();
+  cv::setNumThreads(1);
+  live::ParamSet params;
+  style->declare(params);
+  live::declare_analysis_params(params);
+  live::ParamSnapshot snapshot;
+  params.snapshot(snapshot);
+  live::Engine engine(std::move(source), {style.get()}, 0, params, live::EngineOptions{});
+  engine.follow_quality({{0, level}});
+  engine.publish_params(snapshot);
+  std::int64_t n = engine.step_until(20);  // warm-up (its 21 samples are a fifteenth of the median's)
+  for (auto _ : state) n = engine.step_until(n + 1);
+  cv::setNumThreads(threads);
+  state.counters["ingest_ms"] = engine.times().summary(live::Stage::ingest).median_ms;
+  state.counters["ingest_p95_ms"] = engine.times().summary(live::Stage::ingest).p95_ms;
+  state.counters["analysis_ms"] = engine.times().summary(live::Stage::analysis).median_ms;
+}
+BENCHMARK(BM_IngestAtQuality)
+    ->ArgsProduct({{0, 1}, {0, 1, 2, 3}})
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(300);
 
 // Building a Mondrian block's kd-tree: 8 frames of 640x480 input analysed
 // at 320 rows, `mondrian.cells` = range(0), cut afresh (no previous block).

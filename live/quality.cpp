@@ -19,6 +19,11 @@ AnalysisSettings at_quality(AnalysisSettings settings, int level) {
   return settings;
 }
 
+double new_solid_share(int level) {
+  level = std::clamp(level, 0, kQualityLevels - 1);
+  return level < kFewerSolidsLevel ? 1.0 : 1.0 / static_cast<double>(1 << (level - kFewerSolidsLevel + 1));
+}
+
 int QualityController::observe(double lateness) {
   if (!(lateness >= 0.0)) lateness = 0.0;  // NaN too
   if (settle_ > 0) --settle_;

@@ -32,6 +32,18 @@ struct QualityDecision {
 inline constexpr int kQualityLevels = 4;
 AnalysisSettings at_quality(AnalysisSettings settings, int level);
 
+// From this level on the styles also seed fewer new solids a frame (new
+// strokes, new seeds): level 1 only cheapens the flow.
+inline constexpr int kFewerSolidsLevel = 2;
+
+// The share of a frame's new solids a style seeds at `level` (the level
+// its frame was analysed at, CubeSlot::quality_level): 1 below
+// kFewerSolidsLevel (exactly as at level 0), halved at each level from
+// there (0.5 at 2, 0.25 at 3); a level out of range counts as the nearest.
+// A style thins deterministically, by the frame and the solid's identity
+// only, so a replay that follows the logged levels seeds the same solids.
+double new_solid_share(int level);
+
 // Steps down fast and up slowly, deterministically in its measurements.
 // A measurement is the frame's lateness: how long after its capture the
 // analysis was done with it, in frame periods (0.3: on time, with room;

@@ -2,9 +2,11 @@
 // up slowly, deterministically in its measurements; the engine analyses
 // each frame at the level a log gives it; the control log carries the
 // decisions and the frames missing from a recording; and render stands the
-// frame before in for a frame the recording lacks.
+// frame before in for a frame the recording lacks; from kFewerSolidsLevel
+// on the styles seed fewer new solids, the same ones in every replay.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <mutex>
@@ -14,6 +16,9 @@
 #include "live/engine.hpp"
 #include "live/quality.hpp"
 #include "live/style.hpp"
+#include "live/styles/impressionist.hpp"
+#include "live/styles/voronoi.hpp"
+#include "style_run.hpp"
 #include "test_support.hpp"
 
 namespace cubism {
@@ -138,6 +143,125 @@ TEST(QualityFollowed, RenderAnalysesEachFrameAtTheLevelTheLogGivesIt) {
     EXPECT_EQ(probe.levels[n], expected) << "frame " << n;
   }
   EXPECT_EQ(engine.quality_changes(), 4);
+}
+
+TEST(QualityLevels, NewSolidsAreWholeBelowTheFewerSolidsLevelAndHalvedAtEachLevelFromIt) {
+  EXPECT_EQ(live::new_solid_share(0), 1.0);
+  for (int level = 1; level < live::kFewerSolidsLevel; ++level) EXPECT_EQ(live::new_solid_share(level), 1.0) << level;
+  EXPECT_EQ(live::new_solid_share(live::kFewerSolidsLevel), 0.5);
+  for (int level = live::kFewerSolidsLevel + 1; level < live::kQualityLevels; ++level)
+    EXPECT_EQ(live::new_solid_share(level), 0.5 * live::new_solid_share(level - 1)) << level;
+  EXPECT_EQ(live::new_solid_share(-4), 1.0) << "out of range: the nearest level";
+  EXPECT_EQ(live::new_solid_share(99), live::new_solid_share(live::kQualityLevels - 1));
+}
+
+// A style on a render's engine whose frames from `decisions`' frames on are
+// analysed at the levels they give (as a replay of a live run's log).
+template <typename StyleType>
+struct QualityRun : test::StyleRun<StyleType> {
+  QualityRun(const std::string& uri, const std::vector<live::QualityDecision>& decisions,
+             const std::vector<std::string>& sets = {})
+      : test::StyleRun<StyleType>(uri, sets, 10, 20) {
+    if (!decisions.empty()) this->engine->follow_quality(decisions);
+  }
+};
+
+using Painter = QualityRun<live::ImpressionistStyle>;
+using Diamonds = QualityRun<live::VoronoiStyle>;
+constexpr const char* kBall = "synth:ball?size=320x240&frames=40";
+
+void expect_same_strokes(const std::vector<live::Stroke>& a, const std::vector<live::Stroke>& b) {
+  ASSERT_EQ(a.size(), b.size());
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    ASSERT_EQ(a[i].id, b[i].id) << i;
+    ASSERT_EQ(a[i].first, b[i].first) << i;
+    ASSERT_EQ(a[i].samples.size(), b[i].samples.size()) << i;
+    for (std::size_t k = 0; k < a[i].samples.size(); ++k) {
+      ASSERT_EQ(a[i].samples[k].position, b[i].samples[k].position) << i << " " << k;
+      ASSERT_EQ(a[i].samples[k].colour, b[i].samples[k].colour) << i << " " << k;
+    }
+  }
+}
+
+void expect_same_seeds(const std::vector<live::VoronoiSeed>& a, const std::vector<live::VoronoiSeed>& b) {
+  ASSERT_EQ(a.size(), b.size());
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    ASSERT_EQ(a[i].id, b[i].id) << i;
+    ASSERT_EQ(a[i].position, b[i].position) << i;
+    ASSERT_EQ(a[i].time, b[i].time) << i;
+    ASSERT_EQ(a[i].colour, b[i].colour) << i;
+  }
+}
+
+// Frame 0 is bare: every seeding cell gets a stroke, so its strokes count the cells.
+std::vector<live::Stroke> first_frame_strokes(int level) {
+  Painter painter(kBall, {{0, level}});
+  painter.engine->step_until(0);
+  return painter.style.strokes();
+}
+
+TEST(FewerSolids, ImpressionistSeedsAboutTheLevelsShareOfNewStrokesTheSameEveryTime) {
+  const std::vector<live::Stroke> full = first_frame_strokes(0), flow_only = first_frame_strokes(1);
+  const std::vector<live::Stroke> fewer = first_frame_strokes(live::kFewerSolidsLevel);
+  const std::vector<live::Stroke> fewest = first_frame_strokes(live::kQualityLevels - 1);
+  ASSERT_GT(full.size(), 300u);
+  expect_same_strokes(flow_only, full);  // below kFewerSolidsLevel: only the flow is cheaper
+  for (const auto* strokes : {&fewer, &fewest}) {
+    const int level = strokes == &fewer ? live::kFewerSolidsLevel : live::kQualityLevels - 1;
+    const double share = static_cast<double>(strokes->size()) / static_cast<double>(full.size());
+    EXPECT_GT(share, 0.75 * live::new_solid_share(level)) << "level " << level;
+    EXPECT_LT(share, 1.25 * live::new_solid_share(level)) << "level " << level;
+  }
+  expect_same_strokes(first_frame_strokes(live::kFewerSolidsLevel), fewer);
+  // Over a run too: fewer strokes are born at the level than at level 1 (whose flow is as cheap).
+  auto born = [](int level) {
+    Painter painter(kBall, {{0, level}});
+    painter.engine->step_until(30);
+    std::uint64_t newest = 0;
+    for (const live::Stroke& s : painter.style.strokes()) newest = std::max(newest, s.id);
+    return static_cast<double>(newest + 1);
+  };
+  EXPECT_LT(born(live::kFewerSolidsLevel), 0.8 * born(1));
+}
+
+TEST(FewerSolids, VoronoiSeedsTheLevelsShareOfAFramesSeedsAndALevelReseedsNothingBefore) {
+  // Frames 0-9 at level 0, 10-19 at kFewerSolidsLevel, 20 on at the last level.
+  const std::vector<live::QualityDecision> decisions = {{10, live::kFewerSolidsLevel}, {20, live::kQualityLevels - 1}};
+  Diamonds followed("synth:halves?size=320x240&frames=40", decisions, {"voronoi.seeds=16"});
+  Diamonds plain("synth:halves?size=320x240&frames=40", {}, {"voronoi.seeds=16"});
+  followed.engine->step_until(30);
+  plain.engine->step_until(30);
+  for (std::int64_t f = 0; f <= 30; ++f) {
+    const std::size_t expected = f < 10 ? 16u : f < 20 ? 8u : 4u;
+    EXPECT_EQ(followed.style.seeds(f, f).size(), expected) << "frame " << f;
+  }
+  // The frames before the first step down are seeded exactly as without one.
+  expect_same_seeds(followed.style.seeds(0, 9), plain.style.seeds(0, 9));
+  Diamonds flow_only("synth:halves?size=320x240&frames=40", {{0, 1}}, {"voronoi.seeds=16"});
+  flow_only.engine->step_until(0);
+  expect_same_seeds(flow_only.style.seeds(0, 0), plain.style.seeds(0, 0));
+}
+
+TEST(FewerSolids, ARenderFollowingLoggedLevelsEqualsItselfTwice) {
+  const std::vector<live::QualityDecision> decisions = {
+      {5, 1}, {9, live::kFewerSolidsLevel}, {14, live::kQualityLevels - 1}, {22, 1}, {27, 0}};
+  auto paint = [&](const std::vector<live::QualityDecision>& levels) {
+    Painter painter(kBall, levels);
+    painter.engine->step_until(32);
+    return painter.style.strokes();
+  };
+  const std::vector<live::Stroke> once = paint(decisions);
+  expect_same_strokes(paint(decisions), once);
+  EXPECT_NE(paint({}).size(), once.size()) << "the levels change what is seeded";
+
+  auto seed = [&](const std::vector<live::QualityDecision>& levels) {
+    Diamonds diamonds(kBall, levels, {"voronoi.follow_flow=0.5"});
+    diamonds.engine->step_until(32);
+    return diamonds.style.seeds(0, 32);
+  };
+  const std::vector<live::VoronoiSeed> seeds = seed(decisions);
+  expect_same_seeds(seed(decisions), seeds);
+  EXPECT_NE(seed({}).size(), seeds.size());
 }
 
 TEST(RecordingGaps, AFrameMissingFromTheRecordingIsStoodInForAndTheLaterFramesKeepTheirPlace) {

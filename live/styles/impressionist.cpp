@@ -9,6 +9,7 @@
 #include <glm/exponential.hpp>
 #include <glm/geometric.hpp>
 
+#include "live/quality.hpp"
 #include "live/stable_random.hpp"
 
 namespace cubism::live {
@@ -74,6 +75,18 @@ float noise_at(std::uint64_t seed, const Stroke& stroke, double t, int knot_spac
     value += w.w[static_cast<std::size_t>(k)] *
              (2.0f * hash01(seed ^ salt, stroke.id, static_cast<std::uint64_t>(w.first + k)) - 1.0f);
   return value;
+}
+
+// The seeding cell of a frame analysed at `level` (live/quality.hpp): from
+// kFewerSolidsLevel on, cells 1 / sqrt(share) times as wide, so about the
+// level's share of them, and of the new strokes, where the frame is bare
+// (`spacing` itself below kFewerSolidsLevel). The cell index a seed's jitter
+// hashes is in the frame's own grid, so a replay at the same level seeds
+// the same strokes.
+int seeding_spacing(int spacing, int level) {
+  const double share = new_solid_share(level);
+  if (share >= 1.0) return spacing;
+  return std::max(spacing, static_cast<int>(std::lround(spacing / std::sqrt(share))));
 }
 
 }  // namespace
@@ -177,7 +190,7 @@ void ImpressionistStyle::grow(const VideoCube& cube, std::int64_t n, const Param
   }
 
   // 2. Coverage of the new frame, per seeding cell.
-  const int spacing = params.integer(spacing_);
+  const int spacing = seeding_spacing(params.integer(spacing_), cube.slot(n).quality_level);
   const int cells_x = std::max(1, w / spacing), cells_y = std::max(1, h / spacing);
   coverage_.assign(static_cast<std::size_t>(cells_x) * cells_y, 0);
   for (const Step& step : steps_) {

@@ -7,7 +7,9 @@
 // along the backward flow up to the look-ahead, so they exist before the
 // output time reaches them. Size tapers from 0 at both ends. Drawn as one
 // tinted brush sprite per stroke crossing t, in birth order, its parameters
-// read through quadratic B-spline curves (live/spline_fit.hpp).
+// read through quadratic B-spline curves (live/spline_fit.hpp). A frame
+// analysed at a quality level from kFewerSolidsLevel on (live/quality.hpp)
+// is seeded on coarser cells: about the level's share of the new strokes.
 //
 // Threads: ingest (analysis thread) is the only writer of the strokes; it
 // works out a frame's growth without the lock and holds it only to apply

@@ -9,6 +9,7 @@
 
 #include "live/colour_remap.hpp"
 #include "live/cube_split.hpp"
+#include "live/quality.hpp"
 #include "live/stable_random.hpp"
 
 namespace cubism::live {
@@ -81,6 +82,15 @@ double inverse_cdf(const VideoCube& cube, const CubeBox& box, bool along_x, cons
 }
 
 bool known(glm::vec2 p) { return !std::isnan(p.x); }
+
+// The seeds a frame analysed at `level` gets (live/quality.hpp): the
+// count's share, at least one, still stratified, so they spread as evenly
+// (exactly `count` below kFewerSolidsLevel).
+int seeds_at_quality(int count, int level) {
+  const double share = new_solid_share(level);
+  if (share >= 1.0) return count;
+  return std::max(1, static_cast<int>(std::lround(count * share)));
+}
 
 }  // namespace
 
@@ -228,7 +238,7 @@ void VoronoiStyle::ingest(const VideoCube& cube, std::int64_t n, const ParamSnap
   seeded_blend_ = blend;
 
   for (std::int64_t f = first; f <= n; ++f) {
-    seed_frame(cube, f, count, blend, fresh_);
+    seed_frame(cube, f, seeds_at_quality(count, cube.slot(f).quality_level), blend, fresh_);
     std::lock_guard lock(mutex_);
     if (!paths_.empty())
       for (const VoronoiSeed& s : fresh_) {

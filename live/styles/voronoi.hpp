@@ -12,6 +12,11 @@
 // `voronoi.follow_flow` a seed also carries its path along the optical flow
 // through the look-ahead, and its cell moves with it.
 //
+// A frame analysed at a quality level from kFewerSolidsLevel on
+// (live/quality.hpp: the analysis fell behind) gets that level's share of
+// the seeds, stratified as ever (larger cells in its slab); the count a
+// change is judged by stays `voronoi.seeds`, so a level is no reseeding.
+//
 // A change of the seeding parameters reseeds only the frames whose seeds
 // no output time has drawn: frames after t + slab (t the last output time
 // possible at that ingest, N - L - 1), so what is on screen never jumps.
