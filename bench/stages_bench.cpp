@@ -231,9 +231,10 @@ BENCHMARK(BM_VoronoiSeeding)->Arg(16)->Arg(64)->Arg(256)->Unit(benchmark::kMilli
 // analysis) at a quality level (live/quality.hpp), every frame at that
 // level as a replay of its log makes them: the street clip, 640x480 input
 // analysed at the default rows, the style's defaults. Arguments: the style
-// (0 impressionist, 1 voronoi) and the level; from kFewerSolidsLevel on a
-// frame seeds fewer new solids, and level 1 (only the flow cheaper) is the
-// baseline that step is measured against. Counters: medians in ms.
+// (0 impressionist, 1 voronoi, 2 voronoi at 256 seeds) and the level; from
+// kFewerSolidsLevel on a frame seeds fewer new solids, and level 1 (only
+// the flow cheaper) is the baseline that step is measured against.
+// Counters: the ingest's median and 95th percentile, the analysis' median, in ms.
 void BM_IngestAtQuality(benchmark::State& state) {
   const std::string input = std::string(CUBISM_RECORDINGS_DIR) + "/street-640x480.mp4";
   capture::SourceOptions options;
@@ -248,12 +249,13 @@ void BM_IngestAtQuality(benchmark::State& state) {
   std::unique_ptr<live::Style> style;
   if (state.range(0) == 0) style = std::make_unique<live::ImpressionistStyle>(1);
   else style = std::make_unique<live::VoronoiStyle>(1);
-  state.SetLabel(std::string(style->name()) + " level " + std::to_string(level));
+  state.SetLabel(std::string(style->name()) + (state.range(0) == 2 ? " 256 seeds" : "") + " level " + std::to_string(level));
   const int threads = cv::getNumThreads();
   cv::setNumThreads(1);
   live::ParamSet params;
   style->declare(params);
   live::declare_analysis_params(params);
+  if (state.range(0) == 2) params.set_text("voronoi.seeds=256");
   live::ParamSnapshot snapshot;
   params.snapshot(snapshot);
   live::Engine engine(std::move(source), {style.get()}, 0, params, live::EngineOptions{});
@@ -267,7 +269,7 @@ void BM_IngestAtQuality(benchmark::State& state) {
   state.counters["analysis_ms"] = engine.times().summary(live::Stage::analysis).median_ms;
 }
 BENCHMARK(BM_IngestAtQuality)
-    ->ArgsProduct({{0, 1}, {0, 1, 2, 3}})
+    ->ArgsProduct({{0, 1, 2}, {0, 1, 2, 3}})
     ->Unit(benchmark::kMillisecond)
     ->Iterations(300);
 
