@@ -249,7 +249,8 @@ void BM_IngestAtQuality(benchmark::State& state) {
   std::unique_ptr<live::Style> style;
   if (state.range(0) == 0) style = std::make_unique<live::ImpressionistStyle>(1);
   else style = std::make_unique<live::VoronoiStyle>(1);
-  state.SetLabel(std::string(style->name()) + (state.range(0) == 2 ? " 256 seeds" : "") + " level " + std::to_string(level));
+  state.SetLabel(std::string(style->name()) + (state.range(0) == 2 ? " 256 seeds" : "") + " level " +
+                 std::to_string(level));
   const int threads = cv::getNumThreads();
   cv::setNumThreads(1);
   live::ParamSet params;
