@@ -349,6 +349,25 @@ class SceneReaper {
     wake_.notify_one();
   }
 
+  // Whether the scene being closed has taken longer than `limit` (an input
+  // that hangs in its driver), as against closes that are only slow (a
+  // loaded machine).
+  bool stuck(std::chrono::steady_clock::duration limit) {
+    std::lock_guard lock(mutex_);
+    return busy_ && std::chrono::steady_clock::now() - busy_since_ > limit;
+  }
+
+  // Waits until at most `count` scenes wait, or one close is stuck past
+  // `limit`; true in the first case.
+  bool wait_until_at_most(std::size_t count, std::chrono::steady_clock::duration limit) {
+    std::unique_lock lock(mutex_);
+    while (scenes_.size() + (busy_ ? 1 : 0) > count) {
+      if (busy_ && std::chrono::steady_clock::now() - busy_since_ > limit) return false;
+      closed_.wait_for(lock, std::chrono::milliseconds(100));
+    }
+    return true;
+  }
+
  private:
   void run() {
     std::unique_lock lock(mutex_);
@@ -358,15 +377,18 @@ class SceneReaper {
       std::unique_ptr<PlaylistScene> scene = std::move(scenes_.back());
       scenes_.pop_back();
       busy_ = true;
+      busy_since_ = std::chrono::steady_clock::now();
       lock.unlock();
       scene.reset();
       lock.lock();
       busy_ = false;
+      closed_.notify_all();
     }
   }
 
   std::mutex mutex_;
-  std::condition_variable wake_;
+  std::condition_variable wake_, closed_;
+  std::chrono::steady_clock::time_point busy_since_;
   std::vector<std::unique_ptr<PlaylistScene>> scenes_;
   bool quit_ = false, busy_ = false;
   std::thread thread_;
@@ -454,6 +476,7 @@ class Installation {
   void watch_from(double at);
 
   static constexpr std::size_t kMostUnclosed = 8;
+  static constexpr std::chrono::seconds kHangingClose{10};
 
   const InstallOptions& options_;
   const InstallConfig& config_;
@@ -592,9 +615,15 @@ bool Installation::frame(std::int64_t k) {
                         : static_cast<double>(k) / config_.fps;
   follow_schedule();
   // Scenes that cannot be closed (an input that hangs in the driver) pile
-  // up: past a few, the installation stops for its supervisor to start
-  // the process again (docs/cubism.service).
-  if (reaper_.waiting() > kMostUnclosed) {
+  // up: past a few, with one close taking longer than kHangingClose, the
+  // installation stops for its supervisor to start the process again
+  // (docs/cubism.service). Closes that are only slow (a loaded machine) are
+  // waited for when unpaced (so they cannot pile up without end); paced,
+  // the show goes on while they finish.
+  const bool piled_up = reaper_.waiting() > kMostUnclosed;
+  const bool hangs = piled_up && (options_.paced ? reaper_.stuck(kHangingClose)
+                                                 : !reaper_.wait_until_at_most(kMostUnclosed, kHangingClose));
+  if (hangs) {
     result_.exit_code = 1;
     result_.error = std::to_string(reaper_.waiting()) + " scenes could not be closed (an input hangs): stopping";
     live::log_error(result_.error);

@@ -471,10 +471,15 @@ std::int64_t Engine::cube_index_of(const capture::Frame& frame) {
     index_known_ = true;
   }
   const std::int64_t n = frame.index - index_offset_;
-  if (n >= next_index_ && n - next_index_ <= cube_.capacity()) return n;
+  if (n >= next_index_ && n - next_index_ <= max_stand_ins()) return n;
   index_offset_ = frame.index - next_index_;
   time_base_restarts_.fetch_add(1, std::memory_order_relaxed);
   return next_index_;
+}
+
+std::int64_t Engine::max_stand_ins() const {
+  const double fps = info_.fps > 0 && std::isfinite(info_.fps) ? std::min(info_.fps, 1000.0) : 25.0;
+  return std::max<std::int64_t>(cube_.capacity(), static_cast<std::int64_t>(std::ceil(fps * kMostSkipped.count())));
 }
 
 void Engine::take(capture::Frame frame) {

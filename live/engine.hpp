@@ -192,8 +192,9 @@ class Engine {
   // dropped or the source skipped. Each frame missing so far was stood in
   // for by the frame before it (CubeSlot::stands_in); any thread.
   std::int64_t frames_stood_in() const { return stood_in_.load(std::memory_order_relaxed); }
-  // Times the source's numbering went back, or jumped past a whole cube,
-  // and the cube's time base started again from the next frame; any thread.
+  // Times the source's numbering went back, or jumped further than is
+  // stood in for (max_stand_ins), and the cube's time base started again
+  // from the next frame; any thread.
   std::int64_t time_base_restarts() const { return time_base_restarts_.load(std::memory_order_relaxed); }
   // The source's error, if it failed (one line), else empty.
   std::string error() const;
@@ -210,9 +211,14 @@ class Engine {
   void take(capture::Frame frame);
   // Analysis side: the cube index of `frame` (its Frame::index less the
   // first frame's), restarting the time base where the numbering goes back
-  // or jumps past a whole cube (stand-ins for more would replace every
-  // frame held). A frame without an index is the next.
+  // or jumps more than max_stand_ins() frames. A frame without an index is
+  // the next.
   std::int64_t cube_index_of(const capture::Frame& frame);
+  // The longest gap stood in for: kMostSkipped of the source's frames, or
+  // the whole cube if that is more (a stand-in costs a copy of the frame
+  // before's analysis and an ingest, a small part of an analysis).
+  static constexpr std::chrono::seconds kMostSkipped{5};
+  std::int64_t max_stand_ins() const;
   // Analysis side: stores frame next_index_ as the frame before it again
   // (FrameAnalyser::repeat, VideoCube::repeat_sums) and ingests it; false
   // when there is no frame before it.

@@ -39,7 +39,9 @@ inline void expect_source_time(const std::vector<ShownFrame>& shown, int lookahe
     EXPECT_LE(s.t, hi + 1e-9) << "frame " << s.k << " newest " << s.newest;
     if (s.near_stand_in) {
       // The frame before, held (or a blend of it and the next real one): never a later time.
-      if (s.reading.ok && origin) EXPECT_LE(s.reading.time, s.t + *origin + 0.02) << "frame " << s.k;
+      if (s.reading.ok && origin) {
+        EXPECT_LE(s.reading.time, s.t + *origin + 0.02) << "frame " << s.k;
+      }
       continue;
     }
     ASSERT_TRUE(s.reading.ok) << "frame " << s.k;

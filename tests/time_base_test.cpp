@@ -1,7 +1,7 @@
 // The cube's time base is the source's: a frame the source skipped (or the
 // capture queue dropped) is stood in for by the frame before it, pixels and
 // analysis without motion, and every later frame keeps its source index; a
-// numbering that goes back or jumps past a whole cube starts it again. The
+// numbering that goes back or jumps more than 5 s of frames starts it again. The
 // stand-in's summed-area layer, made from the layers held, equals the layer
 // of the same values pushed (brute force against the fast path).
 #include <gtest/gtest.h>
@@ -126,15 +126,15 @@ TEST(TimeBase, TheFirstFrameTakenIsFrameZero) {
 }
 
 TEST(TimeBase, ANumberingThatGoesBackOrJumpsPastTheCubeStartsTheTimeBaseAgain) {
-  // A cube of past 8 + look-ahead 2 + 1 = 11 frames: a jump of 11 is stood in, one of 12 is not.
+  // At 25 fps, a gap of 5 s (125 frames, more than the cube's 11) is stood in for, one of 126 is not.
   SkippingRun back({0, 1, 2, 0, 1});
   EXPECT_EQ(back.style.ingested, (std::vector<std::int64_t>{0, 1, 2, 3, 4}));
   EXPECT_EQ(back.engine->time_base_restarts(), 1);
   EXPECT_EQ(back.engine->frames_stood_in(), 0);
-  SkippingRun within({0, 12});
-  EXPECT_EQ(within.engine->frames_stood_in(), 11);
+  SkippingRun within({0, 126});
+  EXPECT_EQ(within.engine->frames_stood_in(), 125);
   EXPECT_EQ(within.engine->time_base_restarts(), 0);
-  SkippingRun beyond({0, 13, 14});
+  SkippingRun beyond({0, 127, 128});
   EXPECT_EQ(beyond.style.ingested, (std::vector<std::int64_t>{0, 1, 2}));
   EXPECT_EQ(beyond.engine->time_base_restarts(), 1);
   EXPECT_EQ(beyond.engine->frames_stood_in(), 0);

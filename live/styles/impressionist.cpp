@@ -41,9 +41,11 @@ glm::vec3 colour_at(const VideoCube& cube, const FrameAnalysis& a, glm::vec2 p, 
 // A stroke's curve at time t: its samples fitted by `fit` around the three
 // knots whose basis is non-zero at t, windows clipped to the stroke's life.
 template <typename T, typename Get>
-T evaluate(const Stroke& stroke, double t, const SplineFit& fit, Get&& get) {
+T evaluate(const Stroke& stroke, double t, const SplineFit& fit, std::int64_t through, Get&& get) {
   const SplineWeights w = spline_weights(t, fit.knot_spacing());
-  const std::int64_t last = stroke.last();
+  // The samples through `through` only: a window past it reaches frames a
+  // slice at t may not read (SliceContext::lookahead).
+  const std::int64_t last = std::min(stroke.last(), through);
   T value{};
   T window[64];
   for (int k = 0; k < 3; ++k) {
@@ -331,7 +333,7 @@ void ImpressionistStyle::slice(double t, const ParamSnapshot& params, const Slic
   std::lock_guard lock(mutex_);
   std::size_t drawn = 0;
   for (const Stroke& s : strokes_) {
-    if (s.samples.empty() || s.born_at > through) continue;
+    if (s.samples.empty() || s.born_at > through || s.first > through) continue;
     const bool ended = s.ended && s.ended_at <= through;
     // Without a taper a stroke covers the half frame either side of its samples.
     const double reach = taper > 0 ? 0.0 : 0.5;
@@ -342,9 +344,9 @@ void ImpressionistStyle::slice(double t, const ParamSnapshot& params, const Slic
     if (ended && taper > 0) grown = std::min(grown, (static_cast<double>(s.last()) - t) / taper);
     const auto size = static_cast<float>(std::clamp(grown, 0.0, 1.0));
     if (size <= 0.0f) continue;
-    const glm::vec2 position = evaluate<glm::vec2>(s, t, position_fit, [](const StrokeSample& x) { return x.position; });
-    const glm::vec2 direction = evaluate<glm::vec2>(s, t, orientation_fit, [](const StrokeSample& x) { return x.direction; });
-    glm::vec3 colour = evaluate<glm::vec3>(s, t, colour_fit, [](const StrokeSample& x) { return x.colour; });
+    const glm::vec2 position = evaluate<glm::vec2>(s, t, position_fit, through, [](const StrokeSample& x) { return x.position; });
+    const glm::vec2 direction = evaluate<glm::vec2>(s, t, orientation_fit, through, [](const StrokeSample& x) { return x.direction; });
+    glm::vec3 colour = evaluate<glm::vec3>(s, t, colour_fit, through, [](const StrokeSample& x) { return x.colour; });
     if (colour_noise > 0.0f)
       colour += colour_noise * glm::vec3(noise_at(seed_, s, t, colour_fit.knot_spacing(), 11),
                                          noise_at(seed_, s, t, colour_fit.knot_spacing(), 12),
