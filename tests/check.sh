@@ -26,10 +26,16 @@ nice -n 19 cmake --build "$build" -j "${JOBS:-2}" --target $targets || exit 1
 
 # A report is a failure: each sanitizer exits with its own status (86), so a
 # report tells itself apart from a test's failed assertion (1) in the logs.
+# Allocation stacks are unwound in full (fast_unwind_on_malloc=0: the
+# libraries are built without frame pointers, and the fast unwinder stops in
+# the first of their frames), so a leak shows the project code that called
+# in and the suppressions match by library. Only leaks are suppressed
+# (tests/sanitizer.supp, in LeakSanitizer's syntax): UBSan instruments only
+# the code this build compiles, so every UBSan report is the project's.
 supp="$root/tests/sanitizer.supp"
-export ASAN_OPTIONS="exitcode=86 detect_leaks=1 check_initialization_order=1 strict_init_order=1 detect_stack_use_after_return=0"
-export LSAN_OPTIONS="suppressions=$supp print_suppressions=0 exitcode=86"
-export UBSAN_OPTIONS="suppressions=$supp print_stacktrace=1 halt_on_error=1 exitcode=86"
+export ASAN_OPTIONS="exitcode=86 detect_leaks=1 fast_unwind_on_malloc=0 check_initialization_order=1 strict_init_order=1 detect_stack_use_after_return=0"
+export LSAN_OPTIONS="suppressions=$supp print_suppressions=1 exitcode=86"
+export UBSAN_OPTIONS="print_stacktrace=1 halt_on_error=1 exitcode=86"
 export LP_NUM_THREADS=1
 
 failed=0

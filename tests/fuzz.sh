@@ -32,7 +32,8 @@ nice -n 19 cmake --build "$build" -j "${JOBS:-2}" --target $executables || exit 
 supp="$root/tests/sanitizer.supp"
 export ASAN_OPTIONS="detect_leaks=1 check_initialization_order=1"
 export LSAN_OPTIONS="suppressions=$supp print_suppressions=0"
-export UBSAN_OPTIONS="suppressions=$supp print_stacktrace=1 halt_on_error=1"
+# (sanitizer.supp holds leak suppressions only: UBSan refuses a file with them.)
+export UBSAN_OPTIONS="print_stacktrace=1 halt_on_error=1"
 logs="$build/fuzz-logs"
 mkdir -p "$logs" "$build/fuzz-artifacts"
 failed=0

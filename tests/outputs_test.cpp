@@ -48,8 +48,16 @@ void* operator new(std::size_t size) {
   if (void* p = std::malloc(size ? size : 1)) return p;
   throw std::bad_alloc();
 }
+// The nothrow new too, so that every new this delete frees is one of these
+// (LLVM inside Mesa allocates with nothrow new and frees with plain delete;
+// without this one, AddressSanitizer's nothrow new is paired with free).
+void* operator new(std::size_t size, const std::nothrow_t&) noexcept {
+  if (counting_allocations) allocations_counted.fetch_add(1);
+  return std::malloc(size ? size : 1);
+}
 void operator delete(void* p) noexcept { std::free(p); }
 void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+void operator delete(void* p, const std::nothrow_t&) noexcept { std::free(p); }
 
 namespace cubism {
 namespace {

@@ -23,19 +23,8 @@ if [ ! -f "$build/CMakeCache.txt" ]; then
 fi
 nice -n 19 cmake --build "$build" -j "${JOBS:-2}" --target $tests cubism || exit 1
 
-display=""
-for n in $(seq 90 140); do
-  if [ ! -e "/tmp/.X$n-lock" ] && [ ! -e "/tmp/.X11-unix/X$n" ]; then display=":$n"; break; fi
-done
-[ -n "$display" ] || { echo "cubism: no free X display number for Xvfb" >&2; exit 1; }
-Xvfb "$display" -screen 0 1280x800x24 -nolisten tcp >/tmp/cubism-tsan-xvfb.log 2>&1 &
-xvfb=$!
-trap 'kill $xvfb 2>/dev/null; wait $xvfb 2>/dev/null' EXIT INT TERM
-for _ in $(seq 50); do
-  [ -e "/tmp/.X11-unix/X${display#:}" ] && break
-  sleep 0.1
-done
-export DISPLAY="$display"
+. tests/xvfb.sh
+start_xvfb /tmp/cubism-tsan-xvfb.log || exit 1
 export LP_NUM_THREADS=1
 export TSAN_OPTIONS="suppressions=$root/tests/tsan.supp halt_on_error=0 second_deadlock_stack=1 print_suppressions=1"
 
