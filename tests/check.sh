@@ -15,25 +15,31 @@ root=$(cd "$(dirname "$0")/.." && pwd)
 cd "$root" || exit 1
 flags="-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer -O1 -g"
 
-if [ ! -f "$build/CMakeCache.txt" ]; then
-  cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="$flags" \
-    -DCMAKE_EXE_LINKER_FLAGS="-fsanitize=address,undefined" -DCMAKE_SHARED_LINKER_FLAGS="-fsanitize=address,undefined" \
-    -DCMAKE_CXX_COMPILER_LAUNCHER=ccache || exit 1
-fi
+# Every executable gets a dlclose that does nothing (tests/sanitizer_dlclose.cpp
+# says why), exported so that the libraries' calls reach it. Configured each
+# time, so that a folder made by an older version of this script gets these flags.
+mkdir -p "$build" || exit 1
+keep_loaded="$(cd "$build" && pwd)/sanitizer_dlclose.o"
+[ "$keep_loaded" -nt tests/sanitizer_dlclose.cpp ] || c++ -O1 -c tests/sanitizer_dlclose.cpp -o "$keep_loaded" || exit 1
+cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="$flags" \
+  -DCMAKE_EXE_LINKER_FLAGS="-fsanitize=address,undefined $keep_loaded -Wl,--export-dynamic-symbol=dlclose" \
+  -DCMAKE_SHARED_LINKER_FLAGS="-fsanitize=address,undefined" -DCMAKE_CXX_COMPILER_LAUNCHER=ccache >/dev/null || exit 1
 # The program and the test executables (not the benchmarks).
 targets="cubism $(for t in tests/*_test.cpp; do basename "$t" .cpp; done)"
 nice -n 19 cmake --build "$build" -j "${JOBS:-2}" --target $targets || exit 1
 
 # A report is a failure: each sanitizer exits with its own status (86), so a
 # report tells itself apart from a test's failed assertion (1) in the logs.
-# Allocation stacks are unwound in full (fast_unwind_on_malloc=0: the
-# libraries are built without frame pointers, and the fast unwinder stops in
-# the first of their frames), so a leak shows the project code that called
-# in and the suppressions match by library. Only leaks are suppressed
+# Allocation stacks are unwound by frame pointers (ASan's fast unwinder; the
+# project is built with them, the libraries mostly not, so a stack ends in
+# the first library frame). The full unwinder (fast_unwind_on_malloc=0)
+# cannot be used: it deadlocks in llvmpipe, whose LLVM JIT allocates while
+# registering its code's unwind tables, and the unwinder then waits on the
+# lock libgcc's unwinder already holds. Only leaks are suppressed
 # (tests/sanitizer.supp, in LeakSanitizer's syntax): UBSan instruments only
 # the code this build compiles, so every UBSan report is the project's.
 supp="$root/tests/sanitizer.supp"
-export ASAN_OPTIONS="exitcode=86 detect_leaks=1 fast_unwind_on_malloc=0 check_initialization_order=1 strict_init_order=1 detect_stack_use_after_return=0"
+export ASAN_OPTIONS="exitcode=86 detect_leaks=1 check_initialization_order=1 strict_init_order=1 detect_stack_use_after_return=0"
 export LSAN_OPTIONS="suppressions=$supp print_suppressions=1 exitcode=86"
 export UBSAN_OPTIONS="print_stacktrace=1 halt_on_error=1 exitcode=86"
 export LP_NUM_THREADS=1
