@@ -61,6 +61,9 @@ class LiveDriver final : public ShowDriver {
     }
     newest_ = engine_.newest_ingested();
     const std::optional<double> t = time_.next(newest_, elapsed_, last);
+    // Now, while the cube holds t's frames (by the time the frame is
+    // presented the analysis may have moved a small cube past them).
+    near_stand_in_ = t && near_stand_in(engine_.cube(), *t);
     desk_.update_messages(!t);
     if (!t) return {FrameTime::Kind::wait, 0.0, 0, 0.0, newest_};
     last_t_ = *t;
@@ -106,7 +109,7 @@ class LiveDriver final : public ShowDriver {
     bool go_on = true;
     if (on_frame_) {
       FrameReport report{frames_out_ - 1, time.t, newest_, &scene_.picture(), std::nullopt, false,
-                         near_stand_in(engine_.cube(), time.t)};
+                         near_stand_in_};
       on_frame_(report);
       if (report.freeze) time_.freeze(*report.freeze);
       go_on = !report.quit;
@@ -188,6 +191,7 @@ class LiveDriver final : public ShowDriver {
   capture::InputRecorder* input_recorder_ = nullptr;  // a supervisor's sign of life (and systemd's, under NOTIFY_SOCKET)
   double elapsed_ = 0.0;
   double last_t_ = 0.0;  // the last sliced t: stamps file events between frames
+  bool near_stand_in_ = false;  // t of the frame being made lies on or next to a stand-in
   std::int64_t newest_ = -1, frames_out_ = 0, frames_seen_ = -1, outages_logged_ = 0, recording_gaps_ = 0;
   int quality_level_ = 0;  // the last decision logged
   Clock::time_point next_check_ = Clock::now(), last_input_ = Clock::now(), last_presented_ = Clock::now();

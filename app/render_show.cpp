@@ -68,6 +68,7 @@ class RenderDriver final : public ShowDriver {
   // (which ingests k + 1's frames before k + 1's controls are applied).
   void sliced(std::int64_t k, const FrameTime& time) override {
     newest_sliced_ = engine_.cube().newest();
+    sliced_near_stand_in_ = near_stand_in(engine_.cube(), time.t);  // before the next ingest moves the cube on
     // With the analysis drawn over the picture, the next ingest waits for
     // the draw: a step of several frames into a small cube may rewrite the
     // slot the overlay reads.
@@ -86,7 +87,7 @@ class RenderDriver final : public ShowDriver {
     previous_t_ = time.t;
     if (on_frame_) {
       FrameReport report{k, time.t, newest_sliced_, &scene_.picture(), std::nullopt, false,
-                         near_stand_in(engine_.cube(), time.t)};
+                         sliced_near_stand_in_};
       on_frame_(report);
       if (report.quit) return false;
     }
@@ -141,6 +142,7 @@ class RenderDriver final : public ShowDriver {
   bool ingest_started_ = false;
   double previous_t_ = -1.0;
   std::int64_t newest_sliced_ = -1, frames_out_ = 0;
+  bool sliced_near_stand_in_ = false;  // t of the frame sliced last lay on or next to a stand-in
   Clock::time_point start_ = Clock::now();
   Failure failure_;
 };

@@ -234,11 +234,15 @@ void Renderer::bind_sprite_attributes() {
 }
 
 // The index buffer is the same for every batch (sprite i: its corners
-// 0 1 2 and 2 1 3), so it is only rewritten when a batch outgrows it.
+// 0 1 2 and 2 1 3), so it is only rewritten when a batch outgrows it. It is
+// made at the first batch for kFirstSprites sprites (several times
+// what a style draws at its defaults: the impressionist draws about 3,400
+// strokes), so a show whose sprite count climbs after its first frames does
+// not allocate in its steady frame loop.
 void Renderer::ensure_sprite_indices(std::size_t sprites) {
   glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, sprite_index_buffer_);  // recorded in the bound VAO
   if (sprites <= sprite_index_capacity_) return;
-  sprite_index_capacity_ = std::max(sprites, sprite_index_capacity_ * 2);
+  sprite_index_capacity_ = std::max({sprites, sprite_index_capacity_ * 2, kFirstSprites});
   sprite_indices_.resize(sprite_index_capacity_ * 6);
   for (std::size_t i = 0; i < sprite_index_capacity_; ++i) {
     const auto v = static_cast<std::uint32_t>(i * 4);
@@ -331,7 +335,10 @@ void Renderer::draw(const live::SliceBatch& batch, const FrameRing& ring, const 
   const bool background_covered = draw_passes(batch, live::PassStage::background, ring, target);
 
   // Sprites: the video background (if any) first, then the batch's own.
+  // Room for as many as the index buffer's first size at the first batch,
+  // for the same reason (ensure_sprite_indices).
   sprite_vertices_.clear();
+  if (sprite_vertices_.capacity() < 4 * kFirstSprites) sprite_vertices_.reserve(4 * kFirstSprites);
   if (!background_covered && batch.background_video && !blit_background(batch, ring, target)) {
     live::Sprite background;
     background.material = live::Material::video;

@@ -84,6 +84,7 @@ class Renderer {
   void draw_sprites(std::size_t first, std::size_t count, SpriteProgram which);
   void bind_sprite_attributes();
   void ensure_sprite_indices(std::size_t sprites);
+  static constexpr std::size_t kFirstSprites = 16384;  // the sprite buffers' first size, in sprites
 
   ShaderProgram* sprite_programs_[sprite_program_count];
   // The polygon programs: any material, and video ones without the

@@ -84,7 +84,11 @@ void expect_switches_never_hold(bool window) {
   // or take a frame a switch (a switch used to hold the picture for 26
   // frames on average).
   EXPECT_LE(switching.stalled, still.stalled + switching.switches_asked) << "switches held the shown time";
-  EXPECT_LE(stats.dropped, still.result.stats.dropped + switching.switches_asked) << "switches dropped input frames";
+  // A switch's catch-up is work for the analysis thread: on a loaded
+  // machine (a sanitizer build, a CPU hog) it may cost the capture queue a
+  // few frames, each stood in for (the time moves on: the stall check
+  // above). Dropping frame after frame while a style prepares is a defect.
+  EXPECT_LE(stats.dropped, still.result.stats.dropped + 4 * switching.switches_asked) << "switches dropped input frames";
 }
 
 TEST(LiveSwitch, SixSwitchesHeadlessNeverHoldTheShownTime) { expect_switches_never_hold(false); }

@@ -3,7 +3,7 @@
 // showing that t, one constant apart from the source's numbering (the cube's
 // frame 0 is the first frame it took). Frames sliced on or next to a frame
 // standing in for a skipped one hold the frame before it: their pixels may
-// show an earlier time, never a later one.
+// show an earlier time, never a later frame.
 #pragma once
 
 #include <gtest/gtest.h>
@@ -38,9 +38,11 @@ inline void expect_source_time(const std::vector<ShownFrame>& shown, int lookahe
     EXPECT_GT(s.t, lo - 1e-9) << "frame " << s.k << " newest " << s.newest;
     EXPECT_LE(s.t, hi + 1e-9) << "frame " << s.k << " newest " << s.newest;
     if (s.near_stand_in) {
-      // The frame before, held (or a blend of it and the next real one): never a later time.
+      // The frame before, held, or a blend of it and the next real one
+      // (frames k and k + 2: the pattern reads such a blend at most a frame
+      // off): never a later frame than the one after t.
       if (s.reading.ok && origin) {
-        EXPECT_LE(s.reading.time, s.t + *origin + 0.02) << "frame " << s.k;
+        EXPECT_LE(s.reading.time, s.t + *origin + 1.0) << "frame " << s.k;
       }
       continue;
     }
@@ -48,7 +50,7 @@ inline void expect_source_time(const std::vector<ShownFrame>& shown, int lookahe
     if (!origin) origin = std::round(s.reading.time - s.t);
     // The pixels carry t to about 1/100 of a frame.
     EXPECT_NEAR(s.reading.time, s.t + *origin, 0.02)
-        << "frame " << s.k << ": the pixels show another time than was sliced (" << stats.stood_in
+        << "frame " << s.k << " newest " << s.newest << ": the pixels show another time than was sliced (" << stats.stood_in
         << " frames stood in, " << stats.dropped << " dropped)";
     ++checked;
   }

@@ -14,7 +14,7 @@ set -u
 build=${1:-build-tsan}
 root=$(cd "$(dirname "$0")/.." && pwd)
 cd "$root" || exit 1
-tests="engine_switch_test video_cube_test live_switch_test time_model_test record_input_test"
+tests="engine_switch_test video_cube_test time_base_test live_switch_test time_model_test load_replay_test record_input_test"
 
 if [ ! -f "$build/CMakeCache.txt" ]; then
   cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
