@@ -193,11 +193,8 @@ void BM_AnalyseFrameForStyle(benchmark::State& state) {
 }
 BENCHMARK(BM_AnalyseFrameForStyle)->DenseRange(0, static_cast<int>(cubism::live::style_catalog().size()) - 1)->Unit(benchmark::kMillisecond);
 
-// Voronoi seed selection for one new frame (the style's ingest: strata from
-// the summed-area table, a seed in each, its colour, the index), 640x480
-// input analysed at 320 rows, `voronoi.seeds` = range(0). The paper took
-// 2-3 s for a whole 10 s clip at 320x240; the target here is 1 ms a frame.
-void BM_VoronoiSeeding(benchmark::State& state) {
+// The bundled street clip, looping, opened; nullptr (the benchmark skipped, saying why) if it cannot be.
+std::unique_ptr<capture::FrameSource> open_street_looping(benchmark::State& state) {
   const std::string input = std::string(CUBISM_RECORDINGS_DIR) + "/street-640x480.mp4";
   capture::SourceOptions options;
   options.loop = true;
@@ -205,8 +202,18 @@ void BM_VoronoiSeeding(benchmark::State& state) {
   auto source = capture::make_source(input, options, error);
   if (!source || !source->open().empty()) {
     state.SkipWithError(("cannot open " + input).c_str());
-    return;
+    return nullptr;
   }
+  return source;
+}
+
+// Voronoi seed selection for one new frame (the style's ingest: strata from
+// the summed-area table, a seed in each, its colour, the index), 640x480
+// input analysed at 320 rows, `voronoi.seeds` = range(0). The paper took
+// 2-3 s for a whole 10 s clip at 320x240; the target here is 1 ms a frame.
+void BM_VoronoiSeeding(benchmark::State& state) {
+  std::unique_ptr<capture::FrameSource> source = open_street_looping(state);
+  if (!source) return;
   const int threads = cv::getNumThreads();
   cv::setNumThreads(1);
   live::ParamSet params;
@@ -236,15 +243,8 @@ BENCHMARK(BM_VoronoiSeeding)->Arg(16)->Arg(64)->Arg(256)->Unit(benchmark::kMilli
 // the flow cheaper) is the baseline that step is measured against.
 // Counters: the ingest's median and 95th percentile, the analysis' median, in ms.
 void BM_IngestAtQuality(benchmark::State& state) {
-  const std::string input = std::string(CUBISM_RECORDINGS_DIR) + "/street-640x480.mp4";
-  capture::SourceOptions options;
-  options.loop = true;
-  std::string error;
-  auto source = capture::make_source(input, options, error);
-  if (!source || !source->open().empty()) {
-    state.SkipWithError(("cannot open " + input).c_str());
-    return;
-  }
+  std::unique_ptr<capture::FrameSource> source = open_street_looping(state);
+  if (!source) return;
   const int level = static_cast<int>(state.range(1));
   std::unique_ptr<live::Style> style;
   if (state.range(0) == 0) style = std::make_unique<live::ImpressionistStyle>(1);

@@ -26,6 +26,7 @@ FrameRing& FrameRing::operator=(FrameRing&& other) noexcept {
   missed_ = std::exchange(other.missed_, 0);
   failure_ = std::move(other.failure_);
   other.failure_.clear();
+  taking_ = std::move(other.taking_);
   return *this;
 }
 
@@ -63,20 +64,31 @@ int FrameRing::sync(const live::VideoCube& cube, std::int64_t upto) {
   // would overwrite the layers of the frames that time shows.
   const std::int64_t newest = std::min(cube.newest(), upto);
   if (newest < 0 || newest <= newest_) return 0;
+  const std::int64_t cube_oldest = cube.oldest();  // before the analysis can move it on
   int uploaded = 0;
   glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
   // Frames older than the ring can hold would be overwritten anyway.
   std::int64_t first = std::max(newest_ + 1, newest - cube.capacity() + 1);
   missed_ += first - (newest_ + 1);
+  // Every frame's handle first, its pixels held from then on: the analysis
+  // may store frames meanwhile (a burst of stand-ins after a stall moves a
+  // small cube on by dozens), and uploading one by one from the cube found
+  // the later ones already overwritten.
+  taking_.clear();
+  taking_.reserve(static_cast<std::size_t>(cube.capacity()));  // at most a cube of them: made once
+  for (std::int64_t n = first; n <= newest; ++n) taking_.push_back(cube.frame(n));
   for (std::int64_t n = first; n <= newest; ++n) {
-    const capture::Frame frame = cube.frame(n);
+    const capture::Frame& frame = taking_[static_cast<std::size_t>(n - first)];
     if (!frame.valid()) {
       ++missed_;
       continue;
     }
     if (!texture_ || frame.width != width_ || frame.height != height_ || cube.capacity() != layers_) {
       failure_ = allocate(frame.width, frame.height, cube.capacity());
-      if (!failure_.empty()) return uploaded;  // newest_ kept: the frames are tried again
+      if (!failure_.empty()) {
+        taking_.clear();
+        return uploaded;  // newest_ kept: the frames are tried again
+      }
     }
     glBindTexture(GL_TEXTURE_2D_ARRAY, texture_);
     glTexSubImage3D(GL_TEXTURE_2D_ARRAY, 0, 0, 0, layer_of(n), width_, height_, 1, GL_RGB, GL_UNSIGNED_BYTE,
@@ -84,7 +96,8 @@ int FrameRing::sync(const live::VideoCube& cube, std::int64_t upto) {
     ++uploaded;
   }
   newest_ = newest;
-  oldest_ = std::max<std::int64_t>(std::max<std::int64_t>(0, cube.oldest()), newest - layers_ + 1);
+  oldest_ = std::max<std::int64_t>(std::max<std::int64_t>(0, cube_oldest), newest - layers_ + 1);
+  taking_.clear();  // the pixels go back to their pool
   return uploaded;
 }
 

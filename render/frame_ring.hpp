@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <limits>
 #include <string>
+#include <vector>
 
 #include "live/video_cube.hpp"
 #include "render/gl.hpp"
@@ -60,6 +61,7 @@ class FrameRing {
   std::int64_t newest_ = -1;
   std::int64_t missed_ = 0;
   std::string failure_;
+  std::vector<capture::Frame> taking_;  // sync: the handles of the frames to upload (their pixels held), reused
 };
 
 }  // namespace cubism::render

@@ -251,11 +251,7 @@ TEST(FaultInjection, AStallOfTheWholeProcessSkipsFramesAndNeverShiftsTheirTime) 
   SessionOptions o = headless("synth:index?fps=50", 150);
   o.sets = kIdentity;
   o.lookahead = 3;
-  // A cube of 34 frames: after the stall the analysis, catching up, may
-  // run several frames past the one the main thread chose before it has
-  // uploaded them (with a cube of 9 it overwrote them first: that picture
-  // held an older frame, a limit of tiny cubes noted in docs/architecture.md).
-  o.past = 30;
+  o.past = 5;
   std::vector<test::ShownFrame> shown;
   pid_t stopper = -1;
   const SessionResult result = run_live(o, [&](FrameReport& r) {

@@ -8,7 +8,10 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <utility>
 #include <cstdint>
 #include <optional>
 #include <vector>
@@ -33,7 +36,17 @@ inline ShownFrame shown_frame(app::FrameReport& report) {
 inline void expect_source_time(const std::vector<ShownFrame>& shown, int lookahead, const app::SessionStats& stats) {
   std::optional<double> origin;  // source index less cube time
   std::size_t checked = 0;
-  for (const ShownFrame& s : shown) {
+  bool told = false;
+  // On the first frame that fails, the frames around it, to tell a hold from a shift.
+  auto tell_around = [&](std::size_t at) {
+    if (std::exchange(told, true)) return;
+    for (std::size_t i = at >= 6 ? at - 6 : 0; i < std::min(shown.size(), at + 4); ++i)
+      std::printf("  frame %lld: t %.3f newest %lld%s shows %.3f%s\n", static_cast<long long>(shown[i].k), shown[i].t,
+                  static_cast<long long>(shown[i].newest), shown[i].near_stand_in ? " (near a stand-in)" : "",
+                  shown[i].reading.time, shown[i].reading.ok ? "" : " (unreadable)");
+  };
+  for (std::size_t i = 0; i < shown.size(); ++i) {
+    const ShownFrame& s = shown[i];
     const double lo = static_cast<double>(s.newest - lookahead - 1), hi = static_cast<double>(s.newest - lookahead);
     EXPECT_GT(s.t, lo - 1e-9) << "frame " << s.k << " newest " << s.newest;
     EXPECT_LE(s.t, hi + 1e-9) << "frame " << s.k << " newest " << s.newest;
@@ -49,6 +62,7 @@ inline void expect_source_time(const std::vector<ShownFrame>& shown, int lookahe
     ASSERT_TRUE(s.reading.ok) << "frame " << s.k;
     if (!origin) origin = std::round(s.reading.time - s.t);
     // The pixels carry t to about 1/100 of a frame.
+    if (!(std::abs(s.reading.time - s.t - *origin) <= 0.02)) tell_around(i);
     EXPECT_NEAR(s.reading.time, s.t + *origin, 0.02)
         << "frame " << s.k << " newest " << s.newest << ": the pixels show another time than was sliced (" << stats.stood_in
         << " frames stood in, " << stats.dropped << " dropped)";
