@@ -35,8 +35,13 @@ void* operator new(std::size_t bytes) {
   if (void* p = std::malloc(bytes > 0 ? bytes : 1)) return p;
   throw std::bad_alloc();
 }
+// The nothrow new too, so that every new this delete frees is one of these
+// (LLVM inside Mesa allocates with nothrow new and frees with plain delete;
+// without this one, AddressSanitizer's nothrow new is paired with free).
+void* operator new(std::size_t bytes, const std::nothrow_t&) noexcept { return std::malloc(bytes > 0 ? bytes : 1); }
 void operator delete(void* p) noexcept { std::free(p); }
 void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+void operator delete(void* p, const std::nothrow_t&) noexcept { std::free(p); }
 
 // The project's calls land here (its libraries are linked into this binary),
 // and go on to the GL library's own.
