@@ -31,6 +31,9 @@ FrameRing& FrameRing::operator=(FrameRing&& other) noexcept {
 }
 
 std::string FrameRing::allocate(int width, int height, int layers) {
+  // sync's handles, for at most a ring of frames: made with the texture
+  // (before the first frame, by reserve()), not in a show's frame loop.
+  taking_.reserve(static_cast<std::size_t>(std::max(0, layers)));
   if (texture_) glDeleteTextures(1, &texture_);
   take_gl_error();  // what came before is not this texture's
   glGenTextures(1, &texture_);

@@ -112,10 +112,17 @@ class FullDisk {
   std::string error_;
 };
 
-#define REQUIRE_FULL_DISK(disk)                                                        \
-  do {                                                                                 \
-    if (!(disk).error().empty() && ::geteuid() != 0) GTEST_SKIP() << (disk).error();   \
-    ASSERT_EQ((disk).error(), "");                                                     \
+// A real full disk needs a mount, so root: `make test` and CI run as root
+// (the package check installs with apt), and there a disk that cannot be
+// made fails the test. Run by hand as another user, the test is skipped,
+// saying so; the input recorder's write errors are still tested without
+// root (record_input_test, under a file-size limit), the output
+// recorder's only here.
+#define REQUIRE_FULL_DISK(disk)                                                                           \
+  do {                                                                                                    \
+    if (!(disk).error().empty() && ::geteuid() != 0)                                                      \
+      GTEST_SKIP() << "a full disk needs root to mount a small tmpfs (" << (disk).error() << ")";        \
+    ASSERT_EQ((disk).error(), "");                                                                        \
   } while (0)
 
 SessionOptions headless(const std::string& input, std::int64_t frames) {

@@ -313,6 +313,11 @@ void VoronoiStyle::slice(double t, const ParamSnapshot& params, const SliceConte
   };
   thread_local std::vector<Candidate> candidates;
   candidates.clear();
+  // Room for every frame of the slab at its full count of seeds, whatever
+  // the quality level seeded (fewer from kFewerSolidsLevel on): a level
+  // stepping back up must not grow this in a show's frame loop.
+  candidates.reserve(static_cast<std::size_t>(std::max(1, params.integer(seed_count_))) *
+                     static_cast<std::size_t>(std::max<std::int64_t>(1, t1 - t0 + 1)));
   index_.for_each(0.0f, 1.0f, 0.0f, 1.0f, t0, t1, [&](const VoronoiSeed& s, std::int64_t) {
     const double dt = s.time - t;
     if (std::abs(dt) >= slab) return;
@@ -347,6 +352,7 @@ void VoronoiStyle::slice(double t, const ParamSnapshot& params, const SliceConte
     const int bx = 16, by = std::max(1, static_cast<int>(std::ceil(height / bucket)));
     thread_local std::vector<std::uint32_t> bucket_start, order;
     bucket_start.assign(static_cast<std::size_t>(bx * by + 1), 0);
+    order.reserve(candidates.capacity());  // as candidates: not grown when a quality level steps back up
     order.resize(candidates.size());
     auto bucket_of = [&](glm::vec2 p) {
       const int x = std::clamp(static_cast<int>(p.x / bucket), 0, bx - 1), y = std::clamp(static_cast<int>(p.y / bucket), 0, by - 1);
