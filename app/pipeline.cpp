@@ -190,13 +190,12 @@ void Gpu::sync(const live::Engine& engine, bool live_run, std::int64_t upto) {
 
 void Gpu::draw_overlay(const live::VideoCube& cube, double t, const live::AnalysisParamIds& ids,
                   const live::ParamSnapshot& snapshot) {
-  if (cube.newest() < 0) return;
-  std::int64_t n = std::clamp(static_cast<std::int64_t>(std::llround(t)), cube.oldest(), cube.newest());
-  // The oldest slot of a full ring is the next the analysis thread rewrites
-  // (with --past 0 it is the output time's): read its neighbour instead.
-  if (n == cube.oldest() && cube.newest() - cube.oldest() + 1 == cube.capacity()) n = std::min(n + 1, cube.newest());
+  // Held while it is drawn: the analysis thread, catching up on frames
+  // after a stall, may lap the cube meanwhile.
+  const live::VideoCube::AnalysisHold held = cube.hold_analysis(static_cast<std::int64_t>(std::llround(t)));
+  if (!held.analysis()) return;
   const auto mode = static_cast<render::OverlayMode>(ids.overlay >= 0 ? snapshot.integer(ids.overlay) : 0);
-  tools.overlay.draw(cube.analysis(n), mode, ids.overlay_opacity >= 0 ? snapshot.real(ids.overlay_opacity) : 0.7f, target);
+  tools.overlay.draw(*held.analysis(), mode, ids.overlay_opacity >= 0 ? snapshot.real(ids.overlay_opacity) : 0.7f, target);
 }
 
 live::EngineOptions engine_options_for(const SessionOptions& options, const Prepared& p) {

@@ -3,7 +3,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <chrono>
 #include <stdexcept>
+#include <thread>
 
 namespace cubism::live {
 
@@ -15,7 +17,7 @@ VideoCube::VideoCube(int past, int lookahead) : past_(past), lookahead_(lookahea
 std::int64_t VideoCube::oldest() const {
   const std::int64_t n = newest();
   if (n < 0) return -1;
-  return std::max(first_, n - capacity() + 1);
+  return std::max(first_.load(std::memory_order_relaxed), n - capacity() + 1);
 }
 
 bool VideoCube::holds(std::int64_t n) const {
@@ -25,6 +27,22 @@ bool VideoCube::holds(std::int64_t n) const {
 
 CubeSlot& VideoCube::prepare(std::int64_t n, capture::Frame frame, bool stands_in) {
   CubeSlot& slot = slots_[static_cast<std::size_t>(ring_index(n))];
+  writing_.store(n, std::memory_order_seq_cst);
+  auto slot_held = [&] {
+    const std::int64_t read = reading_.load(std::memory_order_seq_cst);
+    return read >= 0 && read != n && ring_index(read) == ring_index(n);
+  };
+  if (slot_held()) {
+    hold_waits_.fetch_add(1, std::memory_order_relaxed);
+    const auto give_up = std::chrono::steady_clock::now() + std::chrono::milliseconds(kHoldWaitMs);
+    while (slot_held()) {
+      if (std::chrono::steady_clock::now() >= give_up) {
+        hold_timeouts_.fetch_add(1, std::memory_order_relaxed);
+        break;
+      }
+      std::this_thread::sleep_for(std::chrono::microseconds(100));
+    }
+  }
   {
     std::lock_guard lock(frame_mutex_);
     slot.index = n;
@@ -35,8 +53,38 @@ CubeSlot& VideoCube::prepare(std::int64_t n, capture::Frame frame, bool stands_i
 }
 
 void VideoCube::publish(std::int64_t n) {
-  if (first_ < 0) first_ = n;
+  if (first_.load(std::memory_order_relaxed) < 0) first_.store(n, std::memory_order_relaxed);
   newest_.store(n, std::memory_order_release);
+  writing_.store(-1, std::memory_order_seq_cst);
+}
+
+VideoCube::AnalysisHold::AnalysisHold(AnalysisHold&& other) noexcept
+    : cube_(other.cube_), index_(other.index_), analysis_(other.analysis_) {
+  other.cube_ = nullptr;
+  other.analysis_ = nullptr;
+}
+
+VideoCube::AnalysisHold::~AnalysisHold() {
+  if (cube_) cube_->reading_.store(-1, std::memory_order_seq_cst);
+}
+
+VideoCube::AnalysisHold VideoCube::hold_analysis(std::int64_t n) const {
+  // Each try either holds a frame or moves to a newer one; a cube of c
+  // frames has at most one being rewritten, so two tries find one unless
+  // the analysis laps the reader.
+  for (int tries = 0; tries < 4; ++tries) {
+    const std::int64_t newest_index = newest();
+    if (newest_index < 0) return {};
+    const std::int64_t lo = std::max(first_.load(std::memory_order_relaxed), newest_index - capacity() + 1);
+    const std::int64_t m = std::clamp(n, lo, newest_index);
+    reading_.store(m, std::memory_order_seq_cst);
+    const std::int64_t written = writing_.load(std::memory_order_seq_cst);
+    const bool rewritten = written >= 0 && written != m && ring_index(written) == ring_index(m);
+    if (!rewritten && m >= oldest()) return AnalysisHold(this, m, &slots_[static_cast<std::size_t>(ring_index(m))].analysis);
+    reading_.store(-1, std::memory_order_seq_cst);
+    n = m + 1;
+  }
+  return {};
 }
 
 bool VideoCube::stands_in(std::int64_t n) const {

@@ -97,9 +97,37 @@ struct CubeSlot {
 
 // Threads: the analysis thread is the only writer (store) and may read any
 // slot it holds. Other threads read frames through frame(n), which copies the
-// frame's shared handle under a short lock, and newest()/oldest().
+// frame's shared handle under a short lock, newest()/oldest(), and one
+// frame's analysis at a time through hold_analysis(n).
 class VideoCube {
  public:
+  // A frame's analysis kept from being rewritten while another thread reads
+  // it: prepare() waits before it reuses a held slot (at most kHoldWait, so a
+  // reader that stalls cannot stop the analysis), and a hold is never given
+  // on a slot being rewritten. Released when it goes out of scope.
+  class AnalysisHold {
+   public:
+    AnalysisHold() = default;
+    AnalysisHold(const AnalysisHold&) = delete;
+    AnalysisHold& operator=(const AnalysisHold&) = delete;
+    AnalysisHold(AnalysisHold&& other) noexcept;
+    AnalysisHold& operator=(AnalysisHold&&) = delete;
+    ~AnalysisHold();
+    // The held frame's analysis; null when no frame could be held.
+    const FrameAnalysis* analysis() const { return analysis_; }
+    std::int64_t index() const { return index_; }
+
+   private:
+    friend class VideoCube;
+    AnalysisHold(const VideoCube* cube, std::int64_t index, const FrameAnalysis* analysis)
+        : cube_(cube), index_(index), analysis_(analysis) {}
+    const VideoCube* cube_ = nullptr;
+    std::int64_t index_ = -1;
+    const FrameAnalysis* analysis_ = nullptr;
+  };
+  // How long prepare() waits for a reader to let go of the slot it reuses.
+  static constexpr int kHoldWaitMs = 500;
+
   VideoCube(int past, int lookahead);
 
   int past() const { return past_; }
@@ -115,7 +143,8 @@ class VideoCube {
   int ring_index(std::int64_t n) const { return static_cast<int>(n % capacity()); }
 
   // Analysis thread: the slot that frame n will occupy, to fill in place
-  // (its analysis buffers keep their capacity). Then publish(n).
+  // (its analysis buffers keep their capacity). Then publish(n). Waits while
+  // another thread holds the analysis of the frame the slot held.
   CubeSlot& prepare(std::int64_t n, capture::Frame frame, bool stands_in = false);
   void publish(std::int64_t n);
 
@@ -148,7 +177,16 @@ class VideoCube {
   glm::vec2 sample_flow_backward(float x, float y, double t) const;
   float sample_orientation(float x, float y, double t) const;
   glm::vec3 sample_lowpass(float x, float y, double t) const;
+  // Analysis thread only (another thread holds the analysis first).
   const FrameAnalysis& analysis(std::int64_t n) const { return slot(n).analysis; }
+  // One reader thread besides the analysis: holds the analysis of the held
+  // frame nearest n that is not being rewritten (n itself unless it is the
+  // slot the analysis thread is filling; then a newer one). An empty hold
+  // when the cube holds none (or a one-frame cube is being rewritten).
+  AnalysisHold hold_analysis(std::int64_t n) const;
+  // How many times prepare() waited for a hold, and gave up waiting.
+  int hold_waits() const { return hold_waits_.load(std::memory_order_relaxed); }
+  int hold_timeouts() const { return hold_timeouts_.load(std::memory_order_relaxed); }
   // Every slot's analysis, to size ahead of the frames: before the
   // analysis thread starts only.
   template <typename Fn>
@@ -198,7 +236,14 @@ class VideoCube {
   int lookahead_;
   std::vector<CubeSlot> slots_;
   std::atomic<std::int64_t> newest_{-1};
-  std::int64_t first_ = -1;  // first index ever stored
+  std::atomic<std::int64_t> first_{-1};  // first index ever stored
+  // The hold handshake, sequentially consistent on both sides: the reader
+  // publishes the frame it reads and then looks at the one being written,
+  // the analysis thread the reverse, so at least one of them sees the other.
+  mutable std::atomic<std::int64_t> reading_{-1};  // frame whose analysis is held, -1 for none
+  std::atomic<std::int64_t> writing_{-1};          // frame between prepare() and publish(), -1 for none
+  std::atomic<int> hold_waits_{0};
+  std::atomic<int> hold_timeouts_{0};
   // Variance, R, G, B in 64-bit cells: one interleaved table is cheaper to
   // keep than a 64-bit variance and a 32-bit colour table apart (measured).
   std::unique_ptr<SummedAreaRing> sums_;

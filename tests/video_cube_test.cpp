@@ -1,6 +1,10 @@
 // The cube's ring: indexing across wrap-around, what it still holds, sampling in time.
 #include <gtest/gtest.h>
 
+#include <atomic>
+#include <chrono>
+#include <thread>
+
 #include "live/video_cube.hpp"
 
 namespace cubism::live {
@@ -78,6 +82,63 @@ TEST(VideoCube, SamplingIsBilinearInSpace) {
   cube.publish(0);
   EXPECT_FLOAT_EQ(cube.sample(0.5f, 0.5f, 0.0).r, 85.0f);
   EXPECT_FLOAT_EQ(cube.sample(1.0f, 0.5f, 0.0).r, 70.0f);
+}
+
+TEST(VideoCube, AHoldIsNeverGivenOnTheSlotBeingRewritten) {
+  VideoCube cube(2, 0);  // 3 slots
+  for (std::int64_t n = 0; n < 5; ++n) store(cube, n, 0);  // holds 2..4
+  cube.prepare(5, solid_frame(5, 0));  // rewrites frame 2's slot, not yet published
+  {
+    const VideoCube::AnalysisHold held = cube.hold_analysis(2);
+    ASSERT_NE(held.analysis(), nullptr);
+    EXPECT_EQ(held.index(), 3);
+  }
+  {
+    const VideoCube::AnalysisHold held = cube.hold_analysis(4);
+    EXPECT_EQ(held.index(), 4);
+    EXPECT_EQ(held.analysis(), &cube.analysis(4));
+  }
+  cube.publish(5);
+  EXPECT_EQ(cube.hold_analysis(-3).index(), 3);  // clamped to the frames held
+  EXPECT_EQ(cube.hold_analysis(99).index(), 5);
+
+  VideoCube single(0, 0);  // the only slot is the one being rewritten: nothing to hold
+  store(single, 0, 0);
+  single.prepare(1, solid_frame(1, 0));
+  EXPECT_EQ(single.hold_analysis(0).analysis(), nullptr);
+  single.publish(1);
+  EXPECT_EQ(single.hold_analysis(0).index(), 1);
+  EXPECT_EQ(VideoCube(1, 1).hold_analysis(0).analysis(), nullptr);  // before any frame
+}
+
+TEST(VideoCube, PrepareWaitsWhileTheSlotItReusesIsHeld) {
+  VideoCube cube(2, 0);  // 3 slots
+  for (std::int64_t n = 0; n < 3; ++n) {
+    cube.prepare(n, solid_frame(n, 0)).analysis.width = 7;
+    cube.publish(n);
+  }
+  std::atomic<bool> rewritten{false};
+  std::thread analysis;
+  bool rewritten_while_held = false;
+  {
+    const VideoCube::AnalysisHold held = cube.hold_analysis(0);
+    ASSERT_EQ(held.index(), 0);
+    analysis = std::thread([&] {
+      cube.prepare(3, solid_frame(3, 0)).analysis.width = 99;  // frame 0's slot
+      cube.publish(3);
+      rewritten = true;
+    });
+    std::this_thread::sleep_for(std::chrono::milliseconds(30));
+    EXPECT_EQ(held.analysis()->width, 7);  // read while the analysis thread waits
+    rewritten_while_held = rewritten;
+  }
+  analysis.join();
+  // Unless a loaded machine kept this thread away past the wait's bound.
+  if (cube.hold_timeouts() == 0) {
+    EXPECT_FALSE(rewritten_while_held);
+  }
+  EXPECT_LE(cube.hold_waits(), 1);
+  EXPECT_EQ(cube.analysis(3).width, 99);
 }
 
 }  // namespace
