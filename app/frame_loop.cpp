@@ -29,6 +29,7 @@ bool run_frame(Scene& scene, ShowDriver& driver, bool live_run, std::int64_t k, 
   if (!driver.before_frame(k)) return false;
   const FrameTime time = driver.time_of(k);
   if (time.kind == FrameTime::Kind::end) return false;
+  if (time.kind == FrameTime::Kind::show) scene.hold_overlay_frame(time.t);
   scene.upload(live_run, time.newest);
   if (time.kind == FrameTime::Kind::wait) {
     driver.waiting();
@@ -39,7 +40,7 @@ bool run_frame(Scene& scene, ShowDriver& driver, bool live_run, std::int64_t k, 
   driver.before_slice(time);
   scene.slice(time.t, time.now_ns, time.beats);
   driver.sliced(k, time);
-  scene.draw(time.t);
+  scene.draw();
   if (Failure presented = driver.present(k, time)) {
     if (!live_run) {
       failure = std::move(presented);

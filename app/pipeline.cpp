@@ -188,14 +188,10 @@ void Gpu::sync(const live::Engine& engine, bool live_run, std::int64_t upto) {
   }
 }
 
-void Gpu::draw_overlay(const live::VideoCube& cube, double t, const live::AnalysisParamIds& ids,
+void Gpu::draw_overlay(const live::FrameAnalysis& analysis, const live::AnalysisParamIds& ids,
                   const live::ParamSnapshot& snapshot) {
-  // Held while it is drawn: the analysis thread, catching up on frames
-  // after a stall, may lap the cube meanwhile.
-  const live::VideoCube::AnalysisHold held = cube.hold_analysis(static_cast<std::int64_t>(std::llround(t)));
-  if (!held.analysis()) return;
   const auto mode = static_cast<render::OverlayMode>(ids.overlay >= 0 ? snapshot.integer(ids.overlay) : 0);
-  tools.overlay.draw(*held.analysis(), mode, ids.overlay_opacity >= 0 ? snapshot.real(ids.overlay_opacity) : 0.7f, target);
+  tools.overlay.draw(analysis, mode, ids.overlay_opacity >= 0 ? snapshot.real(ids.overlay_opacity) : 0.7f, target);
 }
 
 live::EngineOptions engine_options_for(const SessionOptions& options, const Prepared& p) {

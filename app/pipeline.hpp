@@ -118,7 +118,7 @@ struct Gpu {
     tools.renderer.draw(batch, ring, tools.patterns, into, has_second() ? &second_ring : nullptr, second_shift);
   }
   // `--show analysis`: the fields of the frame nearest t, over the frame just drawn.
-  void draw_overlay(const live::VideoCube& cube, double t, const live::AnalysisParamIds& ids,
+  void draw_overlay(const live::FrameAnalysis& analysis, const live::AnalysisParamIds& ids,
                     const live::ParamSnapshot& snapshot);
 };
 

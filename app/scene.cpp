@@ -59,10 +59,11 @@ std::optional<std::size_t> Scene::slice(double t, std::int64_t now_ns, double be
   return switched;
 }
 
-void Scene::draw(double t) {
+void Scene::draw() {
   live::ScopedStage timer(engine_->times(), live::Stage::draw);
   mixer_->draw();
-  if (show_analysis_) gpu_->draw_overlay(engine_->cube(), t, analysis_ids_, snapshot_);
+  if (show_analysis_ && overlay_frame_.analysis()) gpu_->draw_overlay(*overlay_frame_.analysis(), analysis_ids_, snapshot_);
+  overlay_frame_.release();
   glFinish();
 }
 

@@ -5,11 +5,12 @@
 // scene, an installation a playlist of them.
 //
 // A frame of a scene is these steps, in this order, on the GL thread:
-//   upload -> take_controls(t) -> begin_frame -> slice(t) -> draw(t) -> picture()
+//   hold_overlay_frame(t) -> upload -> take_controls(t) -> begin_frame -> slice(t) -> draw() -> picture()
 // Each is written once, here; the frame loops differ only in their clock,
 // their window and what chooses the next scene.
 #pragma once
 
+#include <cmath>
 #include <cstdint>
 #include <memory>
 #include <functional>
@@ -49,6 +50,13 @@ class Scene {
   void upload(bool live_run, std::int64_t upto = std::numeric_limits<std::int64_t>::max()) {
     gpu_->sync(*engine_, live_run, upto);
   }
+  // 1b. With `--show analysis`, as soon as t is chosen: the analysis of t's
+  //     frame is held until draw() has drawn it (the analysis thread,
+  //     catching up on stand-ins after a stall, may lap the cube meanwhile).
+  void hold_overlay_frame(double t) {
+    overlay_frame_.release();  // one hold at a time
+    if (show_analysis_) overlay_frame_ = engine_->cube().hold_analysis(static_cast<std::int64_t>(std::llround(t)));
+  }
   // 2. The frame's controls, applied and stamped t (replayed ones too); a
   //    style switch they ask for is requested of the engine, which shows it
   //    once the style has caught up (at once where no analysis thread runs).
@@ -64,7 +72,7 @@ class Scene {
   // 5. Drawn and composed into picture(), the analysis over it when asked
   //    (`--show analysis`); the draw stage ends when the GL work is done, so
   //    it means the same live and offline.
-  void draw(double t);
+  void draw();
 
   render::RenderTarget& picture() { return gpu_->target; }
   const render::RenderTarget* picture_if_attached() const { return gpu_ ? &gpu_->target : nullptr; }
@@ -88,6 +96,7 @@ class Scene {
   DrawnCounts drawn_;
   live::AnalysisParamIds analysis_ids_;
   bool show_analysis_ = false;
+  live::VideoCube::AnalysisHold overlay_frame_;  // t's frame, from hold_overlay_frame() to draw()
   std::int64_t style_cause_ = -1;  // the control-log line that asked for the pending switch of layer a
 };
 

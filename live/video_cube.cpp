@@ -6,6 +6,7 @@
 #include <chrono>
 #include <stdexcept>
 #include <thread>
+#include <utility>
 
 namespace cubism::live {
 
@@ -64,8 +65,19 @@ VideoCube::AnalysisHold::AnalysisHold(AnalysisHold&& other) noexcept
   other.analysis_ = nullptr;
 }
 
-VideoCube::AnalysisHold::~AnalysisHold() {
+VideoCube::AnalysisHold& VideoCube::AnalysisHold::operator=(AnalysisHold&& other) noexcept {
+  if (this == &other) return *this;
+  release();
+  cube_ = std::exchange(other.cube_, nullptr);
+  index_ = other.index_;
+  analysis_ = std::exchange(other.analysis_, nullptr);
+  return *this;
+}
+
+void VideoCube::AnalysisHold::release() {
   if (cube_) cube_->reading_.store(-1, std::memory_order_seq_cst);
+  cube_ = nullptr;
+  analysis_ = nullptr;
 }
 
 VideoCube::AnalysisHold VideoCube::hold_analysis(std::int64_t n) const {

@@ -111,8 +111,9 @@ class VideoCube {
     AnalysisHold(const AnalysisHold&) = delete;
     AnalysisHold& operator=(const AnalysisHold&) = delete;
     AnalysisHold(AnalysisHold&& other) noexcept;
-    AnalysisHold& operator=(AnalysisHold&&) = delete;
-    ~AnalysisHold();
+    AnalysisHold& operator=(AnalysisHold&& other) noexcept;
+    ~AnalysisHold() { release(); }
+    void release();
     // The held frame's analysis; null when no frame could be held.
     const FrameAnalysis* analysis() const { return analysis_; }
     std::int64_t index() const { return index_; }
@@ -182,7 +183,8 @@ class VideoCube {
   // One reader thread besides the analysis: holds the analysis of the held
   // frame nearest n that is not being rewritten (n itself unless it is the
   // slot the analysis thread is filling; then a newer one). An empty hold
-  // when the cube holds none (or a one-frame cube is being rewritten).
+  // when the cube holds none (or a one-frame cube is being rewritten). One
+  // hold at a time: release the last before taking the next.
   AnalysisHold hold_analysis(std::int64_t n) const;
   // How many times prepare() waited for a hold, and gave up waiting.
   int hold_waits() const { return hold_waits_.load(std::memory_order_relaxed); }
