@@ -413,7 +413,7 @@ FrameActions Controls::before_slice(double t, std::int64_t now_ns) {
     log_.param(t, params_.spec(change.id), change.value, change.cause);
 
   FrameActions out;
-  bool recalled = false;
+  bool recalled = false;  // a preset recalled, or play / pause: applied again at once
   for (const controllers::Action& action : actions_) {
     // A style switch is logged when it shows (style_switched), not when asked for.
     const std::int64_t line = action.kind == controllers::ActionKind::style ? -1 : log_.action(t, action);
@@ -433,15 +433,78 @@ FrameActions Controls::before_slice(double t, std::int64_t now_ns) {
           live::log_warning(error);
         else recalled = true;
         break;
+      case controllers::ActionKind::play:
+      case controllers::ActionKind::pause:
+        // Through transport.playing, so the panel and the log show it; this very frame.
+        if (transport_ids_.declared()) {
+          router_.change(transport_ids_.playing, action.kind == controllers::ActionKind::play ? 1.0 : 0.0, line);
+          recalled = true;
+        }
+        break;
+      case controllers::ActionKind::restart: ++transport_request_.restarts; break;
+      case controllers::ActionKind::cue_point:
+      case controllers::ActionKind::jump: {
+        // The cue: the action's value (OSC), else its target (a binding's "N"), else 0.
+        int cue = action.value >= 0 ? static_cast<int>(action.value) : 0;
+        if (action.value < 0 && action.target.view().size() == 1) cue = action.target.view()[0] - '0';
+        if (action.kind == controllers::ActionKind::jump) ++transport_request_.jumps, transport_request_.jump_cue = cue;
+        else ++transport_request_.cue_sets, transport_request_.set_cue = cue;
+        break;
+      }
       case controllers::ActionKind::none: break;
     }
   }
+  note_transport_changes();
   if (recalled) {  // a preset's first step (all of it, without a fade) shows in this very frame
     router_.apply(now_ns, applied_, actions_);
     for (const controllers::AppliedChange& change : applied_)
       log_.param(t, params_.spec(change.id), change.value, change.cause);
+    note_transport_changes();
   }
+  update_transport(t);
   return out;
+}
+
+void Controls::attach_transport(capture::ClipTransport& transport, const live::TransportParamIds& ids) {
+  transport_ = &transport;
+  transport_ids_ = ids;
+  if (replay_) {
+    std::vector<capture::TransportDecision> followed;
+    followed.reserve(replay_->transport_decisions().size());
+    for (const controllers::TransportLine& d : replay_->transport_decisions())
+      followed.push_back({d.frame, {d.playing, d.speed, d.loop_in, d.loop_out, d.position}});
+    transport.follow(std::move(followed));
+    return;
+  }
+  live::read_transport_params(ids, params_, transport_request_);
+  if (ids.declared()) {
+    // The clip starts where transport.scrub points (0: its first frame).
+    ++transport_request_.seeks;
+    transport_request_.seek_to = params_.value(ids.scrub);
+  }
+  transport.request(transport_request_);
+}
+
+void Controls::note_transport_changes() {
+  if (!transport_ || replay_ || !transport_ids_.declared()) return;
+  for (const controllers::AppliedChange& change : applied_)
+    if (change.id == transport_ids_.scrub) {
+      ++transport_request_.seeks;
+      transport_request_.seek_to = change.value;
+    }
+}
+
+void Controls::update_transport(double t) {
+  if (!transport_) return;
+  if (!replay_) {
+    live::read_transport_params(transport_ids_, params_, transport_request_);
+    transport_->request(transport_request_);
+  }
+  capture::TransportDecision d;
+  while (transport_->take_decision(d)) {
+    const capture::TransportState& s = d.state;
+    log_.transport(t, {d.frame, s.playing, s.speed, s.loop_in, s.loop_out, s.position});
+  }
 }
 
 std::optional<double> Controls::replay_frame_time(std::int64_t k) const {
@@ -516,6 +579,7 @@ Controls::Latency Controls::latency() const {
 }
 
 void Controls::finish() {
+  update_transport(last_t_);  // the decisions of frames ingested after the last one shown
   if (watch_) watch_->stop();
   if (osc_) osc_->stop();
   if (midi_) midi_->stop();

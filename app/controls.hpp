@@ -14,12 +14,14 @@
 #include <string>
 #include <vector>
 
+#include "capture/clip_transport.hpp"
 #include "controllers/control_inbox.hpp"
 #include "controllers/control_log.hpp"
 #include "controllers/control_router.hpp"
 #include "controllers/osc_server.hpp"
 #include "controllers/presets.hpp"
 #include "live/param_set.hpp"
+#include "live/transport_params.hpp"
 
 namespace cubism::controllers {
 class MidiInput;
@@ -99,6 +101,12 @@ class Controls {
   // the input recording, logged stamped t (the frame they concern is in the line).
   void quality_changed(double t, std::int64_t frame, int level) { log_.quality(t, frame, level); }
   void recording_gap(double t, std::int64_t frame) { log_.recording_gap(t, frame); }
+  // The clip transport of the run's input (--transport), which outlives
+  // this. Live: before_slice hands it the transport.* values and the
+  // transport actions (play, pause, restart, cue_point, jump) each frame,
+  // and logs the decisions it made (each names the cube frame it acts
+  // from). Render replaying a log: it follows the log's decisions instead.
+  void attach_transport(capture::ClipTransport& transport, const live::TransportParamIds& ids);
   // Render: the replayed log (nullptr without one): its quality decisions and recording gaps.
   const controllers::ControlReplay* replayed() const { return replay_.get(); }
   // Live, a few times a second, at a frame boundary: puts in force what the
@@ -111,6 +119,7 @@ class Controls {
   // look that began after an edit ended when this has grown by two (tests wait for that).
   std::uint64_t file_looks() const;
 
+  const live::ParamSet& params() const { return params_; }
   controllers::ControlInbox& inbox() { return inbox_; }
   controllers::ControlRouter& router() { return router_; }
   const controllers::OscServer* osc() const { return osc_.get(); }
@@ -151,6 +160,15 @@ class Controls {
   // Reads and parses the watched files off the frame-loop thread (controls.cpp).
   class FileWatch;
   std::unique_ptr<FileWatch> watch_;  // started by the first poll_files()
+
+  // The clip transport (nullptr: none) and what the controls ask it for.
+  capture::ClipTransport* transport_ = nullptr;
+  live::TransportParamIds transport_ids_;
+  capture::TransportRequest transport_request_;
+  // This frame's applied changes and actions, into transport_request_'s commands.
+  void note_transport_changes();
+  // Hands the request over (live) and logs the decisions made since, stamped t.
+  void update_transport(double t);
 
   std::vector<controllers::DeviceEvent> drained_;
   std::vector<controllers::AppliedChange> applied_;

@@ -31,6 +31,7 @@
 #include "live/mix.hpp"
 #include "live/param_set.hpp"
 #include "live/style.hpp"
+#include "live/transport_params.hpp"
 #include "render/gl_context.hpp"
 
 namespace {
@@ -231,6 +232,10 @@ int print_styles(bool as_json) {
   section("mix", "the two layers' crossfader, blend, style-switch time and master fader (mix.*), and the post "
           "controls on the final picture (post.*); layer b's own controls are its style's, prefixed b.",
           "shared", first_mix);
+  const std::size_t first_transport = params.size();
+  cubism::live::declare_transport_params(params);
+  section("transport", "a clip's transport under --transport: play, speed (reverse below 0), loop points and "
+          "scrub; restart, cue points and jumps are actions", "shared", first_transport);
   if (as_json) std::cout << json.dump(2) << '\n';
   return 0;
 }
@@ -259,6 +264,9 @@ struct LiveCommand {
                      "fullscreen on this monitor: an index or part of its name (`cubism devices`); if it is unplugged the "
                      "show goes on in a window and returns when it is back");
     command->add_flag("--loop", options.loop, "loop a file input instead of ending with it");
+    command->add_flag("--transport", options.transport,
+                      "play a file input through the clip transport (transport.*: speed, reverse, loop points, cues, "
+                      "scrub); the clip is decoded whole into memory");
     options.osc_port = 9000;
     options.midi = true;
     command->add_option("--bindings", options.bindings_file,

@@ -89,6 +89,18 @@ std::string check_options(const SessionOptions& options) {
   return {};
 }
 
+std::string use_transport(Prepared& p, std::unique_ptr<capture::FrameSource> clip, bool live_run) {
+  auto transport = std::make_shared<capture::ClipTransport>();
+  auto source = std::make_unique<capture::TransportSource>(std::move(clip), transport, live_run);
+  if (std::string error = source->open(); !error.empty()) return error;
+  live::log_info(source->describe().uri + ": " + std::to_string(source->clip_frames()) + " frames decoded for the transport (" +
+                 std::to_string(source->memory_bytes() >> 20) + " MiB)");
+  p.transport = std::move(transport);
+  p.source = std::move(source);
+  p.info = p.source->describe();
+  return "";
+}
+
 std::string prepare(const SessionOptions& options, bool live_run, Prepared& p,
                     std::unique_ptr<capture::FrameSource> input) {
   if (std::string error = check_options(options); !error.empty()) return error;
@@ -126,6 +138,7 @@ std::string prepare(const SessionOptions& options, bool live_run, Prepared& p,
   live::declare_analysis_params(p.params);
   p.mix_ids = live::declare_mix_params(p.params);
   p.camera_ids = live::declare_camera_params(p.params);
+  p.transport_ids = live::declare_transport_params(p.params);
   for (const std::string& assignment : options.sets)
     if (std::string error = p.params.set_text(assignment); !error.empty()) return error;
 
@@ -139,6 +152,15 @@ std::string prepare(const SessionOptions& options, bool live_run, Prepared& p,
   std::string error;
   if (input) {
     p.source = std::move(input);
+  } else if (options.transport) {
+    // The clip is read whole, as fast as it decodes; the transport paces it.
+    capture::SourceOptions whole = source_options;
+    whole.paced = false;
+    whole.loop = false;
+    std::unique_ptr<capture::FrameSource> clip = capture::make_source(options.input, whole, error);
+    if (!clip) return error;
+    if (error = clip->open(); !error.empty()) return error;
+    if (error = use_transport(p, std::move(clip), live_run); !error.empty()) return error;
   } else {
     p.source = capture::make_source(options.input, source_options, error);
     if (!p.source) return error;

@@ -21,6 +21,7 @@
 #include "live/engine.hpp"
 #include "live/frame_analyser.hpp"
 #include "live/mix.hpp"
+#include "live/transport_params.hpp"
 #include "live/param_set.hpp"
 #include "live/slice_batch.hpp"
 #include "live/style.hpp"
@@ -50,7 +51,11 @@ struct Prepared {
   std::size_t style_b_index = 0;
   live::MixParamIds mix_ids;
   live::CameraParamIds camera_ids;
+  live::TransportParamIds transport_ids;
   std::unique_ptr<capture::FrameSource> source;
+  // --transport (or a replayed log with transport lines): the clip's
+  // transport, shared by the source (a capture::TransportSource) and the controls.
+  std::shared_ptr<capture::ClipTransport> transport;
   std::unique_ptr<capture::FrameSource> second_source;  // --input2 (live: looped)
   capture::SourceInfo info;
   int width = 0, height = 0;
@@ -72,6 +77,10 @@ std::string check_options(const SessionOptions& options);
 // paced at their rate (and a second input loops).
 std::string prepare(const SessionOptions& options, bool live_run, Prepared& p,
                     std::unique_ptr<capture::FrameSource> input = nullptr);
+// Plays `clip` (open, unpaced, not looping) through a clip transport from
+// now on: decodes it whole, makes p.transport and p.source, and p.info the
+// play clock's (endless). "" or one line naming what is wrong.
+std::string use_transport(Prepared& p, std::unique_ptr<capture::FrameSource> clip, bool live_run);
 
 // The GL objects every picture of a run is drawn with: built once per GL
 // context (a build compiles shaders), shared by every scene of an

@@ -180,12 +180,24 @@ void follow_live_run(const SessionOptions& options, Scene& scene) {
 
 SessionResult run_render(const SessionOptions& options, const FrameCallback& on_frame,
                          const ControlsCallback& on_controls) {
-  SceneOrFailure made = make_scene(options, false, [&](Prepared&, Controls& controls) -> Failure {
+  SceneOrFailure made = make_scene(options, false, [&](Prepared& p, Controls& controls) -> Failure {
     if (!options.bindings_file.empty())
       if (std::string error = controls.load_bindings(options.bindings_file, false); !error.empty())
         return Failure::bad_input(error);
     if (!options.controls_file.empty())
       if (std::string error = controls.replay(options.controls_file); !error.empty()) return Failure::bad_input(error);
+    // The live run played its input through the clip transport: so does the
+    // render, by the log's decisions. A recording of that run's input holds
+    // the frames in the order played already: it is shown as it is.
+    if (const controllers::ControlReplay* replay = controls.replayed();
+        replay && !replay->transport_decisions().empty() && !p.transport &&
+        p.info.times != capture::FrameTimes::recorded) {
+      if (replay->frame_times().empty() && options.frames < 0)
+        return Failure::bad_input(options.controls_file + ": its transport lines play the clip without end and it "
+                                  "has no frame lines: give --frames");
+      if (std::string error = use_transport(p, std::move(p.source), false); !error.empty())
+        return Failure::bad_input(error);
+    }
     if (std::string error = prepare_controls(options, controls); !error.empty()) return Failure::bad_input(error);
     return {};
   });

@@ -75,6 +75,7 @@ SceneOrFailure make_scene(const SessionOptions& options, bool live_run,
   auto controls = std::make_unique<Controls>(p->params, inbox_capacity);
   if (configure_controls)
     if (Failure failure = configure_controls(*p, *controls)) return {nullptr, std::move(failure)};
+  if (p->transport) controls->attach_transport(*p->transport, p->transport_ids);
   const live::EngineOptions engine_options = engine_options_for(options, *p);
   return {std::make_unique<Scene>(std::move(p), std::move(controls), engine_options, options.show == "analysis"), {}};
 }

@@ -57,6 +57,7 @@ struct SessionOptions {
   bool fullscreen = false;
   std::string monitor;               // fullscreen on this monitor (index or part of its name)
   bool loop = false;
+  bool transport = false;            // the input played through the clip transport (capture/clip_transport.hpp)
   int osc_port = -1;                 // -1: no OSC; 0: a free port (logged)
   std::string osc_bind = "127.0.0.1";
   bool midi = false;                 // a virtual MIDI port through JACK

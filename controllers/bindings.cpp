@@ -48,15 +48,6 @@ std::string_view midi_type_name(MidiType type) {
   }
 }
 
-bool parse_action(std::string_view text, ActionKind& out) {
-  if (text == "freeze") out = ActionKind::freeze;
-  else if (text == "style") out = ActionKind::style;
-  else if (text == "preset") out = ActionKind::preset;
-  else if (text == "tap") out = ActionKind::tap;
-  else return false;
-  return true;
-}
-
 bool parse_curve(std::string_view text, ControlCurve& out) {
   if (text == "linear") out = ControlCurve::linear;
   else if (text == "exponential") out = ControlCurve::exponential;
@@ -170,8 +161,11 @@ std::string read_binding(const toml::table& table, std::string_view name, Bindin
   if (error = text("param", b.param) + text("action", action) + text("target", b.target); !error.empty()) return error;
   if (b.param.empty() == action.empty()) return at(name, table.source(), "a binding needs `param` or `action`, not both");
   if (!action.empty() && !parse_action(action, b.action))
-    return wrong("action", "expected freeze, style, preset or tap");
+    return wrong("action", "expected freeze, style, preset, tap, play, pause, restart, cue_point or jump");
   if (b.action == ActionKind::preset && b.target.empty()) return wrong("action", "a preset action needs `target`");
+  if ((b.action == ActionKind::cue_point || b.action == ActionKind::jump) && !b.target.empty() &&
+      !(b.target.size() == 1 && b.target[0] >= '0' && b.target[0] <= '7'))
+    return wrong("target", "a cue point is 0 .. 7");
 
   if (const toml::node* range = table.get("range")) {
     const toml::array* pair = range->as_array();
@@ -191,6 +185,20 @@ std::string read_binding(const toml::table& table, std::string_view name, Bindin
 
 }  // namespace
 
+bool parse_action(std::string_view text, ActionKind& out) {
+  if (text == "freeze") out = ActionKind::freeze;
+  else if (text == "style") out = ActionKind::style;
+  else if (text == "preset") out = ActionKind::preset;
+  else if (text == "tap") out = ActionKind::tap;
+  else if (text == "play") out = ActionKind::play;
+  else if (text == "pause") out = ActionKind::pause;
+  else if (text == "restart") out = ActionKind::restart;
+  else if (text == "cue_point") out = ActionKind::cue_point;
+  else if (text == "jump") out = ActionKind::jump;
+  else return false;
+  return true;
+}
+
 std::string_view to_string(ActionKind action) {
   switch (action) {
     case ActionKind::none: return "none";
@@ -198,6 +206,11 @@ std::string_view to_string(ActionKind action) {
     case ActionKind::style: return "style";
     case ActionKind::preset: return "preset";
     case ActionKind::tap: return "tap";
+    case ActionKind::play: return "play";
+    case ActionKind::pause: return "pause";
+    case ActionKind::restart: return "restart";
+    case ActionKind::cue_point: return "cue_point";
+    case ActionKind::jump: return "jump";
   }
   return "none";
 }

@@ -36,7 +36,9 @@
 
 namespace cubism::controllers {
 
-enum class ActionKind : std::uint8_t { none, freeze, style, preset, tap };
+// play, pause, restart, cue_point, jump: a clip's transport (--transport);
+// cue_point and jump name the cue (0 .. 7) by `target` or value.
+enum class ActionKind : std::uint8_t { none, freeze, style, preset, tap, play, pause, restart, cue_point, jump };
 enum class ControlCurve : std::uint8_t { linear, exponential, logarithmic };
 
 // Where an axis or button sits in a HID input report.
@@ -111,5 +113,7 @@ bool read_hid_field(const HidField& field, double dead_zone, const std::uint8_t*
                     double& position);
 
 std::string_view to_string(ActionKind action);
+// The action a name gives (to_string's inverse, "none" left out); false for an unknown name.
+bool parse_action(std::string_view text, ActionKind& out);
 
 }  // namespace cubism::controllers

@@ -231,6 +231,24 @@ std::int64_t ControlLogWriter::recording_gap(double t, std::int64_t frame) {
   return finish_line();
 }
 
+std::int64_t ControlLogWriter::transport(double t, const TransportLine& decision) {
+  const double sum = decision.speed + decision.loop_in + decision.loop_out + decision.position;  // NaN or inf in any
+  if (!writable(t, sum)) return -1;
+  begin(line_, t, "transport");
+  line_ += ", \"frame\": ";
+  append_integer(line_, decision.frame);
+  line_ += decision.playing ? ", \"playing\": true" : ", \"playing\": false";
+  line_ += ", \"speed\": ";
+  append_number(line_, decision.speed);
+  line_ += ", \"loop_in\": ";
+  append_number(line_, decision.loop_in);
+  line_ += ", \"loop_out\": ";
+  append_number(line_, decision.loop_out);
+  line_ += ", \"position\": ";
+  append_number(line_, decision.position);
+  return finish_line();
+}
+
 namespace {
 
 using Json = nlohmann::json;
@@ -348,12 +366,10 @@ std::string read_event(const Json& j, std::int64_t line, const live::ParamSet& p
   if (source == "action") {
     e.kind = LoggedKind::action;
     std::string_view action;
-    if (!text("action", action)) return "\"action\" must be one of freeze, style, preset, tap";
-    if (action == "freeze") e.action.kind = ActionKind::freeze;
-    else if (action == "style") e.action.kind = ActionKind::style;
-    else if (action == "preset") e.action.kind = ActionKind::preset;
-    else if (action == "tap") e.action.kind = ActionKind::tap;
-    else return "unknown action \"" + live::shortened(action) + "\" (freeze, style, preset or tap)";
+    constexpr const char* kActions = "freeze, style, preset, tap, play, pause, restart, cue_point or jump";
+    if (!text("action", action)) return std::string("\"action\" must be one of ") + kActions;
+    if (!parse_action(action, e.action.kind) || e.action.kind == ActionKind::none)
+      return "unknown action \"" + live::shortened(action) + "\" (" + kActions + ")";
     if (const Json* value = member("value")) {
       if (!value->is_number() || !(value->get<double>() >= 0.0)) return "\"value\" must be a number, 0 or more";
       e.action.value = value->get<double>();
@@ -386,12 +402,32 @@ std::string read_event(const Json& j, std::int64_t line, const live::ParamSet& p
     e.level = static_cast<int>(level->get<std::uint64_t>());
     return "";
   }
+  if (source == "transport") {
+    e.kind = LoggedKind::transport;
+    TransportLine& d = e.transport;
+    const Json* frame = member("frame");
+    if (!frame || !line_number(*frame, d.frame)) return "missing \"frame\" (a frame number, 0 or more)";
+    const Json* playing = member("playing");
+    if (!playing || !playing->is_boolean()) return "missing \"playing\" (true or false)";
+    d.playing = playing->get<bool>();
+    const auto real = [&](const char* key, double lo, double hi, double& out) -> std::string {
+      const Json* v = member(key);
+      if (!v || !v->is_number()) return std::string("missing \"") + key + "\" (a number)";
+      out = v->get<double>();
+      if (!(out >= lo && out <= hi)) return std::string("\"") + key + "\" out of range";
+      return "";
+    };
+    if (std::string error = real("speed", -2.0, 2.0, d.speed); !error.empty()) return error;
+    if (std::string error = real("loop_in", 0.0, 1.0, d.loop_in); !error.empty()) return error;
+    if (std::string error = real("loop_out", 0.0, 1.0, d.loop_out); !error.empty()) return error;
+    return real("position", 0.0, 1e12, d.position);
+  }
   if (source == "bindings") {
     e.kind = LoggedKind::bindings;  // a record of what happened; nothing to apply
     return "";
   }
   return "unknown source \"" + live::shortened(source) +
-         "\" (param, midi, osc, hid, action, bindings, frame, quality, recording)";
+         "\" (param, midi, osc, hid, action, bindings, frame, quality, recording, transport)";
 }
 
 }  // namespace
@@ -443,6 +479,7 @@ ControlReplay::ControlReplay(std::vector<LoggedEvent> events) : events_(std::mov
     if (e.kind == LoggedKind::frame) frame_times_.push_back(e.t);
     if (e.kind == LoggedKind::quality) quality_.push_back({e.frame, e.level});
     if (e.kind == LoggedKind::recording_gap) gaps_.push_back(e.frame);
+    if (e.kind == LoggedKind::transport) transport_.push_back(e.transport);
   }
 }
 
@@ -466,7 +503,8 @@ std::size_t ControlReplay::feed_until(double t, std::int64_t now_ns, ControlRout
       case LoggedKind::bindings:
       case LoggedKind::frame:
       case LoggedKind::quality:        // the engine follows these by frame (render_show)
-      case LoggedKind::recording_gap: break;
+      case LoggedKind::recording_gap:
+      case LoggedKind::transport: break;  // the clip transport follows these by frame (render_show)
     }
   }
   return fed;

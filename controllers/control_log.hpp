@@ -14,6 +14,8 @@
 //   {"t": 43.0, "source": "osc", "address": "/cubism/mosaic/zoom", "args": [null]}
 //   {"t": 43.0, "source": "quality", "frame": 55, "level": 1}
 //   {"t": 43.0, "source": "recording", "missing": 57}
+//   {"t": 44.0, "source": "transport", "frame": 60, "playing": true, "speed": -0.5, "loop_in": 0.0,
+//    "loop_out": 1.0, "position": 31.5}
 //
 // null stands for an OSC argument live refused (a blob, a number that is not
 // finite); "truncated": true marks a device event cut to fit, which live
@@ -27,6 +29,10 @@
 // a log, analyses each frame at the level it had live. A "recording" line
 // names a cube frame missing from the input recording (render stands the
 // frame before it in, so the later frames keep their live indices).
+// A "transport" line is a decision of the clip transport (--transport): from
+// cube frame "frame" on it played with that state ("position" in clip
+// frames, printed to read back exactly); render, given such a log, plays
+// the clip through the transport by these decisions, frame for frame.
 //
 // "cause" is the line number (from 1) of the device event that caused a
 // parameter change. Replay applies, before slicing t, every event stamped
@@ -43,6 +49,13 @@
 #include "live/param_set.hpp"
 
 namespace cubism::controllers {
+
+// A clip transport decision (capture::TransportDecision, spelt out here: controllers sit beside capture).
+struct TransportLine {
+  std::int64_t frame = 0;
+  bool playing = true;
+  double speed = 1.0, loop_in = 0.0, loop_out = 1.0, position = 0.0;
+};
 
 class ControlLogWriter {
  public:
@@ -68,6 +81,7 @@ class ControlLogWriter {
   std::int64_t frame(double t);
   std::int64_t quality(double t, std::int64_t frame, int level);
   std::int64_t recording_gap(double t, std::int64_t frame);
+  std::int64_t transport(double t, const TransportLine& decision);
   void flush();
   // Lines dropped because a time or value was not finite.
   std::uint64_t dropped() const { return dropped_; }
@@ -83,7 +97,8 @@ class ControlLogWriter {
   std::uint64_t dropped_ = 0;
 };
 
-enum class LoggedKind : std::uint8_t { param, device, action, bindings, frame, quality, recording_gap };
+enum class LoggedKind : std::uint8_t { param, device, action, bindings, frame, quality, recording_gap, transport };
+
 
 struct LoggedEvent {
   std::int64_t line = 0;
@@ -101,6 +116,8 @@ struct LoggedEvent {
   // quality (frame, level), recording_gap (frame)
   std::int64_t frame = -1;
   int level = 0;
+  // transport
+  TransportLine transport;
 };
 
 // Reads a whole log, resolving parameter names against `params`. On failure
@@ -133,12 +150,15 @@ class ControlReplay {
   };
   const std::vector<QualityLine>& quality_decisions() const { return quality_; }
   const std::vector<std::int64_t>& recording_gaps() const { return gaps_; }
+  // The live run's clip transport decisions, in log order.
+  const std::vector<TransportLine>& transport_decisions() const { return transport_; }
 
  private:
   std::vector<LoggedEvent> events_;
   std::vector<double> frame_times_;
   std::vector<QualityLine> quality_;
   std::vector<std::int64_t> gaps_;
+  std::vector<TransportLine> transport_;
   std::size_t next_ = 0;
 };
 

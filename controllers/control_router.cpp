@@ -321,6 +321,20 @@ void ControlRouter::handle_osc(const DeviceEvent& event, std::int64_t cause) {
     monitor("osc: %s", event.address.c_str());
     return;
   }
+  if (rest == "play" || rest == "pause" || rest == "restart") {  // the clip's transport
+    act(rest == "play" ? ActionKind::play : rest == "pause" ? ActionKind::pause : ActionKind::restart, -1.0, "", cause);
+    monitor("osc: %s", event.address.c_str());
+    return;
+  }
+  if (rest == "cue_point" || rest == "jump") {
+    double cue = 0.0;
+    if (!number_argument(cue) || !(cue >= 0.0 && cue <= 7.0))
+      return bad(rest == "jump" ? "expected /cubism/jump i (a cue point 0 .. 7)" : "expected /cubism/cue_point i (0 .. 7)",
+                 address);
+    act(rest == "jump" ? ActionKind::jump : ActionKind::cue_point, std::floor(cue), "", cause);
+    monitor("osc: %s %d", event.address.c_str(), static_cast<int>(cue));
+    return;
+  }
   if (rest == "freeze") {
     double on = 0.0;
     if (!number_argument(on)) return bad("expected /cubism/freeze i", address);

@@ -3,6 +3,7 @@
 #include "live/camera_params.hpp"
 #include "live/frame_analyser.hpp"
 #include "live/mix.hpp"
+#include "live/transport_params.hpp"
 
 namespace cubism::live {
 
@@ -18,6 +19,7 @@ AllParams::AllParams() {
   declare_analysis_params(params);
   declare_mix_params(params);
   declare_camera_params(params);
+  declare_transport_params(params);
 }
 
 }  // namespace cubism::live

@@ -1,0 +1,388 @@
+// The clip transport (capture/clip_transport.hpp), read back from pixels:
+// the index clip (recordings/index-320x240.mp4, 100 frames, each carrying
+// its own number) played in reverse, at half and double speed, within loop
+// points, from cue points; and a live show whose transport is driven while
+// it plays, replayed by render from its control log frame for frame, and
+// rendered again at whole times, where each picture shows the clip frame
+// the logged decisions say cube frame k plays.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "app/controls.hpp"
+#include "app/session.hpp"
+#include "capture/clip_transport.hpp"
+#include "controllers/control_log.hpp"
+#include "live/all_params.hpp"
+#include "live/transport_params.hpp"
+#include "render/render_target.hpp"
+#include "test_support.hpp"
+
+namespace cubism {
+namespace {
+
+constexpr std::int64_t kClipFrames = 100;
+
+std::string index_clip() { return (test::recordings_folder() / "index-320x240.mp4").string(); }
+
+// The index clip behind a transport, decoded whole, unpaced.
+struct Player {
+  std::shared_ptr<capture::ClipTransport> transport = std::make_shared<capture::ClipTransport>();
+  std::unique_ptr<capture::TransportSource> source;
+  capture::TransportRequest request;
+
+  Player() {
+    source = std::make_unique<capture::TransportSource>(test::open_source(index_clip(), false), transport, false);
+    const std::string error = source->open();
+    EXPECT_EQ(error, "");
+    EXPECT_EQ(source->clip_frames(), kClipFrames);
+    transport->request(request);
+  }
+  void ask() { transport->request(request); }
+  // The clip frames the next `count` cube frames show, read off their pixels.
+  std::vector<std::int64_t> play(int count) {
+    std::vector<std::int64_t> shown;
+    for (int i = 0; i < count; ++i) {
+      capture::NextResult next = source->next(std::chrono::milliseconds(1000));
+      EXPECT_EQ(next.status, capture::NextStatus::frame);
+      if (next.status != capture::NextStatus::frame) break;
+      EXPECT_EQ(next.frame.index, next_cube_frame++) << "the cube frames are numbered in the order played";
+      const capture::IndexReading reading = test::read_index(*next.frame.pixels);
+      EXPECT_TRUE(reading.ok);
+      shown.push_back(reading.rounded);
+    }
+    return shown;
+  }
+  std::int64_t next_cube_frame = 0;
+};
+
+std::vector<std::int64_t> run_of(std::int64_t from, int count, int step) {
+  std::vector<std::int64_t> frames;
+  for (int i = 0; i < count; ++i) frames.push_back(((from + i * step) % kClipFrames + kClipFrames) % kClipFrames);
+  return frames;
+}
+
+TEST(ClipTransport, AtSpeedOneTheClipPlaysInOrderAndLoops) {
+  Player player;
+  EXPECT_EQ(player.play(104), run_of(0, 104, 1));
+}
+
+TEST(ClipTransport, InReverseTheFramesComeBackwardsAndWrapToTheEnd) {
+  Player player;
+  player.play(10);  // 0 .. 9
+  player.request.speed = -1.0;
+  player.ask();
+  EXPECT_EQ(player.play(14), run_of(10, 14, -1));  // 10, 9, ..., 0, 99, 98, 97
+}
+
+TEST(ClipTransport, AtHalfSpeedEachClipFrameIsRepeatedAtDoubleSpeedEveryOtherIsSkipped) {
+  Player player;
+  player.request.speed = 0.5;
+  player.ask();
+  EXPECT_EQ(player.play(8), (std::vector<std::int64_t>{0, 0, 1, 1, 2, 2, 3, 3}));
+  player.request.speed = 2.0;
+  player.ask();
+  EXPECT_EQ(player.play(5), (std::vector<std::int64_t>{4, 6, 8, 10, 12}));
+  player.request.speed = -0.5;
+  player.ask();
+  EXPECT_EQ(player.play(4), (std::vector<std::int64_t>{14, 13, 13, 12}));
+}
+
+TEST(ClipTransport, WithinTheLoopPointsThePlayWrapsFromOutToInAndBack) {
+  Player player;
+  // 0.2 and 0.3 of a 100-frame clip: frames round(19.8) = 20 through round(29.7) = 30.
+  player.request.loop_in = 0.2;
+  player.request.loop_out = 0.3;
+  player.ask();
+  const std::vector<std::int64_t> shown = player.play(15);
+  // Frame 0 is moved into the loop by whole loop lengths: 0 -> 22 (0 - 20 = -20 = 2 mod 11).
+  ASSERT_EQ(shown.size(), 15u);
+  EXPECT_EQ(shown[0], 22);
+  for (std::size_t i = 1; i < shown.size(); ++i) EXPECT_EQ(shown[i], shown[i - 1] == 30 ? 20 : shown[i - 1] + 1) << i;
+  // Backwards, the loop's in point wraps to its out point.
+  player.request.speed = -1.0;
+  player.request.restarts++;  // reverse: restart at the out point
+  player.ask();
+  EXPECT_EQ(player.play(13), (std::vector<std::int64_t>{30, 29, 28, 27, 26, 25, 24, 23, 22, 21, 20, 30, 29}));
+}
+
+TEST(ClipTransport, ACuePointSetWhilePlayingIsJumpedBackTo) {
+  Player player;
+  player.play(37);  // 0 .. 36
+  player.request.cue_sets++;
+  player.request.set_cue = 3;
+  player.ask();
+  EXPECT_EQ(player.play(5), (std::vector<std::int64_t>{37, 38, 39, 40, 41}));
+  player.request.jumps++;
+  player.request.jump_cue = 3;
+  player.ask();
+  EXPECT_EQ(player.play(3), (std::vector<std::int64_t>{37, 38, 39}));
+  // A cue never set is no jump.
+  player.request.jumps++;
+  player.request.jump_cue = 5;
+  player.ask();
+  EXPECT_EQ(player.play(2), (std::vector<std::int64_t>{40, 41}));
+}
+
+TEST(ClipTransport, PausedTheFrameHoldsScrubbedThePositionMoves) {
+  Player player;
+  player.play(5);
+  player.request.playing = false;
+  player.ask();
+  EXPECT_EQ(player.play(4), (std::vector<std::int64_t>{5, 5, 5, 5}));
+  player.request.seeks++;
+  player.request.seek_to = 0.5;  // of frames 0 .. 99: 49.5, shown as 49
+  player.ask();
+  EXPECT_EQ(player.play(2), (std::vector<std::int64_t>{49, 49}));
+  player.request.playing = true;
+  player.ask();
+  EXPECT_EQ(player.play(3), (std::vector<std::int64_t>{49, 50, 51}));
+}
+
+TEST(ClipTransport, FollowingTheDecisionsOfARunPlaysTheSameFrames) {
+  Player live;
+  std::vector<std::int64_t> shown = live.play(20);
+  live.request.speed = -0.5;
+  live.ask();
+  for (std::int64_t f : live.play(20)) shown.push_back(f);
+  live.request.speed = 2.0;
+  live.request.loop_in = 0.5;
+  live.ask();
+  for (std::int64_t f : live.play(40)) shown.push_back(f);
+  std::vector<capture::TransportDecision> decisions;
+  capture::TransportDecision d;
+  while (live.transport->take_decision(d)) decisions.push_back(d);
+  ASSERT_EQ(decisions.size(), 3u);  // frame 0, and each change
+  EXPECT_EQ(decisions[0].frame, 0);
+  EXPECT_EQ(decisions[1].frame, 20);
+  EXPECT_EQ(decisions[2].frame, 40);
+
+  Player replay;
+  replay.transport->follow(decisions);
+  replay.request.speed = 1.5;  // requests are ignored while following
+  replay.ask();
+  EXPECT_EQ(replay.play(80), shown);
+}
+
+TEST(ClipTransport, AClipLongerThanTheMemoryLimitIsOneLineNamingIt) {
+  auto transport = std::make_shared<capture::ClipTransport>();
+  capture::TransportSource source(test::open_source(index_clip(), false), transport, false, 320 * 240 * 3 * 10);
+  const std::string error = source.open();
+  EXPECT_NE(error.find("index-320x240.mp4: too long for --transport"), std::string::npos) << error;
+  EXPECT_EQ(error.find('\n'), std::string::npos);
+}
+
+TEST(ClipTransport, TheLogReadsBackEveryDecisionExactly) {
+  test::TempFolder dir("transport_log");
+  const auto path = dir.path() / "log.jsonl";
+  live::AllParams all;
+  controllers::TransportLine line{17, false, -0.3, 0.25, 0.75, 33.30000000000001};
+  {
+    controllers::ControlLogWriter writer;
+    ASSERT_EQ(writer.open(path), "");
+    EXPECT_GT(writer.transport(4.0, line), 0);
+    writer.close();
+  }
+  std::vector<controllers::LoggedEvent> events;
+  ASSERT_EQ(controllers::read_control_log(path, all.params, events), "");
+  ASSERT_EQ(events.size(), 1u);
+  const controllers::ControlReplay replay(events);
+  ASSERT_EQ(replay.transport_decisions().size(), 1u);
+  const controllers::TransportLine& back = replay.transport_decisions()[0];
+  EXPECT_EQ(back.frame, 17);
+  EXPECT_FALSE(back.playing);
+  EXPECT_EQ(back.speed, -0.3);
+  EXPECT_EQ(back.loop_in, 0.25);
+  EXPECT_EQ(back.loop_out, 0.75);
+  EXPECT_EQ(back.position, line.position);
+  // A speed beyond the transport's range is refused with the line named.
+  std::vector<controllers::LoggedEvent> refused;
+  const std::string error = controllers::parse_control_log(
+      R"({"t": 1.0, "source": "transport", "frame": 3, "playing": true, "speed": 5, "loop_in": 0, "loop_out": 1, "position": 0})",
+      "hand.jsonl", all.params, refused);
+  EXPECT_EQ(error, "hand.jsonl:1: \"speed\" out of range");
+}
+
+const std::vector<std::string> kIdentity = {
+    "mosaic.grid_x=1",       "mosaic.grid_y=1",      "mosaic.scale=1",      "mosaic.scale.var=0",
+    "mosaic.offset_x.var=0", "mosaic.offset_y.var=0", "mosaic.rotation.var=0", "mosaic.zoom.var=0",
+    "mosaic.time_offset.var=0", "mosaic.texture=none"};
+
+// The clip frame cube frame n plays by the logged decisions (as the transport steps them).
+std::vector<std::int64_t> played_by(const std::vector<controllers::TransportLine>& lines, std::int64_t frames) {
+  std::vector<capture::TransportDecision> decisions;
+  for (const auto& l : lines) decisions.push_back({l.frame, {l.playing, l.speed, l.loop_in, l.loop_out, l.position}});
+  capture::ClipTransport transport;
+  transport.follow(decisions);
+  std::vector<std::int64_t> played;
+  for (std::int64_t n = 0; n < frames; ++n) played.push_back(capture::shown_frame(transport.play(n, kClipFrames), kClipFrames));
+  return played;
+}
+
+TEST(TransportShow, ALiveRunDrivenWhileItPlaysIsReplayedFrameForFrameFromItsLog) {
+  test::TempFolder dir("transport_show");
+  const auto log = dir.path() / "controls.jsonl";
+  const auto recording = dir.path() / "input.mkv";
+  app::SessionOptions live;
+  live.input = index_clip();
+  live.transport = true;
+  live.sets = kIdentity;
+  live.lookahead = 3;
+  live.past = 10;
+  live.window = false;
+  live.frames = 110;
+  live.osc_port = -1;
+  live.presets_folder = "/nonexistent";
+  live.record_controls = log.string();
+  live.record_input = recording.string();
+  app::Controls* controls = nullptr;
+  std::vector<capture::PixelBuffer> presented;
+  std::vector<double> times;
+  const app::SessionResult result = app::run_live(
+      live,
+      [&](app::FrameReport& r) {
+        presented.push_back(r.target->read_back());
+        times.push_back(r.t);
+        // The performer, at presented frames: reverse, half speed, double
+        // speed, loop points, a cue set and jumped to, pause, play, restart.
+        auto set = [&](const char* name, double value) { controls->change(*controls->params().find(name), value); };
+        switch (r.k) {
+          case 12: set("transport.speed", -1.0); break;
+          case 24: set("transport.speed", 0.5); break;
+          case 36: set("transport.speed", 2.0); break;
+          case 46: set("transport.loop_in", 0.3), set("transport.loop_out", 0.45); break;
+          case 58: controls->act(controllers::ActionKind::cue_point, 2.0); break;
+          case 64: set("transport.speed", 1.0); break;
+          case 72: controls->act(controllers::ActionKind::jump, 2.0); break;
+          case 80: controls->act(controllers::ActionKind::pause); break;
+          case 88: controls->act(controllers::ActionKind::play); break;
+          case 94: controls->act(controllers::ActionKind::restart); break;
+          case 100: set("transport.scrub", 0.9); break;
+          default: break;
+        }
+      },
+      [&](app::Controls& c) { controls = &c; });
+  ASSERT_EQ(result.exit_code, 0) << result.error;
+  ASSERT_EQ(presented.size(), 110u);
+  std::printf("live run under transport: %lld frames in, %lld dropped, %lld stood in\n",
+              static_cast<long long>(result.stats.frames_in), static_cast<long long>(result.stats.dropped),
+              static_cast<long long>(result.stats.stood_in));
+
+  live::AllParams all;
+  std::vector<controllers::LoggedEvent> events;
+  ASSERT_EQ(controllers::read_control_log(log, all.params, events), "");
+  const controllers::ControlReplay logged(events);
+  const auto& decisions = logged.transport_decisions();
+  ASSERT_GE(decisions.size(), 10u) << "frame 0 and one decision a change (the cue point changes nothing)";
+  EXPECT_EQ(decisions.front().frame, 0);
+  for (std::size_t i = 1; i < decisions.size(); ++i) EXPECT_GT(decisions[i].frame, decisions[i - 1].frame);
+
+  // Replayed from the clip: the transport follows the log.
+  auto replay = [&](const std::string& input, std::vector<capture::PixelBuffer>& out, std::vector<double>& out_times) {
+    app::SessionOptions o;
+    o.input = input;
+    o.sets = kIdentity;
+    o.lookahead = 3;
+    o.past = 10;
+    o.controls_file = log.string();
+    o.presets_folder = "/nonexistent";
+    const app::SessionResult r = app::run_render(o, [&](app::FrameReport& f) {
+      out.push_back(f.target->read_back());
+      out_times.push_back(f.t);
+    });
+    EXPECT_EQ(r.exit_code, 0) << r.error;
+  };
+  auto compare = [&](const char* what, const std::vector<capture::PixelBuffer>& out, const std::vector<double>& out_times) {
+    ASSERT_EQ(out.size(), presented.size()) << what;
+    int equal = 0;
+    for (std::size_t k = 0; k < out.size(); ++k) {
+      EXPECT_EQ(out_times[k], times[k]) << what << ": frame " << k;
+      const bool same = std::isinf(test::psnr(out[k], presented[k]));
+      EXPECT_TRUE(same) << what << ": frame " << k << " at t " << times[k];
+      equal += same;
+    }
+    std::printf("%s: %d of %zu frames equal to the show\n", what, equal, out.size());
+  };
+  {
+    // From the input recording: the frames in the order played, the gaps stood in for.
+    std::vector<capture::PixelBuffer> out;
+    std::vector<double> out_times;
+    replay(recording.string(), out, out_times);
+    compare("the recording's replay", out, out_times);
+  }
+  if (result.stats.stood_in == 0) {
+    // From the clip itself, where live stood in for no frame (a stand-in is
+    // known only to the recording: docs/architecture.md, "Time").
+    std::vector<capture::PixelBuffer> out;
+    std::vector<double> out_times;
+    replay(index_clip(), out, out_times);
+    compare("the clip's replay", out, out_times);
+  } else {
+    std::printf("the clip's replay skipped: live stood in for %lld frames\n", static_cast<long long>(result.stats.stood_in));
+  }
+
+  // The same decisions at whole times (the log without its frame lines, 90
+  // frames): output frame k shows cube frame k, the clip frame the decisions play there.
+  std::ifstream in(log);
+  std::ostringstream stripped;
+  for (std::string line; std::getline(in, line);)
+    if (line.find("\"source\": \"frame\"") == std::string::npos) stripped << line << '\n';
+  const auto whole = dir.path() / "whole.jsonl";
+  std::ofstream(whole) << stripped.str();
+  const std::vector<std::int64_t> played = played_by(decisions, 90);
+  app::SessionOptions o;
+  o.input = index_clip();
+  o.sets = kIdentity;
+  o.lookahead = 3;
+  o.past = 10;
+  o.frames = 90;
+  o.controls_file = whole.string();
+  o.presets_folder = "/nonexistent";
+  std::vector<std::int64_t> read;
+  const app::SessionResult r = app::run_render(o, [&](app::FrameReport& f) {
+    EXPECT_EQ(f.t, static_cast<double>(f.k));
+    const capture::IndexReading reading = test::read_index(f.target->read_back());
+    EXPECT_TRUE(reading.ok) << f.k;
+    read.push_back(reading.rounded);
+  });
+  ASSERT_EQ(r.exit_code, 0) << r.error;
+  EXPECT_EQ(read, played);
+  // What the decisions played shows each control: reverse runs, repeats, skips.
+  bool reversed = false, repeated = false, skipped = false;
+  for (std::size_t n = 1; n < played.size(); ++n) {
+    reversed |= played[n] == played[n - 1] - 1;
+    repeated |= played[n] == played[n - 1];
+    skipped |= played[n] == played[n - 1] + 2;
+  }
+  EXPECT_TRUE(reversed && repeated && skipped);
+}
+
+TEST(TransportShow, ARenderOfALogWithTransportLinesAndNoEndIsOneLineAskingForFrames) {
+  test::TempFolder dir("transport_endless");
+  const auto log = dir.path() / "controls.jsonl";
+  std::ofstream(log) << R"({"t": 0.0, "source": "transport", "frame": 0, "playing": true, "speed": -1.0, "loop_in": 0.0, "loop_out": 1.0, "position": 50.0})"
+                     << '\n';
+  app::SessionOptions o;
+  o.input = index_clip();
+  o.controls_file = log.string();
+  o.presets_folder = "/nonexistent";
+  const app::SessionResult r = app::run_render(o);
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.error.find("give --frames"), std::string::npos) << r.error;
+  // With --frames it plays the clip backwards from frame 50.
+  o.sets = kIdentity;
+  o.frames = 5;
+  std::vector<std::int64_t> read;
+  const app::SessionResult played = app::run_render(o, [&](app::FrameReport& f) {
+    read.push_back(test::read_index(f.target->read_back()).rounded);
+  });
+  ASSERT_EQ(played.exit_code, 0) << played.error;
+  EXPECT_EQ(read, (std::vector<std::int64_t>{50, 49, 48, 47, 46}));
+}
+
+}  // namespace
+}  // namespace cubism
