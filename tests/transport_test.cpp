@@ -325,12 +325,12 @@ TEST(TransportShow, ALiveRunDrivenWhileItPlaysIsReplayedFrameForFrameFromItsLog)
     std::printf("the clip's replay skipped: live stood in for %lld frames\n", static_cast<long long>(result.stats.stood_in));
   }
 
-  // The same decisions at whole times (the log without its frame lines, 90
+  // The same decisions at whole times (the log with its frame lines blanked, 90
   // frames): output frame k shows cube frame k, the clip frame the decisions play there.
   std::ifstream in(log);
   std::ostringstream stripped;
   for (std::string line; std::getline(in, line);)
-    if (line.find("\"source\": \"frame\"") == std::string::npos) stripped << line << '\n';
+    stripped << (line.find("\"source\": \"frame\"") == std::string::npos ? line : "") << '\n';  // the line numbers kept
   const auto whole = dir.path() / "whole.jsonl";
   std::ofstream(whole) << stripped.str();
   const std::vector<std::int64_t> played = played_by(decisions, 90);
