@@ -2,6 +2,7 @@
 #include "app/pipeline.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -92,9 +93,13 @@ std::string check_options(const SessionOptions& options) {
 std::string use_transport(Prepared& p, std::unique_ptr<capture::FrameSource> clip, bool live_run) {
   auto transport = std::make_shared<capture::ClipTransport>();
   auto source = std::make_unique<capture::TransportSource>(std::move(clip), transport, live_run);
+  const auto started = std::chrono::steady_clock::now();
   if (std::string error = source->open(); !error.empty()) return error;
+  char seconds[32];
+  std::snprintf(seconds, sizeof seconds, "%.2f s",
+                std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count());
   live::log_info(source->describe().uri + ": " + std::to_string(source->clip_frames()) + " frames decoded for the transport (" +
-                 std::to_string(source->memory_bytes() >> 20) + " MiB)");
+                 std::to_string(source->memory_bytes() >> 20) + " MiB, " + seconds + ")");
   p.transport = std::move(transport);
   p.source = std::move(source);
   p.info = p.source->describe();

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <string_view>
 #include <utility>
 
 namespace cubism::capture {
@@ -131,6 +132,13 @@ std::string TransportSource::open() {
   const std::string name = info_.uri;
   if (info_.times == FrameTimes::recorded)
     return name + ": a recording replays its own times; --transport plays clips only";
+  const std::string_view uri(name);
+  if (info_.frame_count < 0 && (uri.starts_with("synth:") || uri.starts_with("v4l2:") || uri.starts_with("libcamera:")))
+    return name + ": --transport plays a clip (a file, or synth:NAME?frames=N), not an endless input";
+  const std::int64_t frame_bytes = std::int64_t{info_.width} * info_.height * 3;
+  if (info_.frame_count > 0 && frame_bytes > 0 && info_.frame_count > memory_limit_ / frame_bytes)
+    return name + ": too long for --transport (decoded whole, its " + std::to_string(info_.frame_count) +
+           " frames need more than " + std::to_string(memory_limit_ >> 20) + " MiB)";
   frames_.clear();
   memory_bytes_ = 0;
   for (;;) {

@@ -174,6 +174,13 @@ TEST(ClipTransport, AClipLongerThanTheMemoryLimitIsOneLineNamingIt) {
   const std::string error = source.open();
   EXPECT_NE(error.find("index-320x240.mp4: too long for --transport"), std::string::npos) << error;
   EXPECT_EQ(error.find('\n'), std::string::npos);
+  // An endless input is refused at once, not decoded until the memory runs out.
+  capture::TransportSource endless(test::open_source("synth:index", false), transport, false);
+  EXPECT_EQ(endless.open(), "synth:index: --transport plays a clip (a file, or synth:NAME?frames=N), not an endless input");
+  // A synthetic clip with an end plays.
+  capture::TransportSource finite(test::open_source("synth:index?frames=12", false), transport, false);
+  EXPECT_EQ(finite.open(), "");
+  EXPECT_EQ(finite.clip_frames(), 12);
 }
 
 TEST(ClipTransport, TheLogReadsBackEveryDecisionExactly) {
