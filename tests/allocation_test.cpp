@@ -472,6 +472,34 @@ TEST_F(SteadyFrame, LiveWithControlsMovingEveryFrameAllocatesNothingOnTheMainThr
   EXPECT_EQ(counters.bad, 0u);
 }
 
+// --transport: the clip's speed moved every frame over OSC (reverse and
+// forward), so the transport makes a decision every frame and the log
+// writes it; a cue point set and jumped to now and then.
+TEST_F(SteadyFrame, LiveUnderTheClipTransportDrivenEveryFrameAllocatesNothingOnTheMainThread) {
+  app::SessionOptions o = live_options("mosaic");
+  o.input = (test::recordings_folder() / "index-320x240.mp4").string();
+  o.transport = true;
+  o.record_controls = (folder.path() / "controls.jsonl").string();
+  app::Controls* controls = nullptr;
+  FrameCounter counter;
+  const app::SessionResult result = app::run_live(
+      o,
+      [&](app::FrameReport& r) {
+        controllers::DeviceEvent osc;
+        osc.kind = controllers::DeviceKind::osc;
+        osc.address.assign("/cubism/transport/speed");
+        osc.arguments[0].type = 'f';
+        osc.arguments[0].number = static_cast<double>(r.k % 9) / 8.0;  // -2 .. 2 of its range
+        osc.argument_count = 1;
+        controls->inbox().push(osc);
+        if (r.k % 10 == 0) controls->act(controllers::ActionKind::cue_point, 1.0);
+        if (r.k % 10 == 5) controls->act(controllers::ActionKind::jump, 1.0);
+        counter.on_frame(r);
+      },
+      [&](app::Controls& c) { controls = &c; });
+  expect_none(counter.finish(), result);
+}
+
 // Frozen (from a warm-up frame on): the held time is sliced again and again.
 TEST_F(SteadyFrame, LiveFrozenAllocatesNothingOnTheMainThread) {
   FrameCounter counter;

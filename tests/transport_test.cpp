@@ -16,6 +16,7 @@
 #include "app/controls.hpp"
 #include "app/session.hpp"
 #include "capture/clip_transport.hpp"
+#include "controllers/bindings.hpp"
 #include "controllers/control_log.hpp"
 #include "live/all_params.hpp"
 #include "live/transport_params.hpp"
@@ -212,6 +213,79 @@ TEST(ClipTransport, TheLogReadsBackEveryDecisionExactly) {
       R"({"t": 1.0, "source": "transport", "frame": 3, "playing": true, "speed": 5, "loop_in": 0, "loop_out": 1, "position": 0})",
       "hand.jsonl", all.params, refused);
   EXPECT_EQ(error, "hand.jsonl:1: \"speed\" out of range");
+}
+
+// The controls reach the transport by OSC and the bindings: parameters
+// (/cubism/transport/<param>) and the actions (/cubism/play, /cubism/jump N,
+// a MIDI note bound to `action = "cue_point"`).
+TEST(TransportControls, OscAndBoundNotesDriveTheTransport) {
+  live::AllParams all;
+  live::TransportParamIds ids;
+  ids.playing = *all.params.find("transport.playing");
+  ids.speed = *all.params.find("transport.speed");
+  ids.loop_in = *all.params.find("transport.loop_in");
+  ids.loop_out = *all.params.find("transport.loop_out");
+  ids.scrub = *all.params.find("transport.scrub");
+  app::Controls controls(all.params);
+  controllers::Bindings bindings;
+  ASSERT_EQ(controllers::parse_bindings("[[binding]]\nmidi = \"note\"\nnumber = 40\naction = \"cue_point\"\ntarget = \"4\"\n",
+                                        "b.toml", bindings),
+            "");
+  ASSERT_EQ(controls.router().set_bindings(bindings), "");
+  controllers::Bindings refused;
+  EXPECT_EQ(controllers::parse_bindings("[[binding]]\nmidi = \"note\"\nnumber = 40\naction = \"jump\"\ntarget = \"9\"\n",
+                                        "b.toml", refused),
+            "b.toml:5:10: target: a cue point is 0 .. 7");
+  capture::ClipTransport transport;
+  controls.attach_transport(transport, ids);
+  auto osc = [&](const char* address, double value, bool with_value = true) {
+    controllers::DeviceEvent e;
+    e.kind = controllers::DeviceKind::osc;
+    e.address.assign(address);
+    if (with_value) {
+      e.arguments[0].type = 'f';
+      e.arguments[0].number = value;
+      e.argument_count = 1;
+    }
+    controls.inbox().push(e);
+  };
+  auto note = [&](int number) {
+    controllers::DeviceEvent e;
+    e.kind = controllers::DeviceKind::midi;
+    e.device.assign("cubism");
+    e.bytes[0] = 0x90;
+    e.bytes[1] = static_cast<std::uint8_t>(number);
+    e.bytes[2] = 100;
+    e.byte_count = 3;
+    controls.inbox().push(e);
+  };
+  std::int64_t n = 0;
+  auto frame = [&] {
+    controls.before_slice(static_cast<double>(n), n * 40'000'000);
+    return transport.play(n++, kClipFrames);
+  };
+  EXPECT_EQ(frame().position, 0.0);
+  osc("/cubism/transport/speed/raw", -1.0);
+  EXPECT_EQ(frame().speed, -1.0);  // frame 1 plays at position 1, and steps back
+  osc("/cubism/pause", 0, false);
+  const capture::TransportState paused = frame();
+  EXPECT_FALSE(paused.playing);
+  EXPECT_EQ(paused.position, 0.0);
+  osc("/cubism/transport/scrub", 0.25);  // of frames 0 .. 99
+  EXPECT_EQ(frame().position, 24.75);
+  note(40);  // cue point 4 at 24.75
+  frame();
+  osc("/cubism/play", 0, false);
+  osc("/cubism/transport/speed/raw", 2.0);
+  EXPECT_TRUE(frame().playing);
+  EXPECT_EQ(frame().position, 26.75);
+  osc("/cubism/jump", 4.0);
+  EXPECT_EQ(frame().position, 24.75);
+  osc("/cubism/restart", 0, false);
+  EXPECT_EQ(frame().position, 0.0);
+  osc("/cubism/jump", 11.0);  // no cue point: counted bad, no jump
+  EXPECT_EQ(frame().position, 2.0);
+  EXPECT_EQ(controls.router().counters().bad, 1u);
 }
 
 const std::vector<std::string> kIdentity = {
