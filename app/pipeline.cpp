@@ -2,6 +2,7 @@
 #include "app/pipeline.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -89,6 +90,22 @@ std::string check_options(const SessionOptions& options) {
   return {};
 }
 
+std::string use_transport(Prepared& p, std::unique_ptr<capture::FrameSource> clip, bool live_run) {
+  auto transport = std::make_shared<capture::ClipTransport>();
+  auto source = std::make_unique<capture::TransportSource>(std::move(clip), transport, live_run);
+  const auto started = std::chrono::steady_clock::now();
+  if (std::string error = source->open(); !error.empty()) return error;
+  char seconds[32];
+  std::snprintf(seconds, sizeof seconds, "%.2f s",
+                std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count());
+  live::log_info(source->describe().uri + ": " + std::to_string(source->clip_frames()) + " frames decoded for the transport (" +
+                 std::to_string(source->memory_bytes() >> 20) + " MiB, " + seconds + ")");
+  p.transport = std::move(transport);
+  p.source = std::move(source);
+  p.info = p.source->describe();
+  return "";
+}
+
 std::string prepare(const SessionOptions& options, bool live_run, Prepared& p,
                     std::unique_ptr<capture::FrameSource> input) {
   if (std::string error = check_options(options); !error.empty()) return error;
@@ -126,6 +143,7 @@ std::string prepare(const SessionOptions& options, bool live_run, Prepared& p,
   live::declare_analysis_params(p.params);
   p.mix_ids = live::declare_mix_params(p.params);
   p.camera_ids = live::declare_camera_params(p.params);
+  p.transport_ids = live::declare_transport_params(p.params);
   for (const std::string& assignment : options.sets)
     if (std::string error = p.params.set_text(assignment); !error.empty()) return error;
 
@@ -139,6 +157,15 @@ std::string prepare(const SessionOptions& options, bool live_run, Prepared& p,
   std::string error;
   if (input) {
     p.source = std::move(input);
+  } else if (options.transport) {
+    // The clip is read whole, as fast as it decodes; the transport paces it.
+    capture::SourceOptions whole = source_options;
+    whole.paced = false;
+    whole.loop = false;
+    std::unique_ptr<capture::FrameSource> clip = capture::make_source(options.input, whole, error);
+    if (!clip) return error;
+    if (error = clip->open(); !error.empty()) return error;
+    if (error = use_transport(p, std::move(clip), live_run); !error.empty()) return error;
   } else {
     p.source = capture::make_source(options.input, source_options, error);
     if (!p.source) return error;
