@@ -395,6 +395,16 @@ std::string Controls::replay(const std::filesystem::path& path) {
   return "";
 }
 
+void Controls::input_switched(double t, std::size_t index, std::int64_t cause) {
+  controllers::Action action;
+  action.kind = controllers::ActionKind::input;
+  char target[24];
+  std::snprintf(target, sizeof target, "%zu", index);
+  action.target.assign(target);
+  action.cause = cause;
+  log_.action(t, action);
+}
+
 FrameActions Controls::before_slice(double t, std::int64_t now_ns) {
   last_t_ = t;
   arrivals_.clear();
@@ -416,7 +426,9 @@ FrameActions Controls::before_slice(double t, std::int64_t now_ns) {
   bool recalled = false;
   for (const controllers::Action& action : actions_) {
     // A style switch is logged when it shows (style_switched), not when asked for.
-    const std::int64_t line = action.kind == controllers::ActionKind::style ? -1 : log_.action(t, action);
+    // So is an input switch (the input bank logs it).
+    const bool logged_later = action.kind == controllers::ActionKind::style || action.kind == controllers::ActionKind::input;
+    const std::int64_t line = logged_later ? -1 : log_.action(t, action);
     switch (action.kind) {
       case controllers::ActionKind::freeze:
         if (action.value < 0) out.toggle_freeze = !out.toggle_freeze;
@@ -433,6 +445,16 @@ FrameActions Controls::before_slice(double t, std::int64_t now_ns) {
           live::log_warning(error);
         else recalled = true;
         break;
+      case controllers::ActionKind::input:
+        if (action.target.view().substr(0, 2) == "b.") {
+          out.input_b.assign(action.target.view().substr(2));
+          out.input_b_cause = action.cause;
+        } else {
+          out.input = action.target;
+          out.input_cause = action.cause;
+        }
+        break;
+      case controllers::ActionKind::cue: out.cue = action.target; break;
       case controllers::ActionKind::none: break;
     }
   }

@@ -36,6 +36,10 @@ struct FrameActions {
   bool switch_style = false;   // to `style`; empty: the next in the catalog
   controllers::FixedString<64> style;
   std::int64_t style_cause = -1;  // control-log line of the device event that asked, or -1
+  // The input bank's triggers this frame, the last of each: "N" or "NAME"
+  // (empty: none), logged when they take effect (app/input_bank.hpp).
+  controllers::FixedString<64> input, input_b, cue;
+  std::int64_t input_cause = -1, input_b_cause = -1;
 };
 
 class Controls {
@@ -66,6 +70,8 @@ class Controls {
   // Live: the style switched to shows from the frame at t. Logged then (not
   // when asked for), so a replay switches at the very frame the live run did.
   void style_switched(double t, const std::string& style, std::int64_t cause);
+  // Live with an input bank: input `index` shows from the frame at t; logged then, as a style switch is.
+  void input_switched(double t, std::size_t index, std::int64_t cause);
   // Valid until the next poll_files(), set_style(), open_presets() or save_preset(): those may replace it.
   const controllers::PresetLibrary& presets() const { return *presets_; }
   // Starts a crossfade to a preset of the active style; fade < 0: the preset's own time.

@@ -10,6 +10,7 @@
 
 #include <toml++/toml.h>
 
+#include "app/config_reader.hpp"
 #include "app/session.hpp"
 #include "capture/frame_source.hpp"
 #include "controllers/presets.hpp"
@@ -22,99 +23,8 @@ namespace cubism::app {
 
 namespace {
 
-// The ranges of the config's real numbers, for the file and for a config made in code.
-struct Range {
-  double low, high;
-};
-constexpr Range kFps{1.0, 240.0}, kCrossfade{0.0, 600.0}, kWatch{0.1, 3600.0}, kDuration{0.04, 7 * 24 * 3600.0},
-    kCameraFps{1.0, 1000.0};
-
-// "" or "NAME: VALUE is outside LOW .. HIGH"; NaN is outside every range.
-std::string outside(std::string_view name, double value, Range range) {
-  if (value >= range.low && value <= range.high) return {};
-  char text[160];
-  std::snprintf(text, sizeof text, ": %.10g is outside %.10g .. %.10g", value, range.low, range.high);
-  return std::string(name) + text;
-}
-
-class Reader {
- public:
-  Reader(std::string_view name, const std::filesystem::path& folder) : name_(name), folder_(folder) {}
-
-  std::string at(const toml::source_region& where, std::string_view what) const {
-    return controllers::error_at(name_, static_cast<long>(where.begin.line), static_cast<long>(where.begin.column),
-                                 what);
-  }
-
-  // Every key of `table` is one of `known`.
-  std::string known_keys(const toml::table& table, std::string_view table_name,
-                         std::initializer_list<std::string_view> known) const {
-    for (const auto& [key, value] : table) {
-      if (std::find(known.begin(), known.end(), key.str()) != known.end()) continue;
-      std::string list;
-      for (std::string_view k : known) list += (list.empty() ? "" : ", ") + std::string(k);
-      return at(key.source(), std::string(table_name) + ": unknown key \"" + live::shortened(key.str()) + "\" (known: " +
-                                  list + ")");
-    }
-    return {};
-  }
-
-  std::string boolean(const toml::table& table, std::string_view table_name, std::string_view key, bool& out) const {
-    const toml::node* node = table.get(key);
-    if (!node) return {};
-    if (!node->is_boolean()) return at(node->source(), key_name(table_name, key) + ": expected true or false");
-    out = node->as_boolean()->get();
-    return {};
-  }
-
-  std::string text(const toml::table& table, std::string_view table_name, std::string_view key, std::string& out) const {
-    const toml::node* node = table.get(key);
-    if (!node) return {};
-    if (!node->is_string()) return at(node->source(), key_name(table_name, key) + ": expected a string");
-    out = node->as_string()->get();
-    return {};
-  }
-
-  std::string number(const toml::table& table, std::string_view table_name, std::string_view key, Range range,
-                     double& out) const {
-    const toml::node* node = table.get(key);
-    if (!node) return {};
-    const std::optional<double> value = node->value<double>();
-    if (!value || !(node->is_integer() || node->is_floating_point()))
-      return at(node->source(), key_name(table_name, key) + ": expected a number");
-    if (std::string e = outside(key_name(table_name, key), *value, range); !e.empty()) return at(node->source(), e);
-    out = *value;
-    return {};
-  }
-
-  std::string whole(const toml::table& table, std::string_view table_name, std::string_view key, std::int64_t low,
-                    std::int64_t high, std::int64_t& out) const {
-    const toml::node* node = table.get(key);
-    if (!node) return {};
-    if (!node->is_integer()) return at(node->source(), key_name(table_name, key) + ": expected a whole number");
-    const std::int64_t value = node->as_integer()->get();
-    if (value < low || value > high)
-      return at(node->source(), key_name(table_name, key) + ": " + std::to_string(value) + " is outside " +
-                                    std::to_string(low) + " .. " + std::to_string(high));
-    out = value;
-    return {};
-  }
-
-  // A path as written, taken from the config's folder when relative.
-  std::string path(const std::string& written) const {
-    if (written.empty()) return written;
-    const std::filesystem::path p(written);
-    return p.is_absolute() ? written : (folder_ / p).lexically_normal().string();
-  }
-
-  static std::string key_name(std::string_view table_name, std::string_view key) {
-    return std::string(table_name) + "." + std::string(key);
-  }
-
- private:
-  std::string name_;
-  std::filesystem::path folder_;
-};
+// The reader, the ranges and the scene tables are shared with the deck (app/config_reader.hpp).
+using namespace config;
 
 // "HH:MM" -> minutes after midnight, or -1.
 int parse_clock(std::string_view text) {
@@ -132,19 +42,25 @@ bool known_style(const std::string& name) {
   return std::any_of(catalog.begin(), catalog.end(), [&](const live::StyleEntry& e) { return e.name == name; });
 }
 
+}  // namespace
+
+namespace config {
+
 std::string read_scene(const Reader& r, const toml::table& table, std::size_t number, live::AllParams& all,
-                       const std::filesystem::path& presets_folder, SceneConfig& scene) {
+                       const std::filesystem::path& presets_folder, bool with_duration,
+                       std::initializer_list<std::string_view> extra_keys, SceneConfig& scene) {
   const std::string name = "scene " + std::to_string(number);
-  if (std::string e = r.known_keys(table, name, {"name", "input", "style", "style_b", "preset", "shards", "set", "duration",
-                                               "camera_size", "camera_fps"});
-      !e.empty())
-    return e;
+  std::vector<std::string_view> known = {"name", "input", "style", "style_b", "preset", "shards", "set",
+                                         "camera_size", "camera_fps"};
+  if (with_duration) known.push_back("duration");
+  known.insert(known.end(), extra_keys.begin(), extra_keys.end());
+  if (std::string e = r.known_keys(table, name, known); !e.empty()) return e;
   for (auto [key, out] : {std::pair{"name", &scene.name}, {"input", &scene.input}, {"style", &scene.style},
                           {"style_b", &scene.style_b}, {"preset", &scene.preset}, {"shards", &scene.shards}})
     if (std::string e = r.text(table, name, key, *out); !e.empty()) return e;
   if (scene.name.empty()) scene.name = name;
   if (!table.get("input")) return r.at(table.source(), name + ": no input (input = \"URI\")");
-  if (!table.get("duration")) return r.at(table.source(), name + ": no duration (duration = SECONDS)");
+  if (with_duration && !table.get("duration")) return r.at(table.source(), name + ": no duration (duration = SECONDS)");
   if (std::string e = r.number(table, name, "duration", kDuration, scene.duration); !e.empty()) return e;
   if (std::string e = r.text(table, name, "camera_size", scene.camera_size); !e.empty()) return e;
   if (int w = 0, h = 0; !parse_size(scene.camera_size, w, h))
@@ -202,7 +118,7 @@ std::string read_scene(const Reader& r, const toml::table& table, std::size_t nu
   return {};
 }
 
-}  // namespace
+}  // namespace config
 
 std::string parse_install_config(std::string_view text, std::string_view name, const std::filesystem::path& folder,
                                  InstallConfig& out) {
@@ -327,7 +243,7 @@ std::string parse_install_config(std::string_view text, std::string_view name, c
       config.presets_folder.empty() ? controllers::default_presets_folder() : std::filesystem::path(config.presets_folder);
   for (const toml::node& item : *list) {
     SceneConfig scene;
-    if (std::string e = read_scene(r, *item.as_table(), config.scenes.size() + 1, all, presets, scene); !e.empty()) return e;
+    if (std::string e = config::read_scene(r, *item.as_table(), config.scenes.size() + 1, all, presets, true, {}, scene); !e.empty()) return e;
     config.scenes.push_back(std::move(scene));
   }
   out = std::move(config);

@@ -69,42 +69,6 @@ class GpuPool {
   std::vector<std::unique_ptr<Gpu>> kept_;
 };
 
-// The live inputs the scenes share, paced: a camera (or a synthetic scene)
-// is opened once, as a hub, for as long as any scene shows it, so two
-// scenes on it crossfade and a turn does not reopen it. A file is not
-// shared: each scene plays its own from the start.
-class SharedInputs {
- public:
-  static bool shared(const std::string& uri) {
-    return uri.rfind("v4l2:", 0) == 0 || uri.rfind("libcamera:", 0) == 0 || uri.rfind("synth:", 0) == 0;
-  }
-  // Any thread: a view of `uri` (its hub opened if none runs, or if
-  // `fresh`: a scene restarted for its input opens it anew); nullptr and
-  // `error` if it cannot open.
-  std::unique_ptr<capture::FrameSource> view(const std::string& uri, const capture::CameraRequest& camera, bool fresh,
-                                             std::string& error) {
-    std::lock_guard lock(mutex_);
-    std::shared_ptr<capture::SourceHub> hub = fresh ? nullptr : hubs_[uri].lock();
-    if (!hub) {
-      capture::SourceOptions options;
-      options.paced = true;
-      options.loop = true;
-      options.camera = camera;
-      std::unique_ptr<capture::FrameSource> source = capture::make_source(uri, options, error);
-      if (!source) return nullptr;
-      if (error = source->open(); !error.empty()) return nullptr;
-      if (const std::string warning = source->describe().warning; !warning.empty()) live::log_warning(warning);
-      hub = capture::SourceHub::start(std::move(source));
-      hubs_[uri] = hub;
-    }
-    return hub->view();
-  }
-
- private:
-  std::mutex mutex_;
-  std::map<std::string, std::weak_ptr<capture::SourceHub>> hubs_;  // one entry a URI ever shown
-};
-
 // A scene's clock in an installation: paced, the live clock (the scene's
 // engine runs on its threads); unpaced, render's, the scene stepped frame
 // for frame with its input. It presents nothing itself: the installation
@@ -263,39 +227,15 @@ class PlaylistScene {
   std::string open_input() {
     const Clock::time_point began = Clock::now();
     SessionOptions options;
-    options.input = config_.input;
-    options.style = config_.style;
-    options.style_b = config_.style_b;
     options.lookahead = install_.lookahead;
     options.past = install_.past;
     options.width = install_.width;
     options.height = install_.height;
     options.fps = install_.fps;
     options.seed = install_.seed;
-    options.shards_file = config_.shards;
     options.presets_folder = install_.presets_folder;
-    options.preset = config_.preset;
     options.loop = true;  // a file plays round for as long as its turn lasts
-    options.camera_size = config_.camera_size;
-    options.camera_fps = config_.camera_fps;
-    std::unique_ptr<capture::FrameSource> shared;
-    if (paced_ && SharedInputs::shared(config_.input)) {
-      std::string error;
-      capture::CameraRequest camera;
-      parse_size(config_.camera_size, camera.width, camera.height);  // checked with the config
-      camera.fps = config_.camera_fps;
-      if (shared = inputs_.view(config_.input, camera, fresh_input_, error); !shared) return error;
-    }
-    // No devices: presets and LFOs only; the preset first, then the scene's own `set` over it (checked with the config).
-    SceneOrFailure made = make_scene(
-        options, paced_,
-        [&](Prepared& p, Controls& controls) {
-          Failure failure = Failure::of(FailureKind::bad_input, prepare_controls(options, controls));
-          if (!failure)
-            for (const std::string& assignment : config_.sets) p.params.set_text(assignment);
-          return failure;
-        },
-        16, std::move(shared));
+    SceneOrFailure made = make_configured_scene(config_, options, paced_, inputs_, fresh_input_);
     if (made.failure) return made.failure.message;
     scene_ = std::move(made.scene);
     if (paced_) scene_->start();

@@ -7,6 +7,7 @@
 #include <memory>
 
 #include "app/frame_loop.hpp"
+#include "app/input_bank.hpp"
 #include "app/live_desk.hpp"
 #include "app/session.hpp"
 #include "app/session_stats.hpp"
@@ -202,7 +203,13 @@ class LiveDriver final : public ShowDriver {
 };
 
 // Controls in live: a broken bindings file or a busy port is said once; the show goes on without it.
+Failure start_live_devices(const SessionOptions& options, Controls& controls);
 Failure configure_live_controls(const SessionOptions& options, Controls& controls) {
+  if (Failure failure = start_live_devices(options, controls)) return failure;
+  return Failure::of(FailureKind::bad_input, prepare_controls(options, controls));
+}
+
+Failure start_live_devices(const SessionOptions& options, Controls& controls) {
   if (!options.record_controls.empty())
     if (std::string error = controls.record(options.record_controls); !error.empty()) return Failure::bad_input(error);
   if (!options.bindings_file.empty())
@@ -215,7 +222,7 @@ Failure configure_live_controls(const SessionOptions& options, Controls& control
     if (std::string error = controls.start_midi(options.midi_api, options.midi_port, options.midi_connect); !error.empty())
       live::log_warning(error + " (running without MIDI)");
   if (options.hid) controls.start_hid();
-  return Failure::of(FailureKind::bad_input, prepare_controls(options, controls));
+  return {};
 }
 
 // The outputs live asks for: bad input when they cannot be had.
@@ -251,10 +258,181 @@ void finish_input_recording(const SessionOptions& options, Scene& scene, capture
   stats.recording_dropped = recorded.dropped;
 }
 
+// `live` with an input bank (app/input_bank.hpp): every input's scene opened
+// and started, one GPU side each, the shown ones presented at the output
+// rate. Input 0's scene holds the performer's controls and decides the
+// output's size and rate.
+SessionResult run_live_bank(const SessionOptions& options, const FrameCallback& on_frame,
+                            const ControlsCallback& on_controls) {
+  Deck deck;
+  if (std::string error = bank_inputs(options, deck); !error.empty()) return result_of(Failure::bad_input(error));
+  SessionOptions base = options;
+  std::vector<std::string> bank_sets;
+  split_bank_sets(base, bank_sets);
+  base.loop = true;  // a file of the bank plays round: the show goes on whichever input is shown
+  SharedInputs shared;  // outlives the scenes: its hubs are theirs
+  std::vector<InputBank::Input> inputs;
+  BankParamIds ids;
+  SceneDevices devices;
+  devices.declare = [&](Prepared& p) { ids = declare_bank_params(p.params); };
+  devices.configure = [&](Prepared& p, Controls& controls) -> Failure {
+    for (const std::string& assignment : bank_sets)
+      if (std::string error = p.params.set_text(assignment); !error.empty()) return Failure::bad_input("--set " + error);
+    if (options.quantize != "off") p.params.set_text("mix.quantize=" + options.quantize);
+    return start_live_devices(options, controls);
+  };
+  for (std::size_t i = 0; i < deck.scenes.size(); ++i) {
+    SceneOrFailure made = make_configured_scene(deck.scenes[i].config, base, true, shared, false,
+                                                i == 0 ? &devices : nullptr);
+    if (made.failure)
+      return result_of(Failure::of(made.failure.kind, "input " + std::to_string(i) + " (" + deck.scenes[i].config.name +
+                                                          "): " + made.failure.message));
+    if (i == 0) {  // the output's size: the first input's (or --size); the others drawn at it
+      base.width = made.scene->prepared().width;
+      base.height = made.scene->prepared().height;
+    }
+    InputBank::Input input;
+    input.name = deck.scenes[i].config.name;
+    input.scene = std::move(made.scene);
+    inputs.push_back(std::move(input));
+  }
+  // Made before the GPU sides (which are detached before the scenes go).
+  InputBank bank(std::move(inputs), deck, ids);
+  Scene& master = bank.master();
+  Prepared& p = master.prepared();
+  if (on_controls) on_controls(master.controls());
+
+  render::WindowOptions window_options;
+  window_options.width = p.width;
+  window_options.height = p.height;
+  window_options.fullscreen = options.fullscreen;
+  window_options.monitor = options.monitor;
+  window_options.title = "Cubism: " + std::to_string(bank.size()) + " inputs";
+  OpenedContext opened = open_context(options.window, window_options);
+  if (!opened.context) return result_of(opened.failure);
+  if (opened.window && options.fps <= 0 && opened.window->refresh_rate() > 0) p.fps = opened.window->refresh_rate();
+  GpuTools tools(options.shader_dir);
+  std::vector<std::unique_ptr<AttachedGpu>> gpus;
+  for (std::size_t i = 0; i < bank.size(); ++i) {
+    InputBank::Input& input = bank.input(i);
+    Prepared& own = input.scene->prepared();
+    own.fps = p.fps;
+    render::FrameRing ring;
+    if (Failure failure = fits_gl_limits(own, input.scene->engine().cube().capacity(), ring)) return result_of(failure);
+    gpus.push_back(std::make_unique<AttachedGpu>(*input.scene, std::make_unique<Gpu>(tools, p.width, p.height, std::move(ring))));
+    input.scene->mixer().warm_up();
+    input.time = std::make_unique<LiveTime>(options.lookahead, options.past, own.info.fps);
+  }
+  ShowOutputs outputs(render::OutputPolicy::live);
+  if (Failure failure = open_live_outputs(options, p, opened.window, outputs)) return result_of(failure);
+
+  SessionResult result;
+  result.stats.renderer = opened.context->describe();
+  std::string names;
+  for (std::size_t i = 0; i < bank.size(); ++i) names += (i ? ", " : "") + std::to_string(i) + " " + bank.input(i).name;
+  live::log_info("live: " + std::to_string(bank.size()) + " inputs (" + names + "), output " + std::to_string(p.width) +
+                 "x" + std::to_string(p.height) + " at " + std::to_string(static_cast<int>(std::lround(p.fps))) +
+                 " fps, look-ahead " + std::to_string(options.lookahead) + " frames, " + result.stats.renderer);
+
+  LiveDesk desk(master, bank.master_time(), opened.window, outputs.window(), options);
+  FramePacer pacer(p.fps);
+  Watchdog watchdog(options.heartbeat);
+  for (std::size_t i = 0; i < bank.size(); ++i)
+    bank.input(i).scene->engine().adapt_quality(options.quality == "fixed" ? live::QualityMode::fixed
+                                                                            : live::QualityMode::automatic);
+  const Clock::time_point start = Clock::now();
+  bank.start();
+  std::int64_t frames_out = 0, unsaid = 0;
+  double output_fps = 0.0;
+  Clock::time_point next_check = Clock::now(), next_said{}, last_presented = Clock::now();
+  for (std::int64_t k = 0; options.frames < 0 || frames_out < options.frames; ++k) {
+    try {
+      if (!desk.poll()) break;
+      const double elapsed = pacer.wait();
+      if (Clock::now() >= next_check) {  // a few times a second: shaders and watched files
+        if (!options.shader_dir.empty()) tools.shaders.reload();
+        master.controls().poll_files(bank.log_t());
+        next_check = Clock::now() + std::chrono::milliseconds(250);
+      }
+      const bool has_time = bank.advance(elapsed);
+      desk.update_messages(!has_time);
+      if (!has_time) {
+        outputs.hold(bank.picture());
+        continue;
+      }
+      const std::int64_t now_ns = steady_now_ns();
+      const double beats = master.controls().router().tempo().beats_at(now_ns);
+      bank.take_controls(now_ns, beats);
+      desk.showing(bank.log_t(), beats, {frames_out, output_fps, options.lookahead});
+      if (!bank.draw(now_ns, beats)) {
+        outputs.hold(bank.picture());
+        continue;
+      }
+      if (desk.take_snapshot_request()) outputs.snapshot_next(frames_out);
+      if (Failure failed = outputs.present(bank.picture())) live::log_error(failed.message + " (the show goes on)");
+      master.controls().presented(bank.log_t(), now_ns);
+      watchdog.presented(frames_out + 1);
+      if (std::string failed = watchdog.take_error(); !failed.empty()) live::log_error(failed);
+      const double frame_seconds = std::chrono::duration<double>(Clock::now() - last_presented).count();
+      last_presented = Clock::now();
+      if (frame_seconds > 0) output_fps = output_fps == 0.0 ? 1.0 / frame_seconds : 0.9 * output_fps + 0.1 / frame_seconds;
+      ++frames_out;
+      if (on_frame) {
+        InputBank::Input& shown = bank.input(bank.shown());
+        FrameReport report{frames_out - 1, shown.t.value_or(0.0), shown.newest, &bank.picture(), std::nullopt, false,
+                           near_stand_in(shown.scene->engine().cube(), shown.t.value_or(0.0))};
+        report.input = static_cast<int>(bank.shown());
+        report.input_fade = bank.fade();
+        on_frame(report);
+        if (report.freeze) bank.master_time().freeze(*report.freeze);
+        if (report.quit) break;
+      }
+    } catch (const std::exception& e) {  // the last good picture holds (as run_frames says it)
+      if (const auto now = Clock::now(); now >= next_said) {
+        live::log_error(std::string("a frame failed: ") + e.what() + " (the last good picture holds" +
+                        (unsaid > 0 ? "; " + std::to_string(unsaid) + " more since the last message)" : ")"));
+        next_said = now + std::chrono::seconds(1);
+        unsaid = 0;
+      } else {
+        ++unsaid;
+      }
+    }
+  }
+  for (std::size_t i = 0; i < bank.size(); ++i) bank.input(i).scene->engine().stop();
+  master.controls().finish();
+  if (Failure finished = outputs.finish()) live::log_error(finished.message);
+
+  const double wall = std::chrono::duration<double>(Clock::now() - start).count();
+  SessionStats& stats = result.stats;
+  stats.frames_out = frames_out;
+  stats.end_to_end_fps = wall > 0 ? static_cast<double>(frames_out) / wall : 0.0;
+  stats.caught_up = bank.master_time().caught_up();
+  stats.held = bank.master_time().held();
+  stats.missed_deadlines = pacer.missed();
+  stats.input_switches = bank.switches();
+  stats.input_switch_held = bank.held_frames();
+  const OutputCounts counts = outputs.counts();
+  stats.output_recorded = counts.recorded;
+  stats.output_record_dropped = counts.record_dropped;
+  stats.v4l2_out_written = counts.v4l2_written;
+  stats.v4l2_out_dropped = counts.v4l2_dropped;
+  collect_scene_stats(master, options, stats);
+  for (std::size_t i = 1; i < bank.size(); ++i) {  // frames in and dropped: every input's
+    const live::Engine& engine = bank.input(i).scene->engine();
+    stats.frames_in += engine.frames_in();
+    stats.dropped += engine.dropped();
+    stats.stood_in += engine.frames_stood_in();
+  }
+  if (!options.stats_file.empty())
+    if (std::string error = write_stats(stats, options.stats_file); !error.empty()) return {1, error, stats};
+  return {0, {}, stats};
+}
+
 }  // namespace
 
 SessionResult run_live(const SessionOptions& options, const FrameCallback& on_frame,
                        const ControlsCallback& on_controls) {
+  if (!options.more_inputs.empty() || !options.deck_file.empty()) return run_live_bank(options, on_frame, on_controls);
   SceneOrFailure made = make_scene(options, true, [&](Prepared&, Controls& controls) {
     return configure_live_controls(options, controls);
   });

@@ -245,14 +245,25 @@ struct LiveCommand {
   SessionOptions options;
   std::string size;
   bool no_midi = false, no_hid = false, no_panel = false;
+  std::vector<std::string> inputs;  // --input, repeatable
   GivenOptions given;
   CLI::App* command = nullptr;
 
   void add_to(CLI::App& app) {
     command = app.add_subcommand("live", "play live in a window");
-    command->add_option("--input", options.input,
+    command->add_option("--input", inputs,
                      "input URI: a file, synth:ball|pan|index|halves, v4l2:/dev/videoN|BY-ID-NAME|CARD, libcamera:N|ID "
-                     "(default: the first camera, else a bundled recording, looped)");
+                     "(default: the first camera, else a bundled recording, looped); given again, an input bank: "
+                     "inputs 0, 1, ... in order, switched by /cubism/input N and the bindings' input action");
+    // The input bank (docs/formats.md, "Decks").
+    command->add_option("--deck", options.deck_file,
+                     "a deck (TOML): the show's inputs as [[scene]] tables with their styles, presets and sets, "
+                     "switched live (docs/formats.md); instead of --input");
+    command->add_option("--quantize", options.quantize,
+                     "input switches, style switches and preset recalls wait for the next beat or bar of the tempo: "
+                     "off, beat or bar (the control mix.quantize)")
+        ->check(CLI::IsMember({"off", "beat", "bar"}))
+        ->capture_default_str();
     given = add_common(*command, options, size);
     command->add_flag("--fullscreen", options.fullscreen, "fill the primary monitor (or --monitor's); the cursor hidden");
     command->add_option("--monitor", options.monitor,
@@ -302,7 +313,12 @@ struct LiveCommand {
     if (std::string error = check_given(given, size, options); !error.empty()) return say(2, error);
     if (options.bindings_file.empty() && std::filesystem::exists(cubism::controllers::default_bindings_path()))
       options.bindings_file = cubism::controllers::default_bindings_path().string();
-    if (options.input.empty()) {  // the first camera, else the bundled recording (looped)
+    if (!inputs.empty() && !options.deck_file.empty()) return say(2, "--input and --deck: give one or the other");
+    if (!inputs.empty()) {
+      options.input = inputs.front();
+      options.more_inputs.assign(inputs.begin() + 1, inputs.end());
+    }
+    if (options.input.empty() && options.deck_file.empty()) {  // the first camera, else the bundled recording (looped)
       options.input = cubism::app::first_camera();
       if (options.input.empty()) {
         options.input = cubism::app::default_input();

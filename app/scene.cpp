@@ -3,6 +3,7 @@
 
 #include <string>
 
+#include "capture/frame_source.hpp"
 #include "live/log.hpp"
 #include "live/style.hpp"
 #include "render/gl.hpp"
@@ -68,15 +69,67 @@ void Scene::draw(double t) {
 
 SceneOrFailure make_scene(const SessionOptions& options, bool live_run,
                           const std::function<Failure(Prepared&, Controls&)>& configure_controls,
-                          std::size_t inbox_capacity, std::unique_ptr<capture::FrameSource> input) {
+                          std::size_t inbox_capacity, std::unique_ptr<capture::FrameSource> input,
+                          const std::function<void(Prepared&)>& declare) {
   auto p = std::make_unique<Prepared>();
   if (std::string error = prepare(options, live_run, *p, std::move(input)); !error.empty())
     return {nullptr, Failure::bad_input(std::move(error))};
+  if (declare) declare(*p);
   auto controls = std::make_unique<Controls>(p->params, inbox_capacity);
   if (configure_controls)
     if (Failure failure = configure_controls(*p, *controls)) return {nullptr, std::move(failure)};
   const live::EngineOptions engine_options = engine_options_for(options, *p);
   return {std::make_unique<Scene>(std::move(p), std::move(controls), engine_options, options.show == "analysis"), {}};
+}
+
+std::unique_ptr<capture::FrameSource> SharedInputs::view(const std::string& uri, const capture::CameraRequest& camera,
+                                                     bool fresh, std::string& error) {
+  std::lock_guard lock(mutex_);
+  std::shared_ptr<capture::SourceHub> hub = fresh ? nullptr : hubs_[uri].lock();
+  if (!hub) {
+    capture::SourceOptions options;
+    options.paced = true;
+    options.loop = true;
+    options.camera = camera;
+    std::unique_ptr<capture::FrameSource> source = capture::make_source(uri, options, error);
+    if (!source) return nullptr;
+    if (error = source->open(); !error.empty()) return nullptr;
+    if (const std::string warning = source->describe().warning; !warning.empty()) live::log_warning(warning);
+    hub = capture::SourceHub::start(std::move(source));
+    hubs_[uri] = hub;
+  }
+  return hub->view();
+}
+
+SceneOrFailure make_configured_scene(const SceneConfig& config, const SessionOptions& base, bool paced,
+                                     SharedInputs& inputs, bool fresh, const SceneDevices* devices) {
+  SessionOptions options = base;
+  options.input = config.input;
+  options.style = config.style;
+  options.style_b = config.style_b;
+  options.shards_file = config.shards;
+  options.preset = config.preset;
+  options.camera_size = config.camera_size;
+  options.camera_fps = config.camera_fps;
+  std::unique_ptr<capture::FrameSource> shared;
+  if (paced && SharedInputs::shared(config.input)) {
+    std::string error;
+    capture::CameraRequest camera;
+    parse_size(config.camera_size, camera.width, camera.height);  // checked with the config
+    camera.fps = config.camera_fps;
+    if (shared = inputs.view(config.input, camera, fresh, error); !shared) return {nullptr, Failure::bad_input(error)};
+  }
+  // No devices: presets and LFOs only; the preset first, then the scene's own `set` over it (checked with the config).
+  return make_scene(
+      options, paced,
+      [&](Prepared& p, Controls& controls) {
+        Failure failure = Failure::of(FailureKind::bad_input, prepare_controls(options, controls));
+        if (!failure)
+          for (const std::string& assignment : config.sets) p.params.set_text(assignment);
+        if (!failure && devices && devices->configure) failure = devices->configure(p, controls);
+        return failure;
+      },
+      devices ? 4096 : 16, std::move(shared), devices ? devices->declare : nullptr);
 }
 
 }  // namespace cubism::app

@@ -11,13 +11,18 @@
 #pragma once
 
 #include <cstdint>
-#include <memory>
 #include <functional>
+#include <map>
+#include <memory>
+#include <mutex>
 #include <optional>
+#include <string>
 
 #include "app/controls.hpp"
 #include "app/failure.hpp"
+#include "app/install_config.hpp"
 #include "app/pipeline.hpp"
+#include "capture/shared_source.hpp"
 
 namespace cubism::app {
 
@@ -112,8 +117,44 @@ struct SceneOrFailure {
   std::unique_ptr<Scene> scene;
   Failure failure;
 };
+// `declare`, if given, declares parameters of the caller's own before the
+// controls are made (the input bank's mix.input_fade).
 SceneOrFailure make_scene(const SessionOptions& options, bool live_run,
                           const std::function<Failure(Prepared&, Controls&)>& configure_controls,
-                          std::size_t inbox_capacity = 4096, std::unique_ptr<capture::FrameSource> input = nullptr);
+                          std::size_t inbox_capacity = 4096, std::unique_ptr<capture::FrameSource> input = nullptr,
+                          const std::function<void(Prepared&)>& declare = {});
+
+// The live inputs the scenes share, paced: a camera (or a synthetic scene)
+// is opened once, as a hub, for as long as any scene shows it, so two
+// scenes on it crossfade and a turn does not reopen it. A file is not
+// shared: each scene plays its own from the start.
+class SharedInputs {
+ public:
+  static bool shared(const std::string& uri) {
+    return uri.rfind("v4l2:", 0) == 0 || uri.rfind("libcamera:", 0) == 0 || uri.rfind("synth:", 0) == 0;
+  }
+  // Any thread: a view of `uri` (its hub opened if none runs, or if
+  // `fresh`: a scene restarted for its input opens it anew); nullptr and
+  // `error` if it cannot open.
+  std::unique_ptr<capture::FrameSource> view(const std::string& uri, const capture::CameraRequest& camera, bool fresh,
+                                             std::string& error);
+
+ private:
+  std::mutex mutex_;
+  std::map<std::string, std::weak_ptr<capture::SourceHub>> hubs_;  // one entry a URI ever shown
+};
+
+// A scene of `config` (an installation's turn, a deck's input): `base` with
+// the config's input, styles, preset and camera; its controls given the
+// presets, the run's LFOs, the preset and then the config's own `set` (no
+// devices: `devices`, if given, adds them after, with `declare` as
+// make_scene's). Paced, a camera or a synthetic input is a view of
+// `inputs`' hub (opened anew where `fresh`). Any thread (no GL).
+struct SceneDevices {
+  std::function<void(Prepared&)> declare;
+  std::function<Failure(Prepared&, Controls&)> configure;
+};
+SceneOrFailure make_configured_scene(const SceneConfig& config, const SessionOptions& base, bool paced,
+                                     SharedInputs& inputs, bool fresh = false, const SceneDevices* devices = nullptr);
 
 }  // namespace cubism::app

@@ -73,6 +73,11 @@ struct SessionOptions {
   std::string record_output;         // write what is shown here (H.264 in MKV or fragmented MP4, crash-safe)
   bool hid = false;                  // open the HID devices the bindings name
   bool panel = true;                 // the control panel in the window (Tab hides it)
+  // The input bank (docs/formats.md, "Decks"): more inputs than `input`,
+  // switched during the show; every input's scene is opened at the start.
+  std::vector<std::string> more_inputs;  // inputs 1, 2, ... (`input` is input 0)
+  std::string deck_file;             // a deck (TOML [[scene]] tables): the inputs, with their styles and presets
+  std::string quantize = "off";      // input switches, style switches, preset recalls: off, beat or bar
 };
 
 // What the frame loop reports after presenting each frame (tests read the pixels through `target`).
@@ -86,6 +91,8 @@ struct FrameReport {
   // A frame t lies on or next to stands in for one the source skipped
   // (live::CubeSlot::stands_in): there the picture holds the frame before.
   bool near_stand_in = false;
+  int input = 0;     // live with an input bank: the input layer a shows (while a crossfade runs, the one it goes to)
+  float input_fade = 0.0f;  // that crossfade's progress, 0 .. 1 (0: none runs)
 };
 
 struct StageStats {
@@ -108,6 +115,8 @@ struct SessionStats {
   std::int64_t caught_up = 0;   // live: frames whose t was pulled forward to keep the latency
   std::int64_t held = 0;        // live: frames that waited for input (the look-ahead filling, an input gone quiet)
   std::int64_t switches = 0;    // style switches that took effect
+  std::int64_t input_switches = 0;  // live with an input bank: input switches that took effect (cut or crossfade)
+  std::int64_t input_switch_held = 0;  // frames a switch waited for its input's look-ahead (the current picture shown)
   std::int64_t switches_superseded = 0;  // given up before ready: asked back, or replaced by another
   std::int64_t quality_changes = 0;  // adaptive quality: decisions made (live) or followed (render)
   int quality_level = 0;             // adaptive quality: the level at the end (0: full)

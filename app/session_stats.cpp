@@ -75,6 +75,8 @@ std::string write_stats(const SessionStats& stats, const std::string& path) {
   json["held"] = stats.held;
   json["switches"] = stats.switches;
   json["switches_superseded"] = stats.switches_superseded;
+  json["input_switches"] = stats.input_switches;
+  json["input_switch_held"] = stats.input_switch_held;
   json["quality_changes"] = stats.quality_changes;
   json["quality_level"] = stats.quality_level;
   json["recording_gaps"] = stats.recording_gaps;

@@ -53,6 +53,8 @@ bool parse_action(std::string_view text, ActionKind& out) {
   else if (text == "style") out = ActionKind::style;
   else if (text == "preset") out = ActionKind::preset;
   else if (text == "tap") out = ActionKind::tap;
+  else if (text == "input") out = ActionKind::input;
+  else if (text == "cue") out = ActionKind::cue;
   else return false;
   return true;
 }
@@ -167,11 +169,21 @@ std::string read_binding(const toml::table& table, std::string_view name, Bindin
   }
 
   std::string action;
-  if (error = text("param", b.param) + text("action", action) + text("target", b.target); !error.empty()) return error;
+  // An input's target may be its number (target = 2) as well as its name.
+  if (const toml::node* target = table.get("target"); target && target->is_integer()) {
+    const std::int64_t number = target->as_integer()->get();
+    if (!(number >= 0 && number <= 999)) return wrong("target", "an input's number must be 0 .. 999");
+    b.target = std::to_string(number);
+    if (error = text("param", b.param) + text("action", action); !error.empty()) return error;
+  } else if (error = text("param", b.param) + text("action", action) + text("target", b.target); !error.empty()) {
+    return error;
+  }
   if (b.param.empty() == action.empty()) return at(name, table.source(), "a binding needs `param` or `action`, not both");
   if (!action.empty() && !parse_action(action, b.action))
-    return wrong("action", "expected freeze, style, preset or tap");
+    return wrong("action", "expected freeze, style, preset, tap, input or cue");
   if (b.action == ActionKind::preset && b.target.empty()) return wrong("action", "a preset action needs `target`");
+  if ((b.action == ActionKind::input || b.action == ActionKind::cue) && b.target.empty())
+    return wrong("action", "an input or cue action needs `target` (the input's number or name)");
 
   if (const toml::node* range = table.get("range")) {
     const toml::array* pair = range->as_array();
@@ -198,6 +210,8 @@ std::string_view to_string(ActionKind action) {
     case ActionKind::style: return "style";
     case ActionKind::preset: return "preset";
     case ActionKind::tap: return "tap";
+    case ActionKind::input: return "input";
+    case ActionKind::cue: return "cue";
   }
   return "none";
 }

@@ -36,7 +36,9 @@
 
 namespace cubism::controllers {
 
-enum class ActionKind : std::uint8_t { none, freeze, style, preset, tap };
+// input: trigger an input of the bank (target N or NAME, "b." first for
+// layer b); cue: open it ahead of its trigger (app/input_bank.hpp).
+enum class ActionKind : std::uint8_t { none, freeze, style, preset, tap, input, cue };
 enum class ControlCurve : std::uint8_t { linear, exponential, logarithmic };
 
 // Where an axis or button sits in a HID input report.

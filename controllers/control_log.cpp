@@ -348,12 +348,14 @@ std::string read_event(const Json& j, std::int64_t line, const live::ParamSet& p
   if (source == "action") {
     e.kind = LoggedKind::action;
     std::string_view action;
-    if (!text("action", action)) return "\"action\" must be one of freeze, style, preset, tap";
+    if (!text("action", action)) return "\"action\" must be one of freeze, style, preset, tap, input, cue";
     if (action == "freeze") e.action.kind = ActionKind::freeze;
     else if (action == "style") e.action.kind = ActionKind::style;
     else if (action == "preset") e.action.kind = ActionKind::preset;
     else if (action == "tap") e.action.kind = ActionKind::tap;
-    else return "unknown action \"" + live::shortened(action) + "\" (freeze, style, preset or tap)";
+    else if (action == "input") e.action.kind = ActionKind::input;
+    else if (action == "cue") e.action.kind = ActionKind::cue;
+    else return "unknown action \"" + live::shortened(action) + "\" (freeze, style, preset, tap, input or cue)";
     if (const Json* value = member("value")) {
       if (!value->is_number() || !(value->get<double>() >= 0.0)) return "\"value\" must be a number, 0 or more";
       e.action.value = value->get<double>();

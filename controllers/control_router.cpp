@@ -338,6 +338,26 @@ void ControlRouter::handle_osc(const DeviceEvent& event, std::int64_t cause) {
     monitor("osc: %s %.*s", event.address.c_str(), static_cast<int>(name.size()), name.data());
     return;
   }
+  // [b/]input and cue, N (a number) or NAME: the target "[b.]N" or "[b.]NAME", resolved by the input bank.
+  if (rest == "input" || rest == "b/input" || rest == "cue") {
+    char target[64];
+    int length = 0;
+    const char* layer = rest == "b/input" ? "b." : "";
+    std::string_view name;
+    double number = 0.0;
+    if (text_argument(name))
+      length = std::snprintf(target, sizeof target, "%s%.*s", layer, static_cast<int>(std::min<std::size_t>(name.size(), 60)),
+                             name.data());
+    else if (number_argument(number) && number >= 0.0 && number <= 999.0)
+      length = std::snprintf(target, sizeof target, "%s%d", layer, static_cast<int>(number));
+    else
+      return bad(rest == "cue" ? "expected /cubism/cue i|s (0 .. 999 or a name)"
+                               : "expected /cubism/[b/]input i|s (0 .. 999 or a name)", address);
+    act(rest == "cue" ? ActionKind::cue : ActionKind::input, -1.0,
+        std::string_view(target, static_cast<std::size_t>(std::clamp(length, 0, 63))), cause);
+    monitor("osc: %s %s", event.address.c_str(), target);
+    return;
+  }
   if (rest == "style" || rest == "preset") {
     std::string_view name;
     if (!text_argument(name)) return bad(rest == "style" ? "expected /cubism/style s" : "expected /cubism/preset s", address);

@@ -1,0 +1,93 @@
+// Reading a deck. See deck.hpp.
+#include "app/deck.hpp"
+
+#include <charconv>
+
+#include "app/config_reader.hpp"
+#include "controllers/presets.hpp"
+#include "controllers/text_file.hpp"
+#include "live/all_params.hpp"
+
+namespace cubism::app {
+
+namespace {
+
+// [transport], or a scene's own keys of it: "" or what is wrong.
+std::string read_transport(const config::Reader& r, const toml::table& table, std::string_view name,
+                           DeckTransport& out) {
+  return r.boolean(table, name, "loop", out.loop);
+}
+
+}  // namespace
+
+std::string parse_deck(std::string_view text, std::string_view name, const std::filesystem::path& folder,
+                       const std::filesystem::path& presets_folder, Deck& out) {
+  if (std::string error = controllers::check_toml_headers(text, name); !error.empty()) return error;
+  toml::table root;
+  try {
+    root = toml::parse(text, name);
+  } catch (const toml::parse_error& e) {
+    return controllers::error_at(name, static_cast<long>(e.source().begin.line),
+                                 static_cast<long>(e.source().begin.column), controllers::library_message(e.description()));
+  }
+  const config::Reader r(name, folder);
+  Deck deck;
+  if (std::string e = r.known_keys(root, "the deck", {"transport", "scene"}); !e.empty()) return e;
+  if (const toml::node* node = root.get("transport")) {
+    const toml::table* table = node->as_table();
+    if (!table) return r.at(node->source(), "[transport] must be a table");
+    if (std::string e = r.known_keys(*table, "transport", {"loop"}); !e.empty()) return e;
+    if (std::string e = read_transport(r, *table, "transport", deck.transport); !e.empty()) return e;
+  }
+  const toml::node* scenes = root.get("scene");
+  if (!scenes) return controllers::error_at(name, 1, 1, "no scenes ([[scene]] with input and style)");
+  const toml::array* list = scenes->as_array();
+  if (!list || !list->is_array_of_tables() || list->empty())
+    return r.at(scenes->source(), "scene: expected [[scene]] tables");
+  live::AllParams all;  // every parameter a scene's `set` may name, once
+  const std::filesystem::path presets = presets_folder.empty() ? controllers::default_presets_folder() : presets_folder;
+  for (const toml::node& item : *list) {
+    DeckScene scene;
+    scene.transport = deck.transport;
+    const toml::table& table = *item.as_table();
+    const std::size_t number = deck.scenes.size() + 1;
+    if (std::string e = config::read_scene(r, table, number, all, presets, false, {"loop"}, scene.config); !e.empty())
+      return e;
+    if (std::string e = read_transport(r, table, "scene " + std::to_string(number), scene.transport); !e.empty())
+      return e;
+    // The names triggers use: unique, and not a number (that is an input's index).
+    const std::string& scene_name = scene.config.name;
+    int unused = 0;
+    const auto [end, ec] = std::from_chars(scene_name.data(), scene_name.data() + scene_name.size(), unused);
+    if (table.get("name") && ec == std::errc() && end == scene_name.data() + scene_name.size())
+      return r.at(table.get("name")->source(), "scene " + std::to_string(number) + ".name: \"" +
+                                                   live::shortened(scene_name) + "\" is a number (inputs are called by number anyway)");
+    for (const DeckScene& other : deck.scenes)
+      if (other.config.name == scene_name)
+        return r.at(table.source(), "scene " + std::to_string(number) + ": the name \"" + live::shortened(scene_name) +
+                                        "\" is taken by an earlier scene");
+    deck.scenes.push_back(std::move(scene));
+  }
+  out = std::move(deck);
+  return {};
+}
+
+std::string load_deck(const std::filesystem::path& path, const std::filesystem::path& presets_folder, Deck& out) {
+  std::string text;
+  if (std::string error = controllers::read_text_file(path, text); !error.empty()) return error;
+  return parse_deck(text, path.string(), path.parent_path(), presets_folder, out);
+}
+
+std::optional<std::size_t> find_deck_input(const std::vector<DeckScene>& scenes, std::string_view target) {
+  std::size_t number = 0;
+  const auto [end, ec] = std::from_chars(target.data(), target.data() + target.size(), number);
+  if (!target.empty() && ec == std::errc() && end == target.data() + target.size())
+    return number < scenes.size() ? std::optional<std::size_t>(number) : std::nullopt;
+  for (std::size_t i = 0; i < scenes.size(); ++i)
+    if (scenes[i].config.name == target) return i;
+  for (std::size_t i = 0; i < scenes.size(); ++i)
+    if (scenes[i].config.input == target) return i;
+  return std::nullopt;
+}
+
+}  // namespace cubism::app

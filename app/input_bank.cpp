@@ -1,0 +1,214 @@
+// The input bank's frame: its clocks, the triggers, the parameters passed
+// on, the shown inputs drawn and crossfaded. See input_bank.hpp.
+#include "app/input_bank.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <limits>
+
+#include "live/echo.hpp"
+#include "live/log.hpp"
+#include "render/gl.hpp"
+
+namespace cubism::app {
+
+namespace {
+
+constexpr double kBeatsPerBar = 4.0;  // the tempo's bar (controllers/tempo.hpp counts beats)
+constexpr std::string_view kBankParams[] = {"mix.input_fade=", "mix.quantize="};
+
+}  // namespace
+
+BankParamIds declare_bank_params(live::ParamSet& params) {
+  BankParamIds ids;
+  ids.input_fade = params.add_real("mix.input_fade", 0.0, 10.0, 0.0, "s",
+                                   "an input switch crossfades over this long (0: a cut)");
+  ids.quantize = params.add_choice("mix.quantize", {"off", "beat", "bar"}, 0,
+                                   "input switches wait for the next beat or bar of the tempo");
+  return ids;
+}
+
+std::string bank_inputs(const SessionOptions& options, Deck& out) {
+  out = {};
+  if (!options.deck_file.empty())
+    return load_deck(options.deck_file, options.presets_folder, out);
+  std::vector<std::string> uris{options.input};
+  uris.insert(uris.end(), options.more_inputs.begin(), options.more_inputs.end());
+  for (std::size_t i = 0; i < uris.size(); ++i) {
+    DeckScene scene;
+    scene.config.input = uris[i];
+    // The name a trigger may call it by: a file's stem, else the URI as given.
+    const std::filesystem::path path(uris[i]);
+    scene.config.name = uris[i].find(':') == std::string::npos ? path.stem().string() : uris[i];
+    scene.config.style = options.style;
+    scene.config.style_b = options.style_b;
+    scene.config.preset = options.preset;
+    scene.config.shards = options.shards_file;
+    scene.config.camera_size = options.camera_size;
+    scene.config.camera_fps = options.camera_fps;
+    for (std::size_t j = 0; j < i; ++j)
+      if (uris[j] == uris[i])
+        return "--input " + live::shortened(uris[i]) + ": given twice (inputs " + std::to_string(j) + " and " +
+               std::to_string(i) + "); a deck may show one input in two scenes";
+    out.scenes.push_back(std::move(scene));
+  }
+  return {};
+}
+
+void split_bank_sets(SessionOptions& options, std::vector<std::string>& bank_sets) {
+  std::vector<std::string> kept;
+  for (const std::string& assignment : options.sets) {
+    const bool bank = std::any_of(std::begin(kBankParams), std::end(kBankParams),
+                                  [&](std::string_view prefix) { return assignment.rfind(prefix, 0) == 0; });
+    (bank ? bank_sets : kept).push_back(assignment);
+  }
+  options.sets = std::move(kept);
+}
+
+InputBank::InputBank(std::vector<Input> inputs, const Deck& deck, const BankParamIds& ids)
+    : inputs_(std::move(inputs)), deck_scenes_(deck.scenes), ids_(ids) {
+  const live::ParamSet& master = inputs_[0].scene->prepared().params;
+  for (std::size_t i = 1; i < inputs_.size(); ++i) {
+    const live::ParamSet& own = inputs_[i].scene->prepared().params;
+    std::vector<live::ParamId>& map = inputs_[i].from_master;
+    map.assign(master.size(), -1);
+    for (std::size_t id = 0; id < master.size(); ++id)
+      if (const auto found = own.find(master.spec(static_cast<live::ParamId>(id)).name)) map[id] = *found;
+  }
+  master.snapshot(passed_on_);
+}
+
+void InputBank::start() {
+  for (Input& input : inputs_) input.scene->start();
+}
+
+bool InputBank::advance(double elapsed) {
+  for (Input& input : inputs_) {
+    live::Engine& engine = input.scene->engine();
+    const std::int64_t last = engine.ended() ? engine.last_frame() : -1;
+    input.newest = engine.newest_ingested();
+    input.t = input.time->next(input.newest, elapsed, last);
+    // Every input keeps filling its cube on the GPU: a switch to it uploads nothing at once.
+    input.scene->upload(true, input.newest);
+  }
+  if (inputs_[0].t) log_t_ = *inputs_[0].t;
+  return inputs_[0].t.has_value();
+}
+
+FrameActions InputBank::take_controls(std::int64_t now_ns, double beats) {
+  Scene& master = *inputs_[0].scene;
+  master_actions_ = master.take_controls(log_t_, now_ns);
+  if (!master_actions_.input.empty()) trigger(master_actions_.input.view(), master_actions_.input_cause, beats, "input");
+  if (!master_actions_.input_b.empty())
+    live::log_warning("input: layer b's own input is not there yet; layer b draws from the shown input");
+  if (!master_actions_.cue.empty()) trigger(master_actions_.cue.view(), -1, beats, "cue");
+  master.begin_frame();
+  pass_on_changes();
+  for (std::size_t i = 1; i < inputs_.size(); ++i) {
+    Input& input = inputs_[i];
+    input.scene->take_controls(input.t.value_or(0.0), now_ns);
+    if (master_actions_.switch_style) request_style_switch(master_actions_, input.scene->engine());
+    input.scene->begin_frame();
+  }
+  for (Input& input : inputs_) {
+    if (master_actions_.freeze) input.time->freeze(*master_actions_.freeze);
+    if (master_actions_.toggle_freeze) input.time->toggle_freeze();
+  }
+  return master_actions_;
+}
+
+// Input 0's changes since the last frame, to every other scene that has the
+// parameter: through its router, so they are applied at its frame's start.
+void InputBank::pass_on_changes() {
+  const live::ParamSnapshot& now = inputs_[0].scene->snapshot();
+  for (std::size_t id = 0; id < now.size(); ++id) {
+    const auto master_id = static_cast<live::ParamId>(id);
+    if (now[master_id] == passed_on_[master_id]) continue;
+    for (std::size_t i = 1; i < inputs_.size(); ++i)
+      if (const live::ParamId own = inputs_[i].from_master[id]; own >= 0)
+        inputs_[i].scene->controls().change(own, now[master_id]);
+  }
+  passed_on_ = now;
+}
+
+void InputBank::trigger(std::string_view target, std::int64_t cause, double beats, const char* what) {
+  const std::optional<std::size_t> index = find_deck_input(deck_scenes_, target);
+  if (!index) {
+    live::log_warning(std::string(what) + ": no input \"" + live::shortened(target) + "\" (0 .. " +
+                      std::to_string(inputs_.size() - 1) + " or a name)");
+    return;
+  }
+  if (std::string_view(what) == "cue") {
+    // Every input is open and filling already: a cue only marks the one to come.
+    cued_ = *index;
+    live::log_info("cue: input " + std::to_string(*index) + " (" + inputs_[*index].name + ")");
+    return;
+  }
+  const int quantize = ids_.quantize >= 0 ? inputs_[0].scene->snapshot().integer(ids_.quantize) : 0;
+  double at_beat = -std::numeric_limits<double>::infinity();
+  if (quantize == 1) at_beat = std::floor(beats) + 1.0;
+  if (quantize == 2) at_beat = (std::floor(beats / kBeatsPerBar) + 1.0) * kBeatsPerBar;
+  pending_ = Trigger{*index, cause, at_beat};
+}
+
+void InputBank::take_pending(std::int64_t now_ns, double beats) {
+  if (!pending_ || beats < pending_->at_beat) return;  // quantised: it waits for its beat
+  const std::size_t to = pending_->input;
+  if (to == shown_ && !incoming_) {
+    pending_.reset();  // shown already
+    return;
+  }
+  if (!inputs_[to].t) {  // its look-ahead fills: the current picture stays meanwhile
+    ++held_frames_;
+    return;
+  }
+  const double seconds = ids_.input_fade >= 0 ? inputs_[0].scene->snapshot()[ids_.input_fade] : 0.0;
+  outgoing_.reset();  // a crossfade still running ends here: its input is shown whole
+  incoming_ = false;
+  if (seconds > 0.0 && to != shown_) {
+    outgoing_ = shown_;
+    incoming_ = true;
+    fade_start_ns_ = now_ns;
+    fade_seconds_ = seconds;
+    fade_ = 0.0f;
+  }
+  shown_ = to;
+  ++switches_;
+  inputs_[0].scene->controls().input_switched(log_t_, to, pending_->cause);
+  live::log_info("input " + std::to_string(to) + ": " + inputs_[to].name +
+                 (incoming_ ? " (crossfade " + std::to_string(seconds).substr(0, 4) + " s)" : ""));
+  pending_.reset();
+}
+
+void InputBank::frame_of(Input& input, std::int64_t now_ns, double beats) {
+  input.scene->slice(*input.t, now_ns, beats);
+  input.scene->draw(*input.t);
+}
+
+bool InputBank::draw(std::int64_t now_ns, double beats) {
+  take_pending(now_ns, beats);
+  if (incoming_) {
+    const double done = static_cast<double>(now_ns - fade_start_ns_) / (fade_seconds_ * 1e9);
+    // Just above 0 at its first frame: a crossfade frame is never the outgoing input alone.
+    fade_ = static_cast<float>(std::clamp(done, 0.001, 1.0));
+    if (!(done < 1.0) || !outgoing_ || !inputs_[*outgoing_].t) {
+      incoming_ = false;
+      outgoing_.reset();
+    }
+  }
+  Input& shown = inputs_[shown_];
+  if (!shown.t) return false;
+  frame_of(shown, now_ns, beats);
+  if (!incoming_) {
+    picture_ = &shown.scene->picture();
+    return true;
+  }
+  Input& outgoing = inputs_[*outgoing_];
+  frame_of(outgoing, now_ns, beats);
+  shown.scene->gpu().tools.compositor.lay_over(shown.scene->picture(), fade_, outgoing.scene->picture());
+  picture_ = &outgoing.scene->picture();
+  return true;
+}
+
+}  // namespace cubism::app

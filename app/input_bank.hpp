@@ -1,0 +1,124 @@
+// The input bank of a live show (`live --input A --input B ...`, `--deck`):
+// one scene an input (docs/architecture.md, "The input bank"), the
+// performer's triggers switching which of them the picture shows.
+//
+// Every input is a Scene as an installation's turn is one (its engine, cube
+// and picture of its own; cameras and synthetic inputs shared through a
+// SourceHub), opened at the start and kept filling: its clock runs, its
+// frames are uploaded and its controls applied every frame, so a switch to
+// it is instant. Only the scenes the picture shows (one; two while an input
+// crossfade runs) are sliced and drawn.
+//
+// Input 0's scene holds the performer's controls (the devices, the control
+// log, the panel): each parameter change it makes is passed on, by name, to
+// every other scene that has the parameter, so the knobs act on whatever
+// is shown while a deck scene's own preset and `set` hold until a knob moves.
+//
+// A trigger ("N" or a name) takes effect at the next beat or bar of the
+// tempo where mix.quantize asks, and then once the input has a time to show
+// (its look-ahead filled); until then the current picture stays (counted:
+// held_frames). It cuts, or crossfades over mix.input_fade seconds. Each
+// switch goes into the control log at the frame it takes effect.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "app/deck.hpp"
+#include "app/live_desk.hpp"
+#include "app/scene.hpp"
+
+namespace cubism::app {
+
+// The bank's own mix parameters, declared on input 0's scene: the input
+// crossfade's length and the quantisation of triggers.
+struct BankParamIds {
+  live::ParamId input_fade = -1;  // mix.input_fade: seconds, 0: a cut
+  live::ParamId quantize = -1;    // mix.quantize: off, beat, bar
+};
+BankParamIds declare_bank_params(live::ParamSet& params);
+
+// The inputs `options` declares, as a deck's scenes: its deck file's, or
+// `input` and `more_inputs` with the run's styles, preset and sets (files
+// loop). "" or the one line that says what is wrong.
+std::string bank_inputs(const SessionOptions& options, Deck& out);
+
+// `options.sets` less the bank's own parameters (mix.input_fade,
+// mix.quantize), which the scenes do not have; those go to `bank_sets`.
+void split_bank_sets(SessionOptions& options, std::vector<std::string>& bank_sets);
+
+class InputBank {
+ public:
+  struct Input {
+    std::string name;
+    std::unique_ptr<Scene> scene;
+    std::unique_ptr<LiveTime> time;
+    std::optional<double> t;      // this frame's time, if it has one
+    std::int64_t newest = -1;     // the newest analysed frame t was chosen by
+    std::vector<live::ParamId> from_master;  // input 0's parameter id -> this scene's (-1: it has none)
+  };
+
+  // `inputs[0]` holds the performer's controls. Every scene has its GL side attached.
+  InputBank(std::vector<Input> inputs, const Deck& deck, const BankParamIds& ids);
+
+  // Starts every scene's engine.
+  void start();
+  // A frame, `elapsed` seconds after the last: every input's clock and its
+  // uploads. False while input 0 has no time to show (its look-ahead fills).
+  bool advance(double elapsed);
+  // Input 0's controls at `now_ns` (the performer's), the bank's triggers
+  // taken from them, the parameter changes passed on, every scene's frame
+  // begun. The actions for the driver (the freeze).
+  FrameActions take_controls(std::int64_t now_ns, double beats);
+  // The inputs shown sliced and drawn into picture(), crossfaded while a fade
+  // runs. False if the shown input had no time to show (the outputs hold).
+  bool draw(std::int64_t now_ns, double beats);
+
+  // What draw() made (before the first: the shown input's picture).
+  render::RenderTarget& picture() { return picture_ ? *picture_ : inputs_[shown_].scene->picture(); }
+  Scene& master() { return *inputs_[0].scene; }
+  LiveTime& master_time() { return *inputs_[0].time; }
+  double log_t() const { return log_t_; }  // what the control log is stamped with: input 0's time (it never goes back)
+  std::size_t size() const { return inputs_.size(); }
+  Input& input(std::size_t i) { return inputs_[i]; }
+
+  std::size_t shown() const { return shown_; }   // layer a's input (while a crossfade runs: the one it goes to)
+  float fade() const { return incoming_ ? fade_ : 0.0f; }
+  std::optional<std::size_t> cued() const { return cued_; }
+  std::int64_t switches() const { return switches_; }
+  std::int64_t held_frames() const { return held_frames_; }
+
+ private:
+  struct Trigger {
+    std::size_t input = 0;
+    std::int64_t cause = -1;
+    double at_beat = 0.0;  // quantised: takes effect from this beat on
+  };
+  void trigger(std::string_view target, std::int64_t cause, double beats, const char* what);
+  void pass_on_changes();
+  void take_pending(std::int64_t now_ns, double beats);
+  void frame_of(Input& input, std::int64_t now_ns, double beats);
+
+  std::vector<Input> inputs_;
+  std::vector<DeckScene> deck_scenes_;  // for the names triggers use
+  BankParamIds ids_;
+  live::ParamSnapshot passed_on_;  // input 0's values as last passed on
+  std::size_t shown_ = 0;
+  std::optional<std::size_t> outgoing_;  // while a crossfade runs: the input it leaves
+  bool incoming_ = false;                // a crossfade runs
+  std::int64_t fade_start_ns_ = 0;
+  double fade_seconds_ = 0.0;
+  float fade_ = 0.0f;
+  std::optional<Trigger> pending_;
+  std::optional<std::size_t> cued_;
+  double log_t_ = 0.0;
+  std::int64_t switches_ = 0, held_frames_ = 0;
+  FrameActions master_actions_;
+  render::RenderTarget* picture_ = nullptr;
+};
+
+}  // namespace cubism::app

@@ -1,0 +1,225 @@
+// The input bank, live and headless: three inputs (synth:index, a file drawn
+// grey by its deck scene's own `set`, a file in colour) switched by OSC every
+// second, by number and by name, cut and crossfaded. Each presented frame's
+// pixels say which input it shows: from the frame a switch takes effect the
+// picture is that input's, no frame is held or dropped on the way, and the
+// stats count the switches. And the deck's one-line messages.
+#include <gtest/gtest.h>
+
+#include <lo/lo.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include "app/controls.hpp"
+#include "app/deck.hpp"
+#include "app/session.hpp"
+#include "render/render_target.hpp"
+#include "test_support.hpp"
+
+namespace cubism::app {
+namespace {
+
+// The mosaic drawing its input as it is (tests/time_model_test.cpp).
+const char* kIdentity =
+    R"("mosaic.grid_x=1", "mosaic.grid_y=1", "mosaic.scale=1", "mosaic.scale.var=0", "mosaic.offset_x.var=0",
+       "mosaic.offset_y.var=0", "mosaic.rotation.var=0", "mosaic.zoom.var=0", "mosaic.time_offset.var=0",
+       "mosaic.texture=none")";
+
+enum Look { kIndex = 0, kGrey = 1, kColour = 2 };
+
+// Which input a picture shows: the frame-index pattern is input 0's, a grey
+// picture input 1's (its scene sets post.saturation=0), colour input 2's.
+Look look_of(const capture::PixelBuffer& image, capture::IndexReading& reading) {
+  reading = test::read_index(image);
+  if (reading.ok) return kIndex;
+  for (std::size_t i = 0; i + 2 < image.rgb.size(); i += 3) {
+    const int r = image.rgb[i], g = image.rgb[i + 1], b = image.rgb[i + 2];
+    if (std::abs(r - g) > 6 || std::abs(g - b) > 6) return kColour;
+  }
+  return kGrey;
+}
+
+std::string write_deck(const test::TempFolder& folder) {
+  const std::string recordings = test::recordings_folder().string();
+  const std::string path = (folder.path() / "deck.toml").string();
+  std::ofstream deck(path);
+  deck << "[transport]\nloop = true\n\n"
+       << "[[scene]]\nname = \"index\"\ninput = \"synth:index?fps=25\"\nstyle = \"mosaic\"\nset = [" << kIdentity
+       << "]\n\n"
+       << "[[scene]]\nname = \"mandel\"\ninput = \"" << recordings << "/mandelbrot-640x480.mp4\"\nset = [" << kIdentity
+       << ", \"post.saturation=0\"]\n\n"
+       << "[[scene]]\nname = \"ball\"\ninput = \"" << recordings << "/ball-320x240.mp4\"\nset = [" << kIdentity
+       << "]\n";
+  return path;
+}
+
+struct Shown {
+  std::int64_t k = 0;
+  double t = 0.0;
+  int input = 0;
+  float fade = 0.0f;
+  Look look = kIndex;
+  capture::IndexReading reading;
+  int asked = -1;  // the input the last OSC trigger before this frame asked for
+};
+
+// One OSC trigger a second: the input asked for (by number or name) and
+// whether the switch crossfades (mix.input_fade set first).
+struct Trigger {
+  int input;
+  const char* name;  // nullptr: by number
+  double fade_seconds;
+};
+const std::vector<Trigger> kTriggers = {{1, nullptr, 0.0}, {2, "ball", 0.0},   {0, "index", 0.4},
+                                        {1, "mandel", 0.0}, {0, nullptr, 0.4}, {2, nullptr, 0.0}};
+
+TEST(InputBank, OscSwitchesShowTheRightInputFromTheFrameTheyTakeEffect) {
+  test::TempFolder folder("input-bank");
+  SessionOptions o;
+  o.deck_file = write_deck(folder);
+  o.window = false;
+  o.fps = 25.0;
+  o.lookahead = 6;
+  o.past = 10;
+  o.presets_folder = "/nonexistent";
+  o.osc_port = 0;
+  o.midi = false;
+  o.panel = false;
+  const int per_trigger = 25;  // a second at 25 fps
+  o.frames = 30 + per_trigger * static_cast<int>(kTriggers.size() + 1);
+  o.record_controls = (folder.path() / "controls.jsonl").string();
+
+  Controls* controls = nullptr;
+  lo_address to = nullptr;
+  std::vector<Shown> shown;
+  std::size_t sent = 0;
+  int asked = 0;
+  const SessionResult result = run_live(
+      o,
+      [&](FrameReport& report) {
+        Shown s;
+        s.k = report.k;
+        s.t = report.t;
+        s.input = report.input;
+        s.fade = report.input_fade;
+        s.look = look_of(report.target->read_back(), s.reading);
+        s.asked = asked;
+        shown.push_back(s);
+        // From frame 30 on, a trigger every second.
+        if (report.k >= 30 && (report.k - 30) % per_trigger == 0 && sent < kTriggers.size()) {
+          const Trigger& trigger = kTriggers[sent++];
+          lo_send(to, "/cubism/mix/input_fade/raw", "f", static_cast<float>(trigger.fade_seconds));
+          if (trigger.name) lo_send(to, "/cubism/input", "s", trigger.name);
+          else lo_send(to, "/cubism/input", "i", trigger.input);
+          asked = trigger.input;
+        }
+      },
+      [&](Controls& c) {
+        controls = &c;
+        ASSERT_NE(c.osc(), nullptr);
+        to = lo_address_new("127.0.0.1", std::to_string(c.osc()->port()).c_str());
+      });
+  if (to) lo_address_free(to);
+  ASSERT_EQ(result.exit_code, 0) << result.error;
+  ASSERT_EQ(sent, kTriggers.size());
+  ASSERT_FALSE(shown.empty());
+
+  // Every trigger took effect, once (each asks for another input than the one shown).
+  EXPECT_EQ(result.stats.input_switches, static_cast<std::int64_t>(kTriggers.size()));
+  // Every input open and filling from the start: no switch waited for a look-ahead.
+  EXPECT_EQ(result.stats.input_switch_held, 0);
+
+  std::int64_t fading = 0, checked = 0, stalled = 0;
+  const Shown* previous = nullptr;
+  for (const Shown& s : shown) {
+    if (s.fade > 0.0f && s.fade < 1.0f) {
+      ++fading;  // a crossfade: a blend of two inputs, the one it goes to named
+    } else {
+      ++checked;
+      EXPECT_EQ(static_cast<int>(s.look), s.input) << "frame " << s.k << " says input " << s.input;
+    }
+    // The picture follows the trigger: it shows what the last trigger asked
+    // for, or (for the few frames an OSC message takes to arrive) what the
+    // one before did; never anything else.
+    if (previous && s.input != previous->input) {
+      EXPECT_EQ(s.input, s.asked) << "frame " << s.k;
+    }
+    // No frame held: an input shown on consecutive frames moves on.
+    if (previous && s.input == previous->input && !(s.t > previous->t)) ++stalled;
+    // Input 0 read back: the pattern's time moves on with t.
+    if (previous && s.look == kIndex && previous->look == kIndex && s.input == 0 && previous->input == 0 &&
+        s.fade == 0.0f && previous->fade == 0.0f) {
+      EXPECT_GE(s.reading.time, previous->reading.time - 0.05) << "frame " << s.k;
+    }
+    previous = &s;
+  }
+  EXPECT_EQ(shown.back().input, kTriggers.back().input);
+  // Two crossfades of 0.4 s at 25 fps: about ten frames each (more on a slow frame loop, never none).
+  EXPECT_GE(fading, 4);
+  EXPECT_GT(checked, static_cast<std::int64_t>(shown.size()) / 2);
+  // A loaded machine may miss a frame's deadline; it never repeats a time.
+  EXPECT_EQ(stalled, 0);
+  // None dropped, as live_switch_test counts it (a few allowed a loaded machine).
+  EXPECT_LE(result.stats.dropped, 6) << "input frames dropped";
+  std::printf("%zu frames, %lld crossfading, %lld switches, %lld dropped, %lld missed deadlines\n", shown.size(),
+              static_cast<long long>(fading), static_cast<long long>(result.stats.input_switches),
+              static_cast<long long>(result.stats.dropped), static_cast<long long>(result.stats.missed_deadlines));
+
+  // The control log holds every switch, at the frame it took effect.
+  std::ifstream log(o.record_controls);
+  std::string line;
+  int logged = 0;
+  while (std::getline(log, line))
+    if (line.find("\"action\": \"input\"") != std::string::npos) ++logged;
+  EXPECT_EQ(logged, static_cast<int>(kTriggers.size()));
+}
+
+TEST(Deck, ABadKeyIsOneClearLine) {
+  Deck deck;
+  const std::string error =
+      parse_deck("[[scene]]\ninput = \"synth:ball\"\nstyle = \"mosaic\"\nduration = 3\n", "deck.toml", ".", "", deck);
+  EXPECT_NE(error.find("deck.toml:4:1: scene 1: unknown key \"duration\""), std::string::npos) << error;
+  EXPECT_EQ(error.find('\n'), std::string::npos) << error;
+  EXPECT_NE(parse_deck("[transport]\nspeed = 2\n[[scene]]\ninput = \"synth:ball\"\n", "d", ".", "", deck).find(
+                "transport: unknown key \"speed\""),
+            std::string::npos);
+  EXPECT_NE(parse_deck("[[scene]]\ninput = \"synth:ball\"\nloop = 1\n", "d", ".", "", deck).find("scene 1.loop: expected true or false"),
+            std::string::npos);
+  EXPECT_NE(parse_deck("[[scene]]\nname = \"a\"\ninput = \"synth:ball\"\n[[scene]]\nname = \"a\"\ninput = \"synth:pan\"\n",
+                       "d", ".", "", deck)
+                .find("the name \"a\" is taken"),
+            std::string::npos);
+  EXPECT_NE(parse_deck("[[scene]]\ninput = \"synth:ball\"\nstyle = \"mosiac\"\n", "d", ".", "", deck).find("unknown style"),
+            std::string::npos);
+  ASSERT_EQ(parse_deck("[transport]\nloop = false\n[[scene]]\nname = \"cam\"\ninput = \"synth:ball\"\n[[scene]]\n"
+                       "input = \"synth:pan\"\nloop = true\n",
+                       "d", ".", "", deck),
+            "");
+  ASSERT_EQ(deck.scenes.size(), 2u);
+  EXPECT_FALSE(deck.scenes[0].transport.loop);
+  EXPECT_TRUE(deck.scenes[1].transport.loop);
+  EXPECT_EQ(find_deck_input(deck.scenes, "cam"), 0u);
+  EXPECT_EQ(find_deck_input(deck.scenes, "1"), 1u);
+  EXPECT_EQ(find_deck_input(deck.scenes, "2"), std::nullopt);
+  EXPECT_EQ(find_deck_input(deck.scenes, "synth:pan"), 1u);
+}
+
+TEST(Deck, TheCommandLineSaysABadDeckInOneLineWithStatus2) {
+  test::TempFolder folder("bad-deck");
+  const std::string path = (folder.path() / "deck.toml").string();
+  std::ofstream(path) << "[[scene]]\ninput = \"synth:ball\"\ncolour = \"red\"\n";
+  const test::CommandResult run = test::run_cubism("live --deck " + path + " --frames 3 --no-midi --osc-port -1");
+  EXPECT_EQ(run.status, 2) << run.output;
+  EXPECT_NE(run.output.find("deck.toml:3:1: scene 1: unknown key \"colour\""), std::string::npos) << run.output;
+  EXPECT_EQ(run.output.find('\n'), run.output.size() - 1) << run.output;  // one line
+  const test::CommandResult both =
+      test::run_cubism("live --deck " + path + " --input synth:ball --frames 3 --no-midi --osc-port -1");
+  EXPECT_EQ(both.status, 2) << both.output;
+}
+
+}  // namespace
+}  // namespace cubism::app
