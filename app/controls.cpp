@@ -4,6 +4,7 @@
 #include <atomic>
 #include <chrono>
 #include <condition_variable>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <mutex>
@@ -216,6 +217,7 @@ Controls::Controls(live::ParamSet& params, std::size_t inbox_capacity)
   drained_.reserve(inbox_.capacity());
   applied_.reserve(params.size());
   actions_.reserve(64);
+  deferred_.reserve(16);
   arrivals_.reserve(kLatencyPerFrame);
   latency_ms_.assign(kLatencyWindow, 0.0);
 }
@@ -395,14 +397,43 @@ std::string Controls::replay(const std::filesystem::path& path) {
   return "";
 }
 
-void Controls::input_switched(double t, std::size_t index, std::int64_t cause) {
+void Controls::input_switched(double t, std::size_t index, std::int64_t cause, bool layer_b) {
   controllers::Action action;
   action.kind = controllers::ActionKind::input;
   char target[24];
-  std::snprintf(target, sizeof target, "%zu", index);
+  std::snprintf(target, sizeof target, "%s%zu", layer_b ? "b." : "", index);
   action.target.assign(target);
   action.cause = cause;
   log_.action(t, action);
+}
+
+// The frame's style switches and preset recalls held back to the next beat
+// or bar (mix.quantize), and those whose beat has come let through.
+void Controls::quantize(std::int64_t now_ns) {
+  constexpr std::size_t kMostDeferred = 16;  // more in one beat: the later ones go at once
+  constexpr double kBeatsPerBar = 4.0;
+  const double beats = router_.tempo().beats_at(now_ns);
+  // A stopped tempo (MIDI stop) has no next beat: nothing waits for one.
+  const int mode = router_.tempo().running() ? static_cast<int>(params_.value(quantize_id_)) : 0;
+  if (mode > 0) {
+    const double at_beat = mode == 1 ? std::floor(beats) + 1.0 : (std::floor(beats / kBeatsPerBar) + 1.0) * kBeatsPerBar;
+    std::size_t kept = 0;
+    for (const controllers::Action& action : actions_) {
+      const bool held = (action.kind == controllers::ActionKind::style || action.kind == controllers::ActionKind::preset) &&
+                        deferred_.size() < kMostDeferred;
+      if (held) deferred_.push_back({action, at_beat});
+      else actions_[kept++] = action;
+    }
+    actions_.resize(kept);
+  }
+  for (std::size_t i = 0; i < deferred_.size();) {
+    if (beats >= deferred_[i].at_beat || mode == 0) {
+      actions_.push_back(deferred_[i].action);
+      deferred_.erase(deferred_.begin() + static_cast<std::ptrdiff_t>(i));
+    } else {
+      ++i;
+    }
+  }
 }
 
 FrameActions Controls::before_slice(double t, std::int64_t now_ns) {
@@ -421,6 +452,7 @@ FrameActions Controls::before_slice(double t, std::int64_t now_ns) {
   router_.apply(now_ns, applied_, actions_);
   for (const controllers::AppliedChange& change : applied_)
     log_.param(t, params_.spec(change.id), change.value, change.cause);
+  if (quantize_id_ >= 0) quantize(now_ns);
 
   FrameActions out;
   bool recalled = false;

@@ -70,8 +70,13 @@ class Controls {
   // Live: the style switched to shows from the frame at t. Logged then (not
   // when asked for), so a replay switches at the very frame the live run did.
   void style_switched(double t, const std::string& style, std::int64_t cause);
-  // Live with an input bank: input `index` shows from the frame at t; logged then, as a style switch is.
-  void input_switched(double t, std::size_t index, std::int64_t cause);
+  // Style switches and preset recalls wait for the next beat (1) or bar (2)
+  // of the tempo while the parameter `quantize` (mix.quantize) says so;
+  // they are logged when they go ahead. -1: never (the default).
+  void quantize_by(live::ParamId quantize) { quantize_id_ = quantize; }
+  // Live with an input bank: input `index` shows (in layer b where `layer_b`)
+  // from the frame at t; logged then, as a style switch is.
+  void input_switched(double t, std::size_t index, std::int64_t cause, bool layer_b);
   // Valid until the next poll_files(), set_style(), open_presets() or save_preset(): those may replace it.
   const controllers::PresetLibrary& presets() const { return *presets_; }
   // Starts a crossfade to a preset of the active style; fade < 0: the preset's own time.
@@ -158,6 +163,13 @@ class Controls {
   class FileWatch;
   std::unique_ptr<FileWatch> watch_;  // started by the first poll_files()
 
+  struct Deferred {
+    controllers::Action action;
+    double at_beat = 0.0;
+  };
+  std::vector<Deferred> deferred_;  // quantised actions waiting for their beat (at most kMostDeferred)
+  live::ParamId quantize_id_ = -1;
+  void quantize(std::int64_t now_ns);
   std::vector<controllers::DeviceEvent> drained_;
   std::vector<controllers::AppliedChange> applied_;
   std::vector<controllers::Action> actions_;

@@ -23,10 +23,26 @@ constexpr std::string_view kBankParams[] = {"mix.input_fade=", "mix.quantize="};
 BankParamIds declare_bank_params(live::ParamSet& params) {
   BankParamIds ids;
   ids.input_fade = params.add_real("mix.input_fade", 0.0, 10.0, 0.0, "s",
-                                   "an input switch crossfades over this long (0: a cut)");
+                                   "with an input bank: an input switch crossfades over this long (0: a cut)");
   ids.quantize = params.add_choice("mix.quantize", {"off", "beat", "bar"}, 0,
-                                   "input switches wait for the next beat or bar of the tempo");
+                                   "input switches, style switches and preset recalls wait for the next beat or bar");
   return ids;
+}
+
+BankParamIds find_bank_params(const live::ParamSet& params) {
+  BankParamIds ids;
+  ids.input_fade = params.find("mix.input_fade").value_or(-1);
+  ids.quantize = params.find("mix.quantize").value_or(-1);
+  return ids;
+}
+
+std::string apply_bank_sets(const std::vector<std::string>& bank_sets, const std::string& quantize,
+                            live::ParamSet& params) {
+  for (const std::string& assignment : bank_sets)
+    if (std::string error = params.set_text(assignment); !error.empty()) return "--set " + error;
+  if (quantize != "off")
+    if (std::string error = params.set_text("mix.quantize=" + quantize); !error.empty()) return "--quantize " + error;
+  return {};
 }
 
 std::string bank_inputs(const SessionOptions& options, Deck& out) {
@@ -77,6 +93,7 @@ InputBank::InputBank(std::vector<Input> inputs, const Deck& deck, const BankPara
       if (const auto found = own.find(master.spec(static_cast<live::ParamId>(id)).name)) map[id] = *found;
   }
   master.snapshot(passed_on_);
+  crossfade_id_ = inputs_[0].scene->prepared().mix_ids.crossfade;
 }
 
 void InputBank::start() {
@@ -84,8 +101,13 @@ void InputBank::start() {
 }
 
 bool InputBank::advance(double elapsed) {
+  elapsed_ = elapsed;
   for (Input& input : inputs_) {
     live::Engine& engine = input.scene->engine();
+    if (const std::int64_t seen = engine.frames_in(); seen != input.frames_seen) {
+      input.frames_seen = seen;
+      input.last_input = std::chrono::steady_clock::now();
+    }
     const std::int64_t last = engine.ended() ? engine.last_frame() : -1;
     input.newest = engine.newest_ingested();
     input.t = input.time->next(input.newest, elapsed, last);
@@ -99,10 +121,11 @@ bool InputBank::advance(double elapsed) {
 FrameActions InputBank::take_controls(std::int64_t now_ns, double beats) {
   Scene& master = *inputs_[0].scene;
   master_actions_ = master.take_controls(log_t_, now_ns);
-  if (!master_actions_.input.empty()) trigger(master_actions_.input.view(), master_actions_.input_cause, beats, "input");
+  if (!master_actions_.input.empty())
+    trigger(master_actions_.input.view(), master_actions_.input_cause, beats, Kind::input);
   if (!master_actions_.input_b.empty())
-    live::log_warning("input: layer b's own input is not there yet; layer b draws from the shown input");
-  if (!master_actions_.cue.empty()) trigger(master_actions_.cue.view(), -1, beats, "cue");
+    trigger(master_actions_.input_b.view(), master_actions_.input_b_cause, beats, Kind::input_b);
+  if (!master_actions_.cue.empty()) trigger(master_actions_.cue.view(), -1, beats, Kind::cue);
   master.begin_frame();
   pass_on_changes();
   for (std::size_t i = 1; i < inputs_.size(); ++i) {
@@ -132,24 +155,45 @@ void InputBank::pass_on_changes() {
   passed_on_ = now;
 }
 
-void InputBank::trigger(std::string_view target, std::int64_t cause, double beats, const char* what) {
+void InputBank::trigger(std::string_view target, std::int64_t cause, double beats, Kind kind) {
   const std::optional<std::size_t> index = find_deck_input(deck_scenes_, target);
   if (!index) {
+    const char* what = kind == Kind::cue ? "cue" : kind == Kind::input_b ? "b/input" : "input";
     live::log_warning(std::string(what) + ": no input \"" + live::shortened(target) + "\" (0 .. " +
                       std::to_string(inputs_.size() - 1) + " or a name)");
     return;
   }
-  if (std::string_view(what) == "cue") {
+  if (kind == Kind::cue) {
     // Every input is open and filling already: a cue only marks the one to come.
     cued_ = *index;
     live::log_info("cue: input " + std::to_string(*index) + " (" + inputs_[*index].name + ")");
     return;
   }
-  const int quantize = ids_.quantize >= 0 ? inputs_[0].scene->snapshot().integer(ids_.quantize) : 0;
+  // A stopped tempo (MIDI stop) has no next beat: nothing waits for one.
+  const bool running = inputs_[0].scene->controls().router().tempo().running();
+  const int quantize = ids_.quantize >= 0 && running ? inputs_[0].scene->snapshot().integer(ids_.quantize) : 0;
   double at_beat = -std::numeric_limits<double>::infinity();
   if (quantize == 1) at_beat = std::floor(beats) + 1.0;
   if (quantize == 2) at_beat = (std::floor(beats / kBeatsPerBar) + 1.0) * kBeatsPerBar;
-  pending_ = Trigger{*index, cause, at_beat};
+  (kind == Kind::input_b ? pending_b_ : pending_) = Trigger{*index, cause, at_beat};
+}
+
+void InputBank::take_pending_b(double beats) {
+  if (!pending_b_ || beats < pending_b_->at_beat) return;
+  const std::size_t to = pending_b_->input;
+  if (to != shown_ && !inputs_[to].t) {  // its look-ahead fills
+    ++held_frames_;
+    return;
+  }
+  const std::optional<std::size_t> b = to == shown_ ? std::nullopt : std::optional<std::size_t>(to);
+  if (b != b_input_) {
+    b_input_ = b;
+    ++switches_;
+    inputs_[0].scene->controls().input_switched(log_t_, to, pending_b_->cause, true);
+    live::log_info(b ? "layer b: input " + std::to_string(to) + " (" + inputs_[to].name + ")"
+                     : std::string("layer b: back on the shown input"));
+  }
+  pending_b_.reset();
 }
 
 void InputBank::take_pending(std::int64_t now_ns, double beats) {
@@ -175,19 +219,25 @@ void InputBank::take_pending(std::int64_t now_ns, double beats) {
   }
   shown_ = to;
   ++switches_;
-  inputs_[0].scene->controls().input_switched(log_t_, to, pending_->cause);
+  inputs_[0].scene->controls().input_switched(log_t_, to, pending_->cause, false);
+  if (b_input_ == to) b_input_.reset();  // layer b was on it: back on the shown input
   live::log_info("input " + std::to_string(to) + ": " + inputs_[to].name +
                  (incoming_ ? " (crossfade " + std::to_string(seconds).substr(0, 4) + " s)" : ""));
   pending_.reset();
 }
 
 void InputBank::frame_of(Input& input, std::int64_t now_ns, double beats) {
+  // An input gone quiet fades to the outage still, if there is one (as live's one input does).
+  const bool quiet = std::chrono::steady_clock::now() - input.last_input > std::chrono::seconds(1) &&
+                     !input.scene->engine().ended();
+  input.scene->mixer().input_quiet(quiet, elapsed_);
   input.scene->slice(*input.t, now_ns, beats);
   input.scene->draw(*input.t);
 }
 
 bool InputBank::draw(std::int64_t now_ns, double beats) {
   take_pending(now_ns, beats);
+  take_pending_b(beats);
   if (incoming_) {
     const double done = static_cast<double>(now_ns - fade_start_ns_) / (fade_seconds_ * 1e9);
     // Just above 0 at its first frame: a crossfade frame is never the outgoing input alone.
@@ -200,14 +250,21 @@ bool InputBank::draw(std::int64_t now_ns, double beats) {
   Input& shown = inputs_[shown_];
   if (!shown.t) return false;
   frame_of(shown, now_ns, beats);
-  if (!incoming_) {
-    picture_ = &shown.scene->picture();
-    return true;
+  picture_ = &shown.scene->picture();
+  render::Compositor& compositor = shown.scene->gpu().tools.compositor;
+  if (incoming_) {
+    Input& outgoing = inputs_[*outgoing_];
+    frame_of(outgoing, now_ns, beats);
+    compositor.lay_over(shown.scene->picture(), fade_, outgoing.scene->picture());
+    picture_ = &outgoing.scene->picture();
   }
-  Input& outgoing = inputs_[*outgoing_];
-  frame_of(outgoing, now_ns, beats);
-  shown.scene->gpu().tools.compositor.lay_over(shown.scene->picture(), fade_, outgoing.scene->picture());
-  picture_ = &outgoing.scene->picture();
+  // Layer b's own input over it all, by the crossfader (a crossfade of layer a's input above it).
+  if (b_input_ && *b_input_ != shown_ && (!outgoing_ || *b_input_ != *outgoing_) && inputs_[*b_input_].t) {
+    Input& b = inputs_[*b_input_];
+    frame_of(b, now_ns, beats);
+    const float crossfade = crossfade_id_ >= 0 ? inputs_[0].scene->snapshot().real(crossfade_id_) : 0.0f;
+    compositor.lay_over(b.scene->picture(), crossfade, *picture_);
+  }
   return true;
 }
 

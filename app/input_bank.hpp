@@ -19,8 +19,14 @@
 // (its look-ahead filled); until then the current picture stays (counted:
 // held_frames). It cuts, or crossfades over mix.input_fade seconds. Each
 // switch goes into the control log at the frame it takes effect.
+//
+// Layer b's own input (/cubism/b/input N): input N's whole picture laid
+// over the shown one by mix.crossfade (the shown scene's own layer b, if it
+// has one, stays within its picture); triggered, quantised and logged as
+// layer a's are, a cut. Triggering the shown input there ends it.
 #pragma once
 
+#include <chrono>
 #include <cstdint>
 #include <memory>
 #include <optional>
@@ -34,13 +40,19 @@
 
 namespace cubism::app {
 
-// The bank's own mix parameters, declared on input 0's scene: the input
-// crossfade's length and the quantisation of triggers.
+// The bank's own mix parameters: the input crossfade's length and the
+// quantisation of triggers (of style switches and preset recalls too, in
+// any live run). Input 0's are the bank's.
 struct BankParamIds {
   live::ParamId input_fade = -1;  // mix.input_fade: seconds, 0: a cut
   live::ParamId quantize = -1;    // mix.quantize: off, beat, bar
 };
 BankParamIds declare_bank_params(live::ParamSet& params);
+// Those declared on `params` (every scene's: make_scene declares them).
+BankParamIds find_bank_params(const live::ParamSet& params);
+// The bank's sets (split_bank_sets) and --quantize on `params`: "" or what is wrong.
+std::string apply_bank_sets(const std::vector<std::string>& bank_sets, const std::string& quantize,
+                            live::ParamSet& params);
 
 // The inputs `options` declares, as a deck's scenes: its deck file's, or
 // `input` and `more_inputs` with the run's styles, preset and sets (files
@@ -60,6 +72,8 @@ class InputBank {
     std::optional<double> t;      // this frame's time, if it has one
     std::int64_t newest = -1;     // the newest analysed frame t was chosen by
     std::vector<live::ParamId> from_master;  // input 0's parameter id -> this scene's (-1: it has none)
+    std::int64_t frames_seen = -1;           // the engine's frames in, when last looked at
+    std::chrono::steady_clock::time_point last_input = std::chrono::steady_clock::now();
   };
 
   // `inputs[0]` holds the performer's controls. Every scene has its GL side attached.
@@ -87,6 +101,7 @@ class InputBank {
   Input& input(std::size_t i) { return inputs_[i]; }
 
   std::size_t shown() const { return shown_; }   // layer a's input (while a crossfade runs: the one it goes to)
+  std::optional<std::size_t> shown_b() const { return b_input_; }  // layer b's own input, if it has one
   float fade() const { return incoming_ ? fade_ : 0.0f; }
   std::optional<std::size_t> cued() const { return cued_; }
   std::int64_t switches() const { return switches_; }
@@ -98,7 +113,9 @@ class InputBank {
     std::int64_t cause = -1;
     double at_beat = 0.0;  // quantised: takes effect from this beat on
   };
-  void trigger(std::string_view target, std::int64_t cause, double beats, const char* what);
+  enum class Kind { input, input_b, cue };
+  void trigger(std::string_view target, std::int64_t cause, double beats, Kind kind);
+  void take_pending_b(double beats);
   void pass_on_changes();
   void take_pending(std::int64_t now_ns, double beats);
   void frame_of(Input& input, std::int64_t now_ns, double beats);
@@ -113,9 +130,12 @@ class InputBank {
   std::int64_t fade_start_ns_ = 0;
   double fade_seconds_ = 0.0;
   float fade_ = 0.0f;
-  std::optional<Trigger> pending_;
+  std::optional<Trigger> pending_, pending_b_;
+  std::optional<std::size_t> b_input_;
+  live::ParamId crossfade_id_ = -1;  // input 0's mix.crossfade: layer b's own input over the shown
   std::optional<std::size_t> cued_;
   double log_t_ = 0.0;
+  double elapsed_ = 0.0;  // seconds since the frame before
   std::int64_t switches_ = 0, held_frames_ = 0;
   FrameActions master_actions_;
   render::RenderTarget* picture_ = nullptr;

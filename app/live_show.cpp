@@ -264,6 +264,9 @@ void finish_input_recording(const SessionOptions& options, Scene& scene, capture
 // output's size and rate.
 SessionResult run_live_bank(const SessionOptions& options, const FrameCallback& on_frame,
                             const ControlsCallback& on_controls) {
+  // What a bank does not do yet is refused, not left undone.
+  for (auto [given, name] : {std::pair{!options.record_input.empty(), "--record-input"}, {!options.input2.empty(), "--input2"}})
+    if (given) return result_of(Failure::bad_input(std::string(name) + ": not with more than one input (--input given again, --deck)"));
   Deck deck;
   if (std::string error = bank_inputs(options, deck); !error.empty()) return result_of(Failure::bad_input(error));
   SessionOptions base = options;
@@ -273,12 +276,11 @@ SessionResult run_live_bank(const SessionOptions& options, const FrameCallback& 
   SharedInputs shared;  // outlives the scenes: its hubs are theirs
   std::vector<InputBank::Input> inputs;
   BankParamIds ids;
-  SceneDevices devices;
-  devices.declare = [&](Prepared& p) { ids = declare_bank_params(p.params); };
-  devices.configure = [&](Prepared& p, Controls& controls) -> Failure {
-    for (const std::string& assignment : bank_sets)
-      if (std::string error = p.params.set_text(assignment); !error.empty()) return Failure::bad_input("--set " + error);
-    if (options.quantize != "off") p.params.set_text("mix.quantize=" + options.quantize);
+  const ConfigureControls devices = [&](Prepared& p, Controls& controls) -> Failure {
+    ids = find_bank_params(p.params);
+    if (std::string error = apply_bank_sets(bank_sets, options.quantize, p.params); !error.empty())
+      return Failure::bad_input(error);
+    controls.quantize_by(ids.quantize);
     return start_live_devices(options, controls);
   };
   for (std::size_t i = 0; i < deck.scenes.size(); ++i) {
@@ -325,6 +327,12 @@ SessionResult run_live_bank(const SessionOptions& options, const FrameCallback& 
   }
   ShowOutputs outputs(render::OutputPolicy::live);
   if (Failure failure = open_live_outputs(options, p, opened.window, outputs)) return result_of(failure);
+  if (!options.outage_still.empty()) {  // every input fades to it while its own frames do not come
+    capture::PixelBuffer still;
+    if (std::string failed = render::read_image(options.outage_still, p.width, p.height, still); !failed.empty())
+      return result_of(Failure::bad_input("--outage-still " + failed));
+    for (std::size_t i = 0; i < bank.size(); ++i) bank.input(i).scene->mixer().set_still(still);
+  }
 
   SessionResult result;
   result.stats.renderer = opened.context->describe();
@@ -433,7 +441,14 @@ SessionResult run_live_bank(const SessionOptions& options, const FrameCallback& 
 SessionResult run_live(const SessionOptions& options, const FrameCallback& on_frame,
                        const ControlsCallback& on_controls) {
   if (!options.more_inputs.empty() || !options.deck_file.empty()) return run_live_bank(options, on_frame, on_controls);
-  SceneOrFailure made = make_scene(options, true, [&](Prepared&, Controls& controls) {
+  // mix.quantize (the input bank's, app/input_bank.hpp) holds style switches and preset recalls to the beat.
+  SessionOptions own = options;
+  std::vector<std::string> bank_sets;
+  split_bank_sets(own, bank_sets);
+  SceneOrFailure made = make_scene(own, true, [&](Prepared& p, Controls& controls) -> Failure {
+    if (std::string error = apply_bank_sets(bank_sets, options.quantize, p.params); !error.empty())
+      return Failure::bad_input(error);
+    controls.quantize_by(find_bank_params(p.params).quantize);
     return configure_live_controls(options, controls);
   });
   if (made.failure) return result_of(made.failure);

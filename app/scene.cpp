@@ -1,6 +1,8 @@
 // A scene's steps of a frame. See scene.hpp.
 #include "app/scene.hpp"
 
+#include "app/input_bank.hpp"
+
 #include <string>
 
 #include "capture/frame_source.hpp"
@@ -69,12 +71,11 @@ void Scene::draw(double t) {
 
 SceneOrFailure make_scene(const SessionOptions& options, bool live_run,
                           const std::function<Failure(Prepared&, Controls&)>& configure_controls,
-                          std::size_t inbox_capacity, std::unique_ptr<capture::FrameSource> input,
-                          const std::function<void(Prepared&)>& declare) {
+                          std::size_t inbox_capacity, std::unique_ptr<capture::FrameSource> input) {
   auto p = std::make_unique<Prepared>();
   if (std::string error = prepare(options, live_run, *p, std::move(input)); !error.empty())
     return {nullptr, Failure::bad_input(std::move(error))};
-  if (declare) declare(*p);
+  declare_bank_params(p->params);  // before the controls: their router is sized to the parameters
   auto controls = std::make_unique<Controls>(p->params, inbox_capacity);
   if (configure_controls)
     if (Failure failure = configure_controls(*p, *controls)) return {nullptr, std::move(failure)};
@@ -102,7 +103,7 @@ std::unique_ptr<capture::FrameSource> SharedInputs::view(const std::string& uri,
 }
 
 SceneOrFailure make_configured_scene(const SceneConfig& config, const SessionOptions& base, bool paced,
-                                     SharedInputs& inputs, bool fresh, const SceneDevices* devices) {
+                                     SharedInputs& inputs, bool fresh, const ConfigureControls* devices) {
   SessionOptions options = base;
   options.input = config.input;
   options.style = config.style;
@@ -126,10 +127,10 @@ SceneOrFailure make_configured_scene(const SceneConfig& config, const SessionOpt
         Failure failure = Failure::of(FailureKind::bad_input, prepare_controls(options, controls));
         if (!failure)
           for (const std::string& assignment : config.sets) p.params.set_text(assignment);
-        if (!failure && devices && devices->configure) failure = devices->configure(p, controls);
+        if (!failure && devices) failure = (*devices)(p, controls);
         return failure;
       },
-      devices ? 4096 : 16, std::move(shared), devices ? devices->declare : nullptr);
+      devices ? 4096 : 16, std::move(shared));
 }
 
 }  // namespace cubism::app

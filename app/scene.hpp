@@ -117,12 +117,11 @@ struct SceneOrFailure {
   std::unique_ptr<Scene> scene;
   Failure failure;
 };
-// `declare`, if given, declares parameters of the caller's own before the
-// controls are made (the input bank's mix.input_fade).
+// Every scene has the input bank's mix parameters (app/input_bank.hpp), so
+// that a log of any live run replays in any other.
 SceneOrFailure make_scene(const SessionOptions& options, bool live_run,
                           const std::function<Failure(Prepared&, Controls&)>& configure_controls,
-                          std::size_t inbox_capacity = 4096, std::unique_ptr<capture::FrameSource> input = nullptr,
-                          const std::function<void(Prepared&)>& declare = {});
+                          std::size_t inbox_capacity = 4096, std::unique_ptr<capture::FrameSource> input = nullptr);
 
 // The live inputs the scenes share, paced: a camera (or a synthetic scene)
 // is opened once, as a hub, for as long as any scene shows it, so two
@@ -147,14 +146,11 @@ class SharedInputs {
 // A scene of `config` (an installation's turn, a deck's input): `base` with
 // the config's input, styles, preset and camera; its controls given the
 // presets, the run's LFOs, the preset and then the config's own `set` (no
-// devices: `devices`, if given, adds them after, with `declare` as
-// make_scene's). Paced, a camera or a synthetic input is a view of
-// `inputs`' hub (opened anew where `fresh`). Any thread (no GL).
-struct SceneDevices {
-  std::function<void(Prepared&)> declare;
-  std::function<Failure(Prepared&, Controls&)> configure;
-};
+// devices: `devices`, if given, adds them after). Paced, a camera or a
+// synthetic input is a view of `inputs`' hub (opened anew where `fresh`).
+// Any thread (no GL).
+using ConfigureControls = std::function<Failure(Prepared&, Controls&)>;
 SceneOrFailure make_configured_scene(const SceneConfig& config, const SessionOptions& base, bool paced,
-                                     SharedInputs& inputs, bool fresh = false, const SceneDevices* devices = nullptr);
+                                     SharedInputs& inputs, bool fresh = false, const ConfigureControls* devices = nullptr);
 
 }  // namespace cubism::app

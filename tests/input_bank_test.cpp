@@ -10,12 +10,14 @@
 
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <string>
 #include <vector>
 
 #include "app/controls.hpp"
 #include "app/deck.hpp"
+#include "app/input_bank.hpp"
 #include "app/session.hpp"
 #include "render/render_target.hpp"
 #include "test_support.hpp"
@@ -178,6 +180,86 @@ TEST(InputBank, OscSwitchesShowTheRightInputFromTheFrameTheyTakeEffect) {
   EXPECT_EQ(logged, static_cast<int>(kTriggers.size()));
 }
 
+// Layer b's own input: /cubism/b/input 2 with the crossfader at 1 shows
+// input 2 over input 0; the shown input named there ends it.
+TEST(InputBank, LayerBHasAnInputOfItsOwn) {
+  test::TempFolder folder("input-bank-b");
+  SessionOptions o;
+  o.deck_file = write_deck(folder);
+  o.window = false;
+  o.fps = 25.0;
+  o.lookahead = 6;
+  o.past = 10;
+  o.presets_folder = "/nonexistent";
+  o.osc_port = 0;
+  o.midi = false;
+  o.panel = false;
+  o.frames = 120;
+  lo_address to = nullptr;
+  std::vector<Shown> shown;
+  const SessionResult result = run_live(
+      o,
+      [&](FrameReport& report) {
+        Shown s;
+        s.k = report.k;
+        s.input = report.input;
+        s.look = look_of(report.target->read_back(), s.reading);
+        shown.push_back(s);
+        if (report.k == 20) {
+          lo_send(to, "/cubism/mix/crossfade", "f", 1.0f);
+          lo_send(to, "/cubism/b/input", "i", 2);
+        }
+        if (report.k == 70) lo_send(to, "/cubism/b/input", "s", "index");
+      },
+      [&](Controls& c) { to = lo_address_new("127.0.0.1", std::to_string(c.osc()->port()).c_str()); });
+  if (to) lo_address_free(to);
+  ASSERT_EQ(result.exit_code, 0) << result.error;
+  ASSERT_EQ(shown.size(), 120u);
+  EXPECT_EQ(result.stats.input_switches, 2);
+  int first_b = -1, last_b = -1;
+  for (const Shown& s : shown) {
+    EXPECT_EQ(s.input, 0);
+    if (s.look == kColour) {
+      if (first_b < 0) first_b = static_cast<int>(s.k);
+      last_b = static_cast<int>(s.k);
+    } else {
+      EXPECT_EQ(s.look, kIndex) << "frame " << s.k;
+    }
+  }
+  // From a frame or a few after the trigger (an OSC message's way) to as long after the second.
+  EXPECT_GT(first_b, 20);
+  EXPECT_LT(first_b, 45);
+  EXPECT_GT(last_b, 65);
+  EXPECT_LT(last_b, 95);
+  EXPECT_EQ(shown.back().look, kIndex);
+}
+
+// mix.quantize holds a style switch and a preset recall to the next beat
+// (bar) of the tempo, and lets them through there; off, they go at once.
+TEST(Quantize, StyleSwitchesAndPresetRecallsWaitForTheBeat) {
+  live::ParamSet params;
+  const BankParamIds ids = declare_bank_params(params);
+  Controls controls(params);
+  controls.quantize_by(ids.quantize);
+  ASSERT_EQ(params.set_text("mix.quantize=beat"), "");
+  // The tempo at rest: 120 bpm, beat 0 at time 0, a beat every 0.5 s.
+  constexpr std::int64_t kMs = 1'000'000;
+  controls.act(controllers::ActionKind::style, -1.0, "voronoi");
+  EXPECT_FALSE(controls.before_slice(0.0, 100 * kMs).switch_style);  // beat 0.2: held to beat 1
+  EXPECT_FALSE(controls.before_slice(1.0, 450 * kMs).switch_style);
+  const FrameActions on_the_beat = controls.before_slice(2.0, 510 * kMs);
+  EXPECT_TRUE(on_the_beat.switch_style);
+  EXPECT_EQ(on_the_beat.style.view(), "voronoi");
+  EXPECT_FALSE(controls.before_slice(3.0, 520 * kMs).switch_style);  // once
+  ASSERT_EQ(params.set_text("mix.quantize=bar"), "");
+  controls.act(controllers::ActionKind::style, -1.0, "mosaic");
+  EXPECT_FALSE(controls.before_slice(4.0, 1600 * kMs).switch_style);  // beat 3.2: held to beat 4
+  EXPECT_TRUE(controls.before_slice(5.0, 2010 * kMs).switch_style);
+  ASSERT_EQ(params.set_text("mix.quantize=off"), "");
+  controls.act(controllers::ActionKind::style, -1.0, "voronoi");
+  EXPECT_TRUE(controls.before_slice(6.0, 2100 * kMs).switch_style);
+}
+
 TEST(Deck, ABadKeyIsOneClearLine) {
   Deck deck;
   const std::string error =
@@ -206,6 +288,14 @@ TEST(Deck, ABadKeyIsOneClearLine) {
   EXPECT_EQ(find_deck_input(deck.scenes, "1"), 1u);
   EXPECT_EQ(find_deck_input(deck.scenes, "2"), std::nullopt);
   EXPECT_EQ(find_deck_input(deck.scenes, "synth:pan"), 1u);
+}
+
+TEST(Deck, TheExampleDeckReads) {
+  Deck deck;
+  ASSERT_EQ(load_deck(std::filesystem::path(CUBISM_TEST_DATA) / ".." / "docs" / "deck.toml", "/nonexistent", deck), "");
+  ASSERT_EQ(deck.scenes.size(), 3u);
+  EXPECT_EQ(deck.scenes[1].config.name, "ball");
+  EXPECT_EQ(deck.scenes[2].config.style_b, "mosaic");
 }
 
 TEST(Deck, TheCommandLineSaysABadDeckInOneLineWithStatus2) {
