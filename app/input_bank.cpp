@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <limits>
 
+#include "capture/frame.hpp"
 #include "live/echo.hpp"
 #include "live/log.hpp"
 #include "render/gl.hpp"
@@ -18,7 +19,75 @@ namespace {
 constexpr double kBeatsPerBar = 4.0;  // the tempo's bar (controllers/tempo.hpp counts beats)
 constexpr std::string_view kBankParams[] = {"mix.input_fade=", "mix.quantize="};
 
+// A source's frames fitted into width x height (see letterboxed()).
+class LetterboxSource final : public capture::FrameSource {
+ public:
+  LetterboxSource(std::unique_ptr<capture::FrameSource> inner, int width, int height)
+      : inner_(std::move(inner)), width_(width), height_(height) {}
+
+  std::string open() override { return inner_->open(); }
+  void close() override { inner_->close(); }
+  std::int64_t outages() const override { return inner_->outages(); }
+  void apply_controls(const capture::CameraControls& controls) override { inner_->apply_controls(controls); }
+  capture::SourceInfo describe() const override {
+    capture::SourceInfo info = inner_->describe();
+    info.width = width_;
+    info.height = height_;
+    return info;
+  }
+
+  capture::NextResult next(std::chrono::milliseconds timeout) override {
+    capture::NextResult result = inner_->next(timeout);
+    if (result.status != capture::NextStatus::frame || !result.frame.valid()) return result;
+    std::shared_ptr<capture::PixelBuffer> fitted = pool_.acquire(width_, height_);
+    fit(*result.frame.pixels, *fitted);
+    result.frame.pixels = std::move(fitted);
+    result.frame.width = width_;
+    result.frame.height = height_;
+    return result;
+  }
+
+ private:
+  // Bilinear, into the centred rectangle of the input's aspect; the bars black.
+  void fit(const capture::PixelBuffer& in, capture::PixelBuffer& out) const {
+    std::fill(out.rgb.begin(), out.rgb.end(), std::uint8_t{0});
+    if (in.width <= 0 || in.height <= 0) return;
+    const double scale = std::min(static_cast<double>(width_) / in.width, static_cast<double>(height_) / in.height);
+    const int w = std::clamp(static_cast<int>(std::lround(in.width * scale)), 1, width_);
+    const int h = std::clamp(static_cast<int>(std::lround(in.height * scale)), 1, height_);
+    const int x0 = (width_ - w) / 2, y0 = (height_ - h) / 2;
+    for (int y = 0; y < h; ++y) {
+      const double sy = std::clamp((y + 0.5) / scale - 0.5, 0.0, in.height - 1.0);
+      const int iy = static_cast<int>(sy);
+      const int iy1 = std::min(iy + 1, in.height - 1);
+      const double fy = sy - iy;
+      std::uint8_t* row = out.pixel(x0, y0 + y);
+      for (int x = 0; x < w; ++x) {
+        const double sx = std::clamp((x + 0.5) / scale - 0.5, 0.0, in.width - 1.0);
+        const int ix = static_cast<int>(sx);
+        const int ix1 = std::min(ix + 1, in.width - 1);
+        const double fx = sx - ix;
+        const std::uint8_t *a = in.pixel(ix, iy), *b = in.pixel(ix1, iy), *c = in.pixel(ix, iy1), *d = in.pixel(ix1, iy1);
+        for (int ch = 0; ch < 3; ++ch) {
+          const double top = a[ch] + (b[ch] - a[ch]) * fx, bottom = c[ch] + (d[ch] - c[ch]) * fx;
+          row[x * 3 + ch] = static_cast<std::uint8_t>(std::lround(top + (bottom - top) * fy));
+        }
+      }
+    }
+  }
+
+  std::unique_ptr<capture::FrameSource> inner_;
+  int width_, height_;
+  capture::FramePool pool_;
+};
+
 }  // namespace
+
+std::unique_ptr<capture::FrameSource> letterboxed(std::unique_ptr<capture::FrameSource> source, int width, int height) {
+  const capture::SourceInfo info = source->describe();
+  if (info.width == width && info.height == height) return source;
+  return std::make_unique<LetterboxSource>(std::move(source), width, height);
+}
 
 BankParamIds declare_bank_params(live::ParamSet& params) {
   BankParamIds ids;

@@ -63,6 +63,12 @@ std::string bank_inputs(const SessionOptions& options, Deck& out);
 // mix.quantize), which the scenes do not have; those go to `bank_sets`.
 void split_bank_sets(SessionOptions& options, std::vector<std::string>& bank_sets);
 
+// `source` (open) as frames of width x height, its picture fitted inside
+// them, centred, with black bars where its aspect differs (a letterbox or a
+// pillarbox); the source itself where it is that size already. Pooled: no
+// allocation once its frames recycle. Runs on the caller of next().
+std::unique_ptr<capture::FrameSource> letterboxed(std::unique_ptr<capture::FrameSource> source, int width, int height);
+
 class InputBank {
  public:
   struct Input {

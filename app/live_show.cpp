@@ -284,8 +284,10 @@ SessionResult run_live_bank(const SessionOptions& options, const FrameCallback& 
     return start_live_devices(options, controls);
   };
   for (std::size_t i = 0; i < deck.scenes.size(); ++i) {
+    // Input 0 decides the output's size; the others are letterboxed to it.
     SceneOrFailure made = make_configured_scene(deck.scenes[i].config, base, true, shared, false,
-                                                i == 0 ? &devices : nullptr);
+                                                i == 0 ? &devices : nullptr, i == 0 ? 0 : base.width,
+                                                i == 0 ? 0 : base.height);
     if (made.failure)
       return result_of(Failure::of(made.failure.kind, "input " + std::to_string(i) + " (" + deck.scenes[i].config.name +
                                                           "): " + made.failure.message));

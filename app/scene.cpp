@@ -103,7 +103,8 @@ std::unique_ptr<capture::FrameSource> SharedInputs::view(const std::string& uri,
 }
 
 SceneOrFailure make_configured_scene(const SceneConfig& config, const SessionOptions& base, bool paced,
-                                     SharedInputs& inputs, bool fresh, const ConfigureControls* devices) {
+                                     SharedInputs& inputs, bool fresh, const ConfigureControls* devices,
+                                     int fit_width, int fit_height) {
   SessionOptions options = base;
   options.input = config.input;
   options.style = config.style;
@@ -119,7 +120,19 @@ SceneOrFailure make_configured_scene(const SceneConfig& config, const SessionOpt
     parse_size(config.camera_size, camera.width, camera.height);  // checked with the config
     camera.fps = config.camera_fps;
     if (shared = inputs.view(config.input, camera, fresh, error); !shared) return {nullptr, Failure::bad_input(error)};
+  } else if (fit_width > 0 && fit_height > 0) {  // opened here (as prepare() would), to be fitted
+    capture::SourceOptions source_options;
+    source_options.paced = paced;
+    source_options.loop = options.loop;
+    parse_size(config.camera_size, source_options.camera.width, source_options.camera.height);  // checked with the config
+    source_options.camera.fps = config.camera_fps;
+    std::string error;
+    shared = capture::make_source(config.input, source_options, error);
+    if (!shared) return {nullptr, Failure::bad_input(error)};
+    if (error = shared->open(); !error.empty()) return {nullptr, Failure::bad_input(error)};
+    if (const std::string warning = shared->describe().warning; !warning.empty()) live::log_warning(warning);
   }
+  if (shared && fit_width > 0 && fit_height > 0) shared = letterboxed(std::move(shared), fit_width, fit_height);
   // No devices: presets and LFOs only; the preset first, then the scene's own `set` over it (checked with the config).
   return make_scene(
       options, paced,

@@ -148,9 +148,11 @@ class SharedInputs {
 // presets, the run's LFOs, the preset and then the config's own `set` (no
 // devices: `devices`, if given, adds them after). Paced, a camera or a
 // synthetic input is a view of `inputs`' hub (opened anew where `fresh`).
-// Any thread (no GL).
+// `fit_width` x `fit_height` (0: none): the input's frames letterboxed to
+// that size (an input bank's inputs after the first). Any thread (no GL).
 using ConfigureControls = std::function<Failure(Prepared&, Controls&)>;
 SceneOrFailure make_configured_scene(const SceneConfig& config, const SessionOptions& base, bool paced,
-                                     SharedInputs& inputs, bool fresh = false, const ConfigureControls* devices = nullptr);
+                                     SharedInputs& inputs, bool fresh = false, const ConfigureControls* devices = nullptr,
+                                     int fit_width = 0, int fit_height = 0);
 
 }  // namespace cubism::app

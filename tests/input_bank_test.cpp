@@ -8,6 +8,7 @@
 
 #include <lo/lo.h>
 
+#include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -232,6 +233,30 @@ TEST(InputBank, LayerBHasAnInputOfItsOwn) {
   EXPECT_GT(last_b, 65);
   EXPECT_LT(last_b, 95);
   EXPECT_EQ(shown.back().look, kIndex);
+}
+
+// An input of another aspect is fitted into the output's size: a 4:1
+// picture in a square has black bars above and below, its content between.
+TEST(InputBank, AnInputOfAnotherAspectIsLetterboxed) {
+  std::unique_ptr<capture::FrameSource> fitted = letterboxed(test::open_source("synth:pan?size=160x40", false), 80, 80);
+  EXPECT_EQ(fitted->describe().width, 80);
+  EXPECT_EQ(fitted->describe().height, 80);
+  const capture::NextResult next = fitted->next(std::chrono::seconds(5));
+  ASSERT_EQ(next.status, capture::NextStatus::frame) << next.message;
+  ASSERT_EQ(next.frame.width, 80);
+  const capture::PixelBuffer& picture = *next.frame.pixels;
+  auto row_sum = [&](int y) {
+    long sum = 0;
+    for (int x = 0; x < 80; ++x)
+      for (int c = 0; c < 3; ++c) sum += picture.pixel(x, y)[c];
+    return sum;
+  };
+  for (int y : {0, 10, 29, 50, 79}) EXPECT_EQ(row_sum(y), 0) << "row " << y;  // the bars: 30 rows each
+  for (int y : {31, 40, 48}) EXPECT_GT(row_sum(y), 0) << "row " << y;        // the picture, 80x20
+  // The same size: the source itself.
+  std::unique_ptr<capture::FrameSource> same = test::open_source("synth:pan?size=80x80", false);
+  capture::FrameSource* raw = same.get();
+  EXPECT_EQ(letterboxed(std::move(same), 80, 80).get(), raw);
 }
 
 // mix.quantize holds a style switch and a preset recall to the next beat
