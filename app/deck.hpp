@@ -35,7 +35,7 @@ namespace cubism::app {
 // A clip's transport: what exists now. Further keys (speed, loop points,
 // cues) belong here and in DeckScene::transport.
 struct DeckTransport {
-  bool loop = true;  // a file input plays round instead of ending the show
+  bool loop = true;  // a file input plays round (false: once through, then its last frame holds)
 };
 
 struct DeckScene {

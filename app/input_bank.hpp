@@ -56,7 +56,7 @@ std::string apply_bank_sets(const std::vector<std::string>& bank_sets, const std
 
 // The inputs `options` declares, as a deck's scenes: its deck file's, or
 // `input` and `more_inputs` with the run's styles, preset and sets (files
-// loop). "" or the one line that says what is wrong.
+// loop, the transport's default). "" or the one line that says what is wrong.
 std::string bank_inputs(const SessionOptions& options, Deck& out);
 
 // `options.sets` less the bank's own parameters (mix.input_fade,

@@ -272,7 +272,7 @@ SessionResult run_live_bank(const SessionOptions& options, const FrameCallback& 
   SessionOptions base = options;
   std::vector<std::string> bank_sets;
   split_bank_sets(base, bank_sets);
-  base.loop = true;  // a file of the bank plays round: the show goes on whichever input is shown
+  // A file of the bank plays round (its scene's transport says, default yes): the show goes on whichever is shown.
   SharedInputs shared;  // outlives the scenes: its hubs are theirs
   std::vector<InputBank::Input> inputs;
   BankParamIds ids;
@@ -285,6 +285,7 @@ SessionResult run_live_bank(const SessionOptions& options, const FrameCallback& 
   };
   for (std::size_t i = 0; i < deck.scenes.size(); ++i) {
     // Input 0 decides the output's size; the others are letterboxed to it.
+    base.loop = deck.scenes[i].transport.loop;  // false: its last frame holds
     SceneOrFailure made = make_configured_scene(deck.scenes[i].config, base, true, shared, false,
                                                 i == 0 ? &devices : nullptr, i == 0 ? 0 : base.width,
                                                 i == 0 ? 0 : base.height);
