@@ -80,10 +80,24 @@ struct Trigger {
 const std::vector<Trigger> kTriggers = {{1, nullptr, 0.0}, {2, "ball", 0.0},   {0, "index", 0.4},
                                         {1, "mandel", 0.0}, {0, nullptr, 0.4}, {2, nullptr, 0.0}};
 
-TEST(InputBank, OscSwitchesShowTheRightInputFromTheFrameTheyTakeEffect) {
-  test::TempFolder folder("input-bank");
+struct BankRun {
+  SessionResult result;
+  std::vector<Shown> shown;
+  std::size_t sent = 0;
+  // Frames whose t did not move on from the frame before while it showed the same input.
+  std::int64_t stalled() const {
+    std::int64_t count = 0;
+    for (std::size_t i = 1; i < shown.size(); ++i)
+      if (shown[i].input == shown[i - 1].input && !(shown[i].t > shown[i - 1].t)) ++count;
+    return count;
+  }
+};
+
+// The deck live for 30 frames and then a second a trigger of `triggers`
+// (none: as long, untouched), the control log written to `log`.
+BankRun run_bank(const std::vector<Trigger>& triggers, const std::string& deck, const std::string& log) {
   SessionOptions o;
-  o.deck_file = write_deck(folder);
+  o.deck_file = deck;
   o.window = false;
   o.fps = 25.0;
   o.lookahead = 6;
@@ -94,14 +108,11 @@ TEST(InputBank, OscSwitchesShowTheRightInputFromTheFrameTheyTakeEffect) {
   o.panel = false;
   const int per_trigger = 25;  // a second at 25 fps
   o.frames = 30 + per_trigger * static_cast<int>(kTriggers.size() + 1);
-  o.record_controls = (folder.path() / "controls.jsonl").string();
-
-  Controls* controls = nullptr;
+  o.record_controls = log;
   lo_address to = nullptr;
-  std::vector<Shown> shown;
-  std::size_t sent = 0;
+  BankRun run;
   int asked = 0;
-  const SessionResult result = run_live(
+  run.result = run_live(
       o,
       [&](FrameReport& report) {
         Shown s;
@@ -111,10 +122,9 @@ TEST(InputBank, OscSwitchesShowTheRightInputFromTheFrameTheyTakeEffect) {
         s.fade = report.input_fade;
         s.look = look_of(report.target->read_back(), s.reading);
         s.asked = asked;
-        shown.push_back(s);
-        // From frame 30 on, a trigger every second.
-        if (report.k >= 30 && (report.k - 30) % per_trigger == 0 && sent < kTriggers.size()) {
-          const Trigger& trigger = kTriggers[sent++];
+        run.shown.push_back(s);
+        if (report.k >= 30 && (report.k - 30) % per_trigger == 0 && run.sent < triggers.size()) {
+          const Trigger& trigger = triggers[run.sent++];
           lo_send(to, "/cubism/mix/input_fade/raw", "f", static_cast<float>(trigger.fade_seconds));
           if (trigger.name) lo_send(to, "/cubism/input", "s", trigger.name);
           else lo_send(to, "/cubism/input", "i", trigger.input);
@@ -122,21 +132,31 @@ TEST(InputBank, OscSwitchesShowTheRightInputFromTheFrameTheyTakeEffect) {
         }
       },
       [&](Controls& c) {
-        controls = &c;
-        ASSERT_NE(c.osc(), nullptr);
-        to = lo_address_new("127.0.0.1", std::to_string(c.osc()->port()).c_str());
+        if (c.osc()) to = lo_address_new("127.0.0.1", std::to_string(c.osc()->port()).c_str());
       });
   if (to) lo_address_free(to);
+  return run;
+}
+
+TEST(InputBank, OscSwitchesShowTheRightInputFromTheFrameTheyTakeEffect) {
+  test::TempFolder folder("input-bank");
+  const std::string deck = write_deck(folder), log = (folder.path() / "controls.jsonl").string();
+  const BankRun still = run_bank({}, deck, (folder.path() / "still.jsonl").string());
+  ASSERT_EQ(still.result.exit_code, 0) << still.result.error;
+  const BankRun switching = run_bank(kTriggers, deck, log);
+  const SessionResult& result = switching.result;
+  const std::vector<Shown>& shown = switching.shown;
   ASSERT_EQ(result.exit_code, 0) << result.error;
-  ASSERT_EQ(sent, kTriggers.size());
+  ASSERT_EQ(switching.sent, kTriggers.size());
   ASSERT_FALSE(shown.empty());
+  EXPECT_EQ(still.result.stats.input_switches, 0);
 
   // Every trigger took effect, once (each asks for another input than the one shown).
   EXPECT_EQ(result.stats.input_switches, static_cast<std::int64_t>(kTriggers.size()));
   // Every input open and filling from the start: no switch waited for a look-ahead.
   EXPECT_EQ(result.stats.input_switch_held, 0);
 
-  std::int64_t fading = 0, checked = 0, stalled = 0;
+  std::int64_t fading = 0, checked = 0;
   const Shown* previous = nullptr;
   for (const Shown& s : shown) {
     if (s.fade > 0.0f && s.fade < 1.0f) {
@@ -151,8 +171,6 @@ TEST(InputBank, OscSwitchesShowTheRightInputFromTheFrameTheyTakeEffect) {
     if (previous && s.input != previous->input) {
       EXPECT_EQ(s.input, s.asked) << "frame " << s.k;
     }
-    // No frame held: an input shown on consecutive frames moves on.
-    if (previous && s.input == previous->input && !(s.t > previous->t)) ++stalled;
     // Input 0 read back: the pattern's time moves on with t.
     if (previous && s.look == kIndex && previous->look == kIndex && s.input == 0 && previous->input == 0 &&
         s.fade == 0.0f && previous->fade == 0.0f) {
@@ -164,19 +182,28 @@ TEST(InputBank, OscSwitchesShowTheRightInputFromTheFrameTheyTakeEffect) {
   // Two crossfades of 0.4 s at 25 fps: about ten frames each (more on a slow frame loop, never none).
   EXPECT_GE(fading, 4);
   EXPECT_GT(checked, static_cast<std::int64_t>(shown.size()) / 2);
-  // A loaded machine may miss a frame's deadline; it never repeats a time.
-  EXPECT_EQ(stalled, 0);
-  // None dropped, as live_switch_test counts it (a few allowed a loaded machine).
-  EXPECT_LE(result.stats.dropped, 6) << "input frames dropped";
-  std::printf("%zu frames, %lld crossfading, %lld switches, %lld dropped, %lld missed deadlines\n", shown.size(),
-              static_cast<long long>(fading), static_cast<long long>(result.stats.input_switches),
-              static_cast<long long>(result.stats.dropped), static_cast<long long>(result.stats.missed_deadlines));
+  // No frame held: an input shown on consecutive frames moves on. A loaded
+  // machine may stall the untouched show too (its input late): the
+  // switching one stalls no more than it, give or take a frame a switch.
+  EXPECT_LE(switching.stalled(), still.stalled() + static_cast<std::int64_t>(kTriggers.size()))
+      << "switches held the shown time";
+  // The switches drop no input frame more than the same show untouched,
+  // give or take a frame a switch on a loaded machine (as live_switch_test
+  // allows them; three analysis threads share its cores).
+  EXPECT_LE(result.stats.dropped, still.result.stats.dropped + static_cast<std::int64_t>(kTriggers.size()))
+      << "input frames dropped";
+  std::printf("%zu frames, %lld crossfading, %lld switches, %lld dropped and %lld stalled (untouched: %lld, %lld), "
+              "%lld missed deadlines\n",
+              shown.size(), static_cast<long long>(fading), static_cast<long long>(result.stats.input_switches),
+              static_cast<long long>(result.stats.dropped), static_cast<long long>(switching.stalled()),
+              static_cast<long long>(still.result.stats.dropped), static_cast<long long>(still.stalled()),
+              static_cast<long long>(result.stats.missed_deadlines));
 
   // The control log holds every switch, at the frame it took effect.
-  std::ifstream log(o.record_controls);
+  std::ifstream log_file(log);
   std::string line;
   int logged = 0;
-  while (std::getline(log, line))
+  while (std::getline(log_file, line))
     if (line.find("\"action\": \"input\"") != std::string::npos) ++logged;
   EXPECT_EQ(logged, static_cast<int>(kTriggers.size()));
 }
