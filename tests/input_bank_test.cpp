@@ -20,6 +20,8 @@
 #include "app/deck.hpp"
 #include "app/input_bank.hpp"
 #include "app/session.hpp"
+#include "controllers/bindings.hpp"
+#include "controllers/control_router.hpp"
 #include "render/render_target.hpp"
 #include "test_support.hpp"
 
@@ -310,6 +312,46 @@ TEST(Quantize, StyleSwitchesAndPresetRecallsWaitForTheBeat) {
   ASSERT_EQ(params.set_text("mix.quantize=off"), "");
   controls.act(controllers::ActionKind::style, -1.0, "voronoi");
   EXPECT_TRUE(controls.before_slice(6.0, 2100 * kMs).switch_style);
+}
+
+// MIDI notes trigger inputs through the bindings (`action = "input"`,
+// `target` a number or a name), and a cue; a target that is missing or
+// out of range is the binding file's one line.
+TEST(Bindings, NotesTriggerInputsByNumberOrNameAndCueThem) {
+  controllers::Bindings bindings;
+  ASSERT_EQ(controllers::parse_bindings("[[binding]]\nmidi = \"note\"\nnumber = 36\naction = \"input\"\ntarget = 2\n"
+                                        "[[binding]]\nmidi = \"note\"\nnumber = 37\naction = \"input\"\ntarget = \"ball\"\n"
+                                        "[[binding]]\nmidi = \"note\"\nnumber = 38\naction = \"cue\"\ntarget = 1\n",
+                                        "b.toml", bindings),
+            "");
+  live::ParamSet params;
+  declare_bank_params(params);
+  controllers::ControlRouter router(params);
+  ASSERT_EQ(router.set_bindings(bindings), "");
+  auto note = [](int number) {
+    controllers::DeviceEvent e;
+    e.kind = controllers::DeviceKind::midi;
+    e.device.assign("cubism");
+    for (int b : {0x90, number, 100}) e.bytes[e.byte_count++] = static_cast<std::uint8_t>(b);
+    return e;
+  };
+  for (int number : {36, 37, 38}) router.handle(note(number), -1, 0);
+  std::vector<controllers::AppliedChange> applied;
+  std::vector<controllers::Action> actions;
+  router.apply(0, applied, actions);
+  ASSERT_EQ(actions.size(), 3u);
+  EXPECT_EQ(actions[0].kind, controllers::ActionKind::input);
+  EXPECT_EQ(actions[0].target, "2");
+  EXPECT_EQ(actions[1].target, "ball");
+  EXPECT_EQ(actions[2].kind, controllers::ActionKind::cue);
+  EXPECT_EQ(actions[2].target, "1");
+  EXPECT_NE(controllers::parse_bindings("[[binding]]\nmidi = \"note\"\nnumber = 36\naction = \"input\"\n", "b.toml", bindings)
+                .find("an input or cue action needs `target`"),
+            std::string::npos);
+  EXPECT_NE(controllers::parse_bindings("[[binding]]\nmidi = \"note\"\nnumber = 36\naction = \"input\"\ntarget = -3\n",
+                                        "b.toml", bindings)
+                .find("0 .. 999"),
+            std::string::npos);
 }
 
 TEST(Deck, ABadKeyIsOneClearLine) {
