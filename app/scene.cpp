@@ -1,8 +1,11 @@
 // A scene's steps of a frame. See scene.hpp.
 #include "app/scene.hpp"
 
+#include "app/input_bank.hpp"
+
 #include <string>
 
+#include "capture/frame_source.hpp"
 #include "live/log.hpp"
 #include "live/style.hpp"
 #include "render/gl.hpp"
@@ -73,12 +76,76 @@ SceneOrFailure make_scene(const SessionOptions& options, bool live_run,
   auto p = std::make_unique<Prepared>();
   if (std::string error = prepare(options, live_run, *p, std::move(input)); !error.empty())
     return {nullptr, Failure::bad_input(std::move(error))};
+  declare_bank_params(p->params);  // before the controls: their router is sized to the parameters
   auto controls = std::make_unique<Controls>(p->params, inbox_capacity);
   if (configure_controls)
     if (Failure failure = configure_controls(*p, *controls)) return {nullptr, std::move(failure)};
   if (p->transport) controls->attach_transport(*p->transport, p->transport_ids);
   const live::EngineOptions engine_options = engine_options_for(options, *p);
   return {std::make_unique<Scene>(std::move(p), std::move(controls), engine_options, options.show == "analysis"), {}};
+}
+
+std::unique_ptr<capture::FrameSource> SharedInputs::view(const std::string& uri, const capture::CameraRequest& camera,
+                                                     bool fresh, std::string& error) {
+  std::lock_guard lock(mutex_);
+  std::shared_ptr<capture::SourceHub> hub = fresh ? nullptr : hubs_[uri].lock();
+  if (!hub) {
+    capture::SourceOptions options;
+    options.paced = true;
+    options.loop = true;
+    options.camera = camera;
+    std::unique_ptr<capture::FrameSource> source = capture::make_source(uri, options, error);
+    if (!source) return nullptr;
+    if (error = source->open(); !error.empty()) return nullptr;
+    if (const std::string warning = source->describe().warning; !warning.empty()) live::log_warning(warning);
+    hub = capture::SourceHub::start(std::move(source));
+    hubs_[uri] = hub;
+  }
+  return hub->view();
+}
+
+SceneOrFailure make_configured_scene(const SceneConfig& config, const SessionOptions& base, bool paced,
+                                     SharedInputs& inputs, bool fresh, const ConfigureControls* devices,
+                                     int fit_width, int fit_height) {
+  SessionOptions options = base;
+  options.input = config.input;
+  options.style = config.style;
+  options.style_b = config.style_b;
+  options.shards_file = config.shards;
+  options.preset = config.preset;
+  options.camera_size = config.camera_size;
+  options.camera_fps = config.camera_fps;
+  std::unique_ptr<capture::FrameSource> shared;
+  if (paced && SharedInputs::shared(config.input)) {
+    std::string error;
+    capture::CameraRequest camera;
+    parse_size(config.camera_size, camera.width, camera.height);  // checked with the config
+    camera.fps = config.camera_fps;
+    if (shared = inputs.view(config.input, camera, fresh, error); !shared) return {nullptr, Failure::bad_input(error)};
+  } else if (fit_width > 0 && fit_height > 0) {  // opened here (as prepare() would), to be fitted
+    capture::SourceOptions source_options;
+    source_options.paced = paced;
+    source_options.loop = options.loop;
+    parse_size(config.camera_size, source_options.camera.width, source_options.camera.height);  // checked with the config
+    source_options.camera.fps = config.camera_fps;
+    std::string error;
+    shared = capture::make_source(config.input, source_options, error);
+    if (!shared) return {nullptr, Failure::bad_input(error)};
+    if (error = shared->open(); !error.empty()) return {nullptr, Failure::bad_input(error)};
+    if (const std::string warning = shared->describe().warning; !warning.empty()) live::log_warning(warning);
+  }
+  if (shared && fit_width > 0 && fit_height > 0) shared = letterboxed(std::move(shared), fit_width, fit_height);
+  // No devices: presets and LFOs only; the preset first, then the scene's own `set` over it (checked with the config).
+  return make_scene(
+      options, paced,
+      [&](Prepared& p, Controls& controls) {
+        Failure failure = Failure::of(FailureKind::bad_input, prepare_controls(options, controls));
+        if (!failure)
+          for (const std::string& assignment : config.sets) p.params.set_text(assignment);
+        if (!failure && devices) failure = (*devices)(p, controls);
+        return failure;
+      },
+      devices ? 4096 : 16, std::move(shared));
 }
 
 }  // namespace cubism::app

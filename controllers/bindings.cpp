@@ -158,14 +158,24 @@ std::string read_binding(const toml::table& table, std::string_view name, Bindin
   }
 
   std::string action;
-  if (error = text("param", b.param) + text("action", action) + text("target", b.target); !error.empty()) return error;
+  // An input's target may be its number (target = 2) as well as its name.
+  if (const toml::node* target = table.get("target"); target && target->is_integer()) {
+    const std::int64_t number = target->as_integer()->get();
+    if (!(number >= 0 && number <= 999)) return wrong("target", "an input's number must be 0 .. 999");
+    b.target = std::to_string(number);
+    if (error = text("param", b.param) + text("action", action); !error.empty()) return error;
+  } else if (error = text("param", b.param) + text("action", action) + text("target", b.target); !error.empty()) {
+    return error;
+  }
   if (b.param.empty() == action.empty()) return at(name, table.source(), "a binding needs `param` or `action`, not both");
   if (!action.empty() && !parse_action(action, b.action))
-    return wrong("action", "expected freeze, style, preset, tap, play, pause, restart, cue_point or jump");
+    return wrong("action", "expected freeze, style, preset, tap, play, pause, restart, cue_point, jump, input or cue");
   if (b.action == ActionKind::preset && b.target.empty()) return wrong("action", "a preset action needs `target`");
   if ((b.action == ActionKind::cue_point || b.action == ActionKind::jump) && !b.target.empty() &&
       !(b.target.size() == 1 && b.target[0] >= '0' && b.target[0] <= '7'))
     return wrong("target", "a cue point is 0 .. 7");
+  if ((b.action == ActionKind::input || b.action == ActionKind::cue) && b.target.empty())
+    return wrong("action", "an input or cue action needs `target` (the input's number or name)");
 
   if (const toml::node* range = table.get("range")) {
     const toml::array* pair = range->as_array();
@@ -195,6 +205,8 @@ bool parse_action(std::string_view text, ActionKind& out) {
   else if (text == "restart") out = ActionKind::restart;
   else if (text == "cue_point") out = ActionKind::cue_point;
   else if (text == "jump") out = ActionKind::jump;
+  else if (text == "input") out = ActionKind::input;
+  else if (text == "cue") out = ActionKind::cue;
   else return false;
   return true;
 }
@@ -211,6 +223,8 @@ std::string_view to_string(ActionKind action) {
     case ActionKind::restart: return "restart";
     case ActionKind::cue_point: return "cue_point";
     case ActionKind::jump: return "jump";
+    case ActionKind::input: return "input";
+    case ActionKind::cue: return "cue";
   }
   return "none";
 }

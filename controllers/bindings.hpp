@@ -38,7 +38,9 @@ namespace cubism::controllers {
 
 // play, pause, restart, cue_point, jump: a clip's transport (--transport);
 // cue_point and jump name the cue (0 .. 7) by `target` or value.
-enum class ActionKind : std::uint8_t { none, freeze, style, preset, tap, play, pause, restart, cue_point, jump };
+// input: trigger an input of the bank (target N or NAME, "b." first for
+// layer b); cue: mark the input to come (app/input_bank.hpp).
+enum class ActionKind : std::uint8_t { none, freeze, style, preset, tap, play, pause, restart, cue_point, jump, input, cue };
 enum class ControlCurve : std::uint8_t { linear, exponential, logarithmic };
 
 // Where an axis or button sits in a HID input report.

@@ -366,7 +366,7 @@ std::string read_event(const Json& j, std::int64_t line, const live::ParamSet& p
   if (source == "action") {
     e.kind = LoggedKind::action;
     std::string_view action;
-    constexpr const char* kActions = "freeze, style, preset, tap, play, pause, restart, cue_point or jump";
+    constexpr const char* kActions = "freeze, style, preset, tap, play, pause, restart, cue_point, jump, input or cue";
     if (!text("action", action)) return std::string("\"action\" must be one of ") + kActions;
     if (!parse_action(action, e.action.kind) || e.action.kind == ActionKind::none)
       return "unknown action \"" + live::shortened(action) + "\" (" + kActions + ")";

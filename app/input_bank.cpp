@@ -1,0 +1,340 @@
+// The input bank's frame: its clocks, the triggers, the parameters passed
+// on, the shown inputs drawn and crossfaded. See input_bank.hpp.
+#include "app/input_bank.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <limits>
+
+#include "capture/frame.hpp"
+#include "live/echo.hpp"
+#include "live/log.hpp"
+#include "render/gl.hpp"
+
+namespace cubism::app {
+
+namespace {
+
+constexpr double kBeatsPerBar = 4.0;  // the tempo's bar (controllers/tempo.hpp counts beats)
+constexpr std::string_view kBankParams[] = {"mix.input_fade=", "mix.quantize="};
+
+// A source's frames fitted into width x height (see letterboxed()).
+class LetterboxSource final : public capture::FrameSource {
+ public:
+  LetterboxSource(std::unique_ptr<capture::FrameSource> inner, int width, int height)
+      : inner_(std::move(inner)), width_(width), height_(height) {}
+
+  std::string open() override { return inner_->open(); }
+  void close() override { inner_->close(); }
+  std::int64_t outages() const override { return inner_->outages(); }
+  void apply_controls(const capture::CameraControls& controls) override { inner_->apply_controls(controls); }
+  capture::SourceInfo describe() const override {
+    capture::SourceInfo info = inner_->describe();
+    info.width = width_;
+    info.height = height_;
+    return info;
+  }
+
+  capture::NextResult next(std::chrono::milliseconds timeout) override {
+    capture::NextResult result = inner_->next(timeout);
+    if (result.status != capture::NextStatus::frame || !result.frame.valid()) return result;
+    std::shared_ptr<capture::PixelBuffer> fitted = pool_.acquire(width_, height_);
+    fit(*result.frame.pixels, *fitted);
+    result.frame.pixels = std::move(fitted);
+    result.frame.width = width_;
+    result.frame.height = height_;
+    return result;
+  }
+
+ private:
+  // Bilinear, into the centred rectangle of the input's aspect; the bars black.
+  void fit(const capture::PixelBuffer& in, capture::PixelBuffer& out) const {
+    std::fill(out.rgb.begin(), out.rgb.end(), std::uint8_t{0});
+    if (in.width <= 0 || in.height <= 0) return;
+    const double scale = std::min(static_cast<double>(width_) / in.width, static_cast<double>(height_) / in.height);
+    const int w = std::clamp(static_cast<int>(std::lround(in.width * scale)), 1, width_);
+    const int h = std::clamp(static_cast<int>(std::lround(in.height * scale)), 1, height_);
+    const int x0 = (width_ - w) / 2, y0 = (height_ - h) / 2;
+    for (int y = 0; y < h; ++y) {
+      const double sy = std::clamp((y + 0.5) / scale - 0.5, 0.0, in.height - 1.0);
+      const int iy = static_cast<int>(sy);
+      const int iy1 = std::min(iy + 1, in.height - 1);
+      const double fy = sy - iy;
+      std::uint8_t* row = out.pixel(x0, y0 + y);
+      for (int x = 0; x < w; ++x) {
+        const double sx = std::clamp((x + 0.5) / scale - 0.5, 0.0, in.width - 1.0);
+        const int ix = static_cast<int>(sx);
+        const int ix1 = std::min(ix + 1, in.width - 1);
+        const double fx = sx - ix;
+        const std::uint8_t *a = in.pixel(ix, iy), *b = in.pixel(ix1, iy), *c = in.pixel(ix, iy1), *d = in.pixel(ix1, iy1);
+        for (int ch = 0; ch < 3; ++ch) {
+          const double top = a[ch] + (b[ch] - a[ch]) * fx, bottom = c[ch] + (d[ch] - c[ch]) * fx;
+          row[x * 3 + ch] = static_cast<std::uint8_t>(std::lround(top + (bottom - top) * fy));
+        }
+      }
+    }
+  }
+
+  std::unique_ptr<capture::FrameSource> inner_;
+  int width_, height_;
+  capture::FramePool pool_;
+};
+
+}  // namespace
+
+std::unique_ptr<capture::FrameSource> letterboxed(std::unique_ptr<capture::FrameSource> source, int width, int height) {
+  const capture::SourceInfo info = source->describe();
+  if (info.width == width && info.height == height) return source;
+  return std::make_unique<LetterboxSource>(std::move(source), width, height);
+}
+
+BankParamIds declare_bank_params(live::ParamSet& params) {
+  BankParamIds ids;
+  ids.input_fade = params.add_real("mix.input_fade", 0.0, 10.0, 0.0, "s",
+                                   "with an input bank: an input switch crossfades over this long (0: a cut)");
+  ids.quantize = params.add_choice("mix.quantize", {"off", "beat", "bar"}, 0,
+                                   "input switches, style switches and preset recalls wait for the next beat or bar");
+  return ids;
+}
+
+BankParamIds find_bank_params(const live::ParamSet& params) {
+  BankParamIds ids;
+  ids.input_fade = params.find("mix.input_fade").value_or(-1);
+  ids.quantize = params.find("mix.quantize").value_or(-1);
+  return ids;
+}
+
+std::string apply_bank_sets(const std::vector<std::string>& bank_sets, const std::string& quantize,
+                            live::ParamSet& params) {
+  for (const std::string& assignment : bank_sets)
+    if (std::string error = params.set_text(assignment); !error.empty()) return "--set " + error;
+  if (quantize != "off")
+    if (std::string error = params.set_text("mix.quantize=" + quantize); !error.empty()) return "--quantize " + error;
+  return {};
+}
+
+std::string bank_inputs(const SessionOptions& options, Deck& out) {
+  out = {};
+  if (!options.deck_file.empty())
+    return load_deck(options.deck_file, options.presets_folder, out);
+  std::vector<std::string> uris{options.input};
+  uris.insert(uris.end(), options.more_inputs.begin(), options.more_inputs.end());
+  for (std::size_t i = 0; i < uris.size(); ++i) {
+    DeckScene scene;
+    scene.config.input = uris[i];
+    // The name a trigger may call it by: a file's stem, else the URI as given.
+    const std::filesystem::path path(uris[i]);
+    scene.config.name = uris[i].find(':') == std::string::npos ? path.stem().string() : uris[i];
+    scene.config.style = options.style;
+    scene.config.style_b = options.style_b;
+    scene.config.preset = options.preset;
+    scene.config.shards = options.shards_file;
+    scene.config.camera_size = options.camera_size;
+    scene.config.camera_fps = options.camera_fps;
+    for (std::size_t j = 0; j < i; ++j)
+      if (uris[j] == uris[i])
+        return "--input " + live::shortened(uris[i]) + ": given twice (inputs " + std::to_string(j) + " and " +
+               std::to_string(i) + "); a deck may show one input in two scenes";
+    out.scenes.push_back(std::move(scene));
+  }
+  return {};
+}
+
+void split_bank_sets(SessionOptions& options, std::vector<std::string>& bank_sets) {
+  std::vector<std::string> kept;
+  for (const std::string& assignment : options.sets) {
+    const bool bank = std::any_of(std::begin(kBankParams), std::end(kBankParams),
+                                  [&](std::string_view prefix) { return assignment.rfind(prefix, 0) == 0; });
+    (bank ? bank_sets : kept).push_back(assignment);
+  }
+  options.sets = std::move(kept);
+}
+
+InputBank::InputBank(std::vector<Input> inputs, const Deck& deck, const BankParamIds& ids)
+    : inputs_(std::move(inputs)), deck_scenes_(deck.scenes), ids_(ids) {
+  const live::ParamSet& master = inputs_[0].scene->prepared().params;
+  for (std::size_t i = 1; i < inputs_.size(); ++i) {
+    const live::ParamSet& own = inputs_[i].scene->prepared().params;
+    std::vector<live::ParamId>& map = inputs_[i].from_master;
+    map.assign(master.size(), -1);
+    for (std::size_t id = 0; id < master.size(); ++id)
+      if (const auto found = own.find(master.spec(static_cast<live::ParamId>(id)).name)) map[id] = *found;
+  }
+  master.snapshot(passed_on_);
+  crossfade_id_ = inputs_[0].scene->prepared().mix_ids.crossfade;
+}
+
+void InputBank::start() {
+  for (Input& input : inputs_) input.scene->start();
+}
+
+bool InputBank::advance(double elapsed) {
+  elapsed_ = elapsed;
+  for (Input& input : inputs_) {
+    live::Engine& engine = input.scene->engine();
+    if (const std::int64_t seen = engine.frames_in(); seen != input.frames_seen) {
+      input.frames_seen = seen;
+      input.last_input = std::chrono::steady_clock::now();
+    }
+    const std::int64_t last = engine.ended() ? engine.last_frame() : -1;
+    input.newest = engine.newest_ingested();
+    input.t = input.time->next(input.newest, elapsed, last);
+    // Every input keeps filling its cube on the GPU: a switch to it uploads nothing at once.
+    input.scene->upload(true, input.newest);
+  }
+  if (inputs_[0].t) log_t_ = *inputs_[0].t;
+  return inputs_[0].t.has_value();
+}
+
+FrameActions InputBank::take_controls(std::int64_t now_ns, double beats) {
+  Scene& master = *inputs_[0].scene;
+  master_actions_ = master.take_controls(log_t_, now_ns);
+  if (!master_actions_.input.empty())
+    trigger(master_actions_.input.view(), master_actions_.input_cause, beats, Kind::input);
+  if (!master_actions_.input_b.empty())
+    trigger(master_actions_.input_b.view(), master_actions_.input_b_cause, beats, Kind::input_b);
+  if (!master_actions_.cue.empty()) trigger(master_actions_.cue.view(), -1, beats, Kind::cue);
+  master.begin_frame();
+  pass_on_changes();
+  for (std::size_t i = 1; i < inputs_.size(); ++i) {
+    Input& input = inputs_[i];
+    input.scene->take_controls(input.t.value_or(0.0), now_ns);
+    if (master_actions_.switch_style) request_style_switch(master_actions_, input.scene->engine());
+    input.scene->begin_frame();
+  }
+  for (Input& input : inputs_) {
+    if (master_actions_.freeze) input.time->freeze(*master_actions_.freeze);
+    if (master_actions_.toggle_freeze) input.time->toggle_freeze();
+  }
+  return master_actions_;
+}
+
+// Input 0's changes since the last frame, to every other scene that has the
+// parameter: through its router, so they are applied at its frame's start.
+void InputBank::pass_on_changes() {
+  const live::ParamSnapshot& now = inputs_[0].scene->snapshot();
+  for (std::size_t id = 0; id < now.size(); ++id) {
+    const auto master_id = static_cast<live::ParamId>(id);
+    if (now[master_id] == passed_on_[master_id]) continue;
+    for (std::size_t i = 1; i < inputs_.size(); ++i)
+      if (const live::ParamId own = inputs_[i].from_master[id]; own >= 0)
+        inputs_[i].scene->controls().change(own, now[master_id]);
+  }
+  passed_on_ = now;
+}
+
+void InputBank::trigger(std::string_view target, std::int64_t cause, double beats, Kind kind) {
+  const std::optional<std::size_t> index = find_deck_input(deck_scenes_, target);
+  if (!index) {
+    const char* what = kind == Kind::cue ? "cue" : kind == Kind::input_b ? "b/input" : "input";
+    live::log_warning(std::string(what) + ": no input \"" + live::shortened(target) + "\" (0 .. " +
+                      std::to_string(inputs_.size() - 1) + " or a name)");
+    return;
+  }
+  if (kind == Kind::cue) {
+    // Every input is open and filling already: a cue only marks the one to come.
+    cued_ = *index;
+    live::log_info("cue: input " + std::to_string(*index) + " (" + inputs_[*index].name + ")");
+    return;
+  }
+  // A stopped tempo (MIDI stop) has no next beat: nothing waits for one.
+  const bool running = inputs_[0].scene->controls().router().tempo().running();
+  const int quantize = ids_.quantize >= 0 && running ? inputs_[0].scene->snapshot().integer(ids_.quantize) : 0;
+  double at_beat = -std::numeric_limits<double>::infinity();
+  if (quantize == 1) at_beat = std::floor(beats) + 1.0;
+  if (quantize == 2) at_beat = (std::floor(beats / kBeatsPerBar) + 1.0) * kBeatsPerBar;
+  (kind == Kind::input_b ? pending_b_ : pending_) = Trigger{*index, cause, at_beat};
+}
+
+void InputBank::take_pending_b(double beats) {
+  if (!pending_b_ || beats < pending_b_->at_beat) return;
+  const std::size_t to = pending_b_->input;
+  if (to != shown_ && !inputs_[to].t) {  // its look-ahead fills
+    ++held_frames_;
+    return;
+  }
+  const std::optional<std::size_t> b = to == shown_ ? std::nullopt : std::optional<std::size_t>(to);
+  if (b != b_input_) {
+    b_input_ = b;
+    ++switches_;
+    inputs_[0].scene->controls().input_switched(log_t_, to, pending_b_->cause, true);
+    live::log_info(b ? "layer b: input " + std::to_string(to) + " (" + inputs_[to].name + ")"
+                     : std::string("layer b: back on the shown input"));
+  }
+  pending_b_.reset();
+}
+
+void InputBank::take_pending(std::int64_t now_ns, double beats) {
+  if (!pending_ || beats < pending_->at_beat) return;  // quantised: it waits for its beat
+  const std::size_t to = pending_->input;
+  if (to == shown_ && !incoming_) {
+    pending_.reset();  // shown already
+    return;
+  }
+  if (!inputs_[to].t) {  // its look-ahead fills: the current picture stays meanwhile
+    ++held_frames_;
+    return;
+  }
+  const double seconds = ids_.input_fade >= 0 ? inputs_[0].scene->snapshot()[ids_.input_fade] : 0.0;
+  outgoing_.reset();  // a crossfade still running ends here: its input is shown whole
+  incoming_ = false;
+  if (seconds > 0.0 && to != shown_) {
+    outgoing_ = shown_;
+    incoming_ = true;
+    fade_start_ns_ = now_ns;
+    fade_seconds_ = seconds;
+    fade_ = 0.0f;
+  }
+  shown_ = to;
+  ++switches_;
+  inputs_[0].scene->controls().input_switched(log_t_, to, pending_->cause, false);
+  if (b_input_ == to) b_input_.reset();  // layer b was on it: back on the shown input
+  live::log_info("input " + std::to_string(to) + ": " + inputs_[to].name +
+                 (incoming_ ? " (crossfade " + std::to_string(seconds).substr(0, 4) + " s)" : ""));
+  pending_.reset();
+}
+
+void InputBank::frame_of(Input& input, std::int64_t now_ns, double beats) {
+  // An input gone quiet fades to the outage still, if there is one (as live's one input does).
+  const bool quiet = std::chrono::steady_clock::now() - input.last_input > std::chrono::seconds(1) &&
+                     !input.scene->engine().ended();
+  input.scene->mixer().input_quiet(quiet, elapsed_);
+  input.scene->slice(*input.t, now_ns, beats);
+  input.scene->draw(*input.t);
+}
+
+bool InputBank::draw(std::int64_t now_ns, double beats) {
+  take_pending(now_ns, beats);
+  take_pending_b(beats);
+  if (incoming_) {
+    const double done = static_cast<double>(now_ns - fade_start_ns_) / (fade_seconds_ * 1e9);
+    // Just above 0 at its first frame: a crossfade frame is never the outgoing input alone.
+    fade_ = static_cast<float>(std::clamp(done, 0.001, 1.0));
+    if (!(done < 1.0) || !outgoing_ || !inputs_[*outgoing_].t) {
+      incoming_ = false;
+      outgoing_.reset();
+    }
+  }
+  Input& shown = inputs_[shown_];
+  if (!shown.t) return false;
+  frame_of(shown, now_ns, beats);
+  picture_ = &shown.scene->picture();
+  render::Compositor& compositor = shown.scene->gpu().tools.compositor;
+  if (incoming_) {
+    Input& outgoing = inputs_[*outgoing_];
+    frame_of(outgoing, now_ns, beats);
+    compositor.lay_over(shown.scene->picture(), fade_, outgoing.scene->picture());
+    picture_ = &outgoing.scene->picture();
+  }
+  // Layer b's own input over it all, by the crossfader (a crossfade of layer a's input above it).
+  if (b_input_ && *b_input_ != shown_ && (!outgoing_ || *b_input_ != *outgoing_) && inputs_[*b_input_].t) {
+    Input& b = inputs_[*b_input_];
+    frame_of(b, now_ns, beats);
+    const float crossfade = crossfade_id_ >= 0 ? inputs_[0].scene->snapshot().real(crossfade_id_) : 0.0f;
+    compositor.lay_over(b.scene->picture(), crossfade, *picture_);
+  }
+  return true;
+}
+
+}  // namespace cubism::app

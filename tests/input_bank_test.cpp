@@ -1,0 +1,409 @@
+// The input bank, live and headless: three inputs (synth:index, a file drawn
+// grey by its deck scene's own `set`, a file in colour) switched by OSC every
+// second, by number and by name, cut and crossfaded. Each presented frame's
+// pixels say which input it shows: from the frame a switch takes effect the
+// picture is that input's, no frame is held or dropped on the way, and the
+// stats count the switches. And the deck's one-line messages.
+#include <gtest/gtest.h>
+
+#include <lo/lo.h>
+
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include "app/controls.hpp"
+#include "app/deck.hpp"
+#include "app/input_bank.hpp"
+#include "app/session.hpp"
+#include "controllers/bindings.hpp"
+#include "controllers/control_router.hpp"
+#include "render/render_target.hpp"
+#include "test_support.hpp"
+
+namespace cubism::app {
+namespace {
+
+// The mosaic drawing its input as it is (tests/time_model_test.cpp).
+const char* kIdentity =
+    R"("mosaic.grid_x=1", "mosaic.grid_y=1", "mosaic.scale=1", "mosaic.scale.var=0", "mosaic.offset_x.var=0",
+       "mosaic.offset_y.var=0", "mosaic.rotation.var=0", "mosaic.zoom.var=0", "mosaic.time_offset.var=0",
+       "mosaic.texture=none")";
+
+enum Look { kIndex = 0, kGrey = 1, kColour = 2 };
+
+// Which input a picture shows: the frame-index pattern is input 0's, a grey
+// picture input 1's (its scene sets post.saturation=0), colour input 2's.
+Look look_of(const capture::PixelBuffer& image, capture::IndexReading& reading) {
+  reading = test::read_index(image);
+  if (reading.ok) return kIndex;
+  for (std::size_t i = 0; i + 2 < image.rgb.size(); i += 3) {
+    const int r = image.rgb[i], g = image.rgb[i + 1], b = image.rgb[i + 2];
+    if (std::abs(r - g) > 6 || std::abs(g - b) > 6) return kColour;
+  }
+  return kGrey;
+}
+
+std::string write_deck(const test::TempFolder& folder) {
+  const std::string recordings = test::recordings_folder().string();
+  const std::string path = (folder.path() / "deck.toml").string();
+  std::ofstream deck(path);
+  deck << "[transport]\nloop = true\n\n"
+       << "[[scene]]\nname = \"index\"\ninput = \"synth:index?fps=25\"\nstyle = \"mosaic\"\nset = [" << kIdentity
+       << "]\n\n"
+       << "[[scene]]\nname = \"mandel\"\ninput = \"" << recordings << "/mandelbrot-640x480.mp4\"\nset = [" << kIdentity
+       << ", \"post.saturation=0\"]\n\n"
+       << "[[scene]]\nname = \"ball\"\ninput = \"" << recordings << "/ball-320x240.mp4\"\nset = [" << kIdentity
+       << "]\n";
+  return path;
+}
+
+struct Shown {
+  std::int64_t k = 0;
+  double t = 0.0;
+  int input = 0;
+  float fade = 0.0f;
+  Look look = kIndex;
+  capture::IndexReading reading;
+  int asked = -1;  // the input the last OSC trigger before this frame asked for
+};
+
+// One OSC trigger a second: the input asked for (by number or name) and
+// whether the switch crossfades (mix.input_fade set first).
+struct Trigger {
+  int input;
+  const char* name;  // nullptr: by number
+  double fade_seconds;
+};
+const std::vector<Trigger> kTriggers = {{1, nullptr, 0.0}, {2, "ball", 0.0},   {0, "index", 0.4},
+                                        {1, "mandel", 0.0}, {0, nullptr, 0.4}, {2, nullptr, 0.0}};
+
+struct BankRun {
+  SessionResult result;
+  std::vector<Shown> shown;
+  std::size_t sent = 0;
+  // Frames whose t did not move on from the frame before while it showed the same input.
+  std::int64_t stalled() const {
+    std::int64_t count = 0;
+    for (std::size_t i = 1; i < shown.size(); ++i)
+      if (shown[i].input == shown[i - 1].input && !(shown[i].t > shown[i - 1].t)) ++count;
+    return count;
+  }
+};
+
+// The deck live for 30 frames and then a second a trigger of `triggers`
+// (none: as long, untouched), the control log written to `log`.
+BankRun run_bank(const std::vector<Trigger>& triggers, const std::string& deck, const std::string& log) {
+  SessionOptions o;
+  o.deck_file = deck;
+  o.window = false;
+  o.fps = 25.0;
+  o.lookahead = 6;
+  o.past = 10;
+  o.presets_folder = "/nonexistent";
+  o.osc_port = 0;
+  o.midi = false;
+  o.panel = false;
+  const int per_trigger = 25;  // a second at 25 fps
+  o.frames = 30 + per_trigger * static_cast<int>(kTriggers.size() + 1);
+  o.record_controls = log;
+  lo_address to = nullptr;
+  BankRun run;
+  int asked = 0;
+  run.result = run_live(
+      o,
+      [&](FrameReport& report) {
+        Shown s;
+        s.k = report.k;
+        s.t = report.t;
+        s.input = report.input;
+        s.fade = report.input_fade;
+        s.look = look_of(report.target->read_back(), s.reading);
+        s.asked = asked;
+        run.shown.push_back(s);
+        if (report.k >= 30 && (report.k - 30) % per_trigger == 0 && run.sent < triggers.size()) {
+          const Trigger& trigger = triggers[run.sent++];
+          lo_send(to, "/cubism/mix/input_fade/raw", "f", static_cast<float>(trigger.fade_seconds));
+          if (trigger.name) lo_send(to, "/cubism/input", "s", trigger.name);
+          else lo_send(to, "/cubism/input", "i", trigger.input);
+          asked = trigger.input;
+        }
+      },
+      [&](Controls& c) {
+        if (c.osc()) to = lo_address_new("127.0.0.1", std::to_string(c.osc()->port()).c_str());
+      });
+  if (to) lo_address_free(to);
+  return run;
+}
+
+TEST(InputBank, OscSwitchesShowTheRightInputFromTheFrameTheyTakeEffect) {
+  test::TempFolder folder("input-bank");
+  const std::string deck = write_deck(folder), log = (folder.path() / "controls.jsonl").string();
+  const BankRun still = run_bank({}, deck, (folder.path() / "still.jsonl").string());
+  ASSERT_EQ(still.result.exit_code, 0) << still.result.error;
+  const BankRun switching = run_bank(kTriggers, deck, log);
+  const SessionResult& result = switching.result;
+  const std::vector<Shown>& shown = switching.shown;
+  ASSERT_EQ(result.exit_code, 0) << result.error;
+  ASSERT_EQ(switching.sent, kTriggers.size());
+  ASSERT_FALSE(shown.empty());
+  EXPECT_EQ(still.result.stats.input_switches, 0);
+
+  // Every trigger took effect, once (each asks for another input than the one shown).
+  EXPECT_EQ(result.stats.input_switches, static_cast<std::int64_t>(kTriggers.size()));
+  // Every input open and filling from the start: no switch waited for a look-ahead.
+  EXPECT_EQ(result.stats.input_switch_held, 0);
+
+  std::int64_t fading = 0, checked = 0;
+  const Shown* previous = nullptr;
+  for (const Shown& s : shown) {
+    if (s.fade > 0.0f && s.fade < 1.0f) {
+      ++fading;  // a crossfade: a blend of two inputs, the one it goes to named
+    } else {
+      ++checked;
+      EXPECT_EQ(static_cast<int>(s.look), s.input) << "frame " << s.k << " says input " << s.input;
+    }
+    // The picture follows the trigger: it shows what the last trigger asked
+    // for, or (for the few frames an OSC message takes to arrive) what the
+    // one before did; never anything else.
+    if (previous && s.input != previous->input) {
+      EXPECT_EQ(s.input, s.asked) << "frame " << s.k;
+    }
+    // Input 0 read back: the pattern's time moves on with t.
+    if (previous && s.look == kIndex && previous->look == kIndex && s.input == 0 && previous->input == 0 &&
+        s.fade == 0.0f && previous->fade == 0.0f) {
+      EXPECT_GE(s.reading.time, previous->reading.time - 0.05) << "frame " << s.k;
+    }
+    previous = &s;
+  }
+  EXPECT_EQ(shown.back().input, kTriggers.back().input);
+  // Two crossfades of 0.4 s at 25 fps: about ten frames each (more on a slow frame loop, never none).
+  EXPECT_GE(fading, 4);
+  EXPECT_GT(checked, static_cast<std::int64_t>(shown.size()) / 2);
+  // No frame held: an input shown on consecutive frames moves on. A loaded
+  // machine may stall the untouched show too (its input late): the
+  // switching one stalls no more than it, give or take a frame a switch.
+  EXPECT_LE(switching.stalled(), still.stalled() + static_cast<std::int64_t>(kTriggers.size()))
+      << "switches held the shown time";
+  // The switches drop no input frame more than the same show untouched,
+  // give or take a frame a switch on a loaded machine (as live_switch_test
+  // allows them; three analysis threads share its cores).
+  EXPECT_LE(result.stats.dropped, still.result.stats.dropped + static_cast<std::int64_t>(kTriggers.size()))
+      << "input frames dropped";
+  std::printf("%zu frames, %lld crossfading, %lld switches, %lld dropped and %lld stalled (untouched: %lld, %lld), "
+              "%lld missed deadlines\n",
+              shown.size(), static_cast<long long>(fading), static_cast<long long>(result.stats.input_switches),
+              static_cast<long long>(result.stats.dropped), static_cast<long long>(switching.stalled()),
+              static_cast<long long>(still.result.stats.dropped), static_cast<long long>(still.stalled()),
+              static_cast<long long>(result.stats.missed_deadlines));
+
+  // The control log holds every switch, at the frame it took effect.
+  std::ifstream log_file(log);
+  std::string line;
+  int logged = 0;
+  while (std::getline(log_file, line))
+    if (line.find("\"action\": \"input\"") != std::string::npos) ++logged;
+  EXPECT_EQ(logged, static_cast<int>(kTriggers.size()));
+}
+
+// Layer b's own input: /cubism/b/input 2 with the crossfader at 1 shows
+// input 2 over input 0; the shown input named there ends it.
+TEST(InputBank, LayerBHasAnInputOfItsOwn) {
+  test::TempFolder folder("input-bank-b");
+  SessionOptions o;
+  o.deck_file = write_deck(folder);
+  o.window = false;
+  o.fps = 25.0;
+  o.lookahead = 6;
+  o.past = 10;
+  o.presets_folder = "/nonexistent";
+  o.osc_port = 0;
+  o.midi = false;
+  o.panel = false;
+  o.frames = 120;
+  lo_address to = nullptr;
+  std::vector<Shown> shown;
+  const SessionResult result = run_live(
+      o,
+      [&](FrameReport& report) {
+        Shown s;
+        s.k = report.k;
+        s.input = report.input;
+        s.look = look_of(report.target->read_back(), s.reading);
+        shown.push_back(s);
+        if (report.k == 20) {
+          lo_send(to, "/cubism/mix/crossfade", "f", 1.0f);
+          lo_send(to, "/cubism/b/input", "i", 2);
+        }
+        if (report.k == 70) lo_send(to, "/cubism/b/input", "s", "index");
+      },
+      [&](Controls& c) { to = lo_address_new("127.0.0.1", std::to_string(c.osc()->port()).c_str()); });
+  if (to) lo_address_free(to);
+  ASSERT_EQ(result.exit_code, 0) << result.error;
+  ASSERT_EQ(shown.size(), 120u);
+  EXPECT_EQ(result.stats.input_switches, 2);
+  int first_b = -1, last_b = -1;
+  for (const Shown& s : shown) {
+    EXPECT_EQ(s.input, 0);
+    if (s.look == kColour) {
+      if (first_b < 0) first_b = static_cast<int>(s.k);
+      last_b = static_cast<int>(s.k);
+    } else {
+      EXPECT_EQ(s.look, kIndex) << "frame " << s.k;
+    }
+  }
+  // From a frame or a few after the trigger (an OSC message's way) to as long after the second.
+  EXPECT_GT(first_b, 20);
+  EXPECT_LT(first_b, 45);
+  EXPECT_GT(last_b, 65);
+  EXPECT_LT(last_b, 95);
+  EXPECT_EQ(shown.back().look, kIndex);
+}
+
+// An input of another aspect is fitted into the output's size: a 4:1
+// picture in a square has black bars above and below, its content between.
+TEST(InputBank, AnInputOfAnotherAspectIsLetterboxed) {
+  std::unique_ptr<capture::FrameSource> fitted = letterboxed(test::open_source("synth:pan?size=160x40", false), 80, 80);
+  EXPECT_EQ(fitted->describe().width, 80);
+  EXPECT_EQ(fitted->describe().height, 80);
+  const capture::NextResult next = fitted->next(std::chrono::seconds(5));
+  ASSERT_EQ(next.status, capture::NextStatus::frame) << next.message;
+  ASSERT_EQ(next.frame.width, 80);
+  const capture::PixelBuffer& picture = *next.frame.pixels;
+  auto row_sum = [&](int y) {
+    long sum = 0;
+    for (int x = 0; x < 80; ++x)
+      for (int c = 0; c < 3; ++c) sum += picture.pixel(x, y)[c];
+    return sum;
+  };
+  for (int y : {0, 10, 29, 50, 79}) EXPECT_EQ(row_sum(y), 0) << "row " << y;  // the bars: 30 rows each
+  for (int y : {31, 40, 48}) EXPECT_GT(row_sum(y), 0) << "row " << y;        // the picture, 80x20
+  // The same size: the source itself.
+  std::unique_ptr<capture::FrameSource> same = test::open_source("synth:pan?size=80x80", false);
+  capture::FrameSource* raw = same.get();
+  EXPECT_EQ(letterboxed(std::move(same), 80, 80).get(), raw);
+}
+
+// mix.quantize holds a style switch and a preset recall to the next beat
+// (bar) of the tempo, and lets them through there; off, they go at once.
+TEST(Quantize, StyleSwitchesAndPresetRecallsWaitForTheBeat) {
+  live::ParamSet params;
+  const BankParamIds ids = declare_bank_params(params);
+  Controls controls(params);
+  controls.quantize_by(ids.quantize);
+  ASSERT_EQ(params.set_text("mix.quantize=beat"), "");
+  // The tempo at rest: 120 bpm, beat 0 at time 0, a beat every 0.5 s.
+  constexpr std::int64_t kMs = 1'000'000;
+  controls.act(controllers::ActionKind::style, -1.0, "voronoi");
+  EXPECT_FALSE(controls.before_slice(0.0, 100 * kMs).switch_style);  // beat 0.2: held to beat 1
+  EXPECT_FALSE(controls.before_slice(1.0, 450 * kMs).switch_style);
+  const FrameActions on_the_beat = controls.before_slice(2.0, 510 * kMs);
+  EXPECT_TRUE(on_the_beat.switch_style);
+  EXPECT_EQ(on_the_beat.style.view(), "voronoi");
+  EXPECT_FALSE(controls.before_slice(3.0, 520 * kMs).switch_style);  // once
+  ASSERT_EQ(params.set_text("mix.quantize=bar"), "");
+  controls.act(controllers::ActionKind::style, -1.0, "mosaic");
+  EXPECT_FALSE(controls.before_slice(4.0, 1600 * kMs).switch_style);  // beat 3.2: held to beat 4
+  EXPECT_TRUE(controls.before_slice(5.0, 2010 * kMs).switch_style);
+  ASSERT_EQ(params.set_text("mix.quantize=off"), "");
+  controls.act(controllers::ActionKind::style, -1.0, "voronoi");
+  EXPECT_TRUE(controls.before_slice(6.0, 2100 * kMs).switch_style);
+}
+
+// MIDI notes trigger inputs through the bindings (`action = "input"`,
+// `target` a number or a name), and a cue; a target that is missing or
+// out of range is the binding file's one line.
+TEST(Bindings, NotesTriggerInputsByNumberOrNameAndCueThem) {
+  controllers::Bindings bindings;
+  ASSERT_EQ(controllers::parse_bindings("[[binding]]\nmidi = \"note\"\nnumber = 36\naction = \"input\"\ntarget = 2\n"
+                                        "[[binding]]\nmidi = \"note\"\nnumber = 37\naction = \"input\"\ntarget = \"ball\"\n"
+                                        "[[binding]]\nmidi = \"note\"\nnumber = 38\naction = \"cue\"\ntarget = 1\n",
+                                        "b.toml", bindings),
+            "");
+  live::ParamSet params;
+  declare_bank_params(params);
+  controllers::ControlRouter router(params);
+  ASSERT_EQ(router.set_bindings(bindings), "");
+  auto note = [](int number) {
+    controllers::DeviceEvent e;
+    e.kind = controllers::DeviceKind::midi;
+    e.device.assign("cubism");
+    for (int b : {0x90, number, 100}) e.bytes[e.byte_count++] = static_cast<std::uint8_t>(b);
+    return e;
+  };
+  for (int number : {36, 37, 38}) router.handle(note(number), -1, 0);
+  std::vector<controllers::AppliedChange> applied;
+  std::vector<controllers::Action> actions;
+  router.apply(0, applied, actions);
+  ASSERT_EQ(actions.size(), 3u);
+  EXPECT_EQ(actions[0].kind, controllers::ActionKind::input);
+  EXPECT_EQ(actions[0].target, "2");
+  EXPECT_EQ(actions[1].target, "ball");
+  EXPECT_EQ(actions[2].kind, controllers::ActionKind::cue);
+  EXPECT_EQ(actions[2].target, "1");
+  EXPECT_NE(controllers::parse_bindings("[[binding]]\nmidi = \"note\"\nnumber = 36\naction = \"input\"\n", "b.toml", bindings)
+                .find("an input or cue action needs `target`"),
+            std::string::npos);
+  EXPECT_NE(controllers::parse_bindings("[[binding]]\nmidi = \"note\"\nnumber = 36\naction = \"input\"\ntarget = -3\n",
+                                        "b.toml", bindings)
+                .find("0 .. 999"),
+            std::string::npos);
+}
+
+TEST(Deck, ABadKeyIsOneClearLine) {
+  Deck deck;
+  const std::string error =
+      parse_deck("[[scene]]\ninput = \"synth:ball\"\nstyle = \"mosaic\"\nduration = 3\n", "deck.toml", ".", "", deck);
+  EXPECT_NE(error.find("deck.toml:4:1: scene 1: unknown key \"duration\""), std::string::npos) << error;
+  EXPECT_EQ(error.find('\n'), std::string::npos) << error;
+  EXPECT_NE(parse_deck("[transport]\nspeed = 2\n[[scene]]\ninput = \"synth:ball\"\n", "d", ".", "", deck).find(
+                "transport: unknown key \"speed\""),
+            std::string::npos);
+  EXPECT_NE(parse_deck("[[scene]]\ninput = \"synth:ball\"\nloop = 1\n", "d", ".", "", deck).find("scene 1.loop: expected true or false"),
+            std::string::npos);
+  EXPECT_NE(parse_deck("[[scene]]\nname = \"a\"\ninput = \"synth:ball\"\n[[scene]]\nname = \"a\"\ninput = \"synth:pan\"\n",
+                       "d", ".", "", deck)
+                .find("the name \"a\" is taken"),
+            std::string::npos);
+  EXPECT_NE(parse_deck("[[scene]]\ninput = \"synth:ball\"\nstyle = \"mosiac\"\n", "d", ".", "", deck).find("unknown style"),
+            std::string::npos);
+  ASSERT_EQ(parse_deck("[transport]\nloop = false\n[[scene]]\nname = \"cam\"\ninput = \"synth:ball\"\n[[scene]]\n"
+                       "input = \"synth:pan\"\nloop = true\n",
+                       "d", ".", "", deck),
+            "");
+  ASSERT_EQ(deck.scenes.size(), 2u);
+  EXPECT_FALSE(deck.scenes[0].transport.loop);
+  EXPECT_TRUE(deck.scenes[1].transport.loop);
+  EXPECT_EQ(find_deck_input(deck.scenes, "cam"), 0u);
+  EXPECT_EQ(find_deck_input(deck.scenes, "1"), 1u);
+  EXPECT_EQ(find_deck_input(deck.scenes, "2"), std::nullopt);
+  EXPECT_EQ(find_deck_input(deck.scenes, "synth:pan"), 1u);
+}
+
+TEST(Deck, TheExampleDeckReads) {
+  Deck deck;
+  ASSERT_EQ(load_deck(std::filesystem::path(CUBISM_TEST_DATA) / ".." / "docs" / "deck.toml", "/nonexistent", deck), "");
+  ASSERT_EQ(deck.scenes.size(), 3u);
+  EXPECT_EQ(deck.scenes[1].config.name, "ball");
+  EXPECT_EQ(deck.scenes[2].config.style_b, "mosaic");
+}
+
+TEST(Deck, TheCommandLineSaysABadDeckInOneLineWithStatus2) {
+  test::TempFolder folder("bad-deck");
+  const std::string path = (folder.path() / "deck.toml").string();
+  std::ofstream(path) << "[[scene]]\ninput = \"synth:ball\"\ncolour = \"red\"\n";
+  const test::CommandResult run = test::run_cubism("live --deck " + path + " --frames 3 --no-midi --osc-port -1");
+  EXPECT_EQ(run.status, 2) << run.output;
+  EXPECT_NE(run.output.find("deck.toml:3:1: scene 1: unknown key \"colour\""), std::string::npos) << run.output;
+  EXPECT_EQ(run.output.find('\n'), run.output.size() - 1) << run.output;  // one line
+  const test::CommandResult both =
+      test::run_cubism("live --deck " + path + " --input synth:ball --frames 3 --no-midi --osc-port -1");
+  EXPECT_EQ(both.status, 2) << both.output;
+}
+
+}  // namespace
+}  // namespace cubism::app
