@@ -58,15 +58,56 @@ LiveDesk::LiveDesk(Scene& scene, LiveTime& time, render::WindowContext* window, 
   window_output_->set_overlay([this] { draw_overlay(); });
 }
 
+Failure LiveDesk::open_control_screen(const render::ControlScreen& screen) {
+  if (!screen.note.empty()) live::log_warning(screen.note);
+  if (screen.kind == render::ControlScreen::Kind::overlay || !window_ || !panel_) return {};
+  std::string error;
+  bool bad_input = false;
+  performer_ = render::PerformerScreen::open(screen, *window_, error, bad_input);
+  if (!performer_) return Failure::of(bad_input ? FailureKind::bad_input : FailureKind::failed, error);
+  window_output_->set_overlay({});  // the output shows the picture only
+  window_output_->set_messages({});
+  live::log_info(screen.kind == render::ControlScreen::Kind::window
+                     ? std::string("the performer's screen in a window beside the output")
+                     : "the performer's screen on monitor " + screen.monitor);
+  return {};
+}
+
 bool LiveDesk::poll() {
   if (!window_) return true;
   window_->poll();
   for (int key : window_->keys_pressed()) press(key);
   if (window_->should_close()) quit_ = true;
+  if (performer_) {
+    performer_->window().poll();
+    for (int key : performer_->window().keys_pressed()) press(key);
+    if (performer_->window().should_close()) quit_ = true;
+  }
   take_panel_requests();
   // Fullscreen, the cursor shows only while there is something to point at.
-  window_->want_cursor((panel_ && panel_->visible()) || (shard_editor_ && shard_editor_->visible()));
+  window_->want_cursor(!performer_ && ((panel_ && panel_->visible()) || (shard_editor_ && shard_editor_->visible())));
+  if (performer_) draw_performer_screen();
   return !quit_;
+}
+
+// The pictures of the last frame drawn (still in their textures), the
+// panel with what it asked for taken at the next poll.
+void LiveDesk::draw_performer_screen() {
+  const Mixer& mixer = scene_.mixer();
+  const render::RenderTarget* shown = &scene_.picture();
+  const render::RenderTarget* a = mixer.layer_picture(0);
+  const render::RenderTarget* b = mixer.layer_picture(1);
+  view_.previews[0] = {shown, "shown", ""};
+  if (a) view_.previews[1] = {a, "layer a", ""};
+  else if (!b) view_.previews[1] = {shown, "layer a (all that is shown)", ""};
+  else view_.previews[1] = {nullptr, "layer a", "drawn into the output, b laid over it"};
+  view_.previews[2] = {b, "layer b",
+                       scene_.prepared().has_b ? "not drawn: the crossfader is at a" : "no layer b (--style-b)"};
+  view_.previews[3] = {cued_, "cued", "nothing cued"};
+  view_.messages = messages_;
+  live::copy_recent_log(recent_log_);
+  view_.log = &recent_log_;
+  performer_->draw(view_, *panel_, scene_.prepared().params, panel_status_, panel_requests_);
 }
 
 void LiveDesk::press(int key) {
@@ -127,7 +168,7 @@ void LiveDesk::update_messages(bool filling) {
   for (const std::string& line : tools.shaders.errors()) messages_.push_back("shader: " + line);
   if (frozen) messages_.emplace_back("FROZEN (space releases)");
   if (filling) messages_.emplace_back("filling the look-ahead ...");
-  if (window_output_) window_output_->set_messages(messages_);
+  if (window_output_ && !performer_) window_output_->set_messages(messages_);
 }
 
 void LiveDesk::showing(double t, double beats, const DeskFigures& figures) {
@@ -141,6 +182,7 @@ void LiveDesk::fill_panel_status() {
   const controllers::ControlRouter& router = controls_.router();
   const live::Engine& engine = scene_.engine();
   panel_status_.style = style_names_[engine.active_style()];
+  panel_status_.style_b = scene_.prepared().has_b ? style_names_[engine.active_style(1)] : std::string_view();
   panel_status_.styles = style_names_;
   panel_status_.presets = controls_.presets().names();
   panel_status_.lookahead = figures_.lookahead;

@@ -15,12 +15,15 @@
 #include <vector>
 
 #include "app/controls.hpp"
+#include "app/failure.hpp"
 #include "app/scene.hpp"
 #include "controllers/control_router.hpp"
 #include "live/clock.hpp"
 #include "render/control_panel.hpp"
 #include "render/gl_context.hpp"
+#include "live/log.hpp"
 #include "render/output.hpp"
+#include "render/performer_screen.hpp"
 #include "render/shard_editor.hpp"
 
 namespace cubism::app {
@@ -79,11 +82,23 @@ class LiveDesk {
   // P was pressed since the last call.
   bool take_snapshot_request() { return std::exchange(snapshot_requested_, false); }
 
+  // `--control-monitor`: the panel in a performer's screen of its own
+  // (render/performer_screen.hpp), the output window showing the picture
+  // only; Kind::overlay keeps it over the picture (its note, if any, is
+  // logged). Bad input when the monitor is not there. After construction,
+  // before the first frame.
+  Failure open_control_screen(const render::ControlScreen& screen);
+  // The cued input's picture on the performer's screen; null: "nothing
+  // cued". It must stay valid until the next call (or the desk's end).
+  void show_cued(const render::RenderTarget* picture) { cued_ = picture; }
+  render::PerformerScreen* performer_screen() { return performer_.get(); }
+
  private:
   void press(int key);
   void take_panel_requests();
   void fill_panel_status();
   void draw_overlay();
+  void draw_performer_screen();
   void draw_shard_editor(std::size_t style, live::ShardSetEditing& editing);
 
   Scene& scene_;
@@ -107,6 +122,12 @@ class LiveDesk {
   // set to edit shows (Style::editing); its edits go to that style on both
   // layers (on this thread).
   std::unique_ptr<render::ShardEditor> shard_editor_;
+
+  // The performer's screen, when it has one; what it shows.
+  std::unique_ptr<render::PerformerScreen> performer_;
+  render::PerformerView view_;
+  live::RecentLog recent_log_;
+  const render::RenderTarget* cued_ = nullptr;
 
   std::vector<std::string> messages_;
   std::uint64_t shown_builds_ = ~std::uint64_t{0};

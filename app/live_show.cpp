@@ -269,6 +269,10 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
   window_options.fullscreen = options.fullscreen;
   window_options.monitor = options.monitor;
   window_options.title = "Cubism: " + options.style + " on " + options.input;
+  std::string screen_error;  // --control-monitor: the panel's own window, the output the picture only
+  const render::ControlScreen screen = options.window ? render::choose_control_screen(options.control_monitor, options.monitor, screen_error) : render::ControlScreen{};
+  if (!screen_error.empty()) return result_of(Failure::bad_input(screen_error));
+  window_options.gui = screen.kind == render::ControlScreen::Kind::overlay;
   OpenedContext opened = open_context(options.window, window_options);
   if (!opened.context) return result_of(opened.failure);
   // Every style slices at any real t, so the window runs at the display's
@@ -303,6 +307,7 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
 
   LiveTime time(options.lookahead, options.past, p.info.fps);
   LiveDesk desk(scene, time, opened.window, outputs.window(), options);
+  if (Failure failure = desk.open_control_screen(screen)) return result_of(failure);
   LiveDriver driver(options, scene, outputs, desk, time, on_frame);
   driver.watch_recorder(input_recorder.get());
   const Clock::time_point start = Clock::now();

@@ -258,6 +258,10 @@ struct LiveCommand {
     command->add_option("--monitor", options.monitor,
                      "fullscreen on this monitor: an index or part of its name (`cubism devices`); if it is unplugged the "
                      "show goes on in a window and returns when it is back");
+    command->add_option("--control-monitor", options.control_monitor,
+                     "the performer's screen (the panel, previews, tempo, meters, log) fullscreen on this monitor "
+                     "(index or part of a name), the output showing the picture only; `window`: in a window beside "
+                     "the output. With one monitor the panel stays over the picture");
     command->add_flag("--loop", options.loop, "loop a file input instead of ending with it");
     options.osc_port = 9000;
     options.midi = true;

@@ -305,6 +305,7 @@ void Mixer::slice(double t, double beats, const live::ParamSnapshot& snapshot, l
 }
 
 void Mixer::draw() {
+  layers_[0].drawn_apart = layers_[1].drawn_apart = false;
   if (direct_) {
     gpu_.draw(layers_[0].batch, gpu_.target);
     return;
@@ -314,6 +315,7 @@ void Mixer::draw() {
       mix_.blend == live::Blend::normal && mix_.post_is_identity()) {
     gpu_.draw(layers_[0].batch, gpu_.target);
     gpu_.draw(layers_[1].batch, ensure(layers_[1].picture));
+    layers_[1].drawn_apart = true;
     gpu_.tools.compositor.lay_over(*layers_[1].picture, mix_.crossfade, gpu_.target);
     return;
   }
@@ -340,6 +342,7 @@ render::RenderTarget& Mixer::ensure(std::unique_ptr<render::RenderTarget>& targe
 const render::RenderTarget* Mixer::draw_layer(std::size_t index, const render::RenderTarget*& outgoing, float& weight) {
   LayerState& layer = layers_[index];
   gpu_.draw(layer.batch, ensure(layer.picture));
+  layer.drawn_apart = true;
   weight = layer.weight;
   if (layer.from) {
     gpu_.draw(layer.outgoing_batch, ensure(layer.outgoing));

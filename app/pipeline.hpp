@@ -190,6 +190,12 @@ class Mixer {
 
   // Draws what slice() cut into gpu.target.
   void draw();
+  // A layer's own picture from the last draw() (a performer's preview);
+  // null when it was not drawn apart: layer a straight into the target (which
+  // then shows it), layer b off or faded out.
+  const render::RenderTarget* layer_picture(std::size_t layer) const {
+    return layer < 2 && layers_[layer].drawn_apart ? layers_[layer].picture.get() : nullptr;
+  }
 
  private:
   struct LayerState {
@@ -199,6 +205,7 @@ class Mixer {
     float weight = 1.0f;              // the shown style's share
     live::SliceBatch batch, outgoing_batch;
     std::unique_ptr<render::RenderTarget> picture, outgoing;
+    bool drawn_apart = false;  // `picture` holds this layer from the last draw()
   };
 
   // A picture of the output's size, made the first time it is needed (a switch, layer b, a release).

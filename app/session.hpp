@@ -73,6 +73,10 @@ struct SessionOptions {
   std::string record_output;         // write what is shown here (H.264 in MKV or fragmented MP4, crash-safe)
   bool hid = false;                  // open the HID devices the bindings name
   bool panel = true;                 // the control panel in the window (Tab hides it)
+  // The performer's screen (`--control-monitor`): "" the panel over the
+  // picture; "window" a window of its own beside the output; else the
+  // monitor it goes fullscreen on (index or part of a name, as --monitor).
+  std::string control_monitor;
 };
 
 // What the frame loop reports after presenting each frame (tests read the pixels through `target`).

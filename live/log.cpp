@@ -1,6 +1,7 @@
 // The log's level, its one lock, and its file.
 #include "live/log.hpp"
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cstdio>
@@ -57,6 +58,19 @@ struct LogFile {
 };
 LogFile g_file;
 
+// The tap the performer's screen reads (guarded by g_mutex): a ring of fixed lines.
+RecentLog g_recent;
+std::size_t g_recent_next = 0;
+
+void keep_recent(const char* prefix, std::string_view message) {
+  std::array<char, RecentLog::kWidth>& line = g_recent.lines[g_recent_next];
+  std::snprintf(line.data(), line.size(), "%s%.*s", prefix, static_cast<int>(std::min<std::size_t>(message.size(), line.size())),
+                message.data());
+  g_recent_next = (g_recent_next + 1) % RecentLog::kLines;
+  g_recent.count = std::min(g_recent.count + 1, RecentLog::kLines);
+  ++g_recent.written;
+}
+
 // "2026-12-15 02:04:21.123", local time.
 void timestamp(char (&out)[32]) {
   const auto now = std::chrono::system_clock::now();
@@ -83,6 +97,7 @@ void log(LogLevel level, std::string_view message) {
   const int length = static_cast<int>(message.size());
   if (g_timestamps.load()) std::fprintf(stderr, "%s cubism: %s%.*s\n", stamp, prefix, length, message.data());
   else std::fprintf(stderr, "cubism: %s%.*s\n", prefix, length, message.data());
+  keep_recent(prefix, message);
   if (!g_file.file) return;
   const std::uint64_t line_bytes = std::char_traits<char>::length(stamp) + 1 + std::char_traits<char>::length(prefix) +
                                    message.size() + 1;
@@ -92,6 +107,16 @@ void log(LogLevel level, std::string_view message) {
   std::fprintf(g_file.file, "%s %s%.*s\n", stamp, prefix, length, message.data());
   std::fflush(g_file.file);
   g_file.size += line_bytes;
+}
+
+bool copy_recent_log(RecentLog& out) {
+  std::lock_guard lock(g_mutex);
+  if (out.written == g_recent.written) return false;
+  const std::size_t first = (g_recent_next + RecentLog::kLines - g_recent.count) % RecentLog::kLines;
+  for (std::size_t i = 0; i < g_recent.count; ++i) out.lines[i] = g_recent.lines[(first + i) % RecentLog::kLines];
+  out.count = g_recent.count;
+  out.written = g_recent.written;
+  return true;
 }
 
 std::string log_to_file(const std::string& path, std::uint64_t max_bytes, int keep) {

@@ -3,6 +3,8 @@
 // installation's log). Any thread may log; lines never interleave.
 #pragma once
 
+#include <array>
+#include <cstddef>
 #include <cstdint>
 #include <string>
 #include <string_view>
@@ -23,6 +25,17 @@ void log(LogLevel level, std::string_view message);
 std::string log_to_file(const std::string& path, std::uint64_t max_bytes, int keep);
 // Timestamps on stderr's lines too (an unattended run's stderr is its record).
 void log_timestamps(bool on);
+
+// The last lines the log let through (with their level's prefix, each cut
+// to kWidth - 1 bytes), for a performer's screen. Copying allocates nothing.
+struct RecentLog {
+  static constexpr std::size_t kLines = 24, kWidth = 160;
+  std::array<std::array<char, kWidth>, kLines> lines{};  // oldest first, NUL-terminated
+  std::size_t count = 0;
+  std::uint64_t written = 0;  // lines logged since the start when copied
+};
+// Copies the recent lines into `out` when more were logged since out.written; false when none were.
+bool copy_recent_log(RecentLog& out);
 
 inline void log_error(std::string_view message) { log(LogLevel::error, message); }
 inline void log_warning(std::string_view message) { log(LogLevel::warning, message); }

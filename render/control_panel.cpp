@@ -39,6 +39,17 @@ std::string_view short_name(std::string_view name) {
   return dot == std::string_view::npos ? name : name.substr(dot + 1);
 }
 
+// The travel a parameter's slider offers, in its own units.
+std::pair<double, double> slider_range(const live::ParamSpec& spec) { return {spec.min, spec.max}; }
+
+// Whether a section shows on a performer's screen: a style's only while it is active on its layer.
+bool shown_docked(std::string_view title, const PanelStatus& status) {
+  const bool layer_b = title.substr(0, 2) == "b.";
+  const std::string_view name = layer_b ? title.substr(2) : title;
+  if (std::find(status.styles.begin(), status.styles.end(), name) == status.styles.end()) return true;  // shared
+  return layer_b ? name == status.style_b : name == status.style;
+}
+
 std::string format_for(const live::ParamSpec& spec) {
   std::string format = spec.type == live::ParamType::real ? "%.3g" : "%d";
   if (!spec.unit.empty()) {
@@ -115,17 +126,18 @@ void ControlPanel::draw_slider(const live::ParamSet& params, live::ParamId id, f
   ImGui::SetNextItemWidth(width);
   switch (spec.type) {
     case live::ParamType::real: {
+      const auto [low, high] = slider_range(spec);
       float value = static_cast<float>(current);
       ImGuiSliderFlags flags = ImGuiSliderFlags_AlwaysClamp;
-      if (spec.curve == live::Curve::exponential && spec.min > 0.0) flags |= ImGuiSliderFlags_Logarithmic;
-      if (ImGui::SliderFloat("##value", &value, static_cast<float>(spec.min), static_cast<float>(spec.max), format,
-                             flags))
+      if (spec.curve == live::Curve::exponential && low > 0.0) flags |= ImGuiSliderFlags_Logarithmic;
+      if (ImGui::SliderFloat("##value", &value, static_cast<float>(low), static_cast<float>(high), format, flags))
         requests.changes.emplace_back(id, static_cast<double>(value));
       break;
     }
     case live::ParamType::integer: {
+      const auto [low, high] = slider_range(spec);
       int value = static_cast<int>(current);
-      if (ImGui::SliderInt("##value", &value, static_cast<int>(spec.min), static_cast<int>(spec.max), format,
+      if (ImGui::SliderInt("##value", &value, static_cast<int>(low), static_cast<int>(high), format,
                            ImGuiSliderFlags_AlwaysClamp))
         requests.changes.emplace_back(id, static_cast<double>(value));
       break;
@@ -228,19 +240,38 @@ void ControlPanel::draw_parameter(const live::ParamSet& params, live::ParamId id
   draw_lfo_popup(params, id, requests);
 }
 
-void ControlPanel::draw(const live::ParamSet& params, const PanelStatus& status, PanelRequests& requests) {
+void ControlPanel::begin_draw() {
   for (Rect& rect : rects_) rect.shown = false;
   for (Rect& rect : learn_rects_) rect.shown = false;
+  preset_name_rect_.shown = false;
+}
+
+void ControlPanel::draw(const live::ParamSet& params, const PanelStatus& status, PanelRequests& requests) {
+  begin_draw();
   if (!visible_) return;
 
   const ImGuiIO& io = ImGui::GetIO();
   ImGui::SetNextWindowPos(ImVec2(io.DisplaySize.x - kPanelWidth - 8.0f, 8.0f), ImGuiCond_FirstUseEver);
   ImGui::SetNextWindowSize(ImVec2(kPanelWidth, std::min(io.DisplaySize.y - 16.0f, 380.0f)), ImGuiCond_FirstUseEver);
   ImGui::SetNextWindowBgAlpha(0.82f);
-  if (!ImGui::Begin("Cubism", nullptr, ImGuiWindowFlags_NoSavedSettings)) {
-    ImGui::End();
-    return;
-  }
+  if (ImGui::Begin("Cubism", nullptr, ImGuiWindowFlags_NoSavedSettings)) draw_contents(params, status, requests, false);
+  ImGui::End();
+}
+
+void ControlPanel::draw_in(const live::ParamSet& params, const PanelStatus& status, PanelRequests& requests, float x,
+                           float y, float width, float height) {
+  begin_draw();
+  ImGui::SetNextWindowPos(ImVec2(x, y));
+  ImGui::SetNextWindowSize(ImVec2(width, height));
+  if (ImGui::Begin("Cubism", nullptr,
+                   ImGuiWindowFlags_NoSavedSettings | ImGuiWindowFlags_NoMove | ImGuiWindowFlags_NoResize |
+                       ImGuiWindowFlags_NoCollapse | ImGuiWindowFlags_NoBringToFrontOnFocus))
+    draw_contents(params, status, requests, true);
+  ImGui::End();
+}
+
+void ControlPanel::draw_contents(const live::ParamSet& params, const PanelStatus& status, PanelRequests& requests,
+                                 bool docked) {
 
   // The engine at a glance.
   ImGui::Text("%.0f fps out, %.0f in   look-ahead %d   dropped %lld", status.output_fps, status.input_fps,
@@ -293,6 +324,8 @@ void ControlPanel::draw(const live::ParamSet& params, const PanelStatus& status,
     ImGui::SetNextItemWidth(160);
     const bool entered = ImGui::InputTextWithHint("##preset name", "new preset name", preset_name_.data(),
                                                   preset_name_.size(), ImGuiInputTextFlags_EnterReturnsTrue);
+    const ImVec2 field_min = ImGui::GetItemRectMin(), field_max = ImGui::GetItemRectMax();
+    preset_name_rect_ = {field_min.x, field_min.y, field_max.x, field_max.y, true};
     ImGui::SameLine();
     if ((ImGui::Button("save") || entered) && preset_name_[0] != '\0') requests.save_preset = preset_name_.data();
     if (!status.preset_message.empty())
@@ -303,7 +336,9 @@ void ControlPanel::draw(const live::ParamSet& params, const PanelStatus& status,
   for (const Section& section : sections_) {
     // Layer b's sections start closed: a second copy of every style's controls.
     const bool layer_b = section.title.substr(0, 2) == "b.";
-    if (!ImGui::CollapsingHeader(section.title.c_str(), layer_b ? 0 : ImGuiTreeNodeFlags_DefaultOpen)) continue;
+    if (docked && !shown_docked(section.title, status)) continue;
+    if (!ImGui::CollapsingHeader(section.title.c_str(), layer_b && !docked ? 0 : ImGuiTreeNodeFlags_DefaultOpen))
+      continue;
     for (live::ParamId id : section.means) draw_parameter(params, id, status, requests);
   }
 
@@ -320,7 +355,6 @@ void ControlPanel::draw(const live::ParamSet& params, const PanelStatus& status,
   }
   if (!status.key_hints.empty())
     ImGui::TextWrapped("%.*s", static_cast<int>(status.key_hints.size()), status.key_hints.data());
-  ImGui::End();
 }
 
 OffscreenGui::OffscreenGui(int width, int height) : width_(width), height_(height) {

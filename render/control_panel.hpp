@@ -28,6 +28,7 @@ namespace cubism::render {
 // What the panel shows besides the parameters; filled by the frame loop each frame.
 struct PanelStatus {
   std::string_view style;                      // active style
+  std::string_view style_b;                    // layer b's active style; empty: no layer b
   std::span<const std::string_view> styles;    // every style, in catalog order
   std::span<const std::string> presets;        // presets of the active style
   int lookahead = 0;                           // frames
@@ -83,8 +84,15 @@ class ControlPanel {
  public:
   explicit ControlPanel(const live::ParamSet& params);
 
-  // Draws the panel (when visible) and appends what was asked for to `requests`.
+  // Draws the panel (when visible) over the picture, a window of its own
+  // the performer moves, and appends what was asked for to `requests`.
   void draw(const live::ParamSet& params, const PanelStatus& status, PanelRequests& requests);
+  // Draws it fixed in (x, y, width, height), window pixels, on a performer's
+  // screen, whether visible or not: the active styles' parameters (layer a's
+  // and b's) and the shared ones (mix, post, ...), every section open, scrolled
+  // when they do not fit.
+  void draw_in(const live::ParamSet& params, const PanelStatus& status, PanelRequests& requests, float x, float y,
+               float width, float height);
 
   bool visible() const { return visible_; }
   void set_visible(bool visible) { visible_ = visible; }
@@ -100,12 +108,15 @@ class ControlPanel {
   };
   Rect slider_rect(live::ParamId id) const { return rects_[static_cast<std::size_t>(id)]; }
   Rect learn_rect(live::ParamId id) const { return learn_rects_[static_cast<std::size_t>(id)]; }
+  Rect preset_name_rect() const { return preset_name_rect_; }  // the new preset's name field
 
  private:
   struct Section {
     std::string title;
     std::vector<live::ParamId> means;  // parameters drawn as rows (".var" partners ride along)
   };
+  void begin_draw();
+  void draw_contents(const live::ParamSet& params, const PanelStatus& status, PanelRequests& requests, bool docked);
   void draw_parameter(const live::ParamSet& params, live::ParamId id, const PanelStatus& status,
                       PanelRequests& requests);
   void draw_slider(const live::ParamSet& params, live::ParamId id, float width, PanelRequests& requests);
@@ -115,6 +126,7 @@ class ControlPanel {
   std::vector<Section> sections_;
   std::vector<std::string> formats_;  // printf format per parameter, with its unit
   std::vector<Rect> rects_, learn_rects_;
+  Rect preset_name_rect_;
   std::vector<std::optional<PanelLfo>> lfos_;
   std::vector<PanelLfo> lfo_edits_;
   std::array<char, 64> preset_name_{};

@@ -29,6 +29,8 @@ std::string GlContext::describe() const {
 
 namespace {
 
+int g_windows_open = 0;  // GLFW ends with the last window
+
 class EglContext final : public GlContext {
  public:
   EglContext(EGLDisplay display, EGLContext context) : display_(display), context_(context) {}
@@ -149,7 +151,7 @@ std::vector<std::string> list_monitors(std::string& error) {
     }
     names.push_back(line);
   }
-  glfwTerminate();
+  if (g_windows_open == 0) glfwTerminate();
   return names;
 }
 
@@ -157,7 +159,7 @@ namespace {
 
 // The monitor `wanted` names: an index, or a name (exactly, else the first
 // that contains it: DP-1 is not DP-1-1); empty: the primary.
-GLFWmonitor* find_monitor(const std::string& wanted, std::string& error) {
+GLFWmonitor* find_monitor(const std::string& wanted, std::string& error, const char* option = "--monitor") {
   int count = 0;
   GLFWmonitor** monitors = glfwGetMonitors(&count);
   if (wanted.empty()) return glfwGetPrimaryMonitor();
@@ -175,12 +177,45 @@ GLFWmonitor* find_monitor(const std::string& wanted, std::string& error) {
     known += (known.empty() ? "" : ", ") + std::to_string(i) + ": " + n;
   }
   if (partial) return partial;
-  error = "--monitor " + wanted + ": no such monitor (there " + (count == 1 ? "is " : "are ") +
+  error = std::string(option) + " " + wanted + ": no such monitor (there " + (count == 1 ? "is " : "are ") +
           (known.empty() ? std::string("none") : known) + ")";
   return nullptr;
 }
 
-WindowContext* g_window = nullptr;  // the one window, for GLFW's monitor callback (it has no user pointer)
+WindowContext* g_window = nullptr;  // the output window, for GLFW's monitor callback (it has no user pointer)
+
+}  // namespace
+
+ControlScreen choose_control_screen(const std::string& wanted, const std::string& output_monitor, std::string& error) {
+  ControlScreen screen;
+  if (wanted.empty()) return screen;
+  if (wanted == "window") {
+    screen.kind = ControlScreen::Kind::window;
+    return screen;
+  }
+  const bool started = g_windows_open > 0 || glfwInit();
+  if (!started) {
+    error = "--control-monitor " + wanted + ": no display to find it on";
+    return screen;
+  }
+  GLFWmonitor* control = find_monitor(wanted, error, "--control-monitor");
+  int count = 0;
+  glfwGetMonitors(&count);
+  std::string ignored;
+  GLFWmonitor* output = find_monitor(output_monitor, ignored);
+  if (control && (count < 2 || control == output)) {
+    screen.note = "--control-monitor " + wanted + ": " +
+                  (count < 2 ? std::string("one monitor only") : std::string("that is the output's monitor")) +
+                  "; the panel stays over the picture (--control-monitor window opens it in a window beside)";
+  } else if (control) {
+    screen.kind = ControlScreen::Kind::monitor;
+    screen.monitor = wanted;
+  }
+  if (g_windows_open == 0) glfwTerminate();
+  return screen;
+}
+
+namespace {
 
 }  // namespace
 
@@ -223,25 +258,32 @@ std::unique_ptr<WindowContext> WindowContext::open(const WindowOptions& options,
       height = mode->height;
     }
   }
+  GLFWwindow* share = options.share_with ? options.share_with->window_ : nullptr;
   for (const auto& [major, minor] : {std::pair{4, 5}, std::pair{3, 3}}) {
     glfwDefaultWindowHints();
     glfwWindowHint(GLFW_CONTEXT_VERSION_MAJOR, major);
     glfwWindowHint(GLFW_CONTEXT_VERSION_MINOR, minor);
     glfwWindowHint(GLFW_OPENGL_PROFILE, GLFW_OPENGL_CORE_PROFILE);
     glfwWindowHint(GLFW_OPENGL_FORWARD_COMPAT, GLFW_TRUE);
-    context->window_ = glfwCreateWindow(width, height, options.title.c_str(), monitor, nullptr);
+    context->window_ = glfwCreateWindow(width, height, options.title.c_str(), monitor, share);
     if (context->window_) break;
   }
   if (!context->window_) {
     const char* description = nullptr;
     glfwGetError(&description);
     error = std::string("cannot open a window: ") + (description ? description : "no OpenGL 3.3 core context");
+    if (g_windows_open == 0) glfwTerminate();
     return nullptr;
   }
+  ++g_windows_open;
+  context->shares_ = options.share_with;
+  if (!monitor && options.x >= 0 && options.y >= 0) glfwSetWindowPos(context->window_, options.x, options.y);
   context->fullscreen_ = monitor != nullptr;
   context->monitor_ = options.monitor;
-  g_window = context.get();
-  glfwSetMonitorCallback(&WindowContext::on_monitor);
+  if (!g_window) {
+    g_window = context.get();
+    glfwSetMonitorCallback(&WindowContext::on_monitor);
+  }
   context->windowed_width_ = options.width;
   context->windowed_height_ = options.height;
   glfwSetWindowUserPointer(context->window_, context.get());
@@ -249,6 +291,10 @@ std::unique_ptr<WindowContext> WindowContext::open(const WindowOptions& options,
   glfwMakeContextCurrent(context->window_);
   glfwSwapInterval(options.vsync ? 1 : 0);
 
+  if (!options.gui) {
+    context->update_cursor();
+    return context;
+  }
   IMGUI_CHECKVERSION();
   ImGui::CreateContext();
   ImGui::GetIO().IniFilename = nullptr;
@@ -264,6 +310,7 @@ WindowContext::~WindowContext() {
     glfwSetMonitorCallback(nullptr);
     g_window = nullptr;
   }
+  if (window_) glfwMakeContextCurrent(window_);  // its GUI's objects go with it
   gui_layer_.reset();
   if (imgui_ready_) {
     ImGui_ImplOpenGL3_Shutdown();
@@ -271,22 +318,67 @@ WindowContext::~WindowContext() {
     ImGui::DestroyContext();
   }
   if (window_) glfwDestroyWindow(window_);
-  glfwTerminate();
+  if (window_) --g_windows_open;
+  if (g_windows_open == 0) glfwTerminate();
+  else if (shares_) shares_->make_current();  // the objects it shared are deleted with that one current
 }
 
 void WindowContext::make_current() { glfwMakeContextCurrent(window_); }
 
+// A key is the GUI's while an item holds it. io.WantCaptureKeyboard and
+// io.WantTextInput say so as of the last NewFrame: a text field clicked in
+// the frame just drawn is active already (IsAnyItemActive) but not yet in
+// them, and the first key typed into it would otherwise fire a hotkey.
 void WindowContext::on_key(GLFWwindow* window, int key, int, int action, int) {
   if (action != GLFW_PRESS) return;
   auto* self = static_cast<WindowContext*>(glfwGetWindowUserPointer(window));
-  if (ImGui::GetCurrentContext() && ImGui::GetIO().WantCaptureKeyboard) return;
+  if (ImGui::GetCurrentContext()) {
+    const ImGuiIO& io = ImGui::GetIO();
+    if (io.WantCaptureKeyboard || io.WantTextInput || ImGui::IsAnyItemActive()) return;
+  }
   self->pending_keys_.push_back(key);
 }
 
+// glfwPollEvents delivers every window's events: a key for another window
+// waits in its pending list until that window's poll.
 void WindowContext::poll() {
-  pending_keys_.clear();
   glfwPollEvents();
   keys_.swap(pending_keys_);
+  pending_keys_.clear();
+}
+
+void WindowContext::frame_on_screen(int& x, int& y, int& width, int& height) const {
+  glfwGetWindowPos(window_, &x, &y);
+  glfwGetWindowSize(window_, &width, &height);
+}
+
+void WindowContext::feed_pointer(double x, double y, bool click) {
+  glfwSetCursorPos(window_, x, y);
+  if (GLFWcursorenterfun enter = glfwSetCursorEnterCallback(window_, nullptr)) {
+    glfwSetCursorEnterCallback(window_, enter);
+    enter(window_, GLFW_TRUE);
+  }
+  if (!click) return;
+  if (GLFWmousebuttonfun button = glfwSetMouseButtonCallback(window_, nullptr)) {
+    glfwSetMouseButtonCallback(window_, button);
+    button(window_, GLFW_MOUSE_BUTTON_LEFT, GLFW_PRESS, 0);
+    button(window_, GLFW_MOUSE_BUTTON_LEFT, GLFW_RELEASE, 0);
+  }
+}
+
+void WindowContext::feed_key_press(int key, unsigned codepoint) {
+  GLFWkeyfun on_key = glfwSetKeyCallback(window_, nullptr);
+  glfwSetKeyCallback(window_, on_key);
+  GLFWcharfun on_char = glfwSetCharCallback(window_, nullptr);
+  glfwSetCharCallback(window_, on_char);
+  if (on_key) on_key(window_, key, 0, GLFW_PRESS, 0);
+  if (on_char && codepoint) on_char(window_, codepoint);
+}
+
+void WindowContext::feed_key_release(int key) {
+  GLFWkeyfun on_key = glfwSetKeyCallback(window_, nullptr);
+  glfwSetKeyCallback(window_, on_key);
+  if (on_key) on_key(window_, key, 0, GLFW_RELEASE, 0);
 }
 
 bool WindowContext::should_close() const { return glfwWindowShouldClose(window_); }
@@ -294,17 +386,22 @@ void WindowContext::request_close() { glfwSetWindowShouldClose(window_, GLFW_TRU
 void WindowContext::framebuffer_size(int& width, int& height) const { glfwGetFramebufferSize(window_, &width, &height); }
 
 void WindowContext::begin_gui() {
+  if (!imgui_ready_) return;
   ImGui_ImplOpenGL3_NewFrame();
   ImGui_ImplGlfw_NewFrame();
   ImGui::NewFrame();
 }
 
-void WindowContext::end_frame() {
+void WindowContext::end_frame(std::uint64_t content) {
+  if (!imgui_ready_) {
+    glfwSwapBuffers(window_);
+    return;
+  }
   ImGui::Render();
   if (!gui_layer_) gui_layer_ = std::make_unique<GuiLayer>();
   int width = 0, height = 0;
   glfwGetFramebufferSize(window_, &width, &height);
-  gui_layer_->draw(ImGui::GetDrawData(), 0, width, height);
+  gui_layer_->draw(ImGui::GetDrawData(), 0, width, height, content);
   glfwSwapBuffers(window_);
 }
 
@@ -346,9 +443,11 @@ void WindowContext::update_cursor() {
   const bool hidden = fullscreen_ && !cursor_wanted_;
   // Dear ImGui's GLFW backend sets the cursor every frame (to NORMAL, with
   // its shape) unless told not to change it.
-  ImGuiIO& io = ImGui::GetIO();
-  if (hidden) io.ConfigFlags |= ImGuiConfigFlags_NoMouseCursorChange;
-  else io.ConfigFlags &= ~ImGuiConfigFlags_NoMouseCursorChange;
+  if (imgui_ready_) {
+    ImGuiIO& io = ImGui::GetIO();
+    if (hidden) io.ConfigFlags |= ImGuiConfigFlags_NoMouseCursorChange;
+    else io.ConfigFlags &= ~ImGuiConfigFlags_NoMouseCursorChange;
+  }
   glfwSetInputMode(window_, GLFW_CURSOR, hidden ? GLFW_CURSOR_HIDDEN : GLFW_CURSOR_NORMAL);
 }
 

@@ -3,6 +3,7 @@
 // context is the only one that may use it.
 #pragma once
 
+#include <cstdint>
 #include <memory>
 #include <string>
 #include <vector>
@@ -56,7 +57,29 @@ struct WindowOptions {
   std::string monitor;
   bool vsync = true;
   std::string title = "Cubism";
+  // Dear ImGui in this window (messages, the panel). False: the picture
+  // only (the output while the panel has a window of its own). One window
+  // at a time holds ImGui.
+  bool gui = true;
+  // A second window sharing this one's objects (textures, buffers,
+  // programs: not framebuffers or vertex arrays), on the same thread.
+  class WindowContext* share_with = nullptr;
+  // Where a window (not fullscreen) opens, screen pixels; below 0: where the system puts it.
+  int x = -1, y = -1;
 };
+
+// Where the performer's panel goes (`--control-monitor`).
+struct ControlScreen {
+  enum class Kind { overlay, window, monitor };
+  Kind kind = Kind::overlay;  // overlay: over the picture in the output window
+  std::string monitor;        // Kind::monitor: fullscreen there (an index or a name, as --monitor)
+  std::string note;           // why a monitor asked for became the overlay ("" when it did not)
+};
+// `wanted` "" (the overlay), "window" (a window beside the output, on the
+// same monitor) or a monitor as --monitor names one. A monitor that is
+// there but is the output's (or the only one) keeps the overlay, with a
+// note; one that is not there is bad input: `error` says so.
+ControlScreen choose_control_screen(const std::string& wanted, const std::string& output_monitor, std::string& error);
 
 // A GLFW window with a Dear ImGui layer (messages, the control panel). Keys pressed
 // since the last poll() are collected as GLFW key codes.
@@ -73,6 +96,9 @@ class WindowContext final : public GlContext {
   ~WindowContext() override;
 
   void make_current() override;
+  // The events of every window (GLFW polls them all); this window's keys
+  // since its last poll. A key is not the performer's while a Dear ImGui
+  // item (a text field, a dragged slider) has it.
   void poll();
   bool should_close() const;
   void request_close();
@@ -84,8 +110,21 @@ class WindowContext final : public GlContext {
 
   // Between the frame's blit and end_frame(): Dear ImGui may be drawn.
   void begin_gui();
-  // Renders what ImGui drew over the window, then swaps.
-  void end_frame();
+  // Renders what ImGui drew over the window, then swaps. The GUI is cached
+  // while what it draws is unchanged; `content` is a generation of what its
+  // images show (previews): a new one draws it again.
+  void end_frame(std::uint64_t content = 0);
+  bool has_gui() const { return imgui_ready_; }
+  // The window's position and size on the screen (placing a second beside it).
+  void frame_on_screen(int& x, int& y, int& width, int& height) const;
+
+  // Tests: input as GLFW delivers it, through Dear ImGui's callbacks and
+  // the window's. The pointer moves to (x, y), window pixels, and clicks
+  // when `click`; a key press carries the character it types (0: none).
+  // Dear ImGui sees a key down only if a frame passes before its release.
+  void feed_pointer(double x, double y, bool click);
+  void feed_key_press(int key, unsigned codepoint);
+  void feed_key_release(int key);
   // Switches between the window and fullscreen on the monitor it was opened for.
   void set_fullscreen(bool fullscreen);
   bool fullscreen() const { return fullscreen_; }
@@ -100,6 +139,7 @@ class WindowContext final : public GlContext {
   static void on_key(GLFWwindow* window, int key, int scancode, int action, int mods);
 
   GLFWwindow* window_ = nullptr;
+  WindowContext* shares_ = nullptr;  // the window whose objects this one shares (current again when it closes)
   std::vector<int> keys_;
   std::vector<int> pending_keys_;
   bool imgui_ready_ = false;

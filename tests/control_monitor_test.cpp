@@ -1,0 +1,340 @@
+// The performer's screen (`live --control-monitor`) under a real X server
+// (the suite starts Xvfb, which has one monitor): the output window shows
+// the picture and nothing else, the performer's window the panel and the
+// previews, and text typed into a focused field never fires a hotkey.
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <string>
+#include <vector>
+
+#define GLFW_INCLUDE_NONE
+#include <GLFW/glfw3.h>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "app/session.hpp"
+#include "live/log.hpp"
+#include "live/param_set.hpp"
+#include "live/style.hpp"
+#include "render/control_panel.hpp"
+#include "render/gl.hpp"
+#include "render/gl_context.hpp"
+#include "render/performer_screen.hpp"
+#include "render/render_target.hpp"
+#include "test_support.hpp"
+
+// Last: Xlib's macros (None, Status, ...) would clash with the headers above.
+#include <X11/Xlib.h>
+#include <X11/Xutil.h>
+
+namespace cubism {
+namespace {
+
+bool have_display() { return std::getenv("DISPLAY") != nullptr; }
+#define NEEDS_DISPLAY() \
+  ASSERT_TRUE(have_display()) << "no X display: run the suite through `make test`, which starts Xvfb"
+
+// What the X server shows of the window titled `title` (the part on the
+// screen), RGB, row 0 at the top; empty when there is no such window.
+Window find_window(Display* display, Window under, const std::string& title) {
+  char* name = nullptr;
+  if (XFetchName(display, under, &name) && name) {
+    const bool found = title == name;
+    XFree(name);
+    if (found) return under;
+  }
+  Window root = 0, parent = 0, *children = nullptr;
+  unsigned count = 0;
+  if (!XQueryTree(display, under, &root, &parent, &children, &count)) return 0;
+  Window found = 0;
+  for (unsigned i = 0; i < count && !found; ++i) found = find_window(display, children[i], title);
+  if (children) XFree(children);
+  return found;
+}
+
+cv::Mat grab_window(const std::string& title) {
+  Display* display = XOpenDisplay(nullptr);
+  if (!display) return {};
+  XSetErrorHandler([](Display*, XErrorEvent*) { return 0; });
+  cv::Mat rgb;
+  const Window window = find_window(display, DefaultRootWindow(display), title);
+  XWindowAttributes attributes{};
+  if (window && XGetWindowAttributes(display, window, &attributes)) {
+    int x = 0, y = 0;
+    Window child = 0;
+    XTranslateCoordinates(display, window, DefaultRootWindow(display), 0, 0, &x, &y, &child);
+    const int width = std::min(attributes.width, DisplayWidth(display, DefaultScreen(display)) - x);
+    const int height = std::min(attributes.height, DisplayHeight(display, DefaultScreen(display)) - y);
+    if (XImage* image = width > 0 && height > 0 ? XGetImage(display, window, 0, 0, static_cast<unsigned>(width),
+                                                            static_cast<unsigned>(height), AllPlanes, ZPixmap)
+                                                : nullptr) {
+      rgb.create(height, width, CV_8UC3);
+      for (int row = 0; row < height; ++row)
+        for (int column = 0; column < width; ++column) {
+          const unsigned long pixel = XGetPixel(image, column, row);
+          rgb.at<cv::Vec3b>(row, column) = cv::Vec3b(static_cast<std::uint8_t>((pixel >> 16) & 0xff),
+                                                     static_cast<std::uint8_t>((pixel >> 8) & 0xff),
+                                                     static_cast<std::uint8_t>(pixel & 0xff));
+        }
+      XDestroyImage(image);
+    }
+  }
+  XCloseDisplay(display);
+  return rgb;
+}
+
+void fill(render::RenderTarget& target, float r, float g, float b) {
+  glBindFramebuffer(GL_FRAMEBUFFER, target.framebuffer());
+  glViewport(0, 0, target.width(), target.height());
+  glDisable(GL_SCISSOR_TEST);
+  glClearColor(r, g, b, 1.0f);
+  glClear(GL_COLOR_BUFFER_BIT);
+  target.invalidate();
+}
+
+// Pixels of `image` within `tolerance` of an RGB colour.
+int count_colour(const cv::Mat& image, int r, int g, int b, int tolerance = 6) {
+  int n = 0;
+  for (int y = 0; y < image.rows; ++y)
+    for (int x = 0; x < image.cols; ++x) {
+      const cv::Vec3b p = image.at<cv::Vec3b>(y, x);
+      if (std::abs(p[0] - r) <= tolerance && std::abs(p[1] - g) <= tolerance && std::abs(p[2] - b) <= tolerance) ++n;
+    }
+  return n;
+}
+
+// Two windows as `live --control-monitor window` opens them: the output
+// (no GUI) and the performer's screen beside it, sharing its objects.
+struct PerformerFixture : ::testing::Test {
+  void SetUp() override {
+    if (!have_display()) GTEST_SKIP() << "no X display";
+    render::WindowOptions options;
+    options.width = kWidth;
+    options.height = kHeight;
+    options.gui = false;
+    options.vsync = false;
+    std::string error;
+    output = render::WindowContext::open(options, error);
+    ASSERT_TRUE(output) << error;
+    bool bad_input = false;
+    render::ControlScreen screen;
+    screen.kind = render::ControlScreen::Kind::window;
+    performer = render::PerformerScreen::open(screen, *output, error, bad_input);
+    ASSERT_TRUE(performer) << error;
+    for (const live::StyleEntry& entry : live::style_catalog()) {
+      styles.push_back(entry.make(1));
+      styles.back()->declare(params);
+      style_names.push_back(entry.name);
+    }
+    panel = std::make_unique<render::ControlPanel>(params);
+    status.style = style_names[0];
+    status.styles = style_names;
+    status.presets = presets;
+    status.bpm = 128.0;
+    status.tempo_source = "tap";
+    status.output_fps = 60.0;
+    status.lookahead = 8;
+    picture = std::make_unique<render::RenderTarget>(kWidth, kHeight);
+    layer_a = std::make_unique<render::RenderTarget>(kWidth, kHeight);
+    fill(*picture, 1.0f, 0.0f, 0.0f);  // what is shown: red
+    fill(*layer_a, 0.0f, 1.0f, 0.0f);  // layer a: green
+    view.previews[0] = {picture.get(), "shown", ""};
+    view.previews[1] = {layer_a.get(), "layer a", ""};
+    view.previews[2] = {nullptr, "layer b", "no layer b (--style-b)"};
+    view.previews[3] = {nullptr, "cued", "nothing cued"};
+    live::log_warning("a line for the performer's log");
+    live::copy_recent_log(log);
+    view.log = &log;
+  }
+  void TearDown() override {
+    performer.reset();
+    panel.reset();
+    picture.reset();
+    layer_a.reset();
+    output.reset();
+  }
+
+  // One frame of both windows, as live draws them.
+  void frame() {
+    output->poll();
+    performer->window().poll();
+    output->make_current();
+    picture->blit_to_window(kWidth, kHeight);
+    output->begin_gui();
+    output->end_frame();
+    requests.clear();
+    ASSERT_TRUE(performer->draw(view, *panel, params, status, requests, true));
+  }
+
+  static constexpr int kWidth = 320, kHeight = 240;
+  std::unique_ptr<render::WindowContext> output;
+  std::unique_ptr<render::PerformerScreen> performer;
+  std::vector<std::unique_ptr<live::Style>> styles;
+  live::ParamSet params;
+  std::vector<std::string_view> style_names;
+  std::vector<std::string> presets{"calm"};
+  std::unique_ptr<render::ControlPanel> panel;
+  render::PanelStatus status;
+  render::PanelRequests requests;
+  std::unique_ptr<render::RenderTarget> picture, layer_a;
+  render::PerformerView view;
+  live::RecentLog log;
+};
+
+// The output shows the picture, pixel for pixel; the performer's window
+// the previews (the picture's own textures, scaled) and the panel, with
+// every parameter of the active style and the shared ones, not three.
+TEST_F(PerformerFixture, TheOutputShowsThePictureOnlyAndThePerformerThePanelAndPreviews) {
+  for (int i = 0; i < 3; ++i) frame();
+  glFinish();
+  const cv::Mat shown = grab_window("Cubism");
+  ASSERT_FALSE(shown.empty()) << "no output window on the X server";
+  EXPECT_EQ(count_colour(shown, 255, 0, 0, 0), shown.rows * shown.cols) << "the output window holds more than the picture";
+
+  const cv::Mat screen = grab_window("Cubism: performer");
+  ASSERT_FALSE(screen.empty()) << "no performer's window on the X server";
+  const int width = screen.cols, height = screen.rows;
+  if (const char* path = std::getenv("CUBISM_PERFORMER_PNG")) {  // a look at it (docs)
+    cv::Mat bgr;
+    cv::cvtColor(screen, bgr, cv::COLOR_RGB2BGR);
+    cv::imwrite(path, bgr);
+  }
+  // Each preview is at least a quarter of a 4:3 cell a tenth of 1280 pixels wide.
+  const int least = 128 * 96 / 4;
+  EXPECT_GT(count_colour(screen, 255, 0, 0), least) << "no preview of what is shown";
+  EXPECT_GT(count_colour(screen, 0, 255, 0), least) << "no preview of layer a";
+
+  int sliders = 0;
+  for (live::ParamId id = 0; id < static_cast<live::ParamId>(params.size()); ++id) {
+    const render::ControlPanel::Rect rect = panel->slider_rect(id);
+    if (!rect.shown || rect.y0 > static_cast<float>(height)) continue;
+    ++sliders;
+    if (sliders > 1) continue;
+    // A slider's frame is Dear ImGui's blue over the panel's background.
+    const cv::Vec3b p = screen.at<cv::Vec3b>(static_cast<int>((rect.y0 + rect.y1) / 2), static_cast<int>(rect.x0) + 3);
+    EXPECT_GT(p[2], p[0] + 20) << "no slider drawn where the panel says";
+  }
+  EXPECT_GT(sliders, 8) << "the performer's panel shows few parameters";
+  // Only the active style's own section: no slider of another style's.
+  for (live::ParamId id = 0; id < static_cast<live::ParamId>(params.size()); ++id) {
+    const std::string& name = params.spec(id).name;
+    for (std::size_t s = 1; s < style_names.size(); ++s)
+      if (name.rfind(std::string(style_names[s]) + ".", 0) == 0)
+        EXPECT_FALSE(panel->slider_rect(id).shown) << name << " of a style not shown";
+  }
+}
+
+// A key typed into the focused preset field is the field's, from the first
+// one (the frame that activates the field has not yet told io it wants the
+// keyboard): no hotkey fires (n would switch the style). Outside a field
+// the same key is a hotkey again.
+TEST_F(PerformerFixture, TextTypedIntoAFocusedFieldFiresNoHotkey) {
+  frame();
+  const render::ControlPanel::Rect field = panel->preset_name_rect();
+  ASSERT_TRUE(field.shown);
+  render::WindowContext& window = performer->window();
+  window.feed_pointer((field.x0 + field.x1) / 2, (field.y0 + field.y1) / 2, true);
+  frame();  // the click activates the field
+  window.feed_key_press(GLFW_KEY_N, 'n');
+  window.poll();
+  EXPECT_TRUE(window.keys_pressed().empty()) << "n typed into the field fired a hotkey";
+  frame();
+  window.feed_key_release(GLFW_KEY_N);
+  for (const auto& [key, character] : {std::pair{GLFW_KEY_E, 'e'}, std::pair{GLFW_KEY_O, 'o'}}) {
+    window.feed_key_press(key, static_cast<unsigned>(character));
+    window.poll();
+    EXPECT_TRUE(window.keys_pressed().empty()) << static_cast<char>(character) << " fired a hotkey";
+    frame();
+    window.feed_key_release(key);
+  }
+  window.feed_key_press(GLFW_KEY_ENTER, 0);
+  frame();
+  window.feed_key_release(GLFW_KEY_ENTER);
+  ASSERT_TRUE(requests.save_preset.has_value()) << "Enter in the field saved nothing";
+  EXPECT_EQ(*requests.save_preset, "neo");
+  frame();  // Enter left the field
+  frame();
+  window.feed_key_press(GLFW_KEY_N, 'n');
+  window.poll();
+  ASSERT_EQ(window.keys_pressed().size(), 1u) << "outside a field n is a hotkey";
+  EXPECT_EQ(window.keys_pressed()[0], GLFW_KEY_N);
+}
+
+// The log's tap keeps the last lines in order, cut to its width.
+TEST(RecentLog, KeepsTheLastLinesCutToTheirWidth) {
+  live::RecentLog before;
+  live::copy_recent_log(before);
+  for (int i = 0; i < 30; ++i) live::log_warning("tap line " + std::to_string(i) + std::string(i == 29 ? 400 : 0, 'x'));
+  live::RecentLog after;
+  ASSERT_TRUE(live::copy_recent_log(after));
+  EXPECT_EQ(after.written, before.written + 30);
+  ASSERT_EQ(after.count, live::RecentLog::kLines);
+  EXPECT_EQ(std::string(after.lines[after.count - 2].data()), "warning: tap line 28");
+  EXPECT_EQ(std::string(after.lines[after.count - 1].data()).size(), live::RecentLog::kWidth - 1);
+  EXPECT_FALSE(live::copy_recent_log(after)) << "nothing new was logged";
+}
+
+// End to end: `live --control-monitor window` presents every frame to an
+// output window that holds exactly the picture; the overlay (as before)
+// puts the panel over it. A monitor that is not there is bad input; with
+// one monitor, one that is keeps the overlay.
+struct OutputWindow {
+  int frames = 0, equal = 0;  // of the frames after the first few (the still picture settles)
+};
+
+OutputWindow run_checking_output(const std::string& control_monitor) {
+  test::TempFolder folder("control-monitor");
+  app::SessionOptions o;
+  o.input = "synth:halves";  // a still picture: the screen shows the frame just presented or one like it
+  const std::string title = "Cubism: mosaic on synth:halves";
+  o.style = "mosaic";
+  o.lookahead = 3;
+  o.frames = 12;
+  o.presets_folder = (folder.path() / "presets").string();
+  o.bindings_file = (folder.path() / "bindings.toml").string();
+  std::ofstream(o.bindings_file) << "# none\n";
+  o.control_monitor = control_monitor;
+  OutputWindow seen;
+  const app::SessionResult result = app::run_live(o, [&](app::FrameReport& r) {
+    const capture::PixelBuffer& picture = r.target->read_back();  // waits for the frame: it is on the screen
+    const cv::Mat shown = grab_window(title);
+    if (r.k < 6 || shown.rows != picture.height || shown.cols != picture.width) return;
+    ++seen.frames;
+    const cv::Mat expected(picture.height, picture.width, CV_8UC3, const_cast<std::uint8_t*>(picture.rgb.data()));
+    cv::Mat difference;
+    cv::absdiff(shown, expected, difference);
+    if (cv::countNonZero(difference.reshape(1) > 2) == 0) ++seen.equal;
+  });
+  EXPECT_EQ(result.exit_code, 0) << result.error;
+  return seen;
+}
+
+TEST(ControlMonitor, TheOutputWindowHasNoPanelPixels) {
+  NEEDS_DISPLAY();
+  const OutputWindow own = run_checking_output("window");
+  EXPECT_EQ(own.frames, 6);
+  EXPECT_EQ(own.equal, own.frames) << "the output window showed more than the picture";
+  const OutputWindow overlay = run_checking_output("");
+  EXPECT_EQ(overlay.frames, 6);
+  EXPECT_EQ(overlay.equal, 0) << "the overlay's panel did not show (the check would see nothing)";
+}
+
+TEST(ControlMonitor, AMissingMonitorIsBadInputAndTheOnlyOneKeepsTheOverlay) {
+  NEEDS_DISPLAY();
+  const test::CommandResult missing = test::run_cubism(
+      "live --input synth:ball --frames 5 --control-monitor NoSuchMonitor --no-midi --osc-port -1");
+  EXPECT_EQ(missing.status, 2) << missing.output;
+  EXPECT_NE(missing.output.find("--control-monitor NoSuchMonitor: no such monitor"), std::string::npos)
+      << missing.output;
+  const test::CommandResult only = test::run_cubism(
+      "live --input synth:ball --frames 5 --control-monitor 0 --no-midi --osc-port -1");
+  EXPECT_EQ(only.status, 0) << only.output;
+  EXPECT_NE(only.output.find("one monitor only; the panel stays over the picture"), std::string::npos) << only.output;
+}
+
+}  // namespace
+}  // namespace cubism
