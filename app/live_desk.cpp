@@ -65,6 +65,7 @@ Failure LiveDesk::open_control_screen(const render::ControlScreen& screen) {
   bool bad_input = false;
   performer_ = render::PerformerScreen::open(screen, *window_, error, bad_input);
   if (!performer_) return Failure::of(bad_input ? FailureKind::bad_input : FailureKind::failed, error);
+  scene_.mixer().draw_layers_apart(true);  // layer a's preview while b shows
   window_output_->set_overlay({});  // the output shows the picture only
   window_output_->set_messages({});
   live::log_info(screen.kind == render::ControlScreen::Kind::window

@@ -311,8 +311,8 @@ void Mixer::draw() {
     return;
   }
   // Only the crossfader, normal blend: a straight into the target, b laid over it (a pass cheaper than composing).
-  if (show_b_ && !layers_[0].from && !layers_[1].from && held_weight_ <= 0.0f && still_weight_ <= 0.0f &&
-      mix_.blend == live::Blend::normal && mix_.post_is_identity()) {
+  if (show_b_ && !layers_apart_ && !layers_[0].from && !layers_[1].from && held_weight_ <= 0.0f &&
+      still_weight_ <= 0.0f && mix_.blend == live::Blend::normal && mix_.post_is_identity()) {
     gpu_.draw(layers_[0].batch, gpu_.target);
     gpu_.draw(layers_[1].batch, ensure(layers_[1].picture));
     layers_[1].drawn_apart = true;

@@ -196,6 +196,9 @@ class Mixer {
   const render::RenderTarget* layer_picture(std::size_t layer) const {
     return layer < 2 && layers_[layer].drawn_apart ? layers_[layer].picture.get() : nullptr;
   }
+  // Live, a performer's screen: layer a drawn into a picture of its own
+  // whenever b shows too (not straight into the target, b laid over it).
+  void draw_layers_apart(bool apart) { layers_apart_ = apart; }
 
  private:
   struct LayerState {
@@ -219,7 +222,7 @@ class Mixer {
   const Prepared& p_;
   LayerState layers_[2];
   live::MixSettings mix_;
-  bool show_b_ = false, direct_ = true;
+  bool show_b_ = false, direct_ = true, layers_apart_ = false;
   std::unique_ptr<render::RenderTarget> held_, still_;
   float still_weight_ = 0.0f;
   std::int64_t held_since_ns_ = -1;

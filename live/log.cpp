@@ -89,7 +89,12 @@ LogLevel log_level() { return static_cast<LogLevel>(g_level.load()); }
 void log_timestamps(bool on) { g_timestamps.store(on); }
 
 void log(LogLevel level, std::string_view message) {
-  if (static_cast<int>(level) > g_level.load()) return;
+  if (static_cast<int>(level) > g_level.load()) {
+    if (level > LogLevel::info) return;
+    std::lock_guard lock(g_mutex);  // the performer's screen shows info whatever stderr shows
+    keep_recent(kPrefix[static_cast<int>(level)], message);
+    return;
+  }
   std::lock_guard lock(g_mutex);
   char stamp[32] = "";
   if (g_timestamps.load() || g_file.file) timestamp(stamp);

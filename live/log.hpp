@@ -26,8 +26,10 @@ std::string log_to_file(const std::string& path, std::uint64_t max_bytes, int ke
 // Timestamps on stderr's lines too (an unattended run's stderr is its record).
 void log_timestamps(bool on);
 
-// The last lines the log let through (with their level's prefix, each cut
-// to kWidth - 1 bytes), for a performer's screen. Copying allocates nothing.
+// The last lines logged at info level or above (whatever -q or -v let
+// through to stderr; debug lines when they are let through), with their
+// level's prefix, each cut to kWidth - 1 bytes, for a performer's screen.
+// Copying allocates nothing.
 struct RecentLog {
   static constexpr std::size_t kLines = 24, kWidth = 160;
   std::array<std::array<char, kWidth>, kLines> lines{};  // oldest first, NUL-terminated
