@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cstdlib>
+#include <new>
 #include <filesystem>
 #include <fstream>
 #include <memory>
@@ -30,6 +31,25 @@
 // Last: Xlib's macros (None, Status, ...) would clash with the headers above.
 #include <X11/Xlib.h>
 #include <X11/Xutil.h>
+
+// The main thread's heap allocations while `g_counting` (a steady frame of
+// the performer's screen allocates nothing): this binary replaces the
+// global operator new and delete.
+namespace {
+thread_local bool g_counting = false;
+std::uint64_t g_news = 0;
+}  // namespace
+
+void* operator new(std::size_t bytes) {
+  if (g_counting) ++g_news;
+  if (void* p = std::malloc(bytes ? bytes : 1)) return p;
+  throw std::bad_alloc();
+}
+void* operator new[](std::size_t bytes) { return operator new(bytes); }
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete[](void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
 
 namespace cubism {
 namespace {
@@ -226,6 +246,21 @@ TEST_F(PerformerFixture, TheOutputShowsThePictureOnlyAndThePerformerThePanelAndP
       if (name.rfind(std::string(style_names[s]) + ".", 0) == 0)
         EXPECT_FALSE(panel->slider_rect(id).shown) << name << " of a style not shown";
   }
+}
+
+// A steady frame of both windows allocates nothing on the GL thread (Dear
+// ImGui keeps its buffers; the log's tap is fixed lines).
+TEST_F(PerformerFixture, ASteadyFrameAllocatesNothing) {
+  for (int i = 0; i < 10; ++i) frame();
+  g_news = 0;
+  for (int i = 0; i < 20; ++i) {
+    g_counting = true;
+    live::copy_recent_log(log);
+    frame();
+    g_counting = false;
+    live::log_info("a new line each frame");
+  }
+  EXPECT_EQ(g_news, 0u);
 }
 
 // A key typed into the focused preset field is the field's, from the first
