@@ -392,16 +392,22 @@ void WindowContext::begin_gui() {
   ImGui::NewFrame();
 }
 
-void WindowContext::end_frame(std::uint64_t content) {
+void WindowContext::end_frame(bool live_images) {
   if (!imgui_ready_) {
     glfwSwapBuffers(window_);
     return;
   }
   ImGui::Render();
-  if (!gui_layer_) gui_layer_ = std::make_unique<GuiLayer>();
   int width = 0, height = 0;
   glfwGetFramebufferSize(window_, &width, &height);
-  gui_layer_->draw(ImGui::GetDrawData(), 0, width, height, content);
+  if (live_images) {
+    glBindFramebuffer(GL_FRAMEBUFFER, 0);
+    glViewport(0, 0, width, height);
+    ImGui_ImplOpenGL3_RenderDrawData(ImGui::GetDrawData());
+  } else {
+    if (!gui_layer_) gui_layer_ = std::make_unique<GuiLayer>();
+    gui_layer_->draw(ImGui::GetDrawData(), 0, width, height);
+  }
   glfwSwapBuffers(window_);
 }
 

@@ -3,7 +3,6 @@
 // context is the only one that may use it.
 #pragma once
 
-#include <cstdint>
 #include <memory>
 #include <string>
 #include <vector>
@@ -111,9 +110,10 @@ class WindowContext final : public GlContext {
   // Between the frame's blit and end_frame(): Dear ImGui may be drawn.
   void begin_gui();
   // Renders what ImGui drew over the window, then swaps. The GUI is cached
-  // while what it draws is unchanged; `content` is a generation of what its
-  // images show (previews): a new one draws it again.
-  void end_frame(std::uint64_t content = 0);
+  // while what it draws is unchanged (GuiLayer), unless `live_images`: its
+  // images (previews) change every frame, and it is drawn straight over the
+  // window, one pass.
+  void end_frame(bool live_images = false);
   bool has_gui() const { return imgui_ready_; }
   // The window's position and size on the screen (placing a second beside it).
   void frame_on_screen(int& x, int& y, int& width, int& height) const;

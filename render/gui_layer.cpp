@@ -72,10 +72,10 @@ std::uint64_t GuiLayer::signature(const ImDrawData* data) {
   return hash;
 }
 
-void GuiLayer::draw(ImDrawData* data, GLuint framebuffer, int width, int height, std::uint64_t content) {
+void GuiLayer::draw(ImDrawData* data, GLuint framebuffer, int width, int height) {
   if (!data || data->CmdListsCount == 0 || width <= 0 || height <= 0) return;
   resize(width, height);
-  const std::uint64_t now = mix(signature(data), &content, sizeof content);
+  const std::uint64_t now = signature(data);
   if (!cached_ || now != last_signature_) {
     glBindFramebuffer(GL_FRAMEBUFFER, framebuffer_);
     glViewport(0, 0, width, height);

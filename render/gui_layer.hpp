@@ -22,10 +22,8 @@ class GuiLayer {
   GuiLayer(const GuiLayer&) = delete;
   GuiLayer& operator=(const GuiLayer&) = delete;
 
-  // Draws `data` (after ImGui::Render) over `framebuffer`, which is width x
-  // height. `content` stands for what the GUI's images show (a preview's
-  // texture changes without its draw data changing): a new value renders again.
-  void draw(ImDrawData* data, GLuint framebuffer, int width, int height, std::uint64_t content = 0);
+  // Draws `data` (after ImGui::Render) over `framebuffer`, which is width x height.
+  void draw(ImDrawData* data, GLuint framebuffer, int width, int height);
   // How many frames re-rendered the GUI (tests, benchmarks).
   std::uint64_t redraws() const { return redraws_; }
 

@@ -78,7 +78,7 @@ bool PerformerScreen::draw(const PerformerView& view, ControlPanel& panel, const
   draw_status(view, status, kGap, 2.0f * kGap + previews, left, std::max(0.0f, size.y - previews - 3.0f * kGap));
   panel.draw_in(params, status, requests, size.x - panel_width - kGap, kGap, panel_width, size.y - 2.0f * kGap);
   ++draws_;
-  window_->end_frame(draws_);  // the previews changed: drawn again, not from the GUI's cache
+  window_->end_frame(true);  // the previews change every frame: no cache
   output_->make_current();
   return true;
 }
