@@ -211,8 +211,7 @@ ControlScreen choose_control_screen(const std::string& wanted, const std::string
     screen.kind = ControlScreen::Kind::monitor;
     screen.monitor = wanted;
   }
-  if (g_windows_open == 0) glfwTerminate();
-  return screen;
+  return screen;  // GLFW stays up for the windows that follow (one connection to the display, not two)
 }
 
 namespace {

@@ -32,7 +32,3 @@ set_tests_properties(installation_soak_test PROPERTIES COST 1000)
 
 # The allocation test prints the call stacks of what it finds: with the executable's own symbols.
 target_link_options(allocation_test PRIVATE -rdynamic)
-
-# The performer's screen test reads what the X server shows of its windows.
-find_package(X11 REQUIRED)
-target_link_libraries(control_monitor_test PRIVATE X11::X11)

@@ -28,10 +28,6 @@
 #include "render/render_target.hpp"
 #include "test_support.hpp"
 
-// Last: Xlib's macros (None, Status, ...) would clash with the headers above.
-#include <X11/Xlib.h>
-#include <X11/Xutil.h>
-
 // The main thread's heap allocations while `g_counting` (a steady frame of
 // the performer's screen allocates nothing): this binary replaces the
 // global operator new and delete.
@@ -58,52 +54,20 @@ bool have_display() { return std::getenv("DISPLAY") != nullptr; }
 #define NEEDS_DISPLAY() \
   ASSERT_TRUE(have_display()) << "no X display: run the suite through `make test`, which starts Xvfb"
 
-// What the X server shows of the window titled `title` (the part on the
-// screen), RGB, row 0 at the top; empty when there is no such window.
-Window find_window(Display* display, Window under, const std::string& title) {
-  char* name = nullptr;
-  if (XFetchName(display, under, &name) && name) {
-    const bool found = title == name;
-    XFree(name);
-    if (found) return under;
-  }
-  Window root = 0, parent = 0, *children = nullptr;
-  unsigned count = 0;
-  if (!XQueryTree(display, under, &root, &parent, &children, &count)) return 0;
-  Window found = 0;
-  for (unsigned i = 0; i < count && !found; ++i) found = find_window(display, children[i], title);
-  if (children) XFree(children);
-  return found;
-}
-
-cv::Mat grab_window(const std::string& title) {
-  Display* display = XOpenDisplay(nullptr);
-  if (!display) return {};
-  XSetErrorHandler([](Display*, XErrorEvent*) { return 0; });
-  cv::Mat rgb;
-  const Window window = find_window(display, DefaultRootWindow(display), title);
-  XWindowAttributes attributes{};
-  if (window && XGetWindowAttributes(display, window, &attributes)) {
-    int x = 0, y = 0;
-    Window child = 0;
-    XTranslateCoordinates(display, window, DefaultRootWindow(display), 0, 0, &x, &y, &child);
-    const int width = std::min(attributes.width, DisplayWidth(display, DefaultScreen(display)) - x);
-    const int height = std::min(attributes.height, DisplayHeight(display, DefaultScreen(display)) - y);
-    if (XImage* image = width > 0 && height > 0 ? XGetImage(display, window, 0, 0, static_cast<unsigned>(width),
-                                                            static_cast<unsigned>(height), AllPlanes, ZPixmap)
-                                                : nullptr) {
-      rgb.create(height, width, CV_8UC3);
-      for (int row = 0; row < height; ++row)
-        for (int column = 0; column < width; ++column) {
-          const unsigned long pixel = XGetPixel(image, column, row);
-          rgb.at<cv::Vec3b>(row, column) = cv::Vec3b(static_cast<std::uint8_t>((pixel >> 16) & 0xff),
-                                                     static_cast<std::uint8_t>((pixel >> 8) & 0xff),
-                                                     static_cast<std::uint8_t>(pixel & 0xff));
-        }
-      XDestroyImage(image);
-    }
-  }
-  XCloseDisplay(display);
+// The current context's window as last presented: its back buffer after
+// the swap, which Mesa's software rasteriser keeps (a flip would leave the
+// frame before, which shows the same: these pictures are still), RGB, row 0
+// at the top. Unlike the X server's copy, other windows over it (tests
+// side by side on one Xvfb) do not change it.
+cv::Mat read_window(int width, int height) {
+  cv::Mat rgba(height, width, CV_8UC4);
+  glBindFramebuffer(GL_READ_FRAMEBUFFER, 0);
+  glReadBuffer(GL_BACK);
+  glPixelStorei(GL_PACK_ALIGNMENT, 1);
+  glReadPixels(0, 0, width, height, GL_RGBA, GL_UNSIGNED_BYTE, rgba.data);
+  cv::Mat flipped, rgb;
+  cv::flip(rgba, flipped, 0);
+  cv::cvtColor(flipped, rgb, cv::COLOR_RGBA2RGB);
   return rgb;
 }
 
@@ -178,10 +142,15 @@ struct PerformerFixture : ::testing::Test {
     output.reset();
   }
 
-  // One frame of both windows, as live draws them.
-  void frame() {
-    output->poll();
-    performer->window().poll();
+  // One frame of both windows, as live draws them; `poll`: their events
+  // first (a test that feeds input between the poll and the draw polls
+  // itself: a window another test opens on the same X server sends this
+  // one's pointer away, and its events would undo what was fed).
+  void frame(bool poll = true) {
+    if (poll) {
+      output->poll();
+      performer->window().poll();
+    }
     output->make_current();
     picture->blit_to_window(kWidth, kHeight);
     output->begin_gui();
@@ -210,14 +179,15 @@ struct PerformerFixture : ::testing::Test {
 // every parameter of the active style and the shared ones, not three.
 TEST_F(PerformerFixture, TheOutputShowsThePictureOnlyAndThePerformerThePanelAndPreviews) {
   for (int i = 0; i < 3; ++i) frame();
-  glFinish();
-  const cv::Mat shown = grab_window("Cubism");
-  ASSERT_FALSE(shown.empty()) << "no output window on the X server";
-  EXPECT_EQ(count_colour(shown, 255, 0, 0, 0), shown.rows * shown.cols) << "the output window holds more than the picture";
+  output->make_current();
+  const cv::Mat shown = read_window(kWidth, kHeight);
+  EXPECT_EQ(count_colour(shown, 255, 0, 0, 0), kWidth * kHeight) << "the output window holds more than the picture";
 
-  const cv::Mat screen = grab_window("Cubism: performer");
-  ASSERT_FALSE(screen.empty()) << "no performer's window on the X server";
-  const int width = screen.cols, height = screen.rows;
+  performer->window().make_current();
+  int width = 0, height = 0;
+  performer->window().framebuffer_size(width, height);
+  const cv::Mat screen = read_window(width, height);
+  output->make_current();
   if (const char* path = std::getenv("CUBISM_PERFORMER_PNG")) {  // a look at it (docs)
     cv::Mat bgr;
     cv::cvtColor(screen, bgr, cv::COLOR_RGB2BGR);
@@ -272,8 +242,10 @@ TEST_F(PerformerFixture, TextTypedIntoAFocusedFieldFiresNoHotkey) {
   const render::ControlPanel::Rect field = panel->preset_name_rect();
   ASSERT_TRUE(field.shown);
   render::WindowContext& window = performer->window();
+  output->poll();
+  window.poll();
   window.feed_pointer((field.x0 + field.x1) / 2, (field.y0 + field.y1) / 2, true);
-  frame();  // the click activates the field
+  frame(false);  // the click activates the field
   window.feed_key_press(GLFW_KEY_N, 'n');
   window.poll();
   EXPECT_TRUE(window.keys_pressed().empty()) << "n typed into the field fired a hotkey";
@@ -324,8 +296,7 @@ struct OutputWindow {
 OutputWindow run_checking_output(const std::string& control_monitor) {
   test::TempFolder folder("control-monitor");
   app::SessionOptions o;
-  o.input = "synth:halves";  // a still picture: the screen shows the frame just presented or one like it
-  const std::string title = "Cubism: mosaic on synth:halves";
+  o.input = "synth:halves";  // a still picture
   o.style = "mosaic";
   o.lookahead = 3;
   o.frames = 12;
@@ -335,9 +306,9 @@ OutputWindow run_checking_output(const std::string& control_monitor) {
   o.control_monitor = control_monitor;
   OutputWindow seen;
   const app::SessionResult result = app::run_live(o, [&](app::FrameReport& r) {
-    const capture::PixelBuffer& picture = r.target->read_back();  // waits for the frame: it is on the screen
-    const cv::Mat shown = grab_window(title);
-    if (r.k < 6 || shown.rows != picture.height || shown.cols != picture.width) return;
+    const capture::PixelBuffer& picture = r.target->read_back();
+    const cv::Mat shown = read_window(picture.width, picture.height);  // the output's context is current
+    if (r.k < 6) return;
     ++seen.frames;
     const cv::Mat expected(picture.height, picture.width, CV_8UC3, const_cast<std::uint8_t*>(picture.rgb.data()));
     cv::Mat difference;
