@@ -270,7 +270,9 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
   window_options.monitor = options.monitor;
   window_options.title = "Cubism: " + options.style + " on " + options.input;
   std::string screen_error;  // --control-monitor: the panel's own window, the output the picture only
-  const render::ControlScreen screen = options.window ? render::choose_control_screen(options.control_monitor, options.monitor, screen_error) : render::ControlScreen{};
+  const render::ControlScreen screen =
+      options.window ? render::choose_control_screen(options.control_monitor, options.monitor, screen_error)
+                     : render::ControlScreen{};
   if (!screen_error.empty()) return result_of(Failure::bad_input(screen_error));
   window_options.gui = screen.kind == render::ControlScreen::Kind::overlay;
   OpenedContext opened = open_context(options.window, window_options);
