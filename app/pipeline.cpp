@@ -328,15 +328,17 @@ void Mixer::slice(double t, double beats, const live::ParamSnapshot& snapshot, l
 }
 
 void Mixer::draw() {
+  layers_[0].drawn_apart = layers_[1].drawn_apart = false;
   if (direct_) {
     gpu_.draw(layers_[0].batch, gpu_.target);
     return;
   }
   // Only the crossfader, normal blend: a straight into the target, b laid over it (a pass cheaper than composing).
-  if (show_b_ && !layers_[0].from && !layers_[1].from && held_weight_ <= 0.0f && still_weight_ <= 0.0f &&
-      mix_.blend == live::Blend::normal && mix_.post_is_identity()) {
+  if (show_b_ && !layers_apart_ && !layers_[0].from && !layers_[1].from && held_weight_ <= 0.0f &&
+      still_weight_ <= 0.0f && mix_.blend == live::Blend::normal && mix_.post_is_identity()) {
     gpu_.draw(layers_[0].batch, gpu_.target);
     gpu_.draw(layers_[1].batch, ensure(layers_[1].picture));
+    layers_[1].drawn_apart = true;
     gpu_.tools.compositor.lay_over(*layers_[1].picture, mix_.crossfade, gpu_.target);
     return;
   }
@@ -363,6 +365,7 @@ render::RenderTarget& Mixer::ensure(std::unique_ptr<render::RenderTarget>& targe
 const render::RenderTarget* Mixer::draw_layer(std::size_t index, const render::RenderTarget*& outgoing, float& weight) {
   LayerState& layer = layers_[index];
   gpu_.draw(layer.batch, ensure(layer.picture));
+  layer.drawn_apart = true;
   weight = layer.weight;
   if (layer.from) {
     gpu_.draw(layer.outgoing_batch, ensure(layer.outgoing));

@@ -199,6 +199,15 @@ class Mixer {
 
   // Draws what slice() cut into gpu.target.
   void draw();
+  // A layer's own picture from the last draw() (a performer's preview);
+  // null when it was not drawn apart: layer a straight into the target (which
+  // then shows it), layer b off or faded out.
+  const render::RenderTarget* layer_picture(std::size_t layer) const {
+    return layer < 2 && layers_[layer].drawn_apart ? layers_[layer].picture.get() : nullptr;
+  }
+  // Live, a performer's screen: layer a drawn into a picture of its own
+  // whenever b shows too (not straight into the target, b laid over it).
+  void draw_layers_apart(bool apart) { layers_apart_ = apart; }
 
  private:
   struct LayerState {
@@ -208,6 +217,7 @@ class Mixer {
     float weight = 1.0f;              // the shown style's share
     live::SliceBatch batch, outgoing_batch;
     std::unique_ptr<render::RenderTarget> picture, outgoing;
+    bool drawn_apart = false;  // `picture` holds this layer from the last draw()
   };
 
   // A picture of the output's size, made the first time it is needed (a switch, layer b, a release).
@@ -221,7 +231,7 @@ class Mixer {
   const Prepared& p_;
   LayerState layers_[2];
   live::MixSettings mix_;
-  bool show_b_ = false, direct_ = true;
+  bool show_b_ = false, direct_ = true, layers_apart_ = false;
   std::unique_ptr<render::RenderTarget> held_, still_;
   float still_weight_ = 0.0f;
   std::int64_t held_since_ns_ = -1;

@@ -79,6 +79,10 @@ struct SessionOptions {
   std::vector<std::string> more_inputs;  // inputs 1, 2, ... (`input` is input 0)
   std::string deck_file;             // a deck (TOML [[scene]] tables): the inputs, with their styles and presets
   std::string quantize = "off";      // input switches, style switches, preset recalls: off, beat or bar
+  // The performer's screen (`--control-monitor`): "" the panel over the
+  // picture; "window" a window of its own beside the output; else the
+  // monitor it goes fullscreen on (index or part of a name, as --monitor).
+  std::string control_monitor;
 };
 
 // What the frame loop reports after presenting each frame (tests read the pixels through `target`).
