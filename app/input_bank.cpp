@@ -180,6 +180,7 @@ bool InputBank::advance(double elapsed) {
     const std::int64_t last = engine.ended() ? engine.last_frame() : -1;
     input.newest = engine.newest_ingested();
     input.t = input.time->next(input.newest, elapsed, last);
+    if (input.t) input.scene->hold_overlay_frame(*input.t);
     // Every input keeps filling its cube on the GPU: a switch to it uploads nothing at once.
     input.scene->upload(true, input.newest);
   }
@@ -301,7 +302,7 @@ void InputBank::frame_of(Input& input, std::int64_t now_ns, double beats) {
                      !input.scene->engine().ended();
   input.scene->mixer().input_quiet(quiet, elapsed_);
   input.scene->slice(*input.t, now_ns, beats);
-  input.scene->draw(*input.t);
+  input.scene->draw();
 }
 
 bool InputBank::draw(std::int64_t now_ns, double beats) {

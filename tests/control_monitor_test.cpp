@@ -28,6 +28,9 @@
 #include "render/render_target.hpp"
 #include "test_support.hpp"
 
+// GCC takes the replaced pair for a mismatch where it inlines them (-Wmismatched-new-delete): they match.
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+
 // The main thread's heap allocations while `g_counting` (a steady frame of
 // the performer's screen allocates nothing): this binary replaces the
 // global operator new and delete.
@@ -42,6 +45,15 @@ void* operator new(std::size_t bytes) {
   throw std::bad_alloc();
 }
 void* operator new[](std::size_t bytes) { return operator new(bytes); }
+// The nothrow forms too: LLVM inside Mesa allocates with them and frees with
+// plain delete, which must then pair with this malloc (AddressSanitizer checks).
+void* operator new(std::size_t bytes, const std::nothrow_t&) noexcept {
+  if (g_counting) ++g_news;
+  return std::malloc(bytes ? bytes : 1);
+}
+void* operator new[](std::size_t bytes, const std::nothrow_t& tag) noexcept { return operator new(bytes, tag); }
+void operator delete(void* p, const std::nothrow_t&) noexcept { std::free(p); }
+void operator delete[](void* p, const std::nothrow_t&) noexcept { std::free(p); }
 void operator delete(void* p) noexcept { std::free(p); }
 void operator delete[](void* p) noexcept { std::free(p); }
 void operator delete(void* p, std::size_t) noexcept { std::free(p); }
@@ -212,9 +224,11 @@ TEST_F(PerformerFixture, TheOutputShowsThePictureOnlyAndThePerformerThePanelAndP
   // Only the active style's own section: no slider of another style's.
   for (live::ParamId id = 0; id < static_cast<live::ParamId>(params.size()); ++id) {
     const std::string& name = params.spec(id).name;
-    for (std::size_t s = 1; s < style_names.size(); ++s)
-      if (name.rfind(std::string(style_names[s]) + ".", 0) == 0)
+    for (std::size_t s = 1; s < style_names.size(); ++s) {
+      if (name.rfind(std::string(style_names[s]) + ".", 0) == 0) {
         EXPECT_FALSE(panel->slider_rect(id).shown) << name << " of a style not shown";
+      }
+    }
   }
 }
 
