@@ -6,6 +6,7 @@
 #include <condition_variable>
 #include <cstdio>
 #include <cstdlib>
+#include <limits>
 #include <mutex>
 #include <thread>
 #include <tuple>
@@ -218,6 +219,8 @@ Controls::Controls(live::ParamSet& params, std::size_t inbox_capacity)
   actions_.reserve(64);
   arrivals_.reserve(kLatencyPerFrame);
   latency_ms_.assign(kLatencyWindow, 0.0);
+  feedback_sent_.assign(params.size(), std::numeric_limits<double>::quiet_NaN());
+  feedback_changes_.reserve(params.size());
 }
 
 Controls::~Controls() { finish(); }
@@ -226,6 +229,7 @@ std::string Controls::load_bindings(const std::filesystem::path& path, bool watc
   controllers::Bindings bindings;
   if (std::string error = controllers::load_bindings(path, bindings); !error.empty()) return error;
   if (std::string error = router_.set_bindings(bindings); !error.empty()) return path.string() + ": " + error;
+  bindings_changed();
   bindings_path_ = path;
   watch_bindings_ = watch;
   std::error_code ec;
@@ -237,12 +241,48 @@ std::string Controls::load_bindings(const std::filesystem::path& path, bool watc
 
 std::string Controls::start_osc(const std::string& bind, int port) {
   osc_ = std::make_unique<controllers::OscServer>(inbox_);
+  osc_->set_feedback(&feedback_sender());
   if (std::string error = osc_->start(bind, port); !error.empty()) {
     osc_.reset();
     return error;
   }
+  osc_bind_ = bind;
   live::log_info("OSC: listening on " + bind + ":" + std::to_string(osc_->port()));
   return "";
+}
+
+controllers::OscFeedback& Controls::feedback_sender() {
+  if (!osc_feedback_) {
+    osc_feedback_ = std::make_unique<controllers::OscFeedback>(params_);
+    osc_feedback_->start();
+  }
+  return *osc_feedback_;
+}
+
+std::string Controls::add_osc_feedback(const std::string& target) {
+  std::string host;
+  int port = 0;
+  if (std::string error = controllers::parse_osc_target(target, host, port); !error.empty()) return error;
+  return feedback_sender().subscribe(host, port);
+}
+
+std::string Controls::start_oscquery(int port) {
+  if (!osc_) return "OSCQuery: no OSC server to describe (--osc-port -1)";
+  oscquery_ = std::make_unique<controllers::OscQueryServer>(params_);
+  // A server on 0.0.0.0 is reached at 127.0.0.1 too; the tree says the address it was given otherwise.
+  const std::string ip = osc_bind_ == "0.0.0.0" ? "127.0.0.1" : osc_bind_;
+  if (std::string error = oscquery_->start(port, ip, osc_->port()); !error.empty()) {
+    oscquery_.reset();
+    return error;
+  }
+  live::log_info("OSCQuery: http://127.0.0.1:" + std::to_string(oscquery_->port()) + "/");
+  return "";
+}
+
+std::string Controls::set_bindings(const controllers::Bindings& bindings) {
+  std::string error = router_.set_bindings(bindings);
+  bindings_changed();
+  return error;
 }
 
 std::string Controls::start_midi(const std::string& api, const std::string& port_name, const std::string& connect) {
@@ -255,6 +295,11 @@ std::string Controls::start_midi(const std::string& api, const std::string& port
     std::string error = midi_->start(choice, port_name, connect);
     if (error.empty()) {
       live::log_info("MIDI: virtual port " + port_name + (is_alsa ? " (ALSA sequencer)" : " (JACK)"));
+      midi_out_ = std::make_unique<controllers::MidiOutput>();
+      if (std::string failed = midi_out_->start(choice, port_name + "-out", port_name, connect); !failed.empty()) {
+        live::log_warning(failed + " (running without MIDI feedback)");
+        midi_out_.reset();
+      }
       return "";
     }
     midi_.reset();
@@ -405,6 +450,8 @@ FrameActions Controls::before_slice(double t, std::int64_t now_ns) {
   inbox_.drain(drained_);
   for (const controllers::DeviceEvent& event : drained_) {
     const std::int64_t line = log_.device(t, event);
+    if (midi_out_ && event.kind == controllers::DeviceKind::midi)
+      midi_feedback_.heard({event.bytes.data(), event.byte_count});  // what its control shows now
     router_.handle(event, line, event.arrival_ns ? event.arrival_ns : now_ns);
     if (event.arrival_ns && arrivals_.size() < kLatencyPerFrame) arrivals_.push_back(event.arrival_ns);
   }
@@ -441,7 +488,24 @@ FrameActions Controls::before_slice(double t, std::int64_t now_ns) {
     for (const controllers::AppliedChange& change : applied_)
       log_.param(t, params_.spec(change.id), change.value, change.cause);
   }
+  publish_feedback();
   return out;
+}
+
+void Controls::publish_feedback() {
+  if (!osc_feedback_ && !oscquery_ && !midi_out_) return;
+  // Whatever moved a parameter (a device, the panel, a preset's fade, an LFO) shows here, once a frame.
+  feedback_changes_.clear();
+  for (std::size_t i = 0; i < feedback_sent_.size(); ++i) {
+    const auto id = static_cast<live::ParamId>(i);
+    const double value = params_.value(id);
+    if (value == feedback_sent_[i]) continue;
+    feedback_sent_[i] = value;
+    feedback_changes_.push_back({id, params_.to_unit(id, value)});
+  }
+  if (osc_feedback_) osc_feedback_->publish(feedback_changes_);
+  if (oscquery_ && !feedback_changes_.empty()) oscquery_->publish(params_);
+  if (midi_out_) midi_feedback_.frame(params_, [this](const controllers::MidiBytes& m) { midi_out_->send(m); });
 }
 
 std::optional<double> Controls::replay_frame_time(std::int64_t k) const {
@@ -483,6 +547,7 @@ void Controls::poll_files(double t) {
       } else {
         live::log_info("bindings reloaded: " + bindings_path_.string());
       }
+      bindings_changed();
       restart_hid();
       log_.bindings(t, "reload", bindings_path_.string());
     }
@@ -490,6 +555,7 @@ void Controls::poll_files(double t) {
   }
   controllers::Binding learned;
   if (router_.take_learned(learned)) {
+    bindings_changed();
     log_.bindings(t, "learned", learned.param);
     if (!bindings_path_.empty()) {
       if (std::string error = controllers::save_bindings(bindings_path_, router_.bindings()); !error.empty())
@@ -518,7 +584,10 @@ Controls::Latency Controls::latency() const {
 void Controls::finish() {
   if (watch_) watch_->stop();
   if (osc_) osc_->stop();
+  if (osc_feedback_) osc_feedback_->stop();
+  if (oscquery_) oscquery_->stop();
   if (midi_) midi_->stop();
+  if (midi_out_) midi_out_->stop();
   hid_.reset();
   log_.flush();
   log_.close();

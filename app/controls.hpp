@@ -4,7 +4,8 @@
 // (watched, in live, by a thread of their own), and the control log (written
 // in live, replayed in render). The frame loop calls before_slice(t) once per
 // sliced frame: that is where the events of the frame are applied and
-// stamped with t.
+// stamped with t. It also sends what the parameters hold back to the
+// controllers, once a frame: OSC feedback, MIDI feedback, OSCQuery's values.
 #pragma once
 
 #include <cstdint>
@@ -17,6 +18,9 @@
 #include "controllers/control_inbox.hpp"
 #include "controllers/control_log.hpp"
 #include "controllers/control_router.hpp"
+#include "controllers/midi_output.hpp"
+#include "controllers/osc_feedback.hpp"
+#include "controllers/oscquery_server.hpp"
 #include "controllers/osc_server.hpp"
 #include "controllers/presets.hpp"
 #include "live/param_set.hpp"
@@ -49,10 +53,24 @@ class Controls {
 
   // Loads a bindings file and, in live, watches it. "" or "FILE:LINE:COLUMN: what".
   std::string load_bindings(const std::filesystem::path& path, bool watch);
+  // OSC on `bind`:`port`; its /cubism/subscribe adds clients to the OSC feedback.
   std::string start_osc(const std::string& bind, int port);
+  // Feedback to controllers (docs/guide.md, "Feedback"). Every parameter
+  // change, whatever made it, is sent once a frame (at the end of
+  // before_slice) to the OSC feedback's clients, to the MIDI output's
+  // controls with `feedback = true`, and to OSCQuery's copy of the values.
+  // OSC feedback to "HOST:PORT" from now on: "" or what is wrong with it.
+  std::string add_osc_feedback(const std::string& target);
+  // OSCQuery on 127.0.0.1:`port` (0: a free one), describing the OSC server
+  // started before (start_osc). "" or why not.
+  std::string start_oscquery(int port);
+  // Replaces the bindings as a reload does (the MIDI feedback follows). "" or the bindings left out.
+  std::string set_bindings(const controllers::Bindings& bindings);
   // MIDI through RtMidi: a virtual input port `port_name`, plus connections to
   // the hardware ports `connect` names ("all", "none", or a comma-separated
   // list of name fragments). Returns "" or why MIDI is off (not fatal live).
+  // With it comes the feedback output, a virtual port `port_name`-out
+  // connected to the same hardware ports (said once if it cannot be had).
   // `api`: "alsa", "jack", or "auto" (the ALSA sequencer, else JACK).
   std::string start_midi(const std::string& api, const std::string& port_name, const std::string& connect);
   // HID through hidapi: opens the devices the bindings name (now, and again
@@ -114,6 +132,9 @@ class Controls {
   controllers::ControlInbox& inbox() { return inbox_; }
   controllers::ControlRouter& router() { return router_; }
   const controllers::OscServer* osc() const { return osc_.get(); }
+  const controllers::OscFeedback* osc_feedback() const { return osc_feedback_.get(); }
+  const controllers::OscQueryServer* oscquery() const { return oscquery_.get(); }
+  const controllers::MidiOutput* midi_output() const { return midi_out_.get(); }
   // Median and 95th percentile of control latency in ms; samples == 0 when none were measured.
   struct Latency {
     std::size_t samples = 0;
@@ -127,6 +148,17 @@ class Controls {
   controllers::ControlInbox inbox_;
   controllers::ControlRouter router_;
   std::unique_ptr<controllers::OscServer> osc_;
+  std::string osc_bind_;
+  // Feedback: what was last sent of each parameter (NaN: nothing yet), this frame's changes.
+  std::unique_ptr<controllers::OscFeedback> osc_feedback_;
+  std::unique_ptr<controllers::OscQueryServer> oscquery_;
+  std::unique_ptr<controllers::MidiOutput> midi_out_;
+  controllers::MidiFeedback midi_feedback_;
+  std::vector<double> feedback_sent_;
+  std::vector<controllers::FeedbackChange> feedback_changes_;
+  controllers::OscFeedback& feedback_sender();  // made (and started) at the first need
+  void publish_feedback();
+  void bindings_changed() { midi_feedback_.set_bindings(router_.bindings(), params_); }
   std::unique_ptr<controllers::MidiInput> midi_;
   std::unique_ptr<controllers::HidBackend> hid_backend_;
   std::unique_ptr<controllers::HidInput> hid_;

@@ -211,6 +211,13 @@ Failure configure_live_controls(const SessionOptions& options, Controls& control
   if (options.osc_port >= 0)
     if (std::string error = controls.start_osc(options.osc_bind, options.osc_port); !error.empty())
       live::log_error(error + " (running without OSC)");
+  for (const std::string& target : options.osc_feedback)
+    if (std::string error = controls.add_osc_feedback(target); !error.empty()) return Failure::bad_input(error);
+  if (!(options.oscquery_port >= -1 && options.oscquery_port <= 65535))
+    return Failure::bad_input("--oscquery-port " + std::to_string(options.oscquery_port) + ": must be 0..65535 (or -1: none)");
+  if (options.oscquery_port >= 0 && controls.osc())  // it describes the OSC server: none without one
+    if (std::string error = controls.start_oscquery(options.oscquery_port); !error.empty())
+      live::log_error(error + " (running without OSCQuery)");
   if (options.midi)
     if (std::string error = controls.start_midi(options.midi_api, options.midi_port, options.midi_connect); !error.empty())
       live::log_warning(error + " (running without MIDI)");

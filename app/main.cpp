@@ -267,10 +267,19 @@ struct LiveCommand {
     command->add_option("--osc-port", options.osc_port, "OSC UDP port (0: a free one, logged; -1: no OSC)")
         ->capture_default_str();
     command->add_option("--osc-bind", options.osc_bind, "address OSC listens on")->capture_default_str();
+    options.oscquery_port = 9001;
+    command->add_option("--osc-feedback", options.osc_feedback,
+                     "also send every parameter change to HOST:PORT as OSC, /cubism/[b/]STYLE/PARAM f in 0..1 "
+                     "(repeatable; clients can also send /cubism/subscribe)");
+    command->add_option("--oscquery-port", options.oscquery_port,
+                     "OSCQuery (the OSC addresses, their ranges and values as JSON over HTTP) on 127.0.0.1 at this "
+                     "port (0: a free one, logged; -1: none; none without OSC)")
+        ->capture_default_str();
     command->add_flag("--no-midi", no_midi, "no MIDI port");
     command->add_option("--midi-api", options.midi_api, "MIDI through auto (the ALSA sequencer, else JACK), alsa or jack")
         ->capture_default_str();
-    command->add_option("--midi-port", options.midi_port, "name of the virtual MIDI input port")
+    command->add_option("--midi-port", options.midi_port,
+                     "name of the virtual MIDI input port (the feedback output, for `feedback = true` bindings, is NAME-out)")
         ->capture_default_str();
     command->add_option("--midi-connect", options.midi_connect,
                      "MIDI ports to connect: all, none, or comma-separated name fragments")

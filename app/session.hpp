@@ -73,6 +73,9 @@ struct SessionOptions {
   std::string record_output;         // write what is shown here (H.264 in MKV or fragmented MP4, crash-safe)
   bool hid = false;                  // open the HID devices the bindings name
   bool panel = true;                 // the control panel in the window (Tab hides it)
+  // Feedback to controllers (docs/guide.md, "Feedback")
+  std::vector<std::string> osc_feedback;  // "HOST:PORT": every parameter change is sent there too (OSC, 0..1)
+  int oscquery_port = -1;            // OSCQuery over HTTP on 127.0.0.1; -1: none (live's default 9001; 0: a free one, logged); off without OSC
 };
 
 // What the frame loop reports after presenting each frame (tests read the pixels through `target`).

@@ -79,7 +79,8 @@ std::string read_binding(const toml::table& table, std::string_view name, Bindin
   static constexpr std::string_view kKeys[] = {"midi",  "channel", "number", "bits",     "port",      "hid",
                                                "field", "offset",  "bit",    "width",    "signed",    "min",
                                                "max",   "centred", "dead_zone", "param", "action", "target",
-                                               "range", "invert",  "curve",  "pickup"};
+                                               "range", "invert",  "curve",  "pickup",
+                                               "feedback"};
   for (const auto& [key, node] : table) {
     if (std::find(std::begin(kKeys), std::end(kKeys), key.str()) == std::end(kKeys))
       return at(name, key.source(), "unknown key `" + live::shortened(key.str()) + "`");
@@ -186,6 +187,9 @@ std::string read_binding(const toml::table& table, std::string_view name, Bindin
   if (error = boolean("invert", b.invert) + text("curve", curve) + boolean("pickup", b.pickup); !error.empty())
     return error;
   if (!curve.empty() && !parse_curve(curve, b.curve)) return wrong("curve", "expected linear, exponential or logarithmic");
+  if (error = boolean("feedback", b.feedback); !error.empty()) return error;
+  if (b.feedback && (b.device != DeviceKind::midi || b.param.empty() || b.midi == MidiType::program_change))
+    return wrong("feedback", "is for a MIDI cc, note or pitch_bend binding to a `param`");
   return "";
 }
 
@@ -211,6 +215,19 @@ double Binding::shape(double position) const {
     case ControlCurve::logarithmic: p = std::log1p(p * (std::exp(kCurveSteepness) - 1.0)) / kCurveSteepness; break;
   }
   return range_low + p * (range_high - range_low);
+}
+
+double Binding::unshape(double unit) const {
+  const double span = range_high - range_low;
+  double p = span == 0.0 ? 0.0 : std::clamp((unit - range_low) / span, 0.0, 1.0);
+  if (!std::isfinite(p)) p = 0.0;
+  switch (curve) {
+    case ControlCurve::linear: break;
+    case ControlCurve::exponential: p = std::log1p(p * (std::exp(kCurveSteepness) - 1.0)) / kCurveSteepness; break;
+    case ControlCurve::logarithmic: p = (std::exp(kCurveSteepness * p) - 1.0) / (std::exp(kCurveSteepness) - 1.0); break;
+  }
+  if (invert) p = 1.0 - p;
+  return std::clamp(p, 0.0, 1.0);
 }
 
 bool Binding::matches(const MidiMessage& m, std::string_view port_name) const {
@@ -293,6 +310,7 @@ std::string format_bindings(const Bindings& bindings) {
     if (b.invert) o << "invert = true\n";
     if (b.curve != ControlCurve::linear) o << "curve = \"" << curve_name(b.curve) << "\"\n";
     if (!b.pickup) o << "pickup = false\n";
+    if (b.feedback) o << "feedback = true\n";
   }
   return o.str();
 }

@@ -12,6 +12,7 @@
 //   invert = false
 //   curve = "linear"            # linear | exponential | logarithmic, on the control's position
 //   pickup = true               # soft takeover: no jump until the control passes the current value
+//   feedback = false            # send the parameter's value back on this CC (LED rings, motor faders)
 //
 //   [[binding]]                 # a pad recalls a preset
 //   midi = "note"
@@ -71,12 +72,16 @@ struct Binding {
   bool invert = false;
   ControlCurve curve = ControlCurve::linear;
   bool pickup = true;
+  bool feedback = false;  // MIDI cc, note, pitch_bend to a parameter: its value goes back on the same control
 
   int line = 0;  // where it was declared, for messages
 
   // The control's 0..1 position shaped by invert, curve and range: the unit
   // value handed to the parameter.
   double shape(double position) const;
+  // The inverse, for feedback: where the control sits (0..1) to show `unit`
+  // (a unit value outside the binding's range: its nearest end).
+  double unshape(double unit) const;
   bool matches(const MidiMessage& m, std::string_view port_name) const;
 };
 

@@ -170,8 +170,8 @@ void MidiInput::stop() {
 
 bool MidiInput::wanted(const std::string& name) const {
   if (connect_ == "none" || connect_.empty()) return false;
-  // Never our own ports (the virtual port and the probe show up in the list).
-  if (name.find(port_name_ + ":") == 0 || name.find(port_name_ + "-probe") != std::string::npos) return false;
+  // Never our own ports (the virtual port, the probe, the feedback output "NAME-out" show up in the list).
+  if (name.find(port_name_ + ":") == 0 || name.find(port_name_ + "-") == 0 || name.find(port_name_ + "-probe") != std::string::npos) return false;
   if (connect_ == "all") return true;
   std::stringstream list(connect_);
   std::string fragment;

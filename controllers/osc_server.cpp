@@ -83,12 +83,42 @@ void OscServer::run() {
     if (size <= 0) continue;
     char sender[INET_ADDRSTRLEN + 8] = "";
     inet_ntop(AF_INET, &from.sin_addr, sender, sizeof sender);
-    dispatch(datagram.data(), static_cast<std::size_t>(size), sender, 0);
+    dispatch(datagram.data(), static_cast<std::size_t>(size), sender, ntohs(from.sin_port), 0);
   }
 }
 
-void OscServer::receive(std::span<const std::uint8_t> datagram, const char* sender) {
-  dispatch(datagram.data(), datagram.size(), sender, 0);
+void OscServer::receive(std::span<const std::uint8_t> datagram, const char* sender, int sender_port) {
+  dispatch(datagram.data(), datagram.size(), sender, sender_port, 0);
+}
+
+bool OscServer::subscription(const char* path, lo_message message, const char* sender, int sender_port) {
+  const bool join = std::strcmp(path, "/cubism/subscribe") == 0;
+  if (!join && std::strcmp(path, "/cubism/unsubscribe") != 0) return false;
+  int port = sender_port;
+  if (lo_message_get_argc(message) >= 1) {
+    const char type = lo_message_get_types(message)[0];
+    const void* value = lo_message_get_argv(message)[0];
+    double number = -1.0;
+    if (type == LO_INT32) number = read_unaligned<std::int32_t>(value);
+    else if (type == LO_FLOAT) number = read_unaligned<float>(value);
+    else if (type == LO_DOUBLE) number = read_unaligned<double>(value);
+    else if (type == LO_INT64) number = static_cast<double>(read_unaligned<std::int64_t>(value));
+    if (!(number >= 1.0 && number <= 65535.0) || number != std::floor(number)) {
+      bad_value(path, 0, "no port (1..65535)");
+      return true;
+    }
+    port = static_cast<int>(number);
+  }
+  if (!feedback_ || !(port >= 1 && port <= 65535)) {
+    malformed_.fetch_add(1, std::memory_order_relaxed);
+    return true;
+  }
+  if (join) {
+    if (std::string refused = feedback_->subscribe(sender, port); !refused.empty()) live::log_warning(refused);
+  } else if (feedback_->unsubscribe(sender, port)) {
+    live::log_info(std::string("OSC feedback: ") + sender + ":" + std::to_string(port) + " unsubscribed");
+  }
+  return true;
 }
 
 void OscServer::bad_value(const char* address, int argument, const char* what) {
@@ -98,7 +128,7 @@ void OscServer::bad_value(const char* address, int argument, const char* what) {
                       " (refused; such arguments are counted, not said again)");
 }
 
-void OscServer::dispatch(const std::uint8_t* data, std::size_t size, const char* sender, int depth) {
+void OscServer::dispatch(const std::uint8_t* data, std::size_t size, const char* sender, int sender_port, int depth) {
   // A bundle: "#bundle\0", an 8-byte time tag, then elements of (int32 size, content).
   if (size >= 16 && std::memcmp(data, "#bundle", 8) == 0) {
     if (depth > 8) {
@@ -113,7 +143,7 @@ void OscServer::dispatch(const std::uint8_t* data, std::size_t size, const char*
         malformed_.fetch_add(1, std::memory_order_relaxed);
         return;
       }
-      dispatch(data + at, element, sender, depth + 1);
+      dispatch(data + at, element, sender, sender_port, depth + 1);
       at += element;
     }
     return;
@@ -127,6 +157,10 @@ void OscServer::dispatch(const std::uint8_t* data, std::size_t size, const char*
     return;
   }
   received_.fetch_add(1, std::memory_order_relaxed);
+  if (const char* path = lo_get_path(bytes, static_cast<ssize_t>(size)); path && subscription(path, message, sender, sender_port)) {
+    lo_message_free(message);
+    return;
+  }
   DeviceEvent event;
   event.kind = DeviceKind::osc;
   event.arrival_ns = steady_ns();

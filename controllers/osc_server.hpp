@@ -6,13 +6,20 @@
 // counted, never fatal. An argument that is no usable number (NaN, infinite,
 // an integer beyond 2^53) is handed on as type '?', which the router refuses
 // as it refuses a blob; the first such is logged, every one counted.
+//
+// `/cubism/subscribe [i PORT]` and `/cubism/unsubscribe [i PORT]` are the
+// server's own (they never reach the inbox): the sender's address, at PORT
+// or else the port it sent from, joins or leaves the OSC feedback's clients.
 #include <atomic>
 #include <cstdint>
 #include <span>
 #include <string>
 #include <thread>
 
+#include <lo/lo_types.h>
+
 #include "controllers/control_inbox.hpp"
+#include "controllers/osc_feedback.hpp"
 
 namespace cubism::controllers {
 
@@ -23,6 +30,8 @@ class OscServer {
   OscServer(const OscServer&) = delete;
   OscServer& operator=(const OscServer&) = delete;
 
+  // Where /cubism/subscribe goes (nullptr: nowhere, such messages are counted bad). Before start().
+  void set_feedback(OscFeedback* feedback) { feedback_ = feedback; }
   // Binds `address`:`port` (port 0: a free one) and starts the thread.
   // Returns "" or one line naming what is wrong (address in use, not an IPv4 address ...).
   std::string start(const std::string& address, int port);
@@ -35,15 +44,19 @@ class OscServer {
 
   // What the thread does with each datagram it receives: decodes it (a
   // message or a bundle) and pushes its messages into the inbox. Callable
-  // without a socket (tests, fuzzing); one caller at a time.
-  void receive(std::span<const std::uint8_t> datagram, const char* sender);
+  // without a socket (tests, fuzzing); one caller at a time. `sender_port`:
+  // the port it came from (0: unknown; a subscription must then name one).
+  void receive(std::span<const std::uint8_t> datagram, const char* sender, int sender_port = 0);
 
  private:
   void run();
-  void dispatch(const std::uint8_t* data, std::size_t size, const char* sender, int depth);
+  void dispatch(const std::uint8_t* data, std::size_t size, const char* sender, int sender_port, int depth);
+  // /cubism/subscribe and /cubism/unsubscribe: true if `path` is one of them (handled here).
+  bool subscription(const char* path, lo_message message, const char* sender, int sender_port);
   void bad_value(const char* address, int argument, const char* what);
 
   ControlInbox& inbox_;
+  OscFeedback* feedback_ = nullptr;
   int socket_ = -1;
   int port_ = 0;
   std::atomic<bool> running_ = false;

@@ -26,6 +26,10 @@ set_tests_properties(jack_server_stop PROPERTIES FIXTURES_CLEANUP jack)
 target_link_libraries(midi_jack_test PRIVATE PkgConfig::RTMIDI)
 set_tests_properties(midi_jack_test PROPERTIES FIXTURES_REQUIRED jack
                      ENVIRONMENT "LP_NUM_THREADS=1;JACK_DEFAULT_SERVER=cubism-jack")
+# Feedback to controllers: OSC on loopback, MIDI through the same JACK server, OSCQuery over HTTP.
+target_link_libraries(feedback_test PRIVATE PkgConfig::RTMIDI PkgConfig::LIBLO)
+set_tests_properties(feedback_test PROPERTIES FIXTURES_REQUIRED jack
+                     ENVIRONMENT "LP_NUM_THREADS=1;JACK_DEFAULT_SERVER=cubism-jack")
 
 # The long installation run (about 40 s) starts first, beside the others, not after them.
 set_tests_properties(installation_soak_test PROPERTIES COST 1000)

@@ -438,6 +438,8 @@ TEST_F(SteadyFrame, LiveWithAHeartbeatAllocatesNothingOnTheMainThread) {
 TEST_F(SteadyFrame, LiveWithControlsMovingEveryFrameAllocatesNothingOnTheMainThread) {
   app::SessionOptions o = live_options("mosaic");
   o.osc_port = 0;
+  o.osc_feedback = {"127.0.0.1:9"};  // every change sent back (on the feedback's own thread)
+  o.oscquery_port = 0;               // and copied for OSCQuery at each frame boundary
   o.lfos = {"mosaic.zoom=sine:0.2:1"};
   o.show = "analysis";
   app::Controls* controls = nullptr;

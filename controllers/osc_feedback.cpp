@@ -1,0 +1,224 @@
+#include "controllers/osc_feedback.hpp"
+
+#include <arpa/inet.h>
+#include <netdb.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+
+#include <algorithm>
+#include <charconv>
+#include <chrono>
+#include <cmath>
+#include <limits>
+
+#include <lo/lo.h>
+
+#include "live/echo.hpp"
+#include "live/log.hpp"
+
+namespace cubism::controllers {
+
+struct OscFeedback::Client {
+  std::string host;
+  int port = 0;
+  lo_address address = nullptr;
+  bool send_all = true;   // new (or subscribed again): every value known first
+  bool failing = false;   // the last send failed (said once a spell)
+};
+
+std::string parse_osc_target(std::string_view text, std::string& host, int& port) {
+  const std::string shown = live::shortened(text);
+  const std::size_t colon = text.rfind(':');
+  if (colon == std::string_view::npos || colon == 0 || colon + 1 >= text.size())
+    return "--osc-feedback " + shown + ": expected HOST:PORT (e.g. 192.168.1.20:9000)";
+  const std::string_view digits = text.substr(colon + 1);
+  int number = 0;
+  const auto [end, error] = std::from_chars(digits.data(), digits.data() + digits.size(), number);
+  if (error != std::errc() || end != digits.data() + digits.size() || !(number >= 1 && number <= 65535))
+    return "--osc-feedback " + shown + ": the port must be 1..65535";
+  const std::string name(text.substr(0, colon));
+  addrinfo hints{};
+  hints.ai_family = AF_INET;
+  hints.ai_socktype = SOCK_DGRAM;
+  addrinfo* found = nullptr;
+  if (::getaddrinfo(name.c_str(), nullptr, &hints, &found) != 0 || !found)
+    return "--osc-feedback " + shown + ": unknown host " + live::quoted(name);
+  char numeric[INET_ADDRSTRLEN] = "";
+  ::inet_ntop(AF_INET, &reinterpret_cast<const sockaddr_in*>(found->ai_addr)->sin_addr, numeric, sizeof numeric);
+  ::freeaddrinfo(found);
+  host = numeric;
+  port = number;
+  return "";
+}
+
+std::string osc_address_of(std::string_view name) {
+  std::string address = "/cubism/";
+  if (name.substr(0, 2) == "b.") {
+    address += "b/";
+    name.remove_prefix(2);
+  }
+  const std::size_t dot = name.find('.');
+  address += name.substr(0, dot);
+  if (dot != std::string_view::npos) {
+    address += '/';
+    address += name.substr(dot + 1);
+  }
+  return address;
+}
+
+OscFeedback::OscFeedback(const live::ParamSet& params)
+    : latest_(params.size(), 0.0),
+      dirty_(params.size(), 0),
+      known_(params.size(), std::numeric_limits<double>::quiet_NaN()) {
+  addresses_.reserve(params.size());
+  for (const live::ParamSpec& spec : params.specs()) addresses_.push_back(osc_address_of(spec.name));
+  dirty_order_.reserve(params.size());
+  taken_.reserve(params.size());
+  clients_.reserve(kMaxClients);
+}
+
+OscFeedback::~OscFeedback() { stop(); }
+
+void OscFeedback::start() {
+  std::lock_guard lock(mutex_);
+  if (running_) return;
+  running_ = true;
+  quit_ = false;
+  thread_ = std::thread([this] { run(); });
+}
+
+void OscFeedback::stop() {
+  {
+    std::lock_guard lock(mutex_);
+    quit_ = true;
+  }
+  wake_.notify_all();
+  if (thread_.joinable()) thread_.join();
+  for (Client& client : clients_) lo_address_free(client.address);
+  clients_.clear();
+  std::lock_guard lock(mutex_);
+  running_ = false;
+}
+
+std::string OscFeedback::subscribe(const std::string& host, int port) {
+  std::lock_guard lock(mutex_);
+  const bool known = std::any_of(clients_.begin(), clients_.end(), [&](const Client& c) { return c.host == host && c.port == port; });
+  if (!known && client_count_ >= kMaxClients)
+    return "OSC feedback: " + live::shortened(host) + ":" + std::to_string(port) + " refused: already " +
+           std::to_string(kMaxClients) + " clients";
+  joining_.emplace_back(host, port);
+  if (!known) ++client_count_;
+  wake_.notify_one();
+  return "";
+}
+
+bool OscFeedback::unsubscribe(const std::string& host, int port) {
+  std::lock_guard lock(mutex_);
+  const bool known = std::any_of(clients_.begin(), clients_.end(), [&](const Client& c) { return c.host == host && c.port == port; }) ||
+                     std::find(joining_.begin(), joining_.end(), std::pair{host, port}) != joining_.end();
+  if (!known) return false;
+  leaving_.emplace_back(host, port);
+  --client_count_;
+  wake_.notify_one();
+  return true;
+}
+
+std::size_t OscFeedback::clients() const {
+  std::lock_guard lock(mutex_);
+  return client_count_;
+}
+
+void OscFeedback::publish(std::span<const FeedbackChange> changes) {
+  if (changes.empty()) return;
+  {
+    std::lock_guard lock(mutex_);
+    for (const FeedbackChange& change : changes) {
+      if (change.id < 0 || static_cast<std::size_t>(change.id) >= latest_.size()) continue;
+      const auto i = static_cast<std::size_t>(change.id);
+      latest_[i] = change.unit;
+      if (!dirty_[i]) {
+        dirty_[i] = 1;
+        dirty_order_.push_back(change.id);
+      }
+    }
+  }
+  wake_.notify_one();
+}
+
+void OscFeedback::run() {
+  std::vector<std::pair<std::string, int>> joining, leaving;
+  std::unique_lock lock(mutex_);
+  while (!quit_) {
+    wake_.wait_for(lock, std::chrono::milliseconds(250),
+                   [&] { return quit_ || !dirty_order_.empty() || !joining_.empty() || !leaving_.empty(); });
+    if (quit_) break;
+    // Clients here are read by subscribe() under the lock: they change under it too.
+    leaving.swap(leaving_);
+    joining.swap(joining_);
+    for (const auto& [host, port] : leaving) {
+      std::erase_if(clients_, [&](Client& c) {
+        if (c.host != host || c.port != port) return false;
+        lo_address_free(c.address);
+        return true;
+      });
+    }
+    for (auto& [host, port] : joining) {
+      auto known = std::find_if(clients_.begin(), clients_.end(), [&](const Client& c) { return c.host == host && c.port == port; });
+      if (known != clients_.end()) {
+        known->send_all = true;
+        continue;
+      }
+      Client& client = clients_.emplace_back();
+      client.host = host;
+      client.port = port;
+      client.address = lo_address_new(host.c_str(), std::to_string(port).c_str());
+      live::log_info("OSC feedback: sending to " + host + ":" + std::to_string(port));
+    }
+    leaving.clear();
+    joining.clear();
+    taken_.clear();
+    for (const live::ParamId id : dirty_order_) {
+      const auto i = static_cast<std::size_t>(id);
+      dirty_[i] = 0;
+      taken_.push_back({id, latest_[i]});
+    }
+    dirty_order_.clear();
+    lock.unlock();
+
+    for (const FeedbackChange& change : taken_) known_[static_cast<std::size_t>(change.id)] = change.unit;
+    auto send = [&](Client& client, std::size_t i, double unit) {
+      if (!client.address) return;
+      if (lo_send(client.address, addresses_[i].c_str(), "f", static_cast<float>(unit)) < 0) {
+        send_errors_.fetch_add(1, std::memory_order_relaxed);
+        if (!client.failing)
+          live::log_warning("OSC feedback: " + client.host + ":" + std::to_string(client.port) + ": " +
+                            live::shortened(lo_address_errstr(client.address) ? lo_address_errstr(client.address) : "send failed") +
+                            " (said once; sending goes on)");
+        client.failing = true;
+        return;
+      }
+      client.failing = false;
+      sent_.fetch_add(1, std::memory_order_relaxed);
+    };
+    for (Client& client : clients_) {
+      if (client.send_all) {
+        client.send_all = false;
+        // Every value, in spells of a few dozen: a burst of hundreds would overflow a client's socket.
+        int in_spell = 0;
+        for (std::size_t i = 0; i < known_.size(); ++i) {
+          if (std::isnan(known_[i])) continue;
+          send(client, i, known_[i]);
+          if (++in_spell == 64) {
+            in_spell = 0;
+            std::this_thread::sleep_for(std::chrono::milliseconds(2));
+          }
+        }
+        continue;
+      }
+      for (const FeedbackChange& change : taken_) send(client, static_cast<std::size_t>(change.id), change.unit);
+    }
+    lock.lock();
+  }
+}
+
+}  // namespace cubism::controllers
