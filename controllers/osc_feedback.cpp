@@ -23,7 +23,7 @@ struct OscFeedback::Client {
   int port = 0;
   lo_address address = nullptr;
   bool send_all = true;   // new (or subscribed again): every value known first
-  bool failing = false;   // the last send failed (said once a spell)
+  bool failure_said = false;  // a send failed: said once for this client (a flapping one must not flood the log)
 };
 
 std::string parse_osc_target(std::string_view text, std::string& host, int& port) {
@@ -102,30 +102,32 @@ void OscFeedback::stop() {
 
 std::string OscFeedback::subscribe(const std::string& host, int port) {
   std::lock_guard lock(mutex_);
-  const bool known = std::any_of(clients_.begin(), clients_.end(), [&](const Client& c) { return c.host == host && c.port == port; });
-  if (!known && client_count_ >= kMaxClients)
+  const bool known = std::find(members_.begin(), members_.end(), std::pair{host, port}) != members_.end();
+  if (!known && members_.size() >= kMaxClients)
     return "OSC feedback: " + live::shortened(host) + ":" + std::to_string(port) + " refused: already " +
            std::to_string(kMaxClients) + " clients";
-  joining_.emplace_back(host, port);
-  if (!known) ++client_count_;
+  if (!known) members_.emplace_back(host, port);
+  // Known: every value again, once however often it is asked before the thread gets to it (a flood).
+  const bool pending = std::any_of(requests_.begin(), requests_.end(),
+                                   [&](const Request& r) { return r.join && r.host == host && r.port == port; });
+  if (!pending) requests_.push_back({host, port, true});
   wake_.notify_one();
   return "";
 }
 
 bool OscFeedback::unsubscribe(const std::string& host, int port) {
   std::lock_guard lock(mutex_);
-  const bool known = std::any_of(clients_.begin(), clients_.end(), [&](const Client& c) { return c.host == host && c.port == port; }) ||
-                     std::find(joining_.begin(), joining_.end(), std::pair{host, port}) != joining_.end();
-  if (!known) return false;
-  leaving_.emplace_back(host, port);
-  --client_count_;
+  const auto member = std::find(members_.begin(), members_.end(), std::pair{host, port});
+  if (member == members_.end()) return false;
+  members_.erase(member);
+  requests_.push_back({host, port, false});
   wake_.notify_one();
   return true;
 }
 
 std::size_t OscFeedback::clients() const {
   std::lock_guard lock(mutex_);
-  return client_count_;
+  return members_.size();
 }
 
 void OscFeedback::publish(std::span<const FeedbackChange> changes) {
@@ -146,36 +148,36 @@ void OscFeedback::publish(std::span<const FeedbackChange> changes) {
 }
 
 void OscFeedback::run() {
-  std::vector<std::pair<std::string, int>> joining, leaving;
+  std::vector<Request> requests;
   std::unique_lock lock(mutex_);
   while (!quit_) {
     wake_.wait_for(lock, std::chrono::milliseconds(250),
-                   [&] { return quit_ || !dirty_order_.empty() || !joining_.empty() || !leaving_.empty(); });
+                   [&] { return quit_ || !dirty_order_.empty() || !requests_.empty(); });
     if (quit_) break;
-    // Clients here are read by subscribe() under the lock: they change under it too.
-    leaving.swap(leaving_);
-    joining.swap(joining_);
-    for (const auto& [host, port] : leaving) {
-      std::erase_if(clients_, [&](Client& c) {
-        if (c.host != host || c.port != port) return false;
-        lo_address_free(c.address);
-        return true;
-      });
-    }
-    for (auto& [host, port] : joining) {
-      auto known = std::find_if(clients_.begin(), clients_.end(), [&](const Client& c) { return c.host == host && c.port == port; });
+    requests.swap(requests_);
+    lock.unlock();
+    // The clients are the thread's own: made and freed here, in the order asked.
+    for (const Request& request : requests) {
+      const auto known = std::find_if(clients_.begin(), clients_.end(),
+                                      [&](const Client& c) { return c.host == request.host && c.port == request.port; });
+      if (!request.join) {
+        if (known == clients_.end()) continue;
+        lo_address_free(known->address);
+        clients_.erase(known);
+        continue;
+      }
       if (known != clients_.end()) {
         known->send_all = true;
         continue;
       }
       Client& client = clients_.emplace_back();
-      client.host = host;
-      client.port = port;
-      client.address = lo_address_new(host.c_str(), std::to_string(port).c_str());
-      live::log_info("OSC feedback: sending to " + host + ":" + std::to_string(port));
+      client.host = request.host;
+      client.port = request.port;
+      client.address = lo_address_new(request.host.c_str(), std::to_string(request.port).c_str());
+      live::log_info("OSC feedback: sending to " + request.host + ":" + std::to_string(request.port));
     }
-    leaving.clear();
-    joining.clear();
+    requests.clear();
+    lock.lock();
     taken_.clear();
     for (const live::ParamId id : dirty_order_) {
       const auto i = static_cast<std::size_t>(id);
@@ -190,14 +192,13 @@ void OscFeedback::run() {
       if (!client.address) return;
       if (lo_send(client.address, addresses_[i].c_str(), "f", static_cast<float>(unit)) < 0) {
         send_errors_.fetch_add(1, std::memory_order_relaxed);
-        if (!client.failing)
+        if (!client.failure_said)
           live::log_warning("OSC feedback: " + client.host + ":" + std::to_string(client.port) + ": " +
                             live::shortened(lo_address_errstr(client.address) ? lo_address_errstr(client.address) : "send failed") +
-                            " (said once; sending goes on)");
-        client.failing = true;
+                            " (said once; sending goes on, failures are counted)");
+        client.failure_said = true;
         return;
       }
-      client.failing = false;
       sent_.fetch_add(1, std::memory_order_relaxed);
     };
     for (Client& client : clients_) {

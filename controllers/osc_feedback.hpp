@@ -75,8 +75,13 @@ class OscFeedback {
   std::vector<double> latest_;
   std::vector<char> dirty_;
   std::vector<live::ParamId> dirty_order_;
-  std::vector<std::pair<std::string, int>> joining_, leaving_;
-  std::size_t client_count_ = 0;
+  struct Request {
+    std::string host;
+    int port = 0;
+    bool join = true;
+  };
+  std::vector<Request> requests_;                   // in the order asked
+  std::vector<std::pair<std::string, int>> members_;  // the clients once the requests are carried out
   bool quit_ = false;
   bool running_ = false;
   // The thread's own.

@@ -114,7 +114,10 @@ bool OscServer::subscription(const char* path, lo_message message, const char* s
     return true;
   }
   if (join) {
-    if (std::string refused = feedback_->subscribe(sender, port); !refused.empty()) live::log_warning(refused);
+    // Said once, counted always: a flood of subscriptions must not flood the log.
+    if (std::string refused = feedback_->subscribe(sender, port); !refused.empty())
+      if (refused_.fetch_add(1, std::memory_order_relaxed) == 0)
+        live::log_warning(refused + " (more refusals are counted, not said again)");
   } else if (feedback_->unsubscribe(sender, port)) {
     live::log_info(std::string("OSC feedback: ") + sender + ":" + std::to_string(port) + " unsubscribed");
   }

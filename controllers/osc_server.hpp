@@ -41,6 +41,7 @@ class OscServer {
   std::uint64_t received() const { return received_.load(std::memory_order_relaxed); }
   std::uint64_t malformed() const { return malformed_.load(std::memory_order_relaxed); }
   std::uint64_t bad_values() const { return bad_values_.load(std::memory_order_relaxed); }
+  std::uint64_t refused_subscriptions() const { return refused_.load(std::memory_order_relaxed); }
 
   // What the thread does with each datagram it receives: decodes it (a
   // message or a bundle) and pushes its messages into the inbox. Callable
@@ -64,6 +65,7 @@ class OscServer {
   std::atomic<std::uint64_t> received_ = 0;
   std::atomic<std::uint64_t> malformed_ = 0;
   std::atomic<std::uint64_t> bad_values_ = 0;
+  std::atomic<std::uint64_t> refused_ = 0;  // subscriptions beyond OscFeedback::kMaxClients
 };
 
 }  // namespace cubism::controllers

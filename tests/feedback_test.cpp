@@ -339,6 +339,48 @@ TEST_F(Feedback, OscQueryAnswersWithTheTreeItsRangesAndValues) {
   EXPECT_EQ(http_get(http, "/cubism/no/such").first, 404);
 }
 
+// /cubism/subscribe as the OSC server reads it (no socket): the sender's port, or the one named; never the inbox's.
+TEST(FeedbackSubscriptions, ThePortIsTheSendersOrTheOneNamedAndTheClientsAreBounded) {
+  live::ParamSet params;
+  std::unique_ptr<live::Style> style = live::find_style("mosaic")->make(1);
+  style->declare(params);
+  controllers::ControlInbox inbox(64);
+  controllers::OscFeedback feedback(params);  // not started: the requests wait
+  controllers::OscServer server(inbox);
+  server.set_feedback(&feedback);
+  auto datagram = [](lo_message message, const char* path) {
+    std::vector<std::uint8_t> bytes(lo_message_length(message, path));
+    std::size_t size = bytes.size();
+    lo_message_serialise(message, path, bytes.data(), &size);
+    lo_message_free(message);
+    return bytes;
+  };
+  lo_message bare = lo_message_new();
+  server.receive(datagram(bare, "/cubism/subscribe"), "127.0.0.1", 0);
+  EXPECT_EQ(feedback.clients(), 0u) << "no port known: refused";
+  lo_message bad_port = lo_message_new();
+  lo_message_add_int32(bad_port, 70000);
+  server.receive(datagram(bad_port, "/cubism/subscribe"), "127.0.0.1", 5000);
+  EXPECT_EQ(feedback.clients(), 0u) << "a port beyond 65535 is refused";
+  EXPECT_EQ(server.bad_values(), 1u);
+  lo_message own = lo_message_new();
+  server.receive(datagram(own, "/cubism/subscribe"), "127.0.0.1", 5000);
+  EXPECT_EQ(feedback.clients(), 1u) << "the port it sent from";
+  for (int port = 6000; port < 6100; ++port) {  // a flood: at most kMaxClients
+    lo_message named = lo_message_new();
+    lo_message_add_int32(named, port);
+    server.receive(datagram(named, "/cubism/subscribe"), "127.0.0.1", 5000);
+  }
+  EXPECT_EQ(feedback.clients(), controllers::OscFeedback::kMaxClients);
+  EXPECT_EQ(server.refused_subscriptions(), 100u - (controllers::OscFeedback::kMaxClients - 1));  // said once
+  lo_message leave = lo_message_new();
+  server.receive(datagram(leave, "/cubism/unsubscribe"), "127.0.0.1", 5000);
+  EXPECT_EQ(feedback.clients(), controllers::OscFeedback::kMaxClients - 1);
+  std::vector<controllers::DeviceEvent> events;
+  inbox.drain(events);
+  EXPECT_TRUE(events.empty()) << "subscriptions are the server's own";
+}
+
 TEST(FeedbackOptions, AMalformedTargetOrPortIsBadInputInOneLine) {
   const test::CommandResult target =
       test::run_cubism("live --input synth:ball --frames 3 --no-midi --osc-port 0 --osc-feedback nohost");
