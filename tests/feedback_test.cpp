@@ -14,6 +14,7 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
@@ -266,6 +267,38 @@ TEST_F(Feedback, AJackMidiClientReceivesTheCcOfAFeedbackBinding) {
   EXPECT_EQ(listener.received().size(), settled) << "the knob's own move came back";
   controls->change(zoom, params.from_unit(zoom, 0.0));
   ASSERT_TRUE(frames_until([&] { return listener.last_cc(21) == 0; }));
+}
+
+// With --midi-connect all, neither port connects to the other (the input would hear its own feedback), nor to
+// the instrument's probes; a controller's ports (here the test's own) are connected both ways.
+TEST(FeedbackPorts, TheInputAndTheFeedbackOutputNeverConnectToEachOther) {
+  const std::string name = "cubism-loop-test";
+  RtMidiOut controller_out(RtMidi::UNIX_JACK, "loop-controller");
+  controller_out.openVirtualPort("knobs");
+  RtMidiIn controller_in(RtMidi::UNIX_JACK, "loop-controller-leds");
+  controller_in.openVirtualPort("leds");
+  controllers::MidiOutput output;
+  ASSERT_EQ(output.start(controllers::MidiApi::jack, name + "-out", name, "all"), "");
+  controllers::ControlInbox inbox(64);
+  controllers::MidiInput input(inbox);
+  ASSERT_EQ(input.start(controllers::MidiApi::jack, name, "all"), "");
+  const auto own = [&](const std::vector<std::string>& ports) {
+    for (const std::string& port : ports)
+      if (port.rfind(name, 0) == 0) return port;
+    return std::string();
+  };
+  const auto has = [](const std::vector<std::string>& ports, const char* fragment) {
+    return std::any_of(ports.begin(), ports.end(), [&](const std::string& p) { return p.find(fragment) != std::string::npos; });
+  };
+  const auto deadline = Clock::now() + 10s;  // the output connects at start and at each rescan (1 s)
+  while (Clock::now() < deadline && !(has(input.connected(), "knobs") && has(output.connected(), "leds")))
+    std::this_thread::sleep_for(50ms);
+  EXPECT_TRUE(has(input.connected(), "knobs"));
+  EXPECT_TRUE(has(output.connected(), "leds"));
+  EXPECT_EQ(own(input.connected()), "") << "the input connected to the instrument's own port";
+  EXPECT_EQ(own(output.connected()), "") << "the feedback output connected to the instrument's own port";
+  input.stop();
+  output.stop();
 }
 
 // A plain HTTP/1.0 GET on loopback: the status and the body.
