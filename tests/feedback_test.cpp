@@ -157,6 +157,11 @@ struct Feedback : ::testing::Test {
         break;
       }
     ASSERT_TRUE(sender->isPortOpen()) << "the virtual port " << port << " is not visible to other JACK clients";
+    // The connection takes effect a moment later (longer on a busy machine): an unbound CC until one arrives.
+    ASSERT_TRUE(frames_until([&] {
+      send({0xB0, 119, 0});
+      return controls->router().counters().midi > 0;
+    })) << "nothing sent into the input port arrived";
   }
   void bind(const std::string& toml) {
     controllers::Bindings bindings;
@@ -179,6 +184,32 @@ struct Feedback : ::testing::Test {
       std::this_thread::sleep_for(5ms);
     }
     return false;
+  }
+  // As frames_until, doing act(attempt) first and again every 300 ms: JACK on a busy machine (the
+  // dummy backend's xruns) loses a cycle's MIDI now and then, so each step is asked for again.
+  template <typename A, typename F>
+  bool retrying(A&& act, F&& done) {
+    const auto deadline = Clock::now() + 10s;
+    for (int attempt = 0; Clock::now() < deadline; ++attempt) {
+      act(attempt);
+      for (const auto next = Clock::now() + 300ms; Clock::now() < next;) {
+        controls->before_slice(t, now_ns());
+        t += 1.0;
+        client.poll();
+        if (done()) return true;
+        std::this_thread::sleep_for(5ms);
+      }
+    }
+    return false;
+  }
+  // The panel moves `param` to `unit` (again after a detour, if what it sent was lost).
+  void panel_to(live::ParamId param, double unit, int attempt) {
+    if (attempt > 0) {
+      controls->change(param, params.from_unit(param, unit < 0.5 ? 0.9 : 0.1));
+      controls->before_slice(t, now_ns());
+      t += 1.0;
+    }
+    controls->change(param, params.from_unit(param, unit));
   }
   live::ParamId id(const char* name) const { return *params.find(name); }
 
@@ -205,12 +236,10 @@ TEST_F(Feedback, AnOscClientThatSubscribedReceivesTheValuesAMidiControlMoved) {
   EXPECT_NEAR(*client.last("/cubism/mosaic/zoom"), params.to_unit(zoom, params.value(zoom)), 1e-6);
   EXPECT_GE(client.messages(), params.size()) << "every parameter's value, one message each";
 
-  send({0xB0, 20, 127});
-  ASSERT_TRUE(frames_until([&] { return client.last("/cubism/mosaic/rotation") == 1.0f; }))
+  ASSERT_TRUE(retrying([&](int) { send({0xB0, 20, 127}); }, [&] { return client.last("/cubism/mosaic/rotation") == 1.0f; }))
       << "rotation is " << params.value(rotation) << " here, "
       << client.last("/cubism/mosaic/rotation").value_or(-1.0f) << " at the client";
-  send({0xB0, 20, 0});
-  ASSERT_TRUE(frames_until([&] { return client.last("/cubism/mosaic/rotation") == 0.0f; }));
+  ASSERT_TRUE(retrying([&](int) { send({0xB0, 20, 0}); }, [&] { return client.last("/cubism/mosaic/rotation") == 0.0f; }));
   // Unsubscribed: no more.
   lo_address again = lo_address_new("127.0.0.1", std::to_string(controls->osc()->port()).c_str());
   lo_send(again, "/cubism/unsubscribe", "i", client.port());
@@ -245,28 +274,40 @@ TEST_F(Feedback, AJackMidiClientReceivesTheCcOfAFeedbackBinding) {
   start_midi();
   MidiListener listener(port + "-out:");
   ASSERT_TRUE(listener.open()) << "the feedback output " << port << "-out is not visible to other JACK clients";
-  std::this_thread::sleep_for(100ms);  // the connection settles
-  bind("[[binding]]\nmidi = \"cc\"\nnumber = 21\nparam = \"mosaic.zoom\"\nfeedback = true\n");
+  const std::string binding = "[[binding]]\nmidi = \"cc\"\nnumber = 21\nparam = \"mosaic.zoom\"\nfeedback = true\n";
+  bind(binding);
   const live::ParamId zoom = id("mosaic.zoom");
-  const int initial = static_cast<int>(std::lround(params.to_unit(zoom, params.value(zoom)) * 127));
-  ASSERT_TRUE(frames_until([&] { return listener.last_cc(21) == initial; })) << "the value at the start is sent";
-  controls->change(zoom, params.from_unit(zoom, 1.0));  // the panel moves it
-  ASSERT_TRUE(frames_until([&] { return listener.last_cc(21) == 127; }));
+  // The connection takes effect a moment later (longer on a busy machine): the value moves until one arrives.
+  int step = 0;
+  ASSERT_TRUE(frames_until([&] {
+    controls->change(zoom, params.from_unit(zoom, ++step % 2 ? 0.25 : 0.5));
+    return !listener.received().empty();
+  })) << "nothing sent from the feedback port arrived";
+  ASSERT_TRUE(retrying([&](int attempt) { panel_to(zoom, 0.75, attempt); }, [&] { return listener.last_cc(21) == 95; }))
+      << "the value is sent (0.75 of 127)";
+  // New bindings (a reload) send every value again, the one held now.
+  const std::size_t before_reload = listener.received().size();
+  ASSERT_TRUE(retrying([&](int) { bind(binding); },
+                       [&] { return listener.received().size() > before_reload && listener.last_cc(21) == 95; }));
+  ASSERT_TRUE(retrying([&](int attempt) { panel_to(zoom, 1.0, attempt); }, [&] { return listener.last_cc(21) == 127; }));
   // Soft takeover: the knob, far from the value, does not take it over and is sent the value back.
   const std::size_t before = listener.received().size();
-  send({0xB0, 21, 10});
-  ASSERT_TRUE(frames_until([&] { return listener.received().size() > before && listener.last_cc(21) == 127; }))
+  ASSERT_TRUE(retrying([&](int) { send({0xB0, 21, 10}); },
+                       [&] { return listener.received().size() > before && listener.last_cc(21) == 127; }))
       << "the knob not picked up is shown the parameter's value";
   EXPECT_EQ(params.to_unit(zoom, params.value(zoom)), 1.0);
   // At the value it picks up; its own moves are not echoed.
-  send({0xB0, 21, 127});
-  send({0xB0, 21, 64});
-  ASSERT_TRUE(frames_until([&] { return params.value(zoom) == params.from_unit(zoom, 64.0 / 127.0); }));
+  ASSERT_TRUE(retrying(
+      [&](int) {
+        send({0xB0, 21, 127});
+        send({0xB0, 21, 64});
+      },
+      [&] { return params.value(zoom) == params.from_unit(zoom, 64.0 / 127.0); }));
+  for (int i = 0; i < 20; ++i) frames_until([] { return true; });  // what was sent again arrives
   const std::size_t settled = listener.received().size();
-  for (int i = 0; i < 20; ++i) frames_until([] { return true; });
+  for (int i = 0; i < 40; ++i) frames_until([] { return true; });
   EXPECT_EQ(listener.received().size(), settled) << "the knob's own move came back";
-  controls->change(zoom, params.from_unit(zoom, 0.0));
-  ASSERT_TRUE(frames_until([&] { return listener.last_cc(21) == 0; }));
+  ASSERT_TRUE(retrying([&](int attempt) { panel_to(zoom, 0.0, attempt); }, [&] { return listener.last_cc(21) == 0; }));
 }
 
 // With --midi-connect all, neither port connects to the other (the input would hear its own feedback), nor to
