@@ -14,6 +14,7 @@ namespace cubism::controllers {
 struct MidiInput::Connection {
   MidiInput* owner = nullptr;
   std::string name;  // the port as the system names it; the virtual port: its own name
+  bool is_virtual = false;  // set before the port opens: the callback never reads virtual_port_ (assigned after)
   std::unique_ptr<RtMidiIn> in;
 };
 
@@ -84,7 +85,7 @@ void MidiInput::on_message(double, std::vector<unsigned char>* bytes, void* user
   event.kind = DeviceKind::midi;
   event.arrival_ns = steady_ns();
   event.device.assign(connection->owner->port_name_);
-  if (connection != connection->owner->virtual_port_.get()) event.device.assign(connection->name);
+  if (!connection->is_virtual) event.device.assign(connection->name);
   event.truncated = bytes->size() > DeviceEvent::kMaxBytes;
   for (std::size_t i = 0; i < bytes->size() && i < DeviceEvent::kMaxBytes; ++i) event.bytes[event.byte_count++] = (*bytes)[i];
   connection->owner->received_.fetch_add(1, std::memory_order_relaxed);
@@ -105,6 +106,7 @@ std::string MidiInput::start(MidiApi api, const std::string& port_name, const st
     auto port = std::make_unique<Connection>();
     port->owner = this;
     port->name = port_name;
+    port->is_virtual = true;
     port->in = std::make_unique<RtMidiIn>(to_rtmidi(api), port_name, 4096);
     // RtMidi warns (and goes on, unusable) when the client cannot be made.
     failure = quiet.first_line();
