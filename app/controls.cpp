@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <limits>
 #include <mutex>
 #include <thread>
 #include <tuple>
@@ -220,6 +221,8 @@ Controls::Controls(live::ParamSet& params, std::size_t inbox_capacity)
   deferred_.reserve(16);
   arrivals_.reserve(kLatencyPerFrame);
   latency_ms_.assign(kLatencyWindow, 0.0);
+  feedback_sent_.assign(params.size(), std::numeric_limits<double>::quiet_NaN());
+  feedback_changes_.reserve(params.size());
 }
 
 Controls::~Controls() { finish(); }
@@ -228,6 +231,7 @@ std::string Controls::load_bindings(const std::filesystem::path& path, bool watc
   controllers::Bindings bindings;
   if (std::string error = controllers::load_bindings(path, bindings); !error.empty()) return error;
   if (std::string error = router_.set_bindings(bindings); !error.empty()) return path.string() + ": " + error;
+  bindings_changed();
   bindings_path_ = path;
   watch_bindings_ = watch;
   std::error_code ec;
@@ -239,12 +243,48 @@ std::string Controls::load_bindings(const std::filesystem::path& path, bool watc
 
 std::string Controls::start_osc(const std::string& bind, int port) {
   osc_ = std::make_unique<controllers::OscServer>(inbox_);
+  osc_->set_feedback(&feedback_sender());
   if (std::string error = osc_->start(bind, port); !error.empty()) {
     osc_.reset();
     return error;
   }
+  osc_bind_ = bind;
   live::log_info("OSC: listening on " + bind + ":" + std::to_string(osc_->port()));
   return "";
+}
+
+controllers::OscFeedback& Controls::feedback_sender() {
+  if (!osc_feedback_) {
+    osc_feedback_ = std::make_unique<controllers::OscFeedback>(params_);
+    osc_feedback_->start();
+  }
+  return *osc_feedback_;
+}
+
+std::string Controls::add_osc_feedback(const std::string& target) {
+  std::string host;
+  int port = 0;
+  if (std::string error = controllers::parse_osc_target(target, host, port); !error.empty()) return error;
+  return feedback_sender().subscribe(host, port);
+}
+
+std::string Controls::start_oscquery(int port) {
+  if (!osc_) return "OSCQuery: no OSC server to describe (--osc-port -1)";
+  oscquery_ = std::make_unique<controllers::OscQueryServer>(params_);
+  // A server on 0.0.0.0 is reached at 127.0.0.1 too; the tree says the address it was given otherwise.
+  const std::string ip = osc_bind_ == "0.0.0.0" ? "127.0.0.1" : osc_bind_;
+  if (std::string error = oscquery_->start(port, ip, osc_->port()); !error.empty()) {
+    oscquery_.reset();
+    return error;
+  }
+  live::log_info("OSCQuery: http://127.0.0.1:" + std::to_string(oscquery_->port()) + "/");
+  return "";
+}
+
+std::string Controls::set_bindings(const controllers::Bindings& bindings) {
+  std::string error = router_.set_bindings(bindings);
+  bindings_changed();
+  return error;
 }
 
 std::string Controls::start_midi(const std::string& api, const std::string& port_name, const std::string& connect) {
@@ -257,6 +297,11 @@ std::string Controls::start_midi(const std::string& api, const std::string& port
     std::string error = midi_->start(choice, port_name, connect);
     if (error.empty()) {
       live::log_info("MIDI: virtual port " + port_name + (is_alsa ? " (ALSA sequencer)" : " (JACK)"));
+      midi_out_ = std::make_unique<controllers::MidiOutput>();
+      if (std::string failed = midi_out_->start(choice, port_name + "-out", port_name, connect); !failed.empty()) {
+        live::log_warning(failed + " (running without MIDI feedback)");
+        midi_out_.reset();
+      }
       return "";
     }
     midi_.reset();
@@ -446,6 +491,8 @@ FrameActions Controls::before_slice(double t, std::int64_t now_ns) {
   inbox_.drain(drained_);
   for (const controllers::DeviceEvent& event : drained_) {
     const std::int64_t line = log_.device(t, event);
+    if (midi_out_ && event.kind == controllers::DeviceKind::midi)
+      midi_feedback_.heard({event.bytes.data(), event.byte_count});  // what its control shows now
     router_.handle(event, line, event.arrival_ns ? event.arrival_ns : now_ns);
     if (event.arrival_ns && arrivals_.size() < kLatencyPerFrame) arrivals_.push_back(event.arrival_ns);
   }
@@ -516,6 +563,7 @@ FrameActions Controls::before_slice(double t, std::int64_t now_ns) {
     note_transport_changes();
   }
   update_transport(t);
+  publish_feedback();
   return out;
 }
 
@@ -561,6 +609,22 @@ void Controls::update_transport(double t) {
   }
 }
 
+void Controls::publish_feedback() {
+  if (!osc_feedback_ && !oscquery_ && !midi_out_) return;
+  // Whatever moved a parameter (a device, the panel, a preset's fade, an LFO) shows here, once a frame.
+  feedback_changes_.clear();
+  for (std::size_t i = 0; i < feedback_sent_.size(); ++i) {
+    const auto id = static_cast<live::ParamId>(i);
+    const double value = params_.value(id);
+    if (value == feedback_sent_[i]) continue;
+    feedback_sent_[i] = value;
+    feedback_changes_.push_back({id, params_.to_unit(id, value)});
+  }
+  if (osc_feedback_) osc_feedback_->publish(feedback_changes_);
+  if (oscquery_ && !feedback_changes_.empty()) oscquery_->publish(params_);
+  if (midi_out_) midi_feedback_.frame(params_, [this](const controllers::MidiBytes& m) { midi_out_->send(m); });
+}
+
 std::optional<double> Controls::replay_frame_time(std::int64_t k) const {
   if (!replay_ || k < 0 || static_cast<std::size_t>(k) >= replay_->frame_times().size()) return std::nullopt;
   return replay_->frame_times()[static_cast<std::size_t>(k)];
@@ -600,6 +664,7 @@ void Controls::poll_files(double t) {
       } else {
         live::log_info("bindings reloaded: " + bindings_path_.string());
       }
+      bindings_changed();
       restart_hid();
       log_.bindings(t, "reload", bindings_path_.string());
     }
@@ -607,6 +672,7 @@ void Controls::poll_files(double t) {
   }
   controllers::Binding learned;
   if (router_.take_learned(learned)) {
+    bindings_changed();
     log_.bindings(t, "learned", learned.param);
     if (!bindings_path_.empty()) {
       if (std::string error = controllers::save_bindings(bindings_path_, router_.bindings()); !error.empty())
@@ -636,7 +702,10 @@ void Controls::finish() {
   update_transport(last_t_);  // the decisions of frames ingested after the last one shown
   if (watch_) watch_->stop();
   if (osc_) osc_->stop();
+  if (osc_feedback_) osc_feedback_->stop();
+  if (oscquery_) oscquery_->stop();
   if (midi_) midi_->stop();
+  if (midi_out_) midi_out_->stop();
   hid_.reset();
   log_.flush();
   log_.close();

@@ -83,6 +83,9 @@ struct SessionOptions {
   // picture; "window" a window of its own beside the output; else the
   // monitor it goes fullscreen on (index or part of a name, as --monitor).
   std::string control_monitor;
+  // Feedback to controllers (docs/guide.md, "Feedback")
+  std::vector<std::string> osc_feedback;  // "HOST:PORT": every parameter change is sent there too (OSC, 0..1)
+  int oscquery_port = -1;            // OSCQuery over HTTP on 127.0.0.1; -1: none (live's default 9001; 0: a free one, logged); off without OSC
 };
 
 // What the frame loop reports after presenting each frame (tests read the pixels through `target`).
