@@ -160,6 +160,14 @@ int OscQueryServer::answer(const std::string& path, const std::string& query, st
   action(root, "/cubism/preset", "s", "recall a preset of the active style");
   action(root, "/cubism/freeze", "i", "freeze (1) or release (0) the time");
   action(root, "/cubism/tap", "", "tap the tempo");
+  action(root, "/cubism/input", "s", "an input bank: show input N or the one of that name");
+  action(root, "/cubism/b/input", "s", "an input bank: lay input N (or NAME) over the shown one as layer b");
+  action(root, "/cubism/cue", "s", "an input bank: mark the input to come");
+  action(root, "/cubism/play", "", "--transport: play the clip");
+  action(root, "/cubism/pause", "", "--transport: pause the clip");
+  action(root, "/cubism/restart", "", "--transport: back to the loop's start");
+  action(root, "/cubism/cue_point", "i", "--transport: set cue point 0..7 at the play position");
+  action(root, "/cubism/jump", "i", "--transport: jump to cue point 0..7");
   action(root, "/cubism/subscribe", "i", "send every value to the sender (at the port given, else its own) from now on");
   action(root, "/cubism/unsubscribe", "i", "stop sending values to the sender");
 
