@@ -301,7 +301,7 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
                  std::to_string(static_cast<int>(std::lround(p.fps))) + " fps, look-ahead " +
                  std::to_string(options.lookahead) + " frames, " + result.stats.renderer);
 
-  LiveTime time(options.lookahead, options.past, p.info.fps);
+  LiveTime time(options.lookahead, p.past, p.info.fps);  // the past as grown (prepare)
   LiveDesk desk(scene, time, opened.window, outputs.window(), options);
   LiveDriver driver(options, scene, outputs, desk, time, on_frame);
   driver.watch_recorder(input_recorder.get());

@@ -81,7 +81,14 @@ GivenOptions add_common(CLI::App& command, SessionOptions& options, std::string&
                      "layer b's style (its controls: b.STYLE.PARAM); mix.crossfade blends it over layer a");
   command.add_option("--set", options.sets, "NAME=VALUE, a parameter (repeatable; `cubism styles` lists them)");
   command.add_option("--lookahead", options.lookahead, "look-ahead L in frames: the fixed latency")->capture_default_str();
-  command.add_option("--past", options.past, "frames kept behind the shown time")->capture_default_str();
+  command.add_option("--past", options.past,
+                     "frames kept behind the shown time, at least: grown to what the styles' time ranges reach back, "
+                     "within --cube-memory (the line `past: ...` says what was chosen)")
+      ->capture_default_str();
+  command.add_option("--cube-memory", options.cube_memory_mib,
+                     "MiB the cube's frames may take (past + 1 + look-ahead frames, 4 bytes a pixel): bounds the "
+                     "past's growth, not --past itself")
+      ->capture_default_str();
   command.add_option("--size", size, "output size WxH (default: the input's)");
   given.fps = command.add_option("--fps", options.fps,
                                  "output frame rate, 0.01..1000 (default: render, the input's; live, the display's refresh)");

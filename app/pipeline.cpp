@@ -42,12 +42,59 @@ std::string check_output(const char* option, const std::string& path, bool devic
   return {};
 }
 
+// The cube's past and the time controls' travel (docs/architecture.md,
+// "Time"): the past grows from --past to what the chosen styles' ranges
+// reach back (and their settings now need), within --cube-memory; then
+// every style's time controls, on both layers, travel what the cube holds.
+void fit_time_to_cube(const SessionOptions& options, Prepared& p) {
+  const double aspect = p.height > 0 ? static_cast<double>(p.width) / p.height : 1.0;
+  live::ParamSnapshot snapshot;
+  p.params.snapshot(snapshot);
+  int needed = 0;
+  std::string needed_by;
+  std::vector<live::TimeControl> controls;
+  auto count = [&](const live::Style& style) {
+    controls.clear();
+    style.time_controls(p.params, aspect, controls);
+    for (const live::TimeControl& control : controls) {
+      const double reach = std::ceil(live::past_for_range(control, p.params) - 1e-9);
+      if (reach > needed && reach <= 3000.0) {
+        needed = static_cast<int>(reach);
+        needed_by = p.params.spec(control.id).name + "'s range";
+      }
+    }
+    if (const int now = style.needs(snapshot).past; now > needed) {
+      needed = now;
+      needed_by = std::string(style.name()) + " as set";
+    }
+  };
+  count(*p.style);
+  if (p.has_b) count(*p.styles_b[p.style_b_index]);
+  const long long frame_bytes = 4LL * std::max(1, p.info.width) * std::max(1, p.info.height);
+  const long long memory_frames = (static_cast<long long>(options.cube_memory_mib) << 20) / frame_bytes;
+  const live::PastChoice choice =
+      live::choose_past(options.past, needed, needed_by, options.lookahead, memory_frames,
+                        "--cube-memory " + std::to_string(options.cube_memory_mib) + " MiB at " +
+                            std::to_string(p.info.width) + "x" + std::to_string(p.info.height));
+  p.past = choice.past;
+  if (choice.cut) live::log_warning(choice.line);
+  else live::log_info(choice.line);
+  for (const auto* styles : {&p.styles, &p.styles_b})
+    for (const auto& style : *styles) {
+      controls.clear();
+      style->time_controls(p.params, aspect, controls);
+      live::fit_usable_ranges(controls, p.params, p.past, options.lookahead);
+    }
+}
+
 }  // namespace
 
 std::string check_options(const SessionOptions& options) {
   // Written !(in range) so that NaN is out of range.
   if (!(options.lookahead >= 0 && options.lookahead <= 600)) return "--lookahead must be 0..600 frames";
   if (!(options.past >= 0 && options.past <= 3000)) return "--past must be 0..3000 frames";
+  if (!(options.cube_memory_mib >= 16 && options.cube_memory_mib <= 1048576))
+    return "--cube-memory " + std::to_string(options.cube_memory_mib) + ": must be 16..1048576 MiB";
   if (!(options.fps == 0.0 || (options.fps >= 0.01 && options.fps <= 1000.0)))
     return "--fps " + number(options.fps) + ": must be 0.01..1000 frames a second";
   if (!(options.camera_fps >= 0.01 && options.camera_fps <= 1000.0))
@@ -159,6 +206,7 @@ std::string prepare(const SessionOptions& options, bool live_run, Prepared& p,
   p.height = options.height ? options.height : p.info.height;
   p.fps = options.fps > 0 ? options.fps : p.info.fps;
   p.lookahead = options.lookahead;
+  fit_time_to_cube(options, p);
 
   live::ParamSnapshot snapshot;
   p.params.snapshot(snapshot);
@@ -166,9 +214,9 @@ std::string prepare(const SessionOptions& options, bool live_run, Prepared& p,
   if (needs.lookahead > options.lookahead)
     live::log_warning(options.style + " needs " + std::to_string(needs.lookahead) + " frames of look-ahead, " +
                       "--lookahead is " + std::to_string(options.lookahead) + ": later times are clamped");
-  if (needs.past > options.past)
-    live::log_warning(options.style + " needs " + std::to_string(needs.past) + " frames of past, --past is " +
-                      std::to_string(options.past) + ": earlier times are clamped");
+  if (needs.past > p.past)
+    live::log_warning(options.style + " needs " + std::to_string(needs.past) + " frames of past, the cube holds " +
+                      std::to_string(p.past) + ": earlier times are clamped");
   return {};
 }
 
@@ -201,7 +249,7 @@ void Gpu::draw_overlay(const live::VideoCube& cube, double t, const live::Analys
 live::EngineOptions engine_options_for(const SessionOptions& options, const Prepared& p) {
   live::EngineOptions engine_options;
   engine_options.lookahead = options.lookahead;
-  engine_options.past = options.past;
+  engine_options.past = p.past;
   if (options.show == "analysis") engine_options.always = live::AnalysisNeeds::all();
   engine_options.camera = p.camera_ids;
   return engine_options;
@@ -429,7 +477,7 @@ Failure fits_gl_limits(const Prepared& p, std::size_t ring_layers, render::Frame
                               ", are beyond this OpenGL's texture limit of " + std::to_string(limits.max_texture_size) +
                               " pixels a side");
   if (ring_layers > static_cast<std::size_t>(limits.max_array_texture_layers))
-    return Failure::bad_input("the cube's " + std::to_string(ring_layers) + " frames (--past + 1 + --lookahead) are " +
+    return Failure::bad_input("the cube's " + std::to_string(ring_layers) + " frames (past + 1 + look-ahead) are " +
                               "beyond this OpenGL's " + std::to_string(limits.max_array_texture_layers) +
                               " texture layers");
   // Within the limits GL may still lack the memory (Mesa's llvmpipe makes no

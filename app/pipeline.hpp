@@ -56,6 +56,7 @@ struct Prepared {
   int width = 0, height = 0;
   double fps = 25.0;
   int lookahead = 0;  // L, as the engine has it
+  int past = 0;       // the cube's past: --past, grown to what the styles' ranges need (choose_past)
 };
 
 // The most output frames a run may be asked for (about a year at 60 fps).

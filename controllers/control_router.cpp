@@ -98,7 +98,7 @@ void ControlRouter::set_lfo(live::ParamId id, std::optional<Lfo> lfo) {
   slot.active = lfo.has_value();
   if (lfo) {
     slot.lfo = *lfo;
-    slot.base_unit = params_.to_unit(id, pending_or_current(id));
+    slot.base_unit = params_.to_control(id, pending_or_current(id));
     slot.last_written = pending_or_current(id);
   }
 }
@@ -146,10 +146,10 @@ void ControlRouter::apply(std::int64_t now_ns, std::vector<AppliedChange>& appli
     if (!slot.active) continue;
     const auto id = static_cast<live::ParamId>(i);
     // Another source moved the parameter: the LFO swings about the new value.
-    if (touched_[i]) slot.base_unit = params_.to_unit(id, pending_[i]);
-    else if (params_.value(id) != slot.last_written) slot.base_unit = params_.to_unit(id, params_.value(id));
+    if (touched_[i]) slot.base_unit = params_.to_control(id, pending_[i]);
+    else if (params_.value(id) != slot.last_written) slot.base_unit = params_.to_control(id, params_.value(id));
     const double unit = slot.base_unit + slot.lfo.depth * slot.lfo.value_at(beats);
-    const double value = params_.from_unit(id, unit);
+    const double value = params_.from_control(id, unit);
     if (value != params_.value(id) || touched_[i]) {
       const std::int64_t cause = touched_[i] ? pending_cause_[i] : -1;
       change(id, value, cause);
@@ -216,7 +216,7 @@ void ControlRouter::drive(std::size_t index, double position, bool continuous, s
       state.last_target = -1.0;  // a crossing counts only from moves after the takeover was lost
     }
     if (!state.picked_up) {
-      const double current = params_.to_unit(id, current_value);
+      const double current = params_.to_control(id, current_value);
       const bool near = std::abs(target - current) <= kPickupTolerance;
       const bool crossed = state.last_target >= 0.0 && (state.last_target - current) * (target - current) <= 0.0;
       state.last_target = target;
@@ -228,7 +228,7 @@ void ControlRouter::drive(std::size_t index, double position, bool continuous, s
     }
   }
   state.last_target = target;
-  const double value = params_.from_unit(id, target);
+  const double value = params_.from_control(id, target);
   change(id, value, cause);
   state.last_written = params_.clamp(id, value);
   state.wrote = true;
@@ -368,7 +368,7 @@ void ControlRouter::handle_osc(const DeviceEvent& event, std::int64_t cause) {
   if (!id) return bad("unknown parameter", address);
   double value = 0.0;
   if (!number_argument(value)) return bad("expected a number", address);
-  const double target = raw ? value : params_.from_unit(*id, value);
+  const double target = raw ? value : params_.from_control(*id, value);
   change(*id, target, cause);
   monitor("osc: %s %g -> %.*s = %g", event.address.c_str(), value, static_cast<int>(length), name,
           params_.clamp(*id, target));

@@ -3,6 +3,8 @@
 // every direct change (GUI, keys, presets, LFOs, replay), becomes a change of
 // a ParamSet entry or an action here. Changes coalesce to the last value per
 // parameter per frame; apply() writes them before the frame is sliced.
+// A controller's 0..1 (a binding's shaped position, OSC's normalised value,
+// an LFO's swing) travels the parameter's usable range (ParamSet::from_control).
 // Frame-loop thread only; device threads reach it through a ControlInbox.
 #include <array>
 #include <cstdint>

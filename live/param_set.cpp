@@ -39,6 +39,8 @@ std::string number_text(double value) {
 ParamId ParamSet::add(ParamSpec spec) {
   spec.name = prefix_ + spec.name;
   if (find(spec.name)) throw std::logic_error("parameter declared twice: " + spec.name);
+  spec.usable_min = spec.min;
+  spec.usable_max = spec.max;
   specs_.push_back(std::move(spec));
   values_.push_back(specs_.back().default_value);
   return static_cast<ParamId>(specs_.size() - 1);
@@ -129,7 +131,7 @@ std::string ParamSet::check(ParamId id, double value) const {
 
 std::string ParamSet::set(ParamId id, double value) {
   if (std::string error = check(id, value); !error.empty()) return error;
-  values_[static_cast<std::size_t>(id)] = value;
+  values_[static_cast<std::size_t>(id)] = clamp_to_range(specs_[static_cast<std::size_t>(id)], value);
   return {};
 }
 
@@ -137,7 +139,7 @@ std::string ParamSet::set_text(std::string_view assignment) {
   ParamId id = -1;
   double value = 0.0;
   if (std::string error = parse_text(assignment, id, value); !error.empty()) return error;
-  values_[static_cast<std::size_t>(id)] = value;
+  values_[static_cast<std::size_t>(id)] = clamp_to_range(specs_[static_cast<std::size_t>(id)], value);
   return {};
 }
 
@@ -202,29 +204,64 @@ std::string ParamSet::format(ParamId id, double value) const {
 
 double ParamSet::clamp_to_range(const ParamSpec& spec, double value) const {
   if (!std::isfinite(value)) value = spec.default_value;
-  value = std::clamp(value, spec.min, spec.max);
-  if (spec.type != ParamType::real) value = std::round(value);
+  value = std::clamp(value, spec.usable_min, spec.usable_max);
+  if (spec.type != ParamType::real) {
+    value = std::round(value);
+    // An integer usable range with fractional ends: the whole numbers inside it.
+    if (value < spec.usable_min) value = std::ceil(spec.usable_min);
+    if (value > spec.usable_max) value = std::floor(spec.usable_max);
+  }
   return value;
 }
 
+namespace {
+
+// 0..1 onto [lo, hi] through the curve (exponential: equal steps multiply, where lo > 0).
+double unit_to_value(const ParamSpec& s, double lo, double hi, double unit) {
+  unit = std::isfinite(unit) ? std::clamp(unit, 0.0, 1.0) : 0.0;
+  if (s.curve == Curve::exponential && lo > 0.0) return lo * std::pow(hi / lo, unit);
+  return lo + unit * (hi - lo);
+}
+
+double value_to_unit(const ParamSpec& s, double lo, double hi, double value) {
+  if (!(hi > lo)) return 0.0;
+  value = std::isfinite(value) ? std::clamp(value, lo, hi) : lo;
+  if (s.curve == Curve::exponential && lo > 0.0) return std::log(value / lo) / std::log(hi / lo);
+  return (value - lo) / (hi - lo);
+}
+
+}  // namespace
+
 double ParamSet::from_unit(ParamId id, double unit) const {
   const ParamSpec& s = spec(id);
-  unit = std::isfinite(unit) ? std::clamp(unit, 0.0, 1.0) : 0.0;
-  double value;
-  if (s.curve == Curve::exponential && s.min > 0.0) {
-    value = s.min * std::pow(s.max / s.min, unit);
-  } else {
-    value = s.min + unit * (s.max - s.min);
-  }
-  return clamp_to_range(s, value);
+  return clamp_to_range(s, unit_to_value(s, s.min, s.max, unit));
 }
 
 double ParamSet::to_unit(ParamId id, double value) const {
   const ParamSpec& s = spec(id);
-  if (s.max <= s.min) return 0.0;
-  value = std::clamp(value, s.min, s.max);
-  if (s.curve == Curve::exponential && s.min > 0.0) return std::log(value / s.min) / std::log(s.max / s.min);
-  return (value - s.min) / (s.max - s.min);
+  return value_to_unit(s, s.min, s.max, value);
+}
+
+double ParamSet::from_control(ParamId id, double unit) const {
+  const ParamSpec& s = spec(id);
+  return clamp_to_range(s, unit_to_value(s, s.usable_min, s.usable_max, unit));
+}
+
+double ParamSet::to_control(ParamId id, double value) const {
+  const ParamSpec& s = spec(id);
+  return value_to_unit(s, s.usable_min, s.usable_max, value);
+}
+
+void ParamSet::set_usable_range(ParamId id, double lo, double hi) {
+  if (id < 0 || static_cast<std::size_t>(id) >= specs_.size()) return;
+  ParamSpec& s = specs_[static_cast<std::size_t>(id)];
+  if (!(lo <= hi)) {  // NaN or crossed: the whole range
+    lo = s.min;
+    hi = s.max;
+  }
+  s.usable_min = std::clamp(lo, s.min, s.max);
+  s.usable_max = std::clamp(hi, s.min, s.max);
+  values_[static_cast<std::size_t>(id)] = clamp_to_range(s, values_[static_cast<std::size_t>(id)]);
 }
 
 void ParamSet::post(ParamId id, double value) {

@@ -31,6 +31,11 @@ struct ParamSpec {
   std::vector<std::string> choices;  // names of the values of a `choice` parameter
   ParamId variance_of = -1;          // for a ".var" partner: the mean it perturbs
   ParamId variance = -1;             // for a mean: its ".var" partner, if any
+  // The part of [min, max] a control's travel covers and a value applied
+  // is held to (ParamSet::set_usable_range): min..max unless what the cube
+  // holds makes the rest of the range do nothing (docs/architecture.md, "Time").
+  double usable_min = 0.0;
+  double usable_max = 1.0;
 };
 
 // The values of every parameter at one moment. Copying into an existing
@@ -82,6 +87,7 @@ class ParamSet {
   // current value is then kept.
   std::string set_text(std::string_view assignment);
   // Sets a value directly (start-up, main thread). Out of range is an error as above.
+  // Both hold an accepted value to the usable range (set_usable_range).
   std::string set(ParamId id, double value);
   // As set_text and set, without setting: "" and the parsed id and value, or the error.
   std::string parse_text(std::string_view assignment, ParamId& id, double& value) const;
@@ -97,10 +103,23 @@ class ParamSet {
   double from_unit(ParamId id, double unit) const;
   // The inverse: where `value` sits in 0..1 of the range (soft takeover, the GUI).
   double to_unit(ParamId id, double value) const;
-  // Clamped into range and rounded as the type requires.
+  // Clamped into the usable range and rounded as the type requires.
   double clamp(ParamId id, double value) const { return clamp_to_range(spec(id), value); }
 
-  // Any thread: queue a change, clamped into range. Applied by apply_posted().
+  // Start-up, before any thread runs: the part of the range a control's
+  // travel covers (docs/architecture.md, "Time": a time offset beyond what
+  // the cube holds would show the same frame). Cut to [min, max] (lo > hi or
+  // NaN: the whole range again); the current value is clamped into it.
+  // Values are still checked against [min, max] (a preset, a control log
+  // and --set stay valid as written) and held to the usable range when applied.
+  void set_usable_range(ParamId id, double lo, double hi);
+  // A controller's 0..1 position mapped onto the usable range (as from_unit
+  // maps onto the whole range): what MIDI, HID, OSC's normalised values and
+  // LFOs drive. to_control is its inverse (soft takeover, feedback).
+  double from_control(ParamId id, double unit) const;
+  double to_control(ParamId id, double value) const;
+
+  // Any thread: queue a change, clamped into the usable range. Applied by apply_posted().
   void post(ParamId id, double value);
   // Owner thread: applies queued changes in the order they were posted.
   // Returns how many were applied.

@@ -10,6 +10,7 @@
 
 #include "live/param_set.hpp"
 #include "live/slice_batch.hpp"
+#include "live/time_controls.hpp"
 #include "live/video_cube.hpp"
 
 namespace cubism::live {
@@ -64,6 +65,12 @@ class Style {
   virtual void declare(ParamSet& params) = 0;
   // The look-ahead and past the current parameters need.
   virtual StyleNeeds needs(const ParamSnapshot& params) const = 0;
+  // Start-up, after declare(): the controls whose value moves the time it
+  // reads, each alone (the others at their defaults), for an output of
+  // `output_aspect` (width / height). The cube's past grows to their ranges'
+  // reach (within a memory limit) and their travel is mapped onto the part
+  // the cube holds (docs/architecture.md, "Time"). Appends to `out`.
+  virtual void time_controls(const ParamSet& /*params*/, double /*output_aspect*/, std::vector<TimeControl>& /*out*/) const {}
   // Analysis thread: frame n has been analysed and stored in the cube.
   virtual void ingest(const VideoCube& cube, std::int64_t n, const ParamSnapshot& params) = 0;
   // Analysis thread: no frame after `last` will come.

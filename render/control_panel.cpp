@@ -118,14 +118,14 @@ void ControlPanel::draw_slider(const live::ParamSet& params, live::ParamId id, f
       float value = static_cast<float>(current);
       ImGuiSliderFlags flags = ImGuiSliderFlags_AlwaysClamp;
       if (spec.curve == live::Curve::exponential && spec.min > 0.0) flags |= ImGuiSliderFlags_Logarithmic;
-      if (ImGui::SliderFloat("##value", &value, static_cast<float>(spec.min), static_cast<float>(spec.max), format,
+      if (ImGui::SliderFloat("##value", &value, static_cast<float>(spec.usable_min), static_cast<float>(spec.usable_max), format,
                              flags))
         requests.changes.emplace_back(id, static_cast<double>(value));
       break;
     }
     case live::ParamType::integer: {
       int value = static_cast<int>(current);
-      if (ImGui::SliderInt("##value", &value, static_cast<int>(spec.min), static_cast<int>(spec.max), format,
+      if (ImGui::SliderInt("##value", &value, static_cast<int>(spec.usable_min), static_cast<int>(spec.usable_max), format,
                            ImGuiSliderFlags_AlwaysClamp))
         requests.changes.emplace_back(id, static_cast<double>(value));
       break;

@@ -57,6 +57,10 @@ StyleNeeds MosaicStyle::needs(const ParamSnapshot& params) const {
   return needs;
 }
 
+void MosaicStyle::time_controls(const ParamSet&, double, std::vector<TimeControl>& out) const {
+  out.push_back({time_offset_.mean, TimeControl::Reach::offset, 1.0});
+}
+
 void MosaicStyle::slice(double t, const ParamSnapshot& params, const SliceContext&, SliceBatch& batch) const {
   const int columns = params.integer(grid_x_);
   const int rows = params.integer(grid_y_);

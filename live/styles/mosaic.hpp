@@ -15,6 +15,8 @@ class MosaicStyle final : public Style {
   std::string_view description() const override { return "Hockney photo mosaic"; }
   void declare(ParamSet& params) override;
   StyleNeeds needs(const ParamSnapshot& params) const override;
+  // mosaic.time_offset: a tile reads t + offset (its spread about it aside).
+  void time_controls(const ParamSet& params, double output_aspect, std::vector<TimeControl>& out) const override;
   void ingest(const VideoCube&, std::int64_t, const ParamSnapshot&) override {}
   void slice(double t, const ParamSnapshot& params, const SliceContext& context, SliceBatch& batch) const override;
 

@@ -52,6 +52,12 @@ void ShardsStyle::declare(ParamSet& params) {
   time_offset_spread_ = params.spec(time_offset_).variance;
 }
 
+void ShardsStyle::time_controls(const ParamSet&, double output_aspect, std::vector<TimeControl>& out) const {
+  const double diagonal = std::hypot(1.0, 1.0 / (output_aspect > 0.0 ? output_aspect : 1.0));  // output widths
+  out.push_back({time_offset_, TimeControl::Reach::offset, 1.0});
+  out.push_back({time_by_distance_, TimeControl::Reach::offset, diagonal});
+}
+
 StyleNeeds ShardsStyle::needs(const ParamSnapshot& params) const {
   const double offset = params[time_offset_], spread = params[time_offset_spread_];
   const double by_distance = std::abs(params[time_by_distance_]) * 1.25;  // a shard is at most a diagonal away

@@ -40,6 +40,9 @@ class ShardsStyle final : public Style, public ShardSetEditing {
   std::string_view description() const override { return "Cubist shards"; }
   void declare(ParamSet& params) override;
   StyleNeeds needs(const ParamSnapshot& params) const override;
+  // shards.time_offset (a shard reads t + offset) and shards.time_by_distance
+  // (per output width from the focus line: at most the output's diagonal).
+  void time_controls(const ParamSet& params, double output_aspect, std::vector<TimeControl>& out) const override;
   void ingest(const VideoCube& cube, std::int64_t n, const ParamSnapshot& params) override;
   void restart() override;
   void slice(double t, const ParamSnapshot& params, const SliceContext& context, SliceBatch& batch) const override;

@@ -92,6 +92,19 @@ StyleNeeds TimesliceStyle::needs(const ParamSnapshot& params) const {
   return needs;
 }
 
+void TimesliceStyle::time_controls(const ParamSet& params, double output_aspect, std::vector<TimeControl>& out) const {
+  const double aspect = output_aspect > 0.0 ? output_aspect : 1.0;
+  // offset_at's distance, in output widths, from the centre to the furthest corner.
+  const double cx = params.value(centre_x_) - 0.5, cy = (params.value(centre_y_) - 0.5) / aspect;
+  double furthest = 0.0;
+  for (const double x : {-0.5, 0.5})
+    for (const double y : {-0.5 / aspect, 0.5 / aspect}) furthest = std::max(furthest, std::hypot(x - cx, y - cy));
+  out.push_back({tilt_x_, TimeControl::Reach::offset, 1.0});
+  out.push_back({tilt_y_, TimeControl::Reach::offset, 1.0});
+  if (furthest > 0.0) out.push_back({slope_, TimeControl::Reach::offset, furthest});
+  out.push_back({slit_speed_, TimeControl::Reach::inverse_back, 1.0});
+}
+
 FullFramePass TimesliceStyle::pass_of(const TimeField& f) {
   FullFramePass pass;
   pass.program = &kPass;

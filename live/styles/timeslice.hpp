@@ -50,6 +50,11 @@ class TimesliceStyle final : public Style {
   void declare(ParamSet& params) override;
   // The span f reaches, before and after t (the echoes reach further back).
   StyleNeeds needs(const ParamSnapshot& params) const override;
+  // The tilts (frames at the far edge), the radial slope (frames per width
+  // out to the corner furthest from the centre), the slit's speed (its
+  // trace reaches 1/speed frames back). The wave's amplitude reaches both
+  // ways and the echoes' spacing multiplies with their count: not narrowed.
+  void time_controls(const ParamSet& params, double output_aspect, std::vector<TimeControl>& out) const override;
   void ingest(const VideoCube&, std::int64_t, const ParamSnapshot&) override {}
   void slice(double t, const ParamSnapshot& params, const SliceContext& context, SliceBatch& batch) const override;
 
