@@ -57,13 +57,13 @@ void fit_time_to_cube(const SessionOptions& options, Prepared& p) {
     controls.clear();
     style.time_controls(p.params, aspect, controls);
     for (const live::TimeControl& control : controls) {
-      const double reach = std::ceil(live::past_for_range(control, p.params) - 1e-9);
-      if (reach > needed && reach <= 3000.0) {
+      const double reach = std::min(3000.0, std::ceil(live::past_for_range(control, p.params) - 1e-9));  // --past's most
+      if (reach > needed) {
         needed = static_cast<int>(reach);
         needed_by = p.params.spec(control.id).name + "'s range";
       }
     }
-    if (const int now = style.needs(snapshot).past; now > needed) {
+    if (const int now = std::min(3000, style.needs(snapshot).past); now > needed) {
       needed = now;
       needed_by = std::string(style.name()) + " as set";
     }

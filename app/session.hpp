@@ -48,7 +48,7 @@ struct SessionOptions {
   std::string preset;                // recalled before the first frame
   std::vector<std::string> lfos;     // "NAME=SHAPE[:DEPTH[:DIVISION]]"
   // The cube's room (docs/architecture.md, "Time": the past grows to what the styles' ranges need)
-  int cube_memory_mib = 1024;        // the most the cube's frames take (4 bytes a pixel); bounds the past's growth
+  int cube_memory_mib = 512;         // the most the cube's frames take (4 bytes a pixel); bounds the past's growth
   // render only
   std::string controls_file;         // a control log to replay (JSONL)
   std::string quality;               // "auto" or "fixed"; "": live auto, render fixed unless the log holds decisions
