@@ -268,6 +268,7 @@ class PlaylistScene {
     options.style_b = config_.style_b;
     options.lookahead = install_.lookahead;
     options.past = install_.past;
+    options.grow_past = false;  // unattended: its cubes hold what the config says (the controls' travel fits it)
     options.width = install_.width;
     options.height = install_.height;
     options.fps = install_.fps;

@@ -46,6 +46,7 @@ std::string check_output(const char* option, const std::string& path, bool devic
 // "Time"): the past grows from --past to what the chosen styles' ranges
 // reach back (and their settings now need), within --cube-memory; then
 // every style's time controls, on both layers, travel what the cube holds.
+// Without grow_past the cube holds --past exactly (an installation).
 void fit_time_to_cube(const SessionOptions& options, Prepared& p) {
   const double aspect = p.height > 0 ? static_cast<double>(p.width) / p.height : 1.0;
   live::ParamSnapshot snapshot;
@@ -70,6 +71,7 @@ void fit_time_to_cube(const SessionOptions& options, Prepared& p) {
   };
   count(*p.style);
   if (p.has_b) count(*p.styles_b[p.style_b_index]);
+  if (!options.grow_past) needed = 0;
   const long long frame_bytes = 4LL * std::max(1, p.info.width) * std::max(1, p.info.height);
   const long long memory_frames = (static_cast<long long>(options.cube_memory_mib) << 20) / frame_bytes;
   const live::PastChoice choice =
@@ -78,7 +80,7 @@ void fit_time_to_cube(const SessionOptions& options, Prepared& p) {
                             std::to_string(p.info.width) + "x" + std::to_string(p.info.height));
   p.past = choice.past;
   if (choice.cut) live::log_warning(choice.line);
-  else live::log_info(choice.line);
+  else if (options.grow_past) live::log_info(choice.line);
   for (const auto* styles : {&p.styles, &p.styles_b})
     for (const auto& style : *styles) {
       controls.clear();

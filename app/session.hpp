@@ -49,6 +49,7 @@ struct SessionOptions {
   std::vector<std::string> lfos;     // "NAME=SHAPE[:DEPTH[:DIVISION]]"
   // The cube's room (docs/architecture.md, "Time": the past grows to what the styles' ranges need)
   int cube_memory_mib = 512;         // the most the cube's frames take (4 bytes a pixel); bounds the past's growth
+  bool grow_past = true;             // false: the cube holds `past` exactly (an installation's configured past)
   // render only
   std::string controls_file;         // a control log to replay (JSONL)
   std::string quality;               // "auto" or "fixed"; "": live auto, render fixed unless the log holds decisions

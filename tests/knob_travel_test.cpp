@@ -301,6 +301,17 @@ TEST(PastGrowth, PrepareGrowsTheCubesPastForTheChosenStyles) {
   }
 }
 
+// An installation's scenes keep its configured past; their travel fits it.
+TEST(PastGrowth, WithoutGrowthTheCubeHoldsThePastAskedFor) {
+  app::SessionOptions options = knob_options("mosaic", {});
+  options.grow_past = false;
+  options.past = 30;
+  app::Prepared p;
+  ASSERT_EQ(app::prepare(options, false, p), "");
+  EXPECT_EQ(p.past, 30);
+  EXPECT_EQ(p.params.spec(*p.params.find("mosaic.time_offset")).usable_min, -30.0);
+}
+
 TEST(PastGrowth, TheMemoryLimitStopsItWithOneLine) {
   const app::SessionOptions options = knob_options("mosaic", {});
   app::Prepared p;
