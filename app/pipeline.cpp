@@ -79,7 +79,10 @@ void fit_time_to_cube(const SessionOptions& options, Prepared& p) {
                         "--cube-memory " + std::to_string(options.cube_memory_mib) + " MiB at " +
                             std::to_string(p.info.width) + "x" + std::to_string(p.info.height));
   p.past = choice.past;
-  if (choice.cut) live::log_warning(choice.line);
+  // A warning where the limit cut the growth short; where it left no room
+  // to grow at all the cube is what --past asked (and a frame too large
+  // for GL is said in one line of its own, before the first frame).
+  if (choice.cut && choice.past > options.past) live::log_warning(choice.line);
   else if (options.grow_past) live::log_info(choice.line);
   for (const auto* styles : {&p.styles, &p.styles_b})
     for (const auto& style : *styles) {
