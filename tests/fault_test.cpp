@@ -259,6 +259,7 @@ TEST(FaultInjection, AStallOfTheWholeProcessSkipsFramesAndNeverShiftsTheirTime) 
   o.sets = kIdentity;
   o.lookahead = 3;
   o.past = 5;
+  o.grow_past = false;  // a cube of 9 exactly: mosaic's range would grow it
   std::vector<test::ShownFrame> shown;
   pid_t stopper = -1;
   const SessionResult result = run_live(o, [&](FrameReport& r) {
