@@ -97,11 +97,12 @@ class ParamSet {
   // The value as text: a choice's name, "true"/"false", or a number.
   std::string format(ParamId id, double value) const;
 
-  // A controller's 0..1 position mapped onto the parameter's range through its
+  // 0..1 mapped onto the parameter's whole declared range through its
   // curve (exponential: equal steps multiply, for ranges that start above 0),
-  // rounded for integers, booleans and choices. Outside 0..1 is clamped.
+  // rounded for integers, booleans and choices, and held to the usable
+  // range. Outside 0..1 is clamped. Controllers use from_control below.
   double from_unit(ParamId id, double unit) const;
-  // The inverse: where `value` sits in 0..1 of the range (soft takeover, the GUI).
+  // The inverse: where `value` sits in 0..1 of the whole range.
   double to_unit(ParamId id, double value) const;
   // Clamped into the usable range and rounded as the type requires.
   double clamp(ParamId id, double value) const { return clamp_to_range(spec(id), value); }
