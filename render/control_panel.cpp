@@ -40,7 +40,7 @@ std::string_view short_name(std::string_view name) {
 }
 
 // The travel a parameter's slider offers, in its own units.
-std::pair<double, double> slider_range(const live::ParamSpec& spec) { return {spec.min, spec.max}; }
+std::pair<double, double> slider_range(const live::ParamSpec& spec) { return {spec.usable_min, spec.usable_max}; }
 
 // Whether a section shows on a performer's screen: a style's only while it is active on its layer.
 bool shown_docked(std::string_view title, const PanelStatus& status) {
