@@ -211,6 +211,27 @@ FrameActions InputBank::take_controls(std::int64_t now_ns, double beats) {
   return master_actions_;
 }
 
+bool InputBank::advance_rendered(const std::vector<std::optional<double>>& times) {
+  elapsed_ = 0.0;
+  for (std::size_t i = 0; i < inputs_.size(); ++i) {
+    Input& input = inputs_[i];
+    input.t = i < times.size() ? times[i] : std::nullopt;
+    input.newest = input.scene->engine().newest_ingested();
+    input.last_input = std::chrono::steady_clock::now();  // render waits for no frame: never quiet
+    if (input.t) input.scene->hold_overlay_frame(*input.t);
+    input.scene->upload(false);
+  }
+  if (inputs_[0].t) log_t_ = *inputs_[0].t;
+  return inputs_[0].t.has_value();
+}
+
+FrameActions InputBank::take_logged_controls(std::int64_t now_ns, double beats) {
+  FrameActions actions = take_controls(now_ns, beats);
+  for (std::optional<Trigger>* pending : {&pending_, &pending_b_})
+    if (*pending) (*pending)->at_beat = -std::numeric_limits<double>::infinity();
+  return actions;
+}
+
 // Input 0's changes since the last frame, to every other scene that has the
 // parameter: through its router, so they are applied at its frame's start.
 void InputBank::pass_on_changes() {

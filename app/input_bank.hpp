@@ -113,6 +113,16 @@ class InputBank {
   std::int64_t switches() const { return switches_; }
   std::int64_t held_frames() const { return held_frames_; }
 
+  // Render replaying a control log (`render --controls` with a bank): the
+  // frame's times, one an input (none: it has no frame to show), chosen by
+  // the render clock instead of advance()'s live clocks, and the uploads.
+  // False while input 0 has no time. `times` has size() entries.
+  bool advance_rendered(const std::vector<std::optional<double>>& times);
+  // Render: take_controls(), the logged switches going ahead at this frame
+  // (the live run logged them at the frame they took effect, quantised
+  // already): none waits for a beat again.
+  FrameActions take_logged_controls(std::int64_t now_ns, double beats);
+
  private:
   struct Trigger {
     std::size_t input = 0;

@@ -348,13 +348,18 @@ struct LiveCommand {
 struct RenderCommand {
   SessionOptions options;
   std::string size;
+  std::vector<std::string> inputs;  // --input, repeatable
   GivenOptions given;
   CLI::App* command = nullptr;
 
   void add_to(CLI::App& app) {
     command = app.add_subcommand("render", "render headless to an MP4 or a PNG folder, as fast as possible");
-    command->add_option("--input", options.input,
-                       "input URI: a file, synth:ball|pan|index|halves, v4l2:..., libcamera:...")->required();
+    command->add_option("--input", inputs,
+                       "input URI: a file, synth:ball|pan|index|halves, v4l2:..., libcamera:...; given again, an "
+                       "input bank: inputs 0, 1, ... in order, switched where the --controls log says");
+    command->add_option("--deck", options.deck_file,
+                       "a deck (TOML, as live --deck): the inputs, switched where the --controls log says; "
+                       "instead of --input");
     given = add_common(*command, options, size);
     command->add_option("--out", options.out, "OUT.mp4 (H.264) or FOLDER/ (frame_00000.png ...)")->required();
     command->add_option("--controls", options.controls_file,
@@ -367,6 +372,12 @@ struct RenderCommand {
     // An empty --out would render to nowhere (what benchmarks ask for through SessionOptions).
     if (options.out.empty()) return say(2, "--out \"\": expected a file ending in .mp4 or a folder ending in /");
     if (std::string error = check_given(given, size, options); !error.empty()) return say(2, error);
+    if (!inputs.empty() && !options.deck_file.empty()) return say(2, "--input and --deck: give one or the other");
+    if (inputs.empty() && options.deck_file.empty()) return say(2, "--input or --deck is required");
+    if (!inputs.empty()) {
+      options.input = inputs.front();
+      options.more_inputs.assign(inputs.begin() + 1, inputs.end());
+    }
     options.progress = !quiet;
     return report(cubism::app::run_render(options));
   }

@@ -12,6 +12,7 @@
 #include "app/background_task.hpp"
 #include "app/controls.hpp"
 #include "app/frame_loop.hpp"
+#include "app/input_bank.hpp"
 #include "app/progress_bar.hpp"
 #include "app/session.hpp"
 #include "app/session_stats.hpp"
@@ -176,10 +177,166 @@ void follow_live_run(const SessionOptions& options, Scene& scene) {
   engine.fill_recording_gaps(gaps);
 }
 
+// `render` with an input bank (`--input` given again, `--deck`): every
+// input's scene stepped frame for frame on its own render clock, as one
+// scene is (input 0's t the replayed log's where it has frame lines), and
+// the switches the control log holds taken at the frames it logged them,
+// cut or crossfaded as they were (the fade's time is input 0's render
+// clock). Input 0's scene replays the log and decides the output's size and
+// rate. The ingest runs in the frame, not beside it.
+SessionResult run_render_bank(const SessionOptions& options, const FrameCallback& on_frame,
+                              const ControlsCallback& on_controls) {
+  if (!options.input2.empty())
+    return result_of(Failure::bad_input("--input2: not with more than one input (--input given again, --deck)"));
+  Deck deck;
+  if (std::string error = bank_inputs(options, deck); !error.empty()) return result_of(Failure::bad_input(error));
+  SessionOptions base = options;
+  std::vector<std::string> bank_sets;
+  split_bank_sets(base, bank_sets);
+  SharedInputs shared;  // outlives the scenes
+  std::vector<InputBank::Input> inputs;
+  BankParamIds ids;
+  const ConfigureControls replayed = [&](Prepared& p, Controls& controls) -> Failure {
+    ids = find_bank_params(p.params);
+    if (std::string error = apply_bank_sets(bank_sets, options.quantize, p.params); !error.empty())
+      return Failure::bad_input(error);
+    if (!options.bindings_file.empty())
+      if (std::string error = controls.load_bindings(options.bindings_file, false); !error.empty())
+        return Failure::bad_input(error);
+    if (!options.controls_file.empty())
+      if (std::string error = controls.replay(options.controls_file); !error.empty()) return Failure::bad_input(error);
+    if (const controllers::ControlReplay* replay = controls.replayed();
+        replay && !replay->transport_decisions().empty())
+      return Failure::bad_input(options.controls_file + ": its transport lines are not replayed with more than one input");
+    if (std::string error = prepare_controls(options, controls); !error.empty()) return Failure::bad_input(error);
+    return {};
+  };
+  for (std::size_t i = 0; i < deck.scenes.size(); ++i) {
+    base.loop = deck.scenes[i].transport.loop;  // as live plays the bank's files
+    SceneOrFailure made = make_configured_scene(deck.scenes[i].config, base, false, shared, false,
+                                                i == 0 ? &replayed : nullptr, i == 0 ? 0 : base.width,
+                                                i == 0 ? 0 : base.height);
+    if (made.failure)
+      return result_of(Failure::of(made.failure.kind, "input " + std::to_string(i) + " (" + deck.scenes[i].config.name +
+                                                          "): " + made.failure.message));
+    if (i == 0) {
+      base.width = made.scene->prepared().width;
+      base.height = made.scene->prepared().height;
+    }
+    InputBank::Input input;
+    input.name = deck.scenes[i].config.name;
+    input.scene = std::move(made.scene);
+    inputs.push_back(std::move(input));
+  }
+  InputBank bank(std::move(inputs), deck, ids);  // made before the GPU sides (detached before the scenes go)
+  Scene& master = bank.master();
+  const Prepared& p = master.prepared();
+  Controls& controls = master.controls();
+  if (on_controls) on_controls(controls);
+
+  OpenedContext opened = open_context(false, {});
+  if (!opened.context) return result_of(opened.failure);
+  GpuTools tools(options.shader_dir);
+  std::vector<std::unique_ptr<AttachedGpu>> gpus;
+  std::vector<live::RenderClock> clocks;
+  for (std::size_t i = 0; i < bank.size(); ++i) {
+    InputBank::Input& input = bank.input(i);
+    Prepared& own = input.scene->prepared();
+    own.fps = p.fps;
+    render::FrameRing ring;
+    if (Failure failure = fits_gl_limits(own, input.scene->engine().cube().capacity(), ring)) return result_of(failure);
+    gpus.push_back(std::make_unique<AttachedGpu>(*input.scene, std::make_unique<Gpu>(tools, p.width, p.height, std::move(ring))));
+    clocks.emplace_back(own.info.fps, p.fps, options.lookahead);
+  }
+  if (!options.atlas_file.empty())
+    if (std::string error = tools.patterns.load_user_brush(options.atlas_file); !error.empty())
+      return result_of(Failure::bad_input(error));
+  ShowOutputs outputs(render::OutputPolicy::render);
+  if (Failure failure = outputs.write_file(options.out)) return result_of(failure);
+  if (Failure failure = outputs.begin(p.width, p.height, p.fps)) return result_of(failure);
+  follow_live_run(options, master);
+
+  SessionResult result;
+  result.stats.renderer = opened.context->describe();
+  std::vector<std::optional<double>> times(bank.size());
+  const Clock::time_point start = Clock::now();
+  Failure failure;
+  std::int64_t frames_out = 0;
+  for (std::int64_t k = 0; options.frames < 0 || k < options.frames; ++k) {
+    // Input 0's t: the replayed session's, else its render clock's; the others' their own clocks'.
+    const std::optional<double> wanted0 =
+        controls.replays_frame_times() ? controls.replay_frame_time(k) : std::optional<double>(clocks[0].time_of(k));
+    if (!wanted0) break;
+    bool master_done = false;
+    for (std::size_t i = 0; i < bank.size(); ++i) {
+      live::Engine& engine = bank.input(i).scene->engine();
+      double t = i == 0 ? *wanted0 : clocks[i].time_of(k);
+      engine.step_until(clocks[i].ingest_target(t, engine.last_frame()));
+      times[i] = t;
+      if (!engine.ended()) continue;
+      const std::int64_t last = engine.last_frame();
+      if (last < 0) {
+        failure = Failure::failed("input " + std::to_string(i) + " (" + bank.input(i).name + "): " +
+                                  (engine.error().empty() ? "no frames" : engine.error()));
+        break;
+      }
+      if (t >= static_cast<double>(last)) {
+        times[i] = static_cast<double>(last);  // its last frame holds
+        if (i == 0) master_done = true;
+      }
+    }
+    if (failure || !bank.advance_rendered(times)) break;
+    const auto now_ns = static_cast<std::int64_t>(*times[0] / bank.input(0).scene->prepared().info.fps * 1e9);
+    const double beats = controls.router().tempo().beats_at(now_ns);
+    try {
+      bank.take_logged_controls(now_ns, beats);
+      if (!bank.draw(now_ns, beats)) break;
+    } catch (const std::exception& e) {
+      failure = Failure::failed("frame " + std::to_string(k) + ": " + e.what());
+      break;
+    }
+    if (Failure presented = outputs.present(bank.picture())) {
+      failure = std::move(presented);
+      break;
+    }
+    ++frames_out;
+    if (on_frame) {
+      InputBank::Input& shown = bank.input(bank.shown());
+      FrameReport report{k, shown.t.value_or(0.0), shown.newest, &bank.picture(), std::nullopt, false,
+                         near_stand_in(shown.scene->engine().cube(), shown.t.value_or(0.0))};
+      report.input = static_cast<int>(bank.shown());
+      report.input_fade = bank.fade();
+      on_frame(report);
+      if (report.quit) break;
+    }
+    if (master_done) break;  // input 0 played to its end
+  }
+  if (failure) {
+    outputs.abort();
+    return result_of(failure);
+  }
+  if (Failure finished = outputs.finish()) return result_of(finished);
+  const double wall = std::chrono::duration<double>(Clock::now() - start).count();
+  result.stats.frames_out = frames_out;
+  result.stats.end_to_end_fps = wall > 0 ? static_cast<double>(frames_out) / wall : 0.0;
+  result.stats.input_switches = bank.switches();
+  collect_scene_stats(master, options, result.stats);
+  for (std::size_t i = 1; i < bank.size(); ++i) {  // frames in and dropped: every input's
+    const live::Engine& engine = bank.input(i).scene->engine();
+    result.stats.frames_in += engine.frames_in();
+    result.stats.dropped += engine.dropped();
+  }
+  if (!options.stats_file.empty())
+    if (std::string error = write_stats(result.stats, options.stats_file); !error.empty())
+      return {1, error, result.stats};
+  return {0, {}, result.stats};
+}
+
 }  // namespace
 
 SessionResult run_render(const SessionOptions& options, const FrameCallback& on_frame,
                          const ControlsCallback& on_controls) {
+  if (!options.more_inputs.empty() || !options.deck_file.empty()) return run_render_bank(options, on_frame, on_controls);
   SceneOrFailure made = make_scene(options, false, [&](Prepared& p, Controls& controls) -> Failure {
     if (!options.bindings_file.empty())
       if (std::string error = controls.load_bindings(options.bindings_file, false); !error.empty())
