@@ -210,6 +210,65 @@ TEST(InputBank, OscSwitchesShowTheRightInputFromTheFrameTheyTakeEffect) {
   EXPECT_EQ(logged, static_cast<int>(kTriggers.size()));
 }
 
+// `render --deck --controls` replays the live run's switches: the bank's
+// control log rendered with the same deck shows, frame for frame, the
+// input the live run showed (read back from the pixels), and input 0's
+// frames are sliced at the very t they were live (the log's frame lines;
+// the pattern's own index is not compared: live's shared synthetic input
+// ran ahead of its cube while the other inputs opened, by a count of frames
+// render does not know). Asserted away from crossfades only (their
+// progress is the steady clock's live, the render clock's in the render);
+// the file inputs' times are their own render clocks', not the live run's
+// (which pace each input by its arrivals), so only which input shows is
+// compared for them.
+TEST(InputBank, RenderReplaysTheSwitchesOfALiveRunFrameForFrame) {
+  test::TempFolder folder("input-bank-replay");
+  const std::string deck = write_deck(folder), log = (folder.path() / "controls.jsonl").string();
+  const BankRun live = run_bank(kTriggers, deck, log);
+  ASSERT_EQ(live.result.exit_code, 0) << live.result.error;
+  ASSERT_EQ(live.result.stats.input_switches, static_cast<std::int64_t>(kTriggers.size()));
+
+  SessionOptions o;
+  o.deck_file = deck;
+  o.controls_file = log;
+  o.fps = 25.0;
+  o.lookahead = 6;
+  o.past = 10;
+  o.presets_folder = "/nonexistent";
+  o.progress = false;
+  std::vector<Shown> rendered;
+  const SessionResult result = run_render(o, [&](FrameReport& report) {
+    Shown s;
+    s.k = report.k;
+    s.t = report.t;
+    s.input = report.input;
+    s.fade = report.input_fade;
+    s.look = look_of(report.target->read_back(), s.reading);
+    rendered.push_back(s);
+  });
+  ASSERT_EQ(result.exit_code, 0) << result.error;
+  ASSERT_EQ(rendered.size(), live.shown.size());
+  EXPECT_EQ(result.stats.input_switches, live.result.stats.input_switches);
+
+  std::int64_t compared = 0, index_frames = 0;
+  for (std::size_t k = 0; k < rendered.size(); ++k) {
+    const Shown &show = live.shown[k], &render = rendered[k];
+    EXPECT_EQ(render.input, show.input) << "frame " << k;
+    const auto fading = [](const Shown& s) { return s.fade > 0.0f && s.fade < 1.0f; };
+    if (fading(show) || fading(render)) continue;
+    ++compared;
+    EXPECT_EQ(render.look, show.look) << "frame " << k << " shows input " << render.input << ", live " << show.input;
+    if (render.input == 0 && show.input == 0) {  // the log's frame line: the t the live run showed
+      ++index_frames;
+      EXPECT_NEAR(render.t, show.t, 1e-6) << "frame " << k;
+    }
+  }
+  EXPECT_GT(compared, static_cast<std::int64_t>(rendered.size()) / 2);
+  EXPECT_GT(index_frames, 0);
+  std::printf("%zu frames rendered, %lld compared away from crossfades (%lld of input 0)\n", rendered.size(),
+              static_cast<long long>(compared), static_cast<long long>(index_frames));
+}
+
 // Layer b's own input: /cubism/b/input 2 with the crossfader at 1 shows
 // input 2 over input 0; the shown input named there ends it.
 TEST(InputBank, LayerBHasAnInputOfItsOwn) {
