@@ -232,6 +232,12 @@ SessionResult run_render_bank(const SessionOptions& options, const FrameCallback
   Scene& master = bank.master();
   const Prepared& p = master.prepared();
   Controls& controls = master.controls();
+  // A bank's files loop (as live plays them) unless their deck scene says not: such a render has no end of its own.
+  if (options.frames < 0 && !controls.replays_frame_times() && deck.scenes[0].transport.loop &&
+      p.info.frame_count > 0)
+    return result_of(Failure::bad_input("input 0 (" + deck.scenes[0].config.name +
+                                        ") loops, as a bank's files do: give --frames, or a --controls log of a "
+                                        "live run (its frame lines say how long)"));
   if (on_controls) on_controls(controls);
 
   OpenedContext opened = open_context(false, {});

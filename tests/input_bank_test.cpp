@@ -269,6 +269,27 @@ TEST(InputBank, RenderReplaysTheSwitchesOfALiveRunFrameForFrame) {
               static_cast<long long>(compared), static_cast<long long>(index_frames));
 }
 
+// `render --input A --input B` from the command line: a bank rendered (its
+// frames written); a looping file as input 0 with neither --frames nor a
+// log's frame lines is one line, status 2, as --input with --deck is.
+TEST(InputBank, RenderTakesABankOnTheCommandLine) {
+  test::TempFolder folder("render-bank");
+  const std::string out = (folder.path() / "frames").string() + "/";
+  const std::string ball = (test::recordings_folder() / "ball-320x240.mp4").string();
+  const test::CommandResult run =
+      test::run_cubism("render --input synth:index?fps=25 --input " + ball + " --frames 4 --out " + out);
+  ASSERT_EQ(run.status, 0) << run.output;
+  int written = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(out)) written += entry.path().extension() == ".png";
+  EXPECT_EQ(written, 4);
+  const test::CommandResult endless = test::run_cubism("render --input " + ball + " --input synth:ball --out " + out);
+  EXPECT_EQ(endless.status, 2) << endless.output;
+  EXPECT_NE(endless.output.find("loops, as a bank's files do: give --frames"), std::string::npos) << endless.output;
+  EXPECT_EQ(endless.output.find('\n'), endless.output.size() - 1) << endless.output;  // one line
+  const test::CommandResult both = test::run_cubism("render --deck " + write_deck(folder) + " --input synth:ball --out " + out);
+  EXPECT_EQ(both.status, 2) << both.output;
+}
+
 // Layer b's own input: /cubism/b/input 2 with the crossfader at 1 shows
 // input 2 over input 0; the shown input named there ends it.
 TEST(InputBank, LayerBHasAnInputOfItsOwn) {
