@@ -344,6 +344,61 @@ TEST(InputBank, LayerBHasAnInputOfItsOwn) {
   EXPECT_EQ(shown.back().look, kIndex);
 }
 
+// Layer b's own input replayed: the live run above recorded, rendered with
+// the same deck, lays input 2 over input 0 at the same frames (each frame's
+// look read back, frame for frame).
+TEST(InputBank, RenderReplaysLayerBsOwnInputFrameForFrame) {
+  test::TempFolder folder("input-bank-b-replay");
+  SessionOptions o;
+  o.deck_file = write_deck(folder);
+  o.window = false;
+  o.fps = 25.0;
+  o.lookahead = 6;
+  o.past = 10;
+  o.presets_folder = "/nonexistent";
+  o.osc_port = 0;
+  o.midi = false;
+  o.panel = false;
+  o.frames = 100;
+  o.record_controls = (folder.path() / "controls.jsonl").string();
+  lo_address to = nullptr;
+  std::vector<Look> live_looks, rendered_looks;
+  capture::IndexReading reading;
+  const SessionResult live = run_live(
+      o,
+      [&](FrameReport& report) {
+        live_looks.push_back(look_of(report.target->read_back(), reading));
+        if (report.k == 20) {
+          lo_send(to, "/cubism/mix/crossfade", "f", 1.0f);
+          lo_send(to, "/cubism/b/input", "i", 2);
+        }
+        if (report.k == 60) lo_send(to, "/cubism/b/input", "s", "index");
+      },
+      [&](Controls& c) { to = lo_address_new("127.0.0.1", std::to_string(c.osc()->port()).c_str()); });
+  if (to) lo_address_free(to);
+  ASSERT_EQ(live.exit_code, 0) << live.error;
+  ASSERT_EQ(live.stats.input_switches, 2);
+
+  SessionOptions r;
+  r.deck_file = o.deck_file;
+  r.controls_file = o.record_controls;
+  r.fps = 25.0;
+  r.lookahead = 6;
+  r.past = 10;
+  r.presets_folder = "/nonexistent";
+  const SessionResult render = run_render(
+      r, [&](FrameReport& report) { rendered_looks.push_back(look_of(report.target->read_back(), reading)); });
+  ASSERT_EQ(render.exit_code, 0) << render.error;
+  EXPECT_EQ(render.stats.input_switches, 2);
+  ASSERT_EQ(rendered_looks.size(), live_looks.size());
+  int over = 0;
+  for (std::size_t k = 0; k < live_looks.size(); ++k) {
+    EXPECT_EQ(rendered_looks[k], live_looks[k]) << "frame " << k;
+    over += live_looks[k] == kColour;
+  }
+  EXPECT_GT(over, 10);  // layer b's input was over the picture for a while
+}
+
 // An input of another aspect is fitted into the output's size: a 4:1
 // picture in a square has black bars above and below, its content between.
 TEST(InputBank, AnInputOfAnotherAspectIsLetterboxed) {
