@@ -253,6 +253,8 @@ SessionResult run_render_bank(const SessionOptions& options, const FrameCallback
     if (Failure failure = fits_gl_limits(own, input.scene->engine().cube().capacity(), ring)) return result_of(failure);
     gpus.push_back(std::make_unique<AttachedGpu>(*input.scene, std::make_unique<Gpu>(tools, p.width, p.height, std::move(ring))));
     clocks.emplace_back(own.info.fps, p.fps, options.lookahead);
+    // Takes the replayed freezes (take_controls hands them every input's time): a frozen input's t holds.
+    input.time = std::make_unique<LiveTime>(options.lookahead, options.past, own.info.fps);
   }
   if (!options.atlas_file.empty())
     if (std::string error = tools.patterns.load_user_brush(options.atlas_file); !error.empty())
@@ -276,7 +278,9 @@ SessionResult run_render_bank(const SessionOptions& options, const FrameCallback
     bool master_done = false;
     for (std::size_t i = 0; i < bank.size(); ++i) {
       live::Engine& engine = bank.input(i).scene->engine();
-      double t = i == 0 ? *wanted0 : clocks[i].time_of(k);
+      // A freeze holds an input's t (input 0's, where the log has frame lines, is the log's); released, its clock's again.
+      const bool held = bank.input(i).time->frozen() && times[i] && !(i == 0 && controls.replays_frame_times());
+      double t = held ? *times[i] : i == 0 ? *wanted0 : clocks[i].time_of(k);
       engine.step_until(clocks[i].ingest_target(t, engine.last_frame()));
       times[i] = t;
       if (!engine.ended()) continue;

@@ -399,6 +399,62 @@ TEST(InputBank, RenderReplaysLayerBsOwnInputFrameForFrame) {
   EXPECT_GT(over, 10);  // layer b's input was over the picture for a while
 }
 
+// A replayed freeze holds the shown input's time in the render (the bank's
+// other inputs have no frame lines of their own; their render clocks hold),
+// and the render goes on after it is released.
+TEST(InputBank, RenderHoldsABankInputWhileAReplayedFreezeHolds) {
+  test::TempFolder folder("input-bank-freeze");
+  SessionOptions o;
+  o.deck_file = write_deck(folder);
+  o.window = false;
+  o.fps = 25.0;
+  o.lookahead = 6;
+  o.past = 10;
+  o.presets_folder = "/nonexistent";
+  o.osc_port = 0;
+  o.midi = false;
+  o.panel = false;
+  o.frames = 90;
+  o.record_controls = (folder.path() / "controls.jsonl").string();
+  lo_address to = nullptr;
+  const SessionResult live = run_live(
+      o,
+      [&](FrameReport& report) {
+        if (report.k == 10) lo_send(to, "/cubism/input", "i", 2);
+        if (report.k == 30) lo_send(to, "/cubism/freeze", "i", 1);
+        if (report.k == 60) lo_send(to, "/cubism/freeze", "i", 0);
+      },
+      [&](Controls& c) { to = lo_address_new("127.0.0.1", std::to_string(c.osc()->port()).c_str()); });
+  if (to) lo_address_free(to);
+  ASSERT_EQ(live.exit_code, 0) << live.error;
+
+  SessionOptions r;
+  r.deck_file = o.deck_file;
+  r.controls_file = o.record_controls;
+  r.fps = 25.0;
+  r.lookahead = 6;
+  r.past = 10;
+  r.presets_folder = "/nonexistent";
+  std::vector<Shown> rendered;
+  const SessionResult render = run_render(r, [&](FrameReport& report) {
+    Shown s;
+    s.k = report.k;
+    s.t = report.t;
+    s.input = report.input;
+    rendered.push_back(s);
+  });
+  ASSERT_EQ(render.exit_code, 0) << render.error;
+  ASSERT_EQ(rendered.size(), 90u);
+  int held = 0, moved_after = 0;
+  for (std::size_t k = 1; k < rendered.size(); ++k) {
+    if (rendered[k].input != 2 || rendered[k - 1].input != 2) continue;
+    if (k > 30 && k < 60 && rendered[k].t == rendered[k - 1].t) ++held;
+    if (k > 70 && rendered[k].t > rendered[k - 1].t) ++moved_after;
+  }
+  EXPECT_GT(held, 15) << "input 2's t held while frozen";
+  EXPECT_GT(moved_after, 10) << "and moved on after";
+}
+
 // An input of another aspect is fitted into the output's size: a 4:1
 // picture in a square has black bars above and below, its content between.
 TEST(InputBank, AnInputOfAnotherAspectIsLetterboxed) {
