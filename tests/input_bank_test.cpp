@@ -210,6 +210,86 @@ TEST(InputBank, OscSwitchesShowTheRightInputFromTheFrameTheyTakeEffect) {
   EXPECT_EQ(logged, static_cast<int>(kTriggers.size()));
 }
 
+// `render --deck --controls` replays the live run's switches: the bank's
+// control log rendered with the same deck shows, frame for frame, the
+// input the live run showed (read back from the pixels), and input 0's
+// frames are sliced at the very t they were live (the log's frame lines;
+// the pattern's own index is not compared: live's shared synthetic input
+// ran ahead of its cube while the other inputs opened, by a count of frames
+// render does not know). Asserted away from crossfades only (their
+// progress is the steady clock's live, the render clock's in the render);
+// the file inputs' times are their own render clocks', not the live run's
+// (which pace each input by its arrivals), so only which input shows is
+// compared for them.
+TEST(InputBank, RenderReplaysTheSwitchesOfALiveRunFrameForFrame) {
+  test::TempFolder folder("input-bank-replay");
+  const std::string deck = write_deck(folder), log = (folder.path() / "controls.jsonl").string();
+  const BankRun live = run_bank(kTriggers, deck, log);
+  ASSERT_EQ(live.result.exit_code, 0) << live.result.error;
+  ASSERT_EQ(live.result.stats.input_switches, static_cast<std::int64_t>(kTriggers.size()));
+
+  SessionOptions o;
+  o.deck_file = deck;
+  o.controls_file = log;
+  o.fps = 25.0;
+  o.lookahead = 6;
+  o.past = 10;
+  o.presets_folder = "/nonexistent";
+  o.progress = false;
+  std::vector<Shown> rendered;
+  const SessionResult result = run_render(o, [&](FrameReport& report) {
+    Shown s;
+    s.k = report.k;
+    s.t = report.t;
+    s.input = report.input;
+    s.fade = report.input_fade;
+    s.look = look_of(report.target->read_back(), s.reading);
+    rendered.push_back(s);
+  });
+  ASSERT_EQ(result.exit_code, 0) << result.error;
+  ASSERT_EQ(rendered.size(), live.shown.size());
+  EXPECT_EQ(result.stats.input_switches, live.result.stats.input_switches);
+
+  std::int64_t compared = 0, index_frames = 0;
+  for (std::size_t k = 0; k < rendered.size(); ++k) {
+    const Shown &show = live.shown[k], &render = rendered[k];
+    EXPECT_EQ(render.input, show.input) << "frame " << k;
+    const auto fading = [](const Shown& s) { return s.fade > 0.0f && s.fade < 1.0f; };
+    if (fading(show) || fading(render)) continue;
+    ++compared;
+    EXPECT_EQ(render.look, show.look) << "frame " << k << " shows input " << render.input << ", live " << show.input;
+    if (render.input == 0 && show.input == 0) {  // the log's frame line: the t the live run showed
+      ++index_frames;
+      EXPECT_NEAR(render.t, show.t, 1e-6) << "frame " << k;
+    }
+  }
+  EXPECT_GT(compared, static_cast<std::int64_t>(rendered.size()) / 2);
+  EXPECT_GT(index_frames, 0);
+  std::printf("%zu frames rendered, %lld compared away from crossfades (%lld of input 0)\n", rendered.size(),
+              static_cast<long long>(compared), static_cast<long long>(index_frames));
+}
+
+// `render --input A --input B` from the command line: a bank rendered (its
+// frames written); a looping file as input 0 with neither --frames nor a
+// log's frame lines is one line, status 2, as --input with --deck is.
+TEST(InputBank, RenderTakesABankOnTheCommandLine) {
+  test::TempFolder folder("render-bank");
+  const std::string out = (folder.path() / "frames").string() + "/";
+  const std::string ball = (test::recordings_folder() / "ball-320x240.mp4").string();
+  const test::CommandResult run =
+      test::run_cubism("render --input synth:index?fps=25 --input " + ball + " --frames 4 --out " + out);
+  ASSERT_EQ(run.status, 0) << run.output;
+  int written = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(out)) written += entry.path().extension() == ".png";
+  EXPECT_EQ(written, 4);
+  const test::CommandResult endless = test::run_cubism("render --input " + ball + " --input synth:ball --out " + out);
+  EXPECT_EQ(endless.status, 2) << endless.output;
+  EXPECT_NE(endless.output.find("loops, as a bank's files do: give --frames"), std::string::npos) << endless.output;
+  EXPECT_EQ(endless.output.find('\n'), endless.output.size() - 1) << endless.output;  // one line
+  const test::CommandResult both = test::run_cubism("render --deck " + write_deck(folder) + " --input synth:ball --out " + out);
+  EXPECT_EQ(both.status, 2) << both.output;
+}
+
 // Layer b's own input: /cubism/b/input 2 with the crossfader at 1 shows
 // input 2 over input 0; the shown input named there ends it.
 TEST(InputBank, LayerBHasAnInputOfItsOwn) {
@@ -262,6 +342,117 @@ TEST(InputBank, LayerBHasAnInputOfItsOwn) {
   EXPECT_GT(last_b, 65);
   EXPECT_LT(last_b, 95);
   EXPECT_EQ(shown.back().look, kIndex);
+}
+
+// Layer b's own input replayed: the live run above recorded, rendered with
+// the same deck, lays input 2 over input 0 at the same frames (each frame's
+// look read back, frame for frame).
+TEST(InputBank, RenderReplaysLayerBsOwnInputFrameForFrame) {
+  test::TempFolder folder("input-bank-b-replay");
+  SessionOptions o;
+  o.deck_file = write_deck(folder);
+  o.window = false;
+  o.fps = 25.0;
+  o.lookahead = 6;
+  o.past = 10;
+  o.presets_folder = "/nonexistent";
+  o.osc_port = 0;
+  o.midi = false;
+  o.panel = false;
+  o.frames = 100;
+  o.record_controls = (folder.path() / "controls.jsonl").string();
+  lo_address to = nullptr;
+  std::vector<Look> live_looks, rendered_looks;
+  capture::IndexReading reading;
+  const SessionResult live = run_live(
+      o,
+      [&](FrameReport& report) {
+        live_looks.push_back(look_of(report.target->read_back(), reading));
+        if (report.k == 20) {
+          lo_send(to, "/cubism/mix/crossfade", "f", 1.0f);
+          lo_send(to, "/cubism/b/input", "i", 2);
+        }
+        if (report.k == 60) lo_send(to, "/cubism/b/input", "s", "index");
+      },
+      [&](Controls& c) { to = lo_address_new("127.0.0.1", std::to_string(c.osc()->port()).c_str()); });
+  if (to) lo_address_free(to);
+  ASSERT_EQ(live.exit_code, 0) << live.error;
+  ASSERT_EQ(live.stats.input_switches, 2);
+
+  SessionOptions r;
+  r.deck_file = o.deck_file;
+  r.controls_file = o.record_controls;
+  r.fps = 25.0;
+  r.lookahead = 6;
+  r.past = 10;
+  r.presets_folder = "/nonexistent";
+  const SessionResult render = run_render(
+      r, [&](FrameReport& report) { rendered_looks.push_back(look_of(report.target->read_back(), reading)); });
+  ASSERT_EQ(render.exit_code, 0) << render.error;
+  EXPECT_EQ(render.stats.input_switches, 2);
+  ASSERT_EQ(rendered_looks.size(), live_looks.size());
+  int over = 0;
+  for (std::size_t k = 0; k < live_looks.size(); ++k) {
+    EXPECT_EQ(rendered_looks[k], live_looks[k]) << "frame " << k;
+    over += live_looks[k] == kColour;
+  }
+  EXPECT_GT(over, 10);  // layer b's input was over the picture for a while
+}
+
+// A replayed freeze holds the shown input's time in the render (the bank's
+// other inputs have no frame lines of their own; their render clocks hold),
+// and the render goes on after it is released.
+TEST(InputBank, RenderHoldsABankInputWhileAReplayedFreezeHolds) {
+  test::TempFolder folder("input-bank-freeze");
+  SessionOptions o;
+  o.deck_file = write_deck(folder);
+  o.window = false;
+  o.fps = 25.0;
+  o.lookahead = 6;
+  o.past = 10;
+  o.presets_folder = "/nonexistent";
+  o.osc_port = 0;
+  o.midi = false;
+  o.panel = false;
+  o.frames = 90;
+  o.record_controls = (folder.path() / "controls.jsonl").string();
+  lo_address to = nullptr;
+  const SessionResult live = run_live(
+      o,
+      [&](FrameReport& report) {
+        if (report.k == 10) lo_send(to, "/cubism/input", "i", 2);
+        if (report.k == 30) lo_send(to, "/cubism/freeze", "i", 1);
+        if (report.k == 60) lo_send(to, "/cubism/freeze", "i", 0);
+      },
+      [&](Controls& c) { to = lo_address_new("127.0.0.1", std::to_string(c.osc()->port()).c_str()); });
+  if (to) lo_address_free(to);
+  ASSERT_EQ(live.exit_code, 0) << live.error;
+
+  SessionOptions r;
+  r.deck_file = o.deck_file;
+  r.controls_file = o.record_controls;
+  r.fps = 25.0;
+  r.lookahead = 6;
+  r.past = 10;
+  r.presets_folder = "/nonexistent";
+  std::vector<Shown> rendered;
+  const SessionResult render = run_render(r, [&](FrameReport& report) {
+    Shown s;
+    s.k = report.k;
+    s.t = report.t;
+    s.input = report.input;
+    rendered.push_back(s);
+  });
+  ASSERT_EQ(render.exit_code, 0) << render.error;
+  ASSERT_EQ(rendered.size(), 90u);
+  int held = 0, moved_after = 0;
+  for (std::size_t k = 1; k < rendered.size(); ++k) {
+    if (rendered[k].input != 2 || rendered[k - 1].input != 2) continue;
+    if (k > 30 && k < 60 && rendered[k].t == rendered[k - 1].t) ++held;
+    if (k > 70 && rendered[k].t > rendered[k - 1].t) ++moved_after;
+  }
+  EXPECT_GT(held, 15) << "input 2's t held while frozen";
+  EXPECT_GT(moved_after, 10) << "and moved on after";
 }
 
 // An input of another aspect is fitted into the output's size: a 4:1
