@@ -618,7 +618,7 @@ void Controls::publish_feedback() {
     const double value = params_.value(id);
     if (value == feedback_sent_[i]) continue;
     feedback_sent_[i] = value;
-    feedback_changes_.push_back({id, params_.to_unit(id, value)});
+    feedback_changes_.push_back({id, params_.to_control(id, value)});
   }
   if (osc_feedback_) osc_feedback_->publish(feedback_changes_);
   if (oscquery_ && !feedback_changes_.empty()) oscquery_->publish(params_);

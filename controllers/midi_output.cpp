@@ -60,13 +60,13 @@ void MidiFeedback::heard(std::span<const std::uint8_t> bytes) {
 }
 
 int MidiFeedback::position_of(const Control& c, const live::ParamSet& params) {
-  const double unit = params.to_unit(c.id, params.value(c.id));
+  const double unit = params.to_control(c.id, params.value(c.id));
   const double position = c.binding.unshape(std::isfinite(unit) ? unit : 0.0);
   return static_cast<int>(std::lround(position * c.resolution));
 }
 
 double MidiFeedback::value_at(const Control& c, int position, const live::ParamSet& params) {
-  return params.from_unit(c.id, c.binding.shape(static_cast<double>(position) / c.resolution));
+  return params.from_control(c.id, c.binding.shape(static_cast<double>(position) / c.resolution));
 }
 
 int MidiFeedback::messages(const Control& c, int position, MidiBytes (&out)[2]) {

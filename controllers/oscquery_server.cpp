@@ -139,7 +139,7 @@ int OscQueryServer::answer(const std::string& path, const std::string& query, st
     node["TYPE"] = "f";
     node["ACCESS"] = 3;
     node["RANGE"] = json::array({{{"MIN", 0.0}, {"MAX", 1.0}}});
-    node["VALUE"] = json::array({params_.to_unit(id, values[i])});
+    node["VALUE"] = json::array({params_.to_control(id, values[i])});
     std::string description = spec.description;
     if (!spec.unit.empty()) description += " (" + spec.unit + ")";
     if (!spec.choices.empty()) {
@@ -151,7 +151,7 @@ int OscQueryServer::answer(const std::string& path, const std::string& query, st
     raw["FULL_PATH"] = node["FULL_PATH"].get<std::string>() + "/raw";
     raw["TYPE"] = spec.type == live::ParamType::real ? "f" : "i";
     raw["ACCESS"] = 3;
-    raw["RANGE"] = json::array({{{"MIN", spec.min}, {"MAX", spec.max}}});
+    raw["RANGE"] = json::array({{{"MIN", spec.usable_min}, {"MAX", spec.usable_max}}});  // the travel the ring can show
     raw["VALUE"] = json::array({values[i]});
     raw["DESCRIPTION"] = description;
   }
