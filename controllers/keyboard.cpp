@@ -18,6 +18,9 @@ constexpr std::array bindings{
     KeyBinding{'.', '.', ".", KeyAction::step_forward, "step a frame on (frozen)"},
     KeyBinding{'P', 'P', "P", KeyAction::snapshot, "save the picture as a PNG (cubism-snapshot-*.png)"},
     KeyBinding{'1', '9', "1..9", KeyAction::recall_preset, "recall the n-th preset"},
+    // Not the digits (the presets'): F1..F9 take the bank's inputs 0..8.
+    KeyBinding{key_f1, key_f9, "F1..F9", KeyAction::take_input, "take input 0..8 (--input, --deck)"},
+    KeyBinding{key_shift | key_f1, key_shift | key_f9, "shift+F1..F9", KeyAction::cue_input, "cue input 0..8"},
     KeyBinding{key_escape, key_escape, "Escape", KeyAction::quit, "quit"},
     KeyBinding{'Q', 'Q', "Q", KeyAction::quit, "quit"},
 };
@@ -29,6 +32,7 @@ std::span<const KeyBinding> default_key_bindings() { return bindings; }
 KeyPress action_for_key(int key) {
   for (const KeyBinding& binding : bindings)
     if (key >= binding.key && key <= binding.last_key) return {binding.action, key - binding.key + 1};
+  if (key & key_shift) return action_for_key(key & ~key_shift);  // shift+Q quits as Q does
   return {};
 }
 

@@ -24,6 +24,8 @@ enum class KeyAction {
   step_back,          // freeze one frame earlier (within what the ring holds)
   step_forward,       // freeze one frame later (no later than live)
   snapshot,           // the picture as a PNG
+  take_input,         // the input bank: input n-1 shows (n from the key; through Controls::act, logged)
+  cue_input,          // the input bank: input n-1 is cued (previewed on the performer's screen)
 };
 
 struct KeyBinding {
@@ -36,18 +38,25 @@ struct KeyBinding {
 
 struct KeyPress {
   KeyAction action = KeyAction::none;
-  int index = 0;  // recall_preset: 1 for the first preset
+  int index = 0;  // recall_preset, take_input, cue_input: 1 for the first
 };
 
 // Named GLFW key codes this table uses.
 inline constexpr int key_escape = 256;
 inline constexpr int key_tab = 258;
+inline constexpr int key_f1 = 290;
+inline constexpr int key_f9 = 298;
 inline constexpr int key_f11 = 300;
+// The window marks a key pressed with shift held by this bit
+// (render::WindowContext::shift_bit); a binding of key | key_shift wants
+// shift, the others take the key with or without it.
+inline constexpr int key_shift = 1 << 16;
 
 // The default bindings, in the order the help text lists them.
 std::span<const KeyBinding> default_key_bindings();
 
-// The action bound to `key`, or KeyAction::none.
+// The action bound to `key` (with key_shift: the shifted binding, else the
+// key's own), or KeyAction::none.
 KeyPress action_for_key(int key);
 
 // "space, F: freeze / release; Escape, Q: quit" for --help and the overlay.

@@ -328,14 +328,14 @@ void WindowContext::make_current() { glfwMakeContextCurrent(window_); }
 // io.WantTextInput say so as of the last NewFrame: a text field clicked in
 // the frame just drawn is active already (IsAnyItemActive) but not yet in
 // them, and the first key typed into it would otherwise fire a hotkey.
-void WindowContext::on_key(GLFWwindow* window, int key, int, int action, int) {
+void WindowContext::on_key(GLFWwindow* window, int key, int, int action, int mods) {
   if (action != GLFW_PRESS) return;
   auto* self = static_cast<WindowContext*>(glfwGetWindowUserPointer(window));
   if (ImGui::GetCurrentContext()) {
     const ImGuiIO& io = ImGui::GetIO();
     if (io.WantCaptureKeyboard || io.WantTextInput || ImGui::IsAnyItemActive()) return;
   }
-  self->pending_keys_.push_back(key);
+  self->pending_keys_.push_back((mods & GLFW_MOD_SHIFT) ? key | shift_bit : key);
 }
 
 // glfwPollEvents delivers every window's events: a key for another window
@@ -365,12 +365,12 @@ void WindowContext::feed_pointer(double x, double y, bool click) {
   }
 }
 
-void WindowContext::feed_key_press(int key, unsigned codepoint) {
+void WindowContext::feed_key_press(int key, unsigned codepoint, bool shift) {
   GLFWkeyfun on_key = glfwSetKeyCallback(window_, nullptr);
   glfwSetKeyCallback(window_, on_key);
   GLFWcharfun on_char = glfwSetCharCallback(window_, nullptr);
   glfwSetCharCallback(window_, on_char);
-  if (on_key) on_key(window_, key, 0, GLFW_PRESS, 0);
+  if (on_key) on_key(window_, key, 0, GLFW_PRESS, shift ? GLFW_MOD_SHIFT : 0);
   if (on_char && codepoint) on_char(window_, codepoint);
 }
 

@@ -81,12 +81,14 @@ struct ControlScreen {
 ControlScreen choose_control_screen(const std::string& wanted, const std::string& output_monitor, std::string& error);
 
 // A GLFW window with a Dear ImGui layer (messages, the control panel). Keys pressed
-// since the last poll() are collected as GLFW key codes.
+// since the last poll() are collected as GLFW key codes, | shift_bit when
+// shift was held.
 class WindowContext final : public GlContext {
  public:
   // Returns nullptr and sets `error` when no window can be had; `bad_input`
   // says whether that is what was asked for (a --monitor that is not there)
   // rather than the display failing.
+  static constexpr int shift_bit = 1 << 16;
   static std::unique_ptr<WindowContext> open(const WindowOptions& options, std::string& error, bool& bad_input);
   static std::unique_ptr<WindowContext> open(const WindowOptions& options, std::string& error) {
     bool bad_input = false;
@@ -123,7 +125,7 @@ class WindowContext final : public GlContext {
   // when `click`; a key press carries the character it types (0: none).
   // Dear ImGui sees a key down only if a frame passes before its release.
   void feed_pointer(double x, double y, bool click);
-  void feed_key_press(int key, unsigned codepoint);
+  void feed_key_press(int key, unsigned codepoint, bool shift = false);
   void feed_key_release(int key);
   // Switches between the window and fullscreen on the monitor it was opened for.
   void set_fullscreen(bool fullscreen);

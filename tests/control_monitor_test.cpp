@@ -18,6 +18,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "app/session.hpp"
+#include "controllers/keyboard.hpp"
 #include "live/log.hpp"
 #include "live/param_set.hpp"
 #include "live/style.hpp"
@@ -283,6 +284,48 @@ TEST_F(PerformerFixture, TextTypedIntoAFocusedFieldFiresNoHotkey) {
   window.poll();
   ASSERT_EQ(window.keys_pressed().size(), 1u) << "outside a field n is a hotkey";
   EXPECT_EQ(window.keys_pressed()[0], GLFW_KEY_N);
+}
+
+// F1..F9 take the bank's inputs 0..8 and shift+F1..F9 cue them; the keys
+// the window reports carry shift, and a shifted key that is not bound as
+// such is the key's own (shift+1 still recalls the first preset).
+TEST(InputKeys, FunctionKeysTakeAndShiftedFunctionKeysCueTheBanksInputs) {
+  using controllers::KeyAction;
+  EXPECT_EQ(controllers::action_for_key(GLFW_KEY_F1).action, KeyAction::take_input);
+  EXPECT_EQ(controllers::action_for_key(GLFW_KEY_F1).index, 1);
+  EXPECT_EQ(controllers::action_for_key(GLFW_KEY_F9).index, 9);
+  const controllers::KeyPress cue = controllers::action_for_key(GLFW_KEY_F3 | controllers::key_shift);
+  EXPECT_EQ(cue.action, KeyAction::cue_input);
+  EXPECT_EQ(cue.index, 3);
+  EXPECT_EQ(controllers::action_for_key(GLFW_KEY_F10).action, KeyAction::none);
+  EXPECT_EQ(controllers::action_for_key(GLFW_KEY_F11).action, KeyAction::toggle_fullscreen);
+  EXPECT_EQ(controllers::action_for_key('1').action, KeyAction::recall_preset);
+  EXPECT_EQ(controllers::action_for_key('1' | controllers::key_shift).action, KeyAction::recall_preset);
+  EXPECT_EQ(controllers::action_for_key('Q' | controllers::key_shift).action, KeyAction::quit);
+  // No key is bound twice.
+  const auto bindings = controllers::default_key_bindings();
+  for (std::size_t i = 0; i < bindings.size(); ++i)
+    for (std::size_t j = i + 1; j < bindings.size(); ++j)
+      EXPECT_TRUE(bindings[i].last_key < bindings[j].key || bindings[j].last_key < bindings[i].key)
+          << bindings[i].key_name << " and " << bindings[j].key_name << " overlap";
+  EXPECT_NE(controllers::describe_key_bindings().find("shift+F1..F9: cue input 0..8"), std::string::npos);
+}
+
+TEST_F(PerformerFixture, AKeyPressedWithShiftComesWithTheShiftBit) {
+  static_assert(controllers::key_shift == render::WindowContext::shift_bit);
+  render::WindowContext& window = performer->window();
+  frame();
+  window.feed_key_press(GLFW_KEY_F2, 0, true);
+  window.poll();
+  ASSERT_EQ(window.keys_pressed().size(), 1u);
+  EXPECT_EQ(window.keys_pressed()[0], GLFW_KEY_F2 | render::WindowContext::shift_bit);
+  EXPECT_EQ(controllers::action_for_key(window.keys_pressed()[0]).action, controllers::KeyAction::cue_input);
+  window.feed_key_release(GLFW_KEY_F2);
+  window.feed_key_press(GLFW_KEY_F2, 0);
+  window.poll();
+  ASSERT_EQ(window.keys_pressed().size(), 1u);
+  EXPECT_EQ(window.keys_pressed()[0], GLFW_KEY_F2);
+  window.feed_key_release(GLFW_KEY_F2);
 }
 
 // The log's tap keeps the last lines in order, cut to its width.
