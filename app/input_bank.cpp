@@ -318,6 +318,7 @@ bool InputBank::draw(std::int64_t now_ns, double beats) {
     }
   }
   Input& shown = inputs_[shown_];
+  cued_picture_ = nullptr;
   if (!shown.t) return false;
   frame_of(shown, now_ns, beats);
   picture_ = &shown.scene->picture();
@@ -334,6 +335,15 @@ bool InputBank::draw(std::int64_t now_ns, double beats) {
     frame_of(b, now_ns, beats);
     const float crossfade = crossfade_id_ >= 0 ? inputs_[0].scene->snapshot().real(crossfade_id_) : 0.0f;
     compositor.lay_over(b.scene->picture(), crossfade, *picture_);
+  }
+  // The cued input's picture for its preview: drawn here unless drawn above.
+  if (preview_cued_ && cued_ && inputs_[*cued_].t) {
+    const std::size_t cued = *cued_;
+    const bool outgoing = incoming_ && outgoing_ && cued == *outgoing_;
+    const bool drawn = cued == shown_ || outgoing || (b_input_ && cued == *b_input_);
+    if (!drawn) frame_of(inputs_[cued], now_ns, beats);
+    // The outgoing input's picture holds the crossfade: the cued one's own is not there to show.
+    if (!outgoing) cued_picture_ = &inputs_[cued].scene->picture();
   }
   return true;
 }

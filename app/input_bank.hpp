@@ -110,6 +110,12 @@ class InputBank {
   std::optional<std::size_t> shown_b() const { return b_input_; }  // layer b's own input, if it has one
   float fade() const { return incoming_ ? fade_ : 0.0f; }
   std::optional<std::size_t> cued() const { return cued_; }
+  // With a performer's screen: draw() draws the cued input too (where it is
+  // not drawn already), for its preview.
+  void preview_cued(bool wanted) { preview_cued_ = wanted; }
+  // The cued input's picture as the last draw() left it; null while nothing
+  // is cued, its look-ahead fills or no preview is wanted.
+  const render::RenderTarget* cued_picture() const { return cued_picture_; }
   std::int64_t switches() const { return switches_; }
   std::int64_t held_frames() const { return held_frames_; }
 
@@ -145,6 +151,8 @@ class InputBank {
   std::int64_t switches_ = 0, held_frames_ = 0;
   FrameActions master_actions_;
   render::RenderTarget* picture_ = nullptr;
+  bool preview_cued_ = false;
+  const render::RenderTarget* cued_picture_ = nullptr;
 };
 
 }  // namespace cubism::app

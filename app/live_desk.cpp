@@ -12,6 +12,8 @@
 #include "live/shard_set.hpp"
 #include "live/style.hpp"
 
+static_assert(cubism::controllers::key_shift == cubism::render::WindowContext::shift_bit, "the window and the key table mark shift alike");
+
 namespace cubism::app {
 
 std::optional<double> LiveTime::next(std::int64_t newest, double elapsed_seconds, std::int64_t last) {
@@ -95,7 +97,7 @@ bool LiveDesk::poll() {
 // panel with what it asked for taken at the next poll.
 void LiveDesk::draw_performer_screen() {
   const Mixer& mixer = scene_.mixer();
-  const render::RenderTarget* shown = &scene_.picture();
+  const render::RenderTarget* shown = shown_picture_ ? shown_picture_ : &scene_.picture();
   const render::RenderTarget* a = mixer.layer_picture(0);
   const render::RenderTarget* b = mixer.layer_picture(1);
   view_.previews[0] = {shown, "shown", ""};
@@ -128,6 +130,16 @@ void LiveDesk::press(int key) {
       char name[8];
       std::snprintf(name, sizeof name, "#%d", press.index);
       controls_.act(controllers::ActionKind::preset, -1.0, name);
+      break;
+    }
+    case controllers::KeyAction::take_input:
+    case controllers::KeyAction::cue_input: {
+      // As OSC's /cubism/input N and /cubism/cue N: through the one door, logged.
+      char index[12];
+      std::snprintf(index, sizeof index, "%d", press.index - 1);
+      controls_.act(press.action == controllers::KeyAction::take_input ? controllers::ActionKind::input
+                                                                       : controllers::ActionKind::cue,
+                    -1.0, index);
       break;
     }
     case controllers::KeyAction::none: break;

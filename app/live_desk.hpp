@@ -91,6 +91,9 @@ class LiveDesk {
   // The cued input's picture on the performer's screen; null: "nothing
   // cued". It must stay valid until the next call (or the desk's end).
   void show_cued(const render::RenderTarget* picture) { cued_ = picture; }
+  // The picture shown where it is not the scene's own (an input bank's);
+  // null: the scene's. As show_cued, valid until the next call.
+  void show_picture(const render::RenderTarget* picture) { shown_picture_ = picture; }
   render::PerformerScreen* performer_screen() { return performer_.get(); }
 
  private:
@@ -128,6 +131,7 @@ class LiveDesk {
   render::PerformerView view_;
   live::RecentLog recent_log_;
   const render::RenderTarget* cued_ = nullptr;
+  const render::RenderTarget* shown_picture_ = nullptr;
 
   std::vector<std::string> messages_;
   std::uint64_t shown_builds_ = ~std::uint64_t{0};

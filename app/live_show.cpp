@@ -313,6 +313,12 @@ SessionResult run_live_bank(const SessionOptions& options, const FrameCallback& 
   window_options.fullscreen = options.fullscreen;
   window_options.monitor = options.monitor;
   window_options.title = "Cubism: " + std::to_string(bank.size()) + " inputs";
+  std::string screen_error;  // --control-monitor: as run_live opens it
+  const render::ControlScreen screen =
+      options.window ? render::choose_control_screen(options.control_monitor, options.monitor, screen_error)
+                     : render::ControlScreen{};
+  if (!screen_error.empty()) return result_of(Failure::bad_input(screen_error));
+  window_options.gui = screen.kind == render::ControlScreen::Kind::overlay;
   OpenedContext opened = open_context(options.window, window_options);
   if (!opened.context) return result_of(opened.failure);
   if (opened.window && options.fps <= 0 && opened.window->refresh_rate() > 0) p.fps = opened.window->refresh_rate();
@@ -346,6 +352,8 @@ SessionResult run_live_bank(const SessionOptions& options, const FrameCallback& 
                  " fps, look-ahead " + std::to_string(options.lookahead) + " frames, " + result.stats.renderer);
 
   LiveDesk desk(master, bank.master_time(), opened.window, outputs.window(), options);
+  if (Failure failure = desk.open_control_screen(screen)) return result_of(failure);
+  bank.preview_cued(desk.performer_screen() != nullptr);
   FramePacer pacer(p.fps);
   Watchdog watchdog(options.heartbeat);
   for (std::size_t i = 0; i < bank.size(); ++i)
@@ -375,7 +383,10 @@ SessionResult run_live_bank(const SessionOptions& options, const FrameCallback& 
       const double beats = master.controls().router().tempo().beats_at(now_ns);
       bank.take_controls(now_ns, beats);
       desk.showing(bank.log_t(), beats, {frames_out, output_fps, options.lookahead});
-      if (!bank.draw(now_ns, beats)) {
+      const bool drawn = bank.draw(now_ns, beats);
+      desk.show_picture(&bank.picture());  // the performer's previews: at the next poll
+      desk.show_cued(bank.cued_picture());
+      if (!drawn) {
         outputs.hold(bank.picture());
         continue;
       }
@@ -394,6 +405,7 @@ SessionResult run_live_bank(const SessionOptions& options, const FrameCallback& 
                            near_stand_in(shown.scene->engine().cube(), shown.t.value_or(0.0))};
         report.input = static_cast<int>(bank.shown());
         report.input_fade = bank.fade();
+        report.cued = bank.cued_picture();
         on_frame(report);
         if (report.freeze) bank.master_time().freeze(*report.freeze);
         if (report.quit) break;

@@ -98,6 +98,9 @@ struct FrameReport {
   bool near_stand_in = false;
   int input = 0;     // live with an input bank: the input layer a shows (while a crossfade runs, the one it goes to)
   float input_fade = 0.0f;  // that crossfade's progress, 0 .. 1 (0: none runs)
+  // Live with an input bank and a performer's screen: the cued input's
+  // picture its preview shows (null: "nothing cued").
+  const render::RenderTarget* cued = nullptr;
 };
 
 struct StageStats {

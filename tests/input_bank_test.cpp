@@ -264,6 +264,71 @@ TEST(InputBank, LayerBHasAnInputOfItsOwn) {
   EXPECT_EQ(shown.back().look, kIndex);
 }
 
+// The performer's window with a bank (`--control-monitor window`, under the
+// suite's Xvfb): the output window opens beside it and the cued input's own
+// picture is what the "cued" preview is given: nothing before the cue, the
+// grey input 1 after /cubism/cue 1 while input 0 is shown, then the colour
+// input 2 after /cubism/cue ball.
+TEST(InputBank, ThePerformersScreenPreviewsTheCuedInput) {
+  if (!std::getenv("DISPLAY")) GTEST_SKIP() << "no X display: run the suite through `make test`, which starts Xvfb";
+  test::TempFolder folder("input-bank-cue");
+  SessionOptions o;
+  o.deck_file = write_deck(folder);
+  o.window = true;
+  o.control_monitor = "window";
+  o.fps = 25.0;
+  o.lookahead = 6;
+  o.past = 10;
+  o.presets_folder = "/nonexistent";
+  o.osc_port = 0;
+  o.midi = false;
+  o.frames = 110;
+  lo_address to = nullptr;
+  struct Preview {
+    std::int64_t k;
+    int input;
+    bool cued;
+    Look look;
+  };
+  std::vector<Preview> previews;
+  const SessionResult result = run_live(
+      o,
+      [&](FrameReport& report) {
+        Preview p{report.k, report.input, report.cued != nullptr, kIndex};
+        capture::IndexReading reading;
+        // read_back binds the target's framebuffer (GL state), it changes nothing of the picture.
+        if (report.cued) p.look = look_of(const_cast<render::RenderTarget*>(report.cued)->read_back(), reading);
+        previews.push_back(p);
+        if (report.k == 20) lo_send(to, "/cubism/cue", "i", 1);
+        if (report.k == 60) lo_send(to, "/cubism/cue", "s", "ball");
+      },
+      [&](Controls& c) { to = lo_address_new("127.0.0.1", std::to_string(c.osc()->port()).c_str()); });
+  if (to) lo_address_free(to);
+  ASSERT_EQ(result.exit_code, 0) << result.error;
+  ASSERT_EQ(previews.size(), 110u);
+  EXPECT_EQ(result.stats.input_switches, 0) << "a cue switches nothing";
+  int first_grey = -1, first_colour = -1;
+  for (const Preview& p : previews) {
+    EXPECT_EQ(p.input, 0) << "frame " << p.k;
+    if (p.k <= 20) {
+      EXPECT_FALSE(p.cued) << "frame " << p.k << ": a preview before the cue";
+      continue;
+    }
+    if (!p.cued) continue;  // the OSC message on its way
+    if (p.look == kGrey && first_grey < 0) first_grey = static_cast<int>(p.k);
+    if (p.look == kColour && first_colour < 0) first_colour = static_cast<int>(p.k);
+    if (first_colour < 0) {
+      EXPECT_EQ(p.look, kGrey) << "frame " << p.k << ": input 1 is cued";
+    } else {
+      EXPECT_EQ(p.look, kColour) << "frame " << p.k << ": input 2 is cued";
+    }
+  }
+  EXPECT_GT(first_grey, 20);
+  EXPECT_LT(first_grey, 45);
+  EXPECT_GT(first_colour, 60);
+  EXPECT_LT(first_colour, 85);
+}
+
 // An input of another aspect is fitted into the output's size: a 4:1
 // picture in a square has black bars above and below, its content between.
 TEST(InputBank, AnInputOfAnotherAspectIsLetterboxed) {
