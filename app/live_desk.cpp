@@ -12,6 +12,7 @@
 #include "live/shard_set.hpp"
 #include "live/style.hpp"
 
+static_assert(cubism::render::kTransportCues == cubism::capture::ClipTransport::kCues, "the panel offers every cue point");
 static_assert(cubism::controllers::key_shift == cubism::render::WindowContext::shift_bit, "the window and the key table mark shift alike");
 
 namespace cubism::app {
@@ -167,6 +168,12 @@ void LiveDesk::take_panel_requests() {
   if (panel_requests_.tap) controls_.act(controllers::ActionKind::tap);
   if (panel_requests_.toggle_freeze) controls_.act(controllers::ActionKind::freeze);
   if (panel_requests_.toggle_fullscreen && window_) window_->set_fullscreen(!window_->fullscreen());
+  // The transport's buttons, as OSC's /cubism/restart, /cubism/cue_point N, /cubism/jump N: logged, replayed.
+  if (panel_requests_.restart) controls_.act(controllers::ActionKind::restart);
+  if (const std::optional<int> cue = panel_requests_.set_cue; cue && *cue >= 0 && *cue < render::kTransportCues)
+    controls_.act(controllers::ActionKind::cue_point, static_cast<double>(*cue));
+  if (const std::optional<int> cue = panel_requests_.jump_cue; cue && *cue >= 0 && *cue < render::kTransportCues)
+    controls_.act(controllers::ActionKind::jump, static_cast<double>(*cue));
   panel_requests_.clear();
 }
 
@@ -223,6 +230,7 @@ void LiveDesk::fill_panel_status() {
   panel_status_.coalesced = c.coalesced;
   panel_status_.preset_message = controls_.preset_message();
   panel_status_.key_hints = key_hints_;
+  panel_status_.transport = scene_.prepared().transport != nullptr;
 }
 
 void LiveDesk::draw_overlay() {

@@ -71,11 +71,14 @@ void PanelRequests::clear() {
   save_preset.reset();
   lfo.reset();
   tap = toggle_freeze = toggle_fullscreen = false;
+  restart = false;
+  set_cue.reset();
+  jump_cue.reset();
 }
 
 bool PanelRequests::empty() const {
   return changes.empty() && !learn && !cancel_learn && !style && !preset && !save_preset && !lfo && !tap &&
-         !toggle_freeze && !toggle_fullscreen;
+         !toggle_freeze && !toggle_fullscreen && !restart && !set_cue && !jump_cue;
 }
 
 std::span<const char* const> lfo_shape_names() { return kLfoShapes; }
@@ -240,10 +243,39 @@ void ControlPanel::draw_parameter(const live::ParamSet& params, live::ParamId id
   draw_lfo_popup(params, id, requests);
 }
 
+// Restart, then a row of set-cue and a row of jump buttons, one a cue point.
+void ControlPanel::draw_transport_buttons(PanelRequests& requests) {
+  const auto placed = [] {
+    const ImVec2 min = ImGui::GetItemRectMin(), max = ImGui::GetItemRectMax();
+    return Rect{min.x, min.y, max.x, max.y, true};
+  };
+  ImGui::PushID("transport buttons");
+  if (ImGui::Button("restart")) requests.restart = true;
+  restart_rect_ = placed();
+  if (ImGui::IsItemHovered()) ImGui::SetTooltip("play from the loop's in point (its out point in reverse)");
+  for (int row = 0; row < 2; ++row) {
+    const bool set = row == 0;
+    ImGui::AlignTextToFramePadding();
+    ImGui::TextUnformatted(set ? "set cue" : "jump to");
+    ImGui::SameLine(kNameWidth);
+    for (int n = 0; n < kTransportCues; ++n) {
+      if (n > 0) ImGui::SameLine();
+      char label[16];
+      std::snprintf(label, sizeof label, "%d##%s", n, set ? "set" : "jump");
+      if (ImGui::SmallButton(label)) (set ? requests.set_cue : requests.jump_cue) = n;
+      (set ? set_cue_rects_ : jump_rects_)[static_cast<std::size_t>(n)] = placed();
+    }
+  }
+  ImGui::PopID();
+}
+
 void ControlPanel::begin_draw() {
   for (Rect& rect : rects_) rect.shown = false;
   for (Rect& rect : learn_rects_) rect.shown = false;
   preset_name_rect_.shown = false;
+  restart_rect_.shown = false;
+  for (Rect& rect : set_cue_rects_) rect.shown = false;
+  for (Rect& rect : jump_rects_) rect.shown = false;
 }
 
 void ControlPanel::draw(const live::ParamSet& params, const PanelStatus& status, PanelRequests& requests) {
@@ -340,6 +372,7 @@ void ControlPanel::draw_contents(const live::ParamSet& params, const PanelStatus
     if (!ImGui::CollapsingHeader(section.title.c_str(), layer_b && !docked ? 0 : ImGuiTreeNodeFlags_DefaultOpen))
       continue;
     for (live::ParamId id : section.means) draw_parameter(params, id, status, requests);
+    if (status.transport && section.title == "transport") draw_transport_buttons(requests);
   }
 
   // What the controllers sent, newest last.

@@ -48,7 +48,12 @@ struct PanelStatus {
   std::uint64_t midi_events = 0, osc_events = 0, hid_events = 0, bad_events = 0, coalesced = 0;
   std::string_view preset_message;             // the outcome of the last preset save or recall
   std::string_view key_hints;                  // the keyboard shortcuts, one line
+  // The run has a clip transport (--transport): its section has the
+  // restart, set-cue and jump buttons (kTransportCues cue points).
+  bool transport = false;
 };
+
+inline constexpr int kTransportCues = 8;  // capture::ClipTransport::kCues
 
 // A beat-synced LFO as the panel edits it (mirrors the controllers' Lfo).
 struct PanelLfo {
@@ -70,6 +75,9 @@ struct PanelRequests {
   bool tap = false;
   bool toggle_freeze = false;
   bool toggle_fullscreen = false;
+  // The clip transport's actions: restart, set cue point N here, jump to cue point N.
+  bool restart = false;
+  std::optional<int> set_cue, jump_cue;  // 0 .. kTransportCues - 1
 
   void clear();
   bool empty() const;
@@ -109,6 +117,11 @@ class ControlPanel {
   Rect slider_rect(live::ParamId id) const { return rects_[static_cast<std::size_t>(id)]; }
   Rect learn_rect(live::ParamId id) const { return learn_rects_[static_cast<std::size_t>(id)]; }
   Rect preset_name_rect() const { return preset_name_rect_; }  // the new preset's name field
+  // The transport section's buttons (shown only with a transport): restart,
+  // set cue point n, jump to cue point n.
+  Rect restart_rect() const { return restart_rect_; }
+  Rect set_cue_rect(int n) const { return set_cue_rects_[static_cast<std::size_t>(n)]; }
+  Rect jump_rect(int n) const { return jump_rects_[static_cast<std::size_t>(n)]; }
 
  private:
   struct Section {
@@ -121,12 +134,15 @@ class ControlPanel {
                       PanelRequests& requests);
   void draw_slider(const live::ParamSet& params, live::ParamId id, float width, PanelRequests& requests);
   void draw_lfo_popup(const live::ParamSet& params, live::ParamId id, PanelRequests& requests);
+  void draw_transport_buttons(PanelRequests& requests);
 
   bool visible_ = true;
   std::vector<Section> sections_;
   std::vector<std::string> formats_;  // printf format per parameter, with its unit
   std::vector<Rect> rects_, learn_rects_;
   Rect preset_name_rect_;
+  Rect restart_rect_;
+  std::array<Rect, kTransportCues> set_cue_rects_{}, jump_rects_{};
   std::vector<std::optional<PanelLfo>> lfos_;
   std::vector<PanelLfo> lfo_edits_;
   std::array<char, 64> preset_name_{};

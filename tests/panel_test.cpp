@@ -8,6 +8,7 @@
 
 #include "live/param_set.hpp"
 #include "live/style.hpp"
+#include "live/transport_params.hpp"
 #include "render/control_panel.hpp"
 #include "render/gl.hpp"
 #include "render/gl_context.hpp"
@@ -159,6 +160,56 @@ TEST_F(PanelFixture, HiddenPanelDrawsNothing) {
   EXPECT_FALSE(panel->slider_rect(*params.find("mosaic.zoom")).shown);
   // Keep a look at the panel for the docs and for whoever changes it.
   if (const char* out = std::getenv("CUBISM_PANEL_PNG")) test::write_png(out, shown);
+}
+
+// The transport section's buttons show only with a transport (--transport)
+// and ask for restart, set cue point n and jump to cue point n; the panel
+// changes nothing itself.
+TEST_F(PanelFixture, TransportButtonsRequestRestartSetCueAndJump) {
+  live::ParamSet transport_params;  // the transport's section alone: its buttons on screen
+  live::declare_transport_params(transport_params);
+  panel = std::make_unique<render::ControlPanel>(transport_params);
+  const auto draw_frame = [&](float x, float y, bool down) {
+    gui->set_mouse(x, y, down);
+    gui->new_frame(1.0f / 60.0f);
+    panel->draw(transport_params, status, requests);
+    gui->render(*target);
+  };
+  const auto click_at = [&](const render::ControlPanel::Rect& rect) {
+    ASSERT_TRUE(rect.shown);
+    const float x = (rect.x0 + rect.x1) / 2, y = (rect.y0 + rect.y1) / 2;
+    draw_frame(x, y, false);
+    draw_frame(x, y, true);
+    draw_frame(x, y, false);
+  };
+  status.transport = false;
+  draw_frame(-1, -1, false);
+  EXPECT_FALSE(panel->restart_rect().shown) << "buttons without a transport";
+  EXPECT_FALSE(panel->jump_rect(0).shown);
+
+  status.transport = true;
+  draw_frame(-1, -1, false);
+  draw_frame(-1, -1, false);
+  for (int n = 0; n < render::kTransportCues; ++n) {
+    EXPECT_TRUE(panel->set_cue_rect(n).shown) << n;
+    EXPECT_TRUE(panel->jump_rect(n).shown) << n;
+  }
+  requests.clear();
+  click_at(panel->restart_rect());
+  EXPECT_TRUE(requests.restart);
+  EXPECT_FALSE(requests.set_cue || requests.jump_cue);
+  requests.clear();
+  click_at(panel->set_cue_rect(3));
+  ASSERT_TRUE(requests.set_cue.has_value());
+  EXPECT_EQ(*requests.set_cue, 3);
+  EXPECT_FALSE(requests.restart || requests.jump_cue);
+  requests.clear();
+  click_at(panel->jump_rect(7));
+  ASSERT_TRUE(requests.jump_cue.has_value());
+  EXPECT_EQ(*requests.jump_cue, 7);
+  EXPECT_TRUE(requests.changes.empty()) << "a button changed a parameter";
+  requests.clear();
+  EXPECT_TRUE(requests.empty());
 }
 
 }  // namespace
