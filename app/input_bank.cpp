@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <limits>
 
@@ -236,7 +237,9 @@ void InputBank::trigger(std::string_view target, std::int64_t cause, double beat
   if (kind == Kind::cue) {
     // Every input is open and filling already: a cue only marks the one to come.
     cued_ = *index;
-    live::log_info("cue: input " + std::to_string(*index) + " (" + inputs_[*index].name + ")");
+    char said[160];
+    std::snprintf(said, sizeof said, "cue: input %zu (%s)", *index, inputs_[*index].name.c_str());
+    live::log_info(said);
     return;
   }
   // A stopped tempo (MIDI stop) has no next beat: nothing waits for one.
@@ -260,8 +263,10 @@ void InputBank::take_pending_b(double beats) {
     b_input_ = b;
     ++switches_;
     inputs_[0].scene->controls().input_switched(log_t_, to, pending_b_->cause, true);
-    live::log_info(b ? "layer b: input " + std::to_string(to) + " (" + inputs_[to].name + ")"
-                     : std::string("layer b: back on the shown input"));
+    char said[160];
+    if (b) std::snprintf(said, sizeof said, "layer b: input %zu (%s)", to, inputs_[to].name.c_str());
+    else std::snprintf(said, sizeof said, "layer b: back on the shown input");
+    live::log_info(said);
   }
   pending_b_.reset();
 }
@@ -291,8 +296,10 @@ void InputBank::take_pending(std::int64_t now_ns, double beats) {
   ++switches_;
   inputs_[0].scene->controls().input_switched(log_t_, to, pending_->cause, false);
   if (b_input_ == to) b_input_.reset();  // layer b was on it: back on the shown input
-  live::log_info("input " + std::to_string(to) + ": " + inputs_[to].name +
-                 (incoming_ ? " (crossfade " + std::to_string(seconds).substr(0, 4) + " s)" : ""));
+  char said[160];  // formatted in place: a switch in the frame loop allocates nothing
+  if (incoming_) std::snprintf(said, sizeof said, "input %zu: %s (crossfade %.2f s)", to, inputs_[to].name.c_str(), seconds);
+  else std::snprintf(said, sizeof said, "input %zu: %s", to, inputs_[to].name.c_str());
+  live::log_info(said);
   pending_.reset();
 }
 

@@ -500,6 +500,44 @@ TEST_F(SteadyFrame, LiveUnderTheClipTransportDrivenEveryFrameAllocatesNothingOnT
   expect_none(counter.finish(), result);
 }
 
+// An input bank (`live --input A --input B`): both inputs open and filling
+// every frame, switched by OSC now and then (a cut, then a crossfade), in
+// the measured frames too: its steady loop allocates nothing either.
+TEST_F(SteadyFrame, LiveWithAnInputBankSwitchedByOscAllocatesNothingOnTheMainThread) {
+  app::SessionOptions o = live_options("mosaic");
+  o.input = "synth:ball";
+  o.more_inputs = {"synth:index"};
+  o.osc_port = 0;
+  o.record_controls = (folder.path() / "controls.jsonl").string();
+  app::Controls* controls = nullptr;
+  FrameCounter counter;
+  int switches_sent = 0;
+  const app::SessionResult result = app::run_live(
+      o,
+      [&](app::FrameReport& r) {
+        if (r.k % 12 == 6) {
+          controllers::DeviceEvent osc;
+          osc.kind = controllers::DeviceKind::osc;
+          if (r.k % 24 == 6) {  // every other switch crossfades
+            osc.address.assign("/cubism/mix/input_fade/raw");
+            osc.arguments[0].type = 'f';
+            osc.arguments[0].number = (r.k / 24) % 2 ? 0.2 : 0.0;
+            osc.argument_count = 1;
+            controls->inbox().push(osc);
+          }
+          osc.address.assign("/cubism/input");
+          osc.arguments[0].type = 'i';
+          osc.arguments[0].number = static_cast<double>(++switches_sent % 2);
+          osc.argument_count = 1;
+          controls->inbox().push(osc);
+        }
+        counter.on_frame(r);
+      },
+      [&](app::Controls& c) { controls = &c; });
+  expect_none(counter.finish(), result);
+  EXPECT_GE(result.stats.input_switches, 4) << "the bank switched";
+}
+
 // Frozen (from a warm-up frame on): the held time is sliced again and again.
 TEST_F(SteadyFrame, LiveFrozenAllocatesNothingOnTheMainThread) {
   FrameCounter counter;
