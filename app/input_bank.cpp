@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <limits>
 
@@ -257,7 +258,9 @@ void InputBank::trigger(std::string_view target, std::int64_t cause, double beat
   if (kind == Kind::cue) {
     // Every input is open and filling already: a cue only marks the one to come.
     cued_ = *index;
-    live::log_info("cue: input " + std::to_string(*index) + " (" + inputs_[*index].name + ")");
+    char said[160];
+    std::snprintf(said, sizeof said, "cue: input %zu (%s)", *index, inputs_[*index].name.c_str());
+    live::log_info(said);
     return;
   }
   // A stopped tempo (MIDI stop) has no next beat: nothing waits for one.
@@ -281,8 +284,10 @@ void InputBank::take_pending_b(double beats) {
     b_input_ = b;
     ++switches_;
     inputs_[0].scene->controls().input_switched(log_t_, to, pending_b_->cause, true);
-    live::log_info(b ? "layer b: input " + std::to_string(to) + " (" + inputs_[to].name + ")"
-                     : std::string("layer b: back on the shown input"));
+    char said[160];
+    if (b) std::snprintf(said, sizeof said, "layer b: input %zu (%s)", to, inputs_[to].name.c_str());
+    else std::snprintf(said, sizeof said, "layer b: back on the shown input");
+    live::log_info(said);
   }
   pending_b_.reset();
 }
@@ -312,8 +317,10 @@ void InputBank::take_pending(std::int64_t now_ns, double beats) {
   ++switches_;
   inputs_[0].scene->controls().input_switched(log_t_, to, pending_->cause, false);
   if (b_input_ == to) b_input_.reset();  // layer b was on it: back on the shown input
-  live::log_info("input " + std::to_string(to) + ": " + inputs_[to].name +
-                 (incoming_ ? " (crossfade " + std::to_string(seconds).substr(0, 4) + " s)" : ""));
+  char said[160];  // formatted in place: a switch in the frame loop allocates nothing
+  if (incoming_) std::snprintf(said, sizeof said, "input %zu: %s (crossfade %.2f s)", to, inputs_[to].name.c_str(), seconds);
+  else std::snprintf(said, sizeof said, "input %zu: %s", to, inputs_[to].name.c_str());
+  live::log_info(said);
   pending_.reset();
 }
 
@@ -339,6 +346,7 @@ bool InputBank::draw(std::int64_t now_ns, double beats) {
     }
   }
   Input& shown = inputs_[shown_];
+  cued_picture_ = nullptr;
   if (!shown.t) return false;
   frame_of(shown, now_ns, beats);
   picture_ = &shown.scene->picture();
@@ -355,6 +363,15 @@ bool InputBank::draw(std::int64_t now_ns, double beats) {
     frame_of(b, now_ns, beats);
     const float crossfade = crossfade_id_ >= 0 ? inputs_[0].scene->snapshot().real(crossfade_id_) : 0.0f;
     compositor.lay_over(b.scene->picture(), crossfade, *picture_);
+  }
+  // The cued input's picture for its preview: drawn here unless drawn above.
+  if (preview_cued_ && cued_ && inputs_[*cued_].t) {
+    const std::size_t cued = *cued_;
+    const bool outgoing = incoming_ && outgoing_ && cued == *outgoing_;
+    const bool drawn = cued == shown_ || outgoing || (b_input_ && cued == *b_input_);
+    if (!drawn) frame_of(inputs_[cued], now_ns, beats);
+    // The outgoing input's picture holds the crossfade: the cued one's own is not there to show.
+    if (!outgoing) cued_picture_ = &inputs_[cued].scene->picture();
   }
   return true;
 }
