@@ -507,6 +507,10 @@ FrameActions Controls::before_slice(double t, std::int64_t now_ns) {
     // A style switch is logged when it shows (style_switched), not when asked for.
     // So is an input switch (the input bank logs it).
     const bool logged_later = action.kind == controllers::ActionKind::style || action.kind == controllers::ActionKind::input;
+    // Replaying a recorded show, such a switch comes from the line that logged
+    // it showing, never again from the device event that asked: a switch the
+    // show gave up (superseded before it was ready) was never seen.
+    if (logged_later && replays_frame_times() && !replay_->is_action_line(action.cause)) continue;
     const std::int64_t line = logged_later ? -1 : log_.action(t, action);
     switch (action.kind) {
       case controllers::ActionKind::freeze:

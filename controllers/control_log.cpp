@@ -480,7 +480,9 @@ ControlReplay::ControlReplay(std::vector<LoggedEvent> events) : events_(std::mov
     if (e.kind == LoggedKind::quality) quality_.push_back({e.frame, e.level});
     if (e.kind == LoggedKind::recording_gap) gaps_.push_back(e.frame);
     if (e.kind == LoggedKind::transport) transport_.push_back(e.transport);
+    if (e.kind == LoggedKind::action) action_lines_.push_back(e.line);
   }
+  std::sort(action_lines_.begin(), action_lines_.end());
 }
 
 std::size_t ControlReplay::feed_until(double t, std::int64_t now_ns, ControlRouter& router) {

@@ -38,6 +38,7 @@
 // parameter change. Replay applies, before slicing t, every event stamped
 // <= t in log order: parameter events as recorded; a device event with no
 // recorded effects (a hand-written log) goes through the bindings.
+#include <algorithm>
 #include <cstdint>
 #include <cstdio>
 #include <filesystem>
@@ -152,6 +153,8 @@ class ControlReplay {
   const std::vector<std::int64_t>& recording_gaps() const { return gaps_; }
   // The live run's clip transport decisions, in log order.
   const std::vector<TransportLine>& transport_decisions() const { return transport_; }
+  // Whether line `line` is an action line (not a device event that asked for one).
+  bool is_action_line(std::int64_t line) const { return std::binary_search(action_lines_.begin(), action_lines_.end(), line); }
 
  private:
   std::vector<LoggedEvent> events_;
@@ -159,6 +162,7 @@ class ControlReplay {
   std::vector<QualityLine> quality_;
   std::vector<std::int64_t> gaps_;
   std::vector<TransportLine> transport_;
+  std::vector<std::int64_t> action_lines_;  // sorted
   std::size_t next_ = 0;
 };
 

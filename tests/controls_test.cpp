@@ -610,6 +610,44 @@ TEST(Replay, DeviceEventsWithoutEffectsGoThroughTheBindings) {
   for (std::size_t k = 0; k < a.size(); ++k) EXPECT_TRUE(std::isinf(test::psnr(a[k], b[k]))) << "frame " << k;
 }
 
+// A recorded show logs a style switch when it shows; one it gave up (asked
+// for, then superseded before the style was ready) has only the OSC line
+// that asked. Its render must not show that style at all, while a
+// hand-written log (no frame lines) still switches on the OSC line itself.
+TEST(Replay, ASwitchTheShowGaveUpIsNotShownByItsRender) {
+  test::TempFolder dir("replay-superseded");
+  const auto recorded = dir.path() / "recorded.jsonl";
+  {
+    // Each frame's events, then the frame presented, as live writes them.
+    std::ofstream log(recorded);
+    for (int k = 0; k < 12; ++k) {
+      if (k == 3) log << R"({"t": 3.0, "source": "osc", "address": "/cubism/style", "args": ["voronoi"]})" << "\n";  // line 4: given up
+      if (k == 5) log << R"({"t": 5.0, "source": "osc", "address": "/cubism/style", "args": ["timeslice"]})" << "\n";  // line 7
+      if (k == 7) log << R"({"t": 7.0, "source": "action", "action": "style", "target": "timeslice", "cause": 7})" << "\n";
+      log << R"({"t": )" << k << R"(.0, "source": "frame"})" << "\n";
+    }
+  }
+  const auto by_hand = dir.path() / "by_hand.jsonl";
+  std::ofstream(by_hand) << R"({"t": 3.0, "source": "osc", "address": "/cubism/style", "args": ["voronoi"]})" << "\n";
+  app::SessionOptions plain = render_options(dir, "");
+  plain.out.clear();
+  plain.sets = {"mix.switch_time=0"};  // a cut: the switch shows whole in its frame
+  app::SessionOptions show = plain;
+  show.controls_file = recorded.string();
+  app::SessionOptions hand = plain;
+  hand.controls_file = by_hand.string();
+  const auto a = render_frames(plain);
+  const auto b = render_frames(show);
+  const auto c = render_frames(hand);
+  ASSERT_EQ(a.size(), 12u);
+  ASSERT_EQ(b.size(), 12u);
+  ASSERT_EQ(c.size(), 12u);
+  for (int k = 0; k < 7; ++k) EXPECT_TRUE(std::isinf(test::psnr(a[k], b[k]))) << "frame " << k << ": still the first style";
+  for (int k = 7; k < 12; ++k) EXPECT_FALSE(std::isinf(test::psnr(a[k], b[k]))) << "frame " << k << ": timeslice, as the show";
+  for (int k = 0; k < 3; ++k) EXPECT_TRUE(std::isinf(test::psnr(a[k], c[k]))) << "frame " << k;
+  for (int k = 3; k < 12; ++k) EXPECT_FALSE(std::isinf(test::psnr(a[k], c[k]))) << "frame " << k << ": a hand-written log switches on its OSC line";
+}
+
 TEST(Replay, MalformedLogsStopWithTheirLineNumber) {
   test::TempFolder dir("replay-bad");
   struct Case {
