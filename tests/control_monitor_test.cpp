@@ -108,7 +108,7 @@ int count_colour(const cv::Mat& image, int r, int g, int b, int tolerance = 6) {
 // (no GUI) and the performer's screen beside it, sharing its objects.
 struct PerformerFixture : ::testing::Test {
   void SetUp() override {
-    if (!have_display()) GTEST_SKIP() << "no X display";
+    NEEDS_DISPLAY();
     render::WindowOptions options;
     options.width = kWidth;
     options.height = kHeight;

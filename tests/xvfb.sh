@@ -6,10 +6,13 @@
 # the sourcing script exits, whatever happens. It sets the script's EXIT,
 # INT and TERM traps. Returns non-zero, with one line on stderr, when no
 # server started within 10 s.
+# -noreset: an X server resets when its last client leaves and refuses
+# connections meanwhile; a window test that closed its windows and opened
+# new ones at once, alone on the server, could not open the display.
 start_xvfb() {
   xvfb_log=$1
   xvfb_display_file=$(mktemp /tmp/cubism-xvfb-display.XXXXXX) || return 1
-  Xvfb -displayfd 3 -screen 0 1280x800x24 -nolisten tcp 3>"$xvfb_display_file" >"$xvfb_log" 2>&1 &
+  Xvfb -displayfd 3 -screen 0 1280x800x24 -nolisten tcp -noreset 3>"$xvfb_display_file" >"$xvfb_log" 2>&1 &
   xvfb_pid=$!
   trap 'kill $xvfb_pid 2>/dev/null; wait $xvfb_pid 2>/dev/null' EXIT INT TERM
   for _ in $(seq 100); do
