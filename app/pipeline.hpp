@@ -169,6 +169,13 @@ class Mixer {
  public:
   Mixer(live::Engine& engine, Gpu& gpu, const Prepared& p) : engine_(engine), gpu_(gpu), p_(p) {
     for (std::size_t layer = 0; layer < engine.layer_count(); ++layer) layers_[layer].shown = engine.active_style(layer);
+    // Room for as many sprites as the renderer's buffers first hold: a
+    // count that climbs after the warm-up (the impressionist's strokes, as a
+    // long past fills) then allocates nothing in the frame loop.
+    for (LayerState& layer : layers_) {
+      layer.batch.sprites.reserve(render::Renderer::kFirstSprites);
+      layer.outgoing_batch.sprites.reserve(render::Renderer::kFirstSprites);
+    }
   }
 
   // Takes in the style switches the engine has caught up, at `now_ns` (the

@@ -44,6 +44,8 @@ class Renderer {
   void draw(const live::SliceBatch& batch, const FrameRing& ring, const PatternLibrary& patterns,
             RenderTarget& target, const FrameRing* second = nullptr, double second_shift = 0.0);
 
+  static constexpr std::size_t kFirstSprites = 16384;  // the sprite buffers' first size, in sprites
+
  private:
   // One corner of a sprite's quad; the four corners carry the same sprite.
   struct SpriteVertex {
@@ -84,7 +86,6 @@ class Renderer {
   void draw_sprites(std::size_t first, std::size_t count, SpriteProgram which);
   void bind_sprite_attributes();
   void ensure_sprite_indices(std::size_t sprites);
-  static constexpr std::size_t kFirstSprites = 16384;  // the sprite buffers' first size, in sprites
 
   ShaderProgram* sprite_programs_[sprite_program_count];
   // The polygon programs: any material, and video ones without the
