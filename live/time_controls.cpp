@@ -15,6 +15,10 @@ double past_for_range(const TimeControl& control, const ParamSet& params) {
       return std::max(0.0, -std::min(spec.min * k, spec.max * k));
     case TimeControl::Reach::inverse_back:
       return spec.min > 0.0 ? k / spec.min : 0.0;
+    case TimeControl::Reach::window:
+      return std::max(0.0, spec.max * k + control.beyond);
+    case TimeControl::Reach::ahead:
+      return 0.0;
   }
   return 0.0;
 }
@@ -34,6 +38,12 @@ void usable_range(const TimeControl& control, const ParamSet& params, int past, 
     case TimeControl::Reach::inverse_back:
       // No past at all: only the fastest end shows anything of the trace's reach.
       lo = back > 0.0 ? std::clamp(k / back, spec.min, spec.max) : spec.max;
+      break;
+    case TimeControl::Reach::window:  // the nearer of the two ends of the cube bounds it
+      hi = std::clamp((std::min(back, ahead) - control.beyond) / k, spec.min, spec.max);
+      break;
+    case TimeControl::Reach::ahead:
+      hi = std::clamp((ahead - control.beyond) / k, spec.min, spec.max);
       break;
   }
 }

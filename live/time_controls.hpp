@@ -18,10 +18,20 @@ struct TimeControl {
     offset,
     // A value v > 0 reaches frames_per_unit / v frames back (a slit's trace).
     inverse_back,
+    // A value v >= 0 reaches v * frames_per_unit + beyond frames ahead and as
+    // far back: a window around t (voronoi's slab of seeds).
+    window,
+    // A value v >= 0 reaches v * frames_per_unit + beyond frames ahead and
+    // none back: what ends there must be known by then (the impressionist's
+    // taper to a stroke's end, mondrian's fade into the next block).
+    ahead,
   };
   ParamId id = -1;
   Reach reach = Reach::offset;
   double frames_per_unit = 1.0;
+  // window and ahead: frames reached beyond v * frames_per_unit (a stroke's
+  // end is known a frame after its last sample). offset and inverse_back: none.
+  double beyond = 0.0;
 };
 
 // The frames before t the whole of `control`'s declared range reaches (0: none).

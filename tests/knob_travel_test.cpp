@@ -17,9 +17,12 @@
 #include "controllers/bindings.hpp"
 #include "controllers/control_router.hpp"
 #include "live/shard_set.hpp"
+#include "live/styles/impressionist.hpp"
+#include "live/styles/mondrian.hpp"
 #include "live/styles/mosaic.hpp"
 #include "live/styles/shards.hpp"
 #include "live/styles/timeslice.hpp"
+#include "live/styles/voronoi.hpp"
 #include "live/time_controls.hpp"
 #include "render_support.hpp"
 #include "test_support.hpp"
@@ -258,6 +261,63 @@ TEST(TimeControls, NoLookaheadLeavesTheFutureOutAndNoPastTheSlowSlits) {
   EXPECT_EQ(d.spec("timeslice.slit_speed").usable_min, 0.5);
 }
 
+// Controls that reach ahead (and back) by their size, not by an offset:
+// before, voronoi.slab's travel above L and impressionist.taper's above
+// L - 1 showed the same pictures.
+struct Sized {
+  live::ParamSet params;
+  live::VoronoiStyle voronoi{1};
+  live::ImpressionistStyle impressionist{1};
+  live::MondrianStyle mondrian{1};
+  std::vector<live::TimeControl> controls;
+  Sized(int past, int lookahead) {
+    voronoi.declare(params);
+    impressionist.declare(params);
+    mondrian.declare(params);
+    for (const live::Style* style : std::initializer_list<const live::Style*>{&voronoi, &impressionist, &mondrian})
+      style->time_controls(params, 4.0 / 3.0, controls);
+    live::fit_usable_ranges(controls, params, past, lookahead);
+  }
+  const live::ParamSpec& spec(const char* name) const { return params.spec(*params.find(name)); }
+  double past_of(const char* name) const {
+    for (const live::TimeControl& control : controls)
+      if (params.spec(control.id).name == name) return live::past_for_range(control, params);
+    ADD_FAILURE() << "no time control " << name;
+    return -1.0;
+  }
+};
+
+TEST(TimeControls, TheSlabTheTaperAndTheFadeEndWhereTheCubeDoes) {
+  const Sized wide(43, 10);
+  ASSERT_EQ(wide.controls.size(), 3u);
+  // The slab: seeds either side of t, drawn no further than L ahead.
+  EXPECT_EQ(wide.spec("voronoi.slab").usable_min, 1.0);
+  EXPECT_EQ(wide.spec("voronoi.slab").usable_max, 10.0);
+  // The taper: a stroke's end is known L - 1 frames before its last sample shows.
+  EXPECT_EQ(wide.spec("impressionist.taper").usable_min, 0.0);
+  EXPECT_EQ(wide.spec("impressionist.taper").usable_max, 9.0);
+  // The fade: ceil(fade / 2) + 1 frames ahead: 18 frames fit L = 10, the whole 12.
+  EXPECT_EQ(wide.spec("mondrian.fade").usable_max, 12.0);
+  EXPECT_DOUBLE_EQ(wide.past_of("voronoi.slab"), 30.0);
+  EXPECT_DOUBLE_EQ(wide.past_of("impressionist.taper"), 0.0);
+  EXPECT_DOUBLE_EQ(wide.past_of("mondrian.fade"), 0.0);
+
+  const Sized short_lookahead(43, 4);
+  EXPECT_EQ(short_lookahead.spec("voronoi.slab").usable_max, 4.0);
+  EXPECT_EQ(short_lookahead.spec("impressionist.taper").usable_max, 3.0);
+  EXPECT_EQ(short_lookahead.spec("mondrian.fade").usable_max, 6.0);
+  // The slab's back half ends at the past.
+  EXPECT_EQ(Sized(3, 10).spec("voronoi.slab").usable_max, 3.0);
+  // No look-ahead: the ends nearest the cube.
+  const Sized none(43, 0);
+  EXPECT_EQ(none.spec("voronoi.slab").usable_max, 1.0);
+  EXPECT_EQ(none.spec("impressionist.taper").usable_max, 0.0);
+  EXPECT_EQ(none.spec("mondrian.fade").usable_max, 0.0);
+  // Not time controls: untouched.
+  EXPECT_EQ(wide.spec("voronoi.seeds").usable_max, 512.0);
+  EXPECT_EQ(wide.spec("impressionist.spacing").usable_max, 32.0);
+}
+
 // ---- the past's growth
 
 TEST(PastGrowth, GrowsToWhatTheRangesNeedWithinTheMemoryAndSaysWhy) {
@@ -340,6 +400,7 @@ struct Knob {
   const char* style;
   const char* name;
   std::vector<std::string> sets;  // the rest at rest: one knob's own reach
+  int past = kMemoryPast;         // the past the style's ranges grow the cube to
 };
 
 const std::vector<std::string> kMosaicIdentity = {
@@ -354,7 +415,9 @@ std::vector<Knob> knobs() {
           {"timeslice", "timeslice.tilt_x", {}},
           {"timeslice", "timeslice.tilt_y", {"timeslice.tilt_x=0"}},
           {"timeslice", "timeslice.slope", {"timeslice.tilt_x=0"}},
-          {"timeslice", "timeslice.slit_speed", {"timeslice.mode=slit"}}};
+          {"timeslice", "timeslice.slit_speed", {"timeslice.mode=slit"}},
+          {"voronoi", "voronoi.slab", {}, 30},
+          {"impressionist", "impressionist.taper", {"impressionist.length=0.12", "impressionist.width=0.06"}, 8}};
 }
 
 // Before, the last tenth of mosaic.time_offset's travel (42 .. 60 frames
@@ -366,7 +429,7 @@ TEST(KnobTravel, TheEndsAndTheirNeighboursGiveDifferentPictures) {
     for (const double unit : {0.0, 0.1, 0.9, 1.0}) {
       int past = 0;
       const double value = at_travel(options, knob.name, unit, &past);
-      EXPECT_EQ(past, kMemoryPast) << knob.name;
+      EXPECT_EQ(past, knob.past) << knob.name;
       app::SessionOptions run = with(options, knob.name, value);
       run.frames = kShownFrame + 1;
       shown.push_back(test::rendered_frame(run, kShownFrame));

@@ -130,6 +130,13 @@ void ImpressionistStyle::declare(ParamSet& params) {
   colour_.noise = params.add_real("impressionist.colour.noise", 0.0, 128.0, 0.0, "RGB", "a wandering shift of each stroke's colour");
 }
 
+// A stroke's end is known a frame after its last sample, at most the
+// look-ahead before t reaches it (slice's `through`): a taper longer than
+// L - 1 frames would start shrinking a stroke that already shows full size.
+void ImpressionistStyle::time_controls(const ParamSet&, double, std::vector<TimeControl>& out) const {
+  out.push_back({taper_, TimeControl::Reach::ahead, 1.0, 1.0});
+}
+
 StyleNeeds ImpressionistStyle::needs(const ParamSnapshot& params) const {
   StyleNeeds needs;
   const int smooth = std::max({params.integer(orientation_.smooth), params.integer(position_smooth_), params.integer(colour_.smooth)});

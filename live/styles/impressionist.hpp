@@ -55,6 +55,7 @@ class ImpressionistStyle final : public Style {
   std::string_view description() const override { return "impressionist stroke-solids"; }
   void declare(ParamSet& params) override;
   StyleNeeds needs(const ParamSnapshot& params) const override;
+  void time_controls(const ParamSet& params, double output_aspect, std::vector<TimeControl>& out) const override;
   void ingest(const VideoCube& cube, std::int64_t n, const ParamSnapshot& params) override;
   void end_of_stream(std::int64_t last) override;
   void restart() override;

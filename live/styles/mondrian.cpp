@@ -171,6 +171,13 @@ void MondrianStyle::declare(ParamSet& params) {
   palette_ = params.add_boolean("mondrian.palette", false, "snap colours to red, yellow, blue, white and black");
 }
 
+// A block's cells are built half a fade and a frame ahead of the output
+// time (ingest: blocks are L - fade/2 long): a fade longer than 2 (L - 1)
+// would fade into cells not built yet.
+void MondrianStyle::time_controls(const ParamSet&, double, std::vector<TimeControl>& out) const {
+  out.push_back({fade_, TimeControl::Reach::ahead, 0.5, 1.0});
+}
+
 StyleNeeds MondrianStyle::needs(const ParamSnapshot& params) const {
   StyleNeeds needs;
   needs.lookahead = static_cast<int>(std::ceil(params.real(fade_) / 2.0)) + 1;

@@ -116,6 +116,13 @@ void VoronoiStyle::declare(ParamSet& params) {
                                  "beyond the paper: seeds travel along the optical flow, cells follow what moves");
 }
 
+// The slab draws the seeds of the frames within it either side of t, and
+// never further ahead than the look-ahead (slice): its travel ends at the
+// nearer end of the cube.
+void VoronoiStyle::time_controls(const ParamSet&, double, std::vector<TimeControl>& out) const {
+  out.push_back({slab_, TimeControl::Reach::window, 1.0});
+}
+
 StyleNeeds VoronoiStyle::needs(const ParamSnapshot& params) const {
   StyleNeeds needs;
   needs.lookahead = params.integer(slab_);

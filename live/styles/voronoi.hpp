@@ -115,6 +115,7 @@ class VoronoiStyle final : public Style {
   std::string_view description() const override { return "Cubist diamonds: slices of 3D Voronoi cells"; }
   void declare(ParamSet& params) override;
   StyleNeeds needs(const ParamSnapshot& params) const override;
+  void time_controls(const ParamSet& params, double output_aspect, std::vector<TimeControl>& out) const override;
   void ingest(const VideoCube& cube, std::int64_t n, const ParamSnapshot& params) override;
   void restart() override;
   void slice(double t, const ParamSnapshot& params, const SliceContext& context, SliceBatch& batch) const override;
