@@ -124,6 +124,10 @@ class Reader {
   std::filesystem::path folder_;
 };
 
+// A file's `text` (called `name` in messages) as TOML into `root`: "" or
+// "NAME:LINE:COLUMN: what" (a malformed [header] first, then the parser's own).
+std::string parse_file(std::string_view text, std::string_view name, toml::table& root);
+
 // One [[scene]] table (scene `number`, from 1): the installation's keys
 // (name, input, style, style_b, preset, shards, set, camera_size,
 // camera_fps), `duration` where `with_duration` (required there, unknown

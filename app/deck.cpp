@@ -22,14 +22,8 @@ std::string read_transport(const config::Reader& r, const toml::table& table, st
 
 std::string parse_deck(std::string_view text, std::string_view name, const std::filesystem::path& folder,
                        const std::filesystem::path& presets_folder, Deck& out) {
-  if (std::string error = controllers::check_toml_headers(text, name); !error.empty()) return error;
   toml::table root;
-  try {
-    root = toml::parse(text, name);
-  } catch (const toml::parse_error& e) {
-    return controllers::error_at(name, static_cast<long>(e.source().begin.line),
-                                 static_cast<long>(e.source().begin.column), controllers::library_message(e.description()));
-  }
+  if (std::string error = config::parse_file(text, name, root); !error.empty()) return error;
   const config::Reader r(name, folder);
   Deck deck;
   if (std::string e = r.known_keys(root, "the deck", {"transport", "scene"}); !e.empty()) return e;

@@ -46,6 +46,17 @@ bool known_style(const std::string& name) {
 
 namespace config {
 
+std::string parse_file(std::string_view text, std::string_view name, toml::table& root) {
+  if (std::string error = controllers::check_toml_headers(text, name); !error.empty()) return error;
+  try {
+    root = toml::parse(text, name);
+  } catch (const toml::parse_error& e) {
+    return controllers::error_at(name, static_cast<long>(e.source().begin.line),
+                                 static_cast<long>(e.source().begin.column), controllers::library_message(e.description()));
+  }
+  return {};
+}
+
 std::string read_scene(const Reader& r, const toml::table& table, std::size_t number, live::AllParams& all,
                        const std::filesystem::path& presets_folder, bool with_duration,
                        std::initializer_list<std::string_view> extra_keys, SceneConfig& scene) {
@@ -122,14 +133,8 @@ std::string read_scene(const Reader& r, const toml::table& table, std::size_t nu
 
 std::string parse_install_config(std::string_view text, std::string_view name, const std::filesystem::path& folder,
                                  InstallConfig& out) {
-  if (std::string error = controllers::check_toml_headers(text, name); !error.empty()) return error;
   toml::table root;
-  try {
-    root = toml::parse(text, name);
-  } catch (const toml::parse_error& e) {
-    return controllers::error_at(name, static_cast<long>(e.source().begin.line),
-                                 static_cast<long>(e.source().begin.column), controllers::library_message(e.description()));
-  }
+  if (std::string error = config::parse_file(text, name, root); !error.empty()) return error;
   const Reader r(name, folder);
   InstallConfig config;
   if (std::string e = r.known_keys(root, "the file", {"output", "playlist", "schedule", "log", "watch", "scene"});
