@@ -9,6 +9,8 @@
 #include <alsa/asoundlib.h>
 #include <jack/jack.h>
 
+#include "controllers/midi_ports.hpp"
+
 namespace cubism::controllers {
 
 struct MidiInput::Connection {
@@ -20,16 +22,13 @@ struct MidiInput::Connection {
 
 namespace {
 
-RtMidi::Api to_rtmidi(MidiApi api) { return api == MidiApi::jack ? RtMidi::UNIX_JACK : RtMidi::LINUX_ALSA; }
+using midi_ports::ignore_error;
+using midi_ports::to_rtmidi;
 
 std::int64_t steady_ns() {
   return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now().time_since_epoch())
       .count();
 }
-
-// RtMidi reports some errors through a callback instead of throwing; keep them quiet here,
-// the calls' results say what matters.
-void ignore_error(RtMidiError::Type, const std::string&, void*) {}
 
 // Opening the virtual port: an error the callback reports is kept (user: a std::string).
 void keep_error(RtMidiError::Type type, const std::string& message, void* user) {
@@ -171,51 +170,27 @@ void MidiInput::stop() {
 }
 
 bool MidiInput::wanted(const std::string& name) const {
-  if (connect_ == "none" || connect_.empty()) return false;
   // Never our own ports (the virtual port, the probe, the feedback output "NAME-out" show up in the list).
   if (name.find(port_name_ + ":") == 0 || name.find(port_name_ + "-") == 0 || name.find(port_name_ + "-probe") != std::string::npos) return false;
-  if (connect_ == "all") return true;
-  std::stringstream list(connect_);
-  std::string fragment;
-  while (std::getline(list, fragment, ','))
-    if (!fragment.empty() && name.find(fragment) != std::string::npos) return true;
-  return false;
+  return midi_ports::listed(connect_, name);
 }
 
 void MidiInput::rescan() {
   if (!probe_) return;
-  std::vector<std::string> present;
-  try {
-    const unsigned count = probe_->getPortCount();
-    for (unsigned i = 0; i < count; ++i) present.push_back(probe_->getPortName(i));
-  } catch (const RtMidiError&) {
-    return;
-  }
-  std::lock_guard lock(mutex_);
-  // Ports that vanished are closed; they are reopened when they come back.
-  std::erase_if(connections_, [&](const std::unique_ptr<Connection>& c) {
-    return std::find(present.begin(), present.end(), c->name) == present.end();
-  });
-  for (unsigned i = 0; i < present.size(); ++i) {
-    const std::string& name = present[i];
-    if (!wanted(name)) continue;
-    const bool open = std::any_of(connections_.begin(), connections_.end(),
-                                  [&](const std::unique_ptr<Connection>& c) { return c->name == name; });
-    if (open) continue;
-    try {
-      auto c = std::make_unique<Connection>();
-      c->owner = this;
-      c->name = name;
-      c->in = std::make_unique<RtMidiIn>(to_rtmidi(api_), port_name_ + "-in", 4096);
-      c->in->setErrorCallback(ignore_error, nullptr);
-      c->in->ignoreTypes(true, false, true);
-      c->in->setCallback(on_message, c.get());
-      c->in->openPort(i, port_name_ + "-in");
-      if (c->in->isPortOpen()) connections_.push_back(std::move(c));
-    } catch (const RtMidiError&) {
-      // The port went away between listing and opening: the next scan retries.
-    }
-  }
+  midi_ports::rescan(
+      *probe_, mutex_, connections_, [](const std::unique_ptr<Connection>& c) -> const std::string& { return c->name; },
+      [this](const std::string& name) { return wanted(name); },
+      [this](unsigned index, const std::string& name) {
+        auto c = std::make_unique<Connection>();
+        c->owner = this;
+        c->name = name;
+        c->in = std::make_unique<RtMidiIn>(to_rtmidi(api_), port_name_ + "-in", 4096);
+        c->in->setErrorCallback(ignore_error, nullptr);
+        c->in->ignoreTypes(true, false, true);
+        c->in->setCallback(on_message, c.get());
+        c->in->openPort(index, port_name_ + "-in");
+        if (c->in->isPortOpen()) connections_.push_back(std::move(c));
+      });
 }
 
 void MidiInput::watch() {

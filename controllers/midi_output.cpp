@@ -3,18 +3,17 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <sstream>
 
 #include <RtMidi.h>
+
+#include "controllers/midi_ports.hpp"
 
 namespace cubism::controllers {
 
 namespace {
 
-RtMidi::Api to_rtmidi(MidiApi api) { return api == MidiApi::jack ? RtMidi::UNIX_JACK : RtMidi::LINUX_ALSA; }
-
-// RtMidi reports some errors through a callback; the calls' results say what matters.
-void ignore_error(RtMidiError::Type, const std::string&, void*) {}
+using midi_ports::ignore_error;
+using midi_ports::to_rtmidi;
 
 }  // namespace
 
@@ -186,45 +185,23 @@ void MidiOutput::run() {
 }
 
 bool MidiOutput::wanted(const std::string& name) const {
-  if (connect_ == "none" || connect_.empty()) return false;
   // Never the instrument's own ports (its input would hear its own feedback), nor the probes.
   if (name.rfind(own_prefix_ + ":", 0) == 0 || name.rfind(own_prefix_ + "-", 0) == 0 || name.rfind(port_name_, 0) == 0)
     return false;
-  if (connect_ == "all") return true;
-  std::stringstream list(connect_);
-  std::string fragment;
-  while (std::getline(list, fragment, ','))
-    if (!fragment.empty() && name.find(fragment) != std::string::npos) return true;
-  return false;
+  return midi_ports::listed(connect_, name);
 }
 
 void MidiOutput::rescan() {
   if (!probe_ || connect_ == "none") return;
-  std::vector<std::string> present;
-  try {
-    const unsigned count = probe_->getPortCount();
-    for (unsigned i = 0; i < count; ++i) present.push_back(probe_->getPortName(i));
-  } catch (const RtMidiError&) {
-    return;
-  }
-  std::lock_guard lock(connections_mutex_);
-  std::erase_if(connections_, [&](const Connection& c) {
-    return std::find(present.begin(), present.end(), c.name) == present.end();
-  });
-  for (unsigned i = 0; i < present.size(); ++i) {
-    const std::string& name = present[i];
-    if (!wanted(name)) continue;
-    if (std::any_of(connections_.begin(), connections_.end(), [&](const Connection& c) { return c.name == name; }))
-      continue;
-    try {
-      Connection c{name, std::make_unique<RtMidiOut>(to_rtmidi(api_), port_name_ + "-to")};
-      c.out->setErrorCallback(ignore_error, nullptr);
-      c.out->openPort(i, port_name_ + "-to");
-      if (c.out->isPortOpen()) connections_.push_back(std::move(c));
-    } catch (const RtMidiError&) {
-      // The port went away between listing and opening: the next scan retries.
-    }
-  }
+  midi_ports::rescan(
+      *probe_, connections_mutex_, connections_, [](const Connection& c) -> const std::string& { return c.name; },
+      [this](const std::string& name) { return wanted(name); },
+      [this](unsigned index, const std::string& name) {
+        Connection c{name, std::make_unique<RtMidiOut>(to_rtmidi(api_), port_name_ + "-to")};
+        c.out->setErrorCallback(ignore_error, nullptr);
+        c.out->openPort(index, port_name_ + "-to");
+        if (c.out->isPortOpen()) connections_.push_back(std::move(c));
+      });
 }
 
 std::vector<std::string> MidiOutput::connected() const {
