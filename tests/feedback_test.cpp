@@ -32,6 +32,7 @@
 #include "app/controls.hpp"
 #include "controllers/bindings.hpp"
 #include "controllers/midi_output.hpp"
+#include "jack_client.hpp"
 #include "live/style.hpp"
 #include "test_support.hpp"
 
@@ -41,32 +42,9 @@ namespace {
 using namespace std::chrono_literals;
 using Clock = std::chrono::steady_clock;
 
-std::int64_t now_ns() {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now().time_since_epoch()).count();
-}
+std::int64_t now_ns() { return test::steady_now_ns(); }
 
-class JackServer : public ::testing::Environment {
- public:
-  void SetUp() override {
-    if (std::getenv("JACK_DEFAULT_SERVER")) return;
-    const std::string name = "cubism-jack-" + std::to_string(::getpid());
-    pidfile_ = (std::filesystem::temp_directory_path() / (name + ".pid")).string();
-    ::setenv("JACK_DEFAULT_SERVER", name.c_str(), 1);
-    ASSERT_EQ(std::system(("sh '" CUBISM_TEST_DATA "/jack_server.sh' start '" + pidfile_ + "'").c_str()), 0)
-        << "no JACK server could be started (jackd, from the package jackd2)";
-    started_ = true;
-  }
-  void TearDown() override {
-    if (!started_) return;
-    std::system(("sh '" CUBISM_TEST_DATA "/jack_server.sh' stop '" + pidfile_ + "'").c_str());
-    std::filesystem::remove(pidfile_ + ".log");
-  }
-
- private:
-  std::string pidfile_;
-  bool started_ = false;
-};
-[[maybe_unused]] ::testing::Environment* const jack_server = ::testing::AddGlobalTestEnvironment(new JackServer);
+[[maybe_unused]] ::testing::Environment* const jack_server = ::testing::AddGlobalTestEnvironment(new test::JackServer);
 
 // An OSC client as TouchOSC would be: a liblo server on a free loopback port, keeping the last value of each address.
 class OscClient {
@@ -106,11 +84,7 @@ class MidiListener {
   explicit MidiListener(const std::string& port) {
     in_ = std::make_unique<RtMidiIn>(RtMidi::UNIX_JACK, "cubism-test-listener");
     in_->setCallback(&MidiListener::on_message, this);
-    for (unsigned i = 0; i < in_->getPortCount(); ++i)
-      if (in_->getPortName(i).find(port) != std::string::npos) {
-        in_->openPort(i, "in");
-        break;
-      }
+    test::open_port_onto(*in_, port, "in");
   }
   bool open() const { return in_->isPortOpen(); }
   std::vector<std::vector<unsigned char>> received() const {
@@ -151,12 +125,8 @@ struct Feedback : ::testing::Test {
     ASSERT_EQ(controls->start_midi("jack", port, "none"), "") << "the fixture's JACK server should be running";
     ASSERT_NE(controls->midi_output(), nullptr) << "the feedback output port opens with the input";
     sender = std::make_unique<RtMidiOut>(RtMidi::UNIX_JACK, "cubism-test-sender");
-    for (unsigned i = 0; i < sender->getPortCount(); ++i)
-      if (sender->getPortName(i).find(port + ":") != std::string::npos) {
-        sender->openPort(i, "out");
-        break;
-      }
-    ASSERT_TRUE(sender->isPortOpen()) << "the virtual port " << port << " is not visible to other JACK clients";
+    ASSERT_TRUE(test::open_port_onto(*sender, port + ":", "out"))
+        << "the virtual port " << port << " is not visible to other JACK clients";
     // The connection takes effect a moment later (longer on a busy machine): an unbound CC until one arrives.
     ASSERT_TRUE(frames_until([&] {
       send({0xB0, 119, 0});

@@ -20,6 +20,7 @@
 
 #include "app/controls.hpp"
 #include "controllers/bindings.hpp"
+#include "jack_client.hpp"
 #include "live/style.hpp"
 
 namespace cubism {
@@ -28,35 +29,10 @@ namespace {
 using namespace std::chrono_literals;
 using Clock = std::chrono::steady_clock;
 
-std::int64_t now_ns() {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now().time_since_epoch()).count();
-}
+std::int64_t now_ns() { return test::steady_now_ns(); }
 
-// Under ctest the fixture's server is named in JACK_DEFAULT_SERVER. Run on
-// its own, this binary starts a server of its own the same way (named after
-// its pid, so it never meets another) and stops it at the end.
-class JackServer : public ::testing::Environment {
- public:
-  void SetUp() override {
-    if (std::getenv("JACK_DEFAULT_SERVER")) return;
-    const std::string name = "cubism-jack-" + std::to_string(::getpid());
-    pidfile_ = (std::filesystem::temp_directory_path() / (name + ".pid")).string();
-    ::setenv("JACK_DEFAULT_SERVER", name.c_str(), 1);
-    ASSERT_EQ(std::system(("sh '" CUBISM_TEST_DATA "/jack_server.sh' start '" + pidfile_ + "'").c_str()), 0)
-        << "no JACK server could be started (jackd, from the package jackd2)";
-    started_ = true;
-  }
-  void TearDown() override {
-    if (!started_) return;
-    std::system(("sh '" CUBISM_TEST_DATA "/jack_server.sh' stop '" + pidfile_ + "'").c_str());
-    std::filesystem::remove(pidfile_ + ".log");
-  }
-
- private:
-  std::string pidfile_;
-  bool started_ = false;
-};
-[[maybe_unused]] ::testing::Environment* const jack_server = ::testing::AddGlobalTestEnvironment(new JackServer);
+// The fixture's server, or this binary's own when run alone.
+[[maybe_unused]] ::testing::Environment* const jack_server = ::testing::AddGlobalTestEnvironment(new test::JackServer);
 
 struct MidiOverJack : ::testing::Test {
   void SetUp() override {
@@ -65,12 +41,8 @@ struct MidiOverJack : ::testing::Test {
     const std::string error = controls->start_midi("jack", port, "none");
     ASSERT_EQ(error, "") << "the fixture's JACK server should be running";
     out = std::make_unique<RtMidiOut>(RtMidi::UNIX_JACK, "cubism-test-sender");
-    for (unsigned i = 0; i < out->getPortCount(); ++i)
-      if (out->getPortName(i).find(port) != std::string::npos) {
-        out->openPort(i, "out");
-        break;
-      }
-    ASSERT_TRUE(out->isPortOpen()) << "the virtual port " << port << " is not visible to other JACK clients";
+    ASSERT_TRUE(test::open_port_onto(*out, port, "out"))
+        << "the virtual port " << port << " is not visible to other JACK clients";
     std::this_thread::sleep_for(50ms);  // the connection settles
   }
   void TearDown() override {
