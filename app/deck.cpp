@@ -4,6 +4,7 @@
 #include <charconv>
 
 #include "app/config_reader.hpp"
+#include "app/input_bank.hpp"
 #include "controllers/presets.hpp"
 #include "controllers/text_file.hpp"
 #include "live/all_params.hpp"
@@ -38,7 +39,8 @@ std::string parse_deck(std::string_view text, std::string_view name, const std::
   const toml::array* list = scenes->as_array();
   if (!list || !list->is_array_of_tables() || list->empty())
     return r.at(scenes->source(), "scene: expected [[scene]] tables");
-  live::AllParams all;  // every parameter a scene's `set` may name, once
+  live::AllParams all;  // every parameter a scene's `set` may name, once: a deck's the bank's too
+  declare_bank_params(all.params);
   const std::filesystem::path presets = presets_folder.empty() ? controllers::default_presets_folder() : presets_folder;
   for (const toml::node& item : *list) {
     DeckScene scene;
@@ -49,6 +51,7 @@ std::string parse_deck(std::string_view text, std::string_view name, const std::
       return e;
     if (std::string e = read_transport(r, table, "scene " + std::to_string(number), scene.transport); !e.empty())
       return e;
+    split_bank_sets(scene.config.sets, scene.bank_sets);
     // The names triggers use: unique, and not a number (that is an input's index).
     const std::string& scene_name = scene.config.name;
     int unused = 0;

@@ -13,7 +13,8 @@
 //   style_b = "voronoi"          # optional: layer b
 //   preset = "calm"              # optional: a preset of the style
 //   shards = "set.json"          # optional: a shard set
-//   set = ["mosaic.zoom=1.2"]    # optional: NAME=VALUE, after the preset
+//   set = ["mosaic.zoom=1.2"]    # optional: NAME=VALUE, after the preset; also the bank's
+//                                #   mix.input_fade and mix.quantize: the switch into this scene
 //   camera_size = "1280x720"     # a camera's mode: the nearest it has
 //   camera_fps = 30
 //   loop = false                 # optional: this scene's own [transport] loop
@@ -41,6 +42,9 @@ struct DeckTransport {
 struct DeckScene {
   SceneConfig config;       // duration unused: a live show triggers its scenes
   DeckTransport transport;  // the deck's [transport], with the scene's own keys over it
+  // Its `set`'s mix.input_fade and mix.quantize (not in config.sets): a
+  // switch into this scene crossfades and waits as they say (app/input_bank.hpp).
+  std::vector<std::string> bank_sets;
 };
 
 struct Deck {

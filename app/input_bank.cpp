@@ -142,19 +142,23 @@ std::string bank_inputs(const SessionOptions& options, Deck& out) {
   return {};
 }
 
-void split_bank_sets(SessionOptions& options, std::vector<std::string>& bank_sets) {
+void split_bank_sets(std::vector<std::string>& sets, std::vector<std::string>& bank_sets) {
   std::vector<std::string> kept;
-  for (const std::string& assignment : options.sets) {
+  for (std::string& assignment : sets) {
     const bool bank = std::any_of(std::begin(kBankParams), std::end(kBankParams),
                                   [&](std::string_view prefix) { return assignment.rfind(prefix, 0) == 0; });
-    (bank ? bank_sets : kept).push_back(assignment);
+    (bank ? bank_sets : kept).push_back(std::move(assignment));
   }
-  options.sets = std::move(kept);
+  sets = std::move(kept);
+}
+
+void split_bank_sets(SessionOptions& options, std::vector<std::string>& bank_sets) {
+  split_bank_sets(options.sets, bank_sets);
 }
 
 InputBank::InputBank(std::vector<Input> inputs, const Deck& deck, const BankParamIds& ids)
     : inputs_(std::move(inputs)), deck_scenes_(deck.scenes), ids_(ids) {
-  const live::ParamSet& master = inputs_[0].scene->prepared().params;
+  live::ParamSet& master = inputs_[0].scene->prepared().params;
   for (std::size_t i = 1; i < inputs_.size(); ++i) {
     const live::ParamSet& own = inputs_[i].scene->prepared().params;
     std::vector<live::ParamId>& map = inputs_[i].from_master;
@@ -162,6 +166,22 @@ InputBank::InputBank(std::vector<Input> inputs, const Deck& deck, const BankPara
     for (std::size_t id = 0; id < master.size(); ++id)
       if (const auto found = own.find(master.spec(static_cast<live::ParamId>(id)).name)) map[id] = *found;
   }
+  // The bank's own parameters on every scene: input 0's (--set, --quantize)
+  // first, then a deck scene's own `set` of them over that (checked when the
+  // deck was read): a switch into a scene crossfades and waits as its own say,
+  // until a knob moves them (passed on, as every parameter is).
+  own_ids_.resize(inputs_.size());
+  for (std::size_t i = 0; i < inputs_.size(); ++i) {
+    live::ParamSet& own = inputs_[i].scene->prepared().params;
+    own_ids_[i] = find_bank_params(own);
+    if (i > 0)
+      for (auto [from, to] : {std::pair{ids_.input_fade, own_ids_[i].input_fade}, {ids_.quantize, own_ids_[i].quantize}})
+        if (from >= 0 && to >= 0) own.set(to, master.value(from));
+  }
+  for (std::size_t i = 0; i < inputs_.size() && i < deck_scenes_.size(); ++i)
+    for (const std::string& assignment : deck_scenes_[i].bank_sets)
+      if (std::string error = inputs_[i].scene->prepared().params.set_text(assignment); !error.empty())
+        live::log_warning("input " + std::to_string(i) + ": " + error);
   master.snapshot(passed_on_);
   crossfade_id_ = inputs_[0].scene->prepared().mix_ids.crossfade;
 }
@@ -264,8 +284,10 @@ void InputBank::trigger(std::string_view target, std::int64_t cause, double beat
     return;
   }
   // A stopped tempo (MIDI stop) has no next beat: nothing waits for one.
+  // The input switched to says how long it waits (its mix.quantize).
   const bool running = inputs_[0].scene->controls().router().tempo().running();
-  const int quantize = ids_.quantize >= 0 && running ? inputs_[0].scene->snapshot().integer(ids_.quantize) : 0;
+  const live::ParamId own_quantize = own_ids_[*index].quantize;
+  const int quantize = own_quantize >= 0 && running ? inputs_[*index].scene->snapshot().integer(own_quantize) : 0;
   double at_beat = -std::numeric_limits<double>::infinity();
   if (quantize == 1) at_beat = std::floor(beats) + 1.0;
   if (quantize == 2) at_beat = (std::floor(beats / kBeatsPerBar) + 1.0) * kBeatsPerBar;
@@ -303,7 +325,9 @@ void InputBank::take_pending(std::int64_t now_ns, double beats) {
     ++held_frames_;
     return;
   }
-  const double seconds = ids_.input_fade >= 0 ? inputs_[0].scene->snapshot()[ids_.input_fade] : 0.0;
+  // The fade into it: its own mix.input_fade.
+  const live::ParamId own_fade = own_ids_[to].input_fade;
+  const double seconds = own_fade >= 0 ? inputs_[to].scene->snapshot()[own_fade] : 0.0;
   outgoing_.reset();  // a crossfade still running ends here: its input is shown whole
   incoming_ = false;
   if (seconds > 0.0 && to != shown_) {

@@ -17,8 +17,11 @@
 // A trigger ("N" or a name) takes effect at the next beat or bar of the
 // tempo where mix.quantize asks, and then once the input has a time to show
 // (its look-ahead filled); until then the current picture stays (counted:
-// held_frames). It cuts, or crossfades over mix.input_fade seconds. Each
-// switch goes into the control log at the frame it takes effect.
+// held_frames). It cuts, or crossfades over mix.input_fade seconds. Both are
+// the input switched to's own: input 0's (--set, --quantize, a knob: passed
+// on to every scene), or a deck scene's own `set` of them, the switch into
+// that scene (input 0's mix.quantize holds style switches and preset
+// recalls too). Each switch goes into the control log at the frame it takes effect.
 //
 // Layer b's own input (/cubism/b/input N): input N's whole picture laid
 // over the shown one by mix.crossfade (the shown scene's own layer b, if it
@@ -62,6 +65,8 @@ std::string bank_inputs(const SessionOptions& options, Deck& out);
 // `options.sets` less the bank's own parameters (mix.input_fade,
 // mix.quantize), which the scenes do not have; those go to `bank_sets`.
 void split_bank_sets(SessionOptions& options, std::vector<std::string>& bank_sets);
+// The same for a list of NAME=VALUE (a deck scene's `set`): appended to `bank_sets`.
+void split_bank_sets(std::vector<std::string>& sets, std::vector<std::string>& bank_sets);
 
 // `source` (open) as frames of width x height, its picture fitted inside
 // them, centred, with black bars where its aspect differs (a letterbox or a
@@ -145,6 +150,7 @@ class InputBank {
   std::vector<Input> inputs_;
   std::vector<DeckScene> deck_scenes_;  // for the names triggers use
   BankParamIds ids_;
+  std::vector<BankParamIds> own_ids_;  // each input's own mix.input_fade and mix.quantize
   live::ParamSnapshot passed_on_;  // input 0's values as last passed on
   std::size_t shown_ = 0;
   std::optional<std::size_t> outgoing_;  // while a crossfade runs: the input it leaves

@@ -661,5 +661,107 @@ TEST(InputBank, ThePerformersScreenPreviewsTheCuedInput) {
   EXPECT_LT(first_colour, 85);
 }
 
+// A deck scene's `set` may name the bank's own parameters: the switch into
+// that scene. They are kept apart from the scene's other values (which its
+// prepare() checks against the styles'), checked when the deck is read.
+TEST(Deck, ASceneSetNamesTheBanksFadeAndQuantizeForTheSwitchIntoIt) {
+  Deck deck;
+  ASSERT_EQ(parse_deck("[[scene]]\ninput = \"synth:ball\"\n[[scene]]\ninput = \"synth:pan\"\n"
+                       "set = [\"mix.input_fade=2\", \"post.saturation=0\", \"mix.quantize=bar\"]\n",
+                       "d", ".", "", deck),
+            "");
+  ASSERT_EQ(deck.scenes.size(), 2u);
+  EXPECT_TRUE(deck.scenes[0].bank_sets.empty());
+  EXPECT_EQ(deck.scenes[1].bank_sets, (std::vector<std::string>{"mix.input_fade=2", "mix.quantize=bar"}));
+  EXPECT_EQ(deck.scenes[1].config.sets, (std::vector<std::string>{"post.saturation=0"}));
+  const std::string too_long =
+      parse_deck("[[scene]]\ninput = \"synth:ball\"\nset = [\"mix.input_fade=11\"]\n", "d", ".", "", deck);
+  EXPECT_NE(too_long.find("d:3:8: scene 1.set: "), std::string::npos) << too_long;
+  EXPECT_NE(too_long.find("mix.input_fade"), std::string::npos) << too_long;
+  EXPECT_NE(parse_deck("[[scene]]\ninput = \"synth:ball\"\nset = [\"mix.quantize=bars\"]\n", "d", ".", "", deck)
+                .find("scene 1.set: "),
+            std::string::npos);
+  // An installation has no input bank: its scenes' `set` cannot name them.
+  InstallConfig install;
+  const std::string no_bank = parse_install_config(
+      "[[scene]]\ninput = \"synth:ball\"\nstyle = \"mosaic\"\nduration = 3\nset = [\"mix.input_fade=2\"]\n", "site.toml",
+      ".", install);
+  EXPECT_NE(no_bank.find("site.toml:5:8: scene 1.set: "), std::string::npos) << no_bank;
+}
+
+// A scene's own mix.input_fade is the crossfade into it: the switch to the
+// grey input (its scene sets 0.4 s) crossfades, the switches to the others
+// (the command line's 0: a cut) cut, until the knob (input 0's, passed on
+// to every scene) moves the fade for all of them.
+TEST(InputBank, ASceneOwnInputFadeIsTheCrossfadeIntoIt) {
+  test::TempFolder folder("input-bank-own-fade");
+  const std::string recordings = test::recordings_folder().string();
+  const std::string deck = (folder.path() / "deck.toml").string();
+  std::ofstream(deck) << "[[scene]]\nname = \"index\"\ninput = \"synth:index?fps=25\"\nstyle = \"mosaic\"\nset = ["
+                      << kIdentity << "]\n\n[[scene]]\nname = \"mandel\"\ninput = \"" << recordings
+                      << "/mandelbrot-640x480.mp4\"\nset = [" << kIdentity
+                      << ", \"post.saturation=0\", \"mix.input_fade=0.4\"]\n\n[[scene]]\nname = \"ball\"\ninput = \""
+                      << recordings << "/ball-320x240.mp4\"\nset = [" << kIdentity << "]\n";
+  SessionOptions o;
+  o.deck_file = deck;
+  o.window = false;
+  o.fps = 25.0;
+  o.lookahead = 6;
+  o.past = 10;
+  o.presets_folder = "/nonexistent";
+  o.osc_port = 0;
+  o.midi = false;
+  o.panel = false;
+  constexpr int kPerTrigger = 25;
+  // Frame 30 on, one a second: to mandel (its own fade), ball and index (cuts), then
+  // the knob to 0.4 s and ball again (a crossfade now).
+  const int targets[] = {1, 2, 0, 2};
+  o.frames = 30 + kPerTrigger * 5;
+  lo_address to = nullptr;
+  std::size_t sent = 0;
+  std::int64_t knob_frame = -1;
+  std::vector<Shown> shown;
+  const SessionResult result = run_live(
+      o,
+      [&](FrameReport& report) {
+        Shown s;
+        s.k = report.k;
+        s.input = report.input;
+        s.fade = report.input_fade;
+        s.look = look_of(report.target->read_back(), s.reading);
+        shown.push_back(s);
+        if (report.k >= 30 && (report.k - 30) % kPerTrigger == 0 && sent < std::size(targets)) {
+          if (sent == 3) {
+            lo_send(to, "/cubism/mix/input_fade/raw", "f", 0.4f);
+            knob_frame = report.k;
+          }
+          lo_send(to, "/cubism/input", "i", targets[sent++]);
+        }
+      },
+      [&](Controls& c) {
+        if (c.osc()) to = lo_address_new("127.0.0.1", std::to_string(c.osc()->port()).c_str());
+      });
+  if (to) lo_address_free(to);
+  ASSERT_EQ(result.exit_code, 0) << result.error;
+  ASSERT_EQ(sent, std::size(targets));
+  ASSERT_GT(knob_frame, 0);
+  EXPECT_EQ(result.stats.input_switches, 4);
+  std::int64_t into_mandel = 0, into_others = 0, after_knob = 0;
+  for (const Shown& s : shown) {
+    if (!(s.fade > 0.0f && s.fade < 1.0f)) {
+      EXPECT_EQ(static_cast<int>(s.look), s.input) << "frame " << s.k;
+      continue;
+    }
+    if (s.k > knob_frame) ++after_knob;
+    else if (s.input == 1) ++into_mandel;
+    else ++into_others;
+  }
+  // 0.4 s at 25 fps: about ten frames (more on a slow frame loop, never none).
+  EXPECT_GE(into_mandel, 4);
+  EXPECT_EQ(into_others, 0) << "the switches to ball and index cut";
+  EXPECT_GE(after_knob, 4) << "the knob's 0.4 s holds for ball too";
+  EXPECT_EQ(shown.back().input, 2);
+}
+
 }  // namespace
 }  // namespace cubism::app
