@@ -182,7 +182,10 @@ GLFWmonitor* find_monitor(const std::string& wanted, std::string& error, const c
   return nullptr;
 }
 
-WindowContext* g_window = nullptr;  // the output window, for GLFW's monitor callback (it has no user pointer)
+// The open windows, for GLFW's monitor callback (it has no user pointer):
+// the output and the performer's screen, each reacting to its own monitor.
+constexpr int kMaxWindows = 8;
+WindowContext* g_windows[kMaxWindows] = {};
 
 }  // namespace
 
@@ -219,18 +222,39 @@ namespace {
 }  // namespace
 
 void WindowContext::on_monitor(GLFWmonitor* monitor, int event) {
-  WindowContext* w = g_window;
-  if (!w || w->monitor_name_.empty()) return;
   const char* name = glfwGetMonitorName(monitor);
-  if (!name || w->monitor_name_ != name) return;
-  if (event == GLFW_DISCONNECTED && w->fullscreen_) {
-    w->set_fullscreen(false);  // the show goes on in a window
-    w->monitor_lost_ = true;
-  } else if (event == GLFW_CONNECTED && w->monitor_lost_) {
-    w->monitor_lost_ = false;
-    w->monitor_ = w->monitor_name_;
-    w->set_fullscreen(true);  // back where it was
+  if (!name) return;
+  for (WindowContext* w : g_windows) {
+    if (!w || w->monitor_name_.empty() || w->monitor_name_ != name) continue;
+    if (event == GLFW_DISCONNECTED && w->fullscreen_) {
+      w->set_fullscreen(false);  // the show goes on in a window
+      w->monitor_lost_ = true;
+    } else if (event == GLFW_CONNECTED && w->monitor_lost_) {
+      w->monitor_lost_ = false;
+      w->monitor_ = w->monitor_name_;
+      w->set_fullscreen(true);  // back where it was
+    }
   }
+}
+
+// Dear ImGui's GLFW backend (1.86) takes the monitor callback for a no-op
+// of its own and does not chain to the one before: the watch is set again
+// after every ImGui start (its shutdown gives back the one it took).
+void WindowContext::watch_monitors() { glfwSetMonitorCallback(&WindowContext::on_monitor); }
+
+bool WindowContext::start_gui() {
+  if (imgui_ready_) return true;
+  if (ImGui::GetCurrentContext()) return false;  // another window holds it
+  make_current();
+  IMGUI_CHECKVERSION();
+  ImGui::CreateContext();
+  ImGui::GetIO().IniFilename = nullptr;
+  ImGui_ImplGlfw_InitForOpenGL(window_, true);
+  ImGui_ImplOpenGL3_Init("#version 330 core");
+  imgui_ready_ = true;
+  watch_monitors();
+  update_cursor();  // fullscreen: hidden unless wanted
+  return true;
 }
 
 std::unique_ptr<WindowContext> WindowContext::open(const WindowOptions& options, std::string& error, bool& bad_input) {
@@ -279,10 +303,12 @@ std::unique_ptr<WindowContext> WindowContext::open(const WindowOptions& options,
   if (!monitor && options.x >= 0 && options.y >= 0) glfwSetWindowPos(context->window_, options.x, options.y);
   context->fullscreen_ = monitor != nullptr;
   context->monitor_ = options.monitor;
-  if (!g_window) {
-    g_window = context.get();
-    glfwSetMonitorCallback(&WindowContext::on_monitor);
-  }
+  for (WindowContext*& slot : g_windows)
+    if (!slot) {
+      slot = context.get();
+      break;
+    }
+  watch_monitors();
   context->windowed_width_ = options.width;
   context->windowed_height_ = options.height;
   glfwSetWindowUserPointer(context->window_, context.get());
@@ -294,21 +320,13 @@ std::unique_ptr<WindowContext> WindowContext::open(const WindowOptions& options,
     context->update_cursor();
     return context;
   }
-  IMGUI_CHECKVERSION();
-  ImGui::CreateContext();
-  ImGui::GetIO().IniFilename = nullptr;
-  ImGui_ImplGlfw_InitForOpenGL(context->window_, true);
-  ImGui_ImplOpenGL3_Init("#version 330 core");
-  context->imgui_ready_ = true;
-  context->update_cursor();  // fullscreen: hidden
+  context->start_gui();
   return context;
 }
 
 WindowContext::~WindowContext() {
-  if (g_window == this) {
-    glfwSetMonitorCallback(nullptr);
-    g_window = nullptr;
-  }
+  for (WindowContext*& slot : g_windows)
+    if (slot == this) slot = nullptr;
   if (window_) glfwMakeContextCurrent(window_);  // its GUI's objects go with it
   gui_layer_.reset();
   if (imgui_ready_) {
@@ -365,6 +383,13 @@ void WindowContext::feed_pointer(double x, double y, bool click) {
   }
 }
 
+void WindowContext::feed_mouse(float x, float y, bool down) {
+  fed_mouse_ = true;
+  fed_x_ = x;
+  fed_y_ = y;
+  fed_down_ = down;
+}
+
 void WindowContext::feed_key_press(int key, unsigned codepoint, bool shift) {
   GLFWkeyfun on_key = glfwSetKeyCallback(window_, nullptr);
   glfwSetKeyCallback(window_, on_key);
@@ -388,6 +413,11 @@ void WindowContext::begin_gui() {
   if (!imgui_ready_) return;
   ImGui_ImplOpenGL3_NewFrame();
   ImGui_ImplGlfw_NewFrame();
+  if (fed_mouse_) {  // a test's pointer instead of the window's
+    ImGuiIO& io = ImGui::GetIO();
+    io.MousePos = ImVec2(fed_x_, fed_y_);
+    io.MouseDown[ImGuiMouseButton_Left] = fed_down_;
+  }
   ImGui::NewFrame();
 }
 

@@ -117,6 +117,14 @@ class WindowContext final : public GlContext {
   // window, one pass.
   void end_frame(bool live_images = false);
   bool has_gui() const { return imgui_ready_; }
+  // Dear ImGui in a window opened without it (gui false): the panel comes
+  // back over the picture when the performer's screen closes. False while
+  // another window holds ImGui (close that one first).
+  bool start_gui();
+  // The monitor it went fullscreen on was unplugged: it went windowed (and
+  // goes back when that monitor comes again). The output shows on; the
+  // performer's screen gives its panel back to the output (app/live_desk).
+  bool monitor_lost() const { return monitor_lost_; }
   // The window's position and size on the screen (placing a second beside it).
   void frame_on_screen(int& x, int& y, int& width, int& height) const;
 
@@ -126,6 +134,10 @@ class WindowContext final : public GlContext {
   // Dear ImGui sees a key down only if a frame passes before its release.
   void feed_pointer(double x, double y, bool click);
   void feed_key_press(int key, unsigned codepoint, bool shift = false);
+  // From the next frame on Dear ImGui reads the pointer at (x, y), window
+  // pixels, the left button held while `down`: a drag over frames (GLFW's
+  // own button state would release a fed click after one frame).
+  void feed_mouse(float x, float y, bool down);
   void feed_key_release(int key);
   // Switches between the window and fullscreen on the monitor it was opened for.
   void set_fullscreen(bool fullscreen);
@@ -153,6 +165,9 @@ class WindowContext final : public GlContext {
   std::string monitor_name_;  // the name of the monitor it went fullscreen on
   bool monitor_lost_ = false; // that monitor was unplugged while fullscreen
   static void on_monitor(GLFWmonitor* monitor, int event);
+  static void watch_monitors();
+  bool fed_mouse_ = false, fed_down_ = false;
+  float fed_x_ = 0.0f, fed_y_ = 0.0f;
   int windowed_x_ = 64, windowed_y_ = 64, windowed_width_ = 1280, windowed_height_ = 720;
 };
 
