@@ -71,6 +71,12 @@ Failure LiveDesk::open_control_screen(const render::ControlScreen& screen) {
   scene_.mixer().draw_layers_apart(true);  // layer a's preview while b shows
   window_output_->set_overlay({});  // the output shows the picture only
   window_output_->set_messages({});
+  // The shard editor over the shown preview: its mouse there, mapped onto the picture.
+  view_.over_shown = [this](const render::ShownPreview& shown) {
+    if (!shown.has_picture) return;
+    draw_shard_editor({shown.x, shown.y, shown.width, shown.height},
+                      {shown.draw_list, shown.hovered, shown.free_x, shown.free_y});
+  };
   live::log_info(screen.kind == render::ControlScreen::Kind::window
                      ? std::string("the performer's screen in a window beside the output")
                      : "the performer's screen on monitor " + screen.monitor);
@@ -85,7 +91,8 @@ bool LiveDesk::poll() {
   if (performer_) {
     performer_->window().poll();
     for (int key : performer_->window().keys_pressed()) press(key);
-    if (performer_->window().should_close()) quit_ = true;
+    if (performer_->window().should_close()) close_control_screen("was closed");
+    else if (performer_->window().monitor_lost()) close_control_screen("lost its monitor (unplugged)");
   }
   take_panel_requests();
   // Fullscreen, the cursor shows only while there is something to point at.
@@ -109,9 +116,27 @@ void LiveDesk::draw_performer_screen() {
                        scene_.prepared().has_b ? "not drawn: the crossfader is at a" : "no layer b (--style-b)"};
   view_.previews[3] = {cued_, "cued", "nothing cued"};
   view_.messages = messages_;
+  view_.audio = figures_.audio;
   live::copy_recent_log(recent_log_);
   view_.log = &recent_log_;
   performer_->draw(view_, *panel_, scene_.prepared().params, panel_status_, panel_requests_);
+}
+
+// The output never stops for it: its window, its outputs and its frame loop
+// do not depend on the performer's screen, which is only drawn from poll().
+void LiveDesk::close_control_screen(const char* why) {
+  performer_.reset();  // its window and its Dear ImGui go; the output's context is current again
+  view_.over_shown = nullptr;
+  scene_.mixer().draw_layers_apart(false);  // no layer previews to draw apart for
+  if (!window_->start_gui()) {
+    live::log_error(std::string("the performer's screen ") + why +
+                    "; the panel cannot come back over the picture (the show goes on without it)");
+    return;
+  }
+  window_output_->set_overlay([this] { draw_overlay(); });
+  window_output_->set_messages(messages_);
+  live::log_warning(std::string("the performer's screen ") + why +
+                    ": the panel is over the picture now (Tab hides it); the show goes on");
 }
 
 void LiveDesk::press(int key) {
@@ -235,12 +260,7 @@ void LiveDesk::fill_panel_status() {
 
 void LiveDesk::draw_overlay() {
   panel_->draw(scene_.prepared().params, panel_status_, panel_requests_);
-  const std::size_t shown = scene_.engine().active_style();
   if (!shard_editor_) return;
-  if (live::ShardSetEditing* editing = scene_.prepared().styles[shown]->editing()) draw_shard_editor(shown, *editing);
-}
-
-void LiveDesk::draw_shard_editor(std::size_t style, live::ShardSetEditing& editing) {
   int fw = 0, fh = 0;
   window_->framebuffer_size(fw, fh);
   const render::RenderTarget& picture = scene_.picture();
@@ -248,10 +268,21 @@ void LiveDesk::draw_shard_editor(std::size_t style, live::ShardSetEditing& editi
   // ImGui's mouse is in window coordinates; the letterbox in framebuffer pixels.
   const ImVec2 scale = ImGui::GetIO().DisplayFramebufferScale;
   const float sx = scale.x > 0.0f ? scale.x : 1.0f, sy = scale.y > 0.0f ? scale.y : 1.0f;
-  shard_editor_->draw(editing.shards().local_time(shown_t_, scene_.prepared().info.fps, shown_beats_),
-                      {static_cast<float>(box.x) / sx, static_cast<float>(fh - box.y - box.height) / sy,
-                       static_cast<float>(box.width) / sx, static_cast<float>(box.height) / sy},
-                      time_.timeline());
+  draw_shard_editor({static_cast<float>(box.x) / sx, static_cast<float>(fh - box.y - box.height) / sy,
+                     static_cast<float>(box.width) / sx, static_cast<float>(box.height) / sy},
+                    {});
+}
+
+// While a style that offers a shard set to edit shows; its edits go to that
+// style on both layers.
+void LiveDesk::draw_shard_editor(const render::ShardEditor::Area& area, const render::ShardEditor::Canvas& canvas) {
+  if (!shard_editor_) return;
+  const std::size_t style = scene_.engine().active_style();
+  live::ShardSetEditing* shown = scene_.prepared().styles[style]->editing();
+  if (!shown) return;
+  live::ShardSetEditing& editing = *shown;
+  shard_editor_->draw(editing.shards().local_time(shown_t_, scene_.prepared().info.fps, shown_beats_), area,
+                      time_.timeline(), canvas);
   if (shard_editor_->take_changed()) {
     editing.set_shards(shard_editor_->set());
     const auto& layer_b = scene_.prepared().styles_b;  // the same style of layer b gets the same edits

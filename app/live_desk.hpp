@@ -62,6 +62,9 @@ struct DeskFigures {
   std::int64_t frames_out = 0;
   double output_fps = 0.0;
   int lookahead = 0;
+  // The audio meter's levels: the show's audio input fills them; without
+  // one they stay absent and the meter says "none".
+  render::AudioLevels audio;
 };
 
 class LiveDesk {
@@ -86,7 +89,10 @@ class LiveDesk {
   // (render/performer_screen.hpp), the output window showing the picture
   // only; Kind::overlay keeps it over the picture (its note, if any, is
   // logged). Bad input when the monitor is not there. After construction,
-  // before the first frame.
+  // before the first frame. When the screen goes mid-show (its window
+  // closed, its monitor unplugged) the panel and the shard editor come
+  // back over the picture, one line in the log says so, and the show goes
+  // on: what the performer set is the desk's, not the window's.
   Failure open_control_screen(const render::ControlScreen& screen);
   // The cued input's picture on the performer's screen; null: "nothing
   // cued". It must stay valid until the next call (or the desk's end).
@@ -102,7 +108,9 @@ class LiveDesk {
   void fill_panel_status();
   void draw_overlay();
   void draw_performer_screen();
-  void draw_shard_editor(std::size_t style, live::ShardSetEditing& editing);
+  void close_control_screen(const char* why);
+  // The editor over the picture: the overlay's letterbox, or the performer's preview of it.
+  void draw_shard_editor(const render::ShardEditor::Area& area, const render::ShardEditor::Canvas& canvas);
 
   Scene& scene_;
   Controls& controls_;

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 
 #include <imgui.h>
 
@@ -74,20 +75,27 @@ bool PerformerScreen::draw(const PerformerView& view, ControlPanel& panel, const
   const float panel_width = std::clamp(size.x * 0.42f, std::min(380.0f, size.x * 0.5f), 620.0f);
   const float left = std::max(0.0f, size.x - panel_width - 3.0f * kGap);
   const float previews = std::min(size.y * 0.62f, left * 0.5f * 9.0f / 16.0f * 2.0f + 48.0f);
-  draw_previews(view, kGap, kGap, left, previews);
+  ShownPreview shown;
+  draw_previews(view, kGap, kGap, left, previews, shown);
+  shown.free_x = 2.0f * kGap;
+  shown.free_y = 3.0f * kGap + previews;
   draw_status(view, status, kGap, 2.0f * kGap + previews, left, std::max(0.0f, size.y - previews - 3.0f * kGap));
   panel.draw_in(params, status, requests, size.x - panel_width - kGap, kGap, panel_width, size.y - 2.0f * kGap);
+  if (view.over_shown) view.over_shown(shown);
   ++draws_;
   window_->end_frame(true);  // the previews change every frame: no cache
   output_->make_current();
   return true;
 }
 
-void PerformerScreen::draw_previews(const PerformerView& view, float x, float y, float width, float height) {
+void PerformerScreen::draw_previews(const PerformerView& view, float x, float y, float width, float height,
+                                    ShownPreview& shown) {
   ImGui::SetNextWindowPos(ImVec2(x, y));
   ImGui::SetNextWindowSize(ImVec2(width, height));
   if (ImGui::Begin("previews", nullptr, kFixed)) {
     ImDrawList* list = ImGui::GetWindowDrawList();
+    shown.draw_list = list;
+    shown.hovered = ImGui::IsWindowHovered();
     const ImVec2 origin = ImGui::GetCursorScreenPos();
     const ImVec2 room = ImGui::GetContentRegionAvail();
     const float line = ImGui::GetTextLineHeightWithSpacing();
@@ -117,6 +125,13 @@ void PerformerScreen::draw_previews(const PerformerView& view, float x, float y,
       list->AddCallback(&blend_off, nullptr);
       list->AddImage(texture_of(*preview.picture), p0, ImVec2(p0.x + w, p0.y + h), ImVec2(0, 1), ImVec2(1, 0));
       list->AddCallback(ImDrawCallback_ResetRenderState, nullptr);
+      if (i == 0) {
+        shown.has_picture = true;
+        shown.x = p0.x;
+        shown.y = p0.y;
+        shown.width = w;
+        shown.height = h;
+      }
     }
   }
   ImGui::End();
@@ -146,8 +161,18 @@ void PerformerScreen::draw_status(const PerformerView& view, const PanelStatus& 
     ImGui::AlignTextToFramePadding();
     ImGui::Text("%.*s", static_cast<int>(status.tempo_source.size()), status.tempo_source.data());
     // The meters.
-    ImGui::Text("output %.1f fps   input %.1f fps   dropped %lld   look-ahead %d frames   audio %s", status.output_fps,
-                status.input_fps, static_cast<long long>(status.dropped), status.lookahead, view.audio);
+    ImGui::Text("output %.1f fps   input %.1f fps   dropped %lld   look-ahead %d frames", status.output_fps,
+                status.input_fps, static_cast<long long>(status.dropped), status.lookahead);
+    // The audio meter: its level bar with the peak, or "none" without an audio input.
+    ImGui::TextUnformatted("audio");
+    ImGui::SameLine();
+    if (view.audio.present) {
+      char peak[24];
+      std::snprintf(peak, sizeof peak, "peak %.2f", view.audio.peak);
+      ImGui::ProgressBar(std::clamp(view.audio.rms, 0.0f, 1.0f), ImVec2(std::min(240.0f, width * 0.5f), 0.0f), peak);
+    } else {
+      ImGui::TextDisabled("none");
+    }
     if (status.frozen) {
       ImGui::SameLine();
       ImGui::TextColored(ImVec4(0.95f, 0.6f, 0.2f, 1.0f), "   FROZEN");

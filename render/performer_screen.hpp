@@ -13,6 +13,7 @@
 #include <array>
 #include <chrono>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <span>
 #include <string>
@@ -20,6 +21,8 @@
 #include "live/log.hpp"
 #include "render/control_panel.hpp"
 #include "render/gl_context.hpp"
+
+struct ImDrawList;
 
 namespace cubism::render {
 
@@ -32,12 +35,35 @@ struct Preview {
   const char* absent = "";  // shown instead of a picture
 };
 
+// The audio meter's reading: the show's audio input fills it (none has one
+// yet); the meter says "none" while `present` is false, never a level it
+// was not given.
+struct AudioLevels {
+  bool present = false;
+  float rms = 0.0f, peak = 0.0f;  // 0..1, full scale
+};
+
+// The shown preview as this frame drew it, for what goes over it (the
+// shard editor): where its picture is (window pixels; `has_picture` false
+// when there is none), the previews window's draw list, whether the mouse
+// is over that window with no other over it, and a place below the
+// previews where another window may open without covering them.
+struct ShownPreview {
+  bool has_picture = false;
+  float x = 0.0f, y = 0.0f, width = 0.0f, height = 0.0f;
+  ImDrawList* draw_list = nullptr;
+  bool hovered = false;
+  float free_x = 0.0f, free_y = 0.0f;
+};
+
 // What the screen shows besides the panel, filled by the desk each frame.
 struct PerformerView {
   std::array<Preview, 4> previews;        // shown, layer a, layer b, cued
-  const char* audio = "none";             // the audio meter, until a show has audio
+  AudioLevels audio;                      // the audio meter
   std::span<const std::string> messages;  // shader errors, FROZEN, filling ...
   const live::RecentLog* log = nullptr;   // the log's last lines
+  // Drawn after the screen's windows, in the same ImGui frame; empty: nothing.
+  std::function<void(const ShownPreview&)> over_shown;
 };
 
 class PerformerScreen {
@@ -61,7 +87,7 @@ class PerformerScreen {
 
  private:
   PerformerScreen() = default;
-  void draw_previews(const PerformerView& view, float x, float y, float width, float height);
+  void draw_previews(const PerformerView& view, float x, float y, float width, float height, ShownPreview& shown);
   void draw_status(const PerformerView& view, const PanelStatus& status, float x, float y, float width, float height);
 
   std::unique_ptr<WindowContext> window_;

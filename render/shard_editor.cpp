@@ -89,21 +89,24 @@ bool ShardEditor::snap_selected(double t) {
   return true;
 }
 
-void ShardEditor::draw(double t, const Area& picture) { draw(t, picture, Timeline{}); }
-
+void ShardEditor::draw(double t, const Area& picture) { draw(t, picture, Timeline{}, Canvas{}); }
 void ShardEditor::draw(double t, const Area& picture, const Timeline& timeline) {
+  draw(t, picture, timeline, Canvas{});
+}
+
+void ShardEditor::draw(double t, const Area& picture, const Timeline& timeline, const Canvas& canvas) {
   if (!visible_) {  // a release while hidden is never seen: forget any drag
     dragging_ = Handle::none;
     drawing_ = false;
     return;
   }
-  draw_window(t, timeline);
-  draw_surfaces(t, picture);
-  handle_mouse(t, picture);
+  draw_window(t, timeline, canvas);
+  draw_surfaces(t, picture, canvas);
+  handle_mouse(t, picture, canvas);
 }
 
-void ShardEditor::draw_window(double t, const Timeline& timeline) {
-  ImGui::SetNextWindowPos(ImVec2(10, 10), ImGuiCond_FirstUseEver);
+void ShardEditor::draw_window(double t, const Timeline& timeline, const Canvas& canvas) {
+  ImGui::SetNextWindowPos(ImVec2(canvas.window_x, canvas.window_y), ImGuiCond_FirstUseEver);
   ImGui::SetNextWindowSize(ImVec2(380, 0), ImGuiCond_FirstUseEver);
   if (!ImGui::Begin("Shard editor (E)", nullptr, ImGuiWindowFlags_AlwaysAutoResize)) {
     ImGui::End();
@@ -188,13 +191,18 @@ void ShardEditor::draw_window(double t, const Timeline& timeline) {
   ImGui::End();
 }
 
-void ShardEditor::draw_surfaces(double t, const Area& picture) {
-  ImDrawList* draw = ImGui::GetBackgroundDrawList();
+void ShardEditor::draw_surfaces(double t, const Area& picture, const Canvas& canvas) {
+  ImDrawList* draw = canvas.surfaces ? canvas.surfaces : ImGui::GetBackgroundDrawList();
+  // In a preview every mark stays on its picture (the overlay's picture is the window's).
+  if (canvas.surfaces)
+    draw->PushClipRect(ImVec2(picture.x, picture.y), ImVec2(picture.x + picture.width, picture.y + picture.height),
+                       true);
   auto segment = [&](glm::dvec2 a, glm::dvec2 b, ImU32 c, float width) {
     // The full line through a and b, across the picture.
     const glm::dvec2 d = b - a;
     const glm::vec2 p = to_window(a - d * 4.0, picture), q = to_window(b + d * 4.0, picture);
-    draw->PushClipRect(ImVec2(picture.x, picture.y), ImVec2(picture.x + picture.width, picture.y + picture.height), true);
+    draw->PushClipRect(ImVec2(picture.x, picture.y), ImVec2(picture.x + picture.width, picture.y + picture.height),
+                       true);
     draw->AddLine(ImVec2(p.x, p.y), ImVec2(q.x, q.y), c, width);
     draw->PopClipRect();
   };
@@ -238,14 +246,16 @@ void ShardEditor::draw_surfaces(double t, const Area& picture) {
     if (tool_ == Tool::draw_line) draw->AddLine(ImVec2(s.x, s.y), m, colour(0, 255, 160), 2.0f);
     else draw->AddRect(ImVec2(2 * s.x - m.x, 2 * s.y - m.y), m, colour(0, 255, 160));
   }
+  if (canvas.surfaces) draw->PopClipRect();
 }
 
-void ShardEditor::handle_mouse(double t, const Area& picture) {
+void ShardEditor::handle_mouse(double t, const Area& picture, const Canvas& canvas) {
   const ImGuiIO& io = ImGui::GetIO();
   const glm::vec2 mouse(io.MousePos.x, io.MousePos.y);
   const glm::dvec2 at = to_output(mouse, picture);
-  const bool on_picture = at.x >= 0.0 && at.x <= 1.0 && at.y >= 0.0 && at.y <= 1.0 &&
-                          !ImGui::IsWindowHovered(ImGuiHoveredFlags_AnyWindow) && !ImGui::IsAnyItemActive();
+  const bool uncovered = canvas.surfaces ? canvas.hovered : !ImGui::IsWindowHovered(ImGuiHoveredFlags_AnyWindow);
+  const bool on_picture =
+      at.x >= 0.0 && at.x <= 1.0 && at.y >= 0.0 && at.y <= 1.0 && uncovered && !ImGui::IsAnyItemActive();
 
   if (ImGui::IsMouseClicked(ImGuiMouseButton_Left) && on_picture) {
     drag_time_ = t;

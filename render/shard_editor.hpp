@@ -22,6 +22,8 @@
 
 #include "live/shard_set.hpp"
 
+struct ImDrawList;
+
 namespace cubism::render {
 
 class ShardEditor {
@@ -39,9 +41,21 @@ class ShardEditor {
     double earliest = 0.0, latest = 0.0;
     bool frozen = false;
   };
+  // Where the surfaces go and when the mouse is on the picture. By default
+  // the overlay: behind every ImGui window, over the picture itself, the
+  // mouse on it where no window covers it. The performer's screen: into
+  // the window that shows the picture's preview (`surfaces`, clipped to
+  // the picture), the mouse on it while that window is `hovered` (no
+  // other over it); the editor's own window first opens at `window_x, window_y`.
+  struct Canvas {
+    ImDrawList* surfaces = nullptr;
+    bool hovered = false;
+    float window_x = 10.0f, window_y = 10.0f;
+  };
   // One frame: the editor's window, the surfaces drawn over `picture`, and
   // the mouse on the picture, at the set's time `t`.
-  void draw(double t, const Area& picture, const Timeline& timeline);
+  void draw(double t, const Area& picture, const Timeline& timeline, const Canvas& canvas);
+  void draw(double t, const Area& picture, const Timeline& timeline);  // the overlay
   void draw(double t, const Area& picture);  // no timeline (it cannot step)
   // What the last draw asked of the output time, once each: hold at this
   // cube time (a step or a scrub), or play on from live.
@@ -79,9 +93,9 @@ class ShardEditor {
   enum class Handle { none, line_a, line_b, ellipse_centre, ellipse_axes };
   glm::dvec2 to_output(glm::vec2 window, const Area& picture) const;
   glm::vec2 to_window(glm::dvec2 output, const Area& picture) const;
-  void draw_window(double t, const Timeline& timeline);
-  void draw_surfaces(double t, const Area& picture);
-  void handle_mouse(double t, const Area& picture);
+  void draw_window(double t, const Timeline& timeline, const Canvas& canvas);
+  void draw_surfaces(double t, const Area& picture, const Canvas& canvas);
+  void handle_mouse(double t, const Area& picture, const Canvas& canvas);
 
   live::ShardSet set_;
   std::filesystem::path file_;

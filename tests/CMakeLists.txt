@@ -15,6 +15,7 @@ foreach(source ${TEST_SOURCES})
 endforeach()
 
 target_link_libraries(camera_test PRIVATE PkgConfig::TURBOJPEG)  # the fake camera encodes its MJPEG frames
+target_link_libraries(control_monitor_test PRIVATE X11)  # closes the performer's window as a window manager does
 
 # MIDI end to end needs a JACK server: a fixture starts one (dummy backend,
 # its own server name) before midi_jack_test and stops it by its pid after.

@@ -1,11 +1,15 @@
 // The performer's screen (`live --control-monitor`) under a real X server
 // (the suite starts Xvfb, which has one monitor): the output window shows
 // the picture and nothing else, the performer's window the panel and the
-// previews, and text typed into a focused field never fires a hotkey.
+// previews, and text typed into a focused field never fires a hotkey. The
+// shard editor works in the shown preview; the audio meter says "none"
+// until it has levels; a performer's screen closed or unplugged mid-show
+// gives the panel back to the output, which never stops.
 #include <gtest/gtest.h>
 
 #include <cstdlib>
 #include <new>
+#include <unistd.h>
 #include <filesystem>
 #include <fstream>
 #include <memory>
@@ -21,12 +25,14 @@
 #include "controllers/keyboard.hpp"
 #include "live/log.hpp"
 #include "live/param_set.hpp"
+#include "live/shard_set.hpp"
 #include "live/style.hpp"
 #include "render/control_panel.hpp"
 #include "render/gl.hpp"
 #include "render/gl_context.hpp"
 #include "render/performer_screen.hpp"
 #include "render/render_target.hpp"
+#include "render/shard_editor.hpp"
 #include "test_support.hpp"
 
 // GCC takes the replaced pair for a mismatch where it inlines them (-Wmismatched-new-delete): they match.
@@ -64,6 +70,11 @@ namespace cubism {
 namespace {
 
 bool have_display() { return std::getenv("DISPLAY") != nullptr; }
+
+// Asks this process's window titled `title` to close, as a window
+// manager's close button does (WM_DELETE_WINDOW); false when there is none.
+// At the end of the file: Xlib's macros stay out of the rest.
+bool close_own_window(const char* title);
 #define NEEDS_DISPLAY() \
   ASSERT_TRUE(have_display()) << "no X display: run the suite through `make test`, which starts Xvfb"
 
@@ -286,6 +297,160 @@ TEST_F(PerformerFixture, TextTypedIntoAFocusedFieldFiresNoHotkey) {
   EXPECT_EQ(window.keys_pressed()[0], GLFW_KEY_N);
 }
 
+// The shard editor on the performer's screen: a drag in the shown preview
+// moves the vertex under it, in the picture's coordinates (the preview is
+// the picture scaled), and its marks are drawn over the preview. A press
+// beside the preview (on layer a's) edits nothing.
+TEST_F(PerformerFixture, ADragInTheShownPreviewMovesAShardVertex) {
+  live::ShardSet set;
+  ASSERT_EQ(set.add_line(0.0, {0.25, 0.25}, {0.75, 0.75}), 0);
+  render::ShardEditor editor(set, "unused.json");
+  render::ShownPreview shown;
+  view.over_shown = [&](const render::ShownPreview& preview) {
+    shown = preview;
+    editor.draw(0.0, {preview.x, preview.y, preview.width, preview.height}, {},
+                {preview.draw_list, preview.hovered, preview.free_x, preview.free_y});
+  };
+  render::WindowContext& window = performer->window();
+  window.feed_mouse(1.0f, 1.0f, false);
+  frame();
+  frame();
+  ASSERT_TRUE(shown.has_picture);
+  ASSERT_GT(shown.width, 40.0f);
+  EXPECT_NEAR(shown.width / shown.height, static_cast<float>(kWidth) / kHeight, 0.02f)
+      << "the preview is the picture scaled";
+  auto at = [&](double u, double v) {
+    return std::pair{shown.x + static_cast<float>(u) * shown.width, shown.y + static_cast<float>(v) * shown.height};
+  };
+  auto drag = [&](std::pair<float, float> from, std::pair<float, float> to) {
+    window.feed_mouse(from.first, from.second, false);
+    frame();
+    window.feed_mouse(from.first, from.second, true);
+    frame();
+    for (int i = 1; i <= 4; ++i) {
+      const float u = static_cast<float>(i) / 4.0f;
+      window.feed_mouse(from.first + (to.first - from.first) * u, from.second + (to.second - from.second) * u, true);
+      frame();
+    }
+    window.feed_mouse(to.first, to.second, false);
+    frame();
+  };
+  // Beside the shown preview (layer a's, to its right): nothing moves.
+  drag({shown.x + shown.width + 30.0f, shown.y + 0.75f * shown.height}, at(0.5, 0.9));
+  EXPECT_FALSE(editor.take_changed()) << "a drag off the shown preview edited the set";
+  drag(at(0.75, 0.75), at(0.5, 0.9));
+  ASSERT_TRUE(editor.take_changed()) << "the drag in the preview moved nothing";
+  const live::LineKey moved = editor.set().lines.at(0).at(0.0);
+  const double pixel = 1.0 / shown.width;
+  EXPECT_NEAR(moved.b.x, 0.5, 2 * pixel);
+  EXPECT_NEAR(moved.b.y, 0.9, 2 * pixel);
+  EXPECT_NEAR(moved.a.x, 0.25, 1e-9) << "the other end stays";
+  EXPECT_NEAR(moved.a.y, 0.25, 1e-9);
+  EXPECT_EQ(editor.selected_line(), 0);
+
+  // The selected line is drawn (yellow) over the shown preview, within it.
+  performer->window().make_current();
+  int width = 0, height = 0;
+  performer->window().framebuffer_size(width, height);
+  const cv::Mat screen = read_window(width, height);
+  output->make_current();
+  const cv::Rect inside(static_cast<int>(shown.x), static_cast<int>(shown.y), static_cast<int>(shown.width),
+                        static_cast<int>(shown.height));
+  EXPECT_GT(count_colour(screen(inside), 255, 220, 0, 40), 20) << "no line drawn over the preview";
+}
+
+// The audio meter reads its levels from the view: "none" (no bar) until
+// the show's audio input gives some, a bar then.
+TEST_F(PerformerFixture, TheAudioMeterSaysNoneUntilItHasLevels) {
+  auto meter_pixels = [&] {
+    frame();
+    performer->window().make_current();
+    int width = 0, height = 0;
+    performer->window().framebuffer_size(width, height);
+    const cv::Mat screen = read_window(width, height);
+    output->make_current();
+    return count_colour(screen, 230, 179, 0, 8);  // Dear ImGui's dark style: the progress bar's fill (0.90, 0.70, 0)
+  };
+  EXPECT_FALSE(view.audio.present) << "an audio level nobody measured";
+  const int without = meter_pixels();  // the panel's own marks of that colour
+  view.audio = {true, 0.5f, 0.8f};
+  EXPECT_GT(meter_pixels() - without, 200) << "levels given, no bar";
+  view.audio = {};
+  EXPECT_EQ(meter_pixels(), without) << "a meter without levels drew a bar";
+}
+
+// Unplugged: each window reacts to its own monitor's going (GLFW's monitor
+// callback, which Dear ImGui's backend must not swallow). The performer's
+// screen fullscreen on it goes windowed and says it lost it (the desk then
+// gives the panel back to the output); the output, windowed, is left alone.
+// The output fullscreen on it goes windowed, presents on and goes back when
+// the monitor comes again.
+TEST(ControlMonitor, EachWindowReactsToItsOwnMonitorGoing) {
+  NEEDS_DISPLAY();
+  auto monitor_watch = [] {
+    GLFWmonitorfun watch = glfwSetMonitorCallback(nullptr);
+    glfwSetMonitorCallback(watch);
+    return watch;
+  };
+  std::string error;
+  {
+    render::WindowOptions options;
+    options.width = 320;
+    options.height = 240;
+    options.gui = false;
+    std::unique_ptr<render::WindowContext> output = render::WindowContext::open(options, error);
+    ASSERT_TRUE(output) << error;
+    render::ControlScreen screen;
+    screen.kind = render::ControlScreen::Kind::monitor;
+    screen.monitor = "0";
+    bool bad_input = false;
+    std::unique_ptr<render::PerformerScreen> performer =
+        render::PerformerScreen::open(screen, *output, error, bad_input);
+    ASSERT_TRUE(performer) << error;
+    ASSERT_TRUE(performer->window().fullscreen());
+    int count = 0;
+    GLFWmonitor* monitor = glfwGetMonitors(&count)[0];
+    const GLFWmonitorfun watch = monitor_watch();
+    ASSERT_NE(watch, nullptr);
+    watch(monitor, GLFW_DISCONNECTED);
+    EXPECT_TRUE(performer->window().monitor_lost());
+    EXPECT_FALSE(performer->window().fullscreen());
+    EXPECT_FALSE(output->monitor_lost()) << "the output was not on it";
+    watch(monitor, GLFW_CONNECTED);
+    EXPECT_FALSE(performer->window().monitor_lost());
+    EXPECT_TRUE(performer->window().fullscreen()) << "back on its monitor";
+    performer.reset();
+  }
+  render::WindowOptions options;  // the output with the overlay's Dear ImGui, fullscreen on monitor 0
+  options.width = 320;
+  options.height = 240;
+  options.monitor = "0";
+  options.fullscreen = true;
+  options.vsync = false;
+  std::unique_ptr<render::WindowContext> output = render::WindowContext::open(options, error);
+  ASSERT_TRUE(output) << error;
+  ASSERT_TRUE(output->has_gui());
+  int count = 0;
+  GLFWmonitor* monitor = glfwGetMonitors(&count)[0];
+  monitor_watch()(monitor, GLFW_DISCONNECTED);
+  EXPECT_TRUE(output->monitor_lost()) << "the output did not see its monitor go";
+  EXPECT_FALSE(output->fullscreen());
+  render::RenderTarget picture(320, 240);
+  fill(picture, 0.0f, 0.0f, 1.0f);
+  output->make_current();
+  int width = 0, height = 0;
+  for (int i = 0; i < 3; ++i) {  // the window settles at its windowed size
+    output->poll();
+    output->framebuffer_size(width, height);
+    picture.blit_to_window(width, height);
+    output->begin_gui();
+    output->end_frame();
+  }
+  EXPECT_EQ(count_colour(read_window(width, height), 0, 0, 255, 0), width * height) << "the output stopped presenting";
+  monitor_watch()(monitor, GLFW_CONNECTED);
+  EXPECT_TRUE(output->fullscreen()) << "the output did not go back";
+}
+
 // F1..F9 take the bank's inputs 0..8 and shift+F1..F9 cue them; the keys
 // the window reports carry shift, and a shifted key that is not bound as
 // such is the key's own (shift+1 still recalls the first preset).
@@ -386,6 +551,55 @@ TEST(ControlMonitor, TheOutputWindowHasNoPanelPixels) {
   EXPECT_EQ(overlay.equal, 0) << "the overlay's panel did not show (the check would see nothing)";
 }
 
+// The performer's screen closed mid-show (its close button): the output
+// presents every frame on, one line says so, and the panel comes back over
+// the picture (the output then holds more than the picture).
+TEST(ControlMonitor, ClosingThePerformersScreenGivesThePanelBackAndTheShowGoesOn) {
+  NEEDS_DISPLAY();
+  test::TempFolder folder("control-monitor-close");
+  app::SessionOptions o;
+  o.input = "synth:halves";
+  o.style = "mosaic";
+  o.lookahead = 3;
+  o.frames = 30;
+  o.presets_folder = (folder.path() / "presets").string();
+  o.bindings_file = (folder.path() / "bindings.toml").string();
+  std::ofstream(o.bindings_file) << "# none\n";
+  o.control_monitor = "window";
+  int frames = 0, closed_at = -1;
+  std::vector<bool> equal;
+  const app::SessionResult result = app::run_live(o, [&](app::FrameReport& r) {
+    ++frames;
+    const capture::PixelBuffer& picture = r.target->read_back();
+    const cv::Mat shown = read_window(picture.width, picture.height);
+    const cv::Mat expected(picture.height, picture.width, CV_8UC3, const_cast<std::uint8_t*>(picture.rgb.data()));
+    cv::Mat difference;
+    cv::absdiff(shown, expected, difference);
+    equal.push_back(cv::countNonZero(difference.reshape(1) > 2) == 0);
+    if (r.k == 10) {
+      EXPECT_TRUE(close_own_window("Cubism: performer")) << "no performer's window to close";
+      closed_at = static_cast<int>(r.k);
+    }
+  });
+  ASSERT_EQ(result.exit_code, 0) << result.error;
+  EXPECT_EQ(result.stats.frames_out, 30) << "the output stopped";
+  EXPECT_EQ(frames, 30);
+  ASSERT_EQ(closed_at, 10);
+  ASSERT_EQ(equal.size(), 30u);
+  EXPECT_TRUE(equal[8] && equal[9]) << "before the close the output showed more than the picture";
+  int overlay_frames = 0;
+  for (std::size_t k = 20; k < equal.size(); ++k) overlay_frames += equal[k] ? 0 : 1;
+  EXPECT_EQ(overlay_frames, 10) << "the panel did not come back over the picture";
+  live::RecentLog log;
+  live::copy_recent_log(log);
+  int said = 0;
+  for (std::size_t i = 0; i < log.count; ++i)
+    if (std::string(log.lines[i].data()).find("the performer's screen was closed: the panel is over the picture now") !=
+        std::string::npos)
+      ++said;
+  EXPECT_EQ(said, 1) << "the log should say it once";
+}
+
 TEST(ControlMonitor, AMissingMonitorIsBadInputAndTheOnlyOneKeepsTheOverlay) {
   NEEDS_DISPLAY();
   const test::CommandResult missing = test::run_cubism(
@@ -397,6 +611,58 @@ TEST(ControlMonitor, AMissingMonitorIsBadInputAndTheOnlyOneKeepsTheOverlay) {
       "live --input synth:ball --frames 5 --control-monitor 0 --no-midi --osc-port -1");
   EXPECT_EQ(only.status, 0) << only.output;
   EXPECT_NE(only.output.find("one monitor only; the panel stays over the picture"), std::string::npos) << only.output;
+}
+
+}  // namespace
+}  // namespace cubism
+
+// Xlib last: its macros (None, Bool, Status ...) would clash above.
+#include <X11/Xatom.h>
+#include <X11/Xlib.h>
+
+namespace cubism {
+namespace {
+
+bool close_own_window(const char* title) {
+  Display* display = XOpenDisplay(nullptr);
+  if (!display) return false;
+  const Atom pid_atom = XInternAtom(display, "_NET_WM_PID", False);
+  const Atom protocols = XInternAtom(display, "WM_PROTOCOLS", False);
+  const Atom delete_window = XInternAtom(display, "WM_DELETE_WINDOW", False);
+  Window root = DefaultRootWindow(display), parent = 0;
+  Window* children = nullptr;
+  unsigned count = 0;
+  bool sent = false;
+  if (XQueryTree(display, root, &root, &parent, &children, &count)) {
+    for (unsigned i = 0; i < count && !sent; ++i) {
+      char* name = nullptr;
+      if (!XFetchName(display, children[i], &name) || !name) continue;
+      const bool titled = std::string(name) == title;
+      XFree(name);
+      if (!titled) continue;
+      Atom type = 0;
+      int format = 0;
+      unsigned long items = 0, after = 0;
+      unsigned char* data = nullptr;
+      const bool ours = XGetWindowProperty(display, children[i], pid_atom, 0, 1, False, XA_CARDINAL, &type, &format,
+                                           &items, &after, &data) == Success &&
+                        data && items == 1 && static_cast<pid_t>(*reinterpret_cast<unsigned long*>(data)) == getpid();
+      if (data) XFree(data);
+      if (!ours) continue;  // another test's, on the same server
+      XEvent event{};
+      event.xclient.type = ClientMessage;
+      event.xclient.window = children[i];
+      event.xclient.message_type = protocols;
+      event.xclient.format = 32;
+      event.xclient.data.l[0] = static_cast<long>(delete_window);
+      event.xclient.data.l[1] = CurrentTime;
+      sent = XSendEvent(display, children[i], False, NoEventMask, &event) != 0;
+    }
+    if (children) XFree(children);
+  }
+  XSync(display, False);
+  XCloseDisplay(display);
+  return sent;
 }
 
 }  // namespace
