@@ -25,6 +25,17 @@ double FramePacer::wait() {
   return elapsed;
 }
 
+void FrameFailures::say(const std::exception& e) {
+  if (const auto now = std::chrono::steady_clock::now(); now >= next_said_) {
+    live::log_error(std::string("a frame failed: ") + e.what() + " (the last good picture holds" +
+                    (unsaid_ > 0 ? "; " + std::to_string(unsaid_) + " more since the last message)" : ")"));
+    next_said_ = now + std::chrono::seconds(1);
+    unsaid_ = 0;
+  } else {
+    ++unsaid_;
+  }
+}
+
 bool run_frame(Scene& scene, ShowDriver& driver, bool live_run, std::int64_t k, Failure& failure) {
   if (!driver.before_frame(k)) return false;
   const FrameTime time = driver.time_of(k);
@@ -53,8 +64,7 @@ bool run_frame(Scene& scene, ShowDriver& driver, bool live_run, std::int64_t k, 
 
 Failure run_frames(Scene& scene, ShowDriver& driver, bool live_run) {
   Failure failure;
-  std::chrono::steady_clock::time_point next_said{};
-  std::int64_t unsaid = 0;
+  FrameFailures failures;
   for (std::int64_t k = 0;; ++k) {
     try {
       if (!run_frame(scene, driver, live_run, k, failure)) break;
@@ -65,14 +75,7 @@ Failure run_frames(Scene& scene, ShowDriver& driver, bool live_run) {
         failure = Failure::failed(std::string("frame ") + std::to_string(k) + ": " + e.what());
         break;
       }
-      if (const auto now = std::chrono::steady_clock::now(); now >= next_said) {
-        live::log_error(std::string("a frame failed: ") + e.what() + " (the last good picture holds" +
-                        (unsaid > 0 ? "; " + std::to_string(unsaid) + " more since the last message)" : ")"));
-        next_said = now + std::chrono::seconds(1);
-        unsaid = 0;
-      } else {
-        ++unsaid;
-      }
+      failures.say(e);
     }
   }
   return failure;

@@ -8,6 +8,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdint>
+#include <exception>
 #include <limits>
 
 #include "app/failure.hpp"
@@ -78,6 +79,18 @@ class ShowDriver {
   virtual Failure present(std::int64_t k, const FrameTime& time) = 0;
   // After frame k was presented. False: stop after it.
   virtual bool presented(std::int64_t k, const FrameTime& time) = 0;
+};
+
+// What a live frame threw, said at most once a second with how many more
+// came since: "a frame failed: WHAT (the last good picture holds; N more
+// since the last message)". The outputs hold the last good picture.
+class FrameFailures {
+ public:
+  void say(const std::exception& e);
+
+ private:
+  std::chrono::steady_clock::time_point next_said_{};
+  std::int64_t unsaid_ = 0;
 };
 
 // One frame of `scene`, its steps in order (see run_frames). False when the

@@ -89,7 +89,8 @@ class LiveDriver final : public ShowDriver {
                       std::chrono::duration<double>(pacer_.period()).count());
     if (drew_frozen_ && !time_.clock_frozen()) mixer.release_freeze(time.now_ns);  // before this frame replaces the held picture
     drew_frozen_ = time_.clock_frozen();
-    desk_.showing(time.t, time.beats, {frames_out_, output_fps_, options_.lookahead});
+    const render::AudioLevels audio{};  // no audio input yet: the meter says "none"
+    desk_.showing(time.t, time.beats, {frames_out_, output_fps_, options_.lookahead, audio});
   }
 
   Failure present(std::int64_t, const FrameTime&) override {
@@ -232,6 +233,42 @@ Failure start_live_devices(const SessionOptions& options, Controls& controls) {
   return {};
 }
 
+// Live's GL context: its window (or none, headless) and where the
+// performer's panel goes (--control-monitor: a screen of its own, the
+// output the picture only; else over the picture). Every style slices at
+// any real t, so the window runs at the display's refresh (not the input's
+// rate) unless --fps says otherwise: `p.fps` becomes it.
+struct LiveWindow {
+  OpenedContext opened;
+  render::ControlScreen screen;
+  Failure failure;  // why there is no context
+};
+LiveWindow open_live_window(const SessionOptions& options, Prepared& p, std::string title) {
+  LiveWindow made;
+  render::WindowOptions window_options;
+  window_options.width = p.width;
+  window_options.height = p.height;
+  window_options.fullscreen = options.fullscreen;
+  window_options.monitor = options.monitor;
+  window_options.title = std::move(title);
+  std::string screen_error;
+  if (options.window)
+    made.screen = render::choose_control_screen(options.control_monitor, options.monitor, screen_error);
+  if (!screen_error.empty()) {
+    made.failure = Failure::bad_input(screen_error);
+    return made;
+  }
+  window_options.gui = made.screen.kind == render::ControlScreen::Kind::overlay;
+  made.opened = open_context(options.window, window_options);
+  if (!made.opened.context) {
+    made.failure = std::move(made.opened.failure);
+    return made;
+  }
+  if (made.opened.window && options.fps <= 0 && made.opened.window->refresh_rate() > 0)
+    p.fps = made.opened.window->refresh_rate();
+  return made;
+}
+
 // The outputs live asks for: bad input when they cannot be had.
 Failure open_live_outputs(const SessionOptions& options, const Prepared& p, render::WindowContext* window,
                           ShowOutputs& outputs) {
@@ -314,21 +351,10 @@ SessionResult run_live_bank(const SessionOptions& options, const FrameCallback& 
   Prepared& p = master.prepared();
   if (on_controls) on_controls(master.controls());
 
-  render::WindowOptions window_options;
-  window_options.width = p.width;
-  window_options.height = p.height;
-  window_options.fullscreen = options.fullscreen;
-  window_options.monitor = options.monitor;
-  window_options.title = "Cubism: " + std::to_string(bank.size()) + " inputs";
-  std::string screen_error;  // --control-monitor: as run_live opens it
-  const render::ControlScreen screen =
-      options.window ? render::choose_control_screen(options.control_monitor, options.monitor, screen_error)
-                     : render::ControlScreen{};
-  if (!screen_error.empty()) return result_of(Failure::bad_input(screen_error));
-  window_options.gui = screen.kind == render::ControlScreen::Kind::overlay;
-  OpenedContext opened = open_context(options.window, window_options);
-  if (!opened.context) return result_of(opened.failure);
-  if (opened.window && options.fps <= 0 && opened.window->refresh_rate() > 0) p.fps = opened.window->refresh_rate();
+  LiveWindow live_window = open_live_window(options, p, "Cubism: " + std::to_string(bank.size()) + " inputs");
+  if (!live_window.opened.context) return result_of(live_window.failure);
+  OpenedContext& opened = live_window.opened;
+  const render::ControlScreen& screen = live_window.screen;
   GpuTools tools(options.shader_dir);
   std::vector<std::unique_ptr<AttachedGpu>> gpus;
   for (std::size_t i = 0; i < bank.size(); ++i) {
@@ -368,9 +394,10 @@ SessionResult run_live_bank(const SessionOptions& options, const FrameCallback& 
                                                                             : live::QualityMode::automatic);
   const Clock::time_point start = Clock::now();
   bank.start();
-  std::int64_t frames_out = 0, unsaid = 0;
+  std::int64_t frames_out = 0;
   double output_fps = 0.0;
-  Clock::time_point next_check = Clock::now(), next_said{}, last_presented = Clock::now();
+  FrameFailures failures;
+  Clock::time_point next_check = Clock::now(), last_presented = Clock::now();
   for (std::int64_t k = 0; options.frames < 0 || frames_out < options.frames; ++k) {
     try {
       if (!desk.poll()) break;
@@ -389,7 +416,8 @@ SessionResult run_live_bank(const SessionOptions& options, const FrameCallback& 
       const std::int64_t now_ns = steady_now_ns();
       const double beats = master.controls().router().tempo().beats_at(now_ns);
       bank.take_controls(now_ns, beats);
-      desk.showing(bank.log_t(), beats, {frames_out, output_fps, options.lookahead});
+      const render::AudioLevels audio{};  // no audio input yet: the meter says "none"
+      desk.showing(bank.log_t(), beats, {frames_out, output_fps, options.lookahead, audio});
       const bool drawn = bank.draw(now_ns, beats);
       desk.show_picture(&bank.picture());  // the performer's previews: at the next poll
       desk.show_cued(bank.cued_picture());
@@ -418,14 +446,7 @@ SessionResult run_live_bank(const SessionOptions& options, const FrameCallback& 
         if (report.quit) break;
       }
     } catch (const std::exception& e) {  // the last good picture holds (as run_frames says it)
-      if (const auto now = Clock::now(); now >= next_said) {
-        live::log_error(std::string("a frame failed: ") + e.what() + " (the last good picture holds" +
-                        (unsaid > 0 ? "; " + std::to_string(unsaid) + " more since the last message)" : ")"));
-        next_said = now + std::chrono::seconds(1);
-        unsaid = 0;
-      } else {
-        ++unsaid;
-      }
+      failures.say(e);
     }
   }
   for (std::size_t i = 0; i < bank.size(); ++i) bank.input(i).scene->engine().stop();
@@ -478,23 +499,10 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
   Prepared& p = scene.prepared();
   if (on_controls) on_controls(scene.controls());
 
-  render::WindowOptions window_options;
-  window_options.width = p.width;
-  window_options.height = p.height;
-  window_options.fullscreen = options.fullscreen;
-  window_options.monitor = options.monitor;
-  window_options.title = "Cubism: " + options.style + " on " + options.input;
-  std::string screen_error;  // --control-monitor: the panel's own window, the output the picture only
-  const render::ControlScreen screen =
-      options.window ? render::choose_control_screen(options.control_monitor, options.monitor, screen_error)
-                     : render::ControlScreen{};
-  if (!screen_error.empty()) return result_of(Failure::bad_input(screen_error));
-  window_options.gui = screen.kind == render::ControlScreen::Kind::overlay;
-  OpenedContext opened = open_context(options.window, window_options);
-  if (!opened.context) return result_of(opened.failure);
-  // Every style slices at any real t, so the window runs at the display's
-  // refresh (not the input's rate) unless --fps says otherwise.
-  if (opened.window && options.fps <= 0 && opened.window->refresh_rate() > 0) p.fps = opened.window->refresh_rate();
+  LiveWindow live_window = open_live_window(options, p, "Cubism: " + options.style + " on " + options.input);
+  if (!live_window.opened.context) return result_of(live_window.failure);
+  OpenedContext& opened = live_window.opened;
+  const render::ControlScreen& screen = live_window.screen;
   render::FrameRing ring;  // made by fits_gl_limits, kept by the Gpu
   if (Failure failure = fits_gl_limits(p, scene.engine().cube().capacity(), ring)) return result_of(failure);
   GpuTools tools(options.shader_dir);
