@@ -152,6 +152,28 @@ void split_bank_sets(SessionOptions& options, std::vector<std::string>& bank_set
   options.sets = std::move(kept);
 }
 
+Failure make_bank_inputs(const Deck& deck, SessionOptions& base, bool paced, SharedInputs& shared,
+                         const ConfigureControls& input0_controls, std::vector<InputBank::Input>& out) {
+  out.clear();
+  for (std::size_t i = 0; i < deck.scenes.size(); ++i) {
+    const SceneConfig& config = deck.scenes[i].config;
+    base.loop = deck.scenes[i].transport.loop;  // false: its last frame holds
+    SceneOrFailure made = make_configured_scene(config, base, paced, shared, false, i == 0 ? &input0_controls : nullptr,
+                                                i == 0 ? 0 : base.width, i == 0 ? 0 : base.height);
+    if (made.failure)
+      return Failure::of(made.failure.kind, "input " + std::to_string(i) + " (" + config.name + "): " + made.failure.message);
+    if (i == 0) {  // the output's size: the first input's (or --size); the others drawn at it
+      base.width = made.scene->prepared().width;
+      base.height = made.scene->prepared().height;
+    }
+    InputBank::Input input;
+    input.name = config.name;
+    input.scene = std::move(made.scene);
+    out.push_back(std::move(input));
+  }
+  return {};
+}
+
 InputBank::InputBank(std::vector<Input> inputs, const Deck& deck, const BankParamIds& ids)
     : inputs_(std::move(inputs)), deck_scenes_(deck.scenes), ids_(ids) {
   const live::ParamSet& master = inputs_[0].scene->prepared().params;

@@ -165,4 +165,13 @@ class InputBank {
   const render::RenderTarget* cued_picture_ = nullptr;
 };
 
+// The bank's scenes of `deck`, in its order, into `out`: each of its deck
+// scene on `base` (make_configured_scene; `paced`: live), its file looping
+// as its scene's transport says; input 0 with `input0_controls` (live: the
+// performer's devices; render: the replayed log) and deciding the output's
+// size (`base` takes its width and height), the others letterboxed to it.
+// A failure names the input. Any thread (no GL).
+Failure make_bank_inputs(const Deck& deck, SessionOptions& base, bool paced, SharedInputs& shared,
+                         const ConfigureControls& input0_controls, std::vector<InputBank::Input>& out);
+
 }  // namespace cubism::app

@@ -290,24 +290,7 @@ SessionResult run_live_bank(const SessionOptions& options, const FrameCallback& 
     controls.quantize_by(ids.quantize);
     return start_live_devices(options, controls);
   };
-  for (std::size_t i = 0; i < deck.scenes.size(); ++i) {
-    // Input 0 decides the output's size; the others are letterboxed to it.
-    base.loop = deck.scenes[i].transport.loop;  // false: its last frame holds
-    SceneOrFailure made = make_configured_scene(deck.scenes[i].config, base, true, shared, false,
-                                                i == 0 ? &devices : nullptr, i == 0 ? 0 : base.width,
-                                                i == 0 ? 0 : base.height);
-    if (made.failure)
-      return result_of(Failure::of(made.failure.kind, "input " + std::to_string(i) + " (" + deck.scenes[i].config.name +
-                                                          "): " + made.failure.message));
-    if (i == 0) {  // the output's size: the first input's (or --size); the others drawn at it
-      base.width = made.scene->prepared().width;
-      base.height = made.scene->prepared().height;
-    }
-    InputBank::Input input;
-    input.name = deck.scenes[i].config.name;
-    input.scene = std::move(made.scene);
-    inputs.push_back(std::move(input));
-  }
+  if (Failure failure = make_bank_inputs(deck, base, true, shared, devices, inputs)) return result_of(failure);
   // Made before the GPU sides (which are detached before the scenes go).
   InputBank bank(std::move(inputs), deck, ids);
   Scene& master = bank.master();

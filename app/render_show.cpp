@@ -148,6 +148,17 @@ class RenderDriver final : public ShowDriver {
   Failure failure_;
 };
 
+// A render's controls, as the run's and a bank's input 0's: the bindings
+// (not watched) and the control log replayed.
+Failure replay_controls(const SessionOptions& options, Controls& controls) {
+  if (!options.bindings_file.empty())
+    if (std::string error = controls.load_bindings(options.bindings_file, false); !error.empty())
+      return Failure::bad_input(error);
+  if (!options.controls_file.empty())
+    if (std::string error = controls.replay(options.controls_file); !error.empty()) return Failure::bad_input(error);
+  return {};
+}
+
 // A replayed live run: its quality decisions made again at the same frames
 // (unless --quality fixed), and the frames its input recording lacks stood
 // in for by the frame before, so frame k of the render is frame k of the show.
@@ -200,34 +211,15 @@ SessionResult run_render_bank(const SessionOptions& options, const FrameCallback
     ids = find_bank_params(p.params);
     if (std::string error = apply_bank_sets(bank_sets, options.quantize, p.params); !error.empty())
       return Failure::bad_input(error);
-    if (!options.bindings_file.empty())
-      if (std::string error = controls.load_bindings(options.bindings_file, false); !error.empty())
-        return Failure::bad_input(error);
-    if (!options.controls_file.empty())
-      if (std::string error = controls.replay(options.controls_file); !error.empty()) return Failure::bad_input(error);
+    if (Failure failure = replay_controls(options, controls)) return failure;
     if (const controllers::ControlReplay* replay = controls.replayed();
         replay && !replay->transport_decisions().empty())
       return Failure::bad_input(options.controls_file + ": its transport lines are not replayed with more than one input");
     if (std::string error = prepare_controls(options, controls); !error.empty()) return Failure::bad_input(error);
     return {};
   };
-  for (std::size_t i = 0; i < deck.scenes.size(); ++i) {
-    base.loop = deck.scenes[i].transport.loop;  // as live plays the bank's files
-    SceneOrFailure made = make_configured_scene(deck.scenes[i].config, base, false, shared, false,
-                                                i == 0 ? &replayed : nullptr, i == 0 ? 0 : base.width,
-                                                i == 0 ? 0 : base.height);
-    if (made.failure)
-      return result_of(Failure::of(made.failure.kind, "input " + std::to_string(i) + " (" + deck.scenes[i].config.name +
-                                                          "): " + made.failure.message));
-    if (i == 0) {
-      base.width = made.scene->prepared().width;
-      base.height = made.scene->prepared().height;
-    }
-    InputBank::Input input;
-    input.name = deck.scenes[i].config.name;
-    input.scene = std::move(made.scene);
-    inputs.push_back(std::move(input));
-  }
+  // The bank's files loop as live plays them.
+  if (Failure failure = make_bank_inputs(deck, base, false, shared, replayed, inputs)) return result_of(failure);
   InputBank bank(std::move(inputs), deck, ids);  // made before the GPU sides (detached before the scenes go)
   Scene& master = bank.master();
   const Prepared& p = master.prepared();
@@ -348,11 +340,7 @@ SessionResult run_render(const SessionOptions& options, const FrameCallback& on_
                          const ControlsCallback& on_controls) {
   if (!options.more_inputs.empty() || !options.deck_file.empty()) return run_render_bank(options, on_frame, on_controls);
   SceneOrFailure made = make_scene(options, false, [&](Prepared& p, Controls& controls) -> Failure {
-    if (!options.bindings_file.empty())
-      if (std::string error = controls.load_bindings(options.bindings_file, false); !error.empty())
-        return Failure::bad_input(error);
-    if (!options.controls_file.empty())
-      if (std::string error = controls.replay(options.controls_file); !error.empty()) return Failure::bad_input(error);
+    if (Failure failure = replay_controls(options, controls)) return failure;
     // The live run played its input through the clip transport: so does the
     // render, by the log's decisions. A recording of that run's input holds
     // the frames in the order played already: it is shown as it is.
