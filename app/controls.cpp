@@ -218,6 +218,7 @@ Controls::Controls(live::ParamSet& params, std::size_t inbox_capacity)
   drained_.reserve(inbox_.capacity());
   applied_.reserve(params.size());
   actions_.reserve(64);
+  style_requests_.reserve(8);  // live: one (every input's); a bank's replay: one an input
   deferred_.reserve(16);
   arrivals_.reserve(kLatencyPerFrame);
   latency_ms_.assign(kLatencyWindow, 0.0);
@@ -365,6 +366,14 @@ void Controls::style_switched(double t, const std::string& style, std::int64_t c
   set_style(style);
 }
 
+void Controls::log_style_switch(double t, std::string_view style, std::int64_t cause, std::size_t input) {
+  controllers::Action action;
+  action.kind = controllers::ActionKind::style;
+  action.target.assign(style);
+  action.cause = cause;
+  log_.action(t, action, static_cast<int>(input));
+}
+
 std::string Controls::recall_preset(std::string_view name, double fade_seconds, std::int64_t now_ns, std::int64_t cause) {
   const controllers::Preset* preset = presets_->find(name);
   if (!preset) {
@@ -502,6 +511,7 @@ FrameActions Controls::before_slice(double t, std::int64_t now_ns) {
   if (quantize_id_ >= 0) quantize(now_ns);
 
   FrameActions out;
+  style_requests_.clear();
   bool recalled = false;  // a preset recalled, or play / pause: applied again at once
   for (const controllers::Action& action : actions_) {
     // A style switch is logged when it shows (style_switched), not when asked for.
@@ -518,11 +528,7 @@ FrameActions Controls::before_slice(double t, std::int64_t now_ns) {
         else out.freeze = action.value > 0, out.toggle_freeze = false;
         break;
       case controllers::ActionKind::tap: router_.tempo().tap(now_ns); break;
-      case controllers::ActionKind::style:
-        out.switch_style = true;
-        out.style = action.target;
-        out.style_cause = action.cause;
-        break;
+      case controllers::ActionKind::style: request_style(action, out); break;
       case controllers::ActionKind::preset:
         if (std::string error = recall_preset(action.target.view(), action.value, now_ns, line); !error.empty())
           live::log_warning(error);
@@ -568,7 +574,20 @@ FrameActions Controls::before_slice(double t, std::int64_t now_ns) {
   }
   update_transport(t);
   publish_feedback();
+  out.style_switches = style_requests_;
   return out;
+}
+
+// A style action of the frame: the last request, and one of the frame's
+// requests (a later one for the same input replaces it). Replayed, the line
+// that logged it names the input it took effect in, if a bank's.
+void Controls::request_style(const controllers::Action& action, FrameActions& out) {
+  out.switch_style = true;
+  out.style = action.target;
+  out.style_cause = action.cause;
+  const int input = replay_ ? replay_->action_input(action.cause) : -1;
+  std::erase_if(style_requests_, [&](const StyleRequest& r) { return r.input == input; });
+  style_requests_.push_back({action.target, action.cause, input});
 }
 
 void Controls::attach_transport(capture::ClipTransport& transport, const live::TransportParamIds& ids) {

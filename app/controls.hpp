@@ -12,6 +12,7 @@
 #include <filesystem>
 #include <memory>
 #include <optional>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -35,13 +36,26 @@ class HidInput;
 
 namespace cubism::app {
 
+// A style switch a frame asks for: a device's, a key's or the panel's
+// (every input of a bank: `input` -1), or one a bank's control log replays
+// (the input it took effect in, its line's "input").
+struct StyleRequest {
+  controllers::FixedString<64> style;  // empty: the next in the catalog; "b.NAME": layer b's
+  std::int64_t cause = -1;             // control-log line that asked, or -1
+  int input = -1;
+};
+
 // What the frame loop should do after the controls of a frame were applied.
 struct FrameActions {
   std::optional<bool> freeze;  // set: freeze (true) or release (false)
   bool toggle_freeze = false;
-  bool switch_style = false;   // to `style`; empty: the next in the catalog
+  bool switch_style = false;   // to `style`; empty: the next in the catalog (the frame's last request)
   controllers::FixedString<64> style;
   std::int64_t style_cause = -1;  // control-log line of the device event that asked, or -1
+  // Every style switch of the frame, the last for each input they name, in
+  // the order asked (a scene takes the last that is its own or every
+  // input's). Held by the Controls: valid until their next before_slice.
+  std::span<const StyleRequest> style_switches;
   // The input bank's triggers this frame, the last of each: "N" or "NAME"
   // (empty: none), logged when they take effect (app/input_bank.hpp).
   controllers::FixedString<64> input, input_b, cue;
@@ -90,6 +104,12 @@ class Controls {
   // Live: the style switched to shows from the frame at t. Logged then (not
   // when asked for), so a replay switches at the very frame the live run did.
   void style_switched(double t, const std::string& style, std::int64_t cause);
+  // Live with an input bank (these are input 0's controls, which hold its
+  // one control log): input `input`'s layer a switched to `style`, shown
+  // from the frame input 0's time stamps t. Logged, naming the input, so a
+  // replay switches that input at that very frame (each input's switch
+  // shows when its own style has caught up).
+  void log_style_switch(double t, std::string_view style, std::int64_t cause, std::size_t input);
   // Style switches and preset recalls wait for the next beat (1) or bar (2)
   // of the tempo while the parameter `quantize` (mix.quantize) says so;
   // they are logged when they go ahead. -1: never (the default).
@@ -223,6 +243,8 @@ class Controls {
   std::vector<controllers::DeviceEvent> drained_;
   std::vector<controllers::AppliedChange> applied_;
   std::vector<controllers::Action> actions_;
+  std::vector<StyleRequest> style_requests_;  // this frame's (FrameActions::style_switches)
+  void request_style(const controllers::Action& action, FrameActions& out);
   std::vector<std::int64_t> arrivals_;       // this frame's device events
   std::vector<double> latency_ms_;           // ring of samples
   std::size_t latency_count_ = 0;

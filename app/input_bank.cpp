@@ -186,6 +186,12 @@ InputBank::InputBank(std::vector<Input> inputs, const Deck& deck, const BankPara
   }
   master.snapshot(passed_on_);
   crossfade_id_ = inputs_[0].scene->prepared().mix_ids.crossfade;
+  for (std::size_t i = 0; i < inputs_.size(); ++i) inputs_[i].scene->join_bank(inputs_[0].scene->controls(), i);
+}
+
+void InputBank::preview_cued(bool wanted) {
+  preview_cued_ = wanted;
+  for (Input& input : inputs_) input.scene->mixer().draw_layers_apart(wanted);  // the shown input's layer previews
 }
 
 void InputBank::start() {
@@ -224,7 +230,7 @@ FrameActions InputBank::take_controls(std::int64_t now_ns, double beats) {
   for (std::size_t i = 1; i < inputs_.size(); ++i) {
     Input& input = inputs_[i];
     input.scene->take_controls(input.t.value_or(0.0), now_ns);
-    if (master_actions_.switch_style) request_style_switch(master_actions_, input.scene->engine());
+    input.scene->request_style(master_actions_.style_switches);  // the performer's, or a replayed line's for it
     input.scene->begin_frame();
   }
   for (Input& input : inputs_) {
@@ -369,7 +375,12 @@ bool InputBank::draw(std::int64_t now_ns, double beats) {
   }
   Input& shown = inputs_[shown_];
   cued_picture_ = nullptr;
+  b_picture_ = nullptr;
   if (!shown.t) return false;
+  // Every input takes in the style switches its engine has caught up, shown
+  // or not: each is logged at the frame it shows in that input (stamped
+  // input 0's time, as the log is), and a replay switches it there.
+  for (Input& input : inputs_) input.scene->take_style_switches(log_t_, now_ns);
   frame_of(shown, now_ns, beats);
   picture_ = &shown.scene->picture();
   render::Compositor& compositor = shown.scene->gpu().tools.compositor;
@@ -385,6 +396,7 @@ bool InputBank::draw(std::int64_t now_ns, double beats) {
     frame_of(b, now_ns, beats);
     const float crossfade = crossfade_id_ >= 0 ? inputs_[0].scene->snapshot().real(crossfade_id_) : 0.0f;
     compositor.lay_over(b.scene->picture(), crossfade, *picture_);
+    b_picture_ = &b.scene->picture();
   }
   // The cued input's picture for its preview: drawn here unless drawn above.
   if (preview_cued_ && cued_ && inputs_[*cued_].t) {

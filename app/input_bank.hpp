@@ -20,6 +20,11 @@
 // held_frames). It cuts, or crossfades over mix.input_fade seconds. Each
 // switch goes into the control log at the frame it takes effect.
 //
+// A style switch (a key, the panel, /cubism/style) is asked of every
+// scene's engine; each shows it once its own style has caught up, shown or
+// not, and logs it then, naming the input ("input": N), so a replay
+// switches each input at its own frame.
+//
 // Layer b's own input (/cubism/b/input N): input N's whole picture laid
 // over the shown one by mix.crossfade (the shown scene's own layer b, if it
 // has one, stays within its picture); triggered, quantised and logged as
@@ -111,11 +116,16 @@ class InputBank {
   float fade() const { return incoming_ ? fade_ : 0.0f; }
   std::optional<std::size_t> cued() const { return cued_; }
   // With a performer's screen: draw() draws the cued input too (where it is
-  // not drawn already), for its preview.
-  void preview_cued(bool wanted) { preview_cued_ = wanted; }
+  // not drawn already), for its preview, and every input draws its layer a
+  // apart while its b shows (the layer previews are the shown input's).
+  // After the GPU sides are attached.
+  void preview_cued(bool wanted);
   // The cued input's picture as the last draw() left it; null while nothing
   // is cued, its look-ahead fills or no preview is wanted.
   const render::RenderTarget* cued_picture() const { return cued_picture_; }
+  // Layer b's own input's picture as the last draw() laid it over the shown
+  // (its layer b preview); null where it laid none.
+  const render::RenderTarget* b_picture() const { return b_picture_; }
   std::int64_t switches() const { return switches_; }
   std::int64_t held_frames() const { return held_frames_; }
 
@@ -163,6 +173,7 @@ class InputBank {
   render::RenderTarget* picture_ = nullptr;
   bool preview_cued_ = false;
   const render::RenderTarget* cued_picture_ = nullptr;
+  const render::RenderTarget* b_picture_ = nullptr;
 };
 
 // The bank's scenes of `deck`, in its order, into `out`: each of its deck

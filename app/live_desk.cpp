@@ -97,21 +97,32 @@ bool LiveDesk::poll() {
 // The pictures of the last frame drawn (still in their textures), the
 // panel with what it asked for taken at the next poll.
 void LiveDesk::draw_performer_screen() {
-  const Mixer& mixer = scene_.mixer();
-  const render::RenderTarget* shown = shown_picture_ ? shown_picture_ : &scene_.picture();
-  const render::RenderTarget* a = mixer.layer_picture(0);
-  const render::RenderTarget* b = mixer.layer_picture(1);
-  view_.previews[0] = {shown, "shown", ""};
-  if (a) view_.previews[1] = {a, "layer a", ""};
-  else if (!b) view_.previews[1] = {shown, "layer a (all that is shown)", ""};
-  else view_.previews[1] = {nullptr, "layer a", "drawn into the output, b laid over it"};
-  view_.previews[2] = {b, "layer b",
-                       scene_.prepared().has_b ? "not drawn: the crossfader is at a" : "no layer b (--style-b)"};
-  view_.previews[3] = {cued_, "cued", "nothing cued"};
+  view_.previews = previews();
   view_.messages = messages_;
   live::copy_recent_log(recent_log_);
   view_.log = &recent_log_;
   performer_->draw(view_, *panel_, scene_.prepared().params, panel_status_, panel_requests_);
+}
+
+// The layers' pictures are those of the scene shown (an input bank's shown
+// input); layer b's own input, where it has one, is layer b.
+std::array<render::Preview, 4> LiveDesk::previews() const {
+  std::array<render::Preview, 4> previews;
+  const Scene& layers = layers_ ? *layers_ : scene_;
+  const Mixer& mixer = layers.mixer();
+  const render::RenderTarget* shown = shown_picture_ ? shown_picture_ : layers.picture_if_attached();
+  const render::RenderTarget* a = mixer.layer_picture(0);
+  const render::RenderTarget* b = b_input_ ? b_input_ : mixer.layer_picture(1);
+  previews[0] = {shown, "shown", ""};
+  if (a) previews[1] = {a, "layer a", ""};
+  else if (b_input_) previews[1] = {nullptr, "layer a", "drawn into the output, b's input laid over it"};
+  else if (!b && shown == layers.picture_if_attached()) previews[1] = {shown, "layer a (all that is shown)", ""};
+  else if (!b) previews[1] = {layers.picture_if_attached(), "layer a (all its input shows)", ""};
+  else previews[1] = {nullptr, "layer a", "drawn into the output, b laid over it"};
+  previews[2] = {b, b_input_ ? "layer b (its own input)" : "layer b",
+                 layers.prepared().has_b ? "not drawn: the crossfader is at a" : "no layer b (--style-b)"};
+  previews[3] = {cued_, "cued", "nothing cued"};
+  return previews;
 }
 
 void LiveDesk::press(int key) {

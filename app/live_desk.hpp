@@ -94,6 +94,16 @@ class LiveDesk {
   // The picture shown where it is not the scene's own (an input bank's);
   // null: the scene's. As show_cued, valid until the next call.
   void show_picture(const render::RenderTarget* picture) { shown_picture_ = picture; }
+  // An input bank's: the layer previews are `layers`' (the shown input's
+  // scene; null: the desk's own scene), layer b's `b_input` where layer b
+  // has an input of its own (null: none). As show_cued, valid until the next call.
+  void show_layers(const Scene* layers, const render::RenderTarget* b_input) {
+    layers_ = layers;
+    b_input_ = b_input;
+  }
+  // What the performer's screen previews (shown, layer a, layer b, cued),
+  // of the pictures the last frame drew: its next poll() draws these.
+  std::array<render::Preview, 4> previews() const;
   render::PerformerScreen* performer_screen() { return performer_.get(); }
 
  private:
@@ -132,6 +142,8 @@ class LiveDesk {
   live::RecentLog recent_log_;
   const render::RenderTarget* cued_ = nullptr;
   const render::RenderTarget* shown_picture_ = nullptr;
+  const Scene* layers_ = nullptr;
+  const render::RenderTarget* b_input_ = nullptr;
 
   std::vector<std::string> messages_;
   std::uint64_t shown_builds_ = ~std::uint64_t{0};

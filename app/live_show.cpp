@@ -111,6 +111,11 @@ class LiveDriver final : public ShowDriver {
     if (on_frame_) {
       FrameReport report{frames_out_ - 1, time.t, newest_, &scene_.picture(), std::nullopt, false,
                          near_stand_in_};
+      if (desk_.performer_screen()) {
+        const std::array<render::Preview, 4> previews = desk_.previews();
+        report.layer_a = previews[1].picture;
+        report.layer_b = previews[2].picture;
+      }
       on_frame_(report);
       if (report.freeze) time_.freeze(*report.freeze);
       go_on = !report.quit;
@@ -376,6 +381,7 @@ SessionResult run_live_bank(const SessionOptions& options, const FrameCallback& 
       const bool drawn = bank.draw(now_ns, beats);
       desk.show_picture(&bank.picture());  // the performer's previews: at the next poll
       desk.show_cued(bank.cued_picture());
+      desk.show_layers(bank.input(bank.shown()).scene.get(), bank.b_picture());
       if (!drawn) {
         outputs.hold(bank.picture());
         continue;
@@ -396,6 +402,11 @@ SessionResult run_live_bank(const SessionOptions& options, const FrameCallback& 
         report.input = static_cast<int>(bank.shown());
         report.input_fade = bank.fade();
         report.cued = bank.cued_picture();
+        if (desk.performer_screen()) {
+          const std::array<render::Preview, 4> previews = desk.previews();
+          report.layer_a = previews[1].picture;
+          report.layer_b = previews[2].picture;
+        }
         on_frame(report);
         if (report.freeze) bank.master_time().freeze(*report.freeze);
         if (report.quit) break;

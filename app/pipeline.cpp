@@ -447,12 +447,11 @@ std::optional<std::pair<std::size_t, std::size_t>> style_for_action(std::string_
   return std::nullopt;
 }
 
-// Asks the engine for the style a frame's actions switch to, and carries it
-// out at once where no analysis thread runs (render). The layer and index
-// asked for, if any.
-std::optional<std::pair<std::size_t, std::size_t>> request_style_switch(const FrameActions& actions, live::Engine& engine) {
-  if (!actions.switch_style) return std::nullopt;
-  const auto wanted = style_for_action(actions.style.view(), engine);
+// Asks the engine for the style a style action names, and carries it out
+// at once where no analysis thread runs (render). The layer and index asked
+// for, if any.
+std::optional<std::pair<std::size_t, std::size_t>> request_style_switch(std::string_view style, live::Engine& engine) {
+  const auto wanted = style_for_action(style, engine);
   if (!wanted) return std::nullopt;
   engine.request_style(wanted->second, wanted->first);
   engine.switch_style_if_idle();

@@ -250,10 +250,10 @@ class Mixer {
 // b); an empty name: the style after the one shown. Empty: no such style.
 std::optional<std::pair<std::size_t, std::size_t>> style_for_action(std::string_view target, const live::Engine& engine);
 
-// Asks the engine for the style a frame's actions switch to, and carries it
-// out at once where no analysis thread runs (render). The layer and index
-// asked for, if any.
-std::optional<std::pair<std::size_t, std::size_t>> request_style_switch(const FrameActions& actions, live::Engine& engine);
+// Asks the engine for the style a style action names (style_for_action),
+// and carries it out at once where no analysis thread runs (render). The
+// layer and index asked for, if any.
+std::optional<std::pair<std::size_t, std::size_t>> request_style_switch(std::string_view style, live::Engine& engine);
 
 // What every loop adds to the engine before it starts: layer b, the second input, crossfaded switches.
 void prepare_engine(live::Engine& engine, Prepared& p);

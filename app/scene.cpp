@@ -40,9 +40,17 @@ std::unique_ptr<Gpu> Scene::detach_gpu() {
 
 FrameActions Scene::take_controls(double t, std::int64_t now_ns) {
   const FrameActions actions = controls_->before_slice(t, now_ns);
-  if (const auto wanted = request_style_switch(actions, *engine_); wanted && wanted->first == 0)
-    style_cause_ = actions.style_cause;
+  request_style(actions.style_switches);
   return actions;
+}
+
+void Scene::request_style(std::span<const StyleRequest> requests) {
+  for (auto it = requests.rbegin(); it != requests.rend(); ++it) {
+    if (it->input >= 0 && static_cast<std::size_t>(it->input) != bank_input_) continue;  // another input's
+    if (const auto wanted = request_style_switch(it->style.view(), *engine_); wanted && wanted->first == 0)
+      style_cause_ = it->cause;
+    return;
+  }
 }
 
 void Scene::begin_frame() {
@@ -51,13 +59,26 @@ void Scene::begin_frame() {
   engine_->publish_params(snapshot_);
 }
 
-std::optional<std::size_t> Scene::slice(double t, std::int64_t now_ns, double beats) {
+std::optional<std::size_t> Scene::take_style_switches(double t, std::int64_t now_ns) {
   const std::optional<std::size_t> switched = mixer_->update(now_ns, snapshot_);
-  if (switched) {
-    const std::string_view name = live::style_catalog()[*switched].name;
-    controls_->style_switched(t, std::string(name), std::exchange(style_cause_, -1));
-    live::log_info("style: " + std::string(name));
+  if (!switched) return switched;
+  const std::string name(live::style_catalog()[*switched].name);
+  const std::int64_t cause = std::exchange(style_cause_, -1);
+  if (!bank_log_) {
+    controls_->style_switched(t, name, cause);
+    live::log_info("style: " + name);
+    return switched;
   }
+  bank_log_->log_style_switch(t, name, cause, bank_input_);
+  // Input 0's controls are the performer's: their presets are its style's.
+  // The others' recall none (reading a folder's presets here would be a file read in the frame loop).
+  if (bank_log_ == controls_.get()) controls_->set_style(name);
+  live::log_info("input " + std::to_string(bank_input_) + ": style " + name);
+  return switched;
+}
+
+std::optional<std::size_t> Scene::slice(double t, std::int64_t now_ns, double beats) {
+  const std::optional<std::size_t> switched = take_style_switches(t, now_ns);
   mixer_->slice(t, beats, snapshot_, engine_->times(), drawn_);
   return switched;
 }

@@ -17,6 +17,7 @@
 #include <memory>
 #include <mutex>
 #include <optional>
+#include <span>
 #include <string>
 
 #include "app/controls.hpp"
@@ -66,6 +67,10 @@ class Scene {
   //    style switch they ask for is requested of the engine, which shows it
   //    once the style has caught up (at once where no analysis thread runs).
   FrameActions take_controls(double t, std::int64_t now_ns);
+  // 2b. Of `requests` (a frame's FrameActions::style_switches: this scene's
+  //     own, or the input bank's input 0's), the last that names this
+  //     scene's bank input or every input, requested of the engine as above.
+  void request_style(std::span<const StyleRequest> requests);
   // 3. The frame begins: posted changes applied, one snapshot taken and
   //    published to the ingest side.
   void begin_frame();
@@ -74,6 +79,21 @@ class Scene {
   //    Layer a's new style, if it switched this frame (logged in the control
   //    log at t, so a replay switches at this very frame).
   std::optional<std::size_t> slice(double t, std::int64_t now_ns, double beats);
+  // 4a. The first half of slice(), for a scene that may not be sliced this
+  //     frame (an input bank's, not shown): the switches the engine has
+  //     caught up taken in at now_ns, layer a's logged stamped t and its
+  //     presets listed. Again in the same frame (slice() after it) it finds none.
+  std::optional<std::size_t> take_style_switches(double t, std::int64_t now_ns);
+
+  // In an input bank (app/input_bank.hpp): this scene is input `index` and
+  // its layer a's switches are logged in `bank_log` (input 0's controls,
+  // which hold the bank's control log), naming it; of replayed switches it
+  // takes those that name it or none. Alone, a scene is input 0 (a bank's
+  // log replayed with one input follows input 0's switches).
+  void join_bank(Controls& bank_log, std::size_t index) {
+    bank_log_ = &bank_log;
+    bank_input_ = index;
+  }
   // 5. Drawn and composed into picture(), the analysis over it when asked
   //    (`--show analysis`); the draw stage ends when the GL work is done, so
   //    it means the same live and offline.
@@ -87,6 +107,7 @@ class Scene {
   live::Engine& engine() { return *engine_; }
   const live::Engine& engine() const { return *engine_; }
   Mixer& mixer() { return *mixer_; }
+  const Mixer& mixer() const { return *mixer_; }
   Gpu& gpu() { return *gpu_; }
   const live::ParamSnapshot& snapshot() const { return snapshot_; }
   const DrawnCounts& drawn() const { return drawn_; }
@@ -103,6 +124,8 @@ class Scene {
   bool show_analysis_ = false;
   live::VideoCube::AnalysisHold overlay_frame_;  // t's frame, from hold_overlay_frame() to draw()
   std::int64_t style_cause_ = -1;  // the control-log line that asked for the pending switch of layer a
+  Controls* bank_log_ = nullptr;   // in an input bank: the control log its switches go to (join_bank)
+  std::size_t bank_input_ = 0;
 };
 
 // A Gpu attached to a scene for a scope: detached and destroyed at its end,

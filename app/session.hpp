@@ -107,6 +107,10 @@ struct FrameReport {
   // Live with an input bank and a performer's screen: the cued input's
   // picture its preview shows (null: "nothing cued").
   const render::RenderTarget* cued = nullptr;
+  // Live with a performer's screen: the pictures its layer a and layer b
+  // previews show (null: none; with a bank, the shown input's layers).
+  const render::RenderTarget* layer_a = nullptr;
+  const render::RenderTarget* layer_b = nullptr;
 };
 
 struct StageStats {

@@ -177,7 +177,7 @@ std::int64_t ControlLogWriter::param(double t, const live::ParamSpec& spec, doub
   return finish_line();
 }
 
-std::int64_t ControlLogWriter::action(double t, const Action& action) {
+std::int64_t ControlLogWriter::action(double t, const Action& action, int input) {
   if (!writable(t, action.value)) return -1;
   begin(line_, t, "action");
   line_ += ", \"action\": ";
@@ -189,6 +189,10 @@ std::int64_t ControlLogWriter::action(double t, const Action& action) {
   if (!action.target.empty()) {
     line_ += ", \"target\": ";
     append_string(line_, action.target.view());
+  }
+  if (input >= 0) {
+    line_ += ", \"input\": ";
+    append_integer(line_, input);
   }
   if (action.cause >= 0) {
     line_ += ", \"cause\": ";
@@ -379,6 +383,12 @@ std::string read_event(const Json& j, std::int64_t line, const live::ParamSet& p
       if (!text("target", target)) return "\"target\" must be a string";
       if (!e.action.target.assign(target)) return "\"target\" is too long: \"" + live::shortened(target) + "\"";
     }
+    if (const Json* input = member("input")) {
+      constexpr std::uint64_t kMostInputs = 999;  // a bank's inputs are numbered 0 .. 999, as triggers name them
+      if (!input->is_number_unsigned() || input->get<std::uint64_t>() > kMostInputs)
+        return "\"input\" must be an input's number, 0 .. 999";
+      e.input = static_cast<int>(input->get<std::uint64_t>());
+    }
     return read_cause(e.action.cause);
   }
   if (source == "frame") {
@@ -480,9 +490,10 @@ ControlReplay::ControlReplay(std::vector<LoggedEvent> events) : events_(std::mov
     if (e.kind == LoggedKind::quality) quality_.push_back({e.frame, e.level});
     if (e.kind == LoggedKind::recording_gap) gaps_.push_back(e.frame);
     if (e.kind == LoggedKind::transport) transport_.push_back(e.transport);
-    if (e.kind == LoggedKind::action) action_lines_.push_back(e.line);
+    if (e.kind == LoggedKind::action) action_lines_.push_back({e.line, e.input});
   }
-  std::sort(action_lines_.begin(), action_lines_.end());
+  std::sort(action_lines_.begin(), action_lines_.end(),
+            [](const ActionLine& a, const ActionLine& b) { return a.line < b.line; });
 }
 
 std::size_t ControlReplay::feed_until(double t, std::int64_t now_ns, ControlRouter& router) {

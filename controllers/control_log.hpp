@@ -9,6 +9,7 @@
 //   {"t": 31.0, "source": "osc", "address": "/cubism/mosaic/zoom", "args": [0.5]}
 //   {"t": 40.0, "source": "hid", "device": "046d:c21d", "report": [0, 128, 127, 0]}
 //   {"t": 41.0, "source": "action", "action": "freeze", "value": 1}
+//   {"t": 41.5, "source": "action", "action": "style", "target": "voronoi", "input": 1, "cause": 7}
 //   {"t": 42.0, "source": "bindings", "event": "reload", "file": "bindings.toml"}
 //   {"t": 42.37, "source": "frame"}
 //   {"t": 43.0, "source": "osc", "address": "/cubism/mosaic/zoom", "args": [null]}
@@ -20,6 +21,11 @@
 // null stands for an OSC argument live refused (a blob, a number that is not
 // finite); "truncated": true marks a device event cut to fit, which live
 // counted as bad and so does the replay.//
+// "input" on an action line names the input of a bank the action took
+// effect in (live --deck: each scene's style switch is a line of its own, at
+// the frame it showed there); without it (a log of one input, an older
+// log) the action is every input's.
+//
 // A "frame" line records the t of each frame live presented; render, given
 // such a log, shows exactly those times, so the replay equals the
 // performance frame for frame (freezes and catch-ups included).
@@ -77,7 +83,8 @@ class ControlLogWriter {
   // not take, or a number that is not finite, is written as null.
   std::int64_t device(double t, const DeviceEvent& event);
   std::int64_t param(double t, const live::ParamSpec& spec, double value, std::int64_t cause);
-  std::int64_t action(double t, const Action& action);
+  // `input` >= 0: the bank input it took effect in ("input"); -1: none named.
+  std::int64_t action(double t, const Action& action, int input = -1);
   std::int64_t bindings(double t, std::string_view event, std::string_view file);
   std::int64_t frame(double t);
   std::int64_t quality(double t, std::int64_t frame, int level);
@@ -114,6 +121,7 @@ struct LoggedEvent {
   bool has_recorded_effects = false;
   // action
   Action action;
+  int input = -1;  // the bank input it took effect in ("input"), -1: none named (every input)
   // quality (frame, level), recording_gap (frame)
   std::int64_t frame = -1;
   int level = 0;
@@ -154,7 +162,12 @@ class ControlReplay {
   // The live run's clip transport decisions, in log order.
   const std::vector<TransportLine>& transport_decisions() const { return transport_; }
   // Whether line `line` is an action line (not a device event that asked for one).
-  bool is_action_line(std::int64_t line) const { return std::binary_search(action_lines_.begin(), action_lines_.end(), line); }
+  bool is_action_line(std::int64_t line) const { return find_action_line(line) != nullptr; }
+  // The bank input action line `line` names ("input"); -1: none (every input) or no such action line.
+  int action_input(std::int64_t line) const {
+    const ActionLine* found = find_action_line(line);
+    return found ? found->input : -1;
+  }
 
  private:
   std::vector<LoggedEvent> events_;
@@ -162,7 +175,16 @@ class ControlReplay {
   std::vector<QualityLine> quality_;
   std::vector<std::int64_t> gaps_;
   std::vector<TransportLine> transport_;
-  std::vector<std::int64_t> action_lines_;  // sorted
+  struct ActionLine {
+    std::int64_t line = 0;
+    int input = -1;
+  };
+  std::vector<ActionLine> action_lines_;  // sorted by line
+  const ActionLine* find_action_line(std::int64_t line) const {
+    const auto it = std::lower_bound(action_lines_.begin(), action_lines_.end(), line,
+                                     [](const ActionLine& a, std::int64_t l) { return a.line < l; });
+    return it != action_lines_.end() && it->line == line ? &*it : nullptr;
+  }
   std::size_t next_ = 0;
 };
 

@@ -21,6 +21,7 @@
 #include "app/input_bank.hpp"
 #include "app/session.hpp"
 #include "controllers/bindings.hpp"
+#include "controllers/control_log.hpp"
 #include "controllers/control_router.hpp"
 #include "render/render_target.hpp"
 #include "test_support.hpp"
@@ -659,6 +660,280 @@ TEST(InputBank, ThePerformersScreenPreviewsTheCuedInput) {
   EXPECT_LT(first_grey, 45);
   EXPECT_GT(first_colour, 60);
   EXPECT_LT(first_colour, 85);
+}
+
+// A style line of a bank's log names the input it took effect in, written
+// and read back; a line without it (an older log) names none; a bad one is
+// its line's one message.
+TEST(ControlLog, AStyleLineNamesTheBankInputItTookEffectIn) {
+  test::TempFolder folder("style-line-input");
+  const std::filesystem::path path = folder.path() / "log.jsonl";
+  live::ParamSet params;
+  {
+    controllers::ControlLogWriter writer;
+    ASSERT_EQ(writer.open(path), "");
+    controllers::Action style;
+    style.kind = controllers::ActionKind::style;
+    style.target.assign("voronoi");
+    EXPECT_EQ(writer.action(1.0, style, 2), 1);
+    EXPECT_EQ(writer.action(2.0, style), 2);
+  }
+  std::vector<controllers::LoggedEvent> events;
+  ASSERT_EQ(controllers::read_control_log(path, params, events), "");
+  ASSERT_EQ(events.size(), 2u);
+  EXPECT_EQ(events[0].input, 2);
+  EXPECT_EQ(events[1].input, -1);
+  const controllers::ControlReplay replay(events);
+  EXPECT_EQ(replay.action_input(1), 2);
+  EXPECT_EQ(replay.action_input(2), -1);
+  EXPECT_TRUE(replay.is_action_line(2));
+  EXPECT_FALSE(replay.is_action_line(3));
+  const std::string bad = controllers::parse_control_log(
+      R"({"t": 1.0, "source": "action", "action": "style", "target": "mosaic", "input": -1})", "log", params, events);
+  EXPECT_EQ(bad, "log:1: \"input\" must be an input's number, 0 .. 999");
+}
+
+// Two scenes of one synthetic input ("a" and "b", the index pattern drawn
+// as it is, style switches cut): which of them shows is the report's input,
+// which style it shows its look (the pattern reads under the identity
+// mosaic, not under voronoi).
+std::string write_twin_deck(const test::TempFolder& folder) {
+  const std::string path = (folder.path() / "twins.toml").string();
+  std::ofstream deck(path);
+  for (const char* name : {"a", "b"})
+    deck << "[[scene]]\nname = \"" << name << "\"\ninput = \"synth:index?fps=25\"\nstyle = \"mosaic\"\nset = ["
+         << kIdentity << ", \"mix.switch_time=0\"]\n\n";
+  return path;
+}
+
+SessionOptions twin_render(const std::string& deck, const std::string& log) {
+  SessionOptions r;
+  r.deck_file = deck;
+  r.controls_file = log;
+  r.fps = 25.0;
+  r.lookahead = 6;
+  r.past = 10;
+  r.presets_folder = "/nonexistent";
+  r.progress = false;
+  return r;
+}
+
+// A bank's log names the input each style line took effect in, and render
+// switches that input, and only it, at its line's frame; a line that names
+// none (a log of one input, an older log) switches every input. Input 1 is
+// shown while input 0 switches to voronoi (frame 10): it keeps mosaic until
+// its own line (frame 30); input 0, shown from frame 40, has voronoi; the
+// old form (frame 50) turns both back.
+TEST(InputBank, RenderSwitchesEachInputsStyleAtTheFrameItsOwnLineSays) {
+  test::TempFolder folder("input-bank-style-lines");
+  const std::string deck = write_twin_deck(folder), log = (folder.path() / "controls.jsonl").string();
+  {
+    std::ofstream out(log);
+    for (int k = 0; k < 70; ++k) {
+      const char* action = k == 0    ? R"("action": "input", "target": "1")"
+                           : k == 10 ? R"("action": "style", "target": "voronoi", "input": 0)"
+                           : k == 30 ? R"("action": "style", "target": "voronoi", "input": 1)"
+                           : k == 40 ? R"("action": "input", "target": "0")"
+                           : k == 50 ? R"("action": "style", "target": "mosaic")"
+                           : k == 60 ? R"("action": "input", "target": "1")"
+                                     : nullptr;
+      if (action) out << "{\"t\": " << k << ".0, \"source\": \"action\", " << action << "}\n";
+      out << "{\"t\": " << k << ".0, \"source\": \"frame\"}\n";
+    }
+  }
+  std::vector<Shown> rendered;
+  const SessionResult result = run_render(twin_render(deck, log), [&](FrameReport& report) {
+    Shown s;
+    s.k = report.k;
+    s.input = report.input;
+    s.look = look_of(report.target->read_back(), s.reading);
+    rendered.push_back(s);
+  });
+  ASSERT_EQ(result.exit_code, 0) << result.error;
+  ASSERT_EQ(rendered.size(), 70u);
+  for (const Shown& s : rendered) {
+    const int input = s.k < 40 || s.k >= 60 ? 1 : 0;
+    const bool voronoi = (s.k >= 30 && s.k < 50);  // input 1 from 30, input 0 (shown from 40) from 10; both until 50
+    EXPECT_EQ(s.input, input) << "frame " << s.k;
+    if (voronoi) EXPECT_NE(s.look, kIndex) << "frame " << s.k << ": input " << s.input << " shows voronoi";
+    else EXPECT_EQ(s.look, kIndex) << "frame " << s.k << ": input " << s.input << " shows mosaic";
+  }
+}
+
+// A style switch while input 1 shows and input 0 does not: each scene's
+// switch is logged at the frame it took effect there (input 0's, unseen,
+// too), and the render shows, frame for frame, the input and the style
+// the live run showed. Live, each input's switch waits for its own style
+// to catch up, in either order (seconds apart on a loaded machine): the
+// show goes back to input 0 once input 0 has switched and input 1 has shown
+// voronoi for 25 frames. Frames near a stand-in (the shared synthetic
+// input skipped one under load) hold no readable pattern live: not compared.
+TEST(InputBank, RenderReplaysEachInputsStyleSwitchAtItsOwnFrame) {
+  test::TempFolder folder("input-bank-style-replay");
+  const std::string deck = write_twin_deck(folder), log = (folder.path() / "controls.jsonl").string();
+  SessionOptions o;
+  o.deck_file = deck;
+  o.window = false;
+  o.fps = 25.0;
+  o.lookahead = 6;
+  o.past = 10;
+  o.presets_folder = "/nonexistent";
+  o.osc_port = 0;
+  o.midi = false;
+  o.panel = false;
+  o.frames = 1000;  // at most 40 s
+  o.record_controls = log;
+  lo_address to = nullptr;
+  Controls* controls = nullptr;
+  std::vector<Shown> live;
+  std::vector<bool> near_stand_in;
+  std::int64_t voronoi_run = 0, input0_switched = -1, input1_switched = -1, back = -1;
+  const SessionResult shown = run_live(
+      o,
+      [&](FrameReport& report) {
+        Shown s;
+        s.k = report.k;
+        s.input = report.input;
+        s.look = look_of(report.target->read_back(), s.reading);
+        live.push_back(s);
+        near_stand_in.push_back(report.near_stand_in);
+        if (report.k == 10) lo_send(to, "/cubism/input", "i", 1);
+        if (report.k == 30) lo_send(to, "/cubism/style", "s", "voronoi");
+        // Input 0's switch lists its presets for the performer (Controls::set_style).
+        if (input0_switched < 0 && controls->presets().style() == "voronoi") input0_switched = report.k;
+        if (report.k > 30 && s.input == 1) voronoi_run = s.look != kIndex ? voronoi_run + 1 : 0;
+        if (voronoi_run == 3 && input1_switched < 0) input1_switched = report.k - 2;
+        if (back < 0 && voronoi_run >= 25 && input0_switched >= 0) {
+          lo_send(to, "/cubism/input", "i", 0);
+          back = report.k;
+        }
+        report.quit = back >= 0 && report.k >= back + 40;
+      },
+      [&](Controls& c) {
+        controls = &c;
+        to = lo_address_new("127.0.0.1", std::to_string(c.osc()->port()).c_str());
+      });
+  if (to) lo_address_free(to);
+  ASSERT_EQ(shown.exit_code, 0) << shown.error;
+  ASSERT_GE(back, 0) << "input 0 switched at frame " << input0_switched << ", input 1 at " << input1_switched << " of "
+                     << live.size();
+
+  // The log: one style line an input, each naming it; and input 0's times, frame by frame.
+  std::ifstream log_file(log);
+  std::string line;
+  int style_lines[2] = {0, 0};
+  std::vector<double> frame_t;
+  while (std::getline(log_file, line)) {
+    if (line.find("\"action\": \"style\"") != std::string::npos) {
+      for (int input : {0, 1}) style_lines[input] += line.find("\"input\": " + std::to_string(input)) != std::string::npos;
+    }
+    if (line.find("\"source\": \"frame\"") != std::string::npos) frame_t.push_back(std::stod(line.substr(6)));
+  }
+  EXPECT_EQ(style_lines[0], 1);
+  EXPECT_EQ(style_lines[1], 1);
+  ASSERT_EQ(frame_t.size(), live.size());
+
+  std::vector<Shown> rendered;
+  const SessionResult result = run_render(twin_render(deck, log), [&](FrameReport& report) {
+    Shown s;
+    s.k = report.k;
+    s.input = report.input;
+    s.look = look_of(report.target->read_back(), s.reading);
+    rendered.push_back(s);
+  });
+  ASSERT_EQ(result.exit_code, 0) << result.error;
+  ASSERT_EQ(rendered.size(), live.size());
+  std::int64_t compared = 0, voronoi = 0;
+  for (std::size_t k = 0; k < rendered.size(); ++k) {
+    // A frame whose input-0 time the live clock held (the analysis behind):
+    // the replay, by t, takes its lines a frame early. Not this test's.
+    const bool held = (k > 0 && frame_t[k] == frame_t[k - 1]) || (k + 1 < frame_t.size() && frame_t[k + 1] == frame_t[k]);
+    if (held || near_stand_in[k]) continue;
+    ++compared;
+    voronoi += live[k].look != kIndex;
+    EXPECT_EQ(rendered[k].input, live[k].input) << "frame " << k;
+    EXPECT_EQ(rendered[k].look == kIndex, live[k].look == kIndex)
+        << "frame " << k << ": input " << live[k].input << (live[k].look == kIndex ? " showed mosaic" : " showed voronoi")
+        << " live";
+  }
+  EXPECT_GT(compared, static_cast<std::int64_t>(rendered.size()) / 2);
+  EXPECT_GT(voronoi, 20);  // of input 1's 25 frames and input 0's 40
+  std::printf("%zu frames, %lld compared, %lld of them voronoi; switched live: input 0 at frame %lld, input 1 at %lld\n",
+              rendered.size(), static_cast<long long>(compared), static_cast<long long>(voronoi),
+              static_cast<long long>(input0_switched), static_cast<long long>(input1_switched));
+}
+
+// The performer's screen with a bank: the layer previews are the shown
+// input's layers (every scene has a layer b, at half the crossfader, so
+// layer a is drawn apart): input 0's index pattern, then, once input 1 is
+// shown, the colour ball; and layer b's preview is layer b's own input
+// where /cubism/b/input gave it one (the ball over input 0).
+TEST(InputBank, ThePerformersLayerPreviewsAreTheShownInputs) {
+  ASSERT_NE(std::getenv("DISPLAY"), nullptr) << "no X display: run the suite through `make test`, which starts Xvfb";
+  test::TempFolder folder("input-bank-layers");
+  const std::string deck_path = (folder.path() / "layers.toml").string();
+  {
+    std::ofstream deck(deck_path);
+    deck << "[[scene]]\nname = \"index\"\ninput = \"synth:index?fps=25\"\nstyle = \"mosaic\"\nstyle_b = \"mosaic\"\n"
+         << "set = [" << kIdentity << ", \"mix.crossfade=0.5\"]\n\n"
+         << "[[scene]]\nname = \"ball\"\ninput = \"" << (test::recordings_folder() / "ball-320x240.mp4").string()
+         << "\"\nstyle = \"mosaic\"\nstyle_b = \"mosaic\"\nset = [" << kIdentity << ", \"mix.crossfade=0.5\"]\n";
+  }
+  SessionOptions o;
+  o.deck_file = deck_path;
+  o.window = true;
+  o.control_monitor = "window";
+  o.fps = 25.0;
+  o.lookahead = 6;
+  o.past = 10;
+  o.presets_folder = "/nonexistent";
+  o.osc_port = 0;
+  o.midi = false;
+  o.frames = 100;
+  lo_address to = nullptr;
+  struct Previews {
+    std::int64_t k;
+    int input;
+    bool a, b;
+    Look look_a = kIndex, look_b = kIndex;
+  };
+  std::vector<Previews> previews;
+  const SessionResult result = run_live(
+      o,
+      [&](FrameReport& report) {
+        Previews p{report.k, report.input, report.layer_a != nullptr, report.layer_b != nullptr};
+        capture::IndexReading reading;
+        // read_back binds the target's framebuffer (GL state), it changes nothing of the picture.
+        if (p.a) p.look_a = look_of(const_cast<render::RenderTarget*>(report.layer_a)->read_back(), reading);
+        if (p.b) p.look_b = look_of(const_cast<render::RenderTarget*>(report.layer_b)->read_back(), reading);
+        previews.push_back(p);
+        if (report.k == 20) lo_send(to, "/cubism/input", "i", 1);
+        if (report.k == 50) lo_send(to, "/cubism/input", "i", 0);
+        if (report.k == 55) lo_send(to, "/cubism/b/input", "i", 1);
+      },
+      [&](Controls& c) { to = lo_address_new("127.0.0.1", std::to_string(c.osc()->port()).c_str()); });
+  if (to) lo_address_free(to);
+  ASSERT_EQ(result.exit_code, 0) << result.error;
+  ASSERT_EQ(previews.size(), 100u);
+  int ball_a = 0, index_a = 0, ball_b = 0;
+  bool b_input_seen = false;
+  for (const Previews& p : previews) {
+    ASSERT_TRUE(p.a) << "frame " << p.k << ": layer a has a preview (drawn apart: b shows)";
+    ASSERT_TRUE(p.b) << "frame " << p.k;
+    // Layer a: the shown input's, whichever it is.
+    EXPECT_EQ(p.look_a, p.input == 1 ? kColour : kIndex) << "frame " << p.k << " shows input " << p.input;
+    (p.input == 1 ? ball_a : index_a) += 1;
+    if (p.k > 55 && p.input == 0 && p.look_b == kColour) b_input_seen = true;
+    if (b_input_seen) {
+      EXPECT_EQ(p.look_b, kColour) << "frame " << p.k << ": layer b's own input is the ball";
+      ++ball_b;
+    } else if (p.input == 0) {
+      EXPECT_NE(p.look_b, kColour) << "frame " << p.k << ": input 0's own layer b";
+    }
+  }
+  EXPECT_GT(ball_a, 15);
+  EXPECT_GT(index_a, 40);
+  EXPECT_GT(ball_b, 20);
 }
 
 }  // namespace
