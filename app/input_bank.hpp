@@ -23,6 +23,11 @@
 // that scene (input 0's mix.quantize holds style switches and preset
 // recalls too). Each switch goes into the control log at the frame it takes effect.
 //
+// A style switch (a key, the panel, /cubism/style) is asked of every
+// scene's engine; each shows it once its own style has caught up, shown or
+// not, and logs it then, naming the input ("input": N), so a replay
+// switches each input at its own frame.
+//
 // Layer b's own input (/cubism/b/input N): input N's whole picture laid
 // over the shown one by mix.crossfade (the shown scene's own layer b, if it
 // has one, stays within its picture); triggered, quantised and logged as
@@ -116,11 +121,16 @@ class InputBank {
   float fade() const { return incoming_ ? fade_ : 0.0f; }
   std::optional<std::size_t> cued() const { return cued_; }
   // With a performer's screen: draw() draws the cued input too (where it is
-  // not drawn already), for its preview.
-  void preview_cued(bool wanted) { preview_cued_ = wanted; }
+  // not drawn already), for its preview, and every input draws its layer a
+  // apart while its b shows (the layer previews are the shown input's).
+  // After the GPU sides are attached.
+  void preview_cued(bool wanted);
   // The cued input's picture as the last draw() left it; null while nothing
   // is cued, its look-ahead fills or no preview is wanted.
   const render::RenderTarget* cued_picture() const { return cued_picture_; }
+  // Layer b's own input's picture as the last draw() laid it over the shown
+  // (its layer b preview); null where it laid none.
+  const render::RenderTarget* b_picture() const { return b_picture_; }
   std::int64_t switches() const { return switches_; }
   std::int64_t held_frames() const { return held_frames_; }
 
@@ -169,6 +179,16 @@ class InputBank {
   render::RenderTarget* picture_ = nullptr;
   bool preview_cued_ = false;
   const render::RenderTarget* cued_picture_ = nullptr;
+  const render::RenderTarget* b_picture_ = nullptr;
 };
+
+// The bank's scenes of `deck`, in its order, into `out`: each of its deck
+// scene on `base` (make_configured_scene; `paced`: live), its file looping
+// as its scene's transport says; input 0 with `input0_controls` (live: the
+// performer's devices; render: the replayed log) and deciding the output's
+// size (`base` takes its width and height), the others letterboxed to it.
+// A failure names the input. Any thread (no GL).
+Failure make_bank_inputs(const Deck& deck, SessionOptions& base, bool paced, SharedInputs& shared,
+                         const ConfigureControls& input0_controls, std::vector<InputBank::Input>& out);
 
 }  // namespace cubism::app

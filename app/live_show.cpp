@@ -112,6 +112,11 @@ class LiveDriver final : public ShowDriver {
     if (on_frame_) {
       FrameReport report{frames_out_ - 1, time.t, newest_, &scene_.picture(), std::nullopt, false,
                          near_stand_in_};
+      if (desk_.performer_screen()) {
+        const std::array<render::Preview, 4> previews = desk_.previews();
+        report.layer_a = previews[1].picture;
+        report.layer_b = previews[2].picture;
+      }
       on_frame_(report);
       if (report.freeze) time_.freeze(*report.freeze);
       go_on = !report.quit;
@@ -327,24 +332,7 @@ SessionResult run_live_bank(const SessionOptions& options, const FrameCallback& 
     controls.quantize_by(ids.quantize);
     return start_live_devices(options, controls);
   };
-  for (std::size_t i = 0; i < deck.scenes.size(); ++i) {
-    // Input 0 decides the output's size; the others are letterboxed to it.
-    base.loop = deck.scenes[i].transport.loop;  // false: its last frame holds
-    SceneOrFailure made = make_configured_scene(deck.scenes[i].config, base, true, shared, false,
-                                                i == 0 ? &devices : nullptr, i == 0 ? 0 : base.width,
-                                                i == 0 ? 0 : base.height);
-    if (made.failure)
-      return result_of(Failure::of(made.failure.kind, "input " + std::to_string(i) + " (" + deck.scenes[i].config.name +
-                                                          "): " + made.failure.message));
-    if (i == 0) {  // the output's size: the first input's (or --size); the others drawn at it
-      base.width = made.scene->prepared().width;
-      base.height = made.scene->prepared().height;
-    }
-    InputBank::Input input;
-    input.name = deck.scenes[i].config.name;
-    input.scene = std::move(made.scene);
-    inputs.push_back(std::move(input));
-  }
+  if (Failure failure = make_bank_inputs(deck, base, true, shared, devices, inputs)) return result_of(failure);
   // Made before the GPU sides (which are detached before the scenes go).
   InputBank bank(std::move(inputs), deck, ids);
   Scene& master = bank.master();
@@ -421,6 +409,7 @@ SessionResult run_live_bank(const SessionOptions& options, const FrameCallback& 
       const bool drawn = bank.draw(now_ns, beats);
       desk.show_picture(&bank.picture());  // the performer's previews: at the next poll
       desk.show_cued(bank.cued_picture());
+      desk.show_layers(bank.input(bank.shown()).scene.get(), bank.b_picture());
       if (!drawn) {
         outputs.hold(bank.picture());
         continue;
@@ -441,6 +430,11 @@ SessionResult run_live_bank(const SessionOptions& options, const FrameCallback& 
         report.input = static_cast<int>(bank.shown());
         report.input_fade = bank.fade();
         report.cued = bank.cued_picture();
+        if (desk.performer_screen()) {
+          const std::array<render::Preview, 4> previews = desk.previews();
+          report.layer_a = previews[1].picture;
+          report.layer_b = previews[2].picture;
+        }
         on_frame(report);
         if (report.freeze) bank.master_time().freeze(*report.freeze);
         if (report.quit) break;
