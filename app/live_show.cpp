@@ -338,7 +338,7 @@ SessionResult run_live_bank(const SessionOptions& options, const FrameCallback& 
     render::FrameRing ring;
     if (Failure failure = fits_gl_limits(own, input.scene->engine().cube().capacity(), ring)) return result_of(failure);
     gpus.push_back(std::make_unique<AttachedGpu>(*input.scene, std::make_unique<Gpu>(tools, p.width, p.height, std::move(ring))));
-    input.scene->mixer().warm_up();
+    input.scene->warm_up();
     input.time = std::make_unique<LiveTime>(options.lookahead, options.past, own.info.fps);
   }
   ShowOutputs outputs(render::OutputPolicy::live);

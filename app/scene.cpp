@@ -38,6 +38,11 @@ std::unique_ptr<Gpu> Scene::detach_gpu() {
   return std::move(gpu_);
 }
 
+void Scene::warm_up() {
+  gpu_->tools.renderer.warm_up(gpu_->ring, gpu_->tools.patterns, gpu_->target);
+  mixer_->warm_up();  // last: it clears the picture
+}
+
 FrameActions Scene::take_controls(double t, std::int64_t now_ns) {
   const FrameActions actions = controls_->before_slice(t, now_ns);
   if (const auto wanted = request_style_switch(actions, *engine_); wanted && wanted->first == 0)

@@ -47,6 +47,12 @@ class Scene {
   // GL thread: gives them back; the rest of the scene may then be destroyed on any thread.
   std::unique_ptr<Gpu> detach_gpu();
   bool attached() const { return mixer_ != nullptr; }
+  // GL thread, attached, before the first frame (live): the mixer's pictures
+  // made (Mixer::warm_up) and every program the renderer has drawn once
+  // with this scene's frame ring into its picture (Renderer::warm_up), so
+  // the first frame that shows the scene (an input switched to, a style
+  // switched to) compiles and makes nothing: it costs a steady frame.
+  void warm_up();
 
   // 1. The frames that arrived, up to frame `upto` (the newest the frame's
   //    time was chosen by: frames stored since would overwrite the layers of

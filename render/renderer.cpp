@@ -414,4 +414,57 @@ void Renderer::draw(const live::SliceBatch& batch, const FrameRing& ring, const 
   glBindVertexArray(0);
 }
 
+void Renderer::warm_up(const FrameRing& ring, const PatternLibrary& patterns, RenderTarget& target) {
+  live::SliceBatch batch;
+  // The passes of stage background, each writing every pixel unblended.
+  for (const BuiltPass& built : pass_programs_)
+    if (built.declared->stage == live::PassStage::background) batch.passes.push_back({built.declared, 0.0, {}});
+  draw(batch, ring, patterns, target);
+
+  // Every sprite and polygon program (tiny ones), over the video background
+  // drawn as a sprite (a time between two frames), then the passes of stage
+  // distance_field over the distance-field sprites.
+  batch.clear();
+  batch.background_video = true;
+  batch.background_time = static_cast<double>(std::max<std::int64_t>(ring.oldest(), 0)) + 0.5;
+  auto sprite = [&](live::Material material, live::Pattern atlas, live::Pattern overlay) {
+    live::Sprite& s = batch.sprites.emplace_back();
+    s.size = {0.01f, 0.01f};
+    s.material = material;
+    s.atlas = atlas;
+    s.overlay = overlay;
+    s.source_time = batch.background_time;
+  };
+  sprite(live::Material::flat, live::Pattern::none, live::Pattern::none);
+  sprite(live::Material::atlas, live::Pattern::soft_brush, live::Pattern::paper);
+  sprite(live::Material::video, live::Pattern::none, live::Pattern::none);
+  sprite(live::Material::distance_field, live::Pattern::none, live::Pattern::none);
+  sprite(live::Material::flat, live::Pattern::none, live::Pattern::none);  // blended again after the depth-tested run
+  auto polygon = [&](live::Material material, live::Pattern overlay, float blur) {
+    live::Polygon& p = batch.polygons.emplace_back();
+    p.first_vertex = static_cast<std::uint32_t>(batch.polygon_vertices.size());
+    p.vertex_count = 3;
+    p.material = material;
+    p.overlay = overlay;
+    p.blur = blur;
+    p.source_time = batch.background_time;
+    for (const glm::vec2 v : {glm::vec2(0.0f, 0.0f), glm::vec2(0.01f, 0.0f), glm::vec2(0.0f, 0.01f)})
+      batch.polygon_vertices.push_back(v);
+  };
+  polygon(live::Material::flat, live::Pattern::none, 0.0f);
+  polygon(live::Material::video, live::Pattern::none, 0.0f);
+  polygon(live::Material::video, live::Pattern::paper, 0.0f);
+  polygon(live::Material::video, live::Pattern::paper, 1.0f);
+  for (const BuiltPass& built : pass_programs_)
+    if (built.declared->stage == live::PassStage::distance_field) batch.passes.push_back({built.declared, 0.0, {}});
+  draw(batch, ring, patterns, target);
+
+  // The video background at a whole frame: blitted (where the ring holds one).
+  batch.clear();
+  batch.background_video = true;
+  batch.background_time = static_cast<double>(std::max<std::int64_t>(ring.oldest(), 0));
+  draw(batch, ring, patterns, target);
+  glFinish();
+}
+
 }  // namespace cubism::render

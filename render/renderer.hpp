@@ -44,6 +44,17 @@ class Renderer {
   void draw(const live::SliceBatch& batch, const FrameRing& ring, const PatternLibrary& patterns,
             RenderTarget& target, const FrameRing* second = nullptr, double second_shift = 0.0);
 
+  // Draws, into `target` with `ring` and `patterns` bound, one small
+  // primitive through every program and GL state draw() can use: each pass
+  // program at its stage, every sprite and polygon program, the video
+  // background drawn and blitted. A software rasteriser (llvmpipe) compiles
+  // a program's code for the state it is drawn in at its first draw, tens
+  // to hundreds of milliseconds; a run calls this before its first frame
+  // for every picture it will show, so no frame of the show (an input
+  // switched to, a style shown first) pays for that. What it leaves in
+  // `target` is meaningless: the caller clears it. Draws with `ring` empty too.
+  void warm_up(const FrameRing& ring, const PatternLibrary& patterns, RenderTarget& target);
+
   static constexpr std::size_t kFirstSprites = 16384;  // the sprite buffers' first size, in sprites
 
  private:

@@ -8,6 +8,7 @@
 
 #include <lo/lo.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -62,6 +63,26 @@ std::string write_deck(const test::TempFolder& folder) {
   return path;
 }
 
+// The same three inputs, each drawn by its own style: input 0 the identity
+// mosaic, input 1 the voronoi (grey: post.saturation=0), input 2 the
+// impressionist (its strokes over the colour video). A switch to an input
+// is the first time its style's programs draw, which is where first-time
+// work would show. Small (160x120, every input letterboxed to input 0's
+// size): a steady frame costs a few milliseconds even on a loaded machine,
+// while a program compiled at its first draw costs tens to hundreds.
+std::string write_styled_deck(const test::TempFolder& folder) {
+  const std::string recordings = test::recordings_folder().string();
+  const std::string path = (folder.path() / "styled-deck.toml").string();
+  std::ofstream deck(path);
+  deck << "[transport]\nloop = true\n\n"
+       << "[[scene]]\nname = \"index\"\ninput = \"synth:index?fps=25&size=160x120\"\nstyle = \"mosaic\"\nset = ["
+       << kIdentity << "]\n\n"
+       << "[[scene]]\nname = \"mandel\"\ninput = \"" << recordings
+       << "/mandelbrot-640x480.mp4\"\nstyle = \"voronoi\"\nset = [\"post.saturation=0\"]\n\n"
+       << "[[scene]]\nname = \"ball\"\ninput = \"" << recordings << "/ball-320x240.mp4\"\nstyle = \"impressionist\"\n";
+  return path;
+}
+
 struct Shown {
   std::int64_t k = 0;
   double t = 0.0;
@@ -70,6 +91,7 @@ struct Shown {
   Look look = kIndex;
   capture::IndexReading reading;
   int asked = -1;  // the input the last OSC trigger before this frame asked for
+  double since_last_ms = 0.0;  // steady time since the frame before was presented
 };
 
 // One OSC trigger a second: the input asked for (by number or name) and
@@ -86,6 +108,13 @@ struct BankRun {
   SessionResult result;
   std::vector<Shown> shown;
   std::size_t sent = 0;
+  // The frames a switch took effect at (the input shown differs from the frame before).
+  std::vector<std::size_t> switch_frames() const {
+    std::vector<std::size_t> at;
+    for (std::size_t i = 1; i < shown.size(); ++i)
+      if (shown[i].input != shown[i - 1].input) at.push_back(i);
+    return at;
+  }
   // Frames whose t did not move on from the frame before while it showed the same input.
   std::int64_t stalled() const {
     std::int64_t count = 0;
@@ -114,10 +143,14 @@ BankRun run_bank(const std::vector<Trigger>& triggers, const std::string& deck, 
   lo_address to = nullptr;
   BankRun run;
   int asked = 0;
+  std::chrono::steady_clock::time_point last_presented{};
   run.result = run_live(
       o,
       [&](FrameReport& report) {
+        const auto now = std::chrono::steady_clock::now();
         Shown s;
+        if (report.k > 0) s.since_last_ms = std::chrono::duration<double, std::milli>(now - last_presented).count();
+        last_presented = now;
         s.k = report.k;
         s.t = report.t;
         s.input = report.input;
@@ -140,12 +173,76 @@ BankRun run_bank(const std::vector<Trigger>& triggers, const std::string& deck, 
   return run;
 }
 
+// What a switch cost the frames it took effect at: the switch frame and the
+// one after it, each presented within its deadline (a frame presented more
+// than one and a half periods after the one before made the pacer skip a
+// frame: dropped, as FramePacer counts a missed deadline), and the shown
+// input's t moving on from the switch frame to the next (not held).
+struct SwitchCost {
+  std::int64_t late = 0, held = 0;
+  std::string said;  // which frames, for the failure message
+};
+SwitchCost switch_cost(const BankRun& run, double fps) {
+  const double late_ms = 1.5 * 1000.0 / fps;
+  SwitchCost cost;
+  for (const std::size_t at : run.switch_frames()) {
+    for (std::size_t k = at; k <= at + 1 && k < run.shown.size(); ++k)
+      if (run.shown[k].since_last_ms > late_ms) {
+        ++cost.late;
+        cost.said += " frame " + std::to_string(k) + " came " + std::to_string(run.shown[k].since_last_ms) + " ms after the one before;";
+      }
+    if (at + 1 < run.shown.size() && run.shown[at + 1].input == run.shown[at].input &&
+        !(run.shown[at + 1].t > run.shown[at].t)) {
+      ++cost.held;
+      cost.said += " frame " + std::to_string(at + 1) + " held the switch frame's t;";
+    }
+  }
+  return cost;
+}
+
+// A switch costs a steady frame: each input's first showing compiles and
+// makes nothing (Scene::warm_up drew every program with its frame ring
+// before the show). Each input has a style of its own, so every first
+// switch to one is the first draw of its programs (before the warm-up: a
+// voronoi's first frame took 90-300 ms, an impressionist's 90-540 ms and
+// 140-170 ms more the frame after, at 25 fps, whatever the picture's size).
+// A loaded machine can make any frame late; a switch that costs a frame
+// makes its switch frames late in every run. So the switching run is tried
+// up to five times, and passes where one run's switch frames were all on
+// time: a stall of the machine would have to fall on one of a run's twelve
+// switch frames five runs over to fail it, a costly switch fails every
+// time. (Checked: with the renderer's warm-up left out, every run's first
+// switches to inputs 1 and 2 came 270-660 ms after the frame before,
+// against 40-52 ms with it, on a loaded 2-core machine.)
 TEST(InputBank, OscSwitchesShowTheRightInputFromTheFrameTheyTakeEffect) {
+  // Mesa's shader cache off (unless the caller set it): every program's
+  // first draw compiles, as on a machine that never ran the show, so a
+  // switch that has first-time work costs hundreds of milliseconds, not the
+  // tens a warm cache's load takes.
+  const bool cache_set = std::getenv("MESA_SHADER_CACHE_DISABLE") != nullptr;
+  if (!cache_set) setenv("MESA_SHADER_CACHE_DISABLE", "true", 1);
+  struct CacheBack {  // the tests after this one with the cache as they found it
+    bool set;
+    ~CacheBack() { if (!set) unsetenv("MESA_SHADER_CACHE_DISABLE"); }
+  } cache_back{cache_set};
   test::TempFolder folder("input-bank");
-  const std::string deck = write_deck(folder), log = (folder.path() / "controls.jsonl").string();
+  const std::string deck = write_styled_deck(folder), log = (folder.path() / "controls.jsonl").string();
   const BankRun still = run_bank({}, deck, (folder.path() / "still.jsonl").string());
   ASSERT_EQ(still.result.exit_code, 0) << still.result.error;
-  const BankRun switching = run_bank(kTriggers, deck, log);
+  BankRun switching;
+  SwitchCost cost;
+  for (int attempt = 0; attempt < 5; ++attempt) {
+    std::filesystem::remove(log);
+    switching = run_bank(kTriggers, deck, log);
+    ASSERT_EQ(switching.result.exit_code, 0) << switching.result.error;
+    cost = switch_cost(switching, 25.0);
+    if (cost.late == 0 && cost.held == 0) break;
+    std::printf("attempt %d: %lld late, %lld held at the switches:%s\n", attempt + 1, static_cast<long long>(cost.late),
+                static_cast<long long>(cost.held), cost.said.c_str());
+  }
+  // No frame dropped and none held because of a switch.
+  EXPECT_EQ(cost.late, 0) << "switch frames missed their deadline:" << cost.said;
+  EXPECT_EQ(cost.held, 0) << cost.said;
   const SessionResult& result = switching.result;
   const std::vector<Shown>& shown = switching.shown;
   ASSERT_EQ(result.exit_code, 0) << result.error;
@@ -194,12 +291,17 @@ TEST(InputBank, OscSwitchesShowTheRightInputFromTheFrameTheyTakeEffect) {
   // allows them; three analysis threads share its cores).
   EXPECT_LE(result.stats.dropped, still.result.stats.dropped + static_cast<std::int64_t>(kTriggers.size()))
       << "input frames dropped";
+  double slowest_switch_ms = 0.0, slowest_ms = 0.0;
+  for (const std::size_t at : switching.switch_frames())
+    for (std::size_t k = at; k <= at + 1 && k < shown.size(); ++k) slowest_switch_ms = std::max(slowest_switch_ms, shown[k].since_last_ms);
+  for (std::size_t k = 2; k < shown.size(); ++k) slowest_ms = std::max(slowest_ms, shown[k].since_last_ms);
   std::printf("%zu frames, %lld crossfading, %lld switches, %lld dropped and %lld stalled (untouched: %lld, %lld), "
-              "%lld missed deadlines\n",
+              "%lld missed deadlines (untouched: %lld); frame to frame at the switches at most %.1f ms, anywhere %.1f ms\n",
               shown.size(), static_cast<long long>(fading), static_cast<long long>(result.stats.input_switches),
               static_cast<long long>(result.stats.dropped), static_cast<long long>(switching.stalled()),
               static_cast<long long>(still.result.stats.dropped), static_cast<long long>(still.stalled()),
-              static_cast<long long>(result.stats.missed_deadlines));
+              static_cast<long long>(result.stats.missed_deadlines),
+              static_cast<long long>(still.result.stats.missed_deadlines), slowest_switch_ms, slowest_ms);
 
   // The control log holds every switch, at the frame it took effect.
   std::ifstream log_file(log);

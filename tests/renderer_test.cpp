@@ -159,6 +159,39 @@ TEST_F(RendererTest, SpritesOfDifferentProgramsKeepTheBatchOrder) {
   EXPECT_NEAR(p[1], 128, 8);  // the middle of the green ramp
 }
 
+// The warm-up (every program drawn once, before a show's first frame)
+// changes nothing a later draw shows: the same batches after it give the
+// same pixels as on a renderer that never warmed up; with an empty ring (a
+// show's rings before their first frame) and a full one, without a GL error.
+TEST_F(RendererTest, TheWarmUpChangesNothingALaterDrawShows) {
+  live::SliceBatch sprites = background_at(0.5);
+  for (const live::Material material : {live::Material::flat, live::Material::video, live::Material::atlas}) {
+    live::Sprite& s = sprites.sprites.emplace_back();
+    s.material = material;
+    s.atlas = live::Pattern::soft_brush;
+    s.colour = {0.2f, 0.6f, 1.0f, 0.7f};
+    s.size = {0.4f, 0.3f};
+    s.centre = {0.3f + 0.2f * static_cast<float>(sprites.sprites.size()), 0.5f};
+    s.source_time = 0.5;
+  }
+  RenderTarget cold_target(96, 64), warm_target(96, 64);
+  const capture::PixelBuffer cold_blit = draw(background_at(1.0), cold_target);
+  const capture::PixelBuffer cold_sprites = draw(sprites, cold_target);
+
+  Renderer warmed(*shaders);
+  FrameRing empty;
+  ASSERT_EQ(empty.reserve(96, 64, 4), "");
+  while (glGetError() != GL_NO_ERROR) {
+  }
+  warmed.warm_up(empty, *patterns, warm_target);
+  warmed.warm_up(ring, *patterns, warm_target);
+  EXPECT_EQ(glGetError(), static_cast<GLenum>(GL_NO_ERROR));
+  warmed.draw(background_at(1.0), ring, *patterns, warm_target);
+  EXPECT_EQ(warm_target.read_back().rgb, cold_blit.rgb);
+  warmed.draw(sprites, ring, *patterns, warm_target);
+  EXPECT_EQ(warm_target.read_back().rgb, cold_sprites.rgb);
+}
+
 // A style the renderer has never heard of, as a seventh style would be: a
 // pass program of its own (its own shader file) is all it adds. Its wash:
 // the left half its colour, the right half the cube at its time; its ring
