@@ -212,7 +212,7 @@ SwitchCost switch_cost(const BankRun& run, double fps) {
 // time: a stall of the machine would have to fall on one of a run's twelve
 // switch frames five runs over to fail it, a costly switch fails every
 // time. (Checked: with the renderer's warm-up left out, every run's first
-// switches to inputs 1 and 2 came 270-660 ms after the frame before,
+// switches to inputs 1 and 2 came 180-660 ms after the frame before,
 // against 40-52 ms with it, on a loaded 2-core machine.)
 TEST(InputBank, OscSwitchesShowTheRightInputFromTheFrameTheyTakeEffect) {
   // Mesa's shader cache off (unless the caller set it): every program's
