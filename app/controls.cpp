@@ -16,6 +16,7 @@
 #include "controllers/hid_input.hpp"
 #include "controllers/midi_input.hpp"
 #include "live/echo.hpp"
+#include "live/engine.hpp"
 #include "live/log.hpp"
 #include "live/style.hpp"
 
@@ -536,14 +537,19 @@ FrameActions Controls::before_slice(double t, std::int64_t now_ns) {
           recalled = true;
         }
         break;
-      case controllers::ActionKind::restart: ++transport_request_.restarts; break;
+      case controllers::ActionKind::restart:
+        if (TransportTarget* aimed = aimed_target()) ++aimed->request.restarts;
+        break;
       case controllers::ActionKind::cue_point:
       case controllers::ActionKind::jump: {
         // The cue: the action's value (OSC), else its target (a binding's "N"), else 0.
         int cue = action.value >= 0 ? static_cast<int>(action.value) : 0;
         if (action.value < 0 && action.target.view().size() == 1) cue = action.target.view()[0] - '0';
-        if (action.kind == controllers::ActionKind::jump) ++transport_request_.jumps, transport_request_.jump_cue = cue;
-        else ++transport_request_.cue_sets, transport_request_.set_cue = cue;
+        if (TransportTarget* aimed = aimed_target()) {
+          capture::TransportRequest& r = aimed->request;
+          if (action.kind == controllers::ActionKind::jump) ++r.jumps, r.jump_cue = cue;
+          else ++r.cue_sets, r.set_cue = cue;
+        }
         break;
       }
       case controllers::ActionKind::input:
@@ -572,45 +578,94 @@ FrameActions Controls::before_slice(double t, std::int64_t now_ns) {
 }
 
 void Controls::attach_transport(capture::ClipTransport& transport, const live::TransportParamIds& ids) {
-  transport_ = &transport;
   transport_ids_ = ids;
+  transports_.resize(std::max<std::size_t>(transports_.size(), 1));
+  TransportTarget& own = transports_[0];
+  own.transport = &transport;
   if (replay_) {
     std::vector<capture::TransportDecision> followed;
-    followed.reserve(replay_->transport_decisions().size());
-    for (const controllers::TransportLine& d : replay_->transport_decisions())
+    for (const controllers::TransportLine& d : replay_->transport_decisions_of(0))
       followed.push_back({d.frame, {d.playing, d.speed, d.loop_in, d.loop_out, d.position}});
     transport.follow(std::move(followed));
     return;
   }
-  live::read_transport_params(ids, params_, transport_request_);
+  live::read_transport_params(ids, params_, own.request);
+  seen_ = own.request;
   if (ids.declared()) {
     // The clip starts where transport.scrub points (0: its first frame).
-    ++transport_request_.seeks;
-    transport_request_.seek_to = params_.value(ids.scrub);
+    ++own.request.seeks;
+    own.request.seek_to = params_.value(ids.scrub);
   }
-  transport.request(transport_request_);
+  transport.request(own.request);
+}
+
+void Controls::adopt_transport(std::size_t input, Controls& own, const live::TransportParamIds& ids) {
+  if (own.transports_.empty() || !own.transports_[0].transport || input == 0) return;
+  if (!transport_ids_.declared()) {
+    transport_ids_ = ids;
+    live::read_transport_params(ids, params_, seen_);
+  }
+  transports_.resize(std::max(transports_.size(), input + 1));
+  TransportTarget& target = transports_[input];
+  target = own.transports_[0];  // its request as its own controls made it (the deck's values, its start)
+  own.transports_.clear();      // its own controls drive it no more
+  if (replay_) {
+    std::vector<capture::TransportDecision> followed;
+    for (const controllers::TransportLine& d : replay_->transport_decisions_of(static_cast<std::int64_t>(input)))
+      followed.push_back({d.frame, {d.playing, d.speed, d.loop_in, d.loop_out, d.position}});
+    target.transport->follow(std::move(followed));
+  }
 }
 
 void Controls::note_transport_changes() {
-  if (!transport_ || replay_ || !transport_ids_.declared()) return;
+  TransportTarget* aimed = aimed_target();
+  if (!aimed || replay_ || !transport_ids_.declared()) return;
   for (const controllers::AppliedChange& change : applied_)
     if (change.id == transport_ids_.scrub) {
-      ++transport_request_.seeks;
-      transport_request_.seek_to = change.value;
+      ++aimed->request.seeks;
+      aimed->request.seek_to = change.value;
     }
 }
 
 void Controls::update_transport(double t) {
-  if (!transport_) return;
-  if (!replay_) {
-    live::read_transport_params(transport_ids_, params_, transport_request_);
-    transport_->request(transport_request_);
+  if (transports_.empty()) return;
+  if (!replay_ && transport_ids_.declared()) {
+    // The values that moved since the last frame, to the aimed transport
+    // (with one input: every value, as the transport.* parameters hold them).
+    capture::TransportRequest now = seen_;
+    live::read_transport_params(transport_ids_, params_, now);
+    if (TransportTarget* aimed = aimed_target()) {
+      capture::TransportRequest& r = aimed->request;
+      if (now.playing != seen_.playing) r.playing = now.playing;
+      if (now.speed != seen_.speed) r.speed = now.speed;
+      if (now.loop_in != seen_.loop_in) r.loop_in = now.loop_in;
+      if (now.loop_out != seen_.loop_out) r.loop_out = now.loop_out;
+      aimed->transport->request(r);
+    }
+    seen_ = now;
   }
   capture::TransportDecision d;
-  while (transport_->take_decision(d)) {
-    const capture::TransportState& s = d.state;
-    log_.transport(t, {d.frame, s.playing, s.speed, s.loop_in, s.loop_out, s.position});
+  for (std::size_t input = 0; input < transports_.size(); ++input) {
+    if (!transports_[input].transport) continue;
+    while (transports_[input].transport->take_decision(d)) {
+      const capture::TransportState& s = d.state;
+      log_.transport(t, {d.frame, s.playing, s.speed, s.loop_in, s.loop_out, s.position, static_cast<std::int64_t>(input)});
+    }
   }
+}
+
+void Controls::log_stand_ins(double t, std::size_t input, live::Engine& engine) {
+  std::int64_t frame = 0, first = -1, count = 0;
+  while (engine.take_stand_in(frame)) {
+    if (count > 0 && frame == first + count) {
+      ++count;
+      continue;
+    }
+    if (count > 0) log_.stand_in(t, static_cast<std::int64_t>(input), first, count);
+    first = frame;
+    count = 1;
+  }
+  if (count > 0) log_.stand_in(t, static_cast<std::int64_t>(input), first, count);
 }
 
 void Controls::publish_feedback() {

@@ -33,6 +33,10 @@ class HidBackend;
 class HidInput;
 }
 
+namespace cubism::live {
+class Engine;
+}
+
 namespace cubism::app {
 
 // What the frame loop should do after the controls of a frame were applied.
@@ -136,6 +140,36 @@ class Controls {
   // and logs the decisions it made (each names the cube frame it acts
   // from). Render replaying a log: it follows the log's decisions instead.
   void attach_transport(capture::ClipTransport& transport, const live::TransportParamIds& ids);
+  // The input bank (these controls input 0's, the performer's): input
+  // `input`'s transport, attached to `own` (that input's scene's controls),
+  // is handed over to these, which drive it and log its decisions (each line
+  // naming the input) from now on; render replaying a log makes it follow
+  // the log's decisions for that input. `ids`: these controls' transport.*.
+  void adopt_transport(std::size_t input, Controls& own, const live::TransportParamIds& ids);
+  // The input bank's contract: the transport.* parameters and the transport
+  // actions (play, pause, restart, cue_point, jump, scrub) act on the SHOWN
+  // input's transport alone. From the next frame they act on input
+  // `input`'s (none if it has no transport: a camera, a synthetic input).
+  // A transport keeps its own state when the picture switches to it; a
+  // parameter acts on it once its value moves (as the bank's knobs do on
+  // the scenes' other parameters).
+  void aim_transport(std::size_t input) { aimed_ = input; }
+  // Before the first frame (live): input `input`'s transport (nullptr: none)
+  // and what these controls ask of it; hand_transport_request() gives it a
+  // request changed here (a deck's start: its speed, loop points, cues).
+  capture::ClipTransport* transport_of(std::size_t input) {
+    return input < transports_.size() ? transports_[input].transport : nullptr;
+  }
+  capture::TransportRequest* transport_request_of(std::size_t input) {
+    return transport_of(input) ? &transports_[input].request : nullptr;
+  }
+  void hand_transport_request(std::size_t input) {
+    if (capture::ClipTransport* transport = transport_of(input)) transport->request(transports_[input].request);
+  }
+  // Live: the cube frames `engine` (input `input`'s) stood in for since the
+  // last call, logged stamped t, a run of consecutive frames a line (render
+  // stands the same frames in: Engine::follow_stand_ins).
+  void log_stand_ins(double t, std::size_t input, live::Engine& engine);
   // Render: the replayed log (nullptr without one): its quality decisions and recording gaps.
   const controllers::ControlReplay* replayed() const { return replay_.get(); }
   // Live, a few times a second, at a frame boundary: puts in force what the
@@ -204,10 +238,19 @@ class Controls {
   class FileWatch;
   std::unique_ptr<FileWatch> watch_;  // started by the first poll_files()
 
-  // The clip transport (nullptr: none) and what the controls ask it for.
-  capture::ClipTransport* transport_ = nullptr;
+  // The clip transports these controls drive (by input: [0] this scene's
+  // own, a bank's others adopted; nullptr: none) and what they ask each for.
+  struct TransportTarget {
+    capture::ClipTransport* transport = nullptr;
+    capture::TransportRequest request;
+  };
+  std::vector<TransportTarget> transports_;
+  std::size_t aimed_ = 0;  // the one the controls act on (the shown input's)
+  TransportTarget* aimed_target() {
+    return aimed_ < transports_.size() && transports_[aimed_].transport ? &transports_[aimed_] : nullptr;
+  }
   live::TransportParamIds transport_ids_;
-  capture::TransportRequest transport_request_;
+  capture::TransportRequest seen_;  // the transport.* values last frame: their changes go to the aimed transport
   // This frame's applied changes and actions, into transport_request_'s commands.
   void note_transport_changes();
   // Hands the request over (live) and logs the decisions made since, stamped t.

@@ -4,9 +4,13 @@
 #include <charconv>
 
 #include "app/config_reader.hpp"
+#include "capture/clip_transport.hpp"
 #include "controllers/presets.hpp"
 #include "controllers/text_file.hpp"
 #include "live/all_params.hpp"
+
+// The keys of a [transport] table (a scene's own keys of it likewise).
+#define DECK_TRANSPORT_KEYS "loop", "transport", "playing", "speed", "loop_in", "loop_out", "cues"
 
 namespace cubism::app {
 
@@ -15,7 +19,44 @@ namespace {
 // [transport], or a scene's own keys of it: "" or what is wrong.
 std::string read_transport(const config::Reader& r, const toml::table& table, std::string_view name,
                            DeckTransport& out) {
-  return r.boolean(table, name, "loop", out.loop);
+  if (std::string e = r.boolean(table, name, "loop", out.loop); !e.empty()) return e;
+  auto maybe_boolean = [&](std::string_view key, std::optional<bool>& into) -> std::string {
+    bool value = into.value_or(true);
+    if (!table.get(key)) return {};
+    if (std::string e = r.boolean(table, name, key, value); !e.empty()) return e;
+    into = value;
+    return {};
+  };
+  auto maybe_number = [&](std::string_view key, config::Range range, std::optional<double>& into) -> std::string {
+    double value = 0.0;
+    if (!table.get(key)) return {};
+    if (std::string e = r.number(table, name, key, range, value); !e.empty()) return e;
+    into = value;
+    return {};
+  };
+  constexpr double kMostFrames = 1e9;
+  if (std::string e = maybe_boolean("transport", out.enabled); !e.empty()) return e;
+  if (std::string e = maybe_boolean("playing", out.playing); !e.empty()) return e;
+  if (std::string e = maybe_number("speed", {-2.0, 2.0}, out.speed); !e.empty()) return e;
+  if (std::string e = maybe_number("loop_in", {0.0, kMostFrames}, out.loop_in); !e.empty()) return e;
+  if (std::string e = maybe_number("loop_out", {0.0, kMostFrames}, out.loop_out); !e.empty()) return e;
+  if (const toml::node* node = table.get("cues")) {
+    const toml::array* list = node->as_array();
+    const std::string key = config::Reader::key_name(name, "cues");
+    if (!list) return r.at(node->source(), key + ": expected a list of clip frames");
+    if (list->size() > static_cast<std::size_t>(capture::ClipTransport::kCues))
+      return r.at(node->source(), key + ": " + std::to_string(list->size()) + " cue points, at most " +
+                                      std::to_string(capture::ClipTransport::kCues));
+    std::vector<double> cues;
+    for (const toml::node& item : *list) {
+      const std::optional<double> value = item.value<double>();
+      if (!value || !(item.is_integer() || item.is_floating_point()) || !(*value >= 0.0 && *value <= kMostFrames))
+        return r.at(item.source(), key + ": expected clip frames (numbers, 0 or more)");
+      cues.push_back(*value);
+    }
+    out.cues = std::move(cues);
+  }
+  return {};
 }
 
 }  // namespace
@@ -36,7 +77,9 @@ std::string parse_deck(std::string_view text, std::string_view name, const std::
   if (const toml::node* node = root.get("transport")) {
     const toml::table* table = node->as_table();
     if (!table) return r.at(node->source(), "[transport] must be a table");
-    if (std::string e = r.known_keys(*table, "transport", {"loop"}); !e.empty()) return e;
+    if (std::string e = r.known_keys(*table, "transport", {DECK_TRANSPORT_KEYS});
+        !e.empty())
+      return e;
     if (std::string e = read_transport(r, *table, "transport", deck.transport); !e.empty()) return e;
   }
   const toml::node* scenes = root.get("scene");
@@ -51,7 +94,8 @@ std::string parse_deck(std::string_view text, std::string_view name, const std::
     scene.transport = deck.transport;
     const toml::table& table = *item.as_table();
     const std::size_t number = deck.scenes.size() + 1;
-    if (std::string e = config::read_scene(r, table, number, all, presets, false, {"loop"}, scene.config); !e.empty())
+    if (std::string e = config::read_scene(r, table, number, all, presets, false,
+                                          {DECK_TRANSPORT_KEYS}, scene.config); !e.empty())
       return e;
     if (std::string e = read_transport(r, table, "scene " + std::to_string(number), scene.transport); !e.empty())
       return e;

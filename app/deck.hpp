@@ -5,6 +5,13 @@
 //
 //   [transport]                  # what every file input does (item by item below)
 //   loop = true                  # a file plays round (false: its last frame holds)
+//   transport = true             # every file input through its own clip transport
+//                                # (capture/clip_transport.hpp); unset: `--transport` says
+//   playing = true               # under the transport: it plays (false: holds its first frame)
+//   speed = 1.0                  # clip frames a cube frame, -2 .. 2
+//   loop_in = 0                  # the loop's first clip frame (clip frames, from 0)
+//   loop_out = 99                # its last (past the clip's end: its last frame)
+//   cues = [0, 50]               # cue points 0, 1, ... at these clip frames
 //
 //   [[scene]]                    # input 0
 //   name = "street"              # what /cubism/input NAME and the bindings' target call it
@@ -16,7 +23,8 @@
 //   set = ["mosaic.zoom=1.2"]    # optional: NAME=VALUE, after the preset
 //   camera_size = "1280x720"     # a camera's mode: the nearest it has
 //   camera_fps = 30
-//   loop = false                 # optional: this scene's own [transport] loop
+//   loop = false                 # optional: this scene's own [transport] keys
+//   speed = -1.0                 #   (any of them: transport, playing, speed, loop_in, ...)
 //
 // The [[scene]] keys are read by the installation's reader (app/config_reader.hpp):
 // the same checks, the same one-line messages "FILE:LINE:COLUMN: what".
@@ -32,11 +40,21 @@
 
 namespace cubism::app {
 
-// A clip's transport: what exists now. Further keys (speed, loop points,
-// cues) belong here and in DeckScene::transport.
+// What a scene's file input does. `loop` plays it round without the
+// transport; under the transport (`enabled`) the play always wraps within
+// its loop points and the rest says how it starts: the transport.*
+// parameters of its scene (loop points in clip frames, made fractions of
+// the clip once it is decoded) and its cue points. Unset keys: the
+// parameters' defaults (or the scene's `set`).
 struct DeckTransport {
   bool loop = true;  // a file input plays round (false: once through, then its last frame holds)
+  std::optional<bool> enabled;  // `transport = true|false`; unset: `--transport` says
+  std::optional<bool> playing;
+  std::optional<double> speed;
+  std::optional<double> loop_in, loop_out;  // clip frames
+  std::optional<std::vector<double>> cues;  // clip frames, cue point 0 first
 };
+
 
 struct DeckScene {
   SceneConfig config;       // duration unused: a live show triggers its scenes

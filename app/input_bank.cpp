@@ -164,6 +164,35 @@ InputBank::InputBank(std::vector<Input> inputs, const Deck& deck, const BankPara
   }
   master.snapshot(passed_on_);
   crossfade_id_ = inputs_[0].scene->prepared().mix_ids.crossfade;
+  // Every file input's clip transport is driven by input 0's controls (the
+  // performer's), which log each one's decisions with its input's number;
+  // the transport.* parameters and actions act on the shown input's alone
+  // (Controls::aim_transport).
+  Controls& performer = inputs_[0].scene->controls();
+  for (std::size_t i = 1; i < inputs_.size(); ++i)
+    performer.adopt_transport(i, inputs_[i].scene->controls(), inputs_[0].scene->prepared().transport_ids);
+  if (!performer.replayed())
+    for (std::size_t i = 0; i < inputs_.size() && i < deck.scenes.size(); ++i)
+      start_transport(performer, i, deck.scenes[i].transport);
+}
+
+bool plays_through_transport(const DeckScene& scene, bool transport_option) {
+  return scene.transport.enabled.value_or(transport_option) && !SharedInputs::shared(scene.config.input);
+}
+
+void start_transport(Controls& performer, std::size_t input, const DeckTransport& deck) {
+  capture::TransportRequest* request = performer.transport_request_of(input);
+  if (!request) return;
+  capture::ClipTransport& transport = *performer.transport_of(input);
+  // Loop points in clip frames, as fractions of the clip (loop_range rounds them back to those frames).
+  const double last = static_cast<double>(std::max<std::int64_t>(transport.clip_frames(), 1) - 1);
+  auto fraction = [&](double frame) { return last > 0.0 ? std::clamp(frame / last, 0.0, 1.0) : 0.0; };
+  if (deck.playing) request->playing = *deck.playing;
+  if (deck.speed) request->speed = *deck.speed;
+  if (deck.loop_in) request->loop_in = fraction(*deck.loop_in);
+  if (deck.loop_out) request->loop_out = fraction(*deck.loop_out);
+  if (deck.cues) transport.set_cue_points(*deck.cues);
+  performer.hand_transport_request(input);
 }
 
 void InputBank::start() {
@@ -186,6 +215,9 @@ bool InputBank::advance(double elapsed) {
     input.scene->upload(true, input.newest);
   }
   if (inputs_[0].t) log_t_ = *inputs_[0].t;
+  // The frames each input's analysis stood in for, to the control log (render stands them in again).
+  for (std::size_t i = 0; i < inputs_.size(); ++i)
+    inputs_[0].scene->controls().log_stand_ins(log_t_, i, inputs_[i].scene->engine());
   return inputs_[0].t.has_value();
 }
 
@@ -314,6 +346,7 @@ void InputBank::take_pending(std::int64_t now_ns, double beats) {
     fade_ = 0.0f;
   }
   shown_ = to;
+  inputs_[0].scene->controls().aim_transport(to);  // the transport controls act on the shown input's
   ++switches_;
   inputs_[0].scene->controls().input_switched(log_t_, to, pending_->cause, false);
   if (b_input_ == to) b_input_.reset();  // layer b was on it: back on the shown input

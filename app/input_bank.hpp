@@ -69,6 +69,16 @@ void split_bank_sets(SessionOptions& options, std::vector<std::string>& bank_set
 // allocation once its frames recycle. Runs on the caller of next().
 std::unique_ptr<capture::FrameSource> letterboxed(std::unique_ptr<capture::FrameSource> source, int width, int height);
 
+// Whether a bank plays `scene`'s input through a clip transport: a file
+// (not a camera, not a synthetic input) whose deck says `transport = true`,
+// or says nothing and `--transport` was given.
+bool plays_through_transport(const DeckScene& scene, bool transport_option);
+
+// Before the first frame (live): input `input`'s transport, driven by
+// `performer` (input 0's controls), starts as its deck scene's [transport]
+// says: playing, speed, loop points (clip frames), cue points.
+void start_transport(Controls& performer, std::size_t input, const DeckTransport& deck);
+
 class InputBank {
  public:
   struct Input {
@@ -82,7 +92,9 @@ class InputBank {
     std::chrono::steady_clock::time_point last_input = std::chrono::steady_clock::now();
   };
 
-  // `inputs[0]` holds the performer's controls. Every scene has its GL side attached.
+  // `inputs[0]` holds the performer's controls. Every scene has its GL side
+  // attached. Every input's clip transport (a file's, where the bank plays
+  // them through one) goes to input 0's controls, started as `deck` says.
   InputBank(std::vector<Input> inputs, const Deck& deck, const BankParamIds& ids);
 
   // Starts every scene's engine.

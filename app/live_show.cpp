@@ -136,6 +136,7 @@ class LiveDriver final : public ShowDriver {
       live::log_info(line);
       quality_level_ = decision.level;
     }
+    controls_.log_stand_ins(t, 0, engine_);
     std::int64_t missing = 0;
     while (engine_.take_recording_gap(missing)) {
       controls_.recording_gap(t, missing);
@@ -293,6 +294,7 @@ SessionResult run_live_bank(const SessionOptions& options, const FrameCallback& 
   for (std::size_t i = 0; i < deck.scenes.size(); ++i) {
     // Input 0 decides the output's size; the others are letterboxed to it.
     base.loop = deck.scenes[i].transport.loop;  // false: its last frame holds
+    base.transport = plays_through_transport(deck.scenes[i], options.transport);
     SceneOrFailure made = make_configured_scene(deck.scenes[i].config, base, true, shared, false,
                                                 i == 0 ? &devices : nullptr, i == 0 ? 0 : base.width,
                                                 i == 0 ? 0 : base.height);

@@ -166,6 +166,7 @@ void follow_live_run(const SessionOptions& options, Scene& scene) {
     for (const auto& d : decisions) followed.push_back({d.frame, d.level});
     engine.follow_quality(std::move(followed));
   }
+  engine.follow_stand_ins(replay->stand_ins_of(0));  // from the clip: the frames live stood in for, again
   const auto& gaps = replay->recording_gaps();
   if (gaps.empty()) return;
   const bool first_lost = std::find(gaps.begin(), gaps.end(), 0) != gaps.end();
@@ -205,14 +206,28 @@ SessionResult run_render_bank(const SessionOptions& options, const FrameCallback
         return Failure::bad_input(error);
     if (!options.controls_file.empty())
       if (std::string error = controls.replay(options.controls_file); !error.empty()) return Failure::bad_input(error);
+    // Input 0's transport lines (a live run played it through its transport): so does the render.
     if (const controllers::ControlReplay* replay = controls.replayed();
-        replay && !replay->transport_decisions().empty())
-      return Failure::bad_input(options.controls_file + ": its transport lines are not replayed with more than one input");
+        replay && !p.transport && !replay->transport_decisions_of(0).empty()) {
+      std::string error;
+      capture::SourceOptions whole;  // decoded whole, unpaced, not looping (prepare opened it to loop)
+      whole.paced = false;
+      whole.loop = false;
+      std::unique_ptr<capture::FrameSource> clip = capture::make_source(deck.scenes[0].config.input, whole, error);
+      if (!clip) return Failure::bad_input(error);
+      if (error = clip->open(); !error.empty()) return Failure::bad_input(error);
+      if (error = use_transport(p, std::move(clip), false); !error.empty()) return Failure::bad_input(error);
+    }
     if (std::string error = prepare_controls(options, controls); !error.empty()) return Failure::bad_input(error);
     return {};
   };
   for (std::size_t i = 0; i < deck.scenes.size(); ++i) {
     base.loop = deck.scenes[i].transport.loop;  // as live plays the bank's files
+    // Through its transport as live played it: the deck says so, or the log has its transport lines.
+    const controllers::ControlReplay* replay = i > 0 ? inputs[0].scene->controls().replayed() : nullptr;
+    base.transport = plays_through_transport(deck.scenes[i], options.transport) ||
+                     (replay && !replay->transport_decisions_of(static_cast<std::int64_t>(i)).empty() &&
+                      !SharedInputs::shared(deck.scenes[i].config.input));
     SceneOrFailure made = make_configured_scene(deck.scenes[i].config, base, false, shared, false,
                                                 i == 0 ? &replayed : nullptr, i == 0 ? 0 : base.width,
                                                 i == 0 ? 0 : base.height);
@@ -233,11 +248,11 @@ SessionResult run_render_bank(const SessionOptions& options, const FrameCallback
   const Prepared& p = master.prepared();
   Controls& controls = master.controls();
   // A bank's files loop (as live plays them) unless their deck scene says not: such a render has no end of its own.
-  if (options.frames < 0 && !controls.replays_frame_times() && deck.scenes[0].transport.loop &&
-      p.info.frame_count > 0)
-    return result_of(Failure::bad_input("input 0 (" + deck.scenes[0].config.name +
-                                        ") loops, as a bank's files do: give --frames, or a --controls log of a "
-                                        "live run (its frame lines say how long)"));
+  if (options.frames < 0 && !controls.replays_frame_times() &&
+      ((deck.scenes[0].transport.loop && p.info.frame_count > 0) || p.transport))
+    return result_of(Failure::bad_input("input 0 (" + deck.scenes[0].config.name + ") " +
+                                        (p.transport ? "plays through its clip transport, without end" : "loops, as a bank's files do") +
+                                        ": give --frames, or a --controls log of a live run (its frame lines say how long)"));
   if (on_controls) on_controls(controls);
 
   OpenedContext opened = open_context(false, {});
@@ -263,6 +278,9 @@ SessionResult run_render_bank(const SessionOptions& options, const FrameCallback
   if (Failure failure = outputs.write_file(options.out)) return result_of(failure);
   if (Failure failure = outputs.begin(p.width, p.height, p.fps)) return result_of(failure);
   follow_live_run(options, master);
+  if (const controllers::ControlReplay* replay = controls.replayed())
+    for (std::size_t i = 1; i < bank.size(); ++i)  // the frames live stood in for, every input's
+      bank.input(i).scene->engine().follow_stand_ins(replay->stand_ins_of(static_cast<std::int64_t>(i)));
 
   SessionResult result;
   result.stats.renderer = opened.context->describe();

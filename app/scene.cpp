@@ -116,12 +116,28 @@ SceneOrFailure make_configured_scene(const SceneConfig& config, const SessionOpt
   options.camera_size = config.camera_size;
   options.camera_fps = config.camera_fps;
   std::unique_ptr<capture::FrameSource> shared;
+  std::shared_ptr<capture::ClipTransport> transport;  // its own clip transport, where it has one
   if (paced && SharedInputs::shared(config.input)) {
     std::string error;
     capture::CameraRequest camera;
     parse_size(config.camera_size, camera.width, camera.height);  // checked with the config
     camera.fps = config.camera_fps;
     if (shared = inputs.view(config.input, camera, fresh, error); !shared) return {nullptr, Failure::bad_input(error)};
+  } else if (options.transport && fit_width > 0 && fit_height > 0) {
+    // A bank's file through its own clip transport: decoded whole, unpaced (the transport paces it), then fitted.
+    capture::SourceOptions whole;
+    whole.paced = false;
+    whole.loop = false;
+    std::string error;
+    std::unique_ptr<capture::FrameSource> clip = capture::make_source(config.input, whole, error);
+    if (!clip) return {nullptr, Failure::bad_input(error)};
+    if (error = clip->open(); !error.empty()) return {nullptr, Failure::bad_input(error)};
+    transport = std::make_shared<capture::ClipTransport>();
+    auto played = std::make_unique<capture::TransportSource>(std::move(clip), transport, paced);
+    if (error = played->open(); !error.empty()) return {nullptr, Failure::bad_input(error)};
+    live::log_info(played->describe().uri + ": " + std::to_string(played->clip_frames()) +
+                   " frames decoded for the transport (" + std::to_string(played->memory_bytes() >> 20) + " MiB)");
+    shared = std::move(played);
   } else if (fit_width > 0 && fit_height > 0) {  // opened here (as prepare() would), to be fitted
     capture::SourceOptions source_options;
     source_options.paced = paced;
@@ -139,6 +155,7 @@ SceneOrFailure make_configured_scene(const SceneConfig& config, const SessionOpt
   return make_scene(
       options, paced,
       [&](Prepared& p, Controls& controls) {
+        if (transport) p.transport = transport;  // attached to these controls by make_scene
         Failure failure = Failure::of(FailureKind::bad_input, prepare_controls(options, controls));
         if (!failure)
           for (const std::string& assignment : config.sets) p.params.set_text(assignment);

@@ -69,6 +69,22 @@ bool ClipTransport::following() const {
   return following_;
 }
 
+void ClipTransport::set_cue_points(const std::vector<double>& positions) {
+  std::lock_guard lock(mutex_);
+  for (std::size_t i = 0; i < positions.size() && i < static_cast<std::size_t>(kCues); ++i)
+    if (std::isfinite(positions[i])) cues_[i] = std::max(0.0, positions[i]), cue_set_[i] = true;
+}
+
+std::int64_t ClipTransport::clip_frames() const {
+  std::lock_guard lock(mutex_);
+  return clip_frames_;
+}
+
+void ClipTransport::set_clip_frames(std::int64_t frames) {
+  std::lock_guard lock(mutex_);
+  clip_frames_ = frames;
+}
+
 std::int64_t ClipTransport::changes() const {
   std::lock_guard lock(mutex_);
   return changes_;
@@ -160,6 +176,7 @@ std::string TransportSource::open() {
   frame_ns_ = static_cast<std::int64_t>(std::llround(1e9 / (info_.fps > 0 ? info_.fps : 25.0)));
   pacer_.reset(info_.fps);
   next_ = 0;
+  transport_->set_clip_frames(clip_frames());
   return "";
 }
 

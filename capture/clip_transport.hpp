@@ -95,6 +95,13 @@ class ClipTransport {
   // order) and ignore requests.
   void follow(std::vector<TransportDecision> decisions);
   bool following() const;
+  // Before the first frame (live; a deck's `cues`): cue points 0, 1, ... set
+  // at these clip positions (clip frames; those past kCues left out), as
+  // cue_point would set them.
+  void set_cue_points(const std::vector<double>& positions);
+  // The clip's frames, once a TransportSource opened it (0 before).
+  std::int64_t clip_frames() const;
+  void set_clip_frames(std::int64_t frames);
 
   // Source side: the state cube frame n plays with (n counts 0, 1, 2, ...):
   // the decisions followed up to n, or the requests taken (a decision when
@@ -121,6 +128,7 @@ class ClipTransport {
   std::size_t next_followed_ = 0;
   bool following_ = false;
   std::int64_t changes_ = 0;
+  std::int64_t clip_frames_ = 0;
 };
 
 // The most memory a clip decoded whole may take (RGB, 3 bytes a pixel).

@@ -235,6 +235,10 @@ std::int64_t ControlLogWriter::transport(double t, const TransportLine& decision
   const double sum = decision.speed + decision.loop_in + decision.loop_out + decision.position;  // NaN or inf in any
   if (!writable(t, sum)) return -1;
   begin(line_, t, "transport");
+  if (decision.input != 0) {  // input 0's line reads as it did before banks had transports
+    line_ += ", \"input\": ";
+    append_integer(line_, decision.input);
+  }
   line_ += ", \"frame\": ";
   append_integer(line_, decision.frame);
   line_ += decision.playing ? ", \"playing\": true" : ", \"playing\": false";
@@ -246,6 +250,20 @@ std::int64_t ControlLogWriter::transport(double t, const TransportLine& decision
   append_number(line_, decision.loop_out);
   line_ += ", \"position\": ";
   append_number(line_, decision.position);
+  return finish_line();
+}
+
+std::int64_t ControlLogWriter::stand_in(double t, std::int64_t input, std::int64_t first, std::int64_t count) {
+  if (!writable(t)) return -1;
+  begin(line_, t, "stand_in");
+  if (input != 0) {
+    line_ += ", \"input\": ";
+    append_integer(line_, input);
+  }
+  line_ += ", \"frame\": ";
+  append_integer(line_, first);
+  line_ += ", \"count\": ";
+  append_integer(line_, count);
   return finish_line();
 }
 
@@ -405,6 +423,8 @@ std::string read_event(const Json& j, std::int64_t line, const live::ParamSet& p
   if (source == "transport") {
     e.kind = LoggedKind::transport;
     TransportLine& d = e.transport;
+    if (const Json* input = member("input"); input && !line_number(*input, d.input))
+      return "\"input\" must be an input's number (0 or more)";
     const Json* frame = member("frame");
     if (!frame || !line_number(*frame, d.frame)) return "missing \"frame\" (a frame number, 0 or more)";
     const Json* playing = member("playing");
@@ -422,12 +442,23 @@ std::string read_event(const Json& j, std::int64_t line, const live::ParamSet& p
     if (std::string error = real("loop_out", 0.0, 1.0, d.loop_out); !error.empty()) return error;
     return real("position", 0.0, 1e12, d.position);
   }
+  if (source == "stand_in") {
+    e.kind = LoggedKind::stand_in;
+    if (const Json* input = member("input"); input && !line_number(*input, e.input))
+      return "\"input\" must be an input's number (0 or more)";
+    const Json* frame = member("frame");
+    if (!frame || !line_number(*frame, e.frame)) return "missing \"frame\" (a frame number, 0 or more)";
+    const Json* count = member("count");
+    if (!count || !line_number(*count, e.count) || e.count < 1 || e.count > (std::int64_t{1} << 32))
+      return "missing \"count\" (the frames stood in for, 1 or more)";
+    return "";
+  }
   if (source == "bindings") {
     e.kind = LoggedKind::bindings;  // a record of what happened; nothing to apply
     return "";
   }
   return "unknown source \"" + live::shortened(source) +
-         "\" (param, midi, osc, hid, action, bindings, frame, quality, recording, transport)";
+         "\" (param, midi, osc, hid, action, bindings, frame, quality, recording, transport, stand_in)";
 }
 
 }  // namespace
@@ -485,6 +516,23 @@ ControlReplay::ControlReplay(std::vector<LoggedEvent> events) : events_(std::mov
   std::sort(action_lines_.begin(), action_lines_.end());
 }
 
+std::vector<TransportLine> ControlReplay::transport_decisions_of(std::int64_t input) const {
+  std::vector<TransportLine> lines;
+  for (const TransportLine& line : transport_)
+    if (line.input == input) lines.push_back(line);
+  return lines;
+}
+
+std::vector<std::int64_t> ControlReplay::stand_ins_of(std::int64_t input) const {
+  std::vector<std::int64_t> frames;
+  for (const LoggedEvent& e : events_)
+    if (e.kind == LoggedKind::stand_in && e.input == input)
+      for (std::int64_t n = e.frame; n < e.frame + e.count; ++n) frames.push_back(n);
+  std::sort(frames.begin(), frames.end());
+  frames.erase(std::unique(frames.begin(), frames.end()), frames.end());
+  return frames;
+}
+
 std::size_t ControlReplay::feed_until(double t, std::int64_t now_ns, ControlRouter& router) {
   std::size_t fed = 0;
   while (next_ < events_.size() && events_[next_].t <= t) {
@@ -506,7 +554,8 @@ std::size_t ControlReplay::feed_until(double t, std::int64_t now_ns, ControlRout
       case LoggedKind::frame:
       case LoggedKind::quality:        // the engine follows these by frame (render_show)
       case LoggedKind::recording_gap:
-      case LoggedKind::transport: break;  // the clip transport follows these by frame (render_show)
+      case LoggedKind::transport:  // the clip transport follows these by frame (render_show)
+      case LoggedKind::stand_in: break;  // the engine follows these by frame (render_show)
     }
   }
   return fed;

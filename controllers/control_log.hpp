@@ -16,6 +16,9 @@
 //   {"t": 43.0, "source": "recording", "missing": 57}
 //   {"t": 44.0, "source": "transport", "frame": 60, "playing": true, "speed": -0.5, "loop_in": 0.0,
 //    "loop_out": 1.0, "position": 31.5}
+//   {"t": 44.0, "source": "transport", "input": 1, "frame": 12, "playing": true, "speed": 1.0, ...}
+//   {"t": 45.0, "source": "stand_in", "frame": 70, "count": 2}
+//   {"t": 45.0, "source": "stand_in", "input": 1, "frame": 33, "count": 1}
 //
 // null stands for an OSC argument live refused (a blob, a number that is not
 // finite); "truncated": true marks a device event cut to fit, which live
@@ -33,6 +36,14 @@
 // cube frame "frame" on it played with that state ("position" in clip
 // frames, printed to read back exactly); render, given such a log, plays
 // the clip through the transport by these decisions, frame for frame.
+// "input" names the input of a bank (`live --input A --input B`, a deck)
+// whose transport decided; a line without it is input 0's (every log
+// written before banks had transports).
+// A "stand_in" line says that live stood cube frames "frame" .. "frame" +
+// "count" - 1 of "input" (0 without it) in for by the frame before them
+// (the analysis fell behind and the capture queue dropped them); render,
+// given such a log, stands in the same frames, so a replay from the clip
+// itself (not the input recording, which lacks them anyway) equals the show.
 //
 // "cause" is the line number (from 1) of the device event that caused a
 // parameter change. Replay applies, before slicing t, every event stamped
@@ -56,6 +67,7 @@ struct TransportLine {
   std::int64_t frame = 0;
   bool playing = true;
   double speed = 1.0, loop_in = 0.0, loop_out = 1.0, position = 0.0;
+  std::int64_t input = 0;  // of a bank; 0 with one input
 };
 
 class ControlLogWriter {
@@ -83,6 +95,8 @@ class ControlLogWriter {
   std::int64_t quality(double t, std::int64_t frame, int level);
   std::int64_t recording_gap(double t, std::int64_t frame);
   std::int64_t transport(double t, const TransportLine& decision);
+  // Cube frames first .. first + count - 1 of `input` were stood in for live.
+  std::int64_t stand_in(double t, std::int64_t input, std::int64_t first, std::int64_t count);
   void flush();
   // Lines dropped because a time or value was not finite.
   std::uint64_t dropped() const { return dropped_; }
@@ -98,7 +112,7 @@ class ControlLogWriter {
   std::uint64_t dropped_ = 0;
 };
 
-enum class LoggedKind : std::uint8_t { param, device, action, bindings, frame, quality, recording_gap, transport };
+enum class LoggedKind : std::uint8_t { param, device, action, bindings, frame, quality, recording_gap, transport, stand_in };
 
 
 struct LoggedEvent {
@@ -114,9 +128,10 @@ struct LoggedEvent {
   bool has_recorded_effects = false;
   // action
   Action action;
-  // quality (frame, level), recording_gap (frame)
+  // quality (frame, level), recording_gap (frame), stand_in (input, frame, count)
   std::int64_t frame = -1;
   int level = 0;
+  std::int64_t input = 0, count = 0;
   // transport
   TransportLine transport;
 };
@@ -152,7 +167,12 @@ class ControlReplay {
   const std::vector<QualityLine>& quality_decisions() const { return quality_; }
   const std::vector<std::int64_t>& recording_gaps() const { return gaps_; }
   // The live run's clip transport decisions, in log order.
+  // Every input's (TransportLine::input says whose).
   const std::vector<TransportLine>& transport_decisions() const { return transport_; }
+  // Input `input`'s alone, as the transport follows them.
+  std::vector<TransportLine> transport_decisions_of(std::int64_t input) const;
+  // The cube frames of `input` live stood in for (stand_in lines), ascending.
+  std::vector<std::int64_t> stand_ins_of(std::int64_t input) const;
   // Whether line `line` is an action line (not a device event that asked for one).
   bool is_action_line(std::int64_t line) const { return std::binary_search(action_lines_.begin(), action_lines_.end(), line); }
 

@@ -2,6 +2,7 @@
 #include "live/engine.hpp"
 
 #include <algorithm>
+#include <cstdlib>
 #include <chrono>
 #include <cmath>
 #include <utility>
@@ -33,6 +34,7 @@ Engine::Engine(std::unique_ptr<capture::FrameSource> source, std::vector<Style*>
   frame_level_.assign(static_cast<std::size_t>(std::max(1, cube_.capacity())), 0);
   params.snapshot(published_params_);
   params.snapshot(ingest_params_);
+  if (const char* slow = std::getenv("CUBISM_TEST_SLOW_ANALYSIS_MS")) slow_analysis_ms_ = std::clamp(std::atoi(slow), 0, 1000);
 }
 
 Engine::~Engine() { stop(); }
@@ -184,6 +186,7 @@ void Engine::analysis_loop() {
       // Stopping: the show is over, and what is still queued is not taken
       // (nor recorded, nor waited for by the recording).
       if (running_.load()) take(std::move(*frame));
+      if (slow_analysis_ms_ > 0) std::this_thread::sleep_for(std::chrono::milliseconds(slow_analysis_ms_));
       continue;
     }
     if (capture_done_.load()) {  // closed by the capture loop and drained
@@ -406,6 +409,22 @@ bool Engine::take_recording_gap(std::int64_t& frame) {
   return true;
 }
 
+bool Engine::take_stand_in(std::int64_t& frame) {
+  std::lock_guard lock(hand_over_mutex_);
+  if (stood_in_count_ == 0) return false;
+  frame = stood_in_frames_[stood_in_head_];
+  stood_in_head_ = (stood_in_head_ + 1) % kHandOver;
+  --stood_in_count_;
+  return true;
+}
+
+void Engine::follow_stand_ins(std::vector<std::int64_t> frames) {
+  std::sort(frames.begin(), frames.end());
+  frames.erase(std::unique(frames.begin(), frames.end()), frames.end());
+  stand_ins_to_follow_ = std::move(frames);
+  next_stand_in_ = 0;
+}
+
 void Engine::fill_recording_gaps(std::vector<std::int64_t> frames) {
   std::sort(frames.begin(), frames.end());
   frames.erase(std::unique(frames.begin(), frames.end()), frames.end());
@@ -487,6 +506,12 @@ void Engine::take(capture::Frame frame) {
   while (next_index_ < n && stand_in()) {
   }
   if (next_index_ < n) index_offset_ = frame.index - next_index_;  // nothing to stand in: never after frame 0
+  // Replaying a live run from the clip: a frame live stood in for is stood
+  // in for here too, and the source's own frame left out, as live's capture
+  // queue left it out (follow_stand_ins).
+  while (next_stand_in_ < stand_ins_to_follow_.size() && stand_ins_to_follow_[next_stand_in_] < next_index_) ++next_stand_in_;
+  if (next_stand_in_ < stand_ins_to_follow_.size() && stand_ins_to_follow_[next_stand_in_] == next_index_ && stand_in())
+    return;
   store(std::move(frame), false);
 }
 
@@ -494,6 +519,10 @@ bool Engine::stand_in() {
   if (next_index_ == 0 || !cube_.holds(next_index_ - 1)) return false;
   capture::Frame before = cube_.slot(next_index_ - 1).frame;  // shares its pixels
   stood_in_.fetch_add(1, std::memory_order_relaxed);
+  if (running_.load(std::memory_order_relaxed)) {  // live: the main thread logs it (a stand_in line)
+    std::lock_guard lock(hand_over_mutex_);
+    if (stood_in_count_ < kHandOver) stood_in_frames_[(stood_in_head_ + stood_in_count_++) % kHandOver] = next_index_;
+  }
   store(std::move(before), true);
   return true;
 }

@@ -70,6 +70,17 @@ class Engine {
   // frame before it, so every later frame keeps its live index.
   void fill_recording_gaps(std::vector<std::int64_t> frames);
   std::int64_t recording_gaps_filled() const { return gaps_filled_; }
+  // Main thread (live): the next cube frame stood in for (the analysis fell
+  // behind and the capture queue dropped the source's frame), once each, in
+  // order; false when none waits (kept kHandOver deep).
+  bool take_stand_in(std::int64_t& frame);
+  // Before the first step_until (render replaying a live run, its input the
+  // clip itself): the cube indices live stood in for (ascending). Each is
+  // stood in for again and the source's own frame at that index left out,
+  // as live's capture queue left it out, so every frame keeps its live
+  // content. A recording lacks those frames already: they are stood in for
+  // as any gap in its numbering is, and this changes nothing.
+  void follow_stand_ins(std::vector<std::int64_t> frames);
 
   // Adaptive quality (live/quality.hpp). Before start(): automatic lets the
   // analysis thread step the quality by each frame's lateness; fixed (the
@@ -281,6 +292,12 @@ class Engine {
   bool keep_outgoing_ = false;
   capture::InputRecorder* recorder_ = nullptr;
   std::int64_t recorder_capacity_ = capture::InputRecorder::kDefaultQueue;
+  std::vector<std::int64_t> stand_ins_to_follow_;  // render: ascending cube indices
+  std::size_t next_stand_in_ = 0;
+  // Test hook: CUBISM_TEST_SLOW_ANALYSIS_MS, read once: the analysis thread
+  // sleeps this long after each frame it takes, so that a live run falls
+  // behind and stands in for frames (tests/transport_test.cpp). 0: off.
+  int slow_analysis_ms_ = 0;
   std::vector<std::int64_t> gaps_to_fill_;  // render: ascending cube indices
   std::size_t next_gap_ = 0;
   std::int64_t gaps_filled_ = 0;
@@ -291,6 +308,8 @@ class Engine {
   std::size_t decisions_head_ = 0, decisions_count_ = 0;
   std::array<std::int64_t, kHandOver> gaps_{};
   std::size_t gaps_head_ = 0, gaps_count_ = 0;
+  std::array<std::int64_t, kHandOver> stood_in_frames_{};  // live: stand-ins for the main thread to log
+  std::size_t stood_in_head_ = 0, stood_in_count_ = 0;
   // Quality: analysis side, except the atomics.
   QualityMode quality_mode_ = QualityMode::fixed;
   QualityController quality_;

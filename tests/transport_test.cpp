@@ -8,12 +8,15 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <string>
 #include <vector>
 
 #include "app/controls.hpp"
+#include "app/deck.hpp"
 #include "app/session.hpp"
 #include "capture/clip_transport.hpp"
 #include "controllers/bindings.hpp"
@@ -395,15 +398,12 @@ TEST(TransportShow, ALiveRunDrivenWhileItPlaysIsReplayedFrameForFrameFromItsLog)
     replay(recording.string(), out, out_times);
     compare("the recording's replay", out, out_times);
   }
-  if (result.stats.stood_in == 0) {
-    // From the clip itself, where live stood in for no frame (a stand-in is
-    // known only to the recording: docs/architecture.md, "Time").
+  {
+    // From the clip itself: the frames live stood in for (stand_in lines) stood in again.
     std::vector<capture::PixelBuffer> out;
     std::vector<double> out_times;
     replay(index_clip(), out, out_times);
     compare("the clip's replay", out, out_times);
-  } else {
-    std::printf("the clip's replay skipped: live stood in for %lld frames\n", static_cast<long long>(result.stats.stood_in));
   }
 
   // The same decisions at whole times (the log with its frame lines blanked, 90
@@ -464,6 +464,294 @@ TEST(TransportShow, ARenderOfALogWithTransportLinesAndNoEndIsOneLineAskingForFra
   ASSERT_EQ(played.exit_code, 0) << played.error;
   EXPECT_EQ(read, (std::vector<std::int64_t>{50, 49, 48, 47, 46}));
 }
+
+// The bank's and the stand-ins' lines: an input's number on a transport line
+// (none: input 0, as every log before banks had transports), and runs of
+// stood-in frames, read back by input.
+TEST(ClipTransport, TransportAndStandInLinesNameTheirInput) {
+  test::TempFolder dir("transport_bank_log");
+  const auto path = dir.path() / "log.jsonl";
+  {
+    controllers::ControlLogWriter writer;
+    ASSERT_EQ(writer.open(path), "");
+    writer.transport(1.0, {0, true, 1.0, 0.0, 1.0, 0.0, 0});
+    writer.transport(1.0, {0, true, -1.0, 0.0, 1.0, 5.0, 1});
+    writer.stand_in(2.0, 0, 40, 3);
+    writer.stand_in(2.0, 1, 12, 1);
+    writer.close();
+  }
+  std::ifstream in(path);
+  std::string first;
+  std::getline(in, first);
+  EXPECT_EQ(first.find("\"input\""), std::string::npos) << "input 0's line reads as before: " << first;
+  live::AllParams all;
+  std::vector<controllers::LoggedEvent> events;
+  ASSERT_EQ(controllers::read_control_log(path, all.params, events), "");
+  const controllers::ControlReplay replay(events);
+  ASSERT_EQ(replay.transport_decisions_of(0).size(), 1u);
+  ASSERT_EQ(replay.transport_decisions_of(1).size(), 1u);
+  EXPECT_EQ(replay.transport_decisions_of(1)[0].speed, -1.0);
+  EXPECT_EQ(replay.transport_decisions_of(1)[0].position, 5.0);
+  EXPECT_EQ(replay.stand_ins_of(0), (std::vector<std::int64_t>{40, 41, 42}));
+  EXPECT_EQ(replay.stand_ins_of(1), (std::vector<std::int64_t>{12}));
+  EXPECT_TRUE(replay.stand_ins_of(2).empty());
+  std::vector<controllers::LoggedEvent> refused;
+  EXPECT_EQ(controllers::parse_control_log(R"({"t": 1.0, "source": "stand_in", "frame": 3, "count": 0})", "hand.jsonl",
+                                           all.params, refused),
+            "hand.jsonl:1: missing \"count\" (the frames stood in for, 1 or more)");
+}
+
+// A deck's [transport] and a scene's own keys over it.
+TEST(ClipTransport, ADecksTransportKeysAndAScenesOwnOverThem) {
+  const std::string recordings = test::recordings_folder().string();
+  const std::string text = "[transport]\ntransport = true\nspeed = 0.5\nloop_in = 10\nloop_out = 60\ncues = [20, 30]\n"
+                           "[[scene]]\ninput = \"" + recordings + "/index-320x240.mp4\"\nstyle = \"mosaic\"\n"
+                           "[[scene]]\ninput = \"" + recordings + "/ball-320x240.mp4\"\nstyle = \"mosaic\"\n"
+                           "speed = -1.0\nplaying = false\ntransport = false\n";
+  app::Deck deck;
+  ASSERT_EQ(app::parse_deck(text, "deck.toml", recordings, "/nonexistent", deck), "");
+  ASSERT_EQ(deck.scenes.size(), 2u);
+  const app::DeckTransport &a = deck.scenes[0].transport, &b = deck.scenes[1].transport;
+  EXPECT_EQ(a.enabled, true);
+  EXPECT_EQ(a.speed, 0.5);
+  EXPECT_EQ(a.loop_in, 10.0);
+  EXPECT_EQ(a.loop_out, 60.0);
+  EXPECT_EQ(a.cues, (std::vector<double>{20.0, 30.0}));
+  EXPECT_EQ(b.enabled, false);
+  EXPECT_EQ(b.speed, -1.0);
+  EXPECT_EQ(b.playing, false);
+  EXPECT_EQ(b.loop_in, 10.0) << "the deck's, under the scene's own";
+  app::Deck bad;
+  EXPECT_EQ(app::parse_deck("[transport]\nspeed = 3\n[[scene]]\ninput = \"" + recordings +
+                                "/index-320x240.mp4\"\nstyle = \"mosaic\"\n",
+                            "deck.toml", recordings, "/nonexistent", bad),
+            "deck.toml:2:9: transport.speed: 3 is outside -2 .. 2");
+}
+
+// The clip frames a logged transport plays at cube frames 0 .. frames - 1,
+// the frames live stood in for showing the frame before.
+std::vector<std::int64_t> played_with_stand_ins(const std::vector<controllers::TransportLine>& lines,
+                                                const std::vector<std::int64_t>& stood_in, std::int64_t frames) {
+  std::vector<std::int64_t> played = played_by(lines, frames);
+  for (std::int64_t n : stood_in)
+    if (n > 0 && n < frames) played[static_cast<std::size_t>(n)] = played[static_cast<std::size_t>(n - 1)];
+  return played;
+}
+
+struct BankFrame {
+  int input = 0;
+  double t = 0.0;
+  capture::PixelBuffer picture;
+};
+
+// `live --input A --input B --transport`: both files through their own
+// transports; the performer switches to input 1, plays it in reverse and at
+// half speed, switches back and doubles input 0's speed. Each decision is
+// logged with its input, only the shown input's transport moved; the
+// pictures read back show the clip frames the decisions play, live, in the
+// render of the log (input 0's frames equal to the show's) and in a render
+// at whole times (every frame exactly).
+TEST(TransportShow, ABanksFileInputsEachPlayThroughTheirOwnTransportAndTheControlsActOnTheShownOne) {
+  test::TempFolder dir("transport_bank");
+  const auto log = dir.path() / "controls.jsonl";
+  const auto copy = dir.path() / "index-copy.mp4";
+  std::filesystem::copy_file(index_clip(), copy);
+  app::SessionOptions live;
+  live.input = index_clip();
+  live.more_inputs = {copy.string()};
+  live.transport = true;
+  live.sets = kIdentity;
+  live.lookahead = 3;
+  live.past = 10;
+  live.fps = 25.0;
+  live.window = false;
+  live.frames = 120;
+  live.osc_port = -1;
+  live.midi = false;
+  live.panel = false;
+  live.presets_folder = "/nonexistent";
+  live.record_controls = log.string();
+  app::Controls* controls = nullptr;
+  std::vector<BankFrame> shown;
+  const app::SessionResult result = app::run_live(
+      live,
+      [&](app::FrameReport& r) {
+        shown.push_back({r.input, r.t, r.target->read_back()});
+        auto set = [&](const char* name, double value) { controls->change(*controls->params().find(name), value); };
+        switch (r.k) {
+          case 10: controls->act(controllers::ActionKind::input, -1.0, "1"); break;
+          case 25: set("transport.speed", -1.0); break;
+          case 45: set("transport.speed", 0.5); break;
+          case 65: controls->act(controllers::ActionKind::input, -1.0, "0"); break;
+          case 80: set("transport.speed", 2.0); break;
+          case 95: controls->act(controllers::ActionKind::restart); break;
+          default: break;
+        }
+      },
+      [&](app::Controls& c) { controls = &c; });
+  ASSERT_EQ(result.exit_code, 0) << result.error;
+  ASSERT_EQ(shown.size(), 120u);
+  EXPECT_EQ(result.stats.input_switches, 2);
+
+  live::AllParams all;
+  std::vector<controllers::LoggedEvent> events;
+  ASSERT_EQ(controllers::read_control_log(log, all.params, events), "");
+  const controllers::ControlReplay logged(events);
+  const auto zero = logged.transport_decisions_of(0), one = logged.transport_decisions_of(1);
+  ASSERT_FALSE(zero.empty());
+  ASSERT_FALSE(one.empty());
+  EXPECT_EQ(zero.front().frame, 0);
+  EXPECT_EQ(one.front().frame, 0);
+  auto speeds = [](const std::vector<controllers::TransportLine>& lines) {
+    std::vector<double> out;
+    for (const auto& l : lines)
+      if (out.empty() || out.back() != l.speed) out.push_back(l.speed);
+    return out;
+  };
+  // The speed acted on the shown input's transport alone.
+  EXPECT_EQ(speeds(one), (std::vector<double>{1.0, -1.0, 0.5}));
+  EXPECT_EQ(speeds(zero), (std::vector<double>{1.0, 2.0}));
+  EXPECT_EQ(zero.back().position, 0.0) << "the restart, on input 0 shown again";
+
+  const std::int64_t cube_frames = 400;
+  const std::vector<std::vector<std::int64_t>> expected = {
+      played_with_stand_ins(zero, logged.stand_ins_of(0), cube_frames),
+      played_with_stand_ins(one, logged.stand_ins_of(1), cube_frames)};
+  // Live: each picture shows a clip frame its input's decisions play near its t.
+  int live_read = 0;
+  for (const BankFrame& f : shown) {
+    const capture::IndexReading reading = test::read_index(f.picture);
+    ASSERT_TRUE(reading.ok);
+    const auto& e = expected[static_cast<std::size_t>(f.input)];
+    const auto lo = static_cast<std::size_t>(std::max(0.0, std::floor(f.t))), hi = static_cast<std::size_t>(std::ceil(f.t));
+    ASSERT_LT(hi, e.size());
+    EXPECT_TRUE(reading.rounded == e[lo] || reading.rounded == e[hi])
+        << "input " << f.input << " at t " << f.t << " shows " << reading.rounded << ", its transport plays " << e[lo];
+    live_read += reading.rounded == e[lo] || reading.rounded == e[hi];
+  }
+
+  // Render of the log: the same inputs at the same frames, input 0's pictures the show's.
+  app::SessionOptions o;
+  o.input = index_clip();
+  o.more_inputs = {copy.string()};
+  o.sets = kIdentity;
+  o.lookahead = 3;
+  o.past = 10;
+  o.fps = 25.0;
+  o.controls_file = log.string();
+  o.presets_folder = "/nonexistent";
+  o.progress = false;
+  std::vector<BankFrame> rendered;
+  const app::SessionResult r = app::run_render(o, [&](app::FrameReport& f) {
+    rendered.push_back({f.input, f.t, f.target->read_back()});
+  });
+  ASSERT_EQ(r.exit_code, 0) << r.error;
+  ASSERT_EQ(rendered.size(), shown.size());
+  int equal = 0, of_input_0 = 0;
+  for (std::size_t k = 0; k < rendered.size(); ++k) {
+    EXPECT_EQ(rendered[k].input, shown[k].input) << "frame " << k;
+    const capture::IndexReading reading = test::read_index(rendered[k].picture);
+    const auto& e = expected[static_cast<std::size_t>(rendered[k].input)];
+    const auto lo = static_cast<std::size_t>(std::floor(rendered[k].t)), hi = static_cast<std::size_t>(std::ceil(rendered[k].t));
+    EXPECT_TRUE(reading.ok && (reading.rounded == e[lo] || reading.rounded == e[hi])) << "render frame " << k;
+    if (rendered[k].input != 0 || shown[k].input != 0) continue;
+    ++of_input_0;
+    const bool same = std::isinf(test::psnr(rendered[k].picture, shown[k].picture));
+    EXPECT_TRUE(same) << "frame " << k << " (input 0) at t " << shown[k].t;
+    equal += same;
+  }
+  std::printf("bank under transport: %d live frames read as their transports play; %d of %d frames of input 0 "
+              "rendered equal to the show\n", live_read, equal, of_input_0);
+
+  // At whole times (the frame lines blanked): output frame k shows cube frame k of the input shown, exactly.
+  std::ifstream in(log);
+  std::ostringstream stripped;
+  for (std::string line; std::getline(in, line);)
+    stripped << (line.find("\"source\": \"frame\"") == std::string::npos ? line : "") << '\n';
+  const auto whole = dir.path() / "whole.jsonl";
+  std::ofstream(whole) << stripped.str();
+  o.controls_file = whole.string();
+  o.frames = 110;
+  int read = 0;
+  const app::SessionResult w = app::run_render(o, [&](app::FrameReport& f) {
+    EXPECT_EQ(f.t, static_cast<double>(f.k));
+    const capture::IndexReading reading = test::read_index(f.target->read_back());
+    EXPECT_TRUE(reading.ok) << f.k;
+    EXPECT_EQ(reading.rounded, expected[static_cast<std::size_t>(f.input)][static_cast<std::size_t>(f.k)])
+        << "frame " << f.k << " of input " << f.input;
+    ++read;
+  });
+  ASSERT_EQ(w.exit_code, 0) << w.error;
+  EXPECT_EQ(read, 110);
+}
+
+// The analysis made to fall behind (CUBISM_TEST_SLOW_ANALYSIS_MS): live
+// stands in for frames the capture queue dropped and logs them; render from
+// the clip itself stands in the same frames, so it equals the show frame
+// for frame, through the transport and without it.
+class StandInReplay : public ::testing::TestWithParam<bool> {};
+
+TEST_P(StandInReplay, AReplayFromTheClipStandsInTheFramesLiveStoodIn) {
+  const bool transport = GetParam();
+  test::TempFolder dir(transport ? "stand_in_transport" : "stand_in_plain");
+  const auto log = dir.path() / "controls.jsonl";
+  app::SessionOptions live;
+  live.input = index_clip();
+  live.transport = transport;
+  live.sets = kIdentity;
+  live.lookahead = 3;
+  live.past = 10;
+  live.window = false;
+  live.frames = 90;
+  live.osc_port = -1;
+  live.presets_folder = "/nonexistent";
+  live.record_controls = log.string();
+  app::Controls* controls = nullptr;
+  std::vector<capture::PixelBuffer> presented;
+  ::setenv("CUBISM_TEST_SLOW_ANALYSIS_MS", "70", 1);
+  const app::SessionResult result = app::run_live(
+      live,
+      [&](app::FrameReport& r) {
+        presented.push_back(r.target->read_back());
+        if (transport && r.k == 30) controls->change(*controls->params().find("transport.speed"), -1.0);
+      },
+      [&](app::Controls& c) { controls = &c; });
+  ::unsetenv("CUBISM_TEST_SLOW_ANALYSIS_MS");
+  ASSERT_EQ(result.exit_code, 0) << result.error;
+  ASSERT_EQ(presented.size(), 90u);
+  live::AllParams all;
+  std::vector<controllers::LoggedEvent> events;
+  ASSERT_EQ(controllers::read_control_log(log, all.params, events), "");
+  const controllers::ControlReplay logged(events);
+  const std::vector<std::int64_t> stood_in = logged.stand_ins_of(0);
+  ASSERT_GT(result.stats.stood_in, 0) << "the slowed analysis stood in for no frame";
+  EXPECT_EQ(static_cast<std::int64_t>(stood_in.size()), result.stats.stood_in) << "every stand-in logged";
+
+  app::SessionOptions o;
+  o.input = index_clip();
+  o.sets = kIdentity;
+  o.lookahead = 3;
+  o.past = 10;
+  o.controls_file = log.string();
+  o.presets_folder = "/nonexistent";
+  o.progress = false;
+  std::vector<capture::PixelBuffer> out;
+  const app::SessionResult r = app::run_render(o, [&](app::FrameReport& f) { out.push_back(f.target->read_back()); });
+  ASSERT_EQ(r.exit_code, 0) << r.error;
+  ASSERT_EQ(out.size(), presented.size());
+  EXPECT_EQ(r.stats.stood_in, result.stats.stood_in);
+  int equal = 0;
+  for (std::size_t k = 0; k < out.size(); ++k) {
+    const bool same = std::isinf(test::psnr(out[k], presented[k]));
+    EXPECT_TRUE(same) << "frame " << k;
+    equal += same;
+  }
+  std::printf("%s: live stood in for %lld frames; %d of %zu frames of the clip's replay equal to the show\n",
+              transport ? "transport" : "plain file", static_cast<long long>(result.stats.stood_in), equal, out.size());
+}
+
+INSTANTIATE_TEST_SUITE_P(Input, StandInReplay, ::testing::Values(true, false),
+                         [](const ::testing::TestParamInfo<bool>& info) { return info.param ? "transport" : "plain_file"; });
 
 }  // namespace
 }  // namespace cubism
