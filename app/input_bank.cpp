@@ -192,6 +192,11 @@ void start_transport(Controls& performer, std::size_t input, const DeckTransport
   if (deck.loop_in) request->loop_in = fraction(*deck.loop_in);
   if (deck.loop_out) request->loop_out = fraction(*deck.loop_out);
   if (deck.cues) transport.set_cue_points(*deck.cues);
+  // It starts where a restart goes: the loop's in point (its out point in reverse).
+  if (deck.loop_in || deck.loop_out || deck.speed) {
+    ++request->seeks;
+    request->seek_to = request->speed < 0.0 ? request->loop_out : request->loop_in;
+  }
   performer.hand_transport_request(input);
 }
 

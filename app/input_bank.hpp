@@ -76,7 +76,8 @@ bool plays_through_transport(const DeckScene& scene, bool transport_option);
 
 // Before the first frame (live): input `input`'s transport, driven by
 // `performer` (input 0's controls), starts as its deck scene's [transport]
-// says: playing, speed, loop points (clip frames), cue points.
+// says: playing, speed, loop points (clip frames), cue points; given a
+// speed or loop points, from the loop's in point (its out point in reverse).
 void start_transport(Controls& performer, std::size_t input, const DeckTransport& deck);
 
 class InputBank {

@@ -11,6 +11,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <set>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -752,6 +753,89 @@ TEST_P(StandInReplay, AReplayFromTheClipStandsInTheFramesLiveStoodIn) {
 
 INSTANTIATE_TEST_SUITE_P(Input, StandInReplay, ::testing::Values(true, false),
                          [](const ::testing::TestParamInfo<bool>& info) { return info.param ? "transport" : "plain_file"; });
+
+// A deck's [transport]: each file starts as its keys say (input 0 within
+// clip frames 10 .. 29, input 1 in reverse with cue point 0 at clip frame
+// 50, jumped to once it is shown), and `render --deck --controls` at whole
+// times shows exactly the clip frames each input's logged decisions play.
+TEST(TransportShow, ADecksTransportStartsEachFileAsItsKeysSayAndRenderReplaysThem) {
+  test::TempFolder dir("transport_deck");
+  const auto log = dir.path() / "controls.jsonl";
+  const auto copy = dir.path() / "index-copy.mp4";
+  std::filesystem::copy_file(index_clip(), copy);
+  std::string identity;
+  for (const std::string& set : kIdentity) identity += (identity.empty() ? "\"" : ", \"") + set + "\"";
+  const auto deck = dir.path() / "deck.toml";
+  std::ofstream(deck) << "[transport]\ntransport = true\nloop_in = 10\nloop_out = 29\n"
+                      << "[[scene]]\nname = \"a\"\ninput = \"" << index_clip() << "\"\nstyle = \"mosaic\"\nset = ["
+                      << identity << "]\n"
+                      << "[[scene]]\nname = \"b\"\ninput = \"" << copy.string() << "\"\nstyle = \"mosaic\"\nset = ["
+                      << identity << "]\nloop_in = 0\nloop_out = 99\nspeed = -1.0\ncues = [50]\n";
+  app::SessionOptions live;
+  live.deck_file = deck.string();
+  live.lookahead = 3;
+  live.past = 10;
+  live.fps = 25.0;
+  live.window = false;
+  live.frames = 70;
+  live.osc_port = -1;
+  live.midi = false;
+  live.panel = false;
+  live.presets_folder = "/nonexistent";
+  live.record_controls = log.string();
+  app::Controls* controls = nullptr;
+  const app::SessionResult result = app::run_live(
+      live,
+      [&](app::FrameReport& r) {
+        if (r.k == 10) controls->act(controllers::ActionKind::input, -1.0, "b");
+        if (r.k == 30) controls->act(controllers::ActionKind::jump, 0.0);
+      },
+      [&](app::Controls& c) { controls = &c; });
+  ASSERT_EQ(result.exit_code, 0) << result.error;
+  live::AllParams all;
+  std::vector<controllers::LoggedEvent> events;
+  ASSERT_EQ(controllers::read_control_log(log, all.params, events), "");
+  const controllers::ControlReplay logged(events);
+  const auto zero = logged.transport_decisions_of(0), one = logged.transport_decisions_of(1);
+  ASSERT_FALSE(zero.empty());
+  ASSERT_GE(one.size(), 2u) << "frame 0 and the jump";
+  EXPECT_EQ(zero.size(), 1u) << "input 0's transport was never acted on";
+  const capture::LoopRange loop = capture::loop_range({true, 1.0, zero[0].loop_in, zero[0].loop_out, 0.0}, kClipFrames);
+  EXPECT_EQ(loop.first, 10);
+  EXPECT_EQ(loop.last, 29);
+  EXPECT_EQ(zero[0].position, 10.0);
+  EXPECT_EQ(one[0].speed, -1.0);
+  EXPECT_EQ(one[0].position, 99.0) << "in reverse: from the loop's out point";
+  EXPECT_EQ(one[1].position, 50.0) << "the deck's cue point 0";
+
+  app::SessionOptions o;
+  o.deck_file = deck.string();
+  o.lookahead = 3;
+  o.past = 10;
+  o.fps = 25.0;
+  o.frames = 60;
+  o.presets_folder = "/nonexistent";
+  o.progress = false;
+  std::ifstream in(log);
+  std::ostringstream stripped;
+  for (std::string line; std::getline(in, line);)
+    stripped << (line.find("\"source\": \"frame\"") == std::string::npos ? line : "") << '\n';
+  const auto whole = dir.path() / "whole.jsonl";
+  std::ofstream(whole) << stripped.str();
+  o.controls_file = whole.string();
+  const std::vector<std::vector<std::int64_t>> expected = {
+      played_with_stand_ins(zero, logged.stand_ins_of(0), 60), played_with_stand_ins(one, logged.stand_ins_of(1), 60)};
+  std::set<int> inputs;
+  const app::SessionResult r = app::run_render(o, [&](app::FrameReport& f) {
+    const capture::IndexReading reading = test::read_index(f.target->read_back());
+    EXPECT_TRUE(reading.ok) << f.k;
+    EXPECT_EQ(reading.rounded, expected[static_cast<std::size_t>(f.input)][static_cast<std::size_t>(f.k)])
+        << "frame " << f.k << " of input " << f.input;
+    inputs.insert(f.input);
+  });
+  ASSERT_EQ(r.exit_code, 0) << r.error;
+  EXPECT_EQ(inputs, (std::set<int>{0, 1}));
+}
 
 }  // namespace
 }  // namespace cubism
