@@ -551,8 +551,8 @@ TEST(Deck, ABadKeyIsOneClearLine) {
       parse_deck("[[scene]]\ninput = \"synth:ball\"\nstyle = \"mosaic\"\nduration = 3\n", "deck.toml", ".", "", deck);
   EXPECT_NE(error.find("deck.toml:4:1: scene 1: unknown key \"duration\""), std::string::npos) << error;
   EXPECT_EQ(error.find('\n'), std::string::npos) << error;
-  EXPECT_NE(parse_deck("[transport]\nspeed = 2\n[[scene]]\ninput = \"synth:ball\"\n", "d", ".", "", deck).find(
-                "transport: unknown key \"speed\""),
+  EXPECT_NE(parse_deck("[transport]\ntempo = 2\n[[scene]]\ninput = \"synth:ball\"\n", "d", ".", "", deck).find(
+                "transport: unknown key \"tempo\""),
             std::string::npos);
   EXPECT_NE(parse_deck("[[scene]]\ninput = \"synth:ball\"\nloop = 1\n", "d", ".", "", deck).find("scene 1.loop: expected true or false"),
             std::string::npos);
