@@ -156,12 +156,18 @@ void split_bank_sets(SessionOptions& options, std::vector<std::string>& bank_set
   split_bank_sets(options.sets, bank_sets);
 }
 
-Failure make_bank_inputs(const Deck& deck, SessionOptions& base, bool paced, SharedInputs& shared,
-                         const ConfigureControls& input0_controls, std::vector<InputBank::Input>& out) {
+Failure make_bank_inputs(const Deck& deck, SessionOptions& base, bool paced, bool transport_option,
+                         SharedInputs& shared, const ConfigureControls& input0_controls,
+                         std::vector<InputBank::Input>& out) {
   out.clear();
   for (std::size_t i = 0; i < deck.scenes.size(); ++i) {
     const SceneConfig& config = deck.scenes[i].config;
     base.loop = deck.scenes[i].transport.loop;  // false: its last frame holds
+    // Through its transport where the deck or --transport says, or (render) where the log has its transport lines.
+    const controllers::ControlReplay* replay = i > 0 ? out[0].scene->controls().replayed() : nullptr;
+    base.transport = plays_through_transport(deck.scenes[i], transport_option) ||
+                     (replay && !replay->transport_decisions_of(static_cast<std::int64_t>(i)).empty() &&
+                      !SharedInputs::shared(config.input));
     SceneOrFailure made = make_configured_scene(config, base, paced, shared, false, i == 0 ? &input0_controls : nullptr,
                                                 i == 0 ? 0 : base.width, i == 0 ? 0 : base.height);
     if (made.failure)
@@ -207,11 +213,45 @@ InputBank::InputBank(std::vector<Input> inputs, const Deck& deck, const BankPara
   master.snapshot(passed_on_);
   crossfade_id_ = inputs_[0].scene->prepared().mix_ids.crossfade;
   for (std::size_t i = 0; i < inputs_.size(); ++i) inputs_[i].scene->join_bank(inputs_[0].scene->controls(), i);
+  // Every file input's clip transport is driven by input 0's controls (the
+  // performer's), which log each one's decisions with its input's number;
+  // the transport.* parameters and actions act on the shown input's alone
+  // (Controls::aim_transport).
+  Controls& performer = inputs_[0].scene->controls();
+  for (std::size_t i = 1; i < inputs_.size(); ++i)
+    performer.adopt_transport(i, inputs_[i].scene->controls(), inputs_[0].scene->prepared().transport_ids);
+  if (!performer.replayed())
+    for (std::size_t i = 0; i < inputs_.size() && i < deck.scenes.size(); ++i)
+      start_transport(performer, i, deck.scenes[i].transport);
 }
 
 void InputBank::preview_cued(bool wanted) {
   preview_cued_ = wanted;
   for (Input& input : inputs_) input.scene->mixer().draw_layers_apart(wanted);  // the shown input's layer previews
+}
+
+bool plays_through_transport(const DeckScene& scene, bool transport_option) {
+  return scene.transport.enabled.value_or(transport_option) && !SharedInputs::shared(scene.config.input);
+}
+
+void start_transport(Controls& performer, std::size_t input, const DeckTransport& deck) {
+  capture::TransportRequest* request = performer.transport_request_of(input);
+  if (!request) return;
+  capture::ClipTransport& transport = *performer.transport_of(input);
+  // Loop points in clip frames, as fractions of the clip (loop_range rounds them back to those frames).
+  const double last = static_cast<double>(std::max<std::int64_t>(transport.clip_frames(), 1) - 1);
+  auto fraction = [&](double frame) { return last > 0.0 ? std::clamp(frame / last, 0.0, 1.0) : 0.0; };
+  if (deck.playing) request->playing = *deck.playing;
+  if (deck.speed) request->speed = *deck.speed;
+  if (deck.loop_in) request->loop_in = fraction(*deck.loop_in);
+  if (deck.loop_out) request->loop_out = fraction(*deck.loop_out);
+  if (deck.cues) transport.set_cue_points(*deck.cues);
+  // It starts where a restart goes: the loop's in point (its out point in reverse).
+  if (deck.loop_in || deck.loop_out || deck.speed) {
+    ++request->seeks;
+    request->seek_to = request->speed < 0.0 ? request->loop_out : request->loop_in;
+  }
+  performer.hand_transport_request(input);
 }
 
 void InputBank::start() {
@@ -234,6 +274,9 @@ bool InputBank::advance(double elapsed) {
     input.scene->upload(true, input.newest);
   }
   if (inputs_[0].t) log_t_ = *inputs_[0].t;
+  // The frames each input's analysis stood in for, to the control log (render stands them in again).
+  for (std::size_t i = 0; i < inputs_.size(); ++i)
+    inputs_[0].scene->controls().log_stand_ins(log_t_, i, inputs_[i].scene->engine());
   return inputs_[0].t.has_value();
 }
 
@@ -366,6 +409,7 @@ void InputBank::take_pending(std::int64_t now_ns, double beats) {
     fade_ = 0.0f;
   }
   shown_ = to;
+  inputs_[0].scene->controls().aim_transport(to);  // the transport controls act on the shown input's
   ++switches_;
   inputs_[0].scene->controls().input_switched(log_t_, to, pending_->cause, false);
   if (b_input_ == to) b_input_.reset();  // layer b was on it: back on the shown input

@@ -79,6 +79,17 @@ void split_bank_sets(std::vector<std::string>& sets, std::vector<std::string>& b
 // allocation once its frames recycle. Runs on the caller of next().
 std::unique_ptr<capture::FrameSource> letterboxed(std::unique_ptr<capture::FrameSource> source, int width, int height);
 
+// Whether a bank plays `scene`'s input through a clip transport: a file
+// (not a camera, not a synthetic input) whose deck says `transport = true`,
+// or says nothing and `--transport` was given.
+bool plays_through_transport(const DeckScene& scene, bool transport_option);
+
+// Before the first frame (live): input `input`'s transport, driven by
+// `performer` (input 0's controls), starts as its deck scene's [transport]
+// says: playing, speed, loop points (clip frames), cue points; given a
+// speed or loop points, from the loop's in point (its out point in reverse).
+void start_transport(Controls& performer, std::size_t input, const DeckTransport& deck);
+
 class InputBank {
  public:
   struct Input {
@@ -92,7 +103,9 @@ class InputBank {
     std::chrono::steady_clock::time_point last_input = std::chrono::steady_clock::now();
   };
 
-  // `inputs[0]` holds the performer's controls. Every scene has its GL side attached.
+  // `inputs[0]` holds the performer's controls. Every scene has its GL side
+  // attached. Every input's clip transport (a file's, where the bank plays
+  // them through one) goes to input 0's controls, started as `deck` says.
   InputBank(std::vector<Input> inputs, const Deck& deck, const BankParamIds& ids);
 
   // Starts every scene's engine.
@@ -184,11 +197,14 @@ class InputBank {
 
 // The bank's scenes of `deck`, in its order, into `out`: each of its deck
 // scene on `base` (make_configured_scene; `paced`: live), its file looping
-// as its scene's transport says; input 0 with `input0_controls` (live: the
+// as its scene's transport says and played through a clip transport where
+// the deck or `transport_option` (--transport) asks, or where input 0's
+// replayed log has transport lines for it (render); input 0 with `input0_controls` (live: the
 // performer's devices; render: the replayed log) and deciding the output's
 // size (`base` takes its width and height), the others letterboxed to it.
 // A failure names the input. Any thread (no GL).
-Failure make_bank_inputs(const Deck& deck, SessionOptions& base, bool paced, SharedInputs& shared,
-                         const ConfigureControls& input0_controls, std::vector<InputBank::Input>& out);
+Failure make_bank_inputs(const Deck& deck, SessionOptions& base, bool paced, bool transport_option,
+                         SharedInputs& shared, const ConfigureControls& input0_controls,
+                         std::vector<InputBank::Input>& out);
 
 }  // namespace cubism::app

@@ -142,6 +142,7 @@ class LiveDriver final : public ShowDriver {
       live::log_info(line);
       quality_level_ = decision.level;
     }
+    controls_.log_stand_ins(t, 0, engine_);
     std::int64_t missing = 0;
     while (engine_.take_recording_gap(missing)) {
       controls_.recording_gap(t, missing);
@@ -332,7 +333,8 @@ SessionResult run_live_bank(const SessionOptions& options, const FrameCallback& 
     controls.quantize_by(ids.quantize);
     return start_live_devices(options, controls);
   };
-  if (Failure failure = make_bank_inputs(deck, base, true, shared, devices, inputs)) return result_of(failure);
+  if (Failure failure = make_bank_inputs(deck, base, true, options.transport, shared, devices, inputs))
+    return result_of(failure);
   // Made before the GPU sides (which are detached before the scenes go).
   InputBank bank(std::move(inputs), deck, ids);
   Scene& master = bank.master();
