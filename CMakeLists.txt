@@ -50,9 +50,10 @@ pkg_check_modules(TOMLPP REQUIRED IMPORTED_TARGET tomlplusplus)
 pkg_check_modules(JACK REQUIRED IMPORTED_TARGET jack)
 pkg_check_modules(ALSA REQUIRED IMPORTED_TARGET alsa)
 pkg_check_modules(MICROHTTPD REQUIRED IMPORTED_TARGET libmicrohttpd)  # OSCQuery's HTTP server
+find_package(AbletonLink REQUIRED)  # Ableton Link (header-only, asio): controllers/link_tempo.cpp
 target_link_libraries(cubism_controllers PUBLIC cubism_live nlohmann_json::nlohmann_json
                       PRIVATE PkgConfig::LIBLO PkgConfig::RTMIDI PkgConfig::HIDAPI PkgConfig::TOMLPP PkgConfig::JACK PkgConfig::ALSA
-                              PkgConfig::MICROHTTPD)
+                              PkgConfig::MICROHTTPD Ableton::Link)
 
 # shaders: GLSL files embedded into the binary at build time.
 file(GLOB SHADER_FILES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/shaders/*.vert ${CMAKE_SOURCE_DIR}/shaders/*.frag ${CMAKE_SOURCE_DIR}/shaders/*.glsl)

@@ -14,6 +14,7 @@
 #include <utility>
 
 #include "controllers/hid_input.hpp"
+#include "controllers/link_tempo.hpp"
 #include "controllers/midi_input.hpp"
 #include "live/echo.hpp"
 #include "live/log.hpp"
@@ -310,6 +311,15 @@ std::string Controls::start_midi(const std::string& api, const std::string& port
   return errors;
 }
 
+void Controls::start_link(bool discovery) {
+  link_ = std::make_unique<controllers::LinkTempo>(router_.tempo().bpm(), discovery);
+  char text[128];
+  std::snprintf(text, sizeof text, "Link: %s at %.1f BPM, quantum %.0f beats (a bar)",
+                discovery ? "joining the session on the network" : "a session of one, without discovery",
+                router_.tempo().bpm(), controllers::LinkTempo::kQuantum);
+  live::log_info(text);
+}
+
 void Controls::start_hid() {
   hid_backend_ = std::make_unique<controllers::HidapiBackend>();
   restart_hid();
@@ -472,7 +482,10 @@ void Controls::quantize(std::int64_t now_ns) {
     actions_.resize(kept);
   }
   for (std::size_t i = 0; i < deferred_.size();) {
-    if (beats >= deferred_[i].at_beat || mode == 0) {
+    // A beat count that went back (Link joining a session renumbers the beats,
+    // the phase kept) would hold an action beyond its bar: none waits longer.
+    const bool went_back = deferred_[i].at_beat - beats > kBeatsPerBar;
+    if (beats >= deferred_[i].at_beat || went_back || mode == 0) {
       actions_.push_back(deferred_[i].action);
       deferred_.erase(deferred_.begin() + static_cast<std::ptrdiff_t>(i));
     } else {
@@ -496,6 +509,8 @@ FrameActions Controls::before_slice(double t, std::int64_t now_ns) {
     router_.handle(event, line, event.arrival_ns ? event.arrival_ns : now_ns);
     if (event.arrival_ns && arrivals_.size() < kLatencyPerFrame) arrivals_.push_back(event.arrival_ns);
   }
+  // Before the LFOs and the quantising read the beat: the session's, with this frame's MIDI clock in it.
+  if (link_) link_->update(router_.tempo(), now_ns);
   router_.apply(now_ns, applied_, actions_);
   for (const controllers::AppliedChange& change : applied_)
     log_.param(t, params_.spec(change.id), change.value, change.cause);

@@ -28,6 +28,7 @@
 #include "live/transport_params.hpp"
 
 namespace cubism::controllers {
+class LinkTempo;
 class MidiInput;
 class HidBackend;
 class HidInput;
@@ -79,6 +80,12 @@ class Controls {
   // connected to the same hardware ports (said once if it cannot be had).
   // `api`: "alsa", "jack", or "auto" (the ALSA sequencer, else JACK).
   std::string start_midi(const std::string& api, const std::string& port_name, const std::string& connect);
+  // Ableton Link (`live --link`, controllers/link_tempo.hpp): from the next
+  // frame the tempo clock follows the session's tempo and phase, and a tap or
+  // a MIDI clock changes the session's tempo. `discovery`: join the peers on
+  // the network; false: a session of one, offline (tests).
+  void start_link(bool discovery);
+  controllers::LinkTempo* link() { return link_.get(); }
   // HID through hidapi: opens the devices the bindings name (now, and again
   // whenever the bindings change), reopening them when they are replugged.
   void start_hid();
@@ -180,6 +187,7 @@ class Controls {
   void publish_feedback();
   void bindings_changed() { midi_feedback_.set_bindings(router_.bindings(), params_); }
   std::unique_ptr<controllers::MidiInput> midi_;
+  std::unique_ptr<controllers::LinkTempo> link_;
   std::unique_ptr<controllers::HidBackend> hid_backend_;
   std::unique_ptr<controllers::HidInput> hid_;
   std::vector<std::string> hid_selectors_;

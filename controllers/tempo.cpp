@@ -11,9 +11,44 @@ constexpr double kNsPerMinute = 60e9;
 constexpr std::int64_t kTapTimeoutNs = 2'000'000'000;
 }  // namespace
 
+std::string_view Tempo::display_name(Source source) {
+  switch (source) {
+    case Source::tap: return "tap";
+    case Source::midi_clock: return "MIDI clock";
+    case Source::link: return "Link";
+    case Source::none: break;
+  }
+  return "default";
+}
+
+std::string_view Tempo::stats_name(Source source) {
+  switch (source) {
+    case Source::tap: return "tap";
+    case Source::midi_clock: return "midi_clock";
+    case Source::link: return "link";
+    case Source::none: break;
+  }
+  return "none";
+}
+
 void Tempo::set_reference(std::int64_t now_ns, double beats) {
   reference_ns_ = now_ns;
   reference_beats_ = beats;
+}
+
+void Tempo::measured(std::int64_t now_ns, double bpm, Source source) {
+  if (followed_) set_reference(now_ns, beats_at(now_ns));  // the beat count goes on, at the new tempo
+  bpm_ = bpm;
+  ++tempo_changes_;
+  if (!followed_) source_ = source;
+}
+
+void Tempo::follow(std::int64_t now_ns, double bpm, double beats) {
+  followed_ = true;
+  source_ = Source::link;
+  running_ = true;
+  bpm_ = bpm;
+  set_reference(now_ns, beats);
 }
 
 void Tempo::tap(std::int64_t now_ns) {
@@ -26,9 +61,12 @@ void Tempo::tap(std::int64_t now_ns) {
   if (tap_count_ >= 2) {
     const double interval = static_cast<double>(taps_[static_cast<std::size_t>(tap_count_ - 1)] - taps_[0]) /
                             static_cast<double>(tap_count_ - 1);
-    if (interval > 0) bpm_ = std::clamp(kNsPerMinute / interval, 20.0, 400.0);
-    source_ = Source::tap;
+    if (interval > 0) measured(now_ns, std::clamp(kNsPerMinute / interval, 20.0, 400.0), Source::tap);
+    else if (!followed_) source_ = Source::tap;
   }
+  ++taps_seen_;
+  last_tap_ns_ = now_ns;
+  if (followed_) return;  // the outside clock lands the beat, if it may (LinkTempo::update)
   running_ = true;
   set_reference(now_ns, std::round(beats_at(now_ns)));  // the beat lands on the tap
 }
@@ -38,29 +76,32 @@ void Tempo::midi_clock(std::int64_t now_ns) {
     const double interval = static_cast<double>(now_ns - last_pulse_ns_);
     if (interval > 0 && interval < 1e9) {
       pulse_interval_ns_ = pulse_interval_ns_ > 0 ? 0.9 * pulse_interval_ns_ + 0.1 * interval : interval;
-      bpm_ = std::clamp(kNsPerMinute / (pulse_interval_ns_ * 24.0), 20.0, 400.0);
-      source_ = Source::midi_clock;
+      measured(now_ns, std::clamp(kNsPerMinute / (pulse_interval_ns_ * 24.0), 20.0, 400.0), Source::midi_clock);
     }
   }
   last_pulse_ns_ = now_ns;
-  if (running_) {
+  if (running_ && !followed_) {
     ++pulses_;
     set_reference(now_ns, static_cast<double>(pulses_) / 24.0);
   }
 }
 
 void Tempo::midi_start(std::int64_t now_ns) {
+  if (followed_) return;
   pulses_ = 0;
   running_ = true;
   set_reference(now_ns, 0.0);
 }
 
 void Tempo::midi_continue(std::int64_t now_ns) {
+  if (followed_) return;
   running_ = true;
   set_reference(now_ns, static_cast<double>(pulses_) / 24.0);
 }
 
-void Tempo::midi_stop() { running_ = false; }
+void Tempo::midi_stop() {
+  if (!followed_) running_ = false;
+}
 
 double Tempo::beats_at(std::int64_t now_ns) const {
   if (!running_) return reference_beats_;
