@@ -215,9 +215,7 @@ void LiveDesk::fill_panel_status() {
   panel_status_.fullscreen = window_ && window_->fullscreen();
   panel_status_.bpm = router.tempo().bpm();
   panel_status_.beats = shown_beats_;
-  panel_status_.tempo_source = router.tempo().source() == controllers::Tempo::Source::midi_clock ? "MIDI clock"
-                               : router.tempo().source() == controllers::Tempo::Source::tap     ? "tap"
-                                                                                                 : "default";
+  panel_status_.tempo_source = controllers::Tempo::display_name(router.tempo().source());
   panel_status_.learning = router.learning();
   std::size_t lines = 0;
   router.for_each_monitor_line([&](std::string_view line) { monitor_lines_[lines++] = line; });

@@ -4,7 +4,9 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <memory>
+#include <string_view>
 
 #include "app/frame_loop.hpp"
 #include "app/input_bank.hpp"
@@ -229,6 +231,10 @@ Failure start_live_devices(const SessionOptions& options, Controls& controls) {
     if (std::string error = controls.start_midi(options.midi_api, options.midi_port, options.midi_connect); !error.empty())
       live::log_warning(error + " (running without MIDI)");
   if (options.hid) controls.start_hid();
+  if (options.link) {
+    const char* offline = std::getenv("CUBISM_LINK_OFFLINE");
+    controls.start_link(options.link_discovery && !(offline && *offline && std::string_view(offline) != "0"));
+  }
   return {};
 }
 

@@ -314,6 +314,9 @@ struct LiveCommand {
     command->add_option("--midi-connect", options.midi_connect,
                      "MIDI ports to connect: all, none, or comma-separated name fragments")
         ->capture_default_str();
+    command->add_flag("--link", options.link,
+                      "join an Ableton Link session: the tempo clock (LFOs, --quantize) takes its tempo and phase "
+                      "(a bar of 4 beats), and a tap or a MIDI clock changes the session's tempo");
     command->add_option("--record-input", options.record_input,
                      "write the frames that enter the cube to FILE.mkv, losslessly (FFV1), with their indices and "
                      "capture times in the file (replay with render --input FILE.mkv)");

@@ -76,6 +76,8 @@ struct SessionOptions {
   std::function<std::unique_ptr<capture::V4l2Device>()> v4l2_device;
   std::string record_output;         // write what is shown here (H.264 in MKV or fragmented MP4, crash-safe)
   bool hid = false;                  // open the HID devices the bindings name
+  bool link = false;                 // Ableton Link: the tempo clock follows the session (controllers/link_tempo.hpp)
+  bool link_discovery = true;        // false: a session of one, off the network (tests; also CUBISM_LINK_OFFLINE=1)
   bool panel = true;                 // the control panel in the window (Tab hides it)
   // The input bank (docs/formats.md, "Decks"): more inputs than `input`,
   // switched during the show; every input's scene is opened at the start.
@@ -150,6 +152,7 @@ struct SessionStats {
   std::vector<StageStats> stages;
   // What the style drew a frame: sprites and polygons (the impressionist's strokes are its sprites).
   std::int64_t drawn_median = 0, drawn_max = 0;
+  std::string tempo_source = "none";  // what led the tempo clock at the end: none, tap, midi_clock, link
 };
 
 struct SessionResult {

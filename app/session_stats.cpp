@@ -45,6 +45,7 @@ void collect_scene_stats(Scene& scene, const SessionOptions& options, SessionSta
   stats.control_bad = c.bad;
   stats.control_coalesced = c.coalesced;
   stats.control_dropped = controls.inbox().dropped();
+  stats.tempo_source = controllers::Tempo::stats_name(controls.router().tempo().source());
   scene.drawn().summarise(stats);
 }
 
@@ -82,6 +83,7 @@ std::string write_stats(const SessionStats& stats, const std::string& path) {
   json["recording_gaps"] = stats.recording_gaps;
   json["switch_ready_ms"] = {{"median_ms", stats.switch_ready_median_ms}, {"max_ms", stats.switch_ready_max_ms}};
   json["renderer"] = stats.renderer;
+  json["tempo_source"] = stats.tempo_source;
   json["drawn"] = {{"median", stats.drawn_median}, {"max", stats.drawn_max}};
   if (stats.recorded_frames > 0 || stats.recording_dropped > 0)
     json["recording"] = {{"frames", stats.recorded_frames}, {"dropped", stats.recording_dropped}};

@@ -36,3 +36,6 @@ set_tests_properties(installation_soak_test PROPERTIES COST 1000)
 
 # The allocation test prints the call stacks of what it finds: with the executable's own symbols.
 target_link_options(allocation_test PRIVATE -rdynamic)
+
+# Ableton Link: a real ableton::Link object (never enabled: no discovery in a test).
+target_link_libraries(link_test PRIVATE Ableton::Link)
