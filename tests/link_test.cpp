@@ -14,6 +14,9 @@
 #include <fstream>
 #include <iterator>
 #include <mutex>
+#include <new>
+
+#include <stdlib.h>
 
 #include <nlohmann/json.hpp>
 
@@ -23,6 +26,43 @@
 #include "controllers/link_tempo.hpp"
 #include "controllers/tempo.hpp"
 #include "test_support.hpp"
+
+// Allocations on the thread that asks for them counted (Link's own threads
+// allocate as they please): the steady frame loop's update allocates nothing.
+namespace {
+thread_local bool counting_allocations = false;
+thread_local int allocations = 0;
+void* allocate(std::size_t bytes) {
+  if (counting_allocations) ++allocations;
+  if (void* p = std::malloc(bytes ? bytes : 1)) return p;
+  throw std::bad_alloc();
+}
+void* allocate_aligned(std::size_t bytes, std::size_t alignment) {
+  if (counting_allocations) ++allocations;
+  void* p = nullptr;
+  return posix_memalign(&p, alignment < sizeof(void*) ? sizeof(void*) : alignment, bytes ? bytes : 1) == 0 ? p : nullptr;
+}
+}  // namespace
+
+// asio takes the memory of a handler posted from a thread not its own
+// straight from aligned_alloc (asio/detail/memory.hpp): counted too.
+extern "C" void* aligned_alloc(std::size_t alignment, std::size_t bytes) noexcept { return allocate_aligned(bytes, alignment); }
+
+void* operator new(std::size_t bytes) { return allocate(bytes); }
+void* operator new[](std::size_t bytes) { return allocate(bytes); }
+void* operator new(std::size_t bytes, std::align_val_t a) {
+  if (void* p = allocate_aligned(bytes, static_cast<std::size_t>(a))) return p;
+  throw std::bad_alloc();
+}
+void* operator new[](std::size_t bytes, std::align_val_t a) { return operator new(bytes, a); }
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete[](void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+void operator delete(void* p, std::align_val_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::align_val_t) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
 
 namespace cubism {
 namespace {
@@ -81,6 +121,29 @@ TEST(LinkTempo, IsARealLinkSessionLeftOffTheNetwork) {
   EXPECT_FALSE(session.link().isEnabled());
   EXPECT_EQ(session.peers(), 0u);
   EXPECT_DOUBLE_EQ(session.link().captureAppSessionState().tempo(), 120.0);
+}
+
+// The frame loop's update, once a frame with no tempo change (the steady
+// show), allocates nothing: a capture of the session, the clocks read. A
+// commit (after a tap or a MIDI clock changed the tempo) may.
+TEST(LinkTempo, AFrameWithoutATempoChangeAllocatesNothing) {
+  LinkTempo session(120.0, false);
+  Tempo tempo;
+  const std::int64_t start = steady_now_ns();
+  session.update(tempo, start);
+  counting_allocations = true;
+  for (int frame = 1; frame <= 200; ++frame) session.update(tempo, start + frame * 16 * kMs);
+  counting_allocations = false;
+  EXPECT_EQ(allocations, 0);
+  EXPECT_EQ(tempo.source(), Tempo::Source::link);
+  // A frame after a tap changed the tempo commits it, and the commit's hand-over
+  // to Link's thread allocates (seen here, so the count above could fail).
+  tempo.tap(start + 4000 * kMs);
+  tempo.tap(start + 4500 * kMs);
+  counting_allocations = true;
+  session.update(tempo, start + 4510 * kMs);
+  counting_allocations = false;
+  EXPECT_GT(allocations, 0);
 }
 
 // Taps 0.4 s apart: 150 BPM becomes the session's, and alone in the session
