@@ -131,6 +131,7 @@ TEST(LinkTempo, AFrameWithoutATempoChangeAllocatesNothing) {
   Tempo tempo;
   const std::int64_t start = steady_now_ns();
   session.update(tempo, start);
+  allocations = 0;
   counting_allocations = true;
   for (int frame = 1; frame <= 200; ++frame) session.update(tempo, start + frame * 16 * kMs);
   counting_allocations = false;
@@ -140,6 +141,7 @@ TEST(LinkTempo, AFrameWithoutATempoChangeAllocatesNothing) {
   // to Link's thread allocates (seen here, so the count above could fail).
   tempo.tap(start + 4000 * kMs);
   tempo.tap(start + 4500 * kMs);
+  allocations = 0;
   counting_allocations = true;
   session.update(tempo, start + 4510 * kMs);
   counting_allocations = false;
