@@ -1,6 +1,7 @@
 # Cubism: a live video instrument built on the space-time video cube.
 # One library target per folder; calls go as docs/architecture.md draws them:
-# app -> {capture, live, render, controllers}, render -> live, controllers -> live, live -> capture.
+# app -> {capture, live, render, controllers, audio}, render -> live, controllers -> live, live -> capture,
+# audio -> capture.
 cmake_minimum_required(VERSION 3.22)
 project(cubism VERSION 0.1.0 LANGUAGES CXX)
 
@@ -54,6 +55,17 @@ target_link_libraries(cubism_controllers PUBLIC cubism_live nlohmann_json::nlohm
                       PRIVATE PkgConfig::LIBLO PkgConfig::RTMIDI PkgConfig::HIDAPI PkgConfig::TOMLPP PkgConfig::JACK PkgConfig::ALSA
                               PkgConfig::MICROHTTPD)
 
+# audio: sound in (RtAudio's devices, a JACK port of its own through libjack) and its
+# analysis (aubio); sound files through FFmpeg's libraries. -> capture (the reconnect back-off).
+file(GLOB AUDIO_SOURCES CONFIGURE_DEPENDS audio/*.cpp)
+add_library(cubism_audio STATIC ${AUDIO_SOURCES})
+pkg_check_modules(RTAUDIO REQUIRED IMPORTED_TARGET rtaudio)
+pkg_check_modules(AUBIO REQUIRED IMPORTED_TARGET aubio)
+pkg_check_modules(SWRESAMPLE REQUIRED IMPORTED_TARGET libswresample)
+target_link_libraries(cubism_audio PUBLIC cubism_capture
+                      PRIVATE PkgConfig::RTAUDIO PkgConfig::AUBIO PkgConfig::JACK PkgConfig::ALSA PkgConfig::FFMPEG
+                              PkgConfig::SWRESAMPLE)
+
 # shaders: GLSL files embedded into the binary at build time.
 file(GLOB SHADER_FILES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/shaders/*.vert ${CMAKE_SOURCE_DIR}/shaders/*.frag ${CMAKE_SOURCE_DIR}/shaders/*.glsl)
 set(EMBEDDED_SHADERS_CPP ${CMAKE_BINARY_DIR}/generated/embedded_shaders.cpp)
@@ -79,7 +91,7 @@ list(FILTER APP_SOURCES EXCLUDE REGEX ".*/main\\.cpp$")
 add_library(cubism_app STATIC ${APP_SOURCES})
 target_compile_definitions(cubism_app PUBLIC
   CUBISM_VERSION="${PROJECT_VERSION}" CUBISM_RECORDINGS_DIR="${CUBISM_RECORDINGS_DIR}")
-target_link_libraries(cubism_app PUBLIC cubism_render cubism_controllers cubism_live cubism_capture nlohmann_json::nlohmann_json)
+target_link_libraries(cubism_app PUBLIC cubism_render cubism_controllers cubism_audio cubism_live cubism_capture nlohmann_json::nlohmann_json)
 
 add_executable(cubism app/main.cpp)
 target_link_libraries(cubism PRIVATE cubism_app CLI11::CLI11)

@@ -12,6 +12,7 @@
 #include <nlohmann/json.hpp>
 
 #include "app/install_config.hpp"
+#include "audio/audio_input.hpp"
 #include "capture/source_log.hpp"
 #include "app/installation.hpp"
 #include "app/pipeline.hpp"
@@ -123,7 +124,7 @@ GivenOptions add_common(CLI::App& command, SessionOptions& options, std::string&
 }
 
 // What this machine offers: cameras (V4L2 with their modes, libcamera),
-// monitors, MIDI ports (ALSA sequencer, JACK) and HID devices, named as
+// monitors, MIDI ports (ALSA sequencer, JACK), HID devices and audio inputs, named as
 // --input, --monitor and bindings name them; plainly "none" where there are none.
 int print_devices(bool as_json) {
   using cubism::controllers::MidiApi;
@@ -181,6 +182,18 @@ int print_devices(bool as_json) {
     start = end + 1;
   }
   json["hid"] = hid_lines;
+  std::vector<cubism::audio::AudioDevice> audio_devices;
+  const std::string audio_error = cubism::audio::list_audio_devices(audio_devices);
+  text += "Audio inputs (RtAudio: index, API, name; `jack`: a JACK input port of our own):";
+  text += audio_devices.empty() ? (audio_error.empty() ? " none\n" : " unavailable: " + audio_error + "\n") : "\n";
+  nlohmann::json audio = nlohmann::json::array();
+  for (const auto& d : audio_devices) {
+    audio.push_back({{"index", d.index}, {"api", d.api}, {"name", d.name}, {"channels", d.channels},
+                     {"rate", d.preferred_rate}, {"default", d.is_default}});
+    text += "  " + std::to_string(d.index) + "  " + d.api + "  " + d.name + " (" + std::to_string(d.channels) + " ch, " +
+            std::to_string(d.preferred_rate) + " Hz" + (d.is_default ? ", default" : "") + ")\n";
+  }
+  json["audio"] = audio;
   if (as_json) std::cout << json.dump(2) << '\n';
   else std::fputs(text.c_str(), stdout);
   return 0;
@@ -492,7 +505,7 @@ int main(int argc, char** argv) {
   styles->add_flag("--json", styles_json, "as JSON");
 
   bool devices_json = false;
-  CLI::App* devices = app.add_subcommand("devices", "list the cameras, monitors, MIDI ports and HID devices there are");
+  CLI::App* devices = app.add_subcommand("devices", "list the cameras, monitors, MIDI ports, HID devices and audio inputs there are");
   devices->add_flag("--json", devices_json, "as JSON");
 
   try {

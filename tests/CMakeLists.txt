@@ -36,3 +36,9 @@ set_tests_properties(installation_soak_test PROPERTIES COST 1000)
 
 # The allocation test prints the call stacks of what it finds: with the executable's own symbols.
 target_link_options(allocation_test PRIVATE -rdynamic)
+
+# The audio layer: generated signals through the analysis, and sound in through the same JACK server
+# (a test client plays a kick track into the input's port).
+target_link_libraries(audio_test PRIVATE PkgConfig::JACK)
+set_tests_properties(audio_test PROPERTIES FIXTURES_REQUIRED jack
+                     ENVIRONMENT "LP_NUM_THREADS=1;JACK_DEFAULT_SERVER=cubism-jack")

@@ -1,0 +1,141 @@
+// Sound in, live: an RtAudio capture device (ALSA, PulseAudio, JACK as
+// RtAudio sees them) or `jack`, an input port of our own (`cubism:audio_in`)
+// that other JACK clients connect to. The samples arrive on the backend's
+// own thread (RtAudio's callback, JACK's process callback), are mixed to
+// mono, cut into 512-sample blocks and analysed there (audio::AudioAnalysis);
+// each block's features go into a single-producer/single-consumer ring that
+// the frame loop drains with pop(): nothing on that path allocates, locks or
+// waits, and a full ring drops the block (counted) instead of blocking the
+// audio. A watcher thread notices a device that vanished (the backend says
+// so, or no samples for stall_ms) and reopens it, at once and then with the
+// cameras' back-off (capture/reconnect_backoff.hpp: 250 ms doubling to 4 s).
+//
+// The JACK port is made through libjack directly, not RtAudio's JACK
+// backend: RtAudio opens a JACK "device" only as a connection to another
+// client's ports (its ports named "inport N"), so it can offer neither a
+// port that exists with nothing connected nor the name `audio_in`.
+#pragma once
+
+#include <array>
+#include <atomic>
+#include <condition_variable>
+#include <cstdint>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "audio/audio_analysis.hpp"
+#include "audio/audio_features.hpp"
+#include "audio/spsc_ring.hpp"
+
+class RtAudio;
+typedef struct _jack_client jack_client_t;
+typedef struct _jack_port jack_port_t;
+
+namespace cubism::audio {
+
+// One capture device as RtAudio lists it.
+struct AudioDevice {
+  int index = 0;        // its place in the whole list (every API), as a device spec may name it
+  std::string api;      // "alsa", "pulse", "jack"
+  std::string name;     // RtAudio's name for it
+  int channels = 0;     // input channels
+  int preferred_rate = 0;
+  bool is_default = false;  // the API's default input
+};
+
+// Every capture device of every API RtAudio has here (for `cubism devices`).
+// The backends' own chatter is kept off stderr. Returns "" or one line per
+// API that could not be asked (an API without a server just has no devices).
+std::string list_audio_devices(std::vector<AudioDevice>& out);
+
+struct AudioInputOptions {
+  // "jack": our own JACK input port; "default": the first API's default input;
+  // N: the device at index N of list_audio_devices; else a part of a device's
+  // name. "alsa:", "pulse:" or "jack:" first keeps to that API ("alsa:default").
+  std::string device = "default";
+  std::string jack_client = "cubism";  // the JACK client's name (port: CLIENT:audio_in; JACK adds "-01" if taken)
+  std::string jack_server;             // the JACK server to join ("": JACK_DEFAULT_SERVER, else JACK's default)
+  int sample_rate = 48000;             // asked of an RtAudio device (JACK: the server's rate)
+  bool wait = false;                   // a device not there at start is waited for (else: an error)
+  int stall_ms = 2000;                 // no samples for this long: the device is lost
+  int first_retry_ms = 250;            // back-off between reopen attempts, doubling ...
+  int max_retry_ms = 4000;             // ... up to this
+  std::size_t ring_blocks = 256;       // the features ring (256 blocks: 2.7 s at 48 kHz)
+  AnalysisOptions analysis;            // its sample_rate is the device's
+};
+
+class AudioInput {
+ public:
+  explicit AudioInput(AudioInputOptions options);
+  ~AudioInput();
+  AudioInput(const AudioInput&) = delete;
+  AudioInput& operator=(const AudioInput&) = delete;
+
+  // Opens the device and starts reading. "" or one line saying why not (no
+  // such device, no JACK server); with `wait`, a device not there is "" and
+  // looked for by the watcher.
+  std::string start();
+  void stop();
+
+  // The consumer's side (one thread, e.g. the frame loop): the oldest block's
+  // features not taken yet; false when none waits. Never blocks.
+  bool pop(AudioFeatures& out) { return ring_.pop(out); }
+
+  bool connected() const { return connected_.load(std::memory_order_acquire); }
+  int sample_rate() const { return sample_rate_.load(std::memory_order_relaxed); }
+  // What is open: the device's name, or the JACK port's full name ("cubism:audio_in"). Not for the frame loop (copies).
+  std::string opened_name() const;
+  // Lines for the log, oldest first, since the last call ("audio: lost ...", "audio: ... back"). Not for the frame loop.
+  std::vector<std::string> take_messages();
+
+  std::uint64_t blocks() const { return blocks_.load(std::memory_order_relaxed); }
+  std::uint64_t dropped() const { return dropped_.load(std::memory_order_relaxed); }  // ring full
+  std::uint64_t overflows() const { return overflows_.load(std::memory_order_relaxed); }  // the device's own overruns
+  std::uint64_t reconnects() const { return reconnects_.load(std::memory_order_relaxed); }
+
+  // The audio thread's entry (public for the backends' callbacks): `frames`
+  // interleaved frames of `channels` samples.
+  void on_samples(const float* interleaved, unsigned frames, unsigned channels);
+  void on_lost() { lost_.store(true, std::memory_order_release); }
+  void on_overflow() { overflows_.fetch_add(1, std::memory_order_relaxed); }
+
+ private:
+  std::string open_device();  // "" or why not; on success the stream runs
+  std::string open_rtaudio();
+  std::string open_jack();
+  void close_device();
+  void watch();
+  void say(std::string line);
+
+  AudioInputOptions options_;
+  SpscRing<AudioFeatures> ring_;
+  std::unique_ptr<AudioAnalysis> analysis_;  // the audio thread's while a stream runs; the watcher's while none does
+  std::array<float, AudioAnalysis::kHop> hop_{};
+  int fill_ = 0;
+
+  std::unique_ptr<RtAudio> rtaudio_;
+  std::uint64_t rtaudio_errors_at_open_ = 0;
+  unsigned rtaudio_channels_ = 1;
+  jack_client_t* jack_ = nullptr;
+  jack_port_t* jack_port_ = nullptr;
+
+  std::atomic<bool> connected_ = false;
+  std::atomic<bool> lost_ = false;
+  std::atomic<int> sample_rate_ = 0;
+  std::atomic<std::int64_t> last_samples_ns_ = 0;
+  std::atomic<std::uint64_t> blocks_ = 0, dropped_ = 0, overflows_ = 0, reconnects_ = 0;
+
+  mutable std::mutex mutex_;  // opened_name_, messages_
+  std::string opened_name_;
+  std::vector<std::string> messages_;
+
+  std::atomic<bool> running_ = false;
+  std::mutex wake_mutex_;
+  std::condition_variable wake_;
+  std::thread watcher_;
+};
+
+}  // namespace cubism::audio
