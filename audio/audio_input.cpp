@@ -114,7 +114,7 @@ std::string list_audio_devices(std::vector<AudioDevice>& out) {
                        static_cast<int>(info.preferredSampleRate), i == default_input || info.isDefaultInput});
       }
     } catch (const RtAudioError& e) {
-      if (!failures.empty()) failures += "\n";
+      if (!failures.empty()) failures += "; ";
       failures += std::string(a.name) + ": " + e.getMessage();
     }
   }

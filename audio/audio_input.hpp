@@ -47,8 +47,9 @@ struct AudioDevice {
 };
 
 // Every capture device of every API RtAudio has here (for `cubism devices`).
-// The backends' own chatter is kept off stderr. Returns "" or one line per
-// API that could not be asked (an API without a server just has no devices).
+// The backends' own chatter is kept off stderr. Returns "" or one line
+// naming each API that could not be asked, "; " between them (an API
+// without a server just has no devices).
 std::string list_audio_devices(std::vector<AudioDevice>& out);
 
 struct AudioInputOptions {
@@ -94,6 +95,7 @@ class AudioInput {
   std::uint64_t blocks() const { return blocks_.load(std::memory_order_relaxed); }
   std::uint64_t dropped() const { return dropped_.load(std::memory_order_relaxed); }  // ring full
   std::uint64_t overflows() const { return overflows_.load(std::memory_order_relaxed); }  // the device's own overruns
+  // Times the watcher opened the device: after a loss, or first found when start() waited for it.
   std::uint64_t reconnects() const { return reconnects_.load(std::memory_order_relaxed); }
 
   // The audio thread's entry (public for the backends' callbacks): `frames`

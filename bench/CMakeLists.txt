@@ -25,3 +25,6 @@ target_link_libraries(output_bench PRIVATE cubism_render nlohmann_json::nlohmann
 add_executable(switch_bench switch_bench.cpp)
 target_link_libraries(switch_bench PRIVATE cubism_live cubism_capture benchmark::benchmark)
 target_compile_definitions(switch_bench PRIVATE CUBISM_RECORDINGS_DIR="${CUBISM_RECORDINGS_DIR}")
+# The audio analysis per 512-sample block, on the audio thread's side.
+add_executable(audio_bench audio_bench.cpp)
+target_link_libraries(audio_bench PRIVATE cubism_audio benchmark::benchmark)

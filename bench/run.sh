@@ -3,7 +3,7 @@
 # The size is the output size of the end-to-end cases (input: the bundled
 # 640x480 recording), so the same run at 1920x1080 measures a GPU machine.
 # Results: BUILD_DIR/bench/results-WxH.json (end to end), stages.json, and
-# controls-, installation- and outputs-WxH.json.
+# controls-, installation- and outputs-WxH.json, switch.json and audio.json.
 set -eu
 build=$1
 size=${2:-640x480}
@@ -29,3 +29,6 @@ LP_NUM_THREADS=2 "$build/bench/output_bench" --size "$size" --fps 25 --json "$bu
 echo
 echo "== style switches (live, 640x480 street): request to ready for each ordered pair"
 "$build/bench/switch_bench" --benchmark_out="$build/bench/switch.json" --benchmark_out_format=json
+echo
+echo "== audio analysis (CPU): one 512-sample block (10.7 ms at 48 kHz) through level, bands, onset and tempo"
+"$build/bench/audio_bench" --benchmark_min_time=0.2 --benchmark_out="$build/bench/audio.json" --benchmark_out_format=json

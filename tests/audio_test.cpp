@@ -177,13 +177,13 @@ TEST(AudioAnalysis, KickTrackOnsetsFallWithinOneVideoFrameOfTheClicks) {
     ASSERT_NE(nearest, onsets.end());
     EXPECT_LE(std::fabs(*nearest - kick), kFrame) << "kick at " << kick << " s, nearest onset at " << *nearest << " s";
   }
-  // The trigger itself (the block aubio reports it in) comes after the click, and within two video frames of it.
+  // The trigger itself (the block aubio reports it in: aubio looks ahead about 30 ms) comes after the click, within a video frame.
   for (const auto& f : blocks) {
     if (!f.onset) continue;
     const double reported = block_end_s(f);
     const double kick = std::round((f.onset_sample / kRate - 0.25) / 0.5) * 0.5 + 0.25;
     EXPECT_GE(reported, kick) << "an onset reported before its click";
-    EXPECT_LE(reported - kick, 2 * kFrame) << "the onset of the click at " << kick << " s reported at " << reported << " s";
+    EXPECT_LE(reported - kick, kFrame) << "the onset of the click at " << kick << " s reported at " << reported << " s";
   }
   EXPECT_EQ(blocks.back().onsets, 24u);
 }
