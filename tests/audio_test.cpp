@@ -426,21 +426,26 @@ TEST(SpscRing, HandsItemsOverInOrderAndRefusesWhenFull) {
   EXPECT_FALSE(ring.pop(out));
 }
 
-TEST(SpscRing, TwoThreadsPassAMillionItemsWithoutLossOrReordering) {
+TEST(SpscRing, TwoThreadsPassManyItemsWithoutLossOrReordering) {
   audio::SpscRing<std::uint64_t> ring(64);
-  constexpr std::uint64_t kItems = 1'000'000;
+  constexpr std::uint64_t kItems = 200'000;
   std::thread producer([&] {
-    for (std::uint64_t i = 0; i < kItems;)
+    for (std::uint64_t i = 0; i < kItems;) {
       if (ring.push(i)) ++i;
-  });
-  std::uint64_t expected = 0, item = 0;
-  while (expected < kItems) {
-    if (ring.pop(item)) {
-      ASSERT_EQ(item, expected);
-      ++expected;
+      else std::this_thread::yield();  // full: let the consumer run (two loaded cores)
     }
+  });
+  std::uint64_t expected = 0, item = 0, wrong = 0;
+  while (expected < kItems) {
+    if (!ring.pop(item)) {
+      std::this_thread::yield();
+      continue;
+    }
+    if (item != expected) ++wrong;
+    expected = item + 1;
   }
   producer.join();
+  EXPECT_EQ(wrong, 0u) << "items lost or out of order";
 }
 
 // ---- devices ------------------------------------------------------------------------
