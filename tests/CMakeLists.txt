@@ -40,3 +40,8 @@ target_link_options(allocation_test PRIVATE -rdynamic)
 
 # Ableton Link: a real ableton::Link object (never enabled: no discovery in a test).
 target_link_libraries(link_test PRIVATE Ableton::Link)
+# The audio layer: generated signals through the analysis, and sound in through the same JACK server
+# (a test client plays a kick track into the input's port).
+target_link_libraries(audio_test PRIVATE PkgConfig::JACK)
+set_tests_properties(audio_test PROPERTIES FIXTURES_REQUIRED jack
+                     ENVIRONMENT "LP_NUM_THREADS=1;JACK_DEFAULT_SERVER=cubism-jack")
