@@ -219,12 +219,9 @@ TEST(InputBank, OscSwitchesShowTheRightInputFromTheFrameTheyTakeEffect) {
   // first draw compiles, as on a machine that never ran the show, so a
   // switch that has first-time work costs hundreds of milliseconds, not the
   // tens a warm cache's load takes.
-  const bool cache_set = std::getenv("MESA_SHADER_CACHE_DISABLE") != nullptr;
-  if (!cache_set) setenv("MESA_SHADER_CACHE_DISABLE", "true", 1);
-  struct CacheBack {  // the tests after this one with the cache as they found it
-    bool set;
-    ~CacheBack() { if (!set) unsetenv("MESA_SHADER_CACHE_DISABLE"); }
-  } cache_back{cache_set};
+  // Set before this run's first GL context and left set: changing the
+  // environment while another thread (Mesa's, liblo's) may read it is not safe.
+  setenv("MESA_SHADER_CACHE_DISABLE", "true", 0);
   test::TempFolder folder("input-bank");
   const std::string deck = write_styled_deck(folder), log = (folder.path() / "controls.jsonl").string();
   const BankRun still = run_bank({}, deck, (folder.path() / "still.jsonl").string());
