@@ -187,6 +187,11 @@ InputBank::InputBank(std::vector<Input> inputs, const Deck& deck, const BankPara
   master.snapshot(passed_on_);
   crossfade_id_ = inputs_[0].scene->prepared().mix_ids.crossfade;
   for (std::size_t i = 0; i < inputs_.size(); ++i) inputs_[i].scene->join_bank(inputs_[0].scene->controls(), i);
+  // A replayed log of a bigger bank: its lines for the inputs this one lacks switch nothing.
+  if (const controllers::ControlReplay* replay = inputs_[0].scene->controls().replayed())
+    if (const int highest = replay->highest_action_input(); highest >= static_cast<int>(inputs_.size()))
+      live::log_warning("the control log names input " + std::to_string(highest) + " and this bank has " +
+                        std::to_string(inputs_.size()) + " inputs: its lines for the inputs it lacks are not replayed");
 }
 
 void InputBank::preview_cued(bool wanted) {

@@ -168,6 +168,12 @@ class ControlReplay {
     const ActionLine* found = find_action_line(line);
     return found ? found->input : -1;
   }
+  // The highest bank input an action line names; -1: none names one.
+  int highest_action_input() const {
+    int highest = -1;
+    for (const ActionLine& a : action_lines_) highest = std::max(highest, a.input);
+    return highest;
+  }
 
  private:
   std::vector<LoggedEvent> events_;

@@ -23,6 +23,7 @@
 #include "controllers/bindings.hpp"
 #include "controllers/control_log.hpp"
 #include "controllers/control_router.hpp"
+#include "live/log.hpp"
 #include "render/render_target.hpp"
 #include "test_support.hpp"
 
@@ -758,6 +759,28 @@ TEST(InputBank, RenderSwitchesEachInputsStyleAtTheFrameItsOwnLineSays) {
     if (voronoi) EXPECT_NE(s.look, kIndex) << "frame " << s.k << ": input " << s.input << " shows voronoi";
     else EXPECT_EQ(s.look, kIndex) << "frame " << s.k << ": input " << s.input << " shows mosaic";
   }
+}
+
+// A log of a bigger bank rendered with a smaller one: its lines for the
+// inputs this bank lacks are said, once, and the render goes on.
+TEST(InputBank, ALogNamingAnInputTheBankLacksIsSaid) {
+  test::TempFolder folder("input-bank-style-missing");
+  const std::string deck = write_twin_deck(folder), log = (folder.path() / "controls.jsonl").string();
+  {
+    std::ofstream out(log);
+    out << R"({"t": 0.0, "source": "action", "action": "style", "target": "voronoi", "input": 5})" << "\n";
+    for (int k = 0; k < 5; ++k) out << "{\"t\": " << k << ".0, \"source\": \"frame\"}\n";
+  }
+  std::int64_t frames = 0;
+  const SessionResult result = run_render(twin_render(deck, log), [&](FrameReport&) { ++frames; });
+  ASSERT_EQ(result.exit_code, 0) << result.error;
+  EXPECT_EQ(frames, 5);
+  live::RecentLog recent;
+  ASSERT_TRUE(live::copy_recent_log(recent));
+  int said = 0;
+  for (std::size_t i = 0; i < recent.count; ++i)
+    said += std::string(recent.lines[i].data()).find("names input 5 and this bank has 2 inputs") != std::string::npos;
+  EXPECT_EQ(said, 1);
 }
 
 // A style switch while input 1 shows and input 0 does not: each scene's
