@@ -369,11 +369,7 @@ void Controls::set_style(const std::string& style) {
 }
 
 void Controls::style_switched(double t, const std::string& style, std::int64_t cause) {
-  controllers::Action action;
-  action.kind = controllers::ActionKind::style;
-  action.target.assign(style);
-  action.cause = cause;
-  log_.action(t, action);
+  log_style_switch(t, style, cause);
   set_style(style);
 }
 
@@ -383,6 +379,14 @@ void Controls::log_style_switch(double t, std::string_view style, std::int64_t c
   action.target.assign(style);
   action.cause = cause;
   log_.action(t, action, static_cast<int>(input));
+}
+
+void Controls::log_style_switch(double t, std::string_view style, std::int64_t cause) {
+  controllers::Action action;
+  action.kind = controllers::ActionKind::style;
+  action.target.assign(style);
+  action.cause = cause;
+  log_.action(t, action);
 }
 
 std::string Controls::recall_preset(std::string_view name, double fade_seconds, std::int64_t now_ns, std::int64_t cause) {

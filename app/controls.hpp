@@ -116,11 +116,14 @@ class Controls {
   // when asked for), so a replay switches at the very frame the live run did.
   void style_switched(double t, const std::string& style, std::int64_t cause);
   // Live with an input bank (these are input 0's controls, which hold its
-  // one control log): input `input`'s layer a switched to `style`, shown
+  // one control log): input `input`'s layer a switched to `style` (layer b
+  // to "b.NAME"), shown
   // from the frame input 0's time stamps t. Logged, naming the input, so a
   // replay switches that input at that very frame (each input's switch
   // shows when its own style has caught up).
   void log_style_switch(double t, std::string_view style, std::int64_t cause, std::size_t input);
+  // A switch of a run's without a bank (no input named): layer b's, whose presets are not listed.
+  void log_style_switch(double t, std::string_view style, std::int64_t cause);
   // Style switches and preset recalls wait for the next beat (1) or bar (2)
   // of the tempo while the parameter `quantize` (mix.quantize) says so;
   // they are logged when they go ahead. -1: never (the default).

@@ -509,7 +509,7 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
   if (Failure failure = fits_gl_limits(p, scene.engine().cube().capacity(), ring)) return result_of(failure);
   GpuTools tools(options.shader_dir);
   const AttachedGpu gpu(scene, std::make_unique<Gpu>(tools, p.width, p.height, std::move(ring)));
-  scene.mixer().warm_up();
+  scene.warm_up();  // every program drawn once: a style switch's first frame compiles nothing
   if (!options.atlas_file.empty())
     if (std::string error = tools.patterns.load_user_brush(options.atlas_file); !error.empty())
       return result_of(Failure::bad_input(error));

@@ -294,9 +294,9 @@ void slice_frame(const live::Style& style, double t, double beats, const live::P
   drawn.add(batch);
 }
 
-std::optional<std::size_t> Mixer::update(std::int64_t now_ns, const live::ParamSnapshot& snapshot) {
+std::array<std::optional<std::size_t>, 2> Mixer::update(std::int64_t now_ns, const live::ParamSnapshot& snapshot) {
   mix_ = live::read_mix(p_.mix_ids, snapshot);
-  std::optional<std::size_t> switched;
+  std::array<std::optional<std::size_t>, 2> switched;
   for (std::size_t index = 0; index < engine_.layer_count(); ++index) {
     LayerState& layer = layers_[index];
     const std::size_t active = engine_.active_style(index);
@@ -304,7 +304,7 @@ std::optional<std::size_t> Mixer::update(std::int64_t now_ns, const live::ParamS
       layer.from = layer.shown;
       layer.shown = active;
       layer.since_ns = now_ns;
-      if (index == 0) switched = active;
+      if (index < switched.size()) switched[index] = active;
     }
     layer.weight = 1.0f;
     if (layer.from) {

@@ -4,6 +4,7 @@
 // The app layer's own; nothing outside app/ includes it.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <limits>
 #include <memory>
@@ -180,8 +181,8 @@ class Mixer {
 
   // Takes in the style switches the engine has caught up, at `now_ns` (the
   // clock fades run on: the steady clock live, the render clock offline).
-  // Returns layer a's new style if it switched this frame.
-  std::optional<std::size_t> update(std::int64_t now_ns, const live::ParamSnapshot& snapshot);
+  // Returns what each layer (a, b) switched to at this frame, if it did.
+  std::array<std::optional<std::size_t>, 2> update(std::int64_t now_ns, const live::ParamSnapshot& snapshot);
 
   // Live: a freeze was released at now_ns; the picture shown last fades out
   // over post.freeze_release (0: back to live at once).

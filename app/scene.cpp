@@ -52,8 +52,8 @@ FrameActions Scene::take_controls(double t, std::int64_t now_ns) {
 void Scene::request_style(std::span<const StyleRequest> requests) {
   for (auto it = requests.rbegin(); it != requests.rend(); ++it) {
     if (it->input >= 0 && static_cast<std::size_t>(it->input) != bank_input_) continue;  // another input's
-    if (const auto wanted = request_style_switch(it->style.view(), *engine_); wanted && wanted->first == 0)
-      style_cause_ = it->cause;
+    if (const auto wanted = request_style_switch(it->style.view(), *engine_); wanted && wanted->first < 2)
+      style_causes_[wanted->first] = it->cause;
     return;
   }
 }
@@ -65,10 +65,19 @@ void Scene::begin_frame() {
 }
 
 std::optional<std::size_t> Scene::take_style_switches(double t, std::int64_t now_ns) {
-  const std::optional<std::size_t> switched = mixer_->update(now_ns, snapshot_);
+  const std::array<std::optional<std::size_t>, 2> switched_layers = mixer_->update(now_ns, snapshot_);
+  // Layer b's is logged as its action names it ("b.NAME"), so a replay switches layer b at this frame too.
+  if (const std::optional<std::size_t> b = switched_layers[1]) {
+    const std::string name = "b." + std::string(live::style_catalog()[*b].name);
+    const std::int64_t cause = std::exchange(style_causes_[1], -1);
+    if (bank_log_) bank_log_->log_style_switch(t, name, cause, bank_input_);
+    else controls_->log_style_switch(t, name, cause);
+    live::log_info("style: " + name);
+  }
+  const std::optional<std::size_t> switched = switched_layers[0];
   if (!switched) return switched;
   const std::string name(live::style_catalog()[*switched].name);
-  const std::int64_t cause = std::exchange(style_cause_, -1);
+  const std::int64_t cause = std::exchange(style_causes_[0], -1);
   if (!bank_log_) {
     controls_->style_switched(t, name, cause);
     live::log_info("style: " + name);

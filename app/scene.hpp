@@ -10,6 +10,7 @@
 // their window and what chooses the next scene.
 #pragma once
 
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <functional>
@@ -129,7 +130,7 @@ class Scene {
   live::AnalysisParamIds analysis_ids_;
   bool show_analysis_ = false;
   live::VideoCube::AnalysisHold overlay_frame_;  // t's frame, from hold_overlay_frame() to draw()
-  std::int64_t style_cause_ = -1;  // the control-log line that asked for the pending switch of layer a
+  std::array<std::int64_t, 2> style_causes_{-1, -1};  // the control-log lines that asked for each layer's pending switch
   Controls* bank_log_ = nullptr;   // in an input bank: the control log its switches go to (join_bank)
   std::size_t bank_input_ = 0;
 };

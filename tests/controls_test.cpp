@@ -833,6 +833,66 @@ TEST(Replay, LiveSessionWithControlsReplaysFrameForFrame) {
   }
 }
 
+// Layer b's style switch, asked for over OSC, is logged when it shows, as an
+// action line naming it "b.NAME"; render of the recorded show switches layer
+// b at that very frame (a recorded log switches only at its action lines,
+// so before layer b's were logged its render never switched layer b).
+TEST(Replay, LayerBsStyleSwitchIsLoggedWhenItShowsAndReplayedThere) {
+  test::TempFolder dir("live-replay-b");
+  const auto log = dir.path() / "controls.jsonl";
+  app::SessionOptions live;
+  live.input = "synth:index?frames=60";
+  live.style_b = "timeslice";
+  live.window = false;
+  live.frames = 30;
+  live.osc_port = -1;
+  live.sets = {"mix.switch_time=0", "mix.crossfade=1"};  // a cut, and layer b all that is shown
+  live.record_controls = log.string();
+  std::vector<std::pair<double, capture::PixelBuffer>> presented;
+  app::Controls* controls = nullptr;
+  const app::SessionResult result = app::run_live(
+      live,
+      [&](app::FrameReport& r) {
+        presented.emplace_back(r.t, r.target->read_back());
+        if (r.k == 5) {
+          DeviceEvent e;
+          e.kind = DeviceKind::osc;
+          e.address.assign("/cubism/b/style");
+          e.arguments[0].type = 's';
+          e.arguments[0].text.assign("mosaic");
+          e.argument_count = 1;
+          controls->inbox().push(e);
+        }
+      },
+      [&](app::Controls& c) { controls = &c; });
+  ASSERT_EQ(result.exit_code, 0) << result.error;
+  ASSERT_EQ(presented.size(), 30u);
+
+  std::ifstream in(log);
+  std::string line;
+  int shown_lines = 0;
+  while (std::getline(in, line))
+    if (line.find("\"source\": \"action\", \"action\": \"style\", \"target\": \"b.mosaic\"") != std::string::npos)
+      ++shown_lines;
+  EXPECT_EQ(shown_lines, 1) << "layer b's switch is logged once, when it shows";
+
+  app::SessionOptions o;
+  o.input = live.input;
+  o.style_b = live.style_b;
+  o.sets = live.sets;
+  o.controls_file = log.string();
+  std::vector<std::pair<double, capture::PixelBuffer>> rendered;
+  const app::SessionResult replay = app::run_render(o, [&](app::FrameReport& r) {
+    rendered.emplace_back(r.t, r.target->read_back());
+  });
+  ASSERT_EQ(replay.exit_code, 0) << replay.error;
+  ASSERT_EQ(rendered.size(), presented.size());
+  for (std::size_t k = 0; k < rendered.size(); ++k) {
+    EXPECT_EQ(rendered[k].first, presented[k].first) << "frame " << k;
+    EXPECT_TRUE(std::isinf(test::psnr(rendered[k].second, presented[k].second))) << "frame " << k;
+  }
+}
+
 // The whole performance: live from a (paced) source, its frames recorded
 // losslessly and its controls logged, then `render` of the recording with
 // the log gives every presented frame again, pixel for pixel.
