@@ -28,6 +28,7 @@
 #include "audio/audio_file.hpp"
 #include "audio/audio_input.hpp"
 #include "audio/spsc_ring.hpp"
+#include "jack_server.hpp"
 #include "test_support.hpp"
 
 // Counting the heap calls a thread makes while it asks to (malloc and the
@@ -479,31 +480,7 @@ TEST(AudioDevices, AnUnknownDeviceIsOneLineNamingIt) {
 
 // ---- through a real JACK server ---------------------------------------------------------
 
-// Under ctest the fixture's server is named in JACK_DEFAULT_SERVER. Run on
-// its own, this binary starts a server of its own the same way (named after
-// its pid, so it never meets another) and stops it at the end.
-class JackServer : public ::testing::Environment {
- public:
-  void SetUp() override {
-    if (std::getenv("JACK_DEFAULT_SERVER")) return;
-    const std::string name = "cubism-jack-" + std::to_string(::getpid());
-    pidfile_ = (std::filesystem::temp_directory_path() / (name + ".pid")).string();
-    ::setenv("JACK_DEFAULT_SERVER", name.c_str(), 1);
-    ASSERT_EQ(std::system(("sh '" CUBISM_TEST_DATA "/jack_server.sh' start '" + pidfile_ + "'").c_str()), 0)
-        << "no JACK server could be started (jackd, from the package jackd2)";
-    started_ = true;
-  }
-  void TearDown() override {
-    if (!started_) return;
-    std::system(("sh '" CUBISM_TEST_DATA "/jack_server.sh' stop '" + pidfile_ + "'").c_str());
-    std::filesystem::remove(pidfile_ + ".log");
-  }
-
- private:
-  std::string pidfile_;
-  bool started_ = false;
-};
-[[maybe_unused]] ::testing::Environment* const jack_server = ::testing::AddGlobalTestEnvironment(new JackServer);
+[[maybe_unused]] ::testing::Environment* const jack_server = ::testing::AddGlobalTestEnvironment(new test::JackServer);
 
 // A JACK client with one output port that plays a track once `play` is set, then silence.
 class Player {
