@@ -138,6 +138,7 @@ class InputBank {
   // apart while its b shows (the layer previews are the shown input's).
   // After the GPU sides are attached.
   void preview_cued(bool wanted);
+  bool previewing() const { return preview_cued_; }
   // The cued input's picture as the last draw() left it; null while nothing
   // is cued, its look-ahead fills or no preview is wanted.
   const render::RenderTarget* cued_picture() const { return cued_picture_; }

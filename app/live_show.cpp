@@ -397,6 +397,8 @@ SessionResult run_live_bank(const SessionOptions& options, const FrameCallback& 
   for (std::int64_t k = 0; options.frames < 0 || frames_out < options.frames; ++k) {
     try {
       if (!desk.poll()) break;
+      // The performer's screen closed (or its monitor went): no previews to draw for any longer.
+      if (bank.previewing() && !desk.performer_screen()) bank.preview_cued(false);
       const double elapsed = pacer.wait();
       if (Clock::now() >= next_check) {  // a few times a second: shaders and watched files
         if (!options.shader_dir.empty()) tools.shaders.reload();
