@@ -365,7 +365,9 @@ TEST(AudioAnalysis, ProcessAllocatesNothing) {
   counting_allocations = false;
   EXPECT_GE(allocations, 2u);
 #else
-  GTEST_SKIP() << "the sanitizers replace malloc themselves";
+  // aubio allocates with C's malloc, so the count replaces malloc itself, which
+  // ASan and TSan own: this build cannot count. `make test` (Release) runs it.
+  GTEST_SKIP() << "the sanitizers replace malloc themselves: the Release build (make test) counts the allocations";
 #endif
 }
 
