@@ -148,6 +148,11 @@ class Controls {
   void act(controllers::ActionKind kind, double value = -1.0, std::string_view target = "") {
     router_.act(kind, value, target);
   }
+  // One analysed block of sound (live: each block the audio input gave since
+  // the last frame, before before_slice; render --audio: the sound file's
+  // blocks through the frame's time): the audio bindings follow it
+  // (ControlRouter::hear).
+  void hear(const audio::AudioFeatures& block) { router_.hear(block); }
   // A direct change (GUI, keyboard, presets).
   void change(live::ParamId id, double value) { router_.change(id, value); }
 

@@ -121,6 +121,8 @@ void ControlRouter::fade_to(live::ParamId id, double target, double seconds, std
   slot.cause = cause;
 }
 
+void ControlRouter::hear(const audio::AudioFeatures& /*block*/) {}
+
 void ControlRouter::apply(std::int64_t now_ns, std::vector<AppliedChange>& applied, std::vector<Action>& actions) {
   if (fading_ > 0) {
     for (std::size_t i = 0; i < fades_.size(); ++i) {

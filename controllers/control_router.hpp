@@ -12,6 +12,8 @@
 #include <string>
 #include <vector>
 
+#include "audio/audio_features.hpp"
+#include "controllers/audio_source.hpp"
 #include "controllers/bindings.hpp"
 #include "controllers/device_event.hpp"
 #include "controllers/midi_message.hpp"
@@ -56,6 +58,14 @@ class ControlRouter {
   // A direct change, in the parameter's own units (clamped).
   void change(live::ParamId id, double value, std::int64_t cause = -1);
   void act(ActionKind kind, double value, std::string_view target, std::int64_t cause = -1);
+
+  // Sound, one analysed block at a time, in order (live: the blocks the
+  // frame loop took from the audio input this frame; render --audio: the
+  // blocks of the sound file through the frame's time). Moves the audio
+  // bindings (`audio = "low"`): their changes and their triggers' actions
+  // come out of the next apply(), caused by audio_cause(source).
+  // Allocates nothing.
+  void hear(const audio::AudioFeatures& block);
 
   // Beat-synced LFO on a parameter about its current value; nullopt removes it.
   void set_lfo(live::ParamId id, std::optional<Lfo> lfo);
