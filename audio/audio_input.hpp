@@ -20,6 +20,7 @@
 #include <atomic>
 #include <condition_variable>
 #include <cstdint>
+#include <filesystem>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -66,6 +67,9 @@ struct AudioInputOptions {
   int max_retry_ms = 4000;             // ... up to this
   std::size_t ring_blocks = 256;       // the features ring (256 blocks: 2.7 s at 48 kHz)
   AnalysisOptions analysis;            // its sample_rate is the device's
+  // Non-empty: every sample read (mono, as analysed) is also written to this
+  // WAV file (`live --record-audio`), off the audio thread.
+  std::filesystem::path record_path;
 };
 
 class AudioInput {
