@@ -71,7 +71,8 @@ std::string read_binding(const toml::table& table, std::string_view name, Bindin
                                                "field", "offset",  "bit",    "width",    "signed",    "min",
                                                "max",   "centred", "dead_zone", "param", "action", "target",
                                                "range", "invert",  "curve",  "pickup",
-                                               "feedback"};
+                                               "feedback", "audio", "attack", "release", "smoothing",
+                                               "gate"};
   for (const auto& [key, node] : table) {
     if (std::find(std::begin(kKeys), std::end(kKeys), key.str()) == std::end(kKeys))
       return at(name, key.source(), "unknown key `" + live::shortened(key.str()) + "`");
@@ -115,11 +116,30 @@ std::string read_binding(const toml::table& table, std::string_view name, Bindin
   };
 
   b.line = static_cast<int>(table.source().begin.line);
-  std::string midi;
-  std::string error = text("midi", midi) + text("hid", b.hid_device);
+  std::string midi, audio;
+  std::string error = text("midi", midi) + text("hid", b.hid_device) + text("audio", audio);
   if (!error.empty()) return error;
-  if (midi.empty() == b.hid_device.empty()) return at(name, table.source(), "a binding needs `midi` or `hid`, not both");
-  if (!midi.empty()) {
+  if (!midi.empty() + !b.hid_device.empty() + !audio.empty() != 1)
+    return at(name, table.source(), "a binding needs exactly one of `midi`, `hid` or `audio`");
+  static constexpr std::string_view kAudioKeys[] = {"attack", "release", "smoothing", "gate"};
+  if (audio.empty()) {
+    for (const std::string_view key : kAudioKeys)
+      if (table.contains(key)) return wrong(key, "is for an `audio` binding");
+  }
+  if (!audio.empty()) {
+    AudioSource source{};
+    if (!parse_audio_source(audio, source))
+      return wrong("audio", "expected level, low, mid, high, onset, beat or bpm");
+    b.audio = source;
+    // Times in seconds and a gate in 0..1; a number of the wrong kind is named by its key.
+    double* const values[] = {&b.attack, &b.release, &b.smoothing, &b.gate};
+    for (std::size_t i = 0; i < std::size(kAudioKeys); ++i) {
+      if (error = number(kAudioKeys[i], *values[i]); !error.empty()) return error;
+      if (!(*values[i] >= 0.0)) return wrong(kAudioKeys[i], i < 3 ? "must be 0 or more (seconds)" : "must be 0 .. 1");
+    }
+    if (b.gate > 1.0) return wrong("gate", "must be 0 .. 1");
+    if (table.contains("pickup")) return wrong("pickup", "is for a MIDI or HID binding (audio drives from its first block)");
+  } else if (!midi.empty()) {
     b.device = DeviceKind::midi;
     if (!parse_midi_type(midi, b.midi)) return wrong("midi", "expected cc, note, pitch_bend or program");
     int channel = 0;
@@ -169,6 +189,9 @@ std::string read_binding(const toml::table& table, std::string_view name, Bindin
     return error;
   }
   if (b.param.empty() == action.empty()) return at(name, table.source(), "a binding needs `param` or `action`, not both");
+  if (b.audio && !action.empty() && !is_trigger(*b.audio))
+    return wrong("action", "audio." + std::string(to_string(*b.audio)) +
+                               " is continuous: only a trigger (audio = \"onset\" or \"beat\") drives an action");
   if (!action.empty() && !parse_action(action, b.action))
     return wrong("action", "expected freeze, style, preset, tap, play, pause, restart, cue_point, jump, input or cue");
   if (b.action == ActionKind::preset && b.target.empty()) return wrong("action", "a preset action needs `target`");
@@ -192,7 +215,7 @@ std::string read_binding(const toml::table& table, std::string_view name, Bindin
     return error;
   if (!curve.empty() && !parse_curve(curve, b.curve)) return wrong("curve", "expected linear, exponential or logarithmic");
   if (error = boolean("feedback", b.feedback); !error.empty()) return error;
-  if (b.feedback && (b.device != DeviceKind::midi || b.param.empty() || b.midi == MidiType::program_change))
+  if (b.feedback && (b.audio || b.device != DeviceKind::midi || b.param.empty() || b.midi == MidiType::program_change))
     return wrong("feedback", "is for a MIDI cc, note or pitch_bend binding to a `param`");
   return "";
 }
@@ -258,7 +281,7 @@ double Binding::unshape(double unit) const {
 }
 
 bool Binding::matches(const MidiMessage& m, std::string_view port_name) const {
-  if (device != DeviceKind::midi) return false;
+  if (audio || device != DeviceKind::midi) return false;
   if (!port.empty() && port != port_name) return false;
   if (channel >= 0 && channel != m.channel) return false;
   switch (midi) {
@@ -310,7 +333,9 @@ std::string format_bindings(const Bindings& bindings) {
   o << "# Cubism bindings: device events to parameters and actions (docs/formats.md).\n";
   for (const Binding& b : bindings.list) {
     o << "\n[[binding]]\n";
-    if (b.device == DeviceKind::midi) {
+    if (b.audio) {
+      o << "audio = \"" << to_string(*b.audio) << "\"\n";
+    } else if (b.device == DeviceKind::midi) {
       o << "midi = \"" << midi_type_name(b.midi) << "\"\n";
       if (b.channel >= 0) o << "channel = " << b.channel + 1 << "\n";
       if (b.number >= 0) o << "number = " << b.number << "\n";
@@ -336,6 +361,14 @@ std::string format_bindings(const Bindings& bindings) {
     if (b.range_low != 0.0 || b.range_high != 1.0) o << "range = [" << number_text(b.range_low) << ", " << number_text(b.range_high) << "]\n";
     if (b.invert) o << "invert = true\n";
     if (b.curve != ControlCurve::linear) o << "curve = \"" << curve_name(b.curve) << "\"\n";
+    if (b.audio) {
+      const Binding defaults;
+      if (b.attack != defaults.attack) o << "attack = " << number_text(b.attack) << "\n";
+      if (b.release != defaults.release) o << "release = " << number_text(b.release) << "\n";
+      if (b.smoothing != defaults.smoothing) o << "smoothing = " << number_text(b.smoothing) << "\n";
+      if (b.gate != defaults.gate) o << "gate = " << number_text(b.gate) << "\n";
+      continue;  // no pickup, no feedback
+    }
     if (!b.pickup) o << "pickup = false\n";
     if (b.feedback) o << "feedback = true\n";
   }

@@ -26,12 +26,27 @@
 //   # offset = 1  bit = 0  width = 8  signed = false  min = 0  max = 255  centred = true
 //   dead_zone = 0.05
 //   param = "mosaic.rotation"
+//
+//   [[binding]]                 # the bass grows the tiles
+//   audio = "low"               # level | low | mid | high | bpm (continuous, 0..1); onset | beat (triggers)
+//   param = "mosaic.zoom"
+//   range = [0.2, 0.9]          # range, invert, curve as above (no pickup, no feedback)
+//   attack = 0.01               # seconds: the time constant of a rise
+//   release = 0.25              # seconds: of a fall (a trigger's burst: how long it decays)
+//   smoothing = 0.0             # seconds: one more low-pass after attack and release, 0: none
+//   gate = 0.1                  # 0..1: a source value below it counts as 0
+//
+//   [[binding]]                 # every beat, the next style
+//   audio = "beat"              # a trigger may drive an action; a continuous source may not
+//   action = "style"
 #include <cstdint>
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
 
+#include "controllers/audio_source.hpp"
 #include "controllers/device_event.hpp"
 #include "controllers/midi_message.hpp"
 
@@ -68,6 +83,15 @@ struct Binding {
   std::string hid_field_name;
   HidField field;
   double dead_zone = 0.0;
+  // Audio: the analysis's source this binding follows (nullopt: a MIDI or
+  // HID binding; `device` then says which). Shaped per analysed block
+  // (ControlRouter::hear) by a follower: a value below `gate` counts as 0,
+  // rises with time constant `attack` and falls with `release` (seconds),
+  // then passes a one-pole low-pass of time constant `smoothing` (0: none).
+  // A trigger bound to a parameter jumps to 1 on its block and decays with
+  // `release` (attack and gate unused).
+  std::optional<AudioSource> audio;
+  double attack = 0.01, release = 0.25, smoothing = 0.0, gate = 0.0;
   // target: a parameter or an action
   std::string param;
   ActionKind action = ActionKind::none;
@@ -86,6 +110,7 @@ struct Binding {
   // The inverse, for feedback: where the control sits (0..1) to show `unit`
   // (a unit value outside the binding's range: its nearest end).
   double unshape(double unit) const;
+  // Only a MIDI binding matches a MIDI message (never an audio one).
   bool matches(const MidiMessage& m, std::string_view port_name) const;
 };
 

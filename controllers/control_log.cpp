@@ -86,6 +86,19 @@ void append_string(std::string& out, std::string_view text) {
   out += '"';
 }
 
+// ", \"cause\": 7" for a log line, ", \"cause\": \"audio.low\"" for an audio source, nothing for none.
+void append_cause(std::string& out, std::int64_t cause) {
+  AudioSource source{};
+  if (cause >= 0) {
+    out += ", \"cause\": ";
+    append_integer(out, cause);
+  } else if (audio_source_of_cause(cause, source)) {
+    out += ", \"cause\": \"audio.";
+    out += to_string(source);
+    out += '"';
+  }
+}
+
 void begin(std::string& line, double t, std::string_view source) {
   line.clear();
   line += "{\"t\": ";
@@ -170,10 +183,7 @@ std::int64_t ControlLogWriter::param(double t, const live::ParamSpec& spec, doub
   append_string(line_, spec.name);
   line_ += ", \"value\": ";
   append_number(line_, value);
-  if (cause >= 0) {
-    line_ += ", \"cause\": ";
-    append_integer(line_, cause);
-  }
+  append_cause(line_, cause);
   return finish_line();
 }
 
@@ -194,10 +204,7 @@ std::int64_t ControlLogWriter::action(double t, const Action& action, int input)
     line_ += ", \"input\": ";
     append_integer(line_, input);
   }
-  if (action.cause >= 0) {
-    line_ += ", \"cause\": ";
-    append_integer(line_, action.cause);
-  }
+  append_cause(line_, action.cause);
   return finish_line();
 }
 
@@ -302,6 +309,15 @@ std::string read_event(const Json& j, std::int64_t line, const live::ParamSet& p
   const auto read_cause = [&](std::int64_t& out) -> std::string {
     const Json* v = member("cause");
     if (!v) return "";
+    if (v->is_string()) {  // an audio source: "audio.low"
+      const std::string& name = v->get_ref<const std::string&>();
+      AudioSource source{};
+      if (name.rfind("audio.", 0) != 0 || !parse_audio_source(std::string_view(name).substr(6), source))
+        return "unknown cause \"" + live::shortened(name) +
+               "\" (a line number, or audio.level, audio.low, audio.mid, audio.high, audio.onset, audio.beat, audio.bpm)";
+      out = audio_cause(source);
+      return "";
+    }
     if (!line_number(*v, out) || out < 1 || out >= line) return "\"cause\" must name an earlier line";
     mark_cause(out);
     return "";
@@ -522,9 +538,19 @@ ControlReplay::ControlReplay(std::vector<LoggedEvent> events) : events_(std::mov
     if (e.kind == LoggedKind::recording_gap) gaps_.push_back(e.frame);
     if (e.kind == LoggedKind::transport) transport_.push_back(e.transport);
     if (e.kind == LoggedKind::action) action_lines_.push_back({e.line, e.input});
+    AudioSource source{};
+    if (e.kind == LoggedKind::param && audio_source_of_cause(e.cause, source)) audio_params_.push_back({source, e.param});
+    if (e.kind == LoggedKind::action && audio_source_of_cause(e.action.cause, source))
+      audio_actions_[static_cast<std::size_t>(source)] = true;
   }
+  std::sort(audio_params_.begin(), audio_params_.end());
+  audio_params_.erase(std::unique(audio_params_.begin(), audio_params_.end()), audio_params_.end());
   std::sort(action_lines_.begin(), action_lines_.end(),
             [](const ActionLine& a, const ActionLine& b) { return a.line < b.line; });
+}
+
+bool ControlReplay::holds_audio(AudioSource source, live::ParamId param) const {
+  return std::binary_search(audio_params_.begin(), audio_params_.end(), std::pair{source, param});
 }
 
 std::vector<TransportLine> ControlReplay::transport_decisions_of(std::int64_t input) const {

@@ -5,6 +5,8 @@
 //
 //   {"t": 12.0, "source": "param", "name": "mosaic.zoom", "value": 1.5}
 //   {"t": 12.0, "source": "param", "name": "mosaic.zoom", "value": 1.5, "cause": 7}
+//   {"t": 12.1, "source": "param", "name": "mosaic.zoom", "value": 2.25, "cause": "audio.low"}
+//   {"t": 12.5, "source": "action", "action": "style", "cause": "audio.beat"}
 //   {"t": 30.0, "source": "midi", "port": "cubism", "bytes": [176, 20, 127]}
 //   {"t": 31.0, "source": "osc", "address": "/cubism/mosaic/zoom", "args": [0.5]}
 //   {"t": 40.0, "source": "hid", "device": "046d:c21d", "report": [0, 128, 127, 0]}
@@ -52,16 +54,23 @@
 // itself (not the input recording, which lacks them anyway) equals the show.
 //
 // "cause" is the line number (from 1) of the device event that caused a
-// parameter change. Replay applies, before slicing t, every event stamped
-// <= t in log order: parameter events as recorded; a device event with no
-// recorded effects (a hand-written log) goes through the bindings.
+// parameter change, or the audio source ("audio.level", "audio.low",
+// "audio.mid", "audio.high", "audio.onset", "audio.beat", "audio.bpm") of
+// a change or action an audio binding made (ControlRouter::hear); read back
+// as audio_cause(source). Replay applies, before slicing t, every event
+// stamped <= t in log order: parameter events as recorded (an audio one
+// too); a device event with no recorded effects (a hand-written log) goes
+// through the bindings.
 #include <algorithm>
+#include <array>
 #include <cstdint>
 #include <cstdio>
 #include <filesystem>
 #include <string>
+#include <utility>
 #include <vector>
 
+#include "controllers/audio_source.hpp"
 #include "controllers/control_router.hpp"
 #include "controllers/device_event.hpp"
 #include "live/param_set.hpp"
@@ -129,7 +138,7 @@ struct LoggedEvent {
   // param
   live::ParamId param = -1;
   double value = 0.0;
-  std::int64_t cause = -1;
+  std::int64_t cause = -1;  // a line (>= 1), an audio source (audio_cause(), <= -2), or -1: none
   // device
   DeviceEvent device;
   bool has_recorded_effects = false;
@@ -188,6 +197,11 @@ class ControlReplay {
     const ActionLine* found = find_action_line(line);
     return found ? found->input : -1;
   }
+  // For "the log wins" (render --controls with --audio): whether the log has
+  // a param line for `param` caused by `source` ("cause": "audio.low"), and
+  // whether it has an action line caused by `source`.
+  bool holds_audio(AudioSource source, live::ParamId param) const;
+  bool holds_audio_actions(AudioSource source) const { return audio_actions_[static_cast<std::size_t>(source)]; }
   // The highest bank input an action line names; -1: none names one.
   int highest_action_input() const {
     int highest = -1;
@@ -206,6 +220,8 @@ class ControlReplay {
     int input = -1;
   };
   std::vector<ActionLine> action_lines_;  // sorted by line
+  std::vector<std::pair<AudioSource, live::ParamId>> audio_params_;  // sorted, unique
+  std::array<bool, kAudioSourceNames.size()> audio_actions_{};
   const ActionLine* find_action_line(std::int64_t line) const {
     const auto it = std::lower_bound(action_lines_.begin(), action_lines_.end(), line,
                                      [](const ActionLine& a, std::int64_t l) { return a.line < l; });

@@ -14,6 +14,30 @@ namespace {
 // Soft takeover: a control within this distance (in 0..1) of the value picks it up.
 constexpr double kPickupTolerance = 0.6 / 127.0;
 
+// An audio follower's value below this is 0: a decay ends instead of writing ever smaller changes.
+constexpr double kAudioSilence = 1e-6;
+// Learn from sound: how far a band must rise, and for how many blocks running it must lead.
+constexpr float kLearnRise = 0.4f;
+constexpr float kLearnTie = 0.05f;
+constexpr int kLearnBlocks = 3;
+
+// The part of a step a one-pole filter of time constant `tau` moves (0: all of it).
+double step_of(double dt, double tau) { return tau > 0.0 ? 1.0 - std::exp(-dt / tau) : 1.0; }
+
+double source_value(const audio::AudioFeatures& f, AudioSource source) {
+  double v = 0.0;
+  switch (source) {
+    case AudioSource::level: v = f.level; break;
+    case AudioSource::low: v = f.low; break;
+    case AudioSource::mid: v = f.mid; break;
+    case AudioSource::high: v = f.high; break;
+    case AudioSource::onset: v = f.onset ? 1.0 : 0.0; break;
+    case AudioSource::beat: v = f.beat ? 1.0 : 0.0; break;
+    case AudioSource::bpm: v = f.tempo; break;
+  }
+  return std::isfinite(v) ? std::clamp(v, 0.0, 1.0) : 0.0;
+}
+
 bool is_continuous(const Binding& b) {
   return b.device == DeviceKind::hid ? b.field.width > 1
                                      : b.midi == MidiType::control_change || b.midi == MidiType::pitch_bend;
@@ -121,7 +145,81 @@ void ControlRouter::fade_to(live::ParamId id, double target, double seconds, std
   slot.cause = cause;
 }
 
-void ControlRouter::hear(const audio::AudioFeatures& /*block*/) {}
+void ControlRouter::hear(const audio::AudioFeatures& block) {
+  ++counters_.audio_blocks;
+  if (block.sample_rate <= 0) return;  // no analysis behind it
+  const double dt = 512.0 / block.sample_rate;  // aubio's hop: one block
+  if (learning_) learn_from(block);
+  for (std::size_t i = 0; i < bindings_.list.size(); ++i) {
+    const Binding& b = bindings_.list[i];
+    if (!b.audio) continue;
+    const AudioSource source = *b.audio;
+    const double v = source_value(block, source);
+    if (b.action != ActionKind::none) {  // a trigger (parse_bindings allows no other)
+      if (v > 0.0) act(b.action, -1.0, b.target, audio_cause(source));
+      continue;
+    }
+    BindingState& state = states_[i];
+    if (is_trigger(source)) {
+      state.envelope = v > 0.0 ? 1.0 : state.envelope * (b.release > 0.0 ? std::exp(-dt / b.release) : 0.0);
+    } else {
+      const double gated = v < b.gate ? 0.0 : v;
+      state.envelope += (gated - state.envelope) * step_of(dt, gated > state.envelope ? b.attack : b.release);
+    }
+    if (state.envelope < kAudioSilence) state.envelope = 0.0;
+    state.smoothed = b.smoothing > 0.0 ? state.smoothed + (state.envelope - state.smoothed) * step_of(dt, b.smoothing)
+                                       : state.envelope;
+    if (state.smoothed < kAudioSilence) state.smoothed = 0.0;
+    if (state.smoothed == state.sent) continue;
+    state.sent = state.smoothed;
+    drive(i, state.smoothed, false, audio_cause(source));
+  }
+}
+
+void ControlRouter::learn_from(const audio::AudioFeatures& f) {
+  const std::array<float, 4> value = {f.level, f.low, f.mid, f.high};
+  const std::array<float, 4> raw = {f.level_raw, f.low_raw, f.mid_raw, f.high_raw};
+  constexpr AudioSource kBands[4] = {AudioSource::level, AudioSource::low, AudioSource::mid, AudioSource::high};
+  AudioLearn& l = audio_learn_;
+  if (!l.started) {
+    l.started = true;
+    l.lowest = value;
+    l.lowest_raw = raw;
+  }
+  std::array<float, 4> rise{}, raw_rise{};
+  for (std::size_t k = 0; k < 4; ++k) {
+    if (std::isfinite(value[k])) l.lowest[k] = std::min(l.lowest[k], value[k]);
+    if (std::isfinite(raw[k])) l.lowest_raw[k] = std::min(l.lowest_raw[k], raw[k]);
+    rise[k] = std::isfinite(value[k]) ? value[k] - l.lowest[k] : 0.0f;
+    raw_rise[k] = std::isfinite(raw[k]) ? raw[k] - l.lowest_raw[k] : 0.0f;
+  }
+  int winner = -1, candidates = 0;
+  for (int k = 1; k < 4; ++k) {
+    if (!(rise[k] >= kLearnRise)) continue;
+    ++candidates;
+    const bool tie = winner >= 0 && std::abs(rise[k] - rise[winner]) <= kLearnTie;
+    if (winner < 0 || (tie ? raw_rise[k] > raw_rise[winner] : rise[k] > rise[winner])) winner = k;
+  }
+  if ((candidates == 3 || candidates == 0) && rise[0] >= kLearnRise) winner = 0;
+  if (winner < 0) {
+    l.leader = -1;
+    l.held = 0;
+    return;
+  }
+  l.held = winner == l.leader ? l.held + 1 : 1;
+  l.leader = winner;
+  if (l.held < kLearnBlocks) return;
+
+  Binding b;
+  b.audio = kBands[winner];
+  b.param = params_.spec(*learning_).name;
+  std::erase_if(bindings_.list, [&](const Binding& old) { return old.audio && old.param == b.param; });
+  bindings_.list.push_back(b);
+  set_bindings(Bindings(bindings_));
+  monitor("learn: audio.%s -> %s", to_string(*b.audio).data(), b.param.c_str());
+  learned_ = b;
+  learning_.reset();
+}
 
 void ControlRouter::apply(std::int64_t now_ns, std::vector<AppliedChange>& applied, std::vector<Action>& actions) {
   if (fading_ > 0) {
@@ -263,7 +361,7 @@ void ControlRouter::handle_midi(const DeviceEvent& event, std::int64_t cause, st
     // Replace any binding of the same control.
     for (std::size_t i = bindings_.list.size(); i-- > 0;) {
       const Binding& old = bindings_.list[i];
-      if (old.device == DeviceKind::midi && old.midi == b.midi && old.channel == b.channel && old.number == b.number)
+      if (!old.audio && old.device == DeviceKind::midi && old.midi == b.midi && old.channel == b.channel && old.number == b.number)
         bindings_.list.erase(bindings_.list.begin() + static_cast<std::ptrdiff_t>(i));
     }
     bindings_.list.push_back(b);

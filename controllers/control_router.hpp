@@ -40,6 +40,7 @@ struct ControlCounters {
   std::uint64_t bad = 0;                     // unknown address, wrong type, truncated, unbound HID ...
   std::uint64_t coalesced = 0;               // changes overwritten by a later one in the same frame
   std::uint64_t held_for_pickup = 0;         // soft takeover: moves ignored until the control passed the value
+  std::uint64_t audio_blocks = 0;            // analysed blocks heard (hear()); they write no monitor lines
 };
 
 class ControlRouter {
@@ -64,7 +65,23 @@ class ControlRouter {
   // blocks of the sound file through the frame's time). Moves the audio
   // bindings (`audio = "low"`): their changes and their triggers' actions
   // come out of the next apply(), caused by audio_cause(source).
-  // Allocates nothing.
+  //
+  // Per audio binding, each block (dt = 512 / block.sample_rate seconds):
+  // the source's value v (the normalised level, low, mid or high; the
+  // tempo's 0..1 for bpm), v = 0 where v < gate; then the follower
+  //   e += (v - e) * (1 - exp(-dt / tau)), tau = attack while v > e, else release
+  // (tau 0: e = v); then the smoothing, s += (e - s) * (1 - exp(-dt / smoothing))
+  // (0: s = e). A trigger bound to a parameter sets e = 1 on its block and
+  // e *= exp(-dt / release) on the others (release 0: e = 0). e and s below
+  // 1e-6 are 0 (a decay ends). s is the control's position: shaped by the
+  // binding (range, invert, curve) it goes to the parameter whenever it
+  // differs from the last it sent (the first block always sends), so a
+  // steady sound leaves the parameter to other hands until it moves again.
+  // A trigger bound to an action acts once per block it fires in.
+  // Several blocks in a frame coalesce like any control's changes (the last
+  // wins). No monitor lines (counters().audio_blocks counts the blocks).
+  // Deterministic: the same blocks after the same set_bindings give the same
+  // changes. Allocates nothing, except when learn from audio binds.
   void hear(const audio::AudioFeatures& block);
 
   // Beat-synced LFO on a parameter about its current value; nullopt removes it.
@@ -86,7 +103,22 @@ class ControlRouter {
   // Learn mode: the next MIDI CC, note or pitch bend that arrives is bound to
   // `id` (replacing an earlier binding of that control). take_learned() hands
   // the new binding over once, so the caller can save the bindings file.
-  void learn(live::ParamId id) { learning_ = id; }
+  //
+  // Learn works from sound too (hear()): from the first block after learn()
+  // each of level, low, mid and high keeps its lowest normalised value; its
+  // rise is its value now less that lowest. A band (low, mid, high) whose
+  // rise is 0.4 or more is a candidate; of the candidates the one that rises
+  // most wins (rises within 0.05 of each other: the larger rise of the raw,
+  // ungained value, as the automatic gain lifts any band that wakes from
+  // silence to near 1). When all three bands rise (the music got louder, not
+  // one band), or only level does, level wins. The same winner three blocks
+  // running is bound to `id` (`audio = "low"`, default shaping), replacing
+  // every earlier audio binding of that parameter. Whichever comes first,
+  // a MIDI control or the sound, is bound; learning then ends.
+  void learn(live::ParamId id) {
+    learning_ = id;
+    audio_learn_ = {};
+  }
   void cancel_learn() { learning_.reset(); }
   std::optional<live::ParamId> learning() const { return learning_; }
   bool take_learned(Binding& out);
@@ -109,6 +141,15 @@ class ControlRouter {
     double last_written = 0.0;     // the parameter value it last wrote
     bool wrote = false;            // last_written is set
     bool pressed = false;          // for actions: edge detection
+    // audio: the follower, the smoothed position, and the last position sent (-1: none yet)
+    double envelope = 0.0, smoothed = 0.0, sent = -1.0;
+  };
+  // Learn from sound: level, low, mid, high (in that order) since learn().
+  struct AudioLearn {
+    bool started = false;
+    std::array<float, 4> lowest{}, lowest_raw{};
+    int leader = -1;  // the band that won the last block, -1: none
+    int held = 0;     // blocks running it has won
   };
   struct PortDecoder {
     FixedString<64> port;
@@ -123,6 +164,7 @@ class ControlRouter {
   void bad(const char* what, std::string_view detail);
   void monitor(const char* format, ...) __attribute__((format(printf, 2, 3)));
   double pending_or_current(live::ParamId id) const;
+  void learn_from(const audio::AudioFeatures& block);
   MidiDecoder& decoder_for(std::string_view port);
 
   live::ParamSet& params_;
@@ -154,6 +196,7 @@ class ControlRouter {
   std::size_t fading_ = 0;
 
   std::optional<live::ParamId> learning_;
+  AudioLearn audio_learn_;
   std::optional<Binding> learned_;
   Tempo tempo_;
   ControlCounters counters_;
