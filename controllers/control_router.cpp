@@ -181,17 +181,16 @@ void ControlRouter::learn_from(const audio::AudioFeatures& f) {
   const std::array<float, 4> raw = {f.level_raw, f.low_raw, f.mid_raw, f.high_raw};
   constexpr AudioSource kBands[4] = {AudioSource::level, AudioSource::low, AudioSource::mid, AudioSource::high};
   AudioLearn& l = audio_learn_;
-  if (!l.started) {
-    l.started = true;
-    l.lowest = value;
-    l.lowest_raw = raw;
-  }
-  std::array<float, 4> rise{}, raw_rise{};
+  std::array<float, 4> rise{}, raw_rise{};  // 0 for a value that is not finite
   for (std::size_t k = 0; k < 4; ++k) {
-    if (std::isfinite(value[k])) l.lowest[k] = std::min(l.lowest[k], value[k]);
-    if (std::isfinite(raw[k])) l.lowest_raw[k] = std::min(l.lowest_raw[k], raw[k]);
-    rise[k] = std::isfinite(value[k]) ? value[k] - l.lowest[k] : 0.0f;
-    raw_rise[k] = std::isfinite(raw[k]) ? raw[k] - l.lowest_raw[k] : 0.0f;
+    if (std::isfinite(value[k])) {
+      l.lowest[k] = std::min(l.lowest[k], value[k]);
+      rise[k] = value[k] - l.lowest[k];
+    }
+    if (std::isfinite(raw[k])) {
+      l.lowest_raw[k] = std::min(l.lowest_raw[k], raw[k]);
+      raw_rise[k] = raw[k] - l.lowest_raw[k];
+    }
   }
   int winner = -1, candidates = 0;
   for (int k = 1; k < 4; ++k) {

@@ -8,6 +8,7 @@
 // Frame-loop thread only; device threads reach it through a ControlInbox.
 #include <array>
 #include <cstdint>
+#include <limits>
 #include <optional>
 #include <string>
 #include <vector>
@@ -146,8 +147,8 @@ class ControlRouter {
   };
   // Learn from sound: level, low, mid, high (in that order) since learn().
   struct AudioLearn {
-    bool started = false;
-    std::array<float, 4> lowest{}, lowest_raw{};
+    static constexpr float kNone = std::numeric_limits<float>::infinity();  // no block yet
+    std::array<float, 4> lowest{kNone, kNone, kNone, kNone}, lowest_raw{kNone, kNone, kNone, kNone};
     int leader = -1;  // the band that won the last block, -1: none
     int held = 0;     // blocks running it has won
   };

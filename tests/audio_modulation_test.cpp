@@ -19,6 +19,41 @@
 #include "live/style.hpp"
 #include "test_support.hpp"
 
+// Counting the heap calls the test thread makes while it asks to (malloc and
+// the rest replaced for the whole binary, passing through to glibc's), as
+// audio_test does. Not under the sanitizers, which replace them themselves.
+#if !defined(__SANITIZE_ADDRESS__) && !defined(__SANITIZE_THREAD__)
+#define CUBISM_COUNTS_ALLOCATIONS 1
+extern "C" {
+void* __libc_malloc(std::size_t);
+void* __libc_calloc(std::size_t, std::size_t);
+void* __libc_realloc(void*, std::size_t);
+void __libc_free(void*);
+}
+namespace {
+thread_local bool counting_allocations = false;
+thread_local std::uint64_t allocations = 0;
+}  // namespace
+extern "C" {
+void* malloc(std::size_t n) {
+  if (counting_allocations) ++allocations;
+  return __libc_malloc(n);
+}
+void* calloc(std::size_t n, std::size_t size) {
+  if (counting_allocations) ++allocations;
+  return __libc_calloc(n, size);
+}
+void* realloc(void* p, std::size_t n) {
+  if (counting_allocations) ++allocations;
+  return __libc_realloc(p, n);
+}
+void free(void* p) {
+  if (counting_allocations && p) ++allocations;
+  __libc_free(p);
+}
+}
+#endif
+
 namespace cubism {
 namespace {
 
@@ -450,6 +485,48 @@ TEST(AudioModulation, TheSameBlocksGiveTheSameChanges) {
   EXPECT_GT(actions, 10u);
 }
 
+// hear() and the frame's apply() allocate nothing once warm, however the bindings move.
+TEST(AudioModulation, HearingAllocatesNothing) {
+#ifdef CUBISM_COUNTS_ALLOCATIONS
+  MosaicParams m;
+  ControlRouter router(m.params);
+  router.set_bindings(parse("[[binding]]\naudio = \"low\"\nparam = \"mosaic.zoom\"\nsmoothing = 0.1\n"
+                            "[[binding]]\naudio = \"onset\"\nparam = \"mosaic.rotation\"\n"
+                            "[[binding]]\naudio = \"beat\"\naction = \"preset\"\ntarget = \"calm\"\n"));
+  std::vector<AppliedChange> applied;
+  std::vector<Action> actions;
+  applied.reserve(16);
+  actions.reserve(64);
+  std::uint64_t blocks = 0, changes = 0, acted = 0;
+  for (int frame = 0; frame < 400; ++frame) {
+    if (frame == 10) counting_allocations = true;  // warm: the router's own vectors have swapped in
+    for (int k = 0; k < 3; ++k) {
+      audio::AudioFeatures f = block(frame * 3 + k);
+      f.low = static_cast<float>((frame * 3 + k) % 11) / 10.0f;
+      f.onset = k == 1 && frame % 5 == 0;
+      f.beat = k == 2 && frame % 7 == 0;
+      router.hear(f);
+      ++blocks;
+    }
+    router.apply(0, applied, actions);
+    changes += applied.size();
+    acted += actions.size();
+  }
+  counting_allocations = false;
+  EXPECT_EQ(allocations, 0u) << "heap calls in " << blocks << " blocks";
+  EXPECT_GT(changes, 700u);
+  EXPECT_EQ(acted, 58u);  // frames 0, 7, ..., 399
+  // The counter counts.
+  counting_allocations = true;
+  std::vector<int>* probe = new std::vector<int>(8);
+  delete probe;
+  counting_allocations = false;
+  EXPECT_GE(allocations, 2u);
+#else
+  GTEST_SKIP() << "the sanitizers replace malloc themselves: the Release build (make test) counts the allocations";
+#endif
+}
+
 // ---- learn from sound
 
 struct Bands {
@@ -575,6 +652,19 @@ TEST(AudioLearn, TheBiggestRiseWinsTiesGoByTheRawRiseAndABroadbandRiseIsLevel) {
     ASSERT_TRUE(router.take_learned(learned));
     EXPECT_EQ(*learned.audio, AudioSource::level) << "only level rose";
   }
+}
+
+// A value that is not finite (a broken block) is no lowest and no rise.
+TEST(AudioLearn, ABlockThatIsNotFiniteIsPassedOver) {
+  MosaicParams m;
+  ControlRouter router(m.params);
+  router.learn(m.id("mosaic.zoom"));
+  router.hear(with(0, {NAN, NAN, NAN, INFINITY, NAN, NAN, NAN, NAN}));
+  router.hear(with(1, {-INFINITY, NAN, NAN, NAN}));
+  EXPECT_EQ(learn_with(router, {0.2f, 0.1f, 0.3f, 0.2f}, {0.3f, 0.9f, 0.3f, 0.2f}), 3);
+  Binding learned;
+  ASSERT_TRUE(router.take_learned(learned));
+  EXPECT_EQ(*learned.audio, AudioSource::low);
 }
 
 TEST(AudioLearn, MidiThatComesFirstWins) {
