@@ -11,12 +11,15 @@
 #include <string>
 #include <vector>
 
+#include "app/controls.hpp"
+#include "app/session.hpp"
 #include "audio/audio_features.hpp"
 #include "controllers/audio_source.hpp"
 #include "controllers/bindings.hpp"
 #include "controllers/control_log.hpp"
 #include "controllers/control_router.hpp"
 #include "live/style.hpp"
+#include "render/render_target.hpp"
 #include "test_support.hpp"
 
 // Counting the heap calls the test thread makes while it asks to (malloc and
@@ -803,6 +806,72 @@ TEST(AudioControlLog, AudioChangesLoggedReplayToTheSameValues) {
   EXPECT_EQ(actions, 5) << "the beats' freezes";
   EXPECT_TRUE(replay.holds_audio(AudioSource::low, replay_params.id("mosaic.zoom")));
   EXPECT_TRUE(replay.holds_audio_actions(AudioSource::beat));
+}
+
+// Live: the bass moves the tiles' turn and a beat taps the tempo; the log records
+// both, caused by their sources; render of the log (no sound) shows the same pixels.
+// (A beat's freeze or style switch is logged the same way; their replay is the
+// control log's, tested with OSC in controls_test.)
+TEST(AudioControlLog, ALiveShowsAudioChangesAreLoggedAndItsRenderEqualsIt) {
+  test::TempFolder dir("audio-live-replay");
+  const auto log = dir.path() / "controls.jsonl";
+  app::SessionOptions live;
+  live.input = "synth:index?frames=40";
+  live.window = false;
+  live.frames = 20;
+  live.osc_port = -1;
+  live.record_controls = log.string();
+  std::vector<capture::PixelBuffer> presented;
+  app::Controls* controls = nullptr;
+  std::int64_t blocks = 0;
+  const app::SessionResult result = app::run_live(
+      live,
+      [&](app::FrameReport& r) {
+        presented.push_back(r.target->read_back());
+        if (r.k < 3 || r.k > 12) return;
+        for (int i = 0; i < 3; ++i) {  // before the next frame's controls, as live's audio does
+          audio::AudioFeatures f = block(blocks++);
+          f.low = static_cast<float>(r.k % 5) / 4.0f;
+          f.beat = r.k == 8 && i == 0;
+          controls->hear(f);
+        }
+      },
+      [&](app::Controls& c) {
+        controls = &c;
+        ASSERT_EQ(c.set_bindings(parse("[[binding]]\naudio = \"low\"\nparam = \"mosaic.rotation\"\nrelease = 0.02\n"
+                                       "[[binding]]\naudio = \"beat\"\naction = \"tap\"\n")),
+                  "");
+      });
+  ASSERT_EQ(result.exit_code, 0) << result.error;
+  ASSERT_EQ(presented.size(), 20u);
+
+  std::ifstream in(log);
+  int audio_params = 0, audio_actions = 0;
+  for (std::string line; std::getline(in, line);) {
+    if (line.find("\"cause\": \"audio.low\"") != std::string::npos) {
+      ++audio_params;
+      EXPECT_NE(line.find("\"source\": \"param\", \"name\": \"mosaic.rotation\""), std::string::npos) << line;
+    }
+    if (line.find("\"cause\": \"audio.beat\"") != std::string::npos) {
+      ++audio_actions;
+      EXPECT_NE(line.find("\"source\": \"action\", \"action\": \"tap\""), std::string::npos) << line;
+    }
+  }
+  EXPECT_GE(audio_params, 8) << "one a frame while the bass moves";
+  EXPECT_LE(audio_params, 11);
+  EXPECT_EQ(audio_actions, 1);
+
+  app::SessionOptions o;
+  o.input = "synth:index?frames=40";
+  o.controls_file = log.string();
+  std::vector<capture::PixelBuffer> rendered;
+  const app::SessionResult replay =
+      app::run_render(o, [&](app::FrameReport& r) { rendered.push_back(r.target->read_back()); });
+  ASSERT_EQ(replay.exit_code, 0) << replay.error;
+  ASSERT_EQ(rendered.size(), presented.size());
+  for (std::size_t k = 0; k < rendered.size(); ++k)
+    EXPECT_TRUE(std::isinf(test::psnr(rendered[k], presented[k]))) << "frame " << k;
+  EXPECT_FALSE(std::isinf(test::psnr(presented[2], presented[6]))) << "the sound moved the picture";
 }
 
 }  // namespace
