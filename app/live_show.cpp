@@ -10,6 +10,7 @@
 
 #include "app/frame_loop.hpp"
 #include "app/input_bank.hpp"
+#include "app/live_audio.hpp"
 #include "app/live_desk.hpp"
 #include "app/session.hpp"
 #include "app/session_stats.hpp"
@@ -31,7 +32,7 @@ std::int64_t steady_now_ns() {
 class LiveDriver final : public ShowDriver {
  public:
   LiveDriver(const SessionOptions& options, Scene& scene, ShowOutputs& outputs, LiveDesk& desk, LiveTime& time,
-             const FrameCallback& on_frame)
+             const FrameCallback& on_frame, LiveAudio* audio)
       : options_(options),
         scene_(scene),
         engine_(scene.engine()),
@@ -40,15 +41,19 @@ class LiveDriver final : public ShowDriver {
         desk_(desk),
         time_(time),
         on_frame_(on_frame),
+        audio_(audio),
         pacer_(scene.prepared().fps),
         watchdog_(options.heartbeat) {}
 
   // The output rate paces the loop: headless, and in a window whose swap
   // does not wait for vsync (a virtual display), which would otherwise
-  // present as fast as it can and starve the analysis of its core.
+  // present as fast as it can and starve the analysis of its core. The
+  // sound since the last frame is taken then, before this frame's controls
+  // and its beat (time_of reads the tempo that --tempo audio just moved).
   bool before_frame(std::int64_t) override {
     if (!desk_.poll()) return false;
     elapsed_ = pacer_.wait();
+    if (audio_) audio_->take(controls_, steady_now_ns());
     if (Clock::now() >= next_check_) {
       check_in();
       next_check_ = Clock::now() + std::chrono::milliseconds(250);
@@ -91,7 +96,7 @@ class LiveDriver final : public ShowDriver {
                       std::chrono::duration<double>(pacer_.period()).count());
     if (drew_frozen_ && !time_.clock_frozen()) mixer.release_freeze(time.now_ns);  // before this frame replaces the held picture
     drew_frozen_ = time_.clock_frozen();
-    const render::AudioLevels audio{};  // no audio input yet: the meter says "none"
+    const render::AudioLevels audio = audio_ ? audio_->levels(time.now_ns) : render::AudioLevels{};  // none: "none"
     desk_.showing(time.t, time.beats, {frames_out_, output_fps_, options_.lookahead, audio});
   }
 
@@ -165,6 +170,7 @@ class LiveDriver final : public ShowDriver {
   // and the inputs said since.
   void check_in() {
     if (!options_.shader_dir.empty()) scene_.gpu().tools.shaders.reload();
+    if (audio_) audio_->check_in();
     if (input_recorder_)
       if (std::string warning = input_recorder_->take_warning(); !warning.empty()) live::log_warning(warning);
     if (std::string failed = engine_.take_recording_error(); !failed.empty())
@@ -196,6 +202,7 @@ class LiveDriver final : public ShowDriver {
   LiveDesk& desk_;
   LiveTime& time_;
   const FrameCallback& on_frame_;
+  LiveAudio* audio_;  // --audio-in (null: none)
   FramePacer pacer_;
   Watchdog watchdog_;
   capture::InputRecorder* input_recorder_ = nullptr;  // a supervisor's sign of life (and systemd's, under NOTIFY_SOCKET)
@@ -385,6 +392,8 @@ SessionResult run_live_bank(const SessionOptions& options, const FrameCallback& 
   bank.preview_cued(desk.performer_screen() != nullptr);
   FramePacer pacer(p.fps);
   Watchdog watchdog(options.heartbeat);
+  // The sound is the performer's: input 0's controls hear it, and its tempo follows it.
+  const std::unique_ptr<LiveAudio> audio = LiveAudio::start(options);
   for (std::size_t i = 0; i < bank.size(); ++i)
     bank.input(i).scene->engine().adapt_quality(options.quality == "fixed" ? live::QualityMode::fixed
                                                                             : live::QualityMode::automatic);
@@ -400,8 +409,10 @@ SessionResult run_live_bank(const SessionOptions& options, const FrameCallback& 
       // The performer's screen closed (or its monitor went): no previews to draw for any longer.
       if (bank.previewing() && !desk.performer_screen()) bank.preview_cued(false);
       const double elapsed = pacer.wait();
-      if (Clock::now() >= next_check) {  // a few times a second: shaders and watched files
+      if (audio) audio->take(master.controls(), steady_now_ns());  // before the frame's controls and its beat
+      if (Clock::now() >= next_check) {  // a few times a second: shaders, watched files, what the audio input said
         if (!options.shader_dir.empty()) tools.shaders.reload();
+        if (audio) audio->check_in();
         master.controls().poll_files(bank.log_t());
         next_check = Clock::now() + std::chrono::milliseconds(250);
       }
@@ -414,8 +425,8 @@ SessionResult run_live_bank(const SessionOptions& options, const FrameCallback& 
       const std::int64_t now_ns = steady_now_ns();
       const double beats = master.controls().router().tempo().beats_at(now_ns);
       bank.take_controls(now_ns, beats);
-      const render::AudioLevels audio{};  // no audio input yet: the meter says "none"
-      desk.showing(bank.log_t(), beats, {frames_out, output_fps, options.lookahead, audio});
+      const render::AudioLevels levels = audio ? audio->levels(now_ns) : render::AudioLevels{};  // none: "none"
+      desk.showing(bank.log_t(), beats, {frames_out, output_fps, options.lookahead, levels});
       const bool drawn = bank.draw(now_ns, beats);
       desk.show_picture(&bank.picture());  // the performer's previews: at the next poll
       desk.show_cued(bank.cued_picture());
@@ -454,6 +465,7 @@ SessionResult run_live_bank(const SessionOptions& options, const FrameCallback& 
     }
   }
   for (std::size_t i = 0; i < bank.size(); ++i) bank.input(i).scene->engine().stop();
+  if (audio) result.stats.audio = audio->finish();
   master.controls().finish();
   if (Failure finished = outputs.finish()) live::log_error(finished.message);
 
@@ -487,6 +499,7 @@ SessionResult run_live_bank(const SessionOptions& options, const FrameCallback& 
 
 SessionResult run_live(const SessionOptions& options, const FrameCallback& on_frame,
                        const ControlsCallback& on_controls) {
+  if (Failure failure = check_audio_options(options)) return result_of(failure);
   if (!options.more_inputs.empty() || !options.deck_file.empty()) return run_live_bank(options, on_frame, on_controls);
   // mix.quantize (the input bank's, app/input_bank.hpp) holds style switches and preset recalls to the beat.
   SessionOptions own = options;
@@ -537,13 +550,15 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
   LiveTime time(options.lookahead, p.past, p.info.fps);  // the past as grown (prepare)
   LiveDesk desk(scene, time, opened.window, outputs.window(), options);
   if (Failure failure = desk.open_control_screen(screen)) return result_of(failure);
-  LiveDriver driver(options, scene, outputs, desk, time, on_frame);
+  const std::unique_ptr<LiveAudio> audio = LiveAudio::start(options);
+  LiveDriver driver(options, scene, outputs, desk, time, on_frame, audio.get());
   driver.watch_recorder(input_recorder.get());
   const Clock::time_point start = Clock::now();
   scene.engine().adapt_quality(options.quality == "fixed" ? live::QualityMode::fixed : live::QualityMode::automatic);
   scene.start();
   Failure failure = run_frames(scene, driver, true);
   scene.engine().stop();
+  if (audio) result.stats.audio = audio->finish();
   driver.log_engine_decisions(driver.last_t());  // made after the last frame: for frames it never showed
   scene.controls().finish();
   if (Failure finished = outputs.finish()) live::log_error(finished.message);

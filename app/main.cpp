@@ -330,6 +330,21 @@ struct LiveCommand {
     command->add_flag("--link", options.link,
                       "join an Ableton Link session: the tempo clock (LFOs, --quantize) takes its tempo and phase "
                       "(a bar of 4 beats), and a tap or a MIDI clock changes the session's tempo");
+    // Sound in (docs/guide.md, "Music").
+    command->add_option("--audio-in", options.audio_in,
+                     "an audio input: jack (a JACK input port of our own, cubism:audio_in, for other clients to "
+                     "connect to), an index or part of a name from `cubism devices`, or alsa:|pulse:|jack: and one; "
+                     "waited for and reconnected. Its levels, bands, onsets, beats and tempo drive the audio bindings "
+                     "and the panel's meters");
+    command->add_option("--audio-jack-server", options.audio_jack_server,
+                     "the JACK server --audio-in joins (default: $JACK_DEFAULT_SERVER, else JACK's default)");
+    command->add_option("--record-audio", options.record_audio,
+                     "write what --audio-in reads (mono, as analysed) to FILE.wav (replay with render --audio FILE.wav)");
+    command->add_option("--tempo", options.tempo,
+                     "what leads the tempo clock (LFOs, --quantize): default (taps, MIDI clock) or audio (the tempo and "
+                     "beats --audio-in hears, once its confidence is 0.5 or more; not with --link)")
+        ->check(CLI::IsMember({"default", "audio"}))
+        ->capture_default_str();
     command->add_option("--record-input", options.record_input,
                      "write the frames that enter the cube to FILE.mkv, losslessly (FFV1), with their indices and "
                      "capture times in the file (replay with render --input FILE.mkv)");

@@ -79,6 +79,15 @@ struct SessionOptions {
   bool link = false;                 // Ableton Link: the tempo clock follows the session (controllers/link_tempo.hpp)
   bool link_discovery = true;        // false: a session of one, off the network (tests; also CUBISM_LINK_OFFLINE=1)
   bool panel = true;                 // the control panel in the window (Tab hides it)
+  // Sound in (`--audio-in`, app/live_audio.hpp): an audio input's device as
+  // audio::AudioInputOptions::device names it ("jack": our own port
+  // cubism:audio_in; an index; part of a name; "alsa:", "pulse:", "jack:"
+  // first); empty: none. Waited for and reconnected; its blocks go to
+  // Controls::hear each frame.
+  std::string audio_in;
+  std::string audio_jack_server;     // the JACK server it joins ("": JACK_DEFAULT_SERVER, else JACK's default)
+  std::string record_audio;          // --record-audio: what the audio input reads, to this WAV file (needs audio_in)
+  std::string tempo = "default";     // what leads the tempo clock: "default" (taps, MIDI clock; --link) or "audio" (needs audio_in)
   // The input bank (docs/formats.md, "Decks"): more inputs than `input`,
   // switched during the show; every input's scene is opened at the start.
   std::vector<std::string> more_inputs;  // inputs 1, 2, ... (`input` is input 0)
@@ -156,7 +165,18 @@ struct SessionStats {
   std::vector<StageStats> stages;
   // What the style drew a frame: sprites and polygons (the impressionist's strokes are its sprites).
   std::int64_t drawn_median = 0, drawn_max = 0;
-  std::string tempo_source = "none";  // what led the tempo clock at the end: none, tap, midi_clock, link
+  std::string tempo_source = "none";  // what led the tempo clock at the end: none, tap, midi_clock, link, audio
+  // live --audio-in: what the frame loop took of the sound (absent without one).
+  struct Audio {
+    std::uint64_t onsets = 0, beats = 0;  // in the blocks the frame loop took (at the render clock)
+    double bpm = 0.0;                     // the last estimate (0: none)
+    double confidence = 0.0;              // its confidence, 0..1
+    std::uint64_t blocks = 0;             // blocks the frame loop took
+    std::uint64_t dropped = 0;            // blocks the input's ring had no room for
+    std::uint64_t reconnects = 0;         // times the device was (re)opened after a loss or a wait
+    std::string device;                   // what was opened ("" if nothing ever was)
+  };
+  std::optional<Audio> audio;
 };
 
 struct SessionResult {

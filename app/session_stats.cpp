@@ -87,6 +87,11 @@ std::string write_stats(const SessionStats& stats, const std::string& path) {
   json["drawn"] = {{"median", stats.drawn_median}, {"max", stats.drawn_max}};
   if (stats.recorded_frames > 0 || stats.recording_dropped > 0)
     json["recording"] = {{"frames", stats.recorded_frames}, {"dropped", stats.recording_dropped}};
+  if (stats.audio)
+    json["audio"] = {{"onsets", stats.audio->onsets},   {"beats", stats.audio->beats},
+                     {"bpm", stats.audio->bpm},         {"confidence", stats.audio->confidence},
+                     {"blocks", stats.audio->blocks},   {"dropped", stats.audio->dropped},
+                     {"reconnects", stats.audio->reconnects}, {"device", stats.audio->device}};
   json["size"] = {stats.width, stats.height};
   json["controls"] = {{"events", stats.control_events},
                       {"bad", stats.control_bad},

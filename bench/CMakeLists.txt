@@ -28,3 +28,7 @@ target_compile_definitions(switch_bench PRIVATE CUBISM_RECORDINGS_DIR="${CUBISM_
 # The audio analysis per 512-sample block, on the audio thread's side.
 add_executable(audio_bench audio_bench.cpp)
 target_link_libraries(audio_bench PRIVATE cubism_audio benchmark::benchmark)
+# The frame loop's interval with sound in (live --audio-in jack --tempo audio) and without, through a JACK server.
+add_executable(audio_live_bench audio_live_bench.cpp)
+target_link_libraries(audio_live_bench PRIVATE cubism_app nlohmann_json::nlohmann_json PkgConfig::JACK)
+target_compile_definitions(audio_live_bench PRIVATE CUBISM_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

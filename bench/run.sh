@@ -3,7 +3,7 @@
 # The size is the output size of the end-to-end cases (input: the bundled
 # 640x480 recording), so the same run at 1920x1080 measures a GPU machine.
 # Results: BUILD_DIR/bench/results-WxH.json (end to end), stages.json, and
-# controls-, installation- and outputs-WxH.json, switch.json and audio.json.
+# controls-, installation- and outputs-WxH.json, switch.json, audio.json and audio-live.json.
 set -eu
 build=$1
 size=${2:-640x480}
@@ -32,3 +32,6 @@ echo "== style switches (live, 640x480 street): request to ready for each ordere
 echo
 echo "== audio analysis (CPU): one 512-sample block (10.7 ms at 48 kHz) through level, bands, onset and tempo"
 "$build/bench/audio_bench" --benchmark_min_time=0.2 --benchmark_out="$build/bench/audio.json" --benchmark_out_format=json
+echo
+echo "== sound in, live (640x480 synth, 30 fps): the frame loop's interval with --audio-in jack --tempo audio and without"
+"$build/bench/audio_live_bench" --json "$build/bench/audio-live.json"

@@ -4,6 +4,8 @@
 #include <cmath>
 #include <numbers>
 
+#include "audio/audio_features.hpp"
+
 namespace cubism::controllers {
 
 namespace {
@@ -16,6 +18,7 @@ std::string_view Tempo::display_name(Source source) {
     case Source::tap: return "tap";
     case Source::midi_clock: return "MIDI clock";
     case Source::link: return "Link";
+    case Source::audio: return "audio";
     case Source::none: break;
   }
   return "default";
@@ -26,6 +29,7 @@ std::string_view Tempo::stats_name(Source source) {
     case Source::tap: return "tap";
     case Source::midi_clock: return "midi_clock";
     case Source::link: return "link";
+    case Source::audio: return "audio";
     case Source::none: break;
   }
   return "none";
@@ -43,9 +47,9 @@ void Tempo::measured(std::int64_t now_ns, double bpm, Source source) {
   if (!followed_) source_ = source;
 }
 
-void Tempo::follow(std::int64_t now_ns, double bpm, double beats) {
+void Tempo::follow(std::int64_t now_ns, double bpm, double beats, Source source) {
   followed_ = true;
-  source_ = Source::link;
+  source_ = source;
   running_ = true;
   bpm_ = bpm;
   set_reference(now_ns, beats);
@@ -106,6 +110,33 @@ void Tempo::midi_stop() {
 double Tempo::beats_at(std::int64_t now_ns) const {
   if (!running_) return reference_beats_;
   return reference_beats_ + static_cast<double>(now_ns - reference_ns_) * bpm_ / kNsPerMinute;
+}
+
+void AudioTempo::hear(Tempo& tempo, const audio::AudioFeatures& block, std::int64_t taken_ns) {
+  if (block.sample_rate <= 0) return;
+  sample_rate_ = block.sample_rate;
+  const std::int64_t measured =
+      taken_ns - static_cast<std::int64_t>(static_cast<double>(block.end_sample) * 1e9 / block.sample_rate);
+  if (!have_offset_ || measured < offset_ns_ || measured - offset_ns_ > kOffsetJumpNs) offset_ns_ = measured;
+  else offset_ns_ += std::min(kOffsetRiseNs, measured - offset_ns_);
+  have_offset_ = true;
+  if (block.bpm > 0.0f && block.confidence >= kMinConfidence) {
+    bpm_ = block.bpm;
+    leading_ = true;
+  }
+  if (!leading_) return;
+  if (block.beat && block.beat_sample >= 0.0) {
+    // The whole beat nearest the count at the beat's time lands on it.
+    const std::int64_t beat_ns = steady_ns_of(block.beat_sample);
+    tempo.follow(beat_ns, bpm_, std::round(tempo.beats_at(beat_ns)), Tempo::Source::audio);
+  } else if (tempo.bpm() != bpm_ || tempo.source() != Tempo::Source::audio || !tempo.running()) {
+    tempo.follow(taken_ns, bpm_, tempo.beats_at(taken_ns), Tempo::Source::audio);
+  }
+}
+
+std::int64_t AudioTempo::steady_ns_of(double sample) const {
+  if (!have_offset_ || sample_rate_ <= 0) return 0;
+  return offset_ns_ + static_cast<std::int64_t>(sample * 1e9 / sample_rate_);
 }
 
 double Lfo::value_at(double beats) const {

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
+#include <utility>
 
 #include <imgui.h>
 
@@ -163,13 +164,44 @@ void PerformerScreen::draw_status(const PerformerView& view, const PanelStatus& 
     // The meters.
     ImGui::Text("output %.1f fps   input %.1f fps   dropped %lld   look-ahead %d frames", status.output_fps,
                 status.input_fps, static_cast<long long>(status.dropped), status.lookahead);
-    // The audio meter: its level bar with the peak, or "none" without an audio input.
+    // The audio meters: the level bar with the peak, the three bands, the
+    // onset and beat lamps and the detected tempo; "none" without an audio input.
     ImGui::TextUnformatted("audio");
     ImGui::SameLine();
     if (view.audio.present) {
-      char peak[24];
-      std::snprintf(peak, sizeof peak, "peak %.2f", view.audio.peak);
-      ImGui::ProgressBar(std::clamp(view.audio.rms, 0.0f, 1.0f), ImVec2(std::min(240.0f, width * 0.5f), 0.0f), peak);
+      const AudioLevels& a = view.audio;
+      char label[48];
+      std::snprintf(label, sizeof label, "peak %.2f", a.peak);
+      const float bar = std::min(240.0f, width * 0.5f);
+      ImGui::ProgressBar(std::clamp(a.rms, 0.0f, 1.0f), ImVec2(bar, 0.0f), label);
+      ImGui::SameLine();
+      // The lamps: onset and beat, lit a moment after each.
+      ImDrawList* lamps = ImGui::GetWindowDrawList();
+      const ImVec2 lamp_at = ImGui::GetCursorScreenPos();
+      const float r = ImGui::GetFrameHeight() * 0.35f;
+      const std::pair<bool, const char*> lit[] = {{a.onset, "onset"}, {a.beat, "beat"}};
+      float lamp_x = lamp_at.x + r;
+      for (const auto& [on, name] : lit) {
+        lamps->AddCircleFilled(ImVec2(lamp_x, lamp_at.y + ImGui::GetFrameHeight() * 0.5f), r,
+                               on ? IM_COL32(240, 170, 40, 255) : IM_COL32(60, 60, 66, 255));
+        lamps->AddText(ImVec2(lamp_x + r + 4.0f, lamp_at.y + ImGui::GetStyle().FramePadding.y),
+                       ImGui::GetColorU32(ImGuiCol_Text), name);
+        lamp_x += 2.0f * r + 8.0f + ImGui::CalcTextSize(name).x + 10.0f;
+      }
+      ImGui::Dummy(ImVec2(lamp_x - lamp_at.x, ImGui::GetFrameHeight()));
+      ImGui::SameLine();
+      ImGui::AlignTextToFramePadding();
+      if (!a.connected) ImGui::TextColored(ImVec4(0.95f, 0.6f, 0.2f, 1.0f), "looking for the device");
+      else if (a.bpm > 0.0f) ImGui::Text("%.1f BPM heard (confidence %.2f)", a.bpm, a.confidence);
+      else ImGui::TextDisabled("no tempo heard yet");
+      // The bands, each a bar a third of the level's width.
+      const float band = (bar - 2.0f * ImGui::GetStyle().ItemSpacing.x) / 3.0f;
+      const std::pair<float, const char*> bands[] = {{a.low, "low"}, {a.mid, "mid"}, {a.high, "high"}};
+      ImGui::Dummy(ImVec2(ImGui::CalcTextSize("audio").x, 0.0f));
+      for (const auto& [value, name] : bands) {
+        ImGui::SameLine();
+        ImGui::ProgressBar(std::clamp(value, 0.0f, 1.0f), ImVec2(band, 0.0f), name);
+      }
     } else {
       ImGui::TextDisabled("none");
     }

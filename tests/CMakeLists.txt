@@ -45,3 +45,7 @@ target_link_libraries(link_test PRIVATE Ableton::Link)
 target_link_libraries(audio_test PRIVATE PkgConfig::JACK)
 set_tests_properties(audio_test PROPERTIES FIXTURES_REQUIRED jack
                      ENVIRONMENT "LP_NUM_THREADS=1;JACK_DEFAULT_SERVER=cubism-jack")
+# Sound into live (--audio-in jack, --tempo audio): a JACK server of the binary's own (tests/jack_server.hpp
+# starts one named after its pid when JACK_DEFAULT_SERVER is not set), so no other test's client meets its
+# cubism:audio_in port.
+target_link_libraries(audio_live_test PRIVATE PkgConfig::JACK)
