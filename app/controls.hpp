@@ -152,7 +152,12 @@ class Controls {
   // the last frame, before before_slice; render --audio: the sound file's
   // blocks through the frame's time): the audio bindings follow it
   // (ControlRouter::hear).
-  void hear(const audio::AudioFeatures& block) { router_.hear(block); }
+  void hear(const audio::AudioFeatures& block) {
+    ++blocks_heard_;
+    router_.hear(block);
+  }
+  // The blocks hear() was given, from the start.
+  std::uint64_t blocks_heard() const { return blocks_heard_; }
   // A direct change (GUI, keyboard, presets).
   void change(live::ParamId id, double value) { router_.change(id, value); }
 
@@ -308,6 +313,7 @@ class Controls {
   std::vector<double> latency_ms_;           // ring of samples
   std::size_t latency_count_ = 0;
   double last_t_ = 0.0;
+  std::uint64_t blocks_heard_ = 0;
 };
 
 }  // namespace cubism::app

@@ -1,12 +1,15 @@
 // The frame loop's interval with sound in and without (issue 21: p95
-// within 0.5 ms): live, headless, 640x480 synth:pan at 30 fps, mosaic, 150
-// frames (the first second left out), as end_to_end_bench's "live" case;
-// "audio" adds `--audio-in jack --tempo audio` with a JACK client playing
-// the 120 BPM kick track into cubism:audio_in, looped, so every frame takes
-// its three or four analysed blocks, hears them and moves the tempo clock.
-// The cases alternate, `--rounds` times each, on the same JACK server (its
-// own, tests/jack_server.sh, unless JACK_DEFAULT_SERVER names one): the
-// machine's load falls on both alike.
+// within 0.5 ms): live, headless, 640x480 synth:pan at 30 fps, mosaic, 450
+// frames (15 s; the first second left out), as end_to_end_bench's "live"
+// case; "audio" adds `--audio-in jack --tempo audio` with a JACK client
+// playing the 120 BPM kick track into cubism:audio_in, looped, so every
+// frame takes its three or four analysed blocks, hears them and, once aubio
+// is sure of the tempo (after 8 s or so), moves the tempo clock. The cases
+// alternate, `--rounds` times each, on the same JACK server (its own,
+// tests/jack_server.sh, unless JACK_DEFAULT_SERVER names one): the
+// machine's load falls on both alike. Then the frame loop's own share,
+// measured directly: LiveAudio::take (pop every block since the last frame,
+// Controls::hear each, the tempo) called every 33 ms for 10 s.
 //
 // usage: audio_live_bench [--rounds N] [--json FILE]
 #include <algorithm>
@@ -18,14 +21,19 @@
 #include <filesystem>
 #include <fstream>
 #include <random>
+#include <memory>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include <jack/jack.h>
 #include <nlohmann/json.hpp>
 #include <unistd.h>
 
+#include "app/controls.hpp"
+#include "app/live_audio.hpp"
 #include "app/session.hpp"
+#include "live/param_set.hpp"
 
 namespace {
 
@@ -92,7 +100,7 @@ bool run_case(bool audio, LoopPlayer* player, Figures& out) {
   options.input = "synth:pan?size=640x480&fps=30";
   options.style = "mosaic";
   options.window = false;
-  options.frames = 150;
+  options.frames = 450;
   options.presets_folder = "/nonexistent";
   options.osc_port = -1;
   options.oscquery_port = -1;
@@ -124,6 +132,33 @@ bool run_case(bool audio, LoopPlayer* player, Figures& out) {
     out.beats = result.stats.audio->beats;
     out.dropped = result.stats.audio->dropped;
   }
+  return true;
+}
+
+// LiveAudio::take every 33 ms for `seconds`, the player connected: its
+// durations (median, p95, max in ms) and the blocks it took.
+bool time_take(LoopPlayer& player, double seconds, double& median_ms, double& p95_ms, double& max_ms,
+               unsigned long long& blocks) {
+  cubism::app::SessionOptions options;
+  options.audio_in = "jack";
+  options.tempo = "audio";
+  const std::unique_ptr<cubism::app::LiveAudio> audio = cubism::app::LiveAudio::start(options);
+  if (!audio || !player.connect("cubism:audio_in")) return false;
+  cubism::live::ParamSet params;
+  cubism::app::Controls controls(params);
+  std::vector<double> took_ms;
+  const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
+  while (std::chrono::steady_clock::now() < end) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(33));
+    const auto t0 = std::chrono::steady_clock::now();
+    audio->take(controls, std::chrono::duration_cast<std::chrono::nanoseconds>(t0.time_since_epoch()).count());
+    took_ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+  }
+  blocks = audio->finish().blocks;
+  std::sort(took_ms.begin(), took_ms.end());
+  median_ms = took_ms[took_ms.size() / 2];
+  p95_ms = took_ms[took_ms.size() * 95 / 100];
+  max_ms = took_ms.back();
   return true;
 }
 
@@ -188,6 +223,17 @@ int main(int argc, char** argv) {
       const double off = median(off_p95), on = median(on_p95);
       std::printf("interval p95 (median of %d rounds): no audio %.3f ms, audio %.3f ms (%+.3f ms; the aim: within 0.5 ms)\n",
                   rounds, off, on, on - off);
+      double median_ms = 0, p95_ms = 0, max_ms = 0;
+      unsigned long long blocks = 0;
+      if (time_take(player, 10.0, median_ms, p95_ms, max_ms, blocks)) {
+        std::printf("LiveAudio::take a frame (every 33 ms, %llu blocks in all): median %.4f ms, p95 %.4f ms, max %.4f ms\n",
+                    blocks, median_ms, p95_ms, max_ms);
+        results.push_back({{"case", "take"}, {"median_ms", median_ms}, {"p95_ms", p95_ms}, {"max_ms", max_ms},
+                           {"blocks", blocks}});
+      } else {
+        std::fprintf(stderr, "audio_live_bench: the audio input for the take timing could not start\n");
+        status = 1;
+      }
     }
   }
   if (!pidfile.empty()) {

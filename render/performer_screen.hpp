@@ -40,12 +40,12 @@ struct Preview {
 // `present` is false, never a level they were not given.
 struct AudioLevels {
   bool present = false;
-  bool connected = false;         // false: the device is being looked for (the meters hold at 0)
   float rms = 0.0f, peak = 0.0f;  // 0..1, through the automatic gain (audio::AudioFeatures::level, peak)
   float low = 0.0f, mid = 0.0f, high = 0.0f;  // the bands, 0..1, as the modulation sources see them
   bool onset = false, beat = false;  // lit for a moment after the analysis detected one
   float bpm = 0.0f;         // the detected tempo (0: none yet) ...
   float confidence = 0.0f;  // ... and aubio's confidence in it, 0..1
+  bool connected = true;    // false: the device is being looked for (the meters at 0)
 };
 
 // The shown preview as this frame drew it, for what goes over it (the

@@ -234,19 +234,17 @@ app::SessionOptions headless_live(const std::string& stats) {
 
 // The show runs while a JACK client plays a 16 s kick track (32 kicks at
 // 120 BPM: aubio is sure of the tempo after 8 to 11 s) into cubism:audio_in
-// from the first frame; it ends a second after the track. The stats count what the frame loop took: every onset, the
-// beats the analysis gives the track (less a margin for the first beats it
-// places while locking), the tempo, and the tempo clock led by the sound.
-TEST(LiveAudio, LiveHearsTheKickTrackThroughJackAndItsTempoLeads) {
+// from the first frame; it ends a second after the track. Every block the
+// frame loop took reached the controls (Controls::hear); the stats count
+// what it took: every onset, the beats the analysis gives the track (less a
+// margin for the first beats it places while locking), the tempo, and the
+// tempo clock led by the sound.
+void hear_the_kick_track(app::SessionOptions o, const std::filesystem::path& stats_path) {
   const char* server = std::getenv("JACK_DEFAULT_SERVER");
   ASSERT_NE(server, nullptr);
-  test::TempFolder folder("audio-live");
-  const std::filesystem::path stats_path = folder.path() / "stats.json";
-  app::SessionOptions o = headless_live(stats_path.string());
   o.audio_in = "jack";
   o.audio_jack_server = server;
   o.tempo = "audio";
-
   constexpr int kKicks = 32;
   const std::vector<float> track = test::kick_track(false, kKicks);
   std::uint64_t offline_beats = 0;
@@ -261,6 +259,7 @@ TEST(LiveAudio, LiveHearsTheKickTrackThroughJackAndItsTempoLeads) {
   app::Controls* controls = nullptr;
   bool connected = false;
   double tempo_bpm = 0.0;
+  std::uint64_t heard = 0;
   std::chrono::steady_clock::time_point done_at{};
   const app::SessionResult result = app::run_live(
       o,
@@ -271,10 +270,11 @@ TEST(LiveAudio, LiveHearsTheKickTrackThroughJackAndItsTempoLeads) {
           else if (r.k > 250) r.quit = true;  // never there: the assertion below says so
         }
         if (player.done() && done_at == std::chrono::steady_clock::time_point{}) done_at = std::chrono::steady_clock::now();
-        if (done_at != std::chrono::steady_clock::time_point{} && std::chrono::steady_clock::now() - done_at > std::chrono::seconds(1)) {
-          tempo_bpm = controls->router().tempo().bpm();
+        if (done_at != std::chrono::steady_clock::time_point{} &&
+            std::chrono::steady_clock::now() - done_at > std::chrono::seconds(1))
           r.quit = true;
-        }
+        tempo_bpm = controls->router().tempo().bpm();
+        heard = controls->blocks_heard();
       },
       [&](app::Controls& c) { controls = &c; });
   ASSERT_EQ(result.exit_code, 0) << result.error;
@@ -288,6 +288,7 @@ TEST(LiveAudio, LiveHearsTheKickTrackThroughJackAndItsTempoLeads) {
   EXPECT_NEAR(a.bpm, 120.0, 1.0);
   EXPECT_EQ(a.dropped, 0u);
   EXPECT_GT(a.blocks, static_cast<std::uint64_t>(kKicks / 2 * kRate / kHop));
+  EXPECT_EQ(heard, a.blocks) << "every block taken went to the controls, by the last frame";
   EXPECT_EQ(result.stats.tempo_source, "audio");
   EXPECT_NEAR(tempo_bpm, 120.0, 1.0) << "the tempo clock follows the sound";
 
@@ -298,6 +299,21 @@ TEST(LiveAudio, LiveHearsTheKickTrackThroughJackAndItsTempoLeads) {
   EXPECT_NEAR(stats["audio"]["bpm"].get<double>(), 120.0, 1.0);
   EXPECT_EQ(stats["audio"]["device"].get<std::string>(), "cubism:audio_in");
   EXPECT_EQ(stats.value("tempo_source", ""), "audio");
+}
+
+TEST(LiveAudio, LiveHearsTheKickTrackThroughJackAndItsTempoLeads) {
+  test::TempFolder folder("audio-live");
+  const std::filesystem::path stats = folder.path() / "stats.json";
+  hear_the_kick_track(headless_live(stats.string()), stats);
+}
+
+// The same with an input bank: input 0's controls (the performer's) hear it and its tempo follows.
+TEST(LiveAudio, AnInputBankHearsItThroughInputZerosControls) {
+  test::TempFolder folder("audio-live-bank");
+  const std::filesystem::path stats = folder.path() / "stats.json";
+  app::SessionOptions o = headless_live(stats.string());
+  o.more_inputs = {"synth:pan?size=160x120&fps=25"};
+  hear_the_kick_track(o, stats);
 }
 
 // A device that is not there is waited for: the show runs to its end without
