@@ -86,6 +86,12 @@ ParamId ParamSet::add_integer(std::string name, int min, int max, int default_va
   return add(std::move(spec));
 }
 
+ParamId ParamSet::add_seed(std::string name, std::string description, ReadAt read_at) {
+  const ParamId id = add_integer(std::move(name), 0, kSeedMax, 0, std::move(description), read_at);
+  specs_[static_cast<std::size_t>(id)].stepped = true;
+  return id;
+}
+
 ParamId ParamSet::add_boolean(std::string name, bool default_value, std::string description, ReadAt read_at) {
   ParamSpec spec;
   spec.name = std::move(name);

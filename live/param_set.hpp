@@ -36,6 +36,10 @@ struct ParamSpec {
   // holds makes the rest of the range do nothing (docs/architecture.md, "Time").
   double usable_min = 0.0;
   double usable_max = 1.0;
+  // A value with nothing between its neighbours (a seed: 7 and 8 pick
+  // unrelated choices): a preset's crossfade jumps to it half way through,
+  // as a choice's does, instead of stepping through the values between.
+  bool stepped = false;
 };
 
 // The values of every parameter at one moment. Copying into an existing
@@ -70,6 +74,11 @@ class ParamSet {
                       ReadAt read_at = ReadAt::slice);
   ParamId add_boolean(std::string name, bool default_value, std::string description,
                       ReadAt read_at = ReadAt::slice);
+  // A style's seed ("STYLE.seed"): an integer 0 .. kSeedMax, default 0 (the
+  // run's own seed, live/stable_random.hpp `reseeded`), stepped (above);
+  // the `reseed` action steps it by one.
+  static constexpr int kSeedMax = 65535;
+  ParamId add_seed(std::string name, std::string description, ReadAt read_at);
   ParamId add_choice(std::string name, std::vector<std::string> choices, int default_index,
                      std::string description, ReadAt read_at = ReadAt::slice);
 

@@ -17,4 +17,17 @@ inline float hash01(std::uint64_t a, std::uint64_t b, std::uint64_t c) {
   return static_cast<float>(x >> 40) / static_cast<float>(1ull << 24);
 }
 
+// The seed a style's random choices use: the run's seed (`--seed`, the
+// style's constructor) while the style's `STYLE.seed` parameter is 0, so a
+// run that never touches it looks as it always did; any other value of the
+// parameter, a seed of its own (a splitmix64 of both), so each step of a
+// reseed (app::Controls, the `reseed` action) gives new choices.
+inline std::uint64_t reseeded(std::uint64_t seed, int variant) {
+  if (variant == 0) return seed;
+  std::uint64_t z = seed ^ (static_cast<std::uint64_t>(variant) * 0x9E3779B97F4A7C15ull + 0xD1B54A32D192ED03ull);
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+  return z ^ (z >> 31);
+}
+
 }  // namespace cubism::live

@@ -128,6 +128,8 @@ void ImpressionistStyle::declare(ParamSet& params) {
   colour_.scale = params.add_real("impressionist.colour.scale", 0.0, 2.0, 1.0, "x", "colour multiplied");
   colour_.offset = params.add_real("impressionist.colour.offset", -128.0, 128.0, 0.0, "RGB", "colour added");
   colour_.noise = params.add_real("impressionist.colour.noise", 0.0, 128.0, 0.0, "RGB", "a wandering shift of each stroke's colour");
+  seed_param_ = params.add_seed("impressionist.seed", "where new strokes start and their own size, jitter and noise "
+                                "(0: the run's --seed); a new one changes only the strokes born after it", ReadAt::ingest);
 }
 
 // A stroke's end is known a frame after its last sample, at most the
@@ -176,6 +178,7 @@ void ImpressionistStyle::grow(const VideoCube& cube, std::int64_t n, const Param
   const int w = a.width, h = a.height;
   const float break_distance = params.real(break_distance_);
   const double coherence = params[coherence_];
+  const std::uint64_t seed = reseeded(seed_, params.integer(seed_param_));
   const std::int64_t life_cap = coherence >= 0.999 ? std::numeric_limits<std::int64_t>::max()
                                                    : 1 + static_cast<std::int64_t>(coherence * coherence * 200.0);
   const bool has_flow = a.computed.flow_forward && a.computed.flow_valid && !a.flow_forward.empty();
@@ -222,8 +225,8 @@ void ImpressionistStyle::grow(const VideoCube& cube, std::int64_t n, const Param
   for (int cy = 0; cy < cells_y; ++cy)
     for (int cx = 0; cx < cells_x; ++cx) {
       if (coverage_[static_cast<std::size_t>(cy) * cells_x + cx] != 0) continue;
-      const float jx = hash01(seed_, static_cast<std::uint64_t>(n), static_cast<std::uint64_t>(cy * cells_x + cx) * 2);
-      const float jy = hash01(seed_, static_cast<std::uint64_t>(n), static_cast<std::uint64_t>(cy * cells_x + cx) * 2 + 1);
+      const float jx = hash01(seed, static_cast<std::uint64_t>(n), static_cast<std::uint64_t>(cy * cells_x + cx) * 2);
+      const float jy = hash01(seed, static_cast<std::uint64_t>(n), static_cast<std::uint64_t>(cy * cells_x + cx) * 2 + 1);
       glm::vec2 p((static_cast<float>(cx) + jx) * spacing, (static_cast<float>(cy) + jy) * spacing);
       p = glm::min(p, glm::vec2(static_cast<float>(w - 1), static_cast<float>(h - 1)));
       const glm::vec3 colour = colour_at(cube, a, p, n);
@@ -274,7 +277,8 @@ void ImpressionistStyle::grow(const VideoCube& cube, std::int64_t n, const Param
         next.id = next_id_++;
         next.first = n;
         next.born_at = n;
-        next.seed = hash01(seed_, next.id, 1);
+        next.random = seed;
+        next.seed = hash01(seed, next.id, 1);
         next.samples.push_back(step.sample);
         strokes_.push_back(std::move(next));
         break;
@@ -284,7 +288,8 @@ void ImpressionistStyle::grow(const VideoCube& cube, std::int64_t n, const Param
   for (Stroke& s : born_) {
     s.id = next_id_++;
     s.born_at = n;
-    s.seed = hash01(seed_, s.id, 1);
+    s.random = seed;
+    s.seed = hash01(seed, s.id, 1);
     strokes_.push_back(std::move(s));
   }
 
@@ -355,20 +360,20 @@ void ImpressionistStyle::slice(double t, const ParamSnapshot& params, const Slic
     const glm::vec2 direction = evaluate<glm::vec2>(s, t, orientation_fit, through, [](const StrokeSample& x) { return x.direction; });
     glm::vec3 colour = evaluate<glm::vec3>(s, t, colour_fit, through, [](const StrokeSample& x) { return x.colour; });
     if (colour_noise > 0.0f)
-      colour += colour_noise * glm::vec3(noise_at(seed_, s, t, colour_fit.knot_spacing(), 11),
-                                         noise_at(seed_, s, t, colour_fit.knot_spacing(), 12),
-                                         noise_at(seed_, s, t, colour_fit.knot_spacing(), 13));
+      colour += colour_noise * glm::vec3(noise_at(s.random, s, t, colour_fit.knot_spacing(), 11),
+                                         noise_at(s.random, s, t, colour_fit.knot_spacing(), 12),
+                                         noise_at(s.random, s, t, colour_fit.knot_spacing(), 13));
     colour = glm::clamp(colour * colour_scale + colour_offset, 0.0f, 255.0f) / 255.0f;
     colour = glm::pow(colour, inverse_gamma);
     double angle = 0.5 * std::atan2(direction.y, direction.x) * turn_scale + turn_offset;
-    if (turn_noise > 0.0) angle += turn_noise * noise_at(seed_, s, t, orientation_fit.knot_spacing(), 21);
+    if (turn_noise > 0.0) angle += turn_noise * noise_at(s.random, s, t, orientation_fit.knot_spacing(), 21);
     Sprite& sprite = batch.sprites.emplace_back();
     // Analysis pixels to output space; the jitter shifts the stroke across itself.
     const float across = (s.seed * 2.0f - 1.0f) * jitter * width;
     const glm::vec2 normal(-std::sin(static_cast<float>(angle)), std::cos(static_cast<float>(angle)));
     sprite.centre = glm::vec2(position.x / analysis_width_, position.y / analysis_height_) + normal * glm::vec2(across, across * aspect);
-    float variation = 0.75f + 0.5f * hash01(seed_, s.id, 2);
-    if (size_noise > 0.0f) variation *= std::max(0.0f, 1.0f + size_noise * noise_at(seed_, s, t, position_fit.knot_spacing(), 31));
+    float variation = 0.75f + 0.5f * hash01(s.random, s.id, 2);
+    if (size_noise > 0.0f) variation *= std::max(0.0f, 1.0f + size_noise * noise_at(s.random, s, t, position_fit.knot_spacing(), 31));
     const float along = (length * variation * size_scale + size_offset) * size;
     sprite.size = glm::vec2(along, (object_shape > 0.0f ? along * object_shape
                                                          : (width * variation * size_scale + size_offset) * size) *

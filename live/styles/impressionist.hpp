@@ -11,6 +11,13 @@
 // analysed at a quality level from kFewerSolidsLevel on (live/quality.hpp)
 // is seeded on coarser cells: about the level's share of the new strokes.
 //
+// A stroke's random choices (where in its cell it starts, its size
+// variation, jitter and noise curves) come from the seed in force when it
+// was born (--seed, and `impressionist.seed` read at ingest:
+// live/stable_random.hpp `reseeded`), kept with it: a new seed (the
+// `reseed` action) changes the strokes born after it, and no stroke on
+// screen jumps.
+//
 // Threads: ingest (analysis thread) is the only writer of the strokes; it
 // works out a frame's growth without the lock and holds it only to apply
 // it. slice (main thread) reads them under the same lock.
@@ -43,6 +50,7 @@ struct Stroke {
   std::int64_t born_at = 0;      // the frame whose ingest made it
   std::int64_t ended_at = 0;     // once ended: the frame whose ingest ended it (the end of the stream: the last + 1)
   float seed = 0.0f;             // 0..1, stable per stroke (density, size variation)
+  std::uint64_t random = 0;      // the style's seed at its birth: its noise and size variation
   std::vector<StrokeSample> samples;
   std::int64_t last() const { return first + static_cast<std::int64_t>(samples.size()) - 1; }
 };
@@ -78,7 +86,7 @@ class ImpressionistStyle final : public Style {
   ParamId density_ = -1, spacing_ = -1, break_distance_ = -1, taper_ = -1, length_ = -1, width_ = -1;
   ParamId atlas_ = -1, gamma_r_ = -1, gamma_g_ = -1, gamma_b_ = -1, coherence_ = -1, jitter_ = -1;
   Curve orientation_, size_, colour_;  // size_ has scale and offset only: its curve is the taper
-  ParamId position_smooth_ = -1;
+  ParamId position_smooth_ = -1, seed_param_ = -1;
 
   mutable std::mutex mutex_;
   std::vector<Stroke> strokes_;  // by id

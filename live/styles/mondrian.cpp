@@ -169,6 +169,8 @@ void MondrianStyle::declare(ParamSet& params) {
   line_width_ = params.add_real("mondrian.line_width", 0.0, 24.0, 4.0, "px", "black lines between cells");
   saturation_ = params.add_real("mondrian.saturation", 0.0, 3.0, 1.4, "x", "colour saturation of the cells");
   palette_ = params.add_boolean("mondrian.palette", false, "snap colours to red, yellow, blue, white and black");
+  seed_param_ = params.add_seed("mondrian.seed", "the jitter's random cuts (0: the run's --seed); a new one recuts the "
+                                "next block afresh, keeping none of the last block's cuts", ReadAt::ingest);
 }
 
 // A block's cells are built half a fade and a frame ahead of the output
@@ -219,10 +221,12 @@ void MondrianStyle::build(const VideoCube& cube, std::int64_t start, std::int64_
   });
 }
 
-void MondrianStyle::build_block(const VideoCube& cube, std::int64_t end, const TreeSettings& tree) {
+void MondrianStyle::build_block(const VideoCube& cube, std::int64_t end, const TreeSettings& tree, std::uint64_t seed) {
+  // A new seed recuts: the block keeps none of the last block's planes.
   const MondrianBlock* previous =
-      count_ > 0 ? &blocks_[(first_ + count_ - 1) % blocks_.size()] : nullptr;
-  build(cube, next_start_, end, tree, seed_, previous, building_);
+      count_ > 0 && seed == built_seed_ ? &blocks_[(first_ + count_ - 1) % blocks_.size()] : nullptr;
+  build(cube, next_start_, end, tree, seed, previous, building_);
+  built_seed_ = seed;
   next_start_ = end + 1;
   std::lock_guard lock(mutex_);
   if (count_ == blocks_.size()) {  // the oldest goes
@@ -246,14 +250,15 @@ void MondrianStyle::ingest(const VideoCube& cube, std::int64_t n, const ParamSna
   }
   cube_ = &cube;
   last_settings_ = settings(params);
+  last_seed_ = reseeded(seed_, params.integer(seed_param_));
   // Blocks leave half the fade of the look-ahead, so a block's cells exist
   // when the output time comes within half a fade of its first frame.
   const int length = std::max(1, lookahead_ - static_cast<int>(std::ceil(params.real(fade_) / 2.0)));
-  if (n - next_start_ + 1 >= length) build_block(cube, n, last_settings_);
+  if (n - next_start_ + 1 >= length) build_block(cube, n, last_settings_, last_seed_);
 }
 
 void MondrianStyle::end_of_stream(std::int64_t last) {
-  if (cube_ && next_start_ >= 0 && next_start_ <= last) build_block(*cube_, last, last_settings_);
+  if (cube_ && next_start_ >= 0 && next_start_ <= last) build_block(*cube_, last, last_settings_, last_seed_);
 }
 
 std::vector<MondrianBlock> MondrianStyle::blocks() const {

@@ -16,7 +16,11 @@
 // about 2 x stability per level below it), so on a calm scene the cells live
 // across blocks, and a new `mondrian.cells` keeps most of the old cuts. `mondrian.jitter` moves the
 // upper splits off the middle at random (by the seed), and the leaf counts
-// follow, so leaves still hold equal importance.
+// follow, so leaves still hold equal importance. The seed is --seed's, and
+// `mondrian.seed` read at ingest (live/stable_random.hpp `reseeded`): a
+// block built with a seed other than the last block's keeps none of its
+// planes, so a new seed (the `reseed` action) recuts the next block afresh
+// (with the jitter at 0 the cuts have no randomness: only that recut shows).
 //
 // Every leaf fades in over `mondrian.fade` frames centred on its first
 // frame, drawn over the leaf it replaces (which needs no fade-out: what is
@@ -91,11 +95,11 @@ class MondrianStyle final : public Style {
 
  private:
   TreeSettings settings(const ParamSnapshot& params) const;
-  void build_block(const VideoCube& cube, std::int64_t end, const TreeSettings& tree);
+  void build_block(const VideoCube& cube, std::int64_t end, const TreeSettings& tree, std::uint64_t seed);
 
   std::uint64_t seed_;
   ParamId cells_ = -1, blend_ = -1, aspect_ = -1, time_scale_ = -1, stability_ = -1, jitter_ = -1;
-  ParamId fade_ = -1, line_width_ = -1, saturation_ = -1, palette_ = -1;
+  ParamId fade_ = -1, line_width_ = -1, saturation_ = -1, palette_ = -1, seed_param_ = -1;
 
   mutable std::mutex mutex_;
   // The blocks held, a ring in time order: blocks_[(first_ + i) % size],
@@ -109,6 +113,8 @@ class MondrianStyle final : public Style {
   int lookahead_ = 0, capacity_ = 1;
   const VideoCube* cube_ = nullptr;  // the last ingest's, for the block end_of_stream closes
   TreeSettings last_settings_;       // the last ingest's, likewise
+  std::uint64_t last_seed_ = 0;      // its seed (reseeded), likewise
+  std::uint64_t built_seed_ = 0;     // the seed the newest block was built with
   mutable std::size_t drawn_ = 0;
 };
 

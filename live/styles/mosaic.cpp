@@ -5,6 +5,8 @@
 
 #include <glm/trigonometric.hpp>
 
+#include "live/stable_random.hpp"
+
 namespace cubism::live {
 
 namespace {
@@ -46,6 +48,8 @@ void MosaicStyle::declare(ParamSet& params) {
                                "second texture multiplied into each tile: a photo border or paper grain");
   texture_strength_ = params.add_real("mosaic.texture_strength", 0.0, 1.0, 1.0, "",
                                       "how strongly the second texture multiplies in");
+  seed_param_ = params.add_seed("mosaic.seed", "the tiles' random perturbations (0: the run's --seed); a new one "
+                                "re-lays every tile at once", ReadAt::slice);
 }
 
 StyleNeeds MosaicStyle::needs(const ParamSnapshot& params) const {
@@ -64,8 +68,9 @@ void MosaicStyle::time_controls(const ParamSet&, double, std::vector<TimeControl
 void MosaicStyle::slice(double t, const ParamSnapshot& params, const SliceContext&, SliceBatch& batch) const {
   const int columns = params.integer(grid_x_);
   const int rows = params.integer(grid_y_);
+  const std::uint64_t seed = reseeded(seed_, params.integer(seed_param_));
   auto perturbed = [&](const Perturbed& control, std::uint64_t tile, Quantity quantity) {
-    return params.real(control.mean) + params.real(control.spread) * stable_uniform(seed_, tile, quantity);
+    return params.real(control.mean) + params.real(control.spread) * stable_uniform(seed, tile, quantity);
   };
 
   batch.background = {0.0f, 0.0f, 0.0f, 1.0f};

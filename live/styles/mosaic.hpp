@@ -1,6 +1,10 @@
 // Hockney photo mosaic (Video Cubism section 3.4): a regular grid of tiles,
 // each textured from its own region of the video, perturbed per tile by a
 // stable random amount. No analysis, no solids to grow.
+//
+// The perturbations are drawn from the seed (--seed, and `mosaic.seed`
+// read at slice: live/stable_random.hpp `reseeded`), so a new mosaic.seed
+// (the `reseed` action) re-lays the whole picture at once.
 #pragma once
 
 #include "live/style.hpp"
@@ -30,7 +34,7 @@ class MosaicStyle final : public Style {
   std::uint64_t seed_;
   ParamId grid_x_ = -1, grid_y_ = -1;
   Perturbed scale_, offset_x_, offset_y_, rotation_, zoom_, time_offset_;
-  ParamId gap_fill_ = -1, texture_ = -1, texture_strength_ = -1;
+  ParamId gap_fill_ = -1, texture_ = -1, texture_strength_ = -1, seed_param_ = -1;
 };
 
 }  // namespace cubism::live

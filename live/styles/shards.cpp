@@ -48,6 +48,8 @@ void ShardsStyle::declare(ParamSet& params) {
   handle_y_ = params.add_real("shards.handle_y", 0.0, 1.0, 0.5, "x height", "where the handle puts the endpoint, down");
   follow_flow_ = params.add_real("shards.follow_flow", 0.0, 1.0, 0.0, "",
                                  "lines move with the optical flow along them (strong edges count most) since their last keyframe");
+  seed_param_ = params.add_seed("shards.seed", "each shard's random zoom and time offset (0: the run's --seed); a new "
+                                "one redraws every shard at once", ReadAt::slice);
   zoom_spread_ = params.spec(zoom_).variance;
   time_offset_spread_ = params.spec(time_offset_).variance;
 }
@@ -172,13 +174,14 @@ void ShardsStyle::slice(double t, const ParamSnapshot& params, const SliceContex
   const bool has_focus = set_.focus < static_cast<int>(lines_.size());
   const ArrangementLine focus = has_focus ? lines_[static_cast<std::size_t>(set_.focus)] : ArrangementLine{};
   const double newest = static_cast<double>(context.newest), oldest = static_cast<double>(context.oldest);
+  const std::uint64_t seed = reseeded(seed_, params.integer(seed_param_));
 
   // One shard: `count` vertices (arrangement units, counter-clockwise) from `first`.
   auto shard = [&](const glm::dvec2* vertices, std::size_t count, glm::dvec2 centroid, std::uint64_t name) {
     const double distance = has_focus ? distance_to_line(centroid, focus.a, focus.b) / aspect : 0.0;  // output widths
-    const double z = std::max(0.05, zoom + zoom_spread * (2.0 * hash01(seed_, name, 1) - 1.0) + zoom_by_distance * distance);
+    const double z = std::max(0.05, zoom + zoom_spread * (2.0 * hash01(seed, name, 1) - 1.0) + zoom_by_distance * distance);
     // Whole frames: one frame's texture, not a mix of two (crisper, and half the reads).
-    const double shift = std::round(offset + offset_spread * (2.0 * hash01(seed_, name, 2) - 1.0) + time_by_distance * distance);
+    const double shift = std::round(offset + offset_spread * (2.0 * hash01(seed, name, 2) - 1.0) + time_by_distance * distance);
     Polygon& polygon = batch.polygons.emplace_back();
     polygon.first_vertex = static_cast<std::uint32_t>(batch.polygon_vertices.size());
     polygon.vertex_count = static_cast<std::uint32_t>(count);

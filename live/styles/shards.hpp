@@ -14,6 +14,11 @@
 // since its last keyframe, weighted by gradient magnitude, so it follows
 // the strong edge it lies on.
 //
+// The perturbations are drawn from the seed (--seed, and `shards.seed`
+// read at slice: live/stable_random.hpp `reseeded`), so a new shards.seed
+// (the `reseed` action) redraws every shard's zoom and time at once; the
+// lines stay where the set puts them.
+//
 // Threads: ingest (analysis thread) keeps a coarse grid of each frame's
 // edge-weighted flow, under a lock that slice takes to read it.
 //
@@ -63,7 +68,7 @@ class ShardsStyle final : public Style, public ShardSetEditing {
   ShardSet set_ = ShardSet::example();
   mutable Arrangement arrangement_;  // scratch, reused
   mutable std::vector<ArrangementLine> lines_;
-  ParamId follow_flow_ = -1;
+  ParamId follow_flow_ = -1, seed_param_ = -1;
 
   // Edge-weighted mean flow of a frame on a coarse grid, output space per
   // frame (from the frame before), in a ring by frame.

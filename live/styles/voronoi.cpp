@@ -114,6 +114,8 @@ void VoronoiStyle::declare(ParamSet& params) {
   saturation_ = params.add_real("voronoi.saturation", 0.0, 3.0, 1.0, "x", "colour saturation of the cells");
   follow_flow_ = params.add_real("voronoi.follow_flow", 0.0, 1.0, 0.0, "",
                                  "beyond the paper: seeds travel along the optical flow, cells follow what moves");
+  seed_param_ = params.add_seed("voronoi.seed", "where in its stratum each seed falls (0: the run's --seed); a new one "
+                                "reseeds frames not yet drawn", ReadAt::ingest);
 }
 
 // The slab draws the seeds of the frames within it either side of t, and
@@ -157,7 +159,7 @@ void VoronoiStyle::stratify(const VideoCube& cube, const CubeBox& whole, int cou
   split(cube, whole, count, whole, blend, out);
 }
 
-void VoronoiStyle::seed_frame(const VideoCube& cube, std::int64_t n, int count, double blend,
+void VoronoiStyle::seed_frame(const VideoCube& cube, std::int64_t n, int count, double blend, std::uint64_t seed,
                               std::vector<VoronoiSeed>& out) {
   const FrameAnalysis& a = cube.analysis(n);
   const CubeBox whole{0, a.width, 0, a.height, n, n};
@@ -168,14 +170,14 @@ void VoronoiStyle::seed_frame(const VideoCube& cube, std::int64_t n, int count, 
     const std::uint64_t salt = static_cast<std::uint64_t>(k) * 4;
     const auto frame = static_cast<std::uint64_t>(n);
     // x by the stratum's importance, then y within that column.
-    const double x = inverse_cdf(cube, box, true, whole, blend, hash01(seed_, frame, salt));
+    const double x = inverse_cdf(cube, box, true, whole, blend, hash01(seed, frame, salt));
     CubeBox column = box;
     column.x0 = std::clamp(static_cast<int>(x), box.x0, box.x1 - 1);
     column.x1 = column.x0 + 1;
-    const double y = inverse_cdf(cube, column, false, whole, blend, hash01(seed_, frame, salt + 1));
+    const double y = inverse_cdf(cube, column, false, whole, blend, hash01(seed, frame, salt + 1));
     VoronoiSeed& s = out.emplace_back();
     s.position = {static_cast<float>(x / a.width), static_cast<float>(y / a.height)};
-    s.time = static_cast<double>(n) + hash01(seed_, frame, salt + 2);
+    s.time = static_cast<double>(n) + hash01(seed, frame, salt + 2);
     s.id = static_cast<std::uint64_t>(n) * kMaxSeeds + k;
     // The local mean colour: a 7x7 box of the frame around the seed.
     const int cx = std::clamp(static_cast<int>(x), 0, a.width - 1), cy = std::clamp(static_cast<int>(y), 0, a.height - 1);
@@ -226,6 +228,7 @@ void VoronoiStyle::ingest(const VideoCube& cube, std::int64_t n, const ParamSnap
   last_ingested_ = n;
   const int count = params.integer(seed_count_);
   const double blend = params[blend_];
+  const std::uint64_t seed = reseeded(seed_, params.integer(seed_param_));
   const bool follow = a.computed.flow_forward && a.computed.flow_backward;
   if (follow && paths_.empty()) {
     std::lock_guard lock(mutex_);
@@ -233,19 +236,20 @@ void VoronoiStyle::ingest(const VideoCube& cube, std::int64_t n, const ParamSnap
                   glm::vec2(std::numeric_limits<float>::quiet_NaN()));
   }
 
-  // A new count or blend reseeds the frames no output time has drawn yet:
-  // after t + slab for the latest t that can have been shown, N - L - 1.
+  // A new count, blend or seed reseeds the frames no output time has drawn
+  // yet: after t + slab for the latest t that can have been shown, N - L - 1.
   std::int64_t first = n;
-  if (seeded_count_ >= 0 && (count != seeded_count_ || blend != seeded_blend_)) {
+  if (seeded_count_ >= 0 && (count != seeded_count_ || blend != seeded_blend_ || seed != seeded_seed_)) {
     const int slab = std::min(params.integer(slab_), lookahead_);
     first = std::max<std::int64_t>(n - lookahead_ + slab, 0);
     while (first < n && !(cube.holds(first) && index_.holds(first))) ++first;
   }
   seeded_count_ = count;
   seeded_blend_ = blend;
+  seeded_seed_ = seed;
 
   for (std::int64_t f = first; f <= n; ++f) {
-    seed_frame(cube, f, seeds_at_quality(count, cube.slot(f).quality_level), blend, fresh_);
+    seed_frame(cube, f, seeds_at_quality(count, cube.slot(f).quality_level), blend, seed, fresh_);
     std::lock_guard lock(mutex_);
     if (!paths_.empty())
       for (const VoronoiSeed& s : fresh_) {

@@ -17,9 +17,14 @@
 // the seeds, stratified as ever (larger cells in its slab); the count a
 // change is judged by stays `voronoi.seeds`, so a level is no reseeding.
 //
-// A change of the seeding parameters reseeds only the frames whose seeds
-// no output time has drawn: frames after t + slab (t the last output time
-// possible at that ingest, N - L - 1), so what is on screen never jumps.
+// The jitters are drawn from the seed (--seed, and `voronoi.seed` read at
+// ingest: live/stable_random.hpp `reseeded`).
+//
+// A change of the seeding parameters (voronoi.seeds, importance_blend,
+// seed: the `reseed` action) reseeds only the frames whose seeds no output
+// time has drawn: frames after t + slab (t the last output time possible at
+// that ingest, N - L - 1), so what is on screen never jumps: the new seeds
+// grow in from the slab's far edge.
 //
 // Drawn as one distance-field sprite per seed within the slab around t: a
 // disc whose fragments carry the exact 3D distance to the seed, the depth
@@ -140,7 +145,8 @@ class VoronoiStyle final : public Style {
 
  private:
   // The seeds of frame n for the current seeding parameters (deterministic).
-  void seed_frame(const VideoCube& cube, std::int64_t n, int count, double blend, std::vector<VoronoiSeed>& out);
+  void seed_frame(const VideoCube& cube, std::int64_t n, int count, double blend, std::uint64_t seed,
+                  std::vector<VoronoiSeed>& out);
   // Follows the flow: backward from each new seed through the held frames,
   // and every held seed forward into frame n.
   void grow_paths(const VideoCube& cube, std::int64_t n);
@@ -151,6 +157,7 @@ class VoronoiStyle final : public Style {
   std::uint64_t seed_;
   ParamId seed_count_ = -1, blend_ = -1, slab_ = -1, radius_ = -1, auto_radius_ = -1, time_scale_ = -1;
   ParamId show_holes_ = -1, edges_ = -1, texture_ = -1, texture_strength_ = -1, saturation_ = -1, follow_flow_ = -1;
+  ParamId seed_param_ = -1;
 
   mutable std::mutex mutex_;
   SeedIndex index_;
@@ -166,6 +173,7 @@ class VoronoiStyle final : public Style {
   int lookahead_ = 0;
   int seeded_count_ = -1;                // seeding parameters of the newest frame
   double seeded_blend_ = -1.0;
+  std::uint64_t seeded_seed_ = 0;
   float analysis_width_ = 1.0f, analysis_height_ = 1.0f;
   mutable float drawn_radius_ = 0.0f;
   mutable std::size_t drawn_ = 0;
