@@ -374,6 +374,8 @@ void Controls::style_switched(double t, const std::string& style, std::int64_t c
 }
 
 void Controls::log_style_switch(double t, std::string_view style, std::int64_t cause, std::size_t input) {
+  // Input 0's layer b is the performer's, as its layer a is (set_style).
+  if (input == 0 && style.substr(0, 2) == "b.") style_b_.assign(style.substr(2));
   controllers::Action action;
   action.kind = controllers::ActionKind::style;
   action.target.assign(style);
@@ -382,6 +384,7 @@ void Controls::log_style_switch(double t, std::string_view style, std::int64_t c
 }
 
 void Controls::log_style_switch(double t, std::string_view style, std::int64_t cause) {
+  if (style.substr(0, 2) == "b.") style_b_.assign(style.substr(2));
   controllers::Action action;
   action.kind = controllers::ActionKind::style;
   action.target.assign(style);
@@ -466,6 +469,31 @@ std::string Controls::replay(const std::filesystem::path& path) {
   return "";
 }
 
+bool Controls::reseed(std::string_view target, std::int64_t cause) {
+  const bool layer_b = target == "b";
+  if (!layer_b && !target.empty() && target != "a") {
+    live::log_warning("reseed: target \"" + live::shortened(target) + "\" is neither empty (layer a) nor \"b\"");
+    return false;
+  }
+  const std::string& style = layer_b ? style_b_ : style_;
+  if (style.empty()) {
+    live::log_warning(layer_b ? "reseed b: there is no layer b (--style-b)" : "reseed: no style is active");
+    return false;
+  }
+  char name[96];
+  std::snprintf(name, sizeof name, "%s%s.seed", layer_b ? "b." : "", style.c_str());
+  const std::optional<live::ParamId> id = params_.find(name);
+  if (!id) {  // timeslice: nothing of it is random
+    live::log_info(std::string("reseed: ") + style + " makes no random choices");
+    return false;
+  }
+  // One on, past the last back to 0 (the run's own seed). Two reseeds in one frame step it once.
+  const live::ParamSpec& spec = params_.spec(*id);
+  const double value = params_.value(*id) + 1.0;
+  router_.change(*id, value > spec.max ? spec.min : value, cause);
+  return true;
+}
+
 void Controls::input_switched(double t, std::size_t index, std::int64_t cause, bool layer_b) {
   controllers::Action action;
   action.kind = controllers::ActionKind::input;
@@ -532,7 +560,7 @@ FrameActions Controls::before_slice(double t, std::int64_t now_ns) {
 
   FrameActions out;
   style_requests_.clear();
-  bool recalled = false;  // a preset recalled, or play / pause: applied again at once
+  bool recalled = false;  // a preset recalled, play / pause or a reseed: applied again at once
   for (const controllers::Action& action : actions_) {
     // A style switch is logged when it shows (style_switched), not when asked for.
     // So is an input switch (the input bank logs it).
@@ -587,6 +615,11 @@ FrameActions Controls::before_slice(double t, std::int64_t now_ns) {
         }
         break;
       case controllers::ActionKind::cue: out.cue = action.target; break;
+      case controllers::ActionKind::reseed:
+        // Through the router, caused by this line: logged, sent as feedback
+        // and replayed as the parameter change it is, in this very frame.
+        if (reseed(action.target.view(), line)) recalled = true;
+        break;
       case controllers::ActionKind::none: break;
     }
   }

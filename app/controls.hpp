@@ -112,6 +112,10 @@ class Controls {
   std::string open_presets(const std::filesystem::path& folder, const std::string& style);
   // The active style changed: its presets are listed from now on.
   void set_style(const std::string& style);
+  // Layer b's style at the start (--style-b; empty: no layer b). Its
+  // switches are followed from the lines that log them (log_style_switch,
+  // "b.NAME"): a reseed with target "b" steps that style's seed.
+  void set_style_b(std::string_view style) { style_b_.assign(style); }
   // Live: the style switched to shows from the frame at t. Logged then (not
   // when asked for), so a replay switches at the very frame the live run did.
   void style_switched(double t, const std::string& style, std::int64_t cause);
@@ -265,7 +269,10 @@ class Controls {
   std::uint64_t presets_generation_ = 0;  // counts open_presets and save_preset: older copies are stale
   controllers::PresetLibrary* on_shelf(std::string_view style);
   std::string style_;
+  std::string style_b_;  // layer b's active style (set_style_b, log_style_switch); empty: none
   std::string preset_message_;
+  // A reseed action: the active style's (layer b's with target "b") STYLE.seed one on. Whether it changed one.
+  bool reseed(std::string_view target, std::int64_t cause);
 
   std::filesystem::path bindings_path_;
   bool watch_bindings_ = false;

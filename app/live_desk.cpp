@@ -162,6 +162,10 @@ void LiveDesk::press(int key) {
     case controllers::KeyAction::step_forward: time_.step(1.0); break;
     case controllers::KeyAction::toggle_fullscreen: window_->set_fullscreen(!window_->fullscreen()); break;
     case controllers::KeyAction::tap: controls_.act(controllers::ActionKind::tap); break;
+    case controllers::KeyAction::reseed:
+    case controllers::KeyAction::reseed_b:
+      controls_.act(controllers::ActionKind::reseed, -1.0, press.action == controllers::KeyAction::reseed ? "" : "b");
+      break;
     case controllers::KeyAction::next_style: controls_.act(controllers::ActionKind::style, -1.0, ""); break;
     case controllers::KeyAction::recall_preset: {
       char name[8];

@@ -471,6 +471,7 @@ std::string prepare_controls(const SessionOptions& options, Controls& controls) 
       options.presets_folder.empty() ? controllers::default_presets_folder()
                                      : std::filesystem::path(options.presets_folder);
   const std::string presets_error = controls.open_presets(folder, options.style);
+  controls.set_style_b(options.style_b);  // a reseed of layer b steps its style's seed
   // A recall that fails is the one line (it names a broken preset file itself).
   if (!options.preset.empty())
     if (std::string error = controls.recall_preset(options.preset, 0.0, 0); !error.empty()) return error;

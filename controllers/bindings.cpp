@@ -211,6 +211,7 @@ bool parse_action(std::string_view text, ActionKind& out) {
   else if (text == "jump") out = ActionKind::jump;
   else if (text == "input") out = ActionKind::input;
   else if (text == "cue") out = ActionKind::cue;
+  else if (text == "reseed") out = ActionKind::reseed;
   else return false;
   return true;
 }
@@ -229,6 +230,7 @@ std::string_view to_string(ActionKind action) {
     case ActionKind::jump: return "jump";
     case ActionKind::input: return "input";
     case ActionKind::cue: return "cue";
+    case ActionKind::reseed: return "reseed";
   }
   return "none";
 }

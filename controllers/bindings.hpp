@@ -41,7 +41,9 @@ namespace cubism::controllers {
 // cue_point and jump name the cue (0 .. 7) by `target` or value.
 // input: trigger an input of the bank (target N or NAME, "b." first for
 // layer b); cue: mark the input to come (app/input_bank.hpp).
-enum class ActionKind : std::uint8_t { none, freeze, style, preset, tap, play, pause, restart, cue_point, jump, input, cue };
+// reseed: a new seed for the active style's random choices (its STYLE.seed
+// one on; target "b": layer b's style).
+enum class ActionKind : std::uint8_t { none, freeze, style, preset, tap, play, pause, restart, cue_point, jump, input, cue, reseed };
 enum class ControlCurve : std::uint8_t { linear, exponential, logarithmic };
 
 // Where an axis or button sits in a HID input report.

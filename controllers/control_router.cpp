@@ -137,7 +137,7 @@ void ControlRouter::apply(std::int64_t now_ns, std::vector<AppliedChange>& appli
       }
       const double s = done ? 1.0 : static_cast<double>(now_ns - slot.start_ns) / static_cast<double>(slot.duration_ns);
       const live::ParamType type = params_.spec(id).type;
-      const bool smooth = type == live::ParamType::real || type == live::ParamType::integer;
+      const bool smooth = (type == live::ParamType::real || type == live::ParamType::integer) && !params_.spec(id).stepped;
       const double value = smooth ? slot.from + (slot.to - slot.from) * s : (s >= 0.5 ? slot.to : slot.from);
       if (params_.clamp(id, value) != params_.value(id)) change(id, value, slot.cause);
     }
@@ -320,6 +320,11 @@ void ControlRouter::handle_osc(const DeviceEvent& event, std::int64_t cause) {
 
   if (rest == "tap") {
     act(ActionKind::tap, -1.0, "", cause);
+    monitor("osc: %s", event.address.c_str());
+    return;
+  }
+  if (rest == "reseed" || rest == "b/reseed") {  // the active style's seed one on (layer b's: target "b")
+    act(ActionKind::reseed, -1.0, rest == "reseed" ? "" : "b", cause);
     monitor("osc: %s", event.address.c_str());
     return;
   }

@@ -17,6 +17,8 @@ constexpr std::array bindings{
     KeyBinding{',', ',', ",", KeyAction::step_back, "step a frame back (frozen)"},
     KeyBinding{'.', '.', ".", KeyAction::step_forward, "step a frame on (frozen)"},
     KeyBinding{'P', 'P', "P", KeyAction::snapshot, "save the picture as a PNG (cubism-snapshot-*.png)"},
+    KeyBinding{'R', 'R', "R", KeyAction::reseed, "a new seed for the style's random choices"},
+    KeyBinding{key_shift | 'R', key_shift | 'R', "shift+R", KeyAction::reseed_b, "a new seed for layer b's style"},
     KeyBinding{'1', '9', "1..9", KeyAction::recall_preset, "recall the n-th preset"},
     // Not the digits (the presets'): F1..F9 take the bank's inputs 0..8.
     KeyBinding{key_f1, key_f9, "F1..F9", KeyAction::take_input, "take input 0..8 (--input, --deck)"},

@@ -26,6 +26,8 @@ enum class KeyAction {
   snapshot,           // the picture as a PNG
   take_input,         // the input bank: input n-1 shows (n from the key; through Controls::act, logged)
   cue_input,          // the input bank: input n-1 is cued (previewed on the performer's screen)
+  reseed,             // a new seed for the active style's random choices (through Controls::act, logged)
+  reseed_b,           // the same for layer b's style
 };
 
 struct KeyBinding {
