@@ -370,8 +370,20 @@ void InputBank::trigger(std::string_view target, std::int64_t cause, double beat
   (kind == Kind::input_b ? pending_b_ : pending_) = Trigger{*index, cause, at_beat};
 }
 
+// Whether a trigger quantised to `at_beat` still waits at `beats`. None
+// waits more than a bar, as Controls::quantize holds style switches: a beat
+// count that went back (a MIDI start counts from 0 again; Link joining a
+// session renumbers the beats, the phase kept) would hold it for as long as
+// the count takes to come back, and a stopped tempo (MIDI stop) has no next
+// beat at all.
+bool InputBank::waits(const Trigger& trigger, double beats) const {
+  if (beats >= trigger.at_beat) return false;
+  if (!inputs_[0].scene->controls().router().tempo().running()) return false;
+  return trigger.at_beat - beats <= kBeatsPerBar;
+}
+
 void InputBank::take_pending_b(double beats) {
-  if (!pending_b_ || beats < pending_b_->at_beat) return;
+  if (!pending_b_ || waits(*pending_b_, beats)) return;
   const std::size_t to = pending_b_->input;
   if (to != shown_ && !inputs_[to].t) {  // its look-ahead fills
     ++held_frames_;
@@ -391,7 +403,7 @@ void InputBank::take_pending_b(double beats) {
 }
 
 void InputBank::take_pending(std::int64_t now_ns, double beats) {
-  if (!pending_ || beats < pending_->at_beat) return;  // quantised: it waits for its beat
+  if (!pending_ || waits(*pending_, beats)) return;  // quantised: it waits for its beat
   const std::size_t to = pending_->input;
   if (to == shown_ && !incoming_) {
     pending_.reset();  // shown already

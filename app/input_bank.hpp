@@ -166,6 +166,7 @@ class InputBank {
   };
   enum class Kind { input, input_b, cue };
   void trigger(std::string_view target, std::int64_t cause, double beats, Kind kind);
+  bool waits(const Trigger& trigger, double beats) const;
   void take_pending_b(double beats);
   void pass_on_changes();
   void take_pending(std::int64_t now_ns, double beats);

@@ -271,6 +271,16 @@ std::int64_t ControlLogWriter::stand_in(double t, std::int64_t input, std::int64
   return finish_line();
 }
 
+std::int64_t ControlLogWriter::tempo(double t, double bpm, double beats) {
+  if (!writable(t, bpm + beats)) return -1;
+  begin(line_, t, "tempo");
+  line_ += ", \"bpm\": ";
+  append_number(line_, bpm);
+  line_ += ", \"beats\": ";
+  append_number(line_, beats);
+  return finish_line();
+}
+
 namespace {
 
 using Json = nlohmann::json;
@@ -463,12 +473,25 @@ std::string read_event(const Json& j, std::int64_t line, const live::ParamSet& p
       return "missing \"count\" (the frames stood in for, 1 or more)";
     return "";
   }
+  if (source == "tempo") {
+    e.kind = LoggedKind::tempo;
+    const Json* bpm = member("bpm");
+    // Tempo's own range (a tap or a MIDI clock is held to 20 .. 400; Link's is 20 .. 999).
+    if (!bpm || !bpm->is_number() || !(bpm->get<double>() >= 1.0 && bpm->get<double>() <= 1000.0))
+      return "missing \"bpm\" (a tempo, 1 .. 1000)";
+    e.bpm = bpm->get<double>();
+    const Json* beats = member("beats");
+    if (!beats || !beats->is_number() || !std::isfinite(beats->get<double>()))
+      return "missing \"beats\" (the beat count, a number)";
+    e.beats = beats->get<double>();
+    return "";
+  }
   if (source == "bindings") {
     e.kind = LoggedKind::bindings;  // a record of what happened; nothing to apply
     return "";
   }
   return "unknown source \"" + live::shortened(source) +
-         "\" (param, midi, osc, hid, action, bindings, frame, quality, recording, transport, stand_in)";
+         "\" (param, midi, osc, hid, action, bindings, frame, quality, recording, transport, stand_in, tempo)";
 }
 
 }  // namespace
@@ -560,6 +583,10 @@ std::size_t ControlReplay::feed_until(double t, std::int64_t now_ns, ControlRout
         // An action whose parameter changes were recorded (a preset's crossfade)
         // is replayed through those; the others (freeze, tap, style) run again.
         if (!e.has_recorded_effects) router.act(e.action.kind, e.action.value, e.action.target.view(), e.line);
+        break;
+      case LoggedKind::tempo:
+        // Link's tempo and phase as live had them at this frame, at the render clock's time of it.
+        router.tempo().follow(now_ns, e.bpm, e.beats);
         break;
       case LoggedKind::bindings:
       case LoggedKind::frame:

@@ -20,6 +20,7 @@
 //   {"t": 44.0, "source": "transport", "input": 1, "frame": 12, "playing": true, "speed": 1.0, ...}
 //   {"t": 45.0, "source": "stand_in", "frame": 70, "count": 2}
 //   {"t": 45.0, "source": "stand_in", "input": 1, "frame": 33, "count": 1}
+//   {"t": 46.0, "source": "tempo", "bpm": 124.5, "beats": 1031.2640625}
 //
 // null stands for an OSC argument live refused (a blob, a number that is not
 // finite); "truncated": true marks a device event cut to fit, which live
@@ -50,6 +51,12 @@
 // (the analysis fell behind and the capture queue dropped them); render,
 // given such a log, stands in the same frames, so a replay from the clip
 // itself (not the input recording, which lacks them anyway) equals the show.
+// A "tempo" line, written once a frame while an outside clock (Ableton
+// Link, `live --link`) leads the tempo, is its tempo and the beat count at
+// that frame's time after Link was read; replay makes the tempo clock follow
+// it there (Tempo::follow at the render clock's time of t), so from that
+// point of the frame on (the LFOs, mix.quantize's beats and bars) the beat
+// is the live run's, which a Link session of the past cannot give again.
 //
 // "cause" is the line number (from 1) of the device event that caused a
 // parameter change. Replay applies, before slicing t, every event stamped
@@ -104,6 +111,9 @@ class ControlLogWriter {
   std::int64_t transport(double t, const TransportLine& decision);
   // Cube frames first .. first + count - 1 of `input` were stood in for live.
   std::int64_t stand_in(double t, std::int64_t input, std::int64_t first, std::int64_t count);
+  // While an outside clock leads the tempo (Ableton Link): its tempo and the
+  // beat count it gave at this frame's time, once a frame (a "tempo" line).
+  std::int64_t tempo(double t, double bpm, double beats);
   void flush();
   // Lines dropped because a time or value was not finite.
   std::uint64_t dropped() const { return dropped_; }
@@ -119,7 +129,8 @@ class ControlLogWriter {
   std::uint64_t dropped_ = 0;
 };
 
-enum class LoggedKind : std::uint8_t { param, device, action, bindings, frame, quality, recording_gap, transport, stand_in };
+enum class LoggedKind : std::uint8_t { param, device, action, bindings, frame, quality, recording_gap, transport, stand_in,
+                                       tempo };
 
 
 struct LoggedEvent {
@@ -142,6 +153,8 @@ struct LoggedEvent {
   std::int64_t stand_in_input = 0, count = 0;
   // transport
   TransportLine transport;
+  // tempo
+  double bpm = 0.0, beats = 0.0;
 };
 
 // Reads a whole log, resolving parameter names against `params`. On failure

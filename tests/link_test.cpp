@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include <ableton/Link.hpp>
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <condition_variable>
@@ -14,6 +15,8 @@
 #include <fstream>
 #include <iterator>
 #include <mutex>
+#include <string>
+#include <vector>
 #include <new>
 
 #include <stdlib.h>
@@ -21,6 +24,8 @@
 #include <nlohmann/json.hpp>
 
 #include "app/controls.hpp"
+#include "app/session.hpp"
+#include "controllers/control_log.hpp"
 #include "app/input_bank.hpp"
 #include "controllers/control_router.hpp"
 #include "controllers/link_tempo.hpp"
@@ -335,6 +340,161 @@ TEST(LinkTempo, TheControlsTapIntoTheSessionAndQuantiseToItsBars) {
   // Alone in the session, the last tap's time is a beat of it.
   const double beat_at_tap = link.captureAppSessionState().beatAtTime(link_time_of(link, at(5.5)), kQuantum);
   EXPECT_NEAR(beat_at_tap, std::round(beat_at_tap), 0.01);
+}
+
+std::vector<std::string> lines_of(const std::filesystem::path& path) {
+  std::ifstream in(path);
+  std::vector<std::string> lines;
+  for (std::string line; std::getline(in, line);) lines.push_back(line);
+  return lines;
+}
+
+// While Link leads, each frame's tempo and beat count go into the control
+// log ("tempo" lines); render replaying it, at its own clock's times (not
+// live's), has the tempo clock follow them: the same tempo and beats at
+// every frame, through a change of the session's tempo, so a replay's LFO
+// swings as the live one did (its logged values left out of the log, it
+// computes them again, and they are the live run's to the last bit).
+TEST(LinkTempo, TheLogHoldsTheSessionsTempoAndPhaseAndAReplayFollowsThem) {
+  test::TempFolder folder("link-log");
+  const std::filesystem::path log = folder.path() / "controls.jsonl";
+  live::ParamSet params;
+  const live::ParamId x = params.add_real("test.x", 0.0, 1.0, 0.5, "", "swung by an LFO");
+  app::Controls controls(params);
+  ASSERT_EQ(controls.record(log), "");
+  ASSERT_EQ(controls.add_lfo("test.x=saw:0.25:4"), "");
+  controls.start_link(false);
+  ableton::Link& link = controls.link()->link();
+  SessionTempo session_tempo(link);
+  const std::int64_t start = steady_now_ns();
+  auto at = [&](double seconds) { return start + static_cast<std::int64_t>(seconds * 1e9); };
+  {
+    auto state = link.captureAppSessionState();
+    state.setTempo(97.0, link_time_of(link, start));
+    state.forceBeatAtTime(2.25, link_time_of(link, start), kQuantum);
+    link.commitAppSessionState(state);
+  }
+  ASSERT_TRUE(session_tempo.reached(97.0));
+  constexpr int kFrames = 24;
+  std::vector<double> live_bpm, live_beats, live_x;
+  for (int k = 0; k < kFrames; ++k) {
+    if (k == 12) {  // a peer (here: the test) changes the session's tempo
+      auto state = link.captureAppSessionState();
+      state.setTempo(133.0, link_time_of(link, at(0.5)));
+      link.commitAppSessionState(state);
+      ASSERT_TRUE(session_tempo.reached(133.0));
+    }
+    const std::int64_t now = at(0.04 * k + 0.007 * (k % 3));  // frames as live's come: not evenly
+    controls.before_slice(static_cast<double>(k), now);
+    live_bpm.push_back(controls.router().tempo().bpm());
+    live_beats.push_back(controls.router().tempo().beats_at(now));
+    live_x.push_back(params.value(x));
+  }
+  controls.finish();
+  EXPECT_NEAR(live_bpm.front(), 97.0, 1e-9);
+  EXPECT_NEAR(live_bpm.back(), 133.0, 1e-9);
+
+  // One tempo line a frame, after which the LFO's change; the replayed log leaves the LFO's changes out.
+  const std::filesystem::path tempo_only = folder.path() / "tempo-only.jsonl";
+  int tempo_lines = 0;
+  {
+    std::ofstream out(tempo_only);
+    for (const std::string& line : lines_of(log)) {
+      if (line.find("\"source\": \"tempo\"") != std::string::npos) {
+        ++tempo_lines;
+        out << line << "\n";
+      } else {
+        EXPECT_NE(line.find("\"name\": \"test.x\""), std::string::npos) << line;
+      }
+    }
+  }
+  EXPECT_EQ(tempo_lines, kFrames);
+  std::vector<controllers::LoggedEvent> events;
+  ASSERT_EQ(controllers::read_control_log(tempo_only, params, events), "");
+  ASSERT_EQ(events.size(), static_cast<std::size_t>(kFrames));
+  for (int k = 0; k < kFrames; ++k) {
+    EXPECT_EQ(events[k].kind, controllers::LoggedKind::tempo);
+    EXPECT_EQ(events[k].bpm, live_bpm[k]) << "frame " << k;
+    EXPECT_EQ(events[k].beats, live_beats[k]) << "frame " << k;
+  }
+
+  live::ParamSet replayed_params;
+  const live::ParamId replayed_x = replayed_params.add_real("test.x", 0.0, 1.0, 0.5, "", "swung by an LFO");
+  app::Controls replay(replayed_params);
+  ASSERT_EQ(replay.add_lfo("test.x=saw:0.25:4"), "");
+  ASSERT_EQ(replay.replay(tempo_only), "");
+  for (int k = 0; k < kFrames; ++k) {
+    const std::int64_t render_now = static_cast<std::int64_t>(k / 25.0 * 1e9);  // render's clock: t at 25 fps
+    replay.before_slice(static_cast<double>(k), render_now);
+    EXPECT_EQ(replay.router().tempo().bpm(), live_bpm[k]) << "frame " << k;
+    EXPECT_EQ(replay.router().tempo().beats_at(render_now), live_beats[k]) << "frame " << k;
+    EXPECT_EQ(replayed_params.value(replayed_x), live_x[k]) << "frame " << k;
+  }
+  EXPECT_NE(live_x[3], live_x[9]) << "the LFO swings (else the test shows nothing)";
+
+  // A tempo line that is not one is its line's one message.
+  const std::filesystem::path bad = folder.path() / "bad.jsonl";
+  std::ofstream(bad) << R"({"t": 1.0, "source": "tempo", "bpm": 0.0, "beats": 3.0})" << "\n";
+  EXPECT_EQ(controllers::read_control_log(bad, params, events), bad.string() + ":1: missing \"bpm\" (a tempo, 1 .. 1000)");
+}
+
+controllers::DeviceEvent midi_start(std::int64_t arrival_ns) {
+  controllers::DeviceEvent e;
+  e.kind = controllers::DeviceKind::midi;
+  e.device.assign("cubism");
+  e.bytes[e.byte_count++] = 0xFA;
+  e.arrival_ns = arrival_ns;
+  return e;
+}
+
+// An input bank's switch quantised to the bar (mix.quantize=bar) waits at
+// most a bar, as style switches do (Controls::quantize): the beat count
+// going back under it (a MIDI start counts from 0 again; Link joining a
+// session renumbers the beats) lets it through at once instead of holding
+// it until the count comes back to its bar, here some 2000 beats away.
+TEST(LinkTempo, AQuantisedInputSwitchWaitsAtMostABarWhenTheBeatsGoBack) {
+  app::SessionOptions o;
+  o.input = "synth:index?fps=25&size=160x120";
+  o.more_inputs = {"synth:ball?size=160x120"};
+  o.quantize = "bar";
+  o.window = false;
+  o.fps = 25.0;
+  o.frames = 40;
+  o.lookahead = 4;
+  o.past = 4;
+  o.osc_port = -1;
+  o.midi = false;
+  o.panel = false;
+  o.presets_folder = "/nonexistent";
+  app::Controls* controls = nullptr;
+  std::vector<int> shown;
+  controllers::DeviceEvent take;
+  take.kind = controllers::DeviceKind::osc;
+  take.address.assign("/cubism/input");
+  take.arguments[0].type = 'f';
+  take.arguments[0].number = 1.0;
+  take.argument_count = 1;
+  const app::SessionResult result = app::run_live(
+      o,
+      [&](app::FrameReport& report) {
+        shown.push_back(report.input);
+        // The count at some 2000 beats (a MIDI start 1000 s ago at 120 BPM), then back to 0 as the switch is asked for.
+        if (report.k == 2) controls->inbox().push(midi_start(steady_now_ns() - 1000'000 * kMs));
+        if (report.k == 10) {
+          controls->inbox().push(midi_start(0));
+          controls->inbox().push(take);
+        }
+      },
+      [&](app::Controls& c) { controls = &c; });
+  ASSERT_EQ(result.exit_code, 0) << result.error;
+  ASSERT_EQ(shown.size(), 40u);
+  EXPECT_EQ(result.stats.input_switches, 1);
+  const auto first = std::find(shown.begin(), shown.end(), 1);
+  ASSERT_NE(first, shown.end()) << "the switch still waits for beat ~2004";
+  // Asked in frame 11 (with the count before the MIDI start: its bar some
+  // 2000 beats ahead of the count from frame 12 on): through in frame 12.
+  EXPECT_LE(first - shown.begin(), 13);
+  EXPECT_GE(first - shown.begin(), 11);
 }
 
 std::string read_text(const std::filesystem::path& path) {
