@@ -160,6 +160,8 @@ int OscQueryServer::answer(const std::string& path, const std::string& query, st
   action(root, "/cubism/preset", "s", "recall a preset of the active style");
   action(root, "/cubism/freeze", "i", "freeze (1) or release (0) the time");
   action(root, "/cubism/tap", "", "tap the tempo");
+  action(root, "/cubism/reseed", "", "a new seed for the active style's random choices");
+  action(root, "/cubism/b/reseed", "", "a new seed for layer b's style");
   action(root, "/cubism/input", "s", "an input bank: show input N or the one of that name");
   action(root, "/cubism/b/input", "s", "an input bank: lay input N (or NAME) over the shown one as layer b");
   action(root, "/cubism/cue", "s", "an input bank: mark the input to come");
