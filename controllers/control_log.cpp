@@ -491,7 +491,7 @@ std::string read_event(const Json& j, std::int64_t line, const live::ParamSet& p
     return "";
   }
   return "unknown source \"" + live::shortened(source) +
-         "\" (param, midi, osc, hid, action, bindings, frame, quality, recording, transport, stand_in, tempo)";
+         "\" (param|midi|osc|hid|action|bindings|frame|quality|recording|transport|stand_in|tempo)";
 }
 
 }  // namespace
