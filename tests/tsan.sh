@@ -1,9 +1,10 @@
 #!/bin/sh
 # The ThreadSanitizer run (`make tsan`): the engine's and the live loop's
-# tests and the CLI's render and live commands, built with -fsanitize=thread
-# in their own build folder, under one Xvfb for the window cases. Libraries
-# the project does not build are suppressed (tests/tsan.supp says which and
-# why). Exits non-zero when any run reports a race (or a lock-order
+# tests, Ableton Link's and the audio layer's (its threads: Link's own, the
+# sound callback's, the analysis), and the CLI's render and live commands,
+# built with -fsanitize=thread in their own build folder, under one Xvfb
+# for the window cases. Libraries the project does not build are
+# suppressed (tests/tsan.supp says which and why). Exits non-zero when any run reports a race (or a lock-order
 # inversion), crashes, or a CLI run fails; each run's output is kept in
 # BUILD_DIR/tsan-logs/. A test's own assertions failing is listed but does
 # not fail the run: TSan slows the code it instruments about tenfold, and
@@ -14,7 +15,8 @@ set -u
 build=${1:-build-tsan}
 root=$(cd "$(dirname "$0")/.." && pwd)
 cd "$root" || exit 1
-tests="engine_switch_test video_cube_test time_base_test live_switch_test time_model_test load_replay_test record_input_test"
+tests="engine_switch_test video_cube_test time_base_test live_switch_test time_model_test load_replay_test record_input_test
+  link_test audio_test"
 
 if [ ! -f "$build/CMakeCache.txt" ]; then
   cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
@@ -26,6 +28,8 @@ nice -n 19 cmake --build "$build" -j "${JOBS:-2}" --target $tests cubism || exit
 . tests/xvfb.sh
 start_xvfb /tmp/cubism-tsan-xvfb.log || exit 1
 export LP_NUM_THREADS=1
+# audio_test's JACK cases start a JACK server of their own (tests/jack_server.hpp), named after the test's pid.
+unset JACK_DEFAULT_SERVER
 export TSAN_OPTIONS="suppressions=$root/tests/tsan.supp halt_on_error=0 second_deadlock_stack=1 print_suppressions=1"
 
 logs="$build/tsan-logs"
