@@ -397,7 +397,12 @@ struct RenderCommand {
     command->add_option("--controls", options.controls_file,
                        "replay a control log (JSONL, from live --record-controls or written by hand)");
     command->add_option("--bindings", options.bindings_file,
-                       "TOML bindings for the device events of a hand-written control log");
+                       "TOML bindings, as live reads them: for the device events of a control log, and the audio "
+                       "bindings (audio = \"low\" ...) that follow --audio");
+    command->add_option("--audio", options.audio_file,
+                       "a sound (WAV, FLAC, or a video's audio track: the input file itself) analysed at the render "
+                       "clock, as live analyses its --audio-in, for the audio bindings; at most an hour; silence "
+                       "after its end. With --controls, the log's audio-driven changes win over the bindings'");
   }
 
   int run(bool quiet) {

@@ -4,8 +4,10 @@
 // to min(floor(t) + L, last). The next frame's ingest runs on a thread of its
 // own while this frame is drawn and written.
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
+#include <memory>
 #include <optional>
 #include <vector>
 
@@ -17,6 +19,8 @@
 #include "app/session.hpp"
 #include "app/session_stats.hpp"
 #include "app/show_outputs.hpp"
+#include "audio/audio_analysis.hpp"
+#include "audio/audio_file.hpp"
 #include "live/clock.hpp"
 #include "live/log.hpp"
 
@@ -26,15 +30,76 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
+// The longest sound `render --audio` reads: it is decoded whole into memory
+// up front (mono float: an hour at 48 kHz is 660 MiB).
+constexpr double kMostAudioSeconds = 3600.0;
+
+// `render --audio FILE`: the sound read whole at its own rate (a recording
+// of live's --record-audio gives back the very samples live analysed), then
+// analysed 512 samples at a time at the render clock. Before the frame that
+// shows t (seconds = t / the input's fps, the clock the render's LFOs and
+// fades run on), every block whose end falls at or before that time is
+// analysed and heard by the controls, in order; past the sound's end the
+// blocks are silence. Nothing is allocated after load().
+class RenderAudio {
+ public:
+  // "" or one line naming the file and what is wrong with it.
+  std::string load(const std::string& path) {
+    std::string error;
+    clip_ = audio::read_audio_file(path, error, 0, kMostAudioSeconds);
+    if (!error.empty()) return "--audio " + error;
+    audio::AnalysisOptions options;
+    options.sample_rate = clip_.sample_rate;
+    analysis_ = std::make_unique<audio::AudioAnalysis>(options);
+    return "";
+  }
+  bool loaded() const { return analysis_ != nullptr; }
+
+  // Hears every block ending at or before `seconds`.
+  void hear_until(double seconds, Controls& controls) {
+    if (!analysis_) return;
+    const auto through = static_cast<std::int64_t>(std::floor(seconds * clip_.sample_rate + 1e-6));
+    constexpr std::int64_t hop = audio::AudioAnalysis::kHop;
+    const auto size = static_cast<std::int64_t>(clip_.samples.size());
+    while ((next_block_ + 1) * hop <= through) {
+      const std::int64_t start = next_block_ * hop;
+      const std::int64_t have = std::clamp<std::int64_t>(size - start, 0, hop);
+      std::fill(std::copy_n(clip_.samples.begin() + std::min(start, size), have, block_.begin()), block_.end(), 0.0f);
+      const audio::AudioFeatures& heard = analysis_->process(block_.data());
+      controls.hear(heard);
+      ++next_block_;
+    }
+  }
+
+  // The stats' `audio` object.
+  void fill(SessionStats& stats) const {
+    if (!analysis_) return;
+    const audio::AudioFeatures& last = analysis_->latest();
+    stats.audio = true;
+    stats.audio_onsets = last.onsets;
+    stats.audio_beats = last.beats;
+    stats.audio_bpm = last.bpm;
+    stats.audio_blocks = static_cast<std::uint64_t>(next_block_);
+  }
+
+ private:
+  audio::AudioClip clip_;
+  std::unique_ptr<audio::AudioAnalysis> analysis_;
+  std::array<float, audio::AudioAnalysis::kHop> block_{};
+  std::int64_t next_block_ = 0;  // the next block to analyse
+};
+
 class RenderDriver final : public ShowDriver {
  public:
-  RenderDriver(const SessionOptions& options, Scene& scene, ShowOutputs& outputs, const FrameCallback& on_frame)
+  RenderDriver(const SessionOptions& options, Scene& scene, ShowOutputs& outputs, const FrameCallback& on_frame,
+               RenderAudio& audio)
       : options_(options),
         scene_(scene),
         engine_(scene.engine()),
         controls_(scene.controls()),
         outputs_(outputs),
         on_frame_(on_frame),
+        audio_(audio),
         clock_(scene.prepared().info.fps, scene.prepared().fps, options.lookahead),
         progress_(options.progress, expected_frames(options, scene.prepared())) {}
 
@@ -60,7 +125,9 @@ class RenderDriver final : public ShowDriver {
     // The render clock stands in for the steady clock (t in the input's
     // frames, at its rate), so fades and LFOs take their seconds and move
     // the same way on every render.
-    const auto now_ns = static_cast<std::int64_t>(t / scene_.prepared().info.fps * 1e9);
+    const double seconds = t / scene_.prepared().info.fps;
+    audio_.hear_until(seconds, controls_);  // before this frame's controls are applied
+    const auto now_ns = static_cast<std::int64_t>(seconds * 1e9);
     return {FrameTime::Kind::show, t, now_ns, controls_.router().tempo().beats_at(now_ns)};
   }
 
@@ -137,6 +204,7 @@ class RenderDriver final : public ShowDriver {
   Controls& controls_;
   ShowOutputs& outputs_;
   const FrameCallback& on_frame_;
+  RenderAudio& audio_;
   const live::RenderClock clock_;
   ProgressBar progress_;
   BackgroundTask next_ingest_;
@@ -200,6 +268,9 @@ SessionResult run_render_bank(const SessionOptions& options, const FrameCallback
                               const ControlsCallback& on_controls) {
   if (!options.input2.empty())
     return result_of(Failure::bad_input("--input2: not with more than one input (--input given again, --deck)"));
+  RenderAudio audio;
+  if (!options.audio_file.empty())
+    if (std::string error = audio.load(options.audio_file); !error.empty()) return result_of(Failure::bad_input(error));
   Deck deck;
   if (std::string error = bank_inputs(options, deck); !error.empty()) return result_of(Failure::bad_input(error));
   SessionOptions base = options;
@@ -302,7 +373,9 @@ SessionResult run_render_bank(const SessionOptions& options, const FrameCallback
       }
     }
     if (failure || !bank.advance_rendered(times)) break;
-    const auto now_ns = static_cast<std::int64_t>(*times[0] / bank.input(0).scene->prepared().info.fps * 1e9);
+    const double seconds = *times[0] / bank.input(0).scene->prepared().info.fps;
+    audio.hear_until(seconds, controls);  // input 0's render clock, before the frame's controls
+    const auto now_ns = static_cast<std::int64_t>(seconds * 1e9);
     const double beats = controls.router().tempo().beats_at(now_ns);
     try {
       bank.take_logged_controls(now_ns, beats);
@@ -337,6 +410,7 @@ SessionResult run_render_bank(const SessionOptions& options, const FrameCallback
   result.stats.end_to_end_fps = wall > 0 ? static_cast<double>(frames_out) / wall : 0.0;
   result.stats.input_switches = bank.switches();
   collect_scene_stats(master, options, result.stats);
+  audio.fill(result.stats);
   for (std::size_t i = 1; i < bank.size(); ++i) {  // frames in and dropped: every input's
     const live::Engine& engine = bank.input(i).scene->engine();
     result.stats.frames_in += engine.frames_in();
@@ -353,6 +427,9 @@ SessionResult run_render_bank(const SessionOptions& options, const FrameCallback
 SessionResult run_render(const SessionOptions& options, const FrameCallback& on_frame,
                          const ControlsCallback& on_controls) {
   if (!options.more_inputs.empty() || !options.deck_file.empty()) return run_render_bank(options, on_frame, on_controls);
+  RenderAudio audio;
+  if (!options.audio_file.empty())
+    if (std::string error = audio.load(options.audio_file); !error.empty()) return result_of(Failure::bad_input(error));
   SceneOrFailure made = make_scene(options, false, [&](Prepared& p, Controls& controls) -> Failure {
     if (Failure failure = replay_controls(options, controls)) return failure;
     // The live run played its input through the clip transport: so does the
@@ -389,7 +466,7 @@ SessionResult run_render(const SessionOptions& options, const FrameCallback& on_
       return result_of(Failure::bad_input(error));
 
   follow_live_run(options, scene);
-  RenderDriver driver(options, scene, outputs, on_frame);
+  RenderDriver driver(options, scene, outputs, on_frame, audio);
   Failure failure = run_frames(scene, driver, false);
   driver.finish();
   if (!failure) failure = std::move(driver.failure());
@@ -408,6 +485,7 @@ SessionResult run_render(const SessionOptions& options, const FrameCallback& on_
   result.stats.frames_out = driver.frames_out();
   result.stats.recording_gaps = engine.recording_gaps_filled();
   result.stats.end_to_end_fps = driver.seconds() > 0 ? static_cast<double>(driver.frames_out()) / driver.seconds() : 0.0;
+  audio.fill(result.stats);
   return finished_run(scene, options, std::move(result.stats));
 }
 

@@ -52,6 +52,9 @@ struct SessionOptions {
   bool grow_past = true;             // false: the cube holds `past` exactly (an installation's configured past)
   // render only
   std::string controls_file;         // a control log to replay (JSONL)
+  // A sound (WAV, FLAC, a video's audio track) analysed at the render clock
+  // for the audio bindings (docs/guide.md, "An offline music video"); empty: none.
+  std::string audio_file;
   std::string quality;               // "auto" or "fixed"; "": live auto, render fixed unless the log holds decisions
   std::string out;                   // "*.mp4" or "folder/"; empty: render to nowhere (benchmarks)
   bool progress = false;             // progress bar on stderr
@@ -157,6 +160,11 @@ struct SessionStats {
   // What the style drew a frame: sprites and polygons (the impressionist's strokes are its sprites).
   std::int64_t drawn_median = 0, drawn_max = 0;
   std::string tempo_source = "none";  // what led the tempo clock at the end: none, tap, midi_clock, link
+  // The sound analysed (render --audio), counted at the render clock: the
+  // stats' `audio` object, written only when `audio` is set.
+  bool audio = false;
+  std::uint64_t audio_onsets = 0, audio_beats = 0, audio_blocks = 0;
+  double audio_bpm = 0.0;  // the last estimate (0: none yet)
 };
 
 struct SessionResult {

@@ -84,6 +84,9 @@ std::string write_stats(const SessionStats& stats, const std::string& path) {
   json["switch_ready_ms"] = {{"median_ms", stats.switch_ready_median_ms}, {"max_ms", stats.switch_ready_max_ms}};
   json["renderer"] = stats.renderer;
   json["tempo_source"] = stats.tempo_source;
+  if (stats.audio)
+    json["audio"] = {{"onsets", stats.audio_onsets}, {"beats", stats.audio_beats}, {"bpm", stats.audio_bpm},
+                     {"blocks", stats.audio_blocks}};
   json["drawn"] = {{"median", stats.drawn_median}, {"max", stats.drawn_max}};
   if (stats.recorded_frames > 0 || stats.recording_dropped > 0)
     json["recording"] = {{"frames", stats.recorded_frames}, {"dropped", stats.recording_dropped}};

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <fstream>
 
 extern "C" {
@@ -40,7 +41,7 @@ struct Decoder {
 
 }  // namespace
 
-AudioClip read_audio_file(const std::filesystem::path& path, std::string& error, int target_rate) {
+AudioClip read_audio_file(const std::filesystem::path& path, std::string& error, int target_rate, double max_seconds) {
   error.clear();
   AudioClip clip;
   const std::string name = path.string();
@@ -88,7 +89,13 @@ AudioClip read_audio_file(const std::filesystem::path& path, std::string& error,
     auto* out = reinterpret_cast<std::uint8_t*>(converted.data());
     const int got = swr_convert(d.resampler, &out, room, frame ? const_cast<const std::uint8_t**>(frame->extended_data) : nullptr, in);
     if (got > 0) clip.samples.insert(clip.samples.end(), converted.begin(), converted.begin() + got);
+    if (max_seconds > 0.0 && static_cast<double>(clip.samples.size()) > max_seconds * clip.sample_rate) return AVERROR(E2BIG);
     return got;
+  };
+  auto too_long = [&] {
+    char limit[32];
+    std::snprintf(limit, sizeof limit, "%g", max_seconds);
+    return fail(std::string("longer than ") + limit + " s, the most read");
   };
   auto drain = [&]() -> int {
     for (;;) {
@@ -107,15 +114,17 @@ AudioClip read_audio_file(const std::filesystem::path& path, std::string& error,
       const int sent = avcodec_send_packet(d.codec, d.packet);
       av_packet_unref(d.packet);
       if (sent < 0 && sent != AVERROR(EAGAIN)) return fail(av_message(sent));
-      if (int drained = drain(); drained < 0) return fail(av_message(drained));
+      if (int drained = drain(); drained == AVERROR(E2BIG)) return too_long();
+      else if (drained < 0) return fail(av_message(drained));
     } else {
       av_packet_unref(d.packet);
     }
   }
   avcodec_send_packet(d.codec, nullptr);
-  if (int drained = drain(); drained < 0) return fail(av_message(drained));
-  while (convert(nullptr) > 0) {
-  }
+  if (int drained = drain(); drained == AVERROR(E2BIG)) return too_long();
+  else if (drained < 0) return fail(av_message(drained));
+  for (int got = 1; got > 0;)
+    if (got = convert(nullptr); got == AVERROR(E2BIG)) return too_long();
   if (clip.samples.empty()) return fail("no audio samples");
   return clip;
 }

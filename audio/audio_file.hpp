@@ -17,8 +17,10 @@ struct AudioClip {
 
 // The file's first audio stream, mono, at the file's own rate (target_rate 0)
 // or resampled to target_rate (e.g. 48000). On failure: an empty clip and
-// `error` says why in one line naming the file.
-AudioClip read_audio_file(const std::filesystem::path& path, std::string& error, int target_rate = 0);
+// `error` says why in one line naming the file. max_seconds > 0: a sound
+// longer than that is refused (decoding stops there, so memory stays bounded).
+AudioClip read_audio_file(const std::filesystem::path& path, std::string& error, int target_rate = 0,
+                          double max_seconds = 0.0);
 
 // Writes mono samples as a 16-bit PCM WAV (the tests' generated tracks).
 // "" or one line saying why not.

@@ -131,9 +131,48 @@ int jack_process(jack_nframes_t frames, void* user) {
 
 }  // namespace
 
-AudioInput::AudioInput(AudioInputOptions options) : options_(std::move(options)), ring_(std::max<std::size_t>(1, options_.ring_blocks)) {}
+AudioInput::AudioInput(AudioInputOptions options) : options_(std::move(options)), ring_(std::max<std::size_t>(1, options_.ring_blocks)) {
+  if (!options_.record_path.empty()) recorder_ = std::make_unique<WavRecorder>(options_.record_ring_blocks);
+}
 
 AudioInput::~AudioInput() { stop(); }
+
+std::string AudioInput::begin_recording(int rate) {
+  if (!recorder_ || record_ended_) return "";
+  if (!recorder_->is_open()) {
+    if (std::string error = recorder_->open(options_.record_path, rate); !error.empty())
+      return "audio: --record-audio " + error;
+    lost_at_ns_ = 0;
+    recording_.store(true, std::memory_order_release);
+    return "";
+  }
+  if (rate != recorder_->sample_rate()) {
+    recording_.store(false, std::memory_order_release);
+    record_ended_ = true;
+    say("audio: the device is back at " + std::to_string(rate) + " Hz, the recording " + options_.record_path.string() +
+        " is at " + std::to_string(recorder_->sample_rate()) + " Hz: it ends where the device was lost");
+    return "";
+  }
+  if (lost_at_ns_ != 0) {  // the time the device was away, as silence
+    const double away_s = static_cast<double>(std::max<std::int64_t>(0, steady_ns() - lost_at_ns_)) * 1e-9;
+    recorder_->add_silence(static_cast<std::uint64_t>(std::llround(away_s * rate)));
+    lost_at_ns_ = 0;
+  }
+  recording_.store(true, std::memory_order_release);
+  return "";
+}
+
+std::string AudioInput::start_without_device(int sample_rate) {
+  stop();
+  if (!analysis_ || analysis_->options().sample_rate != sample_rate) {
+    AnalysisOptions analysis = options_.analysis;
+    analysis.sample_rate = sample_rate;
+    analysis_ = std::make_unique<AudioAnalysis>(analysis);
+  }
+  fill_ = 0;
+  sample_rate_.store(sample_rate, std::memory_order_relaxed);
+  return begin_recording(sample_rate);
+}
 
 void AudioInput::say(std::string line) {
   std::lock_guard lock(mutex_);
@@ -164,6 +203,7 @@ void AudioInput::on_samples(const float* interleaved, unsigned frames, unsigned 
     hop_[fill_++] = sum * scale;
     if (fill_ == AudioAnalysis::kHop) {
       fill_ = 0;
+      if (recording_.load(std::memory_order_acquire)) recorder_->push(hop_.data(), AudioAnalysis::kHop);
       if (!ring_.push(analysis_->process(hop_.data()))) dropped_.fetch_add(1, std::memory_order_relaxed);
       blocks_.fetch_add(1, std::memory_order_relaxed);
     }
@@ -197,6 +237,12 @@ std::string AudioInput::open_jack() {
   }
   fill_ = 0;
   sample_rate_.store(rate, std::memory_order_relaxed);
+  if (std::string error = begin_recording(rate); !error.empty()) {
+    jack_client_close(jack_);
+    jack_ = nullptr;
+    jack_port_ = nullptr;
+    return error;
+  }
   jack_set_process_callback(jack_, jack_process, this);
   jack_on_shutdown(jack_, jack_shutdown, this);
   last_samples_ns_.store(steady_ns(), std::memory_order_relaxed);
@@ -272,6 +318,10 @@ std::string AudioInput::open_rtaudio() {
     }
     fill_ = 0;
     sample_rate_.store(static_cast<int>(rate), std::memory_order_relaxed);
+    if (std::string recording = begin_recording(static_cast<int>(rate)); !recording.empty()) {
+      close_device();
+      return recording;
+    }
     rtaudio_open_error = &error;
     rtaudio_->openStream(nullptr, &parameters, RTAUDIO_FLOAT32, rate, &frames, rtaudio_callback, this, &stream_options,
                          on_rtaudio_error);
@@ -305,6 +355,7 @@ std::string AudioInput::open_device() {
 
 void AudioInput::close_device() {
   connected_.store(false, std::memory_order_release);
+  if (recording_.load(std::memory_order_relaxed) && lost_at_ns_ == 0) lost_at_ns_ = steady_ns();
   if (jack_) {
     jack_deactivate(jack_);  // after it returns no process callback runs
     jack_client_close(jack_);
@@ -333,7 +384,7 @@ std::string AudioInput::start() {
   return "";
 }
 
-void AudioInput::stop() {
+std::string AudioInput::stop() {
   {
     std::lock_guard lock(wake_mutex_);
     running_ = false;
@@ -341,6 +392,12 @@ void AudioInput::stop() {
   wake_.notify_all();
   if (watcher_.joinable()) watcher_.join();
   close_device();
+  if (!recorder_ || !recorder_->is_open()) return "";
+  // No callback runs now: the samples of the block not yet whole go into the file too.
+  if (recording_.load(std::memory_order_relaxed) && fill_ > 0) recorder_->push(hop_.data(), static_cast<std::uint32_t>(fill_));
+  recording_.store(false, std::memory_order_relaxed);
+  lost_at_ns_ = 0;
+  return recorder_->finish();
 }
 
 void AudioInput::watch() {

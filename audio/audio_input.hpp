@@ -30,6 +30,7 @@
 #include "audio/audio_analysis.hpp"
 #include "audio/audio_features.hpp"
 #include "audio/spsc_ring.hpp"
+#include "audio/wav_recorder.hpp"
 
 class RtAudio;
 typedef struct _jack_client jack_client_t;
@@ -68,8 +69,15 @@ struct AudioInputOptions {
   std::size_t ring_blocks = 256;       // the features ring (256 blocks: 2.7 s at 48 kHz)
   AnalysisOptions analysis;            // its sample_rate is the device's
   // Non-empty: every sample read (mono, as analysed) is also written to this
-  // WAV file (`live --record-audio`), off the audio thread.
+  // WAV file (`live --record-audio`), off the audio thread
+  // (audio/wav_recorder.hpp: 32-bit float at the device's rate, written as
+  // FILE.wav.partial.wav and renamed into place by stop()). The recording
+  // opens with the device (start() fails if it cannot); a device lost and
+  // found again gets the time it was away as silence (from the steady clock),
+  // so the file's time stays the show's; one that comes back at another
+  // rate ends the recording there (said).
   std::filesystem::path record_path;
+  std::size_t record_ring_blocks = WavRecorder::kDefaultRingBlocks;  // the recording's ring (1024 blocks: 11 s at 48 kHz)
 };
 
 class AudioInput {
@@ -83,7 +91,14 @@ class AudioInput {
   // such device, no JACK server); with `wait`, a device not there is "" and
   // looked for by the watcher.
   std::string start();
-  void stop();
+  // No device: the caller feeds on_samples itself (interleaved, channels >=
+  // 1), from one thread: the analysis and the recording (record_path) are
+  // made at `sample_rate` as opening a device would make them (tests; a
+  // player of our own). "" or why the recording could not be opened.
+  std::string start_without_device(int sample_rate);
+  // Closes the device and finishes the recording (record_path), if any: ""
+  // or one line saying why the file could not be finished.
+  std::string stop();
 
   // The consumer's side (one thread, e.g. the frame loop): the oldest block's
   // features not taken yet; false when none waits. Never blocks.
@@ -101,6 +116,10 @@ class AudioInput {
   std::uint64_t overflows() const { return overflows_.load(std::memory_order_relaxed); }  // the device's own overruns
   // Times the watcher opened the device: after a loss, or first found when start() waited for it.
   std::uint64_t reconnects() const { return reconnects_.load(std::memory_order_relaxed); }
+  // The recording (record_path): samples in the file so far (silence for what was dropped or lost
+  // included), and samples the recorder's full ring dropped (silence in the file).
+  std::uint64_t recorded_samples() const { return recorder_ ? recorder_->written() : 0; }
+  std::uint64_t record_dropped() const { return recorder_ ? recorder_->dropped() : 0; }
 
   // The audio thread's entry (public for the backends' callbacks): `frames`
   // interleaved frames of `channels` samples.
@@ -115,6 +134,8 @@ class AudioInput {
   void close_device();
   void watch();
   void say(std::string line);
+  // The opening thread, before the stream starts: the recording begun at `rate`, or the time lost as silence. "" or why not.
+  std::string begin_recording(int rate);
 
   AudioInputOptions options_;
   SpscRing<AudioFeatures> ring_;
@@ -142,6 +163,11 @@ class AudioInput {
   std::mutex wake_mutex_;
   std::condition_variable wake_;
   std::thread watcher_;
+
+  std::unique_ptr<WavRecorder> recorder_;      // made when record_path is set
+  std::atomic<bool> recording_ = false;        // the audio thread pushes each block into recorder_
+  bool record_ended_ = false;                  // the opening thread's: the recording ended (a rate change)
+  std::int64_t lost_at_ns_ = 0;                // the opening thread's: when the device was lost (0: it was not)
 };
 
 }  // namespace cubism::audio
