@@ -19,6 +19,7 @@
 #include "app/session.hpp"
 #include "app/session_stats.hpp"
 #include "app/show_outputs.hpp"
+#include "controllers/bindings.hpp"
 #include "audio/audio_analysis.hpp"
 #include "audio/audio_file.hpp"
 #include "live/clock.hpp"
@@ -216,14 +217,48 @@ class RenderDriver final : public ShowDriver {
   Failure failure_;
 };
 
+// Given both --controls and --audio, the log wins for what it holds: an
+// audio binding whose parameter the log's param lines already drive from
+// that source ("cause": "audio.low"), or a trigger bound to an action where
+// the log holds action lines that source caused, is left out (said at -v);
+// the log's lines apply as recorded. The other audio bindings follow --audio.
+void let_the_log_win(const SessionOptions& options, Controls& controls) {
+  const controllers::ControlReplay* replay = controls.replayed();
+  if (!replay || options.audio_file.empty()) return;
+  controllers::Bindings kept;
+  std::string left_out;
+  for (const controllers::Binding& binding : controls.router().bindings().list) {
+    bool held = false;
+    if (binding.audio && !binding.param.empty()) {
+      const std::optional<live::ParamId> id = controls.params().find(binding.param);
+      held = id && replay->holds_audio(*binding.audio, *id);
+    } else if (binding.audio && binding.action != controllers::ActionKind::none) {
+      held = replay->holds_audio_actions(*binding.audio);
+    }
+    if (!held) {
+      kept.list.push_back(binding);
+      continue;
+    }
+    left_out += (left_out.empty() ? "" : ", ") + std::string("audio.") + std::string(controllers::to_string(*binding.audio)) +
+                " -> " + (binding.param.empty() ? std::string(controllers::to_string(binding.action)) : binding.param) +
+                " (line " + std::to_string(binding.line) + ")";
+  }
+  if (left_out.empty()) return;
+  controls.set_bindings(kept);
+  live::log_info(options.controls_file + " holds what these audio bindings of " + options.bindings_file +
+                 " would drive, so the log's lines apply instead: " + left_out);
+}
+
 // A render's controls, as the run's and a bank's input 0's: the bindings
-// (not watched) and the control log replayed.
+// (not watched) and the control log replayed, the log winning over the
+// audio bindings for what it holds.
 Failure replay_controls(const SessionOptions& options, Controls& controls) {
   if (!options.bindings_file.empty())
     if (std::string error = controls.load_bindings(options.bindings_file, false); !error.empty())
       return Failure::bad_input(error);
   if (!options.controls_file.empty())
     if (std::string error = controls.replay(options.controls_file); !error.empty()) return Failure::bad_input(error);
+  let_the_log_win(options, controls);
   return {};
 }
 

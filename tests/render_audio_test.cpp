@@ -185,8 +185,46 @@ TEST(RenderAudio, PastTheSoundsEndTheBlocksAreSilence) {
   EXPECT_TRUE(run.result.stats.audio);
   EXPECT_EQ(run.result.stats.audio_blocks, static_cast<std::uint64_t>(std::floor(74.0 / kFps * kRate / kHop)));
   EXPECT_NEAR(static_cast<double>(run.result.stats.audio_onsets), 2.0, 1.0) << "the kicks of the one second";
-  // After the sound: the zoom rests where silence puts it, frame after frame.
-  for (std::size_t k = 40; k < run.zoom.size(); ++k) EXPECT_EQ(run.zoom[k], run.zoom[40]) << "frame " << k;
+  // After the sound (its last kick at 0.75 s): the bass's release only falls, to the bottom of the zoom's range.
+  for (std::size_t k = 26; k < run.zoom.size(); ++k) EXPECT_LE(run.zoom[k], run.zoom[k - 1]) << "frame " << k;
+  EXPECT_GT(run.zoom[20], 1.0) << "a kick at 0.75 s";
+  EXPECT_LT(run.zoom.back(), 0.26);
+}
+
+TEST(RenderAudio, GivenALogAndTheSoundTheLogWinsForWhatItHolds) {
+  test::TempFolder dir("render-audio-log-wins");
+  app::SessionOptions o = mosaic_render(100);
+  o.audio_file = write_kick_wav(dir.path()).string();
+  const auto bindings = dir.path() / "b.toml";
+  std::ofstream(bindings) << "[[binding]]\naudio = \"low\"\nparam = \"mosaic.zoom\"\n"
+                             "[[binding]]\naudio = \"low\"\nparam = \"mosaic.rotation\"\n"
+                             "[[binding]]\naudio = \"beat\"\naction = \"style\"\n";
+  o.bindings_file = bindings.string();
+  // What live logged of the bass on the zoom, and of the beat on the style: the log holds those two.
+  const auto log = dir.path() / "controls.jsonl";
+  std::ofstream(log) << "{\"t\": 20, \"source\": \"param\", \"name\": \"mosaic.zoom\", \"value\": 2.0, \"cause\": \"audio.low\"}\n"
+                        "{\"t\": 60, \"source\": \"param\", \"name\": \"mosaic.zoom\", \"value\": 3.0, \"cause\": \"audio.low\"}\n"
+                        "{\"t\": 80, \"source\": \"action\", \"action\": \"style\", \"target\": \"voronoi\", \"cause\": \"audio.beat\"}\n";
+  o.controls_file = log.string();
+  app::Controls* controls = nullptr;
+  std::vector<double> zoom, rotation;
+  const app::SessionResult run = app::run_render(
+      o,
+      [&](app::FrameReport&) {
+        const live::ParamSet& params = controls->params();
+        zoom.push_back(params.value(*params.find("mosaic.zoom")));
+        rotation.push_back(params.value(*params.find("mosaic.rotation")));
+      },
+      [&](app::Controls& c) { controls = &c; });
+  ASSERT_EQ(run.exit_code, 0) << run.error;
+  ASSERT_EQ(zoom.size(), 100u);
+  // The zoom is the log's alone: its default, then 2, then 3, whatever the kicks do.
+  for (std::size_t k = 0; k < zoom.size(); ++k)
+    ASSERT_EQ(zoom[k], k < 20 ? 1.0 : k < 60 ? 2.0 : 3.0) << "frame " << k;
+  // The rotation the log does not hold follows the bass.
+  EXPECT_GT(*std::max_element(rotation.begin(), rotation.end()) - *std::min_element(rotation.begin(), rotation.end()), 10.0);
+  // The beat's style switches are the log's one, not one a beat.
+  EXPECT_EQ(run.stats.switches, 1);
 }
 
 TEST(RenderAudio, TheCommandRendersTheSameFilesTwiceAndRefusesASoundlessFile) {
