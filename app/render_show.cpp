@@ -52,6 +52,7 @@ class RenderAudio {
     audio::AnalysisOptions options;
     options.sample_rate = clip_.sample_rate;
     analysis_ = std::make_unique<audio::AudioAnalysis>(options);
+    path_ = path;
     return "";
   }
   bool loaded() const { return analysis_ != nullptr; }
@@ -76,15 +77,18 @@ class RenderAudio {
   void fill(SessionStats& stats) const {
     if (!analysis_) return;
     const audio::AudioFeatures& last = analysis_->latest();
-    stats.audio = true;
-    stats.audio_onsets = last.onsets;
-    stats.audio_beats = last.beats;
-    stats.audio_bpm = last.bpm;
-    stats.audio_blocks = static_cast<std::uint64_t>(next_block_);
+    SessionStats::Audio& heard = stats.audio.emplace();
+    heard.onsets = last.onsets;
+    heard.beats = last.beats;
+    heard.bpm = last.bpm;
+    heard.confidence = last.confidence;
+    heard.blocks = static_cast<std::uint64_t>(next_block_);
+    heard.device = path_;
   }
 
  private:
   audio::AudioClip clip_;
+  std::string path_;
   std::unique_ptr<audio::AudioAnalysis> analysis_;
   std::array<float, audio::AudioAnalysis::kHop> block_{};
   std::int64_t next_block_ = 0;  // the next block to analyse
