@@ -96,7 +96,7 @@ render::AudioLevels LiveAudio::levels(std::int64_t now_ns) const {
 SessionStats::Audio LiveAudio::finish() {
   SessionStats::Audio stats;
   stats.device = input_.opened_name();
-  input_.stop();
+  if (std::string failed = input_.stop(); !failed.empty()) live::log_error(failed);  // the recording's
   check_in();
   stats.onsets = onsets_;
   stats.beats = beats_;

@@ -162,6 +162,13 @@ std::string AudioInput::begin_recording(int rate) {
   return "";
 }
 
+void AudioInput::record_or_say(int rate) {
+  if (std::string error = begin_recording(rate); !error.empty()) {
+    record_ended_ = true;  // the sound goes on; the recording is not tried again
+    say(error + "; the sound goes on unrecorded");
+  }
+}
+
 std::string AudioInput::start_without_device(int sample_rate) {
   stop();
   if (!analysis_ || analysis_->options().sample_rate != sample_rate) {
@@ -237,12 +244,7 @@ std::string AudioInput::open_jack() {
   }
   fill_ = 0;
   sample_rate_.store(rate, std::memory_order_relaxed);
-  if (std::string error = begin_recording(rate); !error.empty()) {
-    jack_client_close(jack_);
-    jack_ = nullptr;
-    jack_port_ = nullptr;
-    return error;
-  }
+  record_or_say(rate);
   jack_set_process_callback(jack_, jack_process, this);
   jack_on_shutdown(jack_, jack_shutdown, this);
   last_samples_ns_.store(steady_ns(), std::memory_order_relaxed);
@@ -318,10 +320,7 @@ std::string AudioInput::open_rtaudio() {
     }
     fill_ = 0;
     sample_rate_.store(static_cast<int>(rate), std::memory_order_relaxed);
-    if (std::string recording = begin_recording(static_cast<int>(rate)); !recording.empty()) {
-      close_device();
-      return recording;
-    }
+    record_or_say(static_cast<int>(rate));
     rtaudio_open_error = &error;
     rtaudio_->openStream(nullptr, &parameters, RTAUDIO_FLOAT32, rate, &frames, rtaudio_callback, this, &stream_options,
                          on_rtaudio_error);
@@ -376,6 +375,9 @@ void AudioInput::close_device() {
 
 std::string AudioInput::start() {
   stop();
+  // A recording that cannot begin is said now, whatever `wait` says (the device may be long in coming).
+  if (recorder_ && !record_ended_)
+    if (std::string error = WavRecorder::check(options_.record_path); !error.empty()) return "audio: --record-audio " + error;
   std::string error = open_device();
   if (!error.empty() && !options_.wait) return error;
   if (!error.empty()) say(error + "; waiting for it");

@@ -71,8 +71,10 @@ struct AudioInputOptions {
   // Non-empty: every sample read (mono, as analysed) is also written to this
   // WAV file (`live --record-audio`), off the audio thread
   // (audio/wav_recorder.hpp: 32-bit float at the device's rate, written as
-  // FILE.wav.partial.wav and renamed into place by stop()). The recording
-  // opens with the device (start() fails if it cannot); a device lost and
+  // FILE.wav.partial.wav and renamed into place by stop()). start() fails
+  // at once, whatever `wait` says, where the file cannot be begun (a partial
+  // in the way, a folder there); the recording opens with the device (a
+  // failure then is said and the sound goes on unrecorded); a device lost and
   // found again gets the time it was away as silence (from the steady clock),
   // so the file's time stays the show's; one that comes back at another
   // rate ends the recording there (said).
@@ -136,6 +138,7 @@ class AudioInput {
   void say(std::string line);
   // The opening thread, before the stream starts: the recording begun at `rate`, or the time lost as silence. "" or why not.
   std::string begin_recording(int rate);
+  void record_or_say(int rate);  // begin_recording; a failure is said and the device opens unrecorded
 
   AudioInputOptions options_;
   SpscRing<AudioFeatures> ring_;

@@ -38,14 +38,12 @@ WavRecorder::WavRecorder(std::size_t ring_blocks) : ring_(std::max<std::size_t>(
 
 WavRecorder::~WavRecorder() { abort(); }
 
-std::string WavRecorder::open(const std::filesystem::path& path, int sample_rate) {
-  if (open_) return path.string() + ": already recording to " + path_.string();
+std::string WavRecorder::resolve(const std::filesystem::path& path, std::filesystem::path& final_path,
+                                 std::filesystem::path& partial) {
   const std::string name = path.string();
-  if (!(sample_rate >= 1 && sample_rate <= 768000))
-    return name + ": sample rate " + std::to_string(sample_rate) + " cannot be recorded (1..768000)";
   // Where the recording goes: a symlink's target (through links to links), never the link.
   std::error_code ec;
-  std::filesystem::path final_path = path;
+  final_path = path;
   for (int hops = 0; std::filesystem::is_symlink(std::filesystem::symlink_status(final_path, ec)); ++hops) {
     const std::filesystem::path target = std::filesystem::read_symlink(final_path, ec);
     if (ec || hops == 40) return name + ": cannot follow the link" + (ec ? ": " + ec.message() : std::string());
@@ -54,9 +52,28 @@ std::string WavRecorder::open(const std::filesystem::path& path, int sample_rate
   const std::filesystem::file_status there = std::filesystem::status(final_path, ec);
   if (std::filesystem::exists(there) && !std::filesystem::is_regular_file(there))
     return name + ": " + final_path.string() + " is there and is not a regular file";
-  if (final_path.has_parent_path()) std::filesystem::create_directories(final_path.parent_path(), ec);
-  std::filesystem::path partial = final_path;
+  partial = final_path;
   partial += ".partial.wav";
+  if (std::filesystem::exists(std::filesystem::symlink_status(partial, ec)))
+    return name + ": " + partial.string() +
+           " is in the way (a recording in progress, or what an interrupted one left: it plays; move it away)";
+  return "";
+}
+
+std::string WavRecorder::check(const std::filesystem::path& path) {
+  std::filesystem::path final_path, partial;
+  return resolve(path, final_path, partial);
+}
+
+std::string WavRecorder::open(const std::filesystem::path& path, int sample_rate) {
+  if (open_) return path.string() + ": already recording to " + path_.string();
+  const std::string name = path.string();
+  if (!(sample_rate >= 1 && sample_rate <= 768000))
+    return name + ": sample rate " + std::to_string(sample_rate) + " cannot be recorded (1..768000)";
+  std::error_code ec;
+  std::filesystem::path final_path, partial;
+  if (std::string error = resolve(path, final_path, partial); !error.empty()) return error;
+  if (final_path.has_parent_path()) std::filesystem::create_directories(final_path.parent_path(), ec);
   // Created here, exclusively: a partial already there is not ours to replace.
   const int fd = ::open(partial.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
   if (fd < 0) {

@@ -52,6 +52,9 @@ class WavRecorder {
   WavRecorder(const WavRecorder&) = delete;
   WavRecorder& operator=(const WavRecorder&) = delete;
 
+  // Whether a recording to `path` could begin (a symlink followed, nothing
+  // but a regular file there, no partial in the way): "" or open()'s line.
+  static std::string check(const std::filesystem::path& path);
   // Starts a recording at `sample_rate` (1..768000) to `path`. "" or one line
   // naming the file and what is wrong; nothing is left behind then.
   std::string open(const std::filesystem::path& path, int sample_rate);
@@ -75,6 +78,9 @@ class WavRecorder {
   const std::filesystem::path& path() const { return path_; }
 
  private:
+  // Where a recording to `path` goes (its symlinks followed) and its partial; "" or why it cannot.
+  static std::string resolve(const std::filesystem::path& path, std::filesystem::path& final_path,
+                             std::filesystem::path& partial);
   void run_writer();
   bool drain();                 // writer: the ring into the file; false on a write error
   bool write_samples(const float* samples, std::uint64_t count);

@@ -49,3 +49,6 @@ set_tests_properties(audio_test PROPERTIES FIXTURES_REQUIRED jack
 # starts one named after its pid when JACK_DEFAULT_SERVER is not set), so no other test's client meets its
 # cubism:audio_in port.
 target_link_libraries(audio_live_test PRIVATE PkgConfig::JACK)
+# Sound offline and recorded (render --audio, live --record-audio), and a live show that heard the kick track
+# through a JACK server of the binary's own (tests/jack_server.hpp), replayed.
+target_link_libraries(render_audio_test PRIVATE PkgConfig::JACK)

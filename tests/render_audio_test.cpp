@@ -6,10 +6,10 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <cstdint>
 #include <fstream>
 #include <iterator>
-#include <random>
 #include <string>
 #include <vector>
 
@@ -21,42 +21,21 @@
 #include "audio/audio_input.hpp"
 #include "audio/wav_recorder.hpp"
 #include "render/render_target.hpp"
+#include "audio_signals.hpp"
+#include "jack_server.hpp"
 #include "test_support.hpp"
 
 namespace cubism {
 namespace {
 
-constexpr int kRate = 48000;
+using test::kRate;
 constexpr double kFps = 25.0;
 constexpr int kHop = audio::AudioAnalysis::kHop;
 
-// ---- the 120 BPM kick track (as tests/audio_test.cpp makes it) -----------------------
+// ---- the 120 BPM kick track (tests/audio_signals.hpp), `seconds` long (a whole number of half seconds) ----
 
-// A kick: a 2 ms noise click over a 60 Hz body decaying in 30 ms (time constant 10 ms, cut at 60 ms).
-void add_kick(std::vector<float>& track, double at_s, std::mt19937& random) {
-  std::uniform_real_distribution<float> noise(-1.0f, 1.0f);
-  const auto start = static_cast<std::size_t>(std::lround(at_s * kRate));
-  for (int i = 0; i < kRate * 60 / 1000 && start + i < track.size(); ++i) {
-    const double t = static_cast<double>(i) / kRate;
-    float x = static_cast<float>(0.8 * std::sin(2.0 * M_PI * 60.0 * t) * std::exp(-t / 0.010));
-    if (i < kRate * 2 / 1000) x += 0.5f * noise(random);
-    track[start + i] += x;
-  }
-}
-
-// 120 BPM: a kick every 0.5 s, the first at 0.25 s (24 in 12 s).
-std::vector<double> kick_times(double seconds = 12.0) {
-  std::vector<double> times;
-  for (double t = 0.25; t < seconds; t += 0.5) times.push_back(t);
-  return times;
-}
-
-std::vector<float> kick_track(double seconds = 12.0) {
-  std::vector<float> track(static_cast<std::size_t>(seconds * kRate), 0.0f);
-  std::mt19937 random(7);
-  for (double t : kick_times(seconds)) add_kick(track, t, random);
-  return track;
-}
+std::vector<double> kick_times(double seconds = 12.0) { return test::kick_times(static_cast<int>(seconds * 2)); }
+std::vector<float> kick_track(double seconds = 12.0) { return test::kick_track(false, static_cast<int>(seconds * 2)); }
 
 std::filesystem::path write_kick_wav(const std::filesystem::path& folder, double seconds = 12.0) {
   const auto path = folder / "kick.wav";
@@ -175,6 +154,28 @@ TEST(RenderAudio, TheStatsCountTheSoundAtTheRenderClock) {
   EXPECT_FALSE(nlohmann::json::parse(again).contains("audio"));
 }
 
+TEST(RenderAudio, ABankHearsTheSoundAtInputZerosClock) {
+  test::TempFolder dir("render-audio-bank");
+  app::SessionOptions o = mosaic_render(50);
+  o.more_inputs = {"synth:index?size=160x120&fps=25&frames=400"};
+  o.audio_file = write_kick_wav(dir.path(), 2.0).string();
+  o.bindings_file = write_zoom_bindings(dir.path()).string();
+  const Rendered run = render(o);
+  ASSERT_EQ(run.result.exit_code, 0) << run.result.error;
+  ASSERT_EQ(run.zoom.size(), 50u);
+  ASSERT_TRUE(run.result.stats.audio);
+  EXPECT_EQ(run.result.stats.audio->blocks, static_cast<std::uint64_t>(std::floor(49.0 / kFps * kRate / kHop)));
+  // Input 0's zoom rises at the kicks, as a single scene's does.
+  const Rendered single = [&] {
+    app::SessionOptions one = o;
+    one.more_inputs.clear();
+    return render(one);
+  }();
+  ASSERT_EQ(single.zoom.size(), run.zoom.size());
+  for (std::size_t k = 0; k < run.zoom.size(); ++k) EXPECT_EQ(run.zoom[k], single.zoom[k]) << "frame " << k;
+  EXPECT_GT(*std::max_element(run.zoom.begin(), run.zoom.end()), 2.0);
+}
+
 TEST(RenderAudio, PastTheSoundsEndTheBlocksAreSilence) {
   test::TempFolder dir("render-audio-end");
   app::SessionOptions o = mosaic_render(75);  // 3 s of video, 1 s of sound
@@ -182,9 +183,9 @@ TEST(RenderAudio, PastTheSoundsEndTheBlocksAreSilence) {
   o.bindings_file = write_zoom_bindings(dir.path()).string();
   const Rendered run = render(o);
   ASSERT_EQ(run.result.exit_code, 0) << run.result.error;
-  EXPECT_TRUE(run.result.stats.audio);
-  EXPECT_EQ(run.result.stats.audio_blocks, static_cast<std::uint64_t>(std::floor(74.0 / kFps * kRate / kHop)));
-  EXPECT_NEAR(static_cast<double>(run.result.stats.audio_onsets), 2.0, 1.0) << "the kicks of the one second";
+  ASSERT_TRUE(run.result.stats.audio);
+  EXPECT_EQ(run.result.stats.audio->blocks, static_cast<std::uint64_t>(std::floor(74.0 / kFps * kRate / kHop)));
+  EXPECT_NEAR(static_cast<double>(run.result.stats.audio->onsets), 2.0, 1.0) << "the kicks of the one second";
   // After the sound (its last kick at 0.75 s): the bass's release only falls, to the bottom of the zoom's range.
   for (std::size_t k = 26; k < run.zoom.size(); ++k) EXPECT_LE(run.zoom[k], run.zoom[k - 1]) << "frame " << k;
   EXPECT_GT(run.zoom[20], 1.0) << "a kick at 0.75 s";
@@ -361,6 +362,105 @@ TEST(RecordAudio, APartialFileAlreadyThereIsNeverWrittenOver) {
   other.abort();
   EXPECT_FALSE(std::filesystem::exists(dir.path() / "other.wav"));
   EXPECT_FALSE(std::filesystem::exists(dir.path() / "other.wav.partial.wav"));
+}
+
+// ---- live, then replayed ----------------------------------------------------------
+
+// A JACK server of this binary's own (tests/jack_server.hpp; named after the pid), for the live show below.
+[[maybe_unused]] ::testing::Environment* const jack_server = ::testing::AddGlobalTestEnvironment(new test::JackServer);
+
+// `live --audio-in jack --bindings B --record-controls C --record-input I
+// --record-audio A` while a JACK client plays the kick track into
+// cubism:audio_in; then `render --input I --controls C` equals the show frame
+// for frame, and so does the same with `--audio A --bindings B` (the log wins
+// for the bass on the zoom it holds). The recorded sound holds the track's
+// samples exactly.
+TEST(LiveThenReplay, TheRenderOfAShowThatHeardTheKicksEqualsItFrameForFrame) {
+  const char* server = std::getenv("JACK_DEFAULT_SERVER");
+  ASSERT_NE(server, nullptr);
+  test::TempFolder dir("live-audio-replay");
+  const auto log = dir.path() / "controls.jsonl";
+  const auto video = dir.path() / "input.mkv";
+  const auto sound = dir.path() / "sound.wav";
+  const std::string bindings = write_zoom_bindings(dir.path()).string();
+  app::SessionOptions live;
+  live.input = "synth:ball?size=160x120&fps=25";
+  live.style = "mosaic";
+  live.window = false;
+  live.frames = 25 * 60;  // at most a minute: the show ends once the track is over
+  live.presets_folder = "/nonexistent";
+  live.osc_port = -1;
+  live.oscquery_port = -1;
+  live.audio_in = "jack";
+  live.audio_jack_server = server;
+  live.bindings_file = bindings;
+  live.record_controls = log.string();
+  live.record_input = video.string();
+  live.record_audio = sound.string();
+
+  const std::vector<float> track = test::kick_track(false, 8);  // 4 s
+  test::Player player(track, "cubism-replay-test-player", server);
+  ASSERT_TRUE(player.ok());
+  app::Controls* controls = nullptr;
+  bool connected = false;
+  std::int64_t done_at = -1;
+  std::vector<capture::PixelBuffer> presented;
+  std::vector<double> zoom;
+  const app::SessionResult result = app::run_live(
+      live,
+      [&](app::FrameReport& r) {
+        presented.push_back(r.target->read_back());
+        const live::ParamSet& params = controls->params();
+        zoom.push_back(params.value(*params.find("mosaic.zoom")));
+        if (!connected) {
+          connected = player.connect("cubism:audio_in");
+          if (connected) player.play();
+          else if (r.k > 250) r.quit = true;  // never there: the assertion below says so
+        }
+        if (player.done() && done_at < 0) done_at = r.k;
+        if (done_at >= 0 && r.k >= done_at + 12) r.quit = true;
+      },
+      [&](app::Controls& c) { controls = &c; });
+  ASSERT_EQ(result.exit_code, 0) << result.error;
+  ASSERT_TRUE(connected) << "cubism:audio_in was not there to connect to";
+  ASSERT_TRUE(result.stats.audio.has_value());
+  EXPECT_NEAR(static_cast<double>(result.stats.audio->onsets), 8.0, 1.0);
+  EXPECT_GT(*std::max_element(zoom.begin(), zoom.end()) - *std::min_element(zoom.begin(), zoom.end()), 1.0)
+      << "the bass moved the zoom live";
+  EXPECT_EQ(result.stats.recording_dropped, 0);
+
+  // The sound recorded: the track's samples exactly, after the silence before it began.
+  std::string error;
+  const audio::AudioClip clip = audio::read_audio_file(sound, error);
+  ASSERT_EQ(error, "");
+  EXPECT_EQ(clip.sample_rate, kRate);
+  const auto first_sound = [](const std::vector<float>& s) {
+    return static_cast<std::size_t>(std::find_if(s.begin(), s.end(), [](float x) { return x != 0.0f; }) - s.begin());
+  };
+  const std::size_t heard = first_sound(clip.samples), played = first_sound(track);
+  ASSERT_LT(heard, clip.samples.size());
+  ASSERT_GE(clip.samples.size() - heard, track.size() - played) << "the whole track is in the recording";
+  for (std::size_t i = 0; played + i < track.size(); ++i)
+    ASSERT_EQ(clip.samples[heard + i], track[played + i]) << "sample " << i << " of the track";
+
+  app::SessionOptions o;
+  o.input = video.string();
+  o.style = "mosaic";
+  o.controls_file = log.string();
+  o.presets_folder = "/nonexistent";
+  for (const bool with_sound : {false, true}) {
+    if (with_sound) {
+      o.audio_file = sound.string();
+      o.bindings_file = bindings;
+    }
+    std::vector<capture::PixelBuffer> rendered;
+    const app::SessionResult replay =
+        app::run_render(o, [&](app::FrameReport& r) { rendered.push_back(r.target->read_back()); });
+    ASSERT_EQ(replay.exit_code, 0) << replay.error;
+    ASSERT_EQ(rendered.size(), presented.size()) << (with_sound ? "with --audio" : "the log alone");
+    for (std::size_t k = 0; k < rendered.size(); ++k)
+      ASSERT_TRUE(rendered[k].rgb == presented[k].rgb) << "frame " << k << (with_sound ? " with --audio" : "");
+  }
 }
 
 }  // namespace
