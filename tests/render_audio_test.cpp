@@ -356,6 +356,15 @@ TEST(RecordAudio, APartialFileAlreadyThereIsNeverWrittenOver) {
   std::getline(kept, text);
   EXPECT_EQ(text, "someone else's");
   EXPECT_FALSE(std::filesystem::exists(wav));
+  // The input says so at start, before any device is looked for (even one it would wait for).
+  audio::AudioInputOptions options;
+  options.device = "jack";
+  options.wait = true;
+  options.record_path = wav;
+  audio::AudioInput input(options);
+  const std::string said = input.start();
+  EXPECT_NE(said.find("--record-audio " + wav.string() + ": "), std::string::npos) << said;
+  EXPECT_NE(said.find("is in the way"), std::string::npos) << said;
   // Aborted: nothing new is left.
   audio::WavRecorder other;
   ASSERT_EQ(other.open(dir.path() / "other.wav", kRate), "");
