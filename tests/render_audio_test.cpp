@@ -382,8 +382,8 @@ TEST(RecordAudio, APartialFileAlreadyThereIsNeverWrittenOver) {
 // --record-audio A` while a JACK client plays the kick track into
 // cubism:audio_in; then `render --input I --controls C` equals the show frame
 // for frame, and so does the same with `--audio A --bindings B` (the log wins
-// for the bass on the zoom it holds). The recorded sound holds the track's
-// samples exactly.
+// for the bass on the zoom it holds). The recorded sound holds the kicks,
+// the first sample for sample.
 TEST(LiveThenReplay, TheRenderOfAShowThatHeardTheKicksEqualsItFrameForFrame) {
   const char* server = std::getenv("JACK_DEFAULT_SERVER");
   ASSERT_NE(server, nullptr);
