@@ -52,6 +52,9 @@ struct SessionOptions {
   bool grow_past = true;             // false: the cube holds `past` exactly (an installation's configured past)
   // render only
   std::string controls_file;         // a control log to replay (JSONL)
+  // A sound (WAV, FLAC, a video's audio track) analysed at the render clock
+  // for the audio bindings (docs/guide.md, "An offline music video"); empty: none.
+  std::string audio_file;
   std::string quality;               // "auto" or "fixed"; "": live auto, render fixed unless the log holds decisions
   std::string out;                   // "*.mp4" or "folder/"; empty: render to nowhere (benchmarks)
   bool progress = false;             // progress bar on stderr
