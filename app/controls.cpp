@@ -554,7 +554,9 @@ FrameActions Controls::before_slice(double t, std::int64_t now_ns) {
   // Before the LFOs and the quantising read the beat: the session's, with this frame's MIDI clock in it.
   if (link_) link_->update(router_.tempo(), now_ns);
   // A Link session cannot be had again: its tempo and phase go into the log, once a frame.
-  if (router_.tempo().followed()) log_.tempo(t, router_.tempo().bpm(), router_.tempo().beats_at(now_ns));
+  if (router_.tempo().followed())
+    log_.tempo(t, router_.tempo().bpm(), router_.tempo().beats_at(now_ns),
+               router_.tempo().source() == controllers::Tempo::Source::audio);
   router_.apply(now_ns, applied_, actions_);
   for (const controllers::AppliedChange& change : applied_)
     log_.param(t, params_.spec(change.id), change.value, change.cause);

@@ -193,7 +193,7 @@ std::string read_binding(const toml::table& table, std::string_view name, Bindin
     return wrong("action", "audio." + std::string(to_string(*b.audio)) +
                                " is continuous: only a trigger (audio = \"onset\" or \"beat\") drives an action");
   if (!action.empty() && !parse_action(action, b.action))
-    return wrong("action", "expected freeze, style, preset, tap, play, pause, restart, cue_point, jump, input or cue");
+    return wrong("action", "expected freeze, style, preset, tap, play, pause, restart, cue_point, jump, input, cue or reseed");
   if (b.action == ActionKind::preset && b.target.empty()) return wrong("action", "a preset action needs `target`");
   if ((b.action == ActionKind::cue_point || b.action == ActionKind::jump) && !b.target.empty() &&
       !(b.target.size() == 1 && b.target[0] >= '0' && b.target[0] <= '7'))

@@ -278,13 +278,14 @@ std::int64_t ControlLogWriter::stand_in(double t, std::int64_t input, std::int64
   return finish_line();
 }
 
-std::int64_t ControlLogWriter::tempo(double t, double bpm, double beats) {
+std::int64_t ControlLogWriter::tempo(double t, double bpm, double beats, bool audio) {
   if (!writable(t, bpm + beats)) return -1;
   begin(line_, t, "tempo");
   line_ += ", \"bpm\": ";
   append_number(line_, bpm);
   line_ += ", \"beats\": ";
   append_number(line_, beats);
+  if (audio) line_ += ", \"clock\": \"audio\"";
   return finish_line();
 }
 
@@ -414,7 +415,7 @@ std::string read_event(const Json& j, std::int64_t line, const live::ParamSet& p
   if (source == "action") {
     e.kind = LoggedKind::action;
     std::string_view action;
-    constexpr const char* kActions = "freeze, style, preset, tap, play, pause, restart, cue_point, jump, input or cue";
+    constexpr const char* kActions = "freeze, style, preset, tap, play, pause, restart, cue_point, jump, input, cue or reseed";
     if (!text("action", action)) return std::string("\"action\" must be one of ") + kActions;
     if (!parse_action(action, e.action.kind) || e.action.kind == ActionKind::none)
       return "unknown action \"" + live::shortened(action) + "\" (" + kActions + ")";
@@ -500,6 +501,11 @@ std::string read_event(const Json& j, std::int64_t line, const live::ParamSet& p
     if (!beats || !beats->is_number() || !std::isfinite(beats->get<double>()))
       return "missing \"beats\" (the beat count, a number)";
     e.beats = beats->get<double>();
+    if (const Json* clock = member("clock")) {
+      if (!clock->is_string() || (*clock != "link" && *clock != "audio"))
+        return "\"clock\" must be \"link\" or \"audio\"";
+      e.audio_clock = *clock == "audio";
+    }
     return "";
   }
   if (source == "bindings") {
@@ -611,8 +617,8 @@ std::size_t ControlReplay::feed_until(double t, std::int64_t now_ns, ControlRout
         if (!e.has_recorded_effects) router.act(e.action.kind, e.action.value, e.action.target.view(), e.line);
         break;
       case LoggedKind::tempo:
-        // Link's tempo and phase as live had them at this frame, at the render clock's time of it.
-        router.tempo().follow(now_ns, e.bpm, e.beats);
+        // The outside clock's tempo and phase (Link's, or the tempo heard) as live had them at this frame, at the render clock's time of it.
+        router.tempo().follow(now_ns, e.bpm, e.beats, e.audio_clock ? Tempo::Source::audio : Tempo::Source::link);
         break;
       case LoggedKind::bindings:
       case LoggedKind::frame:

@@ -23,6 +23,7 @@
 //   {"t": 45.0, "source": "stand_in", "frame": 70, "count": 2}
 //   {"t": 45.0, "source": "stand_in", "input": 1, "frame": 33, "count": 1}
 //   {"t": 46.0, "source": "tempo", "bpm": 124.5, "beats": 1031.2640625}
+//   {"t": 47.0, "source": "tempo", "bpm": 120.0, "beats": 88.5, "clock": "audio"}
 //
 // null stands for an OSC argument live refused (a blob, a number that is not
 // finite); "truncated": true marks a device event cut to fit, which live
@@ -54,7 +55,8 @@
 // given such a log, stands in the same frames, so a replay from the clip
 // itself (not the input recording, which lacks them anyway) equals the show.
 // A "tempo" line, written once a frame while an outside clock (Ableton
-// Link, `live --link`) leads the tempo, is its tempo and the beat count at
+// Link, `live --link`; the tempo heard, `--tempo audio`: "clock" says
+// which, "link" when absent) leads the tempo, is its tempo and the beat count at
 // that frame's time after Link was read; replay makes the tempo clock follow
 // it there (Tempo::follow at the render clock's time of t), so from that
 // point of the frame on (the LFOs, mix.quantize's beats and bars) the beat
@@ -120,9 +122,10 @@ class ControlLogWriter {
   std::int64_t transport(double t, const TransportLine& decision);
   // Cube frames first .. first + count - 1 of `input` were stood in for live.
   std::int64_t stand_in(double t, std::int64_t input, std::int64_t first, std::int64_t count);
-  // While an outside clock leads the tempo (Ableton Link): its tempo and the
-  // beat count it gave at this frame's time, once a frame (a "tempo" line).
-  std::int64_t tempo(double t, double bpm, double beats);
+  // While an outside clock leads the tempo (Ableton Link, the tempo heard):
+  // its tempo and the beat count it gave at this frame's time, once a frame
+  // (a "tempo" line). `audio`: the clock is the tempo heard ("clock": "audio").
+  std::int64_t tempo(double t, double bpm, double beats, bool audio = false);
   void flush();
   // Lines dropped because a time or value was not finite.
   std::uint64_t dropped() const { return dropped_; }
@@ -164,6 +167,7 @@ struct LoggedEvent {
   TransportLine transport;
   // tempo
   double bpm = 0.0, beats = 0.0;
+  bool audio_clock = false;  // "clock": "audio" (else Link's)
 };
 
 // Reads a whole log, resolving parameter names against `params`. On failure

@@ -373,8 +373,13 @@ TEST_F(PerformerFixture, TheAudioMeterSaysNoneUntilItHasLevels) {
   };
   EXPECT_FALSE(view.audio.present) << "an audio level nobody measured";
   const int without = meter_pixels();  // the panel's own marks of that colour
-  view.audio = {true, 0.5f, 0.8f};
-  EXPECT_GT(meter_pixels() - without, 200) << "levels given, no bar";
+  view.audio = {};
+  view.audio.present = true;
+  view.audio.rms = 0.5f, view.audio.peak = 0.8f;
+  const int levels = meter_pixels();
+  EXPECT_GT(levels - without, 200) << "levels given, no bar";
+  view.audio.low = 0.9f, view.audio.mid = 0.6f, view.audio.high = 0.3f;
+  EXPECT_GT(meter_pixels() - levels, 200) << "bands given, no bars for them";
   view.audio = {};
   EXPECT_EQ(meter_pixels(), without) << "a meter without levels drew a bar";
 }

@@ -436,6 +436,39 @@ TEST(LinkTempo, TheLogHoldsTheSessionsTempoAndPhaseAndAReplayFollowsThem) {
   const std::filesystem::path bad = folder.path() / "bad.jsonl";
   std::ofstream(bad) << R"({"t": 1.0, "source": "tempo", "bpm": 0.0, "beats": 3.0})" << "\n";
   EXPECT_EQ(controllers::read_control_log(bad, params, events), bad.string() + ":1: missing \"bpm\" (a tempo, 1 .. 1000)");
+  std::ofstream(bad) << R"({"t": 1.0, "source": "tempo", "bpm": 120.0, "beats": 3.0, "clock": "midi"})" << "\n";
+  EXPECT_EQ(controllers::read_control_log(bad, params, events), bad.string() + ":1: \"clock\" must be \"link\" or \"audio\"");
+}
+
+// The tempo heard (--tempo audio) leads as Link does; its lines say so
+// ("clock": "audio"), and the replay's tempo clock names the same source.
+TEST(LinkTempo, ALineOfTheTempoHeardReplaysAsTheTempoHeard) {
+  test::TempFolder folder("heard-log");
+  const std::filesystem::path log = folder.path() / "heard.jsonl";
+  live::ParamSet params;
+  {
+    app::Controls controls(params);
+    ASSERT_EQ(controls.record(log), "");
+    controls.router().tempo().follow(0, 120.0, 0.0, controllers::Tempo::Source::audio);
+    controls.before_slice(0.0, 0);
+    controls.router().tempo().follow(0, 124.0, 2.0);  // Link's
+    controls.before_slice(1.0, 40'000'000);
+    controls.finish();
+  }
+  const std::vector<std::string> lines = lines_of(log);
+  ASSERT_EQ(lines.size(), 2u);
+  EXPECT_NE(lines[0].find("\"clock\": \"audio\""), std::string::npos) << lines[0];
+  EXPECT_EQ(lines[1].find("\"clock\""), std::string::npos) << lines[1];
+
+  live::ParamSet replayed_params;
+  app::Controls replay(replayed_params);
+  ASSERT_EQ(replay.replay(log), "");
+  replay.before_slice(0.0, 0);
+  EXPECT_EQ(replay.router().tempo().source(), controllers::Tempo::Source::audio);
+  EXPECT_EQ(replay.router().tempo().bpm(), 120.0);
+  replay.before_slice(1.0, 40'000'000);
+  EXPECT_EQ(replay.router().tempo().source(), controllers::Tempo::Source::link);
+  EXPECT_EQ(replay.router().tempo().bpm(), 124.0);
 }
 
 controllers::DeviceEvent midi_start(std::int64_t arrival_ns) {
