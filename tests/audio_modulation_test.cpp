@@ -7,6 +7,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <filesystem>
 #include <fstream>
 #include <string>
 #include <vector>
@@ -18,6 +19,7 @@
 #include "controllers/bindings.hpp"
 #include "controllers/control_log.hpp"
 #include "controllers/control_router.hpp"
+#include "live/all_params.hpp"
 #include "live/style.hpp"
 #include "render/render_target.hpp"
 #include "test_support.hpp"
@@ -872,6 +874,25 @@ TEST(AudioControlLog, ALiveShowsAudioChangesAreLoggedAndItsRenderEqualsIt) {
   for (std::size_t k = 0; k < rendered.size(); ++k)
     EXPECT_TRUE(std::isinf(test::psnr(rendered[k], presented[k]))) << "frame " << k;
   EXPECT_FALSE(std::isinf(test::psnr(presented[2], presented[6]))) << "the sound moved the picture";
+}
+
+// The example bindings file the docs ship reads, and every parameter it
+// names is one the instrument has (a renamed parameter would leave it stale).
+TEST(AudioBindings, TheDocsExampleFileReadsAndNamesRealParameters) {
+  const std::filesystem::path example = std::filesystem::path(CUBISM_TEST_DATA) / ".." / "docs" / "bindings.toml";
+  Bindings bindings;
+  ASSERT_EQ(load_bindings(example, bindings), "");
+  int audio = 0, triggers = 0;
+  for (const Binding& b : bindings.list) {
+    if (!b.audio) continue;
+    ++audio;
+    if (is_trigger(*b.audio)) ++triggers;
+  }
+  EXPECT_GE(audio, 3) << "the example shows the audio bindings";
+  EXPECT_GE(triggers, 1);
+  live::AllParams all;
+  ControlRouter router(all.params);
+  EXPECT_EQ(router.set_bindings(bindings), "");
 }
 
 }  // namespace
