@@ -332,7 +332,7 @@ struct LiveCommand {
                       "(a bar of 4 beats), and a tap or a MIDI clock changes the session's tempo");
     // Sound in (docs/guide.md, "Music").
     command->add_option("--audio-in", options.audio_in,
-                     "an audio input: jack (a JACK input port of our own, cubism:audio_in, for other clients to "
+                     "an audio input: jack (a JACK input port of our own, cubism-audio:audio_in, for other clients to "
                      "connect to), an index or part of a name from `cubism devices`, or alsa:|pulse:|jack: and one; "
                      "waited for and reconnected. Its levels, bands, onsets, beats and tempo drive the audio bindings "
                      "and the panel's meters");

@@ -84,7 +84,7 @@ struct SessionOptions {
   bool panel = true;                 // the control panel in the window (Tab hides it)
   // Sound in (`--audio-in`, app/live_audio.hpp): an audio input's device as
   // audio::AudioInputOptions::device names it ("jack": our own port
-  // cubism:audio_in; an index; part of a name; "alsa:", "pulse:", "jack:"
+  // cubism-audio:audio_in; an index; part of a name; "alsa:", "pulse:", "jack:"
   // first); empty: none. Waited for and reconnected; its blocks go to
   // Controls::hear each frame.
   std::string audio_in;

@@ -1,5 +1,5 @@
 // Sound in, live: an RtAudio capture device (ALSA, PulseAudio, JACK as
-// RtAudio sees them) or `jack`, an input port of our own (`cubism:audio_in`)
+// RtAudio sees them) or `jack`, an input port of our own (`cubism-audio:audio_in`)
 // that other JACK clients connect to. The samples arrive on the backend's
 // own thread (RtAudio's callback, JACK's process callback), are mixed to
 // mono, cut into 512-sample blocks and analysed there (audio::AudioAnalysis);
@@ -59,7 +59,7 @@ struct AudioInputOptions {
   // N: the device at index N of list_audio_devices; else a part of a device's
   // name. "alsa:", "pulse:" or "jack:" first keeps to that API ("alsa:default").
   std::string device = "default";
-  std::string jack_client = "cubism";  // the JACK client's name (port: CLIENT:audio_in; JACK adds "-01" if taken)
+  std::string jack_client = "cubism-audio";  // the JACK client's name (port: CLIENT:audio_in; JACK adds "-01" if taken); not "cubism", which live's MIDI ports take on JACK
   std::string jack_server;             // the JACK server to join ("": JACK_DEFAULT_SERVER, else JACK's default)
   int sample_rate = 48000;             // asked of an RtAudio device (JACK: the server's rate)
   bool wait = false;                   // a device not there at start is waited for (else: an error)
@@ -108,7 +108,7 @@ class AudioInput {
 
   bool connected() const { return connected_.load(std::memory_order_acquire); }
   int sample_rate() const { return sample_rate_.load(std::memory_order_relaxed); }
-  // What is open: the device's name, or the JACK port's full name ("cubism:audio_in"). Not for the frame loop (copies).
+  // What is open: the device's name, or the JACK port's full name ("cubism-audio:audio_in"). Not for the frame loop (copies).
   std::string opened_name() const;
   // Lines for the log, oldest first, since the last call ("audio: lost ...", "audio: ... back"). Not for the frame loop.
   std::vector<std::string> take_messages();

@@ -2,7 +2,7 @@
 // within 0.5 ms): live, headless, 640x480 synth:pan at 30 fps, mosaic, 450
 // frames (15 s; the first second left out), as end_to_end_bench's "live"
 // case; "audio" adds `--audio-in jack --tempo audio` with a JACK client
-// playing the 120 BPM kick track into cubism:audio_in, looped, so every
+// playing the 120 BPM kick track into cubism-audio:audio_in, looped, so every
 // frame takes its three or four analysed blocks, hears them and, once aubio
 // is sure of the tempo (after 8 s or so), moves the tempo clock. The cases
 // alternate, `--rounds` times each, on the same JACK server (its own,
@@ -113,13 +113,13 @@ bool run_case(bool audio, LoopPlayer* player, Figures& out) {
   std::chrono::steady_clock::time_point last{};
   bool connected = !audio;
   const cubism::app::SessionResult result = cubism::app::run_live(options, [&](cubism::app::FrameReport& r) {
-    if (!connected) connected = player->connect("cubism:audio_in");
+    if (!connected) connected = player->connect("cubism-audio:audio_in");
     const auto now = std::chrono::steady_clock::now();
     if (r.k > 30) intervals_ms.push_back(std::chrono::duration<double, std::milli>(now - last).count());
     last = now;
   });
   if (result.exit_code != 0 || !connected) {
-    std::fprintf(stderr, "audio_live_bench: %s\n", connected ? result.error.c_str() : "cubism:audio_in not found");
+    std::fprintf(stderr, "audio_live_bench: %s\n", connected ? result.error.c_str() : "cubism-audio:audio_in not found");
     return false;
   }
   std::sort(intervals_ms.begin(), intervals_ms.end());
@@ -143,7 +143,7 @@ bool time_take(LoopPlayer& player, double seconds, double& median_ms, double& p9
   options.audio_in = "jack";
   options.tempo = "audio";
   const std::unique_ptr<cubism::app::LiveAudio> audio = cubism::app::LiveAudio::start(options);
-  if (!audio || !player.connect("cubism:audio_in")) return false;
+  if (!audio || !player.connect("cubism-audio:audio_in")) return false;
   cubism::live::ParamSet params;
   cubism::app::Controls controls(params);
   std::vector<double> took_ms;

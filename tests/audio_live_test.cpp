@@ -2,7 +2,7 @@
 // beats (controllers::AudioTempo, `--tempo audio`), given made-up blocks and
 // the kick track's analysis; and `live --audio-in jack --tempo audio` end to
 // end through a real JACK server of this binary's own (tests/jack_server.sh,
-// named after the pid: no other test's client meets its `cubism:audio_in`),
+// named after the pid: no other test's client meets its `cubism-audio:audio_in`),
 // a JACK client playing the 120 BPM kick track into the port while the show
 // runs headless; the flags' bad input.
 #include <gtest/gtest.h>
@@ -233,7 +233,7 @@ app::SessionOptions headless_live(const std::string& stats) {
 }
 
 // The show runs while a JACK client plays a 16 s kick track (32 kicks at
-// 120 BPM: aubio is sure of the tempo after 8 to 11 s) into cubism:audio_in
+// 120 BPM: aubio is sure of the tempo after 8 to 11 s) into cubism-audio:audio_in
 // from the first frame; it ends a second after the track. Every block the
 // frame loop took reached the controls (Controls::hear); the stats count
 // what it took: every onset, the beats the analysis gives the track (less a
@@ -265,7 +265,7 @@ void hear_the_kick_track(app::SessionOptions o, const std::filesystem::path& sta
       o,
       [&](app::FrameReport& r) {
         if (!connected) {  // the input's port is there by the first frame (the server runs)
-          connected = player.connect("cubism:audio_in");
+          connected = player.connect("cubism-audio:audio_in");
           if (connected) player.play();
           else if (r.k > 250) r.quit = true;  // never there: the assertion below says so
         }
@@ -278,10 +278,10 @@ void hear_the_kick_track(app::SessionOptions o, const std::filesystem::path& sta
       },
       [&](app::Controls& c) { controls = &c; });
   ASSERT_EQ(result.exit_code, 0) << result.error;
-  ASSERT_TRUE(connected) << "cubism:audio_in was not there to connect to";
+  ASSERT_TRUE(connected) << "cubism-audio:audio_in was not there to connect to";
   ASSERT_TRUE(result.stats.audio.has_value());
   const app::SessionStats::Audio& a = *result.stats.audio;
-  EXPECT_EQ(a.device, "cubism:audio_in");
+  EXPECT_EQ(a.device, "cubism-audio:audio_in");
   EXPECT_NEAR(static_cast<double>(a.onsets), kKicks, 2.0);
   EXPECT_GE(a.beats + 3, offline_beats) << "offline the analysis gives the track " << offline_beats << " beats";
   EXPECT_LE(a.beats, static_cast<std::uint64_t>(kKicks));
@@ -297,7 +297,7 @@ void hear_the_kick_track(app::SessionOptions o, const std::filesystem::path& sta
   EXPECT_EQ(stats["audio"]["onsets"].get<std::uint64_t>(), a.onsets);
   EXPECT_EQ(stats["audio"]["beats"].get<std::uint64_t>(), a.beats);
   EXPECT_NEAR(stats["audio"]["bpm"].get<double>(), 120.0, 1.0);
-  EXPECT_EQ(stats["audio"]["device"].get<std::string>(), "cubism:audio_in");
+  EXPECT_EQ(stats["audio"]["device"].get<std::string>(), "cubism-audio:audio_in");
   EXPECT_EQ(stats.value("tempo_source", ""), "audio");
 }
 

@@ -3,7 +3,7 @@
 // reader, the lock-free ring, the analysis allocating nothing per block, and
 // sound in through a real JACK server (started by the ctest fixture, or by
 // this binary when run alone; tests/jack_server.sh): a JACK client plays the
-// kick track into the input's own port `cubism:audio_in`, and into an
+// kick track into the input's own port `cubism-audio:audio_in`, and into an
 // RtAudio stream that takes the player as its device; a server that goes
 // away and comes back is reconnected.
 #include <gtest/gtest.h>
@@ -452,7 +452,7 @@ TEST(AudioJack, TheInputPortHearsTheKickTrackAndItsBeats) {
   audio::AudioInput input(options);
   ASSERT_EQ(input.start(), "") << "the fixture's JACK server should be running";
   ASSERT_TRUE(input.connected());
-  EXPECT_EQ(input.opened_name(), "cubism:audio_in");
+  EXPECT_EQ(input.opened_name(), "cubism-audio:audio_in");
   Player player(track);
   ASSERT_TRUE(player.ok());
   ASSERT_EQ(player.rate(), kRate) << "jack_server.sh runs at 48 kHz";

@@ -380,7 +380,7 @@ TEST(RecordAudio, APartialFileAlreadyThereIsNeverWrittenOver) {
 
 // `live --audio-in jack --bindings B --record-controls C --record-input I
 // --record-audio A` while a JACK client plays the kick track into
-// cubism:audio_in; then `render --input I --controls C` equals the show frame
+// cubism-audio:audio_in; then `render --input I --controls C` equals the show frame
 // for frame, and so does the same with `--audio A --bindings B` (the log wins
 // for the bass on the zoom it holds). The recorded sound holds the kicks,
 // the first sample for sample.
@@ -422,7 +422,7 @@ TEST(LiveThenReplay, TheRenderOfAShowThatHeardTheKicksEqualsItFrameForFrame) {
         const live::ParamSet& params = controls->params();
         zoom.push_back(params.value(*params.find("mosaic.zoom")));
         if (!connected) {
-          connected = player.connect("cubism:audio_in");
+          connected = player.connect("cubism-audio:audio_in");
           if (connected) player.play();
           else if (r.k > 250) r.quit = true;  // never there: the assertion below says so
         }
@@ -431,7 +431,7 @@ TEST(LiveThenReplay, TheRenderOfAShowThatHeardTheKicksEqualsItFrameForFrame) {
       },
       [&](app::Controls& c) { controls = &c; });
   ASSERT_EQ(result.exit_code, 0) << result.error;
-  ASSERT_TRUE(connected) << "cubism:audio_in was not there to connect to";
+  ASSERT_TRUE(connected) << "cubism-audio:audio_in was not there to connect to";
   ASSERT_TRUE(result.stats.audio.has_value());
   EXPECT_NEAR(static_cast<double>(result.stats.audio->onsets), 8.0, 1.0);
   EXPECT_GT(*std::max_element(zoom.begin(), zoom.end()) - *std::min_element(zoom.begin(), zoom.end()), 1.0)
