@@ -56,7 +56,17 @@ AudioAnalysis::AudioAnalysis(const AnalysisOptions& options)
   a.pvoc = new_aubio_pvoc(kWindow, kHop);
   if (!a.input || !a.onset_out || !a.tempo_out || !a.spectrum || !a.onset || !a.tempo || !a.pvoc)
     throw std::runtime_error("audio analysis: aubio could not be set up (onset method \"" + options.onset_method + "\")");
-  aubio_onset_set_silence(a.onset, options.silence_db);
+  // aubio drops an onset when the block it reports it in (its look-ahead
+  // later) is silent, and after a short click in digital silence (a
+  // metronome, a drum machine) that block often is: five clicks in eight went
+  // unheard. So its gate lets every block through (the blocks it sees carry
+  // a DC of 1e-8, -160 dBFS, lost in any sound, so that even digital silence
+  // passes it) and ours judges the sound where aubio places the onset: the
+  // loudest of that block and the two after it (aubio may place it up to
+  // 20 ms early) must be above the silence and within
+  // 30 dB of the automatic gain's peak (a kick's tail cut off 50 dB down is
+  // no onset; a hi-hat 15 dB under the kicks is).
+  aubio_onset_set_silence(a.onset, -200.0f);
   // aubio's tempo drops a beat it places in a silent block, and between two kicks
   // the block a beat is predicted in may be silent: its own gate lets every block
   // through, and a beat counts only within a second of a block louder than the silence.
@@ -108,8 +118,12 @@ const AudioFeatures& AudioAnalysis::process(const float* block) {
     *value[b] = band_gains_[b].apply(*raw[b]);
   }
 
+  blocks_since_loud_ = f.level_raw > silence_rms_ ? 0 : std::min(blocks_since_loud_ + 1, loud_hold_blocks_);
+  // The bands are taken: the DC that lets digital silence through aubio's gate (above) goes in now.
+  for (int i = 0; i < kHop; ++i) a.input->data[i] += kSilenceDc;
   aubio_onset_do(a.onset, a.input, a.onset_out);
-  f.onset = a.onset_out->data[0] != 0.0f;
+  recent_peaks_[static_cast<std::size_t>(f.block % kRecentBlocks)] = {f.peak_raw, f.peak};
+  f.onset = a.onset_out->data[0] != 0.0f && loud_at(static_cast<double>(aubio_onset_get_last(a.onset)));
   if (f.onset) {
     f.onset_sample = static_cast<double>(aubio_onset_get_last(a.onset));
     f.onsets += 1;
@@ -117,7 +131,6 @@ const AudioFeatures& AudioAnalysis::process(const float* block) {
     onset_next_ = (onset_next_ + 1) % kOnsetHistory;
     onsets_held_ = std::min(onsets_held_ + 1, kOnsetHistory);
   }
-  blocks_since_loud_ = f.level_raw > silence_rms_ ? 0 : std::min(blocks_since_loud_ + 1, loud_hold_blocks_);
   aubio_tempo_do(a.tempo, a.input, a.tempo_out);
   // A beat is where aubio moved its last beat: its output is the beat's fraction of
   // the block, 0 for a beat on the block's first sample (one in a few, at 120 BPM).
@@ -136,6 +149,18 @@ const AudioFeatures& AudioAnalysis::process(const float* block) {
     f.tempo = std::clamp((bpm - 60.0f) / 140.0f, 0.0f, 1.0f);
   }
   return f;
+}
+
+bool AudioAnalysis::loud_at(double sample) const {
+  const std::int64_t at = static_cast<std::int64_t>(sample) / kHop;  // the block the sample lies in
+  float raw = 0.0f, gained = 0.0f;
+  for (std::int64_t b = std::max<std::int64_t>(at, 0); b <= at + 2 && b <= features_.block; ++b) {
+    if (features_.block - b >= kRecentBlocks) continue;  // older than the blocks kept (aubio's delay is 4)
+    const RecentPeak& p = recent_peaks_[static_cast<std::size_t>(b % kRecentBlocks)];
+    raw = std::max(raw, p.raw);
+    gained = std::max(gained, p.gained);
+  }
+  return raw > silence_rms_ && gained >= kOnsetFloor;
 }
 
 // Least squares of the onsets on aubio's beat grid: each of the last onsets

@@ -60,6 +60,17 @@ class AudioAnalysis {
   float silence_rms_ = 0.0f;            // options.silence_db as an RMS
   int loud_hold_blocks_ = 1;            // a second of blocks
   int blocks_since_loud_ = 1 << 30;    // since the last block above the silence (held at loud_hold_blocks_)
+  // The last blocks' peaks, raw and through the gain, by block index modulo
+  // kRecentBlocks: where aubio places an onset (its delay back) is judged by them.
+  static constexpr int kRecentBlocks = 16;
+  static constexpr float kOnsetFloor = 0.0316f;  // -30 dB under the gain's peak
+  struct RecentPeak {
+    float raw = 0.0f, gained = 0.0f;
+  };
+  std::array<RecentPeak, kRecentBlocks> recent_peaks_{};
+  // Whether the block holding `sample` or the two after it (aubio places an onset up to 20 ms before its sound) are loud enough for an onset there.
+  bool loud_at(double sample) const;
+  static constexpr float kSilenceDc = 1e-8f;  // added to what aubio's onset and tempo see (audio_analysis.cpp)
   float refined_bpm(float aubio_bpm) const;
 };
 

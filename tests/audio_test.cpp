@@ -128,6 +128,26 @@ TEST(AudioAnalysis, KickTrackOnsetsFallWithinOneVideoFrameOfTheClicks) {
   EXPECT_EQ(blocks.back().onsets, 24u);
 }
 
+// A metronome's beeps (jack_metro's kind: 20 ms of 880 Hz) in digital
+// silence: every beep is an onset, whatever its place in the blocks (0.5 s is
+// 46.875 blocks, so the beeps take every eighth of a block in turn). aubio's
+// own gate, which drops an onset reported in a silent block, heard 3 in 8.
+TEST(AudioAnalysis, EveryBeepOfAMetronomeInDigitalSilenceIsAnOnset) {
+  std::vector<float> track(static_cast<std::size_t>(10.4 * kRate), 0.0f);
+  std::vector<double> beeps;
+  for (double at = 0.2; at < 10.0; at += 0.5) {
+    beeps.push_back(at);
+    const std::size_t first = static_cast<std::size_t>(at * kRate);
+    for (std::size_t i = 0; i < static_cast<std::size_t>(0.02 * kRate); ++i)
+      track[first + i] = 0.9f * static_cast<float>(std::sin(2.0 * M_PI * 880.0 * static_cast<double>(i) / kRate));
+  }
+  const auto blocks = analyse(track);
+  const std::vector<double> onsets = onset_times(blocks);
+  ASSERT_EQ(onsets.size(), beeps.size());
+  for (std::size_t k = 0; k < beeps.size(); ++k)
+    EXPECT_LE(std::fabs(onsets[k] - beeps[k]), kFrame) << "beep at " << beeps[k] << " s, onset at " << onsets[k] << " s";
+}
+
 TEST(AudioAnalysis, KickTrackTempoIs120WithinOneBpmAfter8Seconds) {
   const auto blocks = analyse(kick_track());
   for (const auto& f : blocks) {
