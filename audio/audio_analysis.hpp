@@ -24,7 +24,7 @@ struct AnalysisOptions {
   float mid_high_hz = 4000.0f;  // ... and between mid and high
   float release_s = 4.0f;       // the automatic gain's release (time constant)
   float floor = 0.002f;         // ... and its floor (-54 dBFS)
-  float silence_db = -70.0f;    // quieter blocks give no onset; a second of them, no beat
+  float silence_db = -70.0f;    // no onset where aubio places one in sound quieter than this; a second of it, no beat
   std::string onset_method = "hfc";
 };
 
