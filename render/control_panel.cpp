@@ -169,7 +169,7 @@ void ControlPanel::draw_slider(const live::ParamSet& params, live::ParamId id, f
   if (ImGui::IsItemHovered() && !spec.description.empty()) ImGui::SetTooltip("%s", spec.description.c_str());
   // Right click: learn this very slider, reset it, or give it an LFO.
   if (ImGui::BeginPopupContextItem("context")) {
-    if (ImGui::MenuItem("learn (move a MIDI control)")) requests.learn = id;
+    if (ImGui::MenuItem("learn (move a MIDI control, or play a band)")) requests.learn = id;
     if (ImGui::MenuItem("reset to default")) requests.changes.emplace_back(id, spec.default_value);
     ImGui::EndPopup();
   }
@@ -231,7 +231,7 @@ void ControlPanel::draw_parameter(const live::ParamSet& params, live::ParamId id
     ImGui::PushStyleColor(ImGuiCol_Button, ImVec4(0.85f, 0.45f, 0.1f, 1.0f));
     if (ImGui::SmallButton("...")) requests.cancel_learn = true;
     ImGui::PopStyleColor();
-    if (ImGui::IsItemHovered()) ImGui::SetTooltip("move a MIDI control to bind it; click to cancel");
+    if (ImGui::IsItemHovered()) ImGui::SetTooltip("move a MIDI control, or play a band of the sound in (--audio-in), to bind it; click to cancel");
   } else {
     if (ImGui::SmallButton("L")) requests.learn = id;
     if (ImGui::IsItemHovered()) ImGui::SetTooltip("learn: bind the next MIDI control moved");
