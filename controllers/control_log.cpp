@@ -601,9 +601,15 @@ std::vector<std::int64_t> ControlReplay::stand_ins_of(std::int64_t input) const 
 
 std::size_t ControlReplay::feed_until(double t, std::int64_t now_ns, ControlRouter& router) {
   std::size_t fed = 0;
-  while (next_ < events_.size() && events_[next_].t <= t) {
+  // A recorded show is fed by its frame lines, not by t: a frozen clock
+  // presents one t for many frames, so the lines of a change made while
+  // frozen and of the release share the freeze's t with every frame before
+  // them, and fed by t they would all be applied at the first frozen frame.
+  const bool by_frame = !frame_times_.empty();
+  while (next_ < events_.size() && (by_frame || events_[next_].t <= t)) {
     const LoggedEvent& e = events_[next_++];
     ++fed;
+    if (e.kind == LoggedKind::frame && by_frame) break;  // this frame's lines end at its frame line
     switch (e.kind) {
       case LoggedKind::param: router.change(e.param, e.value, e.cause); break;
       case LoggedKind::device:

@@ -66,10 +66,11 @@
 // parameter change, or the audio source ("audio.level", "audio.low",
 // "audio.mid", "audio.high", "audio.onset", "audio.beat", "audio.bpm") of
 // a change or action an audio binding made (ControlRouter::hear); read back
-// as audio_cause(source). Replay applies, before slicing t, every event
-// stamped <= t in log order: parameter events as recorded (an audio one
-// too); a device event with no recorded effects (a hand-written log) goes
-// through the bindings.
+// as audio_cause(source). Replay applies, before slicing the frame that
+// shows t, that frame's lines (those before its frame line; a log without
+// frame lines: every event stamped <= t) in log order: parameter events
+// as recorded (an audio one too); a device event with no recorded effects
+// (a hand-written log) goes through the bindings.
 #include <algorithm>
 #include <array>
 #include <cstdint>
@@ -184,10 +185,16 @@ class ControlReplay {
  public:
   explicit ControlReplay(std::vector<LoggedEvent> events);
 
-  // Feeds every event stamped <= t not fed yet, in log order: parameter
-  // events as changes, device events without recorded effects through the
-  // router's bindings, actions into `actions`. `now_ns` stands in for the
-  // arrival time (tempo). Returns how many events it fed.
+  // Feeds the events of the next frame, in log order: parameter events as
+  // changes, device events without recorded effects through the router's
+  // bindings, actions into `actions`. A log with frame lines (a recorded
+  // show) is fed one frame a call: the lines not fed yet up to and
+  // including the next frame line, whatever their t (lines live wrote in
+  // frame k, render applies in frame k, so the frames of a freeze, which all
+  // show one t, keep their own changes). A log without (hand-written) is fed
+  // by time: every event stamped <= t not fed yet. `now_ns` stands in for
+  // the arrival time (tempo). Returns how many events (frame lines
+  // included) it fed.
   std::size_t feed_until(double t, std::int64_t now_ns, ControlRouter& router);
 
   std::size_t remaining() const { return events_.size() - next_; }
