@@ -294,7 +294,8 @@ void slice_frame(const live::Style& style, double t, double beats, const live::P
   drawn.add(batch);
 }
 
-std::array<std::optional<std::size_t>, 2> Mixer::update(std::int64_t now_ns, const live::ParamSnapshot& snapshot) {
+std::array<std::optional<std::size_t>, 2> Mixer::update(std::int64_t now_ns, std::int64_t show_ns,
+                                                        const live::ParamSnapshot& snapshot) {
   mix_ = live::read_mix(p_.mix_ids, snapshot);
   std::array<std::optional<std::size_t>, 2> switched;
   for (std::size_t index = 0; index < engine_.layer_count(); ++index) {
@@ -303,12 +304,12 @@ std::array<std::optional<std::size_t>, 2> Mixer::update(std::int64_t now_ns, con
     if (active != layer.shown) {
       layer.from = layer.shown;
       layer.shown = active;
-      layer.since_ns = now_ns;
+      layer.since_ns = show_ns;
       if (index < switched.size()) switched[index] = active;
     }
     layer.weight = 1.0f;
     if (layer.from) {
-      const double seconds = static_cast<double>(now_ns - layer.since_ns) * 1e-9;
+      const double seconds = static_cast<double>(show_ns - layer.since_ns) * 1e-9;
       layer.weight = mix_.switch_time > 0 ? static_cast<float>(std::clamp(seconds / mix_.switch_time, 0.0, 1.0)) : 1.0f;
       if (layer.weight >= 1.0f) {  // the crossfade is over: the old style may go
         layer.from.reset();

@@ -179,10 +179,15 @@ class Mixer {
     }
   }
 
-  // Takes in the style switches the engine has caught up, at `now_ns` (the
-  // clock fades run on: the steady clock live, the render clock offline).
+  // Takes in the style switches the engine has caught up. `now_ns` is the
+  // clock a freeze's release fades on (the steady clock live, the render
+  // clock offline); `show_ns` the one a switch's crossfade runs on: the
+  // render clock of the output time shown (show_clock_ns), live as offline,
+  // so that a replay of the control log, which holds the shown times but
+  // not the steady clock, crossfades exactly as the show did.
   // Returns what each layer (a, b) switched to at this frame, if it did.
-  std::array<std::optional<std::size_t>, 2> update(std::int64_t now_ns, const live::ParamSnapshot& snapshot);
+  std::array<std::optional<std::size_t>, 2> update(std::int64_t now_ns, std::int64_t show_ns,
+                                                   const live::ParamSnapshot& snapshot);
 
   // Live: a freeze was released at now_ns; the picture shown last fades out
   // over post.freeze_release (0: back to live at once).
@@ -255,6 +260,14 @@ std::optional<std::pair<std::size_t, std::size_t>> style_for_action(std::string_
 // and carries it out at once where no analysis thread runs (render). The
 // layer and index asked for, if any.
 std::optional<std::pair<std::size_t, std::size_t>> request_style_switch(std::string_view style, live::Engine& engine);
+
+// The render clock at output time t (input frames at `fps`): render's
+// stand-in for the steady clock (app/render_show.cpp), and the clock a
+// style switch's crossfade runs on in both loops.
+inline std::int64_t show_clock_ns(double t, double fps) {
+  const double seconds = t / (fps > 0.0 && fps < 1e6 ? fps : 25.0);
+  return static_cast<std::int64_t>(seconds * 1e9);
+}
 
 // What every loop adds to the engine before it starts: layer b, the second input, crossfaded switches.
 void prepare_engine(live::Engine& engine, Prepared& p);

@@ -65,7 +65,9 @@ void Scene::begin_frame() {
 }
 
 std::optional<std::size_t> Scene::take_style_switches(double t, std::int64_t now_ns) {
-  const std::array<std::optional<std::size_t>, 2> switched_layers = mixer_->update(now_ns, snapshot_);
+  // The crossfade runs on the shown time (logged), not the steady clock (not logged): see Mixer::update.
+  const std::array<std::optional<std::size_t>, 2> switched_layers =
+      mixer_->update(now_ns, show_clock_ns(t, p_->info.fps), snapshot_);
   // Layer b's is logged as its action names it ("b.NAME"), so a replay switches layer b at this frame too.
   if (const std::optional<std::size_t> b = switched_layers[1]) {
     const std::string name = "b." + std::string(live::style_catalog()[*b].name);
