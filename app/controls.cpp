@@ -368,27 +368,30 @@ void Controls::set_style(const std::string& style) {
   if (std::string error = open_presets(folder, style); !error.empty()) live::log_error(error);
 }
 
-void Controls::style_switched(double t, const std::string& style, std::int64_t cause) {
-  log_style_switch(t, style, cause);
+void Controls::style_switched(double t, const std::string& style, std::int64_t cause, std::int64_t from) {
+  log_style_switch(t, style, cause, from);
   set_style(style);
 }
 
-void Controls::log_style_switch(double t, std::string_view style, std::int64_t cause, std::size_t input) {
+void Controls::log_style_switch(double t, std::string_view style, std::int64_t cause, std::size_t input,
+                                std::int64_t from) {
   // Input 0's layer b is the performer's, as its layer a is (set_style).
   if (input == 0 && style.substr(0, 2) == "b.") style_b_.assign(style.substr(2));
   controllers::Action action;
   action.kind = controllers::ActionKind::style;
   action.target.assign(style);
   action.cause = cause;
+  action.value = static_cast<double>(from);  // < 0: not written
   log_.action(t, action, static_cast<int>(input));
 }
 
-void Controls::log_style_switch(double t, std::string_view style, std::int64_t cause) {
+void Controls::log_style_switch(double t, std::string_view style, std::int64_t cause, std::int64_t from) {
   if (style.substr(0, 2) == "b.") style_b_.assign(style.substr(2));
   controllers::Action action;
   action.kind = controllers::ActionKind::style;
   action.target.assign(style);
   action.cause = cause;
+  action.value = static_cast<double>(from);  // < 0: not written
   log_.action(t, action);
 }
 
@@ -649,7 +652,8 @@ void Controls::request_style(const controllers::Action& action, FrameActions& ou
   out.style_cause = action.cause;
   const int input = replay_ ? replay_->action_input(action.cause) : -1;
   std::erase_if(style_requests_, [&](const StyleRequest& r) { return r.input == input; });
-  style_requests_.push_back({action.target, action.cause, input});
+  const std::int64_t from = replay_ && action.value >= 0.0 ? std::llround(action.value) : -1;
+  style_requests_.push_back({action.target, action.cause, input, from});
 }
 
 void Controls::attach_transport(capture::ClipTransport& transport, const live::TransportParamIds& ids) {

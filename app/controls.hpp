@@ -48,6 +48,9 @@ struct StyleRequest {
   controllers::FixedString<64> style;  // empty: the next in the catalog; "b.NAME": layer b's
   std::int64_t cause = -1;             // control-log line that asked, or -1
   int input = -1;
+  // Replayed: the frame the live switch caught up from (its line's "value"),
+  // for Engine::request_style; -1: none logged (a performer's request, an older log).
+  std::int64_t from = -1;
 };
 
 // What the frame loop should do after the controls of a frame were applied.
@@ -118,16 +121,18 @@ class Controls {
   void set_style_b(std::string_view style) { style_b_.assign(style); }
   // Live: the style switched to shows from the frame at t. Logged then (not
   // when asked for), so a replay switches at the very frame the live run did.
-  void style_switched(double t, const std::string& style, std::int64_t cause);
+  // `from`: the frame its catch-up began at (Engine::switch_caught_up_from),
+  // logged as the line's "value" so a replay catches up from it too.
+  void style_switched(double t, const std::string& style, std::int64_t cause, std::int64_t from = -1);
   // Live with an input bank (these are input 0's controls, which hold its
   // one control log): input `input`'s layer a switched to `style` (layer b
   // to "b.NAME"), shown
   // from the frame input 0's time stamps t. Logged, naming the input, so a
   // replay switches that input at that very frame (each input's switch
   // shows when its own style has caught up).
-  void log_style_switch(double t, std::string_view style, std::int64_t cause, std::size_t input);
+  void log_style_switch(double t, std::string_view style, std::int64_t cause, std::size_t input, std::int64_t from = -1);
   // A switch of a run's without a bank (no input named): layer b's, whose presets are not listed.
-  void log_style_switch(double t, std::string_view style, std::int64_t cause);
+  void log_style_switch(double t, std::string_view style, std::int64_t cause, std::int64_t from = -1);
   // Style switches and preset recalls wait for the next beat (1) or bar (2)
   // of the tempo while the parameter `quantize` (mix.quantize) says so;
   // they are logged when they go ahead. -1: never (the default).

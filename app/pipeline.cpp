@@ -451,10 +451,11 @@ std::optional<std::pair<std::size_t, std::size_t>> style_for_action(std::string_
 // Asks the engine for the style a style action names, and carries it out
 // at once where no analysis thread runs (render). The layer and index asked
 // for, if any.
-std::optional<std::pair<std::size_t, std::size_t>> request_style_switch(std::string_view style, live::Engine& engine) {
+std::optional<std::pair<std::size_t, std::size_t>> request_style_switch(std::string_view style, live::Engine& engine,
+                                                                        std::int64_t from) {
   const auto wanted = style_for_action(style, engine);
   if (!wanted) return std::nullopt;
-  engine.request_style(wanted->second, wanted->first);
+  engine.request_style(wanted->second, wanted->first, from);
   engine.switch_style_if_idle();
   return wanted;
 }

@@ -259,7 +259,8 @@ std::optional<std::pair<std::size_t, std::size_t>> style_for_action(std::string_
 // Asks the engine for the style a style action names (style_for_action),
 // and carries it out at once where no analysis thread runs (render). The
 // layer and index asked for, if any.
-std::optional<std::pair<std::size_t, std::size_t>> request_style_switch(std::string_view style, live::Engine& engine);
+std::optional<std::pair<std::size_t, std::size_t>> request_style_switch(std::string_view style, live::Engine& engine,
+                                                                        std::int64_t from = -1);
 
 // The render clock at output time t (input frames at `fps`): render's
 // stand-in for the steady clock (app/render_show.cpp), and the clock a

@@ -52,7 +52,7 @@ FrameActions Scene::take_controls(double t, std::int64_t now_ns) {
 void Scene::request_style(std::span<const StyleRequest> requests) {
   for (auto it = requests.rbegin(); it != requests.rend(); ++it) {
     if (it->input >= 0 && static_cast<std::size_t>(it->input) != bank_input_) continue;  // another input's
-    if (const auto wanted = request_style_switch(it->style.view(), *engine_); wanted && wanted->first < 2)
+    if (const auto wanted = request_style_switch(it->style.view(), *engine_, it->from); wanted && wanted->first < 2)
       style_causes_[wanted->first] = it->cause;
     return;
   }
@@ -72,20 +72,23 @@ std::optional<std::size_t> Scene::take_style_switches(double t, std::int64_t now
   if (const std::optional<std::size_t> b = switched_layers[1]) {
     const std::string name = "b." + std::string(live::style_catalog()[*b].name);
     const std::int64_t cause = std::exchange(style_causes_[1], -1);
-    if (bank_log_) bank_log_->log_style_switch(t, name, cause, bank_input_);
-    else controls_->log_style_switch(t, name, cause);
+    const std::int64_t from = engine_->switch_caught_up_from(1);
+    if (bank_log_) bank_log_->log_style_switch(t, name, cause, bank_input_, from);
+    else controls_->log_style_switch(t, name, cause, from);
     live::log_info("style: " + name);
   }
   const std::optional<std::size_t> switched = switched_layers[0];
   if (!switched) return switched;
   const std::string name(live::style_catalog()[*switched].name);
   const std::int64_t cause = std::exchange(style_causes_[0], -1);
+  // The frame its catch-up began at, logged with it: a replay catches up from there (Engine::request_style).
+  const std::int64_t from = engine_->switch_caught_up_from(0);
   if (!bank_log_) {
-    controls_->style_switched(t, name, cause);
+    controls_->style_switched(t, name, cause, from);
     live::log_info("style: " + name);
     return switched;
   }
-  bank_log_->log_style_switch(t, name, cause, bank_input_);
+  bank_log_->log_style_switch(t, name, cause, bank_input_, from);
   // Input 0's controls are the performer's: their presets are its style's.
   // The others' recall none (reading a folder's presets here would be a file read in the frame loop).
   if (bank_log_ == controls_.get()) controls_->set_style(name);

@@ -210,9 +210,10 @@ void Engine::add_layer(std::vector<Style*> styles, std::size_t active) {
   layers_.push_back(std::move(layer));
 }
 
-void Engine::request_style(std::size_t index, std::size_t layer) {
+void Engine::request_style(std::size_t index, std::size_t layer, std::int64_t from) {
   if (layer < layers_.size() && index < layers_[layer]->styles.size()) {
     layers_[layer]->requested_ns.store(steady_now_ns(), std::memory_order_relaxed);
+    layers_[layer]->requested_from.store(from, std::memory_order_relaxed);  // published by `requested`'s release
     layers_[layer]->requested.store(index, std::memory_order_release);
     queue_.wake();  // live: the analysis thread starts it now, not with the next frame
   }
@@ -277,15 +278,17 @@ void Engine::begin_switches() {
     Style& style = *layer->styles[wanted];
     style.restart();  // neither active nor outgoing: the main thread does not slice it
     layer->preparing = wanted;
-    layer->prepared_next = catch_up_from(style);
+    layer->prepared_next = layer->prepared_from =
+        catch_up_from(style, layer->requested_from.load(std::memory_order_relaxed));
   }
 }
 
-std::int64_t Engine::catch_up_from(const Style& style) const {
+std::int64_t Engine::catch_up_from(const Style& style, std::int64_t from) const {
   const std::int64_t newest = cube_.newest();
   if (newest < 0) return 0;
   const StyleNeeds needs = style.needs(ingest_params_);
-  std::int64_t first = std::max(cube_.oldest(), newest - cube_.lookahead() - 1 - std::max(0, needs.past));
+  std::int64_t first =
+      std::max(cube_.oldest(), from >= 0 ? from : newest - cube_.lookahead() - 1 - std::max(0, needs.past));
   // Summed-area layers go in order: while the analysis keeps them up to the
   // newest frame, frames before the oldest layer held cannot get one again.
   AnalysisNeeds target = target_needs();
@@ -316,6 +319,7 @@ void Engine::activate(std::size_t index) {
   if (ended_.load(std::memory_order_acquire) && last_.load() >= 0) style.end_of_stream(last_.load());
   const std::size_t was = layer.active.load(std::memory_order_relaxed);
   if (keep_outgoing_) layer.outgoing.store(was, std::memory_order_release);
+  layer.caught_up_from.store(layer.prepared_from, std::memory_order_release);  // before `active`: read after it
   layer.active.store(layer.preparing, std::memory_order_release);
   layer.preparing = kNoStyle;
   const double ms = static_cast<double>(steady_now_ns() - layer.requested_ns.load(std::memory_order_relaxed)) * 1e-6;
@@ -343,7 +347,7 @@ bool Engine::advance_switches() {
     Style& style = *layer.styles[layer.preparing];
     if (newest >= 0 && layer.prepared_next < cube_.oldest()) {  // fell more than a cube behind: over again
       style.restart();
-      layer.prepared_next = catch_up_from(style);
+      layer.prepared_next = layer.prepared_from = catch_up_from(style);
     }
     // At least a frame a call, so every call brings the switch nearer.
     while (layer.prepared_next <= newest && frames < kSwitchChunkFrames &&

@@ -140,7 +140,21 @@ class Engine {
   // active_style() is still the old one, so the main thread never slices a
   // style that has not caught up. A request for the active style cancels a
   // switch being prepared; a request for another starts it over.
-  void request_style(std::size_t index, std::size_t layer = 0);
+  //
+  // `from` (render replaying a live show: the frame its switch caught up
+  // from, switch_caught_up_from): the catch-up begins there (within the
+  // frames held) instead of at catch_up_from's frame, which counts back
+  // from the newest frame when the analysis side starts the switch: live,
+  // that is when it was asked for, a time no log holds, and a style's
+  // solids depend on the first frame it ingests (a Mondrian's growth, the
+  // strokes and the flow of the impressionist). -1: catch_up_from's.
+  void request_style(std::size_t index, std::size_t layer = 0, std::int64_t from = -1);
+  // Main thread: the frame the switch that took effect last on `layer`
+  // caught up from (-1 before any): a control log writes it with the switch
+  // (docs/formats.md), so a replay catches up from it too.
+  std::int64_t switch_caught_up_from(std::size_t layer = 0) const {
+    return layers_[layer]->caught_up_from.load(std::memory_order_acquire);
+  }
   std::size_t active_style(std::size_t layer = 0) const {
     return layers_[layer]->active.load(std::memory_order_acquire);
   }
@@ -254,7 +268,8 @@ class Engine {
   // past before the earliest output time the newest frame allows (newest -
   // L - 1), within the frames held, and within the summed-area layers held
   // when the analysis keeps them.
-  std::int64_t catch_up_from(const Style& style) const;
+  // `from` >= 0: that frame instead of the count back from the newest, within the same bounds.
+  std::int64_t catch_up_from(const Style& style, std::int64_t from = -1) const;
   // Analysis side: analyses held frame n again with target_needs() and
   // every field it had (kept, for every style); its previous frame has
   // those fields already (frames go in order).
@@ -281,9 +296,12 @@ class Engine {
     std::atomic<std::size_t> requested{0};
     std::atomic<std::size_t> outgoing{kNoStyle};  // still ingested while a crossfade shows it
     std::atomic<std::int64_t> requested_ns{0};     // steady clock at the last request
+    std::atomic<std::int64_t> requested_from{-1};  // the last request's `from` (request_style)
+    std::atomic<std::int64_t> caught_up_from{-1};  // switch_caught_up_from
     // Analysis side: the style being prepared (kNoStyle: none) and the next frame it ingests.
     std::size_t preparing = kNoStyle;
     std::int64_t prepared_next = 0;
+    std::int64_t prepared_from = -1;  // the first frame it ingested
   };
 
   std::unique_ptr<capture::FrameSource> source_;

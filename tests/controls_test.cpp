@@ -872,7 +872,8 @@ TEST(Replay, LayerBsStyleSwitchIsLoggedWhenItShowsAndReplayedThere) {
   std::string line;
   int shown_lines = 0;
   while (std::getline(in, line))
-    if (line.find("\"source\": \"action\", \"action\": \"style\", \"target\": \"b.mosaic\"") != std::string::npos)
+    if (line.find("\"source\": \"action\", \"action\": \"style\", ") != std::string::npos &&
+        line.find("\"target\": \"b.mosaic\"") != std::string::npos)  // after the frame it caught up from ("value")
       ++shown_lines;
   EXPECT_EQ(shown_lines, 1) << "layer b's switch is logged once, when it shows";
 

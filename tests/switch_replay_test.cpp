@@ -1,8 +1,12 @@
 // A live show's style switch replays frame for frame: `render --controls`
 // of the run's control log (and its input) shows exactly the frames the
-// show presented, whichever style the switch goes to. A style switched to
-// catches up from frames that depend only on the cube and L (never on how
-// far the analysis thread had got when the switch was asked for).
+// show presented, whichever style the switch goes to. Two things live
+// decided by its timing: the frame the switched-to style caught up from
+// (counted back from the newest frame when the analysis thread began the
+// switch: a Mondrian's growth and the impressionist's strokes depend on
+// it), now logged with the switch and followed; and the crossfade's
+// progress, which ran on the steady clock and now runs on the shown time.
+// Each failed about one run in two under load before (--gtest_repeat=5).
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -57,6 +61,17 @@ void expect_switch_replays(const std::string& style, double switch_time = 0.0) {
   ASSERT_EQ(result.exit_code, 0) << result.error;
   ASSERT_EQ(presented.size(), static_cast<std::size_t>(kFrames));
   ASSERT_EQ(result.stats.switches, 1) << "the switch took effect within the run";
+  {
+    // The switch's line names the frame its catch-up began at ("value"), for the replay to begin there too.
+    std::ifstream in(log);
+    int switches = 0;
+    for (std::string line; std::getline(in, line);)
+      if (line.find("\"action\": \"style\"") != std::string::npos) {
+        ++switches;
+        EXPECT_NE(line.find("\"value\": "), std::string::npos) << line;
+      }
+    EXPECT_EQ(switches, 1);
+  }
 
   app::SessionOptions o = live;
   o.record_controls.clear();
