@@ -8,6 +8,8 @@
 #include <chrono>
 #include <cstring>
 
+#include "capture/recording_target.hpp"
+
 namespace cubism::audio {
 
 namespace {
@@ -41,19 +43,10 @@ WavRecorder::~WavRecorder() { abort(); }
 std::string WavRecorder::resolve(const std::filesystem::path& path, std::filesystem::path& final_path,
                                  std::filesystem::path& partial) {
   const std::string name = path.string();
-  // Where the recording goes: a symlink's target (through links to links), never the link.
-  std::error_code ec;
-  final_path = path;
-  for (int hops = 0; std::filesystem::is_symlink(std::filesystem::symlink_status(final_path, ec)); ++hops) {
-    const std::filesystem::path target = std::filesystem::read_symlink(final_path, ec);
-    if (ec || hops == 40) return name + ": cannot follow the link" + (ec ? ": " + ec.message() : std::string());
-    final_path = target.is_absolute() ? target : final_path.parent_path() / target;
-  }
-  const std::filesystem::file_status there = std::filesystem::status(final_path, ec);
-  if (std::filesystem::exists(there) && !std::filesystem::is_regular_file(there))
-    return name + ": " + final_path.string() + " is there and is not a regular file";
+  if (std::string why = capture::recording_target(path, final_path); !why.empty()) return why;
   partial = final_path;
   partial += ".partial.wav";
+  std::error_code ec;
   if (std::filesystem::exists(std::filesystem::symlink_status(partial, ec)))
     return name + ": " + partial.string() +
            " is in the way (a recording in progress, or what an interrupted one left: it plays; move it away)";

@@ -23,6 +23,8 @@ extern "C" {
 #include <libswscale/swscale.h>
 }
 
+#include "capture/recording_target.hpp"
+
 namespace cubism::capture {
 
 namespace {
@@ -215,18 +217,9 @@ std::string InputRecorder::open(const std::filesystem::path& path, int width, in
   if (!(fps >= 0.001 && fps <= 1000.0))
     return name + ": frame rate " + std::to_string(fps) + " must be 0.001..1000 frames a second";
 
-  // Where the recording goes: a symlink's target (followed through links to links),
-  // never the link.
+  std::filesystem::path final_path;
+  if (std::string why = recording_target(path, final_path); !why.empty()) return why;
   std::error_code ec;
-  std::filesystem::path final_path = path;
-  for (int hops = 0; std::filesystem::is_symlink(std::filesystem::symlink_status(final_path, ec)); ++hops) {
-    const std::filesystem::path target = std::filesystem::read_symlink(final_path, ec);
-    if (ec || hops == 40) return name + ": cannot follow the link" + (ec ? ": " + ec.message() : std::string());
-    final_path = target.is_absolute() ? target : final_path.parent_path() / target;
-  }
-  const std::filesystem::file_status there = std::filesystem::status(final_path, ec);
-  if (std::filesystem::exists(there) && !std::filesystem::is_regular_file(there))
-    return name + ": " + final_path.string() + " is there and is not a regular file";
   if (final_path.has_parent_path()) std::filesystem::create_directories(final_path.parent_path(), ec);
 
   std::filesystem::path partial = final_path;

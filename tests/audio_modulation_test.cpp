@@ -24,40 +24,7 @@
 #include "render/render_target.hpp"
 #include "test_support.hpp"
 
-// Counting the heap calls the test thread makes while it asks to (malloc and
-// the rest replaced for the whole binary, passing through to glibc's), as
-// audio_test does. Not under the sanitizers, which replace them themselves.
-#if !defined(__SANITIZE_ADDRESS__) && !defined(__SANITIZE_THREAD__)
-#define CUBISM_COUNTS_ALLOCATIONS 1
-extern "C" {
-void* __libc_malloc(std::size_t);
-void* __libc_calloc(std::size_t, std::size_t);
-void* __libc_realloc(void*, std::size_t);
-void __libc_free(void*);
-}
-namespace {
-thread_local bool counting_allocations = false;
-thread_local std::uint64_t allocations = 0;
-}  // namespace
-extern "C" {
-void* malloc(std::size_t n) {
-  if (counting_allocations) ++allocations;
-  return __libc_malloc(n);
-}
-void* calloc(std::size_t n, std::size_t size) {
-  if (counting_allocations) ++allocations;
-  return __libc_calloc(n, size);
-}
-void* realloc(void* p, std::size_t n) {
-  if (counting_allocations) ++allocations;
-  return __libc_realloc(p, n);
-}
-void free(void* p) {
-  if (counting_allocations && p) ++allocations;
-  __libc_free(p);
-}
-}
-#endif
+#include "count_allocations.hpp"
 
 namespace cubism {
 namespace {
