@@ -305,7 +305,7 @@ struct LiveCommand {
     options.osc_port = 9000;
     options.midi = true;
     command->add_option("--bindings", options.bindings_file,
-                     "TOML bindings of MIDI and HID controls (default: " +
+                     "TOML bindings of MIDI and HID controls and of the sound in (default: " +
                          cubism::controllers::default_bindings_path().string() + " if it exists); reloaded when it changes");
     command->add_option("--osc-port", options.osc_port, "OSC UDP port (0: a free one, logged; -1: no OSC)")
         ->capture_default_str();
