@@ -95,6 +95,7 @@ AnalysisSettings AnalysisParamIds::read(const ParamSnapshot& params) const {
   if (variance_radius >= 0) s.variance_radius = params.integer(variance_radius);
   if (lowpass_radius >= 0) s.lowpass_radius = params.integer(lowpass_radius);
   if (lowpass_temporal >= 0) s.lowpass_temporal = params[lowpass_temporal];
+  if (cut_threshold >= 0) s.cut_threshold = params[cut_threshold];
   return s;
 }
 
@@ -115,6 +116,10 @@ AnalysisParamIds declare_analysis_params(ParamSet& params, int default_height) {
   ids.lowpass_temporal = params.add_real("analysis.lowpass_temporal", 0.0, 0.95, 0.0, "",
                                          "low-pass colour: share of the previous frame kept (temporal smoothing)",
                                          ReadAt::ingest);
+  ids.cut_threshold = params.add_real("analysis.cut_threshold", 0.05, 1.0, 0.5, "",
+                                      "shot cuts: how different a frame must be from the one before to begin a "
+                                      "new shot (styles end their solids there); 1: never",
+                                      ReadAt::ingest);
   ids.overlay = params.add_choice("analysis.overlay", {"flow", "flow_arrows", "importance", "orientation"}, 0,
                                   "--show analysis: the flow as a colour wheel or arrows, importance as a heat "
                                   "map, or orientation strokes");
@@ -132,6 +137,7 @@ AnalysisParamIds find_analysis_params(const ParamSet& params) {
   ids.variance_radius = id("analysis.variance_radius");
   ids.lowpass_radius = id("analysis.lowpass_radius");
   ids.lowpass_temporal = id("analysis.lowpass_temporal");
+  ids.cut_threshold = id("analysis.cut_threshold");
   ids.overlay = id("analysis.overlay");
   ids.overlay_opacity = id("analysis.overlay_opacity");
   return ids;

@@ -30,10 +30,12 @@ struct AnalysisSettings {
   int variance_radius = 2;      // importance window: (2r + 1)^2 pixels
   int lowpass_radius = 6;       // spatial blur of the low-pass colour (Gaussian, sigma r / 2)
   double lowpass_temporal = 0;  // 0..0.95: how much of the previous frame's low-pass stays
+  double cut_threshold = 0.5;   // FrameAnalysis::cut_score above this is a cut; 1: never
 };
 
 struct AnalysisParamIds {
-  ParamId height = -1, flow_height = -1, flow_preset = -1, variance_radius = -1, lowpass_radius = -1, lowpass_temporal = -1;
+  ParamId height = -1, flow_height = -1, flow_preset = -1, variance_radius = -1, lowpass_radius = -1, lowpass_temporal = -1,
+          cut_threshold = -1;
   ParamId overlay = -1, overlay_opacity = -1;  // `--show analysis` (read when slicing)
   AnalysisSettings read(const ParamSnapshot& params) const;
 };

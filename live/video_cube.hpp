@@ -63,6 +63,14 @@ struct FrameAnalysis {
   std::vector<float> variance;     // local colour variance, in (0..255)^2, averaged over R, G, B
   std::vector<glm::vec3> lowpass;  // low-pass colour 0..255
   glm::vec3 mean_colour{0};        // 0..255, when a colour field is computed (importance, colour_sums, lowpass); else 0
+  // Shot cuts, always computed (cheap): how much frame n differs from n-1
+  // (0 same .. 1 nothing alike), and whether that passed
+  // analysis.cut_threshold: frame n begins a new shot. A style ends the old
+  // shot's solids at n - 1 and has the new shot's fully grown from n (it
+  // ingests n at least L frames before n is shown). False for a stream's
+  // first frame and for a frame that stands in for a skipped one.
+  float cut_score = 0.0f;
+  bool cut = false;
 
   // Bilinear at analysis pixel coordinates (clamped to the frame).
   float sample(const std::vector<float>& field, float x, float y) const;
