@@ -38,9 +38,16 @@ nice -n 19 cmake --build "$build" -j "${JOBS:-2}" --target $targets || exit 1
 # lock libgcc's unwinder already holds. Only leaks are suppressed
 # (tests/sanitizer.supp, in LeakSanitizer's syntax): UBSan instruments only
 # the code this build compiles, so every UBSan report is the project's.
+# The interception of __tls_get_addr is off (intercept_tls_get_addr=0): GCC
+# 12's runtime takes a dynamic TLS block that a malloc happened to place at
+# a page offset of 16 for a pre-2.25 glibc header and reads its bounds from
+# the words before it, and the leak check's tracer then dies on them
+# ("Tracer caught signal 11", no leak reported: a test passed, then failed at
+# exit, once in a few runs). Without it the dynamic TLS of the libraries
+# (Mesa's) is not scanned as a root; no leak report has come from that.
 supp="$root/tests/sanitizer.supp"
-export ASAN_OPTIONS="exitcode=86 detect_leaks=1 check_initialization_order=1 strict_init_order=1 detect_stack_use_after_return=0"
-export LSAN_OPTIONS="suppressions=$supp print_suppressions=1 exitcode=86"
+export ASAN_OPTIONS="exitcode=86 detect_leaks=1 check_initialization_order=1 strict_init_order=1 detect_stack_use_after_return=0 intercept_tls_get_addr=0"
+export LSAN_OPTIONS="suppressions=$supp print_suppressions=1 exitcode=86 intercept_tls_get_addr=0"
 export UBSAN_OPTIONS="print_stacktrace=1 halt_on_error=1 exitcode=86"
 export LP_NUM_THREADS=1
 
