@@ -43,7 +43,7 @@ nice -n 19 cmake --build "$build" -j "${JOBS:-2}" --target $targets || exit 1
 # a page offset of 16 for a pre-2.25 glibc header and reads its bounds from
 # the words before it, and the leak check's tracer then dies on them
 # ("Tracer caught signal 11", no leak reported: a test passed, then failed at
-# exit, once in a few runs). Without it the dynamic TLS of the libraries
+# exit, seldom and at random). Without it the dynamic TLS of the libraries
 # (Mesa's) is not scanned as a root; no leak report has come from that.
 supp="$root/tests/sanitizer.supp"
 export ASAN_OPTIONS="exitcode=86 detect_leaks=1 check_initialization_order=1 strict_init_order=1 detect_stack_use_after_return=0 intercept_tls_get_addr=0"
