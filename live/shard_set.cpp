@@ -226,17 +226,27 @@ std::string ShardSet::to_json() const {
 std::string ShardSet::save(const std::filesystem::path& file) const { return write_output_file(file, to_json()); }
 
 ShardSet ShardSet::example() {
+  // Seven lines in general position (no two parallel inside the frame, no
+  // three through one point) cut the frame into about twenty shards, finer
+  // about the middle where a subject usually is; each drifts to a second
+  // position and back over 20 seconds at 25 fps, so the set loops without a
+  // jump on input of any length. An ellipse lies over the upper middle.
   ShardSet set;
-  set.period = 0.0;
+  set.period = 500.0;
   auto line = [&](glm::dvec2 a0, glm::dvec2 b0, glm::dvec2 a1, glm::dvec2 b1) {
-    set.lines.push_back({{{0.0, a0, b0}, {250.0, a1, b1}}});
+    set.lines.push_back({{{0.0, a0, b0}, {250.0, a1, b1}, {500.0, a0, b0}}});
   };
-  line({0.30, 0.0}, {0.45, 1.0}, {0.40, 0.0}, {0.30, 1.0});
-  line({0.0, 0.35}, {1.0, 0.55}, {0.0, 0.55}, {1.0, 0.40});
-  line({0.65, 0.0}, {0.80, 1.0}, {0.55, 0.0}, {0.85, 1.0});
-  line({0.0, 0.90}, {1.0, 0.10}, {0.0, 0.75}, {1.0, 0.05});
-  line({0.10, 0.0}, {0.95, 1.0}, {0.20, 0.0}, {0.90, 1.0});
-  set.ellipses.push_back({{{0.0, {0.62, 0.45}, {0.09, 0.12}, 10.0}, {250.0, {0.50, 0.50}, {0.12, 0.10}, 60.0}}});
+  line({0.30, 0.0}, {0.42, 1.0}, {0.36, 0.0}, {0.33, 1.0});   // the left upright
+  line({0.64, 0.0}, {0.72, 1.0}, {0.70, 0.0}, {0.61, 1.0});   // the right upright
+  line({0.0, 0.30}, {1.0, 0.44}, {0.0, 0.40}, {1.0, 0.28});   // the upper level
+  line({0.0, 0.76}, {1.0, 0.64}, {0.0, 0.66}, {1.0, 0.78});   // the lower level
+  line({0.0, 0.06}, {0.86, 1.0}, {0.08, 0.0}, {0.92, 1.0});   // the falling diagonal
+  line({1.0, 0.08}, {0.14, 1.0}, {0.94, 0.0}, {0.10, 1.0});   // the rising diagonal
+  line({0.48, 0.0}, {1.0, 0.58}, {0.56, 0.0}, {1.0, 0.50});   // a cut across the upper right corner
+  set.ellipses.push_back({{{0.0, {0.50, 0.42}, {0.10, 0.14}, 10.0},
+                           {250.0, {0.54, 0.46}, {0.12, 0.11}, 60.0},
+                           {500.0, {0.50, 0.42}, {0.10, 0.14}, 10.0}}});
+  set.focus = 4;  // the falling diagonal: shards.*_by_distance measure from it
   return set;
 }
 

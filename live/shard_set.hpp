@@ -67,7 +67,8 @@ struct ShardSet {
   // symlink's target, a device in place, never a half file. "" or one line.
   std::string save(const std::filesystem::path& file) const;
 
-  // The set the style shows with no file: a few lines turning slowly.
+  // The set the style shows with no file: seven lines and an ellipse, about
+  // twenty shards, drifting and looping every 500 frames.
   static ShardSet example();
 
   // Editing (the live window's shard editor): a new surface with one

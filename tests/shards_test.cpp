@@ -383,6 +383,104 @@ TEST(ShardsRender, TheSecondInputShowsOnOneSideFrameForFrame) {
   EXPECT_LT(psnr_of_columns(blurred[1], synthetic_frame(input, 1), 0, w / 2 - 2), 35.0) << "blurred";
 }
 
+// Defaults never lag the whole picture: the shards' times centre on the
+// shown frame (mean offset 0), spread either way within the default
+// look-ahead, some ahead and some behind; the built-in set cuts the frame
+// into at least 12 shards all along its loop.
+TEST(ShardsDefaults, TimesCentreOnTheShownFrameAndTheSetCutsTwelveShardsOrMore) {
+  live::ParamSet params;
+  live::ShardsStyle style(1);
+  style.declare(params);
+  EXPECT_EQ(params.value(*params.find("shards.time_offset")), 0.0) << "the mean offset";
+  const double spread = params.value(*params.find("shards.time_offset.var"));
+  EXPECT_GT(spread, 0.0) << "a Cubist mix of times";
+  EXPECT_LE(spread, app::SessionOptions{}.lookahead) << "ahead only within the default look-ahead";
+  live::ParamSnapshot snapshot;
+  params.snapshot(snapshot);
+  EXPECT_EQ(style.needs(snapshot).lookahead, static_cast<int>(std::ceil(spread)));
+  EXPECT_EQ(style.needs(snapshot).past, static_cast<int>(std::ceil(spread)));
+  double sum = 0.0;
+  int count = 0, ahead = 0, behind = 0;
+  for (double t = 100.0; t < 1100.0; t += 37.0) {  // over two loops of the set
+    live::SliceBatch batch;
+    const live::SliceContext context{0, 2000, 640, 360, 640, 360};
+    style.slice(t, snapshot, context, batch);
+    EXPECT_GE(style.arrangement().polygons.size(), 12u) << "at t = " << t;
+    for (const live::Polygon& p : batch.polygons) {
+      const double offset = p.source_time - t;
+      EXPECT_LE(std::abs(offset), spread + 0.5);
+      sum += offset;
+      ++count;
+      ahead += offset > 0.5;
+      behind += offset < -0.5;
+    }
+  }
+  ASSERT_GT(count, 0);
+  EXPECT_LT(std::abs(sum / count), 2.0) << "the shards' times centre on the shown frame";
+  EXPECT_GT(ahead, count / 5);
+  EXPECT_GT(behind, count / 5);
+  // Looping: the set at t and t + its period is the same.
+  const live::ShardSet set = live::ShardSet::example();
+  ASSERT_GT(set.period, 0.0);
+  for (std::size_t i = 0; i < set.lines.size(); ++i) {
+    EXPECT_EQ(set.lines[i].at(set.local_time(30.0, 25.0)).a, set.lines[i].at(set.local_time(30.0 + set.period, 25.0)).a);
+    EXPECT_NEAR(glm::length(set.lines[i].at(set.period - 1e-9).a - set.lines[i].at(0.0).a), 0.0, 1e-6) << "no jump at the loop";
+  }
+}
+
+// At a shot cut every shard changes shot at once, at the cut's frame: a
+// shard's time stays within the shot of the frame shown (the old shot does
+// not linger, the new one does not show early).
+TEST(ShardsStyle, ShardTimesStayInTheShownFramesShot) {
+  live::ParamSet params;
+  live::ShardsStyle style(3);
+  style.declare(params);
+  ASSERT_EQ(params.set_text("shards.time_offset.var=8"), "");
+  live::ParamSnapshot snapshot;
+  params.snapshot(snapshot);
+  live::VideoCube cube(20, 10);
+  constexpr std::int64_t kCut = 30;
+  for (std::int64_t n = 0; n < 60; ++n) {
+    auto pixels = std::make_shared<capture::PixelBuffer>();
+    pixels->resize(8, 6);
+    capture::Frame frame;
+    frame.index = n;
+    frame.width = 8;
+    frame.height = 6;
+    frame.pixels = pixels;
+    live::CubeSlot& slot = cube.prepare(n, std::move(frame));
+    slot.analysis.cut = n == kCut;
+    cube.publish(n);
+    style.ingest(cube, n, snapshot);
+    const std::int64_t shown = n - 10;  // L = 10 frames behind the newest
+    if (shown < 5) continue;
+    live::SliceBatch batch;
+    live::SliceContext context{cube.oldest(), cube.newest(), 8, 6, 320, 240};
+    context.lookahead = 10;
+    style.slice(static_cast<double>(shown), snapshot, context, batch);
+    int off_shot = 0, away = 0;
+    for (const live::Polygon& p : batch.polygons) {
+      off_shot += (shown < kCut) != (p.source_time < kCut);
+      away += p.source_time != static_cast<double>(shown);
+    }
+    EXPECT_EQ(off_shot, 0) << "frame " << shown << ": a shard from the other shot";
+    if (shown < kCut - 10 || shown > kCut + 10) {
+      EXPECT_GT(away, 0) << "frame " << shown << ": away from the cut, the mix of times";
+    }
+  }
+}
+
+// The default look (the built-in set at the defaults), from the committed
+// street recording; as StreetLooksAsItDid.
+TEST(ShardsGolden, TheDefaultSetLooksAsItDid) {
+  const std::string street = (test::recordings_folder() / "street-640x480.mp4").string();
+  const capture::PixelBuffer image = render_shards(street, "", {}, 21, 320, 240).at(20);
+  const std::filesystem::path reference = test::golden_folder() / "shards_default.png";
+  if (test::updating_golden()) test::write_png(reference, image);
+  const double db = test::psnr(image, test::read_png(reference));
+  EXPECT_GE(db, 35.0) << "differs from " << reference << " (PSNR " << db << " dB)";
+}
+
 // The look, from a committed recording and shard set. Tolerance: PSNR >=
 // 35 dB (edges of shards and outlines may round differently on another
 // rasteriser); the same run twice is identical.

@@ -27,8 +27,9 @@ ShardsStyle::ShardsStyle(std::uint64_t seed) : seed_(seed) {}
 
 void ShardsStyle::declare(ParamSet& params) {
   zoom_ = params.add_real_with_variance("shards.zoom", 0.25, 4.0, 1.1, 1.0, 0.3, "x", "magnification of each shard's video about its centroid");
-  time_offset_ = params.add_real_with_variance("shards.time_offset", -60.0, 10.0, -6.0, 30.0, 6.0, "frames",
-                                               "where in time each shard's video comes from (past, or the look-ahead's future)");
+  time_offset_ = params.add_real_with_variance("shards.time_offset", -60.0, 10.0, 0.0, 30.0, 8.0, "frames",
+                                               "where in time each shard's video comes from (past, or the look-ahead's future): "
+                                               "about the shown frame, some shards ahead and some behind");
   zoom_by_distance_ = params.add_real("shards.zoom_by_distance", -4.0, 4.0, 0.0, "x/width",
                                       "zoom added per output width of a shard's distance to the focus line");
   time_by_distance_ = params.add_real("shards.time_by_distance", -60.0, 60.0, 0.0, "frames/width",
@@ -74,10 +75,16 @@ StyleNeeds ShardsStyle::needs(const ParamSnapshot& params) const {
 void ShardsStyle::restart() {
   std::lock_guard lock(flow_mutex_);
   for (FlowGrid& grid : flow_) grid.frame = -1;
+  std::fill(shots_.begin(), shots_.end(), -1);
 }
 
 void ShardsStyle::ingest(const VideoCube& cube, std::int64_t n, const ParamSnapshot&) {
   const FrameAnalysis& a = cube.analysis(n);
+  {
+    std::lock_guard lock(flow_mutex_);
+    if (shots_.size() != static_cast<std::size_t>(cube.capacity())) shots_.assign(static_cast<std::size_t>(cube.capacity()), -1);
+    shots_[static_cast<std::size_t>(n % cube.capacity())] = a.cut ? -n - 2 : n;
+  }
   if (!a.computed.flow_forward || !a.computed.gradient || a.flow_forward.empty() || n == 0) return;
   FlowGrid grid;
   grid.frame = n;
@@ -101,6 +108,25 @@ void ShardsStyle::ingest(const VideoCube& cube, std::int64_t n, const ParamSnaps
   std::lock_guard lock(flow_mutex_);
   if (flow_.size() != static_cast<std::size_t>(cube.capacity())) flow_.assign(static_cast<std::size_t>(cube.capacity()), FlowGrid{});
   flow_[static_cast<std::size_t>(n % cube.capacity())] = grid;
+}
+
+std::pair<std::int64_t, std::int64_t> ShardsStyle::shot_around(std::int64_t shown, std::int64_t from,
+                                                                std::int64_t to) const {
+  std::pair<std::int64_t, std::int64_t> shot{from, to};
+  if (shots_.empty()) return shot;
+  const auto size = static_cast<std::int64_t>(shots_.size());
+  auto begins_shot = [&](std::int64_t n) { return shots_[static_cast<std::size_t>(n % size)] == -n - 2; };
+  for (std::int64_t n = std::min(shown, to); n > from; --n)
+    if (begins_shot(n)) {
+      shot.first = n;
+      break;
+    }
+  for (std::int64_t n = std::max(shown, from) + 1; n <= to; ++n)
+    if (begins_shot(n)) {
+      shot.second = n - 1;
+      break;
+    }
+  return shot;
 }
 
 glm::vec2 ShardsStyle::flow_at(const FlowGrid& grid, glm::dvec2 p) const {
@@ -173,7 +199,19 @@ void ShardsStyle::slice(double t, const ParamSnapshot& params, const SliceContex
   const float outline = params.real(outline_);
   const bool has_focus = set_.focus < static_cast<int>(lines_.size());
   const ArrangementLine focus = has_focus ? lines_[static_cast<std::size_t>(set_.focus)] : ArrangementLine{};
-  const double newest = static_cast<double>(context.newest), oldest = static_cast<double>(context.oldest);
+  // The shown frame's shot, within what the ring holds (and what a render
+  // would have ingested: live may be a frame further): the shards' times stay in it.
+  double oldest = static_cast<double>(context.oldest);
+  double newest = static_cast<double>(context.newest);
+  if (context.newest >= context.oldest && context.newest >= 0) {
+    const auto shown = static_cast<std::int64_t>(std::floor(std::max(t, 0.0)));
+    std::int64_t last = context.newest;
+    if (context.lookahead >= 0) last = std::max(context.oldest, std::min(last, shown + context.lookahead));
+    std::lock_guard lock(flow_mutex_);
+    const auto [first, end] = shot_around(shown, std::max<std::int64_t>(context.oldest, 0), last);
+    oldest = static_cast<double>(first);
+    newest = static_cast<double>(end);
+  }
   const std::uint64_t seed = reseeded(seed_, params.integer(seed_param_));
 
   // One shard: `count` vertices (arrangement units, counter-clockwise) from `first`.

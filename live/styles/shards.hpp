@@ -19,8 +19,13 @@
 // (the `reseed` action) redraws every shard's zoom and time at once; the
 // lines stay where the set puts them.
 //
+// Shot cuts (FrameAnalysis::cut): a shard's time stays in the shot of the
+// frame shown, so at a cut every shard changes shot at once, at the cut's
+// frame: no shard shows the new shot early nor lingers in the old one.
+//
 // Threads: ingest (analysis thread) keeps a coarse grid of each frame's
-// edge-weighted flow, under a lock that slice takes to read it.
+// edge-weighted flow and which frames begin a shot, under a lock that slice
+// takes to read them.
 //
 // The set is given on the main thread (set_shards, also through editing())
 // and read by slice on the same thread.
@@ -80,6 +85,12 @@ class ShardsStyle final : public Style, public ShardSetEditing {
   glm::vec2 flow_at(const FlowGrid& grid, glm::dvec2 p) const;
   mutable std::mutex flow_mutex_;
   std::vector<FlowGrid> flow_;
+  // By frame, in a ring as flow_: the frame's index once ingested, negated
+  // (-n - 2) where frame n begins a new shot; -1 never ingested.
+  std::vector<std::int64_t> shots_;
+  // The frames of the shot that holds frame `shown`, within [from, to] (both
+  // held): [first, last]. Under flow_mutex_.
+  std::pair<std::int64_t, std::int64_t> shot_around(std::int64_t shown, std::int64_t from, std::int64_t to) const;
 };
 
 }  // namespace cubism::live
