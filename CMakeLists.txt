@@ -55,6 +55,15 @@ find_package(AbletonLink REQUIRED)  # Ableton Link (header-only, asio): controll
 target_link_libraries(cubism_controllers PUBLIC cubism_live nlohmann_json::nlohmann_json
                       PRIVATE PkgConfig::LIBLO PkgConfig::RTMIDI PkgConfig::HIDAPI PkgConfig::TOMLPP PkgConfig::JACK PkgConfig::ALSA
                               PkgConfig::MICROHTTPD Ableton::Link)
+# The shipped presets (presets/): installed under share/cubism/presets; the
+# program finds them beside itself (bin/../share/...), else, run from the
+# build tree, in the source folder.
+include(GNUInstallDirs)
+file(RELATIVE_PATH CUBISM_SHIPPED_PRESETS_RELATIVE "${CMAKE_INSTALL_PREFIX}/${CMAKE_INSTALL_BINDIR}"
+     "${CMAKE_INSTALL_PREFIX}/${CMAKE_INSTALL_DATADIR}/cubism/presets")
+set_property(SOURCE controllers/presets.cpp APPEND PROPERTY COMPILE_DEFINITIONS
+  CUBISM_SOURCE_PRESETS_DIR="${CMAKE_SOURCE_DIR}/presets"
+  CUBISM_SHIPPED_PRESETS_RELATIVE="${CUBISM_SHIPPED_PRESETS_RELATIVE}")
 
 # audio: sound in (RtAudio's devices, a JACK port of its own through libjack) and its
 # analysis (aubio); sound files through FFmpeg's libraries. -> capture (the reconnect back-off).
@@ -96,6 +105,8 @@ target_link_libraries(cubism_app PUBLIC cubism_render cubism_controllers cubism_
 
 add_executable(cubism app/main.cpp)
 target_link_libraries(cubism PRIVATE cubism_app CLI11::CLI11)
+install(TARGETS cubism RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(DIRECTORY presets/ DESTINATION ${CMAKE_INSTALL_DATADIR}/cubism/presets FILES_MATCHING PATTERN "*.toml")
 
 enable_testing()
 add_subdirectory(tests)

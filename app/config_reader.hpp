@@ -132,7 +132,7 @@ std::string parse_file(std::string_view text, std::string_view name, toml::table
 // (name, input, style, style_b, preset, shards, set, camera_size,
 // camera_fps), `duration` where `with_duration` (required there, unknown
 // otherwise), and `extra_keys` the caller reads itself. Styles, parameters,
-// presets (in `presets_folder`) and file inputs are checked against what exists.
+// presets (in `presets_folder`; empty: controllers::preset_search) and file inputs are checked against what exists.
 std::string read_scene(const Reader& r, const toml::table& table, std::size_t number, live::AllParams& all,
                        const std::filesystem::path& presets_folder, bool with_duration,
                        std::initializer_list<std::string_view> extra_keys, SceneConfig& scene);

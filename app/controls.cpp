@@ -148,7 +148,7 @@ class Controls::FileWatch {
       }
     }
     // Presets edited or added on disk (a malformed one is said once; its last good version stays).
-    if (!watching_presets_ || presets_.empty() || presets_.front().folder().empty()) return;
+    if (!watching_presets_ || presets_.empty() || presets_.front().folders().empty()) return;
     bool changed = false;
     // Every style's, so that a style switch finds them read. (Their malformed
     // files were said when the first library read them.)
@@ -156,7 +156,7 @@ class Controls::FileWatch {
       if (std::any_of(presets_.begin(), presets_.end(), [&](const auto& l) { return l.style() == entry.name; }))
         continue;
       controllers::PresetLibrary library;
-      library.open(presets_.front().folder(), std::string(entry.name), params_);
+      library.open(presets_.front().folders(), std::string(entry.name), params_);
       presets_.push_back(std::move(library));
       changed = true;
     }
@@ -345,10 +345,14 @@ controllers::PresetLibrary* Controls::on_shelf(std::string_view style) {
 }
 
 std::string Controls::open_presets(const std::filesystem::path& folder, const std::string& style) {
+  return open_presets(std::vector<std::filesystem::path>{folder}, style);
+}
+
+std::string Controls::open_presets(const std::vector<std::filesystem::path>& folders, const std::string& style) {
   style_ = style;
   controllers::PresetLibrary library;
-  std::string error = library.open(folder, style, params_);
-  if (shelf_->front().folder() != folder) shelf_->clear();  // another folder: the styles read are of no use
+  std::string error = library.open(folders, style, params_);
+  if (shelf_->front().folders() != folders) shelf_->clear();  // other folders: the styles read are of no use
   if (controllers::PresetLibrary* known = on_shelf(style)) *known = std::move(library);
   else shelf_->push_back(std::move(library));
   presets_ = on_shelf(style);
@@ -364,8 +368,8 @@ void Controls::set_style(const std::string& style) {
     presets_ = library;
     return;
   }
-  const std::filesystem::path folder = presets_->folder();
-  if (std::string error = open_presets(folder, style); !error.empty()) live::log_error(error);
+  const std::vector<std::filesystem::path> folders = presets_->folders();
+  if (std::string error = open_presets(folders, style); !error.empty()) live::log_error(error);
 }
 
 void Controls::style_switched(double t, const std::string& style, std::int64_t cause, std::int64_t from) {
@@ -406,8 +410,12 @@ std::string Controls::recall_preset(std::string_view name, double fade_seconds, 
   if (!preset) {
     // A file of that name that does not read is said as its own one line.
     preset_message_ = presets_->problem(name);
-    if (preset_message_.empty())
-      preset_message_ = "no preset \"" + live::shortened(name) + "\" for " + style_ + " in " + presets_->folder().string();
+    if (preset_message_.empty()) {
+      std::string where;
+      for (const std::filesystem::path& folder : presets_->folders())
+        where += (where.empty() ? "" : " nor ") + folder.string();
+      preset_message_ = "no preset \"" + live::shortened(name) + "\" for " + style_ + " in " + where;
+    }
     return preset_message_;
   }
   const double seconds = fade_seconds >= 0.0 ? fade_seconds : preset->fade_seconds;

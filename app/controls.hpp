@@ -113,6 +113,8 @@ class Controls {
   std::string record(const std::filesystem::path& path);
   // The presets of `style` in `folder` (which need not exist). "" or the malformed files, one a line.
   std::string open_presets(const std::filesystem::path& folder, const std::string& style);
+  // The same over a search list (controllers::preset_search): the first folder's preset of a name wins.
+  std::string open_presets(const std::vector<std::filesystem::path>& folders, const std::string& style);
   // The active style changed: its presets are listed from now on.
   void set_style(const std::string& style);
   // Layer b's style at the start (--style-b; empty: no layer b). Its

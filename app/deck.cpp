@@ -84,7 +84,7 @@ std::string parse_deck(std::string_view text, std::string_view name, const std::
     return r.at(scenes->source(), "scene: expected [[scene]] tables");
   live::AllParams all;  // every parameter a scene's `set` may name, once: a deck's the bank's too
   declare_bank_params(all.params);
-  const std::filesystem::path presets = presets_folder.empty() ? controllers::default_presets_folder() : presets_folder;
+  const std::filesystem::path& presets = presets_folder;  // empty: the user's, then the shipped (read_scene)
   for (const toml::node& item : *list) {
     DeckScene scene;
     scene.transport = deck.transport;

@@ -118,12 +118,12 @@ std::string read_scene(const Reader& r, const toml::table& table, std::size_t nu
   }
   if (!scene.preset.empty()) {
     controllers::PresetLibrary presets;
-    presets.open(presets_folder, scene.style, all.params);
+    presets.open(controllers::preset_search(presets_folder), scene.style, all.params);
     if (!presets.find(scene.preset)) {
       const toml::source_region& where = table.get("preset")->source();
       if (std::string why = presets.problem(scene.preset); !why.empty()) return r.at(where, name + ".preset: " + why);
       return r.at(where, name + ".preset: no preset \"" + live::shortened(scene.preset) + "\" of " + scene.style +
-                             " in " + live::shortened(presets_folder.string(), controllers::kQuotedPathLimit));
+                             " in " + live::shortened(presets.folder().string(), controllers::kQuotedPathLimit));
     }
   }
   return {};
@@ -244,8 +244,7 @@ std::string parse_install_config(std::string_view text, std::string_view name, c
   if (!list || !list->is_array_of_tables() || list->empty())
     return r.at(scenes->source(), "scene: expected [[scene]] tables");
   live::AllParams all;  // every parameter a scene's `set` may name, once
-  const std::filesystem::path presets =
-      config.presets_folder.empty() ? controllers::default_presets_folder() : std::filesystem::path(config.presets_folder);
+  const std::filesystem::path presets(config.presets_folder);  // empty: the user's, then the shipped (read_scene)
   for (const toml::node& item : *list) {
     SceneConfig scene;
     if (std::string e = config::read_scene(r, *item.as_table(), config.scenes.size() + 1, all, presets, true, {}, scene); !e.empty()) return e;

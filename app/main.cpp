@@ -115,7 +115,9 @@ GivenOptions add_common(CLI::App& command, SessionOptions& options, std::string&
   command.add_option("--input2", options.input2,
                      "a second stream (URI, as --input; live: looped) for shards.side_stream=input2");
   command.add_option("--presets", options.presets_folder,
-                     "presets folder (default: " + cubism::controllers::default_presets_folder().string() + ")");
+                     "presets folder, the only one read (default: " +
+                         cubism::controllers::default_presets_folder().string() + ", then the shipped presets in " +
+                         cubism::controllers::shipped_presets_folder().string() + ")");
   command.add_option("--preset", options.preset, "recall this preset of the style before the first frame");
   command.add_option("--lfo", options.lfos,
                      "NAME=SHAPE[:DEPTH[:DIVISION]]: a beat-synced LFO on a parameter (sine|triangle|square|saw, "

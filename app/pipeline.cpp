@@ -469,10 +469,9 @@ void prepare_engine(live::Engine& engine, Prepared& p) {
 
 // Controls every run shares: presets of the style, LFOs from the command line.
 std::string prepare_controls(const SessionOptions& options, Controls& controls) {
-  const std::filesystem::path folder =
-      options.presets_folder.empty() ? controllers::default_presets_folder()
-                                     : std::filesystem::path(options.presets_folder);
-  const std::string presets_error = controls.open_presets(folder, options.style);
+  // --presets alone, else the user's folder and then the shipped presets.
+  const std::string presets_error =
+      controls.open_presets(controllers::preset_search(options.presets_folder), options.style);
   controls.set_style_b(options.style_b);  // a reseed of layer b steps its style's seed
   // A recall that fails is the one line (it names a broken preset file itself).
   if (!options.preset.empty())

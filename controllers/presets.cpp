@@ -137,8 +137,31 @@ std::filesystem::path default_presets_folder() {
   return std::filesystem::path(home && *home ? home : ".") / ".config" / "cubism" / "presets";
 }
 
+std::filesystem::path shipped_presets_folder(const std::filesystem::path& program) {
+  std::error_code ec;
+  const std::filesystem::path self = program.empty() ? std::filesystem::read_symlink("/proc/self/exe", ec) : program;
+  if (!self.empty()) {
+    const std::filesystem::path installed = (self.parent_path() / CUBISM_SHIPPED_PRESETS_RELATIVE).lexically_normal();
+    if (std::filesystem::is_directory(installed, ec)) return installed;
+  }
+  const std::filesystem::path source(CUBISM_SOURCE_PRESETS_DIR);
+  if (std::filesystem::is_directory(source, ec)) return source;
+  return {};
+}
+
+std::vector<std::filesystem::path> preset_search(const std::filesystem::path& given) {
+  if (!given.empty()) return {given};
+  std::vector<std::filesystem::path> folders{default_presets_folder()};
+  if (std::filesystem::path shipped = shipped_presets_folder(); !shipped.empty()) folders.push_back(std::move(shipped));
+  return folders;
+}
+
 std::string PresetLibrary::open(const std::filesystem::path& folder, std::string style, const live::ParamSet& params) {
-  folder_ = folder;
+  return open(std::vector<std::filesystem::path>{folder}, std::move(style), params);
+}
+
+std::string PresetLibrary::open(std::vector<std::filesystem::path> folders, std::string style, const live::ParamSet& params) {
+  folders_ = std::move(folders);
   style_ = std::move(style);
   presets_.clear();
   skipped_.clear();
@@ -150,45 +173,47 @@ std::string PresetLibrary::open(const std::filesystem::path& folder, std::string
 
 std::string PresetLibrary::reload(const live::ParamSet& params) {
   std::string errors;
-  std::error_code ec;
-  if (!std::filesystem::is_directory(folder_, ec)) return "";
   bool changed = false;
-  // Stepped with an error code: a folder that vanishes midway ends the look, never throws.
-  for (std::filesystem::directory_iterator it(folder_, ec), end; !ec && it != end; it.increment(ec)) {
-    const std::filesystem::directory_entry& item = *it;
-    std::error_code item_ec;  // one file's trouble is that file's, not the folder's
-    if (item.path().extension() != ".toml" || !item.is_regular_file(item_ec)) continue;
-    const auto stamp = std::filesystem::last_write_time(item.path(), item_ec);
-    auto known = std::find_if(presets_.begin(), presets_.end(), [&](const Entry& e) { return e.file == item.path(); });
-    if (known != presets_.end() && known->stamp == stamp) continue;
-    auto skipped = std::find_if(skipped_.begin(), skipped_.end(), [&](const Skipped& s) { return s.file == item.path(); });
-    if (skipped != skipped_.end() && skipped->stamp == stamp) continue;
-    std::string text;
-    Preset preset;
-    std::string error = read_text_file(item.path(), text);
-    if (error.empty()) error = parse_preset(text, item.path().string(), params, preset);
-    if (!error.empty() && known != presets_.end()) {
-      known->stamp = stamp;  // said once; the last good version stays
-      if (error != known->last_error) errors += (errors.empty() ? "" : "\n") + error + " (the last good version stays)";
-      known->last_error = error;
-      continue;
+  for (std::size_t rank = 0; rank < folders_.size(); ++rank) {
+    std::error_code ec;
+    if (!std::filesystem::is_directory(folders_[rank], ec)) continue;
+    // Stepped with an error code: a folder that vanishes midway ends the look, never throws.
+    for (std::filesystem::directory_iterator it(folders_[rank], ec), end; !ec && it != end; it.increment(ec)) {
+      const std::filesystem::directory_entry& item = *it;
+      std::error_code item_ec;  // one file's trouble is that file's, not the folder's
+      if (item.path().extension() != ".toml" || !item.is_regular_file(item_ec)) continue;
+      const auto stamp = std::filesystem::last_write_time(item.path(), item_ec);
+      auto known = std::find_if(presets_.begin(), presets_.end(), [&](const Entry& e) { return e.file == item.path(); });
+      if (known != presets_.end() && known->stamp == stamp) continue;
+      auto skipped = std::find_if(skipped_.begin(), skipped_.end(), [&](const Skipped& s) { return s.file == item.path(); });
+      if (skipped != skipped_.end() && skipped->stamp == stamp) continue;
+      std::string text;
+      Preset preset;
+      std::string error = read_text_file(item.path(), text);
+      if (error.empty()) error = parse_preset(text, item.path().string(), params, preset);
+      if (!error.empty() && known != presets_.end()) {
+        known->stamp = stamp;  // said once; the last good version stays
+        if (error != known->last_error) errors += (errors.empty() ? "" : "\n") + error + " (the last good version stays)";
+        known->last_error = error;
+        continue;
+      }
+      if (!error.empty() || preset.style != style_) {  // malformed (said once), or another style's preset
+        if (!error.empty() && (skipped == skipped_.end() || skipped->error != error))
+          errors += (errors.empty() ? "" : "\n") + error;
+        if (skipped == skipped_.end()) skipped_.push_back({item.path(), stamp, error});
+        else skipped->stamp = stamp, skipped->error = error;
+        continue;
+      }
+      if (skipped != skipped_.end()) skipped_.erase(skipped);
+      if (known != presets_.end()) {
+        known->preset = std::move(preset);
+        known->stamp = stamp;
+        known->last_error.clear();
+      } else {
+        presets_.push_back({std::move(preset), item.path(), stamp, {}, rank});
+      }
+      changed = true;
     }
-    if (!error.empty() || preset.style != style_) {  // malformed (said once), or another style's preset
-      if (!error.empty() && (skipped == skipped_.end() || skipped->error != error))
-        errors += (errors.empty() ? "" : "\n") + error;
-      if (skipped == skipped_.end()) skipped_.push_back({item.path(), stamp, error});
-      else skipped->stamp = stamp, skipped->error = error;
-      continue;
-    }
-    if (skipped != skipped_.end()) skipped_.erase(skipped);
-    if (known != presets_.end()) {
-      known->preset = std::move(preset);
-      known->stamp = stamp;
-      known->last_error.clear();
-    } else {
-      presets_.push_back({std::move(preset), item.path(), stamp, {}});
-    }
-    changed = true;
   }
   if (changed) {
     ++version_;
@@ -198,9 +223,22 @@ std::string PresetLibrary::reload(const live::ParamSet& params) {
 }
 
 void PresetLibrary::sort_and_name() {
-  std::sort(presets_.begin(), presets_.end(), [](const Entry& a, const Entry& b) { return a.preset.name < b.preset.name; });
+  std::sort(presets_.begin(), presets_.end(), [](const Entry& a, const Entry& b) {
+    return a.preset.name != b.preset.name ? a.preset.name < b.preset.name : a.rank < b.rank;
+  });
   names_.clear();
-  for (const Entry& e : presets_) names_.push_back(e.preset.name);
+  listed_.clear();
+  for (std::size_t i = 0; i < presets_.size(); ++i) {
+    if (!names_.empty() && names_.back() == presets_[i].preset.name) continue;  // hidden by an earlier folder's
+    names_.push_back(presets_[i].preset.name);
+    listed_.push_back(i);
+  }
+}
+
+std::filesystem::path PresetLibrary::file_of(std::string_view name) const {
+  for (std::size_t i : listed_)
+    if (presets_[i].preset.name == name) return presets_[i].file;
+  return {};
 }
 
 std::string PresetLibrary::problem(std::string_view name) const {
@@ -210,8 +248,8 @@ std::string PresetLibrary::problem(std::string_view name) const {
 }
 
 const Preset* PresetLibrary::find(std::string_view name) const {
-  for (const Entry& e : presets_)
-    if (e.preset.name == name) return &e.preset;
+  for (std::size_t i : listed_)
+    if (presets_[i].preset.name == name) return &presets_[i].preset;
   return nullptr;
 }
 
@@ -219,13 +257,14 @@ std::string PresetLibrary::save(const std::string& name, const live::ParamSet& p
   if (!valid_preset_name(name))
     return "preset name \"" + name + "\": use letters, digits, spaces, - _ . (at most 60, not starting with . or a space)";
   Preset preset = capture_preset(name, style_, params, fade_seconds);
-  const std::filesystem::path file = folder_ / (name + ".toml");
+  if (folders_.empty()) return "preset " + name + ": no presets folder";
+  const std::filesystem::path file = folder() / (name + ".toml");
   if (std::string error = write_text_file_atomically(file, format_preset(preset, params)); !error.empty()) return error;
   std::error_code ec;
   const auto stamp = std::filesystem::last_write_time(file, ec);
   auto known = std::find_if(presets_.begin(), presets_.end(), [&](const Entry& e) { return e.file == file; });
   if (known != presets_.end()) *known = {std::move(preset), file, stamp, {}};
-  else presets_.push_back({std::move(preset), file, stamp, {}});
+  else presets_.push_back({std::move(preset), file, stamp, {}, 0});
   std::erase_if(skipped_, [&](const Skipped& s) { return s.file == file; });
   ++version_;
   sort_and_name();

@@ -44,13 +44,29 @@ Preset capture_preset(std::string name, std::string style, const live::ParamSet&
 // $XDG_CONFIG_HOME/cubism/presets, else ~/.config/cubism/presets.
 std::filesystem::path default_presets_folder();
 
-// The presets of one style in a folder, sorted by name. A value type: the
-// thread that watches the folder works on its own copy and hands copies over.
+// The presets shipped with the program (the repository's presets/): beside
+// the program when installed (PREFIX/bin/cubism finds PREFIX/share/cubism/presets),
+// else, run from the build tree, in the source folder; empty when neither is
+// there. `program`: the running program's path (empty: /proc/self/exe).
+std::filesystem::path shipped_presets_folder(const std::filesystem::path& program = {});
+
+// Where presets are looked for, first folder first (a preset there hides a
+// shipped one of the same name; saves go to the first): the folder given
+// (--presets, a deck's or an installation's) alone, or with none given the
+// user's (default_presets_folder) and then the shipped ones.
+std::vector<std::filesystem::path> preset_search(const std::filesystem::path& given);
+
+// The presets of one style in a folder (or a search list of folders: see
+// preset_search), sorted by name. A value type: the thread that watches the
+// folders works on its own copy and hands copies over.
 class PresetLibrary {
  public:
   // Reads every *.toml of `style` in `folder` (which need not exist yet).
   // Returns "" or one line per malformed file; those are left out.
   std::string open(const std::filesystem::path& folder, std::string style, const live::ParamSet& params);
+  // The same over several folders (none need exist): of two presets of one
+  // name, the one in the earlier folder is the one listed and recalled.
+  std::string open(std::vector<std::filesystem::path> folders, std::string style, const live::ParamSet& params);
   // Rereads files that changed since the last look (files of other styles and
   // malformed ones are looked at again only when they change); a malformed one
   // keeps the last good version of that preset. Returns "" or the new errors.
@@ -61,16 +77,23 @@ class PresetLibrary {
   std::uint64_t version() const { return version_; }
 
   const std::vector<std::string>& names() const { return names_; }
+  // The preset listed under `name` (the earliest folder's), or nullptr.
   const Preset* find(std::string_view name) const;
+  // The file it was read from (empty when there is no such preset).
+  std::filesystem::path file_of(std::string_view name) const;
   // Why the file of preset `name` holds no preset (its one-line error), or ""
   // when there is no such file or it is good: what a recall that finds
   // nothing says instead of "no preset".
   std::string problem(std::string_view name) const;
   // The n-th preset by name (keys 1..9), or nullptr.
-  const Preset* at(std::size_t index) const { return index < presets_.size() ? &presets_[index].preset : nullptr; }
-  // Captures the style's current values as `name` and writes folder/name.toml atomically.
+  const Preset* at(std::size_t index) const {
+    return index < listed_.size() ? &presets_[listed_[index]].preset : nullptr;
+  }
+  // Captures the style's current values as `name` and writes folder()/name.toml atomically.
   std::string save(const std::string& name, const live::ParamSet& params, double fade_seconds);
-  const std::filesystem::path& folder() const { return folder_; }
+  // The first folder searched (where saves go); empty before open.
+  const std::filesystem::path& folder() const { return folders_.empty() ? no_folder_ : folders_.front(); }
+  const std::vector<std::filesystem::path>& folders() const { return folders_; }
   const std::string& style() const { return style_; }
 
  private:
@@ -79,10 +102,13 @@ class PresetLibrary {
     std::filesystem::path file;
     std::filesystem::file_time_type stamp{};
     std::string last_error;
+    std::size_t rank = 0;  // its folder's place in folders_
   };
   void sort_and_name();
 
-  std::filesystem::path folder_;
+  std::vector<std::filesystem::path> folders_;
+  inline static const std::filesystem::path no_folder_{};
+  std::vector<std::size_t> listed_;  // presets_ by name, one a name: the earliest folder's
   std::string style_;
   std::vector<Entry> presets_;
   std::vector<std::string> names_;

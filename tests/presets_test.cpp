@@ -7,8 +7,12 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
 #include <fstream>
+#include <iterator>
+#include <map>
 #include <mutex>
+#include <optional>
 #include <thread>
 
 #include "app/controls.hpp"
@@ -17,9 +21,11 @@
 #include "capture/frame_source.hpp"
 #include "controllers/control_log.hpp"
 #include "controllers/presets.hpp"
+#include "live/all_params.hpp"
 #include "live/engine.hpp"
 #include "live/mix.hpp"
 #include "live/style.hpp"
+#include "render_support.hpp"
 #include "test_support.hpp"
 
 namespace cubism {
@@ -360,6 +366,169 @@ TEST(PresetRecall, KeysRecallByPlaceAndUnknownNamesAreSaid) {
   const std::string said = controls.recall_preset("nope", 0, 0);
   EXPECT_NE(said.find("no preset \"nope\""), std::string::npos) << said;
   EXPECT_EQ(m.params.value(m.id("mosaic.zoom")), 1.75) << "nothing changed";
+}
+
+// The presets shipped with the program: the repository's presets/.
+std::filesystem::path source_presets() { return (std::filesystem::path(CUBISM_TEST_DATA) / ".." / "presets").lexically_normal(); }
+
+// An environment variable set for one scope, restored after.
+class ScopedEnvironment {
+ public:
+  ScopedEnvironment(const char* name, const std::string& value) : name_(name) {
+    if (const char* old = std::getenv(name)) old_ = old;
+    ::setenv(name, value.c_str(), 1);
+  }
+  ~ScopedEnvironment() {
+    if (old_) ::setenv(name_, old_->c_str(), 1);
+    else ::unsetenv(name_);
+  }
+
+ private:
+  const char* name_;
+  std::optional<std::string> old_;
+};
+
+// Every shipped preset reads against the instrument's parameters (an
+// unknown or misspelt parameter, a value out of range, fails here), and
+// the paper's looks are all there, each for its style.
+TEST(ShippedPresets, EveryOneReadsAgainstTheInstrumentsParameters) {
+  live::AllParams all;
+  std::map<std::string, std::string> styles;
+  for (const auto& entry : std::filesystem::directory_iterator(source_presets())) {
+    if (entry.path().extension() != ".toml") continue;
+    std::ifstream in(entry.path());
+    const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    Preset preset;
+    ASSERT_EQ(parse_preset(text, entry.path().string(), all.params, preset), "");
+    EXPECT_NE(live::find_style(preset.style), nullptr) << preset.name;
+    EXPECT_GE(preset.values.size(), 3u) << preset.name << ": a look sets its style's parameters";
+    styles[preset.name] = preset.style;
+  }
+  const std::map<std::string, std::string> paper = {
+      {"paper-joiner", "mosaic"},         {"paper-impressionist", "impressionist"},
+      {"paper-jellybeans", "impressionist"}, {"paper-leaves", "impressionist"},
+      {"paper-voronoi-bubbles", "voronoi"},  {"paper-shards", "shards"},
+      {"paper-mondrian", "mondrian"},       {"paper-futurist", "timeslice"}};
+  for (const auto& [name, style] : paper) EXPECT_EQ(styles[name], style) << name;
+}
+
+// With no --presets: the user's folder first (a preset there hides the
+// shipped one of its name, and saves go there), then the shipped presets;
+// a folder given is the only one read.
+TEST(ShippedPresets, AreSearchedAfterTheUsersFolder) {
+  test::TempFolder home("xdg");
+  const ScopedEnvironment xdg("XDG_CONFIG_HOME", home.path().string());
+  const std::vector<std::filesystem::path> search = preset_search({});
+  ASSERT_EQ(search.size(), 2u);
+  EXPECT_EQ(search[0], home.path() / "cubism" / "presets");
+  EXPECT_TRUE(std::filesystem::equivalent(search[1], source_presets())) << search[1] << ": from the build tree, the source's";
+  EXPECT_EQ(preset_search("/my/presets"), (std::vector<std::filesystem::path>{"/my/presets"}));
+
+  live::AllParams all;
+  const live::ParamId cells = *all.params.find("mondrian.cells");
+  PresetLibrary shipped;
+  ASSERT_EQ(shipped.open(search, "mondrian", all.params), "");
+  ASSERT_NE(shipped.find("paper-mondrian"), nullptr) << "the user's folder does not exist yet";
+  EXPECT_EQ(shipped.file_of("paper-mondrian"), search[1] / "paper-mondrian.toml");
+  EXPECT_NE(value_of(*shipped.find("paper-mondrian"), cells), 3.0);
+
+  std::filesystem::create_directories(search[0]);
+  write(search[0] / "paper-mondrian.toml", "style = \"mondrian\"\n[params]\n\"mondrian.cells\" = 3\n");
+  PresetLibrary library;
+  ASSERT_EQ(library.open(search, "mondrian", all.params), "");
+  ASSERT_NE(library.find("paper-mondrian"), nullptr);
+  EXPECT_EQ(value_of(*library.find("paper-mondrian"), cells), 3.0) << "the user's wins";
+  EXPECT_EQ(library.file_of("paper-mondrian"), search[0] / "paper-mondrian.toml");
+  EXPECT_EQ(std::count(library.names().begin(), library.names().end(), "paper-mondrian"), 1) << "listed once";
+  EXPECT_EQ(value_of(*library.at(0), cells), 3.0) << "by place too";
+  ASSERT_EQ(library.save("mine", all.params, 0.0), "");
+  EXPECT_TRUE(std::filesystem::exists(search[0] / "mine.toml")) << "saves go to the user's folder";
+  EXPECT_FALSE(std::filesystem::exists(search[1] / "mine.toml"));
+  // Removed from the user's folder: the shipped one shows again at the next open.
+  std::filesystem::remove(search[0] / "paper-mondrian.toml");
+  ASSERT_EQ(library.open(search, "mondrian", all.params), "");
+  EXPECT_EQ(library.file_of("paper-mondrian"), search[1] / "paper-mondrian.toml");
+
+  // --presets: that folder alone.
+  app::Controls controls(all.params);
+  ASSERT_EQ(controls.open_presets(preset_search(search[0]), "mondrian"), "");
+  EXPECT_EQ(controls.presets().find("paper-mondrian"), nullptr);
+}
+
+// `cubism render --preset NAME` from the build tree: the shipped preset's
+// values are what renders, not the defaults. The joiner's are all read at
+// slice: the same frames as its values given with --set. (Mondrian's cells
+// are cut at ingest, before a recall's first frame: only not the defaults.)
+TEST(ShippedPresets, ARenderRecallsOneFromTheBuildTree) {
+  test::TempFolder home("xdg-render");
+  const ScopedEnvironment xdg("XDG_CONFIG_HOME", home.path().string());
+  live::AllParams all;
+  for (const auto& [style, name] : {std::pair{"mosaic", "paper-joiner"}, std::pair{"mondrian", "paper-mondrian"}}) {
+    app::SessionOptions o = test::street_options(style, {}, 4);
+    const auto defaults = test::rendered_frames(o);
+    o.presets_folder.clear();  // the user's (empty here), then the shipped
+    o.preset = name;
+    const auto recalled = test::rendered_frames(o);
+    ASSERT_EQ(recalled.size(), 4u) << name;
+    ASSERT_EQ(defaults.size(), 4u) << name;
+    EXPECT_NE(recalled.back().rgb, defaults.back().rgb) << name << ": not the defaults";
+    if (std::string(style) != "mosaic") continue;
+    Preset preset;
+    std::ifstream in(source_presets() / (std::string(name) + ".toml"));
+    ASSERT_EQ(parse_preset(std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>()),
+                           std::string(name) + ".toml", all.params, preset), "");
+    app::SessionOptions by_sets = test::street_options(style, {}, 4);
+    for (const auto& [id, value] : preset.values)
+      by_sets.sets.push_back(all.params.spec(id).name + "=" + all.params.format(id, value));
+    const auto set = test::rendered_frames(by_sets);
+    ASSERT_EQ(set.size(), 4u);
+    for (std::size_t k = 0; k < 4; ++k) EXPECT_EQ(recalled[k].rgb, set[k].rgb) << name << " frame " << k << ": the preset's values";
+  }
+}
+
+// Installed (cmake --install to a prefix of its own): the presets lie
+// under PREFIX/share/cubism/presets, the installed program finds them
+// there, and renders with one.
+TEST(ShippedPresets, AnInstalledProgramFindsThemBesideItself) {
+  test::TempFolder prefix("install");
+  const std::filesystem::path build = std::filesystem::path(CUBISM_BINARY).parent_path();
+  const std::string install = "cmake --install '" + build.string() + "' --prefix '" + prefix.path().string() + "' > '" +
+                              (prefix.path() / "install.log").string() + "' 2>&1";
+  ASSERT_EQ(std::system(install.c_str()), 0) << install;
+  const std::filesystem::path program = prefix.path() / "bin" / "cubism";
+  const std::filesystem::path presets = prefix.path() / "share" / "cubism" / "presets";
+  ASSERT_TRUE(std::filesystem::exists(program));
+  for (const auto& entry : std::filesystem::directory_iterator(source_presets())) {
+    if (entry.path().extension() == ".toml") {
+      EXPECT_TRUE(std::filesystem::exists(presets / entry.path().filename())) << entry.path().filename();
+    }
+  }
+  EXPECT_EQ(shipped_presets_folder(program), presets);
+  EXPECT_TRUE(std::filesystem::equivalent(shipped_presets_folder(build / "cubism"), source_presets()));
+
+  test::TempFolder home("xdg-installed");
+  const ScopedEnvironment xdg("XDG_CONFIG_HOME", home.path().string());
+  auto run = [&](const std::string& arguments) {
+    const std::string command = "'" + program.string() + "' " + arguments + " > '" +
+                                (prefix.path() / "run.log").string() + "' 2>&1";
+    const int status = std::system(command.c_str());
+    std::ifstream in(prefix.path() / "run.log");
+    return std::make_pair(status, std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>()));
+  };
+  const auto [help_status, help] = run("render --help");
+  EXPECT_EQ(help_status, 0) << help;
+  EXPECT_NE(help.find(presets.string()), std::string::npos) << "the installed program names its own: " << help;
+  const std::filesystem::path out = prefix.path() / "out.mp4";
+  const auto [status, said] = run("-q render --input '" + (test::recordings_folder() / "street-640x480.mp4").string() +
+                                  "' --style mondrian --preset paper-mondrian --frames 3 --size 160x120 --out '" +
+                                  out.string() + "'");
+  EXPECT_EQ(status, 0) << said;
+  EXPECT_TRUE(std::filesystem::exists(out)) << said;
+  // Another name is said, naming where it looked.
+  const auto [bad_status, bad] = run("-q render --input synth:ball?frames=2 --style mondrian --preset paper-nope --out '" +
+                                     (prefix.path() / "nope.mp4").string() + "'");
+  EXPECT_NE(bad_status, 0);
+  EXPECT_NE(bad.find(presets.string()), std::string::npos) << bad;
 }
 
 // An LFO from the command line pulses a render the same way every time: the
