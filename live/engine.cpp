@@ -308,8 +308,18 @@ void Engine::reanalyse(std::int64_t n) {
   AnalysisNeeds needs = slot.analysis.computed;
   needs |= target_needs();
   const FrameAnalysis* previous = cube_.capacity() > 1 && cube_.holds(n - 1) ? &cube_.slot(n - 1).analysis : nullptr;
+  // Without the frame before (gone from the cube), the cut found when the
+  // frame came stays; with it, the same score is found again.
+  const FrameAnalysis::CutSignature signature = slot.analysis.cut_signature;
+  const float cut_score = slot.analysis.cut_score;
+  const bool cut = slot.analysis.cut;
   // Not timed as stages: those are the live frames' costs.
   analyser_.analyse(slot.frame, needs, settings_of(n), previous, slot.analysis, sums_, nullptr);
+  if (!previous && n > 0) {
+    slot.analysis.cut_signature = signature;
+    slot.analysis.cut_score = cut_score;
+    slot.analysis.cut = cut;
+  }
   if (gives_sums(needs)) cube_.add_sums(n, slot.analysis.width, slot.analysis.height, sums_);
 }
 

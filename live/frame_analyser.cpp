@@ -2,6 +2,7 @@
 #include "live/frame_analyser.hpp"
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 
@@ -44,6 +45,13 @@ class PartTimer {
 
 }  // namespace
 
+namespace {
+// The cut signature averages the frame over kCutCells x kCutCells cells (any
+// aspect): its colour histogram is made of them, its structure of them
+// pooled 2 x 2 (FrameAnalysis::CutSignature::kGrid).
+constexpr int kCutCells = 2 * FrameAnalysis::CutSignature::kGrid;
+}  // namespace
+
 struct FrameAnalyser::Scratch {
   cv::Ptr<cv::DISOpticalFlow> dis[3];
   cv::Mat colour_small, grey_full, colour_float, mean, mean_square;
@@ -60,6 +68,8 @@ struct FrameAnalyser::Scratch {
   cv::Size last_small;
   Kept kept;
   cv::Mat lowpass_now, colour_half, colour_half_float, lowpass_half;
+  // The cut signature's cell sums (R, G, B, pixels per cell).
+  std::array<std::uint32_t, kCutCells * kCutCells * 4> cut_sums{};
 
   // One frame's analysis under way: its sizes, what it reads, what it fills.
   struct Pass {
@@ -271,6 +281,139 @@ void consistency(const cv::Mat& forward, const cv::Mat& backward, cv::Mat& valid
       ok[x] = inside && sx * sx + sy * sy <= 0.01f * (ff + bb) + 0.5f ? 1 : 0;
     }
   }
+}
+
+// Pixels the cut signature reads at most: every `step`th column of every
+// `step`th row beyond it (a cell's mean over some thousands of pixels is as
+// good as over all of them, and costs a 640x480 frame about 0.1 ms).
+constexpr double kCutSamples = 80000.0;
+// Cell luma spread below this (levels of 0..255) is taken as this: a flat
+// frame's structure is its noise, not a pattern to compare.
+constexpr float kFlatSpread = 3.0f;
+
+// Frame n's signature: the mean colour of each cell, the luma of the cells
+// pooled 2 x 2 brought to zero mean and unit spread (a flash, a fade or an
+// exposure change leave it as it is), and the histogram of the cells'
+// colours after the frame's mean luma is brought to mid grey (the same),
+// softly binned (a colour near a bin's edge counts in both).
+void make_cut_signature(const capture::PixelBuffer& px, std::array<std::uint32_t, kCutCells * kCutCells * 4>& sums,
+                        FrameAnalysis::CutSignature& out) {
+  using Signature = FrameAnalysis::CutSignature;
+  constexpr int G = Signature::kGrid, B = Signature::kBins, C = kCutCells;
+  const int w = px.width, h = px.height;
+  sums.fill(0);
+  const int step = std::max(1, static_cast<int>(std::sqrt(static_cast<double>(w) * h / kCutSamples)));
+  for (int y = 0; y < h; y += step) {
+    const std::uint8_t* row = px.rgb.data() + static_cast<std::size_t>(y) * w * 3;
+    std::uint32_t* cells = sums.data() + static_cast<std::size_t>(y * C / h) * C * 4;
+    for (int x = 0; x < w; x += step) {
+      std::uint32_t* cell = cells + (x * C / w) * 4;
+      const std::uint8_t* p = row + static_cast<std::size_t>(x) * 3;
+      cell[0] += p[0];
+      cell[1] += p[1];
+      cell[2] += p[2];
+      cell[3] += 1;
+    }
+  }
+  // Cell colours (a frame narrower or shorter than the grid leaves cells no
+  // pixel fell in: they take the pixel at their centre).
+  std::array<glm::vec3, C * C> colour;
+  float mean_luma = 0.0f;
+  for (int cy = 0; cy < C; ++cy) {
+    for (int cx = 0; cx < C; ++cx) {
+      const std::uint32_t* cell = sums.data() + (cy * C + cx) * 4;
+      glm::vec3& c = colour[cy * C + cx];
+      if (cell[3] > 0) {
+        c = glm::vec3(cell[0], cell[1], cell[2]) / static_cast<float>(cell[3]);
+      } else {
+        const int x = std::min(w - 1, (2 * cx + 1) * w / (2 * C)), y = std::min(h - 1, (2 * cy + 1) * h / (2 * C));
+        const std::uint8_t* p = px.rgb.data() + (static_cast<std::size_t>(y) * w + x) * 3;
+        c = glm::vec3(p[0], p[1], p[2]);
+      }
+      mean_luma += 0.299f * c.r + 0.587f * c.g + 0.114f * c.b;
+    }
+  }
+  mean_luma /= C * C;
+  // Structure.
+  float mean = 0.0f, square = 0.0f;
+  for (int gy = 0; gy < G; ++gy) {
+    for (int gx = 0; gx < G; ++gx) {
+      glm::vec3 c(0.0f);
+      for (int k = 0; k < 4; ++k) c += colour[(2 * gy + k / 2) * C + 2 * gx + k % 2];
+      const float luma = 0.25f * (0.299f * c.r + 0.587f * c.g + 0.114f * c.b);
+      out.structure[gy * G + gx] = luma;
+      mean += luma;
+      square += luma * luma;
+    }
+  }
+  mean /= G * G;
+  const float spread = std::max(kFlatSpread, std::sqrt(std::max(0.0f, square / (G * G) - mean * mean)));
+  for (float& v : out.structure) v = (v - mean) / spread;
+  // Histogram.
+  out.histogram.fill(0.0f);
+  const float gain = std::clamp(128.0f / std::max(mean_luma, 1.0f), 0.25f, 4.0f);
+  constexpr float kBinWidth = 256.0f / B;
+  for (const glm::vec3& c : colour) {
+    int low[3];
+    float up[3];
+    for (int i = 0; i < 3; ++i) {
+      const float u = std::clamp(std::min(255.0f, c[i] * gain) / kBinWidth - 0.5f, 0.0f, B - 1.0f);
+      low[i] = std::min(B - 2, static_cast<int>(u));
+      up[i] = u - static_cast<float>(low[i]);
+    }
+    for (int k = 0; k < 8; ++k) {
+      float weight = 1.0f;
+      int bin = 0;
+      for (int i = 0; i < 3; ++i) {
+        const int upper = (k >> i) & 1;
+        weight *= upper ? up[i] : 1.0f - up[i];
+        bin = bin * B + low[i] + upper;
+      }
+      out.histogram[bin] += weight;
+    }
+  }
+  for (float& v : out.histogram) v /= C * C;
+  out.valid = true;
+}
+
+}  // namespace
+
+CutParts cut_parts(const FrameAnalysis::CutSignature& before, const FrameAnalysis::CutSignature& now) {
+  CutParts parts;
+  float squares = 0.0f;
+  for (std::size_t i = 0; i < now.structure.size(); ++i) {
+    const float d = now.structure[i] - before.structure[i];
+    squares += d * d;
+  }
+  // Unit spread each: unrelated patterns differ by 2 on average, opposite ones by 4.
+  parts.structure = std::clamp(squares / static_cast<float>(now.structure.size()) / 2.0f, 0.0f, 1.0f);
+  float common = 0.0f;
+  for (std::size_t i = 0; i < now.histogram.size(); ++i) common += std::min(now.histogram[i], before.histogram[i]);
+  parts.colour = std::clamp(1.0f - common, 0.0f, 1.0f);
+  parts.difference = std::sqrt(parts.structure * parts.colour);
+  return parts;
+}
+
+namespace {
+
+// Cut scores per unit of rise of the difference over the shot's baseline.
+constexpr float kCutScale = 2.0f;
+// How fast the baseline (the difference the shot's motion makes) may rise a
+// frame; it falls at once.
+constexpr float kBaselineRise = 0.05f;
+
+void score_cut(const FrameAnalysis* previous, const AnalysisSettings& settings, FrameAnalysis& out) {
+  FrameAnalysis::CutSignature& now = out.cut_signature;
+  out.cut_score = 0.0f;
+  out.cut = false;
+  now.difference = 0.0f;
+  now.baseline = 0.0f;
+  if (!previous || !previous->cut_signature.valid) return;
+  const FrameAnalysis::CutSignature& before = previous->cut_signature;
+  now.difference = cut_parts(before, now).difference;
+  now.baseline = std::min(now.difference, before.baseline + kBaselineRise);
+  out.cut_score = std::clamp((now.difference - before.baseline) * kCutScale, 0.0f, 1.0f);
+  out.cut = settings.cut_threshold < 1.0 && out.cut_score > settings.cut_threshold;
 }
 
 }  // namespace
@@ -559,6 +702,10 @@ void FrameAnalyser::repeat(const FrameAnalysis& previous, FrameAnalysis& out) {
   out.scale = previous.scale;
   out.computed = previous.computed;
   out.mean_colour = previous.mean_colour;
+  out.cut_signature = previous.cut_signature;  // the same pixels: no difference, the shot's baseline kept
+  out.cut_signature.difference = 0.0f;
+  out.cut_score = 0.0f;
+  out.cut = false;
   const std::size_t pixels = static_cast<std::size_t>(previous.width) * previous.height;
   auto same = [](const auto& from, auto& to) { to.assign(from.begin(), from.end()); };
   if (previous.computed.flow_forward) out.flow_forward.assign(pixels, glm::vec2(0.0f));
@@ -590,6 +737,8 @@ void FrameAnalyser::analyse(const capture::Frame& frame, const AnalysisNeeds& ne
   if (wanted.flow_valid) wanted.flow_forward = wanted.flow_backward = true;  // the mask compares the two
   out.computed = wanted;
   out.mean_colour = glm::vec3(0.0f);
+  make_cut_signature(px, s.cut_sums, out.cut_signature);
+  score_cut(previous, settings, out);
   const int w = out.width, h = out.height;
   const int divisor = flow_divisor(h, settings);
   const cv::Size wanted_small = flow_size(w, h, divisor);

@@ -44,6 +44,20 @@ AnalysisParamIds declare_analysis_params(ParamSet& params, int default_height = 
 // The ids of an already declared section (any missing stays -1: its default applies).
 AnalysisParamIds find_analysis_params(const ParamSet& params);
 
+// Shot cuts: how two frames' cut signatures differ, each part 0 (alike) ..
+// 1 (nothing alike). `structure`: the cells' normalised luma (where things
+// are: motion moves a few cells' worth, a cut all of them); `colour`: the
+// gain-normalised colour histograms (what is there, wherever it is: motion
+// keeps it, a cut to another place changes it); `difference` their
+// geometric mean, high only when both are. Neither part sees a flash, a fade
+// or an exposure change (both are normalised for the frame's brightness).
+// The cut score is how far `difference` rises above the shot's usual
+// difference (its motion): FrameAnalyser::analyse.
+struct CutParts {
+  float structure = 0.0f, colour = 0.0f, difference = 0.0f;
+};
+CutParts cut_parts(const FrameAnalysis::CutSignature& before, const FrameAnalysis::CutSignature& now);
+
 class FrameAnalyser {
  public:
   FrameAnalyser();
@@ -59,7 +73,9 @@ class FrameAnalyser {
   // (variance, R, G, B per analysis pixel) when needs.importance or
   // needs.colour_sums. `times` (optional) records each part: flow, gradient
   // (with curvature), importance (with the summed-area values), lowpass; the
-  // cube's add_sums is the `sat` part.
+  // cube's add_sums is the `sat` part. The cut signature and score are
+  // computed whatever `needs` asks (FrameAnalysis::cut): frame n's against
+  // `previous`'s, none for the first frame.
   void analyse(const capture::Frame& frame, const AnalysisNeeds& needs, const AnalysisSettings& settings,
                const FrameAnalysis* previous, FrameAnalysis& out, std::vector<std::uint32_t>& sums,
                StageTimes* times = nullptr);
@@ -73,7 +89,7 @@ class FrameAnalyser {
 
   // The analysis of a frame whose pixels are `previous`'s (one standing in
   // for a frame the source skipped): every field `previous` computed, the
-  // same, and no motion: the flows zero, every pixel consistent. A copy
+  // same, and no motion: the flows zero, every pixel consistent, no cut. A copy
   // into out's buffers (no allocation once sized), a small part of an
   // analysis' cost. The summed-area layer is the cube's (repeat_sums).
   static void repeat(const FrameAnalysis& previous, FrameAnalysis& out);

@@ -2,6 +2,7 @@
 // each holding a frame and its analysis.
 #pragma once
 
+#include <array>
 #include <atomic>
 #include <cstdint>
 #include <memory>
@@ -71,6 +72,17 @@ struct FrameAnalysis {
   // first frame and for a frame that stands in for a skipped one.
   float cut_score = 0.0f;
   bool cut = false;
+  // What the next frame's cut score compares (FrameAnalyser; fixed size,
+  // always computed, whatever `computed` says).
+  struct CutSignature {
+    static constexpr int kGrid = 16;  // structure cells per side (any aspect)
+    static constexpr int kBins = 4;   // colour histogram bins per channel
+    std::array<float, kGrid * kGrid> structure{};  // cell luma, zero mean and unit spread over the frame
+    std::array<float, kBins * kBins * kBins> histogram{};  // gain-normalised colour, shares summing to 1
+    float difference = 0.0f;  // how unlike the frame before it is (before the baseline is taken off)
+    float baseline = 0.0f;    // the usual difference of the shot so far (motion)
+    bool valid = false;       // computed from this frame's pixels (false: the first of a stream compares to nothing)
+  } cut_signature;
 
   // Bilinear at analysis pixel coordinates (clamped to the frame).
   float sample(const std::vector<float>& field, float x, float y) const;

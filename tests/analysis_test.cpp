@@ -5,7 +5,9 @@
 // style's needs switch on.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <deque>
@@ -617,6 +619,105 @@ TEST(SmallFrames, ClipsDownToOnePixelRenderWithTheFlow) {
           test::run_cubism("-q render --input '" + clip.string() + "' " + run + " --frames 4 --out '" + out.string() + "/'");
       EXPECT_EQ(result.status, 0) << size << " " << run << ": " << result.output;
     }
+  }
+}
+
+// Shot cuts, as the engine finds them: each frame's cut score and flag,
+// through a style that reads no analysis (the detection is always on).
+struct CutRun {
+  std::vector<float> scores;
+  std::vector<std::int64_t> cuts;
+  std::vector<live::CutParts> parts;  // frame n against n - 1 (none for frame 0)
+};
+
+CutRun cuts_of(const std::string& uri, const std::vector<std::string>& sets = {}) {
+  live::ParamSet params;
+  live::declare_analysis_params(params);
+  for (const std::string& set : sets) EXPECT_EQ(params.set_text(set), "") << set;
+  NeedsStyle nothing({});
+  live::Engine engine(test::open_source(uri, false), {&nothing}, 0, params, {});
+  CutRun run;
+  for (std::int64_t n = 0; engine.step_until(n) >= n; ++n) {
+    const live::FrameAnalysis& a = engine.cube().analysis(n);
+    run.scores.push_back(a.cut_score);
+    if (a.cut) run.cuts.push_back(n);
+    run.parts.push_back(n > 0 ? live::cut_parts(engine.cube().analysis(n - 1).cut_signature, a.cut_signature)
+                              : live::CutParts{});
+  }
+  return run;
+}
+
+// Not a check: with CUBISM_CUT_SCORES=CLIP, prints each frame's cut score
+// and its parts (to calibrate analysis.cut_threshold on real footage).
+TEST(CutDetection, PrintsEachFramesScoresOfTheClipInCubismCutScores) {
+  const char* clip = std::getenv("CUBISM_CUT_SCORES");
+  if (!clip) GTEST_SKIP() << "set CUBISM_CUT_SCORES=CLIP to print its cut scores";
+  const CutRun run = cuts_of(clip);
+  for (std::size_t n = 0; n < run.scores.size(); ++n)
+    std::printf("%4zu score %.3f structure %.3f colour %.3f difference %.3f%s\n", n, run.scores[n],
+                run.parts[n].structure, run.parts[n].colour, run.parts[n].difference,
+                std::find(run.cuts.begin(), run.cuts.end(), static_cast<std::int64_t>(n)) != run.cuts.end() ? "  CUT" : "");
+}
+
+// A clip made by ffmpeg in `folder` from `filter` (a -filter_complex over
+// the street and mandelbrot recordings, its output [v]); lossless.
+std::string clip_of(const test::TempFolder& folder, const std::string& name, const std::string& filter) {
+  EXPECT_EQ(std::system("ffmpeg -version >/dev/null 2>&1"), 0) << "the ffmpeg CLI is missing (make test installs it)";
+  const std::filesystem::path clip = folder.path() / (name + ".mkv");
+  const std::string street = (test::recordings_folder() / "street-640x480.mp4").string();
+  const std::string mandelbrot = (test::recordings_folder() / "mandelbrot-640x480.mp4").string();
+  const std::string command = "ffmpeg -nostdin -loglevel error -y -i '" + street + "' -i '" + mandelbrot +
+                              "' -filter_complex \"" + filter + "\" -map '[v]' -c:v ffv1 '" + clip.string() + "'";
+  EXPECT_EQ(std::system(command.c_str()), 0) << command;
+  return clip.string();
+}
+
+// The street's first 30 frames, then the mandelbrot's: frame 30 begins a new shot.
+const char* kStreetThenMandelbrot =
+    "[0:v]trim=end_frame=30,setpts=PTS-STARTPTS[a];[1:v]trim=end_frame=20,setpts=PTS-STARTPTS[b];"
+    "[a][b]concat=n=2:v=1[v]";
+
+TEST(CutDetection, AHardCutBetweenTwoRecordingsIsFoundAtItsFrameAndNowhereElse) {
+  test::TempFolder folder("cut_detection");
+  const CutRun run = cuts_of(clip_of(folder, "cut", kStreetThenMandelbrot));
+  ASSERT_EQ(run.scores.size(), 50u);
+  EXPECT_EQ(run.cuts, std::vector<std::int64_t>{30});
+  EXPECT_GT(run.scores[30], 0.8f) << "well above the default threshold";
+  for (std::size_t n = 0; n < run.scores.size(); ++n)
+    if (n != 30) EXPECT_LT(run.scores[n], 0.25f) << "frame " << n;
+  EXPECT_EQ(run.scores[0], 0.0f) << "the first frame compares to nothing";
+}
+
+TEST(CutDetection, ThresholdOneFindsNone) {
+  test::TempFolder folder("cut_never");
+  const CutRun run = cuts_of(clip_of(folder, "cut", kStreetThenMandelbrot), {"analysis.cut_threshold=1"});
+  EXPECT_TRUE(run.cuts.empty());
+  EXPECT_GT(run.scores[30], 0.8f) << "the score is still computed";
+}
+
+// Motion is no cut: a fast pan, a bouncing ball, the street's own traffic
+// and camera bob; nor is light: a fade to black, one from black, a flash
+// (an offset), a doubled exposure (a gain); nor a dissolve between shots.
+TEST(CutDetection, MotionFadesAndFlashesAreNoCuts) {
+  for (const char* uri : {"synth:pan?frames=60", "synth:pan?frames=40&size=640x480", "synth:ball?frames=60"}) {
+    const CutRun run = cuts_of(uri);
+    EXPECT_TRUE(run.cuts.empty()) << uri << ": " << run.cuts.size() << " cuts, the first at " << run.cuts.front();
+    EXPECT_LT(*std::max_element(run.scores.begin(), run.scores.end()), 0.25f) << uri;
+  }
+  test::TempFolder folder("cut_light");
+  const std::pair<const char*, const char*> clips[] = {
+      {"street", "[0:v]null[v]"},
+      {"fade_out", "[0:v]trim=end_frame=40,fade=t=out:start_frame=10:nb_frames=25[v]"},
+      {"fade_in", "[0:v]trim=end_frame=40,fade=t=in:start_frame=10:nb_frames=25[v]"},
+      {"dissolve", "[0:v]trim=end_frame=30,setpts=PTS-STARTPTS[a];[1:v]trim=end_frame=30,setpts=PTS-STARTPTS[b];"
+                   "[a][b]xfade=transition=fade:duration=0.6:offset=0.4[v]"},
+      {"flash", "[0:v]trim=end_frame=40,eq=brightness=0.35:enable='between(n,20,21)'[v]"},
+      {"gain", "[0:v]trim=end_frame=40,lutrgb=r=val*1.6:g=val*1.6:b=val*1.6:enable='between(n,20,21)'[v]"},
+      {"mandelbrot", "[1:v]null[v]"}};
+  for (const auto& [name, filter] : clips) {
+    const CutRun run = cuts_of(clip_of(folder, name, filter));
+    EXPECT_TRUE(run.cuts.empty()) << name << ": " << run.cuts.size() << " cuts, the first at " << run.cuts.front();
+    EXPECT_LT(*std::max_element(run.scores.begin(), run.scores.end()), 0.35f) << name;
   }
 }
 
