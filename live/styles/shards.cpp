@@ -26,8 +26,8 @@ double distance_to_line(glm::dvec2 p, glm::dvec2 a, glm::dvec2 b) {
 ShardsStyle::ShardsStyle(std::uint64_t seed) : seed_(seed) {}
 
 void ShardsStyle::declare(ParamSet& params) {
-  zoom_ = params.add_real_with_variance("shards.zoom", 0.25, 4.0, 1.1, 1.0, 0.3, "x", "magnification of each shard's video about its centroid");
-  time_offset_ = params.add_real_with_variance("shards.time_offset", -60.0, 10.0, 0.0, 30.0, 8.0, "frames",
+  zoom_ = params.add_real_with_variance("shards.zoom", 0.25, 4.0, 1.05, 1.0, 0.2, "x", "magnification of each shard's video about its centroid");
+  time_offset_ = params.add_real_with_variance("shards.time_offset", -60.0, 10.0, 0.0, 30.0, 6.0, "frames",
                                                "where in time each shard's video comes from (past, or the look-ahead's future): "
                                                "about the shown frame, some shards ahead and some behind");
   zoom_by_distance_ = params.add_real("shards.zoom_by_distance", -4.0, 4.0, 0.0, "x/width",
