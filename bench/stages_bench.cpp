@@ -274,8 +274,8 @@ BENCHMARK(BM_IngestAtQuality)
     ->Unit(benchmark::kMillisecond)
     ->Iterations(300);
 
-// Building a Mondrian block's kd-tree: 8 frames of 640x480 input analysed
-// at 320 rows, `mondrian.cells` = range(0), cut afresh (no previous block).
+// A fresh Mondrian kd-tree (a start or a cut) weighed over 8 frames of
+// 640x480 input analysed at 320 rows, `mondrian.cells` = range(0).
 // The paper's summed-area table took seconds; the target is 2 ms a block.
 void BM_MondrianBlock(benchmark::State& state) {
   const std::string input = std::string(CUBISM_RECORDINGS_DIR) + "/street-640x480.mp4";
@@ -296,12 +296,12 @@ void BM_MondrianBlock(benchmark::State& state) {
   const std::int64_t n = engine.step_until(20);
   live::MondrianStyle::TreeSettings settings;
   settings.cells = static_cast<int>(state.range(0));
-  live::MondrianBlock block;
+  std::vector<live::CubeBox> leaves;
   for (auto _ : state) {
-    live::MondrianStyle::build(engine.cube(), n - 7, n, settings, 1, nullptr, block);
-    benchmark::DoNotOptimize(block.leaves.data());
+    live::MondrianStyle::partition(engine.cube(), n - 7, n, settings, 1, leaves);
+    benchmark::DoNotOptimize(leaves.data());
   }
-  state.counters["leaves"] = static_cast<double>(block.leaves.size());
+  state.counters["leaves"] = static_cast<double>(leaves.size());
 }
 BENCHMARK(BM_MondrianBlock)->Arg(16)->Arg(64)->Arg(256)->Arg(1024)->Unit(benchmark::kMillisecond);
 

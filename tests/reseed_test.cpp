@@ -11,8 +11,11 @@
 // replayed by render from its control log, gives the same frames.
 #include <gtest/gtest.h>
 
+#include <map>
+
 #include <cmath>
 #include <fstream>
+#include <map>
 #include <memory>
 #include <string>
 #include <vector>
@@ -249,23 +252,21 @@ TEST(SeedParameter, TheImpressionistsSeedChangesOnlyTheStrokesBornAfterIt) {
   EXPECT_EQ(look_of(reseeded_run.slice(9.5)), look_of(plain.slice(9.5)));
 }
 
-std::vector<double> leaves_of(const std::vector<live::MondrianBlock>& blocks) {
+std::vector<double> leaves_of(const std::vector<live::MondrianCell>& cells) {
   std::vector<double> out;
-  for (const live::MondrianBlock& b : blocks)
-    for (const live::MondrianLeaf& leaf : b.leaves)
-      for (double v : {static_cast<double>(leaf.box.x0), static_cast<double>(leaf.box.x1),
-                       static_cast<double>(leaf.box.y0), static_cast<double>(leaf.box.y1),
-                       static_cast<double>(leaf.box.t0), static_cast<double>(leaf.box.t1)})
-        out.push_back(v);
+  for (const live::MondrianCell& cell : cells)
+    for (double v : {static_cast<double>(cell.box.x0), static_cast<double>(cell.box.x1), static_cast<double>(cell.box.y0),
+                     static_cast<double>(cell.box.y1), static_cast<double>(cell.box.t0), static_cast<double>(cell.box.t1)})
+      out.push_back(v);
   return out;
 }
 
-TEST(SeedParameter, MondriansSeedMovesTheJitteredCutsAndANewOneRecutsTheNextBlock) {
+TEST(SeedParameter, MondriansSeedMovesTheJitteredCutsAndANewOneCutsAFreshTree) {
   const std::string uri = "synth:pan?size=320x240&frames=60";
   auto leaves = [&](std::uint64_t seed, int value) {
     SeededRun<live::MondrianStyle> run(seed, uri, {"mondrian.jitter=0.6", seed_set("mondrian", value)});
     run.engine->step_until(30);
-    return leaves_of(run.style.blocks());
+    return leaves_of(run.style.cells());
   };
   const std::vector<double> own = leaves(kRunSeed, 0), two = leaves(kRunSeed, 2);
   ASSERT_FALSE(own.empty());
@@ -273,33 +274,30 @@ TEST(SeedParameter, MondriansSeedMovesTheJitteredCutsAndANewOneRecutsTheNextBloc
   EXPECT_EQ(two, leaves(kRunSeed, 2)) << "the same seed twice";
   EXPECT_NE(two, own);
 
-  // Jitter 0, stability high (a block keeps most of the last one's cuts):
-  // the block built after a reseed is cut afresh, as one with no block before it.
-  const std::vector<std::string> stable = {"mondrian.stability=0.25"};
-  SeededRun<live::MondrianStyle> run(kRunSeed, uri, stable);
-  run.engine->step_until(30);
-  std::vector<live::MondrianBlock> blocks = run.style.blocks();
-  ASSERT_GE(blocks.size(), 2u);
-  const std::int64_t built_through = blocks.back().end;
-  run.set("mondrian.seed=1");
-  for (std::int64_t n = 31; n < 50 && blocks.back().end == built_through; ++n) {
-    run.engine->step_until(n);
-    blocks = run.style.blocks();
+  // Jitter 0, so the cuts have no randomness: the frame after a reseed
+  // ends every cell and begins a fresh tree's, while without it the cells
+  // change a few at a time.
+  for (const bool reseed : {true, false}) {
+    SeededRun<live::MondrianStyle> run(kRunSeed, uri, {});
+    run.engine->step_until(30);
+    if (reseed) run.set("mondrian.seed=1");
+    run.engine->step_until(45);
+    const std::vector<live::MondrianCell> cells = run.style.cells();
+    std::map<std::int64_t, int> begun;
+    for (const live::MondrianCell& cell : cells)
+      if (cell.box.t0 > 30) ++begun[cell.box.t0];
+    int most = 0;
+    std::int64_t at = -1;
+    for (const auto& [frame, count] : begun)
+      if (count > most) most = count, at = frame;
+    if (!reseed) {
+      EXPECT_LE(most, 16) << "without a reseed a few cells change a frame";
+      continue;
+    }
+    EXPECT_EQ(most, 64) << "a fresh tree's cells";
+    for (const live::MondrianCell& cell : cells)
+      if (cell.box.t0 < at) EXPECT_LT(cell.box.t1, at) << "every cell before the reseed ends";
   }
-  ASSERT_GT(blocks.back().end, built_through);
-  ASSERT_GE(blocks.size(), 2u);
-  const live::MondrianBlock& recut = blocks.back();
-  live::MondrianStyle::TreeSettings settings;
-  settings.cells = 64;
-  settings.blend = 0.7;
-  settings.stability = 0.25;
-  live::MondrianBlock fresh, kept;
-  live::MondrianStyle::build(run.engine->cube(), recut.start, recut.end, settings, live::reseeded(kRunSeed, 1), nullptr,
-                             fresh);
-  EXPECT_EQ(leaves_of({recut}), leaves_of({fresh}));
-  live::MondrianStyle::build(run.engine->cube(), recut.start, recut.end, settings, live::reseeded(kRunSeed, 1),
-                             &blocks[blocks.size() - 2], kept);
-  EXPECT_NE(leaves_of({kept}), leaves_of({fresh})) << "(else the test shows nothing: stability kept no cut)";
 }
 
 // The run's parameters as a live run declares them: every style on layers a and b.

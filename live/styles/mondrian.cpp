@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <limits>
 
 #include <glm/geometric.hpp>
 
@@ -39,143 +40,94 @@ glm::vec3 nearest_in_palette(glm::vec3 c) {
   return red <= yellow && red <= blue ? kPalette[0] : yellow <= blue ? kPalette[1] : kPalette[2];
 }
 
-class TreeBuilder {
- public:
-  TreeBuilder(const VideoCube& cube, const CubeBox& whole, const MondrianStyle::TreeSettings& settings,
-              std::uint64_t seed, const MondrianBlock* previous, MondrianBlock& out)
-      : cube_(cube), whole_(whole), settings_(settings), seed_(seed), previous_(previous), out_(out) {}
 
-  int node(const CubeBox& box, int count, int depth, std::uint64_t path, int previous_index) {
-    const int index = static_cast<int>(out_.nodes.size());
-    out_.nodes.push_back({count, -1, 0, -1, -1});
-    const std::array<std::int64_t, 3> length = {box.x1 - box.x0, box.y1 - box.y0, box.t1 - box.t0 + 1};
-    const bool splittable = length[0] >= 2 || length[1] >= 2 || length[2] >= 2;
-    if (count <= 1 || !splittable) {
-      MondrianLeaf& leaf = out_.leaves.emplace_back();
-      leaf.box = box;
-      leaf.order = static_cast<std::uint32_t>(out_.leaves.size() - 1);
-      leaf.colour = glm::vec3(cube_.colour_sum(box) / box.volume());
-      return index;
-    }
-    // How the leaves divide: in halves, or (jitter, upper levels) off the
-    // middle at random, the split then following the counts.
-    int low_count = count / 2;
-    if (settings_.jitter > 0.0 && depth < 3) {
-      const double share = 0.5 + settings_.jitter * 0.35 * (2.0 * hash01(seed_, path, 1) - 1.0);
-      low_count = std::clamp(static_cast<int>(std::lround(count * share)), 1, count - 1);
-    }
-    const double total = importance(box);
-    const double share = static_cast<double>(low_count) / count;
+// The positions a split of [lo, hi) may take: out of the outer aspect/4 of
+// the side, so children keep a share of it.
+std::pair<std::int64_t, std::int64_t> allowed(std::int64_t lo, std::int64_t hi, double aspect) {
+  const auto margin = std::max<std::int64_t>(1, static_cast<std::int64_t>(std::ceil(aspect / 4.0 * (hi - lo))));
+  const std::int64_t first = std::min(lo + margin, (lo + hi) / 2), last = std::max(hi - margin, (lo + hi + 1) / 2);
+  return {first, last};
+}
 
-    const MondrianBlock::Node* before =
-        previous_ && previous_index >= 0 ? &previous_->nodes[static_cast<std::size_t>(previous_index)] : nullptr;
-    int axis = -1;
-    std::int64_t position = 0;
-    const int wanted_axis = choose_axis(length, depth);
-    if (before && before->axis == wanted_axis) {
-      // The previous block's plane, if it still balances within the
-      // tolerance (whatever the counts were then: a new mondrian.cells keeps
-      // every plane that still divides the leaves fairly).
-      const int a = before->axis;
-      const std::int64_t s = a == 2 ? whole_.t0 + before->position : before->position;
-      const auto [lo, hi] = allowed(box, a);
-      if (length[static_cast<std::size_t>(a)] >= 2 && s >= lo && s <= hi && total > 0.0 &&
-          std::abs(importance(box_below(box, a, s)) / total - share) <= settings_.stability) {
-        axis = a;
-        position = s;
-      }
-    }
-    if (axis < 0) {
-      axis = wanted_axis;
-      position = balance(box, axis, total * share);
-    }
-    MondrianBlock::Node& n = out_.nodes[static_cast<std::size_t>(index)];
-    n.axis = axis;
-    n.position = static_cast<int>(axis == 2 ? position - whole_.t0 : position);
-    const int low_before = before && before->axis >= 0 ? before->low : -1;
-    const int high_before = before && before->axis >= 0 ? before->high : -1;
-    const int low = node(box_below(box, axis, position), low_count, depth + 1, path * 2, low_before);
-    const int high = node(box_from(box, axis, position), count - low_count, depth + 1, path * 2 + 1, high_before);
-    out_.nodes[static_cast<std::size_t>(index)].low = low;
-    out_.nodes[static_cast<std::size_t>(index)].high = high;
-    return index;
+// aspect > 0: the longer side; 0: x and y in turn by depth. Only sides of
+// two or more can be split; -1 when neither can.
+int choose_axis(int width, int height, int depth, double aspect) {
+  if (width < 2 && height < 2) return -1;
+  if (width < 2) return 1;
+  if (height < 2) return 0;
+  if (aspect > 0.0) return height > width ? 1 : 0;
+  return depth % 2;
+}
+
+// Where to cut `box` (one frame's rectangle over the window's frames) on
+// `axis` so the part below holds `share` of its importance.
+std::int64_t balanced(const VideoCube& cube, const CubeBox& box, int axis, const CubeBox& whole, double blend,
+                      double aspect, double share) {
+  const auto [first, last] = allowed(box_low(box, axis), box_high(box, axis), aspect);
+  const double total = box_importance(cube, box, whole, blend);
+  return balanced_cut(cube, box, axis, whole, blend, total * share, first, last);
+}
+
+// The analysis frames the importance is weighed over at n: the last
+// kWindow, within the shot and the summed-area tables.
+CubeBox window(const VideoCube& cube, std::int64_t n, std::int64_t shot_start, int width, int height) {
+  std::int64_t first = std::max<std::int64_t>(n - MondrianStyle::kWindow + 1, shot_start);
+  if (cube.sums_oldest() >= 0) first = std::max(first, cube.sums_oldest());
+  return {0, width, 0, height, std::min(first, n), n};
+}
+
+void partition_node(const VideoCube& cube, const CubeBox& box, const CubeBox& whole, int count, int depth,
+                    std::uint64_t path, const MondrianStyle::TreeSettings& s, std::uint64_t seed,
+                    std::vector<CubeBox>& out) {
+  const int axis = count > 1 ? choose_axis(box.x1 - box.x0, box.y1 - box.y0, depth, s.aspect) : -1;
+  if (axis < 0) {
+    out.push_back(box);
+    return;
   }
-
- private:
-  double importance(const CubeBox& b) const { return box_importance(cube_, b, whole_, settings_.blend); }
-
-  // aspect > 0: the longest side, time counted at time_scale; 0: x, y, t in
-  // turn by depth. Only sides of two or more can be split.
-  int choose_axis(const std::array<std::int64_t, 3>& length, int depth) const {
-    if (settings_.aspect > 0.0) {
-      int best = -1;
-      double longest = 0.0;
-      for (int a = 0; a < 3; ++a) {
-        const double scaled = static_cast<double>(length[static_cast<std::size_t>(a)]) * (a == 2 ? settings_.time_scale : 1.0);
-        if (length[static_cast<std::size_t>(a)] >= 2 && scaled > longest) longest = scaled, best = a;
-      }
-      return best;
-    }
-    for (int k = 0; k < 3; ++k) {
-      const int a = (depth + k) % 3;
-      if (length[static_cast<std::size_t>(a)] >= 2) return a;
-    }
-    return 0;
+  int low_count = count / 2;
+  if (s.jitter > 0.0 && depth < 3) {
+    const double share = 0.5 + s.jitter * 0.35 * (2.0 * hash01(seed, path, 1) - 1.0);
+    low_count = std::clamp(static_cast<int>(std::lround(count * share)), 1, count - 1);
   }
-
-  // The positions a split may take: inside the box, and out of the outer
-  // aspect/4 of the side, so children keep a share of it.
-  std::pair<std::int64_t, std::int64_t> allowed(const CubeBox& box, int axis) const {
-    const std::int64_t lo = box_low(box, axis), hi = box_high(box, axis);
-    const auto margin = std::max<std::int64_t>(1, static_cast<std::int64_t>(std::ceil(settings_.aspect / 4.0 * (hi - lo))));
-    const std::int64_t first = std::min(lo + margin, (lo + hi) / 2), last = std::max(hi - margin, (lo + hi + 1) / 2);
-    return {first, last};
-  }
-
-  // The allowed position whose low part holds `target` of the importance.
-  std::int64_t balance(const CubeBox& box, int axis, double target) const {
-    const auto [first, last] = allowed(box, axis);
-    return balanced_cut(cube_, box, axis, whole_, settings_.blend, target, first, last);
-  }
-
-  const VideoCube& cube_;
-  CubeBox whole_;
-  const MondrianStyle::TreeSettings& settings_;
-  std::uint64_t seed_;
-  const MondrianBlock* previous_;
-  MondrianBlock& out_;
-};
+  const std::int64_t at = balanced(cube, box, axis, whole, s.blend, s.aspect, static_cast<double>(low_count) / count);
+  partition_node(cube, box_below(box, axis, at), whole, low_count, depth + 1, path * 2, s, seed, out);
+  partition_node(cube, box_from(box, axis, at), whole, count - low_count, depth + 1, path * 2 + 1, s, seed, out);
+}
 
 }  // namespace
 
 MondrianStyle::MondrianStyle(std::uint64_t seed) : seed_(seed) {}
 
 void MondrianStyle::declare(ParamSet& params) {
-  cells_ = params.add_integer("mondrian.cells", 1, 1024, 64, "cells a block is cut into (few: Mondrian; many: the picture)",
+  cell_count_ = params.add_integer("mondrian.cells", 1, 1024, 64, "cells the frame is cut into (few: Mondrian; many: the picture)",
                               ReadAt::ingest);
   blend_ = params.add_real("mondrian.importance_blend", 0.0, 1.0, 0.7, "",
                            "0: cells of equal size; 1: small cells where the colour varies", ReadAt::ingest);
   aspect_ = params.add_real("mondrian.aspect", 0.0, 1.0, 0.6, "",
-                            "0: cuts anywhere; 1: cells as cubical as can be (no side more than 4 / aspect times another)",
+                            "0: cuts anywhere; 1: cells as cubical as can be (no side, a life included, more than 4 / aspect "
+                            "times another)",
                             ReadAt::ingest);
   time_scale_ = params.add_real("mondrian.time_scale", 0.1, 50.0, 2.0, "px/frame",
-                                "how long a frame counts for the aspect, in analysis pixels", ReadAt::ingest);
-  stability_ = params.add_real("mondrian.stability", 0.0, 0.25, 0.05, "",
-                               "a block keeps each of the last block's cuts while its balance is off by no more than this",
+                                "how long a frame of a cell's life counts for the aspect, in analysis pixels", ReadAt::ingest);
+  stability_ = params.add_real("mondrian.stability", 0.0, 1.0, 0.3, "",
+                               "a cell lives while its share of the importance is off its target by no more than this",
                                ReadAt::ingest);
-  jitter_ = params.add_real("mondrian.jitter", 0.0, 1.0, 0.0, "", "the upper cuts moved off the middle at random",
+  jitter_ = params.add_real("mondrian.jitter", 0.0, 1.0, 0.0, "", "a fresh tree's upper cuts moved off the middle at random",
                             ReadAt::ingest);
-  fade_ = params.add_real("mondrian.fade", 0.0, 12.0, 4.0, "frames", "crossfade of old and new cells (blocks are L - fade/2 long)");
+  fade_ = params.add_real("mondrian.fade", 0.0, 12.0, 4.0, "frames", "crossfade of a cell into the cells it replaces");
   line_width_ = params.add_real("mondrian.line_width", 0.0, 24.0, 4.0, "px", "black lines between cells");
   saturation_ = params.add_real("mondrian.saturation", 0.0, 3.0, 1.4, "x", "colour saturation of the cells");
   palette_ = params.add_boolean("mondrian.palette", false, "snap colours to red, yellow, blue, white and black");
-  seed_param_ = params.add_seed("mondrian.seed", "the jitter's random cuts (0: the run's --seed); a new one recuts the "
-                                "next block afresh, keeping none of the last block's cuts", ReadAt::ingest);
+  colour_ = params.add_choice("mondrian.colour", {"mean", "follow"}, 0,
+                              "mean: a cell's mean colour over its life; follow: the video's mean within it at the time");
+  seed_param_ = params.add_seed("mondrian.seed", "the jitter's random cuts (0: the run's --seed); a new one crossfades to "
+                                "a fresh tree",
+                                ReadAt::ingest);
 }
 
-// A block's cells are built half a fade and a frame ahead of the output
-// time (ingest: blocks are L - fade/2 long): a fade longer than 2 (L - 1)
-// would fade into cells not built yet.
+// A new cell is made at its first frame, ingested L frames before it shows,
+// and fades in from half a fade before it: a fade longer than 2 (L - 1)
+// would begin before it is made.
 void MondrianStyle::time_controls(const ParamSet&, double, std::vector<TimeControl>& out) const {
   out.push_back({fade_, TimeControl::Reach::ahead, 0.5, 1.0});
 }
@@ -190,7 +142,7 @@ StyleNeeds MondrianStyle::needs(const ParamSnapshot& params) const {
 
 MondrianStyle::TreeSettings MondrianStyle::settings(const ParamSnapshot& params) const {
   TreeSettings s;
-  s.cells = params.integer(cells_);
+  s.cells = std::max(1, params.integer(cell_count_));
   s.blend = params[blend_];
   s.aspect = params[aspect_];
   s.time_scale = params[time_scale_];
@@ -199,84 +151,368 @@ MondrianStyle::TreeSettings MondrianStyle::settings(const ParamSnapshot& params)
   return s;
 }
 
+void MondrianStyle::partition(const VideoCube& cube, std::int64_t first, std::int64_t last, const TreeSettings& settings,
+                              std::uint64_t seed, std::vector<CubeBox>& out) {
+  const FrameAnalysis& a = cube.analysis(last);
+  out.clear();
+  const CubeBox whole{0, a.width, 0, a.height, first, last};
+  partition_node(cube, whole, whole, std::max(1, settings.cells), 0, 1, settings, seed, out);
+}
+
+void MondrianStyle::clear_locked() {
+  free_cells_.clear();
+  for (int i = static_cast<int>(cells_.size()) - 1; i >= 0; --i) free_cells_.push_back(i);
+  order_.clear();
+  free_nodes_.clear();
+  for (int i = static_cast<int>(nodes_.size()) - 1; i >= 0; --i) {
+    nodes_[static_cast<std::size_t>(i)].used = false;
+    free_nodes_.push_back(i);
+  }
+  root_ = -1;
+  last_ = -1;
+}
+
 void MondrianStyle::restart() {
   std::lock_guard lock(mutex_);
-  count_ = 0;
-  next_start_ = -1;
+  clear_locked();
 }
 
-void MondrianStyle::build(const VideoCube& cube, std::int64_t start, std::int64_t end, const TreeSettings& settings,
-                          std::uint64_t seed, const MondrianBlock* previous, MondrianBlock& out) {
-  const FrameAnalysis& a = cube.analysis(end);
-  out.start = start;
-  out.end = end;
-  out.width = a.width;
-  out.height = a.height;
-  out.leaves.clear();
-  out.nodes.clear();
-  const CubeBox whole{0, a.width, 0, a.height, start, end};
-  TreeBuilder(cube, whole, settings, seed, previous, out).node(whole, std::max(1, settings.cells), 0, 1, previous ? 0 : -1);
-  std::sort(out.leaves.begin(), out.leaves.end(), [](const MondrianLeaf& x, const MondrianLeaf& y) {
-    return x.box.t0 != y.box.t0 ? x.box.t0 < y.box.t0 : x.order < y.order;  // no buffer, unlike stable_sort
-  });
-}
-
-void MondrianStyle::build_block(const VideoCube& cube, std::int64_t end, const TreeSettings& tree, std::uint64_t seed) {
-  // A new seed recuts: the block keeps none of the last block's planes.
-  const MondrianBlock* previous =
-      count_ > 0 && seed == built_seed_ ? &blocks_[(first_ + count_ - 1) % blocks_.size()] : nullptr;
-  build(cube, next_start_, end, tree, seed, previous, building_);
-  built_seed_ = seed;
-  next_start_ = end + 1;
-  std::lock_guard lock(mutex_);
-  if (count_ == blocks_.size()) {  // the oldest goes
-    first_ = (first_ + 1) % blocks_.size();
-    --count_;
+int MondrianStyle::new_node(int x0, int x1, int y0, int y1, int parent, int depth) {
+  int index;
+  if (!free_nodes_.empty()) {
+    index = free_nodes_.back();
+    free_nodes_.pop_back();
+  } else {
+    index = static_cast<int>(nodes_.size());
+    nodes_.emplace_back();
   }
-  std::swap(blocks_[(first_ + count_) % blocks_.size()], building_);  // vectors keep circulating, no allocation
-  ++count_;
+  Node& node = nodes_[static_cast<std::size_t>(index)];
+  node = Node{};
+  node.used = true;
+  node.x0 = x0, node.x1 = x1, node.y0 = y0, node.y1 = y1;
+  node.parent = parent;
+  node.depth = depth;
+  return index;
+}
+
+void MondrianStyle::free_node(int node) {
+  nodes_[static_cast<std::size_t>(node)].used = false;
+  free_nodes_.push_back(node);
+}
+
+int MondrianStyle::begin_cell(int node, std::int64_t n, bool hard) {
+  int slot;
+  if (!free_cells_.empty()) {
+    slot = free_cells_.back();
+    free_cells_.pop_back();
+  } else {
+    slot = static_cast<int>(cells_.size());
+    cells_.emplace_back();
+  }
+  MondrianCell& cell = cells_[static_cast<std::size_t>(slot)];
+  Node& at = nodes_[static_cast<std::size_t>(node)];
+  cell.box = {at.x0, at.x1, at.y0, at.y1, n, MondrianCell::kOpen};
+  cell.width = width_;
+  cell.height = height_;
+  cell.id = next_id_++;
+  cell.hard_start = hard;
+  cell.shot_end = MondrianCell::kOpen;
+  cell.sum = glm::dvec3(0);
+  if (cell.colours.size() != static_cast<std::size_t>(history_)) cell.colours.resize(static_cast<std::size_t>(history_));
+  for (MondrianCell::Colours& c : cell.colours) c.frame = -1;
+  at.cell = slot;
+  order_.push_back(slot);  // ids rise: order_ stays in creation order
+  return slot;
+}
+
+void MondrianStyle::end_cell(int node, std::int64_t n, bool hard) {
+  Node& at = nodes_[static_cast<std::size_t>(node)];
+  if (at.cell < 0) return;
+  MondrianCell& cell = cells_[static_cast<std::size_t>(at.cell)];
+  cell.box.t1 = n - 1;
+  if (hard) cell.shot_end = n;
+  at.cell = -1;
+}
+
+// Splits leaf `node` in two at its balance and begins their cells.
+void MondrianStyle::split_node(const VideoCube& cube, int node, std::int64_t n, const CubeBox& whole,
+                               const TreeSettings& tree) {
+  const Node at = nodes_[static_cast<std::size_t>(node)];
+  const int axis = choose_axis(at.x1 - at.x0, at.y1 - at.y0, at.depth, tree.aspect);
+  if (axis < 0) return;
+  const CubeBox box{at.x0, at.x1, at.y0, at.y1, whole.t0, whole.t1};
+  const std::int64_t s = balanced(cube, box, axis, whole, tree.blend, tree.aspect, 0.5);
+  const CubeBox low = box_below(box, axis, s), high = box_from(box, axis, s);
+  end_cell(node, n, false);
+  const int a = new_node(low.x0, low.x1, low.y0, low.y1, node, at.depth + 1);
+  const int b = new_node(high.x0, high.x1, high.y0, high.y1, node, at.depth + 1);
+  nodes_[static_cast<std::size_t>(node)].low = a;
+  nodes_[static_cast<std::size_t>(node)].high = b;
+  begin_cell(a, n, false);
+  begin_cell(b, n, false);
+}
+
+void MondrianStyle::fresh_tree(const VideoCube& cube, std::int64_t n, const TreeSettings& tree, std::uint64_t seed,
+                               bool hard) {
+  // Every live cell ends; the nodes go. At a cut, every cell of the old
+  // shot, fading out or not, is gone from n.
+  for (std::size_t i = 0; i < nodes_.size(); ++i)
+    if (nodes_[i].used && nodes_[i].cell >= 0) end_cell(static_cast<int>(i), n, hard);
+  if (hard)
+    for (int slot : order_) cells_[static_cast<std::size_t>(slot)].shot_end = n;
+  free_nodes_.clear();
+  for (int i = static_cast<int>(nodes_.size()) - 1; i >= 0; --i) {
+    nodes_[static_cast<std::size_t>(i)].used = false;
+    free_nodes_.push_back(i);
+  }
+  // A fresh partition: partition()'s recursion, made into nodes and cells.
+  const CubeBox whole = window(cube, n, shot_start_, width_, height_);
+  auto grow = [&](auto& self, const CubeBox& box, int count, int depth, std::uint64_t path, int parent) -> int {
+    const int node = new_node(box.x0, box.x1, box.y0, box.y1, parent, depth);
+    const int axis = count > 1 ? choose_axis(box.x1 - box.x0, box.y1 - box.y0, depth, tree.aspect) : -1;
+    if (axis < 0) {
+      begin_cell(node, n, hard);
+      return node;
+    }
+    int low_count = count / 2;
+    if (tree.jitter > 0.0 && depth < 3) {
+      const double share = 0.5 + tree.jitter * 0.35 * (2.0 * hash01(seed, path, 1) - 1.0);
+      low_count = std::clamp(static_cast<int>(std::lround(count * share)), 1, count - 1);
+    }
+    const std::int64_t at =
+        balanced(cube, box, axis, whole, tree.blend, tree.aspect, static_cast<double>(low_count) / count);
+    const int low = self(self, box_below(box, axis, at), low_count, depth + 1, path * 2, node);
+    const int high = self(self, box_from(box, axis, at), count - low_count, depth + 1, path * 2 + 1, node);
+    nodes_[static_cast<std::size_t>(node)].low = low;
+    nodes_[static_cast<std::size_t>(node)].high = high;
+    return node;
+  };
+  root_ = grow(grow, whole, tree.cells, 0, 1, -1);
+}
+
+int MondrianStyle::leaf_count() const {
+  int count = 0;
+  for (const Node& node : nodes_) count += node.used && node.low < 0;
+  return count;
+}
+
+void MondrianStyle::evolve(const VideoCube& cube, std::int64_t n, const TreeSettings& tree, double fade) {
+  const CubeBox whole = window(cube, n, shot_start_, width_, height_);
+  const double target = 1.0 / tree.cells, h = tree.stability;
+  const int leaves = leaf_count();
+  const std::int64_t min_life = std::max<std::int64_t>(2, static_cast<std::int64_t>(std::ceil(fade)) + 1);
+  auto young = [&](int node) {
+    const int cell = nodes_[static_cast<std::size_t>(node)].cell;
+    return cell >= 0 && n - cells_[static_cast<std::size_t>(cell)].box.t0 < min_life;
+  };
+  for (Node& node : nodes_) {
+    node.touched = false;
+    if (node.used && node.low < 0)
+      node.share = box_importance(cube, {node.x0, node.x1, node.y0, node.y1, whole.t0, whole.t1}, whole, tree.blend);
+  }
+  // The changes wanted, most urgent first. A leaf's share r (1: its
+  // target) is kept within about a factor of two around 1, centred in
+  // proportion: a leaf over sqrt(2) (1 + h) splits, two leaves under
+  // sqrt(2) (1 - h) together merge (so neither undoes the other); siblings
+  // off balance by more than h move their cut. Towards the cell count, a
+  // leaf over its target may split and two under it may merge; these come
+  // first while the count is off by more than a tenth, after the others
+  // while it is near. Renewals come last.
+  const double split_at = std::sqrt(2.0) * (1.0 + h), merge_at = std::sqrt(2.0) * (1.0 - h);
+  const bool far_under = leaves * 10 < tree.cells * 9, far_over = leaves * 10 > tree.cells * 11;
+  const double towards = far_under || far_over ? 3.0 : 1.0;
+  changes_.clear();
+  for (std::size_t i = 0; i < nodes_.size(); ++i) {
+    const Node& node = nodes_[i];
+    if (!node.used) continue;
+    const int index = static_cast<int>(i);
+    if (node.low < 0) {
+      if (young(index)) continue;
+      const double r = node.share / target;
+      const bool splittable = choose_axis(node.x1 - node.x0, node.y1 - node.y0, node.depth, tree.aspect) >= 0;
+      if (splittable && r > split_at && !far_over) changes_.push_back({index, 0, 2.0 + std::min(0.99, r - split_at)});
+      else if (splittable && leaves < tree.cells && r > std::max(1.0, merge_at))
+        changes_.push_back({index, 0, towards + std::min(0.99, r - 1.0)});
+      else if (tree.aspect > 0.0) {
+        // The longest life the aspect allows: 4 / aspect times the shorter side, in frames.
+        const double side = std::min(node.x1 - node.x0, node.y1 - node.y0);
+        const double longest = std::max(2.0 * static_cast<double>(min_life), 4.0 / tree.aspect * side / tree.time_scale);
+        const double life = static_cast<double>(n - cells_[static_cast<std::size_t>(node.cell)].box.t0 + 1);
+        if (life > longest) changes_.push_back({index, 3, std::min(0.99, life / longest - 1.0)});
+      }
+      continue;
+    }
+    const Node& low = nodes_[static_cast<std::size_t>(node.low)];
+    const Node& high = nodes_[static_cast<std::size_t>(node.high)];
+    if (low.low >= 0 || high.low >= 0 || young(node.low) || young(node.high)) continue;
+    const double rl = low.share / target, rh = high.share / target, sum = rl + rh;
+    if (sum < merge_at && !far_under) changes_.push_back({index, 1, 2.0 + std::min(0.99, merge_at - sum)});
+    else if (leaves > tree.cells && sum < 1.0) changes_.push_back({index, 1, towards + std::min(0.99, 1.0 - sum)});
+    else if (sum > 0.0 && std::abs(rl - rh) / sum > h)
+      changes_.push_back({index, 2, 2.0 + std::min(0.99, std::abs(rl - rh) / sum - h)});
+  }
+  std::sort(changes_.begin(), changes_.end(), [](const Change& x, const Change& y) {
+    return x.urgency != y.urgency ? x.urgency > y.urgency : x.node < y.node;
+  });
+  // A budget of cells ending and beginning this frame: about a sixteenth.
+  int budget = std::max(4, leaves / 16);
+  const int cost[] = {3, 3, 4, 2};  // split: one ends, two begin; merge; rebalance; renewal
+  int count = leaves;
+  for (const Change& change : changes_) {
+    if (cost[change.kind] > budget) continue;
+    // Each node changes once a frame, with its parent and children.
+    const Node& node = nodes_[static_cast<std::size_t>(change.node)];
+    const int related[] = {change.node, node.parent, node.low, node.high};
+    bool free = true;
+    for (int r : related) free = free && (r < 0 || !nodes_[static_cast<std::size_t>(r)].touched);
+    if (!free) continue;
+    // A count-driven change only while the count is still off.
+    const bool counting = change.urgency < 2.0 || change.urgency >= 3.0;
+    if (counting && change.kind != 3 &&
+        ((change.kind == 0 && count >= tree.cells) || (change.kind == 1 && count <= tree.cells)))
+      continue;
+    for (int r : related)
+      if (r >= 0) nodes_[static_cast<std::size_t>(r)].touched = true;
+    budget -= cost[change.kind];
+    const int parent = change.node;
+    switch (change.kind) {
+      case 0:
+        split_node(cube, parent, n, whole, tree);
+        ++count;
+        break;
+      case 1:
+      case 2: {
+        const int a = nodes_[static_cast<std::size_t>(parent)].low, b = nodes_[static_cast<std::size_t>(parent)].high;
+        end_cell(a, n, false);
+        end_cell(b, n, false);
+        free_node(a);
+        free_node(b);
+        nodes_[static_cast<std::size_t>(parent)].low = nodes_[static_cast<std::size_t>(parent)].high = -1;
+        if (change.kind == 1) {
+          begin_cell(parent, n, false);
+          --count;
+        } else {
+          split_node(cube, parent, n, whole, tree);
+        }
+        break;
+      }
+      default:
+        end_cell(parent, n, false);
+        begin_cell(parent, n, false);
+    }
+    if (budget <= 0) break;
+  }
+}
+
+void MondrianStyle::record_colours(const VideoCube& cube, std::int64_t n) {
+  const bool sums = cube.sums_hold(n);
+  const glm::dvec3 mean(cube.analysis(n).mean_colour);
+  for (int slot : order_) {
+    MondrianCell& cell = cells_[static_cast<std::size_t>(slot)];
+    if (cell.box.t1 != MondrianCell::kOpen) continue;
+    const CubeBox box{cell.box.x0, cell.box.x1, cell.box.y0, cell.box.y1, n, n};
+    const double area = box.volume();
+    const glm::dvec3 sum = sums ? cube.colour_sum(box) : mean * area;
+    cell.sum += sum;
+    MondrianCell::Colours& at = cell.colours[static_cast<std::size_t>(n % history_)];
+    at.frame = n;
+    at.now = glm::vec3(sum / area);
+    at.mean = glm::vec3(cell.sum / (area * static_cast<double>(n - cell.box.t0 + 1)));
+  }
+}
+
+// A cell ended long enough ago that no slice reaches it (the output time
+// is never older than the cube's oldest frame) gives up its slot.
+void MondrianStyle::release_old_cells(std::int64_t n, double fade) {
+  const std::int64_t reach = history_ + static_cast<std::int64_t>(std::ceil(fade)) + 2;
+  std::size_t kept = 0;
+  for (int slot : order_) {
+    const MondrianCell& cell = cells_[static_cast<std::size_t>(slot)];
+    if (cell.box.t1 != MondrianCell::kOpen && cell.box.t1 + reach < n) free_cells_.push_back(slot);
+    else order_[kept++] = slot;
+  }
+  order_.resize(kept);
 }
 
 void MondrianStyle::ingest(const VideoCube& cube, std::int64_t n, const ParamSnapshot& params) {
-  if (next_start_ < 0 || n < next_start_) {  // a start or a catch-up
-    std::lock_guard lock(mutex_);
-    lookahead_ = cube.lookahead();
-    capacity_ = cube.capacity();
-    blocks_.resize(static_cast<std::size_t>(capacity_) + 2);  // blocks are at least a frame long
-    count_ = 0;
-    first_ = 0;
-    next_start_ = n;
-    stream_first_ = n;
-  }
-  cube_ = &cube;
-  last_settings_ = settings(params);
-  last_seed_ = reseeded(seed_, params.integer(seed_param_));
-  // Blocks leave half the fade of the look-ahead, so a block's cells exist
-  // when the output time comes within half a fade of its first frame.
-  const int length = std::max(1, lookahead_ - static_cast<int>(std::ceil(params.real(fade_) / 2.0)));
-  if (n - next_start_ + 1 >= length) build_block(cube, n, last_settings_, last_seed_);
-}
-
-void MondrianStyle::end_of_stream(std::int64_t last) {
-  if (cube_ && next_start_ >= 0 && next_start_ <= last) build_block(*cube_, last, last_settings_, last_seed_);
-}
-
-std::vector<MondrianBlock> MondrianStyle::blocks() const {
+  const TreeSettings tree = settings(params);
+  const std::uint64_t seed = reseeded(seed_, params.integer(seed_param_));
+  const double fade = params.real(fade_);
+  const FrameAnalysis& a = cube.analysis(n);
   std::lock_guard lock(mutex_);
-  std::vector<MondrianBlock> out;
-  for (std::size_t i = 0; i < count_; ++i) out.push_back(blocks_[(first_ + i) % blocks_.size()]);
+  if (last_ < 0 || n != last_ + 1 || a.width != width_ || a.height != height_) {
+    // A start, a catch-up or a new analysis size: a fresh tree, whole at once.
+    clear_locked();
+    lookahead_ = cube.lookahead();
+    history_ = cube.capacity() + 4;
+    width_ = a.width;
+    height_ = a.height;
+    const std::size_t room = static_cast<std::size_t>(4 * tree.cells + 64);
+    if (cells_.capacity() < room) {
+      cells_.reserve(room);
+      order_.reserve(room);
+      free_cells_.reserve(room);
+      nodes_.reserve(2 * room);
+      free_nodes_.reserve(2 * room);
+      changes_.reserve(2 * room);
+    }
+    shot_start_ = n;
+    built_seed_ = seed;
+    fresh_tree(cube, n, tree, seed, true);
+  } else if (a.cut) {
+    shot_start_ = n;
+    built_seed_ = seed;
+    fresh_tree(cube, n, tree, seed, true);
+  } else if (seed != built_seed_) {
+    built_seed_ = seed;
+    fresh_tree(cube, n, tree, seed, false);
+  } else {
+    evolve(cube, n, tree, fade);
+  }
+  record_colours(cube, n);
+  release_old_cells(n, 12.0);
+  last_ = n;
+}
+
+std::vector<MondrianCell> MondrianStyle::cells() const {
+  std::lock_guard lock(mutex_);
+  std::vector<MondrianCell> out;
+  for (int slot : order_) out.push_back(cells_[static_cast<std::size_t>(slot)]);
   return out;
 }
+
+namespace {
+
+// The colours kept for frame f, or the nearest kept within the cell's life.
+const MondrianCell::Colours* kept_colours(const MondrianCell& cell, std::int64_t f) {
+  const std::int64_t last = cell.box.t1 == MondrianCell::kOpen ? f : cell.box.t1;
+  f = std::clamp(f, cell.box.t0, std::max(cell.box.t0, last));
+  const auto size = static_cast<std::int64_t>(cell.colours.size());
+  for (std::int64_t k = f; k >= cell.box.t0 && k > f - size; --k) {
+    const MondrianCell::Colours& c = cell.colours[static_cast<std::size_t>(k % size)];
+    if (c.frame == k) return &c;
+  }
+  for (std::int64_t k = f + 1; k < f + size; ++k) {
+    const MondrianCell::Colours& c = cell.colours[static_cast<std::size_t>(k % size)];
+    if (c.frame == k) return &c;
+  }
+  return nullptr;
+}
+
+}  // namespace
 
 void MondrianStyle::slice(double t, const ParamSnapshot& params, const SliceContext& context, SliceBatch& batch) const {
   const float fade = params.real(fade_), half = fade / 2.0f;
   const float line = params.real(line_width_), saturation = params.real(saturation_);
-  const bool palette = params.boolean(palette_);
+  const bool palette = params.boolean(palette_), follow = params.integer(colour_) == 1;
   const float w = static_cast<float>(std::max(1, context.output_width)), h = static_cast<float>(std::max(1, context.output_height));
   const glm::vec4 black(20.0f / 255.0f, 20.0f / 255.0f, 20.0f / 255.0f, 1.0f);
   batch.background = black;
 
   std::lock_guard lock(mutex_);
+  const int reach = context.lookahead >= 0 ? context.lookahead : lookahead_;
+  const auto whole_frame = static_cast<std::int64_t>(std::floor(t));
+  const double within = t - static_cast<double>(whole_frame);
   // A rectangle in output pixels as a flat sprite.
   auto rectangle = [&](float x0, float y0, float x1, float y1, glm::vec4 colour) {
     if (x1 <= x0 || y1 <= y0) return;
@@ -287,36 +523,48 @@ void MondrianStyle::slice(double t, const ParamSnapshot& params, const SliceCont
     s.colour = colour;
   };
   std::size_t drawn = 0;
-  for (std::size_t i = 0; i < count_; ++i) {
-    const MondrianBlock& block = blocks_[(first_ + i) % blocks_.size()];
-    if (t >= static_cast<double>(block.end) + 1.0 + half || t < static_cast<double>(block.start) - half) continue;
-    for (const MondrianLeaf& leaf : block.leaves) {
-      const double t0 = static_cast<double>(leaf.box.t0), t1 = static_cast<double>(leaf.box.t1) + 1.0;
-      // Fading in over [t0 - half, t0 + half], over what it replaces; covered
-      // by its successor by t1 + half. The stream's first cells are there at once.
-      if (t >= t1 + half || (fade <= 0.0f ? t < t0 : t < t0 - half)) continue;
-      const float alpha = leaf.box.t0 == stream_first_ || fade <= 0.0f
-                              ? 1.0f
-                              : static_cast<float>(std::clamp((t - (t0 - half)) / fade, 0.0, 1.0));
-      if (alpha <= 0.0f) continue;
-      glm::vec3 colour = saturate(leaf.colour, saturation);
-      if (palette) colour = nearest_in_palette(colour);
-      // Whole output pixels, so neighbours share edges exactly; the cell is
-      // its inset and a frame of half a line, a partition of its rectangle.
-      const float aw = static_cast<float>(block.width), ah = static_cast<float>(block.height);
-      const float x0 = std::round(leaf.box.x0 / aw * w), x1 = std::round(leaf.box.x1 / aw * w);
-      const float y0 = std::round(leaf.box.y0 / ah * h), y1 = std::round(leaf.box.y1 / ah * h);
-      const float m = std::min({line * 0.5f, (x1 - x0) * 0.5f, (y1 - y0) * 0.5f});
-      const glm::vec4 frame(black.r, black.g, black.b, alpha);
-      rectangle(x0 + m, y0 + m, x1 - m, y1 - m, glm::vec4(colour / 255.0f, alpha));
-      if (m > 0.0f) {
-        rectangle(x0, y0, x1, y0 + m, frame);
-        rectangle(x0, y1 - m, x1, y1, frame);
-        rectangle(x0, y0 + m, x0 + m, y1 - m, frame);
-        rectangle(x1 - m, y0 + m, x1, y1 - m, frame);
-      }
-      ++drawn;
+  for (int slot : order_) {
+    const MondrianCell& cell = cells_[static_cast<std::size_t>(slot)];
+    const double t0 = static_cast<double>(cell.box.t0);
+    const bool at_once = cell.hard_start || fade <= 0.0f;
+    // Fading in over [t0 - half, t0 + half], over what it replaces; covered
+    // by its successors by t1 + 1 + half. A shot's first cells are there at
+    // once, a shot's last gone at once.
+    if (t < (at_once ? t0 : t0 - half)) continue;
+    if (cell.box.t1 != MondrianCell::kOpen) {
+      const double end = static_cast<double>(cell.box.t1) + 1.0 + (fade <= 0.0f ? 0.0 : half);
+      if (t >= std::min(end, static_cast<double>(cell.shot_end))) continue;
     }
+    const float alpha = at_once ? 1.0f : static_cast<float>(std::clamp((t - (t0 - half)) / fade, 0.0, 1.0));
+    if (alpha <= 0.0f) continue;
+    glm::vec3 colour(0);
+    if (follow) {
+      const MondrianCell::Colours* a = kept_colours(cell, whole_frame);
+      const MondrianCell::Colours* b = kept_colours(cell, whole_frame + 1);
+      if (!a || !b) continue;
+      colour = a->now + (b->now - a->now) * static_cast<float>(within);
+    } else {
+      const MondrianCell::Colours* a = kept_colours(cell, whole_frame + std::max(0, reach));
+      if (!a) continue;
+      colour = a->mean;
+    }
+    colour = saturate(colour, saturation);
+    if (palette) colour = nearest_in_palette(colour);
+    // Whole output pixels, so neighbours share edges exactly; the cell is
+    // its inset and a frame of half a line, a partition of its rectangle.
+    const float aw = static_cast<float>(cell.width), ah = static_cast<float>(cell.height);
+    const float x0 = std::round(cell.box.x0 / aw * w), x1 = std::round(cell.box.x1 / aw * w);
+    const float y0 = std::round(cell.box.y0 / ah * h), y1 = std::round(cell.box.y1 / ah * h);
+    const float m = std::min({line * 0.5f, (x1 - x0) * 0.5f, (y1 - y0) * 0.5f});
+    const glm::vec4 frame(black.r, black.g, black.b, alpha);
+    rectangle(x0 + m, y0 + m, x1 - m, y1 - m, glm::vec4(colour / 255.0f, alpha));
+    if (m > 0.0f) {
+      rectangle(x0, y0, x1, y0 + m, frame);
+      rectangle(x0, y1 - m, x1, y1, frame);
+      rectangle(x0, y0 + m, x0 + m, y1 - m, frame);
+      rectangle(x1 - m, y0 + m, x1, y1 - m, frame);
+    }
+    ++drawn;
   }
   drawn_ = drawn;
 }

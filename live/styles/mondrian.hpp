@@ -1,40 +1,56 @@
 // Mondrian (Video Cubism section 3.3), live: the sliding cube cut by a
 // space-time kd-tree into cells of equal importance, each a flat rectangle
-// of its mean colour between black lines.
+// of its colour between black lines.
 //
-// The timeline is cut into blocks of B = L - ceil(fade / 2) frames (at
-// least 1). When a block's last frame arrives, it is split recursively by
-// axis-aligned planes (x, y or t) placed from the 3D summed-area table so
-// that every leaf holds the same importance (`mondrian.importance_blend`);
-// `mondrian.aspect` splits the longest side (time counted at
-// `mondrian.time_scale` analysis pixels a frame) and keeps each split out of
-// the outer aspect/4 of it, so no cell is more than 4 / aspect times longer
-// than its shortest side (or the block's own ratio, if that is larger). A
-// block first tries the previous block's planes, node by node, and keeps
-// each one (on the axis it would choose) whose share of the importance is
-// within `mondrian.stability` of its target (a leaf may then drift by up to
-// about 2 x stability per level below it), so on a calm scene the cells live
-// across blocks, and a new `mondrian.cells` keeps most of the old cuts. `mondrian.jitter` moves the
-// upper splits off the middle at random (by the seed), and the leaf counts
-// follow, so leaves still hold equal importance. The seed is --seed's, and
-// `mondrian.seed` read at ingest (live/stable_random.hpp `reseeded`): a
-// block built with a seed other than the last block's keeps none of its
-// planes, so a new seed (the `reseed` action) recuts the next block afresh
-// (with the jitter at 0 the cuts have no randomness: only that recut shows).
+// Cells are space-time boxes with lives of their own. The tree cuts the
+// frame (x, y); its leaves are cells, and each cell's time extent is its
+// life: the tree is cut in time where a leaf changes. At every ingested
+// frame n each leaf's share of the importance over the last few frames
+// (`mondrian.importance_blend`, within the shot) is set against its target,
+// 1 / `mondrian.cells` of the whole; with the hysteresis h =
+// `mondrian.stability`:
+// - a leaf over 1 + h times its target splits in two (at its balance, on its
+//   longest side when `mondrian.aspect` > 0, x and y in turn when 0),
+// - two sibling leaves under 1 - h together merge into their parent,
+// - two sibling leaves whose balance is off by more than h move their cut,
+// - while there are fewer leaves than `mondrian.cells` a leaf over its
+//   target may split, and while there are more two under it may merge, so a
+//   new cell count moves the tree there a few cells a frame, keeping the
+//   other cuts,
+// - a cell older than its longest life (4 / aspect times its side, a frame
+//   counted `mondrian.time_scale` analysis pixels) is renewed, so no box is
+//   longer in time than the aspect allows.
+// The most urgent changes go first, at most about a sixteenth of the cells
+// a frame (and none to a cell younger than its fade), so at any frame only
+// a few cells change. The old cell ends at n - 1, the new ones begin at n.
+// `mondrian.aspect` keeps every cut out of the outer aspect/4 of the side.
 //
-// Every leaf fades in over `mondrian.fade` frames centred on its first
-// frame, drawn over the leaf it replaces (which needs no fade-out: what is
-// over it covers it), so at a block boundary or a time split inside a block
-// old and new cells crossfade; the block length leaves the look-ahead this
-// needs. Each leaf is drawn as its rectangle, exactly partitioned into an
-// inset of its colour and a frame of black, so crossfades mix whole
-// pictures.
+// A fresh tree (the stream's first frame, a catch-up, a new seed, a shot
+// cut) splits the frame at once into `mondrian.cells` leaves of equal
+// importance; `mondrian.jitter` moves its upper cuts off the middle at
+// random (by the seed: --seed's, and `mondrian.seed` read at ingest, see
+// live/stable_random.hpp `reseeded`). A new seed crossfades to a fresh tree.
+// At a cut (FrameAnalysis::cut) every cell ends at n - 1 and is gone from
+// n, and the new shot's cells are there, whole, from n.
 //
-// Threads: ingest (analysis thread) builds blocks and swaps a finished one
-// in under the lock; slice (main thread) reads under the same lock.
+// Every other new cell fades in over `mondrian.fade` frames centred on its
+// first frame, drawn over the cells it replaces, which stay until it covers
+// them; the look-ahead L = ceil(fade / 2) + 1 leaves the time this needs.
+// Each cell is drawn as its rectangle, exactly partitioned into an inset of
+// its colour and a frame of black, so crossfades mix whole pictures.
+//
+// Colour (`mondrian.colour`): mean, the cell's mean colour over its box as
+// far as the slice may see (frames t0 .. min(t1, floor(t) + L)); follow, the
+// mean colour of its rectangle at the slice time (frames floor(t) and
+// floor(t) + 1, linearly), the low-pass video within the cell. Both are kept
+// per frame at ingest, so slice() is a function of t alone.
+//
+// Threads: ingest (analysis thread) changes the cells under the lock; slice
+// (main thread) reads under the same lock.
 #pragma once
 
 #include <cstdint>
+#include <limits>
 #include <mutex>
 #include <vector>
 
@@ -44,24 +60,21 @@
 
 namespace cubism::live {
 
-struct MondrianLeaf {
-  CubeBox box;             // analysis pixels, frames t0..t1
-  glm::vec3 colour{0};     // 0..255, the mean over the box
-  std::uint32_t order = 0;  // in the tree (pre-order): the drawing order among leaves of one first frame
-};
-
-struct MondrianBlock {
-  std::int64_t start = 0, end = 0;  // frames [start, end]
-  int width = 1, height = 1;        // analysis pixels of its frames
-  std::vector<MondrianLeaf> leaves;  // by first frame, then tree order
-  // The splits, in pre-order, for the next block to try again.
-  struct Node {
-    int count = 1;     // leaves below
-    int axis = -1;     // 0 x, 1 y, 2 t; -1 a leaf
-    int position = 0;  // x or y in analysis pixels; t as frames after the block's start
-    int low = -1, high = -1;  // children's indices
+struct MondrianCell {
+  static constexpr std::int64_t kOpen = std::numeric_limits<std::int64_t>::max();
+  CubeBox box;                 // analysis pixels; frames t0 .. t1 of its life (t1 kOpen while it lives)
+  int width = 1, height = 1;   // analysis pixels of its frames
+  std::uint64_t id = 0;        // creation order, the drawing order
+  bool hard_start = false;     // begins a shot or the stream: whole at once, no fade in
+  std::int64_t shot_end = kOpen;  // the next shot's first frame: not drawn from there on
+  // Kept per frame f (at f % size): the mean over frames t0..f, and the
+  // rectangle's mean at f (0..255).
+  struct Colours {
+    std::int64_t frame = -1;
+    glm::vec3 mean{0}, now{0};
   };
-  std::vector<Node> nodes;
+  std::vector<Colours> colours;
+  glm::dvec3 sum{0};  // colour summed over t0..newest
 };
 
 class MondrianStyle final : public Style {
@@ -74,47 +87,73 @@ class MondrianStyle final : public Style {
   StyleNeeds needs(const ParamSnapshot& params) const override;
   void time_controls(const ParamSet& params, double output_aspect, std::vector<TimeControl>& out) const override;
   void ingest(const VideoCube& cube, std::int64_t n, const ParamSnapshot& params) override;
-  void end_of_stream(std::int64_t last) override;
   void restart() override;
   void slice(double t, const ParamSnapshot& params, const SliceContext& context, SliceBatch& batch) const override;
 
   // The tree's settings, read from parameters at ingest.
   struct TreeSettings {
     int cells = 64;
-    double blend = 0.5, aspect = 0.6, time_scale = 2.0, stability = 0.05, jitter = 0.0;
+    double blend = 0.7, aspect = 0.6, time_scale = 2.0, stability = 0.3, jitter = 0.0;
   };
-  // Splits the block [start, end] of the cube (its whole frame) into
-  // settings.cells leaves, into `out` (its vectors reused); `previous` (or
-  // null) is the block whose planes to keep.
-  static void build(const VideoCube& cube, std::int64_t start, std::int64_t end, const TreeSettings& settings,
-                    std::uint64_t seed, const MondrianBlock* previous, MondrianBlock& out);
+  // A fresh tree: the frame split into settings.cells rectangles of equal
+  // importance over frames [first, last] (their boxes, in tree pre-order,
+  // into `out`).
+  static void partition(const VideoCube& cube, std::int64_t first, std::int64_t last, const TreeSettings& settings,
+                        std::uint64_t seed, std::vector<CubeBox>& out);
+  // How many frames back the importance a leaf is weighed by reaches.
+  static constexpr int kWindow = 6;
 
-  // Tests: copies of the blocks held.
-  std::vector<MondrianBlock> blocks() const;
+  // Tests: copies of the cells held (live ones and those ended recently), in creation order.
+  std::vector<MondrianCell> cells() const;
   std::size_t drawn() const { return drawn_; }
 
  private:
+  struct Node {
+    int x0 = 0, x1 = 0, y0 = 0, y1 = 0;
+    int parent = -1, low = -1, high = -1;  // a leaf has no children
+    int depth = 0;
+    int cell = -1;      // a leaf's live cell (slot in cells_)
+    double share = 0;   // of the importance, weighed this frame (leaves)
+    bool used = false;
+    bool touched = false;
+  };
+  struct Change {
+    int node = -1;
+    int kind = 0;  // 0 split, 1 merge (node: the parent), 2 rebalance (node: the parent), 3 renew
+    double urgency = 0;
+  };
   TreeSettings settings(const ParamSnapshot& params) const;
-  void build_block(const VideoCube& cube, std::int64_t end, const TreeSettings& tree, std::uint64_t seed);
+  void clear_locked();
+  void fresh_tree(const VideoCube& cube, std::int64_t n, const TreeSettings& tree, std::uint64_t seed, bool hard);
+  void evolve(const VideoCube& cube, std::int64_t n, const TreeSettings& tree, double fade);
+  void record_colours(const VideoCube& cube, std::int64_t n);
+  int new_node(int x0, int x1, int y0, int y1, int parent, int depth);
+  void free_node(int node);
+  int begin_cell(int node, std::int64_t n, bool hard);
+  void end_cell(int node, std::int64_t n, bool hard);
+  void split_node(const VideoCube& cube, int node, std::int64_t n, const CubeBox& whole, const TreeSettings& tree);
+  void release_old_cells(std::int64_t n, double fade);
+  int leaf_count() const;
 
   std::uint64_t seed_;
-  ParamId cells_ = -1, blend_ = -1, aspect_ = -1, time_scale_ = -1, stability_ = -1, jitter_ = -1;
-  ParamId fade_ = -1, line_width_ = -1, saturation_ = -1, palette_ = -1, seed_param_ = -1;
+  ParamId cell_count_ = -1, blend_ = -1, aspect_ = -1, time_scale_ = -1, stability_ = -1, jitter_ = -1;
+  ParamId fade_ = -1, line_width_ = -1, saturation_ = -1, palette_ = -1, seed_param_ = -1, colour_ = -1;
 
   mutable std::mutex mutex_;
-  // The blocks held, a ring in time order: blocks_[(first_ + i) % size],
-  // i < count_; a new block replaces the oldest once the ring is full (it
-  // holds more than any output time reaches back).
-  std::vector<MondrianBlock> blocks_;
-  std::size_t first_ = 0, count_ = 0;
-  MondrianBlock building_;  // the block being built, outside the lock; swapped into the ring
-  std::int64_t next_start_ = -1;      // first frame of the block being gathered
-  std::int64_t stream_first_ = -1;    // first frame of the stream: its leaves need no fade-in
-  int lookahead_ = 0, capacity_ = 1;
-  const VideoCube* cube_ = nullptr;  // the last ingest's, for the block end_of_stream closes
-  TreeSettings last_settings_;       // the last ingest's, likewise
-  std::uint64_t last_seed_ = 0;      // its seed (reseeded), likewise
-  std::uint64_t built_seed_ = 0;     // the seed the newest block was built with
+  std::vector<MondrianCell> cells_;   // slots; reused once no slice can reach them
+  std::vector<int> free_cells_;       // slots free
+  std::vector<int> order_;            // slots in use, by id (creation order)
+  std::vector<Node> nodes_;           // the tree; nodes_[root_]
+  std::vector<int> free_nodes_;
+  std::vector<Change> changes_;       // scratch
+  std::vector<CubeBox> boxes_;        // scratch
+  int root_ = -1;
+  std::uint64_t next_id_ = 0;
+  std::int64_t last_ = -1;            // the last frame ingested
+  std::int64_t shot_start_ = -1;      // the frame the shot (or the stream) began
+  std::uint64_t built_seed_ = 0;
+  int width_ = 0, height_ = 0;
+  int lookahead_ = 0, history_ = 1;   // cube's L; frames of colours kept per cell
   mutable std::size_t drawn_ = 0;
 };
 
