@@ -98,6 +98,7 @@ std::optional<std::size_t> Scene::take_style_switches(double t, std::int64_t now
 
 std::optional<std::size_t> Scene::slice(double t, std::int64_t now_ns, double beats) {
   const std::optional<std::size_t> switched = take_style_switches(t, now_ns);
+  engine_->cuts_shown_through(t);  // the stats' cuts, at the render clock
   mixer_->slice(t, beats, snapshot_, engine_->times(), drawn_);
   return switched;
 }

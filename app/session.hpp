@@ -147,6 +147,10 @@ struct SessionStats {
   std::int64_t caught_up = 0;   // live: frames whose t was pulled forward to keep the latency
   std::int64_t held = 0;        // live: frames that waited for input (the look-ahead filling, an input gone quiet)
   std::int64_t switches = 0;    // style switches that took effect
+  // Shot cuts the analysis found in the frames shown (at the render clock),
+  // and the frames of the last few (live::Engine::kRecentCuts), oldest first.
+  std::int64_t cuts = 0;
+  std::vector<std::int64_t> cut_frames;
   std::int64_t input_switches = 0;  // live with an input bank: input switches that took effect (cut or crossfade)
   std::int64_t input_switch_held = 0;  // frames a switch waited for its input's look-ahead (the current picture shown)
   std::int64_t switches_superseded = 0;  // given up before ready: asked back, or replaced by another

@@ -29,6 +29,9 @@ void collect_scene_stats(Scene& scene, const SessionOptions& options, SessionSta
   stats.switches_superseded = switches.superseded;
   stats.switch_ready_median_ms = switches.median_ms;
   stats.switch_ready_max_ms = switches.max_ms;
+  const live::Engine::CutSummary& cuts = engine.cuts();
+  stats.cuts = cuts.count;
+  stats.cut_frames.assign(cuts.recent.begin(), cuts.recent.begin() + static_cast<std::ptrdiff_t>(cuts.recent_count));
   stats.quality_changes = engine.quality_changes();
   stats.quality_level = engine.quality_level();
   for (std::size_t i = 0; i < static_cast<std::size_t>(live::Stage::count); ++i) {
@@ -76,6 +79,8 @@ std::string write_stats(const SessionStats& stats, const std::string& path) {
   json["held"] = stats.held;
   json["switches"] = stats.switches;
   json["switches_superseded"] = stats.switches_superseded;
+  json["cuts"] = stats.cuts;
+  json["cut_frames"] = stats.cut_frames;
   json["input_switches"] = stats.input_switches;
   json["input_switch_held"] = stats.input_switch_held;
   json["quality_changes"] = stats.quality_changes;

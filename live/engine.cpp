@@ -423,6 +423,20 @@ bool Engine::take_recording_gap(std::int64_t& frame) {
   return true;
 }
 
+void Engine::cuts_shown_through(double t) {
+  const auto shown = static_cast<std::int64_t>(std::llround(t));
+  std::lock_guard lock(hand_over_mutex_);
+  while (cut_frames_count_ > 0 && cut_frames_[cut_frames_head_] <= shown) {
+    CutSummary& c = cuts_shown_;
+    if (c.recent_count == kRecentCuts) std::rotate(c.recent.begin(), c.recent.begin() + 1, c.recent.end());
+    else ++c.recent_count;
+    c.recent[c.recent_count - 1] = cut_frames_[cut_frames_head_];
+    ++c.count;
+    cut_frames_head_ = (cut_frames_head_ + 1) % kHandOver;
+    --cut_frames_count_;
+  }
+}
+
 bool Engine::take_stand_in(std::int64_t& frame) {
   std::lock_guard lock(hand_over_mutex_);
   if (stood_in_count_ == 0) return false;
@@ -575,6 +589,12 @@ void Engine::store(capture::Frame frame, bool stands_in) {
       cube_.add_sums(n, slot.analysis.width, slot.analysis.height, sums_);
     }
   }
+  if (slot.analysis.cut) {  // found once, here (a reanalysis finds it again): to be counted when shown
+    std::lock_guard lock(hand_over_mutex_);
+    if (cut_frames_count_ < kHandOver) cut_frames_[(cut_frames_head_ + cut_frames_count_++) % kHandOver] = n;
+  }
+  // Styles ingest n after its analysis, its cut included, is in the cube:
+  // L frames before n is shown, a style knows a shot begins there.
   cube_.publish(n);
   ScopedStage timer(times_, Stage::ingest);
   for_each_ingesting([&](Style& style) { style.ingest(cube_, n, ingest_params_); });

@@ -221,6 +221,19 @@ class Engine {
   // stood in for (max_stand_ins), and the cube's time base started again
   // from the next frame; any thread.
   std::int64_t time_base_restarts() const { return time_base_restarts_.load(std::memory_order_relaxed); }
+  // Shot cuts (FrameAnalysis::cut), counted at the render clock: a cut
+  // counts once the frame loop has shown its frame. The main thread tells
+  // the engine each frame's time (cuts_shown_through: frames through
+  // round(t) are shown); cuts() is what has been shown so far, with the
+  // frames of the last kRecentCuts of them, oldest first. Main thread both.
+  static constexpr std::size_t kRecentCuts = 8;
+  struct CutSummary {
+    std::int64_t count = 0;
+    std::array<std::int64_t, kRecentCuts> recent{};
+    std::size_t recent_count = 0;
+  };
+  void cuts_shown_through(double t);
+  const CutSummary& cuts() const { return cuts_shown_; }
   // The source's error, if it failed (one line), else empty.
   std::string error() const;
 
@@ -328,6 +341,9 @@ class Engine {
   std::size_t gaps_head_ = 0, gaps_count_ = 0;
   std::array<std::int64_t, kHandOver> stood_in_frames_{};  // live: stand-ins for the main thread to log
   std::size_t stood_in_head_ = 0, stood_in_count_ = 0;
+  std::array<std::int64_t, kHandOver> cut_frames_{};  // cuts found, not yet shown (ascending)
+  std::size_t cut_frames_head_ = 0, cut_frames_count_ = 0;
+  CutSummary cuts_shown_;  // main thread
   // Quality: analysis side, except the atomics.
   QualityMode quality_mode_ = QualityMode::fixed;
   QualityController quality_;

@@ -301,6 +301,8 @@ void make_cut_signature(const capture::PixelBuffer& px, std::array<std::uint32_t
   using Signature = FrameAnalysis::CutSignature;
   constexpr int G = Signature::kGrid, B = Signature::kBins, C = kCutCells;
   const int w = px.width, h = px.height;
+  out.valid = w > 0 && h > 0 && px.rgb.size() >= static_cast<std::size_t>(w) * h * 3;
+  if (!out.valid) return;  // nothing to compare (the frame after compares to nothing either)
   sums.fill(0);
   const int step = std::max(1, static_cast<int>(std::sqrt(static_cast<double>(w) * h / kCutSamples)));
   for (int y = 0; y < h; y += step) {

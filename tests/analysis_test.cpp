@@ -10,10 +10,12 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <deque>
 #include <numbers>
 #include <random>
 
+#include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -684,7 +686,9 @@ TEST(CutDetection, AHardCutBetweenTwoRecordingsIsFoundAtItsFrameAndNowhereElse) 
   EXPECT_EQ(run.cuts, std::vector<std::int64_t>{30});
   EXPECT_GT(run.scores[30], 0.8f) << "well above the default threshold";
   for (std::size_t n = 0; n < run.scores.size(); ++n)
-    if (n != 30) EXPECT_LT(run.scores[n], 0.25f) << "frame " << n;
+    if (n != 30) {
+      EXPECT_LT(run.scores[n], 0.25f) << "frame " << n;
+    }
   EXPECT_EQ(run.scores[0], 0.0f) << "the first frame compares to nothing";
 }
 
@@ -719,6 +723,87 @@ TEST(CutDetection, MotionFadesAndFlashesAreNoCuts) {
     EXPECT_TRUE(run.cuts.empty()) << name << ": " << run.cuts.size() << " cuts, the first at " << run.cuts.front();
     EXPECT_LT(*std::max_element(run.scores.begin(), run.scores.end()), 0.35f) << name;
   }
+}
+
+// A frame standing in for one the source skipped is no cut, and the cut
+// moves to the new shot's first frame the cube takes: with frame 30 (the
+// mandelbrot's first) left out, 30 is the street's 29 again, 31 the cut.
+TEST(CutDetection, AStandInIsNoCutAndTheCutIsTheNextRealFrame) {
+  test::TempFolder folder("cut_stand_in");
+  const std::string clip = clip_of(folder, "cut", kStreetThenMandelbrot);
+  live::ParamSet params;
+  live::declare_analysis_params(params);
+  NeedsStyle nothing({});
+  live::Engine engine(test::open_source(clip, false), {&nothing}, 0, params, {});
+  engine.follow_stand_ins({30});
+  std::vector<std::int64_t> cuts;
+  for (std::int64_t n = 0; engine.step_until(n) >= n && n < 40; ++n)
+    if (engine.cube().analysis(n).cut) cuts.push_back(n);
+  EXPECT_EQ(engine.frames_stood_in(), 1);
+  EXPECT_TRUE(engine.cube().slot(30).stands_in);
+  EXPECT_EQ(engine.cube().analysis(30).cut_score, 0.0f);
+  EXPECT_EQ(cuts, std::vector<std::int64_t>{31});
+}
+
+// A switch to a style that reads the flow analyses the held frames again
+// (AnalysisNeeds test above): the cut is found again at its frame, and
+// only there, whether the frame before was held or not.
+TEST(CutDetection, AFrameAnalysedAgainOnASwitchKeepsItsCut) {
+  test::TempFolder folder("cut_reanalysed");
+  const std::string clip = clip_of(folder, "cut", kStreetThenMandelbrot);
+  // Held 27..33: 30 analysed again after 29; held 30..36: 30 is the oldest, without the frame before.
+  for (const std::int64_t newest : {33, 36}) {
+    live::ParamSet params;
+    live::declare_analysis_params(params);
+    live::AnalysisNeeds flow_needs;
+    flow_needs.flow_forward = true;
+    NeedsStyle nothing({}), flow_only(flow_needs);
+    live::EngineOptions options;
+    options.past = 4;
+    options.lookahead = 2;
+    live::Engine engine(test::open_source(clip, false), {&nothing, &flow_only}, 0, params, options);
+    engine.step_until(newest);
+    const std::int64_t oldest = engine.cube().oldest();
+    ASSERT_EQ(oldest, newest - 6);
+    engine.request_style(1, 0, oldest);  // caught up from the oldest frame held
+    engine.switch_style_if_idle();
+    ASSERT_EQ(engine.active_style(), 1u);
+    for (std::int64_t n = oldest; n <= newest; ++n) {
+      ASSERT_TRUE(engine.cube().analysis(n).computed.flow_forward) << "frame " << n << " analysed again";
+      EXPECT_EQ(engine.cube().analysis(n).cut, n == 30) << "frame " << n << ", held from " << oldest;
+    }
+  }
+}
+
+// The stats count the cuts shown, at the render clock: a render that stops
+// before the cut's frame is shown counts none, though the look-ahead
+// analysed it; one through it counts it, with its frame.
+TEST(CutDetection, TheStatsCountTheCutsShown) {
+  test::TempFolder folder("cut_stats");
+  const std::string clip = clip_of(folder, "cut", kStreetThenMandelbrot);
+  auto render = [&](int frames, const std::string& stats_file) {
+    app::SessionOptions o;
+    o.input = clip;
+    o.style = "mosaic";
+    o.width = 160;
+    o.height = 120;
+    o.frames = frames;
+    o.presets_folder = "/nonexistent";
+    o.stats_file = stats_file;
+    const app::SessionResult result = app::run_render(o, {});
+    EXPECT_EQ(result.exit_code, 0) << result.error;
+    return result.stats;
+  };
+  const app::SessionStats before = render(28, "");
+  EXPECT_EQ(before.cuts, 0) << "frame 30 analysed (L = 10) but not shown";
+  const std::filesystem::path file = folder.path() / "stats.json";
+  const app::SessionStats through = render(-1, file.string());
+  EXPECT_EQ(through.cuts, 1);
+  EXPECT_EQ(through.cut_frames, std::vector<std::int64_t>{30});
+  std::ifstream in(file);
+  const nlohmann::json json = nlohmann::json::parse(in);
+  EXPECT_EQ(json["cuts"], 1);
+  EXPECT_EQ(json["cut_frames"], nlohmann::json::array({30}));
 }
 
 }  // namespace
