@@ -308,8 +308,18 @@ void Engine::reanalyse(std::int64_t n) {
   AnalysisNeeds needs = slot.analysis.computed;
   needs |= target_needs();
   const FrameAnalysis* previous = cube_.capacity() > 1 && cube_.holds(n - 1) ? &cube_.slot(n - 1).analysis : nullptr;
+  // Without the frame before (gone from the cube), the cut found when the
+  // frame came stays; with it, the same score is found again.
+  const FrameAnalysis::CutSignature signature = slot.analysis.cut_signature;
+  const float cut_score = slot.analysis.cut_score;
+  const bool cut = slot.analysis.cut;
   // Not timed as stages: those are the live frames' costs.
   analyser_.analyse(slot.frame, needs, settings_of(n), previous, slot.analysis, sums_, nullptr);
+  if (!previous && n > 0) {
+    slot.analysis.cut_signature = signature;
+    slot.analysis.cut_score = cut_score;
+    slot.analysis.cut = cut;
+  }
   if (gives_sums(needs)) cube_.add_sums(n, slot.analysis.width, slot.analysis.height, sums_);
 }
 
@@ -411,6 +421,20 @@ bool Engine::take_recording_gap(std::int64_t& frame) {
   gaps_head_ = (gaps_head_ + 1) % kHandOver;
   --gaps_count_;
   return true;
+}
+
+void Engine::cuts_shown_through(double t) {
+  const auto shown = static_cast<std::int64_t>(std::llround(t));
+  std::lock_guard lock(hand_over_mutex_);
+  while (cut_frames_count_ > 0 && cut_frames_[cut_frames_head_] <= shown) {
+    CutSummary& c = cuts_shown_;
+    if (c.recent_count == kRecentCuts) std::rotate(c.recent.begin(), c.recent.begin() + 1, c.recent.end());
+    else ++c.recent_count;
+    c.recent[c.recent_count - 1] = cut_frames_[cut_frames_head_];
+    ++c.count;
+    cut_frames_head_ = (cut_frames_head_ + 1) % kHandOver;
+    --cut_frames_count_;
+  }
 }
 
 bool Engine::take_stand_in(std::int64_t& frame) {
@@ -565,6 +589,12 @@ void Engine::store(capture::Frame frame, bool stands_in) {
       cube_.add_sums(n, slot.analysis.width, slot.analysis.height, sums_);
     }
   }
+  if (slot.analysis.cut) {  // found once, here (a reanalysis finds it again): to be counted when shown
+    std::lock_guard lock(hand_over_mutex_);
+    if (cut_frames_count_ < kHandOver) cut_frames_[(cut_frames_head_ + cut_frames_count_++) % kHandOver] = n;
+  }
+  // Styles ingest n after its analysis, its cut included, is in the cube:
+  // L frames before n is shown, a style knows a shot begins there.
   cube_.publish(n);
   ScopedStage timer(times_, Stage::ingest);
   for_each_ingesting([&](Style& style) { style.ingest(cube_, n, ingest_params_); });
