@@ -118,8 +118,8 @@ void MondrianStyle::declare(ParamSet& params) {
   line_width_ = params.add_real("mondrian.line_width", 0.0, 24.0, 4.0, "px", "black lines between cells");
   saturation_ = params.add_real("mondrian.saturation", 0.0, 3.0, 1.4, "x", "colour saturation of the cells");
   palette_ = params.add_boolean("mondrian.palette", false, "snap colours to red, yellow, blue, white and black");
-  colour_ = params.add_choice("mondrian.colour", {"mean", "follow"}, 0,
-                              "mean: a cell's mean colour over its life; follow: the video's mean within it at the time");
+  colour_ = params.add_choice("mondrian.colour", {"mean", "follow"}, 1,
+                              "mean: a cell's mean colour over its box; follow (default): the video's mean within it at the time");
   seed_param_ = params.add_seed("mondrian.seed", "the jitter's random cuts (0: the run's --seed); a new one crossfades to "
                                 "a fresh tree",
                                 ReadAt::ingest);
@@ -499,6 +499,29 @@ const MondrianCell::Colours* kept_colours(const MondrianCell& cell, std::int64_t
   return nullptr;
 }
 
+// The mean of the rectangle's colours over frames centre - k .. centre + k
+// within the cell's life and through `last`; false when none is kept.
+bool window_mean(const MondrianCell& cell, std::int64_t centre, int k, std::int64_t last, glm::vec3& out) {
+  const std::int64_t end = std::min(last, cell.box.t1);
+  const auto size = static_cast<std::int64_t>(cell.colours.size());
+  glm::vec3 sum(0);
+  int count = 0;
+  for (std::int64_t f = std::max(cell.box.t0, centre - k); f <= std::min(end, centre + k); ++f) {
+    const MondrianCell::Colours& c = cell.colours[static_cast<std::size_t>(f % size)];
+    if (c.frame != f) continue;
+    sum += c.now;
+    ++count;
+  }
+  if (count == 0) {
+    const MondrianCell::Colours* nearest = kept_colours(cell, std::clamp(centre, cell.box.t0, std::max(cell.box.t0, end)));
+    if (!nearest) return false;
+    out = nearest->now;
+    return true;
+  }
+  out = sum / static_cast<float>(count);
+  return true;
+}
+
 }  // namespace
 
 void MondrianStyle::slice(double t, const ParamSnapshot& params, const SliceContext& context, SliceBatch& batch) const {
@@ -539,10 +562,14 @@ void MondrianStyle::slice(double t, const ParamSnapshot& params, const SliceCont
     if (alpha <= 0.0f) continue;
     glm::vec3 colour(0);
     if (follow) {
-      const MondrianCell::Colours* a = kept_colours(cell, whole_frame);
-      const MondrianCell::Colours* b = kept_colours(cell, whole_frame + 1);
-      if (!a || !b) continue;
-      colour = a->now + (b->now - a->now) * static_cast<float>(within);
+      // Low-pass in time too: the rectangle's mean over the frames within
+      // L - 1 of floor(t) and of floor(t) + 1 (the last L frames after t at
+      // most), linearly between them.
+      const int k = std::max(0, std::min(kFollowReach, reach - 1));
+      const std::int64_t last = whole_frame + std::max(0, reach);
+      glm::vec3 a, b;
+      if (!window_mean(cell, whole_frame, k, last, a) || !window_mean(cell, whole_frame + 1, k, last, b)) continue;
+      colour = a + (b - a) * static_cast<float>(within);
     } else {
       const MondrianCell::Colours* a = kept_colours(cell, whole_frame + std::max(0, reach));
       if (!a) continue;

@@ -41,9 +41,11 @@
 //
 // Colour (`mondrian.colour`): mean, the cell's mean colour over its box as
 // far as the slice may see (frames t0 .. min(t1, floor(t) + L)); follow, the
-// mean colour of its rectangle at the slice time (frames floor(t) and
-// floor(t) + 1, linearly), the low-pass video within the cell. Both are kept
-// per frame at ingest, so slice() is a function of t alone.
+// mean colour of its rectangle around the slice time (over the frames within
+// kFollowReach (at most L - 1) of floor(t) and of floor(t) + 1, linearly
+// between them), the video low-passed within the cell and a little in
+// time. Both are kept per frame at ingest, so slice() is a function of t
+// alone.
 //
 // Threads: ingest (analysis thread) changes the cells under the lock; slice
 // (main thread) reads under the same lock.
@@ -102,6 +104,8 @@ class MondrianStyle final : public Style {
                         std::uint64_t seed, std::vector<CubeBox>& out);
   // How many frames back the importance a leaf is weighed by reaches.
   static constexpr int kWindow = 6;
+  // `follow`: the frames either side of the slice time its colour averages (at most L - 1).
+  static constexpr int kFollowReach = 2;
 
   // Tests: copies of the cells held (live ones and those ended recently), in creation order.
   std::vector<MondrianCell> cells() const;
