@@ -307,14 +307,21 @@ void make_cut_signature(const capture::PixelBuffer& px, std::array<std::uint32_t
   const int step = std::max(1, static_cast<int>(std::sqrt(static_cast<double>(w) * h / kCutSamples)));
   for (int y = 0; y < h; y += step) {
     const std::uint8_t* row = px.rgb.data() + static_cast<std::size_t>(y) * w * 3;
-    std::uint32_t* cells = sums.data() + static_cast<std::size_t>(y * C / h) * C * 4;
-    for (int x = 0; x < w; x += step) {
-      std::uint32_t* cell = cells + (x * C / w) * 4;
-      const std::uint8_t* p = row + static_cast<std::size_t>(x) * 3;
-      cell[0] += p[0];
-      cell[1] += p[1];
-      cell[2] += p[2];
-      cell[3] += 1;
+    std::uint32_t* cell = sums.data() + static_cast<std::size_t>(y * C / h) * C * 4;
+    // Column x is in cell floor(x C / w): cell cx begins at ceil(cx w / C).
+    for (int cx = 0; cx < C; ++cx, cell += 4) {
+      const int begin = (cx * w + C - 1) / C, end = ((cx + 1) * w + C - 1) / C;
+      std::uint32_t r = 0, g = 0, b = 0, count = 0;
+      for (int x = (begin + step - 1) / step * step; x < end; x += step, ++count) {
+        const std::uint8_t* p = row + static_cast<std::size_t>(x) * 3;
+        r += p[0];
+        g += p[1];
+        b += p[2];
+      }
+      cell[0] += r;
+      cell[1] += g;
+      cell[2] += b;
+      cell[3] += count;
     }
   }
   // Cell colours (a frame narrower or shorter than the grid leaves cells no

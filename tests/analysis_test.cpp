@@ -699,25 +699,27 @@ TEST(CutDetection, ThresholdOneFindsNone) {
   EXPECT_GT(run.scores[30], 0.8f) << "the score is still computed";
 }
 
-// Motion is no cut: a fast pan, a bouncing ball, the street's own traffic
-// and camera bob; nor is light: a fade to black, one from black, a flash
-// (an offset), a doubled exposure (a gain); nor a dissolve between shots.
+// Motion is no cut: pans slow and fast, a bouncing ball, the street's own
+// traffic and camera bob, the mandelbrot's zoom; nor is light: a fade to black, one from black, a flash
+// (an offset), a brighter exposure (a gain of 1.6); nor a dissolve between shots.
 TEST(CutDetection, MotionFadesAndFlashesAreNoCuts) {
-  for (const char* uri : {"synth:pan?frames=60", "synth:pan?frames=40&size=640x480", "synth:ball?frames=60"}) {
+  const std::string street = (test::recordings_folder() / "street-640x480.mp4").string();
+  const std::string mandelbrot = (test::recordings_folder() / "mandelbrot-640x480.mp4").string();
+  for (const std::string& uri : {std::string("synth:pan?frames=60"), std::string("synth:pan?frames=40&size=640x480"),
+                                 std::string("synth:ball?frames=60"), street, mandelbrot}) {
     const CutRun run = cuts_of(uri);
     EXPECT_TRUE(run.cuts.empty()) << uri << ": " << run.cuts.size() << " cuts, the first at " << run.cuts.front();
     EXPECT_LT(*std::max_element(run.scores.begin(), run.scores.end()), 0.25f) << uri;
   }
   test::TempFolder folder("cut_light");
   const std::pair<const char*, const char*> clips[] = {
-      {"street", "[0:v]null[v]"},
+      {"fast_pan", "[0:v]trim=end_frame=30,crop=320:240:'n*10':'n*4'[v]"},  // a thirtieth of the width a frame
       {"fade_out", "[0:v]trim=end_frame=40,fade=t=out:start_frame=10:nb_frames=25[v]"},
       {"fade_in", "[0:v]trim=end_frame=40,fade=t=in:start_frame=10:nb_frames=25[v]"},
       {"dissolve", "[0:v]trim=end_frame=30,setpts=PTS-STARTPTS[a];[1:v]trim=end_frame=30,setpts=PTS-STARTPTS[b];"
                    "[a][b]xfade=transition=fade:duration=0.6:offset=0.4[v]"},
       {"flash", "[0:v]trim=end_frame=40,eq=brightness=0.35:enable='between(n,20,21)'[v]"},
-      {"gain", "[0:v]trim=end_frame=40,lutrgb=r=val*1.6:g=val*1.6:b=val*1.6:enable='between(n,20,21)'[v]"},
-      {"mandelbrot", "[1:v]null[v]"}};
+      {"gain", "[0:v]trim=end_frame=40,lutrgb=r=val*1.6:g=val*1.6:b=val*1.6:enable='between(n,20,21)'[v]"}};
   for (const auto& [name, filter] : clips) {
     const CutRun run = cuts_of(clip_of(folder, name, filter));
     EXPECT_TRUE(run.cuts.empty()) << name << ": " << run.cuts.size() << " cuts, the first at " << run.cuts.front();
