@@ -417,7 +417,7 @@ void score_cut(const FrameAnalysis* previous, const AnalysisSettings& settings, 
   out.cut = false;
   now.difference = 0.0f;
   now.baseline = 0.0f;
-  if (!previous || !previous->cut_signature.valid) return;
+  if (!previous || !previous->cut_signature.valid || !now.valid) return;
   const FrameAnalysis::CutSignature& before = previous->cut_signature;
   now.difference = cut_parts(before, now).difference;
   now.baseline = std::min(now.difference, before.baseline + kBaselineRise);

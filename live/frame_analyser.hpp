@@ -51,8 +51,8 @@ AnalysisParamIds find_analysis_params(const ParamSet& params);
 // keeps it, a cut to another place changes it); `difference` their
 // geometric mean, high only when both are. Neither part sees a flash, a fade
 // or an exposure change (both are normalised for the frame's brightness).
-// The cut score is how far `difference` rises above the shot's usual
-// difference (its motion): FrameAnalyser::analyse.
+// The cut score (FrameAnalyser::analyse) is twice how far `difference`
+// rises above the shot's usual difference (its motion), at most 1.
 struct CutParts {
   float structure = 0.0f, colour = 0.0f, difference = 0.0f;
 };
