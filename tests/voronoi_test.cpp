@@ -1,14 +1,18 @@
 // Cubist diamonds: seeding by importance (strata, densities), the slice
 // against a brute-force 3D Voronoi, temporal coherence, reseeding that
-// never touches what was shown, seeds following the flow, golden images.
+// never touches what was shown, seeds following the flow, cells coloured by
+// the video at the slice time, shot cuts, golden images.
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <fstream>
 #include <limits>
 
+#include <glm/geometric.hpp>
+
 #include "app/session.hpp"
 #include "live/engine.hpp"
+#include "live/colour_remap.hpp"
 #include "live/frame_analyser.hpp"
 #include "live/styles/voronoi.hpp"
 #include "render/frame_ring.hpp"
@@ -97,7 +101,7 @@ TEST(VoronoiSeeds, UniformBlendPutsOneSeedInEachStratumOfEqualVolume) {
 }
 
 TEST(VoronoiSeeds, DensitiesFollowTheImportanceOfABusyAndAFlatHalf) {
-  for (double blend : {0.5, 0.8}) {
+  for (double blend : {0.3, 0.5}) {  // up to 0.5: in proportion (above: HighBlendsFavourDetailMoreThanItsImportance)
     Diamonds d("synth:halves?size=320x240&frames=60",
                {"voronoi.importance_blend=" + std::to_string(blend), "voronoi.seeds=24"});
     d.engine->step_until(40);
@@ -275,6 +279,197 @@ TEST(VoronoiFlow, SeedsFollowThePanWhenAskedTo) {
   }
   ASSERT_GT(steps, 100);
   EXPECT_LT(error / steps, 0.5) << "mean error of a seed's step along the pan, px a frame";
+}
+
+// The seed a sprite was drawn for: the one at its centre and time offset
+// (nullptr for none: a sprite that is no seed's).
+const live::VoronoiSeed* seed_of(const live::Sprite& sprite, const std::vector<live::VoronoiSeed>& seeds, double t,
+                                 int slab, float k) {
+  for (const live::VoronoiSeed& s : seeds)
+    if (std::abs(s.time - t) < slab && std::abs(s.position.x - sprite.centre.x) < 1e-5f &&
+        std::abs(s.position.y - sprite.centre.y) < 1e-5f &&
+        std::abs(live::VoronoiStyle::time_distance(s.time - t, k, slab) - sprite.distance_z) < 1e-6f)
+      return &s;
+  return nullptr;
+}
+
+// The `slice` colour of a seed at frame g, by brute force from the frames'
+// pixels (analysis at full size): the mean over its box around it, frames
+// g +- 2 within [first, last] (its shot).
+glm::vec3 box_mean(const live::VideoCube& cube, const live::VoronoiSeed& s, std::int64_t g, std::int64_t first,
+                   std::int64_t last) {
+  const capture::Frame frame = cube.frame(g);
+  const int w = frame.width, h = frame.height;
+  EXPECT_EQ(cube.analysis(g).width, w) << "analysis at full size";
+  const float px = s.position.x * w, py = s.position.y * h;
+  const int x0 = std::clamp(static_cast<int>(std::floor(px - s.box.x)), 0, w - 1);
+  const int y0 = std::clamp(static_cast<int>(std::floor(py - s.box.y)), 0, h - 1);
+  const int x1 = std::clamp(static_cast<int>(std::ceil(px + s.box.x)), x0 + 1, w);
+  const int y1 = std::clamp(static_cast<int>(std::ceil(py + s.box.y)), y0 + 1, h);
+  glm::dvec3 sum(0);
+  double count = 0;
+  for (std::int64_t n = std::max(first, g - 2); n <= std::min(last, g + 2); ++n) {
+    const capture::Frame f = cube.frame(n);
+    EXPECT_TRUE(f.valid()) << "frame " << n;
+    for (int y = y0; y < y1; ++y)
+      for (int x = x0; x < x1; ++x) {
+        const std::uint8_t* c = f.pixels->pixel(x, y);
+        sum += glm::dvec3(c[0], c[1], c[2]);
+        ++count;
+      }
+  }
+  return glm::vec3(sum / count);
+}
+
+// Brute force: with voronoi.colour=slice each cell shows the low-pass
+// colour of frames round(t) +- 2 around its seed, whatever frame the seed is of; with
+// `seed` its seed's own colour. The same after more frames came (pure in t).
+TEST(VoronoiColour, SliceShowsTheLowPassAtEachSeedAtTheSliceTime) {
+  Diamonds d((test::recordings_folder() / "street-640x480.mp4").string(), {"voronoi.seeds=24", "analysis.height=480"});
+  const int slab = d.snapshot.integer(*d.params.find("voronoi.slab"));
+  const float k = d.snapshot.real(*d.params.find("voronoi.time_scale"));
+  const int width = 320, height = 240;
+  for (double t : {12.0, 15.5, 19.4, 23.6}) {
+    const auto newest = static_cast<std::int64_t>(std::floor(t)) + kLookahead;  // what a slice at t may know
+    d.engine->step_until(newest);
+    ASSERT_EQ(d.cube().newest(), newest);
+    live::SliceBatch batch;
+    d.slice(t, batch, width, height);
+    ASSERT_GT(batch.sprites.size(), 100u);
+    const std::vector<live::VoronoiSeed> seeds = d.style.seeds(static_cast<std::int64_t>(t) - slab - 1, newest);
+    const std::int64_t g = std::lround(t);
+    double from_other_frames = 0, differ_from_seed = 0;
+    for (const live::Sprite& sprite : batch.sprites) {
+      const live::VoronoiSeed* s = seed_of(sprite, seeds, t, slab, k);
+      ASSERT_NE(s, nullptr) << "t " << t << ": a sprite at " << sprite.centre.x << "," << sprite.centre.y;
+      EXPECT_GE(s->box.x, 1.0f);
+      const glm::vec3 expected = box_mean(d.cube(), *s, g, 0, newest);
+      for (int c = 0; c < 3; ++c)
+        ASSERT_NEAR(sprite.colour[c] * 255.0f, expected[c], 2e-3f) << "t " << t << ", seed " << s->id << ", channel " << c;
+      from_other_frames += std::floor(s->time) != std::lround(t);
+      differ_from_seed += glm::length(expected - s->colour) > 8.0f;
+    }
+    EXPECT_GT(from_other_frames / batch.sprites.size(), 0.8) << "most seeds are of other frames than t's";
+    EXPECT_GT(differ_from_seed / batch.sprites.size(), 0.1) << "the video moved under many of them";
+    // Later frames change nothing at t.
+    d.engine->step_until(newest + 3);
+    live::SliceBatch later;
+    d.slice(t, later, width, height);
+    ASSERT_EQ(later.sprites.size(), batch.sprites.size());
+    for (std::size_t i = 0; i < batch.sprites.size(); ++i) EXPECT_EQ(later.sprites[i].colour, batch.sprites[i].colour);
+  }
+  // `seed`: each cell in its seed's own colour.
+  d.set("voronoi.colour=seed");
+  live::SliceBatch batch;
+  d.slice(23.6, batch, width, height);
+  const std::vector<live::VoronoiSeed> seeds = d.style.seeds(0, d.cube().newest());
+  for (const live::Sprite& sprite : batch.sprites) {
+    const live::VoronoiSeed* s = seed_of(sprite, seeds, 23.6, slab, k);
+    ASSERT_NE(s, nullptr);
+    EXPECT_EQ(glm::vec3(sprite.colour), live::saturate(s->colour, 1.0f) / 255.0f);
+  }
+}
+
+// Above a blend of 0.5 the busy half gets more seeds than its share of the
+// importance (detail favoured more strongly), and more the higher the blend.
+TEST(VoronoiSeeds, HighBlendsFavourDetailMoreThanItsImportance) {
+  double previous = 1.0;
+  for (double blend : {0.75, 1.0}) {
+    Diamonds d("synth:halves?size=320x240&frames=40",
+               {"voronoi.importance_blend=" + std::to_string(blend), "voronoi.seeds=24"});
+    d.engine->step_until(30);
+    double left = 0, right = 0, expected_left = 0, expected_right = 0;
+    for (std::int64_t f = d.cube().oldest(); f <= 30; ++f) {
+      const live::FrameAnalysis& a = d.cube().analysis(f);
+      const live::CubeBox whole{0, a.width, 0, a.height, f, f};
+      expected_left += d.cube().importance({0, a.width / 2, 0, a.height, f, f}, whole, blend);
+      expected_right += d.cube().importance({a.width / 2, a.width, 0, a.height, f, f}, whole, blend);
+      for (const live::VoronoiSeed& s : d.style.seeds(f, f)) (s.position.x < 0.5f ? left : right) += 1;
+    }
+    // Right: the flat grey half, whose importance is only its volume's share.
+    const double favour = (left / right) / (expected_left / expected_right);
+    EXPECT_GT(favour, previous * 1.2) << "blend " << blend << ": " << left << " seeds left, " << right << " right";
+    previous = favour;
+  }
+}
+
+// A hard cut (a textured still, then a pan of another picture from frame
+// 20 on, FrameAnalysis::cut set there) driven straight into the style: no
+// slice from the cut on draws a seed of the old shot, none before it one of
+// the new; the new shot's cells fill the picture from the cut frame (no
+// holes), each coloured from its own shot, and no frame is the video.
+TEST(VoronoiCuts, TheOldShotsCellsEndAtTheCutAndTheNewShotsFillTheFrame) {
+  live::ParamSet params;
+  live::VoronoiStyle style(7);
+  style.declare(params);
+  live::declare_analysis_params(params);
+  ASSERT_EQ(params.set_text("voronoi.seeds=24"), "");
+  live::ParamSnapshot snapshot;
+  params.snapshot(snapshot);
+  const int slab = snapshot.integer(*params.find("voronoi.slab"));
+  const float k = snapshot.real(*params.find("voronoi.time_scale"));
+  constexpr std::int64_t kCut = 20, kFrames = 40;
+  live::VideoCube cube(2 * slab + 2, kLookahead);
+  live::FrameAnalyser analyser;
+  std::vector<std::uint32_t> sums;
+  auto before = test::open_source("synth:halves?size=320x240&frames=40", false);
+  auto after = test::open_source("synth:pan?size=320x240&frames=40", false);
+  const live::StyleNeeds needs = style.needs(snapshot);
+  std::vector<capture::Frame> source;
+  for (std::int64_t n = 0; n < kFrames; ++n) {
+    capture::Frame frame = (n < kCut ? before : after)->next(std::chrono::milliseconds(1000)).frame;
+    ASSERT_TRUE(frame.valid());
+    frame.index = n;
+    source.push_back(frame);
+    live::CubeSlot& slot = cube.prepare(n, frame);
+    analyser.analyse(slot.frame, needs.analysis, live::AnalysisSettings{}, n > 0 ? &cube.slot(n - 1).analysis : nullptr,
+                     slot.analysis, sums);
+    cube.add_sums(n, slot.analysis.width, slot.analysis.height, sums);
+    slot.analysis.cut = n == kCut;
+    cube.publish(n);
+    style.ingest(cube, n, snapshot);
+  }
+
+  std::string error;
+  auto context = render::make_headless_context(error);
+  ASSERT_TRUE(context) << error;
+  render::ShaderLibrary shaders;
+  render::PatternLibrary patterns;
+  render::Renderer renderer(shaders);
+  render::FrameRing ring;
+  ring.sync(cube);
+  const int width = 320, height = 240;
+  render::RenderTarget target(width, height);
+  const std::vector<live::VoronoiSeed> seeds = style.seeds(0, kFrames - 1);
+  for (double t = kCut - 4; t <= kCut + 8 && std::floor(t) + kLookahead < kFrames; t += 0.5) {
+    live::SliceBatch batch;
+    style.slice(t, snapshot, {cube.oldest(), cube.newest(), width, height, width, height}, batch);
+    ASSERT_GT(batch.sprites.size(), 30u) << "t " << t;
+    const bool new_shot = t >= kCut;
+    // Colours come from t's shot: frame round(t), or floor(t) where round(t) is the other shot's.
+    const std::int64_t colour_frame = new_shot || std::lround(t) < kCut ? std::lround(t) : static_cast<std::int64_t>(std::floor(t));
+    for (const live::Sprite& sprite : batch.sprites) {
+      const live::VoronoiSeed* s = seed_of(sprite, seeds, t, slab, k);
+      ASSERT_NE(s, nullptr);
+      EXPECT_EQ(s->time >= kCut, new_shot) << "t " << t << ": a seed of frame " << std::floor(s->time);
+      const glm::vec3 expected = box_mean(cube, *s, colour_frame, new_shot ? kCut : 0, new_shot ? kFrames - 1 : kCut - 1);
+      for (int c = 0; c < 3; ++c) ASSERT_NEAR(sprite.colour[c] * 255.0f, expected[c], 2e-3f) << "t " << t;
+    }
+    batch.background = {1.0f, 0.0f, 1.0f, 1.0f};  // holes in magenta
+    renderer.draw(batch, ring, patterns, target);
+    target.invalidate();
+    const capture::PixelBuffer& shown = target.read_back();
+    std::size_t holes = 0;
+    for (int y = 0; y < height; ++y)
+      for (int x = 0; x < width; ++x) {
+        const std::uint8_t* c = shown.pixel(x, y);
+        holes += c[0] == 255 && c[1] == 0 && c[2] == 255;
+      }
+    EXPECT_EQ(holes, 0u) << "t " << t;
+    if (t == std::floor(t) && t >= kCut) {
+      EXPECT_LT(test::psnr(shown, *source[static_cast<std::size_t>(t)].pixels), 36.0) << "t " << t << ": no raw video";
+    }
+  }
 }
 
 // The look, from a committed recording: defaults, and edges with bubbles.

@@ -25,9 +25,10 @@ void SeedIndex::reset(int capacity) {
 
 bool SeedIndex::holds(std::int64_t n) const { return n >= 0 && n <= newest_ && bin(n).frame == n; }
 
-void SeedIndex::assign(std::int64_t n, const std::vector<VoronoiSeed>& seeds) {
+void SeedIndex::assign(std::int64_t n, const std::vector<VoronoiSeed>& seeds, std::int64_t shot) {
   Bin& b = bin(n);
   b.frame = n;
+  b.shot = shot;
   // Counting sort by grid cell: the bin's vector keeps its capacity.
   b.cell_start.fill(0);
   for (const VoronoiSeed& s : seeds)
@@ -45,6 +46,16 @@ void SeedIndex::assign(std::int64_t n, const std::vector<VoronoiSeed>& seeds) {
 
 namespace {
 
+// A box's share of the detail for a detail power p: volume share x (its
+// mean importance density)^p, the integral of density^p for a box of even
+// density (p = 1: its importance).
+double detail(const VideoCube& cube, const CubeBox& box, const CubeBox& whole, double blend, double power) {
+  const double importance = box_importance(cube, box, whole, blend);
+  const double volume = whole.volume() > 0 ? box.volume() / whole.volume() : 0.0;
+  if (volume <= 0.0 || importance <= 0.0) return 0.0;
+  return volume * std::pow(importance / volume, power);
+}
+
 void split(const VideoCube& cube, const CubeBox& box, int count, const CubeBox& whole, double blend,
            std::vector<CubeBox>& out) {
   const int w = box.x1 - box.x0, h = box.y1 - box.y0;
@@ -52,13 +63,31 @@ void split(const VideoCube& cube, const CubeBox& box, int count, const CubeBox& 
     for (int i = 0; i < std::max(1, count); ++i) out.push_back(box);
     return;
   }
-  const int low_count = count / 2;
+  const int low_count = count / 2, high_count = count - low_count;
   const int axis = h <= 1 || (w > 1 && w >= h) ? 0 : 1;  // the longer side
-  const double target = box_importance(cube, box, whole, blend) * low_count / count;
-  const std::int64_t s =
-      balanced_cut(cube, box, axis, whole, blend, target, box_low(box, axis) + 1, box_high(box, axis) - 1);
+  const std::int64_t first = box_low(box, axis) + 1, last = box_high(box, axis) - 1;
+  std::int64_t s = first;
+  if (const double power = VoronoiStyle::detail_power(blend); power == 1.0) {
+    const double target = box_importance(cube, box, whole, blend) * low_count / count;
+    s = balanced_cut(cube, box, axis, whole, blend, target, first, last);
+  } else {
+    // The cut that gives each part as much detail per seed: the smallest s
+    // where the part below holds at least its seeds' share.
+    auto excess = [&](std::int64_t c) {
+      return detail(cube, box_below(box, axis, c), whole, blend, power) * high_count -
+             detail(cube, box_from(box, axis, c), whole, blend, power) * low_count;
+    };
+    std::int64_t a = first, b = last;
+    while (a < b) {
+      const std::int64_t mid = (a + b) / 2;
+      if (excess(mid) < 0.0) a = mid + 1;
+      else b = mid;
+    }
+    if (a > first && std::abs(excess(a - 1)) <= std::abs(excess(a))) --a;
+    s = std::clamp(a, first, last);
+  }
   split(cube, box_below(box, axis, s), low_count, whole, blend, out);
-  split(cube, box_from(box, axis, s), count - low_count, whole, blend, out);
+  split(cube, box_from(box, axis, s), high_count, whole, blend, out);
 }
 
 // Where in [lo, hi) the share u of a box's importance along an axis is
@@ -82,6 +111,9 @@ double inverse_cdf(const VideoCube& cube, const CubeBox& box, bool along_x, cons
 }
 
 bool known(glm::vec2 p) { return !std::isnan(p.x); }
+
+// The `slice` colour's box: this share of its stratum either side of the seed.
+constexpr float kColourBox = 0.25f;
 
 // The seeds a frame analysed at `level` gets (live/quality.hpp): the
 // count's share, at least one, still stratified, so they spread as evenly
@@ -114,6 +146,8 @@ void VoronoiStyle::declare(ParamSet& params) {
   saturation_ = params.add_real("voronoi.saturation", 0.0, 3.0, 1.0, "x", "colour saturation of the cells");
   follow_flow_ = params.add_real("voronoi.follow_flow", 0.0, 1.0, 0.0, "",
                                  "beyond the paper: seeds travel along the optical flow, cells follow what moves");
+  colour_ = params.add_choice("voronoi.colour", {"seed", "slice"}, 1,
+                              "a cell's colour: seed, its seed's own frame; slice, the low-pass video at its seed at t");
   seed_param_ = params.add_seed("voronoi.seed", "where in its stratum each seed falls (0: the run's --seed); a new one "
                                 "reseeds frames not yet drawn", ReadAt::ingest);
 }
@@ -153,6 +187,36 @@ const glm::vec2* VoronoiStyle::path_row(std::uint64_t id) const {
   return const_cast<VoronoiStyle*>(this)->path_row(id);
 }
 
+glm::vec3* VoronoiStyle::colour_row(std::uint64_t id) {
+  if (colours_.empty()) return nullptr;
+  const std::int64_t frame = static_cast<std::int64_t>(id / kMaxSeeds);
+  const std::size_t row = static_cast<std::size_t>(frame % path_frames_) * kMaxSeeds + id % kMaxSeeds;
+  return colours_.data() + row * static_cast<std::size_t>(2 * colour_reach_ + 1);
+}
+
+glm::vec3 VoronoiStyle::box_colour(const VideoCube& cube, const VoronoiSeed& seed, std::int64_t g, std::int64_t newest,
+                                   float follow) const {
+  const std::int64_t shot = index_.shot(g);
+  std::int64_t t0 = g, t1 = g;
+  while (t0 > g - colour_frames_ && cube.sums_hold(t0 - 1) && index_.shot(t0 - 1) == shot) --t0;
+  while (t1 < std::min(g + colour_frames_, newest) && cube.sums_hold(t1 + 1) && index_.shot(t1 + 1) == shot) ++t1;
+  const glm::vec2 p = position_at(seed, static_cast<double>(g), follow) * glm::vec2(analysis_width_, analysis_height_);
+  const int w = static_cast<int>(analysis_width_), h = static_cast<int>(analysis_height_);
+  const int x0 = std::clamp(static_cast<int>(std::floor(p.x - seed.box.x)), 0, w - 1);
+  const int y0 = std::clamp(static_cast<int>(std::floor(p.y - seed.box.y)), 0, h - 1);
+  const CubeBox box{x0, std::clamp(static_cast<int>(std::ceil(p.x + seed.box.x)), x0 + 1, w),
+                    y0, std::clamp(static_cast<int>(std::ceil(p.y + seed.box.y)), y0 + 1, h), t0, t1};
+  return glm::vec3(cube.colour_sum(box) / box.volume());
+}
+
+void VoronoiStyle::fill_colour(const VideoCube& cube, const VoronoiSeed& seed, std::int64_t g, std::int64_t newest,
+                               float follow) {
+  glm::vec3* row = colour_row(seed.id);
+  const std::int64_t f = static_cast<std::int64_t>(seed.id / kMaxSeeds);
+  if (!row || g < 0 || std::abs(g - f) > colour_reach_ || !cube.sums_hold(g) || !index_.holds(g)) return;
+  row[g - f + colour_reach_] = box_colour(cube, seed, g, newest, follow);
+}
+
 void VoronoiStyle::stratify(const VideoCube& cube, const CubeBox& whole, int count, double blend,
                             std::vector<CubeBox>& out) {
   out.clear();
@@ -183,6 +247,7 @@ void VoronoiStyle::seed_frame(const VideoCube& cube, std::int64_t n, int count, 
     const int cx = std::clamp(static_cast<int>(x), 0, a.width - 1), cy = std::clamp(static_cast<int>(y), 0, a.height - 1);
     const CubeBox around{std::max(0, cx - 3), std::min(a.width, cx + 4), std::max(0, cy - 3), std::min(a.height, cy + 4), n, n};
     s.colour = glm::vec3(cube.colour_sum(around) / around.volume());
+    s.box = glm::max(glm::vec2(1.0f), kColourBox * glm::vec2(box.x1 - box.x0, box.y1 - box.y0));
   }
 }
 
@@ -221,6 +286,9 @@ void VoronoiStyle::ingest(const VideoCube& cube, std::int64_t n, const ParamSnap
     path_reach_ = std::min(cube.lookahead(), 31);
     path_frames_ = std::min(cube.capacity(), cube.lookahead() + 34);
     paths_.clear();
+    colour_reach_ = std::min(cube.lookahead(), 30) + 1;
+    colour_frames_ = std::clamp(cube.lookahead() - 1, 0, kColourFrames);
+    colours_.clear();
     seeded_count_ = -1;
   }
   analysis_width_ = static_cast<float>(a.width);
@@ -235,6 +303,14 @@ void VoronoiStyle::ingest(const VideoCube& cube, std::int64_t n, const ParamSnap
     paths_.assign(static_cast<std::size_t>(path_frames_) * kMaxSeeds * static_cast<std::size_t>(2 * path_reach_ + 1),
                   glm::vec2(std::numeric_limits<float>::quiet_NaN()));
   }
+  if (gives_sums(a.computed) && colours_.empty()) {
+    std::lock_guard lock(mutex_);
+    colours_.assign(static_cast<std::size_t>(path_frames_) * kMaxSeeds * static_cast<std::size_t>(2 * colour_reach_ + 1),
+                    glm::vec3(std::numeric_limits<float>::quiet_NaN()));
+  }
+  const float follow_now = params.real(follow_flow_);
+  cube_ = &cube;
+  follow_ingested_ = follow_now;
 
   // A new count, blend or seed reseeds the frames no output time has drawn
   // yet: after t + slab for the latest t that can have been shown, N - L - 1.
@@ -251,20 +327,56 @@ void VoronoiStyle::ingest(const VideoCube& cube, std::int64_t n, const ParamSnap
   for (std::int64_t f = first; f <= n; ++f) {
     seed_frame(cube, f, seeds_at_quality(count, cube.slot(f).quality_level), blend, seed, fresh_);
     std::lock_guard lock(mutex_);
+    // A cut begins a shot; a reseeded frame keeps its own.
+    const std::int64_t shot = f < n ? index_.shot(f) : a.cut || !index_.holds(n - 1) ? n : index_.shot(n - 1);
     if (!paths_.empty())
       for (const VoronoiSeed& s : fresh_) {
         glm::vec2* row = path_row(s.id);
         std::fill(row, row + 2 * path_reach_ + 1, glm::vec2(std::numeric_limits<float>::quiet_NaN()));
         trace_path(cube, s, f - path_reach_, n);
       }
-    index_.assign(f, fresh_);
+    index_.assign(f, fresh_, shot);
+    // Its colours at the frames whose boxes are complete (through n - colour_frames_).
+    if (!colours_.empty())
+      for (const VoronoiSeed& s : fresh_) {
+        glm::vec3* row = colour_row(s.id);
+        std::fill(row, row + 2 * colour_reach_ + 1, glm::vec3(std::numeric_limits<float>::quiet_NaN()));
+        for (std::int64_t g = f - colour_reach_; g <= n - colour_frames_; ++g) fill_colour(cube, s, g, n, follow_now);
+      }
   }
-  // Every held seed that can still be drawn follows the flow into frame n.
+  // Every held seed that can still be drawn follows the flow into frame n,
+  // and samples its low-pass colour there.
   if (follow) {
     std::lock_guard lock(mutex_);
     index_.for_each(0.0f, 1.0f, 0.0f, 1.0f, std::max<std::int64_t>(0, n - path_reach_), first - 1,
                     [&](const VoronoiSeed& s, std::int64_t) { trace_path(cube, s, n, n + 1); });
   }
+  if (!colours_.empty()) {
+    std::lock_guard lock(mutex_);
+    const std::int64_t g = n - colour_frames_;  // its box is complete now
+    index_.for_each(0.0f, 1.0f, 0.0f, 1.0f, std::max<std::int64_t>(0, g - colour_reach_), first - 1,
+                    [&](const VoronoiSeed& s, std::int64_t) { fill_colour(cube, s, g, n, follow_now); });
+  }
+}
+
+// No frame after `last`: the boxes of its last frames end with it.
+void VoronoiStyle::end_of_stream(std::int64_t last) {
+  if (!cube_ || colours_.empty() || last != last_ingested_) return;
+  std::lock_guard lock(mutex_);
+  for (std::int64_t g = std::max<std::int64_t>(0, last - colour_frames_ + 1); g <= last; ++g)
+    index_.for_each(0.0f, 1.0f, 0.0f, 1.0f, std::max<std::int64_t>(0, g - colour_reach_), last,
+                    [&](const VoronoiSeed& s, std::int64_t) { fill_colour(*cube_, s, g, last, follow_ingested_); });
+}
+
+glm::vec3 VoronoiStyle::colour_at(const VoronoiSeed& seed, double t) const {
+  if (colours_.empty()) return seed.colour;
+  const std::int64_t f = static_cast<std::int64_t>(seed.id / kMaxSeeds);
+  const auto below = static_cast<std::int64_t>(std::floor(t));
+  std::int64_t g = static_cast<std::int64_t>(std::floor(t + 0.5));
+  if (g != below && index_.shot(g) != index_.shot(below)) g = below;
+  if (std::abs(g - f) > colour_reach_) return seed.colour;
+  const glm::vec3 c = colour_row(seed.id)[g - f + colour_reach_];
+  return std::isnan(c.x) ? seed.colour : c;
 }
 
 glm::vec2 VoronoiStyle::position_at(const VoronoiSeed& seed, double t, float follow) const {
@@ -312,6 +424,9 @@ void VoronoiStyle::slice(double t, const ParamSnapshot& params, const SliceConte
     pass.values[1] = {0.0f, 0.0f, 0.0f, 1.0f};      // colour
   }
   const auto t0 = static_cast<std::int64_t>(std::floor(t - slab)) , t1 = static_cast<std::int64_t>(std::floor(t + slab));
+  // Only the seeds of t's shot (all of them where floor(t) is not held).
+  const std::int64_t shot = index_.shot(static_cast<std::int64_t>(std::floor(t)));
+  const bool follow_video = params.integer(colour_) == 1;
   // The candidates: seeds within the slab, at their positions at t, in
   // width units on both axes (so distances are isotropic in pixels).
   struct Candidate {
@@ -329,7 +444,8 @@ void VoronoiStyle::slice(double t, const ParamSnapshot& params, const SliceConte
   // stepping back up must not grow this in a show's frame loop.
   candidates.reserve(static_cast<std::size_t>(std::max(1, params.integer(seed_count_))) *
                      static_cast<std::size_t>(std::max<std::int64_t>(1, t1 - t0 + 1)));
-  index_.for_each(0.0f, 1.0f, 0.0f, 1.0f, t0, t1, [&](const VoronoiSeed& s, std::int64_t) {
+  index_.for_each(0.0f, 1.0f, 0.0f, 1.0f, t0, t1, [&](const VoronoiSeed& s, std::int64_t n) {
+    if (shot >= 0 && index_.shot(n) != shot) return;
     const double dt = s.time - t;
     if (std::abs(dt) >= slab) return;
     const glm::vec2 p = position_at(s, t, follow);
@@ -432,7 +548,8 @@ void VoronoiStyle::slice(double t, const ParamSnapshot& params, const SliceConte
     sprite.centre = {c.p.x, c.p.y * aspect};
     sprite.size = {2.0f * half.x, 2.0f * half.y * aspect};
     sprite.distance_z = c.z;
-    sprite.colour = glm::vec4(saturate(c.seed->colour, saturation) / 255.0f, 1.0f);
+    const glm::vec3 colour = follow_video ? colour_at(*c.seed, t) : c.seed->colour;
+    sprite.colour = glm::vec4(saturate(colour, saturation) / 255.0f, 1.0f);
     if (bubbles) {
       sprite.overlay = Pattern::bubble;
       sprite.overlay_strength = params.real(texture_strength_);

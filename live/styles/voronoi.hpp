@@ -8,7 +8,22 @@
 // (from the summed-area table, importance blended uniform <-> variance by
 // `voronoi.importance_blend`), and each stratum gets one seed, placed
 // within it by importance (a jittered inverse-CDF draw) at a jittered time.
-// A seed's colour is the local mean colour around it (colour SAT). With
+// Above a blend of 0.5 the split favours detail more than its share: the
+// seeds of a box go to its parts by their importance raised to a power
+// rising from 1 (blend 0.5) to 2 (blend 1), measured as volume x (mean
+// density)^power, so busy parts get more seeds than their importance says
+// and flat ones fewer (detail_power).
+// A seed's colour (`voronoi.colour`): `seed`, the local mean colour around
+// it in its own frame (colour SAT); `slice` (the default), the low-pass
+// colour at the seed's position at the slice time t: the mean colour of a
+// space-time box around it (colour SAT), half its stratum across (at least
+// 3 x 3 pixels), over frames round(t) - 2 .. round(t) + 2 of its shot
+// (kColourFrames; fewer where the look-ahead is shorter). A cell follows
+// the video under it, so a subject stays readable, and the box's extent
+// in time keeps an edge passing the seed from flashing the cell. The
+// style works out each seed's colour at every frame g it can be drawn at
+// once frame g + 2 is ingested (the frames round(t) + 2 <= floor(t) + L),
+// so the slice stays pure in t. With
 // `voronoi.follow_flow` a seed also carries its path along the optical flow
 // through the look-ahead, and its cell moves with it.
 //
@@ -26,6 +41,12 @@
 // that ingest, N - L - 1), so what is on screen never jumps: the new seeds
 // grow in from the slab's far edge.
 //
+// Shot cuts (FrameAnalysis::cut): each frame belongs to the shot of the
+// latest cut at or before it, and a slice at t draws only the seeds of
+// floor(t)'s shot, so the old shot's cells end at the cut and the new
+// shot's, from the frames after it, fill the picture from the cut frame
+// on (the nearest seed of every pixel is one of them: no holes, no raw video).
+//
 // Drawn as one distance-field sprite per seed within the slab around t: a
 // disc whose fragments carry the exact 3D distance to the seed, the depth
 // test keeping the nearest (render/Renderer, shaders/sprite_distance.frag);
@@ -37,6 +58,7 @@
 // under the same lock.
 #pragma once
 
+#include <algorithm>
 #include <array>
 #include <cstdint>
 #include <mutex>
@@ -53,6 +75,7 @@ struct VoronoiSeed {
   glm::vec2 position{0};  // output space [0,1]^2 at the seed's own time
   double time = 0.0;      // cube time, frames: its frame plus a jitter in [0, 1)
   glm::vec3 colour{0};    // 0..255, the local mean around it
+  glm::vec2 box{1.0f};    // half extent of the box its slice colour is the mean of, analysis pixels
   std::uint64_t id = 0;   // frame * kMaxSeeds + its stratum: stable, unique
 };
 
@@ -67,9 +90,11 @@ class SeedIndex {
   explicit SeedIndex(int capacity = 1);
   void reset(int capacity);
 
-  // Replaces frame n's seeds.
-  void assign(std::int64_t n, const std::vector<VoronoiSeed>& seeds);
+  // Replaces frame n's seeds; `shot` is the first frame of its shot.
+  void assign(std::int64_t n, const std::vector<VoronoiSeed>& seeds, std::int64_t shot);
   bool holds(std::int64_t n) const;
+  // The first frame of held frame n's shot; -1 for a frame not held.
+  std::int64_t shot(std::int64_t n) const { return holds(n) ? bin(n).shot : -1; }
   std::int64_t newest() const { return newest_; }
 
   // Calls f(seed, frame) for every seed in frames [t0, t1] whose position
@@ -80,6 +105,7 @@ class SeedIndex {
  private:
   struct Bin {
     std::int64_t frame = -1;
+    std::int64_t shot = -1;
     std::vector<VoronoiSeed> seeds;            // ordered by grid cell
     std::array<std::uint32_t, kGrid * kGrid + 1> cell_start{};  // seeds of cell c: [cell_start[c], cell_start[c + 1])
   };
@@ -111,6 +137,7 @@ void SeedIndex::for_each(float x0, float x1, float y0, float y1, std::int64_t t0
 class VoronoiStyle final : public Style {
  public:
   static constexpr int kMaxSeeds = 512;  // seeds per frame, at most
+  static constexpr int kColourFrames = 2;  // `slice` colour: frames either side of round(t) in its box
   // Lines where cells meet (voronoi.edges > 0), from the distance field the
   // cells leave: u_pass[0].x their width in output pixels, u_pass[1] their colour.
   static constexpr PassProgram kEdgesPass{"voronoi_edges.frag", PassStage::distance_field};
@@ -123,11 +150,15 @@ class VoronoiStyle final : public Style {
   void time_controls(const ParamSet& params, double output_aspect, std::vector<TimeControl>& out) const override;
   void ingest(const VideoCube& cube, std::int64_t n, const ParamSnapshot& params) override;
   void restart() override;
+  void end_of_stream(std::int64_t last) override;
   void slice(double t, const ParamSnapshot& params, const SliceContext& context, SliceBatch& batch) const override;
 
   // The strata of one frame: `count` boxes (analysis pixels) of equal
   // importance within `whole` for `blend`, kd-split along the longer side.
   static void stratify(const VideoCube& cube, const CubeBox& whole, int count, double blend, std::vector<CubeBox>& out);
+  // How strongly a blend favours detail in the split: 1 up to blend 0.5
+  // (seeds in proportion to importance), rising to 2 at blend 1.
+  static double detail_power(double blend) { return 1.0 + std::max(0.0, 2.0 * blend - 1.0); }
 
   // The time part of the 3D distance of a seed dt frames from the slice:
   // k dt near it, growing without bound as |dt| nears the slab's edge
@@ -140,6 +171,16 @@ class VoronoiStyle final : public Style {
   // `follow`); the largest 3D radius the last slice drew a cell with.
   std::vector<VoronoiSeed> seeds(std::int64_t t0, std::int64_t t1) const;
   glm::vec2 position_at(const VoronoiSeed& seed, double t, float follow) const;
+  // The colour a seed's cell shows at slice time t for `voronoi.colour`
+  // slice: its low-pass colour at frame round(t) (floor(t) where round(t)
+  // is in another shot); its own colour where that is not known.
+  // box_colour: that low-pass colour at frame g, from the frames the cube
+  // holds up to `newest` (the mean over the seed's box at its position at
+  // g, frames g +- colour_frames_ within g's shot).
+  glm::vec3 colour_at(const VoronoiSeed& seed, double t) const;
+  glm::vec3 box_colour(const VideoCube& cube, const VoronoiSeed& seed, std::int64_t g, std::int64_t newest,
+                       float follow) const;
+  int colour_frames() const { return colour_frames_; }
   float drawn_radius() const { return drawn_radius_; }
   std::size_t drawn() const { return drawn_; }
 
@@ -157,7 +198,7 @@ class VoronoiStyle final : public Style {
   std::uint64_t seed_;
   ParamId seed_count_ = -1, blend_ = -1, slab_ = -1, radius_ = -1, auto_radius_ = -1, time_scale_ = -1;
   ParamId show_holes_ = -1, edges_ = -1, texture_ = -1, texture_strength_ = -1, saturation_ = -1, follow_flow_ = -1;
-  ParamId seed_param_ = -1;
+  ParamId seed_param_ = -1, colour_ = -1;
 
   mutable std::mutex mutex_;
   SeedIndex index_;
@@ -166,6 +207,18 @@ class VoronoiStyle final : public Style {
   // frames f - reach .. f + reach; NaN where not (yet) known.
   std::vector<glm::vec2> paths_;
   int path_reach_ = 0;   // min(L, 31): no slab reaches further
+  // Low-pass colours: the same rows, at frames f - colour_reach_ ..
+  // f + colour_reach_ (a slab of at most 30 draws its seeds at round(t) up
+  // to 31 frames either side); NaN where not (yet) known.
+  std::vector<glm::vec3> colours_;
+  int colour_reach_ = 0;
+  glm::vec3* colour_row(std::uint64_t id);
+  const glm::vec3* colour_row(std::uint64_t id) const { return const_cast<VoronoiStyle*>(this)->colour_row(id); }
+  int colour_frames_ = 0;  // kColourFrames, or fewer where L is shorter (at most L - 1)
+  // Works out frame g's low-pass colour into the seed's row.
+  void fill_colour(const VideoCube& cube, const VoronoiSeed& seed, std::int64_t g, std::int64_t newest, float follow);
+  const VideoCube* cube_ = nullptr;  // the last ingest's, for end_of_stream
+  float follow_ingested_ = 0.0f;
   int path_frames_ = 1;  // frames of paths kept: those an output time can still draw
   glm::vec2* path_row(std::uint64_t id);
   const glm::vec2* path_row(std::uint64_t id) const;
