@@ -228,7 +228,7 @@ TEST(VoronoiSeeds, AChangeReseedsOnlyFramesNoOutputTimeHasDrawn) {
     for (const live::VoronoiSeed& s : before)
       if (static_cast<std::int64_t>(s.time) == f) then.push_back(s);
     if (f < first_reseeded) {
-      ASSERT_EQ(now.size(), 16u) << "frame " << f;
+      ASSERT_EQ(now.size(), 24u) << "frame " << f;  // the default count
       for (std::size_t i = 0; i < now.size(); ++i) {
         EXPECT_EQ(now[i].id, then[i].id);
         EXPECT_EQ(now[i].position, then[i].position) << "frame " << f;

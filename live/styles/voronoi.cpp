@@ -129,7 +129,7 @@ int seeds_at_quality(int count, int level) {
 VoronoiStyle::VoronoiStyle(std::uint64_t seed) : seed_(seed) {}
 
 void VoronoiStyle::declare(ParamSet& params) {
-  seed_count_ = params.add_integer("voronoi.seeds", 1, kMaxSeeds, 16,
+  seed_count_ = params.add_integer("voronoi.seeds", 1, kMaxSeeds, 24,
                               "seeds per input frame (more: smaller cells); reseeds frames not yet drawn", ReadAt::ingest);
   blend_ = params.add_real("voronoi.importance_blend", 0.0, 1.0, 0.5, "",
                            "0: seeds spread evenly; 1: seeds where the colour varies", ReadAt::ingest);
@@ -137,7 +137,7 @@ void VoronoiStyle::declare(ParamSet& params) {
   radius_ = params.add_real("voronoi.radius", 0.005, 0.5, 0.08, "x width",
                             "3D distance out to which a seed's cell is drawn (larger: no holes, more fill)");
   auto_radius_ = params.add_boolean("voronoi.auto_radius", true, "pick the smallest radius that leaves no holes");
-  time_scale_ = params.add_real("voronoi.time_scale", 0.0, 0.05, 0.002, "x width",
+  time_scale_ = params.add_real("voronoi.time_scale", 0.0, 0.05, 0.001, "x width",
                                 "how far a frame is in the 3D distance, in output widths (less: cells live longer)");
   show_holes_ = params.add_boolean("voronoi.show_holes", false, "debug: pixels no cell reached in magenta");
   edges_ = params.add_real("voronoi.edges", 0.0, 8.0, 0.0, "px", "width of dark lines between cells (0: none)");
