@@ -13,8 +13,12 @@
 
 #include "app/session.hpp"
 #include "live/engine.hpp"
+#include "render/frame_ring.hpp"
+#include "render/gl_context.hpp"
 #include "render/pattern_library.hpp"
 #include "render/render_target.hpp"
+#include "render/renderer.hpp"
+#include "render/shader_library.hpp"
 #include "live/frame_analyser.hpp"
 #include "live/spline_fit.hpp"
 #include "live/styles/impressionist.hpp"
@@ -338,7 +342,7 @@ TEST(Atlases, ObjectsKeepTheirProportionsAndButterfliesFlap) {
   }
   const std::vector<float> paint = ratios("paint");
   ASSERT_GT(paint.size(), 100u);
-  for (float v : paint) ASSERT_NEAR(v * to_pixels, 0.010f / 0.028f, 1e-3f);
+  for (float v : paint) ASSERT_NEAR(v * to_pixels, 0.02f / 0.06f, 1e-3f);
   const std::vector<float> butterflies = ratios("butterfly");
   ASSERT_GT(butterflies.size(), 100u);
   const auto [low, high] = std::minmax_element(butterflies.begin(), butterflies.end());
@@ -448,6 +452,106 @@ TEST(Strokes, ASliceToldTheLookAheadIsTheSameWhateverWasIngestedAfterIt) {
   }
   EXPECT_GT(compared, 70u);
   EXPECT_GT(strokes, 70u * 100u) << "strokes were drawn";
+}
+
+// The frames of a committed recording, scaled to width x height.
+std::vector<std::shared_ptr<capture::PixelBuffer>> recording_frames(const std::string& name, int count, int width, int height) {
+  std::vector<std::shared_ptr<capture::PixelBuffer>> frames;
+  auto source = test::open_source((test::recordings_folder() / name).string(), false);
+  EXPECT_EQ(source->open(), "");
+  while (static_cast<int>(frames.size()) < count) {
+    capture::NextResult next = source->next(std::chrono::milliseconds(2000));
+    if (next.status != capture::NextStatus::frame) break;
+    const capture::PixelBuffer& in = *next.frame.pixels;
+    auto out = std::make_shared<capture::PixelBuffer>();
+    out->resize(width, height);
+    cv::resize(cv::Mat(in.height, in.width, CV_8UC3, const_cast<std::uint8_t*>(in.rgb.data())),
+               cv::Mat(height, width, CV_8UC3, out->rgb.data()), cv::Size(width, height), 0, 0, cv::INTER_AREA);
+    frames.push_back(std::move(out));
+  }
+  source->close();
+  EXPECT_EQ(static_cast<int>(frames.size()), count) << name;
+  return frames;
+}
+
+// A hard cut, driven as render drives the style (frame t + L ingested
+// before t is shown), the cut marked in the analysis as the detection
+// marks it. From the first frame and from the cut on, every frame is
+// painted (under 36 dB from its source: no bare video while strokes grow
+// in), and no stroke of the first shot is drawn after the cut.
+TEST(Strokes, ACutEndsTheOldShotsStrokesAndTheNewShotsAreThereFullyGrown) {
+  std::string error;
+  auto context = render::make_headless_context(error);
+  ASSERT_TRUE(context) << error;
+  constexpr int kWidth = 320, kHeight = 240, kLookahead = 10, kCut = 20, kFrames = 40;
+  const auto street = recording_frames("street-640x480.mp4", kCut, kWidth, kHeight);
+  const auto mandelbrot = recording_frames("mandelbrot-640x480.mp4", kFrames - kCut, kWidth, kHeight);
+  ASSERT_FALSE(HasFailure());
+  live::ParamSet params;
+  live::ImpressionistStyle style(3);
+  style.declare(params);
+  live::declare_analysis_params(params);
+  live::ParamSnapshot snapshot;
+  params.snapshot(snapshot);
+  live::VideoCube cube(kLookahead, kLookahead);
+  live::FrameAnalyser analyser;
+  std::vector<std::uint32_t> sums;
+  std::vector<std::shared_ptr<capture::PixelBuffer>> sources;
+  auto ingest = [&](std::int64_t n) {
+    capture::Frame f;
+    f.index = n;
+    f.width = kWidth;
+    f.height = kHeight;
+    f.pixels = n < kCut ? street[static_cast<std::size_t>(n)] : mandelbrot[static_cast<std::size_t>(n - kCut)];
+    live::CubeSlot& slot = cube.prepare(n, std::move(f));
+    analyser.analyse(slot.frame, style.needs(snapshot).analysis, live::AnalysisSettings{},
+                     n > 0 ? &cube.slot(n - 1).analysis : nullptr, slot.analysis, sums);
+    slot.analysis.cut = n == kCut;
+    cube.publish(n);
+    style.ingest(cube, n, snapshot);
+  };
+  render::ShaderLibrary shaders;
+  render::PatternLibrary patterns;
+  render::Renderer renderer(shaders);
+  render::FrameRing ring;
+  render::RenderTarget target(kWidth, kHeight);
+  std::int64_t ingested = -1;
+  live::SliceBatch batch;
+  for (std::int64_t t = 0; t + kLookahead < kFrames; ++t) {
+    while (ingested < t + kLookahead) ingest(++ingested);
+    ring.sync(cube);
+    live::SliceContext slice_context{cube.oldest(), cube.newest(), kWidth, kHeight, kWidth, kHeight};
+    slice_context.lookahead = kLookahead;
+    batch.clear();
+    style.slice(static_cast<double>(t), snapshot, slice_context, batch);
+    renderer.draw(batch, ring, patterns, target);
+    target.invalidate();
+    const capture::PixelBuffer& shown = target.read_back();
+    const capture::PixelBuffer& source = t < kCut ? *street[static_cast<std::size_t>(t)] : *mandelbrot[static_cast<std::size_t>(t - kCut)];
+    const double db = test::psnr(shown, source);
+    EXPECT_LT(db, 36.0) << "frame " << t << " is nearly its source: strokes missing";
+    // After the cut only the second shot's strokes may be drawn.
+    std::size_t first_shot = 0, second_shot = 0;
+    for (const live::Stroke& s : style.strokes())
+      if (s.first <= t && t <= s.last()) (s.first < kCut ? first_shot : second_shot) += 1;
+    if (t >= kCut) {
+      EXPECT_EQ(first_shot, 0u) << "frame " << t << ": a stroke of the first shot lives on after the cut";
+      EXPECT_LE(batch.sprites.size(), second_shot) << "frame " << t;
+    }
+    if (t == 0 || t == kCut) {
+      // Fully grown at a shot's first frame: every stroke there starts the
+      // shot (drawn at full size, no taper in), enough to cover the frame.
+      ASSERT_GT(batch.sprites.size(), 500u) << "frame " << t;
+      std::size_t growing = 0;
+      for (const live::Stroke& s : style.strokes()) growing += s.first <= t && t <= s.last() && !s.starts_shot;
+      EXPECT_EQ(growing, 0u) << "frame " << t << ": strokes growing in at a shot's start";
+    }
+  }
+  for (const live::Stroke& s : style.strokes())
+    if (s.first < kCut) {
+      EXPECT_LT(s.last(), kCut) << "stroke " << s.id << " crosses the cut";
+      EXPECT_TRUE(!s.ended || s.ends_shot || s.last() < kCut - 1) << "stroke " << s.id;
+    }
 }
 
 }  // namespace

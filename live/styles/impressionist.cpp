@@ -85,10 +85,11 @@ float noise_at(std::uint64_t seed, const Stroke& stroke, double t, int knot_spac
 // (`spacing` itself below kFewerSolidsLevel). The cell index a seed's jitter
 // hashes is in the frame's own grid, so a replay at the same level seeds
 // the same strokes.
-int seeding_spacing(int spacing, int level) {
+int seeding_spacing(double spacing, int level) {
   const double share = new_solid_share(level);
-  if (share >= 1.0) return spacing;
-  return std::max(spacing, static_cast<int>(std::lround(spacing / std::sqrt(share))));
+  const int cell = std::max(2, static_cast<int>(std::lround(spacing)));
+  if (share >= 1.0) return cell;
+  return std::max(cell, static_cast<int>(std::lround(spacing / std::sqrt(share))));
 }
 
 }  // namespace
@@ -98,14 +99,26 @@ ImpressionistStyle::ImpressionistStyle(std::uint64_t seed)
 
 void ImpressionistStyle::declare(ParamSet& params) {
   density_ = params.add_real("impressionist.density", 0.0, 1.0, 1.0, "", "fraction of the strokes drawn (fewer: faster, calmer)");
-  spacing_ = params.add_integer("impressionist.spacing", 3, 32, 10,
-                                "seeding cell in analysis pixels: a new stroke where a cell has none", ReadAt::ingest);
+  spacing_ = params.add_real("impressionist.spacing", 0.25, 32.0, 1.0, "x stroke width",
+                             "seeding cell, in its layer's stroke widths: a new stroke where a cell has none", ReadAt::ingest);
+  layers_ = params.add_integer("impressionist.layers", 1, kMaxLayers, kMaxLayers,
+                               "stroke sizes: broad strokes everywhere, each finer layer where the detail needs it",
+                               ReadAt::ingest);
+  layer_scale_ = params.add_real("impressionist.layer_scale", 0.2, 1.0, 0.5, "x",
+                                 "each finer layer's stroke size, as a share of the coarser one's");
+  detail_ = params.add_real("impressionist.detail", 0.0, 128.0, 8.0, "luma",
+                            "a finer layer paints where the luma under a coarser stroke varies more than this "
+                            "(standard deviation; 0: finer layers everywhere)",
+                            ReadAt::ingest);
   break_distance_ = params.add_real("impressionist.break_distance", 0.0, 442.0, 50.0, "RGB",
                                     "a stroke breaks in two where its colour jumps by more than this", ReadAt::ingest);
-  taper_ = params.add_integer("impressionist.taper", 0, 30, 6, "size grows from 0 and shrinks back over this many frames at the ends");
-  length_ = params.add_real("impressionist.length", 0.002, 0.3, 0.028, "x width", "stroke length, in output widths");
-  width_ = params.add_real("impressionist.width", 0.001, 0.15, 0.010, "x width",
-                           "stroke width, in output widths (paint brushes; jellybeans, leaves and butterflies keep their own shape)");
+  taper_ = params.add_integer("impressionist.taper", 0, 30, 6,
+                              "size grows from 0 and shrinks back over this many frames at the ends (not at a cut)");
+  length_ = params.add_real("impressionist.length", 0.002, 0.3, 0.06, "x width",
+                            "the broadest layer's stroke length, in output widths");
+  width_ = params.add_real("impressionist.width", 0.001, 0.15, 0.02, "x width",
+                           "the broadest layer's stroke width, in output widths (paint brushes; jellybeans, leaves and "
+                           "butterflies keep their own shape)");
   atlas_ = params.add_choice("impressionist.atlas",
                              {"paint", "soft", "jellybean", "leaf", "butterfly", "bristle", "flat", "file"}, 0,
                              "brush image: a paint stroke, a soft dab, jellybeans, leaves, butterflies (they flap), "
@@ -155,6 +168,7 @@ void ImpressionistStyle::restart() {
   std::lock_guard lock(mutex_);
   strokes_.clear();
   last_ingested_ = -1;
+  shot_start_ = 0;
 }
 
 void ImpressionistStyle::end_of_stream(std::int64_t last) {
@@ -182,7 +196,10 @@ void ImpressionistStyle::grow(const VideoCube& cube, std::int64_t n, const Param
   const std::int64_t life_cap = coherence >= 0.999 ? std::numeric_limits<std::int64_t>::max()
                                                    : 1 + static_cast<std::int64_t>(coherence * coherence * 200.0);
   const bool has_flow = a.computed.flow_forward && a.computed.flow_valid && !a.flow_forward.empty();
-  const bool continuous = last_ingested_ == n - 1;
+  // A new shot: a cut, the first frame ingested, or a gap in what was
+  // ingested. Every stroke ends before it; none grows back across it.
+  const bool starts_shot = a.cut || last_ingested_ < 0 || last_ingested_ != n - 1;
+  if (starts_shot) shot_start_ = n;
   last_ingested_ = n;
   // Only this thread changes the strokes: it reads them without the lock,
   // works out the frame's growth, and takes the lock only to apply it, so
@@ -195,7 +212,7 @@ void ImpressionistStyle::grow(const VideoCube& cube, std::int64_t n, const Param
     Step& step = steps_[i];
     if (s.ended) continue;
     step.kind = Step::end;
-    if (!continuous || !has_flow || s.last() != n - 1 || static_cast<std::int64_t>(s.samples.size()) >= life_cap) continue;
+    if (starts_shot || !has_flow || s.last() != n - 1 || static_cast<std::int64_t>(s.samples.size()) >= life_cap) continue;
     const glm::vec2 p = s.samples.back().position;
     const glm::vec2 q = p + a.sample(a.flow_forward, p.x, p.y);
     if (!valid_at(a, p) || !inside(q, w, h)) continue;
@@ -205,54 +222,124 @@ void ImpressionistStyle::grow(const VideoCube& cube, std::int64_t n, const Param
     step.kind = glm::length(colour - s.samples.back().colour) > break_distance ? Step::split : Step::append;
   }
 
-  // 2. Coverage of the new frame, per seeding cell.
-  const int spacing = seeding_spacing(params.integer(spacing_), cube.slot(n).quality_level);
-  const int cells_x = std::max(1, w / spacing), cells_y = std::max(1, h / spacing);
-  coverage_.assign(static_cast<std::size_t>(cells_x) * cells_y, 0);
-  for (const Step& step : steps_) {
+  // 2. The layers' seeding cells: a share of the frame's width (the
+  // layer's stroke width times `spacing`), coarser at a high quality level.
+  const int layers = std::clamp(params.integer(layers_), 1, kMaxLayers);
+  const double layer_scale = params[layer_scale_];
+  const float detail = params.real(detail_);
+  const bool has_detail = a.grey.size() == static_cast<std::size_t>(w) * h;
+  if (has_detail && layers > 1 && detail > 0.0f) {
+    // Summed-area tables of luma and its square: the variation under any box.
+    const std::size_t stride = static_cast<std::size_t>(w) + 1;
+    grey_sums_.assign(stride * (h + 1), 0.0);
+    grey_squares_.assign(stride * (h + 1), 0.0);
+    for (int y = 0; y < h; ++y) {
+      double row = 0.0, row_squares = 0.0;
+      for (int x = 0; x < w; ++x) {
+        const double v = a.grey[static_cast<std::size_t>(y) * w + x];
+        row += v;
+        row_squares += v * v;
+        grey_sums_[(y + 1) * stride + x + 1] = grey_sums_[y * stride + x + 1] + row;
+        grey_squares_[(y + 1) * stride + x + 1] = grey_squares_[y * stride + x + 1] + row_squares;
+      }
+    }
+  }
+  // The luma's standard deviation over the box of half-size `half` around p.
+  const auto variation = [&](glm::vec2 p, float half) {
+    const std::size_t stride = static_cast<std::size_t>(w) + 1;
+    const int x0 = std::clamp(static_cast<int>(p.x - half), 0, w), x1 = std::clamp(static_cast<int>(p.x + half) + 1, 0, w);
+    const int y0 = std::clamp(static_cast<int>(p.y - half), 0, h), y1 = std::clamp(static_cast<int>(p.y + half) + 1, 0, h);
+    const double count = static_cast<double>(x1 - x0) * (y1 - y0);
+    if (count <= 0.0) return 0.0f;
+    const auto box = [&](const std::vector<double>& t) {
+      return t[y1 * stride + x1] - t[y0 * stride + x1] - t[y1 * stride + x0] + t[y0 * stride + x0];
+    };
+    const double mean = box(grey_sums_) / count;
+    return static_cast<float>(std::sqrt(std::max(0.0, box(grey_squares_) / count - mean * mean)));
+  };
+  struct Grid {
+    int spacing = 1, cells_x = 1, cells_y = 1;
+    std::size_t offset = 0;          // into coverage_
+    float coarser_half_length = 0;   // half the coarser layer's stroke length, analysis pixels
+  };
+  std::array<Grid, kMaxLayers> grids{};
+  std::size_t cells = 0;
+  for (int l = 0; l < layers; ++l) {
+    Grid& g = grids[static_cast<std::size_t>(l)];
+    const double stroke_width = params[width_] * std::pow(layer_scale, l) * w;
+    g.spacing = seeding_spacing(params[spacing_] * stroke_width, cube.slot(n).quality_level);
+    g.cells_x = std::max(1, w / g.spacing);
+    g.cells_y = std::max(1, h / g.spacing);
+    g.offset = cells;
+    g.coarser_half_length = static_cast<float>(0.5 * params[length_] * std::pow(layer_scale, l - 1) * w);
+    cells += static_cast<std::size_t>(g.cells_x) * g.cells_y;
+  }
+  // Coverage of the new frame, per layer's cell, by that layer's strokes.
+  coverage_.assign(cells, 0);
+  for (std::size_t i = 0; i < steps_.size(); ++i) {
+    const Step& step = steps_[i];
     if (step.kind != Step::append && step.kind != Step::split) continue;
+    const int l = strokes_[i].layer;
+    if (l >= layers) continue;
+    const Grid& g = grids[static_cast<std::size_t>(l)];
     const glm::vec2 p = step.sample.position;
-    const int cx = std::min(cells_x - 1, static_cast<int>(p.x) / spacing), cy = std::min(cells_y - 1, static_cast<int>(p.y) / spacing);
-    std::uint16_t& c = coverage_[static_cast<std::size_t>(cy) * cells_x + cx];
+    const int cx = std::min(g.cells_x - 1, static_cast<int>(p.x) / g.spacing);
+    const int cy = std::min(g.cells_y - 1, static_cast<int>(p.y) / g.spacing);
+    std::uint16_t& c = coverage_[g.offset + static_cast<std::size_t>(cy) * g.cells_x + cx];
     if (c < 65535) ++c;
   }
 
-  // 3. Seeds where a cell is empty, each grown backward along the backward
-  // flow (up to the look-ahead) so it is there before the output time.
+  // 3. Seeds where a cell is empty (a finer layer's only where the detail
+  // needs it), each grown backward along the backward flow (up to the
+  // look-ahead, not across the shot's start) so it is there before the
+  // output time.
   const std::int64_t oldest = cube.oldest();
   const int back_frames = coherence >= 0.999 ? cube.lookahead() : static_cast<int>(std::min<std::int64_t>(cube.lookahead(), life_cap - 1));
   born_.clear();
-  for (int cy = 0; cy < cells_y; ++cy)
-    for (int cx = 0; cx < cells_x; ++cx) {
-      if (coverage_[static_cast<std::size_t>(cy) * cells_x + cx] != 0) continue;
-      const float jx = hash01(seed, static_cast<std::uint64_t>(n), static_cast<std::uint64_t>(cy * cells_x + cx) * 2);
-      const float jy = hash01(seed, static_cast<std::uint64_t>(n), static_cast<std::uint64_t>(cy * cells_x + cx) * 2 + 1);
-      glm::vec2 p((static_cast<float>(cx) + jx) * spacing, (static_cast<float>(cy) + jy) * spacing);
-      p = glm::min(p, glm::vec2(static_cast<float>(w - 1), static_cast<float>(h - 1)));
-      const glm::vec3 colour = colour_at(cube, a, p, n);
-      backward_.clear();
-      glm::vec2 at = p;
-      glm::vec3 at_colour = colour;
-      for (int k = 1; k <= back_frames && has_flow; ++k) {
-        const std::int64_t m = n - k + 1;  // from frame m to m - 1
-        if (m - 1 < oldest) break;
-        const FrameAnalysis& am = cube.analysis(m);
-        if (!am.computed.flow_backward || !am.computed.flow_valid || am.flow_backward.empty() || am.width != w || am.height != h) break;
-        const glm::vec2 before = at + am.sample(am.flow_backward, at.x, at.y);
-        // The forward flow from there must come back here: the mask of m, at m - 1's pixel.
-        if (!inside(before, w, h) || !valid_at(am, before)) break;
-        const FrameAnalysis& a_before = cube.analysis(m - 1);
-        const glm::vec3 c = colour_at(cube, a_before, before, m - 1);
-        if (glm::length(c - at_colour) > break_distance) break;
-        backward_.push_back({before, a_before.computed.gradient ? direction_at(a_before, before) : glm::vec2(1, 0), c});
-        at = before;
-        at_colour = c;
+  for (int l = 0; l < layers; ++l) {
+    const Grid& g = grids[static_cast<std::size_t>(l)];
+    if (l > 0 && !has_detail && detail > 0.0f) break;
+    for (int cy = 0; cy < g.cells_y; ++cy)
+      for (int cx = 0; cx < g.cells_x; ++cx) {
+        const std::size_t cell = static_cast<std::size_t>(cy) * g.cells_x + cx;
+        if (coverage_[g.offset + cell] != 0) continue;
+        // A finer layer only where a coarser stroke here would cover varied luma.
+        if (l > 0 && detail > 0.0f &&
+            variation({(cx + 0.5f) * g.spacing, (cy + 0.5f) * g.spacing}, g.coarser_half_length) < detail)
+          continue;
+        // Layer 0 hashes the cell as before; finer layers their own range.
+        const std::uint64_t key = (static_cast<std::uint64_t>(l) << 40) + cell * 2;
+        const float jx = hash01(seed, static_cast<std::uint64_t>(n), key);
+        const float jy = hash01(seed, static_cast<std::uint64_t>(n), key + 1);
+        glm::vec2 p((static_cast<float>(cx) + jx) * g.spacing, (static_cast<float>(cy) + jy) * g.spacing);
+        p = glm::min(p, glm::vec2(static_cast<float>(w - 1), static_cast<float>(h - 1)));
+        const glm::vec3 colour = colour_at(cube, a, p, n);
+        backward_.clear();
+        glm::vec2 at = p;
+        glm::vec3 at_colour = colour;
+        for (int k = 1; k <= back_frames && has_flow; ++k) {
+          const std::int64_t m = n - k + 1;  // from frame m to m - 1
+          if (m - 1 < oldest || m <= shot_start_) break;
+          const FrameAnalysis& am = cube.analysis(m);
+          if (!am.computed.flow_backward || !am.computed.flow_valid || am.flow_backward.empty() || am.width != w || am.height != h) break;
+          const glm::vec2 before = at + am.sample(am.flow_backward, at.x, at.y);
+          // The forward flow from there must come back here: the mask of m, at m - 1's pixel.
+          if (!inside(before, w, h) || !valid_at(am, before)) break;
+          const FrameAnalysis& a_before = cube.analysis(m - 1);
+          const glm::vec3 c = colour_at(cube, a_before, before, m - 1);
+          if (glm::length(c - at_colour) > break_distance) break;
+          backward_.push_back({before, a_before.computed.gradient ? direction_at(a_before, before) : glm::vec2(1, 0), c});
+          at = before;
+          at_colour = c;
+        }
+        Stroke& s = born_.emplace_back();
+        s.first = n - static_cast<std::int64_t>(backward_.size());
+        s.layer = l;
+        s.starts_shot = s.first == shot_start_;
+        s.samples.assign(backward_.rbegin(), backward_.rend());
+        s.samples.push_back({p, direction_at(a, p), colour});
       }
-      Stroke& s = born_.emplace_back();
-      s.first = n - static_cast<std::int64_t>(backward_.size());
-      s.samples.assign(backward_.rbegin(), backward_.rend());
-      s.samples.push_back({p, direction_at(a, p), colour});
-    }
+  }
 
   // 4. Applied under the lock: ends, new samples, the strokes a break
   // started, then the seeds (ids in that order: the drawing order).
@@ -268,6 +355,7 @@ void ImpressionistStyle::grow(const VideoCube& cube, std::int64_t n, const Param
       case Step::end:
         s.ended = true;
         s.ended_at = n;
+        s.ends_shot = starts_shot;
         break;
       case Step::append: s.samples.push_back(step.sample); break;
       case Step::split: {
@@ -277,6 +365,7 @@ void ImpressionistStyle::grow(const VideoCube& cube, std::int64_t n, const Param
         next.id = next_id_++;
         next.first = n;
         next.born_at = n;
+        next.layer = s.layer;
         next.random = seed;
         next.seed = hash01(seed, next.id, 1);
         next.samples.push_back(step.sample);
@@ -323,6 +412,10 @@ void ImpressionistStyle::slice(double t, const ParamSnapshot& params, const Slic
                                          Pattern::leaf,         Pattern::butterfly,  Pattern::bristle,
                                          Pattern::flat_brush,   Pattern::user_brush};
   const Pattern atlas = kAtlases[std::clamp(params.integer(atlas_), 0, 7)];
+  // The paint brush's bristles shade its tint by 0.7 .. 1: its colour is
+  // lifted by about their mean, so a stroke shows the video's brightness
+  // and the strokes, not a darker copy of the picture, make the look.
+  const float lift = atlas == Pattern::paint_stroke ? 1.12f : 1.0f;
   // Objects are drawn in their own proportions (width per length), or a
   // butterfly squashed to a paint stroke's 3:1 reads as a smear.
   const float object_shape = atlas == Pattern::jellybean ? 0.8f
@@ -342,51 +435,61 @@ void ImpressionistStyle::slice(double t, const ParamSnapshot& params, const Slic
   // one more than the look-ahead may give), so live equals render.
   const std::int64_t through = context.lookahead < 0 ? std::numeric_limits<std::int64_t>::max()
                                                     : static_cast<std::int64_t>(std::floor(t + 1e-9)) + context.lookahead;
+  const float layer_scale = params.real(layer_scale_);
   std::lock_guard lock(mutex_);
   std::size_t drawn = 0;
-  for (const Stroke& s : strokes_) {
-    if (s.samples.empty() || s.born_at > through || s.first > through) continue;
-    const bool ended = s.ended && s.ended_at <= through;
-    // Without a taper a stroke covers the half frame either side of its samples.
-    const double reach = taper > 0 ? 0.0 : 0.5;
-    if (static_cast<double>(s.first) - reach > t || static_cast<double>(s.last()) + reach <= t) continue;
-    if (s.seed >= density) continue;
-    // Taper: 0 at birth and, once ended, at the last frame.
-    double grown = taper > 0 ? (t - static_cast<double>(s.first)) / taper : 1.0;
-    if (ended && taper > 0) grown = std::min(grown, (static_cast<double>(s.last()) - t) / taper);
-    const auto size = static_cast<float>(std::clamp(grown, 0.0, 1.0));
-    if (size <= 0.0f) continue;
-    const glm::vec2 position = evaluate<glm::vec2>(s, t, position_fit, through, [](const StrokeSample& x) { return x.position; });
-    const glm::vec2 direction = evaluate<glm::vec2>(s, t, orientation_fit, through, [](const StrokeSample& x) { return x.direction; });
-    glm::vec3 colour = evaluate<glm::vec3>(s, t, colour_fit, through, [](const StrokeSample& x) { return x.colour; });
-    if (colour_noise > 0.0f)
-      colour += colour_noise * glm::vec3(noise_at(s.random, s, t, colour_fit.knot_spacing(), 11),
-                                         noise_at(s.random, s, t, colour_fit.knot_spacing(), 12),
-                                         noise_at(s.random, s, t, colour_fit.knot_spacing(), 13));
-    colour = glm::clamp(colour * colour_scale + colour_offset, 0.0f, 255.0f) / 255.0f;
-    colour = glm::pow(colour, inverse_gamma);
-    double angle = 0.5 * std::atan2(direction.y, direction.x) * turn_scale + turn_offset;
-    if (turn_noise > 0.0) angle += turn_noise * noise_at(s.random, s, t, orientation_fit.knot_spacing(), 21);
-    Sprite& sprite = batch.sprites.emplace_back();
-    // Analysis pixels to output space; the jitter shifts the stroke across itself.
-    const float across = (s.seed * 2.0f - 1.0f) * jitter * width;
-    const glm::vec2 normal(-std::sin(static_cast<float>(angle)), std::cos(static_cast<float>(angle)));
-    sprite.centre = glm::vec2(position.x / analysis_width_, position.y / analysis_height_) + normal * glm::vec2(across, across * aspect);
-    float variation = 0.75f + 0.5f * hash01(s.random, s.id, 2);
-    if (size_noise > 0.0f) variation *= std::max(0.0f, 1.0f + size_noise * noise_at(s.random, s, t, position_fit.knot_spacing(), 31));
-    const float along = (length * variation * size_scale + size_offset) * size;
-    sprite.size = glm::vec2(along, (object_shape > 0.0f ? along * object_shape
-                                                         : (width * variation * size_scale + size_offset) * size) *
-                                       aspect);
-    if (atlas == Pattern::butterfly) {  // wings flap: a beat every 6 frames, each its own phase
-      const double phase = (t - static_cast<double>(s.first)) / 6.0 + s.seed;
-      sprite.size.y *= static_cast<float>(0.3 + 0.7 * std::abs(std::cos(kPi * phase)));
+  // Layer by layer, coarse first (finer strokes paint over the broad ones), each in birth order.
+  for (int layer = 0; layer < kMaxLayers; ++layer) {
+    const float layer_size = std::pow(layer_scale, static_cast<float>(layer));
+    for (const Stroke& s : strokes_) {
+      if (s.layer != layer || s.samples.empty() || s.born_at > through || s.first > through) continue;
+      const bool ended = s.ended && s.ended_at <= through;
+      const bool cut_end = ended && s.ends_shot;
+      // Without a taper a stroke covers the half frame either side of its
+      // samples. A shot's strokes cover it exactly: from its first frame on,
+      // and through the frame before the cut.
+      const double reach = taper > 0 ? 0.0 : 0.5;
+      const double from = s.starts_shot ? static_cast<double>(s.first) : static_cast<double>(s.first) - reach;
+      const double until = cut_end ? static_cast<double>(s.last()) + 1.0 : static_cast<double>(s.last()) + reach;
+      if (from > t || until <= t) continue;
+      if (s.seed >= density) continue;
+      // Taper: 0 at birth and, once ended, at the last frame; none at a shot's ends.
+      double grown = taper > 0 && !s.starts_shot ? (t - static_cast<double>(s.first)) / taper : 1.0;
+      if (ended && !cut_end && taper > 0) grown = std::min(grown, (static_cast<double>(s.last()) - t) / taper);
+      const auto size = static_cast<float>(std::clamp(grown, 0.0, 1.0)) * layer_size;
+      if (size <= 0.0f) continue;
+      const glm::vec2 position = evaluate<glm::vec2>(s, t, position_fit, through, [](const StrokeSample& x) { return x.position; });
+      const glm::vec2 direction = evaluate<glm::vec2>(s, t, orientation_fit, through, [](const StrokeSample& x) { return x.direction; });
+      glm::vec3 colour = evaluate<glm::vec3>(s, t, colour_fit, through, [](const StrokeSample& x) { return x.colour; });
+      if (colour_noise > 0.0f)
+        colour += colour_noise * glm::vec3(noise_at(s.random, s, t, colour_fit.knot_spacing(), 11),
+                                           noise_at(s.random, s, t, colour_fit.knot_spacing(), 12),
+                                           noise_at(s.random, s, t, colour_fit.knot_spacing(), 13));
+      colour = glm::clamp(colour * (colour_scale * lift) + colour_offset, 0.0f, 255.0f) / 255.0f;
+      colour = glm::pow(colour, inverse_gamma);
+      double angle = 0.5 * std::atan2(direction.y, direction.x) * turn_scale + turn_offset;
+      if (turn_noise > 0.0) angle += turn_noise * noise_at(s.random, s, t, orientation_fit.knot_spacing(), 21);
+      Sprite& sprite = batch.sprites.emplace_back();
+      // Analysis pixels to output space; the jitter shifts the stroke across itself.
+      const float across = (s.seed * 2.0f - 1.0f) * jitter * width;
+      const glm::vec2 normal(-std::sin(static_cast<float>(angle)), std::cos(static_cast<float>(angle)));
+      sprite.centre = glm::vec2(position.x / analysis_width_, position.y / analysis_height_) + normal * glm::vec2(across, across * aspect);
+      float variation = 0.75f + 0.5f * hash01(s.random, s.id, 2);
+      if (size_noise > 0.0f) variation *= std::max(0.0f, 1.0f + size_noise * noise_at(s.random, s, t, position_fit.knot_spacing(), 31));
+      const float along = (length * variation * size_scale + size_offset) * size;
+      sprite.size = glm::vec2(along, (object_shape > 0.0f ? along * object_shape
+                                                           : (width * variation * size_scale + size_offset) * size) *
+                                         aspect);
+      if (atlas == Pattern::butterfly) {  // wings flap: a beat every 6 frames, each its own phase
+        const double phase = (t - static_cast<double>(s.first)) / 6.0 + s.seed;
+        sprite.size.y *= static_cast<float>(0.3 + 0.7 * std::abs(std::cos(kPi * phase)));
+      }
+      sprite.angle = static_cast<float>(-angle);  // counter-clockwise on screen; the field's angles turn clockwise (y down)
+      sprite.colour = glm::vec4(colour, 1.0f);
+      sprite.material = Material::atlas;
+      sprite.atlas = atlas;
+      ++drawn;
     }
-    sprite.angle = static_cast<float>(-angle);  // counter-clockwise on screen; the field's angles turn clockwise (y down)
-    sprite.colour = glm::vec4(colour, 1.0f);
-    sprite.material = Material::atlas;
-    sprite.atlas = atlas;
-    ++drawn;
   }
   drawn_ = drawn;
 }
