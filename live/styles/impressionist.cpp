@@ -438,8 +438,12 @@ void ImpressionistStyle::slice(double t, const ParamSnapshot& params, const Slic
   const float layer_scale = params.real(layer_scale_);
   std::lock_guard lock(mutex_);
   std::size_t drawn = 0;
-  // Layer by layer, coarse first (finer strokes paint over the broad ones), each in birth order.
-  for (int layer = 0; layer < kMaxLayers; ++layer) {
+  // Layer by layer, coarse first (finer strokes paint over the broad ones),
+  // each in birth order. Objects (jellybeans, leaves, butterflies) are the
+  // broad layer's only: at a finer layer's size, packed on the detail, they
+  // no longer read as themselves.
+  const int layers = object_shape > 0.0f ? 1 : kMaxLayers;
+  for (int layer = 0; layer < layers; ++layer) {
     const float layer_size = std::pow(layer_scale, static_cast<float>(layer));
     for (const Stroke& s : strokes_) {
       if (s.layer != layer || s.samples.empty() || s.born_at > through || s.first > through) continue;
