@@ -85,11 +85,13 @@ float noise_at(std::uint64_t seed, const Stroke& stroke, double t, int knot_spac
 // (`spacing` itself below kFewerSolidsLevel). The cell index a seed's jitter
 // hashes is in the frame's own grid, so a replay at the same level seeds
 // the same strokes.
+// At least 3 analysis pixels: a finer layer on a small frame would seed
+// more strokes than its detail can show.
 int seeding_spacing(double spacing, int level) {
   const double share = new_solid_share(level);
-  const int cell = std::max(2, static_cast<int>(std::lround(spacing)));
-  if (share >= 1.0) return cell;
-  return std::max(cell, static_cast<int>(std::lround(spacing / std::sqrt(share))));
+  const double cell = std::max(3.0, spacing);
+  if (share >= 1.0) return static_cast<int>(std::lround(cell));
+  return static_cast<int>(std::lround(cell / std::sqrt(share)));
 }
 
 }  // namespace
@@ -99,7 +101,7 @@ ImpressionistStyle::ImpressionistStyle(std::uint64_t seed)
 
 void ImpressionistStyle::declare(ParamSet& params) {
   density_ = params.add_real("impressionist.density", 0.0, 1.0, 1.0, "", "fraction of the strokes drawn (fewer: faster, calmer)");
-  spacing_ = params.add_real("impressionist.spacing", 0.25, 32.0, 1.0, "x stroke width",
+  spacing_ = params.add_real("impressionist.spacing", 0.25, 32.0, 1.5, "x stroke width",
                              "seeding cell, in its layer's stroke widths: a new stroke where a cell has none", ReadAt::ingest);
   layers_ = params.add_integer("impressionist.layers", 1, kMaxLayers, kMaxLayers,
                                "stroke sizes: broad strokes everywhere, each finer layer where the detail needs it",
@@ -464,12 +466,12 @@ void ImpressionistStyle::slice(double t, const ParamSnapshot& params, const Slic
       if (size <= 0.0f) continue;
       const glm::vec2 position = evaluate<glm::vec2>(s, t, position_fit, through, [](const StrokeSample& x) { return x.position; });
       const glm::vec2 direction = evaluate<glm::vec2>(s, t, orientation_fit, through, [](const StrokeSample& x) { return x.direction; });
-      glm::vec3 colour = evaluate<glm::vec3>(s, t, colour_fit, through, [](const StrokeSample& x) { return x.colour; });
+      glm::vec3 colour = lift * evaluate<glm::vec3>(s, t, colour_fit, through, [](const StrokeSample& x) { return x.colour; });
       if (colour_noise > 0.0f)
         colour += colour_noise * glm::vec3(noise_at(s.random, s, t, colour_fit.knot_spacing(), 11),
                                            noise_at(s.random, s, t, colour_fit.knot_spacing(), 12),
                                            noise_at(s.random, s, t, colour_fit.knot_spacing(), 13));
-      colour = glm::clamp(colour * (colour_scale * lift) + colour_offset, 0.0f, 255.0f) / 255.0f;
+      colour = glm::clamp(colour * colour_scale + colour_offset, 0.0f, 255.0f) / 255.0f;
       colour = glm::pow(colour, inverse_gamma);
       double angle = 0.5 * std::atan2(direction.y, direction.x) * turn_scale + turn_offset;
       if (turn_noise > 0.0) angle += turn_noise * noise_at(s.random, s, t, orientation_fit.knot_spacing(), 21);
