@@ -112,6 +112,10 @@ void ImpressionistStyle::declare(ParamSet& params) {
                             "a finer layer paints where the luma under a coarser stroke varies more than this "
                             "(standard deviation; 0: finer layers everywhere)",
                             ReadAt::ingest);
+  detail_share_ = params.add_real("impressionist.detail_share", 0.05, 1.0, 1.0, "",
+                                  "the most of the frame each finer layer covers: where the detail is greatest "
+                                  "(less bounds the strokes, and so the cost, on footage that is detail everywhere)",
+                                  ReadAt::ingest);
   break_distance_ = params.add_real("impressionist.break_distance", 0.0, 442.0, 50.0, "RGB",
                                     "a stroke breaks in two where its colour jumps by more than this", ReadAt::ingest);
   taper_ = params.add_integer("impressionist.taper", 0, 30, 6,
@@ -298,49 +302,79 @@ void ImpressionistStyle::grow(const VideoCube& cube, std::int64_t n, const Param
   const std::int64_t oldest = cube.oldest();
   const int back_frames = coherence >= 0.999 ? cube.lookahead() : static_cast<int>(std::min<std::int64_t>(cube.lookahead(), life_cap - 1));
   born_.clear();
+  const double detail_share = std::clamp(params[detail_share_], 0.0, 1.0);
   for (int l = 0; l < layers; ++l) {
     const Grid& g = grids[static_cast<std::size_t>(l)];
     if (l > 0 && !has_detail && detail > 0.0f) break;
+    // The cells to seed: every empty one of the broadest layer; of a finer
+    // layer, the empty ones where a coarser stroke would cover varied luma,
+    // and of those no more than keep the layer within `detail_share` of its
+    // cells, the most varied first (in cell order after: the drawing order).
+    seed_cells_.clear();
+    std::size_t covered = 0;
     for (int cy = 0; cy < g.cells_y; ++cy)
       for (int cx = 0; cx < g.cells_x; ++cx) {
         const std::size_t cell = static_cast<std::size_t>(cy) * g.cells_x + cx;
-        if (coverage_[g.offset + cell] != 0) continue;
-        // A finer layer only where a coarser stroke here would cover varied luma.
-        if (l > 0 && detail > 0.0f &&
-            variation({(cx + 0.5f) * g.spacing, (cy + 0.5f) * g.spacing}, g.coarser_half_length) < detail)
+        if (coverage_[g.offset + cell] != 0) {
+          ++covered;
           continue;
-        // Layer 0 hashes the cell as before; finer layers their own range.
-        const std::uint64_t key = (static_cast<std::uint64_t>(l) << 40) + cell * 2;
-        const float jx = hash01(seed, static_cast<std::uint64_t>(n), key);
-        const float jy = hash01(seed, static_cast<std::uint64_t>(n), key + 1);
-        glm::vec2 p((static_cast<float>(cx) + jx) * g.spacing, (static_cast<float>(cy) + jy) * g.spacing);
-        p = glm::min(p, glm::vec2(static_cast<float>(w - 1), static_cast<float>(h - 1)));
-        const glm::vec3 colour = colour_at(cube, a, p, n);
-        backward_.clear();
-        glm::vec2 at = p;
-        glm::vec3 at_colour = colour;
-        for (int k = 1; k <= back_frames && has_flow; ++k) {
-          const std::int64_t m = n - k + 1;  // from frame m to m - 1
-          if (m - 1 < oldest || m <= shot_start_) break;
-          const FrameAnalysis& am = cube.analysis(m);
-          if (!am.computed.flow_backward || !am.computed.flow_valid || am.flow_backward.empty() || am.width != w || am.height != h) break;
-          const glm::vec2 before = at + am.sample(am.flow_backward, at.x, at.y);
-          // The forward flow from there must come back here: the mask of m, at m - 1's pixel.
-          if (!inside(before, w, h) || !valid_at(am, before)) break;
-          const FrameAnalysis& a_before = cube.analysis(m - 1);
-          const glm::vec3 c = colour_at(cube, a_before, before, m - 1);
-          if (glm::length(c - at_colour) > break_distance) break;
-          backward_.push_back({before, a_before.computed.gradient ? direction_at(a_before, before) : glm::vec2(1, 0), c});
-          at = before;
-          at_colour = c;
         }
-        Stroke& s = born_.emplace_back();
-        s.first = n - static_cast<std::int64_t>(backward_.size());
-        s.layer = l;
-        s.starts_shot = s.first == shot_start_;
-        s.samples.assign(backward_.rbegin(), backward_.rend());
-        s.samples.push_back({p, direction_at(a, p), colour});
+        float varied = 0.0f;
+        if (l > 0 && detail > 0.0f) {
+          varied = variation({(cx + 0.5f) * g.spacing, (cy + 0.5f) * g.spacing}, g.coarser_half_length);
+          if (varied < detail) continue;
+        }
+        seed_cells_.push_back({static_cast<std::uint32_t>(cell), varied});
       }
+    if (l > 0) {
+      const auto allowed = static_cast<std::size_t>(detail_share * static_cast<double>(g.cells_x) * g.cells_y);
+      const std::size_t room = allowed > covered ? allowed - covered : 0;
+      if (seed_cells_.size() > room) {
+        const auto by_variation = [](const SeedCell& p, const SeedCell& q) {
+          return p.variation != q.variation ? p.variation > q.variation : p.cell < q.cell;
+        };
+        std::nth_element(seed_cells_.begin(), seed_cells_.begin() + static_cast<std::ptrdiff_t>(room), seed_cells_.end(),
+                         by_variation);
+        seed_cells_.resize(room);
+        std::sort(seed_cells_.begin(), seed_cells_.end(), [](const SeedCell& p, const SeedCell& q) { return p.cell < q.cell; });
+      }
+    }
+    for (const SeedCell& seed_cell : seed_cells_) {
+      const std::size_t cell = seed_cell.cell;
+      const int cx = static_cast<int>(cell % static_cast<std::size_t>(g.cells_x));
+      const int cy = static_cast<int>(cell / static_cast<std::size_t>(g.cells_x));
+      // Layer 0 hashes the cell as before; finer layers their own range.
+      const std::uint64_t key = (static_cast<std::uint64_t>(l) << 40) + cell * 2;
+      const float jx = hash01(seed, static_cast<std::uint64_t>(n), key);
+      const float jy = hash01(seed, static_cast<std::uint64_t>(n), key + 1);
+      glm::vec2 p((static_cast<float>(cx) + jx) * g.spacing, (static_cast<float>(cy) + jy) * g.spacing);
+      p = glm::min(p, glm::vec2(static_cast<float>(w - 1), static_cast<float>(h - 1)));
+      const glm::vec3 colour = colour_at(cube, a, p, n);
+      backward_.clear();
+      glm::vec2 at = p;
+      glm::vec3 at_colour = colour;
+      for (int k = 1; k <= back_frames && has_flow; ++k) {
+        const std::int64_t m = n - k + 1;  // from frame m to m - 1
+        if (m - 1 < oldest || m <= shot_start_) break;
+        const FrameAnalysis& am = cube.analysis(m);
+        if (!am.computed.flow_backward || !am.computed.flow_valid || am.flow_backward.empty() || am.width != w || am.height != h) break;
+        const glm::vec2 before = at + am.sample(am.flow_backward, at.x, at.y);
+        // The forward flow from there must come back here: the mask of m, at m - 1's pixel.
+        if (!inside(before, w, h) || !valid_at(am, before)) break;
+        const FrameAnalysis& a_before = cube.analysis(m - 1);
+        const glm::vec3 c = colour_at(cube, a_before, before, m - 1);
+        if (glm::length(c - at_colour) > break_distance) break;
+        backward_.push_back({before, a_before.computed.gradient ? direction_at(a_before, before) : glm::vec2(1, 0), c});
+        at = before;
+        at_colour = c;
+      }
+      Stroke& s = born_.emplace_back();
+      s.first = n - static_cast<std::int64_t>(backward_.size());
+      s.layer = l;
+      s.starts_shot = s.first == shot_start_;
+      s.samples.assign(backward_.rbegin(), backward_.rend());
+      s.samples.push_back({p, direction_at(a, p), colour});
+    }
   }
 
   // 4. Applied under the lock: ends, new samples, the strokes a break

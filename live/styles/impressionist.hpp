@@ -105,7 +105,7 @@ class ImpressionistStyle final : public Style {
   ParamId atlas_ = -1, gamma_r_ = -1, gamma_g_ = -1, gamma_b_ = -1, coherence_ = -1, jitter_ = -1;
   Curve orientation_, size_, colour_;  // size_ has scale and offset only: its curve is the taper
   ParamId position_smooth_ = -1, seed_param_ = -1;
-  ParamId layers_ = -1, layer_scale_ = -1, detail_ = -1;
+  ParamId layers_ = -1, layer_scale_ = -1, detail_ = -1, detail_share_ = -1;
 
   mutable std::mutex mutex_;
   std::vector<Stroke> strokes_;  // by id
@@ -124,6 +124,11 @@ class ImpressionistStyle final : public Style {
   std::vector<StrokeSample> backward_;
   std::vector<double> grey_sums_, grey_squares_;  // summed-area tables of the newest frame's luma
   std::vector<std::uint16_t> coverage_;  // strokes per seeding cell at the newest frame, layer after layer
+  struct SeedCell {
+    std::uint32_t cell = 0;  // in its layer's grid
+    float variation = 0;     // the luma's deviation under a coarser stroke there
+  };
+  std::vector<SeedCell> seed_cells_;  // the newest frame's cells to seed, one layer at a time
 };
 
 }  // namespace cubism::live
