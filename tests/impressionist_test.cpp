@@ -554,5 +554,31 @@ TEST(Strokes, ACutEndsTheOldShotsStrokesAndTheNewShotsAreThereFullyGrown) {
     }
 }
 
+// Layered painting on footage that is detail everywhere (the Mandelbrot
+// zoom): the finer layers paint only where a broad stroke would cover varied
+// luma, and `detail_share` bounds each finer layer to that share of its
+// seeding cells, the most varied first: fewer fine strokes, the broad layer
+// untouched.
+TEST(Strokes, DetailShareBoundsTheFinerLayers) {
+  const std::string mandelbrot = (test::recordings_folder() / "mandelbrot-640x480.mp4").string();
+  auto alive_by_layer = [&](const std::string& share) {
+    Painter painter(mandelbrot, {"impressionist.detail_share=" + share});
+    painter.engine->step_until(20);
+    std::array<int, live::ImpressionistStyle::kMaxLayers> alive{};
+    for (const live::Stroke& s : painter.style.strokes()) {
+      const std::int64_t last = s.first + static_cast<std::int64_t>(s.samples.size()) - 1;
+      if (s.first <= 15 && last >= 15) ++alive[static_cast<std::size_t>(s.layer)];
+    }
+    return alive;
+  };
+  const auto all = alive_by_layer("1"), some = alive_by_layer("0.2");
+  EXPECT_GT(all[1], 0);
+  EXPECT_GT(all[2], all[1]);  // each finer layer has smaller cells, and detail is everywhere here
+  EXPECT_EQ(some[0], all[0]);
+  EXPECT_LT(some[1], all[1]);
+  EXPECT_LT(some[2], 0.6 * all[2]);
+  EXPECT_GT(some[2], 0);
+}
+
 }  // namespace
 }  // namespace cubism
