@@ -101,7 +101,7 @@ ImpressionistStyle::ImpressionistStyle(std::uint64_t seed)
 
 void ImpressionistStyle::declare(ParamSet& params) {
   density_ = params.add_real("impressionist.density", 0.0, 1.0, 1.0, "", "fraction of the strokes drawn (fewer: faster, calmer)");
-  spacing_ = params.add_real("impressionist.spacing", 0.25, 32.0, 1.5, "x stroke width",
+  spacing_ = params.add_real("impressionist.spacing", 0.25, 32.0, 2.0, "x stroke width",
                              "seeding cell, in its layer's stroke widths: a new stroke where a cell has none", ReadAt::ingest);
   layers_ = params.add_integer("impressionist.layers", 1, kMaxLayers, kMaxLayers,
                                "stroke sizes: broad strokes everywhere, each finer layer where the detail needs it",
