@@ -10,6 +10,7 @@
 #include <glm/common.hpp>
 #include <nlohmann/json.hpp>
 
+#include "live/echo.hpp"
 #include "live/output_file.hpp"
 
 namespace cubism::live {
@@ -125,12 +126,12 @@ std::string ShardSet::parse(const std::string& text, ShardSet& out) {
     if (!j.is_object()) return "a shard set is a JSON object";
     for (const auto& [key, value] : j.items())
       if (key != "time_unit" && key != "period" && key != "lines" && key != "ellipses" && key != "focus")
-        return "unknown key \"" + key + "\" (known: time_unit, period, lines, ellipses, focus)";
+        return "unknown key " + live::quoted(key) + " (known: time_unit, period, lines, ellipses, focus)";
     const std::string unit = j.value("time_unit", std::string("frames"));
     if (unit == "frames") set.unit = Unit::frames;
     else if (unit == "seconds") set.unit = Unit::seconds;
     else if (unit == "beats") set.unit = Unit::beats;
-    else return "time_unit \"" + unit + "\": expected frames, seconds or beats";
+    else return "time_unit " + live::quoted(unit) + ": expected frames, seconds or beats";
     set.period = number(j, "period", "the set", 0.0, false);
     if (set.period < 0.0) return "period must be 0 (no loop) or more";
     if (j.contains("lines")) {
