@@ -81,7 +81,11 @@ std::string write_styled_deck(const test::TempFolder& folder) {
        << kIdentity << "]\n\n"
        << "[[scene]]\nname = \"mandel\"\ninput = \"" << recordings
        << "/mandelbrot-640x480.mp4\"\nstyle = \"voronoi\"\nset = [\"post.saturation=0\"]\n\n"
-       << "[[scene]]\nname = \"ball\"\ninput = \"" << recordings << "/ball-320x240.mp4\"\nstyle = \"impressionist\"\n";
+       << "[[scene]]\nname = \"ball\"\ninput = \"" << recordings << "/ball-320x240.mp4\"\nstyle = \"impressionist\"\n"
+       // One layer of strokes: the switches' first-time costs are what this
+       // deck is for, and the three layers' steady slice is more than a
+       // 25 fps frame under the sanitizers at the frame a switch shows it.
+       << "set = [\"impressionist.layers=1\"]\n";
   return path;
 }
 
