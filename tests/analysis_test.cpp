@@ -649,16 +649,24 @@ CutRun cuts_of(const std::string& uri, const std::vector<std::string>& sets = {}
   return run;
 }
 
-// Not a check: with CUBISM_CUT_SCORES=CLIP, prints each frame's cut score
-// and its parts (to calibrate analysis.cut_threshold on real footage).
-TEST(CutDetection, PrintsEachFramesScoresOfTheClipInCubismCutScores) {
+// The bundled street recording is one shot: no cut, every score well under
+// the default threshold. With CUBISM_CUT_SCORES=CLIP it reads that clip
+// instead and prints each frame's score and its parts (to calibrate
+// analysis.cut_threshold on real footage), asserting nothing of it.
+TEST(CutDetection, OneShotHasNoCutAndAnyClipsScoresCanBePrinted) {
   const char* clip = std::getenv("CUBISM_CUT_SCORES");
-  if (!clip) GTEST_SKIP() << "set CUBISM_CUT_SCORES=CLIP to print its cut scores";
-  const CutRun run = cuts_of(clip);
-  for (std::size_t n = 0; n < run.scores.size(); ++n)
-    std::printf("%4zu score %.3f structure %.3f colour %.3f difference %.3f%s\n", n, run.scores[n],
-                run.parts[n].structure, run.parts[n].colour, run.parts[n].difference,
-                std::find(run.cuts.begin(), run.cuts.end(), static_cast<std::int64_t>(n)) != run.cuts.end() ? "  CUT" : "");
+  const std::string street = (test::recordings_folder() / "street-640x480.mp4").string();
+  const CutRun run = cuts_of(clip ? std::string(clip) : street);
+  if (clip) {
+    for (std::size_t n = 0; n < run.scores.size(); ++n)
+      std::printf("%4zu score %.3f structure %.3f colour %.3f difference %.3f%s\n", n, run.scores[n],
+                  run.parts[n].structure, run.parts[n].colour, run.parts[n].difference,
+                  std::find(run.cuts.begin(), run.cuts.end(), static_cast<std::int64_t>(n)) != run.cuts.end() ? "  CUT" : "");
+    return;
+  }
+  ASSERT_GT(run.scores.size(), 30u);
+  EXPECT_TRUE(run.cuts.empty());
+  EXPECT_LT(*std::max_element(run.scores.begin(), run.scores.end()), 0.25f);
 }
 
 // A clip made by ffmpeg in `folder` from `filter` (a -filter_complex over
