@@ -177,15 +177,24 @@ void MondrianStyle::restart() {
   clear_locked();
 }
 
-int MondrianStyle::new_node(int x0, int x1, int y0, int y1, int parent, int depth) {
-  int index;
-  if (!free_nodes_.empty()) {
-    index = free_nodes_.back();
-    free_nodes_.pop_back();
-  } else {
-    index = static_cast<int>(nodes_.size());
-    nodes_.emplace_back();
+namespace {
+
+// A slot of `pool`: the last one `free` holds, else a new one at its end.
+template <typename T>
+int take_slot(std::vector<T>& pool, std::vector<int>& free) {
+  if (free.empty()) {
+    pool.emplace_back();
+    return static_cast<int>(pool.size()) - 1;
   }
+  const int slot = free.back();
+  free.pop_back();
+  return slot;
+}
+
+}  // namespace
+
+int MondrianStyle::new_node(int x0, int x1, int y0, int y1, int parent, int depth) {
+  const int index = take_slot(nodes_, free_nodes_);
   Node& node = nodes_[static_cast<std::size_t>(index)];
   node = Node{};
   node.used = true;
@@ -201,14 +210,7 @@ void MondrianStyle::free_node(int node) {
 }
 
 int MondrianStyle::begin_cell(int node, std::int64_t n, bool hard) {
-  int slot;
-  if (!free_cells_.empty()) {
-    slot = free_cells_.back();
-    free_cells_.pop_back();
-  } else {
-    slot = static_cast<int>(cells_.size());
-    cells_.emplace_back();
-  }
+  const int slot = take_slot(cells_, free_cells_);
   MondrianCell& cell = cells_[static_cast<std::size_t>(slot)];
   Node& at = nodes_[static_cast<std::size_t>(node)];
   cell.box = {at.x0, at.x1, at.y0, at.y1, n, MondrianCell::kOpen};
