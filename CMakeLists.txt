@@ -105,8 +105,7 @@ target_link_libraries(cubism_app PUBLIC cubism_render cubism_controllers cubism_
 
 add_executable(cubism app/main.cpp)
 target_link_libraries(cubism PRIVATE cubism_app CLI11::CLI11)
-install(TARGETS cubism RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
-install(DIRECTORY presets/ DESTINATION ${CMAKE_INSTALL_DATADIR}/cubism/presets FILES_MATCHING PATTERN "*.toml")
+include(cmake/packaging.cmake)
 
 enable_testing()
 add_subdirectory(tests)

@@ -11,6 +11,7 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
+#include "app/build_info.hpp"
 #include "app/install_config.hpp"
 #include "audio/audio_input.hpp"
 #include "capture/source_log.hpp"
@@ -511,7 +512,7 @@ int main(int argc, char** argv) {
   CLI::App app{"Cubism: a live video instrument. Frames enter a sliding space-time video cube; styles grow "
                "stroke-solids inside it; every output frame is a slice of them, drawn with OpenGL.\n"
                "With no command, plays `live` on the default input."};
-  app.set_version_flag("--version", std::string("cubism ") + CUBISM_VERSION);
+  app.set_version_flag("--version", cubism::app::version_text());
   int verbose = 0;
   bool quiet = false;
   app.add_flag("-v,--verbose", verbose, "say more (-vv: debug)");
