@@ -20,6 +20,7 @@ find_package(glm REQUIRED)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs video)
 find_package(nlohmann_json REQUIRED)
 find_package(CLI11 REQUIRED)
+find_package(spdlog REQUIRED)
 find_package(Threads REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(IMGUI REQUIRED IMPORTED_TARGET imgui)
@@ -40,6 +41,7 @@ target_link_libraries(cubism_capture PUBLIC Threads::Threads PRIVATE opencv_core
 file(GLOB LIVE_SOURCES CONFIGURE_DEPENDS live/*.cpp live/styles/*.cpp)
 add_library(cubism_live STATIC ${LIVE_SOURCES})
 target_link_libraries(cubism_live PUBLIC cubism_capture glm::glm PRIVATE opencv_core opencv_imgproc opencv_video nlohmann_json::nlohmann_json)
+target_link_libraries(cubism_live PRIVATE spdlog::spdlog)  # live/log.cpp
 
 # controllers: devices to parameter changes and actions. Writes to live, no GL.
 file(GLOB CONTROLLERS_SOURCES CONFIGURE_DEPENDS controllers/*.cpp)

@@ -24,7 +24,7 @@
 //   [log]
 //   file = "cubism.log"          # timestamped lines, rotated
 //   max_kb = 1024
-//   keep = 5                     # cubism.log.1 .. .5
+//   keep = 5                     # cubism.1.log .. cubism.5.log
 //
 //   [watch]
 //   absent_seconds = 2           # no picture from the scene this long: restart it

@@ -19,9 +19,12 @@ void log(LogLevel level, std::string_view message);
 
 // From now on every line (of any level the log lets through) also goes to
 // `path`, after a local timestamp ("2026-12-15 02:04:21.123"). When the file
-// would pass `max_bytes` it becomes path.1 (path.1 becomes path.2, ... up to
-// path.`keep`, the oldest dropped) and a new file begins. "" or why the file
-// cannot be written (nothing changes then). An empty path stops it.
+// would pass `max_bytes` it becomes NAME.1.EXT for a path NAME.EXT (NAME.1 for
+// one without an extension; NAME.1.EXT becomes NAME.2.EXT, ... up to
+// NAME.`keep`.EXT, the oldest dropped) and a new file begins (spdlog's
+// rotating file). "" or why the file cannot be written (nothing changes then).
+// An empty path stops it. A file lost later (a full disk, its folder gone) is
+// said once on stderr and tried again before each line.
 std::string log_to_file(const std::string& path, std::uint64_t max_bytes, int keep);
 // Timestamps on stderr's lines too (an unattended run's stderr is its record).
 void log_timestamps(bool on);

@@ -372,18 +372,47 @@ TEST(Log, AFileGetsTimestampedLinesAndRotatesKeepingSoMany) {
       << newest;
   EXPECT_NE(newest.find("line 99 "), std::string::npos);
   EXPECT_LE(std::filesystem::file_size(path), 1000u);
-  EXPECT_TRUE(std::filesystem::exists(path + ".1"));
-  EXPECT_TRUE(std::filesystem::exists(path + ".2"));
-  EXPECT_FALSE(std::filesystem::exists(path + ".3"));  // the oldest let go
-  EXPECT_LE(std::filesystem::file_size(path + ".2"), 1000u);
-  // Newest to oldest: FILE, FILE.1, FILE.2, each line numbered below the file before's.
+  const std::string older = (folder.path() / "site.1.log").string(), oldest = (folder.path() / "site.2.log").string();
+  EXPECT_TRUE(std::filesystem::exists(older));
+  EXPECT_TRUE(std::filesystem::exists(oldest));
+  EXPECT_FALSE(std::filesystem::exists(folder.path() / "site.3.log"));  // the oldest let go
+  EXPECT_LE(std::filesystem::file_size(oldest), 1000u);
+  // Newest to oldest: site.log, site.1.log, site.2.log, each line numbered below the file before's.
   auto first_line_number = [&](const std::string& file) {
     const std::string text = read_file(file);
     const std::size_t at = text.find("line ");
     return std::stoi(text.substr(at + 5));
   };
-  EXPECT_GT(first_line_number(path), first_line_number(path + ".1"));
-  EXPECT_GT(first_line_number(path + ".1"), first_line_number(path + ".2"));
+  EXPECT_GT(first_line_number(path), first_line_number(older));
+  EXPECT_GT(first_line_number(older), first_line_number(oldest));
+}
+
+// A log file that can no longer be written (its folder turned into a file,
+// found at a rotation) is said once on stderr, where the lines go on; the file
+// is tried again before each line and comes back once it can be written.
+TEST(Log, ALostFileIsSaidOnceAndTriedAgain) {
+  test::TempFolder folder("install-log-lost");
+  const std::filesystem::path logs = folder.path() / "logs";
+  const std::string path = (logs / "site.log").string();
+  ASSERT_EQ(live::log_to_file(path, 200, 1), "");
+  live::log_error("before the loss");
+  std::filesystem::remove_all(logs);
+  std::ofstream(logs.string()) << "not a folder\n";
+  testing::internal::CaptureStderr();
+  for (int i = 0; i < 10; ++i) live::log_error("lost line " + std::to_string(i) + " of the log, some forty bytes");
+  const std::string said = testing::internal::GetCapturedStderr();
+  std::filesystem::remove(logs);
+  std::filesystem::create_directory(logs);
+  live::log_error("after the loss");
+  live::log_to_file("", 0, 0);
+  const std::string lost = "cubism: error: log file " + path + " cannot be written";
+  const std::size_t first = said.find(lost);
+  ASSERT_NE(first, std::string::npos) << said;
+  EXPECT_EQ(said.find(lost, first + 1), std::string::npos) << "said more than once: " << said;
+  EXPECT_NE(said.find("cubism: error: lost line 9 of the log"), std::string::npos) << said;
+  const std::string back = read_file(path);
+  EXPECT_NE(back.find(" error: after the loss"), std::string::npos) << back;
+  EXPECT_EQ(back.find("lost line"), std::string::npos) << back;
 }
 
 // A playlist of flat scenes, told apart by their light: black (the master
