@@ -18,6 +18,7 @@
 #include "app/installation.hpp"
 #include "app/pipeline.hpp"
 #include "app/session.hpp"
+#include "app/stats_json.hpp"
 #include "controllers/bindings.hpp"
 #include "capture/libcamera_source.hpp"
 #include "capture/v4l2_source.hpp"
@@ -493,14 +494,8 @@ struct InstallCommand {
       install_options.shader_dir = shader_dir;
       const cubism::app::InstallResult result = cubism::app::run_installation(install_options);
       if (!result.error.empty()) say(result.exit_code, result.error);
-      if (!stats_file.empty() && result.exit_code == 0) {
-        const nlohmann::json stats = {{"frames_out", result.frames_out},
-                                      {"scene_turns", result.scene_starts},
-                                      {"restarts", result.restarts},
-                                      {"missed_deadlines", result.missed_deadlines}};
-        if (std::string error = cubism::live::write_output_file(stats_file, stats.dump(2) + "\n"); !error.empty())
-          return say(1, "cannot write the stats: " + error);
-      }
+      if (!stats_file.empty() && result.exit_code == 0)
+        if (std::string error = cubism::app::write_install_stats(result, stats_file); !error.empty()) return say(1, error);
       return result.exit_code;
     
   }

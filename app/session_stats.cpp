@@ -1,10 +1,8 @@
 // A run's figures. See session_stats.hpp; write_stats is declared in session.hpp.
 #include "app/session_stats.hpp"
 
-
-#include <nlohmann/json.hpp>
-
 #include "app/frame_loop.hpp"
+#include "app/stats_json.hpp"
 #include "live/output_file.hpp"
 
 namespace cubism::app {
@@ -59,44 +57,13 @@ SessionResult finished_run(Scene& scene, const SessionOptions& options, SessionS
   return {0, {}, stats};
 }
 
-std::string write_stats(const SessionStats& stats, const std::string& path) {
-  nlohmann::json json;
-  json["frames_in"] = stats.frames_in;
-  json["camera_outages"] = stats.camera_outages;
-  json["missed_deadlines"] = stats.missed_deadlines;
-  json["v4l2_out_written"] = stats.v4l2_out_written;
-  json["v4l2_out_dropped"] = stats.v4l2_out_dropped;
-  json["output_recorded"] = stats.output_recorded;
-  json["output_record_dropped"] = stats.output_record_dropped;
-  json["frames_out"] = stats.frames_out;
-  json["dropped"] = stats.dropped;
-  json["stood_in"] = stats.stood_in;
-  json["time_base_restarts"] = stats.time_base_restarts;
-  json["lookahead_frames"] = stats.lookahead_frames;
-  json["render_fps"] = stats.render_fps;
-  json["end_to_end_fps"] = stats.end_to_end_fps;
-  json["caught_up"] = stats.caught_up;
-  json["held"] = stats.held;
-  json["switches"] = stats.switches;
-  json["switches_superseded"] = stats.switches_superseded;
-  json["cuts"] = stats.cuts;
-  json["cut_frames"] = stats.cut_frames;
-  json["input_switches"] = stats.input_switches;
-  json["input_switch_held"] = stats.input_switch_held;
-  json["quality_changes"] = stats.quality_changes;
-  json["quality_level"] = stats.quality_level;
-  json["recording_gaps"] = stats.recording_gaps;
+nlohmann::json stats_json(const SessionStats& stats) {
+  nlohmann::json json = stats;
   json["switch_ready_ms"] = {{"median_ms", stats.switch_ready_median_ms}, {"max_ms", stats.switch_ready_max_ms}};
-  json["renderer"] = stats.renderer;
-  json["tempo_source"] = stats.tempo_source;
   json["drawn"] = {{"median", stats.drawn_median}, {"max", stats.drawn_max}};
   if (stats.recorded_frames > 0 || stats.recording_dropped > 0)
     json["recording"] = {{"frames", stats.recorded_frames}, {"dropped", stats.recording_dropped}};
-  if (stats.audio)
-    json["audio"] = {{"onsets", stats.audio->onsets},   {"beats", stats.audio->beats},
-                     {"bpm", stats.audio->bpm},         {"confidence", stats.audio->confidence},
-                     {"blocks", stats.audio->blocks},   {"dropped", stats.audio->dropped},
-                     {"reconnects", stats.audio->reconnects}, {"device", stats.audio->device}};
+  if (stats.audio) json["audio"] = *stats.audio;
   json["size"] = {stats.width, stats.height};
   json["controls"] = {{"events", stats.control_events},
                       {"bad", stats.control_bad},
@@ -108,10 +75,22 @@ std::string write_stats(const SessionStats& stats, const std::string& path) {
                                   {"samples", stats.control_latency_samples}};
   for (const StageStats& stage : stats.stages)
     json["stages"][stage.name] = {{"median_ms", stage.median_ms}, {"p95_ms", stage.p95_ms}};
-  // A symlink writes its target, a device is written in place, a file through a partial moved into place.
+  return json;
+}
+
+std::string write_stats_json(const nlohmann::json& json, const std::string& path) {
   if (std::string error = live::write_output_file(path, json.dump(2) + "\n"); !error.empty())
     return "cannot write the stats: " + error;
   return {};
+}
+
+std::string write_stats(const SessionStats& stats, const std::string& path) {
+  return write_stats_json(stats_json(stats), path);
+}
+
+std::string write_install_stats(const InstallResult& result, const std::string& path) {
+  return write_stats_json(InstallStats{result.frames_out, result.scene_starts, result.restarts, result.missed_deadlines},
+                          path);
 }
 
 }  // namespace cubism::app
