@@ -9,18 +9,18 @@ target_compile_definitions(stages_bench PRIVATE CUBISM_RECORDINGS_DIR="${CUBISM_
                            CUBISM_LARGE_CLIP="${CMAKE_CURRENT_BINARY_DIR}/street-1280x720.mp4")
 
 add_executable(end_to_end_bench end_to_end_bench.cpp)
-target_link_libraries(end_to_end_bench PRIVATE cubism_app nlohmann_json::nlohmann_json)
+target_link_libraries(end_to_end_bench PRIVATE cubism_app nlohmann_json::nlohmann_json CLI11::CLI11)
 target_compile_definitions(end_to_end_bench PRIVATE CUBISM_RECORDINGS_DIR="${CUBISM_RECORDINGS_DIR}")
 
 add_executable(controls_bench controls_bench.cpp)
-target_link_libraries(controls_bench PRIVATE cubism_app nlohmann_json::nlohmann_json PkgConfig::LIBLO)
+target_link_libraries(controls_bench PRIVATE cubism_app nlohmann_json::nlohmann_json PkgConfig::LIBLO CLI11::CLI11)
 
 add_executable(installation_bench installation_bench.cpp)
-target_link_libraries(installation_bench PRIVATE cubism_app nlohmann_json::nlohmann_json)
+target_link_libraries(installation_bench PRIVATE cubism_app nlohmann_json::nlohmann_json CLI11::CLI11)
 target_compile_definitions(installation_bench PRIVATE CUBISM_RECORDINGS_DIR="${CUBISM_RECORDINGS_DIR}")
 
 add_executable(output_bench output_bench.cpp)
-target_link_libraries(output_bench PRIVATE cubism_render nlohmann_json::nlohmann_json)
+target_link_libraries(output_bench PRIVATE cubism_app nlohmann_json::nlohmann_json CLI11::CLI11)
 # Style switches live: request to ready for every ordered pair of styles.
 add_executable(switch_bench switch_bench.cpp)
 target_link_libraries(switch_bench PRIVATE cubism_live cubism_capture benchmark::benchmark)
@@ -30,5 +30,5 @@ add_executable(audio_bench audio_bench.cpp)
 target_link_libraries(audio_bench PRIVATE cubism_audio benchmark::benchmark)
 # The frame loop's interval with sound in (live --audio-in jack --tempo audio) and without, through a JACK server.
 add_executable(audio_live_bench audio_live_bench.cpp)
-target_link_libraries(audio_live_bench PRIVATE cubism_app nlohmann_json::nlohmann_json PkgConfig::JACK)
+target_link_libraries(audio_live_bench PRIVATE cubism_app nlohmann_json::nlohmann_json PkgConfig::JACK CLI11::CLI11)
 target_compile_definitions(audio_live_bench PRIVATE CUBISM_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

@@ -11,7 +11,7 @@
 // measured directly: LiveAudio::take (pop every block since the last frame,
 // Controls::hear each, the tempo) called every 33 ms for 10 s.
 //
-// usage: audio_live_bench [--rounds N] [--json FILE]
+// usage: audio_live_bench [--rounds N] [--json FILE] (--help)
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -26,6 +26,7 @@
 #include <thread>
 #include <vector>
 
+#include <CLI/CLI.hpp>
 #include <jack/jack.h>
 #include <nlohmann/json.hpp>
 #include <unistd.h>
@@ -167,15 +168,10 @@ bool time_take(LoopPlayer& player, double seconds, double& median_ms, double& p9
 int main(int argc, char** argv) {
   int rounds = 3;
   std::string json_path;
-  for (int i = 1; i < argc; ++i) {
-    const std::string arg = argv[i];
-    if (arg == "--rounds" && i + 1 < argc) rounds = std::max(1, std::atoi(argv[++i]));
-    else if (arg == "--json" && i + 1 < argc) json_path = argv[++i];
-    else {
-      std::fprintf(stderr, "usage: audio_live_bench [--rounds N] [--json FILE]\n");
-      return arg == "--help" || arg == "-h" ? 0 : 2;
-    }
-  }
+  CLI::App cli{"The frame loop's interval with sound in (live --audio-in jack --tempo audio) and without."};
+  cli.add_option("--rounds", rounds, "runs of each case")->capture_default_str()->check(CLI::PositiveNumber);
+  cli.add_option("--json", json_path, "write the figures here");
+  CLI11_PARSE(cli, argc, argv);
   // A JACK server of our own unless one is named.
   std::string pidfile;
   if (!std::getenv("JACK_DEFAULT_SERVER")) {

@@ -3,7 +3,7 @@
 // control latency (an OSC message's arrival to the presentation of the frame
 // that shows it) in a live run, headless, paced at its output rate.
 //
-// usage: controls_bench [--size WxH] [--fps F] [--json FILE]
+// usage: controls_bench [--size WxH] [--fps F] [--json FILE] (--help)
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -18,6 +18,7 @@
 
 #include "app/controls.hpp"
 #include "app/session.hpp"
+#include "bench/bench_cli.hpp"
 #include "live/param_set.hpp"
 #include "live/style.hpp"
 #include "render/control_panel.hpp"
@@ -137,23 +138,13 @@ bool measure_latency(int width, int height, double fps, cubism::app::SessionStat
 int main(int argc, char** argv) {
   std::string size = "640x480", json_path;
   double fps = 60.0;
-  for (int i = 1; i < argc; ++i) {
-    const std::string arg = argv[i];
-    if ((arg == "--size" || arg == "--json" || arg == "--fps") && i + 1 < argc) {
-      const std::string value = argv[++i];
-      if (arg == "--size") size = value;
-      else if (arg == "--json") json_path = value;
-      else fps = std::stod(value);
-    } else {
-      std::fprintf(stderr, "usage: controls_bench [--size WxH] [--fps F] [--json FILE]\n");
-      return arg == "--help" || arg == "-h" ? 0 : 2;
-    }
-  }
+  CLI::App cli{"The panel's cost a frame, and control latency through OSC."};
+  cubism::bench::add_size_option(cli, size);
+  cli.add_option("--fps", fps, "the live run's rate")->capture_default_str()->check(CLI::PositiveNumber);
+  cli.add_option("--json", json_path, "write the figures here");
+  CLI11_PARSE(cli, argc, argv);
   int width = 0, height = 0;
-  if (!cubism::app::parse_size(size, width, height)) {
-    std::fprintf(stderr, "controls_bench: --size %s: expected WxH\n", size.c_str());
-    return 2;
-  }
+  cubism::app::parse_size(size, width, height);
   Summary build, total, changing_build, changing_total;
   if (!measure_panel(width, height, false, build, total)) return 1;
   if (!measure_panel(width, height, true, changing_build, changing_total)) return 1;

@@ -3,7 +3,7 @@
 // (render_fps, through glFinish) and the whole render of a clip, decode to
 // H.264 file (end_to_end_fps).
 //
-// usage: end_to_end_bench [--size WxH] [--input URI] [--json FILE]
+// usage: end_to_end_bench [--size WxH] [--input URI] [--json FILE] (--help)
 // Prints one line per case; --json writes every case's full stats.
 #include <algorithm>
 #include <chrono>
@@ -17,6 +17,8 @@
 #include <unistd.h>
 
 #include "app/session.hpp"
+#include "app/stats_json.hpp"
+#include "bench/bench_cli.hpp"
 #include "bench/discarding_loopback.hpp"
 
 namespace {
@@ -28,16 +30,6 @@ struct Case {
   bool encode;  // true: to an MP4 (end to end); false: to nowhere (slice + draw)
   std::string style_b = "";  // layer b's style, if any
 };
-
-nlohmann::json to_json(const cubism::app::SessionStats& stats) {
-  nlohmann::json stages = nlohmann::json::object();
-  for (const auto& stage : stats.stages) stages[stage.name] = {{"median_ms", stage.median_ms}, {"p95_ms", stage.p95_ms}};
-  return {{"frames_in", stats.frames_in},     {"frames_out", stats.frames_out},
-          {"render_fps", stats.render_fps},   {"end_to_end_fps", stats.end_to_end_fps},
-          {"renderer", stats.renderer},       {"width", stats.width},
-          {"height", stats.height},           {"stages", stages},
-          {"drawn_median", stats.drawn_median}};
-}
 
 double stage_median(const cubism::app::SessionStats& stats, const std::string& name) {
   for (const auto& stage : stats.stages)
@@ -51,20 +43,13 @@ int main(int argc, char** argv) {
   std::string size = "640x480";
   std::string input = std::string(CUBISM_RECORDINGS_DIR) + "/mandelbrot-640x480.mp4";
   std::string json_path;
-  for (int i = 1; i < argc; ++i) {
-    const std::string arg = argv[i];
-    if ((arg == "--size" || arg == "--input" || arg == "--json") && i + 1 < argc) {
-      (arg == "--size" ? size : arg == "--input" ? input : json_path) = argv[++i];
-    } else {
-      std::fprintf(stderr, "usage: end_to_end_bench [--size WxH] [--input URI] [--json FILE]\n");
-      return arg == "--help" || arg == "-h" ? 0 : 2;
-    }
-  }
+  CLI::App cli{"The render path end to end: each style's slice + draw rate and its whole render to H.264."};
+  cubism::bench::add_size_option(cli, size);
+  cli.add_option("--input", input, "the clip the cases render")->capture_default_str();
+  cli.add_option("--json", json_path, "write every case's full stats (as --stats writes them) here");
+  CLI11_PARSE(cli, argc, argv);
   int width = 0, height = 0;
-  if (!cubism::app::parse_size(size, width, height)) {
-    std::fprintf(stderr, "end_to_end_bench: --size %s: expected WxH\n", size.c_str());
-    return 2;
-  }
+  cubism::app::parse_size(size, width, height);
 
   const std::vector<Case> cases = {
       {"mosaic 16x12, slice + draw", "mosaic", {"mosaic.grid_x=16", "mosaic.grid_y=12"}, false},
@@ -117,7 +102,7 @@ int main(int argc, char** argv) {
     std::printf("%-44s %10.1f %12.1f %7.3fms %7.3fms %7.3fms %7.3fms %7.3fms %7lld\n", c.name.c_str(), s.render_fps,
                 s.end_to_end_fps, stage_median(s, "capture"), stage_median(s, "analysis"), stage_median(s, "slice"),
                 stage_median(s, "draw"), stage_median(s, "output"), static_cast<long long>(s.drawn_median));
-    nlohmann::json entry = to_json(s);
+    nlohmann::json entry = cubism::app::stats_json(s);
     entry["case"] = c.name;
     results.push_back(entry);
   }
@@ -169,7 +154,7 @@ int main(int argc, char** argv) {
                 static_cast<long long>(st.missed_deadlines), static_cast<long long>(st.output_recorded),
                 static_cast<long long>(st.output_record_dropped), static_cast<long long>(st.v4l2_out_written),
                 static_cast<long long>(st.v4l2_out_dropped));
-    nlohmann::json entry = to_json(st);
+    nlohmann::json entry = cubism::app::stats_json(st);
     entry["case"] = c.name;
     entry["loop_median_ms"] = loop_ms;
     entry["interval_p95_ms"] = p95_ms;

@@ -3,7 +3,7 @@
 // 10 frames, so the cost of one change; paced, at the output rate, the
 // missed deadlines over the same run with and without changes.
 //
-// usage: installation_bench [--size WxH] [--json FILE]
+// usage: installation_bench [--size WxH] [--json FILE] (--help)
 #include <chrono>
 #include <cstdio>
 #include <fstream>
@@ -13,6 +13,7 @@
 
 #include "app/installation.hpp"
 #include "app/session.hpp"
+#include "bench/bench_cli.hpp"
 
 namespace {
 
@@ -58,20 +59,12 @@ Timed run(InstallOptions options, std::int64_t frames) {
 
 int main(int argc, char** argv) {
   std::string size = "640x480", json_path;
-  for (int i = 1; i < argc; ++i) {
-    const std::string arg = argv[i];
-    if ((arg == "--size" || arg == "--json") && i + 1 < argc) {
-      (arg == "--size" ? size : json_path) = argv[++i];
-    } else {
-      std::fprintf(stderr, "usage: installation_bench [--size WxH] [--json FILE]\n");
-      return arg == "--help" || arg == "-h" ? 0 : 2;
-    }
-  }
+  CLI::App cli{"An installation's scene changes, unpaced and paced at 25 fps."};
+  cubism::bench::add_size_option(cli, size);
+  cli.add_option("--json", json_path, "write the figures here");
+  CLI11_PARSE(cli, argc, argv);
   int width = 0, height = 0;
-  if (!cubism::app::parse_size(size, width, height)) {
-    std::fprintf(stderr, "installation_bench: malformed --size %s\n", size.c_str());
-    return 2;
-  }
+  cubism::app::parse_size(size, width, height);
   constexpr std::int64_t kUnpaced = 1000, kPaced = 250;
   // Unpaced: frame time without changes, and with 100 of them (turns of 10 frames).
   const Timed steady = run(playlist(width, height, 1000.0, 0.0, false), kUnpaced);

@@ -20,7 +20,7 @@
 // outputs' threads then run between frames, as they do in a show);
 // unpaced, every thread competes with the loop for the cores.
 //
-// usage: output_bench [--size WxH] [--frames N] [--fps F] [--json FILE]
+// usage: output_bench [--size WxH] [--frames N] [--fps F] [--json FILE] (--help)
 #include <linux/videodev2.h>
 
 #include <algorithm>
@@ -39,6 +39,7 @@
 #include <nlohmann/json.hpp>
 #include <unistd.h>
 
+#include "bench/bench_cli.hpp"
 #include "capture/v4l2_device.hpp"
 #include "render/gl_context.hpp"
 #include "render/output.hpp"
@@ -212,18 +213,14 @@ Figures synchronous(const std::string& name, render::RenderTarget& target, BusyD
 int main(int argc, char** argv) {
   std::string size = "640x480", json_path;
   int frames = 200;
-  for (int i = 1; i + 1 < argc; i += 2) {
-    const std::string flag = argv[i];
-    if (flag == "--size") size = argv[i + 1];
-    else if (flag == "--frames") frames = std::stoi(argv[i + 1]);
-    else if (flag == "--json") json_path = argv[i + 1];
-    else if (flag == "--fps") g_fps = std::stod(argv[i + 1]);
-  }
-  int width = 640, height = 480;
-  if (std::sscanf(size.c_str(), "%dx%d", &width, &height) != 2) {
-    std::fprintf(stderr, "--size WxH, got %s\n", size.c_str());
-    return 2;
-  }
+  CLI::App cli{"What the outputs (the recorder, v4l2, both) cost the frame loop."};
+  cubism::bench::add_size_option(cli, size);
+  cli.add_option("--frames", frames, "frames a case")->capture_default_str()->check(CLI::PositiveNumber);
+  cli.add_option("--fps", g_fps, "pace the loop at this rate (0: unpaced)")->capture_default_str()->check(CLI::NonNegativeNumber);
+  cli.add_option("--json", json_path, "write the figures here");
+  CLI11_PARSE(cli, argc, argv);
+  int width = 0, height = 0;
+  cubism::app::parse_size(size, width, height);
   std::string error;
   const std::unique_ptr<render::GlContext> context = render::make_headless_context(error);
   if (!context) {
