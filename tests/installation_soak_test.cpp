@@ -68,13 +68,13 @@ TEST(InstallationSoak, TwentyThousandFramesAndTwoThousandSceneChangesKeepMemoryA
   RecordProperty("peak_kb_at_end", std::to_string(at_end));
   std::printf("peak resident memory: %ld kB after 1,000 frames, %ld kB after 20,000\n", after_first_thousand, at_end);
   EXPECT_LE(at_end, after_first_thousand * 105 / 100);
-  // The log rotated and kept to its files.
-  for (const char* suffix : {"", ".1", ".2"}) {
-    const std::filesystem::path file = c.log_file + suffix;
+  // The log rotated and kept to its files (site.log, site.1.log, site.2.log).
+  for (const char* name : {"site.log", "site.1.log", "site.2.log"}) {
+    const std::filesystem::path file = folder.path() / name;
     ASSERT_TRUE(std::filesystem::exists(file)) << file;
     EXPECT_LE(std::filesystem::file_size(file), c.log_max_bytes) << file;
   }
-  EXPECT_FALSE(std::filesystem::exists(c.log_file + ".3"));
+  EXPECT_FALSE(std::filesystem::exists(folder.path() / "site.3.log"));
 }
 
 }  // namespace
