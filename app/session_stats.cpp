@@ -78,11 +78,14 @@ nlohmann::json stats_json(const SessionStats& stats) {
   return json;
 }
 
+namespace {
+// A symlink writes its target, a device is written in place, a file through a partial moved into place.
 std::string write_stats_json(const nlohmann::json& json, const std::string& path) {
   if (std::string error = live::write_output_file(path, json.dump(2) + "\n"); !error.empty())
     return "cannot write the stats: " + error;
   return {};
 }
+}  // namespace
 
 std::string write_stats(const SessionStats& stats, const std::string& path) {
   return write_stats_json(stats_json(stats), path);

@@ -32,11 +32,7 @@ NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(InstallStats, frames_out, scene_turns, restar
 
 // Every figure of a live or render run, as --stats writes it.
 nlohmann::json stats_json(const SessionStats& stats);
-
-// Writes `json` to `path` (indented, a newline at its end; a symlink writes
-// its target, a device is written in place, a file through a partial moved
-// into place): "" or "cannot write the stats: ...".
-std::string write_stats_json(const nlohmann::json& json, const std::string& path);
+// install --stats FILE (as write_stats): "" or "cannot write the stats: ...".
 std::string write_install_stats(const InstallResult& result, const std::string& path);
 
 }  // namespace cubism::app
