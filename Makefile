@@ -1,12 +1,13 @@
 # make demo | make test | make bench [SIZE=1920x1080] | make golden | make recordings | make tsan
 # make soak [SOAK_FRAMES=200000]
 # make check | make fuzz [FUZZ_SECONDS=10]
+# make install [PREFIX=/usr/local] [DESTDIR=...] | make deb
 # Each first makes sure the Debian packages are there, then configures and builds (Release).
 BUILD ?= build
 JOBS ?= 2
 SIZE ?= 640x480
 
-.PHONY: all deps build test demo bench golden recordings tsan check fuzz soak clean
+.PHONY: all deps build test demo bench golden recordings tsan check fuzz soak install deb clean
 
 all: build
 
@@ -63,6 +64,18 @@ FUZZ_BUILD ?= build-fuzz
 FUZZ_SECONDS ?= 10
 fuzz: deps
 	JOBS=$(JOBS) tests/fuzz.sh $(FUZZ_BUILD) $(FUZZ_SECONDS)
+
+# The program, its data, docs, man page, shell completions and systemd unit
+# under PREFIX (cmake/packaging.cmake lists what goes where); DESTDIR stages it.
+PREFIX ?= /usr/local
+install: build
+	DESTDIR=$(DESTDIR) cmake --install $(BUILD) --prefix $(PREFIX)
+
+# The Debian package, BUILD/cubism_VERSION_ARCH.deb (CPack; its dependencies
+# are the runtime libraries the program links): `apt-get install ./FILE.deb`.
+deb: build
+	cd $(BUILD) && cpack -G DEB
+	@ls $(BUILD)/cubism_*.deb
 
 clean:
 	rm -rf $(BUILD) out

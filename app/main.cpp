@@ -428,7 +428,10 @@ struct RenderCommand {
     if (options.out.empty()) return say(2, "--out \"\": expected a file ending in .mp4 or a folder ending in /");
     if (std::string error = check_given(given, size, options); !error.empty()) return say(2, error);
     if (!inputs.empty() && !options.deck_file.empty()) return say(2, "--input and --deck: give one or the other");
-    if (inputs.empty() && options.deck_file.empty()) return say(2, "--input or --deck is required");
+    if (inputs.empty() && options.deck_file.empty()) {  // the bundled clip, never a camera
+      options.input = cubism::app::default_input();
+      cubism::live::log_info("no --input: playing " + options.input);
+    }
     if (!inputs.empty()) {
       options.input = inputs.front();
       options.more_inputs.assign(inputs.begin() + 1, inputs.end());

@@ -5,9 +5,11 @@
 #include <algorithm>
 #include <cstdlib>
 #include <filesystem>
+#include <system_error>
 
 #include "capture/libcamera_source.hpp"
 #include "capture/v4l2_source.hpp"
+#include "live/data_paths.hpp"
 
 namespace cubism::app {
 
@@ -32,9 +34,12 @@ std::string first_camera() {
 
 std::string default_input() {
   const char* folder = std::getenv("CUBISM_RECORDINGS");
-  const std::filesystem::path base = folder ? folder : CUBISM_RECORDINGS_DIR;
-  for (const char* name : {"street-640x480.mp4", "ball-320x240.mp4", "testsrc-320x240.mp4"})
-    if (std::filesystem::exists(base / name)) return (base / name).string();
+  for (const char* name : {"street-640x480.mp4", "ball-320x240.mp4", "testsrc-320x240.mp4"}) {
+    const std::filesystem::path clip = folder && *folder ? std::filesystem::path(folder) / name
+                                                         : live::find_data(std::filesystem::path("recordings") / name);
+    std::error_code ec;
+    if (!clip.empty() && std::filesystem::is_regular_file(clip, ec)) return clip.string();
+  }
   return "synth:ball";
 }
 

@@ -208,7 +208,10 @@ bool parse_size(const std::string& text, int& width, int& height);
 
 // The first camera there is (V4L2, then libcamera) as an input URI; empty if none.
 std::string first_camera();
-// The recording `cubism` plays when no input is named and no camera is found.
+// The bundled recording `cubism` plays when no input is named (render; live
+// when no camera is found): the street clip, else another, in
+// $CUBISM_RECORDINGS when that is set, else in the shipped recordings
+// (live::find_data: beside the installed program); "synth:ball" if none is there.
 std::string default_input();
 
 // Writes stats as JSON; returns an empty string or what went wrong.

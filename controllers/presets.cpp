@@ -9,6 +9,7 @@
 #include <toml++/toml.h>
 
 #include "controllers/text_file.hpp"
+#include "live/data_paths.hpp"
 #include "live/echo.hpp"
 
 namespace cubism::controllers {
@@ -138,14 +139,10 @@ std::filesystem::path default_presets_folder() {
 }
 
 std::filesystem::path shipped_presets_folder(const std::filesystem::path& program) {
-  std::error_code ec;
-  const std::filesystem::path self = program.empty() ? std::filesystem::read_symlink("/proc/self/exe", ec) : program;
-  if (!self.empty()) {
-    const std::filesystem::path installed = (self.parent_path() / CUBISM_SHIPPED_PRESETS_RELATIVE).lexically_normal();
-    if (std::filesystem::is_directory(installed, ec)) return installed;
+  for (const std::filesystem::path& place : live::data_search("presets", program)) {
+    std::error_code ec;
+    if (std::filesystem::is_directory(place, ec)) return place;
   }
-  const std::filesystem::path source(CUBISM_SOURCE_PRESETS_DIR);
-  if (std::filesystem::is_directory(source, ec)) return source;
   return {};
 }
 

@@ -46,8 +46,9 @@ std::filesystem::path default_presets_folder();
 
 // The presets shipped with the program (the repository's presets/): beside
 // the program when installed (PREFIX/bin/cubism finds PREFIX/share/cubism/presets),
-// else, run from the build tree, in the source folder; empty when neither is
-// there. `program`: the running program's path (empty: /proc/self/exe).
+// else, run from the build tree, in the source folder, else under
+// $XDG_DATA_DIRS (live::data_search); empty when none is there.
+// `program`: the running program's path (empty: /proc/self/exe).
 std::filesystem::path shipped_presets_folder(const std::filesystem::path& program = {});
 
 // Where presets are looked for, first folder first (a preset there hides a
