@@ -52,3 +52,8 @@ target_link_libraries(audio_live_test PRIVATE PkgConfig::JACK)
 # Sound offline and recorded (render --audio, live --record-audio), and a live show that heard the kick track
 # through a JACK server of the binary's own (tests/jack_server.hpp), replayed.
 target_link_libraries(render_audio_test PRIVATE PkgConfig::JACK)
+# The installed program (tests/install_test.sh): `cmake --install` into a temporary prefix, the prefix
+# moved, the moved program run from another folder; its man page and bash completion checked against
+# what the program lists.
+add_test(NAME install_test COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/install_test.sh ${CMAKE_BINARY_DIR})
+set_tests_properties(install_test PROPERTIES TIMEOUT 300 ENVIRONMENT "LP_NUM_THREADS=1")
