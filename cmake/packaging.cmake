@@ -80,6 +80,9 @@ inside it, and every output frame is a slice of them, drawn with OpenGL. Played 
 and the keyboard, rendered headless to MP4, or run unattended as an installation under systemd.")
 set(CPACK_DEBIAN_PACKAGE_MAINTAINER "${CPACK_PACKAGE_CONTACT}")
 set(CPACK_DEBIAN_PACKAGE_SECTION video)
+# The linked libraries come from dpkg-shlibdeps; the Mesa driver (llvmpipe
+# where there is no GPU) is loaded by EGL at run time, so it is named here.
+set(CPACK_DEBIAN_PACKAGE_DEPENDS "libgl1-mesa-dri")
 set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS ON)
 set(CPACK_DEBIAN_FILE_NAME DEB-DEFAULT)
 set(CPACK_PACKAGING_INSTALL_PREFIX /usr)
