@@ -52,3 +52,18 @@ target_link_libraries(audio_live_test PRIVATE PkgConfig::JACK)
 # Sound offline and recorded (render --audio, live --record-audio), and a live show that heard the kick track
 # through a JACK server of the binary's own (tests/jack_server.hpp), replayed.
 target_link_libraries(render_audio_test PRIVATE PkgConfig::JACK)
+
+# Every command line of README.md, docs/guide.md and docs/formats.md, run short in a temporary folder
+# (tests/docs_commands_test.py: the lines not run are listed there with their reasons), their options
+# checked against the program's --help, and formats.md's examples against what the program prints.
+# Needs an X server (tests/run_suite.sh starts one; else it starts its own Xvfb). About 2 minutes on a
+# loaded 2-core machine, so it starts early. In a sanitizer build (make check) only the checks run.
+find_package(Python3 COMPONENTS Interpreter REQUIRED)
+set(DOCS_COMMANDS_MODE "")
+if("${CMAKE_CXX_FLAGS} ${CMAKE_CXX_FLAGS_RELWITHDEBINFO} ${CMAKE_CXX_FLAGS_DEBUG}" MATCHES "-fsanitize")
+  set(DOCS_COMMANDS_MODE --checks-only)
+endif()
+add_test(NAME docs_commands_test
+         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/docs_commands_test.py ${DOCS_COMMANDS_MODE}
+                 $<TARGET_FILE:cubism> ${CMAKE_SOURCE_DIR})
+set_tests_properties(docs_commands_test PROPERTIES TIMEOUT 600 COST 900 ENVIRONMENT "LP_NUM_THREADS=1")

@@ -26,7 +26,10 @@ can be held against: the `styles --json` listing (each section and
 parameter shown is what the program prints), the devices listing's keys,
 and the control-log examples (`render --controls` reads them).
 
-usage: docs_commands_test.py CUBISM_BINARY SOURCE_DIR
+usage: docs_commands_test.py [--checks-only] CUBISM_BINARY SOURCE_DIR
+--checks-only: the checks of options and examples, no line run (for a
+sanitizer build, where every line would take minutes; `make check` renders
+every style under the sanitizers by itself).
 Prints each line with its status and time; exits 1 if any check failed.
 """
 
@@ -46,11 +49,13 @@ import math
 import struct
 
 DOCS = ["README.md", "docs/guide.md", "docs/formats.md"]
-MAX_FRAMES = 6          # render / live: at most this many output frames
+MAX_FRAMES = 3          # render / live: at most this many output frames
 SMALL_SIZE = "160x120"  # render / live: the output size (the bundled clips are 4:3)
-INSTALL_FRAMES = 8      # install: this many frames, unpaced, windowed
+INSTALL_FRAMES = 4      # install: this many frames, unpaced, windowed
 COMMAND_TIMEOUT_S = 120  # a line that takes longer failed (a hang)
 PARALLEL = 2
+# The bundled recordings the docs' lines play (the deck's too), scaled down in the fixtures.
+SCALED_RECORDINGS = ["street-640x480.mp4", "mandelbrot-640x480.mp4", "testsrc-320x240.mp4"]
 
 # Lines not run, each with why (matched on the line as written, its comment
 # dropped, spaces collapsed). Their options and make targets are still checked.
@@ -66,7 +71,7 @@ EXCLUDED = {
     "make check": "builds and runs the suite under AddressSanitizer (many minutes)",
     "make fuzz": "builds and runs the fuzzers (minutes)",
     "cubism render": "a mention of the subcommand in the text, not a command line",
-    "cubism install --config": "a mention of the option in the text, not a command line",
+    "cubism live": "a mention of the subcommand in the text (the line `cubism` runs it)",
 }
 
 # Lines that need a device this machine does not have (a camera, a monitor
@@ -184,7 +189,9 @@ class Program:
                 m = re.match(r"^\s+([a-z][\w-]*)\s", line)
                 if m:
                     self.subcommands.append(m.group(1))
-        self.options = {sub: self.options_of(self.help([sub])) for sub in self.subcommands}
+        with concurrent.futures.ThreadPoolExecutor(PARALLEL) as pool:
+            helps = list(pool.map(lambda sub: self.help([sub]), self.subcommands))
+        self.options = {sub: self.options_of(text) for sub, text in zip(self.subcommands, helps)}
 
     def help(self, args):
         done = subprocess.run([self.binary] + args + ["--help"], capture_output=True, text=True, timeout=60)
@@ -276,7 +283,12 @@ def runnable(command, program):
     """The argument list a doc line runs as, made short and kept off the network and the source tree."""
     words = [PLACEHOLDERS.get(w, w) for w in shlex.split(command)]
     words[0] = program.binary
-    sub, _ = subcommand_of(words, program)
+    sub, at = subcommand_of(words, program)
+    if at is None:  # `cubism` alone is `cubism live`
+        words.insert(1, "live")
+    if sub == "live" and "--input" not in words and "--deck" not in words:
+        # The default input, a bundled recording looped where there is no camera, as the fixtures' small copy.
+        words += ["--input", "recordings/street-640x480.mp4", "--loop"]
     if sub in ("render", "live"):
         i = option_value_index(words, "--frames")
         if i is None:
@@ -307,7 +319,21 @@ def one_error_line(stderr):
 
 def make_fixtures(folder, source_dir, program, env):
     """The files the docs' lines name, as copies, in `folder`."""
+    # The bundled recordings, scaled to SMALL_SIZE under their own names (where ffmpeg is there): a line
+    # takes a fraction of the time, and a file it names is there as it would be in the source tree.
     shutil.copytree(os.path.join(source_dir, "recordings"), os.path.join(folder, "recordings"))
+    if shutil.which("ffmpeg"):
+        width, height = SMALL_SIZE.split("x")
+
+        def scale(name):
+            path = os.path.join(folder, "recordings", name)
+            subprocess.run(["ffmpeg", "-loglevel", "error", "-y", "-i", path, "-vf",
+                            "scale=%s:%s" % (width, height), "-c:v", "libx264", "-preset", "ultrafast",
+                            "-pix_fmt", "yuv420p", path + ".small.mp4"], check=True, timeout=120)
+            os.replace(path + ".small.mp4", path)
+
+        with concurrent.futures.ThreadPoolExecutor(PARALLEL) as pool:
+            list(pool.map(scale, SCALED_RECORDINGS))
     os.mkdir(os.path.join(folder, "docs"))
     for name in os.listdir(os.path.join(source_dir, "docs")):
         path = os.path.join(source_dir, "docs", name)
@@ -347,7 +373,7 @@ def make_fixtures(folder, source_dir, program, env):
     with open(os.path.join(folder, "site.toml"), "w") as f:
         f.write(site)
     # A performance to take home (README: `live --record-input perf.mkv --record-controls perf.jsonl`).
-    done = subprocess.run([program.binary, "live", "--input", "clip.mp4", "--frames", "12", "--size", SMALL_SIZE,
+    done = subprocess.run([program.binary, "live", "--input", "clip.mp4", "--frames", "6", "--size", SMALL_SIZE,
                            "--osc-port", "0", "--oscquery-port", "0",
                            "--record-input", "perf.mkv", "--record-controls", "perf.jsonl"],
                           cwd=folder, env=env, capture_output=True, text=True, timeout=COMMAND_TIMEOUT_S)
@@ -466,6 +492,16 @@ def check_format_examples(source_dir, program, env, folder):
     if example is None or sorted(json.loads(example)) != sorted(real):
         problems.append("formats.md devices --json: keys %s, the program's %s"
                         % (sorted(json.loads(example)) if example else None, sorted(real)))
+    # docs/guide.md, "Outputs": `live` without a display stops at the start with status 1 and that line.
+    no_display = dict(env)
+    del no_display["DISPLAY"]
+    done = subprocess.run([program.binary, "live", "--input", "synth:ball", "--frames", "2", "--osc-port", "0",
+                           "--oscquery-port", "0"], cwd=folder, env=no_display, capture_output=True, text=True,
+                          timeout=COMMAND_TIMEOUT_S)
+    errors = one_error_line(done.stderr)
+    if done.returncode != 1 or len(errors) != 1 or not errors[0].startswith("cubism: cannot open a window: X11: "):
+        problems.append("guide.md: live without a display: status %d, %s; the guide says status 1 and "
+                        "\"cubism: cannot open a window: X11: ...\"" % (done.returncode, errors))
     # The control log's examples: each block of JSON lines is a log `render --controls` reads.
     log_section = section_of(formats, "## Control log")
     for n, block in enumerate(re.findall(r"```\n(.*?)```", log_section, re.S)):
@@ -500,12 +536,15 @@ def source_state(source_dir):
 
 
 def main():
-    if len(sys.argv) != 3:
+    args = sys.argv[1:]
+    checks_only = "--checks-only" in args
+    args = [a for a in args if a != "--checks-only"]
+    if len(args) != 2:
         sys.exit(__doc__)
-    program = Program(os.path.abspath(sys.argv[1]))
-    source_dir = os.path.abspath(sys.argv[2])
-    makefile = open(os.path.join(source_dir, "Makefile"), encoding="utf-8").read()
     began = time.monotonic()
+    program = Program(os.path.abspath(args[0]))
+    source_dir = os.path.abspath(args[1])
+    makefile = open(os.path.join(source_dir, "Makefile"), encoding="utf-8").read()
     before = source_state(source_dir)
     failures = []
 
@@ -537,6 +576,9 @@ def main():
     for stale in sorted(set(EXCLUDED) - matched_exclusions):
         say("note: EXCLUDED names %r, which no doc line is any more" % stale)
     failures += check_inline_options(source_dir, program)
+    if checks_only:
+        say("--checks-only: %d lines not run" % len(jobs))
+        jobs = []
 
     server = None
     env = dict(os.environ)
@@ -550,15 +592,18 @@ def main():
     try:
         fixtures = os.path.join(work, "fixtures")
         os.mkdir(fixtures)
-        make_fixtures(fixtures, source_dir, program, env)
+        if jobs:
+            make_fixtures(fixtures, source_dir, program, env)
+        say("the program's options and the fixtures: %.1f s" % (time.monotonic() - began))
         with concurrent.futures.ThreadPoolExecutor(PARALLEL) as pool:
+            examples = pool.submit(check_format_examples, source_dir, program, env, work)
             results = list(pool.map(lambda job: run_one(job, program, fixtures, env), jobs))
+            failures += examples.result()
         for command, ran, rc, seconds, problem in results:
             say("%-7s %5.1f s  %s" % ("FAILED" if problem else "ok", seconds, command))
             if problem:
                 say("          ran: cubism " + ran)
                 failures.append("`%s`: %s" % (command, problem))
-        failures += check_format_examples(source_dir, program, env, work)
     finally:
         shutil.rmtree(work, ignore_errors=True)
         if server:
