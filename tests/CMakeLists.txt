@@ -58,12 +58,17 @@ target_link_libraries(render_audio_test PRIVATE PkgConfig::JACK)
 # checked against the program's --help, and formats.md's examples against what the program prints.
 # Needs an X server (tests/run_suite.sh starts one; else it starts its own Xvfb). About 2 minutes on a
 # loaded 2-core machine, so it starts early. In a sanitizer build (make check) only the checks run.
-find_package(Python3 COMPONENTS Interpreter REQUIRED)
+# The system's python3 (the script needs only its standard library), else the first one found.
+find_program(DOCS_COMMANDS_PYTHON NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
+if(NOT DOCS_COMMANDS_PYTHON)
+  find_package(Python3 COMPONENTS Interpreter REQUIRED)
+  set(DOCS_COMMANDS_PYTHON ${Python3_EXECUTABLE})
+endif()
 set(DOCS_COMMANDS_MODE "")
 if("${CMAKE_CXX_FLAGS} ${CMAKE_CXX_FLAGS_RELWITHDEBINFO} ${CMAKE_CXX_FLAGS_DEBUG}" MATCHES "-fsanitize")
   set(DOCS_COMMANDS_MODE --checks-only)
 endif()
 add_test(NAME docs_commands_test
-         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/docs_commands_test.py ${DOCS_COMMANDS_MODE}
+         COMMAND ${DOCS_COMMANDS_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/docs_commands_test.py ${DOCS_COMMANDS_MODE}
                  $<TARGET_FILE:cubism> ${CMAKE_SOURCE_DIR})
 set_tests_properties(docs_commands_test PROPERTIES TIMEOUT 600 COST 900 ENVIRONMENT "LP_NUM_THREADS=1")
