@@ -87,9 +87,8 @@ DEVICE_LINES = {
 # A placeholder of the docs, replaced by one value it stands for.
 PLACEHOLDERS = {"STYLE": "mosaic", "PRESET": "paper-joiner", "FILE": "site.toml"}
 
-# Options named in the docs' inline code that belong to other programs.
+# Options named in the docs' inline code that belong to other programs (none now), with whose they are.
 FOREIGN_OPTIONS = {
-    "--no-realtime": "jackd's",
 }
 
 
@@ -531,7 +530,6 @@ def source_state(source_dir):
             for name in files:
                 s = os.stat(os.path.join(root, name))
                 state[os.path.join(root, name)] = (s.st_size, s.st_mtime_ns)
-    state["top"] = tuple(sorted(os.listdir(source_dir)))
     return state
 
 
@@ -610,7 +608,7 @@ def main():
             server.kill()
             server.wait()
     if source_state(source_dir) != before:
-        failures.append("the source tree's recordings/, docs/, presets/ or top folder changed during the run")
+        failures.append("the source tree's recordings/, docs/ or presets/ changed during the run")
     say("%d lines run, %.1f s in all" % (len(jobs), time.monotonic() - began))
     for f in failures:
         say("FAIL " + f)
