@@ -60,18 +60,23 @@ SCALED_RECORDINGS = ["street-640x480.mp4", "mandelbrot-640x480.mp4", "testsrc-32
 # Lines not run, each with why (matched on the line as written, its comment
 # dropped, spaces collapsed). Their options and make targets are still checked.
 EXCLUDED = {
-    "make demo": "renders every style on the bundled clips (minutes; tested by the demo's own test)",
-    "make test": "the whole suite, this test among it",
-    "make bench": "the benchmarks (minutes)",
-    "make bench SIZE=1920x1080": "the benchmarks at 1080p (minutes)",
-    "make golden": "rewrites the committed golden images",
-    "make recordings": "rewrites the committed recordings/",
-    "make tsan": "builds and runs the suite under ThreadSanitizer (many minutes)",
-    "make soak": "200,000 frames (many minutes)",
-    "make check": "builds and runs the suite under AddressSanitizer (many minutes)",
-    "make fuzz": "builds and runs the fuzzers (minutes)",
     "cubism render": "a mention of the subcommand in the text, not a command line",
     "cubism live": "a mention of the subcommand in the text (the line `cubism` runs it)",
+}
+# `make` lines are not run, by their target, whatever variables they set. Their targets and variables
+# are still checked against the Makefile.
+EXCLUDED_MAKE_TARGETS = {
+    "demo": "renders every style on the bundled clips (minutes; tested by the demo's own test)",
+    "test": "the whole suite, this test among it",
+    "bench": "the benchmarks (minutes)",
+    "golden": "rewrites the committed golden images",
+    "recordings": "rewrites the committed recordings/",
+    "tsan": "builds and runs the suite under ThreadSanitizer (many minutes)",
+    "soak": "200,000 frames (many minutes)",
+    "check": "builds and runs the suite under AddressSanitizer (many minutes)",
+    "fuzz": "builds and runs the fuzzers (minutes)",
+    "install": "installs into a prefix (root for the default one; tested by the installation's own test)",
+    "deb": "builds a Debian package (minutes; tested by the package's own test)",
 }
 
 # Lines that need a device this machine does not have (a camera, a monitor
@@ -208,9 +213,13 @@ class Program:
 
 def subcommand_of(words, program):
     """(the subcommand a cubism line runs, the index of its word or None): `live` without one."""
+    if any(w in ("-h", "--help", "-V", "--version") for w in words[1:2]):
+        return ("", None)  # `cubism --version`, `cubism --help`: the program's own
     for i, w in enumerate(words[1:], 1):
         if w.startswith("-"):
-            continue
+            if w.split("=", 1)[0] in program.global_options:
+                continue  # -v, -q, --version ... before the subcommand
+            return ("live", None)  # a live option: `cubism --input ...` is `cubism live --input ...`
         return (w, i)
     return ("live", None)
 
@@ -239,7 +248,7 @@ def check_line(command, program, makefile):
             if name not in known:
                 unknown.append(name)
     if unknown:
-        return "cubism %s has no option %s" % (sub, ", ".join(unknown))
+        return "%s has no option %s" % (("cubism " + sub).strip(), ", ".join(unknown))
     return ""
 
 
@@ -283,6 +292,8 @@ def runnable(command, program):
     words = [PLACEHOLDERS.get(w, w) for w in shlex.split(command)]
     words[0] = program.binary
     sub, at = subcommand_of(words, program)
+    if sub == "":
+        return words
     if at is None:  # `cubism` alone is `cubism live`
         words.insert(1, "live")
     if sub == "live" and "--input" not in words and "--deck" not in words:
@@ -560,8 +571,13 @@ def main():
                 matched_exclusions.add(variant)
                 say("not run  %s:%d: %s  (%s)" % (doc, number, variant, EXCLUDED[variant]))
                 continue
-            if variant.startswith("make "):
-                failures.append("%s:%d: `%s`: a make line neither run nor in EXCLUDED" % (doc, number, variant))
+            if variant.split(" ")[0] == "make":
+                target = ([w for w in variant.split(" ")[1:] if "=" not in w] or ["all"])[0]
+                if target in EXCLUDED_MAKE_TARGETS:
+                    say("not run  %s:%d: %s  (%s)" % (doc, number, variant, EXCLUDED_MAKE_TARGETS[target]))
+                else:
+                    failures.append("%s:%d: `%s`: make %s is not in EXCLUDED_MAKE_TARGETS (a make line is not run)"
+                                    % (doc, number, variant, target))
                 continue
             if variant in seen:
                 continue
