@@ -327,17 +327,18 @@ def one_error_line(stderr):
     return [l for l in stderr.split("\n") if l.strip() and not re.match(r"^cubism: (warning|info|debug):", l)]
 
 
-def make_fixtures(folder, source_dir, program, env):
+def make_fixtures(folder, source_dir, binary, env):
     """The files the docs' lines name, as copies, in `folder`."""
-    # The bundled recordings, scaled to SMALL_SIZE under their own names (where ffmpeg is there): a line
-    # takes a fraction of the time, and a file it names is there as it would be in the source tree.
+    # The bundled recordings, their first 2 s scaled to SMALL_SIZE, under their own names (where ffmpeg is
+    # there; a line plays a few frames, a transport decodes its clip whole):
+    # a line takes a fraction of the time, and a file it names is there as it would be in the source tree.
     shutil.copytree(os.path.join(source_dir, "recordings"), os.path.join(folder, "recordings"))
     if shutil.which("ffmpeg"):
         width, height = SMALL_SIZE.split("x")
 
         def scale(name):
             path = os.path.join(folder, "recordings", name)
-            subprocess.run(["ffmpeg", "-loglevel", "error", "-y", "-i", path, "-vf",
+            subprocess.run(["ffmpeg", "-loglevel", "error", "-y", "-i", path, "-t", "2", "-vf",
                             "scale=%s:%s" % (width, height), "-c:v", "libx264", "-preset", "ultrafast",
                             "-pix_fmt", "yuv420p", path + ".small.mp4"], check=True, timeout=120)
             os.replace(path + ".small.mp4", path)
@@ -383,7 +384,7 @@ def make_fixtures(folder, source_dir, program, env):
     with open(os.path.join(folder, "site.toml"), "w") as f:
         f.write(site)
     # A performance to take home (README: `live --record-input perf.mkv --record-controls perf.jsonl`).
-    done = subprocess.run([program.binary, "live", "--input", "clip.mp4", "--frames", "6", "--size", SMALL_SIZE,
+    done = subprocess.run([binary, "live", "--input", "clip.mp4", "--frames", "6", "--size", SMALL_SIZE,
                            "--osc-port", "0", "--oscquery-port", "0",
                            "--record-input", "perf.mkv", "--record-controls", "perf.jsonl"],
                           cwd=folder, env=env, capture_output=True, text=True, timeout=COMMAND_TIMEOUT_S)
@@ -551,12 +552,59 @@ def main():
     if len(args) != 2:
         sys.exit(__doc__)
     began = time.monotonic()
-    program = Program(os.path.abspath(args[0]))
+    binary = os.path.abspath(args[0])
     source_dir = os.path.abspath(args[1])
     makefile = open(os.path.join(source_dir, "Makefile"), encoding="utf-8").read()
     before = source_state(source_dir)
     failures = []
 
+    server = None
+    env = dict(os.environ)
+    env.update({"CUBISM_LINK_OFFLINE": "1",                   # Ableton Link: a session of one
+                "JACK_DEFAULT_SERVER": "cubism-docs-test-none",  # no JACK server: never another test's
+                "JACK_NO_START_SERVER": "1"})
+    if not env.get("DISPLAY"):
+        server, env["DISPLAY"] = start_xvfb()
+    work = tempfile.mkdtemp(prefix="cubism-docs-")
+    env["XDG_CONFIG_HOME"] = os.path.join(work, "config")  # no user's bindings or presets read, none saved
+    fixtures = os.path.join(work, "fixtures")
+    os.mkdir(fixtures)
+    try:
+        # The fixtures are made while the program's options are read and the lines checked.
+        with concurrent.futures.ThreadPoolExecutor(1) as side:
+            made = None if checks_only else side.submit(make_fixtures, fixtures, source_dir, binary, env)
+            program = Program(binary)
+            jobs = plan(source_dir, program, makefile, failures)
+            if checks_only:
+                say("--checks-only: %d lines not run" % len(jobs))
+                jobs = []
+            if made:
+                made.result()
+        say("the program's options and the fixtures: %.1f s" % (time.monotonic() - began))
+        with concurrent.futures.ThreadPoolExecutor(PARALLEL) as pool:
+            examples = pool.submit(check_format_examples, source_dir, program, env, work)
+            results = list(pool.map(lambda job: run_one(job, program, fixtures, env), jobs))
+            failures += examples.result()
+        for command, ran, rc, seconds, problem in results:
+            say("%-7s %5.1f s  %s" % ("FAILED" if problem else "ok", seconds, command))
+            if problem:
+                say("          ran: cubism " + ran)
+                failures.append("`%s`: %s" % (command, problem))
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+        if server:
+            server.kill()
+            server.wait()
+    if source_state(source_dir) != before:
+        failures.append("the source tree's recordings/, docs/ or presets/ changed during the run")
+    say("%d lines run, %.1f s in all" % (len(jobs), time.monotonic() - began))
+    for f in failures:
+        say("FAIL " + f)
+    sys.exit(1 if failures else 0)
+
+
+def plan(source_dir, program, makefile, failures):
+    """The lines to run, as jobs; what is wrong with any line, added to `failures`."""
     lines = extract(source_dir)
     say("%d command lines in %s" % (len(lines), ", ".join(DOCS)))
     jobs, seen = [], set()
@@ -590,45 +638,7 @@ def main():
     for stale in sorted(set(EXCLUDED) - matched_exclusions):
         say("note: EXCLUDED names %r, which no doc line is any more" % stale)
     failures += check_inline_options(source_dir, program)
-    if checks_only:
-        say("--checks-only: %d lines not run" % len(jobs))
-        jobs = []
-
-    server = None
-    env = dict(os.environ)
-    env.update({"CUBISM_LINK_OFFLINE": "1",                   # Ableton Link: a session of one
-                "JACK_DEFAULT_SERVER": "cubism-docs-test-none",  # no JACK server: never another test's
-                "JACK_NO_START_SERVER": "1"})
-    if not env.get("DISPLAY"):
-        server, env["DISPLAY"] = start_xvfb()
-    work = tempfile.mkdtemp(prefix="cubism-docs-")
-    env["XDG_CONFIG_HOME"] = os.path.join(work, "config")  # no user's bindings or presets read, none saved
-    try:
-        fixtures = os.path.join(work, "fixtures")
-        os.mkdir(fixtures)
-        if jobs:
-            make_fixtures(fixtures, source_dir, program, env)
-        say("the program's options and the fixtures: %.1f s" % (time.monotonic() - began))
-        with concurrent.futures.ThreadPoolExecutor(PARALLEL) as pool:
-            examples = pool.submit(check_format_examples, source_dir, program, env, work)
-            results = list(pool.map(lambda job: run_one(job, program, fixtures, env), jobs))
-            failures += examples.result()
-        for command, ran, rc, seconds, problem in results:
-            say("%-7s %5.1f s  %s" % ("FAILED" if problem else "ok", seconds, command))
-            if problem:
-                say("          ran: cubism " + ran)
-                failures.append("`%s`: %s" % (command, problem))
-    finally:
-        shutil.rmtree(work, ignore_errors=True)
-        if server:
-            server.kill()
-            server.wait()
-    if source_state(source_dir) != before:
-        failures.append("the source tree's recordings/, docs/ or presets/ changed during the run")
-    say("%d lines run, %.1f s in all" % (len(jobs), time.monotonic() - began))
-    for f in failures:
-        say("FAIL " + f)
-    sys.exit(1 if failures else 0)
+    return jobs
 
 
 if __name__ == "__main__":
