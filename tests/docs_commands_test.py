@@ -503,6 +503,28 @@ def check_format_examples(source_dir, program, env, folder):
     if example is None or sorted(json.loads(example)) != sorted(real):
         problems.append("formats.md devices --json: keys %s, the program's %s"
                         % (sorted(json.loads(example)) if example else None, sorted(real)))
+    # The stats example: the keys the program writes for the command it names (a shorter run of it).
+    stats_at = formats.find("Example, from `cubism render")
+    example = re.compile(r"```json\n(.*?)```", re.S).search(formats, stats_at) if stats_at >= 0 else None
+    if example is None:
+        problems.append("formats.md: no stats example")
+    else:
+        stats = os.path.join(folder, "stats-example.json")
+        subprocess.run([program.binary, "render", "--input", os.path.join(source_dir, "recordings",
+                        "street-640x480.mp4"), "--out", os.path.join(folder, "stats-example/"), "--frames", "2",
+                        "--stats", stats], env=env, capture_output=True, timeout=COMMAND_TIMEOUT_S)
+
+        def keys(value, prefix=""):
+            names = set()
+            for key, inner in (value.items() if isinstance(value, dict) else []):
+                names.add(prefix + key)
+                names |= keys(inner, prefix + key + ".")
+            return names
+        ours = keys(json.load(open(stats))) if os.path.exists(stats) else set()
+        shown = keys(json.loads(example.group(1)))
+        if ours != shown:
+            problems.append("formats.md stats example: keys the program does not write %s, keys it lacks %s"
+                            % (sorted(shown - ours), sorted(ours - shown)))
     # docs/guide.md, "Outputs": `live` without a display stops at the start with status 1 and that line.
     no_display = dict(env)
     del no_display["DISPLAY"]
