@@ -21,10 +21,14 @@ spans that start with `cubism`. Each is checked, then run short:
 - Not run (EXCLUDED, with the reason): lines that need root, rewrite
   committed files, or take minutes.
 
-It also checks the examples of docs/formats.md that the program's output
-can be held against: the `styles --json` listing (each section and
-parameter shown is what the program prints), the devices listing's keys,
-and the control-log examples (`render --controls` reads them).
+It also holds what the docs show of the program's output against it: in
+docs/formats.md the `styles --json` listing (each section and parameter
+shown is what the program prints), the devices listing's keys, the stats
+example's keys, and the control-log examples (`render --controls` reads
+them); in docs/guide.md, what `live` without a display does.
+
+About 40 s of CPU time in all; run PARALLEL (2) lines at a time, or
+$CUBISM_DOCS_TEST_JOBS.
 
 usage: docs_commands_test.py [--checks-only] CUBISM_BINARY SOURCE_DIR
 --checks-only: the checks of options and examples, no line run (for a
@@ -53,7 +57,7 @@ MAX_FRAMES = 3          # render / live: at most this many output frames
 SMALL_SIZE = "160x120"  # render / live: the output size (the bundled clips are 4:3)
 INSTALL_FRAMES = 4      # install: this many frames, unpaced, windowed
 COMMAND_TIMEOUT_S = 120  # a line that takes longer failed (a hang)
-PARALLEL = 2
+PARALLEL = int(os.environ.get("CUBISM_DOCS_TEST_JOBS", "2"))
 # The bundled recordings the docs' lines play (the deck's too), scaled down in the fixtures.
 SCALED_RECORDINGS = ["street-640x480.mp4", "mandelbrot-640x480.mp4", "testsrc-320x240.mp4"]
 
