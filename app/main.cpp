@@ -1,5 +1,7 @@
 // The `cubism` command: live, render, styles. Exit status 0 on success,
 // 2 for bad input (one line names what is wrong), 1 for a failure while running.
+#include <algorithm>
+#include <array>
 #include <charconv>
 #include <cstdint>
 #include <cstdio>
@@ -7,11 +9,13 @@
 #include <filesystem>
 #include <iostream>
 #include <string>
+#include <vector>
 
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
 #include "app/build_info.hpp"
+#include "app/deck.hpp"
 #include "app/install_config.hpp"
 #include "audio/audio_input.hpp"
 #include "capture/source_log.hpp"
@@ -20,6 +24,7 @@
 #include "app/session.hpp"
 #include "controllers/bindings.hpp"
 #include "capture/libcamera_source.hpp"
+#include "capture/synthetic_source.hpp"
 #include "capture/v4l2_source.hpp"
 #include "controllers/hid_input.hpp"
 #include "controllers/keyboard.hpp"
@@ -74,6 +79,25 @@ std::string check_given(const GivenOptions& given, const std::string& size, Sess
   if (!size.empty() && !cubism::app::parse_size(size, options.width, options.height))
     return "malformed --size " + cubism::live::quoted(size) + " (expected WxH, 16..8192, e.g. 640x480)";
   return cubism::app::check_options(options);
+}
+
+// Why a render of `uri` would have no end of its own, as "is ...: give
+// --frames N"; "" when it has one (a file; synth: with frames=N) or when the
+// URI is malformed (the render itself says so then).
+std::string endless_input(const std::string& uri) {
+  const std::string named = cubism::live::quoted(uri);
+  if (uri.starts_with("synth:")) {
+    std::string error;
+    const std::optional<cubism::capture::SyntheticSpec> spec = cubism::capture::parse_synthetic_uri(uri, error);
+    if (!spec || spec->frames > 0) return {};
+    return named + " is endless (a synth: scene without frames=N): give --frames N";
+  }
+  if (uri.starts_with("v4l2:") || uri.starts_with("libcamera:")) return named + " is a camera, endless: give --frames N";
+  if (const std::size_t scheme = uri.find("://"); scheme != std::string::npos && scheme > 0 &&
+                                                  uri.compare(0, scheme, "file") != 0 &&
+                                                  uri.find_first_of("/.") > scheme)
+    return named + " is a network stream, maybe endless: give --frames N";
+  return {};
 }
 
 // Options both `live` and `render` take.
@@ -202,64 +226,110 @@ int print_devices(bool as_json) {
   return 0;
 }
 
-int print_styles(bool as_json) {
+// `cubism styles [NAME] [--json]`: every style and the sections they share
+// (analysis, camera, mix, transport) with their parameters, or the one NAME
+// names (as JSON: that section's object alone). Text: one line a section, then a
+// row a parameter, in columns as wide as the section's widest entry.
+int print_styles(const std::string& only, bool as_json) {
   cubism::live::ParamSet params;
   std::vector<std::unique_ptr<cubism::live::Style>> styles;
-  nlohmann::json json = nlohmann::json::array();
-  // One entry per style, then the sections every style shares (analysis).
-  auto section = [&](std::string_view name, std::string_view description, const char* kind, std::size_t first) {
-    nlohmann::json style = {{"name", name}, {"kind", kind}, {"description", description},
-                            {"parameters", nlohmann::json::array()}};
-    if (!as_json) std::printf("%s: %s\n", std::string(name).c_str(), std::string(description).c_str());
-    for (std::size_t i = first; i < params.size(); ++i) {
-      const cubism::live::ParamSpec& spec = params.spec(static_cast<int>(i));
-      static const char* kTypes[] = {"real", "integer", "boolean", "choice"};
-      const char* type = kTypes[static_cast<int>(spec.type)];
-      const char* read_at = spec.read_at == cubism::live::ReadAt::slice ? "slice" : "ingest";
-      const std::string low = params.format(static_cast<int>(i), spec.min);
-      const std::string high = params.format(static_cast<int>(i), spec.max);
-      const std::string fallback = params.format(static_cast<int>(i), spec.default_value);
-      nlohmann::json p = {{"name", spec.name}, {"type", type}, {"min", spec.min}, {"max", spec.max},
-                          {"default", spec.default_value}, {"read", read_at}, {"unit", spec.unit},
-                          {"description", spec.description}};
-      if (!spec.choices.empty()) p["choices"] = spec.choices;
-      style["parameters"].push_back(p);
-      if (!as_json) {
-        const std::string range = spec.choices.empty() ? low + " .. " + high : [&] {
-          std::string all;
-          for (const std::string& c : spec.choices) all += (all.empty() ? "" : "|") + c;
-          return all;
-        }();
-        std::printf("  %-26s %-7s %-18s default %-8s %-6s %s\n", spec.name.c_str(), type, range.c_str(),
-                    fallback.c_str(), read_at, spec.description.c_str());
-      }
-    }
-    json.push_back(style);
+  struct Section {
+    std::string name, description;
+    const char* kind;
+    std::size_t first, last;  // its parameters' ids
+  };
+  std::vector<Section> sections;
+  auto declared = [&](std::string_view name, std::string_view description, const char* kind, std::size_t first) {
+    sections.push_back({std::string(name), std::string(description), kind, first, params.size()});
   };
   for (const cubism::live::StyleEntry& entry : cubism::live::style_catalog()) {
     const std::size_t first = params.size();
     styles.push_back(entry.make(1));
     styles.back()->declare(params);
-    section(entry.name, entry.description, "style", first);
+    declared(entry.name, entry.description, "style", first);
   }
-  const std::size_t first = params.size();
+  std::size_t first = params.size();
   cubism::live::declare_analysis_params(params);
-  section("analysis", "the analysis of the cube that the styles read (flow, gradient, importance, low-pass)",
-          "shared", first);
-  const std::size_t first_camera = params.size();
+  declared("analysis", "the analysis of the cube that the styles read (flow, gradient, importance, low-pass)",
+           "shared", first);
+  first = params.size();
   cubism::live::declare_camera_params(params);
-  section("camera", "a camera's picture controls (V4L2 cameras that have them; manual values apply with the "
-          "automatic mode off)", "shared", first_camera);
-  const std::size_t first_mix = params.size();
+  declared("camera", "a camera's picture controls (V4L2 cameras that have them; manual values apply with the "
+           "automatic mode off)", "shared", first);
+  first = params.size();
   cubism::live::declare_mix_params(params);
-  section("mix", "the two layers' crossfader, blend, style-switch time and master fader (mix.*), and the post "
-          "controls on the final picture (post.*); layer b's own controls are its style's, prefixed b.",
-          "shared", first_mix);
-  const std::size_t first_transport = params.size();
+  declared("mix", "the two layers' crossfader, blend, style-switch time and master fader (mix.*), and the post "
+           "controls on the final picture (post.*); layer b's own controls are its style's, prefixed b.",
+           "shared", first);
+  first = params.size();
   cubism::live::declare_transport_params(params);
-  section("transport", "a clip's transport under --transport: play, speed (reverse below 0), loop points and "
-          "scrub; restart, cue points and jumps are actions", "shared", first_transport);
-  if (as_json) std::cout << json.dump(2) << '\n';
+  declared("transport", "a clip's transport under --transport: play, speed (reverse below 0), loop points and "
+           "scrub; restart, cue points and jumps are actions", "shared", first);
+
+  if (!only.empty()) {
+    const auto found = std::find_if(sections.begin(), sections.end(), [&](const Section& s) { return s.name == only; });
+    if (found == sections.end()) {
+      std::string shared;
+      for (const Section& s : sections)
+        if (std::string_view(s.kind) == "shared") shared += (shared.empty() ? "" : ", ") + s.name;
+      return say(2, "unknown style " + cubism::live::quoted(only) + " (styles: " + cubism::live::style_names() +
+                        "; shared sections: " + shared + ")");
+    }
+    sections = {*found};
+  }
+
+  static const char* kTypes[] = {"real", "integer", "boolean", "choice"};
+  nlohmann::json json = nlohmann::json::array();
+  using Row = std::array<std::string, 6>;  // name, type, range, default, read, description
+  std::vector<std::pair<const Section*, std::vector<Row>>> text;
+  for (const Section& section : sections) {
+    nlohmann::json style = {{"name", section.name}, {"kind", section.kind}, {"description", section.description},
+                            {"parameters", nlohmann::json::array()}};
+    std::vector<Row> rows;
+    for (std::size_t i = section.first; i < section.last; ++i) {
+      const auto id = static_cast<cubism::live::ParamId>(i);
+      const cubism::live::ParamSpec& spec = params.spec(id);
+      const char* type = kTypes[static_cast<int>(spec.type)];
+      const char* read_at = spec.read_at == cubism::live::ReadAt::slice ? "slice" : "ingest";
+      nlohmann::json p = {{"name", spec.name}, {"type", type}, {"min", spec.min}, {"max", spec.max},
+                          {"default", spec.default_value}, {"read", read_at}, {"unit", spec.unit},
+                          {"description", spec.description}};
+      std::string range = params.format(id, spec.min) + " .. " + params.format(id, spec.max);
+      if (!spec.choices.empty()) {
+        // The numbers are indices into "choices"; by name too, as --set takes them.
+        p["choices"] = spec.choices;
+        p["default_choice"] = params.format(id, spec.default_value);
+        p["min_choice"] = params.format(id, spec.min);
+        p["max_choice"] = params.format(id, spec.max);
+        range.clear();
+        for (const std::string& c : spec.choices) range += (range.empty() ? "" : "|") + c;
+      }
+      style["parameters"].push_back(p);
+      rows.push_back({spec.name, type, range, "default " + params.format(id, spec.default_value), read_at,
+                      spec.description});
+    }
+    // One style asked for: the object itself.
+    if (!only.empty()) json = style;
+    else json.push_back(style);
+    text.emplace_back(&section, std::move(rows));
+  }
+  if (as_json) {
+    std::cout << json.dump(2) << '\n';
+    return 0;
+  }
+  std::string out;
+  for (const auto& [section, rows] : text) {
+    std::array<std::size_t, 5> width{};  // each section's own; the description runs on
+    for (const Row& row : rows)
+      for (std::size_t c = 0; c < width.size(); ++c) width[c] = std::max(width[c], row[c].size());
+    out += section->name + ": " + section->description + "\n";
+    for (const Row& row : rows) {
+      out += "  ";
+      for (std::size_t c = 0; c < width.size(); ++c) out += row[c] + std::string(width[c] - row[c].size() + 2, ' ');
+      out += row[5] + "\n";
+    }
+  }
+  std::fputs(out.c_str(), stdout);
   return 0;
 }
 
@@ -433,6 +503,18 @@ struct RenderCommand {
       options.input = inputs.front();
       options.more_inputs.assign(inputs.begin() + 1, inputs.end());
     }
+    // An input without an end would render until the disk is full: refused,
+    // unless --frames says how long, or a --controls log (a live run's frame lines).
+    if (given.frames->count() == 0 && options.controls_file.empty()) {
+      std::string first = inputs.empty() ? std::string() : inputs.front();
+      if (first.empty() && !options.deck_file.empty()) {
+        cubism::app::Deck deck;
+        if (cubism::app::load_deck(options.deck_file, options.presets_folder, deck).empty() && !deck.scenes.empty())
+          first = deck.scenes.front().config.input;
+      }
+      if (std::string endless = endless_input(first); !endless.empty())
+        return say(2, (inputs.empty() ? "the deck's input 0 " : "--input ") + endless);
+    }
     options.progress = !quiet;
     return report(cubism::app::run_render(options));
   }
@@ -511,8 +593,9 @@ struct InstallCommand {
 int main(int argc, char** argv) {
   CLI::App app{"Cubism: a live video instrument. Frames enter a sliding space-time video cube; styles grow "
                "stroke-solids inside it; every output frame is a slice of them, drawn with OpenGL.\n"
-               "With no command, plays `live` on the default input."};
-  app.set_version_flag("--version", cubism::app::version_text());
+               "With no command, plays `live` on the default input.",
+               "cubism"};
+  app.set_version_flag("-V,--version", cubism::app::version_text());
   int verbose = 0;
   bool quiet = false;
   app.add_flag("-v,--verbose", verbose, "say more (-vv: debug)");
@@ -527,12 +610,18 @@ int main(int argc, char** argv) {
   InstallCommand install;
   install.add_to(app);
   bool styles_json = false;
-  CLI::App* styles = app.add_subcommand("styles", "list every style and its parameters");
-  styles->add_flag("--json", styles_json, "as JSON");
+  std::string styles_only;
+  CLI::App* styles = app.add_subcommand("styles", "list every style and its parameters, or STYLE's alone");
+  styles->add_option("STYLE", styles_only, "one style (or shared section: analysis, camera, mix, transport)");
+  styles->add_flag("--json", styles_json, "as JSON (an array of sections; with STYLE, its object)");
 
   bool devices_json = false;
   CLI::App* devices = app.add_subcommand("devices", "list the cameras, monitors, MIDI ports, HID devices and audio inputs there are");
   devices->add_flag("--json", devices_json, "as JSON");
+
+  std::string help_topic;
+  CLI::App* help = app.add_subcommand("help", "print this help, or COMMAND's (as `cubism COMMAND --help`)");
+  help->add_option("COMMAND", help_topic, "a command");
 
   try {
     app.parse(argc, argv);
@@ -543,13 +632,37 @@ int main(int argc, char** argv) {
   } catch (const CLI::CallForVersion& e) {
     return app.exit(e);
   } catch (const CLI::ParseError& e) {
-    return say(2, e.what());
+    // The command whose options were being read when it went wrong.
+    const std::vector<CLI::App*> parsed = app.get_subcommands();
+    const std::string where = parsed.empty() ? "cubism" : "cubism " + parsed.back()->get_name();
+    return say(2, cubism::live::one_line(e.what()) + " (see `" + where + " --help`)");
+  }
+  if (*help) {
+    if (help_topic.empty()) {
+      // The top help as `cubism --help` prints it (app.help() would print the selected `help`'s).
+      std::cout << app.get_formatter()->make_help(&app, app.get_name(), CLI::AppFormatMode::Normal);
+      return 0;
+    }
+    for (const CLI::App* command : app.get_subcommands({}))
+      if (command->get_name() == help_topic) {
+        std::cout << command->help(app.get_name());
+        return 0;
+      }
+    std::string names;
+    for (const CLI::App* command : app.get_subcommands({})) names += (names.empty() ? "" : ", ") + command->get_name();
+    return say(2, "help: unknown command " + cubism::live::quoted(help_topic) + " (commands: " + names + ")");
   }
   using cubism::live::LogLevel;
   cubism::live::set_log_level(quiet ? LogLevel::error
                                     : verbose >= 2 ? LogLevel::debug
                                     : verbose == 1 ? LogLevel::info
                                                    : LogLevel::warning);
+  // The libraries' own log: their errors and warnings at -v, the rest at -vv
+  // (FFmpeg's, and libx264's through it, below; OpenCV's straight to stderr).
+  using cubism::capture::LibraryLogLevel;
+  cubism::capture::set_library_log_level(quiet || verbose == 0 ? LibraryLogLevel::errors
+                                         : verbose == 1        ? LibraryLogLevel::warnings
+                                                               : LibraryLogLevel::info);
   // Capture's warnings and FFmpeg's own log into ours (FFmpeg's at -v).
   cubism::capture::set_source_log([](cubism::capture::SourceLogLevel level, std::string_view line) {
     using cubism::capture::SourceLogLevel;
@@ -559,7 +672,7 @@ int main(int argc, char** argv) {
                       line);
   });
 
-  if (*styles) return print_styles(styles_json);
+  if (*styles) return print_styles(styles_only, styles_json);
   // What a library throws before a show's frames begin (a GL object that
   // cannot be made at start) is a failure with its message, not an abort.
   try {

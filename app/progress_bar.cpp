@@ -1,36 +1,80 @@
 // ProgressBar: one carriage-returned line, at most ten redraws a second.
 #include "app/progress_bar.hpp"
 
+#include <cmath>
 #include <cstdio>
 
 #include <unistd.h>
 
 namespace cubism::app {
 
+namespace {
+// How long after the first frame, and how many frames, before a rate is told.
+constexpr double kSettleSeconds = 1.0;
+constexpr std::int64_t kSettleFrames = 1;
+}  // namespace
+
+std::string format_duration(double seconds) {
+  if (!std::isfinite(seconds) || seconds < 0 || seconds > 1e9) return "--:--";
+  const auto whole = static_cast<long long>(std::llround(seconds));
+  char text[32];
+  if (whole >= 3600)
+    std::snprintf(text, sizeof text, "%lld:%02lld:%02lld", whole / 3600, whole / 60 % 60, whole % 60);
+  else
+    std::snprintf(text, sizeof text, "%lld:%02lld", whole / 60, whole % 60);
+  return text;
+}
+
 ProgressBar::ProgressBar(bool wanted, std::int64_t total) : active_(wanted && ::isatty(2)), total_(total) {}
 
-void ProgressBar::update(std::int64_t done, double elapsed) {
-  if (!active_ || (elapsed - last_drawn_ < 0.1 && done != total_)) return;
-  last_drawn_ = elapsed;
-  const double fps = elapsed > 0 ? static_cast<double>(done) / elapsed : 0.0;
+ProgressBar::~ProgressBar() { finish(); }
+
+std::string ProgressBar::line(std::int64_t done, double elapsed) {
+  if (first_done_ < 0) {
+    first_done_ = done;
+    first_elapsed_ = elapsed;
+  }
+  const double since = elapsed - first_elapsed_;
+  const std::int64_t frames_since = done - first_done_;
+  const bool settled = since >= kSettleSeconds && frames_since >= kSettleFrames;
+  const double fps = settled ? static_cast<double>(frames_since) / since : 0.0;
+  char fps_text[32];
+  if (settled) std::snprintf(fps_text, sizeof fps_text, "%6.1f", fps);
+  else std::snprintf(fps_text, sizeof fps_text, "%6s", "--");
+  char text[160];
   if (total_ > 0) {
     constexpr int kWidth = 30;
     const double fraction = static_cast<double>(done) / static_cast<double>(total_);
-    const int filled = static_cast<int>(fraction * kWidth);
+    const int filled = static_cast<int>(std::fmin(fraction, 1.0) * kWidth);
     char bar[kWidth + 1];
     for (int i = 0; i < kWidth; ++i) bar[i] = i < filled ? '=' : (i == filled ? '>' : ' ');
     bar[kWidth] = '\0';
-    const double left = fps > 0 ? static_cast<double>(total_ - done) / fps : 0.0;
-    std::fprintf(stderr, "\r[%s] %lld/%lld frames  %6.1f fps  %d:%02d left ", bar, static_cast<long long>(done),
-                 static_cast<long long>(total_), fps, static_cast<int>(left) / 60, static_cast<int>(left) % 60);
+    const std::string left = done >= total_ ? format_duration(0)
+                             : settled      ? format_duration(static_cast<double>(total_ - done) / fps)
+                                            : "--:--";
+    std::snprintf(text, sizeof text, "[%s] %lld/%lld frames  %s fps  %5s left", bar, static_cast<long long>(done),
+                  static_cast<long long>(total_), fps_text, left.c_str());
   } else {
-    std::fprintf(stderr, "\r%lld frames  %6.1f fps ", static_cast<long long>(done), fps);
+    std::snprintf(text, sizeof text, "%lld frames  %s fps", static_cast<long long>(done), fps_text);
   }
+  return text;
+}
+
+void ProgressBar::update(std::int64_t done, double elapsed) {
+  if (!active_ || ended_) return;
+  if (first_done_ >= 0 && elapsed - last_drawn_ < 0.1 && done != total_) return;
+  last_drawn_ = elapsed;
+  // "\033[K": the rest of a longer line drawn before goes.
+  std::fprintf(stderr, "\r%s\033[K", line(done, elapsed).c_str());
   std::fflush(stderr);
 }
 
 void ProgressBar::finish() {
-  if (active_ && last_drawn_ >= 0) std::fputc('\n', stderr);
+  if (active_ && !ended_ && last_drawn_ >= 0) {
+    std::fputc('\n', stderr);
+    std::fflush(stderr);
+  }
+  ended_ = true;
 }
 
 }  // namespace cubism::app

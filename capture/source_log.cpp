@@ -6,6 +6,8 @@
 #include <cstdio>
 #include <string>
 
+#include <opencv2/core/utils/logger.hpp>
+
 extern "C" {
 #include <libavutil/log.h>
 }
@@ -44,6 +46,13 @@ void set_source_log(SourceLogSink sink) {
   } else {
     av_log_set_level(AV_LOG_QUIET);
   }
+}
+
+void set_library_log_level(LibraryLogLevel level) {
+  namespace logging = cv::utils::logging;
+  logging::setLogLevel(level == LibraryLogLevel::info       ? logging::LOG_LEVEL_INFO
+                       : level == LibraryLogLevel::warnings ? logging::LOG_LEVEL_WARNING
+                                                            : logging::LOG_LEVEL_ERROR);
 }
 
 void source_log(SourceLogLevel level, std::string_view line) {

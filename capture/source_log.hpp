@@ -18,6 +18,12 @@ using SourceLogSink = void (*)(SourceLogLevel level, std::string_view line);
 // as debug (-vv); FFmpeg's own level filter lets everything through to it.
 void set_source_log(SourceLogSink sink);
 
+// What OpenCV, which writes to stderr itself (no sink can be given it),
+// lets through: its errors only (the program's -q and default), its
+// warnings too (-v), or its info too (-vv).
+enum class LibraryLogLevel { errors, warnings, info };
+void set_library_log_level(LibraryLogLevel level);
+
 void source_log(SourceLogLevel level, std::string_view line);
 inline void source_warning(std::string_view line) { source_log(SourceLogLevel::warning, line); }
 
