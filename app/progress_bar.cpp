@@ -36,7 +36,9 @@ std::string ProgressBar::line(std::int64_t done, double elapsed) {
   }
   const double since = elapsed - first_elapsed_;
   const std::int64_t frames_since = done - first_done_;
-  const bool settled = since >= kSettleSeconds && frames_since >= kSettleFrames;
+  // The last frame's line stays on screen: its rate is the whole run's, however short.
+  const bool last = total_ > 0 && done >= total_;
+  const bool settled = frames_since >= kSettleFrames && (since >= kSettleSeconds || (last && since > 0));
   const double fps = settled ? static_cast<double>(frames_since) / since : 0.0;
   char fps_text[32];
   if (settled) std::snprintf(fps_text, sizeof fps_text, "%6.1f", fps);
@@ -49,7 +51,7 @@ std::string ProgressBar::line(std::int64_t done, double elapsed) {
     char bar[kWidth + 1];
     for (int i = 0; i < kWidth; ++i) bar[i] = i < filled ? '=' : (i == filled ? '>' : ' ');
     bar[kWidth] = '\0';
-    const std::string left = done >= total_ ? format_duration(0)
+    const std::string left = last           ? format_duration(0)
                              : settled      ? format_duration(static_cast<double>(total_ - done) / fps)
                                             : "--:--";
     std::snprintf(text, sizeof text, "[%s] %lld/%lld frames  %s fps  %5s left", bar, static_cast<long long>(done),

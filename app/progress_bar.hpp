@@ -27,7 +27,8 @@ class ProgressBar {
   // return), and what it learns from it. The rate, and with it the time
   // left, is measured from the first frame on (the first frame's time is
   // the start-up's: shaders, the first decode), and only once a second and
-  // a frame have passed since it: until then the fps and time left read "--".
+  // a frame have passed since it: until then the fps and time left read "--"
+  // (the last frame's line: the rate since the first, however short the run).
   std::string line(std::int64_t done, double elapsed_seconds);
 
  private:
