@@ -1,7 +1,9 @@
 // ProgressBar: one carriage-returned line, at most ten redraws a second.
 #include "app/progress_bar.hpp"
 
+#include <atomic>
 #include <cmath>
+#include <csignal>
 #include <cstdio>
 
 #include <unistd.h>
@@ -12,6 +14,31 @@ namespace {
 // How long after the first frame, and how many frames, before a rate is told.
 constexpr double kSettleSeconds = 1.0;
 constexpr std::int64_t kSettleFrames = 1;
+
+// Ctrl-C (or a kill) while a bar is drawn: its line is ended before the
+// signal does what it would have done, so the shell's prompt starts on a line
+// of its own. Only where the signal had its default action.
+std::atomic<bool> g_line_open{false};
+static_assert(std::atomic<bool>::is_always_lock_free);  // read in a signal handler
+constexpr int kEndingSignals[] = {SIGINT, SIGTERM};
+
+extern "C" void end_the_line_and_go_on(int signal) {
+  if (g_line_open.exchange(false)) {
+    const char newline = '\n';
+    [[maybe_unused]] const ssize_t written = ::write(2, &newline, 1);
+  }
+  std::signal(signal, SIG_DFL);
+  std::raise(signal);
+}
+
+void catch_ending_signals(bool on) {
+  for (const int signal : kEndingSignals) {
+    struct sigaction now {};
+    if (::sigaction(signal, nullptr, &now) != 0) continue;
+    if (on && now.sa_handler == SIG_DFL) std::signal(signal, end_the_line_and_go_on);
+    if (!on && now.sa_handler == end_the_line_and_go_on) std::signal(signal, SIG_DFL);
+  }
+}
 }  // namespace
 
 std::string format_duration(double seconds) {
@@ -25,7 +52,9 @@ std::string format_duration(double seconds) {
   return text;
 }
 
-ProgressBar::ProgressBar(bool wanted, std::int64_t total) : active_(wanted && ::isatty(2)), total_(total) {}
+ProgressBar::ProgressBar(bool wanted, std::int64_t total) : active_(wanted && ::isatty(2)), total_(total) {
+  if (active_) catch_ending_signals(true);
+}
 
 ProgressBar::~ProgressBar() { finish(); }
 
@@ -67,14 +96,18 @@ void ProgressBar::update(std::int64_t done, double elapsed) {
   if (first_done_ >= 0 && elapsed - last_drawn_ < 0.1 && done != total_) return;
   last_drawn_ = elapsed;
   // "\033[K": the rest of a longer line drawn before goes.
+  g_line_open.store(true);  // before the line shows: a signal the moment it does ends it
   std::fprintf(stderr, "\r%s\033[K", line(done, elapsed).c_str());
   std::fflush(stderr);
 }
 
 void ProgressBar::finish() {
-  if (active_ && !ended_ && last_drawn_ >= 0) {
-    std::fputc('\n', stderr);
-    std::fflush(stderr);
+  if (active_ && !ended_) {
+    if (g_line_open.exchange(false)) {
+      std::fputc('\n', stderr);
+      std::fflush(stderr);
+    }
+    catch_ending_signals(false);
   }
   ended_ = true;
 }

@@ -20,7 +20,9 @@ class ProgressBar {
   // at most ten times a second (and at the last frame).
   void update(std::int64_t done, double elapsed_seconds);
   // Ends the line with a newline, once, if one was drawn; what follows
-  // (the next message, the shell's prompt) starts on a line of its own.
+  // (the next message, the shell's prompt) starts on a line of its own. A
+  // SIGINT or SIGTERM while the bar is up (one bar at a time) ends the line
+  // too, then takes its default action.
   void finish();
 
   // The line update() draws for `done` at `elapsed_seconds` (no carriage

@@ -427,13 +427,13 @@ TEST(PixelConvert, MjpegDecodesAsOpenCvDecodesTheSameFrame) {
   EXPECT_NE(decoder.decode(broken.data(), broken.size(), out), "");
 }
 
-// ---- the command line with no cameras on this machine
+// ---- the command line with no cameras on this machine (a render of a camera needs --frames: it has no end)
 
 TEST(CameraCommandLine, AMissingCameraIsStatusTwoNamingIt) {
-  const test::CommandResult v4l2 = test::run_cubism("render --input v4l2:/dev/video9 --out /tmp/cubism-no-camera.mp4");
+  const test::CommandResult v4l2 = test::run_cubism("render --input v4l2:/dev/video9 --frames 10 --out /tmp/cubism-no-camera.mp4");
   EXPECT_EQ(v4l2.status, 2) << v4l2.output;
   EXPECT_NE(v4l2.output.find("v4l2:/dev/video9: no such camera"), std::string::npos) << v4l2.output;
-  const test::CommandResult libcamera = test::run_cubism("render --input libcamera:0 --out /tmp/cubism-no-camera.mp4");
+  const test::CommandResult libcamera = test::run_cubism("render --input libcamera:0 --frames 10 --out /tmp/cubism-no-camera.mp4");
   EXPECT_EQ(libcamera.status, 2) << libcamera.output;
   EXPECT_NE(libcamera.output.find("libcamera:0: no cameras found"), std::string::npos) << libcamera.output;
 }

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cerrno>
+#include <csignal>
 #include <fstream>
 #include <limits>
 #include <sstream>
@@ -591,8 +592,10 @@ TEST(ProgressBar, TheFirstEstimateWaitsForASecondOfFrames) {
   EXPECT_EQ(app::format_duration(std::numeric_limits<double>::infinity()), "--:--");
 }
 
-// Runs the binary on a pseudo-terminal (stderr a TTY, as a shell's), returns what it wrote there.
-test::CommandResult run_on_terminal(const std::vector<std::string>& arguments) {
+// Runs the binary on a pseudo-terminal (stderr a TTY, as a shell's), returns
+// what it wrote there; once it has written `interrupt_at`, it gets a SIGINT
+// (Ctrl-C). Status: its exit status, -1 when a signal ended it.
+test::CommandResult run_on_terminal(const std::vector<std::string>& arguments, const std::string& interrupt_at = "") {
   std::vector<char*> argv;
   std::string binary = CUBISM_BINARY;
   argv.push_back(binary.data());
@@ -608,10 +611,16 @@ test::CommandResult run_on_terminal(const std::vector<std::string>& arguments) {
   test::CommandResult result;
   if (child < 0) return result;
   char chunk[4096];
+  bool interrupted = false;
   for (;;) {
     const ssize_t got = ::read(terminal, chunk, sizeof chunk);
-    if (got > 0) result.output.append(chunk, static_cast<std::size_t>(got));
-    else if (got < 0 && errno == EINTR) continue;
+    if (got > 0) {
+      result.output.append(chunk, static_cast<std::size_t>(got));
+      if (!interrupted && !interrupt_at.empty() && result.output.find(interrupt_at) != std::string::npos) {
+        ::kill(child, SIGINT);
+        interrupted = true;
+      }
+    } else if (got < 0 && errno == EINTR) continue;
     else break;  // EIO once the child's side is closed
   }
   ::close(terminal);
@@ -643,6 +652,13 @@ TEST(CommandLine, TheProgressBarOnATerminalStartsWithoutAnEstimateAndEndsItsLine
   const std::size_t warning = failed.output.find("cubism: warning: ");
   ASSERT_NE(warning, std::string::npos) << failed.output;
   EXPECT_EQ(failed.output.substr(warning - 5, 5), "\x1b[K\r\n") << "the bar's line was not ended: " << failed.output;
+
+  // Ctrl-C mid-render: the line ends before the signal ends the render.
+  const test::CommandResult interrupted =
+      run_on_terminal({"render", "--input", "synth:ball?frames=100000&size=64x48", "--out", out}, "/100000 frames");
+  EXPECT_EQ(interrupted.status, -1) << interrupted.output;
+  EXPECT_TRUE(interrupted.output.ends_with(" left\x1b[K\r\n")) << interrupted.output;
+  EXPECT_EQ(std::count(interrupted.output.begin(), interrupted.output.end(), '\n'), 1);
 
   const test::CommandResult quiet = run_on_terminal({"-q", "render", "--input", "synth:ball?frames=40&size=64x48", "--out", out});
   EXPECT_EQ(quiet.status, 0);
