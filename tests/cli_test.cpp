@@ -296,6 +296,8 @@ TEST(CommandLine, AParseErrorSaysWhichHelpToSee) {
 TEST(CommandLine, ARenderOfAnEndlessInputNeedsFrames) {
   test::TempFolder folder("cli-endless");
   const std::string out = (folder.path() / "out.mp4").string();
+  const std::string deck = (folder.path() / "deck.toml").string();
+  std::ofstream(deck) << "[[scene]]\nname = \"camera\"\ninput = \"v4l2:/dev/video9\"\n";
   struct Case {
     std::string arguments, line;
   };
@@ -311,6 +313,8 @@ TEST(CommandLine, ARenderOfAnEndlessInputNeedsFrames) {
             "cubism: --input \"libcamera:0\" is a camera, endless: give --frames N\n"},
            {"render --input rtsp://camera.local/stream --out " + out,
             "cubism: --input \"rtsp://camera.local/stream\" is a network stream, maybe endless: give --frames N\n"},
+           {"render --deck " + deck + " --out " + out,
+            "cubism: the deck's input 0 \"v4l2:/dev/video9\" is a camera, endless: give --frames N\n"},
            // Input 0 of a bank says how long.
            {"render --input synth:ball --input " + clip() + " --out " + out,
             "cubism: --input \"synth:ball\" is endless (a synth: scene without frames=N): give --frames N\n"},
