@@ -1,4 +1,4 @@
-// The `cubism` command: live, render, styles. Exit status 0 on success,
+// The `cubism` command: live, render, install, styles, devices, help. Exit status 0 on success,
 // 2 for bad input (one line names what is wrong), 1 for a failure while running.
 #include <algorithm>
 #include <array>
