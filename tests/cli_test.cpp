@@ -4,6 +4,7 @@
 
 #include <fstream>
 #include <sstream>
+#include <vector>
 
 #include <fcntl.h>
 #include <sys/file.h>
@@ -234,6 +235,9 @@ TEST(CommandLine, HelpAndVersion) {
   const test::CommandResult version = test::run_cubism("--version");
   EXPECT_EQ(version.status, 0);
   EXPECT_EQ(version.output.rfind("cubism ", 0), 0u) << version.output;
+  const test::CommandResult short_version = test::run_cubism("-V");
+  EXPECT_EQ(short_version.status, 0);
+  EXPECT_EQ(short_version.output, version.output);
 }
 
 TEST(CommandLine, InstallChecksAConfigAndRefusesAMalformedOneNamingLineAndKey) {
@@ -350,6 +354,11 @@ TEST(CommandLine, QuietIsQuietForAnMp4RenderAndFfmpegSpeaksThroughTheLog) {
   for (std::string line; std::getline(lines, line);)
     EXPECT_EQ(line.rfind("cubism: ", 0), 0u) << "a line not through the log: " << line;
   EXPECT_TRUE(std::filesystem::exists(folder.path() / "q.mp4"));
+  // -v: the program's info and the libraries' warnings, not libx264's info ("using cpu capabilities").
+  const test::CommandResult verbose = test::run_cubism("-v " + render + (folder.path() / "w.mp4").string());
+  EXPECT_EQ(verbose.status, 0) << verbose.output;
+  EXPECT_NE(verbose.output.find("cubism: past: "), std::string::npos) << verbose.output;
+  EXPECT_EQ(verbose.output.find("libx264"), std::string::npos) << verbose.output;
 }
 
 }  // namespace
