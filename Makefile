@@ -20,6 +20,8 @@ build: deps
 test: build
 	tests/run_suite.sh $(BUILD)
 
+# Every style on the bundled street clip (app/demo.sh): with a display live, the next
+# every 4 s; without one out/demo/street-STYLE.mp4 and out/demo/contact-sheet.png.
 demo: build
 	app/demo.sh $(BUILD)
 

@@ -1,6 +1,8 @@
 // The performer's side of `live`. See live_desk.hpp.
 #include "app/live_desk.hpp"
 
+#include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -217,14 +219,33 @@ void LiveDesk::take_panel_requests() {
   panel_requests_.clear();
 }
 
+// "voronoi: Cubist diamonds (N: the next style)": the name and its
+// description's title (what comes before its first colon).
+std::string LiveDesk::style_caption(std::size_t style) {
+  const live::StyleEntry& entry = live::style_catalog()[style];
+  const std::string_view title = entry.description.substr(0, entry.description.find(':'));
+  std::string caption(entry.name);
+  if (title.size() != entry.name.size() || !std::equal(title.begin(), title.end(), entry.name.begin(), [](char a, char b) {
+        return std::tolower(static_cast<unsigned char>(a)) == std::tolower(static_cast<unsigned char>(b));
+      }))
+    caption.append(": ").append(title);
+  return caption + " (N: the next style)";
+}
+
 void LiveDesk::update_messages(bool filling) {
   GpuTools& tools = scene_.gpu().tools;
   const bool frozen = time_.frozen();
-  if (tools.shaders.builds() == shown_builds_ && frozen == shown_frozen_ && filling == shown_filling_) return;
+  // --cycle-styles names the style shown (the demo); otherwise the panel does.
+  const std::size_t style = options_.cycle_styles > 0.0 ? scene_.engine().active_style() : 0;
+  if (tools.shaders.builds() == shown_builds_ && frozen == shown_frozen_ && filling == shown_filling_ &&
+      style == shown_style_)
+    return;
   shown_builds_ = tools.shaders.builds();
   shown_frozen_ = frozen;
   shown_filling_ = filling;
+  shown_style_ = style;
   messages_.clear();
+  if (options_.cycle_styles > 0.0) messages_.push_back(style_caption(style));
   for (const std::string& line : tools.shaders.errors()) messages_.push_back("shader: " + line);
   if (frozen) messages_.emplace_back("FROZEN (space releases)");
   if (filling) messages_.emplace_back("filling the look-ahead ...");

@@ -117,6 +117,7 @@ class LiveDesk {
   void take_panel_requests();
   void fill_panel_status();
   void draw_overlay();
+  static std::string style_caption(std::size_t style);
   void draw_performer_screen();
   void close_control_screen(const char* why);
   // The editor over the picture: the overlay's letterbox, or the performer's preview of it.
@@ -156,6 +157,7 @@ class LiveDesk {
   std::vector<std::string> messages_;
   std::uint64_t shown_builds_ = ~std::uint64_t{0};
   bool shown_frozen_ = false, shown_filling_ = false;
+  std::size_t shown_style_ = 0;  // the style the caption names (--cycle-styles)
 };
 
 }  // namespace cubism::app

@@ -1,12 +1,14 @@
 // `live`: one scene on its threads, shown at the live clock's time (the
 // newest analysed frame less the look-ahead), paced at the output rate, in a
 // window or headless, with the performer's controls and the live outputs.
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <memory>
 #include <string_view>
+#include <utility>
 
 #include "app/frame_loop.hpp"
 #include "app/input_bank.hpp"
@@ -18,6 +20,7 @@
 #include "app/watchdog.hpp"
 #include "capture/input_recorder.hpp"
 #include "live/log.hpp"
+#include "live/style.hpp"
 
 namespace cubism::app {
 
@@ -43,7 +46,12 @@ class LiveDriver final : public ShowDriver {
         on_frame_(on_frame),
         audio_(audio),
         pacer_(scene.prepared().fps),
-        watchdog_(options.heartbeat) {}
+        watchdog_(options.heartbeat),
+        cycle_every_(options.cycle_styles > 0.0
+                         ? std::max<std::int64_t>(1, std::llround(options.cycle_styles * scene.prepared().fps))
+                         : 0),
+        next_cycle_(cycle_every_),
+        cycle_shown_(scene.mixer().shown_style()) {}
 
   // The output rate paces the loop: headless, and in a window whose swap
   // does not wait for vsync (a virtual display), which would otherwise
@@ -52,6 +60,7 @@ class LiveDriver final : public ShowDriver {
   // and its beat (time_of reads the tempo that --tempo audio just moved).
   bool before_frame(std::int64_t) override {
     if (!desk_.poll()) return false;
+    if (cycle_every_ > 0 && frames_out_ >= next_cycle_) cycle_style();
     elapsed_ = pacer_.wait();
     if (audio_) audio_->take(controls_, steady_now_ns());
     if (Clock::now() >= next_check_) {
@@ -114,6 +123,11 @@ class LiveDriver final : public ShowDriver {
     const double frame_seconds = std::chrono::duration<double>(Clock::now() - last_presented_).count();
     last_presented_ = Clock::now();
     if (frame_seconds > 0) output_fps_ = output_fps_ == 0.0 ? 1.0 / frame_seconds : 0.9 * output_fps_ + 0.1 / frame_seconds;
+    if (const std::size_t shown = scene_.mixer().shown_style(); shown != cycle_shown_) {
+      cycle_shown_ = shown;  // a switch showed from this frame on, whoever asked: its style's turn begins
+      next_cycle_ = frames_out_ + cycle_every_;
+      cycle_asked_ = false;
+    }
     ++frames_out_;
     bool go_on = true;
     if (on_frame_) {
@@ -166,6 +180,26 @@ class LiveDriver final : public ShowDriver {
   Failure& failure() { return failure_; }
 
  private:
+  // --cycle-styles: the next style, through the door key N goes through (an
+  // empty target: the one after the style shown), so it is prepared while
+  // the style shown plays on and switches as N's does. Asked for
+  // cycle_every_ output frames after the style shown began (the first:
+  // after frame 0), whatever the wall clock: the run's output rate turns
+  // the seconds into frames. Not ready a period later, it is asked for
+  // again (the engine goes on preparing it), not said again.
+  void cycle_style() {
+    next_cycle_ += cycle_every_;
+    controls_.act(controllers::ActionKind::style, -1.0, "");
+    if (std::exchange(cycle_asked_, true)) return;
+    const auto& catalog = live::style_catalog();
+    const std::string_view next = catalog[(engine_.active_style() + 1) % catalog.size()].name;
+    char line[128];  // said without allocating: it comes mid-show
+    std::snprintf(line, sizeof line, "style cycle: on to %.*s at output frame %lld (every %g s; N: the next now)",
+                  static_cast<int>(next.size()), next.data(), static_cast<long long>(frames_out_),
+                  options_.cycle_styles);
+    live::log_info(line);
+  }
+
   // A few times a second: shaders and files reloaded, what the recorders
   // and the inputs said since.
   void check_in() {
@@ -213,6 +247,9 @@ class LiveDriver final : public ShowDriver {
   int quality_level_ = 0;  // the last decision logged
   Clock::time_point next_check_ = Clock::now(), last_input_ = Clock::now(), last_presented_ = Clock::now();
   double output_fps_ = 0.0;
+  std::int64_t cycle_every_ = 0, next_cycle_ = 0;  // --cycle-styles in output frames (0: off); the next one due
+  std::size_t cycle_shown_ = 0;  // layer a's style shown in the last frame presented
+  bool cycle_asked_ = false;     // the next style asked for, not shown yet
   bool drew_frozen_ = false;  // whether the last frame drawn showed a frozen time
   bool quiet_said_ = false;   // this spell without input frames was said
   Failure failure_;
@@ -328,7 +365,8 @@ void finish_input_recording(const SessionOptions& options, Scene& scene, capture
 SessionResult run_live_bank(const SessionOptions& options, const FrameCallback& on_frame,
                             const ControlsCallback& on_controls) {
   // What a bank does not do yet is refused, not left undone.
-  for (auto [given, name] : {std::pair{!options.record_input.empty(), "--record-input"}, {!options.input2.empty(), "--input2"}})
+  for (auto [given, name] : {std::pair{!options.record_input.empty(), "--record-input"}, {!options.input2.empty(), "--input2"},
+                             {options.cycle_styles > 0.0, "--cycle-styles"}})
     if (given) return result_of(Failure::bad_input(std::string(name) + ": not with more than one input (--input given again, --deck)"));
   Deck deck;
   if (std::string error = bank_inputs(options, deck); !error.empty()) return result_of(Failure::bad_input(error));
