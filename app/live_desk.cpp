@@ -236,7 +236,7 @@ void LiveDesk::update_messages(bool filling) {
   GpuTools& tools = scene_.gpu().tools;
   const bool frozen = time_.frozen();
   // --cycle-styles names the style shown (the demo); otherwise the panel does.
-  const std::size_t style = options_.cycle_styles > 0.0 ? scene_.engine().active_style() : 0;
+  const std::size_t style = options_.cycle_styles > 0.0 ? scene_.mixer().shown_style() : 0;
   if (tools.shaders.builds() == shown_builds_ && frozen == shown_frozen_ && filling == shown_filling_ &&
       style == shown_style_)
     return;

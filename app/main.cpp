@@ -366,8 +366,9 @@ struct LiveCommand {
     command->add_flag("--no-hid", no_hid, "do not open the HID devices the bindings name");
     command->add_flag("--no-panel", no_panel, "start with the control panel hidden (Tab shows it)");
     command->add_option("--cycle-styles", options.cycle_styles,
-                        "switch to the next style every SECONDS (counted in output frames; N goes on at once), its "
-                        "name over the picture and in the log: every style in turn, as `make demo` shows them (0: off)")
+                        "switch to the next style SECONDS after each began to show (counted in output frames; N goes "
+                        "on at once), its name over the picture and in the log (-v): every style in turn, as `make demo` "
+                        "shows them (0: off)")
         ->check(CLI::Range(0.0, 3600.0));
     command->footer("Keys: " + cubism::controllers::describe_key_bindings() + ".");
   }

@@ -82,7 +82,7 @@ struct SessionOptions {
   bool link = false;                 // Ableton Link: the tempo clock follows the session (controllers/link_tempo.hpp)
   bool link_discovery = true;        // false: a session of one, off the network (tests; also CUBISM_LINK_OFFLINE=1)
   bool panel = true;                 // the control panel in the window (Tab hides it)
-  double cycle_styles = 0.0;         // the next style (as key N) every this many seconds, counted in output frames, its name over the picture (the demo); 0: off
+  double cycle_styles = 0.0;         // live: the next style (as key N) this many seconds, in output frames, after each began to show; its name over the picture (the demo); 0: off
   // Sound in (`--audio-in`, app/live_audio.hpp): an audio input's device as
   // audio::AudioInputOptions::device names it ("jack": our own port
   // cubism-audio:audio_in; an index; part of a name; "alsa:", "pulse:", "jack:"
