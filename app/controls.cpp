@@ -13,6 +13,7 @@
 #include <tuple>
 #include <utility>
 
+#include "capture/built_without.hpp"
 #include "controllers/hid_input.hpp"
 #include "controllers/link_tempo.hpp"
 #include "controllers/midi_input.hpp"
@@ -27,6 +28,9 @@ namespace {
 constexpr std::size_t kLatencyWindow = 8192;
 constexpr std::size_t kLatencyPerFrame = 256;
 constexpr auto kLookPeriod = std::chrono::milliseconds(250);
+// live's --osc-port when none is given (app/main.cpp): in a build without OSC that port means "OSC if there is
+// any", so the show starts without it after one warning; any other port asked for is said as an error.
+constexpr int kDefaultOscPort = 9000;
 }  // namespace
 
 // The watcher of a live run's files, on its own thread: every kLookPeriod it
@@ -245,6 +249,12 @@ std::string Controls::load_bindings(const std::filesystem::path& path, bool watc
 }
 
 std::string Controls::start_osc(const std::string& bind, int port) {
+  if (!controllers::osc_built_in()) {
+    const std::string why = capture::built_without("liblo", "CUBISM_WITH_OSC");
+    if (port != kDefaultOscPort) return "--osc-port " + std::to_string(port) + ": " + why;
+    live::log_warning("OSC: off (" + why + ")");
+    return "";
+  }
   osc_ = std::make_unique<controllers::OscServer>(inbox_);
   osc_->set_feedback(&feedback_sender());
   if (std::string error = osc_->start(bind, port); !error.empty()) {
@@ -268,6 +278,8 @@ std::string Controls::add_osc_feedback(const std::string& target) {
   std::string host;
   int port = 0;
   if (std::string error = controllers::parse_osc_target(target, host, port); !error.empty()) return error;
+  if (!controllers::osc_built_in())
+    return "--osc-feedback " + target + ": " + capture::built_without("liblo", "CUBISM_WITH_OSC");
   return feedback_sender().subscribe(host, port);
 }
 
@@ -330,6 +342,15 @@ void Controls::start_hid() {
 void Controls::restart_hid() {
   if (!hid_backend_) return;
   std::vector<std::string> selectors = controllers::hid_selectors(router_.bindings());
+  if (!controllers::hidapi_built_in()) {
+    // The bindings load; their HID devices are said once (when first named), never opened.
+    if (!selectors.empty() && hid_selectors_.empty())
+      live::log_warning("HID: not built in (" + capture::built_without("hidapi", "CUBISM_WITH_HID") + "): the " +
+                        std::to_string(selectors.size()) + " HID device(s) the bindings name (" + selectors.front() +
+                        (selectors.size() > 1 ? ", ..." : "") + ") do nothing");
+    hid_selectors_ = std::move(selectors);
+    return;
+  }
   if (hid_ && selectors == hid_selectors_) return;
   hid_.reset();  // joins its thread, closes its devices
   hid_selectors_ = std::move(selectors);

@@ -2,6 +2,7 @@
 #include "app/live_audio.hpp"
 
 #include "app/controls.hpp"
+#include "capture/built_without.hpp"
 #include "live/echo.hpp"
 #include "live/log.hpp"
 
@@ -23,6 +24,8 @@ audio::AudioInputOptions input_options(const SessionOptions& options) {
 Failure check_audio_options(const SessionOptions& options) {
   if (options.tempo != "default" && options.tempo != "audio")
     return Failure::bad_input("--tempo " + live::quoted(options.tempo) + ": must be default or audio");
+  if (options.audio_in == "jack" && !audio::jack_port_built_in())
+    return Failure::bad_input("--audio-in jack: " + capture::built_without("JACK", "CUBISM_WITH_JACK"));
   if (options.audio_in.empty()) {
     if (!options.record_audio.empty())
       return Failure::bad_input("--record-audio " + options.record_audio + ": needs --audio-in (the sound to record)");

@@ -2,7 +2,12 @@
 
 #include <RtAudio.h>
 #include <alsa/asoundlib.h>
+#ifndef CUBISM_WITH_JACK
+#error "CUBISM_WITH_JACK (0 or 1) comes from CMakeLists.txt"
+#endif
+#if CUBISM_WITH_JACK
 #include <jack/jack.h>
+#endif
 
 #include <algorithm>
 #include <chrono>
@@ -11,6 +16,7 @@
 #include <sstream>
 #include <utility>
 
+#include "capture/built_without.hpp"
 #include "capture/reconnect_backoff.hpp"
 
 namespace cubism::audio {
@@ -41,11 +47,15 @@ void on_rtaudio_error(RtAudioError::Type type, const std::string& text) {
 }
 
 // libjack and libasound print their own failures to stderr; the one line the caller returns says it instead.
-void quiet_jack(const char*) {}
 void quiet_alsa(const char*, int, const char*, int, const char*, ...) {}
+#if CUBISM_WITH_JACK
+void quiet_jack(const char*) {}
+#endif
 void quiet_libraries() {
+#if CUBISM_WITH_JACK
   jack_set_error_function(quiet_jack);
   jack_set_info_function(quiet_jack);
+#endif
   snd_lib_error_set_handler(quiet_alsa);
 }
 
@@ -89,8 +99,10 @@ int rtaudio_callback(void*, void* input, unsigned frames, double, RtAudioStreamS
   return 0;
 }
 
+#if CUBISM_WITH_JACK
 int jack_process(jack_nframes_t frames, void* user);
 void jack_shutdown(void* user) { static_cast<AudioInput*>(user)->on_lost(); }
+#endif
 
 }  // namespace
 
@@ -121,6 +133,7 @@ std::string list_audio_devices(std::vector<AudioDevice>& out) {
   return failures;
 }
 
+#if CUBISM_WITH_JACK
 namespace {
 
 int jack_process(jack_nframes_t frames, void* user) {
@@ -130,6 +143,9 @@ int jack_process(jack_nframes_t frames, void* user) {
 }
 
 }  // namespace
+#endif
+
+bool jack_port_built_in() { return CUBISM_WITH_JACK; }
 
 AudioInput::AudioInput(AudioInputOptions options) : options_(std::move(options)), ring_(std::max<std::size_t>(1, options_.ring_blocks)) {
   if (!options_.record_path.empty()) recorder_ = std::make_unique<WavRecorder>(options_.record_ring_blocks);
@@ -198,8 +214,12 @@ std::string AudioInput::opened_name() const {
 
 void AudioInput::on_samples(const float* interleaved, unsigned frames, unsigned channels) {
   if (!interleaved) {  // JACK: one port, mono
+#if CUBISM_WITH_JACK
     interleaved = static_cast<const float*>(jack_port_get_buffer(jack_port_, frames));
     channels = 1;
+#else
+    return;
+#endif
   } else if (channels == 0) {  // RtAudio: the channels the stream was opened with
     channels = static_cast<unsigned>(std::max(1, static_cast<int>(rtaudio_channels_)));
   }
@@ -219,6 +239,9 @@ void AudioInput::on_samples(const float* interleaved, unsigned frames, unsigned 
 }
 
 std::string AudioInput::open_jack() {
+#if !CUBISM_WITH_JACK
+  return "audio (JACK): " + capture::built_without("JACK", "CUBISM_WITH_JACK");
+#else
   jack_status_t status{};
   if (options_.jack_server.empty())
     jack_ = jack_client_open(options_.jack_client.c_str(), JackNoStartServer, &status);
@@ -257,6 +280,7 @@ std::string AudioInput::open_jack() {
   std::lock_guard lock(mutex_);
   opened_name_ = jack_port_name(jack_port_);
   return "";
+#endif
 }
 
 std::string AudioInput::open_rtaudio() {
@@ -355,12 +379,14 @@ std::string AudioInput::open_device() {
 void AudioInput::close_device() {
   connected_.store(false, std::memory_order_release);
   if (recording_.load(std::memory_order_relaxed) && lost_at_ns_ == 0) lost_at_ns_ = steady_ns();
+#if CUBISM_WITH_JACK
   if (jack_) {
     jack_deactivate(jack_);  // after it returns no process callback runs
     jack_client_close(jack_);
     jack_ = nullptr;
     jack_port_ = nullptr;
   }
+#endif
   if (rtaudio_) {
     try {
       CerrQuiet quiet;

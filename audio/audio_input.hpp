@@ -82,6 +82,10 @@ struct AudioInputOptions {
   std::size_t record_ring_blocks = WavRecorder::kDefaultRingBlocks;  // the recording's ring (1024 blocks: 11 s at 48 kHz)
 };
 
+// Whether this binary makes a JACK port of its own (CUBISM_WITH_JACK, libjack):
+// without it `jack` is refused (start() says why); RtAudio's devices remain.
+bool jack_port_built_in();
+
 class AudioInput {
  public:
   explicit AudioInput(AudioInputOptions options);

@@ -20,13 +20,7 @@ std::unique_ptr<FrameSource> make_source(const std::string& uri, const SourceOpt
     if (!spec) return nullptr;
     return std::make_unique<SyntheticSource>(std::move(*spec), options);
   }
-  if (text.starts_with("v4l2:")) {
-    if (text.size() == 5) {
-      error = "v4l2: names no camera (v4l2:/dev/video0, v4l2:BY-ID-NAME or v4l2:CARD)";
-      return nullptr;
-    }
-    return std::make_unique<V4l2Source>(uri.substr(5), options.camera, options, make_system_v4l2());
-  }
+  if (text.starts_with("v4l2:")) return make_v4l2_source(uri.substr(5), options, error);
   if (text.starts_with("libcamera:")) return make_libcamera_source(uri.substr(10), options, error);
   return std::make_unique<FileSource>(uri, options);
 }

@@ -398,6 +398,15 @@ SourceInfo V4l2Source::describe() const {
   return info;
 }
 
+std::unique_ptr<FrameSource> make_v4l2_source(const std::string& target, const SourceOptions& options,
+                                              std::string& error) {
+  if (target.empty()) {
+    error = "v4l2: names no camera (v4l2:/dev/video0, v4l2:BY-ID-NAME or v4l2:CARD)";
+    return nullptr;
+  }
+  return std::make_unique<V4l2Source>(target, options.camera, options, make_system_v4l2());
+}
+
 }  // namespace cubism::capture
 
 namespace cubism::capture {

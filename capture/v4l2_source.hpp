@@ -43,6 +43,11 @@ std::vector<CameraMode> list_camera_modes(V4l2Device& device);
 // Returns false if none can be converted.
 bool choose_camera_mode(const std::vector<CameraMode>& modes, const CameraRequest& request, CameraMode& chosen);
 
+// The source for `v4l2:TARGET` on the system's devices; nullptr with `error`
+// set if TARGET is empty (or, built without V4L2, always).
+std::unique_ptr<FrameSource> make_v4l2_source(const std::string& target, const SourceOptions& options,
+                                              std::string& error);
+
 class V4l2Source final : public FrameSource {
  public:
   // `target`: what follows "v4l2:" in the URI.

@@ -6,8 +6,14 @@
 #include <cstdio>
 #include <cstring>
 
+#ifndef CUBISM_WITH_HID
+#error "CUBISM_WITH_HID (0 or 1) comes from CMakeLists.txt"
+#endif
+#if CUBISM_WITH_HID
 #include <hidapi.h>
+#endif
 
+#include "capture/built_without.hpp"
 #include "controllers/bindings.hpp"
 #include "live/echo.hpp"
 #include "live/log.hpp"
@@ -21,6 +27,7 @@ std::int64_t steady_ns() {
       .count();
 }
 
+#if CUBISM_WITH_HID
 // hidapi keeps its last global error in one place: init, enumerate and open
 // (and the error read after them) go through this lock.
 std::mutex hidapi_mutex;
@@ -46,6 +53,7 @@ class HidapiHandle final : public HidHandle {
  private:
   hid_device* device_;
 };
+#endif
 
 bool hex_field(std::string_view text, std::uint16_t& out) {
   if (text.empty() || text.size() > 4) return false;
@@ -87,6 +95,9 @@ void append_utf8(std::string& out, char32_t c) {
 
 // ---- the hidapi backend
 
+bool hidapi_built_in() { return CUBISM_WITH_HID; }
+
+#if CUBISM_WITH_HID
 HidapiBackend::HidapiBackend() {
   std::lock_guard lock(hidapi_mutex);
   if (hidapi_users++ == 0) {
@@ -132,6 +143,23 @@ std::unique_ptr<HidHandle> HidapiBackend::open(const HidDeviceInfo& device, std:
   }
   return std::make_unique<HidapiHandle>(handle);
 }
+#else
+// Built without hidapi (CUBISM_WITH_HID=OFF): no device is listed or opened, and each asking says why.
+HidapiBackend::HidapiBackend()
+    : init_error_("no HID: not built in (" + capture::built_without("hidapi", "CUBISM_WITH_HID") + ")") {}
+
+HidapiBackend::~HidapiBackend() = default;
+
+std::vector<HidDeviceInfo> HidapiBackend::enumerate(std::string& error) {
+  error = init_error_;
+  return {};
+}
+
+std::unique_ptr<HidHandle> HidapiBackend::open(const HidDeviceInfo&, std::string& error) {
+  error = init_error_;
+  return nullptr;
+}
+#endif
 
 // ---- names
 

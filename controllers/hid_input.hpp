@@ -52,6 +52,10 @@ class HidBackend {
   virtual std::unique_ptr<HidHandle> open(const HidDeviceInfo& device, std::string& error) = 0;
 };
 
+// Whether this binary has hidapi (CUBISM_WITH_HID): without it HidapiBackend
+// lists and opens nothing, its error line saying HID is not built in.
+bool hidapi_built_in();
+
 // The real devices, through hidapi's hidraw backend. hidapi is initialised
 // when the first instance is made and released with the last one, so the
 // handles any instance opened must be gone before the last instance goes.

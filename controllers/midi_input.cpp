@@ -7,7 +7,14 @@
 
 #include <RtMidi.h>
 #include <alsa/asoundlib.h>
+#ifndef CUBISM_WITH_JACK
+#error "CUBISM_WITH_JACK (0 or 1) comes from CMakeLists.txt"
+#endif
+#if CUBISM_WITH_JACK
 #include <jack/jack.h>
+#endif
+
+#include "capture/built_without.hpp"
 
 #include "controllers/midi_ports.hpp"
 
@@ -37,8 +44,10 @@ void keep_error(RtMidiError::Type type, const std::string& message, void* user) 
   if (kept->empty()) *kept = message;
 }
 
+#if CUBISM_WITH_JACK
 // libjack prints to stderr when no server runs; the one line start() returns says it instead.
 void quiet_jack(const char*) {}
+#endif
 
 // libasound prints its own failures (no /dev/snd/seq) to stderr; start() says it in one line.
 void quiet_alsa(const char*, int, const char*, int, const char*, ...) {}
@@ -46,8 +55,10 @@ void quiet_alsa(const char*, int, const char*, int, const char*, ...) {}
 // libjack's and libasound's own messages go nowhere; what failed is said once by the caller.
 void quiet_library_messages(MidiApi api) {
   if (api == MidiApi::jack) {
+#if CUBISM_WITH_JACK
     jack_set_error_function(quiet_jack);
     jack_set_info_function(quiet_jack);
+#endif
   } else {
     snd_lib_error_set_handler(quiet_alsa);
   }
@@ -75,6 +86,13 @@ class CerrCapture {
   std::streambuf* previous_;
 };
 
+// Built without JACK (CUBISM_WITH_JACK=OFF), its API is refused here, before
+// RtMidi (whose own JACK backend the distribution may still link) is asked.
+std::string jack_left_out(MidiApi api) {
+  if (api != MidiApi::jack || CUBISM_WITH_JACK) return "";
+  return capture::built_without("JACK", "CUBISM_WITH_JACK");
+}
+
 }  // namespace
 
 void MidiInput::on_message(double, std::vector<unsigned char>* bytes, void* user) {
@@ -97,6 +115,7 @@ std::string MidiInput::start(MidiApi api, const std::string& port_name, const st
   port_name_ = port_name;
   connect_ = connect;
   const char* api_name = api == MidiApi::jack ? "JACK" : "ALSA";
+  if (std::string left_out = jack_left_out(api); !left_out.empty()) return std::string("MIDI (") + api_name + "): " + left_out;
   quiet_library_messages(api);
   const std::string hint = api == MidiApi::jack ? " (is a JACK server running?)" : " (is there an ALSA sequencer, /dev/snd/seq?)";
   std::string failure;
@@ -137,8 +156,9 @@ std::string MidiInput::start(MidiApi api, const std::string& port_name, const st
 }
 
 std::string list_midi_ports(MidiApi api, std::vector<std::string>& out) {
-  quiet_library_messages(api);
   out.clear();
+  if (std::string left_out = jack_left_out(api); !left_out.empty()) return left_out;
+  quiet_library_messages(api);
   try {
     CerrCapture quiet;
     RtMidiIn probe(to_rtmidi(api), "cubism-devices");

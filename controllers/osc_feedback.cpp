@@ -11,8 +11,14 @@
 #include <cmath>
 #include <limits>
 
+#ifndef CUBISM_WITH_OSC
+#error "CUBISM_WITH_OSC (0 or 1) comes from CMakeLists.txt"
+#endif
+#if CUBISM_WITH_OSC
 #include <lo/lo.h>
+#endif
 
+#include "capture/built_without.hpp"
 #include "live/echo.hpp"
 #include "live/log.hpp"
 
@@ -21,7 +27,7 @@ namespace cubism::controllers {
 struct OscFeedback::Client {
   std::string host;
   int port = 0;
-  lo_address address = nullptr;
+  void* address = nullptr;  // liblo's lo_address
   bool send_all = true;   // new (or subscribed again): every value known first
   bool failure_said = false;  // a send failed: said once for this client (a flapping one must not flood the log)
 };
@@ -66,6 +72,7 @@ std::string osc_address_of(std::string_view name) {
   return address;
 }
 
+#if CUBISM_WITH_OSC
 OscFeedback::OscFeedback(const live::ParamSet& params)
     : latest_(params.size(), 0.0),
       dirty_(params.size(), 0),
@@ -221,5 +228,22 @@ void OscFeedback::run() {
     lock.lock();
   }
 }
+
+#else
+// Built without liblo (CUBISM_WITH_OSC=OFF): no thread, no client; a subscription says why.
+OscFeedback::OscFeedback(const live::ParamSet&) {}
+OscFeedback::~OscFeedback() = default;
+void OscFeedback::start() {}
+void OscFeedback::stop() {}
+
+std::string OscFeedback::subscribe(const std::string& host, int port) {
+  return "OSC feedback: " + live::shortened(host) + ":" + std::to_string(port) + ": " +
+         capture::built_without("liblo", "CUBISM_WITH_OSC");
+}
+
+bool OscFeedback::unsubscribe(const std::string&, int) { return false; }
+std::size_t OscFeedback::clients() const { return 0; }
+void OscFeedback::publish(std::span<const FeedbackChange>) {}
+#endif
 
 }  // namespace cubism::controllers

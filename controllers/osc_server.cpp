@@ -12,13 +12,22 @@
 #include <array>
 #include <cmath>
 
+#ifndef CUBISM_WITH_OSC
+#error "CUBISM_WITH_OSC (0 or 1) comes from CMakeLists.txt"
+#endif
+#if CUBISM_WITH_OSC
 #include <lo/lo.h>
+#endif
 
+#include "capture/built_without.hpp"
 #include "live/echo.hpp"
 #include "live/log.hpp"
 
 namespace cubism::controllers {
 
+bool osc_built_in() { return CUBISM_WITH_OSC; }
+
+#if CUBISM_WITH_OSC
 namespace {
 
 std::int64_t steady_ns() {
@@ -91,7 +100,7 @@ void OscServer::receive(std::span<const std::uint8_t> datagram, const char* send
   dispatch(datagram.data(), datagram.size(), sender, sender_port, 0);
 }
 
-bool OscServer::subscription(const char* path, lo_message message, const char* sender, int sender_port) {
+bool OscServer::subscription(const char* path, void* message, const char* sender, int sender_port) {
   const bool join = std::strcmp(path, "/cubism/subscribe") == 0;
   if (!join && std::strcmp(path, "/cubism/unsubscribe") != 0) return false;
   int port = sender_port;
@@ -212,5 +221,18 @@ void OscServer::dispatch(const std::uint8_t* data, std::size_t size, const char*
   lo_message_free(message);
   inbox_.push(event);
 }
+
+#else
+// Built without liblo (CUBISM_WITH_OSC=OFF): no socket is opened, nothing is decoded.
+std::string OscServer::start(const std::string&, int port) {
+  return "--osc-port " + std::to_string(port) + ": " + capture::built_without("liblo", "CUBISM_WITH_OSC");
+}
+
+void OscServer::stop() {}
+
+void OscServer::receive(std::span<const std::uint8_t>, const char*, int) {
+  malformed_.fetch_add(1, std::memory_order_relaxed);
+}
+#endif
 
 }  // namespace cubism::controllers

@@ -16,12 +16,15 @@
 #include <string>
 #include <thread>
 
-#include <lo/lo_types.h>
-
 #include "controllers/control_inbox.hpp"
 #include "controllers/osc_feedback.hpp"
 
 namespace cubism::controllers {
+
+// Whether this binary has OSC (CUBISM_WITH_OSC: liblo, and libmicrohttpd for
+// OSCQuery): without it start() refuses with one line, and so do
+// OscFeedback::subscribe and OscQueryServer::start.
+bool osc_built_in();
 
 class OscServer {
  public:
@@ -53,7 +56,8 @@ class OscServer {
   void run();
   void dispatch(const std::uint8_t* data, std::size_t size, const char* sender, int sender_port, int depth);
   // /cubism/subscribe and /cubism/unsubscribe: true if `path` is one of them (handled here).
-  bool subscription(const char* path, lo_message message, const char* sender, int sender_port);
+  // `message`: liblo's lo_message (a void*; liblo's headers stay out of this interface).
+  bool subscription(const char* path, void* message, const char* sender, int sender_port);
   void bad_value(const char* address, int argument, const char* what);
 
   ControlInbox& inbox_;

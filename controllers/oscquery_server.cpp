@@ -6,9 +6,15 @@
 
 #include <cstring>
 
+#ifndef CUBISM_WITH_OSC
+#error "CUBISM_WITH_OSC (0 or 1) comes from CMakeLists.txt"
+#endif
+#if CUBISM_WITH_OSC
 #include <microhttpd.h>
+#endif
 #include <nlohmann/json.hpp>
 
+#include "capture/built_without.hpp"
 #include "controllers/osc_feedback.hpp"
 
 namespace cubism::controllers {
@@ -17,6 +23,7 @@ namespace {
 
 using nlohmann::json;
 
+#if CUBISM_WITH_OSC
 // The first key of the query string (?HOST_INFO, ?VALUE ...): "" when none.
 MHD_Result first_key(void* out, MHD_ValueKind, const char* key, const char*) {
   auto* first = static_cast<std::string*>(out);
@@ -48,6 +55,8 @@ MHD_Result on_request(void* self, MHD_Connection* connection, const char* url, c
 }
 
 // The container node at `path` ("/cubism/mosaic"), made on the way.
+#endif
+
 json& container(json& root, const std::string& path) {
   json* node = &root;
   std::string full;
@@ -81,6 +90,7 @@ OscQueryServer::OscQueryServer(const live::ParamSet& params) : params_(params), 
 
 OscQueryServer::~OscQueryServer() { stop(); }
 
+#if CUBISM_WITH_OSC
 std::string OscQueryServer::start(int port, const std::string& osc_ip, int osc_port) {
   stop();
   if (!(port >= 0 && port <= 65535)) return "--oscquery-port " + std::to_string(port) + ": must be 0..65535 (or -1: none)";
@@ -105,6 +115,14 @@ void OscQueryServer::stop() {
   if (daemon_) MHD_stop_daemon(daemon_);
   daemon_ = nullptr;
 }
+#else
+// Built without libmicrohttpd (CUBISM_WITH_OSC=OFF): nothing is served; answer() still works.
+std::string OscQueryServer::start(int port, const std::string&, int) {
+  return "--oscquery-port " + std::to_string(port) + ": " + capture::built_without("libmicrohttpd", "CUBISM_WITH_OSC");
+}
+
+void OscQueryServer::stop() {}
+#endif
 
 void OscQueryServer::publish(const live::ParamSet& params) {
   std::lock_guard lock(mutex_);

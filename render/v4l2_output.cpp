@@ -7,6 +7,12 @@
 #include <cerrno>
 #include <cstring>
 
+#include "capture/built_without.hpp"
+
+#ifndef CUBISM_WITH_V4L2
+#error "CUBISM_WITH_V4L2 (0 or 1) comes from CMakeLists.txt"
+#endif
+
 namespace cubism::render {
 namespace {
 
@@ -34,6 +40,8 @@ V4l2Output::V4l2Output(std::string path, std::unique_ptr<capture::V4l2Device> de
     : path_(std::move(path)), device_(std::move(device)) {}
 
 std::string V4l2Output::configure() {
+  // Built without V4L2: no loopback output, refused at begin() (status 2) as a missing device is.
+  if (!CUBISM_WITH_V4L2) return "--v4l2-out " + path_ + ": " + capture::built_without("V4L2", "CUBISM_WITH_V4L2");
   if (const int error = device_->open(path_); error != 0) {
     if (error == ENOENT || error == ENODEV || error == ENXIO)
       return "--v4l2-out " + path_ + ": no such device (load v4l2loopback: sudo modprobe v4l2loopback devices=1 "

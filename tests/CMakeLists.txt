@@ -2,6 +2,20 @@
 # rasteriser thread each, so `ctest -j2` keeps to the machine's two cores.
 find_package(GTest REQUIRED)
 file(GLOB TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
+# The tests that need an optional feature (CUBISM_WITH_*): built only when it is on.
+set(CUBISM_TESTS_NEEDING_LIBCAMERA camera_test capture_test)
+set(CUBISM_TESTS_NEEDING_V4L2 camera_test capture_test installation_test outputs_test)
+set(CUBISM_TESTS_NEEDING_JACK audio_test audio_live_test render_audio_test midi_jack_test feedback_test cli_test)
+set(CUBISM_TESTS_NEEDING_HID hid_test controls_test cli_test audio_modulation_test)
+set(CUBISM_TESTS_NEEDING_OSC allocation_test audio_live_test controls_test feedback_test input_bank_test
+    render_audio_test cli_test)
+foreach(feature ${CUBISM_FEATURES})
+  if(NOT CUBISM_WITH_${feature})
+    foreach(name ${CUBISM_TESTS_NEEDING_${feature}})
+      list(REMOVE_ITEM TEST_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/${name}.cpp)
+    endforeach()
+  endif()
+endforeach()
 foreach(source ${TEST_SOURCES})
   get_filename_component(name ${source} NAME_WE)
   add_executable(${name} ${source} ${CMAKE_CURRENT_SOURCE_DIR}/test_support.cpp)
@@ -14,41 +28,58 @@ foreach(source ${TEST_SOURCES})
   set_tests_properties(${name} PROPERTIES ENVIRONMENT "LP_NUM_THREADS=1" TIMEOUT 300)
 endforeach()
 
-target_link_libraries(camera_test PRIVATE PkgConfig::TURBOJPEG)  # the fake camera encodes its MJPEG frames
+# Per-test settings; a test left out (its feature off) has none.
+if(TARGET camera_test)
+  target_link_libraries(camera_test PRIVATE PkgConfig::TURBOJPEG)  # the fake camera encodes its MJPEG frames
+endif()
 target_link_libraries(control_monitor_test PRIVATE X11)  # closes the performer's window as a window manager does
 
 # MIDI end to end needs a JACK server: a fixture starts one (dummy backend,
 # its own server name) before midi_jack_test and stops it by its pid after.
-set(JACK_PIDFILE ${CMAKE_CURRENT_BINARY_DIR}/jackd.pid)
-add_test(NAME jack_server_start COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/jack_server.sh start ${JACK_PIDFILE})
-add_test(NAME jack_server_stop COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/jack_server.sh stop ${JACK_PIDFILE})
-set_tests_properties(jack_server_start PROPERTIES FIXTURES_SETUP jack ENVIRONMENT "JACK_DEFAULT_SERVER=cubism-jack")
-set_tests_properties(jack_server_stop PROPERTIES FIXTURES_CLEANUP jack)
-target_link_libraries(midi_jack_test PRIVATE PkgConfig::RTMIDI)
-set_tests_properties(midi_jack_test PROPERTIES FIXTURES_REQUIRED jack
-                     ENVIRONMENT "LP_NUM_THREADS=1;JACK_DEFAULT_SERVER=cubism-jack")
+if(CUBISM_WITH_JACK)
+  set(JACK_PIDFILE ${CMAKE_CURRENT_BINARY_DIR}/jackd.pid)
+  add_test(NAME jack_server_start COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/jack_server.sh start ${JACK_PIDFILE})
+  add_test(NAME jack_server_stop COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/jack_server.sh stop ${JACK_PIDFILE})
+  set_tests_properties(jack_server_start PROPERTIES FIXTURES_SETUP jack ENVIRONMENT "JACK_DEFAULT_SERVER=cubism-jack")
+  set_tests_properties(jack_server_stop PROPERTIES FIXTURES_CLEANUP jack)
+endif()
+if(TARGET midi_jack_test)
+  target_link_libraries(midi_jack_test PRIVATE PkgConfig::RTMIDI)
+  set_tests_properties(midi_jack_test PROPERTIES FIXTURES_REQUIRED jack
+                       ENVIRONMENT "LP_NUM_THREADS=1;JACK_DEFAULT_SERVER=cubism-jack")
+endif()
 # Feedback to controllers: OSC on loopback, MIDI through the same JACK server, OSCQuery over HTTP.
-target_link_libraries(feedback_test PRIVATE PkgConfig::RTMIDI PkgConfig::LIBLO)
-set_tests_properties(feedback_test PROPERTIES FIXTURES_REQUIRED jack
-                     ENVIRONMENT "LP_NUM_THREADS=1;JACK_DEFAULT_SERVER=cubism-jack")
+if(TARGET feedback_test)
+  target_link_libraries(feedback_test PRIVATE PkgConfig::RTMIDI PkgConfig::LIBLO)
+  set_tests_properties(feedback_test PROPERTIES FIXTURES_REQUIRED jack
+                       ENVIRONMENT "LP_NUM_THREADS=1;JACK_DEFAULT_SERVER=cubism-jack")
+endif()
 
 # The long installation run (about 40 s) starts first, beside the others, not after them.
 set_tests_properties(installation_soak_test PROPERTIES COST 1000)
 
 # The allocation test prints the call stacks of what it finds: with the executable's own symbols.
-target_link_options(allocation_test PRIVATE -rdynamic)
+if(TARGET allocation_test)
+  target_link_options(allocation_test PRIVATE -rdynamic)
+endif()
 
 # Ableton Link: a real ableton::Link object (never enabled: no discovery in a test).
 target_link_libraries(link_test PRIVATE Ableton::Link)
 # The audio layer: generated signals through the analysis, and sound in through the same JACK server
 # (a test client plays a kick track into the input's port).
-target_link_libraries(audio_test PRIVATE PkgConfig::JACK)
-set_tests_properties(audio_test PROPERTIES FIXTURES_REQUIRED jack
-                     ENVIRONMENT "LP_NUM_THREADS=1;JACK_DEFAULT_SERVER=cubism-jack")
+if(TARGET audio_test)
+  target_link_libraries(audio_test PRIVATE PkgConfig::JACK)
+  set_tests_properties(audio_test PROPERTIES FIXTURES_REQUIRED jack
+                       ENVIRONMENT "LP_NUM_THREADS=1;JACK_DEFAULT_SERVER=cubism-jack")
+endif()
 # Sound into live (--audio-in jack, --tempo audio): a JACK server of the binary's own (tests/jack_server.hpp
 # starts one named after its pid when JACK_DEFAULT_SERVER is not set), so no other test's client meets its
 # cubism:audio_in port.
-target_link_libraries(audio_live_test PRIVATE PkgConfig::JACK)
+if(TARGET audio_live_test)
+  target_link_libraries(audio_live_test PRIVATE PkgConfig::JACK)
+endif()
 # Sound offline and recorded (render --audio, live --record-audio), and a live show that heard the kick track
 # through a JACK server of the binary's own (tests/jack_server.hpp), replayed.
-target_link_libraries(render_audio_test PRIVATE PkgConfig::JACK)
+if(TARGET render_audio_test)
+  target_link_libraries(render_audio_test PRIVATE PkgConfig::JACK)
+endif()
