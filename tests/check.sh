@@ -3,10 +3,12 @@
 # whole project built with -fsanitize=address,undefined in its own build
 # folder (RelWithDebInfo at -O1, frame pointers kept, no recovery from
 # undefined behaviour), then the test suite under one Xvfb (tests/run_suite.sh)
-# and a short render of every style through the command line. Reports from
-# libraries the project does not build are suppressed (tests/sanitizer.supp
-# says which and why). Exits non-zero on any sanitizer report, crash, failed
-# test or failed render; the renders' output is kept in BUILD_DIR/check-logs/.
+# and a short render of every style through the command line; and a build
+# with every optional feature off (BUILD_DIR/minimal, not sanitized) run
+# short. Reports from libraries the project does not build are suppressed
+# (tests/sanitizer.supp says which and why). Exits non-zero on any sanitizer
+# report, crash, failed test or failed render; the renders' output is kept in
+# BUILD_DIR/check-logs/.
 # usage: tests/check.sh [BUILD_DIR] [ctest arguments]   (default build-check)
 set -u
 build=${1:-build-check}
@@ -69,6 +71,44 @@ for style in $styles; do
   printf 'render %-14s exit %3d, %s reports\n' "$style" "$rc" "$reports"
   if [ "$rc" -ne 0 ] || [ "$reports" -ne 0 ]; then failed=1; fi
 done
+
+# The default build has every optional feature (CI's is this one): --version says so.
+case "$("$build/cubism" --version 2>&1)" in
+  *"features: libcamera v4l2 jack hid osc link"*) ;;
+  *) echo "check: cubism --version does not list every feature: $("$build/cubism" --version 2>&1)" >&2; failed=1 ;;
+esac
+
+# The build with every optional feature off (CUBISM_WITH_*=OFF, as for a
+# render server), in a folder of its own: configured without their packages,
+# the program alone built (Debug at -O0, no debug info: the quickest to
+# compile; it is run, not measured), then asked what it is, made to render
+# a synthetic clip, and refused a camera it has no library for (status 2).
+minimal="$build/minimal"
+minimal_log="$logs/minimal.log"
+minimal_failed=0
+minimal_fails() { echo "check: the build with every CUBISM_WITH_* off: $1" >&2; minimal_failed=1; failed=1; }
+if cmake -S . -B "$minimal" -G Ninja -DCMAKE_BUILD_TYPE=Debug -DCMAKE_CXX_FLAGS_DEBUG=-O0 \
+     -DCUBISM_WITH_LIBCAMERA=OFF -DCUBISM_WITH_V4L2=OFF -DCUBISM_WITH_JACK=OFF -DCUBISM_WITH_HID=OFF \
+     -DCUBISM_WITH_OSC=OFF -DCMAKE_CXX_COMPILER_LAUNCHER=ccache >"$minimal_log" 2>&1 &&
+   nice -n 19 cmake --build "$minimal" -j "${JOBS:-2}" --target cubism >>"$minimal_log" 2>&1; then
+  version=$("$minimal/cubism" --version 2>&1)
+  case "$version" in
+    *"without: libcamera v4l2 jack hid osc"*) ;;
+    *) minimal_fails "--version does not list the features left out: $version" ;;
+  esac
+  "$minimal/cubism" render --input "synth:ball?frames=20&size=160x120" --frames 10 --out "$out/minimal.mp4" \
+    >>"$minimal_log" 2>&1 && [ -s "$out/minimal.mp4" ] || minimal_fails "a synthetic render failed (see $minimal_log)"
+  refused=$("$minimal/cubism" render --input libcamera:0 --frames 10 --out "$out/camera.mp4" 2>&1)
+  rc=$?
+  case "$refused" in
+    *"this cubism was built without libcamera (CUBISM_WITH_LIBCAMERA=OFF)"*) [ "$rc" -eq 2 ] || minimal_fails "libcamera:0: exit $rc, not 2" ;;
+    *) minimal_fails "libcamera:0 not refused with the line expected (exit $rc): $refused" ;;
+  esac
+  printf 'minimal build (every CUBISM_WITH_* off): --version, a render, libcamera refused: %s\n' \
+    "$([ "$minimal_failed" -eq 0 ] && echo passed || echo failed)"
+else
+  minimal_fails "configure or build failed (see $minimal_log)"
+fi
 rm -rf "$out"
 [ "$failed" -eq 0 ] && echo "check: no reports, every test and render passed" ||
   echo "check: reports or failures: see the output above and $logs/" >&2
