@@ -12,6 +12,7 @@
 #include "live/echo.hpp"
 #include "live/log.hpp"
 #include "render/gl.hpp"
+#include "render/render_target.hpp"
 
 namespace cubism::app {
 
@@ -54,9 +55,9 @@ class LetterboxSource final : public capture::FrameSource {
     std::fill(out.rgb.begin(), out.rgb.end(), std::uint8_t{0});
     if (in.width <= 0 || in.height <= 0) return;
     const double scale = std::min(static_cast<double>(width_) / in.width, static_cast<double>(height_) / in.height);
-    const int w = std::clamp(static_cast<int>(std::lround(in.width * scale)), 1, width_);
-    const int h = std::clamp(static_cast<int>(std::lround(in.height * scale)), 1, height_);
-    const int x0 = (width_ - w) / 2, y0 = (height_ - h) / 2;
+    const render::Letterbox box = render::fit_rect(width_, height_, in.width, in.height, render::Fit::letterbox);
+    const int w = std::min(box.width, width_), h = std::min(box.height, height_);
+    const int x0 = box.x, y0 = height_ - box.y - h;  // the box's GL rows counted from the top
     for (int y = 0; y < h; ++y) {
       const double sy = std::clamp((y + 0.5) / scale - 0.5, 0.0, in.height - 1.0);
       const int iy = static_cast<int>(sy);
@@ -172,9 +173,9 @@ Failure make_bank_inputs(const Deck& deck, SessionOptions& base, bool paced, boo
                                                 i == 0 ? 0 : base.width, i == 0 ? 0 : base.height);
     if (made.failure)
       return Failure::of(made.failure.kind, "input " + std::to_string(i) + " (" + config.name + "): " + made.failure.message);
-    if (i == 0) {  // the output's size: the first input's (or --size); the others drawn at it
-      base.width = made.scene->prepared().width;
-      base.height = made.scene->prepared().height;
+    if (i == 0) {  // the picture's size: the first input's (or --size, fitted to it); the others drawn at it
+      base.width = made.scene->prepared().picture_width;
+      base.height = made.scene->prepared().picture_height;
     }
     InputBank::Input input;
     input.name = config.name;

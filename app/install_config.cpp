@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <array>
+#include <chrono>
 #include <cstdio>
 #include <memory>
 
@@ -18,6 +19,7 @@
 #include "live/all_params.hpp"
 #include "live/echo.hpp"
 #include "live/style.hpp"
+#include "render/fit.hpp"
 
 namespace cubism::app {
 
@@ -155,7 +157,7 @@ std::string parse_install_config(std::string_view text, std::string_view name, c
   const toml::table* table = nullptr;
   if (std::string e = table_of("output", table); !e.empty()) return e;
   if (table) {
-    if (std::string e = r.known_keys(*table, "output", {"fullscreen", "monitor", "size", "fps", "heartbeat", "v4l2_out", "record"}); !e.empty())
+    if (std::string e = r.known_keys(*table, "output", {"fullscreen", "monitor", "size", "fit", "fps", "heartbeat", "v4l2_out", "record"}); !e.empty())
       return e;
     std::string size;
     if (std::string e = r.boolean(*table, "output", "fullscreen", config.fullscreen); !e.empty()) return e;
@@ -163,6 +165,10 @@ std::string parse_install_config(std::string_view text, std::string_view name, c
     if (std::string e = r.text(*table, "output", "size", size); !e.empty()) return e;
     if (!size.empty() && !parse_size(size, config.width, config.height))
       return r.at(table->get("size")->source(), "output.size: \"" + live::shortened(size) + "\" is not WxH (16..8192)");
+    if (std::string e = r.text(*table, "output", "fit", config.fit); !e.empty()) return e;
+    if (!render::fit_named(config.fit))
+      return r.at(table->get("fit")->source(), "output.fit: \"" + live::shortened(config.fit) + "\" is not " +
+                                                   std::string(render::kFitNames));
     if (std::string e = r.number(*table, "output", "fps", kFps, config.fps); !e.empty()) return e;
     if (std::string e = r.text(*table, "output", "heartbeat", config.heartbeat); !e.empty()) return e;
     config.heartbeat = r.path(config.heartbeat);
@@ -262,6 +268,8 @@ std::string load_install_config(const std::filesystem::path& path, InstallConfig
 
 std::string check_install_numbers(const InstallConfig& config) {
   std::string e = outside("output.fps", config.fps, kFps);
+  if (e.empty() && !render::fit_named(config.fit))
+    e = "output.fit: \"" + live::shortened(config.fit) + "\" is not " + std::string(render::kFitNames);
   if (e.empty()) e = outside("playlist.crossfade", config.crossfade, kCrossfade);
   for (auto [key, value] : {std::pair{"watch.absent_seconds", config.absent_seconds},
                             {"watch.stuck_seconds", config.stuck_seconds}, {"watch.black_seconds", config.black_seconds},
@@ -289,6 +297,43 @@ bool schedule_open(const std::vector<TimeWindow>& schedule, const std::tm& now) 
     }
   }
   return false;
+}
+
+int minutes_to_schedule_change(const std::vector<TimeWindow>& schedule, const std::tm& now) {
+  if (schedule.empty()) return -1;
+  const bool open_now = schedule_open(schedule, now);
+  const int start = now.tm_hour * 60 + now.tm_min;
+  constexpr int kLookAhead = 8 * 24 * 60;  // a week covers every window's days; a day more its run past midnight
+  for (int m = 1; m <= kLookAhead; ++m) {
+    const int minute = start + m;
+    std::tm then{};
+    then.tm_wday = (now.tm_wday + minute / (24 * 60)) % 7;
+    then.tm_hour = minute % (24 * 60) / 60;
+    then.tm_min = minute % 60;
+    if (schedule_open(schedule, then) != open_now) return m;
+  }
+  return -1;
+}
+
+std::string local_time_after(const std::tm& now, int minutes) {
+  using namespace std::chrono;
+  const int minute = now.tm_hour * 60 + now.tm_min + std::max(0, minutes);
+  const sys_days day = sys_days(year_month_day(year(now.tm_year + 1900), month(static_cast<unsigned>(now.tm_mon + 1)),
+                                               std::chrono::day(static_cast<unsigned>(now.tm_mday)))) +
+                       days(minute / (24 * 60));
+  const year_month_day date(day);
+  char text[32];
+  std::snprintf(text, sizeof text, "%04d-%02u-%02u %02d:%02d", static_cast<int>(date.year()),
+                static_cast<unsigned>(date.month()), static_cast<unsigned>(date.day()), minute % (24 * 60) / 60,
+                minute % 60);
+  return text;
+}
+
+std::string describe_schedule(const std::vector<TimeWindow>& schedule, const std::tm& now) {
+  const bool open_now = schedule_open(schedule, now);
+  const int change = minutes_to_schedule_change(schedule, now);
+  if (change < 0) return open_now ? "open, never closing" : "closed, never opening";
+  return (open_now ? "open until " : "closed until ") + local_time_after(now, change);
 }
 
 }  // namespace cubism::app

@@ -6,6 +6,7 @@
 //   fullscreen = true            # false: a window of `size`
 //   monitor = "HDMI"             # an index or part of a name (`cubism devices`)
 //   size = "1280x720"            # the picture's size
+//   fit = "letterbox"            # a scene of another aspect: letterbox (black bars), crop or stretch
 //   fps = 30                     # the output rate: scene times count its frames
 //   heartbeat = "/run/cubism/heartbeat"
 //   v4l2_out = "/dev/video10"    # optional: also to a v4l2loopback device
@@ -82,6 +83,7 @@ struct InstallConfig {
   bool fullscreen = true;
   std::string monitor;
   int width = 1280, height = 720;
+  std::string fit = "letterbox";  // a scene's input of another aspect: letterbox, crop or stretch (render::fit_named)
   double fps = 30.0;
   std::string heartbeat;
   std::string v4l2_out;  // a v4l2loopback node the picture is written to as well
@@ -116,5 +118,18 @@ std::string check_install_numbers(const InstallConfig& config);
 
 // Whether the schedule lets the show play at local time `now` (no windows: always).
 bool schedule_open(const std::vector<TimeWindow>& schedule, const std::tm& now);
+
+// The minutes from `now` (its minute, not its seconds) to the first minute
+// the schedule is not as it is at `now` (the next opening while closed, the
+// next closing while open), looked for up to eight days ahead; -1 when it
+// never changes (no windows, or windows that join up into every minute).
+int minutes_to_schedule_change(const std::vector<TimeWindow>& schedule, const std::tm& now);
+// The local wall-clock time `minutes` after `now`'s minute, "YYYY-MM-DD HH:MM":
+// the calendar's arithmetic on `now`'s date and clock (the schedule's windows
+// are wall-clock times, so a change of daylight saving moves nothing).
+std::string local_time_after(const std::tm& now, int minutes);
+// What the log says of the schedule at `now`: "open until 2026-12-25 18:00",
+// "closed until 2026-12-26 10:00", or "open, never closing" / "closed, never opening".
+std::string describe_schedule(const std::vector<TimeWindow>& schedule, const std::tm& now);
 
 }  // namespace cubism::app

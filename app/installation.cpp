@@ -41,20 +41,23 @@ using Clock = std::chrono::steady_clock;
 // more than a frame has. A playlist comes round to the same sizes.
 class GpuPool {
  public:
-  GpuPool(GpuTools& tools, int width, int height) : tools_(tools), width_(width), height_(height) {}
+  explicit GpuPool(GpuTools& tools) : tools_(tools) {}
 
-  // One whose ring fits frames of width x height, `layers` deep, if there is; else a new one.
-  std::unique_ptr<Gpu> take(int width, int height, int layers) {
+  // One whose ring fits frames of width x height, `layers` deep, and whose
+  // picture is picture_width x picture_height (the output fitted to the
+  // input's aspect), if there is; else a new one.
+  std::unique_ptr<Gpu> take(int width, int height, int layers, int picture_width, int picture_height) {
     for (auto it = kept_.begin(); it != kept_.end(); ++it) {
       const render::FrameRing& ring = (*it)->ring;
-      if (ring.width() == width && ring.height() == height && ring.layers() == layers) {
+      if (ring.width() == width && ring.height() == height && ring.layers() == layers &&
+          (*it)->target.width() == picture_width && (*it)->target.height() == picture_height) {
         std::unique_ptr<Gpu> gpu = std::move(*it);
         kept_.erase(it);
         gpu->reset();
         return gpu;
       }
     }
-    return std::make_unique<Gpu>(tools_, width_, height_);
+    return std::make_unique<Gpu>(tools_, picture_width, picture_height);
   }
   void give(std::unique_ptr<Gpu> gpu) {
     if (gpu->ring.texture() == 0) return;  // never drew: nothing worth keeping
@@ -65,7 +68,6 @@ class GpuPool {
  private:
   static constexpr std::size_t kKept = 4;
   GpuTools& tools_;
-  int width_, height_;
   std::vector<std::unique_ptr<Gpu>> kept_;
 };
 
@@ -158,8 +160,9 @@ class PlaylistScene {
       error_ = opening_.get();
     }
     if (!error_.empty()) return false;
-    const capture::SourceInfo& info = scene_->prepared().info;
-    scene_->attach_gpu(pool.take(info.width, info.height, static_cast<int>(scene_->engine().cube().capacity())));
+    const Prepared& p = scene_->prepared();
+    scene_->attach_gpu(pool.take(p.info.width, p.info.height, static_cast<int>(scene_->engine().cube().capacity()),
+                                 p.picture_width, p.picture_height));
     driver_ = std::make_unique<TurnDriver>(*scene_, install_, paced_);
     just_ready_ = true;
     return true;
@@ -232,6 +235,7 @@ class PlaylistScene {
     options.grow_past = false;  // unattended: its cubes hold what the config says (the controls' travel fits it)
     options.width = install_.width;
     options.height = install_.height;
+    options.fit = install_.fit;  // its picture fitted to its input's aspect, shown in the middle of the output
     options.fps = install_.fps;
     options.seed = install_.seed;
     options.presets_folder = install_.presets_folder;
@@ -402,6 +406,8 @@ class Installation {
   void take_turns();
   void restart_failed();
   void draw_scenes(InstallFrame& report);
+  // `picture` itself where it is of the output's size, else `frame` with it in the middle.
+  render::RenderTarget* framed(render::RenderTarget& picture, render::RenderTarget& frame) const;
   void watch();
   void present(std::int64_t k, InstallFrame& report);
 
@@ -434,6 +440,9 @@ class Installation {
   std::unique_ptr<GpuTools> tools_;
   // `shown_`: the scenes' picture, held while none draws; `faded_`: it under the schedule's fade.
   std::unique_ptr<render::RenderTarget> shown_, faded_;
+  // The current and the incoming scene's picture in the middle of the
+  // output, where it is of another size (its input's aspect, fitted).
+  std::unique_ptr<render::RenderTarget> current_framed_, incoming_framed_;
   ShowOutputs outputs_{render::OutputPolicy::live};
   render::WatchOutput* watch_output_ = nullptr;
   PictureSummary look_;          // the watch's latest picture of the current scene
@@ -487,7 +496,10 @@ Failure Installation::open() {
   faded_ = std::make_unique<render::RenderTarget>(config_.width, config_.height);
   shown_->clear();
   last_shown_ = shown_.get();
-  gpu_pool_ = std::make_unique<GpuPool>(*tools_, config_.width, config_.height);
+  gpu_pool_ = std::make_unique<GpuPool>(*tools_);
+  // A scene of another aspect than the output's is drawn at its own (fitted) size and placed in one of these.
+  current_framed_ = std::make_unique<render::RenderTarget>(config_.width, config_.height);
+  incoming_framed_ = std::make_unique<render::RenderTarget>(config_.width, config_.height);
   if (window_) outputs_.show_in(*window_);
   // Also to a v4l2loopback device, and recorded, as `live --v4l2-out` and `--record-output`.
   if (!config_.v4l2_out.empty()) outputs_.loop_back(config_.v4l2_out);
@@ -509,12 +521,15 @@ Failure Installation::open() {
   preroll_ = options_.paced ? std::llround(config_.fps) : 0;
   retry_at_.assign(static_cast<std::size_t>(n), -1.0);
   retry_pacing_.assign(static_cast<std::size_t>(n), RetryPacing(config_.absent_seconds));
-  open_ = schedule_open(config_.schedule, local_time_());
+  const std::tm local = local_time_();
+  open_ = schedule_open(config_.schedule, local);
   master_ = open_ ? 1.0f : 0.0f;
+  // Started outside its hours, the show is black until they begin: the line says until when.
+  const std::string schedule =
+      config_.schedule.empty() ? "" : ", on a schedule (" + describe_schedule(config_.schedule, local) + ")";
   live::log_warning("installation: " + std::to_string(n) + " scenes, " + std::to_string(config_.width) + "x" +
                     std::to_string(config_.height) + " at " + std::to_string(static_cast<int>(config_.fps)) + " fps, " +
-                    (config_.loop ? "looped" : "once") + (config_.schedule.empty() ? "" : ", on a schedule") + ", " +
-                    context_->describe());
+                    (config_.loop ? "looped" : "once") + schedule + ", " + context_->describe());
   start_ = next_schedule_check_ = Clock::now();
   return {};
 }
@@ -600,8 +615,12 @@ void Installation::poll_window() {
 void Installation::follow_schedule() {
   if (!options_.paced || Clock::now() >= next_schedule_check_) {
     const bool was_open = open_;
-    open_ = schedule_open(config_.schedule, local_time_());
-    if (open_ != was_open) live::log_warning(open_ ? "schedule: open, the show begins" : "schedule: closed, the show fades out");
+    const std::tm local = local_time_();
+    open_ = schedule_open(config_.schedule, local);
+    // Each change says when the next one comes ("closed until 2026-12-26 10:00").
+    if (open_ != was_open)
+      live::log_warning("schedule: " + describe_schedule(config_.schedule, local) +
+                        (open_ ? ": the show begins" : ": the show fades out"));
     next_schedule_check_ = Clock::now() + std::chrono::seconds(1);
   }
   const float master_step = crossfade_ > 0 ? 1.0f / static_cast<float>(crossfade_) : 1.0f;
@@ -665,13 +684,21 @@ void Installation::draw_scenes(InstallFrame& report) {
   if (!fading_ && incoming_ && incoming_->ready(pool)) incoming_->keep_up();
   const float fade = fading_ ? static_cast<float>(playlist_k_ - current_end_ + 1) / static_cast<float>(crossfade_ + 1)
                              : 0.0f;
-  if (drew_current && drew_incoming) tools_->compositor.lay_over(*incoming_->picture(), fade, *current_->picture());
-  if (drew_current) last_shown_ = current_->picture();
-  else if (drew_incoming) last_shown_ = incoming_->picture();  // the outgoing one is gone: the incoming alone
+  render::RenderTarget* current = drew_current ? framed(*current_->picture(), *current_framed_) : nullptr;
+  render::RenderTarget* incoming = drew_incoming ? framed(*incoming_->picture(), *incoming_framed_) : nullptr;
+  if (current && incoming) tools_->compositor.lay_over(*incoming, fade, *current);
+  if (current) last_shown_ = current;
+  else if (incoming) last_shown_ = incoming;  // the outgoing one is gone: the incoming alone
   drew_since_look_ = drew_since_look_ || drew_current;
   report.scene = current_index_;
   report.incoming = fading_ ? upcoming_ : -1;
   report.fade = fading_ && drew_incoming ? fade : 0.0f;
+}
+
+render::RenderTarget* Installation::framed(render::RenderTarget& picture, render::RenderTarget& frame) const {
+  if (picture.width() == config_.width && picture.height() == config_.height) return &picture;
+  picture.copy_centred_to(frame);
+  return &frame;
 }
 
 // The watch, a few times a second, on the scene whose turn it is (not while

@@ -42,6 +42,7 @@ LiveDesk::LiveDesk(Scene& scene, LiveTime& time, render::WindowContext* window, 
   if (!window_output_) return;
   Prepared& p = scene.prepared();
   panel_ = std::make_unique<render::ControlPanel>(p.params);
+  panel_->set_time_controls(p.time_controls, p.past, p.lookahead);
   panel_->set_visible(options.panel);
   panel_requests_.changes.reserve(64);
   const live::ShardSetEditing* editable = nullptr;

@@ -366,7 +366,7 @@ SessionResult run_live_bank(const SessionOptions& options, const FrameCallback& 
     own.fps = p.fps;
     render::FrameRing ring;
     if (Failure failure = fits_gl_limits(own, input.scene->engine().cube().capacity(), ring)) return result_of(failure);
-    gpus.push_back(std::make_unique<AttachedGpu>(*input.scene, std::make_unique<Gpu>(tools, p.width, p.height, std::move(ring))));
+    gpus.push_back(std::make_unique<AttachedGpu>(*input.scene, std::make_unique<Gpu>(tools, p.picture_width, p.picture_height, std::move(ring))));
     input.scene->warm_up();
     input.time = std::make_unique<LiveTime>(options.lookahead, options.past, own.info.fps);
   }
@@ -374,7 +374,7 @@ SessionResult run_live_bank(const SessionOptions& options, const FrameCallback& 
   if (Failure failure = open_live_outputs(options, p, opened.window, outputs)) return result_of(failure);
   if (!options.outage_still.empty()) {  // every input fades to it while its own frames do not come
     capture::PixelBuffer still;
-    if (std::string failed = render::read_image(options.outage_still, p.width, p.height, still); !failed.empty())
+    if (std::string failed = render::read_image(options.outage_still, p.picture_width, p.picture_height, still); !failed.empty())
       return result_of(Failure::bad_input("--outage-still " + failed));
     for (std::size_t i = 0; i < bank.size(); ++i) bank.input(i).scene->mixer().set_still(still);
   }
@@ -523,7 +523,7 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
   render::FrameRing ring;  // made by fits_gl_limits, kept by the Gpu
   if (Failure failure = fits_gl_limits(p, scene.engine().cube().capacity(), ring)) return result_of(failure);
   GpuTools tools(options.shader_dir);
-  const AttachedGpu gpu(scene, std::make_unique<Gpu>(tools, p.width, p.height, std::move(ring)));
+  const AttachedGpu gpu(scene, std::make_unique<Gpu>(tools, p.picture_width, p.picture_height, std::move(ring)));
   scene.warm_up();  // every program drawn once: a style switch's first frame compiles nothing
   if (!options.atlas_file.empty())
     if (std::string error = tools.patterns.load_user_brush(options.atlas_file); !error.empty())
@@ -532,7 +532,7 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
   if (Failure failure = open_live_outputs(options, p, opened.window, outputs)) return result_of(failure);
   if (!options.outage_still.empty()) {
     capture::PixelBuffer still;
-    if (std::string failed = render::read_image(options.outage_still, p.width, p.height, still); !failed.empty())
+    if (std::string failed = render::read_image(options.outage_still, p.picture_width, p.picture_height, still); !failed.empty())
       return result_of(Failure::bad_input("--outage-still " + failed));
     scene.mixer().set_still(still);
   }

@@ -18,6 +18,7 @@
 #include "live/log.hpp"
 #include "live/output_file.hpp"
 #include "live/shard_set.hpp"
+#include "render/control_panel.hpp"
 #include "render/gl.hpp"
 
 namespace cubism::app {
@@ -49,7 +50,7 @@ std::string check_output(const char* option, const std::string& path, bool devic
 // every style's time controls, on both layers, travel what the cube holds.
 // Without grow_past the cube holds --past exactly (an installation).
 void fit_time_to_cube(const SessionOptions& options, Prepared& p) {
-  const double aspect = p.height > 0 ? static_cast<double>(p.width) / p.height : 1.0;
+  const double aspect = p.picture_height > 0 ? static_cast<double>(p.picture_width) / p.picture_height : 1.0;
   live::ParamSnapshot snapshot;
   p.params.snapshot(snapshot);
   int needed = 0;
@@ -85,15 +86,72 @@ void fit_time_to_cube(const SessionOptions& options, Prepared& p) {
   // for GL is said in one line of its own, before the first frame).
   if (choice.cut && choice.past > options.past) live::log_warning(choice.line);
   else if (options.grow_past) live::log_info(choice.line);
+  p.time_controls.clear();
   for (const auto* styles : {&p.styles, &p.styles_b})
     for (const auto& style : *styles) {
       controls.clear();
       style->time_controls(p.params, aspect, controls);
       live::fit_usable_ranges(controls, p.params, p.past, options.lookahead);
+      p.time_controls.insert(p.time_controls.end(), controls.begin(), controls.end());
     }
+  // A value set (--set, a scene's `set`) beyond what the cube keeps is held
+  // at its end: said here, and on the performer's panel while it is so.
+  for (const live::TimeControl& control : p.time_controls) {
+    const double asked = p.params.asked(control.id);
+    const render::RingReach reach = render::ring_reach(control, asked, p.past, options.lookahead);
+    if (!reach.beyond) continue;
+    const live::ParamSpec& spec = p.params.spec(control.id);
+    live::log_warning(spec.name + "=" + p.params.format(control.id, asked) + " reaches " + std::to_string(reach.frames) +
+                      " frames " + (reach.back ? "back; the cube keeps " : "ahead; the look-ahead is ") +
+                      std::to_string(reach.keeps) + ": held at " + p.params.format(control.id, p.params.value(control.id)) +
+                      (reach.back ? " (a larger --past or --cube-memory keeps more)" : " (a larger --lookahead reaches further)"));
+  }
 }
 
+// See waited_camera(): the arrival said from the capture thread, once.
+class WaitedCamera final : public capture::FrameSource {
+ public:
+  WaitedCamera(std::unique_ptr<capture::FrameSource> inner, std::string uri)
+      : inner_(std::move(inner)), uri_(std::move(uri)) {}
+
+  std::string open() override { return inner_->open(); }
+  void close() override { inner_->close(); }
+  capture::SourceInfo describe() const override { return inner_->describe(); }
+  std::int64_t outages() const override { return inner_->outages(); }
+  void apply_controls(const capture::CameraControls& controls) override { inner_->apply_controls(controls); }
+
+  capture::NextResult next(std::chrono::milliseconds timeout) override {
+    capture::NextResult result = inner_->next(timeout);
+    if (!arrived_ && result.status == capture::NextStatus::frame) {
+      arrived_ = true;
+      char after[32];
+      std::snprintf(after, sizeof after, "%.1f s",
+                    std::chrono::duration<double>(std::chrono::steady_clock::now() - since_).count());
+      const capture::SourceInfo info = inner_->describe();
+      live::log_warning(uri_ + ": the camera arrived after " + after + " (" + std::to_string(info.width) + "x" +
+                        std::to_string(info.height) + "); its frames play");
+    }
+    return result;
+  }
+
+ private:
+  std::unique_ptr<capture::FrameSource> inner_;
+  std::string uri_;
+  std::chrono::steady_clock::time_point since_ = std::chrono::steady_clock::now();
+  bool arrived_ = false;
+};
+
+bool is_camera(const std::string& uri) { return uri.rfind("v4l2:", 0) == 0 || uri.rfind("libcamera:", 0) == 0; }
+
 }  // namespace
+
+std::unique_ptr<capture::FrameSource> waited_camera(std::unique_ptr<capture::FrameSource> camera,
+                                                    const std::string& uri, const std::string& missing) {
+  // The source's error names the camera first: said once here.
+  const std::string why = missing.rfind(uri + ": ", 0) == 0 ? missing.substr(uri.size() + 2) : missing;
+  live::log_warning("--wait-camera: waiting for " + uri + " (" + why + "); the picture stays black until it comes");
+  return std::make_unique<WaitedCamera>(std::move(camera), uri);
+}
 
 std::string check_options(const SessionOptions& options) {
   // Written !(in range) so that NaN is out of range.
@@ -110,6 +168,8 @@ std::string check_options(const SessionOptions& options) {
   if ((options.width != 0 || options.height != 0) &&
       !(options.width >= 16 && options.width <= 8192 && options.height >= 16 && options.height <= 8192))
     return "--size " + std::to_string(options.width) + "x" + std::to_string(options.height) + ": must be 16..8192 a side";
+  if (!render::fit_named(options.fit))
+    return "--fit " + live::shortened(options.fit) + ": expected " + std::string(render::kFitNames);
   if (!options.show.empty() && options.show != "analysis")
     return "--show " + live::shortened(options.show) + ": expected \"analysis\"";
   if (!options.shader_dir.empty()) {
@@ -218,6 +278,19 @@ std::string prepare(const SessionOptions& options, bool live_run, Prepared& p,
     if (!clip) return error;
     if (error = clip->open(); !error.empty()) return error;
     if (error = use_transport(p, std::move(clip), live_run); !error.empty()) return error;
+  } else if (options.wait_camera && is_camera(options.input)) {
+    // Tried first as without --wait-camera: a camera that is there opens as
+    // it would; one that is not is waited for, and the log says what for.
+    capture::SourceOptions at_once = source_options;
+    at_once.camera.wait = false;
+    p.source = capture::make_source(options.input, at_once, error);
+    if (!p.source) return error;
+    if (const std::string missing = p.source->open(); !missing.empty()) {
+      p.source = capture::make_source(options.input, source_options, error);
+      if (!p.source) return error;
+      if (error = p.source->open(); !error.empty()) return error;
+      p.source = waited_camera(std::move(p.source), options.input, missing);
+    }
   } else {
     p.source = capture::make_source(options.input, source_options, error);
     if (!p.source) return error;
@@ -236,6 +309,10 @@ std::string prepare(const SessionOptions& options, bool live_run, Prepared& p,
   }
   p.width = options.width ? options.width : p.info.width;
   p.height = options.height ? options.height : p.info.height;
+  const render::Letterbox picture =
+      render::fit_rect(p.width, p.height, p.info.width, p.info.height, *render::fit_named(options.fit));
+  p.picture_width = picture.width;
+  p.picture_height = picture.height;
   p.fps = options.fps > 0 ? options.fps : p.info.fps;
   p.lookahead = options.lookahead;
   fit_time_to_cube(options, p);
@@ -289,7 +366,7 @@ void slice_frame(const live::Style& style, double t, double beats, const live::P
   live::ScopedStage timer(times, live::Stage::slice);
   batch.clear();
   const live::SliceContext context{gpu.ring.oldest(), gpu.ring.newest(), gpu.ring.width(), gpu.ring.height(),
-                                   p.width, p.height, p.info.fps, beats, gpu.has_second(), p.lookahead};
+                                   p.picture_width, p.picture_height, p.info.fps, beats, gpu.has_second(), p.lookahead};
   style.slice(t, snapshot, context, batch);
   drawn.add(batch);
 }
@@ -412,7 +489,7 @@ void Mixer::draw() {
 }
 
 render::RenderTarget& Mixer::ensure(std::unique_ptr<render::RenderTarget>& target) {
-  if (!target) target = std::make_unique<render::RenderTarget>(p_.width, p_.height);
+  if (!target) target = std::make_unique<render::RenderTarget>(p_.picture_width, p_.picture_height);
   return *target;
 }
 
@@ -504,6 +581,10 @@ Failure fits_gl_limits(const Prepared& p, std::size_t ring_layers, render::Frame
   if (p.width > longest_picture || p.height > longest_picture)
     return Failure::bad_input("the output size " + size(p.width, p.height) + " is beyond this OpenGL's limit of " +
                               std::to_string(longest_picture) + " pixels a side (choose a smaller --size)");
+  if (p.picture_width > longest_picture || p.picture_height > longest_picture)  // --fit crop draws beyond the output
+    return Failure::bad_input("the picture " + size(p.picture_width, p.picture_height) + " cropped to the output size " +
+                              size(p.width, p.height) + " is beyond this OpenGL's limit of " +
+                              std::to_string(longest_picture) + " pixels a side (choose a smaller --size, or --fit letterbox)");
   if (p.info.width > limits.max_texture_size || p.info.height > limits.max_texture_size)
     return Failure::bad_input("the input's frames, " + size(p.info.width, p.info.height) +
                               ", are beyond this OpenGL's texture limit of " + std::to_string(limits.max_texture_size) +
@@ -518,7 +599,7 @@ Failure fits_gl_limits(const Prepared& p, std::size_t ring_layers, render::Frame
   if (std::string error = ring.reserve(p.info.width, p.info.height, static_cast<int>(ring_layers)); !error.empty())
     return Failure::bad_input(error);
   try {
-    const render::RenderTarget probe(p.width, p.height);
+    const render::RenderTarget probe(std::max(p.width, p.picture_width), std::max(p.height, p.picture_height));
   } catch (const std::exception& e) {
     return Failure::bad_input(std::string(e.what()) + " (choose a smaller --size)");
   }

@@ -26,6 +26,7 @@
 #include "live/param_set.hpp"
 #include "live/slice_batch.hpp"
 #include "live/style.hpp"
+#include "live/time_controls.hpp"
 #include "render/analysis_overlay.hpp"
 #include "render/compositor.hpp"
 #include "render/frame_ring.hpp"
@@ -59,10 +60,17 @@ struct Prepared {
   std::shared_ptr<capture::ClipTransport> transport;
   std::unique_ptr<capture::FrameSource> second_source;  // --input2 (live: looped)
   capture::SourceInfo info;
-  int width = 0, height = 0;
+  int width = 0, height = 0;  // the output's size (--size, else the input's)
+  // What the styles draw: the output's size fitted to the input's aspect
+  // (--fit; render::fit_rect), shown in the middle of the output
+  // (RenderTarget::copy_centred_to). The output's own size where the
+  // aspects agree, or stretched.
+  int picture_width = 0, picture_height = 0;
   double fps = 25.0;
   int lookahead = 0;  // L, as the engine has it
   int past = 0;       // the cube's past: --past, grown to what the styles' ranges need (choose_past)
+  // Every style's time controls, both layers' (the panel marks a value asked beyond the cube).
+  std::vector<live::TimeControl> time_controls;
 };
 
 // The most output frames a run may be asked for (about a year at 60 fps).
@@ -79,6 +87,12 @@ std::string check_options(const SessionOptions& options);
 // paced at their rate (and a second input loops).
 std::string prepare(const SessionOptions& options, bool live_run, Prepared& p,
                     std::unique_ptr<capture::FrameSource> input = nullptr);
+// --wait-camera: `camera` (open, looking for its device) said to wait for
+// `uri` now, with why it is not there (`missing`: the error its first try
+// gave), and its first frame said as the camera's arrival. Both once; the
+// frames pass through untouched.
+std::unique_ptr<capture::FrameSource> waited_camera(std::unique_ptr<capture::FrameSource> camera,
+                                                    const std::string& uri, const std::string& missing);
 // Plays `clip` (open, unpaced, not looping) through a clip transport from
 // now on: decodes it whole, makes p.transport and p.source, and p.info the
 // play clock's (endless). "" or one line naming what is wrong.

@@ -364,7 +364,7 @@ SessionResult run_render_bank(const SessionOptions& options, const FrameCallback
     own.fps = p.fps;
     render::FrameRing ring;
     if (Failure failure = fits_gl_limits(own, input.scene->engine().cube().capacity(), ring)) return result_of(failure);
-    gpus.push_back(std::make_unique<AttachedGpu>(*input.scene, std::make_unique<Gpu>(tools, p.width, p.height, std::move(ring))));
+    gpus.push_back(std::make_unique<AttachedGpu>(*input.scene, std::make_unique<Gpu>(tools, p.picture_width, p.picture_height, std::move(ring))));
     clocks.emplace_back(own.info.fps, p.fps, options.lookahead);
     // Takes the replayed freezes (take_controls hands them every input's time): a frozen input's t holds.
     input.time = std::make_unique<LiveTime>(options.lookahead, options.past, own.info.fps);
@@ -499,7 +499,7 @@ SessionResult run_render(const SessionOptions& options, const FrameCallback& on_
   if (Failure failure = outputs.write_file(options.out)) return result_of(failure);
   if (Failure failure = outputs.begin(p.width, p.height, p.fps)) return result_of(failure);
   GpuTools tools(options.shader_dir);
-  const AttachedGpu gpu(scene, std::make_unique<Gpu>(tools, p.width, p.height, std::move(ring)));
+  const AttachedGpu gpu(scene, std::make_unique<Gpu>(tools, p.picture_width, p.picture_height, std::move(ring)));
   if (!options.atlas_file.empty())
     if (std::string error = tools.patterns.load_user_brush(options.atlas_file); !error.empty())
       return result_of(Failure::bad_input(error));

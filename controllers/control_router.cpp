@@ -48,6 +48,7 @@ bool is_continuous(const Binding& b) {
 ControlRouter::ControlRouter(live::ParamSet& params)
     : params_(params),
       pending_(params.size(), 0.0),
+      asked_(params.size(), 0.0),
       pending_cause_(params.size(), -1),
       touched_(params.size(), 0),
       lfos_(params.size()),
@@ -105,6 +106,7 @@ void ControlRouter::change(live::ParamId id, double value, std::int64_t cause) {
     touched_order_.push_back(id);
   }
   pending_[i] = params_.clamp(id, value);
+  asked_[i] = value;
   pending_cause_[i] = cause;
 }
 
@@ -236,7 +238,8 @@ void ControlRouter::apply(std::int64_t now_ns, std::vector<AppliedChange>& appli
       const live::ParamType type = params_.spec(id).type;
       const bool smooth = (type == live::ParamType::real || type == live::ParamType::integer) && !params_.spec(id).stepped;
       const double value = smooth ? slot.from + (slot.to - slot.from) * s : (s >= 0.5 ? slot.to : slot.from);
-      if (params_.clamp(id, value) != params_.value(id)) change(id, value, slot.cause);
+      // (A value beyond the usable range still moves what was asked: the panel shows how far.)
+      if (params_.clamp(id, value) != params_.value(id) || value != params_.asked(id)) change(id, value, slot.cause);
     }
   }
   const double beats = tempo_.beats_at(now_ns);
@@ -260,8 +263,9 @@ void ControlRouter::apply(std::int64_t now_ns, std::vector<AppliedChange>& appli
   for (const live::ParamId id : touched_order_) {
     const auto i = static_cast<std::size_t>(id);
     touched_[i] = 0;
-    if (pending_[i] == params_.value(id)) continue;
-    params_.set(id, pending_[i]);
+    const bool same = pending_[i] == params_.value(id);
+    params_.set_asked(id, asked_[i]);  // pending_[i], and what was asked beyond the usable range
+    if (same) continue;
     applied.push_back({id, pending_[i], pending_cause_[i]});
   }
   touched_order_.clear();

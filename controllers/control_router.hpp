@@ -174,6 +174,7 @@ class ControlRouter {
   std::vector<PortDecoder> decoders_;
 
   std::vector<double> pending_;
+  std::vector<double> asked_;  // what pending_ was asked as, before the usable range held it (ParamSet::asked)
   std::vector<std::int64_t> pending_cause_;
   std::vector<char> touched_;
   std::vector<live::ParamId> touched_order_;

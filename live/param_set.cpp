@@ -43,6 +43,7 @@ ParamId ParamSet::add(ParamSpec spec) {
   spec.usable_max = spec.max;
   specs_.push_back(std::move(spec));
   values_.push_back(specs_.back().default_value);
+  asked_.push_back(specs_.back().default_value);
   return static_cast<ParamId>(specs_.size() - 1);
 }
 
@@ -137,15 +138,23 @@ std::string ParamSet::check(ParamId id, double value) const {
 
 std::string ParamSet::set(ParamId id, double value) {
   if (std::string error = check(id, value); !error.empty()) return error;
-  values_[static_cast<std::size_t>(id)] = clamp_to_range(specs_[static_cast<std::size_t>(id)], value);
+  set_asked(id, value);
   return {};
+}
+
+void ParamSet::set_asked(ParamId id, double value) {
+  if (id < 0 || static_cast<std::size_t>(id) >= specs_.size()) return;
+  const ParamSpec& spec = specs_[static_cast<std::size_t>(id)];
+  values_[static_cast<std::size_t>(id)] = clamp_to_range(spec, value);
+  asked_[static_cast<std::size_t>(id)] =
+      std::isfinite(value) ? std::clamp(value, spec.min, spec.max) : values_[static_cast<std::size_t>(id)];
 }
 
 std::string ParamSet::set_text(std::string_view assignment) {
   ParamId id = -1;
   double value = 0.0;
   if (std::string error = parse_text(assignment, id, value); !error.empty()) return error;
-  values_[static_cast<std::size_t>(id)] = clamp_to_range(specs_[static_cast<std::size_t>(id)], value);
+  set_asked(id, value);
   return {};
 }
 
@@ -267,7 +276,8 @@ void ParamSet::set_usable_range(ParamId id, double lo, double hi) {
   }
   s.usable_min = std::clamp(lo, s.min, s.max);
   s.usable_max = std::clamp(hi, s.min, s.max);
-  values_[static_cast<std::size_t>(id)] = clamp_to_range(s, values_[static_cast<std::size_t>(id)]);
+  // From what was asked: a value held by a narrower range comes back where the range gives it room.
+  values_[static_cast<std::size_t>(id)] = clamp_to_range(s, asked_[static_cast<std::size_t>(id)]);
 }
 
 void ParamSet::post(ParamId id, double value) {
@@ -282,7 +292,7 @@ std::size_t ParamSet::apply_posted() {
     std::lock_guard lock(posted_mutex_);
     posted_.swap(applying_);
   }
-  for (const Posted& change : applying_) values_[static_cast<std::size_t>(change.id)] = change.value;
+  for (const Posted& change : applying_) asked_[static_cast<std::size_t>(change.id)] = values_[static_cast<std::size_t>(change.id)] = change.value;
   const std::size_t applied = applying_.size();
   applying_.clear();
   return applied;

@@ -103,6 +103,15 @@ class ParamSet {
   std::string parse_value(const std::string& name, const std::string& text, ParamId& id, double& value) const;
   std::string check(ParamId id, double value) const;
   double value(ParamId id) const { return values_[static_cast<std::size_t>(id)]; }
+  // The value last asked for, within [min, max] but not held to the usable
+  // range: value() unless one beyond it was asked (--set, a preset, OSC
+  // /raw) and value() is its end. The performer's panel says so (a time
+  // offset reaching further back than the cube keeps).
+  double asked(ParamId id) const { return asked_[static_cast<std::size_t>(id)]; }
+  // Main thread: sets `value` held to the usable range (as set()), and what
+  // was asked (asked()) as it came, held to [min, max] only. The control
+  // router's one write.
+  void set_asked(ParamId id, double value);
   // The value as text: a choice's name, "true"/"false", or a number.
   std::string format(ParamId id, double value) const;
 
@@ -119,7 +128,7 @@ class ParamSet {
   // Start-up, before any thread runs: the part of the range a control's
   // travel covers (docs/architecture.md, "Time": a time offset beyond what
   // the cube holds would show the same frame). Cut to [min, max] (lo > hi or
-  // NaN: the whole range again); the current value is clamped into it.
+  // NaN: the whole range again); the current value is what was last asked (asked()), clamped into it.
   // Values are still checked against [min, max] (a preset, a control log
   // and --set stay valid as written) and held to the usable range when applied.
   void set_usable_range(ParamId id, double lo, double hi);
@@ -143,6 +152,7 @@ class ParamSet {
 
   std::vector<ParamSpec> specs_;
   std::vector<double> values_;
+  std::vector<double> asked_;  // asked(): values_ before the usable range held them
   std::string prefix_;
 
   struct Posted {

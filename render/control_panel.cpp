@@ -60,7 +60,43 @@ std::string format_for(const live::ParamSpec& spec) {
   return format;
 }
 
+const ImVec4 kBeyondColour(0.85f, 0.45f, 0.1f, 1.0f);  // as the learn button's waiting colour
+
 }  // namespace
+
+RingReach ring_reach(const live::TimeControl& control, double value, int past, int lookahead) {
+  RingReach reach;
+  const double k = control.frames_per_unit;
+  if (!(std::isfinite(k) && k > 0.0) || !std::isfinite(value)) return reach;
+  const double back = std::max(0, past), ahead = std::max(0, lookahead);
+  double frames = 0.0, keeps = back;
+  switch (control.reach) {
+    case live::TimeControl::Reach::offset:
+      frames = std::abs(value * k);
+      reach.back = value < 0.0;
+      keeps = reach.back ? back : ahead;
+      break;
+    case live::TimeControl::Reach::inverse_back:
+      if (!(value > 0.0)) return reach;
+      frames = k / value;
+      break;
+    case live::TimeControl::Reach::window:  // both ways: the nearer end of the cube bounds it
+      frames = std::max(0.0, value * k + control.beyond);
+      reach.back = back <= ahead;
+      keeps = std::min(back, ahead);
+      break;
+    case live::TimeControl::Reach::ahead:
+      frames = std::max(0.0, value * k + control.beyond);
+      reach.back = false;
+      keeps = ahead;
+      break;
+  }
+  // The usable range's ends reach the cube's ends exactly, up to rounding.
+  reach.beyond = frames > keeps + 1e-6 * std::max(1.0, keeps);
+  reach.frames = static_cast<int>(std::min(1e9, std::ceil(frames - 1e-9)));
+  reach.keeps = static_cast<int>(keeps);
+  return reach;
+}
 
 void PanelRequests::clear() {
   changes.clear();
@@ -100,6 +136,7 @@ ControlPanel::ControlPanel(const live::ParamSet& params) {
   learn_rects_.assign(n, {});
   lfos_.assign(n, std::nullopt);
   lfo_edits_.assign(n, PanelLfo{});
+  reach_.assign(n, ReachMark{});
   for (live::ParamId id = 0; id < static_cast<live::ParamId>(n); ++id) {
     const live::ParamSpec& spec = params.spec(id);
     formats_.push_back(format_for(spec));
@@ -112,6 +149,45 @@ ControlPanel::ControlPanel(const live::ParamSet& params) {
       found = sections_.end() - 1;
     }
     found->means.push_back(id);
+  }
+}
+
+void ControlPanel::set_time_controls(std::span<const live::TimeControl> controls, int past, int lookahead) {
+  past_ = past;
+  lookahead_ = lookahead;
+  for (ReachMark& mark : reach_) mark = ReachMark{};
+  for (const live::TimeControl& control : controls) {
+    if (control.id < 0 || static_cast<std::size_t>(control.id) >= reach_.size()) continue;
+    ReachMark& mark = reach_[static_cast<std::size_t>(control.id)];
+    mark.timed = true;
+    mark.control = control;
+  }
+}
+
+std::string_view ControlPanel::reach_note(live::ParamId id) const {
+  const ReachMark& mark = reach_[static_cast<std::size_t>(id)];
+  return mark.beyond ? std::string_view(mark.note.data()) : std::string_view();
+}
+
+void ControlPanel::refresh_reach(const live::ParamSet& params) {
+  for (std::size_t i = 0; i < reach_.size(); ++i) {
+    ReachMark& mark = reach_[i];
+    if (!mark.timed) continue;
+    const auto id = static_cast<live::ParamId>(i);
+    const double asked = params.asked(id);
+    if (mark.made && asked == mark.asked) continue;
+    mark.made = true;
+    mark.asked = asked;
+    const RingReach reach = ring_reach(mark.control, asked, past_, lookahead_);
+    mark.beyond = reach.beyond;
+    if (!reach.beyond) continue;
+    char value[48];
+    // (The slider's own format, with its unit: "%.3g s", "%d".)
+    if (params.spec(id).type == live::ParamType::real) std::snprintf(value, sizeof value, formats_[i].c_str(), asked);
+    else std::snprintf(value, sizeof value, formats_[i].c_str(), static_cast<int>(std::lround(asked)));
+    std::snprintf(mark.note.data(), mark.note.size(), reach.back ? "%s reaches %d frames back; the cube keeps %d"
+                                                                  : "%s reaches %d frames ahead; the look-ahead is %d",
+                  value, reach.frames, reach.keeps);
   }
 }
 
@@ -217,12 +293,18 @@ void ControlPanel::draw_parameter(const live::ParamSet& params, live::ParamId id
   ImGui::SameLine(kNameWidth);
   const float buttons = 64.0f;
   const float available = ImGui::GetContentRegionAvail().x - buttons;
+  // A value asked beyond what the cube keeps: the slider in the warning colour, held at its end, and why.
+  const ReachMark& mark = reach_[static_cast<std::size_t>(id)];
+  if (mark.beyond) ImGui::PushStyleColor(ImGuiCol_FrameBg, ImVec4(0.55f, 0.25f, 0.05f, 1.0f));
+  const float mean_width = spec.variance >= 0 ? available - kVarianceWidth - ImGui::GetStyle().ItemSpacing.x : available;
+  draw_slider(params, id, mean_width, requests);
+  if (mark.beyond) {
+    ImGui::PopStyleColor();
+    if (ImGui::IsItemHovered()) ImGui::SetTooltip("%s (held at the cube's end)", mark.note.data());
+  }
   if (spec.variance >= 0) {
-    draw_slider(params, id, available - kVarianceWidth - ImGui::GetStyle().ItemSpacing.x, requests);
     ImGui::SameLine();
     draw_slider(params, spec.variance, kVarianceWidth, requests);
-  } else {
-    draw_slider(params, id, available, requests);
   }
   ImGui::SameLine();
   ImGui::PushID(id);
@@ -241,6 +323,7 @@ void ControlPanel::draw_parameter(const live::ParamSet& params, live::ParamId id
   ImGui::PopID();
   ImGui::SameLine();
   draw_lfo_popup(params, id, requests);
+  if (mark.beyond) ImGui::TextColored(kBeyondColour, "%s", mark.note.data());
 }
 
 // Restart, then a row of set-cue and a row of jump buttons, one a cue point.
@@ -280,6 +363,7 @@ void ControlPanel::begin_draw() {
 
 void ControlPanel::draw(const live::ParamSet& params, const PanelStatus& status, PanelRequests& requests) {
   begin_draw();
+  refresh_reach(params);
   if (!visible_) return;
 
   const ImGuiIO& io = ImGui::GetIO();
@@ -293,6 +377,7 @@ void ControlPanel::draw(const live::ParamSet& params, const PanelStatus& status,
 void ControlPanel::draw_in(const live::ParamSet& params, const PanelStatus& status, PanelRequests& requests, float x,
                            float y, float width, float height) {
   begin_draw();
+  refresh_reach(params);
   ImGui::SetNextWindowPos(ImVec2(x, y));
   ImGui::SetNextWindowSize(ImVec2(width, height));
   if (ImGui::Begin("Cubism", nullptr,

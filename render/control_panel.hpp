@@ -22,6 +22,7 @@
 #include <vector>
 
 #include "live/param_set.hpp"
+#include "live/time_controls.hpp"
 
 namespace cubism::render {
 
@@ -54,6 +55,18 @@ struct PanelStatus {
 };
 
 inline constexpr int kTransportCues = 8;  // capture::ClipTransport::kCues
+
+// How far a time control's value reaches from t, and whether the cube keeps
+// that much (docs/architecture.md, "Time"): a value set raw (--set, a
+// preset, OSC /raw) can ask for more than the usable range, and the picture
+// then holds the cube's end instead.
+struct RingReach {
+  bool beyond = false;  // further than the cube keeps
+  bool back = true;     // into the past (else ahead, into the look-ahead)
+  int frames = 0;       // how far that way, whole frames (rounded up)
+  int keeps = 0;        // what the cube keeps that way (its past, or the look-ahead)
+};
+RingReach ring_reach(const live::TimeControl& control, double value, int past, int lookahead);
 
 // A beat-synced LFO as the panel edits it (mirrors the controllers' Lfo).
 struct PanelLfo {
@@ -107,6 +120,13 @@ class ControlPanel {
   void toggle_visible() { visible_ = !visible_; }
   // An LFO the frame loop confirmed, shown on the parameter's LFO button.
   void show_lfo(live::ParamId id, std::optional<PanelLfo> lfo);
+  // The styles' time controls (both layers') and what the cube keeps, once
+  // before drawing: a control whose asked value (ParamSet::asked) reaches
+  // beyond the cube is marked (a warning colour, a line under it) while it does.
+  void set_time_controls(std::span<const live::TimeControl> controls, int past, int lookahead);
+  // The line a parameter is marked with after the last draw ("-4.8 s
+  // reaches 120 frames back; the cube keeps 60"); empty while it is not.
+  std::string_view reach_note(live::ParamId id) const;
 
   // Where the last draw placed a parameter's slider, in window pixels
   // (top-left, bottom-right); tests move the mouse there.
@@ -135,6 +155,8 @@ class ControlPanel {
   void draw_slider(const live::ParamSet& params, live::ParamId id, float width, PanelRequests& requests);
   void draw_lfo_popup(const live::ParamSet& params, live::ParamId id, PanelRequests& requests);
   void draw_transport_buttons(PanelRequests& requests);
+  // Each time control's mark, made again where its asked value changed (no allocation).
+  void refresh_reach(const live::ParamSet& params);
 
   bool visible_ = true;
   std::vector<Section> sections_;
@@ -147,6 +169,16 @@ class ControlPanel {
   std::vector<PanelLfo> lfo_edits_;
   std::array<char, 64> preset_name_{};
   float fade_seconds_ = 0.0f;
+  struct ReachMark {
+    bool timed = false;  // a time control: `control` is its
+    live::TimeControl control;
+    double asked = 0.0;   // the value `note` was made for
+    bool made = false;
+    bool beyond = false;
+    std::array<char, 112> note{};
+  };
+  std::vector<ReachMark> reach_;  // by parameter
+  int past_ = 0, lookahead_ = 0;
 };
 
 // Dear ImGui with its OpenGL 3 backend on whatever context is current and no

@@ -170,8 +170,17 @@ OutputStatus OutputSet::begin(const OutputFormat& format) {
   }
   presented_ = 0;
   stop_ = {};
+  width_ = format.width;
+  height_ = format.height;
   begun_ = true;
   return {};
+}
+
+RenderTarget& OutputSet::framed(RenderTarget& frame) {
+  if (frame.width() == width_ && frame.height() == height_) return frame;
+  if (!framed_) framed_ = std::make_unique<RenderTarget>(width_, height_);
+  frame.copy_centred_to(*framed_);
+  return *framed_;
 }
 
 void OutputSet::fail(Entry& entry, OutputStatus status) {
@@ -225,9 +234,20 @@ bool OutputSet::deliver_oldest(bool wait_for_lanes) {
   return true;
 }
 
-OutputStatus OutputSet::present(RenderTarget& frame) {
+OutputStatus OutputSet::present(RenderTarget& picture) {
   if (!begun_) return OutputStatus::failure("outputs: presented before begin");
   if (!stop_.ok()) return stop_;
+  RenderTarget* fitted = &picture;
+  try {
+    fitted = &framed(picture);
+  } catch (const std::exception& e) {  // GL could not make the frame (once: it is tried again each frame)
+    OutputStatus lost = OutputStatus::failure(std::string("outputs: ") + e.what());
+    if (policy_ == OutputPolicy::render) return stop_ = std::move(lost);
+    if (!said_frame_failure_) messages_.push_back(OutputStatus::dropped_frame(lost.message + " (frames dropped)"));
+    said_frame_failure_ = true;
+    return {};
+  }
+  RenderTarget& frame = *fitted;
   const std::int64_t number = presented_++;
   const bool render = policy_ == OutputPolicy::render;
 

@@ -123,11 +123,15 @@ class OutputSet {
   // pixel buffer: status 1), with the outputs already begun aborted.
   OutputStatus begin(const OutputFormat& format);
 
-  // Once a frame, after it is drawn into `frame` (of begin's size): frame
-  // number presented(). Hands over the read-backs that have landed, starts
-  // this frame's (if a pixel output wants it), presents it to the window and
-  // the watch. live: always ok (failures go to take_messages()). render:
-  // the first failure of any output, after which the run should abort().
+  // Once a frame, after it is drawn into `frame`: frame number presented().
+  // Hands over the read-backs that have landed, starts this frame's (if a
+  // pixel output wants it), presents it to the window and the watch. A
+  // frame of another size than begin's (a picture fitted to its input's
+  // aspect, render::fit_rect) is shown in the middle of the outputs' frame,
+  // pixel for pixel (RenderTarget::copy_centred_to): black bars where it is
+  // smaller, cut where it is larger. live: always ok (failures go to
+  // take_messages()). render: the first failure of any output, after which
+  // the run should abort().
   OutputStatus present(RenderTarget& frame);
 
   // After the last frame: waits for the read-backs in flight and for every
@@ -165,14 +169,20 @@ class OutputSet {
   void fail(Entry& entry, OutputStatus status);
   void collect_lane_messages();
 
+  // `frame` itself when it is of the outputs' size, else `framed_` with it in the middle.
+  RenderTarget& framed(RenderTarget& frame);
+
   OutputPolicy policy_;
   std::vector<Entry> entries_;
+  int width_ = 0, height_ = 0;        // begin's
+  std::unique_ptr<RenderTarget> framed_;  // made at the first frame of another size (once: the size is a run's)
   ReadBackRing ring_;
   std::vector<InFlight> in_flight_;  // by ring position
   std::vector<char> wanting_;        // this frame's, by entry
   std::vector<OutputStatus> lane_messages_;
   bool any_pixels_ = false;
   bool said_map_failure_ = false;
+  bool said_frame_failure_ = false;
   bool begun_ = false;
   std::int64_t presented_ = 0;
   OutputStatus stop_;  // render: the failure that stops the run

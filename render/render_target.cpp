@@ -2,6 +2,7 @@
 #include "render/render_target.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <cstring>
 #include <stdexcept>
 
@@ -107,10 +108,20 @@ void RenderTarget::copy_to(RenderTarget& into) const {
   into.invalidate();
 }
 
-Letterbox letterbox(int window_width, int window_height, int width, int height) {
-  const double scale = std::min(static_cast<double>(window_width) / width, static_cast<double>(window_height) / height);
-  const int w = static_cast<int>(width * scale), h = static_cast<int>(height * scale);
-  return {(window_width - w) / 2, (window_height - h) / 2, w, h};
+void RenderTarget::copy_centred_to(RenderTarget& into) const {
+  into.clear();
+  const int x = static_cast<int>(std::floor((into.width_ - width_) / 2.0));
+  const int y = static_cast<int>(std::floor((into.height_ - height_) / 2.0));
+  // Both rectangles cut to what lies inside both pictures: a 1:1 copy.
+  const int dx0 = std::max(0, x), dy0 = std::max(0, y);
+  const int dx1 = std::min(into.width_, x + width_), dy1 = std::min(into.height_, y + height_);
+  if (dx1 > dx0 && dy1 > dy0) {
+    glBindFramebuffer(GL_READ_FRAMEBUFFER, framebuffer_);
+    glBindFramebuffer(GL_DRAW_FRAMEBUFFER, into.framebuffer_);
+    glBlitFramebuffer(dx0 - x, dy0 - y, dx1 - x, dy1 - y, dx0, dy0, dx1, dy1, GL_COLOR_BUFFER_BIT, GL_NEAREST);
+    glBindFramebuffer(GL_FRAMEBUFFER, 0);
+  }
+  into.invalidate();
 }
 
 void RenderTarget::blit_to_window(int window_width, int window_height) const {

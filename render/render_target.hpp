@@ -7,16 +7,10 @@
 #include <vector>
 
 #include "capture/frame.hpp"
+#include "render/fit.hpp"
 #include "render/gl.hpp"
 
 namespace cubism::render {
-
-// Where a picture of width x height goes, letterboxed, in a window:
-// GL pixels from the window's bottom-left.
-struct Letterbox {
-  int x = 0, y = 0, width = 0, height = 0;
-};
-Letterbox letterbox(int window_width, int window_height, int width, int height);
 
 class RenderTarget {
  public:
@@ -52,6 +46,11 @@ class RenderTarget {
   void clear();
   // Copies the picture into `into`, scaled to its size (linear filtering).
   void copy_to(RenderTarget& into) const;
+  // Copies the picture into the middle of `into` pixel for pixel, black
+  // around it where it is smaller, cut where it is larger: a picture drawn
+  // at fit_rect's size shown in the area it was fitted to (its x and y are
+  // where this places it).
+  void copy_centred_to(RenderTarget& into) const;
 
   // Draws the contents into the window's framebuffer (0), letterboxed to keep the aspect ratio.
   void blit_to_window(int window_width, int window_height) const;

@@ -13,11 +13,13 @@
 
 #include <opencv2/imgcodecs.hpp>
 
+#include "app/pipeline.hpp"
 #include "capture/input_recorder.hpp"
 #include "capture/pixel_convert.hpp"
 #include "capture/v4l2_source.hpp"
 #include "live/camera_params.hpp"
 #include "live/engine.hpp"
+#include "live/log.hpp"
 #include "live/style.hpp"
 #include "fake_v4l2.hpp"
 #include "test_support.hpp"
@@ -245,6 +247,46 @@ TEST(V4l2Source, WaitCameraAcceptsACameraThatComesLater) {
   const capture::NextResult frame = rig.next_frame();
   ASSERT_EQ(frame.status, capture::NextStatus::frame);
   EXPECT_EQ(frame.frame.width, 320);
+}
+
+// The recent log's lines since `from` (copy_recent_log) that hold `what`.
+int recent_lines_with(const live::RecentLog& log, std::uint64_t from, const std::string& what) {
+  int count = 0;
+  const std::uint64_t new_lines = std::min<std::uint64_t>(log.written - from, log.count);
+  for (std::size_t i = log.count - new_lines; i < log.count; ++i)
+    if (std::string_view(log.lines[i].data()).find(what) != std::string_view::npos) ++count;
+  return count;
+}
+
+// --wait-camera says that it waits, for which camera and why, once; and
+// when the camera arrives (its first frame), once.
+TEST(V4l2Source, WaitCameraSaysWhatItWaitsForAndWhenItArrives) {
+  Rig rig;
+  rig.camera->node.clear();  // not plugged in yet
+  CameraRequest r = request(320, 240, 30);
+  const std::string missing = rig.open("/dev/video0", r);
+  ASSERT_NE(missing, "");
+  r.wait = true;
+  ASSERT_EQ(rig.open("/dev/video0", r), "");
+  live::RecentLog log;
+  live::copy_recent_log(log);
+  const std::uint64_t before = log.written;
+  std::unique_ptr<capture::FrameSource> waited = app::waited_camera(std::move(rig.source), "v4l2:/dev/video0", missing);
+  for (int i = 0; i < 3; ++i) EXPECT_EQ(waited->next(20ms).status, capture::NextStatus::timeout);
+  live::copy_recent_log(log);
+  EXPECT_EQ(recent_lines_with(log, before, "--wait-camera: waiting for v4l2:/dev/video0 ("), 1);
+  EXPECT_EQ(recent_lines_with(log, before, "the camera arrived"), 0);
+  rig.camera->node = "/dev/video0";
+  capture::NextResult frame;
+  const auto until = std::chrono::steady_clock::now() + 3s;
+  do frame = waited->next(50ms);
+  while (frame.status == capture::NextStatus::timeout && std::chrono::steady_clock::now() < until);
+  ASSERT_EQ(frame.status, capture::NextStatus::frame);
+  for (int i = 0; i < 3; ++i) waited->next(50ms);
+  live::copy_recent_log(log);
+  EXPECT_EQ(recent_lines_with(log, before, "v4l2:/dev/video0: the camera arrived after "), 1);
+  EXPECT_EQ(recent_lines_with(log, before, "(320x240); its frames play"), 1);
+  EXPECT_EQ(recent_lines_with(log, before, "--wait-camera: waiting for"), 1) << "said once";
 }
 
 // The camera.* controls reach the camera (automatic modes first, manual

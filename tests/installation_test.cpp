@@ -3,6 +3,7 @@
 // switch and crossfade at their frames, restart what fails and log it.
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <cmath>
 #include <fstream>
 #include <regex>
@@ -47,6 +48,7 @@ TEST(InstallConfig, AGoodFileGivesEveryValueAndPathsFromItsFolder) {
 fullscreen = false
 monitor = "HDMI"
 size = "640x360"
+fit = "crop"
 fps = 50
 heartbeat = "beat"
 record = "show.mkv"
@@ -92,6 +94,7 @@ camera_fps = 60
   EXPECT_EQ(config.monitor, "HDMI");
   EXPECT_EQ(config.width, 640);
   EXPECT_EQ(config.height, 360);
+  EXPECT_EQ(config.fit, "crop");
   EXPECT_EQ(config.fps, 50.0);
   EXPECT_EQ(config.heartbeat, (folder.path() / "beat").string());
   EXPECT_EQ(config.record, (folder.path() / "show.mkv").string());
@@ -166,6 +169,8 @@ INSTANTIATE_TEST_SUITE_P(
         Malformed{"no scenes", "[output]\nfps = 30\n", "site.toml:1:", "no scenes"},
         Malformed{"no input", "[[scene]]\nstyle = \"mosaic\"\nduration = 3\n", "site.toml:1:", "no input"},
         Malformed{"no duration", "[[scene]]\ninput = \"synth:ball\"\n", "site.toml:1:", "no duration"},
+        Malformed{"fit", "[output]\nfit = \"zoom\"\n", "site.toml:2:",
+                  "output.fit: \"zoom\" is not letterbox, crop or stretch"},
         Malformed{"zero duration", "[[scene]]\ninput = \"synth:ball\"\nduration = 0\n", "site.toml:3:", "scene 1.duration"},
         Malformed{"style", "[[scene]]\ninput = \"synth:ball\"\nduration = 3\n[[scene]]\ninput = \"synth:pan\"\n"
                            "style = \"cubist\"\nduration = 3\n", "site.toml:6:", "scene 2.style"},
@@ -303,6 +308,42 @@ TEST(Schedule, WindowsOpenOnTheirDaysAndRunPastMidnight) {
   EXPECT_FALSE(schedule_open(night, at(6, 2, 0)));
   EXPECT_FALSE(schedule_open(night, at(6, 23, 0)));  // Saturday night: not a Friday
   EXPECT_FALSE(schedule_open(night, at(5, 1, 0)));   // Friday morning: Thursday's would be, but it has none
+}
+
+// A local time with its date (the weekday the calendar's).
+std::tm on(int year, int month, int day, int hour, int minute) {
+  std::tm t{};
+  t.tm_year = year - 1900;
+  t.tm_mon = month - 1;
+  t.tm_mday = day;
+  t.tm_hour = hour;
+  t.tm_min = minute;
+  const std::chrono::year_month_day date{std::chrono::year(year), std::chrono::month(static_cast<unsigned>(month)),
+                                         std::chrono::day(static_cast<unsigned>(day))};
+  t.tm_wday = static_cast<int>(std::chrono::weekday(std::chrono::sys_days(date)).c_encoding());
+  return t;
+}
+
+// What the log says of the schedule: when it next opens while closed, when
+// it next closes while open, across days, weekends, midnight and the year.
+TEST(Schedule, SaysWhenItOpensOrClosesNext) {
+  const std::vector<TimeWindow> daily = {{10 * 60, 18 * 60, 0x7f}};
+  EXPECT_EQ(on(2026, 12, 25, 20, 0).tm_wday, 5);  // a Friday
+  EXPECT_EQ(describe_schedule(daily, on(2026, 12, 25, 20, 0)), "closed until 2026-12-26 10:00");
+  EXPECT_EQ(describe_schedule(daily, on(2026, 12, 26, 9, 59)), "closed until 2026-12-26 10:00");
+  EXPECT_EQ(describe_schedule(daily, on(2026, 12, 25, 12, 0)), "open until 2026-12-25 18:00");
+  EXPECT_EQ(describe_schedule(daily, on(2026, 12, 31, 18, 0)), "closed until 2027-01-01 10:00");
+  EXPECT_EQ(minutes_to_schedule_change(daily, on(2026, 12, 25, 17, 59)), 1);
+  const std::vector<TimeWindow> weekdays = {{9 * 60 + 30, 18 * 60, 0x1f}};
+  EXPECT_EQ(describe_schedule(weekdays, on(2026, 12, 25, 20, 0)), "closed until 2026-12-28 09:30");  // Monday
+  const std::vector<TimeWindow> friday_night = {{22 * 60, 2 * 60, 1 << 4}};
+  EXPECT_EQ(describe_schedule(friday_night, on(2026, 12, 25, 23, 0)), "open until 2026-12-26 02:00");
+  EXPECT_EQ(describe_schedule(friday_night, on(2026, 12, 26, 2, 0)), "closed until 2027-01-01 22:00");
+  // Windows that meet are one opening; one that never closes says so.
+  const std::vector<TimeWindow> joined = {{10 * 60, 14 * 60, 0x7f}, {14 * 60, 18 * 60, 0x7f}};
+  EXPECT_EQ(describe_schedule(joined, on(2026, 12, 25, 11, 0)), "open until 2026-12-25 18:00");
+  EXPECT_EQ(describe_schedule({{0, 24 * 60, 0x7f}}, on(2026, 12, 25, 11, 0)), "open, never closing");
+  EXPECT_EQ(minutes_to_schedule_change({}, on(2026, 12, 25, 11, 0)), -1);
 }
 
 HealthSample look_at(double now, std::uint64_t picture, std::uint64_t input, double luma = 0.5, bool master = true,
@@ -572,6 +613,60 @@ TEST(Installation, TheScheduleFadesTheShowOutAndBackFromTheFirstScene) {
   EXPECT_NEAR(lumas[30], 0.25 * 255.0, 3.0);
   EXPECT_EQ(frames[33].master, 1.0f);
   EXPECT_NEAR(lumas[35], 255.0, 3.0);
+}
+
+// An installation started outside its hours says until when it is closed;
+// each opening and closing says when the next change comes, in local time.
+TEST(Installation, TheScheduleSaysWhenItClosesAndWhenItOpensNext) {
+  test::TempFolder folder("install-schedule");
+  InstallOptions options = flat_playlist();
+  options.config.scenes.resize(1);
+  options.config.scenes[0].duration = 100.0;
+  options.config.schedule = {{10 * 60, 18 * 60, 0x7f}};
+  options.config.log_file = (folder.path() / "site.log").string();
+  std::int64_t k = 0;
+  // Closed for frames 0..4, open 5..19 (Saturday 10:00), closed from 20 (18:00).
+  options.local_time = [&] { return k < 5 ? on(2026, 12, 26, 9, 58) : k < 20 ? on(2026, 12, 26, 10, 0) : on(2026, 12, 26, 18, 0); };
+  options.frames = 30;
+  std::vector<int> scenes;
+  run_installation(options, [&](InstallFrame& frame) {
+    scenes.push_back(frame.scene);
+    k = frame.k + 1;
+  });
+  ASSERT_EQ(scenes.size(), 30u);
+  EXPECT_EQ(scenes[2], -1);  // closed at the start: nothing plays
+  EXPECT_EQ(scenes[10], 0);
+  const std::string log = read_file(options.config.log_file);
+  EXPECT_EQ(logged(log, "warning: installation: 1 scenes, 160x120 at 25 fps, looped, on a schedule (closed until 2026-12-26 10:00), "), 1) << log;
+  EXPECT_EQ(logged(log, "warning: schedule: open until 2026-12-26 18:00: the show begins"), 1) << log;
+  EXPECT_EQ(logged(log, "warning: schedule: closed until 2026-12-27 10:00: the show fades out"), 1) << log;
+  EXPECT_EQ(logged(log, "schedule: "), 2) << log;  // nothing said between the changes
+}
+
+// A scene whose input has another aspect than the output is fitted to it:
+// letterboxed (the default) between black bars, cropped to fill it, or stretched.
+TEST(Installation, AScenesPictureIsFittedToTheOutput) {
+  for (const char* fit : {"letterbox", "crop", "stretch"}) {
+    InstallOptions options = flat_playlist();
+    options.config.scenes.erase(options.config.scenes.begin());  // white (and grey, not reached)
+    options.config.width = 320;                                  // 8:3, the input 4:3 (160x120)
+    options.config.fit = fit;
+    options.frames = 3;
+    capture::PixelBuffer last;
+    run_installation(options, [&](InstallFrame& frame) { last = frame.picture->read_back(); });
+    ASSERT_EQ(last.width, 320) << fit;
+    ASSERT_EQ(last.height, 120) << fit;
+    const bool bars = std::string_view(fit) == "letterbox";
+    for (int x = 0; x < 320; ++x) {
+      const bool in_bar = bars && (x < 80 || x >= 240);
+      for (int y : {0, 60, 119}) {
+        ASSERT_EQ(last.pixel(x, y)[1], in_bar ? 0 : 255) << fit << " at " << x << ", " << y;
+      }
+    }
+  }
+  InstallOptions options = flat_playlist();
+  options.config.fit = "zoom";
+  EXPECT_EQ(run_installation(options).error, "output.fit: \"zoom\" is not letterbox, crop or stretch");
 }
 
 TEST(Installation, PacedTheScenesRunOnTheirOwnThreadsAndStillTurnAtTheirFrames) {

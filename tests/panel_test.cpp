@@ -1,12 +1,16 @@
 // The control panel, drawn headless through Dear ImGui's OpenGL backend: it
 // is generated from the declarations, and a mouse on its widgets turns into
-// requests (never direct writes).
+// requests (never direct writes); a time control asked beyond what the cube
+// keeps is marked while it is.
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <cstdlib>
 
+#include "controllers/control_router.hpp"
+#include "controllers/device_event.hpp"
 #include "live/param_set.hpp"
+#include "live/time_controls.hpp"
 #include "live/style.hpp"
 #include "live/transport_params.hpp"
 #include "render/control_panel.hpp"
@@ -69,6 +73,79 @@ struct PanelFixture : ::testing::Test {
   render::PanelStatus status;
   render::PanelRequests requests;
 };
+
+// What decides the mark: how far a time control's value reaches, against
+// what the cube keeps that way, the usable range's own ends not beyond.
+TEST(RingReach, ATimeControlsValueIsBeyondTheCubeOnlyPastItsEnds) {
+  using Reach = live::TimeControl::Reach;
+  const live::TimeControl offset{0, Reach::offset, 1.0};
+  EXPECT_FALSE(render::ring_reach(offset, -60.0, 60, 10).beyond);  // the usable range's end
+  const render::RingReach back = render::ring_reach(offset, -120.0, 60, 10);
+  EXPECT_TRUE(back.beyond);
+  EXPECT_TRUE(back.back);
+  EXPECT_EQ(back.frames, 120);
+  EXPECT_EQ(back.keeps, 60);
+  const render::RingReach ahead = render::ring_reach(offset, 10.5, 60, 10);
+  EXPECT_TRUE(ahead.beyond);
+  EXPECT_FALSE(ahead.back);
+  EXPECT_EQ(ahead.frames, 11);
+  EXPECT_EQ(ahead.keeps, 10);
+  const live::TimeControl seconds{0, Reach::offset, 25.0};  // a value in seconds at 25 fps
+  EXPECT_EQ(render::ring_reach(seconds, -4.8, 60, 10).frames, 120);
+  const live::TimeControl trace{0, Reach::inverse_back, 30.0};  // 30 / v frames back
+  EXPECT_FALSE(render::ring_reach(trace, 0.5, 60, 10).beyond);
+  EXPECT_TRUE(render::ring_reach(trace, 0.25, 60, 10).beyond);
+  const live::TimeControl window{0, Reach::window, 10.0, 1.0};  // v * 10 + 1 either way: the look-ahead bounds it
+  EXPECT_FALSE(render::ring_reach(window, 0.9, 60, 10).beyond);
+  EXPECT_TRUE(render::ring_reach(window, 1.0, 60, 10).beyond);
+  EXPECT_FALSE(render::ring_reach(window, 1.0, 60, 10).back);
+}
+
+// A value set raw beyond what the cube keeps (here OSC /raw, and a --set
+// at the start) is held at the cube's end and marked on the panel, with
+// how far it reaches, until a value within comes.
+TEST_F(PanelFixture, AValueAskedBeyondTheCubeIsMarkedWhileItIsSo) {
+  const live::ParamId offset = *params.find("mosaic.time_offset");  // -120 .. 60 frames
+  ASSERT_EQ(params.set_text("mosaic.time_offset=-100"), "");       // --set, before the cube's size is known
+  std::vector<live::TimeControl> controls;
+  for (const auto& style : styles) style->time_controls(params, 4.0 / 3.0, controls);
+  live::fit_usable_ranges(controls, params, 60, 10);  // a cube of 60 frames past, 10 ahead
+  panel->set_time_controls(controls, 60, 10);
+  EXPECT_EQ(params.value(offset), -60.0);
+  frame();
+  EXPECT_EQ(panel->reach_note(offset), "-100 frames reaches 100 frames back; the cube keeps 60");
+
+  controllers::ControlRouter router(params);
+  std::vector<controllers::AppliedChange> applied;
+  std::vector<controllers::Action> actions;
+  auto send = [&](const char* address, double value) {
+    controllers::DeviceEvent e;
+    e.kind = controllers::DeviceKind::osc;
+    e.address.assign(address);
+    e.arguments[0].type = 'f';
+    e.arguments[0].number = value;
+    e.argument_count = 1;
+    router.handle(e, -1, 0);
+    router.apply(0, applied, actions);
+    frame();
+  };
+  send("/cubism/mosaic/time_offset", 0.5);  // normalised: within the usable range
+  EXPECT_EQ(panel->reach_note(offset), "");
+  send("/cubism/mosaic/time_offset/raw", -120.0);
+  EXPECT_EQ(params.value(offset), -60.0);  // held at the cube's end
+  EXPECT_EQ(params.asked(offset), -120.0);
+  EXPECT_EQ(panel->reach_note(offset), "-120 frames reaches 120 frames back; the cube keeps 60");
+  send("/cubism/mosaic/time_offset/raw", 30.0);
+  EXPECT_EQ(panel->reach_note(offset), "30 frames reaches 30 frames ahead; the look-ahead is 10");
+  send("/cubism/mosaic/time_offset/raw", -60.0);  // the end itself: what the cube keeps
+  EXPECT_EQ(panel->reach_note(offset), "");
+  // The other time controls were never beyond.
+  for (const live::TimeControl& control : controls) {
+    if (control.id != offset) {
+      EXPECT_EQ(panel->reach_note(control.id), "") << params.spec(control.id).name;
+    }
+  }
+}
 
 TEST_F(PanelFixture, EveryDeclaredParameterHasAWidget) {
   frame();
