@@ -99,7 +99,7 @@ void fit_time_to_cube(const SessionOptions& options, Prepared& p) {
   for (const live::TimeControl& control : p.time_controls) {
     const double asked = p.params.asked(control.id);
     const render::RingReach reach = render::ring_reach(control, asked, p.past, options.lookahead);
-    if (!reach.beyond) continue;
+    if (!reach.beyond || asked == p.params.value(control.id)) continue;
     const live::ParamSpec& spec = p.params.spec(control.id);
     live::log_warning(spec.name + "=" + p.params.format(control.id, asked) + " reaches " + std::to_string(reach.frames) +
                       " frames " + (reach.back ? "back; the cube keeps " : "ahead; the look-ahead is ") +

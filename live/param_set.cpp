@@ -277,7 +277,10 @@ void ParamSet::set_usable_range(ParamId id, double lo, double hi) {
   s.usable_min = std::clamp(lo, s.min, s.max);
   s.usable_max = std::clamp(hi, s.min, s.max);
   // From what was asked: a value held by a narrower range comes back where the range gives it room.
-  values_[static_cast<std::size_t>(id)] = clamp_to_range(s, asked_[static_cast<std::size_t>(id)]);
+  const auto i = static_cast<std::size_t>(id);
+  values_[i] = clamp_to_range(s, asked_[i]);
+  // A default is what the range gives it: only a value asked for (--set, a preset) stays asked beyond it.
+  if (asked_[i] == s.default_value) asked_[i] = values_[i];
 }
 
 void ParamSet::post(ParamId id, double value) {

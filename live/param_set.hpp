@@ -128,7 +128,8 @@ class ParamSet {
   // Start-up, before any thread runs: the part of the range a control's
   // travel covers (docs/architecture.md, "Time": a time offset beyond what
   // the cube holds would show the same frame). Cut to [min, max] (lo > hi or
-  // NaN: the whole range again); the current value is what was last asked (asked()), clamped into it.
+  // NaN: the whole range again); the current value is what was last asked
+  // (asked()), clamped into it; a default held so is asked as held.
   // Values are still checked against [min, max] (a preset, a control log
   // and --set stay valid as written) and held to the usable range when applied.
   void set_usable_range(ParamId id, double lo, double hi);

@@ -179,7 +179,8 @@ void ControlPanel::refresh_reach(const live::ParamSet& params) {
     mark.made = true;
     mark.asked = asked;
     const RingReach reach = ring_reach(mark.control, asked, past_, lookahead_);
-    mark.beyond = reach.beyond;
+    // Marked where the value was held for it (a range wholly beyond a tiny cube keeps its nearest end unmarked).
+    mark.beyond = reach.beyond && asked != params.value(id);
     if (!reach.beyond) continue;
     char value[48];
     // (The slider's own format, with its unit: "%.3g s", "%d".)

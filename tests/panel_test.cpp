@@ -109,11 +109,13 @@ TEST_F(PanelFixture, AValueAskedBeyondTheCubeIsMarkedWhileItIsSo) {
   ASSERT_EQ(params.set_text("mosaic.time_offset=-100"), "");       // --set, before the cube's size is known
   std::vector<live::TimeControl> controls;
   for (const auto& style : styles) style->time_controls(params, 4.0 / 3.0, controls);
-  live::fit_usable_ranges(controls, params, 60, 10);  // a cube of 60 frames past, 10 ahead
-  panel->set_time_controls(controls, 60, 10);
-  EXPECT_EQ(params.value(offset), -60.0);
+  // A small cube, 10 frames past and 6 ahead: some styles' defaults reach
+  // further (timeslice's slit_speed), held by the usable range, not marked.
+  live::fit_usable_ranges(controls, params, 10, 6);
+  panel->set_time_controls(controls, 10, 6);
+  EXPECT_EQ(params.value(offset), -10.0);
   frame();
-  EXPECT_EQ(panel->reach_note(offset), "-100 frames reaches 100 frames back; the cube keeps 60");
+  EXPECT_EQ(panel->reach_note(offset), "-100 frames reaches 100 frames back; the cube keeps 10");
 
   controllers::ControlRouter router(params);
   std::vector<controllers::AppliedChange> applied;
@@ -132,14 +134,16 @@ TEST_F(PanelFixture, AValueAskedBeyondTheCubeIsMarkedWhileItIsSo) {
   send("/cubism/mosaic/time_offset", 0.5);  // normalised: within the usable range
   EXPECT_EQ(panel->reach_note(offset), "");
   send("/cubism/mosaic/time_offset/raw", -120.0);
-  EXPECT_EQ(params.value(offset), -60.0);  // held at the cube's end
+  EXPECT_EQ(params.value(offset), -10.0);  // held at the cube's end
   EXPECT_EQ(params.asked(offset), -120.0);
-  EXPECT_EQ(panel->reach_note(offset), "-120 frames reaches 120 frames back; the cube keeps 60");
+  EXPECT_EQ(panel->reach_note(offset), "-120 frames reaches 120 frames back; the cube keeps 10");
   send("/cubism/mosaic/time_offset/raw", 30.0);
-  EXPECT_EQ(panel->reach_note(offset), "30 frames reaches 30 frames ahead; the look-ahead is 10");
-  send("/cubism/mosaic/time_offset/raw", -60.0);  // the end itself: what the cube keeps
+  EXPECT_EQ(panel->reach_note(offset), "30 frames reaches 30 frames ahead; the look-ahead is 6");
+  send("/cubism/mosaic/time_offset/raw", -10.0);  // the end itself: what the cube keeps
   EXPECT_EQ(panel->reach_note(offset), "");
-  // The other time controls were never beyond.
+  // The other time controls were never asked beyond (their defaults held are not marked).
+  const live::ParamId slit = *params.find("timeslice.slit_speed");
+  EXPECT_NE(params.value(slit), params.spec(slit).default_value) << "a default the small cube holds";
   for (const live::TimeControl& control : controls) {
     if (control.id != offset) {
       EXPECT_EQ(panel->reach_note(control.id), "") << params.spec(control.id).name;
