@@ -93,8 +93,15 @@ DEVICE_LINES = {
     "cubism live --deck docs/deck.toml --control-monitor 1 --fullscreen --monitor 0": "a second monitor",
 }
 
-# A placeholder of the docs, replaced by one value it stands for.
-PLACEHOLDERS = {"STYLE": "mosaic", "PRESET": "paper-joiner", "FILE": "site.toml"}
+# A placeholder of the docs, replaced by one value it stands for; an optional word in
+# brackets (`[STYLE]`, `[--json]`) is run as given.
+PLACEHOLDERS = {"STYLE": "mosaic", "PRESET": "paper-joiner", "FILE": "site.toml", "COMMAND": "render"}
+
+
+def placeholder(word):
+    if len(word) > 2 and word.startswith("[") and word.endswith("]"):
+        word = word[1:-1]
+    return PLACEHOLDERS.get(word, word)
 
 # Options named in the docs' inline code that belong to other programs (none now), with whose they are.
 FOREIGN_OPTIONS = {
@@ -293,7 +300,7 @@ def option_value_index(words, name):
 
 def runnable(command, program):
     """The argument list a doc line runs as, made short and kept off the network and the source tree."""
-    words = [PLACEHOLDERS.get(w, w) for w in shlex.split(command)]
+    words = [placeholder(w) for w in shlex.split(command)]
     words[0] = program.binary
     sub, at = subcommand_of(words, program)
     if sub == "":

@@ -296,7 +296,9 @@ TEST(SeedParameter, MondriansSeedMovesTheJitteredCutsAndANewOneCutsAFreshTree) {
     }
     EXPECT_EQ(most, 64) << "a fresh tree's cells";
     for (const live::MondrianCell& cell : cells)
-      if (cell.box.t0 < at) EXPECT_LT(cell.box.t1, at) << "every cell before the reseed ends";
+      if (cell.box.t0 < at) {
+        EXPECT_LT(cell.box.t1, at) << "every cell before the reseed ends";
+      }
   }
 }
 
