@@ -120,6 +120,8 @@ GivenOptions add_common(CLI::App& command, SessionOptions& options, std::string&
   command.add_option("--size", size, "output size WxH (default: the input's)");
   command.add_option("--fit", options.fit, "an output of another aspect than the input's: letterbox (black bars), crop or stretch")
       ->capture_default_str();
+  command.add_option("--mapping", options.mapping_file,
+                     "a mapping TOML (corner pin, mesh warp, soft edges, masks: docs/formats.md) drawn as the last pass");
   given.fps = command.add_option("--fps", options.fps,
                                  "output frame rate, 0.01..1000 (default: render, the input's; live, the display's refresh)");
   given.frames = command.add_option("--frames", options.frames, "stop after N output frames (at least 1)");

@@ -24,6 +24,7 @@
 #include "audio/audio_file.hpp"
 #include "live/clock.hpp"
 #include "live/log.hpp"
+#include "render/mapping_pass.hpp"
 
 namespace cubism::app {
 
@@ -97,8 +98,9 @@ class RenderAudio {
 class RenderDriver final : public ShowDriver {
  public:
   RenderDriver(const SessionOptions& options, Scene& scene, ShowOutputs& outputs, const FrameCallback& on_frame,
-               RenderAudio& audio)
-      : options_(options),
+               RenderAudio& audio, render::MappingPass* mapping)
+      : mapping_(mapping),
+        options_(options),
         scene_(scene),
         engine_(scene.engine()),
         controls_(scene.controls()),
@@ -152,7 +154,7 @@ class RenderDriver final : public ShowDriver {
   Failure present(std::int64_t k, const FrameTime& time) override {
     if (!options_.show.empty()) start_next_ingest(k, time);
     live::ScopedStage timer(engine_.times(), live::Stage::output);
-    return outputs_.present(scene_.picture());
+    return outputs_.present(mapping_ ? mapping_->apply(scene_.picture()) : scene_.picture());
   }
 
   bool presented(std::int64_t k, const FrameTime& time) override {
@@ -183,6 +185,7 @@ class RenderDriver final : public ShowDriver {
   Failure& failure() { return failure_; }
 
  private:
+  render::MappingPass* mapping_;  // --mapping: the last pass; null: none
   static std::int64_t expected_frames(const SessionOptions& options, const Prepared& p) {
     if (options.frames >= 0 || p.info.frame_count <= 0) return options.frames;
     return static_cast<std::int64_t>(std::floor((p.info.frame_count - 1) * p.fps / p.info.fps + 1e-9)) + 1;
@@ -251,6 +254,25 @@ void let_the_log_win(const SessionOptions& options, Controls& controls) {
   controls.set_bindings(kept);
   live::log_info(options.controls_file + " holds what these audio bindings of " + options.bindings_file +
                  " would drive, so the log's lines apply instead: " + left_out);
+}
+
+// --mapping FILE read (before the GL context: a broken file is bad input, said in one line).
+Failure read_mapping_option(const SessionOptions& options, std::optional<render::Mapping>& mapping) {
+  if (options.mapping_file.empty()) return {};
+  render::Mapping read;
+  if (std::string error = render::read_mapping(options.mapping_file, read); !error.empty())
+    return Failure::bad_input("--mapping " + error);
+  mapping = std::move(read);
+  return {};
+}
+
+// The mapping's pass at the picture's size, or null without --mapping.
+std::unique_ptr<render::MappingPass> make_mapping_pass(const std::optional<render::Mapping>& mapping, GpuTools& tools,
+                                                       int width, int height) {
+  if (!mapping) return nullptr;
+  auto pass = std::make_unique<render::MappingPass>(tools.shaders, width, height);
+  pass->set_mapping(*mapping);
+  return pass;
 }
 
 // A render's controls, as the run's and a bank's input 0's: the bindings
@@ -352,10 +374,14 @@ SessionResult run_render_bank(const SessionOptions& options, const FrameCallback
                                         (p.transport ? "plays through its clip transport, without end" : "loops, as a bank's files do") +
                                         ": give --frames, or a --controls log of a live run (its frame lines say how long)"));
   if (on_controls) on_controls(controls);
+  std::optional<render::Mapping> mapping;
+  if (Failure failure = read_mapping_option(options, mapping)) return result_of(failure);
 
   OpenedContext opened = open_context(false, {});
   if (!opened.context) return result_of(opened.failure);
   GpuTools tools(options.shader_dir);
+  const std::unique_ptr<render::MappingPass> mapping_pass =
+      make_mapping_pass(mapping, tools, p.picture_width, p.picture_height);
   std::vector<std::unique_ptr<AttachedGpu>> gpus;
   std::vector<live::RenderClock> clocks;
   for (std::size_t i = 0; i < bank.size(); ++i) {
@@ -423,7 +449,7 @@ SessionResult run_render_bank(const SessionOptions& options, const FrameCallback
       failure = Failure::failed("frame " + std::to_string(k) + ": " + e.what());
       break;
     }
-    if (Failure presented = outputs.present(bank.picture())) {
+    if (Failure presented = outputs.present(mapping_pass ? mapping_pass->apply(bank.picture()) : bank.picture())) {
       failure = std::move(presented);
       break;
     }
@@ -490,6 +516,8 @@ SessionResult run_render(const SessionOptions& options, const FrameCallback& on_
   Scene& scene = *made.scene;
   const Prepared& p = scene.prepared();
   if (on_controls) on_controls(scene.controls());
+  std::optional<render::Mapping> mapping;
+  if (Failure failure = read_mapping_option(options, mapping)) return result_of(failure);
 
   OpenedContext opened = open_context(false, {});
   if (!opened.context) return result_of(opened.failure);
@@ -504,8 +532,10 @@ SessionResult run_render(const SessionOptions& options, const FrameCallback& on_
     if (std::string error = tools.patterns.load_user_brush(options.atlas_file); !error.empty())
       return result_of(Failure::bad_input(error));
 
+  const std::unique_ptr<render::MappingPass> mapping_pass =
+      make_mapping_pass(mapping, tools, p.picture_width, p.picture_height);
   follow_live_run(options, scene);
-  RenderDriver driver(options, scene, outputs, on_frame, audio);
+  RenderDriver driver(options, scene, outputs, on_frame, audio, mapping_pass.get());
   Failure failure = run_frames(scene, driver, false);
   driver.finish();
   if (!failure) failure = std::move(driver.failure());

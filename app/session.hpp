@@ -36,6 +36,7 @@ struct SessionOptions {
   int past = 60;
   int width = 0, height = 0;         // output size; 0: the input's
   std::string fit = "letterbox";     // an output of another aspect than the input's: letterbox, crop or stretch (--fit)
+  std::string mapping_file;          // the output mapping (render/mapping.hpp, --mapping): the last pass; empty: none
   double fps = 0.0;                  // output rate; 0: the input's
   std::int64_t frames = -1;          // output frames; -1: until the input ends (live: until closed)
   std::uint64_t seed = 1;
