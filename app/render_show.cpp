@@ -154,14 +154,15 @@ class RenderDriver final : public ShowDriver {
   Failure present(std::int64_t k, const FrameTime& time) override {
     if (!options_.show.empty()) start_next_ingest(k, time);
     live::ScopedStage timer(engine_.times(), live::Stage::output);
-    return outputs_.present(mapping_ ? mapping_->apply(scene_.picture()) : scene_.picture());
+    presented_ = mapping_ ? &mapping_->apply(scene_.picture()) : &scene_.picture();
+    return outputs_.present(*presented_);
   }
 
   bool presented(std::int64_t k, const FrameTime& time) override {
     ++frames_out_;
     previous_t_ = time.t;
     if (on_frame_) {
-      FrameReport report{k, time.t, newest_sliced_, &scene_.picture(), std::nullopt, false,
+      FrameReport report{k, time.t, newest_sliced_, presented_, std::nullopt, false,
                          sliced_near_stand_in_};
       on_frame_(report);
       if (report.quit) return false;
@@ -186,6 +187,7 @@ class RenderDriver final : public ShowDriver {
 
  private:
   render::MappingPass* mapping_;  // --mapping: the last pass; null: none
+  render::RenderTarget* presented_ = nullptr;  // what the outputs got this frame (the mapped picture)
   static std::int64_t expected_frames(const SessionOptions& options, const Prepared& p) {
     if (options.frames >= 0 || p.info.frame_count <= 0) return options.frames;
     return static_cast<std::int64_t>(std::floor((p.info.frame_count - 1) * p.fps / p.info.fps + 1e-9)) + 1;
@@ -456,7 +458,8 @@ SessionResult run_render_bank(const SessionOptions& options, const FrameCallback
     ++frames_out;
     if (on_frame) {
       InputBank::Input& shown = bank.input(bank.shown());
-      FrameReport report{k, shown.t.value_or(0.0), shown.newest, &bank.picture(), std::nullopt, false,
+      FrameReport report{k, shown.t.value_or(0.0), shown.newest,
+                         mapping_pass ? &mapping_pass->target() : &bank.picture(), std::nullopt, false,
                          near_stand_in(shown.scene->engine().cube(), shown.t.value_or(0.0))};
       report.input = static_cast<int>(bank.shown());
       report.input_fade = bank.fade();

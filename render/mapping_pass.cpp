@@ -1,6 +1,7 @@
 // The output mapping's pass. See mapping_pass.hpp.
 #include "render/mapping_pass.hpp"
 
+#include <algorithm>
 #include <array>
 #include <vector>
 
@@ -17,10 +18,11 @@ struct MappingPass::Uniforms {
   std::array<float, 2 * kMaxMaskPoints> mask_points{};
 };
 
-MappingPass::MappingPass(ShaderLibrary& shaders, int width, int height)
+MappingPass::MappingPass(ShaderLibrary& shaders, int width, int height, int tessellation)
     : program_(shaders.load("mapping.vert", "mapping.frag")),
       target_(std::make_unique<RenderTarget>(width, height)),
-      uniforms_(std::make_unique<Uniforms>()) {
+      uniforms_(std::make_unique<Uniforms>()),
+      tessellation_(std::max(1, tessellation)) {
   glGenVertexArrays(1, &vao_);
   glGenBuffers(1, &vertices_);
   glGenBuffers(1, &indices_);
@@ -55,9 +57,9 @@ MappingPass::~MappingPass() {
 void MappingPass::set_mapping(const Mapping& mapping) {
   mapping_ = mapping;
   const MeshWarp& mesh = mapping_.mesh;
-  // The grid: each mesh cell cut into kTessellation^2 quads, each vertex
+  // The grid: each mesh cell cut into tessellation^2 quads, each vertex
   // at its picture point and the mesh's bilinear point for it.
-  const int columns = (mesh.columns - 1) * kTessellation + 1, rows = (mesh.rows - 1) * kTessellation + 1;
+  const int columns = (mesh.columns - 1) * tessellation_ + 1, rows = (mesh.rows - 1) * tessellation_ + 1;
   std::vector<float> vertices;
   vertices.reserve(static_cast<std::size_t>(columns * rows * 4));
   for (int j = 0; j < rows; ++j)

@@ -18,7 +18,9 @@ namespace cubism::render {
 class MappingPass {
  public:
   // Pictures of width x height come out (throws as RenderTarget does).
-  MappingPass(ShaderLibrary& shaders, int width, int height);
+  // Each mesh cell is cut into `tessellation` x `tessellation` grid cells
+  // (the corner pin needs none: see mapping.vert; the mesh's bilinear cells do).
+  MappingPass(ShaderLibrary& shaders, int width, int height, int tessellation = kTessellation);
   ~MappingPass();
   MappingPass(const MappingPass&) = delete;
   MappingPass& operator=(const MappingPass&) = delete;
@@ -33,7 +35,6 @@ class MappingPass {
   RenderTarget& apply(const RenderTarget& picture);
   RenderTarget& target() { return *target_; }
 
-  // Grid cells a mesh cell is cut into, each way (the corner pin needs none: see mapping.vert).
   static constexpr int kTessellation = 16;
 
  private:
@@ -42,6 +43,7 @@ class MappingPass {
   std::unique_ptr<RenderTarget> target_;
   std::unique_ptr<Uniforms> uniforms_;
   Mapping mapping_;
+  int tessellation_;
   bool nearest_ = false;
   GLuint vao_ = 0, vertices_ = 0, indices_ = 0, linear_ = 0, nearest_sampler_ = 0;
   GLsizei index_count_ = 0;
