@@ -14,6 +14,7 @@
 #include "app/input_bank.hpp"
 #include "app/live_audio.hpp"
 #include "app/live_desk.hpp"
+#include "app/output_mapping.hpp"
 #include "app/session.hpp"
 #include "app/session_stats.hpp"
 #include "app/show_outputs.hpp"
@@ -65,6 +66,7 @@ class LiveDriver final : public ShowDriver {
     if (audio_) audio_->take(controls_, steady_now_ns());
     if (Clock::now() >= next_check_) {
       check_in();
+      if (mapping_) mapping_->reload_if_changed();
       next_check_ = Clock::now() + std::chrono::milliseconds(250);
     }
     return true;
@@ -112,7 +114,7 @@ class LiveDriver final : public ShowDriver {
   Failure present(std::int64_t, const FrameTime&) override {
     live::ScopedStage timer(engine_.times(), live::Stage::output);
     if (desk_.take_snapshot_request()) outputs_.snapshot_next(frames_out_);
-    return outputs_.present(scene_.picture());
+    return outputs_.present(mapping_ ? mapping_->apply(scene_.picture()) : scene_.picture());
   }
 
   bool presented(std::int64_t, const FrameTime& time) override {
@@ -131,7 +133,8 @@ class LiveDriver final : public ShowDriver {
     ++frames_out_;
     bool go_on = true;
     if (on_frame_) {
-      FrameReport report{frames_out_ - 1, time.t, newest_, &scene_.picture(), std::nullopt, false,
+      FrameReport report{frames_out_ - 1, time.t, newest_, mapping_ ? &mapping_->shown(scene_.picture()) : &scene_.picture(),
+                         std::nullopt, false,
                          near_stand_in_};
       if (desk_.performer_screen()) {
         const std::array<render::Preview, 4> previews = desk_.previews();
@@ -175,6 +178,8 @@ class LiveDriver final : public ShowDriver {
 
   // `--record-input`: its warnings are said as they come.
   void watch_recorder(capture::InputRecorder* recorder) { input_recorder_ = recorder; }
+  // --mapping: the last pass before the outputs, read again when its file changes.
+  void map_through(OutputMapping& mapping) { mapping_ = &mapping; }
   std::int64_t frames_out() const { return frames_out_; }
   std::int64_t missed_deadlines() const { return pacer_.missed(); }
   Failure& failure() { return failure_; }
@@ -246,6 +251,7 @@ class LiveDriver final : public ShowDriver {
   std::int64_t newest_ = -1, frames_out_ = 0, frames_seen_ = -1, outages_logged_ = 0, recording_gaps_ = 0;
   int quality_level_ = 0;  // the last decision logged
   Clock::time_point next_check_ = Clock::now(), last_input_ = Clock::now(), last_presented_ = Clock::now();
+  OutputMapping* mapping_ = nullptr;
   double output_fps_ = 0.0;
   std::int64_t cycle_every_ = 0, next_cycle_ = 0;  // --cycle-styles in output frames (0: off); the next one due
   std::size_t cycle_shown_ = 0;  // layer a's style shown in the last frame presented
@@ -391,6 +397,8 @@ SessionResult run_live_bank(const SessionOptions& options, const FrameCallback& 
   Scene& master = bank.master();
   Prepared& p = master.prepared();
   if (on_controls) on_controls(master.controls());
+  OutputMapping mapping;
+  if (Failure failure = mapping.open(options.mapping_file)) return result_of(failure);
 
   LiveWindow live_window = open_live_window(options, p, "Cubism: " + std::to_string(bank.size()) + " inputs");
   if (!live_window.opened.context) return result_of(live_window.failure);
@@ -408,6 +416,7 @@ SessionResult run_live_bank(const SessionOptions& options, const FrameCallback& 
     input.scene->warm_up();
     input.time = std::make_unique<LiveTime>(options.lookahead, options.past, own.info.fps);
   }
+  mapping.attach(tools, p.picture_width, p.picture_height);
   ShowOutputs outputs(render::OutputPolicy::live);
   if (Failure failure = open_live_outputs(options, p, opened.window, outputs)) return result_of(failure);
   if (!options.outage_still.empty()) {  // every input fades to it while its own frames do not come
@@ -453,6 +462,7 @@ SessionResult run_live_bank(const SessionOptions& options, const FrameCallback& 
         if (audio) audio->check_in();
         master.controls().poll_files(bank.log_t());
         next_check = Clock::now() + std::chrono::milliseconds(250);
+        mapping.reload_if_changed();
       }
       const bool has_time = bank.advance(elapsed);
       desk.update_messages(!has_time);
@@ -474,7 +484,7 @@ SessionResult run_live_bank(const SessionOptions& options, const FrameCallback& 
         continue;
       }
       if (desk.take_snapshot_request()) outputs.snapshot_next(frames_out);
-      if (Failure failed = outputs.present(bank.picture())) live::log_error(failed.message + " (the show goes on)");
+      if (Failure failed = outputs.present(mapping.apply(bank.picture()))) live::log_error(failed.message + " (the show goes on)");
       master.controls().presented(bank.log_t(), now_ns);
       watchdog.presented(frames_out + 1);
       if (std::string failed = watchdog.take_error(); !failed.empty()) live::log_error(failed);
@@ -484,7 +494,7 @@ SessionResult run_live_bank(const SessionOptions& options, const FrameCallback& 
       ++frames_out;
       if (on_frame) {
         InputBank::Input& shown = bank.input(bank.shown());
-        FrameReport report{frames_out - 1, shown.t.value_or(0.0), shown.newest, &bank.picture(), std::nullopt, false,
+        FrameReport report{frames_out - 1, shown.t.value_or(0.0), shown.newest, &mapping.shown(bank.picture()), std::nullopt, false,
                            near_stand_in(shown.scene->engine().cube(), shown.t.value_or(0.0))};
         report.input = static_cast<int>(bank.shown());
         report.input_fade = bank.fade();
@@ -553,6 +563,8 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
   Scene& scene = *made.scene;
   Prepared& p = scene.prepared();
   if (on_controls) on_controls(scene.controls());
+  OutputMapping mapping;
+  if (Failure failure = mapping.open(options.mapping_file)) return result_of(failure);
 
   LiveWindow live_window = open_live_window(options, p, "Cubism: " + options.style + " on " + options.input);
   if (!live_window.opened.context) return result_of(live_window.failure);
@@ -563,6 +575,7 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
   GpuTools tools(options.shader_dir);
   const AttachedGpu gpu(scene, std::make_unique<Gpu>(tools, p.picture_width, p.picture_height, std::move(ring)));
   scene.warm_up();  // every program drawn once: a style switch's first frame compiles nothing
+  mapping.attach(tools, p.picture_width, p.picture_height);
   if (!options.atlas_file.empty())
     if (std::string error = tools.patterns.load_user_brush(options.atlas_file); !error.empty())
       return result_of(Failure::bad_input(error));
@@ -591,6 +604,7 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
   const std::unique_ptr<LiveAudio> audio = LiveAudio::start(options);
   LiveDriver driver(options, scene, outputs, desk, time, on_frame, audio.get());
   driver.watch_recorder(input_recorder.get());
+  driver.map_through(mapping);
   const Clock::time_point start = Clock::now();
   scene.engine().adapt_quality(options.quality == "fixed" ? live::QualityMode::fixed : live::QualityMode::automatic);
   scene.start();

@@ -15,6 +15,7 @@
 #include "app/controls.hpp"
 #include "app/frame_loop.hpp"
 #include "app/input_bank.hpp"
+#include "app/output_mapping.hpp"
 #include "app/progress_bar.hpp"
 #include "app/session.hpp"
 #include "app/session_stats.hpp"
@@ -24,7 +25,6 @@
 #include "audio/audio_file.hpp"
 #include "live/clock.hpp"
 #include "live/log.hpp"
-#include "render/mapping_pass.hpp"
 
 namespace cubism::app {
 
@@ -98,7 +98,7 @@ class RenderAudio {
 class RenderDriver final : public ShowDriver {
  public:
   RenderDriver(const SessionOptions& options, Scene& scene, ShowOutputs& outputs, const FrameCallback& on_frame,
-               RenderAudio& audio, render::MappingPass* mapping)
+               RenderAudio& audio, OutputMapping& mapping)
       : mapping_(mapping),
         options_(options),
         scene_(scene),
@@ -154,7 +154,7 @@ class RenderDriver final : public ShowDriver {
   Failure present(std::int64_t k, const FrameTime& time) override {
     if (!options_.show.empty()) start_next_ingest(k, time);
     live::ScopedStage timer(engine_.times(), live::Stage::output);
-    presented_ = mapping_ ? &mapping_->apply(scene_.picture()) : &scene_.picture();
+    presented_ = &mapping_.apply(scene_.picture());
     return outputs_.present(*presented_);
   }
 
@@ -186,7 +186,7 @@ class RenderDriver final : public ShowDriver {
   Failure& failure() { return failure_; }
 
  private:
-  render::MappingPass* mapping_;  // --mapping: the last pass; null: none
+  OutputMapping& mapping_;  // --mapping: the last pass
   render::RenderTarget* presented_ = nullptr;  // what the outputs got this frame (the mapped picture)
   static std::int64_t expected_frames(const SessionOptions& options, const Prepared& p) {
     if (options.frames >= 0 || p.info.frame_count <= 0) return options.frames;
@@ -256,25 +256,6 @@ void let_the_log_win(const SessionOptions& options, Controls& controls) {
   controls.set_bindings(kept);
   live::log_info(options.controls_file + " holds what these audio bindings of " + options.bindings_file +
                  " would drive, so the log's lines apply instead: " + left_out);
-}
-
-// --mapping FILE read (before the GL context: a broken file is bad input, said in one line).
-Failure read_mapping_option(const SessionOptions& options, std::optional<render::Mapping>& mapping) {
-  if (options.mapping_file.empty()) return {};
-  render::Mapping read;
-  if (std::string error = render::read_mapping(options.mapping_file, read); !error.empty())
-    return Failure::bad_input("--mapping " + error);
-  mapping = std::move(read);
-  return {};
-}
-
-// The mapping's pass at the picture's size, or null without --mapping.
-std::unique_ptr<render::MappingPass> make_mapping_pass(const std::optional<render::Mapping>& mapping, GpuTools& tools,
-                                                       int width, int height) {
-  if (!mapping) return nullptr;
-  auto pass = std::make_unique<render::MappingPass>(tools.shaders, width, height);
-  pass->set_mapping(*mapping);
-  return pass;
 }
 
 // A render's controls, as the run's and a bank's input 0's: the bindings
@@ -376,14 +357,13 @@ SessionResult run_render_bank(const SessionOptions& options, const FrameCallback
                                         (p.transport ? "plays through its clip transport, without end" : "loops, as a bank's files do") +
                                         ": give --frames, or a --controls log of a live run (its frame lines say how long)"));
   if (on_controls) on_controls(controls);
-  std::optional<render::Mapping> mapping;
-  if (Failure failure = read_mapping_option(options, mapping)) return result_of(failure);
+  OutputMapping mapping;
+  if (Failure failure = mapping.open(options.mapping_file)) return result_of(failure);
 
   OpenedContext opened = open_context(false, {});
   if (!opened.context) return result_of(opened.failure);
   GpuTools tools(options.shader_dir);
-  const std::unique_ptr<render::MappingPass> mapping_pass =
-      make_mapping_pass(mapping, tools, p.picture_width, p.picture_height);
+  mapping.attach(tools, p.picture_width, p.picture_height);
   std::vector<std::unique_ptr<AttachedGpu>> gpus;
   std::vector<live::RenderClock> clocks;
   for (std::size_t i = 0; i < bank.size(); ++i) {
@@ -451,7 +431,7 @@ SessionResult run_render_bank(const SessionOptions& options, const FrameCallback
       failure = Failure::failed("frame " + std::to_string(k) + ": " + e.what());
       break;
     }
-    if (Failure presented = outputs.present(mapping_pass ? mapping_pass->apply(bank.picture()) : bank.picture())) {
+    if (Failure presented = outputs.present(mapping.apply(bank.picture()))) {
       failure = std::move(presented);
       break;
     }
@@ -459,7 +439,7 @@ SessionResult run_render_bank(const SessionOptions& options, const FrameCallback
     if (on_frame) {
       InputBank::Input& shown = bank.input(bank.shown());
       FrameReport report{k, shown.t.value_or(0.0), shown.newest,
-                         mapping_pass ? &mapping_pass->target() : &bank.picture(), std::nullopt, false,
+                         &mapping.shown(bank.picture()), std::nullopt, false,
                          near_stand_in(shown.scene->engine().cube(), shown.t.value_or(0.0))};
       report.input = static_cast<int>(bank.shown());
       report.input_fade = bank.fade();
@@ -519,8 +499,8 @@ SessionResult run_render(const SessionOptions& options, const FrameCallback& on_
   Scene& scene = *made.scene;
   const Prepared& p = scene.prepared();
   if (on_controls) on_controls(scene.controls());
-  std::optional<render::Mapping> mapping;
-  if (Failure failure = read_mapping_option(options, mapping)) return result_of(failure);
+  OutputMapping mapping;
+  if (Failure failure = mapping.open(options.mapping_file)) return result_of(failure);
 
   OpenedContext opened = open_context(false, {});
   if (!opened.context) return result_of(opened.failure);
@@ -535,10 +515,9 @@ SessionResult run_render(const SessionOptions& options, const FrameCallback& on_
     if (std::string error = tools.patterns.load_user_brush(options.atlas_file); !error.empty())
       return result_of(Failure::bad_input(error));
 
-  const std::unique_ptr<render::MappingPass> mapping_pass =
-      make_mapping_pass(mapping, tools, p.picture_width, p.picture_height);
+  mapping.attach(tools, p.picture_width, p.picture_height);
   follow_live_run(options, scene);
-  RenderDriver driver(options, scene, outputs, on_frame, audio, mapping_pass.get());
+  RenderDriver driver(options, scene, outputs, on_frame, audio, mapping);
   Failure failure = run_frames(scene, driver, false);
   driver.finish();
   if (!failure) failure = std::move(driver.failure());

@@ -403,3 +403,63 @@ TEST(RenderMapping, ABrokenMappingFileIsBadInputInOneLine) {
 
 }  // namespace
 }  // namespace cubism::app
+
+// ---- live --mapping: read again when the file changes ----
+
+namespace cubism::app {
+namespace {
+
+// The picture's top-left pixel: black under a pin that leaves the corner out, the input's colour under none.
+bool corner_lit(render::RenderTarget& picture) {
+  picture.invalidate();
+  const capture::PixelBuffer& p = picture.read_back();
+  const std::uint8_t* c = p.pixel(2, 2);
+  return c[0] + c[1] + c[2] > 30;
+}
+
+TEST(LiveMapping, AChangedFileIsReadAgainAndABrokenOneKeepsTheLastGoodMapping) {
+  const std::filesystem::path file =
+      write_file("live.toml", "[corner_pin]\ncorners = [[0.2, 0.2], [0.8, 0.2], [0.8, 0.8], [0.2, 0.8]]\n");
+  SessionOptions o;
+  o.input = "synth:halves?size=160x120&fps=25";  // grey and noise: the corner is lit unmapped
+  o.style = "mosaic";
+  o.window = false;
+  o.fps = 25.0;
+  o.lookahead = 2;
+  o.past = 4;
+  o.frames = 600;  // at most: the run stops once every step was seen
+  o.presets_folder = "/nonexistent";
+  o.osc_port = -1;
+  o.midi = false;
+  o.panel = false;
+  o.mapping_file = file.string();
+  // Steps: 0 the pin (corner dark); 1 the file broken (the pin stays: dark, for 40 frames); 2 the identity (lit).
+  int step = 0;
+  std::int64_t broken_at = -1;
+  bool dark_first = false, dark_while_broken = true, lit_last = false;
+  const SessionResult run = run_live(o, [&](FrameReport& r) {
+    const bool lit = corner_lit(*r.target);
+    if (step == 0 && r.k >= 5) {
+      dark_first = !lit;
+      std::ofstream(file) << "[corner_pin]\ncorners = [[0, 0], [1, 0]]\n";
+      step = 1;
+      broken_at = r.k;
+    } else if (step == 1) {
+      dark_while_broken = dark_while_broken && !lit;
+      if (r.k >= broken_at + 40) {
+        std::ofstream(file) << "[corner_pin]\ncorners = [[0, 0], [1, 0], [1, 1], [0, 1]]\n";
+        step = 2;
+      }
+    } else if (step == 2 && lit) {
+      lit_last = true;
+      r.quit = true;
+    }
+  });
+  EXPECT_EQ(run.exit_code, 0) << run.error;
+  EXPECT_TRUE(dark_first);
+  EXPECT_TRUE(dark_while_broken);
+  EXPECT_TRUE(lit_last) << "the identity mapping was never read again";
+}
+
+}  // namespace
+}  // namespace cubism::app
