@@ -463,3 +463,17 @@ TEST(LiveMapping, AChangedFileIsReadAgainAndABrokenOneKeepsTheLastGoodMapping) {
 
 }  // namespace
 }  // namespace cubism::app
+
+namespace cubism::render {
+namespace {
+
+TEST(MappingFile, TheDocumentedExampleReads) {
+  Mapping m;
+  EXPECT_EQ(read_mapping(std::filesystem::path(CUBISM_TEST_DATA) / ".." / "docs" / "mapping.toml", m), "");
+  EXPECT_EQ(m.mesh.columns, 3);
+  EXPECT_EQ(m.blends.size(), 1u);
+  EXPECT_EQ(m.masks.size(), 1u);
+}
+
+}  // namespace
+}  // namespace cubism::render
