@@ -6,7 +6,9 @@
 #include <gtest/gtest.h>
 
 #include <array>
+#include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <memory>
@@ -473,6 +475,40 @@ TEST(MappingFile, TheDocumentedExampleReads) {
   EXPECT_EQ(m.mesh.columns, 3);
   EXPECT_EQ(m.blends.size(), 1u);
   EXPECT_EQ(m.masks.size(), 1u);
+}
+
+}  // namespace
+}  // namespace cubism::render
+
+namespace cubism::render {
+namespace {
+
+// Not a check: the pass's cost at 1920x1080 (run with --gtest_also_run_disabled_tests).
+TEST(MappingPassCost, DISABLED_At1920x1080) {
+  std::string error;
+  const std::unique_ptr<GlContext> context = make_headless_context(error);
+  ASSERT_TRUE(context) << error;
+  ShaderLibrary shaders;
+  RenderTarget picture(1920, 1080);
+  picture.clear();
+  MappingPass pass(shaders, 1920, 1080);
+  Mapping m;
+  ASSERT_EQ(read_mapping(std::filesystem::path(CUBISM_TEST_DATA) / ".." / "docs" / "mapping.toml", m), "");
+  for (const bool full : {false, true}) {
+    pass.set_mapping(full ? m : Mapping{});
+    pass.apply(picture);
+    glFinish();
+    const auto start = std::chrono::steady_clock::now();
+    constexpr int kFrames = 30;
+    for (int i = 0; i < kFrames; ++i) {
+      pass.apply(picture);
+      glFinish();
+    }
+    const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count() / kFrames;
+    std::printf("mapping pass at 1920x1080, %s: %.2f ms a frame (%s)\n",
+                full ? "docs/mapping.toml (pin, 3x3 mesh, a blend, a mask)" : "the identity", ms,
+                context->describe().c_str());
+  }
 }
 
 }  // namespace
