@@ -39,13 +39,15 @@ class OutputMapping {
     if (!mapping_) return;
     pass_ = std::make_unique<render::MappingPass>(tools.shaders, width, height);
     pass_->set_mapping(*mapping_);
+    identity_ = mapping_->identity();
   }
 
   // The picture the outputs take: `picture` through the mapping, or itself.
-  render::RenderTarget& apply(render::RenderTarget& picture) { return pass_ ? pass_->apply(picture) : picture; }
+  // A file that maps nothing (the identity) costs no pass.
+  render::RenderTarget& apply(render::RenderTarget& picture) { return mapped() ? pass_->apply(picture) : picture; }
   // What the last apply() gave (the mapped picture, or `picture` itself).
-  render::RenderTarget& shown(render::RenderTarget& picture) { return pass_ ? pass_->target() : picture; }
-  bool active() const { return pass_ != nullptr; }
+  render::RenderTarget& shown(render::RenderTarget& picture) { return mapped() ? pass_->target() : picture; }
+  bool mapped() const { return pass_ && !identity_; }
 
   // Live, a few times a second: the file read again if its time changed.
   // Nothing is allocated while it stays as it is.
@@ -61,6 +63,7 @@ class OutputMapping {
       return;
     }
     pass_->set_mapping(read);
+    identity_ = read.identity();
     live::log_info("--mapping " + file_ + ": read again");
   }
 
@@ -69,6 +72,7 @@ class OutputMapping {
   std::optional<render::Mapping> mapping_;
   std::filesystem::file_time_type written_{};
   std::unique_ptr<render::MappingPass> pass_;
+  bool identity_ = false;
 };
 
 }  // namespace cubism::app
