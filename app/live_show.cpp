@@ -332,6 +332,7 @@ Failure open_live_outputs(const SessionOptions& options, const Prepared& p, rend
   if (!options.v4l2_out.empty())
     outputs.loop_back(options.v4l2_out, options.v4l2_device ? options.v4l2_device() : nullptr);
   if (!options.record_output.empty()) outputs.record(options.record_output);
+  if (!options.stream_out.empty()) outputs.stream(options.stream_out);
   return outputs.begin(p.width, p.height, p.fps);
 }
 

@@ -129,6 +129,9 @@ GivenOptions add_common(CLI::App& command, SessionOptions& options, std::string&
       ->check(CLI::IsMember({"auto", "fixed"}));
   command.add_option("--seed", options.seed, "seed of the styles' random choices")->capture_default_str()->check(kUnsigned);
   command.add_option("--stats", options.stats_file, "write timing and frame counts as JSON to FILE");
+  command.add_option("--stream-out", options.stream_out,
+                     "also send what is shown as low-latency H.264 in MPEG-TS to srt://HOST:PORT?mode=listener|caller, "
+                     "udp://HOST:PORT or rtp://HOST:PORT (render: at --fps; an SRT listener waits for its caller)");
   command.add_option("--shader-dir", options.shader_dir, "read shaders from DIR (live: reload them when they change)");
   command.add_option("--show", options.show,
                      "analysis: draw what the styles see over the output (analysis.overlay: flow, flow_arrows, "

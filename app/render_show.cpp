@@ -9,6 +9,7 @@
 #include <cmath>
 #include <memory>
 #include <optional>
+#include <thread>
 #include <vector>
 
 #include "app/background_task.hpp"
@@ -108,7 +109,14 @@ class RenderDriver final : public ShowDriver {
         clock_(scene.prepared().info.fps, scene.prepared().fps, options.lookahead),
         progress_(options.progress, expected_frames(options, scene.prepared())) {}
 
-  bool before_frame(std::int64_t) override { return true; }
+  // --stream-out: frame k goes out no sooner than k / fps after the first, so a
+  // receiver sees the render at its rate (a file alone: as fast as it renders).
+  bool before_frame(std::int64_t k) override {
+    if (!options_.stream_out.empty())
+      std::this_thread::sleep_until(start_ + std::chrono::duration_cast<Clock::duration>(
+                                                 std::chrono::duration<double>(static_cast<double>(k) / scene_.prepared().fps)));
+    return true;
+  }
 
   FrameTime time_of(std::int64_t k) override {
     const std::optional<double> wanted = time_wanted(k);
@@ -497,6 +505,7 @@ SessionResult run_render(const SessionOptions& options, const FrameCallback& on_
   if (Failure failure = fits_gl_limits(p, scene.engine().cube().capacity(), ring)) return result_of(failure);
   ShowOutputs outputs(render::OutputPolicy::render);
   if (Failure failure = outputs.write_file(options.out)) return result_of(failure);
+  if (!options.stream_out.empty()) outputs.stream(options.stream_out);
   if (Failure failure = outputs.begin(p.width, p.height, p.fps)) return result_of(failure);
   GpuTools tools(options.shader_dir);
   const AttachedGpu gpu(scene, std::make_unique<Gpu>(tools, p.picture_width, p.picture_height, std::move(ring)));

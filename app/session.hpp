@@ -79,6 +79,7 @@ struct SessionOptions {
   // The device layer v4l2_out goes through; empty: the system's (a bench or a test gives a fake one).
   std::function<std::unique_ptr<capture::V4l2Device>()> v4l2_device;
   std::string record_output;         // write what is shown here (H.264 in MKV or fragmented MP4, crash-safe)
+  std::string stream_out;            // send what is shown here: srt://, udp://, rtp:// (render/stream_out.hpp)
   bool hid = false;                  // open the HID devices the bindings name
   bool link = false;                 // Ableton Link: the tempo clock follows the session (controllers/link_tempo.hpp)
   bool link_discovery = true;        // false: a session of one, off the network (tests; also CUBISM_LINK_OFFLINE=1)

@@ -37,6 +37,11 @@ void ShowOutputs::record(const std::string& file) {
   record_file_ = file;
 }
 
+void ShowOutputs::stream(const std::string& url) {
+  // render waits for an SRT listener's first caller in begin(); live starts at once.
+  stream_ = &set_.add(std::make_unique<render::StreamOutput>(url, set_.policy() == render::OutputPolicy::render));
+}
+
 void ShowOutputs::loop_back(const std::string& device, std::unique_ptr<capture::V4l2Device> system) {
   if (!system) system = capture::make_system_v4l2();
   loopback_ = &set_.add(std::make_unique<render::V4l2Output>(device, std::move(system)));
@@ -52,8 +57,8 @@ Failure ShowOutputs::begin(int width, int height, double fps) { return failure_o
 
 Failure ShowOutputs::present(render::RenderTarget& picture) {
   const render::OutputStatus status = set_.present(picture);
+  say_messages();  // render: the notes (a stream's peer away and back); its failures stop the run
   if (set_.policy() == render::OutputPolicy::render) return failure_of(status);
-  say_messages();
   return {};
 }
 
@@ -82,7 +87,7 @@ void ShowOutputs::snapshot_next(std::int64_t frame_number) {
 
 Failure ShowOutputs::finish() {
   const render::OutputStatus status = set_.finish();
-  if (set_.policy() == render::OutputPolicy::live) say_messages();
+  say_messages();
   const OutputCounts final_counts = counts();
   if (loopback_)
     live::log_info("wrote " + std::to_string(final_counts.v4l2_written) + " frames to " + loopback_device_ + " (" +
@@ -90,6 +95,10 @@ Failure ShowOutputs::finish() {
   if (recorder_)
     live::log_info("recorded the output, " + std::to_string(final_counts.recorded) + " frames, to " + record_file_ +
                    " (" + std::to_string(final_counts.record_dropped) + " dropped)");
+  if (stream_)
+    live::log_info("streamed " + std::to_string(stream_->counts().written) + " frames to " + stream_->url() + " (" +
+                   std::to_string(stream_->counts().dropped) + " dropped, " + std::to_string(stream_->reconnects()) +
+                   " reconnects)");
   return failure_of(status);
 }
 

@@ -16,6 +16,7 @@
 #include "render/output_recorder.hpp"
 #include "render/output_set.hpp"
 #include "render/render_target.hpp"
+#include "render/stream_out.hpp"
 #include "render/v4l2_output.hpp"
 
 namespace cubism::app {
@@ -37,6 +38,7 @@ class ShowOutputs {
   void show_in(render::WindowContext& window);          // the window (its overlay, its messages); snapshots (P)
   Failure write_file(const std::string& out);           // render: "*.mp4" or "folder/"; "" nowhere
   void record(const std::string& file);                 // live: H.264
+  void stream(const std::string& url);                  // --stream-out: H.264 in MPEG-TS over SRT, UDP or RTP
   void loop_back(const std::string& device,             // a v4l2loopback node, through `system` (null: the system's)
                  std::unique_ptr<capture::V4l2Device> system = nullptr);
   // The installation's watch: a picture `width` wide, `looks_per_second`, to `on_picture` a frame or two later.
@@ -70,6 +72,7 @@ class ShowOutputs {
   render::SnapshotOutput* snapshot_ = nullptr;
   render::RecorderOutput* recorder_ = nullptr;
   render::V4l2Output* loopback_ = nullptr;
+  render::StreamOutput* stream_ = nullptr;
   std::string record_file_, loopback_device_;
   std::int64_t held_ = 0;
 };

@@ -4,6 +4,7 @@
 #include "capture/file_source.hpp"
 #include "capture/frame_source.hpp"
 #include "capture/libcamera_source.hpp"
+#include "capture/network_source.hpp"
 #include "capture/synthetic_source.hpp"
 #include "capture/v4l2_source.hpp"
 
@@ -22,6 +23,7 @@ std::unique_ptr<FrameSource> make_source(const std::string& uri, const SourceOpt
   }
   if (text.starts_with("v4l2:")) return make_v4l2_source(uri.substr(5), options, error);
   if (text.starts_with("libcamera:")) return make_libcamera_source(uri.substr(10), options, error);
+  if (is_network_uri(uri)) return std::make_unique<NetworkSource>(uri, options);
   return std::make_unique<FileSource>(uri, options);
 }
 

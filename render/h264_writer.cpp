@@ -74,8 +74,9 @@ std::string H264Writer::open(const std::filesystem::path& file, int width, int h
   auto c = std::make_unique<Codec>();
   c->file = file.string();
   c->said = live::shortened(c->file);
-  const bool matroska = file.extension() == ".mkv";
-  int result = avformat_alloc_output_context2(&c->format, nullptr, matroska ? "matroska" : "mp4", c->file.c_str());
+  const bool matroska = !options.container && file.extension() == ".mkv";
+  const char* muxer_name = options.container ? options.container : matroska ? "matroska" : "mp4";
+  int result = avformat_alloc_output_context2(&c->format, nullptr, muxer_name, c->file.c_str());
   if (result < 0 || !c->format) return "cannot make a video file " + c->said + ": " + describe(result);
   if (options.crash_safe) c->format->flush_packets = 1;  // each packet reaches the file as it is made
 
@@ -95,7 +96,11 @@ std::string H264Writer::open(const std::filesystem::path& file, int width, int h
   c->encoder->color_primaries = AVCOL_PRI_SMPTE170M;
   c->encoder->color_trc = AVCOL_TRC_SMPTE170M;
   c->encoder->color_range = AVCOL_RANGE_MPEG;
-  c->encoder->gop_size = std::max(1, static_cast<int>(std::lround(fps * 2.0)));
+  c->encoder->gop_size = std::max(1, static_cast<int>(std::lround(fps * (options.low_latency ? options.gop_seconds : 2.0))));
+  if (options.low_latency) {
+    c->encoder->max_b_frames = 0;
+    av_opt_set(c->encoder->priv_data, "tune", "zerolatency", 0);
+  }
   if (c->format->oformat->flags & AVFMT_GLOBALHEADER) c->encoder->flags |= AV_CODEC_FLAG_GLOBAL_HEADER;
   av_opt_set(c->encoder->priv_data, "preset", options.preset, 0);  // ignored by encoders without it
   if (options.threads > 0) c->encoder->thread_count = options.threads;
@@ -109,11 +114,16 @@ std::string H264Writer::open(const std::filesystem::path& file, int width, int h
   c->stream->avg_frame_rate = rate;
   avcodec_parameters_from_context(c->stream->codecpar, c->encoder);
 
-  result = avio_open(&c->format->pb, c->file.c_str(), AVIO_FLAG_WRITE);
+  AVDictionary* io = nullptr;
+  if (!options.io_options.empty()) av_dict_parse_string(&io, options.io_options.c_str(), "=", ":", 0);
+  const AVIOInterruptCB interrupt{options.interrupt, options.interrupt_opaque};
+  result = avio_open2(&c->format->pb, c->file.c_str(), AVIO_FLAG_WRITE, options.interrupt ? &interrupt : nullptr, &io);
+  av_dict_free(&io);
   if (result < 0) return "cannot open " + c->said + " for writing: " + describe(result);
+  if (options.interrupt) c->format->interrupt_callback = interrupt;
   AVDictionary* muxer = nullptr;
   // MP4: the index in front for a finished file; fragments for one a crash may cut short.
-  if (!matroska)
+  if (!matroska && !options.container)
     av_dict_set(&muxer, "movflags", options.crash_safe ? "+frag_keyframe+empty_moov+default_base_moof" : "+faststart", 0);
   result = avformat_write_header(c->format, &muxer);
   av_dict_free(&muxer);

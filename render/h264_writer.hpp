@@ -25,6 +25,20 @@ struct H264Options {
   const char* preset = "veryfast";  // x264's; live recording: "ultrafast"
   int threads = 0;                  // encoder threads (0: the encoder's choice)
   bool crash_safe = false;
+  // A stream (render/stream_out.hpp): the muxer by name ("mpegts"), not by
+  // the file's extension, and `file` an FFmpeg URL (srt://, udp://, rtp://).
+  const char* container = nullptr;
+  // Low latency: x264's zerolatency tune (no frame threads, no look-ahead),
+  // no B-frames, a keyframe every `gop_seconds` (a receiver that joins late
+  // waits at most that long).
+  bool low_latency = false;
+  double gop_seconds = 2.0;
+  // FFmpeg protocol options for the URL, "key=value:key=value" ("" none).
+  std::string io_options;
+  // Polled while the URL opens or writes: true stops it (a listener waiting
+  // for its caller, a send the peer does not take). Null: never.
+  int (*interrupt)(void* opaque) = nullptr;  // non-zero: stop
+  void* interrupt_opaque = nullptr;
 };
 
 class H264Writer {

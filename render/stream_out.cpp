@@ -1,0 +1,140 @@
+// StreamOutput: see stream_out.hpp.
+#include "render/stream_out.hpp"
+
+#include <string_view>
+#include <utility>
+
+namespace cubism::render {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+std::int64_t now_ns() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now().time_since_epoch()).count();
+}
+
+constexpr std::int64_t kSendLimitNs = 1'000'000'000;    // a send the peer does not take in this long: it is gone
+constexpr std::int64_t kListenSliceNs = 1'000'000'000;  // a listener reopened waits this long an attempt
+
+bool is_srt(std::string_view url) { return url.starts_with("srt://"); }
+
+capture::CameraRequest stream_backoff() {
+  capture::CameraRequest request;
+  request.first_retry_ms = 250;
+  request.max_retry_ms = 2000;
+  return request;
+}
+
+}  // namespace
+
+std::string check_stream_url(const std::string& url) {
+  const std::string_view text(url);
+  const std::size_t scheme_end = text.find("://");
+  const std::string_view scheme = scheme_end == std::string_view::npos ? std::string_view() : text.substr(0, scheme_end);
+  if (scheme != "srt" && scheme != "udp" && scheme != "rtp")
+    return "--stream-out \"" + url + "\": expected srt://HOST:PORT?mode=listener|caller, udp://HOST:PORT or rtp://HOST:PORT";
+  const std::string_view rest = text.substr(scheme_end + 3);
+  const std::string_view authority = rest.substr(0, rest.find_first_of("/?"));
+  const std::size_t colon = authority.rfind(':');
+  if (colon == std::string_view::npos || colon + 1 == authority.size())
+    return "--stream-out \"" + url + "\": no port (expected " + std::string(scheme) + "://HOST:PORT)";
+  for (char c : authority.substr(colon + 1))
+    if (c < '0' || c > '9') return "--stream-out \"" + url + "\": the port is not a number";
+  return {};
+}
+
+StreamOutput::StreamOutput(std::string url, bool wait_for_peer)
+    : url_(std::move(url)), wait_for_peer_(wait_for_peer), backoff_(stream_backoff()) {
+  options_.preset = "ultrafast";
+  options_.threads = 1;  // its own thread, not the cores the show runs on
+  options_.crash_safe = true;  // each packet goes out as it is made
+  options_.low_latency = true;
+  options_.gop_seconds = 1.0;
+  options_.container = is_srt(url_) || url_.starts_with("udp://") ? "mpegts" : "rtp_mpegts";
+  // MPEG-TS packets whole in each datagram (7 x 188 bytes: what SRT's live mode carries).
+  options_.io_options = "pkt_size=1316";
+  options_.interrupt = &StreamOutput::interrupted;
+  options_.interrupt_opaque = this;
+}
+
+StreamOutput::~StreamOutput() { abort(); }
+
+int StreamOutput::interrupted(void* self) {
+  auto& out = *static_cast<StreamOutput*>(self);
+  if (out.stopping_.load(std::memory_order_relaxed)) return 1;
+  const std::int64_t deadline = out.deadline_ns_.load(std::memory_order_relaxed);
+  return deadline != 0 && now_ns() > deadline ? 1 : 0;
+}
+
+std::string StreamOutput::connect(bool wait) {
+  // A listener waits for its caller: without end at the start (render), a slice at a time when reopened.
+  deadline_ns_.store(wait ? 0 : now_ns() + kListenSliceNs, std::memory_order_relaxed);
+  std::string error = writer_.open(url_, format_.width, format_.height, format_.fps, options_);
+  deadline_ns_.store(0, std::memory_order_relaxed);
+  return error;
+}
+
+OutputStatus StreamOutput::begin(const OutputFormat& format) {
+  if (std::string error = check_stream_url(url_); !error.empty()) return OutputStatus::bad_input(error);
+  if (format.width % 2 || format.height % 2)
+    return OutputStatus::bad_input("--stream-out: H.264 needs an even output size, got " + std::to_string(format.width) +
+                                   "x" + std::to_string(format.height));
+  format_ = format;
+  stopping_ = false;
+  lost_ = false;
+  ever_open_ = false;
+  if (wait_for_peer_) {
+    if (std::string error = connect(true); !error.empty()) return OutputStatus::failure("--stream-out: " + error);
+    ever_open_ = true;
+  } else {
+    lost_ = true;  // opened by the first write(), on the output's thread
+    backoff_.start(true);
+  }
+  return {};
+}
+
+OutputStatus StreamOutput::write(const capture::PixelBuffer& pixels, std::int64_t) {
+  if (stopping_) return OutputStatus::dropped_frame();
+  bool back = false;
+  if (lost_) {
+    if (!backoff_.due()) return OutputStatus::dropped_frame();
+    if (std::string error = connect(false); !error.empty()) {
+      backoff_.failed();
+      return OutputStatus::dropped_frame();
+    }
+    lost_ = false;
+    back = ever_open_;
+    if (back) reconnects_.fetch_add(1, std::memory_order_relaxed);
+    ever_open_ = true;
+  }
+  deadline_ns_.store(now_ns() + kSendLimitNs, std::memory_order_relaxed);
+  std::string error = writer_.write(pixels);
+  deadline_ns_.store(0, std::memory_order_relaxed);
+  if (!error.empty()) {
+    writer_.close();
+    lost_ = true;
+    backoff_.start(is_srt(url_));  // a listener waits for its next caller at once; others after a pause
+    return OutputStatus::dropped_frame("--stream-out " + url_ + ": the peer went away (" + error +
+                                       "); frames are dropped until it is back");
+  }
+  if (back) return OutputStatus::noted("--stream-out " + url_ + ": the peer is back, streaming again");
+  return {};
+}
+
+OutputStatus StreamOutput::finish() {
+  if (!writer_.is_open()) return {};
+  deadline_ns_.store(now_ns() + kSendLimitNs, std::memory_order_relaxed);
+  std::string error = writer_.finish();
+  deadline_ns_.store(0, std::memory_order_relaxed);
+  // The stream's end is no failure of the show: a peer gone at the end is said, not failed.
+  if (!error.empty()) return OutputStatus::noted("--stream-out " + url_ + ": " + error);
+  return {};
+}
+
+void StreamOutput::abort() {
+  stopping_ = true;
+  writer_.close();
+}
+
+}  // namespace cubism::render
