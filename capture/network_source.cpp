@@ -64,11 +64,15 @@ struct NetworkSource::Decoder {
     if (!format) return "out of memory";
     format->interrupt_callback = {&Decoder::interrupted, this};
     AVDictionary* options = nullptr;
-    av_dict_set(&options, "fflags", "nobuffer", 0);
+    // MPEG-TS (srt, udp, rtp): one frame a PES packet, handed on whole: no
+    // parser waiting for the next frame's start (a frame's latency). RTSP's
+    // RTP gives a frame in pieces: its parser joins them.
+    const bool rtsp = std::string_view(uri).starts_with("rtsp://");
+    av_dict_set(&options, "fflags", rtsp ? "nobuffer" : "nobuffer+noparse", 0);
     av_dict_set(&options, "flags", "low_delay", 0);
     av_dict_set(&options, "probesize", "262144", 0);
     av_dict_set(&options, "analyzeduration", "500000", 0);
-    if (std::string_view(uri).starts_with("rtsp://")) av_dict_set(&options, "rtsp_flags", "prefer_tcp", 0);
+    if (rtsp) av_dict_set(&options, "rtsp_flags", "prefer_tcp", 0);
     const int opened = avformat_open_input(&format, uri.c_str(), nullptr, &options);  // frees format on failure
     av_dict_free(&options);
     if (opened < 0) {

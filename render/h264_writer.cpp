@@ -122,6 +122,7 @@ std::string H264Writer::open(const std::filesystem::path& file, int width, int h
   if (result < 0) return "cannot open " + c->said + " for writing: " + describe(result);
   if (options.interrupt) c->format->interrupt_callback = interrupt;
   AVDictionary* muxer = nullptr;
+  if (!options.muxer_options.empty()) av_dict_parse_string(&muxer, options.muxer_options.c_str(), "=", ":", 0);
   // MP4: the index in front for a finished file; fragments for one a crash may cut short.
   if (!matroska && !options.container)
     av_dict_set(&muxer, "movflags", options.crash_safe ? "+frag_keyframe+empty_moov+default_base_moof" : "+faststart", 0);

@@ -33,8 +33,8 @@ struct H264Options {
   // waits at most that long).
   bool low_latency = false;
   double gop_seconds = 2.0;
-  // FFmpeg protocol options for the URL, "key=value:key=value" ("" none).
-  std::string io_options;
+  // FFmpeg protocol options for the URL, and the muxer's, "key=value:key=value" ("" none).
+  std::string io_options, muxer_options;
   // Polled while the URL opens or writes: true stops it (a listener waiting
   // for its caller, a send the peer does not take). Null: never.
   int (*interrupt)(void* opaque) = nullptr;  // non-zero: stop

@@ -54,6 +54,9 @@ StreamOutput::StreamOutput(std::string url, bool wait_for_peer)
   options_.container = is_srt(url_) || url_.starts_with("udp://") ? "mpegts" : "rtp_mpegts";
   // MPEG-TS packets whole in each datagram (7 x 188 bytes: what SRT's live mode carries).
   options_.io_options = "pkt_size=1316";
+  // Each frame's PES packet says its length, so a receiver's demuxer hands it
+  // on when it is whole, not when the next frame begins (a frame later).
+  options_.muxer_options = "omit_video_pes_length=0";
   options_.interrupt = &StreamOutput::interrupted;
   options_.interrupt_opaque = this;
 }

@@ -8,6 +8,9 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <thread>
 #include <cstdio>
 #include <filesystem>
 #include <future>
@@ -64,6 +67,74 @@ void expect_in_order(const std::vector<std::int64_t>& shown, std::size_t frames)
   EXPECT_GE(shown.back() - shown.front(), static_cast<std::int64_t>(frames) / 2) << "the frames did not move on";
 }
 
+// StreamOutput to NetworkSource in one process: frame k (its index drawn)
+// written at 25 fps, received on another thread; each received frame's
+// index must come after the last, and the time from its write() to its
+// arrival (encode, mux, the protocol, demux, decode) is printed: the
+// latency the network link adds (docs: NEXT-stream.md). Nothing timed is asserted.
+void measure_link(const std::string& send_url, const std::string& receive_url, const char* name) {
+  constexpr int kFrames = 125;
+  using Clock = std::chrono::steady_clock;
+  std::vector<std::int64_t> sent_ns(kFrames, 0);
+  std::atomic<bool> sending{true};
+  std::vector<double> latency_ms;
+  std::vector<std::int64_t> received;
+  std::thread receiver_thread([&] {
+    capture::SourceOptions options;
+    capture::NetworkSource source(receive_url, options);
+    if (!source.open().empty()) return;
+    while (sending || received.size() < 5) {
+      capture::NextResult next = source.next(std::chrono::milliseconds(100));
+      if (next.status != capture::NextStatus::frame) {
+        if (!sending) break;
+        continue;
+      }
+      const capture::IndexReading reading = test::read_index(*next.frame.pixels);
+      if (!reading.ok || reading.rounded < 0 || reading.rounded >= kFrames) continue;
+      received.push_back(reading.rounded);
+      const std::int64_t at = sent_ns[static_cast<std::size_t>(reading.rounded)];
+      if (reading.rounded >= 25) latency_ms.push_back(static_cast<double>(next.frame.capture_time_ns - at) / 1e6);
+    }
+  });
+  render::StreamOutput out(send_url, false);
+  ASSERT_TRUE(out.begin(render::OutputFormat{320, 240, 25.0}).ok());
+  capture::PixelBuffer frame;
+  frame.resize(320, 240);
+  const Clock::time_point start = Clock::now();
+  for (int k = 0; k < kFrames; ++k) {
+    std::this_thread::sleep_until(start + std::chrono::milliseconds(40 * k));
+    capture::draw_index_pattern(k, frame);
+    sent_ns[static_cast<std::size_t>(k)] =
+        std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now().time_since_epoch()).count();
+    (void)out.write(frame, k);
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));  // the last frames on their way
+  sending = false;
+  receiver_thread.join();
+  (void)out.finish();
+  ASSERT_GE(received.size(), 25u) << name;
+  for (std::size_t k = 1; k < received.size(); ++k) EXPECT_GT(received[k], received[k - 1]) << name << " " << k;
+  std::sort(latency_ms.begin(), latency_ms.end());
+  if (!latency_ms.empty())
+    std::printf("%s: %zu frames received of %d; write to arrival: median %.1f ms, p95 %.1f ms\n", name, received.size(),
+                kFrames, latency_ms[latency_ms.size() / 2], latency_ms[latency_ms.size() * 95 / 100]);
+}
+
+TEST(StreamLatency, Srt) {
+  const std::string url = "srt://127.0.0.1:" + std::to_string(port_for(4));
+  measure_link(url + "?mode=listener", url + "?mode=caller", "SRT (latency 120 ms, libsrt's default)");
+}
+
+TEST(StreamLatency, SrtShortLatency) {
+  const std::string url = "srt://127.0.0.1:" + std::to_string(port_for(5));
+  measure_link(url + "?mode=listener&latency=20000", url + "?mode=caller&latency=20000", "SRT (latency 20 ms)");
+}
+
+TEST(StreamLatency, Udp) {
+  const std::string url = "udp://127.0.0.1:" + std::to_string(port_for(6));
+  measure_link(url, url, "UDP");
+}
+
 TEST(StreamUrl, ChecksTheScheme) {
   EXPECT_EQ(render::check_stream_url("srt://127.0.0.1:9000?mode=listener"), "");
   EXPECT_EQ(render::check_stream_url("udp://239.0.0.1:1234"), "");
@@ -107,6 +178,33 @@ TEST(Stream, SrtListenerToCaller) {
   std::string said;
   for (std::int64_t index : shown) said += std::to_string(index) + " ";
   std::printf("SRT: received %s\n", said.c_str());
+}
+
+// The sender restarted mid-stream (its frames numbered from 0 again): the
+// receiver holds through the outage, calls again and resumes. Its frames are
+// two runs, each in order: the first sender's, then the second's.
+TEST(Stream, SrtSenderRestartedTheReceiverResumes) {
+  test::TempFolder folder("stream-srt-restart");
+  const std::string url = "srt://127.0.0.1:" + std::to_string(port_for(3));
+  const std::string got = (folder.path() / "got").string() + "/";
+  auto sending = std::async(std::launch::async, [&] {
+    const test::CommandResult first = test::run_cubism(sender(url + "?mode=listener", 75, (folder.path() / "a").string() + "/"));
+    const test::CommandResult second = test::run_cubism(sender(url + "?mode=listener", 150, (folder.path() / "b").string() + "/"));
+    return std::pair{first, second};
+  });
+  const test::CommandResult received = test::run_cubism(receiver(url + "?mode=caller", 90, got));
+  const auto [first, second] = sending.get();
+  ASSERT_EQ(received.status, 0) << received.output;
+  EXPECT_EQ(first.status, 0) << first.output;
+  EXPECT_EQ(second.status, 0) << second.output;
+  const std::vector<std::int64_t> shown = indices_in(got);
+  ASSERT_EQ(shown.size(), 90u);
+  std::size_t restarts = 0;
+  for (std::size_t k = 0; k < shown.size(); ++k) {
+    EXPECT_GE(shown[k], 0) << "frame " << k << " shows no index";
+    if (k > 0 && shown[k] < shown[k - 1]) ++restarts;
+  }
+  EXPECT_EQ(restarts, 1u) << "expected the first sender's frames, then the second's";
 }
 
 TEST(Stream, Udp) {
