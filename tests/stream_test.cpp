@@ -10,6 +10,7 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <cstdlib>
 #include <thread>
 #include <cstdio>
 #include <filesystem>
@@ -178,6 +179,25 @@ TEST(Stream, SrtListenerToCaller) {
   std::string said;
   for (std::int64_t index : shown) said += std::to_string(index) + " ";
   std::printf("SRT: received %s\n", said.c_str());
+}
+
+// `live` sends (the show starts at once; its listener takes the caller when
+// it comes), `render` receives: the frames in order.
+TEST(Stream, LiveSendsOverSrt) {
+  ASSERT_NE(std::getenv("DISPLAY"), nullptr) << "no X display: run the suite through `make test`, which starts Xvfb";
+  test::TempFolder folder("stream-live");
+  const std::string url = "srt://127.0.0.1:" + std::to_string(port_for(7));
+  const std::string got = (folder.path() / "got").string() + "/";
+  auto sending = std::async(std::launch::async, [&] {
+    return test::run_cubism("live --input 'synth:index?size=320x240&fps=25' --fps 25 --frames 250 --no-panel" +
+                            kIdentity + " --stream-out '" + url + "?mode=listener'");
+  });
+  const test::CommandResult received = test::run_cubism(receiver(url + "?mode=caller", 30, got));
+  const test::CommandResult send = sending.get();
+  ASSERT_EQ(received.status, 0) << received.output;
+  EXPECT_EQ(send.status, 0) << send.output;
+  const std::vector<std::int64_t> shown = indices_in(got);
+  expect_in_order(shown, 30);  // live may hold or skip a frame of its own under load: in order, not every one
 }
 
 // The sender restarted mid-stream (its frames numbered from 0 again): the
