@@ -283,6 +283,109 @@ std::string Controls::add_osc_feedback(const std::string& target) {
   return feedback_sender().subscribe(host, port);
 }
 
+namespace {
+// The cause a forwarded event's changes carry when no control log numbers its line:
+// no log line, no audio source (controllers/audio_source.hpp), written as no cause.
+constexpr std::int64_t kForwardedCause = std::numeric_limits<std::int64_t>::min() / 2;
+}  // namespace
+
+std::string Controls::add_osc_forward(const std::string& target, std::string_view option) {
+  std::string host;
+  int port = 0;
+  if (std::string error = controllers::parse_osc_target(target, host, port, option); !error.empty()) return error;
+  if (!controllers::osc_built_in())
+    return std::string(option) + " " + target + ": " + capture::built_without("liblo", "CUBISM_WITH_OSC");
+  if (!forward_) {
+    forward_ = std::make_unique<controllers::OscForward>();
+    forward_known_.assign(params_.size(), std::numeric_limits<double>::quiet_NaN());
+    forwarded_lines_.reserve(inbox_.capacity());
+    for (const live::ParamSpec& spec : params_.specs()) {
+      const std::string address = controllers::osc_address_of(spec.name);  // "/cubism/..."
+      forward_addresses_.push_back(std::string(controllers::kForwardedPrefix) + address.substr(8) + "/raw");
+    }
+  }
+  return forward_->add_peer(host, port);  // its thread starts at the first frame, every peer named
+}
+
+bool Controls::forwarded_cause(std::int64_t cause) const {
+  if (cause == kForwardedCause) return true;
+  if (cause < 0) return false;
+  return std::find(forwarded_lines_.begin(), forwarded_lines_.end(), cause) != forwarded_lines_.end();
+}
+
+void Controls::note_forwarded_changes() {
+  if (!forward_) return;
+  for (const controllers::AppliedChange& change : applied_)
+    if (forwarded_cause(change.cause)) forward_known_[static_cast<std::size_t>(change.id)] = params_.value(change.id);
+}
+
+void Controls::forward_actions() {
+  if (!forward_) return;
+  using controllers::ActionKind;
+  controllers::ForwardMessage& m = forward_message_;
+  auto go = [&](std::string_view rest, char type, double number = 0.0, std::string_view text = {}) {
+    char address[128];
+    std::snprintf(address, sizeof address, "%.*s%.*s", static_cast<int>(controllers::kForwardedPrefix.size()),
+                  controllers::kForwardedPrefix.data(), static_cast<int>(rest.size()), rest.data());
+    m.address.assign(address);
+    m.type = type;
+    m.number = number;
+    m.text.assign(text);
+    forward_->queue(m);
+  };
+  for (const controllers::Action& action : actions_) {
+    if (forwarded_cause(action.cause)) continue;
+    const std::string_view target = action.target.view();
+    const bool layer_b = target.substr(0, 2) == "b.";
+    switch (action.kind) {
+      case ActionKind::tap: go("tap", 'N'); break;
+      case ActionKind::restart: go("restart", 'N'); break;
+      case ActionKind::style: go(layer_b ? "b/style" : "style", 's', 0.0, layer_b ? target.substr(2) : target); break;
+      case ActionKind::input: go(layer_b ? "b/input" : "input", 's', 0.0, layer_b ? target.substr(2) : target); break;
+      case ActionKind::cue: go("cue", 's', 0.0, target); break;
+      case ActionKind::freeze:
+        if (action.value >= 0.0) go("freeze", 'i', action.value > 0.0 ? 1.0 : 0.0);
+        break;
+      case ActionKind::cue_point:
+      case ActionKind::jump: {
+        int cue = action.value >= 0 ? static_cast<int>(action.value) : 0;
+        if (action.value < 0 && target.size() == 1) cue = target[0] - '0';
+        go(action.kind == ActionKind::jump ? "jump" : "cue_point", 'i', cue);
+        break;
+      }
+      // Their effects travel as the parameter values they set (forward_changes).
+      case ActionKind::preset:
+      case ActionKind::reseed:
+      case ActionKind::play:
+      case ActionKind::pause:
+      case ActionKind::none: break;
+    }
+  }
+}
+
+void Controls::forward_changes() {
+  if (!forward_) return;
+  if (!forward_started_) {
+    forward_->start();
+    forward_started_ = true;
+  }
+  controllers::ForwardMessage& m = forward_message_;
+  for (std::size_t i = 0; i < forward_known_.size(); ++i) {
+    const auto id = static_cast<live::ParamId>(i);
+    const double value = params_.value(id);
+    if (value == forward_known_[i]) continue;
+    const bool first = std::isnan(forward_known_[i]);  // the first frame: each instance starts from its own values
+    forward_known_[i] = value;
+    if (first) continue;
+    // "/cubism/forwarded/" + the parameter's address less "/cubism/", + "/raw".
+    m.address.assign(forward_addresses_[i]);
+    m.type = 'd';
+    m.number = value;
+    forward_->queue(m);
+  }
+  forward_->send_queued();
+}
+
 std::string Controls::start_oscquery(int port) {
   if (!osc_) return "OSCQuery: no OSC server to describe (--osc-port -1)";
   oscquery_ = std::make_unique<controllers::OscQueryServer>(params_);
@@ -576,11 +679,17 @@ FrameActions Controls::before_slice(double t, std::int64_t now_ns) {
     replay_->feed_until(t, now_ns, router_);
   }
   inbox_.drain(drained_);
+  forwarded_lines_.clear();
   for (const controllers::DeviceEvent& event : drained_) {
     const std::int64_t line = log_.device(t, event);
     if (midi_out_ && event.kind == controllers::DeviceKind::midi)
       midi_feedback_.heard({event.bytes.data(), event.byte_count});  // what its control shows now
-    router_.handle(event, line, event.arrival_ns ? event.arrival_ns : now_ns);
+    std::int64_t cause = line;
+    if (forward_ && controllers::is_forwarded(event)) {  // what it changes is not forwarded again
+      if (line >= 0) forwarded_lines_.push_back(line);
+      else cause = kForwardedCause;
+    }
+    router_.handle(event, cause, event.arrival_ns ? event.arrival_ns : now_ns);
     if (event.arrival_ns && arrivals_.size() < kLatencyPerFrame) arrivals_.push_back(event.arrival_ns);
   }
   // Before the LFOs and the quantising read the beat: the session's, with this frame's MIDI clock in it.
@@ -592,6 +701,8 @@ FrameActions Controls::before_slice(double t, std::int64_t now_ns) {
   router_.apply(now_ns, applied_, actions_);
   for (const controllers::AppliedChange& change : applied_)
     log_.param(t, params_.spec(change.id), change.value, change.cause);
+  note_forwarded_changes();
+  forward_actions();  // as asked: a quantised one waits for the beat at each peer too
   if (quantize_id_ >= 0) quantize(now_ns);
 
   FrameActions out;
@@ -664,10 +775,12 @@ FrameActions Controls::before_slice(double t, std::int64_t now_ns) {
     router_.apply(now_ns, applied_, actions_);
     for (const controllers::AppliedChange& change : applied_)
       log_.param(t, params_.spec(change.id), change.value, change.cause);
+    note_forwarded_changes();
     note_transport_changes();
   }
   update_transport(t);
   publish_feedback();
+  forward_changes();
   out.style_switches = style_requests_;
   return out;
 }
@@ -870,6 +983,7 @@ void Controls::finish() {
   if (watch_) watch_->stop();
   if (osc_) osc_->stop();
   if (osc_feedback_) osc_feedback_->stop();
+  if (forward_) forward_->stop();
   if (oscquery_) oscquery_->stop();
   if (midi_) midi_->stop();
   if (midi_out_) midi_out_->stop();

@@ -89,6 +89,17 @@ class Controls {
   // controls with `feedback = true`, and to OSCQuery's copy of the values.
   // OSC feedback to "HOST:PORT" from now on: "" or what is wrong with it.
   std::string add_osc_feedback(const std::string& target);
+  // Forwarding (`live --osc-forward HOST:PORT`, an installation's [controls]
+  // peers; before the first frame): every control change these controls
+  // apply from now on, whatever made it (a device, a key, the panel, a
+  // preset's fade, an LFO), is sent once a frame to the peer as the OSC
+  // message that makes the same change there (controllers::OscForward):
+  // a parameter's value raw (/cubism/forwarded/STYLE/PARAM/raw d VALUE), the
+  // actions tap, style, input, cue, freeze (on or off; a toggle is not
+  // forwarded), restart, cue_point and jump as their OSC forms. A preset
+  // recall, a reseed, play and pause go as the parameter values they set.
+  // What a forwarded message changed is never forwarded again. "" or what is wrong.
+  std::string add_osc_forward(const std::string& target, std::string_view option = "--osc-forward");
   // OSCQuery on 127.0.0.1:`port` (0: a free one), describing the OSC server
   // started before (start_osc). "" or why not.
   std::string start_oscquery(int port);
@@ -239,6 +250,7 @@ class Controls {
   const controllers::OscServer* osc() const { return osc_.get(); }
   const controllers::OscFeedback* osc_feedback() const { return osc_feedback_.get(); }
   const controllers::OscQueryServer* oscquery() const { return oscquery_.get(); }
+  const controllers::OscForward* osc_forward() const { return forward_.get(); }
   const controllers::MidiOutput* midi_output() const { return midi_out_.get(); }
   // Median and 95th percentile of control latency in ms; samples == 0 when none were measured.
   struct Latency {
@@ -264,6 +276,19 @@ class Controls {
   controllers::OscFeedback& feedback_sender();  // made (and started) at the first need
   void publish_feedback();
   void bindings_changed() { midi_feedback_.set_bindings(router_.bindings(), params_); }
+  // Forwarding: the sender, the value each parameter last had in common with
+  // the peers (sent, or set by a forwarded message; NaN before the first
+  // frame), the control-log lines of this frame's forwarded events.
+  std::unique_ptr<controllers::OscForward> forward_;
+  std::vector<double> forward_known_;
+  std::vector<std::string> forward_addresses_;  // by ParamId: "/cubism/forwarded/[b/]STYLE/PARAM/raw"
+  std::vector<std::int64_t> forwarded_lines_;
+  controllers::ForwardMessage forward_message_;
+  bool forward_started_ = false;
+  bool forwarded_cause(std::int64_t cause) const;
+  void note_forwarded_changes();  // after each apply(): what forwarded events set is known to the peers
+  void forward_actions();         // the actions of this frame's first apply() not caused by a forward
+  void forward_changes();         // the values that differ from what the peers know
   std::unique_ptr<controllers::MidiInput> midi_;
   std::unique_ptr<controllers::LinkTempo> link_;
   std::unique_ptr<controllers::HidBackend> hid_backend_;

@@ -273,6 +273,8 @@ Failure start_live_devices(const SessionOptions& options, Controls& controls) {
       live::log_error(error + " (running without OSC)");
   for (const std::string& target : options.osc_feedback)
     if (std::string error = controls.add_osc_feedback(target); !error.empty()) return Failure::bad_input(error);
+  for (const std::string& target : options.osc_forward)
+    if (std::string error = controls.add_osc_forward(target); !error.empty()) return Failure::bad_input(error);
   if (!(options.oscquery_port >= -1 && options.oscquery_port <= 65535))
     return Failure::bad_input("--oscquery-port " + std::to_string(options.oscquery_port) + ": must be 0..65535 (or -1: none)");
   if (options.oscquery_port >= 0 && controls.osc())  // it describes the OSC server: none without one

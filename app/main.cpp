@@ -390,6 +390,10 @@ struct LiveCommand {
     command->add_option("--osc-feedback", options.osc_feedback,
                      "also send every parameter change to HOST:PORT as OSC, /cubism/[b/]STYLE/PARAM f in 0..1 "
                      "(repeatable; clients can also send /cubism/subscribe)");
+    command->add_option("--osc-forward", options.osc_forward,
+                     "forward every control change applied here (any source: MIDI, HID, OSC, keys, panel, presets) "
+                     "to another instance's OSC port HOST:PORT, so several machines play one show (repeatable; "
+                     "what came from a forward is not forwarded again; with --link, tempo and phase are Link's)");
     command->add_option("--oscquery-port", options.oscquery_port,
                      "OSCQuery (the OSC addresses, their ranges and values as JSON over HTTP) on 127.0.0.1 at this "
                      "port (0: a free one, logged; -1: none; none without OSC)")

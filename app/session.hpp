@@ -104,6 +104,8 @@ struct SessionOptions {
   std::string control_monitor;
   // Feedback to controllers (docs/guide.md, "Feedback")
   std::vector<std::string> osc_feedback;  // "HOST:PORT": every parameter change is sent there too (OSC, 0..1)
+  // "HOST:PORT": another instance's OSC port; every control change applied here is forwarded there (Controls::add_osc_forward)
+  std::vector<std::string> osc_forward;
   int oscquery_port = -1;            // OSCQuery over HTTP on 127.0.0.1; -1: none (live's default 9001; 0: a free one, logged); off without OSC
 };
 

@@ -32,23 +32,23 @@ struct OscFeedback::Client {
   bool failure_said = false;  // a send failed: said once for this client (a flapping one must not flood the log)
 };
 
-std::string parse_osc_target(std::string_view text, std::string& host, int& port) {
-  const std::string shown = live::shortened(text);
+std::string parse_osc_target(std::string_view text, std::string& host, int& port, std::string_view option) {
+  const std::string shown = std::string(option) + " " + live::shortened(text);
   const std::size_t colon = text.rfind(':');
   if (colon == std::string_view::npos || colon == 0 || colon + 1 >= text.size())
-    return "--osc-feedback " + shown + ": expected HOST:PORT (e.g. 192.168.1.20:9000)";
+    return shown + ": expected HOST:PORT (e.g. 192.168.1.20:9000)";
   const std::string_view digits = text.substr(colon + 1);
   int number = 0;
   const auto [end, error] = std::from_chars(digits.data(), digits.data() + digits.size(), number);
   if (error != std::errc() || end != digits.data() + digits.size() || !(number >= 1 && number <= 65535))
-    return "--osc-feedback " + shown + ": the port must be 1..65535";
+    return shown + ": the port must be 1..65535";
   const std::string name(text.substr(0, colon));
   addrinfo hints{};
   hints.ai_family = AF_INET;
   hints.ai_socktype = SOCK_DGRAM;
   addrinfo* found = nullptr;
   if (::getaddrinfo(name.c_str(), nullptr, &hints, &found) != 0 || !found)
-    return "--osc-feedback " + shown + ": unknown host " + live::quoted(name);
+    return shown + ": unknown host " + live::quoted(name);
   char numeric[INET_ADDRSTRLEN] = "";
   ::inet_ntop(AF_INET, &reinterpret_cast<const sockaddr_in*>(found->ai_addr)->sin_addr, numeric, sizeof numeric);
   ::freeaddrinfo(found);
@@ -229,6 +229,96 @@ void OscFeedback::run() {
   }
 }
 
+OscForward::OscForward() {
+  pending_.reserve(kQueue);
+  taken_.reserve(kQueue);
+}
+
+OscForward::~OscForward() { stop(); }
+
+std::string OscForward::add_peer(const std::string& host, int port) {
+  const std::string named = host + ":" + std::to_string(port);
+  if (running_) return "--osc-forward " + named + ": peers are named before the show starts";
+  for (const Peer& peer : peers_)
+    if (peer.host == host && peer.port == port) return "";  // named twice: sent once
+  if (peers_.size() >= kMaxPeers)
+    return "--osc-forward " + named + ": refused, already " + std::to_string(kMaxPeers) + " peers";
+  Peer& peer = peers_.emplace_back();
+  peer.host = host;
+  peer.port = port;
+  peer.address = lo_address_new(host.c_str(), std::to_string(port).c_str());
+  return "";
+}
+
+void OscForward::start() {
+  std::lock_guard lock(mutex_);
+  if (running_ || peers_.empty()) return;
+  running_ = true;
+  quit_ = false;
+  for (const Peer& peer : peers_) live::log_info("OSC forward: every control change to " + peer.host + ":" + std::to_string(peer.port));
+  thread_ = std::thread([this] { run(); });
+}
+
+void OscForward::stop() {
+  {
+    std::lock_guard lock(mutex_);
+    quit_ = true;
+  }
+  wake_.notify_all();
+  if (thread_.joinable()) thread_.join();
+  for (Peer& peer : peers_) {
+    if (peer.address) lo_address_free(peer.address);
+    peer.address = nullptr;
+  }
+  std::lock_guard lock(mutex_);
+  running_ = false;
+}
+
+void OscForward::queue(const ForwardMessage& message) {
+  std::lock_guard lock(mutex_);
+  if (pending_.size() >= kQueue) {
+    dropped_.fetch_add(1, std::memory_order_relaxed);
+    return;
+  }
+  pending_.push_back(message);
+}
+
+void OscForward::send_queued() { wake_.notify_one(); }
+
+void OscForward::run() {
+  std::unique_lock lock(mutex_);
+  while (!quit_) {
+    wake_.wait_for(lock, std::chrono::milliseconds(250), [&] { return quit_ || !pending_.empty(); });
+    if (quit_) break;
+    taken_.clear();
+    taken_.swap(pending_);  // both keep their capacity: no allocation in queue()
+    lock.unlock();
+    for (const ForwardMessage& m : taken_) {
+      for (Peer& peer : peers_) {
+        if (!peer.address) continue;
+        int result = 0;
+        switch (m.type) {
+          case 'd': result = lo_send(peer.address, m.address.c_str(), "d", m.number); break;
+          case 'i': result = lo_send(peer.address, m.address.c_str(), "i", static_cast<std::int32_t>(m.number)); break;
+          case 's': result = lo_send(peer.address, m.address.c_str(), "s", m.text.c_str()); break;
+          default: result = lo_send(peer.address, m.address.c_str(), ""); break;
+        }
+        if (result < 0) {
+          send_errors_.fetch_add(1, std::memory_order_relaxed);
+          if (!peer.failure_said)
+            live::log_warning("OSC forward: " + peer.host + ":" + std::to_string(peer.port) + ": " +
+                              live::shortened(lo_address_errstr(peer.address) ? lo_address_errstr(peer.address) : "send failed") +
+                              " (said once; forwarding goes on, failures are counted)");
+          peer.failure_said = true;
+          continue;
+        }
+        sent_.fetch_add(1, std::memory_order_relaxed);
+      }
+    }
+    lock.lock();
+  }
+}
+
 #else
 // Built without liblo (CUBISM_WITH_OSC=OFF): no thread, no client; a subscription says why.
 OscFeedback::OscFeedback(const live::ParamSet&) {}
@@ -244,6 +334,16 @@ std::string OscFeedback::subscribe(const std::string& host, int port) {
 bool OscFeedback::unsubscribe(const std::string&, int) { return false; }
 std::size_t OscFeedback::clients() const { return 0; }
 void OscFeedback::publish(std::span<const FeedbackChange>) {}
+
+OscForward::OscForward() = default;
+OscForward::~OscForward() = default;
+std::string OscForward::add_peer(const std::string& host, int port) {
+  return "--osc-forward " + host + ":" + std::to_string(port) + ": " + capture::built_without("liblo", "CUBISM_WITH_OSC");
+}
+void OscForward::start() {}
+void OscForward::stop() {}
+void OscForward::queue(const ForwardMessage&) {}
+void OscForward::send_queued() {}
 #endif
 
 }  // namespace cubism::controllers

@@ -3,6 +3,7 @@
 #include <arpa/inet.h>
 #include <cerrno>
 #include <chrono>
+#include <cstdio>
 #include <cstring>
 #include <netinet/in.h>
 #include <poll.h>
@@ -179,6 +180,16 @@ void OscServer::dispatch(const std::uint8_t* data, std::size_t size, const char*
   event.device.assign(sender);
   const char* path = lo_get_path(bytes, static_cast<ssize_t>(size));
   if (!path || !event.address.assign(path)) event.truncated = true;
+  // Another instance's forward (OscForward): the message as it is meant,
+  // marked as forwarded so that what it changes is not forwarded again.
+  if (path && std::strncmp(path, kForwardedPrefix.data(), kForwardedPrefix.size()) == 0) {
+    char untagged[160] = "/cubism/";
+    std::strncat(untagged, path + kForwardedPrefix.size(), sizeof untagged - std::strlen(untagged) - 1);
+    if (!event.address.assign(untagged)) event.truncated = true;
+    char device[64];
+    std::snprintf(device, sizeof device, "%.*s%s", static_cast<int>(kForwardedDevice.size()), kForwardedDevice.data(), sender);
+    event.device.assign(device);
+  }
   const int count = lo_message_get_argc(message);
   const char* types = lo_message_get_types(message);
   lo_arg** argv = lo_message_get_argv(message);

@@ -7,7 +7,7 @@ set(CUBISM_TESTS_NEEDING_LIBCAMERA camera_test capture_test)
 set(CUBISM_TESTS_NEEDING_V4L2 camera_test capture_test installation_test outputs_test)
 set(CUBISM_TESTS_NEEDING_JACK audio_test audio_live_test render_audio_test midi_jack_test feedback_test cli_test)
 set(CUBISM_TESTS_NEEDING_HID hid_test controls_test cli_test audio_modulation_test)
-set(CUBISM_TESTS_NEEDING_OSC allocation_test audio_live_test controls_test feedback_test input_bank_test
+set(CUBISM_TESTS_NEEDING_OSC allocation_test audio_live_test controls_test feedback_test forward_test input_bank_test
     render_audio_test cli_test)
 foreach(feature ${CUBISM_FEATURES})
   if(NOT CUBISM_WITH_${feature})
@@ -49,6 +49,9 @@ if(TARGET midi_jack_test)
                        ENVIRONMENT "LP_NUM_THREADS=1;JACK_DEFAULT_SERVER=cubism-jack")
 endif()
 # Feedback to controllers: OSC on loopback, MIDI through the same JACK server, OSCQuery over HTTP.
+if(TARGET forward_test)
+  target_link_libraries(forward_test PRIVATE PkgConfig::LIBLO)
+endif()
 if(TARGET feedback_test)
   target_link_libraries(feedback_test PRIVATE PkgConfig::RTMIDI PkgConfig::LIBLO)
   set_tests_properties(feedback_test PROPERTIES FIXTURES_REQUIRED jack
