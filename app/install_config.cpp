@@ -14,6 +14,7 @@
 #include "app/config_reader.hpp"
 #include "app/session.hpp"
 #include "capture/frame_source.hpp"
+#include "controllers/osc_feedback.hpp"
 #include "controllers/presets.hpp"
 #include "controllers/text_file.hpp"
 #include "live/all_params.hpp"
@@ -139,7 +140,7 @@ std::string parse_install_config(std::string_view text, std::string_view name, c
   if (std::string error = config::parse_file(text, name, root); !error.empty()) return error;
   const Reader r(name, folder);
   InstallConfig config;
-  if (std::string e = r.known_keys(root, "the file", {"output", "playlist", "schedule", "log", "watch", "scene"});
+  if (std::string e = r.known_keys(root, "the file", {"output", "playlist", "schedule", "log", "watch", "controls", "scene"});
       !e.empty())
     return e;
   auto table_of = [&](std::string_view key, const toml::table*& table) -> std::string {
@@ -203,6 +204,23 @@ std::string parse_install_config(std::string_view text, std::string_view name, c
     config.log_file = r.path(config.log_file);
     config.log_max_bytes = static_cast<std::uint64_t>(max_kb) * 1024;
     config.log_keep = static_cast<int>(keep);
+  }
+  if (std::string e = table_of("controls", table); !e.empty()) return e;
+  if (table) {
+    if (std::string e = r.known_keys(*table, "controls", {"peers"}); !e.empty()) return e;
+    if (const toml::node* peers = table->get("peers")) {
+      const toml::array* list = peers->as_array();
+      if (!list) return r.at(peers->source(), "controls.peers: expected a list of \"HOST:PORT\"");
+      for (const toml::node& item : *list) {
+        if (!item.is_string()) return r.at(item.source(), "controls.peers: expected \"HOST:PORT\"");
+        const std::string peer = item.as_string()->get();
+        std::string host;
+        int port = 0;
+        if (std::string e = controllers::parse_osc_target(peer, host, port, "controls.peers"); !e.empty())
+          return r.at(item.source(), e);
+        config.peers.push_back(peer);
+      }
+    }
   }
   if (std::string e = table_of("watch", table); !e.empty()) return e;
   if (table) {

@@ -33,6 +33,9 @@
 //   black_seconds = 10           # black while mix.master > 0 and the input is not
 //   silent_seconds = 10          # no input frame this long
 //
+//   [controls]
+//   peers = ["192.168.1.21:9000"]  # other instances' OSC ports: every control change is forwarded there
+//
 //   [[scene]]
 //   name = "street"              # for the log (default: scene N)
 //   input = "v4l2:/dev/video0"   # any input URI
@@ -102,6 +105,8 @@ struct InstallConfig {
   int log_keep = 5;
   // [watch]
   double absent_seconds = 2.0, stuck_seconds = 10.0, black_seconds = 10.0, silent_seconds = 10.0;
+  // [controls]
+  std::vector<std::string> peers;  // "HOST:PORT" each (checked): live --osc-forward's peers (Controls::add_osc_forward)
   std::vector<SceneConfig> scenes;
 };
 

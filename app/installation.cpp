@@ -243,6 +243,8 @@ class PlaylistScene {
     SceneOrFailure made = make_configured_scene(config_, options, paced_, inputs_, fresh_input_);
     if (made.failure) return made.failure.message;
     scene_ = std::move(made.scene);
+    for (const std::string& peer : install_.peers)  // [controls] peers: its control changes go there too
+      if (std::string error = scene_->controls().add_osc_forward(peer, "controls.peers"); !error.empty()) return error;
     if (paced_) scene_->start();
     live::log_debug(config_.name + ": " + config_.input + " opened in " +
                     std::to_string(std::chrono::duration<double, std::milli>(Clock::now() - began).count()) + " ms");

@@ -21,6 +21,7 @@
 #include <lo/lo.h>
 #include <nlohmann/json.hpp>
 
+#include "app/install_config.hpp"
 #include "test_support.hpp"
 
 namespace {
@@ -147,7 +148,7 @@ class Forward : public ::testing::Test {
   std::string common() const {
     return "--input synth:ball --style mosaic --frames 300 --size 160x120 --no-midi --oscquery-port -1 ";
   }
-  test::TempFolder folder;
+  test::TempFolder folder{"forward"};
 };
 
 // A change sent to the first instance reaches the second, which forwards
@@ -235,6 +236,21 @@ TEST(ForwardOption, ABadPeerIsRefusedWithOneLine) {
   const auto result = test::run_cubism("live --input synth:ball --frames 3 --no-midi --osc-port 0 --osc-forward nohost");
   EXPECT_NE(result.status, 0);
   EXPECT_NE(result.output.find("--osc-forward nohost: expected HOST:PORT"), std::string::npos) << result.output;
+}
+
+// An installation names its peers: [controls] peers, each HOST:PORT, checked as the config is read.
+TEST(ForwardConfig, AnInstallationNamesItsPeers) {
+  constexpr const char* kScene = "\n[[scene]]\ninput = \"synth:ball\"\nduration = 5\n";
+  app::InstallConfig config;
+  EXPECT_EQ(app::parse_install_config(std::string("[controls]\npeers = [\"127.0.0.1:9000\", \"localhost:9002\"]\n") + kScene,
+                                      "site.toml", ".", config),
+            "");
+  EXPECT_EQ(config.peers, (std::vector<std::string>{"127.0.0.1:9000", "localhost:9002"}));
+  const std::string bad = app::parse_install_config(std::string("[controls]\npeers = [\"127.0.0.1\"]\n") + kScene,
+                                                    "site.toml", ".", config);
+  EXPECT_NE(bad.find("site.toml:2:"), std::string::npos) << bad;
+  EXPECT_NE(bad.find("controls.peers 127.0.0.1: expected HOST:PORT"), std::string::npos) << bad;
+  EXPECT_NE(app::parse_install_config(std::string("[controls]\npeer = []\n") + kScene, "site.toml", ".", config), "");
 }
 
 }  // namespace
