@@ -194,7 +194,8 @@ TEST_F(Forward, AChangeReachesThePeerWithinAFrame) {
 }
 
 // Two instances that forward to each other: a change made at either shows
-// once in each log (no echo, no loop), and so does a style switch.
+// once in each log (no echo, no loop), and so does a style switch; each
+// message arrives once at each (an echo would come back to the sender).
 TEST_F(Forward, TwoInstancesForwardingToEachOtherDoNotLoop) {
   const int port_a = free_udp_port(), port_b = free_udp_port();
   const auto log_a = folder.path() / "a.jsonl", log_b = folder.path() / "b.jsonl";
@@ -228,6 +229,14 @@ TEST_F(Forward, TwoInstancesForwardingToEachOtherDoNotLoop) {
         EXPECT_EQ(line.json.value("target", ""), "voronoi");
       }
     EXPECT_EQ(switches, 1);
+    // No echo either (an echo of a value already held changes nothing, so it shows only as the message that came):
+    // each message came once, the original to the one it was sent to, the forward to the other.
+    for (const char* address : {"/cubism/mosaic/zoom/raw", "/cubism/mosaic/rotation/raw", "/cubism/style"}) {
+      int came = 0;
+      for (const LogLine& line : lines)
+        if (line.json.value("source", "") == "osc" && line.json.value("address", "") == address) ++came;
+      EXPECT_EQ(came, 1) << address;
+    }
   }
 }
 
