@@ -157,8 +157,8 @@ class Forward : public ::testing::Test {
 // logged as it came and applied nowhere). In frames since the marker the
 // second's frame is the first's or the next one (the forward leaves when
 // the first applies the change and is applied at the second's next frame);
-// one frame more either way is allowed for a loaded machine. A forward sent
-// late (a sender waking only now and then) would be several frames behind.
+// one frame early is allowed for a loaded machine's jitter. A forward sent
+// late (the sender left to wake on its 250 ms poll) was 2 frames behind here.
 TEST_F(Forward, AChangeReachesThePeerWithinAFrame) {
   const int port_a = free_udp_port(), port_b = free_udp_port();
   const auto log_a = folder.path() / "a.jsonl", log_b = folder.path() / "b.jsonl";
@@ -187,7 +187,7 @@ TEST_F(Forward, AChangeReachesThePeerWithinAFrame) {
   const int since_a = zoom_a[0].frame - marker_a, since_b = zoom_b[0].frame - marker_b;
   std::printf("frames from the marker to the change: first %d, second %d\n", since_a, since_b);
   EXPECT_GE(since_b - since_a, -1);
-  EXPECT_LE(since_b - since_a, 2);
+  EXPECT_LE(since_b - since_a, 1);
   // The second took it as a forwarded message; nothing went back to the first.
   EXPECT_EQ(frame_of_osc(lines_a, "/cubism/mosaic/zoom/raw"), marker_a + since_a);
   EXPECT_GE(frame_of_osc(lines_b, "/cubism/mosaic/zoom/raw"), 0);
