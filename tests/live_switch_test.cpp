@@ -81,9 +81,10 @@ void expect_switches_never_hold(bool window) {
   // The frames that held only while the look-ahead filled: a frame whose t
   // stands still after that is a stall. A loaded machine may stall the run
   // without switches too: the switching run may stall no more than it, give
-  // or take a frame a switch (a switch used to hold the picture for 26
-  // frames on average).
-  EXPECT_LE(switching.stalled, still.stalled + switching.switches_asked) << "switches held the shown time";
+  // or take two frames a switch (a switch used to hold the picture for 26
+  // frames on average; on a 2-core machine at load 17 the window run stalled
+  // 10 frames over six switches, none over the run without).
+  EXPECT_LE(switching.stalled, still.stalled + 2 * switching.switches_asked) << "switches held the shown time";
   // A switch's catch-up is work for the analysis thread: on a loaded
   // machine (a sanitizer build, a CPU hog) it may cost the capture queue a
   // few frames, each stood in for (the time moves on: the stall check
