@@ -409,10 +409,16 @@ TEST(TransportShow, ALiveRunDrivenWhileItPlaysIsReplayedFrameForFrameFromItsLog)
 
   // The same decisions at whole times (the log with its frame lines blanked, 90
   // frames): output frame k shows cube frame k, the clip frame the decisions play there.
+  // The live run's stand-ins are blanked too: they say which frames a loaded
+  // machine dropped there, not what the transport decided.
   std::ifstream in(log);
   std::ostringstream stripped;
   for (std::string line; std::getline(in, line);)
-    stripped << (line.find("\"source\": \"frame\"") == std::string::npos ? line : "") << '\n';  // the line numbers kept
+    stripped << (line.find("\"source\": \"frame\"") == std::string::npos &&
+                         line.find("\"source\": \"stand_in\"") == std::string::npos
+                     ? line
+                     : "")
+             << '\n';  // the line numbers kept
   const auto whole = dir.path() / "whole.jsonl";
   std::ofstream(whole) << stripped.str();
   const std::vector<std::int64_t> played = played_by(decisions, 90);
