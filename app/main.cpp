@@ -23,6 +23,7 @@
 #include "app/pipeline.hpp"
 #include "app/session.hpp"
 #include "app/stats_json.hpp"
+#include "render/output.hpp"
 #include "controllers/bindings.hpp"
 #include "capture/libcamera_source.hpp"
 #include "capture/synthetic_source.hpp"
@@ -498,7 +499,12 @@ struct RenderCommand {
                        "a deck (TOML, as live --deck): the inputs, switched where the --controls log says; "
                        "instead of --input");
     given = add_common(*command, options, size);
-    command->add_option("--out", options.out, "OUT.mp4 (H.264) or FOLDER/ (frame_00000.png ...)")->required();
+    command->add_option("--out", options.out,
+                       "OUT.mp4 (H.264), OUT.mov (ProRes 4444), OUT.mkv (FFV1) or FOLDER/ (frame_00000.png ...)")
+        ->required();
+    command->add_flag("--alpha", options.alpha,
+                      "transparent where the style draws nothing (gaps, with its video background off): in a "
+                      "FOLDER/ of RGBA PNGs, a .mov or a .mkv (straight alpha); an .mp4 or --stream-out stays opaque");
     command->add_option("--controls", options.controls_file,
                        "replay a control log (JSONL, from live --record-controls or written by hand)");
     command->add_option("--bindings", options.bindings_file,
@@ -535,6 +541,14 @@ struct RenderCommand {
       if (std::string endless = endless_input(first); !endless.empty())
         return say(2, (inputs.empty() ? "the deck's input 0 " : "--input ") + endless);
     }
+    // --alpha where a sink cannot carry it: said once, and the render goes on opaque there.
+    if (options.alpha && !cubism::render::file_output_takes_alpha(options.out))
+      cubism::live::log_warning("--alpha: " + options.out + " is H.264, which has no alpha: written opaque (a .mov, "
+                                ".mkv or FOLDER/ carries it)");
+    if (options.alpha && !options.stream_out.empty())
+      cubism::live::log_warning("--alpha: --stream-out sends H.264, which has no alpha: sent opaque");
+    if (options.alpha && !options.mapping_file.empty())
+      cubism::live::log_warning("--alpha: the --mapping pass draws an opaque picture: the output has no transparency");
     options.progress = !quiet;
     return report(cubism::app::run_render(options));
   }

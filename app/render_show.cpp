@@ -371,6 +371,8 @@ SessionResult run_render_bank(const SessionOptions& options, const FrameCallback
   OpenedContext opened = open_context(false, {});
   if (!opened.context) return result_of(opened.failure);
   GpuTools tools(options.shader_dir);
+  tools.renderer.set_alpha(options.alpha);  // --alpha: transparent where nothing is drawn, carried to the file
+  tools.compositor.set_alpha(options.alpha);
   mapping.attach(tools, p.picture_width, p.picture_height);
   std::vector<std::unique_ptr<AttachedGpu>> gpus;
   std::vector<live::RenderClock> clocks;
@@ -389,7 +391,7 @@ SessionResult run_render_bank(const SessionOptions& options, const FrameCallback
     if (std::string error = tools.patterns.load_user_brush(options.atlas_file); !error.empty())
       return result_of(Failure::bad_input(error));
   ShowOutputs outputs(render::OutputPolicy::render);
-  if (Failure failure = outputs.write_file(options.out)) return result_of(failure);
+  if (Failure failure = outputs.write_file(options.out, options.alpha)) return result_of(failure);
   if (Failure failure = outputs.begin(p.width, p.height, p.fps)) return result_of(failure);
   follow_live_run(options, master);
   if (const controllers::ControlReplay* replay = controls.replayed())
@@ -515,10 +517,12 @@ SessionResult run_render(const SessionOptions& options, const FrameCallback& on_
   render::FrameRing ring;  // made by fits_gl_limits, kept by the Gpu
   if (Failure failure = fits_gl_limits(p, scene.engine().cube().capacity(), ring)) return result_of(failure);
   ShowOutputs outputs(render::OutputPolicy::render);
-  if (Failure failure = outputs.write_file(options.out)) return result_of(failure);
+  if (Failure failure = outputs.write_file(options.out, options.alpha)) return result_of(failure);
   if (!options.stream_out.empty()) outputs.stream(options.stream_out);
   if (Failure failure = outputs.begin(p.width, p.height, p.fps)) return result_of(failure);
   GpuTools tools(options.shader_dir);
+  tools.renderer.set_alpha(options.alpha);  // --alpha: transparent where nothing is drawn, carried to the file
+  tools.compositor.set_alpha(options.alpha);
   const AttachedGpu gpu(scene, std::make_unique<Gpu>(tools, p.picture_width, p.picture_height, std::move(ring)));
   if (!options.atlas_file.empty())
     if (std::string error = tools.patterns.load_user_brush(options.atlas_file); !error.empty())

@@ -58,7 +58,8 @@ struct SessionOptions {
   // for the audio bindings (docs/guide.md, "An offline music video"); empty: none.
   std::string audio_file;
   std::string quality;               // "auto" or "fixed"; "": live auto, render fixed unless the log holds decisions
-  std::string out;                   // "*.mp4" or "folder/"; empty: render to nowhere (benchmarks)
+  std::string out;                   // "*.mp4", "*.mov", "*.mkv" or "folder/"; empty: render to nowhere (benchmarks)
+  bool alpha = false;                // --alpha: transparent where a style draws nothing, in a PNG folder, .mov or .mkv
   bool progress = false;             // progress bar on stderr
   // live only
   bool window = true;                // false: headless, paced by the output rate (tests)

@@ -23,10 +23,10 @@ void ShowOutputs::show_in(render::WindowContext& window) {
   snapshot_ = &set_.add(std::make_unique<render::SnapshotOutput>());
 }
 
-Failure ShowOutputs::write_file(const std::string& out) {
+Failure ShowOutputs::write_file(const std::string& out, bool alpha) {
   if (out.empty()) return {};  // nowhere (benchmarks)
   std::string error;
-  std::unique_ptr<render::Output> file = render::make_file_output(out, error);
+  std::unique_ptr<render::Output> file = render::make_file_output(out, error, alpha);
   if (!file) return Failure::bad_input(std::move(error));
   set_.add(std::move(file));
   return {};

@@ -36,7 +36,7 @@ class ShowOutputs {
 
   // Before begin(): what the show presents to.
   void show_in(render::WindowContext& window);          // the window (its overlay, its messages); snapshots (P)
-  Failure write_file(const std::string& out);           // render: "*.mp4" or "folder/"; "" nowhere
+  Failure write_file(const std::string& out, bool alpha = false);  // render: "*.mp4", ".mov", ".mkv" or "folder/"; "" nowhere; alpha: --alpha
   void record(const std::string& file);                 // live: H.264
   void stream(const std::string& url);                  // --stream-out: H.264 in MPEG-TS over SRT, UDP or RTP
   void loop_back(const std::string& device,             // a v4l2loopback node, through `system` (null: the system's)

@@ -25,6 +25,7 @@ void Compositor::compose(const ComposeInputs& in, RenderTarget& out) {
     blend_ = glGetUniformLocation(id, "u_blend");
     post_ = glGetUniformLocation(id, "u_post");
     post_values_ = glGetUniformLocation(id, "u_post_values");
+    alpha_location_ = glGetUniformLocation(id, "u_alpha");
   }
   out.bind();
   out.invalidate();
@@ -46,6 +47,7 @@ void Compositor::compose(const ComposeInputs& in, RenderTarget& out) {
   glUniform1i(blend_, static_cast<int>(in.mix.blend));
   glUniform1i(post_, in.mix.post_is_identity() ? 0 : 1);
   glUniform4f(post_values_, in.mix.brightness, in.mix.contrast, in.mix.saturation, in.mix.master);
+  glUniform1i(alpha_location_, alpha_ ? 1 : 0);
   glBindVertexArray(empty_vao_);
   glDrawArrays(GL_TRIANGLES, 0, 3);
   glBindVertexArray(0);
@@ -62,6 +64,7 @@ void Compositor::lay_over(const RenderTarget& b, float crossfade, RenderTarget& 
   if (over_generation_ != over_program_.generation()) {
     over_generation_ = over_program_.generation();
     over_b_ = glGetUniformLocation(id, "u_b");
+    over_alpha_ = glGetUniformLocation(id, "u_alpha");
   }
   out.bind();
   out.invalidate();
@@ -73,6 +76,7 @@ void Compositor::lay_over(const RenderTarget& b, float crossfade, RenderTarget& 
   glActiveTexture(GL_TEXTURE3);
   glBindTexture(GL_TEXTURE_2D, b.colour_texture());
   glUniform1i(over_b_, 3);
+  glUniform1i(over_alpha_, alpha_ ? 1 : 0);
   glBindVertexArray(empty_vao_);
   glDrawArrays(GL_TRIANGLES, 0, 3);
   glBindVertexArray(0);

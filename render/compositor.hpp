@@ -40,14 +40,21 @@ class Compositor {
   // read a pixel instead of two and no picture for layer a.
   void lay_over(const RenderTarget& b, float crossfade, RenderTarget& out);
 
+  // --alpha: the pictures' alpha (premultiplied, as the renderer leaves it)
+  // is carried through the mix, the blend modes and the post controls
+  // (shaders/compose.frag says how); off (the default), the picture is opaque.
+  void set_alpha(bool alpha) { alpha_ = alpha; }
+  bool alpha() const { return alpha_; }
+
  private:
   ShaderProgram& program_;
   ShaderProgram& over_program_;
   std::uint64_t over_generation_ = 0;
-  GLint over_b_ = -1;
+  GLint over_b_ = -1, over_alpha_ = -1;
   std::uint64_t generation_ = 0;
   GLint a_ = -1, a_outgoing_ = -1, b_ = -1, b_outgoing_ = -1, held_ = -1;
-  GLint has_ = -1, weights_ = -1, blend_ = -1, post_ = -1, post_values_ = -1;
+  GLint has_ = -1, weights_ = -1, blend_ = -1, post_ = -1, post_values_ = -1, alpha_location_ = -1;
+  bool alpha_ = false;
   GLuint empty_vao_ = 0;
 };
 

@@ -177,4 +177,146 @@ std::string H264Writer::finish() {
   return error;
 }
 
+// IntermediateWriter: the same send/receive loop, another codec.
+struct IntermediateWriter::Codec {
+  AVFormatContext* format = nullptr;
+  AVCodecContext* encoder = nullptr;
+  AVStream* stream = nullptr;
+  AVFrame* frame = nullptr;
+  AVPacket* packet = nullptr;
+  SwsContext* convert = nullptr;
+  AVPixelFormat source = AV_PIX_FMT_RGB24;
+  std::int64_t next_pts = 0;
+  std::string file, said, name;  // name: the codec as messages say it
+
+  ~Codec() {
+    sws_freeContext(convert);
+    av_packet_free(&packet);
+    av_frame_free(&frame);
+    avcodec_free_context(&encoder);
+    if (format) {
+      if (format->pb) avio_closep(&format->pb);
+      avformat_free_context(format);
+    }
+  }
+
+  std::string drain() {
+    for (;;) {
+      const int got = avcodec_receive_packet(encoder, packet);
+      if (got == AVERROR(EAGAIN) || got == AVERROR_EOF) return {};
+      if (got < 0) return name + " encoder failed on " + said + ": " + describe(got);
+      av_packet_rescale_ts(packet, encoder->time_base, stream->time_base);
+      packet->stream_index = stream->index;
+      const int wrote = av_interleaved_write_frame(format, packet);
+      if (wrote < 0) return "cannot write " + said + ": " + describe(wrote);
+    }
+  }
+};
+
+IntermediateWriter::IntermediateWriter() = default;
+IntermediateWriter::~IntermediateWriter() = default;
+bool IntermediateWriter::is_open() const { return codec_ != nullptr; }
+void IntermediateWriter::close() { codec_.reset(); }
+
+std::string IntermediateWriter::open(const std::filesystem::path& file, const std::string& extension, int width,
+                                     int height, double fps, bool alpha) {
+  close();
+  const bool prores = extension == ".mov";
+  if (!prores && extension != ".mkv") return "expected a .mov (ProRes 4444) or .mkv (FFV1) file, got " + extension;
+  const std::string name = prores ? "ProRes 4444" : "FFV1";
+  if (width <= 0 || height <= 0 || (prores && (width % 2 || height % 2)))
+    return name + " needs an even output size, got " + std::to_string(width) + "x" + std::to_string(height);
+  if (!(fps > 0.0)) return name + " needs a frame rate above 0, got " + std::to_string(fps);
+  auto c = std::make_unique<Codec>();
+  c->file = file.string();
+  c->said = live::shortened(c->file);
+  c->name = name;
+  c->source = alpha ? AV_PIX_FMT_RGBA : AV_PIX_FMT_RGB24;
+  int result = avformat_alloc_output_context2(&c->format, nullptr, prores ? "mov" : "matroska", c->file.c_str());
+  if (result < 0 || !c->format) return "cannot make a video file " + c->said + ": " + describe(result);
+
+  const AVCodec* codec = prores ? avcodec_find_encoder_by_name("prores_ks") : avcodec_find_encoder(AV_CODEC_ID_FFV1);
+  if (!codec) return "this FFmpeg has no " + name + " encoder (for " + c->said + ")";
+  const AVPixelFormat encoded = prores ? (alpha ? AV_PIX_FMT_YUVA444P10LE : AV_PIX_FMT_YUV444P10LE)
+                                       : (alpha ? AV_PIX_FMT_BGRA : AV_PIX_FMT_BGR0);
+  c->encoder = avcodec_alloc_context3(codec);
+  c->encoder->width = width;
+  c->encoder->height = height;
+  const AVRational rate = av_d2q(fps, 1'000'000);
+  c->encoder->framerate = rate;
+  c->encoder->time_base = av_inv_q(rate);
+  c->encoder->pix_fmt = encoded;
+  if (prores) {
+    // What swscale's RGB to YUV is: BT.601, limited range (as H.264 above).
+    c->encoder->colorspace = AVCOL_SPC_SMPTE170M;
+    c->encoder->color_primaries = AVCOL_PRI_SMPTE170M;
+    c->encoder->color_trc = AVCOL_TRC_SMPTE170M;
+    c->encoder->color_range = AVCOL_RANGE_MPEG;
+    av_opt_set(c->encoder->priv_data, "profile", "4444", 0);
+    c->encoder->codec_tag = MKTAG('a', 'p', '4', 'h');
+  } else {
+    av_opt_set_int(c->encoder->priv_data, "slicecrc", 1, 0);
+    c->encoder->level = 3;
+  }
+  if (c->format->oformat->flags & AVFMT_GLOBALHEADER) c->encoder->flags |= AV_CODEC_FLAG_GLOBAL_HEADER;
+  result = avcodec_open2(c->encoder, codec, nullptr);
+  if (result < 0) return "cannot open the " + name + " encoder for " + c->said + ": " + describe(result);
+
+  c->stream = avformat_new_stream(c->format, nullptr);
+  if (!c->stream) return "cannot add a video stream to " + c->said;
+  c->stream->time_base = c->encoder->time_base;
+  c->stream->avg_frame_rate = rate;
+  avcodec_parameters_from_context(c->stream->codecpar, c->encoder);
+  result = avio_open(&c->format->pb, c->file.c_str(), AVIO_FLAG_WRITE);
+  if (result < 0) return "cannot open " + c->said + " for writing: " + describe(result);
+  result = avformat_write_header(c->format, nullptr);
+  if (result < 0) return "cannot start " + c->said + ": " + describe(result);
+
+  c->frame = av_frame_alloc();
+  c->packet = av_packet_alloc();
+  c->frame->format = encoded;
+  c->frame->width = width;
+  c->frame->height = height;
+  result = av_frame_get_buffer(c->frame, 0);
+  if (result < 0) return "out of memory for a " + name + " frame: " + describe(result);
+  c->convert = sws_getContext(width, height, c->source, width, height, encoded, SWS_BILINEAR, nullptr, nullptr, nullptr);
+  if (!c->convert) return "swscale cannot convert RGB for " + name + " at " + std::to_string(width) + "x" + std::to_string(height);
+  codec_ = std::move(c);
+  return {};
+}
+
+std::string IntermediateWriter::write_rgb(const std::uint8_t* rgb) { return write(rgb, 3); }
+std::string IntermediateWriter::write_rgba(const std::uint8_t* rgba) { return write(rgba, 4); }
+
+std::string IntermediateWriter::write(const std::uint8_t* pixels, int bytes_per_pixel) {
+  if (!codec_) return "video writer is not open";
+  Codec& c = *codec_;
+  if ((bytes_per_pixel == 4) != (c.source == AV_PIX_FMT_RGBA))
+    return c.said + ": opened " + (c.source == AV_PIX_FMT_RGBA ? "with" : "without") + " alpha";
+  int result = av_frame_make_writable(c.frame);
+  if (result < 0) return "out of memory for a " + c.name + " frame: " + describe(result);
+  const std::uint8_t* source[1] = {pixels};
+  const int source_stride[1] = {c.encoder->width * bytes_per_pixel};
+  sws_scale(c.convert, source, source_stride, 0, c.encoder->height, c.frame->data, c.frame->linesize);
+  c.frame->pts = c.next_pts++;
+  result = avcodec_send_frame(c.encoder, c.frame);
+  if (result < 0) return c.name + " encoder refused a frame of " + c.said + ": " + describe(result);
+  return c.drain();
+}
+
+std::string IntermediateWriter::finish() {
+  if (!codec_) return "video writer is not open";
+  Codec& c = *codec_;
+  std::string error;
+  const int result = avcodec_send_frame(c.encoder, nullptr);
+  if (result < 0 && result != AVERROR_EOF) error = c.name + " encoder cannot flush " + c.said + ": " + describe(result);
+  if (error.empty()) error = c.drain();
+  if (error.empty()) {
+    const int trailer = av_write_trailer(c.format);
+    if (trailer < 0) error = "cannot finish " + c.said + ": " + describe(trailer);
+  }
+  close();
+  return error;
+}
+
 }  // namespace cubism::render

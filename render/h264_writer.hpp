@@ -64,4 +64,37 @@ class H264Writer {
   std::unique_ptr<Codec> codec_;
 };
 
+// Render's intermediate files, for compositing and editing later: ProRes
+// 4444 in QuickTime (".mov": prores_ks, profile 4444, 10-bit 4:4:4, with
+// alpha yuva444p10le and a 16-bit alpha plane) or FFV1 in Matroska
+// (".mkv": lossless, bgra with alpha, bgr0 without). Alpha is straight (not
+// premultiplied), as both formats are read. The H.264 path above is not
+// touched by it.
+class IntermediateWriter {
+ public:
+  IntermediateWriter();
+  ~IntermediateWriter();
+  IntermediateWriter(const IntermediateWriter&) = delete;
+  IntermediateWriter& operator=(const IntermediateWriter&) = delete;
+
+  // Opens `file` (its codec by `extension`, ".mov" or ".mkv": `file` may be
+  // a partial name) for frames of width x height at `fps`; `alpha`: with an
+  // alpha channel (frames given to write_rgba), else without (write_rgb).
+  // "" or one line naming what failed.
+  std::string open(const std::filesystem::path& file, const std::string& extension, int width, int height, double fps,
+                   bool alpha);
+  // One frame of open()'s size: RGB8 or RGBA8 (straight alpha), packed, row 0 at the top.
+  std::string write_rgb(const std::uint8_t* rgb);
+  std::string write_rgba(const std::uint8_t* rgba);
+  // Flushes the encoder and writes the index; closed after.
+  std::string finish();
+  void close();
+  bool is_open() const;
+
+ private:
+  std::string write(const std::uint8_t* pixels, int bytes_per_pixel);
+  struct Codec;
+  std::unique_ptr<Codec> codec_;
+};
+
 }  // namespace cubism::render

@@ -57,7 +57,25 @@ std::string Output::present(RenderTarget& frame) {
   return status.failed() ? status.message : std::string();
 }
 
-PngSequenceOutput::PngSequenceOutput(std::filesystem::path folder) : folder_(std::move(folder)) {}
+std::string RgbaReadBack::begin(int width, int height) {
+  pixels_.resize(width, height);
+  return ring_.create(width, height, 2, 4);
+}
+
+const RgbaPixels* RgbaReadBack::take_oldest() {
+  const bool landed = ring_.wait_oldest();
+  const std::uint8_t* rows = landed ? ring_.map_oldest() : nullptr;
+  if (rows) straighten_rows_top_down(rows, pixels_);
+  ring_.release_oldest();
+  return rows ? &pixels_ : nullptr;
+}
+
+void RgbaReadBack::abort() {
+  while (!ring_.empty()) ring_.release_oldest();
+}
+
+PngSequenceOutput::PngSequenceOutput(std::filesystem::path folder, bool alpha)
+    : folder_(std::move(folder)), alpha_(alpha) {}
 PngSequenceOutput::~PngSequenceOutput() {
   if (open_) abort();
 }
@@ -69,7 +87,12 @@ OutputStatus PngSequenceOutput::begin(const OutputFormat& format) {
   // The frames go to FOLDER/.partial-PID/, locked while this render lives (a later one removes it if it was cut off).
   if (std::string error = partial_.create(folder_ / "", "", true); !error.empty())
     return OutputStatus::bad_input("cannot write into " + live::shortened(folder_.string()) + ": " + error);
-  bgr_.resize(static_cast<std::size_t>(format.width) * format.height * 3);
+  bgr_.resize(static_cast<std::size_t>(format.width) * format.height * (alpha_ ? 4 : 3));
+  if (alpha_)
+    if (std::string error = rgba_.begin(format.width, format.height); !error.empty()) {
+      partial_.discard();
+      return OutputStatus::failure(error);
+    }
   frames_ = 0;
   open_ = true;
   return {};
@@ -138,7 +161,31 @@ OutputStatus PngSequenceOutput::write(const capture::PixelBuffer& pixels, std::i
   return {};
 }
 
+OutputStatus PngSequenceOutput::present(RenderTarget& frame, std::int64_t number) {
+  return rgba_.present(frame, number, [this](const RgbaPixels& pixels) { return write_rgba(pixels); });
+}
+
+OutputStatus PngSequenceOutput::write_rgba(const RgbaPixels& pixels) {
+  const std::filesystem::path path = partial_.path() / frame_name(frames_);
+  const cv::Mat source(pixels.height, pixels.width, CV_8UC4, const_cast<std::uint8_t*>(pixels.rgba.data()));
+  cv::Mat converted(pixels.height, pixels.width, CV_8UC4, bgr_.data());
+  static const std::vector<int> kFast = {cv::IMWRITE_PNG_COMPRESSION, 1};
+  try {
+    cv::cvtColor(source, converted, cv::COLOR_RGBA2BGRA);
+    if (!cv::imwrite(path.string(), converted, kFast)) return OutputStatus::failure("cannot write " + path.string());
+  } catch (const cv::Exception&) {
+    return OutputStatus::failure("cannot write " + path.string());
+  }
+  ++frames_;
+  return {};
+}
+
 OutputStatus PngSequenceOutput::finish() {
+  if (alpha_)
+    if (OutputStatus status = rgba_.drain([this](const RgbaPixels& pixels) { return write_rgba(pixels); }); status.failed()) {
+      abort();
+      return status;
+    }
   std::error_code ec;
   // Stale frames of an earlier, longer render would read as part of this one.
   for (const auto& entry : std::filesystem::directory_iterator(folder_, ec)) {
@@ -155,8 +202,73 @@ OutputStatus PngSequenceOutput::finish() {
 }
 
 void PngSequenceOutput::abort() {
+  rgba_.abort();
   partial_.discard();
   open_ = false;
+}
+
+struct IntermediateOutput::Encoder {
+  IntermediateWriter writer;
+};
+
+IntermediateOutput::IntermediateOutput(std::filesystem::path file, bool alpha) : file_(std::move(file)), alpha_(alpha) {}
+IntermediateOutput::~IntermediateOutput() {
+  if (encoder_) abort();
+}
+
+OutputStatus IntermediateOutput::begin(const OutputFormat& format) {
+  std::error_code ec;
+  if (file_.has_parent_path()) std::filesystem::create_directories(file_.parent_path(), ec);
+  live::OutputFile target;
+  if (std::string error = live::resolve_output_file(file_, false, target); !error.empty())
+    return OutputStatus::bad_input("--out " + error);
+  const std::string extension = file_.extension().string();
+  if (std::string error = partial_.create(target.path, extension); !error.empty()) return OutputStatus::bad_input(error);
+  encoder_ = std::make_unique<Encoder>();
+  std::string error = encoder_->writer.open(partial_.path(), extension, format.width, format.height, format.fps, alpha_);
+  if (error.empty() && alpha_) error = rgba_.begin(format.width, format.height);
+  if (!error.empty()) {
+    encoder_.reset();
+    partial_.discard();
+    return OutputStatus::bad_input(error);
+  }
+  return {};
+}
+
+OutputStatus IntermediateOutput::write(const capture::PixelBuffer& pixels, std::int64_t) {
+  if (std::string error = encoder_->writer.write_rgb(pixels.rgb.data()); !error.empty()) return OutputStatus::failure(error);
+  return {};
+}
+
+OutputStatus IntermediateOutput::write_rgba(const RgbaPixels& pixels) {
+  if (std::string error = encoder_->writer.write_rgba(pixels.rgba.data()); !error.empty()) return OutputStatus::failure(error);
+  return {};
+}
+
+OutputStatus IntermediateOutput::present(RenderTarget& frame, std::int64_t number) {
+  return rgba_.present(frame, number, [this](const RgbaPixels& pixels) { return write_rgba(pixels); });
+}
+
+OutputStatus IntermediateOutput::finish() {
+  if (alpha_)
+    if (OutputStatus status = rgba_.drain([this](const RgbaPixels& pixels) { return write_rgba(pixels); }); status.failed()) {
+      abort();
+      return status;
+    }
+  const std::string error = encoder_->writer.finish();
+  encoder_.reset();
+  if (!error.empty()) {
+    partial_.discard();
+    return OutputStatus::failure(error);
+  }
+  if (std::string moved = partial_.commit(); !moved.empty()) return OutputStatus::failure(moved);
+  return {};
+}
+
+void IntermediateOutput::abort() {
+  rgba_.abort();
+  encoder_.reset();
+  partial_.discard();
 }
 
 struct Mp4Output::Encoder {
@@ -339,11 +451,23 @@ void WatchOutput::abort() {
   small_.reset();
 }
 
-std::unique_ptr<Output> make_file_output(const std::string& out, std::string& error) {
-  if (out.size() > 4 && out.compare(out.size() - 4, 4, ".mp4") == 0) return std::make_unique<Mp4Output>(out);
-  if (!out.empty() && out.back() == '/') return std::make_unique<PngSequenceOutput>(out);
-  error = "--out " + live::quoted(out) + ": expected a file ending in .mp4 or a folder ending in /";
+namespace {
+bool ends_with(const std::string& text, const char* end) {
+  const std::size_t n = std::char_traits<char>::length(end);
+  return text.size() > n && text.compare(text.size() - n, n, end) == 0;
+}
+}  // namespace
+
+std::unique_ptr<Output> make_file_output(const std::string& out, std::string& error, bool alpha) {
+  if (ends_with(out, ".mp4")) return std::make_unique<Mp4Output>(out);
+  if (ends_with(out, ".mov") || ends_with(out, ".mkv")) return std::make_unique<IntermediateOutput>(out, alpha);
+  if (!out.empty() && out.back() == '/') return std::make_unique<PngSequenceOutput>(out, alpha);
+  error = "--out " + live::quoted(out) + ": expected a file ending in .mp4, .mov or .mkv, or a folder ending in /";
   return nullptr;
+}
+
+bool file_output_takes_alpha(const std::string& out) {
+  return ends_with(out, ".mov") || ends_with(out, ".mkv") || (!out.empty() && out.back() == '/');
 }
 
 }  // namespace cubism::render

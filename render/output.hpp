@@ -176,30 +176,107 @@ class WindowOutput final : public Output {
   std::function<void()> overlay_;
 };
 
+// Frames read back as RGBA with straight alpha (render_target.hpp,
+// "Alpha"), for the file outputs begun with alpha (render --alpha): the
+// shared read-back is RGB, so such an output takes the frame on the GPU
+// (Needs::target) and reads it through a ring of its own, without waiting
+// while the ring has room; when it is full (render loses nothing) it waits
+// for the oldest. Each landed frame is written on the GL thread, in order.
+class RgbaReadBack {
+ public:
+  // GL thread, at begin: "" or what GL could not make.
+  std::string begin(int width, int height);
+  // GL thread, once a frame: the landed read-backs to `write` (a callable
+  // taking const RgbaPixels& and returning OutputStatus), then this frame's
+  // started. The first failure of `write`, or GL's.
+  template <class Write>
+  OutputStatus present(const RenderTarget& frame, std::int64_t number, Write&& write) {
+    while (!ring_.empty() && (ring_.oldest_ready() || ring_.full()))
+      if (OutputStatus status = deliver(write); status.failed()) return status;
+    ring_.start(frame, number);
+    return {};
+  }
+  // GL thread, at finish: every read-back in flight to `write`.
+  template <class Write>
+  OutputStatus drain(Write&& write) {
+    while (!ring_.empty())
+      if (OutputStatus status = deliver(write); status.failed()) return status;
+    return {};
+  }
+  void abort();
+
+ private:
+  // The oldest read-back (waited for) straightened into pixels_, or null when GL lost it.
+  const RgbaPixels* take_oldest();
+  template <class Write>
+  OutputStatus deliver(Write& write) {
+    const RgbaPixels* pixels = take_oldest();
+    if (!pixels) return OutputStatus::failure("--alpha: the GPU's read-back failed");
+    return write(*pixels);
+  }
+  ReadBackRing ring_;
+  RgbaPixels pixels_;
+};
+
 // Render's PNG sequence: frames frame_00000.png, frame_00001.png, ... in
 // `folder`, numbered as written, each into `folder`/.partial-PID/ (locked
 // while it is written: live::PartialFile) and moved into place on finish()
 // (stale frames of an earlier, longer render removed, and the partial
-// folders of renders that were cut off).
+// folders of renders that were cut off). `alpha` (--alpha): 4-channel PNGs
+// with straight alpha, read back by the output itself (RgbaReadBack) and
+// written on the GL thread; else RGB, on the output's own thread.
 class PngSequenceOutput final : public Output {
  public:
   using Output::begin;
   using Output::present;
-  explicit PngSequenceOutput(std::filesystem::path folder);
+  explicit PngSequenceOutput(std::filesystem::path folder, bool alpha = false);
   ~PngSequenceOutput() override;
-  Needs needs() const override { return Needs::pixels; }
+  Needs needs() const override { return alpha_ ? Needs::target : Needs::pixels; }
   int frames_queued() const override { return 3; }
   OutputStatus begin(const OutputFormat& format) override;
   OutputStatus write(const capture::PixelBuffer& pixels, std::int64_t number) override;
+  OutputStatus present(RenderTarget& frame, std::int64_t number) override;  // alpha
   OutputStatus finish() override;
   void abort() override;
 
  private:
+  OutputStatus write_rgba(const RgbaPixels& pixels);
   std::filesystem::path folder_;
+  bool alpha_ = false;
   live::PartialFile partial_;
   std::int64_t frames_ = 0;
   std::vector<std::uint8_t> bgr_;
+  RgbaReadBack rgba_;
   bool open_ = false;
+};
+
+// Render's intermediate video (render/h264_writer.hpp, IntermediateWriter):
+// FILE.mov ProRes 4444, FILE.mkv FFV1, with alpha when `alpha` (--alpha:
+// read back by the output itself, RgbaReadBack, and encoded on the GL
+// thread), else opaque (pixels on the output's own thread). Written to
+// FILE.partial-PID.EXT and moved to FILE on finish(), as Mp4Output.
+class IntermediateOutput final : public Output {
+ public:
+  using Output::begin;
+  using Output::present;
+  IntermediateOutput(std::filesystem::path file, bool alpha);
+  ~IntermediateOutput() override;
+  Needs needs() const override { return alpha_ ? Needs::target : Needs::pixels; }
+  int frames_queued() const override { return 3; }
+  OutputStatus begin(const OutputFormat& format) override;
+  OutputStatus write(const capture::PixelBuffer& pixels, std::int64_t number) override;
+  OutputStatus present(RenderTarget& frame, std::int64_t number) override;  // alpha
+  OutputStatus finish() override;
+  void abort() override;
+
+ private:
+  OutputStatus write_rgba(const RgbaPixels& pixels);
+  struct Encoder;
+  std::filesystem::path file_;
+  bool alpha_;
+  live::PartialFile partial_;
+  std::unique_ptr<Encoder> encoder_;
+  RgbaReadBack rgba_;
 };
 
 // Render's video: H.264 in MP4 through FFmpeg (veryfast, CRF 18), written
@@ -305,8 +382,12 @@ std::string read_image(const std::filesystem::path& path, int width, int height,
 // Writes `rgb` to a PNG (fast compression). "" or what went wrong.
 std::string write_png(const capture::PixelBuffer& rgb, const std::filesystem::path& path);
 
-// Picks the output a command-line OUT names: "*.mp4" a video, "*/" a PNG folder.
+// Picks the output a command-line OUT names: "*.mp4" H.264, "*.mov" ProRes
+// 4444, "*.mkv" FFV1, "*/" a PNG folder; `alpha` (--alpha): the PNGs, the
+// .mov and the .mkv carry alpha (an .mp4 cannot: it is written opaque).
 // Returns nullptr and sets `error` otherwise.
-std::unique_ptr<Output> make_file_output(const std::string& out, std::string& error);
+std::unique_ptr<Output> make_file_output(const std::string& out, std::string& error, bool alpha = false);
+// Whether the file output OUT names can carry alpha (PNG folder, .mov, .mkv).
+bool file_output_takes_alpha(const std::string& out);
 
 }  // namespace cubism::render

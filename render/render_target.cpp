@@ -92,6 +92,18 @@ const capture::PixelBuffer& RenderTarget::read_back() {
   return pixels_;
 }
 
+const RgbaPixels& RenderTarget::read_back_rgba() {
+  if (rgba_valid_) return rgba_;
+  rgba_.resize(width_, height_);
+  gl_rgba_.resize(rgba_.rgba.size());
+  glBindFramebuffer(GL_READ_FRAMEBUFFER, framebuffer_);
+  glPixelStorei(GL_PACK_ALIGNMENT, 1);
+  glReadPixels(0, 0, width_, height_, GL_RGBA, GL_UNSIGNED_BYTE, gl_rgba_.data());
+  straighten_rows_top_down(gl_rgba_.data(), rgba_);
+  rgba_valid_ = true;
+  return rgba_;
+}
+
 void RenderTarget::clear() {
   glBindFramebuffer(GL_FRAMEBUFFER, framebuffer_);
   glClearColor(0, 0, 0, 1);
@@ -151,15 +163,16 @@ void ReadBackRing::destroy() {
   head_ = count_ = 0;
 }
 
-std::string ReadBackRing::create(int width, int height, int depth) {
+std::string ReadBackRing::create(int width, int height, int depth, int channels) {
   destroy();
+  channels_ = channels == 4 ? 4 : 3;
   if (width <= 0 || height <= 0 || depth <= 0)
     return "output read-back: no picture of " + std::to_string(width) + "x" + std::to_string(height) + " to read";
   width_ = width;
   height_ = height;
   for (int i = 0; i < 16 && glGetError() != GL_NO_ERROR; ++i) {
   }  // errors of earlier work are not ours
-  const auto bytes = static_cast<GLsizeiptr>(width) * height * 3;
+  const auto bytes = static_cast<GLsizeiptr>(width) * height * channels_;
   buffers_.resize(static_cast<std::size_t>(depth));
   for (Slot& slot : buffers_) {
     glGenBuffers(1, &slot.buffer);
@@ -181,7 +194,7 @@ int ReadBackRing::start(const RenderTarget& target, std::int64_t number) {
   glBindFramebuffer(GL_READ_FRAMEBUFFER, target.framebuffer());
   glBindBuffer(GL_PIXEL_PACK_BUFFER, slot.buffer);
   glPixelStorei(GL_PACK_ALIGNMENT, 1);
-  glReadPixels(0, 0, width_, height_, GL_RGB, GL_UNSIGNED_BYTE, nullptr);  // into the buffer: returns at once
+  glReadPixels(0, 0, width_, height_, channels_ == 4 ? GL_RGBA : GL_RGB, GL_UNSIGNED_BYTE, nullptr);  // into the buffer: returns at once
   glBindBuffer(GL_PIXEL_PACK_BUFFER, 0);  // later glReadPixels (read_back) write to client memory again
   glBindFramebuffer(GL_READ_FRAMEBUFFER, 0);
   slot.fence = glFenceSync(GL_SYNC_GPU_COMMANDS_COMPLETE, 0);
@@ -218,7 +231,8 @@ const std::uint8_t* ReadBackRing::map_oldest() {
   if (count_ == 0) return nullptr;
   Slot& slot = buffers_[static_cast<std::size_t>(head_)];
   glBindBuffer(GL_PIXEL_PACK_BUFFER, slot.buffer);
-  void* rows = glMapBufferRange(GL_PIXEL_PACK_BUFFER, 0, static_cast<GLsizeiptr>(width_) * height_ * 3, GL_MAP_READ_BIT);
+  void* rows = glMapBufferRange(GL_PIXEL_PACK_BUFFER, 0, static_cast<GLsizeiptr>(width_) * height_ * channels_,
+                                GL_MAP_READ_BIT);
   glBindBuffer(GL_PIXEL_PACK_BUFFER, 0);
   slot.mapped = rows != nullptr;
   return static_cast<const std::uint8_t*>(rows);
@@ -245,6 +259,24 @@ void copy_rows_top_down(const std::uint8_t* gl_rows, capture::PixelBuffer& into)
   for (int y = 0; y < into.height; ++y)
     std::memcpy(into.rgb.data() + static_cast<std::size_t>(y) * stride,
                 gl_rows + static_cast<std::size_t>(into.height - 1 - y) * stride, stride);
+}
+
+void straighten_rows_top_down(const std::uint8_t* gl_rows, RgbaPixels& into) {
+  const std::size_t stride = static_cast<std::size_t>(into.width) * 4;
+  for (int y = 0; y < into.height; ++y) {
+    const std::uint8_t* from = gl_rows + static_cast<std::size_t>(into.height - 1 - y) * stride;
+    std::uint8_t* to = into.rgba.data() + static_cast<std::size_t>(y) * stride;
+    for (std::size_t i = 0; i < stride; i += 4) {
+      const unsigned a = from[i + 3];
+      if (a == 255) {
+        std::memcpy(to + i, from + i, 4);
+        continue;
+      }
+      for (int c = 0; c < 3; ++c)
+        to[i + c] = a == 0 ? 0 : static_cast<std::uint8_t>(std::min(255u, (from[i + c] * 255u + a / 2) / a));
+      to[i + 3] = static_cast<std::uint8_t>(a);
+    }
+  }
 }
 
 }  // namespace cubism::render

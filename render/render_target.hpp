@@ -12,6 +12,27 @@
 
 namespace cubism::render {
 
+// Alpha (--alpha). Inside GL a picture's alpha is coverage and its colour
+// premultiplied by it (the renderer blends over transparent black:
+// renderer.hpp, set_alpha). What leaves GL for a file is STRAIGHT alpha
+// (PNG's, and what ProRes 4444 and FFV1 files are read as): the read-backs
+// below divide the colour by alpha, so an opaque pixel keeps its colour
+// exactly and a transparent one is (0, 0, 0, 0).
+//
+// RGBA8 pixels, straight alpha, row 0 at the top, packed.
+struct RgbaPixels {
+  int width = 0;
+  int height = 0;
+  std::vector<std::uint8_t> rgba;  // width * height * 4 bytes
+
+  void resize(int w, int h) {
+    width = w;
+    height = h;
+    rgba.resize(static_cast<std::size_t>(w) * h * 4);
+  }
+  const std::uint8_t* pixel(int x, int y) const { return rgba.data() + (static_cast<std::size_t>(y) * width + x) * 4; }
+};
+
 class RenderTarget {
  public:
   // Throws std::runtime_error (one line) when GL cannot make it: storage it
@@ -40,7 +61,11 @@ class RenderTarget {
   // stall). Tests and one-off reads; a frame loop reads through an
   // OutputSet (output_set.hpp), whose ReadBackRing does not wait.
   const capture::PixelBuffer& read_back();
-  void invalidate() { read_back_valid_ = false; }
+  // The same as RGBA8 with straight alpha (above), into a buffer of its own
+  // made at the first call. Synchronous; tests and one-off reads (a frame
+  // loop's alpha outputs read through an RGBA ReadBackRing).
+  const RgbaPixels& read_back_rgba();
+  void invalidate() { read_back_valid_ = rgba_valid_ = false; }
 
   // Fills the picture with opaque black.
   void clear();
@@ -66,6 +91,9 @@ class RenderTarget {
   capture::PixelBuffer pixels_;
   std::vector<std::uint8_t> row_;
   bool read_back_valid_ = false;
+  RgbaPixels rgba_;
+  std::vector<std::uint8_t> gl_rgba_;  // GL's rows, before they are turned and straightened
+  bool rgba_valid_ = false;
 };
 
 // Reads pictures back without waiting for the GPU: a ring of pixel buffer
@@ -85,9 +113,11 @@ class ReadBackRing {
   ReadBackRing(const ReadBackRing&) = delete;
   ReadBackRing& operator=(const ReadBackRing&) = delete;
 
-  // Makes `depth` buffers of width x height RGB8. "" or one line naming what
-  // GL could not make (out of memory): the caller's status 1. Again: remade.
-  std::string create(int width, int height, int depth = 3);
+  // Makes `depth` buffers of width x height RGB8 (`channels` 4: RGBA8, for
+  // --alpha). "" or one line naming what GL could not make (out of memory):
+  // the caller's status 1. Again: remade.
+  std::string create(int width, int height, int depth = 3, int channels = 3);
+  int channels() const { return channels_; }
   int width() const { return width_; }
   int height() const { return height_; }
   bool full() const { return count_ == static_cast<int>(buffers_.size()); }
@@ -107,7 +137,7 @@ class ReadBackRing {
   std::int64_t oldest_number() const;
   int oldest_position() const { return head_; }
 
-  // Maps the oldest read-back (ready): width * 3 bytes a row, packed, GL's
+  // Maps the oldest read-back (ready): width * channels bytes a row, packed, GL's
   // order (the bottom row first), valid until release_oldest(). Null if GL
   // could not map it (release it all the same).
   const std::uint8_t* map_oldest();
@@ -123,12 +153,15 @@ class ReadBackRing {
   };
   void destroy();
 
-  int width_ = 0, height_ = 0;
+  int width_ = 0, height_ = 0, channels_ = 3;
   std::vector<Slot> buffers_;
   int head_ = 0, count_ = 0;
 };
 
 // GL rows (bottom up, packed) of into's size into `into`, top row first.
 void copy_rows_top_down(const std::uint8_t* gl_rows, capture::PixelBuffer& into);
+// GL's RGBA rows (bottom up, packed, premultiplied) of into's size into
+// `into`, top row first, with straight alpha (colour * 255 / alpha, rounded).
+void straighten_rows_top_down(const std::uint8_t* gl_rows, RgbaPixels& into);
 
 }  // namespace cubism::render

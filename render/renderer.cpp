@@ -322,10 +322,14 @@ void Renderer::draw(const live::SliceBatch& batch, const FrameRing& ring, const 
   const bool has_second = second && second->texture() != 0 && second->newest() >= second->oldest();
   target.bind();
   target.invalidate();
-  glClearColor(batch.background.r, batch.background.g, batch.background.b, batch.background.a);
+  // --alpha: transparent where nothing is drawn; a video background or a
+  // background pass writes every pixel over it anyway.
+  if (alpha_ && !batch.background_video) glClearColor(0.0f, 0.0f, 0.0f, 0.0f);
+  else glClearColor(batch.background.r, batch.background.g, batch.background.b, batch.background.a);
   glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
   glEnable(GL_BLEND);
-  glBlendFunc(GL_SRC_ALPHA, GL_ONE_MINUS_SRC_ALPHA);
+  // The colour as ever; alpha as coverage (an opaque picture stays opaque).
+  glBlendFuncSeparate(GL_SRC_ALPHA, GL_ONE_MINUS_SRC_ALPHA, GL_ONE, GL_ONE_MINUS_SRC_ALPHA);
   glActiveTexture(GL_TEXTURE0);
   glBindTexture(GL_TEXTURE_2D_ARRAY, ring.texture());
   glActiveTexture(GL_TEXTURE1);

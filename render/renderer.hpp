@@ -55,6 +55,16 @@ class Renderer {
   // `target` is meaningless: the caller clears it. Draws with `ring` empty too.
   void warm_up(const FrameRing& ring, const PatternLibrary& patterns, RenderTarget& target);
 
+  // --alpha: where a batch has no video background and no background pass
+  // covers the frame, the picture starts transparent (0, 0, 0, 0) instead
+  // of the batch's background colour, so what no tile, cell or stroke
+  // covers stays transparent. Either way alpha accumulates coverage
+  // (src.a + dst.a (1 - src.a)) and the colour is blended as it always is:
+  // over transparent black that leaves the colour premultiplied by alpha
+  // (render_target.hpp, "Alpha"). Off (the default) nothing changes.
+  void set_alpha(bool transparent_background) { alpha_ = transparent_background; }
+  bool alpha() const { return alpha_; }
+
   static constexpr std::size_t kFirstSprites = 16384;  // the sprite buffers' first size, in sprites
 
  private:
@@ -131,6 +141,7 @@ class Renderer {
   std::vector<SpriteVertex> sprite_vertices_;  // four per sprite
   std::vector<std::uint32_t> sprite_indices_;  // six per sprite, for growing the index buffer
   std::vector<PolygonVertex> polygon_vertices_;
+  bool alpha_ = false;
 };
 
 }  // namespace cubism::render
