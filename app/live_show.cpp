@@ -18,6 +18,7 @@
 #include "app/session.hpp"
 #include "app/session_stats.hpp"
 #include "app/show_outputs.hpp"
+#include "app/view_outputs.hpp"
 #include "app/watchdog.hpp"
 #include "capture/input_recorder.hpp"
 #include "live/log.hpp"
@@ -67,6 +68,7 @@ class LiveDriver final : public ShowDriver {
     if (Clock::now() >= next_check_) {
       check_in();
       if (mapping_) mapping_->reload_if_changed();
+      if (views_) views_->check_in();
       next_check_ = Clock::now() + std::chrono::milliseconds(250);
     }
     return true;
@@ -103,6 +105,7 @@ class LiveDriver final : public ShowDriver {
       last_input_ = Clock::now();
     }
     Mixer& mixer = scene_.mixer();
+    if (views_ && views_->wants_layers()) mixer.draw_layers_apart(true);  // every frame: the performer's screen closing sets it back
     mixer.input_quiet(Clock::now() - last_input_ > std::chrono::seconds(1) && !engine_.ended(),
                       std::chrono::duration<double>(pacer_.period()).count());
     if (drew_frozen_ && !time_.clock_frozen()) mixer.release_freeze(time.now_ns);  // before this frame replaces the held picture
@@ -114,7 +117,14 @@ class LiveDriver final : public ShowDriver {
   Failure present(std::int64_t, const FrameTime&) override {
     live::ScopedStage timer(engine_.times(), live::Stage::output);
     if (desk_.take_snapshot_request()) outputs_.snapshot_next(frames_out_);
-    return outputs_.present(mapping_ ? mapping_->apply(scene_.picture()) : scene_.picture());
+    Failure failure = outputs_.present(mapping_ ? mapping_->apply(scene_.picture()) : scene_.picture());
+    if (views_) {
+      render::RenderTarget& picture = scene_.picture();
+      if (Failure failed = views_->present(picture, ViewOutputs::layer_a_of(scene_.mixer(), picture),
+                                           ViewOutputs::layer_b_of(scene_.mixer())))
+        live::log_error(failed.message + " (the show goes on)");
+    }
+    return failure;
   }
 
   bool presented(std::int64_t, const FrameTime& time) override {
@@ -141,6 +151,7 @@ class LiveDriver final : public ShowDriver {
         report.layer_a = previews[1].picture;
         report.layer_b = previews[2].picture;
       }
+      if (views_) report.outputs = &views_->shown();
       on_frame_(report);
       if (report.freeze) time_.freeze(*report.freeze);
       go_on = !report.quit;
@@ -180,6 +191,10 @@ class LiveDriver final : public ShowDriver {
   void watch_recorder(capture::InputRecorder* recorder) { input_recorder_ = recorder; }
   // --mapping: the last pass before the outputs, read again when its file changes.
   void map_through(OutputMapping& mapping) { mapping_ = &mapping; }
+  // --output: the other outputs, each its view, after the show's own.
+  void show_views(ViewOutputs& views) {
+    if (!views.empty()) views_ = &views;
+  }
   std::int64_t frames_out() const { return frames_out_; }
   std::int64_t missed_deadlines() const { return pacer_.missed(); }
   Failure& failure() { return failure_; }
@@ -252,6 +267,7 @@ class LiveDriver final : public ShowDriver {
   int quality_level_ = 0;  // the last decision logged
   Clock::time_point next_check_ = Clock::now(), last_input_ = Clock::now(), last_presented_ = Clock::now();
   OutputMapping* mapping_ = nullptr;
+  ViewOutputs* views_ = nullptr;
   double output_fps_ = 0.0;
   std::int64_t cycle_every_ = 0, next_cycle_ = 0;  // --cycle-styles in output frames (0: off); the next one due
   std::size_t cycle_shown_ = 0;  // layer a's style shown in the last frame presented
@@ -402,6 +418,7 @@ SessionResult run_live_bank(const SessionOptions& options, const FrameCallback& 
   if (on_controls) on_controls(master.controls());
   OutputMapping mapping;
   if (Failure failure = mapping.open(options.mapping_file)) return result_of(failure);
+  if (Failure failure = ViewOutputs::check(options.outputs, true)) return result_of(failure);
 
   LiveWindow live_window = open_live_window(options, p, "Cubism: " + std::to_string(bank.size()) + " inputs");
   if (!live_window.opened.context) return result_of(live_window.failure);
@@ -422,6 +439,10 @@ SessionResult run_live_bank(const SessionOptions& options, const FrameCallback& 
   mapping.attach(tools, p.picture_width, p.picture_height);
   ShowOutputs outputs(render::OutputPolicy::live);
   if (Failure failure = open_live_outputs(options, p, opened.window, outputs)) return result_of(failure);
+  ViewOutputs views;
+  if (Failure failure = views.open(options.outputs, true)) return result_of(failure);
+  if (Failure failure = views.begin(tools, opened.window, p.picture_width, p.picture_height, p.fps, render::OutputPolicy::live))
+    return result_of(failure);
   if (!options.outage_still.empty()) {  // every input fades to it while its own frames do not come
     capture::PixelBuffer still;
     if (std::string failed = render::read_image(options.outage_still, p.picture_width, p.picture_height, still); !failed.empty())
@@ -466,6 +487,7 @@ SessionResult run_live_bank(const SessionOptions& options, const FrameCallback& 
         master.controls().poll_files(bank.log_t());
         next_check = Clock::now() + std::chrono::milliseconds(250);
         mapping.reload_if_changed();
+        views.check_in();
       }
       const bool has_time = bank.advance(elapsed);
       desk.update_messages(!has_time);
@@ -478,6 +500,7 @@ SessionResult run_live_bank(const SessionOptions& options, const FrameCallback& 
       bank.take_controls(now_ns, beats);
       const render::AudioLevels levels = audio ? audio->levels(now_ns) : render::AudioLevels{};  // none: "none"
       desk.showing(bank.log_t(), beats, {frames_out, output_fps, options.lookahead, levels});
+      if (views.wants_layers()) bank.input(bank.shown()).scene->mixer().draw_layers_apart(true);
       const bool drawn = bank.draw(now_ns, beats);
       desk.show_picture(&bank.picture());  // the performer's previews: at the next poll
       desk.show_cued(bank.cued_picture());
@@ -488,6 +511,12 @@ SessionResult run_live_bank(const SessionOptions& options, const FrameCallback& 
       }
       if (desk.take_snapshot_request()) outputs.snapshot_next(frames_out);
       if (Failure failed = outputs.present(mapping.apply(bank.picture()))) live::log_error(failed.message + " (the show goes on)");
+      if (!views.empty()) {  // the layers: the shown input's (layer b's own input, where it has one)
+        Scene& layers = *bank.input(bank.shown()).scene;
+        const render::RenderTarget* b = bank.b_picture() ? bank.b_picture() : ViewOutputs::layer_b_of(layers.mixer());
+        if (Failure failed = views.present(bank.picture(), ViewOutputs::layer_a_of(layers.mixer(), layers.picture()), b))
+          live::log_error(failed.message + " (the show goes on)");
+      }
       master.controls().presented(bank.log_t(), now_ns);
       watchdog.presented(frames_out + 1);
       if (std::string failed = watchdog.take_error(); !failed.empty()) live::log_error(failed);
@@ -502,6 +531,7 @@ SessionResult run_live_bank(const SessionOptions& options, const FrameCallback& 
         report.input = static_cast<int>(bank.shown());
         report.input_fade = bank.fade();
         report.cued = bank.cued_picture();
+        if (!views.empty()) report.outputs = &views.shown();
         if (desk.performer_screen()) {
           const std::array<render::Preview, 4> previews = desk.previews();
           report.layer_a = previews[1].picture;
@@ -519,6 +549,7 @@ SessionResult run_live_bank(const SessionOptions& options, const FrameCallback& 
   if (audio) result.stats.audio = audio->finish();
   master.controls().finish();
   if (Failure finished = outputs.finish()) live::log_error(finished.message);
+  if (Failure finished = views.finish()) live::log_error(finished.message);
 
   const double wall = std::chrono::duration<double>(Clock::now() - start).count();
   SessionStats& stats = result.stats;
@@ -568,6 +599,7 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
   if (on_controls) on_controls(scene.controls());
   OutputMapping mapping;
   if (Failure failure = mapping.open(options.mapping_file)) return result_of(failure);
+  if (Failure failure = ViewOutputs::check(options.outputs, true)) return result_of(failure);
 
   LiveWindow live_window = open_live_window(options, p, "Cubism: " + options.style + " on " + options.input);
   if (!live_window.opened.context) return result_of(live_window.failure);
@@ -584,6 +616,10 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
       return result_of(Failure::bad_input(error));
   ShowOutputs outputs(render::OutputPolicy::live);
   if (Failure failure = open_live_outputs(options, p, opened.window, outputs)) return result_of(failure);
+  ViewOutputs views;
+  if (Failure failure = views.open(options.outputs, true)) return result_of(failure);
+  if (Failure failure = views.begin(tools, opened.window, p.picture_width, p.picture_height, p.fps, render::OutputPolicy::live))
+    return result_of(failure);
   if (!options.outage_still.empty()) {
     capture::PixelBuffer still;
     if (std::string failed = render::read_image(options.outage_still, p.picture_width, p.picture_height, still); !failed.empty())
@@ -608,6 +644,7 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
   LiveDriver driver(options, scene, outputs, desk, time, on_frame, audio.get());
   driver.watch_recorder(input_recorder.get());
   driver.map_through(mapping);
+  driver.show_views(views);
   const Clock::time_point start = Clock::now();
   scene.engine().adapt_quality(options.quality == "fixed" ? live::QualityMode::fixed : live::QualityMode::automatic);
   scene.start();
@@ -617,6 +654,7 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
   driver.log_engine_decisions(driver.last_t());  // made after the last frame: for frames it never showed
   scene.controls().finish();
   if (Failure finished = outputs.finish()) live::log_error(finished.message);
+  if (Failure finished = views.finish()) live::log_error(finished.message);
   if (input_recorder) finish_input_recording(options, scene, *input_recorder, result.stats);
   if (!failure) failure = std::move(driver.failure());
   if (failure) return result_of(failure);

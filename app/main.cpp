@@ -122,6 +122,9 @@ GivenOptions add_common(CLI::App& command, SessionOptions& options, std::string&
       ->capture_default_str();
   command.add_option("--mapping", options.mapping_file,
                      "a mapping TOML (corner pin, mesh warp, soft edges, masks: docs/formats.md) drawn as the last pass");
+  command.add_option("--output", options.outputs,
+                     "another output, repeatable: view=full|a|b|left|right|region:X:Y:W:H, overlap=F, window, "
+                     "monitor=M, mapping=FILE, record=FILE, v4l2=DEVICE (live), out=FILE (render) (docs/formats.md)");
   given.fps = command.add_option("--fps", options.fps,
                                  "output frame rate, 0.01..1000 (default: render, the input's; live, the display's refresh)");
   given.frames = command.add_option("--frames", options.frames, "stop after N output frames (at least 1)");

@@ -17,6 +17,7 @@
 #include "app/frame_loop.hpp"
 #include "app/input_bank.hpp"
 #include "app/output_mapping.hpp"
+#include "app/view_outputs.hpp"
 #include "app/progress_bar.hpp"
 #include "app/session.hpp"
 #include "app/session_stats.hpp"
@@ -163,7 +164,10 @@ class RenderDriver final : public ShowDriver {
     if (!options_.show.empty()) start_next_ingest(k, time);
     live::ScopedStage timer(engine_.times(), live::Stage::output);
     presented_ = &mapping_.apply(scene_.picture());
-    return outputs_.present(*presented_);
+    if (Failure failed = outputs_.present(*presented_)) return failed;
+    if (!views_) return {};
+    render::RenderTarget& picture = scene_.picture();
+    return views_->present(picture, ViewOutputs::layer_a_of(scene_.mixer(), picture), ViewOutputs::layer_b_of(scene_.mixer()));
   }
 
   bool presented(std::int64_t k, const FrameTime& time) override {
@@ -172,6 +176,7 @@ class RenderDriver final : public ShowDriver {
     if (on_frame_) {
       FrameReport report{k, time.t, newest_sliced_, presented_, std::nullopt, false,
                          sliced_near_stand_in_};
+      if (views_) report.outputs = &views_->shown();
       on_frame_(report);
       if (report.quit) return false;
     }
@@ -193,8 +198,16 @@ class RenderDriver final : public ShowDriver {
   double seconds() const { return std::chrono::duration<double>(Clock::now() - start_).count(); }
   Failure& failure() { return failure_; }
 
+  // --output: the other outputs, each its view (for a view of a or b, the mixer draws the layers apart).
+  void show_views(ViewOutputs& views) {
+    if (views.empty()) return;
+    views_ = &views;
+    if (views.wants_layers()) scene_.mixer().draw_layers_apart(true);
+  }
+
  private:
   OutputMapping& mapping_;  // --mapping: the last pass
+  ViewOutputs* views_ = nullptr;
   render::RenderTarget* presented_ = nullptr;  // what the outputs got this frame (the mapped picture)
   static std::int64_t expected_frames(const SessionOptions& options, const Prepared& p) {
     if (options.frames >= 0 || p.info.frame_count <= 0) return options.frames;
@@ -482,7 +495,11 @@ SessionResult run_render_bank(const SessionOptions& options, const FrameCallback
 
 SessionResult run_render(const SessionOptions& options, const FrameCallback& on_frame,
                          const ControlsCallback& on_controls) {
-  if (!options.more_inputs.empty() || !options.deck_file.empty()) return run_render_bank(options, on_frame, on_controls);
+  if (!options.more_inputs.empty() || !options.deck_file.empty()) {
+    if (!options.outputs.empty()) return result_of(Failure::bad_input("--output: not with more than one input in render (live takes it)"));
+    return run_render_bank(options, on_frame, on_controls);
+  }
+  if (Failure failure = ViewOutputs::check(options.outputs, false)) return result_of(failure);
   RenderAudio audio;
   if (!options.audio_file.empty())
     if (std::string error = audio.load(options.audio_file); !error.empty()) return result_of(Failure::bad_input(error));
@@ -525,13 +542,21 @@ SessionResult run_render(const SessionOptions& options, const FrameCallback& on_
       return result_of(Failure::bad_input(error));
 
   mapping.attach(tools, p.picture_width, p.picture_height);
+  ViewOutputs views;
+  if (Failure failure = views.open(options.outputs, false)) return result_of(failure);
+  if (Failure failure = views.begin(tools, nullptr, p.picture_width, p.picture_height, p.fps, render::OutputPolicy::render)) {
+    views.abort();
+    return result_of(failure);
+  }
   follow_live_run(options, scene);
   RenderDriver driver(options, scene, outputs, on_frame, audio, mapping);
+  driver.show_views(views);
   Failure failure = run_frames(scene, driver, false);
   driver.finish();
   if (!failure) failure = std::move(driver.failure());
   if (failure) {
     outputs.abort();  // what was partly written goes
+    views.abort();
     return result_of(failure);
   }
   live::Engine& engine = scene.engine();
@@ -539,6 +564,7 @@ SessionResult run_render(const SessionOptions& options, const FrameCallback& on_
   if (std::string failed = engine.take_second_error(); !failed.empty())
     live::log_warning("--input2 " + options.input2 + ": " + failed + " (its last frames held)");
   if (Failure finished = outputs.finish()) return result_of(finished);
+  if (Failure finished = views.finish()) return result_of(finished);
 
   SessionResult result;
   result.stats.renderer = opened.context->describe();

@@ -37,6 +37,9 @@ struct SessionOptions {
   int width = 0, height = 0;         // output size; 0: the input's
   std::string fit = "letterbox";     // an output of another aspect than the input's: letterbox, crop or stretch (--fit)
   std::string mapping_file;          // the output mapping (render/mapping.hpp, --mapping): the last pass; empty: none
+  // More outputs (`--output SPEC`, app/view_outputs.hpp): each a view of the
+  // show (full, a, b, a region) through a mapping of its own, to a window or a sink.
+  std::vector<std::string> outputs;
   double fps = 0.0;                  // output rate; 0: the input's
   std::int64_t frames = -1;          // output frames; -1: until the input ends (live: until closed)
   std::uint64_t seed = 1;
@@ -131,6 +134,8 @@ struct FrameReport {
   // previews show (null: none; with a bank, the shown input's layers).
   const render::RenderTarget* layer_a = nullptr;
   const render::RenderTarget* layer_b = nullptr;
+  // What each --output got this frame, in the order given (null: no --output).
+  const std::vector<render::RenderTarget*>* outputs = nullptr;
 };
 
 struct StageStats {

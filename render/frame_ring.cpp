@@ -97,6 +97,7 @@ int FrameRing::sync(const live::VideoCube& cube, std::int64_t upto) {
     glTexSubImage3D(GL_TEXTURE_2D_ARRAY, 0, 0, 0, layer_of(n), width_, height_, 1, GL_RGB, GL_UNSIGNED_BYTE,
                     frame.pixels->rgb.data());
     ++uploaded;
+    uploads_in_process_.fetch_add(1, std::memory_order_relaxed);
   }
   newest_ = newest;
   oldest_ = std::max<std::int64_t>(std::max<std::int64_t>(0, cube_oldest), newest - layers_ + 1);

@@ -2,6 +2,7 @@
 // slot, each frame uploaded once. GL thread only.
 #pragma once
 
+#include <atomic>
 #include <cstdint>
 #include <limits>
 #include <string>
@@ -51,6 +52,9 @@ class FrameRing {
   std::int64_t newest() const { return newest_; }
   int layer_of(std::int64_t n) const { return static_cast<int>(n % layers_); }
   std::int64_t missed() const { return missed_; }
+  // Frames every ring of the process has uploaded (tests: several outputs
+  // of one loop upload each camera frame once, as one output does).
+  static std::int64_t uploads_in_process() { return uploads_in_process_.load(std::memory_order_relaxed); }
 
  private:
   std::string allocate(int width, int height, int layers);
@@ -61,6 +65,7 @@ class FrameRing {
   std::int64_t newest_ = -1;
   std::int64_t missed_ = 0;
   std::string failure_;
+  static inline std::atomic<std::int64_t> uploads_in_process_{0};
   std::vector<capture::Frame> taking_;  // sync: the handles of the frames to upload (their pixels held), reused
 };
 

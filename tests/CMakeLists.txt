@@ -33,6 +33,7 @@ if(TARGET camera_test)
   target_link_libraries(camera_test PRIVATE PkgConfig::TURBOJPEG)  # the fake camera encodes its MJPEG frames
 endif()
 target_link_libraries(control_monitor_test PRIVATE X11)  # closes the performer's window as a window manager does
+target_link_libraries(several_outputs_test PRIVATE X11)  # reads the outputs' windows back, closes one
 
 # MIDI end to end needs a JACK server: a fixture starts one (dummy backend,
 # its own server name) before midi_jack_test and stops it by its pid after.
