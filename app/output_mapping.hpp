@@ -24,6 +24,7 @@ class OutputMapping {
   // `file` empty: no mapping (apply() hands the picture through).
   Failure open(const std::string& file) {
     file_ = file;
+    path_ = file;  // made once: last_write_time of a string would make a path (allocate) every look
     if (file_.empty()) return {};
     render::Mapping read;
     if (std::string error = render::read_mapping(file_, read); !error.empty())
@@ -54,7 +55,7 @@ class OutputMapping {
   void reload_if_changed() {
     if (!pass_) return;
     std::error_code error;
-    const std::filesystem::file_time_type written = std::filesystem::last_write_time(file_, error);
+    const std::filesystem::file_time_type written = std::filesystem::last_write_time(path_, error);
     if (error || written == written_) return;
     written_ = written;
     render::Mapping read;
@@ -69,6 +70,7 @@ class OutputMapping {
 
  private:
   std::string file_;
+  std::filesystem::path path_;
   std::optional<render::Mapping> mapping_;
   std::filesystem::file_time_type written_{};
   std::unique_ptr<render::MappingPass> pass_;

@@ -60,9 +60,10 @@ Failure ViewOutputs::open(const std::vector<std::string>& specs, bool live_run) 
 Failure ViewOutputs::begin(GpuTools& tools, render::WindowContext* main, int width, int height, double fps,
                            render::OutputPolicy policy) {
   main_ = main;
-  // Windowed outputs open in a row to the right of the show's window, none over another.
-  int next_x = 0, next_y = 0;
-  if (main) {
+  // Windowed outputs open in a row to the right of the show's window, none
+  // over another (the show fullscreen: where the system puts them).
+  int next_x = -1, next_y = -1;
+  if (main && !main->fullscreen()) {
     int main_width = 0, main_height = 0;
     main->frame_on_screen(next_x, next_y, main_width, main_height);
     next_x += main_width + kWindowGap;
@@ -91,7 +92,7 @@ Failure ViewOutputs::begin(GpuTools& tools, render::WindowContext* main, int wid
       options.gui = false;
       options.share_with = main;
       options.title = "Cubism: output " + std::to_string(i + 1) + " (" + spec.text + ")";
-      if (!options.fullscreen) {
+      if (!options.fullscreen && next_x >= 0) {
         options.x = next_x;
         options.y = next_y;
         next_x += size.width + kWindowGap;

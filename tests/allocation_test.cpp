@@ -550,5 +550,25 @@ TEST_F(SteadyFrame, LiveFrozenAllocatesNothingOnTheMainThread) {
   expect_none(counter.finish(), result);
 }
 
+// --output: two more windows (a projector pair, one mapped) and a recording
+// of layer a, from the one loop, in a window under Xvfb.
+TEST_F(SteadyFrame, LiveWithSeveralOutputsAllocatesNothingOnTheMainThread) {
+  ASSERT_NE(std::getenv("DISPLAY"), nullptr) << "no X display: run the suite through `make test`, which starts Xvfb";
+  app::SessionOptions o = live_options("mosaic");
+  o.window = true;
+  o.fps = 25.0;
+  o.width = 320;
+  o.height = 240;
+  o.style_b = "voronoi";
+  o.sets = {"mix.crossfade=0.5"};
+  const std::filesystem::path mapping = folder.path() / "pin.toml";
+  std::ofstream(mapping) << "[corner_pin]\ncorners = [[0.05, 0.0], [1.0, 0.05], [0.95, 1.0], [0.0, 0.95]]\n";
+  o.outputs = {"view=left,overlap=0.1,window", "view=right,overlap=0.1,window,mapping=" + mapping.string(),
+               "view=a,record=" + (folder.path() / "a.mkv").string()};
+  FrameCounter counter;
+  const app::SessionResult result = app::run_live(o, [&](app::FrameReport& r) { counter.on_frame(r); });
+  expect_none(counter.finish(), result);
+}
+
 }  // namespace
 }  // namespace cubism
