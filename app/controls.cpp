@@ -319,38 +319,56 @@ void Controls::note_forwarded_changes() {
     if (forwarded_cause(change.cause)) forward_known_[static_cast<std::size_t>(change.id)] = params_.value(change.id);
 }
 
+void Controls::forward(std::string_view rest, char type, double number, std::string_view text) {
+  controllers::ForwardMessage& m = forward_message_;
+  char address[128];
+  std::snprintf(address, sizeof address, "%.*s%.*s", static_cast<int>(controllers::kForwardedPrefix.size()),
+                controllers::kForwardedPrefix.data(), static_cast<int>(rest.size()), rest.data());
+  m.address.assign(address);
+  m.type = type;
+  m.number = number;
+  m.text.assign(text);
+  forward_->queue(m);
+}
+
+namespace {
+// The style after `style` in the catalog (what an empty style target, key N's, asks for); empty if unknown.
+std::string_view next_style_after(std::string_view style) {
+  const auto& catalog = live::style_catalog();
+  for (std::size_t i = 0; i < catalog.size(); ++i)
+    if (catalog[i].name == style) return catalog[(i + 1) % catalog.size()].name;
+  return {};
+}
+}  // namespace
+
 void Controls::forward_actions() {
   if (!forward_) return;
   using controllers::ActionKind;
-  controllers::ForwardMessage& m = forward_message_;
-  auto go = [&](std::string_view rest, char type, double number = 0.0, std::string_view text = {}) {
-    char address[128];
-    std::snprintf(address, sizeof address, "%.*s%.*s", static_cast<int>(controllers::kForwardedPrefix.size()),
-                  controllers::kForwardedPrefix.data(), static_cast<int>(rest.size()), rest.data());
-    m.address.assign(address);
-    m.type = type;
-    m.number = number;
-    m.text.assign(text);
-    forward_->queue(m);
-  };
   for (const controllers::Action& action : actions_) {
     if (forwarded_cause(action.cause)) continue;
     const std::string_view target = action.target.view();
     const bool layer_b = target.substr(0, 2) == "b.";
     switch (action.kind) {
-      case ActionKind::tap: go("tap", 'N'); break;
-      case ActionKind::restart: go("restart", 'N'); break;
-      case ActionKind::style: go(layer_b ? "b/style" : "style", 's', 0.0, layer_b ? target.substr(2) : target); break;
-      case ActionKind::input: go(layer_b ? "b/input" : "input", 's', 0.0, layer_b ? target.substr(2) : target); break;
-      case ActionKind::cue: go("cue", 's', 0.0, target); break;
-      case ActionKind::freeze:
-        if (action.value >= 0.0) go("freeze", 'i', action.value > 0.0 ? 1.0 : 0.0);
+      case ActionKind::tap: forward("tap", 'N'); break;
+      case ActionKind::restart: forward("restart", 'N'); break;
+      case ActionKind::style: {
+        // "The next style" (key N, --cycle-styles) goes as the style it is
+        // here: a peer asked again while it already shows that style stays.
+        std::string_view name = layer_b ? target.substr(2) : target;
+        if (name.empty()) name = next_style_after(layer_b ? std::string_view(style_b_) : std::string_view(style_));
+        forward(layer_b ? "b/style" : "style", 's', 0.0, name);
+        break;
+      }
+      case ActionKind::input: forward(layer_b ? "b/input" : "input", 's', 0.0, layer_b ? target.substr(2) : target); break;
+      case ActionKind::cue: forward("cue", 's', 0.0, target); break;
+      case ActionKind::freeze:  // a toggle goes as its outcome, once the frame loop decided it (freeze_toggled)
+        if (action.value >= 0.0) forward("freeze", 'i', action.value > 0.0 ? 1.0 : 0.0);
         break;
       case ActionKind::cue_point:
       case ActionKind::jump: {
         int cue = action.value >= 0 ? static_cast<int>(action.value) : 0;
         if (action.value < 0 && target.size() == 1) cue = target[0] - '0';
-        go(action.kind == ActionKind::jump ? "jump" : "cue_point", 'i', cue);
+        forward(action.kind == ActionKind::jump ? "jump" : "cue_point", 'i', cue);
         break;
       }
       // Their effects travel as the parameter values they set (forward_changes).
@@ -363,11 +381,21 @@ void Controls::forward_actions() {
   }
 }
 
+void Controls::freeze_toggled(bool frozen) {
+  if (!forward_) return;
+  forward("freeze", 'i', frozen ? 1.0 : 0.0);
+  forward_->send_queued();
+}
+
 void Controls::forward_changes() {
   if (!forward_) return;
   if (!forward_started_) {
     forward_->start();
     forward_started_ = true;
+    if (forward_styles_) {  // an installation's scene: its turn begins with its styles
+      forward("style", 's', 0.0, style_);
+      if (!style_b_.empty()) forward("b/style", 's', 0.0, style_b_);
+    }
   }
   controllers::ForwardMessage& m = forward_message_;
   for (std::size_t i = 0; i < forward_known_.size(); ++i) {

@@ -96,10 +96,21 @@ class Controls {
   // message that makes the same change there (controllers::OscForward):
   // a parameter's value raw (/cubism/forwarded/STYLE/PARAM/raw d VALUE), the
   // actions tap, style, input, cue, freeze (on or off; a toggle is not
-  // forwarded), restart, cue_point and jump as their OSC forms. A preset
-  // recall, a reseed, play and pause go as the parameter values they set.
-  // What a forwarded message changed is never forwarded again. "" or what is wrong.
+  // forwarded here: see freeze_toggled), restart, cue_point and jump as
+  // their OSC forms; "the next style" (key N, --cycle-styles) as the style
+  // it names here. A preset recall, a reseed, play and pause go as the
+  // parameter values they set. What a forwarded message changed is never
+  // forwarded again. "" or what is wrong.
   std::string add_osc_forward(const std::string& target, std::string_view option = "--osc-forward");
+  // Forwarding: the frame loop decided this frame's freeze toggle (a key, the
+  // panel, a MIDI binding: FrameActions::toggle_freeze) and the time is now
+  // `frozen`: the peers get that state (freeze 1 or 0), sent at once, so they
+  // freeze and release with this instance whatever their own state was.
+  void freeze_toggled(bool frozen);
+  // Forwarding, an installation's scene: when its first frame is drawn (its
+  // turn, or its fade-in, begins) its style (and layer b's) goes to the
+  // peers as a style switch, so they follow the playlist's turns.
+  void forward_styles_at_start() { forward_styles_ = true; }
   // OSCQuery on 127.0.0.1:`port` (0: a free one), describing the OSC server
   // started before (start_osc). "" or why not.
   std::string start_oscquery(int port);
@@ -285,6 +296,9 @@ class Controls {
   std::vector<std::int64_t> forwarded_lines_;
   controllers::ForwardMessage forward_message_;
   bool forward_started_ = false;
+  bool forward_styles_ = false;  // forward_styles_at_start
+  // One message to the peers' queue: "/cubism/forwarded/" + rest, one argument of `type` ('N': none).
+  void forward(std::string_view rest, char type, double number = 0.0, std::string_view text = {});
   bool forwarded_cause(std::int64_t cause) const;
   void note_forwarded_changes();  // after each apply(): what forwarded events set is known to the peers
   void forward_actions();         // the actions of this frame's first apply() not caused by a forward

@@ -306,6 +306,7 @@ FrameActions InputBank::take_controls(std::int64_t now_ns, double beats) {
     if (master_actions_.freeze) input.time->freeze(*master_actions_.freeze);
     if (master_actions_.toggle_freeze) input.time->toggle_freeze();
   }
+  if (master_actions_.toggle_freeze) master.controls().freeze_toggled(inputs_[0].time->frozen());  // to the peers
   return master_actions_;
 }
 

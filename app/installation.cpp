@@ -245,6 +245,7 @@ class PlaylistScene {
     scene_ = std::move(made.scene);
     for (const std::string& peer : install_.peers)  // [controls] peers: its control changes go there too
       if (std::string error = scene_->controls().add_osc_forward(peer, "controls.peers"); !error.empty()) return error;
+    if (!install_.peers.empty()) scene_->controls().forward_styles_at_start();  // its turn: the peers switch to its style
     if (paced_) scene_->start();
     live::log_debug(config_.name + ": " + config_.input + " opened in " +
                     std::to_string(std::chrono::duration<double, std::milli>(Clock::now() - began).count()) + " ms");

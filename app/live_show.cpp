@@ -94,7 +94,10 @@ class LiveDriver final : public ShowDriver {
 
   void take_actions(const FrameActions& actions) override {
     if (actions.freeze) time_.freeze(*actions.freeze);
-    if (actions.toggle_freeze) time_.toggle_freeze();
+    if (actions.toggle_freeze) {
+      time_.toggle_freeze();
+      controls_.freeze_toggled(time_.frozen());  // its outcome, to the peers (--osc-forward)
+    }
   }
 
   void before_slice(const FrameTime& time) override {

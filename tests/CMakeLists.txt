@@ -50,7 +50,7 @@ if(TARGET midi_jack_test)
 endif()
 # Feedback to controllers: OSC on loopback, MIDI through the same JACK server, OSCQuery over HTTP.
 if(TARGET forward_test)
-  target_link_libraries(forward_test PRIVATE PkgConfig::LIBLO)
+  target_link_libraries(forward_test PRIVATE PkgConfig::LIBLO Ableton::Link)  # ForwardLink: two sessions
 endif()
 if(TARGET feedback_test)
   target_link_libraries(feedback_test PRIVATE PkgConfig::RTMIDI PkgConfig::LIBLO)

@@ -18,10 +18,18 @@
 #include <thread>
 #include <vector>
 
+#include <ableton/Link.hpp>
 #include <lo/lo.h>
 #include <nlohmann/json.hpp>
 
+#include <cmath>
+
+#include "app/controls.hpp"
+#include "app/input_bank.hpp"
 #include "app/install_config.hpp"
+#include "app/installation.hpp"
+#include "controllers/link_tempo.hpp"
+#include "live/style.hpp"
 #include "test_support.hpp"
 
 namespace {
@@ -240,6 +248,55 @@ TEST_F(Forward, TwoInstancesForwardingToEachOtherDoNotLoop) {
   }
 }
 
+// What a peer heard: each message's address and its first argument, as text.
+struct Heard {
+  std::vector<std::string> messages;
+  static int take(const char* path, const char* types, lo_arg** argv, int argc, lo_message, void* self) {
+    std::string line = path;
+    if (argc > 0 && (types[0] == 's' || types[0] == 'S')) line += std::string(" ") + &argv[0]->s;
+    static_cast<Heard*>(self)->messages.push_back(line);
+    return 0;
+  }
+};
+
+// An installation with peers: each scene's turn begins with its style sent
+// to them as a style switch, so a `live` peer follows the playlist's turns.
+TEST(ForwardInstallation, EachTurnSendsItsStyleToThePeers) {
+  lo_server peer = lo_server_new_with_proto(nullptr, LO_UDP, nullptr);
+  ASSERT_NE(peer, nullptr);
+  Heard heard;
+  lo_server_add_method(peer, nullptr, nullptr, Heard::take, &heard);
+  app::InstallOptions options;
+  options.window = false;
+  options.paced = false;
+  options.frames = 45;
+  app::InstallConfig& c = options.config;
+  c.width = 160;
+  c.height = 120;
+  c.fps = 25.0;
+  c.crossfade = 0.0;
+  c.lookahead = 2;
+  c.past = 4;
+  c.peers = {"127.0.0.1:" + std::to_string(lo_server_get_port(peer))};
+  for (const char* style : {"mosaic", "voronoi"}) {
+    app::SceneConfig scene;
+    scene.input = "synth:ball?size=160x120";
+    scene.style = style;
+    scene.duration = 0.8;  // 20 frames
+    scene.name = style;
+    c.scenes.push_back(scene);
+  }
+  const app::InstallResult result = app::run_installation(options, nullptr);
+  ASSERT_EQ(result.exit_code, 0) << result.error;
+  while (lo_server_recv_noblock(peer, 200) > 0) {
+  }
+  lo_server_free(peer);
+  std::vector<std::string> styles;
+  for (const std::string& m : heard.messages)
+    if (m.rfind("/cubism/forwarded/style ", 0) == 0) styles.push_back(m.substr(24));
+  EXPECT_EQ(styles, (std::vector<std::string>{"mosaic", "voronoi", "mosaic"}));
+}
+
 // A peer that is no HOST:PORT is refused with one line naming the option.
 TEST(ForwardOption, ABadPeerIsRefusedWithOneLine) {
   const auto result = test::run_cubism("live --input synth:ball --frames 3 --no-midi --osc-port 0 --osc-forward nohost");
@@ -260,6 +317,160 @@ TEST(ForwardConfig, AnInstallationNamesItsPeers) {
   EXPECT_NE(bad.find("site.toml:2:"), std::string::npos) << bad;
   EXPECT_NE(bad.find("controls.peers 127.0.0.1: expected HOST:PORT"), std::string::npos) << bad;
   EXPECT_NE(app::parse_install_config(std::string("[controls]\npeer = []\n") + kScene, "site.toml", ".", config), "");
+}
+
+// One instance's controls in this process, driven as its frame loop drives
+// them: before_slice each frame, its freeze (a LiveTime's) decided from the
+// frame's actions, a toggle's outcome handed back (freeze_toggled), as
+// LiveDriver::take_actions does.
+struct Instance {
+  live::ParamSet params;
+  app::BankParamIds ids = app::declare_bank_params(params);
+  app::Controls controls{params};
+  bool frozen = false;
+  int freezes_set = 0;  // frames whose actions set the freeze (not a toggle)
+  double t = 0.0;
+  app::FrameActions frame() {
+    const std::int64_t now = std::chrono::steady_clock::now().time_since_epoch().count();
+    app::FrameActions actions = controls.before_slice(t, now);
+    t += 1.0;
+    if (actions.freeze) frozen = *actions.freeze, ++freezes_set;
+    if (actions.toggle_freeze) {
+      frozen = !frozen;
+      controls.freeze_toggled(frozen);
+    }
+    return actions;
+  }
+  std::string address() const { return "127.0.0.1:" + std::to_string(controls.osc()->port()); }
+};
+
+// Two instances forwarding to each other, each its OSC server on a free port.
+void pair_up(Instance& a, Instance& b) {
+  ASSERT_EQ(a.controls.start_osc("127.0.0.1", 0), "");
+  ASSERT_EQ(b.controls.start_osc("127.0.0.1", 0), "");
+  ASSERT_EQ(a.controls.add_osc_forward(b.address()), "");
+  ASSERT_EQ(b.controls.add_osc_forward(a.address()), "");
+}
+
+// Frames of both (a, then b) until `done` says so, at most 10 s (a loaded machine).
+template <typename Done>
+bool run_until(Instance& a, Instance& b, Done done) {
+  const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+  while (std::chrono::steady_clock::now() < end) {
+    const app::FrameActions fa = a.frame();
+    const app::FrameActions fb = b.frame();
+    if (done(fa, fb)) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
+  return false;
+}
+
+// A freeze toggle (key F, the panel's button, a MIDI pad bound to freeze:
+// each acts freeze without a value) goes to the peer as the state the frame
+// loop left: a peer frozen on its own stays frozen when the first freezes,
+// and both are released together; nothing comes back to the first.
+TEST(ForwardFreeze, AToggleGoesAsTheStateItLeft) {
+  Instance a, b;
+  pair_up(a, b);
+  for (int i = 0; i < 3; ++i) a.frame(), b.frame();  // the first frames prime what the peers know
+  b.frozen = true;  // the peer was frozen on its own (its key F, not forwarded here)
+  a.controls.act(controllers::ActionKind::freeze);  // as LiveDesk::press does for key F
+  ASSERT_TRUE(run_until(a, b, [&](const app::FrameActions&, const app::FrameActions&) { return b.freezes_set > 0; }));
+  EXPECT_TRUE(a.frozen);
+  EXPECT_TRUE(b.frozen) << "a toggle forwarded as a toggle would have released the peer";
+  a.controls.act(controllers::ActionKind::freeze);
+  ASSERT_TRUE(run_until(a, b, [&](const app::FrameActions&, const app::FrameActions&) { return b.freezes_set > 1; }));
+  EXPECT_FALSE(a.frozen);
+  EXPECT_FALSE(b.frozen);
+  for (int i = 0; i < 20; ++i) a.frame(), b.frame(), std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  EXPECT_EQ(a.freezes_set, 0) << "a forwarded freeze came back";
+  EXPECT_EQ(b.freezes_set, 2);
+}
+
+// Key N (and --cycle-styles, through the same door) asks for "the next
+// style": the peer is asked for the style that is here, by name; a panel
+// slider's value reaches the peer as it is.
+TEST(ForwardKeys, TheNextStyleGoesByNameAndAPanelSliderAsItsValue) {
+  Instance a, b;
+  pair_up(a, b);
+  a.controls.set_style("mosaic");
+  b.controls.set_style("voronoi");  // the peer shows another style: "the next" would differ there
+  for (int i = 0; i < 3; ++i) a.frame(), b.frame();
+  const auto& catalog = live::style_catalog();
+  std::string after_mosaic;
+  for (std::size_t i = 0; i < catalog.size(); ++i)
+    if (catalog[i].name == "mosaic") after_mosaic = catalog[(i + 1) % catalog.size()].name;
+  ASSERT_FALSE(after_mosaic.empty());
+  a.controls.act(controllers::ActionKind::style, -1.0, "");  // LiveDesk::press, key N
+  std::string asked_at_b;
+  ASSERT_TRUE(run_until(a, b, [&](const app::FrameActions&, const app::FrameActions& fb) {
+    if (fb.switch_style) asked_at_b = fb.style.view();
+    return fb.switch_style;
+  }));
+  EXPECT_EQ(asked_at_b, after_mosaic);
+  a.controls.change(a.ids.input_fade, 1.25);  // LiveDesk::take_panel_requests, a slider dragged
+  ASSERT_TRUE(run_until(a, b, [&](const app::FrameActions&, const app::FrameActions&) {
+    return b.params.value(b.ids.input_fade) == 1.25;
+  }));
+}
+
+// With Link (`live --link`) two instances share the session's tempo and
+// phase, and a quantised style switch forwarded as it was asked for waits
+// for the same bar at both. Two real Link sessions in this process, found
+// by Link's discovery over the network's multicast (the test is skipped
+// where none finds the other in 10 s).
+TEST(ForwardLink, TwoLinkedInstancesShareTempoAndPhaseAndSwitchOnTheSameBar) {
+  Instance a, b;
+  pair_up(a, b);
+  a.controls.quantize_by(a.ids.quantize);
+  b.controls.quantize_by(b.ids.quantize);
+  a.controls.start_link(true);
+  b.controls.start_link(true);
+  if (!run_until(a, b, [&](const app::FrameActions&, const app::FrameActions&) {
+        return a.controls.link()->peers() > 0 && b.controls.link()->peers() > 0;
+      }))
+    GTEST_SKIP() << "the two Link sessions did not find each other (no multicast here?)";
+  {  // 90 BPM, committed at a
+    ableton::Link& link = a.controls.link()->link();
+    auto state = link.captureAppSessionState();
+    state.setTempo(90.0, link.clock().micros());
+    link.commitAppSessionState(state);
+  }
+  ASSERT_TRUE(run_until(a, b, [&](const app::FrameActions&, const app::FrameActions&) {
+    // (Link sends a tempo as microseconds a beat: 89.99996 arrives)
+    return std::abs(b.controls.router().tempo().bpm() - 90.0) < 1e-3 && std::abs(a.controls.router().tempo().bpm() - 90.0) < 1e-3;
+  })) << "b's tempo: " << b.controls.router().tempo().bpm();
+  // The phase: each tempo clock's beat in the bar at one moment.
+  const std::int64_t now = std::chrono::steady_clock::now().time_since_epoch().count();
+  const double phase_a = std::fmod(a.controls.router().tempo().beats_at(now), 4.0);
+  const double phase_b = std::fmod(b.controls.router().tempo().beats_at(now), 4.0);
+  EXPECT_NEAR(std::remainder(phase_a - phase_b, 4.0), 0.0, 0.02) << phase_a << " " << phase_b;
+
+  ASSERT_EQ(a.params.set_text("mix.quantize=bar"), "");  // forwarded too
+  ASSERT_TRUE(run_until(a, b, [&](const app::FrameActions&, const app::FrameActions&) {
+    return b.params.value(b.ids.quantize) == a.params.value(a.ids.quantize);
+  }));
+  // Asked mid-bar (the forward reaches b long before the bar).
+  ASSERT_TRUE(run_until(a, b, [&](const app::FrameActions&, const app::FrameActions&) {
+    const double beats = a.controls.router().tempo().beats_at(std::chrono::steady_clock::now().time_since_epoch().count());
+    return std::fmod(beats, 4.0) >= 1.0 && std::fmod(beats, 4.0) < 2.0;
+  }));
+  const auto steady = [] { return std::chrono::steady_clock::now().time_since_epoch().count(); };
+  const double asked_at = a.controls.router().tempo().beats_at(steady());
+  a.controls.act(controllers::ActionKind::style, -1.0, "voronoi");
+  std::int64_t went_a = -1, went_b = -1;
+  ASSERT_TRUE(run_until(a, b, [&](const app::FrameActions& fa, const app::FrameActions& fb) {
+    if (fa.switch_style && went_a < 0) went_a = steady();
+    if (fb.switch_style && went_b < 0) went_b = steady();
+    return went_a >= 0 && went_b >= 0;
+  }));
+  // Both on the bar after the one it was asked in, counted in a's beats.
+  const controllers::Tempo& tempo = a.controls.router().tempo();
+  const double bar_asked = std::floor(asked_at / 4.0);
+  std::printf("asked at beat %.3f; went ahead at a's beat %.3f (a), %.3f (b)\n", asked_at, tempo.beats_at(went_a),
+              tempo.beats_at(went_b));
+  EXPECT_EQ(std::floor(tempo.beats_at(went_a) / 4.0), bar_asked + 1);
+  EXPECT_EQ(std::floor(tempo.beats_at(went_b) / 4.0), bar_asked + 1);
 }
 
 }  // namespace
