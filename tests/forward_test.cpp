@@ -5,12 +5,15 @@
 #include <gtest/gtest.h>
 
 #include <arpa/inet.h>
+#include <ifaddrs.h>
+#include <net/if.h>
 #include <netinet/in.h>
 #include <signal.h>
 #include <sys/socket.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdlib>
 #include <fstream>
@@ -248,6 +251,34 @@ TEST_F(Forward, TwoInstancesForwardingToEachOtherDoNotLoop) {
   }
 }
 
+// `--cycle-styles` turns reach the peer as the styles they name at the
+// first (key N's door, LiveDriver::cycle_style): the peer, started on the
+// same style, is asked for each by name (a turn not ready yet is asked for
+// again, by the same name).
+TEST_F(Forward, CycleStylesTurnsReachThePeerByName) {
+  const int port_a = free_udp_port(), port_b = free_udp_port();
+  const auto log_b = folder.path() / "b.jsonl";
+  LiveInstance b(common() + "--osc-port " + std::to_string(port_b) + " --record-controls " + log_b.string(),
+                 folder.path() / "b.txt");
+  LiveInstance a(common() + "--osc-port " + std::to_string(port_a) + " --cycle-styles 1 --osc-forward 127.0.0.1:" +
+                     std::to_string(port_b),
+                 folder.path() / "a.txt");
+  EXPECT_EQ(a.wait(120), 0);
+  EXPECT_EQ(b.wait(120), 0);
+  const auto& catalog = live::style_catalog();
+  std::string after_mosaic;
+  for (std::size_t i = 0; i < catalog.size(); ++i)
+    if (catalog[i].name == "mosaic") after_mosaic = catalog[(i + 1) % catalog.size()].name;
+  std::vector<std::string> asked;
+  for (const LogLine& line : read_log(log_b))
+    if (line.json.value("source", "") == "osc" && line.json.value("address", "") == "/cubism/style")
+      asked.push_back(line.json["args"][0].get<std::string>());
+  // (Whether the peer shows it in time is the loaded machine's say: a switch waits for its style to be prepared.)
+  ASSERT_FALSE(asked.empty()) << "no turn reached the peer";
+  EXPECT_EQ(asked.front(), after_mosaic);
+  for (const std::string& name : asked) EXPECT_FALSE(name.empty()) << "a turn went as \"the next\", not by name";
+}
+
 // What a peer heard: each message's address and its first argument, as text.
 struct Heard {
   std::vector<std::string> messages;
@@ -302,6 +333,50 @@ TEST(ForwardOption, ABadPeerIsRefusedWithOneLine) {
   const auto result = test::run_cubism("live --input synth:ball --frames 3 --no-midi --osc-port 0 --osc-forward nohost");
   EXPECT_NE(result.status, 0);
   EXPECT_NE(result.output.find("--osc-forward nohost: expected HOST:PORT"), std::string::npos) << result.output;
+  // A name no resolver knows: refused before the show, in one line.
+  const auto unknown = test::run_cubism(
+      "live --input synth:ball --frames 3 --no-midi --osc-port 0 --osc-forward no-such-peer.invalid:9000");
+  EXPECT_NE(unknown.status, 0);
+  EXPECT_NE(unknown.output.find("--osc-forward no-such-peer.invalid:9000: unknown host \"no-such-peer.invalid\""),
+            std::string::npos)
+      << unknown.output;
+  EXPECT_EQ(std::count(unknown.output.begin(), unknown.output.end(), '\n'), 1) << unknown.output;
+}
+
+// A peer that is not there (nothing listens on its port, or it went away)
+// costs the show nothing: every frame is presented and nothing is said. One
+// the network refuses (a subnet's broadcast address, which takes no
+// datagram without SO_BROADCAST) is said once, however many sends fail.
+TEST_F(Forward, APeerThatIsNotThereOrRefusedLeavesTheShowGoingWithAtMostOneLine) {
+  const std::string lfo = "--lfo mosaic.zoom=sine:0.2:1 ";  // a change to forward every frame
+  const std::string run = "--input synth:ball --style mosaic --frames 40 --size 160x120 --no-midi --oscquery-port -1 --osc-port 0 " +
+                          lfo + "--stats " + (folder.path() / "stats.json").string() + " --osc-forward ";
+  const auto gone = test::run_cubism("live " + run + "127.0.0.1:" + std::to_string(free_udp_port()));
+  EXPECT_EQ(gone.status, 0) << gone.output;
+  EXPECT_EQ(gone.output.find("OSC forward:"), std::string::npos) << gone.output;
+  std::ifstream stats(folder.path() / "stats.json");
+  EXPECT_EQ(nlohmann::json::parse(stats).value("frames_out", 0), 40);
+
+  std::string broadcast;
+  ifaddrs* interfaces = nullptr;
+  if (::getifaddrs(&interfaces) == 0) {
+    for (ifaddrs* i = interfaces; i && broadcast.empty(); i = i->ifa_next)
+      if (i->ifa_addr && i->ifa_addr->sa_family == AF_INET && (i->ifa_flags & IFF_BROADCAST) && i->ifa_broadaddr &&
+          !(i->ifa_flags & IFF_LOOPBACK)) {
+        char text[INET_ADDRSTRLEN] = "";
+        ::inet_ntop(AF_INET, &reinterpret_cast<sockaddr_in*>(i->ifa_broadaddr)->sin_addr, text, sizeof text);
+        if (std::string(text) != "255.255.255.255" && std::string(text) != "0.0.0.0") broadcast = text;
+      }
+    ::freeifaddrs(interfaces);
+  }
+  if (broadcast.empty()) GTEST_SKIP() << "no interface with a broadcast address here";
+  const auto refused = test::run_cubism("live " + run + broadcast + ":9");
+  EXPECT_EQ(refused.status, 0) << refused.output;
+  std::size_t said = 0;
+  for (std::size_t at = refused.output.find("OSC forward: " + broadcast); at != std::string::npos;
+       at = refused.output.find("OSC forward: " + broadcast, at + 1))
+    ++said;
+  EXPECT_EQ(said, 1u) << refused.output;
 }
 
 // An installation names its peers: [controls] peers, each HOST:PORT, checked as the config is read.
