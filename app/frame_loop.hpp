@@ -69,7 +69,7 @@ class ShowDriver {
   virtual FrameTime time_of(std::int64_t k) = 0;
   // A frame with nothing to show yet: the outputs hold.
   virtual void waiting() {}
-  // The frame's actions, once its controls were applied (live: the freeze).
+  // The frame's actions, once its controls were applied (live: the freeze; a toggle's outcome to Controls::freeze_toggled).
   virtual void take_actions(const FrameActions& /*actions*/) {}
   // Between the frame's beginning and its slicing (live: the outage still, a freeze's release).
   virtual void before_slice(const FrameTime& /*time*/) {}
