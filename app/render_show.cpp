@@ -371,7 +371,7 @@ SessionResult run_render_bank(const SessionOptions& options, const FrameCallback
   OpenedContext opened = open_context(false, {});
   if (!opened.context) return result_of(opened.failure);
   GpuTools tools(options.shader_dir);
-  mapping.attach(tools, p.picture_width, p.picture_height);
+  mapping.attach(tools, p.picture_width, p.picture_height, false);  // read once: no watcher
   std::vector<std::unique_ptr<AttachedGpu>> gpus;
   std::vector<live::RenderClock> clocks;
   for (std::size_t i = 0; i < bank.size(); ++i) {
@@ -524,7 +524,7 @@ SessionResult run_render(const SessionOptions& options, const FrameCallback& on_
     if (std::string error = tools.patterns.load_user_brush(options.atlas_file); !error.empty())
       return result_of(Failure::bad_input(error));
 
-  mapping.attach(tools, p.picture_width, p.picture_height);
+  mapping.attach(tools, p.picture_width, p.picture_height, false);  // read once: no watcher
   follow_live_run(options, scene);
   RenderDriver driver(options, scene, outputs, on_frame, audio, mapping);
   Failure failure = run_frames(scene, driver, false);

@@ -27,6 +27,15 @@ Homography square_to_quad(const std::array<MapPoint, 4>& q) {
   return out;
 }
 
+Homography Homography::inverse() const {
+  const auto& a = m;
+  Homography out;
+  out.m = {a[4] * a[8] - a[5] * a[7], a[2] * a[7] - a[1] * a[8], a[1] * a[5] - a[2] * a[4],
+           a[5] * a[6] - a[3] * a[8], a[0] * a[8] - a[2] * a[6], a[2] * a[3] - a[0] * a[5],
+           a[3] * a[7] - a[4] * a[6], a[1] * a[6] - a[0] * a[7], a[0] * a[4] - a[1] * a[3]};
+  return out;
+}
+
 std::string check_corner_pin(const std::array<MapPoint, 4>& q) {
   // Clockwise on the screen (y down): every turn's cross product positive.
   double area = 0.0;
@@ -43,10 +52,39 @@ std::string check_corner_pin(const std::array<MapPoint, 4>& q) {
   return {};
 }
 
+MapPoint MeshWarp::extended(int column, int row) const {
+  auto mirror = [](MapPoint edge, MapPoint inside) { return MapPoint{2 * edge.x - inside.x, 2 * edge.y - inside.y}; };
+  if (column < 0) return mirror(extended(0, row), extended(1, row));
+  if (column >= columns) return mirror(extended(columns - 1, row), extended(columns - 2, row));
+  if (row < 0) return mirror(extended(column, 0), extended(column, 1));
+  if (row >= rows) return mirror(extended(column, rows - 1), extended(column, rows - 2));
+  return point(column, row);
+}
+
+namespace {
+
+// The cubic Bezier of Catmull-Rom's control points from p1 (t = 0) to p2 (t = 1).
+MapPoint catmull_rom_bezier(MapPoint p0, MapPoint p1, MapPoint p2, MapPoint p3, double t) {
+  const MapPoint b1{p1.x + (p2.x - p0.x) / 6, p1.y + (p2.y - p0.y) / 6};
+  const MapPoint b2{p2.x - (p3.x - p1.x) / 6, p2.y - (p3.y - p1.y) / 6};
+  const double u = 1 - t, w0 = u * u * u, w1 = 3 * u * u * t, w2 = 3 * u * t * t, w3 = t * t * t;
+  return {w0 * p1.x + w1 * b1.x + w2 * b2.x + w3 * p2.x, w0 * p1.y + w1 * b1.y + w2 * b2.y + w3 * p2.y};
+}
+
+}  // namespace
+
 MapPoint MeshWarp::at(MapPoint uv) const {
   const double s = std::clamp(uv.x, 0.0, 1.0) * (columns - 1), t = std::clamp(uv.y, 0.0, 1.0) * (rows - 1);
   const int i = std::min(static_cast<int>(s), columns - 2), j = std::min(static_cast<int>(t), rows - 2);
   const double fx = s - i, fy = t - j;
+  if (interpolation == Interpolation::bezier) {
+    // Along the rows (the four around the cell), then down the column of those.
+    MapPoint across[4];
+    for (int k = 0; k < 4; ++k)
+      across[k] = catmull_rom_bezier(extended(i - 1, j - 1 + k), extended(i, j - 1 + k), extended(i + 1, j - 1 + k),
+                                     extended(i + 2, j - 1 + k), fx);
+    return catmull_rom_bezier(across[0], across[1], across[2], across[3], fy);
+  }
   const MapPoint a = point(i, j), b = point(i + 1, j), c = point(i, j + 1), d = point(i + 1, j + 1);
   return {(1 - fy) * ((1 - fx) * a.x + fx * b.x) + fy * ((1 - fx) * c.x + fx * d.x),
           (1 - fy) * ((1 - fx) * a.y + fx * b.y) + fy * ((1 - fx) * c.y + fx * d.y)};
@@ -121,6 +159,28 @@ bool Mapping::identity() const {
   for (std::size_t i = 0; i < 4; ++i)
     if (corners[i].x != rest[i].x || corners[i].y != rest[i].y) return false;
   return mesh.identity() && blends.empty() && masks.empty();
+}
+
+MappingGrid make_mapping_grid(const MeshWarp& mesh, int tessellation) {
+  tessellation = std::max(1, tessellation);
+  const int columns = (mesh.columns - 1) * tessellation + 1, rows = (mesh.rows - 1) * tessellation + 1;
+  MappingGrid grid;
+  grid.vertices.reserve(static_cast<std::size_t>(columns * rows * 4));
+  for (int j = 0; j < rows; ++j)
+    for (int i = 0; i < columns; ++i) {
+      const MapPoint uv{static_cast<double>(i) / (columns - 1), static_cast<double>(j) / (rows - 1)};
+      const MapPoint warped = mesh.at(uv);
+      grid.vertices.insert(grid.vertices.end(), {static_cast<float>(warped.x), static_cast<float>(warped.y),
+                                                 static_cast<float>(uv.x), static_cast<float>(uv.y)});
+    }
+  grid.indices.reserve(static_cast<std::size_t>((columns - 1) * (rows - 1) * 6));
+  for (int j = 0; j + 1 < rows; ++j)
+    for (int i = 0; i + 1 < columns; ++i) {
+      const auto a = static_cast<std::uint32_t>(j * columns + i), b = a + 1,
+                 c = a + static_cast<std::uint32_t>(columns), d = c + 1;
+      grid.indices.insert(grid.indices.end(), {a, b, d, a, d, c});
+    }
+  return grid;
 }
 
 // ---- the file ----
@@ -224,7 +284,13 @@ std::string read_corner_pin(const Reader& r, const toml::table& table, Mapping& 
 }
 
 std::string read_mesh(const Reader& r, const toml::table& table, Mapping& m) {
-  if (std::string e = r.known_keys(table, "mesh", {"columns", "rows", "points"}); !e.empty()) return e;
+  if (std::string e = r.known_keys(table, "mesh", {"columns", "rows", "points", "interpolation"}); !e.empty()) return e;
+  if (const toml::node* how = table.get("interpolation")) {
+    const std::optional<std::string> name = how->value<std::string>();
+    if (!how->is_string() || (*name != "bilinear" && *name != "bezier"))
+      return r.at(how->source(), "mesh.interpolation: expected \"bilinear\" or \"bezier\"");
+    m.mesh.interpolation = *name == "bezier" ? MeshWarp::Interpolation::bezier : MeshWarp::Interpolation::bilinear;
+  }
   double columns = 2, rows = 2;
   if (std::string e = r.number(table, "mesh", "columns", 2, kMaxMeshSide, columns); !e.empty()) return e;
   if (std::string e = r.number(table, "mesh", "rows", 2, kMaxMeshSide, rows); !e.empty()) return e;
@@ -321,6 +387,69 @@ std::string read_mapping(const std::filesystem::path& file, Mapping& out) {
   std::ostringstream text;
   text << in.rdbuf();
   return parse_mapping(text.str(), file.string(), out);
+}
+
+namespace {
+
+toml::array point_list(const std::vector<MapPoint>& points) {
+  toml::array list;
+  for (const MapPoint& p : points) list.push_back(toml::array{p.x, p.y});
+  return list;
+}
+
+}  // namespace
+
+std::string mapping_toml(const Mapping& m) {
+  toml::table root;
+  const Mapping rest;
+  bool pinned = false;
+  for (std::size_t i = 0; i < 4; ++i) pinned = pinned || m.corners[i].x != rest.corners[i].x || m.corners[i].y != rest.corners[i].y;
+  if (pinned)
+    root.insert("corner_pin", toml::table{{"corners", point_list({m.corners.begin(), m.corners.end()})}});
+  if (!m.mesh.identity() || m.mesh.columns != 2 || m.mesh.rows != 2 ||
+      m.mesh.interpolation != MeshWarp::Interpolation::bilinear) {
+    toml::table mesh{{"columns", m.mesh.columns}, {"rows", m.mesh.rows}};
+    if (m.mesh.interpolation == MeshWarp::Interpolation::bezier) mesh.insert("interpolation", "bezier");
+    mesh.insert("points", point_list(m.mesh.points));
+    root.insert("mesh", std::move(mesh));
+  }
+  constexpr const char* kSides[] = {"left", "right", "top", "bottom"};
+  if (!m.blends.empty()) {
+    toml::array blends;
+    for (const EdgeBlend& b : m.blends)
+      blends.push_back(toml::table{{"side", kSides[static_cast<int>(b.side)]}, {"width", b.width}, {"gamma", b.gamma},
+                                   {"power", b.power}});
+    root.insert("blend", std::move(blends));
+  }
+  if (!m.masks.empty()) {
+    toml::array masks;
+    for (const Mask& mask : m.masks)
+      masks.push_back(toml::table{{"points", point_list(mask.points)}, {"feather", mask.feather},
+                                  {"hide", mask.hide_inside ? "inside" : "outside"}});
+    root.insert("mask", std::move(masks));
+  }
+  std::ostringstream text;
+  text << "# An output mapping (docs/formats.md, \"Output mapping\"), saved by the mapping editor.\n" << root << "\n";
+  return text.str();
+}
+
+std::string write_mapping(const std::filesystem::path& file, const Mapping& mapping) {
+  std::filesystem::path temporary = file;
+  temporary += ".saving";
+  {
+    std::ofstream out(temporary, std::ios::binary | std::ios::trunc);
+    out << mapping_toml(mapping);
+    out.close();
+    if (!out) return file.string() + ": cannot write the mapping (no such folder, or no permission)";
+  }
+  std::error_code error;
+  std::filesystem::rename(temporary, file, error);
+  if (error) {
+    const std::string why = error.message();
+    std::filesystem::remove(temporary, error);
+    return file.string() + ": cannot write the mapping (" + why + ")";
+  }
+  return {};
 }
 
 }  // namespace cubism::render

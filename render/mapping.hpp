@@ -11,6 +11,7 @@
 #pragma once
 
 #include <array>
+#include <cstdint>
 #include <filesystem>
 #include <string>
 #include <string_view>
@@ -33,6 +34,7 @@ struct Homography {
     const auto h = apply_homogeneous(p);
     return {h[0] / h[2], h[1] / h[2]};
   }
+  Homography inverse() const;  // (its adjugate: the same map up to scale)
 };
 
 // The homography taking the unit square's corners (0,0), (1,0), (1,1),
@@ -46,12 +48,22 @@ std::string check_corner_pin(const std::array<MapPoint, 4>& corners);
 
 // A grid of columns x rows points (row-major, the top row first): point
 // (i, j) is where the picture's (i / (columns-1), j / (rows-1)) goes in the
-// corner pin's unit square; between them, bilinear.
+// corner pin's unit square. Between them, bilinear (the default), or
+// `bezier`: bicubic Bezier patches whose control points are Catmull-Rom's
+// (a cell's edge from P1 to P2, its neighbours P0 and P3, has the control
+// points P1, P1 + (P2 - P0) / 6, P2 - (P3 - P1) / 6, P2), so the surface
+// passes through every grid point, smooth across the cells (C1); beyond
+// the grid's edge, a point is extended linearly (P(-1) = 2 P(0) - P(1)),
+// so a straight edge stays straight and an even grid is the identity.
 struct MeshWarp {
+  enum class Interpolation { bilinear, bezier };
   int columns = 2, rows = 2;
   std::vector<MapPoint> points{{0, 0}, {1, 0}, {0, 1}, {1, 1}};
+  Interpolation interpolation = Interpolation::bilinear;
   MapPoint point(int column, int row) const { return points[static_cast<std::size_t>(row * columns + column)]; }
-  MapPoint at(MapPoint uv) const;  // bilinear
+  // Point (column, row), where either may be one beyond the grid: extended linearly.
+  MapPoint extended(int column, int row) const;
+  MapPoint at(MapPoint uv) const;  // bilinear or bezier, as `interpolation` says
   bool identity() const;
 };
 
@@ -101,11 +113,28 @@ struct Mapping {
   bool identity() const;
 };
 
+// The pass's grid (render/mapping_pass.hpp): each mesh cell cut into
+// tessellation x tessellation quads, each vertex (x, y) the mesh's point in
+// the corner pin's square, then (u, v) its picture point; two triangles a
+// quad. No GL: made on any thread (the file's watcher), uploaded on the GL thread.
+struct MappingGrid {
+  std::vector<float> vertices;        // x, y, u, v per vertex, row-major, the top row first
+  std::vector<std::uint32_t> indices;
+};
+MappingGrid make_mapping_grid(const MeshWarp& mesh, int tessellation);
+
 // Reads a mapping TOML (`[corner_pin]`, `[mesh]`, `[[blend]]`, `[[mask]]`).
 // "" and `out` set, or one line "FILE:LINE:COLUMN: what is wrong" (`out`
 // untouched: the caller keeps its last good mapping). `name` is what the
 // messages call the file.
 std::string parse_mapping(std::string_view text, std::string_view name, Mapping& out);
 std::string read_mapping(const std::filesystem::path& file, Mapping& out);
+// The mapping as a mapping TOML that parse_mapping reads back as it is
+// (toml++'s writer: a fresh file, so comments in one it replaces are lost).
+// Tables at rest (no corner pin, an even bilinear mesh) are left out.
+std::string mapping_toml(const Mapping& mapping);
+// Writes mapping_toml to `file` (through a temporary beside it, renamed
+// over it, so a reader never sees half a file): "" or one line.
+std::string write_mapping(const std::filesystem::path& file, const Mapping& mapping);
 
 }  // namespace cubism::render

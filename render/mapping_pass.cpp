@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <array>
+#include <cstdint>
 #include <vector>
 
 namespace cubism::render {
@@ -54,35 +55,16 @@ MappingPass::~MappingPass() {
   glDeleteVertexArrays(1, &vao_);
 }
 
-void MappingPass::set_mapping(const Mapping& mapping) {
+void MappingPass::set_mapping(const Mapping& mapping, const MappingGrid& grid) {
   mapping_ = mapping;
-  const MeshWarp& mesh = mapping_.mesh;
-  // The grid: each mesh cell cut into tessellation^2 quads, each vertex
-  // at its picture point and the mesh's bilinear point for it.
-  const int columns = (mesh.columns - 1) * tessellation_ + 1, rows = (mesh.rows - 1) * tessellation_ + 1;
-  std::vector<float> vertices;
-  vertices.reserve(static_cast<std::size_t>(columns * rows * 4));
-  for (int j = 0; j < rows; ++j)
-    for (int i = 0; i < columns; ++i) {
-      const MapPoint uv{static_cast<double>(i) / (columns - 1), static_cast<double>(j) / (rows - 1)};
-      const MapPoint warped = mesh.at(uv);
-      vertices.insert(vertices.end(), {static_cast<float>(warped.x), static_cast<float>(warped.y),
-                                       static_cast<float>(uv.x), static_cast<float>(uv.y)});
-    }
-  std::vector<GLuint> indices;
-  indices.reserve(static_cast<std::size_t>((columns - 1) * (rows - 1) * 6));
-  for (int j = 0; j + 1 < rows; ++j)
-    for (int i = 0; i + 1 < columns; ++i) {
-      const auto a = static_cast<GLuint>(j * columns + i), b = a + 1, c = a + static_cast<GLuint>(columns), d = c + 1;
-      indices.insert(indices.end(), {a, b, d, a, d, c});
-    }
-  index_count_ = static_cast<GLsizei>(indices.size());
+  static_assert(sizeof(GLuint) == sizeof(std::uint32_t));
+  index_count_ = static_cast<GLsizei>(grid.indices.size());
   glBindVertexArray(vao_);
   glBindBuffer(GL_ARRAY_BUFFER, vertices_);
-  glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(vertices.size() * sizeof(float)), vertices.data(),
+  glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(grid.vertices.size() * sizeof(float)), grid.vertices.data(),
                GL_STATIC_DRAW);
-  glBufferData(GL_ELEMENT_ARRAY_BUFFER, static_cast<GLsizeiptr>(indices.size() * sizeof(GLuint)), indices.data(),
-               GL_STATIC_DRAW);
+  glBufferData(GL_ELEMENT_ARRAY_BUFFER, static_cast<GLsizeiptr>(grid.indices.size() * sizeof(std::uint32_t)),
+               grid.indices.data(), GL_STATIC_DRAW);
   glBindVertexArray(0);
 
   Uniforms& u = *uniforms_;

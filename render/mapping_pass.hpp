@@ -25,7 +25,10 @@ class MappingPass {
   MappingPass(const MappingPass&) = delete;
   MappingPass& operator=(const MappingPass&) = delete;
 
-  void set_mapping(const Mapping& mapping);
+  void set_mapping(const Mapping& mapping) { set_mapping(mapping, make_mapping_grid(mapping.mesh, tessellation_)); }
+  // With its grid made elsewhere (make_mapping_grid at tessellation()): only the upload is here.
+  void set_mapping(const Mapping& mapping, const MappingGrid& grid);
+  int tessellation() const { return tessellation_; }
   const Mapping& mapping() const { return mapping_; }
   // The picture is sampled linearly (the default) or nearest (tests read exact pixels).
   void set_nearest(bool nearest) { nearest_ = nearest; }

@@ -11,11 +11,17 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <memory>
 #include <random>
 #include <string>
+#include <thread>
 
+#include "app/output_mapping.hpp"
+#include "app/pipeline.hpp"
 #include "app/session.hpp"
+#include "count_allocations.hpp"
+#include "render/mapping_watch.hpp"
 #include "render/gl_context.hpp"
 #include "render/mapping.hpp"
 #include "render/mapping_pass.hpp"
@@ -98,6 +104,95 @@ TEST(MappingModel, MeshIsBilinearThroughItsPoints) {
   EXPECT_NEAR(middle.x, (0 + 0.6 + 0 + 0.4) / 4, 1e-12);
   EXPECT_NEAR(middle.y, (0 + 0.1 + 1 + 0.9) / 4, 1e-12);
   EXPECT_TRUE(MeshWarp{}.identity());
+}
+
+// The brute force for [mesh] interpolation = "bezier": Catmull-Rom's
+// spline in its matrix form (not the Bezier control points the model
+// uses), the tensor product summed over the 4 x 4 points around the cell,
+// the grid extended linearly beyond its edge.
+MapPoint catmull_rom_brute_force(const MeshWarp& mesh, MapPoint uv) {
+  auto grid = [&](int i, int j) {
+    // Linear extension, one step past each edge: P(-1) = 2 P(0) - P(1).
+    auto column = [&](int c, int r) {
+      if (c < 0) return MapPoint{2 * mesh.point(0, r).x - mesh.point(1, r).x, 2 * mesh.point(0, r).y - mesh.point(1, r).y};
+      if (c >= mesh.columns) {
+        const MapPoint a = mesh.point(mesh.columns - 1, r), b = mesh.point(mesh.columns - 2, r);
+        return MapPoint{2 * a.x - b.x, 2 * a.y - b.y};
+      }
+      return mesh.point(c, r);
+    };
+    if (j < 0) {
+      const MapPoint a = column(i, 0), b = column(i, 1);
+      return MapPoint{2 * a.x - b.x, 2 * a.y - b.y};
+    }
+    if (j >= mesh.rows) {
+      const MapPoint a = column(i, mesh.rows - 1), b = column(i, mesh.rows - 2);
+      return MapPoint{2 * a.x - b.x, 2 * a.y - b.y};
+    }
+    return column(i, j);
+  };
+  auto weights = [](double t, double w[4]) {
+    w[0] = 0.5 * (-t + 2 * t * t - t * t * t);
+    w[1] = 0.5 * (2 - 5 * t * t + 3 * t * t * t);
+    w[2] = 0.5 * (t + 4 * t * t - 3 * t * t * t);
+    w[3] = 0.5 * (-t * t + t * t * t);
+  };
+  const double s = uv.x * (mesh.columns - 1), t = uv.y * (mesh.rows - 1);
+  const int i = std::min(static_cast<int>(s), mesh.columns - 2), j = std::min(static_cast<int>(t), mesh.rows - 2);
+  double wx[4], wy[4];
+  weights(s - i, wx);
+  weights(t - j, wy);
+  MapPoint sum;
+  for (int b = 0; b < 4; ++b)
+    for (int a = 0; a < 4; ++a) {
+      const MapPoint p = grid(i - 1 + a, j - 1 + b);
+      sum.x += wx[a] * wy[b] * p.x;
+      sum.y += wx[a] * wy[b] * p.y;
+    }
+  return sum;
+}
+
+MeshWarp bowed_mesh(MeshWarp::Interpolation how) {
+  MeshWarp mesh;
+  mesh.columns = 4;
+  mesh.rows = 3;
+  mesh.interpolation = how;
+  mesh.points = {{0.02, 0.0}, {0.3, 0.06}, {0.7, 0.04}, {0.97, 0.01}, {0.0, 0.52}, {0.36, 0.45},
+                 {0.64, 0.58}, {1.0, 0.5}, {0.05, 1.0}, {0.33, 0.93}, {0.69, 0.97}, {0.95, 1.0}};
+  return mesh;
+}
+
+TEST(MappingModel, BezierMeshPassesThroughItsPointsAndIsCatmullRomBetween) {
+  const MeshWarp mesh = bowed_mesh(MeshWarp::Interpolation::bezier);
+  for (int j = 0; j < mesh.rows; ++j)
+    for (int i = 0; i < mesh.columns; ++i) {
+      const MapPoint at = mesh.at({static_cast<double>(i) / (mesh.columns - 1), static_cast<double>(j) / (mesh.rows - 1)});
+      EXPECT_NEAR(at.x, mesh.point(i, j).x, 1e-12) << i << "," << j;
+      EXPECT_NEAR(at.y, mesh.point(i, j).y, 1e-12) << i << "," << j;
+    }
+  std::mt19937 random(11);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  double off_bilinear = 0.0;
+  const MeshWarp bilinear = bowed_mesh(MeshWarp::Interpolation::bilinear);
+  for (int k = 0; k < 500; ++k) {
+    const MapPoint uv{unit(random), unit(random)};
+    const MapPoint fast = mesh.at(uv), slow = catmull_rom_brute_force(mesh, uv);
+    EXPECT_NEAR(fast.x, slow.x, 1e-12);
+    EXPECT_NEAR(fast.y, slow.y, 1e-12);
+    off_bilinear = std::max(off_bilinear, std::abs(fast.y - bilinear.at(uv).y));
+  }
+  EXPECT_GT(off_bilinear, 0.005);  // a curve, not the bilinear cells
+  // An even grid is still the identity, bezier or not.
+  MeshWarp even;
+  even.columns = 3;
+  even.rows = 3;
+  even.interpolation = MeshWarp::Interpolation::bezier;
+  even.points = {{0, 0}, {0.5, 0}, {1, 0}, {0, 0.5}, {0.5, 0.5}, {1, 0.5}, {0, 1}, {0.5, 1}, {1, 1}};
+  for (int k = 0; k < 100; ++k) {
+    const MapPoint uv{unit(random), unit(random)};
+    EXPECT_NEAR(even.at(uv).x, uv.x, 1e-12);
+    EXPECT_NEAR(even.at(uv).y, uv.y, 1e-12);
+  }
 }
 
 TEST(MappingModel, OverlappingEdgesAddToOneLight) {
@@ -285,6 +380,30 @@ TEST_F(MappingPassTest, MeshWarpLandsEveryPointWithinAPixel) {
   expect_source_pixels_land(draw(m), [&](MapPoint uv) { return m.to_output(uv); });
   m.corners = kKeystone;  // the mesh inside a corner pin
   expect_source_pixels_land(draw(m), [&](MapPoint uv) { return m.to_output(uv); });
+}
+
+// The bezier mesh on the GPU: each grid point's source pixel lands where
+// the point says, and between them every sampled source pixel lands where
+// the brute-force Catmull-Rom puts it, within a pixel.
+TEST_F(MappingPassTest, BezierMeshLandsOnItsPointsAndBetweenAsTheBruteForce) {
+  fill_coordinates();
+  Mapping m;
+  m.mesh = bowed_mesh(MeshWarp::Interpolation::bezier);
+  const capture::PixelBuffer& out = draw(m);
+  for (int j = 0; j < m.mesh.rows; ++j)
+    for (int i = 0; i < m.mesh.columns; ++i) {
+      // The source pixel at the grid point (its centre, inside the picture).
+      const int sx = std::clamp(i * kWidth / (m.mesh.columns - 1), 1, kWidth - 2);
+      const int sy = std::clamp(j * kHeight / (m.mesh.rows - 1), 1, kHeight - 2);
+      const MapPoint at = m.to_output({(sx + 0.5) / kWidth, (sy + 0.5) / kHeight});
+      const int ox = std::clamp(static_cast<int>(std::floor(at.x * kWidth)), 0, kWidth - 1);
+      const int oy = std::clamp(static_cast<int>(std::floor(at.y * kHeight)), 0, kHeight - 1);
+      if ((out.pixel(ox, oy)[2] & 0x80) == 0) continue;  // a point the mesh puts off the output's edge
+      const auto [fx, fy] = source_pixel_at(out, ox, oy);
+      EXPECT_LE(std::abs(fx - sx), 1) << "grid point " << i << "," << j;
+      EXPECT_LE(std::abs(fy - sy), 1) << "grid point " << i << "," << j;
+    }
+  expect_source_pixels_land(out, [&](MapPoint uv) { return catmull_rom_brute_force(m.mesh, uv); });
 }
 
 TEST_F(MappingPassTest, SoftEdgesMeasuredAcrossTheOverlapAddToOneLight) {
@@ -513,3 +632,132 @@ TEST(MappingPassCost, DISABLED_At1920x1080) {
 
 }  // namespace
 }  // namespace cubism::render
+
+namespace cubism::render {
+namespace {
+
+TEST(MappingFile, ReadsTheMeshsInterpolation) {
+  Mapping m;
+  ASSERT_EQ(parse_mapping("[mesh]\ncolumns = 2\nrows = 2\ninterpolation = \"bezier\"\n"
+                          "points = [[0, 0], [1, 0], [0, 1], [1, 1]]\n", "m.toml", m),
+            "");
+  EXPECT_EQ(m.mesh.interpolation, MeshWarp::Interpolation::bezier);
+  EXPECT_EQ(parse_mapping("[mesh]\ninterpolation = \"cubic\"\npoints = [[0, 0], [1, 0], [0, 1], [1, 1]]\n", "m.toml", m),
+            "m.toml:2:17: mesh.interpolation: expected \"bilinear\" or \"bezier\"");
+}
+
+// What the editor saves reads back as the same mapping: every table, a bezier mesh.
+TEST(MappingFile, AWrittenMappingReadsBackTheSame) {
+  Mapping m;
+  ASSERT_EQ(read_mapping(std::filesystem::path(CUBISM_TEST_DATA) / ".." / "docs" / "mapping.toml", m), "");
+  m.mesh.interpolation = MeshWarp::Interpolation::bezier;
+  m.mesh.points[4] = {0.1234567890123, 0.55};
+  m.blends.push_back({BlendSide::top, 0.2, 1.8, 3.0});
+  m.masks[0].hide_inside = false;
+  const std::filesystem::path file = std::filesystem::temp_directory_path() / "cubism-mapping-test-written.toml";
+  ASSERT_EQ(write_mapping(file, m), "");
+  Mapping back;
+  ASSERT_EQ(read_mapping(file, back), "") << mapping_toml(m);
+  for (std::size_t i = 0; i < 4; ++i) {
+    EXPECT_EQ(back.corners[i].x, m.corners[i].x);
+    EXPECT_EQ(back.corners[i].y, m.corners[i].y);
+  }
+  EXPECT_EQ(back.mesh.columns, m.mesh.columns);
+  EXPECT_EQ(back.mesh.interpolation, MeshWarp::Interpolation::bezier);
+  ASSERT_EQ(back.mesh.points.size(), m.mesh.points.size());
+  for (std::size_t i = 0; i < m.mesh.points.size(); ++i) {
+    EXPECT_EQ(back.mesh.points[i].x, m.mesh.points[i].x) << i;
+    EXPECT_EQ(back.mesh.points[i].y, m.mesh.points[i].y) << i;
+  }
+  ASSERT_EQ(back.blends.size(), 2u);
+  EXPECT_EQ(back.blends[1].side, BlendSide::top);
+  EXPECT_EQ(back.blends[1].gamma, 1.8);
+  ASSERT_EQ(back.masks.size(), 1u);
+  EXPECT_FALSE(back.masks[0].hide_inside);
+  EXPECT_EQ(back.masks[0].feather, m.masks[0].feather);
+  EXPECT_EQ(back.masks[0].points.size(), m.masks[0].points.size());
+  // The identity writes no tables.
+  Mapping none;
+  EXPECT_EQ(parse_mapping(mapping_toml(Mapping{}), "m.toml", none), "");
+  EXPECT_TRUE(none.identity());
+  EXPECT_EQ(write_mapping("/nonexistent/folder/m.toml", m),
+            "/nonexistent/folder/m.toml: cannot write the mapping (no such folder, or no permission)");
+}
+
+// Waits (without a time limit of its own: the test's) until the watcher looked `more` times again.
+void wait_for_looks(const std::function<std::uint64_t()>& looks, std::uint64_t more) {
+  const std::uint64_t until = looks() + more;
+  while (looks() < until) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+}
+
+// The watcher reads a changed file on its own thread: take() gives it once;
+// a broken edit gives nothing (the last good mapping stays); an unchanged
+// file is never read again.
+TEST(MappingWatch, HandsOverAChangedFileOnceAndNothingBroken) {
+  const std::filesystem::path file = std::filesystem::temp_directory_path() / "cubism-mapping-test-watch.toml";
+  std::ofstream(file) << "";
+  const auto seen = std::filesystem::last_write_time(file);
+  MappingWatch watch(file, "--mapping", seen, 4, std::chrono::milliseconds(5));
+  wait_for_looks([&] { return watch.looks(); }, 3);
+  EXPECT_EQ(watch.take(), nullptr);  // unchanged
+  std::ofstream(file) << "[corner_pin]\ncorners = [[0.1, 0.1], [0.9, 0.1], [0.9, 0.9], [0.1, 0.9]]\n";
+  std::filesystem::last_write_time(file, seen + std::chrono::seconds(1));
+  wait_for_looks([&] { return watch.looks(); }, 2);
+  std::unique_ptr<PreparedMapping> read = watch.take();
+  ASSERT_NE(read, nullptr);
+  EXPECT_EQ(read->mapping.corners[0].x, 0.1);
+  EXPECT_EQ(read->grid.indices.size(), 4u * 4u * 6u);  // one mesh cell at tessellation 4
+  EXPECT_EQ(watch.take(), nullptr);  // once
+  watch.retire(std::move(read));
+  std::ofstream(file) << "[corner_pin]\ncorners = [[0.1, 0.1]]\n";
+  std::filesystem::last_write_time(file, seen + std::chrono::seconds(2));
+  wait_for_looks([&] { return watch.looks(); }, 2);
+  EXPECT_EQ(watch.take(), nullptr);  // broken: said, not handed over
+}
+
+}  // namespace
+}  // namespace cubism::render
+
+namespace cubism::app {
+namespace {
+
+// OutputMapping at a frame boundary: while the file stays as it is, taking
+// what the watcher read allocates nothing; a changed file reaches the pass
+// at the next call (its picture changes).
+TEST(OutputMappingReload, AllocatesNothingWhileTheFileStaysAndTakesAChange) {
+  std::string error;
+  const std::unique_ptr<render::GlContext> context = render::make_headless_context(error);
+  ASSERT_TRUE(context) << error;
+  GpuTools tools("");
+  const std::filesystem::path file = write_file("reload.toml", "[corner_pin]\ncorners = [[0.5, 0.5], [1, 0.5], [1, 1], [0.5, 1]]\n");
+  OutputMapping mapping;
+  ASSERT_FALSE(mapping.open(file.string()));
+  mapping.attach(tools, 64, 48);
+  render::RenderTarget picture(64, 48);
+  glBindFramebuffer(GL_FRAMEBUFFER, picture.framebuffer());
+  glClearColor(1, 1, 1, 1);
+  glClear(GL_COLOR_BUFFER_BIT);
+  auto corner_lit = [&] {
+    render::RenderTarget& out = mapping.apply(picture);
+    out.invalidate();
+    return out.read_back().pixel(2, 2)[0] > 128;
+  };
+  EXPECT_FALSE(corner_lit());  // the picture pinned into the bottom-right quarter
+  render::wait_for_looks([&] { return mapping.looks(); }, 2);
+#ifdef CUBISM_COUNTS_ALLOCATIONS
+  counting_allocations = true;
+  for (int i = 0; i < 100; ++i) mapping.reload_if_changed();
+  counting_allocations = false;
+  EXPECT_EQ(allocations, 0u);
+#endif
+  std::ofstream(file) << "[corner_pin]\ncorners = [[0, 0], [1, 0], [1, 1], [0, 1]]\n";
+  std::filesystem::last_write_time(file, std::filesystem::last_write_time(file) + std::chrono::seconds(5));
+  render::wait_for_looks([&] { return mapping.looks(); }, 2);
+  mapping.reload_if_changed();
+  EXPECT_TRUE(mapping.take_reloaded());
+  EXPECT_FALSE(mapping.mapped());  // the identity: no pass
+  EXPECT_TRUE(corner_lit());
+}
+
+}  // namespace
+}  // namespace cubism::app
