@@ -21,6 +21,8 @@
 #include "live/echo.hpp"
 #include "live/style.hpp"
 #include "render/fit.hpp"
+#include "render/mapping.hpp"
+#include "render/stream_out.hpp"
 
 namespace cubism::app {
 
@@ -158,7 +160,9 @@ std::string parse_install_config(std::string_view text, std::string_view name, c
   const toml::table* table = nullptr;
   if (std::string e = table_of("output", table); !e.empty()) return e;
   if (table) {
-    if (std::string e = r.known_keys(*table, "output", {"fullscreen", "monitor", "size", "fit", "fps", "heartbeat", "v4l2_out", "record"}); !e.empty())
+    if (std::string e = r.known_keys(*table, "output", {"fullscreen", "monitor", "size", "fit", "fps", "heartbeat", "v4l2_out", "record",
+                                                     "stream", "mapping"});
+        !e.empty())
       return e;
     std::string size;
     if (std::string e = r.boolean(*table, "output", "fullscreen", config.fullscreen); !e.empty()) return e;
@@ -176,6 +180,18 @@ std::string parse_install_config(std::string_view text, std::string_view name, c
     if (std::string e = r.text(*table, "output", "v4l2_out", config.v4l2_out); !e.empty()) return e;
     if (std::string e = r.text(*table, "output", "record", config.record); !e.empty()) return e;
     config.record = r.path(config.record);
+    if (std::string e = r.text(*table, "output", "stream", config.stream); !e.empty()) return e;
+    if (std::string why = config.stream.empty() ? "" : render::check_stream_url(config.stream); !why.empty()) {
+      constexpr std::string_view kOption = "--stream-out ";  // the option's name, said here as the key's
+      if (std::string_view(why).substr(0, kOption.size()) == kOption) why.erase(0, kOption.size());
+      return r.at(table->get("stream")->source(), "output.stream: " + why);
+    }
+    if (std::string e = r.text(*table, "output", "mapping", config.mapping); !e.empty()) return e;
+    config.mapping = r.path(config.mapping);
+    // Read now, so `install --check` says what is wrong in it (its own FILE:LINE:COLUMN).
+    if (render::Mapping mapping; !config.mapping.empty())
+      if (std::string why = render::read_mapping(config.mapping, mapping); !why.empty())
+        return r.at(table->get("mapping")->source(), "output.mapping: " + why);
   }
   if (std::string e = table_of("playlist", table); !e.empty()) return e;
   if (table) {

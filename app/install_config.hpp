@@ -11,6 +11,8 @@
 //   heartbeat = "/run/cubism/heartbeat"
 //   v4l2_out = "/dev/video10"    # optional: also to a v4l2loopback device
 //   record = "show.mkv"          # optional: also recorded (H.264, MKV or MP4)
+//   stream = "srt://0.0.0.0:9000?mode=listener"  # optional: also sent (as live --stream-out)
+//   mapping = "wall.toml"        # optional: the output mapping (as live --mapping), read again on change
 //
 //   [playlist]
 //   loop = true                  # false: once through, then stop
@@ -91,6 +93,8 @@ struct InstallConfig {
   std::string heartbeat;
   std::string v4l2_out;  // a v4l2loopback node the picture is written to as well
   std::string record;    // a file the picture is recorded to as well (H.264 in MKV or MP4)
+  std::string stream;    // a stream URL the picture is sent to as well (render::check_stream_url)
+  std::string mapping;   // an output mapping file (render/mapping.hpp): the picture through it before the outputs
   // [playlist]
   bool loop = true;
   double crossfade = 2.0;

@@ -15,6 +15,7 @@
 
 #include "app/controls.hpp"
 #include "app/output_health.hpp"
+#include "app/output_mapping.hpp"
 #include "app/frame_loop.hpp"
 #include "app/pipeline.hpp"
 #include "app/show_outputs.hpp"
@@ -440,6 +441,7 @@ class Installation {
   std::unique_ptr<render::GlContext> context_;
   render::WindowContext* window_ = nullptr;
   std::unique_ptr<GpuTools> tools_;
+  OutputMapping mapping_;  // [output] mapping: the last pass before the outputs (after tools_: its shaders)
   // `shown_`: the scenes' picture, held while none draws; `faded_`: it under the schedule's fade.
   std::unique_ptr<render::RenderTarget> shown_, faded_;
   // The current and the incoming scene's picture in the middle of the
@@ -483,6 +485,7 @@ std::string Installation::label(int index) const {
 }
 
 Failure Installation::open() {
+  if (Failure failure = mapping_.open(config_.mapping, "output.mapping")) return failure;
   render::WindowOptions window_options;
   window_options.width = config_.width;
   window_options.height = config_.height;
@@ -494,6 +497,7 @@ Failure Installation::open() {
   context_ = std::move(opened.context);
   window_ = opened.window;
   tools_ = std::make_unique<GpuTools>(options_.shader_dir);
+  mapping_.attach(*tools_, config_.width, config_.height);
   shown_ = std::make_unique<render::RenderTarget>(config_.width, config_.height);
   faded_ = std::make_unique<render::RenderTarget>(config_.width, config_.height);
   shown_->clear();
@@ -506,6 +510,7 @@ Failure Installation::open() {
   // Also to a v4l2loopback device, and recorded, as `live --v4l2-out` and `--record-output`.
   if (!config_.v4l2_out.empty()) outputs_.loop_back(config_.v4l2_out);
   if (!config_.record.empty()) outputs_.record(config_.record);
+  if (!config_.stream.empty()) outputs_.stream(config_.stream);  // and sent, as `live --stream-out`
   // The watch reads the current scene's picture small, four times a second,
   // without waiting for it: the picture arrives a frame or two later.
   watch_output_ = &outputs_.watch(160, 4.0, [this](std::int64_t, const capture::PixelBuffer& picture) {
@@ -746,6 +751,8 @@ void Installation::present(std::int64_t k, InstallFrame& report) {
   const bool watching = playing_ && current_ && !fading_ && current_->picture();
   watch_output_->set_paused(!watching);
   if (watching) watch_output_->set_source(current_->picture());
+  mapping_.reload_if_changed();  // [output] mapping: what its watcher read again, if the file changed
+  picture = &mapping_.apply(*picture);  // (the watch has the scene's own picture, unmapped)
   if (Failure failure = outputs_.present(*picture)) live::log_error(failure.message + " (the show goes on)");
   watchdog_.presented(result_.frames_out + 1);
   if (std::string failed = watchdog_.take_error(); !failed.empty()) live::log_error(failed);

@@ -3,8 +3,11 @@
 // switch and crossfade at their frames, restart what fails and log it.
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <chrono>
 #include <cmath>
+#include <thread>
+#include <unistd.h>
 #include <fstream>
 #include <regex>
 #include <sstream>
@@ -14,6 +17,8 @@
 #include "app/output_health.hpp"
 #include "capture/frame.hpp"
 #include "capture/frame_source.hpp"
+#include "capture/network_source.hpp"
+#include "render/mapping.hpp"
 #include "live/log.hpp"
 #include "render/render_target.hpp"
 #include "test_support.hpp"
@@ -194,7 +199,11 @@ INSTANTIATE_TEST_SUITE_P(
                   "schedule.from"},
         Malformed{"camera size", "[[scene]]\ninput = \"v4l2:/dev/video0\"\nduration = 3\ncamera_size = \"hd\"\n",
                   "site.toml:4:", "scene 1.camera_size"},
-        Malformed{"log keep", "[log]\nkeep = 0\n", "site.toml:2:", "log.keep"}),
+        Malformed{"log keep", "[log]\nkeep = 0\n", "site.toml:2:", "log.keep"},
+        Malformed{"stream url", "[output]\nstream = \"http://127.0.0.1:9000\"\n", "site.toml:2:",
+                  "output.stream: \"http://127.0.0.1:9000\": expected srt://"},
+        Malformed{"mapping file", "[output]\nmapping = \"/nonexistent/wall.toml\"\n", "site.toml:2:",
+                  "output.mapping: /nonexistent/wall.toml: cannot read the mapping"}),
     [](const testing::TestParamInfo<Malformed>& info) {
       std::string name = info.param.what;
       for (char& c : name)
@@ -782,6 +791,138 @@ TEST(Installation, PacedASceneWithoutPicturesOrInputIsRestarted) {
         << log;
     std::filesystem::remove(options.config.log_file);
   }
+}
+
+}  // namespace
+}  // namespace cubism::app
+
+namespace cubism::app {
+namespace {
+
+// [output] mapping and stream are read, the mapping's path from the file's folder; a broken mapping is the
+// config's error, naming the mapping file's own line.
+TEST(InstallConfig, ReadsTheMappingAndTheStream) {
+  test::TempFolder folder("install-mapping-config");
+  std::ofstream(folder.path() / "wall.toml") << "[corner_pin]\ncorners = [[0.1, 0], [1, 0], [1, 1], [0, 1]]\n";
+  InstallConfig config;
+  ASSERT_EQ(parse("[output]\nmapping = \"wall.toml\"\nstream = \"udp://127.0.0.1:9000\"\n" + std::string(kScene), config,
+                  folder.path()),
+            "");
+  EXPECT_EQ(config.mapping, (folder.path() / "wall.toml").string());
+  EXPECT_EQ(config.stream, "udp://127.0.0.1:9000");
+  std::ofstream(folder.path() / "wall.toml") << "[corner_pin]\ncorners = [[0, 0], [1, 0]]\n";
+  const std::string error = parse("[output]\nmapping = \"wall.toml\"\n" + std::string(kScene), config, folder.path());
+  EXPECT_EQ(error, "site.toml:2:11: output.mapping: " + (folder.path() / "wall.toml").string() +
+                       ":2:11: corner_pin.corners: 2 points, expected 4")
+      << error;
+}
+
+// Whether output pixel (x, y)'s centre is inside the convex quad `q` (0..1
+// of a width x height output) by more than `margin` pixels (1), outside by
+// more (0), or near its edge (-1).
+int inside_quad(const std::array<render::MapPoint, 4>& q, int x, int y, int width, int height, double margin) {
+  double nearest = 1e9;
+  bool inside = true;
+  for (std::size_t i = 0; i < 4; ++i) {
+    const render::MapPoint a{q[i].x * width, q[i].y * height}, b{q[(i + 1) % 4].x * width, q[(i + 1) % 4].y * height};
+    const double ex = b.x - a.x, ey = b.y - a.y, length = std::hypot(ex, ey);
+    const double side = (ex * (y + 0.5 - a.y) - ey * (x + 0.5 - a.x)) / length;  // > 0: inside (clockwise, y down)
+    inside = inside && side > 0.0;
+    nearest = std::min(nearest, std::abs(side));
+  }
+  if (nearest < margin) return -1;
+  return inside ? 1 : 0;
+}
+
+const std::array<render::MapPoint, 4> kPin{{{0.15, 0.1}, {0.9, 0.05}, {0.8, 0.95}, {0.05, 0.85}}};
+
+std::string pin_file(const test::TempFolder& folder) {
+  const std::filesystem::path file = folder.path() / "pin.toml";
+  std::ofstream(file) << "[corner_pin]\ncorners = [[0.15, 0.1], [0.9, 0.05], [0.8, 0.95], [0.05, 0.85]]\n";
+  return file.string();
+}
+
+// A white scene through a corner pin: every pixel well inside the pin's quad
+// is white, every one well outside black (what the outputs got: the report's picture).
+TEST(Installation, ACornerPinMapsThePictureTheOutputsGet) {
+  test::TempFolder folder("install-mapping");
+  InstallOptions options = flat_playlist();
+  options.config.scenes.erase(options.config.scenes.begin());  // white first
+  options.config.mapping = pin_file(folder);
+  options.frames = 3;
+  capture::PixelBuffer last;
+  const InstallResult result = run_installation(options, [&](InstallFrame& frame) { last = frame.picture->read_back(); });
+  ASSERT_EQ(result.exit_code, 0) << result.error;
+  ASSERT_EQ(last.width, 160);
+  int inside = 0, outside = 0;
+  for (int y = 0; y < 120; ++y)
+    for (int x = 0; x < 160; ++x) {
+      const int where = inside_quad(kPin, x, y, 160, 120, 1.5);
+      if (where < 0) continue;
+      ASSERT_EQ(last.pixel(x, y)[1], where ? 255 : 0) << x << ", " << y;
+      ++(where ? inside : outside);
+    }
+  EXPECT_GT(inside, 8000);
+  EXPECT_GT(outside, 1500);
+}
+
+// [output] stream = udp://127.0.0.1:PORT: a receiver on the port gets the
+// installation's pictures, mapped (white inside the pin, black outside).
+// The installation runs unpaced until the receiver has its frames (each of
+// its frames waits a little while none arrived: nothing is timed).
+TEST(Installation, TheMappedPictureIsStreamed) {
+  test::TempFolder folder("install-stream");
+  const std::string url = "udp://127.0.0.1:" + std::to_string(20000 + static_cast<int>(getpid() % 20000) + 11);
+  InstallOptions options = flat_playlist();
+  options.config.scenes.erase(options.config.scenes.begin());
+  options.config.scenes.resize(1);  // white, on and on
+  options.config.scenes[0].duration = 1000.0;
+  options.config.mapping = pin_file(folder);
+  options.config.stream = url;
+  options.frames = 5000;  // at most
+  std::atomic<int> received{0};
+  std::atomic<bool> done{false};
+  capture::PixelBuffer picture;
+  std::string receive_error;
+  std::thread receiver([&] {
+    capture::SourceOptions source_options;
+    std::unique_ptr<capture::NetworkSource> source;
+    for (int tries = 0; tries < 3 && !done; ++tries) {  // each waits up to kFirstPictureMs: a loaded machine starts slowly
+      source = std::make_unique<capture::NetworkSource>(url, source_options);
+      if ((receive_error = source->open()).empty()) break;
+    }
+    if (!receive_error.empty()) {
+      done = true;
+      return;
+    }
+    while (!done && received < 10) {
+      capture::NextResult next = source->next(std::chrono::milliseconds(100));
+      if (next.status != capture::NextStatus::frame) continue;
+      if (received + 1 == 10) picture = *next.frame.pixels;
+      ++received;
+    }
+    done = true;
+  });
+  const InstallResult result = run_installation(options, [&](InstallFrame& frame) {
+    if (done) frame.quit = true;
+    else std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  });
+  done = true;
+  receiver.join();
+  ASSERT_EQ(result.exit_code, 0) << result.error;
+  ASSERT_EQ(receive_error, "");
+  ASSERT_EQ(received.load(), 10) << "the stream never arrived";
+  ASSERT_EQ(picture.width, 160);
+  ASSERT_EQ(picture.height, 120);
+  int checked = 0;
+  for (int y = 0; y < 120; y += 3)
+    for (int x = 0; x < 160; x += 3) {
+      const int where = inside_quad(kPin, x, y, 160, 120, 4.0);  // H.264's 4:2:0 blurs the edge by a pixel or two
+      if (where < 0) continue;
+      EXPECT_NEAR(picture.pixel(x, y)[1], where ? 255 : 0, 40) << x << ", " << y;
+      ++checked;
+    }
+  EXPECT_GT(checked, 1000);
 }
 
 }  // namespace
