@@ -12,6 +12,8 @@
 #include "controllers/keyboard.hpp"
 #include "live/edge_snap.hpp"
 #include "live/shard_set.hpp"
+#include "app/output_mapping.hpp"
+#include "render/mapping_editor_overlay.hpp"
 #include "live/style.hpp"
 
 static_assert(cubism::render::kTransportCues == cubism::capture::ClipTransport::kCues, "the panel offers every cue point");
@@ -99,7 +101,8 @@ bool LiveDesk::poll() {
   }
   take_panel_requests();
   // Fullscreen, the cursor shows only while there is something to point at.
-  window_->want_cursor(!performer_ && ((panel_ && panel_->visible()) || (shard_editor_ && shard_editor_->visible())));
+  window_->want_cursor(!performer_ && ((panel_ && panel_->visible()) || (shard_editor_ && shard_editor_->visible()) ||
+                                       (mapping_editor_ && mapping_editor_->visible())));
   if (performer_) draw_performer_screen();
   return !quit_;
 }
@@ -160,6 +163,10 @@ void LiveDesk::press(int key) {
     case controllers::KeyAction::toggle_freeze: controls_.act(controllers::ActionKind::freeze); break;
     case controllers::KeyAction::toggle_panel: if (panel_) panel_->toggle_visible(); break;
     case controllers::KeyAction::toggle_editor: if (shard_editor_) shard_editor_->toggle_visible(); break;
+    case controllers::KeyAction::toggle_mapping_editor:
+      if (mapping_editor_) mapping_editor_->toggle_visible();
+      else live::log_warning("M: no mapping to edit (live --mapping FILE; an empty FILE is the identity)");
+      break;
     case controllers::KeyAction::step_back: time_.step(-1.0); break;
     case controllers::KeyAction::snapshot: snapshot_requested_ = true; break;
     case controllers::KeyAction::step_forward: time_.step(1.0); break;
@@ -295,7 +302,7 @@ void LiveDesk::fill_panel_status() {
 
 void LiveDesk::draw_overlay() {
   panel_->draw(scene_.prepared().params, panel_status_, panel_requests_);
-  if (!shard_editor_) return;
+  if (!shard_editor_ && !mapping_editor_) return;
   int fw = 0, fh = 0;
   window_->framebuffer_size(fw, fh);
   const render::RenderTarget& picture = scene_.picture();
@@ -303,9 +310,27 @@ void LiveDesk::draw_overlay() {
   // ImGui's mouse is in window coordinates; the letterbox in framebuffer pixels.
   const ImVec2 scale = ImGui::GetIO().DisplayFramebufferScale;
   const float sx = scale.x > 0.0f ? scale.x : 1.0f, sy = scale.y > 0.0f ? scale.y : 1.0f;
-  draw_shard_editor({static_cast<float>(box.x) / sx, static_cast<float>(fh - box.y - box.height) / sy,
-                     static_cast<float>(box.width) / sx, static_cast<float>(box.height) / sy},
-                    {});
+  const float x = static_cast<float>(box.x) / sx, y = static_cast<float>(fh - box.y - box.height) / sy,
+              width = static_cast<float>(box.width) / sx, height = static_cast<float>(box.height) / sy;
+  draw_mapping_editor(x, y, width, height);
+  if (shard_editor_) draw_shard_editor({x, y, width, height}, {});
+}
+
+void LiveDesk::edit_mapping(OutputMapping& mapping) {
+  if (!window_output_ || !mapping.current()) return;
+  mapping_ = &mapping;
+  mapping_editor_ = std::make_unique<render::MappingEditor>(*mapping.current(), mapping.file(), mapping.width(),
+                                                            mapping.height());
+}
+
+// M: the mapping's handles over the picture (the outputs' picture: the
+// mapped one); each change goes to the pass at once, a file read again
+// (an edit elsewhere) to the editor.
+void LiveDesk::draw_mapping_editor(float x, float y, float width, float height) {
+  if (!mapping_editor_) return;
+  if (mapping_->take_reloaded()) mapping_editor_->replace(*mapping_->current());
+  render::draw_mapping_editor(*mapping_editor_, {x, y, width, height});
+  if (mapping_editor_->take_changed()) mapping_->set(mapping_editor_->mapping());
 }
 
 // While a style that offers a shard set to edit shows; its edits go to that

@@ -24,9 +24,12 @@
 #include "live/log.hpp"
 #include "render/output.hpp"
 #include "render/performer_screen.hpp"
+#include "render/mapping_editor.hpp"
 #include "render/shard_editor.hpp"
 
 namespace cubism::app {
+
+class OutputMapping;
 
 // The shown time: t = N - L, held by a freeze, moved by a step or a seek.
 class LiveTime {
@@ -111,6 +114,9 @@ class LiveDesk {
   // of the pictures the last frame drew: its next poll() draws these.
   std::array<render::Preview, 4> previews() const;
   render::PerformerScreen* performer_screen() { return performer_.get(); }
+  // `--mapping`: M shows the mapping editor over the picture (render/mapping_editor.hpp); its
+  // edits go to `mapping` as they are made. After construction; `mapping` outlives the desk.
+  void edit_mapping(OutputMapping& mapping);
 
  private:
   void press(int key);
@@ -122,6 +128,7 @@ class LiveDesk {
   void close_control_screen(const char* why);
   // The editor over the picture: the overlay's letterbox, or the performer's preview of it.
   void draw_shard_editor(const render::ShardEditor::Area& area, const render::ShardEditor::Canvas& canvas);
+  void draw_mapping_editor(float x, float y, float width, float height);
 
   Scene& scene_;
   Controls& controls_;
@@ -144,6 +151,9 @@ class LiveDesk {
   // set to edit shows (Style::editing); its edits go to that style on both
   // layers (on this thread).
   std::unique_ptr<render::ShardEditor> shard_editor_;
+  // The mapping editor (M, with --mapping), and the mapping its edits go to.
+  std::unique_ptr<render::MappingEditor> mapping_editor_;
+  OutputMapping* mapping_ = nullptr;
 
   // The performer's screen, when it has one; what it shows.
   std::unique_ptr<render::PerformerScreen> performer_;

@@ -439,6 +439,7 @@ SessionResult run_live_bank(const SessionOptions& options, const FrameCallback& 
 
   LiveDesk desk(master, bank.master_time(), opened.window, outputs.window(), options);
   if (Failure failure = desk.open_control_screen(screen)) return result_of(failure);
+  desk.edit_mapping(mapping);  // M: the mapping editor
   bank.preview_cued(desk.performer_screen() != nullptr);
   FramePacer pacer(p.fps);
   Watchdog watchdog(options.heartbeat);
@@ -604,6 +605,7 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
   LiveTime time(options.lookahead, p.past, p.info.fps);  // the past as grown (prepare)
   LiveDesk desk(scene, time, opened.window, outputs.window(), options);
   if (Failure failure = desk.open_control_screen(screen)) return result_of(failure);
+  desk.edit_mapping(mapping);  // M: the mapping editor
   const std::unique_ptr<LiveAudio> audio = LiveAudio::start(options);
   LiveDriver driver(options, scene, outputs, desk, time, on_frame, audio.get());
   driver.watch_recorder(input_recorder.get());

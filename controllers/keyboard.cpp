@@ -14,6 +14,7 @@ constexpr std::array bindings{
     KeyBinding{'T', 'T', "T", KeyAction::tap, "tap tempo"},
     KeyBinding{'N', 'N', "N", KeyAction::next_style, "next style"},
     KeyBinding{'E', 'E', "E", KeyAction::toggle_editor, "show / hide the shard editor (shards style)"},
+    KeyBinding{'M', 'M', "M", KeyAction::toggle_mapping_editor, "show / hide the mapping editor (--mapping)"},
     KeyBinding{',', ',', ",", KeyAction::step_back, "step a frame back (frozen)"},
     KeyBinding{'.', '.', ".", KeyAction::step_forward, "step a frame on (frozen)"},
     KeyBinding{'P', 'P', "P", KeyAction::snapshot, "save the picture as a PNG (cubism-snapshot-*.png)"},

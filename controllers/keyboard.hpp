@@ -21,6 +21,7 @@ enum class KeyAction {
   next_style,
   recall_preset,      // the n-th preset of the active style (n from the key)
   toggle_editor,      // show / hide the shard editor (shards style)
+  toggle_mapping_editor,  // show / hide the output mapping's editor (--mapping)
   step_back,          // freeze one frame earlier (within what the ring holds)
   step_forward,       // freeze one frame later (no later than live)
   snapshot,           // the picture as a PNG
