@@ -32,3 +32,7 @@ target_link_libraries(audio_bench PRIVATE cubism_audio benchmark::benchmark)
 add_executable(audio_live_bench audio_live_bench.cpp)
 target_link_libraries(audio_live_bench PRIVATE cubism_app nlohmann_json::nlohmann_json PkgConfig::JACK CLI11::CLI11)
 target_compile_definitions(audio_live_bench PRIVATE CUBISM_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+# The output mapping's pass at 1920x1080: the identity, docs/mapping.toml, a 16x9 bezier mesh.
+add_executable(mapping_bench mapping_bench.cpp)
+target_link_libraries(mapping_bench PRIVATE cubism_app benchmark::benchmark)
+target_compile_definitions(mapping_bench PRIVATE CUBISM_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

@@ -3,7 +3,7 @@
 # The size is the output size of the end-to-end cases (input: the bundled
 # 640x480 recording), so the same run at 1920x1080 measures a GPU machine.
 # Results: BUILD_DIR/bench/results-WxH.json (end to end), stages.json, and
-# controls-, installation- and outputs-WxH.json, switch.json, audio.json and audio-live.json.
+# controls-, installation- and outputs-WxH.json, switch.json, audio.json, audio-live.json and mapping.json.
 set -eu
 build=$1
 size=${2:-640x480}
@@ -35,3 +35,6 @@ echo "== audio analysis (CPU): one 512-sample block (10.7 ms at 48 kHz) through 
 echo
 echo "== sound in, live (640x480 synth, 30 fps): the frame loop's interval with --audio-in jack --tempo audio and without"
 "$build/bench/audio_live_bench" --json "$build/bench/audio-live.json"
+echo
+echo "== output mapping (1920x1080): the pass, identity vs docs/mapping.toml vs a 16x9 bezier mesh"
+LP_NUM_THREADS=2 "$build/bench/mapping_bench" --size 1920x1080 --benchmark_out="$build/bench/mapping.json" --benchmark_out_format=json

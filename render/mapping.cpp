@@ -163,7 +163,9 @@ bool Mapping::identity() const {
 
 MappingGrid make_mapping_grid(const MeshWarp& mesh, int tessellation) {
   tessellation = std::max(1, tessellation);
-  const int columns = (mesh.columns - 1) * tessellation + 1, rows = (mesh.rows - 1) * tessellation + 1;
+  // Each side's cells cut so that the side has at most kMostGridQuads quads (a fine mesh needs few cuts).
+  auto cuts = [&](int cells) { return std::clamp(kMostGridQuads / cells, 1, tessellation); };
+  const int columns = (mesh.columns - 1) * cuts(mesh.columns - 1) + 1, rows = (mesh.rows - 1) * cuts(mesh.rows - 1) + 1;
   MappingGrid grid;
   grid.vertices.reserve(static_cast<std::size_t>(columns * rows * 4));
   for (int j = 0; j < rows; ++j)

@@ -114,9 +114,12 @@ struct Mapping {
 };
 
 // The pass's grid (render/mapping_pass.hpp): each mesh cell cut into
-// tessellation x tessellation quads, each vertex (x, y) the mesh's point in
+// tessellation x tessellation quads (fewer where a side would have more
+// than kMostGridQuads: a 16x9 mesh is cut 4 x 8, the triangles' setup being
+// most of a fine mesh's cost on llvmpipe, mapping_bench), each vertex (x, y) the mesh's point in
 // the corner pin's square, then (u, v) its picture point; two triangles a
 // quad. No GL: made on any thread (the file's watcher), uploaded on the GL thread.
+inline constexpr int kMostGridQuads = 64;
 struct MappingGrid {
   std::vector<float> vertices;        // x, y, u, v per vertex, row-major, the top row first
   std::vector<std::uint32_t> indices;

@@ -16,6 +16,7 @@ struct MappingPass::Uniforms {
   std::array<float, 3 * kMaxBlends> blends{};
   std::array<GLint, 3 * kMaxMasks> masks{};
   std::array<float, kMaxMasks> mask_feather{};
+  std::array<float, 4 * kMaxMasks> mask_bounds{};
   std::array<float, 2 * kMaxMaskPoints> mask_points{};
 };
 
@@ -87,6 +88,20 @@ void MappingPass::set_mapping(const Mapping& mapping, const MappingGrid& grid) {
     u.masks[3 * i + 1] = static_cast<GLint>(m.points.size());
     u.masks[3 * i + 2] = m.hide_inside ? 1 : 0;
     u.mask_feather[i] = static_cast<float>(m.feather * target_->height());
+    // The box where the distance matters: the points' bounds, half the feather (and a pixel) more.
+    const float margin = u.mask_feather[i] * 0.5f + 1.0f;
+    float x0 = 1e30f, y0 = 1e30f, x1 = -1e30f, y1 = -1e30f;
+    for (const MapPoint& p : m.points) {
+      const float x = static_cast<float>(p.x * target_->width()), y = static_cast<float>(p.y * target_->height());
+      x0 = std::min(x0, x);
+      y0 = std::min(y0, y);
+      x1 = std::max(x1, x);
+      y1 = std::max(y1, y);
+    }
+    u.mask_bounds[4 * i] = x0 - margin;
+    u.mask_bounds[4 * i + 1] = y0 - margin;
+    u.mask_bounds[4 * i + 2] = x1 + margin;
+    u.mask_bounds[4 * i + 3] = y1 + margin;
     for (const MapPoint& p : m.points) {
       u.mask_points[static_cast<std::size_t>(2 * first)] = static_cast<float>(p.x * target_->width());
       u.mask_points[static_cast<std::size_t>(2 * first + 1)] = static_cast<float>(p.y * target_->height());
@@ -107,6 +122,7 @@ RenderTarget& MappingPass::apply(const RenderTarget& picture) {
     mask_count_ = glGetUniformLocation(id, "u_mask_count");
     masks_ = glGetUniformLocation(id, "u_masks");
     mask_feather_ = glGetUniformLocation(id, "u_mask_feather");
+    mask_bounds_ = glGetUniformLocation(id, "u_mask_bounds");
     mask_points_ = glGetUniformLocation(id, "u_mask_points");
     output_height_ = glGetUniformLocation(id, "u_output_height");
   }
@@ -130,6 +146,7 @@ RenderTarget& MappingPass::apply(const RenderTarget& picture) {
   if (u.mask_count > 0) {
     glUniform3iv(masks_, u.mask_count, u.masks.data());
     glUniform1fv(mask_feather_, u.mask_count, u.mask_feather.data());
+    glUniform4fv(mask_bounds_, u.mask_count, u.mask_bounds.data());
     glUniform2fv(mask_points_, kMaxMaskPoints, u.mask_points.data());
   }
   glUniform1f(output_height_, static_cast<float>(target_->height()));

@@ -52,7 +52,7 @@ class MappingPass {
   GLsizei index_count_ = 0;
   std::uint64_t generation_ = 0;
   GLint homography_ = -1, picture_ = -1, blend_count_ = -1, blend_sides_ = -1, blends_ = -1, mask_count_ = -1,
-        masks_ = -1, mask_feather_ = -1, mask_points_ = -1, output_height_ = -1;
+        masks_ = -1, mask_feather_ = -1, mask_bounds_ = -1, mask_points_ = -1, output_height_ = -1;
 };
 
 }  // namespace cubism::render

@@ -16,6 +16,7 @@ uniform vec3 u_blends[kMaxBlends];               // width, gamma, power
 uniform int u_mask_count;
 uniform ivec3 u_masks[kMaxMasks];                // first point, point count, hide inside (1) or outside (0)
 uniform float u_mask_feather[kMaxMasks];         // in pixels
+uniform vec4 u_mask_bounds[kMaxMasks];           // each mask's box, its feather's half outside it: x0, y0, x1, y1 (pixels)
 uniform vec2 u_mask_points[kMaxMaskPoints];      // in pixels, y down
 uniform float u_output_height;                   // pixels
 
@@ -56,6 +57,12 @@ void main() {
   }
   vec2 px = vec2(gl_FragCoord.x, u_output_height - gl_FragCoord.y);
   for (int m = 0; m < u_mask_count; ++m) {
+    // Outside the box by more than half the feather: plainly outside (no distance to work out).
+    vec4 box = u_mask_bounds[m];
+    if (any(lessThan(px, box.xy)) || any(greaterThan(px, box.zw))) {
+      f *= u_masks[m].z != 0 ? 1.0 : 0.0;
+      continue;
+    }
     float outside = signed_distance(px, m);
     float feather = u_mask_feather[m];
     float shown_outside = feather > 0.0 ? clamp(0.5 + outside / feather, 0.0, 1.0) : (outside > 0.0 ? 1.0 : 0.0);
