@@ -88,6 +88,9 @@ complete() {
 [[ " $(complete cubism render --set '') " == *" $first_parameter= "* ]] ||
   fail "cubism render --set <TAB> does not offer $first_parameter="
 [[ " $(complete cubism render --fr) " == *" --frames "* ]] || fail "cubism render --fr<TAB> does not offer --frames"
+mkdir -p "$work/mappings/walls" && touch "$work/mappings/left.toml" "$work/mappings/notes.txt"
+[ "$(cd "$work/mappings" && complete cubism live --mapping '')" = "walls left.toml" ] ||
+  fail "cubism live --mapping <TAB> gives '$(cd "$work/mappings" && complete cubism live --mapping '')', not 'walls left.toml'"
 if command -v zsh > /dev/null; then
   zsh -n "$prefix/share/zsh/vendor-completions/_cubism" || fail "the zsh completion does not parse"
 fi
