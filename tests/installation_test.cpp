@@ -866,6 +866,38 @@ TEST(Installation, ACornerPinMapsThePictureTheOutputsGet) {
   EXPECT_GT(outside, 1500);
 }
 
+// The mapping file changed while the installation plays: its watcher reads
+// it and the outputs get the new mapping (here the identity: the corner
+// the pin left black lights up). Each frame waits a little until then.
+TEST(Installation, AChangedMappingFileIsReadAgain) {
+  test::TempFolder folder("install-mapping-reload");
+  InstallOptions options = flat_playlist();
+  options.config.scenes.erase(options.config.scenes.begin());
+  options.config.scenes.resize(1);  // white, on and on
+  options.config.scenes[0].duration = 1000.0;
+  options.config.mapping = pin_file(folder);
+  options.frames = 3000;  // at most
+  bool dark_first = false, lit_later = false;
+  const InstallResult result = run_installation(options, [&](InstallFrame& frame) {
+    frame.picture->invalidate();  // (read this frame, not a copy from before)
+    const bool lit = frame.picture->read_back().pixel(2, 2)[1] > 128;
+    if (frame.k == 2) {
+      dark_first = !lit;
+      std::ofstream(options.config.mapping) << "[corner_pin]\ncorners = [[0, 0], [1, 0], [1, 1], [0, 1]]\n";
+      std::filesystem::last_write_time(options.config.mapping,
+                                       std::filesystem::last_write_time(options.config.mapping) + std::chrono::seconds(5));
+    } else if (frame.k > 2 && lit) {
+      lit_later = true;
+      frame.quit = true;
+    } else {
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+  });
+  ASSERT_EQ(result.exit_code, 0) << result.error;
+  EXPECT_TRUE(dark_first);
+  EXPECT_TRUE(lit_later) << "the changed mapping never reached the outputs";
+}
+
 // [output] stream = udp://127.0.0.1:PORT: a receiver on the port gets the
 // installation's pictures, mapped (white inside the pin, black outside).
 // The installation runs unpaced until the receiver has its frames (each of
