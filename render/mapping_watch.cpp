@@ -59,7 +59,15 @@ void MappingWatch::run() {
 std::unique_ptr<PreparedMapping> MappingWatch::look() {
   std::error_code error;
   const std::filesystem::file_time_type written = std::filesystem::last_write_time(file_, error);
-  if (error || written == seen_) return nullptr;
+  if (error || written == seen_) {
+    changed_.reset();
+    return nullptr;
+  }
+  if (changed_ != written) {  // changed since the last look: read when it holds still
+    changed_ = written;
+    return nullptr;
+  }
+  changed_.reset();
   seen_ = written;
   auto read = std::make_unique<PreparedMapping>();
   if (std::string failed = read_mapping(file_, read->mapping); !failed.empty()) {

@@ -1,7 +1,9 @@
 // A mapping file watched off the GL thread (`--mapping`, an installation's
 // [output] mapping): a thread of its own looks at the file's modification
 // time a few times a second and, when it changed, reads and parses it and
-// makes the pass's grid (make_mapping_grid); the frame loop take()s the
+// makes the pass's grid (make_mapping_grid) once the time has held still
+// for a look (an editor that truncates and then writes is not caught with
+// an empty file, which would be a valid mapping); the frame loop take()s the
 // result at a frame boundary, at the cost of one atomic load while nothing
 // changed (so a steady frame allocates nothing and never touches the file).
 // A broken edit is said once, in one line, by the watcher (`what` names the
@@ -16,6 +18,7 @@
 #include <filesystem>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <thread>
 
@@ -55,7 +58,8 @@ class MappingWatch {
   const std::string what_;
   const int tessellation_;
   const std::chrono::milliseconds period_;
-  std::filesystem::file_time_type seen_;  // the watcher's thread
+  std::filesystem::file_time_type seen_;  // the watcher's thread: the version in force
+  std::optional<std::filesystem::file_time_type> changed_;  // the watcher's thread: a new time, read if it holds
   std::mutex mutex_;
   std::condition_variable wake_;
   bool quit_ = false;

@@ -702,7 +702,7 @@ TEST(MappingWatch, HandsOverAChangedFileOnceAndNothingBroken) {
   EXPECT_EQ(watch.take(), nullptr);  // unchanged
   std::ofstream(file) << "[corner_pin]\ncorners = [[0.1, 0.1], [0.9, 0.1], [0.9, 0.9], [0.1, 0.9]]\n";
   std::filesystem::last_write_time(file, seen + std::chrono::seconds(1));
-  wait_for_looks([&] { return watch.looks(); }, 2);
+  wait_for_looks([&] { return watch.looks(); }, 4);  // (read once the time held still a look)
   std::unique_ptr<PreparedMapping> read = watch.take();
   ASSERT_NE(read, nullptr);
   EXPECT_EQ(read->mapping.corners[0].x, 0.1);
@@ -711,7 +711,7 @@ TEST(MappingWatch, HandsOverAChangedFileOnceAndNothingBroken) {
   watch.retire(std::move(read));
   std::ofstream(file) << "[corner_pin]\ncorners = [[0.1, 0.1]]\n";
   std::filesystem::last_write_time(file, seen + std::chrono::seconds(2));
-  wait_for_looks([&] { return watch.looks(); }, 2);
+  wait_for_looks([&] { return watch.looks(); }, 4);
   EXPECT_EQ(watch.take(), nullptr);  // broken: said, not handed over
 }
 
@@ -752,7 +752,7 @@ TEST(OutputMappingReload, AllocatesNothingWhileTheFileStaysAndTakesAChange) {
 #endif
   std::ofstream(file) << "[corner_pin]\ncorners = [[0, 0], [1, 0], [1, 1], [0, 1]]\n";
   std::filesystem::last_write_time(file, std::filesystem::last_write_time(file) + std::chrono::seconds(5));
-  render::wait_for_looks([&] { return mapping.looks(); }, 2);
+  render::wait_for_looks([&] { return mapping.looks(); }, 4);
   mapping.reload_if_changed();
   EXPECT_TRUE(mapping.take_reloaded());
   EXPECT_FALSE(mapping.mapped());  // the identity: no pass
