@@ -386,7 +386,7 @@ SessionResult run_render_bank(const SessionOptions& options, const FrameCallback
   GpuTools tools(options.shader_dir);
   tools.renderer.set_alpha(options.alpha);  // --alpha: transparent where nothing is drawn, carried to the file
   tools.compositor.set_alpha(options.alpha);
-  mapping.attach(tools, p.picture_width, p.picture_height);
+  mapping.attach(tools, p.picture_width, p.picture_height, false);  // read once: no watcher
   std::vector<std::unique_ptr<AttachedGpu>> gpus;
   std::vector<live::RenderClock> clocks;
   for (std::size_t i = 0; i < bank.size(); ++i) {
@@ -545,7 +545,7 @@ SessionResult run_render(const SessionOptions& options, const FrameCallback& on_
     if (std::string error = tools.patterns.load_user_brush(options.atlas_file); !error.empty())
       return result_of(Failure::bad_input(error));
 
-  mapping.attach(tools, p.picture_width, p.picture_height);
+  mapping.attach(tools, p.picture_width, p.picture_height, false);  // read once: no watcher
   ViewOutputs views;
   if (Failure failure = views.open(options.outputs, false)) return result_of(failure);
   if (Failure failure = views.begin(tools, nullptr, p.picture_width, p.picture_height, p.fps, render::OutputPolicy::render)) {

@@ -39,6 +39,7 @@ ViewOutputs::~ViewOutputs() {
 }
 
 Failure ViewOutputs::open(const std::vector<std::string>& specs, bool live_run) {
+  watch_mappings_ = live_run;
   for (std::size_t i = 0; i < specs.size(); ++i) {
     auto entry = std::make_unique<Entry>();
     if (std::string error = render::parse_output_spec(specs[i], entry->spec); !error.empty()) return Failure::bad_input(error);
@@ -48,7 +49,7 @@ Failure ViewOutputs::open(const std::vector<std::string>& specs, bool live_run) 
       return Failure::bad_input(entry->name + ": out= is render's (live records with record=FILE)");
     if (!live_run && (spec.window || !spec.record.empty() || !spec.v4l2.empty()))
       return Failure::bad_input(entry->name + ": render writes files only (out=FILE.mp4 or out=FOLDER/)");
-    if (Failure failure = entry->mapping.open(spec.mapping)) return Failure::bad_input(entry->name + ": " + failure.message);
+    if (Failure failure = entry->mapping.open(spec.mapping, entry->name + " mapping")) return Failure::bad_input(entry->name + ": " + failure.message);
     wants_layers_ = wants_layers_ || spec.view.kind == render::OutputView::Kind::a ||
                     spec.view.kind == render::OutputView::Kind::b;
     entries_.push_back(std::move(entry));
@@ -80,7 +81,7 @@ Failure ViewOutputs::begin(GpuTools& tools, render::WindowContext* main, int wid
     } catch (const std::exception& e) {
       return Failure::failed(entry.name + ": " + e.what());
     }
-    entry.mapping.attach(tools, size.width, size.height);
+    entry.mapping.attach(tools, size.width, size.height, watch_mappings_);  // render reads its files once
     if (spec.window) {
       if (!main) return Failure::bad_input(entry.name + ": a window needs live's own window (not headless)");
       render::WindowOptions options;

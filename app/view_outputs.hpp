@@ -74,6 +74,7 @@ class ViewOutputs {
   std::vector<std::unique_ptr<Entry>> entries_;
   std::vector<render::RenderTarget*> shown_;
   render::WindowContext* main_ = nullptr;
+  bool watch_mappings_ = true;  // live: each output's mapping file read again when it changes
   bool wants_layers_ = false;
 };
 

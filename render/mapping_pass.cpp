@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <array>
+#include <cstdint>
 #include <vector>
 
 namespace cubism::render {
@@ -15,6 +16,7 @@ struct MappingPass::Uniforms {
   std::array<float, 3 * kMaxBlends> blends{};
   std::array<GLint, 3 * kMaxMasks> masks{};
   std::array<float, kMaxMasks> mask_feather{};
+  std::array<float, 4 * kMaxMasks> mask_bounds{};
   std::array<float, 2 * kMaxMaskPoints> mask_points{};
 };
 
@@ -54,35 +56,16 @@ MappingPass::~MappingPass() {
   glDeleteVertexArrays(1, &vao_);
 }
 
-void MappingPass::set_mapping(const Mapping& mapping) {
+void MappingPass::set_mapping(const Mapping& mapping, const MappingGrid& grid) {
   mapping_ = mapping;
-  const MeshWarp& mesh = mapping_.mesh;
-  // The grid: each mesh cell cut into tessellation^2 quads, each vertex
-  // at its picture point and the mesh's bilinear point for it.
-  const int columns = (mesh.columns - 1) * tessellation_ + 1, rows = (mesh.rows - 1) * tessellation_ + 1;
-  std::vector<float> vertices;
-  vertices.reserve(static_cast<std::size_t>(columns * rows * 4));
-  for (int j = 0; j < rows; ++j)
-    for (int i = 0; i < columns; ++i) {
-      const MapPoint uv{static_cast<double>(i) / (columns - 1), static_cast<double>(j) / (rows - 1)};
-      const MapPoint warped = mesh.at(uv);
-      vertices.insert(vertices.end(), {static_cast<float>(warped.x), static_cast<float>(warped.y),
-                                       static_cast<float>(uv.x), static_cast<float>(uv.y)});
-    }
-  std::vector<GLuint> indices;
-  indices.reserve(static_cast<std::size_t>((columns - 1) * (rows - 1) * 6));
-  for (int j = 0; j + 1 < rows; ++j)
-    for (int i = 0; i + 1 < columns; ++i) {
-      const auto a = static_cast<GLuint>(j * columns + i), b = a + 1, c = a + static_cast<GLuint>(columns), d = c + 1;
-      indices.insert(indices.end(), {a, b, d, a, d, c});
-    }
-  index_count_ = static_cast<GLsizei>(indices.size());
+  static_assert(sizeof(GLuint) == sizeof(std::uint32_t));
+  index_count_ = static_cast<GLsizei>(grid.indices.size());
   glBindVertexArray(vao_);
   glBindBuffer(GL_ARRAY_BUFFER, vertices_);
-  glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(vertices.size() * sizeof(float)), vertices.data(),
+  glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(grid.vertices.size() * sizeof(float)), grid.vertices.data(),
                GL_STATIC_DRAW);
-  glBufferData(GL_ELEMENT_ARRAY_BUFFER, static_cast<GLsizeiptr>(indices.size() * sizeof(GLuint)), indices.data(),
-               GL_STATIC_DRAW);
+  glBufferData(GL_ELEMENT_ARRAY_BUFFER, static_cast<GLsizeiptr>(grid.indices.size() * sizeof(std::uint32_t)),
+               grid.indices.data(), GL_STATIC_DRAW);
   glBindVertexArray(0);
 
   Uniforms& u = *uniforms_;
@@ -105,6 +88,20 @@ void MappingPass::set_mapping(const Mapping& mapping) {
     u.masks[3 * i + 1] = static_cast<GLint>(m.points.size());
     u.masks[3 * i + 2] = m.hide_inside ? 1 : 0;
     u.mask_feather[i] = static_cast<float>(m.feather * target_->height());
+    // The box where the distance matters: the points' bounds, half the feather (and a pixel) more.
+    const float margin = u.mask_feather[i] * 0.5f + 1.0f;
+    float x0 = 1e30f, y0 = 1e30f, x1 = -1e30f, y1 = -1e30f;
+    for (const MapPoint& p : m.points) {
+      const float x = static_cast<float>(p.x * target_->width()), y = static_cast<float>(p.y * target_->height());
+      x0 = std::min(x0, x);
+      y0 = std::min(y0, y);
+      x1 = std::max(x1, x);
+      y1 = std::max(y1, y);
+    }
+    u.mask_bounds[4 * i] = x0 - margin;
+    u.mask_bounds[4 * i + 1] = y0 - margin;
+    u.mask_bounds[4 * i + 2] = x1 + margin;
+    u.mask_bounds[4 * i + 3] = y1 + margin;
     for (const MapPoint& p : m.points) {
       u.mask_points[static_cast<std::size_t>(2 * first)] = static_cast<float>(p.x * target_->width());
       u.mask_points[static_cast<std::size_t>(2 * first + 1)] = static_cast<float>(p.y * target_->height());
@@ -125,6 +122,7 @@ RenderTarget& MappingPass::apply(const RenderTarget& picture) {
     mask_count_ = glGetUniformLocation(id, "u_mask_count");
     masks_ = glGetUniformLocation(id, "u_masks");
     mask_feather_ = glGetUniformLocation(id, "u_mask_feather");
+    mask_bounds_ = glGetUniformLocation(id, "u_mask_bounds");
     mask_points_ = glGetUniformLocation(id, "u_mask_points");
     output_height_ = glGetUniformLocation(id, "u_output_height");
   }
@@ -148,6 +146,7 @@ RenderTarget& MappingPass::apply(const RenderTarget& picture) {
   if (u.mask_count > 0) {
     glUniform3iv(masks_, u.mask_count, u.masks.data());
     glUniform1fv(mask_feather_, u.mask_count, u.mask_feather.data());
+    glUniform4fv(mask_bounds_, u.mask_count, u.mask_bounds.data());
     glUniform2fv(mask_points_, kMaxMaskPoints, u.mask_points.data());
   }
   glUniform1f(output_height_, static_cast<float>(target_->height()));
