@@ -529,11 +529,7 @@ SessionResult run_live_bank(const SessionOptions& options, const FrameCallback& 
   stats.missed_deadlines = pacer.missed();
   stats.input_switches = bank.switches();
   stats.input_switch_held = bank.held_frames();
-  const OutputCounts counts = outputs.counts();
-  stats.output_recorded = counts.recorded;
-  stats.output_record_dropped = counts.record_dropped;
-  stats.v4l2_out_written = counts.v4l2_written;
-  stats.v4l2_out_dropped = counts.v4l2_dropped;
+  collect_output_stats(outputs, stats);
   collect_scene_stats(master, options, stats);
   for (std::size_t i = 1; i < bank.size(); ++i) {  // frames in and dropped: every input's
     const live::Engine& engine = bank.input(i).scene->engine();
@@ -628,11 +624,7 @@ SessionResult run_live(const SessionOptions& options, const FrameCallback& on_fr
   result.stats.held = time.held();
   result.stats.missed_deadlines = driver.missed_deadlines();
   result.stats.recording_gaps = driver.recording_gaps();
-  const OutputCounts counts = outputs.counts();
-  result.stats.output_recorded = counts.recorded;
-  result.stats.output_record_dropped = counts.record_dropped;
-  result.stats.v4l2_out_written = counts.v4l2_written;
-  result.stats.v4l2_out_dropped = counts.v4l2_dropped;
+  collect_output_stats(outputs, result.stats);
   return finished_run(scene, options, std::move(result.stats));
 }
 

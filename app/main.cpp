@@ -508,6 +508,11 @@ struct RenderCommand {
                        "a sound (WAV, FLAC, or a video's audio track: the input file itself) analysed at the render "
                        "clock, as live analyses its --audio-in, for the audio bindings; at most an hour; silence "
                        "after its end. With --controls, the log's audio-driven changes win over the bindings'");
+    command->add_option("--stream-wait", options.stream_wait,
+                       "with --stream-out: give up (status 1) when no peer (an SRT listener's caller, a caller's "
+                       "listener) came within SECONDS; 0: wait without end")
+        ->capture_default_str()
+        ->check(CLI::Range(0.0, 1e6));
   }
 
   int run(bool quiet) {

@@ -96,6 +96,14 @@ class RenderAudio {
   std::int64_t next_block_ = 0;  // the next block to analyse
 };
 
+// render --stream-out: frame k goes out no sooner than k / fps after
+// `start` (once the stream is open), so a receiver sees the render at its
+// rate; a render late behind it goes on at once (no burst held back).
+void pace_stream(Clock::time_point start, std::int64_t k, double fps) {
+  std::this_thread::sleep_until(
+      start + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(static_cast<double>(k) / fps)));
+}
+
 class RenderDriver final : public ShowDriver {
  public:
   RenderDriver(const SessionOptions& options, Scene& scene, ShowOutputs& outputs, const FrameCallback& on_frame,
@@ -114,9 +122,7 @@ class RenderDriver final : public ShowDriver {
   // --stream-out: frame k goes out no sooner than k / fps after the first, so a
   // receiver sees the render at its rate (a file alone: as fast as it renders).
   bool before_frame(std::int64_t k) override {
-    if (!options_.stream_out.empty())
-      std::this_thread::sleep_until(start_ + std::chrono::duration_cast<Clock::duration>(
-                                                 std::chrono::duration<double>(static_cast<double>(k) / scene_.prepared().fps)));
+    if (!options_.stream_out.empty()) pace_stream(start_, k, scene_.prepared().fps);
     return true;
   }
 
@@ -390,6 +396,7 @@ SessionResult run_render_bank(const SessionOptions& options, const FrameCallback
       return result_of(Failure::bad_input(error));
   ShowOutputs outputs(render::OutputPolicy::render);
   if (Failure failure = outputs.write_file(options.out)) return result_of(failure);
+  if (!options.stream_out.empty()) outputs.stream(options.stream_out, options.stream_wait);
   if (Failure failure = outputs.begin(p.width, p.height, p.fps)) return result_of(failure);
   follow_live_run(options, master);
   if (const controllers::ControlReplay* replay = controls.replayed())
@@ -403,6 +410,7 @@ SessionResult run_render_bank(const SessionOptions& options, const FrameCallback
   Failure failure;
   std::int64_t frames_out = 0;
   for (std::int64_t k = 0; options.frames < 0 || k < options.frames; ++k) {
+    if (!options.stream_out.empty()) pace_stream(start, k, p.fps);
     // Input 0's t: the replayed session's, else its render clock's; the others' their own clocks'.
     const std::optional<double> wanted0 =
         controls.replays_frame_times() ? controls.replay_frame_time(k) : std::optional<double>(clocks[0].time_of(k));
@@ -461,6 +469,7 @@ SessionResult run_render_bank(const SessionOptions& options, const FrameCallback
     return result_of(failure);
   }
   if (Failure finished = outputs.finish()) return result_of(finished);
+  collect_output_stats(outputs, result.stats);
   const double wall = std::chrono::duration<double>(Clock::now() - start).count();
   result.stats.frames_out = frames_out;
   result.stats.end_to_end_fps = wall > 0 ? static_cast<double>(frames_out) / wall : 0.0;
@@ -516,7 +525,7 @@ SessionResult run_render(const SessionOptions& options, const FrameCallback& on_
   if (Failure failure = fits_gl_limits(p, scene.engine().cube().capacity(), ring)) return result_of(failure);
   ShowOutputs outputs(render::OutputPolicy::render);
   if (Failure failure = outputs.write_file(options.out)) return result_of(failure);
-  if (!options.stream_out.empty()) outputs.stream(options.stream_out);
+  if (!options.stream_out.empty()) outputs.stream(options.stream_out, options.stream_wait);
   if (Failure failure = outputs.begin(p.width, p.height, p.fps)) return result_of(failure);
   GpuTools tools(options.shader_dir);
   const AttachedGpu gpu(scene, std::make_unique<Gpu>(tools, p.picture_width, p.picture_height, std::move(ring)));
@@ -541,6 +550,7 @@ SessionResult run_render(const SessionOptions& options, const FrameCallback& on_
   if (Failure finished = outputs.finish()) return result_of(finished);
 
   SessionResult result;
+  collect_output_stats(outputs, result.stats);
   result.stats.renderer = opened.context->describe();
   result.stats.frames_out = driver.frames_out();
   result.stats.recording_gaps = engine.recording_gaps_filled();

@@ -81,6 +81,7 @@ struct SessionOptions {
   std::function<std::unique_ptr<capture::V4l2Device>()> v4l2_device;
   std::string record_output;         // write what is shown here (H.264 in MKV or fragmented MP4, crash-safe)
   std::string stream_out;            // send what is shown here: srt://, udp://, rtp:// (render/stream_out.hpp)
+  double stream_wait = 0.0;          // render --stream-wait: seconds its peer is waited for at the start; 0: without end
   bool hid = false;                  // open the HID devices the bindings name
   bool link = false;                 // Ableton Link: the tempo clock follows the session (controllers/link_tempo.hpp)
   bool link_discovery = true;        // false: a session of one, off the network (tests; also CUBISM_LINK_OFFLINE=1)
@@ -173,6 +174,10 @@ struct SessionStats {
   std::int64_t output_recorded = 0, output_record_dropped = 0;  // live --record-output
   std::int64_t missed_deadlines = 0;  // live: frames begun more than half a period late
   std::int64_t v4l2_out_written = 0, v4l2_out_dropped = 0;  // live --v4l2-out
+  std::int64_t stream_out_written = 0, stream_out_dropped = 0, stream_out_reconnects = 0;  // --stream-out
+  // The interval between presented frames (ShowOutputs::present): the frame loop's rhythm.
+  std::int64_t frame_interval_samples = 0;
+  double frame_interval_median_ms = 0.0, frame_interval_p95_ms = 0.0, frame_interval_max_ms = 0.0;
   std::uint64_t control_events = 0, control_bad = 0, control_coalesced = 0, control_dropped = 0;
   int width = 0, height = 0;
   std::vector<StageStats> stages;

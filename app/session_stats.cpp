@@ -50,6 +50,22 @@ void collect_scene_stats(Scene& scene, const SessionOptions& options, SessionSta
   scene.drawn().summarise(stats);
 }
 
+void collect_output_stats(const ShowOutputs& outputs, SessionStats& stats) {
+  const OutputCounts counts = outputs.counts();
+  stats.output_recorded = counts.recorded;
+  stats.output_record_dropped = counts.record_dropped;
+  stats.v4l2_out_written = counts.v4l2_written;
+  stats.v4l2_out_dropped = counts.v4l2_dropped;
+  stats.stream_out_written = counts.stream_written;
+  stats.stream_out_dropped = counts.stream_dropped;
+  stats.stream_out_reconnects = counts.stream_reconnects;
+  const FrameIntervals::Summary intervals = outputs.intervals().summary();
+  stats.frame_interval_samples = intervals.samples;
+  stats.frame_interval_median_ms = intervals.median_ms;
+  stats.frame_interval_p95_ms = intervals.p95_ms;
+  stats.frame_interval_max_ms = intervals.max_ms;
+}
+
 SessionResult finished_run(Scene& scene, const SessionOptions& options, SessionStats stats) {
   collect_scene_stats(scene, options, stats);
   if (!options.stats_file.empty())
@@ -63,6 +79,15 @@ nlohmann::json stats_json(const SessionStats& stats) {
   json["drawn"] = {{"median", stats.drawn_median}, {"max", stats.drawn_max}};
   if (stats.recorded_frames > 0 || stats.recording_dropped > 0)
     json["recording"] = {{"frames", stats.recorded_frames}, {"dropped", stats.recording_dropped}};
+  if (stats.stream_out_written > 0 || stats.stream_out_dropped > 0 || stats.stream_out_reconnects > 0)
+    json["stream_out"] = {{"written", stats.stream_out_written},
+                          {"dropped", stats.stream_out_dropped},
+                          {"reconnects", stats.stream_out_reconnects}};
+  if (stats.frame_interval_samples > 0)
+    json["frame_interval_ms"] = {{"median_ms", stats.frame_interval_median_ms},
+                                 {"p95_ms", stats.frame_interval_p95_ms},
+                                 {"max_ms", stats.frame_interval_max_ms},
+                                 {"samples", stats.frame_interval_samples}};
   if (stats.audio) json["audio"] = *stats.audio;
   json["size"] = {stats.width, stats.height};
   json["controls"] = {{"events", stats.control_events},

@@ -5,6 +5,7 @@
 #include "app/failure.hpp"
 #include "app/scene.hpp"
 #include "app/session.hpp"
+#include "app/show_outputs.hpp"
 
 namespace cubism::app {
 
@@ -14,6 +15,10 @@ SessionResult result_of(const Failure& failure);
 // What every run reports of its scene: sizes, frames in and dropped, the
 // stages, render_fps, the controls' counters, what the styles drew.
 void collect_scene_stats(Scene& scene, const SessionOptions& options, SessionStats& stats);
+
+// What the outputs wrote and dropped (the recording of the output, v4l2,
+// the stream) and the intervals between presented frames; after finish().
+void collect_output_stats(const ShowOutputs& outputs, SessionStats& stats);
 
 // The result of a run that went to its end: `stats` completed with its
 // scene's, and written to --stats FILE if asked (a file that cannot be

@@ -37,9 +37,10 @@ void ShowOutputs::record(const std::string& file) {
   record_file_ = file;
 }
 
-void ShowOutputs::stream(const std::string& url) {
+void ShowOutputs::stream(const std::string& url, double wait_seconds) {
   // render waits for an SRT listener's first caller in begin(); live starts at once.
-  stream_ = &set_.add(std::make_unique<render::StreamOutput>(url, set_.policy() == render::OutputPolicy::render));
+  stream_ = &set_.add(
+      std::make_unique<render::StreamOutput>(url, set_.policy() == render::OutputPolicy::render, wait_seconds));
 }
 
 void ShowOutputs::loop_back(const std::string& device, std::unique_ptr<capture::V4l2Device> system) {
@@ -56,6 +57,7 @@ render::WatchOutput& ShowOutputs::watch(int width, double looks_per_second,
 Failure ShowOutputs::begin(int width, int height, double fps) { return failure_of(set_.begin({width, height, fps})); }
 
 Failure ShowOutputs::present(render::RenderTarget& picture) {
+  intervals_.presented();
   const render::OutputStatus status = set_.present(picture);
   say_messages();  // render: the notes (a stream's peer away and back); its failures stop the run
   if (set_.policy() == render::OutputPolicy::render) return failure_of(status);
@@ -96,9 +98,9 @@ Failure ShowOutputs::finish() {
     live::log_info("recorded the output, " + std::to_string(final_counts.recorded) + " frames, to " + record_file_ +
                    " (" + std::to_string(final_counts.record_dropped) + " dropped)");
   if (stream_)
-    live::log_info("streamed " + std::to_string(stream_->counts().written) + " frames to " + stream_->url() + " (" +
-                   std::to_string(stream_->counts().dropped) + " dropped, " + std::to_string(stream_->reconnects()) +
-                   " reconnects)");
+    live::log_info("streamed " + std::to_string(final_counts.stream_written) + " frames to " + stream_->url() + " (" +
+                   std::to_string(final_counts.stream_dropped) + " dropped, " +
+                   std::to_string(final_counts.stream_reconnects) + " reconnects)");
   return failure_of(status);
 }
 
@@ -111,6 +113,11 @@ OutputCounts ShowOutputs::counts() const {
   if (recorder_) {
     counts.recorded = recorder_->counts().written;
     counts.record_dropped = recorder_->counts().dropped;
+  }
+  if (stream_) {
+    counts.stream_written = stream_->counts().written;
+    counts.stream_dropped = stream_->counts().dropped;
+    counts.stream_reconnects = stream_->reconnects();
   }
   return counts;
 }

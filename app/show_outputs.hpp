@@ -11,6 +11,7 @@
 #include <string>
 
 #include "app/failure.hpp"
+#include "app/frame_intervals.hpp"
 #include "render/gl_context.hpp"
 #include "render/output.hpp"
 #include "render/output_recorder.hpp"
@@ -24,6 +25,7 @@ namespace cubism::app {
 struct OutputCounts {
   std::int64_t recorded = 0, record_dropped = 0;  // the recording of the output
   std::int64_t v4l2_written = 0, v4l2_dropped = 0;
+  std::int64_t stream_written = 0, stream_dropped = 0, stream_reconnects = 0;  // --stream-out
 };
 
 class ShowOutputs {
@@ -38,7 +40,9 @@ class ShowOutputs {
   void show_in(render::WindowContext& window);          // the window (its overlay, its messages); snapshots (P)
   Failure write_file(const std::string& out);           // render: "*.mp4" or "folder/"; "" nowhere
   void record(const std::string& file);                 // live: H.264
-  void stream(const std::string& url);                  // --stream-out: H.264 in MPEG-TS over SRT, UDP or RTP
+  // --stream-out: H.264 in MPEG-TS over SRT, UDP or RTP. Render waits in
+  // begin() for its peer (an SRT listener's caller) up to wait_seconds (0: without end).
+  void stream(const std::string& url, double wait_seconds = 0.0);
   void loop_back(const std::string& device,             // a v4l2loopback node, through `system` (null: the system's)
                  std::unique_ptr<capture::V4l2Device> system = nullptr);
   // The installation's watch: a picture `width` wide, `looks_per_second`, to `on_picture` a frame or two later.
@@ -63,6 +67,8 @@ class ShowOutputs {
   void abort() { set_.abort(); }
   // What the live outputs wrote and dropped (final after finish()).
   OutputCounts counts() const;
+  // The intervals between presented frames (the frame loop's rhythm).
+  const FrameIntervals& intervals() const { return intervals_; }
 
  private:
   void say_messages();
@@ -75,6 +81,7 @@ class ShowOutputs {
   render::StreamOutput* stream_ = nullptr;
   std::string record_file_, loopback_device_;
   std::int64_t held_ = 0;
+  FrameIntervals intervals_;
 };
 
 }  // namespace cubism::app

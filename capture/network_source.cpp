@@ -66,9 +66,12 @@ struct NetworkSource::Decoder {
     AVDictionary* options = nullptr;
     // MPEG-TS (srt, udp, rtp): one frame a PES packet, handed on whole: no
     // parser waiting for the next frame's start (a frame's latency). RTSP's
-    // RTP gives a frame in pieces: its parser joins them.
+    // RTP gives a frame in pieces: its parser joins them. No `nobuffer`: it
+    // only makes the probe below throw away the packets it read (the
+    // stream's first half second, its first keyframe with them: a second
+    // more until the next); kept, they are decoded first, at once.
     const bool rtsp = std::string_view(uri).starts_with("rtsp://");
-    av_dict_set(&options, "fflags", rtsp ? "nobuffer" : "nobuffer+noparse", 0);
+    if (!rtsp) av_dict_set(&options, "fflags", "noparse", 0);
     av_dict_set(&options, "flags", "low_delay", 0);
     av_dict_set(&options, "probesize", "262144", 0);
     av_dict_set(&options, "analyzeduration", "500000", 0);

@@ -1,8 +1,10 @@
 // NetworkSource: video from the network, `srt://`, `rtp://`, `udp://` and
 // `rtsp://` URIs (what `--stream-out` sends, OBS, a camera's RTSP), demuxed
-// and decoded by FFmpeg set up for low latency: no input buffering
-// (fflags nobuffer), the decoder's low_delay, a short probe (probesize 256 KiB,
-// analyzeduration 0.5 s), and every blocking read bounded by an interrupt
+// and decoded by FFmpeg set up for low latency: no parser before MPEG-TS's
+// whole frames (fflags noparse), the decoder's low_delay, a short probe
+// (probesize 256 KiB, analyzeduration 0.5 s) whose packets are kept and
+// decoded first (a caller there from the start sees the sender's first
+// frames), and every blocking read bounded by an interrupt
 // callback, so no call waits longer than the camera's stall time.
 //
 // Outages are handled as cameras' are (v4l2_source.hpp): a stream that

@@ -1,8 +1,13 @@
 // StreamOutput: see stream_out.hpp.
 #include "render/stream_out.hpp"
 
+#include <algorithm>
+#include <cmath>
 #include <string_view>
+#include <thread>
 #include <utility>
+
+#include "live/log.hpp"
 
 namespace cubism::render {
 
@@ -44,8 +49,8 @@ std::string check_stream_url(const std::string& url) {
   return {};
 }
 
-StreamOutput::StreamOutput(std::string url, bool wait_for_peer)
-    : url_(std::move(url)), wait_for_peer_(wait_for_peer), backoff_(stream_backoff()) {
+StreamOutput::StreamOutput(std::string url, bool wait_for_peer, double wait_seconds)
+    : url_(std::move(url)), wait_for_peer_(wait_for_peer), wait_seconds_(wait_seconds), backoff_(stream_backoff()) {
   options_.preset = "ultrafast";
   options_.threads = 1;  // its own thread, not the cores the show runs on
   options_.crash_safe = true;  // each packet goes out as it is made
@@ -70,12 +75,32 @@ int StreamOutput::interrupted(void* self) {
   return deadline != 0 && now_ns() > deadline ? 1 : 0;
 }
 
-std::string StreamOutput::connect(bool wait) {
-  // A listener waits for its caller: without end at the start (render), a slice at a time when reopened.
-  deadline_ns_.store(wait ? 0 : now_ns() + kListenSliceNs, std::memory_order_relaxed);
+std::string StreamOutput::connect(std::int64_t limit_ns) {
+  deadline_ns_.store(limit_ns == 0 ? 0 : now_ns() + limit_ns, std::memory_order_relaxed);
   std::string error = writer_.open(url_, format_.width, format_.height, format_.fps, options_);
   deadline_ns_.store(0, std::memory_order_relaxed);
   return error;
+}
+
+std::string StreamOutput::wait_for_peer() {
+  const bool forever = wait_seconds_ <= 0.0;
+  const std::int64_t until = now_ns() + static_cast<std::int64_t>(wait_seconds_ * 1e9);
+  const std::string waited = " within " + std::to_string(static_cast<long long>(std::ceil(wait_seconds_))) + " s (--stream-wait)";
+  if (!is_srt(url_)) return connect(kListenSliceNs);  // UDP and RTP send whether anyone listens or not
+  if (url_.find("mode=listener") != std::string::npos) {  // blocks in the open until its caller comes
+    live::log_info("--stream-out " + url_ + ": waiting for a caller" +
+                   (forever ? std::string() : " (at most " + std::to_string(static_cast<long long>(std::ceil(wait_seconds_))) + " s)"));
+    std::string error = connect(forever ? 0 : std::max<std::int64_t>(until - now_ns(), 1));
+    if (!error.empty() && !forever && now_ns() >= until) return "no caller came" + waited;
+    return error;
+  }
+  // A caller: its listener may not be there yet; called again until it answers.
+  for (;;) {
+    std::string error = connect(kListenSliceNs);
+    if (error.empty() || stopping_) return error;
+    if (!forever && now_ns() >= until) return error + "; no listener answered" + waited;
+    std::this_thread::sleep_for(std::chrono::milliseconds(250));
+  }
 }
 
 OutputStatus StreamOutput::begin(const OutputFormat& format) {
@@ -88,7 +113,8 @@ OutputStatus StreamOutput::begin(const OutputFormat& format) {
   lost_ = false;
   ever_open_ = false;
   if (wait_for_peer_) {
-    if (std::string error = connect(true); !error.empty()) return OutputStatus::failure("--stream-out: " + error);
+    if (std::string error = wait_for_peer(); !error.empty())
+      return OutputStatus::failure("--stream-out " + url_ + ": " + error);
     ever_open_ = true;
   } else {
     lost_ = true;  // opened by the first write(), on the output's thread
@@ -102,7 +128,8 @@ OutputStatus StreamOutput::write(const capture::PixelBuffer& pixels, std::int64_
   bool back = false;
   if (lost_) {
     if (!backoff_.due()) return OutputStatus::dropped_frame();
-    if (std::string error = connect(false); !error.empty()) {
+    // A listener reopened waits for its next caller a slice at a time.
+    if (std::string error = connect(kListenSliceNs); !error.empty()) {
       backoff_.failed();
       return OutputStatus::dropped_frame();
     }

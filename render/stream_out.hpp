@@ -38,13 +38,15 @@ class StreamOutput final : public Output {
   using Output::begin;
   using Output::present;
   // wait_for_peer (render): begin() opens the stream, so an SRT listener
-  // waits there for its first caller before the first frame. Else (live)
-  // the output's thread opens it, and the show starts at once.
-  StreamOutput(std::string url, bool wait_for_peer);
+  // waits there for its first caller before the first frame (an SRT caller
+  // calls again until its listener answers), up to wait_seconds (0: without
+  // end; then begin() fails, naming the URL). Else (live) the output's
+  // thread opens it, and the show starts at once.
+  StreamOutput(std::string url, bool wait_for_peer, double wait_seconds = 0.0);
   ~StreamOutput() override;
   Needs needs() const override { return Needs::pixels; }
   int frames_queued() const override { return 3; }  // 100 ms at 30 fps; more would only add latency
-  // bad_input: a URL that is not a stream's, an odd size; failure: the first open failed (wait_for_peer).
+  // bad_input: a URL that is not a stream's, an odd size; failure: the first open failed or no peer came (wait_for_peer).
   OutputStatus begin(const OutputFormat& format) override;
   // The output's thread: encodes and sends; dropped while the peer is away.
   OutputStatus write(const capture::PixelBuffer& pixels, std::int64_t number) override;
@@ -56,13 +58,16 @@ class StreamOutput final : public Output {
   const std::string& url() const { return url_; }
 
  private:
-  // Opens the writer; `wait`: an SRT listener waits for its caller without
-  // a time limit. "" or what failed.
-  std::string connect(bool wait);
+  // Opens the writer, giving up after `limit_ns` (0: an SRT listener waits
+  // for its caller without a time limit). "" or what failed.
+  std::string connect(std::int64_t limit_ns);
+  // begin()'s first open (wait_for_peer): within wait_seconds_. "" or what failed.
+  std::string wait_for_peer();
   static int interrupted(void* self);  // FFmpeg's interrupt callback
 
   std::string url_;
   bool wait_for_peer_;
+  double wait_seconds_;
   OutputFormat format_;
   H264Writer writer_;
   H264Options options_;

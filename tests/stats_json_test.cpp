@@ -26,6 +26,9 @@ SessionStats every_figure() {
   s.width = 320, s.height = 240, s.stages = {{"capture", 0.5, 1.5}, {"draw", 2.5, 3.5}};
   s.drawn_median = 36, s.drawn_max = 37, s.tempo_source = "link";
   s.audio = SessionStats::Audio{38, 39, 120.5, 0.75, 40, 41, 42, "jack"};
+  s.stream_out_written = 43, s.stream_out_dropped = 44, s.stream_out_reconnects = 45;
+  s.frame_interval_samples = 46, s.frame_interval_median_ms = 47.5, s.frame_interval_p95_ms = 48.5;
+  s.frame_interval_max_ms = 49.5;
   return s;
 }
 
@@ -43,14 +46,16 @@ TEST(StatsJson, EveryFigureUnderItsKey) {
     "stages": {"capture": {"median_ms": 0.5, "p95_ms": 1.5}, "draw": {"median_ms": 2.5, "p95_ms": 3.5}},
     "drawn": {"median": 36, "max": 37}, "tempo_source": "link",
     "audio": {"onsets": 38, "beats": 39, "bpm": 120.5, "confidence": 0.75, "blocks": 40, "dropped": 41,
-              "reconnects": 42, "device": "jack"}})");
+              "reconnects": 42, "device": "jack"},
+    "stream_out": {"written": 43, "dropped": 44, "reconnects": 45},
+    "frame_interval_ms": {"samples": 46, "median_ms": 47.5, "p95_ms": 48.5, "max_ms": 49.5}})");
   EXPECT_EQ(stats_json(every_figure()), expected) << stats_json(every_figure()).dump(2);
 }
 
 // Without sound in, a recording or control latency, their groups are absent.
 TEST(StatsJson, GroupsWithoutFiguresAreLeftOut) {
   const nlohmann::json json = stats_json(SessionStats{});
-  for (const char* key : {"audio", "recording", "control_latency_ms", "stages"}) EXPECT_FALSE(json.contains(key)) << key;
+  for (const char* key : {"audio", "recording", "control_latency_ms", "stages", "stream_out", "frame_interval_ms"}) EXPECT_FALSE(json.contains(key)) << key;
   EXPECT_EQ(json["size"], nlohmann::json::array({0, 0}));
   EXPECT_EQ(json["tempo_source"], "none");
 }

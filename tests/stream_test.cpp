@@ -1,7 +1,9 @@
-// Network video out and in, on loopback only: one `cubism render` sends
-// synth:index with --stream-out (SRT, UDP, RTP), a second takes the stream
-// as its input and renders it to PNGs, whose index patterns must show the
-// first's frames in order. Load-tolerant: nothing is timed; the receiver
+// Network video out and in, on loopback only: one `cubism render` (or
+// `live`) sends synth:index with --stream-out (SRT, UDP, RTP), a second
+// takes the stream as its input and renders it to PNGs, or a `live` in
+// this process shows it; the index patterns must show the first's frames in
+// order, and a sender restarted mid-stream an outage the receiver holds
+// through and resumes after. Load-tolerant: nothing is timed; the receiver
 // takes fewer frames than the sender sends, and waits for its first picture.
 #include <gtest/gtest.h>
 
@@ -10,6 +12,7 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <cstdlib>
 #include <thread>
 #include <cstdio>
@@ -18,7 +21,10 @@
 #include <string>
 #include <vector>
 
+#include "app/session.hpp"
 #include "capture/network_source.hpp"
+#include "render/output.hpp"
+#include "render/render_target.hpp"
 #include "render/stream_out.hpp"
 #include "test_support.hpp"
 
@@ -63,7 +69,9 @@ void expect_in_order(const std::vector<std::int64_t>& shown, std::size_t frames)
   ASSERT_EQ(shown.size(), frames);
   for (std::size_t k = 0; k < shown.size(); ++k) {
     EXPECT_GE(shown[k], 0) << "frame " << k << " shows no index";
-    if (k > 0) EXPECT_GE(shown[k], shown[k - 1]) << "frame " << k << " went back";
+    if (k > 0) {
+      EXPECT_GE(shown[k], shown[k - 1]) << "frame " << k << " went back";
+    }
   }
   EXPECT_GE(shown.back() - shown.front(), static_cast<std::int64_t>(frames) / 2) << "the frames did not move on";
 }
@@ -156,6 +164,21 @@ TEST(Stream, ABadUrlIsRefusedWithOneLine) {
   EXPECT_NE(run.output.find("--stream-out \"http://127.0.0.1:1\""), std::string::npos) << run.output;
 }
 
+// render as an SRT listener with no caller gives up after --stream-wait,
+// status 1 and one line; an SRT caller with no listener likewise.
+TEST(Stream, NoPeerWithinTheWaitIsAFailure) {
+  test::TempFolder folder("stream-wait");
+  const std::string url = "srt://127.0.0.1:" + std::to_string(port_for(9));
+  const test::CommandResult listener =
+      test::run_cubism(sender(url + "?mode=listener", 5, (folder.path() / "a").string() + "/") + " --stream-wait 1");
+  EXPECT_EQ(listener.status, 1) << listener.output;
+  EXPECT_NE(listener.output.find("no caller came within 1 s (--stream-wait)"), std::string::npos) << listener.output;
+  const test::CommandResult caller =
+      test::run_cubism(sender(url + "?mode=caller", 5, (folder.path() / "b").string() + "/") + " --stream-wait 1");
+  EXPECT_EQ(caller.status, 1) << caller.output;
+  EXPECT_NE(caller.output.find("no listener answered within 1 s (--stream-wait)"), std::string::npos) << caller.output;
+}
+
 TEST(Stream, SrtListenerToCaller) {
   test::TempFolder folder("stream-srt");
   const int port = port_for(0);
@@ -171,9 +194,9 @@ TEST(Stream, SrtListenerToCaller) {
   EXPECT_EQ(send.status, 0) << send.output;
   const std::vector<std::int64_t> shown = indices_in(got);
   expect_in_order(shown, 30);
-  // The caller was there from the sender's first frame: it starts near the
-  // beginning (the packets its probe read, about a second, are not kept: nobuffer).
-  EXPECT_LE(shown.front(), 50);
+  // The caller was there from the sender's first frame: it shows it (the
+  // packets its probe read are kept and decoded first).
+  EXPECT_EQ(shown.front(), 0);
   // SRT resends what is lost: not one frame is missing.
   for (std::size_t k = 1; k < shown.size(); ++k) EXPECT_EQ(shown[k], shown[0] + static_cast<std::int64_t>(k)) << k;
   std::string said;
@@ -200,31 +223,127 @@ TEST(Stream, LiveSendsOverSrt) {
   expect_in_order(shown, 30);  // live may hold or skip a frame of its own under load: in order, not every one
 }
 
-// The sender restarted mid-stream (its frames numbered from 0 again): the
-// receiver holds through the outage, calls again and resumes. Its frames are
-// two runs, each in order: the first sender's, then the second's.
-TEST(Stream, SrtSenderRestartedTheReceiverResumes) {
-  test::TempFolder folder("stream-srt-restart");
-  const std::string url = "srt://127.0.0.1:" + std::to_string(port_for(3));
-  const std::string got = (folder.path() / "got").string() + "/";
+// What a `live` receiver showed of a sender restarted mid-stream.
+struct LiveReception {
+  app::SessionResult result;
+  std::vector<std::vector<std::int64_t>> runs;  // the readable frames' indices, cut where one goes back
+  std::size_t stills_between = 0;               // frames between the runs that show the outage still
+  std::size_t unreadable = 0;                    // frames within a run that are neither an index nor the still
+  std::string said;                              // every frame: its index, S (the still) or ? (neither)
+};
+
+// `live` (headless, in this process, as a show is paced) takes `receive_url`
+// as its input, with a green --outage-still; a `render` sends synth:index to
+// `send_url` for 5 s, stops, and 3 s later a second `render` sends from frame
+// 0 again. The receiver stops 25 frames into the second sender's (or after
+// 80 s). Each `render` waits up to a minute for its peer (--stream-wait).
+LiveReception live_receives_a_restart(const std::string& send_url, const std::string& receive_url,
+                                      const std::filesystem::path& folder) {
+  capture::PixelBuffer green;
+  green.resize(320, 240);
+  for (std::size_t i = 0; i < green.rgb.size(); i += 3) {
+    green.rgb[i] = 20;
+    green.rgb[i + 1] = 200;
+    green.rgb[i + 2] = 40;
+  }
+  const std::filesystem::path still = folder / "still.png";
+  EXPECT_EQ(render::write_png(green, still), "");
+  auto is_still = [&](const capture::PixelBuffer& image) {
+    if (image.rgb.size() != green.rgb.size()) return false;
+    double sum = 0.0;
+    for (std::size_t i = 0; i < image.rgb.size(); ++i) sum += std::abs(image.rgb[i] - green.rgb[i]);
+    return sum / static_cast<double>(image.rgb.size()) < 2.0;
+  };
   auto sending = std::async(std::launch::async, [&] {
-    const test::CommandResult first = test::run_cubism(sender(url + "?mode=listener", 75, (folder.path() / "a").string() + "/"));
-    const test::CommandResult second = test::run_cubism(sender(url + "?mode=listener", 150, (folder.path() / "b").string() + "/"));
+    const test::CommandResult first =
+        test::run_cubism(sender(send_url, 125, (folder / "a").string() + "/") + " --stream-wait 60");
+    std::this_thread::sleep_for(std::chrono::seconds(3));
+    const test::CommandResult second =
+        test::run_cubism(sender(send_url, 375, (folder / "b").string() + "/") + " --stream-wait 60");
     return std::pair{first, second};
   });
-  const test::CommandResult received = test::run_cubism(receiver(url + "?mode=caller", 90, got));
+  app::SessionOptions o;
+  o.input = receive_url;
+  o.window = false;
+  o.fps = 25;
+  o.frames = 2000;
+  o.lookahead = 3;
+  o.presets_folder = "/nonexistent";
+  o.osc_port = -1;
+  o.oscquery_port = -1;
+  o.outage_still = still.string();
+  o.style = "mosaic";
+  o.sets = {"mosaic.grid_x=1", "mosaic.grid_y=1", "mosaic.scale=1", "mosaic.scale.var=0", "mosaic.offset_x.var=0",
+            "mosaic.offset_y.var=0", "mosaic.rotation.var=0", "mosaic.zoom.var=0", "mosaic.time_offset.var=0",
+            "mosaic.texture=none"};
+  LiveReception got;
+  std::int64_t last = -1;
+  std::size_t stills = 0, unread = 0;  // since the last frame that showed an index
+  got.result = app::run_live(o, [&](app::FrameReport& r) {
+    const capture::PixelBuffer picture = r.target->read_back();
+    const capture::IndexReading reading = test::read_index(picture);
+    if (is_still(picture)) {
+      ++stills;
+      got.said += "S ";
+      return;
+    }
+    if (!reading.ok || reading.rounded < 0) {  // a blend of the still and an index: on the way to or from the still
+      ++unread;
+      got.said += "? ";
+      return;
+    }
+    got.said += std::to_string(reading.rounded) + " ";
+    if (got.runs.empty() || reading.rounded < last) {
+      if (!got.runs.empty()) got.stills_between += stills;
+      got.runs.emplace_back();
+    } else {
+      got.unreadable += unread;  // within a run
+    }
+    stills = unread = 0;
+    got.runs.back().push_back(reading.rounded);
+    last = reading.rounded;
+    if (got.runs.size() >= 2 && got.runs.back().size() >= 25) r.quit = true;
+  });
   const auto [first, second] = sending.get();
-  ASSERT_EQ(received.status, 0) << received.output;
   EXPECT_EQ(first.status, 0) << first.output;
   EXPECT_EQ(second.status, 0) << second.output;
-  const std::vector<std::int64_t> shown = indices_in(got);
-  ASSERT_EQ(shown.size(), 90u);
-  std::size_t restarts = 0;
-  for (std::size_t k = 0; k < shown.size(); ++k) {
-    EXPECT_GE(shown[k], 0) << "frame " << k << " shows no index";
-    if (k > 0 && shown[k] < shown[k - 1]) ++restarts;
-  }
-  EXPECT_EQ(restarts, 1u) << "expected the first sender's frames, then the second's";
+  return got;
+}
+
+// The receiver showed the first sender's frames in order, held through the
+// outage (the stream lost, counted as a camera's outage, the outage still
+// faded in), called again and showed the second sender's frames in order.
+void expect_held_and_resumed(const LiveReception& got) {
+  ASSERT_EQ(got.result.exit_code, 0) << got.result.error;
+  std::printf("live received: %s\n", got.said.c_str());
+  ASSERT_EQ(got.runs.size(), 2u) << "expected the first sender's frames, then the second's: " << got.said;
+  EXPECT_GE(got.runs[0].size(), 5u) << got.said;
+  EXPECT_GE(got.runs[1].size(), 25u) << got.said;
+  for (const auto& run : got.runs)
+    EXPECT_GE(run.back() - run.front(), static_cast<std::int64_t>(run.size()) / 2) << "the frames did not move on";
+  EXPECT_GT(got.stills_between, 0u) << "the outage still, between the senders: " << got.said;
+  EXPECT_GE(got.result.stats.camera_outages, 1) << "the stream's loss counts as an outage";
+  EXPECT_EQ(got.unreadable, 0u) << "frames within a run show their index: " << got.said;
+}
+
+// The sender restarted mid-stream (its frames numbered from 0 again): the
+// live receiver holds through the outage, calls again and resumes.
+TEST(Stream, SrtSenderRestartedLiveHoldsAndResumes) {
+  test::TempFolder folder("stream-srt-restart");
+  const std::string url = "srt://127.0.0.1:" + std::to_string(port_for(3));
+  expect_held_and_resumed(live_receives_a_restart(url + "?mode=listener", url + "?mode=caller", folder.path()));
+}
+
+TEST(Stream, UdpSenderRestartedLiveHoldsAndResumes) {
+  test::TempFolder folder("stream-udp-restart");
+  const std::string url = "udp://127.0.0.1:" + std::to_string(port_for(8));
+  expect_held_and_resumed(live_receives_a_restart(url, url, folder.path()));
+}
+
+TEST(Stream, RtpSenderRestartedLiveHoldsAndResumes) {
+  test::TempFolder folder("stream-rtp-restart");
+  const std::string url = "rtp://127.0.0.1:" + std::to_string(port_for(10) & ~1);  // RTP: an even port
+  expect_held_and_resumed(live_receives_a_restart(url, url, folder.path()));
 }
 
 TEST(Stream, Udp) {
