@@ -32,3 +32,6 @@ target_link_libraries(audio_bench PRIVATE cubism_audio benchmark::benchmark)
 add_executable(audio_live_bench audio_live_bench.cpp)
 target_link_libraries(audio_live_bench PRIVATE cubism_app nlohmann_json::nlohmann_json PkgConfig::JACK CLI11::CLI11)
 target_compile_definitions(audio_live_bench PRIVATE CUBISM_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+# --stream-out on loopback: the link's latency, the frame loop's interval with and without, a frame through a show.
+add_executable(stream_bench stream_bench.cpp)
+target_link_libraries(stream_bench PRIVATE cubism_app nlohmann_json::nlohmann_json CLI11::CLI11)

@@ -3,7 +3,7 @@
 # The size is the output size of the end-to-end cases (input: the bundled
 # 640x480 recording), so the same run at 1920x1080 measures a GPU machine.
 # Results: BUILD_DIR/bench/results-WxH.json (end to end), stages.json, and
-# controls-, installation- and outputs-WxH.json, switch.json, audio.json and audio-live.json.
+# controls-, installation- and outputs-WxH.json, switch.json, audio.json, audio-live.json and stream.json.
 set -eu
 build=$1
 size=${2:-640x480}
@@ -35,3 +35,6 @@ echo "== audio analysis (CPU): one 512-sample block (10.7 ms at 48 kHz) through 
 echo
 echo "== sound in, live (640x480 synth, 30 fps): the frame loop's interval with --audio-in jack --tempo audio and without"
 "$build/bench/audio_live_bench" --json "$build/bench/audio-live.json"
+echo
+echo "== network video (loopback): --stream-out's latency, its cost on the frame loop, a frame through a show"
+LP_NUM_THREADS=2 "$build/bench/stream_bench" --json "$build/bench/stream.json"
