@@ -23,7 +23,7 @@
 //    display's scan-out (no glass here): add the camera's and the
 //    projector's own latency for glass to glass.
 //
-// usage: stream_bench [--rounds N] [--json FILE] (--help)
+// usage: stream_bench [--rounds N] [--only link|loop|show] [--json FILE] (--help)
 #include <unistd.h>
 
 #include <algorithm>
@@ -38,6 +38,10 @@
 
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
+
+extern "C" {
+#include <libavutil/log.h>
+}
 
 #include "app/session.hpp"
 #include "capture/network_source.hpp"
@@ -232,12 +236,16 @@ nlohmann::json show_case(int lookahead, int in_port, int out_port) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  int rounds = 2;
+  int rounds = 3;
   std::string json_path;
   CLI::App cli{"--stream-out on loopback: the link's latency, the frame loop's interval with and without, a show's."};
   cli.add_option("--rounds", rounds, "runs of each frame-loop case")->capture_default_str()->check(CLI::PositiveNumber);
   cli.add_option("--json", json_path, "write the figures here");
+  std::string only;
+  cli.add_option("--only", only, "one part: link, loop or show")->check(CLI::IsMember({"link", "loop", "show"}));
   CLI11_PARSE(cli, argc, argv);
+  std::setvbuf(stdout, nullptr, _IOLBF, 0);
+  av_log_set_level(AV_LOG_QUIET);  // x264's summaries, a joining decoder's complaints
   const int base = 30000 + static_cast<int>(getpid() % 1000) * 20;  // ports of this run's own
   nlohmann::json results = nlohmann::json::array();
   int status = 0;
@@ -246,11 +254,13 @@ int main(int argc, char** argv) {
   const std::string rtp = "rtp://127.0.0.1:" + std::to_string(base + 2);
   const std::string srt = "srt://127.0.0.1:" + std::to_string(base + 4);
   const std::string srt20 = "srt://127.0.0.1:" + std::to_string(base + 6);
-  results.push_back(link_case("UDP", udp, udp));
-  results.push_back(link_case("RTP", rtp, rtp));
-  results.push_back(link_case("SRT (latency 120 ms)", srt + "?mode=listener", srt + "?mode=caller"));
-  results.push_back(link_case("SRT (latency=20000)", srt20 + "?mode=listener&latency=20000",
-                              srt20 + "?mode=caller&latency=20000"));
+  if (only.empty() || only == "link") {
+    results.push_back(link_case("UDP", udp, udp));
+    results.push_back(link_case("RTP", rtp, rtp));
+    results.push_back(link_case("SRT (latency 120 ms)", srt + "?mode=listener", srt + "?mode=caller"));
+    results.push_back(link_case("SRT (latency=20000)", srt20 + "?mode=listener&latency=20000",
+                                srt20 + "?mode=caller&latency=20000"));
+  }
 
   struct LoopCase {
     const char* name;
@@ -262,7 +272,8 @@ int main(int argc, char** argv) {
   std::vector<LoopCase> cases = {{"none", "", "", {}},
                                  {"udp", loop_udp, loop_udp, {}},
                                  {"srt", loop_srt + "?mode=listener&latency=20000", loop_srt + "?mode=caller&latency=20000", {}}};
-  for (int round = 0; round < rounds && status == 0; ++round) {
+  const bool loop = only.empty() || only == "loop";
+  for (int round = 0; loop && round < rounds && status == 0; ++round) {
     for (LoopCase& c : cases) {
       const LoopFigures f = loop_case(c.send, c.receive);
       if (!f.ok) {
@@ -283,7 +294,7 @@ int main(int argc, char** argv) {
                          {"received", f.received}});
     }
   }
-  if (status == 0) {
+  if (loop && status == 0) {
     auto median = [](std::vector<double> v) {
       std::sort(v.begin(), v.end());
       return v[v.size() / 2];
@@ -293,7 +304,7 @@ int main(int argc, char** argv) {
                 median(cases[2].p95), median(cases[2].p95) - median(cases[0].p95));
   }
 
-  if (status == 0) {
+  if ((only.empty() || only == "show") && status == 0) {
     results.push_back(show_case(10, base + 12, base + 14));
     results.push_back(show_case(2, base + 16, base + 18));
   }

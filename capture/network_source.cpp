@@ -76,6 +76,14 @@ struct NetworkSource::Decoder {
     av_dict_set(&options, "probesize", "262144", 0);
     av_dict_set(&options, "analyzeduration", "500000", 0);
     if (rtsp) av_dict_set(&options, "rtsp_flags", "prefer_tcp", 0);
+    if (std::string_view(uri).starts_with("rtp://") || std::string_view(uri).starts_with("udp://")) {
+      // A receive buffer a loaded machine does not overrun (the kernel caps it at net.core.rmem_max).
+      av_dict_set(&options, "buffer_size", "4194304", 0);
+      // RTP: no reordering queue, which holds every packet after a lost one
+      // for 100 ms (a frame with holes is skipped to the next keyframe instead).
+      av_dict_set(&options, "max_delay", "0", 0);
+      if (std::string_view(uri).starts_with("udp://")) av_dict_set(&options, "overrun_nonfatal", "1", 0);
+    }
     const int opened = avformat_open_input(&format, uri.c_str(), nullptr, &options);  // frees format on failure
     av_dict_free(&options);
     if (opened < 0) {

@@ -57,11 +57,14 @@ StreamOutput::StreamOutput(std::string url, bool wait_for_peer, double wait_seco
   options_.low_latency = true;
   options_.gop_seconds = 1.0;
   options_.container = is_srt(url_) || url_.starts_with("udp://") ? "mpegts" : "rtp_mpegts";
-  // MPEG-TS packets whole in each datagram (7 x 188 bytes: what SRT's live mode carries).
-  options_.io_options = "pkt_size=1316";
+  // MPEG-TS packets whole in each datagram (7 x 188 bytes: what SRT's live
+  // mode carries; RTP's 12-byte header on top).
+  const bool rtp = options_.container == "rtp_mpegts";
+  options_.io_options = rtp ? "pkt_size=1328" : "pkt_size=1316";
   // Each frame's PES packet says its length, so a receiver's demuxer hands it
   // on when it is whole, not when the next frame begins (a frame later).
-  options_.muxer_options = "omit_video_pes_length=0";
+  // RTP: the option of the MPEG-TS muxer it chains.
+  options_.muxer_options = rtp ? "mpegts_muxer_options=omit_video_pes_length=0" : "omit_video_pes_length=0";
   options_.interrupt = &StreamOutput::interrupted;
   options_.interrupt_opaque = this;
 }

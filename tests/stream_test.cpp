@@ -17,9 +17,12 @@
 #include <thread>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <future>
 #include <string>
 #include <vector>
+
+#include <nlohmann/json.hpp>
 
 #include "app/session.hpp"
 #include "capture/network_source.hpp"
@@ -234,7 +237,7 @@ struct LiveReception {
 
 // `live` (headless, in this process, as a show is paced) takes `receive_url`
 // as its input, with a green --outage-still; a `render` sends synth:index to
-// `send_url` for 5 s, stops, and 3 s later a second `render` sends from frame
+// `send_url` for 7 s, stops, and 3 s later a second `render` sends (8 s) from frame
 // 0 again. The receiver stops 25 frames into the second sender's (or after
 // 80 s). Each `render` waits up to a minute for its peer (--stream-wait).
 LiveReception live_receives_a_restart(const std::string& send_url, const std::string& receive_url,
@@ -256,10 +259,10 @@ LiveReception live_receives_a_restart(const std::string& send_url, const std::st
   };
   auto sending = std::async(std::launch::async, [&] {
     const test::CommandResult first =
-        test::run_cubism(sender(send_url, 125, (folder / "a").string() + "/") + " --stream-wait 60");
+        test::run_cubism(sender(send_url, 175, (folder / "a").string() + "/") + " --stream-wait 60");
     std::this_thread::sleep_for(std::chrono::seconds(3));
     const test::CommandResult second =
-        test::run_cubism(sender(send_url, 375, (folder / "b").string() + "/") + " --stream-wait 60");
+        test::run_cubism(sender(send_url, 200, (folder / "b").string() + "/") + " --stream-wait 60");
     return std::pair{first, second};
   });
   app::SessionOptions o;
@@ -319,8 +322,12 @@ void expect_held_and_resumed(const LiveReception& got) {
   ASSERT_EQ(got.runs.size(), 2u) << "expected the first sender's frames, then the second's: " << got.said;
   EXPECT_GE(got.runs[0].size(), 5u) << got.said;
   EXPECT_GE(got.runs[1].size(), 25u) << got.said;
-  for (const auto& run : got.runs)
-    EXPECT_GE(run.back() - run.front(), static_cast<std::int64_t>(run.size()) / 2) << "the frames did not move on";
+  // Each run moves on (the first's last frame held through the outage; the second's taken as it comes).
+  auto distinct = [](std::vector<std::int64_t> run) {
+    return static_cast<std::size_t>(std::unique(run.begin(), run.end()) - run.begin());
+  };
+  EXPECT_GE(distinct(got.runs[0]), 2u) << got.said;
+  EXPECT_GE(distinct(got.runs[1]), 10u) << got.said;
   EXPECT_GT(got.stills_between, 0u) << "the outage still, between the senders: " << got.said;
   EXPECT_GE(got.result.stats.camera_outages, 1) << "the stream's loss counts as an outage";
   EXPECT_EQ(got.unreadable, 0u) << "frames within a run show their index: " << got.said;
@@ -357,6 +364,29 @@ TEST(Stream, Udp) {
   EXPECT_EQ(send.status, 0) << send.output;
   ASSERT_EQ(received.status, 0) << received.output;
   expect_in_order(indices_in(got), 30);
+}
+
+// A render with an input bank (--input given twice) streams too, paced
+// as the one-scene render: what it shows (input 0) arrives in order.
+TEST(Stream, RenderBankStreams) {
+  test::TempFolder folder("stream-bank");
+  const std::string url = "udp://127.0.0.1:" + std::to_string(port_for(12));
+  const std::string got = (folder.path() / "got").string() + "/";
+  auto receiving = std::async(std::launch::async, [&] { return test::run_cubism(receiver(url, 30, got)); });
+  const test::CommandResult send = test::run_cubism(
+      "render --input 'synth:index?size=320x240&fps=25' --input 'synth:ball?size=320x240&fps=25' --fps 25 --frames 200" +
+      kIdentity + " --out " + (folder.path() / "sent").string() + "/ --stream-out '" + url + "' --stats " +
+      (folder.path() / "stats.json").string());
+  const test::CommandResult received = receiving.get();
+  EXPECT_EQ(send.status, 0) << send.output;
+  ASSERT_EQ(received.status, 0) << received.output;
+  expect_in_order(indices_in(got), 30);
+  std::ifstream stats(folder.path() / "stats.json");
+  const nlohmann::json json = nlohmann::json::parse(stats, nullptr, false);
+  ASSERT_TRUE(json.contains("stream_out")) << json.dump();
+  EXPECT_EQ(json["stream_out"]["written"], 200) << "render waits for its stream: every frame sent";
+  EXPECT_EQ(json["stream_out"]["dropped"], 0);
+  EXPECT_EQ(json["frame_interval_ms"]["samples"], 199);
 }
 
 TEST(Stream, RtpWithoutSdp) {
