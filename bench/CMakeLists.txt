@@ -36,3 +36,6 @@ target_compile_definitions(audio_live_bench PRIVATE CUBISM_SOURCE_DIR="${CMAKE_S
 add_executable(mapping_bench mapping_bench.cpp)
 target_link_libraries(mapping_bench PRIVATE cubism_app benchmark::benchmark)
 target_compile_definitions(mapping_bench PRIVATE CUBISM_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+# --stream-out on loopback: the link's latency, the frame loop's interval with and without, a frame through a show.
+add_executable(stream_bench stream_bench.cpp)
+target_link_libraries(stream_bench PRIVATE cubism_app nlohmann_json::nlohmann_json CLI11::CLI11)

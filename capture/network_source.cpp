@@ -66,13 +66,24 @@ struct NetworkSource::Decoder {
     AVDictionary* options = nullptr;
     // MPEG-TS (srt, udp, rtp): one frame a PES packet, handed on whole: no
     // parser waiting for the next frame's start (a frame's latency). RTSP's
-    // RTP gives a frame in pieces: its parser joins them.
+    // RTP gives a frame in pieces: its parser joins them. No `nobuffer`: it
+    // only makes the probe below throw away the packets it read (the
+    // stream's first half second, its first keyframe with them: a second
+    // more until the next); kept, they are decoded first, at once.
     const bool rtsp = std::string_view(uri).starts_with("rtsp://");
-    av_dict_set(&options, "fflags", rtsp ? "nobuffer" : "nobuffer+noparse", 0);
+    if (!rtsp) av_dict_set(&options, "fflags", "noparse", 0);
     av_dict_set(&options, "flags", "low_delay", 0);
     av_dict_set(&options, "probesize", "262144", 0);
     av_dict_set(&options, "analyzeduration", "500000", 0);
     if (rtsp) av_dict_set(&options, "rtsp_flags", "prefer_tcp", 0);
+    if (std::string_view(uri).starts_with("rtp://") || std::string_view(uri).starts_with("udp://")) {
+      // A receive buffer a loaded machine does not overrun (the kernel caps it at net.core.rmem_max).
+      av_dict_set(&options, "buffer_size", "4194304", 0);
+      // RTP: no reordering queue, which holds every packet after a lost one
+      // for 100 ms (a frame with holes is skipped to the next keyframe instead).
+      av_dict_set(&options, "max_delay", "0", 0);
+      if (std::string_view(uri).starts_with("udp://")) av_dict_set(&options, "overrun_nonfatal", "1", 0);
+    }
     const int opened = avformat_open_input(&format, uri.c_str(), nullptr, &options);  // frees format on failure
     av_dict_free(&options);
     if (opened < 0) {
