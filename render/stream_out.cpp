@@ -56,12 +56,12 @@ StreamOutput::StreamOutput(std::string url, bool wait_for_peer, double wait_seco
   options_.crash_safe = true;  // each packet goes out as it is made
   options_.low_latency = true;
   options_.gop_seconds = 1.0;
-  options_.container = is_srt(url_) || url_.starts_with("udp://") ? "mpegts" : "rtp_mpegts";
+  const bool rtp = !is_srt(url_) && !url_.starts_with("udp://");
+  options_.container = rtp ? "rtp_mpegts" : "mpegts";
   // MPEG-TS packets whole in each datagram: 7 x 188 bytes, what SRT's live
   // mode carries. RTP: one a datagram (188 bytes and its 12-byte header):
   // its muxer sends a datagram only when full, so a frame's last part
   // would wait for the next frame's.
-  const bool rtp = options_.container == "rtp_mpegts";
   options_.io_options = rtp ? "pkt_size=200" : "pkt_size=1316";
   // Each frame's PES packet says its length, so a receiver's demuxer hands it
   // on when it is whole, not when the next frame begins (a frame later).

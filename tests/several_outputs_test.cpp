@@ -281,7 +281,9 @@ TEST(LiveOutputs, AnOutputsWindowClosedTheShowGoesOn) {
   capture::PixelBuffer right, right_on_screen;
   app::SessionResult run = app::run_live(o, [&](app::FrameReport& r) {
     ++reports;
-    if (r.k == 2) EXPECT_TRUE(close_own_window("Cubism: output 1 (view=left,window)"));
+    if (r.k == 2) {
+      EXPECT_TRUE(close_own_window("Cubism: output 1 (view=left,window)"));
+    }
     if (r.k == 8) {
       right = (*r.outputs)[1]->read_back();
       right_on_screen = grab_own_window("Cubism: output 2 (view=right,window)");
