@@ -108,7 +108,7 @@ class LiveDriver final : public ShowDriver {
       last_input_ = Clock::now();
     }
     Mixer& mixer = scene_.mixer();
-    if (views_ && views_->wants_layers()) mixer.draw_layers_apart(true);  // every frame: the performer's screen closing sets it back
+    if (views_) views_->ask_layers_of(mixer);  // every frame: the performer's screen closing sets it back
     mixer.input_quiet(Clock::now() - last_input_ > std::chrono::seconds(1) && !engine_.ended(),
                       std::chrono::duration<double>(pacer_.period()).count());
     if (drew_frozen_ && !time_.clock_frozen()) mixer.release_freeze(time.now_ns);  // before this frame replaces the held picture
@@ -504,7 +504,7 @@ SessionResult run_live_bank(const SessionOptions& options, const FrameCallback& 
       bank.take_controls(now_ns, beats);
       const render::AudioLevels levels = audio ? audio->levels(now_ns) : render::AudioLevels{};  // none: "none"
       desk.showing(bank.log_t(), beats, {frames_out, output_fps, options.lookahead, levels});
-      if (views.wants_layers()) bank.input(bank.shown()).scene->mixer().draw_layers_apart(true);
+      views.ask_layers_of(bank.input(bank.shown()).scene->mixer());
       const bool drawn = bank.draw(now_ns, beats);
       desk.show_picture(&bank.picture());  // the performer's previews: at the next poll
       desk.show_cued(bank.cued_picture());

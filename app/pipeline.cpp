@@ -451,7 +451,8 @@ void Mixer::input_quiet(bool quiet, double elapsed_seconds) {
 void Mixer::slice(double t, double beats, const live::ParamSnapshot& snapshot, live::StageTimes& times, DrawnCounts& drawn) {
   show_b_ = engine_.layer_count() > 1 && mix_.crossfade > 0.0f;
   direct_ = !layers_[0].from && !show_b_ && held_weight_ <= 0.0f && still_weight_ <= 0.0f && mix_.post_is_identity();
-  for (std::size_t index = 0; index < (show_b_ ? 2u : 1u); ++index) {
+  const bool slice_b = show_b_ || (b_always_ && engine_.layer_count() > 1);
+  for (std::size_t index = 0; index < (slice_b ? 2u : 1u); ++index) {
     LayerState& layer = layers_[index];
     slice_frame(engine_.style(layer.shown, index), t, beats, snapshot, gpu_, p_, times, layer.batch, drawn);
     if (layer.from) slice_frame(engine_.style(*layer.from, index), t, beats, snapshot, gpu_, p_, times, layer.outgoing_batch, drawn);
@@ -459,6 +460,15 @@ void Mixer::slice(double t, double beats, const live::ParamSnapshot& snapshot, l
 }
 
 void Mixer::draw() {
+  draw_shown();
+  if (b_always_ && !show_b_ && engine_.layer_count() > 1) {  // b apart for its own output; the mix shows a alone
+    const render::RenderTarget* outgoing = nullptr;
+    float weight = 0.0f;
+    draw_layer(1, outgoing, weight);
+  }
+}
+
+void Mixer::draw_shown() {
   layers_[0].drawn_apart = layers_[1].drawn_apart = false;
   if (direct_) {
     gpu_.draw(layers_[0].batch, gpu_.target);

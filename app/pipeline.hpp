@@ -225,7 +225,7 @@ class Mixer {
   // never depends on how far that ingest has got.
   void slice(double t, double beats, const live::ParamSnapshot& snapshot, live::StageTimes& times, DrawnCounts& drawn);
 
-  // Draws what slice() cut into gpu.target.
+  // Draws what slice() cut into gpu.target (and layer b apart, if asked always).
   void draw();
   // A layer's own picture from the last draw() (a performer's preview);
   // null when it was not drawn apart: layer a straight into the target (which
@@ -236,6 +236,10 @@ class Mixer {
   // Live, a performer's screen: layer a drawn into a picture of its own
   // whenever b shows too (not straight into the target, b laid over it).
   void draw_layers_apart(bool apart) { layers_apart_ = apart; }
+  // An output showing layer b alone (--output view=b): b sliced and drawn
+  // apart every frame, also while the crossfader is at a (the mix then shows
+  // a alone, as it would).
+  void draw_layer_b_always(bool always) { b_always_ = always; }
 
  private:
   struct LayerState {
@@ -251,6 +255,8 @@ class Mixer {
   // A picture of the output's size, made the first time it is needed (a switch, layer b, a release).
   render::RenderTarget& ensure(std::unique_ptr<render::RenderTarget>& target);
 
+  // What the mix shows, into gpu.target.
+  void draw_shown();
   // A layer's picture (its outgoing style's beside it while they crossfade).
   const render::RenderTarget* draw_layer(std::size_t index, const render::RenderTarget*& outgoing, float& weight);
 
@@ -259,7 +265,7 @@ class Mixer {
   const Prepared& p_;
   LayerState layers_[2];
   live::MixSettings mix_;
-  bool show_b_ = false, direct_ = true, layers_apart_ = false;
+  bool show_b_ = false, direct_ = true, layers_apart_ = false, b_always_ = false;
   std::unique_ptr<render::RenderTarget> held_, still_;
   float still_weight_ = 0.0f;
   std::int64_t held_since_ns_ = -1;

@@ -208,7 +208,7 @@ class RenderDriver final : public ShowDriver {
   void show_views(ViewOutputs& views) {
     if (views.empty()) return;
     views_ = &views;
-    if (views.wants_layers()) scene_.mixer().draw_layers_apart(true);
+    views.ask_layers_of(scene_.mixer());
   }
 
  private:

@@ -52,6 +52,7 @@ Failure ViewOutputs::open(const std::vector<std::string>& specs, bool live_run) 
     if (Failure failure = entry->mapping.open(spec.mapping, entry->name + " mapping")) return Failure::bad_input(entry->name + ": " + failure.message);
     wants_layers_ = wants_layers_ || spec.view.kind == render::OutputView::Kind::a ||
                     spec.view.kind == render::OutputView::Kind::b;
+    wants_layer_b_ = wants_layer_b_ || spec.view.kind == render::OutputView::Kind::b;
     entries_.push_back(std::move(entry));
   }
   shown_.assign(entries_.size(), nullptr);

@@ -43,6 +43,12 @@ class ViewOutputs {
   bool empty() const { return entries_.empty(); }
   // A view of layer a or b: the mixer must draw the layers apart (Mixer::draw_layers_apart).
   bool wants_layers() const { return wants_layers_; }
+  // What the mixer must draw apart for these views: the layers (a view of a
+  // or b), and layer b whatever the crossfader (a view of b).
+  void ask_layers_of(Mixer& mixer) const {
+    if (wants_layers_) mixer.draw_layers_apart(true);
+    if (wants_layer_b_) mixer.draw_layer_b_always(true);
+  }
 
   // GL thread, the GL tools made: each output's window (sharing `main`'s
   // objects; null: headless, no windows asked for), passes and sinks, for
@@ -75,7 +81,7 @@ class ViewOutputs {
   std::vector<render::RenderTarget*> shown_;
   render::WindowContext* main_ = nullptr;
   bool watch_mappings_ = true;  // live: each output's mapping file read again when it changes
-  bool wants_layers_ = false;
+  bool wants_layers_ = false, wants_layer_b_ = false;
 };
 
 }  // namespace cubism::app

@@ -231,6 +231,33 @@ TEST(RenderOutputs, LayerAAloneEqualsARunWithOnlyLayerA) {
   EXPECT_NE(b.rgb, mix.rgb);
 }
 
+// A view of layer b shows b while the crossfader is at a (a cue monitor):
+// the same picture as at crossfade 0.5, while the mix shows a alone.
+TEST(RenderOutputs, LayerBAloneIsDrawnWhileTheCrossfaderIsAtA) {
+  const fs::path folder = fresh_folder("layer_b");
+  capture::PixelBuffer b_at_half, b_at_a, mix_at_a, alone;
+  for (const char* crossfade : {"0.5", "0"}) {
+    app::SessionOptions o = index_options();
+    o.style_b = "voronoi";
+    o.sets = {std::string("mix.crossfade=") + crossfade};
+    o.outputs = {"view=b,out=" + (folder / crossfade).string() + "/"};
+    app::SessionResult run = app::run_render(o, [&](app::FrameReport& r) {
+      if (r.k != 2) return;
+      (crossfade[0] == '0' && crossfade[1] == 0 ? b_at_a : b_at_half) = (*r.outputs)[0]->read_back();
+      if (crossfade[1] == 0) mix_at_a = r.target->read_back();
+    });
+    ASSERT_EQ(run.exit_code, 0) << run.error;
+  }
+  app::SessionResult run = app::run_render(index_options(), [&](app::FrameReport& r) {
+    if (r.k == 2) alone = r.target->read_back();
+  });
+  ASSERT_EQ(run.exit_code, 0) << run.error;
+  ASSERT_FALSE(b_at_a.rgb.empty());
+  EXPECT_EQ(b_at_a.rgb, b_at_half.rgb) << "layer b alone depends on the crossfader";
+  EXPECT_EQ(mix_at_a.rgb, alone.rgb) << "at a, the mix shows layer a alone";
+  EXPECT_NE(b_at_a.rgb, alone.rgb);
+}
+
 // ---- live: two windows from one loop, and a recording of layer a ----
 
 TEST(LiveOutputs, TwoWindowsEachItsViewAndMappingFromOneLoop) {
