@@ -22,7 +22,7 @@
 #include "live/style.hpp"
 #include "render/fit.hpp"
 #include "render/mapping.hpp"
-#include "render/stream_out.hpp"
+#include "render/stream_url.hpp"
 
 namespace cubism::app {
 

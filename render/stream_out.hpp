@@ -26,12 +26,9 @@
 #include "capture/reconnect_backoff.hpp"
 #include "render/h264_writer.hpp"
 #include "render/output.hpp"
+#include "render/stream_url.hpp"
 
 namespace cubism::render {
-
-// "" when `url` is a stream URL StreamOutput sends to (srt://, udp://, rtp://
-// with a host and a port), else one line naming what is wrong.
-std::string check_stream_url(const std::string& url);
 
 class StreamOutput final : public Output {
  public:

@@ -153,6 +153,10 @@ TEST(StreamUrl, ChecksTheScheme) {
   EXPECT_EQ(render::check_stream_url("rtp://10.0.0.2:5004"), "");
   EXPECT_NE(render::check_stream_url("http://x:80"), "");
   EXPECT_NE(render::check_stream_url("srt://127.0.0.1"), "");
+  EXPECT_NE(render::check_stream_url("udp://127.0.0.1:0"), "");
+  EXPECT_NE(render::check_stream_url("udp://127.0.0.1:65536"), "");
+  EXPECT_NE(render::check_stream_url("udp://127.0.0.1:99999999999999999999"), "");
+  EXPECT_EQ(render::check_stream_url("udp://127.0.0.1:65535"), "");
   EXPECT_NE(render::check_stream_url("udp://host:port"), "");
   EXPECT_TRUE(capture::is_network_uri("rtsp://camera/stream"));
   EXPECT_FALSE(capture::is_network_uri("clips/a.mp4"));

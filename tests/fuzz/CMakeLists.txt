@@ -7,8 +7,10 @@ if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
 endif()
 
 # An installation config is checked against the styles, presets and inputs:
-# its source and the session helpers it calls (sizes), without the app's GL side.
-add_library(cubism_fuzz_install_config STATIC ${CMAKE_SOURCE_DIR}/app/install_config.cpp ${CMAKE_SOURCE_DIR}/app/session.cpp)
+# its source and the session helpers it calls (sizes), the mapping model and
+# the stream URL check it reads with, without the app's GL side.
+add_library(cubism_fuzz_install_config STATIC ${CMAKE_SOURCE_DIR}/app/install_config.cpp ${CMAKE_SOURCE_DIR}/app/session.cpp
+            ${CMAKE_SOURCE_DIR}/render/mapping.cpp ${CMAKE_SOURCE_DIR}/render/stream_url.cpp)
 target_compile_definitions(cubism_fuzz_install_config PRIVATE CUBISM_RECORDINGS_DIR="${CUBISM_RECORDINGS_DIR}")
 target_link_libraries(cubism_fuzz_install_config PUBLIC cubism_controllers cubism_live cubism_capture
                       PRIVATE PkgConfig::TOMLPP)
