@@ -20,6 +20,7 @@ constexpr double kCurveSteepness = 4.0;
 
 // The shortest text that reads back as exactly `value`.
 std::string number_text(double value) {
+  if (value == 0.0) value = 0.0;  // -0 would be written "-0", which TOML reads back as the integer 0
   char text[32];
   const auto result = std::to_chars(text, text + sizeof text, value);
   return std::string(text, result.ptr);
