@@ -96,10 +96,33 @@ std::string parse_preset(std::string_view text, std::string_view source, const l
   return "";
 }
 
+namespace {
+
+// `text` as a TOML basic string: quotes, backslashes and control characters escaped.
+std::string toml_quoted(std::string_view text) {
+  std::string out = "\"";
+  for (const char c : text) {
+    const auto byte = static_cast<unsigned char>(c);
+    if (c == '"' || c == '\\') {
+      out += '\\';
+      out += c;
+    } else if (byte < 0x20 || byte == 0x7f) {
+      char escaped[8];
+      std::snprintf(escaped, sizeof escaped, "\\u%04x", byte);
+      out += escaped;
+    } else {
+      out += c;
+    }
+  }
+  return out + "\"";
+}
+
+}  // namespace
+
 std::string format_preset(const Preset& preset, const live::ParamSet& params) {
   std::ostringstream o;
   o << "# Cubism preset (docs/formats.md)\n";
-  o << "style = \"" << preset.style << "\"\n";
+  o << "style = " << toml_quoted(preset.style) << "\n";
   o << "fade = " << number_text(preset.fade_seconds) << "\n\n[params]\n";
   for (const auto& [id, value] : preset.values) {
     const live::ParamSpec& spec = params.spec(id);
