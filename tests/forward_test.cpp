@@ -154,7 +154,7 @@ void send_osc(int port, const char* path, const char* text) {
 class Forward : public ::testing::Test {
  protected:
   void SetUp() override {
-    if (!std::getenv("DISPLAY")) GTEST_SKIP() << "no X server (the suite starts Xvfb: tests/run_suite.sh)";
+    ASSERT_NE(std::getenv("DISPLAY"), nullptr) << "no X display: run the suite through `make test`, which starts Xvfb";
   }
   std::string common() const {
     return "--input synth:ball --style mosaic --frames 300 --size 160x120 --no-midi --oscquery-port -1 ";

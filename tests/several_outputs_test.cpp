@@ -34,7 +34,7 @@ namespace fs = std::filesystem;
 
 bool have_display() { return std::getenv("DISPLAY") != nullptr; }
 #define NEEDS_DISPLAY() \
-  if (!have_display()) GTEST_SKIP() << "no X display (tests/run_suite.sh starts Xvfb)"
+  ASSERT_TRUE(have_display()) << "no X display: run the suite through `make test`, which starts Xvfb"
 
 fs::path fresh_folder(const std::string& name) {
   const fs::path path = fs::temp_directory_path() / ("cubism-several-outputs-" + name + "-" + std::to_string(::getpid()));
